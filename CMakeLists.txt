@@ -19,7 +19,7 @@ if(OFFNET_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
-add_compile_options(-Wall -Wextra)
+add_compile_options(-Wall -Wextra -Wno-missing-field-initializers)
 
 find_package(Vulkan REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -39,7 +39,7 @@ add_library(offnet::offnet ALIAS offnet)
 add_dependencies(offnet offnet_shaders)
 target_include_directories(offnet
   PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
-  PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/shaders ${OFFNET_SHADER_INCLUDE_DIR})
+  PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/shaders ${CMAKE_SOURCE_DIR}/shaders/include ${OFFNET_SHADER_INCLUDE_DIR})
 target_link_libraries(offnet PRIVATE Vulkan::Vulkan Eigen3::Eigen ${OpenCV_LIBS} PkgConfig::LIBZIP Threads::Threads)
 target_compile_definitions(offnet PRIVATE EIGEN_DONT_PARALLELIZE=0)
 set_target_properties(offnet PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 0)

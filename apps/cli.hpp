@@ -1,0 +1,59 @@
+// Small argument parser and the subcommand table of the offnet tool. Unknown flags, missing
+// values and missing required flags are UsageErrors (exit code 2).
+#pragma once
+#include <cstdio>
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace offnet::cli {
+
+class UsageError : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
+
+struct FlagSpec {
+    const char* name;      // without the leading --
+    const char* value;     // value placeholder, nullptr for a boolean switch
+    const char* help;
+    bool required = false;
+};
+
+class Args {
+public:
+    Args(const std::string& command, int argc, char** argv, const std::vector<FlagSpec>& specs);
+    bool help() const { return help_; }
+    bool has(const std::string& flag) const { return values_.count(flag) > 0; }
+    std::string get(const std::string& flag, const std::string& fallback = "") const;
+    int get_int(const std::string& flag, int fallback) const;
+    double get_double(const std::string& flag, double fallback) const;
+    // "WxH" -> (w, h)
+    bool get_size(const std::string& flag, int& w, int& h) const;
+    const std::vector<std::string>& positional() const { return positional_; }
+
+private:
+    std::map<std::string, std::string> values_;
+    std::vector<std::string> positional_;
+    bool help_ = false;
+};
+
+struct Command {
+    const char* name;
+    const char* summary;
+    const char* usage;       // synopsis after "offnet NAME"
+    const char* description; // longer text for --help
+    std::vector<FlagSpec> flags;
+    int (*run)(const Args&);
+};
+
+const std::vector<Command>& commands();
+const Command* find_command(const std::string& name);
+void print_main_help(FILE* out);
+void print_command_help(const Command& cmd, FILE* out);
+
+// Command entry points (apps/cmd_<name>.cpp).
+int run_devices(const Args&);
+
+}  // namespace offnet::cli

@@ -1,0 +1,38 @@
+// offnet: command line tool. Subcommands live in apps/cmd_<name>.cpp; this file dispatches.
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include "apps/cli.hpp"
+#include "offnet/error.hpp"
+
+int main(int argc, char** argv) {
+    using namespace offnet::cli;
+    if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h") || !std::strcmp(argv[1], "help")) {
+        print_main_help(stdout);
+        return argc < 2 ? 2 : 0;
+    }
+    const Command* cmd = find_command(argv[1]);
+    if (!cmd) {
+        std::fprintf(stderr, "offnet: unknown subcommand '%s'\n\n", argv[1]);
+        print_main_help(stderr);
+        return 2;
+    }
+    try {
+        Args args(cmd->name, argc - 2, argv + 2, cmd->flags);
+        if (args.help()) {
+            print_command_help(*cmd, stdout);
+            return 0;
+        }
+        return cmd->run(args);
+    } catch (const UsageError& e) {
+        std::fprintf(stderr, "offnet %s: %s\n(see offnet %s --help)\n", cmd->name, e.what(), cmd->name);
+        return 2;
+    } catch (const offnet::Error& e) {
+        std::fprintf(stderr, "offnet %s: error: %s\n", cmd->name, e.what());
+        return 1;
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "offnet %s: internal error: %s\n", cmd->name, e.what());
+        return 1;
+    }
+}

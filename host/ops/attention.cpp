@@ -1,0 +1,28 @@
+#include "host/ops/gpu_ops.hpp"
+
+#include <cmath>
+
+#include "params/attention.h"
+
+namespace offnet::gpu {
+
+void attention(vk::CommandSequence& seq, const GpuTensor& q, const GpuTensor& kv, int heads, const GpuTensor& out) {
+    require(q.shape.size() == 2 && kv.shape.size() == 2, "attention: q must be [N, C] and kv [M, 2C]");
+    const int64_t n = q.shape[0], c = q.shape[1], m = kv.shape[0];
+    require(kv.shape[1] == 2 * c, "attention: kv " + shape_to_string(kv.shape) + " is not [M, 2C] for C = " +
+                                      std::to_string(c));
+    require(heads >= 1 && c % heads == 0, "attention: C = " + std::to_string(c) + " is not divisible by heads");
+    require(m >= 1, "attention: no keys");
+    const int64_t d = c / heads;
+    // The key tile holds 2 x 32 x D floats in shared memory; D <= 64 keeps it at 16 KiB.
+    require(d <= 64, "attention: head dim " + std::to_string(d) + " > 64 is not supported");
+    require(out.numel() == n * c, "attention: output must be [N, C]");
+    params::AttentionParams p{static_cast<uint32_t>(n), static_cast<uint32_t>(m), static_cast<uint32_t>(c),
+                              static_cast<uint32_t>(heads), static_cast<float>(1.0 / std::sqrt(double(d))), 0, 0, 0};
+    vk::PipelineDesc desc{"attention", std::vector<VkDescriptorType>(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER), sizeof(p),
+                          {static_cast<uint32_t>(d)}};
+    seq.dispatch(desc, {q.read(), kv.read(), out.write()}, &p, static_cast<uint32_t>((n + 63) / 64),
+                 static_cast<uint32_t>(heads));
+}
+
+}  // namespace offnet::gpu

@@ -1,0 +1,49 @@
+// GPU op dispatchers: each records one op into a CommandSequence. One op per source file
+// (host/ops/<op>.cpp), matching shaders/<op>.comp and the CPU reference model/ref/<op>.cpp.
+// Shapes are checked here; a size an op cannot take is an offnet::Error naming the op.
+#pragma once
+#include "host/gpu_tensor.hpp"
+#include "offnet/error.hpp"
+
+namespace offnet::gpu {
+
+// y[M,N] = x[M,K] w[N,K]^T (+ bias[N]) (+ residual[M,N]) (ReLU if relu). M = x.numel / K.
+void linear(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& w, const GpuTensor* bias,
+            const GpuTensor* residual, const GpuTensor& y, bool relu = false);
+
+// Per-row layernorm over the last dimension of x.
+void layernorm(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& gamma, const GpuTensor& beta,
+               float eps, const GpuTensor& y);
+
+enum class Elementwise : uint32_t { Add = 0, Mul = 1, Sigmoid = 2, Gelu = 3, Relu = 4 };
+// y = op(a, b) element by element (b ignored, may be null, for unary ops). Tensors larger than
+// the device's storage-buffer range are processed in chunks.
+void elementwise(vk::CommandSequence& seq, Elementwise op, const GpuTensor& a, const GpuTensor* b,
+                 const GpuTensor& y);
+
+// Softmax over the last dimension.
+void softmax(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& y);
+
+struct Conv2dShape {
+    int cin = 0, in_h = 0, in_w = 0, cout = 0;
+    int kernel_h = 1, kernel_w = 1, stride_y = 1, stride_x = 1, pad_y = 0, pad_x = 0, groups = 1;
+    bool input_hwc = false, output_hwc = false, gelu = false;
+    int out_h() const { return (in_h + 2 * pad_y - kernel_h) / stride_y + 1; }
+    int out_w() const { return (in_w + 2 * pad_x - kernel_w) / stride_x + 1; }
+};
+// x: [Cin,H,W] or tokens [H*W,Cin]; w: [Cout,Cin/groups,KH,KW]; y: [Cout,OH,OW] or [OH*OW,Cout].
+void conv2d(vk::CommandSequence& seq, const Conv2dShape& shape, const GpuTensor& x, const GpuTensor& w,
+            const GpuTensor* bias, const GpuTensor& y);
+
+// Bilinear resize (align_corners = False) of [C,H,W] or tokens [H*W,C] (hwc); accumulate adds into y.
+void resize_bilinear(vk::CommandSequence& seq, const GpuTensor& x, int channels, int in_h, int in_w,
+                     const GpuTensor& y, int out_h, int out_w, bool hwc, bool accumulate);
+
+// Fused multi-head attention: q [N,C], kv [M,2C] -> out [N,C].
+void attention(vk::CommandSequence& seq, const GpuTensor& q, const GpuTensor& kv, int heads, const GpuTensor& out);
+
+// OFF-Net cross-attention fusion: c1 = sigmoid(f)*x + x; s = c1 + (1-sigmoid(f))*y + y.
+void cam_fusion(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& y, const GpuTensor& f,
+                const GpuTensor& c1, const GpuTensor& s);
+
+}  // namespace offnet::gpu

@@ -1,0 +1,43 @@
+// Buffer: one VkBuffer with its own VkDeviceMemory. Prefers memory that is both device-local and
+// host-visible (lavapipe, integrated GPUs, resizable BAR) so uploads are plain memcpy; otherwise
+// device-local memory, filled and read through a staging buffer.
+#pragma once
+#include <vulkan/vulkan.h>
+
+#include <cstddef>
+#include <string>
+
+namespace offnet::vk {
+
+class VulkanContext;
+
+class Buffer {
+public:
+    enum class Memory { Device, HostVisible };
+    Buffer(VulkanContext& ctx, VkDeviceSize size_bytes, const std::string& name, Memory memory = Memory::Device);
+    ~Buffer();
+    Buffer(const Buffer&) = delete;
+    Buffer& operator=(const Buffer&) = delete;
+
+    VkBuffer handle() const { return buffer_; }
+    VkDeviceSize size() const { return size_; }
+    const std::string& name() const { return name_; }
+    void* mapped() const { return mapped_; }  // nullptr when not host-visible
+
+    // Blocking copies between host memory and the buffer (staging when not host-visible).
+    void upload(const void* src, VkDeviceSize bytes, VkDeviceSize offset = 0);
+    void download(void* dst, VkDeviceSize bytes, VkDeviceSize offset = 0) const;
+
+private:
+    VulkanContext& ctx_;
+    VkBuffer buffer_ = VK_NULL_HANDLE;
+    VkDeviceMemory memory_ = VK_NULL_HANDLE;
+    VkDeviceSize size_ = 0;
+    void* mapped_ = nullptr;
+    std::string name_;
+};
+
+// Index of a memory type allowed by `type_bits` that has all `wanted` flags, or -1.
+int find_memory_type(const VkPhysicalDeviceMemoryProperties& props, uint32_t type_bits, VkMemoryPropertyFlags wanted);
+
+}  // namespace offnet::vk

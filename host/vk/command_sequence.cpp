@@ -1,0 +1,215 @@
+#include "host/vk/command_sequence.hpp"
+
+#include "host/vk/buffer.hpp"
+#include "host/vk/context.hpp"
+#include "host/vk/vk_check.hpp"
+
+namespace offnet::vk {
+namespace {
+constexpr uint32_t kSetsPerPool = 256;
+constexpr uint32_t kDescriptorsPerPool = 256 * 8;
+}  // namespace
+
+CommandSequence::CommandSequence(VulkanContext& ctx, PipelineCache& pipelines, uint32_t max_timestamps)
+    : ctx_(ctx), pipelines_(pipelines), pool_(ctx), fence_(ctx), timestamps_(ctx, max_timestamps) {
+    cmd_ = pool_.allocate();
+}
+
+CommandSequence::~CommandSequence() {
+    for (auto p : descriptor_pools_) vkDestroyDescriptorPool(ctx_.device(), p, nullptr);
+}
+
+void CommandSequence::reset_descriptor_pools() {
+    for (auto p : descriptor_pools_) vkDestroyDescriptorPool(ctx_.device(), p, nullptr);
+    descriptor_pools_.clear();
+    sets_in_last_pool_ = kSetsPerPool;
+}
+
+VkDescriptorSet CommandSequence::allocate_set(VkDescriptorSetLayout layout) {
+    if (descriptor_pools_.empty() || sets_in_last_pool_ >= kSetsPerPool) {
+        VkDescriptorPoolSize sizes[] = {{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, kDescriptorsPerPool},
+                                        {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, kDescriptorsPerPool}};
+        VkDescriptorPoolCreateInfo ci{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
+        ci.maxSets = kSetsPerPool;
+        ci.poolSizeCount = 2;
+        ci.pPoolSizes = sizes;
+        VkDescriptorPool pool;
+        OFFNET_VK(vkCreateDescriptorPool(ctx_.device(), &ci, nullptr, &pool));
+        descriptor_pools_.push_back(pool);
+        sets_in_last_pool_ = 0;
+    }
+    VkDescriptorSetAllocateInfo ai{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
+    ai.descriptorPool = descriptor_pools_.back();
+    ai.descriptorSetCount = 1;
+    ai.pSetLayouts = &layout;
+    VkDescriptorSet set;
+    OFFNET_VK(vkAllocateDescriptorSets(ctx_.device(), &ai, &set));
+    ++sets_in_last_pool_;
+    return set;
+}
+
+void CommandSequence::begin() {
+    require(!recording_, "CommandSequence::begin called twice without end");
+    OFFNET_VK(vkResetCommandBuffer(cmd_, 0));
+    reset_descriptor_pools();
+    states_.clear();
+    labels_.clear();
+    dispatches_ = 0;
+    barriers_ = 0;
+    VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+    OFFNET_VK(vkBeginCommandBuffer(cmd_, &bi));
+    // Host writes (uploads into mapped memory) before this submission become visible to shaders.
+    VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+    mb.srcAccessMask = VK_ACCESS_HOST_WRITE_BIT;
+    mb.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_TRANSFER_READ_BIT;
+    vkCmdPipelineBarrier(cmd_, VK_PIPELINE_STAGE_HOST_BIT,
+                         VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1, &mb, 0, nullptr,
+                         0, nullptr);
+    timestamps_.reset(cmd_);
+    timestamps_.write(cmd_);
+    recording_ = true;
+}
+
+
+void CommandSequence::dispatch(const PipelineDesc& desc, const std::vector<BufferRef>& buffers, const void* push,
+                               uint32_t gx, uint32_t gy, uint32_t gz) {
+    require(recording_, "dispatch of '" + desc.shader + "' outside begin()/end()");
+    const auto& lim = ctx_.properties().limits;
+    require(gx >= 1 && gy >= 1 && gz >= 1, "dispatch of '" + desc.shader + "' with an empty grid");
+    require(gx <= lim.maxComputeWorkGroupCount[0] && gy <= lim.maxComputeWorkGroupCount[1] &&
+                gz <= lim.maxComputeWorkGroupCount[2],
+            "dispatch of '" + desc.shader + "': grid " + std::to_string(gx) + "x" + std::to_string(gy) + "x" +
+                std::to_string(gz) + " exceeds the device's maxComputeWorkGroupCount");
+    require(buffers.size() == desc.bindings.size(), "dispatch of '" + desc.shader + "': " +
+                                                        std::to_string(buffers.size()) + " buffers for " +
+                                                        std::to_string(desc.bindings.size()) + " bindings");
+    ComputePipeline& pipe = pipelines_.get(desc);
+
+    // Barrier from the last accesses (read-after-write, write-after-read, write-after-write).
+    bool need_barrier = false;
+    for (const auto& b : buffers) {
+        require(b.buffer != nullptr, "dispatch of '" + desc.shader + "': null buffer");
+        auto it = states_.find(b.buffer->handle());
+        if (it == states_.end()) continue;
+        bool writes = b.access != Access::Read;
+        if (it->second.written || (writes && it->second.read)) need_barrier = true;
+    }
+    if (need_barrier) {
+        VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+        mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
+        mb.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
+        vkCmdPipelineBarrier(cmd_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
+                             VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1, &mb, 0, nullptr, 0, nullptr);
+        states_.clear();
+        ++barriers_;
+    }
+    for (const auto& b : buffers) {
+        auto& st = states_[b.buffer->handle()];
+        if (b.access != Access::Write) st.read = true;
+        if (b.access != Access::Read) st.written = true;
+    }
+
+    VkDescriptorSet set = allocate_set(pipe.set_layout());
+    std::vector<VkDescriptorBufferInfo> infos(buffers.size());
+    std::vector<VkWriteDescriptorSet> writes(buffers.size());
+    for (size_t i = 0; i < buffers.size(); ++i) {
+        const auto& b = buffers[i];
+        VkDeviceSize range = b.range == VK_WHOLE_SIZE ? b.buffer->size() - b.offset : b.range;
+        require(b.offset + range <= b.buffer->size(),
+                "dispatch of '" + desc.shader + "': binding " + std::to_string(i) + " ('" + b.buffer->name() +
+                    "') range exceeds the buffer");
+        require(range <= lim.maxStorageBufferRange,
+                "dispatch of '" + desc.shader + "': binding " + std::to_string(i) + " ('" + b.buffer->name() +
+                    "') is " + std::to_string(range) + " bytes, more than the device's maxStorageBufferRange (" +
+                    std::to_string(lim.maxStorageBufferRange) + "); the op must tile it");
+        require(b.offset % lim.minStorageBufferOffsetAlignment == 0,
+                "dispatch of '" + desc.shader + "': binding offset " + std::to_string(b.offset) +
+                    " is not a multiple of minStorageBufferOffsetAlignment");
+        infos[i] = {b.buffer->handle(), b.offset, range};
+        writes[i] = VkWriteDescriptorSet{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
+        writes[i].dstSet = set;
+        writes[i].dstBinding = static_cast<uint32_t>(i);
+        writes[i].descriptorCount = 1;
+        writes[i].descriptorType = desc.bindings[i];
+        writes[i].pBufferInfo = &infos[i];
+    }
+    vkUpdateDescriptorSets(ctx_.device(), static_cast<uint32_t>(writes.size()), writes.data(), 0, nullptr);
+    vkCmdBindPipeline(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, pipe.handle());
+    vkCmdBindDescriptorSets(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, pipe.layout(), 0, 1, &set, 0, nullptr);
+    if (desc.push_constant_bytes)
+        vkCmdPushConstants(cmd_, pipe.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, desc.push_constant_bytes, push);
+    vkCmdDispatch(cmd_, gx, gy, gz);
+    ++dispatches_;
+}
+
+void CommandSequence::copy(const Buffer& src, const Buffer& dst, VkDeviceSize bytes, VkDeviceSize src_offset,
+                           VkDeviceSize dst_offset) {
+    require(recording_, "copy outside begin()/end()");
+    require(src_offset + bytes <= src.size() && dst_offset + bytes <= dst.size(),
+            "copy of " + std::to_string(bytes) + " bytes from '" + src.name() + "' to '" + dst.name() +
+                "' exceeds a buffer");
+    // Copies always get a full barrier before and after: they are rare (uploads, staging).
+    VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+    mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
+    mb.dstAccessMask = VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
+    vkCmdPipelineBarrier(cmd_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
+                         VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1, &mb, 0, nullptr, 0, nullptr);
+    VkBufferCopy region{src_offset, dst_offset, bytes};
+    vkCmdCopyBuffer(cmd_, src.handle(), dst.handle(), 1, &region);
+    states_.clear();
+    states_[dst.handle()].written = true;
+    ++barriers_;
+}
+
+void CommandSequence::fill_zero(const Buffer& dst) {
+    require(recording_, "fill outside begin()/end()");
+    VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+    mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
+    mb.dstAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+    vkCmdPipelineBarrier(cmd_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
+                         VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1, &mb, 0, nullptr, 0, nullptr);
+    vkCmdFillBuffer(cmd_, dst.handle(), 0, VK_WHOLE_SIZE, 0);
+    states_.clear();
+    states_[dst.handle()].written = true;
+    ++barriers_;
+}
+
+void CommandSequence::mark(const std::string& label) {
+    require(recording_, "mark outside begin()/end()");
+    if (timestamps_.write(cmd_) >= 0) labels_.push_back(label);
+}
+
+void CommandSequence::end() {
+    require(recording_, "CommandSequence::end without begin");
+    // Shader and transfer writes become visible to the host after the fence.
+    VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+    mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
+    mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT | VK_ACCESS_TRANSFER_READ_BIT;
+    vkCmdPipelineBarrier(cmd_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
+                         VK_PIPELINE_STAGE_HOST_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1, &mb, 0, nullptr, 0,
+                         nullptr);
+    OFFNET_VK(vkEndCommandBuffer(cmd_));
+    recording_ = false;
+    recorded_ = true;
+    ctx_.throw_if_validation_failed();
+}
+
+void CommandSequence::submit_and_wait() {
+    require(recorded_ && !recording_, "submit of a CommandSequence that was not recorded (begin/end)");
+    fence_.reset();
+    VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
+    si.commandBufferCount = 1;
+    si.pCommandBuffers = &cmd_;
+    OFFNET_VK(vkQueueSubmit(ctx_.queue(), 1, &si, fence_.handle()));
+    fence_.wait();
+    ctx_.throw_if_validation_failed();
+}
+
+std::vector<std::pair<std::string, double>> CommandSequence::stage_times_ms() const {
+    std::vector<std::pair<std::string, double>> out;
+    auto ms = timestamps_.read_ms();
+    for (size_t i = 0; i < labels_.size() && i + 1 < ms.size(); ++i) out.emplace_back(labels_[i], ms[i + 1] - ms[i]);
+    return out;
+}
+
+}  // namespace offnet::vk

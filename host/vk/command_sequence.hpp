@@ -1,0 +1,83 @@
+// CommandSequence: records dispatches and copies into one command buffer that can be submitted
+// many times (record once per input size, replay per frame). Barriers are derived from each
+// buffer's last access: a dispatch that reads a buffer written since the last barrier, or writes
+// a buffer read or written since then, gets a memory barrier first; nothing is hard-coded per op.
+#pragma once
+#include <vulkan/vulkan.h>
+
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "host/vk/command_pool.hpp"
+#include "host/vk/fence.hpp"
+#include "host/vk/pipeline.hpp"
+#include "host/vk/query_pool.hpp"
+
+namespace offnet::vk {
+
+class Buffer;
+class VulkanContext;
+
+enum class Access { Read, Write, ReadWrite };
+
+struct BufferRef {
+    const Buffer* buffer = nullptr;
+    Access access = Access::Read;
+    VkDeviceSize offset = 0;
+    VkDeviceSize range = VK_WHOLE_SIZE;  // bytes from offset; VK_WHOLE_SIZE = to the end
+};
+
+class CommandSequence {
+public:
+    CommandSequence(VulkanContext& ctx, PipelineCache& pipelines, uint32_t max_timestamps = 512);
+    ~CommandSequence();
+    CommandSequence(const CommandSequence&) = delete;
+    CommandSequence& operator=(const CommandSequence&) = delete;
+
+    void begin();  // starts a new recording (drops the previous one)
+    // Binds `buffers` as bindings 0..n-1 (storage buffers), pushes `push` and dispatches.
+    void dispatch(const PipelineDesc& desc, const std::vector<BufferRef>& buffers, const void* push,
+                  uint32_t groups_x, uint32_t groups_y = 1, uint32_t groups_z = 1);
+    void copy(const Buffer& src, const Buffer& dst, VkDeviceSize bytes, VkDeviceSize src_offset = 0,
+              VkDeviceSize dst_offset = 0);
+    void fill_zero(const Buffer& dst);
+    // Ends the current stage: a timestamp labelled `label` covers the work since the previous mark.
+    void mark(const std::string& label);
+    void end();
+    void submit_and_wait();
+    bool recording() const { return recording_; }
+    VulkanContext& context() const { return ctx_; }
+    size_t dispatch_count() const { return dispatches_; }
+    size_t barrier_count() const { return barriers_; }
+
+    // (label, milliseconds) per mark() of the last submission; empty without timestamp support.
+    std::vector<std::pair<std::string, double>> stage_times_ms() const;
+
+private:
+    VkDescriptorSet allocate_set(VkDescriptorSetLayout layout);
+    void reset_descriptor_pools();
+
+    struct BufferState {
+        bool written = false;  // written since the last barrier
+        bool read = false;     // read since the last barrier
+    };
+
+    VulkanContext& ctx_;
+    PipelineCache& pipelines_;
+    CommandPool pool_;
+    Fence fence_;
+    TimestampQueryPool timestamps_;
+    VkCommandBuffer cmd_ = VK_NULL_HANDLE;
+    std::vector<VkDescriptorPool> descriptor_pools_;
+    uint32_t sets_in_last_pool_ = 0;
+    std::map<VkBuffer, BufferState> states_;
+    std::vector<std::string> labels_;
+    bool recording_ = false;
+    bool recorded_ = false;
+    size_t dispatches_ = 0;
+    size_t barriers_ = 0;
+};
+
+}  // namespace offnet::vk

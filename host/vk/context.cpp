@@ -1,0 +1,278 @@
+#include "host/vk/context.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <cstdlib>
+#include <cstring>
+
+#include "host/vk/vk_check.hpp"
+
+namespace offnet::vk {
+namespace {
+
+const char* kValidationLayer = "VK_LAYER_KHRONOS_validation";
+
+bool env_flag(const char* name) {
+    const char* v = std::getenv(name);
+    return v && *v && std::strcmp(v, "0") != 0;
+}
+
+bool has_layer(const char* name) {
+    uint32_t n = 0;
+    OFFNET_VK(vkEnumerateInstanceLayerProperties(&n, nullptr));
+    std::vector<VkLayerProperties> layers(n);
+    OFFNET_VK(vkEnumerateInstanceLayerProperties(&n, layers.data()));
+    for (auto& l : layers)
+        if (std::strcmp(l.layerName, name) == 0) return true;
+    return false;
+}
+
+std::string version_string(uint32_t v) {
+    return std::to_string(VK_API_VERSION_MAJOR(v)) + "." + std::to_string(VK_API_VERSION_MINOR(v)) + "." +
+           std::to_string(VK_API_VERSION_PATCH(v));
+}
+
+const char* type_name(VkPhysicalDeviceType t) {
+    switch (t) {
+        case VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU: return "discrete";
+        case VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU: return "integrated";
+        case VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU: return "virtual";
+        case VK_PHYSICAL_DEVICE_TYPE_CPU: return "cpu";
+        default: return "other";
+    }
+}
+
+// Preference order for the default device: discrete, integrated, virtual, other, cpu (lavapipe).
+int type_rank(VkPhysicalDeviceType t) {
+    switch (t) {
+        case VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU: return 0;
+        case VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU: return 1;
+        case VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU: return 2;
+        case VK_PHYSICAL_DEVICE_TYPE_CPU: return 4;
+        default: return 3;
+    }
+}
+
+DeviceInfo describe(VkPhysicalDevice pd, int index) {
+    VkPhysicalDeviceDriverProperties driver{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_DRIVER_PROPERTIES};
+    VkPhysicalDeviceSubgroupProperties subgroup{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_PROPERTIES};
+    subgroup.pNext = &driver;
+    VkPhysicalDeviceProperties2 props2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
+    props2.pNext = &subgroup;
+    vkGetPhysicalDeviceProperties2(pd, &props2);
+    VkPhysicalDeviceShaderFloat16Int8Features f16{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SHADER_FLOAT16_INT8_FEATURES};
+    VkPhysicalDevice16BitStorageFeatures s16{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_16BIT_STORAGE_FEATURES};
+    f16.pNext = &s16;
+    VkPhysicalDeviceFeatures2 feats2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
+    feats2.pNext = &f16;
+    vkGetPhysicalDeviceFeatures2(pd, &feats2);
+    const auto& p = props2.properties;
+    DeviceInfo info;
+    info.index = index;
+    info.name = p.deviceName;
+    info.type = type_name(p.deviceType);
+    info.driver = std::string(driver.driverName) + " " + driver.driverInfo;
+    info.api_version = version_string(p.apiVersion);
+    info.subgroup_size = subgroup.subgroupSize;
+    info.max_shared_memory_bytes = p.limits.maxComputeSharedMemorySize;
+    info.max_storage_buffer_range = p.limits.maxStorageBufferRange;
+    info.max_workgroup_invocations = p.limits.maxComputeWorkGroupInvocations;
+    info.fp16_arithmetic = f16.shaderFloat16;
+    info.fp16_storage = s16.storageBuffer16BitAccess;
+    return info;
+}
+
+VkInstance create_instance(bool validation, bool debug_utils) {
+    VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
+    app.pApplicationName = "offnet";
+    app.pEngineName = "offnet-vk";
+    app.apiVersion = VK_API_VERSION_1_2;
+    VkInstanceCreateInfo ci{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
+    ci.pApplicationInfo = &app;
+    std::vector<const char*> layers, exts;
+    if (validation) layers.push_back(kValidationLayer);
+    if (debug_utils) exts.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
+    ci.enabledLayerCount = static_cast<uint32_t>(layers.size());
+    ci.ppEnabledLayerNames = layers.data();
+    ci.enabledExtensionCount = static_cast<uint32_t>(exts.size());
+    ci.ppEnabledExtensionNames = exts.data();
+    VkInstance inst = VK_NULL_HANDLE;
+    VkResult r = vkCreateInstance(&ci, nullptr, &inst);
+    if (r == VK_ERROR_INCOMPATIBLE_DRIVER)
+        throw Error("no Vulkan 1.2 driver found (install mesa-vulkan-drivers for lavapipe, or a GPU driver)");
+    check(r, "vkCreateInstance");
+    return inst;
+}
+
+std::vector<VkPhysicalDevice> physical_devices(VkInstance inst) {
+    uint32_t n = 0;
+    OFFNET_VK(vkEnumeratePhysicalDevices(inst, &n, nullptr));
+    std::vector<VkPhysicalDevice> pds(n);
+    OFFNET_VK(vkEnumeratePhysicalDevices(inst, &n, pds.data()));
+    return pds;
+}
+
+std::string lower(std::string s) {
+    std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
+    return s;
+}
+
+int choose_device(const std::vector<DeviceInfo>& infos, const std::vector<VkPhysicalDevice>& pds,
+                  const std::string& selector) {
+    if (infos.empty()) throw Error("no Vulkan device found (install mesa-vulkan-drivers for lavapipe)");
+    if (selector.empty()) {
+        int best = 0;
+        VkPhysicalDeviceProperties pb;
+        vkGetPhysicalDeviceProperties(pds[0], &pb);
+        for (size_t i = 1; i < pds.size(); ++i) {
+            VkPhysicalDeviceProperties p;
+            vkGetPhysicalDeviceProperties(pds[i], &p);
+            if (type_rank(p.deviceType) < type_rank(pb.deviceType)) {
+                best = static_cast<int>(i);
+                pb = p;
+            }
+        }
+        return best;
+    }
+    bool numeric = std::all_of(selector.begin(), selector.end(), [](unsigned char c) { return std::isdigit(c); });
+    std::string known;
+    for (auto& d : infos) known += "\n  " + std::to_string(d.index) + ": " + d.name;
+    if (numeric) {
+        int idx = std::stoi(selector);
+        if (idx < 0 || idx >= static_cast<int>(infos.size()))
+            throw Error("device index " + selector + " does not exist; devices are:" + known);
+        return idx;
+    }
+    for (auto& d : infos)
+        if (lower(d.name).find(lower(selector)) != std::string::npos) return d.index;
+    throw Error("no device name contains '" + selector + "'; devices are:" + known);
+}
+
+}  // namespace
+
+std::vector<DeviceInfo> VulkanContext::enumerate() {
+    VkInstance inst = create_instance(false, false);
+    std::vector<DeviceInfo> out;
+    try {
+        auto pds = physical_devices(inst);
+        for (size_t i = 0; i < pds.size(); ++i) out.push_back(describe(pds[i], static_cast<int>(i)));
+    } catch (...) {
+        vkDestroyInstance(inst, nullptr);
+        throw;
+    }
+    vkDestroyInstance(inst, nullptr);
+    return out;
+}
+
+VulkanContext::VulkanContext(const DeviceOptions& options) {
+    validation_ = options.validation || env_flag("OFFNET_VALIDATE");
+    if (validation_ && !has_layer(kValidationLayer))
+        throw Error("validation requested (OFFNET_VALIDATE=1 or tests) but VK_LAYER_KHRONOS_validation is not "
+                    "installed (Debian package vulkan-validationlayers)");
+    instance_ = create_instance(validation_, validation_);
+    try {
+        if (validation_) {
+            VkDebugUtilsMessengerCreateInfoEXT mci{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
+            mci.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT |
+                                  VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
+            mci.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT |
+                              VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
+                              VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
+            mci.pfnUserCallback = &VulkanContext::on_message;
+            mci.pUserData = this;
+            auto create = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
+                vkGetInstanceProcAddr(instance_, "vkCreateDebugUtilsMessengerEXT"));
+            if (!create) throw Error("validation layer loaded but vkCreateDebugUtilsMessengerEXT is missing");
+            OFFNET_VK(create(instance_, &mci, nullptr, &messenger_));
+        }
+        auto pds = physical_devices(instance_);
+        std::vector<DeviceInfo> infos;
+        for (size_t i = 0; i < pds.size(); ++i) infos.push_back(describe(pds[i], static_cast<int>(i)));
+        int chosen = choose_device(infos, pds, options.selector);
+        physical_ = pds[static_cast<size_t>(chosen)];
+        info_ = infos[static_cast<size_t>(chosen)];
+        vkGetPhysicalDeviceProperties(physical_, &props_);
+        vkGetPhysicalDeviceMemoryProperties(physical_, &mem_props_);
+        if (props_.apiVersion < VK_API_VERSION_1_1)
+            throw Error("device '" + info_.name + "' supports Vulkan " + info_.api_version + ", need >= 1.1");
+
+        uint32_t nq = 0;
+        vkGetPhysicalDeviceQueueFamilyProperties(physical_, &nq, nullptr);
+        std::vector<VkQueueFamilyProperties> qf(nq);
+        vkGetPhysicalDeviceQueueFamilyProperties(physical_, &nq, qf.data());
+        bool found = false;
+        for (uint32_t i = 0; i < nq && !found; ++i) {
+            if (qf[i].queueFlags & VK_QUEUE_COMPUTE_BIT) {
+                queue_family_ = i;
+                found = true;
+                timestamps_ = qf[i].timestampValidBits > 0 && props_.limits.timestampComputeAndGraphics;
+            }
+        }
+        if (!found) throw Error("device '" + info_.name + "' has no compute queue");
+        float prio = 1.0f;
+        VkDeviceQueueCreateInfo qci{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
+        qci.queueFamilyIndex = queue_family_;
+        qci.queueCount = 1;
+        qci.pQueuePriorities = &prio;
+        VkDeviceCreateInfo dci{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
+        dci.queueCreateInfoCount = 1;
+        dci.pQueueCreateInfos = &qci;
+        OFFNET_VK(vkCreateDevice(physical_, &dci, nullptr, &device_));
+        vkGetDeviceQueue(device_, queue_family_, 0, &queue_);
+    } catch (...) {
+        if (device_) vkDestroyDevice(device_, nullptr);
+        if (messenger_) {
+            auto destroy = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
+                vkGetInstanceProcAddr(instance_, "vkDestroyDebugUtilsMessengerEXT"));
+            if (destroy) destroy(instance_, messenger_, nullptr);
+        }
+        vkDestroyInstance(instance_, nullptr);
+        throw;
+    }
+}
+
+VulkanContext::~VulkanContext() {
+    if (device_) {
+        vkDeviceWaitIdle(device_);
+        vkDestroyDevice(device_, nullptr);
+    }
+    if (messenger_) {
+        auto destroy = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
+            vkGetInstanceProcAddr(instance_, "vkDestroyDebugUtilsMessengerEXT"));
+        if (destroy) destroy(instance_, messenger_, nullptr);
+    }
+    if (instance_) vkDestroyInstance(instance_, nullptr);
+}
+
+VKAPI_ATTR VkBool32 VKAPI_CALL VulkanContext::on_message(VkDebugUtilsMessageSeverityFlagBitsEXT,
+                                                         VkDebugUtilsMessageTypeFlagsEXT,
+                                                         const VkDebugUtilsMessengerCallbackDataEXT* data,
+                                                         void* user) {
+    auto* self = static_cast<VulkanContext*>(user);
+    std::lock_guard<std::mutex> lock(self->messages_mutex_);
+    self->messages_.emplace_back(data && data->pMessage ? data->pMessage : "(empty validation message)");
+    return VK_FALSE;  // never abort the call: the message becomes an Error at the next sync point
+}
+
+size_t VulkanContext::validation_message_count() {
+    std::lock_guard<std::mutex> lock(messages_mutex_);
+    return messages_.size();
+}
+
+void VulkanContext::throw_if_validation_failed() {
+    std::vector<std::string> msgs;
+    {
+        std::lock_guard<std::mutex> lock(messages_mutex_);
+        msgs.swap(messages_);
+    }
+    if (msgs.empty()) return;
+    std::string all = "Vulkan validation reported " + std::to_string(msgs.size()) + " message(s):";
+    for (auto& m : msgs) all += "\n  " + m;
+    throw Error(all);
+}
+
+}  // namespace offnet::vk
+
+namespace offnet {
+std::vector<DeviceInfo> list_devices() { return vk::VulkanContext::enumerate(); }
+}  // namespace offnet

@@ -1,0 +1,60 @@
+// VulkanContext: instance (+ validation layers and their messenger), the chosen physical device,
+// the logical device and one compute queue. Validation messages are collected and turned into
+// an offnet::Error at the next synchronisation point (throw_if_validation_failed).
+#pragma once
+#include <vulkan/vulkan.h>
+
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "offnet/device.hpp"
+
+namespace offnet::vk {
+
+class VulkanContext {
+public:
+    explicit VulkanContext(const DeviceOptions& options = {});
+    ~VulkanContext();
+    VulkanContext(const VulkanContext&) = delete;
+    VulkanContext& operator=(const VulkanContext&) = delete;
+
+    VkDevice device() const { return device_; }
+    VkPhysicalDevice physical_device() const { return physical_; }
+    VkQueue queue() const { return queue_; }
+    uint32_t queue_family() const { return queue_family_; }
+    const VkPhysicalDeviceProperties& properties() const { return props_; }
+    const VkPhysicalDeviceMemoryProperties& memory_properties() const { return mem_props_; }
+    const DeviceInfo& info() const { return info_; }
+    bool validation_enabled() const { return validation_; }
+    float timestamp_period_ns() const { return props_.limits.timestampPeriod; }
+    bool timestamps_supported() const { return timestamps_; }
+
+    // Throws an Error listing every validation message received so far (and clears them).
+    void throw_if_validation_failed();
+    size_t validation_message_count();
+
+    // Enumerates devices without opening one.
+    static std::vector<DeviceInfo> enumerate();
+
+private:
+    static VKAPI_ATTR VkBool32 VKAPI_CALL on_message(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
+                                                     VkDebugUtilsMessageTypeFlagsEXT types,
+                                                     const VkDebugUtilsMessengerCallbackDataEXT* data,
+                                                     void* user);
+    VkInstance instance_ = VK_NULL_HANDLE;
+    VkDebugUtilsMessengerEXT messenger_ = VK_NULL_HANDLE;
+    VkPhysicalDevice physical_ = VK_NULL_HANDLE;
+    VkDevice device_ = VK_NULL_HANDLE;
+    VkQueue queue_ = VK_NULL_HANDLE;
+    uint32_t queue_family_ = 0;
+    VkPhysicalDeviceProperties props_{};
+    VkPhysicalDeviceMemoryProperties mem_props_{};
+    DeviceInfo info_;
+    bool validation_ = false;
+    bool timestamps_ = false;
+    std::mutex messages_mutex_;
+    std::vector<std::string> messages_;
+};
+
+}  // namespace offnet::vk

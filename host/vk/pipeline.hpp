@@ -1,0 +1,57 @@
+// ComputePipeline: shader module + descriptor set layout + pipeline layout + pipeline for one
+// embedded shader variant with its specialization constants (constant_id i = spec[i], 32-bit).
+// PipelineCache: builds each (variant, bindings, push size, spec constants) once.
+#pragma once
+#include <vulkan/vulkan.h>
+
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace offnet::vk {
+
+class VulkanContext;
+
+struct PipelineDesc {
+    std::string shader;                        // variant name in the shader registry
+    std::vector<VkDescriptorType> bindings;    // binding i of set 0
+    uint32_t push_constant_bytes = 0;
+    std::vector<uint32_t> spec_constants;      // constant_id 0..n-1
+    std::string key() const;
+};
+
+class ComputePipeline {
+public:
+    ComputePipeline(VulkanContext& ctx, const PipelineDesc& desc);
+    ~ComputePipeline();
+    ComputePipeline(const ComputePipeline&) = delete;
+    ComputePipeline& operator=(const ComputePipeline&) = delete;
+
+    VkPipeline handle() const { return pipeline_; }
+    VkPipelineLayout layout() const { return layout_; }
+    VkDescriptorSetLayout set_layout() const { return set_layout_; }
+    const PipelineDesc& desc() const { return desc_; }
+
+private:
+    void release();
+    VulkanContext& ctx_;
+    PipelineDesc desc_;
+    VkShaderModule module_ = VK_NULL_HANDLE;
+    VkDescriptorSetLayout set_layout_ = VK_NULL_HANDLE;
+    VkPipelineLayout layout_ = VK_NULL_HANDLE;
+    VkPipeline pipeline_ = VK_NULL_HANDLE;
+};
+
+class PipelineCache {
+public:
+    explicit PipelineCache(VulkanContext& ctx) : ctx_(ctx) {}
+    ComputePipeline& get(const PipelineDesc& desc);
+    size_t size() const { return pipelines_.size(); }
+
+private:
+    VulkanContext& ctx_;
+    std::map<std::string, std::unique_ptr<ComputePipeline>> pipelines_;
+};
+
+}  // namespace offnet::vk

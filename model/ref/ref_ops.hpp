@@ -1,0 +1,34 @@
+// CPU reference ops (Eigen / plain loops, float32), PyTorch semantics. One op per source file
+// (model/ref/<op>.cpp), mirrored by shaders/<op>.comp and host/ops/<op>.cpp.
+#pragma once
+#include "offnet/tensor.hpp"
+
+namespace offnet::ref {
+
+// y[M,N] = x[M,K] w[N,K]^T (+ bias[N]) (+ residual[M,N]) (ReLU if relu); y keeps x's leading dims.
+Tensor linear(const Tensor& x, const Tensor& w, const Tensor* bias, const Tensor* residual = nullptr,
+              bool relu = false);
+// Layernorm over the last dimension.
+Tensor layernorm(const Tensor& x, const Tensor& gamma, const Tensor& beta, float eps);
+Tensor add(const Tensor& a, const Tensor& b);
+Tensor mul(const Tensor& a, const Tensor& b);
+Tensor sigmoid(const Tensor& a);
+Tensor gelu(const Tensor& a);  // exact erf form
+Tensor relu(const Tensor& a);
+// Softmax over the last dimension.
+Tensor softmax(const Tensor& x);
+
+struct Conv2dOptions {
+    int stride_y = 1, stride_x = 1, pad_y = 0, pad_x = 0, groups = 1;
+};
+// x [1,Cin,H,W] or [Cin,H,W]; w [Cout,Cin/groups,KH,KW]; returns [1,Cout,OH,OW].
+Tensor conv2d(const Tensor& x, const Tensor& w, const Tensor* bias, const Conv2dOptions& opt);
+// [.., C, H, W] -> [.., C, OH, OW], bilinear, align_corners = False.
+Tensor resize_bilinear(const Tensor& x, int out_h, int out_w);
+// Multi-head attention without materialising more than one score row: q [N,C], k [M,C], v [M,C].
+Tensor attention(const Tensor& q, const Tensor& k, const Tensor& v, int heads);
+// Token layout helpers: [1,C,H,W] <-> [H*W, C].
+Tensor chw_to_tokens(const Tensor& x);
+Tensor tokens_to_chw(const Tensor& tokens, int h, int w);
+
+}  // namespace offnet::ref

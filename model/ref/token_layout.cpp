@@ -1,0 +1,24 @@
+#include "model/ref/ref_ops.hpp"
+#include "offnet/error.hpp"
+
+namespace offnet::ref {
+
+Tensor chw_to_tokens(const Tensor& x) {
+    require(x.rank() >= 3, "chw_to_tokens: input must be [..., C, H, W]");
+    const int64_t c = x.dim(-3), hw = x.dim(-2) * x.dim(-1);
+    Tensor t({hw, c});
+    for (int64_t ch = 0; ch < c; ++ch)
+        for (int64_t p = 0; p < hw; ++p) t.data[p * c + ch] = x.data[ch * hw + p];
+    return t;
+}
+
+Tensor tokens_to_chw(const Tensor& tokens, int h, int w) {
+    require(tokens.rank() == 2 && tokens.shape[0] == int64_t(h) * w, "tokens_to_chw: token count is not h*w");
+    const int64_t c = tokens.shape[1], hw = int64_t(h) * w;
+    Tensor x({1, c, h, w});
+    for (int64_t ch = 0; ch < c; ++ch)
+        for (int64_t p = 0; p < hw; ++p) x.data[ch * hw + p] = tokens.data[p * c + ch];
+    return x;
+}
+
+}  // namespace offnet::ref

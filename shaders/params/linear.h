@@ -1,0 +1,13 @@
+#include "params_prelude.h"
+OFFNET_PARAMS_BEGIN
+// Y[M,N] = X[M,K] * W[N,K]^T (+ bias[N]) (+ residual[M,N]), optional ReLU.
+struct LinearParams {
+    uint M;
+    uint N;
+    uint K;
+    uint flags;  // LINEAR_* bits below
+};
+OFFNET_PARAMS_END
+#define LINEAR_HAS_BIAS 1u
+#define LINEAR_HAS_RESIDUAL 2u
+#define LINEAR_RELU 4u

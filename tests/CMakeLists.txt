@@ -1,0 +1,27 @@
+# Each tests/test_<area>.cpp is one GoogleTest executable; every test case becomes a CTest test.
+# Labels: "fast" for the default subset (minutes on 2 cores); tests/full/*.cpp get "full"
+# (full-size network parity; run with ctest -L full). Tests always run with Vulkan validation
+# on (the test main sets OFFNET_VALIDATE=1) and fail on any validation message.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+add_library(offnet_test_support STATIC support/test_main.cpp support/compare.cpp)
+target_link_libraries(offnet_test_support PUBLIC offnet::offnet GTest::gtest Vulkan::Vulkan Eigen3::Eigen)
+target_include_directories(offnet_test_support PUBLIC ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/shaders
+  ${CMAKE_SOURCE_DIR}/tests ${CMAKE_SOURCE_DIR}/shaders/include ${OFFNET_SHADER_INCLUDE_DIR})
+target_compile_definitions(offnet_test_support PUBLIC
+  OFFNET_SOURCE_DIR="${CMAKE_SOURCE_DIR}" OFFNET_BINARY_DIR="${CMAKE_BINARY_DIR}"
+  OFFNET_CLI="$<TARGET_FILE:offnet_cli>" OFFNET_PYTHON="/usr/bin/python3")
+
+function(offnet_add_test_dir glob label)
+  file(GLOB srcs CONFIGURE_DEPENDS ${glob})
+  foreach(src ${srcs})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src})
+    target_link_libraries(${name} PRIVATE offnet_test_support ${OpenCV_LIBS})
+    add_dependencies(${name} offnet_cli)
+    gtest_discover_tests(${name} PROPERTIES LABELS ${label} TIMEOUT 1800 DISCOVERY_TIMEOUT 60)
+  endforeach()
+endfunction()
+offnet_add_test_dir(${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp fast)
+offnet_add_test_dir(${CMAKE_CURRENT_SOURCE_DIR}/full/*.cpp full)

@@ -1,0 +1,234 @@
+// Every foundation op: GPU shader vs CPU reference on random inputs over a grid of shapes.
+// Tolerances are per op and justified next to each. Validation layers are on (test main).
+#include <cmath>
+
+#include "host/ops/gpu_ops.hpp"
+#include "model/ref/ref_ops.hpp"
+#include "support/compare_op.hpp"
+
+using namespace offnet;
+using offnet::test::compare_op;
+using offnet::test::Inputs;
+using offnet::test::run_gpu;
+using offnet::test::Tolerance;
+using GT = std::vector<gpu::GpuTensor>;
+
+namespace {
+uint32_t seed_of(std::initializer_list<int64_t> dims) {
+    uint32_t s = 17;
+    for (auto d : dims) s = s * 31 + static_cast<uint32_t>(d);
+    return s;
+}
+std::string name_of(const char* op, std::initializer_list<int64_t> dims) {
+    std::string s = op;
+    for (auto d : dims) s += "_" + std::to_string(d);
+    return s;
+}
+}  // namespace
+
+TEST(Ops, Linear) {
+    // fp32 dot products of K terms of O(1) summed in another order (tiled GPU vs Eigen blocked):
+    // typical error sqrt(K) * 2^-24 * |y| ~ 1e-6; 1e-4 abs-or-rel bounds the worst element, and
+    // NMSE 1e-10 is ~3 orders above the typical rounding of 1e-13.
+    const Tolerance tol{1e-4, 1e-4, 1e-10};
+    for (auto [m, k, n] : std::vector<std::array<int64_t, 3>>{
+             {1, 1, 1}, {1, 7, 3}, {7, 3, 5}, {17, 13, 11}, {64, 64, 64}, {65, 17, 130}, {131, 97, 63}, {1000, 64, 256}}) {
+        for (int variant = 0; variant < 3; ++variant) {
+            bool with_bias = variant >= 1, with_res = variant == 2, relu = variant == 2;
+            uint32_t s = seed_of({m, k, n, variant});
+            Inputs in{random_tensor({m, k}, s), random_tensor({n, k}, s + 1), random_tensor({n}, s + 2),
+                      random_tensor({m, n}, s + 3)};
+            compare_op(
+                name_of("linear", {m, k, n, variant}), in,
+                [&](const Inputs& x) {
+                    return ref::linear(x[0], x[1], with_bias ? &x[2] : nullptr, with_res ? &x[3] : nullptr, relu);
+                },
+                [&](gpu::Gpu& g, const GT& x) {
+                    auto y = gpu::empty(g, {m, n}, "y");
+                    return run_gpu(g, y, [&](vk::CommandSequence& q) {
+                        gpu::linear(q, x[0], x[1], with_bias ? &x[2] : nullptr, with_res ? &x[3] : nullptr, y, relu);
+                    });
+                },
+                tol);
+        }
+    }
+}
+
+TEST(Ops, LayerNorm) {
+    // Float one-pass sums over C <= 1031 values vs double on the CPU: ~1e-6 relative on the
+    // normalised value, times gamma ~ U(-1,1); abs-or-rel 2e-5 bounds it with room.
+    const Tolerance tol{2e-5, 1e-4, 1e-10};
+    for (auto [rows, c] : std::vector<std::array<int64_t, 2>>{{1, 1}, {1, 2}, {3, 5}, {37, 64}, {129, 320}, {5, 1031}}) {
+        for (float eps : {1e-5f, 1e-6f}) {
+            uint32_t s = seed_of({rows, c});
+            Inputs in{random_tensor({rows, c}, s, -3, 5), random_tensor({c}, s + 1), random_tensor({c}, s + 2)};
+            compare_op(
+                name_of("layernorm", {rows, c}), in, [&](const Inputs& x) { return ref::layernorm(x[0], x[1], x[2], eps); },
+                [&](gpu::Gpu& g, const GT& x) {
+                    auto y = gpu::empty(g, {rows, c}, "y");
+                    return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::layernorm(q, x[0], x[1], x[2], eps, y); });
+                },
+                tol);
+        }
+    }
+}
+
+TEST(Ops, Elementwise) {
+    // add/mul/relu: the same single fp32 operation on both sides, so exact.
+    // sigmoid: the driver's exp() vs double on the CPU, a few ulps: 2e-6 abs-or-rel.
+    // GELU: our erf approximation has |err| <= 1.5e-7, times 0.5|x| <= 3 for |x| <= 6, so
+    // abs 5e-7; NMSE 1e-10 because a 1-element case near 0 has a tiny reference energy.
+    const Tolerance exact{0, 0, 0};
+    const Tolerance sigmoid_tol{2e-6, 2e-6, 1e-12};
+    const Tolerance gelu_tol{5e-7, 1e-6, 1e-10};
+    struct Case {
+        gpu::Elementwise op;
+        Tensor (*binary)(const Tensor&, const Tensor&);
+        Tensor (*unary)(const Tensor&);
+        const char* name;
+        Tolerance tol;
+    };
+    const Case cases[] = {{gpu::Elementwise::Add, ref::add, nullptr, "add", exact},
+                          {gpu::Elementwise::Mul, ref::mul, nullptr, "mul", exact},
+                          {gpu::Elementwise::Sigmoid, nullptr, ref::sigmoid, "sigmoid", sigmoid_tol},
+                          {gpu::Elementwise::Gelu, nullptr, ref::gelu, "gelu", gelu_tol},
+                          {gpu::Elementwise::Relu, nullptr, ref::relu, "relu", exact}};
+    for (const auto& cs : cases) {
+        for (int64_t n : {1, 2, 255, 256, 257, 100003}) {
+            uint32_t s = seed_of({n});
+            Inputs in{random_tensor({n}, s, -6, 6), random_tensor({n}, s + 1, -6, 6)};
+            compare_op(
+                name_of(cs.name, {n}), in,
+                [&](const Inputs& x) { return cs.binary ? cs.binary(x[0], x[1]) : cs.unary(x[0]); },
+                [&](gpu::Gpu& g, const GT& x) {
+                    auto y = gpu::empty(g, {n}, "y");
+                    return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::elementwise(q, cs.op, x[0], &x[1], y); });
+                },
+                cs.tol);
+        }
+    }
+}
+
+TEST(Ops, Softmax) {
+    // exp() of the driver vs double on the CPU, normalised: values in (0,1], 1e-6 abs-or-rel.
+    const Tolerance tol{1e-6, 1e-5, 1e-11};
+    for (auto [rows, c] : std::vector<std::array<int64_t, 2>>{{1, 1}, {1, 2}, {7, 13}, {65, 880}, {3, 4099}}) {
+        uint32_t s = seed_of({rows, c});
+        Inputs in{random_tensor({rows, c}, s, -10, 10)};
+        compare_op(
+            name_of("softmax", {rows, c}), in, [&](const Inputs& x) { return ref::softmax(x[0]); },
+            [&](gpu::Gpu& g, const GT& x) {
+                auto y = gpu::empty(g, {rows, c}, "y");
+                return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::softmax(q, x[0], y); });
+            },
+            tol);
+    }
+}
+
+TEST(Ops, Conv2d) {
+    // Sums of Cin/g * KH * KW fp32 terms (<= 576 here) vs double on the CPU: 1e-4 abs-or-rel.
+    const Tolerance tol{1e-4, 1e-4, 1e-10};
+    struct Case {
+        int cin, h, w, cout, k, stride, pad, groups;
+    };
+    const Case cases[] = {{1, 1, 1, 1, 1, 1, 0, 1},   {3, 13, 11, 5, 7, 4, 3, 1}, {3, 32, 48, 8, 7, 4, 3, 1},
+                          {6, 9, 7, 4, 3, 2, 1, 1},   {8, 17, 19, 8, 3, 1, 1, 8}, {16, 16, 24, 16, 8, 8, 0, 1},
+                          {12, 10, 10, 6, 3, 2, 1, 3}, {64, 11, 13, 32, 3, 2, 1, 1}};
+    for (const auto& c : cases) {
+        for (int layout = 0; layout < 2; ++layout) {  // 0: CHW in/out, 1: tokens in/out (+ GELU)
+            uint32_t s = seed_of({c.cin, c.h, c.w, c.cout, c.k, c.groups, layout});
+            Inputs in{random_tensor({1, c.cin, c.h, c.w}, s), random_tensor({c.cout, c.cin / c.groups, c.k, c.k}, s + 1),
+                      random_tensor({c.cout}, s + 2)};
+            gpu::Conv2dShape shape{c.cin, c.h, c.w, c.cout, c.k, c.k, c.stride, c.stride, c.pad, c.pad, c.groups};
+            shape.input_hwc = shape.output_hwc = shape.gelu = layout == 1;
+            const int oh = shape.out_h(), ow = shape.out_w();
+            compare_op(
+                name_of("conv2d", {c.cin, c.h, c.w, c.cout, c.k, c.stride, c.groups, layout}), in,
+                [&](const Inputs& x) {
+                    Tensor y = ref::conv2d(x[0], x[1], &x[2], {c.stride, c.stride, c.pad, c.pad, c.groups});
+                    return layout == 1 ? ref::chw_to_tokens(ref::gelu(y)) : y;
+                },
+                [&](gpu::Gpu& g, const GT& x) {
+                    auto y = gpu::empty(g, {1, c.cout, oh, ow}, "y");
+                    gpu::GpuTensor input = x[0];
+                    if (layout == 1) input = gpu::upload(g, ref::chw_to_tokens(in[0]), "tokens");
+                    return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::conv2d(q, shape, input, x[1], &x[2], y); });
+                },
+                tol);
+        }
+    }
+}
+
+TEST(Ops, ResizeBilinear) {
+    // Same float formula on both sides; differences come only from fused multiply-adds: 1e-6.
+    const Tolerance tol{1e-6, 1e-5, 1e-12};
+    for (auto [c, h, w, oh, ow] : std::vector<std::array<int, 5>>{
+             {1, 1, 1, 1, 1}, {1, 1, 1, 3, 5}, {2, 5, 7, 10, 14}, {3, 22, 40, 176, 320}, {4, 9, 13, 4, 5}, {5, 7, 3, 7, 3}}) {
+        for (int mode = 0; mode < 3; ++mode) {  // 0 CHW, 1 tokens, 2 tokens + accumulate
+            uint32_t s = seed_of({c, h, w, oh, ow, mode});
+            Inputs in{random_tensor({1, c, h, w}, s), random_tensor({1, c, oh, ow}, s + 1)};
+            compare_op(
+                name_of("resize", {c, h, w, oh, ow, mode}), in,
+                [&](const Inputs& x) {
+                    Tensor y = ref::resize_bilinear(x[0], oh, ow);
+                    if (mode == 0) return y;
+                    Tensor t = ref::chw_to_tokens(y);
+                    return mode == 2 ? ref::add(t, ref::chw_to_tokens(x[1])) : t;
+                },
+                [&](gpu::Gpu& g, const GT& x) {
+                    gpu::GpuTensor input = mode == 0 ? x[0] : gpu::upload(g, ref::chw_to_tokens(in[0]), "tokens");
+                    gpu::GpuTensor y = mode == 2 ? gpu::upload(g, ref::chw_to_tokens(in[1]), "acc")
+                                                 : gpu::empty(g, {int64_t(oh) * ow, c}, "y");
+                    return run_gpu(g, y, [&](vk::CommandSequence& q) {
+                        gpu::resize_bilinear(q, input, c, h, w, y, oh, ow, mode != 0, mode == 2);
+                    });
+                },
+                tol);
+        }
+    }
+}
+
+TEST(Ops, Attention) {
+    // Online softmax (tile-wise rescaling, float exp) vs blocked exact softmax on the CPU; the
+    // output is a convex combination of V rows in [-1, 1]: 2e-5 abs-or-rel.
+    const Tolerance tol{2e-5, 1e-4, 1e-10};
+    for (auto [n, m, c, heads] : std::vector<std::array<int64_t, 4>>{
+             {1, 1, 1, 1}, {1, 1, 64, 1}, {5, 3, 8, 2}, {65, 33, 64, 1}, {130, 31, 128, 2}, {97, 70, 320, 5}, {64, 64, 512, 8}}) {
+        uint32_t s = seed_of({n, m, c, heads});
+        Inputs in{random_tensor({n, c}, s, -2, 2), random_tensor({m, 2 * c}, s + 1, -2, 2)};
+        compare_op(
+            name_of("attention", {n, m, c, heads}), in,
+            [&](const Inputs& x) {
+                Tensor k({m, c}), v({m, c});
+                for (int64_t r = 0; r < m; ++r)
+                    for (int64_t j = 0; j < c; ++j) {
+                        k.data[r * c + j] = x[1].data[r * 2 * c + j];
+                        v.data[r * c + j] = x[1].data[r * 2 * c + c + j];
+                    }
+                return ref::attention(x[0], k, v, static_cast<int>(heads));
+            },
+            [&](gpu::Gpu& g, const GT& x) {
+                auto y = gpu::empty(g, {n, c}, "y");
+                return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::attention(q, x[0], x[1], static_cast<int>(heads), y); });
+            },
+            tol);
+    }
+}
+
+TEST(Ops, RejectsBadShapes) {
+    gpu::Gpu& g = test::test_gpu();
+    auto x = gpu::empty(g, {4, 3}, "x");
+    auto w = gpu::empty(g, {5, 4}, "w");
+    auto y = gpu::empty(g, {4, 5}, "y");
+    vk::CommandSequence seq(g.ctx, g.pipelines);
+    seq.begin();
+    try {
+        gpu::linear(seq, x, w, nullptr, nullptr, y);
+        FAIL() << "expected an error";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("does not end in K"), std::string::npos) << e.what();
+    }
+    auto kv = gpu::empty(g, {4, 7}, "kv");
+    EXPECT_THROW(gpu::attention(seq, x, kv, 1, x), Error);
+    seq.end();
+}

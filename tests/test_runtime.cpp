@@ -1,0 +1,148 @@
+// The Vulkan runtime itself: device listing, validation messages becoming errors, barriers
+// derived from buffer accesses, large-tensor chunking, clear errors on bad use.
+#include <gtest/gtest.h>
+
+#include "host/ops/gpu_ops.hpp"
+#include "host/vk/vk_check.hpp"
+#include "support/compare.hpp"
+
+using namespace offnet;
+
+TEST(Runtime, ListsLavapipeWithRealLimits) {
+    auto devices = list_devices();
+    ASSERT_FALSE(devices.empty());
+    bool found = false;
+    for (const auto& d : devices) {
+        EXPECT_GT(d.subgroup_size, 0u);
+        EXPECT_GT(d.max_storage_buffer_range, 0u);
+        if (d.name.find("llvmpipe") != std::string::npos) {
+            found = true;
+            EXPECT_EQ(d.type, "cpu");
+            EXPECT_EQ(d.max_shared_memory_bytes, 32768u);
+            EXPECT_EQ(d.max_storage_buffer_range, 134217728u);
+        }
+    }
+    if (!found) GTEST_SKIP() << "no lavapipe device here";
+}
+
+TEST(Runtime, ValidationIsOnInTests) { EXPECT_TRUE(test::test_gpu().ctx.validation_enabled()); }
+
+TEST(Runtime, ValidationMessageBecomesError) {
+    auto& ctx = test::test_gpu().ctx;
+    // A zero-sized buffer violates VUID-VkBufferCreateInfo-size-00912.
+    VkBufferCreateInfo bci{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
+    bci.size = 0;
+    bci.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
+    VkBuffer b = VK_NULL_HANDLE;
+    VkResult r = vkCreateBuffer(ctx.device(), &bci, nullptr, &b);
+    if (r == VK_SUCCESS && b) vkDestroyBuffer(ctx.device(), b, nullptr);
+    EXPECT_GT(ctx.validation_message_count(), 0u);
+    EXPECT_THROW(ctx.throw_if_validation_failed(), Error);
+    EXPECT_EQ(ctx.validation_message_count(), 0u);
+}
+
+TEST(Runtime, UnknownDeviceIsClearError) {
+    DeviceOptions opt;
+    opt.selector = "no-such-gpu-xyz";
+    try {
+        vk::VulkanContext ctx(opt);
+        FAIL();
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("no device name contains 'no-such-gpu-xyz'"), std::string::npos);
+    }
+    opt.selector = "99";
+    EXPECT_THROW(vk::VulkanContext ctx(opt), Error);
+}
+
+TEST(Runtime, VkResultErrorNamesCallAndResult) {
+    try {
+        OFFNET_VK(VK_ERROR_DEVICE_LOST);
+        FAIL();
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("VK_ERROR_DEVICE_LOST"), std::string::npos);
+    }
+}
+
+TEST(Runtime, BarriersFollowBufferAccesses) {
+    auto& g = test::test_gpu();
+    Tensor a = random_tensor({1000}, 1), b = random_tensor({1000}, 2);
+    auto ga = gpu::upload(g, a, "a"), gb = gpu::upload(g, b, "b");
+    auto t = gpu::empty(g, {1000}, "t"), u = gpu::empty(g, {1000}, "u"), v = gpu::empty(g, {1000}, "v");
+    vk::CommandSequence seq(g.ctx, g.pipelines);
+    seq.begin();
+    gpu::elementwise(seq, gpu::Elementwise::Add, ga, &gb, t);  // writes t
+    gpu::elementwise(seq, gpu::Elementwise::Mul, ga, &gb, u);  // independent: no barrier
+    EXPECT_EQ(seq.barrier_count(), 0u);
+    gpu::elementwise(seq, gpu::Elementwise::Add, t, &u, v);  // reads t, u: barrier
+    EXPECT_EQ(seq.barrier_count(), 1u);
+    gpu::elementwise(seq, gpu::Elementwise::Relu, ga, nullptr, t);  // writes t after a read: barrier
+    EXPECT_EQ(seq.barrier_count(), 2u);
+    seq.end();
+    seq.submit_and_wait();
+    Tensor got = gpu::download(v);
+    for (int i = 0; i < 1000; ++i) ASSERT_FLOAT_EQ(got.data[i], (a.data[i] + b.data[i]) + (a.data[i] * b.data[i]));
+    // The sequence replays: a second submission gives the same result.
+    seq.submit_and_wait();
+    EXPECT_EQ(gpu::download(v).data, got.data);
+}
+
+TEST(Runtime, ElementwiseChunksPastTheBindingLimit) {
+    auto& g = test::test_gpu();
+    const uint64_t limit = g.ctx.properties().limits.maxStorageBufferRange;
+    if (limit > (256ull << 20)) GTEST_SKIP() << "device binding limit is large; chunking not exercised";
+    const int64_t n = static_cast<int64_t>(limit / 4 + 4099);  // more floats than one binding holds
+    Tensor a(std::vector<int64_t>{n}), b(std::vector<int64_t>{n});
+    for (int64_t i = 0; i < n; ++i) {
+        a.data[i] = float(i % 1000);
+        b.data[i] = float(i % 7);
+    }
+    auto ga = gpu::upload(g, a, "big_a"), gb = gpu::upload(g, b, "big_b");
+    auto y = gpu::empty(g, {n}, "big_y");
+    gpu::run_now(g, [&](vk::CommandSequence& s) { gpu::elementwise(s, gpu::Elementwise::Add, ga, &gb, y); });
+    Tensor got = gpu::download(y);
+    for (int64_t i : {int64_t(0), n / 2, n - 4099, n - 1}) EXPECT_EQ(got.data[i], a.data[i] + b.data[i]) << i;
+    int64_t bad = 0;
+    int64_t first_bad = -1;
+    for (int64_t i = 0; i < n; ++i)
+        if (got.data[i] != a.data[i] + b.data[i] && bad++ == 0) first_bad = i;
+    EXPECT_EQ(first_bad, -1) << "got " << (first_bad >= 0 ? got.data[first_bad] : 0.f);
+    EXPECT_EQ(bad, 0);
+}
+
+TEST(Runtime, OversizedBindingIsRejected) {
+    auto& g = test::test_gpu();
+    const uint64_t limit = g.ctx.properties().limits.maxStorageBufferRange;
+    if (limit > (256ull << 20)) GTEST_SKIP();
+    auto x = gpu::empty(g, {static_cast<int64_t>(limit / 4 / 64 + 1), 64}, "too_big");
+    auto gamma = gpu::empty(g, {64}, "g");
+    vk::CommandSequence seq(g.ctx, g.pipelines);
+    seq.begin();
+    try {
+        gpu::layernorm(seq, x, gamma, gamma, 1e-5f, x);
+        FAIL();
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("maxStorageBufferRange"), std::string::npos) << e.what();
+    }
+    seq.end();
+}
+
+TEST(Tensor, NpyRoundTripAndErrors) {
+    Tensor t = random_tensor({2, 3, 5}, 7);
+    std::string path = std::string(OFFNET_BINARY_DIR) + "/rt.npy";
+    save_npy(path, t);
+    Tensor u = load_npy(path);
+    EXPECT_EQ(u.shape, t.shape);
+    EXPECT_EQ(u.data, t.data);
+    EXPECT_THROW(load_npy(path + ".missing"), Error);
+    FILE* f = std::fopen(path.c_str(), "r+b");
+    std::fseek(f, 0, SEEK_END);
+    long size = std::ftell(f);
+    std::fclose(f);
+    ASSERT_EQ(truncate(path.c_str(), size - 8), 0);
+    try {
+        load_npy(path);
+        FAIL();
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("truncated"), std::string::npos);
+    }
+}
