@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# The whole test suite, as CI runs it: set-up, Release build, the suite on lavapipe with the
+# validation layers at LP_NATIVE_VECTOR_WIDTH = 128, 256 and 512 (subgroup sizes 4, 8, 16), the
+# full-size network parity once, then an ASan+UBSan build running the fast subset, then a
+# find_package(offnet) consumer build against `cmake --install`.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup.sh
+scripts/build.sh
+export OFFNET_VALIDATE=1
+# lavapipe only, even on a machine with a GPU: CI parity is defined on it.
+export VK_ICD_FILENAMES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json
+for width in 128 256 512; do
+  echo "=== test suite (fast) on lavapipe, LP_NATIVE_VECTOR_WIDTH=$width"
+  LP_NATIVE_VECTOR_WIDTH=$width ctest --test-dir build -L fast --output-on-failure -j1
+done
+if [ "${OFFNET_SKIP_FULL:-0}" != "1" ]; then
+  echo "=== full-size parity (b2 at 1280x704), LP_NATIVE_VECTOR_WIDTH=256"
+  LP_NATIVE_VECTOR_WIDTH=256 ctest --test-dir build -L full --output-on-failure -j1 --no-tests=ignore
+fi
+echo "=== ASan + UBSan build, fast subset"
+cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOFFNET_SANITIZE=ON >/dev/null
+cmake --build build-asan -j"$(nproc)"
+# Leak checking off: the Vulkan loader and Mesa keep process-lifetime allocations.
+ASAN_OPTIONS=detect_leaks=0 UBSAN_OPTIONS=print_stacktrace=1 \
+  ctest --test-dir build-asan -L fast -E "Parity|Network" --output-on-failure -j1
+echo "=== install + find_package(offnet) consumer"
+rm -rf build/install-root build/consumer
+cmake --install build --prefix build/install-root >/dev/null
+cmake -S tests/consumer -B build/consumer -DCMAKE_PREFIX_PATH="$PWD/build/install-root" >/dev/null
+cmake --build build/consumer >/dev/null
+LD_LIBRARY_PATH="$PWD/build/install-root/lib" build/consumer/offnet_consumer
+echo "=== all tests passed"

@@ -1,0 +1,66 @@
+// The CPU reference ops against PyTorch: fixtures from scripts/make_op_golden.py (rerun it to
+// regenerate). Tolerances: PyTorch computes in float32 with its own summation order; our
+// reference accumulates some sums in double, so differences are float32 rounding of the torch
+// side: 1e-5 abs-or-rel for O(1) values, NMSE 1e-11.
+#include <gtest/gtest.h>
+
+#include "model/ref/ref_ops.hpp"
+#include "support/compare.hpp"
+
+using namespace offnet;
+using offnet::test::Tolerance;
+
+namespace {
+Tensor fx(const std::string& name) { return load_npy(std::string(OFFNET_SOURCE_DIR) + "/tests/fixtures/ops/" + name + ".npy"); }
+const Tolerance kTorch{1e-5, 1e-5, 1e-11};
+}  // namespace
+
+TEST(RefVsTorch, Linear) {
+    Tensor b = fx("linear_b");
+    EXPECT_CLOSE(ref::linear(fx("linear_x"), fx("linear_w"), &b), fx("linear_y"), kTorch);
+}
+
+TEST(RefVsTorch, LayerNorm) {
+    EXPECT_CLOSE(ref::layernorm(fx("layernorm_x"), fx("layernorm_gamma"), fx("layernorm_beta"), 1e-6f), fx("layernorm_y"),
+                 kTorch);
+}
+
+TEST(RefVsTorch, Elementwise) {
+    Tensor a = fx("ew_a"), b = fx("ew_b");
+    EXPECT_CLOSE(ref::add(a, b), fx("ew_add"), kTorch);
+    EXPECT_CLOSE(ref::mul(a, b), fx("ew_mul"), kTorch);
+    EXPECT_CLOSE(ref::sigmoid(a), fx("ew_sigmoid"), kTorch);
+    EXPECT_CLOSE(ref::gelu(a), fx("ew_gelu"), kTorch);
+    EXPECT_CLOSE(ref::relu(a), fx("ew_relu"), kTorch);
+}
+
+TEST(RefVsTorch, Softmax) { EXPECT_CLOSE(ref::softmax(fx("softmax_x")), fx("softmax_y"), kTorch); }
+
+TEST(RefVsTorch, Conv2d) {
+    struct Case {
+        const char* name;
+        ref::Conv2dOptions opt;
+    };
+    for (const Case& c : {Case{"conv_patch", {4, 4, 3, 3, 1}}, Case{"conv_s2", {2, 2, 1, 1, 1}},
+                          Case{"conv_dw", {1, 1, 1, 1, 12}}, Case{"conv_sr", {8, 8, 0, 0, 1}},
+                          Case{"conv_grp", {1, 1, 1, 1, 3}}}) {
+        SCOPED_TRACE(c.name);
+        std::string n = c.name;
+        Tensor b = fx(n + "_b");
+        Tensor y = ref::conv2d(fx(n + "_x"), fx(n + "_w"), &b, c.opt);
+        EXPECT_EQ(y.shape, fx(n + "_y").shape);
+        EXPECT_CLOSE(y, fx(n + "_y"), kTorch);
+    }
+}
+
+TEST(RefVsTorch, ResizeBilinear) {
+    Tensor x = fx("resize_x");
+    for (auto [h, w] : std::vector<std::pair<int, int>>{{10, 14}, {20, 28}, {40, 56}, {13, 17}, {3, 4}}) {
+        SCOPED_TRACE(std::to_string(h) + "x" + std::to_string(w));
+        EXPECT_CLOSE(ref::resize_bilinear(x, h, w), fx("resize_y_" + std::to_string(h) + "x" + std::to_string(w)), kTorch);
+    }
+}
+
+TEST(RefVsTorch, Attention) {
+    EXPECT_CLOSE(ref::attention(fx("attn_q"), fx("attn_k"), fx("attn_v"), 2), fx("attn_o"), kTorch);
+}
