@@ -1,0 +1,189 @@
+// safetensors (https://github.com/huggingface/safetensors, format description in its README):
+// 8-byte little-endian header length N, N bytes of JSON {name: {"dtype", "shape", "data_offsets":
+// [begin, end]}, "__metadata__": {str: str}}, then the data; offsets are relative to the data start.
+#include <cstring>
+#include <fstream>
+#include <new>
+#include <sstream>
+
+#include "model/io/json_reader.hpp"
+#include "offnet/checkpoint.hpp"
+#include "offnet/error.hpp"
+
+namespace offnet {
+
+// Entry bytes are copied straight into host floats/int64s.
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "little-endian host assumed");
+
+namespace {
+
+constexpr uint64_t kMaxHeaderBytes = uint64_t(100) << 20;  // the reference implementation's limit
+
+int dtype_size(const std::string& dtype) {
+    static const std::pair<const char*, int> sizes[] = {
+        {"F64", 8}, {"F32", 4}, {"F16", 2}, {"BF16", 2}, {"I64", 8}, {"I32", 4}, {"I16", 2}, {"I8", 1},
+        {"U64", 8}, {"U32", 4}, {"U16", 2}, {"U8", 1},   {"BOOL", 1}, {"F8_E4M3", 1}, {"F8_E5M2", 1}};
+    for (const auto& [name, size] : sizes)
+        if (dtype == name) return size;
+    return 0;
+}
+
+std::string read_whole_file(const std::string& path) {
+    std::ifstream f(path, std::ios::binary | std::ios::ate);
+    require(f.good(), path + ": cannot open safetensors file (missing file or no permission)");
+    std::streamoff size = f.tellg();
+    require(size >= 0, path + ": cannot determine the file size");
+    std::string bytes(static_cast<size_t>(size), '\0');
+    f.seekg(0);
+    f.read(bytes.data(), size);
+    require(f.gcount() == size, path + ": read error");
+    return bytes;
+}
+
+std::vector<int64_t> shape_of(const json::Value& v, const std::string& what) {
+    require(v.type == json::Type::Array, what + ": 'shape' is not an array");
+    std::vector<int64_t> shape;
+    int64_t numel = 1;
+    for (const json::Value& d : v.items) {
+        require(d.type == json::Type::Number && d.is_integer && d.integer >= 0,
+                what + ": 'shape' has an element that is not a non-negative integer");
+        require(!__builtin_mul_overflow(numel, d.integer, &numel) && numel <= (int64_t(1) << 40),
+                what + ": shape is implausibly large");
+        shape.push_back(d.integer);
+    }
+    return shape;
+}
+
+std::string json_escape(const std::string& s) {
+    std::string out;
+    for (char c : s) {
+        unsigned char u = static_cast<unsigned char>(c);
+        if (c == '"' || c == '\\') {
+            out += '\\';
+            out += c;
+        } else if (u < 0x20) {
+            char buf[8];
+            std::snprintf(buf, sizeof buf, "\\u%04x", u);
+            out += buf;
+        } else {
+            out += c;
+        }
+    }
+    return out;
+}
+
+StateDict parse_safetensors(const std::string& path, const std::string& file) {
+    require(file.size() >= 8, path + ": too short for a safetensors file (" + std::to_string(file.size()) +
+                                  " bytes; need the 8-byte header length)");
+    uint64_t header_len = 0;
+    for (int i = 7; i >= 0; --i) header_len = (header_len << 8) | static_cast<unsigned char>(file[static_cast<size_t>(i)]);
+    require(header_len <= kMaxHeaderBytes && header_len <= file.size() - 8,
+            path + ": safetensors header length " + std::to_string(header_len) + " exceeds the file (" +
+                std::to_string(file.size()) + " bytes): truncated, or not a safetensors file");
+    const std::string where = path + ": safetensors header";
+    json::Value header = json::parse(file.substr(8, static_cast<size_t>(header_len)), where);
+    require(header.type == json::Type::Object, where + " is a JSON " + json::type_name(header.type) +
+                                                   ", expected an object");
+    const char* data = file.data() + 8 + header_len;
+    const uint64_t data_size = file.size() - 8 - header_len;
+
+    StateDict out;
+    for (const auto& [name, entry] : header.members) {
+        if (name == "__metadata__") continue;
+        const std::string what = path + ": entry '" + name + "'";
+        require(entry.type == json::Type::Object, what + " is not a JSON object");
+        require(!out.contains(name), what + " appears twice");
+        const json::Value* dtype = entry.find("dtype");
+        const json::Value* shape_v = entry.find("shape");
+        const json::Value* offsets = entry.find("data_offsets");
+        require(dtype && dtype->type == json::Type::String, what + " has no string 'dtype'");
+        require(shape_v, what + " has no 'shape'");
+        require(offsets && offsets->type == json::Type::Array && offsets->items.size() == 2 &&
+                    offsets->items[0].is_integer && offsets->items[1].is_integer,
+                what + " has no 'data_offsets' [begin, end]");
+        const int elem = dtype_size(dtype->text);
+        require(elem > 0, what + " has unknown dtype '" + dtype->text + "'");
+        require(dtype->text == "F32" || dtype->text == "I64",
+                what + " has dtype " + dtype->text + "; only F32 and I64 are supported");
+        std::vector<int64_t> shape = shape_of(*shape_v, what);
+        const int64_t numel = shape_numel(shape);
+        const int64_t begin = offsets->items[0].integer, end = offsets->items[1].integer;
+        require(begin >= 0 && begin <= end && static_cast<uint64_t>(end) <= data_size,
+                what + ": data_offsets [" + std::to_string(begin) + ", " + std::to_string(end) +
+                    "] lie outside the " + std::to_string(data_size) + " data bytes (truncated file?)");
+        require(end - begin == numel * elem, what + ": data_offsets cover " + std::to_string(end - begin) +
+                                                 " bytes, but " + dtype->text + " of shape " +
+                                                 shape_to_string(shape) + " needs " + std::to_string(numel * elem));
+        if (dtype->text == "F32") {
+            Tensor t(shape);
+            std::memcpy(t.ptr(), data + begin, static_cast<size_t>(end - begin));
+            out.tensors.emplace(name, std::move(t));
+        } else {
+            std::vector<int64_t> values(static_cast<size_t>(numel));
+            std::memcpy(values.data(), data + begin, static_cast<size_t>(end - begin));
+            out.int64s.emplace(name, std::move(values));
+            out.int64_shapes.emplace(name, shape);
+        }
+    }
+    return out;
+}
+
+}  // namespace
+
+StateDict load_safetensors(const std::string& path) {
+    try {
+        return parse_safetensors(path, read_whole_file(path));
+    } catch (const std::bad_alloc&) {
+        throw Error(path + ": out of memory while reading the safetensors file");
+    }
+}
+
+void save_safetensors(const std::string& path, const StateDict& state) {
+    // Entries in name order (both maps are sorted; merge them), data packed in the same order.
+    struct Item {
+        const std::string* name;
+        const char* dtype;
+        std::vector<int64_t> shape;
+        const char* bytes;
+        size_t size;
+    };
+    std::map<std::string, Item> items;
+    for (const auto& [name, t] : state.tensors) {
+        require(shape_numel(t.shape) == t.numel(), path + ": entry '" + name + "' has shape " + t.shape_str() +
+                                                       " but " + std::to_string(t.numel()) + " values");
+        items[name] = {&name, "F32", t.shape, reinterpret_cast<const char*>(t.ptr()), t.bytes()};
+    }
+    for (const auto& [name, v] : state.int64s) {
+        require(!state.tensors.count(name), path + ": entry '" + name + "' is both float32 and int64");
+        std::vector<int64_t> shape = state.int64_shape(name);
+        require(shape_numel(shape) == static_cast<int64_t>(v.size()),
+                path + ": int64 entry '" + name + "' has shape " + shape_to_string(shape) + " but " +
+                    std::to_string(v.size()) + " values");
+        items[name] = {&name, "I64", shape, reinterpret_cast<const char*>(v.data()), v.size() * sizeof(int64_t)};
+    }
+
+    std::ostringstream h;
+    h << "{\"__metadata__\":{\"format\":\"pt\"}";
+    size_t offset = 0;
+    for (const auto& [name, it] : items) {
+        h << ",\"" << json_escape(name) << "\":{\"dtype\":\"" << it.dtype << "\",\"shape\":[";
+        for (size_t i = 0; i < it.shape.size(); ++i) h << (i ? "," : "") << it.shape[i];
+        h << "],\"data_offsets\":[" << offset << "," << offset + it.size << "]}";
+        offset += it.size;
+    }
+    h << "}";
+    std::string header = h.str();
+    header.append((8 - header.size() % 8) % 8, ' ');  // keeps the data 8-byte aligned
+
+    std::ofstream f(path, std::ios::binary | std::ios::trunc);
+    require(f.good(), path + ": cannot open for writing");
+    char len[8];
+    uint64_t n = header.size();
+    for (int i = 0; i < 8; ++i) len[i] = static_cast<char>((n >> (8 * i)) & 0xff);
+    f.write(len, 8);
+    f.write(header.data(), static_cast<std::streamsize>(header.size()));
+    for (const auto& [name, it] : items) f.write(it.bytes, static_cast<std::streamsize>(it.size));
+    require(f.good(), path + ": write failed");
+}
+
+}  // namespace offnet
