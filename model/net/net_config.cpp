@@ -1,0 +1,190 @@
+#include "offnet/net_config.hpp"
+
+#include <map>
+#include <sstream>
+
+#include "offnet/error.hpp"
+
+namespace offnet {
+
+namespace {
+
+struct VariantDepths {
+    const char* name;
+    std::array<int, 4> depths;
+};
+// Spec section 2, table of encoder sizes.
+constexpr VariantDepths kVariants[] = {
+    {"b1", {2, 2, 2, 2}}, {"b2", {3, 4, 6, 3}}, {"b3", {3, 4, 18, 3}},
+    {"b4", {3, 8, 27, 3}}, {"b5", {3, 6, 40, 3}},
+};
+
+std::string depths_string(const std::array<int, 4>& d) {
+    std::ostringstream s;
+    s << "[" << d[0] << ", " << d[1] << ", " << d[2] << ", " << d[3] << "]";
+    return s.str();
+}
+
+bool starts_with(const std::string& s, const std::string& prefix) { return s.rfind(prefix, 0) == 0; }
+bool ends_with(const std::string& s, const std::string& suffix) {
+    return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+// Builds entry lists in state_dict order, with the shapes as int64.
+class EntryListBuilder {
+public:
+    void add(const std::string& name, std::vector<int64_t> shape) { list.emplace_back(name, std::move(shape)); }
+    void linear(const std::string& prefix, int64_t out, int64_t in) {
+        add(prefix + ".weight", {out, in});
+        add(prefix + ".bias", {out});
+    }
+    void conv(const std::string& prefix, int64_t out, int64_t in_per_group, int64_t k, bool bias = true) {
+        add(prefix + ".weight", {out, in_per_group, k, k});
+        if (bias) add(prefix + ".bias", {out});
+    }
+    void layer_norm(const std::string& prefix, int64_t c) {
+        add(prefix + ".weight", {c});
+        add(prefix + ".bias", {c});
+    }
+    EntryList list;
+};
+
+}  // namespace
+
+NetConfig net_config_for_variant(const std::string& variant) {
+    std::string v = starts_with(variant, "mit_") ? variant.substr(4) : variant;
+    for (const auto& known : kVariants) {
+        if (v == known.name) {
+            NetConfig c;
+            c.variant = known.name;
+            c.depths = known.depths;
+            return c;
+        }
+    }
+    throw Error("unknown OFF-Net encoder variant '" + variant + "': expected one of b1, b2, b3, b4, b5");
+}
+
+NetConfig derive_net_config(const StateDict& state) {
+    std::array<int, 4> depths{0, 0, 0, 0};
+    auto scan = [&](const std::string& name) {
+        // "block<K>.<N>.": K in 1..4, N decimal.
+        if (name.size() < 9 || !starts_with(name, "block") || name[5] < '1' || name[5] > '4' || name[6] != '.')
+            return;
+        size_t end = name.find('.', 7);
+        if (end == std::string::npos || end == 7 || end - 7 > 6) return;
+        std::string digits = name.substr(7, end - 7);
+        if (digits.find_first_not_of("0123456789") != std::string::npos) return;
+        int k = name[5] - '1';
+        depths[static_cast<size_t>(k)] = std::max(depths[static_cast<size_t>(k)], std::stoi(digits) + 1);
+    };
+    for (const auto& kv : state.tensors) scan(kv.first);
+    for (const auto& kv : state.int64s) scan(kv.first);
+    for (const auto& known : kVariants)
+        if (known.depths == depths) return net_config_for_variant(known.name);
+    throw Error("checkpoint has transformer blocks per stage " + depths_string(depths) +
+                " (from its 'blockK.N.' entries), which match none of the OFF-Net encoders b1 [2, 2, 2, 2], "
+                "b2 [3, 4, 6, 3], b3 [3, 4, 18, 3], b4 [3, 8, 27, 3], b5 [3, 6, 40, 3]");
+}
+
+EntryList expected_entries(const NetConfig& c) {
+    EntryListBuilder b;
+    const auto& E = c.dims;
+    // Position attention modules of the published code: built, never called.
+    for (int i = 0; i < 4; ++i) {
+        const std::string p = "pam_" + std::to_string(i + 1);
+        b.add(p + ".alpha", {1});
+        b.conv(p + ".conv_b", E[i] / 8, E[i], 1);
+        b.conv(p + ".conv_c", E[i] / 8, E[i], 1);
+        b.conv(p + ".conv_d", E[i], E[i], 1);
+    }
+    b.linear("cam.fc", E[0], E[0]);
+    for (int i = 0; i < 4; ++i) {
+        const std::string p = "patch_embed" + std::to_string(i + 1);
+        b.conv(p + ".proj", E[i], i == 0 ? 3 : E[i - 1], i == 0 ? 7 : 3);
+        b.layer_norm(p + ".norm", E[i]);
+    }
+    for (int i = 0; i < 4; ++i) {
+        const int64_t C = E[i], hidden = int64_t(E[i]) * c.mlp_ratio;
+        for (int j = 0; j < c.depths[i]; ++j) {
+            const std::string p = "block" + std::to_string(i + 1) + "." + std::to_string(j);
+            b.layer_norm(p + ".norm1", C);
+            b.linear(p + ".attn.q", C, C);
+            b.linear(p + ".attn.kv", 2 * C, C);
+            b.linear(p + ".attn.proj", C, C);
+            if (c.sr_ratios[i] > 1) {
+                b.conv(p + ".attn.sr", C, C, c.sr_ratios[i]);
+                b.layer_norm(p + ".attn.norm", C);
+            }
+            b.layer_norm(p + ".norm2", C);
+            b.linear(p + ".mlp.fc1", hidden, C);
+            b.conv(p + ".mlp.dwconv.dwconv", hidden, 1, 3);
+            b.linear(p + ".mlp.fc2", C, hidden);
+        }
+        b.layer_norm("norm" + std::to_string(i + 1), C);
+    }
+    // head.conv_seg: the mmseg base head's classifier over 128 channels, unused by this head.
+    b.conv("head.conv_seg", c.num_classes, 128, 1);
+    for (int i = 3; i >= 0; --i) b.linear("head.linear_c" + std::to_string(i + 1) + ".proj", c.decoder_dim, E[i]);
+    b.conv("head.linear_fuse.conv", c.decoder_dim, 4 * c.decoder_dim, 1, /*bias=*/false);
+    for (const char* s : {"weight", "bias", "running_mean", "running_var"})
+        b.add(std::string("head.linear_fuse.bn.") + s, {c.decoder_dim});
+    b.add("head.linear_fuse.bn.num_batches_tracked", {});
+    b.conv("head.linear_pred", c.num_classes, c.decoder_dim, 1);
+    return b.list;
+}
+
+bool is_ignored_entry(const std::string& name) {
+    return starts_with(name, "pam_") || starts_with(name, "head.conv_seg.") || ends_with(name, ".num_batches_tracked") ||
+           name == "num_batches_tracked";
+}
+
+bool is_int64_entry(const std::string& name) { return ends_with(name, "num_batches_tracked"); }
+
+void validate_state_dict(const StateDict& state, const NetConfig& config) {
+    std::vector<std::string> problems;
+    std::map<std::string, std::vector<int64_t>> expected;
+    for (const auto& [name, shape] : expected_entries(config)) {
+        expected.emplace(name, shape);
+        if (is_ignored_entry(name)) continue;
+        auto t = state.tensors.find(name);
+        if (t == state.tensors.end()) {
+            if (state.int64s.count(name))
+                problems.push_back("entry '" + name + "' is int64, expected float32");
+            else
+                problems.push_back("missing entry '" + name + "' (expected shape " + shape_to_string(shape) + ")");
+        } else if (t->second.shape != shape) {
+            problems.push_back("entry '" + name + "' has shape " + t->second.shape_str() + ", expected " +
+                               shape_to_string(shape));
+        }
+    }
+    auto check_known = [&](const std::string& name, const std::vector<int64_t>& shape) {
+        if (!expected.count(name) && !is_ignored_entry(name))
+            problems.push_back("unexpected entry '" + name + "' (shape " + shape_to_string(shape) + ")");
+    };
+    for (const auto& [name, t] : state.tensors) check_known(name, t.shape);
+    for (const auto& kv : state.int64s) check_known(kv.first, state.int64_shape(kv.first));
+    if (problems.empty()) return;
+
+    std::string msg = "checkpoint does not match OFF-Net with a MiT-" + config.variant + " encoder (" +
+                      std::to_string(problems.size()) + " problem" + (problems.size() > 1 ? "s" : "") + "): ";
+    const size_t shown = std::min<size_t>(problems.size(), 10);
+    for (size_t i = 0; i < shown; ++i) msg += (i ? "; " : "") + problems[i];
+    if (shown < problems.size()) msg += "; and " + std::to_string(problems.size() - shown) + " more";
+    throw Error(msg);
+}
+
+int64_t count_parameters(const StateDict& state) {
+    int64_t n = 0;
+    for (const auto& [name, t] : state.tensors)
+        if (!ends_with(name, ".running_mean") && !ends_with(name, ".running_var")) n += shape_numel(t.shape);
+    return n;  // int64 entries are BatchNorm batch counters: buffers, not parameters
+}
+
+int64_t count_entry_elements(const StateDict& state) {
+    int64_t n = 0;
+    for (const auto& kv : state.tensors) n += shape_numel(kv.second.shape);
+    for (const auto& kv : state.int64s) n += static_cast<int64_t>(kv.second.size());
+    return n;
+}
+
+}  // namespace offnet

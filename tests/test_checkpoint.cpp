@@ -1,0 +1,307 @@
+// Checkpoint readers (torch zip, safetensors) and the OFF-Net entry list / config checks.
+// Fixtures: tests/fixtures/checkpoint (made by scripts/make_checkpoint_fixtures.py) and
+// tests/fixtures/spec (copies of the spec's state_dict_mit_b*.txt). The full-size b1 checkpoint is
+// generated at test time by scripts/make_net_golden.py (needs /usr/bin/python3 with torch).
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+#include "offnet/checkpoint.hpp"
+#include "offnet/error.hpp"
+#include "offnet/net_config.hpp"
+
+#ifndef OFFNET_SOURCE_DIR
+#define OFFNET_SOURCE_DIR "."
+#endif
+
+namespace {
+
+using namespace offnet;
+
+const std::string kSource = OFFNET_SOURCE_DIR;
+const std::string kFixtures = kSource + "/tests/fixtures/checkpoint/";
+const std::string kSpec = kSource + "/tests/fixtures/spec/";
+
+std::string temp_path(const std::string& name) {
+    const char* dir = std::getenv("TMPDIR");
+    return std::string(dir ? dir : "/tmp") + "/offnet_test_ckpt_" + std::to_string(::getpid()) + "_" + name;
+}
+
+// Runs `fn` and returns the offnet::Error message it throws ("" if it does not throw).
+template <class F>
+std::string error_of(F&& fn) {
+    try {
+        fn();
+    } catch (const Error& e) {
+        return e.what();
+    }
+    return "";
+}
+
+#define EXPECT_ERROR_MENTIONS(expr, ...)                                             \
+    do {                                                                             \
+        std::string msg_ = error_of([&] { (void)(expr); });                          \
+        ASSERT_FALSE(msg_.empty()) << #expr " did not throw offnet::Error";          \
+        for (const char* want_ : {__VA_ARGS__})                                      \
+            EXPECT_NE(msg_.find(want_), std::string::npos) << "message: " << msg_ << "\nlacks: " << want_; \
+    } while (0)
+
+void expect_same(const StateDict& a, const StateDict& b) {
+    ASSERT_EQ(a.tensors.size(), b.tensors.size());
+    ASSERT_EQ(a.int64s.size(), b.int64s.size());
+    for (const auto& [name, t] : a.tensors) {
+        auto it = b.tensors.find(name);
+        ASSERT_NE(it, b.tensors.end()) << name;
+        EXPECT_EQ(t.shape, it->second.shape) << name;
+        EXPECT_EQ(t.data, it->second.data) << name;
+    }
+    for (const auto& [name, v] : a.int64s) {
+        auto it = b.int64s.find(name);
+        ASSERT_NE(it, b.int64s.end()) << name;
+        EXPECT_EQ(v, it->second) << name;
+        EXPECT_EQ(a.int64_shape(name), b.int64_shape(name)) << name;
+    }
+}
+
+// ---- torch zip reader ---------------------------------------------------------------------------
+
+TEST(TorchCheckpoint, ReadsViewsOffsetsSharedStoragesAndScalars) {
+    StateDict sd = load_torch_checkpoint(kFixtures + "good.pth");
+    StateDict expected = load_safetensors(kFixtures + "good_expected.safetensors");
+    expect_same(sd, expected);
+
+    const Tensor& w = sd.tensors.at("w");
+    const Tensor& wt = sd.tensors.at("wt");
+    ASSERT_EQ(w.shape, (std::vector<int64_t>{3, 4}));
+    ASSERT_EQ(wt.shape, (std::vector<int64_t>{4, 3}));
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 4; ++j) EXPECT_EQ(w.data[i * 4 + j], wt.data[j * 3 + i]);
+    EXPECT_EQ(wt.data, load_npy(kFixtures + "good_wt.npy").data);
+    const Tensor& sub = sd.tensors.at("sub");
+    ASSERT_EQ(sub.shape, (std::vector<int64_t>{2, 2}));
+    EXPECT_EQ(sub.data, (std::vector<float>{w.data[6], w.data[7], w.data[10], w.data[11]}));
+    EXPECT_EQ(sd.tensors.at("col").data, (std::vector<float>{w.data[1], w.data[5], w.data[9]}));
+    EXPECT_TRUE(sd.tensors.at("scalar").shape.empty());
+    EXPECT_EQ(sd.tensors.at("scalar").data, std::vector<float>{2.5f});
+    EXPECT_EQ(sd.tensors.at("empty").shape, (std::vector<int64_t>{0, 4}));
+    EXPECT_EQ(sd.int64s.at("n.num_batches_tracked"), std::vector<int64_t>{123456789012});
+    EXPECT_TRUE(sd.int64_shape("n.num_batches_tracked").empty());
+    EXPECT_EQ(sd.int64s.at("ids"), (std::vector<int64_t>{-3, 0, 7}));
+    EXPECT_EQ(sd.tensors.at("many.69.weight").data, (std::vector<float>{69.f, 69.f}));
+}
+
+TEST(TorchCheckpoint, UnwrapsStateDictAndStripsModulePrefix) {
+    expect_same(load_torch_checkpoint(kFixtures + "wrapped.pth"), load_torch_checkpoint(kFixtures + "good.pth"));
+}
+
+TEST(TorchCheckpoint, LoadCheckpointSniffsTheFormat) {
+    expect_same(load_checkpoint(kFixtures + "good.pth"), load_checkpoint(kFixtures + "good_expected.safetensors"));
+}
+
+TEST(TorchCheckpoint, DamagedFilesGiveClearErrors) {
+    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "does_not_exist.pth"), "does_not_exist.pth", "cannot open");
+    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "truncated.pth"), "truncated.pth", "zip");
+    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "no_pickle.pth"), "no_pickle.pth", "data.pkl");
+    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "float64.pth"), "float64.pth", "'bad.weight'", "float64");
+    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "short_storage.pth"), "short_storage.pth", "'w'", "needs 12");
+    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "legacy.pth"), "legacy.pth", "legacy");
+    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "whole_module.pth"), "forbidden global", "Linear",
+                          "state_dict()");
+}
+
+TEST(TorchCheckpoint, RefusesForbiddenGlobalsWithoutRunningThem) {
+    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "evil_global.pth"), "forbidden global 'os system'",
+                          "evil_global.pth");
+    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "evil_stack_global.pth"),
+                          "forbidden global 'builtins eval'", "evil_stack_global.pth");
+}
+
+// ---- safetensors --------------------------------------------------------------------------------
+
+StateDict small_state() {
+    StateDict sd;
+    sd.tensors["a.weight"] = random_tensor({2, 3, 4}, 7);
+    sd.tensors["a.bias"] = random_tensor({4}, 8);
+    sd.tensors["s"] = Tensor(std::vector<int64_t>{}, std::vector<float>{1.5f});
+    sd.tensors["empty"] = Tensor(std::vector<int64_t>{0, 3});
+    sd.tensors["quote\"name"] = random_tensor({1}, 9);
+    sd.int64s["bn.num_batches_tracked"] = {42};
+    sd.int64s["v"] = {1, -2, 3, 4};
+    sd.int64_shapes["v"] = {2, 2};
+    return sd;
+}
+
+std::string read_bytes(const std::string& path) {
+    std::ifstream f(path, std::ios::binary);
+    std::stringstream s;
+    s << f.rdbuf();
+    return s.str();
+}
+
+void write_bytes(const std::string& path, const std::string& bytes) {
+    std::ofstream f(path, std::ios::binary | std::ios::trunc);
+    f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+}
+
+std::string safetensors_file(const std::string& header, const std::string& data) {
+    std::string out(8, '\0');
+    for (int i = 0; i < 8; ++i) out[i] = static_cast<char>((header.size() >> (8 * i)) & 0xff);
+    return out + header + data;
+}
+
+TEST(Safetensors, RoundTrip) {
+    StateDict sd = small_state();
+    const std::string path = temp_path("roundtrip.safetensors");
+    save_safetensors(path, sd);
+    StateDict back = load_checkpoint(path);
+    expect_same(sd, back);
+    EXPECT_EQ(back.int64_shape("v"), (std::vector<int64_t>{2, 2}));
+    EXPECT_TRUE(back.int64_shape("bn.num_batches_tracked").empty());
+    std::remove(path.c_str());
+}
+
+TEST(Safetensors, DamagedFilesGiveClearErrors) {
+    const std::string path = temp_path("bad.safetensors");
+    save_safetensors(path, small_state());
+    const std::string good = read_bytes(path);
+
+    write_bytes(path, good.substr(0, good.size() - 10));
+    EXPECT_ERROR_MENTIONS(load_safetensors(path), "data_offsets", "truncated");
+    write_bytes(path, good.substr(0, 20));
+    EXPECT_ERROR_MENTIONS(load_safetensors(path), "header length", "exceeds");
+    write_bytes(path, "abc");
+    EXPECT_ERROR_MENTIONS(load_safetensors(path), "too short");
+
+    const std::string f16 = "{\"h\":{\"dtype\":\"F16\",\"shape\":[2],\"data_offsets\":[0,4]}}";
+    write_bytes(path, safetensors_file(f16, "abcd"));
+    EXPECT_ERROR_MENTIONS(load_safetensors(path), "'h'", "F16");
+    const std::string wrong_size = "{\"x\":{\"dtype\":\"F32\",\"shape\":[3],\"data_offsets\":[0,8]}}";
+    write_bytes(path, safetensors_file(wrong_size, "abcdefgh"));
+    EXPECT_ERROR_MENTIONS(load_safetensors(path), "'x'", "needs 12");
+    write_bytes(path, safetensors_file("{\"x\":{\"dtype\":\"F32\",", ""));
+    EXPECT_ERROR_MENTIONS(load_safetensors(path), "bad JSON");
+    const std::string deep = std::string(200, '[') + std::string(200, ']');
+    write_bytes(path, safetensors_file(deep, ""));
+    EXPECT_ERROR_MENTIONS(load_safetensors(path), "nested too deeply");
+    const std::string no_offsets = "{\"y\":{\"dtype\":\"I64\",\"shape\":[]}}";
+    write_bytes(path, safetensors_file(no_offsets, ""));
+    EXPECT_ERROR_MENTIONS(load_safetensors(path), "'y'", "data_offsets");
+    std::remove(path.c_str());
+}
+
+// ---- OFF-Net entry list and config --------------------------------------------------------------
+
+struct SpecEntry {
+    std::string name, dtype;
+    std::vector<int64_t> shape;
+};
+
+std::vector<SpecEntry> read_spec(const std::string& variant) {
+    const std::string path = kSpec + "state_dict_mit_" + variant + ".txt";
+    std::ifstream f(path);
+    EXPECT_TRUE(f.good()) << path;
+    std::vector<SpecEntry> out;
+    std::string line;
+    while (std::getline(f, line)) {
+        if (line.empty() || line[0] == '#') continue;
+        std::istringstream ls(line);
+        SpecEntry e;
+        std::string shape;
+        ls >> e.name >> e.dtype >> shape;
+        if (shape != "scalar") {
+            std::istringstream ss(shape);
+            std::string d;
+            while (std::getline(ss, d, 'x')) e.shape.push_back(std::stoll(d));
+        }
+        out.push_back(e);
+    }
+    return out;
+}
+
+// A StateDict with the spec's names and shapes; the values are never read, so none are allocated.
+StateDict shape_only_state(const std::vector<SpecEntry>& spec) {
+    StateDict sd;
+    for (const auto& e : spec) {
+        if (e.dtype == "int64") {
+            sd.int64s[e.name] = std::vector<int64_t>(static_cast<size_t>(shape_numel(e.shape)), 0);
+            sd.int64_shapes[e.name] = e.shape;
+        } else {
+            Tensor t;
+            t.shape = e.shape;
+            sd.tensors[e.name] = std::move(t);
+        }
+    }
+    return sd;
+}
+
+const char* const kVariantNames[] = {"b1", "b2", "b3", "b4", "b5"};
+
+TEST(NetConfig, ExpectedEntriesReproduceTheSpecLists) {
+    for (const char* v : kVariantNames) {
+        std::vector<SpecEntry> spec = read_spec(v);
+        EntryList got = expected_entries(net_config_for_variant(v));
+        ASSERT_EQ(got.size(), spec.size()) << v;
+        for (size_t i = 0; i < spec.size(); ++i) {
+            EXPECT_EQ(got[i].first, spec[i].name) << v << " line " << i;
+            EXPECT_EQ(got[i].second, spec[i].shape) << v << " " << spec[i].name;
+            EXPECT_EQ(is_int64_entry(spec[i].name) ? "int64" : "float32", spec[i].dtype) << spec[i].name;
+        }
+    }
+}
+
+TEST(NetConfig, DerivesTheVariantFromBlockCounts) {
+    for (const char* v : kVariantNames) {
+        StateDict sd = shape_only_state(read_spec(v));
+        NetConfig c = derive_net_config(sd);
+        EXPECT_EQ(c.variant, v);
+        EXPECT_EQ(c.depths, net_config_for_variant(v).depths);
+        EXPECT_NO_THROW(validate_state_dict(sd, c)) << v;
+    }
+    EXPECT_EQ(net_config_for_variant("mit_b2").variant, "b2");
+    EXPECT_ERROR_MENTIONS(net_config_for_variant("b0"), "'b0'");
+    StateDict b2 = shape_only_state(read_spec("b2"));
+    b2.tensors["block3.6.norm1.weight"] = Tensor();
+    EXPECT_ERROR_MENTIONS(derive_net_config(b2), "[3, 4, 7, 3]");
+}
+
+TEST(NetConfig, ParameterCountOfB2IsThePapers) {
+    StateDict sd = shape_only_state(read_spec("b2"));
+    EXPECT_EQ(count_parameters(sd), 25209608);
+    EXPECT_EQ(count_entry_elements(sd), 25210121);
+}
+
+TEST(NetConfig, ValidateNamesMissingWrongAndUnexpectedEntries) {
+    const NetConfig c = net_config_for_variant("b1");
+    StateDict base = shape_only_state(read_spec("b1"));
+
+    StateDict missing = base;
+    missing.tensors.erase("block2.1.attn.kv.bias");
+    EXPECT_ERROR_MENTIONS(validate_state_dict(missing, c), "missing entry 'block2.1.attn.kv.bias'", "256", "MiT-b1");
+
+    StateDict wrong = base;
+    wrong.tensors["head.linear_c3.proj.weight"].shape = {256, 321};
+    EXPECT_ERROR_MENTIONS(validate_state_dict(wrong, c), "'head.linear_c3.proj.weight'", "256x321", "256x320");
+
+    StateDict extra = base;
+    extra.tensors["decoder.extra.weight"].shape = {3};
+    EXPECT_ERROR_MENTIONS(validate_state_dict(extra, c), "unexpected entry 'decoder.extra.weight'");
+
+    StateDict as_int = base;
+    as_int.tensors.erase("cam.fc.bias");
+    as_int.int64s["cam.fc.bias"] = std::vector<int64_t>(64, 0);
+    EXPECT_ERROR_MENTIONS(validate_state_dict(as_int, c), "'cam.fc.bias' is int64");
+
+    // Unused entries may be absent (or carry other shapes): they are ignored.
+    StateDict pruned = base;
+    for (auto it = pruned.tensors.begin(); it != pruned.tensors.end();)
+        it = is_ignored_entry(it->first) ? pruned.tensors.erase(it) : std::next(it);
+    pruned.int64s.clear();
+    EXPECT_NO_THROW(validate_state_dict(pruned, c));
+    pruned.tensors["pam_9.whatever"].shape = {5};
+    EXPECT_NO_THROW(validate_state_dict(pruned, c));
+}
+
+}  // namespace
