@@ -10,35 +10,15 @@ give a clear offnet::Error.
 Usage: /usr/bin/python3 scripts/make_checkpoint_fixtures.py OUT_DIR
 """
 import collections
-import io
-import json
 import os
 import pickle
-import struct
 import sys
 import zipfile
 
 import numpy as np
 import torch
 
-
-def write_safetensors(path, entries):
-    """Minimal safetensors writer (F32 / I64), independent of the C++ implementation."""
-    header, blobs, offset = {}, [], 0
-    for name, t in entries.items():
-        a = t.detach().contiguous().numpy()
-        dtype = {np.dtype("float32"): "F32", np.dtype("int64"): "I64"}[a.dtype]
-        raw = a.astype(a.dtype.newbyteorder("<")).tobytes()
-        header[name] = {"dtype": dtype, "shape": list(a.shape), "data_offsets": [offset, offset + len(raw)]}
-        blobs.append(raw)
-        offset += len(raw)
-    text = json.dumps(header).encode()
-    text += b" " * ((8 - len(text) % 8) % 8)
-    with open(path, "wb") as f:
-        f.write(struct.pack("<Q", len(text)))
-        f.write(text)
-        for b in blobs:
-            f.write(b)
+from safetensors_writer import write_safetensors
 
 
 def good_state_dict():

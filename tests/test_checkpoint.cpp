@@ -9,6 +9,8 @@
 #include <fstream>
 #include <sstream>
 
+#include <unistd.h>
+
 #include "offnet/checkpoint.hpp"
 #include "offnet/error.hpp"
 #include "offnet/net_config.hpp"
@@ -302,6 +304,60 @@ TEST(NetConfig, ValidateNamesMissingWrongAndUnexpectedEntries) {
     EXPECT_NO_THROW(validate_state_dict(pruned, c));
     pruned.tensors["pam_9.whatever"].shape = {5};
     EXPECT_NO_THROW(validate_state_dict(pruned, c));
+}
+
+// ---- a full-size random b1 checkpoint, generated at test time --------------------------------------
+
+const char* const kPython = "/usr/bin/python3";
+
+bool python_with_torch() {
+    static const bool ok =
+        std::system((std::string(kPython) + " -c 'import torch, numpy' >/dev/null 2>&1").c_str()) == 0;
+    return ok;
+}
+
+// Runs scripts/make_net_golden.py into a fresh temporary folder; returns it ("" on failure).
+std::string make_golden(const std::string& extra_args) {
+    std::string dir = temp_path("golden_XXXXXX");
+    if (!mkdtemp(dir.data())) return "";
+    const std::string cmd = std::string(kPython) + " " + kSource + "/scripts/make_net_golden.py --variant b1 --height 64 " +
+                            "--width 96 --seed 0 --out " + dir + " " + extra_args + " >/dev/null";
+    return std::system(cmd.c_str()) == 0 ? dir : "";
+}
+
+void remove_tree(const std::string& dir) {
+    if (!dir.empty()) (void)std::system(("rm -rf '" + dir + "'").c_str());
+}
+
+TEST(GoldenCheckpoint, RandomB1LoadsValidatesAndMatchesItsSafetensorsCopy) {
+    if (!python_with_torch()) GTEST_SKIP() << kPython << " with torch is not available";
+    const std::string dir = make_golden("--safetensors");
+    ASSERT_FALSE(dir.empty()) << "make_net_golden.py failed";
+    StateDict sd = load_checkpoint(dir + "/weights.pth");
+    expect_same(sd, load_checkpoint(dir + "/weights.safetensors"));
+    NetConfig c = derive_net_config(sd);
+    EXPECT_EQ(c.variant, "b1");
+    EXPECT_NO_THROW(validate_state_dict(sd, c));
+    EXPECT_EQ(count_parameters(sd), 14164744);  // sum(p.numel() for p in model.parameters())
+    EXPECT_EQ(sd.int64s.at("head.linear_fuse.bn.num_batches_tracked"), std::vector<int64_t>{1000});
+    EXPECT_EQ(load_npy(dir + "/rgb.npy").shape, (std::vector<int64_t>{1, 3, 64, 96}));
+    EXPECT_EQ(load_npy(dir + "/logits.npy").shape, (std::vector<int64_t>{1, 2, 16, 24}));
+    remove_tree(dir);
+}
+
+TEST(GoldenCheckpoint, DamagedFullCheckpointsGiveClearErrors) {
+    if (!python_with_torch()) GTEST_SKIP() << kPython << " with torch is not available";
+    const std::string missing = make_golden("--damage missing");
+    ASSERT_FALSE(missing.empty());
+    StateDict sd = load_checkpoint(missing + "/weights.pth");
+    EXPECT_ERROR_MENTIONS(validate_state_dict(sd, derive_net_config(sd)), "missing entry 'block1.0.attn.q.weight'",
+                          "64x64");
+    remove_tree(missing);
+
+    const std::string f64 = make_golden("--damage float64");
+    ASSERT_FALSE(f64.empty());
+    EXPECT_ERROR_MENTIONS(load_checkpoint(f64 + "/weights.pth"), "'cam.fc.weight'", "float64");
+    remove_tree(f64);
 }
 
 }  // namespace
