@@ -3,6 +3,7 @@
 // stride, ...)` and every storage is a persistent id ('storage', torch.FloatStorage, key, device,
 // numel) whose bytes are the zip entry `<folder>/data/<key>`. We interpret that pickle with an
 // allow-list: only the handful of globals torch uses for tensors are accepted, nothing is called.
+#include <algorithm>
 #include <cstring>
 #include <new>
 
@@ -314,11 +315,11 @@ StateDict read_torch_zip(const std::string& path) {
         std::string data = gather_view(t, bytes, elem, numel);
         if (dtype == "float32") {
             Tensor tensor(t.sizes);
-            std::memcpy(tensor.ptr(), data.data(), data.size());
+            if (!data.empty()) std::memcpy(tensor.ptr(), data.data(), data.size());
             out.tensors.emplace(name, std::move(tensor));
         } else {
             std::vector<int64_t> values(static_cast<size_t>(numel));
-            std::memcpy(values.data(), data.data(), data.size());
+            if (!data.empty()) std::memcpy(values.data(), data.data(), data.size());
             out.int64s.emplace(name, std::move(values));
             out.int64_shapes.emplace(name, t.sizes);
         }

@@ -1,5 +1,6 @@
 #include "model/io/pickle_reader.hpp"
 
+#include <cstdio>
 #include <cstring>
 #include <unordered_map>
 

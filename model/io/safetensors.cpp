@@ -1,6 +1,7 @@
 // safetensors (https://github.com/huggingface/safetensors, format description in its README):
 // 8-byte little-endian header length N, N bytes of JSON {name: {"dtype", "shape", "data_offsets":
 // [begin, end]}, "__metadata__": {str: str}}, then the data; offsets are relative to the data start.
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <new>
@@ -116,11 +117,11 @@ StateDict parse_safetensors(const std::string& path, const std::string& file) {
                                                  shape_to_string(shape) + " needs " + std::to_string(numel * elem));
         if (dtype->text == "F32") {
             Tensor t(shape);
-            std::memcpy(t.ptr(), data + begin, static_cast<size_t>(end - begin));
+            if (end > begin) std::memcpy(t.ptr(), data + begin, static_cast<size_t>(end - begin));
             out.tensors.emplace(name, std::move(t));
         } else {
             std::vector<int64_t> values(static_cast<size_t>(numel));
-            std::memcpy(values.data(), data + begin, static_cast<size_t>(end - begin));
+            if (end > begin) std::memcpy(values.data(), data + begin, static_cast<size_t>(end - begin));
             out.int64s.emplace(name, std::move(values));
             out.int64_shapes.emplace(name, shape);
         }
@@ -182,7 +183,8 @@ void save_safetensors(const std::string& path, const StateDict& state) {
     for (int i = 0; i < 8; ++i) len[i] = static_cast<char>((n >> (8 * i)) & 0xff);
     f.write(len, 8);
     f.write(header.data(), static_cast<std::streamsize>(header.size()));
-    for (const auto& [name, it] : items) f.write(it.bytes, static_cast<std::streamsize>(it.size));
+    for (const auto& [name, it] : items)
+        if (it.size) f.write(it.bytes, static_cast<std::streamsize>(it.size));
     require(f.good(), path + ": write failed");
 }
 

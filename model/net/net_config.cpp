@@ -1,5 +1,6 @@
 #include "offnet/net_config.hpp"
 
+#include <algorithm>
 #include <map>
 #include <sstream>
 
