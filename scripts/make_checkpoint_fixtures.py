@@ -49,7 +49,7 @@ def zip_entries(path):
 def write_zip(path, entries):
     with zipfile.ZipFile(path, "w", zipfile.ZIP_STORED) as z:
         for n, data in entries:
-            z.writestr(n, data)
+            z.writestr(zipfile.ZipInfo(n, date_time=(2022, 1, 1, 0, 0, 0)), data)  # reproducible bytes
 
 
 def main():
@@ -93,6 +93,13 @@ def main():
             return (eval, ("1+1",))
     evil4 = pickle.dumps({"x": Evil()}, protocol=4)
     write_zip(os.path.join(out, "evil_stack_global.pth"), [("archive/data.pkl", evil4)])
+
+    # Hostile shapes of the object graph: a list containing itself, and 20000 nested lists.
+    cyclic = b"\x80\x02}q\x00X\x01\x00\x00\x00x]q\x01h\x01as."
+    write_zip(os.path.join(out, "cyclic.pth"), [("archive/data.pkl", cyclic)])
+    n = 20000
+    deep = b"\x80\x02}X\x01\x00\x00\x00x" + b"]" * n + b"a" * (n - 1) + b"s."
+    write_zip(os.path.join(out, "deep.pth"), [("archive/data.pkl", deep)])
 
     open(os.path.join(out, "legacy.pth"), "wb").write(b"\x80\x02\x8a\x0al\xfc\x9cF\xf9 j\xa8P\x19.")
     print("wrote fixtures to", out)
