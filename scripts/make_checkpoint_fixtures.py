@@ -69,6 +69,7 @@ def main():
     torch.save(collections.OrderedDict(a=torch.ones(2), **{"bad.weight": torch.ones(2, 2, dtype=torch.float64)}),
                os.path.join(out, "float64.pth"))
 
+    torch.manual_seed(0)
     torch.save(torch.nn.Linear(2, 2), os.path.join(out, "whole_module.pth"))
 
     raw = open(good, "rb").read()
