@@ -121,6 +121,11 @@ TEST(TorchCheckpoint, RefusesForbiddenGlobalsWithoutRunningThem) {
                           "forbidden global 'builtins eval'", "evil_stack_global.pth");
 }
 
+TEST(TorchCheckpoint, SurvivesCyclicAndDeeplyNestedPickles) {
+    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "cyclic.pth"), "entry 'x' is a list, not a tensor");
+    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "deep.pth"), "entry 'x' is a list, not a tensor");
+}
+
 // ---- safetensors --------------------------------------------------------------------------------
 
 StateDict small_state() {
