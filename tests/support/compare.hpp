@@ -6,6 +6,10 @@
 #include "host/gpu_tensor.hpp"
 #include "offnet/tensor.hpp"
 
+namespace offnet {
+class Engine;
+}
+
 namespace offnet::test {
 
 struct Tolerance {
@@ -24,8 +28,10 @@ struct Comparison {
 
 Comparison compare(const Tensor& got, const Tensor& want, const Tolerance& tol);
 
-// The process-wide GPU used by tests (lavapipe in CI), validation layers on.
+// The process-wide device used by tests (lavapipe in CI; OFFNET_TEST_DEVICE selects another),
+// validation layers on.
 gpu::Gpu& test_gpu();
+Engine& test_engine();
 
 }  // namespace offnet::test
 

@@ -4,19 +4,22 @@
 #include <cstdlib>
 #include <memory>
 
+#include "offnet/network.hpp"
 #include "support/compare.hpp"
 
 namespace offnet::test {
 
-gpu::Gpu& test_gpu() {
-    static std::unique_ptr<gpu::Gpu> gpu = [] {
+Engine& test_engine() {
+    static std::unique_ptr<Engine> engine = [] {
         DeviceOptions opt;
         opt.validation = true;
         if (const char* d = std::getenv("OFFNET_TEST_DEVICE")) opt.selector = d;
-        return std::make_unique<gpu::Gpu>(opt);
+        return std::make_unique<Engine>(opt);
     }();
-    return *gpu;
+    return *engine;
 }
+
+gpu::Gpu& test_gpu() { return test_engine().gpu(); }
 
 }  // namespace offnet::test
 

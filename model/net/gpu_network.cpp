@@ -1,0 +1,285 @@
+// Vulkan forward pass of OFF-Net. Activations stay in token layout [h*w, C] (channel fastest)
+// from the first patch embedding to the logits, which are written in PyTorch layout 1x2xh4xw4.
+// The whole pass is recorded once per input size into one CommandSequence and replayed.
+//
+// Decoder: the per-pixel linear_ci, the bilinear upsampling, the 1x1 fusion conv and the eval
+// BatchNorm are all linear, and bilinear weights sum to 1, so
+//   BN(fuse(concat_i up(c_i L_i^T + l_i))) = sum_i up(c_i A_i^T + a_i) + shift
+// with A_i = diag(s) F_i L_i, a_i = diag(s) F_i l_i, s = gamma / sqrt(var + eps),
+// shift = beta - mean * s, F_i the fusion weight's column slice for c_i. Each A_i is applied at
+// the stage's own resolution, then upsampled and accumulated: no 1024-channel concat buffer and
+// ~29 GFLOP less at 1280x704. The CPU reference does it the literal way; parity tests compare.
+#include <cmath>
+
+#include "host/gpu_tensor.hpp"
+#include "host/ops/gpu_ops.hpp"
+#include "offnet/error.hpp"
+#include "offnet/network.hpp"
+
+namespace offnet {
+
+// ---- Engine ---------------------------------------------------------------------------------
+Engine::Engine(const DeviceOptions& options) : gpu_(std::make_unique<gpu::Gpu>(options)) {}
+Engine::~Engine() = default;
+const DeviceInfo& Engine::device() const { return gpu_->ctx.info(); }
+gpu::Gpu& Engine::gpu() { return *gpu_; }
+
+// ---- GpuNetwork -----------------------------------------------------------------------------
+namespace {
+constexpr float kEpsPatchAndSr = 1e-5f;
+constexpr float kEpsBlock = 1e-6f;
+
+// Host-side folding of the decoder (see the file comment), in double.
+struct FoldedDecoder {
+    Tensor weight[4];  // A_i: [256, E_i]
+    Tensor bias[4];    // a_i (+ shift for c1): [256]
+};
+
+FoldedDecoder fold_decoder(const StateDict& st, const NetConfig& cfg) {
+    auto get = [&](const std::string& n) -> const Tensor& { return st.tensors.at(n); };
+    const int d = cfg.decoder_dim;
+    const Tensor& fuse = get("head.linear_fuse.conv.weight");  // [d, 4d, 1, 1]
+    const Tensor &g = get("head.linear_fuse.bn.weight"), &b = get("head.linear_fuse.bn.bias");
+    const Tensor &mean = get("head.linear_fuse.bn.running_mean"), &var = get("head.linear_fuse.bn.running_var");
+    std::vector<double> s(d), shift(d);
+    for (int o = 0; o < d; ++o) {
+        s[o] = g.data[o] / std::sqrt(double(var.data[o]) + 1e-5);
+        shift[o] = b.data[o] - mean.data[o] * s[o];
+    }
+    FoldedDecoder out;
+    for (int i = 0; i < 4; ++i) {
+        const std::string p = "head.linear_c" + std::to_string(i + 1) + ".proj.";
+        const Tensor &L = get(p + "weight"), &l = get(p + "bias");  // [d, E_i], [d]
+        const int e = cfg.dims[i];
+        const int slot = 3 - i;  // concat order [c4, c3, c2, c1]
+        out.weight[i] = Tensor({d, e});
+        out.bias[i] = Tensor({d});
+        for (int o = 0; o < d; ++o) {
+            const float* frow = fuse.ptr() + int64_t(o) * 4 * d + slot * d;
+            std::vector<double> acc(e, 0.0);
+            double bacc = 0.0;
+            for (int j = 0; j < d; ++j) {
+                const double f = frow[j];
+                const float* lrow = L.ptr() + int64_t(j) * e;
+                for (int k = 0; k < e; ++k) acc[k] += f * lrow[k];
+                bacc += f * l.data[j];
+            }
+            for (int k = 0; k < e; ++k) out.weight[i].data[int64_t(o) * e + k] = static_cast<float>(s[o] * acc[k]);
+            out.bias[i].data[o] = static_cast<float>(s[o] * bacc + (i == 0 ? shift[o] : 0.0));
+        }
+    }
+    return out;
+}
+
+}  // namespace
+
+struct GpuNetwork::Impl {
+    Engine& engine;
+    NetConfig config;
+    int width, height;
+    std::map<std::string, gpu::GpuTensor> weights;
+    std::vector<gpu::GpuTensor> activations;  // every buffer the recording uses, for accounting
+    gpu::GpuTensor rgb, sn, logits;
+    gpu::GpuTensor c[4];
+    std::unique_ptr<vk::CommandSequence> seq;
+    uint64_t bytes = 0;
+
+    Impl(Engine& e, const StateDict& st, int w, int h) : engine(e), config(derive_net_config(st)), width(w), height(h) {}
+
+    gpu::Gpu& g() { return engine.gpu(); }
+    const gpu::GpuTensor& wt(const std::string& n) const {
+        auto it = weights.find(n);
+        require(it != weights.end(), "GPU network: no weight '" + n + "'");
+        return it->second;
+    }
+    gpu::GpuTensor act(std::vector<int64_t> shape, const std::string& name) {
+        gpu::GpuTensor t = gpu::empty(g(), std::move(shape), name);
+        bytes += t.buffer->size();
+        activations.push_back(t);
+        return t;
+    }
+
+    // Per-stage scratch buffers, sized for one stage's token count.
+    struct StageBuffers {
+        gpu::GpuTensor x, t, q, attn, hidden, hidden_act, reduced, reduced_norm, kv;
+        int h = 0, w = 0;
+    };
+
+    StageBuffers make_stage_buffers(int stage, int h, int w) {
+        const int i = stage - 1;
+        const int64_t n = int64_t(h) * w, c = config.dims[i], sr = config.sr_ratios[i];
+        const int64_t m = sr > 1 ? (h / sr) * (w / sr) : n;
+        const std::string p = "stage" + std::to_string(stage) + ".";
+        StageBuffers b;
+        b.h = h;
+        b.w = w;
+        b.x = act({n, c}, p + "x");
+        b.t = act({n, c}, p + "ln");
+        b.q = act({n, c}, p + "q");
+        b.attn = act({n, c}, p + "attn");
+        b.hidden = act({n, c * config.mlp_ratio}, p + "fc1");
+        b.hidden_act = act({n, c * config.mlp_ratio}, p + "dwconv_gelu");
+        if (sr > 1) {
+            b.reduced = act({m, c}, p + "sr");
+            b.reduced_norm = act({m, c}, p + "sr_norm");
+        }
+        b.kv = act({m, 2 * c}, p + "kv");
+        return b;
+    }
+
+    // Records one MiT stage: patch embedding of `input`, the blocks, the stage norm into b.x.
+    void record_stage(vk::CommandSequence& s, int stage, const gpu::GpuTensor& input, int in_c, int in_h, int in_w,
+                      bool input_hwc, StageBuffers& b, const gpu::GpuTensor& out) {
+        const int i = stage - 1;
+        const int c = config.dims[i], sr = config.sr_ratios[i];
+        const std::string pe = "patch_embed" + std::to_string(stage);
+        const int k = stage == 1 ? 7 : 3, st = stage == 1 ? 4 : 2;
+        gpu::Conv2dShape conv{in_c, in_h, in_w, c, k, k, st, st, k / 2, k / 2, 1};
+        conv.input_hwc = input_hwc;
+        conv.output_hwc = true;
+        gpu::conv2d(s, conv, input, wt(pe + ".proj.weight"), &wt(pe + ".proj.bias"), b.t);
+        gpu::layernorm(s, b.t, wt(pe + ".norm.weight"), wt(pe + ".norm.bias"), kEpsPatchAndSr, b.x);
+        for (int j = 0; j < config.depths[i]; ++j) {
+            const std::string p = "block" + std::to_string(stage) + "." + std::to_string(j) + ".";
+            gpu::layernorm(s, b.x, wt(p + "norm1.weight"), wt(p + "norm1.bias"), kEpsBlock, b.t);
+            gpu::linear(s, b.t, wt(p + "attn.q.weight"), &wt(p + "attn.q.bias"), nullptr, b.q);
+            const gpu::GpuTensor* src = &b.t;
+            if (sr > 1) {
+                gpu::Conv2dShape red{c, b.h, b.w, c, sr, sr, sr, sr, 0, 0, 1};
+                red.input_hwc = red.output_hwc = true;
+                gpu::conv2d(s, red, b.t, wt(p + "attn.sr.weight"), &wt(p + "attn.sr.bias"), b.reduced);
+                gpu::layernorm(s, b.reduced, wt(p + "attn.norm.weight"), wt(p + "attn.norm.bias"), kEpsPatchAndSr,
+                               b.reduced_norm);
+                src = &b.reduced_norm;
+            }
+            gpu::linear(s, *src, wt(p + "attn.kv.weight"), &wt(p + "attn.kv.bias"), nullptr, b.kv);
+            gpu::attention(s, b.q, b.kv, config.heads[i], b.attn);
+            // x += proj(attn): written to t, then t is the new x (swap roles to avoid aliasing).
+            gpu::linear(s, b.attn, wt(p + "attn.proj.weight"), &wt(p + "attn.proj.bias"), &b.x, b.t);
+            std::swap(b.x, b.t);
+            gpu::layernorm(s, b.x, wt(p + "norm2.weight"), wt(p + "norm2.bias"), kEpsBlock, b.t);
+            gpu::linear(s, b.t, wt(p + "mlp.fc1.weight"), &wt(p + "mlp.fc1.bias"), nullptr, b.hidden);
+            const int hidden = c * config.mlp_ratio;
+            gpu::Conv2dShape dw{hidden, b.h, b.w, hidden, 3, 3, 1, 1, 1, 1, hidden};
+            dw.input_hwc = dw.output_hwc = dw.gelu = true;
+            gpu::conv2d(s, dw, b.hidden, wt(p + "mlp.dwconv.dwconv.weight"), &wt(p + "mlp.dwconv.dwconv.bias"),
+                        b.hidden_act);
+            gpu::linear(s, b.hidden_act, wt(p + "mlp.fc2.weight"), &wt(p + "mlp.fc2.bias"), &b.x, b.t);
+            std::swap(b.x, b.t);
+        }
+        const std::string n = "norm" + std::to_string(stage);
+        gpu::layernorm(s, b.x, wt(n + ".weight"), wt(n + ".bias"), kEpsBlock, out);
+    }
+
+    void record() {
+        const int h4 = height / 4, w4 = width / 4;
+        const int64_t n1 = int64_t(h4) * w4;
+        rgb = act({1, 3, height, width}, "rgb");
+        sn = act({1, 3, height, width}, "sn");
+        logits = act({1, config.num_classes, h4, w4}, "logits");
+        StageBuffers s1 = make_stage_buffers(1, h4, w4);
+        gpu::GpuTensor x_rgb = act({n1, 64}, "stage1.rgb_out"), x_sn = act({n1, 64}, "stage1.sn_out");
+        gpu::GpuTensor sum = act({n1, 64}, "cam.sum"), f = act({n1, 64}, "cam.fc");
+        c[0] = act({n1, config.dims[0]}, "c1");
+        gpu::GpuTensor stage2_in = act({n1, config.dims[0]}, "stage2.input");
+        int hh[4] = {h4, h4 / 2, h4 / 4, h4 / 8}, ww[4] = {w4, w4 / 2, w4 / 4, w4 / 8};
+        for (int i = 1; i < 4; ++i) c[i] = act({int64_t(hh[i]) * ww[i], config.dims[i]}, "c" + std::to_string(i + 1));
+        gpu::GpuTensor z = act({n1, config.decoder_dim}, "decoder.z");
+        gpu::GpuTensor lowres[4];
+        for (int i = 1; i < 4; ++i)
+            lowres[i] = act({int64_t(hh[i]) * ww[i], config.decoder_dim}, "decoder.low" + std::to_string(i + 1));
+
+        seq = std::make_unique<vk::CommandSequence>(g().ctx, g().pipelines);
+        vk::CommandSequence& s = *seq;
+        s.begin();
+        record_stage(s, 1, rgb, 3, height, width, false, s1, x_rgb);
+        s.mark("stage1_rgb");
+        record_stage(s, 1, sn, 3, height, width, false, s1, x_sn);
+        s.mark("stage1_sn");
+        gpu::elementwise(s, gpu::Elementwise::Add, x_rgb, &x_sn, sum);
+        gpu::linear(s, sum, wt("cam.fc.weight"), &wt("cam.fc.bias"), nullptr, f);
+        gpu::cam_fusion(s, x_rgb, x_sn, f, c[0], stage2_in);
+        s.mark("fusion");
+        const gpu::GpuTensor* prev = &stage2_in;
+        for (int st = 2; st <= 4; ++st) {
+            const int i = st - 1;
+            StageBuffers b = make_stage_buffers(st, hh[i], ww[i]);
+            record_stage(s, st, *prev, config.dims[i - 1], hh[i - 1], ww[i - 1], true, b, c[i]);
+            prev = &c[i];
+            s.mark("stage" + std::to_string(st));
+        }
+        // Decoder (folded): z = c1 A1^T + a1; z += up(ci Ai^T + ai); ReLU; pred 1x1 conv -> CHW.
+        gpu::linear(s, c[0], wt("decoder.A1"), &wt("decoder.a1"), nullptr, z);
+        for (int i = 1; i < 4; ++i) {
+            const std::string k = std::to_string(i + 1);
+            gpu::linear(s, c[i], wt("decoder.A" + k), &wt("decoder.a" + k), nullptr, lowres[i]);
+            gpu::resize_bilinear(s, lowres[i], config.decoder_dim, hh[i], ww[i], z, h4, w4, true, true);
+        }
+        gpu::elementwise(s, gpu::Elementwise::Relu, z, nullptr, z);
+        gpu::Conv2dShape pred{config.decoder_dim, h4, w4, config.num_classes, 1, 1, 1, 1, 0, 0, 1};
+        pred.input_hwc = true;
+        pred.output_hwc = false;
+        gpu::conv2d(s, pred, z, wt("head.linear_pred.weight"), &wt("head.linear_pred.bias"), logits);
+        s.mark("decoder");
+        s.end();
+    }
+};
+
+GpuNetwork::GpuNetwork(Engine& engine, const StateDict& state, int width, int height)
+    : impl_(std::make_unique<Impl>(engine, state, width, height)) {
+    validate_state_dict(state, impl_->config);
+    require(width >= 32 && height >= 32 && width % 32 == 0 && height % 32 == 0,
+            "network size " + std::to_string(width) + "x" + std::to_string(height) +
+                " is not a multiple of 32 in both dimensions (e.g. 1280x704)");
+    for (const auto& [name, t] : state.tensors) {
+        if (is_ignored_entry(name) || name.rfind("head.linear_c", 0) == 0 || name.rfind("head.linear_fuse", 0) == 0)
+            continue;  // decoder linears and fusion are uploaded folded
+        impl_->weights[name] = gpu::upload(impl_->g(), t, name);
+        impl_->bytes += impl_->weights[name].buffer->size();
+    }
+    FoldedDecoder fd = fold_decoder(state, impl_->config);
+    for (int i = 0; i < 4; ++i) {
+        const std::string k = std::to_string(i + 1);
+        impl_->weights["decoder.A" + k] = gpu::upload(impl_->g(), fd.weight[i], "decoder.A" + k);
+        impl_->weights["decoder.a" + k] = gpu::upload(impl_->g(), fd.bias[i], "decoder.a" + k);
+        impl_->bytes += fd.weight[i].bytes() + fd.bias[i].bytes();
+    }
+    impl_->record();
+}
+
+GpuNetwork::~GpuNetwork() = default;
+const NetConfig& GpuNetwork::config() const { return impl_->config; }
+int GpuNetwork::width() const { return impl_->width; }
+int GpuNetwork::height() const { return impl_->height; }
+uint64_t GpuNetwork::device_bytes() const { return impl_->bytes; }
+
+Tensor GpuNetwork::forward(const Tensor& rgb, const Tensor& sn, NetFeatures* features) {
+    check_network_inputs(rgb, sn);
+    require(rgb.shape[2] == impl_->height && rgb.shape[3] == impl_->width,
+            "GPU network was recorded for " + std::to_string(impl_->width) + "x" + std::to_string(impl_->height) +
+                ", got input " + rgb.shape_str());
+    gpu::upload_into(rgb, impl_->rgb);
+    gpu::upload_into(sn, impl_->sn);
+    impl_->seq->submit_and_wait();
+    if (features) {
+        const int h4 = impl_->height / 4, w4 = impl_->width / 4;
+        for (int i = 0; i < 4; ++i) {
+            Tensor tokens = gpu::download(impl_->c[i]);
+            const int hi = h4 >> i, wi = w4 >> i;
+            const int64_t ch = tokens.shape[1];
+            Tensor chw({1, ch, hi, wi});
+            for (int64_t c = 0; c < ch; ++c)
+                for (int64_t p = 0; p < int64_t(hi) * wi; ++p) chw.data[c * hi * wi + p] = tokens.data[p * ch + c];
+            (*features)["c" + std::to_string(i + 1)] = chw;
+        }
+    }
+    return gpu::download(impl_->logits);
+}
+
+std::vector<StageTime> GpuNetwork::stage_times() const {
+    std::vector<StageTime> out;
+    for (auto& [label, ms] : impl_->seq->stage_times_ms()) out.push_back({label, ms});
+    return out;
+}
+
+}  // namespace offnet

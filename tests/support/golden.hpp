@@ -1,0 +1,14 @@
+// Golden data made at test time by the repo's PyTorch scripts (Debian's python3-torch).
+#pragma once
+#include <string>
+
+namespace offnet::test {
+
+// Runs scripts/make_net_golden.py into build/golden/<variant>_<w>x<h>_s<seed>/ (reused when it
+// is already complete) and returns that folder. Fails the test when the script fails.
+std::string net_golden(const std::string& variant, int width, int height, int seed, bool stages = true);
+bool python_torch_available();
+// Runs a shell command, returns its exit status.
+int run_command(const std::string& cmd);
+
+}  // namespace offnet::test

@@ -1,0 +1,48 @@
+// Whole-network parity: CPU reference and Vulkan forward pass against PyTorch 1.13 on seeded
+// random checkpoints written by scripts/make_net_golden.py (torch.save of the state_dict of our
+// own PyTorch definition with the published entry names), at small sizes for b1 and b2.
+//
+// Tolerance: logits are O(1) (std ~0.3 with these random weights) after ~20 float32 layers;
+// reordered fp32 sums give ~1e-6 relative error per layer, and layernorms amplify it by
+// 1/std of their input. The bar is the issue's: max abs 1e-3 (relative 1e-3), NMSE 1e-8, and the
+// argmax masks agree on >= 99.99% of pixels.
+#include <gtest/gtest.h>
+
+#include "offnet/error.hpp"
+#include "offnet/network.hpp"
+#include "support/golden.hpp"
+#include "support/network_parity.hpp"
+
+using namespace offnet;
+
+namespace {
+const test::Tolerance kNetTol{1e-3, 1e-3, 1e-8};
+}
+
+TEST(NetworkParity, B1SmallCpuAndGpu) {
+    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    test::check_network_against_torch(test::net_golden("b1", 96, 64, 0), true, true, kNetTol, 0.9999);
+}
+
+TEST(NetworkParity, B2SmallCpuAndGpu) {
+    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    test::check_network_against_torch(test::net_golden("b2", 128, 96, 1), true, true, kNetTol, 0.9999);
+}
+
+TEST(NetworkParity, B1NonSquareGpu) {
+    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    test::check_network_against_torch(test::net_golden("b1", 160, 32, 2), false, true, kNetTol, 0.9999);
+}
+
+TEST(Network, RejectsSizesThatAreNotMultiplesOf32) {
+    Tensor rgb({1, 3, 70, 96}), sn({1, 3, 70, 96});
+    try {
+        check_network_inputs(rgb, sn);
+        FAIL();
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("multiple of 32"), std::string::npos) << e.what();
+    }
+    Tensor bad({1, 4, 64, 64});
+    EXPECT_THROW(check_network_inputs(bad, bad), Error);
+    EXPECT_THROW(check_network_inputs(Tensor({1, 3, 64, 64}), Tensor({1, 3, 64, 96})), Error);
+}
