@@ -1,0 +1,94 @@
+// Calibration readers for ORFD (cam_K, cam_RT, lidar_R, lidar_T) and KITTI (P2, R0_rect,
+// Tr_velo_to_cam). Both formats are `key: floats` lines, so one parser serves both.
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "offnet/error.hpp"
+#include "offnet/sensor_io.hpp"
+
+namespace offnet {
+namespace {
+
+// key -> raw text after the colon. Values are parsed only for the keys asked for, so an unknown
+// key with non-numeric content (some KITTI variants have such lines) cannot break a read.
+std::map<std::string, std::string> read_key_lines(const std::string& path) {
+    std::ifstream in(path);
+    require(static_cast<bool>(in), "calib file " + path + ": cannot open");
+    std::map<std::string, std::string> lines;
+    std::string line;
+    while (std::getline(in, line)) {
+        const size_t colon = line.find(':');
+        if (colon == std::string::npos) continue;  // blank or foreign line
+        std::string key = line.substr(0, colon);
+        const size_t b = key.find_first_not_of(" \t\r");
+        const size_t e = key.find_last_not_of(" \t\r");
+        if (b == std::string::npos) continue;
+        key = key.substr(b, e - b + 1);
+        lines.emplace(key, line.substr(colon + 1));  // first occurrence wins
+    }
+    return lines;
+}
+
+template <size_t N>
+std::array<double, N> parse_key(const std::map<std::string, std::string>& lines,
+                                const std::string& key, const std::string& path) {
+    auto it = lines.find(key);
+    require(it != lines.end(), "calib file " + path + ": missing key '" + key + "' (expected " +
+                                   std::to_string(N) + " floats)");
+    std::istringstream ss(it->second);
+    std::vector<double> values;
+    std::string token;
+    while (ss >> token) {
+        errno = 0;
+        char* end = nullptr;
+        const double v = std::strtod(token.c_str(), &end);
+        require(end != token.c_str() && *end == '\0' && errno != ERANGE && std::isfinite(v),
+                "calib file " + path + ": key '" + key + "' has a non-numeric value '" + token + "'");
+        values.push_back(v);
+    }
+    require(values.size() == N, "calib file " + path + ": key '" + key + "' has " +
+                                    std::to_string(values.size()) + " floats, expected " +
+                                    std::to_string(N));
+    std::array<double, N> out{};
+    for (size_t i = 0; i < N; ++i) out[i] = values[i];
+    return out;
+}
+
+}  // namespace
+
+OrfdCalib read_orfd_calib(const std::string& path) {
+    const auto lines = read_key_lines(path);
+    OrfdCalib c;
+    c.K = parse_key<9>(lines, "cam_K", path);
+    c.RT = parse_key<16>(lines, "cam_RT", path);
+    c.lidar_R = parse_key<9>(lines, "lidar_R", path);
+    c.lidar_T = parse_key<3>(lines, "lidar_T", path);
+    require(c.K[0] > 0 && c.K[4] > 0, "calib file " + path + ": cam_K must have fx, fy > 0");
+    return c;
+}
+
+KittiCalib read_kitti_calib(const std::string& path) {
+    const auto lines = read_key_lines(path);
+    KittiCalib c;
+    c.P2 = parse_key<12>(lines, "P2", path);
+    c.R0_rect = parse_key<9>(lines, "R0_rect", path);
+    c.Tr_velo_to_cam = parse_key<12>(lines, "Tr_velo_to_cam", path);
+    require(c.P2[0] > 0 && c.P2[5] > 0, "calib file " + path + ": P2 must have fx, fy > 0");
+    return c;
+}
+
+CameraIntrinsics OrfdCalib::intrinsics() const {
+    return {static_cast<float>(K[0]), static_cast<float>(K[4]), static_cast<float>(K[2]),
+            static_cast<float>(K[5])};
+}
+
+CameraIntrinsics KittiCalib::intrinsics() const {
+    return {static_cast<float>(P2[0]), static_cast<float>(P2[5]), static_cast<float>(P2[2]),
+            static_cast<float>(P2[6])};
+}
+
+}  // namespace offnet
