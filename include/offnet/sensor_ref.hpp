@@ -37,6 +37,7 @@ ProjectionParams kitti_projection(const KittiCalib& calib, int width, int height
 struct ProjectedPoints {
     std::vector<int> u, v;       // integer pixel column/row, in range
     std::vector<float> depth;    // s (the camera-frame z), > 0
+    std::vector<int> source;     // index of the point in the PointCloud it came from
     size_t size() const { return depth.size(); }
 };
 

@@ -87,6 +87,7 @@ ProjectedPoints project_points(const PointCloud& cloud, const ProjectionParams& 
         out.u.push_back(static_cast<int>(uf));
         out.v.push_back(static_cast<int>(vf));
         out.depth.push_back(s);
+        out.source.push_back(static_cast<int>(i));
     }
     return out;
 }
