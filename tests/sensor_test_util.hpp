@@ -1,0 +1,52 @@
+// Helpers shared by the sensor tests: data paths, a scratch directory, and running the golden
+// scripts with /usr/bin/python3 (tests skip when it lacks torch / scipy / cv2).
+#pragma once
+#include <cstdlib>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#ifndef OFFNET_SOURCE_DIR
+#define OFFNET_SOURCE_DIR "."
+#endif
+
+namespace offnet_test {
+
+inline std::string source_path(const std::string& rel) { return std::string(OFFNET_SOURCE_DIR) + "/" + rel; }
+inline std::string data_path(const std::string& rel) { return source_path("data/" + rel); }
+
+// A fresh directory under $TMPDIR (or /tmp), one per test process.
+inline const std::string& scratch_dir() {
+    static const std::string dir = [] {
+        const char* t = std::getenv("TMPDIR");
+        std::string templ = std::string(t && *t ? t : "/tmp") + "/offnet_sensor_XXXXXX";
+        char* made = mkdtemp(templ.data());
+        if (!made) throw std::runtime_error("cannot create a scratch directory");
+        return std::string(made);
+    }();
+    return dir;
+}
+inline std::string scratch(const std::string& name) { return scratch_dir() + "/" + name; }
+
+constexpr const char* kPython = "/usr/bin/python3";
+
+// True if /usr/bin/python3 can import every module in `modules` (space separated).
+inline bool python_has(const std::string& modules) {
+    std::string imports;
+    for (size_t b = 0; b < modules.size();) {
+        size_t e = modules.find(' ', b);
+        if (e == std::string::npos) e = modules.size();
+        if (e > b) imports += "import " + modules.substr(b, e - b) + ";";
+        b = e + 1;
+    }
+    const std::string cmd = std::string(kPython) + " -c '" + imports + "' >/dev/null 2>&1";
+    return std::system(cmd.c_str()) == 0;
+}
+
+// Runs scripts/<script> with arguments; true on exit status 0.
+inline bool run_script(const std::string& script, const std::string& args) {
+    const std::string cmd = std::string(kPython) + " " + source_path("scripts/" + script) + " " + args;
+    return std::system(cmd.c_str()) == 0;
+}
+
+}  // namespace offnet_test
