@@ -17,15 +17,20 @@ namespace {
 
 // Subdiv2D surrounds the points by a virtual triangle whose corners sit about 3x the bounding
 // rectangle away; hull triangles whose circumcircle contains such a corner are then missing,
-// which leaves thin gaps along the convex hull (SciPy/Qhull fills them). A rectangle padded by
-// kHullPad times the image size pushes the corners far enough out that the gaps become
-// negligible (measured in tests/test_sensor_ref.cpp), while the in-circle test (OpenCV computes
-// it in double on absolute coordinates) stays accurate.
-constexpr int kHullPad = 8;
+// which leaves thin gaps along the convex hull (SciPy/Qhull fills them). With the bare image
+// rectangle this lost 1.6-5.8% of the covered pixels on the KITTI frames; a rectangle padded by
+// 8x the image size lost none (tests/test_sensor_ref.cpp). The in-circle test (OpenCV computes
+// it in double on absolute coordinates) is exact for the real points at that size. Coverage is
+// verified: the triangles' area must equal the convex hull's, else a larger pad is tried and
+// finally an Error is thrown (never a silently incomplete hull).
+constexpr int kHullPads[] = {8, 64, 512};
 
 int64_t edge_fn(int ax, int ay, int bx, int by, int px, int py) {
     return static_cast<int64_t>(bx - ax) * (py - ay) - static_cast<int64_t>(by - ay) * (px - ax);
 }
+
+void triangulate_padded(Triangulation& tri, const std::vector<int>& index, int width, int height,
+                        int pad_factor);
 
 }  // namespace
 
@@ -67,9 +72,40 @@ Triangulation delaunay_triangulate(const ProjectedPoints& pts, int width, int he
     }
     if (tri.px.size() < 3) return tri;
 
+    // Twice the convex hull's area, exact (integer vertices).
+    std::vector<cv::Point> pix(tri.px.size()), hull;
+    for (size_t i = 0; i < pix.size(); ++i) pix[i] = cv::Point(static_cast<int>(tri.px[i]), static_cast<int>(tri.py[i]));
+    cv::convexHull(pix, hull);
+    int64_t hull_area2 = 0;
+    for (size_t i = 0; i < hull.size(); ++i) {
+        const cv::Point& a = hull[i];
+        const cv::Point& b = hull[(i + 1) % hull.size()];
+        hull_area2 += static_cast<int64_t>(a.x) * b.y - static_cast<int64_t>(b.x) * a.y;
+    }
+    hull_area2 = hull_area2 < 0 ? -hull_area2 : hull_area2;
+
+    for (int pad_factor : kHullPads) {
+        tri.triangles.clear();
+        triangulate_padded(tri, index, width, height, pad_factor);
+        int64_t area2 = 0;
+        for (const auto& t : tri.triangles)
+            area2 += edge_fn(static_cast<int>(tri.px[t[0]]), static_cast<int>(tri.py[t[0]]),
+                             static_cast<int>(tri.px[t[1]]), static_cast<int>(tri.py[t[1]]),
+                             static_cast<int>(tri.px[t[2]]), static_cast<int>(tri.py[t[2]]));
+        if (area2 == hull_area2) return tri;
+    }
+    throw Error("delaunay_triangulate: cv::Subdiv2D's triangles do not cover the convex hull of the " +
+                std::to_string(tri.px.size()) + " points (degenerate input?)");
+}
+
+namespace {
+
+// Runs Subdiv2D on tri's unique points and fills tri.triangles (canonical order, see header).
+void triangulate_padded(Triangulation& tri, const std::vector<int>& index, int width, int height,
+                        int pad_factor) {
     std::vector<cv::Vec6f> list;
     try {
-        const int pad = kHullPad * std::max(width, height);
+        const int pad = pad_factor * std::max(width, height);
         cv::Subdiv2D subdiv(cv::Rect(-pad, -pad, width + 2 * pad, height + 2 * pad));
         for (size_t i = 0; i < tri.px.size(); ++i) subdiv.insert(cv::Point2f(tri.px[i], tri.py[i]));
         subdiv.getTriangleList(list);
@@ -103,8 +139,9 @@ Triangulation delaunay_triangulate(const ProjectedPoints& pts, int width, int he
     }
     std::sort(tri.triangles.begin(), tri.triangles.end());
     tri.triangles.erase(std::unique(tri.triangles.begin(), tri.triangles.end()), tri.triangles.end());
-    return tri;
 }
+
+}  // namespace
 
 Tensor rasterize_triangulation(const Triangulation& tri, int width, int height) {
     require(width > 0 && height > 0 && static_cast<int64_t>(width) * height <= (1 << 26),
