@@ -28,7 +28,11 @@ inline const std::string& scratch_dir() {
 }
 inline std::string scratch(const std::string& name) { return scratch_dir() + "/" + name; }
 
+#ifdef OFFNET_PYTHON
+constexpr const char* kPython = OFFNET_PYTHON;  // the lead's CMake defines it
+#else
 constexpr const char* kPython = "/usr/bin/python3";
+#endif
 
 // True if /usr/bin/python3 can import every module in `modules` (space separated).
 inline bool python_has(const std::string& modules) {

@@ -23,8 +23,10 @@ namespace offnet {
 //   keep   if s > 0 and 0 <= u < width and 0 <= v < height; depth = s
 // Precision: the per-point math is float32 in a fixed order (below), without fused multiply-add
 // (a shader must mark these `precise`). NumPy's reference does every step in float64 and
-// separately (R, T, K applied one after the other); the test counts the points that land on a
-// different pixel because of that (a few per 100k, always half-integer ties at a boundary).
+// separately (R, T, K applied one after the other); tests/test_sensor_ref.cpp counts the points
+// that land on another pixel because of that: 2, 0 and 2 of about 20k kept points on the three
+// KITTI scans (su/s within float rounding of a half-integer), none kept/dropped differently;
+// depth differs by at most 2.4e-7 relative.
 struct ProjectionParams {
     float M[12];         // 3x4 row-major: pixel-homogeneous from LiDAR, K included
     float keep_row[4];   // linear pre-filter on the LiDAR point (see above)
@@ -49,9 +51,12 @@ Tensor sparse_depth(const ProjectedPoints& points, int width, int height);
 
 // ---------------------------------------------------------------- dense depth (section 4)
 
-// Delaunay triangulation of the distinct integer pixel positions. Coincident points keep the
-// smallest depth (the sparse-depth rule). Triangles are counter-clockwise in (x=u, y=v) with
-// their smallest vertex index first, sorted lexicographically, zero-area ones dropped.
+// Delaunay triangulation (cv::Subdiv2D) of the distinct integer pixel positions. Coincident
+// points keep the smallest depth (the sparse-depth rule; SciPy keeps an order-dependent one).
+// Unique points are numbered in raster order (v, then u). Triangles are counter-clockwise in
+// (x=u, y=v) with their smallest vertex index first, sorted lexicographically, zero-area ones
+// dropped; their union is checked to be the convex hull (Error otherwise). Where 4+ points are
+// co-circular the triangulation is not unique and may differ from Qhull's (see the tests).
 struct Triangulation {
     std::vector<std::array<int, 3>> triangles;  // indices into px/py/depth
     std::vector<float> px, py, depth;           // px = u, py = v (integers stored as float)
