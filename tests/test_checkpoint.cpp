@@ -18,6 +18,9 @@
 #ifndef OFFNET_SOURCE_DIR
 #define OFFNET_SOURCE_DIR "."
 #endif
+#ifndef OFFNET_PYTHON
+#define OFFNET_PYTHON "/usr/bin/python3"  // the Debian python with torch, not a pyenv shim
+#endif
 
 namespace {
 
@@ -313,7 +316,7 @@ TEST(NetConfig, ValidateNamesMissingWrongAndUnexpectedEntries) {
 
 // ---- a full-size random b1 checkpoint, generated at test time --------------------------------------
 
-const char* const kPython = "/usr/bin/python3";
+const char* const kPython = OFFNET_PYTHON;
 
 bool python_with_torch() {
     static const bool ok =
