@@ -222,16 +222,23 @@ int64_t checked_numel(const std::vector<int64_t>& sizes, const std::string& what
     return n;
 }
 
-// Copies the (possibly strided) view out of its storage bytes into C order.
-std::string gather_view(const TensorRef& t, const std::string& storage, int elem, int64_t numel) {
-    std::string out(static_cast<size_t>(numel * elem), '\0');
-    if (numel == 0) return out;
+// Copies the (possibly strided) view out of its storage bytes into `dst`, in C order.
+void gather_view(const TensorRef& t, const std::string& storage, int elem, int64_t numel, char* dst) {
+    if (numel == 0) return;
     const size_t rank = t.sizes.size();
+    bool contiguous = true;  // the common case: one memcpy
+    for (int64_t d = static_cast<int64_t>(rank) - 1, expect = 1; d >= 0; --d) {
+        if (t.sizes[static_cast<size_t>(d)] != 1 && t.strides[static_cast<size_t>(d)] != expect) contiguous = false;
+        expect *= t.sizes[static_cast<size_t>(d)];
+    }
+    if (contiguous) {
+        std::memcpy(dst, &storage[static_cast<size_t>(t.offset * elem)], static_cast<size_t>(numel * elem));
+        return;
+    }
     std::vector<int64_t> index(rank, 0);
     int64_t src = t.offset;  // element offset of the current index
     for (int64_t i = 0; i < numel; ++i) {
-        std::memcpy(&out[static_cast<size_t>(i * elem)], &storage[static_cast<size_t>(src * elem)],
-                    static_cast<size_t>(elem));
+        std::memcpy(dst + i * elem, &storage[static_cast<size_t>(src * elem)], static_cast<size_t>(elem));
         // Advance the multi-index, last dimension fastest.
         for (size_t d = rank; d-- > 0;) {
             if (++index[d] < t.sizes[d]) {
@@ -242,7 +249,6 @@ std::string gather_view(const TensorRef& t, const std::string& storage, int elem
             index[d] = 0;
         }
     }
-    return out;
 }
 
 void byteswap_elements(std::string& bytes, int elem) {
@@ -272,6 +278,10 @@ StateDict read_torch_zip(const std::string& path) {
     StateDict out;
     std::vector<std::string> storage_bytes(hooks.storages.size());
     std::vector<bool> storage_loaded(hooks.storages.size(), false);
+    // Entries left that use each storage, so its bytes can be dropped after the last one.
+    std::vector<int> uses_left(hooks.storages.size(), 0);
+    for (const auto& kv : dict->entries)
+        if (TorchHooks::is_tensor(kv.second)) ++uses_left[hooks.tensors[kv.second->object_index].storage];
     for (const auto& [key_value, value] : dict->entries) {
         require(key_value->is(Kind::String), where + ": state_dict has a " +
                                                  std::string(pickle::kind_name(key_value->kind)) + " key, expected str");
@@ -312,17 +322,17 @@ StateDict read_torch_zip(const std::string& path) {
                         ") needs " + std::to_string(last + 1) + " elements of storage '" + entry + "', which has " +
                         std::to_string(std::min(have, s.numel)) + " (truncated?)");
         }
-        std::string data = gather_view(t, bytes, elem, numel);
         if (dtype == "float32") {
             Tensor tensor(t.sizes);
-            if (!data.empty()) std::memcpy(tensor.ptr(), data.data(), data.size());
+            gather_view(t, bytes, elem, numel, reinterpret_cast<char*>(tensor.ptr()));
             out.tensors.emplace(name, std::move(tensor));
         } else {
             std::vector<int64_t> values(static_cast<size_t>(numel));
-            if (!data.empty()) std::memcpy(values.data(), data.data(), data.size());
+            gather_view(t, bytes, elem, numel, reinterpret_cast<char*>(values.data()));
             out.int64s.emplace(name, std::move(values));
             out.int64_shapes.emplace(name, t.sizes);
         }
+        if (--uses_left[t.storage] == 0) std::string().swap(storage_bytes[t.storage]);
     }
     require(out.size() > 0, where + ": the state_dict has no entries");
     return out;
