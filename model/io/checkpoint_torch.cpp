@@ -129,9 +129,12 @@ public:
         return v;
     }
 
-    void build(Value* object, Value* state) override {
-        if (is_tensor(object)) return;  // Parameter state (e.g. requires_grad extras): irrelevant
-        pickle::PickleHooks::build(object, state);
+    void build(Value* object, Value*) override {
+        // A state_dict is an OrderedDict carrying a `_metadata` attribute (module versions), and a
+        // Parameter may carry extra attributes; neither matters for the values.
+        require(object->is(Kind::Dict) || is_tensor(object),
+                where_ + ": pickle sets attributes (BUILD) on a " + pickle::kind_name(object->kind) +
+                    ", expected a dict or tensor");
     }
 
     static bool is_tensor(const Value* v) { return v->is(Kind::Object) && v->name == "tensor"; }

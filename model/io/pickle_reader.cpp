@@ -50,12 +50,6 @@ Value* Arena::make_string(std::string s) {
     return x;
 }
 
-void PickleHooks::build(Value* object, Value*) {
-    // A state_dict is an OrderedDict carrying a `_metadata` attribute; attributes do not matter here.
-    require(object->is(Kind::Dict),
-            std::string("pickle BUILD on a ") + kind_name(object->kind) + " is not supported");
-}
-
 namespace {
 
 // Interprets one pickle program. Every read is bounds-checked against the input.

@@ -53,9 +53,8 @@ public:
     virtual Value* reduce(Arena& arena, Value* callable, Value* args) = 0;
     // BINPERSID: resolve a persistent id (torch uses it for tensor storages).
     virtual Value* persistent_load(Arena& arena, Value* pid) = 0;
-    // BUILD: set `state` on `object` (e.g. the _metadata attribute of a state_dict). Default: refuse
-    // anything but dicts, whose extra attributes are ignored.
-    virtual void build(Value* object, Value* state);
+    // BUILD: set `state` on `object` (e.g. the _metadata attribute of a state_dict); throw to refuse.
+    virtual void build(Value* object, Value* state) = 0;
 };
 
 // Runs the pickle program in `bytes` and returns the value left by STOP. `where` names the source
