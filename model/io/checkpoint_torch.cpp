@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cstring>
 #include <new>
+#include <unordered_map>
 
 #include "model/io/pickle_reader.hpp"
 #include "model/io/zip_archive.hpp"
@@ -114,10 +115,9 @@ public:
                                                                "' has a bad element count");
         const StorageType* type = storage_type(p[1]->name);
         // Views of one tensor share a storage: resolve the key once.
-        size_t index = storages.size();
-        for (size_t i = 0; i < storages.size(); ++i)
-            if (storages[i].key == p[2]->text) index = i;
-        if (index == storages.size()) {
+        auto [it, added] = storage_index_.emplace(p[2]->text, storages.size());
+        const size_t index = it->second;
+        if (added) {
             storages.push_back({type, p[2]->text, p[4]->integer});
         } else {
             require(storages[index].type == type, where_ + ": storage '" + p[2]->text +
@@ -174,6 +174,7 @@ private:
     }
 
     std::string where_;
+    std::unordered_map<std::string, size_t> storage_index_;  // storage key -> index in storages
 };
 
 // Finds the one `<folder>/data.pkl` of a torch zip and returns `<folder>`.
