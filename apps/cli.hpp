@@ -55,5 +55,8 @@ void print_command_help(const Command& cmd, FILE* out);
 
 // Command entry points (apps/cmd_<name>.cpp).
 int run_devices(const Args&);
+int run_net(const Args&);
+int run_convert(const Args&);
+int run_bench(const Args&);
 
 }  // namespace offnet::cli

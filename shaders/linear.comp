@@ -1,7 +1,8 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// linear: Y[M,N] = X[M,K] * W[N,K]^T (+ bias[N]) (+ residual R[M,N]) (then ReLU if asked).
-// Layouts: all row-major float32. W is PyTorch's nn.Linear weight (out_features x in_features).
+// linear: Y[M,N] = X[M,K] * WT[K,N] (+ bias[N]) (+ residual R[M,N]) (then ReLU if asked).
+// Layouts: all row-major float32. WT is nn.Linear's weight transposed (in x out), the device
+// layout of every linear weight. Generic path for any M, N, K (linear_vec4 takes K, N % 4 == 0).
 // Work split: a 16x16 workgroup computes a 64x64 tile of Y; invocation (tx, ty) owns the 4x4
 // elements at rows tile_row + ty + 16*i, columns tile_col + tx + 16*j (strided, so neighbouring
 // invocations touch neighbouring addresses). K is walked in steps of 16 through shared memory
@@ -43,7 +44,7 @@ void main() {
             uint gr = row0 + r;
             uint gc = col0 + r;
             tile_x[kk][r] = (gr < p.M && gk < p.K) ? X[gr * p.K + gk] : 0.0;
-            tile_w[kk][r] = (gc < p.N && gk < p.K) ? W[gc * p.K + gk] : 0.0;
+            tile_w[kk][r] = (gc < p.N && gk < p.K) ? W[gk * p.N + gc] : 0.0;
         }
         barrier();
         for (uint kk = 0; kk < TK; ++kk) {

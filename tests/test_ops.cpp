@@ -32,7 +32,9 @@ TEST(Ops, Linear) {
     // NMSE 1e-10 is ~3 orders above the typical rounding of 1e-13.
     const Tolerance tol{1e-4, 1e-4, 1e-10};
     for (auto [m, k, n] : std::vector<std::array<int64_t, 3>>{
-             {1, 1, 1}, {1, 7, 3}, {7, 3, 5}, {17, 13, 11}, {64, 64, 64}, {65, 17, 130}, {131, 97, 63}, {1000, 64, 256}}) {
+             {1, 1, 1}, {1, 7, 3}, {7, 3, 5}, {17, 13, 11}, {64, 64, 64}, {65, 17, 130}, {131, 97, 63}, {1000, 64, 256},
+             // K and N multiples of 4 take linear_vec4: odd M, N not a multiple of its 8-column block
+             {1, 4, 4}, {3, 8, 12}, {9, 20, 4}, {37, 64, 36}, {131, 320, 1280}, {1031, 128, 20}}) {
         for (int variant = 0; variant < 3; ++variant) {
             bool with_bias = variant >= 1, with_res = variant == 2, relu = variant == 2;
             uint32_t s = seed_of({m, k, n, variant});
@@ -45,8 +47,9 @@ TEST(Ops, Linear) {
                 },
                 [&](gpu::Gpu& g, const GT& x) {
                     auto y = gpu::empty(g, {m, n}, "y");
+                    auto wt = gpu::upload(g, ref::transpose2d(in[1]), "wt");
                     return run_gpu(g, y, [&](vk::CommandSequence& q) {
-                        gpu::linear(q, x[0], x[1], with_bias ? &x[2] : nullptr, with_res ? &x[3] : nullptr, y, relu);
+                        gpu::linear(q, x[0], wt, with_bias ? &x[2] : nullptr, with_res ? &x[3] : nullptr, y, relu);
                     });
                 },
                 tol);
@@ -218,7 +221,7 @@ TEST(Ops, Attention) {
 TEST(Ops, RejectsBadShapes) {
     gpu::Gpu& g = test::test_gpu();
     auto x = gpu::empty(g, {4, 3}, "x");
-    auto w = gpu::empty(g, {5, 4}, "w");
+    auto w = gpu::empty(g, {4, 5}, "w");
     auto y = gpu::empty(g, {4, 5}, "y");
     vk::CommandSequence seq(g.ctx, g.pipelines);
     seq.begin();

@@ -7,8 +7,9 @@
 
 namespace offnet::gpu {
 
-// y[M,N] = x[M,K] w[N,K]^T (+ bias[N]) (+ residual[M,N]) (ReLU if relu). M = x.numel / K.
-void linear(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& w, const GpuTensor* bias,
+// y[M,N] = x[M,K] wt[K,N] (+ bias[N]) (+ residual[M,N]) (ReLU if relu). M = x.numel / K.
+// wt is nn.Linear's weight TRANSPOSED (K x N): the device layout of every linear weight.
+void linear(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& wt, const GpuTensor* bias,
             const GpuTensor* residual, const GpuTensor& y, bool relu = false);
 
 // Per-row layernorm over the last dimension of x.

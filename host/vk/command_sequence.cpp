@@ -15,13 +15,33 @@ CommandSequence::CommandSequence(VulkanContext& ctx, PipelineCache& pipelines, u
     cmd_ = pool_.allocate();
 }
 
-CommandSequence::~CommandSequence() {
-    for (auto p : descriptor_pools_) vkDestroyDescriptorPool(ctx_.device(), p, nullptr);
+CommandSequence::~CommandSequence() { reset_descriptor_pools(); }
+
+VkBufferView CommandSequence::texel_view(const Buffer& buffer, VkDeviceSize offset, VkDeviceSize range) {
+    const auto& lim = ctx_.properties().limits;
+    require(range % 16 == 0, "texel binding of '" + buffer.name() + "': " + std::to_string(range) +
+                                 " bytes is not a whole number of RGBA32F texels");
+    require(range / 16 <= lim.maxTexelBufferElements,
+            "texel binding of '" + buffer.name() + "' has " + std::to_string(range / 16) +
+                " texels, more than the device's maxTexelBufferElements");
+    require(offset % lim.minTexelBufferOffsetAlignment == 0,
+            "texel binding of '" + buffer.name() + "': offset not aligned to minTexelBufferOffsetAlignment");
+    VkBufferViewCreateInfo ci{VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO};
+    ci.buffer = buffer.handle();
+    ci.format = VK_FORMAT_R32G32B32A32_SFLOAT;
+    ci.offset = offset;
+    ci.range = range;
+    VkBufferView view;
+    OFFNET_VK(vkCreateBufferView(ctx_.device(), &ci, nullptr, &view));
+    texel_views_.push_back(view);
+    return view;
 }
 
 void CommandSequence::reset_descriptor_pools() {
     for (auto p : descriptor_pools_) vkDestroyDescriptorPool(ctx_.device(), p, nullptr);
     descriptor_pools_.clear();
+    for (auto v : texel_views_) vkDestroyBufferView(ctx_.device(), v, nullptr);
+    texel_views_.clear();
     sets_in_last_pool_ = kSetsPerPool;
 }
 
@@ -111,6 +131,7 @@ void CommandSequence::dispatch(const PipelineDesc& desc, const std::vector<Buffe
 
     VkDescriptorSet set = allocate_set(pipe.set_layout());
     std::vector<VkDescriptorBufferInfo> infos(buffers.size());
+    std::vector<VkBufferView> views(buffers.size(), VK_NULL_HANDLE);
     std::vector<VkWriteDescriptorSet> writes(buffers.size());
     for (size_t i = 0; i < buffers.size(); ++i) {
         const auto& b = buffers[i];
@@ -118,7 +139,8 @@ void CommandSequence::dispatch(const PipelineDesc& desc, const std::vector<Buffe
         require(b.offset + range <= b.buffer->size(),
                 "dispatch of '" + desc.shader + "': binding " + std::to_string(i) + " ('" + b.buffer->name() +
                     "') range exceeds the buffer");
-        require(range <= lim.maxStorageBufferRange,
+        const bool texel = desc.bindings[i] == VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;
+        require(texel || range <= lim.maxStorageBufferRange,
                 "dispatch of '" + desc.shader + "': binding " + std::to_string(i) + " ('" + b.buffer->name() +
                     "') is " + std::to_string(range) + " bytes, more than the device's maxStorageBufferRange (" +
                     std::to_string(lim.maxStorageBufferRange) + "); the op must tile it");
@@ -126,12 +148,19 @@ void CommandSequence::dispatch(const PipelineDesc& desc, const std::vector<Buffe
                 "dispatch of '" + desc.shader + "': binding offset " + std::to_string(b.offset) +
                     " is not a multiple of minStorageBufferOffsetAlignment");
         infos[i] = {b.buffer->handle(), b.offset, range};
+        if (texel) {
+            require(b.access == Access::Read, "texel binding " + std::to_string(i) + " of '" + desc.shader + "' must be read-only");
+            views[i] = texel_view(*b.buffer, b.offset, range);
+        }
         writes[i] = VkWriteDescriptorSet{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
         writes[i].dstSet = set;
         writes[i].dstBinding = static_cast<uint32_t>(i);
         writes[i].descriptorCount = 1;
         writes[i].descriptorType = desc.bindings[i];
-        writes[i].pBufferInfo = &infos[i];
+        if (texel)
+            writes[i].pTexelBufferView = &views[i];
+        else
+            writes[i].pBufferInfo = &infos[i];
     }
     vkUpdateDescriptorSets(ctx_.device(), static_cast<uint32_t>(writes.size()), writes.data(), 0, nullptr);
     vkCmdBindPipeline(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, pipe.handle());

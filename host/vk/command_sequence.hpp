@@ -28,6 +28,9 @@ struct BufferRef {
     VkDeviceSize offset = 0;
     VkDeviceSize range = VK_WHOLE_SIZE;  // bytes from offset; VK_WHOLE_SIZE = to the end
 };
+// A binding whose PipelineDesc type is VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER is read through an
+// RGBA32F buffer view (texelFetch: one vec4 per texel). lavapipe runs texel fetches through its
+// vectorised sampler path, several times faster than storage-buffer loads with varying addresses.
 
 class CommandSequence {
 public:
@@ -58,6 +61,7 @@ public:
 private:
     VkDescriptorSet allocate_set(VkDescriptorSetLayout layout);
     void reset_descriptor_pools();
+    VkBufferView texel_view(const Buffer& buffer, VkDeviceSize offset, VkDeviceSize range);
 
     struct BufferState {
         bool written = false;  // written since the last barrier
@@ -71,6 +75,7 @@ private:
     TimestampQueryPool timestamps_;
     VkCommandBuffer cmd_ = VK_NULL_HANDLE;
     std::vector<VkDescriptorPool> descriptor_pools_;
+    std::vector<VkBufferView> texel_views_;  // RGBA32F views for texel-buffer bindings
     uint32_t sets_in_last_pool_ = 0;
     std::map<VkBuffer, BufferState> states_;
     std::vector<std::string> labels_;

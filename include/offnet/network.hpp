@@ -22,6 +22,9 @@ struct Gpu;
 // Intermediate maps, in PyTorch layout (1 x C x h x w), for debugging and per-stage parity.
 using NetFeatures = std::map<std::string, Tensor>;
 
+// A seeded random checkpoint with every published entry (see model/net/random_weights.cpp).
+StateDict random_state_dict(const NetConfig& config, uint32_t seed);
+
 // Throws an Error naming the problem when H or W is not a positive multiple of 32 or the input
 // shapes are not 1 x 3 x H x W.
 void check_network_inputs(const Tensor& rgb, const Tensor& sn);

@@ -13,6 +13,7 @@
 
 #include "host/gpu_tensor.hpp"
 #include "host/ops/gpu_ops.hpp"
+#include "model/ref/ref_ops.hpp"
 #include "offnet/error.hpp"
 #include "offnet/network.hpp"
 
@@ -234,13 +235,15 @@ GpuNetwork::GpuNetwork(Engine& engine, const StateDict& state, int width, int he
     for (const auto& [name, t] : state.tensors) {
         if (is_ignored_entry(name) || name.rfind("head.linear_c", 0) == 0 || name.rfind("head.linear_fuse", 0) == 0)
             continue;  // decoder linears and fusion are uploaded folded
-        impl_->weights[name] = gpu::upload(impl_->g(), t, name);
+        // Linear weights live transposed ([in, out]) on the device; conv weights as PyTorch has them.
+        const bool is_linear = t.rank() == 2;
+        impl_->weights[name] = gpu::upload(impl_->g(), is_linear ? ref::transpose2d(t) : t, name);
         impl_->bytes += impl_->weights[name].buffer->size();
     }
     FoldedDecoder fd = fold_decoder(state, impl_->config);
     for (int i = 0; i < 4; ++i) {
         const std::string k = std::to_string(i + 1);
-        impl_->weights["decoder.A" + k] = gpu::upload(impl_->g(), fd.weight[i], "decoder.A" + k);
+        impl_->weights["decoder.A" + k] = gpu::upload(impl_->g(), ref::transpose2d(fd.weight[i]), "decoder.A" + k);
         impl_->weights["decoder.a" + k] = gpu::upload(impl_->g(), fd.bias[i], "decoder.a" + k);
         impl_->bytes += fd.weight[i].bytes() + fd.bias[i].bytes();
     }

@@ -21,4 +21,13 @@ Tensor tokens_to_chw(const Tensor& tokens, int h, int w) {
     return x;
 }
 
+Tensor transpose2d(const Tensor& x) {
+    require(x.rank() == 2, "transpose2d: input must be 2-D, got " + x.shape_str());
+    const int64_t r = x.shape[0], c = x.shape[1];
+    Tensor t({c, r});
+    for (int64_t i = 0; i < r; ++i)
+        for (int64_t j = 0; j < c; ++j) t.data[j * r + i] = x.data[i * c + j];
+    return t;
+}
+
 }  // namespace offnet::ref

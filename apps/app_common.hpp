@@ -1,0 +1,22 @@
+// Helpers shared by the subcommands: weights, device, repo paths.
+#pragma once
+#include <string>
+
+#include "apps/cli.hpp"
+#include "offnet/checkpoint.hpp"
+#include "offnet/device.hpp"
+
+namespace offnet::cli {
+
+// --weights W (torch .pth or .safetensors), or a seeded random checkpoint of --variant (default
+// b2, seed --seed) when `allow_random` and no --weights is given.
+StateDict load_weights(const Args& args, bool allow_random);
+DeviceOptions device_options(const Args& args);  // --device N|name (not "cpu")
+bool wants_cpu(const Args& args);                // --device cpu
+// Folder with the repo's scripts/ and data/ (OFFNET_HOME, else the source tree it was built from).
+std::string repo_dir();
+// Common flag specs.
+FlagSpec device_flag();
+FlagSpec json_flag();
+
+}  // namespace offnet::cli

@@ -1,0 +1,122 @@
+// offnet bench: speed of the network on a device (a benchmark, never a test). Rounds after a
+// warm-up; per-stage GPU timestamps; optional PyTorch eager CPU baseline run in the same process
+// tree right after ours, with the ratio printed.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "apps/app_common.hpp"
+#include "offnet/error.hpp"
+#include "offnet/network.hpp"
+
+namespace offnet::cli {
+namespace {
+
+double median(std::vector<double> v) {
+    if (v.empty()) return 0;
+    std::sort(v.begin(), v.end());
+    return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+// Runs scripts/bench_torch.py and returns its median ms (negative on failure).
+double torch_baseline_ms(const std::string& weights, int w, int h, int rounds) {
+    std::string cmd = "/usr/bin/python3 " + repo_dir() + "/scripts/bench_torch.py --weights '" + weights +
+                      "' --width " + std::to_string(w) + " --height " + std::to_string(h) + " --rounds " +
+                      std::to_string(rounds) + " --threads 2";
+    std::FILE* p = popen(cmd.c_str(), "r");
+    if (!p) return -1;
+    char buf[512];
+    double ms = -1;
+    while (std::fgets(buf, sizeof buf, p)) {
+        std::string line = buf;
+        auto k = line.find("median_ms=");
+        if (k != std::string::npos) ms = std::atof(line.c_str() + k + 10);
+    }
+    return pclose(p) == 0 ? ms : -1;
+}
+
+}  // namespace
+
+int run_bench(const Args& args) {
+    int w = 1280, h = 704;
+    args.get_size("size", w, h);
+    const int rounds = std::max(1, args.get_int("rounds", 3));
+    StateDict state = load_weights(args, true);
+    const NetConfig cfg = derive_net_config(state);
+    const int64_t params = count_parameters(state);
+    Tensor rgb = random_tensor({1, 3, h, w}, 1, 0.0f, 1.0f), sn = random_tensor({1, 3, h, w}, 2, -1.0f, 1.0f);
+
+    std::vector<double> totals;
+    std::map<std::string, std::vector<double>> per_stage;
+    std::string device;
+    uint64_t peak = 0;
+    if (wants_cpu(args)) {
+        CpuNetwork net(state);
+        device = "cpu-reference";
+        net.forward(rgb, sn);  // warm-up
+        for (int r = 0; r < rounds; ++r) {
+            auto t0 = std::chrono::steady_clock::now();
+            net.forward(rgb, sn);
+            totals.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+        }
+    } else {
+        Engine engine(device_options(args));
+        device = engine.device().name;
+        GpuNetwork net(engine, state, w, h);
+        peak = net.device_bytes();
+        net.forward(rgb, sn);  // warm-up: JIT compilation of every pipeline, first-touch of memory
+        for (int r = 0; r < rounds; ++r) {
+            auto t0 = std::chrono::steady_clock::now();
+            net.forward(rgb, sn);
+            totals.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+            for (auto& s : net.stage_times()) per_stage[s.stage].push_back(s.ms);
+        }
+    }
+    const double med = median(totals);
+    std::printf("offnet bench: OFF-Net MiT-%s at %dx%d on %s, %d round(s) after a warm-up\n", cfg.variant.c_str(), w,
+                h, device.c_str(), rounds);
+    std::printf("  parameters:          %lld\n", static_cast<long long>(params));
+    if (peak) std::printf("  device memory:       %.1f MiB (weights + activations)\n", peak / 1048576.0);
+    for (auto& [stage, v] : per_stage) std::printf("  stage %-13s %10.1f ms (GPU timestamps, median)\n", stage.c_str(), median(v));
+    std::printf("  total (wall):        %10.1f ms median, min %.1f, max %.1f\n", med,
+                *std::min_element(totals.begin(), totals.end()), *std::max_element(totals.begin(), totals.end()));
+    std::printf("  frames per second:   %10.3f\n", 1000.0 / med);
+    double torch_ms = -1;
+    if (args.has("compare-torch")) {
+        std::string weights = args.get("weights");
+        std::string tmp;
+        if (weights.empty()) {
+            tmp = "/tmp/offnet_bench_random_" + cfg.variant + ".safetensors";
+            save_safetensors(tmp, state);
+            weights = tmp;
+        }
+        torch_ms = torch_baseline_ms(weights, w, h, std::max(1, args.get_int("torch-rounds", 2)));
+        if (torch_ms > 0)
+            std::printf("  PyTorch eager CPU:   %10.1f ms median (same weights, 2 threads)\n  ratio torch/offnet:  %10.2fx\n",
+                        torch_ms, torch_ms / med);
+        else
+            std::printf("  PyTorch baseline failed (is /usr/bin/python3 with torch installed?)\n");
+    }
+    if (args.has("json")) {
+        std::ofstream f(args.get("json"));
+        f << "{\"variant\": \"" << cfg.variant << "\", \"width\": " << w << ", \"height\": " << h << ", \"device\": \""
+          << device << "\", \"rounds\": " << rounds << ", \"median_ms\": " << med << ", \"fps\": " << 1000.0 / med
+          << ", \"params\": " << params << ", \"peak_device_bytes\": " << peak << ", \"stages_ms\": {";
+        bool first = true;
+        for (auto& [stage, v] : per_stage) {
+            f << (first ? "" : ", ") << "\"" << stage << "\": " << median(v);
+            first = false;
+        }
+        f << "}";
+        if (torch_ms > 0) f << ", \"torch_median_ms\": " << torch_ms << ", \"ratio_torch_over_offnet\": " << torch_ms / med;
+        f << "}\n";
+        if (!f.good()) throw Error(args.get("json") + ": cannot write");
+    }
+    return 0;
+}
+
+}  // namespace offnet::cli
