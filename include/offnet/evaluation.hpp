@@ -25,6 +25,9 @@ struct Confusion {
 };
 Confusion operator+(Confusion a, const Confusion& b);
 bool operator==(const Confusion& a, const Confusion& b);
+inline bool operator!=(const Confusion& a, const Confusion& b) { return !(a == b); }
+// "[[tn, fp], [fn, tp]]"
+std::string to_string(const Confusion& c);
 
 // For class 1, as the published test.py (spec section 5):
 //   accuracy  = (TP + TN) / all           precision = TP / (TP + FP)

@@ -22,6 +22,11 @@ bool operator==(const Confusion& a, const Confusion& b) {
     return a.tn == b.tn && a.fp == b.fp && a.fn == b.fn && a.tp == b.tp;
 }
 
+std::string to_string(const Confusion& c) {
+    return "[[" + std::to_string(c.tn) + ", " + std::to_string(c.fp) + "], [" + std::to_string(c.fn) +
+           ", " + std::to_string(c.tp) + "]]";
+}
+
 namespace {
 // n / d, and 0 where d == 0 (see evaluation.hpp: NumPy would give NaN for 0/0).
 double ratio(double n, double d) { return d == 0.0 ? 0.0 : n / d; }
