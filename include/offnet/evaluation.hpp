@@ -93,6 +93,9 @@ ImageU8 class_mask_picture(const std::vector<uint8_t>& class_map, int w4, int h4
 // panel the original image scaled to half its size (1280x720 -> 640x360 panels, 1920x360 in all)
 // with INTER_LINEAR. The freespace is painted at the original size, before scaling, in
 // RGB (0, 128, 0) at full opacity as the demo does (alpha < 1 blends instead).
+// The demo's RGB panels have red and blue swapped (the published code imwrite()s an RGB array as
+// if it were BGR); this picture keeps true colours. Its normals panel matches the demo's (mean
+// |diff| 0.15 of 255 on the bundled frame, tests/test_geometric.cpp).
 // rgb: original RGB image; normals_picture: normals_to_rgb_image of the full-resolution SNE
 // normals (any size, scaled to the panel); mask: 1-channel, nonzero = traversable, any size
 // (resized to the RGB's size with INTER_NEAREST), e.g. class_mask_picture's output.
