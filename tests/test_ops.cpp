@@ -162,6 +162,38 @@ TEST(Ops, Conv2d) {
     }
 }
 
+TEST(Ops, Conv2dGemm) {
+    // Implicit GEMM (vec4 texels) vs direct double-accumulated CPU conv: KH*KW*Cin <= 1152 fp32
+    // terms of O(1): 2e-4 abs-or-rel (same reasoning as linear, longer sums).
+    const Tolerance tol{2e-4, 2e-4, 1e-10};
+    struct Case {
+        int cin, h, w, cout, k, stride, pad;
+    };
+    const Case cases[] = {{4, 1, 1, 4, 1, 1, 0},   {4, 9, 7, 8, 3, 2, 1},    {8, 16, 24, 8, 8, 8, 0},
+                          {64, 11, 13, 128, 3, 2, 1}, {12, 10, 10, 20, 2, 2, 0}, {16, 5, 9, 36, 4, 4, 0},
+                          {128, 7, 5, 12, 3, 2, 1}};
+    for (const auto& c : cases) {
+        uint32_t s = seed_of({c.cin, c.h, c.w, c.cout, c.k, c.stride});
+        Inputs in{random_tensor({1, c.cin, c.h, c.w}, s), random_tensor({c.cout, c.cin, c.k, c.k}, s + 1),
+                  random_tensor({c.cout}, s + 2)};
+        gpu::Conv2dShape shape{c.cin, c.h, c.w, c.cout, c.k, c.k, c.stride, c.stride, c.pad, c.pad, 1};
+        shape.input_hwc = shape.output_hwc = true;
+        ASSERT_TRUE(gpu::conv2d_gemm_supported(shape));
+        compare_op(
+            name_of("conv2d_gemm", {c.cin, c.h, c.w, c.cout, c.k, c.stride}), in,
+            [&](const Inputs& x) {
+                return ref::chw_to_tokens(ref::conv2d(x[0], x[1], &x[2], {c.stride, c.stride, c.pad, c.pad, 1}));
+            },
+            [&](gpu::Gpu& g, const GT& x) {
+                auto y = gpu::empty(g, {int64_t(shape.out_h()) * shape.out_w(), c.cout}, "y");
+                auto tokens = gpu::upload(g, ref::chw_to_tokens(in[0]), "tokens");
+                auto wg = gpu::upload(g, ref::conv_weight_to_gemm(in[1]), "w_gemm");
+                return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::conv2d_gemm(q, shape, tokens, wg, x[2], y); });
+            },
+            tol);
+    }
+}
+
 TEST(Ops, ResizeBilinear) {
     // Same float formula on both sides; differences come only from fused multiply-adds: 1e-6.
     const Tolerance tol{1e-6, 1e-5, 1e-12};
@@ -196,7 +228,8 @@ TEST(Ops, Attention) {
     // output is a convex combination of V rows in [-1, 1]: 2e-5 abs-or-rel.
     const Tolerance tol{2e-5, 1e-4, 1e-10};
     for (auto [n, m, c, heads] : std::vector<std::array<int64_t, 4>>{
-             {1, 1, 1, 1}, {1, 1, 64, 1}, {5, 3, 8, 2}, {65, 33, 64, 1}, {130, 31, 128, 2}, {97, 70, 320, 5}, {64, 64, 512, 8}}) {
+             {1, 1, 4, 1}, {1, 1, 64, 1}, {5, 3, 8, 2}, {65, 33, 64, 1}, {130, 31, 128, 2}, {97, 70, 320, 5}, {64, 64, 512, 8},
+             {3, 17, 12, 1}, {200, 881, 64, 1}}) {
         uint32_t s = seed_of({n, m, c, heads});
         Inputs in{random_tensor({n, c}, s, -2, 2), random_tensor({m, 2 * c}, s + 1, -2, 2)};
         compare_op(

@@ -14,15 +14,19 @@ void attention(vk::CommandSequence& seq, const GpuTensor& q, const GpuTensor& kv
     require(heads >= 1 && c % heads == 0, "attention: C = " + std::to_string(c) + " is not divisible by heads");
     require(m >= 1, "attention: no keys");
     const int64_t d = c / heads;
-    // The key tile holds 2 x 32 x D floats in shared memory; D <= 64 keeps it at 16 KiB.
-    require(d <= 64, "attention: head dim " + std::to_string(d) + " > 64 is not supported");
+    // q and the accumulators are 2 x D/4 vec4 registers per invocation.
+    require(d % 4 == 0 && d <= 128, "attention: head dim " + std::to_string(d) +
+                                        " is not supported (needs a multiple of 4, at most 128)");
     require(out.numel() == n * c, "attention: output must be [N, C]");
     params::AttentionParams p{static_cast<uint32_t>(n), static_cast<uint32_t>(m), static_cast<uint32_t>(c),
                               static_cast<uint32_t>(heads), static_cast<float>(1.0 / std::sqrt(double(d))), 0, 0, 0};
-    vk::PipelineDesc desc{"attention", std::vector<VkDescriptorType>(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER), sizeof(p),
+    vk::PipelineDesc desc{"attention",
+                          {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
+                           VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+                          sizeof(p),
                           {static_cast<uint32_t>(d)}};
-    seq.dispatch(desc, {q.read(), kv.read(), out.write()}, &p, static_cast<uint32_t>((n + 63) / 64),
-                 static_cast<uint32_t>(heads));
+    Grid g = grid_for(static_cast<uint64_t>(n) * heads, 64);
+    seq.dispatch(desc, {q.read(), kv.read(), out.write()}, &p, g.x, g.y);
 }
 
 }  // namespace offnet::gpu

@@ -36,6 +36,13 @@ struct Conv2dShape {
 void conv2d(vk::CommandSequence& seq, const Conv2dShape& shape, const GpuTensor& x, const GpuTensor& w,
             const GpuTensor* bias, const GpuTensor& y);
 
+// Implicit-GEMM conv2d for token-layout input and output (groups 1, Cin, Cout % 4 == 0, equal
+// strides/paddings): much faster than conv2d on texel-friendly devices. w_gemm is
+// ref::conv_weight_to_gemm(w): [(ky, kx, ci), Cout].
+bool conv2d_gemm_supported(const Conv2dShape& shape);
+void conv2d_gemm(vk::CommandSequence& seq, const Conv2dShape& shape, const GpuTensor& x, const GpuTensor& w_gemm,
+                 const GpuTensor& bias, const GpuTensor& y);
+
 // Bilinear resize (align_corners = False) of [C,H,W] or tokens [H*W,C] (hwc); accumulate adds into y.
 void resize_bilinear(vk::CommandSequence& seq, const GpuTensor& x, int channels, int in_h, int in_w,
                      const GpuTensor& y, int out_h, int out_w, bool hwc, bool accumulate);

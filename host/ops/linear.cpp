@@ -1,4 +1,5 @@
 #include "host/ops/gpu_ops.hpp"
+#include "host/ops/gemm_vec4_dispatch.hpp"
 #include "params/linear.h"
 
 namespace offnet::gpu {
@@ -23,16 +24,12 @@ void linear(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& wt, c
     const GpuTensor& bias_or_x = bias ? *bias : x;
     const GpuTensor& res_or_x = residual ? *residual : x;
     if (k % 4 == 0 && n % 4 == 0) {
-        const uint32_t rows = 8, col4 = 2;  // register block of Y per invocation (see linear_vec4.comp)
-        vk::PipelineDesc desc{"linear_vec4",
-                              {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
-                               VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
-                               VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
-                              sizeof(p),
-                              {rows, col4}};
-        const uint64_t blocks = uint64_t((n / 4 + col4 - 1) / col4) * uint64_t((m + rows - 1) / rows);
-        Grid g = grid_for(blocks, 64);
-        seq.dispatch(desc, {x.read(), wt.read(), bias_or_x.read(), res_or_x.read(), y.write()}, &p, g.x, g.y);
+        params::GemmVec4Params g{};
+        g.M = p.M;
+        g.N = p.N;
+        g.K = p.K;
+        g.flags = p.flags;
+        dispatch_gemm_vec4(seq, "gemm_vec4", g, x, wt, bias_or_x, res_or_x, y);
         return;
     }
     vk::PipelineDesc desc{"linear", std::vector<VkDescriptorType>(5, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER), sizeof(p), {}};

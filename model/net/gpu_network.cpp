@@ -138,7 +138,10 @@ struct GpuNetwork::Impl {
         gpu::Conv2dShape conv{in_c, in_h, in_w, c, k, k, st, st, k / 2, k / 2, 1};
         conv.input_hwc = input_hwc;
         conv.output_hwc = true;
-        gpu::conv2d(s, conv, input, wt(pe + ".proj.weight"), &wt(pe + ".proj.bias"), b.t);
+        if (gpu::conv2d_gemm_supported(conv))
+            gpu::conv2d_gemm(s, conv, input, wt(pe + ".proj.weight"), wt(pe + ".proj.bias"), b.t);
+        else
+            gpu::conv2d(s, conv, input, wt(pe + ".proj.weight"), &wt(pe + ".proj.bias"), b.t);
         gpu::layernorm(s, b.t, wt(pe + ".norm.weight"), wt(pe + ".norm.bias"), kEpsPatchAndSr, b.x);
         for (int j = 0; j < config.depths[i]; ++j) {
             const std::string p = "block" + std::to_string(stage) + "." + std::to_string(j) + ".";
@@ -148,7 +151,7 @@ struct GpuNetwork::Impl {
             if (sr > 1) {
                 gpu::Conv2dShape red{c, b.h, b.w, c, sr, sr, sr, sr, 0, 0, 1};
                 red.input_hwc = red.output_hwc = true;
-                gpu::conv2d(s, red, b.t, wt(p + "attn.sr.weight"), &wt(p + "attn.sr.bias"), b.reduced);
+                gpu::conv2d_gemm(s, red, b.t, wt(p + "attn.sr.weight"), wt(p + "attn.sr.bias"), b.reduced);
                 gpu::layernorm(s, b.reduced, wt(p + "attn.norm.weight"), wt(p + "attn.norm.bias"), kEpsPatchAndSr,
                                b.reduced_norm);
                 src = &b.reduced_norm;
@@ -236,8 +239,12 @@ GpuNetwork::GpuNetwork(Engine& engine, const StateDict& state, int width, int he
         if (is_ignored_entry(name) || name.rfind("head.linear_c", 0) == 0 || name.rfind("head.linear_fuse", 0) == 0)
             continue;  // decoder linears and fusion are uploaded folded
         // Linear weights live transposed ([in, out]) on the device; conv weights as PyTorch has them.
+        // Convs on token maps with Cin % 4 == 0 run as implicit GEMMs and want [(ky,kx,ci), Cout].
         const bool is_linear = t.rank() == 2;
-        impl_->weights[name] = gpu::upload(impl_->g(), is_linear ? ref::transpose2d(t) : t, name);
+        const bool is_gemm_conv = t.rank() == 4 && t.shape[1] % 4 == 0 && t.shape[2] > 1 &&
+                                  (name.rfind("patch_embed", 0) == 0 || name.find("attn.sr.weight") != std::string::npos);
+        impl_->weights[name] = gpu::upload(
+            impl_->g(), is_linear ? ref::transpose2d(t) : (is_gemm_conv ? ref::conv_weight_to_gemm(t) : t), name);
         impl_->bytes += impl_->weights[name].buffer->size();
     }
     FoldedDecoder fd = fold_decoder(state, impl_->config);

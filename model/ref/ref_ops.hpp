@@ -29,6 +29,9 @@ Tensor resize_bilinear(const Tensor& x, int out_h, int out_w);
 Tensor attention(const Tensor& q, const Tensor& k, const Tensor& v, int heads);
 // Token layout helpers: [1,C,H,W] <-> [H*W, C].
 Tensor chw_to_tokens(const Tensor& x);
+// Conv weight [Cout, Cin, KH, KW] -> GEMM layout [(ky, kx, ci), Cout] (device layout of
+// conv2d_gemm weights).
+Tensor conv_weight_to_gemm(const Tensor& w);
 // [R, C] -> [C, R] (device layout of linear weights).
 Tensor transpose2d(const Tensor& x);
 Tensor tokens_to_chw(const Tensor& tokens, int h, int w);

@@ -30,4 +30,15 @@ Tensor transpose2d(const Tensor& x) {
     return t;
 }
 
+Tensor conv_weight_to_gemm(const Tensor& w) {
+    require(w.rank() == 4, "conv_weight_to_gemm: weight must be [Cout, Cin, KH, KW], got " + w.shape_str());
+    const int64_t co = w.shape[0], ci = w.shape[1], kh = w.shape[2], kw = w.shape[3];
+    Tensor g({kh * kw * ci, co});
+    for (int64_t o = 0; o < co; ++o)
+        for (int64_t c = 0; c < ci; ++c)
+            for (int64_t y = 0; y < kh; ++y)
+                for (int64_t x = 0; x < kw; ++x) g.data[((y * kw + x) * ci + c) * co + o] = w.data[((o * ci + c) * kh + y) * kw + x];
+    return g;
+}
+
 }  // namespace offnet::ref
