@@ -1,0 +1,68 @@
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "host/ops/sensor_ops.hpp"
+#include "params/resize_normals.h"
+
+namespace offnet::gpu {
+
+// OpenCV 4.x imgproc/resize.cpp, INTER_LINEAR, float path: the same source positions as the
+// 8-bit path (see prepare_rgb.cpp) with weights 1 - fx and fx kept as float32.
+std::vector<uint32_t> opencv_linear_table_f32(int in_w, int in_h, int out_w, int out_h) {
+    require(in_w > 0 && in_h > 0 && out_w > 0 && out_h > 0, "opencv_linear_table_f32: sizes must be positive");
+    std::vector<uint32_t> t;
+    t.reserve(4 * static_cast<size_t>(out_w + out_h));
+    auto bits = [](float f) {
+        uint32_t u;
+        std::memcpy(&u, &f, 4);
+        return u;
+    };
+    const double scale_x = 1.0 / (static_cast<double>(out_w) / in_w);
+    for (int dx = 0; dx < out_w; ++dx) {
+        float fx = static_cast<float>((dx + 0.5) * scale_x - 0.5);
+        int sx = static_cast<int>(std::floor(fx));
+        fx -= static_cast<float>(sx);
+        if (sx < 0) fx = 0, sx = 0;
+        if (sx >= in_w - 1) fx = 0, sx = in_w - 1;
+        const int sx1 = std::min(sx + 1, in_w - 1);
+        t.insert(t.end(), {uint32_t(sx), uint32_t(sx1), bits(1.0f - fx), bits(fx)});
+    }
+    const double scale_y = 1.0 / (static_cast<double>(out_h) / in_h);
+    for (int dy = 0; dy < out_h; ++dy) {
+        float fy = static_cast<float>((dy + 0.5) * scale_y - 0.5);
+        const int sy = static_cast<int>(std::floor(fy));
+        fy -= static_cast<float>(sy);
+        t.insert(t.end(), {uint32_t(std::clamp(sy, 0, in_h - 1)), uint32_t(std::clamp(sy + 1, 0, in_h - 1)),
+                           bits(1.0f - fy), bits(fy)});
+    }
+    return t;
+}
+
+ResizeTable resize_table(Gpu& gpu, int in_w, int in_h, int out_w, int out_h, const std::string& name) {
+    ResizeTable r;
+    r.in_w = in_w, r.in_h = in_h, r.out_w = out_w, r.out_h = out_h;
+    const std::vector<uint32_t> t = opencv_linear_table_f32(in_w, in_h, out_w, out_h);
+    r.table = std::make_shared<vk::Buffer>(gpu.ctx, t.size() * sizeof(uint32_t), name);
+    r.table->upload(t.data(), t.size() * sizeof(uint32_t));
+    return r;
+}
+
+void resize_normals(vk::CommandSequence& seq, const GpuTensor& x, int channels, const ResizeTable& table,
+                    const GpuTensor& y) {
+    require(channels > 0 && x.numel() == int64_t(channels) * table.in_w * table.in_h,
+            "resize_normals: input " + shape_to_string(x.shape) + " does not hold " + std::to_string(channels) +
+                " x " + std::to_string(table.in_h) + " x " + std::to_string(table.in_w) + " values");
+    require(y.numel() == int64_t(channels) * table.out_w * table.out_h,
+            "resize_normals: output " + shape_to_string(y.shape) + " does not hold " + std::to_string(channels) +
+                " x " + std::to_string(table.out_h) + " x " + std::to_string(table.out_w) + " values");
+    params::ResizeNormalsParams p{static_cast<uint32_t>(channels), static_cast<uint32_t>(table.in_w),
+                                  static_cast<uint32_t>(table.in_h), static_cast<uint32_t>(table.out_w),
+                                  static_cast<uint32_t>(table.out_h), 0u, 0u, 0u};
+    const vk::PipelineDesc desc{"resize_normals", std::vector<VkDescriptorType>(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER),
+                                sizeof(p), {}};
+    Grid g = grid_for(static_cast<uint64_t>(y.numel()), 256);
+    seq.dispatch(desc, {x.read(), {table.table.get(), vk::Access::Read}, y.write()}, &p, g.x, g.y);
+}
+
+}  // namespace offnet::gpu

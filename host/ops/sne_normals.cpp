@@ -1,0 +1,25 @@
+#include <cmath>
+
+#include "host/ops/sensor_ops.hpp"
+#include "params/sne_normals.h"
+
+namespace offnet::gpu {
+
+void sne_normals(vk::CommandSequence& seq, const GpuTensor& depth, CameraIntrinsics intr, bool shift_cy_by_8,
+                 const GpuTensor& normals) {
+    require(depth.shape.size() == 2 && depth.numel() > 0,
+            "sne_normals: expected an [H, W] depth, got " + shape_to_string(depth.shape));
+    require(normals.numel() == 3 * depth.numel(), "sne_normals: output " + shape_to_string(normals.shape) +
+                                                      " does not hold 3 x H x W values");
+    require(std::isfinite(intr.fx) && std::isfinite(intr.fy) && std::isfinite(intr.cx) && std::isfinite(intr.cy) &&
+                intr.fx > 0 && intr.fy > 0,
+            "sne_normals: intrinsics must be finite with fx, fy > 0");
+    params::SneNormalsParams p{static_cast<uint32_t>(depth.dim(1)), static_cast<uint32_t>(depth.dim(0)),
+                               intr.fx, intr.fy, intr.cx, intr.cy, shift_cy_by_8 ? SNE_SHIFT_CY : 0u, 0u};
+    const vk::PipelineDesc desc{"sne_normals", std::vector<VkDescriptorType>(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER),
+                                sizeof(p), {}};
+    Grid g = grid_for(static_cast<uint64_t>(depth.numel()), 256);
+    seq.dispatch(desc, {depth.read(), normals.write()}, &p, g.x, g.y);
+}
+
+}  // namespace offnet::gpu

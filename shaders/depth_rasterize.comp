@@ -1,0 +1,65 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// depth_rasterize: barycentric interpolation over a host triangulation, mirroring
+// rasterize_triangulation (model/ref/depth_completion.cpp).
+// Bindings: 0 triangles { uint n; 3 x pad; uint tri[9 * n] } (params/depth_rasterize.h),
+// 1 owner uint[H*W] (cleared to 0 by the host), 2 depth float[H*W].
+// OWNERS (one invocation per triangle, grid-stride): skip area <= 0, walk the bounding box
+// clamped to the image, and for every pixel with all three integer edge functions >= 0 do
+// atomicMax(owner, ~t): the largest complement is the smallest triangle index, which is the
+// reference's owner of pixels on shared edges and vertices; 0 = no triangle.
+// INTERPOLATE (one invocation per pixel): 0 outside every triangle, else
+//   ((float(e0) * da + float(e1) * db) + float(e2) * dc) / float(area)   (precise, no FMA).
+// Edge functions fit in int32: |e| < 2 * W * H <= 2^27 (the reference allows W * H <= 2^26).
+#include "common.glsl"
+#include "params/depth_rasterize.h"
+
+layout(local_size_x = 64) in;
+layout(std430, binding = 0) readonly buffer Tris { uint n_tris; uint h0, h1, h2; uint tri[]; };
+layout(std430, binding = 1) buffer Owner { uint owner[]; };
+layout(std430, binding = 2) buffer Depth { float depth[]; };
+layout(push_constant) uniform Push { DepthRasterizeParams p; };
+
+int edge_fn(ivec2 a, ivec2 b, ivec2 q) { return (b.x - a.x) * (q.y - a.y) - (b.y - a.y) * (q.x - a.x); }
+
+void load_tri(uint t, out ivec2 a, out ivec2 b, out ivec2 c) {
+    uint o = t * DEPTH_RASTERIZE_TRI_WORDS;
+    a = ivec2(int(tri[o]), int(tri[o + 1u]));
+    b = ivec2(int(tri[o + 2u]), int(tri[o + 3u]));
+    c = ivec2(int(tri[o + 4u]), int(tri[o + 5u]));
+}
+
+void main() {
+    if (p.mode == DEPTH_RASTERIZE_OWNERS) {
+        OFFNET_FOR_EACH_INDEX(t, n_tris) {
+            ivec2 a, b, c;
+            load_tri(t, a, b, c);
+            if (edge_fn(a, b, c) <= 0) continue;
+            int x0 = max(0, min(a.x, min(b.x, c.x))), x1 = min(int(p.width) - 1, max(a.x, max(b.x, c.x)));
+            int y0 = max(0, min(a.y, min(b.y, c.y))), y1 = min(int(p.height) - 1, max(a.y, max(b.y, c.y)));
+            for (int y = y0; y <= y1; ++y)
+                for (int x = x0; x <= x1; ++x) {
+                    ivec2 q = ivec2(x, y);
+                    if (edge_fn(b, c, q) < 0 || edge_fn(c, a, q) < 0 || edge_fn(a, b, q) < 0) continue;
+                    atomicMax(owner[uint(y) * p.width + uint(x)], ~t);
+                }
+        }
+        return;
+    }
+    OFFNET_FOR_EACH_INDEX(i, p.width * p.height) {
+        uint o = owner[i];
+        if (o == 0u) {
+            depth[i] = 0.0;
+            continue;
+        }
+        uint t = ~o;
+        ivec2 a, b, c;
+        load_tri(t, a, b, c);
+        ivec2 q = ivec2(int(i % p.width), int(i / p.width));
+        uint w = t * DEPTH_RASTERIZE_TRI_WORDS;
+        float da = uintBitsToFloat(tri[w + 6u]), db = uintBitsToFloat(tri[w + 7u]), dc = uintBitsToFloat(tri[w + 8u]);
+        precise float v = ((float(edge_fn(b, c, q)) * da + float(edge_fn(c, a, q)) * db) + float(edge_fn(a, b, q)) * dc) /
+                          float(edge_fn(a, b, c));
+        depth[i] = v;
+    }
+}

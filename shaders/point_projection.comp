@@ -1,0 +1,44 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// point_projection: LiDAR points -> sparse depth, mirroring model/ref/point_projection.cpp
+// (project_points + sparse_depth) bit for bit.
+// Bindings: 0 points { uint n; 3 x pad; float xyz[3 * n] }, 1 key image uint[H*W] (cleared to 0
+// by the host: CommandSequence::fill_zero), 2 depth float[H*W].
+// PROJECT (one invocation per point, grid-stride): keep filter, (su, sv, s) = M [x y z 1] in
+// float32 in the reference's fixed order without FMA (`precise`), s > 0, u = roundEven(su/s)-1,
+// v = roundEven(sv/s)-1, bounds tested on the floats; then the nearest point per pixel:
+// atomicMax(key, ~floatBitsToUint(s)). Positive floats order like their bit patterns, so the
+// largest complement is the smallest depth, and 0 (the cleared value) means "no point".
+// RESOLVE (one invocation per pixel): depth = key == 0 ? 0 : uintBitsToFloat(~key).
+#include "common.glsl"
+#include "params/point_projection.h"
+
+layout(local_size_x = 256) in;
+layout(std430, binding = 0) readonly buffer Points { uint n_points; uint h0, h1, h2; float xyz[]; };
+layout(std430, binding = 1) buffer Keys { uint keys[]; };
+layout(std430, binding = 2) buffer Depth { float depth[]; };
+layout(push_constant) uniform Push { PointProjectionParams p; };
+
+void main() {
+    if (p.mode == POINT_PROJECTION_RESOLVE) {
+        OFFNET_FOR_EACH_INDEX(i, p.width * p.height) {
+            uint k = keys[i];
+            depth[i] = k == 0u ? 0.0 : uintBitsToFloat(~k);
+        }
+        return;
+    }
+    OFFNET_FOR_EACH_INDEX(i, n_points) {
+        float x = xyz[3u * i], y = xyz[3u * i + 1u], z = xyz[3u * i + 2u];
+        precise float keep = ((p.keep_row[0] * x + p.keep_row[1] * y) + p.keep_row[2] * z) + p.keep_row[3];
+        if (!(keep >= 0.0)) continue;
+        precise float su = ((p.M[0] * x + p.M[1] * y) + p.M[2] * z) + p.M[3];
+        precise float sv = ((p.M[4] * x + p.M[5] * y) + p.M[6] * z) + p.M[7];
+        precise float s = ((p.M[8] * x + p.M[9] * y) + p.M[10] * z) + p.M[11];
+        if (!(s > 0.0)) continue;
+        precise float uf = roundEven(su / s) - 1.0;
+        precise float vf = roundEven(sv / s) - 1.0;
+        if (!(uf >= 0.0 && uf < float(p.width) && vf >= 0.0 && vf < float(p.height))) continue;
+        uint pix = uint(vf) * p.width + uint(uf);
+        atomicMax(keys[pix], ~floatBitsToUint(s));
+    }
+}

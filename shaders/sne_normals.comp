@@ -1,0 +1,98 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// sne_normals: SNE surface normals (spec section 3), line for line with sne_pixel() in
+// model/ref/sne_normals.cpp, including its explicit branches for every case where the spec's
+// formula relies on IEEE inf/NaN (cases (a)-(e) in that file's header): no inf or NaN is ever
+// produced here, so a driver that assumes finite math computes the same thing.
+// Bindings: 0 depth float[H*W] (metres, finite, >= 0, 0 = no data), 1 out float[3*H*W]
+// (channels nx, ny, nz). One invocation per output pixel (grid-stride); X and Y of the pixel and
+// its 8 neighbours are recomputed from Z (same float32 expression as the reference).
+// Arithmetic is `precise` (no FMA, reference order); only atan/sin/cos come from the driver.
+#include "common.glsl"
+#include "params/sne_normals.h"
+
+layout(local_size_x = 256) in;
+layout(std430, binding = 0) readonly buffer Depth { float Z[]; };
+layout(std430, binding = 1) writeonly buffer Out { float N[]; };
+layout(push_constant) uniform Push { SneNormalsParams p; };
+
+// float32(3.141592657) = 0x40490FDB and float32 atan(+inf) = float32(pi / 2) = 0x3FC90FDB (exact literals).
+const float kPi = 3.1415927410125732;
+const float kHalfPi = 1.5707963705062866;
+const int kNbrDv[8] = int[8](-1, -1, -1, 0, 0, 1, 1, 1);
+const int kNbrDu[8] = int[8](-1, 0, 1, -1, 1, -1, 0, 1);
+
+float coord_x(float z, int u, float cx) { precise float r = (z * (float(u) - cx)) / p.fx; return r; }
+float coord_y(float z, int v, float cy) { precise float r = (z * (float(v) - cy)) / p.fx; return r; }  // sic: fx
+
+vec3 sne_pixel(int v, int u, float cy) {
+    const int w = int(p.width), h = int(p.height);
+    const vec3 fallback = vec3(0.0, 0.0, -1.0);
+    bool has_l = u > 0, has_r = u + 1 < w, has_t = v > 0, has_b = v + 1 < h;
+    uint pix = uint(v * w + u);
+    // Case (a): an in-image 4-neighbour with Z == 0 (D = +inf).
+    if ((has_l && Z[pix - 1u] == 0.0) || (has_r && Z[pix + 1u] == 0.0) ||
+        (has_t && Z[pix - uint(w)] == 0.0) || (has_b && Z[pix + uint(w)] == 0.0))
+        return fallback;
+    precise float d_l = has_l ? 1.0 / Z[pix - 1u] : 0.0;
+    precise float d_r = has_r ? 1.0 / Z[pix + 1u] : 0.0;
+    precise float d_t = has_t ? 1.0 / Z[pix - uint(w)] : 0.0;
+    precise float d_b = has_b ? 1.0 / Z[pix + uint(w)] : 0.0;
+    precise float nx_t = (d_r - d_l) * p.fx;
+    precise float ny_t = (d_b - d_t) * p.fy;
+
+    // Cases (b) and (c).
+    if (nx_t == 0.0 && ny_t == 0.0) return fallback;
+    precise float at = nx_t == 0.0 ? (ny_t > 0.0 ? kHalfPi : -kHalfPi) : atan(ny_t / nx_t);
+    precise float phi = at + kPi;
+    float a = cos(phi), b = sin(phi);
+
+    float Zp = Z[pix];
+    float Xp = coord_x(Zp, u, p.cx), Yp = coord_y(Zp, v, cy);
+    precise float sx = 0.0, sy = 0.0, sz = 0.0;
+    for (int k = 0; k < 8; ++k) {
+        int qv = v + kNbrDv[k], qu = u + kNbrDu[k];
+        bool inside = qv >= 0 && qv < h && qu >= 0 && qu < w;  // outside: X = Y = Z = 0
+        float Zq = inside ? Z[uint(qv * w + qu)] : 0.0;
+        float Xq = inside ? coord_x(Zq, qu, p.cx) : 0.0;
+        float Yq = inside ? coord_y(Zq, qv, cy) : 0.0;
+        precise float Xd = Xp - Xq;
+        precise float Yd = Yp - Yq;
+        precise float Zd = Zp - Zq;
+        if (Zd == 0.0) continue;  // case (d): contributes (0, 0, 0)
+        precise float nz_i = (nx_t * Xd + ny_t * Yd) / Zd;
+        precise float n = sqrt((nx_t * nx_t + ny_t * ny_t) + nz_i * nz_i);
+        sx += nx_t / n;
+        sy += ny_t / n;
+        sz += nz_i / n;
+    }
+
+    // Case (e).
+    precise float num = sx * a + sy * b;
+    precise float theta;
+    if (sz == 0.0) {
+        if (num == 0.0) return fallback;
+        theta = num > 0.0 ? -kHalfPi : kHalfPi;
+    } else {
+        theta = -atan(num / sz);
+    }
+    float st = sin(theta);
+    precise vec3 r = vec3(st * a, st * b, cos(theta));
+    if (r.y > 0.0) r = -r;
+    return r;
+}
+
+void main() {
+    uint plane = p.width * p.height;
+    float cy = p.cy;
+    if ((p.flags & SNE_SHIFT_CY) != 0u) {
+        precise float shifted = p.cy - 8.0;
+        cy = shifted;
+    }
+    OFFNET_FOR_EACH_INDEX(i, plane) {
+        vec3 n = sne_pixel(int(i / p.width), int(i % p.width), cy);
+        N[i] = n.x;
+        N[plane + i] = n.y;
+        N[2u * plane + i] = n.z;
+    }
+}
