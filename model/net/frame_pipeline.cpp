@@ -1,0 +1,233 @@
+// FramePipeline (GPU) and CpuFramePipeline (model/ref twin); see include/offnet/frame_pipeline.hpp.
+#include "offnet/frame_pipeline.hpp"
+
+#include <chrono>
+
+#include "host/gpu_tensor.hpp"
+#include "host/ops/gpu_ops.hpp"
+#include "host/ops/sensor_ops.hpp"
+#include "offnet/error.hpp"
+
+namespace offnet {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+void check_inputs(const FrameConfig& c, const FrameInputs& in) {
+    require((in.lidar != nullptr) != (in.dense_depth != nullptr),
+            "frame pipeline: give exactly one of a LiDAR scan and a dense depth map");
+    if (in.dense_depth)
+        require(in.dense_depth->rank() == 2 && in.dense_depth->dim(0) == c.height && in.dense_depth->dim(1) == c.width,
+                "frame pipeline: dense depth " + in.dense_depth->shape_str() + " does not match the configured " +
+                    std::to_string(c.width) + "x" + std::to_string(c.height));
+    if (in.rgb)
+        require(in.rgb->channels == 3 && in.rgb->width > 0 && in.rgb->height > 0 &&
+                    in.rgb->data.size() == size_t(in.rgb->width) * in.rgb->height * 3,
+                "frame pipeline: the RGB image must be a non-empty 3-channel HWC image");
+}
+
+// Sparse depth image -> the unique points delaunay_triangulate would keep (raster order,
+// smallest depth per pixel: exactly the sparse image's non-zero pixels).
+ProjectedPoints points_from_sparse(const Tensor& sparse) {
+    ProjectedPoints pts;
+    const int w = static_cast<int>(sparse.dim(1));
+    for (size_t i = 0; i < sparse.data.size(); ++i)
+        if (sparse.data[i] != 0.0f) {
+            pts.u.push_back(static_cast<int>(i % w));
+            pts.v.push_back(static_cast<int>(i / w));
+            pts.depth.push_back(sparse.data[i]);
+            pts.source.push_back(static_cast<int>(i));
+        }
+    return pts;
+}
+
+}  // namespace
+
+void check_frame_config(const FrameConfig& c) {
+    require(c.width > 0 && c.height > 0 && int64_t(c.width) * c.height <= (int64_t(1) << 26),
+            "frame pipeline: sensor size must be positive and at most 2^26 pixels, got " + std::to_string(c.width) +
+                "x" + std::to_string(c.height));
+    require(c.intrinsics.fx > 0 && c.intrinsics.fy > 0, "frame pipeline: intrinsics need fx, fy > 0");
+    require(c.projection.width == 0 || (c.projection.width == c.width && c.projection.height == c.height),
+            "frame pipeline: the projection's image size differs from the sensor size");
+    require((c.net_width == 0 && c.net_height == 0) ||
+                (c.net_width > 0 && c.net_height > 0 && c.net_width % 32 == 0 && c.net_height % 32 == 0),
+            "frame pipeline: network size must be positive multiples of 32 (or 0x0 for none), got " +
+                std::to_string(c.net_width) + "x" + std::to_string(c.net_height));
+}
+
+// ------------------------------------------------------------------------------------ GPU
+
+struct FramePipeline::Impl {
+    Engine& engine;
+    gpu::Gpu& g;
+    FrameConfig cfg;
+    gpu::PointBuffer points;
+    gpu::TriangleBuffer tris;
+    gpu::GpuTensor keys, sparse, owner, dense, normals, sn, rgb;
+    gpu::RgbSource rgb_src;
+    gpu::ResizeTable sn_table;
+    std::unique_ptr<vk::CommandSequence> project_seq, frame_seq;
+    // What frame_seq was recorded for: lidar (rasterize) or dense input, rgb size.
+    bool frame_lidar = false;
+    int frame_rgb_w = -1, frame_rgb_h = -1;
+    int recordings = 0;
+
+    Impl(Engine& e, const FrameConfig& c) : engine(e), g(e.gpu()), cfg(c) {
+        check_frame_config(cfg);
+        const int64_t H = cfg.height, W = cfg.width;
+        keys = gpu::empty(g, {H, W}, "frame.keys");
+        sparse = gpu::empty(g, {H, W}, "frame.sparse");
+        owner = gpu::empty(g, {H, W}, "frame.owner");
+        dense = gpu::empty(g, {H, W}, "frame.dense");
+        normals = gpu::empty(g, {3, H, W}, "frame.normals");
+        if (cfg.net_width > 0) {
+            sn = gpu::empty(g, {1, 3, cfg.net_height, cfg.net_width}, "frame.sn");
+            rgb = gpu::empty(g, {1, 3, cfg.net_height, cfg.net_width}, "frame.rgb");
+            sn_table = gpu::resize_table(g, cfg.width, cfg.height, cfg.net_width, cfg.net_height, "frame.sn_table");
+        }
+    }
+
+    void record_project() {
+        project_seq = std::make_unique<vk::CommandSequence>(g.ctx, g.pipelines);
+        project_seq->begin();
+        gpu::point_projection(*project_seq, cfg.projection, points, keys, sparse);
+        project_seq->mark("project");
+        project_seq->end();
+        ++recordings;
+    }
+
+    void record_frame(bool lidar, const ImageU8* image) {
+        frame_seq = std::make_unique<vk::CommandSequence>(g.ctx, g.pipelines);
+        auto& s = *frame_seq;
+        s.begin();
+        if (lidar) {
+            gpu::depth_rasterize(s, tris, owner, dense);
+            s.mark("rasterize");
+        }
+        gpu::sne_normals(s, dense, cfg.intrinsics, cfg.shift_cy_by_8, normals);
+        s.mark("sne");
+        if (cfg.net_width > 0) {
+            gpu::resize_normals(s, normals, 3, sn_table, sn);
+            s.mark("resize_sn");
+            if (image) {
+                gpu::prepare_rgb(s, rgb_src, rgb);
+                s.mark("prepare_rgb");
+            }
+        }
+        s.end();
+        frame_lidar = lidar;
+        frame_rgb_w = image ? image->width : -1;
+        frame_rgb_h = image ? image->height : -1;
+        ++recordings;
+    }
+};
+
+FramePipeline::FramePipeline(Engine& engine, const FrameConfig& config)
+    : impl_(std::make_unique<Impl>(engine, config)) {}
+FramePipeline::~FramePipeline() = default;
+const FrameConfig& FramePipeline::config() const { return impl_->cfg; }
+int FramePipeline::recordings() const { return impl_->recordings; }
+
+FrameResults FramePipeline::run(const FrameInputs& in, bool intermediates) {
+    Impl& m = *impl_;
+    const FrameConfig& c = m.cfg;
+    check_inputs(c, in);
+    FrameResults r;
+    const bool lidar = in.lidar != nullptr;
+    bool rerecord_frame = !m.frame_seq || m.frame_lidar != lidar;
+    if (lidar) {
+        require(c.projection.width == c.width, "FramePipeline: a LiDAR input needs FrameConfig::projection");
+        if (!m.points.buffer || in.lidar->size() > m.points.capacity) {
+            m.points = gpu::point_buffer(m.g, static_cast<uint32_t>(std::max<size_t>(in.lidar->size(), 1) * 5 / 4 + 1024),
+                                         "frame.points");
+            m.record_project();
+        }
+        gpu::upload_points(*in.lidar, m.points);
+        m.project_seq->submit_and_wait();
+        for (auto& [label, ms] : m.project_seq->stage_times_ms()) r.stage_times.push_back({label, ms});
+        r.sparse = gpu::download(m.sparse);
+        const auto t0 = Clock::now();
+        const Triangulation tri = delaunay_triangulate(points_from_sparse(r.sparse), c.width, c.height);
+        if (!m.tris.buffer || tri.triangles.size() > m.tris.capacity) {
+            m.tris = gpu::triangle_buffer(m.g, static_cast<uint32_t>(std::max<size_t>(tri.triangles.size(), 1) * 5 / 4 + 1024),
+                                          "frame.triangles");
+            rerecord_frame = true;
+        }
+        gpu::upload_triangles(tri, m.tris);
+        r.stage_times.push_back({"triangulate (host)", ms_since(t0)});
+        if (!intermediates) r.sparse = Tensor();
+    } else {
+        gpu::upload_into(*in.dense_depth, m.dense);
+    }
+    const bool want_rgb = in.rgb && c.net_width > 0;
+    if (want_rgb) {
+        if (!m.rgb_src.bytes || m.rgb_src.in_w != in.rgb->width || m.rgb_src.in_h != in.rgb->height) {
+            m.rgb_src = gpu::rgb_source(m.g, in.rgb->width, in.rgb->height, c.net_width, c.net_height, false, "frame.rgb_src");
+            rerecord_frame = true;
+        }
+        gpu::upload_rgb(in.rgb->data.data(), in.rgb->data.size(), m.rgb_src);
+    }
+    if (want_rgb != (m.frame_rgb_w >= 0)) rerecord_frame = true;
+    if (rerecord_frame) m.record_frame(lidar, want_rgb ? in.rgb : nullptr);
+    m.frame_seq->submit_and_wait();
+    for (auto& [label, ms] : m.frame_seq->stage_times_ms()) r.stage_times.push_back({label, ms});
+    if (intermediates) {
+        r.dense = gpu::download(m.dense);
+        r.normals = gpu::download(m.normals);
+    }
+    if (c.net_width > 0) {
+        r.sn = gpu::download(m.sn);
+        if (want_rgb) r.rgb = gpu::download(m.rgb);
+    }
+    return r;
+}
+
+// ------------------------------------------------------------------------------------ CPU
+
+CpuFramePipeline::CpuFramePipeline(const FrameConfig& config) : config_(config) { check_frame_config(config_); }
+
+FrameResults CpuFramePipeline::run(const FrameInputs& in, bool intermediates) const {
+    const FrameConfig& c = config_;
+    check_inputs(c, in);
+    FrameResults r;
+    auto t0 = Clock::now();
+    Tensor dense;
+    if (in.lidar) {
+        require(c.projection.width == c.width, "CpuFramePipeline: a LiDAR input needs FrameConfig::projection");
+        const ProjectedPoints pts = project_points(*in.lidar, c.projection);
+        r.sparse = sparse_depth(pts, c.width, c.height);
+        r.stage_times.push_back({"project", ms_since(t0)});
+        t0 = Clock::now();
+        const Triangulation tri = delaunay_triangulate(pts, c.width, c.height);
+        r.stage_times.push_back({"triangulate", ms_since(t0)});
+        t0 = Clock::now();
+        dense = rasterize_triangulation(tri, c.width, c.height);
+        r.stage_times.push_back({"rasterize", ms_since(t0)});
+    } else {
+        dense = *in.dense_depth;
+    }
+    t0 = Clock::now();
+    Tensor normals = sne_normals_ref(dense, c.intrinsics, c.shift_cy_by_8);
+    r.stage_times.push_back({"sne", ms_since(t0)});
+    if (c.net_width > 0) {
+        t0 = Clock::now();
+        r.sn = resize_normals(normals, c.net_width, c.net_height);
+        r.stage_times.push_back({"resize_sn", ms_since(t0)});
+        if (in.rgb) {
+            t0 = Clock::now();
+            r.rgb = prepare_rgb(*in.rgb, c.net_width, c.net_height);
+            r.stage_times.push_back({"prepare_rgb", ms_since(t0)});
+        }
+    }
+    if (intermediates) {
+        r.dense = std::move(dense);
+        r.normals = std::move(normals);
+    } else {
+        r.sparse = Tensor();
+    }
+    return r;
+}
+
+}  // namespace offnet

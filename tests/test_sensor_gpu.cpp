@@ -1,0 +1,359 @@
+// Sensor-pipeline shaders against their CPU references (model/ref), on the bundled KITTI and
+// ORFD data and on synthetic scenes, with Vulkan validation on. Agreement figures are printed.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "host/ops/gpu_ops.hpp"
+#include "host/ops/sensor_ops.hpp"
+#include "offnet/error.hpp"
+#include "offnet/frame_pipeline.hpp"
+#include "offnet/network.hpp"
+#include "offnet/sensor_io.hpp"
+#include "offnet/sensor_ref.hpp"
+#include "support/compare.hpp"
+#include "tests/sensor_test_util.hpp"
+
+using namespace offnet;
+using offnet_test::data_path;
+using offnet_test::scratch;
+
+namespace {
+
+const char* kOrfdFrames[] = {"1623721491895", "1623721491991", "1623721492091",
+                             "1623721492191", "1623721492290", "1623721492790"};
+const char* kKittiFrames[] = {"000000", "000001", "000002"};
+const std::string kOrfdDir = "orfd-examples/y0613_1242/";
+
+std::string kitti(const std::string& dir, const std::string& id, const std::string& ext) {
+    return data_path("kitti-object/training/" + dir + "/" + id + ext);
+}
+
+size_t bit_mismatches(const Tensor& a, const Tensor& b) {
+    EXPECT_EQ(a.shape, b.shape);
+    size_t n = 0;
+    for (size_t i = 0; i < std::min(a.data.size(), b.data.size()); ++i) n += std::memcmp(&a.data[i], &b.data[i], 4) != 0;
+    return n;
+}
+
+Tensor gpu_sparse(const PointCloud& pc, const ProjectionParams& pp) {
+    gpu::Gpu& g = test::test_gpu();
+    gpu::PointBuffer pts = gpu::point_buffer(g, static_cast<uint32_t>(std::max<size_t>(pc.size(), 1)), "points");
+    gpu::upload_points(pc, pts);
+    gpu::GpuTensor keys = gpu::empty(g, {pp.height, pp.width}, "keys");
+    gpu::GpuTensor sparse = gpu::empty(g, {pp.height, pp.width}, "sparse");
+    gpu::run_now(g, [&](vk::CommandSequence& s) { gpu::point_projection(s, pp, pts, keys, sparse); });
+    return gpu::download(sparse);
+}
+
+Tensor gpu_rasterize(const Triangulation& tri, int w, int h) {
+    gpu::Gpu& g = test::test_gpu();
+    gpu::TriangleBuffer tb = gpu::triangle_buffer(g, static_cast<uint32_t>(std::max<size_t>(tri.triangles.size(), 1)), "tris");
+    gpu::upload_triangles(tri, tb);
+    gpu::GpuTensor owner = gpu::empty(g, {h, w}, "owner");
+    gpu::GpuTensor dense = gpu::empty(g, {h, w}, "dense");
+    gpu::run_now(g, [&](vk::CommandSequence& s) { gpu::depth_rasterize(s, tb, owner, dense); });
+    return gpu::download(dense);
+}
+
+Tensor gpu_sne(const Tensor& depth, CameraIntrinsics k, bool shift) {
+    gpu::Gpu& g = test::test_gpu();
+    gpu::GpuTensor d = gpu::upload(g, depth, "depth");
+    gpu::GpuTensor n = gpu::empty(g, {3, depth.dim(0), depth.dim(1)}, "normals");
+    gpu::run_now(g, [&](vk::CommandSequence& s) { gpu::sne_normals(s, d, k, shift, n); });
+    return gpu::download(n);
+}
+
+Tensor gpu_prepare_rgb(const ImageU8& img, int w, int h) {
+    gpu::Gpu& g = test::test_gpu();
+    gpu::RgbSource src = gpu::rgb_source(g, img.width, img.height, w, h, false, "rgb");
+    gpu::upload_rgb(img.data.data(), img.data.size(), src);
+    gpu::GpuTensor out = gpu::empty(g, {1, 3, h, w}, "rgb_out");
+    gpu::run_now(g, [&](vk::CommandSequence& s) { gpu::prepare_rgb(s, src, out); });
+    return gpu::download(out);
+}
+
+struct NormalsDiff {
+    size_t pixels = 0, within = 0, fallback_mismatch = 0;
+    double max_abs = 0;
+};
+
+NormalsDiff compare_normals(const Tensor& a, const Tensor& b, float tol) {
+    NormalsDiff d;
+    const size_t plane = a.data.size() / 3;
+    d.pixels = plane;
+    auto fb = [](const Tensor& t, size_t p, size_t pl) {
+        return t.data[p] == 0.0f && t.data[pl + p] == 0.0f && t.data[2 * pl + p] == -1.0f;
+    };
+    for (size_t p = 0; p < plane; ++p) {
+        double m = 0;
+        for (int c = 0; c < 3; ++c) m = std::max(m, (double)std::fabs(a.data[c * plane + p] - b.data[c * plane + p]));
+        d.max_abs = std::max(d.max_abs, m);
+        d.within += m <= tol;
+        d.fallback_mismatch += fb(a, p, plane) != fb(b, p, plane);
+    }
+    return d;
+}
+
+// Depth of a tilted plane and of a box standing on the ground plane, for a pinhole camera.
+struct Scene {
+    int w = 320, h = 240;
+    float f = 500, cx = 160.5f, cy = 120.5f;
+};
+Tensor tilted_plane(const Scene& s) {
+    Tensor z({s.h, s.w});
+    for (int v = 0; v < s.h; ++v)
+        for (int u = 0; u < s.w; ++u) {
+            const double rx = (u - s.cx) / s.f, ry = (v - s.cy) / s.f;
+            z.data[v * s.w + u] = static_cast<float>(-10.0 / (0.5 * rx + 0.3 * ry - 1.0));
+        }
+    return z;
+}
+Tensor box_on_ground(const Scene& s) {
+    Tensor z({s.h, s.w});
+    for (int v = 0; v < s.h; ++v)
+        for (int u = 0; u < s.w; ++u) {
+            const double rx = (u - s.cx) / s.f, ry = (v - s.cy) / s.f;
+            double best = 0;
+            if (ry > 0 && 1.5 / ry < 60) best = 1.5 / ry;
+            if (rx * 8 >= 2 && rx * 8 <= 4 && ry * 8 >= 0 && ry * 8 <= 1.5 && (best == 0 || 8 < best)) best = 8;
+            z.data[v * s.w + u] = static_cast<float>(best);
+        }
+    return z;
+}
+
+}  // namespace
+
+// ================================================================== projection
+
+TEST(GpuProjection, KittiSparseDepthIsPixelIdentical) {
+    for (const char* id : kKittiFrames) {
+        const ImageU8 img = read_rgb(kitti("image_2", id, ".png"));
+        const PointCloud pc = read_lidar_bin(kitti("velodyne", id, ".bin"), 4);
+        const ProjectionParams pp = kitti_projection(read_kitti_calib(kitti("calib", id, ".txt")), img.width, img.height);
+        const Tensor want = sparse_depth(project_points(pc, pp), img.width, img.height);
+        const Tensor got = gpu_sparse(pc, pp);
+        size_t filled = 0;
+        for (float d : want.data) filled += d != 0;
+        const size_t diff = bit_mismatches(got, want);
+        std::printf("  KITTI %s: %zu points, %zu sparse pixels, %zu pixels differ\n", id, pc.size(), filled, diff);
+        EXPECT_EQ(diff, 0u) << id;
+        EXPECT_GT(filled, 10000u) << id;
+    }
+}
+
+TEST(GpuProjection, OrfdSyntheticScanIsPixelIdentical) {
+    const OrfdCalib c = read_orfd_calib(data_path(kOrfdDir + "calib/1623721491895.txt"));
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<float> xy(-40.0f, 40.0f), zz(-3.0f, 5.0f);
+    PointCloud pc;
+    for (int i = 0; i < 200000; ++i) pc.xyz.insert(pc.xyz.end(), {xy(rng), xy(rng), zz(rng)});
+    // Coincident points with different depths: the smallest must win on both sides.
+    for (int i = 0; i < 2000; ++i) {
+        const float* p = &pc.xyz[3 * i];
+        pc.xyz.insert(pc.xyz.end(), {p[0] * 1.5f, p[1] * 1.5f, p[2] * 1.5f});
+    }
+    const ProjectionParams pp = orfd_projection(c);
+    const Tensor want = sparse_depth(project_points(pc, pp), 1280, 720);
+    const Tensor got = gpu_sparse(pc, pp);
+    size_t filled = 0;
+    for (float d : want.data) filled += d != 0;
+    const size_t diff = bit_mismatches(got, want);
+    std::printf("  ORFD synthetic: %zu points, %zu sparse pixels, %zu pixels differ\n", pc.size(), filled, diff);
+    EXPECT_EQ(diff, 0u);
+    EXPECT_GT(filled, 10000u);
+}
+
+TEST(GpuProjection, FiltersAndEmptyScan) {
+    ProjectionParams p{{10, 0, 5, 0, 0, 10, 5, 0, 0, 0, 1, 0}, {1, 0, 0, 0}, 8, 6};
+    PointCloud pc;
+    pc.xyz = {0.1f, 0.0f, 1.0f, 0.1f, 0.0f, 2.0f, 0.1f, 0.0f, -1.0f, -0.1f, 0.0f, 1.0f, 0.35f, 0.0f, 1.0f, 0.45f, 0.0f, 1.0f};
+    EXPECT_EQ(bit_mismatches(gpu_sparse(pc, p), sparse_depth(project_points(pc, p), 8, 6)), 0u);
+    const Tensor empty = gpu_sparse(PointCloud{}, p);
+    EXPECT_TRUE(std::all_of(empty.data.begin(), empty.data.end(), [](float x) { return x == 0; }));
+    gpu::PointBuffer small = gpu::point_buffer(test::test_gpu(), 2, "small");
+    EXPECT_THROW(gpu::upload_points(pc, small), Error);
+}
+
+// ================================================================== dense depth
+
+TEST(GpuRasterize, KittiDenseDepthMatchesReference) {
+    for (const char* id : kKittiFrames) {
+        const ImageU8 img = read_rgb(kitti("image_2", id, ".png"));
+        const int W = img.width, H = img.height;
+        const ProjectedPoints pts = project_points(read_lidar_bin(kitti("velodyne", id, ".bin"), 4),
+                                                   kitti_projection(read_kitti_calib(kitti("calib", id, ".txt")), W, H));
+        const Triangulation tri = delaunay_triangulate(pts, W, H);
+        const Tensor want = rasterize_triangulation(tri, W, H);
+        const Tensor got = gpu_rasterize(tri, W, H);
+        double max_diff = 0;
+        for (size_t i = 0; i < want.data.size(); ++i) max_diff = std::max(max_diff, (double)std::fabs(got.data[i] - want.data[i]));
+        const size_t diff = bit_mismatches(got, want);
+        std::printf("  KITTI %s: %zu triangles, %zu pixels differ in bits, max |diff| %.3g m\n", id,
+                    tri.triangles.size(), diff, max_diff);
+        EXPECT_EQ(diff, 0u) << id;
+    }
+}
+
+TEST(GpuRasterize, SharedEdgesPlaneAndEmpty) {
+    Triangulation tri;
+    tri.px = {0, 4, 4, 0};
+    tri.py = {0, 0, 4, 4};
+    tri.depth = {1, 2, 3, 4};
+    tri.triangles = {{0, 1, 2}, {0, 2, 3}};
+    EXPECT_EQ(bit_mismatches(gpu_rasterize(tri, 5, 5), rasterize_triangulation(tri, 5, 5)), 0u);
+    // Random points with planar depth (the "tilted plane" through the dense path).
+    ProjectedPoints pts;
+    std::mt19937 rng(3);
+    std::uniform_int_distribution<int> ux(0, 199), vy(0, 119);
+    for (int i = 0; i < 1500; ++i) {
+        const int u = ux(rng), v = vy(rng);
+        pts.u.push_back(u), pts.v.push_back(v), pts.source.push_back(i);
+        pts.depth.push_back(5.0f + 0.03f * u - 0.02f * v);
+    }
+    const Triangulation t2 = delaunay_triangulate(pts, 200, 120);
+    const Tensor got = gpu_rasterize(t2, 200, 120);
+    EXPECT_EQ(bit_mismatches(got, rasterize_triangulation(t2, 200, 120)), 0u);
+    double max_err = 0;
+    for (int v = 0; v < 120; ++v)
+        for (int u = 0; u < 200; ++u)
+            if (got.data[v * 200 + u] != 0) max_err = std::max(max_err, std::fabs(got.data[v * 200 + u] - (5.0 + 0.03 * u - 0.02 * v)));
+    EXPECT_LT(max_err, 1e-5);
+    const Tensor none = gpu_rasterize(Triangulation{}, 7, 3);
+    EXPECT_TRUE(std::all_of(none.data.begin(), none.data.end(), [](float x) { return x == 0; }));
+}
+
+// ================================================================== SNE
+// The shader's arithmetic is the reference's (precise, same order); atan/sin/cos come from the
+// driver (lavapipe: LLVM's own polynomials, not libm), so results differ by a few float ulps in
+// most pixels and more where atan's argument is large or sz is tiny. Required: |diff| <= 1e-4 on
+// >= 99.9% of pixels and identical fallback pixels.
+
+TEST(GpuSne, OrfdAndKittiRoadMatchReferenceAndPytorch) {
+    const bool torch = offnet_test::python_has("numpy torch cv2");
+    struct Case { std::string name, depth_png, args; Tensor z; CameraIntrinsics k; bool shift; };
+    std::vector<Case> cases;
+    for (const char* ts : kOrfdFrames) {
+        const std::string dpng = data_path(kOrfdDir + "dense_depth/" + ts + ".png"), cal = data_path(kOrfdDir + "calib/" + ts + ".txt");
+        cases.push_back({std::string("ORFD ") + ts, dpng, "--scale 256 --orfd-calib " + cal, read_depth_png(dpng, 256.0f),
+                         read_orfd_calib(cal).intrinsics(), true});
+    }
+    {
+        const std::string dpng = data_path("kitti-road-sne/depth_u16.png");
+        const CameraIntrinsics k = read_kitti_calib(data_path("kitti-road-sne/calib.txt")).intrinsics();
+        char buf[200];
+        std::snprintf(buf, sizeof buf, "--scale 1000 --fx %.9g --fy %.9g --cx %.9g --cy %.9g --no-shift-cy", k.fx, k.fy, k.cx, k.cy);
+        cases.push_back({"KITTI road", dpng, buf, read_depth_png(dpng, 1000.0f), k, false});
+    }
+    for (const Case& c : cases) {
+        const Tensor got = gpu_sne(c.z, c.k, c.shift);
+        const Tensor ref = sne_normals_ref(c.z, c.k, c.shift);
+        const NormalsDiff d = compare_normals(got, ref, 1e-4f);
+        size_t exact = got.data.size() - bit_mismatches(got, ref);
+        std::printf("  SNE %s vs CPU: %.5f%% px within 1e-4, max |diff| %.3g, %.3f%% values bit-equal, fallback mismatches %zu\n",
+                    c.name.c_str(), 100.0 * d.within / d.pixels, d.max_abs, 100.0 * exact / got.data.size(), d.fallback_mismatch);
+        EXPECT_GE(double(d.within) / d.pixels, 0.999) << c.name;
+        EXPECT_EQ(d.fallback_mismatch, 0u) << c.name;
+        if (!torch) continue;
+        const std::string out = scratch("sne_gpu_golden.npy");
+        ASSERT_TRUE(offnet_test::run_script("make_sne_golden.py", "--depth " + c.depth_png + " " + c.args + " --out " + out));
+        const NormalsDiff t = compare_normals(got, load_npy(out), 1e-4f);
+        std::printf("  SNE %s vs PyTorch: %.5f%% px within 1e-4, max |diff| %.3g, fallback mismatches %zu\n",
+                    c.name.c_str(), 100.0 * t.within / t.pixels, t.max_abs, t.fallback_mismatch);
+        EXPECT_GE(double(t.within) / t.pixels, 0.999) << c.name;
+        EXPECT_EQ(t.fallback_mismatch, 0u) << c.name;
+    }
+    if (!torch) GTEST_SKIP() << "/usr/bin/python3 lacks numpy/torch/cv2: PyTorch half skipped";
+}
+
+TEST(GpuSne, HolesTiesAndBorders) {
+    std::mt19937 rng(11);
+    std::uniform_int_distribution<int> q(0, 2000);
+    std::bernoulli_distribution hole(0.15), tie(0.3);
+    Tensor z({61, 83});
+    for (size_t i = 0; i < z.data.size(); ++i) {
+        if (hole(rng)) z.data[i] = 0;
+        else if (i > 0 && tie(rng)) z.data[i] = z.data[i - 1];
+        else z.data[i] = static_cast<float>(q(rng)) / 256.0f;
+    }
+    const CameraIntrinsics k{500.0f, 480.0f, 40.3f, 29.7f};
+    for (bool shift : {true, false}) {
+        const NormalsDiff d = compare_normals(gpu_sne(z, k, shift), sne_normals_ref(z, k, shift), 1e-4f);
+        EXPECT_GE(double(d.within) / d.pixels, 0.999);
+        EXPECT_EQ(d.fallback_mismatch, 0u);
+    }
+    const Tensor allzero = gpu_sne(Tensor({3, 4}, 0.0f), {1, 1, 0, 0}, true);
+    for (int p = 0; p < 12; ++p) EXPECT_EQ(allzero.data[24 + p], -1.0f);
+    EXPECT_EQ(bit_mismatches(gpu_sne(Tensor({1, 1}, 2.0f), {1, 1, 0, 0}, false),
+                             sne_normals_ref(Tensor({1, 1}, 2.0f), {1, 1, 0, 0}, false)), 0u);
+}
+
+TEST(GpuSne, TiltedPlaneAndBoxOnGround) {
+    const Scene s;
+    const CameraIntrinsics k{s.f, s.f, s.cx, s.cy};
+    const Tensor n = gpu_sne(tilted_plane(s), k, false);
+    const double len = std::sqrt(0.25 + 0.09 + 1.0);
+    const double expect[3] = {-0.5 / len, -0.3 / len, 1.0 / len};
+    const size_t plane = static_cast<size_t>(s.w) * s.h;
+    double max_err = 0;
+    for (int v = 1; v + 1 < s.h; ++v)
+        for (int u = 1; u + 1 < s.w; ++u)
+            for (int c = 0; c < 3; ++c) max_err = std::max(max_err, std::fabs(n.data[c * plane + v * s.w + u] - expect[c]));
+    std::printf("  tilted plane (GPU): max |n - n_true| over interior %.2e\n", max_err);
+    EXPECT_LT(max_err, 1e-3);
+    const Tensor box = box_on_ground(s);
+    const NormalsDiff d = compare_normals(gpu_sne(box, k, false), sne_normals_ref(box, k, false), 1e-4f);
+    std::printf("  box on ground (GPU vs CPU): %.4f%% px within 1e-4, fallback mismatches %zu\n", 100.0 * d.within / d.pixels,
+                d.fallback_mismatch);
+    EXPECT_GE(double(d.within) / d.pixels, 0.999);
+    EXPECT_EQ(d.fallback_mismatch, 0u);
+}
+
+// ================================================================== network inputs
+
+TEST(GpuPrepare, RgbReproducesOpenCvFixedPoint) {
+    const ImageU8 img = read_rgb(data_path(kOrfdDir + "image_data/1623721491895.png"));
+    const Tensor got = gpu_prepare_rgb(img, 1280, 704);
+    EXPECT_EQ(bit_mismatches(got, prepare_rgb(img, 1280, 704)), 0u);
+    // Random images, down and up, odd sizes (prepare_rgb needs multiples of 32 for its output).
+    std::mt19937 rng(5);
+    std::uniform_int_distribution<int> byte(0, 255);
+    const int sizes[][4] = {{37, 23, 64, 32}, {1242, 375, 640, 192}, {40, 30, 96, 64}, {1281, 719, 1280, 704}, {64, 64, 32, 32}};
+    for (const auto& sz : sizes) {
+        ImageU8 r{sz[0], sz[1], 3, {}};
+        r.data.resize(size_t(sz[0]) * sz[1] * 3);
+        for (auto& b : r.data) b = static_cast<uint8_t>(byte(rng));
+        const size_t diff = bit_mismatches(gpu_prepare_rgb(r, sz[2], sz[3]), prepare_rgb(r, sz[2], sz[3]));
+        std::printf("  prepare_rgb %dx%d -> %dx%d: %zu values differ from cv::resize\n", sz[0], sz[1], sz[2], sz[3], diff);
+        EXPECT_EQ(diff, 0u);
+    }
+}
+
+TEST(GpuPrepare, NormalsResizeWithinFloatRounding) {
+    const std::string ts = kOrfdFrames[0];
+    const Tensor normals = sne_normals_ref(read_depth_png(data_path(kOrfdDir + "dense_depth/" + ts + ".png"), 256.0f),
+                                           read_orfd_calib(data_path(kOrfdDir + "calib/" + ts + ".txt")).intrinsics());
+    gpu::Gpu& g = test::test_gpu();
+    gpu::GpuTensor in = gpu::upload(g, normals, "n");
+    for (auto [w, h] : {std::pair<int, int>{1280, 704}, {640, 352}, {1344, 768}}) {
+        gpu::GpuTensor out = gpu::empty(g, {1, 3, h, w}, "sn");
+        const Tensor want = resize_normals(normals, w, h);
+        // The generic resize_bilinear (float32 source positions in the shader): measured, not required.
+        gpu::run_now(g, [&](vk::CommandSequence& s) { gpu::resize_bilinear(s, in, 3, 720, 1280, out, h, w, false, false); });
+        Tensor got = gpu::download(out);
+        double generic = 0;
+        for (size_t i = 0; i < got.data.size(); ++i) generic = std::max(generic, (double)std::fabs(got.data[i] - want.data[i]));
+        const gpu::ResizeTable table = gpu::resize_table(g, 1280, 720, w, h, "sn_table");
+        gpu::run_now(g, [&](vk::CommandSequence& s) { gpu::resize_normals(s, in, 3, table, out); });
+        got = gpu::download(out);
+        double m = 0;
+        for (size_t i = 0; i < got.data.size(); ++i) m = std::max(m, (double)std::fabs(got.data[i] - want.data[i]));
+        std::printf("  normals resize 1280x720 -> %dx%d: max |GPU - cv::resize| %.3g (%zu values not bit-equal); "
+                    "generic resize_bilinear %.3g\n", w, h, m, bit_mismatches(got, want), generic);
+        EXPECT_LE(m, 1e-5);
+    }
+}
