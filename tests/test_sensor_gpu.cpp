@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <memory>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -356,4 +357,90 @@ TEST(GpuPrepare, NormalsResizeWithinFloatRounding) {
                     "generic resize_bilinear %.3g\n", w, h, m, bit_mismatches(got, want), generic);
         EXPECT_LE(m, 1e-5);
     }
+}
+
+// ================================================================== the whole frame
+
+namespace {
+void expect_stage(const char* what, const Tensor& got, const Tensor& want, double tol, const std::string& frame) {
+    ASSERT_EQ(got.shape, want.shape) << what << " " << frame;
+    double m = 0;
+    for (size_t i = 0; i < got.data.size(); ++i) m = std::max(m, (double)std::fabs(got.data[i] - want.data[i]));
+    const size_t diff = bit_mismatches(got, want);
+    std::printf("  %s %s: max |GPU - CPU| %.3g, %zu of %zu values not bit-equal\n", frame.c_str(), what, m, diff,
+                got.data.size());
+    EXPECT_LE(m, tol) << what << " " << frame;
+}
+}  // namespace
+
+TEST(GpuFramePipeline, KittiLidarFramesMatchCpuTwinStageByStage) {
+    const ImageU8 first = read_rgb(kitti("image_2", "000000", ".png"));
+    std::unique_ptr<FramePipeline> gpu_pipe;
+    for (const char* id : kKittiFrames) {
+        const ImageU8 img = read_rgb(kitti("image_2", id, ".png"));
+        const KittiCalib cal = read_kitti_calib(kitti("calib", id, ".txt"));
+        FrameConfig cfg;
+        cfg.width = img.width, cfg.height = img.height;
+        cfg.intrinsics = cal.intrinsics();
+        cfg.shift_cy_by_8 = false;
+        cfg.projection = kitti_projection(cal, img.width, img.height);
+        cfg.net_width = 640, cfg.net_height = 192;
+        const PointCloud pc = read_lidar_bin(kitti("velodyne", id, ".bin"), 4);
+        FrameInputs in;
+        in.lidar = &pc;
+        in.rgb = &img;
+        const FrameResults want = CpuFramePipeline(cfg).run(in);
+        FramePipeline pipe(test::test_engine(), cfg);
+        const FrameResults got = pipe.run(in);
+        const FrameResults again = pipe.run(in);  // replayed, not re-recorded
+        EXPECT_EQ(pipe.recordings(), 2) << id;
+        EXPECT_EQ(bit_mismatches(again.normals, got.normals), 0u) << id;
+        expect_stage("sparse", got.sparse, want.sparse, 0, id);
+        expect_stage("dense", got.dense, want.dense, 0, id);
+        const NormalsDiff d = compare_normals(got.normals, want.normals, 1e-4f);
+        std::printf("  %s normals: %.4f%% px within 1e-4 of the CPU twin, max %.3g, fallback mismatches %zu\n", id,
+                    100.0 * d.within / d.pixels, d.max_abs, d.fallback_mismatch);
+        EXPECT_GE(double(d.within) / d.pixels, 0.999) << id;
+        EXPECT_EQ(d.fallback_mismatch, 0u) << id;
+        expect_stage("sn", got.sn, want.sn, 1e-4, id);
+        expect_stage("rgb", got.rgb, want.rgb, 0, id);
+        std::printf("  %s GPU stages:", id);
+        for (const auto& s : got.stage_times) std::printf(" %s %.1f ms;", s.stage.c_str(), s.ms);
+        std::printf("\n");
+        EXPECT_GE(got.stage_times.size(), 5u);
+    }
+}
+
+TEST(GpuFramePipeline, OrfdDenseDepthFramesAndReplay) {
+    FrameConfig cfg;
+    const std::string ts0 = kOrfdFrames[0];
+    cfg.intrinsics = read_orfd_calib(data_path(kOrfdDir + "calib/" + ts0 + ".txt")).intrinsics();
+    cfg.net_width = 1280, cfg.net_height = 704;
+    FramePipeline pipe(test::test_engine(), cfg);
+    const CpuFramePipeline cpu(cfg);
+    for (const char* ts : {kOrfdFrames[0], kOrfdFrames[5]}) {
+        const Tensor depth = read_depth_png(data_path(kOrfdDir + "dense_depth/" + ts + ".png"), 256.0f);
+        const ImageU8 img = read_rgb(data_path(kOrfdDir + "image_data/" + ts + ".png"));
+        FrameInputs in;
+        in.dense_depth = &depth;
+        in.rgb = &img;
+        const FrameResults got = pipe.run(in), want = cpu.run(in);
+        EXPECT_TRUE(got.sparse.data.empty());
+        EXPECT_EQ(bit_mismatches(got.dense, depth), 0u);
+        const NormalsDiff d = compare_normals(got.normals, want.normals, 1e-4f);
+        EXPECT_GE(double(d.within) / d.pixels, 0.999) << ts;
+        EXPECT_EQ(d.fallback_mismatch, 0u) << ts;
+        expect_stage("sn", got.sn, want.sn, 1e-4, ts);
+        expect_stage("rgb", got.rgb, want.rgb, 0, ts);
+    }
+    EXPECT_EQ(pipe.recordings(), 1);
+    // Bad input: wrong depth size, both inputs, no input.
+    const Tensor small({10, 10});
+    FrameInputs bad;
+    bad.dense_depth = &small;
+    EXPECT_THROW(pipe.run(bad), Error);
+    EXPECT_THROW(pipe.run(FrameInputs{}), Error);
+    FrameConfig odd = cfg;
+    odd.net_width = 1000;
+    EXPECT_THROW(FramePipeline(test::test_engine(), odd), Error);
 }
