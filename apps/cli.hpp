@@ -55,5 +55,7 @@ void print_command_help(const Command& cmd, FILE* out);
 
 // Command entry points (apps/cmd_<name>.cpp).
 int run_devices(const Args&);
+int run_depth(const Args&);
+int run_normals(const Args&);
 
 }  // namespace offnet::cli

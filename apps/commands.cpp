@@ -11,6 +11,47 @@ const std::vector<Command>& commands() {
          "with --device in other subcommands.",
          {{"json", nullptr, "print JSON instead of a table"}},
          run_devices},
+        {"depth", "LiDAR scan -> sparse and dense depth PNGs",
+         "--lidar L.bin --calib C.txt [--format orfd|kitti] [--image IMG | --size WxH] --sparse S.png --dense D.png",
+         "Projects a LiDAR scan into the camera (spec section 4): keeps points in front of the car\n"
+         "(ORFD: p_car.y >= 0; KITTI: x >= 0) and of the camera, pixel = round-half-even(su/s) - 1.\n"
+         "Sparse depth: nearest point per pixel. Dense depth: linear interpolation over the Delaunay\n"
+         "triangulation of the points' pixels (triangulated on the host, rasterized on the device),\n"
+         "0 outside their convex hull. Both written as uint16 PNG of depth * 256 (ORFD convention).\n"
+         "ORFD: lidar_data/*.bin (5 floats per point) with its calib/*.txt (cam_K, cam_RT, lidar_R,\n"
+         "lidar_T), image 1280x720 unless --size/--image. KITTI: velodyne/*.bin (4 floats per point)\n"
+         "with calib/*.txt (P2, R0_rect, Tr_velo_to_cam); the image size is required (--image takes it\n"
+         "from the frame's image_2 picture).",
+         {{"lidar", "L.bin", "LiDAR scan (float32 records)", true},
+          {"calib", "C.txt", "calibration file of the same frame", true},
+          {"format", "orfd|kitti", "dataset layout of --lidar and --calib (default orfd)"},
+          {"image", "IMG", "take the image size from this picture (KITTI image_2/*.png)"},
+          {"size", "WxH", "image size (default 1280x720 for ORFD)"},
+          {"sparse", "S.png", "output: sparse depth, uint16 PNG of depth * 256", true},
+          {"dense", "D.png", "output: dense depth, uint16 PNG of depth * 256", true},
+          {"device", "SEL", "Vulkan device: index or name substring (see offnet devices)"},
+          {"cpu", nullptr, "run the CPU reference instead of the device"},
+          {"quiet", nullptr, "print nothing on success"}},
+         run_depth},
+        {"normals", "dense depth PNG -> SNE surface normals (.npy, .png)",
+         "--depth D.png --calib C.txt [--format orfd|kitti] [--no-cy-shift] --out n.npy [--png n.png]",
+         "Computes SNE surface normals (spec section 3) at the depth's own resolution and writes them\n"
+         "as a 3xHxW float32 NumPy file, channels (nx, ny, nz); fallback pixels are (0, 0, -1).\n"
+         "--png also writes the picture (n + 1) / 2 * 255 (RGB = nx, ny, nz).\n"
+         "ORFD (default): depth PNG = metres * 256, intrinsics from cam_K, cy shifted by -8 as the\n"
+         "published loader does (--no-cy-shift turns that off). KITTI: intrinsics from P2, depth PNG\n"
+         "= metres * 1000 (the KITTI road SNE convention), no cy shift.",
+         {{"depth", "D.png", "dense depth, 16-bit single-channel PNG", true},
+          {"calib", "C.txt", "calibration file (ORFD calib/*.txt or KITTI calib)", true},
+          {"format", "orfd|kitti", "calibration layout and defaults (default orfd)"},
+          {"depth-scale", "S", "PNG value per metre (default 256 for orfd, 1000 for kitti)"},
+          {"no-cy-shift", nullptr, "do not apply the ORFD loader's cy = K12 - 8"},
+          {"out", "n.npy", "output: 3xHxW float32 normals", true},
+          {"png", "n.png", "output: normals picture (n + 1) / 2 * 255"},
+          {"device", "SEL", "Vulkan device: index or name substring (see offnet devices)"},
+          {"cpu", nullptr, "run the CPU reference instead of the device"},
+          {"quiet", nullptr, "print nothing on success"}},
+         run_normals},
     };
     return table;
 }

@@ -28,6 +28,7 @@ struct FrameConfig {
     bool shift_cy_by_8 = true;           // ORFD loader quirk (false for KITTI)
     ProjectionParams projection{};       // LiDAR input only; its width/height must equal the above
     int net_width = 0, net_height = 0;   // network size (multiples of 32); 0 = no rgb/sn stage
+    bool compute_normals = true;         // false: stop after dense depth (no normals, rgb, sn)
 };
 
 // Exactly one of lidar / dense_depth. rgb (HWC RGB, any size) is optional; without it the rgb

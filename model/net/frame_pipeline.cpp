@@ -106,9 +106,11 @@ struct FramePipeline::Impl {
             gpu::depth_rasterize(s, tris, owner, dense);
             s.mark("rasterize");
         }
-        gpu::sne_normals(s, dense, cfg.intrinsics, cfg.shift_cy_by_8, normals);
-        s.mark("sne");
-        if (cfg.net_width > 0) {
+        if (cfg.compute_normals) {
+            gpu::sne_normals(s, dense, cfg.intrinsics, cfg.shift_cy_by_8, normals);
+            s.mark("sne");
+        }
+        if (cfg.compute_normals && cfg.net_width > 0) {
             gpu::resize_normals(s, normals, 3, sn_table, sn);
             s.mark("resize_sn");
             if (image) {
@@ -161,7 +163,7 @@ FrameResults FramePipeline::run(const FrameInputs& in, bool intermediates) {
     } else {
         gpu::upload_into(*in.dense_depth, m.dense);
     }
-    const bool want_rgb = in.rgb && c.net_width > 0;
+    const bool want_rgb = in.rgb && c.net_width > 0 && c.compute_normals;
     if (want_rgb) {
         if (!m.rgb_src.bytes || m.rgb_src.in_w != in.rgb->width || m.rgb_src.in_h != in.rgb->height) {
             m.rgb_src = gpu::rgb_source(m.g, in.rgb->width, in.rgb->height, c.net_width, c.net_height, false, "frame.rgb_src");
@@ -175,9 +177,9 @@ FrameResults FramePipeline::run(const FrameInputs& in, bool intermediates) {
     for (auto& [label, ms] : m.frame_seq->stage_times_ms()) r.stage_times.push_back({label, ms});
     if (intermediates) {
         r.dense = gpu::download(m.dense);
-        r.normals = gpu::download(m.normals);
+        if (c.compute_normals) r.normals = gpu::download(m.normals);
     }
-    if (c.net_width > 0) {
+    if (c.net_width > 0 && c.compute_normals) {
         r.sn = gpu::download(m.sn);
         if (want_rgb) r.rgb = gpu::download(m.rgb);
     }
@@ -207,6 +209,11 @@ FrameResults CpuFramePipeline::run(const FrameInputs& in, bool intermediates) co
         r.stage_times.push_back({"rasterize", ms_since(t0)});
     } else {
         dense = *in.dense_depth;
+    }
+    if (!c.compute_normals) {
+        if (intermediates) r.dense = std::move(dense);
+        else r.sparse = Tensor();
+        return r;
     }
     t0 = Clock::now();
     Tensor normals = sne_normals_ref(dense, c.intrinsics, c.shift_cy_by_8);

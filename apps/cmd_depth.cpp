@@ -1,0 +1,75 @@
+// offnet depth: LiDAR scan -> sparse and dense depth PNGs (spec section 4) on a Vulkan device
+// (FramePipeline) or, with --cpu, on the CPU reference.
+#include <chrono>
+#include <cstdio>
+#include <memory>
+
+#include "apps/cli.hpp"
+#include "offnet/error.hpp"
+#include "offnet/frame_pipeline.hpp"
+#include "offnet/network.hpp"
+#include "offnet/sensor_io.hpp"
+#include "offnet/sensor_ref.hpp"
+
+namespace offnet::cli {
+
+int run_depth(const Args& args) {
+    const std::string format = args.get("format", "orfd");
+    if (format != "orfd" && format != "kitti")
+        throw UsageError("--format expects orfd or kitti, got '" + format + "'");
+    const bool kitti = format == "kitti";
+    int width = 1280, height = 720;  // ORFD camera
+    const bool has_size = args.get_size("size", width, height);
+    if (args.has("image") && has_size) throw UsageError("give --image or --size, not both");
+    if (args.has("image")) {
+        const ImageU8 img = read_rgb(args.get("image"));
+        width = img.width, height = img.height;
+    } else if (kitti && !has_size) {
+        throw UsageError("--format kitti needs the image size: --image IMG (KITTI images vary by drive) or --size WxH");
+    }
+
+    const auto t0 = std::chrono::steady_clock::now();
+    FrameConfig cfg;
+    cfg.width = width, cfg.height = height;
+    cfg.compute_normals = false;
+    if (kitti) {
+        const KittiCalib c = read_kitti_calib(args.get("calib"));
+        cfg.intrinsics = c.intrinsics();
+        cfg.projection = kitti_projection(c, width, height);
+    } else {
+        const OrfdCalib c = read_orfd_calib(args.get("calib"));
+        cfg.intrinsics = c.intrinsics();
+        cfg.projection = orfd_projection(c, width, height);
+    }
+    const PointCloud cloud = read_lidar_bin(args.get("lidar"), kitti ? 4 : 5);
+    FrameInputs in;
+    in.lidar = &cloud;
+    FrameResults r;
+    std::string where = "CPU reference";
+    if (args.has("cpu")) {
+        r = CpuFramePipeline(cfg).run(in);
+    } else {
+        DeviceOptions opt;
+        opt.selector = args.get("device");
+        Engine engine(opt);
+        where = engine.device().name;
+        r = FramePipeline(engine, cfg).run(in);
+    }
+    write_depth_png(args.get("sparse"), r.sparse, 256.0f);
+    write_depth_png(args.get("dense"), r.dense, 256.0f);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    size_t filled = 0, covered = 0;
+    for (float d : r.sparse.data) filled += d != 0;
+    for (float d : r.dense.data) covered += d != 0;
+    if (filled == 0)
+        std::fprintf(stderr, "offnet depth: warning: no point of %s lands in the %dx%d image (wrong --format or calib?)\n",
+                     args.get("lidar").c_str(), width, height);
+    if (!args.has("quiet")) {
+        std::printf("%zu points (%zu dropped as non-finite), %dx%d: %zu sparse pixels, %zu dense pixels (%s, %.0f ms)\n",
+                    cloud.size(), cloud.dropped_nonfinite, width, height, filled, covered, where.c_str(), ms);
+        for (const auto& s : r.stage_times) std::printf("  %-20s %8.2f ms\n", s.stage.c_str(), s.ms);
+    }
+    return 0;
+}
+
+}  // namespace offnet::cli
