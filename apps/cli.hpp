@@ -58,5 +58,7 @@ int run_devices(const Args&);
 int run_net(const Args&);
 int run_convert(const Args&);
 int run_bench(const Args&);
+int run_depth(const Args&);
+int run_normals(const Args&);
 
 }  // namespace offnet::cli
