@@ -39,6 +39,16 @@ double torch_baseline_ms(const std::string& weights, int w, int h, int rounds) {
     return pclose(p) == 0 ? ms : -1;
 }
 
+// "block2.3.attn.q" -> "stage2 attn.q"; "patch_embed3.proj" -> "stage3 patch_embed.proj".
+std::string profile_key(const std::string& label) {
+    if (label.rfind("block", 0) == 0 && label.size() > 7) {
+        auto dot2 = label.find('.', label.find('.') + 1);
+        return "stage" + label.substr(5, 1) + " " + label.substr(dot2 + 1);
+    }
+    if (label.rfind("patch_embed", 0) == 0) return "stage" + label.substr(11, 1) + " patch_embed" + label.substr(12);
+    return label;
+}
+
 }  // namespace
 
 int run_bench(const Args& args) {
@@ -66,14 +76,17 @@ int run_bench(const Args& args) {
     } else {
         Engine engine(device_options(args));
         device = engine.device().name;
-        GpuNetwork net(engine, state, w, h);
+        GpuNetwork net(engine, state, w, h, args.has("profile"));
         peak = net.device_bytes();
         net.forward(rgb, sn);  // warm-up: JIT compilation of every pipeline, first-touch of memory
         for (int r = 0; r < rounds; ++r) {
             auto t0 = std::chrono::steady_clock::now();
             net.forward(rgb, sn);
             totals.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-            for (auto& s : net.stage_times()) per_stage[s.stage].push_back(s.ms);
+            // Per-stage (or, with --profile, per-op-kind per stage) sums of this round.
+            std::map<std::string, double> round;
+            for (auto& s : net.stage_times()) round[profile_key(s.stage)] += s.ms;
+            for (auto& [k, v] : round) per_stage[k].push_back(v);
         }
     }
     const double med = median(totals);
@@ -81,7 +94,7 @@ int run_bench(const Args& args) {
                 h, device.c_str(), rounds);
     std::printf("  parameters:          %lld\n", static_cast<long long>(params));
     if (peak) std::printf("  device memory:       %.1f MiB (weights + activations)\n", peak / 1048576.0);
-    for (auto& [stage, v] : per_stage) std::printf("  stage %-13s %10.1f ms (GPU timestamps, median)\n", stage.c_str(), median(v));
+    for (auto& [stage, v] : per_stage) std::printf("  %-30s %10.1f ms (GPU timestamps, median)\n", stage.c_str(), median(v));
     std::printf("  total (wall):        %10.1f ms median, min %.1f, max %.1f\n", med,
                 *std::min_element(totals.begin(), totals.end()), *std::max_element(totals.begin(), totals.end()));
     std::printf("  frames per second:   %10.3f\n", 1000.0 / med);

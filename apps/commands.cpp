@@ -42,6 +42,7 @@ const std::vector<Command>& commands() {
           {"rounds", "N", "timed rounds after the warm-up (default 3)"},
           {"torch-rounds", "N", "timed PyTorch rounds (default 2)"},
           {"compare-torch", nullptr, "also time PyTorch 1.13 eager on the CPU and print the ratio"},
+          {"profile", nullptr, "GPU time per op kind and stage instead of per stage"},
           json_flag()},
          run_bench},
         {"depth", "LiDAR scan -> sparse and dense depth PNGs",

@@ -194,6 +194,30 @@ TEST(Ops, Conv2dGemm) {
     }
 }
 
+TEST(Ops, DwConvVec4) {
+    // 9 fp32 products + bias vs double on the CPU, then GELU (erf approximation 1.5e-7): 1e-5.
+    const Tolerance tol{1e-5, 1e-5, 1e-11};
+    for (auto [c, h, w, k] : std::vector<std::array<int, 4>>{{4, 1, 1, 3}, {8, 5, 7, 3}, {256, 11, 13, 3}, {12, 9, 4, 5}, {4, 3, 3, 1}}) {
+        for (bool gelu : {false, true}) {
+            uint32_t s = seed_of({c, h, w, k, gelu});
+            Inputs in{random_tensor({1, c, h, w}, s), random_tensor({c, 1, k, k}, s + 1), random_tensor({c}, s + 2)};
+            compare_op(
+                name_of("dwconv_vec4", {c, h, w, k, gelu}), in,
+                [&](const Inputs& x) {
+                    Tensor y = ref::conv2d(x[0], x[1], &x[2], {1, 1, k / 2, k / 2, c});
+                    return ref::chw_to_tokens(gelu ? ref::gelu(y) : y);
+                },
+                [&](gpu::Gpu& g, const GT& x) {
+                    auto y = gpu::empty(g, {int64_t(h) * w, c}, "y");
+                    auto tokens = gpu::upload(g, ref::chw_to_tokens(in[0]), "tokens");
+                    auto taps = gpu::upload(g, ref::dwconv_weight_to_taps(in[1]), "taps");
+                    return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::dwconv_vec4(q, tokens, taps, x[2], c, h, w, k, gelu, y); });
+                },
+                tol);
+        }
+    }
+}
+
 TEST(Ops, ResizeBilinear) {
     // Same float formula on both sides; differences come only from fused multiply-adds: 1e-6.
     const Tolerance tol{1e-6, 1e-5, 1e-12};

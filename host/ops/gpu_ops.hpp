@@ -43,6 +43,14 @@ bool conv2d_gemm_supported(const Conv2dShape& shape);
 void conv2d_gemm(vk::CommandSequence& seq, const Conv2dShape& shape, const GpuTensor& x, const GpuTensor& w_gemm,
                  const GpuTensor& bias, const GpuTensor& y);
 
+// Depthwise KxK conv (stride 1, same padding) + bias (+ exact GELU) on tokens [H*W, C],
+// C % 4 == 0; w_taps = ref::dwconv_weight_to_taps(w): [K*K, C].
+void dwconv_vec4(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& w_taps, const GpuTensor& bias,
+                 int channels, int height, int width, int kernel, bool gelu, const GpuTensor& y);
+
+// [C, H, W] -> tokens [H*W, channels_out], extra channels zero.
+void chw_to_tokens(vk::CommandSequence& seq, const GpuTensor& x, int channels, int channels_out, const GpuTensor& y);
+
 // Bilinear resize (align_corners = False) of [C,H,W] or tokens [H*W,C] (hwc); accumulate adds into y.
 void resize_bilinear(vk::CommandSequence& seq, const GpuTensor& x, int channels, int in_h, int in_w,
                      const GpuTensor& y, int out_h, int out_w, bool hwc, bool accumulate);

@@ -63,8 +63,9 @@ struct StageTime {
 class GpuNetwork {
 public:
     // Uploads the weights (decoder linears folded into the fusion conv, BatchNorm folded) and
-    // records the whole forward pass for width x height once; forward() replays it.
-    GpuNetwork(Engine& engine, const StateDict& state, int width, int height);
+    // records the whole forward pass for width x height once; forward() replays it. With
+    // `profile`, stage_times() has one entry per op (GPU timestamps) instead of one per stage.
+    GpuNetwork(Engine& engine, const StateDict& state, int width, int height, bool profile = false);
     ~GpuNetwork();
     GpuNetwork(const GpuNetwork&) = delete;
     GpuNetwork& operator=(const GpuNetwork&) = delete;

@@ -81,9 +81,15 @@ struct GpuNetwork::Impl {
     std::map<std::string, gpu::GpuTensor> weights;
     std::vector<gpu::GpuTensor> activations;  // every buffer the recording uses, for accounting
     gpu::GpuTensor rgb, sn, logits;
+    gpu::GpuTensor image_tokens;  // rgb or sn as [H*W, 4] tokens
     gpu::GpuTensor c[4];
     std::unique_ptr<vk::CommandSequence> seq;
     uint64_t bytes = 0;
+    bool profile = false;  // a timestamp after every op instead of every stage
+
+    void op_done(vk::CommandSequence& s, const std::string& label) {
+        if (profile) s.mark(label);
+    }
 
     Impl(Engine& e, const StateDict& st, int w, int h) : engine(e), config(derive_net_config(st)), width(w), height(h) {}
 
@@ -135,40 +141,54 @@ struct GpuNetwork::Impl {
         const int c = config.dims[i], sr = config.sr_ratios[i];
         const std::string pe = "patch_embed" + std::to_string(stage);
         const int k = stage == 1 ? 7 : 3, st = stage == 1 ? 4 : 2;
+        // Stage 1's input is a 3-channel CHW image: padded to 4-channel tokens first.
+        const gpu::GpuTensor* conv_in = &input;
+        if (!input_hwc) {
+            gpu::chw_to_tokens(s, input, in_c, 4, image_tokens);
+            conv_in = &image_tokens;
+            in_c = 4;
+        }
         gpu::Conv2dShape conv{in_c, in_h, in_w, c, k, k, st, st, k / 2, k / 2, 1};
-        conv.input_hwc = input_hwc;
-        conv.output_hwc = true;
-        if (gpu::conv2d_gemm_supported(conv))
-            gpu::conv2d_gemm(s, conv, input, wt(pe + ".proj.weight"), wt(pe + ".proj.bias"), b.t);
-        else
-            gpu::conv2d(s, conv, input, wt(pe + ".proj.weight"), &wt(pe + ".proj.bias"), b.t);
+        conv.input_hwc = conv.output_hwc = true;
+        gpu::conv2d_gemm(s, conv, *conv_in, wt(pe + ".proj.weight"), wt(pe + ".proj.bias"), b.t);
+        op_done(s, pe + ".proj");
         gpu::layernorm(s, b.t, wt(pe + ".norm.weight"), wt(pe + ".norm.bias"), kEpsPatchAndSr, b.x);
+        op_done(s, pe + ".norm");
         for (int j = 0; j < config.depths[i]; ++j) {
             const std::string p = "block" + std::to_string(stage) + "." + std::to_string(j) + ".";
             gpu::layernorm(s, b.x, wt(p + "norm1.weight"), wt(p + "norm1.bias"), kEpsBlock, b.t);
+            op_done(s, p + "norm1");
             gpu::linear(s, b.t, wt(p + "attn.q.weight"), &wt(p + "attn.q.bias"), nullptr, b.q);
+            op_done(s, p + "attn.q");
             const gpu::GpuTensor* src = &b.t;
             if (sr > 1) {
                 gpu::Conv2dShape red{c, b.h, b.w, c, sr, sr, sr, sr, 0, 0, 1};
                 red.input_hwc = red.output_hwc = true;
                 gpu::conv2d_gemm(s, red, b.t, wt(p + "attn.sr.weight"), wt(p + "attn.sr.bias"), b.reduced);
+                op_done(s, p + "attn.sr");
                 gpu::layernorm(s, b.reduced, wt(p + "attn.norm.weight"), wt(p + "attn.norm.bias"), kEpsPatchAndSr,
                                b.reduced_norm);
+                op_done(s, p + "attn.norm");
                 src = &b.reduced_norm;
             }
             gpu::linear(s, *src, wt(p + "attn.kv.weight"), &wt(p + "attn.kv.bias"), nullptr, b.kv);
+            op_done(s, p + "attn.kv");
             gpu::attention(s, b.q, b.kv, config.heads[i], b.attn);
+            op_done(s, p + "attn.attention");
             // x += proj(attn): written to t, then t is the new x (swap roles to avoid aliasing).
             gpu::linear(s, b.attn, wt(p + "attn.proj.weight"), &wt(p + "attn.proj.bias"), &b.x, b.t);
+            op_done(s, p + "attn.proj");
             std::swap(b.x, b.t);
             gpu::layernorm(s, b.x, wt(p + "norm2.weight"), wt(p + "norm2.bias"), kEpsBlock, b.t);
+            op_done(s, p + "norm2");
             gpu::linear(s, b.t, wt(p + "mlp.fc1.weight"), &wt(p + "mlp.fc1.bias"), nullptr, b.hidden);
+            op_done(s, p + "mlp.fc1");
             const int hidden = c * config.mlp_ratio;
-            gpu::Conv2dShape dw{hidden, b.h, b.w, hidden, 3, 3, 1, 1, 1, 1, hidden};
-            dw.input_hwc = dw.output_hwc = dw.gelu = true;
-            gpu::conv2d(s, dw, b.hidden, wt(p + "mlp.dwconv.dwconv.weight"), &wt(p + "mlp.dwconv.dwconv.bias"),
-                        b.hidden_act);
+            gpu::dwconv_vec4(s, b.hidden, wt(p + "mlp.dwconv.dwconv.weight"), wt(p + "mlp.dwconv.dwconv.bias"), hidden,
+                             b.h, b.w, 3, true, b.hidden_act);
+            op_done(s, p + "mlp.dwconv_gelu");
             gpu::linear(s, b.hidden_act, wt(p + "mlp.fc2.weight"), &wt(p + "mlp.fc2.bias"), &b.x, b.t);
+            op_done(s, p + "mlp.fc2");
             std::swap(b.x, b.t);
         }
         const std::string n = "norm" + std::to_string(stage);
@@ -180,6 +200,7 @@ struct GpuNetwork::Impl {
         const int64_t n1 = int64_t(h4) * w4;
         rgb = act({1, 3, height, width}, "rgb");
         sn = act({1, 3, height, width}, "sn");
+        image_tokens = act({int64_t(height) * width, 4}, "image_tokens");
         logits = act({1, config.num_classes, h4, w4}, "logits");
         StageBuffers s1 = make_stage_buffers(1, h4, w4);
         gpu::GpuTensor x_rgb = act({n1, 64}, "stage1.rgb_out"), x_sn = act({n1, 64}, "stage1.sn_out");
@@ -229,8 +250,9 @@ struct GpuNetwork::Impl {
     }
 };
 
-GpuNetwork::GpuNetwork(Engine& engine, const StateDict& state, int width, int height)
+GpuNetwork::GpuNetwork(Engine& engine, const StateDict& state, int width, int height, bool profile)
     : impl_(std::make_unique<Impl>(engine, state, width, height)) {
+    impl_->profile = profile;
     validate_state_dict(state, impl_->config);
     require(width >= 32 && height >= 32 && width % 32 == 0 && height % 32 == 0,
             "network size " + std::to_string(width) + "x" + std::to_string(height) +
@@ -243,8 +265,24 @@ GpuNetwork::GpuNetwork(Engine& engine, const StateDict& state, int width, int he
         const bool is_linear = t.rank() == 2;
         const bool is_gemm_conv = t.rank() == 4 && t.shape[1] % 4 == 0 && t.shape[2] > 1 &&
                                   (name.rfind("patch_embed", 0) == 0 || name.find("attn.sr.weight") != std::string::npos);
-        impl_->weights[name] = gpu::upload(
-            impl_->g(), is_linear ? ref::transpose2d(t) : (is_gemm_conv ? ref::conv_weight_to_gemm(t) : t), name);
+        const bool is_dwconv = name.find("mlp.dwconv.dwconv.weight") != std::string::npos;
+        if (name == "patch_embed1.proj.weight") {
+            // The 3-channel images enter as 4-channel tokens (a zero channel), so this conv too
+            // runs as an implicit GEMM: pad the weight with a zero input channel.
+            Tensor padded({t.shape[0], 4, t.shape[2], t.shape[3]});
+            const int64_t taps = t.shape[2] * t.shape[3];
+            for (int64_t o = 0; o < t.shape[0]; ++o)
+                for (int64_t c = 0; c < 3; ++c)
+                    for (int64_t k = 0; k < taps; ++k) padded.data[(o * 4 + c) * taps + k] = t.data[(o * 3 + c) * taps + k];
+            impl_->weights[name] = gpu::upload(impl_->g(), ref::conv_weight_to_gemm(padded), name);
+            impl_->bytes += impl_->weights[name].buffer->size();
+            continue;
+        }
+        const Tensor device_layout = is_linear      ? ref::transpose2d(t)
+                                     : is_gemm_conv ? ref::conv_weight_to_gemm(t)
+                                     : is_dwconv    ? ref::dwconv_weight_to_taps(t)
+                                                    : t;
+        impl_->weights[name] = gpu::upload(impl_->g(), device_layout, name);
         impl_->bytes += impl_->weights[name].buffer->size();
     }
     FoldedDecoder fd = fold_decoder(state, impl_->config);

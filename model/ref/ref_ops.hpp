@@ -32,6 +32,8 @@ Tensor chw_to_tokens(const Tensor& x);
 // Conv weight [Cout, Cin, KH, KW] -> GEMM layout [(ky, kx, ci), Cout] (device layout of
 // conv2d_gemm weights).
 Tensor conv_weight_to_gemm(const Tensor& w);
+// Depthwise weight [C, 1, K, K] -> taps layout [(ky, kx), C] (device layout of dwconv_vec4).
+Tensor dwconv_weight_to_taps(const Tensor& w);
 // [R, C] -> [C, R] (device layout of linear weights).
 Tensor transpose2d(const Tensor& x);
 Tensor tokens_to_chw(const Tensor& tokens, int h, int w);

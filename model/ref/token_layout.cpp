@@ -41,4 +41,13 @@ Tensor conv_weight_to_gemm(const Tensor& w) {
     return g;
 }
 
+Tensor dwconv_weight_to_taps(const Tensor& w) {
+    require(w.rank() == 4 && w.shape[1] == 1, "dwconv_weight_to_taps: weight must be [C, 1, K, K], got " + w.shape_str());
+    const int64_t c = w.shape[0], taps = w.shape[2] * w.shape[3];
+    Tensor t({taps, c});
+    for (int64_t ch = 0; ch < c; ++ch)
+        for (int64_t k = 0; k < taps; ++k) t.data[k * c + ch] = w.data[ch * taps + k];
+    return t;
+}
+
 }  // namespace offnet::ref
