@@ -1,6 +1,8 @@
 #include "host/ops/gpu_ops.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
 
 #include "params/attention.h"
 
@@ -18,14 +20,18 @@ void attention(vk::CommandSequence& seq, const GpuTensor& q, const GpuTensor& kv
     require(d % 4 == 0 && d <= 128, "attention: head dim " + std::to_string(d) +
                                         " is not supported (needs a multiple of 4, at most 128)");
     require(out.numel() == n * c, "attention: output must be [N, C]");
+    // Query rows per invocation: each K/V texel fetch then serves that many rows. Tuning knob
+    // for benchmarks: OFFNET_ATTENTION_QUERIES.
+    uint32_t queries_per_invocation = 4;  // 4 measured best on lavapipe (6+ spill registers)
+    if (const char* env = std::getenv("OFFNET_ATTENTION_QUERIES")) queries_per_invocation = std::max(1, std::min(8, std::atoi(env)));
     params::AttentionParams p{static_cast<uint32_t>(n), static_cast<uint32_t>(m), static_cast<uint32_t>(c),
                               static_cast<uint32_t>(heads), static_cast<float>(1.0 / std::sqrt(double(d))), 0, 0, 0};
     vk::PipelineDesc desc{"attention",
                           {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
                            VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
                           sizeof(p),
-                          {static_cast<uint32_t>(d)}};
-    Grid g = grid_for(static_cast<uint64_t>(n) * heads, 64);
+                          {static_cast<uint32_t>(d), queries_per_invocation}};
+    Grid g = grid_for(static_cast<uint64_t>((n + queries_per_invocation - 1) / queries_per_invocation) * heads, 64);
     seq.dispatch(desc, {q.read(), kv.read(), out.write()}, &p, g.x, g.y);
 }
 

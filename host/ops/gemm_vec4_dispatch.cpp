@@ -8,9 +8,10 @@ namespace offnet::gpu {
 void dispatch_gemm_vec4(vk::CommandSequence& seq, const std::string& variant, const params::GemmVec4Params& p,
                         const GpuTensor& a, const GpuTensor& wt, const GpuTensor& bias, const GpuTensor& residual,
                         const GpuTensor& y) {
-    // Register block of Y per invocation: 4 rows x 16 columns measured fastest on lavapipe
-    // (larger blocks spill: 8x8 ran 4x slower). Tuning knob: OFFNET_LINEAR_BLOCK=ROWSxCOL4.
-    uint32_t rows = 4, col4 = 4;
+    // Register block of Y per invocation: 8 rows x 8 columns measured fastest on lavapipe over
+    // the network's shapes (22-39 GFLOP/s; 16x8 or 8x16 spill registers and run 4x slower).
+    // Tuning knob for benchmarks: OFFNET_LINEAR_BLOCK=ROWSxCOL4.
+    uint32_t rows = 8, col4 = 2;
     if (const char* env = std::getenv("OFFNET_LINEAR_BLOCK")) {
         unsigned r = 0, c = 0;
         if (std::sscanf(env, "%ux%u", &r, &c) == 2 && r >= 1 && r <= 32 && c >= 1 && c <= 8) {
