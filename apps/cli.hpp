@@ -58,6 +58,10 @@ int run_devices(const Args&);
 int run_net(const Args&);
 int run_convert(const Args&);
 int run_bench(const Args&);
+int run_infer(const Args&);
+int run_eval(const Args&);
+int run_demo(const Args&);
+int run_validate(const Args&);
 int run_depth(const Args&);
 int run_normals(const Args&);
 

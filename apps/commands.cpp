@@ -1,8 +1,15 @@
 // The subcommand table: name, one-line summary, usage, description and flags of each.
 #include "apps/app_common.hpp"
 #include "apps/cli.hpp"
+#include "apps/frames.hpp"
 
 namespace offnet::cli {
+namespace {
+std::vector<FlagSpec> cat(std::vector<FlagSpec> a, const std::vector<FlagSpec>& b) {
+    a.insert(a.end(), b.begin(), b.end());
+    return a;
+}
+}  // namespace
 
 const std::vector<Command>& commands() {
     static const std::vector<Command> table = {
@@ -86,6 +93,74 @@ const std::vector<Command>& commands() {
           {"cpu", nullptr, "run the CPU reference instead of the device"},
           {"quiet", nullptr, "print nothing on success"}},
          run_normals},
+        {"infer", "freespace masks and pictures for a frame, a sequence or an ORFD split",
+         "(--data PATH [--split testing] | --image I (--depth D | --lidar L) --calib C) --out DIR\n"
+         "       [--weights W | --model geometric] [--device DEV] [--size 1280x704] [--logits]",
+         "Runs the sensor pipeline (LiDAR -> depth -> SNE normals, or from a dense depth PNG) and\n"
+         "OFF-Net (or the geometric baseline) and writes per frame, at the image's resolution:\n"
+         "<ts>_mask.png (255 = traversable), <ts>_prob.png (probability picture, spec section 5) and\n"
+         "<ts>_overlay.png (RGB | normals | freespace in green, like the published demo).\n"
+         "PATH is an ORFD root (frames of --split) or one sequence folder. Frames with a missing file\n"
+         "are reported and skipped (--strict: exit 1 if any).",
+         cat({{"data", "PATH", "ORFD root or sequence folder"},
+              {"split", "NAME", "split of an ORFD root: training, validation or testing (default)"},
+              {"image", "FILE", "one frame: RGB image"},
+              {"depth", "FILE", "one frame: dense depth uint16 PNG"},
+              {"lidar", "FILE", "one frame: LiDAR .bin scan"},
+              {"calib", "FILE", "one frame: calibration"},
+              {"out", "DIR", "output folder", true},
+              {"weights", "W", "OFF-Net checkpoint (.pth or .safetensors)"},
+              device_flag(),
+              {"logits", nullptr, "also write <ts>_logits.npy"},
+              {"strict", nullptr, "exit 1 when a frame had to be skipped"}},
+             runner_flags()),
+         run_infer},
+        {"eval", "the paper's five metrics over an ORFD split (published test protocol)",
+         "--data ROOT [--split testing] [--weights W | --model geometric] [--protocol official|full] [--json F]",
+         "Scores every frame of the split exactly as the published test.py (spec section 5): label =\n"
+         "blue > 200 of gt_image/<ts>_fillcolor.png, resized to W/4 x H/4 (nearest), label and\n"
+         "prediction resized to the original size (nearest), one confusion matrix over the split.\n"
+         "--protocol full scores against the full-resolution label instead. Prints accuracy,\n"
+         "precision, recall, F-score and IoU beside the paper's OFF-Net row, per-sequence rows, the\n"
+         "confusion matrix, frame count and throughput. Frames with a missing or unreadable file are\n"
+         "reported and skipped (--strict makes that fatal).",
+         cat({{"data", "ROOT", "ORFD root or sequence folder", true},
+              {"split", "NAME", "training, validation or testing (default)"},
+              {"weights", "W", "OFF-Net checkpoint"},
+              {"protocol", "official|full", "scoring protocol (default official: the paper's)"},
+              device_flag(),
+              json_flag(),
+              {"strict", nullptr, "a missing or unreadable frame is an error"}},
+             runner_flags()),
+         run_eval},
+        {"demo", "the whole pipeline on the bundled ORFD frames, with timings and GPU-vs-CPU agreement",
+         "[--weights W] [--out DIR] [--device DEV]",
+         "Runs depth -> SNE normals -> freespace on the real ORFD frames in data/orfd-examples with\n"
+         "OFF-Net when --weights is given, else the geometric baseline, writes the pictures to --out\n"
+         "(default demo_out/), and prints per-stage times and how the device's sensor pipeline agrees\n"
+         "with the CPU reference.",
+         cat({{"weights", "W", "OFF-Net checkpoint (default: geometric baseline)"},
+              {"data", "DIR", "ORFD sequence folder (default: the bundled frames)"},
+              {"out", "DIR", "output folder (default demo_out)"},
+              device_flag()},
+             runner_flags()),
+         run_demo},
+        {"validate", "portability check: every stage and layer on the device vs the CPU reference",
+         "[--weights W] [--data PATH] [--device DEV] [--size 320x192] [--json F]",
+         "Runs every stage of the sensor pipeline (on one ORFD frame) and every layer of the network\n"
+         "(real weights, seeded random inputs of the layer's shape at --size) on the device and on the\n"
+         "CPU reference, then the whole network, and prints one row per stage/layer: max abs, max rel,\n"
+         "NMSE, verdict against its tolerance. Exit code 1 names the failing rows. Without --weights a\n"
+         "seeded random b2 checkpoint is used (--variant, --seed).",
+         {{"weights", "W", "checkpoint (default: seeded random)"},
+          {"variant", "bN", "encoder size of the random checkpoint (default b2)"},
+          {"seed", "N", "seed of the random checkpoint"},
+          {"data", "PATH", "ORFD root or sequence folder (default: the bundled frames)"},
+          {"split", "NAME", "split of an ORFD root (default testing)"},
+          {"size", "WxH", "network size for the layer rows (default 320x192)"},
+          device_flag(),
+          json_flag()},
+         run_validate},
     };
     return table;
 }

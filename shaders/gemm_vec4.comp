@@ -90,6 +90,9 @@ void main() {
                 if ((p.flags & LINEAR_HAS_BIAS) != 0u) v += Bias4[n4];
                 if ((p.flags & LINEAR_HAS_RESIDUAL) != 0u) v += Res4[m * n4_count + n4];
                 if ((p.flags & LINEAR_RELU) != 0u) v = max(v, vec4(0.0));
+#ifdef OFFNET_PERTURB
+                v += vec4(1e-2);  // test-only variant: must be caught by offnet validate
+#endif
                 Y4[m * n4_count + n4] = v;
             }
         }

@@ -19,7 +19,11 @@ void dispatch_gemm_vec4(vk::CommandSequence& seq, const std::string& variant, co
             col4 = c;
         }
     }
-    vk::PipelineDesc desc{variant,
+    // OFFNET_PERTURB=linear swaps in a deliberately wrong linear (tests of offnet validate).
+    std::string shader = variant;
+    if (const char* perturb = std::getenv("OFFNET_PERTURB"))
+        if (variant == "gemm_vec4" && std::string(perturb) == "linear") shader = "gemm_vec4_perturbed";
+    vk::PipelineDesc desc{shader,
                           {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
                            VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
                            VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},

@@ -51,6 +51,7 @@ void check_network_against_torch(const std::string& dir, bool cpu, bool gpu_path
         Tensor got = net.forward(rgb, sn, &feats);
         check("gpu", got, feats);
         std::printf("[parity] gpu device bytes %.1f MiB\n", net.device_bytes() / 1048576.0);
+        EXPECT_LT(net.device_bytes(), 2ull << 30);
     }
 }
 

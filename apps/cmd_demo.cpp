@@ -1,0 +1,73 @@
+// offnet demo: the whole pipeline on the bundled real ORFD frames (data/orfd-examples), with
+// per-stage times and the GPU-vs-CPU agreement of the pipeline on the first frame.
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include "apps/app_common.hpp"
+#include "apps/frames.hpp"
+#include "offnet/error.hpp"
+#include "offnet/frame_pipeline.hpp"
+
+namespace offnet::cli {
+
+int run_demo(const Args& args) {
+    RunnerOptions opt = runner_options(args);
+    if (!args.has("weights") && !args.has("model")) opt.geometric = true;
+    const std::string data = args.get("data", repo_dir() + "/data/orfd-examples/y0613_1242");
+    const std::string out_dir = args.get("out", "demo_out");
+    std::vector<OrfdFrame> frames = list_orfd_frames(data, "", kOrfdInferParts);
+    require_complete(frames);
+    StateDict weights;
+    if (!opt.geometric) weights = load_weights(args, false);
+    Engine engine(device_options(args));
+    std::printf("offnet demo: %zu ORFD frame(s) from %s on %s, model: %s\n", frames.size(), data.c_str(),
+                engine.device().name.c_str(), opt.geometric ? "geometric baseline (no --weights)" : "OFF-Net");
+    FreespaceRunner runner(&engine, opt.geometric ? nullptr : &weights, opt);
+    std::map<std::string, double> stage_ms;
+    Progress progress(frames.size(), "demo");
+    for (const auto& f : frames) {
+        FrameFiles files{f.timestamp, f.image, f.dense_depth, "", f.calib, ""};
+        FrameOutput out = runner.run(files);
+        write_frame_outputs(out_dir, f.timestamp, out, false);
+        for (const auto& t : out.times) stage_ms[t.stage] += t.ms;
+        const auto& cm = out.prediction.class_map;
+        size_t free_px = 0;
+        for (auto c : cm) free_px += c;
+        if (!isatty(1)) std::printf("  %s: %.1f%% freespace\n", f.timestamp.c_str(), 100.0 * free_px / std::max<size_t>(cm.size(), 1));
+        progress.step(f.timestamp);
+    }
+    progress.finish();
+    std::printf("per-stage time, mean per frame:\n");
+    for (const auto& [stage, ms] : stage_ms) std::printf("  %-24s %8.1f ms\n", stage.c_str(), ms / frames.size());
+
+    // GPU vs CPU reference on the first frame's sensor pipeline.
+    const OrfdFrame& f = frames.front();
+    ImageU8 rgb = read_rgb(f.image);
+    Tensor depth = read_depth_png(f.dense_depth, 256.0f);
+    FrameConfig cfg;
+    cfg.width = rgb.width;
+    cfg.height = rgb.height;
+    cfg.intrinsics = read_orfd_calib(f.calib).intrinsics();
+    cfg.net_width = opt.net_width;
+    cfg.net_height = opt.net_height;
+    FrameInputs in;
+    in.dense_depth = &depth;
+    in.rgb = &rgb;
+    FramePipeline gpu_pipe(engine, cfg);
+    FrameResults g = gpu_pipe.run(in, true);
+    FrameResults c = CpuFramePipeline(cfg).run(in, true);
+    auto max_abs = [](const Tensor& a, const Tensor& b) {
+        double m = 0;
+        for (int64_t i = 0; i < a.numel(); ++i) m = std::max(m, double(std::fabs(a.data[i] - b.data[i])));
+        return m;
+    };
+    std::printf("GPU vs CPU reference on frame %s: normals max abs %.2e, rgb max abs %.2e, sn max abs %.2e\n",
+                f.timestamp.c_str(), max_abs(g.normals, c.normals), max_abs(g.rgb, c.rgb), max_abs(g.sn, c.sn));
+    std::printf("pictures written to %s/ (<ts>_overlay.png: RGB | normals | freespace in green)\n", out_dir.c_str());
+    return 0;
+}
+
+}  // namespace offnet::cli

@@ -1,0 +1,110 @@
+// offnet eval: the published test protocol (spec section 5) over an ORFD split.
+#include <cstdio>
+#include <fstream>
+#include <map>
+
+#include "apps/app_common.hpp"
+#include "apps/frames.hpp"
+#include "offnet/error.hpp"
+
+namespace offnet::cli {
+namespace {
+
+void print_row(const char* name, const Metrics& m) {
+    std::printf("  %-22s %8.2f %9.2f %7.2f %8.2f %7.2f\n", name, 100 * m.accuracy, 100 * m.precision, 100 * m.recall,
+                100 * m.f_score, 100 * m.iou);
+}
+
+std::string metrics_json(const Metrics& m) {
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "\"accuracy\": %.12g, \"precision\": %.12g, \"recall\": %.12g, \"f_score\": %.12g, \"iou\": %.12g",
+                  m.accuracy, m.precision, m.recall, m.f_score, m.iou);
+    return buf;
+}
+
+std::string confusion_json(const Confusion& c) {
+    return "[[" + std::to_string(c.tn) + ", " + std::to_string(c.fp) + "], [" + std::to_string(c.fn) + ", " +
+           std::to_string(c.tp) + "]]";
+}
+
+}  // namespace
+
+int run_eval(const Args& args) {
+    RunnerOptions opt = runner_options(args);
+    const std::string proto_s = args.get("protocol", "official");
+    if (proto_s != "official" && proto_s != "full") throw UsageError("--protocol must be official or full");
+    const Protocol protocol = proto_s == "official" ? Protocol::Official : Protocol::Full;
+    std::vector<FrameJob> jobs = collect_frames(args, true);
+    StateDict weights;
+    if (!opt.geometric) weights = load_weights(args, false);
+    std::unique_ptr<Engine> engine;
+    if (!wants_cpu(args)) engine = std::make_unique<Engine>(device_options(args));
+    FreespaceRunner runner(engine.get(), opt.geometric ? nullptr : &weights, opt);
+
+    Confusion total;
+    std::map<std::string, Confusion> per_sequence;
+    std::map<std::string, int> per_sequence_frames;
+    std::vector<std::string> skipped;
+    Progress progress(jobs.size(), "eval");
+    for (const auto& j : jobs) {
+        std::string why;
+        if (!j.missing.empty()) {
+            why = "missing " + j.missing[0];
+        } else {
+            try {
+                FrameOutput out = runner.run(j.files);
+                ImageU8 gt = read_rgb(j.files.gt);
+                Confusion c = score_frame(out.prediction.class_map, out.prediction.w4, out.prediction.h4, gt, protocol);
+                total += c;
+                per_sequence[j.sequence] += c;
+                per_sequence_frames[j.sequence]++;
+            } catch (const Error& e) {
+                why = e.what();
+            }
+        }
+        if (!why.empty()) {
+            if (args.has("strict")) throw Error("frame " + j.files.name + ": " + why + " (--strict)");
+            std::fprintf(stderr, "skipping frame %s: %s\n", j.files.name.c_str(), why.c_str());
+            skipped.push_back(j.files.name);
+        }
+        progress.step(j.files.name);
+    }
+    progress.finish();
+    const size_t frames = jobs.size() - skipped.size();
+    if (frames == 0) throw Error("no frame could be scored (" + std::to_string(skipped.size()) + " skipped)");
+    const Metrics m = compute_metrics(total);
+    const double fps = frames / std::max(progress.elapsed_s(), 1e-9);
+    std::printf("\noffnet eval: %s, protocol %s, %zu frame(s) scored, %zu skipped, %.2f frames/s on %s\n",
+                opt.geometric ? "geometric baseline" : "OFF-Net", protocol_name(protocol), frames, skipped.size(), fps,
+                engine ? engine->device().name.c_str() : "the CPU reference");
+    std::printf("  %-22s %8s %9s %7s %8s %7s\n", "", "accuracy", "precision", "recall", "F-score", "IoU");
+    print_row("this run", m);
+    std::printf("  %-22s %8.2f %9.2f %7.2f %8.2f %7.2f\n", "paper OFF-Net (ORFD)", 94.5, 86.6, 94.3, 90.3, 82.3);
+    if (per_sequence.size() > 1 || !per_sequence.begin()->first.empty())
+        for (const auto& [seq, c] : per_sequence) print_row(("  " + seq).c_str(), compute_metrics(c));
+    std::printf("  confusion (rows ground truth, columns prediction):\n");
+    std::printf("               pred 0        pred 1\n  gt 0  %12llu  %12llu\n  gt 1  %12llu  %12llu\n",
+                (unsigned long long)total.tn, (unsigned long long)total.fp, (unsigned long long)total.fn,
+                (unsigned long long)total.tp);
+    if (args.has("json")) {
+        std::ofstream f(args.get("json"));
+        f << "{" << metrics_json(m) << ", \"confusion\": " << confusion_json(total) << ", \"frames\": " << frames
+          << ", \"skipped\": " << skipped.size() << ", \"protocol\": \"" << protocol_name(protocol)
+          << "\", \"model\": \"" << (opt.geometric ? "geometric" : "offnet") << "\", \"frames_per_second\": " << fps
+          << ", \"sequences\": {";
+        bool first = true;
+        for (const auto& [seq, c] : per_sequence) {
+            f << (first ? "" : ", ") << "\"" << seq << "\": {" << metrics_json(compute_metrics(c))
+              << ", \"confusion\": " << confusion_json(c) << ", \"frames\": " << per_sequence_frames[seq] << "}";
+            first = false;
+        }
+        f << "}, \"skipped_frames\": [";
+        for (size_t i = 0; i < skipped.size(); ++i) f << (i ? ", " : "") << "\"" << skipped[i] << "\"";
+        f << "]}\n";
+        if (!f.good()) throw Error(args.get("json") + ": cannot write");
+    }
+    return 0;
+}
+
+}  // namespace offnet::cli

@@ -1,0 +1,42 @@
+// offnet infer: freespace masks, probability and overlay pictures for one frame, a sequence or
+// an ORFD split.
+#include <cstdio>
+
+#include "apps/app_common.hpp"
+#include "apps/frames.hpp"
+#include "offnet/error.hpp"
+
+namespace offnet::cli {
+
+int run_infer(const Args& args) {
+    RunnerOptions opt = runner_options(args);
+    std::vector<FrameJob> jobs = collect_frames(args, false);
+    StateDict weights;
+    if (!opt.geometric) weights = load_weights(args, false);
+    std::unique_ptr<Engine> engine;
+    if (!wants_cpu(args)) engine = std::make_unique<Engine>(device_options(args));
+    FreespaceRunner runner(engine.get(), opt.geometric ? nullptr : &weights, opt);
+    const std::string out_dir = args.get("out");
+    Progress progress(jobs.size(), "infer");
+    size_t done = 0, skipped = 0;
+    for (const auto& j : jobs) {
+        if (!j.missing.empty()) {
+            std::fprintf(stderr, "skipping frame %s: missing %s\n", j.files.name.c_str(), j.missing[0].c_str());
+            ++skipped;
+            continue;
+        }
+        FrameOutput out = runner.run(j.files);
+        write_frame_outputs(j.sequence.empty() ? out_dir : out_dir + "/" + j.sequence, j.files.name, out,
+                            args.has("logits"));
+        ++done;
+        progress.step(j.files.name);
+    }
+    progress.finish();
+    std::printf("infer: %zu frame(s) written to %s, %zu skipped, %.2f frames/s (%s, %s)\n", done, out_dir.c_str(),
+                skipped, done / std::max(progress.elapsed_s(), 1e-9), opt.geometric ? "geometric" : "OFF-Net",
+                engine ? engine->device().name.c_str() : "CPU reference");
+    if (done == 0) throw Error("no frame could be processed");
+    return skipped && args.has("strict") ? 1 : 0;
+}
+
+}  // namespace offnet::cli

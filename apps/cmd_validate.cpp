@@ -1,0 +1,53 @@
+// offnet validate: device vs CPU reference, stage by stage and layer by layer.
+#include <cstdio>
+#include <fstream>
+
+#include "apps/app_common.hpp"
+#include "offnet/error.hpp"
+#include "offnet/orfd_dataset.hpp"
+#include "offnet/validation.hpp"
+
+namespace offnet::cli {
+
+int run_validate(const Args& args) {
+    int w = 320, h = 192;
+    args.get_size("size", w, h);
+    StateDict state = load_weights(args, true);
+    Engine engine(device_options(args));
+    std::vector<ValidationRow> rows;
+    const std::string data = args.get("data", repo_dir() + "/data/orfd-examples/y0613_1242");
+    auto frames = list_orfd_frames(data, args.get("split", "testing"), kOrfdInferParts);
+    require_complete(frames);
+    for (auto& r : validate_frame(engine, frames[0].image, frames[0].dense_depth, frames[0].calib, 1280, 704))
+        rows.push_back(r);
+    for (auto& r : validate_network(engine, state, w, h)) rows.push_back(r);
+    std::printf("offnet validate on %s (network rows at %dx%d, %s weights, frame %s)\n", engine.device().name.c_str(), w,
+                h, args.has("weights") ? "checkpoint" : "seeded random", frames[0].timestamp.c_str());
+    std::printf("  %-32s %11s %11s %11s  %s\n", "stage / layer", "max abs", "max rel", "NMSE", "verdict (tolerance)");
+    int failed = 0;
+    for (const auto& r : rows) {
+        std::printf("  %-32s %11.3e %11.3e %11.3e  %s (abs %.0e + rel %.0e, nmse %.0e)\n", r.name.c_str(), r.max_abs,
+                    r.max_rel, r.nmse, r.passed ? "ok  " : "FAIL", r.tol_abs, r.tol_rel, r.tol_nmse);
+        failed += !r.passed;
+    }
+    if (args.has("json")) {
+        std::ofstream f(args.get("json"));
+        f << "{\"device\": \"" << engine.device().name << "\", \"passed\": " << (failed ? "false" : "true") << ", \"rows\": [";
+        for (size_t i = 0; i < rows.size(); ++i)
+            f << (i ? ", " : "") << "{\"name\": \"" << rows[i].name << "\", \"max_abs\": " << rows[i].max_abs
+              << ", \"max_rel\": " << rows[i].max_rel << ", \"nmse\": " << rows[i].nmse
+              << ", \"passed\": " << (rows[i].passed ? "true" : "false") << "}";
+        f << "]}\n";
+    }
+    if (failed) {
+        std::printf("validate: %d of %zu rows FAILED:", failed, rows.size());
+        for (const auto& r : rows)
+            if (!r.passed) std::printf(" %s", r.name.c_str());
+        std::printf("\n");
+        return 1;
+    }
+    std::printf("validate: all %zu rows within tolerance\n", rows.size());
+    return 0;
+}
+
+}  // namespace offnet::cli

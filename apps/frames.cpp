@@ -1,0 +1,119 @@
+#include "apps/frames.hpp"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+
+#include "offnet/error.hpp"
+#include "offnet/sensor_ref.hpp"
+
+namespace offnet::cli {
+namespace fs = std::filesystem;
+
+std::vector<FrameJob> collect_frames(const Args& args, bool need_gt) {
+    std::vector<FrameJob> jobs;
+    if (args.has("image")) {
+        if (args.has("data")) throw UsageError("give either --data or --image/--depth/--lidar/--calib, not both");
+        if (!args.has("calib")) throw UsageError("--image needs --calib");
+        if (args.has("depth") == args.has("lidar")) throw UsageError("--image needs exactly one of --depth and --lidar");
+        FrameJob j;
+        j.files.image = args.get("image");
+        j.files.depth = args.get("depth");
+        j.files.lidar = args.get("lidar");
+        j.files.calib = args.get("calib");
+        j.files.gt = args.get("gt");
+        j.files.name = fs::path(j.files.image).stem().string();
+        for (const auto* p : {&j.files.image, &j.files.depth, &j.files.lidar, &j.files.calib})
+            if (!p->empty() && !fs::exists(*p)) j.missing.push_back(*p);
+        if (need_gt && (j.files.gt.empty() || !fs::exists(j.files.gt)))
+            j.missing.push_back(j.files.gt.empty() ? "(no --gt given)" : j.files.gt);
+        jobs.push_back(j);
+        return jobs;
+    }
+    if (!args.has("data")) throw UsageError("give --data PATH (ORFD root or sequence folder) or --image/--calib");
+    unsigned required = kOrfdImage | kOrfdCalib | (need_gt ? kOrfdGt : 0u);
+    for (const auto& f : list_orfd_frames(args.get("data"), args.get("split", "testing"), required)) {
+        FrameJob j;
+        j.sequence = f.sequence;
+        j.missing = f.missing;
+        j.files.name = f.timestamp;
+        j.files.image = f.image;
+        j.files.calib = f.calib;
+        j.files.gt = f.gt;
+        if (fs::exists(f.dense_depth))
+            j.files.depth = f.dense_depth;
+        else if (fs::exists(f.lidar))
+            j.files.lidar = f.lidar;
+        else
+            j.missing.push_back(f.dense_depth + " (or " + f.lidar + ")");
+        jobs.push_back(j);
+    }
+    return jobs;
+}
+
+std::vector<FlagSpec> runner_flags() {
+    return {{"model", "offnet|geometric", "OFF-Net (needs --weights; default) or the geometric baseline"},
+            {"format", "orfd|kitti", "calibration/depth/scan conventions (default orfd)"},
+            {"size", "WxH", "network input size, multiples of 32 (default 1280x704)"},
+            {"max-angle", "DEG", "geometric: max angle of a normal to the ground plane (default 20)"},
+            {"max-height", "M", "geometric: max distance of a point to the plane (default 0.25)"},
+            {"ransac-iterations", "N", "geometric: RANSAC iterations (default 200)"}};
+}
+
+RunnerOptions runner_options(const Args& args) {
+    RunnerOptions o;
+    const std::string model = args.get("model", "offnet");
+    if (model != "offnet" && model != "geometric") throw UsageError("--model must be offnet or geometric, got '" + model + "'");
+    o.geometric = model == "geometric";
+    const std::string format = args.get("format", "orfd");
+    if (format != "orfd" && format != "kitti") throw UsageError("--format must be orfd or kitti, got '" + format + "'");
+    o.kitti = format == "kitti";
+    args.get_size("size", o.net_width, o.net_height);
+    if (o.net_width % 32 || o.net_height % 32)
+        throw UsageError("--size " + args.get("size") + ": width and height must be multiples of 32 (e.g. 1280x704)");
+    o.geometric_params.max_angle_deg = static_cast<float>(args.get_double("max-angle", o.geometric_params.max_angle_deg));
+    o.geometric_params.max_height_m = static_cast<float>(args.get_double("max-height", o.geometric_params.max_height_m));
+    o.geometric_params.ransac_iterations = args.get_int("ransac-iterations", o.geometric_params.ransac_iterations);
+    return o;
+}
+
+void write_frame_outputs(const std::string& dir, const std::string& stem, const FrameOutput& out, bool logits) {
+    fs::create_directories(dir);
+    const auto& p = out.prediction;
+    const int w = out.rgb.width, h = out.rgb.height;
+    ImageU8 mask = class_mask_picture(p.class_map, p.w4, p.h4, w, h);
+    write_image(dir + "/" + stem + "_mask.png", mask);
+    write_image(dir + "/" + stem + "_prob.png", probability_picture(p.probability, p.w4, p.h4, w, h));
+    write_image(dir + "/" + stem + "_overlay.png", overlay_picture(out.rgb, normals_to_rgb_image(out.normals), mask));
+    if (logits && out.logits.numel()) save_npy(dir + "/" + stem + "_logits.npy", out.logits);
+}
+
+static double now_s() {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+Progress::Progress(size_t total, const char* what) : total_(total), what_(what), tty_(isatty(STDOUT_FILENO)), start_(now_s()) {}
+
+double Progress::elapsed_s() const { return now_s() - start_; }
+
+void Progress::step(const std::string& name) {
+    ++done_;
+    const double el = elapsed_s(), fps = done_ / std::max(el, 1e-9);
+    const double eta = (total_ - done_) / std::max(fps, 1e-9);
+    if (tty_) {
+        const int width = 30, filled = static_cast<int>(width * done_ / std::max<size_t>(total_, 1));
+        std::printf("\r%s [%s%s] %zu/%zu %.2f frames/s ETA %.0fs  ", what_, std::string(filled, '#').c_str(),
+                    std::string(width - filled, ' ').c_str(), done_, total_, fps, eta);
+    } else {
+        std::printf("%s %zu/%zu %s (%.2f frames/s, ETA %.0f s)\n", what_, done_, total_, name.c_str(), fps, eta);
+    }
+    std::fflush(stdout);
+}
+
+void Progress::finish() {
+    if (tty_) std::printf("\n");
+}
+
+}  // namespace offnet::cli

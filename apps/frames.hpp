@@ -1,0 +1,44 @@
+// Frame sources and per-frame output writing shared by infer, eval and demo.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "apps/cli.hpp"
+#include "offnet/freespace.hpp"
+#include "offnet/orfd_dataset.hpp"
+
+namespace offnet::cli {
+
+struct FrameJob {
+    FrameFiles files;
+    std::string sequence;
+    std::vector<std::string> missing;  // required files that do not exist (frame is skipped)
+};
+
+// One frame from --image/--depth|--lidar/--calib, or every frame under --data PATH (an ORFD root
+// with --split, or a sequence folder). `need_gt` adds the ground truth to the required files.
+std::vector<FrameJob> collect_frames(const Args& args, bool need_gt);
+
+// RunnerOptions from --model, --format, --size and the geometric thresholds.
+RunnerOptions runner_options(const Args& args);
+std::vector<FlagSpec> runner_flags();  // --model --format --size --max-angle ...
+
+// Writes <dir>/<stem>_mask.png, _prob.png, _overlay.png (+ _logits.npy) at the image's size.
+void write_frame_outputs(const std::string& dir, const std::string& stem, const FrameOutput& out, bool logits);
+
+// Progress on a terminal (a bar with frames/s and ETA), plain lines otherwise.
+class Progress {
+public:
+    Progress(size_t total, const char* what);
+    void step(const std::string& name);
+    void finish();
+    double elapsed_s() const;
+
+private:
+    size_t total_, done_ = 0;
+    const char* what_;
+    bool tty_;
+    double start_;
+};
+
+}  // namespace offnet::cli

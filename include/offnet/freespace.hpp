@@ -1,0 +1,54 @@
+// Freespace detection of one frame, end to end: files in (image + dense depth or LiDAR scan +
+// calib), sensor pipeline, OFF-Net (or the geometric baseline), prediction out. Used by
+// `offnet infer`, `eval` and `demo`.
+#pragma once
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "offnet/checkpoint.hpp"
+#include "offnet/evaluation.hpp"
+#include "offnet/geometric.hpp"
+#include "offnet/network.hpp"
+#include "offnet/sensor_io.hpp"
+
+namespace offnet {
+
+struct FrameFiles {
+    std::string name;    // output stem (the timestamp)
+    std::string image;   // 8-bit RGB PNG/JPEG
+    std::string depth;   // dense depth uint16 PNG (or empty when lidar is given)
+    std::string lidar;   // LiDAR .bin (used when depth is empty)
+    std::string calib;   // calibration file
+    std::string gt;      // ground truth (eval only)
+};
+
+struct RunnerOptions {
+    bool geometric = false;          // geometric baseline instead of OFF-Net
+    bool kitti = false;              // KITTI calib / scan / depth conventions instead of ORFD
+    int net_width = 1280, net_height = 704;
+    GeometricParams geometric_params;
+};
+
+struct FrameOutput {
+    ImageU8 rgb;              // the input image (RGB)
+    Tensor normals;           // 3 x H x W SNE normals at the sensor resolution
+    Prediction prediction;    // class map + probability at h4 x w4
+    Tensor logits;            // 1 x 2 x h4 x w4 (empty for the geometric model)
+    std::vector<StageTime> times;  // sensor stages, then "network" (wall ms)
+};
+
+class FreespaceRunner {
+public:
+    // engine == nullptr: everything on the CPU reference. weights: required unless geometric.
+    FreespaceRunner(Engine* engine, const StateDict* weights, const RunnerOptions& options);
+    ~FreespaceRunner();
+    FrameOutput run(const FrameFiles& files);
+    const RunnerOptions& options() const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace offnet

@@ -1,0 +1,117 @@
+#include <chrono>
+
+#include "offnet/error.hpp"
+#include "offnet/frame_pipeline.hpp"
+#include "offnet/freespace.hpp"
+#include "offnet/sensor_ref.hpp"
+
+namespace offnet {
+
+struct FreespaceRunner::Impl {
+    Engine* engine;
+    RunnerOptions options;
+    std::unique_ptr<CpuNetwork> cpu_net;
+    std::unique_ptr<GpuNetwork> gpu_net;
+    std::unique_ptr<FramePipeline> gpu_frames;
+    FrameConfig frame_config;  // of gpu_frames (re-recorded when a frame's calib or size differs)
+
+    static bool same(const FrameConfig& a, const FrameConfig& b) {
+        return a.width == b.width && a.height == b.height && a.intrinsics.fx == b.intrinsics.fx &&
+               a.intrinsics.fy == b.intrinsics.fy && a.intrinsics.cx == b.intrinsics.cx &&
+               a.intrinsics.cy == b.intrinsics.cy && a.shift_cy_by_8 == b.shift_cy_by_8 &&
+               std::equal(std::begin(a.projection.M), std::end(a.projection.M), std::begin(b.projection.M)) &&
+               std::equal(std::begin(a.projection.keep_row), std::end(a.projection.keep_row),
+                          std::begin(b.projection.keep_row)) &&
+               a.net_width == b.net_width && a.net_height == b.net_height;
+    }
+};
+
+FreespaceRunner::FreespaceRunner(Engine* engine, const StateDict* weights, const RunnerOptions& options)
+    : impl_(std::make_unique<Impl>()) {
+    impl_->engine = engine;
+    impl_->options = options;
+    require(options.net_width % 32 == 0 && options.net_height % 32 == 0 && options.net_width >= 32 &&
+                options.net_height >= 32,
+            "network size " + std::to_string(options.net_width) + "x" + std::to_string(options.net_height) +
+                " is not a multiple of 32 (e.g. 1280x704)");
+    if (!options.geometric) {
+        require(weights != nullptr, "OFF-Net needs --weights (or use --model geometric)");
+        if (engine)
+            impl_->gpu_net = std::make_unique<GpuNetwork>(*engine, *weights, options.net_width, options.net_height);
+        else
+            impl_->cpu_net = std::make_unique<CpuNetwork>(*weights);
+    }
+}
+
+FreespaceRunner::~FreespaceRunner() = default;
+const RunnerOptions& FreespaceRunner::options() const { return impl_->options; }
+
+FrameOutput FreespaceRunner::run(const FrameFiles& files) {
+    const RunnerOptions& opt = impl_->options;
+    FrameOutput out;
+    out.rgb = read_rgb(files.image);
+    FrameConfig cfg;
+    cfg.width = out.rgb.width;
+    cfg.height = out.rgb.height;
+    cfg.net_width = opt.net_width;
+    cfg.net_height = opt.net_height;
+    cfg.shift_cy_by_8 = !opt.kitti;
+    CameraIntrinsics true_intr;
+    if (opt.kitti) {
+        KittiCalib c = read_kitti_calib(files.calib);
+        true_intr = c.intrinsics();
+        if (files.depth.empty()) cfg.projection = kitti_projection(c, cfg.width, cfg.height);
+    } else {
+        OrfdCalib c = read_orfd_calib(files.calib);
+        true_intr = c.intrinsics();
+        if (files.depth.empty()) cfg.projection = orfd_projection(c, cfg.width, cfg.height);
+    }
+    cfg.intrinsics = true_intr;
+    PointCloud cloud;
+    Tensor depth;
+    FrameInputs in;
+    in.rgb = &out.rgb;
+    if (!files.depth.empty()) {
+        depth = read_depth_png(files.depth, opt.kitti ? 1000.0f : 256.0f);
+        require(depth.dim(0) == cfg.height && depth.dim(1) == cfg.width,
+                files.depth + ": depth is " + std::to_string(depth.dim(1)) + "x" + std::to_string(depth.dim(0)) +
+                    " but the image " + files.image + " is " + std::to_string(cfg.width) + "x" +
+                    std::to_string(cfg.height));
+        in.dense_depth = &depth;
+    } else {
+        require(!files.lidar.empty(), "frame '" + files.name + "' has neither a dense depth nor a LiDAR scan");
+        cloud = read_lidar_bin(files.lidar, opt.kitti ? 4 : 5);
+        in.lidar = &cloud;
+    }
+    FrameResults fr;
+    if (impl_->engine) {
+        if (!impl_->gpu_frames || !Impl::same(impl_->frame_config, cfg)) {
+            impl_->gpu_frames = std::make_unique<FramePipeline>(*impl_->engine, cfg);
+            impl_->frame_config = cfg;
+        }
+        fr = impl_->gpu_frames->run(in, true);
+    } else {
+        CpuFramePipeline cpu(cfg);
+        fr = cpu.run(in, true);
+    }
+    out.normals = fr.normals;
+    out.times = fr.stage_times;
+    auto t0 = std::chrono::steady_clock::now();
+    const int w4 = opt.net_width / 4, h4 = opt.net_height / 4;
+    if (opt.geometric) {
+        GeometricResult g = geometric_freespace(fr.dense, fr.normals, true_intr, opt.geometric_params);
+        out.prediction.w4 = w4;
+        out.prediction.h4 = h4;
+        out.prediction.class_map = class_map_at(g.class_map, g.width, g.height, w4, h4);
+        // The baseline has no probabilities: its 0/1 decision serves as one.
+        out.prediction.probability.assign(out.prediction.class_map.begin(), out.prediction.class_map.end());
+    } else {
+        out.logits = impl_->gpu_net ? impl_->gpu_net->forward(fr.rgb, fr.sn) : impl_->cpu_net->forward(fr.rgb, fr.sn);
+        out.prediction = prediction_from_logits(out.logits);
+    }
+    out.times.push_back({opt.geometric ? "geometric" : "network",
+                         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count()});
+    return out;
+}
+
+}  // namespace offnet

@@ -1,0 +1,208 @@
+// offnet validate: layer-by-layer device-vs-CPU comparison. Each layer gets seeded random inputs
+// of its real shape and its real weights, so one faulty shader shows up by name, not as a drift
+// of the final logits. Tolerances are those of the op tests (tests/test_ops.cpp), stated below.
+#include <cmath>
+#include <random>
+
+#include "host/gpu_tensor.hpp"
+#include "host/ops/gpu_ops.hpp"
+#include "model/ref/ref_ops.hpp"
+#include "offnet/error.hpp"
+#include "offnet/frame_pipeline.hpp"
+#include "offnet/validation.hpp"
+
+namespace offnet {
+
+ValidationRow compare_tensors(const std::string& name, const Tensor& got, const Tensor& want, double tol_abs,
+                              double tol_rel, double tol_nmse) {
+    ValidationRow r{name, 0, 0, 0, tol_abs, tol_rel, tol_nmse, 0, false};
+    if (got.numel() != want.numel()) {
+        r.violations = std::max<int64_t>(1, want.numel());
+        return r;
+    }
+    double e2 = 0, w2 = 0;
+    for (int64_t i = 0; i < want.numel(); ++i) {
+        const double a = got.data[i], b = want.data[i], d = std::fabs(a - b);
+        if (!(d <= tol_abs + tol_rel * std::fabs(b))) ++r.violations;  // NaN counts as a violation
+        r.max_abs = std::max(r.max_abs, std::isfinite(d) ? d : INFINITY);
+        if (std::fabs(b) > tol_abs) r.max_rel = std::max(r.max_rel, d / std::fabs(b));
+        e2 += std::isfinite(d) ? d * d : 1e30;
+        w2 += b * b;
+    }
+    r.nmse = w2 > 0 ? e2 / w2 : e2;
+    r.passed = r.violations == 0 && r.nmse <= tol_nmse;
+    return r;
+}
+
+namespace {
+
+// Op tolerances (see tests/test_ops.cpp for the reasoning): fp32 sums of up to a few thousand
+// O(1) terms in another order than the double-accumulating CPU reference.
+constexpr double kGemmAbs = 2e-4, kGemmRel = 2e-4, kGemmNmse = 1e-10;
+constexpr double kNormAbs = 2e-5, kNormRel = 1e-4, kNormNmse = 1e-10;
+constexpr double kAttnAbs = 2e-5, kAttnRel = 1e-4, kAttnNmse = 1e-10;
+
+struct LayerChecker {
+    gpu::Gpu& g;
+    const StateDict& st;
+    std::vector<ValidationRow>& rows;
+    uint32_t seed = 1;
+
+    const Tensor& w(const std::string& n) const {
+        auto it = st.tensors.find(n);
+        require(it != st.tensors.end(), "validate: checkpoint has no entry '" + n + "'");
+        return it->second;
+    }
+    Tensor rnd(std::vector<int64_t> shape) { return random_tensor(std::move(shape), seed++, -1.0f, 1.0f); }
+
+    template <class F>
+    Tensor run(const std::vector<int64_t>& out_shape, F&& record) {
+        gpu::GpuTensor y = gpu::empty(g, out_shape, "validate.out");
+        gpu::run_now(g, [&](vk::CommandSequence& s) { record(s, y); });
+        return gpu::download(y);
+    }
+
+    void linear(const std::string& name, const std::string& weight_prefix, int64_t m, bool residual = false) {
+        const Tensor& W = w(weight_prefix + ".weight");
+        const Tensor& b = w(weight_prefix + ".bias");
+        Tensor x = rnd({m, W.shape[1]}), res = rnd({m, W.shape[0]});
+        Tensor want = ref::linear(x, W, &b, residual ? &res : nullptr);
+        auto gx = gpu::upload(g, x, "x"), gw = gpu::upload(g, ref::transpose2d(W), "w"), gb = gpu::upload(g, b, "b");
+        auto gr = gpu::upload(g, res, "r");
+        Tensor got = run({m, W.shape[0]}, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) {
+            gpu::linear(s, gx, gw, &gb, residual ? &gr : nullptr, y);
+        });
+        rows.push_back(compare_tensors(name, got, want, kGemmAbs, kGemmRel, kGemmNmse));
+    }
+
+    void layernorm(const std::string& name, const std::string& prefix, int64_t m, float eps) {
+        const Tensor &gm = w(prefix + ".weight"), &bt = w(prefix + ".bias");
+        Tensor x = rnd({m, gm.numel()});
+        Tensor want = ref::layernorm(x, gm, bt, eps);
+        auto gx = gpu::upload(g, x, "x"), gg = gpu::upload(g, gm, "g"), gb = gpu::upload(g, bt, "b");
+        Tensor got = run(x.shape, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) { gpu::layernorm(s, gx, gg, gb, eps, y); });
+        rows.push_back(compare_tensors(name, got, want, kNormAbs, kNormRel, kNormNmse));
+    }
+
+    // Conv on tokens as the network runs it (implicit GEMM), vs the direct CPU conv.
+    void conv_gemm(const std::string& name, const std::string& prefix, int in_h, int in_w, int stride, int pad) {
+        const Tensor& W = w(prefix + ".weight");
+        const Tensor& b = w(prefix + ".bias");
+        const int cin = static_cast<int>(W.shape[1]), cout = static_cast<int>(W.shape[0]), k = static_cast<int>(W.shape[2]);
+        Tensor x = rnd({1, cin, in_h, in_w});
+        Tensor want = ref::chw_to_tokens(ref::conv2d(x, W, &b, {stride, stride, pad, pad, 1}));
+        gpu::Conv2dShape sh{cin, in_h, in_w, cout, k, k, stride, stride, pad, pad, 1};
+        sh.input_hwc = sh.output_hwc = true;
+        if (!gpu::conv2d_gemm_supported(sh)) return;  // stage 1's 3-channel conv: checked by network.logits
+        auto gx = gpu::upload(g, ref::chw_to_tokens(x), "x"), gw = gpu::upload(g, ref::conv_weight_to_gemm(W), "w");
+        auto gb = gpu::upload(g, b, "b");
+        Tensor got = run(want.shape, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) { gpu::conv2d_gemm(s, sh, gx, gw, gb, y); });
+        rows.push_back(compare_tensors(name, got, want, kGemmAbs, kGemmRel, kGemmNmse));
+    }
+
+    void dwconv(const std::string& name, const std::string& prefix, int h, int wd) {
+        const Tensor& W = w(prefix + ".weight");
+        const Tensor& b = w(prefix + ".bias");
+        const int c = static_cast<int>(W.shape[0]);
+        Tensor x = rnd({1, c, h, wd});
+        Tensor want = ref::chw_to_tokens(ref::gelu(ref::conv2d(x, W, &b, {1, 1, 1, 1, c})));
+        auto gx = gpu::upload(g, ref::chw_to_tokens(x), "x"), gw = gpu::upload(g, ref::dwconv_weight_to_taps(W), "w");
+        auto gb = gpu::upload(g, b, "b");
+        Tensor got = run(want.shape, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) {
+            gpu::dwconv_vec4(s, gx, gw, gb, c, h, wd, 3, true, y);
+        });
+        rows.push_back(compare_tensors(name, got, want, 1e-5, 1e-5, 1e-11));
+    }
+
+    void attention(const std::string& name, int64_t n, int64_t m, int64_t c, int heads) {
+        Tensor q = rnd({n, c}), kv = rnd({m, 2 * c});
+        Tensor k({m, c}), v({m, c});
+        for (int64_t r = 0; r < m; ++r)
+            for (int64_t j = 0; j < c; ++j) {
+                k.data[r * c + j] = kv.data[r * 2 * c + j];
+                v.data[r * c + j] = kv.data[r * 2 * c + c + j];
+            }
+        Tensor want = ref::attention(q, k, v, heads);
+        auto gq = gpu::upload(g, q, "q"), gkv = gpu::upload(g, kv, "kv");
+        Tensor got = run({n, c}, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) { gpu::attention(s, gq, gkv, heads, y); });
+        rows.push_back(compare_tensors(name, got, want, kAttnAbs, kAttnRel, kAttnNmse));
+    }
+};
+
+}  // namespace
+
+std::vector<ValidationRow> validate_network(Engine& engine, const StateDict& state, int width, int height) {
+    NetConfig cfg = derive_net_config(state);
+    validate_state_dict(state, cfg);
+    std::vector<ValidationRow> rows;
+    LayerChecker lc{engine.gpu(), state, rows};
+    int h = height / 4, w = width / 4;
+    for (int s = 1; s <= 4; ++s) {
+        const int i = s - 1, c = cfg.dims[i], sr = cfg.sr_ratios[i];
+        const std::string pe = "patch_embed" + std::to_string(s);
+        if (s > 1) {
+            lc.conv_gemm(pe + ".proj", pe + ".proj", h * 2, w * 2, 2, 1);
+        }
+        const int64_t n = int64_t(h) * w, m = sr > 1 ? int64_t(h / sr) * (w / sr) : n;
+        lc.layernorm(pe + ".norm", pe + ".norm", n, 1e-5f);
+        for (int j = 0; j < cfg.depths[i]; ++j) {
+            const std::string p = "block" + std::to_string(s) + "." + std::to_string(j) + ".";
+            lc.layernorm(p + "norm1", p + "norm1", n, 1e-6f);
+            lc.linear(p + "attn.q", p + "attn.q", n);
+            if (sr > 1) {
+                lc.conv_gemm(p + "attn.sr", p + "attn.sr", h, w, sr, 0);
+                lc.layernorm(p + "attn.norm", p + "attn.norm", m, 1e-5f);
+            }
+            lc.linear(p + "attn.kv", p + "attn.kv", m);
+            lc.attention(p + "attn.attention", n, m, c, cfg.heads[i]);
+            lc.linear(p + "attn.proj", p + "attn.proj", n, true);
+            lc.layernorm(p + "norm2", p + "norm2", n, 1e-6f);
+            lc.linear(p + "mlp.fc1", p + "mlp.fc1", n);
+            lc.dwconv(p + "mlp.dwconv", p + "mlp.dwconv.dwconv", h, w);
+            lc.linear(p + "mlp.fc2", p + "mlp.fc2", n, true);
+        }
+        lc.layernorm("norm" + std::to_string(s), "norm" + std::to_string(s), n, 1e-6f);
+        if (s == 1) lc.linear("cam.fc", "cam.fc", n);
+        h /= 2;
+        w /= 2;
+    }
+    for (int i = 1; i <= 4; ++i) {
+        const int64_t n = int64_t(height / (4 << (i - 1))) * (width / (4 << (i - 1)));
+        lc.linear("head.linear_c" + std::to_string(i), "head.linear_c" + std::to_string(i) + ".proj", n);
+    }
+    // The whole network: device (folded decoder) vs the literal CPU reference.
+    Tensor rgb = random_tensor({1, 3, height, width}, 101, 0.0f, 1.0f);
+    Tensor sn = random_tensor({1, 3, height, width}, 102, -1.0f, 1.0f);
+    GpuNetwork gnet(engine, state, width, height);
+    CpuNetwork cnet(state);
+    // Logits after ~20 layers: 1e-3 abs-or-rel, NMSE 1e-8 (the PyTorch parity bar of the tests).
+    rows.push_back(compare_tensors("network.logits", gnet.forward(rgb, sn), cnet.forward(rgb, sn), 1e-3, 1e-3, 1e-8));
+    return rows;
+}
+
+std::vector<ValidationRow> validate_frame(Engine& engine, const std::string& image, const std::string& depth_path,
+                                          const std::string& calib, int net_width, int net_height) {
+    ImageU8 rgb = read_rgb(image);
+    Tensor depth = read_depth_png(depth_path, 256.0f);
+    FrameConfig cfg;
+    cfg.width = rgb.width;
+    cfg.height = rgb.height;
+    cfg.intrinsics = read_orfd_calib(calib).intrinsics();
+    cfg.net_width = net_width;
+    cfg.net_height = net_height;
+    FrameInputs in;
+    in.dense_depth = &depth;
+    in.rgb = &rgb;
+    FramePipeline gp(engine, cfg);
+    FrameResults g = gp.run(in, true);
+    FrameResults c = CpuFramePipeline(cfg).run(in, true);
+    std::vector<ValidationRow> rows;
+    // SNE: the driver's atan/sin/cos vs libm: 1e-4 abs (the spec bar), NMSE 1e-8.
+    rows.push_back(compare_tensors("frame.normals", g.normals, c.normals, 1e-4, 0, 1e-8));
+    // uint8 resize reproduces OpenCV's fixed point: within 1/255; normals resize 1e-5.
+    rows.push_back(compare_tensors("frame.rgb", g.rgb, c.rgb, 1.0 / 255 + 1e-6, 0, 1e-6));
+    rows.push_back(compare_tensors("frame.sn", g.sn, c.sn, 1e-4, 0, 1e-8));
+    return rows;
+}
+
+}  // namespace offnet
