@@ -1,5 +1,6 @@
 // offnet eval: the published test protocol (spec section 5) over an ORFD split.
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <map>
 
@@ -56,6 +57,15 @@ int run_eval(const Args& args) {
                 FrameOutput out = runner.run(j.files);
                 ImageU8 gt = read_rgb(j.files.gt);
                 Confusion c = score_frame(out.prediction.class_map, out.prediction.w4, out.prediction.h4, gt, protocol);
+                if (args.has("masks")) {
+                    // The same full-resolution mask picture as `offnet infer`, plus the raw class
+                    // map at the network's output size (0/255) for independent scoring scripts.
+                    const std::string dir = args.get("masks");
+                    write_frame_outputs(dir, j.files.name, out, false);
+                    std::filesystem::create_directories(dir + "/class");
+                    const auto& p = out.prediction;
+                    write_image(dir + "/class/" + j.files.name + ".png", class_mask_picture(p.class_map, p.w4, p.h4, p.w4, p.h4));
+                }
                 total += c;
                 per_sequence[j.sequence] += c;
                 per_sequence_frames[j.sequence]++;

@@ -1,0 +1,158 @@
+// The offnet tool end to end on a synthetic ORFD-layout dataset (scripts/make_synthetic_orfd.py):
+// infer and eval agree frame by frame, eval's metrics equal the independent NumPy implementation
+// of the published protocol (scripts/orfd_metrics.py) to 1e-9 under both protocols, missing files
+// are reported and skipped (fatal with --strict), an empty split is a clear error, and validate
+// passes on the device but names the layer when a shader is deliberately perturbed.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include "support/golden.hpp"
+
+namespace fs = std::filesystem;
+using offnet::test::run_command;
+
+namespace {
+
+std::string bin_dir() { return std::string(OFFNET_BINARY_DIR) + "/e2e"; }
+std::string cli() { return OFFNET_CLI; }
+
+std::string read_file(const std::string& p) {
+    std::ifstream f(p, std::ios::binary);
+    std::stringstream s;
+    s << f.rdbuf();
+    return s.str();
+}
+
+double json_number(const std::string& json, const std::string& key) {
+    std::smatch m;
+    std::regex re("\"" + key + "\": ([-0-9.eE+]+)");
+    if (!std::regex_search(json, m, re)) return -1;
+    return std::stod(m[1]);
+}
+
+// Synthetic dataset: 2 sequences x 2 testing frames, small images (fast on lavapipe).
+const std::string& dataset() {
+    static std::string root = [] {
+        std::string r = bin_dir() + "/synthetic";
+        if (!fs::exists(r + "/complete")) {
+            fs::remove_all(r);
+            EXPECT_EQ(run_command(std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR +
+                                  "/scripts/make_synthetic_orfd.py --out " + r +
+                                  " --width 320 --height 180 --splits testing --sequences 2 --frames 2 --seed 3"
+                                  " --empty-split validation > /dev/null && touch " + r + "/complete"),
+                      0);
+        }
+        return r;
+    }();
+    return root;
+}
+
+}  // namespace
+
+TEST(CliEndToEnd, EvalMatchesNumpyProtocolAndInferMasks) {
+    if (!offnet::test::python_torch_available()) GTEST_SKIP() << "python3 with numpy/cv2 missing";
+    const std::string root = dataset(), out = bin_dir() + "/eval_geo";
+    fs::remove_all(out);
+    for (const char* protocol : {"official", "full"}) {
+        SCOPED_TRACE(protocol);
+        const std::string json = out + "/" + protocol + ".json", masks = out + "/masks_" + protocol;
+        ASSERT_EQ(run_command(cli() + " eval --model geometric --data " + root + " --split testing --size 320x160 --protocol " +
+                              protocol + " --json " + json + " --masks " + masks + " > " + out + "_log.txt 2>&1"),
+                  0)
+            << read_file(out + "_log.txt");
+        const std::string ours = read_file(json);
+        const std::string theirs_path = out + "/numpy_" + protocol + ".json";
+        ASSERT_EQ(run_command(std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR + "/scripts/orfd_metrics.py --pred " +
+                              masks + "/class --gt " + root + "/testing --protocol " + protocol + " --json " + theirs_path +
+                              " > /dev/null"),
+                  0);
+        const std::string theirs = read_file(theirs_path);
+        for (const char* key : {"accuracy", "precision", "recall", "f_score", "iou"}) {
+            double a = json_number(ours, key), b = json_number(theirs, key);
+            ASSERT_GE(a, 0) << key << " missing in " << ours;
+            ASSERT_GE(b, 0) << key << " missing in " << theirs;
+            EXPECT_NEAR(a, b, 1e-9) << key;
+        }
+        EXPECT_EQ(json_number(ours, "frames"), 4);
+        EXPECT_EQ(json_number(ours, "skipped"), 0);
+        EXPECT_GT(json_number(ours, "iou"), 0.5) << "geometric baseline should find most of the flat ground";
+    }
+    // infer writes the same per-frame masks as eval.
+    const std::string inf = out + "/infer";
+    ASSERT_EQ(run_command(cli() + " infer --model geometric --data " + root + " --split testing --size 320x160 --out " + inf +
+                          " > /dev/null 2>&1"),
+              0);
+    int compared = 0;
+    for (const auto& e : fs::recursive_directory_iterator(inf)) {
+        const std::string name = e.path().filename().string();
+        if (name.size() < 9 || name.substr(name.size() - 9) != "_mask.png") continue;
+        EXPECT_EQ(read_file(e.path().string()), read_file(out + "/masks_official/" + name)) << name;
+        ++compared;
+    }
+    EXPECT_EQ(compared, 4);
+}
+
+TEST(CliEndToEnd, OffNetWeightsRunThroughInfer) {
+    if (!offnet::test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    const std::string weights = offnet::test::net_golden("b1", 96, 64, 0) + "/weights.pth";
+    const std::string out = bin_dir() + "/infer_offnet";
+    fs::remove_all(out);
+    ASSERT_EQ(run_command(cli() + " infer --weights " + weights + " --data " + dataset() +
+                          " --split testing --size 128x64 --logits --out " + out + " > /dev/null 2>&1"),
+              0);
+    int logits = 0, overlays = 0;
+    for (const auto& e : fs::recursive_directory_iterator(out)) {
+        const std::string n = e.path().filename().string();
+        logits += n.find("_logits.npy") != std::string::npos;
+        overlays += n.find("_overlay.png") != std::string::npos;
+    }
+    EXPECT_EQ(logits, 4);
+    EXPECT_EQ(overlays, 4);
+}
+
+TEST(CliEndToEnd, MissingFilesAreSkippedOrFatal) {
+    if (!offnet::test::python_torch_available()) GTEST_SKIP();
+    const std::string root = bin_dir() + "/synthetic_missing";
+    fs::remove_all(root);
+    ASSERT_EQ(run_command(std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR + "/scripts/make_synthetic_orfd.py --out " +
+                          root + " --width 320 --height 180 --splits testing --frames 3 --missing gt_image --seed 4 > /dev/null"),
+              0);
+    const std::string json = root + "/eval.json", log = root + "/log.txt";
+    ASSERT_EQ(run_command(cli() + " eval --model geometric --data " + root + " --size 320x160 --json " + json + " > " + log + " 2>&1"), 0)
+        << read_file(log);
+    EXPECT_EQ(json_number(read_file(json), "skipped"), 1);
+    EXPECT_EQ(json_number(read_file(json), "frames"), 2);
+    EXPECT_NE(read_file(log).find("_fillcolor.png"), std::string::npos) << "the skipped frame's missing file is named";
+    EXPECT_EQ(run_command(cli() + " eval --strict --model geometric --data " + root + " --size 320x160 > " + log + " 2>&1"), 1);
+    // An empty split is a clear error, not a zero score.
+    EXPECT_EQ(run_command(cli() + " eval --model geometric --data " + dataset() + " --split validation > " + log + " 2>&1"), 1);
+    EXPECT_NE(read_file(log).find("validation"), std::string::npos) << read_file(log);
+}
+
+TEST(CliEndToEnd, ValidatePassesAndCatchesAPerturbedShader) {
+    const std::string log = bin_dir() + "/validate.txt";
+    fs::create_directories(bin_dir());
+    ASSERT_EQ(run_command(cli() + " validate --variant b1 --size 64x64 > " + log + " 2>&1"), 0) << read_file(log);
+    EXPECT_NE(read_file(log).find("network.logits"), std::string::npos);
+    EXPECT_NE(read_file(log).find("frame.normals"), std::string::npos);
+    EXPECT_EQ(run_command("OFFNET_PERTURB=linear " + cli() + " validate --variant b1 --size 64x64 > " + log + " 2>&1"), 1);
+    const std::string text = read_file(log);
+    EXPECT_NE(text.find("FAILED"), std::string::npos) << text;
+    EXPECT_NE(text.find("block1.0.attn.q"), std::string::npos) << "the failing layer is named";
+}
+
+TEST(CliEndToEnd, UsageErrorsExitTwo) {
+    EXPECT_EQ(run_command(cli() + " eval --bogus > /dev/null 2>&1"), 2);
+    EXPECT_EQ(run_command(cli() + " nosuchcommand > /dev/null 2>&1"), 2);
+    EXPECT_EQ(run_command(cli() + " bench --size 100x7x > /dev/null 2>&1"), 2);
+    EXPECT_EQ(run_command(cli() + " net --rgb a.npy > /dev/null 2>&1"), 2) << "missing required flags";
+    EXPECT_EQ(run_command(cli() + " net --weights /nonexistent.pth --rgb a --sn b --out c > /dev/null 2>&1"), 1);
+    EXPECT_EQ(run_command(cli() + " devices --device nope > /dev/null 2>&1"), 2);
+    EXPECT_EQ(run_command(cli() + " --help > /dev/null 2>&1"), 0);
+    for (const char* c : {"devices", "net", "convert", "bench", "depth", "normals", "infer", "eval", "demo", "validate"})
+        EXPECT_EQ(run_command(cli() + " " + c + " --help > /dev/null 2>&1"), 0) << c;
+}
