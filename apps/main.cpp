@@ -28,6 +28,9 @@ int main(int argc, char** argv) {
     } catch (const UsageError& e) {
         std::fprintf(stderr, "offnet %s: %s\n(see offnet %s --help)\n", cmd->name, e.what(), cmd->name);
         return 2;
+    } catch (const offnet::DeviceNotFound& e) {
+        std::fprintf(stderr, "offnet %s: %s\n", cmd->name, e.what());
+        return 2;
     } catch (const offnet::Error& e) {
         std::fprintf(stderr, "offnet %s: error: %s\n", cmd->name, e.what());
         return 1;

@@ -15,8 +15,13 @@ for width in 128 256 512; do
   LP_NATIVE_VECTOR_WIDTH=$width ctest --test-dir build -L fast --output-on-failure -j1
 done
 if [ "${OFFNET_SKIP_FULL:-0}" != "1" ]; then
+  # The CPU reference does not depend on the vector width: CPU + GPU at 256, GPU at 128 and 512.
   echo "=== full-size parity (b2 at 1280x704), LP_NATIVE_VECTOR_WIDTH=256"
-  LP_NATIVE_VECTOR_WIDTH=256 ctest --test-dir build -L full --output-on-failure -j1 --no-tests=ignore
+  LP_NATIVE_VECTOR_WIDTH=256 ctest --test-dir build -L full --output-on-failure -j1
+  for width in 128 512; do
+    echo "=== full-size parity on the device, LP_NATIVE_VECTOR_WIDTH=$width"
+    LP_NATIVE_VECTOR_WIDTH=$width ctest --test-dir build -L full -R Gpu --output-on-failure -j1
+  done
 fi
 echo "=== ASan + UBSan build, fast subset"
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOFFNET_SANITIZE=ON >/dev/null

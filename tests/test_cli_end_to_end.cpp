@@ -119,14 +119,17 @@ TEST(CliEndToEnd, MissingFilesAreSkippedOrFatal) {
     const std::string root = bin_dir() + "/synthetic_missing";
     fs::remove_all(root);
     ASSERT_EQ(run_command(std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR + "/scripts/make_synthetic_orfd.py --out " +
-                          root + " --width 320 --height 180 --splits testing --frames 3 --missing gt_image --seed 4 > /dev/null"),
+                          root + " --width 320 --height 180 --splits testing --frames 4 --missing gt_image"
+                                 " --corrupt dense_depth --seed 4 > /dev/null"),
               0);
     const std::string json = root + "/eval.json", log = root + "/log.txt";
     ASSERT_EQ(run_command(cli() + " eval --model geometric --data " + root + " --size 320x160 --json " + json + " > " + log + " 2>&1"), 0)
         << read_file(log);
-    EXPECT_EQ(json_number(read_file(json), "skipped"), 1);
+    // Frame 1 lacks its ground truth, frame 2's depth PNG is garbage: both skipped, both named.
+    EXPECT_EQ(json_number(read_file(json), "skipped"), 2);
     EXPECT_EQ(json_number(read_file(json), "frames"), 2);
     EXPECT_NE(read_file(log).find("_fillcolor.png"), std::string::npos) << "the skipped frame's missing file is named";
+    EXPECT_NE(read_file(log).find("dense_depth"), std::string::npos) << "the corrupt depth file is named: " << read_file(log);
     EXPECT_EQ(run_command(cli() + " eval --strict --model geometric --data " + root + " --size 320x160 > " + log + " 2>&1"), 1);
     // An empty split is a clear error, not a zero score.
     EXPECT_EQ(run_command(cli() + " eval --model geometric --data " + dataset() + " --split validation > " + log + " 2>&1"), 1);
@@ -151,7 +154,9 @@ TEST(CliEndToEnd, UsageErrorsExitTwo) {
     EXPECT_EQ(run_command(cli() + " bench --size 100x7x > /dev/null 2>&1"), 2);
     EXPECT_EQ(run_command(cli() + " net --rgb a.npy > /dev/null 2>&1"), 2) << "missing required flags";
     EXPECT_EQ(run_command(cli() + " net --weights /nonexistent.pth --rgb a --sn b --out c > /dev/null 2>&1"), 1);
-    EXPECT_EQ(run_command(cli() + " devices --device nope > /dev/null 2>&1"), 2);
+    EXPECT_EQ(run_command(cli() + " devices --device nope > /dev/null 2>&1"), 2) << "devices takes no --device";
+    EXPECT_EQ(run_command(cli() + " validate --device no-such-gpu > /dev/null 2>&1"), 2) << "unknown device";
+    EXPECT_EQ(run_command(cli() + " bench --device 42 > /dev/null 2>&1"), 2) << "unknown device index";
     EXPECT_EQ(run_command(cli() + " --help > /dev/null 2>&1"), 0);
     for (const char* c : {"devices", "net", "convert", "bench", "depth", "normals", "infer", "eval", "demo", "validate"})
         EXPECT_EQ(run_command(cli() + " " + c + " --help > /dev/null 2>&1"), 0) << c;

@@ -140,12 +140,12 @@ int choose_device(const std::vector<DeviceInfo>& infos, const std::vector<VkPhys
     if (numeric) {
         int idx = std::stoi(selector);
         if (idx < 0 || idx >= static_cast<int>(infos.size()))
-            throw Error("device index " + selector + " does not exist; devices are:" + known);
+            throw DeviceNotFound("device index " + selector + " does not exist; devices are:" + known);
         return idx;
     }
     for (auto& d : infos)
         if (lower(d.name).find(lower(selector)) != std::string::npos) return d.index;
-    throw Error("no device name contains '" + selector + "'; devices are:" + known);
+    throw DeviceNotFound("no device name contains '" + selector + "'; devices are:" + known);
 }
 
 }  // namespace
