@@ -61,6 +61,8 @@ int run_bench(const Args& args) {
     Tensor rgb = random_tensor({1, 3, h, w}, 1, 0.0f, 1.0f), sn = random_tensor({1, 3, h, w}, 2, -1.0f, 1.0f);
 
     std::vector<double> totals;
+    std::map<std::string, double> flops;  // per profile row
+    double total_flops = 0;
     std::map<std::string, std::vector<double>> per_stage;
     std::string device;
     uint64_t peak = 0;
@@ -79,6 +81,10 @@ int run_bench(const Args& args) {
         GpuNetwork net(engine, state, w, h, args.has("profile"));
         peak = net.device_bytes();
         net.forward(rgb, sn);  // warm-up: JIT compilation of every pipeline, first-touch of memory
+        for (auto& [label, f] : net.op_flops()) {
+            flops[args.has("profile") ? profile_key(label) : "total"] += f;
+            total_flops += f;
+        }
         for (int r = 0; r < rounds; ++r) {
             auto t0 = std::chrono::steady_clock::now();
             net.forward(rgb, sn);
@@ -94,10 +100,19 @@ int run_bench(const Args& args) {
                 h, device.c_str(), rounds);
     std::printf("  parameters:          %lld\n", static_cast<long long>(params));
     if (peak) std::printf("  device memory:       %.1f MiB (weights + activations)\n", peak / 1048576.0);
-    for (auto& [stage, v] : per_stage) std::printf("  %-30s %10.1f ms (GPU timestamps, median)\n", stage.c_str(), median(v));
+    for (auto& [stage, v] : per_stage) {
+        const double ms = median(v), f = flops.count(stage) ? flops[stage] : 0;
+        if (f > 0)
+            std::printf("  %-30s %10.1f ms  %7.2f GFLOP/s (GPU timestamps, median)\n", stage.c_str(), ms, f / ms / 1e6);
+        else
+            std::printf("  %-30s %10.1f ms (GPU timestamps, median)\n", stage.c_str(), ms);
+    }
     std::printf("  total (wall):        %10.1f ms median, min %.1f, max %.1f\n", med,
                 *std::min_element(totals.begin(), totals.end()), *std::max_element(totals.begin(), totals.end()));
     std::printf("  frames per second:   %10.3f\n", 1000.0 / med);
+    if (total_flops > 0)
+        std::printf("  network work:        %10.1f GFLOP per frame, %.2f GFLOP/s average\n", total_flops / 1e9,
+                    total_flops / med / 1e6);
     double torch_ms = -1;
     if (args.has("compare-torch")) {
         std::string weights = args.get("weights");
@@ -118,7 +133,7 @@ int run_bench(const Args& args) {
         std::ofstream f(args.get("json"));
         f << "{\"variant\": \"" << cfg.variant << "\", \"width\": " << w << ", \"height\": " << h << ", \"device\": \""
           << device << "\", \"rounds\": " << rounds << ", \"median_ms\": " << med << ", \"fps\": " << 1000.0 / med
-          << ", \"params\": " << params << ", \"peak_device_bytes\": " << peak << ", \"stages_ms\": {";
+          << ", \"params\": " << params << ", \"gflop_per_frame\": " << total_flops / 1e9 << ", \"peak_device_bytes\": " << peak << ", \"stages_ms\": {";
         bool first = true;
         for (auto& [stage, v] : per_stage) {
             f << (first ? "" : ", ") << "\"" << stage << "\": " << median(v);

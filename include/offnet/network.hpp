@@ -77,6 +77,9 @@ public:
     // GPU timestamps of the last forward(), one entry per recorded stage.
     std::vector<StageTime> stage_times() const;
     uint64_t device_bytes() const;  // weights + activations held on the device
+    // Floating-point operations (2 per multiply-add) per op label of the recording (the labels of
+    // stage_times() with profile on; "decoder" for the decoder): for achieved GFLOP/s.
+    std::map<std::string, double> op_flops() const;
 
 private:
     struct Impl;
