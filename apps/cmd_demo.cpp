@@ -2,14 +2,13 @@
 // per-stage times and the GPU-vs-CPU agreement of the pipeline on the first frame.
 #include <unistd.h>
 
-#include <cmath>
 #include <cstdio>
 #include <filesystem>
 
 #include "apps/app_common.hpp"
 #include "apps/frames.hpp"
 #include "offnet/error.hpp"
-#include "offnet/frame_pipeline.hpp"
+#include "offnet/validation.hpp"
 
 namespace offnet::cli {
 
@@ -43,29 +42,11 @@ int run_demo(const Args& args) {
     std::printf("per-stage time, mean per frame:\n");
     for (const auto& [stage, ms] : stage_ms) std::printf("  %-24s %8.1f ms\n", stage.c_str(), ms / frames.size());
 
-    // GPU vs CPU reference on the first frame's sensor pipeline.
+    // GPU vs CPU reference on the first frame's sensor pipeline (the rows of offnet validate).
     const OrfdFrame& f = frames.front();
-    ImageU8 rgb = read_rgb(f.image);
-    Tensor depth = read_depth_png(f.dense_depth, 256.0f);
-    FrameConfig cfg;
-    cfg.width = rgb.width;
-    cfg.height = rgb.height;
-    cfg.intrinsics = read_orfd_calib(f.calib).intrinsics();
-    cfg.net_width = opt.net_width;
-    cfg.net_height = opt.net_height;
-    FrameInputs in;
-    in.dense_depth = &depth;
-    in.rgb = &rgb;
-    FramePipeline gpu_pipe(engine, cfg);
-    FrameResults g = gpu_pipe.run(in, true);
-    FrameResults c = CpuFramePipeline(cfg).run(in, true);
-    auto max_abs = [](const Tensor& a, const Tensor& b) {
-        double m = 0;
-        for (int64_t i = 0; i < a.numel(); ++i) m = std::max(m, double(std::fabs(a.data[i] - b.data[i])));
-        return m;
-    };
-    std::printf("GPU vs CPU reference on frame %s: normals max abs %.2e, rgb max abs %.2e, sn max abs %.2e\n",
-                f.timestamp.c_str(), max_abs(g.normals, c.normals), max_abs(g.rgb, c.rgb), max_abs(g.sn, c.sn));
+    std::printf("device vs CPU reference, sensor pipeline of frame %s:\n", f.timestamp.c_str());
+    for (const auto& r : validate_frame(engine, f.image, f.dense_depth, f.calib, opt.net_width, opt.net_height))
+        std::printf("  %-16s max abs %.2e  NMSE %.2e  %s\n", r.name.c_str(), r.max_abs, r.nmse, r.passed ? "ok" : "FAIL");
     std::printf("pictures written to %s/ (<ts>_overlay.png: RGB | normals | freespace in green)\n", out_dir.c_str());
     return 0;
 }

@@ -1,5 +1,6 @@
 // What a run produces from the network's logits (spec section 5): the class map, the class-1
 // probability, and the pictures written to disk (probability picture, class mask, demo overlay).
+#include "model/io/imwrite_checked.hpp"
 #include <algorithm>
 #include <cmath>
 
@@ -121,13 +122,7 @@ void write_image(const std::string& path, const ImageU8& image) {
         cv::cvtColor(detail::view_mat(image), out, cv::COLOR_RGB2BGR);
     else
         out = detail::view_mat(image);
-    bool ok = false;
-    try {
-        ok = cv::imwrite(path, out);
-    } catch (const cv::Exception& e) {
-        throw Error("image " + path + ": cannot write (" + e.what() + ")");
-    }
-    require(ok, "image " + path + ": cannot write (directory missing or unknown extension?)");
+    detail::imwrite_checked(path, out, "image");
 }
 
 }  // namespace offnet

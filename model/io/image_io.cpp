@@ -1,4 +1,5 @@
 // RGB and 16-bit depth image I/O through OpenCV imgcodecs, converted to cv::Mat-free types.
+#include "model/io/imwrite_checked.hpp"
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -92,13 +93,7 @@ void write_depth_png(const std::string& path, const Tensor& hw_metres, float sca
             row[x] = !(v > 0) ? 0 : v >= 65535.0 ? 65535 : static_cast<uint16_t>(v);
         }
     }
-    bool ok = false;
-    try {
-        ok = cv::imwrite(path, m);
-    } catch (const cv::Exception& e) {
-        throw Error("depth PNG " + path + ": cannot write (" + e.what() + ")");
-    }
-    require(ok, "depth PNG " + path + ": cannot write (directory missing or not a .png name?)");
+    detail::imwrite_checked(path, m, "depth PNG");
 }
 
 }  // namespace offnet

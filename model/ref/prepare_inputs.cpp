@@ -1,5 +1,6 @@
 // Network input preparation (spec section 1): RGB and surface normals resized to the network
 // size with OpenCV INTER_LINEAR, plus the normals picture used for inspection.
+#include "model/io/imwrite_checked.hpp"
 #include <cmath>
 #include <cstring>
 
@@ -98,13 +99,7 @@ void write_rgb_png(const std::string& path, const ImageU8& image) {
     const cv::Mat rgb(image.height, image.width, CV_8UC3, const_cast<uint8_t*>(image.data.data()));
     cv::Mat bgr;
     cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
-    bool written = false;
-    try {
-        written = cv::imwrite(path, bgr);
-    } catch (const cv::Exception& e) {
-        throw Error("PNG " + path + ": cannot write (" + e.what() + ")");
-    }
-    require(written, "PNG " + path + ": cannot write (directory missing or not a .png name?)");
+    detail::imwrite_checked(path, bgr, "PNG");
 }
 
 }  // namespace offnet
