@@ -48,38 +48,31 @@ int run_eval(const Args& args) {
     std::map<std::string, int> per_sequence_frames;
     std::vector<std::string> skipped;
     Progress progress(jobs.size(), "eval");
-    for (const auto& j : jobs) {
-        std::string why;
-        if (!j.missing.empty()) {
-            why = "missing " + j.missing[0];
-        } else {
-            try {
-                FrameOutput out = runner.run(j.files);
-                ImageU8 gt = read_rgb(j.files.gt);
-                Confusion c = score_frame(out.prediction.class_map, out.prediction.w4, out.prediction.h4, gt, protocol);
-                if (args.has("masks")) {
-                    // The same full-resolution mask picture as `offnet infer`, plus the raw class
-                    // map at the network's output size (0/255) for independent scoring scripts.
-                    const std::string dir = args.get("masks");
-                    write_frame_outputs(dir, j.files.name, out, false);
-                    std::filesystem::create_directories(dir + "/class");
-                    const auto& p = out.prediction;
-                    write_image(dir + "/class/" + j.files.name + ".png", class_mask_picture(p.class_map, p.w4, p.h4, p.w4, p.h4));
-                }
-                total += c;
-                per_sequence[j.sequence] += c;
-                per_sequence_frames[j.sequence]++;
-            } catch (const Error& e) {
-                why = e.what();
+    for_each_frame(
+        runner, jobs,
+        [&](const FrameJob& j, FrameOutput& out) {
+            ImageU8 gt = read_rgb(j.files.gt);
+            Confusion c = score_frame(out.prediction.class_map, out.prediction.w4, out.prediction.h4, gt, protocol);
+            total += c;
+            per_sequence[j.sequence] += c;
+            per_sequence_frames[j.sequence]++;
+            if (args.has("masks")) {
+                // The same full-resolution mask picture as `offnet infer`, plus the raw class map
+                // at the network's output size (0/255) for independent scoring scripts.
+                const std::string dir = args.get("masks");
+                write_frame_outputs(dir, j.files.name, out, false);
+                std::filesystem::create_directories(dir + "/class");
+                const auto& p = out.prediction;
+                write_image(dir + "/class/" + j.files.name + ".png", class_mask_picture(p.class_map, p.w4, p.h4, p.w4, p.h4));
             }
-        }
-        if (!why.empty()) {
+            progress.step(j.files.name);
+        },
+        [&](const FrameJob& j, const std::string& why) {
             if (args.has("strict")) throw Error("frame " + j.files.name + ": " + why + " (--strict)");
             std::fprintf(stderr, "skipping frame %s: %s\n", j.files.name.c_str(), why.c_str());
             skipped.push_back(j.files.name);
-        }
-        progress.step(j.files.name);
-    }
+            progress.step(j.files.name);
+        });
     progress.finish();
     const size_t frames = jobs.size() - skipped.size();
     if (frames == 0) throw Error("no frame could be scored (" + std::to_string(skipped.size()) + " skipped)");

@@ -19,22 +19,28 @@ int run_infer(const Args& args) {
     const std::string out_dir = args.get("out");
     Progress progress(jobs.size(), "infer");
     size_t done = 0, skipped = 0;
-    for (const auto& j : jobs) {
-        if (!j.missing.empty()) {
-            std::fprintf(stderr, "skipping frame %s: missing %s\n", j.files.name.c_str(), j.missing[0].c_str());
+    double first_frame_ms = 0;
+    for_each_frame(
+        runner, jobs,
+        [&](const FrameJob& j, FrameOutput& out) {
+            write_frame_outputs(j.sequence.empty() ? out_dir : out_dir + "/" + j.sequence, j.files.name, out,
+                                args.has("logits"));
+            if (done++ == 0) first_frame_ms = progress.elapsed_s() * 1000;
+            progress.step(j.files.name);
+        },
+        [&](const FrameJob& j, const std::string& why) {
+            std::fprintf(stderr, "skipping frame %s: %s\n", j.files.name.c_str(), why.c_str());
             ++skipped;
-            continue;
-        }
-        FrameOutput out = runner.run(j.files);
-        write_frame_outputs(j.sequence.empty() ? out_dir : out_dir + "/" + j.sequence, j.files.name, out,
-                            args.has("logits"));
-        ++done;
-        progress.step(j.files.name);
-    }
+            progress.step(j.files.name);
+        });
     progress.finish();
     std::printf("infer: %zu frame(s) written to %s, %zu skipped, %.2f frames/s (%s, %s)\n", done, out_dir.c_str(),
                 skipped, done / std::max(progress.elapsed_s(), 1e-9), opt.geometric ? "geometric" : "OFF-Net",
                 engine ? engine->device().name.c_str() : "CPU reference");
+    if (done > 1)
+        std::printf("infer: first frame %.0f ms (load + run), then %.2f frames/s in sequence mode (next frame's files "
+                    "read while the current one runs)\n",
+                    first_frame_ms, (done - 1) / std::max(progress.elapsed_s() - first_frame_ms / 1000, 1e-9));
     if (done == 0) throw Error("no frame could be processed");
     return skipped && args.has("strict") ? 1 : 0;
 }

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <future>
 
 #include "offnet/error.hpp"
 #include "offnet/sensor_ref.hpp"
@@ -88,6 +89,45 @@ void write_frame_outputs(const std::string& dir, const std::string& stem, const 
     write_image(dir + "/" + stem + "_prob.png", probability_picture(p.probability, p.w4, p.h4, w, h));
     write_image(dir + "/" + stem + "_overlay.png", overlay_picture(out.rgb, normals_to_rgb_image(out.normals), mask));
     if (logits && out.logits.numel()) save_npy(dir + "/" + stem + "_logits.npy", out.logits);
+}
+
+void for_each_frame(FreespaceRunner& runner, const std::vector<FrameJob>& jobs,
+                    const std::function<void(const FrameJob&, FrameOutput&)>& each,
+                    const std::function<void(const FrameJob&, const std::string&)>& skip) {
+    auto start_load = [&](size_t i) {
+        return std::async(std::launch::async, [&runner, files = jobs[i].files] { return runner.load(files); });
+    };
+    auto next_loadable = [&](size_t from) {
+        while (from < jobs.size() && !jobs[from].missing.empty()) {
+            skip(jobs[from], "missing " + jobs[from].missing[0]);
+            ++from;
+        }
+        return from;
+    };
+    size_t i = next_loadable(0);
+    std::future<LoadedFrame> pending;
+    if (i < jobs.size()) pending = start_load(i);
+    while (i < jobs.size()) {
+        LoadedFrame frame;
+        std::string why;
+        try {
+            frame = pending.get();
+        } catch (const Error& e) {
+            why = e.what();
+        }
+        const size_t next = next_loadable(i + 1);
+        if (next < jobs.size()) pending = start_load(next);  // overlaps with the run below
+        if (why.empty()) {
+            try {
+                FrameOutput out = runner.run(std::move(frame));
+                each(jobs[i], out);
+            } catch (const Error& e) {
+                why = e.what();
+            }
+        }
+        if (!why.empty()) skip(jobs[i], why);
+        i = next;
+    }
 }
 
 static double now_s() {

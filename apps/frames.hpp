@@ -1,5 +1,6 @@
 // Frame sources and per-frame output writing shared by infer, eval and demo.
 #pragma once
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -25,6 +26,13 @@ std::vector<FlagSpec> runner_flags();  // --model --format --size --max-angle ..
 
 // Writes <dir>/<stem>_mask.png, _prob.png, _overlay.png (+ _logits.npy) at the image's size.
 void write_frame_outputs(const std::string& dir, const std::string& stem, const FrameOutput& out, bool logits);
+
+// Sequence mode: runs `each` on every job whose files exist, reading and decoding frame i+1's
+// files on a second thread while frame i runs on the device. A job with missing files, or whose
+// load or run throws an offnet::Error, goes to `skip` with the reason.
+void for_each_frame(FreespaceRunner& runner, const std::vector<FrameJob>& jobs,
+                    const std::function<void(const FrameJob&, FrameOutput&)>& each,
+                    const std::function<void(const FrameJob&, const std::string&)>& skip);
 
 // Progress on a terminal (a bar with frames/s and ETA), plain lines otherwise.
 class Progress {

@@ -11,6 +11,7 @@
 #include "offnet/geometric.hpp"
 #include "offnet/network.hpp"
 #include "offnet/sensor_io.hpp"
+#include "offnet/sensor_ref.hpp"
 
 namespace offnet {
 
@@ -38,12 +39,27 @@ struct FrameOutput {
     std::vector<StageTime> times;  // sensor stages, then "network" (wall ms)
 };
 
+// A frame's files read and decoded (image, depth or scan, calib): the host-side half of a frame,
+// which load() can do for frame t+1 on another thread while run() processes frame t.
+struct LoadedFrame {
+    FrameFiles files;
+    ImageU8 rgb;
+    Tensor depth;        // H x W metres (dense-depth input)
+    PointCloud cloud;    // LiDAR input
+    bool has_depth = false;
+    CameraIntrinsics intrinsics;  // true intrinsics (no SNE shift)
+    ProjectionParams projection{};  // LiDAR input only
+};
+
 class FreespaceRunner {
 public:
     // engine == nullptr: everything on the CPU reference. weights: required unless geometric.
     FreespaceRunner(Engine* engine, const StateDict* weights, const RunnerOptions& options);
     ~FreespaceRunner();
-    FrameOutput run(const FrameFiles& files);
+    FrameOutput run(const FrameFiles& files) { return run(load(files)); }
+    // Reads the files; thread-safe and independent of the device (for prefetching).
+    LoadedFrame load(const FrameFiles& files) const;
+    FrameOutput run(LoadedFrame frame);
     const RunnerOptions& options() const;
 
 private:

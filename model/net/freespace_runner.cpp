@@ -46,43 +46,53 @@ FreespaceRunner::FreespaceRunner(Engine* engine, const StateDict* weights, const
 FreespaceRunner::~FreespaceRunner() = default;
 const RunnerOptions& FreespaceRunner::options() const { return impl_->options; }
 
-FrameOutput FreespaceRunner::run(const FrameFiles& files) {
+LoadedFrame FreespaceRunner::load(const FrameFiles& files) const {
+    const RunnerOptions& opt = impl_->options;
+    LoadedFrame f;
+    f.files = files;
+    f.rgb = read_rgb(files.image);
+    if (opt.kitti) {
+        KittiCalib c = read_kitti_calib(files.calib);
+        f.intrinsics = c.intrinsics();
+        if (files.depth.empty()) f.projection = kitti_projection(c, f.rgb.width, f.rgb.height);
+    } else {
+        OrfdCalib c = read_orfd_calib(files.calib);
+        f.intrinsics = c.intrinsics();
+        if (files.depth.empty()) f.projection = orfd_projection(c, f.rgb.width, f.rgb.height);
+    }
+    if (!files.depth.empty()) {
+        f.depth = read_depth_png(files.depth, opt.kitti ? 1000.0f : 256.0f);
+        f.has_depth = true;
+        require(f.depth.dim(0) == f.rgb.height && f.depth.dim(1) == f.rgb.width,
+                files.depth + ": depth is " + std::to_string(f.depth.dim(1)) + "x" + std::to_string(f.depth.dim(0)) +
+                    " but the image " + files.image + " is " + std::to_string(f.rgb.width) + "x" +
+                    std::to_string(f.rgb.height));
+    } else {
+        require(!files.lidar.empty(), "frame '" + files.name + "' has neither a dense depth nor a LiDAR scan");
+        f.cloud = read_lidar_bin(files.lidar, opt.kitti ? 4 : 5);
+    }
+    return f;
+}
+
+FrameOutput FreespaceRunner::run(LoadedFrame frame) {
     const RunnerOptions& opt = impl_->options;
     FrameOutput out;
-    out.rgb = read_rgb(files.image);
+    out.rgb = std::move(frame.rgb);
     FrameConfig cfg;
     cfg.width = out.rgb.width;
     cfg.height = out.rgb.height;
     cfg.net_width = opt.net_width;
     cfg.net_height = opt.net_height;
     cfg.shift_cy_by_8 = !opt.kitti;
-    CameraIntrinsics true_intr;
-    if (opt.kitti) {
-        KittiCalib c = read_kitti_calib(files.calib);
-        true_intr = c.intrinsics();
-        if (files.depth.empty()) cfg.projection = kitti_projection(c, cfg.width, cfg.height);
-    } else {
-        OrfdCalib c = read_orfd_calib(files.calib);
-        true_intr = c.intrinsics();
-        if (files.depth.empty()) cfg.projection = orfd_projection(c, cfg.width, cfg.height);
-    }
-    cfg.intrinsics = true_intr;
-    PointCloud cloud;
-    Tensor depth;
+    cfg.intrinsics = frame.intrinsics;
+    cfg.projection = frame.projection;
+    const CameraIntrinsics true_intr = frame.intrinsics;
     FrameInputs in;
     in.rgb = &out.rgb;
-    if (!files.depth.empty()) {
-        depth = read_depth_png(files.depth, opt.kitti ? 1000.0f : 256.0f);
-        require(depth.dim(0) == cfg.height && depth.dim(1) == cfg.width,
-                files.depth + ": depth is " + std::to_string(depth.dim(1)) + "x" + std::to_string(depth.dim(0)) +
-                    " but the image " + files.image + " is " + std::to_string(cfg.width) + "x" +
-                    std::to_string(cfg.height));
-        in.dense_depth = &depth;
-    } else {
-        require(!files.lidar.empty(), "frame '" + files.name + "' has neither a dense depth nor a LiDAR scan");
-        cloud = read_lidar_bin(files.lidar, opt.kitti ? 4 : 5);
-        in.lidar = &cloud;
-    }
+    if (frame.has_depth)
+        in.dense_depth = &frame.depth;
+    else
+        in.lidar = &frame.cloud;
     FrameResults fr;
     if (impl_->engine) {
         if (!impl_->gpu_frames || !Impl::same(impl_->frame_config, cfg)) {
