@@ -48,7 +48,8 @@ file(GLOB OFFNET_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/apps/*.cpp)
 add_executable(offnet_cli ${OFFNET_APP_SOURCES})
 set_target_properties(offnet_cli PROPERTIES OUTPUT_NAME offnet)
 target_link_libraries(offnet_cli PRIVATE offnet::offnet)
-target_include_directories(offnet_cli PRIVATE ${CMAKE_SOURCE_DIR})
+target_include_directories(offnet_cli PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/shaders/include)
+target_link_libraries(offnet_cli PRIVATE Vulkan::Vulkan)
 target_compile_definitions(offnet_cli PRIVATE OFFNET_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 # ---- install + CMake package (find_package(offnet) from another project) ----

@@ -10,6 +10,8 @@
 #include <sstream>
 
 #include "apps/app_common.hpp"
+#include "host/gpu_tensor.hpp"
+#include "host/ops/gpu_ops.hpp"
 #include "offnet/error.hpp"
 #include "offnet/network.hpp"
 
@@ -49,6 +51,30 @@ std::string profile_key(const std::string& label) {
     return label;
 }
 
+// GFLOP/s of the engine's own GEMM (gemm_vec4) on a large square-ish problem: the reference
+// figure for the network's average (best of 3 GPU-timed runs).
+double gemm_reference_gflops(Engine& engine, double& ms_out) {
+    gpu::Gpu& g = engine.gpu();
+    const int64_t m = 2048, k = 1024, n = 1024;
+    auto x = gpu::upload(g, random_tensor({m, k}, 5), "bench.x");
+    auto w = gpu::upload(g, random_tensor({k, n}, 6), "bench.w");
+    auto y = gpu::empty(g, {m, n}, "bench.y");
+    vk::CommandSequence seq(g.ctx, g.pipelines);
+    seq.begin();
+    gpu::linear(seq, x, w, nullptr, nullptr, y);
+    seq.mark("gemm");
+    seq.end();
+    double best = 1e30;
+    for (int r = 0; r < 4; ++r) {
+        seq.submit_and_wait();
+        if (r == 0) continue;  // warm-up (JIT)
+        auto t = seq.stage_times_ms();
+        if (!t.empty()) best = std::min(best, t[0].second);
+    }
+    ms_out = best;
+    return 2.0 * m * k * n / best / 1e6;
+}
+
 }  // namespace
 
 int run_bench(const Args& args) {
@@ -63,6 +89,7 @@ int run_bench(const Args& args) {
     std::vector<double> totals;
     std::map<std::string, double> flops;  // per profile row
     double total_flops = 0;
+    double gemm_gflops = 0, gemm_ms = 0;
     std::map<std::string, std::vector<double>> per_stage;
     std::string device;
     uint64_t peak = 0;
@@ -94,6 +121,7 @@ int run_bench(const Args& args) {
             for (auto& s : net.stage_times()) round[profile_key(s.stage)] += s.ms;
             for (auto& [k, v] : round) per_stage[k].push_back(v);
         }
+        if (args.has("profile")) gemm_gflops = gemm_reference_gflops(engine, gemm_ms);
     }
     const double med = median(totals);
     std::printf("offnet bench: OFF-Net MiT-%s at %dx%d on %s, %d round(s) after a warm-up\n", cfg.variant.c_str(), w,
@@ -113,6 +141,10 @@ int run_bench(const Args& args) {
     if (total_flops > 0)
         std::printf("  network work:        %10.1f GFLOP per frame, %.2f GFLOP/s average\n", total_flops / 1e9,
                     total_flops / med / 1e6);
+    if (gemm_gflops > 0)
+        std::printf("  best GEMM, same device: %7.2f GFLOP/s (gemm_vec4, 2048x1024x1024, %.1f ms): the network "
+                    "reaches %.0f%% of it\n",
+                    gemm_gflops, gemm_ms, 100.0 * (total_flops / med / 1e6) / gemm_gflops);
     double torch_ms = -1;
     if (args.has("compare-torch")) {
         std::string weights = args.get("weights");
