@@ -26,6 +26,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
+pkg_check_modules(QHULL_R REQUIRED IMPORTED_TARGET qhull_r)  # libqhull-dev: Delaunay, as SciPy
 find_package(Threads REQUIRED)
 find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
 
@@ -40,7 +41,7 @@ add_dependencies(offnet offnet_shaders)
 target_include_directories(offnet
   PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
   PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/shaders ${CMAKE_SOURCE_DIR}/shaders/include ${OFFNET_SHADER_INCLUDE_DIR})
-target_link_libraries(offnet PRIVATE Vulkan::Vulkan Eigen3::Eigen ${OpenCV_LIBS} PkgConfig::LIBZIP Threads::Threads)
+target_link_libraries(offnet PRIVATE Vulkan::Vulkan Eigen3::Eigen ${OpenCV_LIBS} PkgConfig::LIBZIP PkgConfig::QHULL_R Threads::Threads)
 target_compile_definitions(offnet PRIVATE EIGEN_DONT_PARALLELIZE=0)
 set_target_properties(offnet PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 0)
 

@@ -5,7 +5,7 @@ set -euo pipefail
 PACKAGES=(
   build-essential cmake pkg-config git
   libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers vulkan-tools glslang-tools
-  libeigen3-dev libopencv-dev libgtest-dev libzip-dev
+  libeigen3-dev libopencv-dev libgtest-dev libzip-dev libqhull-dev
   python3 python3-numpy python3-torch python3-scipy python3-opencv
 )
 missing=()
