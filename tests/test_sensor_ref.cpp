@@ -234,16 +234,29 @@ TEST(DenseDepth, SharedEdgeOwnerAndCoincidentPoints) {
     EXPECT_FLOAT_EQ(d.data[2 * 5 + 2], 2.0f);
     EXPECT_FLOAT_EQ(d.data[0], 1.0f);
     EXPECT_FLOAT_EQ(d.data[4 * 5 + 0], 4.0f);
-    // Coincident projected points keep the smallest depth.
+    // Coincident projected points: all are kept in px/py/depth, Qhull (Qc) takes one as the vertex,
+    // as in SciPy: LinearNDInterpolator((v, u), depth) on these four points gives 5 at (0, 0) (the
+    // first of the pair), and 2 when the pair is given the other way round.
     ProjectedPoints pts;
     pts.u = {0, 9, 0, 0};
     pts.v = {0, 0, 9, 0};
     pts.depth = {5, 1, 1, 2};
     pts.source = {0, 1, 2, 3};
     const Triangulation t2 = delaunay_triangulate(pts, 10, 10);
-    ASSERT_EQ(t2.px.size(), 3u);
+    ASSERT_EQ(t2.px.size(), 4u);
     ASSERT_EQ(t2.triangles.size(), 1u);
-    EXPECT_FLOAT_EQ(rasterize_triangulation(t2, 10, 10).data[0], 2.0f);
+    EXPECT_FLOAT_EQ(rasterize_triangulation(t2, 10, 10).data[0], 5.0f);
+    std::swap(pts.depth[0], pts.depth[3]);
+    EXPECT_FLOAT_EQ(dense_depth(pts, 10, 10).data[0], 2.0f);
+    std::swap(pts.depth[0], pts.depth[3]);
+    // All collinear (SciPy: QhullError): no triangles, all zero; so is a single repeated pixel.
+    ProjectedPoints line = pts;
+    line.u = {0, 3, 6, 9};
+    line.v = {1, 2, 3, 4};
+    EXPECT_TRUE(delaunay_triangulate(line, 10, 10).triangles.empty());
+    line.u = {2, 2, 2, 2};
+    line.v = {3, 3, 3, 3};
+    EXPECT_TRUE(delaunay_triangulate(line, 10, 10).triangles.empty());
     // Too few points: nothing to interpolate, all zero.
     pts.u.resize(2), pts.v.resize(2), pts.depth.resize(2), pts.source.resize(2);
     const Tensor empty = dense_depth(pts, 10, 10);
@@ -253,16 +266,18 @@ TEST(DenseDepth, SharedEdgeOwnerAndCoincidentPoints) {
 }
 
 // SciPy's LinearNDInterpolator(fill_value=0) against rasterize_triangulation.
-// Why real depths cannot agree everywhere: integer pixel positions are very often co-circular
-// (4+ points on one circle), so the Delaunay triangulation is not unique, and Qhull and
-// Subdiv2D split such quads along different (equally valid) diagonals; across a depth edge that
-// changes values by metres. SciPy does not even agree with itself: the same points in a random
-// order gave 98.38-98.56% (000000), 98.48-98.51% (000001), 99.08-99.10% (000002) of pixels
-// within 1 cm, max diff up to 25 m, which is the level measured here (so the 99% asked for is
-// out of reach; the bound is 98%). Coincident projected points add to it (we keep the smallest
-// depth, Qhull an order-dependent one). The tie-free parts are checked exactly: the covered
-// region (convex hull) must be identical, and with depths linear in (u, v) every triangulation
-// gives the same values, so there C++ and SciPy must agree to float rounding at every pixel.
+// Integer pixel positions are very often co-circular (4+ points on one circle), so the Delaunay
+// triangulation is not unique and the split of such cells depends on the algorithm and the input
+// order (across a depth edge that changes values by metres; SciPy on its own points shuffled
+// agrees with itself on only 98.4-99.1% of the pixels, and cv::Subdiv2D, used before, on
+// 98.3-99.1%). delaunay_triangulate calls Qhull as SciPy does, on the same list, so:
+// - pass 0 (SciPy on exactly our point list): same triangles, every pixel within float rounding
+//   (measured max 7.6e-6 m on all three frames);
+// - pass 1 (SciPy on NumPy's own float64 projection, end to end): 2, 0, 2 of ~20k points land on
+//   a neighbouring pixel in float32 (Projection.KittiMatchesNumpyFloat64), which changes the
+//   triangles around them: measured 99.9959%, 100%, 99.9982% within 1 cm (max 7.7 cm);
+// - pass 2 (depth linear in (u, v)): every triangulation gives the same values, exact to 1e-4.
+// The covered region (convex hull) must be identical in all passes.
 TEST(DenseDepth, KittiMatchesScipy) {
     if (!offnet_test::python_has("numpy scipy cv2")) GTEST_SKIP() << "/usr/bin/python3 lacks numpy/scipy/cv2";
     for (const char* id : kKittiFrames) {
@@ -274,8 +289,8 @@ TEST(DenseDepth, KittiMatchesScipy) {
             project_points(read_lidar_bin(velo, 4), kitti_projection(read_kitti_calib(calib), W, H));
         const Triangulation tri = delaunay_triangulate(pts, W, H);
         const std::string common = "--velo " + velo + " --calib " + calib + " --image " + image;
-        // pass 0: SciPy on our unique points; 1: SciPy on NumPy's own projection (end to end);
-        // 2: our unique positions with planar depth 10 + 0.01 u + 0.02 v (tie-free).
+        // pass 0: SciPy on our point list; 1: SciPy on NumPy's own projection (end to end);
+        // 2: our positions with planar depth 10 + 0.01 u + 0.02 v (tie-free).
         for (int pass = 0; pass < 3; ++pass) {
             Triangulation t = tri;
             if (pass == 2)
@@ -305,14 +320,17 @@ TEST(DenseDepth, KittiMatchesScipy) {
                 max_err = std::max(max_err, e);
             }
             const double frac = double(within) / covered;
-            static const char* what[] = {"our unique points", "NumPy's own points", "planar depth"};
+            static const char* what[] = {"our point list", "NumPy's own points", "planar depth"};
             std::printf("  KITTI %s dense vs SciPy (%s): %zu covered px, %.4f%% within %s, "
                         "%zu px covered by one side only, max |diff| %.3g m\n",
                         id, what[pass], covered, 100 * frac, pass == 2 ? "1e-4 m" : "1 cm", one_side, max_err);
-            if (pass == 2) {
+            if (pass == 0) {
                 EXPECT_EQ(within, covered) << id;
+                EXPECT_LT(max_err, 1e-4) << id;
+            } else if (pass == 1) {
+                EXPECT_GE(frac, 0.9999) << id;
             } else {
-                EXPECT_GE(frac, 0.98) << id;
+                EXPECT_EQ(within, covered) << id;
             }
             EXPECT_LE(one_side, covered / 10000) << id;  // the hull: measured 0
         }

@@ -51,12 +51,16 @@ Tensor sparse_depth(const ProjectedPoints& points, int width, int height);
 
 // ---------------------------------------------------------------- dense depth (section 4)
 
-// Delaunay triangulation (cv::Subdiv2D) of the distinct integer pixel positions. Coincident
-// points keep the smallest depth (the sparse-depth rule; SciPy keeps an order-dependent one).
-// Unique points are numbered in raster order (v, then u). Triangles are counter-clockwise in
-// (x=u, y=v) with their smallest vertex index first, sorted lexicographically, zero-area ones
-// dropped; their union is checked to be the convex hull (Error otherwise). Where 4+ points are
-// co-circular the triangulation is not unique and may differ from Qhull's (see the tests).
+// Delaunay triangulation of the integer pixel positions by Qhull with scipy.spatial.Delaunay's
+// options ("d Qbb Qc Qz Q12 Qt"), fed exactly what SciPy's LinearNDInterpolator feeds it: every
+// point in input order (scan order from project_points), duplicates kept, as (v, u). Where 4+
+// points are co-circular the triangulation is not unique; this makes the ties break as in SciPy.
+// px/py/depth hold every input point (index i = input point i); of coincident points only the
+// one Qhull took as a vertex is referenced (Qc), as in SciPy (not necessarily the smallest
+// depth: sparse_depth's rule differs). Triangles are counter-clockwise in (x=u, y=v) with their
+// smallest vertex index first, sorted lexicographically, zero-area ones dropped; their union is
+// checked to be the convex hull (Error otherwise). Fewer than 3 distinct positions, or all on
+// one line: no triangles (SciPy raises QhullError there; the dense map is then all zero).
 struct Triangulation {
     std::vector<std::array<int, 3>> triangles;  // indices into px/py/depth
     std::vector<float> px, py, depth;           // px = u, py = v (integers stored as float)

@@ -27,21 +27,6 @@ void check_inputs(const FrameConfig& c, const FrameInputs& in) {
                 "frame pipeline: the RGB image must be a non-empty 3-channel HWC image");
 }
 
-// Sparse depth image -> the unique points delaunay_triangulate would keep (raster order,
-// smallest depth per pixel: exactly the sparse image's non-zero pixels).
-ProjectedPoints points_from_sparse(const Tensor& sparse) {
-    ProjectedPoints pts;
-    const int w = static_cast<int>(sparse.dim(1));
-    for (size_t i = 0; i < sparse.data.size(); ++i)
-        if (sparse.data[i] != 0.0f) {
-            pts.u.push_back(static_cast<int>(i % w));
-            pts.v.push_back(static_cast<int>(i / w));
-            pts.depth.push_back(sparse.data[i]);
-            pts.source.push_back(static_cast<int>(i));
-        }
-    return pts;
-}
-
 }  // namespace
 
 void check_frame_config(const FrameConfig& c) {
@@ -151,7 +136,10 @@ FrameResults FramePipeline::run(const FrameInputs& in, bool intermediates) {
         for (auto& [label, ms] : m.project_seq->stage_times_ms()) r.stage_times.push_back({label, ms});
         r.sparse = gpu::download(m.sparse);
         const auto t0 = Clock::now();
-        const Triangulation tri = delaunay_triangulate(points_from_sparse(r.sparse), c.width, c.height);
+        // The triangulation needs the points in scan order with duplicates (what SciPy gives Qhull;
+        // the sparse image has lost both), so the host projects them once more (the CPU reference,
+        // whose sparse image the GPU's equals bit for bit: tests/test_sensor_gpu.cpp).
+        const Triangulation tri = delaunay_triangulate(project_points(*in.lidar, c.projection), c.width, c.height);
         if (!m.tris.buffer || tri.triangles.size() > m.tris.capacity) {
             m.tris = gpu::triangle_buffer(m.g, static_cast<uint32_t>(std::max<size_t>(tri.triangles.size(), 1) * 5 / 4 + 1024),
                                           "frame.triangles");

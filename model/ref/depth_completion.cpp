@@ -1,11 +1,27 @@
 // Dense depth from projected LiDAR points (spec section 4): Delaunay triangulation of the integer
 // pixel positions, then barycentric interpolation at every pixel, 0 outside the convex hull.
 //
-// Triangulation uses OpenCV's cv::Subdiv2D: OpenCV is already a dependency (and packaged in
-// Debian), so no extra library and no hand-written Delaunay. The triangulation runs on the CPU
-// only; the GPU mirrors rasterize_triangulation, which is the exact per-pixel rule.
+// Triangulation uses Qhull (libqhull_r, Debian's libqhull-dev), the library behind SciPy's
+// scipy.spatial.Delaunay and so behind the LinearNDInterpolator the spec names. Integer pixel
+// positions are very often co-circular, so the Delaunay triangulation is not unique; which of the
+// valid ones comes out depends on the algorithm and on the input order. Calling Qhull with SciPy's
+// options on the points in SciPy's order (the projection's scan order, duplicates kept, as
+// (v, u)) makes the ties break the same way (cv::Subdiv2D, used before, agreed on only
+// 98.3-99.1% of the pixels). The triangulation runs on the CPU only; the GPU mirrors
+// rasterize_triangulation, which is the exact per-pixel rule.
 #include <algorithm>
+#include <array>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <iterator>
+#include <memory>
+#include <string>
+#include <vector>
+
+extern "C" {
+#include <libqhull_r/qhull_ra.h>
+}
 
 #include <opencv2/imgproc.hpp>
 
@@ -15,22 +31,52 @@
 namespace offnet {
 namespace {
 
-// Subdiv2D surrounds the points by a virtual triangle whose corners sit about 3x the bounding
-// rectangle away; hull triangles whose circumcircle contains such a corner are then missing,
-// which leaves thin gaps along the convex hull (SciPy/Qhull fills them). With the bare image
-// rectangle this lost 1.6-5.8% of the covered pixels on the KITTI frames; a rectangle padded by
-// 8x the image size lost none (tests/test_sensor_ref.cpp). The in-circle test (OpenCV computes
-// it in double on absolute coordinates) is exact for the real points at that size. Coverage is
-// verified: the triangles' area must equal the convex hull's, else a larger pad is tried and
-// finally an Error is thrown (never a silently incomplete hull).
-constexpr int kHullPads[] = {8, 64, 512};
+// scipy.spatial.Delaunay's defaults for 2-D input (scipy/spatial/_qhull.pyx): qhull_options
+// "Qbb Qc Qz Q12" plus the required "Qt" (triangulated output), mode "d" (Delaunay).
+// Qc keeps coincident points out of the triangulation as "coplanar" points, so of several
+// points on one pixel the one Qhull takes as a vertex (the first in input order, as far as
+// seen) gives the pixel's depth, as in SciPy.
+constexpr char kQhullCommand[] = "qhull d Qbb Qc Qz Q12 Qt";
 
 int64_t edge_fn(int ax, int ay, int bx, int by, int px, int py) {
     return static_cast<int64_t>(bx - ax) * (py - ay) - static_cast<int64_t>(by - ay) * (px - ax);
 }
 
-void triangulate_padded(Triangulation& tri, const std::vector<int>& index, int width, int height,
-                        int pad_factor);
+// Qhull's error text goes to a FILE*; collect it in memory for the Error message.
+class MemFile {
+public:
+    MemFile() : f_(open_memstream(&buf_, &size_)) {}
+    ~MemFile() {
+        if (f_) std::fclose(f_);
+        std::free(buf_);
+    }
+    MemFile(const MemFile&) = delete;
+    MemFile& operator=(const MemFile&) = delete;
+    FILE* get() const { return f_; }
+    std::string text() {
+        if (!f_) return "";
+        std::fflush(f_);
+        return std::string(buf_, size_);
+    }
+
+private:
+    char* buf_ = nullptr;
+    size_t size_ = 0;
+    FILE* f_;
+};
+
+// Owns a qhT and frees Qhull's memory on every exit path.
+struct QhullRun {
+    qhT qh;
+    explicit QhullRun(FILE* err) { qh_zero(&qh, err); }
+    ~QhullRun() {
+        int curlong = 0, totlong = 0;
+        qh_freeqhull(&qh, !qh_ALL);
+        qh_memfreeshort(&qh, &curlong, &totlong);
+    }
+    QhullRun(const QhullRun&) = delete;
+    QhullRun& operator=(const QhullRun&) = delete;
+};
 
 }  // namespace
 
@@ -40,41 +86,72 @@ Triangulation delaunay_triangulate(const ProjectedPoints& pts, int width, int he
                 std::to_string(width) + "x" + std::to_string(height));
     require(pts.u.size() == pts.size() && pts.v.size() == pts.size(),
             "delaunay_triangulate: ProjectedPoints u/v/depth sizes differ");
+    require(pts.size() <= static_cast<size_t>(1) << 30, "delaunay_triangulate: too many points");
 
-    // Distinct pixels, smallest depth wins (same rule as sparse_depth). SciPy keeps whichever
-    // duplicate Qhull happens to take (order dependent, no documented rule), so a coincident
-    // pair with different depths is one source of disagreement with it.
-    std::vector<int> index(static_cast<size_t>(width) * height, -1);
+    // Every point, in input order, duplicates included: SciPy hands Qhull exactly this list, and
+    // Qhull's result (which co-circular split, which coincident duplicate) depends on it.
     Triangulation tri;
-    for (size_t i = 0; i < pts.size(); ++i) {
+    const size_t n = pts.size();
+    tri.px.resize(n);
+    tri.py.resize(n);
+    tri.depth = pts.depth;
+    std::vector<coordT> coords(2 * n);
+    for (size_t i = 0; i < n; ++i) {
         const int u = pts.u[i], v = pts.v[i];
         require(u >= 0 && u < width && v >= 0 && v < height,
                 "delaunay_triangulate: point " + std::to_string(i) + " lies outside the image");
-        const size_t key = static_cast<size_t>(v) * width + u;
-        if (index[key] < 0) {
-            index[key] = 0;  // mark; real index assigned below in raster order
-        }
+        tri.px[i] = static_cast<float>(u);
+        tri.py[i] = static_cast<float>(v);
+        coords[2 * i] = v;  // SciPy's points are (v, u): coordinate order matters to Qhull
+        coords[2 * i + 1] = u;
     }
-    // Raster order for the unique points: deterministic and spatially coherent, which keeps
-    // Subdiv2D's point location walks short.
-    for (size_t key = 0; key < index.size(); ++key) {
-        if (index[key] < 0) continue;
-        index[key] = static_cast<int>(tri.px.size());
-        tri.px.push_back(static_cast<float>(key % width));
-        tri.py.push_back(static_cast<float>(key / width));
-        tri.depth.push_back(0.0f);
-    }
-    std::vector<bool> set(tri.px.size(), false);
-    for (size_t i = 0; i < pts.size(); ++i) {
-        const int id = index[static_cast<size_t>(pts.v[i]) * width + pts.u[i]];
-        if (!set[id] || pts.depth[i] < tri.depth[id]) tri.depth[id] = pts.depth[i];
-        set[id] = true;
-    }
-    if (tri.px.size() < 3) return tri;
 
-    // Twice the convex hull's area, exact (integer vertices).
-    std::vector<cv::Point> pix(tri.px.size()), hull;
-    for (size_t i = 0; i < pix.size(); ++i) pix[i] = cv::Point(static_cast<int>(tri.px[i]), static_cast<int>(tri.py[i]));
+    // Fewer than 3 distinct positions or all on one line: no triangle, the dense map is all zero
+    // (SciPy raises QhullError "initial simplex is flat" there). Decided exactly, before Qhull.
+    size_t second = 0;
+    while (second < n && pts.u[second] == pts.u[0] && pts.v[second] == pts.v[0]) ++second;
+    bool flat = true;
+    for (size_t i = second + 1; i < n && flat; ++i)
+        flat = edge_fn(pts.u[0], pts.v[0], pts.u[second], pts.v[second], pts.u[i], pts.v[i]) == 0;
+    if (second >= n || flat) return tri;
+
+    MemFile err;
+    if (!err.get()) throw Error("delaunay_triangulate: cannot open a memory stream for Qhull's messages");
+    auto run = std::make_unique<QhullRun>(err.get());
+    qhT* qh = &run->qh;
+    char command[sizeof kQhullCommand];
+    std::copy(std::begin(kQhullCommand), std::end(kQhullCommand), command);
+    const int exitcode = qh_new_qhull(qh, 2, static_cast<int>(n), coords.data(), False, command, nullptr, err.get());
+    if (exitcode != 0)
+        throw Error("delaunay_triangulate: Qhull failed on " + std::to_string(n) + " points (exit code " +
+                    std::to_string(exitcode) + "): " + err.text());
+
+    facetT* facet;
+    FORALLfacets {
+        if (facet->upperdelaunay) continue;  // the lower hull of the lifted points is the triangulation
+        std::array<int, 3> ids{};
+        int k = 0;
+        vertexT *vertex, **vertexp;
+        FOREACHvertex_(facet->vertices) {
+            if (k < 3) ids[k] = qh_pointid(qh, vertex->point);
+            ++k;
+        }
+        if (k != 3) throw Error("delaunay_triangulate: Qhull returned a non-triangular facet (" + std::to_string(k) + " vertices)");
+        if (ids[0] < 0 || ids[1] < 0 || ids[2] < 0 || static_cast<size_t>(std::max({ids[0], ids[1], ids[2]})) >= n)
+            continue;  // touches Qz's point at infinity (not expected for lower facets)
+        const int64_t area2 = edge_fn(pts.u[ids[0]], pts.v[ids[0]], pts.u[ids[1]], pts.v[ids[1]], pts.u[ids[2]], pts.v[ids[2]]);
+        if (area2 == 0) continue;  // Qt may emit zero-area triangles: they cover nothing
+        if (area2 < 0) std::swap(ids[1], ids[2]);  // counter-clockwise in (x = u, y = v)
+        // Rotate so the smallest index comes first (orientation preserved), for a canonical order.
+        while (ids[0] > ids[1] || ids[0] > ids[2]) ids = {ids[1], ids[2], ids[0]};
+        tri.triangles.push_back(ids);
+    }
+    run.reset();
+    std::sort(tri.triangles.begin(), tri.triangles.end());
+
+    // Sanity check: the triangles tile the convex hull exactly (integer areas).
+    std::vector<cv::Point> pix(n), hull;
+    for (size_t i = 0; i < n; ++i) pix[i] = cv::Point(pts.u[i], pts.v[i]);
     cv::convexHull(pix, hull);
     int64_t hull_area2 = 0;
     for (size_t i = 0; i < hull.size(); ++i) {
@@ -83,65 +160,14 @@ Triangulation delaunay_triangulate(const ProjectedPoints& pts, int width, int he
         hull_area2 += static_cast<int64_t>(a.x) * b.y - static_cast<int64_t>(b.x) * a.y;
     }
     hull_area2 = hull_area2 < 0 ? -hull_area2 : hull_area2;
-
-    for (int pad_factor : kHullPads) {
-        tri.triangles.clear();
-        triangulate_padded(tri, index, width, height, pad_factor);
-        int64_t area2 = 0;
-        for (const auto& t : tri.triangles)
-            area2 += edge_fn(static_cast<int>(tri.px[t[0]]), static_cast<int>(tri.py[t[0]]),
-                             static_cast<int>(tri.px[t[1]]), static_cast<int>(tri.py[t[1]]),
-                             static_cast<int>(tri.px[t[2]]), static_cast<int>(tri.py[t[2]]));
-        if (area2 == hull_area2) return tri;
-    }
-    throw Error("delaunay_triangulate: cv::Subdiv2D's triangles do not cover the convex hull of the " +
-                std::to_string(tri.px.size()) + " points (degenerate input?)");
+    int64_t area2 = 0;
+    for (const auto& t : tri.triangles)
+        area2 += edge_fn(pts.u[t[0]], pts.v[t[0]], pts.u[t[1]], pts.v[t[1]], pts.u[t[2]], pts.v[t[2]]);
+    if (area2 != hull_area2)
+        throw Error("delaunay_triangulate: Qhull's triangles cover twice-area " + std::to_string(area2) +
+                    ", the convex hull of the " + std::to_string(n) + " points " + std::to_string(hull_area2));
+    return tri;
 }
-
-namespace {
-
-// Runs Subdiv2D on tri's unique points and fills tri.triangles (canonical order, see header).
-void triangulate_padded(Triangulation& tri, const std::vector<int>& index, int width, int height,
-                        int pad_factor) {
-    std::vector<cv::Vec6f> list;
-    try {
-        const int pad = pad_factor * std::max(width, height);
-        cv::Subdiv2D subdiv(cv::Rect(-pad, -pad, width + 2 * pad, height + 2 * pad));
-        for (size_t i = 0; i < tri.px.size(); ++i) subdiv.insert(cv::Point2f(tri.px[i], tri.py[i]));
-        subdiv.getTriangleList(list);
-    } catch (const cv::Exception& e) {
-        throw Error(std::string("delaunay_triangulate: cv::Subdiv2D failed: ") + e.what());
-    }
-
-    for (const cv::Vec6f& t : list) {
-        std::array<int, 3> ids{};
-        bool inner = true;
-        for (int k = 0; k < 3 && inner; ++k) {
-            const float x = t[2 * k], y = t[2 * k + 1];
-            // Triangles touching the virtual outer corners lie outside the hull: drop them.
-            if (!(x >= 0 && x < width && y >= 0 && y < height) || x != static_cast<int>(x) ||
-                y != static_cast<int>(y)) {
-                inner = false;
-                break;
-            }
-            ids[k] = index[static_cast<size_t>(y) * width + static_cast<int>(x)];
-            if (ids[k] < 0) inner = false;
-        }
-        if (!inner) continue;
-        const int64_t area2 = edge_fn(static_cast<int>(tri.px[ids[0]]), static_cast<int>(tri.py[ids[0]]),
-                                      static_cast<int>(tri.px[ids[1]]), static_cast<int>(tri.py[ids[1]]),
-                                      static_cast<int>(tri.px[ids[2]]), static_cast<int>(tri.py[ids[2]]));
-        if (area2 == 0) continue;  // degenerate (collinear) triangle covers no area
-        if (area2 < 0) std::swap(ids[1], ids[2]);  // counter-clockwise in (x = u, y = v)
-        // Rotate so the smallest index comes first (orientation preserved), for a canonical order.
-        while (ids[0] > ids[1] || ids[0] > ids[2]) ids = {ids[1], ids[2], ids[0]};
-        tri.triangles.push_back(ids);
-    }
-    std::sort(tri.triangles.begin(), tri.triangles.end());
-    tri.triangles.erase(std::unique(tri.triangles.begin(), tri.triangles.end()), tri.triangles.end());
-}
-
-}  // namespace
 
 Tensor rasterize_triangulation(const Triangulation& tri, int width, int height) {
     require(width > 0 && height > 0 && static_cast<int64_t>(width) * height <= (1 << 26),
