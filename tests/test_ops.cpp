@@ -223,7 +223,7 @@ TEST(Ops, ResizeBilinear) {
     const Tolerance tol{1e-6, 1e-5, 1e-12};
     for (auto [c, h, w, oh, ow] : std::vector<std::array<int, 5>>{
              {1, 1, 1, 1, 1}, {1, 1, 1, 3, 5}, {2, 5, 7, 10, 14}, {3, 22, 40, 176, 320}, {4, 9, 13, 4, 5}, {5, 7, 3, 7, 3}}) {
-        for (int mode = 0; mode < 3; ++mode) {  // 0 CHW, 1 tokens, 2 tokens + accumulate
+        for (int mode = 0; mode < 4; ++mode) {  // 0 CHW, 1 tokens, 2 tokens + accumulate, 3 + ReLU
             uint32_t s = seed_of({c, h, w, oh, ow, mode});
             Inputs in{random_tensor({1, c, h, w}, s), random_tensor({1, c, oh, ow}, s + 1)};
             compare_op(
@@ -232,14 +232,15 @@ TEST(Ops, ResizeBilinear) {
                     Tensor y = ref::resize_bilinear(x[0], oh, ow);
                     if (mode == 0) return y;
                     Tensor t = ref::chw_to_tokens(y);
-                    return mode == 2 ? ref::add(t, ref::chw_to_tokens(x[1])) : t;
+                    if (mode >= 2) t = ref::add(t, ref::chw_to_tokens(x[1]));
+                    return mode == 3 ? ref::relu(t) : t;
                 },
                 [&](gpu::Gpu& g, const GT& x) {
                     gpu::GpuTensor input = mode == 0 ? x[0] : gpu::upload(g, ref::chw_to_tokens(in[0]), "tokens");
-                    gpu::GpuTensor y = mode == 2 ? gpu::upload(g, ref::chw_to_tokens(in[1]), "acc")
+                    gpu::GpuTensor y = mode >= 2 ? gpu::upload(g, ref::chw_to_tokens(in[1]), "acc")
                                                  : gpu::empty(g, {int64_t(oh) * ow, c}, "y");
                     return run_gpu(g, y, [&](vk::CommandSequence& q) {
-                        gpu::resize_bilinear(q, input, c, h, w, y, oh, ow, mode != 0, mode == 2);
+                        gpu::resize_bilinear(q, input, c, h, w, y, oh, ow, mode != 0, mode >= 2, mode == 3);
                     });
                 },
                 tol);

@@ -51,9 +51,10 @@ void dwconv_vec4(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& 
 // [C, H, W] -> tokens [H*W, channels_out], extra channels zero.
 void chw_to_tokens(vk::CommandSequence& seq, const GpuTensor& x, int channels, int channels_out, const GpuTensor& y);
 
-// Bilinear resize (align_corners = False) of [C,H,W] or tokens [H*W,C] (hwc); accumulate adds into y.
+// Bilinear resize (align_corners = False) of [C,H,W] or tokens [H*W,C] (hwc); accumulate adds into y;
+// relu clamps the result at 0.
 void resize_bilinear(vk::CommandSequence& seq, const GpuTensor& x, int channels, int in_h, int in_w,
-                     const GpuTensor& y, int out_h, int out_w, bool hwc, bool accumulate);
+                     const GpuTensor& y, int out_h, int out_w, bool hwc, bool accumulate, bool relu = false);
 
 // Fused multi-head attention: q [N,C], kv [M,2C] -> out [N,C].
 void attention(vk::CommandSequence& seq, const GpuTensor& q, const GpuTensor& kv, int heads, const GpuTensor& out);

@@ -80,7 +80,7 @@ struct GpuNetwork::Impl {
     int width, height;
     std::map<std::string, gpu::GpuTensor> weights;
     std::vector<gpu::GpuTensor> activations;  // every buffer the recording uses, for accounting
-    gpu::GpuTensor rgb, sn, logits;
+    gpu::GpuTensor rgb, sn, logits_tokens;  // logits as [h4*w4, 4] tokens (classes 0, 1 + padding)
     gpu::GpuTensor image_tokens;  // rgb or sn as [H*W, 4] tokens
     gpu::GpuTensor c[4];
     std::unique_ptr<vk::CommandSequence> seq;
@@ -206,7 +206,7 @@ struct GpuNetwork::Impl {
         rgb = act({1, 3, height, width}, "rgb");
         sn = act({1, 3, height, width}, "sn");
         image_tokens = act({int64_t(height) * width, 4}, "image_tokens");
-        logits = act({1, config.num_classes, h4, w4}, "logits");
+        logits_tokens = act({int64_t(h4) * w4, 4}, "logits_tokens");
         StageBuffers s1 = make_stage_buffers(1, h4, w4);
         gpu::GpuTensor x_rgb = act({n1, 64}, "stage1.rgb_out"), x_sn = act({n1, 64}, "stage1.sn_out");
         gpu::GpuTensor sum = act({n1, 64}, "cam.sum"), f = act({n1, 64}, "cam.fc");
@@ -243,13 +243,11 @@ struct GpuNetwork::Impl {
         for (int i = 1; i < 4; ++i) {
             const std::string k = std::to_string(i + 1);
             gpu::linear(s, c[i], wt("decoder.A" + k), &wt("decoder.a" + k), nullptr, lowres[i]);
-            gpu::resize_bilinear(s, lowres[i], config.decoder_dim, hh[i], ww[i], z, h4, w4, true, true);
+            gpu::resize_bilinear(s, lowres[i], config.decoder_dim, hh[i], ww[i], z, h4, w4, true, true, i == 3);
         }
-        gpu::elementwise(s, gpu::Elementwise::Relu, z, nullptr, z);
-        gpu::Conv2dShape pred{config.decoder_dim, h4, w4, config.num_classes, 1, 1, 1, 1, 0, 0, 1};
-        pred.input_hwc = true;
-        pred.output_hwc = false;
-        gpu::conv2d(s, pred, z, wt("head.linear_pred.weight"), &wt("head.linear_pred.bias"), logits);
+        // The 256 -> 2 prediction as a GEMM with its output padded to 4 columns (texel-friendly);
+        // forward() picks the 2 classes out and lays them out as 1 x 2 x h4 x w4.
+        gpu::linear(s, z, wt("decoder.pred"), &wt("decoder.pred_bias"), nullptr, logits_tokens);
         double dec = 2.0 * n1 * config.dims[0] * config.decoder_dim + 2.0 * n1 * config.decoder_dim * config.num_classes;
         for (int i = 1; i < 4; ++i) dec += 2.0 * hh[i] * ww[i] * config.dims[i] * config.decoder_dim;
         flops["decoder"] += dec;
@@ -294,6 +292,21 @@ GpuNetwork::GpuNetwork(Engine& engine, const StateDict& state, int width, int he
         impl_->bytes += impl_->weights[name].buffer->size();
     }
     FoldedDecoder fd = fold_decoder(state, impl_->config);
+    {
+        // Prediction weight [2, 256, 1, 1] -> device GEMM layout [256, 4] (columns 2, 3 zero).
+        const Tensor& pw = state.tensors.at("head.linear_pred.weight");
+        const Tensor& pb = state.tensors.at("head.linear_pred.bias");
+        const int64_t d = impl_->config.decoder_dim, classes = impl_->config.num_classes;
+        require(classes <= 4, "GPU network: at most 4 classes supported");
+        Tensor w({d, 4}), b({4});
+        for (int64_t c = 0; c < classes; ++c) {
+            b.data[c] = pb.data[c];
+            for (int64_t k = 0; k < d; ++k) w.data[k * 4 + c] = pw.data[c * d + k];
+        }
+        impl_->weights["decoder.pred"] = gpu::upload(impl_->g(), w, "decoder.pred");
+        impl_->weights["decoder.pred_bias"] = gpu::upload(impl_->g(), b, "decoder.pred_bias");
+        impl_->bytes += w.bytes() + b.bytes();
+    }
     for (int i = 0; i < 4; ++i) {
         const std::string k = std::to_string(i + 1);
         impl_->weights["decoder.A" + k] = gpu::upload(impl_->g(), ref::transpose2d(fd.weight[i]), "decoder.A" + k);
@@ -329,7 +342,12 @@ Tensor GpuNetwork::forward(const Tensor& rgb, const Tensor& sn, NetFeatures* fea
             (*features)["c" + std::to_string(i + 1)] = chw;
         }
     }
-    return gpu::download(impl_->logits);
+    Tensor tokens = gpu::download(impl_->logits_tokens);
+    const int h4 = impl_->height / 4, w4 = impl_->width / 4, classes = impl_->config.num_classes;
+    Tensor logits({1, classes, h4, w4});
+    for (int c = 0; c < classes; ++c)
+        for (int64_t p = 0; p < int64_t(h4) * w4; ++p) logits.data[c * int64_t(h4) * w4 + p] = tokens.data[p * 4 + c];
+    return logits;
 }
 
 std::map<std::string, double> GpuNetwork::op_flops() const { return impl_->flops; }

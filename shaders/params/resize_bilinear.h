@@ -14,3 +14,4 @@ struct ResizeBilinearParams {
 OFFNET_PARAMS_END
 #define RESIZE_HWC 1u         // tensors are [H*W, C] tokens instead of [C, H, W]
 #define RESIZE_ACCUMULATE 2u  // Y += resize(X) instead of Y = resize(X)
+#define RESIZE_RELU 4u        // then max(Y, 0) (the decoder's ReLU fused into its last resize)
