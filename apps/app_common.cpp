@@ -26,6 +26,17 @@ std::string repo_dir() {
     return OFFNET_SOURCE_DIR;
 }
 
+FrameResults run_frame_pipeline(const Args& args, const FrameConfig& config, const FrameInputs& inputs,
+                                std::string& where) {
+    if (wants_cpu(args) || args.has("cpu")) {
+        where = "CPU reference";
+        return CpuFramePipeline(config).run(inputs);
+    }
+    Engine engine(device_options(args));
+    where = engine.device().name;
+    return FramePipeline(engine, config).run(inputs);
+}
+
 FlagSpec device_flag() {
     return {"device", "DEV", "Vulkan device: index or name substring (offnet devices), or cpu for the CPU reference"};
 }

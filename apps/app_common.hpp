@@ -5,6 +5,7 @@
 #include "apps/cli.hpp"
 #include "offnet/checkpoint.hpp"
 #include "offnet/device.hpp"
+#include "offnet/frame_pipeline.hpp"
 
 namespace offnet::cli {
 
@@ -15,6 +16,10 @@ DeviceOptions device_options(const Args& args);  // --device N|name (not "cpu")
 bool wants_cpu(const Args& args);                // --device cpu
 // Folder with the repo's scripts/ and data/ (OFFNET_HOME, else the source tree it was built from).
 std::string repo_dir();
+// Runs the sensor pipeline on the CPU reference (--device cpu, or the older --cpu switch) or on
+// the selected device; `where` names which.
+FrameResults run_frame_pipeline(const Args& args, const FrameConfig& config, const FrameInputs& inputs,
+                                std::string& where);
 // Common flag specs.
 FlagSpec device_flag();
 FlagSpec json_flag();

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <memory>
 
+#include "apps/app_common.hpp"
 #include "apps/cli.hpp"
 #include "offnet/error.hpp"
 #include "offnet/frame_pipeline.hpp"
@@ -44,17 +45,8 @@ int run_depth(const Args& args) {
     const PointCloud cloud = read_lidar_bin(args.get("lidar"), kitti ? 4 : 5);
     FrameInputs in;
     in.lidar = &cloud;
-    FrameResults r;
-    std::string where = "CPU reference";
-    if (args.has("cpu")) {
-        r = CpuFramePipeline(cfg).run(in);
-    } else {
-        DeviceOptions opt;
-        opt.selector = args.get("device");
-        Engine engine(opt);
-        where = engine.device().name;
-        r = FramePipeline(engine, cfg).run(in);
-    }
+    std::string where;
+    const FrameResults r = run_frame_pipeline(args, cfg, in, where);
     write_depth_png(args.get("sparse"), r.sparse, 256.0f);
     write_depth_png(args.get("dense"), r.dense, 256.0f);
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

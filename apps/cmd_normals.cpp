@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cstdio>
 
+#include "apps/app_common.hpp"
 #include "apps/cli.hpp"
 #include "offnet/error.hpp"
 #include "offnet/frame_pipeline.hpp"
@@ -30,17 +31,8 @@ int run_normals(const Args& args) {
     cfg.height = static_cast<int>(depth.dim(0));
     FrameInputs in;
     in.dense_depth = &depth;
-    FrameResults r;
-    std::string where = "CPU reference";
-    if (args.has("cpu")) {
-        r = CpuFramePipeline(cfg).run(in);
-    } else {
-        DeviceOptions opt;
-        opt.selector = args.get("device");
-        Engine engine(opt);
-        where = engine.device().name;
-        r = FramePipeline(engine, cfg).run(in);
-    }
+    std::string where;
+    const FrameResults r = run_frame_pipeline(args, cfg, in, where);
     save_npy(args.get("out"), r.normals);
     if (args.has("png")) write_rgb_png(args.get("png"), normals_to_rgb_image(r.normals));
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

@@ -6,6 +6,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+
+#include "offnet/tensor.hpp"
+
 #ifndef OFFNET_SOURCE_DIR
 #define OFFNET_SOURCE_DIR "."
 #endif
@@ -51,6 +56,30 @@ inline bool python_has(const std::string& modules) {
 inline bool run_script(const std::string& script, const std::string& args) {
     const std::string cmd = std::string(kPython) + " " + source_path("scripts/" + script) + " " + args;
     return std::system(cmd.c_str()) == 0;
+}
+
+// Per-pixel comparison of two 3 x H x W normal maps: pixels within `tol` (max over channels),
+// the largest difference, and pixels where exactly one side is the (0, 0, -1) fallback.
+struct NormalsDiff {
+    size_t pixels = 0, within = 0, fallback_mismatch = 0;
+    double max_abs = 0;
+};
+
+inline NormalsDiff compare_normals(const offnet::Tensor& a, const offnet::Tensor& b, float tol) {
+    NormalsDiff d;
+    const size_t plane = a.data.size() / 3;
+    d.pixels = plane;
+    auto is_fallback = [](const offnet::Tensor& t, size_t p, size_t pl) {
+        return t.data[p] == 0.0f && t.data[pl + p] == 0.0f && t.data[2 * pl + p] == -1.0f;
+    };
+    for (size_t p = 0; p < plane; ++p) {
+        double m = 0;
+        for (int c = 0; c < 3; ++c) m = std::max(m, (double)std::fabs(a.data[c * plane + p] - b.data[c * plane + p]));
+        d.max_abs = std::max(d.max_abs, m);
+        if (m <= tol) ++d.within;
+        if (is_fallback(a, p, plane) != is_fallback(b, p, plane)) ++d.fallback_mismatch;
+    }
+    return d;
 }
 
 }  // namespace offnet_test

@@ -22,6 +22,8 @@
 using namespace offnet;
 using offnet_test::data_path;
 using offnet_test::scratch;
+using offnet_test::compare_normals;
+using offnet_test::NormalsDiff;
 
 namespace {
 
@@ -78,27 +80,6 @@ Tensor gpu_prepare_rgb(const ImageU8& img, int w, int h) {
     return gpu::download(out);
 }
 
-struct NormalsDiff {
-    size_t pixels = 0, within = 0, fallback_mismatch = 0;
-    double max_abs = 0;
-};
-
-NormalsDiff compare_normals(const Tensor& a, const Tensor& b, float tol) {
-    NormalsDiff d;
-    const size_t plane = a.data.size() / 3;
-    d.pixels = plane;
-    auto fb = [](const Tensor& t, size_t p, size_t pl) {
-        return t.data[p] == 0.0f && t.data[pl + p] == 0.0f && t.data[2 * pl + p] == -1.0f;
-    };
-    for (size_t p = 0; p < plane; ++p) {
-        double m = 0;
-        for (int c = 0; c < 3; ++c) m = std::max(m, (double)std::fabs(a.data[c * plane + p] - b.data[c * plane + p]));
-        d.max_abs = std::max(d.max_abs, m);
-        d.within += m <= tol;
-        d.fallback_mismatch += fb(a, p, plane) != fb(b, p, plane);
-    }
-    return d;
-}
 
 // Depth of a tilted plane and of a box standing on the ground plane, for a pinhole camera.
 struct Scene {
