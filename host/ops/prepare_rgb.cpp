@@ -1,6 +1,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "host/ops/opencv_linear_taps.hpp"
 #include "host/ops/sensor_ops.hpp"
 #include "params/prepare_rgb.h"
 
@@ -17,23 +18,8 @@ std::vector<int32_t> opencv_linear_table(int in_w, int in_h, int out_w, int out_
     std::vector<int32_t> t;
     t.reserve(4 * static_cast<size_t>(out_w + out_h));
     auto weight = [](float f) { return static_cast<int32_t>(std::nearbyint(f * 2048.0f)); };
-    const double scale_x = 1.0 / (static_cast<double>(out_w) / in_w);
-    for (int dx = 0; dx < out_w; ++dx) {
-        float fx = static_cast<float>((dx + 0.5) * scale_x - 0.5);
-        int sx = static_cast<int>(std::floor(fx));
-        fx -= static_cast<float>(sx);
-        if (sx < 0) fx = 0, sx = 0;
-        if (sx >= in_w - 1) fx = 0, sx = in_w - 1;
-        const int sx1 = std::min(sx + 1, in_w - 1);
-        t.insert(t.end(), {sx, sx1, weight(1.0f - fx), sx1 == sx ? 0 : weight(fx)});
-    }
-    const double scale_y = 1.0 / (static_cast<double>(out_h) / in_h);
-    for (int dy = 0; dy < out_h; ++dy) {
-        float fy = static_cast<float>((dy + 0.5) * scale_y - 0.5);
-        const int sy = static_cast<int>(std::floor(fy));
-        fy -= static_cast<float>(sy);
-        t.insert(t.end(), {std::clamp(sy, 0, in_h - 1), std::clamp(sy + 1, 0, in_h - 1), weight(1.0f - fy), weight(fy)});
-    }
+    for (const LinearTap& c : opencv_linear_taps(in_w, out_w, true)) t.insert(t.end(), {c.s0, c.s1, weight(c.w0), weight(c.w1)});
+    for (const LinearTap& r : opencv_linear_taps(in_h, out_h, false)) t.insert(t.end(), {r.s0, r.s1, weight(r.w0), weight(r.w1)});
     return t;
 }
 

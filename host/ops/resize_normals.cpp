@@ -2,13 +2,14 @@
 #include <cmath>
 #include <cstring>
 
+#include "host/ops/opencv_linear_taps.hpp"
 #include "host/ops/sensor_ops.hpp"
 #include "params/resize_normals.h"
 
 namespace offnet::gpu {
 
-// OpenCV 4.x imgproc/resize.cpp, INTER_LINEAR, float path: the same source positions as the
-// 8-bit path (see prepare_rgb.cpp) with weights 1 - fx and fx kept as float32.
+// OpenCV 4.x imgproc/resize.cpp, INTER_LINEAR, float path: the taps of opencv_linear_taps with
+// weights 1 - f and f kept as float32.
 std::vector<uint32_t> opencv_linear_table_f32(int in_w, int in_h, int out_w, int out_h) {
     require(in_w > 0 && in_h > 0 && out_w > 0 && out_h > 0, "opencv_linear_table_f32: sizes must be positive");
     std::vector<uint32_t> t;
@@ -18,24 +19,10 @@ std::vector<uint32_t> opencv_linear_table_f32(int in_w, int in_h, int out_w, int
         std::memcpy(&u, &f, 4);
         return u;
     };
-    const double scale_x = 1.0 / (static_cast<double>(out_w) / in_w);
-    for (int dx = 0; dx < out_w; ++dx) {
-        float fx = static_cast<float>((dx + 0.5) * scale_x - 0.5);
-        int sx = static_cast<int>(std::floor(fx));
-        fx -= static_cast<float>(sx);
-        if (sx < 0) fx = 0, sx = 0;
-        if (sx >= in_w - 1) fx = 0, sx = in_w - 1;
-        const int sx1 = std::min(sx + 1, in_w - 1);
-        t.insert(t.end(), {uint32_t(sx), uint32_t(sx1), bits(1.0f - fx), bits(fx)});
-    }
-    const double scale_y = 1.0 / (static_cast<double>(out_h) / in_h);
-    for (int dy = 0; dy < out_h; ++dy) {
-        float fy = static_cast<float>((dy + 0.5) * scale_y - 0.5);
-        const int sy = static_cast<int>(std::floor(fy));
-        fy -= static_cast<float>(sy);
-        t.insert(t.end(), {uint32_t(std::clamp(sy, 0, in_h - 1)), uint32_t(std::clamp(sy + 1, 0, in_h - 1)),
-                           bits(1.0f - fy), bits(fy)});
-    }
+    for (const LinearTap& c : opencv_linear_taps(in_w, out_w, true))
+        t.insert(t.end(), {uint32_t(c.s0), uint32_t(c.s1), bits(c.w0), bits(c.w1)});
+    for (const LinearTap& r : opencv_linear_taps(in_h, out_h, false))
+        t.insert(t.end(), {uint32_t(r.s0), uint32_t(r.s1), bits(r.w0), bits(r.w1)});
     return t;
 }
 
