@@ -5,7 +5,8 @@
 // Layouts: In and Out tokens [H*W, C] (channel fastest), C a multiple of 4; W in the device
 // layout [(ky, kx), C] (ref::dwconv_weight_to_taps); bias [C].
 // In and W are read as RGBA32F texel buffers (vectorised sampler path on lavapipe).
-// Work split: one invocation per (pixel, group of 4 channels), channels fastest.
+// Work split: one invocation per (strip of STRIP pixels along x, group of 4 channels), channels
+// fastest; a strip fetches each input texel of its window once.
 #include "common.glsl"
 #include "gelu.glsl"
 #include "params/dwconv_vec4.h"
@@ -17,24 +18,42 @@ layout(std430, binding = 2) readonly buffer BiasBuf { vec4 Bias4[]; };
 layout(std430, binding = 3) writeonly buffer OutBuf { vec4 Out4[]; };
 layout(push_constant) uniform Push { DwConvVec4Params p; };
 
+layout(constant_id = 0) const uint KERNEL = 3;  // kernel size, fixed per pipeline so loops unroll
+const uint STRIP = 4u;  // output pixels along x per invocation: they share weight and input texels
+
 void main() {
     const uint c4_count = p.channels / 4u;
-    OFFNET_FOR_EACH_INDEX(idx, p.height * p.width * c4_count) {
+    const uint strips_per_row = (p.width + STRIP - 1u) / STRIP;
+    OFFNET_FOR_EACH_INDEX(idx, p.height * strips_per_row * c4_count) {
         const uint c4 = idx % c4_count;
-        const uint pix = idx / c4_count;
-        const int y = int(pix / p.width), x = int(pix % p.width);
-        vec4 acc = Bias4[c4];
-        for (uint ky = 0u; ky < p.kernel; ++ky) {
+        const uint strip = idx / c4_count;
+        const int y = int(strip / strips_per_row);
+        const int x0 = int((strip % strips_per_row) * STRIP);
+        const vec4 bias = Bias4[c4];
+        vec4 acc[STRIP];
+        for (uint i = 0u; i < STRIP; ++i) acc[i] = bias;
+        for (uint ky = 0u; ky < KERNEL; ++ky) {
             const int iy = y + int(ky) - int(p.pad);
             if (iy < 0 || iy >= int(p.height)) continue;
-            for (uint kx = 0u; kx < p.kernel; ++kx) {
-                const int ix = x + int(kx) - int(p.pad);
+            vec4 w[KERNEL];  // this kernel row's taps, fetched once per strip
+            for (uint kx = 0u; kx < KERNEL; ++kx) w[kx] = texelFetch(W4, int((ky * KERNEL + kx) * c4_count + c4));
+            // Input columns x0 - pad .. x0 + STRIP - 1 + pad of row iy, each fetched once.
+            for (uint col = 0u; col < STRIP + KERNEL - 1u; ++col) {
+                const int ix = x0 + int(col) - int(p.pad);
                 if (ix < 0 || ix >= int(p.width)) continue;
-                acc += texelFetch(In4, (iy * int(p.width) + ix) * int(c4_count) + int(c4)) *
-                       texelFetch(W4, int((ky * p.kernel + kx) * c4_count + c4));
+                const vec4 v = texelFetch(In4, (iy * int(p.width) + ix) * int(c4_count) + int(c4));
+                for (uint i = 0u; i < STRIP; ++i) {
+                    // Output pixel x0 + i reads column col with tap col - i (when it is a tap).
+                    if (col >= i && col - i < KERNEL) acc[i] += v * w[col - i];
+                }
             }
         }
-        if ((p.flags & DWCONV_GELU) != 0u) acc = vec4(gelu(acc.x), gelu(acc.y), gelu(acc.z), gelu(acc.w));
-        Out4[idx] = acc;
+        for (uint i = 0u; i < STRIP; ++i) {
+            const int x = x0 + int(i);
+            if (x >= int(p.width)) break;
+            vec4 a = acc[i];
+            if ((p.flags & DWCONV_GELU) != 0u) a = vec4(gelu(a.x), gelu(a.y), gelu(a.z), gelu(a.w));
+            Out4[(uint(y) * p.width + uint(x)) * c4_count + c4] = a;
+        }
     }
 }

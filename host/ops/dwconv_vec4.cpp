@@ -19,8 +19,9 @@ void dwconv_vec4(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& 
                           {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
                            VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
                           sizeof(p),
-                          {}};
-    Grid g = grid_for(static_cast<uint64_t>(n / 4), 64);
+                          {static_cast<uint32_t>(kernel)}};
+    const uint64_t strips = uint64_t(height) * ((width + 3) / 4) * (channels / 4);  // STRIP = 4 in the shader
+    Grid g = grid_for(strips, 64);
     seq.dispatch(desc, {x.read(), w_taps.read(), bias.read(), y.write()}, &p, g.x, g.y);
 }
 
