@@ -1,5 +1,6 @@
 // Vulkan forward pass of OFF-Net. Activations stay in token layout [h*w, C] (channel fastest)
-// from the first patch embedding to the logits, which are written in PyTorch layout 1x2xh4xw4.
+// from the input images (turned into 4-channel tokens) to the logits ([h4*w4, 4] tokens, classes
+// in columns 0 and 1), which forward() lays out as PyTorch's 1x2xh4xw4 on download.
 // The whole pass is recorded once per input size into one CommandSequence and replayed.
 //
 // Decoder: the per-pixel linear_ci, the bilinear upsampling, the 1x1 fusion conv and the eval
