@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <random>
 
 #include "offnet/tensor.hpp"
 
@@ -56,6 +57,21 @@ inline bool python_has(const std::string& modules) {
 inline bool run_script(const std::string& script, const std::string& args) {
     const std::string cmd = std::string(kPython) + " " + source_path("scripts/" + script) + " " + args;
     return std::system(cmd.c_str()) == 0;
+}
+
+// A 61 x 83 depth map quantized like a PNG (x/256 m) with 15% holes (0) and 30% ties with the
+// left neighbour: the inf/NaN and zero-denominator cases of SNE, plus the image border.
+inline offnet::Tensor depth_with_holes_and_ties() {
+    std::mt19937 rng(11);
+    std::uniform_int_distribution<int> q(0, 2000);
+    std::bernoulli_distribution hole(0.15), tie(0.3);
+    offnet::Tensor z({61, 83});
+    for (size_t i = 0; i < z.data.size(); ++i) {
+        if (hole(rng)) z.data[i] = 0;
+        else if (i > 0 && tie(rng)) z.data[i] = z.data[i - 1];
+        else z.data[i] = static_cast<float>(q(rng)) / 256.0f;
+    }
+    return z;
 }
 
 // Per-pixel comparison of two 3 x H x W normal maps: pixels within `tol` (max over channels),

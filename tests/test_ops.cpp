@@ -260,12 +260,7 @@ TEST(Ops, Attention) {
         compare_op(
             name_of("attention", {n, m, c, heads}), in,
             [&](const Inputs& x) {
-                Tensor k({m, c}), v({m, c});
-                for (int64_t r = 0; r < m; ++r)
-                    for (int64_t j = 0; j < c; ++j) {
-                        k.data[r * c + j] = x[1].data[r * 2 * c + j];
-                        v.data[r * c + j] = x[1].data[r * 2 * c + c + j];
-                    }
+                const auto [k, v] = ref::split_kv(x[1]);
                 return ref::attention(x[0], k, v, static_cast<int>(heads));
             },
             [&](gpu::Gpu& g, const GT& x) {

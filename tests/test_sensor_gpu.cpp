@@ -253,15 +253,7 @@ TEST(GpuSne, OrfdAndKittiRoadMatchReferenceAndPytorch) {
 }
 
 TEST(GpuSne, HolesTiesAndBorders) {
-    std::mt19937 rng(11);
-    std::uniform_int_distribution<int> q(0, 2000);
-    std::bernoulli_distribution hole(0.15), tie(0.3);
-    Tensor z({61, 83});
-    for (size_t i = 0; i < z.data.size(); ++i) {
-        if (hole(rng)) z.data[i] = 0;
-        else if (i > 0 && tie(rng)) z.data[i] = z.data[i - 1];
-        else z.data[i] = static_cast<float>(q(rng)) / 256.0f;
-    }
+    const Tensor z = offnet_test::depth_with_holes_and_ties();
     const CameraIntrinsics k{500.0f, 480.0f, 40.3f, 29.7f};
     for (bool shift : {true, false}) {
         const NormalsDiff d = compare_normals(gpu_sne(z, k, shift), sne_normals_ref(z, k, shift), 1e-4f);

@@ -47,7 +47,6 @@ Tensor CpuNetwork::forward(const Tensor& rgb, const Tensor& sn, NetFeatures* fea
         const int i = stage - 1;
         const std::string p = "block" + std::to_string(stage) + "." + std::to_string(j) + ".";
         const int sr = config_.sr_ratios[i];
-        const int64_t c = config_.dims[i];
         // Attention.
         Tensor t = ref::layernorm(x.tokens, w(p + "norm1.weight"), w(p + "norm1.bias"), kEpsBlock);
         Tensor q = ref::linear(t, w(p + "attn.q.weight"), &w(p + "attn.q.bias"));
@@ -59,13 +58,7 @@ Tensor CpuNetwork::forward(const Tensor& rgb, const Tensor& sn, NetFeatures* fea
                                  kEpsPatchAndSr);
         }
         Tensor kv = ref::linear(src, w(p + "attn.kv.weight"), &w(p + "attn.kv.bias"));
-        const int64_t m = kv.shape[0];
-        Tensor k({m, c}), v({m, c});
-        for (int64_t r = 0; r < m; ++r)
-            for (int64_t ch = 0; ch < c; ++ch) {
-                k.data[r * c + ch] = kv.data[r * 2 * c + ch];
-                v.data[r * c + ch] = kv.data[r * 2 * c + c + ch];
-            }
+        const auto [k, v] = ref::split_kv(kv);
         Tensor a = ref::attention(q, k, v, config_.heads[i]);
         x.tokens = ref::linear(a, w(p + "attn.proj.weight"), &w(p + "attn.proj.bias"), &x.tokens);
         // MixFFN.

@@ -334,13 +334,7 @@ Tensor GpuNetwork::forward(const Tensor& rgb, const Tensor& sn, NetFeatures* fea
     if (features) {
         const int h4 = impl_->height / 4, w4 = impl_->width / 4;
         for (int i = 0; i < 4; ++i) {
-            Tensor tokens = gpu::download(impl_->c[i]);
-            const int hi = h4 >> i, wi = w4 >> i;
-            const int64_t ch = tokens.shape[1];
-            Tensor chw({1, ch, hi, wi});
-            for (int64_t c = 0; c < ch; ++c)
-                for (int64_t p = 0; p < int64_t(hi) * wi; ++p) chw.data[c * hi * wi + p] = tokens.data[p * ch + c];
-            (*features)["c" + std::to_string(i + 1)] = chw;
+            (*features)["c" + std::to_string(i + 1)] = ref::tokens_to_chw(gpu::download(impl_->c[i]), h4 >> i, w4 >> i);
         }
     }
     Tensor tokens = gpu::download(impl_->logits_tokens);

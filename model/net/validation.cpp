@@ -116,12 +116,7 @@ struct LayerChecker {
 
     void attention(const std::string& name, int64_t n, int64_t m, int64_t c, int heads) {
         Tensor q = rnd({n, c}), kv = rnd({m, 2 * c});
-        Tensor k({m, c}), v({m, c});
-        for (int64_t r = 0; r < m; ++r)
-            for (int64_t j = 0; j < c; ++j) {
-                k.data[r * c + j] = kv.data[r * 2 * c + j];
-                v.data[r * c + j] = kv.data[r * 2 * c + c + j];
-            }
+        const auto [k, v] = ref::split_kv(kv);
         Tensor want = ref::attention(q, k, v, heads);
         auto gq = gpu::upload(g, q, "q"), gkv = gpu::upload(g, kv, "kv");
         Tensor got = run({n, c}, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) { gpu::attention(s, gq, gkv, heads, y); });

@@ -1,6 +1,8 @@
 // CPU reference ops (Eigen / plain loops, float32), PyTorch semantics. One op per source file
 // (model/ref/<op>.cpp), mirrored by shaders/<op>.comp and host/ops/<op>.cpp.
 #pragma once
+#include <utility>
+
 #include "offnet/tensor.hpp"
 
 namespace offnet::ref {
@@ -27,6 +29,8 @@ Tensor conv2d(const Tensor& x, const Tensor& w, const Tensor* bias, const Conv2d
 Tensor resize_bilinear(const Tensor& x, int out_h, int out_w);
 // Multi-head attention without materialising more than one score row: q [N,C], k [M,C], v [M,C].
 Tensor attention(const Tensor& q, const Tensor& k, const Tensor& v, int heads);
+// [M, 2C] (the kv linear's output: K in columns [0, C), V in [C, 2C)) -> (K, V), each [M, C].
+std::pair<Tensor, Tensor> split_kv(const Tensor& kv);
 // Token layout helpers: [1,C,H,W] <-> [H*W, C].
 Tensor chw_to_tokens(const Tensor& x);
 // Conv weight [Cout, Cin, KH, KW] -> GEMM layout [(ky, kx, ci), Cout] (device layout of

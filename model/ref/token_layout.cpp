@@ -21,6 +21,18 @@ Tensor tokens_to_chw(const Tensor& tokens, int h, int w) {
     return x;
 }
 
+std::pair<Tensor, Tensor> split_kv(const Tensor& kv) {
+    require(kv.rank() == 2 && kv.shape[1] % 2 == 0, "split_kv: input must be [M, 2C], got " + kv.shape_str());
+    const int64_t m = kv.shape[0], c = kv.shape[1] / 2;
+    Tensor k({m, c}), v({m, c});
+    for (int64_t r = 0; r < m; ++r)
+        for (int64_t j = 0; j < c; ++j) {
+            k.data[r * c + j] = kv.data[r * 2 * c + j];
+            v.data[r * c + j] = kv.data[r * 2 * c + c + j];
+        }
+    return {std::move(k), std::move(v)};
+}
+
 Tensor transpose2d(const Tensor& x) {
     require(x.rank() == 2, "transpose2d: input must be 2-D, got " + x.shape_str());
     const int64_t r = x.shape[0], c = x.shape[1];
