@@ -58,6 +58,7 @@ int run_devices(const Args&);
 int run_net(const Args&);
 int run_convert(const Args&);
 int run_bench(const Args&);
+int run_bench_ops(const Args&);  // offnet bench --ops
 int run_infer(const Args&);
 int run_eval(const Args&);
 int run_demo(const Args&);

@@ -78,6 +78,7 @@ double gemm_reference_gflops(Engine& engine, double& ms_out) {
 }  // namespace
 
 int run_bench(const Args& args) {
+    if (args.has("ops")) return run_bench_ops(args);
     int w = 1280, h = 704;
     args.get_size("size", w, h);
     const int rounds = std::max(1, args.get_int("rounds", 3));
@@ -88,6 +89,7 @@ int run_bench(const Args& args) {
 
     std::vector<double> totals;
     std::map<std::string, double> flops;  // per profile row
+    std::map<std::string, double> bytes;  // per profile row: minimum bytes moved
     double total_flops = 0;
     double gemm_gflops = 0, gemm_ms = 0;
     std::map<std::string, std::vector<double>> per_stage;
@@ -112,6 +114,7 @@ int run_bench(const Args& args) {
             flops[args.has("profile") ? profile_key(label) : "total"] += f;
             total_flops += f;
         }
+        for (auto& [label, b] : net.op_bytes()) bytes[args.has("profile") ? profile_key(label) : "total"] += b;
         for (int r = 0; r < rounds; ++r) {
             auto t0 = std::chrono::steady_clock::now();
             net.forward(rgb, sn);
@@ -128,12 +131,16 @@ int run_bench(const Args& args) {
                 h, device.c_str(), rounds);
     std::printf("  parameters:          %lld\n", static_cast<long long>(params));
     if (peak) std::printf("  device memory:       %.1f MiB (weights + activations)\n", peak / 1048576.0);
+    if (!per_stage.empty())
+        std::printf("  GPU timestamps, median per %s; GB/s counts each tensor an op reads or writes once\n",
+                    args.has("profile") ? "op kind and stage" : "stage");
     for (auto& [stage, v] : per_stage) {
         const double ms = median(v), f = flops.count(stage) ? flops[stage] : 0;
-        if (f > 0)
-            std::printf("  %-30s %10.1f ms  %7.2f GFLOP/s (GPU timestamps, median)\n", stage.c_str(), ms, f / ms / 1e6);
-        else
-            std::printf("  %-30s %10.1f ms (GPU timestamps, median)\n", stage.c_str(), ms);
+        const double b = bytes.count(stage) ? bytes[stage] : 0;
+        std::printf("  %-30s %10.1f ms", stage.c_str(), ms);
+        if (f > 0) std::printf("  %7.2f GFLOP/s", f / ms / 1e6);
+        if (b > 0) std::printf("  %7.2f GB/s", b / ms / 1e6);
+        std::printf("\n");
     }
     std::printf("  total (wall):        %10.1f ms median, min %.1f, max %.1f\n", med,
                 *std::min_element(totals.begin(), totals.end()), *std::max_element(totals.begin(), totals.end()));

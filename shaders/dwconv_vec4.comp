@@ -4,7 +4,7 @@
 // on token maps: Out[p, c] = gelu(bias[c] + sum_{ky,kx} In[p + (ky-pad, kx-pad), c] * W[ky,kx,c]).
 // Layouts: In and Out tokens [H*W, C] (channel fastest), C a multiple of 4; W in the device
 // layout [(ky, kx), C] (ref::dwconv_weight_to_taps); bias [C].
-// In and W are read as RGBA32F texel buffers (vectorised sampler path on lavapipe).
+// In, W and bias are read as RGBA32F texel buffers (vectorised sampler path on lavapipe).
 // Work split: one invocation per (strip of STRIP pixels along x, group of 4 channels), channels
 // fastest; a strip fetches each input texel of its window once.
 #include "common.glsl"
@@ -14,7 +14,7 @@
 layout(local_size_x = 64) in;
 layout(binding = 0) uniform samplerBuffer In4;  // [H*W, C/4] texels
 layout(binding = 1) uniform samplerBuffer W4;   // [K*K, C/4] texels
-layout(std430, binding = 2) readonly buffer BiasBuf { vec4 Bias4[]; };
+layout(binding = 2) uniform samplerBuffer Bias4;  // [C/4] texels
 layout(std430, binding = 3) writeonly buffer OutBuf { vec4 Out4[]; };
 layout(push_constant) uniform Push { DwConvVec4Params p; };
 
@@ -29,7 +29,7 @@ void main() {
         const uint strip = idx / c4_count;
         const int y = int(strip / strips_per_row);
         const int x0 = int((strip % strips_per_row) * STRIP);
-        const vec4 bias = Bias4[c4];
+        const vec4 bias = texelFetch(Bias4, int(c4));
         vec4 acc[STRIP];
         for (uint i = 0u; i < STRIP; ++i) acc[i] = bias;
         for (uint ky = 0u; ky < KERNEL; ++ky) {

@@ -1,6 +1,7 @@
 // Every foundation op: GPU shader vs CPU reference on random inputs over a grid of shapes.
 // Tolerances are per op and justified next to each. Validation layers are on (test main).
 #include <cmath>
+#include <cstdlib>
 
 #include "host/ops/gpu_ops.hpp"
 #include "model/ref/ref_ops.hpp"
@@ -192,6 +193,49 @@ TEST(Ops, Conv2dGemm) {
             },
             tol);
     }
+}
+
+// Every register block shaders/variants.txt builds for gemm_vec4 (linear and implicit-GEMM
+// conv), forced through OFFNET_LINEAR_BLOCK: the dispatcher picks per shape, so without this a
+// block the current shapes never pick would go untested. Same tolerances as Linear/Conv2dGemm.
+TEST(Ops, GemmEveryRegisterBlock) {
+    const Tolerance tol{2e-4, 2e-4, 1e-10};
+    for (const char* block : {"8x2", "4x4", "8x4", "16x2", "16x4"}) {
+        setenv("OFFNET_LINEAR_BLOCK", block, 1);
+        for (auto [m, k, n] : std::vector<std::array<int64_t, 3>>{{1, 4, 4}, {37, 64, 36}, {131, 1024, 20}, {19, 12, 68}}) {
+            uint32_t s = seed_of({m, k, n});
+            Inputs in{random_tensor({m, k}, s), random_tensor({n, k}, s + 1), random_tensor({n}, s + 2),
+                      random_tensor({m, n}, s + 3)};
+            compare_op(
+                name_of((std::string("linear_block") + block).c_str(), {m, k, n}), in,
+                [&](const Inputs& x) { return ref::linear(x[0], x[1], &x[2], &x[3], true); },
+                [&](gpu::Gpu& g, const GT& x) {
+                    auto y = gpu::empty(g, {m, n}, "y");
+                    auto wt = gpu::upload(g, ref::transpose2d(in[1]), "wt");
+                    return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::linear(q, x[0], wt, &x[2], &x[3], y, true); });
+                },
+                tol);
+        }
+        // patch_embed1-like (4 channels, 7x7 stride 4) and a 3x3 stride-2 conv with odd sizes.
+        for (auto [cin, h, w, cout, kk, stride, pad] :
+             std::vector<std::array<int, 7>>{{4, 23, 17, 8, 7, 4, 3}, {8, 9, 11, 12, 3, 2, 1}}) {
+            uint32_t s = seed_of({cin, h, w, cout, kk});
+            Inputs in{random_tensor({1, cin, h, w}, s), random_tensor({cout, cin, kk, kk}, s + 1), random_tensor({cout}, s + 2)};
+            gpu::Conv2dShape shape{cin, h, w, cout, kk, kk, stride, stride, pad, pad, 1};
+            shape.input_hwc = shape.output_hwc = true;
+            compare_op(
+                name_of((std::string("conv2d_gemm_block") + block).c_str(), {cin, h, w, cout, kk}), in,
+                [&](const Inputs& x) { return ref::chw_to_tokens(ref::conv2d(x[0], x[1], &x[2], {stride, stride, pad, pad, 1})); },
+                [&](gpu::Gpu& g, const GT& x) {
+                    auto y = gpu::empty(g, {int64_t(shape.out_h()) * shape.out_w(), cout}, "y");
+                    auto tokens = gpu::upload(g, ref::chw_to_tokens(in[0]), "tokens");
+                    auto wg = gpu::upload(g, ref::conv_weight_to_gemm(in[1]), "w_gemm");
+                    return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::conv2d_gemm(q, shape, tokens, wg, x[2], y); });
+                },
+                tol);
+        }
+    }
+    unsetenv("OFFNET_LINEAR_BLOCK");
 }
 
 TEST(Ops, DwConvVec4) {

@@ -17,7 +17,7 @@ void dwconv_vec4(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& 
                                static_cast<uint32_t>(kernel / 2), gelu ? DWCONV_GELU : 0u, 0, 0};
     vk::PipelineDesc desc{"dwconv_vec4",
                           {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
-                           VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+                           VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
                           sizeof(p),
                           {static_cast<uint32_t>(kernel)}};
     const uint64_t strips = uint64_t(height) * ((width + 3) / 4) * (channels / 4);  // STRIP = 4 in the shader

@@ -11,7 +11,12 @@ void layernorm(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& ga
             "layernorm: gamma and beta must have " + std::to_string(c) + " values");
     require(y.numel() == x.numel(), "layernorm: output size differs from input");
     params::LayerNormParams p{static_cast<uint32_t>(x.numel() / c), static_cast<uint32_t>(c), eps, 0};
-    vk::PipelineDesc desc{"layernorm", std::vector<VkDescriptorType>(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER), sizeof(p), {}};
+    // C % 4 == 0 (every layernorm of the network): vec4 texel reads, the fast path on lavapipe.
+    const bool vec4 = c % 4 == 0;
+    std::vector<VkDescriptorType> types(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER);
+    if (vec4) types = {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
+                       VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER};
+    vk::PipelineDesc desc{vec4 ? "layernorm_vec4" : "layernorm", types, sizeof(p), {}};
     Grid g = grid_for(p.rows, 64);
     seq.dispatch(desc, {x.read(), gamma.read(), beta.read(), y.write()}, &p, g.x, g.y);
 }

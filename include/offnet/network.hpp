@@ -80,6 +80,9 @@ public:
     // Floating-point operations (2 per multiply-add) per op label of the recording (the labels of
     // stage_times() with profile on; "decoder" for the decoder): for achieved GFLOP/s.
     std::map<std::string, double> op_flops() const;
+    // Bytes each op must move at least (every tensor it reads, weights included, once, and every
+    // tensor it writes, once), per label like op_flops(): for achieved GB/s.
+    std::map<std::string, double> op_bytes() const;
 
 private:
     struct Impl;

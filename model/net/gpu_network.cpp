@@ -88,11 +88,15 @@ struct GpuNetwork::Impl {
     uint64_t bytes = 0;
     bool profile = false;  // a timestamp after every op instead of every stage
     std::map<std::string, double> flops;  // per op label (both stage-1 streams summed)
+    std::map<std::string, double> traffic;  // minimum bytes moved, per op label
 
-    // `f`: floating-point operations of the op (2 per multiply-add), for achieved GFLOP/s.
-    void op_done(vk::CommandSequence& s, const std::string& label, double f = 0) {
+    // `f`: floating-point operations of the op (2 per multiply-add), for achieved GFLOP/s;
+    // `tensors`: every tensor the op reads or writes (bytes = their sizes), for achieved GB/s.
+    void op_done(vk::CommandSequence& s, const std::string& label, double f,
+                 std::initializer_list<const gpu::GpuTensor*> tensors) {
         if (profile) s.mark(label);
         flops[label] += f;
+        for (const gpu::GpuTensor* t : tensors) traffic[label] += 4.0 * double(t->numel());
     }
 
     Impl(Engine& e, const StateDict& st, int w, int h) : engine(e), config(derive_net_config(st)), width(w), height(h) {}
@@ -155,46 +159,47 @@ struct GpuNetwork::Impl {
         gpu::Conv2dShape conv{in_c, in_h, in_w, c, k, k, st, st, k / 2, k / 2, 1};
         conv.input_hwc = conv.output_hwc = true;
         gpu::conv2d_gemm(s, conv, *conv_in, wt(pe + ".proj.weight"), wt(pe + ".proj.bias"), b.t);
-        op_done(s, pe + ".proj", 2.0 * conv.out_h() * conv.out_w() * c * k * k * in_c);
+        op_done(s, pe + ".proj", 2.0 * conv.out_h() * conv.out_w() * c * k * k * in_c,
+                {conv_in, &wt(pe + ".proj.weight"), &wt(pe + ".proj.bias"), &b.t});
         gpu::layernorm(s, b.t, wt(pe + ".norm.weight"), wt(pe + ".norm.bias"), kEpsPatchAndSr, b.x);
-        op_done(s, pe + ".norm");
+        op_done(s, pe + ".norm", 0, {&b.t, &b.x});
         const double n = double(b.h) * b.w, m = sr > 1 ? double(b.h / sr) * (b.w / sr) : n;
         const double hidden4 = double(c) * config.mlp_ratio;
         for (int j = 0; j < config.depths[i]; ++j) {
             const std::string p = "block" + std::to_string(stage) + "." + std::to_string(j) + ".";
             gpu::layernorm(s, b.x, wt(p + "norm1.weight"), wt(p + "norm1.bias"), kEpsBlock, b.t);
-            op_done(s, p + "norm1");
+            op_done(s, p + "norm1", 0, {&b.x, &b.t});
             gpu::linear(s, b.t, wt(p + "attn.q.weight"), &wt(p + "attn.q.bias"), nullptr, b.q);
-            op_done(s, p + "attn.q", 2.0 * n * c * c);
+            op_done(s, p + "attn.q", 2.0 * n * c * c, {&b.t, &wt(p + "attn.q.weight"), &b.q});
             const gpu::GpuTensor* src = &b.t;
             if (sr > 1) {
                 gpu::Conv2dShape red{c, b.h, b.w, c, sr, sr, sr, sr, 0, 0, 1};
                 red.input_hwc = red.output_hwc = true;
                 gpu::conv2d_gemm(s, red, b.t, wt(p + "attn.sr.weight"), wt(p + "attn.sr.bias"), b.reduced);
-                op_done(s, p + "attn.sr", 2.0 * m * c * sr * sr * c);
+                op_done(s, p + "attn.sr", 2.0 * m * c * sr * sr * c, {&b.t, &wt(p + "attn.sr.weight"), &b.reduced});
                 gpu::layernorm(s, b.reduced, wt(p + "attn.norm.weight"), wt(p + "attn.norm.bias"), kEpsPatchAndSr,
                                b.reduced_norm);
-                op_done(s, p + "attn.norm");
+                op_done(s, p + "attn.norm", 0, {&b.reduced, &b.reduced_norm});
                 src = &b.reduced_norm;
             }
             gpu::linear(s, *src, wt(p + "attn.kv.weight"), &wt(p + "attn.kv.bias"), nullptr, b.kv);
-            op_done(s, p + "attn.kv", 2.0 * m * c * 2 * c);
+            op_done(s, p + "attn.kv", 2.0 * m * c * 2 * c, {src, &wt(p + "attn.kv.weight"), &b.kv});
             gpu::attention(s, b.q, b.kv, config.heads[i], b.attn);
-            op_done(s, p + "attn.attention", 4.0 * n * m * c);
+            op_done(s, p + "attn.attention", 4.0 * n * m * c, {&b.q, &b.kv, &b.attn});
             // x += proj(attn): written to t, then t is the new x (swap roles to avoid aliasing).
             gpu::linear(s, b.attn, wt(p + "attn.proj.weight"), &wt(p + "attn.proj.bias"), &b.x, b.t);
-            op_done(s, p + "attn.proj", 2.0 * n * c * c);
+            op_done(s, p + "attn.proj", 2.0 * n * c * c, {&b.attn, &wt(p + "attn.proj.weight"), &b.x, &b.t});
             std::swap(b.x, b.t);
             gpu::layernorm(s, b.x, wt(p + "norm2.weight"), wt(p + "norm2.bias"), kEpsBlock, b.t);
-            op_done(s, p + "norm2");
+            op_done(s, p + "norm2", 0, {&b.x, &b.t});
             gpu::linear(s, b.t, wt(p + "mlp.fc1.weight"), &wt(p + "mlp.fc1.bias"), nullptr, b.hidden);
-            op_done(s, p + "mlp.fc1", 2.0 * n * c * hidden4);
+            op_done(s, p + "mlp.fc1", 2.0 * n * c * hidden4, {&b.t, &wt(p + "mlp.fc1.weight"), &b.hidden});
             const int hidden = c * config.mlp_ratio;
             gpu::dwconv_vec4(s, b.hidden, wt(p + "mlp.dwconv.dwconv.weight"), wt(p + "mlp.dwconv.dwconv.bias"), hidden,
                              b.h, b.w, 3, true, b.hidden_act);
-            op_done(s, p + "mlp.dwconv_gelu", 2.0 * n * hidden4 * 9);
+            op_done(s, p + "mlp.dwconv_gelu", 2.0 * n * hidden4 * 9, {&b.hidden, &b.hidden_act});
             gpu::linear(s, b.hidden_act, wt(p + "mlp.fc2.weight"), &wt(p + "mlp.fc2.bias"), &b.x, b.t);
-            op_done(s, p + "mlp.fc2", 2.0 * n * hidden4 * c);
+            op_done(s, p + "mlp.fc2", 2.0 * n * hidden4 * c, {&b.hidden_act, &wt(p + "mlp.fc2.weight"), &b.x, &b.t});
             std::swap(b.x, b.t);
         }
         const std::string stage_norm = "norm" + std::to_string(stage);
@@ -252,6 +257,11 @@ struct GpuNetwork::Impl {
         double dec = 2.0 * n1 * config.dims[0] * config.decoder_dim + 2.0 * n1 * config.decoder_dim * config.num_classes;
         for (int i = 1; i < 4; ++i) dec += 2.0 * hh[i] * ww[i] * config.dims[i] * config.decoder_dim;
         flops["decoder"] += dec;
+        for (const gpu::GpuTensor* t : {&c[0], &c[1], &c[2], &c[3], &lowres[1], &lowres[2], &lowres[3], &logits_tokens})
+            traffic["decoder"] += 4.0 * double(t->numel());
+        // z as this recording moves it: written by the c1 linear, read and written by each of the
+        // three upsampling accumulations, read by the prediction.
+        traffic["decoder"] += 8.0 * 4.0 * double(z.numel());
         s.mark("decoder");
         s.end();
     }
@@ -346,6 +356,7 @@ Tensor GpuNetwork::forward(const Tensor& rgb, const Tensor& sn, NetFeatures* fea
 }
 
 std::map<std::string, double> GpuNetwork::op_flops() const { return impl_->flops; }
+std::map<std::string, double> GpuNetwork::op_bytes() const { return impl_->traffic; }
 
 std::vector<StageTime> GpuNetwork::stage_times() const {
     std::vector<StageTime> out;
