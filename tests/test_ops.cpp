@@ -296,23 +296,30 @@ TEST(Ops, Attention) {
     // Online softmax (tile-wise rescaling, float exp) vs blocked exact softmax on the CPU; the
     // output is a convex combination of V rows in [-1, 1]: 2e-5 abs-or-rel.
     const Tolerance tol{2e-5, 1e-4, 1e-10};
-    for (auto [n, m, c, heads] : std::vector<std::array<int64_t, 4>>{
-             {1, 1, 4, 1}, {1, 1, 64, 1}, {5, 3, 8, 2}, {65, 33, 64, 1}, {130, 31, 128, 2}, {97, 70, 320, 5}, {64, 64, 512, 8},
-             {3, 17, 12, 1}, {200, 881, 64, 1}}) {
-        uint32_t s = seed_of({n, m, c, heads});
-        Inputs in{random_tensor({n, c}, s, -2, 2), random_tensor({m, 2 * c}, s + 1, -2, 2)};
-        compare_op(
-            name_of("attention", {n, m, c, heads}), in,
-            [&](const Inputs& x) {
-                const auto [k, v] = ref::split_kv(x[1]);
-                return ref::attention(x[0], k, v, static_cast<int>(heads));
-            },
-            [&](gpu::Gpu& g, const GT& x) {
-                auto y = gpu::empty(g, {n, c}, "y");
-                return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::attention(q, x[0], x[1], static_cast<int>(heads), y); });
-            },
-            tol);
+    // Every shader the dispatcher can pick: default (attention_d64 with 8 rows for head dim 64,
+    // the generic one with 4 otherwise), then OFFNET_ATTENTION_QUERIES=4 (attention_d64_q4) and
+    // =3 (generic, 3 rows, for the non-64 head dims).
+    for (const char* queries : {static_cast<const char*>(nullptr), "4", "3"}) {
+        if (queries) setenv("OFFNET_ATTENTION_QUERIES", queries, 1);
+        for (auto [n, m, c, heads] : std::vector<std::array<int64_t, 4>>{
+                 {1, 1, 4, 1}, {1, 1, 64, 1}, {5, 3, 8, 2}, {65, 33, 64, 1}, {130, 31, 128, 2}, {97, 70, 320, 5}, {64, 64, 512, 8},
+                 {3, 17, 12, 1}, {200, 881, 64, 1}}) {
+            uint32_t s = seed_of({n, m, c, heads});
+            Inputs in{random_tensor({n, c}, s, -2, 2), random_tensor({m, 2 * c}, s + 1, -2, 2)};
+            compare_op(
+                name_of("attention", {n, m, c, heads, queries ? std::atoi(queries) : 0}), in,
+                [&](const Inputs& x) {
+                    const auto [k, v] = ref::split_kv(x[1]);
+                    return ref::attention(x[0], k, v, static_cast<int>(heads));
+                },
+                [&](gpu::Gpu& g, const GT& x) {
+                    auto y = gpu::empty(g, {n, c}, "y");
+                    return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::attention(q, x[0], x[1], static_cast<int>(heads), y); });
+                },
+                tol);
+        }
     }
+    unsetenv("OFFNET_ATTENTION_QUERIES");
 }
 
 TEST(Ops, RejectsBadShapes) {

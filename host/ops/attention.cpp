@@ -20,17 +20,23 @@ void attention(vk::CommandSequence& seq, const GpuTensor& q, const GpuTensor& kv
     require(d % 4 == 0 && d <= 128, "attention: head dim " + std::to_string(d) +
                                         " is not supported (needs a multiple of 4, at most 128)");
     require(out.numel() == n * c, "attention: output must be [N, C]");
-    // Query rows per invocation: each K/V texel fetch then serves that many rows. Tuning knob
-    // for benchmarks: OFFNET_ATTENTION_QUERIES.
-    uint32_t queries_per_invocation = 4;  // 4 measured best on lavapipe (6+ spill registers)
-    if (const char* env = std::getenv("OFFNET_ATTENTION_QUERIES")) queries_per_invocation = std::max(1, std::min(8, std::atoi(env)));
+    // Query rows per invocation: each K/V texel fetch then serves that many rows. Head dim 64
+    // (every MiT stage) takes attention_d64 (named registers, 8 rows); other head dims the
+    // generic shader (register arrays, 4 rows: 6+ fell into scratch memory on lavapipe).
+    // Tuning knob for benchmarks: OFFNET_ATTENTION_QUERIES (4 or 8 for head dim 64, 1-8 otherwise).
+    const char* env = std::getenv("OFFNET_ATTENTION_QUERIES");
+    const bool d64 = d == 64;
+    uint32_t queries_per_invocation = d64 ? 8 : 4;
+    if (env) queries_per_invocation = std::max(1, std::min(8, std::atoi(env)));
+    if (d64 && queries_per_invocation != 4) queries_per_invocation = 8;
     params::AttentionParams p{static_cast<uint32_t>(n), static_cast<uint32_t>(m), static_cast<uint32_t>(c),
                               static_cast<uint32_t>(heads), static_cast<float>(1.0 / std::sqrt(double(d))), 0, 0, 0};
-    vk::PipelineDesc desc{"attention",
+    const std::string shader = !d64 ? "attention" : queries_per_invocation == 8 ? "attention_d64" : "attention_d64_q4";
+    vk::PipelineDesc desc{shader,
                           {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
                            VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
                           sizeof(p),
-                          {static_cast<uint32_t>(d), queries_per_invocation}};
+                          d64 ? std::vector<uint32_t>{} : std::vector<uint32_t>{static_cast<uint32_t>(d), queries_per_invocation}};
     Grid g = grid_for(static_cast<uint64_t>((n + queries_per_invocation - 1) / queries_per_invocation) * heads, 64);
     seq.dispatch(desc, {q.read(), kv.read(), out.write()}, &p, g.x, g.y);
 }

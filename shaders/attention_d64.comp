@@ -1,0 +1,107 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// attention_d64: the fused flash-style attention of attention.comp for head dim 64 (every MiT
+// stage of OFF-Net), with every register a named variable instead of an indexed array, so that
+// blocks of 8 query rows do not fall into per-lane scratch memory on lavapipe.
+// O = softmax(Q K^T * scale) V per head, never storing the N x M score matrix: online softmax
+// over tiles of 8 keys (running max and sum rescaled once per tile).
+// Layouts: Q [N, C]; KV [M, 2C] (K in columns [0, C), V in [C, 2C)); O [N, C]; head h uses
+// channels [64h, 64h + 64). Q and KV are read as RGBA32F texel buffers; no shared memory.
+// Work split: one invocation per (block of QUERIES query rows, head), QUERIES a -D define (4 or 8);
+// invocations run along the queries of one head, so all lanes fetch the same K/V texels and each
+// fetch serves QUERIES rows. Keys past the end of the last tile are clamped and masked (weight 0).
+#ifndef QUERIES
+#define QUERIES 8
+#endif
+#include "common.glsl"
+#include "params/attention.h"
+
+layout(local_size_x = 64) in;
+layout(binding = 0) uniform samplerBuffer Q4;   // [N, C/4] texels
+layout(binding = 1) uniform samplerBuffer KV4;  // [M, 2C/4] texels
+layout(std430, binding = 2) writeonly buffer OBuf { vec4 O4[]; };
+layout(push_constant) uniform Push { AttentionParams p; };
+
+#if QUERIES == 4
+#define FOR_Q(M, A) M(0, A) M(1, A) M(2, A) M(3, A)
+#elif QUERIES == 8
+#define FOR_Q(M, A) M(0, A) M(1, A) M(2, A) M(3, A) M(4, A) M(5, A) M(6, A) M(7, A)
+#else
+#error "QUERIES must be 4 or 8"
+#endif
+// The 16 texels of a 64-wide head, and the 8 keys of a tile.
+#define FOR_D(M, Q, A) M(Q, 0, A) M(Q, 1, A) M(Q, 2, A) M(Q, 3, A) M(Q, 4, A) M(Q, 5, A) M(Q, 6, A) \
+    M(Q, 7, A) M(Q, 8, A) M(Q, 9, A) M(Q, 10, A) M(Q, 11, A) M(Q, 12, A) M(Q, 13, A) M(Q, 14, A) M(Q, 15, A)
+#define FOR_T(M) M(0) M(1) M(2) M(3) M(4) M(5) M(6) M(7)
+const uint KEY_TILE = 8u;
+
+#define DECLARE_QJ(Q, J, _) const vec4 q_##Q##_##J = texelFetch(Q4, int(n_##Q * c4 + h4 + J)) * p.scale; \
+    vec4 o_##Q##_##J = vec4(0.0);
+#define DECLARE_QUERY(Q, _)                                                          \
+    const uint n_##Q = min(n0 + Q, p.num_queries - 1u); /* past the end: not written */ \
+    FOR_D(DECLARE_QJ, Q, _)                                                            \
+    float running_max_##Q = -3.0e38; /* finite: no inf arithmetic in the driver */     \
+    float running_sum_##Q = 0.0;
+// Scores of key T of the tile: dot products of 16 texels, one K fetch per texel for all queries.
+#define DECLARE_DOT(Q, T) vec4 d_##Q##_##T = vec4(0.0);
+#define DOT_STEP(Q, J, T) d_##Q##_##T += q_##Q##_##J * k_##J;
+#define DOT_QUERY(Q, T) FOR_D(DOT_STEP, Q, T)
+#define FETCH_K(Q, J, T) const vec4 k_##J = texelFetch(KV4, int(krow_##T + J));
+#define SCORE(Q, T)                                                                  \
+    const float s_##Q##_##T = valid_##T ? d_##Q##_##T.x + d_##Q##_##T.y + d_##Q##_##T.z + d_##Q##_##T.w : -3.0e38; \
+    tile_max_##Q = max(tile_max_##Q, s_##Q##_##T);
+#define KEY_SCORES(T)                                                                \
+    const uint key_##T = m0 + T;                                                     \
+    const bool valid_##T = key_##T < p.num_keys;                                     \
+    const uint krow_##T = min(key_##T, p.num_keys - 1u) * 2u * c4 + h4;              \
+    FOR_Q(DECLARE_DOT, T)                                                            \
+    {                                                                                \
+        FOR_D(FETCH_K, 0, T)                                                         \
+        FOR_Q(DOT_QUERY, T)                                                          \
+    }                                                                                \
+    FOR_Q(SCORE, T)
+#define DECLARE_TILE_MAX(Q, _) float tile_max_##Q = -3.0e38;
+#define RESCALE_J(Q, J, _) o_##Q##_##J *= correction_##Q;
+#define RESCALE(Q, _)                                                                \
+    const float new_max_##Q = max(running_max_##Q, tile_max_##Q);                    \
+    const float correction_##Q = exp(running_max_##Q - new_max_##Q);                 \
+    running_sum_##Q *= correction_##Q;                                               \
+    FOR_D(RESCALE_J, Q, _)                                                           \
+    running_max_##Q = new_max_##Q;
+#define WEIGHT(Q, T)                                                                 \
+    const float w_##Q##_##T = exp(s_##Q##_##T - running_max_##Q);                    \
+    running_sum_##Q += w_##Q##_##T;
+#define FETCH_V(Q, J, T) const vec4 v_##J = texelFetch(KV4, int(krow_##T + c4 + J));
+#define PV_STEP(Q, J, T) o_##Q##_##J += w_##Q##_##T * v_##J;
+#define PV_QUERY(Q, T) FOR_D(PV_STEP, Q, T)
+#define KEY_VALUES(T)                                                                \
+    FOR_Q(WEIGHT, T)                                                                 \
+    {                                                                                \
+        FOR_D(FETCH_V, 0, T)                                                         \
+        FOR_Q(PV_QUERY, T)                                                           \
+    }
+#define STORE_J(Q, J, _) O4[n0_##Q * c4 + h4 + J] = o_##Q##_##J * inv_##Q;
+#define STORE_QUERY(Q, _)                                                            \
+    if (n0 + Q < p.num_queries) {                                                    \
+        const uint n0_##Q = n0 + Q;                                                  \
+        const float inv_##Q = 1.0 / running_sum_##Q;                                 \
+        FOR_D(STORE_J, Q, _)                                                         \
+    }
+
+void main() {
+    const uint c4 = p.channels / 4u;
+    const uint query_blocks = (p.num_queries + QUERIES - 1u) / QUERIES;
+    OFFNET_FOR_EACH_INDEX(item, query_blocks * p.heads) {
+        const uint head = item / query_blocks;
+        const uint n0 = (item % query_blocks) * QUERIES;
+        const uint h4 = head * 16u;
+        FOR_Q(DECLARE_QUERY, _)
+        for (uint m0 = 0u; m0 < p.num_keys; m0 += KEY_TILE) {
+            FOR_Q(DECLARE_TILE_MAX, _)
+            FOR_T(KEY_SCORES)
+            FOR_Q(RESCALE, _)
+            FOR_T(KEY_VALUES)
+        }
+        FOR_Q(STORE_QUERY, _)
+    }
+}
