@@ -292,6 +292,43 @@ TEST(Ops, ResizeBilinear) {
     }
 }
 
+TEST(Ops, DecoderHead) {
+    // Three bilinear upsamplings (same formula and grouping on both sides), a sum and ReLU, then
+    // a C-term dot product per class in another order: ~sqrt(C) * 2^-24 relative on O(sqrt(C))
+    // logits; 1e-4 abs-or-rel bounds the worst element, NMSE 1e-10 as for linear.
+    const Tolerance tol{1e-4, 1e-4, 1e-10};
+    struct Case {
+        int h, w, c, lh[3], lw[3];
+    };
+    // The decoder's shape (maps at 1/2, 1/4, 1/8), odd sizes, and a map larger than the output.
+    const Case cases[] = {{8, 12, 8, {4, 2, 1}, {6, 3, 2}}, {11, 7, 12, {5, 3, 2}, {3, 2, 1}}, {5, 6, 4, {7, 1, 5}, {9, 1, 3}},
+                          {22, 40, 256, {11, 6, 3}, {20, 10, 5}}};
+    for (const auto& cs : cases) {
+        uint32_t s = seed_of({cs.h, cs.w, cs.c});
+        const int64_t n = int64_t(cs.h) * cs.w;
+        Inputs in{random_tensor({n, cs.c}, s, -2, 2),
+                  random_tensor({int64_t(cs.lh[0]) * cs.lw[0], cs.c}, s + 1, -2, 2),
+                  random_tensor({int64_t(cs.lh[1]) * cs.lw[1], cs.c}, s + 2, -2, 2),
+                  random_tensor({int64_t(cs.lh[2]) * cs.lw[2], cs.c}, s + 3, -2, 2),
+                  random_tensor({cs.c, 4}, s + 4),
+                  random_tensor({4}, s + 5)};
+        compare_op(
+            name_of("decoder_head", {cs.h, cs.w, cs.c}), in,
+            [&](const Inputs& x) {
+                const Tensor* low[3] = {&x[1], &x[2], &x[3]};
+                return ref::decoder_head(x[0], cs.h, cs.w, low, cs.lh, cs.lw, x[4], x[5]);
+            },
+            [&](gpu::Gpu& g, const GT& x) {
+                auto y = gpu::empty(g, {n, 4}, "logits");
+                const gpu::GpuTensor* low[3] = {&x[1], &x[2], &x[3]};
+                return run_gpu(g, y, [&](vk::CommandSequence& q) {
+                    gpu::decoder_head(q, x[0], cs.h, cs.w, low, cs.lh, cs.lw, x[4], x[5], y);
+                });
+            },
+            tol);
+    }
+}
+
 TEST(Ops, Attention) {
     // Online softmax (tile-wise rescaling, float exp) vs blocked exact softmax on the CPU; the
     // output is a convex combination of V rows in [-1, 1]: 2e-5 abs-or-rel.

@@ -56,6 +56,13 @@ void chw_to_tokens(vk::CommandSequence& seq, const GpuTensor& x, int channels, i
 void resize_bilinear(vk::CommandSequence& seq, const GpuTensor& x, int channels, int in_h, int in_w,
                      const GpuTensor& y, int out_h, int out_w, bool hwc, bool accumulate, bool relu = false);
 
+// The folded decoder's tail (shaders/decoder_head.comp): logits[p] = relu(z1[p] + up(low_0)[p] +
+// up(low_1)[p] + up(low_2)[p]) pred + pred_bias, up = bilinear to height x width. z1 [h*w, C],
+// low[i] [low_h*low_w, C] tokens, pred [C, 4] (device layout, classes in columns), logits [h*w, 4].
+void decoder_head(vk::CommandSequence& seq, const GpuTensor& z1, int height, int width,
+                  const GpuTensor* const low[3], const int low_h[3], const int low_w[3], const GpuTensor& pred,
+                  const GpuTensor& pred_bias, const GpuTensor& logits);
+
 // Fused multi-head attention: q [N,C], kv [M,2C] -> out [N,C].
 void attention(vk::CommandSequence& seq, const GpuTensor& q, const GpuTensor& kv, int heads, const GpuTensor& out);
 

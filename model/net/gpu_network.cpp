@@ -244,24 +244,24 @@ struct GpuNetwork::Impl {
             prev = &c[i];
             s.mark("stage" + std::to_string(st));
         }
-        // Decoder (folded): z = c1 A1^T + a1; z += up(ci Ai^T + ai); ReLU; pred 1x1 conv -> CHW.
+        // Decoder (folded): z1 = c1 A1^T + a1 at full resolution, l_i = ci Ai^T + ai at each
+        // stage's own; then one pass: logits = relu(z1 + up(l2) + up(l3) + up(l4)) pred + bias
+        // (decoder_head: z is never stored). Logits padded to 4 columns (texel-friendly);
+        // forward() picks the 2 classes out and lays them out as 1 x 2 x h4 x w4.
         gpu::linear(s, c[0], wt("decoder.A1"), &wt("decoder.a1"), nullptr, z);
         for (int i = 1; i < 4; ++i) {
             const std::string k = std::to_string(i + 1);
             gpu::linear(s, c[i], wt("decoder.A" + k), &wt("decoder.a" + k), nullptr, lowres[i]);
-            gpu::resize_bilinear(s, lowres[i], config.decoder_dim, hh[i], ww[i], z, h4, w4, true, true, i == 3);
         }
-        // The 256 -> 2 prediction as a GEMM with its output padded to 4 columns (texel-friendly);
-        // forward() picks the 2 classes out and lays them out as 1 x 2 x h4 x w4.
-        gpu::linear(s, z, wt("decoder.pred"), &wt("decoder.pred_bias"), nullptr, logits_tokens);
+        const gpu::GpuTensor* low[3] = {&lowres[1], &lowres[2], &lowres[3]};
+        const int low_h[3] = {hh[1], hh[2], hh[3]}, low_w[3] = {ww[1], ww[2], ww[3]};
+        gpu::decoder_head(s, z, h4, w4, low, low_h, low_w, wt("decoder.pred"), wt("decoder.pred_bias"), logits_tokens);
         double dec = 2.0 * n1 * config.dims[0] * config.decoder_dim + 2.0 * n1 * config.decoder_dim * config.num_classes;
         for (int i = 1; i < 4; ++i) dec += 2.0 * hh[i] * ww[i] * config.dims[i] * config.decoder_dim;
         flops["decoder"] += dec;
         for (const gpu::GpuTensor* t : {&c[0], &c[1], &c[2], &c[3], &lowres[1], &lowres[2], &lowres[3], &logits_tokens})
             traffic["decoder"] += 4.0 * double(t->numel());
-        // z as this recording moves it: written by the c1 linear, read and written by each of the
-        // three upsampling accumulations, read by the prediction.
-        traffic["decoder"] += 8.0 * 4.0 * double(z.numel());
+        traffic["decoder"] += 2.0 * 4.0 * double(z.numel());  // z1: written, then read by decoder_head
         s.mark("decoder");
         s.end();
     }

@@ -27,6 +27,11 @@ struct Conv2dOptions {
 Tensor conv2d(const Tensor& x, const Tensor& w, const Tensor* bias, const Conv2dOptions& opt);
 // [.., C, H, W] -> [.., C, OH, OW], bilinear, align_corners = False.
 Tensor resize_bilinear(const Tensor& x, int out_h, int out_w);
+// The folded decoder's tail, literally: z = relu(z1 + up(low[0]) + up(low[1]) + up(low[2])) in
+// that order, up = resize_bilinear to h x w; returns z pred + pred_bias as [h*w, 4] tokens.
+// z1 [h*w, C] and low[i] [low_h[i]*low_w[i], C] tokens; pred [C, 4]; pred_bias [4].
+Tensor decoder_head(const Tensor& z1, int h, int w, const Tensor* const low[3], const int low_h[3], const int low_w[3],
+                    const Tensor& pred, const Tensor& pred_bias);
 // Multi-head attention without materialising more than one score row: q [N,C], k [M,C], v [M,C].
 Tensor attention(const Tensor& q, const Tensor& k, const Tensor& v, int heads);
 // [M, 2C] (the kv linear's output: K in columns [0, C), V in [C, 2C)) -> (K, V), each [M, C].
