@@ -10,6 +10,9 @@
 // Work split: one invocation per (block of QUERIES query rows, head), QUERIES a -D define (4 or 8);
 // invocations run along the queries of one head, so all lanes fetch the same K/V texels and each
 // fetch serves QUERIES rows. Keys past the end of the last tile are clamped and masked (weight 0).
+// Flags (params/attention.h): ATTENTION_KEY_BIAS adds a per-key score bias stored after V;
+// ATTENTION_BIAS_RESIDUAL adds bias + residual to the output. With both, and Q/K/V folded on the
+// host, one dispatch is a whole single-head attention block (q and proj linears included).
 #ifndef QUERIES
 #define QUERIES 8
 #endif
@@ -18,9 +21,14 @@
 
 layout(local_size_x = 64) in;
 layout(binding = 0) uniform samplerBuffer Q4;   // [N, C/4] texels
-layout(binding = 1) uniform samplerBuffer KV4;  // [M, 2C/4] texels
-layout(std430, binding = 2) writeonly buffer OBuf { vec4 O4[]; };
+layout(binding = 1) uniform samplerBuffer KV4;  // [M, 2C/4] texels ([M, (2C+4)/4] with a key bias)
+layout(binding = 2) uniform samplerBuffer Bias4;  // [C/4] texels (ATTENTION_BIAS_RESIDUAL)
+layout(binding = 3) uniform samplerBuffer Res4;   // [N, C/4] texels (ATTENTION_BIAS_RESIDUAL)
+layout(std430, binding = 4) writeonly buffer OBuf { vec4 O4[]; };
 layout(push_constant) uniform Push { AttentionParams p; };
+// p.flags as a specialization constant: the flagged fetches are compiled in or out, never a
+// branch around a texel fetch (that made the folded form 25% slower on lavapipe).
+layout(constant_id = 0) const uint FLAGS = 0u;
 
 #if QUERIES == 4
 #define FOR_Q(M, A) M(0, A) M(1, A) M(2, A) M(3, A)
@@ -48,12 +56,13 @@ const uint KEY_TILE = 8u;
 #define DOT_QUERY(Q, T) FOR_D(DOT_STEP, Q, T)
 #define FETCH_K(Q, J, T) const vec4 k_##J = texelFetch(KV4, int(krow_##T + J));
 #define SCORE(Q, T)                                                                  \
-    const float s_##Q##_##T = valid_##T ? d_##Q##_##T.x + d_##Q##_##T.y + d_##Q##_##T.z + d_##Q##_##T.w : -3.0e38; \
+    const float s_##Q##_##T = valid_##T ? d_##Q##_##T.x + d_##Q##_##T.y + d_##Q##_##T.z + d_##Q##_##T.w + kb_##T : -3.0e38; \
     tile_max_##Q = max(tile_max_##Q, s_##Q##_##T);
 #define KEY_SCORES(T)                                                                \
     const uint key_##T = m0 + T;                                                     \
     const bool valid_##T = key_##T < p.num_keys;                                     \
-    const uint krow_##T = min(key_##T, p.num_keys - 1u) * 2u * c4 + h4;              \
+    const uint krow_##T = min(key_##T, p.num_keys - 1u) * kv_stride + h4;            \
+    const float kb_##T = key_bias ? texelFetch(KV4, int(krow_##T - h4 + 2u * c4)).x : 0.0; \
     FOR_Q(DECLARE_DOT, T)                                                            \
     {                                                                                \
         FOR_D(FETCH_K, 0, T)                                                         \
@@ -80,7 +89,9 @@ const uint KEY_TILE = 8u;
         FOR_D(FETCH_V, 0, T)                                                         \
         FOR_Q(PV_QUERY, T)                                                           \
     }
-#define STORE_J(Q, J, _) O4[n0_##Q * c4 + h4 + J] = o_##Q##_##J * inv_##Q;
+#define STORE_J(Q, J, _)                                                             \
+    O4[n0_##Q * c4 + h4 + J] = o_##Q##_##J * inv_##Q +                              \
+        (bias_residual ? texelFetch(Bias4, int(h4 + J)) + texelFetch(Res4, int(n0_##Q * c4 + h4 + J)) : vec4(0.0));
 #define STORE_QUERY(Q, _)                                                            \
     if (n0 + Q < p.num_queries) {                                                    \
         const uint n0_##Q = n0 + Q;                                                  \
@@ -90,6 +101,9 @@ const uint KEY_TILE = 8u;
 
 void main() {
     const uint c4 = p.channels / 4u;
+    const bool key_bias = (FLAGS & ATTENTION_KEY_BIAS) != 0u;
+    const bool bias_residual = (FLAGS & ATTENTION_BIAS_RESIDUAL) != 0u;
+    const uint kv_stride = 2u * c4 + (key_bias ? 1u : 0u);  // texels per KV row
     const uint query_blocks = (p.num_queries + QUERIES - 1u) / QUERIES;
     OFFNET_FOR_EACH_INDEX(item, query_blocks * p.heads) {
         const uint head = item / query_blocks;

@@ -33,6 +33,9 @@ layout(binding = 2) uniform samplerBuffer Bias4;  // [N/4] texels
 layout(binding = 3) uniform samplerBuffer Res4;   // residual [M, N/4] texels
 layout(std430, binding = 4) writeonly buffer YBuf { vec4 Y4[]; };
 layout(push_constant) uniform Push { GemmVec4Params p; };
+// The flags as a specialization constant: the epilogue's bias and residual fetches are compiled
+// in or out rather than branched around (a branch around a texel fetch is slow on lavapipe).
+layout(constant_id = 0) const uint FLAGS = 0u;
 
 #define DECLARE_ACC(R, C, _) vec4 acc_##R##_##C = vec4(0.0);
 #define DECLARE_ACC_ROW(R, _) FOR_COLS(DECLARE_ACC, R, _)
@@ -48,10 +51,10 @@ layout(push_constant) uniform Push { GemmVec4Params p; };
 #define STORE_ONE(R, C, _)                                                                     \
     if (m0 + R < p.M && n4_0 + C < n4_count) {                                                 \
         vec4 v = acc_##R##_##C;                                                                \
-        if ((p.flags & LINEAR_HAS_BIAS) != 0u) v += texelFetch(Bias4, int(n4_0 + C));          \
-        if ((p.flags & LINEAR_HAS_RESIDUAL) != 0u)                                             \
+        if ((FLAGS & LINEAR_HAS_BIAS) != 0u) v += texelFetch(Bias4, int(n4_0 + C));          \
+        if ((FLAGS & LINEAR_HAS_RESIDUAL) != 0u)                                             \
             v += texelFetch(Res4, int((m0 + R) * n4_count + n4_0 + C));                        \
-        if ((p.flags & LINEAR_RELU) != 0u) v = max(v, vec4(0.0));                              \
+        if ((FLAGS & LINEAR_RELU) != 0u) v = max(v, vec4(0.0));                              \
         Y4[(m0 + R) * n4_count + n4_0 + C] = v PERTURBATION;                                   \
     }
 #define STORE_ROW(R, _) FOR_COLS(STORE_ONE, R, _)

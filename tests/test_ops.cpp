@@ -1,5 +1,6 @@
 // Every foundation op: GPU shader vs CPU reference on random inputs over a grid of shapes.
 // Tolerances are per op and justified next to each. Validation layers are on (test main).
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 
@@ -357,6 +358,47 @@ TEST(Ops, Attention) {
         }
     }
     unsetenv("OFFNET_ATTENTION_QUERIES");
+}
+
+TEST(Ops, AttentionFolded) {
+    // The folded single-head form vs a naive double-precision loop written here: scores
+    // q . k[m] + b[m], softmax, . V, + bias + residual. Float online softmax vs double: the
+    // output is a convex combination of V rows in [-2, 2] plus O(1) terms: 2e-5 abs-or-rel.
+    const Tolerance tol{2e-5, 1e-4, 1e-10};
+    for (auto [n, m] : std::vector<std::array<int64_t, 2>>{{1, 1}, {9, 7}, {65, 33}, {200, 881}}) {
+        const int64_t c = 64;
+        uint32_t s = seed_of({n, m, 99});
+        Inputs in{random_tensor({n, c}, s, -1, 1), random_tensor({m, 2 * c + 4}, s + 1, -2, 2), random_tensor({c}, s + 2),
+                  random_tensor({n, c}, s + 3)};
+        compare_op(
+            name_of("attention_folded", {n, m}), in,
+            [&](const Inputs& x) {
+                Tensor out({n, c});
+                for (int64_t i = 0; i < n; ++i) {
+                    std::vector<double> score(m);
+                    double mx = -1e300, sum = 0;
+                    for (int64_t j = 0; j < m; ++j) {
+                        double d = x[1].data[j * (2 * c + 4) + 2 * c];
+                        for (int64_t k = 0; k < c; ++k) d += double(x[0].data[i * c + k]) * x[1].data[j * (2 * c + 4) + k];
+                        score[j] = d;
+                        mx = std::max(mx, d);
+                    }
+                    for (auto& v : score) sum += (v = std::exp(v - mx));
+                    for (int64_t k = 0; k < c; ++k) {
+                        double o = 0;
+                        for (int64_t j = 0; j < m; ++j) o += score[j] / sum * x[1].data[j * (2 * c + 4) + c + k];
+                        out.data[i * c + k] = static_cast<float>(o + x[2].data[k] + x[3].data[i * c + k]);
+                    }
+                }
+                return out;
+            },
+            [&](gpu::Gpu& g, const GT& x) {
+                auto y = gpu::empty(g, {n, c}, "y");
+                gpu::AttentionFolded folded{x[2], x[3]};
+                return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::attention(q, x[0], x[1], 1, y, &folded); });
+            },
+            tol);
+    }
 }
 
 TEST(Ops, RejectsBadShapes) {

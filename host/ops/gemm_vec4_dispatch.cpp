@@ -34,7 +34,7 @@ void dispatch_gemm_vec4(vk::CommandSequence& seq, const std::string& variant, co
                            VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
                            VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
                           sizeof(p),
-                          {}};
+                          {p.flags}};
     const uint64_t blocks = uint64_t((p.N / 4 + col4 - 1) / col4) * uint64_t((p.M + rows - 1) / rows);
     Grid g = grid_for(blocks, 64);
     seq.dispatch(desc, {a.read(), wt.read(), bias.read(), residual.read(), y.write()}, &p, g.x, g.y);

@@ -63,8 +63,16 @@ void decoder_head(vk::CommandSequence& seq, const GpuTensor& z1, int height, int
                   const GpuTensor* const low[3], const int low_h[3], const int low_w[3], const GpuTensor& pred,
                   const GpuTensor& pred_bias, const GpuTensor& logits);
 
-// Fused multi-head attention: q [N,C], kv [M,2C] -> out [N,C].
-void attention(vk::CommandSequence& seq, const GpuTensor& q, const GpuTensor& kv, int heads, const GpuTensor& out);
+// The folded form of a single-head attention block (one head of dim 64): kv is [M, 2C + 4] with
+// K already multiplied by the query weight and the scale, V by the output projection, and
+// column 2C a per-key score bias; out = softmax(q K^T + b) V + bias + residual.
+struct AttentionFolded {
+    const GpuTensor& bias;      // [C]
+    const GpuTensor& residual;  // [N, C]
+};
+// Fused multi-head attention: q [N,C], kv [M,2C] -> out [N,C] (or the folded form above).
+void attention(vk::CommandSequence& seq, const GpuTensor& q, const GpuTensor& kv, int heads, const GpuTensor& out,
+               const AttentionFolded* folded = nullptr);
 
 // OFF-Net cross-attention fusion: c1 = sigmoid(f)*x + x; s = c1 + (1-sigmoid(f))*y + y.
 void cam_fusion(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& y, const GpuTensor& f,

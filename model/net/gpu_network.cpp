@@ -73,6 +73,58 @@ FoldedDecoder fold_decoder(const StateDict& st, const NetConfig& cfg) {
     return out;
 }
 
+// Single-head attention blocks with a spatial reduction (stage 1 of every MiT variant) fold
+// their query and output projections into the kv linear, in double on the host:
+//   q.k * scale = t.(scale Wq^T k) + scale bq.k   and   Wp (sum_m p_m v_m) + bp = sum_m p_m (Wp v_m) + bp
+// (softmax weights sum to 1). So one linear on the reduced tokens r gives, per key,
+//   K' = scale Wq^T (Wk r + bk),  V' = Wp (Wv r + bv),  b = scale bq.(Wk r + bk)
+// as a [M, 2C + 4] row (b in column 2C), and the attention, fed the normed tokens t as queries,
+// adds bp and the residual: no q and no proj linear over the N tokens. With several heads the
+// folded K' and V' would be C wide per head, so those blocks stay literal.
+bool attention_foldable(const NetConfig& cfg, int stage) {
+    const int i = stage - 1;
+    return cfg.heads[i] == 1 && cfg.sr_ratios[i] > 1 && cfg.dims[i] == 64;
+}
+
+// Folded kv weight in nn.Linear layout [2C + 4, C] and its bias [2C + 4].
+std::pair<Tensor, Tensor> fold_attention(const StateDict& st, const std::string& prefix, int c) {
+    auto get = [&](const std::string& n) -> const Tensor& { return st.tensors.at(prefix + n); };
+    const Tensor &wq = get("attn.q.weight"), &bq = get("attn.q.bias");
+    const Tensor &wkv = get("attn.kv.weight"), &bkv = get("attn.kv.bias");  // rows [0,C) K, [C,2C) V
+    const Tensor &wp = get("attn.proj.weight"), &bp = get("attn.proj.bias");
+    const double scale = 1.0 / std::sqrt(double(c));
+    auto at = [](const Tensor& w, int r, int k, int cols) { return double(w.data[int64_t(r) * cols + k]); };
+    Tensor w({2 * c + 4, c}), b({2 * c + 4});
+    for (int n = 0; n < c; ++n) {
+        for (int k = 0; k < c; ++k) {
+            double kq = 0, vp = 0;
+            for (int o = 0; o < c; ++o) {
+                kq += at(wq, o, n, c) * at(wkv, o, k, c);
+                vp += at(wp, n, o, c) * at(wkv, c + o, k, c);
+            }
+            w.data[int64_t(n) * c + k] = static_cast<float>(scale * kq);
+            w.data[int64_t(c + n) * c + k] = static_cast<float>(vp);
+        }
+        double kb = 0, vb = 0;
+        for (int o = 0; o < c; ++o) {
+            kb += at(wq, o, n, c) * bkv.data[o];
+            vb += at(wp, n, o, c) * bkv.data[c + o];
+        }
+        b.data[n] = static_cast<float>(scale * kb);
+        b.data[c + n] = static_cast<float>(vb);
+    }
+    double bb = 0;
+    for (int k = 0; k < c; ++k) {
+        double acc = 0;
+        for (int o = 0; o < c; ++o) acc += at(wkv, o, k, c) * bq.data[o];
+        w.data[int64_t(2 * c) * c + k] = static_cast<float>(scale * acc);
+    }
+    for (int o = 0; o < c; ++o) bb += double(bq.data[o]) * bkv.data[o];
+    b.data[2 * c] = static_cast<float>(scale * bb);
+    (void)bp;  // added by the attention's epilogue
+    return {w, b};
+}
+
 }  // namespace
 
 struct GpuNetwork::Impl {
@@ -130,7 +182,7 @@ struct GpuNetwork::Impl {
         b.w = w;
         b.x = act({n, c}, p + "x");
         b.t = act({n, c}, p + "ln");
-        b.q = act({n, c}, p + "q");
+        if (!attention_foldable(config, stage)) b.q = act({n, c}, p + "q");  // folded blocks need no q
         b.attn = act({n, c}, p + "attn");
         b.hidden = act({n, c * config.mlp_ratio}, p + "fc1");
         b.hidden_act = act({n, c * config.mlp_ratio}, p + "dwconv_gelu");
@@ -138,7 +190,7 @@ struct GpuNetwork::Impl {
             b.reduced = act({m, c}, p + "sr");
             b.reduced_norm = act({m, c}, p + "sr_norm");
         }
-        b.kv = act({m, 2 * c}, p + "kv");
+        b.kv = act({m, attention_foldable(config, stage) ? 2 * c + 4 : 2 * c}, p + "kv");
         return b;
     }
 
@@ -169,8 +221,11 @@ struct GpuNetwork::Impl {
             const std::string p = "block" + std::to_string(stage) + "." + std::to_string(j) + ".";
             gpu::layernorm(s, b.x, wt(p + "norm1.weight"), wt(p + "norm1.bias"), kEpsBlock, b.t);
             op_done(s, p + "norm1", 0, {&b.x, &b.t});
-            gpu::linear(s, b.t, wt(p + "attn.q.weight"), &wt(p + "attn.q.bias"), nullptr, b.q);
-            op_done(s, p + "attn.q", 2.0 * n * c * c, {&b.t, &wt(p + "attn.q.weight"), &b.q});
+            const bool folded = attention_foldable(config, stage);
+            if (!folded) {
+                gpu::linear(s, b.t, wt(p + "attn.q.weight"), &wt(p + "attn.q.bias"), nullptr, b.q);
+                op_done(s, p + "attn.q", 2.0 * n * c * c, {&b.t, &wt(p + "attn.q.weight"), &b.q});
+            }
             const gpu::GpuTensor* src = &b.t;
             if (sr > 1) {
                 gpu::Conv2dShape red{c, b.h, b.w, c, sr, sr, sr, sr, 0, 0, 1};
@@ -182,14 +237,25 @@ struct GpuNetwork::Impl {
                 op_done(s, p + "attn.norm", 0, {&b.reduced, &b.reduced_norm});
                 src = &b.reduced_norm;
             }
-            gpu::linear(s, *src, wt(p + "attn.kv.weight"), &wt(p + "attn.kv.bias"), nullptr, b.kv);
-            op_done(s, p + "attn.kv", 2.0 * m * c * 2 * c, {src, &wt(p + "attn.kv.weight"), &b.kv});
-            gpu::attention(s, b.q, b.kv, config.heads[i], b.attn);
-            op_done(s, p + "attn.attention", 4.0 * n * m * c, {&b.q, &b.kv, &b.attn});
-            // x += proj(attn): written to t, then t is the new x (swap roles to avoid aliasing).
-            gpu::linear(s, b.attn, wt(p + "attn.proj.weight"), &wt(p + "attn.proj.bias"), &b.x, b.t);
-            op_done(s, p + "attn.proj", 2.0 * n * c * c, {&b.attn, &wt(p + "attn.proj.weight"), &b.x, &b.t});
-            std::swap(b.x, b.t);
+            if (folded) {
+                // q and proj folded into the kv linear (fold_attention); x + attention -> attn.
+                const gpu::GpuTensor& wkv = wt(p + "attn.kvfold.weight");
+                gpu::linear(s, *src, wkv, &wt(p + "attn.kvfold.bias"), nullptr, b.kv);
+                op_done(s, p + "attn.kv", 2.0 * m * c * (2 * c + 4), {src, &wkv, &b.kv});
+                gpu::AttentionFolded epilogue{wt(p + "attn.proj.bias"), b.x};
+                gpu::attention(s, b.t, b.kv, 1, b.attn, &epilogue);
+                op_done(s, p + "attn.attention", 4.0 * n * m * c, {&b.t, &b.kv, &b.x, &b.attn});
+                std::swap(b.x, b.attn);
+            } else {
+                gpu::linear(s, *src, wt(p + "attn.kv.weight"), &wt(p + "attn.kv.bias"), nullptr, b.kv);
+                op_done(s, p + "attn.kv", 2.0 * m * c * 2 * c, {src, &wt(p + "attn.kv.weight"), &b.kv});
+                gpu::attention(s, b.q, b.kv, config.heads[i], b.attn);
+                op_done(s, p + "attn.attention", 4.0 * n * m * c, {&b.q, &b.kv, &b.attn});
+                // x += proj(attn): written to t, then t is the new x (swap roles to avoid aliasing).
+                gpu::linear(s, b.attn, wt(p + "attn.proj.weight"), &wt(p + "attn.proj.bias"), &b.x, b.t);
+                op_done(s, p + "attn.proj", 2.0 * n * c * c, {&b.attn, &wt(p + "attn.proj.weight"), &b.x, &b.t});
+                std::swap(b.x, b.t);
+            }
             gpu::layernorm(s, b.x, wt(p + "norm2.weight"), wt(p + "norm2.bias"), kEpsBlock, b.t);
             op_done(s, p + "norm2", 0, {&b.x, &b.t});
             gpu::linear(s, b.t, wt(p + "mlp.fc1.weight"), &wt(p + "mlp.fc1.bias"), nullptr, b.hidden);
@@ -323,6 +389,16 @@ GpuNetwork::GpuNetwork(Engine& engine, const StateDict& state, int width, int he
         impl_->weights["decoder.A" + k] = gpu::upload(impl_->g(), ref::transpose2d(fd.weight[i]), "decoder.A" + k);
         impl_->weights["decoder.a" + k] = gpu::upload(impl_->g(), fd.bias[i], "decoder.a" + k);
         impl_->bytes += fd.weight[i].bytes() + fd.bias[i].bytes();
+    }
+    for (int stage = 1; stage <= 4; ++stage) {
+        if (!attention_foldable(impl_->config, stage)) continue;
+        for (int j = 0; j < impl_->config.depths[stage - 1]; ++j) {
+            const std::string p = "block" + std::to_string(stage) + "." + std::to_string(j) + ".";
+            auto [w, b] = fold_attention(state, p, impl_->config.dims[stage - 1]);
+            impl_->weights[p + "attn.kvfold.weight"] = gpu::upload(impl_->g(), ref::transpose2d(w), p + "attn.kvfold.weight");
+            impl_->weights[p + "attn.kvfold.bias"] = gpu::upload(impl_->g(), b, p + "attn.kvfold.bias");
+            impl_->bytes += w.bytes() + b.bytes();
+        }
     }
     impl_->record();
 }
