@@ -55,6 +55,9 @@ int run_bench_ops(const Args& args) {
     auto image = rnd({704 * 1280, 4}, 11, "image_tokens"), pe_w = rnd({7 * 7 * 4, c}, 12, "pe_w");
     const int64_t gm = 2048, gk = 1024, gn = 1024;
     auto ga = rnd({gm, gk}, 13, "gemm_a"), gw = rnd({gk, gn}, 14, "gemm_w"), gy = gpu::empty(g, {gm, gn}, "gemm_y");
+    // Stage 3 and 4 MLP shapes (fc1: 320 -> 1280 on 3520 tokens, 512 -> 2048 on 880).
+    auto x3 = rnd({3520, 320}, 15, "x3"), w3 = rnd({320, 1280}, 16, "w320x1280"), y3 = gpu::empty(g, {3520, 1280}, "y3");
+    auto x4 = rnd({880, 512}, 17, "x4"), w4 = rnd({512, 2048}, 18, "w512x2048"), y4 = gpu::empty(g, {880, 2048}, "y4");
     const double f4 = 4.0;
     std::vector<OpCase> ops = {
         {"gemm 2048x1024x1024", 2.0 * gm * gk * gn, f4 * (gm * gk + gk * gn + gm * gn),
@@ -65,6 +68,10 @@ int run_bench_ops(const Args& args) {
          [&](vk::CommandSequence& s) { gpu::linear(s, x, wch, &bh, nullptr, hid_out); }},
         {"linear 256->64 +bias +residual", 2.0 * n * hidden * c, f4 * (n * hidden + 2 * n * c + c * hidden),
          [&](vk::CommandSequence& s) { gpu::linear(s, hid, whc, &bc, &res, y); }},
+        {"linear 320->1280 (stage3 fc1)", 2.0 * 3520 * 320 * 1280, f4 * (3520 * 320 + 320 * 1280 + 3520 * 1280),
+         [&](vk::CommandSequence& s) { gpu::linear(s, x3, w3, nullptr, nullptr, y3); }},
+        {"linear 512->2048 (stage4 fc1)", 2.0 * 880 * 512 * 2048, f4 * (880 * 512 + 512 * 2048 + 880 * 2048),
+         [&](vk::CommandSequence& s) { gpu::linear(s, x4, w4, nullptr, nullptr, y4); }},
         {"layernorm 64", 0, f4 * 2 * n * c,
          [&](vk::CommandSequence& s) { gpu::layernorm(s, x, bc, bc, 1e-6f, y); }},
         {"dwconv3x3 + gelu 256", 2.0 * n * hidden * 9, f4 * 2 * n * hidden,

@@ -10,10 +10,11 @@ void dispatch_gemm_vec4(vk::CommandSequence& seq, const std::string& variant, co
                         const GpuTensor& y) {
     // Register block of Y per invocation (named accumulators, shaders/include/register_block.glsl),
     // measured on lavapipe with `offnet bench --ops` (LP_NATIVE_VECTOR_WIDTH=512, same run):
-    // the network's K = 64/256 shapes run fastest with 8 rows x 4 texels (64->64: 27 vs 21 GFLOP/s
-    // for 8x2), the K = 1024 reference GEMM with 16 x 2 (41 vs 34). Tuning knob for benchmarks:
-    // OFFNET_LINEAR_BLOCK=ROWSxCOL4 (a block shaders/variants.txt builds).
-    uint32_t rows = p.K >= 1024 ? 16 : 8, col4 = p.K >= 1024 ? 2 : 4;
+    // 16 rows x 4 texels is best or level on the network's K < 1024 shapes (stage-4 fc1
+    // 512->2048: 39 GFLOP/s vs 20 for 8x4; patch_embed1 20 vs 18), 16 x 2 on K >= 1024 (the
+    // 2048x1024x1024 reference: 48 vs 42). Tuning knob for benchmarks: OFFNET_LINEAR_BLOCK=ROWSxCOL4
+    // (a block shaders/variants.txt builds).
+    uint32_t rows = 16, col4 = p.K >= 1024 ? 2 : 4;
     if (const char* env = std::getenv("OFFNET_LINEAR_BLOCK")) {
         unsigned r = 0, c = 0;
         if (std::sscanf(env, "%ux%u", &r, &c) == 2) {
