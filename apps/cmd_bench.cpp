@@ -13,7 +13,9 @@
 #include "host/gpu_tensor.hpp"
 #include "host/ops/gpu_ops.hpp"
 #include "offnet/error.hpp"
+#include "offnet/frame_pipeline.hpp"
 #include "offnet/network.hpp"
+#include "offnet/sensor_io.hpp"
 
 namespace offnet::cli {
 namespace {
@@ -75,6 +77,89 @@ double gemm_reference_gflops(Engine& engine, double& ms_out) {
     return 2.0 * m * k * n / best / 1e6;
 }
 
+// The sensor pipeline on the device for one bundled 1280x720 ORFD frame (image, calib, dense
+// depth), median wall ms of `rounds` runs after a warm-up, from (a) its dense depth and (b) a
+// LiDAR scan made from that depth: kSensorBenchPoints random pixels with depth back-projected
+// through the calibration into the LiDAR frame, so projection, the host Delaunay triangulation
+// and the rasterisation run on real geometry. 20k points: about what a 40-beam, 0.2-degree
+// scan (72k points, ORFD's Pandar40P) puts in the camera's view.
+// (A regular pixel lattice would be Qhull's worst case, thousands of cocircular points: 64k
+// lattice points took ~1 s to triangulate, real scans are not lattices.)
+constexpr int kSensorBenchPoints = 20000;
+struct SensorTimes {
+    double dense_ms = -1, lidar_ms = -1;
+    size_t points = 0;
+};
+SensorTimes sensor_pipeline_ms(Engine& engine, int net_w, int net_h, int rounds) {
+    SensorTimes out;
+    const std::string dir = repo_dir() + "/data/orfd-examples/y0613_1242/";
+    const std::string stamp = "1623721491895";
+    const OrfdCalib calib = read_orfd_calib(dir + "calib/" + stamp + ".txt");
+    const Tensor depth = read_depth_png(dir + "dense_depth/" + stamp + ".png", 256.0f);
+    const ImageU8 rgb = read_rgb(dir + "image_data/" + stamp + ".png");
+    FrameConfig cfg;
+    cfg.width = rgb.width;
+    cfg.height = rgb.height;
+    cfg.intrinsics = calib.intrinsics();
+    cfg.net_width = net_w;
+    cfg.net_height = net_h;
+    cfg.projection = orfd_projection(calib, cfg.width, cfg.height);
+    // Back-projection: M [x y z 1]^T = s (u + 1, v + 1, 1)^T (pixel = round(su/s) - 1).
+    const float* M = cfg.projection.M;
+    double a[3][3], t[3];
+    for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) a[r][c] = M[r * 4 + c];
+        t[r] = M[r * 4 + 3];
+    }
+    // Inverse of the 3x3 part by cofactors (it is K R: well conditioned).
+    double inv[3][3];
+    const double det = a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) -
+                       a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0]) +
+                       a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]);
+    for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) {
+            const int r1 = (c + 1) % 3, r2 = (c + 2) % 3, c1 = (r + 1) % 3, c2 = (r + 2) % 3;
+            inv[r][c] = (a[r1][c1] * a[r2][c2] - a[r1][c2] * a[r2][c1]) / det;
+        }
+    PointCloud cloud;
+    uint32_t state = 12345u;
+    auto uniform01 = [&state] {  // LCG: a fixed, platform-independent sample
+        state = state * 1664525u + 1013904223u;
+        return (state >> 8) * (1.0 / 16777216.0);
+    };
+    for (int tries = 0; tries < 40 * kSensorBenchPoints && int(cloud.size()) < kSensorBenchPoints; ++tries) {
+        const double uf = uniform01() * (cfg.width - 1), vf = uniform01() * (cfg.height - 1);
+        const double s = depth.data[int64_t(vf) * cfg.width + int64_t(uf)];
+        if (!(s > 0)) continue;
+        const double rhs[3] = {s * (uf + 1) - t[0], s * (vf + 1) - t[1], s - t[2]};
+        for (int k = 0; k < 3; ++k)
+            cloud.xyz.push_back(static_cast<float>(inv[k][0] * rhs[0] + inv[k][1] * rhs[1] + inv[k][2] * rhs[2]));
+    }
+    out.points = cloud.size();
+    FramePipeline pipeline(engine, cfg);
+    auto time_it = [&](const FrameInputs& in) {
+        pipeline.run(in, false);  // warm-up: recording, JIT
+        std::vector<double> ms;
+        for (int r = 0; r < rounds; ++r) {
+            auto t0 = std::chrono::steady_clock::now();
+            pipeline.run(in, false);
+            ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+        }
+        return median(ms);
+    };
+    FrameInputs dense_in;
+    dense_in.dense_depth = &depth;
+    dense_in.rgb = &rgb;
+    out.dense_ms = time_it(dense_in);
+    FrameInputs lidar_in;
+    lidar_in.lidar = &cloud;
+    lidar_in.rgb = &rgb;
+    out.lidar_ms = time_it(lidar_in);
+    if (std::getenv("OFFNET_BENCH_SENSOR_STAGES"))
+        for (auto& st : pipeline.run(lidar_in, false).stage_times) std::printf("    %s %.1f ms\n", st.stage.c_str(), st.ms);
+    return out;
+}
+
 }  // namespace
 
 int run_bench(const Args& args) {
@@ -95,6 +180,7 @@ int run_bench(const Args& args) {
     std::map<std::string, std::vector<double>> per_stage;
     std::string device;
     uint64_t peak = 0;
+    SensorTimes sensor;
     if (wants_cpu(args)) {
         CpuNetwork net(state);
         device = "cpu-reference";
@@ -125,6 +211,7 @@ int run_bench(const Args& args) {
             for (auto& [k, v] : round) per_stage[k].push_back(v);
         }
         if (args.has("profile")) gemm_gflops = gemm_reference_gflops(engine, gemm_ms);
+        if (!args.has("no-sensor")) sensor = sensor_pipeline_ms(engine, w, h, rounds);
     }
     const double med = median(totals);
     std::printf("offnet bench: OFF-Net MiT-%s at %dx%d on %s, %d round(s) after a warm-up\n", cfg.variant.c_str(), w,
@@ -145,6 +232,11 @@ int run_bench(const Args& args) {
     std::printf("  total (wall):        %10.1f ms median, min %.1f, max %.1f\n", med,
                 *std::min_element(totals.begin(), totals.end()), *std::max_element(totals.begin(), totals.end()));
     std::printf("  frames per second:   %10.3f\n", 1000.0 / med);
+    if (sensor.dense_ms >= 0)
+        std::printf("  sensor pipeline:     %10.1f ms from dense depth, %.1f ms from a %zu-point LiDAR scan "
+                    "(1280x720 ORFD frame -> rgb/sn at %dx%d): %.1f%% and %.1f%% of the network's median\n",
+                    sensor.dense_ms, sensor.lidar_ms, sensor.points, w, h, 100.0 * sensor.dense_ms / med,
+                    100.0 * sensor.lidar_ms / med);
     if (total_flops > 0)
         std::printf("  network work:        %10.1f GFLOP per frame, %.2f GFLOP/s average\n", total_flops / 1e9,
                     total_flops / med / 1e6);
@@ -172,6 +264,7 @@ int run_bench(const Args& args) {
         std::ofstream f(args.get("json"));
         f << "{\"variant\": \"" << cfg.variant << "\", \"width\": " << w << ", \"height\": " << h << ", \"device\": \""
           << device << "\", \"rounds\": " << rounds << ", \"median_ms\": " << med << ", \"fps\": " << 1000.0 / med
+          << ", \"sensor_dense_ms\": " << sensor.dense_ms << ", \"sensor_lidar_ms\": " << sensor.lidar_ms
           << ", \"params\": " << params << ", \"gflop_per_frame\": " << total_flops / 1e9 << ", \"peak_device_bytes\": " << peak << ", \"stages_ms\": {";
         bool first = true;
         for (auto& [stage, v] : per_stage) {

@@ -51,6 +51,7 @@ const std::vector<Command>& commands() {
           {"compare-torch", nullptr, "also time PyTorch 1.13 eager on the CPU and print the ratio"},
           {"profile", nullptr, "GPU time, GFLOP/s and GB/s per op kind and stage instead of per stage"},
           {"ops", nullptr, "time each hot kernel alone at the network's stage-1 shapes instead"},
+          {"no-sensor", nullptr, "skip timing the sensor pipeline on the bundled ORFD frame"},
           {"op", "NAME", "with --ops: only the kernels whose name contains NAME"},
           json_flag()},
          run_bench},
