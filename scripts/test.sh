@@ -34,5 +34,6 @@ rm -rf build/install-root build/consumer
 cmake --install build --prefix build/install-root >/dev/null
 cmake -S tests/consumer -B build/consumer -DCMAKE_PREFIX_PATH="$PWD/build/install-root" >/dev/null
 cmake --build build/consumer >/dev/null
-LD_LIBRARY_PATH="$PWD/build/install-root/lib" build/consumer/offnet_consumer
+# Run inside its build folder: it writes a scratch consumer.npy there, not in the checkout.
+(cd build/consumer && LD_LIBRARY_PATH="$OLDPWD/build/install-root/lib" ./offnet_consumer)
 echo "=== all tests passed"
