@@ -90,6 +90,13 @@ int run_bench_ops(const Args& args) {
     std::printf("offnet bench --ops on %s (best of %d after a warm-up; stage-1 shapes of b2 at 1280x704)\n",
                 engine.device().name.c_str(), rounds);
     const std::string only = args.get("op");
+    std::string names;
+    bool any = false;
+    for (auto& op : ops) {
+        names += "\n  " + op.name;
+        any = any || op.name.find(only) != std::string::npos;
+    }
+    if (!any) throw UsageError("--op '" + only + "' matches none of the kernels:" + names);
     for (auto& op : ops) {
         if (!only.empty() && op.name.find(only) == std::string::npos) continue;
         const double ms = time_op(g, op, rounds);

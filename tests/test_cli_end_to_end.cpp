@@ -148,6 +148,29 @@ TEST(CliEndToEnd, ValidatePassesAndCatchesAPerturbedShader) {
     EXPECT_NE(text.find("block1.0.attn.q"), std::string::npos) << "the failing layer is named";
 }
 
+TEST(CliEndToEnd, BenchPrintsProfileSensorShareAndKernels) {
+    fs::create_directories(bin_dir());
+    const std::string log = bin_dir() + "/bench.txt", json = bin_dir() + "/bench.json";
+    ASSERT_EQ(run_command(cli() + " bench --variant b1 --size 64x64 --rounds 1 --profile --json " + json + " > " + log +
+                          " 2>&1"),
+              0)
+        << read_file(log);
+    const std::string text = read_file(log);
+    for (const char* want : {"stage1 mlp.fc1", "GFLOP/s", "GB/s", "best GEMM, same device", "sensor pipeline:",
+                             "from a 20000-point LiDAR scan"})
+        EXPECT_NE(text.find(want), std::string::npos) << want << " missing from:\n" << text;
+    const std::string j = read_file(json);
+    for (const char* key : {"\"median_ms\"", "\"sensor_dense_ms\"", "\"sensor_lidar_ms\"", "\"stages_ms\""})
+        EXPECT_NE(j.find(key), std::string::npos) << key << " missing from " << j;
+    EXPECT_EQ(j.find("\"sensor_dense_ms\": -1"), std::string::npos) << "the sensor pipeline was not timed: " << j;
+
+    ASSERT_EQ(run_command(cli() + " bench --ops --op layernorm --rounds 1 > " + log + " 2>&1"), 0) << read_file(log);
+    EXPECT_NE(read_file(log).find("layernorm 64"), std::string::npos) << read_file(log);
+    EXPECT_NE(read_file(log).find("GB/s"), std::string::npos) << read_file(log);
+    EXPECT_EQ(run_command(cli() + " bench --ops --op no-such-kernel > " + log + " 2>&1"), 2);
+    EXPECT_NE(read_file(log).find("matches none of the kernels"), std::string::npos) << read_file(log);
+}
+
 TEST(CliEndToEnd, UsageErrorsExitTwo) {
     EXPECT_EQ(run_command(cli() + " eval --bogus > /dev/null 2>&1"), 2);
     EXPECT_EQ(run_command(cli() + " nosuchcommand > /dev/null 2>&1"), 2);
