@@ -14,6 +14,7 @@
 
 #include "host/gpu_tensor.hpp"
 #include "host/ops/gpu_ops.hpp"
+#include "model/net/attention_fold.hpp"
 #include "model/ref/ref_ops.hpp"
 #include "offnet/error.hpp"
 #include "offnet/network.hpp"
@@ -71,58 +72,6 @@ FoldedDecoder fold_decoder(const StateDict& st, const NetConfig& cfg) {
         }
     }
     return out;
-}
-
-// Single-head attention blocks with a spatial reduction (stage 1 of every MiT variant) fold
-// their query and output projections into the kv linear, in double on the host:
-//   q.k * scale = t.(scale Wq^T k) + scale bq.k   and   Wp (sum_m p_m v_m) + bp = sum_m p_m (Wp v_m) + bp
-// (softmax weights sum to 1). So one linear on the reduced tokens r gives, per key,
-//   K' = scale Wq^T (Wk r + bk),  V' = Wp (Wv r + bv),  b = scale bq.(Wk r + bk)
-// as a [M, 2C + 4] row (b in column 2C), and the attention, fed the normed tokens t as queries,
-// adds bp and the residual: no q and no proj linear over the N tokens. With several heads the
-// folded K' and V' would be C wide per head, so those blocks stay literal.
-bool attention_foldable(const NetConfig& cfg, int stage) {
-    const int i = stage - 1;
-    return cfg.heads[i] == 1 && cfg.sr_ratios[i] > 1 && cfg.dims[i] == 64;
-}
-
-// Folded kv weight in nn.Linear layout [2C + 4, C] and its bias [2C + 4].
-std::pair<Tensor, Tensor> fold_attention(const StateDict& st, const std::string& prefix, int c) {
-    auto get = [&](const std::string& n) -> const Tensor& { return st.tensors.at(prefix + n); };
-    const Tensor &wq = get("attn.q.weight"), &bq = get("attn.q.bias");
-    const Tensor &wkv = get("attn.kv.weight"), &bkv = get("attn.kv.bias");  // rows [0,C) K, [C,2C) V
-    const Tensor &wp = get("attn.proj.weight"), &bp = get("attn.proj.bias");
-    const double scale = 1.0 / std::sqrt(double(c));
-    auto at = [](const Tensor& w, int r, int k, int cols) { return double(w.data[int64_t(r) * cols + k]); };
-    Tensor w({2 * c + 4, c}), b({2 * c + 4});
-    for (int n = 0; n < c; ++n) {
-        for (int k = 0; k < c; ++k) {
-            double kq = 0, vp = 0;
-            for (int o = 0; o < c; ++o) {
-                kq += at(wq, o, n, c) * at(wkv, o, k, c);
-                vp += at(wp, n, o, c) * at(wkv, c + o, k, c);
-            }
-            w.data[int64_t(n) * c + k] = static_cast<float>(scale * kq);
-            w.data[int64_t(c + n) * c + k] = static_cast<float>(vp);
-        }
-        double kb = 0, vb = 0;
-        for (int o = 0; o < c; ++o) {
-            kb += at(wq, o, n, c) * bkv.data[o];
-            vb += at(wp, n, o, c) * bkv.data[c + o];
-        }
-        b.data[n] = static_cast<float>(scale * kb);
-        b.data[c + n] = static_cast<float>(vb);
-    }
-    double bb = 0;
-    for (int k = 0; k < c; ++k) {
-        double acc = 0;
-        for (int o = 0; o < c; ++o) acc += at(wkv, o, k, c) * bq.data[o];
-        w.data[int64_t(2 * c) * c + k] = static_cast<float>(scale * acc);
-    }
-    for (int o = 0; o < c; ++o) bb += double(bq.data[o]) * bkv.data[o];
-    b.data[2 * c] = static_cast<float>(scale * bb);
-    (void)bp;  // added by the attention's epilogue
-    return {w, b};
 }
 
 }  // namespace

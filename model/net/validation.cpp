@@ -6,6 +6,7 @@
 
 #include "host/gpu_tensor.hpp"
 #include "host/ops/gpu_ops.hpp"
+#include "model/net/attention_fold.hpp"
 #include "model/ref/ref_ops.hpp"
 #include "offnet/error.hpp"
 #include "offnet/frame_pipeline.hpp"
@@ -122,6 +123,54 @@ struct LayerChecker {
         Tensor got = run({n, c}, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) { gpu::attention(s, gq, gkv, heads, y); });
         rows.push_back(compare_tensors(name, got, want, kAttnAbs, kAttnRel, kAttnNmse));
     }
+
+    // A folded single-head block (model/net/attention_fold.hpp) as the device runs it (kv linear
+    // with the folded weights, then attention with key bias, proj bias and residual) vs the literal
+    // q, kv, attention and proj on the CPU. Three fp32 linears and an attention: GEMM tolerances.
+    void attention_folded(const std::string& name, const std::string& prefix, int64_t n, int64_t m, int64_t c) {
+        Tensor t = rnd({n, c}), r = rnd({m, c}), x = rnd({n, c});
+        Tensor q = ref::linear(t, w(prefix + "attn.q.weight"), &w(prefix + "attn.q.bias"));
+        const auto [k, v] = ref::split_kv(ref::linear(r, w(prefix + "attn.kv.weight"), &w(prefix + "attn.kv.bias")));
+        Tensor want = ref::linear(ref::attention(q, k, v, 1), w(prefix + "attn.proj.weight"), &w(prefix + "attn.proj.bias"), &x);
+        auto [fw, fb] = fold_attention(st, prefix, static_cast<int>(c));
+        auto gt = gpu::upload(g, t, "t"), gr = gpu::upload(g, r, "r"), gx = gpu::upload(g, x, "x");
+        auto gfw = gpu::upload(g, ref::transpose2d(fw), "kvfold.w"), gfb = gpu::upload(g, fb, "kvfold.b");
+        auto gbp = gpu::upload(g, w(prefix + "attn.proj.bias"), "proj.b");
+        auto gkv = gpu::empty(g, {m, 2 * c + 4}, "kvfold");
+        Tensor got = run({n, c}, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) {
+            gpu::linear(s, gr, gfw, &gfb, nullptr, gkv);
+            gpu::AttentionFolded folded{gbp, gx};
+            gpu::attention(s, gt, gkv, 1, y, &folded);
+        });
+        rows.push_back(compare_tensors(name, got, want, kGemmAbs, kGemmRel, kGemmNmse));
+    }
+
+    // The folded decoder's tail (gpu::decoder_head) with the checkpoint's prediction weights vs
+    // its CPU composition (three upsamplings, sum, ReLU, linear); tolerance of the op test.
+    void decoder_head(const std::string& name, int h, int wd, const int low_h[3], const int low_w[3]) {
+        const Tensor& pw = w("head.linear_pred.weight");  // [classes, D, 1, 1]
+        const Tensor& pb = w("head.linear_pred.bias");
+        const int64_t d = pw.shape[1], classes = pw.shape[0];
+        if (classes > 4) return;  // the device network refuses these itself
+        Tensor pred({d, 4}), bias({4});
+        for (int64_t cl = 0; cl < classes; ++cl) {
+            bias.data[cl] = pb.data[cl];
+            for (int64_t k = 0; k < d; ++k) pred.data[k * 4 + cl] = pw.data[cl * d + k];
+        }
+        Tensor z1 = rnd({int64_t(h) * wd, d});
+        Tensor low[3];
+        for (int i = 0; i < 3; ++i) low[i] = rnd({int64_t(low_h[i]) * low_w[i], d});
+        const Tensor* lowp[3] = {&low[0], &low[1], &low[2]};
+        Tensor want = ref::decoder_head(z1, h, wd, lowp, low_h, low_w, pred, bias);
+        auto gz = gpu::upload(g, z1, "z1"), gp = gpu::upload(g, pred, "pred"), gb = gpu::upload(g, bias, "pred.b");
+        gpu::GpuTensor gl[3];
+        for (int i = 0; i < 3; ++i) gl[i] = gpu::upload(g, low[i], "low");
+        const gpu::GpuTensor* glp[3] = {&gl[0], &gl[1], &gl[2]};
+        Tensor got = run({int64_t(h) * wd, 4}, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) {
+            gpu::decoder_head(s, gz, h, wd, glp, low_h, low_w, gp, gb, y);
+        });
+        rows.push_back(compare_tensors(name, got, want, 1e-4, 1e-4, 1e-10));
+    }
 };
 
 }  // namespace
@@ -151,6 +200,7 @@ std::vector<ValidationRow> validate_network(Engine& engine, const StateDict& sta
             lc.linear(p + "attn.kv", p + "attn.kv", m);
             lc.attention(p + "attn.attention", n, m, c, cfg.heads[i]);
             lc.linear(p + "attn.proj", p + "attn.proj", n, true);
+            if (attention_foldable(cfg, s)) lc.attention_folded(p + "attn (q, kv, proj folded)", p, n, m, c);
             lc.layernorm(p + "norm2", p + "norm2", n, 1e-6f);
             lc.linear(p + "mlp.fc1", p + "mlp.fc1", n);
             lc.dwconv(p + "mlp.dwconv", p + "mlp.dwconv.dwconv", h, w);
@@ -164,6 +214,11 @@ std::vector<ValidationRow> validate_network(Engine& engine, const StateDict& sta
     for (int i = 1; i <= 4; ++i) {
         const int64_t n = int64_t(height / (4 << (i - 1))) * (width / (4 << (i - 1)));
         lc.linear("head.linear_c" + std::to_string(i), "head.linear_c" + std::to_string(i) + ".proj", n);
+    }
+    {
+        const int h4 = height / 4, w4 = width / 4;
+        const int low_h[3] = {h4 / 2, h4 / 4, h4 / 8}, low_w[3] = {w4 / 2, w4 / 4, w4 / 8};
+        lc.decoder_head("head (upsampling sum, ReLU, prediction)", h4, w4, low_h, low_w);
     }
     // The whole network: device (folded decoder) vs the literal CPU reference.
     Tensor rgb = random_tensor({1, 3, height, width}, 101, 0.0f, 1.0f);
