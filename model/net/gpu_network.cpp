@@ -74,6 +74,17 @@ FoldedDecoder fold_decoder(const StateDict& st, const NetConfig& cfg) {
     return out;
 }
 
+// Entries of a folded attention block that its kvfold weight replaces (proj.bias stays: the
+// attention's epilogue adds it).
+bool folded_away(const NetConfig& cfg, const std::string& name) {
+    if (name.rfind("block", 0) != 0 || name.size() < 6) return false;
+    const int stage = name[5] - '0';
+    if (stage < 1 || stage > 4 || !attention_foldable(cfg, stage)) return false;
+    for (const char* part : {".attn.q.", ".attn.kv.", ".attn.proj.weight"})
+        if (name.find(part) != std::string::npos) return true;
+    return false;
+}
+
 }  // namespace
 
 struct GpuNetwork::Impl {
@@ -292,6 +303,7 @@ GpuNetwork::GpuNetwork(Engine& engine, const StateDict& state, int width, int he
     for (const auto& [name, t] : state.tensors) {
         if (is_ignored_entry(name) || name.rfind("head.linear_c", 0) == 0 || name.rfind("head.linear_fuse", 0) == 0)
             continue;  // decoder linears and fusion are uploaded folded
+        if (folded_away(impl_->config, name)) continue;  // in attn.kvfold (below)
         // Linear weights live transposed ([in, out]) on the device; conv weights as PyTorch has them.
         // Convs on token maps with Cin % 4 == 0 run as implicit GEMMs and want [(ky,kx,ci), Cout].
         const bool is_linear = t.rank() == 2;
@@ -319,16 +331,10 @@ GpuNetwork::GpuNetwork(Engine& engine, const StateDict& state, int width, int he
     }
     FoldedDecoder fd = fold_decoder(state, impl_->config);
     {
-        // Prediction weight [2, 256, 1, 1] -> device GEMM layout [256, 4] (columns 2, 3 zero).
-        const Tensor& pw = state.tensors.at("head.linear_pred.weight");
-        const Tensor& pb = state.tensors.at("head.linear_pred.bias");
-        const int64_t d = impl_->config.decoder_dim, classes = impl_->config.num_classes;
-        require(classes <= 4, "GPU network: at most 4 classes supported");
-        Tensor w({d, 4}), b({4});
-        for (int64_t c = 0; c < classes; ++c) {
-            b.data[c] = pb.data[c];
-            for (int64_t k = 0; k < d; ++k) w.data[k * 4 + c] = pw.data[c * d + k];
-        }
+        // Prediction weight [2, 256, 1, 1] -> decoder_head's layout [256, 4] (columns 2, 3 zero).
+        require(impl_->config.num_classes <= 4, "GPU network: at most 4 classes supported");
+        const auto [w, b] = ref::prediction_to_columns4(state.tensors.at("head.linear_pred.weight"),
+                                                        state.tensors.at("head.linear_pred.bias"));
         impl_->weights["decoder.pred"] = gpu::upload(impl_->g(), w, "decoder.pred");
         impl_->weights["decoder.pred_bias"] = gpu::upload(impl_->g(), b, "decoder.pred_bias");
         impl_->bytes += w.bytes() + b.bytes();

@@ -149,14 +149,9 @@ struct LayerChecker {
     // its CPU composition (three upsamplings, sum, ReLU, linear); tolerance of the op test.
     void decoder_head(const std::string& name, int h, int wd, const int low_h[3], const int low_w[3]) {
         const Tensor& pw = w("head.linear_pred.weight");  // [classes, D, 1, 1]
-        const Tensor& pb = w("head.linear_pred.bias");
-        const int64_t d = pw.shape[1], classes = pw.shape[0];
-        if (classes > 4) return;  // the device network refuses these itself
-        Tensor pred({d, 4}), bias({4});
-        for (int64_t cl = 0; cl < classes; ++cl) {
-            bias.data[cl] = pb.data[cl];
-            for (int64_t k = 0; k < d; ++k) pred.data[k * 4 + cl] = pw.data[cl * d + k];
-        }
+        if (pw.shape[0] > 4) return;  // the device network refuses these itself
+        const int64_t d = pw.shape[1];
+        const auto [pred, bias] = ref::prediction_to_columns4(pw, w("head.linear_pred.bias"));
         Tensor z1 = rnd({int64_t(h) * wd, d});
         Tensor low[3];
         for (int i = 0; i < 3; ++i) low[i] = rnd({int64_t(low_h[i]) * low_w[i], d});

@@ -62,4 +62,17 @@ Tensor dwconv_weight_to_taps(const Tensor& w) {
     return t;
 }
 
+std::pair<Tensor, Tensor> prediction_to_columns4(const Tensor& w, const Tensor& b) {
+    require(w.rank() == 4 && w.shape[2] == 1 && w.shape[3] == 1 && b.numel() == w.shape[0],
+            "prediction_to_columns4: weight must be [classes, D, 1, 1] with [classes] bias, got " + w.shape_str());
+    const int64_t classes = w.shape[0], d = w.shape[1];
+    require(classes <= 4, "prediction_to_columns4: at most 4 classes supported, got " + std::to_string(classes));
+    Tensor cols({d, 4}), bias({4});
+    for (int64_t c = 0; c < classes; ++c) {
+        bias.data[c] = b.data[c];
+        for (int64_t k = 0; k < d; ++k) cols.data[k * 4 + c] = w.data[c * d + k];
+    }
+    return {cols, bias};
+}
+
 }  // namespace offnet::ref
