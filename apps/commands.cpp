@@ -36,11 +36,14 @@ const std::vector<Command>& commands() {
          {},
          run_convert},
         {"bench", "benchmark the network (median ms, fps, per-stage GPU time)",
-         "[--weights W | --variant b2 --seed S] [--size 1280x704] [--device DEV] [--rounds N] [--json F] [--compare-torch]",
+         "[--weights W | --variant b2 --seed S] [--size 1280x704] [--device DEV] [--rounds N] [--json F] [--compare-torch]\n"
+         "       offnet bench --ops [--op NAME] [--rounds N] [--device DEV]",
          "Times the recorded forward pass after a warm-up: per-stage GPU timestamps, total wall time\n"
          "(median/min/max), frames per second, parameter count and device memory. Without --weights a\n"
          "seeded random checkpoint of --variant is used. --compare-torch also times PyTorch's eager CPU\n"
-         "forward of the same weights (scripts/bench_torch.py, 2 threads) and prints the ratio.",
+         "forward of the same weights (scripts/bench_torch.py, 2 threads) and prints the ratio.\n"
+         "It also times the sensor pipeline on the bundled ORFD frame (--no-sensor skips it). --ops\n"
+         "times each hot kernel alone at the network's shapes instead (GFLOP/s, GB/s).",
          {{"weights", "W", "checkpoint; default a seeded random one"},
           {"variant", "bN", "encoder size of the random checkpoint (default b2)"},
           {"seed", "N", "seed of the random checkpoint (default 0)"},
