@@ -90,7 +90,7 @@ struct SensorTimes {
     double dense_ms = -1, lidar_ms = -1;
     size_t points = 0;
 };
-SensorTimes sensor_pipeline_ms(Engine& engine, int net_w, int net_h, int rounds) {
+SensorTimes sensor_pipeline_ms(Engine& engine, int net_w, int net_h, int rounds, bool print_stages) {
     SensorTimes out;
     const std::string dir = repo_dir() + "/data/orfd-examples/y0613_1242/";
     const std::string stamp = "1623721491895";
@@ -155,8 +155,11 @@ SensorTimes sensor_pipeline_ms(Engine& engine, int net_w, int net_h, int rounds)
     lidar_in.lidar = &cloud;
     lidar_in.rgb = &rgb;
     out.lidar_ms = time_it(lidar_in);
-    if (std::getenv("OFFNET_BENCH_SENSOR_STAGES"))
-        for (auto& st : pipeline.run(lidar_in, false).stage_times) std::printf("    %s %.1f ms\n", st.stage.c_str(), st.ms);
+    if (print_stages) {
+        std::printf("  stages of one more LiDAR frame (device timestamps; the host's triangulation overlaps "
+                    "project and prepare_rgb):\n");
+        for (auto& st : pipeline.run(lidar_in, false).stage_times) std::printf("    %-22s %8.1f ms\n", st.stage.c_str(), st.ms);
+    }
     return out;
 }
 
@@ -167,6 +170,14 @@ int run_bench(const Args& args) {
     int w = 1280, h = 704;
     args.get_size("size", w, h);
     const int rounds = std::max(1, args.get_int("rounds", 3));
+    if (args.has("sensor-only")) {
+        Engine engine(device_options(args));
+        const SensorTimes t = sensor_pipeline_ms(engine, w, h, rounds, true);
+        std::printf("offnet bench --sensor-only on %s, %d round(s) after a warm-up (1280x720 ORFD frame -> rgb/sn at "
+                    "%dx%d)\n  from dense depth:      %10.1f ms median\n  from a %zu-point LiDAR scan: %.1f ms median\n",
+                    engine.device().name.c_str(), rounds, w, h, t.dense_ms, t.points, t.lidar_ms);
+        return 0;
+    }
     StateDict state = load_weights(args, true);
     const NetConfig cfg = derive_net_config(state);
     const int64_t params = count_parameters(state);
@@ -211,7 +222,7 @@ int run_bench(const Args& args) {
             for (auto& [k, v] : round) per_stage[k].push_back(v);
         }
         if (args.has("profile")) gemm_gflops = gemm_reference_gflops(engine, gemm_ms);
-        if (!args.has("no-sensor")) sensor = sensor_pipeline_ms(engine, w, h, rounds);
+        if (!args.has("no-sensor")) sensor = sensor_pipeline_ms(engine, w, h, rounds, std::getenv("OFFNET_BENCH_SENSOR_STAGES") != nullptr);
     }
     const double med = median(totals);
     std::printf("offnet bench: OFF-Net MiT-%s at %dx%d on %s, %d round(s) after a warm-up\n", cfg.variant.c_str(), w,

@@ -37,13 +37,15 @@ const std::vector<Command>& commands() {
          run_convert},
         {"bench", "benchmark the network (median ms, fps, per-stage GPU time)",
          "[--weights W | --variant b2 --seed S] [--size 1280x704] [--device DEV] [--rounds N] [--json F] [--compare-torch]\n"
-         "       offnet bench --ops [--op NAME] [--rounds N] [--device DEV]",
+         "       offnet bench --ops [--op NAME] [--rounds N] [--device DEV]\n"
+         "       offnet bench --sensor-only [--size 1280x704] [--rounds N] [--device DEV]",
          "Times the recorded forward pass after a warm-up: per-stage GPU timestamps, total wall time\n"
          "(median/min/max), frames per second, parameter count and device memory. Without --weights a\n"
          "seeded random checkpoint of --variant is used. --compare-torch also times PyTorch's eager CPU\n"
          "forward of the same weights (scripts/bench_torch.py, 2 threads) and prints the ratio.\n"
-         "It also times the sensor pipeline on the bundled ORFD frame (--no-sensor skips it). --ops\n"
-         "times each hot kernel alone at the network's shapes instead (GFLOP/s, GB/s).",
+         "It also times the sensor pipeline on the bundled ORFD frame (--no-sensor skips it;\n"
+         "--sensor-only times just that, stage by stage). --ops times each hot kernel alone at the\n"
+         "network's shapes instead (GFLOP/s, GB/s).",
          {{"weights", "W", "checkpoint; default a seeded random one"},
           {"variant", "bN", "encoder size of the random checkpoint (default b2)"},
           {"seed", "N", "seed of the random checkpoint (default 0)"},
@@ -55,6 +57,7 @@ const std::vector<Command>& commands() {
           {"profile", nullptr, "GPU time, GFLOP/s and GB/s per op kind and stage instead of per stage"},
           {"ops", nullptr, "time each hot kernel alone at the network's stage-1 shapes instead"},
           {"no-sensor", nullptr, "skip timing the sensor pipeline on the bundled ORFD frame"},
+          {"sensor-only", nullptr, "time only the sensor pipeline, with its stages (no network)"},
           {"op", "NAME", "with --ops: only the kernels whose name contains NAME"},
           json_flag()},
          run_bench},

@@ -2,9 +2,10 @@
 #extension GL_GOOGLE_include_directive : require
 // prepare_rgb: uint8 HWC (3 bytes per pixel, packed little-endian 4 per uint) -> bilinear resize
 // reproducing OpenCV 4.x cv::resize(INTER_LINEAR) on CV_8UC3 bit for bit -> / 255 -> [3, H, W].
-// Bindings: 0 src uint[ceil(in_h * in_w * 3 / 4)], 1 table int[4 * out_w + 4 * out_h]
+// Bindings: 0 src uint[ceil(in_h * in_w * 3 / 4)], 1 table: RGBA32UI texels [out_w + out_h]
 // (per output column: sx0, sx1, a0, a1; then per output row: sy0, sy1, b0, b1; 11-bit weights,
-// rows and columns already clamped), 2 out float[3 * out_h * out_w].
+// rows and columns already clamped; all non-negative), 2 out float[3 * out_h * out_w].
+// The table is read as texels: two vec4 fetches instead of eight scalar storage loads.
 // Per element: horizontal pass (int) h = S[sx0] * a0 + S[sx1] * a1 on rows sy0 and sy1; vertical
 // pass as OpenCV's SIMD VResizeLinearVec_32s8u (which also covers the row tails in 4.6):
 //   v = ((((h0 >> 4) * b0) >> 16) + (((h1 >> 4) * b1) >> 16) + 2) >> 2, saturated to [0, 255].
@@ -14,7 +15,7 @@
 
 layout(local_size_x = 256) in;
 layout(std430, binding = 0) readonly buffer Src { uint src[]; };
-layout(std430, binding = 1) readonly buffer Table { int tab[]; };
+layout(binding = 1) uniform usamplerBuffer Table;
 layout(std430, binding = 2) writeonly buffer Out { float dst[]; };
 layout(push_constant) uniform Push { PrepareRgbParams p; };
 
@@ -32,9 +33,8 @@ void main() {
         uint pix = idx % plane;
         uint ox = pix % p.out_w, oy = pix / p.out_w;
         uint sc = (p.flags & PREPARE_RGB_BGR) != 0u ? 2u - c : c;
-        ivec4 cx = ivec4(tab[4u * ox], tab[4u * ox + 1u], tab[4u * ox + 2u], tab[4u * ox + 3u]);
-        uint ro = 4u * p.out_w + 4u * oy;
-        ivec4 cy = ivec4(tab[ro], tab[ro + 1u], tab[ro + 2u], tab[ro + 3u]);
+        const ivec4 cx = ivec4(texelFetch(Table, int(ox)));
+        const ivec4 cy = ivec4(texelFetch(Table, int(p.out_w + oy)));
         int h0 = hpass(cy.x, cx.x, cx.y, cx.z, cx.w, sc);
         int h1 = hpass(cy.y, cx.x, cx.y, cx.z, cx.w, sc);
         int v = ((((h0 >> 4) * cy.z) >> 16) + (((h1 >> 4) * cy.w) >> 16) + 2) >> 2;

@@ -50,11 +50,15 @@ void prepare_rgb(vk::CommandSequence& seq, const RgbSource& src, const GpuTensor
     params::PrepareRgbParams p{static_cast<uint32_t>(src.in_w), static_cast<uint32_t>(src.in_h),
                                static_cast<uint32_t>(src.out_w), static_cast<uint32_t>(src.out_h),
                                src.bgr ? PREPARE_RGB_BGR : 0u, 0u, 0u, 0u};
-    const vk::PipelineDesc desc{"prepare_rgb", std::vector<VkDescriptorType>(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER),
-                                sizeof(p), {}};
+    const vk::PipelineDesc desc{"prepare_rgb",
+                                {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
+                                 VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+                                sizeof(p),
+                                {}};
     Grid g = grid_for(static_cast<uint64_t>(rgb.numel()), 256);
-    seq.dispatch(desc, {{src.bytes.get(), vk::Access::Read}, {src.table.get(), vk::Access::Read}, rgb.write()}, &p,
-                 g.x, g.y);
+    vk::BufferRef table{src.table.get(), vk::Access::Read};
+    table.texel_format = VK_FORMAT_R32G32B32A32_UINT;
+    seq.dispatch(desc, {{src.bytes.get(), vk::Access::Read}, table, rgb.write()}, &p, g.x, g.y);
 }
 
 }  // namespace offnet::gpu

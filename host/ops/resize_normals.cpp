@@ -46,10 +46,15 @@ void resize_normals(vk::CommandSequence& seq, const GpuTensor& x, int channels, 
     params::ResizeNormalsParams p{static_cast<uint32_t>(channels), static_cast<uint32_t>(table.in_w),
                                   static_cast<uint32_t>(table.in_h), static_cast<uint32_t>(table.out_w),
                                   static_cast<uint32_t>(table.out_h), 0u, 0u, 0u};
-    const vk::PipelineDesc desc{"resize_normals", std::vector<VkDescriptorType>(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER),
-                                sizeof(p), {}};
+    const vk::PipelineDesc desc{"resize_normals",
+                                {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
+                                 VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+                                sizeof(p),
+                                {}};
     Grid g = grid_for(static_cast<uint64_t>(y.numel()), 256);
-    seq.dispatch(desc, {x.read(), {table.table.get(), vk::Access::Read}, y.write()}, &p, g.x, g.y);
+    vk::BufferRef tab{table.table.get(), vk::Access::Read};
+    tab.texel_format = VK_FORMAT_R32G32B32A32_UINT;
+    seq.dispatch(desc, {x.read(), tab, y.write()}, &p, g.x, g.y);
 }
 
 }  // namespace offnet::gpu

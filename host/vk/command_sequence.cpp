@@ -3,6 +3,7 @@
 #include "host/vk/buffer.hpp"
 #include "host/vk/context.hpp"
 #include "host/vk/vk_check.hpp"
+#include "offnet/error.hpp"
 
 namespace offnet::vk {
 namespace {
@@ -15,20 +16,42 @@ CommandSequence::CommandSequence(VulkanContext& ctx, PipelineCache& pipelines, u
     cmd_ = pool_.allocate();
 }
 
-CommandSequence::~CommandSequence() { reset_descriptor_pools(); }
+CommandSequence::~CommandSequence() {
+    if (in_flight_) {
+        try {
+            fence_.wait();
+        } catch (...) {  // a destructor must not throw; the device is lost anyway
+        }
+    }
+    reset_descriptor_pools();
+}
 
-VkBufferView CommandSequence::texel_view(const Buffer& buffer, VkDeviceSize offset, VkDeviceSize range) {
+VkDeviceSize texel_bytes(VkFormat format) {
+    switch (format) {
+        case VK_FORMAT_R32G32B32A32_SFLOAT:
+        case VK_FORMAT_R32G32B32A32_UINT: return 16;
+        case VK_FORMAT_R16G16B16A16_SFLOAT: return 8;
+        default: throw Error("texel binding: unsupported view format " + std::to_string(int(format)));
+    }
+}
+
+VkBufferView CommandSequence::texel_view(const Buffer& buffer, VkDeviceSize offset, VkDeviceSize range,
+                                         VkFormat format) {
     const auto& lim = ctx_.properties().limits;
-    require(range % 16 == 0, "texel binding of '" + buffer.name() + "': " + std::to_string(range) +
-                                 " bytes is not a whole number of RGBA32F texels");
-    require(range / 16 <= lim.maxTexelBufferElements,
-            "texel binding of '" + buffer.name() + "' has " + std::to_string(range / 16) +
+    const VkDeviceSize texel = texel_bytes(format);
+    require(ctx_.supports_uniform_texel_format(format),
+            "texel binding of '" + buffer.name() + "': the device cannot read view format " +
+                std::to_string(int(format)) + " as a uniform texel buffer");
+    require(range % texel == 0, "texel binding of '" + buffer.name() + "': " + std::to_string(range) +
+                                    " bytes is not a whole number of " + std::to_string(texel) + "-byte texels");
+    require(range / texel <= lim.maxTexelBufferElements,
+            "texel binding of '" + buffer.name() + "' has " + std::to_string(range / texel) +
                 " texels, more than the device's maxTexelBufferElements");
     require(offset % lim.minTexelBufferOffsetAlignment == 0,
             "texel binding of '" + buffer.name() + "': offset not aligned to minTexelBufferOffsetAlignment");
     VkBufferViewCreateInfo ci{VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO};
     ci.buffer = buffer.handle();
-    ci.format = VK_FORMAT_R32G32B32A32_SFLOAT;
+    ci.format = format;
     ci.offset = offset;
     ci.range = range;
     VkBufferView view;
@@ -70,6 +93,7 @@ VkDescriptorSet CommandSequence::allocate_set(VkDescriptorSetLayout layout) {
 
 void CommandSequence::begin() {
     require(!recording_, "CommandSequence::begin called twice without end");
+    if (in_flight_) wait();
     OFFNET_VK(vkResetCommandBuffer(cmd_, 0));
     reset_descriptor_pools();
     states_.clear();
@@ -150,7 +174,7 @@ void CommandSequence::dispatch(const PipelineDesc& desc, const std::vector<Buffe
         infos[i] = {b.buffer->handle(), b.offset, range};
         if (texel) {
             require(b.access == Access::Read, "texel binding " + std::to_string(i) + " of '" + desc.shader + "' must be read-only");
-            views[i] = texel_view(*b.buffer, b.offset, range);
+            views[i] = texel_view(*b.buffer, b.offset, range, b.texel_format);
         }
         writes[i] = VkWriteDescriptorSet{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
         writes[i].dstSet = set;
@@ -224,17 +248,30 @@ void CommandSequence::end() {
 }
 
 void CommandSequence::submit_and_wait() {
+    submit();
+    wait();
+}
+
+void CommandSequence::submit() {
     require(recorded_ && !recording_, "submit of a CommandSequence that was not recorded (begin/end)");
+    if (in_flight_) wait();
     fence_.reset();
     VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
     si.commandBufferCount = 1;
     si.pCommandBuffers = &cmd_;
     OFFNET_VK(vkQueueSubmit(ctx_.queue(), 1, &si, fence_.handle()));
+    in_flight_ = true;
+}
+
+void CommandSequence::wait() {
+    require(in_flight_, "wait on a CommandSequence with no submission in flight");
+    in_flight_ = false;
     fence_.wait();
     ctx_.throw_if_validation_failed();
 }
 
 std::vector<std::pair<std::string, double>> CommandSequence::stage_times_ms() const {
+    require(!in_flight_, "stage times of a CommandSequence still in flight (wait() first)");
     std::vector<std::pair<std::string, double>> out;
     auto ms = timestamps_.read_ms();
     for (size_t i = 0; i < labels_.size() && i + 1 < ms.size(); ++i) out.emplace_back(labels_[i], ms[i + 1] - ms[i]);

@@ -27,10 +27,18 @@ struct BufferRef {
     Access access = Access::Read;
     VkDeviceSize offset = 0;
     VkDeviceSize range = VK_WHOLE_SIZE;  // bytes from offset; VK_WHOLE_SIZE = to the end
+    // Format of the view when the binding is a VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER: RGBA32F
+    // (float tensors), RGBA16F (fp16 storage: texelFetch still returns a vec4 of floats) or
+    // RGBA32UI (integer tables, read with a usamplerBuffer).
+    VkFormat texel_format = VK_FORMAT_R32G32B32A32_SFLOAT;
 };
-// A binding whose PipelineDesc type is VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER is read through an
-// RGBA32F buffer view (texelFetch: one vec4 per texel). lavapipe runs texel fetches through its
-// vectorised sampler path, several times faster than storage-buffer loads with varying addresses.
+// A binding whose PipelineDesc type is VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER is read through a
+// buffer view of BufferRef::texel_format (texelFetch: one 4-component texel each). lavapipe runs
+// texel fetches through its vectorised sampler path, several times faster than storage-buffer
+// loads with varying addresses.
+
+// Bytes of one texel of a texel-buffer view format (the formats BufferRef allows).
+VkDeviceSize texel_bytes(VkFormat format);
 
 class CommandSequence {
 public:
@@ -50,6 +58,11 @@ public:
     void mark(const std::string& label);
     void end();
     void submit_and_wait();
+    // submit() then wait(): the host can work while the device runs the sequence. A sequence
+    // with a submission in flight is waited for before it is re-submitted, re-recorded or freed.
+    void submit();
+    void wait();
+    bool in_flight() const { return in_flight_; }
     bool recording() const { return recording_; }
     VulkanContext& context() const { return ctx_; }
     size_t dispatch_count() const { return dispatches_; }
@@ -61,7 +74,7 @@ public:
 private:
     VkDescriptorSet allocate_set(VkDescriptorSetLayout layout);
     void reset_descriptor_pools();
-    VkBufferView texel_view(const Buffer& buffer, VkDeviceSize offset, VkDeviceSize range);
+    VkBufferView texel_view(const Buffer& buffer, VkDeviceSize offset, VkDeviceSize range, VkFormat format);
 
     struct BufferState {
         bool written = false;  // written since the last barrier
@@ -75,12 +88,13 @@ private:
     TimestampQueryPool timestamps_;
     VkCommandBuffer cmd_ = VK_NULL_HANDLE;
     std::vector<VkDescriptorPool> descriptor_pools_;
-    std::vector<VkBufferView> texel_views_;  // RGBA32F views for texel-buffer bindings
+    std::vector<VkBufferView> texel_views_;  // views for texel-buffer bindings
     uint32_t sets_in_last_pool_ = 0;
     std::map<VkBuffer, BufferState> states_;
     std::vector<std::string> labels_;
     bool recording_ = false;
     bool recorded_ = false;
+    bool in_flight_ = false;
     size_t dispatches_ = 0;
     size_t barriers_ = 0;
 };

@@ -276,3 +276,17 @@ void VulkanContext::throw_if_validation_failed() {
 namespace offnet {
 std::vector<DeviceInfo> list_devices() { return vk::VulkanContext::enumerate(); }
 }  // namespace offnet
+
+namespace offnet::vk {
+
+bool VulkanContext::supports_uniform_texel_format(VkFormat format) {
+    auto it = texel_format_support_.find(format);
+    if (it != texel_format_support_.end()) return it->second;
+    VkFormatProperties fp{};
+    vkGetPhysicalDeviceFormatProperties(physical_, format, &fp);
+    const bool ok = (fp.bufferFeatures & VK_FORMAT_FEATURE_UNIFORM_TEXEL_BUFFER_BIT) != 0;
+    texel_format_support_[format] = ok;
+    return ok;
+}
+
+}  // namespace offnet::vk

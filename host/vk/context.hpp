@@ -4,6 +4,7 @@
 #pragma once
 #include <vulkan/vulkan.h>
 
+#include <map>
 #include <mutex>
 #include <string>
 #include <vector>
@@ -29,6 +30,8 @@ public:
     bool validation_enabled() const { return validation_; }
     float timestamp_period_ns() const { return props_.limits.timestampPeriod; }
     bool timestamps_supported() const { return timestamps_; }
+    // Whether a buffer view of `format` can be read with texelFetch (cached per format).
+    bool supports_uniform_texel_format(VkFormat format);
 
     // Throws an Error listing every validation message received so far (and clears them).
     void throw_if_validation_failed();
@@ -53,6 +56,7 @@ private:
     DeviceInfo info_;
     bool validation_ = false;
     bool timestamps_ = false;
+    std::map<VkFormat, bool> texel_format_support_;
     std::mutex messages_mutex_;
     std::vector<std::string> messages_;
 };

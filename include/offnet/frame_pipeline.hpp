@@ -5,11 +5,12 @@
 // twin on the CPU references (model/ref), with the same API, so the two can be compared stage by
 // stage (offnet validate, tests/test_sensor_gpu.cpp).
 //
-// GPU structure: sequence "project" (points -> sparse), then the Delaunay triangulation on the
-// host (cv::Subdiv2D, as the reference: a GPU Delaunay is not worth it at ~20-100k points), then
-// sequence "frame" (rasterize -> SNE -> normals resize -> rgb preparation). Point and triangle
-// counts live in their buffers, so the sequences replay for any scan up to the recorded capacity
-// (a larger one re-records with a bigger capacity). With a dense-depth input only "frame" runs.
+// GPU structure: sequence "project" (points -> sparse, and the rgb preparation, which needs no
+// depth) runs on the device while the host triangulates the points (Qhull, as SciPy: see
+// model/ref/depth_completion.cpp); then sequence "frame" (rasterize -> SNE -> normals resize).
+// Point and triangle counts live in their buffers, so the sequences replay for any scan up to
+// the recorded capacity (a larger one re-records with a bigger capacity). With a dense-depth
+// input only "frame" runs, and it prepares rgb too.
 #pragma once
 #include <memory>
 #include <string>

@@ -74,15 +74,29 @@ struct FramePipeline::Impl {
         }
     }
 
-    void record_project() {
+    // What project_seq was recorded for: the rgb size it prepares (-1: none).
+    int project_rgb_w = -1, project_rgb_h = -1;
+
+    // LiDAR input: "project" also prepares the rgb tensor, which needs no depth, so both run on
+    // the device while the host triangulates (FramePipeline::run).
+    void record_project(const ImageU8* image) {
         project_seq = std::make_unique<vk::CommandSequence>(g.ctx, g.pipelines);
-        project_seq->begin();
-        gpu::point_projection(*project_seq, cfg.projection, points, keys, sparse);
-        project_seq->mark("project");
-        project_seq->end();
+        auto& s = *project_seq;
+        s.begin();
+        gpu::point_projection(s, cfg.projection, points, keys, sparse);
+        s.mark("project");
+        if (image) {
+            gpu::prepare_rgb(s, rgb_src, rgb);
+            s.mark("prepare_rgb");
+        }
+        s.end();
+        project_rgb_w = image ? image->width : -1;
+        project_rgb_h = image ? image->height : -1;
         ++recordings;
     }
 
+    // "frame": rasterize (LiDAR input) -> SNE -> normals resize, and for a dense-depth input the
+    // rgb preparation.
     void record_frame(bool lidar, const ImageU8* image) {
         frame_seq = std::make_unique<vk::CommandSequence>(g.ctx, g.pipelines);
         auto& s = *frame_seq;
@@ -98,7 +112,7 @@ struct FramePipeline::Impl {
         if (cfg.compute_normals && cfg.net_width > 0) {
             gpu::resize_normals(s, normals, 3, sn_table, sn);
             s.mark("resize_sn");
-            if (image) {
+            if (image && !lidar) {
                 gpu::prepare_rgb(s, rgb_src, rgb);
                 s.mark("prepare_rgb");
             }
@@ -123,44 +137,50 @@ FrameResults FramePipeline::run(const FrameInputs& in, bool intermediates) {
     check_inputs(c, in);
     FrameResults r;
     const bool lidar = in.lidar != nullptr;
+    const bool want_rgb = in.rgb && c.net_width > 0 && c.compute_normals;
     bool rerecord_frame = !m.frame_seq || m.frame_lidar != lidar;
+    bool rerecord_project = false;
+    if (want_rgb) {
+        if (!m.rgb_src.bytes || m.rgb_src.in_w != in.rgb->width || m.rgb_src.in_h != in.rgb->height) {
+            m.rgb_src = gpu::rgb_source(m.g, in.rgb->width, in.rgb->height, c.net_width, c.net_height, false, "frame.rgb_src");
+            rerecord_frame = rerecord_project = true;
+        }
+        gpu::upload_rgb(in.rgb->data.data(), in.rgb->data.size(), m.rgb_src);
+    }
+    const ImageU8* rgb_image = want_rgb ? in.rgb : nullptr;
     if (lidar) {
         require(c.projection.width == c.width, "FramePipeline: a LiDAR input needs FrameConfig::projection");
         if (!m.points.buffer || in.lidar->size() > m.points.capacity) {
             m.points = gpu::point_buffer(m.g, static_cast<uint32_t>(std::max<size_t>(in.lidar->size(), 1) * 5 / 4 + 1024),
                                          "frame.points");
-            m.record_project();
+            rerecord_project = true;
         }
+        if (!m.project_seq || want_rgb != (m.project_rgb_w >= 0)) rerecord_project = true;
+        if (rerecord_project) m.record_project(rgb_image);
         gpu::upload_points(*in.lidar, m.points);
-        m.project_seq->submit_and_wait();
-        for (auto& [label, ms] : m.project_seq->stage_times_ms()) r.stage_times.push_back({label, ms});
-        r.sparse = gpu::download(m.sparse);
+        // The device projects the points and prepares rgb while the host triangulates.
+        m.project_seq->submit();
         const auto t0 = Clock::now();
         // The triangulation needs the points in scan order with duplicates (what SciPy gives Qhull;
         // the sparse image has lost both), so the host projects them once more (the CPU reference,
         // whose sparse image the GPU's equals bit for bit: tests/test_sensor_gpu.cpp).
         const Triangulation tri = delaunay_triangulate(project_points(*in.lidar, c.projection), c.width, c.height);
+        const double triangulate_ms = ms_since(t0);
+        m.project_seq->wait();
+        for (auto& [label, ms] : m.project_seq->stage_times_ms()) r.stage_times.push_back({label, ms});
         if (!m.tris.buffer || tri.triangles.size() > m.tris.capacity) {
             m.tris = gpu::triangle_buffer(m.g, static_cast<uint32_t>(std::max<size_t>(tri.triangles.size(), 1) * 5 / 4 + 1024),
                                           "frame.triangles");
             rerecord_frame = true;
         }
         gpu::upload_triangles(tri, m.tris);
-        r.stage_times.push_back({"triangulate (host)", ms_since(t0)});
-        if (!intermediates) r.sparse = Tensor();
+        r.stage_times.push_back({"triangulate (host)", triangulate_ms});
+        if (intermediates) r.sparse = gpu::download(m.sparse);
     } else {
         gpu::upload_into(*in.dense_depth, m.dense);
+        if (want_rgb != (m.frame_rgb_w >= 0)) rerecord_frame = true;
     }
-    const bool want_rgb = in.rgb && c.net_width > 0 && c.compute_normals;
-    if (want_rgb) {
-        if (!m.rgb_src.bytes || m.rgb_src.in_w != in.rgb->width || m.rgb_src.in_h != in.rgb->height) {
-            m.rgb_src = gpu::rgb_source(m.g, in.rgb->width, in.rgb->height, c.net_width, c.net_height, false, "frame.rgb_src");
-            rerecord_frame = true;
-        }
-        gpu::upload_rgb(in.rgb->data.data(), in.rgb->data.size(), m.rgb_src);
-    }
-    if (want_rgb != (m.frame_rgb_w >= 0)) rerecord_frame = true;
-    if (rerecord_frame) m.record_frame(lidar, want_rgb ? in.rgb : nullptr);
+    if (rerecord_frame) m.record_frame(lidar, rgb_image);
     m.frame_seq->submit_and_wait();
     for (auto& [label, ms] : m.frame_seq->stage_times_ms()) r.stage_times.push_back({label, ms});
     if (intermediates) {
