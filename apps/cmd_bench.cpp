@@ -193,6 +193,7 @@ int run_bench(const Args& args) {
     uint64_t peak = 0;
     SensorTimes sensor;
     if (wants_cpu(args)) {
+        if (args.has("fp16-storage")) throw UsageError("--fp16-storage needs a Vulkan device, not --device cpu");
         CpuNetwork net(state);
         device = "cpu-reference";
         net.forward(rgb, sn);  // warm-up
@@ -204,7 +205,10 @@ int run_bench(const Args& args) {
     } else {
         Engine engine(device_options(args));
         device = engine.device().name;
-        GpuNetwork net(engine, state, w, h, args.has("profile"));
+        GpuNetworkOptions net_options;
+        net_options.profile = args.has("profile");
+        net_options.fp16_storage = args.has("fp16-storage");
+        GpuNetwork net(engine, state, w, h, net_options);
         peak = net.device_bytes();
         net.forward(rgb, sn);  // warm-up: JIT compilation of every pipeline, first-touch of memory
         for (auto& [label, f] : net.op_flops()) {
@@ -225,8 +229,8 @@ int run_bench(const Args& args) {
         if (!args.has("no-sensor")) sensor = sensor_pipeline_ms(engine, w, h, rounds, std::getenv("OFFNET_BENCH_SENSOR_STAGES") != nullptr);
     }
     const double med = median(totals);
-    std::printf("offnet bench: OFF-Net MiT-%s at %dx%d on %s, %d round(s) after a warm-up\n", cfg.variant.c_str(), w,
-                h, device.c_str(), rounds);
+    std::printf("offnet bench: OFF-Net MiT-%s at %dx%d on %s, %d round(s) after a warm-up%s\n", cfg.variant.c_str(), w,
+                h, device.c_str(), rounds, args.has("fp16-storage") ? ", fp16 storage" : "");
     std::printf("  parameters:          %lld\n", static_cast<long long>(params));
     if (peak) std::printf("  device memory:       %.1f MiB (weights + activations)\n", peak / 1048576.0);
     if (!per_stage.empty())
@@ -274,7 +278,8 @@ int run_bench(const Args& args) {
     if (args.has("json")) {
         std::ofstream f(args.get("json"));
         f << "{\"variant\": \"" << cfg.variant << "\", \"width\": " << w << ", \"height\": " << h << ", \"device\": \""
-          << device << "\", \"rounds\": " << rounds << ", \"median_ms\": " << med << ", \"fps\": " << 1000.0 / med
+          << device << "\", \"rounds\": " << rounds
+          << ", \"fp16_storage\": " << (args.has("fp16-storage") ? "true" : "false") << ", \"median_ms\": " << med << ", \"fps\": " << 1000.0 / med
           << ", \"sensor_dense_ms\": " << sensor.dense_ms << ", \"sensor_lidar_ms\": " << sensor.lidar_ms
           << ", \"params\": " << params << ", \"gflop_per_frame\": " << total_flops / 1e9 << ", \"peak_device_bytes\": " << peak << ", \"stages_ms\": {";
         bool first = true;

@@ -58,6 +58,7 @@ const std::vector<Command>& commands() {
           {"ops", nullptr, "time each hot kernel alone at the network's stage-1 shapes instead"},
           {"no-sensor", nullptr, "skip timing the sensor pipeline on the bundled ORFD frame"},
           {"sensor-only", nullptr, "time only the sensor pipeline, with its stages (no network)"},
+          {"fp16-storage", nullptr, "store weights and activations as fp16 (fp32 arithmetic)"},
           {"op", "NAME", "with --ops: only the kernels whose name contains NAME"},
           json_flag()},
          run_bench},

@@ -58,6 +58,7 @@ std::vector<FlagSpec> runner_flags() {
     return {{"model", "offnet|geometric", "OFF-Net (needs --weights; default) or the geometric baseline"},
             {"format", "orfd|kitti", "calibration/depth/scan conventions (default orfd)"},
             {"size", "WxH", "network input size, multiples of 32 (default 1280x704)"},
+            {"fp16-storage", nullptr, "store the network's weights and activations as fp16 (fp32 arithmetic; device only)"},
             {"max-angle", "DEG", "geometric: max angle of a normal to the ground plane (default 20)"},
             {"max-height", "M", "geometric: max distance of a point to the plane (default 0.25)"},
             {"ransac-iterations", "N", "geometric: RANSAC iterations (default 200)"}};
@@ -72,6 +73,7 @@ RunnerOptions runner_options(const Args& args) {
     if (format != "orfd" && format != "kitti") throw UsageError("--format must be orfd or kitti, got '" + format + "'");
     o.kitti = format == "kitti";
     args.get_size("size", o.net_width, o.net_height);
+    o.fp16_storage = args.has("fp16-storage");
     if (o.net_width % 32 || o.net_height % 32)
         throw UsageError("--size " + args.get("size") + ": width and height must be multiples of 32 (e.g. 1280x704)");
     o.geometric_params.max_angle_deg = static_cast<float>(args.get_double("max-angle", o.geometric_params.max_angle_deg));

@@ -2,33 +2,58 @@
 
 #include <algorithm>
 
+#include "host/half_float.hpp"
 #include "offnet/error.hpp"
 
 namespace offnet::gpu {
 
-GpuTensor empty(Gpu& gpu, std::vector<int64_t> shape, const std::string& name) {
+GpuTensor empty(Gpu& gpu, std::vector<int64_t> shape, const std::string& name, Storage storage) {
     GpuTensor t;
     t.shape = std::move(shape);
-    t.buffer = std::make_shared<vk::Buffer>(gpu.ctx, static_cast<VkDeviceSize>(t.numel()) * sizeof(float), name);
+    t.storage = storage;
+    require(!t.half() || t.numel() % 4 == 0, "fp16 tensor '" + name + "' of shape " + shape_to_string(t.shape) +
+                                                 " is not a whole number of 4-value texels");
+    t.buffer = std::make_shared<vk::Buffer>(gpu.ctx, static_cast<VkDeviceSize>(t.numel()) * t.element_bytes(), name);
     return t;
 }
 
-GpuTensor upload(Gpu& gpu, const Tensor& t, const std::string& name) {
-    GpuTensor g = empty(gpu, t.shape, name);
-    g.buffer->upload(t.ptr(), t.bytes());
+GpuTensor upload(Gpu& gpu, const Tensor& t, const std::string& name, Storage storage) {
+    GpuTensor g = empty(gpu, t.shape, name, storage);
+    upload_into(t, g);
     return g;
 }
 
 void upload_into(const Tensor& t, GpuTensor& dst) {
     require(t.shape == dst.shape, "upload of a " + t.shape_str() + " tensor into GPU tensor '" + dst.buffer->name() +
                                       "' of shape " + shape_to_string(dst.shape));
-    dst.buffer->upload(t.ptr(), t.bytes());
+    if (!dst.half()) {
+        dst.buffer->upload(t.ptr(), t.bytes());
+        return;
+    }
+    std::vector<uint16_t> h(t.data.size());
+    for (size_t i = 0; i < h.size(); ++i) h[i] = float_to_half(t.data[i]);
+    dst.buffer->upload(h.data(), h.size() * sizeof(uint16_t));
 }
 
 Tensor download(const GpuTensor& t) {
     Tensor out(t.shape);
-    t.buffer->download(out.ptr(), out.bytes());
+    if (!t.half()) {
+        t.buffer->download(out.ptr(), out.bytes());
+        return out;
+    }
+    std::vector<uint16_t> h(out.data.size());
+    t.buffer->download(h.data(), h.size() * sizeof(uint16_t));
+    for (size_t i = 0; i < h.size(); ++i) out.data[i] = half_to_float(h[i]);
     return out;
+}
+
+void require_f32(const GpuTensor& t, const std::string& op) {
+    require(!t.half(), op + ": tensor '" + (t.buffer ? t.buffer->name() : std::string("?")) +
+                           "' is stored as fp16; this op reads and writes float32 only");
+}
+
+std::string variant_for_output(const std::string& shader, const GpuTensor& out) {
+    return out.half() ? shader + "_f16" : shader;
 }
 
 Grid grid_for(uint64_t n, uint32_t local_size) {

@@ -1,5 +1,6 @@
-// GpuTensor: a float32 tensor living in a device buffer (shape + buffer), and Gpu: the device
-// context with its pipeline cache. Upload/download copy between Tensor and GpuTensor.
+// GpuTensor: a tensor living in a device buffer (shape + buffer), stored as float32 or, for the
+// fp16-storage path, as binary16 (arithmetic in shaders stays float32); and Gpu: the device
+// context with its pipeline cache. Upload/download copy (and convert) between Tensor and GpuTensor.
 #pragma once
 #include <memory>
 #include <string>
@@ -19,21 +20,44 @@ struct Gpu {
     vk::PipelineCache pipelines;
 };
 
+// How a tensor's elements are stored. F16 tensors are read through RGBA16F texel views and
+// written only by the `_f16` shader variants (CommandSequence::dispatch checks both).
+enum class Storage { F32, F16 };
+
 struct GpuTensor {
     std::shared_ptr<vk::Buffer> buffer;
     std::vector<int64_t> shape;
+    Storage storage = Storage::F32;
 
     int64_t numel() const { return shape_numel(shape); }
     int64_t dim(int i) const { return shape.at(static_cast<size_t>(i < 0 ? static_cast<int>(shape.size()) + i : i)); }
-    vk::BufferRef read() const { return {buffer.get(), vk::Access::Read}; }
-    vk::BufferRef write() const { return {buffer.get(), vk::Access::Write}; }
-    vk::BufferRef read_write() const { return {buffer.get(), vk::Access::ReadWrite}; }
+    bool half() const { return storage == Storage::F16; }
+    int element_bytes() const { return half() ? 2 : 4; }
+    vk::BufferRef read() const { return ref(vk::Access::Read); }
+    vk::BufferRef write() const { return ref(vk::Access::Write); }
+    vk::BufferRef read_write() const { return ref(vk::Access::ReadWrite); }
+
+private:
+    vk::BufferRef ref(vk::Access access) const {
+        vk::BufferRef r{buffer.get(), access};
+        r.half_storage = half();
+        r.texel_format = half() ? VK_FORMAT_R16G16B16A16_SFLOAT : VK_FORMAT_R32G32B32A32_SFLOAT;
+        return r;
+    }
 };
 
-GpuTensor empty(Gpu& gpu, std::vector<int64_t> shape, const std::string& name);
-GpuTensor upload(Gpu& gpu, const Tensor& t, const std::string& name);
+// F16 tensors need a whole number of 4-value texels (numel % 4 == 0).
+GpuTensor empty(Gpu& gpu, std::vector<int64_t> shape, const std::string& name, Storage storage = Storage::F32);
+GpuTensor upload(Gpu& gpu, const Tensor& t, const std::string& name, Storage storage = Storage::F32);
 void upload_into(const Tensor& t, GpuTensor& dst);
 Tensor download(const GpuTensor& t);
+
+// Fails with a message naming `op` and the tensor when `t` is stored as fp16: for ops whose
+// shaders read or write float32 storage buffers.
+void require_f32(const GpuTensor& t, const std::string& op);
+// The variant of `shader` that writes `out`'s storage: `shader` itself, or its "_f16" variant
+// (shaders/variants.txt) for an fp16 tensor.
+std::string variant_for_output(const std::string& shader, const GpuTensor& out);
 
 // Work groups for `n` invocations of `local_size` (1-D, capped; see OFFNET_FOR_EACH_INDEX).
 struct Grid {

@@ -24,7 +24,7 @@ layout(binding = 0) uniform samplerBuffer Q4;   // [N, C/4] texels
 layout(binding = 1) uniform samplerBuffer KV4;  // [M, 2C/4] texels ([M, (2C+4)/4] with a key bias)
 layout(binding = 2) uniform samplerBuffer Bias4;  // [C/4] texels (ATTENTION_BIAS_RESIDUAL)
 layout(binding = 3) uniform samplerBuffer Res4;   // [N, C/4] texels (ATTENTION_BIAS_RESIDUAL)
-layout(std430, binding = 4) writeonly buffer OBuf { vec4 O4[]; };
+layout(std430, binding = 4) writeonly buffer OBuf { OFFNET_STORED_VEC4 O4[]; };  // fp32 or fp16 (common.glsl)
 layout(push_constant) uniform Push { AttentionParams p; };
 // p.flags as a specialization constant: the flagged fetches are compiled in or out, never a
 // branch around a texel fetch (that made the folded form 25% slower on lavapipe).
@@ -90,8 +90,8 @@ const uint KEY_TILE = 8u;
         FOR_Q(PV_QUERY, T)                                                           \
     }
 #define STORE_J(Q, J, _)                                                             \
-    O4[n0_##Q * c4 + h4 + J] = o_##Q##_##J * inv_##Q +                              \
-        (bias_residual ? texelFetch(Bias4, int(h4 + J)) + texelFetch(Res4, int(n0_##Q * c4 + h4 + J)) : vec4(0.0));
+    O4[n0_##Q * c4 + h4 + J] = OFFNET_STORE_VEC4(o_##Q##_##J * inv_##Q +             \
+        (bias_residual ? texelFetch(Bias4, int(h4 + J)) + texelFetch(Res4, int(n0_##Q * c4 + h4 + J)) : vec4(0.0)));
 #define STORE_QUERY(Q, _)                                                            \
     if (n0 + Q < p.num_queries) {                                                    \
         const uint n0_##Q = n0 + Q;                                                  \

@@ -15,7 +15,7 @@ layout(local_size_x = 64) in;
 layout(binding = 0) uniform samplerBuffer In4;  // [H*W, C/4] texels
 layout(binding = 1) uniform samplerBuffer W4;   // [K*K, C/4] texels
 layout(binding = 2) uniform samplerBuffer Bias4;  // [C/4] texels
-layout(std430, binding = 3) writeonly buffer OutBuf { vec4 Out4[]; };
+layout(std430, binding = 3) writeonly buffer OutBuf { OFFNET_STORED_VEC4 Out4[]; };  // fp32 or fp16 (common.glsl)
 layout(push_constant) uniform Push { DwConvVec4Params p; };
 
 layout(constant_id = 0) const uint KERNEL = 3;  // kernel size, fixed per pipeline so loops unroll
@@ -53,7 +53,7 @@ void main() {
             if (x >= int(p.width)) break;
             vec4 a = acc[i];
             if ((p.flags & DWCONV_GELU) != 0u) a = vec4(gelu(a.x), gelu(a.y), gelu(a.z), gelu(a.w));
-            Out4[(uint(y) * p.width + uint(x)) * c4_count + c4] = a;
+            Out4[(uint(y) * p.width + uint(x)) * c4_count + c4] = OFFNET_STORE_VEC4(a);
         }
     }
 }

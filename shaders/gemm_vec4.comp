@@ -31,7 +31,7 @@ layout(binding = 0) uniform samplerBuffer A4;    // X [M, K/4] or In [H*W, Cin/4
 layout(binding = 1) uniform samplerBuffer WT4;   // [K, N/4] texels
 layout(binding = 2) uniform samplerBuffer Bias4;  // [N/4] texels
 layout(binding = 3) uniform samplerBuffer Res4;   // residual [M, N/4] texels
-layout(std430, binding = 4) writeonly buffer YBuf { vec4 Y4[]; };
+layout(std430, binding = 4) writeonly buffer YBuf { OFFNET_STORED_VEC4 Y4[]; };  // fp32 or fp16 (common.glsl)
 layout(push_constant) uniform Push { GemmVec4Params p; };
 // The flags as a specialization constant: the epilogue's bias and residual fetches are compiled
 // in or out rather than branched around (a branch around a texel fetch is slow on lavapipe).
@@ -55,7 +55,7 @@ layout(constant_id = 0) const uint FLAGS = 0u;
         if ((FLAGS & LINEAR_HAS_RESIDUAL) != 0u)                                             \
             v += texelFetch(Res4, int((m0 + R) * n4_count + n4_0 + C));                        \
         if ((FLAGS & LINEAR_RELU) != 0u) v = max(v, vec4(0.0));                              \
-        Y4[(m0 + R) * n4_count + n4_0 + C] = v PERTURBATION;                                   \
+        Y4[(m0 + R) * n4_count + n4_0 + C] = OFFNET_STORE_VEC4(v PERTURBATION);                \
     }
 #define STORE_ROW(R, _) FOR_COLS(STORE_ONE, R, _)
 #ifdef OFFNET_PERTURB

@@ -15,7 +15,7 @@ layout(local_size_x = 64) in;
 layout(binding = 0) uniform samplerBuffer X4;      // [rows, cols/4] texels
 layout(binding = 1) uniform samplerBuffer Gamma4;  // [cols/4] texels
 layout(binding = 2) uniform samplerBuffer Beta4;   // [cols/4] texels
-layout(std430, binding = 3) writeonly buffer YBuf { vec4 Y4[]; };
+layout(std430, binding = 3) writeonly buffer YBuf { OFFNET_STORED_VEC4 Y4[]; };  // fp32 or fp16 (common.glsl)
 #else
 layout(std430, binding = 0) readonly buffer XBuf { float X[]; };
 layout(std430, binding = 1) readonly buffer GammaBuf { float Gamma[]; };
@@ -39,7 +39,8 @@ void main() {
         }
         const float inv_std = 1.0 / sqrt((sq4.x + sq4.y + sq4.z + sq4.w) / float(p.cols) + p.eps);
         for (int c4 = 0; c4 < int(c4_count); ++c4)
-            Y4[base + c4] = (texelFetch(X4, base + c4) - mean) * inv_std * texelFetch(Gamma4, c4) + texelFetch(Beta4, c4);
+            Y4[base + c4] = OFFNET_STORE_VEC4((texelFetch(X4, base + c4) - mean) * inv_std * texelFetch(Gamma4, c4) +
+                                              texelFetch(Beta4, c4));
 #else
         uint base = r * p.cols;
         float sum = 0.0;

@@ -164,6 +164,18 @@ TEST(CliEndToEnd, BenchPrintsProfileSensorShareAndKernels) {
         EXPECT_NE(j.find(key), std::string::npos) << key << " missing from " << j;
     EXPECT_EQ(j.find("\"sensor_dense_ms\": -1"), std::string::npos) << "the sensor pipeline was not timed: " << j;
 
+    // fp16 storage (its parity is tests/test_network.cpp's) and the sensor-only timing.
+    ASSERT_EQ(run_command(cli() + " bench --variant b1 --size 64x64 --rounds 1 --no-sensor --fp16-storage --json " + json +
+                          " > " + log + " 2>&1"),
+              0)
+        << read_file(log);
+    EXPECT_NE(read_file(log).find(", fp16 storage"), std::string::npos) << read_file(log);
+    EXPECT_NE(read_file(json).find("\"fp16_storage\": true"), std::string::npos) << read_file(json);
+    EXPECT_EQ(run_command(cli() + " bench --device cpu --fp16-storage > " + log + " 2>&1"), 2) << read_file(log);
+    ASSERT_EQ(run_command(cli() + " bench --sensor-only --size 320x192 --rounds 1 > " + log + " 2>&1"), 0) << read_file(log);
+    for (const char* want : {"triangulate (host)", "prepare_rgb", "from a 20000-point LiDAR scan"})
+        EXPECT_NE(read_file(log).find(want), std::string::npos) << want << " missing from:\n" << read_file(log);
+
     ASSERT_EQ(run_command(cli() + " bench --ops --op layernorm --rounds 1 > " + log + " 2>&1"), 0) << read_file(log);
     EXPECT_NE(read_file(log).find("layernorm 64"), std::string::npos) << read_file(log);
     EXPECT_NE(read_file(log).find("GB/s"), std::string::npos) << read_file(log);

@@ -17,6 +17,7 @@ using namespace offnet;
 
 namespace {
 const test::Tolerance kNetTol{1e-3, 1e-3, 1e-8};
+
 }
 
 TEST(NetworkParity, B1SmallCpuAndGpu) {
@@ -32,6 +33,13 @@ TEST(NetworkParity, B2SmallCpuAndGpu) {
 TEST(NetworkParity, B1NonSquareGpu) {
     if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
     test::check_network_against_torch(test::net_golden("b1", 160, 32, 2), false, true, kNetTol, 0.9999);
+}
+
+TEST(NetworkParity, B2SmallGpuFp16Storage) {
+    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    GpuNetworkOptions fp16;
+    fp16.fp16_storage = true;
+    test::check_network_against_torch(test::net_golden("b2", 128, 96, 1), false, true, test::kFp16StorageTol, test::kFp16StorageArgmax, fp16);
 }
 
 TEST(Network, RejectsSizesThatAreNotMultiplesOf32) {

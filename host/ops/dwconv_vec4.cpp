@@ -15,7 +15,7 @@ void dwconv_vec4(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& 
     params::DwConvVec4Params p{static_cast<uint32_t>(channels), static_cast<uint32_t>(height),
                                static_cast<uint32_t>(width),    static_cast<uint32_t>(kernel),
                                static_cast<uint32_t>(kernel / 2), gelu ? DWCONV_GELU : 0u, 0, 0};
-    vk::PipelineDesc desc{"dwconv_vec4",
+    vk::PipelineDesc desc{variant_for_output("dwconv_vec4", y),
                           {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
                            VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
                           sizeof(p),

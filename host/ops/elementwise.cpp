@@ -13,6 +13,9 @@ void elementwise(vk::CommandSequence& seq, Elementwise op, const GpuTensor& a, c
         require(b->numel() == a.numel(), "elementwise: inputs differ in size (" + shape_to_string(a.shape) +
                                              " vs " + shape_to_string(b->shape) + ")");
     require(y.numel() == a.numel(), "elementwise: output size differs from input");
+    require_f32(a, "elementwise");
+    if (b) require_f32(*b, "elementwise");
+    require_f32(y, "elementwise");
     vk::PipelineDesc desc{"elementwise", std::vector<VkDescriptorType>(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER),
                           sizeof(params::ElementwiseParams), {static_cast<uint32_t>(op)}};
     // Chunks that fit one storage-buffer binding (maxStorageBufferRange is 128 MiB on lavapipe),

@@ -30,6 +30,7 @@ void dispatch_gemm_vec4(vk::CommandSequence& seq, const std::string& variant, co
     // Variant names: the default block (8 x 2) is the plain name, others get _r<R>c<C>.
     std::string shader = perturbed ? "gemm_vec4_perturbed" : variant;
     if (!perturbed && (rows != 8 || col4 != 2)) shader += "_r" + std::to_string(rows) + "c" + std::to_string(col4);
+    shader = variant_for_output(shader, y);
     vk::PipelineDesc desc{shader,
                           {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
                            VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,

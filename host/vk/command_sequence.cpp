@@ -171,6 +171,17 @@ void CommandSequence::dispatch(const PipelineDesc& desc, const std::vector<Buffe
         require(b.offset % lim.minStorageBufferOffsetAlignment == 0,
                 "dispatch of '" + desc.shader + "': binding offset " + std::to_string(b.offset) +
                     " is not a multiple of minStorageBufferOffsetAlignment");
+        if (!texel) {
+            // fp16 storage: only "_f16" variants write packed halves, and they write nothing else.
+            const bool f16_shader = desc.shader.size() > 4 && desc.shader.compare(desc.shader.size() - 4, 4, "_f16") == 0;
+            require(!b.half_storage || (f16_shader && b.access == Access::Write),
+                    "dispatch of '" + desc.shader + "': binding " + std::to_string(i) + " ('" + b.buffer->name() +
+                        "') is stored as fp16, but the shader " +
+                        (f16_shader ? "reads it as a storage buffer" : "reads or writes it as float32"));
+            require(!f16_shader || b.access == Access::Read || b.half_storage,
+                    "dispatch of '" + desc.shader + "': binding " + std::to_string(i) + " ('" + b.buffer->name() +
+                        "') is float32, but the shader writes packed fp16");
+        }
         infos[i] = {b.buffer->handle(), b.offset, range};
         if (texel) {
             require(b.access == Access::Read, "texel binding " + std::to_string(i) + " of '" + desc.shader + "' must be read-only");

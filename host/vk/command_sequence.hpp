@@ -31,6 +31,10 @@ struct BufferRef {
     // (float tensors), RGBA16F (fp16 storage: texelFetch still returns a vec4 of floats) or
     // RGBA32UI (integer tables, read with a usamplerBuffer).
     VkFormat texel_format = VK_FORMAT_R32G32B32A32_SFLOAT;
+    // The buffer holds binary16 values (an fp16-stored tensor). As a storage-buffer binding it may
+    // only be written, and only by a shader variant whose name ends in "_f16" (which writes packed
+    // halves); every storage write of an "_f16" shader must be such a buffer.
+    bool half_storage = false;
 };
 // A binding whose PipelineDesc type is VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER is read through a
 // buffer view of BufferRef::texel_format (texelFetch: one 4-component texel each). lavapipe runs

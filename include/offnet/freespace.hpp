@@ -28,6 +28,7 @@ struct RunnerOptions {
     bool geometric = false;          // geometric baseline instead of OFF-Net
     bool kitti = false;              // KITTI calib / scan / depth conventions instead of ORFD
     int net_width = 1280, net_height = 704;
+    bool fp16_storage = false;       // GpuNetworkOptions::fp16_storage (Vulkan device only)
     GeometricParams geometric_params;
 };
 

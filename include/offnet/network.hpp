@@ -60,11 +60,22 @@ struct StageTime {
     double ms;
 };
 
+struct GpuNetworkOptions {
+    // stage_times() has one entry per op (GPU timestamps) instead of one per stage.
+    bool profile = false;
+    // Weights and activations stored as IEEE binary16 (read through RGBA16F texel views, written
+    // as packed halves; all arithmetic and accumulation stay float32): half the memory traffic,
+    // at a looser parity with PyTorch (tests/test_network.cpp states the bar). The stage-1
+    // fusion's inputs and outputs, the images and the logits stay float32. Needs RGBA16F uniform
+    // texel buffers (mandatory in Vulkan 1.0, checked); no fp16 shader feature.
+    bool fp16_storage = false;
+};
+
 class GpuNetwork {
 public:
     // Uploads the weights (decoder linears folded into the fusion conv, BatchNorm folded) and
-    // records the whole forward pass for width x height once; forward() replays it. With
-    // `profile`, stage_times() has one entry per op (GPU timestamps) instead of one per stage.
+    // records the whole forward pass for width x height once; forward() replays it.
+    GpuNetwork(Engine& engine, const StateDict& state, int width, int height, const GpuNetworkOptions& options);
     GpuNetwork(Engine& engine, const StateDict& state, int width, int height, bool profile = false);
     ~GpuNetwork();
     GpuNetwork(const GpuNetwork&) = delete;
@@ -73,6 +84,7 @@ public:
     const NetConfig& config() const;
     int width() const;
     int height() const;
+    bool fp16_storage() const;
     Tensor forward(const Tensor& rgb, const Tensor& sn, NetFeatures* features = nullptr);
     // GPU timestamps of the last forward(), one entry per recorded stage.
     std::vector<StageTime> stage_times() const;

@@ -36,10 +36,14 @@ FreespaceRunner::FreespaceRunner(Engine* engine, const StateDict* weights, const
                 " is not a multiple of 32 (e.g. 1280x704)");
     if (!options.geometric) {
         require(weights != nullptr, "OFF-Net needs --weights (or use --model geometric)");
-        if (engine)
-            impl_->gpu_net = std::make_unique<GpuNetwork>(*engine, *weights, options.net_width, options.net_height);
-        else
+        require(engine || !options.fp16_storage, "fp16 storage needs a Vulkan device (not the CPU reference)");
+        if (engine) {
+            GpuNetworkOptions net_options;
+            net_options.fp16_storage = options.fp16_storage;
+            impl_->gpu_net = std::make_unique<GpuNetwork>(*engine, *weights, options.net_width, options.net_height, net_options);
+        } else {
             impl_->cpu_net = std::make_unique<CpuNetwork>(*weights);
+        }
     }
 }
 

@@ -99,6 +99,7 @@ struct GpuNetwork::Impl {
     std::unique_ptr<vk::CommandSequence> seq;
     uint64_t bytes = 0;
     bool profile = false;  // a timestamp after every op instead of every stage
+    gpu::Storage storage = gpu::Storage::F32;  // of weights and most activations (fp16_storage)
     std::map<std::string, double> flops;  // per op label (both stage-1 streams summed)
     std::map<std::string, double> traffic;  // minimum bytes moved, per op label
 
@@ -108,7 +109,7 @@ struct GpuNetwork::Impl {
                  std::initializer_list<const gpu::GpuTensor*> tensors) {
         if (profile) s.mark(label);
         flops[label] += f;
-        for (const gpu::GpuTensor* t : tensors) traffic[label] += 4.0 * double(t->numel());
+        for (const gpu::GpuTensor* t : tensors) traffic[label] += double(t->element_bytes()) * double(t->numel());
     }
 
     Impl(Engine& e, const StateDict& st, int w, int h) : engine(e), config(derive_net_config(st)), width(w), height(h) {}
@@ -119,8 +120,10 @@ struct GpuNetwork::Impl {
         require(it != weights.end(), "GPU network: no weight '" + n + "'");
         return it->second;
     }
-    gpu::GpuTensor act(std::vector<int64_t> shape, const std::string& name) {
-        gpu::GpuTensor t = gpu::empty(g(), std::move(shape), name);
+    // An activation in the network's storage (F32 forces float32: tensors that float32-only ops
+    // read or write, and the inputs and logits).
+    gpu::GpuTensor act(std::vector<int64_t> shape, const std::string& name, bool f32 = false) {
+        gpu::GpuTensor t = gpu::empty(g(), std::move(shape), name, f32 ? gpu::Storage::F32 : storage);
         bytes += t.buffer->size();
         activations.push_back(t);
         return t;
@@ -235,15 +238,18 @@ struct GpuNetwork::Impl {
     void record() {
         const int h4 = height / 4, w4 = width / 4;
         const int64_t n1 = int64_t(h4) * w4;
-        rgb = act({1, 3, height, width}, "rgb");
-        sn = act({1, 3, height, width}, "sn");
-        image_tokens = act({int64_t(height) * width, 4}, "image_tokens");
-        logits_tokens = act({int64_t(h4) * w4, 4}, "logits_tokens");
+        // float32 whatever the storage: the images (chw_to_tokens reads them as floats), the
+        // logits, and what the fusion's float32 ops (elementwise, cam_fusion) read and write.
+        constexpr bool kF32 = true;
+        rgb = act({1, 3, height, width}, "rgb", kF32);
+        sn = act({1, 3, height, width}, "sn", kF32);
+        image_tokens = act({int64_t(height) * width, 4}, "image_tokens", kF32);
+        logits_tokens = act({int64_t(h4) * w4, 4}, "logits_tokens", kF32);
         StageBuffers s1 = make_stage_buffers(1, h4, w4);
-        gpu::GpuTensor x_rgb = act({n1, 64}, "stage1.rgb_out"), x_sn = act({n1, 64}, "stage1.sn_out");
-        gpu::GpuTensor sum = act({n1, 64}, "cam.sum"), f = act({n1, 64}, "cam.fc");
-        c[0] = act({n1, config.dims[0]}, "c1");
-        gpu::GpuTensor stage2_in = act({n1, config.dims[0]}, "stage2.input");
+        gpu::GpuTensor x_rgb = act({n1, 64}, "stage1.rgb_out", kF32), x_sn = act({n1, 64}, "stage1.sn_out", kF32);
+        gpu::GpuTensor sum = act({n1, 64}, "cam.sum", kF32), f = act({n1, 64}, "cam.fc", kF32);
+        c[0] = act({n1, config.dims[0]}, "c1", kF32);
+        gpu::GpuTensor stage2_in = act({n1, config.dims[0]}, "stage2.input", kF32);
         int hh[4] = {h4, h4 / 2, h4 / 4, h4 / 8}, ww[4] = {w4, w4 / 2, w4 / 4, w4 / 8};
         for (int i = 1; i < 4; ++i) c[i] = act({int64_t(hh[i]) * ww[i], config.dims[i]}, "c" + std::to_string(i + 1));
         gpu::GpuTensor z = act({n1, config.decoder_dim}, "decoder.z");
@@ -286,23 +292,33 @@ struct GpuNetwork::Impl {
         for (int i = 1; i < 4; ++i) dec += 2.0 * hh[i] * ww[i] * config.dims[i] * config.decoder_dim;
         flops["decoder"] += dec;
         for (const gpu::GpuTensor* t : {&c[0], &c[1], &c[2], &c[3], &lowres[1], &lowres[2], &lowres[3], &logits_tokens})
-            traffic["decoder"] += 4.0 * double(t->numel());
-        traffic["decoder"] += 2.0 * 4.0 * double(z.numel());  // z1: written, then read by decoder_head
+            traffic["decoder"] += double(t->element_bytes()) * double(t->numel());
+        traffic["decoder"] += 2.0 * z.element_bytes() * double(z.numel());  // z1: written, then read by decoder_head
         s.mark("decoder");
         s.end();
     }
 };
 
 GpuNetwork::GpuNetwork(Engine& engine, const StateDict& state, int width, int height, bool profile)
+    : GpuNetwork(engine, state, width, height, GpuNetworkOptions{profile, false}) {}
+
+GpuNetwork::GpuNetwork(Engine& engine, const StateDict& state, int width, int height, const GpuNetworkOptions& options)
     : impl_(std::make_unique<Impl>(engine, state, width, height)) {
-    impl_->profile = profile;
+    impl_->profile = options.profile;
+    if (options.fp16_storage) {
+        require(engine.gpu().ctx.supports_uniform_texel_format(VK_FORMAT_R16G16B16A16_SFLOAT),
+                "fp16 storage: device '" + engine.device().name + "' cannot read RGBA16F texel buffers");
+        impl_->storage = gpu::Storage::F16;
+    }
+    const gpu::Storage ws = impl_->storage;  // weights' storage
     validate_state_dict(state, impl_->config);
     require(width >= 32 && height >= 32 && width % 32 == 0 && height % 32 == 0,
             "network size " + std::to_string(width) + "x" + std::to_string(height) +
                 " is not a multiple of 32 in both dimensions (e.g. 1280x704)");
     for (const auto& [name, t] : state.tensors) {
-        if (is_ignored_entry(name) || name.rfind("head.linear_c", 0) == 0 || name.rfind("head.linear_fuse", 0) == 0)
-            continue;  // decoder linears and fusion are uploaded folded
+        if (is_ignored_entry(name) || name.rfind("head.linear_c", 0) == 0 || name.rfind("head.linear_fuse", 0) == 0 ||
+            name.rfind("head.linear_pred", 0) == 0)
+            continue;  // decoder linears and fusion are uploaded folded, the prediction as decoder.pred
         if (folded_away(impl_->config, name)) continue;  // in attn.kvfold (below)
         // Linear weights live transposed ([in, out]) on the device; conv weights as PyTorch has them.
         // Convs on token maps with Cin % 4 == 0 run as implicit GEMMs and want [(ky,kx,ci), Cout].
@@ -318,7 +334,7 @@ GpuNetwork::GpuNetwork(Engine& engine, const StateDict& state, int width, int he
             for (int64_t o = 0; o < t.shape[0]; ++o)
                 for (int64_t c = 0; c < 3; ++c)
                     for (int64_t k = 0; k < taps; ++k) padded.data[(o * 4 + c) * taps + k] = t.data[(o * 3 + c) * taps + k];
-            impl_->weights[name] = gpu::upload(impl_->g(), ref::conv_weight_to_gemm(padded), name);
+            impl_->weights[name] = gpu::upload(impl_->g(), ref::conv_weight_to_gemm(padded), name, ws);
             impl_->bytes += impl_->weights[name].buffer->size();
             continue;
         }
@@ -326,7 +342,7 @@ GpuNetwork::GpuNetwork(Engine& engine, const StateDict& state, int width, int he
                                      : is_gemm_conv ? ref::conv_weight_to_gemm(t)
                                      : is_dwconv    ? ref::dwconv_weight_to_taps(t)
                                                     : t;
-        impl_->weights[name] = gpu::upload(impl_->g(), device_layout, name);
+        impl_->weights[name] = gpu::upload(impl_->g(), device_layout, name, ws);
         impl_->bytes += impl_->weights[name].buffer->size();
     }
     FoldedDecoder fd = fold_decoder(state, impl_->config);
@@ -335,24 +351,26 @@ GpuNetwork::GpuNetwork(Engine& engine, const StateDict& state, int width, int he
         require(impl_->config.num_classes <= 4, "GPU network: at most 4 classes supported");
         const auto [w, b] = ref::prediction_to_columns4(state.tensors.at("head.linear_pred.weight"),
                                                         state.tensors.at("head.linear_pred.bias"));
-        impl_->weights["decoder.pred"] = gpu::upload(impl_->g(), w, "decoder.pred");
-        impl_->weights["decoder.pred_bias"] = gpu::upload(impl_->g(), b, "decoder.pred_bias");
-        impl_->bytes += w.bytes() + b.bytes();
+        impl_->weights["decoder.pred"] = gpu::upload(impl_->g(), w, "decoder.pred", ws);
+        impl_->weights["decoder.pred_bias"] = gpu::upload(impl_->g(), b, "decoder.pred_bias", ws);
+        impl_->bytes += impl_->weights["decoder.pred"].buffer->size() + impl_->weights["decoder.pred_bias"].buffer->size();
     }
     for (int i = 0; i < 4; ++i) {
         const std::string k = std::to_string(i + 1);
-        impl_->weights["decoder.A" + k] = gpu::upload(impl_->g(), ref::transpose2d(fd.weight[i]), "decoder.A" + k);
-        impl_->weights["decoder.a" + k] = gpu::upload(impl_->g(), fd.bias[i], "decoder.a" + k);
-        impl_->bytes += fd.weight[i].bytes() + fd.bias[i].bytes();
+        impl_->weights["decoder.A" + k] = gpu::upload(impl_->g(), ref::transpose2d(fd.weight[i]), "decoder.A" + k, ws);
+        impl_->weights["decoder.a" + k] = gpu::upload(impl_->g(), fd.bias[i], "decoder.a" + k, ws);
+        impl_->bytes += impl_->weights["decoder.A" + k].buffer->size() + impl_->weights["decoder.a" + k].buffer->size();
     }
     for (int stage = 1; stage <= 4; ++stage) {
         if (!attention_foldable(impl_->config, stage)) continue;
         for (int j = 0; j < impl_->config.depths[stage - 1]; ++j) {
             const std::string p = "block" + std::to_string(stage) + "." + std::to_string(j) + ".";
             auto [w, b] = fold_attention(state, p, impl_->config.dims[stage - 1]);
-            impl_->weights[p + "attn.kvfold.weight"] = gpu::upload(impl_->g(), ref::transpose2d(w), p + "attn.kvfold.weight");
-            impl_->weights[p + "attn.kvfold.bias"] = gpu::upload(impl_->g(), b, p + "attn.kvfold.bias");
-            impl_->bytes += w.bytes() + b.bytes();
+            impl_->weights[p + "attn.kvfold.weight"] =
+                gpu::upload(impl_->g(), ref::transpose2d(w), p + "attn.kvfold.weight", ws);
+            impl_->weights[p + "attn.kvfold.bias"] = gpu::upload(impl_->g(), b, p + "attn.kvfold.bias", ws);
+            impl_->bytes += impl_->weights[p + "attn.kvfold.weight"].buffer->size() +
+                            impl_->weights[p + "attn.kvfold.bias"].buffer->size();
         }
     }
     impl_->record();
@@ -362,6 +380,7 @@ GpuNetwork::~GpuNetwork() = default;
 const NetConfig& GpuNetwork::config() const { return impl_->config; }
 int GpuNetwork::width() const { return impl_->width; }
 int GpuNetwork::height() const { return impl_->height; }
+bool GpuNetwork::fp16_storage() const { return impl_->storage == gpu::Storage::F16; }
 uint64_t GpuNetwork::device_bytes() const { return impl_->bytes; }
 
 Tensor GpuNetwork::forward(const Tensor& rgb, const Tensor& sn, NetFeatures* features) {

@@ -24,3 +24,11 @@ TEST(NetworkFull, B2At1280x704Gpu) {
     if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
     test::check_network_against_torch(test::net_golden("b2", 1280, 704, 3), false, true, kNetTol, 0.9999);
 }
+
+TEST(NetworkFull, B2At1280x704GpuFp16Storage) {
+    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    GpuNetworkOptions fp16;
+    fp16.fp16_storage = true;
+    test::check_network_against_torch(test::net_golden("b2", 1280, 704, 3), false, true, test::kFp16StorageTol,
+                                      test::kFp16StorageArgmax, fp16);
+}

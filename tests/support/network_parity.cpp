@@ -19,7 +19,7 @@ double argmax_agreement(const Tensor& a, const Tensor& b) {
 }
 
 void check_network_against_torch(const std::string& dir, bool cpu, bool gpu_path, const Tolerance& tol,
-                                 double min_agreement) {
+                                 double min_agreement, const GpuNetworkOptions& gpu_options) {
     StateDict state = load_checkpoint(dir + "/weights.pth");
     Tensor rgb = load_npy(dir + "/rgb.npy"), sn = load_npy(dir + "/sn.npy"), want = load_npy(dir + "/logits.npy");
     auto check = [&](const char* who, const Tensor& got, const NetFeatures& feats) {
@@ -46,10 +46,10 @@ void check_network_against_torch(const std::string& dir, bool cpu, bool gpu_path
     }
     if (gpu_path) {
         Engine& engine = test_engine();
-        GpuNetwork net(engine, state, static_cast<int>(rgb.shape[3]), static_cast<int>(rgb.shape[2]));
+        GpuNetwork net(engine, state, static_cast<int>(rgb.shape[3]), static_cast<int>(rgb.shape[2]), gpu_options);
         NetFeatures feats;
         Tensor got = net.forward(rgb, sn, &feats);
-        check("gpu", got, feats);
+        check(gpu_options.fp16_storage ? "gpu fp16-storage" : "gpu", got, feats);
         std::printf("[parity] gpu device bytes %.1f MiB\n", net.device_bytes() / 1048576.0);
         EXPECT_LT(net.device_bytes(), 2ull << 30);
     }

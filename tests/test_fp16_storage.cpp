@@ -1,0 +1,241 @@
+// fp16 storage (GpuNetworkOptions::fp16_storage): the host's binary16 conversion, every "_f16"
+// shader variant against the CPU reference, the dispatch checks that keep fp16 tensors away from
+// float32-only shaders, and the network's memory. The network's parity with PyTorch under fp16
+// storage is in tests/test_network.cpp (NetworkParity.B2SmallGpuFp16Storage).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+
+#include "host/half_float.hpp"
+#include "host/ops/gpu_ops.hpp"
+#include "model/ref/ref_ops.hpp"
+#include "offnet/error.hpp"
+#include "offnet/network.hpp"
+#include "support/compare_op.hpp"
+#include "support/golden.hpp"
+
+using namespace offnet;
+using gpu::float_to_half;
+using gpu::half_to_float;
+using gpu::Storage;
+using offnet::test::Inputs;
+using offnet::test::Tolerance;
+
+namespace {
+
+uint32_t bits_of(float f) {
+    uint32_t u;
+    std::memcpy(&u, &f, 4);
+    return u;
+}
+
+// The GPU op sees inputs already rounded to binary16 (so they upload exactly) and the CPU
+// reference sees the same rounded values; the GPU computes in fp32 and rounds its output to
+// binary16 on store. The error is then that rounding, 2^-11 relative if round-to-nearest;
+// GLSL leaves packHalf2x16's rounding to the implementation, so allow a whole half ulp:
+// rel 1e-3 (> 2^-10). abs 2e-5 covers the fp32 reordering near zero (as the fp32 op tests);
+// NMSE 1e-6 is above the ~1e-7 that output rounding alone gives.
+const Tolerance kF16OpTol{2e-5, 1e-3, 1e-6};
+
+// Records the op into the sequence; device tensors it creates go into `keep` (alive until the
+// sequence has run).
+using F16GpuOp = std::function<gpu::GpuTensor(gpu::Gpu&, const Inputs&, vk::CommandSequence&, std::vector<gpu::GpuTensor>& keep)>;
+
+void compare_f16_op(const std::string& what, const Inputs& raw, const test::CpuOp& cpu, const F16GpuOp& record) {
+    SCOPED_TRACE(what);
+    Inputs rounded;
+    for (const Tensor& t : raw) rounded.push_back(gpu::round_to_half(t));
+    gpu::Gpu& g = test::test_gpu();
+    const Tensor want = cpu(rounded);
+    std::vector<gpu::GpuTensor> keep;
+    vk::CommandSequence seq(g.ctx, g.pipelines);
+    seq.begin();
+    const gpu::GpuTensor out = record(g, rounded, seq, keep);
+    seq.end();
+    seq.submit_and_wait();
+    ASSERT_TRUE(out.half()) << what << ": the op under test must write an fp16 tensor";
+    EXPECT_EQ(out.buffer->size(), VkDeviceSize(out.numel()) * 2) << "fp16 tensors take 2 bytes per value";
+    const Tensor got = gpu::download(out);
+    const test::Comparison c = test::compare(got, want, kF16OpTol);
+    std::printf("[fp16] %s: %s\n", what.c_str(), c.summary().c_str());
+    EXPECT_TRUE(c.passed(kF16OpTol)) << what << ": " << c.summary();
+}
+
+gpu::GpuTensor up16(gpu::Gpu& g, const Tensor& t, const std::string& name, std::vector<gpu::GpuTensor>& keep) {
+    keep.push_back(gpu::upload(g, t, name, Storage::F16));
+    return keep.back();
+}
+
+}  // namespace
+
+TEST(HalfFloat, KnownEncodings) {
+    // IEEE 754 binary16 encodings (the standard's, not this code's).
+    EXPECT_EQ(float_to_half(1.0f), 0x3C00u);
+    EXPECT_EQ(float_to_half(-2.0f), 0xC000u);
+    EXPECT_EQ(float_to_half(65504.0f), 0x7BFFu);          // largest finite
+    EXPECT_EQ(float_to_half(65520.0f), 0x7C00u);          // rounds past it: +inf
+    EXPECT_EQ(float_to_half(std::ldexp(1.0f, -14)), 0x0400u);  // smallest normal
+    EXPECT_EQ(float_to_half(std::ldexp(1.0f, -24)), 0x0001u);  // smallest subnormal
+    EXPECT_EQ(float_to_half(std::ldexp(1.0f, -25)), 0x0000u);  // half of it: tie to even (0)
+    EXPECT_EQ(float_to_half(std::ldexp(1.5f, -25)), 0x0001u);
+    EXPECT_EQ(float_to_half(0.0f), 0x0000u);
+    EXPECT_EQ(float_to_half(-0.0f), 0x8000u);
+    EXPECT_EQ(float_to_half(INFINITY), 0x7C00u);
+    EXPECT_TRUE(std::isnan(half_to_float(float_to_half(NAN))));
+    // Ties to even: 1 + 2^-11 is halfway between 1 and 1 + 2^-10 (keeps the even 1), and
+    // 1 + 3 * 2^-11 halfway between 1 + 2^-10 and 1 + 2^-9 (goes to the even 1 + 2^-9).
+    EXPECT_EQ(float_to_half(1.0f + std::ldexp(1.0f, -11)), 0x3C00u);
+    EXPECT_EQ(float_to_half(1.0f + 3 * std::ldexp(1.0f, -11)), 0x3C02u);
+    EXPECT_EQ(half_to_float(0x3555u), 0.333251953125f);  // 1/3 in binary16
+}
+
+TEST(HalfFloat, EveryHalfRoundTripsAndRoundingIsNearest) {
+    for (uint32_t h = 0; h < 0x10000u; ++h) {
+        const float f = half_to_float(uint16_t(h));
+        if (std::isnan(f)) continue;
+        ASSERT_EQ(float_to_half(f), h) << "half 0x" << std::hex << h;
+        // Just inside the rounding interval of each finite half, on both sides, maps back to it.
+        if (std::isinf(f) || (h & 0x7FFFu) == 0x7BFFu || (h & 0x7FFFu) == 0) continue;
+        const float up = half_to_float(uint16_t(h + 1)), down = half_to_float(uint16_t(h - 1));
+        const float a = f + (up - f) * 0.49f, b = f + (down - f) * 0.49f;
+        ASSERT_EQ(float_to_half(a), h) << "0x" << std::hex << h << " + 0.49 ulp (" << bits_of(a) << ")";
+        ASSERT_EQ(float_to_half(b), h) << "0x" << std::hex << h << " - 0.49 ulp (" << bits_of(b) << ")";
+    }
+}
+
+TEST(Fp16Storage, GemmAndConvVariants) {
+    // K < 1024 takes the 16x4 block, K >= 1024 the 16x2 one (gemm_vec4_dispatch.cpp); bias,
+    // residual and ReLU in the epilogue; an fp16 input with a float32 output (plain variant) too.
+    for (auto [m, k, n] : std::vector<std::array<int64_t, 3>>{{1, 4, 4}, {37, 64, 36}, {131, 1024, 20}, {200, 128, 512}}) {
+        const uint32_t s = 100 + uint32_t(m + k + n);
+        Inputs in{random_tensor({m, k}, s), random_tensor({n, k}, s + 1), random_tensor({n}, s + 2), random_tensor({m, n}, s + 3)};
+        compare_f16_op(
+            "linear_f16_" + std::to_string(m) + "x" + std::to_string(k) + "x" + std::to_string(n), in,
+            [](const Inputs& x) { return ref::linear(x[0], x[1], &x[2], &x[3], true); },
+            [&](gpu::Gpu& g, const Inputs& x, vk::CommandSequence& q, std::vector<gpu::GpuTensor>& keep) {
+                auto a = up16(g, x[0], "a", keep), wt = up16(g, ref::transpose2d(x[1]), "wt", keep), b = up16(g, x[2], "b", keep),
+                     r = up16(g, x[3], "r", keep);
+                auto y = gpu::empty(g, {m, n}, "y", Storage::F16);
+                gpu::linear(q, a, wt, &b, &r, y, true);
+                return y;
+            });
+    }
+    for (auto [cin, h, w, cout, kk, stride, pad] : std::vector<std::array<int, 7>>{{4, 23, 17, 8, 7, 4, 3}, {8, 9, 11, 12, 3, 2, 1}}) {
+        const uint32_t s = 200 + uint32_t(cin + h + w);
+        Inputs in{random_tensor({1, cin, h, w}, s), random_tensor({cout, cin, kk, kk}, s + 1), random_tensor({cout}, s + 2)};
+        gpu::Conv2dShape shape{cin, h, w, cout, kk, kk, stride, stride, pad, pad, 1};
+        shape.input_hwc = shape.output_hwc = true;
+        compare_f16_op(
+            "conv2d_gemm_f16_" + std::to_string(kk), in,
+            [&](const Inputs& x) { return ref::chw_to_tokens(ref::conv2d(x[0], x[1], &x[2], {stride, stride, pad, pad, 1})); },
+            [&](gpu::Gpu& g, const Inputs& x, vk::CommandSequence& q, std::vector<gpu::GpuTensor>& keep) {
+                auto tokens = up16(g, ref::chw_to_tokens(x[0]), "tokens", keep), wg = up16(g, ref::conv_weight_to_gemm(x[1]), "wg", keep);
+                auto b = up16(g, x[2], "b", keep);
+                auto y = gpu::empty(g, {int64_t(shape.out_h()) * shape.out_w(), cout}, "y", Storage::F16);
+                gpu::conv2d_gemm(q, shape, tokens, wg, b, y);
+                return y;
+            });
+    }
+    // fp16 in, float32 out: the plain variant reads the RGBA16F views.
+    gpu::Gpu& g = test::test_gpu();
+    const Tensor x = gpu::round_to_half(random_tensor({9, 8}, 7)), w = gpu::round_to_half(random_tensor({12, 8}, 8));
+    auto y = gpu::empty(g, {9, 12}, "y32");
+    std::vector<gpu::GpuTensor> keep;
+    auto x16 = up16(g, x, "x16", keep), w16 = up16(g, ref::transpose2d(w), "w16", keep);
+    gpu::run_now(g, [&](vk::CommandSequence& q) { gpu::linear(q, x16, w16, nullptr, nullptr, y); });
+    const Tolerance fp32{1e-5, 1e-5, 1e-12};  // fp32 output: only the fp32 reordering of 8 terms
+    EXPECT_TRUE(test::compare(gpu::download(y), ref::linear(x, w, nullptr, nullptr, false), fp32).passed(fp32));
+}
+
+TEST(Fp16Storage, LayerNormDwConvAndAttentionVariants) {
+    for (auto [rows, c] : std::vector<std::array<int64_t, 2>>{{1, 4}, {37, 64}, {129, 320}}) {
+        Inputs in{random_tensor({rows, c}, 300 + uint32_t(c), -3, 5), random_tensor({c}, 301), random_tensor({c}, 302)};
+        compare_f16_op(
+            "layernorm_f16_" + std::to_string(rows) + "x" + std::to_string(c), in,
+            [](const Inputs& x) { return ref::layernorm(x[0], x[1], x[2], 1e-6f); },
+            [&](gpu::Gpu& g, const Inputs& x, vk::CommandSequence& q, std::vector<gpu::GpuTensor>& keep) {
+                auto a = up16(g, x[0], "x", keep), gm = up16(g, x[1], "gamma", keep), bt = up16(g, x[2], "beta", keep);
+                auto y = gpu::empty(g, {rows, c}, "y", Storage::F16);
+                gpu::layernorm(q, a, gm, bt, 1e-6f, y);
+                return y;
+            });
+    }
+    for (auto [c, h, w] : std::vector<std::array<int, 3>>{{8, 5, 7}, {256, 11, 13}}) {
+        Inputs in{random_tensor({1, c, h, w}, 400 + uint32_t(c)), random_tensor({c, 1, 3, 3}, 401), random_tensor({c}, 402)};
+        compare_f16_op(
+            "dwconv_gelu_f16_" + std::to_string(c), in,
+            [&](const Inputs& x) { return ref::chw_to_tokens(ref::gelu(ref::conv2d(x[0], x[1], &x[2], {1, 1, 1, 1, c}))); },
+            [&](gpu::Gpu& g, const Inputs& x, vk::CommandSequence& q, std::vector<gpu::GpuTensor>& keep) {
+                auto tokens = up16(g, ref::chw_to_tokens(x[0]), "tokens", keep), taps = up16(g, ref::dwconv_weight_to_taps(x[1]), "taps", keep);
+                auto b = up16(g, x[2], "b", keep);
+                auto y = gpu::empty(g, {int64_t(h) * w, c}, "y", Storage::F16);
+                gpu::dwconv_vec4(q, tokens, taps, b, c, h, w, 3, true, y);
+                return y;
+            });
+    }
+    // attention_d64_f16 (8 query rows) and attention_d64_q4_f16; two heads of dim 64.
+    for (const char* queries : {static_cast<const char*>(nullptr), "4"}) {
+        if (queries) setenv("OFFNET_ATTENTION_QUERIES", queries, 1);
+        const int64_t n = 65, m = 33, c = 128;
+        Inputs in{random_tensor({n, c}, 500, -2, 2), random_tensor({m, 2 * c}, 501, -2, 2)};
+        compare_f16_op(
+            std::string("attention_f16_q") + (queries ? queries : "8"), in,
+            [](const Inputs& x) {
+                const auto [k, v] = ref::split_kv(x[1]);
+                return ref::attention(x[0], k, v, 2);
+            },
+            [&](gpu::Gpu& g, const Inputs& x, vk::CommandSequence& q, std::vector<gpu::GpuTensor>& keep) {
+                auto qq = up16(g, x[0], "q", keep), kv = up16(g, x[1], "kv", keep);
+                auto y = gpu::empty(g, {n, c}, "y", Storage::F16);
+                gpu::attention(q, qq, kv, 2, y);
+                return y;
+            });
+    }
+    unsetenv("OFFNET_ATTENTION_QUERIES");
+}
+
+TEST(Fp16Storage, Float32OnlyOpsRejectFp16Tensors) {
+    gpu::Gpu& g = test::test_gpu();
+    auto expect_error = [](const std::function<void()>& f, const std::string& needle) {
+        try {
+            f();
+            ADD_FAILURE() << "no error (wanted one mentioning '" << needle << "')";
+        } catch (const Error& e) {
+            EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+        }
+    };
+    auto a16 = gpu::empty(g, {8, 4}, "a16", Storage::F16), a32 = gpu::empty(g, {8, 4}, "a32");
+    // elementwise reads and writes float32 storage buffers.
+    expect_error([&] { gpu::run_now(g, [&](vk::CommandSequence& q) { gpu::elementwise(q, gpu::Elementwise::Add, a16, &a32, a32); }); },
+                 "'a16' is stored as fp16");
+    // K = 3 takes the scalar linear shader, which reads its input as a float32 storage buffer.
+    auto x16 = gpu::empty(g, {4, 4}, "x16", Storage::F16), w32 = gpu::empty(g, {4, 3}, "w32"), y32 = gpu::empty(g, {4, 3}, "y32");
+    expect_error([&] { gpu::run_now(g, [&](vk::CommandSequence& q) { gpu::linear(q, x16, w32, nullptr, nullptr, y32); }); },
+                 "'x16') is stored as fp16");
+    // F16 tensors must hold whole 4-value texels.
+    expect_error([&] { gpu::empty(g, {3}, "odd", Storage::F16); }, "'odd'");
+}
+
+TEST(Fp16Storage, NetworkHoldsAboutHalfTheBytes) {
+    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    const StateDict state = load_checkpoint(test::net_golden("b1", 96, 64, 0) + "/weights.pth");
+    Engine& engine = test::test_engine();
+    GpuNetworkOptions fp16;
+    fp16.fp16_storage = true;
+    GpuNetwork f32_net(engine, state, 96, 64), f16_net(engine, state, 96, 64, fp16);
+    EXPECT_FALSE(f32_net.fp16_storage());
+    EXPECT_TRUE(f16_net.fp16_storage());
+    // Everything but the images, the stage-1 fusion tensors and the logits is fp16.
+    const double ratio = double(f16_net.device_bytes()) / double(f32_net.device_bytes());
+    std::printf("[fp16] device bytes %.1f MiB vs %.1f MiB (%.2f)\n", f16_net.device_bytes() / 1048576.0,
+                f32_net.device_bytes() / 1048576.0, ratio);
+    EXPECT_LT(ratio, 0.6);
+    EXPECT_GT(ratio, 0.5);
+    // Its op byte counts are in the same units (bytes actually stored).
+    double b32 = 0, b16 = 0;
+    for (auto& [k, v] : f32_net.op_bytes()) b32 += v;
+    for (auto& [k, v] : f16_net.op_bytes()) b16 += v;
+    EXPECT_LT(b16, 0.65 * b32);
+}
