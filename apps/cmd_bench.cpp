@@ -156,6 +156,8 @@ SensorTimes sensor_pipeline_ms(Engine& engine, int net_w, int net_h, int rounds,
     lidar_in.rgb = &rgb;
     out.lidar_ms = time_it(lidar_in);
     if (print_stages) {
+        std::printf("  stages of one more dense-depth frame (device timestamps):\n");
+        for (auto& st : pipeline.run(dense_in, false).stage_times) std::printf("    %-22s %8.1f ms\n", st.stage.c_str(), st.ms);
         std::printf("  stages of one more LiDAR frame (device timestamps; the host's triangulation overlaps "
                     "project and prepare_rgb):\n");
         for (auto& st : pipeline.run(lidar_in, false).stage_times) std::printf("    %-22s %8.1f ms\n", st.stage.c_str(), st.ms);

@@ -1,13 +1,19 @@
 // offnet: command line tool. Subcommands live in apps/cmd_<name>.cpp; this file dispatches.
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <string>
 
 #include "apps/cli.hpp"
 #include "offnet/error.hpp"
+#include "offnet/memory_tuning.hpp"
 
 int main(int argc, char** argv) {
     using namespace offnet::cli;
+    // Per-frame buffers would otherwise page-fault in again every frame (memory_tuning.hpp);
+    // OFFNET_KEEP_FREED_MEMORY=0 leaves glibc's defaults (a smaller resident size).
+    const char* keep = std::getenv("OFFNET_KEEP_FREED_MEMORY");
+    if (!keep || std::strcmp(keep, "0") != 0) offnet::keep_freed_memory_for_reuse();
     if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h") || !std::strcmp(argv[1], "help")) {
         print_main_help(stdout);
         return argc < 2 ? 2 : 0;

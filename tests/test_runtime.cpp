@@ -4,6 +4,8 @@
 
 #include "host/ops/gpu_ops.hpp"
 #include "host/vk/vk_check.hpp"
+#include "offnet/error.hpp"
+#include "offnet/memory_tuning.hpp"
 #include "support/compare.hpp"
 
 using namespace offnet;
@@ -84,6 +86,37 @@ TEST(Runtime, BarriersFollowBufferAccesses) {
     // The sequence replays: a second submission gives the same result.
     seq.submit_and_wait();
     EXPECT_EQ(gpu::download(v).data, got.data);
+}
+
+TEST(Runtime, SubmitThenWaitLetsTheHostWorkMeanwhile) {
+    auto& g = test::test_gpu();
+    Tensor a = random_tensor({4096}, 3), b = random_tensor({4096}, 4);
+    auto ga = gpu::upload(g, a, "a"), gb = gpu::upload(g, b, "b"), y = gpu::empty(g, {4096}, "y");
+    vk::CommandSequence seq(g.ctx, g.pipelines);
+    EXPECT_THROW(seq.wait(), Error) << "nothing submitted yet";
+    seq.begin();
+    gpu::elementwise(seq, gpu::Elementwise::Mul, ga, &gb, y);
+    seq.mark("mul");
+    seq.end();
+    seq.submit();
+    EXPECT_TRUE(seq.in_flight());
+    EXPECT_THROW(seq.stage_times_ms(), Error) << "timestamps are not ready while in flight";
+    seq.submit();  // re-submitting waits for the first submission first
+    seq.wait();
+    EXPECT_FALSE(seq.in_flight());
+    const Tensor got = gpu::download(y);
+    for (int i = 0; i < 4096; ++i) ASSERT_EQ(got.data[i], a.data[i] * b.data[i]);
+    seq.submit();  // destroyed while in flight: the destructor waits (no validation error)
+}
+
+TEST(Runtime, KeepFreedMemoryForReuseTakesEffectOnGlibc) {
+#if defined(__GLIBC__)
+    // mallopt must have accepted both settings (an #if on __GLIBC__ before any libc header
+    // once made this a silent no-op).
+    EXPECT_TRUE(keep_freed_memory_for_reuse());
+#else
+    GTEST_SKIP() << "not glibc";
+#endif
 }
 
 TEST(Runtime, ElementwiseChunksPastTheBindingLimit) {
