@@ -96,8 +96,12 @@ void write_frame_outputs(const std::string& dir, const std::string& stem, const 
 void for_each_frame(FreespaceRunner& runner, const std::vector<FrameJob>& jobs,
                     const std::function<void(const FrameJob&, FrameOutput&)>& each,
                     const std::function<void(const FrameJob&, const std::string&)>& skip) {
+    // Frame i+1 is read, decoded and put through the sensor pipeline on a worker thread while
+    // the network runs frame i here (the device queue is shared under a mutex; on one device
+    // the GPU work still runs in submission order, the host work -- file decoding, LiDAR
+    // projection and triangulation -- overlaps the network).
     auto start_load = [&](size_t i) {
-        return std::async(std::launch::async, [&runner, files = jobs[i].files] { return runner.load(files); });
+        return std::async(std::launch::async, [&runner, files = jobs[i].files] { return runner.prepare(runner.load(files)); });
     };
     auto next_loadable = [&](size_t from) {
         while (from < jobs.size() && !jobs[from].missing.empty()) {
@@ -107,10 +111,10 @@ void for_each_frame(FreespaceRunner& runner, const std::vector<FrameJob>& jobs,
         return from;
     };
     size_t i = next_loadable(0);
-    std::future<LoadedFrame> pending;
+    std::future<PreparedFrame> pending;
     if (i < jobs.size()) pending = start_load(i);
     while (i < jobs.size()) {
-        LoadedFrame frame;
+        PreparedFrame frame;
         std::string why;
         try {
             frame = pending.get();
@@ -118,10 +122,10 @@ void for_each_frame(FreespaceRunner& runner, const std::vector<FrameJob>& jobs,
             why = e.what();
         }
         const size_t next = next_loadable(i + 1);
-        if (next < jobs.size()) pending = start_load(next);  // overlaps with the run below
+        if (next < jobs.size()) pending = start_load(next);  // overlaps with the network below
         if (why.empty()) {
             try {
-                FrameOutput out = runner.run(std::move(frame));
+                FrameOutput out = runner.finish(std::move(frame));
                 each(jobs[i], out);
             } catch (const Error& e) {
                 why = e.what();

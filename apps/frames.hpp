@@ -27,8 +27,9 @@ std::vector<FlagSpec> runner_flags();  // --model --format --size --max-angle ..
 // Writes <dir>/<stem>_mask.png, _prob.png, _overlay.png (+ _logits.npy) at the image's size.
 void write_frame_outputs(const std::string& dir, const std::string& stem, const FrameOutput& out, bool logits);
 
-// Sequence mode: runs `each` on every job whose files exist, reading and decoding frame i+1's
-// files on a second thread while frame i runs on the device. A job with missing files, or whose
+// Sequence mode: runs `each` on every job whose files exist, reading, decoding and putting frame
+// i+1 through the sensor pipeline (FreespaceRunner::prepare) on a second thread while the network
+// runs frame i (FreespaceRunner::finish). A job with missing files, or whose
 // load or run throws an offnet::Error, goes to `skip` with the reason.
 void for_each_frame(FreespaceRunner& runner, const std::vector<FrameJob>& jobs,
                     const std::function<void(const FrameJob&, FrameOutput&)>& each,

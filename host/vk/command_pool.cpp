@@ -47,7 +47,7 @@ void run_one_shot(VulkanContext& ctx, const std::function<void(VkCommandBuffer)>
     VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
     si.commandBufferCount = 1;
     si.pCommandBuffers = &cmd;
-    OFFNET_VK(vkQueueSubmit(ctx.queue(), 1, &si, fence.handle()));
+    ctx.submit(si, fence.handle());
     fence.wait();
     ctx.throw_if_validation_failed();
 }

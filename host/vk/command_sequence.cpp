@@ -270,7 +270,7 @@ void CommandSequence::submit() {
     VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
     si.commandBufferCount = 1;
     si.pCommandBuffers = &cmd_;
-    OFFNET_VK(vkQueueSubmit(ctx_.queue(), 1, &si, fence_.handle()));
+    ctx_.submit(si, fence_.handle());
     in_flight_ = true;
 }
 

@@ -279,6 +279,11 @@ std::vector<DeviceInfo> list_devices() { return vk::VulkanContext::enumerate(); 
 
 namespace offnet::vk {
 
+void VulkanContext::submit(const VkSubmitInfo& info, VkFence fence) {
+    std::lock_guard<std::mutex> lock(queue_mutex_);
+    OFFNET_VK(vkQueueSubmit(queue_, 1, &info, fence));
+}
+
 bool VulkanContext::supports_uniform_texel_format(VkFormat format) {
     auto it = texel_format_support_.find(format);
     if (it != texel_format_support_.end()) return it->second;

@@ -23,6 +23,10 @@ public:
     VkDevice device() const { return device_; }
     VkPhysicalDevice physical_device() const { return physical_; }
     VkQueue queue() const { return queue_; }
+    // vkQueueSubmit under the queue's mutex: threads share the one queue (a sequence's sensor
+    // pipeline for frame t+1 runs while the network's runs frame t; Vulkan requires queue access
+    // to be externally synchronised).
+    void submit(const VkSubmitInfo& info, VkFence fence);
     uint32_t queue_family() const { return queue_family_; }
     const VkPhysicalDeviceProperties& properties() const { return props_; }
     const VkPhysicalDeviceMemoryProperties& memory_properties() const { return mem_props_; }
@@ -57,6 +61,7 @@ private:
     bool validation_ = false;
     bool timestamps_ = false;
     std::map<VkFormat, bool> texel_format_support_;
+    std::mutex queue_mutex_;
     std::mutex messages_mutex_;
     std::vector<std::string> messages_;
 };

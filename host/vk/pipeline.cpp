@@ -78,8 +78,14 @@ void ComputePipeline::release() {
     module_ = VK_NULL_HANDLE;
 }
 
+size_t PipelineCache::size() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return pipelines_.size();
+}
+
 ComputePipeline& PipelineCache::get(const PipelineDesc& desc) {
     std::string k = desc.key();
+    std::lock_guard<std::mutex> lock(mutex_);
     auto it = pipelines_.find(k);
     if (it != pipelines_.end()) return *it->second;
     auto p = std::make_unique<ComputePipeline>(ctx_, desc);

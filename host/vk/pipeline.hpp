@@ -6,6 +6,7 @@
 
 #include <map>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -46,11 +47,14 @@ private:
 class PipelineCache {
 public:
     explicit PipelineCache(VulkanContext& ctx) : ctx_(ctx) {}
+    // Thread-safe (sequences may be recorded on two threads); returned pipelines live as long
+    // as the cache.
     ComputePipeline& get(const PipelineDesc& desc);
-    size_t size() const { return pipelines_.size(); }
+    size_t size() const;
 
 private:
     VulkanContext& ctx_;
+    mutable std::mutex mutex_;
     std::map<std::string, std::unique_ptr<ComputePipeline>> pipelines_;
 };
 

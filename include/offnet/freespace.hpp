@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "offnet/checkpoint.hpp"
+#include "offnet/frame_pipeline.hpp"
 #include "offnet/evaluation.hpp"
 #include "offnet/geometric.hpp"
 #include "offnet/network.hpp"
@@ -52,6 +53,14 @@ struct LoadedFrame {
     ProjectionParams projection{};  // LiDAR input only
 };
 
+// A frame after the sensor pipeline (rgb/sn network inputs, dense depth, normals): what
+// FreespaceRunner::prepare() hands to finish().
+struct PreparedFrame {
+    ImageU8 rgb;
+    CameraIntrinsics intrinsics;  // true intrinsics (no SNE shift)
+    FrameResults sensor;
+};
+
 class FreespaceRunner {
 public:
     // engine == nullptr: everything on the CPU reference. weights: required unless geometric.
@@ -60,7 +69,13 @@ public:
     FrameOutput run(const FrameFiles& files) { return run(load(files)); }
     // Reads the files; thread-safe and independent of the device (for prefetching).
     LoadedFrame load(const FrameFiles& files) const;
-    FrameOutput run(LoadedFrame frame);
+    FrameOutput run(LoadedFrame frame) { return finish(prepare(std::move(frame))); }
+    // The two halves of run(): the sensor pipeline, then the network (or geometric baseline).
+    // prepare() of frame t+1 may run on one thread while finish() of frame t runs on another
+    // (sequence pipelining: the device queue is shared under a mutex); prepare() must not run
+    // on two threads at once, nor finish().
+    PreparedFrame prepare(LoadedFrame frame);
+    FrameOutput finish(PreparedFrame frame);
     const RunnerOptions& options() const;
 
 private:

@@ -78,36 +78,44 @@ LoadedFrame FreespaceRunner::load(const FrameFiles& files) const {
     return f;
 }
 
-FrameOutput FreespaceRunner::run(LoadedFrame frame) {
+PreparedFrame FreespaceRunner::prepare(LoadedFrame frame) {
     const RunnerOptions& opt = impl_->options;
-    FrameOutput out;
-    out.rgb = std::move(frame.rgb);
+    PreparedFrame p;
+    p.rgb = std::move(frame.rgb);
+    p.intrinsics = frame.intrinsics;
     FrameConfig cfg;
-    cfg.width = out.rgb.width;
-    cfg.height = out.rgb.height;
+    cfg.width = p.rgb.width;
+    cfg.height = p.rgb.height;
     cfg.net_width = opt.net_width;
     cfg.net_height = opt.net_height;
     cfg.shift_cy_by_8 = !opt.kitti;
     cfg.intrinsics = frame.intrinsics;
     cfg.projection = frame.projection;
-    const CameraIntrinsics true_intr = frame.intrinsics;
     FrameInputs in;
-    in.rgb = &out.rgb;
+    in.rgb = &p.rgb;
     if (frame.has_depth)
         in.dense_depth = &frame.depth;
     else
         in.lidar = &frame.cloud;
-    FrameResults fr;
     if (impl_->engine) {
         if (!impl_->gpu_frames || !Impl::same(impl_->frame_config, cfg)) {
             impl_->gpu_frames = std::make_unique<FramePipeline>(*impl_->engine, cfg);
             impl_->frame_config = cfg;
         }
-        fr = impl_->gpu_frames->run(in, true);
+        p.sensor = impl_->gpu_frames->run(in, true);
     } else {
         CpuFramePipeline cpu(cfg);
-        fr = cpu.run(in, true);
+        p.sensor = cpu.run(in, true);
     }
+    return p;
+}
+
+FrameOutput FreespaceRunner::finish(PreparedFrame frame) {
+    const RunnerOptions& opt = impl_->options;
+    FrameOutput out;
+    out.rgb = std::move(frame.rgb);
+    const CameraIntrinsics true_intr = frame.intrinsics;
+    FrameResults& fr = frame.sensor;
     out.normals = fr.normals;
     out.times = fr.stage_times;
     auto t0 = std::chrono::steady_clock::now();
