@@ -137,31 +137,35 @@ SensorTimes sensor_pipeline_ms(Engine& engine, int net_w, int net_h, int rounds,
     }
     out.points = cloud.size();
     FramePipeline pipeline(engine, cfg);
-    auto time_it = [&](const FrameInputs& in) {
+    // Median wall time of `rounds` runs; with print_stages, each stage's median too.
+    auto time_it = [&](const FrameInputs& in, const char* what) {
         pipeline.run(in, false);  // warm-up: recording, JIT
         std::vector<double> ms;
+        std::vector<std::string> order;
+        std::map<std::string, std::vector<double>> stages;
         for (int r = 0; r < rounds; ++r) {
             auto t0 = std::chrono::steady_clock::now();
-            pipeline.run(in, false);
+            const FrameResults res = pipeline.run(in, false);
             ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+            for (const StageTime& st : res.stage_times) {
+                if (!stages.count(st.stage)) order.push_back(st.stage);
+                stages[st.stage].push_back(st.ms);
+            }
+        }
+        if (print_stages) {
+            std::printf("  %s, median per stage (device timestamps; host wall time for the triangulation):\n", what);
+            for (const std::string& st : order) std::printf("    %-22s %8.1f ms\n", st.c_str(), median(stages[st]));
         }
         return median(ms);
     };
     FrameInputs dense_in;
     dense_in.dense_depth = &depth;
     dense_in.rgb = &rgb;
-    out.dense_ms = time_it(dense_in);
+    out.dense_ms = time_it(dense_in, "from dense depth");
     FrameInputs lidar_in;
     lidar_in.lidar = &cloud;
     lidar_in.rgb = &rgb;
-    out.lidar_ms = time_it(lidar_in);
-    if (print_stages) {
-        std::printf("  stages of one more dense-depth frame (device timestamps):\n");
-        for (auto& st : pipeline.run(dense_in, false).stage_times) std::printf("    %-22s %8.1f ms\n", st.stage.c_str(), st.ms);
-        std::printf("  stages of one more LiDAR frame (device timestamps; the host's triangulation overlaps "
-                    "project and prepare_rgb):\n");
-        for (auto& st : pipeline.run(lidar_in, false).stage_times) std::printf("    %-22s %8.1f ms\n", st.stage.c_str(), st.ms);
-    }
+    out.lidar_ms = time_it(lidar_in, "from the LiDAR scan (the triangulation overlaps project and prepare_rgb)");
     return out;
 }
 

@@ -2,8 +2,9 @@
 #extension GL_GOOGLE_include_directive : require
 // depth_rasterize: barycentric interpolation over a host triangulation, mirroring
 // rasterize_triangulation (model/ref/depth_completion.cpp).
-// Bindings: 0 triangles { uint n; 3 x pad; uint tri[9 * n] } (params/depth_rasterize.h),
-// 1 owner uint[H*W] (cleared to 0 by the host), 2 depth float[H*W].
+// Bindings: 0 triangles as RGBA32UI texels (header texel, then 3 per triangle:
+// params/depth_rasterize.h), 1 owner uint[H*W] (cleared to 0 by the host), 2 depth float[H*W].
+// Texel fetches, not storage loads: on lavapipe three vector fetches beat nine scalar loads.
 // OWNERS (one invocation per triangle, grid-stride): skip area <= 0, walk the bounding box
 // clamped to the image, and for every pixel with all three integer edge functions >= 0 do
 // atomicMax(owner, ~t): the largest complement is the smallest triangle index, which is the
@@ -15,22 +16,26 @@
 #include "params/depth_rasterize.h"
 
 layout(local_size_x = 64) in;
-layout(std430, binding = 0) readonly buffer Tris { uint n_tris; uint h0, h1, h2; uint tri[]; };
+layout(binding = 0) uniform usamplerBuffer Tris;
 layout(std430, binding = 1) buffer Owner { uint owner[]; };
 layout(std430, binding = 2) buffer Depth { float depth[]; };
 layout(push_constant) uniform Push { DepthRasterizeParams p; };
 
 int edge_fn(ivec2 a, ivec2 b, ivec2 q) { return (b.x - a.x) * (q.y - a.y) - (b.y - a.y) * (q.x - a.x); }
 
+int tri_texel(uint t) { return int(1u + t * DEPTH_RASTERIZE_TRI_TEXELS); }
+
 void load_tri(uint t, out ivec2 a, out ivec2 b, out ivec2 c) {
-    uint o = t * DEPTH_RASTERIZE_TRI_WORDS;
-    a = ivec2(int(tri[o]), int(tri[o + 1u]));
-    b = ivec2(int(tri[o + 2u]), int(tri[o + 3u]));
-    c = ivec2(int(tri[o + 4u]), int(tri[o + 5u]));
+    const ivec4 ab = ivec4(texelFetch(Tris, tri_texel(t)));
+    const ivec4 cd = ivec4(texelFetch(Tris, tri_texel(t) + 1));
+    a = ab.xy;
+    b = ab.zw;
+    c = cd.xy;
 }
 
 void main() {
     if (p.mode == DEPTH_RASTERIZE_OWNERS) {
+        const uint n_tris = texelFetch(Tris, 0).x;
         OFFNET_FOR_EACH_INDEX(t, n_tris) {
             ivec2 a, b, c;
             load_tri(t, a, b, c);
@@ -53,11 +58,11 @@ void main() {
             continue;
         }
         uint t = ~o;
-        ivec2 a, b, c;
-        load_tri(t, a, b, c);
+        const uvec4 t0 = texelFetch(Tris, tri_texel(t)), t1 = texelFetch(Tris, tri_texel(t) + 1),
+                    t2 = texelFetch(Tris, tri_texel(t) + 2);
+        const ivec2 a = ivec2(t0.xy), b = ivec2(t0.zw), c = ivec2(t1.xy);
         ivec2 q = ivec2(int(i % p.width), int(i / p.width));
-        uint w = t * DEPTH_RASTERIZE_TRI_WORDS;
-        float da = uintBitsToFloat(tri[w + 6u]), db = uintBitsToFloat(tri[w + 7u]), dc = uintBitsToFloat(tri[w + 8u]);
+        float da = uintBitsToFloat(t1.z), db = uintBitsToFloat(t1.w), dc = uintBitsToFloat(t2.x);
         precise float v = ((float(edge_fn(b, c, q)) * da + float(edge_fn(c, a, q)) * db) + float(edge_fn(a, b, q)) * dc) /
                           float(edge_fn(a, b, c));
         depth[i] = v;

@@ -5,7 +5,8 @@
 
 namespace offnet::gpu {
 namespace {
-constexpr VkDeviceSize kHeaderBytes = 16;  // uint n + 3 pad words
+constexpr VkDeviceSize kHeaderBytes = 16;  // texel 0: uint n + 3 pad words
+constexpr uint32_t kTriWords = DEPTH_RASTERIZE_TRI_TEXELS * 4;
 }
 
 TriangleBuffer triangle_buffer(Gpu& gpu, uint32_t capacity, const std::string& name) {
@@ -13,7 +14,7 @@ TriangleBuffer triangle_buffer(Gpu& gpu, uint32_t capacity, const std::string& n
     TriangleBuffer b;
     b.capacity = capacity;
     b.buffer = std::make_shared<vk::Buffer>(
-        gpu.ctx, kHeaderBytes + VkDeviceSize(capacity) * DEPTH_RASTERIZE_TRI_WORDS * sizeof(uint32_t), name);
+        gpu.ctx, kHeaderBytes + VkDeviceSize(capacity) * kTriWords * sizeof(uint32_t), name);
     const uint32_t zero[4] = {0, 0, 0, 0};
     b.buffer->upload(zero, sizeof zero);
     return b;
@@ -25,7 +26,7 @@ void upload_triangles(const Triangulation& tri, TriangleBuffer& dst) {
                                                       "' of " + std::to_string(dst.capacity));
     const size_t n = tri.px.size();
     require(tri.py.size() == n && tri.depth.size() == n, "upload_triangles: px/py/depth sizes differ");
-    std::vector<uint32_t> words(4 + tri.triangles.size() * DEPTH_RASTERIZE_TRI_WORDS, 0);
+    std::vector<uint32_t> words(4 + tri.triangles.size() * kTriWords, 0);
     words[0] = static_cast<uint32_t>(tri.triangles.size());
     uint32_t* w = words.data() + 4;
     for (const auto& t : tri.triangles) {
@@ -34,9 +35,9 @@ void upload_triangles(const Triangulation& tri, TriangleBuffer& dst) {
             const int32_t x = static_cast<int32_t>(tri.px[t[k]]), y = static_cast<int32_t>(tri.py[t[k]]);
             std::memcpy(&w[2 * k], &x, 4);
             std::memcpy(&w[2 * k + 1], &y, 4);
-            std::memcpy(&w[6 + k], &tri.depth[t[k]], 4);
+            std::memcpy(&w[6 + k], &tri.depth[t[k]], 4);  // words 6, 7, 8: da, db, dc
         }
-        w += DEPTH_RASTERIZE_TRI_WORDS;
+        w += kTriWords;
     }
     dst.buffer->upload(words.data(), words.size() * sizeof(uint32_t));
 }
@@ -49,8 +50,12 @@ void depth_rasterize(vk::CommandSequence& seq, const TriangleBuffer& tris, const
                                                 " does not match dense " + shape_to_string(dense.shape));
     params::DepthRasterizeParams p{static_cast<uint32_t>(dense.dim(1)), static_cast<uint32_t>(dense.dim(0)), 0u, 0u};
     const vk::PipelineDesc desc{"depth_rasterize",
-                                std::vector<VkDescriptorType>(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER), sizeof(p), {}};
-    const vk::BufferRef t{tris.buffer.get(), vk::Access::Read};
+                                {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
+                                 VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+                                sizeof(p),
+                                {}};
+    vk::BufferRef t{tris.buffer.get(), vk::Access::Read};
+    t.texel_format = VK_FORMAT_R32G32B32A32_UINT;  // three texel fetches per triangle
     seq.fill_zero(*owner.buffer);
     p.mode = DEPTH_RASTERIZE_OWNERS;
     Grid g = grid_for(tris.capacity, 64);
