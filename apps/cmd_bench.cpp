@@ -177,11 +177,20 @@ int run_bench(const Args& args) {
     args.get_size("size", w, h);
     const int rounds = std::max(1, args.get_int("rounds", 3));
     if (args.has("sensor-only")) {
+        if (wants_cpu(args)) throw UsageError("--sensor-only times the device's sensor pipeline: not with --device cpu");
+        if (args.has("fp16-storage")) throw UsageError("--sensor-only runs no network: --fp16-storage does not apply");
         Engine engine(device_options(args));
         const SensorTimes t = sensor_pipeline_ms(engine, w, h, rounds, true);
         std::printf("offnet bench --sensor-only on %s, %d round(s) after a warm-up (1280x720 ORFD frame -> rgb/sn at "
                     "%dx%d)\n  from dense depth:      %10.1f ms median\n  from a %zu-point LiDAR scan: %.1f ms median\n",
                     engine.device().name.c_str(), rounds, w, h, t.dense_ms, t.points, t.lidar_ms);
+        if (args.has("json")) {
+            std::ofstream f(args.get("json"));
+            f << "{\"device\": \"" << engine.device().name << "\", \"rounds\": " << rounds << ", \"width\": " << w
+              << ", \"height\": " << h << ", \"sensor_dense_ms\": " << t.dense_ms << ", \"sensor_lidar_ms\": " << t.lidar_ms
+              << ", \"sensor_points\": " << t.points << "}\n";
+            if (!f.good()) throw Error(args.get("json") + ": cannot write");
+        }
         return 0;
     }
     StateDict state = load_weights(args, true);

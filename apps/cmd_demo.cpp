@@ -27,18 +27,30 @@ int run_demo(const Args& args) {
     FreespaceRunner runner(&engine, opt.geometric ? nullptr : &weights, opt);
     std::map<std::string, double> stage_ms;
     Progress progress(frames.size(), "demo");
-    for (const auto& f : frames) {
-        FrameFiles files{f.timestamp, f.image, f.dense_depth, "", f.calib, ""};
-        FrameOutput out = runner.run(files);
-        write_frame_outputs(out_dir, f.timestamp, out, false);
-        for (const auto& t : out.times) stage_ms[t.stage] += t.ms;
-        const auto& cm = out.prediction.class_map;
-        size_t free_px = 0;
-        for (auto c : cm) free_px += c;
-        if (!isatty(1)) std::printf("  %s: %.1f%% freespace\n", f.timestamp.c_str(), 100.0 * free_px / std::max<size_t>(cm.size(), 1));
-        progress.step(f.timestamp);
-    }
+    std::vector<FrameJob> jobs;
+    for (const auto& f : frames) jobs.push_back({FrameFiles{f.timestamp, f.image, f.dense_depth, "", f.calib, ""}, "", {}});
+    // Pipelined like infer and eval: frame t+1's sensor pipeline runs while the network runs frame t.
+    double first_frame_s = 0;
+    size_t done = 0;
+    for_each_frame(
+        runner, jobs,
+        [&](const FrameJob& j, FrameOutput& out) {
+            write_frame_outputs(out_dir, j.files.name, out, false);
+            for (const auto& t : out.times) stage_ms[t.stage] += t.ms;
+            const auto& cm = out.prediction.class_map;
+            size_t free_px = 0;
+            for (auto c : cm) free_px += c;
+            if (!isatty(1))
+                std::printf("  %s: %.1f%% freespace\n", j.files.name.c_str(), 100.0 * free_px / std::max<size_t>(cm.size(), 1));
+            if (done++ == 0) first_frame_s = progress.elapsed_s();
+            progress.step(j.files.name);
+        },
+        [&](const FrameJob& j, const std::string& why) { throw Error("frame " + j.files.name + ": " + why); });
     progress.finish();
+    const double total_s = progress.elapsed_s();
+    std::printf("first frame %.2f frames/s; sequence of %zu: %.2f frames/s (%.2f after the first)\n", 1.0 / first_frame_s,
+                frames.size(), frames.size() / total_s,
+                frames.size() > 1 ? (frames.size() - 1) / std::max(total_s - first_frame_s, 1e-9) : 0.0);
     std::printf("per-stage time, mean per frame:\n");
     for (const auto& [stage, ms] : stage_ms) std::printf("  %-24s %8.1f ms\n", stage.c_str(), ms / frames.size());
 

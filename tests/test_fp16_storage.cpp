@@ -176,6 +176,7 @@ TEST(Fp16Storage, LayerNormDwConvAndAttentionVariants) {
             });
     }
     // attention_d64_f16 (8 query rows) and attention_d64_q4_f16; two heads of dim 64.
+    unsetenv("OFFNET_ATTENTION_QUERIES");
     for (const char* queries : {static_cast<const char*>(nullptr), "4"}) {
         if (queries) setenv("OFFNET_ATTENTION_QUERIES", queries, 1);
         const int64_t n = 65, m = 33, c = 128;
@@ -210,7 +211,8 @@ TEST(Fp16Storage, Float32OnlyOpsRejectFp16Tensors) {
     // elementwise reads and writes float32 storage buffers.
     expect_error([&] { gpu::run_now(g, [&](vk::CommandSequence& q) { gpu::elementwise(q, gpu::Elementwise::Add, a16, &a32, a32); }); },
                  "'a16' is stored as fp16");
-    // K = 3 takes the scalar linear shader, which reads its input as a float32 storage buffer.
+    // N = 3 (not a multiple of 4) takes the scalar linear shader, which reads its input as a
+    // float32 storage buffer.
     auto x16 = gpu::empty(g, {4, 4}, "x16", Storage::F16), w32 = gpu::empty(g, {4, 3}, "w32"), y32 = gpu::empty(g, {4, 3}, "y32");
     expect_error([&] { gpu::run_now(g, [&](vk::CommandSequence& q) { gpu::linear(q, x16, w32, nullptr, nullptr, y32); }); },
                  "'x16') is stored as fp16");

@@ -106,11 +106,24 @@ TEST(Runtime, SubmitThenWaitLetsTheHostWorkMeanwhile) {
     EXPECT_FALSE(seq.in_flight());
     const Tensor got = gpu::download(y);
     for (int i = 0; i < 4096; ++i) ASSERT_EQ(got.data[i], a.data[i] * b.data[i]);
-    seq.submit();  // destroyed while in flight: the destructor waits (no validation error)
+    {
+        vk::CommandSequence in_flight(g.ctx, g.pipelines);
+        in_flight.begin();
+        gpu::elementwise(in_flight, gpu::Elementwise::Add, ga, &gb, y);
+        in_flight.end();
+        in_flight.submit();
+    }  // destroyed while in flight: the destructor waits, so freeing it is no validation error
+    EXPECT_EQ(g.ctx.validation_message_count(), 0u);
+    EXPECT_EQ(gpu::download(y).data[7], a.data[7] + b.data[7]);
 }
 
+#if defined(__SANITIZE_ADDRESS__)
+#define OFFNET_ASAN 1  // ASan's allocator replaces malloc; its mallopt always returns 0
+#endif
 TEST(Runtime, KeepFreedMemoryForReuseTakesEffectOnGlibc) {
-#if defined(__GLIBC__)
+#if defined(OFFNET_ASAN)
+    GTEST_SKIP() << "AddressSanitizer's allocator ignores mallopt";
+#elif defined(__GLIBC__)
     // mallopt must have accepted both settings (an #if on __GLIBC__ before any libc header
     // once made this a silent no-op).
     EXPECT_TRUE(keep_freed_memory_for_reuse());

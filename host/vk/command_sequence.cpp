@@ -276,8 +276,8 @@ void CommandSequence::submit() {
 
 void CommandSequence::wait() {
     require(in_flight_, "wait on a CommandSequence with no submission in flight");
+    fence_.wait();  // a timeout throws and leaves the sequence in flight (not reusable)
     in_flight_ = false;
-    fence_.wait();
     ctx_.throw_if_validation_failed();
 }
 

@@ -64,6 +64,8 @@ public:
     void submit_and_wait();
     // submit() then wait(): the host can work while the device runs the sequence. A sequence
     // with a submission in flight is waited for before it is re-submitted, re-recorded or freed.
+    // wait() throws the context's validation messages, which may come from another thread's
+    // work on the same device.
     void submit();
     void wait();
     bool in_flight() const { return in_flight_; }

@@ -285,6 +285,7 @@ void VulkanContext::submit(const VkSubmitInfo& info, VkFence fence) {
 }
 
 bool VulkanContext::supports_uniform_texel_format(VkFormat format) {
+    std::lock_guard<std::mutex> lock(texel_format_mutex_);
     auto it = texel_format_support_.find(format);
     if (it != texel_format_support_.end()) return it->second;
     VkFormatProperties fp{};

@@ -61,6 +61,7 @@ private:
     bool validation_ = false;
     bool timestamps_ = false;
     std::map<VkFormat, bool> texel_format_support_;
+    std::mutex texel_format_mutex_;  // sequences may be recorded on two threads
     std::mutex queue_mutex_;
     std::mutex messages_mutex_;
     std::vector<std::string> messages_;

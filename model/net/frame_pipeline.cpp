@@ -136,6 +136,9 @@ FrameResults FramePipeline::run(const FrameInputs& in, bool intermediates) {
     const FrameConfig& c = m.cfg;
     check_inputs(c, in);
     FrameResults r;
+    // A previous run that threw while "project" was in flight (e.g. in the triangulation) left
+    // it running: finish it before any of its buffers is written or replaced.
+    if (m.project_seq && m.project_seq->in_flight()) m.project_seq->wait();
     const bool lidar = in.lidar != nullptr;
     const bool want_rgb = in.rgb && c.net_width > 0 && c.compute_normals;
     bool rerecord_frame = !m.frame_seq || m.frame_lidar != lidar;
@@ -143,6 +146,8 @@ FrameResults FramePipeline::run(const FrameInputs& in, bool intermediates) {
     if (want_rgb) {
         if (!m.rgb_src.bytes || m.rgb_src.in_w != in.rgb->width || m.rgb_src.in_h != in.rgb->height) {
             m.rgb_src = gpu::rgb_source(m.g, in.rgb->width, in.rgb->height, c.net_width, c.net_height, false, "frame.rgb_src");
+            // Both sequences may refer to the old rgb source: neither may replay.
+            m.project_seq.reset();
             rerecord_frame = rerecord_project = true;
         }
         gpu::upload_rgb(in.rgb->data.data(), in.rgb->data.size(), m.rgb_src);
