@@ -384,6 +384,53 @@ TEST(GpuFramePipeline, KittiLidarFramesMatchCpuTwinStageByStage) {
     }
 }
 
+TEST(GpuFramePipeline, MixedLidarAndDenseFramesWithChangingImageSizes) {
+    // LiDAR, then dense depth with an image of another size (the rgb source is reallocated),
+    // then LiDAR again: the project sequence (which prepares rgb for LiDAR frames) must not
+    // replay against the freed rgb source (validation would report a destroyed buffer), and
+    // every rgb must equal the CPU's. Then a degenerate scan (no triangle) and a real one again.
+    const char* id = kKittiFrames[0];
+    const ImageU8 img = read_rgb(kitti("image_2", id, ".png"));
+    const KittiCalib cal = read_kitti_calib(kitti("calib", id, ".txt"));
+    FrameConfig cfg;
+    cfg.width = img.width, cfg.height = img.height;
+    cfg.intrinsics = cal.intrinsics();
+    cfg.shift_cy_by_8 = false;
+    cfg.projection = kitti_projection(cal, img.width, img.height);
+    cfg.net_width = 320, cfg.net_height = 96;
+    const PointCloud pc = read_lidar_bin(kitti("velodyne", id, ".bin"), 4);
+    ImageU8 small;  // a second image size: the top-left 640x200 of the frame
+    small.width = 640, small.height = 200, small.channels = 3;
+    for (int y = 0; y < small.height; ++y)
+        for (int x = 0; x < small.width * 3; ++x)
+            small.data.push_back(img.data[size_t(y) * img.width * 3 + x]);
+    FramePipeline pipe(test::test_engine(), cfg);
+    const CpuFramePipeline cpu(cfg);
+    FrameInputs lidar_in;
+    lidar_in.lidar = &pc;
+    lidar_in.rgb = &img;
+    const FrameResults first = pipe.run(lidar_in);
+    expect_stage("rgb (LiDAR, full image)", first.rgb, cpu.run(lidar_in).rgb, 0, id);
+    FrameInputs dense_in;
+    dense_in.dense_depth = &first.dense;
+    dense_in.rgb = &small;
+    expect_stage("rgb (dense, small image)", pipe.run(dense_in).rgb, cpu.run(dense_in).rgb, 0, id);
+    lidar_in.rgb = &small;
+    expect_stage("rgb (LiDAR, small image)", pipe.run(lidar_in).rgb, cpu.run(lidar_in).rgb, 0, id);
+    // A scan on two pixels only (49 copies of one point and one other): no triangle, all-zero
+    // dense depth, as SciPy (which raises "initial simplex is flat") leaves it.
+    PointCloud line;
+    for (int i = 0; i < 49; ++i) line.xyz.insert(line.xyz.end(), {10.0f, 0.0f, -1.0f});
+    line.xyz.insert(line.xyz.end(), {12.0f, 1.0f, -1.0f});
+    FrameInputs line_in;
+    line_in.lidar = &line;
+    line_in.rgb = &img;
+    const FrameResults flat = pipe.run(line_in);
+    EXPECT_EQ(*std::max_element(flat.dense.data.begin(), flat.dense.data.end()), 0.0f);
+    expect_stage("dense after a degenerate scan", pipe.run(lidar_in).dense, first.dense, 0, id);
+    EXPECT_EQ(test::test_gpu().ctx.validation_message_count(), 0u);
+}
+
 TEST(GpuFramePipeline, OrfdDenseDepthFramesAndReplay) {
     FrameConfig cfg;
     const std::string ts0 = kOrfdFrames[0];
