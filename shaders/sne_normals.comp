@@ -7,13 +7,20 @@
 // Bindings: 0 depth float[H*W] (metres, finite, >= 0, 0 = no data), 1 out float[3*H*W]
 // (channels nx, ny, nz). One invocation per output pixel (grid-stride); X and Y of the pixel and
 // its 8 neighbours are recomputed from Z (same float32 expression as the reference).
+// Variant sne_normals_vec4 (-DSTORE_VEC4, for H*W % 4 == 0): one invocation per 4 consecutive
+// pixels (in row-major order, rows may wrap), each plane's 4 values stored as one vec4: on
+// lavapipe every store with a varying address is a per-lane loop.
 // Arithmetic is `precise` (no FMA, reference order); only atan/sin/cos come from the driver.
 #include "common.glsl"
 #include "params/sne_normals.h"
 
 layout(local_size_x = 256) in;
 layout(std430, binding = 0) readonly buffer Depth { float Z[]; };
+#ifdef STORE_VEC4
+layout(std430, binding = 1) writeonly buffer Out { vec4 N4[]; };
+#else
 layout(std430, binding = 1) writeonly buffer Out { float N[]; };
+#endif
 layout(push_constant) uniform Push { SneNormalsParams p; };
 
 // float32(3.141592657) = 0x40490FDB and float32 atan(+inf) = float32(pi / 2) = 0x3FC90FDB (exact literals).
@@ -89,10 +96,24 @@ void main() {
         precise float shifted = p.cy - 8.0;
         cy = shifted;
     }
+#ifdef STORE_VEC4
+    const uint quads = plane / 4u;
+    OFFNET_FOR_EACH_INDEX(q, quads) {
+        const uint i = 4u * q;
+        const vec3 n0 = sne_pixel(int(i / p.width), int(i % p.width), cy);
+        const vec3 n1 = sne_pixel(int((i + 1u) / p.width), int((i + 1u) % p.width), cy);
+        const vec3 n2 = sne_pixel(int((i + 2u) / p.width), int((i + 2u) % p.width), cy);
+        const vec3 n3 = sne_pixel(int((i + 3u) / p.width), int((i + 3u) % p.width), cy);
+        N4[q] = vec4(n0.x, n1.x, n2.x, n3.x);
+        N4[quads + q] = vec4(n0.y, n1.y, n2.y, n3.y);
+        N4[2u * quads + q] = vec4(n0.z, n1.z, n2.z, n3.z);
+    }
+#else
     OFFNET_FOR_EACH_INDEX(i, plane) {
         vec3 n = sne_pixel(int(i / p.width), int(i % p.width), cy);
         N[i] = n.x;
         N[plane + i] = n.y;
         N[2u * plane + i] = n.z;
     }
+#endif
 }

@@ -43,6 +43,8 @@ void resize_normals(vk::CommandSequence& seq, const GpuTensor& x, int channels, 
     require(y.numel() == int64_t(channels) * table.out_w * table.out_h,
             "resize_normals: output " + shape_to_string(y.shape) + " does not hold " + std::to_string(channels) +
                 " x " + std::to_string(table.out_h) + " x " + std::to_string(table.out_w) + " values");
+    require(table.out_w % 4 == 0, "resize_normals: output width " + std::to_string(table.out_w) +
+                                      " is not a multiple of 4 (the shader stores 4 columns at a time)");
     params::ResizeNormalsParams p{static_cast<uint32_t>(channels), static_cast<uint32_t>(table.in_w),
                                   static_cast<uint32_t>(table.in_h), static_cast<uint32_t>(table.out_w),
                                   static_cast<uint32_t>(table.out_h), 0u, 0u, 0u};
@@ -51,7 +53,7 @@ void resize_normals(vk::CommandSequence& seq, const GpuTensor& x, int channels, 
                                  VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
                                 sizeof(p),
                                 {}};
-    Grid g = grid_for(static_cast<uint64_t>(y.numel()), 256);
+    Grid g = grid_for(static_cast<uint64_t>(y.numel()) / 4, 256);
     vk::BufferRef tab{table.table.get(), vk::Access::Read};
     tab.texel_format = VK_FORMAT_R32G32B32A32_UINT;
     seq.dispatch(desc, {x.read(), tab, y.write()}, &p, g.x, g.y);

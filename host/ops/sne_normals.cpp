@@ -16,9 +16,12 @@ void sne_normals(vk::CommandSequence& seq, const GpuTensor& depth, CameraIntrins
             "sne_normals: intrinsics must be finite with fx, fy > 0");
     params::SneNormalsParams p{static_cast<uint32_t>(depth.dim(1)), static_cast<uint32_t>(depth.dim(0)),
                                intr.fx, intr.fy, intr.cx, intr.cy, shift_cy_by_8 ? SNE_SHIFT_CY : 0u, 0u};
-    const vk::PipelineDesc desc{"sne_normals", std::vector<VkDescriptorType>(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER),
-                                sizeof(p), {}};
-    Grid g = grid_for(static_cast<uint64_t>(depth.numel()), 256);
+    // 4 pixels per invocation and vec4 stores where every plane is a whole number of vec4s
+    // (1280x720 ORFD frames; KITTI's 1242x375 takes the per-pixel shader).
+    const bool vec4 = depth.numel() % 4 == 0;
+    const vk::PipelineDesc desc{vec4 ? "sne_normals_vec4" : "sne_normals",
+                                std::vector<VkDescriptorType>(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER), sizeof(p), {}};
+    Grid g = grid_for(static_cast<uint64_t>(depth.numel()) / (vec4 ? 4 : 1), 256);
     seq.dispatch(desc, {depth.read(), normals.write()}, &p, g.x, g.y);
 }
 
