@@ -346,18 +346,26 @@ void expect_stage(const char* what, const Tensor& got, const Tensor& want, doubl
 }
 }  // namespace
 
+namespace {
+// The frame pipeline's config for KITTI object frame `id` (its calib) and image.
+FrameConfig kitti_frame_config(const char* id, const ImageU8& img, int net_w, int net_h) {
+    const KittiCalib cal = read_kitti_calib(kitti("calib", id, ".txt"));
+    FrameConfig cfg;
+    cfg.width = img.width, cfg.height = img.height;
+    cfg.intrinsics = cal.intrinsics();
+    cfg.shift_cy_by_8 = false;
+    cfg.projection = kitti_projection(cal, img.width, img.height);
+    cfg.net_width = net_w, cfg.net_height = net_h;
+    return cfg;
+}
+}  // namespace
+
 TEST(GpuFramePipeline, KittiLidarFramesMatchCpuTwinStageByStage) {
     const ImageU8 first = read_rgb(kitti("image_2", "000000", ".png"));
     std::unique_ptr<FramePipeline> gpu_pipe;
     for (const char* id : kKittiFrames) {
         const ImageU8 img = read_rgb(kitti("image_2", id, ".png"));
-        const KittiCalib cal = read_kitti_calib(kitti("calib", id, ".txt"));
-        FrameConfig cfg;
-        cfg.width = img.width, cfg.height = img.height;
-        cfg.intrinsics = cal.intrinsics();
-        cfg.shift_cy_by_8 = false;
-        cfg.projection = kitti_projection(cal, img.width, img.height);
-        cfg.net_width = 640, cfg.net_height = 192;
+        const FrameConfig cfg = kitti_frame_config(id, img, 640, 192);
         const PointCloud pc = read_lidar_bin(kitti("velodyne", id, ".bin"), 4);
         FrameInputs in;
         in.lidar = &pc;
@@ -391,13 +399,7 @@ TEST(GpuFramePipeline, MixedLidarAndDenseFramesWithChangingImageSizes) {
     // every rgb must equal the CPU's. Then a degenerate scan (no triangle) and a real one again.
     const char* id = kKittiFrames[0];
     const ImageU8 img = read_rgb(kitti("image_2", id, ".png"));
-    const KittiCalib cal = read_kitti_calib(kitti("calib", id, ".txt"));
-    FrameConfig cfg;
-    cfg.width = img.width, cfg.height = img.height;
-    cfg.intrinsics = cal.intrinsics();
-    cfg.shift_cy_by_8 = false;
-    cfg.projection = kitti_projection(cal, img.width, img.height);
-    cfg.net_width = 320, cfg.net_height = 96;
+    const FrameConfig cfg = kitti_frame_config(id, img, 320, 96);
     const PointCloud pc = read_lidar_bin(kitti("velodyne", id, ".bin"), 4);
     ImageU8 small;  // a second image size: the top-left 640x200 of the frame
     small.width = 640, small.height = 200, small.channels = 3;
