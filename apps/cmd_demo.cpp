@@ -49,8 +49,7 @@ int run_demo(const Args& args) {
     progress.finish();
     const double total_s = progress.elapsed_s();
     std::printf("first frame %.2f frames/s; sequence of %zu: %.2f frames/s (%.2f after the first)\n", 1.0 / first_frame_s,
-                frames.size(), frames.size() / total_s,
-                frames.size() > 1 ? (frames.size() - 1) / std::max(total_s - first_frame_s, 1e-9) : 0.0);
+                frames.size(), frames.size() / total_s, rate_after_first(frames.size(), total_s, first_frame_s));
     std::printf("per-stage time, mean per frame:\n");
     for (const auto& [stage, ms] : stage_ms) std::printf("  %-24s %8.1f ms\n", stage.c_str(), ms / frames.size());
 

@@ -38,9 +38,9 @@ int run_infer(const Args& args) {
                 skipped, done / std::max(progress.elapsed_s(), 1e-9), opt.geometric ? "geometric" : "OFF-Net",
                 engine ? engine->device().name.c_str() : "CPU reference");
     if (done > 1)
-        std::printf("infer: first frame %.0f ms (load + run), then %.2f frames/s in sequence mode (next frame's files "
-                    "read while the current one runs)\n",
-                    first_frame_ms, (done - 1) / std::max(progress.elapsed_s() - first_frame_ms / 1000, 1e-9));
+        std::printf("infer: first frame %.0f ms (load + run), then %.2f frames/s in sequence mode (the next frame is "
+                    "read and put through the sensor pipeline while the network runs the current one)\n",
+                    first_frame_ms, rate_after_first(done, progress.elapsed_s(), first_frame_ms / 1000));
     if (done == 0) throw Error("no frame could be processed");
     return skipped && args.has("strict") ? 1 : 0;
 }

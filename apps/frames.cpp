@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -134,6 +135,10 @@ void for_each_frame(FreespaceRunner& runner, const std::vector<FrameJob>& jobs,
         if (!why.empty()) skip(jobs[i], why);
         i = next;
     }
+}
+
+double rate_after_first(size_t frames, double total_s, double first_frame_s) {
+    return frames > 1 ? double(frames - 1) / std::max(total_s - first_frame_s, 1e-9) : 0.0;
 }
 
 static double now_s() {

@@ -36,6 +36,10 @@ void for_each_frame(FreespaceRunner& runner, const std::vector<FrameJob>& jobs,
                     const std::function<void(const FrameJob&, const std::string&)>& skip);
 
 // Progress on a terminal (a bar with frames/s and ETA), plain lines otherwise.
+// Frames/s of a sequence after its first frame (whose pipeline recording and JIT warm-up it
+// leaves out); 0 for fewer than two frames.
+double rate_after_first(size_t frames, double total_s, double first_frame_s);
+
 class Progress {
 public:
     Progress(size_t total, const char* what);

@@ -47,11 +47,6 @@ Tensor download(const GpuTensor& t) {
     return out;
 }
 
-void require_f32(const GpuTensor& t, const std::string& op) {
-    require(!t.half(), op + ": tensor '" + (t.buffer ? t.buffer->name() : std::string("?")) +
-                           "' is stored as fp16; this op reads and writes float32 only");
-}
-
 std::string variant_for_output(const std::string& shader, const GpuTensor& out) {
     return out.half() ? shader + "_f16" : shader;
 }

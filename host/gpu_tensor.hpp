@@ -33,13 +33,13 @@ struct GpuTensor {
     int64_t dim(int i) const { return shape.at(static_cast<size_t>(i < 0 ? static_cast<int>(shape.size()) + i : i)); }
     bool half() const { return storage == Storage::F16; }
     int element_bytes() const { return half() ? 2 : 4; }
+    double bytes() const { return double(numel()) * element_bytes(); }  // as stored (GB/s accounting)
     vk::BufferRef read() const { return ref(vk::Access::Read); }
     vk::BufferRef write() const { return ref(vk::Access::Write); }
     vk::BufferRef read_write() const { return ref(vk::Access::ReadWrite); }
-
-private:
-    vk::BufferRef ref(vk::Access access) const {
-        vk::BufferRef r{buffer.get(), access};
+    // A binding of (part of) the tensor that carries its storage, so dispatch checks it.
+    vk::BufferRef ref(vk::Access access, VkDeviceSize offset = 0, VkDeviceSize range = VK_WHOLE_SIZE) const {
+        vk::BufferRef r{buffer.get(), access, offset, range};
         r.half_storage = half();
         r.texel_format = half() ? VK_FORMAT_R16G16B16A16_SFLOAT : VK_FORMAT_R32G32B32A32_SFLOAT;
         return r;
@@ -52,9 +52,6 @@ GpuTensor upload(Gpu& gpu, const Tensor& t, const std::string& name, Storage sto
 void upload_into(const Tensor& t, GpuTensor& dst);
 Tensor download(const GpuTensor& t);
 
-// Fails with a message naming `op` and the tensor when `t` is stored as fp16: for ops whose
-// shaders read or write float32 storage buffers.
-void require_f32(const GpuTensor& t, const std::string& op);
 // The variant of `shader` that writes `out`'s storage: `shader` itself, or its "_f16" variant
 // (shaders/variants.txt) for an fp16 tensor.
 std::string variant_for_output(const std::string& shader, const GpuTensor& out);

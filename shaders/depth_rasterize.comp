@@ -25,12 +25,15 @@ int edge_fn(ivec2 a, ivec2 b, ivec2 q) { return (b.x - a.x) * (q.y - a.y) - (b.y
 
 int tri_texel(uint t) { return int(1u + t * DEPTH_RASTERIZE_TRI_TEXELS); }
 
-void load_tri(uint t, out ivec2 a, out ivec2 b, out ivec2 c) {
-    const ivec4 ab = ivec4(texelFetch(Tris, tri_texel(t)));
-    const ivec4 cd = ivec4(texelFetch(Tris, tri_texel(t) + 1));
-    a = ab.xy;
-    b = ab.zw;
-    c = cd.xy;
+// Triangle t's vertices and vertex depths (OWNERS leaves the depths unused: the compiler drops
+// their fetch).
+void load_tri(uint t, out ivec2 a, out ivec2 b, out ivec2 c, out vec3 depths) {
+    const uvec4 t0 = texelFetch(Tris, tri_texel(t)), t1 = texelFetch(Tris, tri_texel(t) + 1),
+                t2 = texelFetch(Tris, tri_texel(t) + 2);
+    a = ivec2(t0.xy);
+    b = ivec2(t0.zw);
+    c = ivec2(t1.xy);
+    depths = vec3(uintBitsToFloat(t1.z), uintBitsToFloat(t1.w), uintBitsToFloat(t2.x));
 }
 
 void main() {
@@ -38,7 +41,8 @@ void main() {
         const uint n_tris = texelFetch(Tris, 0).x;
         OFFNET_FOR_EACH_INDEX(t, n_tris) {
             ivec2 a, b, c;
-            load_tri(t, a, b, c);
+            vec3 unused_depths;
+            load_tri(t, a, b, c, unused_depths);
             if (edge_fn(a, b, c) <= 0) continue;
             int x0 = max(0, min(a.x, min(b.x, c.x))), x1 = min(int(p.width) - 1, max(a.x, max(b.x, c.x)));
             int y0 = max(0, min(a.y, min(b.y, c.y))), y1 = min(int(p.height) - 1, max(a.y, max(b.y, c.y)));
@@ -57,13 +61,11 @@ void main() {
             depth[i] = 0.0;
             continue;
         }
-        uint t = ~o;
-        const uvec4 t0 = texelFetch(Tris, tri_texel(t)), t1 = texelFetch(Tris, tri_texel(t) + 1),
-                    t2 = texelFetch(Tris, tri_texel(t) + 2);
-        const ivec2 a = ivec2(t0.xy), b = ivec2(t0.zw), c = ivec2(t1.xy);
+        ivec2 a, b, c;
+        vec3 d;
+        load_tri(~o, a, b, c, d);
         ivec2 q = ivec2(int(i % p.width), int(i / p.width));
-        float da = uintBitsToFloat(t1.z), db = uintBitsToFloat(t1.w), dc = uintBitsToFloat(t2.x);
-        precise float v = ((float(edge_fn(b, c, q)) * da + float(edge_fn(c, a, q)) * db) + float(edge_fn(a, b, q)) * dc) /
+        precise float v = ((float(edge_fn(b, c, q)) * d.x + float(edge_fn(c, a, q)) * d.y) + float(edge_fn(a, b, q)) * d.z) /
                           float(edge_fn(a, b, c));
         depth[i] = v;
     }

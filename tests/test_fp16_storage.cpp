@@ -210,7 +210,7 @@ TEST(Fp16Storage, Float32OnlyOpsRejectFp16Tensors) {
     auto a16 = gpu::empty(g, {8, 4}, "a16", Storage::F16), a32 = gpu::empty(g, {8, 4}, "a32");
     // elementwise reads and writes float32 storage buffers.
     expect_error([&] { gpu::run_now(g, [&](vk::CommandSequence& q) { gpu::elementwise(q, gpu::Elementwise::Add, a16, &a32, a32); }); },
-                 "'a16' is stored as fp16");
+                 "'a16') is stored as fp16");
     // N = 3 (not a multiple of 4) takes the scalar linear shader, which reads its input as a
     // float32 storage buffer.
     auto x16 = gpu::empty(g, {4, 4}, "x16", Storage::F16), w32 = gpu::empty(g, {4, 3}, "w32"), y32 = gpu::empty(g, {4, 3}, "y32");

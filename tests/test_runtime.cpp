@@ -117,12 +117,9 @@ TEST(Runtime, SubmitThenWaitLetsTheHostWorkMeanwhile) {
     EXPECT_EQ(gpu::download(y).data[7], a.data[7] + b.data[7]);
 }
 
-#if defined(__SANITIZE_ADDRESS__)
-#define OFFNET_ASAN 1  // ASan's allocator replaces malloc; its mallopt always returns 0
-#endif
 TEST(Runtime, KeepFreedMemoryForReuseTakesEffectOnGlibc) {
-#if defined(OFFNET_ASAN)
-    GTEST_SKIP() << "AddressSanitizer's allocator ignores mallopt";
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "AddressSanitizer's allocator replaces malloc; its mallopt always returns 0";
 #elif defined(__GLIBC__)
     // mallopt must have accepted both settings (an #if on __GLIBC__ before any libc header
     // once made this a silent no-op).

@@ -54,8 +54,7 @@ void depth_rasterize(vk::CommandSequence& seq, const TriangleBuffer& tris, const
                                  VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
                                 sizeof(p),
                                 {}};
-    vk::BufferRef t{tris.buffer.get(), vk::Access::Read};
-    t.texel_format = VK_FORMAT_R32G32B32A32_UINT;  // three texel fetches per triangle
+    const vk::BufferRef t = vk::uint_texels(*tris.buffer);  // three texel fetches per triangle
     seq.fill_zero(*owner.buffer);
     p.mode = DEPTH_RASTERIZE_OWNERS;
     Grid g = grid_for(tris.capacity, 64);

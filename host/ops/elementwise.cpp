@@ -13,9 +13,6 @@ void elementwise(vk::CommandSequence& seq, Elementwise op, const GpuTensor& a, c
         require(b->numel() == a.numel(), "elementwise: inputs differ in size (" + shape_to_string(a.shape) +
                                              " vs " + shape_to_string(b->shape) + ")");
     require(y.numel() == a.numel(), "elementwise: output size differs from input");
-    require_f32(a, "elementwise");
-    if (b) require_f32(*b, "elementwise");
-    require_f32(y, "elementwise");
     vk::PipelineDesc desc{"elementwise", std::vector<VkDescriptorType>(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER),
                           sizeof(params::ElementwiseParams), {static_cast<uint32_t>(op)}};
     // Chunks that fit one storage-buffer binding (maxStorageBufferRange is 128 MiB on lavapipe),
@@ -34,9 +31,8 @@ void elementwise(vk::CommandSequence& seq, Elementwise op, const GpuTensor& a, c
         Grid g = grid_for(count, 256);
         const GpuTensor& bb = b ? *b : a;
         seq.dispatch(desc,
-                     {{a.buffer.get(), vk::Access::Read, off, range},
-                      {bb.buffer.get(), vk::Access::Read, off, range},
-                      {y.buffer.get(), vk::Access::Write, off, range}},
+                     {a.ref(vk::Access::Read, off, range), bb.ref(vk::Access::Read, off, range),
+                      y.ref(vk::Access::Write, off, range)},
                      &p, g.x, g.y);
     }
 }

@@ -56,9 +56,7 @@ void prepare_rgb(vk::CommandSequence& seq, const RgbSource& src, const GpuTensor
                                 sizeof(p),
                                 {}};
     Grid g = grid_for(static_cast<uint64_t>(rgb.numel()), 256);
-    vk::BufferRef table{src.table.get(), vk::Access::Read};
-    table.texel_format = VK_FORMAT_R32G32B32A32_UINT;
-    seq.dispatch(desc, {{src.bytes.get(), vk::Access::Read}, table, rgb.write()}, &p, g.x, g.y);
+    seq.dispatch(desc, {{src.bytes.get(), vk::Access::Read}, vk::uint_texels(*src.table), rgb.write()}, &p, g.x, g.y);
 }
 
 }  // namespace offnet::gpu

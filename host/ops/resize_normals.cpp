@@ -54,9 +54,7 @@ void resize_normals(vk::CommandSequence& seq, const GpuTensor& x, int channels, 
                                 sizeof(p),
                                 {}};
     Grid g = grid_for(static_cast<uint64_t>(y.numel()) / 4, 256);
-    vk::BufferRef tab{table.table.get(), vk::Access::Read};
-    tab.texel_format = VK_FORMAT_R32G32B32A32_UINT;
-    seq.dispatch(desc, {x.read(), tab, y.write()}, &p, g.x, g.y);
+    seq.dispatch(desc, {x.read(), vk::uint_texels(*table.table), y.write()}, &p, g.x, g.y);
 }
 
 }  // namespace offnet::gpu

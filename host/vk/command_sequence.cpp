@@ -9,6 +9,16 @@ namespace offnet::vk {
 namespace {
 constexpr uint32_t kSetsPerPool = 256;
 constexpr uint32_t kDescriptorsPerPool = 256 * 8;
+
+// Bytes of one texel of a texel-buffer view format (the formats BufferRef allows).
+VkDeviceSize texel_bytes(VkFormat format) {
+    switch (format) {
+        case VK_FORMAT_R32G32B32A32_SFLOAT:
+        case VK_FORMAT_R32G32B32A32_UINT: return 16;
+        case VK_FORMAT_R16G16B16A16_SFLOAT: return 8;
+        default: throw Error("texel binding: unsupported view format " + std::to_string(int(format)));
+    }
+}
 }  // namespace
 
 CommandSequence::CommandSequence(VulkanContext& ctx, PipelineCache& pipelines, uint32_t max_timestamps)
@@ -24,15 +34,6 @@ CommandSequence::~CommandSequence() {
         }
     }
     reset_descriptor_pools();
-}
-
-VkDeviceSize texel_bytes(VkFormat format) {
-    switch (format) {
-        case VK_FORMAT_R32G32B32A32_SFLOAT:
-        case VK_FORMAT_R32G32B32A32_UINT: return 16;
-        case VK_FORMAT_R16G16B16A16_SFLOAT: return 8;
-        default: throw Error("texel binding: unsupported view format " + std::to_string(int(format)));
-    }
 }
 
 VkBufferView CommandSequence::texel_view(const Buffer& buffer, VkDeviceSize offset, VkDeviceSize range,
@@ -153,27 +154,17 @@ void CommandSequence::dispatch(const PipelineDesc& desc, const std::vector<Buffe
         if (b.access != Access::Read) st.written = true;
     }
 
+    const bool f16_shader = desc.shader.size() > 4 && desc.shader.compare(desc.shader.size() - 4, 4, "_f16") == 0;
     VkDescriptorSet set = allocate_set(pipe.set_layout());
     std::vector<VkDescriptorBufferInfo> infos(buffers.size());
     std::vector<VkBufferView> views(buffers.size(), VK_NULL_HANDLE);
     std::vector<VkWriteDescriptorSet> writes(buffers.size());
     for (size_t i = 0; i < buffers.size(); ++i) {
         const auto& b = buffers[i];
-        VkDeviceSize range = b.range == VK_WHOLE_SIZE ? b.buffer->size() - b.offset : b.range;
-        require(b.offset + range <= b.buffer->size(),
-                "dispatch of '" + desc.shader + "': binding " + std::to_string(i) + " ('" + b.buffer->name() +
-                    "') range exceeds the buffer");
         const bool texel = desc.bindings[i] == VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;
-        require(texel || range <= lim.maxStorageBufferRange,
-                "dispatch of '" + desc.shader + "': binding " + std::to_string(i) + " ('" + b.buffer->name() +
-                    "') is " + std::to_string(range) + " bytes, more than the device's maxStorageBufferRange (" +
-                    std::to_string(lim.maxStorageBufferRange) + "); the op must tile it");
-        require(b.offset % lim.minStorageBufferOffsetAlignment == 0,
-                "dispatch of '" + desc.shader + "': binding offset " + std::to_string(b.offset) +
-                    " is not a multiple of minStorageBufferOffsetAlignment");
+        // fp16 storage first (a float32 shader would also size its range in floats): only "_f16"
+        // variants write packed halves, and they write nothing else.
         if (!texel) {
-            // fp16 storage: only "_f16" variants write packed halves, and they write nothing else.
-            const bool f16_shader = desc.shader.size() > 4 && desc.shader.compare(desc.shader.size() - 4, 4, "_f16") == 0;
             require(!b.half_storage || (f16_shader && b.access == Access::Write),
                     "dispatch of '" + desc.shader + "': binding " + std::to_string(i) + " ('" + b.buffer->name() +
                         "') is stored as fp16, but the shader " +
@@ -182,6 +173,17 @@ void CommandSequence::dispatch(const PipelineDesc& desc, const std::vector<Buffe
                     "dispatch of '" + desc.shader + "': binding " + std::to_string(i) + " ('" + b.buffer->name() +
                         "') is float32, but the shader writes packed fp16");
         }
+        VkDeviceSize range = b.range == VK_WHOLE_SIZE ? b.buffer->size() - b.offset : b.range;
+        require(b.offset + range <= b.buffer->size(),
+                "dispatch of '" + desc.shader + "': binding " + std::to_string(i) + " ('" + b.buffer->name() +
+                    "') range exceeds the buffer");
+        require(texel || range <= lim.maxStorageBufferRange,
+                "dispatch of '" + desc.shader + "': binding " + std::to_string(i) + " ('" + b.buffer->name() +
+                    "') is " + std::to_string(range) + " bytes, more than the device's maxStorageBufferRange (" +
+                    std::to_string(lim.maxStorageBufferRange) + "); the op must tile it");
+        require(b.offset % lim.minStorageBufferOffsetAlignment == 0,
+                "dispatch of '" + desc.shader + "': binding offset " + std::to_string(b.offset) +
+                    " is not a multiple of minStorageBufferOffsetAlignment");
         infos[i] = {b.buffer->handle(), b.offset, range};
         if (texel) {
             require(b.access == Access::Read, "texel binding " + std::to_string(i) + " of '" + desc.shader + "' must be read-only");

@@ -41,8 +41,13 @@ struct BufferRef {
 // texel fetches through its vectorised sampler path, several times faster than storage-buffer
 // loads with varying addresses.
 
-// Bytes of one texel of a texel-buffer view format (the formats BufferRef allows).
-VkDeviceSize texel_bytes(VkFormat format);
+// A read-only binding of `buffer` viewed as RGBA32UI texels (an integer table read with a
+// usamplerBuffer).
+inline BufferRef uint_texels(const Buffer& buffer) {
+    BufferRef r{&buffer, Access::Read};
+    r.texel_format = VK_FORMAT_R32G32B32A32_UINT;
+    return r;
+}
 
 class CommandSequence {
 public:

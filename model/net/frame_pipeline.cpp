@@ -54,9 +54,11 @@ struct FramePipeline::Impl {
     gpu::RgbSource rgb_src;
     gpu::ResizeTable sn_table;
     std::unique_ptr<vk::CommandSequence> project_seq, frame_seq;
-    // What frame_seq was recorded for: lidar (rasterize) or dense input, rgb size.
+    // What frame_seq was recorded for: lidar (rasterize) or dense input, and whether it prepares
+    // rgb (a dense-depth frame with an image). Both sequences are dropped when the rgb source
+    // is reallocated, so its size needs no record.
     bool frame_lidar = false;
-    int frame_rgb_w = -1, frame_rgb_h = -1;
+    bool frame_prepares_rgb = false;
     int recordings = 0;
 
     Impl(Engine& e, const FrameConfig& c) : engine(e), g(e.gpu()), cfg(c) {
@@ -74,8 +76,7 @@ struct FramePipeline::Impl {
         }
     }
 
-    // What project_seq was recorded for: the rgb size it prepares (-1: none).
-    int project_rgb_w = -1, project_rgb_h = -1;
+    bool project_prepares_rgb = false;  // what project_seq was recorded for
 
     // LiDAR input: "project" also prepares the rgb tensor, which needs no depth, so both run on
     // the device while the host triangulates (FramePipeline::run).
@@ -90,8 +91,7 @@ struct FramePipeline::Impl {
             s.mark("prepare_rgb");
         }
         s.end();
-        project_rgb_w = image ? image->width : -1;
-        project_rgb_h = image ? image->height : -1;
+        project_prepares_rgb = image != nullptr;
         ++recordings;
     }
 
@@ -119,8 +119,7 @@ struct FramePipeline::Impl {
         }
         s.end();
         frame_lidar = lidar;
-        frame_rgb_w = image ? image->width : -1;
-        frame_rgb_h = image ? image->height : -1;
+        frame_prepares_rgb = image && !lidar;
         ++recordings;
     }
 };
@@ -141,26 +140,26 @@ FrameResults FramePipeline::run(const FrameInputs& in, bool intermediates) {
     if (m.project_seq && m.project_seq->in_flight()) m.project_seq->wait();
     const bool lidar = in.lidar != nullptr;
     const bool want_rgb = in.rgb && c.net_width > 0 && c.compute_normals;
-    bool rerecord_frame = !m.frame_seq || m.frame_lidar != lidar;
-    bool rerecord_project = false;
     if (want_rgb) {
         if (!m.rgb_src.bytes || m.rgb_src.in_w != in.rgb->width || m.rgb_src.in_h != in.rgb->height) {
             m.rgb_src = gpu::rgb_source(m.g, in.rgb->width, in.rgb->height, c.net_width, c.net_height, false, "frame.rgb_src");
             // Both sequences may refer to the old rgb source: neither may replay.
             m.project_seq.reset();
-            rerecord_frame = rerecord_project = true;
+            m.frame_seq.reset();
         }
         gpu::upload_rgb(in.rgb->data.data(), in.rgb->data.size(), m.rgb_src);
     }
     const ImageU8* rgb_image = want_rgb ? in.rgb : nullptr;
+    bool rerecord_frame =
+        !m.frame_seq || m.frame_lidar != lidar || (!lidar && want_rgb != m.frame_prepares_rgb);
     if (lidar) {
         require(c.projection.width == c.width, "FramePipeline: a LiDAR input needs FrameConfig::projection");
+        bool rerecord_project = !m.project_seq || want_rgb != m.project_prepares_rgb;
         if (!m.points.buffer || in.lidar->size() > m.points.capacity) {
             m.points = gpu::point_buffer(m.g, static_cast<uint32_t>(std::max<size_t>(in.lidar->size(), 1) * 5 / 4 + 1024),
                                          "frame.points");
             rerecord_project = true;
         }
-        if (!m.project_seq || want_rgb != (m.project_rgb_w >= 0)) rerecord_project = true;
         if (rerecord_project) m.record_project(rgb_image);
         gpu::upload_points(*in.lidar, m.points);
         // The device projects the points and prepares rgb while the host triangulates.
@@ -183,7 +182,6 @@ FrameResults FramePipeline::run(const FrameInputs& in, bool intermediates) {
         if (intermediates) r.sparse = gpu::download(m.sparse);
     } else {
         gpu::upload_into(*in.dense_depth, m.dense);
-        if (want_rgb != (m.frame_rgb_w >= 0)) rerecord_frame = true;
     }
     if (rerecord_frame) m.record_frame(lidar, rgb_image);
     m.frame_seq->submit_and_wait();

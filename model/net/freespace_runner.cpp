@@ -116,8 +116,7 @@ FrameOutput FreespaceRunner::finish(PreparedFrame frame) {
     out.rgb = std::move(frame.rgb);
     const CameraIntrinsics true_intr = frame.intrinsics;
     FrameResults& fr = frame.sensor;
-    out.normals = fr.normals;
-    out.times = fr.stage_times;
+    out.times = std::move(fr.stage_times);
     auto t0 = std::chrono::steady_clock::now();
     const int w4 = opt.net_width / 4, h4 = opt.net_height / 4;
     if (opt.geometric) {
@@ -133,6 +132,7 @@ FrameOutput FreespaceRunner::finish(PreparedFrame frame) {
     }
     out.times.push_back({opt.geometric ? "geometric" : "network",
                          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count()});
+    out.normals = std::move(fr.normals);  // after the geometric baseline, which reads them
     return out;
 }
 

@@ -109,12 +109,17 @@ struct GpuNetwork::Impl {
                  std::initializer_list<const gpu::GpuTensor*> tensors) {
         if (profile) s.mark(label);
         flops[label] += f;
-        for (const gpu::GpuTensor* t : tensors) traffic[label] += double(t->element_bytes()) * double(t->numel());
+        for (const gpu::GpuTensor* t : tensors) traffic[label] += t->bytes();
     }
 
     Impl(Engine& e, const StateDict& st, int w, int h) : engine(e), config(derive_net_config(st)), width(w), height(h) {}
 
     gpu::Gpu& g() { return engine.gpu(); }
+    // Uploads a weight (already in its device layout) in the network's storage, counted in bytes.
+    void upload_weight(const std::string& name, const Tensor& device_layout) {
+        weights[name] = gpu::upload(g(), device_layout, name, storage);
+        bytes += weights[name].buffer->size();
+    }
     const gpu::GpuTensor& wt(const std::string& n) const {
         auto it = weights.find(n);
         require(it != weights.end(), "GPU network: no weight '" + n + "'");
@@ -292,8 +297,8 @@ struct GpuNetwork::Impl {
         for (int i = 1; i < 4; ++i) dec += 2.0 * hh[i] * ww[i] * config.dims[i] * config.decoder_dim;
         flops["decoder"] += dec;
         for (const gpu::GpuTensor* t : {&c[0], &c[1], &c[2], &c[3], &lowres[1], &lowres[2], &lowres[3], &logits_tokens})
-            traffic["decoder"] += double(t->element_bytes()) * double(t->numel());
-        traffic["decoder"] += 2.0 * z.element_bytes() * double(z.numel());  // z1: written, then read by decoder_head
+            traffic["decoder"] += t->bytes();
+        traffic["decoder"] += 2.0 * z.bytes();  // z1: written, then read by decoder_head
         s.mark("decoder");
         s.end();
     }
@@ -310,7 +315,6 @@ GpuNetwork::GpuNetwork(Engine& engine, const StateDict& state, int width, int he
                 "fp16 storage: device '" + engine.device().name + "' cannot read RGBA16F texel buffers");
         impl_->storage = gpu::Storage::F16;
     }
-    const gpu::Storage ws = impl_->storage;  // weights' storage
     validate_state_dict(state, impl_->config);
     require(width >= 32 && height >= 32 && width % 32 == 0 && height % 32 == 0,
             "network size " + std::to_string(width) + "x" + std::to_string(height) +
@@ -334,43 +338,36 @@ GpuNetwork::GpuNetwork(Engine& engine, const StateDict& state, int width, int he
             for (int64_t o = 0; o < t.shape[0]; ++o)
                 for (int64_t c = 0; c < 3; ++c)
                     for (int64_t k = 0; k < taps; ++k) padded.data[(o * 4 + c) * taps + k] = t.data[(o * 3 + c) * taps + k];
-            impl_->weights[name] = gpu::upload(impl_->g(), ref::conv_weight_to_gemm(padded), name, ws);
-            impl_->bytes += impl_->weights[name].buffer->size();
+            impl_->upload_weight(name, ref::conv_weight_to_gemm(padded));
             continue;
         }
         const Tensor device_layout = is_linear      ? ref::transpose2d(t)
                                      : is_gemm_conv ? ref::conv_weight_to_gemm(t)
                                      : is_dwconv    ? ref::dwconv_weight_to_taps(t)
                                                     : t;
-        impl_->weights[name] = gpu::upload(impl_->g(), device_layout, name, ws);
-        impl_->bytes += impl_->weights[name].buffer->size();
+        impl_->upload_weight(name, device_layout);
     }
     FoldedDecoder fd = fold_decoder(state, impl_->config);
     {
-        // Prediction weight [2, 256, 1, 1] -> decoder_head's layout [256, 4] (columns 2, 3 zero).
-        require(impl_->config.num_classes <= 4, "GPU network: at most 4 classes supported");
+        // Prediction weight [2, 256, 1, 1] -> decoder_head's layout [256, 4] (columns 2, 3 zero;
+        // more than 4 classes is an error there).
         const auto [w, b] = ref::prediction_to_columns4(state.tensors.at("head.linear_pred.weight"),
                                                         state.tensors.at("head.linear_pred.bias"));
-        impl_->weights["decoder.pred"] = gpu::upload(impl_->g(), w, "decoder.pred", ws);
-        impl_->weights["decoder.pred_bias"] = gpu::upload(impl_->g(), b, "decoder.pred_bias", ws);
-        impl_->bytes += impl_->weights["decoder.pred"].buffer->size() + impl_->weights["decoder.pred_bias"].buffer->size();
+        impl_->upload_weight("decoder.pred", w);
+        impl_->upload_weight("decoder.pred_bias", b);
     }
     for (int i = 0; i < 4; ++i) {
         const std::string k = std::to_string(i + 1);
-        impl_->weights["decoder.A" + k] = gpu::upload(impl_->g(), ref::transpose2d(fd.weight[i]), "decoder.A" + k, ws);
-        impl_->weights["decoder.a" + k] = gpu::upload(impl_->g(), fd.bias[i], "decoder.a" + k, ws);
-        impl_->bytes += impl_->weights["decoder.A" + k].buffer->size() + impl_->weights["decoder.a" + k].buffer->size();
+        impl_->upload_weight("decoder.A" + k, ref::transpose2d(fd.weight[i]));
+        impl_->upload_weight("decoder.a" + k, fd.bias[i]);
     }
     for (int stage = 1; stage <= 4; ++stage) {
         if (!attention_foldable(impl_->config, stage)) continue;
         for (int j = 0; j < impl_->config.depths[stage - 1]; ++j) {
             const std::string p = "block" + std::to_string(stage) + "." + std::to_string(j) + ".";
             auto [w, b] = fold_attention(state, p, impl_->config.dims[stage - 1]);
-            impl_->weights[p + "attn.kvfold.weight"] =
-                gpu::upload(impl_->g(), ref::transpose2d(w), p + "attn.kvfold.weight", ws);
-            impl_->weights[p + "attn.kvfold.bias"] = gpu::upload(impl_->g(), b, p + "attn.kvfold.bias", ws);
-            impl_->bytes += impl_->weights[p + "attn.kvfold.weight"].buffer->size() +
-                            impl_->weights[p + "attn.kvfold.bias"].buffer->size();
+            impl_->upload_weight(p + "attn.kvfold.weight", ref::transpose2d(w));
+            impl_->upload_weight(p + "attn.kvfold.bias", b);
         }
     }
     impl_->record();
