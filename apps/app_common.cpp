@@ -1,7 +1,9 @@
 #include "apps/app_common.hpp"
 
+#include <algorithm>
 #include <cstdlib>
 
+#include "offnet/model.hpp"
 #include "offnet/network.hpp"
 
 namespace offnet::cli {
@@ -9,8 +11,16 @@ namespace offnet::cli {
 StateDict load_weights(const Args& args, bool allow_random) {
     if (args.has("weights")) return load_checkpoint(args.get("weights"));
     if (!allow_random) throw UsageError("missing required flag --weights");
-    NetConfig cfg = net_config_for_variant(args.get("variant", "b2"));
-    return random_state_dict(cfg, static_cast<uint32_t>(args.get_int("seed", 0)));
+    // --variant: an OFF-Net encoder size (b1..b5) or an architecture of known_architectures().
+    std::string arch = args.get("variant", "b2");
+    if (arch.size() == 2 && arch[0] == 'b') arch = "offnet-" + arch;
+    const auto known = known_architectures();
+    if (std::find(known.begin(), known.end(), arch) == known.end()) {
+        std::string list;
+        for (const std::string& k : known) list += (list.empty() ? "" : ", ") + k;
+        throw UsageError("--variant " + args.get("variant") + ": expected b1..b5 or one of " + list);
+    }
+    return random_model_state(arch, static_cast<uint32_t>(args.get_int("seed", 0)));
 }
 
 bool wants_cpu(const Args& args) { return args.get("device") == "cpu"; }

@@ -43,8 +43,19 @@ double torch_baseline_ms(const std::string& weights, int w, int h, int rounds) {
     return pclose(p) == 0 ? ms : -1;
 }
 
-// "block2.3.attn.q" -> "stage2 attn.q"; "patch_embed3.proj" -> "stage3 patch_embed.proj".
+// OFF-Net: "block2.3.attn.q" -> "stage2 attn.q"; "patch_embed3.proj" -> "stage3 patch_embed.proj".
+// SNE-RoadSeg: "encoder_rgb_layer3.12.conv2" -> "rgb layer3 conv2" (the blocks of a stage summed);
+// decoder convs ("conv2_2.conv1", "up3_1.conv1") stay one row each: they are 77% of the work.
 std::string profile_key(const std::string& label) {
+    for (const char* enc : {"encoder_rgb_", "encoder_another_"}) {
+        const std::string e = enc;
+        if (label.rfind(e, 0) != 0) continue;
+        const std::string stream = e == "encoder_rgb_" ? "rgb " : "another ";
+        const std::string rest = label.substr(e.size());
+        const auto d1 = rest.find('.'), d2 = d1 == std::string::npos ? d1 : rest.find('.', d1 + 1);
+        if (d2 == std::string::npos) return stream + rest;  // the stem conv
+        return stream + rest.substr(0, d1) + " " + rest.substr(d2 + 1);
+    }
     if (label.rfind("block", 0) == 0 && label.size() > 7) {
         auto dot2 = label.find('.', label.find('.') + 1);
         return "stage" + label.substr(5, 1) + " " + label.substr(dot2 + 1);
@@ -194,9 +205,12 @@ int run_bench(const Args& args) {
         return 0;
     }
     StateDict state = load_weights(args, true);
-    const NetConfig cfg = derive_net_config(state);
-    const int64_t params = count_parameters(state);
-    Tensor rgb = random_tensor({1, 3, h, w}, 1, 0.0f, 1.0f), sn = random_tensor({1, 3, h, w}, 2, -1.0f, 1.0f);
+    const ModelInfo info = identify_model(state);
+    info.check_size(w, h);
+    const int64_t params = info.parameters;
+    Tensor rgb = random_tensor({1, 3, h, w}, 1, 0.0f, 1.0f);
+    Tensor sn = info.second_input == SecondInput::Normals ? random_tensor({1, 3, h, w}, 2, -1.0f, 1.0f)
+                                                         : random_tensor({1, 1, h, w}, 2, 0.0f, 0.3f);
 
     std::vector<double> totals;
     std::map<std::string, double> flops;  // per profile row
@@ -209,12 +223,12 @@ int run_bench(const Args& args) {
     SensorTimes sensor;
     if (wants_cpu(args)) {
         if (args.has("fp16-storage")) throw UsageError("--fp16-storage needs a Vulkan device, not --device cpu");
-        CpuNetwork net(state);
+        std::unique_ptr<Model> net = load_cpu_model(state);
         device = "cpu-reference";
-        net.forward(rgb, sn);  // warm-up
+        net->forward(rgb, sn);  // warm-up
         for (int r = 0; r < rounds; ++r) {
             auto t0 = std::chrono::steady_clock::now();
-            net.forward(rgb, sn);
+            net->forward(rgb, sn);
             totals.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
         }
     } else {
@@ -223,29 +237,29 @@ int run_bench(const Args& args) {
         GpuNetworkOptions net_options;
         net_options.profile = args.has("profile");
         net_options.fp16_storage = args.has("fp16-storage");
-        GpuNetwork net(engine, state, w, h, net_options);
-        peak = net.device_bytes();
-        net.forward(rgb, sn);  // warm-up: JIT compilation of every pipeline, first-touch of memory
-        for (auto& [label, f] : net.op_flops()) {
+        std::unique_ptr<DeviceModel> net = load_device_model(engine, state, w, h, net_options);
+        peak = net->device_bytes();
+        net->forward(rgb, sn);  // warm-up: JIT compilation of every pipeline, first-touch of memory
+        for (auto& [label, f] : net->op_flops()) {
             flops[args.has("profile") ? profile_key(label) : "total"] += f;
             total_flops += f;
         }
-        for (auto& [label, b] : net.op_bytes()) bytes[args.has("profile") ? profile_key(label) : "total"] += b;
+        for (auto& [label, b] : net->op_bytes()) bytes[args.has("profile") ? profile_key(label) : "total"] += b;
         for (int r = 0; r < rounds; ++r) {
             auto t0 = std::chrono::steady_clock::now();
-            net.forward(rgb, sn);
+            net->forward(rgb, sn);
             totals.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
             // Per-stage (or, with --profile, per-op-kind per stage) sums of this round.
             std::map<std::string, double> round;
-            for (auto& s : net.stage_times()) round[profile_key(s.stage)] += s.ms;
+            for (auto& s : net->stage_times()) round[profile_key(s.stage)] += s.ms;
             for (auto& [k, v] : round) per_stage[k].push_back(v);
         }
         if (args.has("profile")) gemm_gflops = gemm_reference_gflops(engine, gemm_ms);
         if (!args.has("no-sensor")) sensor = sensor_pipeline_ms(engine, w, h, rounds, std::getenv("OFFNET_BENCH_SENSOR_STAGES") != nullptr);
     }
     const double med = median(totals);
-    std::printf("offnet bench: OFF-Net MiT-%s at %dx%d on %s, %d round(s) after a warm-up%s\n", cfg.variant.c_str(), w,
-                h, device.c_str(), rounds, args.has("fp16-storage") ? ", fp16 storage" : "");
+    std::printf("offnet bench: %s at %dx%d on %s, %d round(s) after a warm-up%s\n", info.name.c_str(), w, h,
+                device.c_str(), rounds, args.has("fp16-storage") ? ", fp16 storage" : "");
     std::printf("  parameters:          %lld\n", static_cast<long long>(params));
     if (peak) std::printf("  device memory:       %.1f MiB (weights + activations)\n", peak / 1048576.0);
     if (!per_stage.empty())
@@ -270,16 +284,27 @@ int run_bench(const Args& args) {
     if (total_flops > 0)
         std::printf("  network work:        %10.1f GFLOP per frame, %.2f GFLOP/s average\n", total_flops / 1e9,
                     total_flops / med / 1e6);
-    if (gemm_gflops > 0)
+    if (gemm_gflops > 0) {
         std::printf("  best GEMM, same device: %7.2f GFLOP/s (gemm_vec4, 2048x1024x1024, %.1f ms): the network "
                     "reaches %.0f%% of it\n",
                     gemm_gflops, gemm_ms, 100.0 * (total_flops / med / 1e6) / gemm_gflops);
+        // SNE-RoadSeg's decoder convs (conv*_*, up*_*): the bulk of its work.
+        double dec_flops = 0, dec_ms = 0;
+        for (auto& [stage, v] : per_stage)
+            if ((stage.rfind("conv", 0) == 0 || stage.rfind("up", 0) == 0) && flops.count(stage)) {
+                dec_flops += flops[stage];
+                dec_ms += median(v);
+            }
+        if (dec_ms > 0)
+            std::printf("  decoder convs:       %10.1f ms, %.1f GFLOP, %.2f GFLOP/s: %.0f%% of the best GEMM\n", dec_ms,
+                        dec_flops / 1e9, dec_flops / dec_ms / 1e6, 100.0 * dec_flops / dec_ms / 1e6 / gemm_gflops);
+    }
     double torch_ms = -1;
     if (args.has("compare-torch")) {
         std::string weights = args.get("weights");
         std::string tmp;
         if (weights.empty()) {
-            tmp = "/tmp/offnet_bench_random_" + cfg.variant + ".safetensors";
+            tmp = "/tmp/offnet_bench_random_" + info.architecture + ".safetensors";
             save_safetensors(tmp, state);
             weights = tmp;
         }
@@ -292,7 +317,8 @@ int run_bench(const Args& args) {
     }
     if (args.has("json")) {
         std::ofstream f(args.get("json"));
-        f << "{\"variant\": \"" << cfg.variant << "\", \"width\": " << w << ", \"height\": " << h << ", \"device\": \""
+        const std::string variant = info.kind == ModelKind::OffNet ? info.architecture.substr(7) : info.architecture;
+        f << "{\"model\": \"" << info.architecture << "\", \"variant\": \"" << variant << "\", \"width\": " << w << ", \"height\": " << h << ", \"device\": \""
           << device << "\", \"rounds\": " << rounds
           << ", \"fp16_storage\": " << (args.has("fp16-storage") ? "true" : "false") << ", \"median_ms\": " << med << ", \"fps\": " << 1000.0 / med
           << ", \"sensor_dense_ms\": " << sensor.dense_ms << ", \"sensor_lidar_ms\": " << sensor.lidar_ms

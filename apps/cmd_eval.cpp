@@ -78,12 +78,22 @@ int run_eval(const Args& args) {
     if (frames == 0) throw Error("no frame could be scored (" + std::to_string(skipped.size()) + " skipped)");
     const Metrics m = compute_metrics(total);
     const double fps = frames / std::max(progress.elapsed_s(), 1e-9);
+    const ModelInfo* model = runner.model();
+    const std::string model_name = model ? model->name : "geometric baseline";
     std::printf("\noffnet eval: %s, protocol %s, %zu frame(s) scored, %zu skipped, %.2f frames/s on %s\n",
-                opt.geometric ? "geometric baseline" : "OFF-Net", protocol_name(protocol), frames, skipped.size(), fps,
+                model_name.c_str(), protocol_name(protocol), frames, skipped.size(), fps,
                 engine ? engine->device().name.c_str() : "the CPU reference");
     std::printf("  %-22s %8s %9s %7s %8s %7s\n", "", "accuracy", "precision", "recall", "F-score", "IoU");
     print_row("this run", m);
-    std::printf("  %-22s %8.2f %9.2f %7.2f %8.2f %7.2f\n", "paper OFF-Net (ORFD)", 94.5, 86.6, 94.3, 90.3, 82.3);
+    // The model's own row of the ORFD paper's table (ORFD test split, 1280x704).
+    if (model && model->paper_row) {
+        const PaperRow& r = *model->paper_row;
+        const std::string label = "paper " + (model->kind == ModelKind::OffNet ? std::string("OFF-Net") : model->name);
+        std::printf("  %-22s %8.2f %9.2f %7.2f %8.2f %7.2f\n", label.c_str(), r.accuracy, r.precision, r.recall,
+                    r.f_score, r.iou);
+    } else {
+        std::printf("  (no row of the ORFD paper for %s)\n", model_name.c_str());
+    }
     if (per_sequence.size() > 1 || !per_sequence.begin()->first.empty())
         for (const auto& [seq, c] : per_sequence) print_row(("  " + seq).c_str(), compute_metrics(c));
     std::printf("  confusion (rows ground truth, columns prediction):\n");
@@ -94,7 +104,8 @@ int run_eval(const Args& args) {
         std::ofstream f(args.get("json"));
         f << "{" << metrics_json(m) << ", \"confusion\": " << confusion_json(total) << ", \"frames\": " << frames
           << ", \"skipped\": " << skipped.size() << ", \"protocol\": \"" << protocol_name(protocol)
-          << "\", \"model\": \"" << (opt.geometric ? "geometric" : "offnet") << "\", \"frames_per_second\": " << fps
+          << "\", \"model\": \"" << (model ? model->architecture : std::string("geometric"))
+          << "\", \"frames_per_second\": " << fps
           << ", \"sequences\": {";
         bool first = true;
         for (const auto& [seq, c] : per_sequence) {

@@ -1,28 +1,34 @@
-// offnet net: the network alone, on .npy tensors.
+// offnet net: a network alone, on .npy tensors. The checkpoint says which model it is and so which
+// second input it takes: --sn (normals) or --depth.
 #include <cstdio>
 
 #include "apps/app_common.hpp"
-#include "offnet/network.hpp"
+#include "offnet/model.hpp"
 
 namespace offnet::cli {
 
 int run_net(const Args& args) {
     StateDict state = load_weights(args, false);
-    Tensor rgb = load_npy(args.get("rgb")), sn = load_npy(args.get("sn"));
-    check_network_inputs(rgb, sn);
+    const ModelInfo info = identify_model(state);
+    const std::string want = info.second_input == SecondInput::Normals ? "sn" : "depth";
+    const std::string other = want == "sn" ? "depth" : "sn";
+    if (args.has(other))
+        throw UsageError(info.name + " takes " + info.second_input_name() + ": give --" + want + ", not --" + other);
+    if (!args.has(want)) throw UsageError(info.name + " needs --" + want + " (" + info.second_input_name() + " .npy)");
+    const Tensor rgb = load_npy(args.get("rgb")), second = load_npy(args.get(want));
+    info.check_inputs(rgb, second);
     Tensor logits;
     if (wants_cpu(args)) {
-        CpuNetwork net(state);
-        logits = net.forward(rgb, sn);
-        std::printf("net: %s on the CPU reference\n", net.config().variant.c_str());
+        logits = load_cpu_model(state)->forward(rgb, second);
+        std::printf("net: %s on the CPU reference\n", info.name.c_str());
     } else {
         Engine engine(device_options(args));
-        GpuNetwork net(engine, state, static_cast<int>(rgb.shape[3]), static_cast<int>(rgb.shape[2]));
-        logits = net.forward(rgb, sn);
+        std::unique_ptr<DeviceModel> net =
+            load_device_model(engine, state, static_cast<int>(rgb.shape[3]), static_cast<int>(rgb.shape[2]));
+        logits = net->forward(rgb, second);
         double total = 0;
-        for (auto& s : net.stage_times()) total += s.ms;
-        std::printf("net: %s on %s, %.1f ms on the device\n", net.config().variant.c_str(), engine.device().name.c_str(),
-                    total);
+        for (auto& s : net->stage_times()) total += s.ms;
+        std::printf("net: %s on %s, %.1f ms on the device\n", info.name.c_str(), engine.device().name.c_str(), total);
     }
     save_npy(args.get("out"), logits);
     std::printf("wrote %s (%s)\n", args.get("out").c_str(), logits.shape_str().c_str());

@@ -19,20 +19,25 @@ const std::vector<Command>& commands() {
          "with --device in other subcommands.",
          {{"json", nullptr, "print JSON instead of a table"}},
          run_devices},
-        {"net", "run the network on rgb/sn .npy tensors, write logits .npy",
-         "--weights W --rgb rgb.npy --sn sn.npy --out logits.npy [--device DEV]",
-         "Runs OFF-Net (spec section 2) on 1x3xHxW float32 inputs (H, W multiples of 32) and writes the\n"
-         "1x2x(H/4)x(W/4) float32 logits. The encoder size (b1..b5) is read off the checkpoint.\n"
-         "W is a torch.save(state_dict) file of the published training code or a .safetensors file.",
-         {{"weights", "W", "checkpoint (.pth zip or .safetensors)", true},
+        {"net", "run a network on rgb + normals (or depth) .npy tensors, write logits .npy",
+         "--weights W --rgb rgb.npy (--sn sn.npy | --depth depth.npy) --out logits.npy [--device DEV]",
+         "Runs the network of the checkpoint on 1x3xHxW float32 inputs (H, W multiples of 32) and writes\n"
+         "its float32 logits: OFF-Net (MiT-b1..b5, read off the checkpoint; spec section 2) takes --sn and\n"
+         "gives 1x2x(H/4)x(W/4); SNE-RoadSeg takes --sn and gives 1x2xHxW; RoadSeg with a depth input\n"
+         "takes --depth (1x1xHxW, depth PNG / 65535) and gives 1x2xHxW. Giving the other flag is a usage\n"
+         "error. W is a torch.save(state_dict) file of the published training code (zip or the pre-1.6\n"
+         "format) or a .safetensors file.",
+         {{"weights", "W", "checkpoint (.pth zip or legacy, or .safetensors)", true},
           {"rgb", "FILE", "rgb input, 1x3xHxW float32 .npy in [0, 1]", true},
-          {"sn", "FILE", "surface normal input, 1x3xHxW float32 .npy", true},
+          {"sn", "FILE", "surface normal input, 1x3xHxW float32 .npy (OFF-Net, SNE-RoadSeg)"},
+          {"depth", "FILE", "depth input, 1x1xHxW float32 .npy (RoadSeg with depth)"},
           {"out", "FILE", "where to write the logits .npy", true},
           device_flag()},
          run_net},
         {"convert", "convert a checkpoint to safetensors", "IN OUT",
-         "Reads a PyTorch checkpoint (torch.save of the state_dict, zip format) or a safetensors file,\n"
-         "checks it against the OFF-Net architecture and writes it as safetensors.",
+         "Reads a PyTorch checkpoint (torch.save of the state_dict: zip, or the pre-1.6 legacy format\n"
+         "that PyTorch 1.1 wrote) or a safetensors file, checks it against the architecture its entries\n"
+         "name (OFF-Net b1..b5, SNE-RoadSeg, RoadSeg with depth) and writes it as safetensors.",
          {},
          run_convert},
         {"bench", "benchmark the network (median ms, fps, per-stage GPU time)",
@@ -47,7 +52,7 @@ const std::vector<Command>& commands() {
          "--sensor-only times just that, stage by stage). --ops times each hot kernel alone at the\n"
          "network's shapes instead (GFLOP/s, GB/s).",
          {{"weights", "W", "checkpoint; default a seeded random one"},
-          {"variant", "bN", "encoder size of the random checkpoint (default b2)"},
+          {"variant", "ARCH", "random checkpoint: b1..b5 (OFF-Net), sne-roadseg or roadseg-depth (default b2)"},
           {"seed", "N", "seed of the random checkpoint (default 0)"},
           {"size", "WxH", "network input size (default 1280x704)"},
           device_flag(),
@@ -107,7 +112,8 @@ const std::vector<Command>& commands() {
          "(--data PATH [--split testing] | --image I (--depth D | --lidar L) --calib C) --out DIR\n"
          "       [--weights W | --model geometric] [--device DEV] [--size 1280x704] [--logits]",
          "Runs the sensor pipeline (LiDAR -> depth -> SNE normals, or from a dense depth PNG) and\n"
-         "OFF-Net (or the geometric baseline) and writes per frame, at the image's resolution:\n"
+         "the checkpoint's network (OFF-Net, SNE-RoadSeg, RoadSeg with depth: the pipeline makes the\n"
+         "input it takes) or the geometric baseline, and writes per frame, at the image's resolution:\n"
          "<ts>_mask.png (255 = traversable), <ts>_prob.png (probability picture, spec section 5) and\n"
          "<ts>_overlay.png (RGB | normals | freespace in green, like the published demo).\n"
          "PATH is an ORFD root (frames of --split) or one sequence folder. Frames with a missing file\n"
@@ -119,7 +125,7 @@ const std::vector<Command>& commands() {
               {"lidar", "FILE", "one frame: LiDAR .bin scan"},
               {"calib", "FILE", "one frame: calibration"},
               {"out", "DIR", "output folder", true},
-              {"weights", "W", "OFF-Net checkpoint (.pth or .safetensors)"},
+              {"weights", "W", "checkpoint of any known model (.pth or .safetensors)"},
               device_flag(),
               {"logits", nullptr, "also write <ts>_logits.npy"},
               {"strict", nullptr, "exit 1 when a frame had to be skipped"}},
@@ -131,12 +137,12 @@ const std::vector<Command>& commands() {
          "blue > 200 of gt_image/<ts>_fillcolor.png, resized to W/4 x H/4 (nearest), label and\n"
          "prediction resized to the original size (nearest), one confusion matrix over the split.\n"
          "--protocol full scores against the full-resolution label instead. Prints accuracy,\n"
-         "precision, recall, F-score and IoU beside the paper's OFF-Net row, per-sequence rows, the\n"
+         "precision, recall, F-score and IoU beside the model's row of the paper, per-sequence rows, the\n"
          "confusion matrix, frame count and throughput. Frames with a missing or unreadable file are\n"
          "reported and skipped (--strict makes that fatal).",
          cat({{"data", "ROOT", "ORFD root or sequence folder", true},
               {"split", "NAME", "training, validation or testing (default)"},
-              {"weights", "W", "OFF-Net checkpoint"},
+              {"weights", "W", "checkpoint of any known model"},
               {"protocol", "official|full", "scoring protocol (default official: the paper's)"},
               device_flag(),
               json_flag(),
@@ -147,10 +153,10 @@ const std::vector<Command>& commands() {
         {"demo", "the whole pipeline on the bundled ORFD frames, with timings and GPU-vs-CPU agreement",
          "[--weights W] [--out DIR] [--device DEV]",
          "Runs depth -> SNE normals -> freespace on the real ORFD frames in data/orfd-examples with\n"
-         "OFF-Net when --weights is given, else the geometric baseline, writes the pictures to --out\n"
+         "the checkpoint's network when --weights is given, else the geometric baseline, writes the pictures to --out\n"
          "(default demo_out/), and prints per-stage times and how the device's sensor pipeline agrees\n"
          "with the CPU reference.",
-         cat({{"weights", "W", "OFF-Net checkpoint (default: geometric baseline)"},
+         cat({{"weights", "W", "checkpoint of any known model (default: geometric baseline)"},
               {"data", "DIR", "ORFD sequence folder (default: the bundled frames)"},
               {"out", "DIR", "output folder (default demo_out)"},
               device_flag()},
@@ -164,7 +170,7 @@ const std::vector<Command>& commands() {
          "NMSE, verdict against its tolerance. Exit code 1 names the failing rows. Without --weights a\n"
          "seeded random b2 checkpoint is used (--variant, --seed).",
          {{"weights", "W", "checkpoint (default: seeded random)"},
-          {"variant", "bN", "encoder size of the random checkpoint (default b2)"},
+          {"variant", "ARCH", "random checkpoint: b1..b5 (OFF-Net), sne-roadseg or roadseg-depth (default b2)"},
           {"seed", "N", "seed of the random checkpoint"},
           {"data", "PATH", "ORFD root or sequence folder (default: the bundled frames)"},
           {"split", "NAME", "split of an ORFD root (default testing)"},

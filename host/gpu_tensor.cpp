@@ -47,6 +47,15 @@ Tensor download(const GpuTensor& t) {
     return out;
 }
 
+GpuTensor view_as(const GpuTensor& t, std::vector<int64_t> shape) {
+    GpuTensor v = t;
+    v.shape = std::move(shape);
+    require(v.numel() % 4 == 0 && VkDeviceSize(v.numel()) * v.element_bytes() <= t.buffer->size(),
+            "view of " + shape_to_string(v.shape) + " does not fit buffer '" + t.buffer->name() + "'");
+    v.view_bytes = VkDeviceSize(v.numel()) * v.element_bytes();
+    return v;
+}
+
 std::string variant_for_output(const std::string& shader, const GpuTensor& out) {
     return out.half() ? shader + "_f16" : shader;
 }

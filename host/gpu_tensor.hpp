@@ -28,6 +28,9 @@ struct GpuTensor {
     std::shared_ptr<vk::Buffer> buffer;
     std::vector<int64_t> shape;
     Storage storage = Storage::F32;
+    // Bytes a whole-tensor binding covers: 0 = the whole buffer; a view (view_as) of a larger
+    // scratch buffer binds only its own bytes, so binding-size checks see the view's size.
+    VkDeviceSize view_bytes = 0;
 
     int64_t numel() const { return shape_numel(shape); }
     int64_t dim(int i) const { return shape.at(static_cast<size_t>(i < 0 ? static_cast<int>(shape.size()) + i : i)); }
@@ -39,6 +42,7 @@ struct GpuTensor {
     vk::BufferRef read_write() const { return ref(vk::Access::ReadWrite); }
     // A binding of (part of) the tensor that carries its storage, so dispatch checks it.
     vk::BufferRef ref(vk::Access access, VkDeviceSize offset = 0, VkDeviceSize range = VK_WHOLE_SIZE) const {
+        if (offset == 0 && range == VK_WHOLE_SIZE && view_bytes != 0) range = view_bytes;
         vk::BufferRef r{buffer.get(), access, offset, range};
         r.half_storage = half();
         r.texel_format = half() ? VK_FORMAT_R16G16B16A16_SFLOAT : VK_FORMAT_R32G32B32A32_SFLOAT;
@@ -51,6 +55,9 @@ GpuTensor empty(Gpu& gpu, std::vector<int64_t> shape, const std::string& name, S
 GpuTensor upload(Gpu& gpu, const Tensor& t, const std::string& name, Storage storage = Storage::F32);
 void upload_into(const Tensor& t, GpuTensor& dst);
 Tensor download(const GpuTensor& t);
+// The first numel(shape) elements of t's buffer as a tensor of that shape (liveness-based reuse
+// of scratch buffers); numel % 4 == 0 so a texel view of it is whole texels.
+GpuTensor view_as(const GpuTensor& t, std::vector<int64_t> shape);
 
 // The variant of `shader` that writes `out`'s storage: `shader` itself, or its "_f16" variant
 // (shaders/variants.txt) for an fp16 tensor.

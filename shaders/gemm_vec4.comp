@@ -6,6 +6,16 @@
 //   conv2d_vec4_r<R>c<C> : (-DIM2COL) A = implicit im2col of a token-layout input In [H*W, Cin]:
 //                 row m is output pixel (oy, ox), column k = (ky*KW + kx)*Cin + ci, zero where the
 //                 kernel leaves the image. WT is the conv weight reordered to [(ky, kx, ci), Cout].
+//   conv2d_vec4_up2*   : (-DIM2COL -DUPSAMPLE2) the same, of the input upsampled x2 bilinearly with
+//                 align_corners=True (in_h x in_w is the upsampled size, src_h x src_w the stored
+//                 one): each im2col texel is interpolated from four stored texels, so the
+//                 upsampled map (up to 230 MB at 1280x704) is never stored.
+// Strided views (SNE-RoadSeg's concat-as-channel-slices): A's rows (pixels) are a_stride4 texels
+// apart starting at texel a_offset4; Y's rows y_stride4 texels apart starting at y_offset4. A
+// dispatch may cover output rows [m_begin, m_begin + M) only, with Y bound from row m_begin (so
+// no Y binding exceeds maxStorageBufferRange); A, residual and post_add are indexed by the global
+// row. Epilogue order: acc + bias + residual, ReLU, + post_add (SNE-RoadSeg's stream fusion:
+// relu(bn(conv) + shortcut) + other stream).
 // WT is the weight stored transposed (K x N) on the device, so four output columns are a vec4.
 // A, WT, bias and residual are read as RGBA32F texel buffers (texelFetch): on lavapipe that is
 // the vectorised sampler path, while storage-buffer loads with varying addresses become per-lane
@@ -32,6 +42,7 @@ layout(binding = 1) uniform samplerBuffer WT4;   // [K, N/4] texels
 layout(binding = 2) uniform samplerBuffer Bias4;  // [N/4] texels
 layout(binding = 3) uniform samplerBuffer Res4;   // residual [M, N/4] texels
 layout(std430, binding = 4) writeonly buffer YBuf { OFFNET_STORED_VEC4 Y4[]; };  // fp32 or fp16 (common.glsl)
+layout(binding = 5) uniform samplerBuffer Post4;  // post_add [M_total, N/4] texels
 layout(push_constant) uniform Push { GemmVec4Params p; };
 // The flags as a specialization constant: the epilogue's bias and residual fetches are compiled
 // in or out rather than branched around (a branch around a texel fetch is slow on lavapipe).
@@ -41,7 +52,7 @@ layout(constant_id = 0) const uint FLAGS = 0u;
 #define DECLARE_ACC_ROW(R, _) FOR_COLS(DECLARE_ACC, R, _)
 #define DECLARE_WCOL(R, C, _) const uint w_col_##C = min(n4_0 + C, n4_count - 1u);
 // Rows past the end read a clamped (valid) row and are never written.
-#define DECLARE_XROW(R, _) const uint x_row_##R = min(m0 + R, p.M - 1u) * k4_count;
+#define DECLARE_XROW(R, _) const uint x_row_##R = (p.m_begin + min(m0 + R, p.M - 1u)) * p.a_stride4 + p.a_offset4;
 #define FETCH_A(R, _) const vec4 a_##R = texelFetch(A4, int(x_row_##R + k4));
 #define FETCH_B(R, C, KK) const vec4 b_##C = texelFetch(WT4, int((k4 * 4u + KK) * n4_count + w_col_##C));
 #define FMA_ONE(R, C, COMP) acc_##R##_##C += a_##R.COMP * b_##C;
@@ -53,9 +64,11 @@ layout(constant_id = 0) const uint FLAGS = 0u;
         vec4 v = acc_##R##_##C;                                                                \
         if ((FLAGS & LINEAR_HAS_BIAS) != 0u) v += texelFetch(Bias4, int(n4_0 + C));          \
         if ((FLAGS & LINEAR_HAS_RESIDUAL) != 0u)                                             \
-            v += texelFetch(Res4, int((m0 + R) * n4_count + n4_0 + C));                        \
+            v += texelFetch(Res4, int((p.m_begin + m0 + R) * n4_count + n4_0 + C));            \
         if ((FLAGS & LINEAR_RELU) != 0u) v = max(v, vec4(0.0));                              \
-        Y4[(m0 + R) * n4_count + n4_0 + C] = OFFNET_STORE_VEC4(v PERTURBATION);                \
+        if ((FLAGS & LINEAR_POST_ADD) != 0u)                                                 \
+            v += texelFetch(Post4, int((p.m_begin + m0 + R) * n4_count + n4_0 + C));           \
+        Y4[(m0 + R) * p.y_stride4 + p.y_offset4 + n4_0 + C] = OFFNET_STORE_VEC4(v PERTURBATION); \
     }
 #define STORE_ROW(R, _) FOR_COLS(STORE_ONE, R, _)
 #ifdef OFFNET_PERTURB
@@ -65,16 +78,49 @@ layout(constant_id = 0) const uint FLAGS = 0u;
 #endif
 
 #ifdef IM2COL
-// Texel index of (iy, ix, 0) for output row m0 + R at kernel tap (ky, kx), or -1 in the padding.
 #define DECLARE_PIXEL(R, _)                                                                    \
-    const uint m_##R = min(m0 + R, p.M - 1u);                                                  \
+    const uint m_##R = p.m_begin + min(m0 + R, p.M - 1u);                                      \
     const int iy_##R = int((m_##R / p.out_w) * p.stride) - int(p.pad);                         \
     const int ix_##R = int((m_##R % p.out_w) * p.stride) - int(p.pad);
+#ifndef UPSAMPLE2
+// Texel index of (iy, ix, channel 0) for output row m0 + R at kernel tap (ky, kx), or -1 in the
+// padding.
 #define TAP_BASE(R, _)                                                                         \
     const int tap_y_##R = iy_##R + int(ky), tap_x_##R = ix_##R + int(kx);                      \
     const int base_##R = (tap_y_##R >= 0 && tap_y_##R < int(p.in_h) && tap_x_##R >= 0 &&       \
-                          tap_x_##R < int(p.in_w)) ? (tap_y_##R * int(p.in_w) + tap_x_##R) * int(cin4) : -1;
+                          tap_x_##R < int(p.in_w)) ? (tap_y_##R * int(p.in_w) + tap_x_##R) * int(p.a_stride4) + int(p.a_offset4) : -1;
 #define FETCH_A_TAP(R, _) const vec4 a_##R = base_##R >= 0 ? texelFetch(A4, base_##R + int(ci4)) : vec4(0.0);
+#else
+// The upsampled tap (ty, tx) reads stored rows y0, y1 and columns x0, x1 with weights as
+// PyTorch's upsample_bilinear2d (align_corners=True): s = ratio * t in float32 (ratio computed on
+// the host as float(n-1)/float(2n-1)), i0 = floor(s), i1 = min(i0+1, n-1), lambda = s - i0;
+// out = (1-ly)((1-lx) v00 + lx v01) + ly((1-lx) v10 + lx v11). `precise`: no contraction into
+// FMAs, so s and lambda are PyTorch's bits.
+#define TAP_BASE(R, _)                                                                         \
+    const int tap_y_##R = iy_##R + int(ky), tap_x_##R = ix_##R + int(kx);                      \
+    const bool in_##R = tap_y_##R >= 0 && tap_y_##R < int(p.in_h) && tap_x_##R >= 0 &&         \
+                        tap_x_##R < int(p.in_w);                                               \
+    precise const float sy_##R = p.ratio_y * float(max(tap_y_##R, 0));                        \
+    precise const float sx_##R = p.ratio_x * float(max(tap_x_##R, 0));                        \
+    const int y0_##R = int(sy_##R), x0_##R = int(sx_##R);                                      \
+    precise const float ly_##R = sy_##R - float(y0_##R);                                       \
+    precise const float lx_##R = sx_##R - float(x0_##R);                                       \
+    const int y1_##R = min(y0_##R + 1, int(p.src_h) - 1), x1_##R = min(x0_##R + 1, int(p.src_w) - 1); \
+    const int b00_##R = (y0_##R * int(p.src_w) + x0_##R) * int(p.a_stride4) + int(p.a_offset4);  \
+    const int b01_##R = (y0_##R * int(p.src_w) + x1_##R) * int(p.a_stride4) + int(p.a_offset4);  \
+    const int b10_##R = (y1_##R * int(p.src_w) + x0_##R) * int(p.a_stride4) + int(p.a_offset4);  \
+    const int b11_##R = (y1_##R * int(p.src_w) + x1_##R) * int(p.a_stride4) + int(p.a_offset4);
+#define FETCH_A_TAP(R, _)                                                                      \
+    vec4 a_##R = vec4(0.0);                                                                    \
+    if (in_##R) {                                                                              \
+        precise vec4 top = (1.0 - lx_##R) * texelFetch(A4, b00_##R + int(ci4)) +               \
+                           lx_##R * texelFetch(A4, b01_##R + int(ci4));                        \
+        precise vec4 bottom = (1.0 - lx_##R) * texelFetch(A4, b10_##R + int(ci4)) +            \
+                              lx_##R * texelFetch(A4, b11_##R + int(ci4));                     \
+        precise vec4 v = (1.0 - ly_##R) * top + ly_##R * bottom;                               \
+        a_##R = v;                                                                             \
+    }
+#endif
 #endif
 
 void main() {
@@ -88,7 +134,7 @@ void main() {
         FOR_ROWS(DECLARE_ACC_ROW, _)
         FOR_COLS(DECLARE_WCOL, 0, _)
 #ifdef IM2COL
-        const uint cin4 = p.cin / 4u;
+        const uint cin4 = p.cin / 4u;  // channels taken from each pixel (a prefix of a_stride4)
         FOR_ROWS(DECLARE_PIXEL, _)
         uint k4 = 0u;
         for (uint ky = 0u; ky < p.kernel_h; ++ky) {

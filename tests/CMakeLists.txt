@@ -5,7 +5,7 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-add_library(offnet_test_support STATIC support/test_main.cpp support/compare.cpp support/golden.cpp support/network_parity.cpp)
+add_library(offnet_test_support STATIC support/test_main.cpp support/compare.cpp support/golden.cpp support/network_parity.cpp support/model_parity.cpp)
 target_link_libraries(offnet_test_support PUBLIC offnet::offnet GTest::gtest Vulkan::Vulkan Eigen3::Eigen)
 target_include_directories(offnet_test_support PUBLIC ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/shaders
   ${CMAKE_SOURCE_DIR}/tests ${CMAKE_SOURCE_DIR}/shaders/include ${OFFNET_SHADER_INCLUDE_DIR})

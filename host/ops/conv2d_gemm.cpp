@@ -1,6 +1,8 @@
-// conv2d as an implicit GEMM (shaders/gemm_vec4.comp, variant conv2d_vec4): token-layout input
-// and output, groups = 1, Cin and Cout multiples of 4. The weight must be in GEMM layout
-// [(ky, kx, ci), Cout] (ref::conv_weight_to_gemm), uploaded once.
+// conv2d as an implicit GEMM (shaders/gemm_vec4.comp, variants conv2d_vec4 and conv2d_vec4_up2):
+// token-layout input and output, groups = 1, Cin and Cout multiples of 4. The weight must be in
+// GEMM layout [(ky, kx, ci), Cout] (ref::conv_weight_to_gemm), uploaded once.
+#include <cmath>
+
 #include "host/ops/gemm_vec4_dispatch.hpp"
 #include "host/ops/gpu_ops.hpp"
 #include "params/linear.h"
@@ -12,33 +14,73 @@ bool conv2d_gemm_supported(const Conv2dShape& s) {
            s.stride_y == s.stride_x && s.pad_y == s.pad_x;
 }
 
-void conv2d_gemm(vk::CommandSequence& seq, const Conv2dShape& s, const GpuTensor& x, const GpuTensor& w_gemm,
-                 const GpuTensor& bias, const GpuTensor& y) {
-    require(conv2d_gemm_supported(s), "conv2d_gemm: needs token layout in and out, groups 1, Cin and Cout % 4 == 0, "
-                                      "equal strides and paddings, no GELU");
-    require(s.out_h() >= 1 && s.out_w() >= 1, "conv2d_gemm: input smaller than the kernel");
+namespace {
+
+// `conv_h` x `conv_w`: the size the conv sees (the stored size, or twice it when upsampling).
+void dispatch_conv(vk::CommandSequence& seq, const std::string& op, const Conv2dShape& s, int conv_h, int conv_w,
+                   const GpuTensor& x, const GpuTensor& w_gemm, const GpuTensor& bias, const GpuTensor& y,
+                   const ConvViews& v, const ConvEpilogue& e) {
+    require(conv2d_gemm_supported(s), op + ": needs token layout in and out, groups 1, Cin and Cout % 4 == 0, "
+                                           "equal strides and paddings, no GELU");
+    Conv2dShape seen = s;
+    seen.in_h = conv_h;
+    seen.in_w = conv_w;
+    require(seen.out_h() >= 1 && seen.out_w() >= 1, op + ": input smaller than the kernel");
     const int64_t k = int64_t(s.kernel_h) * s.kernel_w * s.cin;
     require(w_gemm.shape == std::vector<int64_t>{k, s.cout},
-            "conv2d_gemm: weight must be in GEMM layout [KH*KW*Cin, Cout] = [" + std::to_string(k) + ", " +
+            op + ": weight must be in GEMM layout [KH*KW*Cin, Cout] = [" + std::to_string(k) + ", " +
                 std::to_string(s.cout) + "], got " + shape_to_string(w_gemm.shape));
-    require(x.numel() == int64_t(s.in_h) * s.in_w * s.cin, "conv2d_gemm: input does not hold H*W*Cin values");
-    require(bias.numel() == s.cout, "conv2d_gemm: bias must have Cout values");
-    const int64_t m = int64_t(s.out_h()) * s.out_w();
-    require(y.numel() == m * s.cout, "conv2d_gemm: output does not hold OH*OW*Cout values");
+    const int in_stride = v.in_stride ? v.in_stride : s.cin, out_stride = v.out_stride ? v.out_stride : s.cout;
+    require(in_stride % 4 == 0 && v.in_offset % 4 == 0 && out_stride % 4 == 0 && v.out_offset % 4 == 0,
+            op + ": channel strides and offsets must be multiples of 4");
+    require(v.in_offset + s.cin <= in_stride, op + ": input channels overrun the input's channel stride");
+    require(v.out_offset + s.cout <= out_stride, op + ": output channels overrun the output's channel stride");
+    require(x.numel() == int64_t(s.in_h) * s.in_w * in_stride,
+            op + ": input " + shape_to_string(x.shape) + " does not hold " + std::to_string(s.in_h) + "x" +
+                std::to_string(s.in_w) + " pixels of " + std::to_string(in_stride) + " channels");
+    require(bias.numel() == s.cout, op + ": bias must have Cout values");
+    const int64_t m = int64_t(seen.out_h()) * seen.out_w();
+    require(y.numel() == m * out_stride, op + ": output " + shape_to_string(y.shape) + " does not hold " +
+                                             std::to_string(m) + " pixels of " + std::to_string(out_stride) +
+                                             " channels");
+    for (const GpuTensor* t : {e.residual, e.post_add})
+        require(!t || t->numel() == m * s.cout, op + ": residual / post-add must be OH*OW x Cout, dense");
     params::GemmVec4Params p{};
     p.M = static_cast<uint32_t>(m);
     p.N = static_cast<uint32_t>(s.cout);
     p.K = static_cast<uint32_t>(k);
-    p.flags = LINEAR_HAS_BIAS;
-    p.in_h = s.in_h;
-    p.in_w = s.in_w;
+    p.flags = e.relu ? LINEAR_RELU : 0u;
+    p.in_h = conv_h;
+    p.in_w = conv_w;
     p.cin = s.cin;
-    p.out_w = s.out_w();
+    p.out_w = seen.out_w();
     p.kernel_h = s.kernel_h;
     p.kernel_w = s.kernel_w;
     p.stride = s.stride_y;
     p.pad = s.pad_y;
-    dispatch_gemm_vec4(seq, "conv2d_vec4", p, x, w_gemm, bias, x, y);
+    p.a_stride4 = in_stride / 4;
+    p.a_offset4 = v.in_offset / 4;
+    p.y_stride4 = out_stride / 4;
+    p.y_offset4 = v.out_offset / 4;
+    p.src_h = s.in_h;
+    p.src_w = s.in_w;
+    // PyTorch's align_corners ratio, as it computes it: float32 (n - 1) / (2n - 1); 0 for n = 1.
+    p.ratio_y = conv_h > 1 ? float(s.in_h - 1) / float(conv_h - 1) : 0.0f;
+    p.ratio_x = conv_w > 1 ? float(s.in_w - 1) / float(conv_w - 1) : 0.0f;
+    const std::string variant = conv_h == s.in_h ? "conv2d_vec4" : "conv2d_vec4_up2";
+    dispatch_gemm_vec4(seq, variant, p, {x, w_gemm, &bias, e.residual, e.post_add, y});
+}
+
+}  // namespace
+
+void conv2d_gemm(vk::CommandSequence& seq, const Conv2dShape& s, const GpuTensor& x, const GpuTensor& w_gemm,
+                 const GpuTensor& bias, const GpuTensor& y, const ConvViews& views, const ConvEpilogue& epilogue) {
+    dispatch_conv(seq, "conv2d_gemm", s, s.in_h, s.in_w, x, w_gemm, bias, y, views, epilogue);
+}
+
+void conv2d_upsample2(vk::CommandSequence& seq, const Conv2dShape& s, const GpuTensor& x, const GpuTensor& w_gemm,
+                      const GpuTensor& bias, const GpuTensor& y, const ConvViews& views, const ConvEpilogue& epilogue) {
+    dispatch_conv(seq, "conv2d_upsample2", s, 2 * s.in_h, 2 * s.in_w, x, w_gemm, bias, y, views, epilogue);
 }
 
 }  // namespace offnet::gpu

@@ -1,45 +1,94 @@
 #include "host/ops/gemm_vec4_dispatch.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 
+#include "offnet/error.hpp"
+#include "params/linear.h"
+
 namespace offnet::gpu {
 
-void dispatch_gemm_vec4(vk::CommandSequence& seq, const std::string& variant, const params::GemmVec4Params& p,
-                        const GpuTensor& a, const GpuTensor& wt, const GpuTensor& bias, const GpuTensor& residual,
-                        const GpuTensor& y) {
+GemmBlock gemm_block_for(const std::string& variant, uint32_t k) {
     // Register block of Y per invocation (named accumulators, shaders/include/register_block.glsl),
     // measured on lavapipe with `offnet bench --ops` (LP_NATIVE_VECTOR_WIDTH=512, same run):
     // 16 rows x 4 texels is best or level on the network's K < 1024 shapes (stage-4 fc1
     // 512->2048: 39 GFLOP/s vs 20 for 8x4; patch_embed1 20 vs 18), 16 x 2 on K >= 1024 (the
     // 2048x1024x1024 reference: 48 vs 42). Tuning knob for benchmarks: OFFNET_LINEAR_BLOCK=ROWSxCOL4
     // (a block shaders/variants.txt builds).
-    uint32_t rows = 16, col4 = p.K >= 1024 ? 2 : 4;
+    GemmBlock b{16, k >= 1024 ? 2u : 4u};
     if (const char* env = std::getenv("OFFNET_LINEAR_BLOCK")) {
         unsigned r = 0, c = 0;
-        if (std::sscanf(env, "%ux%u", &r, &c) == 2) {
-            rows = r;
-            col4 = c;
-        }
+        if (std::sscanf(env, "%ux%u", &r, &c) == 2) b = {r, c};
     }
     // OFFNET_PERTURB=linear swaps in a deliberately wrong linear (tests of offnet validate),
     // built with the shader's default block of 8 x 2.
     const char* perturb = std::getenv("OFFNET_PERTURB");
-    const bool perturbed = variant == "gemm_vec4" && perturb && std::string(perturb) == "linear";
-    if (perturbed) rows = 8, col4 = 2;
+    if (variant == "gemm_vec4" && perturb && std::string(perturb) == "linear") b = {8, 2};
+    return b;
+}
+
+std::string gemm_variant_name(const std::string& variant, GemmBlock b) {
+    const char* perturb = std::getenv("OFFNET_PERTURB");
+    if (variant == "gemm_vec4" && perturb && std::string(perturb) == "linear") return "gemm_vec4_perturbed";
     // Variant names: the default block (8 x 2) is the plain name, others get _r<R>c<C>.
-    std::string shader = perturbed ? "gemm_vec4_perturbed" : variant;
-    if (!perturbed && (rows != 8 || col4 != 2)) shader += "_r" + std::to_string(rows) + "c" + std::to_string(col4);
-    shader = variant_for_output(shader, y);
+    if (b.rows == 8 && b.col4 == 2) return variant;
+    return variant + "_r" + std::to_string(b.rows) + "c" + std::to_string(b.col4);
+}
+
+void dispatch_gemm_vec4(vk::CommandSequence& seq, const std::string& variant, params::GemmVec4Params p,
+                        const GemmOperands& ops) {
+    const bool im2col = variant.rfind("conv2d_vec4", 0) == 0;
+    if (p.a_stride4 == 0) p.a_stride4 = im2col ? p.cin / 4 : p.K / 4;
+    if (p.y_stride4 == 0) p.y_stride4 = p.N / 4;
+    p.flags &= ~(LINEAR_HAS_BIAS | LINEAR_HAS_RESIDUAL | LINEAR_POST_ADD);
+    if (ops.bias) p.flags |= LINEAR_HAS_BIAS;
+    if (ops.residual) p.flags |= LINEAR_HAS_RESIDUAL;
+    if (ops.post_add) p.flags |= LINEAR_POST_ADD;
+    const uint64_t total_rows = p.M;
+    require(total_rows >= 1, variant + ": empty output");
+    require(p.y_offset4 + p.N / 4 <= p.y_stride4, variant + ": output columns overrun the output row stride");
+    require((total_rows - 1) * p.y_stride4 + p.y_stride4 <= uint64_t(ops.y.numel()) / 4,
+            variant + ": output tensor " + shape_to_string(ops.y.shape) + " is smaller than its view");
+    for (const GpuTensor* t : {&ops.a, &ops.wt, ops.bias, ops.residual, ops.post_add}) {
+        if (!t) continue;
+        const uint64_t texels = uint64_t(t->numel()) / 4;
+        require(texels <= seq.context().properties().limits.maxTexelBufferElements,
+                variant + ": input " + shape_to_string(t->shape) + " has " + std::to_string(texels) +
+                    " texels, more than this device's maxTexelBufferElements (" +
+                    std::to_string(seq.context().properties().limits.maxTexelBufferElements) + ")");
+    }
+    const GemmBlock block = gemm_block_for(variant, p.K);
+    const std::string shader = variant_for_output(gemm_variant_name(variant, block), ops.y);
     vk::PipelineDesc desc{shader,
                           {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
                            VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
-                           VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+                           VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER},
                           sizeof(p),
                           {p.flags}};
-    const uint64_t blocks = uint64_t((p.N / 4 + col4 - 1) / col4) * uint64_t((p.M + rows - 1) / rows);
-    Grid g = grid_for(blocks, 64);
-    seq.dispatch(desc, {a.read(), wt.read(), bias.read(), residual.read(), y.write()}, &p, g.x, g.y);
+    // Output rows per dispatch: as many as one storage binding holds, a multiple of 64 rows so
+    // every chunk's byte offset is a multiple of 64 * 16 bytes (>= any minStorageBufferOffsetAlignment).
+    const uint64_t row_bytes = uint64_t(p.y_stride4) * 4 * ops.y.element_bytes();
+    const uint64_t max_range = seq.context().properties().limits.maxStorageBufferRange;
+    const uint64_t chunk_rows = (max_range / row_bytes) / 64 * 64;
+    require(chunk_rows >= 64 || total_rows * row_bytes <= max_range,
+            variant + ": an output row of " + std::to_string(row_bytes) + " bytes is too large for this device's " +
+                "maxStorageBufferRange (" + std::to_string(max_range) + ")");
+    const GpuTensor& bias = ops.bias ? *ops.bias : ops.a;
+    const GpuTensor& residual = ops.residual ? *ops.residual : ops.a;
+    const GpuTensor& post = ops.post_add ? *ops.post_add : ops.a;
+    for (uint64_t begin = 0; begin < total_rows; begin += chunk_rows ? chunk_rows : total_rows) {
+        const uint64_t rows = std::min<uint64_t>(chunk_rows ? chunk_rows : total_rows, total_rows - begin);
+        params::GemmVec4Params c = p;
+        c.M = static_cast<uint32_t>(rows);
+        c.m_begin = static_cast<uint32_t>(begin);
+        const uint64_t blocks = uint64_t((c.N / 4 + block.col4 - 1) / block.col4) * ((rows + block.rows - 1) / block.rows);
+        const Grid g = grid_for(blocks, 64);
+        seq.dispatch(desc,
+                     {ops.a.read(), ops.wt.read(), bias.read(), residual.read(),
+                      ops.y.ref(vk::Access::Write, begin * row_bytes, rows * row_bytes), post.read()},
+                     &c, g.x, g.y);
+    }
 }
 
 }  // namespace offnet::gpu

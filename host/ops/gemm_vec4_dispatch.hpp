@@ -1,5 +1,6 @@
-// Shared dispatch of the vec4 register-blocked GEMM (shaders/gemm_vec4.comp) used by linear and
-// conv2d_gemm: block size per invocation, grid, texel bindings.
+// Shared dispatch of the vec4 register-blocked GEMM (shaders/gemm_vec4.comp) used by linear,
+// conv2d_gemm and conv2d_upsample2: block size per invocation, grid, texel bindings, and the
+// split of a large output into row chunks that each fit one storage-buffer binding.
 #pragma once
 #include <string>
 
@@ -8,8 +9,28 @@
 
 namespace offnet::gpu {
 
-void dispatch_gemm_vec4(vk::CommandSequence& seq, const std::string& variant, const params::GemmVec4Params& p,
-                        const GpuTensor& a, const GpuTensor& wt, const GpuTensor& bias, const GpuTensor& residual,
-                        const GpuTensor& y);
+// The tensors of one GEMM. Absent bias / residual / post_add bind `a` again (never read: the
+// shader's flags are specialization constants).
+struct GemmOperands {
+    const GpuTensor& a;
+    const GpuTensor& wt;
+    const GpuTensor* bias = nullptr;
+    const GpuTensor* residual = nullptr;
+    const GpuTensor* post_add = nullptr;
+    const GpuTensor& y;
+};
+
+// p.M is the total number of output rows; p.a_stride4 / p.y_stride4 of 0 mean "dense" (K/4 or
+// Cin/4 for A, N/4 for Y). Sets p.flags' bias/residual/post-add bits from the operands.
+void dispatch_gemm_vec4(vk::CommandSequence& seq, const std::string& variant, params::GemmVec4Params p,
+                        const GemmOperands& ops);
+
+// The register block (rows x texel columns) the dispatcher picks for a GEMM of depth k, and the
+// variant name it then dispatches (tests assert on it).
+struct GemmBlock {
+    uint32_t rows, col4;
+};
+GemmBlock gemm_block_for(const std::string& variant, uint32_t k);
+std::string gemm_variant_name(const std::string& variant, GemmBlock block);
 
 }  // namespace offnet::gpu

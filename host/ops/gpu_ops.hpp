@@ -36,12 +36,42 @@ struct Conv2dShape {
 void conv2d(vk::CommandSequence& seq, const Conv2dShape& shape, const GpuTensor& x, const GpuTensor& w,
             const GpuTensor* bias, const GpuTensor& y);
 
+// Channel views of token maps for the implicit-GEMM convs: pixels `in_stride` channels apart
+// with the input's channel 0 at `in_offset` (0, 0 = dense), the same for the output; all
+// multiples of 4. SNE-RoadSeg's concats are such views of one wide buffer (no copies).
+struct ConvViews {
+    int in_stride = 0, in_offset = 0, out_stride = 0, out_offset = 0;
+};
+// After bias: + residual (same shape as the output, dense), ReLU, then + post_add (dense).
+struct ConvEpilogue {
+    const GpuTensor* residual = nullptr;
+    bool relu = false;
+    const GpuTensor* post_add = nullptr;
+};
+
 // Implicit-GEMM conv2d for token-layout input and output (groups 1, Cin, Cout % 4 == 0, equal
 // strides/paddings): much faster than conv2d on texel-friendly devices. w_gemm is
-// ref::conv_weight_to_gemm(w): [(ky, kx, ci), Cout].
+// ref::conv_weight_to_gemm(w): [(ky, kx, ci), Cout]. Outputs larger than one storage binding
+// are written in row chunks.
 bool conv2d_gemm_supported(const Conv2dShape& shape);
 void conv2d_gemm(vk::CommandSequence& seq, const Conv2dShape& shape, const GpuTensor& x, const GpuTensor& w_gemm,
-                 const GpuTensor& bias, const GpuTensor& y);
+                 const GpuTensor& bias, const GpuTensor& y, const ConvViews& views = {},
+                 const ConvEpilogue& epilogue = {});
+
+// conv2d_gemm of the input upsampled x2 (bilinear, align_corners = True) without storing the
+// upsampled map: shape.in_h / in_w are the STORED input's size, the conv sees 2 in_h x 2 in_w.
+void conv2d_upsample2(vk::CommandSequence& seq, const Conv2dShape& shape, const GpuTensor& x,
+                      const GpuTensor& w_gemm, const GpuTensor& bias, const GpuTensor& y, const ConvViews& views = {},
+                      const ConvEpilogue& epilogue = {});
+
+// Max-pool KxK, stride s, -inf padding p (PyTorch max_pool2d, floor mode) on tokens: x
+// [H*W, in_stride channels] read at channel in_offset, y [OH*OW, C] dense; C % 4 == 0.
+struct MaxPoolShape {
+    int channels = 0, in_h = 0, in_w = 0, kernel = 3, stride = 2, pad = 1, in_stride = 0, in_offset = 0;
+    int out_h() const { return (in_h + 2 * pad - kernel) / stride + 1; }
+    int out_w() const { return (in_w + 2 * pad - kernel) / stride + 1; }
+};
+void maxpool2d(vk::CommandSequence& seq, const MaxPoolShape& shape, const GpuTensor& x, const GpuTensor& y);
 
 // Depthwise KxK conv (stride 1, same padding) + bias (+ exact GELU) on tokens [H*W, C],
 // C % 4 == 0; w_taps = ref::dwconv_weight_to_taps(w): [K*K, C].

@@ -29,7 +29,7 @@ void linear(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& wt, c
         g.N = p.N;
         g.K = p.K;
         g.flags = p.flags;
-        dispatch_gemm_vec4(seq, "gemm_vec4", g, x, wt, bias_or_x, res_or_x, y);
+        dispatch_gemm_vec4(seq, "gemm_vec4", g, {x, wt, bias, residual, nullptr, y});
         return;
     }
     vk::PipelineDesc desc{"linear", std::vector<VkDescriptorType>(5, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER), sizeof(p), {}};

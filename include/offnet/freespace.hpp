@@ -1,5 +1,5 @@
 // Freespace detection of one frame, end to end: files in (image + dense depth or LiDAR scan +
-// calib), sensor pipeline, OFF-Net (or the geometric baseline), prediction out. Used by
+// calib), sensor pipeline, a network of offnet/model.hpp (or the geometric baseline), prediction out. Used by
 // `offnet infer`, `eval` and `demo`.
 #pragma once
 #include <memory>
@@ -36,8 +36,8 @@ struct RunnerOptions {
 struct FrameOutput {
     ImageU8 rgb;              // the input image (RGB)
     Tensor normals;           // 3 x H x W SNE normals at the sensor resolution
-    Prediction prediction;    // class map + probability at h4 x w4
-    Tensor logits;            // 1 x 2 x h4 x w4 (empty for the geometric model)
+    Prediction prediction;    // class map + probability at the model's output size
+    Tensor logits;            // 1 x 2 x h x w at the model's output size (empty for the geometric model)
     std::vector<StageTime> times;  // sensor stages, then "network" (wall ms)
 };
 
@@ -61,6 +61,10 @@ struct PreparedFrame {
     FrameResults sensor;
 };
 
+// A network's depth input (RoadSeg with depth): depth (H x W metres) * png_scale / 65535, resized
+// bilinearly (OpenCV) to the network size, as the published loader does: 1 x 1 x net_h x net_w.
+Tensor depth_network_input(const Tensor& depth_m, float png_scale, int net_width, int net_height);
+
 class FreespaceRunner {
 public:
     // engine == nullptr: everything on the CPU reference. weights: required unless geometric.
@@ -77,6 +81,8 @@ public:
     PreparedFrame prepare(LoadedFrame frame);
     FrameOutput finish(PreparedFrame frame);
     const RunnerOptions& options() const;
+    // The network's description (inputs, output size); nullptr for the geometric baseline.
+    const ModelInfo* model() const;
 
 private:
     struct Impl;

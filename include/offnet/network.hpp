@@ -1,4 +1,5 @@
-// OFF-Net forward pass (spec section 2), on the CPU reference and on a Vulkan device.
+// OFF-Net forward pass (spec section 2), on the CPU reference and on a Vulkan device: the
+// OFF-Net implementations of offnet::Model and offnet::DeviceModel (offnet/model.hpp).
 //   inputs:  rgb, sn: 1 x 3 x H x W float32 (H, W multiples of 32)
 //   output:  logits 1 x 2 x H/4 x W/4 float32 (class 1 = traversable)
 #pragma once
@@ -10,17 +11,14 @@
 
 #include "offnet/checkpoint.hpp"
 #include "offnet/device.hpp"
+#include "offnet/model.hpp"
 #include "offnet/net_config.hpp"
 #include "offnet/tensor.hpp"
 
 namespace offnet {
 
-namespace gpu {
-struct Gpu;
-}
-
 // Intermediate maps, in PyTorch layout (1 x C x h x w), for debugging and per-stage parity.
-using NetFeatures = std::map<std::string, Tensor>;
+using NetFeatures = ModelFeatures;
 
 // A seeded random checkpoint with every published entry (see model/net/random_weights.cpp).
 StateDict random_state_dict(const NetConfig& config, uint32_t seed);
@@ -29,72 +27,48 @@ StateDict random_state_dict(const NetConfig& config, uint32_t seed);
 // shapes are not 1 x 3 x H x W.
 void check_network_inputs(const Tensor& rgb, const Tensor& sn);
 
-class CpuNetwork {
+class CpuNetwork : public Model {
 public:
     explicit CpuNetwork(const StateDict& state);  // validates entries and shapes
     const NetConfig& config() const { return config_; }
-    Tensor forward(const Tensor& rgb, const Tensor& sn, NetFeatures* features = nullptr) const;
+    const ModelInfo& info() const override { return info_; }
+    Tensor forward(const Tensor& rgb, const Tensor& sn, NetFeatures* features = nullptr) const override;
 
 private:
     const Tensor& w(const std::string& name) const;
     StateDict state_;
     NetConfig config_;
+    ModelInfo info_;
 };
 
-// A Vulkan device opened for the engine (owns the context and the pipeline cache).
-class Engine {
-public:
-    explicit Engine(const DeviceOptions& options = {});
-    ~Engine();
-    Engine(const Engine&) = delete;
-    Engine& operator=(const Engine&) = delete;
-    const DeviceInfo& device() const;
-    gpu::Gpu& gpu();
+// The ModelInfo of an OFF-Net config (parameters counted from the state when given).
+ModelInfo offnet_model_info(const NetConfig& config, const StateDict* state = nullptr);
 
-private:
-    std::unique_ptr<gpu::Gpu> gpu_;
-};
-
-struct StageTime {
-    std::string stage;
-    double ms;
-};
-
-struct GpuNetworkOptions {
-    // stage_times() has one entry per op (GPU timestamps) instead of one per stage.
-    bool profile = false;
-    // Weights and activations stored as IEEE binary16 (read through RGBA16F texel views, written
-    // as packed halves; all arithmetic and accumulation stay float32): half the memory traffic,
-    // at a looser parity with PyTorch (tests/test_network.cpp states the bar). The stage-1
-    // fusion's inputs and outputs, the images and the logits stay float32. Needs RGBA16F uniform
-    // texel buffers (mandatory in Vulkan 1.0, checked); no fp16 shader feature.
-    bool fp16_storage = false;
-};
-
-class GpuNetwork {
+class GpuNetwork : public DeviceModel {
 public:
     // Uploads the weights (decoder linears folded into the fusion conv, BatchNorm folded) and
     // records the whole forward pass for width x height once; forward() replays it.
     GpuNetwork(Engine& engine, const StateDict& state, int width, int height, const GpuNetworkOptions& options);
     GpuNetwork(Engine& engine, const StateDict& state, int width, int height, bool profile = false);
-    ~GpuNetwork();
+    ~GpuNetwork() override;
     GpuNetwork(const GpuNetwork&) = delete;
     GpuNetwork& operator=(const GpuNetwork&) = delete;
 
     const NetConfig& config() const;
-    int width() const;
-    int height() const;
-    bool fp16_storage() const;
-    Tensor forward(const Tensor& rgb, const Tensor& sn, NetFeatures* features = nullptr);
+    const ModelInfo& info() const override;
+    int width() const override;
+    int height() const override;
+    bool fp16_storage() const override;
+    Tensor forward(const Tensor& rgb, const Tensor& sn, NetFeatures* features = nullptr) override;
     // GPU timestamps of the last forward(), one entry per recorded stage.
-    std::vector<StageTime> stage_times() const;
-    uint64_t device_bytes() const;  // weights + activations held on the device
+    std::vector<StageTime> stage_times() const override;
+    uint64_t device_bytes() const override;  // weights + activations held on the device
     // Floating-point operations (2 per multiply-add) per op label of the recording (the labels of
     // stage_times() with profile on; "decoder" for the decoder): for achieved GFLOP/s.
-    std::map<std::string, double> op_flops() const;
+    std::map<std::string, double> op_flops() const override;
     // Bytes each op must move at least (every tensor it reads, weights included, once, and every
     // tensor it writes, once), per label like op_flops(): for achieved GB/s.
-    std::map<std::string, double> op_bytes() const;
+    std::map<std::string, double> op_bytes() const override;
 
 private:
     struct Impl;

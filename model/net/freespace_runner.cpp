@@ -1,5 +1,7 @@
 #include <chrono>
 
+#include <opencv2/imgproc.hpp>
+
 #include "offnet/error.hpp"
 #include "offnet/frame_pipeline.hpp"
 #include "offnet/freespace.hpp"
@@ -10,8 +12,9 @@ namespace offnet {
 struct FreespaceRunner::Impl {
     Engine* engine;
     RunnerOptions options;
-    std::unique_ptr<CpuNetwork> cpu_net;
-    std::unique_ptr<GpuNetwork> gpu_net;
+    std::unique_ptr<Model> cpu_net;
+    std::unique_ptr<DeviceModel> gpu_net;
+    ModelInfo info;  // of the network (unset for the geometric baseline)
     std::unique_ptr<FramePipeline> gpu_frames;
     FrameConfig frame_config;  // of gpu_frames (re-recorded when a frame's calib or size differs)
 
@@ -35,20 +38,39 @@ FreespaceRunner::FreespaceRunner(Engine* engine, const StateDict* weights, const
             "network size " + std::to_string(options.net_width) + "x" + std::to_string(options.net_height) +
                 " is not a multiple of 32 (e.g. 1280x704)");
     if (!options.geometric) {
-        require(weights != nullptr, "OFF-Net needs --weights (or use --model geometric)");
+        require(weights != nullptr, "a network needs --weights (or use --model geometric)");
         require(engine || !options.fp16_storage, "fp16 storage needs a Vulkan device (not the CPU reference)");
+        impl_->info = identify_model(*weights);
+        impl_->info.check_size(options.net_width, options.net_height);
         if (engine) {
             GpuNetworkOptions net_options;
             net_options.fp16_storage = options.fp16_storage;
-            impl_->gpu_net = std::make_unique<GpuNetwork>(*engine, *weights, options.net_width, options.net_height, net_options);
+            impl_->gpu_net = load_device_model(*engine, *weights, options.net_width, options.net_height, net_options);
         } else {
-            impl_->cpu_net = std::make_unique<CpuNetwork>(*weights);
+            impl_->cpu_net = load_cpu_model(*weights);
         }
     }
 }
 
 FreespaceRunner::~FreespaceRunner() = default;
 const RunnerOptions& FreespaceRunner::options() const { return impl_->options; }
+const ModelInfo* FreespaceRunner::model() const { return impl_->options.geometric ? nullptr : &impl_->info; }
+
+Tensor depth_network_input(const Tensor& depth_m, float png_scale, int net_width, int net_height) {
+    // RoadSeg's depth loader: the uint16 PNG value / 65535, cv2.resize (bilinear) to the network
+    // size. The PNG value is metres * png_scale (ORFD 256, KITTI 1000).
+    require(depth_m.rank() == 2, "depth input: expected an H x W depth map, got " + depth_m.shape_str());
+    const int h = static_cast<int>(depth_m.dim(0)), w = static_cast<int>(depth_m.dim(1));
+    cv::Mat scaled(h, w, CV_32F);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) scaled.at<float>(y, x) = depth_m.data[int64_t(y) * w + x] * png_scale / 65535.0f;
+    cv::Mat resized;
+    cv::resize(scaled, resized, cv::Size(net_width, net_height), 0, 0, cv::INTER_LINEAR);
+    Tensor out({1, 1, net_height, net_width});
+    for (int y = 0; y < net_height; ++y)
+        for (int x = 0; x < net_width; ++x) out.data[int64_t(y) * net_width + x] = resized.at<float>(y, x);
+    return out;
+}
 
 LoadedFrame FreespaceRunner::load(const FrameFiles& files) const {
     const RunnerOptions& opt = impl_->options;
@@ -118,7 +140,7 @@ FrameOutput FreespaceRunner::finish(PreparedFrame frame) {
     FrameResults& fr = frame.sensor;
     out.times = std::move(fr.stage_times);
     auto t0 = std::chrono::steady_clock::now();
-    const int w4 = opt.net_width / 4, h4 = opt.net_height / 4;
+    const int w4 = opt.net_width / 4, h4 = opt.net_height / 4;  // the geometric baseline's output size
     if (opt.geometric) {
         GeometricResult g = geometric_freespace(fr.dense, fr.normals, true_intr, opt.geometric_params);
         out.prediction.w4 = w4;
@@ -127,7 +149,10 @@ FrameOutput FreespaceRunner::finish(PreparedFrame frame) {
         // The baseline has no probabilities: its 0/1 decision serves as one.
         out.prediction.probability.assign(out.prediction.class_map.begin(), out.prediction.class_map.end());
     } else {
-        out.logits = impl_->gpu_net ? impl_->gpu_net->forward(fr.rgb, fr.sn) : impl_->cpu_net->forward(fr.rgb, fr.sn);
+        const bool depth = impl_->info.second_input == SecondInput::Depth;
+        const Tensor second =
+            depth ? depth_network_input(fr.dense, opt.kitti ? 1000.0f : 256.0f, opt.net_width, opt.net_height) : fr.sn;
+        out.logits = impl_->gpu_net ? impl_->gpu_net->forward(fr.rgb, second) : impl_->cpu_net->forward(fr.rgb, second);
         out.prediction = prediction_from_logits(out.logits);
     }
     out.times.push_back({opt.geometric ? "geometric" : "network",

@@ -6,7 +6,7 @@
 
 #include "host/gpu_tensor.hpp"
 #include "host/ops/gpu_ops.hpp"
-#include "model/net/attention_fold.hpp"
+#include "model/offnet/attention_fold.hpp"
 #include "model/ref/ref_ops.hpp"
 #include "offnet/error.hpp"
 #include "offnet/frame_pipeline.hpp"
@@ -124,7 +124,7 @@ struct LayerChecker {
         rows.push_back(compare_tensors(name, got, want, kAttnAbs, kAttnRel, kAttnNmse));
     }
 
-    // A folded single-head block (model/net/attention_fold.hpp) as the device runs it (kv linear
+    // A folded single-head block (model/offnet/attention_fold.hpp) as the device runs it (kv linear
     // with the folded weights, then attention with key bias, proj bias and residual) vs the literal
     // q, kv, attention and proj on the CPU. Three fp32 linears and an attention: GEMM tolerances.
     void attention_folded(const std::string& name, const std::string& prefix, int64_t n, int64_t m, int64_t c) {

@@ -2,6 +2,7 @@
 // (model/ref/<op>.cpp), mirrored by shaders/<op>.comp and host/ops/<op>.cpp.
 #pragma once
 #include <utility>
+#include <vector>
 
 #include "offnet/tensor.hpp"
 
@@ -25,6 +26,20 @@ struct Conv2dOptions {
 };
 // x [1,Cin,H,W] or [Cin,H,W]; w [Cout,Cin/groups,KH,KW]; returns [1,Cout,OH,OW].
 Tensor conv2d(const Tensor& x, const Tensor& w, const Tensor* bias, const Conv2dOptions& opt);
+// conv2d with groups 1 as im2col + Eigen float32 GEMM, in row chunks of at most ~256 MB of
+// im2col: the reference for networks with TFLOPs of dense convs (SNE-RoadSeg, 3.65 TFLOP at
+// 1280x704), where conv2d()'s loops would take an hour. Checked against conv2d() in tests.
+Tensor conv2d_im2col(const Tensor& x, const Tensor& w, const Tensor* bias, const Conv2dOptions& opt);
+// Eval-mode BatchNorm2d of [1,C,H,W] (or [C,H,W]): (x - mean) / sqrt(var + eps) * gamma + beta.
+Tensor batchnorm(const Tensor& x, const Tensor& gamma, const Tensor& beta, const Tensor& mean, const Tensor& var,
+                 float eps);
+// max_pool2d of [1,C,H,W]: floor mode, -inf padding (taps outside the input are skipped).
+Tensor maxpool2d(const Tensor& x, int kernel, int stride, int pad);
+// [1,C_i,H,W] maps concatenated along channels, in the given order.
+Tensor concat_channels(const std::vector<const Tensor*>& maps);
+// [.., C, H, W] -> [.., C, OH, OW], bilinear, align_corners = True, with PyTorch's float32 index
+// arithmetic: ratio = float(n-1)/float(out-1), s = ratio * o, i0 = floor(s), lambda = s - i0.
+Tensor resize_bilinear_align_corners(const Tensor& x, int out_h, int out_w);
 // [.., C, H, W] -> [.., C, OH, OW], bilinear, align_corners = False.
 Tensor resize_bilinear(const Tensor& x, int out_h, int out_w);
 // The folded decoder's tail, literally: z = relu(z1 + up(low[0]) + up(low[1]) + up(low[2])) in

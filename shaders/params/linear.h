@@ -11,3 +11,4 @@ OFFNET_PARAMS_END
 #define LINEAR_HAS_BIAS 1u
 #define LINEAR_HAS_RESIDUAL 2u
 #define LINEAR_RELU 4u
+#define LINEAR_POST_ADD 8u  // gemm_vec4 only: + post_add after the ReLU

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 
@@ -28,6 +29,25 @@ std::string net_golden(const std::string& variant, int width, int height, int se
                             " --seed " + std::to_string(seed) + " --out " + dir + (stages ? " --stages" : "") +
                             " > " + dir + "/log.txt 2>&1 && touch " + dir + "/complete";
     EXPECT_EQ(run_command(cmd), 0) << "golden script failed: " << cmd;
+    return dir;
+}
+
+std::string roadseg_golden(const std::string& variant, int seed, const std::string& sizes, bool features) {
+    namespace fs = std::filesystem;
+    const std::string dir = std::string(OFFNET_BINARY_DIR) + "/golden/roadseg_" + variant + "_s" + std::to_string(seed);
+    bool complete = fs::exists(dir + "/weights_legacy.pth");
+    for (size_t b = 0; complete && b < sizes.size();) {
+        const size_t e = std::min(sizes.find(',', b), sizes.size());
+        complete = fs::exists(dir + "/" + sizes.substr(b, e - b) + "/complete");
+        b = e + 1;
+    }
+    if (complete) return dir;
+    fs::create_directories(dir);
+    const std::string cmd = std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR +
+                            "/scripts/make_sne_roadseg_golden.py --legacy --variant " + variant + " --seed " +
+                            std::to_string(seed) + " --sizes " + sizes + " --out " + dir + (features ? " --features" : "") +
+                            " >> " + dir + "/log.txt 2>&1";
+    EXPECT_EQ(run_command(cmd), 0) << "golden script failed: " << cmd << " (see " << dir << "/log.txt)";
     return dir;
 }
 

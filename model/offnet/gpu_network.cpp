@@ -14,20 +14,13 @@
 
 #include "host/gpu_tensor.hpp"
 #include "host/ops/gpu_ops.hpp"
-#include "model/net/attention_fold.hpp"
+#include "model/offnet/attention_fold.hpp"
 #include "model/ref/ref_ops.hpp"
 #include "offnet/error.hpp"
 #include "offnet/network.hpp"
 
 namespace offnet {
 
-// ---- Engine ---------------------------------------------------------------------------------
-Engine::Engine(const DeviceOptions& options) : gpu_(std::make_unique<gpu::Gpu>(options)) {}
-Engine::~Engine() = default;
-const DeviceInfo& Engine::device() const { return gpu_->ctx.info(); }
-gpu::Gpu& Engine::gpu() { return *gpu_; }
-
-// ---- GpuNetwork -----------------------------------------------------------------------------
 namespace {
 constexpr float kEpsPatchAndSr = 1e-5f;
 constexpr float kEpsBlock = 1e-6f;
@@ -90,6 +83,7 @@ bool folded_away(const NetConfig& cfg, const std::string& name) {
 struct GpuNetwork::Impl {
     Engine& engine;
     NetConfig config;
+    ModelInfo info;
     int width, height;
     std::map<std::string, gpu::GpuTensor> weights;
     std::vector<gpu::GpuTensor> activations;  // every buffer the recording uses, for accounting
@@ -112,7 +106,8 @@ struct GpuNetwork::Impl {
         for (const gpu::GpuTensor* t : tensors) traffic[label] += t->bytes();
     }
 
-    Impl(Engine& e, const StateDict& st, int w, int h) : engine(e), config(derive_net_config(st)), width(w), height(h) {}
+    Impl(Engine& e, const StateDict& st, int w, int h)
+        : engine(e), config(derive_net_config(st)), info(offnet_model_info(config, &st)), width(w), height(h) {}
 
     gpu::Gpu& g() { return engine.gpu(); }
     // Uploads a weight (already in its device layout) in the network's storage, counted in bytes.
@@ -375,6 +370,7 @@ GpuNetwork::GpuNetwork(Engine& engine, const StateDict& state, int width, int he
 
 GpuNetwork::~GpuNetwork() = default;
 const NetConfig& GpuNetwork::config() const { return impl_->config; }
+const ModelInfo& GpuNetwork::info() const { return impl_->info; }
 int GpuNetwork::width() const { return impl_->width; }
 int GpuNetwork::height() const { return impl_->height; }
 bool GpuNetwork::fp16_storage() const { return impl_->storage == gpu::Storage::F16; }

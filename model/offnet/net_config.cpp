@@ -1,4 +1,5 @@
 #include "offnet/net_config.hpp"
+#include "offnet/network.hpp"
 
 #include <algorithm>
 #include <map>
@@ -172,6 +173,21 @@ void validate_state_dict(const StateDict& state, const NetConfig& config) {
     for (size_t i = 0; i < shown; ++i) msg += (i ? "; " : "") + problems[i];
     if (shown < problems.size()) msg += "; and " + std::to_string(problems.size() - shown) + " more";
     throw Error(msg);
+}
+
+ModelInfo offnet_model_info(const NetConfig& config, const StateDict* state) {
+    ModelInfo info;
+    info.kind = ModelKind::OffNet;
+    info.name = "OFF-Net (MiT-" + config.variant + ")";
+    info.architecture = "offnet-" + config.variant;
+    info.second_input = SecondInput::Normals;
+    info.second_channels = 3;
+    info.size_multiple = 32;
+    info.output_divisor = 4;
+    info.num_classes = config.num_classes;
+    info.parameters = state ? count_parameters(*state) : 0;
+    if (config.variant == "b2") info.paper_row = PaperRow{94.5, 86.6, 94.3, 90.3, 82.3};  // the paper's model
+    return info;
 }
 
 int64_t count_parameters(const StateDict& state) {

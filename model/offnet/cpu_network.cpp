@@ -20,7 +20,8 @@ struct TokenMap {
 
 }  // namespace
 
-CpuNetwork::CpuNetwork(const StateDict& state) : state_(state), config_(derive_net_config(state)) {
+CpuNetwork::CpuNetwork(const StateDict& state)
+    : state_(state), config_(derive_net_config(state)), info_(offnet_model_info(config_, &state)) {
     validate_state_dict(state_, config_);
 }
 

@@ -1,5 +1,5 @@
-// model/net/attention_fold.hpp: the algebra.
-#include "model/net/attention_fold.hpp"
+// model/offnet/attention_fold.hpp: the algebra.
+#include "model/offnet/attention_fold.hpp"
 
 #include <cmath>
 

@@ -1,0 +1,126 @@
+// One interface for every network of the ORFD benchmark. A checkpoint's entries say which
+// architecture it is (identify_model); the model then runs on the CPU reference (load_cpu_model)
+// or on a Vulkan device (load_device_model) with the same two inputs:
+//   rgb    1 x 3 x H x W, RGB in [0, 1]
+//   second 1 x C x H x W: surface normals (C = 3) or depth (C = 1), as ModelInfo::second_input
+// and returns logits 1 x classes x H/d x W/d (d = ModelInfo::output_divisor). H and W must be
+// positive multiples of ModelInfo::size_multiple.
+#pragma once
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "offnet/checkpoint.hpp"
+#include "offnet/device.hpp"
+#include "offnet/tensor.hpp"
+
+namespace offnet {
+
+namespace gpu {
+struct Gpu;
+}
+
+// A Vulkan device opened for the engine (owns the context and the pipeline cache).
+class Engine {
+public:
+    explicit Engine(const DeviceOptions& options = {});
+    ~Engine();
+    Engine(const Engine&) = delete;
+    Engine& operator=(const Engine&) = delete;
+    const DeviceInfo& device() const;
+    gpu::Gpu& gpu();
+
+private:
+    std::unique_ptr<gpu::Gpu> gpu_;
+};
+
+struct StageTime {
+    std::string stage;
+    double ms;
+};
+
+struct GpuNetworkOptions {
+    // stage_times() has one entry per op (GPU timestamps) instead of one per stage.
+    bool profile = false;
+    // Weights and activations stored as IEEE binary16 (read through RGBA16F texel views, written
+    // as packed halves; all arithmetic and accumulation stay float32): half the memory traffic,
+    // at a looser parity with PyTorch (tests/test_network.cpp states the bar). The stage-1
+    // fusion's inputs and outputs, the images and the logits stay float32. Needs RGBA16F uniform
+    // texel buffers (mandatory in Vulkan 1.0, checked); no fp16 shader feature.
+    bool fp16_storage = false;
+};
+
+enum class ModelKind { OffNet, SneRoadSeg, RoadSegDepth };
+enum class SecondInput { Normals, Depth };
+
+// A row of the ORFD paper's comparison table (percent).
+struct PaperRow {
+    double accuracy, precision, recall, f_score, iou;
+};
+
+struct ModelInfo {
+    ModelKind kind = ModelKind::OffNet;
+    std::string name;          // "OFF-Net (MiT-b2)", "SNE-RoadSeg", "RoadSeg (depth input)"
+    std::string architecture;  // short id: "offnet-b2", "sne-roadseg", "roadseg-depth"
+    SecondInput second_input = SecondInput::Normals;
+    int second_channels = 3;
+    int size_multiple = 32;
+    int output_divisor = 4;  // logits are H/d x W/d
+    int num_classes = 2;
+    int64_t parameters = 0;             // learnable parameters (BatchNorm buffers excluded)
+    std::optional<PaperRow> paper_row;  // the model's row in the ORFD paper's table, if any
+
+    // "normals" or "depth"; the CLI flag that gives it ("--sn" or "--depth").
+    std::string second_input_name() const { return second_input == SecondInput::Normals ? "normals" : "depth"; }
+    std::string second_input_flag() const { return second_input == SecondInput::Normals ? "--sn" : "--depth"; }
+    // Error naming the model and its rule when width x height is not a size it can take.
+    void check_size(int width, int height) const;
+    // Error naming the input when rgb / second are not the shapes above.
+    void check_inputs(const Tensor& rgb, const Tensor& second) const;
+};
+
+// Reads the architecture off the entries (OFF-Net b1..b5, SNE-RoadSeg, RoadSeg with depth) and
+// checks that the checkpoint holds exactly that architecture's entries with their shapes. A
+// checkpoint of no known shape is an Error naming what it found and the architectures known.
+ModelInfo identify_model(const StateDict& state);
+// "offnet-b1".."offnet-b5", "sne-roadseg", "roadseg-depth".
+std::vector<std::string> known_architectures();
+// A seeded random checkpoint of a known architecture (benchmarks and validate without weights).
+StateDict random_model_state(const std::string& architecture, uint32_t seed);
+
+// Intermediate maps by name, in PyTorch layout (1 x C x h x w); which names depends on the model.
+using ModelFeatures = std::map<std::string, Tensor>;
+
+// The CPU reference of a model: literal PyTorch semantics (BatchNorm as BatchNorm, concat as
+// concat), no folding; what the device path is checked against.
+class Model {
+public:
+    virtual ~Model() = default;
+    virtual const ModelInfo& info() const = 0;
+    virtual Tensor forward(const Tensor& rgb, const Tensor& second, ModelFeatures* features = nullptr) const = 0;
+};
+
+// A model uploaded to a Vulkan device for one input size, its forward pass recorded once.
+class DeviceModel {
+public:
+    virtual ~DeviceModel() = default;
+    virtual const ModelInfo& info() const = 0;
+    virtual int width() const = 0;
+    virtual int height() const = 0;
+    virtual bool fp16_storage() const = 0;
+    virtual Tensor forward(const Tensor& rgb, const Tensor& second, ModelFeatures* features = nullptr) = 0;
+    // GPU timestamps of the last forward(): one entry per stage, or per op with profile on.
+    virtual std::vector<StageTime> stage_times() const = 0;
+    virtual uint64_t device_bytes() const = 0;  // weights + activations held on the device
+    // FLOPs (2 per multiply-add) and minimum bytes moved per label of stage_times().
+    virtual std::map<std::string, double> op_flops() const = 0;
+    virtual std::map<std::string, double> op_bytes() const = 0;
+};
+
+std::unique_ptr<Model> load_cpu_model(const StateDict& state);
+std::unique_ptr<DeviceModel> load_device_model(Engine& engine, const StateDict& state, int width, int height,
+                                                   const GpuNetworkOptions& options = {});
+
+}  // namespace offnet

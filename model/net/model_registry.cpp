@@ -1,0 +1,104 @@
+// The registry of network architectures: how each is recognised from a checkpoint's entries and
+// built on the CPU reference or a device. Adding a network: its folder under model/ and one row
+// of kArchitectures.
+#include <algorithm>
+
+#include "model/sne_roadseg/roadseg_arch.hpp"
+#include "model/sne_roadseg/roadseg_models.hpp"
+#include "offnet/error.hpp"
+#include "offnet/model.hpp"
+#include "offnet/network.hpp"
+
+namespace offnet {
+namespace {
+
+struct Architecture {
+    const char* family;                                  // for error messages
+    bool (*matches)(const StateDict&);                   // recognised by its entries
+    ModelInfo (*identify)(const StateDict&);             // validates exactly, names the variant
+    std::unique_ptr<Model> (*cpu)(const StateDict&);
+    std::unique_ptr<DeviceModel> (*device)(Engine&, const StateDict&, int, int, const GpuNetworkOptions&);
+};
+
+bool offnet_matches(const StateDict& st) { return st.tensors.count("patch_embed1.proj.weight") > 0; }
+ModelInfo offnet_identify(const StateDict& st) {
+    const NetConfig cfg = derive_net_config(st);
+    validate_state_dict(st, cfg);
+    return offnet_model_info(cfg, &st);
+}
+std::unique_ptr<Model> offnet_cpu(const StateDict& st) { return std::make_unique<CpuNetwork>(st); }
+std::unique_ptr<DeviceModel> offnet_device(Engine& e, const StateDict& st, int w, int h, const GpuNetworkOptions& o) {
+    return std::make_unique<GpuNetwork>(e, st, w, h, o);
+}
+
+ModelInfo roadseg_identify(const StateDict& st) {
+    roadseg::validate_state_dict(st, roadseg::has_depth_input(st));
+    return roadseg::model_info(st);
+}
+
+const Architecture kArchitectures[] = {
+    {"OFF-Net (MiT-b1..b5)", offnet_matches, offnet_identify, offnet_cpu, offnet_device},
+    {"SNE-RoadSeg / RoadSeg (ResNet-152, normals or depth)", roadseg::looks_like_roadseg, roadseg_identify,
+     roadseg::make_cpu_model, roadseg::make_device_model},
+};
+
+const Architecture& architecture_of(const StateDict& st) {
+    for (const Architecture& a : kArchitectures)
+        if (a.matches(st)) return a;
+    std::string found;
+    int shown = 0;
+    for (const auto& kv : st.tensors) {
+        if (shown++ == 4) break;
+        found += (found.empty() ? "" : ", ") + kv.first + " " + kv.second.shape_str();
+    }
+    std::string known;
+    for (const Architecture& a : kArchitectures) known += (known.empty() ? "" : "; ") + std::string(a.family);
+    throw Error("checkpoint matches no known architecture (" + std::to_string(st.size()) + " entries" +
+                (found.empty() ? "" : ", e.g. " + found) + "); known: " + known);
+}
+
+}  // namespace
+
+void ModelInfo::check_size(int width, int height) const {
+    require(width >= size_multiple && height >= size_multiple && width % size_multiple == 0 &&
+                height % size_multiple == 0,
+            "network size " + std::to_string(width) + "x" + std::to_string(height) + " is not a multiple of " +
+                std::to_string(size_multiple) + " in both dimensions (" + name + " downsamples by " +
+                std::to_string(size_multiple) + "; e.g. 1280x704)");
+}
+
+void ModelInfo::check_inputs(const Tensor& rgb, const Tensor& second) const {
+    require(rgb.rank() == 4 && rgb.shape[0] == 1 && rgb.shape[1] == 3,
+            name + ": input 'rgb' must be 1x3xHxW float32, got " + rgb.shape_str());
+    require(second.rank() == 4 && second.shape[0] == 1 && second.shape[1] == second_channels,
+            name + ": input '" + second_input_name() + "' (" + second_input_flag() + ") must be 1x" +
+                std::to_string(second_channels) + "xHxW float32, got " + second.shape_str());
+    require(rgb.shape[2] == second.shape[2] && rgb.shape[3] == second.shape[3],
+            name + ": inputs rgb " + rgb.shape_str() + " and " + second_input_name() + " " + second.shape_str() +
+                " differ in size");
+    check_size(static_cast<int>(rgb.shape[3]), static_cast<int>(rgb.shape[2]));
+}
+
+ModelInfo identify_model(const StateDict& state) { return architecture_of(state).identify(state); }
+
+std::vector<std::string> known_architectures() {
+    return {"offnet-b1", "offnet-b2", "offnet-b3", "offnet-b4", "offnet-b5", "sne-roadseg", "roadseg-depth"};
+}
+
+StateDict random_model_state(const std::string& architecture, uint32_t seed) {
+    if (architecture.rfind("offnet-", 0) == 0) return random_state_dict(net_config_for_variant(architecture.substr(7)), seed);
+    if (architecture == "sne-roadseg" || architecture == "roadseg-depth")
+        return roadseg::random_state(architecture == "roadseg-depth", seed);
+    std::string known;
+    for (const std::string& k : known_architectures()) known += (known.empty() ? "" : ", ") + k;
+    throw Error("unknown architecture '" + architecture + "' (known: " + known + ")");
+}
+
+std::unique_ptr<Model> load_cpu_model(const StateDict& state) { return architecture_of(state).cpu(state); }
+
+std::unique_ptr<DeviceModel> load_device_model(Engine& engine, const StateDict& state, int width, int height,
+                                               const GpuNetworkOptions& options) {
+    return architecture_of(state).device(engine, state, width, height, options);
+}
+
+}  // namespace offnet

@@ -1,0 +1,211 @@
+#include "model/sne_roadseg/roadseg_arch.hpp"
+
+#include <cmath>
+#include <map>
+#include <random>
+
+#include "offnet/error.hpp"
+
+namespace offnet::roadseg {
+namespace {
+
+struct EntryBuilder {
+    EntryList list;
+    void add(const std::string& name, std::vector<int64_t> shape) { list.emplace_back(name, std::move(shape)); }
+    void conv(const std::string& p, int64_t out, int64_t in, int64_t k, bool bias) {
+        add(p + ".weight", {out, in, k, k});
+        if (bias) add(p + ".bias", {out});
+    }
+    void bn(const std::string& p, int64_t c) {
+        for (const char* s : {"weight", "bias", "running_mean", "running_var"}) add(p + "." + s, {c});
+        add(p + ".num_batches_tracked", {});
+    }
+};
+
+void encoder_entries(EntryBuilder& b, const std::string& enc, int in_channels) {
+    b.conv(enc + "conv1", 64, in_channels, 7, false);
+    b.bn(enc + "bn1", 64);
+    for (int stage = 1; stage <= 4; ++stage)
+        for (const Bottleneck& blk : stage_blocks(enc, stage)) {
+            b.conv(blk.prefix + "conv1", blk.planes, blk.in, 1, false);
+            b.bn(blk.prefix + "bn1", blk.planes);
+            b.conv(blk.prefix + "conv2", blk.planes, blk.planes, 3, false);
+            b.bn(blk.prefix + "bn2", blk.planes);
+            b.conv(blk.prefix + "conv3", blk.out(), blk.planes, 1, false);
+            b.bn(blk.prefix + "bn3", blk.out());
+            if (blk.downsample) {
+                b.conv(blk.prefix + "downsample.0", blk.out(), blk.in, 1, false);
+                b.bn(blk.prefix + "downsample.1", blk.out());
+            }
+        }
+}
+
+bool ends_with(const std::string& s, const std::string& e) {
+    return s.size() >= e.size() && s.compare(s.size() - e.size(), e.size(), e) == 0;
+}
+
+}  // namespace
+
+std::vector<Bottleneck> stage_blocks(const std::string& encoder, int stage) {
+    std::vector<Bottleneck> out;
+    const int i = stage - 1, planes = kStagePlanes[i];
+    int in = stage == 1 ? 64 : 4 * kStagePlanes[i - 1];
+    for (int j = 0; j < kStageBlocks[i]; ++j) {
+        Bottleneck b;
+        b.prefix = encoder + "layer" + std::to_string(stage) + "." + std::to_string(j) + ".";
+        b.in = in;
+        b.planes = planes;
+        b.stride = j == 0 && stage > 1 ? 2 : 1;
+        b.downsample = j == 0;
+        out.push_back(b);
+        in = b.out();
+    }
+    return out;
+}
+
+const std::vector<DecoderNode>& decoder_nodes() {
+    static const std::vector<DecoderNode> nodes = {{1, 1}, {2, 1}, {3, 1}, {4, 1}, {1, 2},
+                                                   {2, 2}, {3, 2}, {1, 3}, {2, 3}, {1, 4}};
+    return nodes;
+}
+
+EntryList expected_entries(bool depth_input) {
+    EntryBuilder b;
+    encoder_entries(b, "encoder_another_", depth_input ? 1 : 3);
+    encoder_entries(b, "encoder_rgb_", 3);
+    for (const DecoderNode& n : decoder_nodes()) {
+        const int c = kLevelChannels[n.level];
+        b.conv(n.conv() + ".conv1", c, int64_t(c) * (n.index + 1), 3, true);
+        b.bn(n.conv() + ".bn1", c);
+        b.conv(n.conv() + ".conv2", c, c, 3, true);
+        b.bn(n.conv() + ".bn2", c);
+    }
+    // up2_0..up2_3, up3_0..up3_2, up4_0, up4_1, up5_0: level L+1 -> L.
+    for (int level = 1; level <= 4; ++level)
+        for (int j = 0; j < kLevelNodes[level]; ++j) {
+            const std::string p = "up" + std::to_string(level + 1) + "_" + std::to_string(j);
+            b.conv(p + ".conv1", kLevelChannels[level], kLevelChannels[level + 1], 3, true);
+            b.bn(p + ".bn1", kLevelChannels[level]);
+        }
+    b.conv("final.conv1", 2, 64, 3, true);
+    b.bn("final.bn1", 2);
+    return b.list;
+}
+
+bool looks_like_roadseg(const StateDict& state) {
+    return state.tensors.count("encoder_rgb_conv1.weight") && state.tensors.count("encoder_another_conv1.weight");
+}
+
+bool has_depth_input(const StateDict& state) {
+    auto it = state.tensors.find("encoder_another_conv1.weight");
+    return it != state.tensors.end() && it->second.rank() == 4 && it->second.shape[1] == 1;
+}
+
+void validate_state_dict(const StateDict& state, bool depth_input) {
+    std::vector<std::string> problems;
+    std::map<std::string, std::vector<int64_t>> expected;
+    for (const auto& [name, shape] : expected_entries(depth_input)) {
+        expected.emplace(name, shape);
+        if (ends_with(name, "num_batches_tracked")) continue;  // unused; may be absent
+        auto t = state.tensors.find(name);
+        if (t == state.tensors.end())
+            problems.push_back(state.int64s.count(name) ? "entry '" + name + "' is int64, expected float32"
+                                                        : "missing entry '" + name + "' (expected shape " +
+                                                              shape_to_string(shape) + ")");
+        else if (t->second.shape != shape)
+            problems.push_back("entry '" + name + "' has shape " + t->second.shape_str() + ", expected " +
+                               shape_to_string(shape));
+    }
+    for (const auto& [name, t] : state.tensors)
+        if (!expected.count(name)) problems.push_back("unexpected entry '" + name + "' (shape " + t.shape_str() + ")");
+    for (const auto& kv : state.int64s)
+        if (!expected.count(kv.first)) problems.push_back("unexpected entry '" + kv.first + "'");
+    if (problems.empty()) return;
+    std::string msg = std::string("checkpoint does not match ") + (depth_input ? "RoadSeg (depth input)" : "SNE-RoadSeg") +
+                      " (" + std::to_string(problems.size()) + " problem" + (problems.size() > 1 ? "s" : "") + "): ";
+    const size_t shown = std::min<size_t>(problems.size(), 10);
+    for (size_t i = 0; i < shown; ++i) msg += (i ? "; " : "") + problems[i];
+    if (shown < problems.size()) msg += "; and " + std::to_string(problems.size() - shown) + " more";
+    throw Error(msg);
+}
+
+ModelInfo model_info(const StateDict& state) {
+    ModelInfo info;
+    const bool depth = has_depth_input(state);
+    info.kind = depth ? ModelKind::RoadSegDepth : ModelKind::SneRoadSeg;
+    info.name = depth ? "RoadSeg (depth input)" : "SNE-RoadSeg";
+    info.architecture = depth ? "roadseg-depth" : "sne-roadseg";
+    info.second_input = depth ? SecondInput::Depth : SecondInput::Normals;
+    info.second_channels = depth ? 1 : 3;
+    info.size_multiple = 32;
+    info.output_divisor = 1;
+    info.num_classes = 2;
+    info.parameters = count_parameters(state);
+    if (!depth) info.paper_row = PaperRow{93.8, 86.7, 92.7, 89.6, 81.2};
+    return info;
+}
+
+StateDict random_state(bool depth_input, uint32_t seed) {
+    // Scales that keep activations O(1) through 152 layers without calibration (benchmarks and
+    // validate only; the parity goldens calibrate their BatchNorm statistics in PyTorch):
+    // convs U(+-sqrt(3/fan_in)) (unit gain), BN gamma U(0.5, 1.5) but U(0.1, 0.3) on a residual
+    // branch's last BN, running stats near identity.
+    StateDict st;
+    std::mt19937 rng(seed);
+    auto fill = [&](Tensor& t, float lo, float hi) {
+        std::uniform_real_distribution<float> d(lo, hi);
+        for (auto& v : t.data) v = d(rng);
+    };
+    for (const auto& [name, shape] : expected_entries(depth_input)) {
+        if (ends_with(name, "num_batches_tracked")) {
+            st.int64s[name] = {100};
+            st.int64_shapes[name] = shape;
+            continue;
+        }
+        Tensor t(shape);
+        if (ends_with(name, "running_mean"))
+            fill(t, -0.1f, 0.1f);
+        else if (ends_with(name, "running_var"))
+            fill(t, 0.8f, 1.25f);
+        else if (shape.size() == 1 && ends_with(name, ".weight"))
+            fill(t, ends_with(name, "bn3.weight") ? 0.1f : 0.5f, ends_with(name, "bn3.weight") ? 0.3f : 1.5f);
+        else if (shape.size() == 1)
+            fill(t, -0.1f, 0.1f);
+        else {
+            const double fan_in = double(shape[1]) * shape[2] * shape[3];
+            const float bound = static_cast<float>(std::sqrt(3.0 / fan_in));
+            fill(t, -bound, bound);
+        }
+        st.tensors[name] = std::move(t);
+    }
+    return st;
+}
+
+double forward_flops(int width, int height) {
+    double macs = 0;
+    auto conv = [&](double cout, double cin, double k, double oh, double ow) { macs += cout * cin * k * k * oh * ow; };
+    for (int e = 0; e < 2; ++e) {
+        conv(64, 3, 7, height / 2.0, width / 2.0);  // (the depth variant's 1-channel stem: 0.1% less)
+        for (int stage = 1; stage <= 4; ++stage) {
+            const double scale = std::pow(2.0, stage + 1);
+            const double oh = height / scale, ow = width / scale;
+            for (const Bottleneck& b : stage_blocks("", stage)) {
+                const double in_scale = b.stride == 2 ? 2.0 : 1.0;
+                conv(b.planes, b.in, 1, oh * in_scale, ow * in_scale);
+                conv(b.planes, b.planes, 3, oh, ow);
+                conv(b.out(), b.planes, 1, oh, ow);
+                if (b.downsample) conv(b.out(), b.in, 1, oh, ow);
+            }
+        }
+    }
+    for (const DecoderNode& n : decoder_nodes()) {
+        const double c = kLevelChannels[n.level], s = std::pow(2.0, n.level);
+        conv(c, c * (n.index + 1), 3, height / s, width / s);
+        conv(c, c, 3, height / s, width / s);
+        conv(c, kLevelChannels[n.level + 1], 3, height / s, width / s);  // its upsample layer
+    }
+    conv(2, 64, 3, height, width);
+    return 2.0 * macs;
+}
+
+}  // namespace offnet::roadseg

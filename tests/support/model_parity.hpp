@@ -1,0 +1,28 @@
+// Whole-model parity against PyTorch for any offnet::Model (tests/test_sne_roadseg.cpp and the
+// full-size tests): the checkpoint, inputs and logits come from a golden folder written by a repo
+// script (make_sne_roadseg_golden.py layout: rgb.npy, another.npy, logits.npy, <feature>.npy).
+#pragma once
+#include <string>
+
+#include "offnet/model.hpp"
+#include "support/compare.hpp"
+
+namespace offnet::test {
+
+struct ModelParityBar {
+    Tolerance logits;        // the logits' bar
+    Tolerance features;      // intermediate maps present in both (x1_0 .. x5_0, x1_1 .. x1_4)
+    double min_margin = 2e-3;         // pixels whose reference |logit1 - logit0| exceeds this ...
+    double min_agreement = 0.9999;    // ... agree on the class in at least this fraction
+};
+
+// Fraction of the pixels whose reference margin exceeds `min_margin` where the classes (argmax,
+// ties to class 0) agree; `counted` gets their number.
+double class_agreement_where_decided(const Tensor& got, const Tensor& want, double min_margin, int64_t* counted);
+
+// Runs the CPU reference (cpu) and/or the device model (gpu) of `weights` on size_dir/rgb.npy
+// and another.npy and checks them against size_dir/logits.npy (and features) with `bar`.
+void check_model_against_torch(const std::string& weights, const std::string& size_dir, bool cpu, bool gpu,
+                               const ModelParityBar& bar, const GpuNetworkOptions& gpu_options = {});
+
+}  // namespace offnet::test

@@ -1,0 +1,193 @@
+// The CNN ops of SNE-RoadSeg (and FuseNet): implicit-GEMM conv with channel-slice views and the
+// residual / ReLU / post-add epilogue, the conv of an x2 align_corners upsampled input, max-pool,
+// and the fast CPU conv (im2col + Eigen) against the naive one. GPU vs CPU reference on random
+// inputs over shapes with odd sizes, 1-pixel maps and outputs past one storage binding.
+// Validation layers are on (test main).
+#include <gtest/gtest.h>
+
+#include "host/ops/gemm_vec4_dispatch.hpp"
+#include "host/ops/gpu_ops.hpp"
+#include "model/ref/ref_ops.hpp"
+#include "support/compare_op.hpp"
+
+using namespace offnet;
+using offnet::test::compare_op;
+using offnet::test::Inputs;
+using offnet::test::run_gpu;
+using offnet::test::Tolerance;
+using GT = std::vector<gpu::GpuTensor>;
+
+namespace {
+
+uint32_t seed_of(std::initializer_list<int64_t> dims) {
+    uint32_t s = 29;
+    for (auto d : dims) s = s * 31 + static_cast<uint32_t>(d);
+    return s;
+}
+std::string name_of(const char* op, std::initializer_list<int64_t> dims) {
+    std::string s = op;
+    for (auto d : dims) s += "_" + std::to_string(d);
+    return s;
+}
+
+// tokens [P, C] placed at channel `offset` of a [P, stride] map filled with `fill`.
+Tensor embed(const Tensor& tokens, int stride, int offset, float fill) {
+    const int64_t p = tokens.dim(0), c = tokens.dim(1);
+    Tensor out({p, stride}, fill);
+    for (int64_t i = 0; i < p; ++i)
+        for (int64_t j = 0; j < c; ++j) out.data[i * stride + offset + j] = tokens.data[i * c + j];
+    return out;
+}
+
+// Implicit GEMM vs the double-accumulated direct conv: K = KH*KW*Cin <= 1152 fp32 terms of O(1),
+// same bound as tests/test_ops.cpp Conv2dGemm (2e-4 abs-or-rel); the epilogue's adds and ReLU
+// are exact up to one rounding each.
+const Tolerance kConvTol{2e-4, 2e-4, 1e-10};
+
+}  // namespace
+
+TEST(CnnOps, Conv2dIm2colMatchesDirectConv) {
+    // Eigen float32 GEMM vs double-accumulated loops: K <= 9*96 terms of O(1): 1e-4 abs-or-rel.
+    const Tolerance tol{1e-4, 1e-4, 1e-11};
+    struct Case {
+        int cin, h, w, cout, k, stride, pad;
+    };
+    for (const Case& c : {Case{3, 17, 23, 8, 7, 2, 3}, Case{16, 9, 7, 12, 1, 2, 0}, Case{96, 6, 5, 20, 3, 1, 1},
+                          Case{1, 1, 1, 3, 1, 1, 0}, Case{5, 4, 33, 7, 3, 2, 1}}) {
+        const uint32_t s = seed_of({c.cin, c.h, c.w, c.cout, c.k});
+        const Tensor x = random_tensor({1, c.cin, c.h, c.w}, s), w = random_tensor({c.cout, c.cin, c.k, c.k}, s + 1);
+        const Tensor b = random_tensor({c.cout}, s + 2);
+        const ref::Conv2dOptions o{c.stride, c.stride, c.pad, c.pad, 1};
+        EXPECT_CLOSE(ref::conv2d_im2col(x, w, &b, o), ref::conv2d(x, w, &b, o), tol);
+    }
+}
+
+TEST(CnnOps, Conv2dGemmViewsAndEpilogue) {
+    // Input read from a channel slice of a wider map, output written into a slice of another
+    // (the other channels must stay untouched), with residual + ReLU + post-add.
+    struct Case {
+        int cin, h, w, cout, k, stride, pad, in_stride, in_offset, out_stride, out_offset;
+    };
+    for (const Case& c : {Case{8, 9, 7, 12, 3, 2, 1, 20, 8, 20, 4}, Case{64, 5, 11, 16, 1, 1, 0, 128, 64, 64, 48},
+                          Case{4, 1, 1, 4, 3, 1, 1, 8, 0, 4, 0}, Case{16, 12, 10, 8, 1, 2, 0, 16, 0, 24, 16}}) {
+        const uint32_t s = seed_of({c.cin, c.h, c.w, c.cout, c.k, c.in_offset, c.out_offset});
+        gpu::Conv2dShape shape{c.cin, c.h, c.w, c.cout, c.k, c.k, c.stride, c.stride, c.pad, c.pad, 1};
+        shape.input_hwc = shape.output_hwc = true;
+        const int64_t out_px = int64_t(shape.out_h()) * shape.out_w();
+        Inputs in{random_tensor({1, c.cin, c.h, c.w}, s), random_tensor({c.cout, c.cin, c.k, c.k}, s + 1),
+                  random_tensor({c.cout}, s + 2), random_tensor({out_px, c.cout}, s + 3),
+                  random_tensor({out_px, c.cout}, s + 4)};
+        constexpr float kUntouched = 7.5f;
+        compare_op(
+            name_of("conv2d_gemm_views", {c.cin, c.h, c.w, c.cout, c.k, c.in_offset, c.out_offset}), in,
+            [&](const Inputs& x) {
+                Tensor y = ref::chw_to_tokens(ref::conv2d(x[0], x[1], &x[2], {c.stride, c.stride, c.pad, c.pad, 1}));
+                y = ref::add(ref::relu(ref::add(y, x[3])), x[4]);
+                return embed(y, c.out_stride, c.out_offset, kUntouched);
+            },
+            [&](gpu::Gpu& g, const GT& x) {
+                auto wide_in = gpu::upload(g, embed(ref::chw_to_tokens(in[0]), c.in_stride, c.in_offset, -3.0f), "in");
+                auto y = gpu::upload(g, Tensor({out_px, c.out_stride}, kUntouched), "y");
+                auto wg = gpu::upload(g, ref::conv_weight_to_gemm(in[1]), "w_gemm");
+                return run_gpu(g, y, [&](vk::CommandSequence& q) {
+                    gpu::conv2d_gemm(q, shape, wide_in, wg, x[2], y, {c.in_stride, c.in_offset, c.out_stride, c.out_offset},
+                                     {&x[3], true, &x[4]});
+                });
+            },
+            kConvTol);
+    }
+}
+
+TEST(CnnOps, Conv2dUpsample2MatchesUpsampleThenConv) {
+    // Interpolation in the im2col: the conv sees the x2 align_corners map (PyTorch's float32
+    // index arithmetic on both sides); each tap adds a 3-term lerp (~2 roundings) to the
+    // Conv2dGemm sums: the same 2e-4 bound. Source sizes 1 (replicate), odd and even; a view.
+    struct Case {
+        int cin, h, w, cout, in_stride, in_offset, out_stride, out_offset;
+    };
+    for (const Case& c : {Case{8, 3, 5, 12, 8, 0, 12, 0}, Case{16, 1, 1, 4, 32, 16, 8, 4}, Case{4, 6, 7, 8, 12, 4, 8, 0},
+                          Case{64, 4, 3, 20, 64, 0, 40, 20}}) {
+        const uint32_t s = seed_of({c.cin, c.h, c.w, c.cout, c.in_offset});
+        gpu::Conv2dShape shape{c.cin, c.h, c.w, c.cout, 3, 3, 1, 1, 1, 1, 1};
+        shape.input_hwc = shape.output_hwc = true;
+        const int64_t out_px = int64_t(4) * c.h * c.w;
+        Inputs in{random_tensor({1, c.cin, c.h, c.w}, s), random_tensor({c.cout, c.cin, 3, 3}, s + 1),
+                  random_tensor({c.cout}, s + 2)};
+        compare_op(
+            name_of("conv2d_upsample2", {c.cin, c.h, c.w, c.cout, c.in_offset}), in,
+            [&](const Inputs& x) {
+                const Tensor up = ref::resize_bilinear_align_corners(x[0], 2 * c.h, 2 * c.w);
+                return embed(ref::relu(ref::chw_to_tokens(ref::conv2d(up, x[1], &x[2], {1, 1, 1, 1, 1}))), c.out_stride,
+                             c.out_offset, 0.0f);
+            },
+            [&](gpu::Gpu& g, const GT& x) {
+                auto wide_in = gpu::upload(g, embed(ref::chw_to_tokens(in[0]), c.in_stride, c.in_offset, 9.0f), "in");
+                auto y = gpu::upload(g, Tensor({out_px, c.out_stride}), "y");
+                auto wg = gpu::upload(g, ref::conv_weight_to_gemm(in[1]), "w_gemm");
+                return run_gpu(g, y, [&](vk::CommandSequence& q) {
+                    gpu::conv2d_upsample2(q, shape, wide_in, wg, x[2], y,
+                                          {c.in_stride, c.in_offset, c.out_stride, c.out_offset}, {nullptr, true});
+                });
+            },
+            kConvTol);
+    }
+}
+
+TEST(CnnOps, Conv2dOutputPastOneStorageBinding) {
+    // 1024 x 640 pixels x 64 channels = 168 MB of output: more than lavapipe's 128 MiB
+    // maxStorageBufferRange, so the dispatcher writes it in row chunks (bound at offsets). The
+    // output is a slice (stride 68) so chunk offsets are not a multiple of the slice width.
+    const int h = 1024, w = 640, cin = 8, cout = 64;
+    gpu::Conv2dShape shape{cin, h, w, cout, 1, 1, 1, 1, 0, 0, 1};
+    shape.input_hwc = shape.output_hwc = true;
+    Inputs in{random_tensor({1, cin, h, w}, 5), random_tensor({cout, cin, 1, 1}, 6), random_tensor({cout}, 7)};
+    compare_op(
+        "conv2d_gemm_chunked", in,
+        [&](const Inputs& x) { return embed(ref::chw_to_tokens(ref::conv2d_im2col(x[0], x[1], &x[2], {})), 68, 4, 0.0f); },
+        [&](gpu::Gpu& g, const GT& x) {
+            auto tokens = gpu::upload(g, ref::chw_to_tokens(in[0]), "tokens");
+            auto y = gpu::upload(g, Tensor({int64_t(h) * w, 68}), "y");
+            auto wg = gpu::upload(g, ref::conv_weight_to_gemm(in[1]), "w_gemm");
+            EXPECT_GT(y.bytes(), double(g.ctx.properties().limits.maxStorageBufferRange)) << "not past one binding";
+            return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::conv2d_gemm(q, shape, tokens, wg, x[2], y, {0, 0, 68, 4}); });
+        },
+        kConvTol);
+}
+
+TEST(CnnOps, MaxPool2d) {
+    // max of the same floats: exact.
+    const Tolerance exact{0, 0, 0};
+    struct Case {
+        int c, h, w, k, stride, pad, in_stride, in_offset;
+    };
+    for (const Case& c : {Case{4, 1, 1, 3, 2, 1, 4, 0}, Case{8, 7, 9, 3, 2, 1, 16, 8}, Case{64, 16, 10, 3, 2, 1, 320, 0},
+                          Case{12, 5, 6, 2, 2, 0, 12, 0}, Case{4, 6, 6, 3, 1, 1, 8, 4}}) {
+        const uint32_t s = seed_of({c.c, c.h, c.w, c.k, c.in_offset});
+        Inputs in{random_tensor({1, c.c, c.h, c.w}, s)};
+        const gpu::MaxPoolShape shape{c.c, c.h, c.w, c.k, c.stride, c.pad, c.in_stride, c.in_offset};
+        compare_op(
+            name_of("maxpool2d", {c.c, c.h, c.w, c.k, c.in_offset}), in,
+            [&](const Inputs& x) { return ref::chw_to_tokens(ref::maxpool2d(x[0], c.k, c.stride, c.pad)); },
+            [&](gpu::Gpu& g, const GT&) {
+                auto wide = gpu::upload(g, embed(ref::chw_to_tokens(in[0]), c.in_stride, c.in_offset, 99.0f), "in");
+                auto y = gpu::empty(g, {int64_t(shape.out_h()) * shape.out_w(), c.c}, "y");
+                return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::maxpool2d(q, shape, wide, y); });
+            },
+            exact);
+    }
+}
+
+TEST(CnnOps, ViewsThatOverrunAreErrors) {
+    gpu::Gpu& g = test::test_gpu();
+    gpu::Conv2dShape shape{8, 4, 4, 8, 1, 1, 1, 1, 0, 0, 1};
+    shape.input_hwc = shape.output_hwc = true;
+    auto x = gpu::empty(g, {16, 8}, "x"), w = gpu::empty(g, {8, 8}, "w"), b = gpu::empty(g, {8}, "b");
+    auto y = gpu::empty(g, {16, 8}, "y");
+    vk::CommandSequence seq(g.ctx, g.pipelines);
+    seq.begin();
+    EXPECT_THROW(gpu::conv2d_gemm(seq, shape, x, w, b, y, {8, 4, 0, 0}), Error);   // channels 4..12 of 8
+    EXPECT_THROW(gpu::conv2d_gemm(seq, shape, x, w, b, y, {0, 0, 8, 2}), Error);   // offset not a texel
+    EXPECT_THROW(gpu::conv2d_gemm(seq, shape, x, w, b, y, {0, 0, 16, 0}), Error);  // y too small for stride 16
+    EXPECT_THROW(gpu::maxpool2d(seq, {8, 4, 4, 3, 2, 1, 8, 4}, x, gpu::empty(g, {4, 8}, "p")), Error);
+    seq.end();
+}

@@ -1,0 +1,146 @@
+// SNE-RoadSeg (and RoadSeg with depth): architecture read off the checkpoint, entries against
+// the spec's list, and parity of the CPU reference and the Vulkan forward pass with PyTorch 1.13
+// on seeded random checkpoints written by scripts/make_sne_roadseg_golden.py (our own PyTorch
+// definition with the published entry names; BatchNorm statistics calibrated, not identity).
+//
+// Bar (the issue's): logits max abs <= 1e-3, and the class agrees on >= 99.99% of the pixels
+// whose reference margin exceeds 2e-3 (the output passes BN + ReLU, so 0/0 ties are common and
+// undecidable). The fp32 error is reordered sums through ~160 layers, with the calibrated
+// BatchNorms rescaling it at each: measured at 96x64 (CPU and device alike) logits max abs
+// 1.5e-4, NMSE 7.7e-10; the deepest maps (x4_1, x5_0) max abs 3.3e-4, NMSE 1.1e-9. NMSE bar 1e-8
+// (~10x). Intermediate maps (O(1)) get the same 1e-3 abs-or-rel.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "offnet/error.hpp"
+#include "offnet/model.hpp"
+#include "support/golden.hpp"
+#include "support/model_parity.hpp"
+
+using namespace offnet;
+
+namespace {
+
+const test::ModelParityBar kRoadSegBar{{1e-3, 0.0, 1e-8}, {1e-3, 1e-3, 1e-8}, 2e-3, 0.9999};
+// fp16 storage: every stored weight and activation rounded to binary16 (2^-11 relative), over ~160
+// layers whose BatchNorms rescale: measured on the 96x64 golden (below) logits max abs 1.2e-2;
+// bar abs-or-rel 5e-2 and NMSE 1e-4 (40 dB), class agreement >= 99% where the margin > 2e-2.
+const test::ModelParityBar kRoadSegFp16Bar{{5e-2, 5e-2, 1e-4}, {5e-2, 5e-2, 1e-4}, 2e-2, 0.99};
+
+std::string golden(const std::string& variant) { return test::roadseg_golden(variant, 0, "96x64,64x96"); }
+
+}  // namespace
+
+TEST(SneRoadSegModel, EntriesMatchTheSpecList) {
+    // tests/fixtures/spec/state_dict_sne_roadseg.txt: the published model's state_dict, read off
+    // torch 1.13 + torchvision 0.14 (the spec's).
+    std::ifstream f(std::string(OFFNET_SOURCE_DIR) + "/tests/fixtures/spec/state_dict_sne_roadseg.txt");
+    ASSERT_TRUE(f) << "spec list missing";
+    std::vector<std::pair<std::string, std::string>> spec;
+    for (std::string line; std::getline(f, line);) {
+        if (line.empty() || line[0] == '#') continue;
+        std::istringstream in(line);
+        std::string name, shape;
+        in >> name >> shape;
+        spec.emplace_back(name, shape == "scalar" ? "" : shape);
+    }
+    const StateDict st = random_model_state("sne-roadseg", 1);
+    ASSERT_EQ(spec.size(), 2077u);
+    ASSERT_EQ(st.size(), spec.size());
+    for (const auto& [name, shape] : spec) {
+        ASSERT_TRUE(st.contains(name)) << name;
+        if (st.tensors.count(name)) {
+            std::string s;
+            for (int64_t d : st.tensors.at(name).shape) s += (s.empty() ? "" : "x") + std::to_string(d);
+            EXPECT_EQ(s, shape) << name;
+        }
+    }
+    const ModelInfo info = identify_model(st);
+    EXPECT_EQ(info.kind, ModelKind::SneRoadSeg);
+    EXPECT_EQ(info.parameters, 201324806);  // the spec's count; the paper's 201.3M
+    EXPECT_EQ(info.output_divisor, 1);
+    EXPECT_EQ(info.second_input, SecondInput::Normals);
+    ASSERT_TRUE(info.paper_row.has_value());
+    EXPECT_DOUBLE_EQ(info.paper_row->iou, 81.2);
+}
+
+TEST(SneRoadSegModel, DepthVariantIsRecognised) {
+    const StateDict st = random_model_state("roadseg-depth", 2);
+    const ModelInfo info = identify_model(st);
+    EXPECT_EQ(info.kind, ModelKind::RoadSegDepth);
+    EXPECT_EQ(info.second_channels, 1);
+    EXPECT_EQ(info.second_input_flag(), "--depth");
+    EXPECT_EQ(info.parameters, 201318534);
+    EXPECT_FALSE(info.paper_row.has_value());
+}
+
+TEST(SneRoadSegModel, DamagedCheckpointsNameTheEntry) {
+    StateDict st = random_model_state("sne-roadseg", 3);
+    st.tensors.erase("conv2_2.conv1.weight");
+    st.tensors["up3_1.conv1.bias"] = Tensor({255});
+    try {
+        identify_model(st);
+        FAIL() << "accepted a damaged checkpoint";
+    } catch (const Error& e) {
+        const std::string m = e.what();
+        EXPECT_NE(m.find("SNE-RoadSeg"), std::string::npos) << m;
+        EXPECT_NE(m.find("missing entry 'conv2_2.conv1.weight'"), std::string::npos) << m;
+        EXPECT_NE(m.find("'up3_1.conv1.bias' has shape 255, expected 256"), std::string::npos) << m;
+    }
+}
+
+TEST(SneRoadSegModel, UnknownCheckpointNamesTheKnownArchitectures) {
+    StateDict st;
+    st.tensors["backbone.stem.weight"] = Tensor({8, 3, 3, 3});
+    try {
+        identify_model(st);
+        FAIL();
+    } catch (const Error& e) {
+        const std::string m = e.what();
+        EXPECT_NE(m.find("backbone.stem.weight"), std::string::npos) << m;
+        EXPECT_NE(m.find("OFF-Net"), std::string::npos) << m;
+        EXPECT_NE(m.find("SNE-RoadSeg"), std::string::npos) << m;
+    }
+}
+
+TEST(SneRoadSegModel, InputsOfTheWrongKindOrSizeAreErrors) {
+    const ModelInfo info = identify_model(random_model_state("sne-roadseg", 4));
+    EXPECT_THROW(info.check_inputs(Tensor({1, 3, 64, 96}), Tensor({1, 1, 64, 96})), Error);  // depth to a normals model
+    EXPECT_THROW(info.check_inputs(Tensor({1, 3, 48, 64}), Tensor({1, 3, 48, 64})), Error);  // 48 % 32
+    EXPECT_THROW(info.check_inputs(Tensor({1, 3, 64, 96}), Tensor({1, 3, 64, 64})), Error);
+    EXPECT_NO_THROW(info.check_inputs(Tensor({1, 3, 64, 96}), Tensor({1, 3, 64, 96})));
+    try {
+        info.check_size(1280, 720);
+        FAIL();
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("multiple of 32"), std::string::npos) << e.what();
+    }
+}
+
+TEST(SneRoadSegParity, Sne96x64CpuAndDeviceZipCheckpoint) {
+    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    const std::string dir = golden("sne");
+    test::check_model_against_torch(dir + "/weights.pth", dir + "/96x64", true, true, kRoadSegBar);
+}
+
+TEST(SneRoadSegParity, Sne64x96CpuAndDeviceLegacyCheckpoint) {
+    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    const std::string dir = golden("sne");
+    test::check_model_against_torch(dir + "/weights_legacy.pth", dir + "/64x96", true, true, kRoadSegBar);
+}
+
+TEST(SneRoadSegParity, Depth96x64CpuAndDevice) {
+    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    const std::string dir = golden("depth");
+    test::check_model_against_torch(dir + "/weights.pth", dir + "/96x64", true, true, kRoadSegBar);
+}
+
+TEST(SneRoadSegParity, Sne96x64DeviceFp16Storage) {
+    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    const std::string dir = golden("sne");
+    GpuNetworkOptions fp16;
+    fp16.fp16_storage = true;
+    test::check_model_against_torch(dir + "/weights.pth", dir + "/96x64", false, true, kRoadSegFp16Bar, fp16);
+}
