@@ -4,14 +4,18 @@
 good.pth covers what the loader must get right (strided views, storage offsets, shared storages,
 0-dim and empty tensors, int64 entries, a Parameter, enough entries for LONG_BINPUT and BININT2);
 good_expected.safetensors holds the same entries, written independently of torch and of the C++
-code, for the value comparison. The other files are damaged or hostile on purpose; each one must
-give a clear offnet::Error.
+code, for the value comparison. legacy_good.pth holds them again in the legacy (non-zip) torch.save
+format (its storage keys renumbered, so that the bytes do not depend on memory addresses). The
+other files are damaged or hostile on purpose; each one must give a clear offnet::Error.
 
 Usage: /usr/bin/python3 scripts/make_checkpoint_fixtures.py OUT_DIR
 """
 import collections
+import io
 import os
 import pickle
+import pickletools
+import struct
 import sys
 import zipfile
 
@@ -50,6 +54,187 @@ def write_zip(path, entries):
     with zipfile.ZipFile(path, "w", zipfile.ZIP_STORED) as z:
         for n, data in entries:
             z.writestr(zipfile.ZipInfo(n, date_time=(2022, 1, 1, 0, 0, 0)), data)  # reproducible bytes
+
+
+def legacy_bytes(obj, **kwargs):
+    f = io.BytesIO()
+    torch.save(obj, f, _use_new_zipfile_serialization=False, **kwargs)
+    return f.getvalue()
+
+
+def pickle_end(raw, start):
+    """Offset just past the STOP of the pickle that starts at `start`."""
+    f = io.BytesIO(raw)
+    f.seek(start)
+    for _ in pickletools.genops(f):
+        pass
+    return f.tell()
+
+
+def rename_strings(data, names):
+    """Re-encodes the str opcodes of a pickle whose value is in `names`, fixing the lengths of the
+    strings and of the frames (protocol 4) around them."""
+    ops = list(pickletools.genops(data))
+    out, frame = bytearray(), None  # frame: offset in out of the current FRAME's length field
+    for i, (op, arg, p) in enumerate(ops):
+        end = ops[i + 1][2] if i + 1 < len(ops) else len(data)
+        if op.name == "FRAME":
+            if frame is not None:
+                out[frame:frame + 8] = struct.pack("<Q", len(out) - frame - 8)
+            frame = len(out) + 1
+        if op.name in ("BINUNICODE", "SHORT_BINUNICODE") and arg in names:
+            s = names[arg].encode()
+            out += b"X" + struct.pack("<I", len(s)) + s if op.name == "BINUNICODE" else b"\x8c" + bytes([len(s)]) + s
+        else:
+            out += data[p:end]
+    if frame is not None:
+        out[frame:frame + 8] = struct.pack("<Q", len(out) - frame - 8)
+    return bytes(out)
+
+
+def storage_element_sizes(obj_pickle):
+    """Storage key -> element size, from the persistent ids of a legacy object pickle."""
+    sizes = {}
+
+    class Unpickler(pickle.Unpickler):
+        def find_class(self, module, name):
+            if module == "torch._utils":  # no tensors needed: only the ids are of interest
+                return lambda *args: None
+            return super().find_class(module, name)
+
+        def persistent_load(self, pid):
+            sizes[pid[2]] = pid[1](0).element_size()
+
+    Unpickler(io.BytesIO(obj_pickle)).load()
+    return sizes
+
+
+class Legacy:
+    """A legacy torch.save file split into its parts: header (magic, protocol version and sys_info
+    pickles), the object pickle, the storage keys and each storage's bytes (after its count)."""
+
+    def __init__(self, raw):
+        pos = 0
+        for _ in range(3):
+            pos = pickle_end(raw, pos)
+        self.header, end = raw[:pos], pickle_end(raw, pos)
+        self.obj = raw[pos:end]
+        self.keys = pickle.loads(raw[end:pickle_end(raw, end)])
+        pos = pickle_end(raw, end)
+        sizes = storage_element_sizes(self.obj)
+        self.counts, self.data = {}, {}
+        for k in self.keys:
+            n = struct.unpack("<q", raw[pos:pos + 8])[0]
+            self.counts[k], self.data[k] = n, raw[pos + 8:pos + 8 + n * sizes[k]]
+            pos += 8 + len(self.data[k])
+        assert pos == len(raw)
+
+    def count_ops(self, key):
+        """Positions in the object pickle of the element count (the int opcode after the key) in
+        each persistent id of storage `key`."""
+        ops = list(pickletools.genops(self.obj))
+        return [next(o for o in ops[i + 1:] if o[0].name.startswith("BININT"))[2]
+                for i, (op, arg, _) in enumerate(ops) if op.name == "BINUNICODE" and arg == key]
+
+    def renumber(self):
+        """Storage keys are memory addresses: rename them 0, 1, ... in order of first use, as the
+        zip format does, and list them in that order."""
+        order = []
+        for op, arg, _ in pickletools.genops(self.obj):
+            if op.name.endswith("BINUNICODE") and arg in self.keys and arg not in order:
+                order.append(arg)
+        assert sorted(order) == sorted(self.keys)
+        names = {k: str(i) for i, k in enumerate(order)}
+        self.obj = rename_strings(self.obj, names)
+        self.keys = [names[k] for k in order]
+        self.counts = {names[k]: n for k, n in self.counts.items()}
+        self.data = {names[k]: d for k, d in self.data.items()}
+        return self
+
+    def bytes(self, keys=None, trailer=b""):
+        keys = self.keys if keys is None else keys
+        out = self.header + self.obj + pickle.dumps(keys, protocol=self.header[1])
+        for k in keys:
+            out += struct.pack("<q", self.counts.get(k, 0)) + self.data.get(k, b"")
+        return out + trailer
+
+
+def write_legacy_fixtures(out, sd, wrapped):
+    def write(name, data):
+        with open(os.path.join(out, name), "wb") as f:
+            f.write(data)
+
+    good = Legacy(legacy_bytes(sd)).renumber()
+    raw = good.bytes()
+    assert torch.load(io.BytesIO(raw)).keys() == sd.keys()
+    write("legacy_good.pth", raw)
+    write("legacy_wrapped.pth", Legacy(legacy_bytes({"epoch": 7, "state_dict": wrapped})).renumber().bytes())
+    write("legacy_protocol4.pth", Legacy(legacy_bytes(sd, pickle_protocol=4)).renumber().bytes())
+    f64 = collections.OrderedDict(a=torch.ones(2), **{"bad.weight": torch.ones(2, 2, dtype=torch.float64)})
+    write("legacy_float64.pth", Legacy(legacy_bytes(f64)).renumber().bytes())
+
+    # legacy_small.pth and the damaged files hold the first 9 entries only (views, scalars, int64s),
+    # to stay small.
+    good = Legacy(legacy_bytes(collections.OrderedDict(list(sd.items())[:9]))).renumber()
+    raw = good.bytes()
+    write("legacy_small.pth", raw)
+
+    # Cut inside the object pickle, and 4 bytes into the data of the first storage that has data.
+    obj_start = len(good.header)
+    write("legacy_mid_pickle.pth", raw[: obj_start + len(good.obj) // 2])
+    data_start = len(raw) - sum(8 + len(d) for d in good.data.values())
+    for k in good.keys:
+        data_start += 8
+        if good.data[k]:
+            break
+        data_start += len(good.data[k])
+    write("legacy_truncated_storage.pth", raw[: data_start + 4])
+
+    # The storage of w/wt/sub/col (the only one of 12 elements) declared and stored as 5 floats:
+    # consistent, but 'w' needs 12.
+    key = next(k for k in good.keys if good.counts[k] == 12)
+    short = Legacy(raw)
+    obj = bytearray(short.obj)
+    counts = short.count_ops(key)
+    assert len(counts) == 4  # w, wt, sub, col
+    for p in counts:
+        assert obj[p:p + 2] == b"K\x0c"  # BININT1 12
+        obj[p + 1] = 5
+    short.obj = bytes(obj)
+    short.counts[key], short.data[key] = 5, short.data[key][:20]
+    write("legacy_short_storage.pth", short.bytes())
+    # Only the count in the data section says 5: it disagrees with the pickle.
+    mismatch = Legacy(raw)
+    mismatch.counts[key], mismatch.data[key] = 5, mismatch.data[key][:20]
+    write("legacy_count_mismatch.pth", mismatch.bytes())
+
+    # The key list: one storage missing (with its data), one that no tensor uses.
+    write("legacy_missing_key.pth", good.bytes(keys=good.keys[:-1]))
+    write("legacy_extra_key.pth", good.bytes(keys=good.keys + ["99999"]))
+    write("legacy_trailing.pth", good.bytes(trailer=b"garbage!"))
+
+    # sys_info says big-endian.
+    info_start = pickle_end(raw, pickle_end(raw, 0))
+    ops = list(pickletools.genops(raw[info_start:len(good.header)]))
+    flag = next(ops[i + 2][2] for i, o in enumerate(ops) if o[1] == "little_endian")
+    header = bytearray(good.header)
+    assert header[info_start + flag] == 0x88  # NEWTRUE
+    header[info_start + flag] = 0x89
+    big = Legacy(raw)
+    big.header = bytes(header)
+    write("legacy_big_endian.pth", big.bytes())
+
+    # view_metadata (torch < 0.4): the None after the first persistent id's count becomes (key, 0, 12).
+    view = Legacy(raw)
+    none_pos = view.count_ops(key)[0] + 2
+    assert view.obj[none_pos:none_pos + 1] == b"N"
+    view_md = b"(X" + struct.pack("<I", len(key)) + key.encode() + b"K\x00K\x0ct"
+    view.obj = view.obj[:none_pos] + view_md + view.obj[none_pos + 1:]
+    write("legacy_view.pth", view.bytes())
+
+    # os.system("echo pwned") as the object pickle, after a real header.
+    evil = b"\x80\x02cos\nsystem\nq\x00X\x0a\x00\x00\x00echo pwnedq\x01\x85q\x02Rq\x03."
+    write("legacy_evil_global.pth", good.header + evil + pickle.dumps([], protocol=2))
 
 
 def main():
@@ -102,7 +287,9 @@ def main():
     deep = b"\x80\x02}X\x01\x00\x00\x00x" + b"]" * n + b"a" * (n - 1) + b"s."
     write_zip(os.path.join(out, "deep.pth"), [("archive/data.pkl", deep)])
 
+    # Only the magic-number pickle of a legacy file: truncated right after it.
     open(os.path.join(out, "legacy.pth"), "wb").write(b"\x80\x02\x8a\x0al\xfc\x9cF\xf9 j\xa8P\x19.")
+    write_legacy_fixtures(out, sd, wrapped)
     print("wrote fixtures to", out)
 
 

@@ -1,11 +1,12 @@
-// Checkpoint readers (torch zip, safetensors) and the OFF-Net entry list / config checks.
-// Fixtures: tests/fixtures/checkpoint (made by scripts/make_checkpoint_fixtures.py) and
+// Checkpoint readers (torch zip, legacy torch.save, safetensors) and the OFF-Net entry list / config
+// checks. Fixtures: tests/fixtures/checkpoint (made by scripts/make_checkpoint_fixtures.py) and
 // tests/fixtures/spec (copies of the spec's state_dict_mit_b*.txt). The full-size b1 checkpoint is
 // generated at test time by scripts/make_net_golden.py (needs /usr/bin/python3 with torch).
 #include <gtest/gtest.h>
 
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 
@@ -53,6 +54,24 @@ std::string error_of(F&& fn) {
         for (const char* want_ : {__VA_ARGS__})                                      \
             EXPECT_NE(msg_.find(want_), std::string::npos) << "message: " << msg_ << "\nlacks: " << want_; \
     } while (0)
+
+std::string read_bytes(const std::string& path) {
+    std::ifstream f(path, std::ios::binary);
+    std::stringstream s;
+    s << f.rdbuf();
+    return s.str();
+}
+
+void write_bytes(const std::string& path, const std::string& bytes) {
+    std::ofstream f(path, std::ios::binary | std::ios::trunc);
+    f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+}
+
+std::string safetensors_file(const std::string& header, const std::string& data) {
+    std::string out(8, '\0');
+    for (int i = 0; i < 8; ++i) out[i] = static_cast<char>((header.size() >> (8 * i)) & 0xff);
+    return out + header + data;
+}
 
 void expect_same(const StateDict& a, const StateDict& b) {
     ASSERT_EQ(a.tensors.size(), b.tensors.size());
@@ -112,7 +131,7 @@ TEST(TorchCheckpoint, DamagedFilesGiveClearErrors) {
     EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "no_pickle.pth"), "no_pickle.pth", "data.pkl");
     EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "float64.pth"), "float64.pth", "'bad.weight'", "float64");
     EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "short_storage.pth"), "short_storage.pth", "'w'", "needs 12");
-    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "legacy.pth"), "legacy.pth", "legacy");
+    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "legacy.pth"), "legacy.pth", "legacy", "truncated");
     EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "whole_module.pth"), "forbidden global", "Linear",
                           "state_dict()");
 }
@@ -129,6 +148,108 @@ TEST(TorchCheckpoint, SurvivesCyclicAndDeeplyNestedPickles) {
     EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "deep.pth"), "entry 'x' is a list, not a tensor");
 }
 
+// ---- legacy (non-zip) torch.save reader --------------------------------------------------------
+
+// expect_same, and the float bits too (== would let -0.0 pass for 0.0).
+void expect_bitwise_same(const StateDict& a, const StateDict& b) {
+    expect_same(a, b);
+    for (const auto& [name, t] : a.tensors) {
+        auto it = b.tensors.find(name);
+        if (it == b.tensors.end() || it->second.data.size() != t.data.size()) continue;  // reported above
+        EXPECT_EQ(std::memcmp(t.data.data(), it->second.data.data(), t.data.size() * sizeof(float)), 0) << name;
+    }
+}
+
+TEST(LegacyCheckpoint, ReadsTheSameEntriesAsTheZip) {
+    const StateDict zip = load_checkpoint(kFixtures + "good.pth");
+    ASSERT_EQ(zip.size(), 81u);
+    expect_bitwise_same(load_checkpoint(kFixtures + "legacy_good.pth"), zip);
+    expect_bitwise_same(load_torch_checkpoint(kFixtures + "legacy_good.pth"), zip);
+    expect_bitwise_same(load_checkpoint(kFixtures + "legacy_wrapped.pth"), zip);    // {"state_dict": {"module.*"}}
+    expect_bitwise_same(load_checkpoint(kFixtures + "legacy_protocol4.pth"), zip);  // pickle_protocol=4: FRAMEs
+    expect_bitwise_same(load_checkpoint(kFixtures + "legacy_good.pth"),
+                        load_safetensors(kFixtures + "good_expected.safetensors"));
+    const StateDict small = load_checkpoint(kFixtures + "legacy_small.pth");  // the base of the damaged files
+    EXPECT_EQ(small.size(), 9u);
+    for (const auto& [name, t] : small.tensors) EXPECT_EQ(t.data, zip.tensors.at(name).data) << name;
+}
+
+TEST(LegacyCheckpoint, SniffsTheFormatFromTheFirstBytes) {
+    auto head = [](const std::string& file) { return read_bytes(kFixtures + file).substr(0, kCheckpointSniffBytes); };
+    EXPECT_EQ(sniff_checkpoint_format(head("good.pth")), CheckpointFormat::TorchZip);
+    EXPECT_EQ(sniff_checkpoint_format(head("legacy_good.pth")), CheckpointFormat::TorchLegacy);
+    EXPECT_EQ(sniff_checkpoint_format(head("legacy_protocol4.pth")), CheckpointFormat::TorchLegacy);
+    EXPECT_EQ(sniff_checkpoint_format(head("good_expected.safetensors")), CheckpointFormat::Safetensors);
+    EXPECT_EQ(sniff_checkpoint_format(head("legacy_good.pth").substr(0, 13)), CheckpointFormat::Safetensors);
+    EXPECT_EQ(sniff_checkpoint_format(std::string("\x80\x02\x8a\x0a") + std::string(10, 'x')),
+              CheckpointFormat::Safetensors);
+
+    // A safetensors header whose length has low byte 0x80 starts like a pickle: still safetensors.
+    std::string header = "{\"x\":{\"dtype\":\"F32\",\"shape\":[1],\"data_offsets\":[0,4]}}";
+    header += std::string(0x180 - header.size(), ' ');
+    const std::string path = temp_path("x80.safetensors");
+    write_bytes(path, safetensors_file(header, std::string("\0\0\x80\x3f", 4)));
+    EXPECT_EQ(load_checkpoint(path).tensors.at("x").data, std::vector<float>{1.0f});
+    std::remove(path.c_str());
+}
+
+TEST(LegacyCheckpoint, DamagedFilesGiveClearErrors) {
+    auto load = [](const char* file) { return load_checkpoint(kFixtures + file); };
+    EXPECT_ERROR_MENTIONS(load("legacy_mid_pickle.pth"), "legacy_mid_pickle.pth", "object pickle", "truncated");
+    EXPECT_ERROR_MENTIONS(load("legacy_truncated_storage.pth"), "legacy_truncated_storage.pth", "storage '0' needs",
+                          "file has 4 left", "truncated");
+    EXPECT_ERROR_MENTIONS(load("legacy_short_storage.pth"), "legacy_short_storage.pth", "'w'", "needs 12",
+                          "which has 5");
+    EXPECT_ERROR_MENTIONS(load("legacy_count_mismatch.pth"), "legacy_count_mismatch.pth",
+                          "storage '0' holds 5 elements in the file", "declares 12");
+    EXPECT_ERROR_MENTIONS(load("legacy_missing_key.pth"), "legacy_missing_key.pth",
+                          "missing from the storage key list");
+    EXPECT_ERROR_MENTIONS(load("legacy_extra_key.pth"), "legacy_extra_key.pth", "names storage '99999'", "no tensor");
+    EXPECT_ERROR_MENTIONS(load("legacy_trailing.pth"), "legacy_trailing.pth", "8 bytes of trailing data");
+    EXPECT_ERROR_MENTIONS(load("legacy_big_endian.pth"), "legacy_big_endian.pth", "big-endian");
+    EXPECT_ERROR_MENTIONS(load("legacy_view.pth"), "legacy_view.pth", "storage view", "not supported");
+    EXPECT_ERROR_MENTIONS(load("legacy_float64.pth"), "legacy_float64.pth", "'bad.weight'", "float64");
+}
+
+TEST(LegacyCheckpoint, RefusesForbiddenGlobalsWithoutRunningThem) {
+    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "legacy_evil_global.pth"), "forbidden global 'os system'",
+                          "legacy_evil_global.pth", "not executed");
+}
+
+// Every prefix of a good file is a truncated one; every single-byte change gives a value or an
+// Error. Neither may crash, hang or allocate beyond the file's size.
+TEST(LegacyCheckpoint, EveryTruncationAndByteFlipIsHandled) {
+    const std::string good = read_bytes(kFixtures + "legacy_small.pth");
+    ASSERT_GT(good.size(), 500u);
+    const std::string path = temp_path("cut.pth");
+    struct Remove {
+        const std::string& path;
+        ~Remove() { std::remove(path.c_str()); }
+    } remove_at_exit{path};  // also when an ASSERT returns early
+    for (size_t n = 0; n < good.size(); ++n) {
+        write_bytes(path, good.substr(0, n));
+        const std::string msg = error_of([&] { (void)load_checkpoint(path); });
+        ASSERT_NE(msg.find(path), std::string::npos) << "cut at " << n << ": " << msg;
+        if (n >= 15) {
+            ASSERT_NE(msg.find("truncated"), std::string::npos) << "cut at " << n << ": " << msg;
+        }
+    }
+    for (size_t i = 0; i < good.size(); ++i) {
+        for (int flip : {0x01, 0x80, 0xff}) {
+            std::string bad = good;
+            bad[i] = static_cast<char>(bad[i] ^ flip);
+            write_bytes(path, bad);
+            try {
+                (void)load_checkpoint(path);
+            } catch (const Error& e) {
+                ASSERT_NE(std::string(e.what()).find(path), std::string::npos) << "byte " << i << ": " << e.what();
+            }
+        }
+    }
+    write_bytes(path, good + std::string(1, '\0'));
+    EXPECT_ERROR_MENTIONS(load_checkpoint(path), "1 bytes of trailing data");
+}
+
 // ---- safetensors --------------------------------------------------------------------------------
 
 StateDict small_state() {
@@ -142,24 +263,6 @@ StateDict small_state() {
     sd.int64s["v"] = {1, -2, 3, 4};
     sd.int64_shapes["v"] = {2, 2};
     return sd;
-}
-
-std::string read_bytes(const std::string& path) {
-    std::ifstream f(path, std::ios::binary);
-    std::stringstream s;
-    s << f.rdbuf();
-    return s.str();
-}
-
-void write_bytes(const std::string& path, const std::string& bytes) {
-    std::ofstream f(path, std::ios::binary | std::ios::trunc);
-    f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-}
-
-std::string safetensors_file(const std::string& header, const std::string& data) {
-    std::string out(8, '\0');
-    for (int i = 0; i < 8; ++i) out[i] = static_cast<char>((header.size() >> (8 * i)) & 0xff);
-    return out + header + data;
 }
 
 TEST(Safetensors, RoundTrip) {
@@ -366,6 +469,31 @@ TEST(GoldenCheckpoint, DamagedFullCheckpointsGiveClearErrors) {
     ASSERT_FALSE(f64.empty());
     EXPECT_ERROR_MENTIONS(load_checkpoint(f64 + "/weights.pth"), "'cam.fc.weight'", "float64");
     remove_tree(f64);
+}
+
+// The full b1 checkpoint re-saved by torch in the legacy format: the same StateDict, and
+// `offnet convert` writes the same safetensors bytes from either file.
+TEST(GoldenCheckpoint, LegacyB1ConvertsLikeTheZip) {
+    if (!python_with_torch()) GTEST_SKIP() << kPython << " with torch is not available";
+    const std::string dir = make_golden("");
+    ASSERT_FALSE(dir.empty()) << "make_net_golden.py failed";
+    const std::string zip = dir + "/weights.pth", legacy = dir + "/legacy.pth";
+    const std::string resave = std::string(kPython) +
+                               " -c 'import sys, torch; torch.save(torch.load(sys.argv[1]), sys.argv[2], "
+                               "_use_new_zipfile_serialization=False)' " + zip + " " + legacy;
+    ASSERT_EQ(std::system(resave.c_str()), 0) << resave;
+    ASSERT_EQ(sniff_checkpoint_format(read_bytes(legacy).substr(0, kCheckpointSniffBytes)),
+              CheckpointFormat::TorchLegacy);
+    expect_bitwise_same(load_checkpoint(legacy), load_checkpoint(zip));
+
+    for (const std::string& in : {zip, legacy}) {
+        const std::string cmd = std::string(OFFNET_CLI) + " convert " + in + " " + in + ".safetensors >/dev/null";
+        ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+    }
+    const std::string from_zip = read_bytes(zip + ".safetensors");
+    EXPECT_GT(from_zip.size(), size_t(14164744) * 4);
+    EXPECT_TRUE(from_zip == read_bytes(legacy + ".safetensors")) << "the two conversions differ";
+    remove_tree(dir);
 }
 
 }  // namespace

@@ -1,7 +1,9 @@
-// Checkpoint loading: PyTorch zip checkpoints (torch.save >= 1.6) and safetensors files, read into
-// a plain name -> tensor map. Nothing in a checkpoint is ever executed: the pickle inside a torch
-// file is interpreted by a small allow-listed reader, never by Python.
+// Checkpoint loading: PyTorch checkpoints, in the zip format (torch.save >= 1.6) or the legacy one
+// (torch < 1.6, or `_use_new_zipfile_serialization=False`), and safetensors files, read into a
+// plain name -> tensor map. Nothing in a checkpoint is ever executed: the pickles inside a torch
+// file are interpreted by a small allow-listed reader, never by Python.
 #pragma once
+#include <cstddef>
 #include <cstdint>
 #include <map>
 #include <string>
@@ -26,16 +28,27 @@ struct StateDict {
     std::vector<int64_t> int64_shape(const std::string& name) const;
 };
 
-// PyTorch zip checkpoint: `<folder>/data.pkl` + `<folder>/data/<key>` storages. Accepts a plain
-// state_dict or one wrapped as {"state_dict" | "model" | "net" | "model_state_dict": ...}; a
-// DataParallel `module.` prefix is stripped. Entries must be float32 or int64.
+// A torch.save file, either format (sniffed from its first bytes):
+//  - zip: `<folder>/data.pkl` + `<folder>/data/<key>` storages;
+//  - legacy: back-to-back pickles (magic number, protocol version 1001, sys_info, the object, the
+//    list of storage keys), then each storage as its int64 element count and raw bytes. Only files
+//    written on little-endian machines are read; storage views (torch < 0.4) are refused.
+// Accepts a plain state_dict or one wrapped as {"state_dict" | "model" | "net" | "model_state_dict":
+// ...}; a DataParallel `module.` prefix is stripped. Entries must be float32 or int64.
 StateDict load_torch_checkpoint(const std::string& path);
 
 // safetensors: u64 LE header length, JSON header, raw little-endian data. F32 and I64 only.
 StateDict load_safetensors(const std::string& path);
 void save_safetensors(const std::string& path, const StateDict& state);
 
-// Picks the reader from the file's first bytes: zip magic -> torch, otherwise safetensors.
+enum class CheckpointFormat { TorchZip, TorchLegacy, Safetensors };
+// How many leading bytes of a file sniff_checkpoint_format needs (fewer where the file is shorter).
+constexpr size_t kCheckpointSniffBytes = 24;
+// The format from a file's first bytes: zip magic -> TorchZip; a pickle of the legacy magic number
+// 0x1950a86a20f9469cfc6c (protocol 2 as torch writes it, or 3-5) -> TorchLegacy; else Safetensors.
+CheckpointFormat sniff_checkpoint_format(const std::string& head);
+
+// Picks the reader with sniff_checkpoint_format.
 StateDict load_checkpoint(const std::string& path);
 
 }  // namespace offnet

@@ -1,34 +1,32 @@
-// PyTorch zip checkpoints. torch.save (>= 1.6) writes a zip holding `<folder>/data.pkl`, a pickle of
-// the object graph in which every tensor is a call `_rebuild_tensor_v2(storage, offset, size,
-// stride, ...)` and every storage is a persistent id ('storage', torch.FloatStorage, key, device,
-// numel) whose bytes are the zip entry `<folder>/data/<key>`. We interpret that pickle with an
-// allow-list: only the handful of globals torch uses for tensors are accepted, nothing is called.
+// PyTorch checkpoints, and the zip format in particular. torch.save (>= 1.6) writes a zip holding
+// `<folder>/data.pkl`, a pickle of the object graph in which every tensor is a call
+// `_rebuild_tensor_v2(storage, offset, size, stride, ...)` and every storage is a persistent id
+// ('storage', torch.FloatStorage, key, device, numel) whose bytes are the zip entry
+// `<folder>/data/<key>`. Older torch (and `_use_new_zipfile_serialization=False`) writes the same
+// pickle, with a slightly different persistent id, into a plain file followed by the raw storages:
+// that format is read by checkpoint_legacy.cpp with the hooks and entry collection defined here.
+// We interpret the pickle with an allow-list: only the handful of globals torch uses for tensors
+// are accepted, nothing is called.
 #include <algorithm>
+#include <cstdio>
 #include <cstring>
-#include <new>
-#include <unordered_map>
+#include <fstream>
 
-#include "model/io/pickle_reader.hpp"
+#include "model/io/torch_pickle.hpp"
 #include "model/io/zip_archive.hpp"
-#include "offnet/checkpoint.hpp"
-#include "offnet/error.hpp"
 
 namespace offnet {
 
 // Entry bytes are copied straight into host floats/int64s.
 static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "little-endian host assumed");
 
-namespace {
+namespace torch_io {
 
 using pickle::Arena;
 using pickle::Kind;
 using pickle::Value;
 
-struct StorageType {
-    const char* storage_name;  // torch.<name>
-    const char* dtype;         // torch dtype name, for messages
-    int element_size;
-};
+namespace {
 
 // Every legacy typed-storage class torch pickles; only float32 and int64 can become entries, the
 // others are accepted by the reader so that the error can name the entry and its dtype.
@@ -51,150 +49,138 @@ constexpr const char* kDtypeNames[] = {"float32", "float", "float64", "double", 
                                        "bfloat16", "int64", "long", "int32", "int", "int16",
                                        "short", "int8", "uint8", "bool"};
 
-struct StorageRef {
-    const StorageType* type;
-    std::string key;  // zip entry `<folder>/data/<key>`
-    int64_t numel;    // as declared in the persistent id
-};
-
-struct TensorRef {
-    size_t storage;  // index into storages
-    int64_t offset;
-    std::vector<int64_t> sizes, strides;
-};
-
-class TorchHooks : public pickle::PickleHooks {
-public:
-    explicit TorchHooks(std::string where) : where_(std::move(where)) {}
-
-    std::vector<StorageRef> storages;
-    std::vector<TensorRef> tensors;
-
-    Value* global(Arena& arena, const std::string& module, const std::string& name) override {
-        bool allowed = (module == "collections" && name == "OrderedDict") ||
-                       (module == "torch._utils" &&
-                        (name == "_rebuild_tensor_v2" || name == "_rebuild_parameter" ||
-                         name == "_rebuild_parameter_with_state")) ||
-                       (module == "torch" && (storage_type(name) || is_dtype_name(name)));
-        if (!allowed) {
-            const std::string hint =
-                " (only tensors, OrderedDicts and plain values can be loaded, not a whole pickled "
-                "nn.Module or other Python object: save model.state_dict() instead)";
-            throw Error("forbidden global '" + module + " " + name + "' in " + where_ +
-                        ": it was not executed" + hint);
-        }
-        Value* g = arena.make(Kind::Global);
-        g->text = module;
-        g->name = name;
-        return g;
-    }
-
-    Value* reduce(Arena& arena, Value* callable, Value* args) override {
-        const std::string& fn = callable->name;
-        const auto& a = args->items;
-        if (fn == "OrderedDict") {
-            require(a.empty(), where_ + ": OrderedDict called with arguments (unsupported form)");
-            return arena.make(Kind::Dict);
-        }
-        if (fn == "_rebuild_tensor_v2") return rebuild_tensor(arena, a);
-        if (fn == "_rebuild_parameter" || fn == "_rebuild_parameter_with_state") {
-            require(!a.empty() && is_tensor(a[0]), where_ + ": " + fn + " without a tensor argument");
-            return a[0];
-        }
-        throw Error(where_ + ": calling '" + callable->text + " " + fn + "' is not supported");
-    }
-
-    Value* persistent_load(Arena& arena, Value* pid) override {
-        const auto& p = pid->items;
-        require(pid->is(Kind::Tuple) && p.size() == 5 && p[0]->is(Kind::String) && p[0]->text == "storage",
-                where_ + ": unsupported persistent id (expected ('storage', type, key, device, numel))");
-        require(p[1]->is(Kind::Global) && storage_type(p[1]->name),
-                where_ + ": persistent id has no storage type");
-        require(p[2]->is(Kind::String), where_ + ": storage key is not a string");
-        require(p[4]->is(Kind::Int) && p[4]->integer >= 0, where_ + ": storage '" + p[2]->text +
-                                                               "' has a bad element count");
-        const StorageType* type = storage_type(p[1]->name);
-        // Views of one tensor share a storage: resolve the key once.
-        auto [it, added] = storage_index_.emplace(p[2]->text, storages.size());
-        const size_t index = it->second;
-        if (added) {
-            storages.push_back({type, p[2]->text, p[4]->integer});
-        } else {
-            require(storages[index].type == type, where_ + ": storage '" + p[2]->text +
-                                                      "' is used with two different dtypes");
-        }
-        Value* v = arena.make(Kind::Object);
-        v->name = "storage";
-        v->object_index = index;
-        return v;
-    }
-
-    void build(Value* object, Value*) override {
-        // A state_dict is an OrderedDict carrying a `_metadata` attribute (module versions), and a
-        // Parameter may carry extra attributes; neither matters for the values.
-        require(object->is(Kind::Dict) || is_tensor(object),
-                where_ + ": pickle sets attributes (BUILD) on a " + pickle::kind_name(object->kind) +
-                    ", expected a dict or tensor");
-    }
-
-    static bool is_tensor(const Value* v) { return v->is(Kind::Object) && v->name == "tensor"; }
-
-private:
-    static bool is_dtype_name(const std::string& name) {
-        for (const char* d : kDtypeNames)
-            if (name == d) return true;
-        return false;
-    }
-
-    std::vector<int64_t> int_tuple(const Value* v, const char* what) const {
-        require(v->is(Kind::Tuple), where_ + ": tensor " + what + " is not a tuple");
-        std::vector<int64_t> out;
-        for (const Value* x : v->items) {
-            require(x->is(Kind::Int) && x->integer >= 0,
-                    where_ + ": tensor " + what + " has a non-integer or negative element");
-            out.push_back(x->integer);
-        }
-        return out;
-    }
-
-    Value* rebuild_tensor(Arena& arena, const std::vector<Value*>& a) {
-        // (storage, storage_offset, size, stride, requires_grad, backward_hooks[, metadata])
-        require(a.size() == 6 || a.size() == 7, where_ + ": _rebuild_tensor_v2 with " +
-                                                    std::to_string(a.size()) + " arguments, expected 6 or 7");
-        require(a[0]->is(Kind::Object) && a[0]->name == "storage",
-                where_ + ": _rebuild_tensor_v2 without a storage");
-        require(a[1]->is(Kind::Int) && a[1]->integer >= 0, where_ + ": tensor has a bad storage offset");
-        TensorRef t{a[0]->object_index, a[1]->integer, int_tuple(a[2], "size"), int_tuple(a[3], "stride")};
-        require(t.sizes.size() == t.strides.size(), where_ + ": tensor size and stride differ in rank");
-        tensors.push_back(std::move(t));
-        Value* v = arena.make(Kind::Object);
-        v->name = "tensor";
-        v->object_index = tensors.size() - 1;
-        return v;
-    }
-
-    std::string where_;
-    std::unordered_map<std::string, size_t> storage_index_;  // storage key -> index in storages
-};
-
-// Finds the one `<folder>/data.pkl` of a torch zip and returns `<folder>`.
-std::string archive_folder(const ZipArchive& zip) {
-    std::string found;
-    int count = 0;
-    for (const std::string& n : zip.names()) {
-        size_t slash = n.find('/');
-        if (slash != std::string::npos && n.compare(slash, std::string::npos, "/data.pkl") == 0) {
-            found = n.substr(0, slash);
-            ++count;
-        }
-    }
-    require(count > 0, zip.path() + ": zip has no '<folder>/data.pkl': not a torch.save checkpoint");
-    require(count == 1, zip.path() + ": zip has several '<folder>/data.pkl' entries: ambiguous checkpoint");
-    return found;
+bool is_dtype_name(const std::string& name) {
+    for (const char* d : kDtypeNames)
+        if (name == d) return true;
+    return false;
 }
 
-// The state_dict inside the pickled root: the root itself, or one level or two of
-// {"state_dict" | "model" | "net" | "model_state_dict": ...}.
+// A name from the file, fit for a message: a damaged file can put any bytes (NUL included) there.
+std::string printable(const std::string& s) {
+    std::string out;
+    size_t i = 0;
+    for (; i < s.size() && out.size() < 80; ++i) {
+        const unsigned char c = static_cast<unsigned char>(s[i]);
+        if (c >= 0x20 && c < 0x7f) {
+            out += static_cast<char>(c);
+        } else {
+            char hex[8];
+            std::snprintf(hex, sizeof hex, "\\x%02x", c);
+            out += hex;
+        }
+    }
+    return i < s.size() ? out + "..." : out;
+}
+
+}  // namespace
+
+Value* TorchHooks::global(Arena& arena, const std::string& module, const std::string& name) {
+    bool allowed = (module == "collections" && name == "OrderedDict") ||
+                   (module == "torch._utils" &&
+                    (name == "_rebuild_tensor_v2" || name == "_rebuild_parameter" ||
+                     name == "_rebuild_parameter_with_state")) ||
+                   (module == "torch" && (storage_type(name) || is_dtype_name(name)));
+    if (!allowed) {
+        const std::string hint =
+            " (only tensors, OrderedDicts and plain values can be loaded, not a whole pickled "
+            "nn.Module or other Python object: save model.state_dict() instead)";
+        throw Error("forbidden global '" + printable(module) + " " + printable(name) + "' in " + where_ +
+                    ": it was not executed" + hint);
+    }
+    Value* g = arena.make(Kind::Global);
+    g->text = module;
+    g->name = name;
+    return g;
+}
+
+Value* TorchHooks::reduce(Arena& arena, Value* callable, Value* args) {
+    const std::string& fn = callable->name;
+    const auto& a = args->items;
+    if (fn == "OrderedDict") {
+        require(a.empty(), where_ + ": OrderedDict called with arguments (unsupported form)");
+        return arena.make(Kind::Dict);
+    }
+    if (fn == "_rebuild_tensor_v2") return rebuild_tensor(arena, a);
+    if (fn == "_rebuild_parameter" || fn == "_rebuild_parameter_with_state") {
+        require(!a.empty() && is_tensor(a[0]), where_ + ": " + fn + " without a tensor argument");
+        return a[0];
+    }
+    throw Error(where_ + ": calling '" + callable->text + " " + fn + "' is not supported");
+}
+
+Value* TorchHooks::persistent_load(Arena& arena, Value* pid) {
+    const auto& p = pid->items;
+    const bool legacy = form_ == PidForm::Legacy;
+    require(pid->is(Kind::Tuple) && p.size() == (legacy ? 6u : 5u) && p[0]->is(Kind::String) &&
+                p[0]->text == "storage",
+            where_ + (legacy ? ": unsupported persistent id (expected ('storage', type, key, device, numel, view))"
+                             : ": unsupported persistent id (expected ('storage', type, key, device, numel))"));
+    require(p[1]->is(Kind::Global) && storage_type(p[1]->name), where_ + ": persistent id has no storage type");
+    require(p[2]->is(Kind::String), where_ + ": storage key is not a string");
+    require(p[4]->is(Kind::Int) && p[4]->integer >= 0,
+            where_ + ": storage '" + p[2]->text + "' has a bad element count");
+    // A view of a bigger storage; torch >= 0.4 always writes None here, and its tensors address
+    // the root storage directly.
+    require(!legacy || p[5]->is(Kind::None),
+            where_ + ": storage '" + p[2]->text + "' is a storage view (view_metadata, written by torch < 0.4); "
+                     "such files are not supported: load and re-save it with a newer torch");
+    const StorageType* type = storage_type(p[1]->name);
+    // Views of one tensor share a storage: resolve the key once.
+    auto [it, added] = storage_index_.emplace(p[2]->text, storages.size());
+    const size_t index = it->second;
+    if (added) {
+        storages.push_back({type, p[2]->text, p[4]->integer});
+    } else {
+        require(storages[index].type == type,
+                where_ + ": storage '" + p[2]->text + "' is used with two different dtypes");
+        require(storages[index].numel == p[4]->integer,
+                where_ + ": storage '" + p[2]->text + "' is declared with two different element counts");
+    }
+    Value* v = arena.make(Kind::Object);
+    v->name = "storage";
+    v->object_index = index;
+    return v;
+}
+
+void TorchHooks::build(Value* object, Value*) {
+    // A state_dict is an OrderedDict carrying a `_metadata` attribute (module versions), and a
+    // Parameter may carry extra attributes; neither matters for the values.
+    require(object->is(Kind::Dict) || is_tensor(object),
+            where_ + ": pickle sets attributes (BUILD) on a " + pickle::kind_name(object->kind) +
+                ", expected a dict or tensor");
+}
+
+int64_t TorchHooks::find_storage(const std::string& key) const {
+    auto it = storage_index_.find(key);
+    return it == storage_index_.end() ? -1 : static_cast<int64_t>(it->second);
+}
+
+std::vector<int64_t> TorchHooks::int_tuple(const Value* v, const char* what) const {
+    require(v->is(Kind::Tuple), where_ + ": tensor " + what + " is not a tuple");
+    std::vector<int64_t> out;
+    for (const Value* x : v->items) {
+        require(x->is(Kind::Int) && x->integer >= 0,
+                where_ + ": tensor " + what + " has a non-integer or negative element");
+        out.push_back(x->integer);
+    }
+    return out;
+}
+
+Value* TorchHooks::rebuild_tensor(Arena& arena, const std::vector<Value*>& a) {
+    // (storage, storage_offset, size, stride, requires_grad, backward_hooks[, metadata])
+    require(a.size() == 6 || a.size() == 7, where_ + ": _rebuild_tensor_v2 with " + std::to_string(a.size()) +
+                                                " arguments, expected 6 or 7");
+    require(a[0]->is(Kind::Object) && a[0]->name == "storage", where_ + ": _rebuild_tensor_v2 without a storage");
+    require(a[1]->is(Kind::Int) && a[1]->integer >= 0, where_ + ": tensor has a bad storage offset");
+    TensorRef t{a[0]->object_index, a[1]->integer, int_tuple(a[2], "size"), int_tuple(a[3], "stride")};
+    require(t.sizes.size() == t.strides.size(), where_ + ": tensor size and stride differ in rank");
+    tensors.push_back(std::move(t));
+    Value* v = arena.make(Kind::Object);
+    v->name = "tensor";
+    v->object_index = tensors.size() - 1;
+    return v;
+}
+
 const Value* find_state_dict(const Value* root, const std::string& where) {
     require(root->is(Kind::Dict), where + ": checkpoint holds a " + std::string(pickle::kind_name(root->kind)) +
                                       ", expected a dict of tensors (a state_dict)");
@@ -217,6 +203,10 @@ const Value* find_state_dict(const Value* root, const std::string& where) {
     return d;
 }
 
+namespace {
+
+constexpr int64_t kOverlapSlackBytes = int64_t(64) << 20;
+
 int64_t checked_numel(const std::vector<int64_t>& sizes, const std::string& what) {
     int64_t n = 1;
     for (int64_t s : sizes) {
@@ -227,7 +217,7 @@ int64_t checked_numel(const std::vector<int64_t>& sizes, const std::string& what
 }
 
 // Copies the (possibly strided) view out of its storage bytes into `dst`, in C order.
-void gather_view(const TensorRef& t, const std::string& storage, int elem, int64_t numel, char* dst) {
+void gather_view(const TensorRef& t, std::string_view storage, int elem, int64_t numel, char* dst) {
     if (numel == 0) return;
     const size_t rank = t.sizes.size();
     bool contiguous = true;  // the common case: one memcpy
@@ -255,32 +245,12 @@ void gather_view(const TensorRef& t, const std::string& storage, int elem, int64
     }
 }
 
-void byteswap_elements(std::string& bytes, int elem) {
-    for (size_t i = 0; i + static_cast<size_t>(elem) <= bytes.size(); i += static_cast<size_t>(elem))
-        for (int a = 0, b = elem - 1; a < b; ++a, --b) std::swap(bytes[i + a], bytes[i + b]);
-}
+}  // namespace
 
-StateDict read_torch_zip(const std::string& path) {
-    ZipArchive zip(path);
-    const std::string folder = archive_folder(zip);
-    const std::string pkl_name = folder + "/data.pkl";
-    const std::string where = path + ": " + pkl_name;
-
-    bool big_endian = false;
-    if (zip.contains(folder + "/byteorder")) {
-        std::string order = zip.read(folder + "/byteorder", 64);
-        require(order == "little" || order == "big",
-                path + ": '" + folder + "/byteorder' is '" + order + "', expected 'little' or 'big'");
-        big_endian = order == "big";
-    }
-
-    Arena arena;
-    TorchHooks hooks(path);
-    const Value* root = pickle::read_pickle(zip.read(pkl_name, uint64_t(1) << 30), hooks, arena, where);
-    const Value* dict = find_state_dict(root, where);
-
+StateDict collect_state_dict(const Value* dict, const TorchHooks& hooks, StorageSource& source,
+                             const std::string& path, const std::string& where) {
     StateDict out;
-    std::vector<std::string> storage_bytes(hooks.storages.size());
+    std::vector<std::string_view> storage_bytes(hooks.storages.size());
     std::vector<bool> storage_loaded(hooks.storages.size(), false);
     // Entries left that use each storage, so its bytes can be dropped after the last one.
     std::vector<int> uses_left(hooks.storages.size(), 0);
@@ -303,14 +273,11 @@ StateDict read_torch_zip(const std::string& path) {
 
         const std::string what = path + ": entry '" + name + "'";
         const int64_t numel = checked_numel(t.sizes, what);
-        const std::string entry = folder + "/data/" + s.key;
         if (!storage_loaded[t.storage]) {
-            require(zip.contains(entry), what + ": its storage '" + entry + "' is missing from the zip");
-            storage_bytes[t.storage] = zip.read(entry);
-            if (big_endian) byteswap_elements(storage_bytes[t.storage], s.type->element_size);
+            storage_bytes[t.storage] = source.load(t.storage, what);
             storage_loaded[t.storage] = true;
         }
-        const std::string& bytes = storage_bytes[t.storage];
+        const std::string_view bytes = storage_bytes[t.storage];
         const int elem = s.type->element_size;
         if (numel > 0) {
             int64_t last = t.offset;  // largest element index the view touches
@@ -323,8 +290,14 @@ StateDict read_torch_zip(const std::string& path) {
             const int64_t have = static_cast<int64_t>(bytes.size()) / elem;
             require(last < have && last < s.numel,
                     what + ": view (offset " + std::to_string(t.offset) + ", shape " + shape_to_string(t.sizes) +
-                        ") needs " + std::to_string(last + 1) + " elements of storage '" + entry + "', which has " +
-                        std::to_string(std::min(have, s.numel)) + " (truncated?)");
+                        ") needs " + std::to_string(last + 1) + " elements of storage '" + source.name(t.storage) +
+                        "', which has " + std::to_string(std::min(have, s.numel)) + " (truncated?)");
+            // Overlapping strides (an expand()ed tensor) make a view bigger than its storage; the
+            // slack keeps allocations bounded by the file size.
+            require(numel * elem <= static_cast<int64_t>(bytes.size()) + kOverlapSlackBytes,
+                    what + ": view of shape " + shape_to_string(t.sizes) + " has " + std::to_string(numel) +
+                        " elements but reads a storage of " + std::to_string(have) +
+                        " (overlapping strides): too large to expand");
         }
         if (dtype == "float32") {
             Tensor tensor(t.sizes);
@@ -336,22 +309,112 @@ StateDict read_torch_zip(const std::string& path) {
             out.int64s.emplace(name, std::move(values));
             out.int64_shapes.emplace(name, t.sizes);
         }
-        if (--uses_left[t.storage] == 0) std::string().swap(storage_bytes[t.storage]);
+        if (--uses_left[t.storage] == 0) {
+            storage_bytes[t.storage] = {};
+            source.release(t.storage);
+        }
     }
     require(out.size() > 0, where + ": the state_dict has no entries");
     return out;
 }
 
+namespace {
+
+// Finds the one `<folder>/data.pkl` of a torch zip and returns `<folder>`.
+std::string archive_folder(const ZipArchive& zip) {
+    std::string found;
+    int count = 0;
+    for (const std::string& n : zip.names()) {
+        size_t slash = n.find('/');
+        if (slash != std::string::npos && n.compare(slash, std::string::npos, "/data.pkl") == 0) {
+            found = n.substr(0, slash);
+            ++count;
+        }
+    }
+    require(count > 0, zip.path() + ": zip has no '<folder>/data.pkl': not a torch.save checkpoint");
+    require(count == 1, zip.path() + ": zip has several '<folder>/data.pkl' entries: ambiguous checkpoint");
+    return found;
+}
+
+void byteswap_elements(std::string& bytes, int elem) {
+    for (size_t i = 0; i + static_cast<size_t>(elem) <= bytes.size(); i += static_cast<size_t>(elem))
+        for (int a = 0, b = elem - 1; a < b; ++a, --b) std::swap(bytes[i + a], bytes[i + b]);
+}
+
+// Storages are zip entries, read (and byte-swapped for a "big" byteorder) when first used.
+class ZipStorages : public StorageSource {
+public:
+    ZipStorages(const ZipArchive& zip, const TorchHooks& hooks, std::string folder, bool big_endian)
+        : zip_(zip), hooks_(hooks), folder_(std::move(folder)), big_endian_(big_endian),
+          bytes_(hooks.storages.size()) {}
+
+    std::string_view load(size_t index, const std::string& what) override {
+        const std::string entry = name(index);
+        require(zip_.contains(entry), what + ": its storage '" + entry + "' is missing from the zip");
+        bytes_[index] = zip_.read(entry);
+        if (big_endian_) byteswap_elements(bytes_[index], hooks_.storages[index].type->element_size);
+        return bytes_[index];
+    }
+    void release(size_t index) override { std::string().swap(bytes_[index]); }
+    std::string name(size_t index) const override { return folder_ + "/data/" + hooks_.storages[index].key; }
+
+private:
+    const ZipArchive& zip_;
+    const TorchHooks& hooks_;
+    std::string folder_;
+    bool big_endian_;
+    std::vector<std::string> bytes_;
+};
+
+StateDict read_torch_zip(const std::string& path) {
+    ZipArchive zip(path);
+    const std::string folder = archive_folder(zip);
+    const std::string pkl_name = folder + "/data.pkl";
+    const std::string where = path + ": " + pkl_name;
+
+    bool big_endian = false;
+    if (zip.contains(folder + "/byteorder")) {
+        std::string order = zip.read(folder + "/byteorder", 64);
+        require(order == "little" || order == "big",
+                path + ": '" + folder + "/byteorder' is '" + order + "', expected 'little' or 'big'");
+        big_endian = order == "big";
+    }
+
+    Arena arena;
+    TorchHooks hooks(path, PidForm::Zip);
+    const Value* root = pickle::read_pickle(zip.read(pkl_name, uint64_t(1) << 30), hooks, arena, where);
+    const Value* dict = find_state_dict(root, where);
+    ZipStorages storages(zip, hooks, folder, big_endian);
+    return collect_state_dict(dict, hooks, storages, path, where);
+}
+
+bool is_zip_header(const std::string& head) { return head.size() >= 4 && head.compare(0, 4, "PK\x03\x04") == 0; }
+
+std::string read_checkpoint_head(const std::string& path) {
+    std::ifstream f(path, std::ios::binary);
+    require(f.good(), path + ": cannot open checkpoint (missing file or no permission)");
+    std::string head(kCheckpointSniffBytes, '\0');
+    f.read(head.data(), static_cast<std::streamsize>(head.size()));
+    head.resize(static_cast<size_t>(f.gcount()));
+    return head;
+}
+
 }  // namespace
+}  // namespace torch_io
+
+CheckpointFormat sniff_checkpoint_format(const std::string& head) {
+    if (torch_io::is_zip_header(head)) return CheckpointFormat::TorchZip;
+    if (torch_io::legacy_magic_length(head) > 0) return CheckpointFormat::TorchLegacy;
+    return CheckpointFormat::Safetensors;
+}
 
 StateDict load_torch_checkpoint(const std::string& path) {
-    try {
-        return read_torch_zip(path);
-    } catch (const std::bad_alloc&) {
-        throw Error(path + ": out of memory while reading the checkpoint (corrupt sizes?)");
-    } catch (const std::length_error&) {
-        throw Error(path + ": implausible sizes in the checkpoint");
-    }
+    const CheckpointFormat format = sniff_checkpoint_format(torch_io::read_checkpoint_head(path));
+    return torch_io::guard_allocations(path, [&] {
+        if (format == CheckpointFormat::TorchLegacy) return torch_io::read_torch_legacy(path);
+        // Anything else goes to the zip reader, whose error says it is not a zip.
+        return torch_io::read_torch_zip(path);
+    });
 }
 
 }  // namespace offnet

@@ -55,8 +55,10 @@ namespace {
 // Interprets one pickle program. Every read is bounds-checked against the input.
 class Machine {
 public:
-    Machine(const std::string& bytes, PickleHooks& hooks, Arena& arena, const std::string& where)
-        : in_(bytes), hooks_(hooks), arena_(arena), where_(where) {}
+    Machine(const std::string& bytes, size_t start, PickleHooks& hooks, Arena& arena, const std::string& where)
+        : in_(bytes), hooks_(hooks), arena_(arena), where_(where), pos_(start) {}
+
+    size_t pos() const { return pos_; }
 
     Value* run() {
         while (true) {
@@ -93,7 +95,7 @@ private:
     }
     std::string take_line() {
         size_t end = in_.find('\n', pos_);
-        if (end == std::string::npos) fail("unterminated text argument");
+        if (end == std::string::npos) fail("unterminated text argument (truncated?)");
         std::string s = in_.substr(pos_, end - pos_);
         pos_ = end + 1;
         return s;
@@ -307,7 +309,7 @@ private:
     PickleHooks& hooks_;
     Arena& arena_;
     const std::string& where_;
-    size_t pos_ = 0;
+    size_t pos_;
     size_t op_pos_ = 0;
     unsigned char op_ = 0;
     std::vector<Value*> stack_;
@@ -318,7 +320,16 @@ private:
 }  // namespace
 
 Value* read_pickle(const std::string& bytes, PickleHooks& hooks, Arena& arena, const std::string& where) {
-    return Machine(bytes, hooks, arena, where).run();
+    size_t pos = 0;
+    return read_pickle(bytes, pos, hooks, arena, where);
+}
+
+Value* read_pickle(const std::string& bytes, size_t& pos, PickleHooks& hooks, Arena& arena, const std::string& where) {
+    require(pos <= bytes.size(), where + ": pickle starts past the end of the input");
+    Machine machine(bytes, pos, hooks, arena, where);
+    Value* v = machine.run();
+    pos = machine.pos();
+    return v;
 }
 
 }  // namespace offnet::pickle

@@ -60,5 +60,8 @@ public:
 // Runs the pickle program in `bytes` and returns the value left by STOP. `where` names the source
 // (e.g. "ckpt.pth: archive/data.pkl") in every error message. The returned pointer lives in `arena`.
 Value* read_pickle(const std::string& bytes, PickleHooks& hooks, Arena& arena, const std::string& where);
+// The same for one pickle of several stored back to back (legacy torch.save files): it starts at byte
+// `pos` of `bytes` and leaves `pos` just past its STOP. Error offsets count from the start of `bytes`.
+Value* read_pickle(const std::string& bytes, size_t& pos, PickleHooks& hooks, Arena& arena, const std::string& where);
 
 }  // namespace offnet::pickle

@@ -18,16 +18,12 @@ std::vector<int64_t> StateDict::int64_shape(const std::string& name) const {
 StateDict load_checkpoint(const std::string& path) {
     std::ifstream f(path, std::ios::binary);
     require(f.good(), path + ": cannot open checkpoint (missing file or no permission)");
-    char magic[4] = {0, 0, 0, 0};
-    f.read(magic, 4);
-    require(f.gcount() > 0, path + ": checkpoint file is empty");
-    if (f.gcount() == 4 && magic[0] == 'P' && magic[1] == 'K' && magic[2] == 3 && magic[3] == 4)
-        return load_torch_checkpoint(path);
-    // torch.save before 1.6 (or with _use_new_zipfile_serialization=False) writes a bare pickle.
-    require(static_cast<unsigned char>(magic[0]) != 0x80,
-            path + ": legacy (pre-1.6, non-zip) torch.save format is not supported; re-save it with "
-                   "torch >= 1.6 or convert it to safetensors");
-    return load_safetensors(path);
+    std::string head(kCheckpointSniffBytes, '\0');
+    f.read(head.data(), static_cast<std::streamsize>(head.size()));
+    head.resize(static_cast<size_t>(f.gcount()));
+    require(!head.empty(), path + ": checkpoint file is empty");
+    if (sniff_checkpoint_format(head) == CheckpointFormat::Safetensors) return load_safetensors(path);
+    return load_torch_checkpoint(path);
 }
 
 }  // namespace offnet
