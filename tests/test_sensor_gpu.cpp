@@ -63,12 +63,20 @@ Tensor gpu_rasterize(const Triangulation& tri, int w, int h) {
     return gpu::download(dense);
 }
 
-Tensor gpu_sne(const Tensor& depth, CameraIntrinsics k, bool shift) {
+Tensor gpu_sne(const Tensor& depth, CameraIntrinsics k, bool shift, SneOptions o = {}) {
     gpu::Gpu& g = test::test_gpu();
     gpu::GpuTensor d = gpu::upload(g, depth, "depth");
     gpu::GpuTensor n = gpu::empty(g, {3, depth.dim(0), depth.dim(1)}, "normals");
-    gpu::run_now(g, [&](vk::CommandSequence& s) { gpu::sne_normals(s, d, k, shift, n); });
+    gpu::run_now(g, [&](vk::CommandSequence& s) { gpu::sne_normals(s, d, k, shift, n, o); });
     return gpu::download(n);
+}
+
+// The four SNE option combinations, default (published conv2d, no mask) first.
+const SneOptions kSneModes[] = {{SneGradient::Conv2d, false}, {SneGradient::TwoTap, false},
+                                {SneGradient::Conv2d, true}, {SneGradient::TwoTap, true}};
+std::string mode_name(SneOptions o) {
+    return std::string(o.gradient == SneGradient::Conv2d ? "conv2d" : "two-tap") +
+           (o.mask_nonpositive_y ? "+mask-y" : "");
 }
 
 Tensor gpu_prepare_rgb(const ImageU8& img, int w, int h) {
@@ -213,34 +221,50 @@ TEST(GpuRasterize, SharedEdgesPlaneAndEmpty) {
 // The shader's arithmetic is the reference's (precise, same order); atan/sin/cos come from the
 // driver (lavapipe: LLVM's own polynomials, not libm), so results differ by a few float ulps in
 // most pixels and more where atan's argument is large or sz is tiny. Required: |diff| <= 1e-4 on
-// >= 99.9% of pixels and identical fallback pixels.
+// >= 99.9% of pixels and identical fallback pixels, in every option combination (SneOptions) and
+// in both variants (sne_normals_vec4 where H*W % 4 == 0: ORFD frames; sne_normals otherwise: KITTI).
 
 TEST(GpuSne, OrfdAndKittiRoadMatchReferenceAndPytorch) {
     const bool torch = offnet_test::python_has("numpy torch cv2");
-    struct Case { std::string name, depth_png, args; Tensor z; CameraIntrinsics k; bool shift; };
+    struct Case {
+        std::string name, depth_png, args;
+        Tensor z;
+        CameraIntrinsics k;
+        bool shift;
+        SneOptions o;
+        bool golden;  // also against make_sne_golden.py
+    };
     std::vector<Case> cases;
     for (const char* ts : kOrfdFrames) {
         const std::string dpng = data_path(kOrfdDir + "dense_depth/" + ts + ".png"), cal = data_path(kOrfdDir + "calib/" + ts + ".txt");
         cases.push_back({std::string("ORFD ") + ts, dpng, "--scale 256 --orfd-calib " + cal, read_depth_png(dpng, 256.0f),
-                         read_orfd_calib(cal).intrinsics(), true});
+                         read_orfd_calib(cal).intrinsics(), true, {}, true});
     }
+    cases.push_back(cases.back());  // 1623721492790, where conv2d and two-tap differ (against the CPU only)
+    cases.back().name += " two-tap";
+    cases.back().o.gradient = SneGradient::TwoTap;
+    cases.back().golden = false;
     {
         const std::string dpng = data_path("kitti-road-sne/depth_u16.png");
         const CameraIntrinsics k = read_kitti_calib(data_path("kitti-road-sne/calib.txt")).intrinsics();
         char buf[200];
         std::snprintf(buf, sizeof buf, "--scale 1000 --fx %.9g --fy %.9g --cx %.9g --cy %.9g --no-shift-cy", k.fx, k.fy, k.cx, k.cy);
-        cases.push_back({"KITTI road", dpng, buf, read_depth_png(dpng, 1000.0f), k, false});
+        const Tensor z = read_depth_png(dpng, 1000.0f);
+        for (const SneOptions& o : kSneModes)  // golden for the default and SNE-RoadSeg's original (mask-y)
+            cases.push_back({"KITTI road " + mode_name(o), dpng,
+                             std::string(buf) + (o.mask_nonpositive_y ? " --mask-y" : ""), z, k, false, o,
+                             o.gradient == SneGradient::Conv2d});
     }
     for (const Case& c : cases) {
-        const Tensor got = gpu_sne(c.z, c.k, c.shift);
-        const Tensor ref = sne_normals_ref(c.z, c.k, c.shift);
+        const Tensor got = gpu_sne(c.z, c.k, c.shift, c.o);
+        const Tensor ref = sne_normals_ref(c.z, c.k, c.shift, c.o);
         const NormalsDiff d = compare_normals(got, ref, 1e-4f);
         size_t exact = got.data.size() - bit_mismatches(got, ref);
         std::printf("  SNE %s vs CPU: %.5f%% px within 1e-4, max |diff| %.3g, %.3f%% values bit-equal, fallback mismatches %zu\n",
                     c.name.c_str(), 100.0 * d.within / d.pixels, d.max_abs, 100.0 * exact / got.data.size(), d.fallback_mismatch);
         EXPECT_GE(double(d.within) / d.pixels, 0.999) << c.name;
         EXPECT_EQ(d.fallback_mismatch, 0u) << c.name;
-        if (!torch) continue;
+        if (!torch || !c.golden) continue;
         const std::string out = scratch("sne_gpu_golden.npy");
         ASSERT_TRUE(offnet_test::run_script("make_sne_golden.py", "--depth " + c.depth_png + " " + c.args + " --out " + out));
         const NormalsDiff t = compare_normals(got, load_npy(out), 1e-4f);
@@ -253,17 +277,27 @@ TEST(GpuSne, OrfdAndKittiRoadMatchReferenceAndPytorch) {
 }
 
 TEST(GpuSne, HolesTiesAndBorders) {
-    const Tensor z = offnet_test::depth_with_holes_and_ties();
-    const CameraIntrinsics k{500.0f, 480.0f, 40.3f, 29.7f};
-    for (bool shift : {true, false}) {
-        const NormalsDiff d = compare_normals(gpu_sne(z, k, shift), sne_normals_ref(z, k, shift), 1e-4f);
-        EXPECT_GE(double(d.within) / d.pixels, 0.999);
-        EXPECT_EQ(d.fallback_mismatch, 0u);
+    const Tensor z = offnet_test::depth_with_holes_and_ties();  // 61 x 83: the per-pixel variant
+    Tensor z4({60, 82});                                       // 60 x 82 (H*W % 4 == 0): the vec4 variant
+    for (int v = 0; v < 60; ++v)
+        for (int u = 0; u < 82; ++u) z4.data[v * 82 + u] = z.data[v * 83 + u];
+    const CameraIntrinsics k{500.0f, 480.0f, 40.3f, 29.7f};  // cy mid-image: mask-y masks the upper half
+    const Tensor* inputs[] = {&z, &z4};
+    for (const Tensor* t : inputs)
+        for (const SneOptions& o : kSneModes)
+            for (bool shift : {true, false}) {
+                const NormalsDiff d =
+                    compare_normals(gpu_sne(*t, k, shift, o), sne_normals_ref(*t, k, shift, o), 1e-4f);
+                EXPECT_GE(double(d.within) / d.pixels, 0.999) << mode_name(o) << " " << t->shape_str();
+                EXPECT_EQ(d.fallback_mismatch, 0u) << mode_name(o) << " " << t->shape_str();
+            }
+    for (const SneOptions& o : kSneModes) {
+        const Tensor allzero = gpu_sne(Tensor({3, 4}, 0.0f), {1, 1, 0, 0}, true, o);
+        for (int p = 0; p < 12; ++p) EXPECT_EQ(allzero.data[24 + p], -1.0f) << mode_name(o);
+        EXPECT_EQ(bit_mismatches(gpu_sne(Tensor({1, 1}, 2.0f), {1, 1, 0, 0}, false, o),
+                                 sne_normals_ref(Tensor({1, 1}, 2.0f), {1, 1, 0, 0}, false, o)), 0u) << mode_name(o);
     }
-    const Tensor allzero = gpu_sne(Tensor({3, 4}, 0.0f), {1, 1, 0, 0}, true);
-    for (int p = 0; p < 12; ++p) EXPECT_EQ(allzero.data[24 + p], -1.0f);
-    EXPECT_EQ(bit_mismatches(gpu_sne(Tensor({1, 1}, 2.0f), {1, 1, 0, 0}, false),
-                             sne_normals_ref(Tensor({1, 1}, 2.0f), {1, 1, 0, 0}, false)), 0u);
+    EXPECT_EQ(test::test_gpu().ctx.validation_message_count(), 0u);
 }
 
 TEST(GpuSne, TiltedPlaneAndBoxOnGround) {

@@ -32,29 +32,53 @@ std::string kitti(const std::string& dir, const std::string& id, const std::stri
 }
 
 // ------------------------------------------------------------------ naive IEEE SNE
-// The spec's formula evaluated directly with IEEE propagation (no special cases), to check
-// that the explicit branches of sne_normals_ref reproduce it bit for bit.
-Tensor sne_ieee(const Tensor& Zt, CameraIntrinsics k, bool shift) {
+// The published formula evaluated directly with IEEE propagation (no special cases), to check
+// that the explicit branches of sne_normals_ref reproduce it bit for bit. Conv2d: Gu, Gv and the
+// neighbour differences as 3x3 cross-correlations (zero padding) that multiply all nine taps, as
+// F.conv2d does; TwoTap: the two non-zero taps and plain differences. mask_nonpositive_y: the
+// published `Z[Y <= 0] = 0; Y[Y <= 0] = 0` after X, Y were computed from the depth.
+Tensor sne_ieee(const Tensor& Zt, CameraIntrinsics k, bool shift, SneOptions o = {}) {
     const int h = static_cast<int>(Zt.dim(0)), w = static_cast<int>(Zt.dim(1));
     const float cy = shift ? k.cy - 8.0f : k.cy;
-    auto Z = [&](int v, int u) { return (v < 0 || v >= h || u < 0 || u >= w) ? 0.0f : Zt.data[v * w + u]; };
-    auto X = [&](int v, int u) { return (v < 0 || v >= h || u < 0 || u >= w) ? 0.0f : (Z(v, u) * (u - k.cx)) / k.fx; };
-    auto Y = [&](int v, int u) { return (v < 0 || v >= h || u < 0 || u >= w) ? 0.0f : (Z(v, u) * (v - cy)) / k.fx; };
-    auto D = [&](int v, int u) { return (v < 0 || v >= h || u < 0 || u >= w) ? 0.0f : 1.0f / Z(v, u); };
+    std::vector<float> Zm(Zt.data), Xa(Zt.data.size()), Ya(Zt.data.size());
+    for (int v = 0; v < h; ++v)
+        for (int u = 0; u < w; ++u) {
+            const int i = v * w + u;
+            Xa[i] = (Zt.data[i] * (u - k.cx)) / k.fx;
+            Ya[i] = (Zt.data[i] * (v - cy)) / k.fx;
+            if (o.mask_nonpositive_y && Ya[i] <= 0) Zm[i] = 0, Ya[i] = 0;
+        }
+    auto out_of = [&](int v, int u) { return v < 0 || v >= h || u < 0 || u >= w; };
+    auto Z = [&](int v, int u) { return out_of(v, u) ? 0.0f : Zm[v * w + u]; };
+    auto X = [&](int v, int u) { return out_of(v, u) ? 0.0f : Xa[v * w + u]; };
+    auto Y = [&](int v, int u) { return out_of(v, u) ? 0.0f : Ya[v * w + u]; };
+    auto D = [&](int v, int u) { return out_of(v, u) ? 0.0f : 1.0f / Zm[v * w + u]; };
+    auto conv = [](auto f, const float* kern, int v, int u) {
+        float s = 0.0f;
+        for (int t = 0; t < 9; ++t) s += kern[t] * f(v + t / 3 - 1, u + t % 3 - 1);
+        return s;
+    };
+    static const float kGu[9] = {0, 0, 0, -1, 0, 1, 0, 0, 0}, kGv[9] = {0, -1, 0, 0, 0, 0, 0, 1, 0};
+    const bool c2 = o.gradient == SneGradient::Conv2d;
     auto nan0 = [](float x) { return std::isnan(x) ? 0.0f : x; };
     Tensor out({3, h, w});
     for (int v = 0; v < h; ++v)
         for (int u = 0; u < w; ++u) {
-            const float nx_t = (D(v, u + 1) - D(v, u - 1)) * k.fx;
-            const float ny_t = (D(v + 1, u) - D(v - 1, u)) * k.fy;
+            const float Gu = c2 ? conv(D, kGu, v, u) : D(v, u + 1) - D(v, u - 1);
+            const float Gv = c2 ? conv(D, kGv, v, u) : D(v + 1, u) - D(v - 1, u);
+            const float nx_t = Gu * k.fx;
+            const float ny_t = Gv * k.fy;
             const float phi = std::atan(ny_t / nx_t) + 3.141592657f;
             const float a = std::cos(phi), b = std::sin(phi);
             float sx = 0, sy = 0, sz = 0;
             for (int dv = -1; dv <= 1; ++dv)
                 for (int du = -1; du <= 1; ++du) {
                     if (!dv && !du) continue;
-                    const float Xd = X(v, u) - X(v + dv, u + du), Yd = Y(v, u) - Y(v + dv, u + du);
-                    const float Zd = Z(v, u) - Z(v + dv, u + du);
+                    float kd[9] = {0, 0, 0, 0, 1, 0, 0, 0, 0};  // published diffKernelArray row
+                    kd[(dv + 1) * 3 + du + 1] = -1;
+                    const float Xd = c2 ? conv(X, kd, v, u) : X(v, u) - X(v + dv, u + du);
+                    const float Yd = c2 ? conv(Y, kd, v, u) : Y(v, u) - Y(v + dv, u + du);
+                    const float Zd = c2 ? conv(Z, kd, v, u) : Z(v, u) - Z(v + dv, u + du);
                     const float nz_i = (nx_t * Xd + ny_t * Yd) / Zd;
                     const float n = std::sqrt((nx_t * nx_t + ny_t * ny_t) + nz_i * nz_i);
                     sx += nan0(nx_t / n);
@@ -70,6 +94,24 @@ Tensor sne_ieee(const Tensor& Zt, CameraIntrinsics k, bool shift) {
             out.data[2 * h * w + v * w + u] = nz;
         }
     return out;
+}
+
+// The four option combinations, default first.
+const SneOptions kSneModes[] = {{SneGradient::Conv2d, false}, {SneGradient::TwoTap, false},
+                                {SneGradient::Conv2d, true}, {SneGradient::TwoTap, true}};
+std::string mode_name(SneOptions o) {
+    return std::string(o.gradient == SneGradient::Conv2d ? "conv2d" : "two-tap") +
+           (o.mask_nonpositive_y ? "+mask-y" : "");
+}
+// make_sne_golden.py flags for a mode.
+std::string mode_flags(SneOptions o) {
+    return std::string(o.gradient == SneGradient::TwoTap ? " --two-tap" : "") +
+           (o.mask_nonpositive_y ? " --mask-y" : "");
+}
+
+bool is_fallback(const Tensor& n, size_t p) {
+    const size_t plane = n.data.size() / 3;
+    return n.data[p] == 0.0f && n.data[plane + p] == 0.0f && n.data[2 * plane + p] == -1.0f;
 }
 
 bool same_bits(float a, float b) { return std::memcmp(&a, &b, 4) == 0; }
@@ -321,55 +363,167 @@ TEST(DenseDepth, KittiMatchesScipy) {
 // ================================================================== SNE normals
 
 TEST(Sne, ExplicitBranchesEqualIeeeEvaluationBitForBit) {
-    // Random depth with many holes and ties (quantized like a PNG), plus the image border.
+    // Random depth with many holes and ties (quantized like a PNG), plus the image border; cy in
+    // the middle of the image so that mask-y masks the upper half (and Z = 0 pixels below).
     const Tensor z = offnet_test::depth_with_holes_and_ties();
     const CameraIntrinsics k{500.0f, 480.0f, 40.3f, 29.7f};
-    for (bool shift : {true, false}) {
-        const Tensor a = sne_normals_ref(z, k, shift), b = sne_ieee(z, k, shift);
-        size_t diff = 0;
-        for (size_t i = 0; i < a.data.size(); ++i) diff += !same_bits(a.data[i], b.data[i]);
-        EXPECT_EQ(diff, 0u);
-    }
-    // And on a real frame.
+    for (const SneOptions& o : kSneModes)
+        for (bool shift : {true, false}) {
+            const Tensor a = sne_normals_ref(z, k, shift, o), b = sne_ieee(z, k, shift, o);
+            size_t diff = 0;
+            for (size_t i = 0; i < a.data.size(); ++i) diff += !same_bits(a.data[i], b.data[i]);
+            EXPECT_EQ(diff, 0u) << mode_name(o) << " shift " << shift;
+        }
+    // And on a real ORFD frame and the KITTI road frame.
     const std::string ts = kOrfdFrames[0];
     const Tensor depth = read_depth_png(data_path("orfd-examples/y0613_1242/dense_depth/" + ts + ".png"), 256.0f);
     const CameraIntrinsics ko = read_orfd_calib(data_path("orfd-examples/y0613_1242/calib/" + ts + ".txt")).intrinsics();
-    const Tensor a = sne_normals_ref(depth, ko), b = sne_ieee(depth, ko, true);
-    size_t diff = 0;
-    for (size_t i = 0; i < a.data.size(); ++i) diff += !same_bits(a.data[i], b.data[i]);
-    EXPECT_EQ(diff, 0u);
+    const Tensor dk = read_depth_png(data_path("kitti-road-sne/depth_u16.png"), 1000.0f);
+    const CameraIntrinsics kk = read_kitti_calib(data_path("kitti-road-sne/calib.txt")).intrinsics();
+    for (const SneOptions& o : kSneModes) {
+        const Tensor& zz = o.mask_nonpositive_y ? dk : depth;
+        const CameraIntrinsics kz = o.mask_nonpositive_y ? kk : ko;
+        const bool shift = !o.mask_nonpositive_y;
+        const Tensor a = sne_normals_ref(zz, kz, shift, o), b = sne_ieee(zz, kz, shift, o);
+        size_t diff = 0;
+        for (size_t i = 0; i < a.data.size(); ++i) diff += !same_bits(a.data[i], b.data[i]);
+        EXPECT_EQ(diff, 0u) << mode_name(o);
+    }
 }
 
+// The published PyTorch code (scripts/make_sne_golden.py) against the reference. Required: every
+// pixel within 1e-4 (max over channels; the only difference left is libm's vs PyTorch's float32
+// atan/sin/cos, a few ulps, amplified where sz is small) and the identical fallback pixel set.
 TEST(Sne, MatchesPytorchOnOrfdAndKittiRoad) {
     if (!offnet_test::python_has("numpy torch cv2")) GTEST_SKIP() << "/usr/bin/python3 lacks numpy/torch/cv2";
-    struct Case { std::string name, depth, args; Tensor z; CameraIntrinsics k; bool shift; };
+    struct Case { std::string name, depth, args; Tensor z; CameraIntrinsics k; bool shift; SneOptions o; };
     std::vector<Case> cases;
     for (const char* ts : kOrfdFrames) {
         const std::string dir = data_path("orfd-examples/y0613_1242/");
         const std::string dpng = dir + "dense_depth/" + ts + ".png", cal = dir + "calib/" + ts + ".txt";
         cases.push_back({std::string("ORFD ") + ts, dpng, "--scale 256 --orfd-calib " + cal,
-                         read_depth_png(dpng, 256.0f), read_orfd_calib(cal).intrinsics(), true});
+                         read_depth_png(dpng, 256.0f), read_orfd_calib(cal).intrinsics(), true, {}});
     }
+    // The earlier two-tap reading stays available and matches its own golden.
+    cases.push_back(cases.back());
+    cases.back().name += " two-tap";
+    cases.back().args += " --two-tap";
+    cases.back().o.gradient = SneGradient::TwoTap;
     {
         const std::string dpng = data_path("kitti-road-sne/depth_u16.png");
         const CameraIntrinsics k = read_kitti_calib(data_path("kitti-road-sne/calib.txt")).intrinsics();
         char buf[200];
         std::snprintf(buf, sizeof buf, "--scale 1000 --fx %.9g --fy %.9g --cx %.9g --cy %.9g --no-shift-cy", k.fx, k.fy, k.cx, k.cy);
-        cases.push_back({"KITTI road", dpng, buf, read_depth_png(dpng, 1000.0f), k, false});
+        const Tensor z = read_depth_png(dpng, 1000.0f);
+        for (const SneOptions& o : kSneModes)
+            cases.push_back({"KITTI road " + mode_name(o), dpng, buf + mode_flags(o), z, k, false, o});
     }
     for (const Case& c : cases) {
         const std::string out = scratch("sne_golden.npy");
         ASSERT_TRUE(offnet_test::run_script("make_sne_golden.py", "--depth " + c.depth + " " + c.args + " --out " + out));
         const Tensor ref = load_npy(out);
-        const Tensor got = sne_normals_ref(c.z, c.k, c.shift);
+        const Tensor got = sne_normals_ref(c.z, c.k, c.shift, c.o);
         ASSERT_EQ(ref.shape, got.shape) << c.name;
         const NormalsDiff d = compare_normals(got, ref, 1e-4f);
-        const double frac = double(d.within) / d.pixels;
-        std::printf("  SNE %s: %.5f%% of pixels within 1e-4, max |diff| %.3g, fallback mismatches %zu\n",
-                    c.name.c_str(), 100 * frac, d.max_abs, d.fallback_mismatch);
-        EXPECT_GE(frac, 0.999) << c.name;
+        size_t fallbacks = 0;
+        for (size_t p = 0; p < d.pixels; ++p) fallbacks += is_fallback(got, p);
+        std::printf("  SNE %s: %.5f%% of pixels within 1e-4, max |diff| %.3g, %zu fallback px, "
+                    "fallback mismatches %zu\n",
+                    c.name.c_str(), 100.0 * d.within / d.pixels, d.max_abs, fallbacks, d.fallback_mismatch);
+        EXPECT_EQ(d.within, d.pixels) << c.name;
         EXPECT_EQ(d.fallback_mismatch, 0u) << c.name;
     }
+}
+
+// On bundled frame 1623721492790 the published conv2d and the two-tap reading differ: exactly on
+// the pixels that have a zero-depth pixel in their 3x3 window (spec section 3: 140 pixels) but
+// not among their 4-neighbours, all of them fallbacks in the conv2d form; elsewhere bit-equal.
+TEST(Sne, Conv2dDiffersFromTwoTapOnlyByFallbacksOnOrfdFrame) {
+    const std::string ts = "1623721492790";
+    const Tensor z = read_depth_png(data_path("orfd-examples/y0613_1242/dense_depth/" + ts + ".png"), 256.0f);
+    const CameraIntrinsics k = read_orfd_calib(data_path("orfd-examples/y0613_1242/calib/" + ts + ".txt")).intrinsics();
+    const Tensor conv = sne_normals_ref(z, k), two = sne_normals_ref(z, k, true, {SneGradient::TwoTap, false});
+    const int h = static_cast<int>(z.dim(0)), w = static_cast<int>(z.dim(1));
+    const size_t plane = static_cast<size_t>(h) * w;
+    size_t differ = 0, differ_not_fallback = 0, window_zero = 0, predicted_mismatch = 0;
+    for (int v = 0; v < h; ++v)
+        for (int u = 0; u < w; ++u) {
+            const size_t p = static_cast<size_t>(v) * w + u;
+            bool zero_in_window = false;
+            for (int dv = -1; dv <= 1; ++dv)
+                for (int du = -1; du <= 1; ++du) {
+                    const int qv = v + dv, qu = u + du;
+                    if (qv >= 0 && qv < h && qu >= 0 && qu < w && z.data[qv * w + qu] == 0) zero_in_window = true;
+                }
+            window_zero += zero_in_window;
+            bool d = false;
+            for (int c = 0; c < 3; ++c) d |= !same_bits(conv.data[c * plane + p], two.data[c * plane + p]);
+            differ += d;
+            if (d && !is_fallback(conv, p)) ++differ_not_fallback;
+            // conv2d fallback set = two-tap's plus every pixel with a zero-depth pixel in its window
+            if (is_fallback(conv, p) != (is_fallback(two, p) || zero_in_window)) ++predicted_mismatch;
+        }
+    std::printf("  ORFD %s: conv2d and two-tap differ on %zu px (%.4f%%), %zu px have a zero in their 3x3 window\n",
+                ts.c_str(), differ, 100.0 * differ / plane, window_zero);
+    EXPECT_GT(differ, 0u);
+    EXPECT_EQ(differ, 140u);  // spec section 3, measured against the published code
+    EXPECT_EQ(differ_not_fallback, 0u);
+    EXPECT_EQ(predicted_mismatch, 0u);
+}
+
+TEST(Sne, Conv2dWindowCentreAndBorderSemantics) {
+    // 7x9 plane-like depth (no zero): conv2d == two-tap bit for bit, borders included (outside
+    // the image D = 0 is finite padding, not a hole).
+    Tensor z({7, 9});
+    for (int v = 0; v < 7; ++v)
+        for (int u = 0; u < 9; ++u) z.data[v * 9 + u] = 4.0f + 0.25f * u + 0.5f * v + 0.0625f * ((u * v) % 3);
+    const CameraIntrinsics k{300.0f, 310.0f, 4.2f, 3.1f};
+    const SneOptions two{SneGradient::TwoTap, false};
+    EXPECT_EQ(sne_normals_ref(z, k, false).data, sne_normals_ref(z, k, false, two).data);
+    for (int p = 0; p < 63; ++p) EXPECT_FALSE(is_fallback(sne_normals_ref(z, k, false), p)) << p;
+    // One hole at the centre pixel (3, 4): conv2d makes the hole itself (0 * D(p) = 0 * inf = NaN)
+    // and its 8 neighbours fallbacks and nothing else; two-tap only its 4-neighbours (the hole's
+    // own gradient does not read D(p); its normal comes from the neighbours).
+    z.data[3 * 9 + 4] = 0;
+    const Tensor c = sne_normals_ref(z, k, false), t = sne_normals_ref(z, k, false, two);
+    for (int v = 0; v < 7; ++v)
+        for (int u = 0; u < 9; ++u) {
+            const int p = v * 9 + u, dv = std::abs(v - 3), du = std::abs(u - 4);
+            EXPECT_EQ(is_fallback(c, p), dv <= 1 && du <= 1) << v << "," << u;
+            EXPECT_EQ(is_fallback(t, p), dv + du == 1) << v << "," << u;
+        }
+    EXPECT_EQ(c.data, sne_ieee(z, k, false).data);
+    EXPECT_EQ(t.data, sne_ieee(z, k, false, two).data);
+}
+
+TEST(Sne, MaskNonpositiveYOnKittiRoad) {
+    // SNE-RoadSeg's original: Z = 0 where Y <= 0 (v <= cy or no depth), so with conv2d a pixel is
+    // a fallback exactly when its 3x3 window holds such a pixel or the two-tap reading gives it.
+    const Tensor z = read_depth_png(data_path("kitti-road-sne/depth_u16.png"), 1000.0f);
+    const CameraIntrinsics k = read_kitti_calib(data_path("kitti-road-sne/calib.txt")).intrinsics();
+    const Tensor plain = sne_normals_ref(z, k, false);
+    const Tensor masked = sne_normals_ref(z, k, false, {SneGradient::Conv2d, true});
+    const int h = static_cast<int>(z.dim(0)), w = static_cast<int>(z.dim(1));
+    const size_t plane = static_cast<size_t>(h) * w;
+    auto y_nonpos = [&](int v, int u) { return (z.data[v * w + u] * (v - k.cy)) / k.fx <= 0.0f; };
+    size_t newly_fallback = 0, other_changed = 0, mismatch = 0;
+    for (int v = 0; v < h; ++v)
+        for (int u = 0; u < w; ++u) {
+            const size_t p = static_cast<size_t>(v) * w + u;
+            bool any = false;
+            for (int qv = std::max(v - 1, 0); qv <= std::min(v + 1, h - 1); ++qv)
+                for (int qu = std::max(u - 1, 0); qu <= std::min(u + 1, w - 1); ++qu) any |= y_nonpos(qv, qu);
+            mismatch += is_fallback(masked, p) != (any || is_fallback(plain, p));
+            if (is_fallback(masked, p) && !is_fallback(plain, p)) ++newly_fallback;
+            bool changed = false;
+            for (int c = 0; c < 3; ++c) changed |= !same_bits(masked.data[c * plane + p], plain.data[c * plane + p]);
+            if (changed && !any) ++other_changed;
+        }
+    std::printf("  KITTI road: mask-y makes %zu more px fallbacks (%.2f%%)\n", newly_fallback,
+                100.0 * newly_fallback / plane);
+    EXPECT_GT(newly_fallback, 100u);  // LiDAR depth rows at or just above cy = 172.85 (higher up: no depth anyway)
+    EXPECT_EQ(mismatch, 0u);
+    EXPECT_EQ(other_changed, 0u);  // with conv2d, Y's zeroing only reaches pixels that fall back anyway
 }
 
 namespace {

@@ -8,6 +8,7 @@
 #include "host/ops/gpu_ops.hpp"
 #include "model/offnet/attention_fold.hpp"
 #include "model/ref/ref_ops.hpp"
+#include "model/sne_roadseg/roadseg_models.hpp"
 #include "offnet/error.hpp"
 #include "offnet/frame_pipeline.hpp"
 #include "offnet/validation.hpp"
@@ -171,6 +172,9 @@ struct LayerChecker {
 }  // namespace
 
 std::vector<ValidationRow> validate_network(Engine& engine, const StateDict& state, int width, int height) {
+    const ModelInfo info = identify_model(state);
+    info.check_size(width, height);
+    if (info.kind != ModelKind::OffNet) return roadseg::validate_layers(engine, state, width, height);
     NetConfig cfg = derive_net_config(state);
     validate_state_dict(state, cfg);
     std::vector<ValidationRow> rows;

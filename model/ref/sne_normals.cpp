@@ -1,10 +1,25 @@
 // CPU reference of SNE surface normals (spec section 3), written so a GLSL shader can copy
 // sne_pixel() line for line. The spec's formula relies on IEEE inf/NaN propagation (1/0, inf -
-// inf, 0/0, NaN -> 0 replacement); shaders may not (drivers assume finite math), so every such
-// case is an explicit branch below that reproduces the IEEE result. The branch analysis:
+// inf, 0 * inf, 0/0, NaN -> 0 replacement); shaders may not (drivers assume finite math), so every
+// such case is an explicit branch below that reproduces the IEEE result. The branch analysis:
 //
+//   Z, X, Y below are what the published code feeds the formula. SneOptions::mask_nonpositive_y:
+//   sne-roadseg.md section 2 only names SNE-RoadSeg's "Y <= 0 -> 0" masking, not what is zeroed;
+//   its published models/sne_model.py (hlwang1124/SNE-RoadSeg) has `Z[Y <= 0] = 0; Y[Y <= 0] = 0`
+//   right after X and Y are computed from the depth as read, and that is what is done here: where
+//   Y <= 0, Z and Y become +0 and X keeps its value. Without it Z is the depth as read.
 //   D = 1/Z is +inf exactly where an in-image pixel has Z == 0 (outside the image D = 0).
-//   (a) Gu or Gv involves an infinite D (a 4-neighbour inside the image has Z == 0):
+//   (a) SneGradient::Conv2d (the published F.conv2d with 3x3 kernels, the default): every tap
+//       multiplies D, and a zero tap times +inf is NaN, so an in-image pixel with Z == 0 anywhere
+//       in the 3x3 window (the centre and the diagonals included) makes Gu = Gv = NaN ->
+//       phi = NaN -> a = b = NaN -> theta = NaN -> nz = NaN -> fallback (0, 0, -1). Otherwise
+//       every D is finite, the zero taps add exact zeros and Gu = D(v,u+1) - D(v,u-1) bit for bit
+//       (two non-zero terms: any summation order rounds the same; Gu is never -0 as 0 * D(p) is
+//       +0), so the two-tap expression below is what conv2d computes. The published code takes the
+//       neighbour differences X(p) - X(q) etc. with conv2d too; with every Z of the window > 0
+//       those equal the plain subtractions below, zero signs included (X = +0 only at u == cx).
+//   (a') SneGradient::TwoTap (only D(v,u+1) - D(v,u-1), D(v+1,u) - D(v-1,u)): where an in-image
+//       4-neighbour has Z == 0:
 //       Gu = inf - inf = NaN  -> phi = NaN -> theta = NaN -> nz = NaN -> fallback (0, 0, -1).
 //       Gu = +-inf, Gv finite -> every neighbour term has nx_t*Xd = inf*0 = NaN or nz_i = inf,
 //       so n = inf and each component is NaN or finite/inf = 0 -> sums all exactly 0 ->
@@ -20,6 +35,7 @@
 // Assumed range (true for depth from uint16 PNGs at 1/256 or 1/1000 m and fx, fy ~ 1e2..1e4):
 // no finite intermediate overflows or underflows; the CPU code uses native float ops, so even
 // outside that range it matches IEEE evaluation, but a shader then might not.
+#include <algorithm>
 #include <cmath>
 
 #include "offnet/error.hpp"
@@ -37,11 +53,12 @@ constexpr int kNbrDv[8] = {-1, -1, -1, 0, 0, 1, 1, 1};
 constexpr int kNbrDu[8] = {-1, 0, 1, -1, 1, -1, 0, 1};
 
 struct SneInput {
-    const float* Z;  // HxW depth
-    const float* X;  // HxW, X = (Z * (u - cx)) / fx
-    const float* Y;  // HxW, Y = (Z * (v - cy)) / fx   (sic: fx)
+    const float* Z;  // HxW depth (0 where mask_nonpositive_y masked it)
+    const float* X;  // HxW, X = (Z * (u - cx)) / fx   (Z as read)
+    const float* Y;  // HxW, Y = (Z * (v - cy)) / fx   (sic: fx; Z as read; 0 where masked)
     int w, h;
     float fx, fy;
+    bool conv2d;     // SneGradient::Conv2d
 };
 
 // One output pixel. Returns (nx, ny, nz).
@@ -51,9 +68,14 @@ void sne_pixel(const SneInput& in, int v, int u, float out[3]) {
     out[1] = 0.0f;
     out[2] = -1.0f;
 
-    // Gradients of D = 1/Z. Case (a): an in-image 4-neighbour with Z == 0 has D = +inf.
+    // Gradients of D = 1/Z. Case (a): conv2d, an in-image pixel of the 3x3 window with Z == 0.
     const bool has_l = u > 0, has_r = u + 1 < w, has_t = v > 0, has_b = v + 1 < h;
     const size_t p = static_cast<size_t>(v) * w + u;
+    if (in.conv2d)
+        for (int qv = std::max(v - 1, 0); qv <= std::min(v + 1, h - 1); ++qv)
+            for (int qu = std::max(u - 1, 0); qu <= std::min(u + 1, w - 1); ++qu)
+                if (in.Z[static_cast<size_t>(qv) * w + qu] == 0.0f) return;
+    // Case (a'): two-tap, an in-image 4-neighbour with Z == 0 (D = +inf).
     if ((has_l && in.Z[p - 1] == 0.0f) || (has_r && in.Z[p + 1] == 0.0f) ||
         (has_t && in.Z[p - w] == 0.0f) || (has_b && in.Z[p + w] == 0.0f))
         return;
@@ -110,7 +132,7 @@ void sne_pixel(const SneInput& in, int v, int u, float out[3]) {
 
 }  // namespace
 
-Tensor sne_normals_ref(const Tensor& depth_hw, CameraIntrinsics intr, bool shift_cy_by_8) {
+Tensor sne_normals_ref(const Tensor& depth_hw, CameraIntrinsics intr, bool shift_cy_by_8, SneOptions opts) {
     require(depth_hw.rank() == 2 && depth_hw.dim(0) > 0 && depth_hw.dim(1) > 0,
             "sne_normals_ref: expected an HxW depth tensor, got " + depth_hw.shape_str());
     require(std::isfinite(intr.fx) && std::isfinite(intr.fy) && std::isfinite(intr.cx) &&
@@ -127,15 +149,19 @@ Tensor sne_normals_ref(const Tensor& depth_hw, CameraIntrinsics intr, bool shift
     const float fx = intr.fx, cx = intr.cx;
     const float cy = shift_cy_by_8 ? intr.cy - 8.0f : intr.cy;  // published loader's 720->704 shift
 
-    std::vector<float> X(depth_hw.data.size()), Y(depth_hw.data.size());
+    std::vector<float> Z(depth_hw.data), X(depth_hw.data.size()), Y(depth_hw.data.size());
     for (int v = 0; v < h; ++v)
         for (int u = 0; u < w; ++u) {
             const size_t p = static_cast<size_t>(v) * w + u;
             const float z = depth_hw.data[p];
             X[p] = (z * (static_cast<float>(u) - cx)) / fx;
             Y[p] = (z * (static_cast<float>(v) - cy)) / fx;  // sic: fx, as published
+            if (opts.mask_nonpositive_y && Y[p] <= 0.0f) {
+                Z[p] = 0.0f;  // Z[Y <= 0] = 0 (then D = +inf), then Y[Y <= 0] = 0; X keeps its value
+                Y[p] = 0.0f;
+            }
         }
-    const SneInput in{depth_hw.ptr(), X.data(), Y.data(), w, h, fx, intr.fy};
+    const SneInput in{Z.data(), X.data(), Y.data(), w, h, fx, intr.fy, opts.gradient == SneGradient::Conv2d};
     Tensor out({3, h, w});
     const size_t plane = static_cast<size_t>(h) * w;
     for (int v = 0; v < h; ++v)

@@ -50,6 +50,17 @@ bool has_depth_input(const StateDict& state);  // encoder_another_conv1.weight h
 ModelInfo model_info(const StateDict& state);
 StateDict random_state(bool depth_input, uint32_t seed);
 
+// Every conv of the network at width x height, as the forward pass runs it: the BatchNorm that
+// follows it, its stored input size (upsample: the conv sees twice that), and its epilogue.
+struct ConvLayer {
+    std::string conv, bn;  // entry prefixes
+    int in_h = 0, in_w = 0, stride = 1, pad = 0;
+    bool upsample = false;  // bilinear x2, align_corners = True, before the conv
+    bool residual = false;  // + the block's shortcut before the ReLU (Bottleneck conv3)
+    bool relu = true;
+};
+std::vector<ConvLayer> conv_layers(int width, int height);
+
 // FLOPs (2 per multiply-add) of every conv at height x width.
 double forward_flops(int width, int height);
 

@@ -45,7 +45,9 @@ void check_model_against_torch(const std::string& weights, const std::string& di
             EXPECT_TRUE(fc.passed(bar.features)) << name << ": " << fc.summary();
             ++checked;
         }
-        EXPECT_GT(checked, 0) << "no intermediate map compared";
+        if (bar.features_expected) {
+            EXPECT_GT(checked, 0) << "no intermediate map compared";
+        }
     };
     if (cpu) {
         std::unique_ptr<Model> m = load_cpu_model(state);
@@ -56,8 +58,12 @@ void check_model_against_torch(const std::string& weights, const std::string& di
     if (gpu) {
         std::unique_ptr<DeviceModel> m = load_device_model(test_engine(), state, static_cast<int>(rgb.shape[3]),
                                                            static_cast<int>(rgb.shape[2]), gpu_options);
+        std::printf("[parity] device memory %.1f MiB (weights + activations)\n", m->device_bytes() / 1048576.0);
+        if (bar.max_device_bytes) {
+            EXPECT_LE(m->device_bytes(), bar.max_device_bytes);
+        }
         ModelFeatures feats;
-        const Tensor got = m->forward(rgb, another, &feats);
+        const Tensor got = m->forward(rgb, another, bar.features_expected ? &feats : nullptr);
         check(gpu_options.fp16_storage ? "device-fp16" : "device", got, feats);
     }
 }

@@ -14,6 +14,8 @@ struct ModelParityBar {
     Tolerance features;      // intermediate maps present in both (x1_0 .. x5_0, x1_1 .. x1_4)
     double min_margin = 2e-3;         // pixels whose reference |logit1 - logit0| exceeds this ...
     double min_agreement = 0.9999;    // ... agree on the class in at least this fraction
+    bool features_expected = true;    // the golden has intermediate maps (not at full size)
+    uint64_t max_device_bytes = 0;    // when set, the device model must hold at most this
 };
 
 // Fraction of the pixels whose reference margin exceeds `min_margin` where the classes (argmax,
