@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """PyTorch 1.13 eager CPU baseline for `offnet bench --compare-torch`: loads the same weights
-(torch .pth or safetensors) into scripts/torch_offnet.py's model and times forward passes.
+(torch .pth or safetensors) into our PyTorch definition of the model its entries name
+(scripts/torch_offnet.py or scripts/torch_sne_roadseg.py) and times forward passes.
 Prints one line `median_ms=<float>`."""
 import argparse
 import os
@@ -17,7 +18,7 @@ import torch_offnet  # noqa: E402
 def load_state(path):
     with open(path, "rb") as f:
         magic = f.read(4)
-    if magic == b"PK\x03\x04":
+    if magic == b"PK\x03\x04" or magic[:1] == b"\x80":  # zip, or the legacy pickle format
         return torch.load(path, map_location="cpu")
     import json
     import struct
@@ -46,13 +47,19 @@ def main():
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
     state = load_state(a.weights)
-    depth3 = sum(1 for k in state if k.startswith("block3.") and k.endswith(".norm1.weight"))
-    variant = {2: "b1", 6: "b2", 18: "b3", 27: "b4", 40: "b5"}[depth3]
-    model = torch_offnet.build_offnet(variant)
+    channels = 3
+    if "encoder_another_conv1.weight" in state:
+        import torch_sne_roadseg
+        channels = state["encoder_another_conv1.weight"].shape[1]
+        model = torch_sne_roadseg.build_roadseg(use_sne=channels == 3)
+    else:
+        depth3 = sum(1 for k in state if k.startswith("block3.") and k.endswith(".norm1.weight"))
+        variant = {2: "b1", 6: "b2", 18: "b3", 27: "b4", 40: "b5"}[depth3]
+        model = torch_offnet.build_offnet(variant)
     model.load_state_dict(state)
     model.eval()
     rgb = torch.rand(1, 3, a.height, a.width)
-    sn = torch.rand(1, 3, a.height, a.width) * 2 - 1
+    sn = torch.rand(1, channels, a.height, a.width) * 2 - 1
     times = []
     with torch.no_grad():
         model(rgb, sn)  # warm-up

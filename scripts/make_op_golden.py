@@ -69,6 +69,31 @@ def main():
     o = (torch.softmax(qh @ kh.transpose(1, 2) * d ** -0.5, dim=-1) @ vh).transpose(0, 1).reshape(n, ch)
     for nm, t in (("attn_q", q), ("attn_k", k), ("attn_v", v), ("attn_o", o)):
         save(args.out, nm, t)
+    # SNE-RoadSeg's CNN ops (drawn after the others, so earlier fixtures keep their values).
+    # eval BatchNorm2d, eps 1e-5, with non-identity running statistics
+    x, gm, bt, mean, var = rnd(1, 5, 6, 7, scale=3), rnd(5), rnd(5), rnd(5), rnd(5) + 1.5
+    for n, t in (("bn_x", x), ("bn_gamma", gm), ("bn_beta", bt), ("bn_mean", mean), ("bn_var", var),
+                 ("bn_y", F.batch_norm(x, mean, var, gm, bt, training=False, eps=1e-5))):
+        save(args.out, n, t)
+    # max_pool2d 3x3/2 pad 1 (the stem's), and 2x2/2 on odd sizes
+    x = rnd(1, 4, 9, 11)
+    save(args.out, "maxpool_x", x)
+    save(args.out, "maxpool_y_3_2_1", F.max_pool2d(x, 3, 2, 1))
+    save(args.out, "maxpool_y_2_2_0", F.max_pool2d(x, 2, 2, 0))
+    # bilinear x2 with align_corners=True, from sizes 1, odd and even (the decoder's upsampling)
+    for h, wd in ((1, 1), (3, 5), (4, 6), (11, 20)):
+        x = rnd(1, 2, h, wd)
+        save(args.out, "upac_x_%dx%d" % (h, wd), x)
+        save(args.out, "upac_y_%dx%d" % (h, wd),
+             F.interpolate(x, scale_factor=2, mode="bilinear", align_corners=True))
+    # dense conv2d through the im2col reference: the stem (7x7/2), a stride-2 1x1, a wide 3x3
+    for name, cin, h, wd, cout, k, st, pd in (("im2col_stem", 3, 21, 18, 8, 7, 2, 3),
+                                              ("im2col_ds", 16, 10, 8, 12, 1, 2, 0),
+                                              ("im2col_wide", 96, 6, 9, 16, 3, 1, 1)):
+        x, wt, bs = rnd(1, cin, h, wd), rnd(cout, cin, k, k), rnd(cout)
+        for n, t in ((name + "_x", x), (name + "_w", wt), (name + "_b", bs),
+                     (name + "_y", F.conv2d(x, wt, bs, stride=st, padding=pd))):
+            save(args.out, n, t)
     print("wrote golden op fixtures to", os.path.abspath(args.out))
 
 

@@ -64,3 +64,45 @@ TEST(RefVsTorch, ResizeBilinear) {
 TEST(RefVsTorch, Attention) {
     EXPECT_CLOSE(ref::attention(fx("attn_q"), fx("attn_k"), fx("attn_v"), 2), fx("attn_o"), kTorch);
 }
+
+TEST(RefVsTorch, BatchNormEval) {
+    EXPECT_CLOSE(ref::batchnorm(fx("bn_x"), fx("bn_gamma"), fx("bn_beta"), fx("bn_mean"), fx("bn_var"), 1e-5f), fx("bn_y"),
+                 kTorch);
+}
+
+TEST(RefVsTorch, MaxPool2d) {
+    // A max of the same floats: exact.
+    const Tolerance exact{0, 0, 0};
+    EXPECT_CLOSE(ref::maxpool2d(fx("maxpool_x"), 3, 2, 1), fx("maxpool_y_3_2_1"), exact);
+    EXPECT_CLOSE(ref::maxpool2d(fx("maxpool_x"), 2, 2, 0), fx("maxpool_y_2_2_0"), exact);
+}
+
+TEST(RefVsTorch, UpsampleAlignCorners) {
+    // Same float32 index arithmetic as PyTorch: the weights are bit-identical; only the order of
+    // the blend's multiply-adds may differ (a few ulp).
+    for (const char* s : {"1x1", "3x5", "4x6", "11x20"}) {
+        SCOPED_TRACE(s);
+        const Tensor x = fx(std::string("upac_x_") + s);
+        EXPECT_CLOSE(ref::resize_bilinear_align_corners(x, int(x.dim(2)) * 2, int(x.dim(3)) * 2),
+                     fx(std::string("upac_y_") + s), kTorch);
+    }
+}
+
+TEST(RefVsTorch, Conv2dIm2col) {
+    // float32 GEMM of up to 864 O(1) terms (Eigen vs PyTorch, both float32, other orders):
+    // 2e-5 abs-or-rel.
+    const Tolerance tol{2e-5, 2e-5, 1e-11};
+    struct Case {
+        const char* name;
+        ref::Conv2dOptions opt;
+    };
+    for (const Case& c : {Case{"im2col_stem", {2, 2, 3, 3, 1}}, Case{"im2col_ds", {2, 2, 0, 0, 1}},
+                          Case{"im2col_wide", {1, 1, 1, 1, 1}}}) {
+        SCOPED_TRACE(c.name);
+        const std::string n = c.name;
+        const Tensor b = fx(n + "_b");
+        const Tensor y = ref::conv2d_im2col(fx(n + "_x"), fx(n + "_w"), &b, c.opt);
+        EXPECT_EQ(y.shape, fx(n + "_y").shape);
+        EXPECT_CLOSE(y, fx(n + "_y"), tol);
+    }
+}
