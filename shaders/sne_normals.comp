@@ -7,6 +7,10 @@
 // Bindings: 0 depth float[H*W] (metres, finite, >= 0, 0 = no data), 1 out float[3*H*W]
 // (channels nx, ny, nz). One invocation per output pixel (grid-stride); X and Y of the pixel and
 // its 8 neighbours are recomputed from Z (same float32 expression as the reference).
+// Push-constant flags (params/sne_normals.h): SNE_SHIFT_CY (cy - 8); SNE_TWO_TAP (gradients from
+// the two non-zero taps only; unset: the published conv2d, where a zero-depth pixel anywhere in
+// the 3x3 window gives the fallback); SNE_MASK_Y (Z = Y = 0 where Y <= 0, X unchanged: the
+// original SNE-RoadSeg), applied per loaded pixel by load_pixel().
 // Variant sne_normals_vec4 (-DSTORE_VEC4, for H*W % 4 == 0): one invocation per 4 consecutive
 // pixels (in row-major order, rows may wrap), each plane's 4 values stored as one vec4: on
 // lavapipe every store with a varying address is a per-lane loop.
@@ -32,19 +36,46 @@ const int kNbrDu[8] = int[8](-1, 0, 1, -1, 1, -1, 0, 1);
 float coord_x(float z, int u, float cx) { precise float r = (z * (float(u) - cx)) / p.fx; return r; }
 float coord_y(float z, int v, float cy) { precise float r = (z * (float(v) - cy)) / p.fx; return r; }  // sic: fx
 
+// (X, Y, Z) of in-image pixel (v, u) as the formula sees them: X and Y from the depth as read,
+// then with SNE_MASK_Y `Z[Y <= 0] = 0; Y[Y <= 0] = 0`.
+vec3 load_pixel(int v, int u, float cy) {
+    float z = Z[uint(v * int(p.width) + u)];
+    float x = coord_x(z, u, p.cx), y = coord_y(z, v, cy);
+    if ((p.flags & SNE_MASK_Y) != 0u && y <= 0.0) {
+        z = 0.0;
+        y = 0.0;
+    }
+    return vec3(x, y, z);
+}
+
+// Z only (as load_pixel, without X).
+float load_z(int v, int u, float cy) {
+    float z = Z[uint(v * int(p.width) + u)];
+    if ((p.flags & SNE_MASK_Y) != 0u && coord_y(z, v, cy) <= 0.0) z = 0.0;
+    return z;
+}
+
 vec3 sne_pixel(int v, int u, float cy) {
     const int w = int(p.width), h = int(p.height);
     const vec3 fallback = vec3(0.0, 0.0, -1.0);
     bool has_l = u > 0, has_r = u + 1 < w, has_t = v > 0, has_b = v + 1 < h;
-    uint pix = uint(v * w + u);
-    // Case (a): an in-image 4-neighbour with Z == 0 (D = +inf).
-    if ((has_l && Z[pix - 1u] == 0.0) || (has_r && Z[pix + 1u] == 0.0) ||
-        (has_t && Z[pix - uint(w)] == 0.0) || (has_b && Z[pix + uint(w)] == 0.0))
-        return fallback;
-    precise float d_l = has_l ? 1.0 / Z[pix - 1u] : 0.0;
-    precise float d_r = has_r ? 1.0 / Z[pix + 1u] : 0.0;
-    precise float d_t = has_t ? 1.0 / Z[pix - uint(w)] : 0.0;
-    precise float d_b = has_b ? 1.0 / Z[pix + uint(w)] : 0.0;
+    // Case (a): conv2d, an in-image pixel of the 3x3 window with Z == 0 (0 * inf = NaN).
+    if ((p.flags & SNE_TWO_TAP) == 0u) {
+        for (int qv = max(v - 1, 0); qv <= min(v + 1, h - 1); ++qv)
+            for (int qu = max(u - 1, 0); qu <= min(u + 1, w - 1); ++qu)
+                if (load_z(qv, qu, cy) == 0.0) return fallback;
+    }
+    // Case (a'): two-tap, an in-image 4-neighbour with Z == 0 (D = +inf).
+    float z_l = 1.0, z_r = 1.0, z_t = 1.0, z_b = 1.0;  // 1.0: placeholder outside, not used
+    if (has_l) z_l = load_z(v, u - 1, cy);
+    if (has_r) z_r = load_z(v, u + 1, cy);
+    if (has_t) z_t = load_z(v - 1, u, cy);
+    if (has_b) z_b = load_z(v + 1, u, cy);
+    if (z_l == 0.0 || z_r == 0.0 || z_t == 0.0 || z_b == 0.0) return fallback;
+    precise float d_l = has_l ? 1.0 / z_l : 0.0;
+    precise float d_r = has_r ? 1.0 / z_r : 0.0;
+    precise float d_t = has_t ? 1.0 / z_t : 0.0;
+    precise float d_b = has_b ? 1.0 / z_b : 0.0;
     precise float nx_t = (d_r - d_l) * p.fx;
     precise float ny_t = (d_b - d_t) * p.fy;
 
@@ -54,18 +85,16 @@ vec3 sne_pixel(int v, int u, float cy) {
     precise float phi = at + kPi;
     float a = cos(phi), b = sin(phi);
 
-    float Zp = Z[pix];
-    float Xp = coord_x(Zp, u, p.cx), Yp = coord_y(Zp, v, cy);
+    vec3 P = load_pixel(v, u, cy);
     precise float sx = 0.0, sy = 0.0, sz = 0.0;
     for (int k = 0; k < 8; ++k) {
         int qv = v + kNbrDv[k], qu = u + kNbrDu[k];
         bool inside = qv >= 0 && qv < h && qu >= 0 && qu < w;  // outside: X = Y = Z = 0
-        float Zq = inside ? Z[uint(qv * w + qu)] : 0.0;
-        float Xq = inside ? coord_x(Zq, qu, p.cx) : 0.0;
-        float Yq = inside ? coord_y(Zq, qv, cy) : 0.0;
-        precise float Xd = Xp - Xq;
-        precise float Yd = Yp - Yq;
-        precise float Zd = Zp - Zq;
+        vec3 Q = vec3(0.0);
+        if (inside) Q = load_pixel(qv, qu, cy);
+        precise float Xd = P.x - Q.x;
+        precise float Yd = P.y - Q.y;
+        precise float Zd = P.z - Q.z;
         if (Zd == 0.0) continue;  // case (d): contributes (0, 0, 0)
         precise float nz_i = (nx_t * Xd + ny_t * Yd) / Zd;
         precise float n = sqrt((nx_t * nx_t + ny_t * ny_t) + nz_i * nz_i);

@@ -48,9 +48,9 @@ void upload_triangles(const Triangulation& tri, TriangleBuffer& dst);
 void depth_rasterize(vk::CommandSequence& seq, const TriangleBuffer& tris, const GpuTensor& owner,
                      const GpuTensor& dense);
 
-// depth [H, W] -> normals [3, H, W] (or [1, 3, H, W]).
+// depth [H, W] -> normals [3, H, W] (or [1, 3, H, W]). shift_cy_by_8 and opts as in sne_normals_ref.
 void sne_normals(vk::CommandSequence& seq, const GpuTensor& depth, CameraIntrinsics intr, bool shift_cy_by_8,
-                 const GpuTensor& normals);
+                 const GpuTensor& normals, SneOptions opts = {});
 
 // An 8-bit 3-channel source image and OpenCV's INTER_LINEAR coefficient table for one
 // (input size, output size) pair.

@@ -82,10 +82,31 @@ Tensor dense_depth(const ProjectedPoints& points, int width, int height);
 
 // ---------------------------------------------------------------- SNE normals (section 3)
 
+// How the gradients Gu, Gv of D = 1/Z are formed.
+enum class SneGradient {
+    // The published code (ORFD's and SNE-RoadSeg's sne_model.py): F.conv2d with 3x3 kernels, so a
+    // zero tap times D = +inf is NaN and every pixel with a zero-depth pixel anywhere in its 3x3
+    // window (inside the image) is the (0, 0, -1) fallback.
+    Conv2d,
+    // Only the two non-zero taps, D(v,u+1) - D(v,u-1) and D(v+1,u) - D(v-1,u): the engine's
+    // earlier reading; differs from Conv2d on ~0.015% of the pixels of an ORFD frame.
+    TwoTap,
+};
+
+struct SneOptions {
+    SneGradient gradient = SneGradient::Conv2d;
+    // SNE-RoadSeg's original SNE (KITTI road, depth in mm / 1000): `Z[Y <= 0] = 0; Y[Y <= 0] = 0`
+    // before D = 1/Z (X is left as computed from the depth). ORFD's copy (OFF-Net) omits it.
+    bool mask_nonpositive_y = false;
+};
+
 // depth_hw: HxW float32 metres, finite and >= 0 (0 = no data). Returns 3xHxW (nx, ny, nz).
 // shift_cy_by_8: the published ORFD loader's cy = K12 - 8 quirk (true for ORFD, false for KITTI
 // road). The shift is applied in float32: cy = intr.cy - 8.0f.
-Tensor sne_normals_ref(const Tensor& depth_hw, CameraIntrinsics intr, bool shift_cy_by_8 = true);
+// opts: defaults are OFF-Net's (ORFD) published SNE; SNE-RoadSeg on KITTI road sets
+// mask_nonpositive_y (and shift_cy_by_8 = false).
+Tensor sne_normals_ref(const Tensor& depth_hw, CameraIntrinsics intr, bool shift_cy_by_8 = true,
+                       SneOptions opts = {});
 
 // ---------------------------------------------------------------- network inputs (section 1)
 

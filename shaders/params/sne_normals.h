@@ -13,3 +13,5 @@ struct SneNormalsParams {
 };
 OFFNET_PARAMS_END
 #define SNE_SHIFT_CY 1u  // the published ORFD loader's cy = K12 - 8
+#define SNE_TWO_TAP 2u   // SneGradient::TwoTap (default, unset: the published conv2d gradients)
+#define SNE_MASK_Y 4u    // SneOptions::mask_nonpositive_y: Z = Y = 0 where Y <= 0 (SNE-RoadSeg original)
