@@ -10,6 +10,11 @@
 //                 align_corners=True (in_h x in_w is the upsampled size, src_h x src_w the stored
 //                 one): each im2col texel is interpolated from four stored texels, so the
 //                 upsampled map (up to 230 MB at 1280x704) is never stored.
+//   conv2d_vec4_unpool2* : (-DIM2COL -DUNPOOL2) the same, of the input max-unpooled x2 (FuseNet's
+//                 decoder): in_h x in_w is the unpooled size (2 src or 2 src + 1: unpool5's
+//                 output_size), src_h x src_w the pooled one; Idx holds, per pooled texel, the 2-bit
+//                 window offset dy*2+dx of each of its 4 channels (maxpool2x2_indices); the tap
+//                 (ty, tx) takes the pooled value where its offset is (ty&1)*2 + (tx&1), else 0.
 // Strided views (SNE-RoadSeg's concat-as-channel-slices): A's rows (pixels) are a_stride4 texels
 // apart starting at texel a_offset4; Y's rows y_stride4 texels apart starting at y_offset4. A
 // dispatch may cover output rows [m_begin, m_begin + M) only, with Y bound from row m_begin (so
@@ -43,6 +48,9 @@ layout(binding = 2) uniform samplerBuffer Bias4;  // [N/4] texels
 layout(binding = 3) uniform samplerBuffer Res4;   // residual [M, N/4] texels
 layout(std430, binding = 4) writeonly buffer YBuf { OFFNET_STORED_VEC4 Y4[]; };  // fp32 or fp16 (common.glsl)
 layout(binding = 5) uniform samplerBuffer Post4;  // post_add [M_total, N/4] texels
+#ifdef UNPOOL2
+layout(binding = 6) uniform usamplerBuffer Idx;   // [src_h*src_w, Cin/4] packed window offsets (R32UI)
+#endif
 layout(push_constant) uniform Push { GemmVec4Params p; };
 // The flags as a specialization constant: the epilogue's bias and residual fetches are compiled
 // in or out rather than branched around (a branch around a texel fetch is slow on lavapipe).
@@ -68,6 +76,7 @@ layout(constant_id = 0) const uint FLAGS = 0u;
         if ((FLAGS & LINEAR_RELU) != 0u) v = max(v, vec4(0.0));                              \
         if ((FLAGS & LINEAR_POST_ADD) != 0u)                                                 \
             v += texelFetch(Post4, int((p.m_begin + m0 + R) * n4_count + n4_0 + C));           \
+        if ((FLAGS & LINEAR_POST_HALF) != 0u) v *= 0.5;                                      \
         Y4[(m0 + R) * p.y_stride4 + p.y_offset4 + n4_0 + C] = OFFNET_STORE_VEC4(v PERTURBATION); \
     }
 #define STORE_ROW(R, _) FOR_COLS(STORE_ONE, R, _)
@@ -82,7 +91,24 @@ layout(constant_id = 0) const uint FLAGS = 0u;
     const uint m_##R = p.m_begin + min(m0 + R, p.M - 1u);                                      \
     const int iy_##R = int((m_##R / p.out_w) * p.stride) - int(p.pad);                         \
     const int ix_##R = int((m_##R % p.out_w) * p.stride) - int(p.pad);
-#ifndef UPSAMPLE2
+#if defined(UNPOOL2)
+// The unpooled tap (ty, tx) reads pooled pixel (ty/2, tx/2) (none past the pooled size: unpool5's
+// odd last row/column is zero) and keeps each channel whose saved offset is this tap's.
+#define TAP_BASE(R, _)                                                                         \
+    const int tap_y_##R = iy_##R + int(ky), tap_x_##R = ix_##R + int(kx);                      \
+    const bool in_##R = tap_y_##R >= 0 && tap_y_##R < int(p.in_h) && tap_x_##R >= 0 &&         \
+                        tap_x_##R < int(p.in_w) && (tap_y_##R >> 1) < int(p.src_h) &&          \
+                        (tap_x_##R >> 1) < int(p.src_w);                                       \
+    const int pix_##R = in_##R ? (tap_y_##R >> 1) * int(p.src_w) + (tap_x_##R >> 1) : 0;       \
+    const uint want_##R = uint(((tap_y_##R & 1) << 1) | (tap_x_##R & 1));
+#define FETCH_A_TAP(R, _)                                                                      \
+    vec4 a_##R = vec4(0.0);                                                                    \
+    if (in_##R) {                                                                              \
+        const uint o = texelFetch(Idx, pix_##R * int(cin4) + int(ci4)).r;                      \
+        const bvec4 hit = equal(uvec4(o, o >> 2u, o >> 4u, o >> 6u) & uvec4(3u), uvec4(want_##R)); \
+        a_##R = mix(vec4(0.0), texelFetch(A4, pix_##R * int(p.a_stride4) + int(p.a_offset4) + int(ci4)), hit); \
+    }
+#elif !defined(UPSAMPLE2)
 // Texel index of (iy, ix, channel 0) for output row m0 + R at kernel tap (ky, kx), or -1 in the
 // padding.
 #define TAP_BASE(R, _)                                                                         \

@@ -1,4 +1,4 @@
-// conv2d as an implicit GEMM (shaders/gemm_vec4.comp, variants conv2d_vec4 and conv2d_vec4_up2):
+// conv2d as an implicit GEMM (shaders/gemm_vec4.comp, variants conv2d_vec4, _up2 and _unpool2):
 // token-layout input and output, groups = 1, Cin and Cout multiples of 4. The weight must be in
 // GEMM layout [(ky, kx, ci), Cout] (ref::conv_weight_to_gemm), uploaded once.
 #include <cmath>
@@ -16,10 +16,12 @@ bool conv2d_gemm_supported(const Conv2dShape& s) {
 
 namespace {
 
-// `conv_h` x `conv_w`: the size the conv sees (the stored size, or twice it when upsampling).
+enum class InputTransform { None, Upsample2, Unpool2 };
+
+// `conv_h` x `conv_w`: the size the conv sees; s.in_h x s.in_w the stored input's.
 void dispatch_conv(vk::CommandSequence& seq, const std::string& op, const Conv2dShape& s, int conv_h, int conv_w,
-                   const GpuTensor& x, const GpuTensor& w_gemm, const GpuTensor& bias, const GpuTensor& y,
-                   const ConvViews& v, const ConvEpilogue& e) {
+                   InputTransform transform, const GpuTensor& x, const GpuTensor* offsets, const GpuTensor& w_gemm,
+                   const GpuTensor& bias, const GpuTensor& y, const ConvViews& v, const ConvEpilogue& e) {
     require(conv2d_gemm_supported(s), op + ": needs token layout in and out, groups 1, Cin and Cout % 4 == 0, "
                                            "equal strides and paddings, no GELU");
     Conv2dShape seen = s;
@@ -49,7 +51,8 @@ void dispatch_conv(vk::CommandSequence& seq, const std::string& op, const Conv2d
     p.M = static_cast<uint32_t>(m);
     p.N = static_cast<uint32_t>(s.cout);
     p.K = static_cast<uint32_t>(k);
-    p.flags = e.relu ? LINEAR_RELU : 0u;
+    require(!e.post_mean || e.post_add, op + ": a mean fusion needs the other stream (post_add)");
+    p.flags = (e.relu ? LINEAR_RELU : 0u) | (e.post_mean ? LINEAR_POST_HALF : 0u);
     p.in_h = conv_h;
     p.in_w = conv_w;
     p.cin = s.cin;
@@ -67,20 +70,40 @@ void dispatch_conv(vk::CommandSequence& seq, const std::string& op, const Conv2d
     // PyTorch's align_corners ratio, as it computes it: float32 (n - 1) / (2n - 1); 0 for n = 1.
     p.ratio_y = conv_h > 1 ? float(s.in_h - 1) / float(conv_h - 1) : 0.0f;
     p.ratio_x = conv_w > 1 ? float(s.in_w - 1) / float(conv_w - 1) : 0.0f;
-    const std::string variant = conv_h == s.in_h ? "conv2d_vec4" : "conv2d_vec4_up2";
-    dispatch_gemm_vec4(seq, variant, p, {x, w_gemm, &bias, e.residual, e.post_add, y});
+    if (transform == InputTransform::Unpool2) {
+        require(offsets && offsets->numel() == int64_t(s.in_h) * s.in_w * s.cin / 4,
+                op + ": unpool offsets must hold one uint per pooled texel ([pooled H*W, Cin/4])");
+        require((conv_h == 2 * s.in_h || conv_h == 2 * s.in_h + 1) && (conv_w == 2 * s.in_w || conv_w == 2 * s.in_w + 1),
+                op + ": the unpooled size must be twice the pooled size (or one more: unpool5's output_size)");
+    }
+    const char* variant = transform == InputTransform::None        ? "conv2d_vec4"
+                          : transform == InputTransform::Upsample2 ? "conv2d_vec4_up2"
+                                                                   : "conv2d_vec4_unpool2";
+    dispatch_gemm_vec4(seq, variant, p, {x, w_gemm, &bias, e.residual, e.post_add, y, offsets});
 }
 
 }  // namespace
 
 void conv2d_gemm(vk::CommandSequence& seq, const Conv2dShape& s, const GpuTensor& x, const GpuTensor& w_gemm,
                  const GpuTensor& bias, const GpuTensor& y, const ConvViews& views, const ConvEpilogue& epilogue) {
-    dispatch_conv(seq, "conv2d_gemm", s, s.in_h, s.in_w, x, w_gemm, bias, y, views, epilogue);
+    dispatch_conv(seq, "conv2d_gemm", s, s.in_h, s.in_w, InputTransform::None, x, nullptr, w_gemm, bias, y, views,
+                  epilogue);
 }
 
 void conv2d_upsample2(vk::CommandSequence& seq, const Conv2dShape& s, const GpuTensor& x, const GpuTensor& w_gemm,
                       const GpuTensor& bias, const GpuTensor& y, const ConvViews& views, const ConvEpilogue& epilogue) {
-    dispatch_conv(seq, "conv2d_upsample2", s, 2 * s.in_h, 2 * s.in_w, x, w_gemm, bias, y, views, epilogue);
+    dispatch_conv(seq, "conv2d_upsample2", s, 2 * s.in_h, 2 * s.in_w, InputTransform::Upsample2, x, nullptr, w_gemm,
+                  bias, y, views, epilogue);
+}
+
+void conv2d_unpool2(vk::CommandSequence& seq, const Conv2dShape& s, int pooled_h, int pooled_w, const GpuTensor& x,
+                    const GpuTensor& offsets, const GpuTensor& w_gemm, const GpuTensor& bias, const GpuTensor& y,
+                    const ConvViews& views, const ConvEpilogue& epilogue) {
+    Conv2dShape stored = s;
+    stored.in_h = pooled_h;
+    stored.in_w = pooled_w;
+    dispatch_conv(seq, "conv2d_unpool2", stored, s.in_h, s.in_w, InputTransform::Unpool2, x, &offsets, w_gemm, bias, y,
+                  views, epilogue);
 }
 
 }  // namespace offnet::gpu

@@ -50,9 +50,9 @@ void dispatch_gemm_vec4(vk::CommandSequence& seq, const std::string& variant, pa
     require(p.y_offset4 + p.N / 4 <= p.y_stride4, variant + ": output columns overrun the output row stride");
     require((total_rows - 1) * p.y_stride4 + p.y_stride4 <= uint64_t(ops.y.numel()) / 4,
             variant + ": output tensor " + shape_to_string(ops.y.shape) + " is smaller than its view");
-    for (const GpuTensor* t : {&ops.a, &ops.wt, ops.bias, ops.residual, ops.post_add}) {
+    for (const GpuTensor* t : {&ops.a, &ops.wt, ops.bias, ops.residual, ops.post_add, ops.unpool_offsets}) {
         if (!t) continue;
-        const uint64_t texels = uint64_t(t->numel()) / 4;
+        const uint64_t texels = t == ops.unpool_offsets ? uint64_t(t->numel()) : uint64_t(t->numel()) / 4;
         require(texels <= seq.context().properties().limits.maxTexelBufferElements,
                 variant + ": input " + shape_to_string(t->shape) + " has " + std::to_string(texels) +
                     " texels, more than this device's maxTexelBufferElements (" +
@@ -60,12 +60,13 @@ void dispatch_gemm_vec4(vk::CommandSequence& seq, const std::string& variant, pa
     }
     const GemmBlock block = gemm_block_for(variant, p.K);
     const std::string shader = variant_for_output(gemm_variant_name(variant, block), ops.y);
-    vk::PipelineDesc desc{shader,
-                          {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
-                           VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
-                           VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER},
-                          sizeof(p),
-                          {p.flags}};
+    const bool unpool = variant.rfind("conv2d_vec4_unpool2", 0) == 0;
+    require(unpool == (ops.unpool_offsets != nullptr), variant + ": unpool offsets go with the unpool variant only");
+    std::vector<VkDescriptorType> types = {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
+                                           VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
+                                           VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER};
+    if (unpool) types.push_back(VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER);
+    vk::PipelineDesc desc{shader, types, sizeof(p), {p.flags}};
     // Output rows per dispatch: as many as one storage binding holds, a multiple of 64 rows so
     // every chunk's byte offset is a multiple of 64 * 16 bytes (>= any minStorageBufferOffsetAlignment).
     const uint64_t row_bytes = uint64_t(p.y_stride4) * 4 * ops.y.element_bytes();
@@ -84,10 +85,14 @@ void dispatch_gemm_vec4(vk::CommandSequence& seq, const std::string& variant, pa
         c.m_begin = static_cast<uint32_t>(begin);
         const uint64_t blocks = uint64_t((c.N / 4 + block.col4 - 1) / block.col4) * ((rows + block.rows - 1) / block.rows);
         const Grid g = grid_for(blocks, 64);
-        seq.dispatch(desc,
-                     {ops.a.read(), ops.wt.read(), bias.read(), residual.read(),
-                      ops.y.ref(vk::Access::Write, begin * row_bytes, rows * row_bytes), post.read()},
-                     &c, g.x, g.y);
+        std::vector<vk::BufferRef> refs = {ops.a.read(), ops.wt.read(), bias.read(), residual.read(),
+                                           ops.y.ref(vk::Access::Write, begin * row_bytes, rows * row_bytes), post.read()};
+        if (unpool) {
+            vk::BufferRef offsets = ops.unpool_offsets->read();
+            offsets.texel_format = VK_FORMAT_R32_UINT;  // one packed uint per pooled texel
+            refs.push_back(offsets);
+        }
+        seq.dispatch(desc, refs, &c, g.x, g.y);
     }
 }
 

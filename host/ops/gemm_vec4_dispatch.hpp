@@ -18,10 +18,12 @@ struct GemmOperands {
     const GpuTensor* residual = nullptr;
     const GpuTensor* post_add = nullptr;
     const GpuTensor& y;
+    const GpuTensor* unpool_offsets = nullptr;  // conv2d_vec4_unpool2 only: binding 6, read as R32UI
 };
 
 // p.M is the total number of output rows; p.a_stride4 / p.y_stride4 of 0 mean "dense" (K/4 or
-// Cin/4 for A, N/4 for Y). Sets p.flags' bias/residual/post-add bits from the operands.
+// Cin/4 for A, N/4 for Y). Sets p.flags' bias/residual/post-add bits from the operands (a
+// LINEAR_POST_HALF bit the caller set stays).
 void dispatch_gemm_vec4(vk::CommandSequence& seq, const std::string& variant, params::GemmVec4Params p,
                         const GemmOperands& ops);
 

@@ -42,11 +42,13 @@ void conv2d(vk::CommandSequence& seq, const Conv2dShape& shape, const GpuTensor&
 struct ConvViews {
     int in_stride = 0, in_offset = 0, out_stride = 0, out_offset = 0;
 };
-// After bias: + residual (same shape as the output, dense), ReLU, then + post_add (dense).
+// After bias: + residual (same shape as the output, dense), ReLU, then + post_add (dense), then
+// halved if post_mean (FuseNet's (y + x) / 2 fusion).
 struct ConvEpilogue {
     const GpuTensor* residual = nullptr;
     bool relu = false;
     const GpuTensor* post_add = nullptr;
+    bool post_mean = false;
 };
 
 // Implicit-GEMM conv2d for token-layout input and output (groups 1, Cin, Cout % 4 == 0, equal
@@ -72,6 +74,19 @@ struct MaxPoolShape {
     int out_w() const { return (in_w + 2 * pad - kernel) / stride + 1; }
 };
 void maxpool2d(vk::CommandSequence& seq, const MaxPoolShape& shape, const GpuTensor& x, const GpuTensor& y);
+
+// FuseNet's 2x2 stride-2 max-pool with indices (floor mode; the first maximum in row-major
+// window order wins): x [H*W, C] -> y [(H/2)*(W/2), C] and offsets [(H/2)*(W/2), C/4] uint32
+// (4 channels' dy*2+dx per uint, 2 bits each), float32 storage.
+void maxpool2x2_indices(vk::CommandSequence& seq, const GpuTensor& x, int channels, int in_h, int in_w,
+                        const GpuTensor& y, const GpuTensor& offsets);
+
+// conv2d_gemm of max_unpool2d(x, offsets) (FuseNet's decoder) without storing the unpooled map:
+// shape.in_h / in_w are the UNPOOLED size the conv sees (2 h or 2 h + 1), pooled_h / pooled_w
+// the stored x's; offsets as maxpool2x2_indices writes them (shape.cin channels).
+void conv2d_unpool2(vk::CommandSequence& seq, const Conv2dShape& shape, int pooled_h, int pooled_w, const GpuTensor& x,
+                    const GpuTensor& offsets, const GpuTensor& w_gemm, const GpuTensor& bias, const GpuTensor& y,
+                    const ConvViews& views = {}, const ConvEpilogue& epilogue = {});
 
 // Depthwise KxK conv (stride 1, same padding) + bias (+ exact GELU) on tokens [H*W, C],
 // C % 4 == 0; w_taps = ref::dwconv_weight_to_taps(w): [K*K, C].

@@ -16,6 +16,7 @@ VkDeviceSize texel_bytes(VkFormat format) {
         case VK_FORMAT_R32G32B32A32_SFLOAT:
         case VK_FORMAT_R32G32B32A32_UINT: return 16;
         case VK_FORMAT_R16G16B16A16_SFLOAT: return 8;
+        case VK_FORMAT_R32_UINT: return 4;  // FuseNet's packed pooling offsets
         default: throw Error("texel binding: unsupported view format " + std::to_string(int(format)));
     }
 }

@@ -3,6 +3,8 @@
 // of kArchitectures.
 #include <algorithm>
 
+#include "model/fusenet/fusenet_arch.hpp"
+#include "model/fusenet/fusenet_models.hpp"
 #include "model/sne_roadseg/roadseg_arch.hpp"
 #include "model/sne_roadseg/roadseg_models.hpp"
 #include "offnet/error.hpp"
@@ -36,10 +38,17 @@ ModelInfo roadseg_identify(const StateDict& st) {
     return roadseg::model_info(st);
 }
 
+ModelInfo fusenet_identify(const StateDict& st) {
+    fusenet::validate_state_dict(st);
+    return fusenet::model_info(st);
+}
+
 const Architecture kArchitectures[] = {
     {"OFF-Net (MiT-b1..b5)", offnet_matches, offnet_identify, offnet_cpu, offnet_device},
     {"SNE-RoadSeg / RoadSeg (ResNet-152, normals or depth)", roadseg::looks_like_roadseg, roadseg_identify,
      roadseg::make_cpu_model, roadseg::make_device_model},
+    {"FuseNet (two VGG16-BN encoders, rgb + depth)", fusenet::looks_like_fusenet, fusenet_identify,
+     fusenet::make_cpu_model, fusenet::make_device_model},
 };
 
 const Architecture& architecture_of(const StateDict& st) {
@@ -82,13 +91,14 @@ void ModelInfo::check_inputs(const Tensor& rgb, const Tensor& second) const {
 ModelInfo identify_model(const StateDict& state) { return architecture_of(state).identify(state); }
 
 std::vector<std::string> known_architectures() {
-    return {"offnet-b1", "offnet-b2", "offnet-b3", "offnet-b4", "offnet-b5", "sne-roadseg", "roadseg-depth"};
+    return {"offnet-b1", "offnet-b2", "offnet-b3", "offnet-b4", "offnet-b5", "sne-roadseg", "roadseg-depth", "fusenet"};
 }
 
 StateDict random_model_state(const std::string& architecture, uint32_t seed) {
     if (architecture.rfind("offnet-", 0) == 0) return random_state_dict(net_config_for_variant(architecture.substr(7)), seed);
     if (architecture == "sne-roadseg" || architecture == "roadseg-depth")
         return roadseg::random_state(architecture == "roadseg-depth", seed);
+    if (architecture == "fusenet") return fusenet::random_state(2, seed);
     std::string known;
     for (const std::string& k : known_architectures()) known += (known.empty() ? "" : ", ") + k;
     throw Error("unknown architecture '" + architecture + "' (known: " + known + ")");

@@ -8,6 +8,7 @@
 #include "host/ops/gpu_ops.hpp"
 #include "model/offnet/attention_fold.hpp"
 #include "model/ref/ref_ops.hpp"
+#include "model/fusenet/fusenet_models.hpp"
 #include "model/sne_roadseg/roadseg_models.hpp"
 #include "offnet/error.hpp"
 #include "offnet/frame_pipeline.hpp"
@@ -174,6 +175,7 @@ struct LayerChecker {
 std::vector<ValidationRow> validate_network(Engine& engine, const StateDict& state, int width, int height) {
     const ModelInfo info = identify_model(state);
     info.check_size(width, height);
+    if (info.kind == ModelKind::FuseNet) return fusenet::validate_layers(engine, state, width, height);
     if (info.kind != ModelKind::OffNet) return roadseg::validate_layers(engine, state, width, height);
     NetConfig cfg = derive_net_config(state);
     validate_state_dict(state, cfg);

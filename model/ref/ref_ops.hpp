@@ -35,6 +35,14 @@ Tensor batchnorm(const Tensor& x, const Tensor& gamma, const Tensor& beta, const
                  float eps);
 // max_pool2d of [1,C,H,W]: floor mode, -inf padding (taps outside the input are skipped).
 Tensor maxpool2d(const Tensor& x, int kernel, int stride, int pad);
+// MaxPool2d(2, 2, return_indices=True) of [1,C,H,W] (floor mode): the pooled map and each
+// maximum's window offset dy*2 + dx (as floats 0..3; PyTorch's flat index is (2oy+dy)*W + 2ox+dx).
+// The window is visited row-major and a value wins only if strictly greater (or NaN): the first
+// maximum wins, as in PyTorch.
+std::pair<Tensor, Tensor> maxpool2x2_with_offsets(const Tensor& x);
+// MaxUnpool2d(2, 2) of [1,C,h,w] with those offsets into a zero map of out_h x out_w (2h or
+// 2h + 1: unpool5's output_size).
+Tensor maxunpool2x2(const Tensor& x, const Tensor& offsets, int out_h, int out_w);
 // [1,C_i,H,W] maps concatenated along channels, in the given order.
 Tensor concat_channels(const std::vector<const Tensor*>& maps);
 // [.., C, H, W] -> [.., C, OH, OW], bilinear, align_corners = True, with PyTorch's float32 index

@@ -25,7 +25,8 @@ struct GemmVec4Params {
     uint y_stride4;  // texels from one row of Y to the next
     uint y_offset4;  // texel of column 0 in each row
     uint m_begin;    // global row of this dispatch's first row (Y is bound from there)
-    // conv2d_vec4_up2 only: stored size of the input and the align_corners ratios.
+    // conv2d_vec4_up2 / conv2d_vec4_unpool2 only: stored (pooled) size of the input; up2: the
+    // align_corners ratios.
     uint src_h;
     uint src_w;
     float ratio_y;   // float(src_h - 1) / float(in_h - 1)

@@ -11,4 +11,5 @@ OFFNET_PARAMS_END
 #define LINEAR_HAS_BIAS 1u
 #define LINEAR_HAS_RESIDUAL 2u
 #define LINEAR_RELU 4u
-#define LINEAR_POST_ADD 8u  // gemm_vec4 only: + post_add after the ReLU
+#define LINEAR_POST_ADD 8u   // gemm_vec4 only: + post_add after the ReLU
+#define LINEAR_POST_HALF 16u // gemm_vec4 only: then * 0.5 (FuseNet's mean fusion (y + x) / 2)

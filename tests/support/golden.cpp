@@ -32,9 +32,12 @@ std::string net_golden(const std::string& variant, int width, int height, int se
     return dir;
 }
 
-std::string roadseg_golden(const std::string& variant, int seed, const std::string& sizes, bool features) {
+namespace {
+
+// Runs `script` (make_sne_roadseg_golden.py layout) into `dir` unless every size is complete.
+std::string model_golden(const std::string& script, const std::string& dir, const std::string& extra, int seed,
+                         const std::string& sizes, bool features) {
     namespace fs = std::filesystem;
-    const std::string dir = std::string(OFFNET_BINARY_DIR) + "/golden/roadseg_" + variant + "_s" + std::to_string(seed);
     bool complete = fs::exists(dir + "/weights_legacy.pth");
     for (size_t b = 0; complete && b < sizes.size();) {
         const size_t e = std::min(sizes.find(',', b), sizes.size());
@@ -43,12 +46,23 @@ std::string roadseg_golden(const std::string& variant, int seed, const std::stri
     }
     if (complete) return dir;
     fs::create_directories(dir);
-    const std::string cmd = std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR +
-                            "/scripts/make_sne_roadseg_golden.py --legacy --variant " + variant + " --seed " +
-                            std::to_string(seed) + " --sizes " + sizes + " --out " + dir + (features ? " --features" : "") +
-                            " >> " + dir + "/log.txt 2>&1";
+    const std::string cmd = std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR + "/scripts/" + script + " --legacy " +
+                            extra + " --seed " + std::to_string(seed) + " --sizes " + sizes + " --out " + dir +
+                            (features ? " --features" : "") + " >> " + dir + "/log.txt 2>&1";
     EXPECT_EQ(run_command(cmd), 0) << "golden script failed: " << cmd << " (see " << dir << "/log.txt)";
     return dir;
+}
+
+}  // namespace
+
+std::string roadseg_golden(const std::string& variant, int seed, const std::string& sizes, bool features) {
+    const std::string dir = std::string(OFFNET_BINARY_DIR) + "/golden/roadseg_" + variant + "_s" + std::to_string(seed);
+    return model_golden("make_sne_roadseg_golden.py", dir, "--variant " + variant, seed, sizes, features);
+}
+
+std::string fusenet_golden(int seed, const std::string& sizes, bool features) {
+    const std::string dir = std::string(OFFNET_BINARY_DIR) + "/golden/fusenet_s" + std::to_string(seed);
+    return model_golden("make_fusenet_golden.py", dir, "--labels 2", seed, sizes, features);
 }
 
 }  // namespace offnet::test

@@ -11,6 +11,8 @@ std::string net_golden(const std::string& variant, int width, int height, int se
 // build/golden/roadseg_<variant>_s<seed>/ for the sizes "WxH,WxH" (weights shared by the sizes,
 // in zip and legacy torch formats; each size reused when complete) and returns that folder.
 std::string roadseg_golden(const std::string& variant, int seed, const std::string& sizes, bool features = true);
+// The same for FuseNet (scripts/make_fusenet_golden.py, 2 labels): build/golden/fusenet_s<seed>/.
+std::string fusenet_golden(int seed, const std::string& sizes, bool features = true);
 bool python_torch_available();
 // Runs a shell command, returns its exit status.
 int run_command(const std::string& cmd);

@@ -1,0 +1,98 @@
+#include "model/blocks/conv_layer_check.hpp"
+
+#include <cstring>
+#include <random>
+
+#include "host/gpu_tensor.hpp"
+#include "host/ops/gpu_ops.hpp"
+#include "model/blocks/conv_batchnorm.hpp"
+#include "model/ref/ref_ops.hpp"
+
+namespace offnet::blocks {
+namespace {
+
+int round4(int c) { return (c + 3) / 4 * 4; }
+
+// [1, C, h, w] -> tokens [h*w, c4] with the channels past C zero.
+Tensor padded_tokens(const Tensor& x, int c4) {
+    const int64_t c = x.dim(1), px = x.dim(2) * x.dim(3);
+    const Tensor t = ref::chw_to_tokens(x);
+    Tensor out({px, c4});
+    for (int64_t p = 0; p < px; ++p)
+        for (int64_t j = 0; j < c; ++j) out.data[p * c4 + j] = t.data[p * c + j];
+    return out;
+}
+
+}  // namespace
+
+ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const ConvLayerCheck& l, uint32_t seed) {
+    gpu::Gpu& g = engine.gpu();
+    const Tensor& w = state.tensors.at(l.conv + ".weight");
+    const int cout = static_cast<int>(w.shape[0]), cin = static_cast<int>(w.shape[1]), k = static_cast<int>(w.shape[2]);
+    const int conv_h = l.input == LayerInput::Upsample2 ? 2 * l.in_h : l.input == LayerInput::Unpool2 ? l.conv_h : l.in_h;
+    const int conv_w = l.input == LayerInput::Upsample2 ? 2 * l.in_w : l.input == LayerInput::Unpool2 ? l.conv_w : l.in_w;
+    const int oh = (conv_h + 2 * l.pad - k) / l.stride + 1, ow = (conv_w + 2 * l.pad - k) / l.stride + 1;
+    const Tensor x = random_tensor({1, cin, l.in_h, l.in_w}, seed, -1.0f, 1.0f);
+    const Tensor shortcut = random_tensor({1, cout, oh, ow}, seed + 1, -1.0f, 1.0f);
+    // Unpooling: a random window offset per pooled element.
+    Tensor offsets({1, cin, l.in_h, l.in_w});
+    std::mt19937 rng(seed + 2);
+    for (auto& v : offsets.data) v = static_cast<float>(rng() % 4);
+    // CPU: literal.
+    const Tensor* bias = state.tensors.count(l.conv + ".bias") ? &state.tensors.at(l.conv + ".bias") : nullptr;
+    const Tensor in = l.input == LayerInput::Upsample2 ? ref::resize_bilinear_align_corners(x, conv_h, conv_w)
+                      : l.input == LayerInput::Unpool2 ? ref::maxunpool2x2(x, offsets, conv_h, conv_w)
+                                                       : x;
+    Tensor want = ref::conv2d_im2col(in, w, bias, {l.stride, l.stride, l.pad, l.pad, 1});
+    if (!l.bn.empty()) {
+        auto bn = [&](const char* s) -> const Tensor& { return state.tensors.at(l.bn + "." + s); };
+        want = ref::batchnorm(want, bn("weight"), bn("bias"), bn("running_mean"), bn("running_var"), l.eps);
+    }
+    if (l.residual) want = ref::add(want, shortcut);
+    if (l.relu) want = ref::relu(want);
+    // Device: folded, channels padded to multiples of 4 (as the networks run it).
+    const FoldedConv f = l.bn.empty() ? FoldedConv{w, *bias} : fold_conv_batchnorm(state, l.conv, l.bn, l.eps);
+    const int cin4 = round4(cin), cout4 = round4(cout);
+    auto gx = gpu::upload(g, padded_tokens(x, cin4), "validate.x");
+    auto gw = gpu::upload(g, ref::conv_weight_to_gemm(pad_conv_channels(f.weight, cout4, cin4)), "validate.w");
+    auto gb = gpu::upload(g, pad_vector(f.bias, cout4), "validate.b");
+    auto gsc = gpu::upload(g, padded_tokens(shortcut, cout4), "validate.shortcut");
+    auto gy = gpu::empty(g, {int64_t(oh) * ow, cout4}, "validate.y");
+    // Offsets packed as maxpool2x2_indices writes them: 4 channels' 2-bit offsets per uint.
+    Tensor packed({int64_t(l.in_h) * l.in_w * cin4 / 4});
+    for (int64_t p = 0; p < int64_t(l.in_h) * l.in_w; ++p)
+        for (int c = 0; c < cin; ++c) {
+            uint32_t bits;
+            std::memcpy(&bits, &packed.data[p * cin4 / 4 + c / 4], 4);
+            bits |= uint32_t(offsets.data[int64_t(c) * l.in_h * l.in_w + p]) << (2 * (c % 4));
+            std::memcpy(&packed.data[p * cin4 / 4 + c / 4], &bits, 4);
+        }
+    auto goff = gpu::upload(g, packed, "validate.offsets");
+    gpu::Conv2dShape shape{cin4, l.in_h, l.in_w, cout4, k, k, l.stride, l.stride, l.pad, l.pad, 1};
+    shape.input_hwc = shape.output_hwc = true;
+    const gpu::ConvEpilogue epilogue{l.residual ? &gsc : nullptr, l.relu, nullptr};
+    gpu::run_now(g, [&](vk::CommandSequence& s) {
+        if (l.input == LayerInput::Upsample2) {
+            gpu::conv2d_upsample2(s, shape, gx, gw, gb, gy, {}, epilogue);
+        } else if (l.input == LayerInput::Unpool2) {
+            gpu::Conv2dShape seen = shape;
+            seen.in_h = conv_h;
+            seen.in_w = conv_w;
+            gpu::conv2d_unpool2(s, seen, l.in_h, l.in_w, gx, goff, gw, gb, gy, {}, epilogue);
+        } else {
+            gpu::conv2d_gemm(s, shape, gx, gw, gb, gy, {}, epilogue);
+        }
+    });
+    const Tensor y = gpu::download(gy);
+    Tensor got({1, cout, oh, ow});
+    for (int64_t p = 0; p < int64_t(oh) * ow; ++p)
+        for (int c = 0; c < cout; ++c) got.data[c * int64_t(oh) * ow + p] = y.data[p * cout4 + c];
+    // fp32 sums of up to 9 * 2048 terms in another order, BatchNorm folded into the weights
+    // (one extra rounding each): 1e-4 abs-or-rel, 1e-3 where K > 4608.
+    const double tol = int64_t(cin) * k * k > 4608 ? 1e-3 : 1e-4;
+    const char* what = l.input == LayerInput::Upsample2 ? " (upsample, " : l.input == LayerInput::Unpool2 ? " (unpool, " : " (";
+    return compare_tensors(l.conv + what + (l.bn.empty() ? std::string("no BN") : "+" + l.bn) + ")", got, want, tol, tol,
+                           1e-9);
+}
+
+}  // namespace offnet::blocks

@@ -1,0 +1,27 @@
+// offnet validate's per-layer row for the CNNs (SNE-RoadSeg, FuseNet): one conv layer with its
+// real weights on a seeded random input of its real shape, the device's folded form (BatchNorm in
+// the weights, residual and ReLU in the epilogue, upsampling or unpooling in the im2col) against
+// the CPU reference's literal transform -> conv -> BatchNorm -> (+ shortcut) -> ReLU.
+#pragma once
+#include <string>
+
+#include "offnet/model.hpp"
+#include "offnet/validation.hpp"
+
+namespace offnet::blocks {
+
+enum class LayerInput { Plain, Upsample2, Unpool2 };
+
+struct ConvLayerCheck {
+    std::string conv, bn;  // entry prefixes; bn empty: no BatchNorm (a classifier)
+    int in_h = 0, in_w = 0;  // stored input (pooled for Unpool2)
+    int stride = 1, pad = 1;
+    LayerInput input = LayerInput::Plain;
+    int conv_h = 0, conv_w = 0;  // Unpool2: the unpooled size the conv sees
+    bool residual = false, relu = true;
+    float eps = 1e-5f;
+};
+
+ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const ConvLayerCheck& layer, uint32_t seed);
+
+}  // namespace offnet::blocks

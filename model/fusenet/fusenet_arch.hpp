@@ -1,0 +1,36 @@
+// FuseNet (fusenet-pytorch's FusenetGenerator, spec: docs/fusenet-spec.md): the block list every
+// other file of this folder walks, the checkpoint entries it defines, and checks.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "offnet/checkpoint.hpp"
+#include "offnet/model.hpp"
+#include "offnet/net_config.hpp"
+
+namespace offnet::fusenet {
+
+constexpr float kBatchNormEps = 1e-5f;
+
+// One CBR block: its convs' output channels, in order (each 3x3, pad 1, bias, then BN + ReLU;
+// the last decoder block's last conv has neither).
+struct Block {
+    std::string prefix;  // "CBR3_RGB_ENC"
+    int in = 0;
+    std::vector<int> outs;
+    std::string conv(size_t i) const { return prefix + "." + std::to_string(3 * i); }
+    std::string bn(size_t i) const { return prefix + "." + std::to_string(3 * i + 1); }
+};
+// Encoder block k (1..5) of stream "RGB" or "DEPTH"; decoder block k (5..1). `labels` sizes the
+// decoder's last conv.
+Block encoder_block(const std::string& stream, int k);
+Block decoder_block(int k, int labels);
+
+EntryList expected_entries(int labels);
+int labels_of(const StateDict& state);  // the decoder's last conv's output channels
+bool looks_like_fusenet(const StateDict& state);
+void validate_state_dict(const StateDict& state);
+ModelInfo model_info(const StateDict& state);
+StateDict random_state(int labels, uint32_t seed);
+
+}  // namespace offnet::fusenet

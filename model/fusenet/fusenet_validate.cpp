@@ -1,0 +1,47 @@
+// offnet validate for FuseNet: one row per conv layer (blocks::check_conv_layer: folded device
+// conv, the decoder's first convs reading the unpooled input, against the literal CPU layer),
+// then the whole network's logits, device against the CPU reference.
+#include "model/blocks/conv_layer_check.hpp"
+#include "model/fusenet/fusenet_arch.hpp"
+#include "model/fusenet/fusenet_models.hpp"
+
+namespace offnet::fusenet {
+
+std::vector<ValidationRow> validate_layers(Engine& engine, const StateDict& state, int width, int height) {
+    std::vector<ValidationRow> rows;
+    uint32_t seed = 1;
+    const int labels = labels_of(state);
+    auto check = [&](const Block& b, int h, int w, bool unpool, bool classifier_last) {
+        for (size_t i = 0; i < b.outs.size(); ++i) {
+            blocks::ConvLayerCheck c;
+            c.conv = b.conv(i);
+            const bool classifier = classifier_last && i + 1 == b.outs.size();
+            c.bn = classifier ? "" : b.bn(i);
+            c.relu = !classifier;
+            c.in_h = h;
+            c.in_w = w;
+            if (unpool && i == 0) {
+                c.input = blocks::LayerInput::Unpool2;
+                c.in_h = h / 2;
+                c.in_w = w / 2;
+                c.conv_h = h;
+                c.conv_w = w;
+            }
+            c.eps = kBatchNormEps;
+            rows.push_back(blocks::check_conv_layer(engine, state, c, seed));
+            seed += 3;
+        }
+    };
+    for (const char* stream : {"RGB", "DEPTH"})
+        for (int k = 1; k <= 5; ++k) check(encoder_block(stream, k), height >> (k - 1), width >> (k - 1), false, false);
+    for (int k = 5; k >= 1; --k) check(decoder_block(k, labels), height >> (k - 1), width >> (k - 1), true, k == 1);
+    const Tensor rgb = random_tensor({1, 3, height, width}, 101, 0.0f, 1.0f);
+    const Tensor depth = random_tensor({1, 1, height, width}, 102, 0.0f, 0.4f);
+    const Tensor got = make_device_model(engine, state, width, height, {})->forward(rgb, depth);
+    const Tensor want = make_cpu_model(state)->forward(rgb, depth);
+    // The PyTorch parity bar of tests/test_fusenet.cpp.
+    rows.push_back(compare_tensors("network.logits", got, want, 1e-3, 0, 1e-8));
+    return rows;
+}
+
+}  // namespace offnet::fusenet

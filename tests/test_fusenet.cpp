@@ -1,0 +1,202 @@
+// FuseNet: architecture read off the checkpoint, entries against the spec's list, the pooling ops
+// (tie rule, odd H/16), and parity of the CPU reference and the Vulkan forward pass with PyTorch
+// 1.13 on seeded random checkpoints written by scripts/make_fusenet_golden.py (our own PyTorch
+// definition with the published entry names; BatchNorm statistics calibrated, not identity;
+// sparse depth inputs, so all-zero pooling windows occur and the tie rule decides).
+//
+// Bar (the issue's): logits max abs <= 1e-3 and the class agrees on >= 99.99% of the pixels
+// (those whose reference margin exceeds 2e-3: 99.9% of them in these goldens). fp32 sums reordered
+// through 26 convs: measured below, NMSE bar 1e-8.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "host/ops/gpu_ops.hpp"
+#include "model/ref/ref_ops.hpp"
+#include "offnet/error.hpp"
+#include "offnet/model.hpp"
+#include "support/compare_op.hpp"
+#include "support/golden.hpp"
+#include "support/model_parity.hpp"
+
+using namespace offnet;
+
+namespace {
+
+const test::ModelParityBar kFuseNetBar{{1e-3, 0.0, 1e-8}, {1e-3, 1e-3, 1e-8}, 2e-3, 0.9999};
+
+std::string golden() { return test::fusenet_golden(0, "96x64,176x112"); }
+
+// Downloads a uint32 tensor (stored in a float32 GpuTensor) bit for bit.
+std::vector<uint32_t> download_bits(const gpu::GpuTensor& t) {
+    const Tensor f = gpu::download(t);
+    std::vector<uint32_t> out(f.data.size());
+    std::memcpy(out.data(), f.data.data(), out.size() * 4);
+    return out;
+}
+
+}  // namespace
+
+TEST(FuseNetModel, EntriesMatchTheSpecList) {
+    std::ifstream f(std::string(OFFNET_SOURCE_DIR) + "/tests/fixtures/spec/state_dict_fusenet.txt");
+    ASSERT_TRUE(f) << "spec list missing";
+    std::vector<std::pair<std::string, std::string>> spec;
+    for (std::string line; std::getline(f, line);) {
+        if (line.empty() || line[0] == '#') continue;
+        std::istringstream in(line);
+        std::string name, shape;
+        in >> name >> shape;
+        spec.emplace_back(name, shape == "scalar" ? "" : shape);
+    }
+    ASSERT_EQ(spec.size(), 268u);
+    const StateDict st = random_model_state("fusenet", 1);
+    ASSERT_EQ(st.size(), spec.size());
+    for (const auto& [name, shape] : spec) {
+        ASSERT_TRUE(st.contains(name)) << name;
+        if (!st.tensors.count(name)) continue;
+        std::string s;
+        for (int64_t d : st.tensors.at(name).shape) s += (s.empty() ? "" : "x") + std::to_string(d);
+        EXPECT_EQ(s, shape) << name;
+    }
+    const ModelInfo info = identify_model(st);
+    EXPECT_EQ(info.kind, ModelKind::FuseNet);
+    EXPECT_EQ(info.parameters, 44166146);  // the published code's (the paper says 50.0M)
+    EXPECT_EQ(info.size_multiple, 16);
+    EXPECT_EQ(info.second_input, SecondInput::Depth);
+    ASSERT_TRUE(info.paper_row.has_value());
+    EXPECT_DOUBLE_EQ(info.paper_row->iou, 66.0);
+}
+
+TEST(FuseNetModel, AnyLabelCountAndNamedErrors) {
+    StateDict st = random_model_state("fusenet", 2);
+    // 41 labels (the published NYU weights): only the classifier changes.
+    st.tensors["CBR1_RGB_DEC.3.weight"] = Tensor({41, 64, 3, 3});
+    st.tensors["CBR1_RGB_DEC.3.bias"] = Tensor({41});
+    EXPECT_EQ(identify_model(st).num_classes, 41);
+    EXPECT_FALSE(identify_model(st).paper_row.has_value());
+    st.tensors.erase("CBR3_DEPTH_ENC.6.weight");
+    try {
+        identify_model(st);
+        FAIL();
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("FuseNet"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("missing entry 'CBR3_DEPTH_ENC.6.weight'"), std::string::npos) << e.what();
+    }
+    const ModelInfo info = identify_model(random_model_state("fusenet", 3));
+    EXPECT_THROW(info.check_size(96, 72), Error);                                       // 72 % 16
+    EXPECT_NO_THROW(info.check_size(176, 112));                                         // H/16 = 7
+    EXPECT_THROW(info.check_inputs(Tensor({1, 3, 64, 96}), Tensor({1, 3, 64, 96})), Error);  // normals, not depth
+}
+
+TEST(FuseNetOps, MaxPool2x2IndicesFirstMaximumWins) {
+    // Ties on purpose: whole windows of zeros (post-ReLU), repeated maxima, and 1/8 of the values
+    // quantised so that equal maxima are common. The values are exact (a max picks one input); the
+    // offsets must equal the reference's first-maximum rule, element by element.
+    for (auto [c, h, w] : std::vector<std::array<int, 3>>{{4, 2, 2}, {8, 6, 10}, {64, 14, 22}, {12, 7, 9}}) {
+        SCOPED_TRACE(std::to_string(c) + "x" + std::to_string(h) + "x" + std::to_string(w));
+        Tensor x = random_tensor({1, c, h, w}, uint32_t(c * 100 + h), -1.0f, 1.0f);
+        for (int64_t i = 0; i < x.numel(); ++i) {
+            if (i % 3 == 0) x.data[i] = 0.0f;                                     // post-ReLU zeros
+            if (i % 8 == 1) x.data[i] = std::round(x.data[i] * 2.0f) / 2.0f;      // repeated values
+            x.data[i] = std::max(x.data[i], 0.0f);
+        }
+        const auto [want_y, want_off] = ref::maxpool2x2_with_offsets(x);
+        gpu::Gpu& g = test::test_gpu();
+        auto gx = gpu::upload(g, ref::chw_to_tokens(x), "x");
+        const int64_t out_px = int64_t(h / 2) * (w / 2);
+        auto gy = gpu::empty(g, {out_px, c}, "y"), goff = gpu::empty(g, {out_px * c / 4}, "offsets");
+        gpu::run_now(g, [&](vk::CommandSequence& s) { gpu::maxpool2x2_indices(s, gx, c, h, w, gy, goff); });
+        EXPECT_CLOSE(ref::tokens_to_chw(gpu::download(gy), h / 2, w / 2), want_y, (test::Tolerance{0, 0, 0}));
+        const std::vector<uint32_t> bits = download_bits(goff);
+        int64_t wrong = 0, ties = 0;
+        for (int64_t p = 0; p < out_px; ++p)
+            for (int ch = 0; ch < c; ++ch) {
+                const uint32_t got = (bits[p * c / 4 + ch / 4] >> (2 * (ch % 4))) & 3u;
+                wrong += got != uint32_t(want_off.data[int64_t(ch) * out_px + p]);
+                ties += want_y.data[int64_t(ch) * out_px + p] == 0.0f;
+            }
+        EXPECT_EQ(wrong, 0);
+        if (h > 2) {
+            EXPECT_GT(ties, 0) << "no tie exercised";
+        }
+    }
+}
+
+TEST(FuseNetOps, Conv2dOfUnpooledInputIncludingOddSizes) {
+    // conv of max_unpool2d(x, offsets) against the CPU's unpool then conv; unpooled sizes 2h and
+    // 2h + 1 (unpool5's output_size at H/16 = 7). Same 2e-4 bound as the implicit-GEMM conv
+    // tests (the unpooling itself is exact: a value or zero).
+    const test::Tolerance tol{2e-4, 2e-4, 1e-10};
+    for (auto [cin, h, w, cout, oh, ow] :
+         std::vector<std::array<int, 6>>{{4, 2, 3, 8, 4, 6}, {8, 3, 5, 12, 7, 11}, {64, 5, 4, 16, 10, 9}}) {
+        SCOPED_TRACE(std::to_string(cin) + " " + std::to_string(oh) + "x" + std::to_string(ow));
+        const uint32_t s = uint32_t(cin * 7 + oh);
+        const Tensor x = random_tensor({1, cin, h, w}, s), wt = random_tensor({cout, cin, 3, 3}, s + 1);
+        const Tensor b = random_tensor({cout}, s + 2);
+        Tensor off({1, cin, h, w});
+        Tensor packed({int64_t(h) * w * cin / 4});
+        for (int64_t i = 0; i < off.numel(); ++i) off.data[i] = float((i * 7 + s) % 4);
+        for (int64_t p = 0; p < int64_t(h) * w; ++p)
+            for (int c = 0; c < cin; ++c) {
+                uint32_t bits;
+                std::memcpy(&bits, &packed.data[p * cin / 4 + c / 4], 4);
+                bits |= uint32_t(off.data[int64_t(c) * h * w + p]) << (2 * (c % 4));
+                std::memcpy(&packed.data[p * cin / 4 + c / 4], &bits, 4);
+            }
+        const Tensor want =
+            ref::chw_to_tokens(ref::conv2d(ref::maxunpool2x2(x, off, oh, ow), wt, &b, {1, 1, 1, 1, 1}));
+        gpu::Gpu& g = test::test_gpu();
+        auto gx = gpu::upload(g, ref::chw_to_tokens(x), "x"), goff = gpu::upload(g, packed, "offsets");
+        auto gw = gpu::upload(g, ref::conv_weight_to_gemm(wt), "w"), gb = gpu::upload(g, b, "b");
+        auto gy = gpu::empty(g, {int64_t(oh) * ow, cout}, "y");
+        gpu::Conv2dShape shape{cin, oh, ow, cout, 3, 3, 1, 1, 1, 1, 1};
+        shape.input_hwc = shape.output_hwc = true;
+        gpu::run_now(g, [&](vk::CommandSequence& q) { gpu::conv2d_unpool2(q, shape, h, w, gx, goff, gw, gb, gy); });
+        EXPECT_CLOSE(gpu::download(gy), want, tol);
+    }
+}
+
+TEST(FuseNetOps, MeanFusionEpilogue) {
+    // (relu(conv + bias) + other) / 2: two roundings past the conv's; the Conv2dGemm bound.
+    const test::Tolerance tol{2e-4, 2e-4, 1e-10};
+    const Tensor x = random_tensor({1, 8, 5, 7}, 11), wt = random_tensor({12, 8, 3, 3}, 12), b = random_tensor({12}, 13);
+    const Tensor other = random_tensor({35, 12}, 14);
+    const Tensor conv = ref::chw_to_tokens(ref::conv2d(x, wt, &b, {1, 1, 1, 1, 1}));
+    const Tensor want = ref::mul(ref::add(ref::relu(conv), other), Tensor(conv.shape, 0.5f));
+    gpu::Gpu& g = test::test_gpu();
+    auto gx = gpu::upload(g, ref::chw_to_tokens(x), "x"), go = gpu::upload(g, other, "other");
+    auto gw = gpu::upload(g, ref::conv_weight_to_gemm(wt), "w"), gb = gpu::upload(g, b, "b");
+    auto gy = gpu::empty(g, {35, 12}, "y");
+    gpu::Conv2dShape shape{8, 5, 7, 12, 3, 3, 1, 1, 1, 1, 1};
+    shape.input_hwc = shape.output_hwc = true;
+    gpu::run_now(g, [&](vk::CommandSequence& q) {
+        gpu::conv2d_gemm(q, shape, gx, gw, gb, gy, {}, {nullptr, true, &go, true});
+    });
+    EXPECT_CLOSE(gpu::download(gy), want, tol);
+}
+
+TEST(FuseNetParity, At96x64CpuAndDeviceZipCheckpoint) {
+    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    const std::string dir = golden();
+    test::check_model_against_torch(dir + "/weights.pth", dir + "/96x64", true, true, kFuseNetBar);
+}
+
+TEST(FuseNetParity, At176x112OddSixteenthCpuAndDeviceLegacyCheckpoint) {
+    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    const std::string dir = golden();
+    test::check_model_against_torch(dir + "/weights_legacy.pth", dir + "/176x112", true, true, kFuseNetBar);
+}
+
+TEST(FuseNetModel, Fp16StorageIsAClearError) {
+    GpuNetworkOptions fp16;
+    fp16.fp16_storage = true;
+    try {
+        load_device_model(test::test_engine(), random_model_state("fusenet", 4), 64, 32, fp16);
+        FAIL();
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("FuseNet"), std::string::npos) << e.what();
+    }
+}
