@@ -2,12 +2,14 @@
 // per-stage times and the GPU-vs-CPU agreement of the pipeline on the first frame.
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 
 #include "apps/app_common.hpp"
 #include "apps/frames.hpp"
 #include "offnet/error.hpp"
+#include "offnet/model.hpp"
 #include "offnet/validation.hpp"
 
 namespace offnet::cli {
@@ -20,15 +22,33 @@ int run_demo(const Args& args) {
     std::vector<OrfdFrame> frames = list_orfd_frames(data, "", kOrfdInferParts);
     require_complete(frames);
     StateDict weights;
-    if (!opt.geometric) weights = load_weights(args, false);
+    std::string model_name = "geometric baseline (no --weights)";
+    if (!opt.geometric) {
+        weights = load_weights(args, false);
+        const ModelInfo info = identify_model(weights);
+        model_name = info.name;
+        const bool no_sparse = std::none_of(frames.begin(), frames.end(), [](const OrfdFrame& f) {
+            return std::filesystem::exists(f.sparse_depth);
+        });
+        if (info.kind == ModelKind::FuseNet && opt.depth_input == DepthInput::Auto && no_sparse) {
+            // The bundled frames have dense depth only (no scan, no sparse_depth/).
+            std::printf("note: these frames carry no LiDAR scan or sparse depth: FuseNet gets their dense depth "
+                        "(--depth-input dense)\n");
+            opt.depth_input = DepthInput::Dense;
+        }
+    }
     Engine engine(device_options(args));
     std::printf("offnet demo: %zu ORFD frame(s) from %s on %s, model: %s\n", frames.size(), data.c_str(),
-                engine.device().name.c_str(), opt.geometric ? "geometric baseline (no --weights)" : "OFF-Net");
+                engine.device().name.c_str(), model_name.c_str());
     FreespaceRunner runner(&engine, opt.geometric ? nullptr : &weights, opt);
     std::map<std::string, double> stage_ms;
     Progress progress(frames.size(), "demo");
     std::vector<FrameJob> jobs;
-    for (const auto& f : frames) jobs.push_back({FrameFiles{f.timestamp, f.image, f.dense_depth, "", f.calib, ""}, "", {}});
+    for (const auto& f : frames)
+        jobs.push_back({FrameFiles{f.timestamp, f.image, f.dense_depth, "", f.calib, "",
+                                   std::filesystem::exists(f.sparse_depth) ? f.sparse_depth : ""},
+                        "",
+                        {}});
     // Pipelined like infer and eval: frame t+1's sensor pipeline runs while the network runs frame t.
     double first_frame_s = 0;
     size_t done = 0;

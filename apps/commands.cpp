@@ -122,6 +122,7 @@ const std::vector<Command>& commands() {
               {"split", "NAME", "split of an ORFD root: training, validation or testing (default)"},
               {"image", "FILE", "one frame: RGB image"},
               {"depth", "FILE", "one frame: dense depth uint16 PNG"},
+              {"sparse-depth", "FILE", "one frame: sparse depth uint16 PNG (a sparse-depth model without --lidar)"},
               {"lidar", "FILE", "one frame: LiDAR .bin scan"},
               {"calib", "FILE", "one frame: calibration"},
               {"out", "DIR", "output folder", true},

@@ -24,10 +24,11 @@ std::vector<FrameJob> collect_frames(const Args& args, bool need_gt) {
         j.files.image = args.get("image");
         j.files.depth = args.get("depth");
         j.files.lidar = args.get("lidar");
+        j.files.sparse = args.get("sparse-depth");
         j.files.calib = args.get("calib");
         j.files.gt = args.get("gt");
         j.files.name = fs::path(j.files.image).stem().string();
-        for (const auto* p : {&j.files.image, &j.files.depth, &j.files.lidar, &j.files.calib})
+        for (const auto* p : {&j.files.image, &j.files.depth, &j.files.lidar, &j.files.sparse, &j.files.calib})
             if (!p->empty() && !fs::exists(*p)) j.missing.push_back(*p);
         if (need_gt && (j.files.gt.empty() || !fs::exists(j.files.gt)))
             j.missing.push_back(j.files.gt.empty() ? "(no --gt given)" : j.files.gt);
@@ -44,6 +45,7 @@ std::vector<FrameJob> collect_frames(const Args& args, bool need_gt) {
         j.files.image = f.image;
         j.files.calib = f.calib;
         j.files.gt = f.gt;
+        if (fs::exists(f.sparse_depth)) j.files.sparse = f.sparse_depth;
         if (fs::exists(f.dense_depth))
             j.files.depth = f.dense_depth;
         else if (fs::exists(f.lidar))
@@ -56,7 +58,8 @@ std::vector<FrameJob> collect_frames(const Args& args, bool need_gt) {
 }
 
 std::vector<FlagSpec> runner_flags() {
-    return {{"model", "offnet|geometric", "OFF-Net (needs --weights; default) or the geometric baseline"},
+    return {{"model", "network|geometric", "the checkpoint's network (needs --weights; default) or the geometric baseline"},
+            {"depth-input", "sparse|dense", "a depth-input model's depth (FuseNet default sparse, RoadSeg dense)"},
             {"format", "orfd|kitti", "calibration/depth/scan conventions (default orfd)"},
             {"size", "WxH", "network input size, multiples of 32 (default 1280x704)"},
             {"fp16-storage", nullptr, "store the network's weights and activations as fp16 (fp32 arithmetic; device only)"},
@@ -67,16 +70,22 @@ std::vector<FlagSpec> runner_flags() {
 
 RunnerOptions runner_options(const Args& args) {
     RunnerOptions o;
-    const std::string model = args.get("model", "offnet");
-    if (model != "offnet" && model != "geometric") throw UsageError("--model must be offnet or geometric, got '" + model + "'");
+    const std::string model = args.get("model", "network");
+    // "offnet": the name this flag had when OFF-Net was the only network.
+    if (model != "network" && model != "offnet" && model != "geometric")
+        throw UsageError("--model must be network or geometric, got '" + model + "'");
     o.geometric = model == "geometric";
+    const std::string depth_input = args.get("depth-input", "auto");
+    if (depth_input != "auto" && depth_input != "sparse" && depth_input != "dense")
+        throw UsageError("--depth-input must be sparse or dense, got '" + depth_input + "'");
+    o.depth_input = depth_input == "sparse" ? DepthInput::Sparse : depth_input == "dense" ? DepthInput::Dense : DepthInput::Auto;
     const std::string format = args.get("format", "orfd");
     if (format != "orfd" && format != "kitti") throw UsageError("--format must be orfd or kitti, got '" + format + "'");
     o.kitti = format == "kitti";
     args.get_size("size", o.net_width, o.net_height);
     o.fp16_storage = args.has("fp16-storage");
-    if (o.net_width % 32 || o.net_height % 32)
-        throw UsageError("--size " + args.get("size") + ": width and height must be multiples of 32 (e.g. 1280x704)");
+    if (o.net_width % 16 || o.net_height % 16 || o.net_width < 32 || o.net_height < 32)
+        throw UsageError("--size " + args.get("size") + ": width and height must be multiples of 32 (16 for FuseNet), e.g. 1280x704");
     o.geometric_params.max_angle_deg = static_cast<float>(args.get_double("max-angle", o.geometric_params.max_angle_deg));
     o.geometric_params.max_height_m = static_cast<float>(args.get_double("max-height", o.geometric_params.max_height_m));
     o.geometric_params.ransac_iterations = args.get_int("ransac-iterations", o.geometric_params.ransac_iterations);

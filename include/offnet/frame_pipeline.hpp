@@ -30,6 +30,7 @@ struct FrameConfig {
     ProjectionParams projection{};       // LiDAR input only; its width/height must equal the above
     int net_width = 0, net_height = 0;   // network size (multiples of 32); 0 = no rgb/sn stage
     bool compute_normals = true;         // false: stop after dense depth (no normals, rgb, sn)
+    SneOptions sne;                      // which published SNE (ORFD's by default)
 };
 
 // Exactly one of lidar / dense_depth. rgb (HWC RGB, any size) is optional; without it the rgb
@@ -50,7 +51,7 @@ struct FrameResults {
     std::vector<StageTime> stage_times;
 };
 
-// Checks a config (sizes, projection size, net size multiple of 32); Error naming the problem.
+// Checks a config (sizes, projection size, net size multiple of 16); Error naming the problem.
 void check_frame_config(const FrameConfig& config);
 
 class FramePipeline {

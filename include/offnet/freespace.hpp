@@ -23,13 +23,20 @@ struct FrameFiles {
     std::string lidar;   // LiDAR .bin (used when depth is empty)
     std::string calib;   // calibration file
     std::string gt;      // ground truth (eval only)
+    std::string sparse;  // sparse depth uint16 PNG (optional: a depth-input model's sparse input
+                         // when the frame has a dense depth and no scan; ORFD's sparse_depth/)
 };
 
+// The depth a depth-input model (FuseNet, RoadSeg with depth) is given: Auto = the model's own
+// (FuseNet: sparse, the paper's "RGB + sparse depth" row; RoadSeg: dense).
+enum class DepthInput { Auto, Sparse, Dense };
+
 struct RunnerOptions {
-    bool geometric = false;          // geometric baseline instead of OFF-Net
+    bool geometric = false;          // geometric baseline instead of the checkpoint's network
     bool kitti = false;              // KITTI calib / scan / depth conventions instead of ORFD
     int net_width = 1280, net_height = 704;
     bool fp16_storage = false;       // GpuNetworkOptions::fp16_storage (Vulkan device only)
+    DepthInput depth_input = DepthInput::Auto;
     GeometricParams geometric_params;
 };
 
@@ -49,6 +56,7 @@ struct LoadedFrame {
     Tensor depth;        // H x W metres (dense-depth input)
     PointCloud cloud;    // LiDAR input
     bool has_depth = false;
+    Tensor sparse;       // H x W metres from FrameFiles::sparse (dense-depth frames, sparse-depth models)
     CameraIntrinsics intrinsics;  // true intrinsics (no SNE shift)
     ProjectionParams projection{};  // LiDAR input only
 };
@@ -83,6 +91,8 @@ public:
     const RunnerOptions& options() const;
     // The network's description (inputs, output size); nullptr for the geometric baseline.
     const ModelInfo* model() const;
+    // The network takes sparse depth (FuseNet by default, or --depth-input sparse).
+    bool wants_sparse_depth() const;
 
 private:
     struct Impl;

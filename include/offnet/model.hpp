@@ -52,7 +52,7 @@ struct GpuNetworkOptions {
     bool fp16_storage = false;
 };
 
-enum class ModelKind { OffNet, SneRoadSeg, RoadSegDepth };
+enum class ModelKind { OffNet, SneRoadSeg, RoadSegDepth, FuseNet };
 enum class SecondInput { Normals, Depth };
 
 // A row of the ORFD paper's comparison table (percent).

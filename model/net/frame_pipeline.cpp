@@ -37,8 +37,8 @@ void check_frame_config(const FrameConfig& c) {
     require(c.projection.width == 0 || (c.projection.width == c.width && c.projection.height == c.height),
             "frame pipeline: the projection's image size differs from the sensor size");
     require((c.net_width == 0 && c.net_height == 0) ||
-                (c.net_width > 0 && c.net_height > 0 && c.net_width % 32 == 0 && c.net_height % 32 == 0),
-            "frame pipeline: network size must be positive multiples of 32 (or 0x0 for none), got " +
+                (c.net_width > 0 && c.net_height > 0 && c.net_width % 16 == 0 && c.net_height % 16 == 0),
+            "frame pipeline: network size must be positive multiples of 16 (or 0x0 for none), got " +
                 std::to_string(c.net_width) + "x" + std::to_string(c.net_height));
 }
 
@@ -106,7 +106,7 @@ struct FramePipeline::Impl {
             s.mark("rasterize");
         }
         if (cfg.compute_normals) {
-            gpu::sne_normals(s, dense, cfg.intrinsics, cfg.shift_cy_by_8, normals);
+            gpu::sne_normals(s, dense, cfg.intrinsics, cfg.shift_cy_by_8, normals, cfg.sne);
             s.mark("sne");
         }
         if (cfg.compute_normals && cfg.net_width > 0) {
@@ -227,7 +227,7 @@ FrameResults CpuFramePipeline::run(const FrameInputs& in, bool intermediates) co
         return r;
     }
     t0 = Clock::now();
-    Tensor normals = sne_normals_ref(dense, c.intrinsics, c.shift_cy_by_8);
+    Tensor normals = sne_normals_ref(dense, c.intrinsics, c.shift_cy_by_8, c.sne);
     r.stage_times.push_back({"sne", ms_since(t0)});
     if (c.net_width > 0) {
         t0 = Clock::now();

@@ -25,7 +25,8 @@ struct FreespaceRunner::Impl {
                std::equal(std::begin(a.projection.M), std::end(a.projection.M), std::begin(b.projection.M)) &&
                std::equal(std::begin(a.projection.keep_row), std::end(a.projection.keep_row),
                           std::begin(b.projection.keep_row)) &&
-               a.net_width == b.net_width && a.net_height == b.net_height;
+               a.net_width == b.net_width && a.net_height == b.net_height &&
+               a.sne.gradient == b.sne.gradient && a.sne.mask_nonpositive_y == b.sne.mask_nonpositive_y;
     }
 };
 
@@ -33,15 +34,18 @@ FreespaceRunner::FreespaceRunner(Engine* engine, const StateDict* weights, const
     : impl_(std::make_unique<Impl>()) {
     impl_->engine = engine;
     impl_->options = options;
-    require(options.net_width % 32 == 0 && options.net_height % 32 == 0 && options.net_width >= 32 &&
-                options.net_height >= 32,
-            "network size " + std::to_string(options.net_width) + "x" + std::to_string(options.net_height) +
-                " is not a multiple of 32 (e.g. 1280x704)");
+    if (options.geometric)
+        require(options.net_width % 32 == 0 && options.net_height % 32 == 0 && options.net_width >= 32 &&
+                    options.net_height >= 32,
+                "network size " + std::to_string(options.net_width) + "x" + std::to_string(options.net_height) +
+                    " is not a multiple of 32 (e.g. 1280x704)");
     if (!options.geometric) {
         require(weights != nullptr, "a network needs --weights (or use --model geometric)");
         require(engine || !options.fp16_storage, "fp16 storage needs a Vulkan device (not the CPU reference)");
         impl_->info = identify_model(*weights);
         impl_->info.check_size(options.net_width, options.net_height);
+        require(options.depth_input == DepthInput::Auto || impl_->info.second_input == SecondInput::Depth,
+                impl_->info.name + " takes normals, not a depth input: --depth-input does not apply");
         if (engine) {
             GpuNetworkOptions net_options;
             net_options.fp16_storage = options.fp16_storage;
@@ -53,6 +57,13 @@ FreespaceRunner::FreespaceRunner(Engine* engine, const StateDict* weights, const
 }
 
 FreespaceRunner::~FreespaceRunner() = default;
+
+bool FreespaceRunner::wants_sparse_depth() const {
+    const ModelInfo* m = model();
+    if (!m || m->second_input != SecondInput::Depth) return false;
+    const DepthInput d = impl_->options.depth_input;
+    return d == DepthInput::Sparse || (d == DepthInput::Auto && m->kind == ModelKind::FuseNet);
+}
 const RunnerOptions& FreespaceRunner::options() const { return impl_->options; }
 const ModelInfo* FreespaceRunner::model() const { return impl_->options.geometric ? nullptr : &impl_->info; }
 
@@ -86,6 +97,17 @@ LoadedFrame FreespaceRunner::load(const FrameFiles& files) const {
         f.intrinsics = c.intrinsics();
         if (files.depth.empty()) f.projection = orfd_projection(c, f.rgb.width, f.rgb.height);
     }
+    if (!files.depth.empty() && wants_sparse_depth()) {
+        // A sparse-depth model on a dense-depth frame: the frame's own sparse depth PNG.
+        require(!files.sparse.empty(), "frame '" + files.name + "': " + model()->name +
+                                           " takes sparse depth (--depth-input sparse): give a LiDAR scan or a "
+                                           "sparse depth PNG (ORFD sparse_depth/), or use --depth-input dense");
+        f.sparse = read_depth_png(files.sparse, opt.kitti ? 1000.0f : 256.0f);
+        require(f.sparse.dim(0) == f.rgb.height && f.sparse.dim(1) == f.rgb.width,
+                files.sparse + ": sparse depth is " + std::to_string(f.sparse.dim(1)) + "x" +
+                    std::to_string(f.sparse.dim(0)) + " but the image is " + std::to_string(f.rgb.width) + "x" +
+                    std::to_string(f.rgb.height));
+    }
     if (!files.depth.empty()) {
         f.depth = read_depth_png(files.depth, opt.kitti ? 1000.0f : 256.0f);
         f.has_depth = true;
@@ -113,6 +135,9 @@ PreparedFrame FreespaceRunner::prepare(LoadedFrame frame) {
     cfg.shift_cy_by_8 = !opt.kitti;
     cfg.intrinsics = frame.intrinsics;
     cfg.projection = frame.projection;
+    // SNE-RoadSeg was trained on its own SNE: on KITTI road that masks Y <= 0 (ORFD's copy does not).
+    const ModelInfo* m = model();
+    cfg.sne.mask_nonpositive_y = opt.kitti && m && m->kind == ModelKind::SneRoadSeg;
     FrameInputs in;
     in.rgb = &p.rgb;
     if (frame.has_depth)
@@ -129,6 +154,7 @@ PreparedFrame FreespaceRunner::prepare(LoadedFrame frame) {
         CpuFramePipeline cpu(cfg);
         p.sensor = cpu.run(in, true);
     }
+    if (!frame.sparse.data.empty()) p.sensor.sparse = std::move(frame.sparse);
     return p;
 }
 
@@ -150,8 +176,11 @@ FrameOutput FreespaceRunner::finish(PreparedFrame frame) {
         out.prediction.probability.assign(out.prediction.class_map.begin(), out.prediction.class_map.end());
     } else {
         const bool depth = impl_->info.second_input == SecondInput::Depth;
+        if (depth && wants_sparse_depth())
+            require(!fr.sparse.data.empty(), "frame has no sparse depth for " + impl_->info.name);
+        const Tensor& depth_m = depth && wants_sparse_depth() ? fr.sparse : fr.dense;
         const Tensor second =
-            depth ? depth_network_input(fr.dense, opt.kitti ? 1000.0f : 256.0f, opt.net_width, opt.net_height) : fr.sn;
+            depth ? depth_network_input(depth_m, opt.kitti ? 1000.0f : 256.0f, opt.net_width, opt.net_height) : fr.sn;
         out.logits = impl_->gpu_net ? impl_->gpu_net->forward(fr.rgb, second) : impl_->cpu_net->forward(fr.rgb, second);
         out.prediction = prediction_from_logits(out.logits);
     }

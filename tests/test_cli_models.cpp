@@ -1,0 +1,174 @@
+// Every model through the same subcommands and the frame pipeline: `offnet net` with the input
+// flag the model takes (and a usage error naming the right flag otherwise), the runner giving a
+// depth model the depth it asks for (FuseNet: sparse by default), infer/eval/bench/validate on
+// SNE-RoadSeg and FuseNet, and eval printing each model's paper row. Small sizes (lavapipe).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "offnet/error.hpp"
+#include "offnet/freespace.hpp"
+#include "offnet/model.hpp"
+#include "offnet/sensor_io.hpp"
+#include "offnet/sensor_ref.hpp"
+#include "support/compare.hpp"
+#include "support/golden.hpp"
+
+namespace fs = std::filesystem;
+using namespace offnet;
+using offnet::test::run_command;
+
+namespace {
+
+std::string dir() { return std::string(OFFNET_BINARY_DIR) + "/cli_models"; }
+
+std::string read_file(const std::string& p) {
+    std::ifstream f(p, std::ios::binary);
+    std::stringstream s;
+    s << f.rdbuf();
+    return s.str();
+}
+
+// Runs the CLI, output to `log`; returns the exit status.
+int cli(const std::string& args, const std::string& log) {
+    return run_command(std::string(OFFNET_CLI) + " " + args + " > " + log + " 2>&1");
+}
+
+// A seeded random checkpoint of `arch` as safetensors (made once per test binary run).
+std::string weights(const std::string& arch) {
+    const std::string path = dir() + "/" + arch + ".safetensors";
+    if (!fs::exists(path)) {
+        fs::create_directories(dir());
+        save_safetensors(path, random_model_state(arch, 7));
+    }
+    return path;
+}
+
+// Synthetic ORFD-layout frames with dense and sparse depth, LiDAR, ground truth.
+const std::string& dataset() {
+    static const std::string root = [] {
+        const std::string r = dir() + "/synthetic";
+        if (!fs::exists(r + "/complete")) {
+            fs::remove_all(r);
+            EXPECT_EQ(run_command(std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR +
+                                  "/scripts/make_synthetic_orfd.py --out " + r +
+                                  " --width 160 --height 96 --splits testing --sequences 1 --frames 2 --seed 5"
+                                  " > /dev/null && touch " + r + "/complete"),
+                      0);
+        }
+        return r;
+    }();
+    return root;
+}
+
+}  // namespace
+
+TEST(CliModels, NetTakesTheInputTheModelNeeds) {
+    fs::create_directories(dir());
+    const std::string rgb = dir() + "/rgb.npy", depth = dir() + "/depth.npy", sn = dir() + "/sn.npy";
+    save_npy(rgb, random_tensor({1, 3, 32, 64}, 1, 0.0f, 1.0f));
+    save_npy(depth, random_tensor({1, 1, 32, 64}, 2, 0.0f, 0.3f));
+    save_npy(sn, random_tensor({1, 3, 32, 64}, 3, -1.0f, 1.0f));
+    const std::string w = weights("fusenet"), log = dir() + "/net.log", out = dir() + "/logits.npy";
+    ASSERT_EQ(cli("net --weights " + w + " --rgb " + rgb + " --depth " + depth + " --out " + out, log), 0) << read_file(log);
+    // The device's logits against the CPU reference in this process (the parity tests' bar).
+    const StateDict st = load_checkpoint(w);
+    const Tensor want = load_cpu_model(st)->forward(load_npy(rgb), load_npy(depth));
+    EXPECT_CLOSE(load_npy(out), want, (test::Tolerance{1e-3, 0, 1e-8}));
+    // Normals to a depth model: a usage error (exit 2) naming the flag it needs.
+    EXPECT_EQ(cli("net --weights " + w + " --rgb " + rgb + " --sn " + sn + " --out " + out, log), 2);
+    EXPECT_NE(read_file(log).find("--depth"), std::string::npos) << read_file(log);
+    EXPECT_EQ(cli("net --weights " + weights("sne-roadseg") + " --rgb " + rgb + " --depth " + depth + " --out " + out, log), 2);
+    EXPECT_NE(read_file(log).find("give --sn"), std::string::npos) << read_file(log);
+    // A size FuseNet cannot take (multiples of 16): exit 1 with the rule.
+    save_npy(rgb, Tensor({1, 3, 40, 64}));
+    save_npy(depth, Tensor({1, 1, 40, 64}));
+    EXPECT_EQ(cli("net --weights " + w + " --rgb " + rgb + " --depth " + depth + " --out " + out, log), 1);
+    EXPECT_NE(read_file(log).find("multiple of 16"), std::string::npos) << read_file(log);
+}
+
+TEST(CliModels, RunnerGivesFuseNetTheSparseDepth) {
+    if (!test::python_torch_available()) GTEST_SKIP() << "python3 with numpy/cv2 missing";
+    const std::string seq = dataset() + "/testing";
+    std::string seq_dir;
+    for (const auto& e : fs::directory_iterator(seq)) seq_dir = e.path().string();
+    std::string ts;
+    for (const auto& e : fs::directory_iterator(seq_dir + "/image_data")) ts = e.path().stem().string();
+    FrameFiles files{ts, seq_dir + "/image_data/" + ts + ".png", seq_dir + "/dense_depth/" + ts + ".png", "",
+                     seq_dir + "/calib/" + ts + ".txt", "", seq_dir + "/sparse_depth/" + ts + ".png"};
+    const StateDict st = load_checkpoint(weights("fusenet"));
+    RunnerOptions opt;
+    opt.net_width = 64;
+    opt.net_height = 32;
+    FreespaceRunner runner(nullptr, &st, opt);  // CPU reference end to end
+    ASSERT_TRUE(runner.wants_sparse_depth());
+    const Tensor got = runner.run(files).logits;
+    // What the published loader gives it: the sparse PNG / 65535, resized bilinearly.
+    const ImageU8 img = read_rgb(files.image);
+    const Tensor rgb = prepare_rgb(img, 64, 32);
+    const Tensor sparse = depth_network_input(read_depth_png(files.sparse, 256.0f), 256.0f, 64, 32);
+    const Tensor dense = depth_network_input(read_depth_png(files.depth, 256.0f), 256.0f, 64, 32);
+    const auto model = load_cpu_model(st);
+    EXPECT_CLOSE(got, model->forward(rgb, sparse), (test::Tolerance{0, 0, 0}));
+    opt.depth_input = DepthInput::Dense;
+    FreespaceRunner dense_runner(nullptr, &st, opt);
+    const Tensor got_dense = dense_runner.run(files).logits;
+    EXPECT_CLOSE(got_dense, model->forward(rgb, dense), (test::Tolerance{0, 0, 0}));
+    EXPECT_FALSE(test::compare(got_dense, got, {1e-6, 0, 0}).passed({1e-6, 0, 0})) << "sparse and dense gave the same";
+    // No sparse file and no scan: a clear error naming the choice.
+    files.sparse.clear();
+    FreespaceRunner again(nullptr, &st, RunnerOptions{false, false, 64, 32});
+    try {
+        again.run(files);
+        FAIL();
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("--depth-input dense"), std::string::npos) << e.what();
+    }
+    // --depth-input with a normals model is an error.
+    RunnerOptions sne_opt{false, false, 64, 32};
+    sne_opt.depth_input = DepthInput::Sparse;
+    const StateDict sne = load_checkpoint(weights("sne-roadseg"));
+    EXPECT_THROW(FreespaceRunner(nullptr, &sne, sne_opt), Error);
+}
+
+TEST(CliModels, InferEvalBenchValidateRunEveryModel) {
+    if (!test::python_torch_available()) GTEST_SKIP() << "python3 with numpy/cv2 missing";
+    const std::string log = dir() + "/run.log";
+    struct Case {
+        const char* arch;
+        const char* size;
+        const char* paper;  // the start of the model's paper row, or nullptr
+    };
+    for (const Case& c : {Case{"fusenet", "64x48", "paper FuseNet"}, Case{"sne-roadseg", "64x64", "paper SNE-RoadSeg"}}) {
+        SCOPED_TRACE(c.arch);
+        const std::string w = weights(c.arch), out = dir() + "/infer_" + c.arch;
+        fs::remove_all(out);
+        ASSERT_EQ(cli("infer --weights " + w + " --data " + dataset() + " --size " + c.size + " --out " + out, log), 0)
+            << read_file(log);
+        size_t masks = 0;
+        for (const auto& e : fs::recursive_directory_iterator(out)) masks += e.path().string().find("_mask.png") != std::string::npos;
+        EXPECT_EQ(masks, 2u);
+        const std::string json = dir() + "/eval_" + std::string(c.arch) + ".json";
+        ASSERT_EQ(cli("eval --weights " + w + " --data " + dataset() + " --size " + c.size + " --json " + json, log), 0)
+            << read_file(log);
+        EXPECT_NE(read_file(log).find(c.paper), std::string::npos) << read_file(log);
+        EXPECT_NE(read_file(json).find(std::string("\"model\": \"") + c.arch), std::string::npos) << read_file(json);
+        ASSERT_EQ(cli(std::string("bench --variant ") + c.arch + " --size " + c.size + " --rounds 1 --no-sensor --profile",
+                      log),
+                  0)
+            << read_file(log);
+        const std::string bench = read_file(log);
+        EXPECT_NE(bench.find(c.arch == std::string("fusenet") ? "44166146" : "201324806"), std::string::npos) << bench;
+        EXPECT_NE(bench.find("GFLOP per frame"), std::string::npos) << bench;
+        EXPECT_NE(bench.find("device memory"), std::string::npos) << bench;
+    }
+    // validate: a row per conv layer and the whole network, all within their tolerances.
+    const std::string vjson = dir() + "/validate_fusenet.json";
+    ASSERT_EQ(cli("validate --variant fusenet --size 64x32 --json " + vjson, log), 0) << read_file(log);
+    const std::string v = read_file(log);
+    EXPECT_NE(v.find("CBR5_RGB_DEC.0 (unpool"), std::string::npos) << v;
+    EXPECT_NE(v.find("CBR1_RGB_DEC.3 (no BN)"), std::string::npos) << v;
+    EXPECT_NE(v.find("network.logits"), std::string::npos) << v;
+}
