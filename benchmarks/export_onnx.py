@@ -3,7 +3,7 @@
 `offnet bench --weights` reads) and OUT/<model>.onnx (torch.onnx.export, opset 14, inputs rgb
 1x3xHxW and `second`: normals 1x3xHxW or depth 1x1xHxW), for benchmarks/ort_compare.sh.
 --model: offnet-b1..b5 (scripts/torch_offnet.py), sne-roadseg or roadseg-depth
-(scripts/torch_sne_roadseg.py)."""
+(scripts/torch_sne_roadseg.py), fusenet (scripts/torch_fusenet.py)."""
 import argparse
 import os
 import sys
@@ -29,8 +29,24 @@ elif a.model in ("sne-roadseg", "roadseg-depth"):
     m = torch_sne_roadseg.build_roadseg(use_sne=a.model == "sne-roadseg")
     torch_sne_roadseg.randomize_roadseg_(m, seed=0)
     channels = 3 if a.model == "sne-roadseg" else 1
+elif a.model == "fusenet":
+    import torch_fusenet  # noqa: E402
+    m = torch_fusenet.build_fusenet(2)
+    torch_fusenet.randomize_fusenet_(m, seed=0)
+    channels = 1
+
+    class ScatterUnpool(torch.nn.Module):
+        # torch 1.13 cannot export max_unpool2d; the same op as a scatter into a zero map
+        # (ONNX ScatterElements), with PyTorch's per-plane flat indices.
+        def forward(self, y, idx, output_size=None):
+            n, c, h, w = y.shape
+            oh, ow = (2 * h, 2 * w) if output_size is None else tuple(output_size)
+            out = torch.zeros(n, c, oh * ow, dtype=y.dtype)
+            return out.scatter(2, idx.reshape(n, c, -1), y.reshape(n, c, -1)).reshape(n, c, oh, ow)
+
+    m.unpool = ScatterUnpool()
 else:
-    sys.exit(f"unknown --model {a.model!r}: offnet-b1..b5, sne-roadseg or roadseg-depth")
+    sys.exit(f"unknown --model {a.model!r}: offnet-b1..b5, sne-roadseg, roadseg-depth or fusenet")
 m.eval()
 torch.save(m.state_dict(), os.path.join(a.out, "weights.pth"))
 rgb = torch.rand(1, 3, a.height, a.width)

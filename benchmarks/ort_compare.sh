@@ -4,7 +4,7 @@
 # exported from our PyTorch definitions, alternating whole runs (each: warm-up, then timed rounds),
 # medians and the ratio at the end.
 #   benchmarks/ort_compare.sh [BUILD_DIR] [PAIRS] [MODEL]   (default build, 2, offnet-b2)
-# MODEL: offnet-b1..b5, sne-roadseg or roadseg-depth.
+# MODEL: offnet-b1..b5, sne-roadseg, roadseg-depth or fusenet.
 # Needs: node + npm (npm install --ignore-scripts onnxruntime-node into BUILD_DIR/ort), Debian's
 # python3-torch for the ONNX export. LP_NATIVE_VECTOR_WIDTH etc. pass through to offnet.
 set -euo pipefail
@@ -12,7 +12,7 @@ ROOT=$(cd "$(dirname "$0")/.." && pwd)
 BUILD=${1:-$ROOT/build}
 PAIRS=${2:-2}
 MODEL=${3:-offnet-b2}
-SECOND=3; [ "$MODEL" = roadseg-depth ] && SECOND=1
+SECOND=3; case "$MODEL" in roadseg-depth|fusenet) SECOND=1 ;; esac
 WORK=$BUILD/ort/$MODEL
 mkdir -p "$WORK"
 NODE_DIR=$BUILD/ort

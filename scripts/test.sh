@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The whole test suite, as CI runs it: set-up, Release build, the suite on lavapipe with the
 # validation layers at LP_NATIVE_VECTOR_WIDTH = 128, 256 and 512 (subgroup sizes 4, 8, 16), the
-# full-size network parity once, then an ASan+UBSan build running the fast subset, then a
+# full-size network parity once (every model), then an ASan+UBSan build running the fast subset
+# (without the whole-network tests: 805 MB of SNE-RoadSeg weights under ASan), then a
 # find_package(offnet) consumer build against `cmake --install`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -16,7 +17,7 @@ for width in 128 256 512; do
 done
 if [ "${OFFNET_SKIP_FULL:-0}" != "1" ]; then
   # The CPU reference does not depend on the vector width: CPU + GPU at 256, GPU at 128 and 512.
-  echo "=== full-size parity (b2 at 1280x704), LP_NATIVE_VECTOR_WIDTH=256"
+  echo "=== full-size parity (OFF-Net b2, SNE-RoadSeg, FuseNet at 1280x704), LP_NATIVE_VECTOR_WIDTH=256"
   LP_NATIVE_VECTOR_WIDTH=256 ctest --test-dir build -L full --output-on-failure -j1
   for width in 128 512; do
     echo "=== full-size parity on the device, LP_NATIVE_VECTOR_WIDTH=$width"
@@ -28,7 +29,7 @@ cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOFFNET_SANITIZE=ON 
 cmake --build build-asan -j"$(nproc)"
 # Leak checking off: the Vulkan loader and Mesa keep process-lifetime allocations.
 ASAN_OPTIONS=detect_leaks=0 UBSAN_OPTIONS=print_stacktrace=1 \
-  ctest --test-dir build-asan -L fast -E "Parity|Network" --output-on-failure -j1
+  ctest --test-dir build-asan -L fast -E "Parity|Network|CliModels|SneRoadSegModel|FuseNetModel" --output-on-failure -j1
 echo "=== install + find_package(offnet) consumer"
 rm -rf build/install-root build/consumer
 cmake --install build --prefix build/install-root >/dev/null
