@@ -25,6 +25,13 @@ int run_normals(const Args& args) {
     FrameConfig cfg;
     cfg.intrinsics = kitti ? read_kitti_calib(args.get("calib")).intrinsics() : read_orfd_calib(args.get("calib")).intrinsics();
     cfg.shift_cy_by_8 = !kitti && !args.has("no-cy-shift");
+    // Which published SNE: ORFD's (OFF-Net's; default), SNE-RoadSeg's original (Y <= 0 masked),
+    // or the engine's earlier two-tap gradients.
+    const std::string sne = args.get("sne", "orfd");
+    if (sne != "orfd" && sne != "roadseg" && sne != "two-tap")
+        throw UsageError("--sne expects orfd, roadseg or two-tap, got '" + sne + "'");
+    cfg.sne.mask_nonpositive_y = sne == "roadseg";
+    if (sne == "two-tap") cfg.sne.gradient = SneGradient::TwoTap;
     const std::string depth_path = args.get("depth");
     const Tensor depth = read_depth_png(depth_path, static_cast<float>(scale));
     cfg.width = static_cast<int>(depth.dim(1));

@@ -104,6 +104,7 @@ const std::vector<Command>& commands() {
           {"no-cy-shift", nullptr, "do not apply the ORFD loader's cy = K12 - 8"},
           {"out", "n.npy", "output: 3xHxW float32 normals", true},
           {"png", "n.png", "output: normals picture (n + 1) / 2 * 255"},
+          {"sne", "orfd|roadseg|two-tap", "ORFD's published SNE (default), SNE-RoadSeg's (masks Y <= 0), or two-tap gradients"},
           {"device", "SEL", "Vulkan device: index or name substring (see offnet devices)"},
           {"cpu", nullptr, "run the CPU reference instead of the device"},
           {"quiet", nullptr, "print nothing on success"}},

@@ -16,81 +16,16 @@ id1..id5: the fused-stream pool indices as float32 window offsets dy*2+dx (0..3)
 finally an empty DIR/WxH/complete. Inputs are seeded from (S, W, H).
 """
 import argparse
-import glob
 import os
-import re
 import sys
 import time
 
-import numpy as np
 import torch
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from safetensors_writer import write_safetensors  # noqa: E402
+from golden_common import get_weights, input_generator, parse_sizes, save, size_dir  # noqa: E402
 from torch_fusenet import (build_fusenet, check_state_dict_matches_spec, logit_stats,  # noqa: E402
                            make_inputs, pool_ties, randomize_fusenet_, window_offsets)
-
-EXTRAS = ("weights_legacy.pth", "weights.safetensors")
-
-
-def parse_sizes(text):
-    sizes = []
-    for item in text.split(","):
-        try:
-            w, h = (int(v) for v in item.lower().split("x"))
-        except ValueError:
-            raise SystemExit(f"--sizes: {item!r} is not WIDTHxHEIGHT")
-        if w < 32 or h < 32 or w % 16 or h % 16:
-            raise SystemExit(f"--sizes: {item} must be multiples of 16 and >= 32 "
-                             "(FuseNet's pools 1-4 and unpools need even maps)")
-        sizes.append((w, h))
-    return sizes
-
-
-def atomic(path, write):
-    """Write via a temporary name so an interrupted run never leaves a truncated file behind."""
-    tmp = path + ".tmp"
-    write(tmp)
-    os.replace(tmp, path)
-
-
-def get_weights(args):
-    """Loads DIR/weights.pth when weights.seed matches, else builds, randomizes and saves it."""
-    model = build_fusenet(args.labels)
-    pth, seed_file = os.path.join(args.out, "weights.pth"), os.path.join(args.out, "weights.seed")
-    tag = f"{args.seed} {args.labels}"
-    t = time.time()
-    if os.path.exists(pth) and os.path.exists(seed_file) and open(seed_file).read().strip() == tag:
-        model.load_state_dict(torch.load(pth), strict=True)
-        model.eval()
-        print(f"reused {pth} (seed {args.seed}, {args.labels} labels) in {time.time() - t:.1f} s")
-    else:
-        # Anything made from older weights is stale now, per-size data included.
-        sized = [d for d in glob.glob(os.path.join(args.out, "*x*"))
-                 if re.fullmatch(r"\d+x\d+", os.path.basename(d))]
-        for stale in [seed_file] + [os.path.join(args.out, e) for e in EXTRAS] + \
-                [f for d in sized for f in glob.glob(os.path.join(d, "*.npy")) + [os.path.join(d, "complete")]]:
-            if os.path.exists(stale):
-                os.remove(stale)
-        randomize_fusenet_(model, seed=args.seed, verbose=True)
-        print(f"randomized in {time.time() - t:.1f} s")
-        atomic(pth, lambda p: torch.save(model.state_dict(), p))
-        with open(seed_file, "w") as fh:
-            fh.write(tag + "\n")
-    sd = model.state_dict()
-    check_state_dict_matches_spec(sd)
-    legacy, st = os.path.join(args.out, EXTRAS[0]), os.path.join(args.out, EXTRAS[1])
-    if args.legacy and not os.path.exists(legacy):
-        atomic(legacy, lambda p: torch.save(sd, p, _use_new_zipfile_serialization=False))
-    if args.safetensors and not os.path.exists(st):
-        atomic(st, lambda p: write_safetensors(p, sd))
-    print(f"weights ready in {time.time() - t:.1f} s")
-    return model
-
-
-def save(d, name, t):
-    np.save(os.path.join(d, name + ".npy"), t.detach().contiguous().numpy().astype(np.float32))
-
 
 def describe(out, feats):
     """Activation sizes, how decisive the logits are, class balance, and pool1 tie windows."""
@@ -115,18 +50,17 @@ def main():
     args = ap.parse_args()
     if args.labels < 2:
         raise SystemExit("--labels must be >= 2")
-    sizes = parse_sizes(args.sizes)
+    sizes = parse_sizes(args.sizes, 16, "FuseNet's pools 1-4 and unpools need even maps")
     torch.set_num_threads(2)
     os.makedirs(args.out, exist_ok=True)
 
     with torch.no_grad():
-        model = get_weights(args)
+        model = get_weights(args.out, f"{args.seed} {args.labels}", build_fusenet(args.labels),
+                            lambda m: randomize_fusenet_(m, seed=args.seed, verbose=True),
+                            check_state_dict_matches_spec, args.legacy, args.safetensors)
         for w, h in sizes:
-            d = os.path.join(args.out, f"{w}x{h}")
-            os.makedirs(d, exist_ok=True)
-            if os.path.exists(os.path.join(d, "complete")):
-                os.remove(os.path.join(d, "complete"))
-            g = torch.Generator().manual_seed((args.seed * 100_003 + w) * 100_003 + h)
+            d = size_dir(args.out, w, h)
+            g = input_generator(args.seed, w, h)
             rgb, another = make_inputs(g, h, w)
             t = time.time()
             feats = model(rgb, another, return_features=True)

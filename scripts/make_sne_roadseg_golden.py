@@ -14,81 +14,16 @@ final BN + ReLU), with --features one <name>.npy per intermediate map (x1_0 .. x
 another_layer4, ...), and finally an empty DIR/WxH/complete. Inputs are seeded from (S, W, H).
 """
 import argparse
-import glob
 import os
-import re
 import sys
 import time
 
-import numpy as np
 import torch
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from safetensors_writer import write_safetensors  # noqa: E402
+from golden_common import get_weights, input_generator, parse_sizes, save, size_dir  # noqa: E402
 from torch_sne_roadseg import (build_roadseg, check_state_dict_matches_spec, make_inputs,  # noqa: E402
                                randomize_roadseg_)
-
-EXTRAS = ("weights_legacy.pth", "weights.safetensors")
-
-
-def parse_sizes(text):
-    sizes = []
-    for item in text.split(","):
-        try:
-            w, h = (int(v) for v in item.lower().split("x"))
-        except ValueError:
-            raise SystemExit(f"--sizes: {item!r} is not WIDTHxHEIGHT")
-        if w < 32 or h < 32 or w % 32 or h % 32:
-            raise SystemExit(f"--sizes: {item} must be multiples of 32 (RoadSeg's decoder needs it)")
-        sizes.append((w, h))
-    return sizes
-
-
-def atomic(path, write):
-    """Write via a temporary name so an interrupted run never leaves a truncated file behind."""
-    tmp = path + ".tmp"
-    write(tmp)
-    os.replace(tmp, path)
-
-
-def get_weights(args):
-    """Loads DIR/weights.pth when weights.seed matches, else builds, randomizes and saves it."""
-    use_sne = args.variant == "sne"
-    model = build_roadseg(use_sne)
-    pth, seed_file = os.path.join(args.out, "weights.pth"), os.path.join(args.out, "weights.seed")
-    tag = f"{args.seed} {args.variant}"
-    t = time.time()
-    if os.path.exists(pth) and os.path.exists(seed_file) and open(seed_file).read().strip() == tag:
-        model.load_state_dict(torch.load(pth), strict=True)
-        model.eval()
-        print(f"reused {pth} (seed {args.seed}, {args.variant}) in {time.time() - t:.1f} s")
-    else:
-        # Anything made from older weights is stale now, per-size data included.
-        sized = [d for d in glob.glob(os.path.join(args.out, "*x*"))
-                 if re.fullmatch(r"\d+x\d+", os.path.basename(d))]
-        for stale in [seed_file] + [os.path.join(args.out, e) for e in EXTRAS] + \
-                [f for d in sized for f in glob.glob(os.path.join(d, "*.npy")) + [os.path.join(d, "complete")]]:
-            if os.path.exists(stale):
-                os.remove(stale)
-        randomize_roadseg_(model, seed=args.seed, verbose=True)
-        print(f"randomized in {time.time() - t:.1f} s")
-        atomic(pth, lambda p: torch.save(model.state_dict(), p))
-        with open(seed_file, "w") as fh:
-            fh.write(tag + "\n")
-    sd = model.state_dict()
-    check_state_dict_matches_spec(sd, use_sne=use_sne)
-    legacy, st = os.path.join(args.out, EXTRAS[0]), os.path.join(args.out, EXTRAS[1])
-    if args.legacy and not os.path.exists(legacy):
-        atomic(legacy, lambda p: torch.save(sd, p, _use_new_zipfile_serialization=False))
-    if args.safetensors and not os.path.exists(st):
-        atomic(st, lambda p: write_safetensors(p, sd))
-    print(f"weights ready in {time.time() - t:.1f} s")
-    return model
-
-
-def save(d, name, t):
-    np.save(os.path.join(d, name + ".npy"), t.detach().contiguous().numpy().astype(np.float32))
-
 
 def describe(out, feats):
     """Activation sizes and how decisive the output is (BN + ReLU makes 0/0 ties)."""
@@ -112,18 +47,18 @@ def main():
     ap.add_argument("--legacy", action="store_true", help="also write weights_legacy.pth (pre-1.6 format)")
     ap.add_argument("--safetensors", action="store_true", help="also write weights.safetensors")
     args = ap.parse_args()
-    sizes = parse_sizes(args.sizes)
+    sizes = parse_sizes(args.sizes, 32, "RoadSeg's decoder needs it")
     torch.set_num_threads(2)
     os.makedirs(args.out, exist_ok=True)
 
     with torch.no_grad():
-        model = get_weights(args)
+        model = get_weights(args.out, f"{args.seed} {args.variant}", build_roadseg(args.variant == "sne"),
+                            lambda m: randomize_roadseg_(m, seed=args.seed, verbose=True),
+                            lambda sd: check_state_dict_matches_spec(sd, use_sne=args.variant == "sne"),
+                            args.legacy, args.safetensors)
         for w, h in sizes:
-            d = os.path.join(args.out, f"{w}x{h}")
-            os.makedirs(d, exist_ok=True)
-            if os.path.exists(os.path.join(d, "complete")):
-                os.remove(os.path.join(d, "complete"))
-            g = torch.Generator().manual_seed((args.seed * 100_003 + w) * 100_003 + h)
+            d = size_dir(args.out, w, h)
+            g = input_generator(args.seed, w, h)
             rgb, another = make_inputs(g, h, w, use_sne=args.variant == "sne")
             t = time.time()
             feats = model(rgb, another, return_features=True)

@@ -20,6 +20,7 @@
 #include "offnet/model.hpp"
 #include "support/compare_op.hpp"
 #include "support/golden.hpp"
+#include "support/spec_entries.hpp"
 #include "support/model_parity.hpp"
 
 using namespace offnet;
@@ -41,25 +42,15 @@ std::vector<uint32_t> download_bits(const gpu::GpuTensor& t) {
 }  // namespace
 
 TEST(FuseNetModel, EntriesMatchTheSpecList) {
-    std::ifstream f(std::string(OFFNET_SOURCE_DIR) + "/tests/fixtures/spec/state_dict_fusenet.txt");
-    ASSERT_TRUE(f) << "spec list missing";
-    std::vector<std::pair<std::string, std::string>> spec;
-    for (std::string line; std::getline(f, line);) {
-        if (line.empty() || line[0] == '#') continue;
-        std::istringstream in(line);
-        std::string name, shape;
-        in >> name >> shape;
-        spec.emplace_back(name, shape == "scalar" ? "" : shape);
-    }
+    const auto spec = test::read_spec_entries("state_dict_fusenet.txt");
+    ASSERT_FALSE(spec.empty()) << "spec list missing";
     ASSERT_EQ(spec.size(), 268u);
     const StateDict st = random_model_state("fusenet", 1);
     ASSERT_EQ(st.size(), spec.size());
     for (const auto& [name, shape] : spec) {
         ASSERT_TRUE(st.contains(name)) << name;
         if (!st.tensors.count(name)) continue;
-        std::string s;
-        for (int64_t d : st.tensors.at(name).shape) s += (s.empty() ? "" : "x") + std::to_string(d);
-        EXPECT_EQ(s, shape) << name;
+        EXPECT_EQ(test::spec_shape(st.tensors.at(name).shape), shape) << name;
     }
     const ModelInfo info = identify_model(st);
     EXPECT_EQ(info.kind, ModelKind::FuseNet);

@@ -17,6 +17,7 @@
 #include "offnet/error.hpp"
 #include "offnet/model.hpp"
 #include "support/golden.hpp"
+#include "support/spec_entries.hpp"
 #include "support/model_parity.hpp"
 
 using namespace offnet;
@@ -40,25 +41,15 @@ std::string golden(const std::string& variant) { return test::roadseg_golden(var
 TEST(SneRoadSegModel, EntriesMatchTheSpecList) {
     // tests/fixtures/spec/state_dict_sne_roadseg.txt: the published model's state_dict, read off
     // torch 1.13 + torchvision 0.14 (the spec's).
-    std::ifstream f(std::string(OFFNET_SOURCE_DIR) + "/tests/fixtures/spec/state_dict_sne_roadseg.txt");
-    ASSERT_TRUE(f) << "spec list missing";
-    std::vector<std::pair<std::string, std::string>> spec;
-    for (std::string line; std::getline(f, line);) {
-        if (line.empty() || line[0] == '#') continue;
-        std::istringstream in(line);
-        std::string name, shape;
-        in >> name >> shape;
-        spec.emplace_back(name, shape == "scalar" ? "" : shape);
-    }
+    const auto spec = test::read_spec_entries("state_dict_sne_roadseg.txt");
+    ASSERT_FALSE(spec.empty()) << "spec list missing";
     const StateDict st = random_model_state("sne-roadseg", 1);
     ASSERT_EQ(spec.size(), 2077u);
     ASSERT_EQ(st.size(), spec.size());
     for (const auto& [name, shape] : spec) {
         ASSERT_TRUE(st.contains(name)) << name;
         if (st.tensors.count(name)) {
-            std::string s;
-            for (int64_t d : st.tensors.at(name).shape) s += (s.empty() ? "" : "x") + std::to_string(d);
-            EXPECT_EQ(s, shape) << name;
+            EXPECT_EQ(test::spec_shape(st.tensors.at(name).shape), shape) << name;
         }
     }
     const ModelInfo info = identify_model(st);

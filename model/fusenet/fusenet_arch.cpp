@@ -1,17 +1,13 @@
 #include "model/fusenet/fusenet_arch.hpp"
 
 #include <cmath>
-#include <map>
-#include <random>
 
+#include "model/blocks/cnn_checkpoint.hpp"
 #include "offnet/error.hpp"
 
 namespace offnet::fusenet {
 namespace {
 
-bool ends_with(const std::string& s, const std::string& e) {
-    return s.size() >= e.size() && s.compare(s.size() - e.size(), e.size(), e) == 0;
-}
 const std::string kLastConv = "CBR1_RGB_DEC.3";
 
 }  // namespace
@@ -64,32 +60,9 @@ int labels_of(const StateDict& state) {
 
 void validate_state_dict(const StateDict& state) {
     const int labels = labels_of(state);
-    std::vector<std::string> problems;
-    if (labels < 1) problems.push_back("missing entry '" + kLastConv + ".weight' (the classifier, labels x 64 x 3 x 3)");
-    std::map<std::string, std::vector<int64_t>> expected;
-    for (const auto& [name, shape] : expected_entries(std::max(labels, 1))) {
-        expected.emplace(name, shape);
-        if (ends_with(name, "num_batches_tracked")) continue;  // unused; may be absent
-        auto t = state.tensors.find(name);
-        if (t == state.tensors.end())
-            problems.push_back(state.int64s.count(name) ? "entry '" + name + "' is int64, expected float32"
-                                                        : "missing entry '" + name + "' (expected shape " +
-                                                              shape_to_string(shape) + ")");
-        else if (t->second.shape != shape)
-            problems.push_back("entry '" + name + "' has shape " + t->second.shape_str() + ", expected " +
-                               shape_to_string(shape));
-    }
-    for (const auto& [name, t] : state.tensors)
-        if (!expected.count(name)) problems.push_back("unexpected entry '" + name + "' (shape " + t.shape_str() + ")");
-    for (const auto& kv : state.int64s)
-        if (!expected.count(kv.first)) problems.push_back("unexpected entry '" + kv.first + "'");
-    if (problems.empty()) return;
-    std::string msg = "checkpoint does not match FuseNet (" + std::to_string(problems.size()) + " problem" +
-                      (problems.size() > 1 ? "s" : "") + "): ";
-    const size_t shown = std::min<size_t>(problems.size(), 10);
-    for (size_t i = 0; i < shown; ++i) msg += (i ? "; " : "") + problems[i];
-    if (shown < problems.size()) msg += "; and " + std::to_string(problems.size() - shown) + " more";
-    throw Error(msg);
+    require(labels >= 1, "checkpoint does not match FuseNet: missing entry '" + kLastConv +
+                             ".weight' (the classifier, labels x 64 x 3 x 3)");
+    blocks::validate_cnn_entries(state, expected_entries(labels), "FuseNet");
 }
 
 ModelInfo model_info(const StateDict& state) {
@@ -108,36 +81,8 @@ ModelInfo model_info(const StateDict& state) {
 }
 
 StateDict random_state(int labels, uint32_t seed) {
-    // Benchmarks and validate only (the parity goldens calibrate BN statistics in PyTorch):
-    // convs U(+-sqrt(6/fan_in)) (ReLU gain), BN near identity.
-    StateDict st;
-    std::mt19937 rng(seed);
-    auto fill = [&](Tensor& t, float lo, float hi) {
-        std::uniform_real_distribution<float> d(lo, hi);
-        for (auto& v : t.data) v = d(rng);
-    };
-    for (const auto& [name, shape] : expected_entries(labels)) {
-        if (ends_with(name, "num_batches_tracked")) {
-            st.int64s[name] = {100};
-            st.int64_shapes[name] = shape;
-            continue;
-        }
-        Tensor t(shape);
-        if (ends_with(name, "running_mean"))
-            fill(t, -0.1f, 0.1f);
-        else if (ends_with(name, "running_var"))
-            fill(t, 0.8f, 1.25f);
-        else if (shape.size() == 1 && ends_with(name, ".weight"))
-            fill(t, 0.5f, 1.5f);
-        else if (shape.size() == 1)
-            fill(t, -0.1f, 0.1f);
-        else {
-            const float bound = static_cast<float>(std::sqrt(6.0 / (double(shape[1]) * shape[2] * shape[3])));
-            fill(t, -bound, bound);
-        }
-        st.tensors[name] = std::move(t);
-    }
-    return st;
+    // Benchmarks and validate only (blocks::random_cnn_state's scales).
+    return blocks::random_cnn_state(expected_entries(labels), seed, 6.0);
 }
 
 }  // namespace offnet::fusenet

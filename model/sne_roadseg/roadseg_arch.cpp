@@ -1,9 +1,8 @@
 #include "model/sne_roadseg/roadseg_arch.hpp"
 
 #include <cmath>
-#include <map>
-#include <random>
 
+#include "model/blocks/cnn_checkpoint.hpp"
 #include "offnet/error.hpp"
 
 namespace offnet::roadseg {
@@ -40,9 +39,6 @@ void encoder_entries(EntryBuilder& b, const std::string& enc, int in_channels) {
         }
 }
 
-bool ends_with(const std::string& s, const std::string& e) {
-    return s.size() >= e.size() && s.compare(s.size() - e.size(), e.size(), e) == 0;
-}
 
 }  // namespace
 
@@ -102,31 +98,8 @@ bool has_depth_input(const StateDict& state) {
 }
 
 void validate_state_dict(const StateDict& state, bool depth_input) {
-    std::vector<std::string> problems;
-    std::map<std::string, std::vector<int64_t>> expected;
-    for (const auto& [name, shape] : expected_entries(depth_input)) {
-        expected.emplace(name, shape);
-        if (ends_with(name, "num_batches_tracked")) continue;  // unused; may be absent
-        auto t = state.tensors.find(name);
-        if (t == state.tensors.end())
-            problems.push_back(state.int64s.count(name) ? "entry '" + name + "' is int64, expected float32"
-                                                        : "missing entry '" + name + "' (expected shape " +
-                                                              shape_to_string(shape) + ")");
-        else if (t->second.shape != shape)
-            problems.push_back("entry '" + name + "' has shape " + t->second.shape_str() + ", expected " +
-                               shape_to_string(shape));
-    }
-    for (const auto& [name, t] : state.tensors)
-        if (!expected.count(name)) problems.push_back("unexpected entry '" + name + "' (shape " + t.shape_str() + ")");
-    for (const auto& kv : state.int64s)
-        if (!expected.count(kv.first)) problems.push_back("unexpected entry '" + kv.first + "'");
-    if (problems.empty()) return;
-    std::string msg = std::string("checkpoint does not match ") + (depth_input ? "RoadSeg (depth input)" : "SNE-RoadSeg") +
-                      " (" + std::to_string(problems.size()) + " problem" + (problems.size() > 1 ? "s" : "") + "): ";
-    const size_t shown = std::min<size_t>(problems.size(), 10);
-    for (size_t i = 0; i < shown; ++i) msg += (i ? "; " : "") + problems[i];
-    if (shown < problems.size()) msg += "; and " + std::to_string(problems.size() - shown) + " more";
-    throw Error(msg);
+    blocks::validate_cnn_entries(state, expected_entries(depth_input),
+                                 depth_input ? "RoadSeg (depth input)" : "SNE-RoadSeg");
 }
 
 ModelInfo model_info(const StateDict& state) {
@@ -146,39 +119,8 @@ ModelInfo model_info(const StateDict& state) {
 }
 
 StateDict random_state(bool depth_input, uint32_t seed) {
-    // Scales that keep activations O(1) through 152 layers without calibration (benchmarks and
-    // validate only; the parity goldens calibrate their BatchNorm statistics in PyTorch):
-    // convs U(+-sqrt(3/fan_in)) (unit gain), BN gamma U(0.5, 1.5) but U(0.1, 0.3) on a residual
-    // branch's last BN, running stats near identity.
-    StateDict st;
-    std::mt19937 rng(seed);
-    auto fill = [&](Tensor& t, float lo, float hi) {
-        std::uniform_real_distribution<float> d(lo, hi);
-        for (auto& v : t.data) v = d(rng);
-    };
-    for (const auto& [name, shape] : expected_entries(depth_input)) {
-        if (ends_with(name, "num_batches_tracked")) {
-            st.int64s[name] = {100};
-            st.int64_shapes[name] = shape;
-            continue;
-        }
-        Tensor t(shape);
-        if (ends_with(name, "running_mean"))
-            fill(t, -0.1f, 0.1f);
-        else if (ends_with(name, "running_var"))
-            fill(t, 0.8f, 1.25f);
-        else if (shape.size() == 1 && ends_with(name, ".weight"))
-            fill(t, ends_with(name, "bn3.weight") ? 0.1f : 0.5f, ends_with(name, "bn3.weight") ? 0.3f : 1.5f);
-        else if (shape.size() == 1)
-            fill(t, -0.1f, 0.1f);
-        else {
-            const double fan_in = double(shape[1]) * shape[2] * shape[3];
-            const float bound = static_cast<float>(std::sqrt(3.0 / fan_in));
-            fill(t, -bound, bound);
-        }
-        st.tensors[name] = std::move(t);
-    }
-    return st;
+    // Benchmarks and validate only (blocks::random_cnn_state's scales).
+    return blocks::random_cnn_state(expected_entries(depth_input), seed, 3.0, "bn3.weight");
 }
 
 std::vector<ConvLayer> conv_layers(int width, int height) {

@@ -14,13 +14,6 @@ using namespace offnet;
 
 namespace {
 
-test::ModelParityBar full_bar() {
-    test::ModelParityBar bar{{1e-3, 0.0, 1e-8}, {1e-3, 1e-3, 1e-8}, 2e-3, 0.9999};
-    bar.features_expected = false;
-    bar.max_device_bytes = uint64_t(2) << 30;
-    return bar;
-}
-
 std::string golden() { return test::fusenet_golden(0, "1280x704", false) + "/1280x704"; }
 
 }  // namespace
@@ -28,11 +21,11 @@ std::string golden() { return test::fusenet_golden(0, "1280x704", false) + "/128
 TEST(FuseNetFull, At1280x704Cpu) {
     if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
     const std::string dir = golden();
-    test::check_model_against_torch(dir + "/../weights.pth", dir, true, false, full_bar());
+    test::check_model_against_torch(dir + "/../weights.pth", dir, true, false, test::full_size_bar());
 }
 
 TEST(FuseNetFull, At1280x704Gpu) {
     if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
     const std::string dir = golden();
-    test::check_model_against_torch(dir + "/../weights_legacy.pth", dir, false, true, full_bar());
+    test::check_model_against_torch(dir + "/../weights_legacy.pth", dir, false, true, test::full_size_bar());
 }

@@ -18,6 +18,17 @@ struct ModelParityBar {
     uint64_t max_device_bytes = 0;    // when set, the device model must hold at most this
 };
 
+// The full-size (1280x704) bar of every CNN: the small sizes' fp32 bar (logits max abs 1e-3,
+// NMSE 1e-8, class agreement >= 99.99% where the margin exceeds 2e-3), no intermediate maps in the
+// golden, and at most 2 GiB of device memory (the bound; the weights are 805 MB for
+// SNE-RoadSeg, 177 MB for FuseNet).
+inline ModelParityBar full_size_bar() {
+    ModelParityBar bar{{1e-3, 0.0, 1e-8}, {1e-3, 1e-3, 1e-8}, 2e-3, 0.9999};
+    bar.features_expected = false;
+    bar.max_device_bytes = uint64_t(2) << 30;
+    return bar;
+}
+
 // Fraction of the pixels whose reference margin exceeds `min_margin` where the classes (argmax,
 // ties to class 0) agree; `counted` gets their number.
 double class_agreement_where_decided(const Tensor& got, const Tensor& want, double min_margin, int64_t* counted);
