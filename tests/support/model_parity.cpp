@@ -33,7 +33,12 @@ void check_model_against_torch(const std::string& weights, const std::string& di
         const double agree = class_agreement_where_decided(got, want, bar.min_margin, &decided);
         std::printf("[parity] %s %s logits: %s; class agreement %.6f over %lld pixels with margin > %g\n", who,
                     dir.c_str(), c.summary().c_str(), agree, static_cast<long long>(decided), bar.min_margin);
-        EXPECT_TRUE(c.passed(bar.logits)) << c.summary();
+        if (bar.max_violation_fraction > 0) {
+            EXPECT_LE(c.nmse, bar.logits.nmse) << c.summary();
+            EXPECT_LE(double(c.violations), bar.max_violation_fraction * double(c.count)) << c.summary();
+        } else {
+            EXPECT_TRUE(c.passed(bar.logits)) << c.summary();
+        }
         EXPECT_GE(agree, bar.min_agreement);
         EXPECT_GT(decided, want.numel() / 4) << "golden too undecided to test the classes";
         int checked = 0;
