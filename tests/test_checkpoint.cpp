@@ -156,6 +156,7 @@ void expect_bitwise_same(const StateDict& a, const StateDict& b) {
     for (const auto& [name, t] : a.tensors) {
         auto it = b.tensors.find(name);
         if (it == b.tensors.end() || it->second.data.size() != t.data.size()) continue;  // reported above
+        if (t.data.empty()) continue;  // memcmp must not see the null data() of an empty vector
         EXPECT_EQ(std::memcmp(t.data.data(), it->second.data.data(), t.data.size() * sizeof(float)), 0) << name;
     }
 }
