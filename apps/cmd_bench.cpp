@@ -288,16 +288,20 @@ int run_bench(const Args& args) {
         std::printf("  best GEMM, same device: %7.2f GFLOP/s (gemm_vec4, 2048x1024x1024, %.1f ms): the network "
                     "reaches %.0f%% of it\n",
                     gemm_gflops, gemm_ms, 100.0 * (total_flops / med / 1e6) / gemm_gflops);
-        // SNE-RoadSeg's decoder convs (conv*_*, up*_*): the bulk of its work.
-        double dec_flops = 0, dec_ms = 0;
-        for (auto& [stage, v] : per_stage)
-            if ((stage.rfind("conv", 0) == 0 || stage.rfind("up", 0) == 0) && flops.count(stage)) {
-                dec_flops += flops[stage];
-                dec_ms += median(v);
-            }
-        if (dec_ms > 0)
-            std::printf("  decoder convs:       %10.1f ms, %.1f GFLOP, %.2f GFLOP/s: %.0f%% of the best GEMM\n", dec_ms,
-                        dec_flops / 1e9, dec_flops / dec_ms / 1e6, 100.0 * dec_flops / dec_ms / 1e6 / gemm_gflops);
+        // SNE-RoadSeg's decoder: the conv blocks (conv*_*) and the upsample layers (up*_*, whose
+        // im2col interpolates), the bulk of its work.
+        for (const char* prefix : {"conv", "up"}) {
+            double dec_flops = 0, dec_ms = 0;
+            for (auto& [stage, v] : per_stage)
+                if (stage.rfind(prefix, 0) == 0 && flops.count(stage)) {
+                    dec_flops += flops[stage];
+                    dec_ms += median(v);
+                }
+            if (dec_ms > 0)
+                std::printf("  decoder %-12s %10.1f ms, %.1f GFLOP, %.2f GFLOP/s: %.0f%% of the best GEMM\n",
+                            prefix[0] == 'c' ? "conv blocks:" : "upsampling:", dec_ms, dec_flops / 1e9,
+                            dec_flops / dec_ms / 1e6, 100.0 * dec_flops / dec_ms / 1e6 / gemm_gflops);
+        }
     }
     double torch_ms = -1;
     if (args.has("compare-torch")) {

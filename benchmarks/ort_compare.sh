@@ -9,7 +9,7 @@
 # python3-torch for the ONNX export. LP_NATIVE_VECTOR_WIDTH etc. pass through to offnet.
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
-BUILD=${1:-$ROOT/build}
+BUILD=$(cd "${1:-$ROOT/build}" && pwd)
 PAIRS=${2:-2}
 MODEL=${3:-offnet-b2}
 SECOND=3; case "$MODEL" in roadseg-depth|fusenet) SECOND=1 ;; esac

@@ -12,10 +12,14 @@ matches the published checkpoint layout exactly (spec file state_dict_fusenet.tx
     /usr/bin/python3 scripts/torch_fusenet.py       # self-check: state_dict vs spec, tie rule
 """
 import os
+import sys
 
 import torch
 import torch.nn as nn
 import torch.nn.functional as F
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from bn_calibration import calibrate_batchnorms_, uniform as _uniform  # noqa: E402
 
 NUM_LABELS = 2
 PARAMS_2_LABELS = 44_166_146
@@ -169,7 +173,7 @@ def randomize_fusenet_(model, seed, calib_h=64, calib_w=96, calib_batch=4, verbo
     g = torch.Generator().manual_seed(seed)
 
     def uniform(shape, lo, hi):
-        return torch.rand(shape, generator=g) * (hi - lo) + lo
+        return _uniform(g, shape, lo, hi)
 
     for mod in model.modules():
         if isinstance(mod, nn.Conv2d):
@@ -181,20 +185,7 @@ def randomize_fusenet_(model, seed, calib_h=64, calib_w=96, calib_batch=4, verbo
             mod.bias.copy_(uniform(mod.bias.shape, -0.2, 0.2))
             mod.num_batches_tracked.fill_(int(torch.randint(1, 1000, (1,), generator=g)))
 
-    def calibrate(mod, inputs):
-        x = inputs[0]
-        mean = x.mean(dim=(0, 2, 3))
-        var = x.var(dim=(0, 2, 3), unbiased=False).clamp_min(1e-6)
-        mod.running_mean.copy_(mean + 0.1 * var.sqrt() * torch.randn(mean.shape, generator=g))
-        mod.running_var.copy_(var * uniform(var.shape, 0.7, 1.4))
-
-    model.eval()
-    hooks = [m.register_forward_pre_hook(calibrate) for m in model.modules() if isinstance(m, nn.BatchNorm2d)]
-    try:
-        feats = model(*make_inputs(g, calib_h, calib_w, calib_batch), return_features=True)
-    finally:
-        for h in hooks:
-            h.remove()
+    feats = calibrate_batchnorms_(model, g, lambda: model(*make_inputs(g, calib_h, calib_w, calib_batch), return_features=True))
     # The calibration mean already contains the first bias draw, so this leaves -mean(W x) + U.
     last = model.CBR1_RGB_DEC[3]
     last.bias.sub_(feats["out"].mean(dim=(0, 2, 3))).add_(uniform(last.bias.shape, -0.1, 0.1))

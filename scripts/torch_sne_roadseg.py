@@ -11,10 +11,14 @@ state_dict() matches the published checkpoint exactly (spec file state_dict_sne_
     /usr/bin/python3 scripts/torch_sne_roadseg.py    # self-check: state_dict vs spec, counts
 """
 import os
+import sys
 
 import torch
 import torch.nn as nn
 import torch.nn.functional as F
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from bn_calibration import calibrate_batchnorms_, uniform as _uniform  # noqa: E402
 
 NUM_LABELS = 2
 PARAMS = {True: 201_324_806, False: 201_318_534}
@@ -194,7 +198,7 @@ def randomize_roadseg_(model, seed, calib_h=64, calib_w=96, calib_batch=4, verbo
     g = torch.Generator().manual_seed(seed)
 
     def uniform(shape, lo, hi):
-        return torch.rand(shape, generator=g) * (hi - lo) + lo
+        return _uniform(g, shape, lo, hi)
 
     for name, mod in model.named_modules():
         if isinstance(mod, nn.Conv2d):
@@ -208,20 +212,7 @@ def randomize_roadseg_(model, seed, calib_h=64, calib_w=96, calib_batch=4, verbo
             mod.bias.copy_(uniform(mod.bias.shape, -0.2, 0.2))
             mod.num_batches_tracked.fill_(int(torch.randint(1, 1000, (1,), generator=g)))
 
-    def calibrate(mod, inputs):
-        x = inputs[0]
-        mean = x.mean(dim=(0, 2, 3))
-        var = x.var(dim=(0, 2, 3), unbiased=False).clamp_min(1e-6)
-        mod.running_mean.copy_(mean + 0.1 * var.sqrt() * torch.randn(mean.shape, generator=g))
-        mod.running_var.copy_(var * uniform(var.shape, 0.7, 1.4))
-
-    model.eval()
-    hooks = [m.register_forward_pre_hook(calibrate) for m in model.modules() if isinstance(m, nn.BatchNorm2d)]
-    try:
-        feats = model(*make_inputs(g, calib_h, calib_w, model.use_sne, calib_batch), return_features=True)
-    finally:
-        for h in hooks:
-            h.remove()
+    feats = calibrate_batchnorms_(model, g, lambda: model(*make_inputs(g, calib_h, calib_w, model.use_sne, calib_batch), return_features=True))
     if verbose:
         out = feats["out"]
         stds = " ".join(f"{k}={feats[k].std():.3g}" for k in ("x1_0", "x2_0", "x3_0", "x4_0", "x5_0", "x1_4"))

@@ -17,6 +17,10 @@ GemmBlock gemm_block_for(const std::string& variant, uint32_t k) {
     // 2048x1024x1024 reference: 48 vs 42). Tuning knob for benchmarks: OFFNET_LINEAR_BLOCK=ROWSxCOL4
     // (a block shaders/variants.txt builds).
     GemmBlock b{16, k >= 1024 ? 2u : 4u};
+    // The interpolating (up2) and unpooling im2cols cost several fetches per A texel: 16 x 4
+    // blocks spread that over twice the columns. Measured on SNE-RoadSeg's upsample layers at
+    // 640x352 (same run): 20-21 -> 24-30 GFLOP/s.
+    if (variant.rfind("conv2d_vec4_up2", 0) == 0 || variant.rfind("conv2d_vec4_unpool2", 0) == 0) b = {16, 4};
     if (const char* env = std::getenv("OFFNET_LINEAR_BLOCK")) {
         unsigned r = 0, c = 0;
         if (std::sscanf(env, "%ux%u", &r, &c) == 2) b = {r, c};
