@@ -12,23 +12,14 @@
 
 using namespace offnet;
 using offnet::test::compare_op;
+using offnet::test::name_of;
+using offnet::test::seed_of;
 using offnet::test::Inputs;
 using offnet::test::run_gpu;
 using offnet::test::Tolerance;
 using GT = std::vector<gpu::GpuTensor>;
 
 namespace {
-
-uint32_t seed_of(std::initializer_list<int64_t> dims) {
-    uint32_t s = 29;
-    for (auto d : dims) s = s * 31 + static_cast<uint32_t>(d);
-    return s;
-}
-std::string name_of(const char* op, std::initializer_list<int64_t> dims) {
-    std::string s = op;
-    for (auto d : dims) s += "_" + std::to_string(d);
-    return s;
-}
 
 // tokens [P, C] placed at channel `offset` of a [P, stride] map filled with `fill`.
 Tensor embed(const Tensor& tokens, int stride, int offset, float fill) {

@@ -10,6 +10,7 @@
 #include "host/gpu_tensor.hpp"
 #include "host/ops/gpu_ops.hpp"
 #include "model/blocks/conv_batchnorm.hpp"
+#include "model/blocks/recorded_model.hpp"
 #include "model/fusenet/fusenet_arch.hpp"
 #include "model/fusenet/fusenet_models.hpp"
 #include "model/ref/ref_ops.hpp"
@@ -25,7 +26,7 @@ struct DeviceConv {
     int cin = 0, cout = 0, real_cin = 0, real_cout = 0;
 };
 
-class FuseNetGpu : public DeviceModel {
+class FuseNetGpu : public blocks::RecordedDeviceModel {
 public:
     FuseNetGpu(Engine& engine, const StateDict& state, int width, int height, const GpuNetworkOptions& options);
     const ModelInfo& info() const override { return info_; }
@@ -33,14 +34,6 @@ public:
     int height() const override { return height_; }
     bool fp16_storage() const override { return false; }
     Tensor forward(const Tensor& rgb, const Tensor& depth, ModelFeatures* features) override;
-    std::vector<StageTime> stage_times() const override {
-        std::vector<StageTime> out;
-        for (auto& [label, ms] : seq_->stage_times_ms()) out.push_back({label, ms});
-        return out;
-    }
-    uint64_t device_bytes() const override { return bytes_; }
-    std::map<std::string, double> op_flops() const override { return flops_; }
-    std::map<std::string, double> op_bytes() const override { return traffic_; }
 
 private:
     gpu::Gpu& g() { return engine_.gpu(); }
@@ -68,9 +61,6 @@ private:
     std::map<std::string, DeviceConv> convs_;
     gpu::GpuTensor in_rgb_, in_depth_, tok_rgb_, tok_depth_, logits_;
     gpu::GpuTensor scratch_[2], depth_out_, fused_, depth_pooled_, rgb_pooled_, dec_out_, offsets_[6];
-    std::unique_ptr<vk::CommandSequence> seq_;
-    uint64_t bytes_ = 0;
-    std::map<std::string, double> flops_, traffic_;
     std::string stage_label_;
 };
 

@@ -19,6 +19,7 @@
 #include "host/gpu_tensor.hpp"
 #include "host/ops/gpu_ops.hpp"
 #include "model/blocks/conv_batchnorm.hpp"
+#include "model/blocks/recorded_model.hpp"
 #include "model/ref/ref_ops.hpp"
 #include "model/sne_roadseg/roadseg_arch.hpp"
 #include "model/sne_roadseg/roadseg_models.hpp"
@@ -41,7 +42,7 @@ struct DeviceConv {
     int real_cin = 0, real_cout = 0, kernel = 1;
 };
 
-class RoadSegGpu : public DeviceModel {
+class RoadSegGpu : public blocks::RecordedDeviceModel {
 public:
     RoadSegGpu(Engine& engine, const StateDict& state, int width, int height, const GpuNetworkOptions& options);
     const ModelInfo& info() const override { return info_; }
@@ -49,14 +50,6 @@ public:
     int height() const override { return height_; }
     bool fp16_storage() const override { return storage_ == gpu::Storage::F16; }
     Tensor forward(const Tensor& rgb, const Tensor& second, ModelFeatures* features) override;
-    std::vector<StageTime> stage_times() const override {
-        std::vector<StageTime> out;
-        for (auto& [label, ms] : seq_->stage_times_ms()) out.push_back({label, ms});
-        return out;
-    }
-    uint64_t device_bytes() const override { return bytes_; }
-    std::map<std::string, double> op_flops() const override { return flops_; }
-    std::map<std::string, double> op_bytes() const override { return traffic_; }
 
 private:
     gpu::Gpu& g() { return engine_.gpu(); }
@@ -85,9 +78,6 @@ private:
     gpu::GpuTensor in_rgb_, in_second_, tok_rgb_, tok_second_, out_tokens_;
     gpu::GpuTensor level_[6];  // level_[1..4]: concat buffers; level_[5]: x5_0
     gpu::GpuTensor stream_[2], pooled_, t1_, t2_, blk_[2], shortcut_;
-    std::unique_ptr<vk::CommandSequence> seq_;
-    uint64_t bytes_ = 0;
-    std::map<std::string, double> flops_, traffic_;
     std::string stage_label_;  // label of the current stage (profile off: one timestamp each)
 };
 

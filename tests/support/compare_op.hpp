@@ -4,7 +4,9 @@
 #pragma once
 #include <gtest/gtest.h>
 
+#include <cstdint>
 #include <functional>
+#include <initializer_list>
 #include <string>
 #include <vector>
 
@@ -26,6 +28,18 @@ inline Comparison compare_op(const std::string& what, const Inputs& inputs, cons
     Comparison c = compare(got, want, tol);
     EXPECT_TRUE(c.passed(tol)) << what << ": " << c.summary();
     return c;
+}
+
+// A seed and a readable case name from a case's dimensions (op tests over grids of shapes).
+inline uint32_t seed_of(std::initializer_list<int64_t> dims) {
+    uint32_t s = 17;
+    for (auto d : dims) s = s * 31 + static_cast<uint32_t>(d);
+    return s;
+}
+inline std::string name_of(const char* op, std::initializer_list<int64_t> dims) {
+    std::string s = op;
+    for (auto d : dims) s += "_" + std::to_string(d);
+    return s;
 }
 
 // Runs `record` on the test GPU and downloads `out`.
