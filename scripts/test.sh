@@ -19,9 +19,11 @@ if [ "${OFFNET_SKIP_FULL:-0}" != "1" ]; then
   # The CPU reference does not depend on the vector width: CPU + GPU at 256, GPU at 128 and 512.
   echo "=== full-size parity (OFF-Net b2, SNE-RoadSeg, FuseNet at 1280x704), LP_NATIVE_VECTOR_WIDTH=256"
   LP_NATIVE_VECTOR_WIDTH=256 ctest --test-dir build -L full --output-on-failure -j1
+  # SNE-RoadSeg and FuseNet (3.65 and 1.65 TFLOP a frame, minutes each on lavapipe) run full size
+  # once, above; their ops and small-size parity run at every width in the fast suite.
   for width in 128 512; do
-    echo "=== full-size parity on the device, LP_NATIVE_VECTOR_WIDTH=$width"
-    LP_NATIVE_VECTOR_WIDTH=$width ctest --test-dir build -L full -R Gpu --output-on-failure -j1
+    echo "=== full-size OFF-Net parity on the device, LP_NATIVE_VECTOR_WIDTH=$width"
+    LP_NATIVE_VECTOR_WIDTH=$width ctest --test-dir build -L full -R "NetworkFull.*Gpu" --output-on-failure -j1
   done
 fi
 echo "=== ASan + UBSan build, fast subset"

@@ -6,12 +6,11 @@
 #include "host/gpu_tensor.hpp"
 #include "host/ops/gpu_ops.hpp"
 #include "model/blocks/conv_batchnorm.hpp"
+#include "model/blocks/device_conv.hpp"
 #include "model/ref/ref_ops.hpp"
 
 namespace offnet::blocks {
 namespace {
-
-int round4(int c) { return (c + 3) / 4 * 4; }
 
 // [1, C, h, w] -> tokens [h*w, c4] with the channels past C zero.
 Tensor padded_tokens(const Tensor& x, int c4) {
@@ -52,10 +51,10 @@ ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const Con
     if (l.relu) want = ref::relu(want);
     // Device: folded, channels padded to multiples of 4 (as the networks run it).
     const FoldedConv f = l.bn.empty() ? FoldedConv{w, *bias} : fold_conv_batchnorm(state, l.conv, l.bn, l.eps);
-    const int cin4 = round4(cin), cout4 = round4(cout);
+    const DeviceConv dc = upload_conv(g, f, "validate." + l.conv);
+    const int cin4 = dc.cin, cout4 = dc.cout;
+    const gpu::GpuTensor &gw = dc.weight, &gb = dc.bias;
     auto gx = gpu::upload(g, padded_tokens(x, cin4), "validate.x");
-    auto gw = gpu::upload(g, ref::conv_weight_to_gemm(pad_conv_channels(f.weight, cout4, cin4)), "validate.w");
-    auto gb = gpu::upload(g, pad_vector(f.bias, cout4), "validate.b");
     auto gsc = gpu::upload(g, padded_tokens(shortcut, cout4), "validate.shortcut");
     auto gy = gpu::empty(g, {int64_t(oh) * ow, cout4}, "validate.y");
     // Offsets packed as maxpool2x2_indices writes them: 4 channels' 2-bit offsets per uint.

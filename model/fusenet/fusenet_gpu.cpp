@@ -10,21 +10,15 @@
 #include "host/gpu_tensor.hpp"
 #include "host/ops/gpu_ops.hpp"
 #include "model/blocks/conv_batchnorm.hpp"
+#include "model/blocks/device_conv.hpp"
 #include "model/blocks/recorded_model.hpp"
 #include "model/fusenet/fusenet_arch.hpp"
 #include "model/fusenet/fusenet_models.hpp"
-#include "model/ref/ref_ops.hpp"
 #include "offnet/error.hpp"
 
 namespace offnet::fusenet {
 namespace {
 
-int round4(int c) { return (c + 3) / 4 * 4; }
-
-struct DeviceConv {
-    gpu::GpuTensor weight, bias;  // GEMM layout [(ky, kx, ci), Cout4], [Cout4]
-    int cin = 0, cout = 0, real_cin = 0, real_cout = 0;
-};
 
 class FuseNetGpu : public blocks::RecordedDeviceModel {
 public:
@@ -58,7 +52,7 @@ private:
     ModelInfo info_;
     int width_, height_;
     bool profile_;
-    std::map<std::string, DeviceConv> convs_;
+    std::map<std::string, blocks::DeviceConv> convs_;
     gpu::GpuTensor in_rgb_, in_depth_, tok_rgb_, tok_depth_, logits_;
     gpu::GpuTensor scratch_[2], depth_out_, fused_, depth_pooled_, rgb_pooled_, dec_out_, offsets_[6];
     std::string stage_label_;
@@ -89,16 +83,11 @@ FuseNetGpu::FuseNetGpu(Engine& engine, const StateDict& state, int width, int he
 }
 
 void FuseNetGpu::upload_conv(const StateDict& state, const std::string& conv, const std::string* bn) {
-    blocks::FoldedConv f = bn ? blocks::fold_conv_batchnorm(state, conv, *bn, kBatchNormEps)
-                              : blocks::FoldedConv{state.tensors.at(conv + ".weight"), state.tensors.at(conv + ".bias")};
-    DeviceConv d;
-    d.real_cout = static_cast<int>(f.weight.shape[0]);
-    d.real_cin = static_cast<int>(f.weight.shape[1]);
-    d.cout = round4(d.real_cout);
-    d.cin = round4(d.real_cin);
-    d.weight = gpu::upload(g(), ref::conv_weight_to_gemm(blocks::pad_conv_channels(f.weight, d.cout, d.cin)),
-                           conv + ".weight");
-    d.bias = gpu::upload(g(), blocks::pad_vector(f.bias, d.cout), conv + ".bias");
+    // The classifier (no BatchNorm) goes up as it is.
+    const blocks::FoldedConv f = bn ? blocks::fold_conv_batchnorm(state, conv, *bn, kBatchNormEps)
+                                    : blocks::FoldedConv{state.tensors.at(conv + ".weight"),
+                                                         state.tensors.at(conv + ".bias")};
+    blocks::DeviceConv d = blocks::upload_conv(g(), f, conv);
     bytes_ += d.weight.buffer->size() + d.bias.buffer->size();
     convs_[conv] = std::move(d);
 }
@@ -106,7 +95,7 @@ void FuseNetGpu::upload_conv(const StateDict& state, const std::string& conv, co
 void FuseNetGpu::conv(vk::CommandSequence& s, const std::string& key, const gpu::GpuTensor& in, int h, int w,
                       const gpu::GpuTensor& out, const gpu::ConvEpilogue& e, const gpu::GpuTensor* offsets,
                       int pooled_h, int pooled_w) {
-    const DeviceConv& c = convs_.at(key);
+    const blocks::DeviceConv& c = convs_.at(key);
     gpu::Conv2dShape shape{c.cin, h, w, c.cout, 3, 3, 1, 1, 1, 1, 1};
     shape.input_hwc = shape.output_hwc = true;
     const gpu::GpuTensor y = gpu::view_as(out, {int64_t(h) * w, c.cout});
@@ -135,7 +124,7 @@ void FuseNetGpu::block(vk::CommandSequence& s, const Block& b, const gpu::GpuTen
         const gpu::GpuTensor& dst = last ? out : scratch_[i % 2];
         gpu::ConvEpilogue e{nullptr, !(classifier_last && last), nullptr, false};
         if (last && fuse) {
-            const DeviceConv& c = convs_.at(b.conv(i));
+            const blocks::DeviceConv& c = convs_.at(b.conv(i));
             fuse_view = gpu::view_as(*fuse, {int64_t(h) * w, c.cout});
             e.post_add = &fuse_view;
             e.post_mean = true;
@@ -155,7 +144,7 @@ void FuseNetGpu::record() {
     in_depth_ = gpu::view_as(act(HW, "depth"), {1, 1, H, W});
     tok_rgb_ = act(4 * HW, "rgb_tokens");
     tok_depth_ = act(4 * HW, "depth_tokens");
-    logits_ = act(int64_t(round4(info_.num_classes)) * HW, "logits_tokens");
+    logits_ = act(int64_t(blocks::round_up4(info_.num_classes)) * HW, "logits_tokens");
     // Largest use of each (floats): 64 channels at full resolution, or 64 at half.
     scratch_[0] = act(64 * HW, "scratch0");
     scratch_[1] = act(64 * HW, "scratch1");
@@ -216,7 +205,7 @@ Tensor FuseNetGpu::forward(const Tensor& rgb, const Tensor& depth, ModelFeatures
     gpu::upload_into(depth, in_depth_);
     seq_->submit_and_wait();
     const int64_t hw = int64_t(height_) * width_;
-    const int l4 = round4(info_.num_classes);
+    const int l4 = blocks::round_up4(info_.num_classes);
     const Tensor tokens = gpu::download(gpu::view_as(logits_, {hw * l4}));
     Tensor logits({1, info_.num_classes, height_, width_});
     for (int c = 0; c < info_.num_classes; ++c)

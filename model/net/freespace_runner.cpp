@@ -178,9 +178,12 @@ FrameOutput FreespaceRunner::finish(PreparedFrame frame) {
         const bool depth = impl_->info.second_input == SecondInput::Depth;
         if (depth && wants_sparse_depth())
             require(!fr.sparse.data.empty(), "frame has no sparse depth for " + impl_->info.name);
-        const Tensor& depth_m = depth && wants_sparse_depth() ? fr.sparse : fr.dense;
-        const Tensor second =
-            depth ? depth_network_input(depth_m, opt.kitti ? 1000.0f : 256.0f, opt.net_width, opt.net_height) : fr.sn;
+        // Normals go in as the pipeline made them; a depth input is made here (no copy of sn).
+        const Tensor depth_input =
+            depth ? depth_network_input(wants_sparse_depth() ? fr.sparse : fr.dense, opt.kitti ? 1000.0f : 256.0f,
+                                        opt.net_width, opt.net_height)
+                  : Tensor();
+        const Tensor& second = depth ? depth_input : fr.sn;
         out.logits = impl_->gpu_net ? impl_->gpu_net->forward(fr.rgb, second) : impl_->cpu_net->forward(fr.rgb, second);
         out.prediction = prediction_from_logits(out.logits);
     }

@@ -19,8 +19,8 @@
 #include "host/gpu_tensor.hpp"
 #include "host/ops/gpu_ops.hpp"
 #include "model/blocks/conv_batchnorm.hpp"
+#include "model/blocks/device_conv.hpp"
 #include "model/blocks/recorded_model.hpp"
-#include "model/ref/ref_ops.hpp"
 #include "model/sne_roadseg/roadseg_arch.hpp"
 #include "model/sne_roadseg/roadseg_models.hpp"
 #include "offnet/error.hpp"
@@ -28,19 +28,12 @@
 namespace offnet::roadseg {
 namespace {
 
-int round4(int c) { return (c + 3) / 4 * 4; }
-
 // A channel slice of a token map: `channels` channels at `offset` of pixels `stride` apart.
 struct Slice {
     const gpu::GpuTensor* t = nullptr;
     int stride = 0, offset = 0;
 };
 
-struct DeviceConv {
-    gpu::GpuTensor weight, bias;  // GEMM layout [(ky, kx, ci), Cout4], [Cout4]
-    int cin = 0, cout = 0;        // padded to multiples of 4
-    int real_cin = 0, real_cout = 0, kernel = 1;
-};
 
 class RoadSegGpu : public blocks::RecordedDeviceModel {
 public:
@@ -74,7 +67,7 @@ private:
     int width_, height_;
     bool profile_;
     gpu::Storage storage_ = gpu::Storage::F32;
-    std::map<std::string, DeviceConv> convs_;
+    std::map<std::string, blocks::DeviceConv> convs_;
     gpu::GpuTensor in_rgb_, in_second_, tok_rgb_, tok_second_, out_tokens_;
     gpu::GpuTensor level_[6];  // level_[1..4]: concat buffers; level_[5]: x5_0
     gpu::GpuTensor stream_[2], pooled_, t1_, t2_, blk_[2], shortcut_;
@@ -111,23 +104,15 @@ RoadSegGpu::RoadSegGpu(Engine& engine, const StateDict& state, int width, int he
 }
 
 void RoadSegGpu::upload_conv(const StateDict& state, const std::string& conv, const std::string& bn) {
-    blocks::FoldedConv f = blocks::fold_conv_batchnorm(state, conv, bn, kBatchNormEps);
-    DeviceConv d;
-    d.real_cout = static_cast<int>(f.weight.shape[0]);
-    d.real_cin = static_cast<int>(f.weight.shape[1]);
-    d.kernel = static_cast<int>(f.weight.shape[2]);
-    d.cout = round4(d.real_cout);
-    d.cin = round4(d.real_cin);
-    const Tensor w = blocks::pad_conv_channels(f.weight, d.cout, d.cin);
-    d.weight = gpu::upload(g(), ref::conv_weight_to_gemm(w), conv + ".weight", storage_);
-    d.bias = gpu::upload(g(), blocks::pad_vector(f.bias, d.cout), conv + ".bias", storage_);
+    blocks::DeviceConv d =
+        blocks::upload_conv(g(), blocks::fold_conv_batchnorm(state, conv, bn, kBatchNormEps), conv, storage_);
     bytes_ += d.weight.buffer->size() + d.bias.buffer->size();
     convs_[conv] = std::move(d);
 }
 
 void RoadSegGpu::conv(vk::CommandSequence& s, const std::string& key, Slice in, int in_h, int in_w, int stride,
                       int pad, Slice out, const gpu::ConvEpilogue& epilogue, bool upsample) {
-    const DeviceConv& c = convs_.at(key);
+    const blocks::DeviceConv& c = convs_.at(key);
     gpu::Conv2dShape shape{c.cin, in_h, in_w, c.cout, c.kernel, c.kernel, stride, stride, pad, pad, 1};
     shape.input_hwc = shape.output_hwc = true;
     const gpu::ConvViews views{in.stride, in.offset, out.stride, out.offset};
