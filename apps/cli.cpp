@@ -96,7 +96,7 @@ const Command* find_command(const std::string& name) {
 
 void print_main_help(FILE* out) {
     std::fprintf(out,
-                 "offnet - OFF-Net off-road freespace detection on any Vulkan device (GPU or lavapipe)\n\n"
+                 "offnet - off-road freespace detection (OFF-Net, SNE-RoadSeg, FuseNet) on any Vulkan device (GPU or lavapipe)\n\n"
                  "usage: offnet <subcommand> [flags]   (offnet <subcommand> --help for its flags)\n\nsubcommands:\n");
     for (const auto& c : commands()) std::fprintf(out, "  %-10s %s\n", c.name, c.summary);
     std::fprintf(out,
