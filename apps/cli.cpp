@@ -1,5 +1,6 @@
 #include "apps/cli.hpp"
 
+#include <cmath>
 #include <cstring>
 
 namespace offnet::cli {
@@ -65,10 +66,10 @@ double Args::get_double(const std::string& flag, double fallback) const {
     try {
         size_t pos;
         double v = std::stod(get(flag), &pos);
-        if (pos != get(flag).size()) throw std::invalid_argument("trailing");
+        if (pos != get(flag).size() || !std::isfinite(v)) throw std::invalid_argument("trailing or not finite");
         return v;
     } catch (const std::exception&) {
-        throw UsageError("flag --" + flag + " expects a number, got '" + get(flag) + "'");
+        throw UsageError("flag --" + flag + " expects a finite number, got '" + get(flag) + "'");
     }
 }
 

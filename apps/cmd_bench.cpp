@@ -13,6 +13,7 @@
 #include "host/gpu_tensor.hpp"
 #include "host/ops/gpu_ops.hpp"
 #include "offnet/error.hpp"
+#include "offnet/file_io.hpp"
 #include "offnet/frame_pipeline.hpp"
 #include "offnet/network.hpp"
 #include "offnet/sensor_io.hpp"
@@ -196,11 +197,11 @@ int run_bench(const Args& args) {
                     "%dx%d)\n  from dense depth:      %10.1f ms median\n  from a %zu-point LiDAR scan: %.1f ms median\n",
                     engine.device().name.c_str(), rounds, w, h, t.dense_ms, t.points, t.lidar_ms);
         if (args.has("json")) {
-            std::ofstream f(args.get("json"));
+            std::ostringstream f;
             f << "{\"device\": \"" << engine.device().name << "\", \"rounds\": " << rounds << ", \"width\": " << w
               << ", \"height\": " << h << ", \"sensor_dense_ms\": " << t.dense_ms << ", \"sensor_lidar_ms\": " << t.lidar_ms
               << ", \"sensor_points\": " << t.points << "}\n";
-            if (!f.good()) throw Error(args.get("json") + ": cannot write");
+            write_file_atomic(args.get("json"), f.str(), "JSON report");
         }
         return 0;
     }
@@ -320,7 +321,7 @@ int run_bench(const Args& args) {
             std::printf("  PyTorch baseline failed (is /usr/bin/python3 with torch installed?)\n");
     }
     if (args.has("json")) {
-        std::ofstream f(args.get("json"));
+        std::ostringstream f;
         const std::string variant = info.kind == ModelKind::OffNet ? info.architecture.substr(7) : info.architecture;
         f << "{\"model\": \"" << info.architecture << "\", \"variant\": \"" << variant << "\", \"width\": " << w << ", \"height\": " << h << ", \"device\": \""
           << device << "\", \"rounds\": " << rounds
@@ -335,7 +336,7 @@ int run_bench(const Args& args) {
         f << "}";
         if (torch_ms > 0) f << ", \"torch_median_ms\": " << torch_ms << ", \"ratio_torch_over_offnet\": " << torch_ms / med;
         f << "}\n";
-        if (!f.good()) throw Error(args.get("json") + ": cannot write");
+        write_file_atomic(args.get("json"), f.str(), "JSON report");
     }
     return 0;
 }

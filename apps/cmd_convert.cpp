@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "apps/app_common.hpp"
+#include "offnet/file_io.hpp"
 #include "offnet/model.hpp"
 
 namespace offnet::cli {
@@ -10,6 +11,7 @@ namespace offnet::cli {
 int run_convert(const Args& args) {
     const auto& pos = args.positional();
     if (pos.size() != 2) throw UsageError("expected two arguments: IN OUT");
+    require_output_location(pos[1], "OUT");
     StateDict state = load_checkpoint(pos[0]);
     const ModelInfo info = identify_model(state);  // validates the entries
     save_safetensors(pos[1], state);

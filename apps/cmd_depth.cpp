@@ -7,6 +7,7 @@
 #include "apps/app_common.hpp"
 #include "apps/cli.hpp"
 #include "offnet/error.hpp"
+#include "offnet/file_io.hpp"
 #include "offnet/frame_pipeline.hpp"
 #include "offnet/network.hpp"
 #include "offnet/sensor_io.hpp"
@@ -19,6 +20,10 @@ int run_depth(const Args& args) {
     if (format != "orfd" && format != "kitti")
         throw UsageError("--format expects orfd or kitti, got '" + format + "'");
     const bool kitti = format == "kitti";
+    require_image_output(args.get("sparse"), "--sparse", true);
+    require_image_output(args.get("dense"), "--dense", true);
+    require_output_location(args.get("sparse"), "--sparse");
+    require_output_location(args.get("dense"), "--dense");
     int width = 1280, height = 720;  // ORFD camera
     const bool has_size = args.get_size("size", width, height);
     if (args.has("image") && has_size) throw UsageError("give --image or --size, not both");

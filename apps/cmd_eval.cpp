@@ -2,11 +2,13 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <map>
 
 #include "apps/app_common.hpp"
 #include "apps/frames.hpp"
 #include "offnet/error.hpp"
+#include "offnet/file_io.hpp"
 
 namespace offnet::cli {
 namespace {
@@ -37,6 +39,7 @@ int run_eval(const Args& args) {
     if (proto_s != "official" && proto_s != "full") throw UsageError("--protocol must be official or full");
     const Protocol protocol = proto_s == "official" ? Protocol::Official : Protocol::Full;
     std::vector<FrameJob> jobs = collect_frames(args, true);
+    if (args.has("masks")) prepare_output_dir(args.get("masks") + "/class", "--masks");
     StateDict weights;
     if (!opt.geometric) weights = load_weights(args, false);
     std::unique_ptr<Engine> engine;
@@ -52,6 +55,11 @@ int run_eval(const Args& args) {
         runner, jobs,
         [&](const FrameJob& j, FrameOutput& out) {
             ImageU8 gt = read_rgb(j.files.gt);
+            // A label of another size would be resampled onto the prediction and scored as if it
+            // were this frame's: a wrong answer, not a result.
+            require(gt.width == out.rgb.width && gt.height == out.rgb.height,
+                    "label " + j.files.gt + " is " + std::to_string(gt.width) + "x" + std::to_string(gt.height) +
+                        ", its image is " + std::to_string(out.rgb.width) + "x" + std::to_string(out.rgb.height));
             Confusion c = score_frame(out.prediction.class_map, out.prediction.w4, out.prediction.h4, gt, protocol);
             total += c;
             per_sequence[j.sequence] += c;
@@ -61,7 +69,6 @@ int run_eval(const Args& args) {
                 // at the network's output size (0/255) for independent scoring scripts.
                 const std::string dir = args.get("masks");
                 write_frame_outputs(dir, j.files.name, out, false);
-                std::filesystem::create_directories(dir + "/class");
                 const auto& p = out.prediction;
                 write_image(dir + "/class/" + j.files.name + ".png", class_mask_picture(p.class_map, p.w4, p.h4, p.w4, p.h4));
             }
@@ -101,7 +108,7 @@ int run_eval(const Args& args) {
                 (unsigned long long)total.tn, (unsigned long long)total.fp, (unsigned long long)total.fn,
                 (unsigned long long)total.tp);
     if (args.has("json")) {
-        std::ofstream f(args.get("json"));
+        std::ostringstream f;
         f << "{" << metrics_json(m) << ", \"confusion\": " << confusion_json(total) << ", \"frames\": " << frames
           << ", \"skipped\": " << skipped.size() << ", \"protocol\": \"" << protocol_name(protocol)
           << "\", \"model\": \"" << (model ? model->architecture : std::string("geometric"))
@@ -116,7 +123,7 @@ int run_eval(const Args& args) {
         f << "}, \"skipped_frames\": [";
         for (size_t i = 0; i < skipped.size(); ++i) f << (i ? ", " : "") << "\"" << skipped[i] << "\"";
         f << "]}\n";
-        if (!f.good()) throw Error(args.get("json") + ": cannot write");
+        write_file_atomic(args.get("json"), f.str(), "JSON report");
     }
     return 0;
 }

@@ -11,6 +11,7 @@ namespace offnet::cli {
 int run_infer(const Args& args) {
     RunnerOptions opt = runner_options(args);
     std::vector<FrameJob> jobs = collect_frames(args, false);
+    prepare_output_dir(args.get("out"), "--out");
     StateDict weights;
     if (!opt.geometric) weights = load_weights(args, false);
     std::unique_ptr<Engine> engine;

@@ -3,11 +3,13 @@
 #include <cstdio>
 
 #include "apps/app_common.hpp"
+#include "offnet/file_io.hpp"
 #include "offnet/model.hpp"
 
 namespace offnet::cli {
 
 int run_net(const Args& args) {
+    require_output_location(args.get("out"), "--out");
     StateDict state = load_weights(args, false);
     const ModelInfo info = identify_model(state);
     const std::string want = info.second_input == SecondInput::Normals ? "sn" : "depth";
@@ -16,6 +18,8 @@ int run_net(const Args& args) {
         throw UsageError(info.name + " takes " + info.second_input_name() + ": give --" + want + ", not --" + other);
     if (!args.has(want)) throw UsageError(info.name + " needs --" + want + " (" + info.second_input_name() + " .npy)");
     const Tensor rgb = load_npy(args.get("rgb")), second = load_npy(args.get(want));
+    require_finite(rgb, "--rgb " + args.get("rgb"));
+    require_finite(second, "--" + want + " " + args.get(want));
     info.check_inputs(rgb, second);
     Tensor logits;
     if (wants_cpu(args)) {

@@ -4,6 +4,7 @@
 #include <cstdio>
 
 #include "apps/app_common.hpp"
+#include "offnet/file_io.hpp"
 #include "apps/cli.hpp"
 #include "offnet/error.hpp"
 #include "offnet/frame_pipeline.hpp"
@@ -14,6 +15,7 @@
 namespace offnet::cli {
 
 int run_normals(const Args& args) {
+    require_output_location(args.get("out"), "--out");
     const std::string format = args.get("format", "orfd");
     if (format != "orfd" && format != "kitti")
         throw UsageError("--format expects orfd or kitti, got '" + format + "'");

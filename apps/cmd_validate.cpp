@@ -1,9 +1,11 @@
 // offnet validate: device vs CPU reference, stage by stage and layer by layer.
 #include <cstdio>
 #include <fstream>
+#include <sstream>
 
 #include "apps/app_common.hpp"
 #include "offnet/error.hpp"
+#include "offnet/file_io.hpp"
 #include "offnet/orfd_dataset.hpp"
 #include "offnet/validation.hpp"
 
@@ -31,13 +33,14 @@ int run_validate(const Args& args) {
         failed += !r.passed;
     }
     if (args.has("json")) {
-        std::ofstream f(args.get("json"));
+        std::ostringstream f;
         f << "{\"device\": \"" << engine.device().name << "\", \"passed\": " << (failed ? "false" : "true") << ", \"rows\": [";
         for (size_t i = 0; i < rows.size(); ++i)
             f << (i ? ", " : "") << "{\"name\": \"" << rows[i].name << "\", \"max_abs\": " << rows[i].max_abs
               << ", \"max_rel\": " << rows[i].max_rel << ", \"nmse\": " << rows[i].nmse
               << ", \"passed\": " << (rows[i].passed ? "true" : "false") << "}";
         f << "]}\n";
+        write_file_atomic(args.get("json"), f.str(), "JSON report");
     }
     if (failed) {
         std::printf("validate: %d of %zu rows FAILED:", failed, rows.size());

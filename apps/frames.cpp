@@ -9,6 +9,7 @@
 #include <future>
 
 #include "offnet/error.hpp"
+#include "offnet/file_io.hpp"
 #include "offnet/sensor_ref.hpp"
 
 namespace offnet::cli {
@@ -86,14 +87,37 @@ RunnerOptions runner_options(const Args& args) {
     o.fp16_storage = args.has("fp16-storage");
     if (o.net_width % 16 || o.net_height % 16 || o.net_width < 32 || o.net_height < 32)
         throw UsageError("--size " + args.get("size") + ": width and height must be multiples of 32 (16 for FuseNet), e.g. 1280x704");
+    // 2^26 pixels (8192x8192): far past any camera; larger sizes would only fail later, deep in
+    // an allocation.
+    if (int64_t(o.net_width) * o.net_height > (int64_t(1) << 26) || o.net_width > 16384 || o.net_height > 16384)
+        throw UsageError("--size " + args.get("size") + ": at most 8192x8192 pixels (67108864) and 16384 on a side");
     o.geometric_params.max_angle_deg = static_cast<float>(args.get_double("max-angle", o.geometric_params.max_angle_deg));
     o.geometric_params.max_height_m = static_cast<float>(args.get_double("max-height", o.geometric_params.max_height_m));
     o.geometric_params.ransac_iterations = args.get_int("ransac-iterations", o.geometric_params.ransac_iterations);
+    if (!(o.geometric_params.max_angle_deg > 0 && o.geometric_params.max_angle_deg <= 90))
+        throw UsageError("--max-angle " + args.get("max-angle") + ": expected degrees in (0, 90]");
+    if (!(o.geometric_params.max_height_m > 0))
+        throw UsageError("--max-height " + args.get("max-height") + ": expected metres > 0");
+    if (o.geometric_params.ransac_iterations < 1 || o.geometric_params.ransac_iterations > 1000000)
+        throw UsageError("--ransac-iterations " + args.get("ransac-iterations") + ": expected 1..1000000");
     return o;
 }
 
+void prepare_output_dir(const std::string& dir, const std::string& flag) {
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    if (ec || !fs::is_directory(dir))
+        throw UsageError(flag + " " + dir + ": cannot create this output folder (" +
+                         (ec ? ec.message() : std::string("a file is in the way")) + ")");
+    const std::string probe = dir + "/.offnet-write-probe";
+    write_file_atomic(probe, "", flag + " folder");
+    std::remove(probe.c_str());
+}
+
 void write_frame_outputs(const std::string& dir, const std::string& stem, const FrameOutput& out, bool logits) {
-    fs::create_directories(dir);
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    if (ec) throw WriteError("output folder " + dir + ": cannot create (" + ec.message() + ")");
     const auto& p = out.prediction;
     const int w = out.rgb.width, h = out.rgb.height;
     ImageU8 mask = class_mask_picture(p.class_map, p.w4, p.h4, w, h);
@@ -124,6 +148,9 @@ void for_each_frame(FreespaceRunner& runner, const std::vector<FrameJob>& jobs,
     std::future<PreparedFrame> pending;
     if (i < jobs.size()) pending = start_load(i);
     while (i < jobs.size()) {
+        // SIGINT/SIGTERM: stop between frames. Every output so far was written whole (atomic
+        // writes); the frame being loaded is abandoned when `pending` is destroyed.
+        throw_if_interrupted();
         PreparedFrame frame;
         std::string why;
         try {
@@ -137,12 +164,17 @@ void for_each_frame(FreespaceRunner& runner, const std::vector<FrameJob>& jobs,
             try {
                 FrameOutput out = runner.finish(std::move(frame));
                 each(jobs[i], out);
+            } catch (const WriteError&) {
+                throw;  // a full disk is not this frame's fault: stop
+            } catch (const Interrupted&) {
+                throw;
             } catch (const Error& e) {
                 why = e.what();
             }
         }
         if (!why.empty()) skip(jobs[i], why);
         i = next;
+        throw_if_interrupted();
     }
 }
 

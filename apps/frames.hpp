@@ -24,13 +24,18 @@ std::vector<FrameJob> collect_frames(const Args& args, bool need_gt);
 RunnerOptions runner_options(const Args& args);
 std::vector<FlagSpec> runner_flags();  // --model --format --size --max-angle ...
 
+// Creates `dir` (for `flag`, e.g. "--out") and checks a file can be written there: a bad output
+// folder is a usage error before any frame runs, not a failure after the first one.
+void prepare_output_dir(const std::string& dir, const std::string& flag);
+
 // Writes <dir>/<stem>_mask.png, _prob.png, _overlay.png (+ _logits.npy) at the image's size.
 void write_frame_outputs(const std::string& dir, const std::string& stem, const FrameOutput& out, bool logits);
 
 // Sequence mode: runs `each` on every job whose files exist, reading, decoding and putting frame
 // i+1 through the sensor pipeline (FreespaceRunner::prepare) on a second thread while the network
 // runs frame i (FreespaceRunner::finish). A job with missing files, or whose
-// load or run throws an offnet::Error, goes to `skip` with the reason.
+// load or run throws an offnet::Error, goes to `skip` with the reason; a WriteError (full disk)
+// or an interrupt (SIGINT/SIGTERM, checked between frames) ends the loop with that exception.
 void for_each_frame(FreespaceRunner& runner, const std::vector<FrameJob>& jobs,
                     const std::function<void(const FrameJob&, FrameOutput&)>& each,
                     const std::function<void(const FrameJob&, const std::string&)>& skip);

@@ -2,10 +2,13 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
+#include <new>
 #include <string>
 
 #include "apps/cli.hpp"
 #include "offnet/error.hpp"
+#include "offnet/file_io.hpp"
 #include "offnet/memory_tuning.hpp"
 
 int main(int argc, char** argv) {
@@ -14,6 +17,9 @@ int main(int argc, char** argv) {
     // OFFNET_KEEP_FREED_MEMORY=0 leaves glibc's defaults (a smaller resident size).
     const char* keep = std::getenv("OFFNET_KEEP_FREED_MEMORY");
     if (!keep || std::strcmp(keep, "0") != 0) offnet::keep_freed_memory_for_reuse();
+    // OpenCV decodes an image whose header claims up to 2^30 pixels (3 GiB of RGB from a few
+    // bytes of PNG). 2^26 pixels (8192x8192) is far above any camera the networks take.
+    setenv("OPENCV_IO_MAX_IMAGE_PIXELS", "67108864", /*overwrite=*/0);
     if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h") || !std::strcmp(argv[1], "help")) {
         print_main_help(stdout);
         return argc < 2 ? 2 : 0;
@@ -24,21 +30,35 @@ int main(int argc, char** argv) {
         print_main_help(stderr);
         return 2;
     }
+    offnet::install_interrupt_handlers();
     try {
         Args args(cmd->name, argc - 2, argv + 2, cmd->flags);
         if (args.help()) {
             print_command_help(*cmd, stdout);
             return 0;
         }
+        if (args.has("json")) offnet::require_output_location(args.get("json"), "--json");
         return cmd->run(args);
     } catch (const UsageError& e) {
+        std::fprintf(stderr, "offnet %s: %s\n(see offnet %s --help)\n", cmd->name, e.what(), cmd->name);
+        return 2;
+    } catch (const offnet::InvalidArgument& e) {
         std::fprintf(stderr, "offnet %s: %s\n(see offnet %s --help)\n", cmd->name, e.what(), cmd->name);
         return 2;
     } catch (const offnet::DeviceNotFound& e) {
         std::fprintf(stderr, "offnet %s: %s\n", cmd->name, e.what());
         return 2;
+    } catch (const offnet::Interrupted& e) {
+        std::fprintf(stderr, "offnet %s: %s; no partial output was left\n", cmd->name, e.what());
+        return 128 + e.signal();
     } catch (const offnet::Error& e) {
         std::fprintf(stderr, "offnet %s: error: %s\n", cmd->name, e.what());
+        return 1;
+    } catch (const std::bad_alloc&) {
+        std::fprintf(stderr, "offnet %s: error: out of memory while running the command (a smaller --size?)\n", cmd->name);
+        return 1;
+    } catch (const std::filesystem::filesystem_error& e) {
+        std::fprintf(stderr, "offnet %s: error: %s: %s\n", cmd->name, e.path1().c_str(), e.code().message().c_str());
         return 1;
     } catch (const std::exception& e) {
         std::fprintf(stderr, "offnet %s: internal error: %s\n", cmd->name, e.what());

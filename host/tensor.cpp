@@ -1,21 +1,46 @@
 #include "offnet/tensor.hpp"
 
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <random>
 #include <sstream>
 
 #include "offnet/error.hpp"
+#include "offnet/file_io.hpp"
 
 namespace offnet {
+
+// 4 TiB of float32: beyond any real tensor, and far from int64 overflow in byte counts.
+constexpr int64_t kMaxTensorElements = int64_t(1) << 40;
 
 int64_t shape_numel(const std::vector<int64_t>& shape) {
     int64_t n = 1;
     for (int64_t d : shape) {
         require(d >= 0, "tensor shape has a negative dimension: " + shape_to_string(shape));
-        n *= d;
+        require(!__builtin_mul_overflow(n, d, &n) && n <= kMaxTensorElements,
+                "tensor shape " + shape_to_string(shape) + " has more than 2^40 elements");
     }
     return n;
+}
+
+void require_finite(const Tensor& t, const std::string& what) {
+    const float* p = t.ptr();
+    const size_t n = t.data.size();
+    size_t i = 0;
+    while (i < n && std::isfinite(p[i])) ++i;
+    if (i == n) return;
+    std::string index;
+    size_t rest = i;
+    std::vector<int64_t> idx(t.shape.size());
+    for (size_t d = t.shape.size(); d-- > 0;) {
+        const size_t extent = static_cast<size_t>(t.shape[d]);
+        idx[d] = static_cast<int64_t>(extent ? rest % extent : 0);
+        rest = extent ? rest / extent : 0;
+    }
+    for (size_t d = 0; d < idx.size(); ++d) index += (d ? ", " : "") + std::to_string(idx[d]);
+    throw Error(what + " has " + (std::isnan(p[i]) ? "NaN" : "inf") + " at index [" + index + "] (flat " +
+                std::to_string(i) + " of " + std::to_string(n) + "); only finite values are accepted");
 }
 
 std::string shape_to_string(const std::vector<int64_t>& shape) {
@@ -62,69 +87,180 @@ Tensor Tensor::reshaped(std::vector<int64_t> new_shape) const {
 std::string Tensor::shape_str() const { return shape_to_string(shape); }
 
 // ---- .npy -------------------------------------------------------------------------------------
-// Format: "\x93NUMPY", major, minor, header length (u16 for v1, u32 for v2/3), then a Python dict
-// literal {'descr': '<f4', 'fortran_order': False, 'shape': (a, b), } padded with spaces.
+// Format (numpy/lib/format.py): "\x93NUMPY", major (1, 2 or 3), minor 0, header length (u16 for
+// v1, u32 for v2/3), then a Python dict literal {'descr': '<f4', 'fortran_order': False,
+// 'shape': (a, b), } padded with spaces and ended by '\n' so that the data starts at a multiple of
+// 64 bytes (16 in files from numpy < 1.14), then exactly prod(shape) * 4 data bytes. Read
+// strictly: a header that is shorter, longer or differently padded than that would shift the data.
 
-static std::string dict_value(const std::string& header, const std::string& key, const std::string& path) {
-    auto k = header.find("'" + key + "'");
-    require(k != std::string::npos, path + ": .npy header has no '" + key + "' entry");
-    auto colon = header.find(':', k);
-    require(colon != std::string::npos, path + ": malformed .npy header");
-    size_t start = header.find_first_not_of(' ', colon + 1);
-    size_t end;
-    if (header[start] == '(') {
-        end = header.find(')', start);
-        require(end != std::string::npos, path + ": malformed .npy shape");
-        return header.substr(start, end - start + 1);
+namespace {
+
+// A strict reader of the header's dict literal: three keys, each once, values of exactly the
+// forms numpy writes.
+class NpyHeader {
+public:
+    NpyHeader(const std::string& text, const std::string& path) : s_(text), path_(path) {}
+
+    void parse(std::string& descr, bool& fortran, std::vector<int64_t>& shape) {
+        bool seen_descr = false, seen_fortran = false, seen_shape = false;
+        expect('{');
+        while (true) {
+            skip_space();
+            if (peek() == '}') break;
+            const std::string key = quoted("key");
+            skip_space();
+            expect(':');
+            skip_space();
+            if (key == "descr") {
+                once(seen_descr, key);
+                descr = quoted("'descr' value");
+            } else if (key == "fortran_order") {
+                once(seen_fortran, key);
+                fortran = boolean();
+            } else if (key == "shape") {
+                once(seen_shape, key);
+                shape = tuple();
+            } else {
+                fail("unknown key '" + key + "'");
+            }
+            skip_space();
+            if (peek() == ',') {
+                ++pos_;
+                continue;
+            }
+            skip_space();
+            if (peek() != '}') fail("expected ',' or '}' after the '" + key + "' entry");
+        }
+        ++pos_;
+        if (!seen_descr) fail("no 'descr' entry");
+        if (!seen_fortran) fail("no 'fortran_order' entry");
+        if (!seen_shape) fail("no 'shape' entry");
+        // After the dict: spaces (the padding), then the one '\n' that ends the header.
+        while (pos_ < s_.size() && s_[pos_] == ' ') ++pos_;
+        if (pos_ + 1 != s_.size() || s_[pos_] != '\n')
+            fail("the header must end with spaces and one newline after the dict (a header length "
+                 "that does not match the header shifts the data)");
     }
-    end = header.find_first_of(",}", start);
-    return header.substr(start, end - start);
-}
+
+private:
+    [[noreturn]] void fail(const std::string& what) const {
+        throw Error(path_ + ": malformed .npy header at byte " + std::to_string(pos_) + ": " + what);
+    }
+    char peek() const { return pos_ < s_.size() ? s_[pos_] : '\0'; }
+    void skip_space() {
+        while (pos_ < s_.size() && s_[pos_] == ' ') ++pos_;
+    }
+    void expect(char c) {
+        if (peek() != c) fail(std::string("expected '") + c + "'");
+        ++pos_;
+    }
+    void once(bool& seen, const std::string& key) {
+        if (seen) fail("'" + key + "' appears twice");
+        seen = true;
+    }
+    std::string quoted(const char* what) {
+        const char q = peek();
+        if (q != '\'' && q != '"') fail(std::string("expected a quoted ") + what);
+        const size_t end = s_.find(q, pos_ + 1);
+        if (end == std::string::npos) fail(std::string("unterminated ") + what);
+        std::string v = s_.substr(pos_ + 1, end - pos_ - 1);
+        pos_ = end + 1;
+        return v;
+    }
+    bool boolean() {
+        for (const char* word : {"False", "True"}) {
+            const size_t n = std::strlen(word);
+            if (s_.compare(pos_, n, word) == 0) {
+                pos_ += n;
+                return word[0] == 'T';
+            }
+        }
+        fail("'fortran_order' must be True or False");
+    }
+    // (a, b, c) or (a,) or (): non-negative decimal integers only.
+    std::vector<int64_t> tuple() {
+        expect('(');
+        std::vector<int64_t> dims;
+        int64_t numel = 1;
+        while (true) {
+            skip_space();
+            if (peek() == ')') break;
+            const size_t start = pos_;
+            int64_t d = 0;
+            while (pos_ < s_.size() && s_[pos_] >= '0' && s_[pos_] <= '9') {
+                if (__builtin_mul_overflow(d, int64_t(10), &d) || __builtin_add_overflow(d, s_[pos_] - '0', &d))
+                    fail("shape dimension too large");
+                ++pos_;
+            }
+            if (pos_ == start) fail("a shape dimension is not a non-negative integer");
+            if (__builtin_mul_overflow(numel, d, &numel) || numel > kMaxNpyElements)
+                fail("shape has more than " + std::to_string(kMaxNpyElements) + " elements");
+            dims.push_back(d);
+            skip_space();
+            if (peek() == ',') {
+                ++pos_;
+                continue;
+            }
+            skip_space();
+            if (peek() != ')') fail("expected ',' or ')' in the shape");
+        }
+        ++pos_;
+        return dims;
+    }
+
+    static constexpr int64_t kMaxNpyElements = int64_t(1) << 40;
+    const std::string& s_;
+    const std::string& path_;
+    size_t pos_ = 0;
+};
+
+}  // namespace
 
 Tensor load_npy(const std::string& path) {
-    std::ifstream f(path, std::ios::binary);
+    require_input_file(path, ".npy file");
+    std::ifstream f(path, std::ios::binary | std::ios::ate);
     require(f.good(), path + ": cannot open .npy file");
-    char magic[8];
-    f.read(magic, 8);
+    const std::streamoff file_size = f.tellg();
+    require(file_size >= 0, path + ": cannot determine the .npy file's size");
+    f.seekg(0);
+    unsigned char magic[8];
+    f.read(reinterpret_cast<char*>(magic), 8);
     require(f.gcount() == 8 && std::memcmp(magic, "\x93NUMPY", 6) == 0, path + ": not a .npy file (bad magic)");
-    uint32_t header_len = 0;
-    if (magic[6] == 1) {
-        unsigned char b[2];
-        f.read(reinterpret_cast<char*>(b), 2);
-        header_len = b[0] | (b[1] << 8);
-    } else {
-        unsigned char b[4];
-        f.read(reinterpret_cast<char*>(b), 4);
-        header_len = b[0] | (b[1] << 8) | (b[2] << 16) | (static_cast<uint32_t>(b[3]) << 24);
-    }
-    require(f.good() && header_len < (1u << 20), path + ": truncated .npy header");
-    std::string header(header_len, '\0');
-    f.read(header.data(), header_len);
-    require(static_cast<uint32_t>(f.gcount()) == header_len, path + ": truncated .npy header");
+    const int major = magic[6], minor = magic[7];
+    require(major >= 1 && major <= 3 && minor == 0,
+            path + ": .npy format version " + std::to_string(major) + "." + std::to_string(minor) +
+                " is not supported (expected 1.0, 2.0 or 3.0)");
+    const int len_bytes = major == 1 ? 2 : 4;
+    unsigned char b[4] = {0, 0, 0, 0};
+    f.read(reinterpret_cast<char*>(b), len_bytes);
+    require(f.gcount() == len_bytes, path + ": truncated .npy header");
+    const uint64_t header_len = b[0] | (b[1] << 8) | (b[2] << 16) | (static_cast<uint64_t>(b[3]) << 24);
+    const uint64_t data_start = 8 + len_bytes + header_len;
+    require(data_start <= static_cast<uint64_t>(file_size),
+            path + ": .npy header length " + std::to_string(header_len) + " runs past the end of the " +
+                std::to_string(file_size) + "-byte file (truncated?)");
+    require(data_start % 16 == 0, path + ": .npy header length " + std::to_string(header_len) +
+                                      " leaves the data at byte " + std::to_string(data_start) +
+                                      ", not a multiple of 64 (or 16) as the format requires");
+    std::string header(static_cast<size_t>(header_len), '\0');
+    f.read(header.data(), static_cast<std::streamsize>(header_len));
+    require(static_cast<uint64_t>(f.gcount()) == header_len, path + ": truncated .npy header");
 
-    std::string descr = dict_value(header, "descr", path);
-    require(descr == "'<f4'", path + ": .npy dtype is " + descr + ", expected '<f4' (float32 little-endian)");
-    std::string fortran = dict_value(header, "fortran_order", path);
-    require(fortran == "False", path + ": .npy is Fortran-ordered, expected C order");
-    std::string shape_s = dict_value(header, "shape", path);
+    std::string descr;
+    bool fortran = false;
     std::vector<int64_t> shape;
-    std::string inner = shape_s.substr(1, shape_s.size() - 2);
-    std::stringstream ss(inner);
-    std::string item;
-    while (std::getline(ss, item, ',')) {
-        size_t a = item.find_first_not_of(' ');
-        if (a == std::string::npos) continue;
-        try {
-            shape.push_back(std::stoll(item.substr(a)));
-        } catch (...) {
-            throw Error(path + ": bad .npy shape " + shape_s);
-        }
-    }
+    NpyHeader(header, path).parse(descr, fortran, shape);
+    require(descr == "<f4", path + ": .npy dtype is '" + descr + "', expected '<f4' (float32 little-endian)");
+    require(!fortran, path + ": .npy is Fortran-ordered, expected C order");
+    const uint64_t data_bytes = static_cast<uint64_t>(shape_numel(shape)) * 4;
+    const uint64_t have = static_cast<uint64_t>(file_size) - data_start;
+    // Compare with the file size before allocating: a small file cannot claim a huge array.
+    require(have == data_bytes, path + ": .npy data is " + std::to_string(have) + " bytes, but float32 of shape " +
+                                    shape_to_string(shape) + " needs exactly " + std::to_string(data_bytes) +
+                                    (have < data_bytes ? " (truncated?)" : " (trailing bytes?)"));
     Tensor t(shape);
     f.read(reinterpret_cast<char*>(t.ptr()), static_cast<std::streamsize>(t.bytes()));
-    require(static_cast<size_t>(f.gcount()) == t.bytes(),
-            path + ": truncated .npy data: expected " + std::to_string(t.bytes()) + " bytes for shape " +
-                t.shape_str());
+    require(static_cast<size_t>(f.gcount()) == t.bytes(), path + ": read error in the .npy data");
     return t;
 }
 
@@ -136,15 +272,12 @@ void save_npy(const std::string& path, const Tensor& t) {
     size_t total = 10 + header.size() + 1;
     header.append((64 - total % 64) % 64, ' ');
     header.push_back('\n');
-    std::ofstream f(path, std::ios::binary);
-    require(f.good(), path + ": cannot open for writing");
-    f.write("\x93NUMPY\x01\x00", 8);
-    uint16_t len = static_cast<uint16_t>(header.size());
-    char lb[2] = {static_cast<char>(len & 0xff), static_cast<char>(len >> 8)};
-    f.write(lb, 2);
-    f.write(header.data(), static_cast<std::streamsize>(header.size()));
-    f.write(reinterpret_cast<const char*>(t.ptr()), static_cast<std::streamsize>(t.bytes()));
-    require(f.good(), path + ": write failed");
+    const uint16_t len = static_cast<uint16_t>(header.size());
+    const char prefix[10] = {'\x93', 'N', 'U', 'M', 'P', 'Y', 1, 0, static_cast<char>(len & 0xff),
+                             static_cast<char>(len >> 8)};
+    write_file_atomic(path, {std::string_view(prefix, 10), header,
+                             std::string_view(reinterpret_cast<const char*>(t.ptr()), t.bytes())},
+                      ".npy file");
 }
 
 Tensor random_tensor(std::vector<int64_t> shape, uint32_t seed, float lo, float hi) {

@@ -287,6 +287,21 @@ def main():
     deep = b"\x80\x02}X\x01\x00\x00\x00x" + b"]" * n + b"a" * (n - 1) + b"s."
     write_zip(os.path.join(out, "deep.pth"), [("archive/data.pkl", deep)])
 
+    # Views that address elements twice: 652-ish bytes that would expand to gigabytes.
+    torch.save(collections.OrderedDict(w=torch.zeros(1).expand(1000, 1000)), os.path.join(out, "stride0.pth"))
+    torch.save(collections.OrderedDict(w=torch.arange(8.0).as_strided((4, 4), (1, 1))),
+               os.path.join(out, "overlapping_view.pth"))
+    # One 64 KiB storage named by 1100 entries (70 MiB of copies): tied weights beyond any real
+    # checkpoint's (the reader allows 64 MiB of aliasing).
+    tied = torch.zeros(16, 1024)
+    torch.save(collections.OrderedDict((f"t{i}", tied) for i in range(1100)), os.path.join(out, "tied_flood.pth"))
+    # A NaN and an inf weight: damaged files that would give a constant map.
+    torch.save(collections.OrderedDict(a=torch.ones(2), w=torch.tensor([[1.0, 2.0], [float("nan"), 4.0]])),
+               os.path.join(out, "nan_weight.pth"))
+    torch.save(collections.OrderedDict(w=torch.tensor([1.0, float("-inf")])), os.path.join(out, "inf_weight.pth"))
+    # A pickle of 20000 empty tuples: a value flood (the reader allows 4096 + one value per 2 bytes).
+    write_zip(os.path.join(out, "tuple_flood.pth"), [("archive/data.pkl", b"\x80\x02" + b")" * 20000 + b".")])
+
     # Only the magic-number pickle of a legacy file: truncated right after it.
     open(os.path.join(out, "legacy.pth"), "wb").write(b"\x80\x02\x8a\x0al\xfc\x9cF\xf9 j\xa8P\x19.")
     write_legacy_fixtures(out, sd, wrapped)

@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include <unistd.h>
@@ -126,11 +127,12 @@ TEST(TorchCheckpoint, LoadCheckpointSniffsTheFormat) {
 }
 
 TEST(TorchCheckpoint, DamagedFilesGiveClearErrors) {
-    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "does_not_exist.pth"), "does_not_exist.pth", "cannot open");
+    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "does_not_exist.pth"), "does_not_exist.pth", "no such file");
     EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "truncated.pth"), "truncated.pth", "zip");
     EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "no_pickle.pth"), "no_pickle.pth", "data.pkl");
     EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "float64.pth"), "float64.pth", "'bad.weight'", "float64");
-    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "short_storage.pth"), "short_storage.pth", "'w'", "needs 12");
+    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "short_storage.pth"), "short_storage.pth", "'w'", "is 20 bytes",
+                          "need 48");
     EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "legacy.pth"), "legacy.pth", "legacy", "truncated");
     EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "whole_module.pth"), "forbidden global", "Linear",
                           "state_dict()");
@@ -141,6 +143,31 @@ TEST(TorchCheckpoint, RefusesForbiddenGlobalsWithoutRunningThem) {
                           "evil_global.pth");
     EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "evil_stack_global.pth"),
                           "forbidden global 'builtins eval'", "evil_stack_global.pth");
+}
+
+// Files a few hundred bytes long that would make gigabytes: each is refused before the copies are
+// made, with the entry named.
+TEST(TorchCheckpoint, RefusesAmplifyingViewsAndValueFloods) {
+    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "stride0.pth"), "stride0.pth", "'w'", "1000x1000",
+                          "addresses some elements twice");
+    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "overlapping_view.pth"), "'w'", "strides 1x1",
+                          "addresses some elements twice");
+    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "tied_flood.pth"), "tied_flood.pth", "share one storage");
+    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "tuple_flood.pth"), "tuple_flood.pth", "value flood");
+}
+
+TEST(TorchCheckpoint, NonFiniteWeightsAreErrorsNamingEntryAndIndex) {
+    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "nan_weight.pth"), "nan_weight.pth", "entry 'w'", "NaN",
+                          "[1, 0]");
+    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "inf_weight.pth"), "entry 'w'", "inf", "[1]");
+}
+
+TEST(TorchCheckpoint, DirectoryAndUnknownFormatAreNamed) {
+    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures), "is a directory");
+    const std::string path = temp_path("text.pth");
+    write_bytes(path, "this is not a checkpoint at all");
+    EXPECT_ERROR_MENTIONS(load_checkpoint(path), "text.pth", "not a checkpoint");
+    std::remove(path.c_str());
 }
 
 TEST(TorchCheckpoint, SurvivesCyclicAndDeeplyNestedPickles) {
@@ -181,9 +208,10 @@ TEST(LegacyCheckpoint, SniffsTheFormatFromTheFirstBytes) {
     EXPECT_EQ(sniff_checkpoint_format(head("legacy_good.pth")), CheckpointFormat::TorchLegacy);
     EXPECT_EQ(sniff_checkpoint_format(head("legacy_protocol4.pth")), CheckpointFormat::TorchLegacy);
     EXPECT_EQ(sniff_checkpoint_format(head("good_expected.safetensors")), CheckpointFormat::Safetensors);
-    EXPECT_EQ(sniff_checkpoint_format(head("legacy_good.pth").substr(0, 13)), CheckpointFormat::Safetensors);
+    EXPECT_EQ(sniff_checkpoint_format(head("legacy_good.pth").substr(0, 13)), CheckpointFormat::Unknown);
     EXPECT_EQ(sniff_checkpoint_format(std::string("\x80\x02\x8a\x0a") + std::string(10, 'x')),
-              CheckpointFormat::Safetensors);
+              CheckpointFormat::Unknown);
+    EXPECT_EQ(sniff_checkpoint_format(std::string("\x80\x02\x8a\x0a\0\0\0\0{", 9)), CheckpointFormat::Safetensors);
 
     // A safetensors header whose length has low byte 0x80 starts like a pickle: still safetensors.
     std::string header = "{\"x\":{\"dtype\":\"F32\",\"shape\":[1],\"data_offsets\":[0,4]}}";
@@ -274,6 +302,37 @@ TEST(Safetensors, RoundTrip) {
     expect_same(sd, back);
     EXPECT_EQ(back.int64_shape("v"), (std::vector<int64_t>{2, 2}));
     EXPECT_TRUE(back.int64_shape("bn.num_batches_tracked").empty());
+    std::remove(path.c_str());
+}
+
+// The format requires the byte ranges to tile the data: overlaps (two entries reading the same
+// bytes), holes and trailing bytes are refused, whatever order the header lists them in.
+TEST(Safetensors, OffsetsMustTileTheDataExactly) {
+    const std::string path = temp_path("tile.safetensors");
+    auto entry = [](const char* name, int begin, int end) {
+        return std::string("\"") + name + "\":{\"dtype\":\"F32\",\"shape\":[" + std::to_string((end - begin) / 4) +
+               "],\"data_offsets\":[" + std::to_string(begin) + "," + std::to_string(end) + "]}";
+    };
+    const std::string data(16, '\0');
+    write_bytes(path, safetensors_file("{" + entry("b", 8, 16) + "," + entry("a", 0, 8) + "}", data));
+    EXPECT_EQ(load_safetensors(path).tensors.size(), 2u);  // listed out of order: fine
+    write_bytes(path, safetensors_file("{" + entry("a", 0, 8) + "," + entry("b", 4, 12) + "}", data.substr(0, 12)));
+    EXPECT_ERROR_MENTIONS(load_safetensors(path), "'b'", "starts at data byte 4", "overlaps");
+    write_bytes(path, safetensors_file("{" + entry("a", 0, 4) + "," + entry("b", 8, 16) + "}", data));
+    EXPECT_ERROR_MENTIONS(load_safetensors(path), "'b'", "hole");
+    write_bytes(path, safetensors_file("{" + entry("a", 0, 8) + "}", data));
+    EXPECT_ERROR_MENTIONS(load_safetensors(path), "cover 8 of the 16", "trailing");
+    std::string nan(8, '\0');
+    const float values[2] = {1.0f, std::numeric_limits<float>::quiet_NaN()};
+    std::memcpy(nan.data(), values, 8);
+    write_bytes(path, safetensors_file("{" + entry("a", 0, 8) + "}", nan));
+    EXPECT_ERROR_MENTIONS(load_safetensors(path), "entry 'a'", "NaN", "[1]");
+    // A header of 200000 `0,`: more values than any header of that size holds.
+    std::string flood = "{\"x\":[";
+    for (int i = 0; i < 200000; ++i) flood += "0,";
+    flood += "0]}";
+    write_bytes(path, safetensors_file(flood, ""));
+    EXPECT_ERROR_MENTIONS(load_safetensors(path), "more values");
     std::remove(path.c_str());
 }
 
@@ -408,14 +467,21 @@ TEST(NetConfig, ValidateNamesMissingWrongAndUnexpectedEntries) {
     as_int.int64s["cam.fc.bias"] = std::vector<int64_t>(64, 0);
     EXPECT_ERROR_MENTIONS(validate_state_dict(as_int, c), "'cam.fc.bias' is int64");
 
-    // Unused entries may be absent (or carry other shapes): they are ignored.
+    // Unused entries may be absent (or carry other shapes): they are ignored, but only under the
+    // names the architecture defines.
     StateDict pruned = base;
     for (auto it = pruned.tensors.begin(); it != pruned.tensors.end();)
         it = is_ignored_entry(it->first) ? pruned.tensors.erase(it) : std::next(it);
     pruned.int64s.clear();
     EXPECT_NO_THROW(validate_state_dict(pruned, c));
-    pruned.tensors["pam_9.whatever"].shape = {5};
+    pruned.tensors["pam_1.alpha"].shape = {5};
     EXPECT_NO_THROW(validate_state_dict(pruned, c));
+    StateDict unknown = pruned;
+    unknown.tensors["pam_9.whatever"].shape = {5};
+    EXPECT_ERROR_MENTIONS(validate_state_dict(unknown, c), "unexpected entry 'pam_9.whatever'");
+    unknown = pruned;
+    unknown.int64s["x.num_batches_tracked"] = {1};
+    EXPECT_ERROR_MENTIONS(validate_state_dict(unknown, c), "unexpected entry 'x.num_batches_tracked'");
 }
 
 // ---- a full-size random b1 checkpoint, generated at test time --------------------------------------

@@ -75,7 +75,7 @@ TEST(OrfdCalib, ErrorsNameKeyAndFile) {
     const std::string ok = scratch("orfd_ok.txt");
     write_text(ok, "\n# comment line without key ignored\nunknown: a b c\n" + base + "lidar_T: 1 2 3");
     EXPECT_DOUBLE_EQ(read_orfd_calib(ok).lidar_T[2], 3.0);
-    expect_error([&] { read_orfd_calib(scratch("does_not_exist.txt")); }, {"does_not_exist.txt", "cannot open"});
+    expect_error([&] { read_orfd_calib(scratch("does_not_exist.txt")); }, {"does_not_exist.txt", "no such file"});
 }
 
 TEST(KittiCalib, ReadsObjectAndRoadFiles) {
@@ -109,7 +109,7 @@ TEST(LidarScan, ReadsKittiScan) {
 }
 
 TEST(LidarScan, ErrorCases) {
-    expect_error([] { read_lidar_bin(scratch("nope.bin"), 4); }, {"nope.bin", "cannot open"});
+    expect_error([] { read_lidar_bin(scratch("nope.bin"), 4); }, {"nope.bin", "no such file"});
     const std::string truncated = scratch("truncated.bin");
     write_floats(truncated, std::vector<float>(10, 1.0f), 2);  // 42 bytes
     expect_error([&] { read_lidar_bin(truncated, 5); }, {truncated, "42 bytes", "multiple of 20"});
@@ -152,7 +152,7 @@ TEST(Images, ReadRgbRejectsDepthAndGray) {
     const std::string garbage = scratch("garbage.png");
     write_text(garbage, "not an image");
     expect_error([&] { read_rgb(garbage); }, {garbage, "decode"});
-    expect_error([] { read_rgb(scratch("missing.png")); }, {"missing.png", "cannot open"});
+    expect_error([] { read_rgb(scratch("missing.png")); }, {"missing.png", "no such file"});
 }
 
 TEST(Images, DepthPngReadWrite) {

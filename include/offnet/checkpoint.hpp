@@ -41,12 +41,18 @@ StateDict load_torch_checkpoint(const std::string& path);
 StateDict load_safetensors(const std::string& path);
 void save_safetensors(const std::string& path, const StateDict& state);
 
-enum class CheckpointFormat { TorchZip, TorchLegacy, Safetensors };
+enum class CheckpointFormat { TorchZip, TorchLegacy, Safetensors, Unknown };
 // How many leading bytes of a file sniff_checkpoint_format needs (fewer where the file is shorter).
 constexpr size_t kCheckpointSniffBytes = 24;
 // The format from a file's first bytes: zip magic -> TorchZip; a pickle of the legacy magic number
-// 0x1950a86a20f9469cfc6c (protocol 2 as torch writes it, or 3-5) -> TorchLegacy; else Safetensors.
+// 0x1950a86a20f9469cfc6c (protocol 2 as torch writes it, or 3-5) -> TorchLegacy; a u64 header
+// length followed by '{' (the format requires the header to start with it) -> Safetensors; else
+// Unknown. Each test is a real magic number, so no byte of a header length can be taken for another.
 CheckpointFormat sniff_checkpoint_format(const std::string& head);
+
+// Throws Error naming the file, the entry and the index of the first NaN or inf in a float entry.
+// Every loader above calls it: a non-finite weight is a damaged checkpoint.
+void require_finite_entries(const StateDict& state, const std::string& path);
 
 // Picks the reader with sniff_checkpoint_format.
 StateDict load_checkpoint(const std::string& path);

@@ -17,6 +17,30 @@ public:
     using Error::Error;
 };
 
+// A value the caller chose that the engine cannot take (a size, a format, a flag's value): a usage
+// error (exit 2), as opposed to a bad file or a failed device (exit 1).
+class InvalidArgument : public Error {
+public:
+    using Error::Error;
+};
+
+// An output could not be written (full disk, I/O error, missing folder): never a per-frame skip,
+// the whole command fails (exit 1).
+class WriteError : public Error {
+public:
+    using Error::Error;
+};
+
+// SIGINT or SIGTERM arrived (see file_io.hpp); the CLI exits with 128 + signal().
+class Interrupted : public Error {
+public:
+    Interrupted(int signal_number, const std::string& message) : Error(message), signal_(signal_number) {}
+    int signal() const { return signal_; }
+
+private:
+    int signal_;
+};
+
 // Throws offnet::Error(message) when cond is false. Never compiled out (unlike assert).
 inline void require(bool cond, const std::string& message) {
     if (!cond) throw Error(message);

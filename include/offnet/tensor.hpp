@@ -26,7 +26,11 @@ struct Tensor {
     std::string shape_str() const;
 };
 
+// Product of the dims; throws Error on a negative dim or more than 2^40 elements (no overflow).
 int64_t shape_numel(const std::vector<int64_t>& shape);
+// Throws Error "<what> has NaN (or inf) at index [i, j, ...] (flat k)" at the first non-finite value:
+// a NaN fed to a network comes out as a plausible-looking constant map (ReLU maps it to 0).
+void require_finite(const Tensor& t, const std::string& what);
 std::string shape_to_string(const std::vector<int64_t>& shape);
 
 // NumPy .npy I/O: float32, little-endian, C order only; anything else is a clear offnet::Error.

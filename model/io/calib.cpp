@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "offnet/error.hpp"
+#include "offnet/file_io.hpp"
 #include "offnet/sensor_io.hpp"
 
 namespace offnet {
@@ -16,6 +17,7 @@ namespace {
 // key -> raw text after the colon. Values are parsed only for the keys asked for, so an unknown
 // key with non-numeric content (some KITTI variants have such lines) cannot break a read.
 std::map<std::string, std::string> read_key_lines(const std::string& path) {
+    require_input_file(path, "calib file");
     std::ifstream in(path);
     require(static_cast<bool>(in), "calib file " + path + ": cannot open");
     std::map<std::string, std::string> lines;
@@ -28,7 +30,9 @@ std::map<std::string, std::string> read_key_lines(const std::string& path) {
         const size_t e = key.find_last_not_of(" \t\r");
         if (b == std::string::npos) continue;
         key = key.substr(b, e - b + 1);
-        lines.emplace(key, line.substr(colon + 1));  // first occurrence wins
+        // Two values for one key: which one the writer meant cannot be known.
+        require(lines.emplace(key, line.substr(colon + 1)).second,
+                "calib file " + path + ": key '" + key + "' appears twice");
     }
     return lines;
 }

@@ -14,6 +14,7 @@
 
 #include "model/io/torch_pickle.hpp"
 #include "model/io/zip_archive.hpp"
+#include "offnet/file_io.hpp"
 
 namespace offnet {
 
@@ -205,7 +206,27 @@ const Value* find_state_dict(const Value* root, const std::string& where) {
 
 namespace {
 
-constexpr int64_t kOverlapSlackBytes = int64_t(64) << 20;
+// Entries that alias one storage (tied weights) may copy its bytes more than once; beyond this
+// much, a file that names one storage many times is refused rather than expanded.
+constexpr int64_t kAliasSlackBytes = int64_t(64) << 20;
+
+// True when no two indices of the view address the same element (a stride-0 or expand()ed view
+// does): with the dimensions of size > 1 sorted by stride, each stride must step past the whole
+// extent of the smaller ones. This admits every view torch.save writes for a state_dict
+// (contiguous, transposed, sliced) and bounds a view's size by its storage's.
+bool view_is_non_overlapping(const TensorRef& t) {
+    std::vector<std::pair<int64_t, int64_t>> dims;  // (stride, size)
+    for (size_t d = 0; d < t.sizes.size(); ++d)
+        if (t.sizes[d] > 1) dims.emplace_back(t.strides[d], t.sizes[d]);
+    std::sort(dims.begin(), dims.end());
+    int64_t extent = 0;  // largest offset reachable with the dimensions so far
+    for (const auto& [stride, size] : dims) {
+        if (stride <= extent) return false;
+        int64_t span = 0;
+        if (__builtin_mul_overflow(stride, size - 1, &span) || __builtin_add_overflow(extent, span, &extent)) return false;
+    }
+    return true;
+}
 
 int64_t checked_numel(const std::vector<int64_t>& sizes, const std::string& what) {
     int64_t n = 1;
@@ -254,6 +275,8 @@ StateDict collect_state_dict(const Value* dict, const TorchHooks& hooks, Storage
     std::vector<bool> storage_loaded(hooks.storages.size(), false);
     // Entries left that use each storage, so its bytes can be dropped after the last one.
     std::vector<int> uses_left(hooks.storages.size(), 0);
+    std::vector<bool> storage_counted(hooks.storages.size(), false);
+    int64_t storage_bytes_read = 0, made_bytes = 0;
     for (const auto& kv : dict->entries)
         if (TorchHooks::is_tensor(kv.second)) ++uses_left[hooks.tensors[kv.second->object_index].storage];
     for (const auto& [key_value, value] : dict->entries) {
@@ -292,13 +315,20 @@ StateDict collect_state_dict(const Value* dict, const TorchHooks& hooks, Storage
                     what + ": view (offset " + std::to_string(t.offset) + ", shape " + shape_to_string(t.sizes) +
                         ") needs " + std::to_string(last + 1) + " elements of storage '" + source.name(t.storage) +
                         "', which has " + std::to_string(std::min(have, s.numel)) + " (truncated?)");
-            // Overlapping strides (an expand()ed tensor) make a view bigger than its storage; the
-            // slack keeps allocations bounded by the file size.
-            require(numel * elem <= static_cast<int64_t>(bytes.size()) + kOverlapSlackBytes,
-                    what + ": view of shape " + shape_to_string(t.sizes) + " has " + std::to_string(numel) +
-                        " elements but reads a storage of " + std::to_string(have) +
-                        " (overlapping strides): too large to expand");
+            require(view_is_non_overlapping(t),
+                    what + ": view of shape " + shape_to_string(t.sizes) + " with strides " + shape_to_string(t.strides) +
+                        " addresses some elements twice (a stride-0 or expanded view); state_dict entries are "
+                        "plain tensors: save them with .contiguous()");
         }
+        // Bound the bytes made so far by the bytes really read (plus slack for tied weights).
+        if (!storage_counted[t.storage]) {
+            storage_counted[t.storage] = true;
+            storage_bytes_read += static_cast<int64_t>(bytes.size());
+        }
+        made_bytes += numel * elem;
+        require(made_bytes <= storage_bytes_read + kAliasSlackBytes,
+                what + ": the entries so far need " + std::to_string(made_bytes) + " bytes but their storages hold " +
+                    std::to_string(storage_bytes_read) + ": too many entries share one storage");
         if (dtype == "float32") {
             Tensor tensor(t.sizes);
             gather_view(t, bytes, elem, numel, reinterpret_cast<char*>(tensor.ptr()));
@@ -351,7 +381,15 @@ public:
     std::string_view load(size_t index, const std::string& what) override {
         const std::string entry = name(index);
         require(zip_.contains(entry), what + ": its storage '" + entry + "' is missing from the zip");
-        bytes_[index] = zip_.read(entry);
+        const StorageRef& s = hooks_.storages[index];
+        uint64_t needed = 0;
+        require(!__builtin_mul_overflow(static_cast<uint64_t>(s.numel), static_cast<uint64_t>(s.type->element_size), &needed),
+                what + ": storage '" + entry + "' declares an implausible element count");
+        const uint64_t size = zip_.entry_size(entry);
+        require(size == needed, what + ": storage '" + entry + "' is " + std::to_string(size) + " bytes in the zip, but " +
+                                    std::to_string(s.numel) + " " + s.type->dtype + " elements need " +
+                                    std::to_string(needed));
+        bytes_[index] = zip_.read(entry, needed);
         if (big_endian_) byteswap_elements(bytes_[index], hooks_.storages[index].type->element_size);
         return bytes_[index];
     }
@@ -388,9 +426,13 @@ StateDict read_torch_zip(const std::string& path) {
     return collect_state_dict(dict, hooks, storages, path, where);
 }
 
-bool is_zip_header(const std::string& head) { return head.size() >= 4 && head.compare(0, 4, "PK\x03\x04") == 0; }
+// A local file header, or the end-of-central-directory record of an empty archive.
+bool is_zip_header(const std::string& head) {
+    return head.size() >= 4 && (head.compare(0, 4, "PK\x03\x04") == 0 || head.compare(0, 4, "PK\x05\x06") == 0);
+}
 
 std::string read_checkpoint_head(const std::string& path) {
+    require_input_file(path, "checkpoint");
     std::ifstream f(path, std::ios::binary);
     require(f.good(), path + ": cannot open checkpoint (missing file or no permission)");
     std::string head(kCheckpointSniffBytes, '\0');
@@ -405,16 +447,19 @@ std::string read_checkpoint_head(const std::string& path) {
 CheckpointFormat sniff_checkpoint_format(const std::string& head) {
     if (torch_io::is_zip_header(head)) return CheckpointFormat::TorchZip;
     if (torch_io::legacy_magic_length(head) > 0) return CheckpointFormat::TorchLegacy;
-    return CheckpointFormat::Safetensors;
+    if (head.size() >= 9 && head[8] == '{') return CheckpointFormat::Safetensors;
+    return CheckpointFormat::Unknown;
 }
 
 StateDict load_torch_checkpoint(const std::string& path) {
     const CheckpointFormat format = sniff_checkpoint_format(torch_io::read_checkpoint_head(path));
-    return torch_io::guard_allocations(path, [&] {
+    StateDict state = torch_io::guard_allocations(path, [&] {
         if (format == CheckpointFormat::TorchLegacy) return torch_io::read_torch_legacy(path);
         // Anything else goes to the zip reader, whose error says it is not a zip.
         return torch_io::read_torch_zip(path);
     });
+    require_finite_entries(state, path);
+    return state;
 }
 
 }  // namespace offnet

@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "offnet/error.hpp"
+#include "offnet/file_io.hpp"
 #include "offnet/sensor_io.hpp"
 
 namespace offnet {
@@ -16,7 +17,7 @@ namespace {
 
 // imread returns an empty Mat both for a missing file and for an undecodable one; say which.
 cv::Mat read_unchanged(const std::string& path, const std::string& what) {
-    require(static_cast<bool>(std::ifstream(path)), what + " " + path + ": cannot open");
+    require_input_file(path, what);
     cv::Mat m;
     try {
         m = cv::imread(path, cv::IMREAD_UNCHANGED);

@@ -25,10 +25,16 @@ const char* type_name(Type t) {
 namespace {
 
 constexpr int kMaxDepth = 64;  // a header is 3 levels deep; bounds recursion on hostile input
+// A Value costs ~110 bytes (more while a vector doubles); a safetensors header has one per ~7
+// bytes of text. One per 5 bytes, plus a base, bounds memory at ~45x the text's size whatever
+// the text is (a flood of `0,` would otherwise cost 55x, and more with the vectors' slack).
+constexpr size_t kBaseValues = 4096;
+constexpr size_t kBytesPerValue = 5;
 
 class Parser {
 public:
-    Parser(const std::string& s, const std::string& where) : s_(s), where_(where) {}
+    Parser(const std::string& s, const std::string& where)
+        : s_(s), where_(where), values_left_(kBaseValues + s.size() / kBytesPerValue) {}
 
     Value document() {
         Value v = value(0);
@@ -61,6 +67,9 @@ private:
 
     Value value(int depth) {
         if (depth > kMaxDepth) fail("nested too deeply");
+        if (values_left_-- == 0)
+            fail("more values than a text of this size holds in any real header (one per " +
+                 std::to_string(kBytesPerValue) + " bytes)");
         Value v;
         char c = peek();
         if (c == '{') {
@@ -233,6 +242,7 @@ private:
     const std::string& s_;
     const std::string& where_;
     size_t pos_ = 0;
+    size_t values_left_;
 };
 
 }  // namespace

@@ -4,6 +4,7 @@
 #include <fstream>
 
 #include "offnet/error.hpp"
+#include "offnet/file_io.hpp"
 #include "offnet/sensor_io.hpp"
 
 namespace offnet {
@@ -12,6 +13,7 @@ PointCloud read_lidar_bin(const std::string& path, int floats_per_point) {
     require(floats_per_point >= 3 && floats_per_point <= 64,
             "read_lidar_bin(" + path + "): floats_per_point must be in [3, 64], got " +
                 std::to_string(floats_per_point));
+    require_input_file(path, "LiDAR scan");
     std::ifstream in(path, std::ios::binary | std::ios::ate);
     require(static_cast<bool>(in), "LiDAR scan " + path + ": cannot open");
     const std::streamoff bytes = in.tellg();

@@ -1,6 +1,7 @@
 #include "model/io/pickle_reader.hpp"
 
 #include <cstdio>
+#include <algorithm>
 #include <cstring>
 #include <unordered_map>
 
@@ -56,7 +57,8 @@ namespace {
 class Machine {
 public:
     Machine(const std::string& bytes, size_t start, PickleHooks& hooks, Arena& arena, const std::string& where)
-        : in_(bytes), hooks_(hooks), arena_(arena), where_(where), pos_(start) {}
+        : in_(bytes), hooks_(hooks), arena_(arena), where_(where), pos_(start),
+          value_limit_(arena.size() + kBaseValues + (bytes.size() - std::min(start, bytes.size())) / kBytesPerValue) {}
 
     size_t pos() const { return pos_; }
 
@@ -67,6 +69,9 @@ public:
             op_ = static_cast<unsigned char>(in_[pos_++]);
             if (op_ == '.') break;
             step();
+            if (arena_.size() > value_limit_)
+                fail("the pickle makes more values than " + std::to_string(value_limit_) +
+                     " (one per " + std::to_string(kBytesPerValue) + " bytes): a value flood, not a checkpoint");
         }
         require(!stack_.empty(), where_ + ": malformed pickle: STOP with an empty stack");
         return stack_.back();
@@ -305,6 +310,12 @@ private:
         return std::stoull(s);
     }
 
+    // Each value costs ~180 bytes of memory; torch.save writes one per ~7 bytes of pickle (names,
+    // shapes, strides). One per 2 bytes, plus a base, bounds memory by ~90x the pickle's size
+    // however the opcodes are chosen (every other structure grows by at most 8 bytes per byte).
+    static constexpr size_t kBaseValues = 4096;
+    static constexpr size_t kBytesPerValue = 2;
+
     const std::string& in_;
     PickleHooks& hooks_;
     Arena& arena_;
@@ -315,6 +326,7 @@ private:
     std::vector<Value*> stack_;
     std::vector<size_t> marks_;
     std::unordered_map<uint64_t, Value*> memo_;
+    size_t value_limit_;
 };
 
 }  // namespace

@@ -1,15 +1,18 @@
 // safetensors (https://github.com/huggingface/safetensors, format description in its README):
 // 8-byte little-endian header length N, N bytes of JSON {name: {"dtype", "shape", "data_offsets":
 // [begin, end]}, "__metadata__": {str: str}}, then the data; offsets are relative to the data start.
+#include <algorithm>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <map>
 #include <new>
 #include <sstream>
 
 #include "model/io/json_reader.hpp"
 #include "offnet/checkpoint.hpp"
 #include "offnet/error.hpp"
+#include "offnet/file_io.hpp"
 
 namespace offnet {
 
@@ -30,6 +33,7 @@ int dtype_size(const std::string& dtype) {
 }
 
 std::string read_whole_file(const std::string& path) {
+    require_input_file(path, "safetensors file");
     std::ifstream f(path, std::ios::binary | std::ios::ate);
     require(f.good(), path + ": cannot open safetensors file (missing file or no permission)");
     std::streamoff size = f.tellg();
@@ -88,12 +92,21 @@ StateDict parse_safetensors(const std::string& path, const std::string& file) {
     const char* data = file.data() + 8 + header_len;
     const uint64_t data_size = file.size() - 8 - header_len;
 
-    StateDict out;
+    // First every entry's description, then the layout check, then the data: nothing is
+    // allocated for an entry before the whole header has been found consistent.
+    struct Entry {
+        const std::string* name;
+        bool is_f32;
+        std::vector<int64_t> shape;
+        int64_t begin, end;
+    };
+    std::vector<Entry> entries;
+    std::map<std::string, bool> seen;
     for (const auto& [name, entry] : header.members) {
         if (name == "__metadata__") continue;
         const std::string what = path + ": entry '" + name + "'";
         require(entry.type == json::Type::Object, what + " is not a JSON object");
-        require(!out.contains(name), what + " appears twice");
+        require(seen.emplace(name, true).second, what + " appears twice");
         const json::Value* dtype = entry.find("dtype");
         const json::Value* shape_v = entry.find("shape");
         const json::Value* offsets = entry.find("data_offsets");
@@ -115,15 +128,38 @@ StateDict parse_safetensors(const std::string& path, const std::string& file) {
         require(end - begin == numel * elem, what + ": data_offsets cover " + std::to_string(end - begin) +
                                                  " bytes, but " + dtype->text + " of shape " +
                                                  shape_to_string(shape) + " needs " + std::to_string(numel * elem));
-        if (dtype->text == "F32") {
-            Tensor t(shape);
-            if (end > begin) std::memcpy(t.ptr(), data + begin, static_cast<size_t>(end - begin));
-            out.tensors.emplace(name, std::move(t));
+        entries.push_back({&name, dtype->text == "F32", std::move(shape), begin, end});
+    }
+    // The format requires the entries' byte ranges to tile the data exactly: in order of offset,
+    // each begins where the one before ends, with no hole and no overlap, and the last ends the file.
+    std::vector<const Entry*> by_offset;
+    for (const Entry& e : entries) by_offset.push_back(&e);
+    std::sort(by_offset.begin(), by_offset.end(),
+              [](const Entry* x, const Entry* y) { return x->begin != y->begin ? x->begin < y->begin : x->end < y->end; });
+    int64_t covered = 0;
+    for (const Entry* e : by_offset) {
+        require(e->begin == covered,
+                path + ": entry '" + *e->name + "' starts at data byte " + std::to_string(e->begin) + ", expected " +
+                    std::to_string(covered) + (e->begin < covered ? " (it overlaps the entry before it)" : " (a hole before it)") +
+                    ": entries must tile the data without gaps or overlaps");
+        covered = e->end;
+    }
+    require(static_cast<uint64_t>(covered) == data_size,
+            path + ": the entries cover " + std::to_string(covered) + " of the " + std::to_string(data_size) +
+                " data bytes (trailing bytes?)");
+
+    StateDict out;
+    for (const Entry& e : entries) {
+        const size_t bytes = static_cast<size_t>(e.end - e.begin);
+        if (e.is_f32) {
+            Tensor t(e.shape);
+            if (bytes) std::memcpy(t.ptr(), data + e.begin, bytes);
+            out.tensors.emplace(*e.name, std::move(t));
         } else {
-            std::vector<int64_t> values(static_cast<size_t>(numel));
-            if (end > begin) std::memcpy(values.data(), data + begin, static_cast<size_t>(end - begin));
-            out.int64s.emplace(name, std::move(values));
-            out.int64_shapes.emplace(name, shape);
+            std::vector<int64_t> values(bytes / 8);
+            if (bytes) std::memcpy(values.data(), data + e.begin, bytes);
+            out.int64s.emplace(*e.name, std::move(values));
+            out.int64_shapes.emplace(*e.name, e.shape);
         }
     }
     return out;
@@ -133,7 +169,9 @@ StateDict parse_safetensors(const std::string& path, const std::string& file) {
 
 StateDict load_safetensors(const std::string& path) {
     try {
-        return parse_safetensors(path, read_whole_file(path));
+        StateDict state = parse_safetensors(path, read_whole_file(path));
+        require_finite_entries(state, path);
+        return state;
     } catch (const std::bad_alloc&) {
         throw Error(path + ": out of memory while reading the safetensors file");
     }
@@ -176,16 +214,12 @@ void save_safetensors(const std::string& path, const StateDict& state) {
     std::string header = h.str();
     header.append((8 - header.size() % 8) % 8, ' ');  // keeps the data 8-byte aligned
 
-    std::ofstream f(path, std::ios::binary | std::ios::trunc);
-    require(f.good(), path + ": cannot open for writing");
     char len[8];
-    uint64_t n = header.size();
+    const uint64_t n = header.size();
     for (int i = 0; i < 8; ++i) len[i] = static_cast<char>((n >> (8 * i)) & 0xff);
-    f.write(len, 8);
-    f.write(header.data(), static_cast<std::streamsize>(header.size()));
-    for (const auto& [name, it] : items)
-        if (it.size) f.write(it.bytes, static_cast<std::streamsize>(it.size));
-    require(f.good(), path + ": write failed");
+    std::vector<std::string_view> pieces = {std::string_view(len, 8), header};
+    for (const auto& [name, it] : items) pieces.emplace_back(it.bytes, it.size);
+    write_file_atomic(path, pieces, "safetensors file");
 }
 
 }  // namespace offnet

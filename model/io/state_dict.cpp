@@ -3,6 +3,7 @@
 #include <fstream>
 
 #include "offnet/error.hpp"
+#include "offnet/file_io.hpp"
 
 namespace offnet {
 
@@ -15,15 +16,26 @@ std::vector<int64_t> StateDict::int64_shape(const std::string& name) const {
     return {static_cast<int64_t>(values->second.size())};
 }
 
+void require_finite_entries(const StateDict& state, const std::string& path) {
+    for (const auto& [name, t] : state.tensors) require_finite(t, path + ": entry '" + name + "'");
+}
+
 StateDict load_checkpoint(const std::string& path) {
+    require_input_file(path, "checkpoint");
     std::ifstream f(path, std::ios::binary);
     require(f.good(), path + ": cannot open checkpoint (missing file or no permission)");
     std::string head(kCheckpointSniffBytes, '\0');
     f.read(head.data(), static_cast<std::streamsize>(head.size()));
     head.resize(static_cast<size_t>(f.gcount()));
     require(!head.empty(), path + ": checkpoint file is empty");
-    if (sniff_checkpoint_format(head) == CheckpointFormat::Safetensors) return load_safetensors(path);
-    return load_torch_checkpoint(path);
+    switch (sniff_checkpoint_format(head)) {
+        case CheckpointFormat::Safetensors: return load_safetensors(path);
+        case CheckpointFormat::TorchZip:
+        case CheckpointFormat::TorchLegacy: return load_torch_checkpoint(path);
+        case CheckpointFormat::Unknown: break;
+    }
+    throw Error(path + ": not a checkpoint: expected a torch.save zip (starts with 'PK'), a legacy torch.save "
+                       "file (a pickled magic number) or safetensors (a header length, then '{')");
 }
 
 }  // namespace offnet

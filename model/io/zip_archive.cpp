@@ -2,6 +2,8 @@
 
 #include <zip.h>
 
+#include <algorithm>
+
 #include "offnet/error.hpp"
 
 namespace offnet {
@@ -57,10 +59,18 @@ std::string ZipArchive::read(const std::string& name, uint64_t max_bytes) const 
                                    " bytes, more than the " + std::to_string(max_bytes) + " allowed");
     zip_file_t* f = zip_fopen_index(archive_, static_cast<zip_uint64_t>(index_of(name)), 0);
     require(f != nullptr, path_ + ": cannot open zip entry '" + name + "': " + zip_strerror(archive_));
-    std::string data(static_cast<size_t>(size), '\0');
+    // The declared size is only a claim: grow the buffer as inflated bytes arrive (doubling, so
+    // the copies stay linear), so a header that claims gigabytes costs nothing until the data
+    // is really there.
+    constexpr uint64_t kChunk = uint64_t(16) << 20;
+    std::string data;
     uint64_t got = 0;
     while (got < size) {
-        zip_int64_t r = zip_fread(f, &data[static_cast<size_t>(got)], size - got);
+        const uint64_t step = std::min(kChunk, size - got);
+        if (got + step > data.capacity())
+            data.reserve(static_cast<size_t>(std::min(size, std::max<uint64_t>(2 * data.capacity(), got + step))));
+        data.resize(static_cast<size_t>(got + step));
+        zip_int64_t r = zip_fread(f, &data[static_cast<size_t>(got)], step);
         if (r <= 0) {
             std::string why = r < 0 ? zip_file_strerror(f) : "unexpected end of data";
             zip_fclose(f);
@@ -68,6 +78,7 @@ std::string ZipArchive::read(const std::string& name, uint64_t max_bytes) const 
                         std::to_string(size) + " bytes): " + why);
         }
         got += static_cast<uint64_t>(r);
+        data.resize(static_cast<size_t>(got));
     }
     // One more read reaches end of stream, where libzip verifies the CRC.
     char extra;

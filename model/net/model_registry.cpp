@@ -86,6 +86,8 @@ void ModelInfo::check_inputs(const Tensor& rgb, const Tensor& second) const {
             name + ": inputs rgb " + rgb.shape_str() + " and " + second_input_name() + " " + second.shape_str() +
                 " differ in size");
     check_size(static_cast<int>(rgb.shape[3]), static_cast<int>(rgb.shape[2]));
+    require_finite(rgb, name + ": input 'rgb'");
+    require_finite(second, name + ": input '" + second_input_name() + "'");
 }
 
 ModelInfo identify_model(const StateDict& state) { return architecture_of(state).identify(state); }

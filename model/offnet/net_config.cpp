@@ -136,8 +136,7 @@ EntryList expected_entries(const NetConfig& c) {
 }
 
 bool is_ignored_entry(const std::string& name) {
-    return starts_with(name, "pam_") || starts_with(name, "head.conv_seg.") || ends_with(name, ".num_batches_tracked") ||
-           name == "num_batches_tracked";
+    return starts_with(name, "pam_") || starts_with(name, "head.conv_seg.") || ends_with(name, ".num_batches_tracked");
 }
 
 bool is_int64_entry(const std::string& name) { return ends_with(name, "num_batches_tracked"); }
@@ -159,8 +158,10 @@ void validate_state_dict(const StateDict& state, const NetConfig& config) {
                                shape_to_string(shape));
         }
     }
+    // Unused entries are ignored only under the names the architecture defines (pam_1..4.*,
+    // head.conv_seg.*, the BatchNorm counter): any other name is a different model.
     auto check_known = [&](const std::string& name, const std::vector<int64_t>& shape) {
-        if (!expected.count(name) && !is_ignored_entry(name))
+        if (!expected.count(name))
             problems.push_back("unexpected entry '" + name + "' (shape " + shape_to_string(shape) + ")");
     };
     for (const auto& [name, t] : state.tensors) check_known(name, t.shape);

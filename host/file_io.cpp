@@ -1,0 +1,195 @@
+#include "offnet/file_io.hpp"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cctype>
+#include <cerrno>
+#include <csignal>
+#include <cstring>
+#include <mutex>
+
+namespace offnet {
+
+uint64_t require_input_file(const std::string& path, const std::string& what) {
+    struct stat st {};
+    if (::stat(path.c_str(), &st) != 0) {
+        const int e = errno;
+        throw Error(what + " " + path + ": " +
+                    (e == ENOENT || e == ENOTDIR ? std::string("no such file") : std::string(std::strerror(e))));
+    }
+    require(!S_ISDIR(st.st_mode), what + " " + path + ": is a directory, expected a file");
+    require(S_ISREG(st.st_mode), what + " " + path + ": is not a regular file");
+    require(::access(path.c_str(), R_OK) == 0, what + " " + path + ": cannot be read (permission?)");
+    return static_cast<uint64_t>(st.st_size);
+}
+
+namespace {
+
+// Temporaries being written, for the second-signal handler (which may only call async-signal-safe
+// functions: it reads these fixed buffers and calls unlink). A few slots suffice: the engine
+// writes one file at a time per thread.
+constexpr int kTempSlots = 16;
+constexpr size_t kTempPathMax = 4096;
+char g_temp_paths[kTempSlots][kTempPathMax];
+std::atomic<bool> g_temp_used[kTempSlots];
+std::atomic<int> g_signal{0};
+
+int claim_temp_slot(const std::string& temp) {
+    if (temp.size() >= kTempPathMax) return -1;
+    for (int i = 0; i < kTempSlots; ++i) {
+        bool expected = false;
+        if (g_temp_used[i].compare_exchange_strong(expected, true)) {
+            std::memcpy(g_temp_paths[i], temp.c_str(), temp.size() + 1);
+            return i;
+        }
+    }
+    return -1;  // still safe: the temporary is removed on every normal path
+}
+
+void release_temp_slot(int slot) {
+    if (slot >= 0) g_temp_used[slot].store(false);
+}
+
+extern "C" void on_interrupt(int sig) {
+    if (g_signal.exchange(sig) != 0) {
+        // Second signal: the user insists. Drop the half-written temporaries and leave now.
+        for (int i = 0; i < kTempSlots; ++i)
+            if (g_temp_used[i].load()) ::unlink(g_temp_paths[i]);
+        ::_exit(128 + sig);
+    }
+}
+
+// Writes every piece; returns 0 or the errno of the first failure.
+int write_all(int fd, const std::vector<std::string_view>& pieces) {
+    for (std::string_view bytes : pieces) {
+        size_t done = 0;
+        while (done < bytes.size()) {
+            const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+            if (n < 0 && errno == EINTR) continue;
+            if (n <= 0) return n < 0 ? errno : EIO;
+            done += static_cast<size_t>(n);
+        }
+    }
+    return 0;
+}
+
+void require_written(bool ok, const std::string& message) {
+    if (!ok) throw WriteError(message);
+}
+
+std::string describe_errno(int e) {
+    std::string s = std::strerror(e);
+    if (e == ENOSPC || e == EDQUOT) s += " (disk full?)";
+    return s;
+}
+
+}  // namespace
+
+void require_output_location(const std::string& path, const std::string& what) {
+    if (path == "-" ) return;
+    const size_t slash = path.find_last_of('/');
+    const std::string dir = slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
+    struct stat st {};
+    if (slash + 1 == path.size()) throw InvalidArgument(what + " " + path + ": names a folder, expected a file name");
+    if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode))
+        throw InvalidArgument(what + " " + path + ": is a folder, expected a file name");
+    if (::stat(dir.c_str(), &st) != 0) throw InvalidArgument(what + " " + path + ": folder " + dir + " does not exist");
+    if (!S_ISDIR(st.st_mode)) throw InvalidArgument(what + " " + path + ": " + dir + " is not a folder");
+    if (::access(dir.c_str(), W_OK) != 0)
+        throw InvalidArgument(what + " " + path + ": folder " + dir + " is not writable");
+}
+
+namespace {
+std::string lower_extension(const std::string& path) {
+    const size_t slash = path.find_last_of('/');
+    const size_t dot = path.find_last_of('.');
+    if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return "";
+    std::string ext = path.substr(dot);
+    for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    return ext;
+}
+}  // namespace
+
+void require_image_output(const std::string& path, const std::string& what, bool sixteen_bit) {
+    static const char* const kAny[] = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm", ".pnm", ".webp"};
+    static const char* const k16[] = {".png", ".tif", ".tiff", ".pgm", ".ppm", ".pnm"};
+    const std::string ext = lower_extension(path);
+    auto in = [&](const auto& list) {
+        for (const char* e : list)
+            if (ext == e) return true;
+        return false;
+    };
+    if (!in(kAny))
+        throw InvalidArgument(what + " " + path + ": unknown image extension '" + ext +
+                              "' (expected .png, .jpg, .bmp, .tif, .pgm, .ppm or .webp)");
+    if (sixteen_bit && !in(k16))
+        throw InvalidArgument(what + " " + path + ": " + ext + " cannot hold 16-bit samples; use .png or .tif");
+}
+
+void write_file_atomic(const std::string& path, std::string_view bytes, const std::string& what) {
+    write_file_atomic(path, std::vector<std::string_view>{bytes}, what);
+}
+
+void write_file_atomic(const std::string& path, const std::vector<std::string_view>& pieces, const std::string& what) {
+    const size_t slash = path.find_last_of('/');
+    const std::string dir = slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
+    const std::string name = slash == std::string::npos ? path : path.substr(slash + 1);
+    require_written(!name.empty(), what + " " + path + ": names a folder, expected a file name");
+    struct stat st {};
+    if (::stat(path.c_str(), &st) == 0) {
+        require_written(!S_ISDIR(st.st_mode), what + " " + path + ": is a directory, expected a file name");
+        // Devices and pipes (/dev/stdout, /dev/full) cannot be renamed over: write them in place.
+        if (!S_ISREG(st.st_mode)) {
+            const int fd = ::open(path.c_str(), O_WRONLY);
+            require_written(fd >= 0, what + " " + path + ": cannot open for writing: " + describe_errno(errno));
+            int err = write_all(fd, pieces);
+            if (::close(fd) != 0 && !err) err = errno;
+            require_written(!err, what + " " + path + ": write failed: " + describe_errno(err));
+            return;
+        }
+    }
+    struct stat dst {};
+    require_written(::stat(dir.c_str(), &dst) == 0, what + " " + path + ": folder " + dir + " does not exist");
+    require_written(S_ISDIR(dst.st_mode), what + " " + path + ": " + dir + " is not a folder");
+
+    const std::string temp = dir + "/." + name + ".partial-" + std::to_string(::getpid());
+    const int slot = claim_temp_slot(temp);
+    const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+    if (fd < 0) {
+        const int e = errno;
+        release_temp_slot(slot);
+        throw WriteError(what + " " + path + ": cannot create a file in " + dir + ": " + describe_errno(e));
+    }
+    int err = write_all(fd, pieces);
+    // Delayed allocation can report a full disk only at fsync or close: check both.
+    if (!err && ::fsync(fd) != 0 && errno != EINVAL && errno != EROFS) err = errno;
+    if (::close(fd) != 0 && !err) err = errno;
+    if (!err && ::rename(temp.c_str(), path.c_str()) != 0) err = errno;
+    if (err) ::unlink(temp.c_str());
+    release_temp_slot(slot);
+    require_written(!err, what + " " + path + ": write failed: " + describe_errno(err));
+}
+
+void install_interrupt_handlers() {
+    static std::once_flag once;
+    std::call_once(once, [] {
+        struct sigaction sa {};
+        sa.sa_handler = on_interrupt;
+        sigemptyset(&sa.sa_mask);
+        sa.sa_flags = SA_RESTART;
+        ::sigaction(SIGINT, &sa, nullptr);
+        ::sigaction(SIGTERM, &sa, nullptr);
+    });
+}
+
+int interrupt_signal() { return g_signal.load(); }
+
+void throw_if_interrupted() {
+    const int sig = g_signal.load();
+    if (sig) throw Interrupted(sig, std::string("interrupted by ") + (sig == SIGINT ? "SIGINT" : "SIGTERM"));
+}
+
+}  // namespace offnet

@@ -1,0 +1,46 @@
+// Files in and out, as every reader and writer of the engine uses them.
+//
+// Inputs: require_input_file() tells a missing file, a directory and an unreadable file apart
+// before a parser sees it. Outputs: write_file_atomic() writes to a temporary name in the target's
+// folder, checks every write and the close, and renames: a full disk, an I/O error or an interrupt
+// never leaves a partial file under the final name. Interrupts: the CLI installs handlers for
+// SIGINT/SIGTERM; the first one sets a flag that long loops poll (throw_if_interrupted), a second
+// one removes the temporaries being written and exits at once.
+#pragma once
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "offnet/error.hpp"
+
+namespace offnet {
+
+// Throws Error "<what> <path>: no such file" / "is a directory" / "is not a regular file" /
+// "cannot be read (permission?)". Returns the file's size in bytes.
+uint64_t require_input_file(const std::string& path, const std::string& what);
+
+// Checks before any work that `path` can be an output file: its folder exists and is one, and the
+// path is not a folder. Throws InvalidArgument naming `what` (a flag, e.g. "--json").
+void require_output_location(const std::string& path, const std::string& what);
+
+// require_output_location, and the extension names an image format the engine writes (.png .jpg
+// .jpeg .bmp .tif .tiff .pgm .ppm .pnm .webp) that holds 16-bit samples when `sixteen_bit` (.png
+// .tif .tiff .pgm .ppm .pnm: a JPEG would saturate depth to 8 bits). Throws InvalidArgument.
+void require_image_output(const std::string& path, const std::string& what, bool sixteen_bit);
+
+// Writes `bytes` to `path` through `<dir>/.<name>.partial-<pid>` and a rename. Throws Error naming
+// the file (and "disk full?" for ENOSPC/EDQUOT); on any failure the temporary is removed and
+// `path` is left as it was. `what` names the output in messages ("logits .npy", "report JSON").
+void write_file_atomic(const std::string& path, std::string_view bytes, const std::string& what);
+// The same for a file made of several pieces written back to back (no copy into one buffer).
+void write_file_atomic(const std::string& path, const std::vector<std::string_view>& pieces, const std::string& what);
+
+// SIGINT / SIGTERM: see the header comment. Idempotent.
+void install_interrupt_handlers();
+// The signal received so far (SIGINT, SIGTERM) or 0.
+int interrupt_signal();
+// Throws Interrupted when a signal was received.
+void throw_if_interrupted();
+
+}  // namespace offnet
