@@ -9,7 +9,9 @@
 namespace offnet::cli {
 
 StateDict load_weights(const Args& args, bool allow_random) {
-    if (args.has("weights")) return load_checkpoint(args.get("weights"));
+    // The architecture is checked on the entries' shapes before their data is copied.
+    if (args.has("weights"))
+        return load_checkpoint(args.get("weights"), [](const StateDict& shapes) { identify_model(shapes); });
     if (!allow_random) throw UsageError("missing required flag --weights");
     // --variant: an OFF-Net encoder size (b1..b5) or an architecture of known_architectures().
     std::string arch = args.get("variant", "b2");

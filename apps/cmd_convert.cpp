@@ -12,7 +12,7 @@ int run_convert(const Args& args) {
     const auto& pos = args.positional();
     if (pos.size() != 2) throw UsageError("expected two arguments: IN OUT");
     require_output_location(pos[1], "OUT");
-    StateDict state = load_checkpoint(pos[0]);
+    StateDict state = load_checkpoint(pos[0], [](const StateDict& shapes) { identify_model(shapes); });
     const ModelInfo info = identify_model(state);  // validates the entries
     save_safetensors(pos[1], state);
     std::printf("converted %s -> %s (%s, %zu entries, %lld parameters)\n", pos[0].c_str(), pos[1].c_str(),

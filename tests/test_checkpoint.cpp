@@ -15,6 +15,7 @@
 
 #include "offnet/checkpoint.hpp"
 #include "offnet/error.hpp"
+#include "offnet/model.hpp"
 #include "offnet/net_config.hpp"
 
 #ifndef OFFNET_SOURCE_DIR
@@ -160,6 +161,39 @@ TEST(TorchCheckpoint, NonFiniteWeightsAreErrorsNamingEntryAndIndex) {
     EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "nan_weight.pth"), "nan_weight.pth", "entry 'w'", "NaN",
                           "[1, 0]");
     EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "inf_weight.pth"), "entry 'w'", "inf", "[1]");
+}
+
+// The architecture check runs on names and shapes before any entry's data is read: a file of
+// another model is refused as such even where its data is damaged (short_storage.pth's storage is
+// cut), and every architecture is identified from shapes alone exactly as from the full entries.
+TEST(TorchCheckpoint, EntryCheckSeesShapesBeforeAnyDataIsRead) {
+    const EntryCheck identify = [](const StateDict& shapes) { identify_model(shapes); };
+    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "short_storage.pth", identify), "short_storage.pth",
+                          "matches no known architecture");
+    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "short_storage.pth"), "is 20 bytes");  // without: the data error
+    for (const std::string& arch : known_architectures()) {
+        SCOPED_TRACE(arch);
+        const StateDict full = random_model_state(arch, 1);
+        StateDict shapes = full;
+        for (auto& [name, t] : shapes.tensors) t.data.clear();
+        for (auto& [name, v] : shapes.int64s) {
+            shapes.int64_shapes[name] = full.int64_shape(name);
+            v.clear();
+        }
+        const ModelInfo a = identify_model(full), b = identify_model(shapes);
+        EXPECT_EQ(a.architecture, b.architecture);
+        EXPECT_EQ(a.parameters, b.parameters);
+        EXPECT_EQ(a.num_classes, b.num_classes);
+    }
+    int calls = 0;
+    const StateDict sd = load_checkpoint(kFixtures + "good.pth", [&](const StateDict& shapes) {
+        ++calls;
+        EXPECT_EQ(shapes.tensors.at("wt").shape, (std::vector<int64_t>{4, 3}));
+        EXPECT_TRUE(shapes.tensors.at("wt").data.empty());
+        EXPECT_TRUE(shapes.int64_shape("n.num_batches_tracked").empty());
+    });
+    EXPECT_EQ(calls, 1);
+    EXPECT_EQ(sd.tensors.at("wt").data.size(), 12u);
 }
 
 TEST(TorchCheckpoint, DirectoryAndUnknownFormatAreNamed) {

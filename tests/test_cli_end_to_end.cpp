@@ -57,6 +57,7 @@ TEST(CliEndToEnd, EvalMatchesNumpyProtocolAndInferMasks) {
     if (!offnet::test::python_torch_available()) GTEST_SKIP() << "python3 with numpy/cv2 missing";
     const std::string root = dataset(), out = bin_dir() + "/eval_geo";
     fs::remove_all(out);
+    fs::create_directories(out);  // --json's folder must exist (it is checked before any frame)
     for (const char* protocol : {"official", "full"}) {
         SCOPED_TRACE(protocol);
         const std::string json = out + "/" + protocol + ".json", masks = out + "/masks_" + protocol;

@@ -5,6 +5,7 @@
 #pragma once
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -28,6 +29,13 @@ struct StateDict {
     std::vector<int64_t> int64_shape(const std::string& name) const;
 };
 
+// Called by the loaders once every entry's name, dtype and shape is known and before any entry's
+// data is read: `shapes` holds the float32 entries as Tensors with their shape and NO data (empty
+// `data`), the int64 entries with their shapes in int64_shapes and no values. It throws to refuse
+// the file (e.g. identify_model: a checkpoint of no known architecture is refused before its
+// gigabytes are copied); the loader prefixes the file's path to the message.
+using EntryCheck = std::function<void(const StateDict& shapes)>;
+
 // A torch.save file, either format (sniffed from its first bytes):
 //  - zip: `<folder>/data.pkl` + `<folder>/data/<key>` storages;
 //  - legacy: back-to-back pickles (magic number, protocol version 1001, sys_info, the object, the
@@ -35,10 +43,10 @@ struct StateDict {
 //    written on little-endian machines are read; storage views (torch < 0.4) are refused.
 // Accepts a plain state_dict or one wrapped as {"state_dict" | "model" | "net" | "model_state_dict":
 // ...}; a DataParallel `module.` prefix is stripped. Entries must be float32 or int64.
-StateDict load_torch_checkpoint(const std::string& path);
+StateDict load_torch_checkpoint(const std::string& path, const EntryCheck& check = nullptr);
 
 // safetensors: u64 LE header length, JSON header, raw little-endian data. F32 and I64 only.
-StateDict load_safetensors(const std::string& path);
+StateDict load_safetensors(const std::string& path, const EntryCheck& check = nullptr);
 void save_safetensors(const std::string& path, const StateDict& state);
 
 enum class CheckpointFormat { TorchZip, TorchLegacy, Safetensors, Unknown };
@@ -55,6 +63,9 @@ CheckpointFormat sniff_checkpoint_format(const std::string& head);
 void require_finite_entries(const StateDict& state, const std::string& path);
 
 // Picks the reader with sniff_checkpoint_format.
-StateDict load_checkpoint(const std::string& path);
+StateDict load_checkpoint(const std::string& path, const EntryCheck& check = nullptr);
+
+// Runs `check` on `shapes`, prefixing `path` to the message of an Error it throws.
+void run_entry_check(const EntryCheck& check, const StateDict& shapes, const std::string& path);
 
 }  // namespace offnet

@@ -60,8 +60,8 @@ private:
 
 class LegacyReader {
 public:
-    explicit LegacyReader(const std::string& path)
-        : path_(path), where_(path + " (legacy torch.save file)"), in_(read_file(path)),
+    LegacyReader(const std::string& path, const EntryCheck& check)
+        : check_(check), path_(path), where_(path + " (legacy torch.save file)"), in_(read_file(path)),
           hooks_(where_, PidForm::Legacy) {}
 
     StateDict read() {
@@ -93,7 +93,7 @@ public:
 
         const Value* dict = find_state_dict(root, where_);
         FileStorages storages(hooks_, std::move(bytes));
-        return collect_state_dict(dict, hooks_, storages, path_, where_);
+        return collect_state_dict(dict, hooks_, storages, path_, where_, check_);
     }
 
 private:
@@ -145,6 +145,7 @@ private:
         return bytes;
     }
 
+    const EntryCheck& check_;
     const std::string path_;
     const std::string where_;
     const std::string in_;
@@ -167,6 +168,6 @@ size_t legacy_magic_length(const std::string& head) {
     return i + 2 + sizeof kMagic;
 }
 
-StateDict read_torch_legacy(const std::string& path) { return LegacyReader(path).read(); }
+StateDict read_torch_legacy(const std::string& path, const EntryCheck& check) { return LegacyReader(path, check).read(); }
 
 }  // namespace offnet::torch_io

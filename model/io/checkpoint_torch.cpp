@@ -269,7 +269,27 @@ void gather_view(const TensorRef& t, std::string_view storage, int elem, int64_t
 }  // namespace
 
 StateDict collect_state_dict(const Value* dict, const TorchHooks& hooks, StorageSource& source,
-                             const std::string& path, const std::string& where) {
+                             const std::string& path, const std::string& where, const EntryCheck& check) {
+    if (check) {
+        // Names and shapes only; what is malformed here is reported by the loop below.
+        StateDict shapes;
+        for (const auto& [key_value, value] : dict->entries) {
+            if (!key_value->is(Kind::String) || !TorchHooks::is_tensor(value)) continue;
+            std::string name = key_value->text;
+            if (name.rfind("module.", 0) == 0) name = name.substr(7);
+            const TensorRef& t = hooks.tensors[value->object_index];
+            const std::string dtype = hooks.storages[t.storage].type->dtype;
+            if (dtype == "float32") {
+                Tensor shape_only;
+                shape_only.shape = t.sizes;
+                shapes.tensors.emplace(name, std::move(shape_only));
+            } else if (dtype == "int64") {
+                shapes.int64s.emplace(name, std::vector<int64_t>{});
+                shapes.int64_shapes.emplace(name, t.sizes);
+            }
+        }
+        run_entry_check(check, shapes, path);
+    }
     StateDict out;
     std::vector<std::string_view> storage_bytes(hooks.storages.size());
     std::vector<bool> storage_loaded(hooks.storages.size(), false);
@@ -404,7 +424,7 @@ private:
     std::vector<std::string> bytes_;
 };
 
-StateDict read_torch_zip(const std::string& path) {
+StateDict read_torch_zip(const std::string& path, const EntryCheck& check) {
     ZipArchive zip(path);
     const std::string folder = archive_folder(zip);
     const std::string pkl_name = folder + "/data.pkl";
@@ -423,7 +443,7 @@ StateDict read_torch_zip(const std::string& path) {
     const Value* root = pickle::read_pickle(zip.read(pkl_name, uint64_t(1) << 30), hooks, arena, where);
     const Value* dict = find_state_dict(root, where);
     ZipStorages storages(zip, hooks, folder, big_endian);
-    return collect_state_dict(dict, hooks, storages, path, where);
+    return collect_state_dict(dict, hooks, storages, path, where, check);
 }
 
 // A local file header, or the end-of-central-directory record of an empty archive.
@@ -451,12 +471,12 @@ CheckpointFormat sniff_checkpoint_format(const std::string& head) {
     return CheckpointFormat::Unknown;
 }
 
-StateDict load_torch_checkpoint(const std::string& path) {
+StateDict load_torch_checkpoint(const std::string& path, const EntryCheck& check) {
     const CheckpointFormat format = sniff_checkpoint_format(torch_io::read_checkpoint_head(path));
     StateDict state = torch_io::guard_allocations(path, [&] {
-        if (format == CheckpointFormat::TorchLegacy) return torch_io::read_torch_legacy(path);
+        if (format == CheckpointFormat::TorchLegacy) return torch_io::read_torch_legacy(path, check);
         // Anything else goes to the zip reader, whose error says it is not a zip.
-        return torch_io::read_torch_zip(path);
+        return torch_io::read_torch_zip(path, check);
     });
     require_finite_entries(state, path);
     return state;

@@ -77,7 +77,7 @@ std::string json_escape(const std::string& s) {
     return out;
 }
 
-StateDict parse_safetensors(const std::string& path, const std::string& file) {
+StateDict parse_safetensors(const std::string& path, const std::string& file, const EntryCheck& check) {
     require(file.size() >= 8, path + ": too short for a safetensors file (" + std::to_string(file.size()) +
                                   " bytes; need the 8-byte header length)");
     uint64_t header_len = 0;
@@ -148,6 +148,21 @@ StateDict parse_safetensors(const std::string& path, const std::string& file) {
             path + ": the entries cover " + std::to_string(covered) + " of the " + std::to_string(data_size) +
                 " data bytes (trailing bytes?)");
 
+    if (check) {
+        StateDict shapes;
+        for (const Entry& e : entries) {
+            if (e.is_f32) {
+                Tensor shape_only;
+                shape_only.shape = e.shape;
+                shapes.tensors.emplace(*e.name, std::move(shape_only));
+            } else {
+                shapes.int64s.emplace(*e.name, std::vector<int64_t>{});
+                shapes.int64_shapes.emplace(*e.name, e.shape);
+            }
+        }
+        run_entry_check(check, shapes, path);
+    }
+
     StateDict out;
     for (const Entry& e : entries) {
         const size_t bytes = static_cast<size_t>(e.end - e.begin);
@@ -167,9 +182,9 @@ StateDict parse_safetensors(const std::string& path, const std::string& file) {
 
 }  // namespace
 
-StateDict load_safetensors(const std::string& path) {
+StateDict load_safetensors(const std::string& path, const EntryCheck& check) {
     try {
-        StateDict state = parse_safetensors(path, read_whole_file(path));
+        StateDict state = parse_safetensors(path, read_whole_file(path), check);
         require_finite_entries(state, path);
         return state;
     } catch (const std::bad_alloc&) {

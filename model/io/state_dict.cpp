@@ -20,7 +20,18 @@ void require_finite_entries(const StateDict& state, const std::string& path) {
     for (const auto& [name, t] : state.tensors) require_finite(t, path + ": entry '" + name + "'");
 }
 
-StateDict load_checkpoint(const std::string& path) {
+void run_entry_check(const EntryCheck& check, const StateDict& shapes, const std::string& path) {
+    if (!check) return;
+    try {
+        check(shapes);
+    } catch (const InvalidArgument&) {
+        throw;
+    } catch (const Error& e) {
+        throw Error(path + ": " + e.what());
+    }
+}
+
+StateDict load_checkpoint(const std::string& path, const EntryCheck& check) {
     require_input_file(path, "checkpoint");
     std::ifstream f(path, std::ios::binary);
     require(f.good(), path + ": cannot open checkpoint (missing file or no permission)");
@@ -29,9 +40,9 @@ StateDict load_checkpoint(const std::string& path) {
     head.resize(static_cast<size_t>(f.gcount()));
     require(!head.empty(), path + ": checkpoint file is empty");
     switch (sniff_checkpoint_format(head)) {
-        case CheckpointFormat::Safetensors: return load_safetensors(path);
+        case CheckpointFormat::Safetensors: return load_safetensors(path, check);
         case CheckpointFormat::TorchZip:
-        case CheckpointFormat::TorchLegacy: return load_torch_checkpoint(path);
+        case CheckpointFormat::TorchLegacy: return load_torch_checkpoint(path, check);
         case CheckpointFormat::Unknown: break;
     }
     throw Error(path + ": not a checkpoint: expected a torch.save zip (starts with 'PK'), a legacy torch.save "

@@ -83,8 +83,9 @@ const pickle::Value* find_state_dict(const pickle::Value* root, const std::strin
 // Copies every entry of `dict` out of its storage: float32 and int64 only, `module.` stripped,
 // each view checked against the storage it reads. `where` prefixes structural messages, `path`
 // the per-entry ones.
+// `check` (may be empty) sees the entries' shapes before any storage is read.
 StateDict collect_state_dict(const pickle::Value* dict, const TorchHooks& hooks, StorageSource& source,
-                             const std::string& path, const std::string& where);
+                             const std::string& path, const std::string& where, const EntryCheck& check);
 
 // Runs `read` and turns allocation failures (corrupt sizes) into an Error naming the file.
 template <class F>
@@ -102,6 +103,6 @@ StateDict guard_allocations(const std::string& path, F&& read) {
 // Length of the magic-number pickle that starts such a file (without its STOP), 0 if `head` does
 // not start with one. Looks at no more than kCheckpointSniffBytes bytes.
 size_t legacy_magic_length(const std::string& head);
-StateDict read_torch_legacy(const std::string& path);
+StateDict read_torch_legacy(const std::string& path, const EntryCheck& check);
 
 }  // namespace offnet::torch_io
