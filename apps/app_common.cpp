@@ -22,7 +22,7 @@ StateDict load_weights(const Args& args, bool allow_random) {
         for (const std::string& k : known) list += (list.empty() ? "" : ", ") + k;
         throw UsageError("--variant " + args.get("variant") + ": expected b1..b5 or one of " + list);
     }
-    return random_model_state(arch, static_cast<uint32_t>(args.get_int("seed", 0)));
+    return random_model_state(arch, static_cast<uint32_t>(args.get_int("seed", 0, 0, 2147483647)));
 }
 
 bool wants_cpu(const Args& args) { return args.get("device") == "cpu"; }

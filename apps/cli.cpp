@@ -61,6 +61,13 @@ int Args::get_int(const std::string& flag, int fallback) const {
     }
 }
 
+int Args::get_int(const std::string& flag, int fallback, int lo, int hi) const {
+    const int v = get_int(flag, fallback);
+    if (v < lo || v > hi)
+        throw UsageError("flag --" + flag + " " + get(flag) + ": expected " + std::to_string(lo) + ".." + std::to_string(hi));
+    return v;
+}
+
 double Args::get_double(const std::string& flag, double fallback) const {
     if (!has(flag)) return fallback;
     try {
@@ -86,6 +93,10 @@ bool Args::get_size(const std::string& flag, int& w, int& h) const {
     } catch (const std::exception&) {
         throw UsageError("flag --" + flag + " expects WIDTHxHEIGHT (e.g. 1280x704), got '" + v + "'");
     }
+    // 2^26 pixels (8192x8192): far past any camera; a larger size would only fail later, deep in
+    // an allocation, after minutes.
+    if (int64_t(w) * h > (int64_t(1) << 26) || w > 16384 || h > 16384)
+        throw UsageError("flag --" + flag + " " + v + ": at most 8192x8192 pixels (67108864) and 16384 on a side");
     return true;
 }
 

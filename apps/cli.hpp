@@ -28,6 +28,8 @@ public:
     bool has(const std::string& flag) const { return values_.count(flag) > 0; }
     std::string get(const std::string& flag, const std::string& fallback = "") const;
     int get_int(const std::string& flag, int fallback) const;
+    // get_int, and a UsageError naming the flag unless lo <= value <= hi.
+    int get_int(const std::string& flag, int fallback, int lo, int hi) const;
     double get_double(const std::string& flag, double fallback) const;
     // "WxH" -> (w, h)
     bool get_size(const std::string& flag, int& w, int& h) const;

@@ -41,7 +41,7 @@ double time_op(gpu::Gpu& g, const OpCase& op, int rounds) {
 int run_bench_ops(const Args& args) {
     Engine engine(device_options(args));
     gpu::Gpu& g = engine.gpu();
-    const int rounds = std::max(1, args.get_int("rounds", 3));
+    const int rounds = args.get_int("rounds", 3, 1, 100000);
     const int64_t h = 176, w = 320, n = h * w, c = 64, hidden = 256, m = (h / 8) * (w / 8);
     auto rnd = [&](std::vector<int64_t> shape, uint32_t seed, const char* name) {
         return gpu::upload(g, random_tensor(shape, seed), name);

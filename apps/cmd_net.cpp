@@ -20,7 +20,11 @@ int run_net(const Args& args) {
     const Tensor rgb = load_npy(args.get("rgb")), second = load_npy(args.get(want));
     require_finite(rgb, "--rgb " + args.get("rgb"));
     require_finite(second, "--" + want + " " + args.get(want));
-    info.check_inputs(rgb, second);
+    try {
+        info.check_inputs(rgb, second);
+    } catch (const Error& e) {
+        throw InvalidArgument("--rgb " + args.get("rgb") + ", --" + want + " " + args.get(want) + ": " + e.what());
+    }
     Tensor logits;
     if (wants_cpu(args)) {
         logits = load_cpu_model(state)->forward(rgb, second);

@@ -16,6 +16,10 @@ namespace offnet::cli {
 
 int run_normals(const Args& args) {
     require_output_location(args.get("out"), "--out");
+    if (args.has("png")) {
+        require_image_output(args.get("png"), "--png", false);
+        require_output_location(args.get("png"), "--png");
+    }
     const std::string format = args.get("format", "orfd");
     if (format != "orfd" && format != "kitti")
         throw UsageError("--format expects orfd or kitti, got '" + format + "'");

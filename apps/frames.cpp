@@ -37,6 +37,9 @@ std::vector<FrameJob> collect_frames(const Args& args, bool need_gt) {
         return jobs;
     }
     if (!args.has("data")) throw UsageError("give --data PATH (ORFD root or sequence folder) or --image/--calib");
+    const std::string split = args.get("split", "testing");
+    if (split != "training" && split != "validation" && split != "testing")
+        throw UsageError("--split " + split + ": expected training, validation or testing");
     unsigned required = kOrfdImage | kOrfdCalib | (need_gt ? kOrfdGt : 0u);
     for (const auto& f : list_orfd_frames(args.get("data"), args.get("split", "testing"), required)) {
         FrameJob j;
@@ -87,19 +90,13 @@ RunnerOptions runner_options(const Args& args) {
     o.fp16_storage = args.has("fp16-storage");
     if (o.net_width % 16 || o.net_height % 16 || o.net_width < 32 || o.net_height < 32)
         throw UsageError("--size " + args.get("size") + ": width and height must be multiples of 32 (16 for FuseNet), e.g. 1280x704");
-    // 2^26 pixels (8192x8192): far past any camera; larger sizes would only fail later, deep in
-    // an allocation.
-    if (int64_t(o.net_width) * o.net_height > (int64_t(1) << 26) || o.net_width > 16384 || o.net_height > 16384)
-        throw UsageError("--size " + args.get("size") + ": at most 8192x8192 pixels (67108864) and 16384 on a side");
     o.geometric_params.max_angle_deg = static_cast<float>(args.get_double("max-angle", o.geometric_params.max_angle_deg));
     o.geometric_params.max_height_m = static_cast<float>(args.get_double("max-height", o.geometric_params.max_height_m));
-    o.geometric_params.ransac_iterations = args.get_int("ransac-iterations", o.geometric_params.ransac_iterations);
+    o.geometric_params.ransac_iterations = args.get_int("ransac-iterations", o.geometric_params.ransac_iterations, 1, 1000000);
     if (!(o.geometric_params.max_angle_deg > 0 && o.geometric_params.max_angle_deg <= 90))
         throw UsageError("--max-angle " + args.get("max-angle") + ": expected degrees in (0, 90]");
     if (!(o.geometric_params.max_height_m > 0))
         throw UsageError("--max-height " + args.get("max-height") + ": expected metres > 0");
-    if (o.geometric_params.ransac_iterations < 1 || o.geometric_params.ransac_iterations > 1000000)
-        throw UsageError("--ransac-iterations " + args.get("ransac-iterations") + ": expected 1..1000000");
     return o;
 }
 

@@ -17,9 +17,6 @@ int main(int argc, char** argv) {
     // OFFNET_KEEP_FREED_MEMORY=0 leaves glibc's defaults (a smaller resident size).
     const char* keep = std::getenv("OFFNET_KEEP_FREED_MEMORY");
     if (!keep || std::strcmp(keep, "0") != 0) offnet::keep_freed_memory_for_reuse();
-    // OpenCV decodes an image whose header claims up to 2^30 pixels (3 GiB of RGB from a few
-    // bytes of PNG). 2^26 pixels (8192x8192) is far above any camera the networks take.
-    setenv("OPENCV_IO_MAX_IMAGE_PIXELS", "67108864", /*overwrite=*/0);
     if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h") || !std::strcmp(argv[1], "help")) {
         print_main_help(stdout);
         return argc < 2 ? 2 : 0;
@@ -38,7 +35,13 @@ int main(int argc, char** argv) {
             return 0;
         }
         if (args.has("json")) offnet::require_output_location(args.get("json"), "--json");
-        return cmd->run(args);
+        const int rc = cmd->run(args);
+        // Results printed to a full disk or a closed pipe are lost results: say so, exit 1.
+        if (std::fflush(stdout) != 0 || std::ferror(stdout)) {
+            std::fprintf(stderr, "offnet %s: error: cannot write to standard output\n", cmd->name);
+            return 1;
+        }
+        return rc;
     } catch (const UsageError& e) {
         std::fprintf(stderr, "offnet %s: %s\n(see offnet %s --help)\n", cmd->name, e.what(), cmd->name);
         return 2;

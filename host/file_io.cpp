@@ -134,6 +134,8 @@ void write_file_atomic(const std::string& path, std::string_view bytes, const st
 }
 
 void write_file_atomic(const std::string& path, const std::vector<std::string_view>& pieces, const std::string& what) {
+    // After SIGINT/SIGTERM nothing new is written: the command ends with what it had finished.
+    throw_if_interrupted();
     const size_t slash = path.find_last_of('/');
     const std::string dir = slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
     const std::string name = slash == std::string::npos ? path : path.substr(slash + 1);

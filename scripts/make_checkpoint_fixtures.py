@@ -299,8 +299,6 @@ def main():
     torch.save(collections.OrderedDict(a=torch.ones(2), w=torch.tensor([[1.0, 2.0], [float("nan"), 4.0]])),
                os.path.join(out, "nan_weight.pth"))
     torch.save(collections.OrderedDict(w=torch.tensor([1.0, float("-inf")])), os.path.join(out, "inf_weight.pth"))
-    # A pickle of 20000 empty tuples: a value flood (the reader allows 4096 + one value per 2 bytes).
-    write_zip(os.path.join(out, "tuple_flood.pth"), [("archive/data.pkl", b"\x80\x02" + b")" * 20000 + b".")])
 
     # Only the magic-number pickle of a legacy file: truncated right after it.
     open(os.path.join(out, "legacy.pth"), "wb").write(b"\x80\x02\x8a\x0al\xfc\x9cF\xf9 j\xa8P\x19.")

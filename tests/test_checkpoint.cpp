@@ -154,7 +154,13 @@ TEST(TorchCheckpoint, RefusesAmplifyingViewsAndValueFloods) {
     EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "overlapping_view.pth"), "'w'", "strides 1x1",
                           "addresses some elements twice");
     EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "tied_flood.pth"), "tied_flood.pth", "share one storage");
-    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "tuple_flood.pth"), "tuple_flood.pth", "value flood");
+    // A legacy file whose object pickle is 2.5M empty tuples (past the reader's 2^21 values), made
+    // here rather than committed: the magic number, protocol 1001, sys_info, then the flood.
+    const std::string flood = temp_path("tuple_flood.pth");
+    write_bytes(flood, read_bytes(kFixtures + "legacy.pth") + std::string("\x80\x02M\xe9\x03.", 6) +
+                           std::string("\x80\x02}X\x0d\x00\x00\x00little_endian\x88s.", 24) + std::string(2500000, ')') + ".");
+    EXPECT_ERROR_MENTIONS(load_checkpoint(flood), "tuple_flood.pth", "object pickle", "value flood");
+    std::remove(flood.c_str());
 }
 
 TEST(TorchCheckpoint, NonFiniteWeightsAreErrorsNamingEntryAndIndex) {

@@ -105,7 +105,8 @@ std::vector<OrfdFrame> sequence_frames(const fs::path& seq, const std::string& s
 std::vector<OrfdFrame> list_orfd_frames(const std::string& path, const std::string& split,
                                         unsigned required) {
     const fs::path root(path);
-    require(is_dir(root), "ORFD dataset " + path + ": no such folder");
+    require(fs::exists(root), "ORFD dataset " + path + ": no such folder");
+    require(is_dir(root), "ORFD dataset " + path + ": is a file, expected a folder (an ORFD root or a sequence)");
     // A sequence folder: the split argument does not apply.
     if (is_sequence_dir(root)) {
         // A trailing slash leaves filename() empty; normalise so the sequence gets its name.

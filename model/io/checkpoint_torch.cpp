@@ -270,35 +270,15 @@ void gather_view(const TensorRef& t, std::string_view storage, int elem, int64_t
 
 StateDict collect_state_dict(const Value* dict, const TorchHooks& hooks, StorageSource& source,
                              const std::string& path, const std::string& where, const EntryCheck& check) {
-    if (check) {
-        // Names and shapes only; what is malformed here is reported by the loop below.
-        StateDict shapes;
-        for (const auto& [key_value, value] : dict->entries) {
-            if (!key_value->is(Kind::String) || !TorchHooks::is_tensor(value)) continue;
-            std::string name = key_value->text;
-            if (name.rfind("module.", 0) == 0) name = name.substr(7);
-            const TensorRef& t = hooks.tensors[value->object_index];
-            const std::string dtype = hooks.storages[t.storage].type->dtype;
-            if (dtype == "float32") {
-                Tensor shape_only;
-                shape_only.shape = t.sizes;
-                shapes.tensors.emplace(name, std::move(shape_only));
-            } else if (dtype == "int64") {
-                shapes.int64s.emplace(name, std::vector<int64_t>{});
-                shapes.int64_shapes.emplace(name, t.sizes);
-            }
-        }
-        run_entry_check(check, shapes, path);
-    }
-    StateDict out;
-    std::vector<std::string_view> storage_bytes(hooks.storages.size());
-    std::vector<bool> storage_loaded(hooks.storages.size(), false);
-    // Entries left that use each storage, so its bytes can be dropped after the last one.
-    std::vector<int> uses_left(hooks.storages.size(), 0);
-    std::vector<bool> storage_counted(hooks.storages.size(), false);
-    int64_t storage_bytes_read = 0, made_bytes = 0;
-    for (const auto& kv : dict->entries)
-        if (TorchHooks::is_tensor(kv.second)) ++uses_left[hooks.tensors[kv.second->object_index].storage];
+    // Pass 1, no data read: every entry is a str key and a float32 or int64 tensor, once; the
+    // names and shapes go to `check` (the architecture) before any storage is touched.
+    struct Entry {
+        std::string name;
+        const TensorRef* t;
+        bool is_f32;
+    };
+    std::vector<Entry> entries;
+    StateDict shapes;
     for (const auto& [key_value, value] : dict->entries) {
         require(key_value->is(Kind::String), where + ": state_dict has a " +
                                                  std::string(pickle::kind_name(key_value->kind)) + " key, expected str");
@@ -306,14 +286,37 @@ StateDict collect_state_dict(const Value* dict, const TorchHooks& hooks, Storage
         if (name.rfind("module.", 0) == 0) name = name.substr(7);  // saved from a DataParallel wrapper
         require(TorchHooks::is_tensor(value), where + ": entry '" + name + "' is a " +
                                                   std::string(pickle::kind_name(value->kind)) + ", not a tensor");
-        require(!out.contains(name), where + ": entry '" + name + "' appears twice");
-
+        require(!shapes.contains(name), where + ": entry '" + name + "' appears twice");
         const TensorRef& t = hooks.tensors[value->object_index];
-        const StorageRef& s = hooks.storages[t.storage];
-        const std::string dtype = s.type->dtype;
+        const std::string dtype = hooks.storages[t.storage].type->dtype;
         require(dtype == "float32" || dtype == "int64",
                 path + ": entry '" + name + "' has dtype " + dtype + "; only float32 and int64 are supported");
+        if (dtype == "float32") {
+            Tensor shape_only;
+            shape_only.shape = t.sizes;
+            shapes.tensors.emplace(name, std::move(shape_only));
+        } else {
+            shapes.int64s.emplace(name, std::vector<int64_t>{});
+            shapes.int64_shapes.emplace(name, t.sizes);
+        }
+        entries.push_back({std::move(name), &t, dtype == "float32"});
+    }
+    require(!entries.empty(), where + ": the state_dict has no entries");
+    run_entry_check(check, shapes, path);
 
+    // Pass 2: the data, each storage read on first use and dropped after its last.
+    StateDict out;
+    std::vector<std::string_view> storage_bytes(hooks.storages.size());
+    std::vector<bool> storage_loaded(hooks.storages.size(), false);
+    std::vector<int> uses_left(hooks.storages.size(), 0);
+    std::vector<bool> storage_counted(hooks.storages.size(), false);
+    int64_t storage_bytes_read = 0, made_bytes = 0;
+    for (const Entry& e : entries) ++uses_left[e.t->storage];
+    for (const Entry& e : entries) {
+        const std::string& name = e.name;
+        const TensorRef& t = *e.t;
+        const StorageRef& s = hooks.storages[t.storage];
+        const std::string dtype = s.type->dtype;
         const std::string what = path + ": entry '" + name + "'";
         const int64_t numel = checked_numel(t.sizes, what);
         if (!storage_loaded[t.storage]) {
@@ -364,7 +367,6 @@ StateDict collect_state_dict(const Value* dict, const TorchHooks& hooks, Storage
             source.release(t.storage);
         }
     }
-    require(out.size() > 0, where + ": the state_dict has no entries");
     return out;
 }
 

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <iterator>
+#include <utility>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -15,16 +17,51 @@
 namespace offnet {
 namespace {
 
-// imread returns an empty Mat both for a missing file and for an undecodable one; say which.
+// Width and height from a PNG's IHDR or a JPEG's SOFn marker, 0x0 for other formats or a header
+// too damaged to say (the decoder then reports it).
+std::pair<uint64_t, uint64_t> header_size(const std::string& b) {
+    auto be = [&](size_t at, int n) {
+        uint64_t v = 0;
+        for (int i = 0; i < n; ++i) v = (v << 8) | static_cast<unsigned char>(b[at + i]);
+        return v;
+    };
+    if (b.size() >= 24 && b.compare(0, 8, "\x89PNG\r\n\x1a\n") == 0 && b.compare(12, 4, "IHDR") == 0)
+        return {be(16, 4), be(20, 4)};
+    if (b.size() >= 4 && static_cast<unsigned char>(b[0]) == 0xFF && static_cast<unsigned char>(b[1]) == 0xD8) {
+        size_t i = 2;
+        while (i + 9 <= b.size() && static_cast<unsigned char>(b[i]) == 0xFF) {
+            const unsigned m = static_cast<unsigned char>(b[i + 1]);
+            if (m >= 0xC0 && m <= 0xCF && m != 0xC4 && m != 0xC8 && m != 0xCC) return {be(i + 7, 2), be(i + 5, 2)};
+            i += 2 + be(i + 2, 2);
+        }
+    }
+    return {0, 0};
+}
+
+// The file read once, its size checked from the header before decoding (a few hundred bytes of
+// PNG can claim 2^30 pixels, and OpenCV's own limit is read before main() could lower it), then
+// decoded from memory. An undecodable file is told apart from a missing one.
 cv::Mat read_unchanged(const std::string& path, const std::string& what) {
     require_input_file(path, what);
+    std::ifstream f(path, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    require(!f.bad(), what + " " + path + ": read error");
+    require(!bytes.empty(), what + " " + path + ": empty file");
+    require(bytes.size() < (size_t(1) << 31), what + " " + path + ": larger than 2 GiB, not a camera image");
+    constexpr uint64_t kMaxPixels = uint64_t(1) << 25;  // 32 Mpx: 8x the largest camera the networks take
+    const auto [w, h] = header_size(bytes);
+    require(w * h <= kMaxPixels, what + " " + path + ": its header says " + std::to_string(w) + "x" + std::to_string(h) +
+                                     " pixels, more than the " + std::to_string(kMaxPixels) + " this tool decodes");
     cv::Mat m;
     try {
-        m = cv::imread(path, cv::IMREAD_UNCHANGED);
+        m = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, bytes.data()), cv::IMREAD_UNCHANGED);
     } catch (const cv::Exception& e) {
         throw Error(what + " " + path + ": cannot decode (" + e.what() + ")");
     }
     require(!m.empty(), what + " " + path + ": cannot decode (not a PNG/JPEG image?)");
+    require(static_cast<uint64_t>(m.total()) <= kMaxPixels,
+            what + " " + path + ": " + std::to_string(m.cols) + "x" + std::to_string(m.rows) +
+                " pixels, more than the " + std::to_string(kMaxPixels) + " this tool decodes");
     return m;
 }
 

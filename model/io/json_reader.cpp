@@ -199,6 +199,25 @@ private:
         return v;
     }
 
+    // One multi-byte UTF-8 sequence, checked as RFC 3629 defines it (no overlong forms, no
+    // surrogates, nothing past U+10FFFF): JSON text is UTF-8, and a name that is not cannot be
+    // printed or compared reliably.
+    void utf8_sequence(std::string& out) {
+        const unsigned char c = static_cast<unsigned char>(s_[pos_]);
+        const int n = c >= 0xF0 ? 4 : c >= 0xE0 ? 3 : c >= 0xC0 ? 2 : 0;
+        if (n == 0 || c > 0xF4 || pos_ + n > s_.size()) fail("invalid UTF-8 in string");
+        uint32_t cp = c & (0x7F >> n);
+        for (int i = 1; i < n; ++i) {
+            const unsigned char k = static_cast<unsigned char>(s_[pos_ + i]);
+            if ((k & 0xC0) != 0x80) fail("invalid UTF-8 in string");
+            cp = (cp << 6) | (k & 0x3F);
+        }
+        const uint32_t min[5] = {0, 0, 0x80, 0x800, 0x10000};
+        if (cp < min[n] || cp > 0x10FFFF || (cp >= 0xD800 && cp < 0xE000)) fail("invalid UTF-8 in string");
+        out.append(s_, pos_, static_cast<size_t>(n));
+        pos_ += static_cast<size_t>(n);
+    }
+
     std::string string() {
         expect('"');
         std::string out;
@@ -207,6 +226,11 @@ private:
             char c = s_[pos_++];
             if (c == '"') return out;
             if (static_cast<unsigned char>(c) < 0x20) fail("control character in string");
+            if (static_cast<unsigned char>(c) >= 0x80) {
+                --pos_;
+                utf8_sequence(out);
+                continue;
+            }
             if (c != '\\') {
                 out += c;
                 continue;

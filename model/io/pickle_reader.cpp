@@ -34,9 +34,9 @@ Value* Value::find(const std::string& key) const {
 }
 
 Value* Arena::make(Kind kind) {
-    values_.push_back(std::make_unique<Value>());
-    values_.back()->kind = kind;
-    return values_.back().get();
+    values_.emplace_back();
+    values_.back().kind = kind;
+    return &values_.back();
 }
 
 Value* Arena::make_int(int64_t v) {
@@ -58,7 +58,7 @@ class Machine {
 public:
     Machine(const std::string& bytes, size_t start, PickleHooks& hooks, Arena& arena, const std::string& where)
         : in_(bytes), hooks_(hooks), arena_(arena), where_(where), pos_(start),
-          value_limit_(arena.size() + kBaseValues + (bytes.size() - std::min(start, bytes.size())) / kBytesPerValue) {}
+          value_limit_(arena.size() + std::max(kBaseValues, (bytes.size() - std::min(start, bytes.size())) / kBytesPerValue)) {}
 
     size_t pos() const { return pos_; }
 
@@ -70,8 +70,8 @@ public:
             if (op_ == '.') break;
             step();
             if (arena_.size() > value_limit_)
-                fail("the pickle makes more values than " + std::to_string(value_limit_) +
-                     " (one per " + std::to_string(kBytesPerValue) + " bytes): a value flood, not a checkpoint");
+                fail("the pickle makes more than " + std::to_string(value_limit_) +
+                     " values (2^21, or one per " + std::to_string(kBytesPerValue) + " bytes): a value flood, not a checkpoint");
         }
         require(!stack_.empty(), where_ + ": malformed pickle: STOP with an empty stack");
         return stack_.back();
@@ -310,11 +310,13 @@ private:
         return std::stoull(s);
     }
 
-    // Each value costs ~180 bytes of memory; torch.save writes one per ~7 bytes of pickle (names,
-    // shapes, strides). One per 2 bytes, plus a base, bounds memory by ~90x the pickle's size
-    // however the opcodes are chosen (every other structure grows by at most 8 bytes per byte).
-    static constexpr size_t kBaseValues = 4096;
-    static constexpr size_t kBytesPerValue = 2;
+    // Each value costs ~160 bytes (with its stack slot); torch.save writes one per ~7 bytes of
+    // pickle (names, shapes, strides). At most 2^21 values (~330 MB) or one per 4 bytes, whichever
+    // is more, bounds memory at max(~330 MB, 40x the pickle) however the opcodes are chosen (every
+    // other structure grows by at most 8 bytes per byte); a real state_dict's pickle is far below
+    // both (SNE-RoadSeg's: ~100 KB, ~15000 values).
+    static constexpr size_t kBaseValues = size_t(1) << 21;
+    static constexpr size_t kBytesPerValue = 4;
 
     const std::string& in_;
     PickleHooks& hooks_;

@@ -4,6 +4,7 @@
 // PickleHooks object, which decides what is allowed (see checkpoint_torch.cpp).
 #pragma once
 #include <cstdint>
+#include <deque>
 #include <memory>
 #include <string>
 #include <utility>
@@ -41,7 +42,7 @@ public:
     size_t size() const { return values_.size(); }
 
 private:
-    std::vector<std::unique_ptr<Value>> values_;
+    std::deque<Value> values_;  // stable addresses, one allocation per block of values
 };
 
 class PickleHooks {

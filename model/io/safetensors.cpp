@@ -103,7 +103,15 @@ StateDict parse_safetensors(const std::string& path, const std::string& file, co
     std::vector<Entry> entries;
     std::map<std::string, bool> seen;
     for (const auto& [name, entry] : header.members) {
-        if (name == "__metadata__") continue;
+        if (name == "__metadata__") {
+            // The format: a flat {string: string} map (the reference implementation refuses others).
+            require(entry.type == json::Type::Object, path + ": __metadata__ is a JSON " +
+                                                          json::type_name(entry.type) + ", expected an object");
+            for (const auto& [key, value] : entry.members)
+                require(value.type == json::Type::String, path + ": __metadata__ entry '" + key + "' is a JSON " +
+                                                              json::type_name(value.type) + ", expected a string");
+            continue;
+        }
         const std::string what = path + ": entry '" + name + "'";
         require(entry.type == json::Type::Object, what + " is not a JSON object");
         require(seen.emplace(name, true).second, what + " appears twice");
