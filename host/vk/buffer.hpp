@@ -1,6 +1,7 @@
 // Buffer: one VkBuffer with its own VkDeviceMemory. Prefers memory that is both device-local and
 // host-visible (lavapipe, integrated GPUs, resizable BAR) so uploads are plain memcpy; otherwise
-// device-local memory, filled and read through a staging buffer.
+// device-local memory, filled and read through a staging buffer. An allocation the device cannot
+// satisfy is an OutOfDeviceMemory error naming the buffer and its size, with nothing left allocated.
 #pragma once
 #include <vulkan/vulkan.h>
 
@@ -29,6 +30,8 @@ public:
     void download(void* dst, VkDeviceSize bytes, VkDeviceSize offset = 0) const;
 
 private:
+    void allocate_and_bind(Memory memory);
+    void release();  // frees whatever exists (also for a constructor that throws)
     VulkanContext& ctx_;
     VkBuffer buffer_ = VK_NULL_HANDLE;
     VkDeviceMemory memory_ = VK_NULL_HANDLE;

@@ -48,7 +48,12 @@ void run_one_shot(VulkanContext& ctx, const std::function<void(VkCommandBuffer)>
     si.commandBufferCount = 1;
     si.pCommandBuffers = &cmd;
     ctx.submit(si, fence.handle());
-    fence.wait();
+    try {
+        fence.wait();
+    } catch (...) {
+        fence.settle();  // the pool and fence go now: the copy must not run on after them
+        throw;
+    }
     ctx.throw_if_validation_failed();
 }
 

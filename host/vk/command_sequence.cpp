@@ -28,12 +28,9 @@ CommandSequence::CommandSequence(VulkanContext& ctx, PipelineCache& pipelines, u
 }
 
 CommandSequence::~CommandSequence() {
-    if (in_flight_) {
-        try {
-            fence_.wait();
-        } catch (...) {  // a destructor must not throw; the device is lost anyway
-        }
-    }
+    // Its command buffer, descriptor sets and views must outlive the work; a destructor must not
+    // throw, so the raw wait (also after a timeout or a loss).
+    if (in_flight_) fence_.settle();
     reset_descriptor_pools();
 }
 
@@ -279,7 +276,9 @@ void CommandSequence::submit() {
 
 void CommandSequence::wait() {
     require(in_flight_, "wait on a CommandSequence with no submission in flight");
-    fence_.wait();  // a timeout throws and leaves the sequence in flight (not reusable)
+    // A timeout or a lost device throws and leaves the sequence in flight: after a timeout the
+    // next wait() (or submit, begin) waits again; after a loss every use throws DeviceLost.
+    fence_.wait();
     in_flight_ = false;
     ctx_.throw_if_validation_failed();
 }

@@ -233,7 +233,7 @@ VulkanContext::VulkanContext(const DeviceOptions& options) {
 
 VulkanContext::~VulkanContext() {
     if (device_) {
-        vkDeviceWaitIdle(device_);
+        vkDeviceWaitIdle(device_);  // its result does not matter: the device goes either way
         vkDestroyDevice(device_, nullptr);
     }
     if (messenger_) {
@@ -252,6 +252,18 @@ VKAPI_ATTR VkBool32 VKAPI_CALL VulkanContext::on_message(VkDebugUtilsMessageSeve
     std::lock_guard<std::mutex> lock(self->messages_mutex_);
     self->messages_.emplace_back(data && data->pMessage ? data->pMessage : "(empty validation message)");
     return VK_FALSE;  // never abort the call: the message becomes an Error at the next sync point
+}
+
+void VulkanContext::require_not_lost(const std::string& doing) const {
+    if (lost())
+        throw DeviceLost("Vulkan device '" + info_.name + "' was lost (VK_ERROR_DEVICE_LOST) earlier: cannot go on " +
+                         doing + "; destroy this engine and create a new one");
+}
+
+void VulkanContext::device_lost(const std::string& doing) {
+    lost_.store(true);
+    throw DeviceLost("Vulkan device '" + info_.name + "' was lost (VK_ERROR_DEVICE_LOST) while " + doing +
+                     "; this engine cannot be used any more: destroy it and create a new one");
 }
 
 size_t VulkanContext::validation_message_count() {
@@ -280,8 +292,14 @@ std::vector<DeviceInfo> list_devices() { return vk::VulkanContext::enumerate(); 
 namespace offnet::vk {
 
 void VulkanContext::submit(const VkSubmitInfo& info, VkFence fence) {
-    std::lock_guard<std::mutex> lock(queue_mutex_);
-    OFFNET_VK(vkQueueSubmit(queue_, 1, &info, fence));
+    require_not_lost("submitting GPU work");
+    VkResult r;
+    {
+        std::lock_guard<std::mutex> lock(queue_mutex_);
+        r = vkQueueSubmit(queue_, 1, &info, fence);
+    }
+    if (r == VK_ERROR_DEVICE_LOST) device_lost("submitting GPU work");
+    check(r, "vkQueueSubmit");
 }
 
 bool VulkanContext::supports_uniform_texel_format(VkFormat format) {

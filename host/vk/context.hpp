@@ -4,11 +4,13 @@
 #pragma once
 #include <vulkan/vulkan.h>
 
+#include <atomic>
 #include <map>
 #include <mutex>
 #include <string>
 #include <vector>
 
+#include "host/vk/fault_injection.hpp"
 #include "offnet/device.hpp"
 
 namespace offnet::vk {
@@ -44,6 +46,18 @@ public:
     // Enumerates devices without opening one.
     static std::vector<DeviceInfo> enumerate();
 
+    // The test hook for allocation and fence-wait failures, and live-object counts.
+    FaultInjection& faults() { return faults_; }
+
+    // The device was lost (VK_ERROR_DEVICE_LOST from a submit or a fence wait). From then on
+    // every submit, fence wait and buffer allocation throws DeviceLost instead of touching the
+    // device: a lost VkDevice can only be destroyed, so its owner must make a new context.
+    bool lost() const { return lost_.load(); }
+    // Throws DeviceLost naming `doing` when the device was lost.
+    void require_not_lost(const std::string& doing) const;
+    // Records the loss (seen while `doing`) and throws DeviceLost.
+    [[noreturn]] void device_lost(const std::string& doing);
+
 private:
     static VKAPI_ATTR VkBool32 VKAPI_CALL on_message(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
                                                      VkDebugUtilsMessageTypeFlagsEXT types,
@@ -65,6 +79,8 @@ private:
     std::mutex queue_mutex_;
     std::mutex messages_mutex_;
     std::vector<std::string> messages_;
+    FaultInjection faults_;
+    std::atomic<bool> lost_{false};
 };
 
 }  // namespace offnet::vk

@@ -1,5 +1,7 @@
 #include "host/vk/fence.hpp"
 
+#include <string>
+
 #include "host/vk/context.hpp"
 #include "host/vk/vk_check.hpp"
 
@@ -13,10 +15,18 @@ Fence::Fence(VulkanContext& ctx) : ctx_(ctx) {
 Fence::~Fence() { vkDestroyFence(ctx_.device(), fence_, nullptr); }
 
 void Fence::wait(uint64_t timeout_ns) {
+    ctx_.require_not_lost("waiting for GPU work");
+    const VkResult injected = ctx_.faults().take_fence_wait_fault();
     VkResult r = vkWaitForFences(ctx_.device(), 1, &fence_, VK_TRUE, timeout_ns);
-    if (r == VK_TIMEOUT) throw Error("GPU work did not finish within the fence timeout (device hung?)");
+    if (r == VK_SUCCESS) r = injected;
+    if (r == VK_TIMEOUT)
+        throw Error("GPU work did not finish within the fence timeout of " + std::to_string(timeout_ns / 1000000) +
+                    " ms (device hung?)");
+    if (r == VK_ERROR_DEVICE_LOST) ctx_.device_lost("waiting for GPU work");
     check(r, "vkWaitForFences");
 }
+
+void Fence::settle(uint64_t timeout_ns) { vkWaitForFences(ctx_.device(), 1, &fence_, VK_TRUE, timeout_ns); }
 
 void Fence::reset() { OFFNET_VK(vkResetFences(ctx_.device(), 1, &fence_)); }
 

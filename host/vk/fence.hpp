@@ -15,8 +15,13 @@ public:
     Fence(const Fence&) = delete;
     Fence& operator=(const Fence&) = delete;
     VkFence handle() const { return fence_; }
+    // Throws on a timeout (the work may still finish: waiting again is allowed) and DeviceLost
+    // when the device was lost (now or before).
     void wait(uint64_t timeout_ns = 600ull * 1000 * 1000 * 1000);  // 10 minutes
     void reset();
+    // The driver's wait alone (no lost-device check, no injected fault, result ignored): before
+    // freeing what in-flight work uses, also after a loss (a lost device's wait returns at once).
+    void settle(uint64_t timeout_ns = 600ull * 1000 * 1000 * 1000);
 
 private:
     VulkanContext& ctx_;

@@ -17,6 +17,21 @@ public:
     using Error::Error;
 };
 
+// The Vulkan device was lost (VK_ERROR_DEVICE_LOST): the Engine that saw it refuses all further
+// device work with this error; a new Engine may work (a driver reset, a transient fault).
+class DeviceLost : public Error {
+public:
+    using Error::Error;
+};
+
+// A device memory allocation failed (VK_ERROR_OUT_OF_DEVICE_MEMORY or _HOST_MEMORY); the message
+// names the buffer and its size. Nothing of the failed operation is left allocated, and the same
+// Engine stays usable (a smaller size or --fp16-storage may fit).
+class OutOfDeviceMemory : public Error {
+public:
+    using Error::Error;
+};
+
 // Throws offnet::Error(message) when cond is false. Never compiled out (unlike assert).
 inline void require(bool cond, const std::string& message) {
     if (!cond) throw Error(message);

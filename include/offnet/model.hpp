@@ -31,6 +31,9 @@ public:
     Engine& operator=(const Engine&) = delete;
     const DeviceInfo& device() const;
     gpu::Gpu& gpu();
+    // The device was lost (VK_ERROR_DEVICE_LOST): every further use of this engine, and of the
+    // models and pipelines made on it, throws DeviceLost; destroy them and make a new Engine.
+    bool lost() const;
 
 private:
     std::unique_ptr<gpu::Gpu> gpu_;

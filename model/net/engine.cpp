@@ -8,5 +8,6 @@ Engine::Engine(const DeviceOptions& options) : gpu_(std::make_unique<gpu::Gpu>(o
 Engine::~Engine() = default;
 const DeviceInfo& Engine::device() const { return gpu_->ctx.info(); }
 gpu::Gpu& Engine::gpu() { return *gpu_; }
+bool Engine::lost() const { return gpu_->ctx.lost(); }
 
 }  // namespace offnet
