@@ -80,9 +80,12 @@ struct FramePipeline::Impl {
 
     // LiDAR input: "project" also prepares the rgb tensor, which needs no depth, so both run on
     // the device while the host triangulates (FramePipeline::run).
+    // A recording that throws (a validation error, pipeline creation) leaves no sequence, so the
+    // next run records again instead of replaying a half-recorded one.
     void record_project(const ImageU8* image) {
-        project_seq = std::make_unique<vk::CommandSequence>(g.ctx, g.pipelines);
-        auto& s = *project_seq;
+        project_seq.reset();
+        auto seq = std::make_unique<vk::CommandSequence>(g.ctx, g.pipelines);
+        auto& s = *seq;
         s.begin();
         gpu::point_projection(s, cfg.projection, points, keys, sparse);
         s.mark("project");
@@ -91,6 +94,7 @@ struct FramePipeline::Impl {
             s.mark("prepare_rgb");
         }
         s.end();
+        project_seq = std::move(seq);
         project_prepares_rgb = image != nullptr;
         ++recordings;
     }
@@ -98,8 +102,9 @@ struct FramePipeline::Impl {
     // "frame": rasterize (LiDAR input) -> SNE -> normals resize, and for a dense-depth input the
     // rgb preparation.
     void record_frame(bool lidar, const ImageU8* image) {
-        frame_seq = std::make_unique<vk::CommandSequence>(g.ctx, g.pipelines);
-        auto& s = *frame_seq;
+        frame_seq.reset();
+        auto seq = std::make_unique<vk::CommandSequence>(g.ctx, g.pipelines);
+        auto& s = *seq;
         s.begin();
         if (lidar) {
             gpu::depth_rasterize(s, tris, owner, dense);
@@ -118,6 +123,7 @@ struct FramePipeline::Impl {
             }
         }
         s.end();
+        frame_seq = std::move(seq);
         frame_lidar = lidar;
         frame_prepares_rgb = image && !lidar;
         ++recordings;
@@ -142,10 +148,12 @@ FrameResults FramePipeline::run(const FrameInputs& in, bool intermediates) {
     const bool want_rgb = in.rgb && c.net_width > 0 && c.compute_normals;
     if (want_rgb) {
         if (!m.rgb_src.bytes || m.rgb_src.in_w != in.rgb->width || m.rgb_src.in_h != in.rgb->height) {
-            m.rgb_src = gpu::rgb_source(m.g, in.rgb->width, in.rgb->height, c.net_width, c.net_height, false, "frame.rgb_src");
-            // Both sequences may refer to the old rgb source: neither may replay.
+            // Both sequences may refer to the old rgb source: neither may replay (and both go
+            // with it before the new one is allocated, as the points below).
             m.project_seq.reset();
             m.frame_seq.reset();
+            m.rgb_src = gpu::RgbSource{};
+            m.rgb_src = gpu::rgb_source(m.g, in.rgb->width, in.rgb->height, c.net_width, c.net_height, false, "frame.rgb_src");
         }
         gpu::upload_rgb(in.rgb->data.data(), in.rgb->data.size(), m.rgb_src);
     }
@@ -154,13 +162,16 @@ FrameResults FramePipeline::run(const FrameInputs& in, bool intermediates) {
         !m.frame_seq || m.frame_lidar != lidar || (!lidar && want_rgb != m.frame_prepares_rgb);
     if (lidar) {
         require(c.projection.width == c.width, "FramePipeline: a LiDAR input needs FrameConfig::projection");
-        bool rerecord_project = !m.project_seq || want_rgb != m.project_prepares_rgb;
         if (!m.points.buffer || in.lidar->size() > m.points.capacity) {
+            // The old buffer and "project", which refers to it, go before the larger one is
+            // allocated: less device memory at the peak; after a failed allocation the next
+            // frame allocates and records again.
+            m.project_seq.reset();
+            m.points = gpu::PointBuffer{};
             m.points = gpu::point_buffer(m.g, static_cast<uint32_t>(std::max<size_t>(in.lidar->size(), 1) * 5 / 4 + 1024),
                                          "frame.points");
-            rerecord_project = true;
         }
-        if (rerecord_project) m.record_project(rgb_image);
+        if (!m.project_seq || want_rgb != m.project_prepares_rgb) m.record_project(rgb_image);
         gpu::upload_points(*in.lidar, m.points);
         // The device projects the points and prepares rgb while the host triangulates.
         m.project_seq->submit();
@@ -173,6 +184,8 @@ FrameResults FramePipeline::run(const FrameInputs& in, bool intermediates) {
         m.project_seq->wait();
         for (auto& [label, ms] : m.project_seq->stage_times_ms()) r.stage_times.push_back({label, ms});
         if (!m.tris.buffer || tri.triangles.size() > m.tris.capacity) {
+            m.frame_seq.reset();  // refers to the old buffer (as "project" above)
+            m.tris = gpu::TriangleBuffer{};
             m.tris = gpu::triangle_buffer(m.g, static_cast<uint32_t>(std::max<size_t>(tri.triangles.size(), 1) * 5 / 4 + 1024),
                                           "frame.triangles");
             rerecord_frame = true;
