@@ -231,10 +231,30 @@ VulkanContext::VulkanContext(const DeviceOptions& options) {
     }
 }
 
+namespace {
+// Process-wide: the contexts they came from are gone.
+std::mutex& teardown_mutex() {
+    static std::mutex m;
+    return m;
+}
+std::vector<std::string>& teardown_messages() {
+    static std::vector<std::string> m;
+    return m;
+}
+}  // namespace
+
 VulkanContext::~VulkanContext() {
     if (device_) {
         vkDeviceWaitIdle(device_);  // its result does not matter: the device goes either way
         vkDestroyDevice(device_, nullptr);
+    }
+    {
+        std::lock_guard<std::mutex> lock(messages_mutex_);
+        if (!messages_.empty()) {
+            std::lock_guard<std::mutex> keep(teardown_mutex());
+            for (auto& m : messages_) teardown_messages().push_back(std::move(m));
+            messages_.clear();
+        }
     }
     if (messenger_) {
         auto destroy = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
@@ -252,6 +272,13 @@ VKAPI_ATTR VkBool32 VKAPI_CALL VulkanContext::on_message(VkDebugUtilsMessageSeve
     std::lock_guard<std::mutex> lock(self->messages_mutex_);
     self->messages_.emplace_back(data && data->pMessage ? data->pMessage : "(empty validation message)");
     return VK_FALSE;  // never abort the call: the message becomes an Error at the next sync point
+}
+
+std::vector<std::string> VulkanContext::take_teardown_validation_messages() {
+    std::lock_guard<std::mutex> lock(teardown_mutex());
+    std::vector<std::string> out;
+    out.swap(teardown_messages());
+    return out;
 }
 
 void VulkanContext::require_not_lost(const std::string& doing) const {

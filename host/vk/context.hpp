@@ -58,6 +58,11 @@ public:
     // Records the loss (seen while `doing`) and throws DeviceLost.
     [[noreturn]] void device_lost(const std::string& doing);
 
+    // Validation messages that arrived while a context was destroyed (the layers report leaked
+    // objects at vkDestroyDevice, when no one can throw them any more), of every context of the
+    // process so far; taking them clears them.
+    static std::vector<std::string> take_teardown_validation_messages();
+
 private:
     static VKAPI_ATTR VkBool32 VKAPI_CALL on_message(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
                                                      VkDebugUtilsMessageTypeFlagsEXT types,
