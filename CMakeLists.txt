@@ -14,10 +14,19 @@ endif()
 
 option(OFFNET_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(OFFNET_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(OFFNET_TSAN "Build with ThreadSanitizer (scripts/tsan.sh)" OFF)
 
+if(OFFNET_SANITIZE AND OFFNET_TSAN)
+  message(FATAL_ERROR "OFFNET_SANITIZE and OFFNET_TSAN cannot be combined (ASan and TSan exclude each other)")
+endif()
 if(OFFNET_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(OFFNET_TSAN)
+  # -O1 after the build type's flags (the last -O wins): fast enough, with usable stacks.
+  add_compile_options(-fsanitize=thread -g -O1)
+  add_link_options(-fsanitize=thread)
 endif()
 add_compile_options(-Wall -Wextra -Wno-missing-field-initializers)
 

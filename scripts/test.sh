@@ -2,8 +2,9 @@
 # The whole test suite, as CI runs it: set-up, Release build, the suite on lavapipe with the
 # validation layers at LP_NATIVE_VECTOR_WIDTH = 128, 256 and 512 (subgroup sizes 4, 8, 16), the
 # full-size network parity once (every model), then an ASan+UBSan build running the fast subset
-# (without the whole-network tests: 805 MB of SNE-RoadSeg weights under ASan), then a
-# find_package(offnet) consumer build against `cmake --install`.
+# (without the whole-network tests: 805 MB of SNE-RoadSeg weights under ASan), a ThreadSanitizer
+# build running the tests that use threads (scripts/tsan.sh), then a find_package(offnet)
+# consumer build against `cmake --install`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
@@ -32,6 +33,8 @@ cmake --build build-asan -j"$(nproc)"
 # Leak checking off: the Vulkan loader and Mesa keep process-lifetime allocations.
 ASAN_OPTIONS=detect_leaks=0 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build-asan -L fast -E "Parity|Network|CliModels|SneRoadSegModel|FuseNetModel" --output-on-failure -j1
+echo "=== ThreadSanitizer build: sequence pipelining, two threads on one engine, fault paths"
+scripts/tsan.sh
 echo "=== install + find_package(offnet) consumer"
 rm -rf build/install-root build/consumer
 cmake --install build --prefix build/install-root >/dev/null

@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# ThreadSanitizer: the library and the tests that run threads (sequence pipelining; two threads
+# on one engine with validation messages from both; the fault hook and device-loss paths),
+# built into build-tsan with -DOFFNET_TSAN=ON and run on lavapipe with the validation layers on.
+# Any report fails the run (halt_on_error). Mesa, the validation layers and GDAL are not
+# instrumented: scripts/tsan.supp says which of their interceptor calls are ignored and why.
+# Usage: scripts/tsan.sh [gtest filter]   (JOBS=n for the build; default: all cores)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+tests=(test_sequence_pipelining test_threads test_vk_faults)
+cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOFFNET_TSAN=ON >/dev/null
+cmake --build build-tsan -j"${JOBS:-$(nproc)}" --target offnet "${tests[@]}"
+export OFFNET_VALIDATE=1
+export VK_ICD_FILENAMES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json
+export LP_NATIVE_VECTOR_WIDTH="${LP_NATIVE_VECTOR_WIDTH:-256}"
+export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$PWD/scripts/tsan.supp"
+# TSan aborts when a library named by a called_from_lib suppression is unloaded, and the loader
+# dlcloses the layer and the ICD with every VkInstance: preloaded, they stay resident.
+lvp=$(sed -n 's/.*"library_path": *"\([^"]*\)".*/\1/p' "$VK_ICD_FILENAMES")
+preload="libVkLayer_khronos_validation.so $lvp"
+for t in "${tests[@]}"; do
+  echo "=== ThreadSanitizer: $t"
+  LD_PRELOAD="$preload" "build-tsan/tests/$t" --gtest_filter="${1:-*}"
+done
+echo "=== ThreadSanitizer: no reports"
