@@ -29,8 +29,8 @@ public:
     bool take_allocation_fault() { return take(allocation_countdown_, allocation_faults_fired_); }
     // VK_SUCCESS, or the result the armed fence wait returns.
     VkResult take_fence_wait_fault() {
-        return take(fence_wait_countdown_, fence_wait_faults_fired_) ? fence_wait_result_.load(std::memory_order_relaxed)
-                                                                    : VK_SUCCESS;
+        if (!take(fence_wait_countdown_, fence_wait_faults_fired_)) return VK_SUCCESS;
+        return fence_wait_result_.load();
     }
 
     // How many injected faults fired (tests: the armed fault was reached).
