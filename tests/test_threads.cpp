@@ -81,8 +81,9 @@ TEST(Threads, TwoThreadsRecordSubmitAndWaitOnOneEngine) {
             // Different ops on the two threads: each creates its pipelines in the shared cache.
             const gpu::Elementwise op = who == 0 ? gpu::Elementwise::Add : gpu::Elementwise::Mul;
             for (int r = 0; r < kRounds; ++r) {
-                auto ga = gpu::upload(g, a, "a" + std::to_string(who)), gb = gpu::upload(g, b, "b" + std::to_string(who));
-                auto y = gpu::empty(g, {kN}, "y" + std::to_string(who));
+                const std::string tag = std::to_string(who);
+                auto ga = gpu::upload(g, a, "a" + tag), gb = gpu::upload(g, b, "b" + tag);
+                auto y = gpu::empty(g, {kN}, "y" + tag);
                 gpu::run_now(g, [&](vk::CommandSequence& s) { gpu::elementwise(s, op, ga, &gb, y); });
                 const Tensor got = gpu::download(y);
                 for (int64_t i = 0; i < kN; ++i) {

@@ -350,6 +350,13 @@ TEST(VkFaults, FenceTimeoutIsAnErrorAndTheNextFrameWorks) {
         // The timed-out work is waited for again by the next use of its sequence.
         EXPECT_EQ(run_frame(pipe, *model, scene().scan).data, ref.logits.data);
     }
+    // The waits above were all of a frame's: a fault armed one further does not fire in it.
+    const int64_t fired = f.fence_wait_faults_fired();
+    f.fail_fence_wait_at(ref.frame_fence_waits + 1, VK_TIMEOUT);
+    EXPECT_EQ(run_frame(pipe, *model, scene().scan).data, ref.logits.data);
+    EXPECT_EQ(f.fence_wait_faults_fired(), fired)
+        << "a frame has more than " << ref.frame_fence_waits << " fence waits";
+    f.disarm();
     EXPECT_EQ(engine->gpu().ctx.validation_message_count(), 0u);
 }
 
