@@ -126,8 +126,12 @@ void for_each_frame(FreespaceRunner& runner, const std::vector<FrameJob>& jobs,
     while (i < jobs.size()) {
         PreparedFrame frame;
         std::string why;
+        // A frame that fails is skipped; a lost device ends the run (every later frame would
+        // fail the same way).
         try {
             frame = pending.get();
+        } catch (const DeviceLost&) {
+            throw;
         } catch (const Error& e) {
             why = e.what();
         }
@@ -137,6 +141,8 @@ void for_each_frame(FreespaceRunner& runner, const std::vector<FrameJob>& jobs,
             try {
                 FrameOutput out = runner.finish(std::move(frame));
                 each(jobs[i], out);
+            } catch (const DeviceLost&) {
+                throw;
             } catch (const Error& e) {
                 why = e.what();
             }

@@ -30,7 +30,8 @@ void write_frame_outputs(const std::string& dir, const std::string& stem, const 
 // Sequence mode: runs `each` on every job whose files exist, reading, decoding and putting frame
 // i+1 through the sensor pipeline (FreespaceRunner::prepare) on a second thread while the network
 // runs frame i (FreespaceRunner::finish). A job with missing files, or whose
-// load or run throws an offnet::Error, goes to `skip` with the reason.
+// load or run throws an offnet::Error, goes to `skip` with the reason; DeviceLost ends the run
+// (it is thrown on).
 void for_each_frame(FreespaceRunner& runner, const std::vector<FrameJob>& jobs,
                     const std::function<void(const FrameJob&, FrameOutput&)>& each,
                     const std::function<void(const FrameJob&, const std::string&)>& skip);
