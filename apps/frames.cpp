@@ -150,8 +150,12 @@ void for_each_frame(FreespaceRunner& runner, const std::vector<FrameJob>& jobs,
         throw_if_interrupted();
         PreparedFrame frame;
         std::string why;
+        // A frame that fails is skipped; a lost device ends the run (every later frame would
+        // fail the same way).
         try {
             frame = pending.get();
+        } catch (const DeviceLost&) {
+            throw;
         } catch (const Error& e) {
             why = e.what();
         }
@@ -164,6 +168,8 @@ void for_each_frame(FreespaceRunner& runner, const std::vector<FrameJob>& jobs,
             } catch (const WriteError&) {
                 throw;  // a full disk is not this frame's fault: stop
             } catch (const Interrupted&) {
+                throw;
+            } catch (const DeviceLost&) {
                 throw;
             } catch (const Error& e) {
                 why = e.what();

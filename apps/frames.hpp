@@ -34,8 +34,9 @@ void write_frame_outputs(const std::string& dir, const std::string& stem, const 
 // Sequence mode: runs `each` on every job whose files exist, reading, decoding and putting frame
 // i+1 through the sensor pipeline (FreespaceRunner::prepare) on a second thread while the network
 // runs frame i (FreespaceRunner::finish). A job with missing files, or whose
-// load or run throws an offnet::Error, goes to `skip` with the reason; a WriteError (full disk)
-// or an interrupt (SIGINT/SIGTERM, checked between frames) ends the loop with that exception.
+// load or run throws an offnet::Error, goes to `skip` with the reason; a WriteError (full disk),
+// DeviceLost or an interrupt (SIGINT/SIGTERM, checked between frames) ends the loop with that
+// exception.
 void for_each_frame(FreespaceRunner& runner, const std::vector<FrameJob>& jobs,
                     const std::function<void(const FrameJob&, FrameOutput&)>& each,
                     const std::function<void(const FrameJob&, const std::string&)>& skip);
