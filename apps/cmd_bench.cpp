@@ -188,6 +188,7 @@ int run_bench(const Args& args) {
     int w = 1280, h = 704;
     args.get_size("size", w, h);
     const int rounds = args.get_int("rounds", 3, 1, 100000);
+    const int torch_rounds = args.get_int("torch-rounds", 2, 1, 100000);  // checked before any work
     if (args.has("sensor-only")) {
         if (wants_cpu(args)) throw UsageError("--sensor-only times the device's sensor pipeline: not with --device cpu");
         if (args.has("fp16-storage")) throw UsageError("--sensor-only runs no network: --fp16-storage does not apply");
@@ -313,7 +314,7 @@ int run_bench(const Args& args) {
             save_safetensors(tmp, state);
             weights = tmp;
         }
-        torch_ms = torch_baseline_ms(weights, w, h, args.get_int("torch-rounds", 2, 1, 100000));
+        torch_ms = torch_baseline_ms(weights, w, h, torch_rounds);
         if (torch_ms > 0)
             std::printf("  PyTorch eager CPU:   %10.1f ms median (same weights, 2 threads)\n  ratio torch/offnet:  %10.2fx\n",
                         torch_ms, torch_ms / med);

@@ -23,7 +23,7 @@ int run_net(const Args& args) {
     try {
         info.check_inputs(rgb, second);
     } catch (const Error& e) {
-        throw InvalidArgument("--rgb " + args.get("rgb") + ", --" + want + " " + args.get(want) + ": " + e.what());
+        throw Error("--rgb " + args.get("rgb") + ", --" + want + " " + args.get(want) + ": " + e.what());
     }
     Tensor logits;
     if (wants_cpu(args)) {

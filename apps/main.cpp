@@ -1,4 +1,5 @@
 // offnet: command line tool. Subcommands live in apps/cmd_<name>.cpp; this file dispatches.
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -36,6 +37,13 @@ int main(int argc, char** argv) {
         }
         if (args.has("json")) offnet::require_output_location(args.get("json"), "--json");
         const int rc = cmd->run(args);
+        // A signal that came while the last output was being written: that file is whole (it was
+        // renamed into place complete), but the run was interrupted and says so.
+        if (const int sig = offnet::interrupt_signal()) {
+            std::fprintf(stderr, "offnet %s: interrupted by %s; the outputs written are complete\n", cmd->name,
+                         sig == SIGINT ? "SIGINT" : "SIGTERM");
+            return 128 + sig;
+        }
         // Results printed to a full disk or a closed pipe are lost results: say so, exit 1.
         if (std::fflush(stdout) != 0 || std::ferror(stdout)) {
             std::fprintf(stderr, "offnet %s: error: cannot write to standard output\n", cmd->name);

@@ -16,6 +16,10 @@ for width in 128 256 512; do
   echo "=== test suite (fast) on lavapipe, LP_NATIVE_VECTOR_WIDTH=$width"
   LP_NATIVE_VECTOR_WIDTH=$width ctest --test-dir build -L fast --output-on-failure -j1
 done
+# Hundreds of crafted bad inputs through the CLI under a memory cap (tests/hostile/): once, not per
+# width (the parsers and checks do not depend on it).
+echo "=== hostile inputs (tests/hostile), LP_NATIVE_VECTOR_WIDTH=256"
+LP_NATIVE_VECTOR_WIDTH=256 ctest --test-dir build -L hostile --output-on-failure -j1
 if [ "${OFFNET_SKIP_FULL:-0}" != "1" ]; then
   # The CPU reference does not depend on the vector width: CPU + GPU at 256, GPU at 128 and 512.
   echo "=== full-size parity (OFF-Net b2, SNE-RoadSeg, FuseNet at 1280x704), LP_NATIVE_VECTOR_WIDTH=256"
@@ -35,6 +39,8 @@ ASAN_OPTIONS=detect_leaks=0 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build-asan -L fast -E "Parity|Network|CliModels|SneRoadSegModel|FuseNetModel" --output-on-failure -j1
 echo "=== ThreadSanitizer build: sequence pipelining, two threads on one engine, fault paths"
 scripts/tsan.sh
+echo "=== libFuzzer, 30 s per parser (scripts/fuzz.sh)"
+scripts/fuzz.sh 30
 echo "=== install + find_package(offnet) consumer"
 rm -rf build/install-root build/consumer
 cmake --install build --prefix build/install-root >/dev/null

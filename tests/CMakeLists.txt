@@ -25,3 +25,15 @@ function(offnet_add_test_dir glob label)
 endfunction()
 offnet_add_test_dir(${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp fast)
 offnet_add_test_dir(${CMAKE_CURRENT_SOURCE_DIR}/full/*.cpp full)
+
+# Hostile inputs (issue 13): tests/hostile/make_cases.py writes crafted files and command lines (bad
+# .npy headers, torch zip / legacy / safetensors checkpoints, pickle bombs, calib files, scans,
+# images, flags, unwritable and full outputs, SIGINT/SIGTERM) into the build tree, and
+# tests/hostile/run_cases.py runs each one under a peak-RSS cap, checking exit code 1 or 2, a message
+# naming the file or flag, no signal, no partial file left behind. Results: hostile/report.json.
+add_test(NAME HostileInputs
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/hostile/run_cases.py --generate
+          --cases ${CMAKE_BINARY_DIR}/hostile/cases --scratch ${CMAKE_BINARY_DIR}/hostile/scratch
+          --binary $<TARGET_FILE:offnet_cli> --json ${CMAKE_BINARY_DIR}/hostile/report.json)
+set_tests_properties(HostileInputs PROPERTIES LABELS hostile TIMEOUT 1800
+  ENVIRONMENT "VK_ICD_FILENAMES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json;OFFNET_VALIDATE=1")
