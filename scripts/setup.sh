@@ -6,6 +6,7 @@ PACKAGES=(
   build-essential cmake pkg-config git
   libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers vulkan-tools glslang-tools
   libeigen3-dev libopencv-dev libgtest-dev libzip-dev libqhull-dev
+  clang-14 libclang-rt-14-dev  # libFuzzer + sanitizers for scripts/fuzz.sh
   python3 python3-numpy python3-torch python3-scipy python3-opencv
 )
 missing=()

@@ -40,6 +40,7 @@ ASAN_OPTIONS=detect_leaks=0 UBSAN_OPTIONS=print_stacktrace=1 \
 echo "=== ThreadSanitizer build: sequence pipelining, two threads on one engine, fault paths"
 scripts/tsan.sh
 echo "=== libFuzzer, 30 s per parser (scripts/fuzz.sh)"
+scripts/fuzz.sh --regressions
 scripts/fuzz.sh 30
 echo "=== install + find_package(offnet) consumer"
 rm -rf build/install-root build/consumer

@@ -1,0 +1,48 @@
+cmake_minimum_required(VERSION 3.20)
+project(offnet_fuzz LANGUAGES C CXX)
+
+# libFuzzer targets for offnet-vk's file parsers (issue 13 item 6). A standalone project that
+# compiles only the parser sources, with clang's fuzzer + ASan + UBSan instrumentation:
+#   cmake -S fuzz -B build-fuzz -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_C_COMPILER=clang-14
+# scripts/fuzz.sh configures, builds and runs them.
+
+if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  message(FATAL_ERROR "the fuzz targets need clang (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++-14")
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+# No build type needed: FUZZ_COMPILE_FLAGS sets -g -O1 and leaves assert() on (no NDEBUG).
+
+get_filename_component(OFFNET_ROOT ${CMAKE_CURRENT_SOURCE_DIR}/.. ABSOLUTE)
+
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
+
+set(FUZZ_SANITIZERS address,undefined)
+set(FUZZ_COMPILE_FLAGS -fsanitize=fuzzer-no-link,${FUZZ_SANITIZERS} -fno-sanitize-recover=undefined
+    -fno-omit-frame-pointer -g -O1)
+
+# Every parser, and only what they need to link (no Vulkan, shaders, OpenCV or Eigen).
+add_library(offnet_parsers STATIC
+  ${OFFNET_ROOT}/host/file_io.cpp  # require_input_file, used by the readers
+  ${OFFNET_ROOT}/host/tensor.cpp
+  ${OFFNET_ROOT}/model/io/calib.cpp
+  ${OFFNET_ROOT}/model/io/checkpoint_legacy.cpp
+  ${OFFNET_ROOT}/model/io/checkpoint_torch.cpp
+  ${OFFNET_ROOT}/model/io/json_reader.cpp
+  ${OFFNET_ROOT}/model/io/lidar.cpp
+  ${OFFNET_ROOT}/model/io/pickle_reader.cpp
+  ${OFFNET_ROOT}/model/io/safetensors.cpp
+  ${OFFNET_ROOT}/model/io/state_dict.cpp
+  ${OFFNET_ROOT}/model/io/zip_archive.cpp)
+target_include_directories(offnet_parsers PUBLIC ${OFFNET_ROOT}/include ${OFFNET_ROOT})
+target_compile_options(offnet_parsers PUBLIC ${FUZZ_COMPILE_FLAGS})
+target_link_libraries(offnet_parsers PUBLIC PkgConfig::LIBZIP)
+
+set(FUZZ_TARGETS npy torch_zip torch_legacy pickle safetensors json orfd_calib kitti_calib lidar_bin checkpoint)
+foreach(t ${FUZZ_TARGETS})
+  add_executable(fuzz_${t} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_${t}.cpp)
+  target_link_libraries(fuzz_${t} PRIVATE offnet_parsers)
+  target_compile_options(fuzz_${t} PRIVATE -Wall -Wextra)
+  target_link_options(fuzz_${t} PRIVATE -fsanitize=fuzzer,${FUZZ_SANITIZERS})
+endforeach()

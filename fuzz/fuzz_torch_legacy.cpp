@@ -1,0 +1,24 @@
+// Feeds a legacy (non-zip) torch.save file to offnet::load_torch_checkpoint, which hands it to
+// model/io/checkpoint_legacy.cpp (back-to-back pickles, then raw storages). Inputs that no longer
+// sniff as legacy are skipped, so that the time goes to the legacy reader, not the zip one.
+// Findings: crashes, sanitizer reports, allocations beyond -rss_limit_mb, any exception other than
+// offnet::Error, and entries whose values do not match their shape.
+#include <algorithm>
+
+#include "fuzz_common.hpp"
+#include "offnet/error.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+    const std::string head(reinterpret_cast<const char*>(data), std::min(size, offnet::kCheckpointSniffBytes));
+    if (offnet::sniff_checkpoint_format(head) != offnet::CheckpointFormat::TorchLegacy) return 0;
+    const offnet_fuzz::InputFile input(data, size);
+    const std::string& path = input.path();
+    offnet::StateDict state;
+    try {
+        state = offnet::load_torch_checkpoint(path, offnet_fuzz::shapes_only_check());
+    } catch (const offnet::Error&) {
+        return 0;
+    }
+    offnet_fuzz::check_state_dict(state);
+    return 0;
+}
