@@ -52,6 +52,8 @@ TEST(Threads, ValidationMessagesFromTwoThreadsAreAllCollected) {
     auto writer = [&] {
         for (int i = 0; i < kCalls; ++i) make_invalid_buffer(ctx);
     };
+    // On a loaded machine the reader may not run before the writers finish: start them once it has.
+    while (polls.load() == 0) std::this_thread::yield();
     std::thread a(writer), b(writer);
     a.join();
     b.join();
