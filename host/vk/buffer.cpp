@@ -31,7 +31,15 @@ Buffer::Buffer(VulkanContext& ctx, VkDeviceSize size_bytes, const std::string& n
     bci.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
                 VK_BUFFER_USAGE_TRANSFER_DST_BIT | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT;
     bci.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
-    OFFNET_VK(vkCreateBuffer(ctx.device(), &bci, nullptr, &buffer_));
+    const VkResult created = vkCreateBuffer(ctx.device(), &bci, nullptr, &buffer_);
+    // lavapipe (and others) refuse a buffer too large for the device already here.
+    if (created == VK_ERROR_OUT_OF_DEVICE_MEMORY || created == VK_ERROR_OUT_OF_HOST_MEMORY) {
+        buffer_ = VK_NULL_HANDLE;
+        throw OutOfDeviceMemory("buffer '" + name + "' of " + std::to_string(size_) + " bytes (" + mib(size_) +
+                                "): out of " + (created == VK_ERROR_OUT_OF_HOST_MEMORY ? "host" : "device") +
+                                " memory (vkCreateBuffer returned " + result_name(created) + ")");
+    }
+    OFFNET_VK(created);
     ctx.faults().buffer_created();
     // The destructor does not run for a constructor that throws: free what exists so far.
     try {

@@ -50,14 +50,8 @@ FreespaceRunner::FreespaceRunner(Engine* engine, const StateDict* weights, const
             GpuNetworkOptions net_options;
             net_options.fp16_storage = options.fp16_storage;
             // Building the model allocates every buffer and records every dispatch: a size the device
-            // cannot hold fails here, before any frame, and the message says which size to change.
-            try {
-                impl_->gpu_net = load_device_model(*engine, *weights, options.net_width, options.net_height, net_options);
-            } catch (const Error& e) {
-                throw Error(impl_->info.name + " at " + std::to_string(options.net_width) + "x" +
-                            std::to_string(options.net_height) + " does not fit on " + engine->device().name + ": " +
-                            e.what() + " (a smaller --size?)");
-            }
+            // cannot hold fails here, before any frame (load_device_model names the size).
+            impl_->gpu_net = load_device_model(*engine, *weights, options.net_width, options.net_height, net_options);
         } else {
             impl_->cpu_net = load_cpu_model(*weights);
         }
