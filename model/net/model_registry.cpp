@@ -113,17 +113,17 @@ std::unique_ptr<DeviceModel> load_device_model(Engine& engine, const StateDict& 
     // Every buffer is allocated and every dispatch recorded here: a size the device cannot hold
     // (memory, or a binding past maxStorageBufferRange) fails now, before any frame, named.
     auto too_big = [&](const Error& e) {
-        return Error(identify_model(state).name + " at " + std::to_string(width) + "x" + std::to_string(height) +
-                     " does not fit on " + engine.device().name + ": " + e.what() + " (a smaller --size?)");
+        return identify_model(state).name + " at " + std::to_string(width) + "x" + std::to_string(height) +
+               " does not fit on " + engine.device().name + ": " + e.what() + " (a smaller --size?)";
     };
     try {
         return architecture_of(state).device(engine, state, width, height, options);
     } catch (const OutOfDeviceMemory& e) {
-        throw too_big(e);
+        throw OutOfDeviceMemory(too_big(e));
     } catch (const DeviceLost&) {
         throw;
     } catch (const Error& e) {
-        if (std::string(e.what()).find("maxStorageBufferRange") != std::string::npos) throw too_big(e);
+        if (std::string(e.what()).find("maxStorageBufferRange") != std::string::npos) throw InvalidArgument(too_big(e));
         throw;
     }
 }
