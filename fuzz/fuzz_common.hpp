@@ -4,6 +4,8 @@
 // LLVMFuzzerTestOneInput, and libFuzzer reports it (as a "deadly signal" from std::terminate) like
 // a crash.
 #pragma once
+#include <array>
+#include <cmath>
 #include <unistd.h>
 
 #include <cstdint>
@@ -12,6 +14,7 @@
 #include <string>
 
 #include "offnet/checkpoint.hpp"
+#include "offnet/error.hpp"
 #include "offnet/tensor.hpp"
 
 // A broken invariant on a successful parse: a finding like a crash.
@@ -78,6 +81,27 @@ inline void check_state_dict(const offnet::StateDict& state) {
         FUZZ_CHECK(!state.tensors.count(kv.first));
         FUZZ_CHECK(static_cast<int64_t>(kv.second.size()) == offnet::shape_numel(state.int64_shape(kv.first)));
     }
+}
+
+// The body of every checkpoint target: the input as a file, `load(path, shapes_only_check())`,
+// offnet::Error is an expected refusal, and a successful load must pass check_state_dict.
+template <class Loader>
+int fuzz_checkpoint_loader(const uint8_t* data, size_t size, Loader&& load) {
+    const InputFile input(data, size);
+    offnet::StateDict state;
+    try {
+        state = load(input.path(), shapes_only_check());
+    } catch (const offnet::Error&) {
+        return 0;
+    }
+    check_state_dict(state);
+    return 0;
+}
+
+// Every value a calib reader returned is finite.
+template <size_t N>
+void check_finite(const std::array<double, N>& values) {
+    for (double v : values) FUZZ_CHECK(std::isfinite(v));
 }
 
 }  // namespace offnet_fuzz

@@ -1,16 +1,9 @@
 // Feeds a KITTI calib/*.txt to offnet::read_kitti_calib (model/io/calib.cpp). Findings: crashes,
 // sanitizer reports, allocations beyond -rss_limit_mb, any exception other than offnet::Error, and
 // a successful read with a non-finite value or fx, fy <= 0.
-#include <cmath>
-
 #include "fuzz_common.hpp"
 #include "offnet/error.hpp"
 #include "offnet/sensor_io.hpp"
-
-template <size_t N>
-static void check_finite(const std::array<double, N>& values) {
-    for (double v : values) FUZZ_CHECK(std::isfinite(v));
-}
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const offnet_fuzz::InputFile input(data, size);
@@ -21,9 +14,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     } catch (const offnet::Error&) {
         return 0;
     }
-    check_finite(calib.P2);
-    check_finite(calib.R0_rect);
-    check_finite(calib.Tr_velo_to_cam);
+    offnet_fuzz::check_finite(calib.P2);
+    offnet_fuzz::check_finite(calib.R0_rect);
+    offnet_fuzz::check_finite(calib.Tr_velo_to_cam);
     const offnet::CameraIntrinsics in = calib.intrinsics();
     FUZZ_CHECK(in.fx > 0 && in.fy > 0);
     return 0;

@@ -1,16 +1,9 @@
 // Feeds an ORFD calib/<ts>.txt to offnet::read_orfd_calib (model/io/calib.cpp). Findings: crashes,
 // sanitizer reports, allocations beyond -rss_limit_mb, any exception other than offnet::Error, and
 // a successful read with a non-finite value or fx, fy <= 0.
-#include <cmath>
-
 #include "fuzz_common.hpp"
 #include "offnet/error.hpp"
 #include "offnet/sensor_io.hpp"
-
-template <size_t N>
-static void check_finite(const std::array<double, N>& values) {
-    for (double v : values) FUZZ_CHECK(std::isfinite(v));
-}
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const offnet_fuzz::InputFile input(data, size);
@@ -21,10 +14,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     } catch (const offnet::Error&) {
         return 0;
     }
-    check_finite(calib.K);
-    check_finite(calib.RT);
-    check_finite(calib.lidar_R);
-    check_finite(calib.lidar_T);
+    offnet_fuzz::check_finite(calib.K);
+    offnet_fuzz::check_finite(calib.RT);
+    offnet_fuzz::check_finite(calib.lidar_R);
+    offnet_fuzz::check_finite(calib.lidar_T);
     const offnet::CameraIntrinsics in = calib.intrinsics();
     FUZZ_CHECK(in.fx > 0 && in.fy > 0);
     return 0;

@@ -11,14 +11,7 @@
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const std::string head(reinterpret_cast<const char*>(data), std::min(size, offnet::kCheckpointSniffBytes));
     if (offnet::sniff_checkpoint_format(head) != offnet::CheckpointFormat::TorchLegacy) return 0;
-    const offnet_fuzz::InputFile input(data, size);
-    const std::string& path = input.path();
-    offnet::StateDict state;
-    try {
-        state = offnet::load_torch_checkpoint(path, offnet_fuzz::shapes_only_check());
-    } catch (const offnet::Error&) {
-        return 0;
-    }
-    offnet_fuzz::check_state_dict(state);
-    return 0;
+    return offnet_fuzz::fuzz_checkpoint_loader(data, size, [](const std::string& path, const offnet::EntryCheck& check) {
+        return offnet::load_torch_checkpoint(path, check);
+    });
 }
