@@ -8,6 +8,7 @@ project(offnet VERSION 0.1.0 LANGUAGES CXX)
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)  # for clang-tidy (scripts/lint.sh)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
@@ -15,6 +16,7 @@ endif()
 option(OFFNET_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(OFFNET_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(OFFNET_TSAN "Build with ThreadSanitizer (scripts/tsan.sh)" OFF)
+option(OFFNET_WERROR "Warnings are errors (CI builds: scripts/test.sh)" OFF)
 
 if(OFFNET_SANITIZE AND OFFNET_TSAN)
   message(FATAL_ERROR "OFFNET_SANITIZE and OFFNET_TSAN cannot be combined (ASan and TSan exclude each other)")
@@ -29,6 +31,9 @@ if(OFFNET_TSAN)
   add_link_options(-fsanitize=thread)
 endif()
 add_compile_options(-Wall -Wextra -Wno-missing-field-initializers)
+if(OFFNET_WERROR)
+  add_compile_options(-Werror)
+endif()
 
 find_package(Vulkan REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -42,24 +47,86 @@ find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
 include(cmake/shaders.cmake)
 offnet_compile_shaders(offnet_shaders)
 
-file(GLOB_RECURSE OFFNET_SOURCES CONFIGURE_DEPENDS
-  ${CMAKE_SOURCE_DIR}/host/*.cpp ${CMAKE_SOURCE_DIR}/model/*.cpp)
-add_library(offnet SHARED ${OFFNET_SOURCES} ${OFFNET_SHADER_REGISTRY})
+# ---- the layers: each may use only the ones above it in this list ----
+#   core       model/core: Tensor, .npy, half floats, errors, atomic file output. No Vulkan.
+#   reference  model/ref, model/io, model/eval, model/geometric: the CPU reference of every op and
+#              of the sensor pipeline, the checkpoint/calib/scan/image readers, the metrics. No Vulkan.
+#   engine     host/ (host/vk: one RAII class per Vulkan object; host/ops: one dispatcher per
+#              shader) and the embedded SPIR-V.
+#   library    model/net, model/offnet, model/blocks, model/sne_roadseg, model/fusenet: the
+#              networks, the frame pipeline, validate; liboffnet.so, whose public API is
+#              include/offnet/ (everything else is hidden).
+# Enforced three ways: scripts/check_layers.cmake fails the build on an include that goes down the
+# list (or into host/ or model/ from a public header or an app); the layer link checks below link
+# core + reference without Vulkan, and + engine without the library; apps see only include/offnet
+# and link only the shared library. docs/architecture.md has the rules.
+set(OFFNET_INTERNAL_INCLUDES ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/shaders ${CMAKE_SOURCE_DIR}/shaders/include
+    ${OFFNET_SHADER_INCLUDE_DIR})
+function(offnet_layer name)
+  cmake_parse_arguments(L "" "" "DIRS;SOURCES;DEPS" ${ARGN})
+  set(srcs ${L_SOURCES})
+  foreach(d ${L_DIRS})
+    file(GLOB_RECURSE found CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/${d}/*.cpp)
+    list(APPEND srcs ${found})
+  endforeach()
+  add_library(${name} OBJECT ${srcs})
+  target_include_directories(${name}
+    PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include> PRIVATE ${OFFNET_INTERNAL_INCLUDES})
+  target_link_libraries(${name} PUBLIC ${L_DEPS})
+  target_compile_definitions(${name} PRIVATE EIGEN_DONT_PARALLELIZE=0)
+  set_target_properties(${name} PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+  add_dependencies(${name} offnet_check_layers)
+endfunction()
+
+file(GLOB_RECURSE OFFNET_LAYERED_FILES CONFIGURE_DEPENDS
+  ${CMAKE_SOURCE_DIR}/model/*.cpp ${CMAKE_SOURCE_DIR}/model/*.hpp ${CMAKE_SOURCE_DIR}/host/*.cpp
+  ${CMAKE_SOURCE_DIR}/host/*.hpp ${CMAKE_SOURCE_DIR}/include/offnet/*.hpp ${CMAKE_SOURCE_DIR}/apps/*.cpp
+  ${CMAKE_SOURCE_DIR}/apps/*.hpp)
+add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/check_layers.stamp
+  COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_SOURCE_DIR} -DSTAMP=${CMAKE_BINARY_DIR}/check_layers.stamp
+          -P ${CMAKE_SOURCE_DIR}/scripts/check_layers.cmake
+  DEPENDS ${OFFNET_LAYERED_FILES} ${CMAKE_SOURCE_DIR}/scripts/check_layers.cmake
+  COMMENT "Checking the layers' includes (scripts/check_layers.cmake)" VERBATIM)
+add_custom_target(offnet_check_layers DEPENDS ${CMAKE_BINARY_DIR}/check_layers.stamp)
+
+offnet_layer(offnet_core DIRS model/core DEPS Threads::Threads)
+offnet_layer(offnet_reference DIRS model/ref model/io model/eval model/geometric
+  DEPS offnet_core Eigen3::Eigen ${OpenCV_LIBS} PkgConfig::LIBZIP PkgConfig::QHULL_R)
+offnet_layer(offnet_engine DIRS host SOURCES ${OFFNET_SHADER_REGISTRY} DEPS offnet_reference Vulkan::Vulkan)
+add_dependencies(offnet_engine offnet_shaders)
+offnet_layer(offnet_library DIRS model/net model/offnet model/blocks model/sne_roadseg model/fusenet
+  DEPS offnet_engine)
+set(OFFNET_LAYERS offnet_core offnet_reference offnet_engine offnet_library)
+
+# The layer link checks: every object of the lower layers linked into a program, so a call into
+# a layer above (or into Vulkan, for core + reference) is an undefined symbol: a build error.
+add_executable(offnet_layer_check_reference cmake/layer_check_main.cpp)
+target_link_libraries(offnet_layer_check_reference PRIVATE offnet_core offnet_reference)
+add_executable(offnet_layer_check_engine cmake/layer_check_main.cpp)
+target_link_libraries(offnet_layer_check_engine PRIVATE offnet_core offnet_reference offnet_engine)
+foreach(check offnet_layer_check_reference offnet_layer_check_engine)
+  target_link_options(${check} PRIVATE -Wl,--no-undefined)
+endforeach()
+
+# The public library: all four layers, only include/offnet's declarations exported.
+add_library(offnet SHARED)
 add_library(offnet::offnet ALIAS offnet)
-add_dependencies(offnet offnet_shaders)
-target_include_directories(offnet
-  PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
-  PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/shaders ${CMAKE_SOURCE_DIR}/shaders/include ${OFFNET_SHADER_INCLUDE_DIR})
-target_link_libraries(offnet PRIVATE Vulkan::Vulkan Eigen3::Eigen ${OpenCV_LIBS} PkgConfig::LIBZIP PkgConfig::QHULL_R Threads::Threads)
-target_compile_definitions(offnet PRIVATE EIGEN_DONT_PARALLELIZE=0)
-set_target_properties(offnet PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 0)
+target_link_libraries(offnet PRIVATE ${OFFNET_LAYERS})
+target_include_directories(offnet PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
+target_link_options(offnet PRIVATE -Wl,--no-undefined)
+set_target_properties(offnet PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 0 LINKER_LANGUAGE CXX)
+# The same objects as one static archive, for the tests (they test internal ops and classes).
+add_library(offnet_internal STATIC)
+target_link_libraries(offnet_internal PUBLIC ${OFFNET_LAYERS})
+target_include_directories(offnet_internal PUBLIC ${OFFNET_INTERNAL_INCLUDES})
+set_target_properties(offnet_internal PROPERTIES LINKER_LANGUAGE CXX)
 
 file(GLOB OFFNET_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/apps/*.cpp)
 add_executable(offnet_cli ${OFFNET_APP_SOURCES})
+add_dependencies(offnet_cli offnet_check_layers)
 set_target_properties(offnet_cli PROPERTIES OUTPUT_NAME offnet)
+# Only the public library and its headers: an app including host/ or model/ does not compile.
 target_link_libraries(offnet_cli PRIVATE offnet::offnet)
-target_include_directories(offnet_cli PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/shaders/include)
-target_link_libraries(offnet_cli PRIVATE Vulkan::Vulkan)
 target_compile_definitions(offnet_cli PRIVATE OFFNET_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 # ---- install + CMake package (find_package(offnet) from another project) ----

@@ -1,6 +1,7 @@
-#include "apps/app_common.hpp"
+#include "app_common.hpp"
 
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 
 #include "offnet/model.hpp"
@@ -27,9 +28,34 @@ StateDict load_weights(const Args& args, bool allow_random) {
 
 bool wants_cpu(const Args& args) { return args.get("device") == "cpu"; }
 
+// The kernel tuning switches for benchmarks and tests (offnet::KernelTuning; the library reads no
+// environment for them): OFFNET_LINEAR_BLOCK=RxC, OFFNET_ATTENTION_QUERIES=Q, OFFNET_PERTURB=linear.
+KernelTuning kernel_tuning_from_environment() {
+    KernelTuning t;
+    if (const char* v = std::getenv("OFFNET_LINEAR_BLOCK"); v && *v) {
+        char tail = 0;
+        if (std::sscanf(v, "%ux%u%c", &t.gemm_block_rows, &t.gemm_block_col4, &tail) != 2 || t.gemm_block_rows == 0 ||
+            t.gemm_block_col4 == 0)
+            throw UsageError(std::string("OFFNET_LINEAR_BLOCK='") + v + "': expected ROWSxCOL4, e.g. 16x4");
+    }
+    if (const char* v = std::getenv("OFFNET_ATTENTION_QUERIES"); v && *v) {
+        char* end = nullptr;
+        const long q = std::strtol(v, &end, 10);
+        if (*end != 0 || q < 1 || q > 8)
+            throw UsageError(std::string("OFFNET_ATTENTION_QUERIES='") + v + "': expected 1..8");
+        t.attention_queries = static_cast<uint32_t>(q);
+    }
+    if (const char* v = std::getenv("OFFNET_PERTURB"); v && *v) {
+        if (std::string(v) != "linear") throw UsageError(std::string("OFFNET_PERTURB='") + v + "': the only one is 'linear'");
+        t.perturb = v;
+    }
+    return t;
+}
+
 DeviceOptions device_options(const Args& args) {
     DeviceOptions opt;
     opt.selector = args.get("device");
+    opt.tuning = kernel_tuning_from_environment();
     return opt;
 }
 

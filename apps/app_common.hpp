@@ -2,7 +2,7 @@
 #pragma once
 #include <string>
 
-#include "apps/cli.hpp"
+#include "cli.hpp"
 #include "offnet/checkpoint.hpp"
 #include "offnet/device.hpp"
 #include "offnet/frame_pipeline.hpp"

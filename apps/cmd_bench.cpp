@@ -9,12 +9,11 @@
 #include <map>
 #include <sstream>
 
-#include "apps/app_common.hpp"
-#include "host/gpu_tensor.hpp"
-#include "host/ops/gpu_ops.hpp"
+#include "app_common.hpp"
 #include "offnet/error.hpp"
 #include "offnet/file_io.hpp"
 #include "offnet/frame_pipeline.hpp"
+#include "offnet/kernel_benchmarks.hpp"
 #include "offnet/network.hpp"
 #include "offnet/sensor_io.hpp"
 
@@ -63,30 +62,6 @@ std::string profile_key(const std::string& label) {
     }
     if (label.rfind("patch_embed", 0) == 0) return "stage" + label.substr(11, 1) + " patch_embed" + label.substr(12);
     return label;
-}
-
-// GFLOP/s of the engine's own GEMM (gemm_vec4) on a large square-ish problem: the reference
-// figure for the network's average (best of 3 GPU-timed runs).
-double gemm_reference_gflops(Engine& engine, double& ms_out) {
-    gpu::Gpu& g = engine.gpu();
-    const int64_t m = 2048, k = 1024, n = 1024;
-    auto x = gpu::upload(g, random_tensor({m, k}, 5), "bench.x");
-    auto w = gpu::upload(g, random_tensor({k, n}, 6), "bench.w");
-    auto y = gpu::empty(g, {m, n}, "bench.y");
-    vk::CommandSequence seq(g.ctx, g.pipelines);
-    seq.begin();
-    gpu::linear(seq, x, w, nullptr, nullptr, y);
-    seq.mark("gemm");
-    seq.end();
-    double best = 1e30;
-    for (int r = 0; r < 4; ++r) {
-        seq.submit_and_wait();
-        if (r == 0) continue;  // warm-up (JIT)
-        auto t = seq.stage_times_ms();
-        if (!t.empty()) best = std::min(best, t[0].second);
-    }
-    ms_out = best;
-    return 2.0 * m * k * n / best / 1e6;
 }
 
 // The sensor pipeline on the device for one bundled 1280x720 ORFD frame (image, calib, dense
@@ -256,7 +231,11 @@ int run_bench(const Args& args) {
             for (auto& s : net->stage_times()) round[profile_key(s.stage)] += s.ms;
             for (auto& [k, v] : round) per_stage[k].push_back(v);
         }
-        if (args.has("profile")) gemm_gflops = gemm_reference_gflops(engine, gemm_ms);
+        if (args.has("profile")) {
+            const KernelTiming gemm = reference_gemm(engine);
+            gemm_gflops = gemm.gflops();
+            gemm_ms = gemm.ms;
+        }
         if (!args.has("no-sensor")) sensor = sensor_pipeline_ms(engine, w, h, rounds, std::getenv("OFFNET_BENCH_SENSOR_STAGES") != nullptr);
     }
     const double med = median(totals);

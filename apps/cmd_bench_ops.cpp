@@ -1,109 +1,24 @@
 // offnet bench --ops: each of the network's hot kernels alone, at the shapes OFF-Net b2 gives
 // them at 1280x704 (stage 1 unless named), GPU-timed: the quickest way to see whether a shader
-// change pays before running the whole network. A benchmark, never a test.
-#include <algorithm>
+// change pays before running the whole network. A benchmark, never a test. The kernels live in
+// the library (offnet/kernel_benchmarks.hpp); this prints them.
 #include <cstdio>
-#include <functional>
 
-#include "apps/app_common.hpp"
-#include "host/gpu_tensor.hpp"
-#include "host/ops/gpu_ops.hpp"
+#include "app_common.hpp"
+#include "offnet/kernel_benchmarks.hpp"
 #include "offnet/network.hpp"
 
 namespace offnet::cli {
-namespace {
-
-struct OpCase {
-    std::string name;
-    double flops;  // 2 per multiply-add
-    double bytes;  // tensors read once + written once: the op's minimum memory traffic
-    std::function<void(vk::CommandSequence&)> record;
-};
-
-// Best GPU time of `rounds` replays after one warm-up (JIT compilation, first touch).
-double time_op(gpu::Gpu& g, const OpCase& op, int rounds) {
-    vk::CommandSequence seq(g.ctx, g.pipelines);
-    seq.begin();
-    op.record(seq);
-    seq.mark(op.name);
-    seq.end();
-    double best = 1e30;
-    for (int r = 0; r <= rounds; ++r) {
-        seq.submit_and_wait();
-        auto t = seq.stage_times_ms();
-        if (r > 0 && !t.empty()) best = std::min(best, t[0].second);
-    }
-    return best;
-}
-
-}  // namespace
 
 int run_bench_ops(const Args& args) {
     Engine engine(device_options(args));
-    gpu::Gpu& g = engine.gpu();
     const int rounds = args.get_int("rounds", 3, 1, 100000);
-    const int64_t h = 176, w = 320, n = h * w, c = 64, hidden = 256, m = (h / 8) * (w / 8);
-    auto rnd = [&](std::vector<int64_t> shape, uint32_t seed, const char* name) {
-        return gpu::upload(g, random_tensor(shape, seed), name);
-    };
-    auto x = rnd({n, c}, 1, "x"), res = rnd({n, c}, 2, "residual"), y = gpu::empty(g, {n, c}, "y");
-    auto wcc = rnd({c, c}, 3, "w64x64"), wch = rnd({c, hidden}, 4, "w64x256"), whc = rnd({hidden, c}, 5, "w256x64");
-    auto bc = rnd({c}, 6, "bias64"), bh = rnd({hidden}, 7, "bias256");
-    auto hid = rnd({n, hidden}, 8, "hidden"), hid_out = gpu::empty(g, {n, hidden}, "hidden_out");
-    auto kv = rnd({m, 2 * c}, 9, "kv");
-    auto taps = rnd({9, hidden}, 10, "dw_taps");
-    auto image = rnd({704 * 1280, 4}, 11, "image_tokens"), pe_w = rnd({7 * 7 * 4, c}, 12, "pe_w");
-    const int64_t gm = 2048, gk = 1024, gn = 1024;
-    auto ga = rnd({gm, gk}, 13, "gemm_a"), gw = rnd({gk, gn}, 14, "gemm_w"), gy = gpu::empty(g, {gm, gn}, "gemm_y");
-    // Stage 3 and 4 MLP shapes (fc1: 320 -> 1280 on 3520 tokens, 512 -> 2048 on 880).
-    auto x3 = rnd({3520, 320}, 15, "x3"), w3 = rnd({320, 1280}, 16, "w320x1280"), y3 = gpu::empty(g, {3520, 1280}, "y3");
-    auto x4 = rnd({880, 512}, 17, "x4"), w4 = rnd({512, 2048}, 18, "w512x2048"), y4 = gpu::empty(g, {880, 2048}, "y4");
-    const double f4 = 4.0;
-    std::vector<OpCase> ops = {
-        {"gemm 2048x1024x1024", 2.0 * gm * gk * gn, f4 * (gm * gk + gk * gn + gm * gn),
-         [&](vk::CommandSequence& s) { gpu::linear(s, ga, gw, nullptr, nullptr, gy); }},
-        {"linear 64->64 +bias +residual", 2.0 * n * c * c, f4 * (3 * n * c + c * c),
-         [&](vk::CommandSequence& s) { gpu::linear(s, x, wcc, &bc, &res, y); }},
-        {"linear 64->256 +bias (fc1)", 2.0 * n * c * hidden, f4 * (n * c + n * hidden + c * hidden),
-         [&](vk::CommandSequence& s) { gpu::linear(s, x, wch, &bh, nullptr, hid_out); }},
-        {"linear 256->64 +bias +residual", 2.0 * n * hidden * c, f4 * (n * hidden + 2 * n * c + c * hidden),
-         [&](vk::CommandSequence& s) { gpu::linear(s, hid, whc, &bc, &res, y); }},
-        {"linear 320->1280 (stage3 fc1)", 2.0 * 3520 * 320 * 1280, f4 * (3520 * 320 + 320 * 1280 + 3520 * 1280),
-         [&](vk::CommandSequence& s) { gpu::linear(s, x3, w3, nullptr, nullptr, y3); }},
-        {"linear 512->2048 (stage4 fc1)", 2.0 * 880 * 512 * 2048, f4 * (880 * 512 + 512 * 2048 + 880 * 2048),
-         [&](vk::CommandSequence& s) { gpu::linear(s, x4, w4, nullptr, nullptr, y4); }},
-        {"layernorm 64", 0, f4 * 2 * n * c,
-         [&](vk::CommandSequence& s) { gpu::layernorm(s, x, bc, bc, 1e-6f, y); }},
-        {"dwconv3x3 + gelu 256", 2.0 * n * hidden * 9, f4 * 2 * n * hidden,
-         [&](vk::CommandSequence& s) { gpu::dwconv_vec4(s, hid, taps, bh, int(hidden), int(h), int(w), 3, true, hid_out); }},
-        {"dwconv3x3 256 (no gelu)", 2.0 * n * hidden * 9, f4 * 2 * n * hidden,
-         [&](vk::CommandSequence& s) { gpu::dwconv_vec4(s, hid, taps, bh, int(hidden), int(h), int(w), 3, false, hid_out); }},
-        {"attention N=56320 M=880 C=64", 4.0 * n * m * c, f4 * (2 * n * c + 2 * m * c),
-         [&](vk::CommandSequence& s) { gpu::attention(s, x, kv, 1, y); }},
-        {"patch_embed1 conv 7x7/4 4->64", 2.0 * n * c * 49 * 4, f4 * (704 * 1280 * 4 + n * c),
-         [&](vk::CommandSequence& s) {
-             gpu::Conv2dShape cs{4, 704, 1280, int(c), 7, 7, 4, 4, 3, 3, 1};
-             cs.input_hwc = cs.output_hwc = true;
-             gpu::conv2d_gemm(s, cs, image, pe_w, bc, y);
-         }},
-    };
     std::printf("offnet bench --ops on %s (best of %d after a warm-up; stage-1 shapes of b2 at 1280x704)\n",
                 engine.device().name.c_str(), rounds);
-    const std::string only = args.get("op");
-    std::string names;
-    bool any = false;
-    for (auto& op : ops) {
-        names += "\n  " + op.name;
-        any = any || op.name.find(only) != std::string::npos;
-    }
-    if (!any) throw UsageError("--op '" + only + "' matches none of the kernels:" + names);
-    for (auto& op : ops) {
-        if (!only.empty() && op.name.find(only) == std::string::npos) continue;
-        const double ms = time_op(g, op, rounds);
-        std::printf("  %-34s %9.2f ms %8.2f GFLOP/s %8.2f GB/s\n", op.name.c_str(), ms, op.flops / ms / 1e6,
-                    op.bytes / ms / 1e6);
+    run_kernel_benchmarks(engine, rounds, args.get("op"), [](const KernelTiming& t) {
+        std::printf("  %-34s %9.2f ms %8.2f GFLOP/s %8.2f GB/s\n", t.name.c_str(), t.ms, t.gflops(), t.gbytes_per_s());
         std::fflush(stdout);
-    }
+    });
     return 0;
 }
 

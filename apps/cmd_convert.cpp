@@ -2,7 +2,7 @@
 // model -> safetensors (the engine's own format).
 #include <cstdio>
 
-#include "apps/app_common.hpp"
+#include "app_common.hpp"
 #include "offnet/file_io.hpp"
 #include "offnet/model.hpp"
 

@@ -6,8 +6,8 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "apps/app_common.hpp"
-#include "apps/frames.hpp"
+#include "app_common.hpp"
+#include "frames.hpp"
 #include "offnet/error.hpp"
 #include "offnet/model.hpp"
 #include "offnet/validation.hpp"

@@ -4,8 +4,8 @@
 #include <cstdio>
 #include <memory>
 
-#include "apps/app_common.hpp"
-#include "apps/cli.hpp"
+#include "app_common.hpp"
+#include "cli.hpp"
 #include "offnet/error.hpp"
 #include "offnet/file_io.hpp"
 #include "offnet/frame_pipeline.hpp"

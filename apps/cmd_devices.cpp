@@ -1,6 +1,6 @@
 #include <cstdio>
 
-#include "apps/cli.hpp"
+#include "cli.hpp"
 #include "offnet/device.hpp"
 
 namespace offnet::cli {

@@ -5,8 +5,8 @@
 #include <sstream>
 #include <map>
 
-#include "apps/app_common.hpp"
-#include "apps/frames.hpp"
+#include "app_common.hpp"
+#include "frames.hpp"
 #include "offnet/error.hpp"
 #include "offnet/file_io.hpp"
 

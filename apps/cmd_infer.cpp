@@ -2,8 +2,8 @@
 // an ORFD split.
 #include <cstdio>
 
-#include "apps/app_common.hpp"
-#include "apps/frames.hpp"
+#include "app_common.hpp"
+#include "frames.hpp"
 #include "offnet/error.hpp"
 
 namespace offnet::cli {

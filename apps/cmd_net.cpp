@@ -2,7 +2,7 @@
 // second input it takes: --sn (normals) or --depth.
 #include <cstdio>
 
-#include "apps/app_common.hpp"
+#include "app_common.hpp"
 #include "offnet/file_io.hpp"
 #include "offnet/model.hpp"
 

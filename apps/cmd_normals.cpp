@@ -3,9 +3,9 @@
 #include <chrono>
 #include <cstdio>
 
-#include "apps/app_common.hpp"
+#include "app_common.hpp"
 #include "offnet/file_io.hpp"
-#include "apps/cli.hpp"
+#include "cli.hpp"
 #include "offnet/error.hpp"
 #include "offnet/frame_pipeline.hpp"
 #include "offnet/network.hpp"

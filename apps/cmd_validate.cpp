@@ -3,7 +3,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "apps/app_common.hpp"
+#include "app_common.hpp"
 #include "offnet/error.hpp"
 #include "offnet/file_io.hpp"
 #include "offnet/orfd_dataset.hpp"

@@ -1,7 +1,7 @@
 // The subcommand table: name, one-line summary, usage, description and flags of each.
-#include "apps/app_common.hpp"
-#include "apps/cli.hpp"
-#include "apps/frames.hpp"
+#include "app_common.hpp"
+#include "cli.hpp"
+#include "frames.hpp"
 
 namespace offnet::cli {
 namespace {

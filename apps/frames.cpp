@@ -1,4 +1,4 @@
-#include "apps/frames.hpp"
+#include "frames.hpp"
 
 #include <unistd.h>
 

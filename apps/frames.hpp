@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-#include "apps/cli.hpp"
+#include "cli.hpp"
 #include "offnet/freespace.hpp"
 #include "offnet/orfd_dataset.hpp"
 

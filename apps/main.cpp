@@ -7,7 +7,7 @@
 #include <new>
 #include <string>
 
-#include "apps/cli.hpp"
+#include "cli.hpp"
 #include "offnet/error.hpp"
 #include "offnet/file_io.hpp"
 #include "offnet/memory_tuning.hpp"

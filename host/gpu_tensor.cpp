@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-#include "host/half_float.hpp"
+#include "model/core/half_float.hpp"
 #include "offnet/error.hpp"
 
 namespace offnet::gpu {

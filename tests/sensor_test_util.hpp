@@ -1,6 +1,7 @@
 // Helpers shared by the sensor tests: data paths, a scratch directory, and running the golden
 // scripts with /usr/bin/python3 (tests skip when it lacks torch / scipy / cv2).
 #pragma once
+#include "support/golden_skip.hpp"
 #include <cstdlib>
 #include <string>
 

@@ -4,6 +4,8 @@
 // generated at test time by scripts/make_net_golden.py (needs /usr/bin/python3 with torch).
 #include <gtest/gtest.h>
 
+#include "support/golden_skip.hpp"
+
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -548,7 +550,7 @@ void remove_tree(const std::string& dir) {
 }
 
 TEST(GoldenCheckpoint, RandomB1LoadsValidatesAndMatchesItsSafetensorsCopy) {
-    if (!python_with_torch()) GTEST_SKIP() << kPython << " with torch is not available";
+    if (!python_with_torch()) OFFNET_GOLDEN_SKIP() << kPython << " with torch is not available";
     const std::string dir = make_golden("--safetensors");
     ASSERT_FALSE(dir.empty()) << "make_net_golden.py failed";
     StateDict sd = load_checkpoint(dir + "/weights.pth");
@@ -564,7 +566,7 @@ TEST(GoldenCheckpoint, RandomB1LoadsValidatesAndMatchesItsSafetensorsCopy) {
 }
 
 TEST(GoldenCheckpoint, DamagedFullCheckpointsGiveClearErrors) {
-    if (!python_with_torch()) GTEST_SKIP() << kPython << " with torch is not available";
+    if (!python_with_torch()) OFFNET_GOLDEN_SKIP() << kPython << " with torch is not available";
     const std::string missing = make_golden("--damage missing");
     ASSERT_FALSE(missing.empty());
     StateDict sd = load_checkpoint(missing + "/weights.pth");
@@ -581,7 +583,7 @@ TEST(GoldenCheckpoint, DamagedFullCheckpointsGiveClearErrors) {
 // The full b1 checkpoint re-saved by torch in the legacy format: the same StateDict, and
 // `offnet convert` writes the same safetensors bytes from either file.
 TEST(GoldenCheckpoint, LegacyB1ConvertsLikeTheZip) {
-    if (!python_with_torch()) GTEST_SKIP() << kPython << " with torch is not available";
+    if (!python_with_torch()) OFFNET_GOLDEN_SKIP() << kPython << " with torch is not available";
     const std::string dir = make_golden("");
     ASSERT_FALSE(dir.empty()) << "make_net_golden.py failed";
     const std::string zip = dir + "/weights.pth", legacy = dir + "/legacy.pth";

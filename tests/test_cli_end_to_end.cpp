@@ -5,6 +5,8 @@
 // passes on the device but names the layer when a shader is deliberately perturbed.
 #include <gtest/gtest.h>
 
+#include "support/golden_skip.hpp"
+
 #include <filesystem>
 #include <fstream>
 #include <regex>
@@ -54,7 +56,7 @@ const std::string& dataset() {
 }  // namespace
 
 TEST(CliEndToEnd, EvalMatchesNumpyProtocolAndInferMasks) {
-    if (!offnet::test::python_torch_available()) GTEST_SKIP() << "python3 with numpy/cv2 missing";
+    if (!offnet::test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3 with numpy/cv2 missing";
     const std::string root = dataset(), out = bin_dir() + "/eval_geo";
     fs::remove_all(out);
     fs::create_directories(out);  // --json's folder must exist (it is checked before any frame)
@@ -98,7 +100,7 @@ TEST(CliEndToEnd, EvalMatchesNumpyProtocolAndInferMasks) {
 }
 
 TEST(CliEndToEnd, OffNetWeightsRunThroughInfer) {
-    if (!offnet::test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    if (!offnet::test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3-torch missing";
     const std::string weights = offnet::test::net_golden("b1", 96, 64, 0) + "/weights.pth";
     const std::string out = bin_dir() + "/infer_offnet";
     fs::remove_all(out);
@@ -116,7 +118,7 @@ TEST(CliEndToEnd, OffNetWeightsRunThroughInfer) {
 }
 
 TEST(CliEndToEnd, MissingFilesAreSkippedOrFatal) {
-    if (!offnet::test::python_torch_available()) GTEST_SKIP();
+    if (!offnet::test::python_torch_available()) OFFNET_GOLDEN_SKIP();
     const std::string root = bin_dir() + "/synthetic_missing";
     fs::remove_all(root);
     ASSERT_EQ(run_command(std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR + "/scripts/make_synthetic_orfd.py --out " +

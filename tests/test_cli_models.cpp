@@ -4,6 +4,8 @@
 // SNE-RoadSeg and FuseNet, and eval printing each model's paper row. Small sizes (lavapipe).
 #include <gtest/gtest.h>
 
+#include "support/golden_skip.hpp"
+
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -76,7 +78,7 @@ TEST(CliModels, NetTakesTheInputTheModelNeeds) {
     // The device's logits against the CPU reference in this process (the parity tests' bar).
     const StateDict st = load_checkpoint(w);
     const Tensor want = load_cpu_model(st)->forward(load_npy(rgb), load_npy(depth));
-    EXPECT_CLOSE(load_npy(out), want, (test::Tolerance{1e-3, 0, 1e-8}));
+    EXPECT_CLOSE(load_npy(out), want, offnet::tolerances::kCnnLogits);
     // Normals to a depth model: a usage error (exit 2) naming the flag it needs.
     EXPECT_EQ(cli("net --weights " + w + " --rgb " + rgb + " --sn " + sn + " --out " + out, log), 2);
     EXPECT_NE(read_file(log).find("--depth"), std::string::npos) << read_file(log);
@@ -90,7 +92,7 @@ TEST(CliModels, NetTakesTheInputTheModelNeeds) {
 }
 
 TEST(CliModels, RunnerGivesFuseNetTheSparseDepth) {
-    if (!test::python_torch_available()) GTEST_SKIP() << "python3 with numpy/cv2 missing";
+    if (!test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3 with numpy/cv2 missing";
     const std::string seq = dataset() + "/testing";
     std::string seq_dir;
     for (const auto& e : fs::directory_iterator(seq)) seq_dir = e.path().string();
@@ -111,11 +113,11 @@ TEST(CliModels, RunnerGivesFuseNetTheSparseDepth) {
     const Tensor sparse = depth_network_input(read_depth_png(files.sparse, 256.0f), 256.0f, 64, 32);
     const Tensor dense = depth_network_input(read_depth_png(files.depth, 256.0f), 256.0f, 64, 32);
     const auto model = load_cpu_model(st);
-    EXPECT_CLOSE(got, model->forward(rgb, sparse), (test::Tolerance{0, 0, 0}));
+    EXPECT_CLOSE(got, model->forward(rgb, sparse), offnet::tolerances::kExact);
     opt.depth_input = DepthInput::Dense;
     FreespaceRunner dense_runner(nullptr, &st, opt);
     const Tensor got_dense = dense_runner.run(files).logits;
-    EXPECT_CLOSE(got_dense, model->forward(rgb, dense), (test::Tolerance{0, 0, 0}));
+    EXPECT_CLOSE(got_dense, model->forward(rgb, dense), offnet::tolerances::kExact);
     EXPECT_FALSE(test::compare(got_dense, got, {1e-6, 0, 0}).passed({1e-6, 0, 0})) << "sparse and dense gave the same";
     // No sparse file and no scan: a clear error naming the choice.
     files.sparse.clear();
@@ -134,7 +136,7 @@ TEST(CliModels, RunnerGivesFuseNetTheSparseDepth) {
 }
 
 TEST(CliModels, InferEvalBenchValidateRunEveryModel) {
-    if (!test::python_torch_available()) GTEST_SKIP() << "python3 with numpy/cv2 missing";
+    if (!test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3 with numpy/cv2 missing";
     const std::string log = dir() + "/run.log";
     struct Case {
         const char* arch;

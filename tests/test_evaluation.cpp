@@ -7,6 +7,8 @@
 #include <sstream>
 
 #include <gtest/gtest.h>
+
+#include "support/golden_skip.hpp"
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -217,7 +219,7 @@ TEST(PredictionOutputs, ClassMaskAndOverlayLayout) {
 
 TEST(OrfdDataset, ListsSplitsAndSequences) {
     const std::string root = make_synthetic("walk", "--width 64 --height 40 --sequences 2 --frames 3 --seed 1");
-    if (root.empty()) GTEST_SKIP() << "python3 with numpy + cv2 not available";
+    if (root.empty()) OFFNET_GOLDEN_SKIP() << "python3 with numpy + cv2 not available";
     const auto frames = list_orfd_frames(root, "testing");
     ASSERT_EQ(frames.size(), 6u);
     EXPECT_EQ(frames[0].sequence, "synth_00");
@@ -246,7 +248,7 @@ TEST(OrfdDataset, ListsSplitsAndSequences) {
 TEST(OrfdDataset, ReportsMissingFilesAndEmptySplits) {
     const std::string root = make_synthetic(
         "walk_missing", "--width 48 --height 32 --frames 2 --missing gt_image,calib --empty-split validation");
-    if (root.empty()) GTEST_SKIP() << "python3 with numpy + cv2 not available";
+    if (root.empty()) OFFNET_GOLDEN_SKIP() << "python3 with numpy + cv2 not available";
     const auto frames = list_orfd_frames(root, "training");
     ASSERT_EQ(frames.size(), 2u);
     ASSERT_EQ(frames[0].missing.size(), 2u);
@@ -273,7 +275,7 @@ TEST(Evaluation, MatchesIndependentScriptBothProtocols) {
     // 320 x 180 frames, network 320 x 160 -> predictions at 80 x 40 (a non-integer row ratio,
     // like ORFD's 720 -> 176).
     const std::string root = make_synthetic("metrics", "--width 320 --height 180 --sequences 2 --frames 2 --seed 7");
-    if (root.empty()) GTEST_SKIP() << "python3 with numpy + cv2 not available";
+    if (root.empty()) OFFNET_GOLDEN_SKIP() << "python3 with numpy + cv2 not available";
     const int w4 = 80, h4 = 40;
     const std::string pred_dir = std::string(OFFNET_BINARY_DIR) + "/eval_synth/metrics_pred";
     std::filesystem::remove_all(pred_dir);

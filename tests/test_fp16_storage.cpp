@@ -4,11 +4,13 @@
 // storage is in tests/test_network.cpp (NetworkParity.B2SmallGpuFp16Storage).
 #include <gtest/gtest.h>
 
+#include "support/golden_skip.hpp"
+
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
 
-#include "host/half_float.hpp"
+#include "model/core/half_float.hpp"
 #include "host/ops/gpu_ops.hpp"
 #include "model/ref/ref_ops.hpp"
 #include "offnet/error.hpp"
@@ -29,38 +31,6 @@ uint32_t bits_of(float f) {
     uint32_t u;
     std::memcpy(&u, &f, 4);
     return u;
-}
-
-// The GPU op sees inputs already rounded to binary16 (so they upload exactly) and the CPU
-// reference sees the same rounded values; the GPU computes in fp32 and rounds its output to
-// binary16 on store. The error is then that rounding, 2^-11 relative if round-to-nearest;
-// GLSL leaves packHalf2x16's rounding to the implementation, so allow a whole half ulp:
-// rel 1e-3 (> 2^-10). abs 2e-5 covers the fp32 reordering near zero (as the fp32 op tests);
-// NMSE 1e-6 is above the ~1e-7 that output rounding alone gives.
-const Tolerance kF16OpTol{2e-5, 1e-3, 1e-6};
-
-// Records the op into the sequence; device tensors it creates go into `keep` (alive until the
-// sequence has run).
-using F16GpuOp = std::function<gpu::GpuTensor(gpu::Gpu&, const Inputs&, vk::CommandSequence&, std::vector<gpu::GpuTensor>& keep)>;
-
-void compare_f16_op(const std::string& what, const Inputs& raw, const test::CpuOp& cpu, const F16GpuOp& record) {
-    SCOPED_TRACE(what);
-    Inputs rounded;
-    for (const Tensor& t : raw) rounded.push_back(gpu::round_to_half(t));
-    gpu::Gpu& g = test::test_gpu();
-    const Tensor want = cpu(rounded);
-    std::vector<gpu::GpuTensor> keep;
-    vk::CommandSequence seq(g.ctx, g.pipelines);
-    seq.begin();
-    const gpu::GpuTensor out = record(g, rounded, seq, keep);
-    seq.end();
-    seq.submit_and_wait();
-    ASSERT_TRUE(out.half()) << what << ": the op under test must write an fp16 tensor";
-    EXPECT_EQ(out.buffer->size(), VkDeviceSize(out.numel()) * 2) << "fp16 tensors take 2 bytes per value";
-    const Tensor got = gpu::download(out);
-    const test::Comparison c = test::compare(got, want, kF16OpTol);
-    std::printf("[fp16] %s: %s\n", what.c_str(), c.summary().c_str());
-    EXPECT_TRUE(c.passed(kF16OpTol)) << what << ": " << c.summary();
 }
 
 gpu::GpuTensor up16(gpu::Gpu& g, const Tensor& t, const std::string& name, std::vector<gpu::GpuTensor>& keep) {
@@ -105,96 +75,104 @@ TEST(HalfFloat, EveryHalfRoundTripsAndRoundingIsNearest) {
     }
 }
 
-TEST(Fp16Storage, GemmAndConvVariants) {
+// Each op in both storage kinds through the one op-check harness (support/compare_op.hpp).
+TEST(OpStorages, GemmAndConvVariants) {
     // K < 1024 takes the 16x4 block, K >= 1024 the 16x2 one (gemm_vec4_dispatch.cpp); bias,
-    // residual and ReLU in the epilogue; an fp16 input with a float32 output (plain variant) too.
+    // residual and ReLU in the epilogue.
     for (auto [m, k, n] : std::vector<std::array<int64_t, 3>>{{1, 4, 4}, {37, 64, 36}, {131, 1024, 20}, {200, 128, 512}}) {
         const uint32_t s = 100 + uint32_t(m + k + n);
         Inputs in{random_tensor({m, k}, s), random_tensor({n, k}, s + 1), random_tensor({n}, s + 2), random_tensor({m, n}, s + 3)};
-        compare_f16_op(
-            "linear_f16_" + std::to_string(m) + "x" + std::to_string(k) + "x" + std::to_string(n), in,
+        test::check_op_storages(
+            "linear_" + std::to_string(m) + "x" + std::to_string(k) + "x" + std::to_string(n), in,
             [](const Inputs& x) { return ref::linear(x[0], x[1], &x[2], &x[3], true); },
-            [&](gpu::Gpu& g, const Inputs& x, vk::CommandSequence& q, std::vector<gpu::GpuTensor>& keep) {
-                auto a = up16(g, x[0], "a", keep), wt = up16(g, ref::transpose2d(x[1]), "wt", keep), b = up16(g, x[2], "b", keep),
-                     r = up16(g, x[3], "r", keep);
-                auto y = gpu::empty(g, {m, n}, "y", Storage::F16);
-                gpu::linear(q, a, wt, &b, &r, y, true);
+            [&](test::OpRun& r, const Inputs& x) {
+                auto a = r.input(x[0], "a"), wt = r.input(gpu::linear_weight_layout(x[1]), "wt"), b = r.input(x[2], "b"),
+                     res = r.input(x[3], "r");
+                auto y = r.output({m, n}, "y");
+                gpu::linear(r.seq, a, wt, &b, &res, y, true);
                 return y;
-            });
+            },
+            offnet::tolerances::kGemm);
     }
     for (auto [cin, h, w, cout, kk, stride, pad] : std::vector<std::array<int, 7>>{{4, 23, 17, 8, 7, 4, 3}, {8, 9, 11, 12, 3, 2, 1}}) {
         const uint32_t s = 200 + uint32_t(cin + h + w);
         Inputs in{random_tensor({1, cin, h, w}, s), random_tensor({cout, cin, kk, kk}, s + 1), random_tensor({cout}, s + 2)};
         gpu::Conv2dShape shape{cin, h, w, cout, kk, kk, stride, stride, pad, pad, 1};
         shape.input_hwc = shape.output_hwc = true;
-        compare_f16_op(
-            "conv2d_gemm_f16_" + std::to_string(kk), in,
+        test::check_op_storages(
+            "conv2d_gemm_" + std::to_string(kk), in,
             [&](const Inputs& x) { return ref::chw_to_tokens(ref::conv2d(x[0], x[1], &x[2], {stride, stride, pad, pad, 1})); },
-            [&](gpu::Gpu& g, const Inputs& x, vk::CommandSequence& q, std::vector<gpu::GpuTensor>& keep) {
-                auto tokens = up16(g, ref::chw_to_tokens(x[0]), "tokens", keep), wg = up16(g, ref::conv_weight_to_gemm(x[1]), "wg", keep);
-                auto b = up16(g, x[2], "b", keep);
-                auto y = gpu::empty(g, {int64_t(shape.out_h()) * shape.out_w(), cout}, "y", Storage::F16);
-                gpu::conv2d_gemm(q, shape, tokens, wg, b, y);
+            [&](test::OpRun& r, const Inputs& x) {
+                auto tokens = r.input(ref::chw_to_tokens(x[0]), "tokens");
+                auto wg = r.input(gpu::conv2d_gemm_weight_layout(x[1]), "wg"), b = r.input(x[2], "b");
+                auto y = r.output({int64_t(shape.out_h()) * shape.out_w(), cout}, "y");
+                gpu::conv2d_gemm(r.seq, shape, tokens, wg, b, y);
                 return y;
-            });
+            },
+            offnet::tolerances::kGemm);
     }
     // fp16 in, float32 out: the plain variant reads the RGBA16F views.
     gpu::Gpu& g = test::test_gpu();
     const Tensor x = gpu::round_to_half(random_tensor({9, 8}, 7)), w = gpu::round_to_half(random_tensor({12, 8}, 8));
     auto y = gpu::empty(g, {9, 12}, "y32");
     std::vector<gpu::GpuTensor> keep;
-    auto x16 = up16(g, x, "x16", keep), w16 = up16(g, ref::transpose2d(w), "w16", keep);
+    auto x16 = up16(g, x, "x16", keep), w16 = up16(g, gpu::linear_weight_layout(w), "w16", keep);
     gpu::run_now(g, [&](vk::CommandSequence& q) { gpu::linear(q, x16, w16, nullptr, nullptr, y); });
     const Tolerance fp32{1e-5, 1e-5, 1e-12};  // fp32 output: only the fp32 reordering of 8 terms
-    EXPECT_TRUE(test::compare(gpu::download(y), ref::linear(x, w, nullptr, nullptr, false), fp32).passed(fp32));
+    EXPECT_CLOSE(gpu::download(y), ref::linear(x, w, nullptr, nullptr, false), fp32);
 }
 
-TEST(Fp16Storage, LayerNormDwConvAndAttentionVariants) {
+TEST(OpStorages, LayerNormDwConvAndAttentionVariants) {
     for (auto [rows, c] : std::vector<std::array<int64_t, 2>>{{1, 4}, {37, 64}, {129, 320}}) {
         Inputs in{random_tensor({rows, c}, 300 + uint32_t(c), -3, 5), random_tensor({c}, 301), random_tensor({c}, 302)};
-        compare_f16_op(
-            "layernorm_f16_" + std::to_string(rows) + "x" + std::to_string(c), in,
+        test::check_op_storages(
+            "layernorm_" + std::to_string(rows) + "x" + std::to_string(c), in,
             [](const Inputs& x) { return ref::layernorm(x[0], x[1], x[2], 1e-6f); },
-            [&](gpu::Gpu& g, const Inputs& x, vk::CommandSequence& q, std::vector<gpu::GpuTensor>& keep) {
-                auto a = up16(g, x[0], "x", keep), gm = up16(g, x[1], "gamma", keep), bt = up16(g, x[2], "beta", keep);
-                auto y = gpu::empty(g, {rows, c}, "y", Storage::F16);
-                gpu::layernorm(q, a, gm, bt, 1e-6f, y);
+            [&](test::OpRun& r, const Inputs& x) {
+                auto a = r.input(x[0], "x"), gm = r.input(x[1], "gamma"), bt = r.input(x[2], "beta");
+                auto y = r.output({rows, c}, "y");
+                gpu::layernorm(r.seq, a, gm, bt, 1e-6f, y);
                 return y;
-            });
+            },
+            offnet::tolerances::kLayerNorm);
     }
     for (auto [c, h, w] : std::vector<std::array<int, 3>>{{8, 5, 7}, {256, 11, 13}}) {
         Inputs in{random_tensor({1, c, h, w}, 400 + uint32_t(c)), random_tensor({c, 1, 3, 3}, 401), random_tensor({c}, 402)};
-        compare_f16_op(
-            "dwconv_gelu_f16_" + std::to_string(c), in,
+        test::check_op_storages(
+            "dwconv_gelu_" + std::to_string(c), in,
             [&](const Inputs& x) { return ref::chw_to_tokens(ref::gelu(ref::conv2d(x[0], x[1], &x[2], {1, 1, 1, 1, c}))); },
-            [&](gpu::Gpu& g, const Inputs& x, vk::CommandSequence& q, std::vector<gpu::GpuTensor>& keep) {
-                auto tokens = up16(g, ref::chw_to_tokens(x[0]), "tokens", keep), taps = up16(g, ref::dwconv_weight_to_taps(x[1]), "taps", keep);
-                auto b = up16(g, x[2], "b", keep);
-                auto y = gpu::empty(g, {int64_t(h) * w, c}, "y", Storage::F16);
-                gpu::dwconv_vec4(q, tokens, taps, b, c, h, w, 3, true, y);
+            [&](test::OpRun& r, const Inputs& x) {
+                auto tokens = r.input(ref::chw_to_tokens(x[0]), "tokens");
+                auto taps = r.input(gpu::dwconv_vec4_weight_layout(x[1]), "taps"), b = r.input(x[2], "b");
+                auto y = r.output({int64_t(h) * w, c}, "y");
+                gpu::dwconv_vec4(r.seq, {c, h, w, 3, true}, tokens, taps, b, y);
                 return y;
-            });
+            },
+            offnet::tolerances::kDwconv);
     }
-    // attention_d64_f16 (8 query rows) and attention_d64_q4_f16; two heads of dim 64.
-    unsetenv("OFFNET_ATTENTION_QUERIES");
-    for (const char* queries : {static_cast<const char*>(nullptr), "4"}) {
-        if (queries) setenv("OFFNET_ATTENTION_QUERIES", queries, 1);
+    // attention_d64 with 8 query rows and with 4 (variant _q4); two heads of dim 64.
+    for (int queries : {8, 4}) {
         const int64_t n = 65, m = 33, c = 128;
         Inputs in{random_tensor({n, c}, 500, -2, 2), random_tensor({m, 2 * c}, 501, -2, 2)};
-        compare_f16_op(
-            std::string("attention_f16_q") + (queries ? queries : "8"), in,
+        test::check_op_storages(
+            "attention_q" + std::to_string(queries), in,
             [](const Inputs& x) {
                 const auto [k, v] = ref::split_kv(x[1]);
                 return ref::attention(x[0], k, v, 2);
             },
-            [&](gpu::Gpu& g, const Inputs& x, vk::CommandSequence& q, std::vector<gpu::GpuTensor>& keep) {
-                auto qq = up16(g, x[0], "q", keep), kv = up16(g, x[1], "kv", keep);
-                auto y = gpu::empty(g, {n, c}, "y", Storage::F16);
-                gpu::attention(q, qq, kv, 2, y);
+            [&](test::OpRun& r, const Inputs& x) {
+                KernelTuning tuning;
+                tuning.attention_queries = queries;
+                r.seq.set_tuning(tuning);
+                auto qq = r.input(x[0], "q"), kv = r.input(x[1], "kv");
+                auto y = r.output({n, c}, "y");
+                gpu::attention(r.seq, qq, kv, 2, y);
+                EXPECT_TRUE(r.seq.dispatched_variant("attention_d64" + std::string(queries == 4 ? "_q4" : "") + (r.storage == Storage::F16 ? "_f16" : "")))
+                    << "the forced attention variant did not run; dispatched: " << r.seq.dispatched_variants_str();
                 return y;
-            });
+            },
+            offnet::tolerances::kAttention);
     }
-    unsetenv("OFFNET_ATTENTION_QUERIES");
 }
 
 TEST(Fp16Storage, Float32OnlyOpsRejectFp16Tensors) {
@@ -221,7 +199,7 @@ TEST(Fp16Storage, Float32OnlyOpsRejectFp16Tensors) {
 }
 
 TEST(Fp16Storage, NetworkHoldsAboutHalfTheBytes) {
-    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    if (!test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3-torch missing";
     const StateDict state = load_checkpoint(test::net_golden("b1", 96, 64, 0) + "/weights.pth");
     Engine& engine = test::test_engine();
     GpuNetworkOptions fp16;

@@ -9,6 +9,8 @@
 // through 26 convs: measured below, NMSE bar 1e-8.
 #include <gtest/gtest.h>
 
+#include "support/golden_skip.hpp"
+
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -100,7 +102,7 @@ TEST(FuseNetOps, MaxPool2x2IndicesFirstMaximumWins) {
         const int64_t out_px = int64_t(h / 2) * (w / 2);
         auto gy = gpu::empty(g, {out_px, c}, "y"), goff = gpu::empty(g, {out_px * c / 4}, "offsets");
         gpu::run_now(g, [&](vk::CommandSequence& s) { gpu::maxpool2x2_indices(s, gx, c, h, w, gy, goff); });
-        EXPECT_CLOSE(ref::tokens_to_chw(gpu::download(gy), h / 2, w / 2), want_y, (test::Tolerance{0, 0, 0}));
+        EXPECT_CLOSE(ref::tokens_to_chw(gpu::download(gy), h / 2, w / 2), want_y, offnet::tolerances::kExact);
         const std::vector<uint32_t> bits = download_bits(goff);
         int64_t wrong = 0, ties = 0;
         for (int64_t p = 0; p < out_px; ++p)
@@ -120,7 +122,7 @@ TEST(FuseNetOps, Conv2dOfUnpooledInputIncludingOddSizes) {
     // conv of max_unpool2d(x, offsets) against the CPU's unpool then conv; unpooled sizes 2h and
     // 2h + 1 (unpool5's output_size at H/16 = 7). Same 2e-4 bound as the implicit-GEMM conv
     // tests (the unpooling itself is exact: a value or zero).
-    const test::Tolerance tol{2e-4, 2e-4, 1e-10};
+    const test::Tolerance& tol = offnet::tolerances::kGemm;
     for (auto [cin, h, w, cout, oh, ow] :
          std::vector<std::array<int, 6>>{{4, 2, 3, 8, 4, 6}, {8, 3, 5, 12, 7, 11}, {64, 5, 4, 16, 10, 9}}) {
         SCOPED_TRACE(std::to_string(cin) + " " + std::to_string(oh) + "x" + std::to_string(ow));
@@ -141,7 +143,7 @@ TEST(FuseNetOps, Conv2dOfUnpooledInputIncludingOddSizes) {
             ref::chw_to_tokens(ref::conv2d(ref::maxunpool2x2(x, off, oh, ow), wt, &b, {1, 1, 1, 1, 1}));
         gpu::Gpu& g = test::test_gpu();
         auto gx = gpu::upload(g, ref::chw_to_tokens(x), "x"), goff = gpu::upload(g, packed, "offsets");
-        auto gw = gpu::upload(g, ref::conv_weight_to_gemm(wt), "w"), gb = gpu::upload(g, b, "b");
+        auto gw = gpu::upload(g, gpu::conv2d_gemm_weight_layout(wt), "w"), gb = gpu::upload(g, b, "b");
         auto gy = gpu::empty(g, {int64_t(oh) * ow, cout}, "y");
         gpu::Conv2dShape shape{cin, oh, ow, cout, 3, 3, 1, 1, 1, 1, 1};
         shape.input_hwc = shape.output_hwc = true;
@@ -152,14 +154,14 @@ TEST(FuseNetOps, Conv2dOfUnpooledInputIncludingOddSizes) {
 
 TEST(FuseNetOps, MeanFusionEpilogue) {
     // (relu(conv + bias) + other) / 2: two roundings past the conv's; the Conv2dGemm bound.
-    const test::Tolerance tol{2e-4, 2e-4, 1e-10};
+    const test::Tolerance& tol = offnet::tolerances::kGemm;
     const Tensor x = random_tensor({1, 8, 5, 7}, 11), wt = random_tensor({12, 8, 3, 3}, 12), b = random_tensor({12}, 13);
     const Tensor other = random_tensor({35, 12}, 14);
     const Tensor conv = ref::chw_to_tokens(ref::conv2d(x, wt, &b, {1, 1, 1, 1, 1}));
     const Tensor want = ref::mul(ref::add(ref::relu(conv), other), Tensor(conv.shape, 0.5f));
     gpu::Gpu& g = test::test_gpu();
     auto gx = gpu::upload(g, ref::chw_to_tokens(x), "x"), go = gpu::upload(g, other, "other");
-    auto gw = gpu::upload(g, ref::conv_weight_to_gemm(wt), "w"), gb = gpu::upload(g, b, "b");
+    auto gw = gpu::upload(g, gpu::conv2d_gemm_weight_layout(wt), "w"), gb = gpu::upload(g, b, "b");
     auto gy = gpu::empty(g, {35, 12}, "y");
     gpu::Conv2dShape shape{8, 5, 7, 12, 3, 3, 1, 1, 1, 1, 1};
     shape.input_hwc = shape.output_hwc = true;
@@ -170,13 +172,13 @@ TEST(FuseNetOps, MeanFusionEpilogue) {
 }
 
 TEST(FuseNetParity, At96x64CpuAndDeviceZipCheckpoint) {
-    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    if (!test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3-torch missing";
     const std::string dir = golden();
     test::check_model_against_torch(dir + "/weights.pth", dir + "/96x64", true, true, kFuseNetBar);
 }
 
 TEST(FuseNetParity, At176x112OddSixteenthCpuAndDeviceLegacyCheckpoint) {
-    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    if (!test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3-torch missing";
     const std::string dir = golden();
     test::check_model_against_torch(dir + "/weights_legacy.pth", dir + "/176x112", true, true, kFuseNetBar);
 }

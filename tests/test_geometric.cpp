@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include "support/golden_skip.hpp"
+
 #include "offnet/evaluation.hpp"
 #include "offnet/geometric.hpp"
 #include "offnet/orfd_dataset.hpp"
@@ -53,7 +55,7 @@ double traversable_fraction(const GeometricResult& r, const ImageU8& gt, uint8_t
 
 TEST(Geometric, GroundTraversableBoxNot) {
     const std::string root = make_synthetic("geo_box", "--width 320 --height 180 --frames 2 --seed 5 --splits testing");
-    if (root.empty()) GTEST_SKIP() << "python3 with numpy + cv2 not available";
+    if (root.empty()) OFFNET_GOLDEN_SKIP() << "python3 with numpy + cv2 not available";
     for (const auto& f : list_orfd_frames(root, "testing")) {
         // Synthetic fx == fy and true cy: no SNE cy shift, so the normals are exact.
         const Scene s = load_scene(f, false);
@@ -86,7 +88,7 @@ TEST(Geometric, GroundTraversableBoxNot) {
 
 TEST(Geometric, GroundBehindFullWidthWallIsNotConnected) {
     const std::string root = make_synthetic("geo_wall", "--width 320 --height 180 --frames 1 --seed 2 --wall --splits testing");
-    if (root.empty()) GTEST_SKIP() << "python3 with numpy + cv2 not available";
+    if (root.empty()) OFFNET_GOLDEN_SKIP() << "python3 with numpy + cv2 not available";
     const OrfdFrame f = list_orfd_frames(root, "testing").at(0);
     const Scene s = load_scene(f, false);
     const GeometricResult r = geometric_freespace(s.depth, s.normals, s.intr);

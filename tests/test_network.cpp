@@ -8,6 +8,8 @@
 // argmax masks agree on >= 99.99% of pixels.
 #include <gtest/gtest.h>
 
+#include "support/golden_skip.hpp"
+
 #include "offnet/error.hpp"
 #include "offnet/network.hpp"
 #include "support/golden.hpp"
@@ -16,27 +18,27 @@
 using namespace offnet;
 
 namespace {
-const test::Tolerance kNetTol{1e-3, 1e-3, 1e-8};
+const test::Tolerance& kNetTol = offnet::tolerances::kLogits;
 
 }
 
 TEST(NetworkParity, B1SmallCpuAndGpu) {
-    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    if (!test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3-torch missing";
     test::check_network_against_torch(test::net_golden("b1", 96, 64, 0), true, true, kNetTol, 0.9999);
 }
 
 TEST(NetworkParity, B2SmallCpuAndGpu) {
-    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    if (!test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3-torch missing";
     test::check_network_against_torch(test::net_golden("b2", 128, 96, 1), true, true, kNetTol, 0.9999);
 }
 
 TEST(NetworkParity, B1NonSquareGpu) {
-    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    if (!test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3-torch missing";
     test::check_network_against_torch(test::net_golden("b1", 160, 32, 2), false, true, kNetTol, 0.9999);
 }
 
 TEST(NetworkParity, B2SmallGpuFp16Storage) {
-    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    if (!test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3-torch missing";
     GpuNetworkOptions fp16;
     fp16.fp16_storage = true;
     test::check_network_against_torch(test::net_golden("b2", 128, 96, 1), false, true, test::kFp16StorageTol, test::kFp16StorageArgmax, fp16);

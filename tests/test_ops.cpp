@@ -1,5 +1,5 @@
 // Every foundation op: GPU shader vs CPU reference on random inputs over a grid of shapes.
-// Tolerances are per op and justified next to each. Validation layers are on (test main).
+// Tolerances are per op: named entries of model/core/tolerances.hpp, with their reasons. Validation layers are on (test main).
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -15,13 +15,11 @@ using offnet::test::seed_of;
 using offnet::test::Inputs;
 using offnet::test::run_gpu;
 using offnet::test::Tolerance;
+namespace tolerances = offnet::tolerances;
 using GT = std::vector<gpu::GpuTensor>;
 
 TEST(Ops, Linear) {
-    // fp32 dot products of K terms of O(1) summed in another order (tiled GPU vs Eigen blocked):
-    // typical error sqrt(K) * 2^-24 * |y| ~ 1e-6; 1e-4 abs-or-rel bounds the worst element, and
-    // NMSE 1e-10 is ~3 orders above the typical rounding of 1e-13.
-    const Tolerance tol{1e-4, 1e-4, 1e-10};
+    const Tolerance& tol = tolerances::kLinear;  // model/core/tolerances.hpp says why
     for (auto [m, k, n] : std::vector<std::array<int64_t, 3>>{
              {1, 1, 1}, {1, 7, 3}, {7, 3, 5}, {17, 13, 11}, {64, 64, 64}, {65, 17, 130}, {131, 97, 63}, {1000, 64, 256},
              // K and N multiples of 4 take linear_vec4: odd M, N not a multiple of its 8-column block
@@ -38,7 +36,7 @@ TEST(Ops, Linear) {
                 },
                 [&](gpu::Gpu& g, const GT& x) {
                     auto y = gpu::empty(g, {m, n}, "y");
-                    auto wt = gpu::upload(g, ref::transpose2d(in[1]), "wt");
+                    auto wt = gpu::upload(g, gpu::linear_weight_layout(in[1]), "wt");
                     return run_gpu(g, y, [&](vk::CommandSequence& q) {
                         gpu::linear(q, x[0], wt, with_bias ? &x[2] : nullptr, with_res ? &x[3] : nullptr, y, relu);
                     });
@@ -49,9 +47,7 @@ TEST(Ops, Linear) {
 }
 
 TEST(Ops, LayerNorm) {
-    // Float one-pass sums over C <= 1031 values vs double on the CPU: ~1e-6 relative on the
-    // normalised value, times gamma ~ U(-1,1); abs-or-rel 2e-5 bounds it with room.
-    const Tolerance tol{2e-5, 1e-4, 1e-10};
+    const Tolerance& tol = tolerances::kLayerNorm;  // model/core/tolerances.hpp says why
     for (auto [rows, c] : std::vector<std::array<int64_t, 2>>{{1, 1}, {1, 2}, {3, 5}, {37, 64}, {129, 320}, {5, 1031}}) {
         for (float eps : {1e-5f, 1e-6f}) {
             uint32_t s = seed_of({rows, c});
@@ -68,13 +64,9 @@ TEST(Ops, LayerNorm) {
 }
 
 TEST(Ops, Elementwise) {
-    // add/mul/relu: the same single fp32 operation on both sides, so exact.
-    // sigmoid: the driver's exp() vs double on the CPU, a few ulps: 2e-6 abs-or-rel.
-    // GELU: our erf approximation has |err| <= 1.5e-7, times 0.5|x| <= 3 for |x| <= 6, so
-    // abs 5e-7; NMSE 1e-10 because a 1-element case near 0 has a tiny reference energy.
-    const Tolerance exact{0, 0, 0};
-    const Tolerance sigmoid_tol{2e-6, 2e-6, 1e-12};
-    const Tolerance gelu_tol{5e-7, 1e-6, 1e-10};
+    const Tolerance& exact = tolerances::kExact;
+    const Tolerance& sigmoid_tol = tolerances::kSigmoid;
+    const Tolerance& gelu_tol = tolerances::kGelu;
     struct Case {
         gpu::Elementwise op;
         Tensor (*binary)(const Tensor&, const Tensor&);
@@ -104,8 +96,7 @@ TEST(Ops, Elementwise) {
 }
 
 TEST(Ops, Softmax) {
-    // exp() of the driver vs double on the CPU, normalised: values in (0,1], 1e-6 abs-or-rel.
-    const Tolerance tol{1e-6, 1e-5, 1e-11};
+    const Tolerance& tol = tolerances::kSoftmax;  // model/core/tolerances.hpp says why
     for (auto [rows, c] : std::vector<std::array<int64_t, 2>>{{1, 1}, {1, 2}, {7, 13}, {65, 880}, {3, 4099}}) {
         uint32_t s = seed_of({rows, c});
         Inputs in{random_tensor({rows, c}, s, -10, 10)};
@@ -120,8 +111,7 @@ TEST(Ops, Softmax) {
 }
 
 TEST(Ops, Conv2d) {
-    // Sums of Cin/g * KH * KW fp32 terms (<= 576 here) vs double on the CPU: 1e-4 abs-or-rel.
-    const Tolerance tol{1e-4, 1e-4, 1e-10};
+    const Tolerance& tol = tolerances::kConv2dDirect;  // model/core/tolerances.hpp says why
     struct Case {
         int cin, h, w, cout, k, stride, pad, groups;
     };
@@ -143,7 +133,8 @@ TEST(Ops, Conv2d) {
                     return layout == 1 ? ref::chw_to_tokens(ref::gelu(y)) : y;
                 },
                 [&](gpu::Gpu& g, const GT& x) {
-                    auto y = gpu::empty(g, {1, c.cout, oh, ow}, "y");
+                    // tokens [OH*OW, Cout] or [1, Cout, OH, OW]: the comparison checks the shape too
+                    auto y = layout == 1 ? gpu::empty(g, {int64_t(oh) * ow, c.cout}, "y") : gpu::empty(g, {1, c.cout, oh, ow}, "y");
                     gpu::GpuTensor input = x[0];
                     if (layout == 1) input = gpu::upload(g, ref::chw_to_tokens(in[0]), "tokens");
                     return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::conv2d(q, shape, input, x[1], &x[2], y); });
@@ -154,9 +145,7 @@ TEST(Ops, Conv2d) {
 }
 
 TEST(Ops, Conv2dGemm) {
-    // Implicit GEMM (vec4 texels) vs direct double-accumulated CPU conv: KH*KW*Cin <= 1152 fp32
-    // terms of O(1): 2e-4 abs-or-rel (same reasoning as linear, longer sums).
-    const Tolerance tol{2e-4, 2e-4, 1e-10};
+    const Tolerance& tol = tolerances::kGemm;  // model/core/tolerances.hpp says why
     struct Case {
         int cin, h, w, cout, k, stride, pad;
     };
@@ -178,7 +167,7 @@ TEST(Ops, Conv2dGemm) {
             [&](gpu::Gpu& g, const GT& x) {
                 auto y = gpu::empty(g, {int64_t(shape.out_h()) * shape.out_w(), c.cout}, "y");
                 auto tokens = gpu::upload(g, ref::chw_to_tokens(in[0]), "tokens");
-                auto wg = gpu::upload(g, ref::conv_weight_to_gemm(in[1]), "w_gemm");
+                auto wg = gpu::upload(g, gpu::conv2d_gemm_weight_layout(in[1]), "w_gemm");
                 return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::conv2d_gemm(q, shape, tokens, wg, x[2], y); });
             },
             tol);
@@ -186,12 +175,23 @@ TEST(Ops, Conv2dGemm) {
 }
 
 // Every register block shaders/variants.txt builds for gemm_vec4 (linear and implicit-GEMM
-// conv), forced through OFFNET_LINEAR_BLOCK: the dispatcher picks per shape, so without this a
-// block the current shapes never pick would go untested. Same tolerances as Linear/Conv2dGemm.
+// conv), forced through the sequence's KernelTuning: the dispatcher picks per shape, so without
+// this a block the current shapes never pick would go untested. Each case asserts that the forced
+// variant is the one that ran. Same tolerances as Linear/Conv2dGemm.
 TEST(Ops, GemmEveryRegisterBlock) {
-    const Tolerance tol{2e-4, 2e-4, 1e-10};
+    const Tolerance& tol = tolerances::kGemm;  // model/core/tolerances.hpp says why
     for (const char* block : {"8x2", "4x4", "8x4", "16x2", "16x4"}) {
-        setenv("OFFNET_LINEAR_BLOCK", block, 1);
+        KernelTuning tuning;
+        ASSERT_EQ(std::sscanf(block, "%ux%u", &tuning.gemm_block_rows, &tuning.gemm_block_col4), 2);
+        const std::string suffix = std::string(block) == "8x2" ? "" : "_r" + std::to_string(tuning.gemm_block_rows) + "c" +
+                                                                        std::to_string(tuning.gemm_block_col4);
+        // Records the op with the block forced and checks that exactly that variant ran.
+        auto forced = [&](vk::CommandSequence& q, const std::string& variant, const std::function<void()>& op) {
+            q.set_tuning(tuning);
+            op();
+            EXPECT_TRUE(q.dispatched_variant(variant + suffix))
+                << "forced " << variant + suffix << ", dispatched: " << q.dispatched_variants_str();
+        };
         for (auto [m, k, n] : std::vector<std::array<int64_t, 3>>{{1, 4, 4}, {37, 64, 36}, {131, 1024, 20}, {19, 12, 68}}) {
             uint32_t s = seed_of({m, k, n});
             Inputs in{random_tensor({m, k}, s), random_tensor({n, k}, s + 1), random_tensor({n}, s + 2),
@@ -201,8 +201,10 @@ TEST(Ops, GemmEveryRegisterBlock) {
                 [&](const Inputs& x) { return ref::linear(x[0], x[1], &x[2], &x[3], true); },
                 [&](gpu::Gpu& g, const GT& x) {
                     auto y = gpu::empty(g, {m, n}, "y");
-                    auto wt = gpu::upload(g, ref::transpose2d(in[1]), "wt");
-                    return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::linear(q, x[0], wt, &x[2], &x[3], y, true); });
+                    auto wt = gpu::upload(g, gpu::linear_weight_layout(in[1]), "wt");
+                    return run_gpu(g, y, [&](vk::CommandSequence& q) {
+                        forced(q, "gemm_vec4", [&] { gpu::linear(q, x[0], wt, &x[2], &x[3], y, true); });
+                    });
                 },
                 tol);
         }
@@ -219,18 +221,18 @@ TEST(Ops, GemmEveryRegisterBlock) {
                 [&](gpu::Gpu& g, const GT& x) {
                     auto y = gpu::empty(g, {int64_t(shape.out_h()) * shape.out_w(), cout}, "y");
                     auto tokens = gpu::upload(g, ref::chw_to_tokens(in[0]), "tokens");
-                    auto wg = gpu::upload(g, ref::conv_weight_to_gemm(in[1]), "w_gemm");
-                    return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::conv2d_gemm(q, shape, tokens, wg, x[2], y); });
+                    auto wg = gpu::upload(g, gpu::conv2d_gemm_weight_layout(in[1]), "w_gemm");
+                    return run_gpu(g, y, [&](vk::CommandSequence& q) {
+                        forced(q, "conv2d_vec4", [&] { gpu::conv2d_gemm(q, shape, tokens, wg, x[2], y); });
+                    });
                 },
                 tol);
         }
     }
-    unsetenv("OFFNET_LINEAR_BLOCK");
 }
 
 TEST(Ops, DwConvVec4) {
-    // 9 fp32 products + bias vs double on the CPU, then GELU (erf approximation 1.5e-7): 1e-5.
-    const Tolerance tol{1e-5, 1e-5, 1e-11};
+    const Tolerance& tol = tolerances::kDwconv;  // model/core/tolerances.hpp says why
     for (auto [c, h, w, k] : std::vector<std::array<int, 4>>{{4, 1, 1, 3}, {8, 5, 7, 3}, {256, 11, 13, 3}, {12, 9, 4, 5}, {4, 3, 3, 1}}) {
         for (bool gelu : {false, true}) {
             uint32_t s = seed_of({c, h, w, k, gelu});
@@ -244,8 +246,8 @@ TEST(Ops, DwConvVec4) {
                 [&](gpu::Gpu& g, const GT& x) {
                     auto y = gpu::empty(g, {int64_t(h) * w, c}, "y");
                     auto tokens = gpu::upload(g, ref::chw_to_tokens(in[0]), "tokens");
-                    auto taps = gpu::upload(g, ref::dwconv_weight_to_taps(in[1]), "taps");
-                    return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::dwconv_vec4(q, tokens, taps, x[2], c, h, w, k, gelu, y); });
+                    auto taps = gpu::upload(g, gpu::dwconv_vec4_weight_layout(in[1]), "taps");
+                    return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::dwconv_vec4(q, {c, h, w, k, gelu}, tokens, taps, x[2], y); });
                 },
                 tol);
         }
@@ -253,8 +255,7 @@ TEST(Ops, DwConvVec4) {
 }
 
 TEST(Ops, ResizeBilinear) {
-    // Same float formula on both sides; differences come only from fused multiply-adds: 1e-6.
-    const Tolerance tol{1e-6, 1e-5, 1e-12};
+    const Tolerance& tol = tolerances::kResize;  // model/core/tolerances.hpp says why
     for (auto [c, h, w, oh, ow] : std::vector<std::array<int, 5>>{
              {1, 1, 1, 1, 1}, {1, 1, 1, 3, 5}, {2, 5, 7, 10, 14}, {3, 22, 40, 176, 320}, {4, 9, 13, 4, 5}, {5, 7, 3, 7, 3}}) {
         for (int mode = 0; mode < 4; ++mode) {  // 0 CHW, 1 tokens, 2 tokens + accumulate, 3 + ReLU
@@ -272,9 +273,10 @@ TEST(Ops, ResizeBilinear) {
                 [&](gpu::Gpu& g, const GT& x) {
                     gpu::GpuTensor input = mode == 0 ? x[0] : gpu::upload(g, ref::chw_to_tokens(in[0]), "tokens");
                     gpu::GpuTensor y = mode >= 2 ? gpu::upload(g, ref::chw_to_tokens(in[1]), "acc")
-                                                 : gpu::empty(g, {int64_t(oh) * ow, c}, "y");
+                                       : mode == 1 ? gpu::empty(g, {int64_t(oh) * ow, c}, "y")
+                                                   : gpu::empty(g, {1, c, oh, ow}, "y");
                     return run_gpu(g, y, [&](vk::CommandSequence& q) {
-                        gpu::resize_bilinear(q, input, c, h, w, y, oh, ow, mode != 0, mode >= 2, mode == 3);
+                        gpu::resize_bilinear(q, {c, h, w, oh, ow, mode != 0, mode >= 2, mode == 3}, input, y);
                     });
                 },
                 tol);
@@ -283,10 +285,7 @@ TEST(Ops, ResizeBilinear) {
 }
 
 TEST(Ops, DecoderHead) {
-    // Three bilinear upsamplings (same formula and grouping on both sides), a sum and ReLU, then
-    // a C-term dot product per class in another order: ~sqrt(C) * 2^-24 relative on O(sqrt(C))
-    // logits; 1e-4 abs-or-rel bounds the worst element, NMSE 1e-10 as for linear.
-    const Tolerance tol{1e-4, 1e-4, 1e-10};
+    const Tolerance& tol = tolerances::kDecoderHead;  // model/core/tolerances.hpp says why
     struct Case {
         int h, w, c, lh[3], lw[3];
     };
@@ -320,14 +319,11 @@ TEST(Ops, DecoderHead) {
 }
 
 TEST(Ops, Attention) {
-    // Online softmax (tile-wise rescaling, float exp) vs blocked exact softmax on the CPU; the
-    // output is a convex combination of V rows in [-1, 1]: 2e-5 abs-or-rel.
-    const Tolerance tol{2e-5, 1e-4, 1e-10};
+    const Tolerance& tol = tolerances::kAttention;  // model/core/tolerances.hpp says why
     // Every shader the dispatcher can pick: default (attention_d64 with 8 rows for head dim 64,
-    // the generic one with 4 otherwise), then OFFNET_ATTENTION_QUERIES=4 (attention_d64_q4) and
-    // =3 (generic, 3 rows, for the non-64 head dims).
+    // the generic one with 4 otherwise), then 4 query rows forced (attention_d64_q4) and 3
+    // (generic, 3 rows, for the non-64 head dims); each case asserts the variant that ran.
     for (const char* queries : {static_cast<const char*>(nullptr), "4", "3"}) {
-        if (queries) setenv("OFFNET_ATTENTION_QUERIES", queries, 1);
         for (auto [n, m, c, heads] : std::vector<std::array<int64_t, 4>>{
                  {1, 1, 4, 1}, {1, 1, 64, 1}, {5, 3, 8, 2}, {65, 33, 64, 1}, {130, 31, 128, 2}, {97, 70, 320, 5}, {64, 64, 512, 8},
                  {3, 17, 12, 1}, {200, 881, 64, 1}}) {
@@ -341,19 +337,23 @@ TEST(Ops, Attention) {
                 },
                 [&](gpu::Gpu& g, const GT& x) {
                     auto y = gpu::empty(g, {n, c}, "y");
-                    return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::attention(q, x[0], x[1], static_cast<int>(heads), y); });
+                    return run_gpu(g, y, [&](vk::CommandSequence& q) {
+                        KernelTuning tuning;
+                        tuning.attention_queries = queries ? uint32_t(std::atoi(queries)) : 0;
+                        q.set_tuning(tuning);
+                        gpu::attention(q, x[0], x[1], static_cast<int>(heads), y);
+                        const bool d64 = c / heads == 64;
+                        const std::string want = !d64 ? "attention" : queries && std::string(queries) == "4" ? "attention_d64_q4" : "attention_d64";
+                        EXPECT_TRUE(q.dispatched_variant(want)) << "expected " << want << ", dispatched: " << q.dispatched_variants_str();
+                    });
                 },
                 tol);
         }
     }
-    unsetenv("OFFNET_ATTENTION_QUERIES");
 }
 
 TEST(Ops, AttentionFolded) {
-    // The folded single-head form vs a naive double-precision loop written here: scores
-    // q . k[m] + b[m], softmax, . V, + bias + residual. Float online softmax vs double: the
-    // output is a convex combination of V rows in [-2, 2] plus O(1) terms: 2e-5 abs-or-rel.
-    const Tolerance tol{2e-5, 1e-4, 1e-10};
+    const Tolerance& tol = tolerances::kAttention;  // model/core/tolerances.hpp says why
     for (auto [n, m] : std::vector<std::array<int64_t, 2>>{{1, 1}, {9, 7}, {65, 33}, {200, 881}}) {
         const int64_t c = 64;
         uint32_t s = seed_of({n, m, 99});

@@ -30,16 +30,14 @@ Tensor embed(const Tensor& tokens, int stride, int offset, float fill) {
     return out;
 }
 
-// Implicit GEMM vs the double-accumulated direct conv: K = KH*KW*Cin <= 1152 fp32 terms of O(1),
-// same bound as tests/test_ops.cpp Conv2dGemm (2e-4 abs-or-rel); the epilogue's adds and ReLU
-// are exact up to one rounding each.
-const Tolerance kConvTol{2e-4, 2e-4, 1e-10};
+// Implicit GEMM vs the double-accumulated direct conv (the epilogue's adds and ReLU are exact up to
+// one rounding each): the GEMM bar of model/core/tolerances.hpp.
+const Tolerance& kConvTol = offnet::tolerances::kGemm;
 
 }  // namespace
 
 TEST(CnnOps, Conv2dIm2colMatchesDirectConv) {
-    // Eigen float32 GEMM vs double-accumulated loops: K <= 9*96 terms of O(1): 1e-4 abs-or-rel.
-    const Tolerance tol{1e-4, 1e-4, 1e-11};
+    const Tolerance& tol = offnet::tolerances::kConvIm2col;
     struct Case {
         int cin, h, w, cout, k, stride, pad;
     };
@@ -79,7 +77,7 @@ TEST(CnnOps, Conv2dGemmViewsAndEpilogue) {
             [&](gpu::Gpu& g, const GT& x) {
                 auto wide_in = gpu::upload(g, embed(ref::chw_to_tokens(in[0]), c.in_stride, c.in_offset, -3.0f), "in");
                 auto y = gpu::upload(g, Tensor({out_px, c.out_stride}, kUntouched), "y");
-                auto wg = gpu::upload(g, ref::conv_weight_to_gemm(in[1]), "w_gemm");
+                auto wg = gpu::upload(g, gpu::conv2d_gemm_weight_layout(in[1]), "w_gemm");
                 return run_gpu(g, y, [&](vk::CommandSequence& q) {
                     gpu::conv2d_gemm(q, shape, wide_in, wg, x[2], y, {c.in_stride, c.in_offset, c.out_stride, c.out_offset},
                                      {&x[3], true, &x[4]});
@@ -114,7 +112,7 @@ TEST(CnnOps, Conv2dUpsample2MatchesUpsampleThenConv) {
             [&](gpu::Gpu& g, const GT& x) {
                 auto wide_in = gpu::upload(g, embed(ref::chw_to_tokens(in[0]), c.in_stride, c.in_offset, 9.0f), "in");
                 auto y = gpu::upload(g, Tensor({out_px, c.out_stride}), "y");
-                auto wg = gpu::upload(g, ref::conv_weight_to_gemm(in[1]), "w_gemm");
+                auto wg = gpu::upload(g, gpu::conv2d_gemm_weight_layout(in[1]), "w_gemm");
                 return run_gpu(g, y, [&](vk::CommandSequence& q) {
                     gpu::conv2d_upsample2(q, shape, wide_in, wg, x[2], y,
                                           {c.in_stride, c.in_offset, c.out_stride, c.out_offset}, {nullptr, true});
@@ -138,7 +136,7 @@ TEST(CnnOps, Conv2dOutputPastOneStorageBinding) {
         [&](gpu::Gpu& g, const GT& x) {
             auto tokens = gpu::upload(g, ref::chw_to_tokens(in[0]), "tokens");
             auto y = gpu::upload(g, Tensor({int64_t(h) * w, 68}), "y");
-            auto wg = gpu::upload(g, ref::conv_weight_to_gemm(in[1]), "w_gemm");
+            auto wg = gpu::upload(g, gpu::conv2d_gemm_weight_layout(in[1]), "w_gemm");
             EXPECT_GT(y.bytes(), double(g.ctx.properties().limits.maxStorageBufferRange)) << "not past one binding";
             return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::conv2d_gemm(q, shape, tokens, wg, x[2], y, {0, 0, 68, 4}); });
         },
@@ -146,8 +144,7 @@ TEST(CnnOps, Conv2dOutputPastOneStorageBinding) {
 }
 
 TEST(CnnOps, MaxPool2d) {
-    // max of the same floats: exact.
-    const Tolerance exact{0, 0, 0};
+    const Tolerance& exact = offnet::tolerances::kExact;  // max of the same floats
     struct Case {
         int c, h, w, k, stride, pad, in_stride, in_offset;
     };

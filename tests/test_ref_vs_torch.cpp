@@ -12,7 +12,7 @@ using offnet::test::Tolerance;
 
 namespace {
 Tensor fx(const std::string& name) { return load_npy(std::string(OFFNET_SOURCE_DIR) + "/tests/fixtures/ops/" + name + ".npy"); }
-const Tolerance kTorch{1e-5, 1e-5, 1e-11};
+const Tolerance& kTorch = offnet::tolerances::kTorchRef;
 }  // namespace
 
 TEST(RefVsTorch, Linear) {
@@ -72,7 +72,7 @@ TEST(RefVsTorch, BatchNormEval) {
 
 TEST(RefVsTorch, MaxPool2d) {
     // A max of the same floats: exact.
-    const Tolerance exact{0, 0, 0};
+    const Tolerance& exact = offnet::tolerances::kExact;
     EXPECT_CLOSE(ref::maxpool2d(fx("maxpool_x"), 3, 2, 1), fx("maxpool_y_3_2_1"), exact);
     EXPECT_CLOSE(ref::maxpool2d(fx("maxpool_x"), 2, 2, 0), fx("maxpool_y_2_2_0"), exact);
 }

@@ -9,6 +9,8 @@
 
 #include <gtest/gtest.h>
 
+#include "support/golden_skip.hpp"
+
 #include "host/ops/gpu_ops.hpp"
 #include "host/ops/sensor_ops.hpp"
 #include "offnet/error.hpp"
@@ -273,7 +275,7 @@ TEST(GpuSne, OrfdAndKittiRoadMatchReferenceAndPytorch) {
         EXPECT_GE(double(t.within) / t.pixels, 0.999) << c.name;
         EXPECT_EQ(t.fallback_mismatch, 0u) << c.name;
     }
-    if (!torch) GTEST_SKIP() << "/usr/bin/python3 lacks numpy/torch/cv2: PyTorch half skipped";
+    if (!torch) OFFNET_GOLDEN_SKIP() << "/usr/bin/python3 lacks numpy/torch/cv2: PyTorch half skipped";
 }
 
 TEST(GpuSne, HolesTiesAndBorders) {
@@ -351,7 +353,7 @@ TEST(GpuPrepare, NormalsResizeWithinFloatRounding) {
         gpu::GpuTensor out = gpu::empty(g, {1, 3, h, w}, "sn");
         const Tensor want = resize_normals(normals, w, h);
         // The generic resize_bilinear (float32 source positions in the shader): measured, not required.
-        gpu::run_now(g, [&](vk::CommandSequence& s) { gpu::resize_bilinear(s, in, 3, 720, 1280, out, h, w, false, false); });
+        gpu::run_now(g, [&](vk::CommandSequence& s) { gpu::resize_bilinear(s, {3, 720, 1280, h, w}, in, out); });
         Tensor got = gpu::download(out);
         double generic = 0;
         for (size_t i = 0; i < got.data.size(); ++i) generic = std::max(generic, (double)std::fabs(got.data[i] - want.data[i]));

@@ -10,6 +10,8 @@
 
 #include <gtest/gtest.h>
 
+#include "support/golden_skip.hpp"
+
 #include "offnet/error.hpp"
 #include "offnet/sensor_io.hpp"
 #include "offnet/sensor_ref.hpp"
@@ -123,7 +125,7 @@ bool same_bits(float a, float b) { return std::memcmp(&a, &b, 4) == 0; }
 // ================================================================== projection
 
 TEST(Projection, KittiMatchesNumpyFloat64) {
-    if (!offnet_test::python_has("numpy scipy cv2")) GTEST_SKIP() << "/usr/bin/python3 lacks numpy/scipy/cv2";
+    if (!offnet_test::python_has("numpy scipy cv2")) OFFNET_GOLDEN_SKIP() << "/usr/bin/python3 lacks numpy/scipy/cv2";
     for (const char* id : kKittiFrames) {
         const std::string velo = kitti("velodyne", id, ".bin"), calib = kitti("calib", id, ".txt"),
                           image = kitti("image_2", id, ".png");
@@ -302,7 +304,7 @@ TEST(DenseDepth, SharedEdgeOwnerAndCoincidentPoints) {
 // - pass 2 (depth linear in (u, v)): every triangulation gives the same values, exact to 1e-4.
 // The covered region (convex hull) must be identical in all passes.
 TEST(DenseDepth, KittiMatchesScipy) {
-    if (!offnet_test::python_has("numpy scipy cv2")) GTEST_SKIP() << "/usr/bin/python3 lacks numpy/scipy/cv2";
+    if (!offnet_test::python_has("numpy scipy cv2")) OFFNET_GOLDEN_SKIP() << "/usr/bin/python3 lacks numpy/scipy/cv2";
     for (const char* id : kKittiFrames) {
         const std::string velo = kitti("velodyne", id, ".bin"), calib = kitti("calib", id, ".txt"),
                           image = kitti("image_2", id, ".png");
@@ -395,7 +397,7 @@ TEST(Sne, ExplicitBranchesEqualIeeeEvaluationBitForBit) {
 // pixel within 1e-4 (max over channels; the only difference left is libm's vs PyTorch's float32
 // atan/sin/cos, a few ulps, amplified where sz is small) and the identical fallback pixel set.
 TEST(Sne, MatchesPytorchOnOrfdAndKittiRoad) {
-    if (!offnet_test::python_has("numpy torch cv2")) GTEST_SKIP() << "/usr/bin/python3 lacks numpy/torch/cv2";
+    if (!offnet_test::python_has("numpy torch cv2")) OFFNET_GOLDEN_SKIP() << "/usr/bin/python3 lacks numpy/torch/cv2";
     struct Case { std::string name, depth, args; Tensor z; CameraIntrinsics k; bool shift; SneOptions o; };
     std::vector<Case> cases;
     for (const char* ts : kOrfdFrames) {
@@ -619,7 +621,7 @@ TEST(Sne, RejectsBadInput) {
 // ================================================================== network inputs
 
 TEST(PrepareInputs, MatchesOpenCvPython) {
-    if (!offnet_test::python_has("numpy cv2")) GTEST_SKIP() << "/usr/bin/python3 lacks numpy/cv2";
+    if (!offnet_test::python_has("numpy cv2")) OFFNET_GOLDEN_SKIP() << "/usr/bin/python3 lacks numpy/cv2";
     const std::string ts = kOrfdFrames[0];
     const std::string dir = data_path("orfd-examples/y0613_1242/");
     const std::string rgb_png = dir + "image_data/" + ts + ".png";

@@ -6,6 +6,7 @@
 
 #include <future>
 
+#include "model/net/engine_gpu.hpp"
 #include "host/gpu_tensor.hpp"
 #include "offnet/freespace.hpp"
 #include "offnet/net_config.hpp"
@@ -61,5 +62,5 @@ TEST(SequencePipelining, PrepareOnAWorkerWhileTheNetworkRunsEqualsOneByOne) {
         for (const StageTime& t : out.times) triangulated |= t.stage == "triangulate (host)";
         EXPECT_TRUE(triangulated) << frames[i].name;
     }
-    EXPECT_EQ(engine.gpu().ctx.validation_message_count(), 0u);
+    EXPECT_EQ(engine_gpu(engine).ctx.validation_message_count(), 0u);
 }

@@ -11,6 +11,8 @@
 // (~10x). Intermediate maps (O(1)) get the same 1e-3 abs-or-rel.
 #include <gtest/gtest.h>
 
+#include "support/golden_skip.hpp"
+
 #include <fstream>
 #include <sstream>
 
@@ -115,25 +117,25 @@ TEST(SneRoadSegModel, InputsOfTheWrongKindOrSizeAreErrors) {
 }
 
 TEST(SneRoadSegParity, Sne96x64CpuAndDeviceZipCheckpoint) {
-    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    if (!test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3-torch missing";
     const std::string dir = golden("sne");
     test::check_model_against_torch(dir + "/weights.pth", dir + "/96x64", true, true, kRoadSegBar);
 }
 
 TEST(SneRoadSegParity, Sne64x96CpuAndDeviceLegacyCheckpoint) {
-    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    if (!test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3-torch missing";
     const std::string dir = golden("sne");
     test::check_model_against_torch(dir + "/weights_legacy.pth", dir + "/64x96", true, true, kRoadSegBar);
 }
 
 TEST(SneRoadSegParity, Depth96x64CpuAndDevice) {
-    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    if (!test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3-torch missing";
     const std::string dir = golden("depth");
     test::check_model_against_torch(dir + "/weights.pth", dir + "/96x64", true, true, kRoadSegBar);
 }
 
 TEST(SneRoadSegParity, Sne96x64DeviceFp16Storage) {
-    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    if (!test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3-torch missing";
     const std::string dir = golden("sne");
     GpuNetworkOptions fp16;
     fp16.fp16_storage = true;

@@ -21,6 +21,7 @@
 #include <thread>
 #include <vector>
 
+#include "model/net/engine_gpu.hpp"
 #include "host/gpu_tensor.hpp"
 #include "host/vk/context.hpp"
 #include "host/vk/fault_injection.hpp"
@@ -43,7 +44,7 @@ std::unique_ptr<Engine> new_engine() {
     return std::make_unique<Engine>(opt);
 }
 
-vk::FaultInjection& faults(Engine& e) { return e.gpu().ctx.faults(); }
+vk::FaultInjection& faults(Engine& e) { return engine_gpu(e).ctx.faults(); }
 
 // A pinhole camera over a ground plane 1.5 m below it, seen by a "LiDAR" in camera coordinates
 // (x right, y down, z forward): M = K [I | 0], keep z >= 0.
@@ -176,12 +177,12 @@ void expect_out_of_memory(const std::function<void()>& call, const std::string& 
 TEST(VkFaults, ValidationReportsAnObjectLeakedAtTeardown) {
     // The teardown check the tests below rely on can fail: a VkBuffer never destroyed is reported.
     auto engine = new_engine();
-    ASSERT_TRUE(engine->gpu().ctx.validation_enabled());
+    ASSERT_TRUE(engine_gpu(*engine).ctx.validation_enabled());
     VkBufferCreateInfo bci{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
     bci.size = 256;
     bci.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
     VkBuffer leaked = VK_NULL_HANDLE;
-    ASSERT_EQ(vkCreateBuffer(engine->gpu().ctx.device(), &bci, nullptr, &leaked), VK_SUCCESS);
+    ASSERT_EQ(vkCreateBuffer(engine_gpu(*engine).ctx.device(), &bci, nullptr, &leaked), VK_SUCCESS);
     const std::vector<std::string> msgs = destroy(engine);
     ASSERT_FALSE(msgs.empty());
     EXPECT_TRUE(contains(joined(msgs), "VkBuffer")) << joined(msgs);
@@ -189,7 +190,7 @@ TEST(VkFaults, ValidationReportsAnObjectLeakedAtTeardown) {
 
 TEST(VkFaults, FaultsFireOnceAndOnlyWhenArmed) {
     auto engine = new_engine();
-    gpu::Gpu& g = engine->gpu();
+    gpu::Gpu& g = engine_gpu(*engine);
     vk::FaultInjection& f = faults(*engine);
     EXPECT_EQ(live(*engine), (Live{0, 0}));
     f.fail_allocation_at(3);
@@ -212,7 +213,7 @@ TEST(VkFaults, FaultsFireOnceAndOnlyWhenArmed) {
     EXPECT_EQ(f.allocation_faults_fired(), 1);
     a = b = c = d = gpu::GpuTensor{};
     EXPECT_EQ(live(*engine), (Live{0, 0}));
-    EXPECT_EQ(engine->gpu().ctx.validation_message_count(), 0u);
+    EXPECT_EQ(engine_gpu(*engine).ctx.validation_message_count(), 0u);
     const std::vector<std::string> leaks = destroy(engine);
     EXPECT_TRUE(leaks.empty()) << joined(leaks);
 }
@@ -227,7 +228,7 @@ TEST(VkFaults, TwoThreadsAllocatingWhileArmedSeeExactlyOneFailure) {
         std::vector<gpu::GpuTensor> kept;
         for (int i = 0; i < kPerThread; ++i) {
             try {
-                kept.push_back(gpu::empty(engine->gpu(), {64}, std::string(who) + std::to_string(i)));
+                kept.push_back(gpu::empty(engine_gpu(*engine), {64}, std::string(who) + std::to_string(i)));
             } catch (const OutOfDeviceMemory&) {
                 ++failures;
             }
@@ -270,7 +271,7 @@ TEST(VkFaults, AllocationFailureDuringModelUploadThenTheSameEngineRunsFrames) {
     EXPECT_EQ(live(*engine), before);
     pipe.reset();
     EXPECT_EQ(live(*engine), (Live{0, 0}));
-    EXPECT_EQ(engine->gpu().ctx.validation_message_count(), 0u);
+    EXPECT_EQ(engine_gpu(*engine).ctx.validation_message_count(), 0u);
     const std::vector<std::string> leaks = destroy(engine);
     EXPECT_TRUE(leaks.empty()) << joined(leaks);
     std::printf("  failed allocations %s of the upload's %lld\n",
@@ -321,7 +322,7 @@ TEST(VkFaults, AllocationFailureDuringAFrameThenTheNextFrameWorks) {
         pipe.reset();
         EXPECT_EQ(live(*engine), before);
     }
-    EXPECT_EQ(engine->gpu().ctx.validation_message_count(), 0u);
+    EXPECT_EQ(engine_gpu(*engine).ctx.validation_message_count(), 0u);
     model.reset();
     EXPECT_EQ(live(*engine), (Live{0, 0}));
     const std::vector<std::string> leaks = destroy(engine);
@@ -357,7 +358,7 @@ TEST(VkFaults, FenceTimeoutIsAnErrorAndTheNextFrameWorks) {
     EXPECT_EQ(f.fence_wait_faults_fired(), fired)
         << "a frame has more than " << ref.frame_fence_waits << " fence waits";
     f.disarm();
-    EXPECT_EQ(engine->gpu().ctx.validation_message_count(), 0u);
+    EXPECT_EQ(engine_gpu(*engine).ctx.validation_message_count(), 0u);
 }
 
 TEST(VkFaults, DeviceLostAtAFenceWaitThenTheEngineRefusesWorkAndANewEngineWorks) {
@@ -396,7 +397,7 @@ TEST(VkFaults, DeviceLostAtAFenceWaitThenTheEngineRefusesWorkAndANewEngineWorks)
         pipe.reset();
         model.reset();
         EXPECT_EQ(live(*engine), (Live{0, 0})) << "objects left after the loss";
-        EXPECT_EQ(engine->gpu().ctx.validation_message_count(), 0u);
+        EXPECT_EQ(engine_gpu(*engine).ctx.validation_message_count(), 0u);
         const std::vector<std::string> leaks = destroy(engine);
         EXPECT_TRUE(leaks.empty()) << joined(leaks);
     }

@@ -32,10 +32,11 @@ void attention(vk::CommandSequence& seq, const GpuTensor& q, const GpuTensor& kv
     // Query rows per invocation: each K/V texel fetch then serves that many rows. Head dim 64
     // (every MiT stage) takes attention_d64 (named registers, 8 rows); other head dims the
     // generic shader (register arrays, 4 rows: 6+ fell into scratch memory on lavapipe).
-    // Tuning knob for benchmarks: OFFNET_ATTENTION_QUERIES (4 or 8 for head dim 64, 1-8 otherwise).
-    const char* env = std::getenv("OFFNET_ATTENTION_QUERIES");
+    // KernelTuning::attention_queries forces another count (4 or 8 at head dim 64, 1-8 otherwise).
+    const uint32_t forced = seq.tuning().attention_queries;
+    require(forced <= 8, "kernel tuning: attention queries per invocation must be 1-8, got " + std::to_string(forced));
     uint32_t queries_per_invocation = d64 ? 8 : 4;
-    if (env) queries_per_invocation = std::max(1, std::min(8, std::atoi(env)));
+    if (forced != 0) queries_per_invocation = forced;
     if (d64 && queries_per_invocation != 4) queries_per_invocation = 8;
     params::AttentionParams p{static_cast<uint32_t>(n), static_cast<uint32_t>(m), static_cast<uint32_t>(c),
                               static_cast<uint32_t>(heads), static_cast<float>(1.0 / std::sqrt(double(d))), 0, 0, 0};

@@ -1,6 +1,6 @@
 // conv2d as an implicit GEMM (shaders/gemm_vec4.comp, variants conv2d_vec4, _up2 and _unpool2):
 // token-layout input and output, groups = 1, Cin and Cout multiples of 4. The weight must be in
-// GEMM layout [(ky, kx, ci), Cout] (ref::conv_weight_to_gemm), uploaded once.
+// GEMM layout [(ky, kx, ci), Cout] (conv2d_gemm_weight_layout), uploaded once.
 #include <cmath>
 
 #include "host/ops/gemm_vec4_dispatch.hpp"
@@ -8,6 +8,21 @@
 #include "params/linear.h"
 
 namespace offnet::gpu {
+
+Tensor conv2d_gemm_weight_layout(const Tensor& w, int64_t padded_cin) {
+    require(w.rank() == 4, "conv2d_gemm_weight_layout: weight must be [Cout, Cin, KH, KW], got " + w.shape_str());
+    const int64_t co = w.shape[0], ci = w.shape[1], kh = w.shape[2], kw = w.shape[3];
+    const int64_t ci_dev = padded_cin == 0 ? ci : padded_cin;
+    require(ci_dev >= ci, "conv2d_gemm_weight_layout: cannot pad " + std::to_string(ci) + " input channels to " +
+                              std::to_string(ci_dev));
+    Tensor g({kh * kw * ci_dev, co});  // zero-initialised: the padded channels stay 0
+    for (int64_t o = 0; o < co; ++o)
+        for (int64_t c = 0; c < ci; ++c)
+            for (int64_t y = 0; y < kh; ++y)
+                for (int64_t x = 0; x < kw; ++x)
+                    g.data[((y * kw + x) * ci_dev + c) * co + o] = w.data[((o * ci + c) * kh + y) * kw + x];
+    return g;
+}
 
 bool conv2d_gemm_supported(const Conv2dShape& s) {
     return s.groups == 1 && s.cin % 4 == 0 && s.cout % 4 == 0 && s.input_hwc && s.output_hwc && !s.gelu &&

@@ -3,6 +3,19 @@
 
 namespace offnet::gpu {
 
+DecoderHeadWeights decoder_head_weight_layout(const Tensor& w, const Tensor& b) {
+    require(w.rank() == 4 && w.shape[2] == 1 && w.shape[3] == 1 && b.numel() == w.shape[0],
+            "decoder_head_weight_layout: weight must be [classes, D, 1, 1] with [classes] bias, got " + w.shape_str());
+    const int64_t classes = w.shape[0], d = w.shape[1];
+    require(classes <= 4, "decoder_head_weight_layout: at most 4 classes supported, got " + std::to_string(classes));
+    DecoderHeadWeights out{Tensor({d, 4}), Tensor({4})};
+    for (int64_t c = 0; c < classes; ++c) {
+        out.pred_bias.data[c] = b.data[c];
+        for (int64_t k = 0; k < d; ++k) out.pred.data[k * 4 + c] = w.data[c * d + k];
+    }
+    return out;
+}
+
 void decoder_head(vk::CommandSequence& seq, const GpuTensor& z1, int height, int width,
                   const GpuTensor* const low[3], const int low_h[3], const int low_w[3], const GpuTensor& pred,
                   const GpuTensor& pred_bias, const GpuTensor& logits) {

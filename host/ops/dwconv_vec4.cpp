@@ -3,8 +3,20 @@
 
 namespace offnet::gpu {
 
-void dwconv_vec4(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& w_taps, const GpuTensor& bias,
-                 int channels, int height, int width, int kernel, bool gelu, const GpuTensor& y) {
+Tensor dwconv_vec4_weight_layout(const Tensor& w) {
+    require(w.rank() == 4 && w.shape[1] == 1,
+            "dwconv_vec4_weight_layout: weight must be [C, 1, K, K], got " + w.shape_str());
+    const int64_t c = w.shape[0], taps = w.shape[2] * w.shape[3];
+    Tensor t({taps, c});
+    for (int64_t ch = 0; ch < c; ++ch)
+        for (int64_t k = 0; k < taps; ++k) t.data[k * c + ch] = w.data[ch * taps + k];
+    return t;
+}
+
+void dwconv_vec4(vk::CommandSequence& seq, const DwconvShape& shape, const GpuTensor& x, const GpuTensor& w_taps,
+                 const GpuTensor& bias, const GpuTensor& y) {
+    const int channels = shape.channels, height = shape.height, width = shape.width, kernel = shape.kernel;
+    const bool gelu = shape.gelu;
     require(channels % 4 == 0, "dwconv_vec4: channels must be a multiple of 4, got " + std::to_string(channels));
     require(kernel >= 1 && kernel % 2 == 1, "dwconv_vec4: kernel must be odd (same-size output)");
     const int64_t n = int64_t(height) * width * channels;

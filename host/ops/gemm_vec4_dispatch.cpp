@@ -1,40 +1,37 @@
 #include "host/ops/gemm_vec4_dispatch.hpp"
 
 #include <algorithm>
-#include <cstdio>
-#include <cstdlib>
 
 #include "offnet/error.hpp"
 #include "params/linear.h"
 
 namespace offnet::gpu {
 
-GemmBlock gemm_block_for(const std::string& variant, uint32_t k) {
+GemmBlock gemm_block_for(const std::string& variant, uint32_t k, const KernelTuning& tuning) {
     // Register block of Y per invocation (named accumulators, shaders/include/register_block.glsl),
     // measured on lavapipe with `offnet bench --ops` (LP_NATIVE_VECTOR_WIDTH=512, same run):
     // 16 rows x 4 texels is best or level on the network's K < 1024 shapes (stage-4 fc1
     // 512->2048: 39 GFLOP/s vs 20 for 8x4; patch_embed1 20 vs 18), 16 x 2 on K >= 1024 (the
-    // 2048x1024x1024 reference: 48 vs 42). Tuning knob for benchmarks: OFFNET_LINEAR_BLOCK=ROWSxCOL4
-    // (a block shaders/variants.txt builds).
+    // 2048x1024x1024 reference: 48 vs 42). KernelTuning::gemm_block_* forces another (a block
+    // shaders/variants.txt builds) for benchmarks and tests.
     GemmBlock b{16, k >= 1024 ? 2u : 4u};
     // The interpolating (up2) and unpooling im2cols cost several fetches per A texel: 16 x 4
     // blocks spread that over twice the columns. Measured on SNE-RoadSeg's upsample layers at
     // 640x352 (same run): 20-21 -> 24-30 GFLOP/s.
     if (variant.rfind("conv2d_vec4_up2", 0) == 0 || variant.rfind("conv2d_vec4_unpool2", 0) == 0) b = {16, 4};
-    if (const char* env = std::getenv("OFFNET_LINEAR_BLOCK")) {
-        unsigned r = 0, c = 0;
-        if (std::sscanf(env, "%ux%u", &r, &c) == 2) b = {r, c};
+    if (tuning.gemm_block_rows != 0 || tuning.gemm_block_col4 != 0) {
+        require(tuning.gemm_block_rows != 0 && tuning.gemm_block_col4 != 0,
+                "kernel tuning: a GEMM block needs both rows and vec4 columns");
+        b = {tuning.gemm_block_rows, tuning.gemm_block_col4};
     }
-    // OFFNET_PERTURB=linear swaps in a deliberately wrong linear (tests of offnet validate),
-    // built with the shader's default block of 8 x 2.
-    const char* perturb = std::getenv("OFFNET_PERTURB");
-    if (variant == "gemm_vec4" && perturb && std::string(perturb) == "linear") b = {8, 2};
+    // perturb = "linear" swaps in a deliberately wrong linear (tests of offnet validate), built
+    // with the shader's default block of 8 x 2.
+    if (variant == "gemm_vec4" && tuning.perturb == "linear") b = {8, 2};
     return b;
 }
 
-std::string gemm_variant_name(const std::string& variant, GemmBlock b) {
-    const char* perturb = std::getenv("OFFNET_PERTURB");
-    if (variant == "gemm_vec4" && perturb && std::string(perturb) == "linear") return "gemm_vec4_perturbed";
+std::string gemm_variant_name(const std::string& variant, GemmBlock b, const KernelTuning& tuning) {
+    if (variant == "gemm_vec4" && tuning.perturb == "linear") return "gemm_vec4_perturbed";
     // Variant names: the default block (8 x 2) is the plain name, others get _r<R>c<C>.
     if (b.rows == 8 && b.col4 == 2) return variant;
     return variant + "_r" + std::to_string(b.rows) + "c" + std::to_string(b.col4);
@@ -62,8 +59,8 @@ void dispatch_gemm_vec4(vk::CommandSequence& seq, const std::string& variant, pa
                     " texels, more than this device's maxTexelBufferElements (" +
                     std::to_string(seq.context().properties().limits.maxTexelBufferElements) + ")");
     }
-    const GemmBlock block = gemm_block_for(variant, p.K);
-    const std::string shader = variant_for_output(gemm_variant_name(variant, block), ops.y);
+    const GemmBlock block = gemm_block_for(variant, p.K, seq.tuning());
+    const std::string shader = variant_for_output(gemm_variant_name(variant, block, seq.tuning()), ops.y);
     const bool unpool = variant.rfind("conv2d_vec4_unpool2", 0) == 0;
     require(unpool == (ops.unpool_offsets != nullptr), variant + ": unpool offsets go with the unpool variant only");
     std::vector<VkDescriptorType> types = {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,

@@ -8,7 +8,8 @@
 namespace offnet::gpu {
 
 // y[M,N] = x[M,K] wt[K,N] (+ bias[N]) (+ residual[M,N]) (ReLU if relu). M = x.numel / K.
-// wt is nn.Linear's weight TRANSPOSED (K x N): the device layout of every linear weight.
+// wt is nn.Linear's weight TRANSPOSED (K x N): linear_weight_layout makes it.
+Tensor linear_weight_layout(const Tensor& weight);  // [N, K] (PyTorch) -> [K, N]
 void linear(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& wt, const GpuTensor* bias,
             const GpuTensor* residual, const GpuTensor& y, bool relu = false);
 
@@ -53,9 +54,13 @@ struct ConvEpilogue {
 
 // Implicit-GEMM conv2d for token-layout input and output (groups 1, Cin, Cout % 4 == 0, equal
 // strides/paddings): much faster than conv2d on texel-friendly devices. w_gemm is
-// ref::conv_weight_to_gemm(w): [(ky, kx, ci), Cout]. Outputs larger than one storage binding
-// are written in row chunks.
+// conv2d_gemm_weight_layout(w): [(ky, kx, ci), Cout]. Outputs larger than one storage binding
+// are written in row chunks. The weight layout is also that of conv2d_upsample2 and conv2d_unpool2.
 bool conv2d_gemm_supported(const Conv2dShape& shape);
+// [Cout, Cin, KH, KW] (PyTorch) -> [(ky, kx, ci), Cout], the input channels zero-padded to
+// `padded_cin` (0: Cin) for inputs stored with extra zero channels (3-channel images as 4-channel
+// tokens).
+Tensor conv2d_gemm_weight_layout(const Tensor& weight, int64_t padded_cin = 0);
 void conv2d_gemm(vk::CommandSequence& seq, const Conv2dShape& shape, const GpuTensor& x, const GpuTensor& w_gemm,
                  const GpuTensor& bias, const GpuTensor& y, const ConvViews& views = {},
                  const ConvEpilogue& epilogue = {});
@@ -89,21 +94,37 @@ void conv2d_unpool2(vk::CommandSequence& seq, const Conv2dShape& shape, int pool
                     const ConvViews& views = {}, const ConvEpilogue& epilogue = {});
 
 // Depthwise KxK conv (stride 1, same padding) + bias (+ exact GELU) on tokens [H*W, C],
-// C % 4 == 0; w_taps = ref::dwconv_weight_to_taps(w): [K*K, C].
-void dwconv_vec4(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& w_taps, const GpuTensor& bias,
-                 int channels, int height, int width, int kernel, bool gelu, const GpuTensor& y);
+// C % 4 == 0; w_taps = dwconv_vec4_weight_layout(w): [K*K, C].
+Tensor dwconv_vec4_weight_layout(const Tensor& weight);  // [C, 1, K, K] (PyTorch) -> [(ky, kx), C]
+struct DwconvShape {
+    int channels = 0, height = 0, width = 0;
+    int kernel = 3;     // odd: same-size output
+    bool gelu = false;  // exact GELU after the bias
+};
+void dwconv_vec4(vk::CommandSequence& seq, const DwconvShape& shape, const GpuTensor& x, const GpuTensor& w_taps,
+                 const GpuTensor& bias, const GpuTensor& y);
 
 // [C, H, W] -> tokens [H*W, channels_out], extra channels zero.
 void chw_to_tokens(vk::CommandSequence& seq, const GpuTensor& x, int channels, int channels_out, const GpuTensor& y);
 
-// Bilinear resize (align_corners = False) of [C,H,W] or tokens [H*W,C] (hwc); accumulate adds into y;
-// relu clamps the result at 0.
-void resize_bilinear(vk::CommandSequence& seq, const GpuTensor& x, int channels, int in_h, int in_w,
-                     const GpuTensor& y, int out_h, int out_w, bool hwc, bool accumulate, bool relu = false);
+// Bilinear resize (align_corners = False) of [C,H,W] or tokens [H*W,C] (hwc).
+struct ResizeShape {
+    int channels = 0, in_h = 0, in_w = 0, out_h = 0, out_w = 0;
+    bool hwc = false;         // token layout [H*W, C] in and out, instead of [C, H, W]
+    bool accumulate = false;  // add into y instead of overwriting it
+    bool relu = false;        // clamp the result at 0 (after accumulating)
+};
+void resize_bilinear(vk::CommandSequence& seq, const ResizeShape& shape, const GpuTensor& x, const GpuTensor& y);
 
 // The folded decoder's tail (shaders/decoder_head.comp): logits[p] = relu(z1[p] + up(low_0)[p] +
 // up(low_1)[p] + up(low_2)[p]) pred + pred_bias, up = bilinear to height x width. z1 [h*w, C],
 // low[i] [low_h*low_w, C] tokens, pred [C, 4] (device layout, classes in columns), logits [h*w, 4].
+struct DecoderHeadWeights {
+    Tensor pred;       // [D, 4]: classes in columns, the rest zero
+    Tensor pred_bias;  // [4]
+};
+// The prediction 1x1 conv [classes, D, 1, 1] + bias [classes] (classes <= 4) in decoder_head's layout.
+DecoderHeadWeights decoder_head_weight_layout(const Tensor& weight, const Tensor& bias);
 void decoder_head(vk::CommandSequence& seq, const GpuTensor& z1, int height, int width,
                   const GpuTensor* const low[3], const int low_h[3], const int low_w[3], const GpuTensor& pred,
                   const GpuTensor& pred_bias, const GpuTensor& logits);

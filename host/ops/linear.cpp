@@ -4,6 +4,15 @@
 
 namespace offnet::gpu {
 
+Tensor linear_weight_layout(const Tensor& w) {
+    require(w.rank() == 2, "linear_weight_layout: weight must be [out, in], got " + w.shape_str());
+    const int64_t r = w.shape[0], c = w.shape[1];
+    Tensor t({c, r});
+    for (int64_t i = 0; i < r; ++i)
+        for (int64_t j = 0; j < c; ++j) t.data[j * r + i] = w.data[i * c + j];
+    return t;
+}
+
 void linear(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& wt, const GpuTensor* bias,
             const GpuTensor* residual, const GpuTensor& y, bool relu) {
     require(wt.shape.size() == 2, "linear: device weight must be [K, N] (transposed), got " + shape_to_string(wt.shape));

@@ -3,8 +3,9 @@
 
 namespace offnet::gpu {
 
-void resize_bilinear(vk::CommandSequence& seq, const GpuTensor& x, int channels, int in_h, int in_w,
-                     const GpuTensor& y, int out_h, int out_w, bool hwc, bool accumulate, bool relu) {
+void resize_bilinear(vk::CommandSequence& seq, const ResizeShape& shape, const GpuTensor& x, const GpuTensor& y) {
+    const int channels = shape.channels, in_h = shape.in_h, in_w = shape.in_w, out_h = shape.out_h, out_w = shape.out_w;
+    const bool hwc = shape.hwc, accumulate = shape.accumulate, relu = shape.relu;
     require(channels > 0 && in_h > 0 && in_w > 0 && out_h > 0 && out_w > 0, "resize_bilinear: empty size");
     require(x.numel() == int64_t(channels) * in_h * in_w, "resize_bilinear: input " + shape_to_string(x.shape) +
                                                               " does not hold C x H x W values");

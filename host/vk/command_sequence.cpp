@@ -25,6 +25,7 @@ VkDeviceSize texel_bytes(VkFormat format) {
 CommandSequence::CommandSequence(VulkanContext& ctx, PipelineCache& pipelines, uint32_t max_timestamps)
     : ctx_(ctx), pipelines_(pipelines), pool_(ctx), fence_(ctx), timestamps_(ctx, max_timestamps) {
     cmd_ = pool_.allocate();
+    tuning_ = ctx.tuning();
 }
 
 CommandSequence::~CommandSequence() {
@@ -90,6 +91,12 @@ VkDescriptorSet CommandSequence::allocate_set(VkDescriptorSetLayout layout) {
     return set;
 }
 
+std::string CommandSequence::dispatched_variants_str() const {
+    std::string s;
+    for (const std::string& v : dispatched_) s += (s.empty() ? "" : ", ") + v;
+    return s.empty() ? "(none)" : s;
+}
+
 void CommandSequence::begin() {
     require(!recording_, "CommandSequence::begin called twice without end");
     if (in_flight_) wait();
@@ -97,6 +104,7 @@ void CommandSequence::begin() {
     reset_descriptor_pools();
     states_.clear();
     labels_.clear();
+    dispatched_.clear();
     dispatches_ = 0;
     barriers_ = 0;
     VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
@@ -117,6 +125,7 @@ void CommandSequence::begin() {
 void CommandSequence::dispatch(const PipelineDesc& desc, const std::vector<BufferRef>& buffers, const void* push,
                                uint32_t gx, uint32_t gy, uint32_t gz) {
     require(recording_, "dispatch of '" + desc.shader + "' outside begin()/end()");
+    dispatched_.insert(desc.shader);
     const auto& lim = ctx_.properties().limits;
     require(gx >= 1 && gy >= 1 && gz >= 1, "dispatch of '" + desc.shader + "' with an empty grid");
     require(gx <= lim.maxComputeWorkGroupCount[0] && gy <= lim.maxComputeWorkGroupCount[1] &&

@@ -6,6 +6,7 @@
 #include <vulkan/vulkan.h>
 
 #include <map>
+#include <set>
 #include <memory>
 #include <string>
 #include <vector>
@@ -14,6 +15,7 @@
 #include "host/vk/fence.hpp"
 #include "host/vk/pipeline.hpp"
 #include "host/vk/query_pool.hpp"
+#include "offnet/device.hpp"
 
 namespace offnet::vk {
 
@@ -77,6 +79,13 @@ public:
     bool recording() const { return recording_; }
     VulkanContext& context() const { return ctx_; }
     size_t dispatch_count() const { return dispatches_; }
+    // Variant choices for the ops recorded from now on (starts as the device's, DeviceOptions::tuning).
+    const KernelTuning& tuning() const { return tuning_; }
+    void set_tuning(const KernelTuning& tuning) { tuning_ = tuning; }
+    // The shader variants dispatched since begin(), by registry name (e.g. "gemm_vec4_r16c4").
+    const std::set<std::string>& dispatched_variants() const { return dispatched_; }
+    bool dispatched_variant(const std::string& name) const { return dispatched_.count(name) > 0; }
+    std::string dispatched_variants_str() const;
     size_t barrier_count() const { return barriers_; }
 
     // (label, milliseconds) per mark() of the last submission; empty without timestamp support.
@@ -107,6 +116,8 @@ private:
     bool recorded_ = false;
     bool in_flight_ = false;
     size_t dispatches_ = 0;
+    KernelTuning tuning_;
+    std::set<std::string> dispatched_;
     size_t barriers_ = 0;
 };
 

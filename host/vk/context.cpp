@@ -164,7 +164,7 @@ std::vector<DeviceInfo> VulkanContext::enumerate() {
     return out;
 }
 
-VulkanContext::VulkanContext(const DeviceOptions& options) {
+VulkanContext::VulkanContext(const DeviceOptions& options) : tuning_(options.tuning) {
     validation_ = options.validation || env_flag("OFFNET_VALIDATE");
     if (validation_ && !has_layer(kValidationLayer))
         throw Error("validation requested (OFFNET_VALIDATE=1 or tests) but VK_LAYER_KHRONOS_validation is not "

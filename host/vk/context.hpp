@@ -33,6 +33,7 @@ public:
     const VkPhysicalDeviceProperties& properties() const { return props_; }
     const VkPhysicalDeviceMemoryProperties& memory_properties() const { return mem_props_; }
     const DeviceInfo& info() const { return info_; }
+    const KernelTuning& tuning() const { return tuning_; }
     bool validation_enabled() const { return validation_; }
     float timestamp_period_ns() const { return props_.limits.timestampPeriod; }
     bool timestamps_supported() const { return timestamps_; }
@@ -77,6 +78,7 @@ private:
     VkPhysicalDeviceProperties props_{};
     VkPhysicalDeviceMemoryProperties mem_props_{};
     DeviceInfo info_;
+    KernelTuning tuning_;
     bool validation_ = false;
     bool timestamps_ = false;
     std::map<VkFormat, bool> texel_format_support_;

@@ -10,8 +10,10 @@
 #include <string>
 #include <vector>
 
+#include "offnet/export.hpp"
 #include "offnet/tensor.hpp"
 
+OFFNET_PUBLIC_BEGIN
 namespace offnet {
 
 struct StateDict {
@@ -69,3 +71,4 @@ StateDict load_checkpoint(const std::string& path, const EntryCheck& check = nul
 void run_entry_check(const EntryCheck& check, const StateDict& shapes, const std::string& path);
 
 }  // namespace offnet
+OFFNET_PUBLIC_END

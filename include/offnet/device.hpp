@@ -4,6 +4,9 @@
 #include <string>
 #include <vector>
 
+#include "offnet/export.hpp"
+
+OFFNET_PUBLIC_BEGIN
 namespace offnet {
 
 struct DeviceInfo {
@@ -22,12 +25,26 @@ struct DeviceInfo {
 
 std::vector<DeviceInfo> list_devices();
 
+// Kernel variant choices that are otherwise automatic (per shape and device): for benchmarks that
+// compare variants, and for tests that must run a variant the current shapes never pick. 0 / ""
+// = automatic. A CommandSequence records which variants it dispatched, so a test can assert that
+// the one it forced ran. (The offnet CLI maps OFFNET_LINEAR_BLOCK=RxC, OFFNET_ATTENTION_QUERIES=Q
+// and OFFNET_PERTURB=linear onto it; the library reads no environment for these.)
+struct KernelTuning {
+    uint32_t gemm_block_rows = 0;  // GEMM register block (rows x vec4 columns per invocation), one
+    uint32_t gemm_block_col4 = 0;  // that shaders/variants.txt builds: 8x2, 4x4, 8x4, 16x2, 16x4
+    uint32_t attention_queries = 0;  // query rows per attention invocation: 4 or 8 at head dim 64, 1-8 otherwise
+    std::string perturb;  // "linear": a deliberately wrong GEMM (tests that validate catches a bad kernel)
+};
+
 // Options for opening a device. `selector`: "" = default choice (first discrete GPU, else
 // integrated, else any other, lavapipe last), a decimal index into list_devices(), or a
 // case-insensitive substring of the device name. Unknown selector -> offnet::Error.
 struct DeviceOptions {
     std::string selector;
     bool validation = false;  // Vulkan validation layers; also on when OFFNET_VALIDATE=1
+    KernelTuning tuning;      // every CommandSequence on the device starts with it
 };
 
 }  // namespace offnet
+OFFNET_PUBLIC_END

@@ -4,6 +4,9 @@
 #include <stdexcept>
 #include <string>
 
+#include "offnet/export.hpp"
+
+OFFNET_PUBLIC_BEGIN
 namespace offnet {
 
 class Error : public std::runtime_error {
@@ -62,3 +65,4 @@ inline void require(bool cond, const std::string& message) {
 }
 
 }  // namespace offnet
+OFFNET_PUBLIC_END

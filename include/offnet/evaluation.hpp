@@ -8,9 +8,11 @@
 #include <string>
 #include <vector>
 
+#include "offnet/export.hpp"
 #include "offnet/sensor_io.hpp"
 #include "offnet/tensor.hpp"
 
+OFFNET_PUBLIC_BEGIN
 namespace offnet {
 
 // ---------------------------------------------------------------- metrics
@@ -107,3 +109,4 @@ ImageU8 overlay_picture(const ImageU8& rgb, const ImageU8& normals_picture, cons
 void write_image(const std::string& path, const ImageU8& image);
 
 }  // namespace offnet
+OFFNET_PUBLIC_END

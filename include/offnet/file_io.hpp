@@ -12,8 +12,10 @@
 #include <string_view>
 #include <vector>
 
+#include "offnet/export.hpp"
 #include "offnet/error.hpp"
 
+OFFNET_PUBLIC_BEGIN
 namespace offnet {
 
 // Throws Error "<what> <path>: no such file" / "is a directory" / "is not a regular file" /
@@ -44,3 +46,4 @@ int interrupt_signal();
 void throw_if_interrupted();
 
 }  // namespace offnet
+OFFNET_PUBLIC_END

@@ -16,11 +16,13 @@
 #include <string>
 #include <vector>
 
+#include "offnet/export.hpp"
 #include "offnet/network.hpp"
 #include "offnet/sensor_io.hpp"
 #include "offnet/sensor_ref.hpp"
 #include "offnet/tensor.hpp"
 
+OFFNET_PUBLIC_BEGIN
 namespace offnet {
 
 struct FrameConfig {
@@ -83,3 +85,4 @@ private:
 };
 
 }  // namespace offnet
+OFFNET_PUBLIC_END

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "offnet/export.hpp"
 #include "offnet/checkpoint.hpp"
 #include "offnet/frame_pipeline.hpp"
 #include "offnet/evaluation.hpp"
@@ -14,6 +15,7 @@
 #include "offnet/sensor_io.hpp"
 #include "offnet/sensor_ref.hpp"
 
+OFFNET_PUBLIC_BEGIN
 namespace offnet {
 
 struct FrameFiles {
@@ -100,3 +102,4 @@ private:
 };
 
 }  // namespace offnet
+OFFNET_PUBLIC_END

@@ -6,9 +6,11 @@
 #include <cstdint>
 #include <vector>
 
+#include "offnet/export.hpp"
 #include "offnet/sensor_io.hpp"
 #include "offnet/tensor.hpp"
 
+OFFNET_PUBLIC_BEGIN
 namespace offnet {
 
 struct GeometricParams {
@@ -65,3 +67,4 @@ std::vector<uint8_t> class_map_at(const std::vector<uint8_t>& class_map, int wid
                                   int w4, int h4);
 
 }  // namespace offnet
+OFFNET_PUBLIC_END

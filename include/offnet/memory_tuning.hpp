@@ -7,7 +7,9 @@
 // 29-38 ms to first-touch one 10.8 MB tensor; the sensor pipeline ran 1.3-1.6x faster without it.
 // Real-time applications avoid this the same way: keep freed memory in the process.
 #pragma once
+#include "offnet/export.hpp"
 
+OFFNET_PUBLIC_BEGIN
 namespace offnet {
 
 // Keeps freed memory for reuse: blocks up to 32 MiB come from the heap instead of fresh
@@ -18,3 +20,4 @@ namespace offnet {
 bool keep_freed_memory_for_reuse();
 
 }  // namespace offnet
+OFFNET_PUBLIC_END

@@ -12,10 +12,12 @@
 #include <string>
 #include <vector>
 
+#include "offnet/export.hpp"
 #include "offnet/checkpoint.hpp"
 #include "offnet/device.hpp"
 #include "offnet/tensor.hpp"
 
+OFFNET_PUBLIC_BEGIN
 namespace offnet {
 
 namespace gpu {
@@ -30,12 +32,12 @@ public:
     Engine(const Engine&) = delete;
     Engine& operator=(const Engine&) = delete;
     const DeviceInfo& device() const;
-    gpu::Gpu& gpu();
     // The device was lost (VK_ERROR_DEVICE_LOST): every further use of this engine, and of the
     // models and pipelines made on it, throws DeviceLost; destroy them and make a new Engine.
     bool lost() const;
 
 private:
+    friend gpu::Gpu& engine_gpu(Engine& engine);  // the library's access (model/net/engine_gpu.hpp)
     std::unique_ptr<gpu::Gpu> gpu_;
 };
 
@@ -127,3 +129,4 @@ std::unique_ptr<DeviceModel> load_device_model(Engine& engine, const StateDict& 
                                                    const GpuNetworkOptions& options = {});
 
 }  // namespace offnet
+OFFNET_PUBLIC_END

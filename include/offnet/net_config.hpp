@@ -8,8 +8,10 @@
 #include <utility>
 #include <vector>
 
+#include "offnet/export.hpp"
 #include "offnet/checkpoint.hpp"
 
+OFFNET_PUBLIC_BEGIN
 namespace offnet {
 
 struct NetConfig {
@@ -53,3 +55,4 @@ int64_t count_parameters(const StateDict& state);
 int64_t count_entry_elements(const StateDict& state);
 
 }  // namespace offnet
+OFFNET_PUBLIC_END

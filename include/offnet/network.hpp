@@ -9,12 +9,14 @@
 #include <utility>
 #include <vector>
 
+#include "offnet/export.hpp"
 #include "offnet/checkpoint.hpp"
 #include "offnet/device.hpp"
 #include "offnet/model.hpp"
 #include "offnet/net_config.hpp"
 #include "offnet/tensor.hpp"
 
+OFFNET_PUBLIC_BEGIN
 namespace offnet {
 
 // Intermediate maps, in PyTorch layout (1 x C x h x w), for debugging and per-stage parity.
@@ -76,3 +78,4 @@ private:
 };
 
 }  // namespace offnet
+OFFNET_PUBLIC_END

@@ -8,6 +8,9 @@
 #include <string>
 #include <vector>
 
+#include "offnet/export.hpp"
+
+OFFNET_PUBLIC_BEGIN
 namespace offnet {
 
 // The parts of a frame; which of them a caller needs depends on the job (infer from dense depth
@@ -52,3 +55,4 @@ std::vector<OrfdFrame> incomplete_frames(const std::vector<OrfdFrame>& frames);
 void require_complete(const std::vector<OrfdFrame>& frames);
 
 }  // namespace offnet
+OFFNET_PUBLIC_END

@@ -9,8 +9,10 @@
 #include <string>
 #include <vector>
 
+#include "offnet/export.hpp"
 #include "offnet/tensor.hpp"
 
+OFFNET_PUBLIC_BEGIN
 namespace offnet {
 
 // Pinhole intrinsics as the SNE and projection code consume them (float32, like the shaders).
@@ -72,3 +74,4 @@ Tensor read_depth_png(const std::string& path, float scale_divisor);
 void write_depth_png(const std::string& path, const Tensor& hw_metres, float scale);
 
 }  // namespace offnet
+OFFNET_PUBLIC_END

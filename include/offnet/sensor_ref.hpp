@@ -8,9 +8,11 @@
 #include <string>
 #include <vector>
 
+#include "offnet/export.hpp"
 #include "offnet/sensor_io.hpp"
 #include "offnet/tensor.hpp"
 
+OFFNET_PUBLIC_BEGIN
 namespace offnet {
 
 // ---------------------------------------------------------------- LiDAR projection (section 4)
@@ -122,3 +124,4 @@ ImageU8 normals_to_rgb_image(const Tensor& normals);
 void write_rgb_png(const std::string& path, const ImageU8& image);
 
 }  // namespace offnet
+OFFNET_PUBLIC_END

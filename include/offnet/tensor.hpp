@@ -5,6 +5,9 @@
 #include <string>
 #include <vector>
 
+#include "offnet/export.hpp"
+
+OFFNET_PUBLIC_BEGIN
 namespace offnet {
 
 struct Tensor {
@@ -41,3 +44,4 @@ void save_npy(const std::string& path, const Tensor& t);
 Tensor random_tensor(std::vector<int64_t> shape, uint32_t seed, float lo = -1.0f, float hi = 1.0f);
 
 }  // namespace offnet
+OFFNET_PUBLIC_END

@@ -4,9 +4,11 @@
 #include <string>
 #include <vector>
 
+#include "offnet/export.hpp"
 #include "offnet/checkpoint.hpp"
 #include "offnet/network.hpp"
 
+OFFNET_PUBLIC_BEGIN
 namespace offnet {
 
 struct ValidationRow {
@@ -15,9 +17,12 @@ struct ValidationRow {
     double tol_abs = 0, tol_rel = 0, tol_nmse = 0;  // pass: |d| <= tol_abs + tol_rel*|ref| everywhere, nmse <= tol_nmse
     int64_t violations = 0;
     bool passed = false;
+    std::string tolerance;  // the named tolerance (model/core/tolerances.hpp), "" for ad-hoc bounds
 };
 
-// Compares `got` with `want` under an abs-or-rel + NMSE tolerance.
+// Compares `got` with `want` under an abs-or-rel + NMSE tolerance (the rules of the library's one
+// comparison: a NaN or infinity matches only the same value in the reference; shapes must match
+// up to leading 1s, a mismatch fails every element).
 ValidationRow compare_tensors(const std::string& name, const Tensor& got, const Tensor& want, double tol_abs,
                               double tol_rel, double tol_nmse);
 
@@ -30,3 +35,4 @@ std::vector<ValidationRow> validate_frame(Engine& engine, const std::string& ima
                                           const std::string& calib, int net_width, int net_height);
 
 }  // namespace offnet
+OFFNET_PUBLIC_END

@@ -1,3 +1,5 @@
+#include "model/net/engine_gpu.hpp"
+#include "model/net/validation_row.hpp"
 #include "model/blocks/conv_layer_check.hpp"
 
 #include <cstring>
@@ -25,7 +27,7 @@ Tensor padded_tokens(const Tensor& x, int c4) {
 }  // namespace
 
 ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const ConvLayerCheck& l, uint32_t seed) {
-    gpu::Gpu& g = engine.gpu();
+    gpu::Gpu& g = engine_gpu(engine);
     const Tensor& w = state.tensors.at(l.conv + ".weight");
     const int cout = static_cast<int>(w.shape[0]), cin = static_cast<int>(w.shape[1]), k = static_cast<int>(w.shape[2]);
     const int conv_h = l.input == LayerInput::Upsample2 ? 2 * l.in_h : l.input == LayerInput::Unpool2 ? l.conv_h : l.in_h;
@@ -86,12 +88,10 @@ ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const Con
     Tensor got({1, cout, oh, ow});
     for (int64_t p = 0; p < int64_t(oh) * ow; ++p)
         for (int c = 0; c < cout; ++c) got.data[c * int64_t(oh) * ow + p] = y.data[p * cout4 + c];
-    // fp32 sums of up to 9 * 2048 terms in another order, BatchNorm folded into the weights
-    // (one extra rounding each): 1e-4 abs-or-rel, 1e-3 where K > 4608.
-    const double tol = int64_t(cin) * k * k > 4608 ? 1e-3 : 1e-4;
+    const check::Tolerance& tol =
+        int64_t(cin) * k * k > 4608 ? tolerances::kCnnConvLayerLong : tolerances::kCnnConvLayer;
     const char* what = l.input == LayerInput::Upsample2 ? " (upsample, " : l.input == LayerInput::Unpool2 ? " (unpool, " : " (";
-    return compare_tensors(l.conv + what + (l.bn.empty() ? std::string("no BN") : "+" + l.bn) + ")", got, want, tol, tol,
-                           1e-9);
+    return validation_row(l.conv + what + (l.bn.empty() ? std::string("no BN") : "+" + l.bn) + ")", got, want, tol);
 }
 
 }  // namespace offnet::blocks

@@ -1,6 +1,6 @@
 #include "model/blocks/device_conv.hpp"
 
-#include "model/ref/ref_ops.hpp"
+#include "host/ops/gpu_ops.hpp"
 
 namespace offnet::blocks {
 
@@ -11,7 +11,7 @@ DeviceConv upload_conv(gpu::Gpu& g, const FoldedConv& f, const std::string& name
     d.kernel = static_cast<int>(f.weight.shape.at(2));
     d.cout = round_up4(d.real_cout);
     d.cin = round_up4(d.real_cin);
-    d.weight = gpu::upload(g, ref::conv_weight_to_gemm(pad_conv_channels(f.weight, d.cout, d.cin)), name + ".weight",
+    d.weight = gpu::upload(g, gpu::conv2d_gemm_weight_layout(pad_conv_channels(f.weight, d.cout, d.cin)), name + ".weight",
                            storage);
     d.bias = gpu::upload(g, pad_vector(f.bias, d.cout), name + ".bias", storage);
     return d;

@@ -7,6 +7,7 @@
 // (231 MB at 1280x704) are written in row chunks by the GEMM dispatcher (no binding past the
 // device's maxStorageBufferRange). Buffers by liveness: two block scratch buffers, the depth
 // block output, the fused map, the pooled maps of both streams, the decoder's block output.
+#include "model/net/engine_gpu.hpp"
 #include "host/gpu_tensor.hpp"
 #include "host/ops/gpu_ops.hpp"
 #include "model/blocks/conv_batchnorm.hpp"
@@ -30,7 +31,7 @@ public:
     Tensor forward(const Tensor& rgb, const Tensor& depth, ModelFeatures* features) override;
 
 private:
-    gpu::Gpu& g() { return engine_.gpu(); }
+    gpu::Gpu& g() { return engine_gpu(engine_); }
     gpu::GpuTensor act(int64_t floats, const std::string& name) {
         gpu::GpuTensor t = gpu::empty(g(), {floats}, name);
         bytes_ += t.buffer->size();

@@ -2,6 +2,7 @@
 // conv, the decoder's first convs reading the unpooled input, against the literal CPU layer),
 // then the whole network's logits, device against the CPU reference.
 #include "model/blocks/conv_layer_check.hpp"
+#include "model/net/validation_row.hpp"
 #include "model/fusenet/fusenet_arch.hpp"
 #include "model/fusenet/fusenet_models.hpp"
 
@@ -40,7 +41,7 @@ std::vector<ValidationRow> validate_layers(Engine& engine, const StateDict& stat
     const Tensor got = make_device_model(engine, state, width, height, {})->forward(rgb, depth);
     const Tensor want = make_cpu_model(state)->forward(rgb, depth);
     // The PyTorch parity bar of tests/test_fusenet.cpp.
-    rows.push_back(compare_tensors("network.logits", got, want, 1e-3, 0, 1e-8));
+    rows.push_back(validation_row("network.logits", got, want, tolerances::kCnnLogits));
     return rows;
 }
 

@@ -1,4 +1,5 @@
 // FramePipeline (GPU) and CpuFramePipeline (model/ref twin); see include/offnet/frame_pipeline.hpp.
+#include "model/net/engine_gpu.hpp"
 #include "offnet/frame_pipeline.hpp"
 
 #include <chrono>
@@ -61,7 +62,7 @@ struct FramePipeline::Impl {
     bool frame_prepares_rgb = false;
     int recordings = 0;
 
-    Impl(Engine& e, const FrameConfig& c) : engine(e), g(e.gpu()), cfg(c) {
+    Impl(Engine& e, const FrameConfig& c) : engine(e), g(engine_gpu(e)), cfg(c) {
         check_frame_config(cfg);
         const int64_t H = cfg.height, W = cfg.width;
         keys = gpu::empty(g, {H, W}, "frame.keys");

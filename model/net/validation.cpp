@@ -4,6 +4,8 @@
 #include <cmath>
 #include <random>
 
+#include "model/net/engine_gpu.hpp"
+#include "model/net/validation_row.hpp"
 #include "host/gpu_tensor.hpp"
 #include "host/ops/gpu_ops.hpp"
 #include "model/offnet/attention_fold.hpp"
@@ -18,32 +20,20 @@ namespace offnet {
 
 ValidationRow compare_tensors(const std::string& name, const Tensor& got, const Tensor& want, double tol_abs,
                               double tol_rel, double tol_nmse) {
-    ValidationRow r{name, 0, 0, 0, tol_abs, tol_rel, tol_nmse, 0, false};
-    if (got.numel() != want.numel()) {
-        r.violations = std::max<int64_t>(1, want.numel());
-        return r;
-    }
-    double e2 = 0, w2 = 0;
-    for (int64_t i = 0; i < want.numel(); ++i) {
-        const double a = got.data[i], b = want.data[i], d = std::fabs(a - b);
-        if (!(d <= tol_abs + tol_rel * std::fabs(b))) ++r.violations;  // NaN counts as a violation
-        r.max_abs = std::max(r.max_abs, std::isfinite(d) ? d : INFINITY);
-        if (std::fabs(b) > tol_abs) r.max_rel = std::max(r.max_rel, d / std::fabs(b));
-        e2 += std::isfinite(d) ? d * d : 1e30;
-        w2 += b * b;
-    }
-    r.nmse = w2 > 0 ? e2 / w2 : e2;
-    r.passed = r.violations == 0 && r.nmse <= tol_nmse;
+    return validation_row(name, got, want, check::Tolerance{tol_abs, tol_rel, tol_nmse});
+}
+
+ValidationRow validation_row(const std::string& name, const Tensor& got, const Tensor& want,
+                             const check::Tolerance& tol) {
+    const check::Comparison c = check::compare(got, want, tol);
+    ValidationRow r{name, c.max_abs, c.max_rel, c.nmse, tol.abs, tol.rel, tol.nmse, c.violations, c.passed(tol), tol.name};
     return r;
 }
 
 namespace {
 
-// Op tolerances (see tests/test_ops.cpp for the reasoning): fp32 sums of up to a few thousand
-// O(1) terms in another order than the double-accumulating CPU reference.
-constexpr double kGemmAbs = 2e-4, kGemmRel = 2e-4, kGemmNmse = 1e-10;
-constexpr double kNormAbs = 2e-5, kNormRel = 1e-4, kNormNmse = 1e-10;
-constexpr double kAttnAbs = 2e-5, kAttnRel = 1e-4, kAttnNmse = 1e-10;
+// Every row's tolerance is a named entry of model/core/tolerances.hpp (the op tests' bars).
+namespace tol = tolerances;
 
 struct LayerChecker {
     gpu::Gpu& g;
@@ -70,12 +60,12 @@ struct LayerChecker {
         const Tensor& b = w(weight_prefix + ".bias");
         Tensor x = rnd({m, W.shape[1]}), res = rnd({m, W.shape[0]});
         Tensor want = ref::linear(x, W, &b, residual ? &res : nullptr);
-        auto gx = gpu::upload(g, x, "x"), gw = gpu::upload(g, ref::transpose2d(W), "w"), gb = gpu::upload(g, b, "b");
+        auto gx = gpu::upload(g, x, "x"), gw = gpu::upload(g, gpu::linear_weight_layout(W), "w"), gb = gpu::upload(g, b, "b");
         auto gr = gpu::upload(g, res, "r");
         Tensor got = run({m, W.shape[0]}, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) {
             gpu::linear(s, gx, gw, &gb, residual ? &gr : nullptr, y);
         });
-        rows.push_back(compare_tensors(name, got, want, kGemmAbs, kGemmRel, kGemmNmse));
+        rows.push_back(validation_row(name, got, want, tol::kGemm));
     }
 
     void layernorm(const std::string& name, const std::string& prefix, int64_t m, float eps) {
@@ -84,7 +74,7 @@ struct LayerChecker {
         Tensor want = ref::layernorm(x, gm, bt, eps);
         auto gx = gpu::upload(g, x, "x"), gg = gpu::upload(g, gm, "g"), gb = gpu::upload(g, bt, "b");
         Tensor got = run(x.shape, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) { gpu::layernorm(s, gx, gg, gb, eps, y); });
-        rows.push_back(compare_tensors(name, got, want, kNormAbs, kNormRel, kNormNmse));
+        rows.push_back(validation_row(name, got, want, tol::kLayerNorm));
     }
 
     // Conv on tokens as the network runs it (implicit GEMM), vs the direct CPU conv.
@@ -97,10 +87,10 @@ struct LayerChecker {
         gpu::Conv2dShape sh{cin, in_h, in_w, cout, k, k, stride, stride, pad, pad, 1};
         sh.input_hwc = sh.output_hwc = true;
         if (!gpu::conv2d_gemm_supported(sh)) return;  // stage 1's 3-channel conv: checked by network.logits
-        auto gx = gpu::upload(g, ref::chw_to_tokens(x), "x"), gw = gpu::upload(g, ref::conv_weight_to_gemm(W), "w");
+        auto gx = gpu::upload(g, ref::chw_to_tokens(x), "x"), gw = gpu::upload(g, gpu::conv2d_gemm_weight_layout(W), "w");
         auto gb = gpu::upload(g, b, "b");
         Tensor got = run(want.shape, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) { gpu::conv2d_gemm(s, sh, gx, gw, gb, y); });
-        rows.push_back(compare_tensors(name, got, want, kGemmAbs, kGemmRel, kGemmNmse));
+        rows.push_back(validation_row(name, got, want, tol::kGemm));
     }
 
     void dwconv(const std::string& name, const std::string& prefix, int h, int wd) {
@@ -109,12 +99,12 @@ struct LayerChecker {
         const int c = static_cast<int>(W.shape[0]);
         Tensor x = rnd({1, c, h, wd});
         Tensor want = ref::chw_to_tokens(ref::gelu(ref::conv2d(x, W, &b, {1, 1, 1, 1, c})));
-        auto gx = gpu::upload(g, ref::chw_to_tokens(x), "x"), gw = gpu::upload(g, ref::dwconv_weight_to_taps(W), "w");
+        auto gx = gpu::upload(g, ref::chw_to_tokens(x), "x"), gw = gpu::upload(g, gpu::dwconv_vec4_weight_layout(W), "w");
         auto gb = gpu::upload(g, b, "b");
         Tensor got = run(want.shape, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) {
-            gpu::dwconv_vec4(s, gx, gw, gb, c, h, wd, 3, true, y);
+            gpu::dwconv_vec4(s, {c, h, wd, 3, true}, gx, gw, gb, y);
         });
-        rows.push_back(compare_tensors(name, got, want, 1e-5, 1e-5, 1e-11));
+        rows.push_back(validation_row(name, got, want, tol::kDwconv));
     }
 
     void attention(const std::string& name, int64_t n, int64_t m, int64_t c, int heads) {
@@ -123,7 +113,7 @@ struct LayerChecker {
         Tensor want = ref::attention(q, k, v, heads);
         auto gq = gpu::upload(g, q, "q"), gkv = gpu::upload(g, kv, "kv");
         Tensor got = run({n, c}, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) { gpu::attention(s, gq, gkv, heads, y); });
-        rows.push_back(compare_tensors(name, got, want, kAttnAbs, kAttnRel, kAttnNmse));
+        rows.push_back(validation_row(name, got, want, tol::kAttention));
     }
 
     // A folded single-head block (model/offnet/attention_fold.hpp) as the device runs it (kv linear
@@ -136,7 +126,7 @@ struct LayerChecker {
         Tensor want = ref::linear(ref::attention(q, k, v, 1), w(prefix + "attn.proj.weight"), &w(prefix + "attn.proj.bias"), &x);
         auto [fw, fb] = fold_attention(st, prefix, static_cast<int>(c));
         auto gt = gpu::upload(g, t, "t"), gr = gpu::upload(g, r, "r"), gx = gpu::upload(g, x, "x");
-        auto gfw = gpu::upload(g, ref::transpose2d(fw), "kvfold.w"), gfb = gpu::upload(g, fb, "kvfold.b");
+        auto gfw = gpu::upload(g, gpu::linear_weight_layout(fw), "kvfold.w"), gfb = gpu::upload(g, fb, "kvfold.b");
         auto gbp = gpu::upload(g, w(prefix + "attn.proj.bias"), "proj.b");
         auto gkv = gpu::empty(g, {m, 2 * c + 4}, "kvfold");
         Tensor got = run({n, c}, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) {
@@ -144,7 +134,7 @@ struct LayerChecker {
             gpu::AttentionFolded folded{gbp, gx};
             gpu::attention(s, gt, gkv, 1, y, &folded);
         });
-        rows.push_back(compare_tensors(name, got, want, kGemmAbs, kGemmRel, kGemmNmse));
+        rows.push_back(validation_row(name, got, want, tol::kGemm));
     }
 
     // The folded decoder's tail (gpu::decoder_head) with the checkpoint's prediction weights vs
@@ -153,7 +143,7 @@ struct LayerChecker {
         const Tensor& pw = w("head.linear_pred.weight");  // [classes, D, 1, 1]
         if (pw.shape[0] > 4) return;  // the device network refuses these itself
         const int64_t d = pw.shape[1];
-        const auto [pred, bias] = ref::prediction_to_columns4(pw, w("head.linear_pred.bias"));
+        const auto [pred, bias] = gpu::decoder_head_weight_layout(pw, w("head.linear_pred.bias"));
         Tensor z1 = rnd({int64_t(h) * wd, d});
         Tensor low[3];
         for (int i = 0; i < 3; ++i) low[i] = rnd({int64_t(low_h[i]) * low_w[i], d});
@@ -166,7 +156,7 @@ struct LayerChecker {
         Tensor got = run({int64_t(h) * wd, 4}, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) {
             gpu::decoder_head(s, gz, h, wd, glp, low_h, low_w, gp, gb, y);
         });
-        rows.push_back(compare_tensors(name, got, want, 1e-4, 1e-4, 1e-10));
+        rows.push_back(validation_row(name, got, want, tol::kDecoderHead));
     }
 };
 
@@ -180,7 +170,7 @@ std::vector<ValidationRow> validate_network(Engine& engine, const StateDict& sta
     NetConfig cfg = derive_net_config(state);
     validate_state_dict(state, cfg);
     std::vector<ValidationRow> rows;
-    LayerChecker lc{engine.gpu(), state, rows};
+    LayerChecker lc{engine_gpu(engine), state, rows};
     int h = height / 4, w = width / 4;
     for (int s = 1; s <= 4; ++s) {
         const int i = s - 1, c = cfg.dims[i], sr = cfg.sr_ratios[i];
@@ -227,7 +217,7 @@ std::vector<ValidationRow> validate_network(Engine& engine, const StateDict& sta
     GpuNetwork gnet(engine, state, width, height);
     CpuNetwork cnet(state);
     // Logits after ~20 layers: 1e-3 abs-or-rel, NMSE 1e-8 (the PyTorch parity bar of the tests).
-    rows.push_back(compare_tensors("network.logits", gnet.forward(rgb, sn), cnet.forward(rgb, sn), 1e-3, 1e-3, 1e-8));
+    rows.push_back(validation_row("network.logits", gnet.forward(rgb, sn), cnet.forward(rgb, sn), tol::kLogits));
     return rows;
 }
 
@@ -249,10 +239,10 @@ std::vector<ValidationRow> validate_frame(Engine& engine, const std::string& ima
     FrameResults c = CpuFramePipeline(cfg).run(in, true);
     std::vector<ValidationRow> rows;
     // SNE: the driver's atan/sin/cos vs libm: 1e-4 abs (the spec bar), NMSE 1e-8.
-    rows.push_back(compare_tensors("frame.normals", g.normals, c.normals, 1e-4, 0, 1e-8));
+    rows.push_back(validation_row("frame.normals", g.normals, c.normals, tol::kSneNormals));
     // uint8 resize reproduces OpenCV's fixed point: within 1/255; normals resize 1e-5.
-    rows.push_back(compare_tensors("frame.rgb", g.rgb, c.rgb, 1.0 / 255 + 1e-6, 0, 1e-6));
-    rows.push_back(compare_tensors("frame.sn", g.sn, c.sn, 1e-4, 0, 1e-8));
+    rows.push_back(validation_row("frame.rgb", g.rgb, c.rgb, tol::kRgbResize));
+    rows.push_back(validation_row("frame.sn", g.sn, c.sn, tol::kNormalsResize));
     return rows;
 }
 

@@ -11,7 +11,9 @@
 // the stage's own resolution, then upsampled and accumulated: no 1024-channel concat buffer and
 // ~29 GFLOP less at 1280x704. The CPU reference does it the literal way; parity tests compare.
 #include <cmath>
+#include <set>
 
+#include "model/net/engine_gpu.hpp"
 #include "host/gpu_tensor.hpp"
 #include "host/ops/gpu_ops.hpp"
 #include "model/offnet/attention_fold.hpp"
@@ -24,6 +26,21 @@ namespace offnet {
 namespace {
 constexpr float kEpsPatchAndSr = 1e-5f;
 constexpr float kEpsBlock = 1e-6f;
+
+// The device layout a weight is uploaded in: that of the op that reads it (host/ops/gpu_ops.hpp).
+enum class WeightLayout { AsStored, Linear, ConvGemm, ConvGemmPadTo4, DwconvTaps, DecoderHead };
+
+Tensor to_device_layout(const Tensor& t, WeightLayout layout) {
+    switch (layout) {
+        case WeightLayout::Linear: return gpu::linear_weight_layout(t);
+        case WeightLayout::ConvGemm: return gpu::conv2d_gemm_weight_layout(t);
+        case WeightLayout::ConvGemmPadTo4: return gpu::conv2d_gemm_weight_layout(t, 4);
+        case WeightLayout::DwconvTaps: return gpu::dwconv_vec4_weight_layout(t);
+        case WeightLayout::AsStored: return t;
+        case WeightLayout::DecoderHead: break;  // derived (decoder_head_weight_layout), never from an entry
+    }
+    throw Error("GPU network: no conversion to this device layout");
+}
 
 // Host-side folding of the decoder (see the file comment), in double.
 struct FoldedDecoder {
@@ -85,7 +102,11 @@ struct GpuNetwork::Impl {
     NetConfig config;
     ModelInfo info;
     int width, height;
-    std::map<std::string, gpu::GpuTensor> weights;
+    const StateDict& state;  // read while recording (the constructor's lifetime)
+    // Device weights by name, each in the layout of the op that reads it (WeightLayout), uploaded
+    // the first time a recorded op names it; `consumed` lists the checkpoint entries they came from.
+    std::map<std::string, std::pair<WeightLayout, gpu::GpuTensor>> weights;
+    std::set<std::string> consumed;
     std::vector<gpu::GpuTensor> activations;  // every buffer the recording uses, for accounting
     gpu::GpuTensor rgb, sn, logits_tokens;  // logits as [h4*w4, 4] tokens (classes 0, 1 + padding)
     gpu::GpuTensor image_tokens;  // rgb or sn as [H*W, 4] tokens
@@ -107,19 +128,33 @@ struct GpuNetwork::Impl {
     }
 
     Impl(Engine& e, const StateDict& st, int w, int h)
-        : engine(e), config(derive_net_config(st)), info(offnet_model_info(config, &st)), width(w), height(h) {}
+        : engine(e), config(derive_net_config(st)), info(offnet_model_info(config, &st)), width(w), height(h),
+          state(st) {}
 
-    gpu::Gpu& g() { return engine.gpu(); }
-    // Uploads a weight (already in its device layout) in the network's storage, counted in bytes.
-    void upload_weight(const std::string& name, const Tensor& device_layout) {
-        weights[name] = gpu::upload(g(), device_layout, name, storage);
-        bytes += weights[name].buffer->size();
+    gpu::Gpu& g() { return engine_gpu(engine); }
+    // Uploads a weight already in its device layout (the folded ones), counted in bytes.
+    void upload_weight(const std::string& name, const Tensor& device_layout, WeightLayout layout) {
+        require(!weights.count(name), "GPU network: weight '" + name + "' uploaded twice");
+        gpu::GpuTensor t = gpu::upload(g(), device_layout, name, storage);
+        bytes += t.buffer->size();
+        weights.emplace(name, std::make_pair(layout, std::move(t)));
     }
-    const gpu::GpuTensor& wt(const std::string& n) const {
-        auto it = weights.find(n);
-        require(it != weights.end(), "GPU network: no weight '" + n + "'");
-        return it->second;
+    // The checkpoint entry `name` in the layout of the op about to read it: converted and uploaded
+    // on first use; the same entry asked for in another layout is a wiring error.
+    const gpu::GpuTensor& wt(const std::string& name, WeightLayout layout = WeightLayout::AsStored) {
+        auto it = weights.find(name);
+        if (it == weights.end()) {
+            auto entry = state.tensors.find(name);
+            require(entry != state.tensors.end(), "GPU network: no weight '" + name + "'");
+            upload_weight(name, to_device_layout(entry->second, layout), layout);
+            consumed.insert(name);
+            it = weights.find(name);
+        }
+        require(it->second.first == layout, "GPU network: weight '" + name + "' read in two device layouts");
+        return it->second.second;
     }
+    const gpu::GpuTensor& linear_wt(const std::string& name) { return wt(name, WeightLayout::Linear); }
+    const gpu::GpuTensor& conv_gemm_wt(const std::string& name) { return wt(name, WeightLayout::ConvGemm); }
     // An activation in the network's storage (F32 forces float32: tensors that float32-only ops
     // read or write, and the inputs and logits).
     gpu::GpuTensor act(std::vector<int64_t> shape, const std::string& name, bool f32 = false) {
@@ -173,9 +208,11 @@ struct GpuNetwork::Impl {
         }
         gpu::Conv2dShape conv{in_c, in_h, in_w, c, k, k, st, st, k / 2, k / 2, 1};
         conv.input_hwc = conv.output_hwc = true;
-        gpu::conv2d_gemm(s, conv, *conv_in, wt(pe + ".proj.weight"), wt(pe + ".proj.bias"), b.t);
+        // The stage-1 images enter as 4-channel tokens (a zero channel): the weight gets a zero channel too.
+        const gpu::GpuTensor& pe_w = wt(pe + ".proj.weight", stage == 1 ? WeightLayout::ConvGemmPadTo4 : WeightLayout::ConvGemm);
+        gpu::conv2d_gemm(s, conv, *conv_in, pe_w, wt(pe + ".proj.bias"), b.t);
         op_done(s, pe + ".proj", 2.0 * conv.out_h() * conv.out_w() * c * k * k * in_c,
-                {conv_in, &wt(pe + ".proj.weight"), &wt(pe + ".proj.bias"), &b.t});
+                {conv_in, &pe_w, &wt(pe + ".proj.bias"), &b.t});
         gpu::layernorm(s, b.t, wt(pe + ".norm.weight"), wt(pe + ".norm.bias"), kEpsPatchAndSr, b.x);
         op_done(s, pe + ".norm", 0, {&b.t, &b.x});
         const double n = double(b.h) * b.w, m = sr > 1 ? double(b.h / sr) * (b.w / sr) : n;
@@ -186,15 +223,17 @@ struct GpuNetwork::Impl {
             op_done(s, p + "norm1", 0, {&b.x, &b.t});
             const bool folded = attention_foldable(config, stage);
             if (!folded) {
-                gpu::linear(s, b.t, wt(p + "attn.q.weight"), &wt(p + "attn.q.bias"), nullptr, b.q);
-                op_done(s, p + "attn.q", 2.0 * n * c * c, {&b.t, &wt(p + "attn.q.weight"), &b.q});
+                const gpu::GpuTensor& wq = linear_wt(p + "attn.q.weight");
+                gpu::linear(s, b.t, wq, &wt(p + "attn.q.bias"), nullptr, b.q);
+                op_done(s, p + "attn.q", 2.0 * n * c * c, {&b.t, &wq, &b.q});
             }
             const gpu::GpuTensor* src = &b.t;
             if (sr > 1) {
                 gpu::Conv2dShape red{c, b.h, b.w, c, sr, sr, sr, sr, 0, 0, 1};
                 red.input_hwc = red.output_hwc = true;
-                gpu::conv2d_gemm(s, red, b.t, wt(p + "attn.sr.weight"), wt(p + "attn.sr.bias"), b.reduced);
-                op_done(s, p + "attn.sr", 2.0 * m * c * sr * sr * c, {&b.t, &wt(p + "attn.sr.weight"), &b.reduced});
+                const gpu::GpuTensor& wsr = conv_gemm_wt(p + "attn.sr.weight");
+                gpu::conv2d_gemm(s, red, b.t, wsr, wt(p + "attn.sr.bias"), b.reduced);
+                op_done(s, p + "attn.sr", 2.0 * m * c * sr * sr * c, {&b.t, &wsr, &b.reduced});
                 gpu::layernorm(s, b.reduced, wt(p + "attn.norm.weight"), wt(p + "attn.norm.bias"), kEpsPatchAndSr,
                                b.reduced_norm);
                 op_done(s, p + "attn.norm", 0, {&b.reduced, &b.reduced_norm});
@@ -202,7 +241,7 @@ struct GpuNetwork::Impl {
             }
             if (folded) {
                 // q and proj folded into the kv linear (fold_attention); x + attention -> attn.
-                const gpu::GpuTensor& wkv = wt(p + "attn.kvfold.weight");
+                const gpu::GpuTensor& wkv = wt(p + "attn.kvfold.weight", WeightLayout::Linear);
                 gpu::linear(s, *src, wkv, &wt(p + "attn.kvfold.bias"), nullptr, b.kv);
                 op_done(s, p + "attn.kv", 2.0 * m * c * (2 * c + 4), {src, &wkv, &b.kv});
                 gpu::AttentionFolded epilogue{wt(p + "attn.proj.bias"), b.x};
@@ -210,25 +249,30 @@ struct GpuNetwork::Impl {
                 op_done(s, p + "attn.attention", 4.0 * n * m * c, {&b.t, &b.kv, &b.x, &b.attn});
                 std::swap(b.x, b.attn);
             } else {
-                gpu::linear(s, *src, wt(p + "attn.kv.weight"), &wt(p + "attn.kv.bias"), nullptr, b.kv);
-                op_done(s, p + "attn.kv", 2.0 * m * c * 2 * c, {src, &wt(p + "attn.kv.weight"), &b.kv});
+                const gpu::GpuTensor& wkv = linear_wt(p + "attn.kv.weight");
+                gpu::linear(s, *src, wkv, &wt(p + "attn.kv.bias"), nullptr, b.kv);
+                op_done(s, p + "attn.kv", 2.0 * m * c * 2 * c, {src, &wkv, &b.kv});
                 gpu::attention(s, b.q, b.kv, config.heads[i], b.attn);
                 op_done(s, p + "attn.attention", 4.0 * n * m * c, {&b.q, &b.kv, &b.attn});
                 // x += proj(attn): written to t, then t is the new x (swap roles to avoid aliasing).
-                gpu::linear(s, b.attn, wt(p + "attn.proj.weight"), &wt(p + "attn.proj.bias"), &b.x, b.t);
-                op_done(s, p + "attn.proj", 2.0 * n * c * c, {&b.attn, &wt(p + "attn.proj.weight"), &b.x, &b.t});
+                const gpu::GpuTensor& wproj = linear_wt(p + "attn.proj.weight");
+                gpu::linear(s, b.attn, wproj, &wt(p + "attn.proj.bias"), &b.x, b.t);
+                op_done(s, p + "attn.proj", 2.0 * n * c * c, {&b.attn, &wproj, &b.x, &b.t});
                 std::swap(b.x, b.t);
             }
             gpu::layernorm(s, b.x, wt(p + "norm2.weight"), wt(p + "norm2.bias"), kEpsBlock, b.t);
             op_done(s, p + "norm2", 0, {&b.x, &b.t});
-            gpu::linear(s, b.t, wt(p + "mlp.fc1.weight"), &wt(p + "mlp.fc1.bias"), nullptr, b.hidden);
-            op_done(s, p + "mlp.fc1", 2.0 * n * c * hidden4, {&b.t, &wt(p + "mlp.fc1.weight"), &b.hidden});
+            const gpu::GpuTensor& wfc1 = linear_wt(p + "mlp.fc1.weight");
+            gpu::linear(s, b.t, wfc1, &wt(p + "mlp.fc1.bias"), nullptr, b.hidden);
+            op_done(s, p + "mlp.fc1", 2.0 * n * c * hidden4, {&b.t, &wfc1, &b.hidden});
             const int hidden = c * config.mlp_ratio;
-            gpu::dwconv_vec4(s, b.hidden, wt(p + "mlp.dwconv.dwconv.weight"), wt(p + "mlp.dwconv.dwconv.bias"), hidden,
-                             b.h, b.w, 3, true, b.hidden_act);
+            gpu::dwconv_vec4(s, {hidden, b.h, b.w, 3, /*gelu=*/true}, b.hidden,
+                             wt(p + "mlp.dwconv.dwconv.weight", WeightLayout::DwconvTaps), wt(p + "mlp.dwconv.dwconv.bias"),
+                             b.hidden_act);
             op_done(s, p + "mlp.dwconv_gelu", 2.0 * n * hidden4 * 9, {&b.hidden, &b.hidden_act});
-            gpu::linear(s, b.hidden_act, wt(p + "mlp.fc2.weight"), &wt(p + "mlp.fc2.bias"), &b.x, b.t);
-            op_done(s, p + "mlp.fc2", 2.0 * n * hidden4 * c, {&b.hidden_act, &wt(p + "mlp.fc2.weight"), &b.x, &b.t});
+            const gpu::GpuTensor& wfc2 = linear_wt(p + "mlp.fc2.weight");
+            gpu::linear(s, b.hidden_act, wfc2, &wt(p + "mlp.fc2.bias"), &b.x, b.t);
+            op_done(s, p + "mlp.fc2", 2.0 * n * hidden4 * c, {&b.hidden_act, &wfc2, &b.x, &b.t});
             std::swap(b.x, b.t);
         }
         const std::string stage_norm = "norm" + std::to_string(stage);
@@ -265,7 +309,7 @@ struct GpuNetwork::Impl {
         record_stage(s, 1, sn, 3, height, width, false, s1, x_sn);
         s.mark("stage1_sn");
         gpu::elementwise(s, gpu::Elementwise::Add, x_rgb, &x_sn, sum);
-        gpu::linear(s, sum, wt("cam.fc.weight"), &wt("cam.fc.bias"), nullptr, f);
+        gpu::linear(s, sum, linear_wt("cam.fc.weight"), &wt("cam.fc.bias"), nullptr, f);
         gpu::cam_fusion(s, x_rgb, x_sn, f, c[0], stage2_in);
         s.mark("fusion");
         const gpu::GpuTensor* prev = &stage2_in;
@@ -280,14 +324,15 @@ struct GpuNetwork::Impl {
         // stage's own; then one pass: logits = relu(z1 + up(l2) + up(l3) + up(l4)) pred + bias
         // (decoder_head: z is never stored). Logits padded to 4 columns (texel-friendly);
         // forward() picks the 2 classes out and lays them out as 1 x 2 x h4 x w4.
-        gpu::linear(s, c[0], wt("decoder.A1"), &wt("decoder.a1"), nullptr, z);
+        gpu::linear(s, c[0], wt("decoder.A1", WeightLayout::Linear), &wt("decoder.a1"), nullptr, z);
         for (int i = 1; i < 4; ++i) {
             const std::string k = std::to_string(i + 1);
-            gpu::linear(s, c[i], wt("decoder.A" + k), &wt("decoder.a" + k), nullptr, lowres[i]);
+            gpu::linear(s, c[i], wt("decoder.A" + k, WeightLayout::Linear), &wt("decoder.a" + k), nullptr, lowres[i]);
         }
         const gpu::GpuTensor* low[3] = {&lowres[1], &lowres[2], &lowres[3]};
         const int low_h[3] = {hh[1], hh[2], hh[3]}, low_w[3] = {ww[1], ww[2], ww[3]};
-        gpu::decoder_head(s, z, h4, w4, low, low_h, low_w, wt("decoder.pred"), wt("decoder.pred_bias"), logits_tokens);
+        gpu::decoder_head(s, z, h4, w4, low, low_h, low_w, wt("decoder.pred", WeightLayout::DecoderHead),
+                          wt("decoder.pred_bias", WeightLayout::DecoderHead), logits_tokens);
         double dec = 2.0 * n1 * config.dims[0] * config.decoder_dim + 2.0 * n1 * config.decoder_dim * config.num_classes;
         for (int i = 1; i < 4; ++i) dec += 2.0 * hh[i] * ww[i] * config.dims[i] * config.decoder_dim;
         flops["decoder"] += dec;
@@ -306,7 +351,7 @@ GpuNetwork::GpuNetwork(Engine& engine, const StateDict& state, int width, int he
     : impl_(std::make_unique<Impl>(engine, state, width, height)) {
     impl_->profile = options.profile;
     if (options.fp16_storage) {
-        require(engine.gpu().ctx.supports_uniform_texel_format(VK_FORMAT_R16G16B16A16_SFLOAT),
+        require(engine_gpu(engine).ctx.supports_uniform_texel_format(VK_FORMAT_R16G16B16A16_SFLOAT),
                 "fp16 storage: device '" + engine.device().name + "' cannot read RGBA16F texel buffers");
         impl_->storage = gpu::Storage::F16;
     }
@@ -314,58 +359,37 @@ GpuNetwork::GpuNetwork(Engine& engine, const StateDict& state, int width, int he
     require(width >= 32 && height >= 32 && width % 32 == 0 && height % 32 == 0,
             "network size " + std::to_string(width) + "x" + std::to_string(height) +
                 " is not a multiple of 32 in both dimensions (e.g. 1280x704)");
-    for (const auto& [name, t] : state.tensors) {
-        if (is_ignored_entry(name) || name.rfind("head.linear_c", 0) == 0 || name.rfind("head.linear_fuse", 0) == 0 ||
-            name.rfind("head.linear_pred", 0) == 0)
-            continue;  // decoder linears and fusion are uploaded folded, the prediction as decoder.pred
-        if (folded_away(impl_->config, name)) continue;  // in attn.kvfold (below)
-        // Linear weights live transposed ([in, out]) on the device; conv weights as PyTorch has them.
-        // Convs on token maps with Cin % 4 == 0 run as implicit GEMMs and want [(ky,kx,ci), Cout].
-        const bool is_linear = t.rank() == 2;
-        const bool is_gemm_conv = t.rank() == 4 && t.shape[1] % 4 == 0 && t.shape[2] > 1 &&
-                                  (name.rfind("patch_embed", 0) == 0 || name.find("attn.sr.weight") != std::string::npos);
-        const bool is_dwconv = name.find("mlp.dwconv.dwconv.weight") != std::string::npos;
-        if (name == "patch_embed1.proj.weight") {
-            // The 3-channel images enter as 4-channel tokens (a zero channel), so this conv too
-            // runs as an implicit GEMM: pad the weight with a zero input channel.
-            Tensor padded({t.shape[0], 4, t.shape[2], t.shape[3]});
-            const int64_t taps = t.shape[2] * t.shape[3];
-            for (int64_t o = 0; o < t.shape[0]; ++o)
-                for (int64_t c = 0; c < 3; ++c)
-                    for (int64_t k = 0; k < taps; ++k) padded.data[(o * 4 + c) * taps + k] = t.data[(o * 3 + c) * taps + k];
-            impl_->upload_weight(name, ref::conv_weight_to_gemm(padded));
-            continue;
-        }
-        const Tensor device_layout = is_linear      ? ref::transpose2d(t)
-                                     : is_gemm_conv ? ref::conv_weight_to_gemm(t)
-                                     : is_dwconv    ? ref::dwconv_weight_to_taps(t)
-                                                    : t;
-        impl_->upload_weight(name, device_layout);
-    }
+    // Derived weights, uploaded before recording: the folded decoder and attention blocks.
     FoldedDecoder fd = fold_decoder(state, impl_->config);
     {
-        // Prediction weight [2, 256, 1, 1] -> decoder_head's layout [256, 4] (columns 2, 3 zero;
-        // more than 4 classes is an error there).
-        const auto [w, b] = ref::prediction_to_columns4(state.tensors.at("head.linear_pred.weight"),
-                                                        state.tensors.at("head.linear_pred.bias"));
-        impl_->upload_weight("decoder.pred", w);
-        impl_->upload_weight("decoder.pred_bias", b);
+        const gpu::DecoderHeadWeights head = gpu::decoder_head_weight_layout(
+            state.tensors.at("head.linear_pred.weight"), state.tensors.at("head.linear_pred.bias"));
+        impl_->upload_weight("decoder.pred", head.pred, WeightLayout::DecoderHead);
+        impl_->upload_weight("decoder.pred_bias", head.pred_bias, WeightLayout::DecoderHead);
     }
     for (int i = 0; i < 4; ++i) {
         const std::string k = std::to_string(i + 1);
-        impl_->upload_weight("decoder.A" + k, ref::transpose2d(fd.weight[i]));
-        impl_->upload_weight("decoder.a" + k, fd.bias[i]);
+        impl_->upload_weight("decoder.A" + k, gpu::linear_weight_layout(fd.weight[i]), WeightLayout::Linear);
+        impl_->upload_weight("decoder.a" + k, fd.bias[i], WeightLayout::AsStored);
     }
     for (int stage = 1; stage <= 4; ++stage) {
         if (!attention_foldable(impl_->config, stage)) continue;
         for (int j = 0; j < impl_->config.depths[stage - 1]; ++j) {
             const std::string p = "block" + std::to_string(stage) + "." + std::to_string(j) + ".";
             auto [w, b] = fold_attention(state, p, impl_->config.dims[stage - 1]);
-            impl_->upload_weight(p + "attn.kvfold.weight", ref::transpose2d(w));
-            impl_->upload_weight(p + "attn.kvfold.bias", b);
+            impl_->upload_weight(p + "attn.kvfold.weight", gpu::linear_weight_layout(w), WeightLayout::Linear);
+            impl_->upload_weight(p + "attn.kvfold.bias", b, WeightLayout::AsStored);
         }
     }
+    // Every other checkpoint entry is uploaded when the recording's ops name it, in their layout.
     impl_->record();
+    for (const auto& entry : state.tensors) {
+        const std::string& name = entry.first;
+        const bool folded = name.rfind("head.linear_c", 0) == 0 || name.rfind("head.linear_fuse", 0) == 0 ||
+                            name.rfind("head.linear_pred", 0) == 0 || folded_away(impl_->config, name);
+        require(is_ignored_entry(name) || folded || impl_->consumed.count(name),
+                "GPU network: checkpoint entry '" + name + "' is read by no op (wiring error)");
+    }
 }
 
 GpuNetwork::~GpuNetwork() = default;

@@ -61,15 +61,7 @@ Tensor attention(const Tensor& q, const Tensor& k, const Tensor& v, int heads);
 std::pair<Tensor, Tensor> split_kv(const Tensor& kv);
 // Token layout helpers: [1,C,H,W] <-> [H*W, C].
 Tensor chw_to_tokens(const Tensor& x);
-// Conv weight [Cout, Cin, KH, KW] -> GEMM layout [(ky, kx, ci), Cout] (device layout of
-// conv2d_gemm weights).
-Tensor conv_weight_to_gemm(const Tensor& w);
-// Prediction 1x1 conv weight [classes, D, 1, 1] and bias [classes] (classes <= 4) -> the device
-// layout of decoder_head: [D, 4] (classes in columns, the rest zero) and [4].
-std::pair<Tensor, Tensor> prediction_to_columns4(const Tensor& w, const Tensor& b);
-// Depthwise weight [C, 1, K, K] -> taps layout [(ky, kx), C] (device layout of dwconv_vec4).
-Tensor dwconv_weight_to_taps(const Tensor& w);
-// [R, C] -> [C, R] (device layout of linear weights).
+// [R, C] -> [C, R]. (Device weight layouts belong to the GPU ops: host/ops/gpu_ops.hpp.)
 Tensor transpose2d(const Tensor& x);
 Tensor tokens_to_chw(const Tensor& tokens, int h, int w);
 

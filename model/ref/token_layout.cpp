@@ -42,37 +42,4 @@ Tensor transpose2d(const Tensor& x) {
     return t;
 }
 
-Tensor conv_weight_to_gemm(const Tensor& w) {
-    require(w.rank() == 4, "conv_weight_to_gemm: weight must be [Cout, Cin, KH, KW], got " + w.shape_str());
-    const int64_t co = w.shape[0], ci = w.shape[1], kh = w.shape[2], kw = w.shape[3];
-    Tensor g({kh * kw * ci, co});
-    for (int64_t o = 0; o < co; ++o)
-        for (int64_t c = 0; c < ci; ++c)
-            for (int64_t y = 0; y < kh; ++y)
-                for (int64_t x = 0; x < kw; ++x) g.data[((y * kw + x) * ci + c) * co + o] = w.data[((o * ci + c) * kh + y) * kw + x];
-    return g;
-}
-
-Tensor dwconv_weight_to_taps(const Tensor& w) {
-    require(w.rank() == 4 && w.shape[1] == 1, "dwconv_weight_to_taps: weight must be [C, 1, K, K], got " + w.shape_str());
-    const int64_t c = w.shape[0], taps = w.shape[2] * w.shape[3];
-    Tensor t({taps, c});
-    for (int64_t ch = 0; ch < c; ++ch)
-        for (int64_t k = 0; k < taps; ++k) t.data[k * c + ch] = w.data[ch * taps + k];
-    return t;
-}
-
-std::pair<Tensor, Tensor> prediction_to_columns4(const Tensor& w, const Tensor& b) {
-    require(w.rank() == 4 && w.shape[2] == 1 && w.shape[3] == 1 && b.numel() == w.shape[0],
-            "prediction_to_columns4: weight must be [classes, D, 1, 1] with [classes] bias, got " + w.shape_str());
-    const int64_t classes = w.shape[0], d = w.shape[1];
-    require(classes <= 4, "prediction_to_columns4: at most 4 classes supported, got " + std::to_string(classes));
-    Tensor cols({d, 4}), bias({4});
-    for (int64_t c = 0; c < classes; ++c) {
-        bias.data[c] = b.data[c];
-        for (int64_t k = 0; k < d; ++k) cols.data[k * 4 + c] = w.data[c * d + k];
-    }
-    return {cols, bias};
-}
-
 }  // namespace offnet::ref

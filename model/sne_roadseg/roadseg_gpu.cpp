@@ -16,6 +16,7 @@
 // decoder's intermediate conv.
 #include <algorithm>
 
+#include "model/net/engine_gpu.hpp"
 #include "host/gpu_tensor.hpp"
 #include "host/ops/gpu_ops.hpp"
 #include "model/blocks/conv_batchnorm.hpp"
@@ -45,7 +46,7 @@ public:
     Tensor forward(const Tensor& rgb, const Tensor& second, ModelFeatures* features) override;
 
 private:
-    gpu::Gpu& g() { return engine_.gpu(); }
+    gpu::Gpu& g() { return engine_gpu(engine_); }
     gpu::GpuTensor act(int64_t floats, const std::string& name, bool f32 = false) {
         gpu::GpuTensor t = gpu::empty(g(), {floats}, name, f32 ? gpu::Storage::F32 : storage_);
         bytes_ += t.buffer->size();

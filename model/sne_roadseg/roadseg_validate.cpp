@@ -2,6 +2,7 @@
 // device's folded conv against the literal CPU layer, real weights, random input of the real
 // shape), then the whole network's logits, device against the CPU reference.
 #include "model/blocks/conv_layer_check.hpp"
+#include "model/net/validation_row.hpp"
 #include "model/sne_roadseg/roadseg_arch.hpp"
 #include "model/sne_roadseg/roadseg_models.hpp"
 
@@ -32,7 +33,7 @@ std::vector<ValidationRow> validate_layers(Engine& engine, const StateDict& stat
     const Tensor got = make_device_model(engine, state, width, height, {})->forward(rgb, second);
     const Tensor want = make_cpu_model(state)->forward(rgb, second);
     // The PyTorch parity bar of tests/test_sne_roadseg.cpp.
-    rows.push_back(compare_tensors("network.logits", got, want, 1e-3, 0, 1e-8));
+    rows.push_back(validation_row("network.logits", got, want, tolerances::kCnnLogits));
     return rows;
 }
 

@@ -16,6 +16,8 @@
 // fail the run if any binding exceeds the device's limits).
 #include <gtest/gtest.h>
 
+#include "support/golden_skip.hpp"
+
 #include "support/golden.hpp"
 #include "support/model_parity.hpp"
 
@@ -36,13 +38,13 @@ test::ModelParityBar fusenet_full_bar() {
 }  // namespace
 
 TEST(FuseNetFull, At1280x704Cpu) {
-    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    if (!test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3-torch missing";
     const std::string dir = golden();
     test::check_model_against_torch(dir + "/../weights.pth", dir, true, false, fusenet_full_bar());
 }
 
 TEST(FuseNetFull, At1280x704Gpu) {
-    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    if (!test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3-torch missing";
     const std::string dir = golden();
     test::check_model_against_torch(dir + "/../weights_legacy.pth", dir, false, true, fusenet_full_bar());
 }

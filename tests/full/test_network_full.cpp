@@ -5,6 +5,8 @@
 // dispatcher would throw) and that device memory stays under 2 GiB.
 #include <gtest/gtest.h>
 
+#include "support/golden_skip.hpp"
+
 #include "offnet/network.hpp"
 #include "support/golden.hpp"
 #include "support/network_parity.hpp"
@@ -12,21 +14,21 @@
 using namespace offnet;
 
 namespace {
-const test::Tolerance kNetTol{1e-3, 1e-3, 1e-8};
+const test::Tolerance& kNetTol = offnet::tolerances::kLogits;
 }
 
 TEST(NetworkFull, B2At1280x704Cpu) {
-    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    if (!test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3-torch missing";
     test::check_network_against_torch(test::net_golden("b2", 1280, 704, 3), true, false, kNetTol, 0.9999);
 }
 
 TEST(NetworkFull, B2At1280x704Gpu) {
-    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    if (!test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3-torch missing";
     test::check_network_against_torch(test::net_golden("b2", 1280, 704, 3), false, true, kNetTol, 0.9999);
 }
 
 TEST(NetworkFull, B2At1280x704GpuFp16Storage) {
-    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    if (!test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3-torch missing";
     GpuNetworkOptions fp16;
     fp16.fp16_storage = true;
     test::check_network_against_torch(test::net_golden("b2", 1280, 704, 3), false, true, test::kFp16StorageTol,

@@ -7,6 +7,8 @@
 // limits (the 288 MB level-1 concat is written in row chunks).
 #include <gtest/gtest.h>
 
+#include "support/golden_skip.hpp"
+
 #include "support/golden.hpp"
 #include "support/model_parity.hpp"
 
@@ -19,13 +21,13 @@ std::string golden() { return test::roadseg_golden("sne", 0, "1280x704", false) 
 }  // namespace
 
 TEST(SneRoadSegFull, At1280x704Cpu) {
-    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    if (!test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3-torch missing";
     const std::string dir = golden();
     test::check_model_against_torch(dir + "/../weights.pth", dir, true, false, test::full_size_bar());
 }
 
 TEST(SneRoadSegFull, At1280x704Gpu) {
-    if (!test::python_torch_available()) GTEST_SKIP() << "python3-torch missing";
+    if (!test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3-torch missing";
     const std::string dir = golden();
     test::check_model_against_torch(dir + "/../weights_legacy.pth", dir, false, true, test::full_size_bar());
 }

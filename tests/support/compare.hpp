@@ -1,9 +1,12 @@
-// The op comparison harness: compares a GPU (or candidate) tensor with a reference tensor and
-// reports max abs error, max rel error and NMSE against stated tolerances.
+// The tests' view of the checking module: compare a GPU (or candidate) tensor with a reference
+// tensor (max abs error, max rel error, NMSE against a stated tolerance), and the test device.
 #pragma once
+#include "support/golden_skip.hpp"
 #include <string>
 
 #include "host/gpu_tensor.hpp"
+#include "model/core/tensor_check.hpp"
+#include "model/core/tolerances.hpp"
 #include "offnet/tensor.hpp"
 
 namespace offnet {
@@ -12,21 +15,11 @@ class Engine;
 
 namespace offnet::test {
 
-struct Tolerance {
-    double abs = 1e-5;   // |a - b| <= abs + rel * |b| must hold for every element ("abs-or-rel")
-    double rel = 1e-4;
-    double nmse = 1e-9;  // sum (a-b)^2 / sum b^2
-};
-
-struct Comparison {
-    double max_abs = 0, max_rel = 0, nmse = 0;
-    int64_t worst_index = -1, violations = 0, count = 0;
-    bool shape_ok = true;
-    bool passed(const Tolerance& t) const { return shape_ok && violations == 0 && nmse <= t.nmse; }
-    std::string summary() const;
-};
-
-Comparison compare(const Tensor& got, const Tensor& want, const Tolerance& tol);
+// One comparison for every check (model/core/tensor_check.hpp: abs-or-rel per element, NMSE,
+// the NaN rule, a real shape check); named tolerances in model/core/tolerances.hpp.
+using check::compare;
+using check::Comparison;
+using check::Tolerance;
 
 // The process-wide device used by tests (lavapipe in CI; OFFNET_TEST_DEVICE selects another),
 // validation layers on.
@@ -35,9 +28,14 @@ Engine& test_engine();
 
 }  // namespace offnet::test
 
-// gtest assertion: EXPECT_CLOSE(got, want, tol) prints the figures on failure and on success.
+// gtest assertion: EXPECT_CLOSE(got, want, tol) fails with the figures, the tolerance and its
+// reason when the comparison does not pass (and prints nothing when it does).
 #define EXPECT_CLOSE(got, want, tol)                                                                \
     do {                                                                                            \
-        auto offnet_cmp_ = ::offnet::test::compare((got), (want), (tol));                           \
-        EXPECT_TRUE(offnet_cmp_.passed(tol)) << offnet_cmp_.summary();                              \
+        const ::offnet::check::Tolerance& offnet_tol_ = (tol);                                      \
+        auto offnet_cmp_ = ::offnet::check::compare((got), (want), offnet_tol_);                    \
+        EXPECT_TRUE(offnet_cmp_.passed(offnet_tol_))                                                \
+            << offnet_cmp_.summary() << " (tolerance " << offnet_tol_.name << ": abs "              \
+            << offnet_tol_.abs << " rel " << offnet_tol_.rel << " nmse " << offnet_tol_.nmse << "; " \
+            << offnet_tol_.reason << ")";                                                           \
     } while (0)

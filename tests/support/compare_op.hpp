@@ -4,12 +4,15 @@
 #pragma once
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <functional>
 #include <initializer_list>
 #include <string>
 #include <vector>
 
+#include "host/vk/command_sequence.hpp"
+#include "model/core/half_float.hpp"
 #include "support/compare.hpp"
 
 namespace offnet::test {
@@ -40,6 +43,59 @@ inline std::string name_of(const char* op, std::initializer_list<int64_t> dims) 
     std::string s = op;
     for (auto d : dims) s += "_" + std::to_string(d);
     return s;
+}
+
+// One op checked in every storage kind it runs in, the way ncnn's layer test loops over its
+// options: the harness uploads the inputs in the kind under test, the op records into `seq` and
+// returns its output, made with output(). F32: raw inputs, the op's fp32 tolerance. F16: the
+// inputs rounded to binary16 on both sides (so they upload exactly), the output stored as binary16
+// (checked: 2 bytes a value) and held to tolerances::kFp16Op or the fp32 bar, whichever is wider.
+struct OpRun {
+    gpu::Gpu& g;
+    gpu::Storage storage;
+    vk::CommandSequence& seq;
+    std::vector<gpu::GpuTensor> keep;  // alive until the sequence has run
+    gpu::GpuTensor input(const Tensor& t, const std::string& name) {
+        keep.push_back(gpu::upload(g, t, name, storage));
+        return keep.back();
+    }
+    gpu::GpuTensor output(std::vector<int64_t> shape, const std::string& name) {
+        keep.push_back(gpu::empty(g, std::move(shape), name, storage));
+        return keep.back();
+    }
+};
+using StorageOp = std::function<gpu::GpuTensor(OpRun&, const Inputs&)>;
+
+inline const char* storage_name(gpu::Storage s) { return s == gpu::Storage::F16 ? "fp16" : "fp32"; }
+
+inline void check_op_storages(const std::string& what, const Inputs& raw, const CpuOp& cpu, const StorageOp& op,
+                              const Tolerance& fp32_tol,
+                              std::initializer_list<gpu::Storage> storages = {gpu::Storage::F32, gpu::Storage::F16}) {
+    gpu::Gpu& g = test_gpu();
+    for (gpu::Storage storage : storages) {
+        SCOPED_TRACE(what + " [" + storage_name(storage) + " storage]");
+        const bool f16 = storage == gpu::Storage::F16;
+        Inputs inputs;
+        for (const Tensor& t : raw) inputs.push_back(f16 ? gpu::round_to_half(t) : t);
+        Tolerance tol = fp32_tol;
+        if (f16) {
+            const Tolerance& h = tolerances::kFp16Op;
+            tol = Tolerance{std::max(h.abs, fp32_tol.abs), std::max(h.rel, fp32_tol.rel), std::max(h.nmse, fp32_tol.nmse),
+                            h.name, h.reason};
+        }
+        const Tensor want = cpu(inputs);
+        vk::CommandSequence seq(g.ctx, g.pipelines);
+        OpRun run{g, storage, seq, {}};
+        seq.begin();
+        const gpu::GpuTensor out = op(run, inputs);
+        seq.end();
+        seq.submit_and_wait();
+        ASSERT_EQ(out.half(), f16) << "the op's output is not stored in the storage under test";
+        if (f16) {
+            EXPECT_EQ(out.buffer->size(), VkDeviceSize(out.numel()) * 2) << "fp16 tensors take 2 bytes per value";
+        }
+        EXPECT_CLOSE(gpu::download(out), want, tol);
+    }
 }
 
 // Runs `record` on the test GPU and downloads `out`.

@@ -15,7 +15,7 @@ namespace offnet::test {
 // 3.5e-3, NMSE 1.4e-6; c1..c4 max abs <= 1.1e-2, NMSE <= 3.9e-6; argmax 100%. The bar keeps ~3x (abs) and ~13x (NMSE) over that: abs-or-rel 3e-2, NMSE 5e-5
 // (an SNR of 43 dB), argmax agreement >= 99% (a pixel whose two logits are within the error
 // may flip). fp32 stays the default, held to kNetTol.
-inline const Tolerance kFp16StorageTol{3e-2, 3e-2, 5e-5};
+inline const Tolerance& kFp16StorageTol = offnet::tolerances::kFp16Network;
 inline constexpr double kFp16StorageArgmax = 0.99;
 
 // Fraction of pixels whose argmax class (tie -> class 0) agrees between two 1x2xhxw logit maps.

@@ -8,6 +8,7 @@
 #include <memory>
 #include <mutex>
 
+#include "model/net/engine_gpu.hpp"
 #include "host/vk/context.hpp"
 #include "offnet/network.hpp"
 #include "support/compare.hpp"
@@ -33,7 +34,7 @@ Engine& test_engine() {
     return *engine;
 }
 
-gpu::Gpu& test_gpu() { return test_engine().gpu(); }
+gpu::Gpu& test_gpu() { return engine_gpu(test_engine()); }
 
 }  // namespace offnet::test
 

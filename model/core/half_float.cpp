@@ -1,4 +1,4 @@
-#include "host/half_float.hpp"
+#include "model/core/half_float.hpp"
 
 #include <cstring>
 
