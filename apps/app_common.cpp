@@ -46,7 +46,8 @@ KernelTuning kernel_tuning_from_environment() {
         t.attention_queries = static_cast<uint32_t>(q);
     }
     if (const char* v = std::getenv("OFFNET_PERTURB"); v && *v) {
-        if (std::string(v) != "linear") throw UsageError(std::string("OFFNET_PERTURB='") + v + "': the only one is 'linear'");
+        if (std::string(v) != "linear")
+            throw UsageError(std::string("OFFNET_PERTURB='") + v + "': the only one is 'linear'");
         t.perturb = v;
     }
     return t;

@@ -41,7 +41,8 @@ Args::Args(const std::string& command, int argc, char** argv, const std::vector<
     }
     if (!help_)
         for (const auto& s : specs)
-            if (s.required && !values_.count(s.name)) throw UsageError(std::string("missing required flag --") + s.name);
+            if (s.required && !values_.count(s.name))
+                throw UsageError(std::string("missing required flag --") + s.name);
 }
 
 std::string Args::get(const std::string& flag, const std::string& fallback) const {
@@ -64,7 +65,8 @@ int Args::get_int(const std::string& flag, int fallback) const {
 int Args::get_int(const std::string& flag, int fallback, int lo, int hi) const {
     const int v = get_int(flag, fallback);
     if (v < lo || v > hi)
-        throw UsageError("flag --" + flag + " " + get(flag) + ": expected " + std::to_string(lo) + ".." + std::to_string(hi));
+        throw UsageError("flag --" + flag + " " + get(flag) + ": expected " + std::to_string(lo) + ".." +
+                         std::to_string(hi));
     return v;
 }
 
@@ -108,7 +110,8 @@ const Command* find_command(const std::string& name) {
 
 void print_main_help(FILE* out) {
     std::fprintf(out,
-                 "offnet - off-road freespace detection (OFF-Net, SNE-RoadSeg, FuseNet) on any Vulkan device (GPU or lavapipe)\n\n"
+                 "offnet - off-road freespace detection (OFF-Net, SNE-RoadSeg, FuseNet) on any Vulkan device (GPU or "
+                 "lavapipe)\n\n"
                  "usage: offnet <subcommand> [flags]   (offnet <subcommand> --help for its flags)\n\nsubcommands:\n");
     for (const auto& c : commands()) std::fprintf(out, "  %-10s %s\n", c.name, c.summary);
     std::fprintf(out,

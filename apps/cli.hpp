@@ -15,8 +15,8 @@ public:
 };
 
 struct FlagSpec {
-    const char* name;      // without the leading --
-    const char* value;     // value placeholder, nullptr for a boolean switch
+    const char* name;   // without the leading --
+    const char* value;  // value placeholder, nullptr for a boolean switch
     const char* help;
     bool required = false;
 };
@@ -44,8 +44,8 @@ private:
 struct Command {
     const char* name;
     const char* summary;
-    const char* usage;       // synopsis after "offnet NAME"
-    const char* description; // longer text for --help
+    const char* usage;        // synopsis after "offnet NAME"
+    const char* description;  // longer text for --help
     std::vector<FlagSpec> flags;
     int (*run)(const Args&);
 };

@@ -165,18 +165,20 @@ int run_bench(const Args& args) {
     const int rounds = args.get_int("rounds", 3, 1, 100000);
     const int torch_rounds = args.get_int("torch-rounds", 2, 1, 100000);  // checked before any work
     if (args.has("sensor-only")) {
-        if (wants_cpu(args)) throw UsageError("--sensor-only times the device's sensor pipeline: not with --device cpu");
+        if (wants_cpu(args))
+            throw UsageError("--sensor-only times the device's sensor pipeline: not with --device cpu");
         if (args.has("fp16-storage")) throw UsageError("--sensor-only runs no network: --fp16-storage does not apply");
         Engine engine(device_options(args));
         const SensorTimes t = sensor_pipeline_ms(engine, w, h, rounds, true);
-        std::printf("offnet bench --sensor-only on %s, %d round(s) after a warm-up (1280x720 ORFD frame -> rgb/sn at "
-                    "%dx%d)\n  from dense depth:      %10.1f ms median\n  from a %zu-point LiDAR scan: %.1f ms median\n",
-                    engine.device().name.c_str(), rounds, w, h, t.dense_ms, t.points, t.lidar_ms);
+        std::printf(
+            "offnet bench --sensor-only on %s, %d round(s) after a warm-up (1280x720 ORFD frame -> rgb/sn at "
+            "%dx%d)\n  from dense depth:      %10.1f ms median\n  from a %zu-point LiDAR scan: %.1f ms median\n",
+            engine.device().name.c_str(), rounds, w, h, t.dense_ms, t.points, t.lidar_ms);
         if (args.has("json")) {
             std::ostringstream f;
             f << "{\"device\": \"" << engine.device().name << "\", \"rounds\": " << rounds << ", \"width\": " << w
-              << ", \"height\": " << h << ", \"sensor_dense_ms\": " << t.dense_ms << ", \"sensor_lidar_ms\": " << t.lidar_ms
-              << ", \"sensor_points\": " << t.points << "}\n";
+              << ", \"height\": " << h << ", \"sensor_dense_ms\": " << t.dense_ms
+              << ", \"sensor_lidar_ms\": " << t.lidar_ms << ", \"sensor_points\": " << t.points << "}\n";
             write_file_atomic(args.get("json"), f.str(), "JSON report");
         }
         return 0;
@@ -187,7 +189,7 @@ int run_bench(const Args& args) {
     const int64_t params = info.parameters;
     Tensor rgb = random_tensor({1, 3, h, w}, 1, 0.0f, 1.0f);
     Tensor sn = info.second_input == SecondInput::Normals ? random_tensor({1, 3, h, w}, 2, -1.0f, 1.0f)
-                                                         : random_tensor({1, 1, h, w}, 2, 0.0f, 0.3f);
+                                                          : random_tensor({1, 1, h, w}, 2, 0.0f, 0.3f);
 
     std::vector<double> totals;
     std::map<std::string, double> flops;  // per profile row
@@ -236,7 +238,8 @@ int run_bench(const Args& args) {
             gemm_gflops = gemm.gflops();
             gemm_ms = gemm.ms;
         }
-        if (!args.has("no-sensor")) sensor = sensor_pipeline_ms(engine, w, h, rounds, std::getenv("OFFNET_BENCH_SENSOR_STAGES") != nullptr);
+        if (!args.has("no-sensor"))
+            sensor = sensor_pipeline_ms(engine, w, h, rounds, std::getenv("OFFNET_BENCH_SENSOR_STAGES") != nullptr);
     }
     const double med = median(totals);
     std::printf("offnet bench: %s at %dx%d on %s, %d round(s) after a warm-up%s\n", info.name.c_str(), w, h,
@@ -295,26 +298,30 @@ int run_bench(const Args& args) {
         }
         torch_ms = torch_baseline_ms(weights, w, h, torch_rounds);
         if (torch_ms > 0)
-            std::printf("  PyTorch eager CPU:   %10.1f ms median (same weights, 2 threads)\n  ratio torch/offnet:  %10.2fx\n",
-                        torch_ms, torch_ms / med);
+            std::printf(
+                "  PyTorch eager CPU:   %10.1f ms median (same weights, 2 threads)\n  ratio torch/offnet:  %10.2fx\n",
+                torch_ms, torch_ms / med);
         else
             std::printf("  PyTorch baseline failed (is /usr/bin/python3 with torch installed?)\n");
     }
     if (args.has("json")) {
         std::ostringstream f;
         const std::string variant = info.kind == ModelKind::OffNet ? info.architecture.substr(7) : info.architecture;
-        f << "{\"model\": \"" << info.architecture << "\", \"variant\": \"" << variant << "\", \"width\": " << w << ", \"height\": " << h << ", \"device\": \""
-          << device << "\", \"rounds\": " << rounds
-          << ", \"fp16_storage\": " << (args.has("fp16-storage") ? "true" : "false") << ", \"median_ms\": " << med << ", \"fps\": " << 1000.0 / med
-          << ", \"sensor_dense_ms\": " << sensor.dense_ms << ", \"sensor_lidar_ms\": " << sensor.lidar_ms
-          << ", \"params\": " << params << ", \"gflop_per_frame\": " << total_flops / 1e9 << ", \"peak_device_bytes\": " << peak << ", \"stages_ms\": {";
+        f << "{\"model\": \"" << info.architecture << "\", \"variant\": \"" << variant << "\", \"width\": " << w
+          << ", \"height\": " << h << ", \"device\": \"" << device << "\", \"rounds\": " << rounds
+          << ", \"fp16_storage\": " << (args.has("fp16-storage") ? "true" : "false") << ", \"median_ms\": " << med
+          << ", \"fps\": " << 1000.0 / med << ", \"sensor_dense_ms\": " << sensor.dense_ms
+          << ", \"sensor_lidar_ms\": " << sensor.lidar_ms << ", \"params\": " << params
+          << ", \"gflop_per_frame\": " << total_flops / 1e9 << ", \"peak_device_bytes\": " << peak
+          << ", \"stages_ms\": {";
         bool first = true;
         for (auto& [stage, v] : per_stage) {
             f << (first ? "" : ", ") << "\"" << stage << "\": " << median(v);
             first = false;
         }
         f << "}";
-        if (torch_ms > 0) f << ", \"torch_median_ms\": " << torch_ms << ", \"ratio_torch_over_offnet\": " << torch_ms / med;
+        if (torch_ms > 0)
+            f << ", \"torch_median_ms\": " << torch_ms << ", \"ratio_torch_over_offnet\": " << torch_ms / med;
         f << "}\n";
         write_file_atomic(args.get("json"), f.str(), "JSON report");
     }

@@ -27,9 +27,8 @@ int run_demo(const Args& args) {
         weights = load_weights(args, false);
         const ModelInfo info = identify_model(weights);
         model_name = info.name;
-        const bool no_sparse = std::none_of(frames.begin(), frames.end(), [](const OrfdFrame& f) {
-            return std::filesystem::exists(f.sparse_depth);
-        });
+        const bool no_sparse = std::none_of(frames.begin(), frames.end(),
+                                            [](const OrfdFrame& f) { return std::filesystem::exists(f.sparse_depth); });
         if (info.kind == ModelKind::FuseNet && opt.depth_input == DepthInput::Auto && no_sparse) {
             // The bundled frames have dense depth only (no scan, no sparse_depth/).
             std::printf("note: these frames carry no LiDAR scan or sparse depth: FuseNet gets their dense depth "
@@ -44,6 +43,7 @@ int run_demo(const Args& args) {
     std::map<std::string, double> stage_ms;
     Progress progress(frames.size(), "demo");
     std::vector<FrameJob> jobs;
+    jobs.reserve(frames.size());
     for (const auto& f : frames)
         jobs.push_back({FrameFiles{f.timestamp, f.image, f.dense_depth, "", f.calib, "",
                                    std::filesystem::exists(f.sparse_depth) ? f.sparse_depth : ""},
@@ -61,15 +61,17 @@ int run_demo(const Args& args) {
             size_t free_px = 0;
             for (auto c : cm) free_px += c;
             if (!isatty(1))
-                std::printf("  %s: %.1f%% freespace\n", j.files.name.c_str(), 100.0 * free_px / std::max<size_t>(cm.size(), 1));
+                std::printf("  %s: %.1f%% freespace\n", j.files.name.c_str(),
+                            100.0 * free_px / std::max<size_t>(cm.size(), 1));
             if (done++ == 0) first_frame_s = progress.elapsed_s();
             progress.step(j.files.name);
         },
         [&](const FrameJob& j, const std::string& why) { throw Error("frame " + j.files.name + ": " + why); });
     progress.finish();
     const double total_s = progress.elapsed_s();
-    std::printf("first frame %.2f frames/s; sequence of %zu: %.2f frames/s (%.2f after the first)\n", 1.0 / first_frame_s,
-                frames.size(), frames.size() / total_s, rate_after_first(frames.size(), total_s, first_frame_s));
+    std::printf("first frame %.2f frames/s; sequence of %zu: %.2f frames/s (%.2f after the first)\n",
+                1.0 / first_frame_s, frames.size(), frames.size() / total_s,
+                rate_after_first(frames.size(), total_s, first_frame_s));
     std::printf("per-stage time, mean per frame:\n");
     for (const auto& [stage, ms] : stage_ms) std::printf("  %-24s %8.1f ms\n", stage.c_str(), ms / frames.size());
 
@@ -77,7 +79,8 @@ int run_demo(const Args& args) {
     const OrfdFrame& f = frames.front();
     std::printf("device vs CPU reference, sensor pipeline of frame %s:\n", f.timestamp.c_str());
     for (const auto& r : validate_frame(engine, f.image, f.dense_depth, f.calib, opt.net_width, opt.net_height))
-        std::printf("  %-16s max abs %.2e  NMSE %.2e  %s\n", r.name.c_str(), r.max_abs, r.nmse, r.passed ? "ok" : "FAIL");
+        std::printf("  %-16s max abs %.2e  NMSE %.2e  %s\n", r.name.c_str(), r.max_abs, r.nmse,
+                    r.passed ? "ok" : "FAIL");
     std::printf("pictures written to %s/ (<ts>_overlay.png: RGB | normals | freespace in green)\n", out_dir.c_str());
     return 0;
 }

@@ -17,8 +17,7 @@ namespace offnet::cli {
 
 int run_depth(const Args& args) {
     const std::string format = args.get("format", "orfd");
-    if (format != "orfd" && format != "kitti")
-        throw UsageError("--format expects orfd or kitti, got '" + format + "'");
+    if (format != "orfd" && format != "kitti") throw UsageError("--format expects orfd or kitti, got '" + format + "'");
     const bool kitti = format == "kitti";
     require_image_output(args.get("sparse"), "--sparse", true);
     require_image_output(args.get("dense"), "--dense", true);
@@ -59,11 +58,13 @@ int run_depth(const Args& args) {
     for (float d : r.sparse.data) filled += d != 0;
     for (float d : r.dense.data) covered += d != 0;
     if (filled == 0)
-        std::fprintf(stderr, "offnet depth: warning: no point of %s lands in the %dx%d image (wrong --format or calib?)\n",
+        std::fprintf(stderr,
+                     "offnet depth: warning: no point of %s lands in the %dx%d image (wrong --format or calib?)\n",
                      args.get("lidar").c_str(), width, height);
     if (!args.has("quiet")) {
-        std::printf("%zu points (%zu dropped as non-finite), %dx%d: %zu sparse pixels, %zu dense pixels (%s, %.0f ms)\n",
-                    cloud.size(), cloud.dropped_nonfinite, width, height, filled, covered, where.c_str(), ms);
+        std::printf(
+            "%zu points (%zu dropped as non-finite), %dx%d: %zu sparse pixels, %zu dense pixels (%s, %.0f ms)\n",
+            cloud.size(), cloud.dropped_nonfinite, width, height, filled, covered, where.c_str(), ms);
         for (const auto& s : r.stage_times) std::printf("  %-20s %8.2f ms\n", s.stage.c_str(), s.ms);
     }
     return 0;

@@ -2,8 +2,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <map>
+#include <sstream>
 
 #include "app_common.hpp"
 #include "frames.hpp"
@@ -70,7 +70,8 @@ int run_eval(const Args& args) {
                 const std::string dir = args.get("masks");
                 write_frame_outputs(dir, j.files.name, out, false);
                 const auto& p = out.prediction;
-                write_image(dir + "/class/" + j.files.name + ".png", class_mask_picture(p.class_map, p.w4, p.h4, p.w4, p.h4));
+                write_image(dir + "/class/" + j.files.name + ".png",
+                            class_mask_picture(p.class_map, p.w4, p.h4, p.w4, p.h4));
             }
             progress.step(j.files.name);
         },
@@ -112,8 +113,7 @@ int run_eval(const Args& args) {
         f << "{" << metrics_json(m) << ", \"confusion\": " << confusion_json(total) << ", \"frames\": " << frames
           << ", \"skipped\": " << skipped.size() << ", \"protocol\": \"" << protocol_name(protocol)
           << "\", \"model\": \"" << (model ? model->architecture : std::string("geometric"))
-          << "\", \"frames_per_second\": " << fps
-          << ", \"sequences\": {";
+          << "\", \"frames_per_second\": " << fps << ", \"sequences\": {";
         bool first = true;
         for (const auto& [seq, c] : per_sequence) {
             f << (first ? "" : ", ") << "\"" << seq << "\": {" << metrics_json(compute_metrics(c))

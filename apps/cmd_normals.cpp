@@ -4,9 +4,9 @@
 #include <cstdio>
 
 #include "app_common.hpp"
-#include "offnet/file_io.hpp"
 #include "cli.hpp"
 #include "offnet/error.hpp"
+#include "offnet/file_io.hpp"
 #include "offnet/frame_pipeline.hpp"
 #include "offnet/network.hpp"
 #include "offnet/sensor_io.hpp"
@@ -21,15 +21,15 @@ int run_normals(const Args& args) {
         require_output_location(args.get("png"), "--png");
     }
     const std::string format = args.get("format", "orfd");
-    if (format != "orfd" && format != "kitti")
-        throw UsageError("--format expects orfd or kitti, got '" + format + "'");
+    if (format != "orfd" && format != "kitti") throw UsageError("--format expects orfd or kitti, got '" + format + "'");
     const bool kitti = format == "kitti";
     const double scale = args.get_double("depth-scale", kitti ? 1000.0 : 256.0);
     if (!(scale > 0)) throw UsageError("--depth-scale must be positive");
 
     const auto t0 = std::chrono::steady_clock::now();
     FrameConfig cfg;
-    cfg.intrinsics = kitti ? read_kitti_calib(args.get("calib")).intrinsics() : read_orfd_calib(args.get("calib")).intrinsics();
+    cfg.intrinsics =
+        kitti ? read_kitti_calib(args.get("calib")).intrinsics() : read_orfd_calib(args.get("calib")).intrinsics();
     cfg.shift_cy_by_8 = !kitti && !args.has("no-cy-shift");
     // Which published SNE: ORFD's (OFF-Net's; default), SNE-RoadSeg's original (Y <= 0 masked),
     // or the engine's earlier two-tap gradients.
@@ -54,8 +54,9 @@ int run_normals(const Args& args) {
         size_t fallback = 0;
         for (size_t p = 0; p < plane; ++p)
             fallback += r.normals.data[p] == 0 && r.normals.data[plane + p] == 0 && r.normals.data[2 * plane + p] == -1;
-        std::printf("%s: %dx%d normals, %zu fallback (0, 0, -1) pixels, cy shift %s (%s, %.0f ms)\n", depth_path.c_str(),
-                    cfg.width, cfg.height, fallback, cfg.shift_cy_by_8 ? "-8" : "off", where.c_str(), ms);
+        std::printf("%s: %dx%d normals, %zu fallback (0, 0, -1) pixels, cy shift %s (%s, %.0f ms)\n",
+                    depth_path.c_str(), cfg.width, cfg.height, fallback, cfg.shift_cy_by_8 ? "-8" : "off",
+                    where.c_str(), ms);
         for (const auto& s : r.stage_times) std::printf("  %-20s %8.2f ms\n", s.stage.c_str(), s.ms);
     }
     return 0;

@@ -23,8 +23,8 @@ int run_validate(const Args& args) {
     for (auto& r : validate_frame(engine, frames[0].image, frames[0].dense_depth, frames[0].calib, 1280, 704))
         rows.push_back(r);
     for (auto& r : validate_network(engine, state, w, h)) rows.push_back(r);
-    std::printf("offnet validate on %s (network rows at %dx%d, %s weights, frame %s)\n", engine.device().name.c_str(), w,
-                h, args.has("weights") ? "checkpoint" : "seeded random", frames[0].timestamp.c_str());
+    std::printf("offnet validate on %s (network rows at %dx%d, %s weights, frame %s)\n", engine.device().name.c_str(),
+                w, h, args.has("weights") ? "checkpoint" : "seeded random", frames[0].timestamp.c_str());
     std::printf("  %-32s %11s %11s %11s  %s\n", "stage / layer", "max abs", "max rel", "NMSE", "verdict (tolerance)");
     int failed = 0;
     for (const auto& r : rows) {
@@ -34,7 +34,8 @@ int run_validate(const Args& args) {
     }
     if (args.has("json")) {
         std::ostringstream f;
-        f << "{\"device\": \"" << engine.device().name << "\", \"passed\": " << (failed ? "false" : "true") << ", \"rows\": [";
+        f << "{\"device\": \"" << engine.device().name << "\", \"passed\": " << (failed ? "false" : "true")
+          << ", \"rows\": [";
         for (size_t i = 0; i < rows.size(); ++i)
             f << (i ? ", " : "") << "{\"name\": \"" << rows[i].name << "\", \"max_abs\": " << rows[i].max_abs
               << ", \"max_rel\": " << rows[i].max_rel << ", \"nmse\": " << rows[i].nmse

@@ -13,13 +13,16 @@ std::vector<FlagSpec> cat(std::vector<FlagSpec> a, const std::vector<FlagSpec>& 
 
 const std::vector<Command>& commands() {
     static const std::vector<Command> table = {
-        {"devices", "list Vulkan devices with their limits", "[--json]",
+        {"devices",
+         "list Vulkan devices with their limits",
+         "[--json]",
          "Lists every Vulkan device: index, name, type, driver, API version, subgroup size, shared\n"
          "memory, max storage buffer range and fp16 support. Use the index or a name substring\n"
          "with --device in other subcommands.",
          {{"json", nullptr, "print JSON instead of a table"}},
          run_devices},
-        {"net", "run a network on rgb + normals (or depth) .npy tensors, write logits .npy",
+        {"net",
+         "run a network on rgb + normals (or depth) .npy tensors, write logits .npy",
          "--weights W --rgb rgb.npy (--sn sn.npy | --depth depth.npy) --out logits.npy [--device DEV]",
          "Runs the network of the checkpoint on 1x3xHxW float32 inputs (H, W multiples of 32) and writes\n"
          "its float32 logits: OFF-Net (MiT-b1..b5, read off the checkpoint; spec section 2) takes --sn and\n"
@@ -34,14 +37,18 @@ const std::vector<Command>& commands() {
           {"out", "FILE", "where to write the logits .npy", true},
           device_flag()},
          run_net},
-        {"convert", "convert a checkpoint to safetensors", "IN OUT",
+        {"convert",
+         "convert a checkpoint to safetensors",
+         "IN OUT",
          "Reads a PyTorch checkpoint (torch.save of the state_dict: zip, or the pre-1.6 legacy format\n"
          "that PyTorch 1.1 wrote) or a safetensors file, checks it against the architecture its entries\n"
          "name (OFF-Net b1..b5, SNE-RoadSeg, RoadSeg with depth) and writes it as safetensors.",
          {},
          run_convert},
-        {"bench", "benchmark the network (median ms, fps, per-stage GPU time)",
-         "[--weights W | --variant b2 --seed S] [--size 1280x704] [--device DEV] [--rounds N] [--json F] [--compare-torch]\n"
+        {"bench",
+         "benchmark the network (median ms, fps, per-stage GPU time)",
+         "[--weights W | --variant b2 --seed S] [--size 1280x704] [--device DEV] [--rounds N] [--json F] "
+         "[--compare-torch]\n"
          "       offnet bench --ops [--op NAME] [--rounds N] [--device DEV]\n"
          "       offnet bench --sensor-only [--size 1280x704] [--rounds N] [--device DEV]",
          "Times the recorded forward pass after a warm-up: per-stage GPU timestamps, total wall time\n"
@@ -67,7 +74,8 @@ const std::vector<Command>& commands() {
           {"op", "NAME", "with --ops: only the kernels whose name contains NAME"},
           json_flag()},
          run_bench},
-        {"depth", "LiDAR scan -> sparse and dense depth PNGs",
+        {"depth",
+         "LiDAR scan -> sparse and dense depth PNGs",
          "--lidar L.bin --calib C.txt [--format orfd|kitti] [--image IMG | --size WxH] --sparse S.png --dense D.png",
          "Projects a LiDAR scan into the camera (spec section 4): keeps points in front of the car\n"
          "(ORFD: p_car.y >= 0; KITTI: x >= 0) and of the camera, pixel = round-half-even(su/s) - 1.\n"
@@ -89,7 +97,8 @@ const std::vector<Command>& commands() {
           {"cpu", nullptr, "run the CPU reference instead of the device"},
           {"quiet", nullptr, "print nothing on success"}},
          run_depth},
-        {"normals", "dense depth PNG -> SNE surface normals (.npy, .png)",
+        {"normals",
+         "dense depth PNG -> SNE surface normals (.npy, .png)",
          "--depth D.png --calib C.txt [--format orfd|kitti] [--no-cy-shift] --out n.npy [--png n.png]",
          "Computes SNE surface normals (spec section 3) at the depth's own resolution and writes them\n"
          "as a 3xHxW float32 NumPy file, channels (nx, ny, nz); fallback pixels are (0, 0, -1).\n"
@@ -104,7 +113,8 @@ const std::vector<Command>& commands() {
           {"no-cy-shift", nullptr, "do not apply the ORFD loader's cy = K12 - 8"},
           {"out", "n.npy", "output: 3xHxW float32 normals", true},
           {"png", "n.png", "output: normals picture (n + 1) / 2 * 255"},
-          {"sne", "orfd|roadseg|two-tap", "ORFD's published SNE (default), SNE-RoadSeg's (masks Y <= 0), or two-tap gradients"},
+          {"sne", "orfd|roadseg|two-tap",
+           "ORFD's published SNE (default), SNE-RoadSeg's (masks Y <= 0), or two-tap gradients"},
           {"device", "SEL", "Vulkan device: index or name substring (see offnet devices)"},
           {"cpu", nullptr, "run the CPU reference instead of the device"},
           {"quiet", nullptr, "print nothing on success"}},
@@ -164,7 +174,8 @@ const std::vector<Command>& commands() {
               device_flag()},
              runner_flags()),
          run_demo},
-        {"validate", "portability check: every stage and layer on the device vs the CPU reference",
+        {"validate",
+         "portability check: every stage and layer on the device vs the CPU reference",
          "[--weights W] [--data PATH] [--device DEV] [--size 320x192] [--json F]",
          "Runs every stage of the sensor pipeline (on one ORFD frame) and every layer of the network\n"
          "(real weights, seeded random inputs of the layer's shape at --size) on the device and on the\n"

@@ -20,7 +20,8 @@ std::vector<FrameJob> collect_frames(const Args& args, bool need_gt) {
     if (args.has("image")) {
         if (args.has("data")) throw UsageError("give either --data or --image/--depth/--lidar/--calib, not both");
         if (!args.has("calib")) throw UsageError("--image needs --calib");
-        if (args.has("depth") == args.has("lidar")) throw UsageError("--image needs exactly one of --depth and --lidar");
+        if (args.has("depth") == args.has("lidar"))
+            throw UsageError("--image needs exactly one of --depth and --lidar");
         FrameJob j;
         j.files.image = args.get("image");
         j.files.depth = args.get("depth");
@@ -62,11 +63,13 @@ std::vector<FrameJob> collect_frames(const Args& args, bool need_gt) {
 }
 
 std::vector<FlagSpec> runner_flags() {
-    return {{"model", "network|geometric", "the checkpoint's network (needs --weights; default) or the geometric baseline"},
+    return {{"model", "network|geometric",
+             "the checkpoint's network (needs --weights; default) or the geometric baseline"},
             {"depth-input", "sparse|dense", "a depth-input model's depth (FuseNet default sparse, RoadSeg dense)"},
             {"format", "orfd|kitti", "calibration/depth/scan conventions (default orfd)"},
             {"size", "WxH", "network input size, multiples of 32 (default 1280x704)"},
-            {"fp16-storage", nullptr, "store the network's weights and activations as fp16 (fp32 arithmetic; device only)"},
+            {"fp16-storage", nullptr,
+             "store the network's weights and activations as fp16 (fp32 arithmetic; device only)"},
             {"max-angle", "DEG", "geometric: max angle of a normal to the ground plane (default 20)"},
             {"max-height", "M", "geometric: max distance of a point to the plane (default 0.25)"},
             {"ransac-iterations", "N", "geometric: RANSAC iterations (default 200)"}};
@@ -82,17 +85,23 @@ RunnerOptions runner_options(const Args& args) {
     const std::string depth_input = args.get("depth-input", "auto");
     if (depth_input != "auto" && depth_input != "sparse" && depth_input != "dense")
         throw UsageError("--depth-input must be sparse or dense, got '" + depth_input + "'");
-    o.depth_input = depth_input == "sparse" ? DepthInput::Sparse : depth_input == "dense" ? DepthInput::Dense : DepthInput::Auto;
+    o.depth_input = depth_input == "sparse"  ? DepthInput::Sparse
+                    : depth_input == "dense" ? DepthInput::Dense
+                                             : DepthInput::Auto;
     const std::string format = args.get("format", "orfd");
     if (format != "orfd" && format != "kitti") throw UsageError("--format must be orfd or kitti, got '" + format + "'");
     o.kitti = format == "kitti";
     args.get_size("size", o.net_width, o.net_height);
     o.fp16_storage = args.has("fp16-storage");
     if (o.net_width % 16 || o.net_height % 16 || o.net_width < 32 || o.net_height < 32)
-        throw UsageError("--size " + args.get("size") + ": width and height must be multiples of 32 (16 for FuseNet), e.g. 1280x704");
-    o.geometric_params.max_angle_deg = static_cast<float>(args.get_double("max-angle", o.geometric_params.max_angle_deg));
-    o.geometric_params.max_height_m = static_cast<float>(args.get_double("max-height", o.geometric_params.max_height_m));
-    o.geometric_params.ransac_iterations = args.get_int("ransac-iterations", o.geometric_params.ransac_iterations, 1, 1000000);
+        throw UsageError("--size " + args.get("size") +
+                         ": width and height must be multiples of 32 (16 for FuseNet), e.g. 1280x704");
+    o.geometric_params.max_angle_deg =
+        static_cast<float>(args.get_double("max-angle", o.geometric_params.max_angle_deg));
+    o.geometric_params.max_height_m =
+        static_cast<float>(args.get_double("max-height", o.geometric_params.max_height_m));
+    o.geometric_params.ransac_iterations =
+        args.get_int("ransac-iterations", o.geometric_params.ransac_iterations, 1, 1000000);
     if (!(o.geometric_params.max_angle_deg > 0 && o.geometric_params.max_angle_deg <= 90))
         throw UsageError("--max-angle " + args.get("max-angle") + ": expected degrees in (0, 90]");
     if (!(o.geometric_params.max_height_m > 0))
@@ -132,7 +141,8 @@ void for_each_frame(FreespaceRunner& runner, const std::vector<FrameJob>& jobs,
     // the GPU work still runs in submission order, the host work -- file decoding, LiDAR
     // projection and triangulation -- overlaps the network).
     auto start_load = [&](size_t i) {
-        return std::async(std::launch::async, [&runner, files = jobs[i].files] { return runner.prepare(runner.load(files)); });
+        return std::async(std::launch::async,
+                          [&runner, files = jobs[i].files] { return runner.prepare(runner.load(files)); });
     };
     auto next_loadable = [&](size_t from) {
         while (from < jobs.size() && !jobs[from].missing.empty()) {
@@ -189,7 +199,8 @@ static double now_s() {
     return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
-Progress::Progress(size_t total, const char* what) : total_(total), what_(what), tty_(isatty(STDOUT_FILENO)), start_(now_s()) {}
+Progress::Progress(size_t total, const char* what)
+    : total_(total), what_(what), tty_(isatty(STDOUT_FILENO)), start_(now_s()) {}
 
 double Progress::elapsed_s() const { return now_s() - start_; }
 

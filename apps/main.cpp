@@ -66,7 +66,8 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "offnet %s: error: %s\n", cmd->name, e.what());
         return 1;
     } catch (const std::bad_alloc&) {
-        std::fprintf(stderr, "offnet %s: error: out of memory while running the command (a smaller --size?)\n", cmd->name);
+        std::fprintf(stderr, "offnet %s: error: out of memory while running the command (a smaller --size?)\n",
+                     cmd->name);
         return 1;
     } catch (const std::filesystem::filesystem_error& e) {
         std::fprintf(stderr, "offnet %s: error: %s: %s\n", cmd->name, e.path1().c_str(), e.code().message().c_str());

@@ -4,9 +4,9 @@
 // LLVMFuzzerTestOneInput, and libFuzzer reports it (as a "deadly signal" from std::terminate) like
 // a crash.
 #pragma once
+#include <unistd.h>
 #include <array>
 #include <cmath>
-#include <unistd.h>
 
 #include <cstdint>
 #include <cstdio>
@@ -18,12 +18,12 @@
 #include "offnet/tensor.hpp"
 
 // A broken invariant on a successful parse: a finding like a crash.
-#define FUZZ_CHECK(cond)                                                                         \
-    do {                                                                                         \
-        if (!(cond)) {                                                                           \
-            std::fprintf(stderr, "%s:%d: FUZZ_CHECK failed: %s\n", __FILE__, __LINE__, #cond);  \
-            std::abort();                                                                        \
-        }                                                                                        \
+#define FUZZ_CHECK(cond)                                                                       \
+    do {                                                                                       \
+        if (!(cond)) {                                                                         \
+            std::fprintf(stderr, "%s:%d: FUZZ_CHECK failed: %s\n", __FILE__, __LINE__, #cond); \
+            std::abort();                                                                      \
+        }                                                                                      \
     } while (0)
 
 namespace offnet_fuzz {

@@ -67,8 +67,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         try {
             state = torch_io::guard_allocations(kWhere, [&] {
                 FixedStorages storages(hooks);
-                return torch_io::collect_state_dict(torch_io::find_state_dict(root, kWhere), hooks, storages,
-                                                    kWhere, kWhere, offnet_fuzz::shapes_only_check());
+                return torch_io::collect_state_dict(torch_io::find_state_dict(root, kWhere), hooks, storages, kWhere,
+                                                    kWhere, offnet_fuzz::shapes_only_check());
             });
         } catch (const Error&) {
             continue;

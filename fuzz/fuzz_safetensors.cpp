@@ -6,7 +6,8 @@
 #include "offnet/error.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-    return offnet_fuzz::fuzz_checkpoint_loader(data, size, [](const std::string& path, const offnet::EntryCheck& check) {
-        return offnet::load_safetensors(path, check);
-    });
+    return offnet_fuzz::fuzz_checkpoint_loader(data, size,
+                                               [](const std::string& path, const offnet::EntryCheck& check) {
+                                                   return offnet::load_safetensors(path, check);
+                                               });
 }

@@ -11,7 +11,8 @@
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const std::string head(reinterpret_cast<const char*>(data), std::min(size, offnet::kCheckpointSniffBytes));
     if (offnet::sniff_checkpoint_format(head) != offnet::CheckpointFormat::TorchLegacy) return 0;
-    return offnet_fuzz::fuzz_checkpoint_loader(data, size, [](const std::string& path, const offnet::EntryCheck& check) {
-        return offnet::load_torch_checkpoint(path, check);
-    });
+    return offnet_fuzz::fuzz_checkpoint_loader(data, size,
+                                               [](const std::string& path, const offnet::EntryCheck& check) {
+                                                   return offnet::load_torch_checkpoint(path, check);
+                                               });
 }

@@ -39,8 +39,8 @@ bool unpack(const uint8_t* data, size_t size, size_t max_size, Entries& entries)
     for (zip_int64_t i = 0; i < n && ok; ++i) {
         zip_stat_t st;
         const char* name = zip_get_name(archive, static_cast<zip_uint64_t>(i), ZIP_FL_ENC_RAW);
-        ok = name && zip_stat_index(archive, static_cast<zip_uint64_t>(i), 0, &st) == 0 &&
-             (st.valid & ZIP_STAT_SIZE) && (total += st.size) <= max_size;
+        ok = name && zip_stat_index(archive, static_cast<zip_uint64_t>(i), 0, &st) == 0 && (st.valid & ZIP_STAT_SIZE) &&
+             (total += st.size) <= max_size;
         if (!ok) break;
         std::string contents(static_cast<size_t>(st.size), '\0');
         zip_file_t* f = zip_fopen_index(archive, static_cast<zip_uint64_t>(i), 0);
@@ -107,7 +107,8 @@ extern "C" size_t LLVMFuzzerCustomMutator(uint8_t* data, size_t size, size_t max
         size_t pick = rng() % entries.size();
         if (rng() % 2 == 0) {
             for (size_t i = 0; i < entries.size(); ++i)
-                if (entries[i].first.size() > 9 && entries[i].first.compare(entries[i].first.size() - 9, 9, "/data.pkl") == 0)
+                if (entries[i].first.size() > 9 &&
+                    entries[i].first.compare(entries[i].first.size() - 9, 9, "/data.pkl") == 0)
                     pick = i;
         }
         mutate_string(rng() % 8 == 0 ? entries[pick].first : entries[pick].second);
@@ -117,7 +118,8 @@ extern "C" size_t LLVMFuzzerCustomMutator(uint8_t* data, size_t size, size_t max
 }
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-    return offnet_fuzz::fuzz_checkpoint_loader(data, size, [](const std::string& path, const offnet::EntryCheck& check) {
-        return offnet::load_torch_checkpoint(path, check);
-    });
+    return offnet_fuzz::fuzz_checkpoint_loader(data, size,
+                                               [](const std::string& path, const offnet::EntryCheck& check) {
+                                                   return offnet::load_torch_checkpoint(path, check);
+                                               });
 }

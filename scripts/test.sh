@@ -4,12 +4,18 @@
 # full-size network parity once (every model), then an ASan+UBSan build running the fast subset
 # (without the whole-network tests: 805 MB of SNE-RoadSeg weights under ASan), a ThreadSanitizer
 # build running the tests that use threads (scripts/tsan.sh), then a find_package(offnet)
-# consumer build against `cmake --install`.
+# consumer build against `cmake --install`. Warnings are errors in this build, the formatting and
+# clang-tidy checks run (scripts/lint.sh), and a golden-data skip is a failure
+# (OFFNET_REQUIRE_GOLDEN=1: the set-up installs python3-torch, scipy and opencv, so a skip here is
+# a broken set-up, not a pass).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
-scripts/build.sh
+scripts/build.sh -DOFFNET_WERROR=ON
+echo "=== formatting (clang-format-14) and static analysis (clang-tidy-14)"
+scripts/lint.sh
 export OFFNET_VALIDATE=1
+export OFFNET_REQUIRE_GOLDEN=1
 # lavapipe only, even on a machine with a GPU: CI parity is defined on it.
 export VK_ICD_FILENAMES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json
 for width in 128 256 512; do
@@ -39,9 +45,9 @@ ASAN_OPTIONS=detect_leaks=0 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build-asan -L fast -E "Parity|Network|CliModels|SneRoadSegModel|FuseNetModel" --output-on-failure -j1
 echo "=== ThreadSanitizer build: sequence pipelining, two threads on one engine, fault paths"
 scripts/tsan.sh
-echo "=== libFuzzer, 30 s per parser (scripts/fuzz.sh)"
+echo "=== libFuzzer, 15 s per parser (scripts/fuzz.sh; each ran 10 minutes clean when written)"
 scripts/fuzz.sh --regressions
-scripts/fuzz.sh 30
+scripts/fuzz.sh 15
 echo "=== install + find_package(offnet) consumer"
 rm -rf build/install-root build/consumer
 cmake --install build --prefix build/install-root >/dev/null

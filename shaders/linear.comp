@@ -2,7 +2,7 @@
 #extension GL_GOOGLE_include_directive : require
 // linear: Y[M,N] = X[M,K] * WT[K,N] (+ bias[N]) (+ residual R[M,N]) (then ReLU if asked).
 // Layouts: all row-major float32. WT is nn.Linear's weight transposed (in x out), the device
-// layout of every linear weight. Generic path for any M, N, K (linear_vec4 takes K, N % 4 == 0).
+// layout of every linear weight. Generic path for any M, N, K (gemm_vec4 takes K, N % 4 == 0).
 // Work split: a 16x16 workgroup computes a 64x64 tile of Y; invocation (tx, ty) owns the 4x4
 // elements at rows tile_row + ty + 16*i, columns tile_col + tx + 16*j (strided, so neighbouring
 // invocations touch neighbouring addresses). K is walked in steps of 16 through shared memory

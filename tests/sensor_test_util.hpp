@@ -1,9 +1,9 @@
 // Helpers shared by the sensor tests: data paths, a scratch directory, and running the golden
 // scripts with /usr/bin/python3 (tests skip when it lacks torch / scipy / cv2).
 #pragma once
-#include "support/golden_skip.hpp"
 #include <cstdlib>
 #include <string>
+#include "support/golden_skip.hpp"
 
 #include <gtest/gtest.h>
 
@@ -11,6 +11,8 @@
 #include <cmath>
 #include <random>
 
+#include <stdexcept>
+#include "model/core/tensor_check.hpp"
 #include "offnet/tensor.hpp"
 
 #ifndef OFFNET_SOURCE_DIR
@@ -68,9 +70,12 @@ inline offnet::Tensor depth_with_holes_and_ties() {
     std::bernoulli_distribution hole(0.15), tie(0.3);
     offnet::Tensor z({61, 83});
     for (size_t i = 0; i < z.data.size(); ++i) {
-        if (hole(rng)) z.data[i] = 0;
-        else if (i > 0 && tie(rng)) z.data[i] = z.data[i - 1];
-        else z.data[i] = static_cast<float>(q(rng)) / 256.0f;
+        if (hole(rng))
+            z.data[i] = 0;
+        else if (i > 0 && tie(rng))
+            z.data[i] = z.data[i - 1];
+        else
+            z.data[i] = static_cast<float>(q(rng)) / 256.0f;
     }
     return z;
 }
@@ -83,6 +88,10 @@ struct NormalsDiff {
 };
 
 inline NormalsDiff compare_normals(const offnet::Tensor& a, const offnet::Tensor& b, float tol) {
+    // The shape rule of the one comparison (model/core/tensor_check.hpp); 3 planes.
+    if (!offnet::check::same_shape(a, b) || a.data.size() % 3 != 0)
+        throw std::runtime_error("compare_normals: normals " + a.shape_str() + " and " + b.shape_str() +
+                                 " are not the same 3 x H x W map");
     NormalsDiff d;
     const size_t plane = a.data.size() / 3;
     d.pixels = plane;

@@ -51,11 +51,11 @@ std::string error_of(F&& fn) {
     return "";
 }
 
-#define EXPECT_ERROR_MENTIONS(expr, ...)                                             \
-    do {                                                                             \
-        std::string msg_ = error_of([&] { (void)(expr); });                          \
-        ASSERT_FALSE(msg_.empty()) << #expr " did not throw offnet::Error";          \
-        for (const char* want_ : {__VA_ARGS__})                                      \
+#define EXPECT_ERROR_MENTIONS(expr, ...)                                                                   \
+    do {                                                                                                   \
+        std::string msg_ = error_of([&] { (void)(expr); });                                                \
+        ASSERT_FALSE(msg_.empty()) << #expr " did not throw offnet::Error";                                \
+        for (const char* want_ : {__VA_ARGS__})                                                            \
             EXPECT_NE(msg_.find(want_), std::string::npos) << "message: " << msg_ << "\nlacks: " << want_; \
     } while (0)
 
@@ -144,8 +144,8 @@ TEST(TorchCheckpoint, DamagedFilesGiveClearErrors) {
 TEST(TorchCheckpoint, RefusesForbiddenGlobalsWithoutRunningThem) {
     EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "evil_global.pth"), "forbidden global 'os system'",
                           "evil_global.pth");
-    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "evil_stack_global.pth"),
-                          "forbidden global 'builtins eval'", "evil_stack_global.pth");
+    EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures + "evil_stack_global.pth"), "forbidden global 'builtins eval'",
+                          "evil_stack_global.pth");
 }
 
 // Files a few hundred bytes long that would make gigabytes: each is refused before the copies are
@@ -160,7 +160,8 @@ TEST(TorchCheckpoint, RefusesAmplifyingViewsAndValueFloods) {
     // here rather than committed: the magic number, protocol 1001, sys_info, then the flood.
     const std::string flood = temp_path("tuple_flood.pth");
     write_bytes(flood, read_bytes(kFixtures + "legacy.pth") + std::string("\x80\x02M\xe9\x03.", 6) +
-                           std::string("\x80\x02}X\x0d\x00\x00\x00little_endian\x88s.", 24) + std::string(2500000, ')') + ".");
+                           std::string("\x80\x02}X\x0d\x00\x00\x00little_endian\x88s.", 24) +
+                           std::string(2500000, ')') + ".");
     EXPECT_ERROR_MENTIONS(load_checkpoint(flood), "tuple_flood.pth", "object pickle", "value flood");
     std::remove(flood.c_str());
 }
@@ -540,8 +541,9 @@ bool python_with_torch() {
 std::string make_golden(const std::string& extra_args) {
     std::string dir = temp_path("golden_XXXXXX");
     if (!mkdtemp(dir.data())) return "";
-    const std::string cmd = std::string(kPython) + " " + kSource + "/scripts/make_net_golden.py --variant b1 --height 64 " +
-                            "--width 96 --seed 0 --out " + dir + " " + extra_args + " >/dev/null";
+    const std::string cmd = std::string(kPython) + " " + kSource +
+                            "/scripts/make_net_golden.py --variant b1 --height 64 " + "--width 96 --seed 0 --out " +
+                            dir + " " + extra_args + " >/dev/null";
     return std::system(cmd.c_str()) == 0 ? dir : "";
 }
 
@@ -589,7 +591,8 @@ TEST(GoldenCheckpoint, LegacyB1ConvertsLikeTheZip) {
     const std::string zip = dir + "/weights.pth", legacy = dir + "/legacy.pth";
     const std::string resave = std::string(kPython) +
                                " -c 'import sys, torch; torch.save(torch.load(sys.argv[1]), sys.argv[2], "
-                               "_use_new_zipfile_serialization=False)' " + zip + " " + legacy;
+                               "_use_new_zipfile_serialization=False)' " +
+                               zip + " " + legacy;
     ASSERT_EQ(std::system(resave.c_str()), 0) << resave;
     ASSERT_EQ(sniff_checkpoint_format(read_bytes(legacy).substr(0, kCheckpointSniffBytes)),
               CheckpointFormat::TorchLegacy);

@@ -45,7 +45,8 @@ const std::string& dataset() {
             EXPECT_EQ(run_command(std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR +
                                   "/scripts/make_synthetic_orfd.py --out " + r +
                                   " --width 320 --height 180 --splits testing --sequences 2 --frames 2 --seed 3"
-                                  " --empty-split validation > /dev/null && touch " + r + "/complete"),
+                                  " --empty-split validation > /dev/null && touch " +
+                                  r + "/complete"),
                       0);
         }
         return r;
@@ -63,15 +64,16 @@ TEST(CliEndToEnd, EvalMatchesNumpyProtocolAndInferMasks) {
     for (const char* protocol : {"official", "full"}) {
         SCOPED_TRACE(protocol);
         const std::string json = out + "/" + protocol + ".json", masks = out + "/masks_" + protocol;
-        ASSERT_EQ(run_command(cli() + " eval --model geometric --data " + root + " --split testing --size 320x160 --protocol " +
-                              protocol + " --json " + json + " --masks " + masks + " > " + out + "_log.txt 2>&1"),
+        ASSERT_EQ(run_command(cli() + " eval --model geometric --data " + root +
+                              " --split testing --size 320x160 --protocol " + protocol + " --json " + json +
+                              " --masks " + masks + " > " + out + "_log.txt 2>&1"),
                   0)
             << read_file(out + "_log.txt");
         const std::string ours = read_file(json);
         const std::string theirs_path = out + "/numpy_" + protocol + ".json";
-        ASSERT_EQ(run_command(std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR + "/scripts/orfd_metrics.py --pred " +
-                              masks + "/class --gt " + root + "/testing --protocol " + protocol + " --json " + theirs_path +
-                              " > /dev/null"),
+        ASSERT_EQ(run_command(std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR +
+                              "/scripts/orfd_metrics.py --pred " + masks + "/class --gt " + root +
+                              "/testing --protocol " + protocol + " --json " + theirs_path + " > /dev/null"),
                   0);
         const std::string theirs = read_file(theirs_path);
         for (const char* key : {"accuracy", "precision", "recall", "f_score", "iou"}) {
@@ -86,8 +88,8 @@ TEST(CliEndToEnd, EvalMatchesNumpyProtocolAndInferMasks) {
     }
     // infer writes the same per-frame masks as eval.
     const std::string inf = out + "/infer";
-    ASSERT_EQ(run_command(cli() + " infer --model geometric --data " + root + " --split testing --size 320x160 --out " + inf +
-                          " > /dev/null 2>&1"),
+    ASSERT_EQ(run_command(cli() + " infer --model geometric --data " + root + " --split testing --size 320x160 --out " +
+                          inf + " > /dev/null 2>&1"),
               0);
     int compared = 0;
     for (const auto& e : fs::recursive_directory_iterator(inf)) {
@@ -121,21 +123,29 @@ TEST(CliEndToEnd, MissingFilesAreSkippedOrFatal) {
     if (!offnet::test::python_torch_available()) OFFNET_GOLDEN_SKIP();
     const std::string root = bin_dir() + "/synthetic_missing";
     fs::remove_all(root);
-    ASSERT_EQ(run_command(std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR + "/scripts/make_synthetic_orfd.py --out " +
-                          root + " --width 320 --height 180 --splits testing --frames 4 --missing gt_image"
-                                 " --corrupt dense_depth --seed 4 > /dev/null"),
+    ASSERT_EQ(run_command(std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR +
+                          "/scripts/make_synthetic_orfd.py --out " + root +
+                          " --width 320 --height 180 --splits testing --frames 4 --missing gt_image"
+                          " --corrupt dense_depth --seed 4 > /dev/null"),
               0);
     const std::string json = root + "/eval.json", log = root + "/log.txt";
-    ASSERT_EQ(run_command(cli() + " eval --model geometric --data " + root + " --size 320x160 --json " + json + " > " + log + " 2>&1"), 0)
+    ASSERT_EQ(run_command(cli() + " eval --model geometric --data " + root + " --size 320x160 --json " + json + " > " +
+                          log + " 2>&1"),
+              0)
         << read_file(log);
     // Frame 1 lacks its ground truth, frame 2's depth PNG is garbage: both skipped, both named.
     EXPECT_EQ(json_number(read_file(json), "skipped"), 2);
     EXPECT_EQ(json_number(read_file(json), "frames"), 2);
     EXPECT_NE(read_file(log).find("_fillcolor.png"), std::string::npos) << "the skipped frame's missing file is named";
-    EXPECT_NE(read_file(log).find("dense_depth"), std::string::npos) << "the corrupt depth file is named: " << read_file(log);
-    EXPECT_EQ(run_command(cli() + " eval --strict --model geometric --data " + root + " --size 320x160 > " + log + " 2>&1"), 1);
+    EXPECT_NE(read_file(log).find("dense_depth"), std::string::npos)
+        << "the corrupt depth file is named: " << read_file(log);
+    EXPECT_EQ(run_command(cli() + " eval --strict --model geometric --data " + root + " --size 320x160 > " + log +
+                          " 2>&1"),
+              1);
     // An empty split is a clear error, not a zero score.
-    EXPECT_EQ(run_command(cli() + " eval --model geometric --data " + dataset() + " --split validation > " + log + " 2>&1"), 1);
+    EXPECT_EQ(run_command(cli() + " eval --model geometric --data " + dataset() + " --split validation > " + log +
+                          " 2>&1"),
+              1);
     EXPECT_NE(read_file(log).find("validation"), std::string::npos) << read_file(log);
 }
 
@@ -145,7 +155,8 @@ TEST(CliEndToEnd, ValidatePassesAndCatchesAPerturbedShader) {
     ASSERT_EQ(run_command(cli() + " validate --variant b1 --size 64x64 > " + log + " 2>&1"), 0) << read_file(log);
     EXPECT_NE(read_file(log).find("network.logits"), std::string::npos);
     EXPECT_NE(read_file(log).find("frame.normals"), std::string::npos);
-    EXPECT_EQ(run_command("OFFNET_PERTURB=linear " + cli() + " validate --variant b1 --size 64x64 > " + log + " 2>&1"), 1);
+    EXPECT_EQ(run_command("OFFNET_PERTURB=linear " + cli() + " validate --variant b1 --size 64x64 > " + log + " 2>&1"),
+              1);
     const std::string text = read_file(log);
     EXPECT_NE(text.find("FAILED"), std::string::npos) << text;
     EXPECT_NE(text.find("block1.0.attn.q"), std::string::npos) << "the failing layer is named";
@@ -159,8 +170,8 @@ TEST(CliEndToEnd, BenchPrintsProfileSensorShareAndKernels) {
               0)
         << read_file(log);
     const std::string text = read_file(log);
-    for (const char* want : {"stage1 mlp.fc1", "GFLOP/s", "GB/s", "best GEMM, same device", "sensor pipeline:",
-                             "from a 20000-point LiDAR scan"})
+    for (const char* want : {"stage1 mlp.fc1", "GFLOP/s", "GB/s", "best GEMM, same device",
+                             "sensor pipeline:", "from a 20000-point LiDAR scan"})
         EXPECT_NE(text.find(want), std::string::npos) << want << " missing from:\n" << text;
     const std::string j = read_file(json);
     for (const char* key : {"\"median_ms\"", "\"sensor_dense_ms\"", "\"sensor_lidar_ms\"", "\"stages_ms\""})
@@ -168,14 +179,15 @@ TEST(CliEndToEnd, BenchPrintsProfileSensorShareAndKernels) {
     EXPECT_EQ(j.find("\"sensor_dense_ms\": -1"), std::string::npos) << "the sensor pipeline was not timed: " << j;
 
     // fp16 storage (its parity is tests/test_network.cpp's) and the sensor-only timing.
-    ASSERT_EQ(run_command(cli() + " bench --variant b1 --size 64x64 --rounds 1 --no-sensor --fp16-storage --json " + json +
-                          " > " + log + " 2>&1"),
+    ASSERT_EQ(run_command(cli() + " bench --variant b1 --size 64x64 --rounds 1 --no-sensor --fp16-storage --json " +
+                          json + " > " + log + " 2>&1"),
               0)
         << read_file(log);
     EXPECT_NE(read_file(log).find(", fp16 storage"), std::string::npos) << read_file(log);
     EXPECT_NE(read_file(json).find("\"fp16_storage\": true"), std::string::npos) << read_file(json);
     EXPECT_EQ(run_command(cli() + " bench --device cpu --fp16-storage > " + log + " 2>&1"), 2) << read_file(log);
-    ASSERT_EQ(run_command(cli() + " bench --sensor-only --size 320x192 --rounds 1 > " + log + " 2>&1"), 0) << read_file(log);
+    ASSERT_EQ(run_command(cli() + " bench --sensor-only --size 320x192 --rounds 1 > " + log + " 2>&1"), 0)
+        << read_file(log);
     for (const char* want : {"triangulate (host)", "prepare_rgb", "from a 20000-point LiDAR scan"})
         EXPECT_NE(read_file(log).find(want), std::string::npos) << want << " missing from:\n" << read_file(log);
 
@@ -196,6 +208,7 @@ TEST(CliEndToEnd, UsageErrorsExitTwo) {
     EXPECT_EQ(run_command(cli() + " validate --device no-such-gpu > /dev/null 2>&1"), 2) << "unknown device";
     EXPECT_EQ(run_command(cli() + " bench --device 42 > /dev/null 2>&1"), 2) << "unknown device index";
     EXPECT_EQ(run_command(cli() + " --help > /dev/null 2>&1"), 0);
-    for (const char* c : {"devices", "net", "convert", "bench", "depth", "normals", "infer", "eval", "demo", "validate"})
+    for (const char* c :
+         {"devices", "net", "convert", "bench", "depth", "normals", "infer", "eval", "demo", "validate"})
         EXPECT_EQ(run_command(cli() + " " + c + " --help > /dev/null 2>&1"), 0) << c;
 }

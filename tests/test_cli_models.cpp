@@ -57,7 +57,8 @@ const std::string& dataset() {
             EXPECT_EQ(run_command(std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR +
                                   "/scripts/make_synthetic_orfd.py --out " + r +
                                   " --width 160 --height 96 --splits testing --sequences 1 --frames 2 --seed 5"
-                                  " > /dev/null && touch " + r + "/complete"),
+                                  " > /dev/null && touch " +
+                                  r + "/complete"),
                       0);
         }
         return r;
@@ -74,7 +75,8 @@ TEST(CliModels, NetTakesTheInputTheModelNeeds) {
     save_npy(depth, random_tensor({1, 1, 32, 64}, 2, 0.0f, 0.3f));
     save_npy(sn, random_tensor({1, 3, 32, 64}, 3, -1.0f, 1.0f));
     const std::string w = weights("fusenet"), log = dir() + "/net.log", out = dir() + "/logits.npy";
-    ASSERT_EQ(cli("net --weights " + w + " --rgb " + rgb + " --depth " + depth + " --out " + out, log), 0) << read_file(log);
+    ASSERT_EQ(cli("net --weights " + w + " --rgb " + rgb + " --depth " + depth + " --out " + out, log), 0)
+        << read_file(log);
     // The device's logits against the CPU reference in this process (the parity tests' bar).
     const StateDict st = load_checkpoint(w);
     const Tensor want = load_cpu_model(st)->forward(load_npy(rgb), load_npy(depth));
@@ -82,7 +84,9 @@ TEST(CliModels, NetTakesTheInputTheModelNeeds) {
     // Normals to a depth model: a usage error (exit 2) naming the flag it needs.
     EXPECT_EQ(cli("net --weights " + w + " --rgb " + rgb + " --sn " + sn + " --out " + out, log), 2);
     EXPECT_NE(read_file(log).find("--depth"), std::string::npos) << read_file(log);
-    EXPECT_EQ(cli("net --weights " + weights("sne-roadseg") + " --rgb " + rgb + " --depth " + depth + " --out " + out, log), 2);
+    EXPECT_EQ(cli("net --weights " + weights("sne-roadseg") + " --rgb " + rgb + " --depth " + depth + " --out " + out,
+                  log),
+              2);
     EXPECT_NE(read_file(log).find("give --sn"), std::string::npos) << read_file(log);
     // A size FuseNet cannot take (multiples of 16): exit 1 with the rule.
     save_npy(rgb, Tensor({1, 3, 40, 64}));
@@ -98,8 +102,13 @@ TEST(CliModels, RunnerGivesFuseNetTheSparseDepth) {
     for (const auto& e : fs::directory_iterator(seq)) seq_dir = e.path().string();
     std::string ts;
     for (const auto& e : fs::directory_iterator(seq_dir + "/image_data")) ts = e.path().stem().string();
-    FrameFiles files{ts, seq_dir + "/image_data/" + ts + ".png", seq_dir + "/dense_depth/" + ts + ".png", "",
-                     seq_dir + "/calib/" + ts + ".txt", "", seq_dir + "/sparse_depth/" + ts + ".png"};
+    FrameFiles files{ts,
+                     seq_dir + "/image_data/" + ts + ".png",
+                     seq_dir + "/dense_depth/" + ts + ".png",
+                     "",
+                     seq_dir + "/calib/" + ts + ".txt",
+                     "",
+                     seq_dir + "/sparse_depth/" + ts + ".png"};
     const StateDict st = load_checkpoint(weights("fusenet"));
     RunnerOptions opt;
     opt.net_width = 64;
@@ -143,21 +152,24 @@ TEST(CliModels, InferEvalBenchValidateRunEveryModel) {
         const char* size;
         const char* paper;  // the start of the model's paper row, or nullptr
     };
-    for (const Case& c : {Case{"fusenet", "64x48", "paper FuseNet"}, Case{"sne-roadseg", "64x64", "paper SNE-RoadSeg"}}) {
+    for (const Case& c :
+         {Case{"fusenet", "64x48", "paper FuseNet"}, Case{"sne-roadseg", "64x64", "paper SNE-RoadSeg"}}) {
         SCOPED_TRACE(c.arch);
         const std::string w = weights(c.arch), out = dir() + "/infer_" + c.arch;
         fs::remove_all(out);
         ASSERT_EQ(cli("infer --weights " + w + " --data " + dataset() + " --size " + c.size + " --out " + out, log), 0)
             << read_file(log);
         size_t masks = 0;
-        for (const auto& e : fs::recursive_directory_iterator(out)) masks += e.path().string().find("_mask.png") != std::string::npos;
+        for (const auto& e : fs::recursive_directory_iterator(out))
+            masks += e.path().string().find("_mask.png") != std::string::npos;
         EXPECT_EQ(masks, 2u);
         const std::string json = dir() + "/eval_" + std::string(c.arch) + ".json";
         ASSERT_EQ(cli("eval --weights " + w + " --data " + dataset() + " --size " + c.size + " --json " + json, log), 0)
             << read_file(log);
         EXPECT_NE(read_file(log).find(c.paper), std::string::npos) << read_file(log);
         EXPECT_NE(read_file(json).find(std::string("\"model\": \"") + c.arch), std::string::npos) << read_file(json);
-        ASSERT_EQ(cli(std::string("bench --variant ") + c.arch + " --size " + c.size + " --rounds 1 --no-sensor --profile",
+        ASSERT_EQ(cli(std::string("bench --variant ") + c.arch + " --size " + c.size +
+                          " --rounds 1 --no-sensor --profile",
                       log),
                   0)
             << read_file(log);

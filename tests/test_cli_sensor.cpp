@@ -70,14 +70,17 @@ TEST(CliSensor, DepthOnKittiScanMatchesLibrary) {
     // --cpu gives the same files.
     const std::string sp2 = scratch("k_sparse_cpu.png"), dp2 = scratch("k_dense_cpu.png");
     ASSERT_EQ(run_cli("depth --cpu --quiet --lidar " + velo + " --calib " + calib + " --format kitti --image " + image +
-                      " --sparse " + sp2 + " --dense " + dp2).code, 0);
+                      " --sparse " + sp2 + " --dense " + dp2)
+                  .code,
+              0);
     EXPECT_EQ(read_depth_png(sp2, 1.0f).data, want_sparse.data);
     EXPECT_EQ(read_depth_png(dp2, 1.0f).data, want_dense.data);
 }
 
 TEST(CliSensor, NormalsOnOrfdDepthMatchesLibrary) {
     const std::string ts = "1623721492091";
-    const std::string depth = data_path(kOrfd + "dense_depth/" + ts + ".png"), calib = data_path(kOrfd + "calib/" + ts + ".txt");
+    const std::string depth = data_path(kOrfd + "dense_depth/" + ts + ".png"),
+                      calib = data_path(kOrfd + "calib/" + ts + ".txt");
     const std::string npy = scratch("o_normals.npy"), png = scratch("o_normals.png");
     const RunResult r = run_cli("normals --depth " + depth + " --calib " + calib + " --out " + npy + " --png " + png);
     ASSERT_EQ(r.code, 0) << r.out;
@@ -91,7 +94,9 @@ TEST(CliSensor, NormalsOnOrfdDepthMatchesLibrary) {
         float m = 0;
         for (int c = 0; c < 3; ++c) m = std::max(m, std::fabs(got.data[c * plane + p] - want.data[c * plane + p]));
         within += m <= 1e-4f;
-        auto fb = [&](const Tensor& t) { return t.data[p] == 0 && t.data[plane + p] == 0 && t.data[2 * plane + p] == -1; };
+        auto fb = [&](const Tensor& t) {
+            return t.data[p] == 0 && t.data[plane + p] == 0 && t.data[2 * plane + p] == -1;
+        };
         fallback_mismatch += fb(got) != fb(want);
     }
     EXPECT_GE(double(within) / plane, 0.999);
@@ -129,7 +134,7 @@ TEST(CliSensor, BadInputExitsOneNamingTheFile) {
 }
 
 TEST(CliSensor, BadFlagsExitTwo) {
-    EXPECT_EQ(run_cli("depth --lidar a.bin --calib c.txt --sparse s.png").code, 2);             // --dense missing
+    EXPECT_EQ(run_cli("depth --lidar a.bin --calib c.txt --sparse s.png").code, 2);  // --dense missing
     EXPECT_EQ(run_cli("depth --lidar a --calib c --sparse s --dense d --format velodyne").code, 2);
     EXPECT_EQ(run_cli("depth --lidar a --calib c --sparse s --dense d --format kitti").code, 2);  // no image size
     EXPECT_EQ(run_cli("depth --lidar a --calib c --sparse s --dense d --size 12x").code, 2);

@@ -8,9 +8,9 @@
 
 #include <gtest/gtest.h>
 
-#include "support/golden_skip.hpp"
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include "support/golden_skip.hpp"
 
 #include "model/io/json_reader.hpp"
 #include "offnet/evaluation.hpp"
@@ -193,18 +193,18 @@ TEST(PredictionOutputs, ClassMaskAndOverlayLayout) {
     ASSERT_EQ(ov.width, 24);
     ASSERT_EQ(ov.height, 4);
     auto px = [&](int x, int y, int c) { return ov.data[3 * (y * ov.width + x) + c]; };
-    EXPECT_EQ(px(0, 0, 0), 200);   // RGB panel
-    EXPECT_EQ(px(8, 1, 1), 128);   // normals panel
+    EXPECT_EQ(px(0, 0, 0), 200);  // RGB panel
+    EXPECT_EQ(px(8, 1, 1), 128);  // normals panel
     EXPECT_EQ(px(8, 1, 2), 0);
-    EXPECT_EQ(px(16, 2, 0), 0);    // freespace panel: opaque (0, 128, 0)
+    EXPECT_EQ(px(16, 2, 0), 0);  // freespace panel: opaque (0, 128, 0)
     EXPECT_EQ(px(23, 3, 1), 128);
     const ImageU8 half = overlay_picture(rgb, normals, full_mask, 0.5f);
     EXPECT_EQ(half.data[3 * 16 + 0], 100);  // 0.5 * 200 + 0.5 * 0
     EXPECT_EQ(half.data[3 * 16 + 1], 114);  // 0.5 * 100 + 0.5 * 128
     expect_error([&] { overlay_picture(rgb, normals, rgb); }, {"mask", "1 channel"});
     // The bundled demo is 1920 x 360: three 640 x 360 panels of a 1280 x 720 frame.
-    const ImageU8 demo_size = overlay_picture(solid_rgb(1280, 720, 1, 2, 3), normals,
-                                              class_mask_picture({0}, 1, 1, 1, 1));
+    const ImageU8 demo_size =
+        overlay_picture(solid_rgb(1280, 720, 1, 2, 3), normals, class_mask_picture({0}, 1, 1, 1, 1));
     EXPECT_EQ(demo_size.width, 1920);
     EXPECT_EQ(demo_size.height, 360);
     const std::string out = offnet_test::scratch("overlay.png");
@@ -246,8 +246,9 @@ TEST(OrfdDataset, ListsSplitsAndSequences) {
 }
 
 TEST(OrfdDataset, ReportsMissingFilesAndEmptySplits) {
-    const std::string root = make_synthetic(
-        "walk_missing", "--width 48 --height 32 --frames 2 --missing gt_image,calib --empty-split validation");
+    const std::string root =
+        make_synthetic("walk_missing",
+                       "--width 48 --height 32 --frames 2 --missing gt_image,calib --empty-split validation");
     if (root.empty()) OFFNET_GOLDEN_SKIP() << "python3 with numpy + cv2 not available";
     const auto frames = list_orfd_frames(root, "training");
     ASSERT_EQ(frames.size(), 2u);
@@ -306,8 +307,8 @@ TEST(Evaluation, MatchesIndependentScriptBothProtocols) {
     EXPECT_NE(official, full);  // the protocols really differ here
     const std::string json_path = pred_dir + "/../metrics.json";
     ASSERT_TRUE(offnet_test::run_script("orfd_metrics.py", "--pred " + pred_dir + " --gt " + root +
-                                                               "/testing --protocol both --json " +
-                                                               json_path + " > /dev/null"));
+                                                               "/testing --protocol both --json " + json_path +
+                                                               " > /dev/null"));
     std::ifstream in(json_path);
     std::stringstream ss;
     ss << in.rdbuf();
@@ -328,7 +329,7 @@ TEST(Evaluation, MatchesIndependentScriptBothProtocols) {
         EXPECT_NEAR(number(p->find("recall")), m.recall, 1e-9) << name;
         EXPECT_NEAR(number(p->find("f_score")), m.f_score, 1e-9) << name;
         EXPECT_NEAR(number(p->find("iou")), m.iou, 1e-9) << name;
-        std::printf("%s: acc %.4f pre %.4f rec %.4f F %.4f IoU %.4f\n", name.c_str(), m.accuracy,
-                    m.precision, m.recall, m.f_score, m.iou);
+        std::printf("%s: acc %.4f pre %.4f rec %.4f F %.4f IoU %.4f\n", name.c_str(), m.accuracy, m.precision, m.recall,
+                    m.f_score, m.iou);
     }
 }

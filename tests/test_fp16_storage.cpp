@@ -10,8 +10,8 @@
 #include <cstdlib>
 #include <cstring>
 
-#include "model/core/half_float.hpp"
 #include "host/ops/gpu_ops.hpp"
+#include "model/core/half_float.hpp"
 #include "model/ref/ref_ops.hpp"
 #include "offnet/error.hpp"
 #include "offnet/network.hpp"
@@ -44,8 +44,8 @@ TEST(HalfFloat, KnownEncodings) {
     // IEEE 754 binary16 encodings (the standard's, not this code's).
     EXPECT_EQ(float_to_half(1.0f), 0x3C00u);
     EXPECT_EQ(float_to_half(-2.0f), 0xC000u);
-    EXPECT_EQ(float_to_half(65504.0f), 0x7BFFu);          // largest finite
-    EXPECT_EQ(float_to_half(65520.0f), 0x7C00u);          // rounds past it: +inf
+    EXPECT_EQ(float_to_half(65504.0f), 0x7BFFu);               // largest finite
+    EXPECT_EQ(float_to_half(65520.0f), 0x7C00u);               // rounds past it: +inf
     EXPECT_EQ(float_to_half(std::ldexp(1.0f, -14)), 0x0400u);  // smallest normal
     EXPECT_EQ(float_to_half(std::ldexp(1.0f, -24)), 0x0001u);  // smallest subnormal
     EXPECT_EQ(float_to_half(std::ldexp(1.0f, -25)), 0x0000u);  // half of it: tie to even (0)
@@ -79,29 +79,35 @@ TEST(HalfFloat, EveryHalfRoundTripsAndRoundingIsNearest) {
 TEST(OpStorages, GemmAndConvVariants) {
     // K < 1024 takes the 16x4 block, K >= 1024 the 16x2 one (gemm_vec4_dispatch.cpp); bias,
     // residual and ReLU in the epilogue.
-    for (auto [m, k, n] : std::vector<std::array<int64_t, 3>>{{1, 4, 4}, {37, 64, 36}, {131, 1024, 20}, {200, 128, 512}}) {
+    for (auto [m, k, n] :
+         std::vector<std::array<int64_t, 3>>{{1, 4, 4}, {37, 64, 36}, {131, 1024, 20}, {200, 128, 512}}) {
         const uint32_t s = 100 + uint32_t(m + k + n);
-        Inputs in{random_tensor({m, k}, s), random_tensor({n, k}, s + 1), random_tensor({n}, s + 2), random_tensor({m, n}, s + 3)};
+        Inputs in{random_tensor({m, k}, s), random_tensor({n, k}, s + 1), random_tensor({n}, s + 2),
+                  random_tensor({m, n}, s + 3)};
         test::check_op_storages(
             "linear_" + std::to_string(m) + "x" + std::to_string(k) + "x" + std::to_string(n), in,
             [](const Inputs& x) { return ref::linear(x[0], x[1], &x[2], &x[3], true); },
             [&](test::OpRun& r, const Inputs& x) {
-                auto a = r.input(x[0], "a"), wt = r.input(gpu::linear_weight_layout(x[1]), "wt"), b = r.input(x[2], "b"),
-                     res = r.input(x[3], "r");
+                auto a = r.input(x[0], "a"), wt = r.input(gpu::linear_weight_layout(x[1]), "wt"),
+                     b = r.input(x[2], "b"), res = r.input(x[3], "r");
                 auto y = r.output({m, n}, "y");
                 gpu::linear(r.seq, a, wt, &b, &res, y, true);
                 return y;
             },
             offnet::tolerances::kGemm);
     }
-    for (auto [cin, h, w, cout, kk, stride, pad] : std::vector<std::array<int, 7>>{{4, 23, 17, 8, 7, 4, 3}, {8, 9, 11, 12, 3, 2, 1}}) {
+    for (auto [cin, h, w, cout, kk, stride, pad] :
+         std::vector<std::array<int, 7>>{{4, 23, 17, 8, 7, 4, 3}, {8, 9, 11, 12, 3, 2, 1}}) {
         const uint32_t s = 200 + uint32_t(cin + h + w);
-        Inputs in{random_tensor({1, cin, h, w}, s), random_tensor({cout, cin, kk, kk}, s + 1), random_tensor({cout}, s + 2)};
+        Inputs in{random_tensor({1, cin, h, w}, s), random_tensor({cout, cin, kk, kk}, s + 1),
+                  random_tensor({cout}, s + 2)};
         gpu::Conv2dShape shape{cin, h, w, cout, kk, kk, stride, stride, pad, pad, 1};
         shape.input_hwc = shape.output_hwc = true;
         test::check_op_storages(
             "conv2d_gemm_" + std::to_string(kk), in,
-            [&](const Inputs& x) { return ref::chw_to_tokens(ref::conv2d(x[0], x[1], &x[2], {stride, stride, pad, pad, 1})); },
+            [&](const Inputs& x) {
+                return ref::chw_to_tokens(ref::conv2d(x[0], x[1], &x[2], {stride, stride, pad, pad, 1}));
+            },
             [&](test::OpRun& r, const Inputs& x) {
                 auto tokens = r.input(ref::chw_to_tokens(x[0]), "tokens");
                 auto wg = r.input(gpu::conv2d_gemm_weight_layout(x[1]), "wg"), b = r.input(x[2], "b");
@@ -137,10 +143,13 @@ TEST(OpStorages, LayerNormDwConvAndAttentionVariants) {
             offnet::tolerances::kLayerNorm);
     }
     for (auto [c, h, w] : std::vector<std::array<int, 3>>{{8, 5, 7}, {256, 11, 13}}) {
-        Inputs in{random_tensor({1, c, h, w}, 400 + uint32_t(c)), random_tensor({c, 1, 3, 3}, 401), random_tensor({c}, 402)};
+        Inputs in{random_tensor({1, c, h, w}, 400 + uint32_t(c)), random_tensor({c, 1, 3, 3}, 401),
+                  random_tensor({c}, 402)};
         test::check_op_storages(
             "dwconv_gelu_" + std::to_string(c), in,
-            [&](const Inputs& x) { return ref::chw_to_tokens(ref::gelu(ref::conv2d(x[0], x[1], &x[2], {1, 1, 1, 1, c}))); },
+            [&](const Inputs& x) {
+                return ref::chw_to_tokens(ref::gelu(ref::conv2d(x[0], x[1], &x[2], {1, 1, 1, 1, c})));
+            },
             [&](test::OpRun& r, const Inputs& x) {
                 auto tokens = r.input(ref::chw_to_tokens(x[0]), "tokens");
                 auto taps = r.input(gpu::dwconv_vec4_weight_layout(x[1]), "taps"), b = r.input(x[2], "b");
@@ -167,7 +176,8 @@ TEST(OpStorages, LayerNormDwConvAndAttentionVariants) {
                 auto qq = r.input(x[0], "q"), kv = r.input(x[1], "kv");
                 auto y = r.output({n, c}, "y");
                 gpu::attention(r.seq, qq, kv, 2, y);
-                EXPECT_TRUE(r.seq.dispatched_variant("attention_d64" + std::string(queries == 4 ? "_q4" : "") + (r.storage == Storage::F16 ? "_f16" : "")))
+                EXPECT_TRUE(r.seq.dispatched_variant("attention_d64" + std::string(queries == 4 ? "_q4" : "") +
+                                                     (r.storage == Storage::F16 ? "_f16" : "")))
                     << "the forced attention variant did not run; dispatched: " << r.seq.dispatched_variants_str();
                 return y;
             },
@@ -187,13 +197,19 @@ TEST(Fp16Storage, Float32OnlyOpsRejectFp16Tensors) {
     };
     auto a16 = gpu::empty(g, {8, 4}, "a16", Storage::F16), a32 = gpu::empty(g, {8, 4}, "a32");
     // elementwise reads and writes float32 storage buffers.
-    expect_error([&] { gpu::run_now(g, [&](vk::CommandSequence& q) { gpu::elementwise(q, gpu::Elementwise::Add, a16, &a32, a32); }); },
-                 "'a16') is stored as fp16");
+    expect_error(
+        [&] {
+            gpu::run_now(g,
+                         [&](vk::CommandSequence& q) { gpu::elementwise(q, gpu::Elementwise::Add, a16, &a32, a32); });
+        },
+        "'a16') is stored as fp16");
     // N = 3 (not a multiple of 4) takes the scalar linear shader, which reads its input as a
     // float32 storage buffer.
-    auto x16 = gpu::empty(g, {4, 4}, "x16", Storage::F16), w32 = gpu::empty(g, {4, 3}, "w32"), y32 = gpu::empty(g, {4, 3}, "y32");
-    expect_error([&] { gpu::run_now(g, [&](vk::CommandSequence& q) { gpu::linear(q, x16, w32, nullptr, nullptr, y32); }); },
-                 "'x16') is stored as fp16");
+    auto x16 = gpu::empty(g, {4, 4}, "x16", Storage::F16), w32 = gpu::empty(g, {4, 3}, "w32"),
+         y32 = gpu::empty(g, {4, 3}, "y32");
+    expect_error(
+        [&] { gpu::run_now(g, [&](vk::CommandSequence& q) { gpu::linear(q, x16, w32, nullptr, nullptr, y32); }); },
+        "'x16') is stored as fp16");
     // F16 tensors must hold whole 4-value texels.
     expect_error([&] { gpu::empty(g, {3}, "odd", Storage::F16); }, "'odd'");
 }

@@ -22,8 +22,8 @@
 #include "offnet/model.hpp"
 #include "support/compare_op.hpp"
 #include "support/golden.hpp"
-#include "support/spec_entries.hpp"
 #include "support/model_parity.hpp"
+#include "support/spec_entries.hpp"
 
 using namespace offnet;
 
@@ -79,8 +79,8 @@ TEST(FuseNetModel, AnyLabelCountAndNamedErrors) {
         EXPECT_NE(std::string(e.what()).find("missing entry 'CBR3_DEPTH_ENC.6.weight'"), std::string::npos) << e.what();
     }
     const ModelInfo info = identify_model(random_model_state("fusenet", 3));
-    EXPECT_THROW(info.check_size(96, 72), Error);                                       // 72 % 16
-    EXPECT_NO_THROW(info.check_size(176, 112));                                         // H/16 = 7
+    EXPECT_THROW(info.check_size(96, 72), Error);                                            // 72 % 16
+    EXPECT_NO_THROW(info.check_size(176, 112));                                              // H/16 = 7
     EXPECT_THROW(info.check_inputs(Tensor({1, 3, 64, 96}), Tensor({1, 3, 64, 96})), Error);  // normals, not depth
 }
 
@@ -92,8 +92,8 @@ TEST(FuseNetOps, MaxPool2x2IndicesFirstMaximumWins) {
         SCOPED_TRACE(std::to_string(c) + "x" + std::to_string(h) + "x" + std::to_string(w));
         Tensor x = random_tensor({1, c, h, w}, uint32_t(c * 100 + h), -1.0f, 1.0f);
         for (int64_t i = 0; i < x.numel(); ++i) {
-            if (i % 3 == 0) x.data[i] = 0.0f;                                     // post-ReLU zeros
-            if (i % 8 == 1) x.data[i] = std::round(x.data[i] * 2.0f) / 2.0f;      // repeated values
+            if (i % 3 == 0) x.data[i] = 0.0f;                                 // post-ReLU zeros
+            if (i % 8 == 1) x.data[i] = std::round(x.data[i] * 2.0f) / 2.0f;  // repeated values
             x.data[i] = std::max(x.data[i], 0.0f);
         }
         const auto [want_y, want_off] = ref::maxpool2x2_with_offsets(x);
@@ -139,8 +139,7 @@ TEST(FuseNetOps, Conv2dOfUnpooledInputIncludingOddSizes) {
                 bits |= uint32_t(off.data[int64_t(c) * h * w + p]) << (2 * (c % 4));
                 std::memcpy(&packed.data[p * cin / 4 + c / 4], &bits, 4);
             }
-        const Tensor want =
-            ref::chw_to_tokens(ref::conv2d(ref::maxunpool2x2(x, off, oh, ow), wt, &b, {1, 1, 1, 1, 1}));
+        const Tensor want = ref::chw_to_tokens(ref::conv2d(ref::maxunpool2x2(x, off, oh, ow), wt, &b, {1, 1, 1, 1, 1}));
         gpu::Gpu& g = test::test_gpu();
         auto gx = gpu::upload(g, ref::chw_to_tokens(x), "x"), goff = gpu::upload(g, packed, "offsets");
         auto gw = gpu::upload(g, gpu::conv2d_gemm_weight_layout(wt), "w"), gb = gpu::upload(g, b, "b");
@@ -155,7 +154,8 @@ TEST(FuseNetOps, Conv2dOfUnpooledInputIncludingOddSizes) {
 TEST(FuseNetOps, MeanFusionEpilogue) {
     // (relu(conv + bias) + other) / 2: two roundings past the conv's; the Conv2dGemm bound.
     const test::Tolerance& tol = offnet::tolerances::kGemm;
-    const Tensor x = random_tensor({1, 8, 5, 7}, 11), wt = random_tensor({12, 8, 3, 3}, 12), b = random_tensor({12}, 13);
+    const Tensor x = random_tensor({1, 8, 5, 7}, 11), wt = random_tensor({12, 8, 3, 3}, 12),
+                 b = random_tensor({12}, 13);
     const Tensor other = random_tensor({35, 12}, 14);
     const Tensor conv = ref::chw_to_tokens(ref::conv2d(x, wt, &b, {1, 1, 1, 1, 1}));
     const Tensor want = ref::mul(ref::add(ref::relu(conv), other), Tensor(conv.shape, 0.5f));

@@ -72,8 +72,7 @@ TEST(Geometric, GroundTraversableBoxNot) {
         EXPECT_GT(ground, 0.97);
         EXPECT_LT(box, 0.01);
         // Score consistent with the class map; adapter to the network's output size.
-        for (size_t p = 0; p < r.class_map.size(); ++p)
-            ASSERT_EQ(r.class_map[p] == 1, r.score[p] >= 0.5f) << p;
+        for (size_t p = 0; p < r.class_map.size(); ++p) ASSERT_EQ(r.class_map[p] == 1, r.score[p] >= 0.5f) << p;
         const auto small = class_map_at(r.class_map, r.width, r.height, 80, 44);
         ASSERT_EQ(small.size(), 80u * 44u);
         const Metrics m = compute_metrics(score_frame(small, 80, 44, s.gt, Protocol::Official));
@@ -87,7 +86,8 @@ TEST(Geometric, GroundTraversableBoxNot) {
 }
 
 TEST(Geometric, GroundBehindFullWidthWallIsNotConnected) {
-    const std::string root = make_synthetic("geo_wall", "--width 320 --height 180 --frames 1 --seed 2 --wall --splits testing");
+    const std::string root =
+        make_synthetic("geo_wall", "--width 320 --height 180 --frames 1 --seed 2 --wall --splits testing");
     if (root.empty()) OFFNET_GOLDEN_SKIP() << "python3 with numpy + cv2 not available";
     const OrfdFrame f = list_orfd_frames(root, "testing").at(0);
     const Scene s = load_scene(f, false);
@@ -100,8 +100,7 @@ TEST(Geometric, GroundBehindFullWidthWallIsNotConnected) {
     size_t behind_candidates = 0;
     for (size_t p = 0; p < r.score.size(); ++p)
         if (s.gt.data[3 * p + 2] == 128 && r.score[p] > 0.0f) ++behind_candidates;
-    std::printf("front %.4f traversable, behind wall %.4f (%zu candidates there)\n", front, behind,
-                behind_candidates);
+    std::printf("front %.4f traversable, behind wall %.4f (%zu candidates there)\n", front, behind, behind_candidates);
     EXPECT_GT(front, 0.97);
     EXPECT_EQ(behind, 0.0);
     EXPECT_GT(behind_candidates, 100u);
@@ -127,10 +126,10 @@ TEST(Geometric, RealOrfdFrameIsPlausible) {
     const double frac = n ? static_cast<double>(t) / n : 0.0;
     std::printf("real frame %s: plane n = (%.3f, %.3f, %.3f), d = %.3f m, %zu inliers; "
                 "bottom-centre traversable %.3f of %zu px with depth; whole image %.3f\n",
-                f.timestamp.c_str(), r.plane.n[0], r.plane.n[1], r.plane.n[2], r.plane.d,
-                r.plane.inliers, frac, n, static_cast<double>(all) / r.class_map.size());
-    EXPECT_GT(-r.plane.n[1], 0.9);                 // roughly up
-    EXPECT_GT(r.plane.d, 0.8);                     // camera height, metres (car-mounted)
+                f.timestamp.c_str(), r.plane.n[0], r.plane.n[1], r.plane.n[2], r.plane.d, r.plane.inliers, frac, n,
+                static_cast<double>(all) / r.class_map.size());
+    EXPECT_GT(-r.plane.n[1], 0.9);  // roughly up
+    EXPECT_GT(r.plane.d, 0.8);      // camera height, metres (car-mounted)
     EXPECT_LT(r.plane.d, 3.0);
     EXPECT_GT(frac, 0.5);
     // The demo-layout picture of this result, for a look (build/eval_synth/).
@@ -158,7 +157,8 @@ TEST(Geometric, RealOrfdFrameIsPlausible) {
     normals_diff /= 640.0 * 360 * 3;
     rgb_diff_swapped /= 640.0 * 360 * 3;
     std::printf("vs official_demo_output.png: normals panel mean |diff| %.3f, RGB panel (R/B "
-                "swapped) %.3f (of 255)\n", normals_diff, rgb_diff_swapped);
+                "swapped) %.3f (of 255)\n",
+                normals_diff, rgb_diff_swapped);
     EXPECT_LT(normals_diff, 0.5);
     EXPECT_LT(rgb_diff_swapped, 0.5);
 }

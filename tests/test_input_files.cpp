@@ -6,10 +6,10 @@
 #include <unistd.h>
 
 #include <csignal>
-#include <functional>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <sstream>
 
@@ -44,7 +44,8 @@ std::string error_of(const std::function<void()>& fn) {
 void expect_error(const std::function<void()>& fn, std::initializer_list<std::string> needles) {
     const std::string msg = error_of(fn);
     ASSERT_FALSE(msg.empty()) << "no offnet::Error thrown";
-    for (const auto& n : needles) EXPECT_NE(msg.find(n), std::string::npos) << "message '" << msg << "' lacks '" << n << "'";
+    for (const auto& n : needles)
+        EXPECT_NE(msg.find(n), std::string::npos) << "message '" << msg << "' lacks '" << n << "'";
 }
 
 // A .npy file as numpy writes it (version 1.0, header padded to 64 bytes), with hooks to damage it.
@@ -59,7 +60,9 @@ std::string npy(const std::string& dict, const std::string& data, int major = 1,
     return out + header + data;
 }
 
-std::string floats(std::initializer_list<float> v) { return std::string(reinterpret_cast<const char*>(v.begin()), v.size() * 4); }
+std::string floats(std::initializer_list<float> v) {
+    return std::string(reinterpret_cast<const char*>(v.begin()), v.size() * 4);
+}
 
 const std::string kDict23 = "{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3), }";
 
@@ -97,9 +100,11 @@ TEST(NpyReader, RefusesEveryMalformedField) {
     refuses(npy("{'descr': '<f4', 'descr': '<f4', 'fortran_order': False, 'shape': (2, 3), }", six), {"twice"});
     refuses(npy("{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3), 'x': 1}", six), {"unknown key 'x'"});
     // 2^62 x 2^62 overflows int64 (it crashed once); 192 bytes must not allocate 3 GB either.
-    refuses(npy("{'descr': '<f4', 'fortran_order': False, 'shape': (1, 3, 4611686018427387904, 4611686018427387904), }", six),
+    refuses(npy("{'descr': '<f4', 'fortran_order': False, 'shape': (1, 3, 4611686018427387904, 4611686018427387904), }",
+                six),
             {"more than"});
-    refuses(npy("{'descr': '<f4', 'fortran_order': False, 'shape': (800000000,), }", six), {"needs exactly 3200000000"});
+    refuses(npy("{'descr': '<f4', 'fortran_order': False, 'shape': (800000000,), }", six),
+            {"needs exactly 3200000000"});
     refuses("\x93NUMPX", {"bad magic"});
     std::remove(path.c_str());
 }
@@ -154,7 +159,8 @@ TEST(OutputFiles, AtomicWriteReplacesWholeAndLeavesNoTemporary) {
     ss << f.rdbuf();
     EXPECT_EQ(ss.str(), "second");
     const std::string dir = path.substr(0, path.find_last_of('/'));
-    const std::string temp = dir + "/." + path.substr(path.find_last_of('/') + 1) + ".partial-" + std::to_string(::getpid());
+    const std::string temp =
+        dir + "/." + path.substr(path.find_last_of('/') + 1) + ".partial-" + std::to_string(::getpid());
     struct stat st {};
     EXPECT_NE(::stat(temp.c_str(), &st), 0) << "temporary left behind: " << temp;
     std::remove(path.c_str());

@@ -41,7 +41,8 @@ TEST(NetworkParity, B2SmallGpuFp16Storage) {
     if (!test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3-torch missing";
     GpuNetworkOptions fp16;
     fp16.fp16_storage = true;
-    test::check_network_against_torch(test::net_golden("b2", 128, 96, 1), false, true, test::kFp16StorageTol, test::kFp16StorageArgmax, fp16);
+    test::check_network_against_torch(test::net_golden("b2", 128, 96, 1), false, true, test::kFp16StorageTol,
+                                      test::kFp16StorageArgmax, fp16);
 }
 
 TEST(Network, RejectsSizesThatAreNotMultiplesOf32) {

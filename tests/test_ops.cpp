@@ -1,5 +1,6 @@
 // Every foundation op: GPU shader vs CPU reference on random inputs over a grid of shapes.
-// Tolerances are per op: named entries of model/core/tolerances.hpp, with their reasons. Validation layers are on (test main).
+// Tolerances are per op: named entries of model/core/tolerances.hpp, with their reasons. Validation layers are on (test
+// main).
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -21,9 +22,21 @@ using GT = std::vector<gpu::GpuTensor>;
 TEST(Ops, Linear) {
     const Tolerance& tol = tolerances::kLinear;  // model/core/tolerances.hpp says why
     for (auto [m, k, n] : std::vector<std::array<int64_t, 3>>{
-             {1, 1, 1}, {1, 7, 3}, {7, 3, 5}, {17, 13, 11}, {64, 64, 64}, {65, 17, 130}, {131, 97, 63}, {1000, 64, 256},
-             // K and N multiples of 4 take linear_vec4: odd M, N not a multiple of its 8-column block
-             {1, 4, 4}, {3, 8, 12}, {9, 20, 4}, {37, 64, 36}, {131, 320, 1280}, {1031, 128, 20}}) {
+             {1, 1, 1},
+             {1, 7, 3},
+             {7, 3, 5},
+             {17, 13, 11},
+             {64, 64, 64},
+             {65, 17, 130},
+             {131, 97, 63},
+             {1000, 64, 256},
+             // K and N multiples of 4 take gemm_vec4: odd M, N not a multiple of its 8-column block
+             {1, 4, 4},
+             {3, 8, 12},
+             {9, 20, 4},
+             {37, 64, 36},
+             {131, 320, 1280},
+             {1031, 128, 20}}) {
         for (int variant = 0; variant < 3; ++variant) {
             bool with_bias = variant >= 1, with_res = variant == 2, relu = variant == 2;
             uint32_t s = seed_of({m, k, n, variant});
@@ -48,12 +61,14 @@ TEST(Ops, Linear) {
 
 TEST(Ops, LayerNorm) {
     const Tolerance& tol = tolerances::kLayerNorm;  // model/core/tolerances.hpp says why
-    for (auto [rows, c] : std::vector<std::array<int64_t, 2>>{{1, 1}, {1, 2}, {3, 5}, {37, 64}, {129, 320}, {5, 1031}}) {
+    for (auto [rows, c] :
+         std::vector<std::array<int64_t, 2>>{{1, 1}, {1, 2}, {3, 5}, {37, 64}, {129, 320}, {5, 1031}}) {
         for (float eps : {1e-5f, 1e-6f}) {
             uint32_t s = seed_of({rows, c});
             Inputs in{random_tensor({rows, c}, s, -3, 5), random_tensor({c}, s + 1), random_tensor({c}, s + 2)};
             compare_op(
-                name_of("layernorm", {rows, c}), in, [&](const Inputs& x) { return ref::layernorm(x[0], x[1], x[2], eps); },
+                name_of("layernorm", {rows, c}), in,
+                [&](const Inputs& x) { return ref::layernorm(x[0], x[1], x[2], eps); },
                 [&](gpu::Gpu& g, const GT& x) {
                     auto y = gpu::empty(g, {rows, c}, "y");
                     return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::layernorm(q, x[0], x[1], x[2], eps, y); });
@@ -115,14 +130,14 @@ TEST(Ops, Conv2d) {
     struct Case {
         int cin, h, w, cout, k, stride, pad, groups;
     };
-    const Case cases[] = {{1, 1, 1, 1, 1, 1, 0, 1},   {3, 13, 11, 5, 7, 4, 3, 1}, {3, 32, 48, 8, 7, 4, 3, 1},
-                          {6, 9, 7, 4, 3, 2, 1, 1},   {8, 17, 19, 8, 3, 1, 1, 8}, {16, 16, 24, 16, 8, 8, 0, 1},
+    const Case cases[] = {{1, 1, 1, 1, 1, 1, 0, 1},    {3, 13, 11, 5, 7, 4, 3, 1},  {3, 32, 48, 8, 7, 4, 3, 1},
+                          {6, 9, 7, 4, 3, 2, 1, 1},    {8, 17, 19, 8, 3, 1, 1, 8},  {16, 16, 24, 16, 8, 8, 0, 1},
                           {12, 10, 10, 6, 3, 2, 1, 3}, {64, 11, 13, 32, 3, 2, 1, 1}};
     for (const auto& c : cases) {
         for (int layout = 0; layout < 2; ++layout) {  // 0: CHW in/out, 1: tokens in/out (+ GELU)
             uint32_t s = seed_of({c.cin, c.h, c.w, c.cout, c.k, c.groups, layout});
-            Inputs in{random_tensor({1, c.cin, c.h, c.w}, s), random_tensor({c.cout, c.cin / c.groups, c.k, c.k}, s + 1),
-                      random_tensor({c.cout}, s + 2)};
+            Inputs in{random_tensor({1, c.cin, c.h, c.w}, s),
+                      random_tensor({c.cout, c.cin / c.groups, c.k, c.k}, s + 1), random_tensor({c.cout}, s + 2)};
             gpu::Conv2dShape shape{c.cin, c.h, c.w, c.cout, c.k, c.k, c.stride, c.stride, c.pad, c.pad, c.groups};
             shape.input_hwc = shape.output_hwc = shape.gelu = layout == 1;
             const int oh = shape.out_h(), ow = shape.out_w();
@@ -134,7 +149,8 @@ TEST(Ops, Conv2d) {
                 },
                 [&](gpu::Gpu& g, const GT& x) {
                     // tokens [OH*OW, Cout] or [1, Cout, OH, OW]: the comparison checks the shape too
-                    auto y = layout == 1 ? gpu::empty(g, {int64_t(oh) * ow, c.cout}, "y") : gpu::empty(g, {1, c.cout, oh, ow}, "y");
+                    auto y = layout == 1 ? gpu::empty(g, {int64_t(oh) * ow, c.cout}, "y")
+                                         : gpu::empty(g, {1, c.cout, oh, ow}, "y");
                     gpu::GpuTensor input = x[0];
                     if (layout == 1) input = gpu::upload(g, ref::chw_to_tokens(in[0]), "tokens");
                     return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::conv2d(q, shape, input, x[1], &x[2], y); });
@@ -149,7 +165,7 @@ TEST(Ops, Conv2dGemm) {
     struct Case {
         int cin, h, w, cout, k, stride, pad;
     };
-    const Case cases[] = {{4, 1, 1, 4, 1, 1, 0},   {4, 9, 7, 8, 3, 2, 1},    {8, 16, 24, 8, 8, 8, 0},
+    const Case cases[] = {{4, 1, 1, 4, 1, 1, 0},      {4, 9, 7, 8, 3, 2, 1},     {8, 16, 24, 8, 8, 8, 0},
                           {64, 11, 13, 128, 3, 2, 1}, {12, 10, 10, 20, 2, 2, 0}, {16, 5, 9, 36, 4, 4, 0},
                           {128, 7, 5, 12, 3, 2, 1}};
     for (const auto& c : cases) {
@@ -183,8 +199,9 @@ TEST(Ops, GemmEveryRegisterBlock) {
     for (const char* block : {"8x2", "4x4", "8x4", "16x2", "16x4"}) {
         KernelTuning tuning;
         ASSERT_EQ(std::sscanf(block, "%ux%u", &tuning.gemm_block_rows, &tuning.gemm_block_col4), 2);
-        const std::string suffix = std::string(block) == "8x2" ? "" : "_r" + std::to_string(tuning.gemm_block_rows) + "c" +
-                                                                        std::to_string(tuning.gemm_block_col4);
+        const std::string suffix = std::string(block) == "8x2" ? ""
+                                                               : "_r" + std::to_string(tuning.gemm_block_rows) + "c" +
+                                                                     std::to_string(tuning.gemm_block_col4);
         // Records the op with the block forced and checks that exactly that variant ran.
         auto forced = [&](vk::CommandSequence& q, const std::string& variant, const std::function<void()>& op) {
             q.set_tuning(tuning);
@@ -192,7 +209,8 @@ TEST(Ops, GemmEveryRegisterBlock) {
             EXPECT_TRUE(q.dispatched_variant(variant + suffix))
                 << "forced " << variant + suffix << ", dispatched: " << q.dispatched_variants_str();
         };
-        for (auto [m, k, n] : std::vector<std::array<int64_t, 3>>{{1, 4, 4}, {37, 64, 36}, {131, 1024, 20}, {19, 12, 68}}) {
+        for (auto [m, k, n] :
+             std::vector<std::array<int64_t, 3>>{{1, 4, 4}, {37, 64, 36}, {131, 1024, 20}, {19, 12, 68}}) {
             uint32_t s = seed_of({m, k, n});
             Inputs in{random_tensor({m, k}, s), random_tensor({n, k}, s + 1), random_tensor({n}, s + 2),
                       random_tensor({m, n}, s + 3)};
@@ -212,12 +230,15 @@ TEST(Ops, GemmEveryRegisterBlock) {
         for (auto [cin, h, w, cout, kk, stride, pad] :
              std::vector<std::array<int, 7>>{{4, 23, 17, 8, 7, 4, 3}, {8, 9, 11, 12, 3, 2, 1}}) {
             uint32_t s = seed_of({cin, h, w, cout, kk});
-            Inputs in{random_tensor({1, cin, h, w}, s), random_tensor({cout, cin, kk, kk}, s + 1), random_tensor({cout}, s + 2)};
+            Inputs in{random_tensor({1, cin, h, w}, s), random_tensor({cout, cin, kk, kk}, s + 1),
+                      random_tensor({cout}, s + 2)};
             gpu::Conv2dShape shape{cin, h, w, cout, kk, kk, stride, stride, pad, pad, 1};
             shape.input_hwc = shape.output_hwc = true;
             compare_op(
                 name_of((std::string("conv2d_gemm_block") + block).c_str(), {cin, h, w, cout, kk}), in,
-                [&](const Inputs& x) { return ref::chw_to_tokens(ref::conv2d(x[0], x[1], &x[2], {stride, stride, pad, pad, 1})); },
+                [&](const Inputs& x) {
+                    return ref::chw_to_tokens(ref::conv2d(x[0], x[1], &x[2], {stride, stride, pad, pad, 1}));
+                },
                 [&](gpu::Gpu& g, const GT& x) {
                     auto y = gpu::empty(g, {int64_t(shape.out_h()) * shape.out_w(), cout}, "y");
                     auto tokens = gpu::upload(g, ref::chw_to_tokens(in[0]), "tokens");
@@ -233,7 +254,8 @@ TEST(Ops, GemmEveryRegisterBlock) {
 
 TEST(Ops, DwConvVec4) {
     const Tolerance& tol = tolerances::kDwconv;  // model/core/tolerances.hpp says why
-    for (auto [c, h, w, k] : std::vector<std::array<int, 4>>{{4, 1, 1, 3}, {8, 5, 7, 3}, {256, 11, 13, 3}, {12, 9, 4, 5}, {4, 3, 3, 1}}) {
+    for (auto [c, h, w, k] :
+         std::vector<std::array<int, 4>>{{4, 1, 1, 3}, {8, 5, 7, 3}, {256, 11, 13, 3}, {12, 9, 4, 5}, {4, 3, 3, 1}}) {
         for (bool gelu : {false, true}) {
             uint32_t s = seed_of({c, h, w, k, gelu});
             Inputs in{random_tensor({1, c, h, w}, s), random_tensor({c, 1, k, k}, s + 1), random_tensor({c}, s + 2)};
@@ -247,7 +269,9 @@ TEST(Ops, DwConvVec4) {
                     auto y = gpu::empty(g, {int64_t(h) * w, c}, "y");
                     auto tokens = gpu::upload(g, ref::chw_to_tokens(in[0]), "tokens");
                     auto taps = gpu::upload(g, gpu::dwconv_vec4_weight_layout(in[1]), "taps");
-                    return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::dwconv_vec4(q, {c, h, w, k, gelu}, tokens, taps, x[2], y); });
+                    return run_gpu(g, y, [&](vk::CommandSequence& q) {
+                        gpu::dwconv_vec4(q, {c, h, w, k, gelu}, tokens, taps, x[2], y);
+                    });
                 },
                 tol);
         }
@@ -256,8 +280,12 @@ TEST(Ops, DwConvVec4) {
 
 TEST(Ops, ResizeBilinear) {
     const Tolerance& tol = tolerances::kResize;  // model/core/tolerances.hpp says why
-    for (auto [c, h, w, oh, ow] : std::vector<std::array<int, 5>>{
-             {1, 1, 1, 1, 1}, {1, 1, 1, 3, 5}, {2, 5, 7, 10, 14}, {3, 22, 40, 176, 320}, {4, 9, 13, 4, 5}, {5, 7, 3, 7, 3}}) {
+    for (auto [c, h, w, oh, ow] : std::vector<std::array<int, 5>>{{1, 1, 1, 1, 1},
+                                                                  {1, 1, 1, 3, 5},
+                                                                  {2, 5, 7, 10, 14},
+                                                                  {3, 22, 40, 176, 320},
+                                                                  {4, 9, 13, 4, 5},
+                                                                  {5, 7, 3, 7, 3}}) {
         for (int mode = 0; mode < 4; ++mode) {  // 0 CHW, 1 tokens, 2 tokens + accumulate, 3 + ReLU
             uint32_t s = seed_of({c, h, w, oh, ow, mode});
             Inputs in{random_tensor({1, c, h, w}, s), random_tensor({1, c, oh, ow}, s + 1)};
@@ -272,7 +300,7 @@ TEST(Ops, ResizeBilinear) {
                 },
                 [&](gpu::Gpu& g, const GT& x) {
                     gpu::GpuTensor input = mode == 0 ? x[0] : gpu::upload(g, ref::chw_to_tokens(in[0]), "tokens");
-                    gpu::GpuTensor y = mode >= 2 ? gpu::upload(g, ref::chw_to_tokens(in[1]), "acc")
+                    gpu::GpuTensor y = mode >= 2   ? gpu::upload(g, ref::chw_to_tokens(in[1]), "acc")
                                        : mode == 1 ? gpu::empty(g, {int64_t(oh) * ow, c}, "y")
                                                    : gpu::empty(g, {1, c, oh, ow}, "y");
                     return run_gpu(g, y, [&](vk::CommandSequence& q) {
@@ -290,7 +318,9 @@ TEST(Ops, DecoderHead) {
         int h, w, c, lh[3], lw[3];
     };
     // The decoder's shape (maps at 1/2, 1/4, 1/8), odd sizes, and a map larger than the output.
-    const Case cases[] = {{8, 12, 8, {4, 2, 1}, {6, 3, 2}}, {11, 7, 12, {5, 3, 2}, {3, 2, 1}}, {5, 6, 4, {7, 1, 5}, {9, 1, 3}},
+    const Case cases[] = {{8, 12, 8, {4, 2, 1}, {6, 3, 2}},
+                          {11, 7, 12, {5, 3, 2}, {3, 2, 1}},
+                          {5, 6, 4, {7, 1, 5}, {9, 1, 3}},
                           {22, 40, 256, {11, 6, 3}, {20, 10, 5}}};
     for (const auto& cs : cases) {
         uint32_t s = seed_of({cs.h, cs.w, cs.c});
@@ -324,9 +354,15 @@ TEST(Ops, Attention) {
     // the generic one with 4 otherwise), then 4 query rows forced (attention_d64_q4) and 3
     // (generic, 3 rows, for the non-64 head dims); each case asserts the variant that ran.
     for (const char* queries : {static_cast<const char*>(nullptr), "4", "3"}) {
-        for (auto [n, m, c, heads] : std::vector<std::array<int64_t, 4>>{
-                 {1, 1, 4, 1}, {1, 1, 64, 1}, {5, 3, 8, 2}, {65, 33, 64, 1}, {130, 31, 128, 2}, {97, 70, 320, 5}, {64, 64, 512, 8},
-                 {3, 17, 12, 1}, {200, 881, 64, 1}}) {
+        for (auto [n, m, c, heads] : std::vector<std::array<int64_t, 4>>{{1, 1, 4, 1},
+                                                                         {1, 1, 64, 1},
+                                                                         {5, 3, 8, 2},
+                                                                         {65, 33, 64, 1},
+                                                                         {130, 31, 128, 2},
+                                                                         {97, 70, 320, 5},
+                                                                         {64, 64, 512, 8},
+                                                                         {3, 17, 12, 1},
+                                                                         {200, 881, 64, 1}}) {
             uint32_t s = seed_of({n, m, c, heads});
             Inputs in{random_tensor({n, c}, s, -2, 2), random_tensor({m, 2 * c}, s + 1, -2, 2)};
             compare_op(
@@ -343,8 +379,11 @@ TEST(Ops, Attention) {
                         q.set_tuning(tuning);
                         gpu::attention(q, x[0], x[1], static_cast<int>(heads), y);
                         const bool d64 = c / heads == 64;
-                        const std::string want = !d64 ? "attention" : queries && std::string(queries) == "4" ? "attention_d64_q4" : "attention_d64";
-                        EXPECT_TRUE(q.dispatched_variant(want)) << "expected " << want << ", dispatched: " << q.dispatched_variants_str();
+                        const std::string want = !d64                                     ? "attention"
+                                                 : queries && std::string(queries) == "4" ? "attention_d64_q4"
+                                                                                          : "attention_d64";
+                        EXPECT_TRUE(q.dispatched_variant(want))
+                            << "expected " << want << ", dispatched: " << q.dispatched_variants_str();
                     });
                 },
                 tol);
@@ -357,8 +396,8 @@ TEST(Ops, AttentionFolded) {
     for (auto [n, m] : std::vector<std::array<int64_t, 2>>{{1, 1}, {9, 7}, {65, 33}, {200, 881}}) {
         const int64_t c = 64;
         uint32_t s = seed_of({n, m, 99});
-        Inputs in{random_tensor({n, c}, s, -1, 1), random_tensor({m, 2 * c + 4}, s + 1, -2, 2), random_tensor({c}, s + 2),
-                  random_tensor({n, c}, s + 3)};
+        Inputs in{random_tensor({n, c}, s, -1, 1), random_tensor({m, 2 * c + 4}, s + 1, -2, 2),
+                  random_tensor({c}, s + 2), random_tensor({n, c}, s + 3)};
         compare_op(
             name_of("attention_folded", {n, m}), in,
             [&](const Inputs& x) {
@@ -368,7 +407,8 @@ TEST(Ops, AttentionFolded) {
                     double mx = -1e300, sum = 0;
                     for (int64_t j = 0; j < m; ++j) {
                         double d = x[1].data[j * (2 * c + 4) + 2 * c];
-                        for (int64_t k = 0; k < c; ++k) d += double(x[0].data[i * c + k]) * x[1].data[j * (2 * c + 4) + k];
+                        for (int64_t k = 0; k < c; ++k)
+                            d += double(x[0].data[i * c + k]) * x[1].data[j * (2 * c + 4) + k];
                         score[j] = d;
                         mx = std::max(mx, d);
                     }

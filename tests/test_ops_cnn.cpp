@@ -79,8 +79,8 @@ TEST(CnnOps, Conv2dGemmViewsAndEpilogue) {
                 auto y = gpu::upload(g, Tensor({out_px, c.out_stride}, kUntouched), "y");
                 auto wg = gpu::upload(g, gpu::conv2d_gemm_weight_layout(in[1]), "w_gemm");
                 return run_gpu(g, y, [&](vk::CommandSequence& q) {
-                    gpu::conv2d_gemm(q, shape, wide_in, wg, x[2], y, {c.in_stride, c.in_offset, c.out_stride, c.out_offset},
-                                     {&x[3], true, &x[4]});
+                    gpu::conv2d_gemm(q, shape, wide_in, wg, x[2], y,
+                                     {c.in_stride, c.in_offset, c.out_stride, c.out_offset}, {&x[3], true, &x[4]});
                 });
             },
             kConvTol);
@@ -94,8 +94,8 @@ TEST(CnnOps, Conv2dUpsample2MatchesUpsampleThenConv) {
     struct Case {
         int cin, h, w, cout, in_stride, in_offset, out_stride, out_offset;
     };
-    for (const Case& c : {Case{8, 3, 5, 12, 8, 0, 12, 0}, Case{16, 1, 1, 4, 32, 16, 8, 4}, Case{4, 6, 7, 8, 12, 4, 8, 0},
-                          Case{64, 4, 3, 20, 64, 0, 40, 20}}) {
+    for (const Case& c : {Case{8, 3, 5, 12, 8, 0, 12, 0}, Case{16, 1, 1, 4, 32, 16, 8, 4},
+                          Case{4, 6, 7, 8, 12, 4, 8, 0}, Case{64, 4, 3, 20, 64, 0, 40, 20}}) {
         const uint32_t s = seed_of({c.cin, c.h, c.w, c.cout, c.in_offset});
         gpu::Conv2dShape shape{c.cin, c.h, c.w, c.cout, 3, 3, 1, 1, 1, 1, 1};
         shape.input_hwc = shape.output_hwc = true;
@@ -132,13 +132,17 @@ TEST(CnnOps, Conv2dOutputPastOneStorageBinding) {
     Inputs in{random_tensor({1, cin, h, w}, 5), random_tensor({cout, cin, 1, 1}, 6), random_tensor({cout}, 7)};
     compare_op(
         "conv2d_gemm_chunked", in,
-        [&](const Inputs& x) { return embed(ref::chw_to_tokens(ref::conv2d_im2col(x[0], x[1], &x[2], {})), 68, 4, 0.0f); },
+        [&](const Inputs& x) {
+            return embed(ref::chw_to_tokens(ref::conv2d_im2col(x[0], x[1], &x[2], {})), 68, 4, 0.0f);
+        },
         [&](gpu::Gpu& g, const GT& x) {
             auto tokens = gpu::upload(g, ref::chw_to_tokens(in[0]), "tokens");
             auto y = gpu::upload(g, Tensor({int64_t(h) * w, 68}), "y");
             auto wg = gpu::upload(g, gpu::conv2d_gemm_weight_layout(in[1]), "w_gemm");
             EXPECT_GT(y.bytes(), double(g.ctx.properties().limits.maxStorageBufferRange)) << "not past one binding";
-            return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::conv2d_gemm(q, shape, tokens, wg, x[2], y, {0, 0, 68, 4}); });
+            return run_gpu(g, y, [&](vk::CommandSequence& q) {
+                gpu::conv2d_gemm(q, shape, tokens, wg, x[2], y, {0, 0, 68, 4});
+            });
         },
         kConvTol);
 }
@@ -148,8 +152,9 @@ TEST(CnnOps, MaxPool2d) {
     struct Case {
         int c, h, w, k, stride, pad, in_stride, in_offset;
     };
-    for (const Case& c : {Case{4, 1, 1, 3, 2, 1, 4, 0}, Case{8, 7, 9, 3, 2, 1, 16, 8}, Case{64, 16, 10, 3, 2, 1, 320, 0},
-                          Case{12, 5, 6, 2, 2, 0, 12, 0}, Case{4, 6, 6, 3, 1, 1, 8, 4}}) {
+    for (const Case& c :
+         {Case{4, 1, 1, 3, 2, 1, 4, 0}, Case{8, 7, 9, 3, 2, 1, 16, 8}, Case{64, 16, 10, 3, 2, 1, 320, 0},
+          Case{12, 5, 6, 2, 2, 0, 12, 0}, Case{4, 6, 6, 3, 1, 1, 8, 4}}) {
         const uint32_t s = seed_of({c.c, c.h, c.w, c.k, c.in_offset});
         Inputs in{random_tensor({1, c.c, c.h, c.w}, s)};
         const gpu::MaxPoolShape shape{c.c, c.h, c.w, c.k, c.stride, c.pad, c.in_stride, c.in_offset};

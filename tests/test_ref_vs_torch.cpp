@@ -11,7 +11,9 @@ using namespace offnet;
 using offnet::test::Tolerance;
 
 namespace {
-Tensor fx(const std::string& name) { return load_npy(std::string(OFFNET_SOURCE_DIR) + "/tests/fixtures/ops/" + name + ".npy"); }
+Tensor fx(const std::string& name) {
+    return load_npy(std::string(OFFNET_SOURCE_DIR) + "/tests/fixtures/ops/" + name + ".npy");
+}
 const Tolerance& kTorch = offnet::tolerances::kTorchRef;
 }  // namespace
 
@@ -21,8 +23,8 @@ TEST(RefVsTorch, Linear) {
 }
 
 TEST(RefVsTorch, LayerNorm) {
-    EXPECT_CLOSE(ref::layernorm(fx("layernorm_x"), fx("layernorm_gamma"), fx("layernorm_beta"), 1e-6f), fx("layernorm_y"),
-                 kTorch);
+    EXPECT_CLOSE(ref::layernorm(fx("layernorm_x"), fx("layernorm_gamma"), fx("layernorm_beta"), 1e-6f),
+                 fx("layernorm_y"), kTorch);
 }
 
 TEST(RefVsTorch, Elementwise) {
@@ -41,9 +43,9 @@ TEST(RefVsTorch, Conv2d) {
         const char* name;
         ref::Conv2dOptions opt;
     };
-    for (const Case& c : {Case{"conv_patch", {4, 4, 3, 3, 1}}, Case{"conv_s2", {2, 2, 1, 1, 1}},
-                          Case{"conv_dw", {1, 1, 1, 1, 12}}, Case{"conv_sr", {8, 8, 0, 0, 1}},
-                          Case{"conv_grp", {1, 1, 1, 1, 3}}}) {
+    for (const Case& c :
+         {Case{"conv_patch", {4, 4, 3, 3, 1}}, Case{"conv_s2", {2, 2, 1, 1, 1}}, Case{"conv_dw", {1, 1, 1, 1, 12}},
+          Case{"conv_sr", {8, 8, 0, 0, 1}}, Case{"conv_grp", {1, 1, 1, 1, 3}}}) {
         SCOPED_TRACE(c.name);
         std::string n = c.name;
         Tensor b = fx(n + "_b");
@@ -57,7 +59,8 @@ TEST(RefVsTorch, ResizeBilinear) {
     Tensor x = fx("resize_x");
     for (auto [h, w] : std::vector<std::pair<int, int>>{{10, 14}, {20, 28}, {40, 56}, {13, 17}, {3, 4}}) {
         SCOPED_TRACE(std::to_string(h) + "x" + std::to_string(w));
-        EXPECT_CLOSE(ref::resize_bilinear(x, h, w), fx("resize_y_" + std::to_string(h) + "x" + std::to_string(w)), kTorch);
+        EXPECT_CLOSE(ref::resize_bilinear(x, h, w), fx("resize_y_" + std::to_string(h) + "x" + std::to_string(w)),
+                     kTorch);
     }
 }
 
@@ -66,8 +69,8 @@ TEST(RefVsTorch, Attention) {
 }
 
 TEST(RefVsTorch, BatchNormEval) {
-    EXPECT_CLOSE(ref::batchnorm(fx("bn_x"), fx("bn_gamma"), fx("bn_beta"), fx("bn_mean"), fx("bn_var"), 1e-5f), fx("bn_y"),
-                 kTorch);
+    EXPECT_CLOSE(ref::batchnorm(fx("bn_x"), fx("bn_gamma"), fx("bn_beta"), fx("bn_mean"), fx("bn_var"), 1e-5f),
+                 fx("bn_y"), kTorch);
 }
 
 TEST(RefVsTorch, MaxPool2d) {

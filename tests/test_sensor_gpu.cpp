@@ -41,7 +41,8 @@ std::string kitti(const std::string& dir, const std::string& id, const std::stri
 size_t bit_mismatches(const Tensor& a, const Tensor& b) {
     EXPECT_EQ(a.shape, b.shape);
     size_t n = 0;
-    for (size_t i = 0; i < std::min(a.data.size(), b.data.size()); ++i) n += std::memcmp(&a.data[i], &b.data[i], 4) != 0;
+    for (size_t i = 0; i < std::min(a.data.size(), b.data.size()); ++i)
+        n += std::memcmp(&a.data[i], &b.data[i], 4) != 0;
     return n;
 }
 
@@ -57,7 +58,8 @@ Tensor gpu_sparse(const PointCloud& pc, const ProjectionParams& pp) {
 
 Tensor gpu_rasterize(const Triangulation& tri, int w, int h) {
     gpu::Gpu& g = test::test_gpu();
-    gpu::TriangleBuffer tb = gpu::triangle_buffer(g, static_cast<uint32_t>(std::max<size_t>(tri.triangles.size(), 1)), "tris");
+    gpu::TriangleBuffer tb =
+        gpu::triangle_buffer(g, static_cast<uint32_t>(std::max<size_t>(tri.triangles.size(), 1)), "tris");
     gpu::upload_triangles(tri, tb);
     gpu::GpuTensor owner = gpu::empty(g, {h, w}, "owner");
     gpu::GpuTensor dense = gpu::empty(g, {h, w}, "dense");
@@ -74,8 +76,10 @@ Tensor gpu_sne(const Tensor& depth, CameraIntrinsics k, bool shift, SneOptions o
 }
 
 // The four SNE option combinations, default (published conv2d, no mask) first.
-const SneOptions kSneModes[] = {{SneGradient::Conv2d, false}, {SneGradient::TwoTap, false},
-                                {SneGradient::Conv2d, true}, {SneGradient::TwoTap, true}};
+const SneOptions kSneModes[] = {{SneGradient::Conv2d, false},
+                                {SneGradient::TwoTap, false},
+                                {SneGradient::Conv2d, true},
+                                {SneGradient::TwoTap, true}};
 std::string mode_name(SneOptions o) {
     return std::string(o.gradient == SneGradient::Conv2d ? "conv2d" : "two-tap") +
            (o.mask_nonpositive_y ? "+mask-y" : "");
@@ -89,7 +93,6 @@ Tensor gpu_prepare_rgb(const ImageU8& img, int w, int h) {
     gpu::run_now(g, [&](vk::CommandSequence& s) { gpu::prepare_rgb(s, src, out); });
     return gpu::download(out);
 }
-
 
 // Depth of a tilted plane and of a box standing on the ground plane, for a pinhole camera.
 struct Scene {
@@ -126,7 +129,8 @@ TEST(GpuProjection, KittiSparseDepthIsPixelIdentical) {
     for (const char* id : kKittiFrames) {
         const ImageU8 img = read_rgb(kitti("image_2", id, ".png"));
         const PointCloud pc = read_lidar_bin(kitti("velodyne", id, ".bin"), 4);
-        const ProjectionParams pp = kitti_projection(read_kitti_calib(kitti("calib", id, ".txt")), img.width, img.height);
+        const ProjectionParams pp =
+            kitti_projection(read_kitti_calib(kitti("calib", id, ".txt")), img.width, img.height);
         const Tensor want = sparse_depth(project_points(pc, pp), img.width, img.height);
         const Tensor got = gpu_sparse(pc, pp);
         size_t filled = 0;
@@ -163,7 +167,8 @@ TEST(GpuProjection, OrfdSyntheticScanIsPixelIdentical) {
 TEST(GpuProjection, FiltersAndEmptyScan) {
     ProjectionParams p{{10, 0, 5, 0, 0, 10, 5, 0, 0, 0, 1, 0}, {1, 0, 0, 0}, 8, 6};
     PointCloud pc;
-    pc.xyz = {0.1f, 0.0f, 1.0f, 0.1f, 0.0f, 2.0f, 0.1f, 0.0f, -1.0f, -0.1f, 0.0f, 1.0f, 0.35f, 0.0f, 1.0f, 0.45f, 0.0f, 1.0f};
+    pc.xyz = {0.1f,  0.0f, 1.0f, 0.1f,  0.0f, 2.0f, 0.1f,  0.0f, -1.0f,
+              -0.1f, 0.0f, 1.0f, 0.35f, 0.0f, 1.0f, 0.45f, 0.0f, 1.0f};
     EXPECT_EQ(bit_mismatches(gpu_sparse(pc, p), sparse_depth(project_points(pc, p), 8, 6)), 0u);
     const Tensor empty = gpu_sparse(PointCloud{}, p);
     EXPECT_TRUE(std::all_of(empty.data.begin(), empty.data.end(), [](float x) { return x == 0; }));
@@ -177,13 +182,15 @@ TEST(GpuRasterize, KittiDenseDepthMatchesReference) {
     for (const char* id : kKittiFrames) {
         const ImageU8 img = read_rgb(kitti("image_2", id, ".png"));
         const int W = img.width, H = img.height;
-        const ProjectedPoints pts = project_points(read_lidar_bin(kitti("velodyne", id, ".bin"), 4),
-                                                   kitti_projection(read_kitti_calib(kitti("calib", id, ".txt")), W, H));
+        const ProjectedPoints pts =
+            project_points(read_lidar_bin(kitti("velodyne", id, ".bin"), 4),
+                           kitti_projection(read_kitti_calib(kitti("calib", id, ".txt")), W, H));
         const Triangulation tri = delaunay_triangulate(pts, W, H);
         const Tensor want = rasterize_triangulation(tri, W, H);
         const Tensor got = gpu_rasterize(tri, W, H);
         double max_diff = 0;
-        for (size_t i = 0; i < want.data.size(); ++i) max_diff = std::max(max_diff, (double)std::fabs(got.data[i] - want.data[i]));
+        for (size_t i = 0; i < want.data.size(); ++i)
+            max_diff = std::max(max_diff, (double)std::fabs(got.data[i] - want.data[i]));
         const size_t diff = bit_mismatches(got, want);
         std::printf("  KITTI %s: %zu triangles, %zu pixels differ in bits, max |diff| %.3g m\n", id,
                     tri.triangles.size(), diff, max_diff);
@@ -213,7 +220,8 @@ TEST(GpuRasterize, SharedEdgesPlaneAndEmpty) {
     double max_err = 0;
     for (int v = 0; v < 120; ++v)
         for (int u = 0; u < 200; ++u)
-            if (got.data[v * 200 + u] != 0) max_err = std::max(max_err, std::fabs(got.data[v * 200 + u] - (5.0 + 0.03 * u - 0.02 * v)));
+            if (got.data[v * 200 + u] != 0)
+                max_err = std::max(max_err, std::fabs(got.data[v * 200 + u] - (5.0 + 0.03 * u - 0.02 * v)));
     EXPECT_LT(max_err, 1e-5);
     const Tensor none = gpu_rasterize(Triangulation{}, 7, 3);
     EXPECT_TRUE(std::all_of(none.data.begin(), none.data.end(), [](float x) { return x == 0; }));
@@ -238,9 +246,16 @@ TEST(GpuSne, OrfdAndKittiRoadMatchReferenceAndPytorch) {
     };
     std::vector<Case> cases;
     for (const char* ts : kOrfdFrames) {
-        const std::string dpng = data_path(kOrfdDir + "dense_depth/" + ts + ".png"), cal = data_path(kOrfdDir + "calib/" + ts + ".txt");
-        cases.push_back({std::string("ORFD ") + ts, dpng, "--scale 256 --orfd-calib " + cal, read_depth_png(dpng, 256.0f),
-                         read_orfd_calib(cal).intrinsics(), true, {}, true});
+        const std::string dpng = data_path(kOrfdDir + "dense_depth/" + ts + ".png"),
+                          cal = data_path(kOrfdDir + "calib/" + ts + ".txt");
+        cases.push_back({std::string("ORFD ") + ts,
+                         dpng,
+                         "--scale 256 --orfd-calib " + cal,
+                         read_depth_png(dpng, 256.0f),
+                         read_orfd_calib(cal).intrinsics(),
+                         true,
+                         {},
+                         true});
     }
     cases.push_back(cases.back());  // 1623721492790, where conv2d and two-tap differ (against the CPU only)
     cases.back().name += " two-tap";
@@ -250,7 +265,8 @@ TEST(GpuSne, OrfdAndKittiRoadMatchReferenceAndPytorch) {
         const std::string dpng = data_path("kitti-road-sne/depth_u16.png");
         const CameraIntrinsics k = read_kitti_calib(data_path("kitti-road-sne/calib.txt")).intrinsics();
         char buf[200];
-        std::snprintf(buf, sizeof buf, "--scale 1000 --fx %.9g --fy %.9g --cx %.9g --cy %.9g --no-shift-cy", k.fx, k.fy, k.cx, k.cy);
+        std::snprintf(buf, sizeof buf, "--scale 1000 --fx %.9g --fy %.9g --cx %.9g --cy %.9g --no-shift-cy", k.fx, k.fy,
+                      k.cx, k.cy);
         const Tensor z = read_depth_png(dpng, 1000.0f);
         for (const SneOptions& o : kSneModes)  // golden for the default and SNE-RoadSeg's original (mask-y)
             cases.push_back({"KITTI road " + mode_name(o), dpng,
@@ -262,13 +278,16 @@ TEST(GpuSne, OrfdAndKittiRoadMatchReferenceAndPytorch) {
         const Tensor ref = sne_normals_ref(c.z, c.k, c.shift, c.o);
         const NormalsDiff d = compare_normals(got, ref, 1e-4f);
         size_t exact = got.data.size() - bit_mismatches(got, ref);
-        std::printf("  SNE %s vs CPU: %.5f%% px within 1e-4, max |diff| %.3g, %.3f%% values bit-equal, fallback mismatches %zu\n",
-                    c.name.c_str(), 100.0 * d.within / d.pixels, d.max_abs, 100.0 * exact / got.data.size(), d.fallback_mismatch);
+        std::printf("  SNE %s vs CPU: %.5f%% px within 1e-4, max |diff| %.3g, %.3f%% values bit-equal, fallback "
+                    "mismatches %zu\n",
+                    c.name.c_str(), 100.0 * d.within / d.pixels, d.max_abs, 100.0 * exact / got.data.size(),
+                    d.fallback_mismatch);
         EXPECT_GE(double(d.within) / d.pixels, 0.999) << c.name;
         EXPECT_EQ(d.fallback_mismatch, 0u) << c.name;
         if (!torch || !c.golden) continue;
         const std::string out = scratch("sne_gpu_golden.npy");
-        ASSERT_TRUE(offnet_test::run_script("make_sne_golden.py", "--depth " + c.depth_png + " " + c.args + " --out " + out));
+        ASSERT_TRUE(
+            offnet_test::run_script("make_sne_golden.py", "--depth " + c.depth_png + " " + c.args + " --out " + out));
         const NormalsDiff t = compare_normals(got, load_npy(out), 1e-4f);
         std::printf("  SNE %s vs PyTorch: %.5f%% px within 1e-4, max |diff| %.3g, fallback mismatches %zu\n",
                     c.name.c_str(), 100.0 * t.within / t.pixels, t.max_abs, t.fallback_mismatch);
@@ -280,7 +299,7 @@ TEST(GpuSne, OrfdAndKittiRoadMatchReferenceAndPytorch) {
 
 TEST(GpuSne, HolesTiesAndBorders) {
     const Tensor z = offnet_test::depth_with_holes_and_ties();  // 61 x 83: the per-pixel variant
-    Tensor z4({60, 82});                                       // 60 x 82 (H*W % 4 == 0): the vec4 variant
+    Tensor z4({60, 82});                                        // 60 x 82 (H*W % 4 == 0): the vec4 variant
     for (int v = 0; v < 60; ++v)
         for (int u = 0; u < 82; ++u) z4.data[v * 82 + u] = z.data[v * 83 + u];
     const CameraIntrinsics k{500.0f, 480.0f, 40.3f, 29.7f};  // cy mid-image: mask-y masks the upper half
@@ -297,7 +316,9 @@ TEST(GpuSne, HolesTiesAndBorders) {
         const Tensor allzero = gpu_sne(Tensor({3, 4}, 0.0f), {1, 1, 0, 0}, true, o);
         for (int p = 0; p < 12; ++p) EXPECT_EQ(allzero.data[24 + p], -1.0f) << mode_name(o);
         EXPECT_EQ(bit_mismatches(gpu_sne(Tensor({1, 1}, 2.0f), {1, 1, 0, 0}, false, o),
-                                 sne_normals_ref(Tensor({1, 1}, 2.0f), {1, 1, 0, 0}, false, o)), 0u) << mode_name(o);
+                                 sne_normals_ref(Tensor({1, 1}, 2.0f), {1, 1, 0, 0}, false, o)),
+                  0u)
+            << mode_name(o);
     }
     EXPECT_EQ(test::test_gpu().ctx.validation_message_count(), 0u);
 }
@@ -312,13 +333,14 @@ TEST(GpuSne, TiltedPlaneAndBoxOnGround) {
     double max_err = 0;
     for (int v = 1; v + 1 < s.h; ++v)
         for (int u = 1; u + 1 < s.w; ++u)
-            for (int c = 0; c < 3; ++c) max_err = std::max(max_err, std::fabs(n.data[c * plane + v * s.w + u] - expect[c]));
+            for (int c = 0; c < 3; ++c)
+                max_err = std::max(max_err, std::fabs(n.data[c * plane + v * s.w + u] - expect[c]));
     std::printf("  tilted plane (GPU): max |n - n_true| over interior %.2e\n", max_err);
     EXPECT_LT(max_err, 1e-3);
     const Tensor box = box_on_ground(s);
     const NormalsDiff d = compare_normals(gpu_sne(box, k, false), sne_normals_ref(box, k, false), 1e-4f);
-    std::printf("  box on ground (GPU vs CPU): %.4f%% px within 1e-4, fallback mismatches %zu\n", 100.0 * d.within / d.pixels,
-                d.fallback_mismatch);
+    std::printf("  box on ground (GPU vs CPU): %.4f%% px within 1e-4, fallback mismatches %zu\n",
+                100.0 * d.within / d.pixels, d.fallback_mismatch);
     EXPECT_GE(double(d.within) / d.pixels, 0.999);
     EXPECT_EQ(d.fallback_mismatch, 0u);
 }
@@ -332,13 +354,15 @@ TEST(GpuPrepare, RgbReproducesOpenCvFixedPoint) {
     // Random images, down and up, odd sizes (prepare_rgb needs multiples of 32 for its output).
     std::mt19937 rng(5);
     std::uniform_int_distribution<int> byte(0, 255);
-    const int sizes[][4] = {{37, 23, 64, 32}, {1242, 375, 640, 192}, {40, 30, 96, 64}, {1281, 719, 1280, 704}, {64, 64, 32, 32}};
+    const int sizes[][4] = {
+        {37, 23, 64, 32}, {1242, 375, 640, 192}, {40, 30, 96, 64}, {1281, 719, 1280, 704}, {64, 64, 32, 32}};
     for (const auto& sz : sizes) {
         ImageU8 r{sz[0], sz[1], 3, {}};
         r.data.resize(size_t(sz[0]) * sz[1] * 3);
         for (auto& b : r.data) b = static_cast<uint8_t>(byte(rng));
         const size_t diff = bit_mismatches(gpu_prepare_rgb(r, sz[2], sz[3]), prepare_rgb(r, sz[2], sz[3]));
-        std::printf("  prepare_rgb %dx%d -> %dx%d: %zu values differ from cv::resize\n", sz[0], sz[1], sz[2], sz[3], diff);
+        std::printf("  prepare_rgb %dx%d -> %dx%d: %zu values differ from cv::resize\n", sz[0], sz[1], sz[2], sz[3],
+                    diff);
         EXPECT_EQ(diff, 0u);
     }
 }
@@ -356,14 +380,16 @@ TEST(GpuPrepare, NormalsResizeWithinFloatRounding) {
         gpu::run_now(g, [&](vk::CommandSequence& s) { gpu::resize_bilinear(s, {3, 720, 1280, h, w}, in, out); });
         Tensor got = gpu::download(out);
         double generic = 0;
-        for (size_t i = 0; i < got.data.size(); ++i) generic = std::max(generic, (double)std::fabs(got.data[i] - want.data[i]));
+        for (size_t i = 0; i < got.data.size(); ++i)
+            generic = std::max(generic, (double)std::fabs(got.data[i] - want.data[i]));
         const gpu::ResizeTable table = gpu::resize_table(g, 1280, 720, w, h, "sn_table");
         gpu::run_now(g, [&](vk::CommandSequence& s) { gpu::resize_normals(s, in, 3, table, out); });
         got = gpu::download(out);
         double m = 0;
         for (size_t i = 0; i < got.data.size(); ++i) m = std::max(m, (double)std::fabs(got.data[i] - want.data[i]));
         std::printf("  normals resize 1280x720 -> %dx%d: max |GPU - cv::resize| %.3g (%zu values not bit-equal); "
-                    "generic resize_bilinear %.3g\n", w, h, m, bit_mismatches(got, want), generic);
+                    "generic resize_bilinear %.3g\n",
+                    w, h, m, bit_mismatches(got, want), generic);
         EXPECT_LE(m, 1e-5);
     }
 }
@@ -440,8 +466,7 @@ TEST(GpuFramePipeline, MixedLidarAndDenseFramesWithChangingImageSizes) {
     ImageU8 small;  // a second image size: the top-left 640x200 of the frame
     small.width = 640, small.height = 200, small.channels = 3;
     for (int y = 0; y < small.height; ++y)
-        for (int x = 0; x < small.width * 3; ++x)
-            small.data.push_back(img.data[size_t(y) * img.width * 3 + x]);
+        for (int x = 0; x < small.width * 3; ++x) small.data.push_back(img.data[size_t(y) * img.width * 3 + x]);
     FramePipeline pipe(test::test_engine(), cfg);
     const CpuFramePipeline cpu(cfg);
     FrameInputs lidar_in;

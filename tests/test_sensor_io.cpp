@@ -175,7 +175,7 @@ TEST(Images, DepthPngReadWrite) {
     EXPECT_EQ(m.at<uint16_t>(0, 1), 65535);  // clamped
     EXPECT_EQ(m.at<uint16_t>(0, 2), 0);
     EXPECT_EQ(m.at<uint16_t>(0, 3), 0);
-    EXPECT_EQ(m.at<uint16_t>(0, 4), 2);      // 1.5 rounds half to even
+    EXPECT_EQ(m.at<uint16_t>(0, 4), 2);  // 1.5 rounds half to even
     // An 8-bit PNG is refused.
     const std::string eight = scratch("eight.png");
     cv::imwrite(eight, cv::Mat(3, 3, CV_8UC1, cv::Scalar(1)));

@@ -99,8 +99,10 @@ Tensor sne_ieee(const Tensor& Zt, CameraIntrinsics k, bool shift, SneOptions o =
 }
 
 // The four option combinations, default first.
-const SneOptions kSneModes[] = {{SneGradient::Conv2d, false}, {SneGradient::TwoTap, false},
-                                {SneGradient::Conv2d, true}, {SneGradient::TwoTap, true}};
+const SneOptions kSneModes[] = {{SneGradient::Conv2d, false},
+                                {SneGradient::TwoTap, false},
+                                {SneGradient::Conv2d, true},
+                                {SneGradient::TwoTap, true}};
 std::string mode_name(SneOptions o) {
     return std::string(o.gradient == SneGradient::Conv2d ? "conv2d" : "two-tap") +
            (o.mask_nonpositive_y ? "+mask-y" : "");
@@ -131,7 +133,8 @@ TEST(Projection, KittiMatchesNumpyFloat64) {
                           image = kitti("image_2", id, ".png");
         const std::string golden = scratch(std::string("proj_") + id + ".npy");
         ASSERT_TRUE(offnet_test::run_script("make_depth_golden.py", "--velo " + velo + " --calib " + calib +
-                                                                        " --image " + image + " --points-out " + golden));
+                                                                        " --image " + image + " --points-out " +
+                                                                        golden));
         const ImageU8 img = read_rgb(image);
         const ProjectedPoints pts =
             project_points(read_lidar_bin(velo, 4), kitti_projection(read_kitti_calib(calib), img.width, img.height));
@@ -142,10 +145,15 @@ TEST(Projection, KittiMatchesNumpyFloat64) {
         double max_rel_depth = 0;
         for (size_t i = 0; i < pts.size(); ++i) {
             auto it = ref_at.find(pts.source[i]);
-            if (it == ref_at.end()) { ++only_cpp; continue; }
+            if (it == ref_at.end()) {
+                ++only_cpp;
+                continue;
+            }
             const float* r = &ref.data[4 * it->second];
-            if (pts.u[i] != static_cast<int>(r[1]) || pts.v[i] != static_cast<int>(r[2])) ++moved;
-            else ++same;
+            if (pts.u[i] != static_cast<int>(r[1]) || pts.v[i] != static_cast<int>(r[2]))
+                ++moved;
+            else
+                ++same;
             max_rel_depth = std::max(max_rel_depth, std::fabs(pts.depth[i] - (double)r[3]) / r[3]);
             ref_at.erase(it);
         }
@@ -185,10 +193,14 @@ TEST(Projection, OrfdMatchesStepwiseFloat64) {
         const bool keep = keep_car && s[2] > 0 && u >= 0 && u < 1280 && v >= 0 && v < 720;
         auto it = cpp_at.find(static_cast<int>(i));
         if (keep) ++ref_kept;
-        if (keep != (it != cpp_at.end())) { ++differ; continue; }
+        if (keep != (it != cpp_at.end())) {
+            ++differ;
+            continue;
+        }
         if (keep && (pts.u[it->second] != u || pts.v[it->second] != v)) ++differ;
     }
-    std::printf("  ORFD synthetic: %zu of 200000 kept (float64 %zu), %zu differ in keep/pixel\n", pts.size(), ref_kept, differ);
+    std::printf("  ORFD synthetic: %zu of 200000 kept (float64 %zu), %zu differ in keep/pixel\n", pts.size(), ref_kept,
+                differ);
     EXPECT_GT(ref_kept, 10000u);
     EXPECT_LE(differ, ref_kept / 1000 + 1);
 }
@@ -197,9 +209,9 @@ TEST(Projection, FiltersAndSparseMinimum) {
     // Identity-like camera: M = K [I | 0] with fx = fy = 10, cx = cy = 5.
     ProjectionParams p{{10, 0, 5, 0, 0, 10, 5, 0, 0, 0, 1, 0}, {1, 0, 0, 0}, 8, 6};
     PointCloud pc;
-    pc.xyz = {0.1f, 0.0f, 1.0f,    // su/s = 6 -> u = 5, v = 4 (5 - 1)
-              0.1f, 0.0f, 2.0f,    // u = round(5.5) - 1 = 5 (half to even: 6 - 1)
-              0.1f, 0.0f, -1.0f,   // s < 0: dropped
+    pc.xyz = {0.1f,  0.0f, 1.0f,   // su/s = 6 -> u = 5, v = 4 (5 - 1)
+              0.1f,  0.0f, 2.0f,   // u = round(5.5) - 1 = 5 (half to even: 6 - 1)
+              0.1f,  0.0f, -1.0f,  // s < 0: dropped
               -0.1f, 0.0f, 1.0f,   // keep_row x >= 0 fails: dropped
               0.35f, 0.0f, 1.0f,   // su/s = 8.5 -> 8 -> u = 7 (in range)
               0.45f, 0.0f, 1.0f};  // su/s = 9.5 -> 10 -> u = 9: out of range
@@ -330,8 +342,9 @@ TEST(DenseDepth, KittiMatchesScipy) {
             const std::string pin = scratch(std::string("pts_") + id + ".npy");
             const std::string out = scratch(std::string("dense_") + id + ".npy");
             save_npy(pin, uvd);
-            ASSERT_TRUE(offnet_test::run_script("make_depth_golden.py",
-                                                common + (pass == 1 ? "" : " --points-in " + pin) + " --dense-out " + out));
+            ASSERT_TRUE(
+                offnet_test::run_script("make_depth_golden.py",
+                                        common + (pass == 1 ? "" : " --points-in " + pin) + " --dense-out " + out));
             const Tensor ref = load_npy(out);
             ASSERT_EQ(ref.shape, d.shape);
             size_t covered = 0, within = 0, one_side = 0;
@@ -379,7 +392,8 @@ TEST(Sne, ExplicitBranchesEqualIeeeEvaluationBitForBit) {
     // And on a real ORFD frame and the KITTI road frame.
     const std::string ts = kOrfdFrames[0];
     const Tensor depth = read_depth_png(data_path("orfd-examples/y0613_1242/dense_depth/" + ts + ".png"), 256.0f);
-    const CameraIntrinsics ko = read_orfd_calib(data_path("orfd-examples/y0613_1242/calib/" + ts + ".txt")).intrinsics();
+    const CameraIntrinsics ko =
+        read_orfd_calib(data_path("orfd-examples/y0613_1242/calib/" + ts + ".txt")).intrinsics();
     const Tensor dk = read_depth_png(data_path("kitti-road-sne/depth_u16.png"), 1000.0f);
     const CameraIntrinsics kk = read_kitti_calib(data_path("kitti-road-sne/calib.txt")).intrinsics();
     for (const SneOptions& o : kSneModes) {
@@ -398,13 +412,24 @@ TEST(Sne, ExplicitBranchesEqualIeeeEvaluationBitForBit) {
 // atan/sin/cos, a few ulps, amplified where sz is small) and the identical fallback pixel set.
 TEST(Sne, MatchesPytorchOnOrfdAndKittiRoad) {
     if (!offnet_test::python_has("numpy torch cv2")) OFFNET_GOLDEN_SKIP() << "/usr/bin/python3 lacks numpy/torch/cv2";
-    struct Case { std::string name, depth, args; Tensor z; CameraIntrinsics k; bool shift; SneOptions o; };
+    struct Case {
+        std::string name, depth, args;
+        Tensor z;
+        CameraIntrinsics k;
+        bool shift;
+        SneOptions o;
+    };
     std::vector<Case> cases;
     for (const char* ts : kOrfdFrames) {
         const std::string dir = data_path("orfd-examples/y0613_1242/");
         const std::string dpng = dir + "dense_depth/" + ts + ".png", cal = dir + "calib/" + ts + ".txt";
-        cases.push_back({std::string("ORFD ") + ts, dpng, "--scale 256 --orfd-calib " + cal,
-                         read_depth_png(dpng, 256.0f), read_orfd_calib(cal).intrinsics(), true, {}});
+        cases.push_back({std::string("ORFD ") + ts,
+                         dpng,
+                         "--scale 256 --orfd-calib " + cal,
+                         read_depth_png(dpng, 256.0f),
+                         read_orfd_calib(cal).intrinsics(),
+                         true,
+                         {}});
     }
     // The earlier two-tap reading stays available and matches its own golden.
     cases.push_back(cases.back());
@@ -415,14 +440,16 @@ TEST(Sne, MatchesPytorchOnOrfdAndKittiRoad) {
         const std::string dpng = data_path("kitti-road-sne/depth_u16.png");
         const CameraIntrinsics k = read_kitti_calib(data_path("kitti-road-sne/calib.txt")).intrinsics();
         char buf[200];
-        std::snprintf(buf, sizeof buf, "--scale 1000 --fx %.9g --fy %.9g --cx %.9g --cy %.9g --no-shift-cy", k.fx, k.fy, k.cx, k.cy);
+        std::snprintf(buf, sizeof buf, "--scale 1000 --fx %.9g --fy %.9g --cx %.9g --cy %.9g --no-shift-cy", k.fx, k.fy,
+                      k.cx, k.cy);
         const Tensor z = read_depth_png(dpng, 1000.0f);
         for (const SneOptions& o : kSneModes)
             cases.push_back({"KITTI road " + mode_name(o), dpng, buf + mode_flags(o), z, k, false, o});
     }
     for (const Case& c : cases) {
         const std::string out = scratch("sne_golden.npy");
-        ASSERT_TRUE(offnet_test::run_script("make_sne_golden.py", "--depth " + c.depth + " " + c.args + " --out " + out));
+        ASSERT_TRUE(
+            offnet_test::run_script("make_sne_golden.py", "--depth " + c.depth + " " + c.args + " --out " + out));
         const Tensor ref = load_npy(out);
         const Tensor got = sne_normals_ref(c.z, c.k, c.shift, c.o);
         ASSERT_EQ(ref.shape, got.shape) << c.name;
@@ -592,7 +619,8 @@ TEST(Sne, BoxOnGroundGivesFaceNormals) {
             for (int dv = -2; dv <= 2 && uniform; ++dv)
                 for (int du = -2; du <= 2; ++du) uniform &= label[(v + dv) * s.w + u + du] == lab;
             if (!uniform || lab == 0) continue;
-            const float nx = n.data[v * s.w + u], ny = n.data[plane + v * s.w + u], nz = n.data[2 * plane + v * s.w + u];
+            const float nx = n.data[v * s.w + u], ny = n.data[plane + v * s.w + u],
+                        nz = n.data[2 * plane + v * s.w + u];
             bool ok = false;
             if (lab == 1) ok = std::fabs(nx) < 1e-3 && std::fabs(ny + 1) < 1e-3 && std::fabs(nz) < 1e-3;
             if (lab == 2) ok = nx == 0 && ny == 0 && nz == -1;  // fronto-parallel: 0/0 -> fallback (0,0,-1)
@@ -600,8 +628,8 @@ TEST(Sne, BoxOnGroundGivesFaceNormals) {
             ++counted[lab];
             bad[lab] += !ok;
         }
-    std::printf("  box scene: ground %zu px (%zu off), front %zu px (%zu off), side %zu px (%zu off)\n",
-                counted[1], bad[1], counted[2], bad[2], counted[3], bad[3]);
+    std::printf("  box scene: ground %zu px (%zu off), front %zu px (%zu off), side %zu px (%zu off)\n", counted[1],
+                bad[1], counted[2], bad[2], counted[3], bad[3]);
     for (int lab = 1; lab <= 3; ++lab) {
         EXPECT_GT(counted[lab], 100u) << lab;
         EXPECT_EQ(bad[lab], 0u) << lab;
@@ -627,7 +655,8 @@ TEST(PrepareInputs, MatchesOpenCvPython) {
     const std::string rgb_png = dir + "image_data/" + ts + ".png";
     const Tensor normals = sne_normals_ref(read_depth_png(dir + "dense_depth/" + ts + ".png", 256.0f),
                                            read_orfd_calib(dir + "calib/" + ts + ".txt").intrinsics());
-    const std::string nin = scratch("normals_in.npy"), rout = scratch("rgb_golden.npy"), nout = scratch("normals_golden.npy");
+    const std::string nin = scratch("normals_in.npy"), rout = scratch("rgb_golden.npy"),
+                      nout = scratch("normals_golden.npy");
     save_npy(nin, normals);
     ASSERT_TRUE(offnet_test::run_script("make_resize_golden.py", "--rgb " + rgb_png + " --normals " + nin +
                                                                      " --width 1280 --height 704 --rgb-out " + rout +
@@ -641,7 +670,8 @@ TEST(PrepareInputs, MatchesOpenCvPython) {
     const Tensor rn_ref = load_npy(nout);
     ASSERT_EQ(rn_ref.shape, rn.shape);
     double max_diff = 0;
-    for (size_t i = 0; i < rn.data.size(); ++i) max_diff = std::max(max_diff, (double)std::fabs(rn.data[i] - rn_ref.data[i]));
+    for (size_t i = 0; i < rn.data.size(); ++i)
+        max_diff = std::max(max_diff, (double)std::fabs(rn.data[i] - rn_ref.data[i]));
     std::printf("  resize vs OpenCV-Python: rgb bit-exact, normals max |diff| %.3g\n", max_diff);
     EXPECT_EQ(max_diff, 0.0);
 }

@@ -6,8 +6,8 @@
 
 #include <future>
 
-#include "model/net/engine_gpu.hpp"
 #include "host/gpu_tensor.hpp"
+#include "model/net/engine_gpu.hpp"
 #include "offnet/freespace.hpp"
 #include "offnet/net_config.hpp"
 #include "offnet/network.hpp"

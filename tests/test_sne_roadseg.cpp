@@ -19,8 +19,8 @@
 #include "offnet/error.hpp"
 #include "offnet/model.hpp"
 #include "support/golden.hpp"
-#include "support/spec_entries.hpp"
 #include "support/model_parity.hpp"
+#include "support/spec_entries.hpp"
 
 using namespace offnet;
 

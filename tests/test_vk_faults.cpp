@@ -21,10 +21,10 @@
 #include <thread>
 #include <vector>
 
-#include "model/net/engine_gpu.hpp"
 #include "host/gpu_tensor.hpp"
 #include "host/vk/context.hpp"
 #include "host/vk/fault_injection.hpp"
+#include "model/net/engine_gpu.hpp"
 #include "offnet/error.hpp"
 #include "offnet/frame_pipeline.hpp"
 #include "offnet/model.hpp"
@@ -101,7 +101,7 @@ Tensor run_frame(FramePipeline& pipe, DeviceModel& model, const PointCloud& scan
 // What a fault-free engine gives for the scene (the reference every recovery must reproduce).
 struct Reference {
     Tensor logits, big_logits;
-    int64_t upload_allocations = 0;  // vkAllocateMemory calls of load_device_model
+    int64_t upload_allocations = 0;    // vkAllocateMemory calls of load_device_model
     int64_t pipeline_allocations = 0;  // of the FramePipeline and its first frame
     int64_t frame_fence_waits = 3;     // "project", "frame", the network
 };
@@ -274,13 +274,15 @@ TEST(VkFaults, AllocationFailureDuringModelUploadThenTheSameEngineRunsFrames) {
     EXPECT_EQ(engine_gpu(*engine).ctx.validation_message_count(), 0u);
     const std::vector<std::string> leaks = destroy(engine);
     EXPECT_TRUE(leaks.empty()) << joined(leaks);
-    std::printf("  failed allocations %s of the upload's %lld\n",
-                [&] {
-                    std::string s;
-                    for (int64_t n : ns) s += std::to_string(n) + " ";
-                    return s;
-                }().c_str(),
-                static_cast<long long>(ref.upload_allocations));
+    std::printf(
+        "  failed allocations %s of the upload's %lld\n",
+        [&] {
+            std::string s;
+            for (int64_t n : ns) s += std::to_string(n) + " ";
+            return s;
+        }()
+            .c_str(),
+        static_cast<long long>(ref.upload_allocations));
 }
 
 TEST(VkFaults, AllocationFailureDuringAFrameThenTheNextFrameWorks) {

@@ -14,14 +14,14 @@ void attention(vk::CommandSequence& seq, const GpuTensor& q, const GpuTensor& kv
     const int64_t n = q.shape[0], c = q.shape[1], m = kv.shape[0];
     const int64_t kv_cols = folded ? 2 * c + 4 : 2 * c;
     require(kv.shape[1] == kv_cols, "attention: kv " + shape_to_string(kv.shape) + " is not [M, " +
-                                        (folded ? std::string("2C + 4") : std::string("2C")) + "] for C = " +
-                                        std::to_string(c));
+                                        (folded ? std::string("2C + 4") : std::string("2C")) +
+                                        "] for C = " + std::to_string(c));
     require(heads >= 1 && c % heads == 0, "attention: C = " + std::to_string(c) + " is not divisible by heads");
     require(m >= 1, "attention: no keys");
     const int64_t d = c / heads;
     // q and the accumulators are 2 x D/4 vec4 registers per invocation.
-    require(d % 4 == 0 && d <= 128, "attention: head dim " + std::to_string(d) +
-                                        " is not supported (needs a multiple of 4, at most 128)");
+    require(d % 4 == 0 && d <= 128,
+            "attention: head dim " + std::to_string(d) + " is not supported (needs a multiple of 4, at most 128)");
     require(out.numel() == n * c, "attention: output must be [N, C]");
     const bool d64 = d == 64;
     if (folded) {
@@ -38,15 +38,22 @@ void attention(vk::CommandSequence& seq, const GpuTensor& q, const GpuTensor& kv
     uint32_t queries_per_invocation = d64 ? 8 : 4;
     if (forced != 0) queries_per_invocation = forced;
     if (d64 && queries_per_invocation != 4) queries_per_invocation = 8;
-    params::AttentionParams p{static_cast<uint32_t>(n), static_cast<uint32_t>(m), static_cast<uint32_t>(c),
-                              static_cast<uint32_t>(heads), static_cast<float>(1.0 / std::sqrt(double(d))), 0, 0, 0};
+    params::AttentionParams p{static_cast<uint32_t>(n),
+                              static_cast<uint32_t>(m),
+                              static_cast<uint32_t>(c),
+                              static_cast<uint32_t>(heads),
+                              static_cast<float>(1.0 / std::sqrt(double(d))),
+                              0,
+                              0,
+                              0};
     if (folded) {
         p.scale = 1.0f;  // folded into K on the host
         p.flags = ATTENTION_KEY_BIAS | ATTENTION_BIAS_RESIDUAL;
     }
     Grid g = grid_for(static_cast<uint64_t>((n + queries_per_invocation - 1) / queries_per_invocation) * heads, 64);
     if (d64) {
-        const std::string shader = variant_for_output(queries_per_invocation == 8 ? "attention_d64" : "attention_d64_q4", out);
+        const std::string shader =
+            variant_for_output(queries_per_invocation == 8 ? "attention_d64" : "attention_d64_q4", out);
         std::vector<VkDescriptorType> types(4, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER);
         types.push_back(VK_DESCRIPTOR_TYPE_STORAGE_BUFFER);
         vk::PipelineDesc desc{shader, types, sizeof(p), {p.flags}};

@@ -10,8 +10,10 @@ void chw_to_tokens(vk::CommandSequence& seq, const GpuTensor& x, int channels, i
     require(y.numel() == pixels * channels_out, "chw_to_tokens: output must be [H*W, channels_out]");
     params::ChwToTokensParams p{static_cast<uint32_t>(channels), static_cast<uint32_t>(channels_out),
                                 static_cast<uint32_t>(pixels), 0};
-    vk::PipelineDesc desc{"chw_to_tokens", std::vector<VkDescriptorType>(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER),
-                          sizeof(p), {}};
+    vk::PipelineDesc desc{"chw_to_tokens",
+                          std::vector<VkDescriptorType>(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER),
+                          sizeof(p),
+                          {}};
     Grid g = grid_for(static_cast<uint64_t>(y.numel()), 256);
     seq.dispatch(desc, {x.read(), y.write()}, &p, g.x, g.y);
 }

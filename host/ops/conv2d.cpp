@@ -10,16 +10,16 @@ void conv2d(vk::CommandSequence& seq, const Conv2dShape& s, const GpuTensor& x, 
                 " are not divisible by groups = " + std::to_string(s.groups));
     require(s.stride_y >= 1 && s.stride_x >= 1 && s.kernel_h >= 1 && s.kernel_w >= 1 && s.pad_y >= 0 && s.pad_x >= 0,
             "conv2d: kernel and stride must be >= 1, padding >= 0");
-    require(s.out_h() >= 1 && s.out_w() >= 1, "conv2d: input " + std::to_string(s.in_h) + "x" +
-                                                   std::to_string(s.in_w) + " is smaller than the kernel");
-    require(x.numel() == int64_t(s.cin) * s.in_h * s.in_w, "conv2d: input " + shape_to_string(x.shape) +
-                                                               " does not hold Cin x H x W values");
+    require(s.out_h() >= 1 && s.out_w() >= 1,
+            "conv2d: input " + std::to_string(s.in_h) + "x" + std::to_string(s.in_w) + " is smaller than the kernel");
+    require(x.numel() == int64_t(s.cin) * s.in_h * s.in_w,
+            "conv2d: input " + shape_to_string(x.shape) + " does not hold Cin x H x W values");
     require(w.numel() == int64_t(s.cout) * (s.cin / s.groups) * s.kernel_h * s.kernel_w,
             "conv2d: weight " + shape_to_string(w.shape) + " is not [Cout, Cin/groups, KH, KW]");
     require(!bias || bias->numel() == s.cout, "conv2d: bias must have Cout values");
     const int64_t outputs = int64_t(s.cout) * s.out_h() * s.out_w();
-    require(y.numel() == outputs, "conv2d: output " + shape_to_string(y.shape) + " does not hold " +
-                                      std::to_string(outputs) + " values");
+    require(y.numel() == outputs,
+            "conv2d: output " + shape_to_string(y.shape) + " does not hold " + std::to_string(outputs) + " values");
     params::Conv2dParams p{};
     p.cin = s.cin;
     p.in_h = s.in_h;

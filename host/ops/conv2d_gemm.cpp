@@ -88,7 +88,8 @@ void dispatch_conv(vk::CommandSequence& seq, const std::string& op, const Conv2d
     if (transform == InputTransform::Unpool2) {
         require(offsets && offsets->numel() == int64_t(s.in_h) * s.in_w * s.cin / 4,
                 op + ": unpool offsets must hold one uint per pooled texel ([pooled H*W, Cin/4])");
-        require((conv_h == 2 * s.in_h || conv_h == 2 * s.in_h + 1) && (conv_w == 2 * s.in_w || conv_w == 2 * s.in_w + 1),
+        require((conv_h == 2 * s.in_h || conv_h == 2 * s.in_h + 1) &&
+                    (conv_w == 2 * s.in_w || conv_w == 2 * s.in_w + 1),
                 op + ": the unpooled size must be twice the pooled size (or one more: unpool5's output_size)");
     }
     const char* variant = transform == InputTransform::None        ? "conv2d_vec4"

@@ -16,9 +16,9 @@ DecoderHeadWeights decoder_head_weight_layout(const Tensor& w, const Tensor& b) 
     return out;
 }
 
-void decoder_head(vk::CommandSequence& seq, const GpuTensor& z1, int height, int width,
-                  const GpuTensor* const low[3], const int low_h[3], const int low_w[3], const GpuTensor& pred,
-                  const GpuTensor& pred_bias, const GpuTensor& logits) {
+void decoder_head(vk::CommandSequence& seq, const GpuTensor& z1, int height, int width, const GpuTensor* const low[3],
+                  const int low_h[3], const int low_w[3], const GpuTensor& pred, const GpuTensor& pred_bias,
+                  const GpuTensor& logits) {
     require(height >= 1 && width >= 1, "decoder_head: empty output grid");
     require(z1.shape.size() == 2 && z1.shape[0] == int64_t(height) * width,
             "decoder_head: z1 must be [h*w, C] tokens for " + std::to_string(width) + "x" + std::to_string(height) +
@@ -37,15 +37,17 @@ void decoder_head(vk::CommandSequence& seq, const GpuTensor& z1, int height, int
         p.low_h[i] = static_cast<uint32_t>(low_h[i]);
         p.low_w[i] = static_cast<uint32_t>(low_w[i]);
     }
-    require(pred.shape == std::vector<int64_t>{c, 4}, "decoder_head: prediction weight must be [C, 4], got " +
-                                                          shape_to_string(pred.shape));
+    require(pred.shape == std::vector<int64_t>{c, 4},
+            "decoder_head: prediction weight must be [C, 4], got " + shape_to_string(pred.shape));
     require(pred_bias.numel() == 4, "decoder_head: prediction bias must have 4 values");
     require(logits.numel() == int64_t(height) * width * 4, "decoder_head: logits must be [h*w, 4]");
     std::vector<VkDescriptorType> types(6, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER);
     types.push_back(VK_DESCRIPTOR_TYPE_STORAGE_BUFFER);
     vk::PipelineDesc desc{"decoder_head", types, sizeof(p), {}};
     Grid g = grid_for(uint64_t(height) * width, 64);
-    seq.dispatch(desc, {z1.read(), low[0]->read(), low[1]->read(), low[2]->read(), pred.read(), pred_bias.read(), logits.write()},
+    seq.dispatch(desc,
+                 {z1.read(), low[0]->read(), low[1]->read(), low[2]->read(), pred.read(), pred_bias.read(),
+                  logits.write()},
                  &p, g.x, g.y);
 }
 

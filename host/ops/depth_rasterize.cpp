@@ -7,14 +7,14 @@ namespace offnet::gpu {
 namespace {
 constexpr VkDeviceSize kHeaderBytes = 16;  // texel 0: uint n + 3 pad words
 constexpr uint32_t kTriWords = DEPTH_RASTERIZE_TRI_TEXELS * 4;
-}
+}  // namespace
 
 TriangleBuffer triangle_buffer(Gpu& gpu, uint32_t capacity, const std::string& name) {
     require(capacity > 0, "triangle_buffer '" + name + "': capacity must be positive");
     TriangleBuffer b;
     b.capacity = capacity;
-    b.buffer = std::make_shared<vk::Buffer>(
-        gpu.ctx, kHeaderBytes + VkDeviceSize(capacity) * kTriWords * sizeof(uint32_t), name);
+    b.buffer = std::make_shared<vk::Buffer>(gpu.ctx,
+                                            kHeaderBytes + VkDeviceSize(capacity) * kTriWords * sizeof(uint32_t), name);
     const uint32_t zero[4] = {0, 0, 0, 0};
     b.buffer->upload(zero, sizeof zero);
     return b;

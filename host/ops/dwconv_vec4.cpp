@@ -24,9 +24,14 @@ void dwconv_vec4(vk::CommandSequence& seq, const DwconvShape& shape, const GpuTe
     require(w_taps.shape == std::vector<int64_t>{int64_t(kernel) * kernel, channels},
             "dwconv_vec4: weight must be in taps layout [K*K, C], got " + shape_to_string(w_taps.shape));
     require(bias.numel() == channels, "dwconv_vec4: bias must have C values");
-    params::DwConvVec4Params p{static_cast<uint32_t>(channels), static_cast<uint32_t>(height),
-                               static_cast<uint32_t>(width),    static_cast<uint32_t>(kernel),
-                               static_cast<uint32_t>(kernel / 2), gelu ? DWCONV_GELU : 0u, 0, 0};
+    params::DwConvVec4Params p{static_cast<uint32_t>(channels),
+                               static_cast<uint32_t>(height),
+                               static_cast<uint32_t>(width),
+                               static_cast<uint32_t>(kernel),
+                               static_cast<uint32_t>(kernel / 2),
+                               gelu ? DWCONV_GELU : 0u,
+                               0,
+                               0};
     vk::PipelineDesc desc{variant_for_output("dwconv_vec4", y),
                           {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
                            VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},

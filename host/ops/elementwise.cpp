@@ -1,20 +1,21 @@
-#include "host/ops/gpu_ops.hpp"
 #include <algorithm>
+#include "host/ops/gpu_ops.hpp"
 
 #include "params/elementwise.h"
 
 namespace offnet::gpu {
 
-void elementwise(vk::CommandSequence& seq, Elementwise op, const GpuTensor& a, const GpuTensor* b,
-                 const GpuTensor& y) {
+void elementwise(vk::CommandSequence& seq, Elementwise op, const GpuTensor& a, const GpuTensor* b, const GpuTensor& y) {
     const bool binary = op == Elementwise::Add || op == Elementwise::Mul;
     require(!binary || b, "elementwise: binary op needs a second input");
     if (b)
-        require(b->numel() == a.numel(), "elementwise: inputs differ in size (" + shape_to_string(a.shape) +
-                                             " vs " + shape_to_string(b->shape) + ")");
+        require(b->numel() == a.numel(), "elementwise: inputs differ in size (" + shape_to_string(a.shape) + " vs " +
+                                             shape_to_string(b->shape) + ")");
     require(y.numel() == a.numel(), "elementwise: output size differs from input");
-    vk::PipelineDesc desc{"elementwise", std::vector<VkDescriptorType>(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER),
-                          sizeof(params::ElementwiseParams), {static_cast<uint32_t>(op)}};
+    vk::PipelineDesc desc{"elementwise",
+                          std::vector<VkDescriptorType>(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER),
+                          sizeof(params::ElementwiseParams),
+                          {static_cast<uint32_t>(op)}};
     // Chunks that fit one storage-buffer binding (maxStorageBufferRange is 128 MiB on lavapipe),
     // aligned to the device's binding-offset alignment.
     const auto& lim = seq.context().properties().limits;

@@ -63,9 +63,12 @@ void dispatch_gemm_vec4(vk::CommandSequence& seq, const std::string& variant, pa
     const std::string shader = variant_for_output(gemm_variant_name(variant, block, seq.tuning()), ops.y);
     const bool unpool = variant.rfind("conv2d_vec4_unpool2", 0) == 0;
     require(unpool == (ops.unpool_offsets != nullptr), variant + ": unpool offsets go with the unpool variant only");
-    std::vector<VkDescriptorType> types = {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
-                                           VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
-                                           VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER};
+    std::vector<VkDescriptorType> types = {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
+                                           VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
+                                           VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
+                                           VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
+                                           VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
+                                           VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER};
     if (unpool) types.push_back(VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER);
     vk::PipelineDesc desc{shader, types, sizeof(p), {p.flags}};
     // Output rows per dispatch: as many as one storage binding holds, a multiple of 64 rows so
@@ -84,10 +87,15 @@ void dispatch_gemm_vec4(vk::CommandSequence& seq, const std::string& variant, pa
         params::GemmVec4Params c = p;
         c.M = static_cast<uint32_t>(rows);
         c.m_begin = static_cast<uint32_t>(begin);
-        const uint64_t blocks = uint64_t((c.N / 4 + block.col4 - 1) / block.col4) * ((rows + block.rows - 1) / block.rows);
+        const uint64_t blocks =
+            uint64_t((c.N / 4 + block.col4 - 1) / block.col4) * ((rows + block.rows - 1) / block.rows);
         const Grid g = grid_for(blocks, 64);
-        std::vector<vk::BufferRef> refs = {ops.a.read(), ops.wt.read(), bias.read(), residual.read(),
-                                           ops.y.ref(vk::Access::Write, begin * row_bytes, rows * row_bytes), post.read()};
+        std::vector<vk::BufferRef> refs = {ops.a.read(),
+                                           ops.wt.read(),
+                                           bias.read(),
+                                           residual.read(),
+                                           ops.y.ref(vk::Access::Write, begin * row_bytes, rows * row_bytes),
+                                           post.read()};
         if (unpool) {
             vk::BufferRef offsets = ops.unpool_offsets->read();
             offsets.texel_format = VK_FORMAT_R32_UINT;  // one packed uint per pooled texel

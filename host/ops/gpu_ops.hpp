@@ -14,14 +14,13 @@ void linear(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& wt, c
             const GpuTensor* residual, const GpuTensor& y, bool relu = false);
 
 // Per-row layernorm over the last dimension of x.
-void layernorm(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& gamma, const GpuTensor& beta,
-               float eps, const GpuTensor& y);
+void layernorm(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& gamma, const GpuTensor& beta, float eps,
+               const GpuTensor& y);
 
 enum class Elementwise : uint32_t { Add = 0, Mul = 1, Sigmoid = 2, Gelu = 3, Relu = 4 };
 // y = op(a, b) element by element (b ignored, may be null, for unary ops). Tensors larger than
 // the device's storage-buffer range are processed in chunks.
-void elementwise(vk::CommandSequence& seq, Elementwise op, const GpuTensor& a, const GpuTensor* b,
-                 const GpuTensor& y);
+void elementwise(vk::CommandSequence& seq, Elementwise op, const GpuTensor& a, const GpuTensor* b, const GpuTensor& y);
 
 // Softmax over the last dimension.
 void softmax(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& y);
@@ -67,8 +66,8 @@ void conv2d_gemm(vk::CommandSequence& seq, const Conv2dShape& shape, const GpuTe
 
 // conv2d_gemm of the input upsampled x2 (bilinear, align_corners = True) without storing the
 // upsampled map: shape.in_h / in_w are the STORED input's size, the conv sees 2 in_h x 2 in_w.
-void conv2d_upsample2(vk::CommandSequence& seq, const Conv2dShape& shape, const GpuTensor& x,
-                      const GpuTensor& w_gemm, const GpuTensor& bias, const GpuTensor& y, const ConvViews& views = {},
+void conv2d_upsample2(vk::CommandSequence& seq, const Conv2dShape& shape, const GpuTensor& x, const GpuTensor& w_gemm,
+                      const GpuTensor& bias, const GpuTensor& y, const ConvViews& views = {},
                       const ConvEpilogue& epilogue = {});
 
 // Max-pool KxK, stride s, -inf padding p (PyTorch max_pool2d, floor mode) on tokens: x
@@ -125,9 +124,9 @@ struct DecoderHeadWeights {
 };
 // The prediction 1x1 conv [classes, D, 1, 1] + bias [classes] (classes <= 4) in decoder_head's layout.
 DecoderHeadWeights decoder_head_weight_layout(const Tensor& weight, const Tensor& bias);
-void decoder_head(vk::CommandSequence& seq, const GpuTensor& z1, int height, int width,
-                  const GpuTensor* const low[3], const int low_h[3], const int low_w[3], const GpuTensor& pred,
-                  const GpuTensor& pred_bias, const GpuTensor& logits);
+void decoder_head(vk::CommandSequence& seq, const GpuTensor& z1, int height, int width, const GpuTensor* const low[3],
+                  const int low_h[3], const int low_w[3], const GpuTensor& pred, const GpuTensor& pred_bias,
+                  const GpuTensor& logits);
 
 // The folded form of a single-head attention block (one head of dim 64): kv is [M, 2C + 4] with
 // K already multiplied by the query weight and the scale, V by the output projection, and

@@ -3,8 +3,8 @@
 
 namespace offnet::gpu {
 
-void layernorm(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& gamma, const GpuTensor& beta,
-               float eps, const GpuTensor& y) {
+void layernorm(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& gamma, const GpuTensor& beta, float eps,
+               const GpuTensor& y) {
     require(!x.shape.empty(), "layernorm: input has no dimensions");
     const int64_t c = x.shape.back();
     require(c > 0 && gamma.numel() == c && beta.numel() == c,
@@ -14,8 +14,9 @@ void layernorm(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& ga
     // C % 4 == 0 (every layernorm of the network): vec4 texel reads, the fast path on lavapipe.
     const bool vec4 = c % 4 == 0;
     std::vector<VkDescriptorType> types(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER);
-    if (vec4) types = {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
-                       VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER};
+    if (vec4)
+        types = {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
+                 VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER};
     vk::PipelineDesc desc{vec4 ? variant_for_output("layernorm_vec4", y) : "layernorm", types, sizeof(p), {}};
     Grid g = grid_for(p.rows, 64);
     seq.dispatch(desc, {x.read(), gamma.read(), beta.read(), y.write()}, &p, g.x, g.y);

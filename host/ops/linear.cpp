@@ -1,5 +1,5 @@
-#include "host/ops/gpu_ops.hpp"
 #include "host/ops/gemm_vec4_dispatch.hpp"
+#include "host/ops/gpu_ops.hpp"
 #include "params/linear.h"
 
 namespace offnet::gpu {
@@ -15,14 +15,15 @@ Tensor linear_weight_layout(const Tensor& w) {
 
 void linear(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& wt, const GpuTensor* bias,
             const GpuTensor* residual, const GpuTensor& y, bool relu) {
-    require(wt.shape.size() == 2, "linear: device weight must be [K, N] (transposed), got " + shape_to_string(wt.shape));
+    require(wt.shape.size() == 2,
+            "linear: device weight must be [K, N] (transposed), got " + shape_to_string(wt.shape));
     const int64_t k = wt.shape[0], n = wt.shape[1];
     require(!x.shape.empty() && x.shape.back() == k,
             "linear: input " + shape_to_string(x.shape) + " does not end in K = " + std::to_string(k));
     const int64_t m = x.numel() / k;
     require(m >= 1 && n >= 1, "linear: empty input or output");
-    require(y.numel() == m * n, "linear: output " + shape_to_string(y.shape) + " is not M x N = " +
-                                    std::to_string(m) + " x " + std::to_string(n));
+    require(y.numel() == m * n, "linear: output " + shape_to_string(y.shape) + " is not M x N = " + std::to_string(m) +
+                                    " x " + std::to_string(n));
     require(!bias || bias->numel() == n, "linear: bias must have N = " + std::to_string(n) + " values");
     require(!residual || residual->numel() == m * n, "linear: residual must be M x N");
     params::LinearParams p{static_cast<uint32_t>(m), static_cast<uint32_t>(n), static_cast<uint32_t>(k), 0};

@@ -11,7 +11,8 @@ void maxpool2x2_indices(vk::CommandSequence& seq, const GpuTensor& x, int channe
     require(x.numel() == int64_t(in_h) * in_w * channels, "maxpool2x2_indices: input must be [H*W, C]");
     const int64_t out_px = int64_t(in_h / 2) * (in_w / 2);
     require(y.numel() == out_px * channels, "maxpool2x2_indices: output must be [(H/2)*(W/2), C]");
-    require(offsets.numel() == out_px * channels / 4, "maxpool2x2_indices: offsets must hold one uint per output texel");
+    require(offsets.numel() == out_px * channels / 4,
+            "maxpool2x2_indices: offsets must hold one uint per output texel");
     const auto& lim = seq.context().properties().limits;
     require(uint64_t(y.bytes()) <= lim.maxStorageBufferRange, "maxpool2x2_indices: output exceeds one storage binding");
     params::MaxPool2x2IndicesParams p{};

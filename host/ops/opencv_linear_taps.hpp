@@ -10,8 +10,8 @@
 namespace offnet::gpu {
 
 struct LinearTap {
-    int s0, s1;      // source indices
-    float w0, w1;    // their weights, 1 - f and f
+    int s0, s1;    // source indices
+    float w0, w1;  // their weights, 1 - f and f
 };
 
 std::vector<LinearTap> opencv_linear_taps(int src, int dst, bool clamp_weights);

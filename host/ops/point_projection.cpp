@@ -41,7 +41,9 @@ void point_projection(vk::CommandSequence& seq, const ProjectionParams& pp, cons
     p.width = static_cast<uint32_t>(pp.width);
     p.height = static_cast<uint32_t>(pp.height);
     const vk::PipelineDesc desc{"point_projection",
-                                std::vector<VkDescriptorType>(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER), sizeof(p), {}};
+                                std::vector<VkDescriptorType>(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER),
+                                sizeof(p),
+                                {}};
     const vk::BufferRef pts{points.buffer.get(), vk::Access::Read};
     seq.fill_zero(*keys.buffer);
     p.mode = POINT_PROJECTION_PROJECT;

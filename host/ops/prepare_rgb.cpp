@@ -18,14 +18,15 @@ std::vector<int32_t> opencv_linear_table(int in_w, int in_h, int out_w, int out_
     std::vector<int32_t> t;
     t.reserve(4 * static_cast<size_t>(out_w + out_h));
     auto weight = [](float f) { return static_cast<int32_t>(std::nearbyint(f * 2048.0f)); };
-    for (const LinearTap& c : opencv_linear_taps(in_w, out_w, true)) t.insert(t.end(), {c.s0, c.s1, weight(c.w0), weight(c.w1)});
-    for (const LinearTap& r : opencv_linear_taps(in_h, out_h, false)) t.insert(t.end(), {r.s0, r.s1, weight(r.w0), weight(r.w1)});
+    for (const LinearTap& c : opencv_linear_taps(in_w, out_w, true))
+        t.insert(t.end(), {c.s0, c.s1, weight(c.w0), weight(c.w1)});
+    for (const LinearTap& r : opencv_linear_taps(in_h, out_h, false))
+        t.insert(t.end(), {r.s0, r.s1, weight(r.w0), weight(r.w1)});
     return t;
 }
 
 RgbSource rgb_source(Gpu& gpu, int in_w, int in_h, int out_w, int out_h, bool bgr, const std::string& name) {
-    require(in_w > 0 && in_h > 0 && out_w > 0 && out_h > 0,
-            "rgb_source '" + name + "': sizes must be positive");
+    require(in_w > 0 && in_h > 0 && out_w > 0 && out_h > 0, "rgb_source '" + name + "': sizes must be positive");
     RgbSource s;
     s.in_w = in_w, s.in_h = in_h, s.out_w = out_w, s.out_h = out_h, s.bgr = bgr;
     const VkDeviceSize bytes = (VkDeviceSize(in_w) * in_h * 3 + 3) / 4 * 4;
@@ -44,12 +45,17 @@ void upload_rgb(const uint8_t* hwc, size_t bytes, RgbSource& dst) {
 }
 
 void prepare_rgb(vk::CommandSequence& seq, const RgbSource& src, const GpuTensor& rgb) {
-    require(rgb.numel() == int64_t(3) * src.out_w * src.out_h,
-            "prepare_rgb: output " + shape_to_string(rgb.shape) + " does not hold 3 x " +
-                std::to_string(src.out_h) + " x " + std::to_string(src.out_w) + " values");
-    params::PrepareRgbParams p{static_cast<uint32_t>(src.in_w), static_cast<uint32_t>(src.in_h),
-                               static_cast<uint32_t>(src.out_w), static_cast<uint32_t>(src.out_h),
-                               src.bgr ? PREPARE_RGB_BGR : 0u, 0u, 0u, 0u};
+    require(rgb.numel() == int64_t(3) * src.out_w * src.out_h, "prepare_rgb: output " + shape_to_string(rgb.shape) +
+                                                                   " does not hold 3 x " + std::to_string(src.out_h) +
+                                                                   " x " + std::to_string(src.out_w) + " values");
+    params::PrepareRgbParams p{static_cast<uint32_t>(src.in_w),
+                               static_cast<uint32_t>(src.in_h),
+                               static_cast<uint32_t>(src.out_w),
+                               static_cast<uint32_t>(src.out_h),
+                               src.bgr ? PREPARE_RGB_BGR : 0u,
+                               0u,
+                               0u,
+                               0u};
     const vk::PipelineDesc desc{"prepare_rgb",
                                 {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
                                  VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},

@@ -38,16 +38,21 @@ ResizeTable resize_table(Gpu& gpu, int in_w, int in_h, int out_w, int out_h, con
 void resize_normals(vk::CommandSequence& seq, const GpuTensor& x, int channels, const ResizeTable& table,
                     const GpuTensor& y) {
     require(channels > 0 && x.numel() == int64_t(channels) * table.in_w * table.in_h,
-            "resize_normals: input " + shape_to_string(x.shape) + " does not hold " + std::to_string(channels) +
-                " x " + std::to_string(table.in_h) + " x " + std::to_string(table.in_w) + " values");
+            "resize_normals: input " + shape_to_string(x.shape) + " does not hold " + std::to_string(channels) + " x " +
+                std::to_string(table.in_h) + " x " + std::to_string(table.in_w) + " values");
     require(y.numel() == int64_t(channels) * table.out_w * table.out_h,
             "resize_normals: output " + shape_to_string(y.shape) + " does not hold " + std::to_string(channels) +
                 " x " + std::to_string(table.out_h) + " x " + std::to_string(table.out_w) + " values");
     require(table.out_w % 4 == 0, "resize_normals: output width " + std::to_string(table.out_w) +
                                       " is not a multiple of 4 (the shader stores 4 columns at a time)");
-    params::ResizeNormalsParams p{static_cast<uint32_t>(channels), static_cast<uint32_t>(table.in_w),
-                                  static_cast<uint32_t>(table.in_h), static_cast<uint32_t>(table.out_w),
-                                  static_cast<uint32_t>(table.out_h), 0u, 0u, 0u};
+    params::ResizeNormalsParams p{static_cast<uint32_t>(channels),
+                                  static_cast<uint32_t>(table.in_w),
+                                  static_cast<uint32_t>(table.in_h),
+                                  static_cast<uint32_t>(table.out_w),
+                                  static_cast<uint32_t>(table.out_h),
+                                  0u,
+                                  0u,
+                                  0u};
     const vk::PipelineDesc desc{"resize_normals",
                                 {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
                                  VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},

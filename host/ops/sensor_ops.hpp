@@ -58,7 +58,7 @@ struct RgbSource {
     std::shared_ptr<vk::Buffer> bytes;  // HWC bytes, 4 per uint
     std::shared_ptr<vk::Buffer> table;  // params/prepare_rgb.h
     int in_w = 0, in_h = 0, out_w = 0, out_h = 0;
-    bool bgr = false;                   // bytes are B, G, R
+    bool bgr = false;  // bytes are B, G, R
 };
 RgbSource rgb_source(Gpu& gpu, int in_w, int in_h, int out_w, int out_h, bool bgr, const std::string& name);
 void upload_rgb(const uint8_t* hwc, size_t bytes, RgbSource& dst);

@@ -11,7 +11,8 @@ namespace offnet::vk {
 
 int find_memory_type(const VkPhysicalDeviceMemoryProperties& props, uint32_t type_bits, VkMemoryPropertyFlags wanted) {
     for (uint32_t i = 0; i < props.memoryTypeCount; ++i)
-        if ((type_bits & (1u << i)) && (props.memoryTypes[i].propertyFlags & wanted) == wanted) return static_cast<int>(i);
+        if ((type_bits & (1u << i)) && (props.memoryTypes[i].propertyFlags & wanted) == wanted)
+            return static_cast<int>(i);
     return -1;
 }
 
@@ -117,7 +118,8 @@ void Buffer::upload(const void* src, VkDeviceSize bytes, VkDeviceSize offset) {
 }
 
 void Buffer::download(void* dst, VkDeviceSize bytes, VkDeviceSize offset) const {
-    require(offset + bytes <= size_, "download of " + std::to_string(bytes) + " bytes overflows buffer '" + name_ + "'");
+    require(offset + bytes <= size_,
+            "download of " + std::to_string(bytes) + " bytes overflows buffer '" + name_ + "'");
     if (bytes == 0) return;
     if (mapped_) {
         std::memcpy(dst, static_cast<const char*>(mapped_) + offset, bytes);

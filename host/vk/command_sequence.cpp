@@ -39,14 +39,14 @@ VkBufferView CommandSequence::texel_view(const Buffer& buffer, VkDeviceSize offs
                                          VkFormat format) {
     const auto& lim = ctx_.properties().limits;
     const VkDeviceSize texel = texel_bytes(format);
-    require(ctx_.supports_uniform_texel_format(format),
-            "texel binding of '" + buffer.name() + "': the device cannot read view format " +
-                std::to_string(int(format)) + " as a uniform texel buffer");
+    require(ctx_.supports_uniform_texel_format(format), "texel binding of '" + buffer.name() +
+                                                            "': the device cannot read view format " +
+                                                            std::to_string(int(format)) + " as a uniform texel buffer");
     require(range % texel == 0, "texel binding of '" + buffer.name() + "': " + std::to_string(range) +
                                     " bytes is not a whole number of " + std::to_string(texel) + "-byte texels");
-    require(range / texel <= lim.maxTexelBufferElements,
-            "texel binding of '" + buffer.name() + "' has " + std::to_string(range / texel) +
-                " texels, more than the device's maxTexelBufferElements");
+    require(range / texel <= lim.maxTexelBufferElements, "texel binding of '" + buffer.name() + "' has " +
+                                                             std::to_string(range / texel) +
+                                                             " texels, more than the device's maxTexelBufferElements");
     require(offset % lim.minTexelBufferOffsetAlignment == 0,
             "texel binding of '" + buffer.name() + "': offset not aligned to minTexelBufferOffsetAlignment");
     VkBufferViewCreateInfo ci{VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO};
@@ -121,7 +121,6 @@ void CommandSequence::begin() {
     recording_ = true;
 }
 
-
 void CommandSequence::dispatch(const PipelineDesc& desc, const std::vector<BufferRef>& buffers, const void* push,
                                uint32_t gx, uint32_t gy, uint32_t gz) {
     require(recording_, "dispatch of '" + desc.shader + "' outside begin()/end()");
@@ -132,8 +131,8 @@ void CommandSequence::dispatch(const PipelineDesc& desc, const std::vector<Buffe
                 gz <= lim.maxComputeWorkGroupCount[2],
             "dispatch of '" + desc.shader + "': grid " + std::to_string(gx) + "x" + std::to_string(gy) + "x" +
                 std::to_string(gz) + " exceeds the device's maxComputeWorkGroupCount");
-    require(buffers.size() == desc.bindings.size(), "dispatch of '" + desc.shader + "': " +
-                                                        std::to_string(buffers.size()) + " buffers for " +
+    require(buffers.size() == desc.bindings.size(), "dispatch of '" + desc.shader +
+                                                        "': " + std::to_string(buffers.size()) + " buffers for " +
                                                         std::to_string(desc.bindings.size()) + " bindings");
     ComputePipeline& pipe = pipelines_.get(desc);
 
@@ -181,9 +180,9 @@ void CommandSequence::dispatch(const PipelineDesc& desc, const std::vector<Buffe
                         "') is float32, but the shader writes packed fp16");
         }
         VkDeviceSize range = b.range == VK_WHOLE_SIZE ? b.buffer->size() - b.offset : b.range;
-        require(b.offset + range <= b.buffer->size(),
-                "dispatch of '" + desc.shader + "': binding " + std::to_string(i) + " ('" + b.buffer->name() +
-                    "') range exceeds the buffer");
+        require(b.offset + range <= b.buffer->size(), "dispatch of '" + desc.shader + "': binding " +
+                                                          std::to_string(i) + " ('" + b.buffer->name() +
+                                                          "') range exceeds the buffer");
         require(texel || range <= lim.maxStorageBufferRange,
                 "dispatch of '" + desc.shader + "': binding " + std::to_string(i) + " ('" + b.buffer->name() +
                     "') is " + std::to_string(range) + " bytes, more than the device's maxStorageBufferRange (" +
@@ -193,7 +192,8 @@ void CommandSequence::dispatch(const PipelineDesc& desc, const std::vector<Buffe
                     " is not a multiple of minStorageBufferOffsetAlignment");
         infos[i] = {b.buffer->handle(), b.offset, range};
         if (texel) {
-            require(b.access == Access::Read, "texel binding " + std::to_string(i) + " of '" + desc.shader + "' must be read-only");
+            require(b.access == Access::Read,
+                    "texel binding " + std::to_string(i) + " of '" + desc.shader + "' must be read-only");
             views[i] = texel_view(*b.buffer, b.offset, range, b.texel_format);
         }
         writes[i] = VkWriteDescriptorSet{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};

@@ -6,8 +6,8 @@
 #include <vulkan/vulkan.h>
 
 #include <map>
-#include <set>
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -60,8 +60,8 @@ public:
 
     void begin();  // starts a new recording (drops the previous one)
     // Binds `buffers` as bindings 0..n-1 (storage buffers), pushes `push` and dispatches.
-    void dispatch(const PipelineDesc& desc, const std::vector<BufferRef>& buffers, const void* push,
-                  uint32_t groups_x, uint32_t groups_y = 1, uint32_t groups_z = 1);
+    void dispatch(const PipelineDesc& desc, const std::vector<BufferRef>& buffers, const void* push, uint32_t groups_x,
+                  uint32_t groups_y = 1, uint32_t groups_z = 1);
     void copy(const Buffer& src, const Buffer& dst, VkDeviceSize bytes, VkDeviceSize src_offset = 0,
               VkDeviceSize dst_offset = 0);
     void fill_zero(const Buffer& dst);

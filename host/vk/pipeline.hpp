@@ -15,10 +15,10 @@ namespace offnet::vk {
 class VulkanContext;
 
 struct PipelineDesc {
-    std::string shader;                        // variant name in the shader registry
-    std::vector<VkDescriptorType> bindings;    // binding i of set 0
+    std::string shader;                      // variant name in the shader registry
+    std::vector<VkDescriptorType> bindings;  // binding i of set 0
     uint32_t push_constant_bytes = 0;
-    std::vector<uint32_t> spec_constants;      // constant_id 0..n-1
+    std::vector<uint32_t> spec_constants;  // constant_id 0..n-1
     std::string key() const;
 };
 

@@ -5,8 +5,7 @@ namespace offnet::vk {
 const char* result_name(VkResult r) {
     switch (r) {
 #define OFFNET_RESULT(x) \
-    case x:              \
-        return #x;
+    case x: return #x;
         OFFNET_RESULT(VK_SUCCESS)
         OFFNET_RESULT(VK_NOT_READY)
         OFFNET_RESULT(VK_TIMEOUT)
@@ -27,8 +26,7 @@ const char* result_name(VkResult r) {
         OFFNET_RESULT(VK_ERROR_INVALID_SHADER_NV)
         OFFNET_RESULT(VK_ERROR_UNKNOWN)
 #undef OFFNET_RESULT
-        default:
-            return "VkResult(unknown)";
+        default: return "VkResult(unknown)";
     }
 }
 

@@ -12,15 +12,15 @@ namespace offnet {
 struct DeviceInfo {
     int index = 0;
     std::string name;
-    std::string type;            // "discrete", "integrated", "virtual", "cpu", "other"
-    std::string driver;          // driver name + info (VK 1.2 driver properties)
-    std::string api_version;     // e.g. "1.3.230"
+    std::string type;         // "discrete", "integrated", "virtual", "cpu", "other"
+    std::string driver;       // driver name + info (VK 1.2 driver properties)
+    std::string api_version;  // e.g. "1.3.230"
     uint32_t subgroup_size = 0;
     uint32_t max_shared_memory_bytes = 0;
     uint64_t max_storage_buffer_range = 0;
     uint32_t max_workgroup_invocations = 0;
-    bool fp16_arithmetic = false;   // shaderFloat16
-    bool fp16_storage = false;      // storageBuffer16BitAccess
+    bool fp16_arithmetic = false;  // shaderFloat16
+    bool fp16_storage = false;     // storageBuffer16BitAccess
 };
 
 std::vector<DeviceInfo> list_devices();
@@ -31,10 +31,10 @@ std::vector<DeviceInfo> list_devices();
 // the one it forced ran. (The offnet CLI maps OFFNET_LINEAR_BLOCK=RxC, OFFNET_ATTENTION_QUERIES=Q
 // and OFFNET_PERTURB=linear onto it; the library reads no environment for these.)
 struct KernelTuning {
-    uint32_t gemm_block_rows = 0;  // GEMM register block (rows x vec4 columns per invocation), one
-    uint32_t gemm_block_col4 = 0;  // that shaders/variants.txt builds: 8x2, 4x4, 8x4, 16x2, 16x4
+    uint32_t gemm_block_rows = 0;    // GEMM register block (rows x vec4 columns per invocation), one
+    uint32_t gemm_block_col4 = 0;    // that shaders/variants.txt builds: 8x2, 4x4, 8x4, 16x2, 16x4
     uint32_t attention_queries = 0;  // query rows per attention invocation: 4 or 8 at head dim 64, 1-8 otherwise
-    std::string perturb;  // "linear": a deliberately wrong GEMM (tests that validate catches a bad kernel)
+    std::string perturb;             // "linear": a deliberately wrong GEMM (tests that validate catches a bad kernel)
 };
 
 // Options for opening a device. `selector`: "" = default choice (first discrete GPU, else

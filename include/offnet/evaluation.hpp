@@ -65,16 +65,15 @@ const char* protocol_name(Protocol p);  // "official" / "full"
 
 // pred_class: h4 x w4 row-major, each 0 or 1 (anything else is an Error). gt: the fillcolor image
 // as read_rgb returns it (3 channels). All resizing is OpenCV cv::resize INTER_NEAREST.
-Confusion score_frame(const std::vector<uint8_t>& pred_class, int w4, int h4, const ImageU8& gt,
-                      Protocol protocol);
+Confusion score_frame(const std::vector<uint8_t>& pred_class, int w4, int h4, const ImageU8& gt, Protocol protocol);
 
 // ---------------------------------------------------------------- prediction outputs
 
 // From logits 1 x 2 x h4 x w4 (the network output).
 struct Prediction {
     int w4 = 0, h4 = 0;
-    std::vector<uint8_t> class_map;   // argmax over the 2 logits, a tie is class 0; 0/1
-    std::vector<float> probability;   // softmax(logits)[1], float32
+    std::vector<uint8_t> class_map;  // argmax over the 2 logits, a tie is class 0; 0/1
+    std::vector<float> probability;  // softmax(logits)[1], float32
 };
 Prediction prediction_from_logits(const Tensor& logits);
 
@@ -82,13 +81,11 @@ Prediction prediction_from_logits(const Tensor& logits);
 // float32 as NumPy evaluates it; when max == min (a constant map, where NumPy's 0/0 gives NaN)
 // the picture is all 0. Then the uint8 picture is resized to out_w x out_h with INTER_LINEAR.
 // Returns a 1-channel image.
-ImageU8 probability_picture(const std::vector<float>& probability, int w4, int h4, int out_w,
-                            int out_h);
+ImageU8 probability_picture(const std::vector<float>& probability, int w4, int h4, int out_w, int out_h);
 
 // Class mask at the original size: 255 = traversable, 0 = not; resized with INTER_NEAREST (a
 // mask must stay two-valued, and that is how the protocol resizes predictions). 1 channel.
-ImageU8 class_mask_picture(const std::vector<uint8_t>& class_map, int w4, int h4, int out_w,
-                           int out_h);
+ImageU8 class_mask_picture(const std::vector<uint8_t>& class_map, int w4, int h4, int out_w, int out_h);
 
 // The published demo's picture (data/orfd-examples/y0613_1242/official_demo_output.png):
 // three panels side by side, [RGB | normals picture | RGB with freespace painted green], each
@@ -101,8 +98,7 @@ ImageU8 class_mask_picture(const std::vector<uint8_t>& class_map, int w4, int h4
 // rgb: original RGB image; normals_picture: normals_to_rgb_image of the full-resolution SNE
 // normals (any size, scaled to the panel); mask: 1-channel, nonzero = traversable, any size
 // (resized to the RGB's size with INTER_NEAREST), e.g. class_mask_picture's output.
-ImageU8 overlay_picture(const ImageU8& rgb, const ImageU8& normals_picture, const ImageU8& mask,
-                        float alpha = 1.0f);
+ImageU8 overlay_picture(const ImageU8& rgb, const ImageU8& normals_picture, const ImageU8& mask, float alpha = 1.0f);
 
 // Writes a 1- or 3-channel (RGB, stored as BGR) ImageU8 with cv::imwrite (format from the
 // file extension). Errors name the path.

@@ -12,8 +12,8 @@
 #include <string_view>
 #include <vector>
 
-#include "offnet/export.hpp"
 #include "offnet/error.hpp"
+#include "offnet/export.hpp"
 
 OFFNET_PUBLIC_BEGIN
 namespace offnet {

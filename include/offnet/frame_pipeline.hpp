@@ -26,13 +26,13 @@ OFFNET_PUBLIC_BEGIN
 namespace offnet {
 
 struct FrameConfig {
-    int width = 1280, height = 720;      // sensor (depth) resolution
-    CameraIntrinsics intrinsics;         // for SNE (fx, fy, cx, cy as read; see shift_cy_by_8)
-    bool shift_cy_by_8 = true;           // ORFD loader quirk (false for KITTI)
-    ProjectionParams projection{};       // LiDAR input only; its width/height must equal the above
-    int net_width = 0, net_height = 0;   // network size (multiples of 32); 0 = no rgb/sn stage
-    bool compute_normals = true;         // false: stop after dense depth (no normals, rgb, sn)
-    SneOptions sne;                      // which published SNE (ORFD's by default)
+    int width = 1280, height = 720;     // sensor (depth) resolution
+    CameraIntrinsics intrinsics;        // for SNE (fx, fy, cx, cy as read; see shift_cy_by_8)
+    bool shift_cy_by_8 = true;          // ORFD loader quirk (false for KITTI)
+    ProjectionParams projection{};      // LiDAR input only; its width/height must equal the above
+    int net_width = 0, net_height = 0;  // network size (multiples of 32); 0 = no rgb/sn stage
+    bool compute_normals = true;        // false: stop after dense depth (no normals, rgb, sn)
+    SneOptions sne;                     // which published SNE (ORFD's by default)
 };
 
 // Exactly one of lidar / dense_depth. rgb (HWC RGB, any size) is optional; without it the rgb

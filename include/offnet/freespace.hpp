@@ -6,10 +6,10 @@
 #include <string>
 #include <vector>
 
-#include "offnet/export.hpp"
 #include "offnet/checkpoint.hpp"
-#include "offnet/frame_pipeline.hpp"
 #include "offnet/evaluation.hpp"
+#include "offnet/export.hpp"
+#include "offnet/frame_pipeline.hpp"
 #include "offnet/geometric.hpp"
 #include "offnet/network.hpp"
 #include "offnet/sensor_io.hpp"
@@ -34,19 +34,19 @@ struct FrameFiles {
 enum class DepthInput { Auto, Sparse, Dense };
 
 struct RunnerOptions {
-    bool geometric = false;          // geometric baseline instead of the checkpoint's network
-    bool kitti = false;              // KITTI calib / scan / depth conventions instead of ORFD
+    bool geometric = false;  // geometric baseline instead of the checkpoint's network
+    bool kitti = false;      // KITTI calib / scan / depth conventions instead of ORFD
     int net_width = 1280, net_height = 704;
-    bool fp16_storage = false;       // GpuNetworkOptions::fp16_storage (Vulkan device only)
+    bool fp16_storage = false;  // GpuNetworkOptions::fp16_storage (Vulkan device only)
     DepthInput depth_input = DepthInput::Auto;
     GeometricParams geometric_params;
 };
 
 struct FrameOutput {
-    ImageU8 rgb;              // the input image (RGB)
-    Tensor normals;           // 3 x H x W SNE normals at the sensor resolution
-    Prediction prediction;    // class map + probability at the model's output size
-    Tensor logits;            // 1 x 2 x h x w at the model's output size (empty for the geometric model)
+    ImageU8 rgb;                   // the input image (RGB)
+    Tensor normals;                // 3 x H x W SNE normals at the sensor resolution
+    Prediction prediction;         // class map + probability at the model's output size
+    Tensor logits;                 // 1 x 2 x h x w at the model's output size (empty for the geometric model)
     std::vector<StageTime> times;  // sensor stages, then "network" (wall ms)
 };
 
@@ -55,11 +55,11 @@ struct FrameOutput {
 struct LoadedFrame {
     FrameFiles files;
     ImageU8 rgb;
-    Tensor depth;        // H x W metres (dense-depth input)
-    PointCloud cloud;    // LiDAR input
+    Tensor depth;      // H x W metres (dense-depth input)
+    PointCloud cloud;  // LiDAR input
     bool has_depth = false;
-    Tensor sparse;       // H x W metres from FrameFiles::sparse (dense-depth frames, sparse-depth models)
-    CameraIntrinsics intrinsics;  // true intrinsics (no SNE shift)
+    Tensor sparse;                  // H x W metres from FrameFiles::sparse (dense-depth frames, sparse-depth models)
+    CameraIntrinsics intrinsics;    // true intrinsics (no SNE shift)
     ProjectionParams projection{};  // LiDAR input only
 };
 

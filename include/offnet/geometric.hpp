@@ -14,17 +14,17 @@ OFFNET_PUBLIC_BEGIN
 namespace offnet {
 
 struct GeometricParams {
-    float max_angle_deg = 20.0f;    // SNE normal vs plane normal
-    float max_height_m = 0.25f;     // |signed distance of the point to the plane|
+    float max_angle_deg = 20.0f;  // SNE normal vs plane normal
+    float max_height_m = 0.25f;   // |signed distance of the point to the plane|
     int ransac_iterations = 200;
-    float inlier_dist_m = 0.1f;     // RANSAC inlier band (point-plane distance)
-    int sample_stride = 4;          // RANSAC uses every stride-th pixel in u and v
-    float max_range_m = 40.0f;      // RANSAC ignores points farther (dense depth is coarse there)
+    float inlier_dist_m = 0.1f;        // RANSAC inlier band (point-plane distance)
+    int sample_stride = 4;             // RANSAC uses every stride-th pixel in u and v
+    float max_range_m = 40.0f;         // RANSAC ignores points farther (dense depth is coarse there)
     float min_ground_row_frac = 0.4f;  // RANSAC uses rows v >= frac * H (the ground is below)
     // Plane prior: a candidate plane's normal must be within this angle of the camera's up
     // (0, -1, 0) (x right, y down, z forward), which rejects walls and tree lines.
     float max_plane_tilt_deg = 35.0f;
-    uint32_t seed = 1;               // std::mt19937 seed: same input + seed -> same plane
+    uint32_t seed = 1;  // std::mt19937 seed: same input + seed -> same plane
     // Region in front of the vehicle: the bottom rows x centre columns, as fractions of H and W.
     // Candidate pixels there seed the 4-connected flood fill.
     float seed_height_frac = 0.2f;
@@ -35,8 +35,8 @@ struct GeometricParams {
 struct GroundPlane {
     double n[3] = {0, -1, 0};
     double d = 0;
-    size_t inliers = 0;     // of the least-squares refit
-    bool found = false;     // false: no plane (too few valid points); then nothing is traversable
+    size_t inliers = 0;  // of the least-squares refit
+    bool found = false;  // false: no plane (too few valid points); then nothing is traversable
 };
 
 struct GeometricResult {
@@ -52,19 +52,17 @@ struct GeometricResult {
 // depth_hw: H x W metres (0 = no data); normals: 3 x H x W (or 1 x 3 x H x W) SNE normals of that
 // depth (sne_normals_ref); intr: the camera's intrinsics at the depth's resolution (true cy, no
 // SNE "-8" shift). Errors: shapes that disagree, non-finite or negative depth, bad params.
-GeometricResult geometric_freespace(const Tensor& depth_hw, const Tensor& normals,
-                                    CameraIntrinsics intr, const GeometricParams& params = {});
+GeometricResult geometric_freespace(const Tensor& depth_hw, const Tensor& normals, CameraIntrinsics intr,
+                                    const GeometricParams& params = {});
 
 // RANSAC + least-squares refit only (exposed for tests and diagnostics).
-GroundPlane fit_ground_plane(const Tensor& depth_hw, CameraIntrinsics intr,
-                             const GeometricParams& params = {});
+GroundPlane fit_ground_plane(const Tensor& depth_hw, CameraIntrinsics intr, const GeometricParams& params = {});
 
 // Adapter to the model's scoring path: the full-resolution class map resized to the network's
 // output size w4 x h4 (e.g. 320 x 176) with INTER_NEAREST, so score_frame(..., Official) scores it
 // exactly as it scores a network prediction. (For Protocol::Full the full-resolution class map can
 // be passed to score_frame directly with w4 = W, h4 = H.)
-std::vector<uint8_t> class_map_at(const std::vector<uint8_t>& class_map, int width, int height,
-                                  int w4, int h4);
+std::vector<uint8_t> class_map_at(const std::vector<uint8_t>& class_map, int width, int height, int w4, int h4);
 
 }  // namespace offnet
 OFFNET_PUBLIC_END

@@ -12,9 +12,9 @@
 #include <string>
 #include <vector>
 
-#include "offnet/export.hpp"
 #include "offnet/checkpoint.hpp"
 #include "offnet/device.hpp"
+#include "offnet/export.hpp"
 #include "offnet/tensor.hpp"
 
 OFFNET_PUBLIC_BEGIN
@@ -126,7 +126,7 @@ public:
 
 std::unique_ptr<Model> load_cpu_model(const StateDict& state);
 std::unique_ptr<DeviceModel> load_device_model(Engine& engine, const StateDict& state, int width, int height,
-                                                   const GpuNetworkOptions& options = {});
+                                               const GpuNetworkOptions& options = {});
 
 }  // namespace offnet
 OFFNET_PUBLIC_END

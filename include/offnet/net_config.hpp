@@ -8,14 +8,14 @@
 #include <utility>
 #include <vector>
 
-#include "offnet/export.hpp"
 #include "offnet/checkpoint.hpp"
+#include "offnet/export.hpp"
 
 OFFNET_PUBLIC_BEGIN
 namespace offnet {
 
 struct NetConfig {
-    std::string variant;  // "b1" .. "b5"
+    std::string variant;          // "b1" .. "b5"
     std::array<int, 4> depths{};  // transformer blocks per stage
     std::array<int, 4> dims{64, 128, 320, 512};
     std::array<int, 4> heads{1, 2, 5, 8};

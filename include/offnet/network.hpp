@@ -9,9 +9,9 @@
 #include <utility>
 #include <vector>
 
-#include "offnet/export.hpp"
 #include "offnet/checkpoint.hpp"
 #include "offnet/device.hpp"
+#include "offnet/export.hpp"
 #include "offnet/model.hpp"
 #include "offnet/net_config.hpp"
 #include "offnet/tensor.hpp"

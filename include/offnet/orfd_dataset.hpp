@@ -33,7 +33,7 @@ struct OrfdFrame {
     std::string sequence;   // the sequence folder's name
     std::string timestamp;  // e.g. "1623721491895"
     std::string image, dense_depth, sparse_depth, lidar, calib, gt;  // full paths (may not exist)
-    std::vector<std::string> missing;  // paths of the required parts that do not exist
+    std::vector<std::string> missing;                                // paths of the required parts that do not exist
     bool complete() const { return missing.empty(); }
 };
 

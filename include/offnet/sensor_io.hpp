@@ -46,8 +46,8 @@ KittiCalib read_kitti_calib(const std::string& path);
 
 // A LiDAR scan reduced to x, y, z (the reflectance/ring channels are not used by the pipeline).
 struct PointCloud {
-    std::vector<float> xyz;            // 3 floats per point
-    size_t dropped_nonfinite = 0;      // points dropped because a coordinate was NaN or inf
+    std::vector<float> xyz;        // 3 floats per point
+    size_t dropped_nonfinite = 0;  // points dropped because a coordinate was NaN or inf
     size_t size() const { return xyz.size() / 3; }
 };
 

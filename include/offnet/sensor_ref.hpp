@@ -30,8 +30,8 @@ namespace offnet {
 // KITTI scans (su/s within float rounding of a half-integer), none kept/dropped differently;
 // depth differs by at most 2.4e-7 relative.
 struct ProjectionParams {
-    float M[12];         // 3x4 row-major: pixel-homogeneous from LiDAR, K included
-    float keep_row[4];   // linear pre-filter on the LiDAR point (see above)
+    float M[12];        // 3x4 row-major: pixel-homogeneous from LiDAR, K included
+    float keep_row[4];  // linear pre-filter on the LiDAR point (see above)
     int width = 0, height = 0;
 };
 
@@ -39,9 +39,9 @@ ProjectionParams orfd_projection(const OrfdCalib& calib, int width = 1280, int h
 ProjectionParams kitti_projection(const KittiCalib& calib, int width, int height);
 
 struct ProjectedPoints {
-    std::vector<int> u, v;       // integer pixel column/row, in range
-    std::vector<float> depth;    // s (the camera-frame z), > 0
-    std::vector<int> source;     // index of the point in the PointCloud it came from
+    std::vector<int> u, v;     // integer pixel column/row, in range
+    std::vector<float> depth;  // s (the camera-frame z), > 0
+    std::vector<int> source;   // index of the point in the PointCloud it came from
     size_t size() const { return depth.size(); }
 };
 
@@ -107,8 +107,7 @@ struct SneOptions {
 // road). The shift is applied in float32: cy = intr.cy - 8.0f.
 // opts: defaults are OFF-Net's (ORFD) published SNE; SNE-RoadSeg on KITTI road sets
 // mask_nonpositive_y (and shift_cy_by_8 = false).
-Tensor sne_normals_ref(const Tensor& depth_hw, CameraIntrinsics intr, bool shift_cy_by_8 = true,
-                       SneOptions opts = {});
+Tensor sne_normals_ref(const Tensor& depth_hw, CameraIntrinsics intr, bool shift_cy_by_8 = true, SneOptions opts = {});
 
 // ---------------------------------------------------------------- network inputs (section 1)
 

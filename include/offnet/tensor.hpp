@@ -19,7 +19,7 @@ struct Tensor {
     Tensor(std::vector<int64_t> shape_, std::vector<float> data_);
 
     int64_t numel() const { return static_cast<int64_t>(data.size()); }
-    int64_t dim(int i) const;            // negative i counts from the end
+    int64_t dim(int i) const;  // negative i counts from the end
     int rank() const { return static_cast<int>(shape.size()); }
     size_t bytes() const { return data.size() * sizeof(float); }
     float* ptr() { return data.data(); }

@@ -4,15 +4,15 @@
 #include <string>
 #include <vector>
 
-#include "offnet/export.hpp"
 #include "offnet/checkpoint.hpp"
+#include "offnet/export.hpp"
 #include "offnet/network.hpp"
 
 OFFNET_PUBLIC_BEGIN
 namespace offnet {
 
 struct ValidationRow {
-    std::string name;           // e.g. "block2.3.attn.attention", "frame.normals", "network.logits"
+    std::string name;  // e.g. "block2.3.attn.attention", "frame.normals", "network.logits"
     double max_abs = 0, max_rel = 0, nmse = 0;
     double tol_abs = 0, tol_rel = 0, tol_nmse = 0;  // pass: |d| <= tol_abs + tol_rel*|ref| everywhere, nmse <= tol_nmse
     int64_t violations = 0;

@@ -23,9 +23,9 @@ void validate_cnn_entries(const StateDict& state, const EntryList& expected_list
         if (ends_with(name, "num_batches_tracked")) continue;  // unused; may be absent
         auto t = state.tensors.find(name);
         if (t == state.tensors.end())
-            problems.push_back(state.int64s.count(name) ? "entry '" + name + "' is int64, expected float32"
-                                                        : "missing entry '" + name + "' (expected shape " +
-                                                              shape_to_string(shape) + ")");
+            problems.push_back(state.int64s.count(name)
+                                   ? "entry '" + name + "' is int64, expected float32"
+                                   : "missing entry '" + name + "' (expected shape " + shape_to_string(shape) + ")");
         else if (t->second.shape != shape)
             problems.push_back("entry '" + name + "' has shape " + t->second.shape_str() + ", expected " +
                                shape_to_string(shape));
@@ -58,14 +58,12 @@ StateDict random_cnn_state(const EntryList& expected, uint32_t seed, double conv
             continue;
         }
         Tensor t(shape);
-        if (ends_with(name, "running_mean")) {
-            fill(t, -0.1f, 0.1f);
-        } else if (ends_with(name, "running_var")) {
+        if (ends_with(name, "running_var")) {
             fill(t, 0.8f, 1.25f);
-        } else if (shape.size() == 1 && ends_with(name, ".weight")) {
+        } else if (shape.size() == 1 && ends_with(name, ".weight") && !ends_with(name, "running_mean")) {
             const bool small = ends_with(name, small_gamma_suffix);
             fill(t, small ? 0.1f : 0.5f, small ? 0.3f : 1.5f);
-        } else if (shape.size() == 1) {
+        } else if (shape.size() == 1 || ends_with(name, "running_mean")) {  // biases, BN means
             fill(t, -0.1f, 0.1f);
         } else {
             const double fan_in = double(shape[1]) * shape[2] * shape[3];

@@ -13,7 +13,7 @@ FoldedConv fold_conv_batchnorm(const StateDict& state, const std::string& conv, 
         return it->second;
     };
     const Tensor& w = get(conv + ".weight");
-    const Tensor *b = state.tensors.count(conv + ".bias") ? &get(conv + ".bias") : nullptr;
+    const Tensor* b = state.tensors.count(conv + ".bias") ? &get(conv + ".bias") : nullptr;
     const Tensor &gamma = get(bn + ".weight"), &beta = get(bn + ".bias");
     const Tensor &mean = get(bn + ".running_mean"), &var = get(bn + ".running_var");
     const int64_t cout = w.shape.at(0), per_out = w.numel() / cout;
@@ -28,12 +28,14 @@ FoldedConv fold_conv_batchnorm(const StateDict& state, const std::string& conv, 
 }
 
 Tensor pad_conv_channels(const Tensor& w, int64_t cout, int64_t cin) {
-    require(w.rank() == 4 && w.shape[0] <= cout && w.shape[1] <= cin, "pad_conv_channels: cannot shrink " + w.shape_str());
+    require(w.rank() == 4 && w.shape[0] <= cout && w.shape[1] <= cin,
+            "pad_conv_channels: cannot shrink " + w.shape_str());
     const int64_t taps = w.shape[2] * w.shape[3];
     Tensor p({cout, cin, w.shape[2], w.shape[3]});
     for (int64_t o = 0; o < w.shape[0]; ++o)
         for (int64_t c = 0; c < w.shape[1]; ++c)
-            for (int64_t k = 0; k < taps; ++k) p.data[(o * cin + c) * taps + k] = w.data[(o * w.shape[1] + c) * taps + k];
+            for (int64_t k = 0; k < taps; ++k)
+                p.data[(o * cin + c) * taps + k] = w.data[(o * w.shape[1] + c) * taps + k];
     return p;
 }
 

@@ -1,6 +1,6 @@
+#include "model/blocks/conv_layer_check.hpp"
 #include "model/net/engine_gpu.hpp"
 #include "model/net/validation_row.hpp"
-#include "model/blocks/conv_layer_check.hpp"
 
 #include <cstring>
 #include <random>
@@ -30,8 +30,12 @@ ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const Con
     gpu::Gpu& g = engine_gpu(engine);
     const Tensor& w = state.tensors.at(l.conv + ".weight");
     const int cout = static_cast<int>(w.shape[0]), cin = static_cast<int>(w.shape[1]), k = static_cast<int>(w.shape[2]);
-    const int conv_h = l.input == LayerInput::Upsample2 ? 2 * l.in_h : l.input == LayerInput::Unpool2 ? l.conv_h : l.in_h;
-    const int conv_w = l.input == LayerInput::Upsample2 ? 2 * l.in_w : l.input == LayerInput::Unpool2 ? l.conv_w : l.in_w;
+    const int conv_h = l.input == LayerInput::Upsample2 ? 2 * l.in_h
+                       : l.input == LayerInput::Unpool2 ? l.conv_h
+                                                        : l.in_h;
+    const int conv_w = l.input == LayerInput::Upsample2 ? 2 * l.in_w
+                       : l.input == LayerInput::Unpool2 ? l.conv_w
+                                                        : l.in_w;
     const int oh = (conv_h + 2 * l.pad - k) / l.stride + 1, ow = (conv_w + 2 * l.pad - k) / l.stride + 1;
     const Tensor x = random_tensor({1, cin, l.in_h, l.in_w}, seed, -1.0f, 1.0f);
     const Tensor shortcut = random_tensor({1, cout, oh, ow}, seed + 1, -1.0f, 1.0f);
@@ -90,7 +94,9 @@ ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const Con
         for (int c = 0; c < cout; ++c) got.data[c * int64_t(oh) * ow + p] = y.data[p * cout4 + c];
     const check::Tolerance& tol =
         int64_t(cin) * k * k > 4608 ? tolerances::kCnnConvLayerLong : tolerances::kCnnConvLayer;
-    const char* what = l.input == LayerInput::Upsample2 ? " (upsample, " : l.input == LayerInput::Unpool2 ? " (unpool, " : " (";
+    const char* what = l.input == LayerInput::Upsample2 ? " (upsample, "
+                       : l.input == LayerInput::Unpool2 ? " (unpool, "
+                                                        : " (";
     return validation_row(l.conv + what + (l.bn.empty() ? std::string("no BN") : "+" + l.bn) + ")", got, want, tol);
 }
 

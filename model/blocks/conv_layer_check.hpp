@@ -13,7 +13,7 @@ namespace offnet::blocks {
 enum class LayerInput { Plain, Upsample2, Unpool2 };
 
 struct ConvLayerCheck {
-    std::string conv, bn;  // entry prefixes; bn empty: no BatchNorm (a classifier)
+    std::string conv, bn;    // entry prefixes; bn empty: no BatchNorm (a classifier)
     int in_h = 0, in_w = 0;  // stored input (pooled for Unpool2)
     int stride = 1, pad = 1;
     LayerInput input = LayerInput::Plain;

@@ -25,7 +25,7 @@ public:
 
 protected:
     std::unique_ptr<vk::CommandSequence> seq_;
-    uint64_t bytes_ = 0;                            // weights + activations held on the device
+    uint64_t bytes_ = 0;                             // weights + activations held on the device
     std::map<std::string, double> flops_, traffic_;  // per label of stage_times()
 };
 

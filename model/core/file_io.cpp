@@ -89,7 +89,7 @@ std::string describe_errno(int e) {
 }  // namespace
 
 void require_output_location(const std::string& path, const std::string& what) {
-    if (path == "-" ) return;
+    if (path == "-") return;
     const size_t slash = path.find_last_of('/');
     const std::string dir = slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
     struct stat st {};
@@ -114,7 +114,8 @@ std::string lower_extension(const std::string& path) {
 }  // namespace
 
 void require_image_output(const std::string& path, const std::string& what, bool sixteen_bit) {
-    static const char* const kAny[] = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm", ".pnm", ".webp"};
+    static const char* const kAny[] = {".png",  ".jpg", ".jpeg", ".bmp", ".tif",
+                                       ".tiff", ".pgm", ".ppm",  ".pnm", ".webp"};
     static const char* const k16[] = {".png", ".tif", ".tiff", ".pgm", ".ppm", ".pnm"};
     const std::string ext = lower_extension(path);
     auto in = [&](const auto& list) {

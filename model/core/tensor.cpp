@@ -55,9 +55,8 @@ Tensor::Tensor(std::vector<int64_t> shape_, float fill)
 
 Tensor::Tensor(std::vector<int64_t> shape_, std::vector<float> data_)
     : shape(std::move(shape_)), data(std::move(data_)) {
-    require(shape_numel(shape) == numel(), "tensor data has " + std::to_string(data.size()) +
-                                               " elements but shape " + shape_to_string(shape) + " needs " +
-                                               std::to_string(shape_numel(shape)));
+    require(shape_numel(shape) == numel(), "tensor data has " + std::to_string(data.size()) + " elements but shape " +
+                                               shape_to_string(shape) + " needs " + std::to_string(shape_numel(shape)));
 }
 
 int64_t Tensor::dim(int i) const {
@@ -79,8 +78,7 @@ Tensor Tensor::reshaped(std::vector<int64_t> new_shape) const {
         }
     }
     if (unknown >= 0 && known > 0) new_shape[static_cast<size_t>(unknown)] = numel() / known;
-    require(shape_numel(new_shape) == numel(),
-            "cannot reshape " + shape_str() + " to " + shape_to_string(new_shape));
+    require(shape_numel(new_shape) == numel(), "cannot reshape " + shape_str() + " to " + shape_to_string(new_shape));
     return Tensor(new_shape, data);
 }
 
@@ -227,9 +225,9 @@ Tensor load_npy(const std::string& path) {
     f.read(reinterpret_cast<char*>(magic), 8);
     require(f.gcount() == 8 && std::memcmp(magic, "\x93NUMPY", 6) == 0, path + ": not a .npy file (bad magic)");
     const int major = magic[6], minor = magic[7];
-    require(major >= 1 && major <= 3 && minor == 0,
-            path + ": .npy format version " + std::to_string(major) + "." + std::to_string(minor) +
-                " is not supported (expected 1.0, 2.0 or 3.0)");
+    require(major >= 1 && major <= 3 && minor == 0, path + ": .npy format version " + std::to_string(major) + "." +
+                                                        std::to_string(minor) +
+                                                        " is not supported (expected 1.0, 2.0 or 3.0)");
     const int len_bytes = major == 1 ? 2 : 4;
     unsigned char b[4] = {0, 0, 0, 0};
     f.read(reinterpret_cast<char*>(b), len_bytes);
@@ -266,17 +264,19 @@ Tensor load_npy(const std::string& path) {
 
 void save_npy(const std::string& path, const Tensor& t) {
     std::string shape_s = "(";
-    for (size_t i = 0; i < t.shape.size(); ++i) shape_s += std::to_string(t.shape[i]) + (t.shape.size() == 1 ? "," : (i + 1 < t.shape.size() ? ", " : ""));
+    for (size_t i = 0; i < t.shape.size(); ++i)
+        shape_s += std::to_string(t.shape[i]) + (t.shape.size() == 1 ? "," : (i + 1 < t.shape.size() ? ", " : ""));
     shape_s += ")";
     std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': " + shape_s + ", }";
     size_t total = 10 + header.size() + 1;
     header.append((64 - total % 64) % 64, ' ');
     header.push_back('\n');
     const uint16_t len = static_cast<uint16_t>(header.size());
-    const char prefix[10] = {'\x93', 'N', 'U', 'M', 'P', 'Y', 1, 0, static_cast<char>(len & 0xff),
-                             static_cast<char>(len >> 8)};
-    write_file_atomic(path, {std::string_view(prefix, 10), header,
-                             std::string_view(reinterpret_cast<const char*>(t.ptr()), t.bytes())},
+    const char prefix[10] = {
+        '\x93', 'N', 'U', 'M', 'P', 'Y', 1, 0, static_cast<char>(len & 0xff), static_cast<char>(len >> 8)};
+    write_file_atomic(path,
+                      {std::string_view(prefix, 10), header,
+                       std::string_view(reinterpret_cast<const char*>(t.ptr()), t.bytes())},
                       ".npy file");
 }
 

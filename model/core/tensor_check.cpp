@@ -58,8 +58,10 @@ Comparison compare(const Tensor& got, const Tensor& want, const Tolerance& tol) 
             worst = d;
             c.worst_index = i;
         }
-        if (std::isfinite(d)) err2 += d * d;
-        else infinite_error = true;
+        if (std::isfinite(d))
+            err2 += d * d;
+        else
+            infinite_error = true;
         ref2 += ref_mag * ref_mag;
     }
     c.nmse = infinite_error ? INFINITY : ref2 > 0 ? err2 / ref2 : err2;

@@ -23,8 +23,8 @@ bool operator==(const Confusion& a, const Confusion& b) {
 }
 
 std::string to_string(const Confusion& c) {
-    return "[[" + std::to_string(c.tn) + ", " + std::to_string(c.fp) + "], [" + std::to_string(c.fn) +
-           ", " + std::to_string(c.tp) + "]]";
+    return "[[" + std::to_string(c.tn) + ", " + std::to_string(c.fp) + "], [" + std::to_string(c.fn) + ", " +
+           std::to_string(c.tp) + "]]";
 }
 
 namespace {
@@ -67,10 +67,14 @@ Confusion count(const cv::Mat& label, const cv::Mat& pred) {
         const uint8_t* p = pred.ptr<uint8_t>(y);
         for (int x = 0; x < label.cols; ++x) {
             const int k = 2 * l[x] + p[x];
-            if (k == 0) ++c.tn;
-            else if (k == 1) ++c.fp;
-            else if (k == 2) ++c.fn;
-            else ++c.tp;
+            if (k == 0)
+                ++c.tn;
+            else if (k == 1)
+                ++c.fp;
+            else if (k == 2)
+                ++c.fn;
+            else
+                ++c.tp;
         }
     }
     return c;
@@ -78,14 +82,12 @@ Confusion count(const cv::Mat& label, const cv::Mat& pred) {
 
 }  // namespace
 
-Confusion score_frame(const std::vector<uint8_t>& pred_class, int w4, int h4, const ImageU8& gt,
-                      Protocol protocol) {
+Confusion score_frame(const std::vector<uint8_t>& pred_class, int w4, int h4, const ImageU8& gt, Protocol protocol) {
     require(w4 > 0 && h4 > 0 && pred_class.size() == static_cast<size_t>(w4) * h4,
-            "score_frame: prediction must hold h4 x w4 = " + std::to_string(h4) + " x " +
-                std::to_string(w4) + " class values, got " + std::to_string(pred_class.size()));
+            "score_frame: prediction must hold h4 x w4 = " + std::to_string(h4) + " x " + std::to_string(w4) +
+                " class values, got " + std::to_string(pred_class.size()));
     for (uint8_t v : pred_class)
-        require(v <= 1, "score_frame: prediction class values must be 0 or 1, got " +
-                            std::to_string(v));
+        require(v <= 1, "score_frame: prediction class values must be 0 or 1, got " + std::to_string(v));
     const std::vector<uint8_t> label = label_from_gt(gt);
     const int W = gt.width, H = gt.height;
     const cv::Mat label_full = detail::view_plane(label, W, H);

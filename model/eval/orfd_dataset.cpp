@@ -19,9 +19,12 @@ struct PartLayout {
     const char* suffix;  // file name = <ts> + suffix
 };
 constexpr PartLayout kParts[] = {
-    {kOrfdImage, "image_data", ".png"},        {kOrfdDenseDepth, "dense_depth", ".png"},
-    {kOrfdSparseDepth, "sparse_depth", ".png"}, {kOrfdLidar, "lidar_data", ".bin"},
-    {kOrfdCalib, "calib", ".txt"},              {kOrfdGt, "gt_image", "_fillcolor.png"},
+    {kOrfdImage, "image_data", ".png"},
+    {kOrfdDenseDepth, "dense_depth", ".png"},
+    {kOrfdSparseDepth, "sparse_depth", ".png"},
+    {kOrfdLidar, "lidar_data", ".bin"},
+    {kOrfdCalib, "calib", ".txt"},
+    {kOrfdGt, "gt_image", "_fillcolor.png"},
 };
 constexpr const char* kSplits[] = {"training", "validation", "testing"};
 
@@ -63,8 +66,7 @@ std::vector<fs::path> sorted_entries(const fs::path& dir, bool dirs) {
 }
 
 // Frames of one sequence folder, in timestamp order.
-std::vector<OrfdFrame> sequence_frames(const fs::path& seq, const std::string& split,
-                                       unsigned required) {
+std::vector<OrfdFrame> sequence_frames(const fs::path& seq, const std::string& split, unsigned required) {
     std::vector<std::string> stamps;
     for (const auto& part : kParts) {
         const fs::path dir = seq / part.folder;
@@ -72,8 +74,7 @@ std::vector<OrfdFrame> sequence_frames(const fs::path& seq, const std::string& s
         const std::string suffix = part.suffix;
         for (const auto& f : sorted_entries(dir, false)) {
             const std::string name = f.filename().string();
-            if (name.size() <= suffix.size() ||
-                name.compare(name.size() - suffix.size(), suffix.size(), suffix) != 0)
+            if (name.size() <= suffix.size() || name.compare(name.size() - suffix.size(), suffix.size(), suffix) != 0)
                 continue;  // foreign file (e.g. a .jpg or a README)
             std::string ts = name.substr(0, name.size() - suffix.size());
             // gt_image/<ts>_fillcolor.png also ends in ".png"; image folders never hold it.
@@ -102,8 +103,7 @@ std::vector<OrfdFrame> sequence_frames(const fs::path& seq, const std::string& s
 
 }  // namespace
 
-std::vector<OrfdFrame> list_orfd_frames(const std::string& path, const std::string& split,
-                                        unsigned required) {
+std::vector<OrfdFrame> list_orfd_frames(const std::string& path, const std::string& split, unsigned required) {
     const fs::path root(path);
     require(fs::exists(root), "ORFD dataset " + path + ": no such folder");
     require(is_dir(root), "ORFD dataset " + path + ": is a file, expected a folder (an ORFD root or a sequence)");
@@ -112,17 +112,16 @@ std::vector<OrfdFrame> list_orfd_frames(const std::string& path, const std::stri
         // A trailing slash leaves filename() empty; normalise so the sequence gets its name.
         const fs::path seq = root.filename().empty() ? root.parent_path() : root;
         std::vector<OrfdFrame> frames = sequence_frames(seq, "", required);
-        require(!frames.empty(), "ORFD sequence " + path + ": no frames (no <timestamp> files in "
-                                 "image_data/, dense_depth/, calib/, gt_image/ ...)");
+        require(!frames.empty(), "ORFD sequence " + path +
+                                     ": no frames (no <timestamp> files in "
+                                     "image_data/, dense_depth/, calib/, gt_image/ ...)");
         return frames;
     }
     require(std::find(std::begin(kSplits), std::end(kSplits), split) != std::end(kSplits),
-            "ORFD dataset " + path + ": unknown split '" + split +
-                "' (expected training, validation or testing)");
+            "ORFD dataset " + path + ": unknown split '" + split + "' (expected training, validation or testing)");
     const fs::path split_dir = root / split;
-    require(is_dir(split_dir), "ORFD dataset " + path + ": no split folder " + split_dir.string() +
-                                   " (expected ROOT/" + split +
-                                   "/<sequence>/image_data/..., or a sequence folder)");
+    require(is_dir(split_dir), "ORFD dataset " + path + ": no split folder " + split_dir.string() + " (expected ROOT/" +
+                                   split + "/<sequence>/image_data/..., or a sequence folder)");
     std::vector<OrfdFrame> frames;
     size_t sequences = 0;
     for (const auto& seq : sorted_entries(split_dir, true)) {
@@ -131,8 +130,8 @@ std::vector<OrfdFrame> list_orfd_frames(const std::string& path, const std::stri
         auto f = sequence_frames(seq, split, required);
         frames.insert(frames.end(), std::make_move_iterator(f.begin()), std::make_move_iterator(f.end()));
     }
-    require(sequences > 0, "ORFD split " + split_dir.string() +
-                               ": empty (no <sequence>/ folder with image_data/, dense_depth/ ...)");
+    require(sequences > 0,
+            "ORFD split " + split_dir.string() + ": empty (no <sequence>/ folder with image_data/, dense_depth/ ...)");
     require(!frames.empty(), "ORFD split " + split_dir.string() + ": " + std::to_string(sequences) +
                                  " sequence folder(s) but no frames");
     return frames;
@@ -148,8 +147,8 @@ std::vector<OrfdFrame> incomplete_frames(const std::vector<OrfdFrame>& frames) {
 void require_complete(const std::vector<OrfdFrame>& frames) {
     const std::vector<OrfdFrame> bad = incomplete_frames(frames);
     if (bad.empty()) return;
-    std::string msg = std::to_string(bad.size()) + " of " + std::to_string(frames.size()) +
-                      " ORFD frame(s) have missing files:";
+    std::string msg =
+        std::to_string(bad.size()) + " of " + std::to_string(frames.size()) + " ORFD frame(s) have missing files:";
     size_t listed = 0;
     for (const auto& f : bad)
         for (const auto& m : f.missing) {

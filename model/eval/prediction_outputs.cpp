@@ -1,8 +1,8 @@
 // What a run produces from the network's logits (spec section 5): the class map, the class-1
 // probability, and the pictures written to disk (probability picture, class mask, demo overlay).
-#include "model/io/imwrite_checked.hpp"
 #include <algorithm>
 #include <cmath>
+#include "model/io/imwrite_checked.hpp"
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -14,8 +14,7 @@
 namespace offnet {
 
 Prediction prediction_from_logits(const Tensor& logits) {
-    require(logits.rank() == 4 && logits.dim(0) == 1 && logits.dim(1) == 2 && logits.dim(2) > 0 &&
-                logits.dim(3) > 0,
+    require(logits.rank() == 4 && logits.dim(0) == 1 && logits.dim(1) == 2 && logits.dim(2) > 0 && logits.dim(3) > 0,
             "prediction_from_logits: expected logits 1 x 2 x h4 x w4, got " + logits.shape_str());
     Prediction p;
     p.h4 = static_cast<int>(logits.dim(2));
@@ -37,11 +36,10 @@ Prediction prediction_from_logits(const Tensor& logits) {
     return p;
 }
 
-ImageU8 probability_picture(const std::vector<float>& probability, int w4, int h4, int out_w,
-                            int out_h) {
+ImageU8 probability_picture(const std::vector<float>& probability, int w4, int h4, int out_w, int out_h) {
     require(w4 > 0 && h4 > 0 && probability.size() == static_cast<size_t>(w4) * h4,
-            "probability_picture: expected h4 x w4 = " + std::to_string(h4) + " x " +
-                std::to_string(w4) + " values, got " + std::to_string(probability.size()));
+            "probability_picture: expected h4 x w4 = " + std::to_string(h4) + " x " + std::to_string(w4) +
+                " values, got " + std::to_string(probability.size()));
     require(out_w > 0 && out_h > 0, "probability_picture: output size must be positive");
     float mn = probability[0], mx = probability[0];
     for (float v : probability) {
@@ -58,27 +56,23 @@ ImageU8 probability_picture(const std::vector<float>& probability, int w4, int h
             q[i] = static_cast<uint8_t>(std::min(255.0f, std::max(0.0f, f)));
         }
     }
-    return detail::image_from_mat(
-        detail::resized(detail::view_plane(q, w4, h4), out_w, out_h, cv::INTER_LINEAR));
+    return detail::image_from_mat(detail::resized(detail::view_plane(q, w4, h4), out_w, out_h, cv::INTER_LINEAR));
 }
 
-ImageU8 class_mask_picture(const std::vector<uint8_t>& class_map, int w4, int h4, int out_w,
-                           int out_h) {
+ImageU8 class_mask_picture(const std::vector<uint8_t>& class_map, int w4, int h4, int out_w, int out_h) {
     require(w4 > 0 && h4 > 0 && class_map.size() == static_cast<size_t>(w4) * h4,
-            "class_mask_picture: expected h4 x w4 = " + std::to_string(h4) + " x " +
-                std::to_string(w4) + " class values, got " + std::to_string(class_map.size()));
+            "class_mask_picture: expected h4 x w4 = " + std::to_string(h4) + " x " + std::to_string(w4) +
+                " class values, got " + std::to_string(class_map.size()));
     require(out_w > 0 && out_h > 0, "class_mask_picture: output size must be positive");
     std::vector<uint8_t> m(class_map.size());
     for (size_t i = 0; i < m.size(); ++i) {
         require(class_map[i] <= 1, "class_mask_picture: class values must be 0 or 1");
         m[i] = class_map[i] ? 255 : 0;
     }
-    return detail::image_from_mat(
-        detail::resized(detail::view_plane(m, w4, h4), out_w, out_h, cv::INTER_NEAREST));
+    return detail::image_from_mat(detail::resized(detail::view_plane(m, w4, h4), out_w, out_h, cv::INTER_NEAREST));
 }
 
-ImageU8 overlay_picture(const ImageU8& rgb, const ImageU8& normals_picture, const ImageU8& mask,
-                        float alpha) {
+ImageU8 overlay_picture(const ImageU8& rgb, const ImageU8& normals_picture, const ImageU8& mask, float alpha) {
     detail::check_image(rgb, "overlay_picture rgb");
     detail::check_image(normals_picture, "overlay_picture normals picture");
     detail::check_image(mask, "overlay_picture mask");
@@ -102,8 +96,7 @@ ImageU8 overlay_picture(const ImageU8& rgb, const ImageU8& normals_picture, cons
                 px[x] = green;
             } else {
                 for (int c = 0; c < 3; ++c)
-                    px[x][c] = cv::saturate_cast<uint8_t>((1.0f - alpha) * px[x][c] +
-                                                          alpha * green[c]);
+                    px[x][c] = cv::saturate_cast<uint8_t>((1.0f - alpha) * px[x][c] + alpha * green[c]);
             }
         }
     }

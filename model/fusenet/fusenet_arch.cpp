@@ -14,7 +14,8 @@ const std::string kLastConv = "CBR1_RGB_DEC.3";
 
 Block encoder_block(const std::string& stream, int k) {
     static const int in[6] = {0, 3, 64, 128, 256, 512};
-    static const std::vector<int> outs[6] = {{}, {64, 64}, {128, 128}, {256, 256, 256}, {512, 512, 512}, {512, 512, 512}};
+    static const std::vector<int> outs[6] = {
+        {}, {64, 64}, {128, 128}, {256, 256, 256}, {512, 512, 512}, {512, 512, 512}};
     return {"CBR" + std::to_string(k) + "_" + stream + "_ENC", k == 1 && stream == "DEPTH" ? 1 : in[k], outs[k]};
 }
 

@@ -12,7 +12,9 @@ namespace {
 
 class FuseNetCpu : public Model {
 public:
-    explicit FuseNetCpu(const StateDict& state) : state_(state), info_(model_info(state)) { validate_state_dict(state_); }
+    explicit FuseNetCpu(const StateDict& state) : state_(state), info_(model_info(state)) {
+        validate_state_dict(state_);
+    }
     const ModelInfo& info() const override { return info_; }
     Tensor forward(const Tensor& rgb, const Tensor& depth, ModelFeatures* features) const override;
 

@@ -7,7 +7,6 @@
 // (231 MB at 1280x704) are written in row chunks by the GEMM dispatcher (no binding past the
 // device's maxStorageBufferRange). Buffers by liveness: two block scratch buffers, the depth
 // block output, the fused map, the pooled maps of both streams, the decoder's block output.
-#include "model/net/engine_gpu.hpp"
 #include "host/gpu_tensor.hpp"
 #include "host/ops/gpu_ops.hpp"
 #include "model/blocks/conv_batchnorm.hpp"
@@ -15,11 +14,11 @@
 #include "model/blocks/recorded_model.hpp"
 #include "model/fusenet/fusenet_arch.hpp"
 #include "model/fusenet/fusenet_models.hpp"
+#include "model/net/engine_gpu.hpp"
 #include "offnet/error.hpp"
 
 namespace offnet::fusenet {
 namespace {
-
 
 class FuseNetGpu : public blocks::RecordedDeviceModel {
 public:
@@ -44,9 +43,9 @@ private:
               int pooled_h = 0, int pooled_w = 0);
     // A CBR block from `in` to `out` through the scratch buffers; `fuse`: the last conv's epilogue
     // is the mean fusion with it; `unpool`: the first conv reads `in` max-unpooled.
-    void block(vk::CommandSequence& s, const Block& b, const gpu::GpuTensor& in, int h, int w, const gpu::GpuTensor& out,
-               const gpu::GpuTensor* fuse, const gpu::GpuTensor* unpool_offsets, int pooled_h, int pooled_w,
-               bool classifier_last);
+    void block(vk::CommandSequence& s, const Block& b, const gpu::GpuTensor& in, int h, int w,
+               const gpu::GpuTensor& out, const gpu::GpuTensor* fuse, const gpu::GpuTensor* unpool_offsets,
+               int pooled_h, int pooled_w, bool classifier_last);
     void record();
 
     Engine& engine_;
@@ -85,9 +84,9 @@ FuseNetGpu::FuseNetGpu(Engine& engine, const StateDict& state, int width, int he
 
 void FuseNetGpu::upload_conv(const StateDict& state, const std::string& conv, const std::string* bn) {
     // The classifier (no BatchNorm) goes up as it is.
-    const blocks::FoldedConv f = bn ? blocks::fold_conv_batchnorm(state, conv, *bn, kBatchNormEps)
-                                    : blocks::FoldedConv{state.tensors.at(conv + ".weight"),
-                                                         state.tensors.at(conv + ".bias")};
+    const blocks::FoldedConv f =
+        bn ? blocks::fold_conv_batchnorm(state, conv, *bn, kBatchNormEps)
+           : blocks::FoldedConv{state.tensors.at(conv + ".weight"), state.tensors.at(conv + ".bias")};
     blocks::DeviceConv d = blocks::upload_conv(g(), f, conv);
     bytes_ += d.weight.buffer->size() + d.bias.buffer->size();
     convs_[conv] = std::move(d);

@@ -2,9 +2,9 @@
 // conv, the decoder's first convs reading the unpooled input, against the literal CPU layer),
 // then the whole network's logits, device against the CPU reference.
 #include "model/blocks/conv_layer_check.hpp"
-#include "model/net/validation_row.hpp"
 #include "model/fusenet/fusenet_arch.hpp"
 #include "model/fusenet/fusenet_models.hpp"
+#include "model/net/validation_row.hpp"
 
 namespace offnet::fusenet {
 

@@ -28,16 +28,15 @@ void check_params(const GeometricParams& p) {
             "GeometricParams: min_ground_row_frac must be in [0, 1)");
     require(p.max_plane_tilt_deg > 0 && p.max_plane_tilt_deg <= 90,
             "GeometricParams: max_plane_tilt_deg must be in (0, 90]");
-    require(p.seed_height_frac > 0 && p.seed_height_frac <= 1 && p.seed_width_frac > 0 &&
-                p.seed_width_frac <= 1,
+    require(p.seed_height_frac > 0 && p.seed_height_frac <= 1 && p.seed_width_frac > 0 && p.seed_width_frac <= 1,
             "GeometricParams: seed_height_frac and seed_width_frac must be in (0, 1]");
 }
 
 void check_depth(const Tensor& depth, CameraIntrinsics intr, const char* who) {
     require(depth.rank() == 2 && depth.dim(0) > 0 && depth.dim(1) > 0,
             std::string(who) + ": expected an H x W depth tensor, got " + depth.shape_str());
-    require(std::isfinite(intr.fx) && std::isfinite(intr.fy) && std::isfinite(intr.cx) &&
-                std::isfinite(intr.cy) && intr.fx > 0 && intr.fy > 0,
+    require(std::isfinite(intr.fx) && std::isfinite(intr.fy) && std::isfinite(intr.cx) && std::isfinite(intr.cy) &&
+                intr.fx > 0 && intr.fy > 0,
             std::string(who) + ": intrinsics must be finite with fx, fy > 0");
     for (float z : depth.data)
         require(std::isfinite(z) && z >= 0, std::string(who) + ": depth must be finite and >= 0");
@@ -63,8 +62,7 @@ double distance(const GroundPlane& pl, const Eigen::Vector3d& p) {
 
 }  // namespace
 
-GroundPlane fit_ground_plane(const Tensor& depth_hw, CameraIntrinsics intr,
-                             const GeometricParams& params) {
+GroundPlane fit_ground_plane(const Tensor& depth_hw, CameraIntrinsics intr, const GeometricParams& params) {
     check_params(params);
     check_depth(depth_hw, intr, "fit_ground_plane");
     const int H = static_cast<int>(depth_hw.dim(0)), W = static_cast<int>(depth_hw.dim(1));
@@ -136,16 +134,16 @@ GroundPlane fit_ground_plane(const Tensor& depth_hw, CameraIntrinsics intr,
     return best;
 }
 
-GeometricResult geometric_freespace(const Tensor& depth_hw, const Tensor& normals,
-                                    CameraIntrinsics intr, const GeometricParams& params) {
+GeometricResult geometric_freespace(const Tensor& depth_hw, const Tensor& normals, CameraIntrinsics intr,
+                                    const GeometricParams& params) {
     check_params(params);
     check_depth(depth_hw, intr, "geometric_freespace");
     const int H = static_cast<int>(depth_hw.dim(0)), W = static_cast<int>(depth_hw.dim(1));
     const bool shape_ok = (normals.rank() == 3 && normals.dim(0) == 3) ||
                           (normals.rank() == 4 && normals.dim(0) == 1 && normals.dim(1) == 3);
     require(shape_ok && normals.dim(-2) == H && normals.dim(-1) == W,
-            "geometric_freespace: normals must be 3 x " + std::to_string(H) + " x " +
-                std::to_string(W) + " (the depth's size), got " + normals.shape_str());
+            "geometric_freespace: normals must be 3 x " + std::to_string(H) + " x " + std::to_string(W) +
+                " (the depth's size), got " + normals.shape_str());
 
     GeometricResult r;
     r.width = W;
@@ -167,21 +165,19 @@ GeometricResult geometric_freespace(const Tensor& depth_hw, const Tensor& normal
             const size_t p = static_cast<size_t>(v) * W + u;
             const float z = depth_hw.data[p];
             if (!(z > 0)) continue;
-            const double nx = normals.data[p], ny = normals.data[plane_px + p],
-                         nz = normals.data[2 * plane_px + p];
+            const double nx = normals.data[p], ny = normals.data[plane_px + p], nz = normals.data[2 * plane_px + p];
             if (!(std::isfinite(nx) && std::isfinite(ny) && std::isfinite(nz))) continue;
             if (nx == 0 && ny == 0 && nz == -1) continue;  // SNE fallback: no normal here
             const double len = std::sqrt(nx * nx + ny * ny + nz * nz);
             if (!(len > 0)) continue;
-            const double cosang =
-                (nx * r.plane.n[0] + ny * r.plane.n[1] + nz * r.plane.n[2]) / len;
+            const double cosang = (nx * r.plane.n[0] + ny * r.plane.n[1] + nz * r.plane.n[2]) / len;
             if (cosang < cos_max) continue;
             const double height = std::abs(distance(r.plane, back_project(z, u, v, intr)));
             if (height > params.max_height_m) continue;
             candidate[p] = 1;
             const double angle = std::acos(std::min(1.0, cosang)) / kDegToRad;
-            margin[p] = static_cast<float>(std::max(
-                0.0, std::min(1.0 - angle / params.max_angle_deg, 1.0 - height / params.max_height_m)));
+            margin[p] = static_cast<float>(
+                std::max(0.0, std::min(1.0 - angle / params.max_angle_deg, 1.0 - height / params.max_height_m)));
         }
 
     // 4-connected flood fill from the candidates in the bottom-centre seed region.
@@ -210,13 +206,14 @@ GeometricResult geometric_freespace(const Tensor& depth_hw, const Tensor& normal
             }
     }
     for (size_t p = 0; p < plane_px; ++p)
-        if (r.class_map[p]) r.score[p] = 0.5f + 0.5f * margin[p];
-        else if (candidate[p]) r.score[p] = 0.49f * margin[p];
+        if (r.class_map[p])
+            r.score[p] = 0.5f + 0.5f * margin[p];
+        else if (candidate[p])
+            r.score[p] = 0.49f * margin[p];
     return r;
 }
 
-std::vector<uint8_t> class_map_at(const std::vector<uint8_t>& class_map, int width, int height,
-                                  int w4, int h4) {
+std::vector<uint8_t> class_map_at(const std::vector<uint8_t>& class_map, int width, int height, int w4, int h4) {
     require(width > 0 && height > 0 && class_map.size() == static_cast<size_t>(width) * height,
             "class_map_at: class map must hold height x width = " + std::to_string(height) + " x " +
                 std::to_string(width) + " values, got " + std::to_string(class_map.size()));
@@ -225,7 +222,8 @@ std::vector<uint8_t> class_map_at(const std::vector<uint8_t>& class_map, int wid
     cv::Mat dst;
     cv::resize(src, dst, cv::Size(w4, h4), 0, 0, cv::INTER_NEAREST);
     std::vector<uint8_t> out(static_cast<size_t>(w4) * h4);
-    for (int y = 0; y < h4; ++y) std::copy(dst.ptr<uint8_t>(y), dst.ptr<uint8_t>(y) + w4, out.begin() + static_cast<size_t>(y) * w4);
+    for (int y = 0; y < h4; ++y)
+        std::copy(dst.ptr<uint8_t>(y), dst.ptr<uint8_t>(y) + w4, out.begin() + static_cast<size_t>(y) * w4);
     return out;
 }
 

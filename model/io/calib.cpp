@@ -38,11 +38,11 @@ std::map<std::string, std::string> read_key_lines(const std::string& path) {
 }
 
 template <size_t N>
-std::array<double, N> parse_key(const std::map<std::string, std::string>& lines,
-                                const std::string& key, const std::string& path) {
+std::array<double, N> parse_key(const std::map<std::string, std::string>& lines, const std::string& key,
+                                const std::string& path) {
     auto it = lines.find(key);
-    require(it != lines.end(), "calib file " + path + ": missing key '" + key + "' (expected " +
-                                   std::to_string(N) + " floats)");
+    require(it != lines.end(),
+            "calib file " + path + ": missing key '" + key + "' (expected " + std::to_string(N) + " floats)");
     std::istringstream ss(it->second);
     std::vector<double> values;
     std::string token;
@@ -54,9 +54,8 @@ std::array<double, N> parse_key(const std::map<std::string, std::string>& lines,
                 "calib file " + path + ": key '" + key + "' has a non-numeric value '" + token + "'");
         values.push_back(v);
     }
-    require(values.size() == N, "calib file " + path + ": key '" + key + "' has " +
-                                    std::to_string(values.size()) + " floats, expected " +
-                                    std::to_string(N));
+    require(values.size() == N, "calib file " + path + ": key '" + key + "' has " + std::to_string(values.size()) +
+                                    " floats, expected " + std::to_string(N));
     std::array<double, N> out{};
     for (size_t i = 0; i < N; ++i) out[i] = values[i];
     return out;
@@ -86,13 +85,11 @@ KittiCalib read_kitti_calib(const std::string& path) {
 }
 
 CameraIntrinsics OrfdCalib::intrinsics() const {
-    return {static_cast<float>(K[0]), static_cast<float>(K[4]), static_cast<float>(K[2]),
-            static_cast<float>(K[5])};
+    return {static_cast<float>(K[0]), static_cast<float>(K[4]), static_cast<float>(K[2]), static_cast<float>(K[5])};
 }
 
 CameraIntrinsics KittiCalib::intrinsics() const {
-    return {static_cast<float>(P2[0]), static_cast<float>(P2[5]), static_cast<float>(P2[2]),
-            static_cast<float>(P2[6])};
+    return {static_cast<float>(P2[0]), static_cast<float>(P2[5]), static_cast<float>(P2[2]), static_cast<float>(P2[6])};
 }
 
 }  // namespace offnet

@@ -74,8 +74,8 @@ public:
         require(version->is(Kind::Int) && version->integer == kProtocolVersion,
                 where_ + ": protocol version is " + describe(version) + ", expected 1001");
         const Value* sys_info = next_pickle("sys_info pickle");
-        require(sys_info->is(Kind::Dict), where_ + ": sys_info is a " + std::string(pickle::kind_name(sys_info->kind)) +
-                                              ", expected a dict");
+        require(sys_info->is(Kind::Dict),
+                where_ + ": sys_info is a " + std::string(pickle::kind_name(sys_info->kind)) + ", expected a dict");
         const Value* little = sys_info->find("little_endian");
         require(little && little->is(Kind::Bool), where_ + ": sys_info has no little_endian flag");
         // Old torch wrote storages in the machine's byte order; newer torch converts them. The
@@ -116,20 +116,22 @@ private:
                                              std::string(pickle::kind_name(k->kind)) + ", expected str");
             const std::string storage = "storage '" + k->text + "'";
             const int64_t found = hooks_.find_storage(k->text);
-            require(found >= 0, where_ + ": the storage key list names " + storage +
-                                    ", which no tensor in the object pickle uses");
+            require(found >= 0,
+                    where_ + ": the storage key list names " + storage + ", which no tensor in the object pickle uses");
             const size_t index = static_cast<size_t>(found);
             require(!listed[index], where_ + ": the storage key list names " + storage + " twice");
             listed[index] = true;
 
             const StorageRef& s = hooks_.storages[index];
-            require(in_.size() - pos_ >= 8, where_ + ": file ends inside the element count of " + storage +
-                                                " (truncated?)");
+            require(in_.size() - pos_ >= 8,
+                    where_ + ": file ends inside the element count of " + storage + " (truncated?)");
             const uint64_t count = le64(&in_[pos_]);
             pos_ += 8;
-            require(count == static_cast<uint64_t>(s.numel),
-                    where_ + ": " + storage + " holds " + std::to_string(count) + " elements in the file, but the "
-                             "object pickle declares " + std::to_string(s.numel));
+            require(count == static_cast<uint64_t>(s.numel), where_ + ": " + storage + " holds " +
+                                                                 std::to_string(count) +
+                                                                 " elements in the file, but the "
+                                                                 "object pickle declares " +
+                                                                 std::to_string(s.numel));
             uint64_t size = 0;
             const uint64_t left = in_.size() - pos_;
             require(!__builtin_mul_overflow(count, static_cast<uint64_t>(s.type->element_size), &size) && size <= left,
@@ -162,12 +164,13 @@ size_t legacy_magic_length(const std::string& head) {
     if (at(0) != 0x80 || at(1) < 2 || at(1) > 5) return 0;
     size_t i = 2;
     if (at(1) >= 4 && at(i) == 0x95) i += 9;
-    if (at(i) != 0x8a || at(i + 1) != static_cast<int>(sizeof kMagic) || head.size() < i + 2 + sizeof kMagic)
-        return 0;
+    if (at(i) != 0x8a || at(i + 1) != static_cast<int>(sizeof kMagic) || head.size() < i + 2 + sizeof kMagic) return 0;
     if (std::memcmp(&head[i + 2], kMagic, sizeof kMagic) != 0) return 0;
     return i + 2 + sizeof kMagic;
 }
 
-StateDict read_torch_legacy(const std::string& path, const EntryCheck& check) { return LegacyReader(path, check).read(); }
+StateDict read_torch_legacy(const std::string& path, const EntryCheck& check) {
+    return LegacyReader(path, check).read();
+}
 
 }  // namespace offnet::torch_io

@@ -32,12 +32,18 @@ namespace {
 // Every legacy typed-storage class torch pickles; only float32 and int64 can become entries, the
 // others are accepted by the reader so that the error can name the entry and its dtype.
 constexpr StorageType kStorageTypes[] = {
-    {"FloatStorage", "float32", 4},        {"LongStorage", "int64", 8},
-    {"DoubleStorage", "float64", 8},       {"HalfStorage", "float16", 2},
-    {"BFloat16Storage", "bfloat16", 2},    {"IntStorage", "int32", 4},
-    {"ShortStorage", "int16", 2},          {"CharStorage", "int8", 1},
-    {"ByteStorage", "uint8", 1},           {"BoolStorage", "bool", 1},
-    {"ComplexFloatStorage", "complex64", 8}, {"ComplexDoubleStorage", "complex128", 16},
+    {"FloatStorage", "float32", 4},
+    {"LongStorage", "int64", 8},
+    {"DoubleStorage", "float64", 8},
+    {"HalfStorage", "float16", 2},
+    {"BFloat16Storage", "bfloat16", 2},
+    {"IntStorage", "int32", 4},
+    {"ShortStorage", "int16", 2},
+    {"CharStorage", "int8", 1},
+    {"ByteStorage", "uint8", 1},
+    {"BoolStorage", "bool", 1},
+    {"ComplexFloatStorage", "complex64", 8},
+    {"ComplexDoubleStorage", "complex128", 16},
 };
 
 const StorageType* storage_type(const std::string& name) {
@@ -46,9 +52,8 @@ const StorageType* storage_type(const std::string& name) {
     return nullptr;
 }
 
-constexpr const char* kDtypeNames[] = {"float32", "float", "float64", "double", "float16", "half",
-                                       "bfloat16", "int64", "long", "int32", "int", "int16",
-                                       "short", "int8", "uint8", "bool"};
+constexpr const char* kDtypeNames[] = {"float32", "float", "float64", "double", "float16", "half", "bfloat16", "int64",
+                                       "long",    "int32", "int",     "int16",  "short",   "int8", "uint8",    "bool"};
 
 bool is_dtype_name(const std::string& name) {
     for (const char* d : kDtypeNames)
@@ -77,14 +82,12 @@ std::string printable(const std::string& s) {
 
 Value* TorchHooks::global(Arena& arena, const std::string& module, const std::string& name) {
     bool allowed = (module == "collections" && name == "OrderedDict") ||
-                   (module == "torch._utils" &&
-                    (name == "_rebuild_tensor_v2" || name == "_rebuild_parameter" ||
-                     name == "_rebuild_parameter_with_state")) ||
+                   (module == "torch._utils" && (name == "_rebuild_tensor_v2" || name == "_rebuild_parameter" ||
+                                                 name == "_rebuild_parameter_with_state")) ||
                    (module == "torch" && (storage_type(name) || is_dtype_name(name)));
     if (!allowed) {
-        const std::string hint =
-            " (only tensors, OrderedDicts and plain values can be loaded, not a whole pickled "
-            "nn.Module or other Python object: save model.state_dict() instead)";
+        const std::string hint = " (only tensors, OrderedDicts and plain values can be loaded, not a whole pickled "
+                                 "nn.Module or other Python object: save model.state_dict() instead)";
         throw Error("forbidden global '" + printable(module) + " " + printable(name) + "' in " + where_ +
                     ": it was not executed" + hint);
     }
@@ -112,8 +115,7 @@ Value* TorchHooks::reduce(Arena& arena, Value* callable, Value* args) {
 Value* TorchHooks::persistent_load(Arena& arena, Value* pid) {
     const auto& p = pid->items;
     const bool legacy = form_ == PidForm::Legacy;
-    require(pid->is(Kind::Tuple) && p.size() == (legacy ? 6u : 5u) && p[0]->is(Kind::String) &&
-                p[0]->text == "storage",
+    require(pid->is(Kind::Tuple) && p.size() == (legacy ? 6u : 5u) && p[0]->is(Kind::String) && p[0]->text == "storage",
             where_ + (legacy ? ": unsupported persistent id (expected ('storage', type, key, device, numel, view))"
                              : ": unsupported persistent id (expected ('storage', type, key, device, numel))"));
     require(p[1]->is(Kind::Global) && storage_type(p[1]->name), where_ + ": persistent id has no storage type");
@@ -123,8 +125,9 @@ Value* TorchHooks::persistent_load(Arena& arena, Value* pid) {
     // A view of a bigger storage; torch >= 0.4 always writes None here, and its tensors address
     // the root storage directly.
     require(!legacy || p[5]->is(Kind::None),
-            where_ + ": storage '" + p[2]->text + "' is a storage view (view_metadata, written by torch < 0.4); "
-                     "such files are not supported: load and re-save it with a newer torch");
+            where_ + ": storage '" + p[2]->text +
+                "' is a storage view (view_metadata, written by torch < 0.4); "
+                "such files are not supported: load and re-save it with a newer torch");
     const StorageType* type = storage_type(p[1]->name);
     // Views of one tensor share a storage: resolve the key once.
     auto [it, added] = storage_index_.emplace(p[2]->text, storages.size());
@@ -146,9 +149,9 @@ Value* TorchHooks::persistent_load(Arena& arena, Value* pid) {
 void TorchHooks::build(Value* object, Value*) {
     // A state_dict is an OrderedDict carrying a `_metadata` attribute (module versions), and a
     // Parameter may carry extra attributes; neither matters for the values.
-    require(object->is(Kind::Dict) || is_tensor(object),
-            where_ + ": pickle sets attributes (BUILD) on a " + pickle::kind_name(object->kind) +
-                ", expected a dict or tensor");
+    require(object->is(Kind::Dict) || is_tensor(object), where_ + ": pickle sets attributes (BUILD) on a " +
+                                                             pickle::kind_name(object->kind) +
+                                                             ", expected a dict or tensor");
 }
 
 int64_t TorchHooks::find_storage(const std::string& key) const {
@@ -169,8 +172,8 @@ std::vector<int64_t> TorchHooks::int_tuple(const Value* v, const char* what) con
 
 Value* TorchHooks::rebuild_tensor(Arena& arena, const std::vector<Value*>& a) {
     // (storage, storage_offset, size, stride, requires_grad, backward_hooks[, metadata])
-    require(a.size() == 6 || a.size() == 7, where_ + ": _rebuild_tensor_v2 with " + std::to_string(a.size()) +
-                                                " arguments, expected 6 or 7");
+    require(a.size() == 6 || a.size() == 7,
+            where_ + ": _rebuild_tensor_v2 with " + std::to_string(a.size()) + " arguments, expected 6 or 7");
     require(a[0]->is(Kind::Object) && a[0]->name == "storage", where_ + ": _rebuild_tensor_v2 without a storage");
     require(a[1]->is(Kind::Int) && a[1]->integer >= 0, where_ + ": tensor has a bad storage offset");
     TensorRef t{a[0]->object_index, a[1]->integer, int_tuple(a[2], "size"), int_tuple(a[3], "stride")};
@@ -223,7 +226,8 @@ bool view_is_non_overlapping(const TensorRef& t) {
     for (const auto& [stride, size] : dims) {
         if (stride <= extent) return false;
         int64_t span = 0;
-        if (__builtin_mul_overflow(stride, size - 1, &span) || __builtin_add_overflow(extent, span, &extent)) return false;
+        if (__builtin_mul_overflow(stride, size - 1, &span) || __builtin_add_overflow(extent, span, &extent))
+            return false;
     }
     return true;
 }
@@ -268,8 +272,8 @@ void gather_view(const TensorRef& t, std::string_view storage, int elem, int64_t
 
 }  // namespace
 
-StateDict collect_state_dict(const Value* dict, const TorchHooks& hooks, StorageSource& source,
-                             const std::string& path, const std::string& where, const EntryCheck& check) {
+StateDict collect_state_dict(const Value* dict, const TorchHooks& hooks, StorageSource& source, const std::string& path,
+                             const std::string& where, const EntryCheck& check) {
     // Pass 1, no data read: every entry is a str key and a float32 or int64 tensor, once; the
     // names and shapes go to `check` (the architecture) before any storage is touched.
     struct Entry {
@@ -280,8 +284,8 @@ StateDict collect_state_dict(const Value* dict, const TorchHooks& hooks, Storage
     std::vector<Entry> entries;
     StateDict shapes;
     for (const auto& [key_value, value] : dict->entries) {
-        require(key_value->is(Kind::String), where + ": state_dict has a " +
-                                                 std::string(pickle::kind_name(key_value->kind)) + " key, expected str");
+        require(key_value->is(Kind::String),
+                where + ": state_dict has a " + std::string(pickle::kind_name(key_value->kind)) + " key, expected str");
         std::string name = key_value->text;
         if (name.rfind("module.", 0) == 0) name = name.substr(7);  // saved from a DataParallel wrapper
         require(TorchHooks::is_tensor(value), where + ": entry '" + name + "' is a " +
@@ -339,7 +343,8 @@ StateDict collect_state_dict(const Value* dict, const TorchHooks& hooks, Storage
                         ") needs " + std::to_string(last + 1) + " elements of storage '" + source.name(t.storage) +
                         "', which has " + std::to_string(std::min(have, s.numel)) + " (truncated?)");
             require(view_is_non_overlapping(t),
-                    what + ": view of shape " + shape_to_string(t.sizes) + " with strides " + shape_to_string(t.strides) +
+                    what + ": view of shape " + shape_to_string(t.sizes) + " with strides " +
+                        shape_to_string(t.strides) +
                         " addresses some elements twice (a stride-0 or expanded view); state_dict entries are "
                         "plain tensors: save them with .contiguous()");
         }
@@ -397,20 +402,21 @@ void byteswap_elements(std::string& bytes, int elem) {
 class ZipStorages : public StorageSource {
 public:
     ZipStorages(const ZipArchive& zip, const TorchHooks& hooks, std::string folder, bool big_endian)
-        : zip_(zip), hooks_(hooks), folder_(std::move(folder)), big_endian_(big_endian),
-          bytes_(hooks.storages.size()) {}
+        : zip_(zip), hooks_(hooks), folder_(std::move(folder)), big_endian_(big_endian), bytes_(hooks.storages.size()) {
+    }
 
     std::string_view load(size_t index, const std::string& what) override {
         const std::string entry = name(index);
         require(zip_.contains(entry), what + ": its storage '" + entry + "' is missing from the zip");
         const StorageRef& s = hooks_.storages[index];
         uint64_t needed = 0;
-        require(!__builtin_mul_overflow(static_cast<uint64_t>(s.numel), static_cast<uint64_t>(s.type->element_size), &needed),
+        require(!__builtin_mul_overflow(static_cast<uint64_t>(s.numel), static_cast<uint64_t>(s.type->element_size),
+                                        &needed),
                 what + ": storage '" + entry + "' declares an implausible element count");
         const uint64_t size = zip_.entry_size(entry);
-        require(size == needed, what + ": storage '" + entry + "' is " + std::to_string(size) + " bytes in the zip, but " +
-                                    std::to_string(s.numel) + " " + s.type->dtype + " elements need " +
-                                    std::to_string(needed));
+        require(size == needed, what + ": storage '" + entry + "' is " + std::to_string(size) +
+                                    " bytes in the zip, but " + std::to_string(s.numel) + " " + s.type->dtype +
+                                    " elements need " + std::to_string(needed));
         bytes_[index] = zip_.read(entry, needed);
         if (big_endian_) byteswap_elements(bytes_[index], hooks_.storages[index].type->element_size);
         return bytes_[index];

@@ -1,10 +1,10 @@
 // RGB and 16-bit depth image I/O through OpenCV imgcodecs, converted to cv::Mat-free types.
-#include "model/io/imwrite_checked.hpp"
 #include <cmath>
 #include <cstring>
 #include <fstream>
 #include <iterator>
 #include <utility>
+#include "model/io/imwrite_checked.hpp"
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -50,8 +50,9 @@ cv::Mat read_unchanged(const std::string& path, const std::string& what) {
     require(bytes.size() < (size_t(1) << 31), what + " " + path + ": larger than 2 GiB, not a camera image");
     constexpr uint64_t kMaxPixels = uint64_t(1) << 25;  // 32 Mpx: 8x the largest camera the networks take
     const auto [w, h] = header_size(bytes);
-    require(w * h <= kMaxPixels, what + " " + path + ": its header says " + std::to_string(w) + "x" + std::to_string(h) +
-                                     " pixels, more than the " + std::to_string(kMaxPixels) + " this tool decodes");
+    require(w * h <= kMaxPixels, what + " " + path + ": its header says " + std::to_string(w) + "x" +
+                                     std::to_string(h) + " pixels, more than the " + std::to_string(kMaxPixels) +
+                                     " this tool decodes");
     cv::Mat m;
     try {
         m = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, bytes.data()), cv::IMREAD_UNCHANGED);
@@ -59,9 +60,9 @@ cv::Mat read_unchanged(const std::string& path, const std::string& what) {
         throw Error(what + " " + path + ": cannot decode (" + e.what() + ")");
     }
     require(!m.empty(), what + " " + path + ": cannot decode (not a PNG/JPEG image?)");
-    require(static_cast<uint64_t>(m.total()) <= kMaxPixels,
-            what + " " + path + ": " + std::to_string(m.cols) + "x" + std::to_string(m.rows) +
-                " pixels, more than the " + std::to_string(kMaxPixels) + " this tool decodes");
+    require(static_cast<uint64_t>(m.total()) <= kMaxPixels, what + " " + path + ": " + std::to_string(m.cols) + "x" +
+                                                                std::to_string(m.rows) + " pixels, more than the " +
+                                                                std::to_string(kMaxPixels) + " this tool decodes");
     return m;
 }
 
@@ -80,11 +81,9 @@ std::string depth_name(int depth) {
 
 ImageU8 read_rgb(const std::string& path) {
     cv::Mat m = read_unchanged(path, "RGB image");
-    require(m.depth() == CV_8U, "RGB image " + path + ": expected 8-bit channels, got " +
-                                    depth_name(m.depth()));
+    require(m.depth() == CV_8U, "RGB image " + path + ": expected 8-bit channels, got " + depth_name(m.depth()));
     require(m.channels() == 3 || m.channels() == 4,
-            "RGB image " + path + ": expected 3 (or 4) channels, got " +
-                std::to_string(m.channels()));
+            "RGB image " + path + ": expected 3 (or 4) channels, got " + std::to_string(m.channels()));
     cv::Mat rgb;
     cv::cvtColor(m, rgb, m.channels() == 4 ? cv::COLOR_BGRA2RGB : cv::COLOR_BGR2RGB);
     ImageU8 img;
@@ -102,10 +101,8 @@ Tensor read_depth_png(const std::string& path, float scale_divisor) {
     require(std::isfinite(scale_divisor) && scale_divisor > 0,
             "read_depth_png(" + path + "): scale_divisor must be > 0");
     cv::Mat m = read_unchanged(path, "depth PNG");
-    require(m.channels() == 1, "depth PNG " + path + ": expected 1 channel, got " +
-                                   std::to_string(m.channels()));
-    require(m.depth() == CV_16U, "depth PNG " + path + ": expected 16-bit unsigned, got " +
-                                     depth_name(m.depth()) +
+    require(m.channels() == 1, "depth PNG " + path + ": expected 1 channel, got " + std::to_string(m.channels()));
+    require(m.depth() == CV_16U, "depth PNG " + path + ": expected 16-bit unsigned, got " + depth_name(m.depth()) +
                                      " (an 8-bit PNG cannot hold depth*256)");
     Tensor t({m.rows, m.cols});
     for (int y = 0; y < m.rows; ++y) {
@@ -118,8 +115,8 @@ Tensor read_depth_png(const std::string& path, float scale_divisor) {
 }
 
 void write_depth_png(const std::string& path, const Tensor& hw_metres, float scale) {
-    require(hw_metres.rank() == 2, "write_depth_png(" + path + "): expected an HxW tensor, got " +
-                                       hw_metres.shape_str());
+    require(hw_metres.rank() == 2,
+            "write_depth_png(" + path + "): expected an HxW tensor, got " + hw_metres.shape_str());
     require(std::isfinite(scale) && scale > 0, "write_depth_png(" + path + "): scale must be > 0");
     const int h = static_cast<int>(hw_metres.dim(0)), w = static_cast<int>(hw_metres.dim(1));
     cv::Mat m(h, w, CV_16UC1);

@@ -159,8 +159,7 @@ private:
             bool fits = true;
             for (size_t i = negative ? 1 : 0; i < v.text.size() && fits; ++i) {
                 int d = v.text[i] - '0';
-                fits = !__builtin_mul_overflow(acc, 10, &acc) &&
-                       !__builtin_add_overflow(acc, negative ? -d : d, &acc);
+                fits = !__builtin_mul_overflow(acc, 10, &acc) && !__builtin_add_overflow(acc, negative ? -d : d, &acc);
             }
             v.is_integer = fits;
             v.integer = fits ? acc : 0;
@@ -191,10 +190,14 @@ private:
         for (int i = 0; i < 4; ++i) {
             char h = s_[pos_++];
             v <<= 4;
-            if (h >= '0' && h <= '9') v |= static_cast<uint32_t>(h - '0');
-            else if (h >= 'a' && h <= 'f') v |= static_cast<uint32_t>(h - 'a' + 10);
-            else if (h >= 'A' && h <= 'F') v |= static_cast<uint32_t>(h - 'A' + 10);
-            else fail("bad hex digit in \\u escape");
+            if (h >= '0' && h <= '9')
+                v |= static_cast<uint32_t>(h - '0');
+            else if (h >= 'a' && h <= 'f')
+                v |= static_cast<uint32_t>(h - 'a' + 10);
+            else if (h >= 'A' && h <= 'F')
+                v |= static_cast<uint32_t>(h - 'A' + 10);
+            else
+                fail("bad hex digit in \\u escape");
         }
         return v;
     }

@@ -14,10 +14,10 @@ enum class Type { Null, Bool, Number, String, Array, Object };
 struct Value {
     Type type = Type::Null;
     bool boolean = false;
-    std::string text;       // String: decoded UTF-8; Number: as written
+    std::string text;         // String: decoded UTF-8; Number: as written
     bool is_integer = false;  // Number fits int64 and has no fraction or exponent
     int64_t integer = 0;
-    std::vector<Value> items;                          // Array
+    std::vector<Value> items;                            // Array
     std::vector<std::pair<std::string, Value>> members;  // Object, in file order
 
     const Value* find(const std::string& key) const;

@@ -10,9 +10,9 @@
 namespace offnet {
 
 PointCloud read_lidar_bin(const std::string& path, int floats_per_point) {
-    require(floats_per_point >= 3 && floats_per_point <= 64,
-            "read_lidar_bin(" + path + "): floats_per_point must be in [3, 64], got " +
-                std::to_string(floats_per_point));
+    require(floats_per_point >= 3 && floats_per_point <= 64, "read_lidar_bin(" + path +
+                                                                 "): floats_per_point must be in [3, 64], got " +
+                                                                 std::to_string(floats_per_point));
     require_input_file(path, "LiDAR scan");
     std::ifstream in(path, std::ios::binary | std::ios::ate);
     require(static_cast<bool>(in), "LiDAR scan " + path + ": cannot open");
@@ -20,10 +20,10 @@ PointCloud read_lidar_bin(const std::string& path, int floats_per_point) {
     require(bytes >= 0, "LiDAR scan " + path + ": cannot determine size");
     const size_t record = 4u * static_cast<size_t>(floats_per_point);
     require(bytes > 0, "LiDAR scan " + path + ": empty file (no points)");
-    require(static_cast<size_t>(bytes) % record == 0,
-            "LiDAR scan " + path + ": size " + std::to_string(bytes) +
-                " bytes is not a multiple of " + std::to_string(record) + " (" +
-                std::to_string(floats_per_point) + " float32 per point); truncated or wrong format");
+    require(static_cast<size_t>(bytes) % record == 0, "LiDAR scan " + path + ": size " + std::to_string(bytes) +
+                                                          " bytes is not a multiple of " + std::to_string(record) +
+                                                          " (" + std::to_string(floats_per_point) +
+                                                          " float32 per point); truncated or wrong format");
     std::vector<float> raw(static_cast<size_t>(bytes) / 4);
     in.seekg(0);
     in.read(reinterpret_cast<char*>(raw.data()), bytes);
@@ -42,8 +42,8 @@ PointCloud read_lidar_bin(const std::string& path, int floats_per_point) {
         }
         pc.xyz.insert(pc.xyz.end(), p, p + 3);
     }
-    require(pc.size() > 0, "LiDAR scan " + path + ": all " + std::to_string(n) +
-                               " points have NaN/inf coordinates (no usable point)");
+    require(pc.size() > 0,
+            "LiDAR scan " + path + ": all " + std::to_string(n) + " points have NaN/inf coordinates (no usable point)");
     return pc;
 }
 

@@ -1,7 +1,7 @@
 #include "model/io/pickle_reader.hpp"
 
-#include <cstdio>
 #include <algorithm>
+#include <cstdio>
 #include <cstring>
 #include <unordered_map>
 
@@ -58,7 +58,8 @@ class Machine {
 public:
     Machine(const std::string& bytes, size_t start, PickleHooks& hooks, Arena& arena, const std::string& where)
         : in_(bytes), hooks_(hooks), arena_(arena), where_(where), pos_(start),
-          value_limit_(arena.size() + std::max(kBaseValues, (bytes.size() - std::min(start, bytes.size())) / kBytesPerValue)) {}
+          value_limit_(arena.size() +
+                       std::max(kBaseValues, (bytes.size() - std::min(start, bytes.size())) / kBytesPerValue)) {}
 
     size_t pos() const { return pos_; }
 
@@ -70,8 +71,8 @@ public:
             if (op_ == '.') break;
             step();
             if (arena_.size() > value_limit_)
-                fail("the pickle makes more than " + std::to_string(value_limit_) +
-                     " values (2^21, or one per " + std::to_string(kBytesPerValue) + " bytes): a value flood, not a checkpoint");
+                fail("the pickle makes more than " + std::to_string(value_limit_) + " values (2^21, or one per " +
+                     std::to_string(kBytesPerValue) + " bytes): a value flood, not a checkpoint");
         }
         require(!stack_.empty(), where_ + ": malformed pickle: STOP with an empty stack");
         return stack_.back();
@@ -86,8 +87,9 @@ private:
     }
 
     const char* take(uint64_t n) {
-        if (n > in_.size() - pos_) fail("needs " + std::to_string(n) + " more bytes, file has " +
-                                        std::to_string(in_.size() - pos_) + " (truncated?)");
+        if (n > in_.size() - pos_)
+            fail("needs " + std::to_string(n) + " more bytes, file has " + std::to_string(in_.size() - pos_) +
+                 " (truncated?)");
         const char* p = in_.data() + pos_;
         pos_ += static_cast<size_t>(n);
         return p;
@@ -156,18 +158,16 @@ private:
         if (kv.size() % 2) fail("SETITEMS with an odd number of values");
         for (size_t i = 0; i < kv.size(); i += 2) dict->entries.emplace_back(kv[i], kv[i + 1]);
     }
-    void push_global(const std::string& module, const std::string& name) {
-        push(hooks_.global(arena_, module, name));
-    }
+    void push_global(const std::string& module, const std::string& name) { push(hooks_.global(arena_, module, name)); }
 
     void step() {
         switch (op_) {
-            case 0x80: take(1); break;     // PROTO
-            case 0x95: take(8); break;     // FRAME: framing is only a buffering hint
+            case 0x80: take(1); break;  // PROTO
+            case 0x95: take(8); break;  // FRAME: framing is only a buffering hint
             case '(': marks_.push_back(stack_.size()); break;
-            case '0': pop(); break;        // POP
+            case '0': pop(); break;          // POP
             case '1': pop_to_mark(); break;  // POP_MARK
-            case '2': push(top()); break;  // DUP
+            case '2': push(top()); break;    // DUP
             case 'N': push(arena_.make(Kind::None)); break;
             case 0x88:
             case 0x89: {
@@ -179,8 +179,8 @@ private:
             case 'J': push(arena_.make_int(static_cast<int32_t>(take_le(4)))); break;  // BININT
             case 'K': push(arena_.make_int(static_cast<int64_t>(take_le(1)))); break;  // BININT1
             case 'M': push(arena_.make_int(static_cast<int64_t>(take_le(2)))); break;  // BININT2
-            case 0x8a:                                                                  // LONG1
-            case 0x8b: {                                                                // LONG4
+            case 0x8a:                                                                 // LONG1
+            case 0x8b: {                                                               // LONG4
                 uint64_t n = take_le(op_ == 0x8a ? 1 : 4);
                 if (n > 8) fail("integer of " + std::to_string(n) + " bytes does not fit in int64");
                 uint64_t v = n ? take_le(static_cast<int>(n)) : 0;
@@ -262,14 +262,14 @@ private:
                 set_items(container(Kind::Dict), kv);
                 break;
             }
-            case 'q': memo_put(take_le(1)); break;    // BINPUT
-            case 'r': memo_put(take_le(4)); break;    // LONG_BINPUT
-            case 0x94: memo_put(memo_.size()); break;  // MEMOIZE
-            case 'h': memo_get(take_le(1)); break;    // BINGET
-            case 'j': memo_get(take_le(4)); break;    // LONG_BINGET
+            case 'q': memo_put(take_le(1)); break;                // BINPUT
+            case 'r': memo_put(take_le(4)); break;                // LONG_BINPUT
+            case 0x94: memo_put(memo_.size()); break;             // MEMOIZE
+            case 'h': memo_get(take_le(1)); break;                // BINGET
+            case 'j': memo_get(take_le(4)); break;                // LONG_BINGET
             case 'p': memo_put(parse_index(take_line())); break;  // PUT (text)
             case 'g': memo_get(parse_index(take_line())); break;  // GET (text)
-            case 'c': {  // GLOBAL "module\nname\n"
+            case 'c': {                                           // GLOBAL "module\nname\n"
                 std::string module = take_line();
                 std::string name = take_line();
                 push_global(module, name);

@@ -24,9 +24,10 @@ namespace {
 constexpr uint64_t kMaxHeaderBytes = uint64_t(100) << 20;  // the reference implementation's limit
 
 int dtype_size(const std::string& dtype) {
-    static const std::pair<const char*, int> sizes[] = {
-        {"F64", 8}, {"F32", 4}, {"F16", 2}, {"BF16", 2}, {"I64", 8}, {"I32", 4}, {"I16", 2}, {"I8", 1},
-        {"U64", 8}, {"U32", 4}, {"U16", 2}, {"U8", 1},   {"BOOL", 1}, {"F8_E4M3", 1}, {"F8_E5M2", 1}};
+    static const std::pair<const char*, int> sizes[] = {{"F64", 8},  {"F32", 4},     {"F16", 2},    {"BF16", 2},
+                                                        {"I64", 8},  {"I32", 4},     {"I16", 2},    {"I8", 1},
+                                                        {"U64", 8},  {"U32", 4},     {"U16", 2},    {"U8", 1},
+                                                        {"BOOL", 1}, {"F8_E4M3", 1}, {"F8_E5M2", 1}};
     for (const auto& [name, size] : sizes)
         if (dtype == name) return size;
     return 0;
@@ -81,14 +82,15 @@ StateDict parse_safetensors(const std::string& path, const std::string& file, co
     require(file.size() >= 8, path + ": too short for a safetensors file (" + std::to_string(file.size()) +
                                   " bytes; need the 8-byte header length)");
     uint64_t header_len = 0;
-    for (int i = 7; i >= 0; --i) header_len = (header_len << 8) | static_cast<unsigned char>(file[static_cast<size_t>(i)]);
+    for (int i = 7; i >= 0; --i)
+        header_len = (header_len << 8) | static_cast<unsigned char>(file[static_cast<size_t>(i)]);
     require(header_len <= kMaxHeaderBytes && header_len <= file.size() - 8,
             path + ": safetensors header length " + std::to_string(header_len) + " exceeds the file (" +
                 std::to_string(file.size()) + " bytes): truncated, or not a safetensors file");
     const std::string where = path + ": safetensors header";
     json::Value header = json::parse(file.substr(8, static_cast<size_t>(header_len)), where);
-    require(header.type == json::Type::Object, where + " is a JSON " + json::type_name(header.type) +
-                                                   ", expected an object");
+    require(header.type == json::Type::Object,
+            where + " is a JSON " + json::type_name(header.type) + ", expected an object");
     const char* data = file.data() + 8 + header_len;
     const uint64_t data_size = file.size() - 8 - header_len;
 
@@ -105,8 +107,8 @@ StateDict parse_safetensors(const std::string& path, const std::string& file, co
     for (const auto& [name, entry] : header.members) {
         if (name == "__metadata__") {
             // The format: a flat {string: string} map (the reference implementation refuses others).
-            require(entry.type == json::Type::Object, path + ": __metadata__ is a JSON " +
-                                                          json::type_name(entry.type) + ", expected an object");
+            require(entry.type == json::Type::Object,
+                    path + ": __metadata__ is a JSON " + json::type_name(entry.type) + ", expected an object");
             for (const auto& [key, value] : entry.members)
                 require(value.type == json::Type::String, path + ": __metadata__ entry '" + key + "' is a JSON " +
                                                               json::type_name(value.type) + ", expected a string");
@@ -131,30 +133,33 @@ StateDict parse_safetensors(const std::string& path, const std::string& file, co
         const int64_t numel = shape_numel(shape);
         const int64_t begin = offsets->items[0].integer, end = offsets->items[1].integer;
         require(begin >= 0 && begin <= end && static_cast<uint64_t>(end) <= data_size,
-                what + ": data_offsets [" + std::to_string(begin) + ", " + std::to_string(end) +
-                    "] lie outside the " + std::to_string(data_size) + " data bytes (truncated file?)");
+                what + ": data_offsets [" + std::to_string(begin) + ", " + std::to_string(end) + "] lie outside the " +
+                    std::to_string(data_size) + " data bytes (truncated file?)");
         require(end - begin == numel * elem, what + ": data_offsets cover " + std::to_string(end - begin) +
-                                                 " bytes, but " + dtype->text + " of shape " +
-                                                 shape_to_string(shape) + " needs " + std::to_string(numel * elem));
+                                                 " bytes, but " + dtype->text + " of shape " + shape_to_string(shape) +
+                                                 " needs " + std::to_string(numel * elem));
         entries.push_back({&name, dtype->text == "F32", std::move(shape), begin, end});
     }
     // The format requires the entries' byte ranges to tile the data exactly: in order of offset,
     // each begins where the one before ends, with no hole and no overlap, and the last ends the file.
     std::vector<const Entry*> by_offset;
+    by_offset.reserve(entries.size());
     for (const Entry& e : entries) by_offset.push_back(&e);
-    std::sort(by_offset.begin(), by_offset.end(),
-              [](const Entry* x, const Entry* y) { return x->begin != y->begin ? x->begin < y->begin : x->end < y->end; });
+    std::sort(by_offset.begin(), by_offset.end(), [](const Entry* x, const Entry* y) {
+        return x->begin != y->begin ? x->begin < y->begin : x->end < y->end;
+    });
     int64_t covered = 0;
     for (const Entry* e : by_offset) {
         require(e->begin == covered,
                 path + ": entry '" + *e->name + "' starts at data byte " + std::to_string(e->begin) + ", expected " +
-                    std::to_string(covered) + (e->begin < covered ? " (it overlaps the entry before it)" : " (a hole before it)") +
+                    std::to_string(covered) +
+                    (e->begin < covered ? " (it overlaps the entry before it)" : " (a hole before it)") +
                     ": entries must tile the data without gaps or overlaps");
         covered = e->end;
     }
-    require(static_cast<uint64_t>(covered) == data_size,
-            path + ": the entries cover " + std::to_string(covered) + " of the " + std::to_string(data_size) +
-                " data bytes (trailing bytes?)");
+    require(static_cast<uint64_t>(covered) == data_size, path + ": the entries cover " + std::to_string(covered) +
+                                                             " of the " + std::to_string(data_size) +
+                                                             " data bytes (trailing bytes?)");
 
     if (check) {
         StateDict shapes;
@@ -218,9 +223,9 @@ void save_safetensors(const std::string& path, const StateDict& state) {
     for (const auto& [name, v] : state.int64s) {
         require(!state.tensors.count(name), path + ": entry '" + name + "' is both float32 and int64");
         std::vector<int64_t> shape = state.int64_shape(name);
-        require(shape_numel(shape) == static_cast<int64_t>(v.size()),
-                path + ": int64 entry '" + name + "' has shape " + shape_to_string(shape) + " but " +
-                    std::to_string(v.size()) + " values");
+        require(shape_numel(shape) == static_cast<int64_t>(v.size()), path + ": int64 entry '" + name + "' has shape " +
+                                                                          shape_to_string(shape) + " but " +
+                                                                          std::to_string(v.size()) + " values");
         items[name] = {&name, "I64", shape, reinterpret_cast<const char*>(v.data()), v.size() * sizeof(int64_t)};
     }
 

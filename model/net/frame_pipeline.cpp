@@ -154,13 +154,13 @@ FrameResults FramePipeline::run(const FrameInputs& in, bool intermediates) {
             m.project_seq.reset();
             m.frame_seq.reset();
             m.rgb_src = gpu::RgbSource{};
-            m.rgb_src = gpu::rgb_source(m.g, in.rgb->width, in.rgb->height, c.net_width, c.net_height, false, "frame.rgb_src");
+            m.rgb_src =
+                gpu::rgb_source(m.g, in.rgb->width, in.rgb->height, c.net_width, c.net_height, false, "frame.rgb_src");
         }
         gpu::upload_rgb(in.rgb->data.data(), in.rgb->data.size(), m.rgb_src);
     }
     const ImageU8* rgb_image = want_rgb ? in.rgb : nullptr;
-    bool rerecord_frame =
-        !m.frame_seq || m.frame_lidar != lidar || (!lidar && want_rgb != m.frame_prepares_rgb);
+    bool rerecord_frame = !m.frame_seq || m.frame_lidar != lidar || (!lidar && want_rgb != m.frame_prepares_rgb);
     if (lidar) {
         require(c.projection.width == c.width, "FramePipeline: a LiDAR input needs FrameConfig::projection");
         if (!m.points.buffer || in.lidar->size() > m.points.capacity) {
@@ -169,8 +169,9 @@ FrameResults FramePipeline::run(const FrameInputs& in, bool intermediates) {
             // frame allocates and records again.
             m.project_seq.reset();
             m.points = gpu::PointBuffer{};
-            m.points = gpu::point_buffer(m.g, static_cast<uint32_t>(std::max<size_t>(in.lidar->size(), 1) * 5 / 4 + 1024),
-                                         "frame.points");
+            m.points =
+                gpu::point_buffer(m.g, static_cast<uint32_t>(std::max<size_t>(in.lidar->size(), 1) * 5 / 4 + 1024),
+                                  "frame.points");
         }
         if (!m.project_seq || want_rgb != m.project_prepares_rgb) m.record_project(rgb_image);
         gpu::upload_points(*in.lidar, m.points);
@@ -187,8 +188,10 @@ FrameResults FramePipeline::run(const FrameInputs& in, bool intermediates) {
         if (!m.tris.buffer || tri.triangles.size() > m.tris.capacity) {
             m.frame_seq.reset();  // refers to the old buffer (as "project" above)
             m.tris = gpu::TriangleBuffer{};
-            m.tris = gpu::triangle_buffer(m.g, static_cast<uint32_t>(std::max<size_t>(tri.triangles.size(), 1) * 5 / 4 + 1024),
-                                          "frame.triangles");
+            m.tris =
+                gpu::triangle_buffer(m.g,
+                                     static_cast<uint32_t>(std::max<size_t>(tri.triangles.size(), 1) * 5 / 4 + 1024),
+                                     "frame.triangles");
             rerecord_frame = true;
         }
         gpu::upload_triangles(tri, m.tris);
@@ -236,8 +239,10 @@ FrameResults CpuFramePipeline::run(const FrameInputs& in, bool intermediates) co
         dense = *in.dense_depth;
     }
     if (!c.compute_normals) {
-        if (intermediates) r.dense = std::move(dense);
-        else r.sparse = Tensor();
+        if (intermediates)
+            r.dense = std::move(dense);
+        else
+            r.sparse = Tensor();
         return r;
     }
     t0 = Clock::now();

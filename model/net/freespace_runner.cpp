@@ -25,8 +25,8 @@ struct FreespaceRunner::Impl {
                std::equal(std::begin(a.projection.M), std::end(a.projection.M), std::begin(b.projection.M)) &&
                std::equal(std::begin(a.projection.keep_row), std::end(a.projection.keep_row),
                           std::begin(b.projection.keep_row)) &&
-               a.net_width == b.net_width && a.net_height == b.net_height &&
-               a.sne.gradient == b.sne.gradient && a.sne.mask_nonpositive_y == b.sne.mask_nonpositive_y;
+               a.net_width == b.net_width && a.net_height == b.net_height && a.sne.gradient == b.sne.gradient &&
+               a.sne.mask_nonpositive_y == b.sne.mask_nonpositive_y;
     }
 };
 

@@ -1,6 +1,7 @@
 // Kernel benchmarks: see include/offnet/kernel_benchmarks.hpp.
 #include <algorithm>
 #include <functional>
+#include <utility>
 
 #include "host/gpu_tensor.hpp"
 #include "host/ops/gpu_ops.hpp"
@@ -41,7 +42,7 @@ std::vector<KernelTiming> run_kernel_benchmarks(Engine& engine, int rounds, cons
     gpu::Gpu& g = engine_gpu(engine);
     const int64_t h = 176, w = 320, n = h * w, c = 64, hidden = 256, m = (h / 8) * (w / 8);
     auto rnd = [&](std::vector<int64_t> shape, uint32_t seed, const char* name) {
-        return gpu::upload(g, random_tensor(shape, seed), name);
+        return gpu::upload(g, random_tensor(std::move(shape), seed), name);
     };
     auto x = rnd({n, c}, 1, "x"), res = rnd({n, c}, 2, "residual"), y = gpu::empty(g, {n, c}, "y");
     auto wcc = rnd({c, c}, 3, "w64x64"), wch = rnd({c, hidden}, 4, "w64x256"), whc = rnd({hidden, c}, 5, "w256x64");
@@ -53,7 +54,8 @@ std::vector<KernelTiming> run_kernel_benchmarks(Engine& engine, int rounds, cons
     const int64_t gm = 2048, gk = 1024, gn = 1024;
     auto ga = rnd({gm, gk}, 13, "gemm_a"), gw = rnd({gk, gn}, 14, "gemm_w"), gy = gpu::empty(g, {gm, gn}, "gemm_y");
     // Stage 3 and 4 MLP shapes (fc1: 320 -> 1280 on 3520 tokens, 512 -> 2048 on 880).
-    auto x3 = rnd({3520, 320}, 15, "x3"), w3 = rnd({320, 1280}, 16, "w320x1280"), y3 = gpu::empty(g, {3520, 1280}, "y3");
+    auto x3 = rnd({3520, 320}, 15, "x3"), w3 = rnd({320, 1280}, 16, "w320x1280"),
+         y3 = gpu::empty(g, {3520, 1280}, "y3");
     auto x4 = rnd({880, 512}, 17, "x4"), w4 = rnd({512, 2048}, 18, "w512x2048"), y4 = gpu::empty(g, {880, 2048}, "y4");
     const double f4 = 4.0;
     const std::vector<KernelCase> cases = {
@@ -69,12 +71,15 @@ std::vector<KernelTiming> run_kernel_benchmarks(Engine& engine, int rounds, cons
          [&](vk::CommandSequence& s) { gpu::linear(s, x3, w3, nullptr, nullptr, y3); }},
         {"linear 512->2048 (stage4 fc1)", 2.0 * 880 * 512 * 2048, f4 * (880 * 512 + 512 * 2048 + 880 * 2048),
          [&](vk::CommandSequence& s) { gpu::linear(s, x4, w4, nullptr, nullptr, y4); }},
-        {"layernorm 64", 0, f4 * 2 * n * c,
-         [&](vk::CommandSequence& s) { gpu::layernorm(s, x, bc, bc, 1e-6f, y); }},
+        {"layernorm 64", 0, f4 * 2 * n * c, [&](vk::CommandSequence& s) { gpu::layernorm(s, x, bc, bc, 1e-6f, y); }},
         {"dwconv3x3 + gelu 256", 2.0 * n * hidden * 9, f4 * 2 * n * hidden,
-         [&](vk::CommandSequence& s) { gpu::dwconv_vec4(s, {int(hidden), int(h), int(w), 3, true}, hid, taps, bh, hid_out); }},
+         [&](vk::CommandSequence& s) {
+             gpu::dwconv_vec4(s, {int(hidden), int(h), int(w), 3, true}, hid, taps, bh, hid_out);
+         }},
         {"dwconv3x3 256 (no gelu)", 2.0 * n * hidden * 9, f4 * 2 * n * hidden,
-         [&](vk::CommandSequence& s) { gpu::dwconv_vec4(s, {int(hidden), int(h), int(w), 3, false}, hid, taps, bh, hid_out); }},
+         [&](vk::CommandSequence& s) {
+             gpu::dwconv_vec4(s, {int(hidden), int(h), int(w), 3, false}, hid, taps, bh, hid_out);
+         }},
         {"attention N=56320 M=880 C=64", 4.0 * n * m * c, f4 * (2 * n * c + 2 * m * c),
          [&](vk::CommandSequence& s) { gpu::attention(s, x, kv, 1, y); }},
         {"patch_embed1 conv 7x7/4 4->64", 2.0 * n * c * 49 * 4, f4 * (704 * 1280 * 4 + n * c),

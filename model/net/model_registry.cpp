@@ -15,9 +15,9 @@ namespace offnet {
 namespace {
 
 struct Architecture {
-    const char* family;                                  // for error messages
-    bool (*matches)(const StateDict&);                   // recognised by its entries
-    ModelInfo (*identify)(const StateDict&);             // validates exactly, names the variant
+    const char* family;                       // for error messages
+    bool (*matches)(const StateDict&);        // recognised by its entries
+    ModelInfo (*identify)(const StateDict&);  // validates exactly, names the variant
     std::unique_ptr<Model> (*cpu)(const StateDict&);
     std::unique_ptr<DeviceModel> (*device)(Engine&, const StateDict&, int, int, const GpuNetworkOptions&);
 };
@@ -97,7 +97,8 @@ std::vector<std::string> known_architectures() {
 }
 
 StateDict random_model_state(const std::string& architecture, uint32_t seed) {
-    if (architecture.rfind("offnet-", 0) == 0) return random_state_dict(net_config_for_variant(architecture.substr(7)), seed);
+    if (architecture.rfind("offnet-", 0) == 0)
+        return random_state_dict(net_config_for_variant(architecture.substr(7)), seed);
     if (architecture == "sne-roadseg" || architecture == "roadseg-depth")
         return roadseg::random_state(architecture == "roadseg-depth", seed);
     if (architecture == "fusenet") return fusenet::random_state(2, seed);

@@ -4,13 +4,13 @@
 #include <cmath>
 #include <random>
 
-#include "model/net/engine_gpu.hpp"
-#include "model/net/validation_row.hpp"
 #include "host/gpu_tensor.hpp"
 #include "host/ops/gpu_ops.hpp"
+#include "model/fusenet/fusenet_models.hpp"
+#include "model/net/engine_gpu.hpp"
+#include "model/net/validation_row.hpp"
 #include "model/offnet/attention_fold.hpp"
 #include "model/ref/ref_ops.hpp"
-#include "model/fusenet/fusenet_models.hpp"
 #include "model/sne_roadseg/roadseg_models.hpp"
 #include "offnet/error.hpp"
 #include "offnet/frame_pipeline.hpp"
@@ -26,7 +26,8 @@ ValidationRow compare_tensors(const std::string& name, const Tensor& got, const 
 ValidationRow validation_row(const std::string& name, const Tensor& got, const Tensor& want,
                              const check::Tolerance& tol) {
     const check::Comparison c = check::compare(got, want, tol);
-    ValidationRow r{name, c.max_abs, c.max_rel, c.nmse, tol.abs, tol.rel, tol.nmse, c.violations, c.passed(tol), tol.name};
+    ValidationRow r{name,    c.max_abs, c.max_rel,    c.nmse,        tol.abs,
+                    tol.rel, tol.nmse,  c.violations, c.passed(tol), tol.name};
     return r;
 }
 
@@ -60,7 +61,8 @@ struct LayerChecker {
         const Tensor& b = w(weight_prefix + ".bias");
         Tensor x = rnd({m, W.shape[1]}), res = rnd({m, W.shape[0]});
         Tensor want = ref::linear(x, W, &b, residual ? &res : nullptr);
-        auto gx = gpu::upload(g, x, "x"), gw = gpu::upload(g, gpu::linear_weight_layout(W), "w"), gb = gpu::upload(g, b, "b");
+        auto gx = gpu::upload(g, x, "x"), gw = gpu::upload(g, gpu::linear_weight_layout(W), "w"),
+             gb = gpu::upload(g, b, "b");
         auto gr = gpu::upload(g, res, "r");
         Tensor got = run({m, W.shape[0]}, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) {
             gpu::linear(s, gx, gw, &gb, residual ? &gr : nullptr, y);
@@ -73,7 +75,9 @@ struct LayerChecker {
         Tensor x = rnd({m, gm.numel()});
         Tensor want = ref::layernorm(x, gm, bt, eps);
         auto gx = gpu::upload(g, x, "x"), gg = gpu::upload(g, gm, "g"), gb = gpu::upload(g, bt, "b");
-        Tensor got = run(x.shape, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) { gpu::layernorm(s, gx, gg, gb, eps, y); });
+        Tensor got = run(x.shape, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) {
+            gpu::layernorm(s, gx, gg, gb, eps, y);
+        });
         rows.push_back(validation_row(name, got, want, tol::kLayerNorm));
     }
 
@@ -81,15 +85,19 @@ struct LayerChecker {
     void conv_gemm(const std::string& name, const std::string& prefix, int in_h, int in_w, int stride, int pad) {
         const Tensor& W = w(prefix + ".weight");
         const Tensor& b = w(prefix + ".bias");
-        const int cin = static_cast<int>(W.shape[1]), cout = static_cast<int>(W.shape[0]), k = static_cast<int>(W.shape[2]);
+        const int cin = static_cast<int>(W.shape[1]), cout = static_cast<int>(W.shape[0]),
+                  k = static_cast<int>(W.shape[2]);
         Tensor x = rnd({1, cin, in_h, in_w});
         Tensor want = ref::chw_to_tokens(ref::conv2d(x, W, &b, {stride, stride, pad, pad, 1}));
         gpu::Conv2dShape sh{cin, in_h, in_w, cout, k, k, stride, stride, pad, pad, 1};
         sh.input_hwc = sh.output_hwc = true;
         if (!gpu::conv2d_gemm_supported(sh)) return;  // stage 1's 3-channel conv: checked by network.logits
-        auto gx = gpu::upload(g, ref::chw_to_tokens(x), "x"), gw = gpu::upload(g, gpu::conv2d_gemm_weight_layout(W), "w");
+        auto gx = gpu::upload(g, ref::chw_to_tokens(x), "x"),
+             gw = gpu::upload(g, gpu::conv2d_gemm_weight_layout(W), "w");
         auto gb = gpu::upload(g, b, "b");
-        Tensor got = run(want.shape, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) { gpu::conv2d_gemm(s, sh, gx, gw, gb, y); });
+        Tensor got = run(want.shape, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) {
+            gpu::conv2d_gemm(s, sh, gx, gw, gb, y);
+        });
         rows.push_back(validation_row(name, got, want, tol::kGemm));
     }
 
@@ -99,7 +107,8 @@ struct LayerChecker {
         const int c = static_cast<int>(W.shape[0]);
         Tensor x = rnd({1, c, h, wd});
         Tensor want = ref::chw_to_tokens(ref::gelu(ref::conv2d(x, W, &b, {1, 1, 1, 1, c})));
-        auto gx = gpu::upload(g, ref::chw_to_tokens(x), "x"), gw = gpu::upload(g, gpu::dwconv_vec4_weight_layout(W), "w");
+        auto gx = gpu::upload(g, ref::chw_to_tokens(x), "x"),
+             gw = gpu::upload(g, gpu::dwconv_vec4_weight_layout(W), "w");
         auto gb = gpu::upload(g, b, "b");
         Tensor got = run(want.shape, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) {
             gpu::dwconv_vec4(s, {c, h, wd, 3, true}, gx, gw, gb, y);
@@ -112,7 +121,8 @@ struct LayerChecker {
         const auto [k, v] = ref::split_kv(kv);
         Tensor want = ref::attention(q, k, v, heads);
         auto gq = gpu::upload(g, q, "q"), gkv = gpu::upload(g, kv, "kv");
-        Tensor got = run({n, c}, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) { gpu::attention(s, gq, gkv, heads, y); });
+        Tensor got =
+            run({n, c}, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) { gpu::attention(s, gq, gkv, heads, y); });
         rows.push_back(validation_row(name, got, want, tol::kAttention));
     }
 
@@ -123,7 +133,8 @@ struct LayerChecker {
         Tensor t = rnd({n, c}), r = rnd({m, c}), x = rnd({n, c});
         Tensor q = ref::linear(t, w(prefix + "attn.q.weight"), &w(prefix + "attn.q.bias"));
         const auto [k, v] = ref::split_kv(ref::linear(r, w(prefix + "attn.kv.weight"), &w(prefix + "attn.kv.bias")));
-        Tensor want = ref::linear(ref::attention(q, k, v, 1), w(prefix + "attn.proj.weight"), &w(prefix + "attn.proj.bias"), &x);
+        Tensor want =
+            ref::linear(ref::attention(q, k, v, 1), w(prefix + "attn.proj.weight"), &w(prefix + "attn.proj.bias"), &x);
         auto [fw, fb] = fold_attention(st, prefix, static_cast<int>(c));
         auto gt = gpu::upload(g, t, "t"), gr = gpu::upload(g, r, "r"), gx = gpu::upload(g, x, "x");
         auto gfw = gpu::upload(g, gpu::linear_weight_layout(fw), "kvfold.w"), gfb = gpu::upload(g, fb, "kvfold.b");
@@ -141,7 +152,7 @@ struct LayerChecker {
     // its CPU composition (three upsamplings, sum, ReLU, linear); tolerance of the op test.
     void decoder_head(const std::string& name, int h, int wd, const int low_h[3], const int low_w[3]) {
         const Tensor& pw = w("head.linear_pred.weight");  // [classes, D, 1, 1]
-        if (pw.shape[0] > 4) return;  // the device network refuses these itself
+        if (pw.shape[0] > 4) return;                      // the device network refuses these itself
         const int64_t d = pw.shape[1];
         const auto [pred, bias] = gpu::decoder_head_weight_layout(pw, w("head.linear_pred.bias"));
         Tensor z1 = rnd({int64_t(h) * wd, d});

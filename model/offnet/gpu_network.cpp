@@ -13,9 +13,9 @@
 #include <cmath>
 #include <set>
 
-#include "model/net/engine_gpu.hpp"
 #include "host/gpu_tensor.hpp"
 #include "host/ops/gpu_ops.hpp"
+#include "model/net/engine_gpu.hpp"
 #include "model/offnet/attention_fold.hpp"
 #include "model/ref/ref_ops.hpp"
 #include "offnet/error.hpp"
@@ -108,15 +108,15 @@ struct GpuNetwork::Impl {
     std::map<std::string, std::pair<WeightLayout, gpu::GpuTensor>> weights;
     std::set<std::string> consumed;
     std::vector<gpu::GpuTensor> activations;  // every buffer the recording uses, for accounting
-    gpu::GpuTensor rgb, sn, logits_tokens;  // logits as [h4*w4, 4] tokens (classes 0, 1 + padding)
-    gpu::GpuTensor image_tokens;  // rgb or sn as [H*W, 4] tokens
+    gpu::GpuTensor rgb, sn, logits_tokens;    // logits as [h4*w4, 4] tokens (classes 0, 1 + padding)
+    gpu::GpuTensor image_tokens;              // rgb or sn as [H*W, 4] tokens
     gpu::GpuTensor c[4];
     std::unique_ptr<vk::CommandSequence> seq;
     uint64_t bytes = 0;
-    bool profile = false;  // a timestamp after every op instead of every stage
+    bool profile = false;                      // a timestamp after every op instead of every stage
     gpu::Storage storage = gpu::Storage::F32;  // of weights and most activations (fp16_storage)
-    std::map<std::string, double> flops;  // per op label (both stage-1 streams summed)
-    std::map<std::string, double> traffic;  // minimum bytes moved, per op label
+    std::map<std::string, double> flops;       // per op label (both stage-1 streams summed)
+    std::map<std::string, double> traffic;     // minimum bytes moved, per op label
 
     // `f`: floating-point operations of the op (2 per multiply-add), for achieved GFLOP/s;
     // `tensors`: every tensor the op reads or writes (bytes = their sizes), for achieved GB/s.
@@ -209,13 +209,16 @@ struct GpuNetwork::Impl {
         gpu::Conv2dShape conv{in_c, in_h, in_w, c, k, k, st, st, k / 2, k / 2, 1};
         conv.input_hwc = conv.output_hwc = true;
         // The stage-1 images enter as 4-channel tokens (a zero channel): the weight gets a zero channel too.
-        const gpu::GpuTensor& pe_w = wt(pe + ".proj.weight", stage == 1 ? WeightLayout::ConvGemmPadTo4 : WeightLayout::ConvGemm);
+        const gpu::GpuTensor& pe_w =
+            wt(pe + ".proj.weight", stage == 1 ? WeightLayout::ConvGemmPadTo4 : WeightLayout::ConvGemm);
         gpu::conv2d_gemm(s, conv, *conv_in, pe_w, wt(pe + ".proj.bias"), b.t);
         op_done(s, pe + ".proj", 2.0 * conv.out_h() * conv.out_w() * c * k * k * in_c,
                 {conv_in, &pe_w, &wt(pe + ".proj.bias"), &b.t});
         gpu::layernorm(s, b.t, wt(pe + ".norm.weight"), wt(pe + ".norm.bias"), kEpsPatchAndSr, b.x);
         op_done(s, pe + ".norm", 0, {&b.t, &b.x});
-        const double n = double(b.h) * b.w, m = sr > 1 ? double(b.h / sr) * (b.w / sr) : n;
+        // Tokens of the reduced (sr x sr strided) map: floor division, as the conv.
+        const int64_t reduced_h = b.h / sr, reduced_w = b.w / sr;
+        const double n = double(b.h) * b.w, m = sr > 1 ? double(reduced_h * reduced_w) : n;
         const double hidden4 = double(c) * config.mlp_ratio;
         for (int j = 0; j < config.depths[i]; ++j) {
             const std::string p = "block" + std::to_string(stage) + "." + std::to_string(j) + ".";
@@ -267,8 +270,8 @@ struct GpuNetwork::Impl {
             op_done(s, p + "mlp.fc1", 2.0 * n * c * hidden4, {&b.t, &wfc1, &b.hidden});
             const int hidden = c * config.mlp_ratio;
             gpu::dwconv_vec4(s, {hidden, b.h, b.w, 3, /*gelu=*/true}, b.hidden,
-                             wt(p + "mlp.dwconv.dwconv.weight", WeightLayout::DwconvTaps), wt(p + "mlp.dwconv.dwconv.bias"),
-                             b.hidden_act);
+                             wt(p + "mlp.dwconv.dwconv.weight", WeightLayout::DwconvTaps),
+                             wt(p + "mlp.dwconv.dwconv.bias"), b.hidden_act);
             op_done(s, p + "mlp.dwconv_gelu", 2.0 * n * hidden4 * 9, {&b.hidden, &b.hidden_act});
             const gpu::GpuTensor& wfc2 = linear_wt(p + "mlp.fc2.weight");
             gpu::linear(s, b.hidden_act, wfc2, &wt(p + "mlp.fc2.bias"), &b.x, b.t);
@@ -333,7 +336,8 @@ struct GpuNetwork::Impl {
         const int low_h[3] = {hh[1], hh[2], hh[3]}, low_w[3] = {ww[1], ww[2], ww[3]};
         gpu::decoder_head(s, z, h4, w4, low, low_h, low_w, wt("decoder.pred", WeightLayout::DecoderHead),
                           wt("decoder.pred_bias", WeightLayout::DecoderHead), logits_tokens);
-        double dec = 2.0 * n1 * config.dims[0] * config.decoder_dim + 2.0 * n1 * config.decoder_dim * config.num_classes;
+        double dec =
+            2.0 * n1 * config.dims[0] * config.decoder_dim + 2.0 * n1 * config.decoder_dim * config.num_classes;
         for (int i = 1; i < 4; ++i) dec += 2.0 * hh[i] * ww[i] * config.dims[i] * config.decoder_dim;
         flops["decoder"] += dec;
         for (const gpu::GpuTensor* t : {&c[0], &c[1], &c[2], &c[3], &lowres[1], &lowres[2], &lowres[3], &logits_tokens})
@@ -362,8 +366,9 @@ GpuNetwork::GpuNetwork(Engine& engine, const StateDict& state, int width, int he
     // Derived weights, uploaded before recording: the folded decoder and attention blocks.
     FoldedDecoder fd = fold_decoder(state, impl_->config);
     {
-        const gpu::DecoderHeadWeights head = gpu::decoder_head_weight_layout(
-            state.tensors.at("head.linear_pred.weight"), state.tensors.at("head.linear_pred.bias"));
+        const gpu::DecoderHeadWeights head =
+            gpu::decoder_head_weight_layout(state.tensors.at("head.linear_pred.weight"),
+                                            state.tensors.at("head.linear_pred.bias"));
         impl_->upload_weight("decoder.pred", head.pred, WeightLayout::DecoderHead);
         impl_->upload_weight("decoder.pred_bias", head.pred_bias, WeightLayout::DecoderHead);
     }

@@ -17,8 +17,7 @@ struct VariantDepths {
 };
 // Spec section 2, table of encoder sizes.
 constexpr VariantDepths kVariants[] = {
-    {"b1", {2, 2, 2, 2}}, {"b2", {3, 4, 6, 3}}, {"b3", {3, 4, 18, 3}},
-    {"b4", {3, 8, 27, 3}}, {"b5", {3, 6, 40, 3}},
+    {"b1", {2, 2, 2, 2}}, {"b2", {3, 4, 6, 3}}, {"b3", {3, 4, 18, 3}}, {"b4", {3, 8, 27, 3}}, {"b5", {3, 6, 40, 3}},
 };
 
 std::string depths_string(const std::array<int, 4>& d) {
@@ -70,8 +69,7 @@ NetConfig derive_net_config(const StateDict& state) {
     std::array<int, 4> depths{0, 0, 0, 0};
     auto scan = [&](const std::string& name) {
         // "block<K>.<N>.": K in 1..4, N decimal.
-        if (name.size() < 9 || !starts_with(name, "block") || name[5] < '1' || name[5] > '4' || name[6] != '.')
-            return;
+        if (name.size() < 9 || !starts_with(name, "block") || name[5] < '1' || name[5] > '4' || name[6] != '.') return;
         size_t end = name.find('.', 7);
         if (end == std::string::npos || end == 7 || end - 7 > 6) return;
         std::string digits = name.substr(7, end - 7);

@@ -4,7 +4,8 @@
 namespace offnet::ref {
 
 Tensor conv2d(const Tensor& x, const Tensor& w, const Tensor* bias, const Conv2dOptions& o) {
-    require(x.rank() == 3 || (x.rank() == 4 && x.shape[0] == 1), "ref::conv2d: input must be [1,C,H,W], got " + x.shape_str());
+    require(x.rank() == 3 || (x.rank() == 4 && x.shape[0] == 1),
+            "ref::conv2d: input must be [1,C,H,W], got " + x.shape_str());
     require(w.rank() == 4, "ref::conv2d: weight must be [Cout,Cin/g,KH,KW]");
     const int64_t cin = x.dim(-3), h = x.dim(-2), wd = x.dim(-1);
     const int64_t cout = w.shape[0], cin_g = w.shape[1], kh = w.shape[2], kw = w.shape[3];

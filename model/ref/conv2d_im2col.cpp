@@ -41,8 +41,7 @@ Tensor conv2d_im2col(const Tensor& x, const Tensor& w, const Tensor* bias, const
                         }
                     }
                 }
-        Eigen::Map<RowMatrix, 0, Eigen::OuterStride<>> Y(y.ptr() + oy0 * ow, cout, npix,
-                                                         Eigen::OuterStride<>(oh * ow));
+        Eigen::Map<RowMatrix, 0, Eigen::OuterStride<>> Y(y.ptr() + oy0 * ow, cout, npix, Eigen::OuterStride<>(oh * ow));
         Y.noalias() = W * col;
         if (bias) Y.colwise() += Eigen::Map<const Eigen::VectorXf>(bias->ptr(), cout);
     }

@@ -82,8 +82,8 @@ struct QhullRun {
 
 Triangulation delaunay_triangulate(const ProjectedPoints& pts, int width, int height) {
     require(width > 0 && height > 0 && static_cast<int64_t>(width) * height <= (1 << 26),
-            "delaunay_triangulate: image size must be positive and at most 2^26 pixels, got " +
-                std::to_string(width) + "x" + std::to_string(height));
+            "delaunay_triangulate: image size must be positive and at most 2^26 pixels, got " + std::to_string(width) +
+                "x" + std::to_string(height));
     require(pts.u.size() == pts.size() && pts.v.size() == pts.size(),
             "delaunay_triangulate: ProjectedPoints u/v/depth sizes differ");
     require(pts.size() <= static_cast<size_t>(1) << 30, "delaunay_triangulate: too many points");
@@ -136,11 +136,14 @@ Triangulation delaunay_triangulate(const ProjectedPoints& pts, int width, int he
             if (k < 3) ids[k] = qh_pointid(qh, vertex->point);
             ++k;
         }
-        if (k != 3) throw Error("delaunay_triangulate: Qhull returned a non-triangular facet (" + std::to_string(k) + " vertices)");
+        if (k != 3)
+            throw Error("delaunay_triangulate: Qhull returned a non-triangular facet (" + std::to_string(k) +
+                        " vertices)");
         if (ids[0] < 0 || ids[1] < 0 || ids[2] < 0 || static_cast<size_t>(std::max({ids[0], ids[1], ids[2]})) >= n)
             continue;  // touches Qz's point at infinity (not expected for lower facets)
-        const int64_t area2 = edge_fn(pts.u[ids[0]], pts.v[ids[0]], pts.u[ids[1]], pts.v[ids[1]], pts.u[ids[2]], pts.v[ids[2]]);
-        if (area2 == 0) continue;  // Qt may emit zero-area triangles: they cover nothing
+        const int64_t area2 =
+            edge_fn(pts.u[ids[0]], pts.v[ids[0]], pts.u[ids[1]], pts.v[ids[1]], pts.u[ids[2]], pts.v[ids[2]]);
+        if (area2 == 0) continue;                  // Qt may emit zero-area triangles: they cover nothing
         if (area2 < 0) std::swap(ids[1], ids[2]);  // counter-clockwise in (x = u, y = v)
         // Rotate so the smallest index comes first (orientation preserved), for a canonical order.
         while (ids[0] > ids[1] || ids[0] > ids[2]) ids = {ids[1], ids[2], ids[0]};
@@ -200,8 +203,8 @@ Tensor rasterize_triangulation(const Triangulation& tri, int width, int height) 
                 const int64_t e2 = edge_fn(ax, ay, bx, by, x, y);
                 if (e0 < 0 || e1 < 0 || e2 < 0) continue;
                 owned[pix] = true;
-                out.data[pix] = ((static_cast<float>(e0) * da + static_cast<float>(e1) * db) +
-                                 static_cast<float>(e2) * dc) / farea;
+                out.data[pix] =
+                    ((static_cast<float>(e0) * da + static_cast<float>(e1) * db) + static_cast<float>(e2) * dc) / farea;
             }
     }
     return out;

@@ -27,8 +27,8 @@ Mat34 from33(const std::array<double, 9>& m, double t0 = 0, double t1 = 0, doubl
 
 void check_size(int width, int height, const char* who) {
     require(width > 0 && height > 0 && width <= 65536 && height <= 65536,
-            std::string(who) + ": image size must be positive, got " + std::to_string(width) +
-                "x" + std::to_string(height));
+            std::string(who) + ": image size must be positive, got " + std::to_string(width) + "x" +
+                std::to_string(height));
 }
 
 }  // namespace
@@ -36,7 +36,7 @@ void check_size(int width, int height, const char* who) {
 ProjectionParams orfd_projection(const OrfdCalib& c, int width, int height) {
     check_size(width, height, "orfd_projection");
     const Mat34 car_from_lidar = from33(c.lidar_R, c.lidar_T[0], c.lidar_T[1], c.lidar_T[2]);
-    const Mat34 cam_from_car = {c.RT[0], c.RT[1], c.RT[2],  c.RT[3],  c.RT[4],  c.RT[5],
+    const Mat34 cam_from_car = {c.RT[0], c.RT[1], c.RT[2], c.RT[3], c.RT[4],  c.RT[5],
                                 c.RT[6], c.RT[7], c.RT[8], c.RT[9], c.RT[10], c.RT[11]};
     const Mat34 m = mul34(from33(c.K), mul34(cam_from_car, car_from_lidar));
     ProjectionParams p{};
@@ -99,8 +99,8 @@ Tensor sparse_depth(const ProjectedPoints& pts, int width, int height) {
     Tensor t({height, width});
     for (size_t i = 0; i < pts.size(); ++i) {
         require(pts.u[i] >= 0 && pts.u[i] < width && pts.v[i] >= 0 && pts.v[i] < height,
-                "sparse_depth: point " + std::to_string(i) + " lies outside the " +
-                    std::to_string(width) + "x" + std::to_string(height) + " image");
+                "sparse_depth: point " + std::to_string(i) + " lies outside the " + std::to_string(width) + "x" +
+                    std::to_string(height) + " image");
         float& d = t.data[static_cast<size_t>(pts.v[i]) * width + pts.u[i]];
         if (d == 0.0f || pts.depth[i] < d) d = pts.depth[i];
     }

@@ -1,8 +1,8 @@
 // Network input preparation (spec section 1): RGB and surface normals resized to the network
 // size with OpenCV INTER_LINEAR, plus the normals picture used for inspection.
-#include "model/io/imwrite_checked.hpp"
 #include <cmath>
 #include <cstring>
+#include "model/io/imwrite_checked.hpp"
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -18,8 +18,8 @@ namespace {
 // anything else is refused rather than silently padded.
 void check_network_size(int width, int height, const char* who) {
     require(width > 0 && height > 0 && width % 32 == 0 && height % 32 == 0,
-            std::string(who) + ": network size must be positive multiples of 32, got " +
-                std::to_string(width) + "x" + std::to_string(height));
+            std::string(who) + ": network size must be positive multiples of 32, got " + std::to_string(width) + "x" +
+                std::to_string(height));
 }
 
 }  // namespace
@@ -40,8 +40,7 @@ Tensor prepare_rgb(const ImageU8& rgb, int width, int height) {
         const uint8_t* row = dst.ptr<uint8_t>(y);
         for (int x = 0; x < width; ++x)
             for (int c = 0; c < 3; ++c)
-                out.data[c * plane + static_cast<size_t>(y) * width + x] =
-                    static_cast<float>(row[3 * x + c]) / 255.0f;
+                out.data[c * plane + static_cast<size_t>(y) * width + x] = static_cast<float>(row[3 * x + c]) / 255.0f;
     }
     return out;
 }
@@ -50,8 +49,7 @@ Tensor resize_normals(const Tensor& normals, int width, int height) {
     check_network_size(width, height, "resize_normals");
     const bool ok = (normals.rank() == 3 && normals.dim(0) == 3) ||
                     (normals.rank() == 4 && normals.dim(0) == 1 && normals.dim(1) == 3);
-    require(ok && normals.numel() > 0,
-            "resize_normals: expected 3xHxW or 1x3xHxW normals, got " + normals.shape_str());
+    require(ok && normals.numel() > 0, "resize_normals: expected 3xHxW or 1x3xHxW normals, got " + normals.shape_str());
     const int h = static_cast<int>(normals.dim(-2)), w = static_cast<int>(normals.dim(-1));
     const size_t plane = static_cast<size_t>(h) * w;
     cv::Mat src(h, w, CV_32FC3);  // HWC for one cv::resize call over all three channels

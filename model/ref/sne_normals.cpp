@@ -44,8 +44,8 @@
 namespace offnet {
 namespace {
 
-constexpr float kPi = 3.141592657f;            // the published constant, as float32 (= float(pi))
-const float kHalfPi = std::atan(INFINITY);     // float32 atan(+inf), what IEEE evaluation yields
+constexpr float kPi = 3.141592657f;         // the published constant, as float32 (= float(pi))
+const float kHalfPi = std::atan(INFINITY);  // float32 atan(+inf), what IEEE evaluation yields
 
 // Neighbour order of the sum (float addition is not associative): raster order of the 3x3
 // window without its centre, as (dv, du). The PyTorch golden uses the same order.
@@ -58,7 +58,7 @@ struct SneInput {
     const float* Y;  // HxW, Y = (Z * (v - cy)) / fx   (sic: fx; Z as read; 0 where masked)
     int w, h;
     float fx, fy;
-    bool conv2d;     // SneGradient::Conv2d
+    bool conv2d;  // SneGradient::Conv2d
 };
 
 // One output pixel. Returns (nx, ny, nz).
@@ -76,8 +76,8 @@ void sne_pixel(const SneInput& in, int v, int u, float out[3]) {
             for (int qu = std::max(u - 1, 0); qu <= std::min(u + 1, w - 1); ++qu)
                 if (in.Z[static_cast<size_t>(qv) * w + qu] == 0.0f) return;
     // Case (a'): two-tap, an in-image 4-neighbour with Z == 0 (D = +inf).
-    if ((has_l && in.Z[p - 1] == 0.0f) || (has_r && in.Z[p + 1] == 0.0f) ||
-        (has_t && in.Z[p - w] == 0.0f) || (has_b && in.Z[p + w] == 0.0f))
+    if ((has_l && in.Z[p - 1] == 0.0f) || (has_r && in.Z[p + 1] == 0.0f) || (has_t && in.Z[p - w] == 0.0f) ||
+        (has_b && in.Z[p + w] == 0.0f))
         return;
     const float d_l = has_l ? 1.0f / in.Z[p - 1] : 0.0f;
     const float d_r = has_r ? 1.0f / in.Z[p + 1] : 0.0f;
@@ -135,16 +135,15 @@ void sne_pixel(const SneInput& in, int v, int u, float out[3]) {
 Tensor sne_normals_ref(const Tensor& depth_hw, CameraIntrinsics intr, bool shift_cy_by_8, SneOptions opts) {
     require(depth_hw.rank() == 2 && depth_hw.dim(0) > 0 && depth_hw.dim(1) > 0,
             "sne_normals_ref: expected an HxW depth tensor, got " + depth_hw.shape_str());
-    require(std::isfinite(intr.fx) && std::isfinite(intr.fy) && std::isfinite(intr.cx) &&
-                std::isfinite(intr.cy) && intr.fx > 0 && intr.fy > 0,
+    require(std::isfinite(intr.fx) && std::isfinite(intr.fy) && std::isfinite(intr.cx) && std::isfinite(intr.cy) &&
+                intr.fx > 0 && intr.fy > 0,
             "sne_normals_ref: intrinsics must be finite with fx, fy > 0");
     const int h = static_cast<int>(depth_hw.dim(0)), w = static_cast<int>(depth_hw.dim(1));
     for (size_t i = 0; i < depth_hw.data.size(); ++i) {
         const float z = depth_hw.data[i];
         if (!(std::isfinite(z) && z >= 0.0f))
             throw Error("sne_normals_ref: depth must be finite and >= 0 (0 = no data); pixel (" +
-                        std::to_string(i / w) + ", " + std::to_string(i % w) + ") is " +
-                        std::to_string(z));
+                        std::to_string(i / w) + ", " + std::to_string(i % w) + ") is " + std::to_string(z));
     }
     const float fx = intr.fx, cx = intr.cx;
     const float cy = shift_cy_by_8 ? intr.cy - 8.0f : intr.cy;  // published loader's 720->704 shift

@@ -39,7 +39,6 @@ void encoder_entries(EntryBuilder& b, const std::string& enc, int in_channels) {
         }
 }
 
-
 }  // namespace
 
 std::vector<Bottleneck> stage_blocks(const std::string& encoder, int stage) {
@@ -132,7 +131,8 @@ std::vector<ConvLayer> conv_layers(int width, int height) {
             for (const Bottleneck& b : stage_blocks(enc, st)) {
                 const int oh = (h - 1) / b.stride + 1, ow = (w - 1) / b.stride + 1;
                 if (b.downsample)
-                    out.push_back({b.prefix + "downsample.0", b.prefix + "downsample.1", h, w, b.stride, 0, false, false, false});
+                    out.push_back(
+                        {b.prefix + "downsample.0", b.prefix + "downsample.1", h, w, b.stride, 0, false, false, false});
                 out.push_back({b.prefix + "conv1", b.prefix + "bn1", h, w, 1, 0});
                 out.push_back({b.prefix + "conv2", b.prefix + "bn2", h, w, b.stride, 1});
                 out.push_back({b.prefix + "conv3", b.prefix + "bn3", oh, ow, 1, 0, false, true, true});

@@ -36,7 +36,8 @@ private:
         Tensor y = ref::relu(bn(conv(x, b.prefix + "conv1", 1, 0), b.prefix + "bn1"));
         y = ref::relu(bn(conv(y, b.prefix + "conv2", b.stride, 1), b.prefix + "bn2"));
         y = bn(conv(y, b.prefix + "conv3", 1, 0), b.prefix + "bn3");
-        const Tensor shortcut = b.downsample ? bn(conv(x, b.prefix + "downsample.0", b.stride, 0), b.prefix + "downsample.1") : x;
+        const Tensor shortcut =
+            b.downsample ? bn(conv(x, b.prefix + "downsample.0", b.stride, 0), b.prefix + "downsample.1") : x;
         return ref::relu(ref::add(y, shortcut));
     }
     Tensor stage(Tensor x, const std::string& encoder, int s) const {
@@ -88,7 +89,8 @@ Tensor RoadSegCpu::forward(const Tensor& rgb, const Tensor& second, ModelFeature
         x[n.level].push_back(conv_block(ref::concat_channels(parts), n.conv()));
     }
     for (int level = 1; level <= 5; ++level)
-        for (size_t j = 0; j < x[level].size(); ++j) keep("x" + std::to_string(level) + "_" + std::to_string(j), x[level][j]);
+        for (size_t j = 0; j < x[level].size(); ++j)
+            keep("x" + std::to_string(level) + "_" + std::to_string(j), x[level][j]);
     return upsample_layer(x[1][4], "final");
 }
 

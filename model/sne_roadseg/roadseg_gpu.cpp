@@ -16,12 +16,12 @@
 // decoder's intermediate conv.
 #include <algorithm>
 
-#include "model/net/engine_gpu.hpp"
 #include "host/gpu_tensor.hpp"
 #include "host/ops/gpu_ops.hpp"
 #include "model/blocks/conv_batchnorm.hpp"
 #include "model/blocks/device_conv.hpp"
 #include "model/blocks/recorded_model.hpp"
+#include "model/net/engine_gpu.hpp"
 #include "model/sne_roadseg/roadseg_arch.hpp"
 #include "model/sne_roadseg/roadseg_models.hpp"
 #include "offnet/error.hpp"
@@ -34,7 +34,6 @@ struct Slice {
     const gpu::GpuTensor* t = nullptr;
     int stride = 0, offset = 0;
 };
-
 
 class RoadSegGpu : public blocks::RecordedDeviceModel {
 public:
@@ -75,7 +74,9 @@ private:
     std::string stage_label_;  // label of the current stage (profile off: one timestamp each)
 };
 
-int level_stride(int level) { return level == 5 ? kLevelChannels[5] : kLevelChannels[level] * (kLevelNodes[level] + 1); }
+int level_stride(int level) {
+    return level == 5 ? kLevelChannels[5] : kLevelChannels[level] * (kLevelNodes[level] + 1);
+}
 
 RoadSegGpu::RoadSegGpu(Engine& engine, const StateDict& state, int width, int height, const GpuNetworkOptions& options)
     : engine_(engine), info_(model_info(state)), width_(width), height_(height), profile_(options.profile) {
@@ -90,8 +91,7 @@ RoadSegGpu::RoadSegGpu(Engine& engine, const StateDict& state, int width, int he
         upload_conv(state, enc + "conv1", enc + "bn1");
         for (int st = 1; st <= 4; ++st)
             for (const Bottleneck& b : stage_blocks(enc, st)) {
-                for (const char* i : {"1", "2", "3"})
-                    upload_conv(state, b.prefix + "conv" + i, b.prefix + "bn" + i);
+                for (const char* i : {"1", "2", "3"}) upload_conv(state, b.prefix + "conv" + i, b.prefix + "bn" + i);
                 if (b.downsample) upload_conv(state, b.prefix + "downsample.0", b.prefix + "downsample.1");
             }
     }
@@ -111,8 +111,8 @@ void RoadSegGpu::upload_conv(const StateDict& state, const std::string& conv, co
     convs_[conv] = std::move(d);
 }
 
-void RoadSegGpu::conv(vk::CommandSequence& s, const std::string& key, Slice in, int in_h, int in_w, int stride,
-                      int pad, Slice out, const gpu::ConvEpilogue& epilogue, bool upsample) {
+void RoadSegGpu::conv(vk::CommandSequence& s, const std::string& key, Slice in, int in_h, int in_w, int stride, int pad,
+                      Slice out, const gpu::ConvEpilogue& epilogue, bool upsample) {
     const blocks::DeviceConv& c = convs_.at(key);
     gpu::Conv2dShape shape{c.cin, in_h, in_w, c.cout, c.kernel, c.kernel, stride, stride, pad, pad, 1};
     shape.input_hwc = shape.output_hwc = true;
@@ -122,7 +122,8 @@ void RoadSegGpu::conv(vk::CommandSequence& s, const std::string& key, Slice in, 
     else
         gpu::conv2d_gemm(s, shape, *in.t, c.weight, c.bias, *out.t, views, epilogue);
     const int conv_h = upsample ? 2 * in_h : in_h, conv_w = upsample ? 2 * in_w : in_w;
-    const double out_px = double((conv_h + 2 * pad - c.kernel) / stride + 1) * ((conv_w + 2 * pad - c.kernel) / stride + 1);
+    const int out_h = (conv_h + 2 * pad - c.kernel) / stride + 1, out_w = (conv_w + 2 * pad - c.kernel) / stride + 1;
+    const double out_px = double(int64_t(out_h) * out_w);
     const std::string label = profile_ ? key : stage_label_;
     flops_[label] += 2.0 * out_px * c.real_cout * c.real_cin * c.kernel * c.kernel;
     // Each tensor read or written once: the input slice, the output slice, weights, epilogue inputs.
@@ -256,8 +257,9 @@ Tensor RoadSegGpu::forward(const Tensor& rgb, const Tensor& second, ModelFeature
         for (int L = 1; L <= 5; ++L) {
             const int nodes = L == 5 ? 0 : kLevelNodes[L];
             for (int j = 0; j <= nodes; ++j)
-                (*features)["x" + std::to_string(L) + "_" + std::to_string(j)] = download_slice(
-                    level_[L], height_ >> L, width_ >> L, level_stride(L), j * kLevelChannels[L], kLevelChannels[L]);
+                (*features)["x" + std::to_string(L) + "_" + std::to_string(j)] =
+                    download_slice(level_[L], height_ >> L, width_ >> L, level_stride(L), j * kLevelChannels[L],
+                                   kLevelChannels[L]);
         }
     }
     const Tensor tokens = gpu::download(out_tokens_);

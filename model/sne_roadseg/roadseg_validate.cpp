@@ -28,8 +28,9 @@ std::vector<ValidationRow> validate_layers(Engine& engine, const StateDict& stat
     }
     const ModelInfo info = model_info(state);
     const Tensor rgb = random_tensor({1, 3, height, width}, 101, 0.0f, 1.0f);
-    const Tensor second = info.second_input == SecondInput::Depth ? random_tensor({1, 1, height, width}, 102, 0.0f, 0.3f)
-                                                                  : random_tensor({1, 3, height, width}, 102, -1.0f, 1.0f);
+    const Tensor second = info.second_input == SecondInput::Depth
+                              ? random_tensor({1, 1, height, width}, 102, 0.0f, 0.3f)
+                              : random_tensor({1, 3, height, width}, 102, -1.0f, 1.0f);
     const Tensor got = make_device_model(engine, state, width, height, {})->forward(rgb, second);
     const Tensor want = make_cpu_model(state)->forward(rgb, second);
     // The PyTorch parity bar of tests/test_sne_roadseg.cpp.

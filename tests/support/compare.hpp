@@ -1,8 +1,8 @@
 // The tests' view of the checking module: compare a GPU (or candidate) tensor with a reference
 // tensor (max abs error, max rel error, NMSE against a stated tolerance), and the test device.
 #pragma once
-#include "support/golden_skip.hpp"
 #include <string>
+#include "support/golden_skip.hpp"
 
 #include "host/gpu_tensor.hpp"
 #include "model/core/tensor_check.hpp"
@@ -30,12 +30,11 @@ Engine& test_engine();
 
 // gtest assertion: EXPECT_CLOSE(got, want, tol) fails with the figures, the tolerance and its
 // reason when the comparison does not pass (and prints nothing when it does).
-#define EXPECT_CLOSE(got, want, tol)                                                                \
-    do {                                                                                            \
-        const ::offnet::check::Tolerance& offnet_tol_ = (tol);                                      \
-        auto offnet_cmp_ = ::offnet::check::compare((got), (want), offnet_tol_);                    \
-        EXPECT_TRUE(offnet_cmp_.passed(offnet_tol_))                                                \
-            << offnet_cmp_.summary() << " (tolerance " << offnet_tol_.name << ": abs "              \
-            << offnet_tol_.abs << " rel " << offnet_tol_.rel << " nmse " << offnet_tol_.nmse << "; " \
-            << offnet_tol_.reason << ")";                                                           \
+#define EXPECT_CLOSE(got, want, tol)                                                                                 \
+    do {                                                                                                             \
+        const ::offnet::check::Tolerance& offnet_tol_ = (tol);                                                       \
+        auto offnet_cmp_ = ::offnet::check::compare((got), (want), offnet_tol_);                                     \
+        EXPECT_TRUE(offnet_cmp_.passed(offnet_tol_))                                                                 \
+            << offnet_cmp_.summary() << " (tolerance " << offnet_tol_.name << ": abs " << offnet_tol_.abs << " rel " \
+            << offnet_tol_.rel << " nmse " << offnet_tol_.nmse << "; " << offnet_tol_.reason << ")";                 \
     } while (0)

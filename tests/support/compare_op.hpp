@@ -25,7 +25,8 @@ inline Comparison compare_op(const std::string& what, const Inputs& inputs, cons
                              const Tolerance& tol) {
     gpu::Gpu& g = test_gpu();
     std::vector<gpu::GpuTensor> dev;
-    for (size_t i = 0; i < inputs.size(); ++i) dev.push_back(gpu::upload(g, inputs[i], what + ".in" + std::to_string(i)));
+    for (size_t i = 0; i < inputs.size(); ++i)
+        dev.push_back(gpu::upload(g, inputs[i], what + ".in" + std::to_string(i)));
     Tensor want = cpu(inputs);
     Tensor got = gpu_op(g, dev);
     Comparison c = compare(got, want, tol);
@@ -80,8 +81,8 @@ inline void check_op_storages(const std::string& what, const Inputs& raw, const 
         Tolerance tol = fp32_tol;
         if (f16) {
             const Tolerance& h = tolerances::kFp16Op;
-            tol = Tolerance{std::max(h.abs, fp32_tol.abs), std::max(h.rel, fp32_tol.rel), std::max(h.nmse, fp32_tol.nmse),
-                            h.name, h.reason};
+            tol = Tolerance{std::max(h.abs, fp32_tol.abs), std::max(h.rel, fp32_tol.rel),
+                            std::max(h.nmse, fp32_tol.nmse), h.name, h.reason};
         }
         const Tensor want = cpu(inputs);
         vk::CommandSequence seq(g.ctx, g.pipelines);

@@ -24,10 +24,11 @@ std::string net_golden(const std::string& variant, int width, int height, int se
                             std::to_string(height) + "_s" + std::to_string(seed);
     if (fs::exists(dir + "/complete")) return dir;
     fs::create_directories(dir);
-    const std::string cmd = std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR + "/scripts/make_net_golden.py --variant " +
-                            variant + " --width " + std::to_string(width) + " --height " + std::to_string(height) +
-                            " --seed " + std::to_string(seed) + " --out " + dir + (stages ? " --stages" : "") +
-                            " > " + dir + "/log.txt 2>&1 && touch " + dir + "/complete";
+    const std::string cmd = std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR +
+                            "/scripts/make_net_golden.py --variant " + variant + " --width " + std::to_string(width) +
+                            " --height " + std::to_string(height) + " --seed " + std::to_string(seed) + " --out " +
+                            dir + (stages ? " --stages" : "") + " > " + dir + "/log.txt 2>&1 && touch " + dir +
+                            "/complete";
     EXPECT_EQ(run_command(cmd), 0) << "golden script failed: " << cmd;
     return dir;
 }

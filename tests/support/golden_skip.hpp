@@ -16,10 +16,10 @@ inline bool required() {
 }
 }  // namespace offnet_golden
 
-#define OFFNET_GOLDEN_SKIP()                                                                                   \
-    return ::testing::internal::AssertHelper(                                                                  \
-               ::offnet_golden::required() ? ::testing::TestPartResult::kFatalFailure                          \
-                                           : ::testing::TestPartResult::kSkip,                                 \
-               __FILE__, __LINE__,                                                                             \
-               ::offnet_golden::required() ? "golden data cannot be made and OFFNET_REQUIRE_GOLDEN=1" : "") =  \
-        ::testing::Message()
+#define OFFNET_GOLDEN_SKIP()                                                                                        \
+    return ::testing::internal::AssertHelper(::offnet_golden::required() ? ::testing::TestPartResult::kFatalFailure \
+                                                                         : ::testing::TestPartResult::kSkip,        \
+                                             __FILE__, __LINE__,                                                    \
+                                             ::offnet_golden::required()                                            \
+                                                 ? "golden data cannot be made and OFFNET_REQUIRE_GOLDEN=1"         \
+                                                 : "") = ::testing::Message()

@@ -10,15 +10,15 @@
 namespace offnet::test {
 
 struct ModelParityBar {
-    Tolerance logits;        // the logits' bar
-    Tolerance features;      // intermediate maps present in both (x1_0 .. x5_0, x1_1 .. x1_4)
-    double min_margin = 2e-3;         // pixels whose reference |logit1 - logit0| exceeds this ...
-    double min_agreement = 0.9999;    // ... agree on the class in at least this fraction
+    Tolerance logits;               // the logits' bar
+    Tolerance features;             // intermediate maps present in both (x1_0 .. x5_0, x1_1 .. x1_4)
+    double min_margin = 2e-3;       // pixels whose reference |logit1 - logit0| exceeds this ...
+    double min_agreement = 0.9999;  // ... agree on the class in at least this fraction
     // Fraction of logits allowed outside `logits`' abs-or-rel bound (0: none; FuseNet at full size,
     // where pooling near-ties flip, see tests/full/test_fusenet_full.cpp).
     double max_violation_fraction = 0;
-    bool features_expected = true;    // the golden has intermediate maps (not at full size)
-    uint64_t max_device_bytes = 0;    // when set, the device model must hold at most this
+    bool features_expected = true;  // the golden has intermediate maps (not at full size)
+    uint64_t max_device_bytes = 0;  // when set, the device model must hold at most this
 };
 
 // The full-size (1280x704) bar of every CNN: the small sizes' fp32 bar (logits max abs 1e-3,

@@ -8,8 +8,8 @@
 #include <memory>
 #include <mutex>
 
-#include "model/net/engine_gpu.hpp"
 #include "host/vk/context.hpp"
+#include "model/net/engine_gpu.hpp"
 #include "offnet/network.hpp"
 #include "support/compare.hpp"
 
