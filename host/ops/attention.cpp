@@ -1,8 +1,6 @@
 #include "host/ops/gpu_ops.hpp"
 
-#include <algorithm>
 #include <cmath>
-#include <cstdlib>
 
 #include "params/attention.h"
 

@@ -1,16 +1,13 @@
 #include "host/ops/gemm_vec4_dispatch.hpp"
 #include "host/ops/gpu_ops.hpp"
+#include "model/ref/ref_ops.hpp"
 #include "params/linear.h"
 
 namespace offnet::gpu {
 
 Tensor linear_weight_layout(const Tensor& w) {
     require(w.rank() == 2, "linear_weight_layout: weight must be [out, in], got " + w.shape_str());
-    const int64_t r = w.shape[0], c = w.shape[1];
-    Tensor t({c, r});
-    for (int64_t i = 0; i < r; ++i)
-        for (int64_t j = 0; j < c; ++j) t.data[j * r + i] = w.data[i * c + j];
-    return t;
+    return ref::transpose2d(w);
 }
 
 void linear(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& wt, const GpuTensor* bias,

@@ -23,9 +23,9 @@ VkDeviceSize texel_bytes(VkFormat format) {
 }  // namespace
 
 CommandSequence::CommandSequence(VulkanContext& ctx, PipelineCache& pipelines, uint32_t max_timestamps)
-    : ctx_(ctx), pipelines_(pipelines), pool_(ctx), fence_(ctx), timestamps_(ctx, max_timestamps) {
+    : ctx_(ctx), pipelines_(pipelines), pool_(ctx), fence_(ctx), timestamps_(ctx, max_timestamps),
+      tuning_(ctx.tuning()) {
     cmd_ = pool_.allocate();
-    tuning_ = ctx.tuning();
 }
 
 CommandSequence::~CommandSequence() {

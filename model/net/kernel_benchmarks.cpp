@@ -34,6 +34,17 @@ double time_kernel(gpu::Gpu& g, const KernelCase& op, int rounds) {
     return best;
 }
 
+// The reference GEMM (2048x1024x1024): the first kernel benchmark, and what reference_gemm times
+// alone (without making every other kernel's tensors). The case holds its tensors.
+KernelCase reference_gemm_case(gpu::Gpu& g) {
+    const int64_t m = 2048, k = 1024, n = 1024;
+    const gpu::GpuTensor a = gpu::upload(g, random_tensor({m, k}, 13), "gemm_a");
+    const gpu::GpuTensor w = gpu::upload(g, random_tensor({k, n}, 14), "gemm_w");
+    const gpu::GpuTensor y = gpu::empty(g, {m, n}, "gemm_y");
+    return {"gemm 2048x1024x1024", 2.0 * m * k * n, 4.0 * (m * k + k * n + m * n),
+            [a, w, y](vk::CommandSequence& s) { gpu::linear(s, a, w, nullptr, nullptr, y); }};
+}
+
 }  // namespace
 
 std::vector<KernelTiming> run_kernel_benchmarks(Engine& engine, int rounds, const std::string& only,
@@ -51,16 +62,13 @@ std::vector<KernelTiming> run_kernel_benchmarks(Engine& engine, int rounds, cons
     auto kv = rnd({m, 2 * c}, 9, "kv");
     auto taps = rnd({9, hidden}, 10, "dw_taps");
     auto image = rnd({704 * 1280, 4}, 11, "image_tokens"), pe_w = rnd({7 * 7 * 4, c}, 12, "pe_w");
-    const int64_t gm = 2048, gk = 1024, gn = 1024;
-    auto ga = rnd({gm, gk}, 13, "gemm_a"), gw = rnd({gk, gn}, 14, "gemm_w"), gy = gpu::empty(g, {gm, gn}, "gemm_y");
     // Stage 3 and 4 MLP shapes (fc1: 320 -> 1280 on 3520 tokens, 512 -> 2048 on 880).
     auto x3 = rnd({3520, 320}, 15, "x3"), w3 = rnd({320, 1280}, 16, "w320x1280"),
          y3 = gpu::empty(g, {3520, 1280}, "y3");
     auto x4 = rnd({880, 512}, 17, "x4"), w4 = rnd({512, 2048}, 18, "w512x2048"), y4 = gpu::empty(g, {880, 2048}, "y4");
     const double f4 = 4.0;
     const std::vector<KernelCase> cases = {
-        {"gemm 2048x1024x1024", 2.0 * gm * gk * gn, f4 * (gm * gk + gk * gn + gm * gn),
-         [&](vk::CommandSequence& s) { gpu::linear(s, ga, gw, nullptr, nullptr, gy); }},
+        reference_gemm_case(g),
         {"linear 64->64 +bias +residual", 2.0 * n * c * c, f4 * (3 * n * c + c * c),
          [&](vk::CommandSequence& s) { gpu::linear(s, x, wcc, &bc, &res, y); }},
         {"linear 64->256 +bias (fc1)", 2.0 * n * c * hidden, f4 * (n * c + n * hidden + c * hidden),
@@ -107,9 +115,9 @@ std::vector<KernelTiming> run_kernel_benchmarks(Engine& engine, int rounds, cons
 }
 
 KernelTiming reference_gemm(Engine& engine) {
-    std::vector<KernelTiming> t = run_kernel_benchmarks(engine, 3, "gemm 2048x1024x1024");
-    require(t.size() == 1, "reference GEMM benchmark missing");
-    return t[0];
+    gpu::Gpu& g = engine_gpu(engine);
+    const KernelCase gemm = reference_gemm_case(g);
+    return {gemm.name, time_kernel(g, gemm, 3), gemm.flops, gemm.bytes};
 }
 
 }  // namespace offnet

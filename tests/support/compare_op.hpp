@@ -4,7 +4,6 @@
 #pragma once
 #include <gtest/gtest.h>
 
-#include <algorithm>
 #include <cstdint>
 #include <functional>
 #include <initializer_list>
@@ -50,7 +49,7 @@ inline std::string name_of(const char* op, std::initializer_list<int64_t> dims) 
 // options: the harness uploads the inputs in the kind under test, the op records into `seq` and
 // returns its output, made with output(). F32: raw inputs, the op's fp32 tolerance. F16: the
 // inputs rounded to binary16 on both sides (so they upload exactly), the output stored as binary16
-// (checked: 2 bytes a value) and held to tolerances::kFp16Op or the fp32 bar, whichever is wider.
+// (checked: 2 bytes a value) and held to tolerances::kFp16Op.
 struct OpRun {
     gpu::Gpu& g;
     gpu::Storage storage;
@@ -78,12 +77,7 @@ inline void check_op_storages(const std::string& what, const Inputs& raw, const 
         const bool f16 = storage == gpu::Storage::F16;
         Inputs inputs;
         for (const Tensor& t : raw) inputs.push_back(f16 ? gpu::round_to_half(t) : t);
-        Tolerance tol = fp32_tol;
-        if (f16) {
-            const Tolerance& h = tolerances::kFp16Op;
-            tol = Tolerance{std::max(h.abs, fp32_tol.abs), std::max(h.rel, fp32_tol.rel),
-                            std::max(h.nmse, fp32_tol.nmse), h.name, h.reason};
-        }
+        const Tolerance& tol = f16 ? tolerances::kFp16Op : fp32_tol;
         const Tensor want = cpu(inputs);
         vk::CommandSequence seq(g.ctx, g.pipelines);
         OpRun run{g, storage, seq, {}};
