@@ -42,6 +42,13 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 pkg_check_modules(QHULL_R REQUIRED IMPORTED_TARGET qhull_r)  # libqhull-dev: Delaunay, as SciPy
 find_package(Threads REQUIRED)
+find_package(nlohmann_json 3.2 REQUIRED)  # nlohmann-json3-dev: every JSON the tool writes and reads
+# The version and git revision that `offnet --version` and every report print.
+execute_process(COMMAND git -C ${CMAKE_SOURCE_DIR} describe --always --dirty --abbrev=12
+  OUTPUT_VARIABLE OFFNET_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET RESULT_VARIABLE git_rc)
+if(NOT git_rc EQUAL 0 OR OFFNET_GIT_REVISION STREQUAL "")
+  set(OFFNET_GIT_REVISION "unknown")
+endif()
 find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
 
 include(cmake/shaders.cmake)
@@ -129,8 +136,9 @@ add_executable(offnet_cli ${OFFNET_APP_SOURCES})
 add_dependencies(offnet_cli offnet_check_layers)
 set_target_properties(offnet_cli PROPERTIES OUTPUT_NAME offnet)
 # Only the public library and its headers: an app including host/ or model/ does not compile.
-target_link_libraries(offnet_cli PRIVATE offnet::offnet)
-target_compile_definitions(offnet_cli PRIVATE OFFNET_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+target_link_libraries(offnet_cli PRIVATE offnet::offnet nlohmann_json::nlohmann_json)
+target_compile_definitions(offnet_cli PRIVATE OFFNET_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  OFFNET_VERSION="${PROJECT_VERSION}" OFFNET_GIT_REVISION="${OFFNET_GIT_REVISION}")
 
 # ---- install + CMake package (find_package(offnet) from another project) ----
 include(GNUInstallDirs)

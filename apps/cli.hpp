@@ -63,6 +63,7 @@ int run_bench(const Args&);
 int run_bench_ops(const Args&);  // offnet bench --ops
 int run_infer(const Args&);
 int run_eval(const Args&);
+int run_merge(const Args&);
 int run_demo(const Args&);
 int run_validate(const Args&);
 int run_depth(const Args&);

@@ -1,34 +1,78 @@
-// offnet eval: the published test protocol (spec section 5) over an ORFD split.
+// offnet eval: the published test protocol (spec section 5) over an ORFD split, a frame list or a
+// shard of either, with per-frame records that a killed run resumes from.
+#include <unistd.h>
+
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
-#include <fstream>
-#include <map>
-#include <sstream>
+#include <memory>
+#include <set>
 
 #include "app_common.hpp"
+#include "eval_records.hpp"
+#include "eval_report.hpp"
 #include "frames.hpp"
+#include "offnet/digest.hpp"
 #include "offnet/error.hpp"
 #include "offnet/file_io.hpp"
 
 namespace offnet::cli {
 namespace {
 
-void print_row(const char* name, const Metrics& m) {
-    std::printf("  %-22s %8.2f %9.2f %7.2f %8.2f %7.2f\n", name, 100 * m.accuracy, 100 * m.precision, 100 * m.recall,
-                100 * m.f_score, 100 * m.iou);
+namespace fs = std::filesystem;
+
+Json run_options(const RunnerOptions& opt) {
+    Json o;
+    o["format"] = opt.kitti ? "kitti" : "orfd";
+    if (opt.geometric) {
+        o["max_angle_deg"] = opt.geometric_params.max_angle_deg;
+        o["max_height_m"] = opt.geometric_params.max_height_m;
+        o["ransac_iterations"] = opt.geometric_params.ransac_iterations;
+    } else {
+        o["depth_input"] = opt.depth_input == DepthInput::Sparse  ? "sparse"
+                           : opt.depth_input == DepthInput::Dense ? "dense"
+                                                                  : "auto";
+        o["fp16_storage"] = opt.fp16_storage;
+    }
+    return o;
 }
 
-std::string metrics_json(const Metrics& m) {
-    char buf[256];
-    std::snprintf(buf, sizeof buf,
-                  "\"accuracy\": %.12g, \"precision\": %.12g, \"recall\": %.12g, \"f_score\": %.12g, \"iou\": %.12g",
-                  m.accuracy, m.precision, m.recall, m.f_score, m.iou);
+std::string utc_now() {
+    char buf[32];
+    const std::time_t t = std::time(nullptr);
+    std::tm tm{};
+    gmtime_r(&t, &tm);
+    std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
     return buf;
 }
 
-std::string confusion_json(const Confusion& c) {
-    return "[[" + std::to_string(c.tn) + ", " + std::to_string(c.fp) + "], [" + std::to_string(c.fn) + ", " +
-           std::to_string(c.tp) + "]]";
+std::string host_name() {
+    char buf[256] = {};
+    return gethostname(buf, sizeof buf - 1) == 0 ? std::string(buf) : std::string();
+}
+
+// Where the records go: --records F (a new file) or --resume F (continue it; created when absent,
+// so a requeued array task can use the same command line).
+struct RecordsPlan {
+    std::string path;
+    bool resume = false;
+};
+
+RecordsPlan records_plan(const Args& args) {
+    RecordsPlan p;
+    if (args.has("resume")) {
+        p.path = args.get("resume");
+        p.resume = true;
+        if (args.has("records") && args.get("records") != p.path)
+            throw UsageError("--resume " + p.path + " appends to that file: drop --records " + args.get("records"));
+    } else if (args.has("records")) {
+        p.path = args.get("records");
+        std::error_code ec;
+        if (fs::exists(p.path, ec) && fs::file_size(p.path, ec) > 0)
+            throw UsageError("--records " + p.path + " exists: continue it with --resume " + p.path + ", or remove it");
+    }
+    if (!p.path.empty()) require_output_location(p.path, p.resume ? "--resume" : "--records");
+    return p;
 }
 
 }  // namespace
@@ -38,7 +82,10 @@ int run_eval(const Args& args) {
     const std::string proto_s = args.get("protocol", "official");
     if (proto_s != "official" && proto_s != "full") throw UsageError("--protocol must be official or full");
     const Protocol protocol = proto_s == "official" ? Protocol::Official : Protocol::Full;
-    std::vector<FrameJob> jobs = collect_frames(args, true);
+    FrameSelection selection;
+    std::vector<FrameJob> jobs = collect_frames(args, true, &selection);
+    const RecordsPlan records = records_plan(args);
+    if (args.has("json")) require_output_location(args.get("json"), "--json");
     if (args.has("masks")) prepare_output_dir(args.get("masks") + "/class", "--masks");
     StateDict weights;
     if (!opt.geometric) weights = load_weights(args, false);
@@ -46,13 +93,84 @@ int run_eval(const Args& args) {
     if (!wants_cpu(args)) engine = std::make_unique<Engine>(device_options(args));
     FreespaceRunner runner(engine.get(), opt.geometric ? nullptr : &weights, opt);
 
-    Confusion total;
-    std::map<std::string, Confusion> per_sequence;
-    std::map<std::string, int> per_sequence_frames;
-    std::vector<std::string> skipped;
-    Progress progress(jobs.size(), "eval");
+    const ModelInfo* model = runner.model();
+    EvalSummary summary;
+    summary.identity.model = model ? model->architecture : "geometric";
+    summary.identity.weights_sha256 = opt.geometric ? "" : sha256_file(args.get("weights"));
+    summary.identity.width = opt.net_width;
+    summary.identity.height = opt.net_height;
+    summary.identity.protocol = protocol_name(protocol);
+    summary.identity.split = selection.split;
+    summary.identity.frames_total = selection.total;
+    summary.identity.options = run_options(opt);
+    summary.model_name = model ? model->name : "geometric baseline";
+    if (model && model->paper_row) {
+        summary.paper_row = *model->paper_row;
+        summary.paper_label = "paper " + (model->kind == ModelKind::OffNet ? std::string("OFF-Net") : model->name);
+    }
+    summary.shards = {selection.shard};
+    summary.device = engine ? engine->device().name : "the CPU reference";
+    summary.info = {{"tool", {{"name", "offnet"}, {"version", OFFNET_VERSION}, {"revision", OFFNET_GIT_REVISION}}},
+                    {"data", selection.data},
+                    {"weights", opt.geometric ? Json(nullptr) : Json(args.get("weights"))},
+                    {"host", host_name()},
+                    {"started", utc_now()}};
+
+    // Frames already in the records (--resume) count as done, scored or skipped.
+    std::set<std::string> done;
+    std::unique_ptr<RecordWriter> writer;
+    if (!records.path.empty()) {
+        uint64_t keep = 0;
+        if (records.resume && fs::exists(records.path)) {
+            const RecordFile rf = read_records(records.path);
+            keep = rf.complete_bytes;
+            if (!rf.runs.empty()) {
+                require_same_identity(rf.runs.front().identity, records.path, summary.identity, "this run",
+                                      "--resume " + records.path);
+                const FrameShard s = rf.runs.front().shard;
+                if (s.index != selection.shard.index || s.count != selection.shard.count)
+                    throw Error("--resume " + records.path + ": recorded as shard " + std::to_string(s.index) + "/" +
+                                std::to_string(s.count) + ", this run is shard " +
+                                std::to_string(selection.shard.index) + "/" + std::to_string(selection.shard.count));
+            }
+            std::set<std::string> mine;
+            for (const auto& j : jobs) mine.insert(j.sequence + "/" + j.files.name);
+            for (const auto& f : rf.frames) {
+                if (!mine.count(f.key()))
+                    throw Error("--resume " + records.path + ": recorded frame " + f.key() +
+                                " is not one of this run's frames (another data set or shard?)");
+                summary.add(f);
+                done.insert(f.key());
+            }
+            if (rf.truncated_tail)
+                std::fprintf(stderr, "eval: %s: ignored a torn last line (the frame in flight when it stopped)\n",
+                             records.path.c_str());
+            std::fprintf(stderr, "eval: resuming %s: %zu of %zu frame(s) already recorded\n", records.path.c_str(),
+                         done.size(), jobs.size());
+        }
+        writer = std::make_unique<RecordWriter>(records.path, keep);
+        RecordRun header;
+        header.identity = summary.identity;
+        header.shard = selection.shard;
+        header.model_name = summary.model_name;
+        header.paper_row = summary.paper_row;
+        header.paper_label = summary.paper_label;
+        header.device = summary.device;
+        header.info = summary.info;
+        writer->append(run_header(header));
+    }
+    std::vector<FrameJob> todo;
+    for (const auto& j : jobs)
+        if (!done.count(j.sequence + "/" + j.files.name)) todo.push_back(j);
+
+    const auto record = [&](const FrameResult& r) {
+        if (writer) writer->append(frame_record(r));
+        summary.add(r);
+    };
+    Progress progress(todo.size(), "eval");
+    double scoring_s = 0;
     for_each_frame(
-        runner, jobs,
+        runner, todo,
         [&](const FrameJob& j, FrameOutput& out) {
             ImageU8 gt = read_rgb(j.files.gt);
             // A label of another size would be resampled onto the prediction and scored as if it
@@ -60,71 +178,47 @@ int run_eval(const Args& args) {
             require(gt.width == out.rgb.width && gt.height == out.rgb.height,
                     "label " + j.files.gt + " is " + std::to_string(gt.width) + "x" + std::to_string(gt.height) +
                         ", its image is " + std::to_string(out.rgb.width) + "x" + std::to_string(out.rgb.height));
-            Confusion c = score_frame(out.prediction.class_map, out.prediction.w4, out.prediction.h4, gt, protocol);
-            total += c;
-            per_sequence[j.sequence] += c;
-            per_sequence_frames[j.sequence]++;
+            const auto& p = out.prediction;
+            FrameResult r;
+            r.sequence = j.sequence;
+            r.frame = j.files.name;
+            // Both protocols go into the record, so one set of records answers either.
+            r.official = score_frame(p.class_map, p.w4, p.h4, gt, Protocol::Official);
+            r.full = score_frame(p.class_map, p.w4, p.h4, gt, Protocol::Full);
             if (args.has("masks")) {
                 // The same full-resolution mask picture as `offnet infer`, plus the raw class map
                 // at the network's output size (0/255) for independent scoring scripts.
                 const std::string dir = args.get("masks");
                 write_frame_outputs(dir, j.files.name, out, false);
-                const auto& p = out.prediction;
                 write_image(dir + "/class/" + j.files.name + ".png",
                             class_mask_picture(p.class_map, p.w4, p.h4, p.w4, p.h4));
             }
+            record(r);
+            ++summary.scored_this_run;
+            scoring_s = progress.elapsed_s();
             progress.step(j.files.name);
         },
         [&](const FrameJob& j, const std::string& why) {
             if (args.has("strict")) throw Error("frame " + j.files.name + ": " + why + " (--strict)");
             std::fprintf(stderr, "skipping frame %s: %s\n", j.files.name.c_str(), why.c_str());
-            skipped.push_back(j.files.name);
+            FrameResult r;
+            r.sequence = j.sequence;
+            r.frame = j.files.name;
+            r.skipped = why;
+            record(r);
             progress.step(j.files.name);
         });
     progress.finish();
-    const size_t frames = jobs.size() - skipped.size();
-    if (frames == 0) throw Error("no frame could be scored (" + std::to_string(skipped.size()) + " skipped)");
-    const Metrics m = compute_metrics(total);
-    const double fps = frames / std::max(progress.elapsed_s(), 1e-9);
-    const ModelInfo* model = runner.model();
-    const std::string model_name = model ? model->name : "geometric baseline";
-    std::printf("\noffnet eval: %s, protocol %s, %zu frame(s) scored, %zu skipped, %.2f frames/s on %s\n",
-                model_name.c_str(), protocol_name(protocol), frames, skipped.size(), fps,
-                engine ? engine->device().name.c_str() : "the CPU reference");
-    std::printf("  %-22s %8s %9s %7s %8s %7s\n", "", "accuracy", "precision", "recall", "F-score", "IoU");
-    print_row("this run", m);
-    // The model's own row of the ORFD paper's table (ORFD test split, 1280x704).
-    if (model && model->paper_row) {
-        const PaperRow& r = *model->paper_row;
-        const std::string label = "paper " + (model->kind == ModelKind::OffNet ? std::string("OFF-Net") : model->name);
-        std::printf("  %-22s %8.2f %9.2f %7.2f %8.2f %7.2f\n", label.c_str(), r.accuracy, r.precision, r.recall,
-                    r.f_score, r.iou);
-    } else {
-        std::printf("  (no row of the ORFD paper for %s)\n", model_name.c_str());
+    // Frames/s over the frames scored now: time up to the last scored frame, not the skips after it.
+    summary.seconds = scoring_s;
+    if (jobs.empty()) {
+        std::fprintf(stderr, "eval: shard %d/%d of %zu frame(s) is empty: nothing to score\n", selection.shard.index,
+                     selection.shard.count, selection.total);
+    } else if (summary.scored == 0) {
+        throw Error("no frame could be scored (" + std::to_string(summary.skipped.size()) + " skipped)");
     }
-    if (per_sequence.size() > 1 || !per_sequence.begin()->first.empty())
-        for (const auto& [seq, c] : per_sequence) print_row(("  " + seq).c_str(), compute_metrics(c));
-    std::printf("  confusion (rows ground truth, columns prediction):\n");
-    std::printf("               pred 0        pred 1\n  gt 0  %12llu  %12llu\n  gt 1  %12llu  %12llu\n",
-                (unsigned long long)total.tn, (unsigned long long)total.fp, (unsigned long long)total.fn,
-                (unsigned long long)total.tp);
-    if (args.has("json")) {
-        std::ostringstream f;
-        f << "{" << metrics_json(m) << ", \"confusion\": " << confusion_json(total) << ", \"frames\": " << frames
-          << ", \"skipped\": " << skipped.size() << ", \"protocol\": \"" << protocol_name(protocol)
-          << "\", \"model\": \"" << (model ? model->architecture : std::string("geometric"))
-          << "\", \"frames_per_second\": " << fps << ", \"sequences\": {";
-        bool first = true;
-        for (const auto& [seq, c] : per_sequence) {
-            f << (first ? "" : ", ") << "\"" << seq << "\": {" << metrics_json(compute_metrics(c))
-              << ", \"confusion\": " << confusion_json(c) << ", \"frames\": " << per_sequence_frames[seq] << "}";
-            first = false;
-        }
-        f << "}, \"skipped_frames\": [";
-        for (size_t i = 0; i < skipped.size(); ++i) f << (i ? ", " : "") << "\"" << skipped[i] << "\"";
-        f << "]}\n";
-        write_file_atomic(args.get("json"), f.str(), "JSON report");
-    }
+    print_eval_table(summary, "eval");
+    if (args.has("json")) write_file_atomic(args.get("json"), eval_report_json(summary).dump(2) + "\n", "JSON report");
     return 0;
 }
 

@@ -120,8 +120,8 @@ const std::vector<Command>& commands() {
           {"quiet", nullptr, "print nothing on success"}},
          run_normals},
         {"infer", "freespace masks and pictures for a frame, a sequence or an ORFD split",
-         "(--data PATH [--split testing] | --image I (--depth D | --lidar L) --calib C) --out DIR\n"
-         "       [--weights W | --model geometric] [--device DEV] [--size 1280x704] [--logits]",
+         "(--data PATH [--split testing] | --frames LIST | --image I (--depth D | --lidar L) --calib C) --out DIR\n"
+         "       [--weights W | --model geometric] [--device DEV] [--size 1280x704] [--logits] [--shard I/N|auto]",
          "Runs the sensor pipeline (LiDAR -> depth -> SNE normals, or from a dense depth PNG) and\n"
          "the checkpoint's network (OFF-Net, SNE-RoadSeg, RoadSeg with depth: the pipeline makes the\n"
          "input it takes) or the geometric baseline, and writes per frame, at the image's resolution:\n"
@@ -141,27 +141,47 @@ const std::vector<Command>& commands() {
               device_flag(),
               {"logits", nullptr, "also write <ts>_logits.npy"},
               {"strict", nullptr, "exit 1 when a frame had to be skipped"}},
-             runner_flags()),
+             cat(selection_flags(), runner_flags())),
          run_infer},
         {"eval", "the paper's five metrics over an ORFD split (published test protocol)",
-         "--data ROOT [--split testing] [--weights W | --model geometric] [--protocol official|full] [--json F]",
+         "(--data ROOT [--split testing] | --frames LIST) [--weights W | --model geometric]\n"
+         "       [--protocol official|full] [--json F] [--shard I/N|auto] [--records F.jsonl | --resume F.jsonl]",
          "Scores every frame of the split exactly as the published test.py (spec section 5): label =\n"
          "blue > 200 of gt_image/<ts>_fillcolor.png, resized to W/4 x H/4 (nearest), label and\n"
          "prediction resized to the original size (nearest), one confusion matrix over the split.\n"
          "--protocol full scores against the full-resolution label instead. Prints accuracy,\n"
          "precision, recall, F-score and IoU beside the model's row of the paper, per-sequence rows, the\n"
          "confusion matrix, frame count and throughput. Frames with a missing or unreadable file are\n"
-         "reported and skipped (--strict makes that fatal).",
-         cat({{"data", "ROOT", "ORFD root or sequence folder", true},
-              {"split", "NAME", "training, validation or testing (default)"},
-              {"weights", "W", "checkpoint of any known model"},
-              {"protocol", "official|full", "scoring protocol (default official: the paper's)"},
-              device_flag(),
-              json_flag(),
-              {"strict", nullptr, "a missing or unreadable frame is an error"},
-              {"masks", "DIR", "also write each frame's pictures (as infer) and class/<ts>.png at h/4 x w/4"}},
+         "reported and skipped (--strict makes that fatal).\n"
+         "Many machines: --shard I/N takes block I (0-based) of N equal blocks of the frames (the same\n"
+         "split on every machine); --shard auto takes I and N from a Slurm array task or a Kubernetes\n"
+         "indexed job. --records F.jsonl appends one line per frame as it is scored (both protocols'\n"
+         "counts, or the skip reason), on disk before the next frame; --resume F.jsonl skips the frames\n"
+         "F holds (it must be the same run: model, weights, size, protocol, split, shard) and appends\n"
+         "to it. offnet merge sums the shards' reports or records.",
+         cat(cat({{"data", "ROOT", "ORFD root or sequence folder"},
+                  {"split", "NAME", "training, validation or testing (default)"},
+                  {"weights", "W", "checkpoint of any known model"},
+                  {"protocol", "official|full", "scoring protocol (default official: the paper's)"},
+                  device_flag(),
+                  json_flag(),
+                  {"strict", nullptr, "a missing or unreadable frame is an error"},
+                  {"masks", "DIR", "also write each frame's pictures (as infer) and class/<ts>.png at h/4 x w/4"},
+                  {"records", "F.jsonl", "append one JSON line per frame as it is scored (a new file)"},
+                  {"resume", "F.jsonl", "skip the frames F records and append to it (created when absent)"}},
+                 selection_flags()),
              runner_flags()),
          run_eval},
+        {"merge",
+         "sum the eval reports or records of a run's shards, print eval's table",
+         "A.json|A.jsonl ... [--json OUT] [--partial]",
+         "Adds up the confusion matrices of `offnet eval --json` reports or `--records` files of the\n"
+         "shards of one run (--shard I/N) and prints the same table as eval. Refuses inputs whose model,\n"
+         "weights digest, size, protocol, split, frame count or options differ (naming the field), a\n"
+         "shard given twice and a frame recorded twice; a missing shard is an error unless --partial.\n"
+         "The merged report has eval's layout and can itself be read by tools that read eval's.",
+         {json_flag(), {"partial", nullptr, "merge even when some shards are missing (marked incomplete)"}},
+         run_merge},
         {"demo", "the whole pipeline on the bundled ORFD frames, with timings and GPU-vs-CPU agreement",
          "[--weights W] [--out DIR] [--device DEV]",
          "Runs depth -> SNE normals -> freespace on the real ORFD frames in data/orfd-examples with\n"

@@ -5,9 +5,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <future>
+#include <set>
 
+#include "offnet/digest.hpp"
 #include "offnet/error.hpp"
 #include "offnet/file_io.hpp"
 #include "offnet/sensor_ref.hpp"
@@ -15,10 +19,138 @@
 namespace offnet::cli {
 namespace fs = std::filesystem;
 
-std::vector<FrameJob> collect_frames(const Args& args, bool need_gt) {
+namespace {
+
+FrameJob job_from_frame(const OrfdFrame& f) {
+    FrameJob j;
+    j.split = f.split;
+    j.sequence = f.sequence;
+    j.missing = f.missing;
+    j.files.name = f.timestamp;
+    j.files.image = f.image;
+    j.files.calib = f.calib;
+    j.files.gt = f.gt;
+    if (fs::exists(f.sparse_depth)) j.files.sparse = f.sparse_depth;
+    if (fs::exists(f.dense_depth))
+        j.files.depth = f.dense_depth;
+    else if (fs::exists(f.lidar))
+        j.files.lidar = f.lidar;
+    else
+        j.missing.push_back(f.dense_depth + " (or " + f.lidar + ")");
+    return j;
+}
+
+// The frames of --frames LIST, in list order.
+std::vector<OrfdFrame> frames_of_list(const std::string& list, unsigned required, std::string& label) {
+    require_input_file(list, "--frames list");
+    std::ifstream in(list);
+    std::vector<OrfdFrame> frames;
+    std::set<std::string> seen;
+    std::string line, keys;
+    for (size_t n = 1; std::getline(in, line); ++n) {
+        if (!line.empty() && line.back() == '\r') line.pop_back();
+        const size_t first = line.find_first_not_of(" \t");
+        if (first == std::string::npos || line[first] == '#') continue;
+        const size_t last = line.find_last_not_of(" \t");
+        const std::string path = line.substr(first, last - first + 1);
+        OrfdFrame f;
+        try {
+            f = orfd_frame_of_file(path, required);
+        } catch (const Error& e) {
+            throw UsageError("--frames " + list + " line " + std::to_string(n) + ": " + e.what());
+        }
+        const std::string key = f.split + "/" + f.sequence + "/" + f.timestamp;
+        // Scoring a frame twice would weigh it twice in the split's confusion matrix.
+        if (!seen.insert(key).second)
+            throw UsageError("--frames " + list + " line " + std::to_string(n) + ": frame " + f.sequence + "/" +
+                             f.timestamp + " is listed twice");
+        keys += key + "\n";
+        frames.push_back(std::move(f));
+    }
+    if (in.bad()) throw Error("--frames " + list + ": read error");
+    if (frames.empty()) throw UsageError("--frames " + list + ": lists no frame (one path per line)");
+    // Named by the frames it holds, not by where they are mounted: shards of one list on machines
+    // that mount the data elsewhere still merge.
+    label = "list " + sha256_hex(keys);
+    return frames;
+}
+
+// A whole decimal number from the environment, or -1 when unset; a UsageError when malformed.
+long env_index(const char* name) {
+    const char* v = std::getenv(name);
+    if (!v) return -1;
+    const std::string s = v;
+    if (s.empty() || s.size() > 9 || s.find_first_not_of("0123456789") != std::string::npos)
+        throw UsageError(std::string("--shard auto: ") + name + "='" + s + "' is not a task index");
+    return std::stol(s);
+}
+
+}  // namespace
+
+std::vector<FlagSpec> selection_flags() {
+    return {{"frames", "LIST", "only the frames of this list (one path to a file of each frame per line)"},
+            {"shard", "I/N|auto",
+             "only shard I (0-based) of N equal blocks of the frames; auto: from the Slurm array task "
+             "or Kubernetes indexed job"},
+            {"shard-count", "N", "with --shard auto in a Kubernetes indexed job: the number of shards"}};
+}
+
+FrameShard shard_option(const Args& args) {
+    if (!args.has("shard")) {
+        if (args.has("shard-count")) throw UsageError("--shard-count goes with --shard auto");
+        return {};
+    }
+    const std::string text = args.get("shard");
+    if (text != "auto") {
+        if (args.has("shard-count")) throw UsageError("--shard-count goes with --shard auto, not --shard I/N");
+        try {
+            return parse_frame_shard(text);
+        } catch (const InvalidArgument& e) {
+            throw UsageError(std::string("--shard ") + e.what());
+        }
+    }
+    const int count_flag = args.has("shard-count") ? args.get_int("shard-count", 1, 1, 1000000) : 0;
+    const long slurm_id = env_index("SLURM_ARRAY_TASK_ID");
+    if (slurm_id >= 0) {
+        const long min = env_index("SLURM_ARRAY_TASK_MIN"), count = env_index("SLURM_ARRAY_TASK_COUNT");
+        if (min < 0 || count < 1)
+            throw UsageError("--shard auto: SLURM_ARRAY_TASK_ID is set but SLURM_ARRAY_TASK_MIN or "
+                             "SLURM_ARRAY_TASK_COUNT is not (an array job sets all three)");
+        const long step = env_index("SLURM_ARRAY_TASK_STEP");
+        // --array=0-9:2 numbers its tasks 0, 2, 4...: ID - MIN would not be a shard index.
+        if (step > 1)
+            throw UsageError("--shard auto: the Slurm array has step " + std::to_string(step) +
+                             "; submit it as --array=0-(N-1) (or 1-N), without a step");
+        if (count_flag && count_flag != count)
+            throw UsageError("--shard-count " + std::to_string(count_flag) +
+                             " differs from SLURM_ARRAY_TASK_COUNT=" + std::to_string(count));
+        const long index = slurm_id - min;
+        if (index < 0 || index >= count)
+            throw UsageError("--shard auto: SLURM_ARRAY_TASK_ID=" + std::to_string(slurm_id) + " - MIN " +
+                             std::to_string(min) + " is not in 0.." + std::to_string(count - 1) +
+                             " (an array with gaps, e.g. --array=0,2,5, cannot be shards)");
+        return {static_cast<int>(index), static_cast<int>(count)};
+    }
+    const long k8s = env_index("JOB_COMPLETION_INDEX");
+    if (k8s >= 0) {
+        if (!count_flag)
+            throw UsageError("--shard auto in a Kubernetes indexed job needs --shard-count N (the job's completions)");
+        if (k8s >= count_flag)
+            throw UsageError("--shard auto: JOB_COMPLETION_INDEX=" + std::to_string(k8s) +
+                             " is not below --shard-count " + std::to_string(count_flag));
+        return {static_cast<int>(k8s), count_flag};
+    }
+    throw UsageError("--shard auto: not in a Slurm array job (SLURM_ARRAY_TASK_ID is unset) nor a Kubernetes "
+                     "indexed job (JOB_COMPLETION_INDEX is unset); give --shard I/N");
+}
+
+std::vector<FrameJob> collect_frames(const Args& args, bool need_gt, FrameSelection* selection) {
+    FrameSelection sel;
+    sel.shard = shard_option(args);
     std::vector<FrameJob> jobs;
+    const int sources = int(args.has("image")) + int(args.has("data")) + int(args.has("frames"));
+    if (sources > 1) throw UsageError("give one of --data, --frames and --image/--depth|--lidar/--calib");
     if (args.has("image")) {
-        if (args.has("data")) throw UsageError("give either --data or --image/--depth/--lidar/--calib, not both");
         if (!args.has("calib")) throw UsageError("--image needs --calib");
         if (args.has("depth") == args.has("lidar"))
             throw UsageError("--image needs exactly one of --depth and --lidar");
@@ -34,31 +166,31 @@ std::vector<FrameJob> collect_frames(const Args& args, bool need_gt) {
             if (!p->empty() && !fs::exists(*p)) j.missing.push_back(*p);
         if (need_gt && (j.files.gt.empty() || !fs::exists(j.files.gt)))
             j.missing.push_back(j.files.gt.empty() ? "(no --gt given)" : j.files.gt);
+        sel.split = "frame " + j.files.name;
+        sel.data = j.files.image;
         jobs.push_back(j);
-        return jobs;
+    } else {
+        const unsigned required = kOrfdImage | kOrfdCalib | (need_gt ? kOrfdGt : 0u);
+        std::vector<OrfdFrame> frames;
+        if (args.has("frames")) {
+            sel.data = args.get("frames");
+            frames = frames_of_list(sel.data, required, sel.split);
+        } else {
+            if (!args.has("data"))
+                throw UsageError("give --data PATH (ORFD root or sequence folder), --frames LIST or --image/--calib");
+            const std::string split = args.get("split", "testing");
+            if (split != "training" && split != "validation" && split != "testing")
+                throw UsageError("--split " + split + ": expected training, validation or testing");
+            sel.data = args.get("data");
+            frames = list_orfd_frames(sel.data, split, required);
+            sel.split = frames.front().split.empty() ? "sequence " + frames.front().sequence : split;
+        }
+        for (const auto& f : frames) jobs.push_back(job_from_frame(f));
     }
-    if (!args.has("data")) throw UsageError("give --data PATH (ORFD root or sequence folder) or --image/--calib");
-    const std::string split = args.get("split", "testing");
-    if (split != "training" && split != "validation" && split != "testing")
-        throw UsageError("--split " + split + ": expected training, validation or testing");
-    unsigned required = kOrfdImage | kOrfdCalib | (need_gt ? kOrfdGt : 0u);
-    for (const auto& f : list_orfd_frames(args.get("data"), args.get("split", "testing"), required)) {
-        FrameJob j;
-        j.sequence = f.sequence;
-        j.missing = f.missing;
-        j.files.name = f.timestamp;
-        j.files.image = f.image;
-        j.files.calib = f.calib;
-        j.files.gt = f.gt;
-        if (fs::exists(f.sparse_depth)) j.files.sparse = f.sparse_depth;
-        if (fs::exists(f.dense_depth))
-            j.files.depth = f.dense_depth;
-        else if (fs::exists(f.lidar))
-            j.files.lidar = f.lidar;
-        else
-            j.missing.push_back(f.dense_depth + " (or " + f.lidar + ")");
-        jobs.push_back(j);
-    }
+    sel.total = jobs.size();
+    const auto [begin, end] = shard_range(jobs.size(), sel.shard);
+    jobs = std::vector<FrameJob>(jobs.begin() + static_cast<long>(begin), jobs.begin() + static_cast<long>(end));
+    if (selection) *selection = sel;
     return jobs;
 }
 
@@ -200,7 +332,7 @@ static double now_s() {
 }
 
 Progress::Progress(size_t total, const char* what)
-    : total_(total), what_(what), tty_(isatty(STDOUT_FILENO)), start_(now_s()) {}
+    : total_(total), what_(what), tty_(isatty(STDERR_FILENO)), start_(now_s()) {}
 
 double Progress::elapsed_s() const { return now_s() - start_; }
 
@@ -210,16 +342,17 @@ void Progress::step(const std::string& name) {
     const double eta = (total_ - done_) / std::max(fps, 1e-9);
     if (tty_) {
         const int width = 30, filled = static_cast<int>(width * done_ / std::max<size_t>(total_, 1));
-        std::printf("\r%s [%s%s] %zu/%zu %.2f frames/s ETA %.0fs  ", what_, std::string(filled, '#').c_str(),
-                    std::string(width - filled, ' ').c_str(), done_, total_, fps, eta);
+        std::fprintf(stderr, "\r%s [%s%s] %zu/%zu %.2f frames/s ETA %.0fs  ", what_, std::string(filled, '#').c_str(),
+                     std::string(width - filled, ' ').c_str(), done_, total_, fps, eta);
     } else {
-        std::printf("%s %zu/%zu %s (%.2f frames/s, ETA %.0f s)\n", what_, done_, total_, name.c_str(), fps, eta);
+        std::fprintf(stderr, "%s %zu/%zu %s (%.2f frames/s, ETA %.0f s)\n", what_, done_, total_, name.c_str(), fps,
+                     eta);
     }
-    std::fflush(stdout);
+    std::fflush(stderr);
 }
 
 void Progress::finish() {
-    if (tty_) std::printf("\n");
+    if (tty_) std::fprintf(stderr, "\n");
 }
 
 }  // namespace offnet::cli

@@ -12,13 +12,33 @@ namespace offnet::cli {
 
 struct FrameJob {
     FrameFiles files;
+    std::string split;  // "" for a sequence folder or a single frame
     std::string sequence;
     std::vector<std::string> missing;  // required files that do not exist (frame is skipped)
 };
 
-// One frame from --image/--depth|--lidar/--calib, or every frame under --data PATH (an ORFD root
-// with --split, or a sequence folder). `need_gt` adds the ground truth to the required files.
-std::vector<FrameJob> collect_frames(const Args& args, bool need_gt);
+// Which frames a run takes: its shard of the split or list, and what to call that split in a
+// report (compared before runs are merged).
+struct FrameSelection {
+    FrameShard shard;
+    size_t total = 0;   // frames of the split or list before sharding
+    std::string split;  // "testing", "sequence <name>", "list <sha256 of its frames>", "frame <name>"
+    std::string data;   // --data, --frames or --image as given
+};
+
+// One frame from --image/--depth|--lidar/--calib, or the frames under --data PATH (an ORFD root
+// with --split, or a sequence folder), or those of --frames LIST (a text file, one path to any
+// file of a frame per line, e.g. ROOT/testing/seq/image_data/<ts>.png; relative to the current
+// folder; blank lines and # comments ignored). Then only shard --shard I/N of them (or --shard
+// auto: the Slurm array task or Kubernetes indexed job, see shard_option). `need_gt` adds the
+// ground truth to the required files.
+std::vector<FrameJob> collect_frames(const Args& args, bool need_gt, FrameSelection* selection = nullptr);
+
+// --shard I/N | auto [--shard-count N]; {0, 1} without --shard. auto: I = SLURM_ARRAY_TASK_ID -
+// SLURM_ARRAY_TASK_MIN of N = SLURM_ARRAY_TASK_COUNT, or I = JOB_COMPLETION_INDEX of
+// N = --shard-count; outside both a UsageError.
+FrameShard shard_option(const Args& args);
+std::vector<FlagSpec> selection_flags();  // --frames --shard --shard-count
 
 // RunnerOptions from --model, --format, --size and the geometric thresholds.
 RunnerOptions runner_options(const Args& args);

@@ -22,6 +22,10 @@ int main(int argc, char** argv) {
         print_main_help(stdout);
         return argc < 2 ? 2 : 0;
     }
+    if (!std::strcmp(argv[1], "--version") || !std::strcmp(argv[1], "version")) {
+        std::printf("offnet %s (git %s)\n", OFFNET_VERSION, OFFNET_GIT_REVISION);
+        return 0;
+    }
     const Command* cmd = find_command(argv[1]);
     if (!cmd) {
         std::fprintf(stderr, "offnet: unknown subcommand '%s'\n\n", argv[1]);
@@ -60,7 +64,9 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "offnet %s: %s\n", cmd->name, e.what());
         return 2;
     } catch (const offnet::Interrupted& e) {
-        std::fprintf(stderr, "offnet %s: %s; no partial output was left\n", cmd->name, e.what());
+        std::fprintf(
+            stderr, "offnet %s: %s; every file written is whole (no partial output is left; records so far are kept)\n",
+            cmd->name, e.what());
         return 128 + e.signal();
     } catch (const offnet::Error& e) {
         std::fprintf(stderr, "offnet %s: error: %s\n", cmd->name, e.what());

@@ -9,6 +9,8 @@ PACKAGES=(
   clang-14 libclang-rt-14-dev  # libFuzzer + sanitizers for scripts/fuzz.sh
   clang-format-14 clang-tidy-14  # scripts/lint.sh
   python3 python3-numpy python3-torch python3-scipy python3-opencv
+  nlohmann-json3-dev  # JSON reports and records
+  parallel slurm-wlm munge  # tests/cluster: the GNU parallel recipe and a one-node Slurm cluster
 )
 missing=()
 for p in "${PACKAGES[@]}"; do

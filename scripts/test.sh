@@ -20,12 +20,23 @@ export OFFNET_REQUIRE_GOLDEN=1
 export VK_ICD_FILENAMES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json
 for width in 128 256 512; do
   echo "=== test suite (fast) on lavapipe, LP_NATIVE_VECTOR_WIDTH=$width"
-  LP_NATIVE_VECTOR_WIDTH=$width ctest --test-dir build -L fast --output-on-failure -j1
+  # The sharding tests check the CLI's bookkeeping (shards, records, merge), not the kernels: once.
+  skip=(); [ "$width" = 256 ] || skip=(-E '^Sharding\.')
+  LP_NATIVE_VECTOR_WIDTH=$width ctest --test-dir build -L fast --output-on-failure -j1 "${skip[@]}"
 done
 # Hundreds of crafted bad inputs through the CLI under a memory cap (tests/hostile/): once, not per
 # width (the parsers and checks do not depend on it).
 echo "=== hostile inputs (tests/hostile), LP_NATIVE_VECTOR_WIDTH=256"
 LP_NATIVE_VECTOR_WIDTH=256 ctest --test-dir build -L hostile --output-on-failure -j1
+# Many machines: the README's GNU parallel recipe as written (a login file holding ":", this
+# machine) and the sbatch scripts on a one-node Slurm cluster started here (slurmctld + slurmd on
+# localhost); each checks that the merged metrics equal one unsharded run's.
+echo "=== many machines (tests/cluster): GNU parallel and a one-node Slurm cluster"
+rm -rf build/cluster-synthetic
+/usr/bin/python3 scripts/make_synthetic_orfd.py --out build/cluster-synthetic --width 320 --height 180 \
+  --splits testing --sequences 2 --frames 3 --seed 3 >/dev/null
+LP_NATIVE_VECTOR_WIDTH=256 tests/cluster/test_parallel.sh build/offnet build/cluster-synthetic
+LP_NATIVE_VECTOR_WIDTH=256 tests/cluster/test_slurm.sh build/offnet build/cluster-synthetic
 if [ "${OFFNET_SKIP_FULL:-0}" != "1" ]; then
   # The CPU reference does not depend on the vector width: CPU + GPU at 256, GPU at 128 and 512.
   echo "=== full-size parity (OFF-Net b2, SNE-RoadSeg, FuseNet at 1280x704), LP_NATIVE_VECTOR_WIDTH=256"

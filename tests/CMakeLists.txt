@@ -8,7 +8,8 @@ include(GoogleTest)
 add_library(offnet_test_support STATIC support/test_main.cpp support/golden.cpp support/network_parity.cpp support/model_parity.cpp)
 # Tests exercise internal ops and classes: they link the layers' objects (offnet_internal), not the
 # shared library, whose internals are hidden. (tests/consumer builds against the installed library.)
-target_link_libraries(offnet_test_support PUBLIC offnet_internal GTest::gtest Vulkan::Vulkan Eigen3::Eigen)
+target_link_libraries(offnet_test_support PUBLIC offnet_internal GTest::gtest Vulkan::Vulkan Eigen3::Eigen
+  nlohmann_json::nlohmann_json)
 target_include_directories(offnet_test_support PUBLIC ${CMAKE_SOURCE_DIR}/tests)
 target_compile_definitions(offnet_test_support PUBLIC
   OFFNET_SOURCE_DIR="${CMAKE_SOURCE_DIR}" OFFNET_BINARY_DIR="${CMAKE_BINARY_DIR}"

@@ -5,7 +5,9 @@
 // sparse_depth/<ts>.png, lidar_data/<ts>.bin, calib/<ts>.txt, gt_image/<ts>_fillcolor.png.
 // PATH may also be one sequence folder (it has at least one of those sub-folders).
 #pragma once
+#include <cstddef>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "offnet/export.hpp"
@@ -46,6 +48,27 @@ struct OrfdFrame {
 // sequence folder; a split name other than the three; a split with no sequence or no frame.
 std::vector<OrfdFrame> list_orfd_frames(const std::string& path, const std::string& split,
                                         unsigned required = kOrfdEvalParts);
+
+// The frame that a path to one of its files names: <sequence folder>/<part folder>/<ts><suffix>,
+// e.g. ROOT/testing/seq1/image_data/1623721491895.png or .../gt_image/<ts>_fillcolor.png (the
+// lines of `--frames LIST`). The split is the name of the sequence folder's parent when that is
+// training, validation or testing, else "". Errors (naming the path): the file's folder is not one
+// of the six part folders, or its name does not end as that folder's files do.
+OrfdFrame orfd_frame_of_file(const std::string& path, unsigned required = kOrfdEvalParts);
+
+// A deterministic part of a frame list, the same on every machine: shard `index` (0-based) of
+// `count` is the contiguous block [floor(index T / count), floor((index + 1) T / count)) of the T
+// frames in list order. Blocks are balanced by count (their sizes differ by at most one), cover
+// every frame exactly once, and keep a sequence's frames together (sequence pipelining and
+// cache locality). A shard may be empty when count > T.
+struct FrameShard {
+    int index = 0;
+    int count = 1;
+};
+// "I/N" with 0 <= I < N <= 1000000; InvalidArgument naming the text and that form otherwise.
+FrameShard parse_frame_shard(const std::string& text);
+// [begin, end) of shard `shard` of `total` frames. InvalidArgument for an index out of range.
+std::pair<size_t, size_t> shard_range(size_t total, const FrameShard& shard);
 
 // The frames with a missing part.
 std::vector<OrfdFrame> incomplete_frames(const std::vector<OrfdFrame>& frames);

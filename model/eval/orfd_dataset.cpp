@@ -1,6 +1,7 @@
 // ORFD folder walker: split -> sequences -> frames (timestamps), with each frame's file paths and
 // the required ones that are missing.
 #include <algorithm>
+#include <cstdint>
 #include <filesystem>
 #include <map>
 #include <system_error>
@@ -135,6 +136,59 @@ std::vector<OrfdFrame> list_orfd_frames(const std::string& path, const std::stri
     require(!frames.empty(), "ORFD split " + split_dir.string() + ": " + std::to_string(sequences) +
                                  " sequence folder(s) but no frames");
     return frames;
+}
+
+OrfdFrame orfd_frame_of_file(const std::string& path, const unsigned required) {
+    const fs::path file(path);
+    const std::string folder = file.parent_path().filename().string();
+    const std::string name = file.filename().string();
+    const PartLayout* part = nullptr;
+    for (const auto& p : kParts)
+        if (folder == p.folder) part = &p;
+    if (!part) {
+        std::string folders;
+        for (const auto& p : kParts) folders += std::string(folders.empty() ? "" : ", ") + p.folder;
+        throw InvalidArgument("frame " + path + ": expected a file in one of a sequence's folders (" + folders +
+                              "), found it in '" + folder + "'");
+    }
+    const std::string suffix = part->suffix;
+    if (name.size() <= suffix.size() || name.compare(name.size() - suffix.size(), suffix.size(), suffix) != 0)
+        throw InvalidArgument("frame " + path + ": a file of " + folder + "/ is named <timestamp>" + suffix);
+    const fs::path seq = file.parent_path().parent_path();
+    const std::string parent = seq.parent_path().filename().string();
+    const bool in_split = std::find(std::begin(kSplits), std::end(kSplits), parent) != std::end(kSplits);
+    OrfdFrame f;
+    f.split = in_split ? parent : "";
+    f.sequence = seq.filename().string();
+    f.timestamp = name.substr(0, name.size() - suffix.size());
+    std::string* slots[] = {&f.image, &f.dense_depth, &f.sparse_depth, &f.lidar, &f.calib, &f.gt};
+    for (size_t i = 0; i < std::size(kParts); ++i) {
+        *slots[i] = (seq / kParts[i].folder / (f.timestamp + kParts[i].suffix)).string();
+        if ((required & kParts[i].part) && !is_file(*slots[i])) f.missing.push_back(*slots[i]);
+    }
+    return f;
+}
+
+FrameShard parse_frame_shard(const std::string& text) {
+    const auto bad = [&] {
+        return InvalidArgument("shard '" + text + "': expected I/N, the 0-based index I of N shards (0 <= I < N)");
+    };
+    const size_t slash = text.find('/');
+    if (slash == std::string::npos || slash == 0 || slash + 1 == text.size()) throw bad();
+    const std::string a = text.substr(0, slash), b = text.substr(slash + 1);
+    if (!all_digits(a) || !all_digits(b) || a.size() > 7 || b.size() > 7) throw bad();
+    FrameShard s{std::stoi(a), std::stoi(b)};
+    if (s.count < 1 || s.count > 1000000 || s.index >= s.count) throw bad();
+    return s;
+}
+
+std::pair<size_t, size_t> shard_range(const size_t total, const FrameShard& shard) {
+    if (shard.count < 1 || shard.index < 0 || shard.index >= shard.count)
+        throw InvalidArgument("shard " + std::to_string(shard.index) + "/" + std::to_string(shard.count) +
+                              ": expected 0 <= index < count");
+    // 128-bit-safe for any realistic T: total * count stays far below 2^64.
+    const auto edge = [&](uint64_t i) { return static_cast<size_t>(uint64_t(total) * i / uint64_t(shard.count)); };
+    return {edge(shard.index), edge(shard.index + 1)};
 }
 
 std::vector<OrfdFrame> incomplete_frames(const std::vector<OrfdFrame>& frames) {

@@ -24,7 +24,7 @@ OUT_DIR/cases.json lists the cases; tests/hostile/run_cases.py runs them. Each c
   fsize_limit        optional: RLIMIT_FSIZE in bytes (a full disk for every output file)
   stdout_to          optional: a path stdout is redirected to (e.g. /dev/full)
   signal             optional: {"name": "SIGINT", "trigger": ...}: sent when a file appears under
-                     "file_under", stdout matches "stdout", or "delay" s after the tool installed a
+                     "file_under", stdout or stderr matches "output", or "delay" s after the tool installed a
                      handler for it ("caught": at most N s of waiting for that)
   cleanup            optional: paths outside the scratch folder a faulty run may create (removed
                      after the checks; only names containing "offnet_hostile")
@@ -1471,6 +1471,118 @@ def build(s, use_torch):
                                                    [], ["{scratch}/out"]), ["a_directory.pth"],
          "a directory as --weights of infer", regex=[r"(?i)is a directory"])
 
+    # ========================= eval reports and records (merge, --resume) =====================
+    # A hand-written report and records file in the tool's schemas (the controls show they are
+    # accepted), then each broken in one way: merge and --resume must refuse them naming the file.
+    ident = {"model": "geometric", "weights_sha256": None, "size": [160, 96], "protocol": "official",
+             "split": "testing", "frames_total": 2, "options": {"format": "orfd"}}
+
+    def report(**over):
+        r = {"schema": "offnet-eval/2", "model": "geometric", "model_name": "geometric baseline",
+             "protocol": "official", "identity": ident, "shards": [{"index": 0, "count": 1}], "complete": True,
+             "missing_shards": [], "confusion": [[10, 2], [1, 7]], "frames": 2, "skipped": 0, "frames_scored_now": 2,
+             "seconds": 1.0, "sequences": {"s": {"confusion": [[10, 2], [1, 7]], "frames": 2}},
+             "skipped_frames": [], "paper_row": None, "device": "cpu", "info": {}}
+        r.update(over)
+        return json.dumps(r)
+
+    header = json.dumps({"record": "run", "schema": "offnet-records/1", "identity": ident,
+                         "shard": {"index": 0, "count": 1}, "model_name": "geometric baseline", "paper_row": None,
+                         "device": "cpu", "info": {}})
+
+    def frame_line(name, counts=None, **over):
+        r = {"record": "frame", "sequence": "s", "frame": name, "official": counts or [[5, 1], [0, 4]],
+             "full": counts or [[5, 1], [0, 4]]}
+        r.update(over)
+        return json.dumps(r)
+
+    def merge_case(id, rel, data, note, names=None, regex=(), exit=(1,)):
+        path = s.file("merge/" + rel, data)
+        out = "{scratch}/merged.json"
+        s.add("merge." + id, "merge", ["{bin}", "merge", path, "--json", out], expect_exit=list(exit),
+              stderr_has=[base(rel)] if names is None else names, stderr_regex=list(regex), absent=[out], note=note)
+
+    good_report = s.file("merge/good.json", report())
+    good_records = s.file("merge/good.jsonl", header + "\n" + frame_line("1") + "\n" + frame_line("2") + "\n")
+    s.add("control.merge_report", ctl, ["{bin}", "merge", good_report, "--json", "{scratch}/m.json"], expect_exit=[0],
+          expect_files=["{scratch}/m.json"], note="base of the merge report cases")
+    s.add("control.merge_records", ctl, ["{bin}", "merge", good_records, "--json", "{scratch}/m.json"],
+          expect_exit=[0], expect_files=["{scratch}/m.json"], note="base of the records cases")
+    merge_case("report_garbage", "garbage.json", bytes(range(256)) * 4, "binary bytes")
+    merge_case("report_empty", "empty.json", b"", "an empty file")
+    merge_case("report_truncated", "truncated.json", report()[:100], "cut short")
+    merge_case("report_deep", "deep.json", "[" * 200000 + "]" * 200000, "nested 200,000 deep",
+               regex=[r"(?i)deeper|nest"])
+    merge_case("report_not_object", "array.json", "[1, 2, 3]", "a JSON array")
+    merge_case("report_schema", "schema.json", report(schema="offnet-eval/99"), "a future schema",
+               regex=[r"schema"])
+    merge_case("report_negative", "negative.json", report(confusion=[[-1, 2], [1, 7]]), "a negative count",
+               regex=[r"confusion"])
+    merge_case("report_float", "float.json", report(confusion=[[1.5, 2], [1, 7]]), "a fractional count",
+               regex=[r"confusion"])
+    merge_case("report_huge", "huge.json", report(confusion=[[18446744073709551615, 2], [1, 7]]),
+               "a count that would overflow the sum", regex=[r"confusion"])
+    merge_case("report_shape", "shape.json", report(confusion=[[1, 2, 3], [1, 7]]), "a 2x3 matrix",
+               regex=[r"confusion"])
+    merge_case("report_sum", "sum.json", report(confusion=[[11, 2], [1, 7]]),
+               "sequences that do not add up to the total", regex=[r"add up"])
+    merge_case("report_missing_field", "nofield.json", report(identity={"model": "geometric"}),
+               "an identity without its fields", regex=[r"weights_sha256"])
+    merge_case("report_shard_index", "shardidx.json", report(shards=[{"index": 5, "count": 3}]), "shard 5 of 3",
+               regex=[r"shard"])
+    merge_case("report_incomplete", "incomplete.json", report(complete=False), "an incomplete merge",
+               regex=[r"incomplete"])
+    merge_case("report_wrong_type", "type.json", report(frames="two"), "frames as a string", regex=[r"frames"])
+    merge_case("records_middle_garbage", "mid.jsonl", header + "\n{oops\n" + frame_line("1") + "\n",
+               "an unparsable line in the middle", regex=[r"line 2"])
+    merge_case("records_no_header", "nohead.jsonl", frame_line("1") + "\n", "a frame before any header",
+               regex=[r"header"])
+    merge_case("records_empty", "empty.jsonl", b"", "no header at all", regex=[r"header"])
+    merge_case("records_twice", "twice.jsonl", header + "\n" + frame_line("1") + "\n" + frame_line("1") + "\n",
+               "a frame recorded twice", regex=[r"twice"])
+    merge_case("records_kind", "kind.jsonl", header + "\n" + json.dumps({"record": "other"}) + "\n",
+               "an unknown record kind", regex=[r"record kind"])
+    merge_case("records_counts", "counts.jsonl", header + "\n" + frame_line("1", counts=[[1, -2], [0, 4]]) + "\n",
+               "a negative count in a frame", regex=[r"line 2"])
+    merge_case("records_deep", "deep.jsonl", header + "\n" + "[" * 100000 + "\n", "a line nested 100,000 deep",
+               regex=[r"line 2"])
+    merge_case("records_skip_empty", "skip.jsonl", header + "\n" + json.dumps(
+        {"record": "frame", "sequence": "s", "frame": "1", "skipped": ""}) + "\n", "an empty skip reason",
+               regex=[r"skip"])
+    merge_case("records_header_differs", "differs.jsonl",
+               header + "\n" + header.replace('"size": [160, 96]', '"size": [320, 96]') + "\n",
+               "two headers of different runs", regex=[r"differ in size"])
+    merge_case("not_json_suffix", "report.txt", report(), "neither .json nor .jsonl", exit=(2,))
+    s.add("merge.two_unsharded", "merge", ["{bin}", "merge", good_report, good_report], expect_exit=[1],
+          stderr_regex=[r"shard 0/1 is in both"], note="the same report twice")
+    s.add("merge.missing_file", "merge", ["{bin}", "merge", "{cases}/merge/absent.json"], expect_exit=[1],
+          stderr_has=["absent.json"], note="no such file")
+    s.add("merge.no_inputs", "merge", ["{bin}", "merge"], expect_exit=[2], stderr_has=["merge"], note="nothing to merge")
+    # --resume of a broken records file: refused before any frame, naming it.
+    for id, rel in (("resume_garbage", "merge/mid.jsonl"), ("resume_other_run", "merge/differs.jsonl")):
+        argv, ab, em = eval_data(DS_GOOD, ["--resume", "{cases}/" + rel])
+        s.add("merge." + id, "merge", argv, expect_exit=[1], stderr_has=[base(rel)], absent=ab, empty=em,
+              note="eval --resume " + rel)
+    # Sharding and frame-list flags.
+    for id, extra, name in (("shard_out_of_range", ["--shard", "3/3"], "--shard"),
+                            ("shard_malformed", ["--shard", "one/two"], "--shard"),
+                            ("shard_zero", ["--shard", "0/0"], "--shard"),
+                            ("shard_count_without_auto", ["--shard-count", "3"], "--shard-count"),
+                            ("records_and_resume", ["--records", "{scratch}/a.jsonl", "--resume", "{scratch}/b.jsonl"],
+                             "--resume"),
+                            ("records_missing_folder", ["--records", "{scratch}/no/such/r.jsonl"], "--records")):
+        argv, ab, em = eval_data(DS_GOOD, extra)
+        s.add("flags." + id, "flags", argv, expect_exit=[2], stderr_has=[name], absent=ab, empty=em, note=str(extra))
+    argv = ["{bin}", "eval", "--model", "geometric", "--size", NET, "--shard", "auto", "--data", DS_GOOD]
+    s.add("flags.shard_auto_outside", "flags", argv, expect_exit=[2], stderr_has=["SLURM_ARRAY_TASK_ID"],
+          env={"SLURM_ARRAY_TASK_ID": None, "JOB_COMPLETION_INDEX": None}, note="--shard auto outside Slurm and k8s")
+    s.add("flags.frames_missing", "flags", ["{bin}", "eval", "--model", "geometric", "--size", NET, "--frames",
+                                            "{cases}/merge/no_list.txt"], expect_exit=[1], stderr_has=["no_list.txt"],
+          note="--frames names no file")
+    s.add("flags.frames_garbage", "flags", ["{bin}", "eval", "--model", "geometric", "--size", NET, "--frames",
+                                            s.file("merge/list_garbage.txt", bytes(range(1, 256)) * 8)],
+          expect_exit=[2], stderr_has=["list_garbage.txt"], note="--frames of binary bytes")
+
     # ========================= signals ======================================================
     sig_ds = s.out / "ds_signal"
     seq = sig_ds / "testing" / "seq0"
@@ -1494,12 +1606,12 @@ def build(s, use_torch):
         ("infer_sigint_first_file", sig_infer, "SIGINT", {"file_under": "{scratch}/out"},
          "SIGINT as soon as the first output file appears (while a picture of 1280x720 frames is written)"),
         ("infer_sigterm_first_file", sig_infer, "SIGTERM", {"file_under": "{scratch}/out"}, "the same with SIGTERM"),
-        ("infer_sigint_after_frame", sig_infer, "SIGINT", {"stdout": r"infer 2/6"}, "SIGINT after the second frame"),
+        ("infer_sigint_after_frame", sig_infer, "SIGINT", {"output": r"infer 2/6"}, "SIGINT after the second frame"),
         ("infer_sigint_early", sig_infer, "SIGINT", {"caught": 10, "delay": 0.05},
          "SIGINT 50 ms after the handler is installed (start-up, before the first frame)"),
         ("eval_sigint_first_file", sig_eval, "SIGINT", {"file_under": "{scratch}/masks"},
          "eval --masks --json: SIGINT at the first mask file"),
-        ("eval_sigterm_after_frame", sig_eval, "SIGTERM", {"stdout": r"eval 3/6"}, "eval: SIGTERM after frame 3"),
+        ("eval_sigterm_after_frame", sig_eval, "SIGTERM", {"output": r"eval 3/6"}, "eval: SIGTERM after frame 3"),
         ("convert_sigint_while_writing", convert(B1ST)[0], "SIGINT", {"file_under": "{scratch}"},
          "convert: SIGINT as soon as the 57 MB output (or its temporary) appears (own case)"),
         ("net_sigterm_while_loading", net(B1ST, RGB, SN, device=None)[0], "SIGTERM", {"caught": 10, "delay": 0.3},

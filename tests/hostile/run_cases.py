@@ -272,10 +272,10 @@ def run_process(argv, env, timeout, cap_bytes, kill_on_cap, as_limit, fsize_limi
         chunks = []
         for chunk in iter(lambda: stream.read1(65536) if hasattr(stream, "read1") else stream.read(65536), b""):
             chunks.append(chunk)
-            if key == "stdout":
-                with out_event:
-                    out_lines.append(chunk)
-                    out_event.notify_all()
+            # Triggers watch both streams: progress lines go to stderr, results to stdout.
+            with out_event:
+                out_lines.append(chunk)
+                out_event.notify_all()
             if sum(len(c) for c in chunks) > 4 * MB:  # keep the last part only
                 chunks = [b"".join(chunks)[-2 * MB:]]
         res[key] = b"".join(chunks)
@@ -323,8 +323,8 @@ def run_process(argv, env, timeout, cap_bytes, kill_on_cap, as_limit, fsize_limi
                 if os.path.isdir(folder) and files_under(folder):
                     break
                 time.sleep(0.001)
-        elif "stdout" in trig:
-            rx = re.compile(trig["stdout"].encode())
+        elif "output" in trig:
+            rx = re.compile(trig["output"].encode())
             with out_event:
                 while not done.is_set() and not rx.search(b"".join(out_lines)):
                     out_event.wait(0.05)
@@ -370,7 +370,10 @@ def run_case(case, opts):
     argv = [subst.text(a) for a in case["argv"]]
     env = dict(os.environ)
     for k, v in case.get("env", {}).items():
-        env[k] = subst.text(v)
+        if v is None:  # null: unset it (a case that must run outside some environment)
+            env.pop(k, None)
+        else:
+            env[k] = subst.text(v)
     inp = input_bytes(argv)
     cap = case.get("rss_cap_mb")
     cap_bytes = int(cap * MB) if cap else max(512 * MB, 50 * inp)
