@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <sstream>
 
 #include "app_common.hpp"
@@ -16,6 +17,7 @@
 #include "offnet/kernel_benchmarks.hpp"
 #include "offnet/network.hpp"
 #include "offnet/sensor_io.hpp"
+#include "report_json.hpp"
 
 namespace offnet::cli {
 namespace {
@@ -175,11 +177,16 @@ int run_bench(const Args& args) {
             "%dx%d)\n  from dense depth:      %10.1f ms median\n  from a %zu-point LiDAR scan: %.1f ms median\n",
             engine.device().name.c_str(), rounds, w, h, t.dense_ms, t.points, t.lidar_ms);
         if (args.has("json")) {
-            std::ostringstream f;
-            f << "{\"device\": \"" << engine.device().name << "\", \"rounds\": " << rounds << ", \"width\": " << w
-              << ", \"height\": " << h << ", \"sensor_dense_ms\": " << t.dense_ms
-              << ", \"sensor_lidar_ms\": " << t.lidar_ms << ", \"sensor_points\": " << t.points << "}\n";
-            write_file_atomic(args.get("json"), f.str(), "JSON report");
+            Json report = report_base("offnet-bench-sensor/1");
+            report["device"] = device_json(engine.device());
+            report["rounds"] = rounds;
+            report["width"] = w;
+            report["height"] = h;
+            report["units"] = {{"*_ms", "milliseconds, median of the rounds"}};
+            report["sensor_dense_ms"] = t.dense_ms;
+            report["sensor_lidar_ms"] = t.lidar_ms;
+            report["sensor_points"] = t.points;
+            write_json_report(args.get("json"), report);
         }
         return 0;
     }
@@ -198,6 +205,7 @@ int run_bench(const Args& args) {
     double gemm_gflops = 0, gemm_ms = 0;
     std::map<std::string, std::vector<double>> per_stage;
     std::string device;
+    std::optional<DeviceInfo> device_info;
     uint64_t peak = 0;
     SensorTimes sensor;
     if (wants_cpu(args)) {
@@ -213,6 +221,7 @@ int run_bench(const Args& args) {
     } else {
         Engine engine(device_options(args));
         device = engine.device().name;
+        device_info = engine.device();
         GpuNetworkOptions net_options;
         net_options.profile = args.has("profile");
         net_options.fp16_storage = args.has("fp16-storage");
@@ -244,6 +253,7 @@ int run_bench(const Args& args) {
     const double med = median(totals);
     std::printf("offnet bench: %s at %dx%d on %s, %d round(s) after a warm-up%s\n", info.name.c_str(), w, h,
                 device.c_str(), rounds, args.has("fp16-storage") ? ", fp16 storage" : "");
+    std::printf("  CPU:                 %s\n", cpu_model().empty() ? "(unknown)" : cpu_model().c_str());
     std::printf("  parameters:          %lld\n", static_cast<long long>(params));
     if (peak) std::printf("  device memory:       %.1f MiB (weights + activations)\n", peak / 1048576.0);
     if (!per_stage.empty())
@@ -305,25 +315,34 @@ int run_bench(const Args& args) {
             std::printf("  PyTorch baseline failed (is /usr/bin/python3 with torch installed?)\n");
     }
     if (args.has("json")) {
-        std::ostringstream f;
-        const std::string variant = info.kind == ModelKind::OffNet ? info.architecture.substr(7) : info.architecture;
-        f << "{\"model\": \"" << info.architecture << "\", \"variant\": \"" << variant << "\", \"width\": " << w
-          << ", \"height\": " << h << ", \"device\": \"" << device << "\", \"rounds\": " << rounds
-          << ", \"fp16_storage\": " << (args.has("fp16-storage") ? "true" : "false") << ", \"median_ms\": " << med
-          << ", \"fps\": " << 1000.0 / med << ", \"sensor_dense_ms\": " << sensor.dense_ms
-          << ", \"sensor_lidar_ms\": " << sensor.lidar_ms << ", \"params\": " << params
-          << ", \"gflop_per_frame\": " << total_flops / 1e9 << ", \"peak_device_bytes\": " << peak
-          << ", \"stages_ms\": {";
-        bool first = true;
-        for (auto& [stage, v] : per_stage) {
-            f << (first ? "" : ", ") << "\"" << stage << "\": " << median(v);
-            first = false;
-        }
-        f << "}";
-        if (torch_ms > 0)
-            f << ", \"torch_median_ms\": " << torch_ms << ", \"ratio_torch_over_offnet\": " << torch_ms / med;
-        f << "}\n";
-        write_file_atomic(args.get("json"), f.str(), "JSON report");
+        const auto ms_or_null = [](double v) { return v >= 0 ? Json(v) : Json(nullptr); };
+        Json report = report_base("offnet-bench/1");
+        report["model"] = info.architecture;
+        report["variant"] = info.kind == ModelKind::OffNet ? info.architecture.substr(7) : info.architecture;
+        report["weights"] = args.has("weights") ? Json(args.get("weights")) : Json(nullptr);
+        report["width"] = w;
+        report["height"] = h;
+        report["device"] = device;
+        report["device_info"] = device_info ? device_json(*device_info) : Json(nullptr);
+        report["rounds"] = rounds;
+        report["fp16_storage"] = args.has("fp16-storage");
+        report["units"] = {{"*_ms", "milliseconds (median of the rounds; stages: GPU timestamps)"},
+                           {"peak_device_bytes", "bytes"},
+                           {"gflop_per_frame", "1e9 FLOP, 2 per multiply-add"}};
+        report["median_ms"] = med;
+        report["fps"] = 1000.0 / med;
+        // null: not measured (--no-sensor, --device cpu), not a time.
+        report["sensor_dense_ms"] = ms_or_null(sensor.dense_ms);
+        report["sensor_lidar_ms"] = ms_or_null(sensor.lidar_ms);
+        report["params"] = params;
+        report["gflop_per_frame"] = total_flops / 1e9;
+        report["peak_device_bytes"] = peak ? Json(peak) : Json(nullptr);
+        Json stages = Json::object();
+        for (auto& [stage, v] : per_stage) stages[stage] = median(v);
+        report["stages_ms"] = stages;
+        report["torch_median_ms"] = ms_or_null(torch_ms);
+        report["ratio_torch_over_offnet"] = torch_ms > 0 ? Json(torch_ms / med) : Json(nullptr);
+        write_json_report(args.get("json"), report);
     }
     return 0;
 }

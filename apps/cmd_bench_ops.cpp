@@ -7,6 +7,7 @@
 #include "app_common.hpp"
 #include "offnet/kernel_benchmarks.hpp"
 #include "offnet/network.hpp"
+#include "report_json.hpp"
 
 namespace offnet::cli {
 
@@ -15,10 +16,23 @@ int run_bench_ops(const Args& args) {
     const int rounds = args.get_int("rounds", 3, 1, 100000);
     std::printf("offnet bench --ops on %s (best of %d after a warm-up; stage-1 shapes of b2 at 1280x704)\n",
                 engine.device().name.c_str(), rounds);
-    run_kernel_benchmarks(engine, rounds, args.get("op"), [](const KernelTiming& t) {
+    Json kernels = Json::array();
+    run_kernel_benchmarks(engine, rounds, args.get("op"), [&](const KernelTiming& t) {
         std::printf("  %-34s %9.2f ms %8.2f GFLOP/s %8.2f GB/s\n", t.name.c_str(), t.ms, t.gflops(), t.gbytes_per_s());
         std::fflush(stdout);
+        kernels.push_back(
+            {{"name", t.name}, {"ms", t.ms}, {"gflop_per_s", t.gflops()}, {"gb_per_s", t.gbytes_per_s()}});
     });
+    if (args.has("json")) {
+        Json report = report_base("offnet-bench-ops/1");
+        report["device"] = device_json(engine.device());
+        report["rounds"] = rounds;
+        report["units"] = {{"ms", "best GPU time of the rounds"},
+                           {"gflop_per_s", "1e9 FLOP/s, 2 per multiply-add"},
+                           {"gb_per_s", "1e9 bytes/s, each tensor read or written once"}};
+        report["kernels"] = kernels;
+        write_json_report(args.get("json"), report);
+    }
     return 0;
 }
 

@@ -2,25 +2,17 @@
 
 #include "cli.hpp"
 #include "offnet/device.hpp"
+#include "report_json.hpp"
 
 namespace offnet::cli {
 
 int run_devices(const Args& args) {
     auto devices = list_devices();
     if (args.has("json")) {
-        std::printf("[\n");
-        for (size_t i = 0; i < devices.size(); ++i) {
-            const auto& d = devices[i];
-            std::printf(
-                "  {\"index\": %d, \"name\": \"%s\", \"type\": \"%s\", \"driver\": \"%s\", \"api_version\": \"%s\", "
-                "\"subgroup_size\": %u, \"max_shared_memory_bytes\": %u, \"max_storage_buffer_range\": %llu, "
-                "\"fp16_arithmetic\": %s, \"fp16_storage\": %s}%s\n",
-                d.index, d.name.c_str(), d.type.c_str(), d.driver.c_str(), d.api_version.c_str(), d.subgroup_size,
-                d.max_shared_memory_bytes, static_cast<unsigned long long>(d.max_storage_buffer_range),
-                d.fp16_arithmetic ? "true" : "false", d.fp16_storage ? "true" : "false",
-                i + 1 < devices.size() ? "," : "");
-        }
-        std::printf("]\n");
+        Json report = report_base("offnet-devices/1");
+        report["devices"] = Json::array();
+        for (const auto& d : devices) report["devices"].push_back(device_json(d));
+        std::printf("%s\n", report.dump(2).c_str());
         return 0;
     }
     for (const auto& d : devices) {

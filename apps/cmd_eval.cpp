@@ -110,7 +110,7 @@ int run_eval(const Args& args) {
     }
     summary.shards = {selection.shard};
     summary.device = engine ? engine->device().name : "the CPU reference";
-    summary.info = {{"tool", {{"name", "offnet"}, {"version", OFFNET_VERSION}, {"revision", OFFNET_GIT_REVISION}}},
+    summary.info = {{"tool", tool_json()},
                     {"data", selection.data},
                     {"weights", opt.geometric ? Json(nullptr) : Json(args.get("weights"))},
                     {"host", host_name()},

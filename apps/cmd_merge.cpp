@@ -116,8 +116,7 @@ int run_merge(const Args& args) {
                     "marked incomplete)");
     }
     merged.device = devices.size() == 1 ? *devices.begin() : "several devices (see info)";
-    merged.info = {{"tool", {{"name", "offnet"}, {"version", OFFNET_VERSION}, {"revision", OFFNET_GIT_REVISION}}},
-                   {"merged", infos}};
+    merged.info = {{"tool", tool_json()}, {"merged", infos}};
     print_eval_table(merged, "merge");
     if (args.has("json")) write_file_atomic(args.get("json"), eval_report_json(merged).dump(2) + "\n", "JSON report");
     return 0;

@@ -1,13 +1,12 @@
 // offnet validate: device vs CPU reference, stage by stage and layer by layer.
 #include <cstdio>
-#include <fstream>
-#include <sstream>
 
 #include "app_common.hpp"
 #include "offnet/error.hpp"
 #include "offnet/file_io.hpp"
 #include "offnet/orfd_dataset.hpp"
 #include "offnet/validation.hpp"
+#include "report_json.hpp"
 
 namespace offnet::cli {
 
@@ -33,15 +32,25 @@ int run_validate(const Args& args) {
         failed += !r.passed;
     }
     if (args.has("json")) {
-        std::ostringstream f;
-        f << "{\"device\": \"" << engine.device().name << "\", \"passed\": " << (failed ? "false" : "true")
-          << ", \"rows\": [";
-        for (size_t i = 0; i < rows.size(); ++i)
-            f << (i ? ", " : "") << "{\"name\": \"" << rows[i].name << "\", \"max_abs\": " << rows[i].max_abs
-              << ", \"max_rel\": " << rows[i].max_rel << ", \"nmse\": " << rows[i].nmse
-              << ", \"passed\": " << (rows[i].passed ? "true" : "false") << "}";
-        f << "]}\n";
-        write_file_atomic(args.get("json"), f.str(), "JSON report");
+        Json report = report_base("offnet-validate/1");
+        report["device"] = device_json(engine.device());
+        report["weights"] = args.has("weights") ? Json(args.get("weights")) : Json(nullptr);
+        report["network_size"] = Json::array({w, h});
+        report["frame"] = frames[0].image;
+        report["passed"] = failed == 0;
+        report["rows"] = Json::array();
+        for (const auto& r : rows)
+            report["rows"].push_back({{"name", r.name},
+                                      {"max_abs", r.max_abs},
+                                      {"max_rel", r.max_rel},
+                                      {"nmse", r.nmse},
+                                      {"tolerance", r.tolerance.empty() ? Json(nullptr) : Json(r.tolerance)},
+                                      {"tol_abs", r.tol_abs},
+                                      {"tol_rel", r.tol_rel},
+                                      {"tol_nmse", r.tol_nmse},
+                                      {"violations", r.violations},
+                                      {"passed", r.passed}});
+        write_json_report(args.get("json"), report);
     }
     if (failed) {
         std::printf("validate: %d of %zu rows FAILED:", failed, rows.size());

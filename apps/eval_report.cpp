@@ -180,6 +180,7 @@ void print_eval_table(const EvalSummary& s, const char* command) {
 Json eval_report_json(const EvalSummary& s) {
     Json j;
     j["schema"] = kSchema;
+    j["tool"] = tool_json();
     j["model"] = s.identity.model;
     j["model_name"] = s.model_name;
     j["protocol"] = s.identity.protocol;

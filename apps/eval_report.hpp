@@ -8,15 +8,12 @@
 #include <utility>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
 #include "offnet/evaluation.hpp"
 #include "offnet/model.hpp"
 #include "offnet/orfd_dataset.hpp"
+#include "report_json.hpp"
 
 namespace offnet::cli {
-
-using Json = nlohmann::ordered_json;
 
 // Everything that changes the answer of a run. Two runs may be merged, and a run resumed, only
 // when every field is equal; the data root and device may differ (machines mount data in

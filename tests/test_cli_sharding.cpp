@@ -361,15 +361,32 @@ TEST(Sharding, ReportsAreValidJsonWhateverTheFolderNames) {
     const std::string json_out = dir() + "/odd.json", rec = dir() + "/odd.jsonl", log = dir() + "/odd.log";
     fs::remove(rec);
     ASSERT_EQ(cli("eval --data " + root + kRun + "--json " + json_out + " --records " + rec, log), 0) << read_file(log);
+    // The other reports, with the odd folder in them where they name one.
+    const std::string odd_seq = root + "/testing/seq \"a\"\\b é";
+    ASSERT_EQ(cli("merge " + json_out + " --json " + dir() + "/odd_merge.json", log), 0) << read_file(log);
+    ASSERT_EQ(cli("devices --json > " + dir() + "/odd_devices.json; true", log), 0);
+    ASSERT_EQ(cli("bench --ops --op layernorm --rounds 1 --json " + dir() + "/odd_ops.json", log), 0) << read_file(log);
+    ASSERT_EQ(cli("validate --variant b1 --size 64x64 --data '" + odd_seq + "' --json " + dir() + "/odd_validate.json",
+                  log),
+              0)
+        << read_file(log);
     // Python's json module is the independent parser here.
     const std::string check = dir() + "/odd_check.py";
     std::ofstream(check) << "import json, sys\n"
                             "r = json.load(open(sys.argv[1], encoding='utf-8'))\n"
                             "assert list(r['sequences']) == ['seq \"a\"\\\\b \\u00e9'], list(r['sequences'])\n"
                             "for line in open(sys.argv[2], encoding='utf-8'):\n"
-                            "    json.loads(line)\n";
-    ASSERT_EQ(run_command(std::string(OFFNET_PYTHON) + " " + check + " " + json_out + " " + rec + " > " + log +
-                          " 2>&1"),
+                            "    json.loads(line)\n"
+                            "for p in sys.argv[3:]:\n"
+                            "    r = json.load(open(p, encoding='utf-8'))\n"
+                            "    assert r['schema'].startswith('offnet-'), (p, r['schema'])\n"
+                            "    assert r['tool']['version'], p\n"
+                            "v = json.load(open(sys.argv[6], encoding='utf-8'))\n"
+                            "assert v['frame'].endswith('.png') and '\"a\"' in v['frame'], v['frame']\n"
+                            "assert v['passed'] is True and len(v['rows']) > 10, v['passed']\n";
+    ASSERT_EQ(run_command(std::string(OFFNET_PYTHON) + " " + check + " " + json_out + " " + rec + " " + dir() +
+                          "/odd_merge.json " + dir() + "/odd_devices.json " + dir() + "/odd_ops.json " + dir() +
+                          "/odd_validate.json > " + log + " 2>&1"),
               0)
         << read_file(log);
 }

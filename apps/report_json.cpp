@@ -1,0 +1,46 @@
+#include "report_json.hpp"
+
+#include <fstream>
+
+#include "offnet/file_io.hpp"
+
+namespace offnet::cli {
+
+Json tool_json() { return {{"name", "offnet"}, {"version", OFFNET_VERSION}, {"revision", OFFNET_GIT_REVISION}}; }
+
+Json device_json(const DeviceInfo& d) {
+    return {{"index", d.index},
+            {"name", d.name},
+            {"type", d.type},
+            {"driver", d.driver},
+            {"api_version", d.api_version},
+            {"subgroup_size", d.subgroup_size},
+            {"max_shared_memory_bytes", d.max_shared_memory_bytes},
+            {"max_storage_buffer_range", d.max_storage_buffer_range},
+            {"max_workgroup_invocations", d.max_workgroup_invocations},
+            {"fp16_arithmetic", d.fp16_arithmetic},
+            {"fp16_storage", d.fp16_storage}};
+}
+
+std::string cpu_model() {
+    std::ifstream in("/proc/cpuinfo");
+    for (std::string line; std::getline(in, line);) {
+        if (line.rfind("model name", 0) != 0) continue;
+        const size_t colon = line.find(':');
+        if (colon == std::string::npos) break;
+        const size_t start = line.find_first_not_of(" \t", colon + 1);
+        return start == std::string::npos ? "" : line.substr(start);
+    }
+    return "";
+}
+
+Json report_base(const std::string& schema) {
+    const std::string cpu = cpu_model();
+    return {{"schema", schema}, {"tool", tool_json()}, {"cpu", cpu.empty() ? Json(nullptr) : Json(cpu)}};
+}
+
+void write_json_report(const std::string& path, const Json& report) {
+    write_file_atomic(path, report.dump(2) + "\n", "JSON report");
+}
+
+}  // namespace offnet::cli

@@ -1,0 +1,22 @@
+// The JSON every subcommand writes, through one library (nlohmann-json): each report starts with
+// its schema ("offnet-<kind>/<version>"), the tool (version, git revision) and, where a device
+// ran, the device; absent values are null, never a sentinel such as -1.
+#pragma once
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "offnet/device.hpp"
+
+namespace offnet::cli {
+
+using Json = nlohmann::ordered_json;
+
+Json tool_json();                         // {"name": "offnet", "version": ..., "revision": ...}
+Json device_json(const DeviceInfo& d);    // every field of DeviceInfo
+std::string cpu_model();                  // /proc/cpuinfo's "model name", "" when unknown
+Json report_base(const std::string& schema);  // {"schema": schema, "tool": tool_json(), "cpu": cpu_model()}
+// Writes `report` (indented, with a final newline) atomically to `path`.
+void write_json_report(const std::string& path, const Json& report);
+
+}  // namespace offnet::cli
