@@ -56,6 +56,9 @@ KernelTuning kernel_tuning_from_environment() {
 DeviceOptions device_options(const Args& args) {
     DeviceOptions opt;
     opt.selector = args.get("device");
+    // The callers that can run the CPU reference check wants_cpu() first; the rest need a device.
+    if (opt.selector == "cpu")
+        throw UsageError("--device cpu: this runs on a Vulkan device (see offnet devices), not the CPU reference");
     opt.tuning = kernel_tuning_from_environment();
     return opt;
 }
@@ -79,6 +82,7 @@ FrameResults run_frame_pipeline(const Args& args, const FrameConfig& config, con
 FlagSpec device_flag() {
     return {"device", "DEV", "Vulkan device: index or name substring (offnet devices), or cpu for the CPU reference"};
 }
+FlagSpec vulkan_device_flag() { return {"device", "DEV", "Vulkan device: index or name substring (offnet devices)"}; }
 FlagSpec json_flag() { return {"json", "FILE", "also write the figures as JSON to FILE"}; }
 
 }  // namespace offnet::cli

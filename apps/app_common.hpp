@@ -21,7 +21,8 @@ std::string repo_dir();
 FrameResults run_frame_pipeline(const Args& args, const FrameConfig& config, const FrameInputs& inputs,
                                 std::string& where);
 // Common flag specs.
-FlagSpec device_flag();
+FlagSpec device_flag();         // a Vulkan device or cpu
+FlagSpec vulkan_device_flag();  // a Vulkan device only (demo, validate: they compare it with the CPU)
 FlagSpec json_flag();
 
 }  // namespace offnet::cli

@@ -144,7 +144,8 @@ const std::vector<Command>& commands() {
              cat(selection_flags(), runner_flags())),
          run_infer},
         {"eval", "the paper's five metrics over an ORFD split (published test protocol)",
-         "(--data ROOT [--split testing] | --frames LIST) [--weights W | --model geometric]\n"
+         "(--data ROOT [--split testing] | --frames LIST | --image I --gt G (--depth D | --lidar L) --calib C)\n"
+         "       [--weights W | --model geometric]\n"
          "       [--protocol official|full] [--json F] [--shard I/N|auto] [--records F.jsonl | --resume F.jsonl]",
          "Scores every frame of the split exactly as the published test.py (spec section 5): label =\n"
          "blue > 200 of gt_image/<ts>_fillcolor.png, resized to W/4 x H/4 (nearest), label and\n"
@@ -161,6 +162,11 @@ const std::vector<Command>& commands() {
          "to it. offnet merge sums the shards' reports or records.",
          cat(cat({{"data", "ROOT", "ORFD root or sequence folder"},
                   {"split", "NAME", "training, validation or testing (default)"},
+                  {"image", "FILE", "one frame instead: RGB image (with --gt and --depth or --lidar, --calib)"},
+                  {"gt", "FILE", "one frame: its ground truth (<ts>_fillcolor.png)"},
+                  {"depth", "FILE", "one frame: dense depth uint16 PNG"},
+                  {"lidar", "FILE", "one frame: LiDAR .bin scan"},
+                  {"calib", "FILE", "one frame: calibration"},
                   {"weights", "W", "checkpoint of any known model"},
                   {"protocol", "official|full", "scoring protocol (default official: the paper's)"},
                   device_flag(),
@@ -191,7 +197,7 @@ const std::vector<Command>& commands() {
          cat({{"weights", "W", "checkpoint of any known model (default: geometric baseline)"},
               {"data", "DIR", "ORFD sequence folder (default: the bundled frames)"},
               {"out", "DIR", "output folder (default demo_out)"},
-              device_flag()},
+              vulkan_device_flag()},
              runner_flags()),
          run_demo},
         {"validate",
@@ -208,7 +214,7 @@ const std::vector<Command>& commands() {
           {"data", "PATH", "ORFD root or sequence folder (default: the bundled frames)"},
           {"split", "NAME", "split of an ORFD root (default testing)"},
           {"size", "WxH", "network size for the layer rows (default 320x192)"},
-          device_flag(),
+          vulkan_device_flag(),
           json_flag()},
          run_validate},
     };

@@ -207,8 +207,15 @@ TEST(CliEndToEnd, UsageErrorsExitTwo) {
     EXPECT_EQ(run_command(cli() + " devices --device nope > /dev/null 2>&1"), 2) << "devices takes no --device";
     EXPECT_EQ(run_command(cli() + " validate --device no-such-gpu > /dev/null 2>&1"), 2) << "unknown device";
     EXPECT_EQ(run_command(cli() + " bench --device 42 > /dev/null 2>&1"), 2) << "unknown device index";
+    // demo and validate compare the device with the CPU reference: --device cpu is refused, and
+    // their --help does not offer it.
+    for (const char* c : {"demo", "validate"}) {
+        EXPECT_EQ(run_command(cli() + " " + c + " --device cpu > /dev/null 2>&1"), 2) << c;
+        EXPECT_NE(run_command(cli() + " " + c + " --help | grep -q 'or cpu'"), 0) << c << " --help offers --device cpu";
+    }
     EXPECT_EQ(run_command(cli() + " --help > /dev/null 2>&1"), 0);
+    EXPECT_EQ(run_command(cli() + " --version | grep -q '^offnet [0-9]*\\.[0-9]*\\.[0-9]* (git '"), 0);
     for (const char* c :
-         {"devices", "net", "convert", "bench", "depth", "normals", "infer", "eval", "demo", "validate"})
+         {"devices", "net", "convert", "bench", "depth", "normals", "infer", "eval", "merge", "demo", "validate"})
         EXPECT_EQ(run_command(cli() + " " + c + " --help > /dev/null 2>&1"), 0) << c;
 }

@@ -329,6 +329,25 @@ TEST(Sharding, FrameListsSelectFramesAndInferShards) {
     }
     EXPECT_EQ(got.at("confusion"), json({{want[0][0], want[0][1]}, {want[1][0], want[1][1]}}));
     EXPECT_EQ(got.at("identity").at("split").get<std::string>().rfind("list ", 0), 0u);
+    // One frame by its files (eval --image --gt): that frame's record in the split's run.
+    const std::string ts = names[4];
+    ASSERT_EQ(cli("eval" + kRun + "--image " + seq + "/image_data/" + ts + ".png --gt " + seq + "/gt_image/" + ts +
+                      "_fillcolor.png --depth " + seq + "/dense_depth/" + ts + ".png --calib " + seq + "/calib/" + ts +
+                      ".txt --json " + dir() + "/one.json",
+                  log),
+              0)
+        << read_file(log);
+    for (const json& l : lines_of(rec)) {
+        if (l.at("record") == "frame" && l.at("sequence") == "synth_01" && l.at("frame") == ts) {
+            EXPECT_EQ(read_json(dir() + "/one.json").at("confusion"), l.at("official"));
+        }
+    }
+    EXPECT_EQ(cli("eval" + kRun + "--image " + seq + "/image_data/" + ts + ".png --depth " + seq + "/dense_depth/" +
+                      ts + ".png --calib " + seq + "/calib/" + ts + ".txt",
+                  log),
+              1)
+        << "no --gt: the frame cannot be scored";
+    EXPECT_NE(read_file(log).find("--gt"), std::string::npos) << read_file(log);
     // Bad lists: a file outside a sequence's folders, a frame twice, an empty list.
     std::ofstream(dir() + "/bad1.txt") << seq << "/image_data/" << names[1] << ".png\n" << list << "\n";
     EXPECT_EQ(cli("eval --frames " + dir() + "/bad1.txt" + kRun, log), 2);
