@@ -75,8 +75,16 @@ FrameResults run_frame_pipeline(const Args& args, const FrameConfig& config, con
         return CpuFramePipeline(config).run(inputs);
     }
     Engine engine(device_options(args));
+    describe_device(engine.device());
     where = engine.device().name;
     return FramePipeline(engine, config).run(inputs);
+}
+
+void describe_device(const DeviceInfo& d) {
+    detail("device [%d] %s (%s, %s, Vulkan %s): subgroup %u, shared memory %u B, storage buffer range %llu B%s\n",
+           d.index, d.name.c_str(), d.type.c_str(), d.driver.c_str(), d.api_version.c_str(), d.subgroup_size,
+           d.max_shared_memory_bytes, static_cast<unsigned long long>(d.max_storage_buffer_range),
+           d.fp16_storage ? ", fp16 storage" : "");
 }
 
 FlagSpec device_flag() {

@@ -1,9 +1,36 @@
 #include "cli.hpp"
 
 #include <cmath>
+#include <cstdarg>
 #include <cstring>
 
 namespace offnet::cli {
+namespace {
+Verbosity g_verbosity = Verbosity::Normal;
+}  // namespace
+
+Verbosity verbosity() { return g_verbosity; }
+
+void set_verbosity(const Args& args) {
+    if (args.has("quiet") && args.has("verbose")) throw UsageError("--quiet and --verbose exclude each other");
+    g_verbosity = args.has("quiet") ? Verbosity::Quiet : args.has("verbose") ? Verbosity::Verbose : Verbosity::Normal;
+}
+
+void note(const char* format, ...) {
+    if (g_verbosity == Verbosity::Quiet) return;
+    va_list ap;
+    va_start(ap, format);
+    std::vfprintf(stderr, format, ap);
+    va_end(ap);
+}
+
+void detail(const char* format, ...) {
+    if (g_verbosity != Verbosity::Verbose) return;
+    va_list ap;
+    va_start(ap, format);
+    std::vfprintf(stderr, format, ap);
+    va_end(ap);
+}
 
 Args::Args(const std::string& command, int argc, char** argv, const std::vector<FlagSpec>& specs) {
     for (int i = 0; i < argc; ++i) {

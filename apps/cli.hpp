@@ -51,6 +51,16 @@ struct Command {
 };
 
 const std::vector<Command>& commands();
+
+// --quiet / --verbose, which every subcommand takes. Quiet: no progress and no notes on stderr
+// (warnings such as a skipped frame, errors and the results on stdout stay). Verbose: also the
+// device chosen and each frame's stage times, on stderr.
+enum class Verbosity { Quiet, Normal, Verbose };
+Verbosity verbosity();
+void set_verbosity(const Args& args);  // UsageError for both flags at once
+// printf to stderr unless --quiet (notes), or only with --verbose (details).
+void note(const char* format, ...) __attribute__((format(printf, 1, 2)));
+void detail(const char* format, ...) __attribute__((format(printf, 1, 2)));
 const Command* find_command(const std::string& name);
 void print_main_help(FILE* out);
 void print_command_help(const Command& cmd, FILE* out);

@@ -171,6 +171,7 @@ int run_bench(const Args& args) {
             throw UsageError("--sensor-only times the device's sensor pipeline: not with --device cpu");
         if (args.has("fp16-storage")) throw UsageError("--sensor-only runs no network: --fp16-storage does not apply");
         Engine engine(device_options(args));
+        describe_device(engine.device());
         const SensorTimes t = sensor_pipeline_ms(engine, w, h, rounds, true);
         std::printf(
             "offnet bench --sensor-only on %s, %d round(s) after a warm-up (1280x720 ORFD frame -> rgb/sn at "
@@ -220,6 +221,7 @@ int run_bench(const Args& args) {
         }
     } else {
         Engine engine(device_options(args));
+        describe_device(engine.device());
         device = engine.device().name;
         device_info = engine.device();
         GpuNetworkOptions net_options;

@@ -13,6 +13,7 @@ namespace offnet::cli {
 
 int run_bench_ops(const Args& args) {
     Engine engine(device_options(args));
+    describe_device(engine.device());
     const int rounds = args.get_int("rounds", 3, 1, 100000);
     std::printf("offnet bench --ops on %s (best of %d after a warm-up; stage-1 shapes of b2 at 1280x704)\n",
                 engine.device().name.c_str(), rounds);

@@ -37,6 +37,7 @@ int run_demo(const Args& args) {
         }
     }
     Engine engine(device_options(args));
+    describe_device(engine.device());
     std::printf("offnet demo: %zu ORFD frame(s) from %s on %s, model: %s\n", frames.size(), data.c_str(),
                 engine.device().name.c_str(), model_name.c_str());
     FreespaceRunner runner(&engine, opt.geometric ? nullptr : &weights, opt);

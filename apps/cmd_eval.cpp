@@ -91,6 +91,7 @@ int run_eval(const Args& args) {
     if (!opt.geometric) weights = load_weights(args, false);
     std::unique_ptr<Engine> engine;
     if (!wants_cpu(args)) engine = std::make_unique<Engine>(device_options(args));
+    if (engine) describe_device(engine->device());
     FreespaceRunner runner(engine.get(), opt.geometric ? nullptr : &weights, opt);
 
     const ModelInfo* model = runner.model();
@@ -143,10 +144,10 @@ int run_eval(const Args& args) {
                 done.insert(f.key());
             }
             if (rf.truncated_tail)
-                std::fprintf(stderr, "eval: %s: ignored a torn last line (the frame in flight when it stopped)\n",
-                             records.path.c_str());
-            std::fprintf(stderr, "eval: resuming %s: %zu of %zu frame(s) already recorded\n", records.path.c_str(),
-                         done.size(), jobs.size());
+                note("eval: %s: ignored a torn last line (the frame in flight when it stopped)\n",
+                     records.path.c_str());
+            note("eval: resuming %s: %zu of %zu frame(s) already recorded\n", records.path.c_str(), done.size(),
+                 jobs.size());
         }
         writer = std::make_unique<RecordWriter>(records.path, keep);
         RecordRun header;
@@ -212,8 +213,8 @@ int run_eval(const Args& args) {
     // Frames/s over the frames scored now: time up to the last scored frame, not the skips after it.
     summary.seconds = scoring_s;
     if (jobs.empty()) {
-        std::fprintf(stderr, "eval: shard %d/%d of %zu frame(s) is empty: nothing to score\n", selection.shard.index,
-                     selection.shard.count, selection.total);
+        note("eval: shard %d/%d of %zu frame(s) is empty: nothing to score\n", selection.shard.index,
+             selection.shard.count, selection.total);
     } else if (summary.scored == 0) {
         throw Error("no frame could be scored (" + std::to_string(summary.skipped.size()) + " skipped)");
     }

@@ -16,6 +16,7 @@ int run_infer(const Args& args) {
     if (!opt.geometric) weights = load_weights(args, false);
     std::unique_ptr<Engine> engine;
     if (!wants_cpu(args)) engine = std::make_unique<Engine>(device_options(args));
+    if (engine) describe_device(engine->device());
     FreespaceRunner runner(engine.get(), opt.geometric ? nullptr : &weights, opt);
     const std::string out_dir = args.get("out");
     Progress progress(jobs.size(), "infer");

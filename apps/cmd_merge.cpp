@@ -40,8 +40,7 @@ EvalSummary read_input(const std::string& path, std::set<std::string>* keys) {
             keys->insert(f.key());
         }
         if (rf.truncated_tail)
-            std::fprintf(stderr, "merge: %s: ignored a torn last line (resume that shard to finish it)\n",
-                         path.c_str());
+            note("merge: %s: ignored a torn last line (resume that shard to finish it)\n", path.c_str());
         return s;
     }
     if (!ends_with(path, ".json"))

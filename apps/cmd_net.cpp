@@ -31,6 +31,7 @@ int run_net(const Args& args) {
         std::printf("net: %s on the CPU reference\n", info.name.c_str());
     } else {
         Engine engine(device_options(args));
+        describe_device(engine.device());
         std::unique_ptr<DeviceModel> net =
             load_device_model(engine, state, static_cast<int>(rgb.shape[3]), static_cast<int>(rgb.shape[2]));
         logits = net->forward(rgb, second);

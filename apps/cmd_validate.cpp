@@ -15,6 +15,7 @@ int run_validate(const Args& args) {
     args.get_size("size", w, h);
     StateDict state = load_weights(args, true);
     Engine engine(device_options(args));
+    describe_device(engine.device());
     std::vector<ValidationRow> rows;
     const std::string data = args.get("data", repo_dir() + "/data/orfd-examples/y0613_1242");
     auto frames = list_orfd_frames(data, args.get("split", "testing"), kOrfdInferParts);

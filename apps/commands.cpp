@@ -1,4 +1,6 @@
 // The subcommand table: name, one-line summary, usage, description and flags of each.
+#include <string>
+
 #include "app_common.hpp"
 #include "cli.hpp"
 #include "frames.hpp"
@@ -11,8 +13,21 @@ std::vector<FlagSpec> cat(std::vector<FlagSpec> a, const std::vector<FlagSpec>& 
 }
 }  // namespace
 
+// Every subcommand takes --quiet and --verbose (set_verbosity); the table lists them once here.
+std::vector<Command> with_common_flags(std::vector<Command> table) {
+    for (auto& c : table)
+        for (const FlagSpec& common :
+             {FlagSpec{"quiet", nullptr, "no progress or notes on stderr (results and errors stay)"},
+              FlagSpec{"verbose", nullptr, "also the device and each frame's stage times"}}) {
+            bool present = false;
+            for (const auto& f : c.flags) present = present || std::string(f.name) == common.name;
+            if (!present) c.flags.push_back(common);
+        }
+    return table;
+}
+
 const std::vector<Command>& commands() {
-    static const std::vector<Command> table = {
+    static const std::vector<Command> table = with_common_flags({
         {"devices",
          "list Vulkan devices with their limits",
          "[--json]",
@@ -95,7 +110,7 @@ const std::vector<Command>& commands() {
           {"dense", "D.png", "output: dense depth, uint16 PNG of depth * 256", true},
           {"device", "SEL", "Vulkan device: index or name substring (see offnet devices)"},
           {"cpu", nullptr, "run the CPU reference instead of the device"},
-          {"quiet", nullptr, "print nothing on success"}},
+          {"quiet", nullptr, "print nothing on success (errors stay)"}},
          run_depth},
         {"normals",
          "dense depth PNG -> SNE surface normals (.npy, .png)",
@@ -117,7 +132,7 @@ const std::vector<Command>& commands() {
            "ORFD's published SNE (default), SNE-RoadSeg's (masks Y <= 0), or two-tap gradients"},
           {"device", "SEL", "Vulkan device: index or name substring (see offnet devices)"},
           {"cpu", nullptr, "run the CPU reference instead of the device"},
-          {"quiet", nullptr, "print nothing on success"}},
+          {"quiet", nullptr, "print nothing on success (errors stay)"}},
          run_normals},
         {"infer", "freespace masks and pictures for a frame, a sequence or an ORFD split",
          "(--data PATH [--split testing] | --frames LIST | --image I (--depth D | --lidar L) --calib C) --out DIR\n"
@@ -217,7 +232,7 @@ const std::vector<Command>& commands() {
           vulkan_device_flag(),
           json_flag()},
          run_validate},
-    };
+    });
     return table;
 }
 

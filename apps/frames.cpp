@@ -306,6 +306,15 @@ void for_each_frame(FreespaceRunner& runner, const std::vector<FrameJob>& jobs,
         if (why.empty()) {
             try {
                 FrameOutput out = runner.finish(std::move(frame));
+                if (verbosity() == Verbosity::Verbose) {
+                    std::string times;
+                    char piece[96];
+                    for (const auto& t : out.times) {
+                        std::snprintf(piece, sizeof piece, " %s %.1f ms;", t.stage.c_str(), t.ms);
+                        times += piece;
+                    }
+                    detail("frame %s:%s\n", jobs[i].files.name.c_str(), times.c_str());
+                }
                 each(jobs[i], out);
             } catch (const WriteError&) {
                 throw;  // a full disk is not this frame's fault: stop
@@ -338,6 +347,7 @@ double Progress::elapsed_s() const { return now_s() - start_; }
 
 void Progress::step(const std::string& name) {
     ++done_;
+    if (verbosity() == Verbosity::Quiet) return;
     const double el = elapsed_s(), fps = done_ / std::max(el, 1e-9);
     const double eta = (total_ - done_) / std::max(fps, 1e-9);
     if (tty_) {
@@ -352,7 +362,7 @@ void Progress::step(const std::string& name) {
 }
 
 void Progress::finish() {
-    if (tty_) std::fprintf(stderr, "\n");
+    if (tty_ && verbosity() != Verbosity::Quiet) std::fprintf(stderr, "\n");
 }
 
 }  // namespace offnet::cli

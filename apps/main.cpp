@@ -39,6 +39,7 @@ int main(int argc, char** argv) {
             print_command_help(*cmd, stdout);
             return 0;
         }
+        set_verbosity(args);
         if (args.has("json")) offnet::require_output_location(args.get("json"), "--json");
         const int rc = cmd->run(args);
         // A signal that came while the last output was being written: that file is whole (it was

@@ -216,6 +216,13 @@ TEST(CliEndToEnd, UsageErrorsExitTwo) {
     EXPECT_EQ(run_command(cli() + " --help > /dev/null 2>&1"), 0);
     EXPECT_EQ(run_command(cli() + " --version | grep -q '^offnet [0-9]*\\.[0-9]*\\.[0-9]* (git '"), 0);
     for (const char* c :
-         {"devices", "net", "convert", "bench", "depth", "normals", "infer", "eval", "merge", "demo", "validate"})
+         {"devices", "net", "convert", "bench", "depth", "normals", "infer", "eval", "merge", "demo", "validate"}) {
         EXPECT_EQ(run_command(cli() + " " + c + " --help > /dev/null 2>&1"), 0) << c;
+        // One CLI style: every subcommand takes --quiet and --verbose, not both at once.
+        EXPECT_EQ(run_command(cli() + " " + c + " --help | grep -q -- '--quiet' && " + cli() + " " + c +
+                              " --help | grep -q -- '--verbose'"),
+                  0)
+            << c;
+        EXPECT_EQ(run_command(cli() + " " + c + " --quiet --verbose > /dev/null 2>&1"), 2) << c;
+    }
 }

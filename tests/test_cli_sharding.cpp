@@ -161,6 +161,20 @@ TEST(Sharding, ThreeShardsMergedEqualOneRun) {
         EXPECT_TRUE(frames == 6 || frames == 7) << "20 frames in 3 shards: 6 or 7 each, got " << frames;
     }
     EXPECT_EQ(seen.size(), 20u) << "the shards cover the split";
+    // Progress and notes go to stderr, and --quiet silences them; --verbose adds per-frame times.
+    const std::string quiet = dir() + "/quiet", loud = dir() + "/verbose";
+    ASSERT_EQ(run_command(std::string(OFFNET_CLI) + " eval --data " + dataset() + kRun + "--shard 0/3 --quiet > " +
+                          quiet + ".out 2> " + quiet + ".err"),
+              0);
+    EXPECT_EQ(read_file(quiet + ".err"), "") << "--quiet: nothing on stderr";
+    EXPECT_NE(read_file(quiet + ".out").find("this run"), std::string::npos) << "--quiet keeps the results";
+    EXPECT_EQ(read_file(quiet + ".out").find("eval 1/"), std::string::npos) << "progress is not on stdout";
+    ASSERT_EQ(run_command(std::string(OFFNET_CLI) + " eval --data " + dataset() + kRun + "--shard 0/3 --verbose > " +
+                          loud + ".out 2> " + loud + ".err"),
+              0);
+    EXPECT_NE(read_file(loud + ".err").find("eval 1/"), std::string::npos) << read_file(loud + ".err");
+    EXPECT_NE(read_file(loud + ".err").find(" ms;"), std::string::npos) << "per-frame stage times";
+    EXPECT_NE(read_file(loud + ".err").find("subgroup"), std::string::npos) << "the device";
     const std::string log = dir() + "/merge.log";
     ASSERT_EQ(cli("merge" + reports + " --json " + dir() + "/merged_reports.json", log), 0) << read_file(log);
     expect_same_result(read_json(dir() + "/merged_reports.json"), single);
