@@ -17,6 +17,22 @@ option(OFFNET_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(OFFNET_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(OFFNET_TSAN "Build with ThreadSanitizer (scripts/tsan.sh)" OFF)
 option(OFFNET_WERROR "Warnings are errors (CI builds: scripts/test.sh)" OFF)
+# The Python package (python/): on by default where pybind11 and Python's headers are found, off
+# under the sanitizers (an instrumented extension cannot load into an uninstrumented python).
+# Debian's pybind11, numpy and pytest belong to /usr/bin/python3: prefer it to a python that
+# comes first on PATH (a pyenv shim) without them.
+if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3)
+endif()
+find_package(Python3 COMPONENTS Interpreter Development.Module QUIET)
+if(Python3_FOUND)
+  find_package(pybind11 CONFIG QUIET)
+endif()
+set(OFFNET_PYTHON_DEFAULT ${pybind11_FOUND})
+if(OFFNET_SANITIZE OR OFFNET_TSAN)
+  set(OFFNET_PYTHON_DEFAULT OFF)
+endif()
+option(OFFNET_PYTHON "Build the Python package offnet (python/; needs pybind11)" ${OFFNET_PYTHON_DEFAULT})
 
 if(OFFNET_SANITIZE AND OFFNET_TSAN)
   message(FATAL_ERROR "OFFNET_SANITIZE and OFFNET_TSAN cannot be combined (ASan and TSan exclude each other)")
@@ -81,7 +97,7 @@ endfunction()
 file(GLOB_RECURSE OFFNET_LAYERED_FILES CONFIGURE_DEPENDS
   ${CMAKE_SOURCE_DIR}/model/*.cpp ${CMAKE_SOURCE_DIR}/model/*.hpp ${CMAKE_SOURCE_DIR}/host/*.cpp
   ${CMAKE_SOURCE_DIR}/host/*.hpp ${CMAKE_SOURCE_DIR}/include/offnet/*.hpp ${CMAKE_SOURCE_DIR}/apps/*.cpp
-  ${CMAKE_SOURCE_DIR}/apps/*.hpp)
+  ${CMAKE_SOURCE_DIR}/apps/*.hpp ${CMAKE_SOURCE_DIR}/python/src/*.cpp ${CMAKE_SOURCE_DIR}/python/src/*.hpp)
 add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/check_layers.stamp
   COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_SOURCE_DIR} -DSTAMP=${CMAKE_BINARY_DIR}/check_layers.stamp
           -P ${CMAKE_SOURCE_DIR}/scripts/check_layers.cmake
@@ -140,6 +156,8 @@ install(TARGETS offnet EXPORT offnetTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS offnet_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY include/offnet DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+# The bundled frames (demo, tests, the Python package's offnet.data_dir()).
+install(DIRECTORY data/ DESTINATION ${CMAKE_INSTALL_DATADIR}/offnet/data)
 install(EXPORT offnetTargets NAMESPACE offnet:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/offnet)
 configure_package_config_file(cmake/offnetConfig.cmake.in ${CMAKE_BINARY_DIR}/offnetConfig.cmake
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/offnet)
@@ -150,4 +168,13 @@ install(FILES ${CMAKE_BINARY_DIR}/offnetConfig.cmake ${CMAKE_BINARY_DIR}/offnetC
 if(OFFNET_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(OFFNET_PYTHON)
+  if(OFFNET_SANITIZE OR OFFNET_TSAN)
+    message(FATAL_ERROR "OFFNET_PYTHON cannot be combined with OFFNET_SANITIZE or OFFNET_TSAN")
+  endif()
+  if(NOT pybind11_FOUND)
+    message(FATAL_ERROR "OFFNET_PYTHON is on but pybind11 (pybind11-dev) or Python's headers were not found")
+  endif()
+  add_subdirectory(python)
 endif()

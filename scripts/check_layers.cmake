@@ -2,8 +2,8 @@
 # `cmake -DROOT=<source dir> -DSTAMP=<file> -P scripts/check_layers.cmake`; see CMakeLists.txt and
 # docs/architecture.md). Layers, lowest first: core, reference, engine, library. A file may include
 # its own layer and the ones below; public headers (include/offnet) belong to the layer that
-# implements them and must wrap their declarations in OFFNET_PUBLIC_BEGIN/END; apps may include
-# only public headers and their own.
+# implements them and must wrap their declarations in OFFNET_PUBLIC_BEGIN/END; apps (apps/ and the
+# Python binding, python/src/) may include only public headers and their own.
 cmake_minimum_required(VERSION 3.20)
 
 set(rank_core 0)
@@ -44,12 +44,13 @@ endfunction()
 set(errors "")
 file(GLOB_RECURSE files RELATIVE ${ROOT}
   ${ROOT}/model/*.cpp ${ROOT}/model/*.hpp ${ROOT}/host/*.cpp ${ROOT}/host/*.hpp
-  ${ROOT}/include/offnet/*.hpp ${ROOT}/apps/*.cpp ${ROOT}/apps/*.hpp)
+  ${ROOT}/include/offnet/*.hpp ${ROOT}/apps/*.cpp ${ROOT}/apps/*.hpp ${ROOT}/python/src/*.cpp
+  ${ROOT}/python/src/*.hpp)
 foreach(rel ${files})
   file(STRINGS ${ROOT}/${rel} includes REGEX "^[ \t]*#[ \t]*include")
   set(is_app OFF)
   set(is_public OFF)
-  if(rel MATCHES "^apps/")
+  if(rel MATCHES "^(apps|python/src)/")  # the Python binding is an app of the public API
     set(is_app ON)
   elseif(rel MATCHES "^include/offnet/")
     set(is_public ON)

@@ -9,6 +9,7 @@ PACKAGES=(
   clang-14 libclang-rt-14-dev  # libFuzzer + sanitizers for scripts/fuzz.sh
   clang-format-14 clang-tidy-14  # scripts/lint.sh
   python3 python3-numpy python3-torch python3-scipy python3-opencv
+  python3-dev pybind11-dev python3-pybind11 python3-pytest  # the Python package (python/) and its tests
 )
 missing=()
 for p in "${PACKAGES[@]}"; do

@@ -313,6 +313,9 @@ void VulkanContext::throw_if_validation_failed() {
 
 namespace offnet {
 std::vector<DeviceInfo> list_devices() { return vk::VulkanContext::enumerate(); }
+std::vector<std::string> take_teardown_validation_messages() {
+    return vk::VulkanContext::take_teardown_validation_messages();
+}
 }  // namespace offnet
 
 namespace offnet::vk {

@@ -25,6 +25,11 @@ struct DeviceInfo {
 
 std::vector<DeviceInfo> list_devices();
 
+// Validation messages that arrived while an Engine was being destroyed (objects it leaked): no
+// later call is left to fail with them, so a caller that wants them to fail its run (a test
+// harness, e.g. python/tests/conftest.py) takes them here. Clears them.
+std::vector<std::string> take_teardown_validation_messages();
+
 // Kernel variant choices that are otherwise automatic (per shape and device): for benchmarks that
 // compare variants, and for tests that must run a variant the current shapes never pick. 0 / ""
 // = automatic. A CommandSequence records which variants it dispatched, so a test can assert that

@@ -55,6 +55,9 @@ struct PointCloud {
 // three being x, y, z. A size that is not a whole number of records, an empty file, or a scan with
 // no finite point is an Error.
 PointCloud read_lidar_bin(const std::string& path, int floats_per_point);
+// The same from `count` records already in memory (read_lidar_bin's rule: points with a NaN/inf
+// coordinate dropped and counted, none left is an Error); `what` names the source in messages.
+PointCloud point_cloud_from_records(const float* records, size_t count, int floats_per_point, const std::string& what);
 
 // 8-bit image, HWC, RGB order.
 struct ImageU8 {

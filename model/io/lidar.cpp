@@ -30,12 +30,18 @@ PointCloud read_lidar_bin(const std::string& path, int floats_per_point) {
     require(static_cast<bool>(in), "LiDAR scan " + path + ": read failed");
     // The files are little-endian float32 like the x86 hosts that wrote them; a big-endian host
     // would need a byte swap here (not supported).
+    return point_cloud_from_records(raw.data(), raw.size() / static_cast<size_t>(floats_per_point), floats_per_point,
+                                    "LiDAR scan " + path);
+}
 
+PointCloud point_cloud_from_records(const float* records, size_t count, int floats_per_point, const std::string& what) {
+    require(floats_per_point >= 3 && floats_per_point <= 64,
+            what + ": floats_per_point must be in [3, 64], got " + std::to_string(floats_per_point));
+    require(count > 0, what + ": no points");
     PointCloud pc;
-    const size_t n = raw.size() / static_cast<size_t>(floats_per_point);
-    pc.xyz.reserve(n * 3);
-    for (size_t i = 0; i < n; ++i) {
-        const float* p = raw.data() + i * static_cast<size_t>(floats_per_point);
+    pc.xyz.reserve(count * 3);
+    for (size_t i = 0; i < count; ++i) {
+        const float* p = records + i * static_cast<size_t>(floats_per_point);
         if (!(std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]))) {
             ++pc.dropped_nonfinite;  // dropouts some drivers write as NaN
             continue;
@@ -43,7 +49,7 @@ PointCloud read_lidar_bin(const std::string& path, int floats_per_point) {
         pc.xyz.insert(pc.xyz.end(), p, p + 3);
     }
     require(pc.size() > 0,
-            "LiDAR scan " + path + ": all " + std::to_string(n) + " points have NaN/inf coordinates (no usable point)");
+            what + ": all " + std::to_string(count) + " points have NaN/inf coordinates (no usable point)");
     return pc;
 }
 

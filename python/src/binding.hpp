@@ -1,0 +1,106 @@
+// Shared pieces of the Python binding (the extension module offnet._offnet): numpy checks and
+// hand-over, the device argument and the engine cache, calibration arguments. The binding uses
+// only the public API of liboffnet.so (include/offnet).
+#pragma once
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl/filesystem.h>
+
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "offnet/checkpoint.hpp"
+#include "offnet/error.hpp"
+#include "offnet/model.hpp"
+#include "offnet/sensor_io.hpp"
+#include "offnet/sensor_ref.hpp"
+#include "offnet/tensor.hpp"
+
+namespace offnet::python {
+namespace py = pybind11;
+using Path = std::filesystem::path;  // str or os.PathLike from Python
+
+// ---------------------------------------------------------------- numpy arrays
+
+// `obj` as a C-contiguous numpy array of `dtype` (np.float32, np.uint8, ...) and one of `ranks`;
+// anything else is InvalidArgument naming `name` (no silent conversion or copy).
+py::array checked_array(py::handle obj, const std::string& name, const py::dtype& dtype, const std::vector<int>& ranks);
+// "float", "list", ... (for messages).
+inline std::string type_name(py::handle obj) { return py::type::of(obj).attr("__name__").cast<std::string>(); }
+// A float32 array copied into a Tensor of `shape` (the one host copy: Tensor owns its storage).
+Tensor to_tensor(const py::array& a, std::vector<int64_t> shape);
+// InvalidArgument naming `name` at the first NaN / inf (the message of offnet::require_finite).
+void require_finite_arg(const Tensor& t, const std::string& name);
+
+// A vector moved into a numpy array without a copy (the array owns it through a capsule).
+template <class T>
+py::array_t<T> hand_over(std::vector<T>&& data, std::vector<py::ssize_t> shape) {
+    auto* owned = new std::vector<T>(std::move(data));
+    py::capsule free_it(owned, [](void* p) { delete static_cast<std::vector<T>*>(p); });
+    return py::array_t<T>(std::move(shape), owned->data(), free_it);
+}
+py::array_t<float> hand_over(Tensor&& t);  // with the tensor's shape
+
+// ---------------------------------------------------------------- devices
+
+// A Vulkan engine shared by every model and runner that names the same device; `mutex`
+// serialises the device work done through the binding.
+struct SharedEngine {
+    explicit SharedEngine(const DeviceOptions& options) : engine(options) {}
+    Engine engine;
+    std::mutex mutex;
+};
+
+// The device argument: None or "cpu" = the CPU reference (nullopt); "default" = the library's
+// choice (first discrete GPU, else integrated, else lavapipe); an int index or a name substring
+// as `offnet --device` takes it. Called with the GIL held.
+std::optional<std::string> device_selector(py::handle device);
+// The engine for a selector, opened on first use and kept (call without the GIL: opening a device
+// is slow). release_engines() drops the cache's references: a device closes once nothing else
+// (a Model's device copy, a Freespace) holds it.
+std::shared_ptr<SharedEngine> engine_for(const std::string& selector);
+void release_engines();
+
+// ---------------------------------------------------------------- calibration
+
+// A calibration file as read_calib returns it: ORFD (calib/<ts>.txt) or KITTI (P2, R0_rect,
+// Tr_velo_to_cam).
+struct Calib {
+    bool kitti = false;
+    std::string path;
+    OrfdCalib orfd;
+    KittiCalib kitti_calib;
+    CameraIntrinsics intrinsics() const { return kitti ? kitti_calib.intrinsics() : orfd.intrinsics(); }
+    ProjectionParams projection(int width, int height) const {
+        return kitti ? kitti_projection(kitti_calib, width, height) : orfd_projection(orfd, width, height);
+    }
+};
+// "orfd" -> false, "kitti" -> true; anything else InvalidArgument naming `name`.
+bool parse_format(const std::string& format, const std::string& name = "format");
+Calib read_calib(const std::string& path, bool kitti);
+// `calib`: a Calib, or a path read in `format` (None = "orfd"). A Calib of another format than
+// the one asked for is InvalidArgument.
+Calib calib_arg(py::handle calib, py::handle format);
+
+// HxW depth in metres from a float32 array (as is) or a uint16 array of depth PNG values
+// (value / png_scale, as read_depth_png divides); finite and >= 0, else InvalidArgument naming `name`.
+Tensor depth_arg(py::handle depth, const std::string& name, float png_scale);
+// LiDAR points: N x C float32 (C in [3, 64]: x, y, z, then anything) -> PointCloud (points with a
+// NaN/inf coordinate dropped, as read_lidar_bin drops them).
+PointCloud points_arg(py::handle points, const std::string& name);
+
+// The checkpoint of an offnet.Model (models.cpp), or nullptr when `obj` is not one.
+const StateDict* model_state(py::handle obj);
+
+// ---------------------------------------------------------------- the module's parts
+
+void def_errors(py::module_& m);
+void def_models(py::module_& m);
+void def_sensors(py::module_& m);
+void def_freespace(py::module_& m);
+
+}  // namespace offnet::python

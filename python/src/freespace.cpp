@@ -1,0 +1,240 @@
+// offnet.Freespace: a whole frame from numpy arrays (image, LiDAR points or dense depth, calib)
+// through FreespaceRunner, as `offnet infer` runs it: the same LoadedFrame the tool reads from its
+// files, the same class mask picture. run_many() runs frames one after the other and stops
+// between two of them on Ctrl-C (KeyboardInterrupt).
+#include <pybind11/stl.h>
+
+#include "binding.hpp"
+#include "offnet/freespace.hpp"
+
+namespace offnet::python {
+namespace {
+
+struct PyFreespace {
+    std::shared_ptr<SharedEngine> engine;  // declared first: the runner is released before it
+    std::unique_ptr<FreespaceRunner> runner;
+    std::mutex mutex;  // a runner runs one frame at a time
+    // Freed (GIL held) once no other thread works on the device: a thread holding the device's
+    // mutex never waits for the GIL, so this waits at most for that work, never deadlocks.
+    ~PyFreespace() {
+        if (!engine) return;
+        std::lock_guard<std::mutex> lock(engine->mutex);
+        runner.reset();
+    }
+};
+
+// A frame from arrays, as FreespaceRunner::load makes it from files. `prefix` names the frame in
+// messages ("" for run, "frames[i]: " for run_many).
+LoadedFrame frame_arg(const FreespaceRunner& runner, py::handle image, py::handle points_or_depth, py::handle calib,
+                      py::handle sparse, const std::string& prefix) {
+    const RunnerOptions& opt = runner.options();
+    const float png_scale = opt.kitti ? 1000.0f : 256.0f;
+    LoadedFrame f;
+    f.files.name = prefix.empty() ? "frame" : prefix.substr(0, prefix.size() - 2);
+    const py::array img = checked_array(image, prefix + "image", py::dtype::of<uint8_t>(), {3});
+    if (img.shape(2) != 3)
+        throw InvalidArgument(prefix + "image: expected H x W x 3 uint8 RGB, got " +
+                              shape_to_string({img.shape(0), img.shape(1), img.shape(2)}));
+    f.rgb.height = static_cast<int>(img.shape(0));
+    f.rgb.width = static_cast<int>(img.shape(1));
+    f.rgb.channels = 3;
+    const auto* pixels = static_cast<const uint8_t*>(img.data());
+    f.rgb.data.assign(pixels, pixels + img.size());
+    const Calib c = calib_arg(calib, py::str(opt.kitti ? "kitti" : "orfd"));
+    f.intrinsics = c.intrinsics();
+    auto same_size = [&](const Tensor& t, const std::string& what) {
+        if (t.dim(0) != f.rgb.height || t.dim(1) != f.rgb.width)
+            throw InvalidArgument(prefix + what + " is " + std::to_string(t.dim(1)) + "x" + std::to_string(t.dim(0)) +
+                                  " but the image is " + std::to_string(f.rgb.width) + "x" +
+                                  std::to_string(f.rgb.height));
+    };
+    // A depth map is uint16 (PNG values), or float32 of the image's H x W (or too wide for points).
+    bool is_depth = false;
+    if (py::isinstance<py::array>(points_or_depth)) {
+        const auto a = py::reinterpret_borrow<py::array>(points_or_depth);
+        is_depth = a.dtype().num() == py::dtype::of<uint16_t>().num() ||
+                   (a.ndim() == 2 && ((a.shape(0) == f.rgb.height && a.shape(1) == f.rgb.width) || a.shape(1) > 64));
+    }
+    if (is_depth) {
+        f.depth = depth_arg(points_or_depth, prefix + "depth", png_scale);
+        same_size(f.depth, "depth");
+        f.has_depth = true;
+    } else {
+        f.cloud = points_arg(points_or_depth, prefix + "points");
+        f.projection = c.projection(f.rgb.width, f.rgb.height);
+    }
+    if (f.has_depth && runner.wants_sparse_depth()) {
+        // A sparse-depth model on a dense-depth frame: the frame's own sparse depth (ORFD sparse_depth/).
+        if (sparse.is_none())
+            throw InvalidArgument(prefix + runner.model()->name +
+                                  " takes sparse depth: give LiDAR points, or sparse= (a sparse depth map, e.g. ORFD "
+                                  "sparse_depth/), or make the Freespace with depth_input='dense'");
+        f.sparse = depth_arg(sparse, prefix + "sparse", png_scale);
+        same_size(f.sparse, "sparse");
+    }
+    return f;
+}
+
+// One frame: (mask, prob) or (mask, prob, logits).
+py::tuple run_frame(PyFreespace& fs, LoadedFrame&& frame, bool with_logits) {
+    FrameOutput out;
+    ImageU8 mask;
+    {
+        py::gil_scoped_release unlocked;
+        std::lock_guard<std::mutex> lock(fs.mutex);
+        std::unique_lock<std::mutex> device_lock;
+        if (fs.engine) device_lock = std::unique_lock<std::mutex>(fs.engine->mutex);
+        out = fs.runner->run(std::move(frame));
+        const Prediction& p = out.prediction;
+        // The pixels of `offnet infer`'s <ts>_mask.png.
+        mask = class_mask_picture(p.class_map, p.w4, p.h4, out.rgb.width, out.rgb.height);
+    }
+    Prediction& p = out.prediction;
+    py::array m = hand_over(std::move(mask.data), {mask.height, mask.width});
+    py::array prob = hand_over(std::move(p.probability), {p.h4, p.w4});
+    if (!with_logits) return py::make_tuple(m, prob);
+    py::object logits = out.logits.numel() ? py::object(hand_over(std::move(out.logits))) : py::none();
+    return py::make_tuple(m, prob, logits);
+}
+
+std::unique_ptr<PyFreespace> make_freespace(py::handle weights, py::handle model, py::handle device,
+                                            std::pair<int, int> size, const std::string& format,
+                                            const std::string& depth_input, bool fp16, float max_angle,
+                                            float max_height, int ransac_iterations) {
+    RunnerOptions o;
+    const std::string kind =
+        model.is_none() ? (weights.is_none() ? "geometric" : "network") : model.cast<std::string>();
+    if (kind != "network" && kind != "geometric")
+        throw InvalidArgument("model must be 'network' or 'geometric', got '" + kind + "'");
+    o.geometric = kind == "geometric";
+    o.kitti = parse_format(format);
+    std::tie(o.net_width, o.net_height) = size;
+    o.fp16_storage = fp16;
+    if (depth_input != "auto" && depth_input != "sparse" && depth_input != "dense")
+        throw InvalidArgument("depth_input must be 'auto', 'sparse' or 'dense', got '" + depth_input + "'");
+    o.depth_input = depth_input == "sparse"  ? DepthInput::Sparse
+                    : depth_input == "dense" ? DepthInput::Dense
+                                             : DepthInput::Auto;
+    o.geometric_params.max_angle_deg = max_angle;
+    o.geometric_params.max_height_m = max_height;
+    o.geometric_params.ransac_iterations = ransac_iterations;
+    if (!(max_angle > 0 && max_angle <= 90)) throw InvalidArgument("max_angle: expected degrees in (0, 90]");
+    if (!(max_height > 0)) throw InvalidArgument("max_height: expected metres > 0");
+    if (ransac_iterations < 1) throw InvalidArgument("ransac_iterations: expected >= 1");
+    const std::optional<std::string> selector = device_selector(device);
+    if (!selector && fp16) throw InvalidArgument("fp16_storage needs a Vulkan device (not the CPU reference)");
+
+    StateDict loaded;
+    const StateDict* state = nullptr;
+    if (!o.geometric) {
+        if (weights.is_none())
+            throw InvalidArgument(
+                "a network needs weights (a checkpoint path or an offnet.Model), or model='geometric'");
+        state = model_state(weights);
+        if (!state && !py::isinstance<py::str>(weights) && !py::hasattr(weights, "__fspath__"))
+            throw InvalidArgument("weights: expected a checkpoint path or an offnet.Model, got " + type_name(weights));
+        if (!state) {
+            const std::string path = weights.cast<Path>().string();
+            py::gil_scoped_release unlocked;
+            loaded = load_checkpoint(path, [](const StateDict& shapes) { identify_model(shapes); });
+            state = &loaded;
+        }
+    }
+    // The sizes and options the runner would refuse, as argument errors (the runner's messages).
+    const std::string wxh = std::to_string(o.net_width) + "x" + std::to_string(o.net_height);
+    if (o.geometric && (o.net_width % 32 || o.net_height % 32 || o.net_width < 32 || o.net_height < 32))
+        throw InvalidArgument("size " + wxh + ": the geometric baseline takes multiples of 32 (e.g. 1280x704)");
+    if (state) {
+        const ModelInfo info = identify_model(*state);
+        try {
+            info.check_size(o.net_width, o.net_height);
+        } catch (const Error& e) {
+            throw InvalidArgument("size " + wxh + ": " + e.what());
+        }
+        if (o.depth_input != DepthInput::Auto && info.second_input != SecondInput::Depth)
+            throw InvalidArgument(info.name + " takes normals, not a depth input: depth_input does not apply");
+    }
+    auto fs = std::make_unique<PyFreespace>();
+    py::gil_scoped_release unlocked;  // opens the device, uploads the weights, records the passes
+    if (selector) fs->engine = engine_for(*selector);
+    std::unique_lock<std::mutex> device_lock;
+    if (fs->engine) device_lock = std::unique_lock<std::mutex>(fs->engine->mutex);
+    fs->runner = std::make_unique<FreespaceRunner>(fs->engine ? &fs->engine->engine : nullptr, state, o);
+    return fs;
+}
+
+}  // namespace
+
+void def_freespace(py::module_& m) {
+    py::class_<PyFreespace>(m, "Freespace",
+                            "Freespace detection of whole frames, as `offnet infer` does it: the sensor pipeline, "
+                            "then a network (or the geometric baseline).")
+        .def(py::init(&make_freespace), py::arg("weights") = py::none(), py::kw_only(), py::arg("model") = py::none(),
+             py::arg("device") = py::none(), py::arg("size") = std::make_pair(1280, 704), py::arg("format") = "orfd",
+             py::arg("depth_input") = "auto", py::arg("fp16_storage") = false, py::arg("max_angle") = 20.0f,
+             py::arg("max_height") = 0.25f, py::arg("ransac_iterations") = 200,
+             "weights: a checkpoint path or an offnet.Model; None = the geometric baseline. model: 'network' or "
+             "'geometric' (default: network when weights are given). device: None/'cpu' = the CPU reference, "
+             "'default', an index or a name substring = a Vulkan device. size: the network's (width, height). "
+             "format: 'orfd' or 'kitti' (calibration, depth PNG scale 256 / 1000, SNE variant). depth_input: a "
+             "depth model's depth ('auto', 'sparse', 'dense'). max_angle, max_height, ransac_iterations: the "
+             "geometric baseline's thresholds (--max-angle, --max-height, --ransac-iterations).")
+        .def(
+            "run",
+            [](PyFreespace& fs, py::handle image, py::handle points_or_depth, py::handle calib, py::handle sparse,
+               bool logits) {
+                return run_frame(fs, frame_arg(*fs.runner, image, points_or_depth, calib, sparse, ""), logits);
+            },
+            py::arg("image"), py::arg("points_or_depth"), py::arg("calib"), py::kw_only(),
+            py::arg("sparse") = py::none(), py::arg("logits") = false,
+            "One frame -> (mask, prob), or (mask, prob, logits) with logits=True.\n"
+            "image: H x W x 3 uint8 RGB (offnet.read_image). points_or_depth: LiDAR points, N x C float32 (C >= 3, "
+            "x, y, z first: a raw N x 4 / N x 5 scan or offnet.read_lidar), or a dense depth of the image's H x W: "
+            "float32 metres (offnet.read_depth) or uint16 depth PNG values (divided by 256 for ORFD, 1000 for "
+            "KITTI). calib: a path or an offnet.Calib of the Freespace's format. sparse: a depth model's sparse "
+            "depth on a dense-depth frame (H x W, as depth).\n"
+            "mask: H x W uint8 at the image's size, 255 = traversable (the pixels of `offnet infer`'s _mask.png). "
+            "prob: float32 at the network's output size (H/4 x W/4 of size for OFF-Net and the geometric baseline, "
+            "size for SNE-RoadSeg and FuseNet): softmax probability of class 1; the geometric baseline's 0/1 decision. "
+            "logits: 1 x classes x h x w float32 (None for the geometric baseline).")
+        .def(
+            "run_many",
+            [](PyFreespace& fs, const py::iterable& frames, bool logits) {
+                py::list results;
+                size_t i = 0;
+                for (py::handle item : frames) {
+                    // Ctrl-C stops between two frames (a frame in flight finishes first).
+                    if (PyErr_CheckSignals() != 0) throw py::error_already_set();
+                    const std::string prefix = "frames[" + std::to_string(i++) + "]: ";
+                    if (!py::isinstance<py::sequence>(item) || py::len(item) < 3 || py::len(item) > 4)
+                        throw InvalidArgument(prefix + "expected a tuple (image, points_or_depth, calib[, sparse])");
+                    const auto t = py::reinterpret_borrow<py::sequence>(item);
+                    results.append(
+                        run_frame(fs, frame_arg(*fs.runner, t[0], t[1], t[2], t.size() > 3 ? t[3] : py::none(), prefix),
+                                  logits));
+                    if (PyErr_CheckSignals() != 0) throw py::error_already_set();
+                }
+                return results;
+            },
+            py::arg("frames"), py::kw_only(), py::arg("logits") = false,
+            "run() over an iterable of (image, points_or_depth, calib[, sparse]) tuples; a list of the results. "
+            "Ctrl-C (KeyboardInterrupt) stops it between two frames; the Freespace stays usable.")
+        .def_property_readonly("model",
+                               [](const PyFreespace& fs) -> py::object {
+                                   const ModelInfo* info = fs.runner->model();
+                                   return info ? py::cast(*info) : py::none();
+                               })
+        .def_property_readonly("device",
+                               [](const PyFreespace& fs) {
+                                   return fs.engine ? fs.engine->engine.device().name : std::string("CPU reference");
+                               })
+        .def_property_readonly("size",
+                               [](const PyFreespace& fs) {
+                                   return std::make_pair(fs.runner->options().net_width,
+                                                         fs.runner->options().net_height);
+                               })
+        .def_property_readonly("format",
+                               [](const PyFreespace& fs) { return fs.runner->options().kitti ? "kitti" : "orfd"; });
+}
+
+}  // namespace offnet::python

@@ -1,0 +1,226 @@
+// The sensor pipeline from Python: calibration and file readers, LiDAR projection (sparse depth),
+// depth completion (dense depth) and SNE normals, on the CPU reference or a Vulkan device
+// (FramePipeline, recorded for the call).
+#include <pybind11/stl.h>
+
+#include "binding.hpp"
+#include "offnet/frame_pipeline.hpp"
+
+namespace offnet::python {
+
+bool parse_format(const std::string& format, const std::string& name) {
+    if (format != "orfd" && format != "kitti")
+        throw InvalidArgument(name + " must be 'orfd' or 'kitti', got '" + format + "'");
+    return format == "kitti";
+}
+
+Calib read_calib(const std::string& path, bool kitti) {
+    Calib c;
+    c.kitti = kitti;
+    c.path = path;
+    if (kitti)
+        c.kitti_calib = read_kitti_calib(path);
+    else
+        c.orfd = read_orfd_calib(path);
+    return c;
+}
+
+Calib calib_arg(py::handle calib, py::handle format) {
+    const bool given = !format.is_none();
+    const bool kitti = given && parse_format(format.cast<std::string>());
+    if (py::isinstance<Calib>(calib)) {
+        const Calib& c = calib.cast<const Calib&>();
+        if (given && c.kitti != kitti)
+            throw InvalidArgument(std::string("calib: a ") + (c.kitti ? "KITTI" : "ORFD") +
+                                  " calibration, but format='" + format.cast<std::string>() + "'");
+        return c;
+    }
+    if (!py::isinstance<py::str>(calib) && !py::hasattr(calib, "__fspath__"))
+        throw InvalidArgument("calib: expected a path or an offnet.Calib (offnet.read_calib), got " + type_name(calib));
+    const std::string path = calib.cast<Path>().string();
+    py::gil_scoped_release unlocked;
+    return read_calib(path, kitti);
+}
+
+namespace {
+
+// Without the GIL: the CPU reference, or the device (its engine shared and locked).
+FrameResults run_pipeline(const FrameConfig& config, const FrameInputs& inputs,
+                          const std::optional<std::string>& selector) {
+    if (!selector) return CpuFramePipeline(config).run(inputs);
+    const std::shared_ptr<SharedEngine> e = engine_for(*selector);
+    std::lock_guard<std::mutex> lock(e->mutex);
+    return FramePipeline(e->engine, config).run(inputs);
+}
+
+// project_lidar and complete_depth: the first stages of the pipeline (sparse, then dense depth).
+FrameResults lidar_depth(py::handle points, py::handle calib, py::handle width, py::handle height, py::handle format,
+                         py::handle device, bool dense) {
+    const PointCloud cloud = points_arg(points, "points");
+    const Calib c = calib_arg(calib, format);
+    if (width.is_none() != height.is_none()) throw InvalidArgument("give both width and height, or neither");
+    if (c.kitti && width.is_none())
+        throw InvalidArgument(
+            "a KITTI calibration needs the image size: width and height (KITTI images vary by drive)");
+    const int w = width.is_none() ? 1280 : width.cast<int>(), h = height.is_none() ? 720 : height.cast<int>();
+    if (w <= 0 || h <= 0)
+        throw InvalidArgument("width x height must be positive, got " + std::to_string(w) + "x" + std::to_string(h));
+    const std::optional<std::string> selector = device_selector(device);
+    py::gil_scoped_release unlocked;
+    FrameConfig cfg;
+    cfg.width = w, cfg.height = h;
+    cfg.compute_normals = false;
+    cfg.intrinsics = c.intrinsics();
+    cfg.projection = c.projection(w, h);
+    if (!selector && !dense) {  // the projection alone: no triangulation
+        FrameResults r;
+        r.sparse = sparse_depth(project_points(cloud, cfg.projection), w, h);
+        return r;
+    }
+    FrameInputs in;
+    in.lidar = &cloud;
+    return run_pipeline(cfg, in, selector);
+}
+
+py::dict calib_matrices(const Calib& c) {
+    auto matrix = [](const double* v, const std::vector<py::ssize_t>& shape) {
+        py::array_t<double> a(shape);
+        std::copy(v, v + a.size(), a.mutable_data());
+        return a;
+    };
+    if (c.kitti)
+        return py::dict(py::arg("P2") = matrix(c.kitti_calib.P2.data(), {3, 4}),
+                        py::arg("R0_rect") = matrix(c.kitti_calib.R0_rect.data(), {3, 3}),
+                        py::arg("Tr_velo_to_cam") = matrix(c.kitti_calib.Tr_velo_to_cam.data(), {3, 4}));
+    return py::dict(py::arg("K") = matrix(c.orfd.K.data(), {3, 3}), py::arg("RT") = matrix(c.orfd.RT.data(), {4, 4}),
+                    py::arg("lidar_R") = matrix(c.orfd.lidar_R.data(), {3, 3}),
+                    py::arg("lidar_T") = matrix(c.orfd.lidar_T.data(), {3}));
+}
+
+}  // namespace
+
+void def_sensors(py::module_& m) {
+    py::class_<Calib>(m, "Calib", "A calibration file (offnet.read_calib): ORFD or KITTI.")
+        .def_property_readonly("format", [](const Calib& c) { return c.kitti ? "kitti" : "orfd"; })
+        .def_readonly("path", &Calib::path)
+        .def_property_readonly(
+            "intrinsics",
+            [](const Calib& c) {
+                const CameraIntrinsics i = c.intrinsics();
+                return py::dict(py::arg("fx") = i.fx, py::arg("fy") = i.fy, py::arg("cx") = i.cx, py::arg("cy") = i.cy);
+            },
+            "fx, fy, cx, cy (float32, as read: no SNE cy shift)")
+        .def_property_readonly("matrices", &calib_matrices,
+                               "ORFD: K, RT, lidar_R, lidar_T; KITTI: P2, R0_rect, Tr_velo_to_cam (float64 copies)")
+        .def("__repr__", [](const Calib& c) {
+            return std::string("<offnet.Calib ") + (c.kitti ? "kitti " : "orfd ") + c.path + ">";
+        });
+
+    m.def(
+        "read_calib",
+        [](const Path& path, const std::string& format) { return read_calib(path.string(), parse_format(format)); },
+        py::arg("path"), py::arg("format") = "orfd",
+        "An ORFD calib/<ts>.txt (cam_K, cam_RT, lidar_R, lidar_T) or a KITTI calib file (P2, R0_rect, "
+        "Tr_velo_to_cam).");
+    m.def(
+        "read_image",
+        [](const Path& path) {
+            ImageU8 img;
+            {
+                py::gil_scoped_release unlocked;
+                img = read_rgb(path.string());
+            }
+            return hand_over(std::move(img.data), {img.height, img.width, 3});
+        },
+        py::arg("path"), "An 8-bit PNG/JPEG as H x W x 3 uint8, RGB order (alpha dropped).");
+    m.def(
+        "read_depth",
+        [](const Path& path, float scale) {
+            Tensor t;
+            {
+                py::gil_scoped_release unlocked;
+                t = read_depth_png(path.string(), scale);
+            }
+            return hand_over(std::move(t));
+        },
+        py::arg("path"), py::arg("scale") = 256.0f,
+        "A 16-bit depth PNG as H x W float32 metres = value / scale (256: ORFD; 1000: KITTI road).");
+    m.def(
+        "read_lidar",
+        [](const Path& path, const std::string& format) {
+            const int floats = parse_format(format) ? 4 : 5;
+            PointCloud pc;
+            {
+                py::gil_scoped_release unlocked;
+                pc = read_lidar_bin(path.string(), floats);
+            }
+            const auto n = static_cast<py::ssize_t>(pc.size());
+            return hand_over(std::move(pc.xyz), {n, 3});
+        },
+        py::arg("path"), py::arg("format") = "orfd",
+        "A LiDAR .bin (5 float32 per point for ORFD, 4 for KITTI) as N x 3 float32 x, y, z; points with a NaN/inf "
+        "coordinate are dropped.");
+
+    const char* size_doc =
+        " points: N x C float32 (C >= 3: x, y, z first; e.g. read_lidar, or a raw N x 4 / N x 5 scan). calib: an "
+        "offnet.Calib or a path (read as `format`, default 'orfd'). width x height: the image size (default 1280x720 "
+        "for ORFD; required for KITTI). device: None/'cpu' = CPU reference, else a Vulkan device.";
+    m.def(
+        "project_lidar",
+        [](py::handle points, py::handle calib, py::handle width, py::handle height, py::handle format,
+           py::handle device) {
+            return hand_over(std::move(lidar_depth(points, calib, width, height, format, device, false).sparse));
+        },
+        py::arg("points"), py::arg("calib"), py::arg("width") = py::none(), py::arg("height") = py::none(),
+        py::kw_only(), py::arg("format") = py::none(), py::arg("device") = py::none(),
+        (std::string("Sparse depth (H x W float32 metres, 0 = no point): the nearest point per pixel.") + size_doc)
+            .c_str());
+    m.def(
+        "complete_depth",
+        [](py::handle points, py::handle calib, py::handle width, py::handle height, py::handle format,
+           py::handle device) {
+            return hand_over(std::move(lidar_depth(points, calib, width, height, format, device, true).dense));
+        },
+        py::arg("points"), py::arg("calib"), py::arg("width") = py::none(), py::arg("height") = py::none(),
+        py::kw_only(), py::arg("format") = py::none(), py::arg("device") = py::none(),
+        (std::string("Dense depth (H x W float32 metres, 0 outside the points' hull): the projected points "
+                     "triangulated (Delaunay, as SciPy) and interpolated, as `offnet depth --dense`. It takes the "
+                     "points, not a sparse map: the triangulation uses every projected point in scan order.") +
+         size_doc)
+            .c_str());
+    m.def(
+        "normals",
+        [](py::handle depth, py::handle calib, py::handle format, const std::string& sne, py::handle shift_cy,
+           py::handle depth_scale, py::handle device) {
+            const Calib c = calib_arg(calib, format);
+            const float scale = depth_scale.is_none() ? (c.kitti ? 1000.0f : 256.0f) : depth_scale.cast<float>();
+            if (!(scale > 0)) throw InvalidArgument("depth_scale must be positive");
+            const Tensor d = depth_arg(depth, "depth", scale);
+            if (sne != "orfd" && sne != "roadseg" && sne != "two-tap")
+                throw InvalidArgument("sne must be 'orfd', 'roadseg' or 'two-tap', got '" + sne + "'");
+            FrameConfig cfg;
+            cfg.width = static_cast<int>(d.dim(1));
+            cfg.height = static_cast<int>(d.dim(0));
+            cfg.intrinsics = c.intrinsics();
+            cfg.shift_cy_by_8 = shift_cy.is_none() ? !c.kitti : shift_cy.cast<bool>();
+            cfg.sne.mask_nonpositive_y = sne == "roadseg";
+            if (sne == "two-tap") cfg.sne.gradient = SneGradient::TwoTap;
+            const std::optional<std::string> selector = device_selector(device);
+            Tensor n;
+            {
+                py::gil_scoped_release unlocked;
+                FrameInputs in;
+                in.dense_depth = &d;
+                n = std::move(run_pipeline(cfg, in, selector).normals);
+            }
+            return hand_over(std::move(n));
+        },
+        py::arg("depth"), py::arg("calib"), py::kw_only(), py::arg("format") = py::none(), py::arg("sne") = "orfd",
+        py::arg("shift_cy") = py::none(), py::arg("depth_scale") = py::none(), py::arg("device") = py::none(),
+        "SNE surface normals (3 x H x W float32: nx, ny, nz) of a dense depth: H x W float32 metres, or uint16 depth "
+        "PNG values (divided by depth_scale: default 256 for ORFD, 1000 for KITTI). sne: 'orfd' (OFF-Net's, "
+        "default), 'roadseg' (SNE-RoadSeg's original: Y <= 0 masked) or 'two-tap'. shift_cy: the ORFD loader's "
+        "cy - 8 (default: on for ORFD, off for KITTI), as `offnet normals`.");
+}
+
+}  // namespace offnet::python

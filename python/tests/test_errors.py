@@ -1,0 +1,111 @@
+"""Bad arguments raise before any work, naming the argument: wrong dtype, wrong shape, a
+non-contiguous array, NaN where the tool rejects it; the library's errors keep the tool's
+messages and map onto offnet.Error's subclasses."""
+
+import os
+
+import numpy as np
+import pytest
+
+import offnet
+from conftest import orfd_frames
+
+
+@pytest.fixture(scope="module")
+def frame(orfd_arrays):
+    return orfd_arrays[0][1:]
+
+
+@pytest.fixture(scope="module")
+def fs():
+    return offnet.Freespace()
+
+
+def test_hierarchy():
+    assert issubclass(offnet.Error, RuntimeError)
+    assert issubclass(offnet.InvalidArgument, offnet.Error) and issubclass(offnet.InvalidArgument, ValueError)
+    assert issubclass(offnet.DeviceNotFound, offnet.InvalidArgument)
+    for e in (offnet.OutOfDeviceMemory, offnet.DeviceLost, offnet.WriteError):
+        assert issubclass(e, offnet.Error) and not issubclass(e, ValueError)
+
+
+def test_image_arguments(fs, frame):
+    image, depth, calib = frame
+    cases = [
+        (image.astype(np.float32), "image: expected dtype uint8, got float32"),
+        (image[:, :, 0].copy(), "image: expected 3 dimensions"),
+        (np.zeros((720, 1280, 4), np.uint8), "image: expected H x W x 3"),
+        (image[:, ::2], "image: the array is not C-contiguous"),
+        ([[1, 2, 3]], "image: expected a numpy array, got list"),
+    ]
+    for bad, message in cases:
+        with pytest.raises(ValueError, match=message):
+            fs.run(bad, depth, calib)
+
+
+def test_depth_and_points_arguments(fs, frame):
+    image, depth, calib = frame
+    nan = depth.copy()
+    nan[100, 200] = np.nan
+    with pytest.raises(offnet.InvalidArgument, match=r"depth has NaN .*100, 200"):
+        fs.run(image, nan, calib)
+    with pytest.raises(offnet.InvalidArgument, match="depth must be >= 0"):
+        fs.run(image, -depth, calib)
+    with pytest.raises(offnet.InvalidArgument, match="depth: expected dtype float32, got float64"):
+        fs.run(image, depth.astype(np.float64), calib)
+    with pytest.raises(offnet.InvalidArgument, match="depth is 1280x360 but the image is 1280x720"):
+        fs.run(image, depth[:360].copy(), calib)
+    with pytest.raises(offnet.InvalidArgument, match="not C-contiguous"):
+        fs.run(image, np.asfortranarray(depth), calib)
+    with pytest.raises(offnet.InvalidArgument, match="points: expected N x C LiDAR points"):
+        fs.run(image, np.zeros((10, 2), np.float32), calib)
+    with pytest.raises(offnet.InvalidArgument, match="points: all 10 points have NaN/inf"):
+        fs.run(image, np.full((10, 4), np.nan, np.float32), calib)
+    with pytest.raises(offnet.InvalidArgument, match="frames\\[1\\]: depth has NaN"):
+        fs.run_many([(image, depth, calib), (image, nan, calib)])
+    with pytest.raises(offnet.InvalidArgument, match="a KITTI calibration, but format='orfd'"):
+        fs.run(image, depth, offnet.read_calib(os.path.join(offnet.data_dir(), "kitti-road-sne", "calib.txt"),
+                                               "kitti"))
+    with pytest.raises(offnet.InvalidArgument, match="depth has NaN"):
+        offnet.normals(nan, calib)
+
+
+def test_network_arguments():
+    model = offnet.random_model("offnet-b1")
+    rgb = np.zeros((1, 3, 64, 64), np.float32)
+    with pytest.raises(offnet.InvalidArgument, match="rgb: expected dtype float32, got float64"):
+        model.forward(rgb.astype(np.float64), rgb)
+    with pytest.raises(offnet.InvalidArgument, match="normals: expected 1x3xHxW or 3xHxW"):
+        model.forward(rgb, rgb[:, :1].copy())
+    with pytest.raises(offnet.InvalidArgument, match="not a multiple of 32"):
+        model.forward(rgb[..., :48].copy(), rgb[..., :48].copy())
+    nan = rgb.copy()
+    nan[0, 1, 2, 3] = np.nan
+    with pytest.raises(offnet.InvalidArgument, match=r"input 'rgb' has NaN .*\[0, 1, 2, 3\]"):
+        model.forward(nan, rgb)
+    with pytest.raises(offnet.InvalidArgument, match="not C-contiguous"):
+        model.forward(rgb.transpose(0, 1, 3, 2), rgb)
+    with pytest.raises(offnet.InvalidArgument, match="fp16_storage needs a Vulkan device"):
+        model.forward(rgb, rgb, fp16_storage=True)
+    with pytest.raises(offnet.InvalidArgument, match="architecture 'offnet-b9'"):
+        offnet.random_model("offnet-b9")
+
+
+def test_library_errors(scratch):
+    with pytest.raises(offnet.Error, match="no such file") as e:
+        offnet.read_image(os.path.join(scratch, "missing.png"))
+    assert not isinstance(e.value, ValueError)  # a bad file, not a bad argument
+    bad = os.path.join(scratch, "short.bin")
+    open(bad, "wb").write(b"\0" * 10)
+    with pytest.raises(offnet.Error, match="not a multiple of 20"):
+        offnet.read_lidar(bad)
+    with pytest.raises(offnet.DeviceNotFound):
+        offnet.Freespace(device="no such device")
+    with pytest.raises(offnet.InvalidArgument, match="size 100x64"):
+        offnet.Freespace(size=(100, 64))
+    with pytest.raises(offnet.InvalidArgument, match="a network needs weights"):
+        offnet.Freespace(model="network")
+    with pytest.raises(offnet.InvalidArgument, match="format must be 'orfd' or 'kitti'"):
+        offnet.read_calib(orfd_frames()[0][3], format="nuscenes")
+    with pytest.raises(offnet.InvalidArgument, match="device: expected None"):
+        offnet.Freespace(device=True)
