@@ -11,6 +11,7 @@ PACKAGES=(
   python3 python3-numpy python3-torch python3-scipy python3-opencv
   nlohmann-json3-dev  # JSON reports and records
   parallel slurm-wlm munge  # tests/cluster: the GNU parallel recipe and a one-node Slurm cluster
+  python3-dev pybind11-dev python3-pybind11 python3-pytest  # the Python package (python/) and its tests
 )
 missing=()
 for p in "${PACKAGES[@]}"; do
