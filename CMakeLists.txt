@@ -164,14 +164,48 @@ install(TARGETS offnet EXPORT offnetTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS offnet_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY include/offnet DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-# The bundled frames (demo, tests, the Python package's offnet.data_dir()).
+# The bundled frames (demo, validate, bench, the Python package's offnet.data_dir()) and the
+# scripts the tool runs (bench --compare-torch), found beside the binary (apps/app_common.cpp).
 install(DIRECTORY data/ DESTINATION ${CMAKE_INSTALL_DATADIR}/offnet/data)
+install(PROGRAMS scripts/bench_torch.py scripts/make_synthetic_orfd.py scripts/orfd_metrics.py
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/offnet/scripts)
+# Shell completion and a man page made from the tool's own --help (help2man, when installed).
+install(FILES scripts/completion/offnet.bash DESTINATION ${CMAKE_INSTALL_DATADIR}/bash-completion/completions
+        RENAME offnet)
+find_program(HELP2MAN help2man)
+if(HELP2MAN)
+  add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/offnet.1
+    COMMAND ${CMAKE_SOURCE_DIR}/scripts/make_man.sh $<TARGET_FILE:offnet_cli> ${CMAKE_BINARY_DIR}/offnet.1
+    DEPENDS offnet_cli ${CMAKE_SOURCE_DIR}/scripts/make_man.sh COMMENT "Man page offnet.1 (help2man)" VERBATIM)
+  add_custom_target(offnet_man ALL DEPENDS ${CMAKE_BINARY_DIR}/offnet.1)
+  install(FILES ${CMAKE_BINARY_DIR}/offnet.1 DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
+else()
+  message(STATUS "help2man not found: no man page (Debian: apt-get install help2man)")
+endif()
+# pkg-config beside the CMake package: `pkg-config --cflags --libs offnet`.
+configure_file(cmake/offnet.pc.in ${CMAKE_BINARY_DIR}/offnet.pc @ONLY)
+install(FILES ${CMAKE_BINARY_DIR}/offnet.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 install(EXPORT offnetTargets NAMESPACE offnet:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/offnet)
 configure_package_config_file(cmake/offnetConfig.cmake.in ${CMAKE_BINARY_DIR}/offnetConfig.cmake
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/offnet)
 write_basic_package_version_file(${CMAKE_BINARY_DIR}/offnetConfigVersion.cmake COMPATIBILITY SameMajorVersion)
 install(FILES ${CMAKE_BINARY_DIR}/offnetConfig.cmake ${CMAKE_BINARY_DIR}/offnetConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/offnet)
+
+# A Debian package (`cmake --build build --target package`): the tool, the library, headers, data,
+# the Python package, with the Debian packages they load declared.
+set(CPACK_GENERATOR DEB)
+set(CPACK_PACKAGE_NAME offnet)
+set(CPACK_PACKAGE_CONTACT "offnet-vk developers")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "Off-road freespace detection (OFF-Net, SNE-RoadSeg, FuseNet) on any Vulkan device")
+set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_DEBIAN_PACKAGE_SECTION science)
+# The shared libraries' packages from dpkg-shlibdeps; a Vulkan driver on top (lavapipe or a GPU's).
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "mesa-vulkan-drivers | vulkan-icd")
+set(CPACK_DEBIAN_PACKAGE_SUGGESTS "python3, python3-numpy, vulkan-validationlayers")
+include(CPack)
 
 if(OFFNET_BUILD_TESTS)
   enable_testing()

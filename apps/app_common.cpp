@@ -1,5 +1,7 @@
 #include "app_common.hpp"
 
+#include <filesystem>
+
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -65,6 +67,15 @@ DeviceOptions device_options(const Args& args) {
 
 std::string repo_dir() {
     if (const char* h = std::getenv("OFFNET_HOME")) return h;
+    // An installed tool (cmake --install, the .deb) finds its data beside itself:
+    // <prefix>/bin/offnet -> <prefix>/share/offnet/{data,scripts}, wherever the prefix was moved.
+    std::error_code ec;
+    const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+    if (!ec) {
+        const std::filesystem::path installed = exe.parent_path().parent_path() / "share" / "offnet";
+        if (std::filesystem::is_directory(installed / "data", ec)) return installed.string();
+    }
+    // The build tree: the source tree it was built from.
     return OFFNET_SOURCE_DIR;
 }
 

@@ -15,7 +15,8 @@ StateDict load_weights(const Args& args, bool allow_random);
 DeviceOptions device_options(const Args& args);  // --device N|name (not "cpu")
 bool wants_cpu(const Args& args);                // --device cpu
 void describe_device(const DeviceInfo& d);       // --verbose: the device and its limits, on stderr
-// Folder with the repo's scripts/ and data/ (OFFNET_HOME, else the source tree it was built from).
+// Folder with the repo's scripts/ and data/: OFFNET_HOME, else <prefix>/share/offnet beside an
+// installed binary (<prefix>/bin), else the source tree it was built from.
 std::string repo_dir();
 // Runs the sensor pipeline on the CPU reference (--device cpu, or the older --cpu switch) or on
 // the selected device; `where` names which.

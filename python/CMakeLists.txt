@@ -39,6 +39,6 @@ install(FILES ${OFFNET_PYTHON_FILES} ${CMAKE_CURRENT_BINARY_DIR}/install/_paths.
 if(OFFNET_BUILD_TESTS)
   add_test(NAME PythonPackage
     COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests)
-  set_tests_properties(PythonPackage PROPERTIES LABELS "python;fast" TIMEOUT 1800 ENVIRONMENT
+  set_tests_properties(PythonPackage PROPERTIES LABELS python TIMEOUT 1800 ENVIRONMENT
     "PYTHONPATH=${CMAKE_CURRENT_BINARY_DIR};OFFNET_CLI=$<TARGET_FILE:offnet_cli>;OFFNET_VALIDATE=1;OFFNET_PYTHON_SCRATCH=${CMAKE_CURRENT_BINARY_DIR}/test-scratch")
 endif()

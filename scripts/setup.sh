@@ -12,6 +12,7 @@ PACKAGES=(
   nlohmann-json3-dev  # JSON reports and records
   parallel slurm-wlm munge  # tests/cluster: the GNU parallel recipe and a one-node Slurm cluster
   python3-dev pybind11-dev python3-pybind11 python3-pytest  # the Python package (python/) and its tests
+  help2man  # the man page, made from --help
 )
 missing=()
 for p in "${PACKAGES[@]}"; do

@@ -28,6 +28,10 @@ done
 # width (the parsers and checks do not depend on it).
 echo "=== hostile inputs (tests/hostile), LP_NATIVE_VECTOR_WIDTH=256"
 LP_NATIVE_VECTOR_WIDTH=256 ctest --test-dir build -L hostile --output-on-failure -j1
+# The Python package (python/tests, pytest): bit for bit against the tool at this width; once, as
+# the kernels' width coverage is the C++ suite's.
+echo "=== Python package (pytest), LP_NATIVE_VECTOR_WIDTH=256"
+LP_NATIVE_VECTOR_WIDTH=256 ctest --test-dir build -L python --output-on-failure -j1
 # Many machines: the README's GNU parallel recipe as written (a login file holding ":", this
 # machine) and the sbatch scripts on a one-node Slurm cluster started here (slurmctld + slurmd on
 # localhost); each checks that the merged metrics equal one unsharded run's.
@@ -66,4 +70,7 @@ cmake -S tests/consumer -B build/consumer -DCMAKE_PREFIX_PATH="$PWD/build/instal
 cmake --build build/consumer >/dev/null
 # Run inside its build folder: it writes a scratch consumer.npy there, not in the checkout.
 (cd build/consumer && LD_LIBRARY_PATH="$OLDPWD/build/install-root/lib" ./offnet_consumer)
+echo "=== Debian package (CPack): extracted with dpkg -x, its demo and validate away from the checkout"
+LP_NATIVE_VECTOR_WIDTH=256 tests/install/test_deb.sh build
+tests/install/test_completion.sh build/offnet
 echo "=== all tests passed"

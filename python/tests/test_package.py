@@ -34,9 +34,10 @@ def test_data_dir():
 
 
 def test_readme_example(capsys):
-    text = open(os.path.join(HERE, "..", "README-section.md")).read()
-    code = re.search(r"```python\n(.*?)```", text, re.S).group(1)
-    exec(compile(code, "README-section.md", "exec"), {})
+    text = open(os.path.join(HERE, "..", "..", "README.md")).read()
+    section = text[text.index("\n## Python\n"):]
+    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    exec(compile(code, "README.md (Python)", "exec"), {})
     assert "of the image is traversable (CPU reference)" in capsys.readouterr().out
 
 
