@@ -58,7 +58,8 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 pkg_check_modules(QHULL_R REQUIRED IMPORTED_TARGET qhull_r)  # libqhull-dev: Delaunay, as SciPy
 find_package(Threads REQUIRED)
-find_package(nlohmann_json 3.2 REQUIRED)  # nlohmann-json3-dev: every JSON the tool writes and reads
+find_package(nlohmann_json 3.2 REQUIRED)
+find_package(yaml-cpp REQUIRED)  # libyaml-cpp-dev: ROS camera_info YAML (model/io/camera_yaml.cpp)  # nlohmann-json3-dev: every JSON the tool writes and reads
 # The version and git revision that `offnet --version` and every report print.
 execute_process(COMMAND git -C ${CMAKE_SOURCE_DIR} describe --always --dirty --abbrev=12
   OUTPUT_VARIABLE OFFNET_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET RESULT_VARIABLE git_rc)
@@ -114,7 +115,7 @@ add_custom_target(offnet_check_layers DEPENDS ${CMAKE_BINARY_DIR}/check_layers.s
 
 offnet_layer(offnet_core DIRS model/core DEPS Threads::Threads)
 offnet_layer(offnet_reference DIRS model/ref model/io model/eval model/geometric
-  DEPS offnet_core Eigen3::Eigen ${OpenCV_LIBS} PkgConfig::LIBZIP PkgConfig::QHULL_R)
+  DEPS offnet_core Eigen3::Eigen ${OpenCV_LIBS} PkgConfig::LIBZIP PkgConfig::QHULL_R yaml-cpp)
 offnet_layer(offnet_engine DIRS host SOURCES ${OFFNET_SHADER_REGISTRY} DEPS offnet_reference Vulkan::Vulkan)
 add_dependencies(offnet_engine offnet_shaders)
 offnet_layer(offnet_library DIRS model/net model/offnet model/blocks model/sne_roadseg model/fusenet

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cstdio>
 #include <memory>
+#include <optional>
 
 #include "app_common.hpp"
 #include "cli.hpp"
@@ -23,13 +24,20 @@ int run_depth(const Args& args) {
     require_image_output(args.get("dense"), "--dense", true);
     require_output_location(args.get("sparse"), "--sparse");
     require_output_location(args.get("dense"), "--dense");
-    int width = 1280, height = 720;  // ORFD camera
+    // --cloud/--camera: the ROS-style inputs (.pcd/.ply, camera_info YAML); --lidar/--calib the
+    // dataset layouts. Either flag of each pair, not both.
+    if (args.has("lidar") == args.has("cloud")) throw UsageError("give one of --lidar L.bin and --cloud C.pcd|C.ply");
+    if (args.has("calib") == args.has("camera")) throw UsageError("give one of --calib C.txt and --camera K.yaml");
+    const std::string scan = args.has("cloud") ? args.get("cloud") : args.get("lidar");
+    std::optional<CameraYaml> camera;
+    if (args.has("camera")) camera = read_camera_yaml(args.get("camera"));
+    int width = camera ? camera->width : 1280, height = camera ? camera->height : 720;  // else the ORFD camera
     const bool has_size = args.get_size("size", width, height);
     if (args.has("image") && has_size) throw UsageError("give --image or --size, not both");
     if (args.has("image")) {
         const ImageU8 img = read_rgb(args.get("image"));
         width = img.width, height = img.height;
-    } else if (kitti && !has_size) {
+    } else if (kitti && !has_size && !camera) {
         throw UsageError("--format kitti needs the image size: --image IMG (KITTI images vary by drive) or --size WxH");
     }
 
@@ -37,7 +45,10 @@ int run_depth(const Args& args) {
     FrameConfig cfg;
     cfg.width = width, cfg.height = height;
     cfg.compute_normals = false;
-    if (kitti) {
+    if (camera) {
+        cfg.intrinsics = camera->intrinsics();
+        cfg.projection = camera_projection(*camera, width, height);
+    } else if (kitti) {
         const KittiCalib c = read_kitti_calib(args.get("calib"));
         cfg.intrinsics = c.intrinsics();
         cfg.projection = kitti_projection(c, width, height);
@@ -46,7 +57,7 @@ int run_depth(const Args& args) {
         cfg.intrinsics = c.intrinsics();
         cfg.projection = orfd_projection(c, width, height);
     }
-    const PointCloud cloud = read_lidar_bin(args.get("lidar"), kitti ? 4 : 5);
+    const PointCloud cloud = read_point_cloud(scan, kitti ? 4 : 5);
     FrameInputs in;
     in.lidar = &cloud;
     std::string where;
@@ -60,7 +71,7 @@ int run_depth(const Args& args) {
     if (filled == 0)
         std::fprintf(stderr,
                      "offnet depth: warning: no point of %s lands in the %dx%d image (wrong --format or calib?)\n",
-                     args.get("lidar").c_str(), width, height);
+                     scan.c_str(), width, height);
     if (!args.has("quiet")) {
         std::printf(
             "%zu points (%zu dropped as non-finite), %dx%d: %zu sparse pixels, %zu dense pixels (%s, %.0f ms)\n",

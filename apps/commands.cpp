@@ -91,7 +91,8 @@ const std::vector<Command>& commands() {
          run_bench},
         {"depth",
          "LiDAR scan -> sparse and dense depth PNGs",
-         "--lidar L.bin --calib C.txt [--format orfd|kitti] [--image IMG | --size WxH] --sparse S.png --dense D.png",
+         "(--lidar L.bin --calib C.txt [--format orfd|kitti] | --cloud C.pcd|C.ply --camera K.yaml)\n"
+         "       [--image IMG | --size WxH] --sparse S.png --dense D.png",
          "Projects a LiDAR scan into the camera (spec section 4): keeps points in front of the car\n"
          "(ORFD: p_car.y >= 0; KITTI: x >= 0) and of the camera, pixel = round-half-even(su/s) - 1.\n"
          "Sparse depth: nearest point per pixel. Dense depth: linear interpolation over the Delaunay\n"
@@ -100,9 +101,14 @@ const std::vector<Command>& commands() {
          "ORFD: lidar_data/*.bin (5 floats per point) with its calib/*.txt (cam_K, cam_RT, lidar_R,\n"
          "lidar_T), image 1280x720 unless --size/--image. KITTI: velodyne/*.bin (4 floats per point)\n"
          "with calib/*.txt (P2, R0_rect, Tr_velo_to_cam); the image size is required (--image takes it\n"
-         "from the frame's image_2 picture).",
-         {{"lidar", "L.bin", "LiDAR scan (float32 records)", true},
-          {"calib", "C.txt", "calibration file of the same frame", true},
+         "from the frame's image_2 picture).\n"
+         "ROS: --cloud takes a .pcd (ascii, binary, binary_compressed) or .ply (ascii, binary little-endian)\n"
+         "cloud (x, y, z; other fields ignored) and --camera a camera_info YAML with a lidar_to_camera\n"
+         "block (see README); every point in front of the camera is kept, pixel = round-half-even(su/s).",
+         {{"lidar", "L.bin", "LiDAR scan (float32 records)"},
+          {"calib", "C.txt", "calibration file of the same frame"},
+          {"cloud", "C.pcd|C.ply", "instead of --lidar: a PCD or PLY point cloud"},
+          {"camera", "K.yaml", "instead of --calib: ROS camera_info YAML + lidar_to_camera"},
           {"format", "orfd|kitti", "dataset layout of --lidar and --calib (default orfd)"},
           {"image", "IMG", "take the image size from this picture (KITTI image_2/*.png)"},
           {"size", "WxH", "image size (default 1280x720 for ORFD)"},
@@ -149,8 +155,10 @@ const std::vector<Command>& commands() {
               {"image", "FILE", "one frame: RGB image"},
               {"depth", "FILE", "one frame: dense depth uint16 PNG"},
               {"sparse-depth", "FILE", "one frame: sparse depth uint16 PNG (a sparse-depth model without --lidar)"},
-              {"lidar", "FILE", "one frame: LiDAR .bin scan"},
-              {"calib", "FILE", "one frame: calibration"},
+              {"lidar", "FILE", "one frame: LiDAR .bin scan (or .pcd / .ply)"},
+              {"calib", "FILE", "one frame: calibration (or a camera_info .yaml)"},
+              {"cloud", "C.pcd|C.ply", "one frame: a PCD or PLY point cloud (as --lidar)"},
+              {"camera", "K.yaml", "one frame: ROS camera_info YAML + lidar_to_camera (as --calib)"},
               {"out", "DIR", "output folder", true},
               {"weights", "W", "checkpoint of any known model (.pth or .safetensors)"},
               device_flag(),

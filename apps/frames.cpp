@@ -151,15 +151,21 @@ std::vector<FrameJob> collect_frames(const Args& args, bool need_gt, FrameSelect
     const int sources = int(args.has("image")) + int(args.has("data")) + int(args.has("frames"));
     if (sources > 1) throw UsageError("give one of --data, --frames and --image/--depth|--lidar/--calib");
     if (args.has("image")) {
-        if (!args.has("calib")) throw UsageError("--image needs --calib");
-        if (args.has("depth") == args.has("lidar"))
-            throw UsageError("--image needs exactly one of --depth and --lidar");
+        // --cloud / --camera: the ROS-style files, the same slots as --lidar / --calib (the
+        // runner reads them by extension).
+        if (args.has("cloud") && args.has("lidar")) throw UsageError("give --cloud or --lidar, not both");
+        if (args.has("camera") && args.has("calib")) throw UsageError("give --camera or --calib, not both");
+        const std::string scan = args.has("cloud") ? args.get("cloud") : args.get("lidar");
+        const std::string calib = args.has("camera") ? args.get("camera") : args.get("calib");
+        if (calib.empty()) throw UsageError("--image needs --calib (or --camera K.yaml)");
+        if (args.has("depth") == !scan.empty())
+            throw UsageError("--image needs exactly one of --depth and --lidar (or --cloud)");
         FrameJob j;
         j.files.image = args.get("image");
         j.files.depth = args.get("depth");
-        j.files.lidar = args.get("lidar");
+        j.files.lidar = scan;
         j.files.sparse = args.get("sparse-depth");
-        j.files.calib = args.get("calib");
+        j.files.calib = calib;
         j.files.gt = args.get("gt");
         j.files.name = fs::path(j.files.image).stem().string();
         for (const auto* p : {&j.files.image, &j.files.depth, &j.files.lidar, &j.files.sparse, &j.files.calib})

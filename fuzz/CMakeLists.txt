@@ -31,15 +31,19 @@ add_library(offnet_parsers STATIC
   ${OFFNET_ROOT}/model/io/checkpoint_torch.cpp
   ${OFFNET_ROOT}/model/io/json_reader.cpp
   ${OFFNET_ROOT}/model/io/lidar.cpp
+  ${OFFNET_ROOT}/model/io/point_cloud_files.cpp
+  ${OFFNET_ROOT}/model/io/camera_yaml.cpp
   ${OFFNET_ROOT}/model/io/pickle_reader.cpp
   ${OFFNET_ROOT}/model/io/safetensors.cpp
   ${OFFNET_ROOT}/model/io/state_dict.cpp
   ${OFFNET_ROOT}/model/io/zip_archive.cpp)
 target_include_directories(offnet_parsers PUBLIC ${OFFNET_ROOT}/include ${OFFNET_ROOT})
 target_compile_options(offnet_parsers PUBLIC ${FUZZ_COMPILE_FLAGS})
-target_link_libraries(offnet_parsers PUBLIC PkgConfig::LIBZIP)
+find_package(yaml-cpp REQUIRED)
+target_link_libraries(offnet_parsers PUBLIC PkgConfig::LIBZIP yaml-cpp)
 
-set(FUZZ_TARGETS npy torch_zip torch_legacy pickle safetensors json orfd_calib kitti_calib lidar_bin checkpoint)
+set(FUZZ_TARGETS npy torch_zip torch_legacy pickle safetensors json orfd_calib kitti_calib lidar_bin checkpoint
+    point_cloud camera_yaml)
 foreach(t ${FUZZ_TARGETS})
   add_executable(fuzz_${t} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_${t}.cpp)
   target_link_libraries(fuzz_${t} PRIVATE offnet_parsers)

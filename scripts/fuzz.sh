@@ -17,7 +17,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-TARGETS=(npy torch_zip torch_legacy pickle safetensors json orfd_calib kitti_calib lidar_bin checkpoint)
+TARGETS=(npy torch_zip torch_legacy pickle safetensors json orfd_calib kitti_calib lidar_bin checkpoint point_cloud
+  camera_yaml)
 BUILD=${FUZZ_BUILD_DIR:-build-fuzz}
 # -rss_limit_mb also caps single allocations (libFuzzer's -malloc_limit_mb defaults to it): a small
 # input that asks for a gigabyte is an amplification finding, even where the parser would catch

@@ -10,6 +10,7 @@ PACKAGES=(
   clang-format-14 clang-tidy-14  # scripts/lint.sh
   python3 python3-numpy python3-torch python3-scipy python3-opencv
   nlohmann-json3-dev  # JSON reports and records
+  libyaml-cpp-dev  # ROS camera_info YAML
   parallel slurm-wlm munge  # tests/cluster: the GNU parallel recipe and a one-node Slurm cluster
   python3-dev pybind11-dev python3-pybind11 python3-pytest  # the Python package (python/) and its tests
   help2man  # the man page, made from --help

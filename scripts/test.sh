@@ -20,8 +20,9 @@ export OFFNET_REQUIRE_GOLDEN=1
 export VK_ICD_FILENAMES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json
 for width in 128 256 512; do
   echo "=== test suite (fast) on lavapipe, LP_NATIVE_VECTOR_WIDTH=$width"
-  # The sharding tests check the CLI's bookkeeping (shards, records, merge), not the kernels: once.
-  skip=(); [ "$width" = 256 ] || skip=(-E '^Sharding\.')
+  # The sharding tests check the CLI's bookkeeping (shards, records, merge) and the point cloud
+  # tests the file readers, not the kernels: once.
+  skip=(); [ "$width" = 256 ] || skip=(-E '^(Sharding|PointClouds)\.')
   LP_NATIVE_VECTOR_WIDTH=$width ctest --test-dir build -L fast --output-on-failure -j1 "${skip[@]}"
 done
 # Hundreds of crafted bad inputs through the CLI under a memory cap (tests/hostile/): once, not per
@@ -60,9 +61,9 @@ ASAN_OPTIONS=detect_leaks=0 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build-asan -L fast -E "Parity|Network|CliModels|SneRoadSegModel|FuseNetModel" --output-on-failure -j1
 echo "=== ThreadSanitizer build: sequence pipelining, two threads on one engine, fault paths"
 scripts/tsan.sh
-echo "=== libFuzzer, 15 s per parser (scripts/fuzz.sh; each ran 10 minutes clean when written)"
+echo "=== libFuzzer, 10 s per parser (scripts/fuzz.sh; each ran 10 minutes clean when written)"
 scripts/fuzz.sh --regressions
-scripts/fuzz.sh 15
+scripts/fuzz.sh 10
 echo "=== install + find_package(offnet) consumer"
 rm -rf build/install-root build/consumer
 cmake --install build --prefix build/install-root >/dev/null

@@ -22,8 +22,8 @@ struct FrameFiles {
     std::string name;    // output stem (the timestamp)
     std::string image;   // 8-bit RGB PNG/JPEG
     std::string depth;   // dense depth uint16 PNG (or empty when lidar is given)
-    std::string lidar;   // LiDAR .bin (used when depth is empty)
-    std::string calib;   // calibration file
+    std::string lidar;   // LiDAR scan (used when depth is empty): .bin, or a .pcd / .ply cloud
+    std::string calib;   // calibration file, or a ROS camera_info .yaml/.yml (read_camera_yaml)
     std::string gt;      // ground truth (eval only)
     std::string sparse;  // sparse depth uint16 PNG (optional: a depth-input model's sparse input
                          // when the frame has a dense depth and no scan; ORFD's sparse_depth/)
@@ -61,6 +61,7 @@ struct LoadedFrame {
     Tensor sparse;                  // H x W metres from FrameFiles::sparse (dense-depth frames, sparse-depth models)
     CameraIntrinsics intrinsics;    // true intrinsics (no SNE shift)
     ProjectionParams projection{};  // LiDAR input only
+    bool camera_yaml = false;       // calib was a camera_info YAML (no ORFD cy shift)
 };
 
 // A frame after the sensor pipeline (rgb/sn network inputs, dense depth, normals): what

@@ -39,6 +39,25 @@ struct KittiCalib {
     CameraIntrinsics intrinsics() const;
 };
 
+// A camera in the ROS camera_info YAML layout (image_width, image_height, camera_matrix,
+// distortion_coefficients, projection_matrix: {rows, cols, data}) plus a `lidar_to_camera` block
+// (4x4 or 3x4, row-major, {rows, cols, data} or a list): LiDAR point -> camera frame (x right,
+// y down, z forward). The camera is projection_matrix (the rectified image's, as ROS image_rect)
+// when present, else camera_matrix, whose distortion must then be zero (the pipeline projects
+// with a pinhole camera). Pixels follow OpenCV/ROS: (0, 0) is the centre of the top-left pixel.
+struct CameraYaml {
+    int width = 0, height = 0;
+    std::array<double, 12> P{};                // 3x4 row-major: pixel-homogeneous from camera frame
+    std::array<double, 16> lidar_to_camera{};  // 4x4 row-major
+    std::string source;                        // "projection_matrix" or "camera_matrix"
+    CameraIntrinsics intrinsics() const;       // fx = P[0], fy = P[5], cx = P[2], cy = P[6]
+};
+// Errors name the file and the key; files over 1 MiB, nested deeper than a calibration needs,
+// or with YAML anchors/aliases are refused before parsing.
+CameraYaml read_camera_yaml(const std::string& path);
+// The path ends in .yaml or .yml (case-insensitive): a camera YAML rather than a dataset calib.
+bool is_camera_yaml(const std::string& path);
+
 // Both readers: unknown keys and blank lines are ignored; a missing key or a key with the wrong
 // number of floats is an Error naming the key and the file.
 OrfdCalib read_orfd_calib(const std::string& path);
@@ -58,6 +77,18 @@ PointCloud read_lidar_bin(const std::string& path, int floats_per_point);
 // The same from `count` records already in memory (read_lidar_bin's rule: points with a NaN/inf
 // coordinate dropped and counted, none left is an Error); `what` names the source in messages.
 PointCloud point_cloud_from_records(const float* records, size_t count, int floats_per_point, const std::string& what);
+
+// Point clouds as ROS / PCL tools save them, x, y, z read (float32 or float64), other fields
+// skipped; points with a NaN/inf coordinate dropped and counted as read_lidar_bin does.
+//   .pcd: DATA ascii, binary or binary_compressed (LZF, fields stored one after another).
+//   .ply: format ascii or binary_little_endian, x y z in the vertex element (elements before it
+//         must be fixed-size in binary files).
+// Headers are checked against the bytes present before anything is allocated; a malformed or
+// truncated file is an Error naming it and what was expected.
+PointCloud read_pcd(const std::string& path);
+PointCloud read_ply(const std::string& path);
+// By extension (case-insensitive): .pcd, .ply, else read_lidar_bin(path, bin_floats_per_point).
+PointCloud read_point_cloud(const std::string& path, int bin_floats_per_point);
 
 // 8-bit image, HWC, RGB order.
 struct ImageU8 {

@@ -37,6 +37,10 @@ struct ProjectionParams {
 
 ProjectionParams orfd_projection(const OrfdCalib& calib, int width = 1280, int height = 720);
 ProjectionParams kitti_projection(const KittiCalib& calib, int width, int height);
+// A ROS-style camera (read_camera_yaml): every point in front of the camera is kept (no keep
+// row); the pixel is round-half-even(su/s) with 0-based pixel centres, i.e. without the published
+// ORFD/KITTI code's "- 1" (M's first two rows have its third row added to cancel it).
+ProjectionParams camera_projection(const CameraYaml& camera, int width, int height);
 
 struct ProjectedPoints {
     std::vector<int> u, v;     // integer pixel column/row, in range

@@ -90,7 +90,16 @@ LoadedFrame FreespaceRunner::load(const FrameFiles& files) const {
     LoadedFrame f;
     f.files = files;
     f.rgb = read_rgb(files.image);
-    if (opt.kitti) {
+    if (is_camera_yaml(files.calib)) {
+        const CameraYaml c = read_camera_yaml(files.calib);
+        require(c.width == f.rgb.width && c.height == f.rgb.height,
+                files.calib + ": the camera is " + std::to_string(c.width) + "x" + std::to_string(c.height) +
+                    ", the image " + files.image + " is " + std::to_string(f.rgb.width) + "x" +
+                    std::to_string(f.rgb.height));
+        f.intrinsics = c.intrinsics();
+        f.camera_yaml = true;
+        if (files.depth.empty()) f.projection = camera_projection(c, f.rgb.width, f.rgb.height);
+    } else if (opt.kitti) {
         KittiCalib c = read_kitti_calib(files.calib);
         f.intrinsics = c.intrinsics();
         if (files.depth.empty()) f.projection = kitti_projection(c, f.rgb.width, f.rgb.height);
@@ -119,7 +128,7 @@ LoadedFrame FreespaceRunner::load(const FrameFiles& files) const {
                     std::to_string(f.rgb.height));
     } else {
         require(!files.lidar.empty(), "frame '" + files.name + "' has neither a dense depth nor a LiDAR scan");
-        f.cloud = read_lidar_bin(files.lidar, opt.kitti ? 4 : 5);
+        f.cloud = read_point_cloud(files.lidar, opt.kitti ? 4 : 5);
     }
     return f;
 }
@@ -134,7 +143,8 @@ PreparedFrame FreespaceRunner::prepare(LoadedFrame frame) {
     cfg.height = p.rgb.height;
     cfg.net_width = opt.net_width;
     cfg.net_height = opt.net_height;
-    cfg.shift_cy_by_8 = !opt.kitti;
+    // ORFD's loader shifts cy by -8 for its own camera; a camera_info YAML is taken as it is.
+    cfg.shift_cy_by_8 = !opt.kitti && !frame.camera_yaml;
     cfg.intrinsics = frame.intrinsics;
     cfg.projection = frame.projection;
     // SNE-RoadSeg was trained on its own SNE: on KITTI road that masks Y <= 0 (ORFD's copy does not).

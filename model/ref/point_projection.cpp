@@ -63,6 +63,27 @@ ProjectionParams kitti_projection(const KittiCalib& c, int width, int height) {
     return p;
 }
 
+ProjectionParams camera_projection(const CameraYaml& c, int width, int height) {
+    check_size(width, height, "camera_projection");
+    const Mat34 cam_from_lidar = {c.lidar_to_camera[0], c.lidar_to_camera[1],  c.lidar_to_camera[2],
+                                  c.lidar_to_camera[3], c.lidar_to_camera[4],  c.lidar_to_camera[5],
+                                  c.lidar_to_camera[6], c.lidar_to_camera[7],  c.lidar_to_camera[8],
+                                  c.lidar_to_camera[9], c.lidar_to_camera[10], c.lidar_to_camera[11]};
+    Mat34 m = mul34(c.P, cam_from_lidar);
+    // project_points subtracts 1 from round(su / s) (the published loaders' convention); adding
+    // s to su and sv, in double before the float conversion, gives round(u) instead.
+    for (size_t k = 0; k < 4; ++k) {
+        m[k] += m[8 + k];
+        m[4 + k] += m[8 + k];
+    }
+    ProjectionParams p{};
+    for (int i = 0; i < 12; ++i) p.M[i] = static_cast<float>(m[i]);
+    p.keep_row[0] = p.keep_row[1] = p.keep_row[2] = p.keep_row[3] = 0.0f;  // keep = 0 >= 0: all
+    p.width = width;
+    p.height = height;
+    return p;
+}
+
 ProjectedPoints project_points(const PointCloud& cloud, const ProjectionParams& pp) {
     check_size(pp.width, pp.height, "project_points");
     require(cloud.xyz.size() % 3 == 0, "project_points: PointCloud.xyz size is not a multiple of 3");

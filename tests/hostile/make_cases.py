@@ -1583,6 +1583,103 @@ def build(s, use_torch):
                                             s.file("merge/list_garbage.txt", bytes(range(1, 256)) * 8)],
           expect_exit=[2], stderr_has=["list_garbage.txt"], note="--frames of binary bytes")
 
+    # ========================= ROS inputs: PCD / PLY clouds, camera_info YAML =================
+    good_cam = ("image_width: 64\nimage_height: 32\n"
+                "camera_matrix: {rows: 3, cols: 3, data: [50, 0, 32, 0, 50, 16, 0, 0, 1]}\n"
+                "lidar_to_camera: [[0, -1, 0, 0], [0, 0, -1, 0], [1, 0, 0, 0], [0, 0, 0, 1]]\n")
+    CAM = s.file("ros/camera.yaml", good_cam)
+    pts = np.array([[5, 0.5, 0.2, 1], [6, -0.5, 0.1, 1], [7, 0.2, -0.3, 1], [8, 1.0, 0.4, 1]], "<f4")
+    pcd_head = ("VERSION 0.7\nFIELDS x y z intensity\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\n"
+                "WIDTH {n}\nHEIGHT 1\nPOINTS {n}\nDATA {kind}\n")
+
+    def pcd(kind, body, n=4, head=None):
+        return (head or pcd_head).format(n=n, kind=kind).encode() + body
+
+    def ply(fmt, body, n=4, props="property float x\nproperty float y\nproperty float z\n"):
+        return ("ply\nformat %s 1.0\nelement vertex %d\n%send_header\n" % (fmt, n, props)).encode() + body
+
+    ascii_body = "".join("%g %g %g %g\n" % tuple(p) for p in pts).encode()
+    GOOD_PCD = s.file("ros/good.pcd", pcd("binary", pts.tobytes()))
+
+    def ros_depth(cloud, camera):
+        return ["{bin}", "depth", "--cloud", cloud, "--camera", camera, "--sparse", "{scratch}/s.png", "--dense",
+                "{scratch}/d.png"]
+
+    s.add("control.depth_pcd_yaml", ctl, ros_depth(GOOD_PCD, CAM), expect_exit=[0],
+          expect_files=["{scratch}/s.png"], note="base of the cloud and camera YAML cases")
+    s.add("control.depth_ply_ascii", ctl, ros_depth(s.file("ros/good.ply", ply("ascii", b"5 0.5 0.2\n6 0 0\n7 0 0\n8 0 0\n")),
+                                                    CAM), expect_exit=[0], expect_files=["{scratch}/s.png"])
+    soa = b"".join(pts[:, k].tobytes() for k in range(4))
+    lit = bytes([31]) + soa[:32] + bytes([len(soa) - 33]) + soa[32:]
+    cloud_cases = [
+        ("pcd_no_data", "nodata.pcd", b"VERSION 0.7\nFIELDS x y z\n", r"DATA"),
+        ("pcd_points_huge", "huge.pcd", pcd("binary", pts.tobytes(), n=1 << 27), r"need|bytes"),
+        ("pcd_points_beyond", "beyond.pcd", pcd("binary", pts.tobytes(), n=10 ** 11), r"more than"),
+        ("pcd_truncated", "trunc.pcd", pcd("binary", pts.tobytes()[:40]), r"truncated"),
+        ("pcd_ascii_short", "ashort.pcd", pcd("ascii", ascii_body[:30]), r"point"),
+        ("pcd_ascii_word", "aword.pcd", pcd("ascii", ascii_body.replace(b"6 ", b"six ", 1)), r"not a number"),
+        ("pcd_no_z", "noz.pcd", pcd("binary", pts.tobytes(), head=pcd_head.replace("x y z intensity", "x y w intensity")),
+         r"'z'"),
+        ("pcd_x_uint8", "xu8.pcd", pcd("binary", pts.tobytes(), head=pcd_head.replace("TYPE F F F F", "TYPE U F F F")),
+         r"'x'"),
+        ("pcd_size_3", "size3.pcd", pcd("binary", pts.tobytes(), head=pcd_head.replace("SIZE 4 4 4 4", "SIZE 3 4 4 4")),
+         r"SIZE"),
+        ("pcd_type_bogus", "type.pcd", pcd("binary", pts.tobytes(), head=pcd_head.replace("TYPE F F F F", "TYPE F F F Q")),
+         r"TYPE"),
+        ("pcd_fields_mismatch", "fmis.pcd", pcd("binary", pts.tobytes(), head=pcd_head.replace("COUNT 1 1 1 1", "COUNT 1 1 1")),
+         r"FIELDS"),
+        ("pcd_width_height", "wh.pcd", pcd("binary", pts.tobytes(), head=pcd_head.replace("HEIGHT 1", "HEIGHT 3")),
+         r"POINTS"),
+        ("pcd_count_huge", "counthuge.pcd", pcd("binary", pts.tobytes(), head=pcd_head.replace("COUNT 1 1 1 1", "COUNT 1 1 1 99999999")),
+         r"COUNT"),
+        ("pcd_lzf_lie", "lzflie.pcd", pcd("binary_compressed", struct.pack("<II", len(lit), 1 << 30) + lit), r"size"),
+        ("pcd_lzf_backref", "lzfback.pcd", pcd("binary_compressed", struct.pack("<II", 3, 64) + bytes([0x20, 0x10, 0x00])),
+         r"back-reference"),
+        ("pcd_lzf_short", "lzfshort.pcd", pcd("binary_compressed", struct.pack("<II", len(lit) - 5, 64) + lit[:-5]),
+         r"compressed"),
+        ("pcd_lzf_past_end", "lzfend.pcd", pcd("binary_compressed", struct.pack("<II", 1 << 20, 64) + lit), r"past the end"),
+        ("pcd_all_nan", "nan.pcd", pcd("binary", np.full((4, 4), np.nan, "<f4").tobytes()), r"NaN"),
+        ("pcd_binary_garbage", "garbage.pcd", bytes(range(256)) * 16, r"PCD"),
+        ("ply_not_ply", "notply.ply", b"plx\nformat ascii 1.0\n", r"ply"),
+        ("ply_big_endian", "be.ply", ply("binary_big_endian", pts[:, :3].tobytes()), r"format"),
+        ("ply_vertex_huge", "vhuge.ply", ply("binary_little_endian", pts[:, :3].tobytes(), n=1 << 27), r"need|truncated"),
+        ("ply_truncated", "trunc.ply", ply("binary_little_endian", pts[:, :3].tobytes()[:20]), r"truncated"),
+        ("ply_list_in_vertex", "list.ply", ply("binary_little_endian", pts[:, :3].tobytes(),
+                                              props="property float x\nproperty float y\nproperty float z\n"
+                                                    "property list uchar int idx\n"), r"list"),
+        ("ply_no_end_header", "noend.ply", b"ply\nformat ascii 1.0\nelement vertex 1\n", r"end_header"),
+        ("ply_bad_type", "btype.ply", ply("ascii", ascii_body, props="property float x\nproperty quad y\nproperty float z\n"),
+         r"type"),
+        ("ply_ascii_short", "ashort.ply", ply("ascii", b"5 0.5 0.2\n"), r"vert"),
+        ("ply_no_vertex", "novert.ply", b"ply\nformat ascii 1.0\nelement face 0\nend_header\n", r"vertex"),
+    ]
+    for id, rel, data, rx in cloud_cases:
+        path = s.file("ros/" + rel, data)
+        s.add("ros." + id, "ros", ros_depth(path, CAM), expect_exit=[1], stderr_has=[rel], stderr_regex=[rx],
+              absent=["{scratch}/s.png", "{scratch}/d.png"], note="cloud " + rel)
+    cam_cases = [
+        ("yaml_deep", "deep.yaml", good_cam + "x: " + "[" * 5000 + "]" * 5000 + "\n", r"nested"),
+        ("yaml_indent", "indent.yaml", good_cam + "".join(" " * k + "k%d:\n" % k for k in range(0, 400, 2)),
+         r"indented"),
+        ("yaml_alias_bomb", "bomb.yaml", good_cam + "a: &a [1, 2]\nb: &b [*a, *a]\nc: [*b, *b]\n", r"alias"),
+        ("yaml_big", "big.yaml", good_cam + "# " + "x" * (2 << 20) + "\n", r"1 MiB"),
+        ("yaml_no_extrinsics", "noext.yaml", good_cam.split("lidar_to_camera")[0], r"lidar_to_camera"),
+        ("yaml_nan", "nan.yaml", good_cam.replace("50, 0, 32", ".nan, 0, 32"), r"non-finite|focal"),
+        ("yaml_rows", "rows.yaml", good_cam.replace("rows: 3, cols: 3", "rows: 2, cols: 3"), r"camera_matrix"),
+        ("yaml_not_map", "list.yaml", "- 1\n- 2\n", r"mapping"),
+        ("yaml_syntax", "syntax.yaml", "image_width: [1, 2\n", r"camera YAML"),
+        ("yaml_width_zero", "w0.yaml", good_cam.replace("image_width: 64", "image_width: 0"), r"image size"),
+        ("yaml_width_text", "wtext.yaml", good_cam.replace("image_width: 64", "image_width: wide"), r"camera YAML"),
+        ("yaml_not_rigid", "rigid.yaml", good_cam.replace("[0, 0, 0, 1]]", "[0, 0, 1, 1]]"), r"rigid"),
+        ("yaml_binary", "binary.yaml", bytes(range(256)) * 8, r"camera YAML"),
+    ]
+    for id, rel, data, rx in cam_cases:
+        path = s.file("ros/" + rel, data)
+        s.add("ros." + id, "ros", ros_depth(GOOD_PCD, path), expect_exit=[1], stderr_has=[rel], stderr_regex=[rx],
+              absent=["{scratch}/s.png", "{scratch}/d.png"], note="camera " + rel)
+    s.add("flags.depth_cloud_and_lidar", "flags", ros_depth(GOOD_PCD, CAM) + ["--lidar", GOOD_PCD], expect_exit=[2],
+          stderr_has=["--cloud"], note="--cloud and --lidar together")
+
     # ========================= signals ======================================================
     sig_ds = s.out / "ds_signal"
     seq = sig_ds / "testing" / "seq0"
