@@ -115,7 +115,8 @@ add_custom_target(offnet_check_layers DEPENDS ${CMAKE_BINARY_DIR}/check_layers.s
 
 offnet_layer(offnet_core DIRS model/core DEPS Threads::Threads)
 offnet_layer(offnet_reference DIRS model/ref model/io model/eval model/geometric
-  DEPS offnet_core Eigen3::Eigen ${OpenCV_LIBS} PkgConfig::LIBZIP PkgConfig::QHULL_R yaml-cpp)
+  DEPS offnet_core Eigen3::Eigen ${OpenCV_LIBS} PkgConfig::LIBZIP PkgConfig::QHULL_R yaml-cpp
+  nlohmann_json::nlohmann_json)
 offnet_layer(offnet_engine DIRS host SOURCES ${OFFNET_SHADER_REGISTRY} DEPS offnet_reference Vulkan::Vulkan)
 add_dependencies(offnet_engine offnet_shaders)
 offnet_layer(offnet_library DIRS model/net model/offnet model/blocks model/sne_roadseg model/fusenet

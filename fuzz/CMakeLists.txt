@@ -40,7 +40,8 @@ add_library(offnet_parsers STATIC
 target_include_directories(offnet_parsers PUBLIC ${OFFNET_ROOT}/include ${OFFNET_ROOT})
 target_compile_options(offnet_parsers PUBLIC ${FUZZ_COMPILE_FLAGS})
 find_package(yaml-cpp REQUIRED)
-target_link_libraries(offnet_parsers PUBLIC PkgConfig::LIBZIP yaml-cpp)
+find_package(nlohmann_json 3.2 REQUIRED)
+target_link_libraries(offnet_parsers PUBLIC PkgConfig::LIBZIP yaml-cpp nlohmann_json::nlohmann_json)
 
 set(FUZZ_TARGETS npy torch_zip torch_legacy pickle safetensors json orfd_calib kitti_calib lidar_bin checkpoint
     point_cloud camera_yaml)

@@ -27,7 +27,9 @@ const char* kFrames[] = {"000000", "000001", "000002"};
 const char* kClouds[] = {"cloud_ascii.pcd", "cloud_binary.pcd", "cloud_compressed.pcd", "cloud_ascii.ply",
                          "cloud_binary.ply"};
 
-std::string kitti(const std::string& rel) { return std::string(OFFNET_SOURCE_DIR) + "/data/kitti-object/training/" + rel; }
+std::string kitti(const std::string& rel) {
+    return std::string(OFFNET_SOURCE_DIR) + "/data/kitti-object/training/" + rel;
+}
 std::string dir(const std::string& frame) { return std::string(OFFNET_BINARY_DIR) + "/point_clouds/" + frame; }
 
 std::string read_file(const std::string& p) {

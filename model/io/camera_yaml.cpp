@@ -43,19 +43,26 @@ void check_yaml_shape(const std::string& text, const std::string& where) {
         line_start = false;
         if (comment) continue;
         if (in_double) {
-            if (c == '\\') ++i;
-            else if (c == '"') in_double = false;
+            if (c == '\\')
+                ++i;
+            else if (c == '"')
+                in_double = false;
             continue;
         }
         if (in_single) {
             if (c == '\'') in_single = false;
             continue;
         }
-        if (c == '#') comment = true;
-        else if (c == '"') in_double = true;
-        else if (c == '\'') in_single = true;
-        else if (c == '[' || c == '{') require(++depth <= kMaxNesting, where + ": brackets nested deeper than 16");
-        else if (c == ']' || c == '}') --depth;
+        if (c == '#')
+            comment = true;
+        else if (c == '"')
+            in_double = true;
+        else if (c == '\'')
+            in_single = true;
+        else if (c == '[' || c == '{')
+            require(++depth <= kMaxNesting, where + ": brackets nested deeper than 16");
+        else if (c == ']' || c == '}')
+            --depth;
         else if ((c == '&' || c == '*') && (i == 0 || text[i - 1] == ' ' || text[i - 1] == ':' || text[i - 1] == '['))
             throw Error(where + ": YAML anchors and aliases (& and *) are not accepted in a calibration file");
     }

@@ -1,6 +1,6 @@
-// A small JSON parser (private to model/io), enough for a safetensors header: objects, arrays,
-// strings with escapes, integers and other numbers, true/false/null. Errors name the source and the
-// byte offset.
+// The safetensors header's JSON as a small tree (private to model/io), parsed by nlohmann-json
+// with a nesting limit, a bound on values per byte and a refusal of repeated keys. Errors name the
+// source and, from nlohmann, the byte offset.
 #pragma once
 #include <cstdint>
 #include <string>

@@ -193,8 +193,8 @@ PointCloud read_pcd(const std::string& path) {
     for (size_t i = 0; i < names.size(); ++i) {
         require(sizes[i] == 1 || sizes[i] == 2 || sizes[i] == 4 || sizes[i] == 8,
                 where + ": field '" + names[i] + "' has SIZE " + std::to_string(sizes[i]) + " (expected 1, 2, 4 or 8)");
-        require(counts[i] >= 1 && counts[i] <= 4096, where + ": field '" + names[i] + "' has COUNT " +
-                                                          std::to_string(counts[i]) + " (expected 1 to 4096)");
+        require(counts[i] >= 1 && counts[i] <= 4096,
+                where + ": field '" + names[i] + "' has COUNT " + std::to_string(counts[i]) + " (expected 1 to 4096)");
         Field f{names[i], record, sizes[i], counts[i], types[i]};
         fields.push_back(f);
         record += sizes[i] * counts[i];
@@ -254,8 +254,8 @@ PointCloud read_pcd(const std::string& path) {
     uint32_t compressed = 0, uncompressed = 0;
     std::memcpy(&compressed, body, 4);
     std::memcpy(&uncompressed, body + 4, 4);
-    require(uint64_t(compressed) + 8 <= body_size, where + ": compressed size " + std::to_string(compressed) +
-                                                       " is past the end of the file (truncated?)");
+    require(uint64_t(compressed) + 8 <= body_size,
+            where + ": compressed size " + std::to_string(compressed) + " is past the end of the file (truncated?)");
     require(uncompressed == data_bytes, where + ": uncompressed size " + std::to_string(uncompressed) + ", but " +
                                             std::to_string(points) + " points of " + std::to_string(record) +
                                             " bytes are " + std::to_string(data_bytes));
@@ -321,12 +321,12 @@ PointCloud read_ply(const std::string& path) {
             }
             require(w.size() == 3, where + ": malformed property line '" + line + "'");
             static const std::pair<const char*, std::pair<size_t, char>> kTypes[] = {
-                {"char", {1, 'I'}},   {"uchar", {1, 'U'}},   {"short", {2, 'I'}},   {"ushort", {2, 'U'}},
-                {"int", {4, 'I'}},    {"uint", {4, 'U'}},    {"float", {4, 'F'}},   {"double", {8, 'F'}},
-                {"int8", {1, 'I'}},   {"uint8", {1, 'U'}},   {"int16", {2, 'I'}},   {"uint16", {2, 'U'}},
-                {"int32", {4, 'I'}},  {"uint32", {4, 'U'}},  {"float32", {4, 'F'}}, {"float64", {8, 'F'}}};
-            const auto* t = std::find_if(std::begin(kTypes), std::end(kTypes),
-                                         [&](const auto& k) { return w[1] == k.first; });
+                {"char", {1, 'I'}},  {"uchar", {1, 'U'}},  {"short", {2, 'I'}},   {"ushort", {2, 'U'}},
+                {"int", {4, 'I'}},   {"uint", {4, 'U'}},   {"float", {4, 'F'}},   {"double", {8, 'F'}},
+                {"int8", {1, 'I'}},  {"uint8", {1, 'U'}},  {"int16", {2, 'I'}},   {"uint16", {2, 'U'}},
+                {"int32", {4, 'I'}}, {"uint32", {4, 'U'}}, {"float32", {4, 'F'}}, {"float64", {8, 'F'}}};
+            const auto* t =
+                std::find_if(std::begin(kTypes), std::end(kTypes), [&](const auto& k) { return w[1] == k.first; });
             require(t != std::end(kTypes), where + ": property type '" + w[1] + "' is not a PLY type");
             e.props.push_back({w[2], e.record, t->second.first, 1, t->second.second});
             e.record += t->second.first;
@@ -359,7 +359,7 @@ PointCloud read_ply(const std::string& path) {
         out.reserve(static_cast<size_t>(v.count) * 3);
         for (uint64_t n = 0; n < v.count; ++n) {
             require(static_cast<bool>(std::getline(body, line)), where + ": the data ends after " + std::to_string(n) +
-                                                                      " of " + std::to_string(v.count) + " vertices");
+                                                                     " of " + std::to_string(v.count) + " vertices");
             const std::vector<std::string> w = words_of(line);
             require(w.size() == v.props.size(), where + ": vertex " + std::to_string(n) + " has " +
                                                     std::to_string(w.size()) + " values, the header declares " +
