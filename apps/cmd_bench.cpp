@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "app_common.hpp"
+#include "offnet/digest.hpp"
 #include "offnet/error.hpp"
 #include "offnet/file_io.hpp"
 #include "offnet/frame_pipeline.hpp"
@@ -172,11 +173,14 @@ int run_bench(const Args& args) {
         if (args.has("fp16-storage")) throw UsageError("--sensor-only runs no network: --fp16-storage does not apply");
         Engine engine(device_options(args));
         describe_device(engine.device());
+        // The header first: the per-stage tables print while the pipeline is timed.
+        std::printf("offnet bench --sensor-only on %s, %d round(s) after a warm-up (1280x720 ORFD frame -> rgb/sn at "
+                    "%dx%d)\n",
+                    engine.device().name.c_str(), rounds, w, h);
         const SensorTimes t = sensor_pipeline_ms(engine, w, h, rounds, true);
         std::printf(
-            "offnet bench --sensor-only on %s, %d round(s) after a warm-up (1280x720 ORFD frame -> rgb/sn at "
-            "%dx%d)\n  from dense depth:      %10.1f ms median\n  from a %zu-point LiDAR scan: %.1f ms median\n",
-            engine.device().name.c_str(), rounds, w, h, t.dense_ms, t.points, t.lidar_ms);
+            "  total from dense depth:      %10.1f ms median\n  total from a %zu-point LiDAR scan: %.1f ms median\n",
+            t.dense_ms, t.points, t.lidar_ms);
         if (args.has("json")) {
             Json report = report_base("offnet-bench-sensor/1");
             report["device"] = device_json(engine.device());
@@ -322,6 +326,8 @@ int run_bench(const Args& args) {
         report["model"] = info.architecture;
         report["variant"] = info.kind == ModelKind::OffNet ? info.architecture.substr(7) : info.architecture;
         report["weights"] = args.has("weights") ? Json(args.get("weights")) : Json(nullptr);
+        report["weights_sha256"] = args.has("weights") ? Json(sha256_file(args.get("weights"))) : Json(nullptr);
+        report["seed"] = args.has("weights") ? Json(nullptr) : Json(args.get_int("seed", 0));
         report["width"] = w;
         report["height"] = h;
         report["device"] = device;

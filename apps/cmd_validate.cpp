@@ -2,6 +2,7 @@
 #include <cstdio>
 
 #include "app_common.hpp"
+#include "offnet/digest.hpp"
 #include "offnet/error.hpp"
 #include "offnet/file_io.hpp"
 #include "offnet/orfd_dataset.hpp"
@@ -36,6 +37,8 @@ int run_validate(const Args& args) {
         Json report = report_base("offnet-validate/1");
         report["device"] = device_json(engine.device());
         report["weights"] = args.has("weights") ? Json(args.get("weights")) : Json(nullptr);
+        report["weights_sha256"] = args.has("weights") ? Json(sha256_file(args.get("weights"))) : Json(nullptr);
+        report["model"] = identify_model(state).architecture;
         report["network_size"] = Json::array({w, h});
         report["frame"] = frames[0].image;
         report["passed"] = failed == 0;
