@@ -401,6 +401,8 @@ TEST(Sharding, ReportsAreValidJsonWhateverTheFolderNames) {
     ASSERT_EQ(cli("bench --ops --op layernorm --rounds 1 --json " + dir() + "/odd_ops.json", log), 0) << read_file(log);
     ASSERT_EQ(cli("bench --variant b1 --size 64x64 --rounds 1 --no-sensor --json " + dir() + "/odd_bench.json", log), 0)
         << read_file(log);
+    ASSERT_EQ(cli("bench --sensor-only --size 64x64 --rounds 1 --json " + dir() + "/odd_sensor.json", log), 0)
+        << read_file(log);
     ASSERT_EQ(cli("validate --variant b1 --size 64x64 --data '" + odd_seq + "' --json " + dir() + "/odd_validate.json",
                   log),
               0)
@@ -421,10 +423,13 @@ TEST(Sharding, ReportsAreValidJsonWhateverTheFolderNames) {
                             "assert v['passed'] is True and len(v['rows']) > 10, v['passed']\n"
                             "b = json.load(open(sys.argv[7], encoding='utf-8'))\n"
                             "assert b['schema'] == 'offnet-bench/1' and b['sensor_dense_ms'] is None, b\n"
-                            "assert b['median_ms'] > 0 and b['weights_sha256'] is None and b['seed'] == 0, b\n";
+                            "assert b['median_ms'] > 0 and b['weights_sha256'] is None and b['seed'] == 0, b\n"
+                            "t = json.load(open(sys.argv[8], encoding='utf-8'))\n"
+                            "assert t['schema'] == 'offnet-bench-sensor/1' and t['sensor_lidar_ms'] > 0, t\n";
     ASSERT_EQ(run_command(std::string(OFFNET_PYTHON) + " " + check + " " + json_out + " " + rec + " " + dir() +
                           "/odd_merge.json " + dir() + "/odd_devices.json " + dir() + "/odd_ops.json " + dir() +
-                          "/odd_validate.json " + dir() + "/odd_bench.json > " + log + " 2>&1"),
+                          "/odd_validate.json " + dir() + "/odd_bench.json " + dir() + "/odd_sensor.json > " + log +
+                          " 2>&1"),
               0)
         << read_file(log);
 }
