@@ -63,36 +63,5 @@ t=$SECONDS
   --wait --timeout 90 -- "${EVAL[@]}"
 echo "test_slurm: sharded run (submit to merged) took $((SECONDS - t)) s"
 
-python3 - "$WORK/single.json" "$WORK/sharded/merged.json" "$WORK"/sharded/shard_{0,1,2}.json <<'EOF'
-import json, sys
-single_path, merged_path, shard_paths = sys.argv[1], sys.argv[2], sys.argv[3:]
-single = json.load(open(single_path))
-merged = json.load(open(merged_path))
-errors = []
-if merged.get("confusion") != single.get("confusion"):
-    errors.append(f"confusion: merged {merged.get('confusion')} != unsharded {single.get('confusion')}")
-for key in ("accuracy", "precision", "recall", "f_score", "iou"):
-    if key not in merged or key not in single:
-        errors.append(f"{key}: missing (merged has it: {key in merged}, unsharded: {key in single})")
-    elif merged[key] != single[key]:
-        errors.append(f"{key}: merged {merged[key]!r} != unsharded {single[key]!r}")
-# Independently of merge's own sum: the shards must partition the frames.
-total = [[0, 0], [0, 0]]
-for p in shard_paths:
-    c = json.load(open(p))["confusion"]
-    if sum(map(sum, c)) == 0:
-        errors.append(f"{p}: scored no pixels (expected every shard to get frames)")
-    total = [[total[r][k] + c[r][k] for k in range(2)] for r in range(2)]
-if total != single.get("confusion"):
-    errors.append(f"sum of shard confusions {total} != unsharded {single.get('confusion')}")
-if "frames" in merged and "frames" in single and merged["frames"] != single["frames"]:
-    errors.append(f"frames: merged {merged['frames']} != unsharded {single['frames']}")
-if errors:
-    print("test_slurm: mismatch between merged and unsharded results:", file=sys.stderr)
-    for e in errors:
-        print("  " + e, file=sys.stderr)
-    sys.exit(1)
-print(f"test_slurm: merged == unsharded: confusion {single['confusion']}, "
-      f"F-score {single['f_score']}, IoU {single['iou']}")
-EOF
+python3 "$REPO/tests/cluster/compare_merged.py" test_slurm "$WORK/single.json" "$WORK/sharded/merged.json" "$WORK"/sharded/shard_{0,1,2}.json
 status=0
