@@ -14,6 +14,7 @@ PACKAGES=(
   parallel slurm-wlm munge  # tests/cluster: the GNU parallel recipe and a one-node Slurm cluster
   python3-dev pybind11-dev python3-pybind11 python3-pytest  # the Python package (python/) and its tests
   help2man  # the man page, made from --help
+  file  # CPack's dpkg-shlibdeps step finds the package's ELF files with it
 )
 missing=()
 for p in "${PACKAGES[@]}"; do
