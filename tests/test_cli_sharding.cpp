@@ -244,10 +244,16 @@ TEST(Sharding, KilledRunResumedEqualsOneRun) {
     EXPECT_LT(read_json(dir() + "/resumed.json").at("frames_scored_now").get<int>(), 20) << "recorded frames reused";
 
     // A write cut short: the last line torn half way. It is ignored, cut off, and that frame redone.
+    // The first run's header, 5 whole frame records, and the 6th cut short (the records file now
+    // holds two headers, the killed run's and the resumed run's, wherever the kill landed).
     const std::vector<json> lines = lines_of(rec);
-    std::string text;
-    for (size_t i = 0; i < 6; ++i) text += lines[i].dump() + "\n";
-    text += lines[6].dump().substr(0, 40);
+    std::vector<json> frames;
+    for (const json& l : lines)
+        if (l.at("record") == "frame") frames.push_back(l);
+    ASSERT_EQ(frames.size(), 20u);
+    std::string text = lines[0].dump() + "\n";
+    for (size_t i = 0; i < 5; ++i) text += frames[i].dump() + "\n";
+    text += frames[5].dump().substr(0, 40);
     std::ofstream(rec, std::ios::binary | std::ios::trunc) << text;
     ASSERT_EQ(cli("eval --data " + dataset() + kRun + "--resume " + rec + " --json " + dir() + "/torn.json", log), 0)
         << read_file(log);
@@ -266,7 +272,7 @@ TEST(Sharding, KilledRunResumedEqualsOneRun) {
     EXPECT_NE(read_file(log).find("shard"), std::string::npos) << read_file(log);
     // A damaged line in the middle is an error naming the line, not a silent skip.
     std::ofstream(rec, std::ios::binary | std::ios::trunc)
-        << lines[0].dump() + "\n{not json\n" + lines[1].dump() + "\n";
+        << lines[0].dump() + "\n{not json\n" + frames[0].dump() + "\n";
     EXPECT_EQ(cli("eval --data " + dataset() + kRun + "--resume " + rec, log), 1);
     EXPECT_NE(read_file(log).find("line 2"), std::string::npos) << read_file(log);
 }
