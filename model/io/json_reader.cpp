@@ -1,15 +1,17 @@
 // The safetensors header's JSON, parsed by nlohmann-json (the one JSON library of the engine and
 // the tool) into the small Value tree the header reader walks. nlohmann checks the syntax, the
-// escapes and the UTF-8; a parser callback adds what a hostile header needs on top: a nesting
-// limit, a bound on the number of values for the text's size, and refusing a key given twice in
-// one object (nlohmann would keep the last silently; safetensors.cpp names a repeated tensor).
+// escapes and the UTF-8; its SAX events build the tree here, adding what a hostile header needs:
+// a nesting limit, a bound on the number of values for the text's size, and refusing a key given
+// twice in one object (a DOM parse would keep the last silently; safetensors.cpp names a
+// repeated tensor).
 #include "model/io/json_reader.hpp"
 
 #include <nlohmann/json.hpp>
 
 #include <cstdint>
 #include <limits>
-#include <set>
+#include <unordered_set>
+#include <vector>
 
 #include "offnet/error.hpp"
 
@@ -35,94 +37,121 @@ const char* type_name(Type t) {
 
 namespace {
 
-using Json = nlohmann::ordered_json;  // members in file order
-
 constexpr int kMaxDepth = 64;  // a header is 3 levels deep; bounds recursion on hostile input
 // A parsed value costs tens of bytes; a safetensors header has one per ~7 bytes of text. One per
 // 5 bytes, plus a base, bounds memory at a small multiple of the text's size whatever it is.
 constexpr size_t kBaseValues = 4096;
 constexpr size_t kBytesPerValue = 5;
 
-Value convert(const Json& j) {
-    Value v;
-    switch (j.type()) {
-        case Json::value_t::null: break;
-        case Json::value_t::boolean:
-            v.type = Type::Bool;
-            v.boolean = j.get<bool>();
-            break;
-        case Json::value_t::number_integer:
-            v.type = Type::Number;
-            v.is_integer = true;
-            v.integer = j.get<int64_t>();
-            v.text = std::to_string(v.integer);
-            break;
-        case Json::value_t::number_unsigned: {
-            v.type = Type::Number;
-            const uint64_t u = j.get<uint64_t>();
-            v.is_integer = u <= static_cast<uint64_t>(std::numeric_limits<int64_t>::max());
-            v.integer = v.is_integer ? static_cast<int64_t>(u) : 0;
-            v.text = std::to_string(u);
-            break;
-        }
-        case Json::value_t::number_float:
-            // 1.0, 1e3 and integers past uint64: a number, never an exact integer.
-            v.type = Type::Number;
-            v.text = j.dump();
-            break;
-        case Json::value_t::string:
-            v.type = Type::String;
-            v.text = j.get<std::string>();
-            break;
-        case Json::value_t::array:
-            v.type = Type::Array;
-            v.items.reserve(j.size());
-            for (const auto& item : j) v.items.push_back(convert(item));
-            break;
-        case Json::value_t::object:
-            v.type = Type::Object;
-            v.members.reserve(j.size());
-            for (const auto& [key, item] : j.items()) v.members.emplace_back(key, convert(item));
-            break;
-        default: throw Error("JSON value of an unsupported kind (binary)");
+// nlohmann's SAX events straight into the Value tree: members stay in file order, a repeated key
+// is found with a hash set per open object (linear in the header, where ordered_json's lookups
+// would be quadratic on a header with many metadata keys), and the limits above are enforced.
+// Pointers into the tree stay valid: an open container is the last element of its parent, and a
+// parent receives nothing while a child is open.
+class TreeBuilder final : public nlohmann::json::json_sax_t {
+public:
+    TreeBuilder(const std::string& where, size_t max_values) : where_(where), values_left_(max_values) {}
+    Value take() { return std::move(root_); }
+
+    bool null() override { return put(Value{}) != nullptr; }
+    bool boolean(bool b) override {
+        Value v;
+        v.type = Type::Bool;
+        v.boolean = b;
+        return put(std::move(v)) != nullptr;
     }
-    return v;
-}
+    bool number_integer(number_integer_t i) override {
+        Value v;
+        v.type = Type::Number;
+        v.is_integer = true;
+        v.integer = i;
+        v.text = std::to_string(i);
+        return put(std::move(v)) != nullptr;
+    }
+    bool number_unsigned(number_unsigned_t u) override {
+        Value v;
+        v.type = Type::Number;
+        v.is_integer = u <= static_cast<uint64_t>(std::numeric_limits<int64_t>::max());
+        v.integer = v.is_integer ? static_cast<int64_t>(u) : 0;
+        v.text = std::to_string(u);
+        return put(std::move(v)) != nullptr;
+    }
+    bool number_float(number_float_t, const string_t& text) override {
+        Value v;  // 1.0, 1e3 and integers past uint64: a number, never an exact integer
+        v.type = Type::Number;
+        v.text = text;
+        return put(std::move(v)) != nullptr;
+    }
+    bool string(string_t& s) override {
+        Value v;
+        v.type = Type::String;
+        v.text = std::move(s);
+        return put(std::move(v)) != nullptr;
+    }
+    bool binary(binary_t&) override { throw fail("binary values are not JSON"); }
+    bool start_object(std::size_t) override { return open(Type::Object); }
+    bool key(string_t& k) override {
+        if (!keys_.back().insert(k).second) throw fail("key \"" + k + "\" appears twice in one object");
+        pending_key_ = std::move(k);
+        return true;
+    }
+    bool end_object() override {
+        open_.pop_back();
+        keys_.pop_back();
+        return true;
+    }
+    bool start_array(std::size_t) override { return open(Type::Array); }
+    bool end_array() override {  // open() gave arrays an (unused) key set too
+        open_.pop_back();
+        keys_.pop_back();
+        return true;
+    }
+    bool parse_error(std::size_t, const std::string&, const nlohmann::detail::exception& e) override {
+        throw fail(e.what());
+    }
+
+private:
+    Error fail(const std::string& what) const { return Error(where_ + ": bad JSON: " + what); }
+    bool open(Type t) {
+        if (open_.size() >= static_cast<size_t>(kMaxDepth)) throw fail("nested too deeply (more than 64 levels)");
+        Value v;
+        v.type = t;
+        open_.push_back(put(std::move(v)));
+        keys_.emplace_back();
+        return true;
+    }
+    // Places `v` in the open container (or as the document) and returns where it now lives.
+    Value* put(Value&& v) {
+        if (values_left_-- == 0)
+            throw fail("more values than a text of this size holds in any real header (one per " +
+                       std::to_string(kBytesPerValue) + " bytes)");
+        if (open_.empty()) {
+            root_ = std::move(v);
+            return &root_;
+        }
+        Value* parent = open_.back();
+        if (parent->type == Type::Object) {
+            parent->members.emplace_back(std::move(pending_key_), std::move(v));
+            return &parent->members.back().second;
+        }
+        parent->items.push_back(std::move(v));
+        return &parent->items.back();
+    }
+
+    const std::string& where_;
+    size_t values_left_;
+    Value root_;
+    std::vector<Value*> open_;
+    std::vector<std::unordered_set<std::string>> keys_;
+    std::string pending_key_;
+};
 
 }  // namespace
 
 Value parse(const std::string& text, const std::string& where) {
-    size_t values_left = kBaseValues + text.size() / kBytesPerValue;
-    std::vector<std::set<std::string>> keys;  // the keys of each open object
-    const auto fail = [&](const std::string& what) { return Error(where + ": bad JSON: " + what); };
-    const Json::parser_callback_t check = [&](int depth, nlohmann::json::parse_event_t event, Json& parsed) {
-        using E = nlohmann::json::parse_event_t;
-        if (depth > kMaxDepth) throw fail("nested too deeply (more than 64 levels)");
-        switch (event) {
-            case E::object_start: keys.emplace_back(); break;
-            case E::object_end:
-                if (!keys.empty()) keys.pop_back();
-                break;
-            case E::key:
-                if (!keys.back().insert(parsed.get<std::string>()).second)
-                    throw fail("key \"" + parsed.get<std::string>() + "\" appears twice in one object");
-                break;
-            case E::value:
-                if (values_left-- == 0)
-                    throw fail("more values than a text of this size holds in any real header (one per " +
-                               std::to_string(kBytesPerValue) + " bytes)");
-                break;
-            default: break;
-        }
-        return true;
-    };
-    Json doc;
-    try {
-        doc = Json::parse(text, check);
-    } catch (const nlohmann::json::exception& e) {
-        throw fail(e.what());
-    }
-    return convert(doc);
+    TreeBuilder builder(where, kBaseValues + text.size() / kBytesPerValue);
+    nlohmann::json::sax_parse(text, &builder);
+    return builder.take();
 }
 
 }  // namespace offnet::json
