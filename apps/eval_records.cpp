@@ -31,26 +31,11 @@ RecordRun run_from_json(const Json& j, const std::string& where) {
     if (!j.contains("identity")) throw Error(where + ": no \"identity\"");
     r.identity = identity_from_json(j.at("identity"), where);
     if (!j.contains("shard") || !j.at("shard").is_object()) throw Error(where + ": no \"shard\"");
-    const Json& sh = j.at("shard");
-    if (!sh.contains("index") || !sh.contains("count") || !sh.at("index").is_number_integer() ||
-        !sh.at("count").is_number_integer())
-        throw Error(where + ": \"shard\" must be {\"index\": I, \"count\": N}");
-    r.shard = {sh.at("index").get<int>(), sh.at("count").get<int>()};
-    if (r.shard.count < 1 || r.shard.index < 0 || r.shard.index >= r.shard.count)
-        throw Error(where + ": shard " + sh.dump() + " is not an index 0..count-1 of count shards");
+    r.shard = shard_from_json(j.at("shard"), where + " (shard)");
     r.model_name = text_field(j, "model_name", where);
     r.device = text_field(j, "device", where);
-    if (j.contains("paper_row") && !j.at("paper_row").is_null()) {
-        const Json& p = j.at("paper_row");
-        try {
-            r.paper_label = p.at("label").get<std::string>();
-            r.paper_row =
-                PaperRow{p.at("accuracy").get<double>(), p.at("precision").get<double>(), p.at("recall").get<double>(),
-                         p.at("f_score").get<double>(), p.at("iou").get<double>()};
-        } catch (const nlohmann::json::exception&) {
-            throw Error(where + ": malformed \"paper_row\"");
-        }
-    }
+    if (j.contains("paper_row"))
+        paper_row_from_json(j.at("paper_row"), where + " (paper_row)", r.paper_row, r.paper_label);
     r.info = j.value("info", Json::object());
     return r;
 }
@@ -80,15 +65,7 @@ Json run_header(const RecordRun& run) {
     j["identity"] = identity_json(run.identity);
     j["shard"] = {{"index", run.shard.index}, {"count", run.shard.count}};
     j["model_name"] = run.model_name;
-    if (run.paper_row)
-        j["paper_row"] = {{"label", run.paper_label},
-                          {"accuracy", run.paper_row->accuracy},
-                          {"precision", run.paper_row->precision},
-                          {"recall", run.paper_row->recall},
-                          {"f_score", run.paper_row->f_score},
-                          {"iou", run.paper_row->iou}};
-    else
-        j["paper_row"] = nullptr;
+    j["paper_row"] = paper_row_json(run.paper_row, run.paper_label);
     j["device"] = run.device;
     j["info"] = run.info;
     return j;

@@ -81,6 +81,34 @@ Confusion confusion_from_json(const Json& j, const std::string& where) {
     return c;
 }
 
+Json paper_row_json(const std::optional<PaperRow>& row, const std::string& label) {
+    if (!row) return nullptr;
+    return {{"label", label},
+            {"unit", "percent"},
+            {"accuracy", row->accuracy},
+            {"precision", row->precision},
+            {"recall", row->recall},
+            {"f_score", row->f_score},
+            {"iou", row->iou}};
+}
+
+void paper_row_from_json(const Json& j, const std::string& where, std::optional<PaperRow>& row, std::string& label) {
+    row.reset();
+    label.clear();
+    if (j.is_null()) return;
+    label = get_field<std::string>(j, "label", where);
+    row = PaperRow{get_field<double>(j, "accuracy", where), get_field<double>(j, "precision", where),
+                   get_field<double>(j, "recall", where), get_field<double>(j, "f_score", where),
+                   get_field<double>(j, "iou", where)};
+}
+
+FrameShard shard_from_json(const Json& j, const std::string& where) {
+    const FrameShard f{get_field<int>(j, "index", where), get_field<int>(j, "count", where)};
+    if (f.count < 1 || f.index < 0 || f.index >= f.count)
+        throw Error(where + ": shard " + shard_str(f) + " is not an index 0..count-1 of count shards");
+    return f;
+}
+
 Json identity_json(const RunIdentity& id) {
     Json j;
     j["model"] = id.model;
@@ -212,18 +240,7 @@ Json eval_report_json(const EvalSummary& s) {
     for (const auto& k : s.skipped)
         skipped.push_back({{"sequence", k.sequence}, {"frame", k.frame}, {"reason", k.reason}});
     j["skipped_frames"] = skipped;
-    if (s.paper_row) {
-        const PaperRow& r = *s.paper_row;
-        j["paper_row"] = {{"label", s.paper_label},
-                          {"unit", "percent"},
-                          {"accuracy", r.accuracy},
-                          {"precision", r.precision},
-                          {"recall", r.recall},
-                          {"f_score", r.f_score},
-                          {"iou", r.iou}};
-    } else {
-        j["paper_row"] = nullptr;
-    }
+    j["paper_row"] = paper_row_json(s.paper_row, s.paper_label);
     j["device"] = s.device;
     j["sources"] = s.sources;
     j["info"] = s.info;
@@ -237,13 +254,7 @@ EvalSummary summary_from_report(const Json& j, const std::string& source) {
     EvalSummary s;
     s.identity = identity_from_json(field(j, "identity", source), source);
     s.model_name = get_field<std::string>(j, "model_name", source);
-    for (const auto& sh : field(j, "shards", source)) {
-        const FrameShard f{get_field<int>(sh, "index", source + " (shards)"),
-                           get_field<int>(sh, "count", source + " (shards)")};
-        if (f.count < 1 || f.index < 0 || f.index >= f.count)
-            throw Error(source + ": shard " + shard_str(f) + " is not an index 0..count-1 of count shards");
-        s.shards.push_back(f);
-    }
+    for (const auto& sh : field(j, "shards", source)) s.shards.push_back(shard_from_json(sh, source + " (shards)"));
     if (!get_field<bool>(j, "complete", source))
         throw Error(source + ": an incomplete merge (shards missing): merge the shards' own reports instead");
     s.total = confusion_from_json(field(j, "confusion", source), source + " (confusion)");
@@ -261,14 +272,7 @@ EvalSummary summary_from_report(const Json& j, const std::string& source) {
                              get_field<std::string>(k, "reason", source + " (skipped_frames)")});
     if (s.skipped.size() != get_field<size_t>(j, "skipped", source))
         throw Error(source + ": \"skipped\" does not match the length of \"skipped_frames\"");
-    const Json& paper = field(j, "paper_row", source);
-    if (!paper.is_null()) {
-        const std::string where = source + " (paper_row)";
-        s.paper_label = get_field<std::string>(paper, "label", where);
-        s.paper_row = PaperRow{get_field<double>(paper, "accuracy", where),
-                               get_field<double>(paper, "precision", where), get_field<double>(paper, "recall", where),
-                               get_field<double>(paper, "f_score", where), get_field<double>(paper, "iou", where)};
-    }
+    paper_row_from_json(field(j, "paper_row", source), source + " (paper_row)", s.paper_row, s.paper_label);
     s.device = get_field<std::string>(j, "device", source);
     s.info = field(j, "info", source);
     // The per-sequence counts must add up to the total: a hand-edited or damaged report would

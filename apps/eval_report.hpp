@@ -80,6 +80,14 @@ EvalSummary summary_from_report(const Json& j, const std::string& source);
 Json confusion_json(const Confusion& c);
 Confusion confusion_from_json(const Json& j, const std::string& where);
 
+// The paper's row as reports and records hold it ({label, unit, accuracy, ...} or null), and
+// back (an Error naming `where` for a malformed one).
+Json paper_row_json(const std::optional<PaperRow>& row, const std::string& label);
+void paper_row_from_json(const Json& j, const std::string& where, std::optional<PaperRow>& row, std::string& label);
+// {"index": I, "count": N} as reports and records hold it; an Error naming `where` unless
+// 0 <= I < N.
+FrameShard shard_from_json(const Json& j, const std::string& where);
+
 // Runs `parse` on a JSON text; a syntax error becomes an Error naming `source`.
 Json parse_json(const std::string& text, const std::string& source);
 
