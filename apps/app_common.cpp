@@ -11,20 +11,25 @@
 
 namespace offnet::cli {
 
+std::string architecture_name(const std::string& name, const std::string& flag) {
+    std::string arch = name;
+    if (arch.size() == 2 && arch[0] == 'b') arch = "offnet-" + arch;
+    const auto known = known_architectures();
+    if (std::find(known.begin(), known.end(), arch) == known.end()) {
+        std::string list;
+        for (const std::string& k : known) list += (list.empty() ? "" : ", ") + k;
+        throw UsageError(flag + " " + name + ": expected b1..b5 or one of " + list);
+    }
+    return arch;
+}
+
 StateDict load_weights(const Args& args, bool allow_random) {
     // The architecture is checked on the entries' shapes before their data is copied.
     if (args.has("weights"))
         return load_checkpoint(args.get("weights"), [](const StateDict& shapes) { identify_model(shapes); });
     if (!allow_random) throw UsageError("missing required flag --weights");
     // --variant: an OFF-Net encoder size (b1..b5) or an architecture of known_architectures().
-    std::string arch = args.get("variant", "b2");
-    if (arch.size() == 2 && arch[0] == 'b') arch = "offnet-" + arch;
-    const auto known = known_architectures();
-    if (std::find(known.begin(), known.end(), arch) == known.end()) {
-        std::string list;
-        for (const std::string& k : known) list += (list.empty() ? "" : ", ") + k;
-        throw UsageError("--variant " + args.get("variant") + ": expected b1..b5 or one of " + list);
-    }
+    const std::string arch = architecture_name(args.get("variant", "b2"), "--variant");
     return random_model_state(arch, static_cast<uint32_t>(args.get_int("seed", 0, 0, 2147483647)));
 }
 

@@ -12,6 +12,9 @@ namespace offnet::cli {
 // --weights W (torch .pth or .safetensors), or a seeded random checkpoint of --variant (default
 // b2, seed --seed) when `allow_random` and no --weights is given.
 StateDict load_weights(const Args& args, bool allow_random);
+// b1..b5 (OFF-Net encoder sizes) or an architecture of known_architectures() -> its architecture
+// id; a UsageError naming `flag` and the choices otherwise.
+std::string architecture_name(const std::string& name, const std::string& flag);
 DeviceOptions device_options(const Args& args);  // --device N|name (not "cpu")
 bool wants_cpu(const Args& args);                // --device cpu
 void describe_device(const DeviceInfo& d);       // --verbose: the device and its limits, on stderr

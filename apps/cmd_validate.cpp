@@ -1,70 +1,376 @@
-// offnet validate: device vs CPU reference, stage by stage and layer by layer.
+// offnet validate: device vs CPU reference, stage by stage and op by op, as a portability report.
+//   validate                 one device (--device), one or more models, fp32 and/or fp16 storage
+//   validate --all-devices   every Vulkan device (and lavapipe at each --lavapipe-widths), each
+//                            configuration in a child process, merged into one report
+//   validate --compare A B   what changed between two reports; exit 1 on an accuracy regression
+#include <unistd.h>
+
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 
 #include "app_common.hpp"
+#include "child_process.hpp"
 #include "offnet/digest.hpp"
 #include "offnet/error.hpp"
 #include "offnet/file_io.hpp"
 #include "offnet/orfd_dataset.hpp"
 #include "offnet/validation.hpp"
+#include "portability_report.hpp"
 #include "report_json.hpp"
 
 namespace offnet::cli {
+namespace {
 
-int run_validate(const Args& args) {
+std::vector<std::string> split_list(const std::string& s) {
+    std::vector<std::string> out;
+    std::stringstream in(s);
+    for (std::string item; std::getline(in, item, ',');)
+        if (!item.empty()) out.push_back(item);
+    return out;
+}
+
+// The models to check: --weights (one checkpoint), or seeded random checkpoints of each --models
+// entry (or of --variant, default b2). Loaded one at a time by the caller (SNE-RoadSeg's is 805 MB).
+struct ModelChoice {
+    std::string architecture;  // "" for --weights: known once loaded
+    std::string weights;       // path, "" for seeded random weights
+};
+
+std::vector<ModelChoice> model_choices(const Args& args) {
+    if (args.has("models") && (args.has("weights") || args.has("variant")))
+        throw UsageError("--models gives seeded random checkpoints of several models: not with --weights or --variant");
+    if (args.has("weights")) return {{"", args.get("weights")}};
+    std::vector<ModelChoice> out;
+    for (const std::string& m : split_list(args.get("models", args.get("variant", "b2"))))
+        out.push_back({architecture_name(m, args.has("models") ? "--models" : "--variant"), ""});
+    if (out.empty()) throw UsageError("--models: expected a comma-separated list, e.g. b2,sne-roadseg,fusenet");
+    return out;
+}
+
+StateDict load_choice(const ModelChoice& m, uint32_t seed) {
+    if (!m.weights.empty()) return load_checkpoint(m.weights, [](const StateDict& shapes) { identify_model(shapes); });
+    return random_model_state(m.architecture, seed);
+}
+
+// --storages fp32 | fp16 | fp32,fp16 | auto (fp32, and fp16 where the device has fp16 storage).
+std::vector<std::string> storages(const Args& args, const DeviceInfo& device) {
+    const std::string s = args.get("storages", "fp32");
+    if (s == "auto")
+        return device.fp16_storage ? std::vector<std::string>{"fp32", "fp16"} : std::vector<std::string>{"fp32"};
+    std::vector<std::string> out = split_list(s);
+    for (const std::string& x : out) {
+        if (x != "fp32" && x != "fp16")
+            throw UsageError("--storages " + s + ": expected fp32, fp16, fp32,fp16 or auto");
+        if (x == "fp16" && !device.fp16_storage)
+            throw Error("--storages fp16: device '" + device.name +
+                        "' has no 16-bit storage (storageBuffer16BitAccess)");
+    }
+    if (out.empty()) throw UsageError("--storages: expected fp32, fp16, fp32,fp16 or auto");
+    return out;
+}
+
+void print_rows(const std::string& title, const std::vector<ValidationRow>& rows) {
+    std::printf("%s\n", title.c_str());
+    std::printf("  %-40s %10s %10s %10s %6s %9s  %s\n", "stage / layer", "max abs", "max rel", "NMSE", "margin",
+                "device ms", "verdict (tolerance)");
+    for (const auto& r : rows) {
+        char ms[32] = "-";
+        if (r.device_ms >= 0) std::snprintf(ms, sizeof ms, "%.3f", r.device_ms);
+        std::printf("  %-40s %10.3e %10.3e %10.3e %5.0f%% %9s  %s (abs %.0e + rel %.0e, nmse %.0e)\n", r.name.c_str(),
+                    r.max_abs, r.max_rel, r.nmse, std::min(r.margin * 100, 999.0), ms, r.passed ? "ok  " : "FAIL",
+                    r.tol_abs, r.tol_rel, r.tol_nmse);
+    }
+}
+
+void write_outputs(const Args& args, const Json& report) {
+    if (args.has("json")) write_json_report(args.get("json"), report);
+    if (args.has("html")) write_file_atomic(args.get("html"), portability_html(report), "HTML report");
+}
+
+int run_one_device(const Args& args) {
+    if (!args.positional().empty())
+        throw UsageError("unexpected argument '" + args.positional()[0] + "' (only --compare takes two reports)");
+    if (args.has("lavapipe-widths")) throw UsageError("--lavapipe-widths goes with --all-devices");
     int w = 320, h = 192;
     args.get_size("size", w, h);
-    StateDict state = load_weights(args, true);
+    const std::vector<ModelChoice> models = model_choices(args);
+    const uint32_t seed = static_cast<uint32_t>(args.get_int("seed", 0, 0, 2147483647));
     Engine engine(device_options(args));
     describe_device(engine.device());
-    std::vector<ValidationRow> rows;
+    const std::vector<std::string> kinds = storages(args, engine.device());
     const std::string data = args.get("data", repo_dir() + "/data/orfd-examples/y0613_1242");
     auto frames = list_orfd_frames(data, args.get("split", "testing"), kOrfdInferParts);
     require_complete(frames);
-    for (auto& r : validate_frame(engine, frames[0].image, frames[0].dense_depth, frames[0].calib, 1280, 704))
-        rows.push_back(r);
-    for (auto& r : validate_network(engine, state, w, h)) rows.push_back(r);
-    std::printf("offnet validate on %s (network rows at %dx%d, %s weights, frame %s)\n", engine.device().name.c_str(),
-                w, h, args.has("weights") ? "checkpoint" : "seeded random", frames[0].timestamp.c_str());
-    std::printf("  %-32s %11s %11s %11s  %s\n", "stage / layer", "max abs", "max rel", "NMSE", "verdict (tolerance)");
-    int failed = 0;
-    for (const auto& r : rows) {
-        std::printf("  %-32s %11.3e %11.3e %11.3e  %s (abs %.0e + rel %.0e, nmse %.0e)\n", r.name.c_str(), r.max_abs,
-                    r.max_rel, r.nmse, r.passed ? "ok  " : "FAIL", r.tol_abs, r.tol_rel, r.tol_nmse);
-        failed += !r.passed;
+
+    Json report = report_base(kPortabilitySchema);
+    report["network_size"] = Json::array({w, h});
+    report["frame"] = frames[0].image;
+    report["models"] = Json::array();
+    report["lavapipe_widths"] = nullptr;
+    report["configurations"] = Json::array();
+    for (const std::string& k : kinds) report["configurations"].push_back(configuration_json(engine.device(), k));
+    std::vector<std::string> failing;
+    const auto add_rows = [&](size_t config, const std::string& model, const std::vector<ValidationRow>& rows) {
+        for (const ValidationRow& r : rows) {
+            report["configurations"][config]["cells"].push_back(cell_json(model, r));
+            if (!r.passed) failing.push_back(kinds[config] + " " + model + "/" + r.name);
+        }
+    };
+    std::printf("offnet validate on %s (%s; network rows at %dx%d, frame %s)\n", engine.device().name.c_str(),
+                engine.device().driver.c_str(), w, h, frames[0].timestamp.c_str());
+    // The sensor pipeline has no fp16 form: its rows go with the first storage's configuration.
+    const auto sensor = validate_frame(engine, frames[0].image, frames[0].dense_depth, frames[0].calib, 1280, 704);
+    print_rows("sensor pipeline (" + kinds[0] + " configuration)", sensor);
+    add_rows(0, "sensor", sensor);
+    for (const ModelChoice& m : models) {
+        StateDict state = load_choice(m, seed);
+        const ModelInfo info = identify_model(state);
+        report["models"].push_back(
+            {{"architecture", info.architecture},
+             {"name", info.name},
+             {"weights", m.weights.empty() ? Json(nullptr) : Json(m.weights)},
+             {"weights_sha256", m.weights.empty() ? Json(nullptr) : Json(sha256_file(m.weights))},
+             {"seed", m.weights.empty() ? Json(seed) : Json(nullptr)}});
+        for (size_t k = 0; k < kinds.size(); ++k) {
+            ValidationOptions opt;
+            opt.fp16_storage = kinds[k] == "fp16";
+            if (opt.fp16_storage && info.kind == ModelKind::FuseNet) {
+                note("validate: %s has no fp16 storage form: no fp16 rows for it\n", info.architecture.c_str());
+                continue;
+            }
+            const auto rows = validate_network(engine, state, w, h, opt);
+            print_rows(info.architecture + " (" + (m.weights.empty() ? "seeded random" : "checkpoint") + " weights, " +
+                           kinds[k] + " storage)",
+                       rows);
+            add_rows(k, info.architecture, rows);
+        }
     }
-    if (args.has("json")) {
-        Json report = report_base("offnet-validate/1");
-        report["device"] = device_json(engine.device());
-        report["weights"] = args.has("weights") ? Json(args.get("weights")) : Json(nullptr);
-        report["weights_sha256"] = args.has("weights") ? Json(sha256_file(args.get("weights"))) : Json(nullptr);
-        report["model"] = identify_model(state).architecture;
-        report["network_size"] = Json::array({w, h});
-        report["frame"] = frames[0].image;
-        report["passed"] = failed == 0;
-        report["rows"] = Json::array();
-        for (const auto& r : rows)
-            report["rows"].push_back({{"name", r.name},
-                                      {"max_abs", r.max_abs},
-                                      {"max_rel", r.max_rel},
-                                      {"nmse", r.nmse},
-                                      {"tolerance", r.tolerance.empty() ? Json(nullptr) : Json(r.tolerance)},
-                                      {"tol_abs", r.tol_abs},
-                                      {"tol_rel", r.tol_rel},
-                                      {"tol_nmse", r.tol_nmse},
-                                      {"violations", r.violations},
-                                      {"passed", r.passed}});
-        write_json_report(args.get("json"), report);
+    for (Json& c : report["configurations"]) {
+        bool ok = true;
+        for (const Json& cell : c["cells"]) ok = ok && cell["passed"].get<bool>();
+        c["status"] = ok ? "ok" : "failed";
     }
-    if (failed) {
-        std::printf("validate: %d of %zu rows FAILED:", failed, rows.size());
-        for (const auto& r : rows)
-            if (!r.passed) std::printf(" %s", r.name.c_str());
+    report["passed"] = failing.empty();
+    write_outputs(args, report);
+    size_t cells = 0;
+    for (const Json& c : report["configurations"]) cells += c["cells"].size();
+    if (!failing.empty()) {
+        std::printf("validate: %zu of %zu rows FAILED:", failing.size(), cells);
+        for (const auto& f : failing) std::printf(" %s;", f.c_str());
         std::printf("\n");
         return 1;
     }
-    std::printf("validate: all %zu rows within tolerance\n", rows.size());
+    std::printf("validate: all %zu rows within tolerance\n", cells);
     return 0;
+}
+
+std::string tail_of(const std::string& path, size_t lines) {
+    std::ifstream in(path);
+    std::vector<std::string> all;
+    for (std::string l; std::getline(in, l);) all.push_back(l);
+    std::string out;
+    for (size_t i = all.size() > lines ? all.size() - lines : 0; i < all.size(); ++i)
+        out += (out.empty() ? "" : " | ") + all[i];
+    return out;
+}
+
+// A lavapipe device as a child at another vector width sees it: "N bits" in its name is that width.
+DeviceInfo at_width(DeviceInfo d, int width) {
+    const size_t bits = d.name.find(" bits)");
+    const size_t start = d.name.rfind(' ', bits == std::string::npos ? 0 : bits - 1);
+    if (bits != std::string::npos && start != std::string::npos)
+        d.name = d.name.substr(0, start + 1) + std::to_string(width) + d.name.substr(bits);
+    return d;
+}
+
+// Every network of the engine (the paper's three), as --all-devices checks them by default.
+constexpr const char* kEveryNetwork = "b2,sne-roadseg,fusenet";
+
+int run_all_devices(const Args& args) {
+    if (!args.positional().empty())
+        throw UsageError("unexpected argument '" + args.positional()[0] + "' (only --compare takes two reports)");
+    if (args.has("device")) throw UsageError("--all-devices runs every device: not with --device");
+    std::vector<int> widths;
+    for (const std::string& s : split_list(args.get("lavapipe-widths", ""))) {
+        if (s != "128" && s != "256" && s != "512")
+            throw UsageError("--lavapipe-widths " + args.get("lavapipe-widths") +
+                             ": expected a list of 128, 256, 512 (LP_NATIVE_VECTOR_WIDTH)");
+        widths.push_back(std::stoi(s));
+    }
+    if (args.has("lavapipe-widths") && widths.empty()) throw UsageError("--lavapipe-widths: expected e.g. 128,256,512");
+    int w = 1280, h = 704;  // the networks' real shapes
+    args.get_size("size", w, h);
+    model_choices(args);  // usage errors now, not in every child
+    const double timeout = args.get_double("timeout-s", 7200);
+    if (timeout < 0) throw UsageError("--timeout-s: expected seconds >= 0 (0: no limit)");
+    const std::vector<DeviceInfo> devices = list_devices();
+    if (devices.empty()) throw Error("validate --all-devices: no Vulkan device (offnet devices lists none)");
+
+    struct Job {
+        DeviceInfo device;
+        int width = 0;  // lavapipe vector width set for the child, 0 = the environment's
+    };
+    std::vector<Job> jobs;
+    bool any_lavapipe = false;
+    for (const DeviceInfo& d : devices) {
+        const bool lavapipe = d.driver_name == "llvmpipe" || lavapipe_width(d) > 0;
+        any_lavapipe |= lavapipe;
+        if (lavapipe && !widths.empty())
+            for (int wd : widths) jobs.push_back({at_width(d, wd), wd});
+        else
+            jobs.push_back({d, 0});
+    }
+    if (!widths.empty() && !any_lavapipe)
+        throw Error("--lavapipe-widths: no lavapipe (llvmpipe) device among the Vulkan devices of this environment");
+
+    char tmpl[] = "/tmp/offnet-validate-XXXXXX";
+    const char* tmp_c = mkdtemp(tmpl);
+    if (!tmp_c) throw Error("cannot create a temporary folder under /tmp for the configurations' reports");
+    const std::string tmp = tmp_c;
+
+    Json report = report_base(kPortabilitySchema);
+    report["network_size"] = Json::array({w, h});
+    report["frame"] = nullptr;
+    report["models"] = nullptr;
+    report["lavapipe_widths"] = widths.empty() ? Json(nullptr) : Json(widths);
+    report["configurations"] = Json::array();
+    bool keep_logs = false;
+    for (size_t j = 0; j < jobs.size(); ++j) {
+        const Job& job = jobs[j];
+        const std::string stem = tmp + "/configuration" + std::to_string(j);
+        std::vector<std::string> child{"validate",
+                                       "--device",
+                                       std::to_string(job.device.index),
+                                       "--size",
+                                       std::to_string(w) + "x" + std::to_string(h),
+                                       "--storages",
+                                       args.get("storages", "auto"),
+                                       "--json",
+                                       stem + ".json",
+                                       "--quiet"};
+        for (const char* f : {"weights", "models", "variant", "seed", "data", "split"})
+            if (args.has(f)) child.insert(child.end(), {std::string("--") + f, args.get(f)});
+        if (!args.has("weights") && !args.has("models") && !args.has("variant"))
+            child.insert(child.end(), {"--models", kEveryNetwork});
+        std::vector<std::pair<std::string, std::string>> env;
+        if (job.width) env.emplace_back("LP_NATIVE_VECTOR_WIDTH", std::to_string(job.width));
+        note("validate: configuration %zu of %zu: [%d] %s%s\n", j + 1, jobs.size(), job.device.index,
+             job.device.name.c_str(),
+             job.width ? (" at LP_NATIVE_VECTOR_WIDTH=" + std::to_string(job.width)).c_str() : "");
+        const ChildResult r = run_self(child, env, stem + ".log", timeout);
+        throw_if_interrupted();
+        Json sub;
+        std::string problem;
+        try {
+            if (r.exit_code == 0 || r.exit_code == 1) sub = read_portability_report(stem + ".json");
+        } catch (const Error& e) {
+            problem = e.what();
+        }
+        if (!sub.is_null()) {
+            if (report["frame"].is_null()) report["frame"] = sub["frame"];
+            if (report["models"].is_null()) report["models"] = sub["models"];
+            for (Json c : sub["configurations"]) {
+                c["seconds"] = r.seconds;
+                if (job.width) c["lavapipe_width"] = job.width;
+                report["configurations"].push_back(c);
+            }
+            continue;
+        }
+        // No report: the configuration failed to run; one entry per storage it would have had.
+        keep_logs = true;
+        const std::string status = r.timed_out ? "timeout" : r.signal ? "crashed" : "error";
+        const std::string why = r.timed_out ? "killed after " + std::to_string(int(timeout)) + " s"
+                                : r.signal  ? "ended by signal " + std::to_string(r.signal)
+                                            : "exit code " + std::to_string(r.exit_code);
+        for (const std::string& k : job.device.fp16_storage&& args.get("storages", "auto") != "fp32"
+                                        ? std::vector<std::string>{"fp32", "fp16"}
+                                        : std::vector<std::string>{"fp32"}) {
+            Json c = configuration_json(job.device, k);
+            c["status"] = status;
+            c["error"] =
+                why + (problem.empty() ? "" : "; " + problem) + "; log " + stem + ".log: " + tail_of(stem + ".log", 4);
+            c["seconds"] = r.seconds;
+            if (job.width) c["lavapipe_width"] = job.width;
+            report["configurations"].push_back(c);
+        }
+    }
+    bool passed = true;
+    std::printf("offnet validate --all-devices: networks at %dx%d\n", w, h);
+    std::printf("  %-36s %-8s %6s %7s %8s  %s\n", "configuration", "status", "cells", "failing", "seconds", "driver");
+    for (const Json& c : report["configurations"]) {
+        size_t failing = 0;
+        for (const Json& cell : c["cells"]) failing += !cell["passed"].get<bool>();
+        passed = passed && c["status"] == "ok";
+        std::printf("  %-36s %-8s %6zu %7zu %8.1f  %s\n", c["key"].get<std::string>().c_str(),
+                    c["status"].get<std::string>().c_str(), c["cells"].size(), failing,
+                    c["seconds"].is_number() ? c["seconds"].get<double>() : 0.0,
+                    c["device"]["driver"].get<std::string>().c_str());
+        if (c["error"].is_string()) std::printf("      %s\n", c["error"].get<std::string>().c_str());
+    }
+    report["passed"] = passed;
+    write_outputs(args, report);
+    if (!keep_logs) std::filesystem::remove_all(tmp);
+    std::printf("validate: %s\n", passed ? "every configuration within tolerance"
+                                         : "some configurations FAILED or did not run (see above)");
+    return passed ? 0 : 1;
+}
+
+int run_compare(const Args& args) {
+    const auto& files = args.positional();
+    if (files.size() != 2) throw UsageError("--compare takes two reports: offnet validate --compare OLD.json NEW.json");
+    CompareThresholds t;
+    t.error_factor = args.get_double("error-factor", t.error_factor);
+    t.time_ratio = args.get_double("time-ratio", t.time_ratio);
+    if (t.error_factor <= 1) throw UsageError("--error-factor: expected a factor > 1");
+    if (t.time_ratio <= 1) throw UsageError("--time-ratio: expected a ratio > 1");
+    Json old_report, new_report;
+    try {
+        old_report = read_portability_report(files[0]);
+        new_report = read_portability_report(files[1]);
+    } catch (const Error& e) {
+        // Exit 2, not 1: 1 means an accuracy regression.
+        throw UsageError(std::string("cannot compare: ") + e.what());
+    }
+    Json out;
+    const int regressions = compare_portability_reports(old_report, new_report, t, out);
+    out["old"] = files[0];
+    out["new"] = files[1];
+    std::printf("validate --compare %s (OLD) %s (NEW): %d cells compared; errors that grew more than x%g count "
+                "above %g%% of their tolerance, times are listed beyond x%g\n",
+                files[0].c_str(), files[1].c_str(), out["compared_cells"].get<int>(), t.error_factor,
+                t.margin_floor * 100, t.time_ratio);
+    for (const bool regression : {true, false})
+        for (const Json& c : out["changes"]) {
+            if (c["regression"] != regression) continue;
+            std::printf("  %-10s %-26s %-28s %s  %s\n", regression ? "REGRESSION" : "change",
+                        c["configuration"].get<std::string>().c_str(), c["kind"].get<std::string>().c_str(),
+                        c["cell"].get<std::string>().c_str(), c["detail"].get<std::string>().c_str());
+        }
+    if (args.has("json")) write_json_report(args.get("json"), out);
+    if (regressions) {
+        std::printf("validate --compare: %d accuracy regression%s\n", regressions, regressions == 1 ? "" : "s");
+        return 1;
+    }
+    std::printf("validate --compare: no accuracy regression (%zu other changes)\n", out["changes"].size());
+    return 0;
+}
+
+}  // namespace
+
+int run_validate(const Args& args) {
+    if (args.has("html")) require_output_location(args.get("html"), "--html");
+    if (args.has("compare")) {
+        for (const char* f : {"all-devices", "device", "weights", "models", "variant", "size", "html"})
+            if (args.has(f)) throw UsageError(std::string("--compare reads two reports: --") + f + " does not apply");
+        return run_compare(args);
+    }
+    for (const char* f : {"error-factor", "time-ratio"})
+        if (args.has(f)) throw UsageError(std::string("--") + f + " goes with --compare");
+    if (args.has("all-devices")) return run_all_devices(args);
+    if (args.has("timeout-s")) throw UsageError("--timeout-s goes with --all-devices");
+    return run_one_device(args);
 }
 
 }  // namespace offnet::cli

@@ -224,21 +224,46 @@ const std::vector<Command>& commands() {
              runner_flags()),
          run_demo},
         {"validate",
-         "portability check: every stage and layer on the device vs the CPU reference",
-         "[--weights W] [--data PATH] [--device DEV] [--size 320x192] [--json F]",
-         "Runs every stage of the sensor pipeline (on one ORFD frame) and every layer of the network\n"
-         "(real weights, seeded random inputs of the layer's shape at --size) on the device and on the\n"
-         "CPU reference, then the whole network, and prints one row per stage/layer: max abs, max rel,\n"
-         "NMSE, verdict against its tolerance. Exit code 1 names the failing rows. Without --weights a\n"
-         "seeded random b2 checkpoint is used (--variant, --seed).",
+         "portability check: every stage and op on each device vs the CPU reference, as a report",
+         "[--device DEV | --all-devices [--lavapipe-widths 128,256,512]] [--models LIST] [--size WxH] "
+         "[--storages S] [--json F] [--html F]\n       offnet validate --compare OLD.json NEW.json",
+         "Runs every stage of the sensor pipeline (on one ORFD frame) and every op of each network\n"
+         "(real weights, seeded random inputs of the op's shape at --size) on the device and on the\n"
+         "CPU reference, then the whole network, and prints one row per stage/op: max abs, max rel,\n"
+         "NMSE, the share of its tolerance used (margin), the op's device time, and the verdict.\n"
+         "Exit code 1 names the failing rows. Without --weights a seeded random b2 checkpoint is\n"
+         "used (--variant or --models, --seed).\n"
+         "--all-devices runs each Vulkan device (and lavapipe at each --lavapipe-widths width) in a\n"
+         "child process, every model of --models (default b2,sne-roadseg,fusenet) at --size (default\n"
+         "1280x704, the networks' real shapes), fp32 and fp16 storage where the device has it, and\n"
+         "writes one report: --json (schema offnet-portability/1) and --html (one self-contained page:\n"
+         "ops by configuration, coloured by margin, failing cells first, sortable).\n"
+         "--compare OLD.json NEW.json lists every cell whose verdict changed, whose error grew by\n"
+         "more than --error-factor, or whose time moved by more than --time-ratio; it exits 1 on an\n"
+         "accuracy regression (a cell that passed and fails, an error grown past the factor to above\n"
+         "1% of its tolerance, a cell or configuration that ran before and not now), 2 when the\n"
+         "reports cannot be compared.",
          {{"weights", "W", "checkpoint (default: seeded random)"},
-          {"variant", "ARCH", "random checkpoint: b1..b5 (OFF-Net), sne-roadseg or roadseg-depth (default b2)"},
-          {"seed", "N", "seed of the random checkpoint"},
+          {"variant", "ARCH",
+           "random checkpoint: b1..b5 (OFF-Net), sne-roadseg, roadseg-depth or fusenet (default b2)"},
+          {"models", "LIST", "seeded random checkpoints of several models, e.g. b2,sne-roadseg,fusenet"},
+          {"seed", "N", "seed of the random checkpoints"},
           {"data", "PATH", "ORFD root or sequence folder (default: the bundled frames)"},
           {"split", "NAME", "split of an ORFD root (default testing)"},
-          {"size", "WxH", "network size for the layer rows (default 320x192)"},
+          {"size", "WxH", "network size for the op rows (default 320x192; 1280x704 with --all-devices)"},
+          {"storages", "S",
+           "fp32, fp16, fp32,fp16 or auto (fp16 where the device has it; default fp32, auto with --all-devices)"},
           vulkan_device_flag(),
-          json_flag()},
+          {"all-devices", nullptr, "every Vulkan device, each in a child process, into one report"},
+          {"lavapipe-widths", "LIST",
+           "with --all-devices: lavapipe at each LP_NATIVE_VECTOR_WIDTH of LIST (128,256,512)"},
+          {"timeout-s", "S",
+           "with --all-devices: a configuration still running after S seconds is killed (default 7200, 0: none)"},
+          {"compare", nullptr, "compare two reports (OLD.json NEW.json); exit 1 on an accuracy regression"},
+          {"error-factor", "F", "with --compare: error growth that counts (default 10)"},
+          {"time-ratio", "R", "with --compare: time change that is listed (default 2)"},
+          json_flag(),
+          {"html", "FILE", "also write the report as one self-contained HTML page"}},
          run_validate},
     });
     return table;

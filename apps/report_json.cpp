@@ -13,11 +13,18 @@ Json device_json(const DeviceInfo& d) {
             {"name", d.name},
             {"type", d.type},
             {"driver", d.driver},
+            {"driver_name", d.driver_name},
+            {"driver_info", d.driver_info},
+            {"driver_version", d.driver_version},
             {"api_version", d.api_version},
+            {"vendor_id", d.vendor_id},
+            {"device_id", d.device_id},
             {"subgroup_size", d.subgroup_size},
             {"max_shared_memory_bytes", d.max_shared_memory_bytes},
             {"max_storage_buffer_range", d.max_storage_buffer_range},
             {"max_workgroup_invocations", d.max_workgroup_invocations},
+            {"max_texel_buffer_elements", d.max_texel_buffer_elements},
+            {"timestamps", d.timestamps},
             {"fp16_arithmetic", d.fp16_arithmetic},
             {"fp16_storage", d.fp16_storage}};
 }

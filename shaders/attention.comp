@@ -1,4 +1,5 @@
 #version 450
+#extension GL_EXT_samplerless_texture_functions : require  // textureBuffer, see docs/portability.md
 #extension GL_GOOGLE_include_directive : require
 // attention (fused, flash-style): O = softmax(Q K^T * scale) V per head, without ever storing
 // the N x M score matrix: an online softmax over key tiles keeps a running max and sum.
@@ -16,8 +17,8 @@
 layout(local_size_x = 64) in;
 layout(constant_id = 0) const uint HEAD_DIM = 64;
 layout(constant_id = 1) const uint QUERIES = 4;  // query rows per invocation (share each K/V fetch)
-layout(binding = 0) uniform samplerBuffer Q4;   // [N, C/4] texels
-layout(binding = 1) uniform samplerBuffer KV4;  // [M, 2C/4] texels
+layout(binding = 0) uniform textureBuffer Q4;   // [N, C/4] texels
+layout(binding = 1) uniform textureBuffer KV4;  // [M, 2C/4] texels
 layout(std430, binding = 2) writeonly buffer OBuf { vec4 O4[]; };
 layout(push_constant) uniform Push { AttentionParams p; };
 

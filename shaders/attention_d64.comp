@@ -1,4 +1,5 @@
 #version 450
+#extension GL_EXT_samplerless_texture_functions : require  // textureBuffer, see docs/portability.md
 #extension GL_GOOGLE_include_directive : require
 // attention_d64: the fused flash-style attention of attention.comp for head dim 64 (every MiT
 // stage of OFF-Net), with every register a named variable instead of an indexed array, so that
@@ -20,10 +21,10 @@
 #include "params/attention.h"
 
 layout(local_size_x = 64) in;
-layout(binding = 0) uniform samplerBuffer Q4;   // [N, C/4] texels
-layout(binding = 1) uniform samplerBuffer KV4;  // [M, 2C/4] texels ([M, (2C+4)/4] with a key bias)
-layout(binding = 2) uniform samplerBuffer Bias4;  // [C/4] texels (ATTENTION_BIAS_RESIDUAL)
-layout(binding = 3) uniform samplerBuffer Res4;   // [N, C/4] texels (ATTENTION_BIAS_RESIDUAL)
+layout(binding = 0) uniform textureBuffer Q4;   // [N, C/4] texels
+layout(binding = 1) uniform textureBuffer KV4;  // [M, 2C/4] texels ([M, (2C+4)/4] with a key bias)
+layout(binding = 2) uniform textureBuffer Bias4;  // [C/4] texels (ATTENTION_BIAS_RESIDUAL)
+layout(binding = 3) uniform textureBuffer Res4;   // [N, C/4] texels (ATTENTION_BIAS_RESIDUAL)
 layout(std430, binding = 4) writeonly buffer OBuf { OFFNET_STORED_VEC4 O4[]; };  // fp32 or fp16 (common.glsl)
 layout(push_constant) uniform Push { AttentionParams p; };
 // p.flags as a specialization constant: the flagged fetches are compiled in or out, never a

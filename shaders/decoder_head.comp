@@ -1,4 +1,5 @@
 #version 450
+#extension GL_EXT_samplerless_texture_functions : require  // textureBuffer, see docs/portability.md
 #extension GL_GOOGLE_include_directive : require
 // decoder_head: the end of OFF-Net's folded decoder in one pass (model/net/gpu_network.cpp):
 //   z[p] = relu(((Z1[p] + up(L2)[p]) + up(L3)[p]) + up(L4)[p]),  Logits[p] = z[p] P + bias
@@ -13,12 +14,12 @@
 #include "params/decoder_head.h"
 
 layout(local_size_x = 64) in;
-layout(binding = 0) uniform samplerBuffer Z14;    // [h*w, C/4]
-layout(binding = 1) uniform samplerBuffer L24;    // [h2*w2, C/4]
-layout(binding = 2) uniform samplerBuffer L34;    // [h3*w3, C/4]
-layout(binding = 3) uniform samplerBuffer L44;    // [h4*w4, C/4]
-layout(binding = 4) uniform samplerBuffer P4;     // [C, 1]: row k = the 4 class weights of channel k
-layout(binding = 5) uniform samplerBuffer Bias4;  // [1]
+layout(binding = 0) uniform textureBuffer Z14;    // [h*w, C/4]
+layout(binding = 1) uniform textureBuffer L24;    // [h2*w2, C/4]
+layout(binding = 2) uniform textureBuffer L34;    // [h3*w3, C/4]
+layout(binding = 3) uniform textureBuffer L44;    // [h4*w4, C/4]
+layout(binding = 4) uniform textureBuffer P4;     // [C, 1]: row k = the 4 class weights of channel k
+layout(binding = 5) uniform textureBuffer Bias4;  // [1]
 layout(std430, binding = 6) writeonly buffer LogitsBuf { vec4 Logits4[]; };
 layout(push_constant) uniform Push { DecoderHeadParams p; };
 

@@ -1,4 +1,5 @@
 #version 450
+#extension GL_EXT_samplerless_texture_functions : require  // textureBuffer, see docs/portability.md
 #extension GL_GOOGLE_include_directive : require
 // depth_rasterize: barycentric interpolation over a host triangulation, mirroring
 // rasterize_triangulation (model/ref/depth_completion.cpp).
@@ -16,7 +17,7 @@
 #include "params/depth_rasterize.h"
 
 layout(local_size_x = 64) in;
-layout(binding = 0) uniform usamplerBuffer Tris;
+layout(binding = 0) uniform utextureBuffer Tris;
 layout(std430, binding = 1) buffer Owner { uint owner[]; };
 layout(std430, binding = 2) buffer Depth { float depth[]; };
 layout(push_constant) uniform Push { DepthRasterizeParams p; };

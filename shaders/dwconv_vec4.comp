@@ -1,4 +1,5 @@
 #version 450
+#extension GL_EXT_samplerless_texture_functions : require  // textureBuffer, see docs/portability.md
 #extension GL_GOOGLE_include_directive : require
 // dwconv_vec4: depthwise KxK convolution (stride 1, zero padding), + bias, optional exact GELU,
 // on token maps: Out[p, c] = gelu(bias[c] + sum_{ky,kx} In[p + (ky-pad, kx-pad), c] * W[ky,kx,c]).
@@ -12,9 +13,9 @@
 #include "params/dwconv_vec4.h"
 
 layout(local_size_x = 64) in;
-layout(binding = 0) uniform samplerBuffer In4;  // [H*W, C/4] texels
-layout(binding = 1) uniform samplerBuffer W4;   // [K*K, C/4] texels
-layout(binding = 2) uniform samplerBuffer Bias4;  // [C/4] texels
+layout(binding = 0) uniform textureBuffer In4;  // [H*W, C/4] texels
+layout(binding = 1) uniform textureBuffer W4;   // [K*K, C/4] texels
+layout(binding = 2) uniform textureBuffer Bias4;  // [C/4] texels
 layout(std430, binding = 3) writeonly buffer OutBuf { OFFNET_STORED_VEC4 Out4[]; };  // fp32 or fp16 (common.glsl)
 layout(push_constant) uniform Push { DwConvVec4Params p; };
 

@@ -1,4 +1,5 @@
 #version 450
+#extension GL_EXT_samplerless_texture_functions : require  // textureBuffer, see docs/portability.md
 #extension GL_GOOGLE_include_directive : require
 // gemm_vec4: Y[M,N] = A[M,K] * WT[K,N] (+ bias[N]) (+ residual R[M,N]) (ReLU if asked), K and N
 // multiples of 4. Variants (shaders/variants.txt):
@@ -42,14 +43,14 @@
 #include "params/linear.h"
 
 layout(local_size_x = 64) in;
-layout(binding = 0) uniform samplerBuffer A4;    // X [M, K/4] or In [H*W, Cin/4] texels
-layout(binding = 1) uniform samplerBuffer WT4;   // [K, N/4] texels
-layout(binding = 2) uniform samplerBuffer Bias4;  // [N/4] texels
-layout(binding = 3) uniform samplerBuffer Res4;   // residual [M, N/4] texels
+layout(binding = 0) uniform textureBuffer A4;    // X [M, K/4] or In [H*W, Cin/4] texels
+layout(binding = 1) uniform textureBuffer WT4;   // [K, N/4] texels
+layout(binding = 2) uniform textureBuffer Bias4;  // [N/4] texels
+layout(binding = 3) uniform textureBuffer Res4;   // residual [M, N/4] texels
 layout(std430, binding = 4) writeonly buffer YBuf { OFFNET_STORED_VEC4 Y4[]; };  // fp32 or fp16 (common.glsl)
-layout(binding = 5) uniform samplerBuffer Post4;  // post_add [M_total, N/4] texels
+layout(binding = 5) uniform textureBuffer Post4;  // post_add [M_total, N/4] texels
 #ifdef UNPOOL2
-layout(binding = 6) uniform usamplerBuffer Idx;   // [src_h*src_w, Cin/4] packed window offsets (R32UI)
+layout(binding = 6) uniform utextureBuffer Idx;   // [src_h*src_w, Cin/4] packed window offsets (R32UI)
 #endif
 layout(push_constant) uniform Push { GemmVec4Params p; };
 // The flags as a specialization constant: the epilogue's bias and residual fetches are compiled

@@ -1,4 +1,5 @@
 #version 450
+#extension GL_EXT_samplerless_texture_functions : require  // textureBuffer, see docs/portability.md
 #extension GL_GOOGLE_include_directive : require
 // layernorm: Y[r, c] = (X[r, c] - mean_r) / sqrt(var_r + eps) * gamma[c] + beta[c].
 // Layouts: X, Y row-major [rows, cols] (tokens x channels); gamma, beta [cols].
@@ -12,9 +13,9 @@
 
 layout(local_size_x = 64) in;
 #ifdef VEC4
-layout(binding = 0) uniform samplerBuffer X4;      // [rows, cols/4] texels
-layout(binding = 1) uniform samplerBuffer Gamma4;  // [cols/4] texels
-layout(binding = 2) uniform samplerBuffer Beta4;   // [cols/4] texels
+layout(binding = 0) uniform textureBuffer X4;      // [rows, cols/4] texels
+layout(binding = 1) uniform textureBuffer Gamma4;  // [cols/4] texels
+layout(binding = 2) uniform textureBuffer Beta4;   // [cols/4] texels
 layout(std430, binding = 3) writeonly buffer YBuf { OFFNET_STORED_VEC4 Y4[]; };  // fp32 or fp16 (common.glsl)
 #else
 layout(std430, binding = 0) readonly buffer XBuf { float X[]; };

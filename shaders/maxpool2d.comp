@@ -1,4 +1,5 @@
 #version 450
+#extension GL_EXT_samplerless_texture_functions : require  // textureBuffer, see docs/portability.md
 #extension GL_GOOGLE_include_directive : require
 // maxpool2d: Y[oy*OW + ox, c] = max over the kernel window (iy = oy*stride - pad + ky, ix likewise,
 // taps outside the input skipped: PyTorch's -inf padding) of X[iy*W + ix, c].
@@ -10,7 +11,7 @@
 #include "params/maxpool2d.h"
 
 layout(local_size_x = 64) in;
-layout(binding = 0) uniform samplerBuffer X4;
+layout(binding = 0) uniform textureBuffer X4;
 layout(std430, binding = 1) writeonly buffer YBuf { OFFNET_STORED_VEC4 Y4[]; };
 layout(push_constant) uniform Push { MaxPool2dParams p; };
 

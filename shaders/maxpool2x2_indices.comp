@@ -1,4 +1,5 @@
 #version 450
+#extension GL_EXT_samplerless_texture_functions : require  // textureBuffer, see docs/portability.md
 #extension GL_GOOGLE_include_directive : require
 // maxpool2x2_indices: FuseNet's MaxPool2d(2, 2, return_indices=True), compact. For output pixel
 // (oy, ox) and channel c: Y = max of X over the window (2oy + dy, 2ox + dx), visited row-major
@@ -12,7 +13,7 @@
 #include "params/maxpool2x2_indices.h"
 
 layout(local_size_x = 64) in;
-layout(binding = 0) uniform samplerBuffer X4;
+layout(binding = 0) uniform textureBuffer X4;
 layout(std430, binding = 1) writeonly buffer YBuf { vec4 Y4[]; };
 layout(std430, binding = 2) writeonly buffer IdxBuf { uint Idx[]; };
 layout(push_constant) uniform Push { MaxPool2x2IndicesParams p; };

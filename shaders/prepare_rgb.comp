@@ -1,4 +1,5 @@
 #version 450
+#extension GL_EXT_samplerless_texture_functions : require  // textureBuffer, see docs/portability.md
 #extension GL_GOOGLE_include_directive : require
 // prepare_rgb: uint8 HWC (3 bytes per pixel, packed little-endian 4 per uint) -> bilinear resize
 // reproducing OpenCV 4.x cv::resize(INTER_LINEAR) on CV_8UC3 bit for bit -> / 255 -> [3, H, W].
@@ -15,7 +16,7 @@
 
 layout(local_size_x = 256) in;
 layout(std430, binding = 0) readonly buffer Src { uint src[]; };
-layout(binding = 1) uniform usamplerBuffer Table;
+layout(binding = 1) uniform utextureBuffer Table;
 layout(std430, binding = 2) writeonly buffer Out { float dst[]; };
 layout(push_constant) uniform Push { PrepareRgbParams p; };
 

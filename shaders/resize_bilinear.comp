@@ -1,4 +1,5 @@
 #version 450
+#extension GL_EXT_samplerless_texture_functions : require  // textureBuffer, see docs/portability.md
 #extension GL_GOOGLE_include_directive : require
 // resize_bilinear: align_corners = False (PyTorch F.interpolate / OpenCV INTER_LINEAR on float):
 // src = (dst + 0.5) * in/out - 0.5, clamped at 0; neighbours clamped to the last row/column.
@@ -14,7 +15,7 @@ layout(push_constant) uniform Push { ResizeBilinearParams p; };
 
 #ifdef VEC4
 layout(local_size_x = 64) in;
-layout(binding = 0) uniform samplerBuffer X4;  // [H*W, C/4] texels
+layout(binding = 0) uniform textureBuffer X4;  // [H*W, C/4] texels
 layout(std430, binding = 1) buffer YBuf { vec4 Y4[]; };
 
 void main() {

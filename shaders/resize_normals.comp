@@ -1,4 +1,5 @@
 #version 450
+#extension GL_EXT_samplerless_texture_functions : require  // textureBuffer, see docs/portability.md
 #extension GL_GOOGLE_include_directive : require
 // resize_normals: [C, H, W] float32 -> [C, OH, OW] as OpenCV 4.x cv::resize(INTER_LINEAR) on
 // float images computes it (the existing resize_bilinear op derives source positions in float32
@@ -15,7 +16,7 @@
 
 layout(local_size_x = 256) in;
 layout(std430, binding = 0) readonly buffer XBuf { float X[]; };
-layout(binding = 1) uniform usamplerBuffer Table;
+layout(binding = 1) uniform utextureBuffer Table;
 layout(std430, binding = 2) writeonly buffer YBuf { vec4 Y4[]; };
 layout(push_constant) uniform Push { ResizeNormalsParams p; };
 

@@ -12,22 +12,18 @@
 #include <regex>
 #include <sstream>
 
+#include "support/cli_run.hpp"
 #include "support/golden.hpp"
 
 namespace fs = std::filesystem;
 using offnet::test::run_command;
 
+using offnet::test::read_file;
+
 namespace {
 
 std::string bin_dir() { return std::string(OFFNET_BINARY_DIR) + "/e2e"; }
 std::string cli() { return OFFNET_CLI; }
-
-std::string read_file(const std::string& p) {
-    std::ifstream f(p, std::ios::binary);
-    std::stringstream s;
-    s << f.rdbuf();
-    return s.str();
-}
 
 double json_number(const std::string& json, const std::string& key) {
     std::smatch m;

@@ -15,6 +15,7 @@
 #include "offnet/model.hpp"
 #include "offnet/sensor_io.hpp"
 #include "offnet/sensor_ref.hpp"
+#include "support/cli_run.hpp"
 #include "support/compare.hpp"
 #include "support/golden.hpp"
 
@@ -22,22 +23,14 @@ namespace fs = std::filesystem;
 using namespace offnet;
 using offnet::test::run_command;
 
+using offnet::test::read_file;
+using offnet::test::cli;
+
 namespace {
 
 std::string dir() { return std::string(OFFNET_BINARY_DIR) + "/cli_models"; }
 
-std::string read_file(const std::string& p) {
-    std::ifstream f(p, std::ios::binary);
-    std::stringstream s;
-    s << f.rdbuf();
-    return s.str();
-}
-
 // Runs the CLI, output to `log`; returns the exit status.
-int cli(const std::string& args, const std::string& log) {
-    return run_command(std::string(OFFNET_CLI) + " " + args + " > " + log + " 2>&1");
-}
-
 // A seeded random checkpoint of `arch` as safetensors (made once per test binary run).
 std::string weights(const std::string& arch) {
     const std::string path = dir() + "/" + arch + ".safetensors";

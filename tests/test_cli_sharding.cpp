@@ -18,29 +18,21 @@
 #include "offnet/digest.hpp"
 #include "offnet/error.hpp"
 #include "offnet/orfd_dataset.hpp"
+#include "support/cli_run.hpp"
 #include "support/golden.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
 using offnet::test::run_command;
 
+using offnet::test::read_file;
+using offnet::test::cli;
+
 namespace {
 
 std::string dir() { return std::string(OFFNET_BINARY_DIR) + "/sharding"; }
 
-std::string read_file(const std::string& p) {
-    std::ifstream f(p, std::ios::binary);
-    std::stringstream s;
-    s << f.rdbuf();
-    return s.str();
-}
-
 json read_json(const std::string& p) { return json::parse(read_file(p)); }
-
-// Runs the CLI with `args` (output to `log`), returns the exit status.
-int cli(const std::string& args, const std::string& log, const std::string& env = "") {
-    return run_command(env + " " + std::string(OFFNET_CLI) + " " + args + " > " + log + " 2>&1");
-}
 
 // Synthetic ORFD split: 2 sequences x 10 frames (small images: the geometric baseline runs tens of
 // frames a second, so a run lasts long enough to be killed half way).

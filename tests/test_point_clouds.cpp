@@ -15,11 +15,15 @@
 #include "offnet/error.hpp"
 #include "offnet/sensor_io.hpp"
 #include "offnet/sensor_ref.hpp"
+#include "support/cli_run.hpp"
 #include "support/golden.hpp"
 
 namespace fs = std::filesystem;
 using namespace offnet;
 using offnet::test::run_command;
+
+using offnet::test::read_file;
+using offnet::test::cli;
 
 namespace {
 
@@ -32,13 +36,6 @@ std::string kitti(const std::string& rel) {
 }
 std::string dir(const std::string& frame) { return std::string(OFFNET_BINARY_DIR) + "/point_clouds/" + frame; }
 
-std::string read_file(const std::string& p) {
-    std::ifstream f(p, std::ios::binary);
-    std::stringstream s;
-    s << f.rdbuf();
-    return s.str();
-}
-
 // The frame's clouds and camera YAML, written by the independent script (once per build tree).
 bool make_clouds(const std::string& frame) {
     const std::string out = dir(frame);
@@ -47,10 +44,6 @@ bool make_clouds(const std::string& frame) {
                        kitti("velodyne/" + frame + ".bin") + " --calib " + kitti("calib/" + frame + ".txt") +
                        " --image " + kitti("image_2/" + frame + ".png") + " --out " + out + " > /dev/null && touch " +
                        out + "/complete") == 0;
-}
-
-int cli(const std::string& args, const std::string& log) {
-    return run_command(std::string(OFFNET_CLI) + " " + args + " > " + log + " 2>&1");
 }
 
 }  // namespace

@@ -31,7 +31,7 @@ struct BufferRef {
     VkDeviceSize range = VK_WHOLE_SIZE;  // bytes from offset; VK_WHOLE_SIZE = to the end
     // Format of the view when the binding is a VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER: RGBA32F
     // (float tensors), RGBA16F (fp16 storage: texelFetch still returns a vec4 of floats) or
-    // RGBA32UI (integer tables, read with a usamplerBuffer).
+    // RGBA32UI (integer tables, read with a utextureBuffer).
     VkFormat texel_format = VK_FORMAT_R32G32B32A32_SFLOAT;
     // The buffer holds binary16 values (an fp16-stored tensor). As a storage-buffer binding it may
     // only be written, and only by a shader variant whose name ends in "_f16" (which writes packed
@@ -44,7 +44,7 @@ struct BufferRef {
 // loads with varying addresses.
 
 // A read-only binding of `buffer` viewed as RGBA32UI texels (an integer table read with a
-// usamplerBuffer).
+// utextureBuffer).
 inline BufferRef uint_texels(const Buffer& buffer) {
     BufferRef r{&buffer, Access::Read};
     r.texel_format = VK_FORMAT_R32G32B32A32_UINT;

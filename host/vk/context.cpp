@@ -32,6 +32,14 @@ std::string version_string(uint32_t v) {
            std::to_string(VK_API_VERSION_PATCH(v));
 }
 
+// driverVersion's encoding is the vendor's: NVIDIA packs 10.8.8.6 bits; Mesa and most others use
+// the Vulkan triple without its variant bits.
+std::string driver_version_string(uint32_t vendor, uint32_t v) {
+    if (vendor == 0x10DE)
+        return std::to_string(v >> 22) + "." + std::to_string((v >> 14) & 0xFF) + "." + std::to_string((v >> 6) & 0xFF);
+    return std::to_string(v >> 22) + "." + std::to_string((v >> 12) & 0x3FF) + "." + std::to_string(v & 0xFFF);
+}
+
 const char* type_name(VkPhysicalDeviceType t) {
     switch (t) {
         case VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU: return "discrete";
@@ -72,11 +80,18 @@ DeviceInfo describe(VkPhysicalDevice pd, int index) {
     info.name = p.deviceName;
     info.type = type_name(p.deviceType);
     info.driver = std::string(driver.driverName) + " " + driver.driverInfo;
+    info.driver_name = driver.driverName;
+    info.driver_info = driver.driverInfo;
+    info.driver_version = driver_version_string(p.vendorID, p.driverVersion);
     info.api_version = version_string(p.apiVersion);
+    info.vendor_id = p.vendorID;
+    info.device_id = p.deviceID;
     info.subgroup_size = subgroup.subgroupSize;
     info.max_shared_memory_bytes = p.limits.maxComputeSharedMemorySize;
     info.max_storage_buffer_range = p.limits.maxStorageBufferRange;
     info.max_workgroup_invocations = p.limits.maxComputeWorkGroupInvocations;
+    info.max_texel_buffer_elements = p.limits.maxTexelBufferElements;
+    info.timestamps = p.limits.timestampComputeAndGraphics == VK_TRUE;
     info.fp16_arithmetic = f16.shaderFloat16;
     info.fp16_storage = s16.storageBuffer16BitAccess;
     return info;

@@ -12,15 +12,21 @@ namespace offnet {
 struct DeviceInfo {
     int index = 0;
     std::string name;
-    std::string type;         // "discrete", "integrated", "virtual", "cpu", "other"
-    std::string driver;       // driver name + info (VK 1.2 driver properties)
-    std::string api_version;  // e.g. "1.3.230"
+    std::string type;            // "discrete", "integrated", "virtual", "cpu", "other"
+    std::string driver;          // driver name + info (VK 1.2 driver properties)
+    std::string driver_name;     // e.g. "llvmpipe"
+    std::string driver_info;     // e.g. "Mesa 22.3.6 (LLVM 15.0.6)"
+    std::string driver_version;  // VkPhysicalDeviceProperties::driverVersion, decoded as its vendor packs it
+    std::string api_version;     // e.g. "1.3.230"
+    uint32_t vendor_id = 0, device_id = 0;
     uint32_t subgroup_size = 0;
     uint32_t max_shared_memory_bytes = 0;
     uint64_t max_storage_buffer_range = 0;
     uint32_t max_workgroup_invocations = 0;
-    bool fp16_arithmetic = false;  // shaderFloat16
-    bool fp16_storage = false;     // storageBuffer16BitAccess
+    uint32_t max_texel_buffer_elements = 0;  // the texel-buffer views the GEMM and conv kernels read through
+    bool timestamps = false;                 // timestampComputeAndGraphics (per-op device times)
+    bool fp16_arithmetic = false;            // shaderFloat16
+    bool fp16_storage = false;               // storageBuffer16BitAccess
 };
 
 std::vector<DeviceInfo> list_devices();

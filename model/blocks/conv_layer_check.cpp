@@ -1,5 +1,6 @@
 #include "model/blocks/conv_layer_check.hpp"
 #include "model/net/engine_gpu.hpp"
+#include "model/net/timed_run.hpp"
 #include "model/net/validation_row.hpp"
 
 #include <cstring>
@@ -76,7 +77,7 @@ ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const Con
     gpu::Conv2dShape shape{cin4, l.in_h, l.in_w, cout4, k, k, l.stride, l.stride, l.pad, l.pad, 1};
     shape.input_hwc = shape.output_hwc = true;
     const gpu::ConvEpilogue epilogue{l.residual ? &gsc : nullptr, l.relu, nullptr};
-    gpu::run_now(g, [&](vk::CommandSequence& s) {
+    const TimedRun timing = run_timed(g, ValidationOptions{}.timing_repeats, [&](vk::CommandSequence& s) {
         if (l.input == LayerInput::Upsample2) {
             gpu::conv2d_upsample2(s, shape, gx, gw, gb, gy, {}, epilogue);
         } else if (l.input == LayerInput::Unpool2) {
@@ -97,7 +98,9 @@ ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const Con
     const char* what = l.input == LayerInput::Upsample2 ? " (upsample, "
                        : l.input == LayerInput::Unpool2 ? " (unpool, "
                                                         : " (";
-    return validation_row(l.conv + what + (l.bn.empty() ? std::string("no BN") : "+" + l.bn) + ")", got, want, tol);
+    return timed_row(validation_row(l.conv + what + (l.bn.empty() ? std::string("no BN") : "+" + l.bn) + ")", got, want,
+                                    tol),
+                     timing);
 }
 
 }  // namespace offnet::blocks

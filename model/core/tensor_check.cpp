@@ -29,6 +29,12 @@ std::string Comparison::summary() const {
     return s.str();
 }
 
+double Comparison::margin(const Tolerance& t) const {
+    if (!shape_ok) return INFINITY;
+    const double nmse_share = nmse > 0 ? (t.nmse > 0 ? nmse / t.nmse : INFINITY) : 0.0;
+    return std::max(worst_ratio, nmse_share);
+}
+
 Comparison compare(const Tensor& got, const Tensor& want, const Tolerance& tol) {
     Comparison c;
     c.count = want.numel();
@@ -53,7 +59,9 @@ Comparison compare(const Tensor& got, const Tensor& want, const Tolerance& tol) 
         const double ref_mag = std::isfinite(b) ? std::fabs(b) : 0.0;
         c.max_abs = std::max(c.max_abs, d);
         if (ref_mag > tol.abs) c.max_rel = std::max(c.max_rel, d / ref_mag);
-        if (!(d <= tol.abs + tol.rel * ref_mag)) ++c.violations;
+        const double bound = tol.abs + tol.rel * ref_mag;
+        if (!(d <= bound)) ++c.violations;
+        if (d > 0) c.worst_ratio = std::max(c.worst_ratio, bound > 0 ? d / bound : INFINITY);
         if (d > worst) {
             worst = d;
             c.worst_index = i;

@@ -25,10 +25,16 @@ struct Tolerance {
 
 struct Comparison {
     double max_abs = 0, max_rel = 0, nmse = 0;
+    // The largest |got - want| / (abs + rel |want|) over the elements: the share of the per-element
+    // bound used by the worst element (> 1 is a violation; infinite where the bound is 0).
+    double worst_ratio = 0;
     int64_t worst_index = -1, violations = 0, count = 0;
     bool shape_ok = true;
     std::string got_shape, want_shape;
     bool passed(const Tolerance& t) const { return shape_ok && violations == 0 && nmse <= t.nmse; }
+    // The share of the tolerance used: max(worst_ratio, nmse / t.nmse); <= 1 where both bounds hold
+    // (what a portability report colours its cells by). Infinite for a shape mismatch.
+    double margin(const Tolerance& t) const;
     // "n=... max_abs=... max_rel=... nmse=... violations=... worst_index=..." (or the shapes).
     std::string summary() const;
 };

@@ -77,5 +77,9 @@ inline constexpr Tolerance kFp16Network{
     3e-2, 3e-2, 5e-5, "fp16_network",
     "fp16 storage through OFF-Net b2: measured logits max abs 3.5e-3, NMSE 1.4e-6 on the 128x96 golden; ~3x (abs) "
     "and ~13x (NMSE) room"};
+inline constexpr Tolerance kFp16CnnLogits{
+    0.3, 0.3, 3e-3, "fp16_cnn_logits",
+    "fp16 storage through SNE-RoadSeg's ~160 layers: the logits bar of its PyTorch parity test "
+    "(tests/test_sne_roadseg.cpp, kRoadSegFp16Bar: NMSE 3e-3 is 25 dB); fp16 is a lossy option for it"};
 
 }  // namespace offnet::tolerances

@@ -1,14 +1,18 @@
 // offnet validate for FuseNet: one row per conv layer (blocks::check_conv_layer: folded device
 // conv, the decoder's first convs reading the unpooled input, against the literal CPU layer),
-// then the whole network's logits, device against the CPU reference.
+// float32 only (validate_network refuses fp16 storage for FuseNet). The whole network's row is
+// validate_network's.
 #include "model/blocks/conv_layer_check.hpp"
 #include "model/fusenet/fusenet_arch.hpp"
 #include "model/fusenet/fusenet_models.hpp"
 #include "model/net/validation_row.hpp"
+#include "offnet/error.hpp"
 
 namespace offnet::fusenet {
 
-std::vector<ValidationRow> validate_layers(Engine& engine, const StateDict& state, int width, int height) {
+std::vector<ValidationRow> validate_layers(Engine& engine, const StateDict& state, int width, int height,
+                                           const ValidationOptions& options) {
+    require(!options.fp16_storage, "validate: FuseNet has no fp16 storage");
     std::vector<ValidationRow> rows;
     uint32_t seed = 1;
     const int labels = labels_of(state);
@@ -36,12 +40,6 @@ std::vector<ValidationRow> validate_layers(Engine& engine, const StateDict& stat
     for (const char* stream : {"RGB", "DEPTH"})
         for (int k = 1; k <= 5; ++k) check(encoder_block(stream, k), height >> (k - 1), width >> (k - 1), false, false);
     for (int k = 5; k >= 1; --k) check(decoder_block(k, labels), height >> (k - 1), width >> (k - 1), true, k == 1);
-    const Tensor rgb = random_tensor({1, 3, height, width}, 101, 0.0f, 1.0f);
-    const Tensor depth = random_tensor({1, 1, height, width}, 102, 0.0f, 0.4f);
-    const Tensor got = make_device_model(engine, state, width, height, {})->forward(rgb, depth);
-    const Tensor want = make_cpu_model(state)->forward(rgb, depth);
-    // The PyTorch parity bar of tests/test_fusenet.cpp.
-    rows.push_back(validation_row("network.logits", got, want, tolerances::kCnnLogits));
     return rows;
 }
 

@@ -6,8 +6,10 @@
 
 #include "host/gpu_tensor.hpp"
 #include "host/ops/gpu_ops.hpp"
+#include "model/core/half_float.hpp"
 #include "model/fusenet/fusenet_models.hpp"
 #include "model/net/engine_gpu.hpp"
+#include "model/net/timed_run.hpp"
 #include "model/net/validation_row.hpp"
 #include "model/offnet/attention_fold.hpp"
 #include "model/ref/ref_ops.hpp"
@@ -28,6 +30,7 @@ ValidationRow validation_row(const std::string& name, const Tensor& got, const T
     const check::Comparison c = check::compare(got, want, tol);
     ValidationRow r{name,    c.max_abs, c.max_rel,    c.nmse,        tol.abs,
                     tol.rel, tol.nmse,  c.violations, c.passed(tol), tol.name};
+    r.margin = c.margin(tol);
     return r;
 }
 
@@ -36,125 +39,150 @@ namespace {
 // Every row's tolerance is a named entry of model/core/tolerances.hpp (the op tests' bars).
 namespace tol = tolerances;
 
+// One row per op: real weights, seeded random inputs of the op's real shape. With fp16 storage
+// every input (weights too) is rounded to binary16 and uploaded as such, the output is stored as
+// binary16, the reference sees the same rounded inputs, and the bar is kFp16Op (as the op tests'
+// check_op_storages); ops without an "_f16" variant are left out.
 struct LayerChecker {
     gpu::Gpu& g;
     const StateDict& st;
     std::vector<ValidationRow>& rows;
+    const ValidationOptions& options;
     uint32_t seed = 1;
 
-    const Tensor& w(const std::string& n) const {
+    bool f16() const { return options.fp16_storage; }
+    gpu::Storage storage() const { return f16() ? gpu::Storage::F16 : gpu::Storage::F32; }
+    const check::Tolerance& bar(const check::Tolerance& fp32) const { return f16() ? tol::kFp16Op : fp32; }
+    // A checkpoint entry as the op sees it (rounded to binary16 under fp16 storage).
+    Tensor w(const std::string& n) const {
+        auto it = st.tensors.find(n);
+        require(it != st.tensors.end(), "validate: checkpoint has no entry '" + n + "'");
+        return f16() ? gpu::round_to_half(it->second) : it->second;
+    }
+    const Tensor& w32(const std::string& n) const {
         auto it = st.tensors.find(n);
         require(it != st.tensors.end(), "validate: checkpoint has no entry '" + n + "'");
         return it->second;
     }
-    Tensor rnd(std::vector<int64_t> shape) { return random_tensor(std::move(shape), seed++, -1.0f, 1.0f); }
+    Tensor rnd(std::vector<int64_t> shape) {
+        Tensor t = random_tensor(std::move(shape), seed++, -1.0f, 1.0f);
+        return f16() ? gpu::round_to_half(t) : t;
+    }
+    gpu::GpuTensor up(const Tensor& t, const char* name) const { return gpu::upload(g, t, name, storage()); }
 
     template <class F>
-    Tensor run(const std::vector<int64_t>& out_shape, F&& record) {
-        gpu::GpuTensor y = gpu::empty(g, out_shape, "validate.out");
-        gpu::run_now(g, [&](vk::CommandSequence& s) { record(s, y); });
+    Tensor run(const std::vector<int64_t>& out_shape, TimedRun& timing, F&& record) {
+        gpu::GpuTensor y = gpu::empty(g, out_shape, "validate.out", storage());
+        timing = run_timed(g, options.timing_repeats, [&](vk::CommandSequence& s) { record(s, y); });
         return gpu::download(y);
+    }
+    void add(const std::string& name, const Tensor& got, const Tensor& want, const check::Tolerance& t,
+             const TimedRun& timing) {
+        rows.push_back(timed_row(validation_row(name, got, want, t), timing));
     }
 
     void linear(const std::string& name, const std::string& weight_prefix, int64_t m, bool residual = false) {
-        const Tensor& W = w(weight_prefix + ".weight");
-        const Tensor& b = w(weight_prefix + ".bias");
+        const Tensor W = w(weight_prefix + ".weight"), b = w(weight_prefix + ".bias");
         Tensor x = rnd({m, W.shape[1]}), res = rnd({m, W.shape[0]});
         Tensor want = ref::linear(x, W, &b, residual ? &res : nullptr);
-        auto gx = gpu::upload(g, x, "x"), gw = gpu::upload(g, gpu::linear_weight_layout(W), "w"),
-             gb = gpu::upload(g, b, "b");
-        auto gr = gpu::upload(g, res, "r");
-        Tensor got = run({m, W.shape[0]}, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) {
+        auto gx = up(x, "x"), gw = up(gpu::linear_weight_layout(W), "w"), gb = up(b, "b"), gr = up(res, "r");
+        TimedRun t;
+        Tensor got = run({m, W.shape[0]}, t, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) {
             gpu::linear(s, gx, gw, &gb, residual ? &gr : nullptr, y);
         });
-        rows.push_back(validation_row(name, got, want, tol::kGemm));
+        add(name, got, want, bar(tol::kGemm), t);
     }
 
     void layernorm(const std::string& name, const std::string& prefix, int64_t m, float eps) {
-        const Tensor &gm = w(prefix + ".weight"), &bt = w(prefix + ".bias");
+        const Tensor gm = w(prefix + ".weight"), bt = w(prefix + ".bias");
         Tensor x = rnd({m, gm.numel()});
         Tensor want = ref::layernorm(x, gm, bt, eps);
-        auto gx = gpu::upload(g, x, "x"), gg = gpu::upload(g, gm, "g"), gb = gpu::upload(g, bt, "b");
-        Tensor got = run(x.shape, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) {
+        auto gx = up(x, "x"), gg = up(gm, "g"), gb = up(bt, "b");
+        TimedRun t;
+        Tensor got = run(x.shape, t, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) {
             gpu::layernorm(s, gx, gg, gb, eps, y);
         });
-        rows.push_back(validation_row(name, got, want, tol::kLayerNorm));
+        add(name, got, want, bar(tol::kLayerNorm), t);
     }
 
     // Conv on tokens as the network runs it (implicit GEMM), vs the direct CPU conv.
     void conv_gemm(const std::string& name, const std::string& prefix, int in_h, int in_w, int stride, int pad) {
-        const Tensor& W = w(prefix + ".weight");
-        const Tensor& b = w(prefix + ".bias");
+        const Tensor W = w(prefix + ".weight"), b = w(prefix + ".bias");
         const int cin = static_cast<int>(W.shape[1]), cout = static_cast<int>(W.shape[0]),
                   k = static_cast<int>(W.shape[2]);
-        Tensor x = rnd({1, cin, in_h, in_w});
-        Tensor want = ref::chw_to_tokens(ref::conv2d(x, W, &b, {stride, stride, pad, pad, 1}));
         gpu::Conv2dShape sh{cin, in_h, in_w, cout, k, k, stride, stride, pad, pad, 1};
         sh.input_hwc = sh.output_hwc = true;
         if (!gpu::conv2d_gemm_supported(sh)) return;  // stage 1's 3-channel conv: checked by network.logits
-        auto gx = gpu::upload(g, ref::chw_to_tokens(x), "x"),
-             gw = gpu::upload(g, gpu::conv2d_gemm_weight_layout(W), "w");
-        auto gb = gpu::upload(g, b, "b");
-        Tensor got = run(want.shape, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) {
+        Tensor x = rnd({1, cin, in_h, in_w});
+        Tensor want = ref::chw_to_tokens(ref::conv2d(x, W, &b, {stride, stride, pad, pad, 1}));
+        auto gx = up(ref::chw_to_tokens(x), "x"), gw = up(gpu::conv2d_gemm_weight_layout(W), "w"), gb = up(b, "b");
+        TimedRun t;
+        Tensor got = run(want.shape, t, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) {
             gpu::conv2d_gemm(s, sh, gx, gw, gb, y);
         });
-        rows.push_back(validation_row(name, got, want, tol::kGemm));
+        add(name, got, want, bar(tol::kGemm), t);
     }
 
     void dwconv(const std::string& name, const std::string& prefix, int h, int wd) {
-        const Tensor& W = w(prefix + ".weight");
-        const Tensor& b = w(prefix + ".bias");
+        const Tensor W = w(prefix + ".weight"), b = w(prefix + ".bias");
         const int c = static_cast<int>(W.shape[0]);
         Tensor x = rnd({1, c, h, wd});
         Tensor want = ref::chw_to_tokens(ref::gelu(ref::conv2d(x, W, &b, {1, 1, 1, 1, c})));
-        auto gx = gpu::upload(g, ref::chw_to_tokens(x), "x"),
-             gw = gpu::upload(g, gpu::dwconv_vec4_weight_layout(W), "w");
-        auto gb = gpu::upload(g, b, "b");
-        Tensor got = run(want.shape, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) {
+        auto gx = up(ref::chw_to_tokens(x), "x"), gw = up(gpu::dwconv_vec4_weight_layout(W), "w"), gb = up(b, "b");
+        TimedRun t;
+        Tensor got = run(want.shape, t, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) {
             gpu::dwconv_vec4(s, {c, h, wd, 3, true}, gx, gw, gb, y);
         });
-        rows.push_back(validation_row(name, got, want, tol::kDwconv));
+        add(name, got, want, bar(tol::kDwconv), t);
     }
 
     void attention(const std::string& name, int64_t n, int64_t m, int64_t c, int heads) {
+        if (f16() && c / heads != 64) return;  // only the head-dim-64 kernels have an fp16 form
         Tensor q = rnd({n, c}), kv = rnd({m, 2 * c});
         const auto [k, v] = ref::split_kv(kv);
         Tensor want = ref::attention(q, k, v, heads);
-        auto gq = gpu::upload(g, q, "q"), gkv = gpu::upload(g, kv, "kv");
-        Tensor got =
-            run({n, c}, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) { gpu::attention(s, gq, gkv, heads, y); });
-        rows.push_back(validation_row(name, got, want, tol::kAttention));
+        auto gq = up(q, "q"), gkv = up(kv, "kv");
+        TimedRun t;
+        Tensor got = run({n, c}, t, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) {
+            gpu::attention(s, gq, gkv, heads, y);
+        });
+        add(name, got, want, bar(tol::kAttention), t);
     }
 
     // A folded single-head block (model/offnet/attention_fold.hpp) as the device runs it (kv linear
     // with the folded weights, then attention with key bias, proj bias and residual) vs the literal
     // q, kv, attention and proj on the CPU. Three fp32 linears and an attention: GEMM tolerances.
+    // fp32 only: the folded attention has no fp16 form (the fp16 network keeps it in fp32).
     void attention_folded(const std::string& name, const std::string& prefix, int64_t n, int64_t m, int64_t c) {
+        if (f16()) return;
         Tensor t = rnd({n, c}), r = rnd({m, c}), x = rnd({n, c});
-        Tensor q = ref::linear(t, w(prefix + "attn.q.weight"), &w(prefix + "attn.q.bias"));
-        const auto [k, v] = ref::split_kv(ref::linear(r, w(prefix + "attn.kv.weight"), &w(prefix + "attn.kv.bias")));
-        Tensor want =
-            ref::linear(ref::attention(q, k, v, 1), w(prefix + "attn.proj.weight"), &w(prefix + "attn.proj.bias"), &x);
+        Tensor q = ref::linear(t, w32(prefix + "attn.q.weight"), &w32(prefix + "attn.q.bias"));
+        const auto [k, v] =
+            ref::split_kv(ref::linear(r, w32(prefix + "attn.kv.weight"), &w32(prefix + "attn.kv.bias")));
+        Tensor want = ref::linear(ref::attention(q, k, v, 1), w32(prefix + "attn.proj.weight"),
+                                  &w32(prefix + "attn.proj.bias"), &x);
         auto [fw, fb] = fold_attention(st, prefix, static_cast<int>(c));
         auto gt = gpu::upload(g, t, "t"), gr = gpu::upload(g, r, "r"), gx = gpu::upload(g, x, "x");
         auto gfw = gpu::upload(g, gpu::linear_weight_layout(fw), "kvfold.w"), gfb = gpu::upload(g, fb, "kvfold.b");
-        auto gbp = gpu::upload(g, w(prefix + "attn.proj.bias"), "proj.b");
+        auto gbp = gpu::upload(g, w32(prefix + "attn.proj.bias"), "proj.b");
         auto gkv = gpu::empty(g, {m, 2 * c + 4}, "kvfold");
-        Tensor got = run({n, c}, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) {
+        TimedRun timing;
+        Tensor got = run({n, c}, timing, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) {
             gpu::linear(s, gr, gfw, &gfb, nullptr, gkv);
             gpu::AttentionFolded folded{gbp, gx};
             gpu::attention(s, gt, gkv, 1, y, &folded);
         });
-        rows.push_back(validation_row(name, got, want, tol::kGemm));
+        add(name, got, want, tol::kGemm, timing);
     }
 
     // The folded decoder's tail (gpu::decoder_head) with the checkpoint's prediction weights vs
-    // its CPU composition (three upsamplings, sum, ReLU, linear); tolerance of the op test.
+    // its CPU composition (three upsamplings, sum, ReLU, linear); tolerance of the op test. fp32
+    // only (no fp16 form).
     void decoder_head(const std::string& name, int h, int wd, const int low_h[3], const int low_w[3]) {
-        const Tensor& pw = w("head.linear_pred.weight");  // [classes, D, 1, 1]
-        if (pw.shape[0] > 4) return;                      // the device network refuses these itself
+        const Tensor& pw = w32("head.linear_pred.weight");  // [classes, D, 1, 1]
+        if (pw.shape[0] > 4 || f16()) return;               // the device network refuses these itself
         const int64_t d = pw.shape[1];
-        const auto [pred, bias] = gpu::decoder_head_weight_layout(pw, w("head.linear_pred.bias"));
+        const auto [pred, bias] = gpu::decoder_head_weight_layout(pw, w32("head.linear_pred.bias"));
         Tensor z1 = rnd({int64_t(h) * wd, d});
         Tensor low[3];
         for (int i = 0; i < 3; ++i) low[i] = rnd({int64_t(low_h[i]) * low_w[i], d});
@@ -164,24 +192,25 @@ struct LayerChecker {
         gpu::GpuTensor gl[3];
         for (int i = 0; i < 3; ++i) gl[i] = gpu::upload(g, low[i], "low");
         const gpu::GpuTensor* glp[3] = {&gl[0], &gl[1], &gl[2]};
-        Tensor got = run({int64_t(h) * wd, 4}, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) {
+        TimedRun t;
+        Tensor got = run({int64_t(h) * wd, 4}, t, [&](vk::CommandSequence& s, const gpu::GpuTensor& y) {
             gpu::decoder_head(s, gz, h, wd, glp, low_h, low_w, gp, gb, y);
         });
-        rows.push_back(validation_row(name, got, want, tol::kDecoderHead));
+        add(name, got, want, tol::kDecoderHead, t);
     }
 };
 
 }  // namespace
 
-std::vector<ValidationRow> validate_network(Engine& engine, const StateDict& state, int width, int height) {
-    const ModelInfo info = identify_model(state);
-    info.check_size(width, height);
-    if (info.kind == ModelKind::FuseNet) return fusenet::validate_layers(engine, state, width, height);
-    if (info.kind != ModelKind::OffNet) return roadseg::validate_layers(engine, state, width, height);
+namespace {
+
+// OFF-Net's layer rows (the CNNs' are roadseg::/fusenet::validate_layers).
+std::vector<ValidationRow> offnet_layers(Engine& engine, const StateDict& state, int width, int height,
+                                         const ValidationOptions& options) {
     NetConfig cfg = derive_net_config(state);
     validate_state_dict(state, cfg);
     std::vector<ValidationRow> rows;
-    LayerChecker lc{engine_gpu(engine), state, rows};
+    LayerChecker lc{engine_gpu(engine), state, rows, options};
     int h = height / 4, w = width / 4;
     for (int s = 1; s <= 4; ++s) {
         const int i = s - 1, c = cfg.dims[i], sr = cfg.sr_ratios[i];
@@ -222,13 +251,43 @@ std::vector<ValidationRow> validate_network(Engine& engine, const StateDict& sta
         const int low_h[3] = {h4 / 2, h4 / 4, h4 / 8}, low_w[3] = {w4 / 2, w4 / 4, w4 / 8};
         lc.decoder_head("head (upsampling sum, ReLU, prediction)", h4, w4, low_h, low_w);
     }
-    // The whole network: device (folded decoder) vs the literal CPU reference.
-    Tensor rgb = random_tensor({1, 3, height, width}, 101, 0.0f, 1.0f);
-    Tensor sn = random_tensor({1, 3, height, width}, 102, -1.0f, 1.0f);
-    GpuNetwork gnet(engine, state, width, height);
-    CpuNetwork cnet(state);
-    // Logits after ~20 layers: 1e-3 abs-or-rel, NMSE 1e-8 (the PyTorch parity bar of the tests).
-    rows.push_back(validation_row("network.logits", gnet.forward(rgb, sn), cnet.forward(rgb, sn), tol::kLogits));
+    return rows;
+}
+
+}  // namespace
+
+std::vector<ValidationRow> validate_network(Engine& engine, const StateDict& state, int width, int height,
+                                            const ValidationOptions& options) {
+    const ModelInfo info = identify_model(state);
+    info.check_size(width, height);
+    require(!(options.fp16_storage && info.kind == ModelKind::FuseNet),
+            "validate: fp16 storage is not implemented for FuseNet (its pooling indices and fused epilogues are "
+            "float32-only)");
+    std::vector<ValidationRow> rows =
+        info.kind == ModelKind::OffNet    ? offnet_layers(engine, state, width, height, options)
+        : info.kind == ModelKind::FuseNet ? fusenet::validate_layers(engine, state, width, height, options)
+                                          : roadseg::validate_layers(engine, state, width, height, options);
+    // The whole network: the device model (folded layers, fused epilogues) vs the literal CPU one.
+    const Tensor rgb = random_tensor({1, 3, height, width}, 101, 0.0f, 1.0f);
+    const Tensor second =
+        info.second_input == SecondInput::Depth
+            ? random_tensor({1, 1, height, width}, 102, 0.0f, info.kind == ModelKind::FuseNet ? 0.4f : 0.3f)
+            : random_tensor({1, 3, height, width}, 102, -1.0f, 1.0f);
+    GpuNetworkOptions net_options;
+    net_options.fp16_storage = options.fp16_storage;
+    auto device_model = load_device_model(engine, state, width, height, net_options);
+    const Tensor got = device_model->forward(rgb, second);
+    const Tensor want = load_cpu_model(state)->forward(rgb, second);
+    TimedRun timing;
+    timing.variants = "whole network";
+    for (const StageTime& t : device_model->stage_times()) timing.ms = (timing.ms < 0 ? 0 : timing.ms) + t.ms;
+    const bool offnet = info.kind == ModelKind::OffNet;
+    // OFF-Net: 1e-3 abs-or-rel, NMSE 1e-8 after ~20 layers; the CNNs: 1e-3 abs (the PyTorch parity
+    // bars of the tests); fp16 storage: the fp16 parity bars.
+    const check::Tolerance& bar = options.fp16_storage ? (offnet ? tol::kFp16Network : tol::kFp16CnnLogits)
+                                  : offnet             ? tol::kLogits
+                                                       : tol::kCnnLogits;
+    rows.push_back(timed_row(validation_row("network.logits", got, want, bar), timing));
     return rows;
 }
 
@@ -249,11 +308,17 @@ std::vector<ValidationRow> validate_frame(Engine& engine, const std::string& ima
     FrameResults g = gp.run(in, true);
     FrameResults c = CpuFramePipeline(cfg).run(in, true);
     std::vector<ValidationRow> rows;
+    // Each row's device time is its stage's timestamp span (the pipeline records no variants).
+    const auto timed = [&](ValidationRow row, const char* stage) {
+        for (const StageTime& t : g.stage_times)
+            if (t.stage == stage) row.device_ms = t.ms;
+        rows.push_back(std::move(row));
+    };
     // SNE: the driver's atan/sin/cos vs libm: 1e-4 abs (the spec bar), NMSE 1e-8.
-    rows.push_back(validation_row("frame.normals", g.normals, c.normals, tol::kSneNormals));
+    timed(validation_row("frame.normals", g.normals, c.normals, tol::kSneNormals), "sne");
     // uint8 resize reproduces OpenCV's fixed point: within 1/255; normals resize 1e-5.
-    rows.push_back(validation_row("frame.rgb", g.rgb, c.rgb, tol::kRgbResize));
-    rows.push_back(validation_row("frame.sn", g.sn, c.sn, tol::kNormalsResize));
+    timed(validation_row("frame.rgb", g.rgb, c.rgb, tol::kRgbResize), "prepare_rgb");
+    timed(validation_row("frame.sn", g.sn, c.sn, tol::kNormalsResize), "resize_sn");
     return rows;
 }
 

@@ -11,7 +11,8 @@ namespace offnet::roadseg {
 std::unique_ptr<Model> make_cpu_model(const StateDict& state);
 std::unique_ptr<DeviceModel> make_device_model(Engine& engine, const StateDict& state, int width, int height,
                                                const GpuNetworkOptions& options);
-// offnet validate's rows: every conv layer, then the whole network (roadseg_validate.cpp).
-std::vector<ValidationRow> validate_layers(Engine& engine, const StateDict& state, int width, int height);
+// One row per conv layer (the whole network's row is validate_network's).
+std::vector<ValidationRow> validate_layers(Engine& engine, const StateDict& state, int width, int height,
+                                           const ValidationOptions& options);
 
 }  // namespace offnet::roadseg

@@ -1,6 +1,9 @@
 // offnet validate for SNE-RoadSeg / RoadSeg: one row per conv layer (blocks::check_conv_layer: the
 // device's folded conv against the literal CPU layer, real weights, random input of the real
-// shape), then the whole network's logits, device against the CPU reference.
+// shape). The whole network's row is validate_network's. Under fp16 storage there are no layer rows:
+// the device folds BatchNorm into the weights before rounding them to binary16, the reference
+// would round the unfolded ones, so a single layer has no reference of the same inputs; the
+// whole network's fp16 row (its parity bar) covers them.
 #include "model/blocks/conv_layer_check.hpp"
 #include "model/net/validation_row.hpp"
 #include "model/sne_roadseg/roadseg_arch.hpp"
@@ -8,8 +11,10 @@
 
 namespace offnet::roadseg {
 
-std::vector<ValidationRow> validate_layers(Engine& engine, const StateDict& state, int width, int height) {
+std::vector<ValidationRow> validate_layers(Engine& engine, const StateDict& state, int width, int height,
+                                           const ValidationOptions& options) {
     std::vector<ValidationRow> rows;
+    if (options.fp16_storage) return rows;
     uint32_t seed = 1;
     for (const ConvLayer& l : conv_layers(width, height)) {
         blocks::ConvLayerCheck c;
@@ -26,15 +31,6 @@ std::vector<ValidationRow> validate_layers(Engine& engine, const StateDict& stat
         rows.push_back(blocks::check_conv_layer(engine, state, c, seed));
         seed += 3;
     }
-    const ModelInfo info = model_info(state);
-    const Tensor rgb = random_tensor({1, 3, height, width}, 101, 0.0f, 1.0f);
-    const Tensor second = info.second_input == SecondInput::Depth
-                              ? random_tensor({1, 1, height, width}, 102, 0.0f, 0.3f)
-                              : random_tensor({1, 3, height, width}, 102, -1.0f, 1.0f);
-    const Tensor got = make_device_model(engine, state, width, height, {})->forward(rgb, second);
-    const Tensor want = make_cpu_model(state)->forward(rgb, second);
-    // The PyTorch parity bar of tests/test_sne_roadseg.cpp.
-    rows.push_back(validation_row("network.logits", got, want, tolerances::kCnnLogits));
     return rows;
 }
 

@@ -1,0 +1,127 @@
+// validate --compare OLD NEW: the cells of two portability reports matched by configuration key
+// and op, what changed between them, and which of the changes are accuracy regressions.
+#include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <map>
+
+#include "cli.hpp"
+#include "portability_report.hpp"
+
+namespace offnet::cli {
+namespace {
+
+double value(const Json& cell, const char* field) {
+    const Json& v = cell.at(field);
+    return v.is_null() ? INFINITY : v.get<double>();  // null: a non-finite figure
+}
+
+std::string cell_id(const Json& cell) { return cell["model"].get<std::string>() + "/" + cell["op"].get<std::string>(); }
+
+std::string fmt(const char* format, ...) __attribute__((format(printf, 1, 2)));
+std::string fmt(const char* format, ...) {
+    char buf[256];
+    va_list ap;
+    va_start(ap, format);
+    std::vsnprintf(buf, sizeof buf, format, ap);
+    va_end(ap);
+    return buf;
+}
+
+bool ran(const Json& config) { return config["status"] == "ok" || config["status"] == "failed"; }
+
+}  // namespace
+
+int compare_portability_reports(const Json& old_report, const Json& new_report, const CompareThresholds& t,
+                                Json& out) {
+    if (old_report["network_size"] != new_report["network_size"])
+        throw UsageError("the reports' networks ran at different sizes (" + old_report["network_size"].dump() +
+                         " and " + new_report["network_size"].dump() + "): their cells have other shapes");
+    out = {{"schema", "offnet-portability-compare/1"},
+           {"thresholds",
+            {{"error_factor", t.error_factor},
+             {"margin_floor", t.margin_floor},
+             {"time_ratio", t.time_ratio},
+             {"time_floor_ms", t.time_floor_ms}}},
+           {"changes", Json::array()},
+           {"compared_cells", 0},
+           {"regressions", 0}};
+    int regressions = 0;
+    int compared = 0;
+    const auto add = [&](const std::string& config, const std::string& cell, const std::string& kind, bool regression,
+                         const std::string& detail) {
+        out["changes"].push_back(
+            {{"configuration", config}, {"cell", cell}, {"kind", kind}, {"regression", regression}, {"detail", detail}});
+        regressions += regression;
+    };
+    std::map<std::string, const Json*> new_configs;
+    for (const Json& c : new_report["configurations"]) new_configs[c["key"].get<std::string>()] = &c;
+    std::map<std::string, bool> seen;
+    for (const Json& oc : old_report["configurations"]) {
+        const std::string key = oc["key"];
+        seen[key] = true;
+        const auto it = new_configs.find(key);
+        if (it == new_configs.end()) {
+            add(key, "", "configuration missing", ran(oc), "in OLD only (a device or width not run this time)");
+            continue;
+        }
+        const Json& nc = *it->second;
+        if (ran(oc) && !ran(nc)) {
+            const std::string why = nc.contains("error") && nc["error"].is_string() ? nc["error"].get<std::string>() : "";
+            add(key, "", "configuration did not run", true, "status " + nc["status"].get<std::string>() + ": " + why);
+            continue;
+        }
+        std::map<std::string, const Json*> new_cells;
+        for (const Json& c : nc["cells"]) new_cells[cell_id(c)] = &c;
+        std::map<std::string, bool> old_ids;
+        for (const Json& o : oc["cells"]) {
+            const std::string id = cell_id(o);
+            old_ids[id] = true;
+            const auto ci = new_cells.find(id);
+            if (ci == new_cells.end()) {
+                add(key, id, "cell missing", true, "in OLD only: the op did not run");
+                continue;
+            }
+            const Json& n = *ci->second;
+            ++compared;
+            const bool op = o["passed"], np = n["passed"];
+            const double om = value(o, "margin"), nm = value(n, "margin");
+            if (op && !np)
+                add(key, id, "verdict pass -> FAIL", true, fmt("margin %.3g -> %.3g of tolerance", om, nm));
+            else if (!op && np)
+                add(key, id, "verdict FAIL -> pass", false, fmt("margin %.3g -> %.3g of tolerance", om, nm));
+            else if (np)
+                // A passing cell whose error grew by more than the factor to a share of its tolerance
+                // that is no longer rounding noise.
+                for (const char* f : {"max_abs", "nmse"}) {
+                    const double ov = value(o, f), nv = value(n, f);
+                    if (nv > t.error_factor * ov && nm > t.margin_floor) {
+                        add(key, id, std::string(f) + " grew", true,
+                            fmt("%s %.3g -> %.3g (more than x%g), margin now %.3g of tolerance", f, ov, nv,
+                                t.error_factor, nm));
+                        break;
+                    }
+                }
+            if (!o["device_ms"].is_null() && !n["device_ms"].is_null()) {
+                const double ot = o["device_ms"], nt = n["device_ms"];
+                if (std::max(ot, nt) >= t.time_floor_ms && ot > 0 && nt > 0) {
+                    const double ratio = nt / ot;
+                    if (ratio > t.time_ratio)
+                        add(key, id, "slower", false, fmt("%.3f -> %.3f ms (x%.2f)", ot, nt, ratio));
+                    else if (ratio < 1 / t.time_ratio)
+                        add(key, id, "faster", false, fmt("%.3f -> %.3f ms (x%.2f)", ot, nt, ratio));
+                }
+            }
+        }
+        for (const Json& n : nc["cells"])
+            if (!old_ids.count(cell_id(n))) add(key, cell_id(n), "cell new", false, "in NEW only");
+    }
+    for (const Json& nc : new_report["configurations"])
+        if (!seen.count(nc["key"].get<std::string>()))
+            add(nc["key"], "", "configuration new", false, "in NEW only");
+    out["compared_cells"] = compared;
+    out["regressions"] = regressions;
+    return regressions;
+}
+
+}  // namespace offnet::cli

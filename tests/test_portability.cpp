@@ -1,0 +1,289 @@
+// The portability report (issue 18): `offnet validate` as a matrix of ops by device configuration.
+// - The report holds a cell for every layer of every network: the expected names come from each
+//   model's checkpoint entries (which layers have weights), not from validate's own op list.
+// - --all-devices runs lavapipe at each --lavapipe-widths width in a child process of its own: the
+//   children's devices report the subgroup sizes those widths give (4 at 128 bits, 16 at 512).
+// - The HTML page, rendered by a real browser (Debian's chromium, headless), shows the matrix with
+//   a row per op, failing rows first, and its sorting script ran.
+// - A perturbed shader (OFFNET_PERTURB=linear) makes --compare exit 1 naming the op; a time change
+//   is listed without failing; an error grown past the factor fails; reports that cannot be
+//   compared exit 2.
+#include <gtest/gtest.h>
+
+#include "support/golden_skip.hpp"
+
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <set>
+
+#include <nlohmann/json.hpp>
+
+#include "offnet/model.hpp"
+#include "support/cli_run.hpp"
+#include "support/golden.hpp"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using offnet::test::cli;
+using offnet::test::read_file;
+using offnet::test::run_command;
+
+namespace {
+
+std::string dir() {
+    const std::string d = std::string(OFFNET_BINARY_DIR) + "/portability";
+    fs::create_directories(d);
+    return d;
+}
+
+json read_json(const std::string& path) { return json::parse(read_file(path)); }
+
+bool starts_with(const std::string& s, const std::string& p) { return s.rfind(p, 0) == 0; }
+bool ends_with(const std::string& s, const std::string& t) {
+    return s.size() >= t.size() && s.compare(s.size() - t.size(), t.size(), t) == 0;
+}
+
+const json& configuration(const json& report, const std::string& key) {
+    for (const json& c : report["configurations"])
+        if (c["key"] == key) return c;
+    ADD_FAILURE() << "no configuration '" << key << "' in the report";
+    static const json none = {{"cells", json::array()}};
+    return none;
+}
+
+std::set<std::string> cell_names(const json& config, const std::string& model) {
+    std::set<std::string> out;
+    for (const json& c : config["cells"])
+        if (c["model"] == model) out.insert(c["op"].get<std::string>());
+    return out;
+}
+
+// The layers with weights in a checkpoint, as the op names validate must hold for them. OFF-Net:
+// the prefix of every .weight entry, with the device's fusions named (the decoder's fuse and
+// prediction convs are one head op; linear_cI.proj is head.linear_cI; the dwconv's inner name);
+// the CNNs: every conv weight, a row named "<conv> (..." (its BatchNorm folded in).
+std::vector<std::string> expected_layers(const std::string& arch) {
+    const offnet::StateDict st = offnet::random_model_state(arch, 0);
+    std::vector<std::string> out;
+    for (const auto& [name, t] : st.tensors) {
+        if (!ends_with(name, ".weight")) continue;
+        std::string p = name.substr(0, name.size() - 7);
+        if (starts_with(arch, "offnet-")) {
+            if (starts_with(p, "pam_") || p == "head.conv_seg") continue;  // entries the model does not use
+            if (p == "patch_embed1.proj") continue;  // 3-channel input conv: only in network.logits (the op has no GEMM form)
+            if (starts_with(p, "head.linear_fuse") || p == "head.linear_pred")
+                p = "head (upsampling sum, ReLU, prediction)";
+            else if (starts_with(p, "head.linear_c") && ends_with(p, ".proj"))
+                p = p.substr(0, p.size() - 5);
+            else if (ends_with(p, ".mlp.dwconv.dwconv"))
+                p = p.substr(0, p.size() - 7);
+            out.push_back(p);
+        } else if (t.shape.size() == 4) {
+            out.push_back(p + " (");  // a prefix: "<conv> (+<bn>)", "(upsample, ...", "(unpool, ...", "(no BN)"
+        }
+    }
+    return out;
+}
+
+// `fp16_only_kernels`: the fp16 configuration, where the decoder head (fp32-only kernel) has no cell.
+void expect_every_layer(const json& config, const std::string& arch, bool fp16_only_kernels = false) {
+    const std::set<std::string> cells = cell_names(config, arch);
+    const std::vector<std::string> want = expected_layers(arch);
+    ASSERT_GT(want.size(), 20u) << arch;
+    for (const std::string& w : want) {
+        if (fp16_only_kernels && w == "head (upsampling sum, ReLU, prediction)") continue;
+        const bool prefix = ends_with(w, " (");
+        bool found = false;
+        for (const std::string& c : cells) found = found || (prefix ? starts_with(c, w) : c == w);
+        EXPECT_TRUE(found) << arch << ": no cell for layer '" << w << "' in " << config["key"];
+    }
+    EXPECT_TRUE(cells.count("network.logits")) << arch << " in " << config["key"];
+}
+
+bool chromium_available() { return run_command("command -v chromium > /dev/null 2>&1") == 0; }
+
+// The page after the browser ran its script (--dump-dom serialises the live DOM).
+std::string rendered_dom(const std::string& html, const std::string& out) {
+    const std::string profile = dir() + "/chromium-profile";
+    fs::remove_all(profile);
+    const int rc = run_command(
+        "chromium --headless --no-sandbox --disable-gpu --disable-quic --no-first-run --disable-background-networking "
+        "--disable-component-update --disable-sync --user-data-dir=" +
+        profile + " --dump-dom 'file://" + html + "' > " + out + " 2> " + out + ".log");
+    EXPECT_EQ(rc, 0) << read_file(out + ".log");
+    return read_file(out);
+}
+
+size_t count(const std::string& text, const std::string& needle) {
+    size_t n = 0;
+    for (size_t at = text.find(needle); at != std::string::npos; at = text.find(needle, at + 1)) ++n;
+    return n;
+}
+
+// Report of b1 at 64x64 (fp32) on the test device, made once.
+const std::string& baseline_report() {
+    static const std::string path = [] {
+        const std::string p = dir() + "/b1.json";
+        EXPECT_EQ(cli("validate --variant b1 --size 64x64 --json " + p, dir() + "/b1.log"), 0)
+            << read_file(dir() + "/b1.log");
+        return p;
+    }();
+    return path;
+}
+
+}  // namespace
+
+TEST(Portability, EveryLayerOfEveryNetworkIsACell) {
+    const std::string report = dir() + "/networks.json", log = dir() + "/networks.log";
+    ASSERT_EQ(cli("validate --models b2,sne-roadseg,fusenet --size 64x64 --json " + report, log), 0) << read_file(log);
+    const json r = read_json(report);
+    EXPECT_EQ(r["schema"], "offnet-portability/1");
+    ASSERT_EQ(r["configurations"].size(), 1u);
+    const json& c = r["configurations"][0];
+    EXPECT_EQ(c["status"], "ok");
+    for (const char* arch : {"offnet-b2", "sne-roadseg", "fusenet"}) expect_every_layer(c, arch);
+    EXPECT_EQ(cell_names(c, "sensor"), (std::set<std::string>{"frame.normals", "frame.rgb", "frame.sn"}));
+    // The limits and features the kernels depend on, the tool, the CPU.
+    for (const char* f : {"name", "driver", "driver_version", "api_version", "subgroup_size", "max_shared_memory_bytes",
+                          "max_storage_buffer_range", "max_texel_buffer_elements", "fp16_storage"})
+        EXPECT_TRUE(c["device"].contains(f)) << f;
+    EXPECT_TRUE(r["tool"]["version"].is_string());
+    EXPECT_TRUE(r.contains("cpu"));
+    // Every cell: within its named tolerance, its margin the share of it used, a device time (lavapipe
+    // has timestamps), and for a kernel row the shader variants it dispatched.
+    for (const json& cell : c["cells"]) {
+        const std::string id = cell["model"].get<std::string>() + "/" + cell["op"].get<std::string>();
+        EXPECT_TRUE(cell["passed"].get<bool>()) << id;
+        ASSERT_TRUE(cell["margin"].is_number()) << id;
+        EXPECT_LE(cell["margin"].get<double>(), 1.0) << id;
+        EXPECT_GE(cell["margin"].get<double>(), 0.0) << id;
+        EXPECT_TRUE(cell["tolerance"].is_string()) << id;
+        EXPECT_TRUE(cell["device_ms"].is_number()) << id;
+        if (cell["model"] != "sensor") {
+            EXPECT_TRUE(cell["variant"].is_string()) << id;
+        }
+    }
+}
+
+TEST(Portability, AllDevicesRunsEachLavapipeWidthInItsOwnProcessAndThePageShowsTheMatrix) {
+    const std::string report = dir() + "/all.json", html = dir() + "/all.html", log = dir() + "/all.log";
+    ASSERT_EQ(cli("validate --all-devices --lavapipe-widths 128,512 --variant b1 --size 64x64 --json " + report +
+                      " --html " + html,
+                  log),
+              0)
+        << read_file(log);
+    const json r = read_json(report);
+    // lavapipe's subgroup is its vector width in floats: 4 at 128 bits, 16 at 512 (the parent runs
+    // at the environment's width, so these come from the children).
+    for (const auto& [key, subgroup] : std::vector<std::pair<std::string, int>>{
+             {"llvmpipe w128 fp32", 4}, {"llvmpipe w128 fp16", 4}, {"llvmpipe w512 fp32", 16}, {"llvmpipe w512 fp16", 16}}) {
+        const json& c = configuration(r, key);
+        EXPECT_EQ(c["device"]["subgroup_size"], subgroup) << key;
+        EXPECT_EQ(c["status"], "ok") << key;
+        EXPECT_EQ(c["lavapipe_width"], key.find("w128") != std::string::npos ? 128 : 512) << key;
+        expect_every_layer(c, "offnet-b1", key.find("fp16") != std::string::npos);
+    }
+    // fp16 storage: the same layers in binary16, held to the fp16 bar; no sensor rows (no fp16 form).
+    const json& f16 = configuration(r, "llvmpipe w512 fp16");
+    EXPECT_TRUE(cell_names(f16, "sensor").empty());
+    for (const json& cell : f16["cells"])
+        if (cell["op"] != "network.logits") {
+            EXPECT_EQ(cell["tolerance"], "fp16_op") << cell["op"];
+        }
+    EXPECT_TRUE(r["passed"].get<bool>());
+
+    if (!chromium_available()) OFFNET_GOLDEN_SKIP() << "chromium missing (apt-get install chromium)";
+    const std::string dom = rendered_dom(html, dir() + "/all.dom.html");
+    std::set<std::string> ops;
+    for (const json& c : r["configurations"])
+        for (const json& cell : c["cells"]) ops.insert(cell["model"].get<std::string>() + "/" + cell["op"].get<std::string>());
+    EXPECT_EQ(count(dom, "<tr data-op="), ops.size()) << "one matrix row per op";
+    EXPECT_NE(dom.find("data-sortable=\"ready\""), std::string::npos) << "the sorting script did not run";
+    for (const json& c : r["configurations"])
+        EXPECT_NE(dom.find(">" + c["key"].get<std::string>() + "</th>"), std::string::npos) << c["key"];
+    EXPECT_NE(dom.find("data-op=\"offnet-b1/block1.0.attn.q\""), std::string::npos);
+    EXPECT_NE(dom.find("None: every cell is within its tolerance."), std::string::npos);
+}
+
+TEST(Portability, ComparePerturbedShaderExitsOneNamingTheOp) {
+    const std::string old_report = baseline_report();
+    const std::string bad = dir() + "/b1_perturbed.json", bad_html = dir() + "/b1_perturbed.html",
+                      log = dir() + "/compare.log";
+    EXPECT_EQ(cli("validate --variant b1 --size 64x64 --json " + bad + " --html " + bad_html, log,
+                  "OFFNET_PERTURB=linear"),
+              1)
+        << read_file(log);
+    // The perturbed linear (every output + 1e-2) fails the GEMM cells: a regression, named.
+    EXPECT_EQ(cli("validate --compare " + old_report + " " + bad + " --json " + dir() + "/compare.json", log), 1)
+        << read_file(log);
+    const std::string text = read_file(log);
+    EXPECT_NE(text.find("REGRESSION"), std::string::npos) << text;
+    EXPECT_NE(text.find("offnet-b1/block1.0.attn.q"), std::string::npos) << text;
+    EXPECT_NE(text.find("verdict pass -> FAIL"), std::string::npos) << text;
+    const json cmp = read_json(dir() + "/compare.json");
+    EXPECT_GT(cmp["regressions"].get<int>(), 0);
+    // A report compared with itself: nothing changed.
+    EXPECT_EQ(cli("validate --compare " + old_report + " " + old_report, log), 0) << read_file(log);
+    EXPECT_NE(read_file(log).find("no accuracy regression (0 other changes)"), std::string::npos) << read_file(log);
+
+    // Edited copies: one op 5x slower (listed, not a regression); one op's NMSE 1000x larger at
+    // half its tolerance (a regression); an op gone (a regression).
+    json base = read_json(old_report);
+    json& cells = base["configurations"][0]["cells"];
+    size_t q = 0;
+    while (q < cells.size() && cells[q]["op"] != "block1.0.attn.q") ++q;
+    ASSERT_LT(q, cells.size());
+    const auto write_variant = [&](const std::string& name, const std::function<void(json&)>& edit) {
+        json copy = base;
+        edit(copy["configurations"][0]["cells"][q]);
+        const std::string p = dir() + "/" + name + ".json";
+        std::ofstream(p) << copy.dump();
+        return p;
+    };
+    const std::string slower = write_variant("slower", [](json& c) {
+        c["device_ms"] = std::max(1.0, c["device_ms"].get<double>()) * 5;
+    });
+    json& base_q = cells[q];
+    base_q["device_ms"] = std::max(1.0, base_q["device_ms"].get<double>());
+    const std::string base_path = dir() + "/base_edited.json";
+    std::ofstream(base_path) << base.dump();
+    EXPECT_EQ(cli("validate --compare " + base_path + " " + slower, log), 0) << read_file(log);
+    EXPECT_NE(read_file(log).find("slower"), std::string::npos) << read_file(log);
+    const std::string grown = write_variant("grown", [](json& c) {
+        c["nmse"] = std::max(1e-14, c["nmse"].get<double>()) * 1000;
+        c["margin"] = 0.5;
+    });
+    base_q["nmse"] = std::max(1e-14, base_q["nmse"].get<double>());
+    std::ofstream(base_path) << base.dump();
+    EXPECT_EQ(cli("validate --compare " + base_path + " " + grown, log), 1) << read_file(log);
+    EXPECT_NE(read_file(log).find("nmse grew"), std::string::npos) << read_file(log);
+    json gone = base;
+    gone["configurations"][0]["cells"].erase(q);
+    const std::string gone_path = dir() + "/gone.json";
+    std::ofstream(gone_path) << gone.dump();
+    EXPECT_EQ(cli("validate --compare " + base_path + " " + gone_path, log), 1) << read_file(log);
+    EXPECT_NE(read_file(log).find("cell missing"), std::string::npos) << read_file(log);
+
+    // Not comparable: other sizes, another kind of JSON, a missing file (exit 2, naming why).
+    json other_size = base;
+    other_size["network_size"] = json::array({128, 64});
+    const std::string other = dir() + "/other_size.json";
+    std::ofstream(other) << other_size.dump();
+    EXPECT_EQ(cli("validate --compare " + base_path + " " + other, log), 2);
+    EXPECT_NE(read_file(log).find("different sizes"), std::string::npos) << read_file(log);
+    std::ofstream(dir() + "/not_a_report.json") << R"({"schema": "offnet-eval/2"})";
+    EXPECT_EQ(cli("validate --compare " + base_path + " " + dir() + "/not_a_report.json", log), 2);
+    EXPECT_NE(read_file(log).find("offnet-portability/1"), std::string::npos) << read_file(log);
+    EXPECT_EQ(cli("validate --compare " + base_path, log), 2) << "one report";
+
+    // The perturbed report's page lists its failing cells first.
+    if (!chromium_available()) OFFNET_GOLDEN_SKIP() << "chromium missing (apt-get install chromium)";
+    const std::string dom = rendered_dom(bad_html, dir() + "/perturbed.dom.html");
+    const size_t first_row = dom.find("<tr data-op=");
+    ASSERT_NE(first_row, std::string::npos);
+    EXPECT_NE(dom.substr(first_row, dom.find('>', first_row) - first_row).find("data-failing=\"1\""), std::string::npos)
+        << "the first matrix row is not a failing one";
+    EXPECT_NE(dom.find("<table id=\"failing\">"), std::string::npos);
+}
