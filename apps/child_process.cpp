@@ -51,7 +51,8 @@ ChildResult run_self(const std::vector<std::string>& args, const std::vector<std
     for (;;) {
         const pid_t done = waitpid(pid, &status, WNOHANG);
         if (done == pid) break;
-        if (done < 0 && errno != EINTR) throw Error("waitpid on a child offnet process: " + std::string(std::strerror(errno)));
+        if (done < 0 && errno != EINTR)
+            throw Error("waitpid on a child offnet process: " + std::string(std::strerror(errno)));
         const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         if (timeout_s > 0 && elapsed > timeout_s) {
             kill(pid, SIGKILL);

@@ -45,7 +45,10 @@ std::vector<ModelChoice> model_choices(const Args& args) {
     std::vector<ModelChoice> out;
     for (const std::string& m : split_list(args.get("models", args.get("variant", "b2"))))
         out.push_back({architecture_name(m, args.has("models") ? "--models" : "--variant"), ""});
-    if (out.empty()) throw UsageError("--models: expected a comma-separated list, e.g. b2,sne-roadseg,fusenet");
+    if (out.empty())
+        throw UsageError(args.has("models")
+                             ? "--models: expected a comma-separated list, e.g. b2,sne-roadseg,fusenet"
+                             : "--variant '" + args.get("variant") + "': expected b1..b5 or a model name");
     return out;
 }
 
@@ -334,7 +337,12 @@ int run_compare(const Args& args) {
         throw UsageError(std::string("cannot compare: ") + e.what());
     }
     Json out;
-    const int regressions = compare_portability_reports(old_report, new_report, t, out);
+    int regressions = 0;
+    try {
+        regressions = compare_portability_reports(old_report, new_report, t, out);
+    } catch (const UsageError& e) {
+        throw UsageError("cannot compare " + files[0] + " and " + files[1] + ": " + e.what());
+    }
     out["old"] = files[0];
     out["new"] = files[1];
     std::printf("validate --compare %s (OLD) %s (NEW): %d cells compared; errors that grew more than x%g count "

@@ -32,8 +32,7 @@ bool ran(const Json& config) { return config["status"] == "ok" || config["status
 
 }  // namespace
 
-int compare_portability_reports(const Json& old_report, const Json& new_report, const CompareThresholds& t,
-                                Json& out) {
+int compare_portability_reports(const Json& old_report, const Json& new_report, const CompareThresholds& t, Json& out) {
     if (old_report["network_size"] != new_report["network_size"])
         throw UsageError("the reports' networks ran at different sizes (" + old_report["network_size"].dump() +
                          " and " + new_report["network_size"].dump() + "): their cells have other shapes");
@@ -50,8 +49,11 @@ int compare_portability_reports(const Json& old_report, const Json& new_report, 
     int compared = 0;
     const auto add = [&](const std::string& config, const std::string& cell, const std::string& kind, bool regression,
                          const std::string& detail) {
-        out["changes"].push_back(
-            {{"configuration", config}, {"cell", cell}, {"kind", kind}, {"regression", regression}, {"detail", detail}});
+        out["changes"].push_back({{"configuration", config},
+                                  {"cell", cell},
+                                  {"kind", kind},
+                                  {"regression", regression},
+                                  {"detail", detail}});
         regressions += regression;
     };
     std::map<std::string, const Json*> new_configs;
@@ -67,7 +69,8 @@ int compare_portability_reports(const Json& old_report, const Json& new_report, 
         }
         const Json& nc = *it->second;
         if (ran(oc) && !ran(nc)) {
-            const std::string why = nc.contains("error") && nc["error"].is_string() ? nc["error"].get<std::string>() : "";
+            const std::string why =
+                nc.contains("error") && nc["error"].is_string() ? nc["error"].get<std::string>() : "";
             add(key, "", "configuration did not run", true, "status " + nc["status"].get<std::string>() + ": " + why);
             continue;
         }
@@ -117,8 +120,7 @@ int compare_portability_reports(const Json& old_report, const Json& new_report, 
             if (!old_ids.count(cell_id(n))) add(key, cell_id(n), "cell new", false, "in NEW only");
     }
     for (const Json& nc : new_report["configurations"])
-        if (!seen.count(nc["key"].get<std::string>()))
-            add(nc["key"], "", "configuration new", false, "in NEW only");
+        if (!seen.count(nc["key"].get<std::string>())) add(nc["key"], "", "configuration new", false, "in NEW only");
     out["compared_cells"] = compared;
     out["regressions"] = regressions;
     return regressions;

@@ -124,9 +124,8 @@ std::string portability_html(const Json& report) {
             ++failing_cells;
             failing_list << "<tr><td>" << esc(configs[c]["key"]) << "</td><td>" << esc(id) << "</td><td>"
                          << esc(str((*cell)["max_abs"])) << "</td><td>" << esc(str((*cell)["nmse"])) << "</td><td>"
-                         << esc(margin_text(margin_of(*cell), false)) << "</td><td>"
-                         << esc(str((*cell)["tolerance"])) << "</td><td>" << esc(str((*cell)["variant"]))
-                         << "</td></tr>\n";
+                         << esc(margin_text(margin_of(*cell), false)) << "</td><td>" << esc(str((*cell)["tolerance"]))
+                         << "</td><td>" << esc(str((*cell)["variant"])) << "</td></tr>\n";
         }
         (fails ? failing_ops : passing_ops).push_back(id);
     }
@@ -149,7 +148,8 @@ std::string portability_html(const Json& report) {
           << esc(str(d["max_shared_memory_bytes"])) << "</td><td>" << esc(str(d["max_storage_buffer_range"]))
           << "</td><td>" << esc(str(d["max_texel_buffer_elements"])) << "</td><td>" << esc(str(d["fp16_storage"]))
           << "</td><td>" << esc(str(c["status"])) << (c["error"].is_string() ? ": " + esc(str(c["error"])) : "")
-          << "</td><td>" << esc(c["seconds"].is_number() ? num("%.1f", c["seconds"].get<double>()) : "") << "</td></tr>\n";
+          << "</td><td>" << esc(c["seconds"].is_number() ? num("%.1f", c["seconds"].get<double>()) : "")
+          << "</td></tr>\n";
     }
     h << "</tbody></table>\n<h2>Failing cells</h2>\n";
     if (failing_cells == 0) {
@@ -164,7 +164,8 @@ std::string portability_html(const Json& report) {
          "<span style=\"background:#ffd27f\">&le; 100%</span><span style=\"background:#f2a0a0\">fails</span>"
          "<span style=\"background:#eee\">not run</span> (click a column header to sort by it)</p>\n";
     h << "<table id=\"matrix\"><thead><tr><th data-col=\"-1\">op</th>";
-    for (size_t c = 0; c < configs.size(); ++c) h << "<th data-col=\"" << c << "\">" << esc(configs[c]["key"]) << "</th>";
+    for (size_t c = 0; c < configs.size(); ++c)
+        h << "<th data-col=\"" << c << "\">" << esc(configs[c]["key"]) << "</th>";
     h << "</tr></thead><tbody>\n";
     for (const auto* list : {&failing_ops, &passing_ops})
         for (const std::string& id : *list) {
@@ -180,13 +181,13 @@ std::string portability_html(const Json& report) {
                 const bool passed = (*cell)["passed"];
                 const std::string ms =
                     (*cell)["device_ms"].is_number() ? num("%.3g ms", (*cell)["device_ms"].get<double>()) : "";
-                h << "<td data-margin=\"" << (std::isfinite(m) ? num("%.6g", m) : "inf") << "\" style=\"background:"
-                  << colour(m, passed) << "\" title=\"max abs " << esc(str((*cell)["max_abs"])) << ", max rel "
-                  << esc(str((*cell)["max_rel"])) << ", NMSE " << esc(str((*cell)["nmse"])) << "; tolerance "
-                  << esc(str((*cell)["tolerance"])) << " (abs " << esc(str((*cell)["tol_abs"])) << " + rel "
-                  << esc(str((*cell)["tol_rel"])) << ", NMSE " << esc(str((*cell)["tol_nmse"])) << "); variant "
-                  << esc(str((*cell)["variant"])) << "\">" << esc(margin_text(m, passed)) << "<br><small>" << esc(ms)
-                  << "</small></td>";
+                h << "<td data-margin=\"" << (std::isfinite(m) ? num("%.6g", m) : "inf")
+                  << "\" style=\"background:" << colour(m, passed) << "\" title=\"max abs "
+                  << esc(str((*cell)["max_abs"])) << ", max rel " << esc(str((*cell)["max_rel"])) << ", NMSE "
+                  << esc(str((*cell)["nmse"])) << "; tolerance " << esc(str((*cell)["tolerance"])) << " (abs "
+                  << esc(str((*cell)["tol_abs"])) << " + rel " << esc(str((*cell)["tol_rel"])) << ", NMSE "
+                  << esc(str((*cell)["tol_nmse"])) << "); variant " << esc(str((*cell)["variant"])) << "\">"
+                  << esc(margin_text(m, passed)) << "<br><small>" << esc(ms) << "</small></td>";
             }
             h << "</tr>\n";
         }

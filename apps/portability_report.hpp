@@ -44,7 +44,6 @@ struct CompareThresholds {
 // and configurations or cells present in only one report. Returns the number of accuracy
 // regressions (pass -> fail, error growth, a cell or configuration that ran before and not now);
 // `out` gets the same as JSON.
-int compare_portability_reports(const Json& old_report, const Json& new_report, const CompareThresholds& t,
-                                Json& out);
+int compare_portability_reports(const Json& old_report, const Json& new_report, const CompareThresholds& t, Json& out);
 
 }  // namespace offnet::cli

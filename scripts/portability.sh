@@ -7,7 +7,8 @@
 #   OUT/compare.{txt,json}    offnet validate --compare system.json backport.json
 # Each report is `offnet validate --all-devices --lavapipe-widths 128,256,512` (every op of every
 # network at 1280x704, fp32 and fp16; validation layers on). Flags after `--` go to both
-# validate runs (e.g. `-- --size 320x192 --models b2` for a quicker report). Exit 1 if either
+# validate runs (e.g. `-- --size 320x192 --models b2` for a quicker report; PORTABILITY_WIDTHS=256
+# for one width). Exit 1 if either
 # driver fails a cell or the newer one regresses; OFFNET names the binary (default build/offnet).
 set -euo pipefail
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -28,7 +29,7 @@ for driver in system backport; do
   icd=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json
   [[ $driver == backport ]] && icd=$repo/build/mesa-backport/lvp_icd.json
   echo "=== $driver lavapipe ($icd)"
-  VK_ICD_FILENAMES=$icd "$offnet" validate --all-devices --lavapipe-widths 128,256,512 \
+  VK_ICD_FILENAMES=$icd "$offnet" validate --all-devices --lavapipe-widths "${PORTABILITY_WIDTHS:-128,256,512}" \
     --json "$out/$driver.json" --html "$out/$driver.html" "$@" || status=1
   [[ -f $out/$driver.json ]] || exit 1
 done

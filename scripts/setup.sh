@@ -15,6 +15,7 @@ PACKAGES=(
   python3-dev pybind11-dev python3-pybind11 python3-pytest  # the Python package (python/) and its tests
   help2man  # the man page, made from --help
   file  # CPack's dpkg-shlibdeps step finds the package's ELF files with it
+  chromium  # tests/test_portability.cpp renders the portability report page headless
 )
 missing=()
 for p in "${PACKAGES[@]}"; do

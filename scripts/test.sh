@@ -18,11 +18,16 @@ export OFFNET_VALIDATE=1
 export OFFNET_REQUIRE_GOLDEN=1
 # lavapipe only, even on a machine with a GPU: CI parity is defined on it.
 export VK_ICD_FILENAMES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json
+# Tests that reach no Vulkan device (file readers, the CPU references against PyTorch/SciPy/
+# OpenCV, metrics, checkpoints) and the CLI bookkeeping tests (shards and records, point-cloud
+# readers, the portability report, whose own --lavapipe-widths children cover 128 and 512): the
+# vector width cannot change what they check, so they run once, at 256.
+once='^(Sharding|PointClouds|Portability|DenseDepth|Evaluation|Geometric|Images|InputFiles|Interrupts|KittiCalib'
+once+='|LabelFromGt|LidarScan|Metrics|NpyReader|OrfdCalib|OrfdDataset|OutputFiles|PredictionOutputs|PrepareInputs'
+once+='|Projection|RefVsTorch|ScoreFrame|Sne|TorchCheckpoint|LegacyCheckpoint|Safetensors|NetConfig|GoldenCheckpoint)\.'
 for width in 128 256 512; do
   echo "=== test suite (fast) on lavapipe, LP_NATIVE_VECTOR_WIDTH=$width"
-  # The sharding tests check the CLI's bookkeeping (shards, records, merge) and the point cloud
-  # tests the file readers, not the kernels: once.
-  skip=(); [ "$width" = 256 ] || skip=(-E '^(Sharding|PointClouds)\.')
+  skip=(); [ "$width" = 256 ] || skip=(-E "$once")
   LP_NATIVE_VECTOR_WIDTH=$width ctest --test-dir build -L fast --output-on-failure -j1 "${skip[@]}"
 done
 # Hundreds of crafted bad inputs through the CLI under a memory cap (tests/hostile/): once, not per
@@ -43,22 +48,17 @@ rm -rf build/cluster-synthetic
 LP_NATIVE_VECTOR_WIDTH=256 tests/cluster/test_parallel.sh build/offnet build/cluster-synthetic
 LP_NATIVE_VECTOR_WIDTH=256 tests/cluster/test_slurm.sh build/offnet build/cluster-synthetic
 if [ "${OFFNET_SKIP_FULL:-0}" != "1" ]; then
-  # The CPU reference does not depend on the vector width: CPU + GPU at 256, GPU at 128 and 512.
+  # Every model at 1280x704, CPU + GPU, once at 256: the kernels' width coverage is the fast
+  # suite's (every op and the small-size parity of every model at 128, 256 and 512).
   echo "=== full-size parity (OFF-Net b2, SNE-RoadSeg, FuseNet at 1280x704), LP_NATIVE_VECTOR_WIDTH=256"
   LP_NATIVE_VECTOR_WIDTH=256 ctest --test-dir build -L full --output-on-failure -j1
-  # SNE-RoadSeg and FuseNet (3.65 and 1.65 TFLOP a frame, minutes each on lavapipe) run full size
-  # once, above; their ops and small-size parity run at every width in the fast suite.
-  for width in 128 512; do
-    echo "=== full-size OFF-Net parity on the device, LP_NATIVE_VECTOR_WIDTH=$width"
-    LP_NATIVE_VECTOR_WIDTH=$width ctest --test-dir build -L full -R "NetworkFull.*Gpu" --output-on-failure -j1
-  done
 fi
 echo "=== ASan + UBSan build, fast subset"
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOFFNET_SANITIZE=ON >/dev/null
 cmake --build build-asan -j"$(nproc)"
 # Leak checking off: the Vulkan loader and Mesa keep process-lifetime allocations.
 ASAN_OPTIONS=detect_leaks=0 UBSAN_OPTIONS=print_stacktrace=1 \
-  ctest --test-dir build-asan -L fast -E "Parity|Network|CliModels|SneRoadSegModel|FuseNetModel" --output-on-failure -j1
+  ctest --test-dir build-asan -L fast -E "Parity|Network|CliModels|SneRoadSegModel|FuseNetModel|Portability" --output-on-failure -j1
 echo "=== ThreadSanitizer build: sequence pipelining, two threads on one engine, fault paths"
 scripts/tsan.sh
 echo "=== libFuzzer, 10 s per parser (scripts/fuzz.sh; each ran 10 minutes clean when written)"

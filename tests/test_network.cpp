@@ -57,3 +57,19 @@ TEST(Network, RejectsSizesThatAreNotMultiplesOf32) {
     EXPECT_THROW(check_network_inputs(bad, bad), Error);
     EXPECT_THROW(check_network_inputs(Tensor({1, 3, 64, 64}), Tensor({1, 3, 64, 96})), Error);
 }
+
+// Device memory of OFF-Net b2 at 1280x704 in fp32 (issue 17: <= 400 MiB, from 613 MiB when every
+// stage had scratch buffers of its own). The stages' scratch of one role shares one buffer, the
+// decoder's z reuses the fc1 role's, the stream sum reuses image_tokens; parity at this size with
+// that reuse is tests/full/test_network_full.cpp. Lower bound: more than half the checkpoint's fp32
+// bytes (folding drops some entries) plus the two stage-1 outputs that must both be alive.
+TEST(NetworkMemory, B2At1280x704FitsIn400MiB) {
+    const StateDict state = random_model_state("offnet-b2", 3);
+    GpuNetwork net(test::test_engine(), state, 1280, 704);
+    const double mib = net.device_bytes() / 1048576.0;
+    std::printf("[memory] OFF-Net b2 1280x704 fp32: %.1f MiB on the device\n", mib);
+    EXPECT_LE(mib, 400.0);
+    double weights = 0;
+    for (const auto& [name, t] : state.tensors) weights += double(t.numel()) * 4;
+    EXPECT_GT(net.device_bytes(), 0.5 * weights + 2.0 * 320 * 176 * 64 * 4);
+}

@@ -72,7 +72,8 @@ std::vector<std::string> expected_layers(const std::string& arch) {
         std::string p = name.substr(0, name.size() - 7);
         if (starts_with(arch, "offnet-")) {
             if (starts_with(p, "pam_") || p == "head.conv_seg") continue;  // entries the model does not use
-            if (p == "patch_embed1.proj") continue;  // 3-channel input conv: only in network.logits (the op has no GEMM form)
+            if (p == "patch_embed1.proj")
+                continue;  // 3-channel input conv: only in network.logits (the op has no GEMM form)
             if (starts_with(p, "head.linear_fuse") || p == "head.linear_pred")
                 p = "head (upsampling sum, ReLU, prediction)";
             else if (starts_with(p, "head.linear_c") && ends_with(p, ".proj"))
@@ -177,8 +178,10 @@ TEST(Portability, AllDevicesRunsEachLavapipeWidthInItsOwnProcessAndThePageShowsT
     const json r = read_json(report);
     // lavapipe's subgroup is its vector width in floats: 4 at 128 bits, 16 at 512 (the parent runs
     // at the environment's width, so these come from the children).
-    for (const auto& [key, subgroup] : std::vector<std::pair<std::string, int>>{
-             {"llvmpipe w128 fp32", 4}, {"llvmpipe w128 fp16", 4}, {"llvmpipe w512 fp32", 16}, {"llvmpipe w512 fp16", 16}}) {
+    for (const auto& [key, subgroup] : std::vector<std::pair<std::string, int>>{{"llvmpipe w128 fp32", 4},
+                                                                                {"llvmpipe w128 fp16", 4},
+                                                                                {"llvmpipe w512 fp32", 16},
+                                                                                {"llvmpipe w512 fp16", 16}}) {
         const json& c = configuration(r, key);
         EXPECT_EQ(c["device"]["subgroup_size"], subgroup) << key;
         EXPECT_EQ(c["status"], "ok") << key;
@@ -198,7 +201,8 @@ TEST(Portability, AllDevicesRunsEachLavapipeWidthInItsOwnProcessAndThePageShowsT
     const std::string dom = rendered_dom(html, dir() + "/all.dom.html");
     std::set<std::string> ops;
     for (const json& c : r["configurations"])
-        for (const json& cell : c["cells"]) ops.insert(cell["model"].get<std::string>() + "/" + cell["op"].get<std::string>());
+        for (const json& cell : c["cells"])
+            ops.insert(cell["model"].get<std::string>() + "/" + cell["op"].get<std::string>());
     EXPECT_EQ(count(dom, "<tr data-op="), ops.size()) << "one matrix row per op";
     EXPECT_NE(dom.find("data-sortable=\"ready\""), std::string::npos) << "the sorting script did not run";
     for (const json& c : r["configurations"])
@@ -242,9 +246,8 @@ TEST(Portability, ComparePerturbedShaderExitsOneNamingTheOp) {
         std::ofstream(p) << copy.dump();
         return p;
     };
-    const std::string slower = write_variant("slower", [](json& c) {
-        c["device_ms"] = std::max(1.0, c["device_ms"].get<double>()) * 5;
-    });
+    const std::string slower =
+        write_variant("slower", [](json& c) { c["device_ms"] = std::max(1.0, c["device_ms"].get<double>()) * 5; });
     json& base_q = cells[q];
     base_q["device_ms"] = std::max(1.0, base_q["device_ms"].get<double>());
     const std::string base_path = dir() + "/base_edited.json";

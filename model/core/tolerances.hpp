@@ -73,6 +73,12 @@ inline constexpr Tolerance kLogits{1e-3, 1e-3, 1e-8, "logits",
                                    "logits after ~20 layers (OFF-Net): the PyTorch parity bar of the tests"};
 inline constexpr Tolerance kCnnLogits{1e-3, 0, 1e-8, "cnn_logits",
                                       "SNE-RoadSeg and FuseNet logits: 1e-3 abs, the PyTorch parity bar of the tests"};
+inline constexpr Tolerance kFuseNetLogits{
+    2.0, 0, 5e-4, "fusenet_logits",
+    "FuseNet's whole network: max-unpooling puts each value where its 2x2 window's maximum was, and windows "
+    "holding two values closer than float32 rounding land differently under another summation order, for any "
+    "float32 implementation (PyTorch float32 vs float64 at 1280x704: max abs 1.09, NMSE 8.8e-5); the bar is the "
+    "full-size parity test's NMSE 5e-4, abs 2 only catches gross errors. Its layers hold the strict conv bars"};
 inline constexpr Tolerance kFp16Network{
     3e-2, 3e-2, 5e-5, "fp16_network",
     "fp16 storage through OFF-Net b2: measured logits max abs 3.5e-3, NMSE 1.4e-6 on the 128x96 golden; ~3x (abs) "

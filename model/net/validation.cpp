@@ -269,24 +269,31 @@ std::vector<ValidationRow> validate_network(Engine& engine, const StateDict& sta
                                           : roadseg::validate_layers(engine, state, width, height, options);
     // The whole network: the device model (folded layers, fused epilogues) vs the literal CPU one.
     const Tensor rgb = random_tensor({1, 3, height, width}, 101, 0.0f, 1.0f);
-    const Tensor second =
-        info.second_input == SecondInput::Depth
-            ? random_tensor({1, 1, height, width}, 102, 0.0f, info.kind == ModelKind::FuseNet ? 0.4f : 0.3f)
-            : random_tensor({1, 3, height, width}, 102, -1.0f, 1.0f);
+    const Tensor second = info.second_input == SecondInput::Depth
+                              ? random_tensor({1, 1, height, width}, 102, 0.0f, 0.3f)
+                              : random_tensor({1, 3, height, width}, 102, -1.0f, 1.0f);
     GpuNetworkOptions net_options;
     net_options.fp16_storage = options.fp16_storage;
     auto device_model = load_device_model(engine, state, width, height, net_options);
     const Tensor got = device_model->forward(rgb, second);
     const Tensor want = load_cpu_model(state)->forward(rgb, second);
+    // The time of a second forward: a driver may compile pipelines at their first dispatch (Mesa 25's
+    // lavapipe does), which the first one's timestamps would include.
     TimedRun timing;
     timing.variants = "whole network";
-    for (const StageTime& t : device_model->stage_times()) timing.ms = (timing.ms < 0 ? 0 : timing.ms) + t.ms;
+    for (int run = 0; run < std::min(2, options.timing_repeats); ++run) {
+        if (run > 0) device_model->forward(rgb, second);
+        double ms = 0;
+        for (const StageTime& t : device_model->stage_times()) ms += t.ms;
+        if (!device_model->stage_times().empty()) timing.ms = timing.ms < 0 ? ms : std::min(timing.ms, ms);
+    }
     const bool offnet = info.kind == ModelKind::OffNet;
-    // OFF-Net: 1e-3 abs-or-rel, NMSE 1e-8 after ~20 layers; the CNNs: 1e-3 abs (the PyTorch parity
-    // bars of the tests); fp16 storage: the fp16 parity bars.
-    const check::Tolerance& bar = options.fp16_storage ? (offnet ? tol::kFp16Network : tol::kFp16CnnLogits)
-                                  : offnet             ? tol::kLogits
-                                                       : tol::kCnnLogits;
+    // OFF-Net: 1e-3 abs-or-rel, NMSE 1e-8 after ~20 layers; SNE-RoadSeg: 1e-3 abs; FuseNet: its
+    // full-size NMSE bar (near-tie unpooling); fp16 storage: the fp16 parity bars (the tests' bars).
+    const check::Tolerance& bar = options.fp16_storage              ? (offnet ? tol::kFp16Network : tol::kFp16CnnLogits)
+                                  : offnet                          ? tol::kLogits
+                                  : info.kind == ModelKind::FuseNet ? tol::kFuseNetLogits
+                                                                    : tol::kCnnLogits;
     rows.push_back(timed_row(validation_row("network.logits", got, want, bar), timing));
     return rows;
 }

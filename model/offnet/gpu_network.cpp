@@ -170,25 +170,63 @@ struct GpuNetwork::Impl {
         int h = 0, w = 0;
     };
 
-    StageBuffers make_stage_buffers(int stage, int h, int w) {
+    // Scratch reuse by liveness: the stages run one after another and each stage's scratch is dead
+    // once its output is written, so every stage's buffer of one role (x, fc1 output, ...) is a view
+    // of one pooled buffer of that role, as large as the largest stage needs; the decoder's z, written
+    // after stage 4, is a view of the fc1-output role's buffer. (Barriers follow each buffer's last
+    // access, and views of one role share a VkBuffer, so reuse is ordered like any other hazard.)
+    struct ScratchShape {
+        const char* role;
+        std::vector<int64_t> shape;
+    };
+    std::vector<ScratchShape> stage_scratch(int stage, int h, int w) const {
         const int i = stage - 1;
         const int64_t n = int64_t(h) * w, c = config.dims[i], sr = config.sr_ratios[i];
         const int64_t m = sr > 1 ? (h / sr) * (w / sr) : n;
-        const std::string p = "stage" + std::to_string(stage) + ".";
+        std::vector<ScratchShape> out{{"x", {n, c}},
+                                      {"ln", {n, c}},
+                                      {"attn", {n, c}},
+                                      {"fc1", {n, c * config.mlp_ratio}},
+                                      {"dwconv_gelu", {n, c * config.mlp_ratio}},
+                                      {"kv", {m, attention_foldable(config, stage) ? 2 * c + 4 : 2 * c}}};
+        if (!attention_foldable(config, stage)) out.push_back({"q", {n, c}});  // folded blocks need no q
+        if (sr > 1) {
+            out.push_back({"sr", {m, c}});
+            out.push_back({"sr_norm", {m, c}});
+        }
+        return out;
+    }
+    std::map<std::string, gpu::GpuTensor> scratch;  // one buffer per role (allocate_scratch)
+    std::vector<int64_t> decoder_z_shape() const { return {int64_t(height / 4) * (width / 4), config.decoder_dim}; }
+    void allocate_scratch() {
+        std::map<std::string, int64_t> largest;  // elements per role over the four stages (and z)
+        for (int st = 1; st <= 4; ++st)
+            for (const ScratchShape& r : stage_scratch(st, (height / 4) >> (st - 1), (width / 4) >> (st - 1)))
+                largest[r.role] = std::max(largest[r.role], shape_numel(r.shape));
+        largest["fc1"] = std::max(largest["fc1"], shape_numel(decoder_z_shape()));
+        for (const auto& [role, numel] : largest) scratch[role] = act({numel}, std::string("scratch.") + role);
+    }
+    gpu::GpuTensor scratch_view(const std::string& role, std::vector<int64_t> shape) {
+        return gpu::view_as(scratch.at(role), std::move(shape));
+    }
+
+    StageBuffers make_stage_buffers(int stage, int h, int w) {
         StageBuffers b;
         b.h = h;
         b.w = w;
-        b.x = act({n, c}, p + "x");
-        b.t = act({n, c}, p + "ln");
-        if (!attention_foldable(config, stage)) b.q = act({n, c}, p + "q");  // folded blocks need no q
-        b.attn = act({n, c}, p + "attn");
-        b.hidden = act({n, c * config.mlp_ratio}, p + "fc1");
-        b.hidden_act = act({n, c * config.mlp_ratio}, p + "dwconv_gelu");
-        if (sr > 1) {
-            b.reduced = act({m, c}, p + "sr");
-            b.reduced_norm = act({m, c}, p + "sr_norm");
+        for (const ScratchShape& r : stage_scratch(stage, h, w)) {
+            const std::string role = r.role;
+            gpu::GpuTensor v = scratch_view(role, r.shape);
+            (role == "x"             ? b.x
+             : role == "ln"          ? b.t
+             : role == "attn"        ? b.attn
+             : role == "fc1"         ? b.hidden
+             : role == "dwconv_gelu" ? b.hidden_act
+             : role == "kv"          ? b.kv
+             : role == "q"           ? b.q
+             : role == "sr"          ? b.reduced
+                                     : b.reduced_norm) = std::move(v);
         }
-        b.kv = act({m, attention_foldable(config, stage) ? 2 * c + 4 : 2 * c}, p + "kv");
         return b;
     }
 
@@ -292,14 +330,17 @@ struct GpuNetwork::Impl {
         sn = act({1, 3, height, width}, "sn", kF32);
         image_tokens = act({int64_t(height) * width, 4}, "image_tokens", kF32);
         logits_tokens = act({int64_t(h4) * w4, 4}, "logits_tokens", kF32);
+        allocate_scratch();
         StageBuffers s1 = make_stage_buffers(1, h4, w4);
         gpu::GpuTensor x_rgb = act({n1, 64}, "stage1.rgb_out", kF32), x_sn = act({n1, 64}, "stage1.sn_out", kF32);
-        gpu::GpuTensor sum = act({n1, 64}, "cam.sum", kF32), f = act({n1, 64}, "cam.fc", kF32);
+        // The streams' sum is a view of image_tokens (the same float32 bytes: H*W x 4 = H/4*W/4 x 64),
+        // dead once stage 1's second patch embedding has read it.
+        gpu::GpuTensor sum = gpu::view_as(image_tokens, {n1, 64}), f = act({n1, 64}, "cam.fc", kF32);
         c[0] = act({n1, config.dims[0]}, "c1", kF32);
         gpu::GpuTensor stage2_in = act({n1, config.dims[0]}, "stage2.input", kF32);
         int hh[4] = {h4, h4 / 2, h4 / 4, h4 / 8}, ww[4] = {w4, w4 / 2, w4 / 4, w4 / 8};
         for (int i = 1; i < 4; ++i) c[i] = act({int64_t(hh[i]) * ww[i], config.dims[i]}, "c" + std::to_string(i + 1));
-        gpu::GpuTensor z = act({n1, config.decoder_dim}, "decoder.z");
+        gpu::GpuTensor z = scratch_view("fc1", decoder_z_shape());  // stage scratch is dead by then
         gpu::GpuTensor lowres[4];
         for (int i = 1; i < 4; ++i)
             lowres[i] = act({int64_t(hh[i]) * ww[i], config.decoder_dim}, "decoder.low" + std::to_string(i + 1));

@@ -1573,6 +1573,79 @@ def build(s, use_torch):
                             ("records_missing_folder", ["--records", "{scratch}/no/such/r.jsonl"], "--records")):
         argv, ab, em = eval_data(DS_GOOD, extra)
         s.add("flags." + id, "flags", argv, expect_exit=[2], stderr_has=[name], absent=ab, empty=em, note=str(extra))
+
+    # ========================= portability reports (validate --compare) =======================
+    # A hand-written report in the tool's schema (the control compares it with itself), then each
+    # broken in one way: --compare must refuse it with exit 2 (1 means an accuracy regression),
+    # naming the file and what was expected.
+    def cell(**over):
+        c = {"model": "offnet-b1", "op": "block1.0.attn.q", "max_abs": 1e-6, "max_rel": 1e-5, "nmse": 1e-13,
+             "margin": 0.01, "tolerance": "gemm", "tol_abs": 2e-4, "tol_rel": 2e-4, "tol_nmse": 1e-10,
+             "violations": 0, "passed": True, "variant": "gemm_vec4", "device_ms": 0.3}
+        c.update(over)
+        return c
+
+    def preport(cells=None, **over):
+        r = {"schema": "offnet-portability/1", "tool": {"name": "offnet"}, "cpu": None, "network_size": [64, 64],
+             "frame": None, "models": [], "lavapipe_widths": None, "passed": True,
+             "configurations": [{"key": "llvmpipe w256 fp32", "storage": "fp32", "lavapipe_width": None,
+                                 "device": {"name": "llvmpipe"}, "status": "ok", "error": None, "seconds": 1.0,
+                                 "cells": [cell()] if cells is None else cells}]}
+        r.update(over)
+        return json.dumps(r)
+
+    good_p = s.file("portability/good.json", preport())
+    s.add("control.compare_reports", ctl, ["{bin}", "validate", "--compare", good_p, good_p, "--json",
+                                           "{scratch}/c.json"], expect_exit=[0], expect_files=["{scratch}/c.json"],
+          note="base of the portability report cases")
+
+    def compare_case(id, rel, data, note, regex=()):
+        path = s.file("portability/" + rel, data)
+        s.add("portability." + id, "portability", ["{bin}", "validate", "--compare", good_p, path, "--json",
+                                                   "{scratch}/c.json"], expect_exit=[2], stderr_has=[base(rel)],
+              stderr_regex=list(regex), absent=["{scratch}/c.json"], note=note)
+
+    compare_case("garbage", "garbage.json", bytes(range(256)) * 4, "binary bytes")
+    compare_case("empty", "empty.json", b"", "an empty file")
+    compare_case("truncated", "truncated.json", preport()[:120], "cut short")
+    compare_case("deep", "deep.json", "[" * 200000 + "]" * 200000, "nested 200,000 deep", regex=[r"(?i)deeper|nest"])
+    compare_case("array", "array.json", "[1, 2]", "a JSON array", regex=[r"schema"])
+    compare_case("other_schema", "eval.json", preport(schema="offnet-eval/2"), "an eval report", regex=[r"schema"])
+    compare_case("no_size", "nosize.json", preport(network_size=None), "no network_size", regex=[r"network_size"])
+    compare_case("configs_object", "configs.json", preport(configurations={}), "configurations as an object",
+                 regex=[r"configurations"])
+    compare_case("cell_no_op", "noop.json", preport(cells=[{"model": "m", "passed": True}]), "a cell without its op",
+                 regex=[r"op"])
+    compare_case("cell_margin_text", "margin.json", preport(cells=[cell(margin="small")]), "a margin as text",
+                 regex=[r"margin"])
+    compare_case("cell_passed_text", "passedtext.json", preport(cells=[cell(passed="yes")]), "passed as text",
+                 regex=[r"passed"])
+    compare_case("other_size", "size.json", preport(network_size=[128, 64]), "another network size",
+                 regex=[r"different sizes"])
+    s.add("portability.missing_file", "portability", ["{bin}", "validate", "--compare", good_p,
+                                                      "{cases}/portability/absent.json"], expect_exit=[2],
+          stderr_has=["absent.json"], note="no such report")
+    for id, argv, name in (
+            ("one_report", ["--compare", good_p], "--compare"),
+            ("three_reports", ["--compare", good_p, good_p, good_p], "--compare"),
+            ("error_factor", ["--compare", good_p, good_p, "--error-factor", "0.5"], "--error-factor"),
+            ("time_ratio", ["--compare", good_p, good_p, "--time-ratio", "abc"], "--time-ratio"),
+            ("compare_with_device", ["--compare", good_p, good_p, "--device", "0"], "--device"),
+            ("widths_alone", ["--lavapipe-widths", "128"], "--lavapipe-widths"),
+            ("widths_bad", ["--all-devices", "--lavapipe-widths", "100"], "--lavapipe-widths"),
+            ("widths_empty", ["--all-devices", "--lavapipe-widths", ","], "--lavapipe-widths"),
+            ("all_with_device", ["--all-devices", "--device", "0"], "--device"),
+            ("timeout_neg", ["--all-devices", "--timeout-s", "-1"], "--timeout-s"),
+            ("timeout_alone", ["--timeout-s", "5"], "--timeout-s"),
+            ("storages_bad", ["--storages", "fp64", "--size", NET], "--storages"),
+            ("models_bad", ["--models", "b1,b9", "--size", NET], "--models"),
+            ("models_and_variant", ["--models", "b1", "--variant", "b1", "--size", NET], "--models"),
+            ("positional", ["stray.json", "--size", NET], "stray.json")):
+        s.add("flags.validate_" + id, "flags", ["{bin}", "validate"] + argv, expect_exit=[2], stderr_has=[name],
+              note="validate " + " ".join(argv[:3]))
+    s.add("flags.validate_html_missing_folder", "flags", ["{bin}", "validate", "--variant", "b1", "--size", NET,
+                                                          "--html", "{scratch}/no/such/r.html"], expect_exit=[1, 2],
+          stderr_has=["--html"], note="--html into a folder that does not exist: refused before any work")
     argv = ["{bin}", "eval", "--model", "geometric", "--size", NET, "--shard", "auto", "--data", DS_GOOD]
     s.add("flags.shard_auto_outside", "flags", argv, expect_exit=[2], stderr_has=["SLURM_ARRAY_TASK_ID"],
           env={"SLURM_ARRAY_TASK_ID": None, "JOB_COMPLETION_INDEX": None}, note="--shard auto outside Slurm and k8s")
