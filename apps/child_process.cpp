@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "offnet/error.hpp"
+#include "offnet/file_io.hpp"
 
 extern char** environ;
 
@@ -39,7 +40,7 @@ ChildResult run_self(const std::vector<std::string>& args, const std::vector<std
     posix_spawn_file_actions_init(&actions);
     posix_spawn_file_actions_addopen(&actions, 1, log_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     posix_spawn_file_actions_adddup2(&actions, 1, 2);
-    posix_spawn_file_actions_addclose(&actions, 0);
+    posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
     pid_t pid = 0;
     const auto start = std::chrono::steady_clock::now();
     const int rc = posix_spawn(&pid, "/proc/self/exe", &actions, nullptr, argv.data(), envp.data());
@@ -48,16 +49,27 @@ ChildResult run_self(const std::vector<std::string>& args, const std::vector<std
 
     ChildResult r;
     int status = 0;
+    const auto stop_child = [&](int sig) {
+        kill(pid, sig);
+        while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+        }
+    };
     for (;;) {
         const pid_t done = waitpid(pid, &status, WNOHANG);
         if (done == pid) break;
-        if (done < 0 && errno != EINTR)
-            throw Error("waitpid on a child offnet process: " + std::string(std::strerror(errno)));
+        if (done < 0 && errno != EINTR) {
+            const std::string why = std::strerror(errno);
+            stop_child(SIGKILL);
+            throw Error("waitpid on a child offnet process: " + why);
+        }
+        // A SIGINT/SIGTERM to this process alone (a scheduler, timeout(1)) ends the child too.
+        if (interrupt_signal()) {
+            stop_child(SIGTERM);
+            throw_if_interrupted();
+        }
         const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         if (timeout_s > 0 && elapsed > timeout_s) {
-            kill(pid, SIGKILL);
-            while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-            }
+            stop_child(SIGKILL);
             r.timed_out = true;
             break;
         }

@@ -5,6 +5,7 @@
 //   validate --compare A B   what changed between two reports; exit 1 on an accuracy regression
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -71,7 +72,11 @@ std::vector<std::string> storages(const Args& args, const DeviceInfo& device) {
                         "' has no 16-bit storage (storageBuffer16BitAccess)");
     }
     if (out.empty()) throw UsageError("--storages: expected fp32, fp16, fp32,fp16 or auto");
-    return out;
+    // fp32 first, each once (the sensor rows go with fp32).
+    std::vector<std::string> ordered;
+    for (const char* k : {"fp32", "fp16"})
+        if (std::find(out.begin(), out.end(), k) != out.end()) ordered.emplace_back(k);
+    return ordered;
 }
 
 void print_rows(const std::string& title, const std::vector<ValidationRow>& rows) {
@@ -123,10 +128,12 @@ int run_one_device(const Args& args) {
     };
     std::printf("offnet validate on %s (%s; network rows at %dx%d, frame %s)\n", engine.device().name.c_str(),
                 engine.device().driver.c_str(), w, h, frames[0].timestamp.c_str());
-    // The sensor pipeline has no fp16 form: its rows go with the first storage's configuration.
-    const auto sensor = validate_frame(engine, frames[0].image, frames[0].dense_depth, frames[0].calib, 1280, 704);
-    print_rows("sensor pipeline (" + kinds[0] + " configuration)", sensor);
-    add_rows(0, "sensor", sensor);
+    // The sensor pipeline has no fp16 form: its rows go with the fp32 configuration, if any.
+    if (kinds[0] == "fp32") {
+        const auto sensor = validate_frame(engine, frames[0].image, frames[0].dense_depth, frames[0].calib, 1280, 704);
+        print_rows("sensor pipeline", sensor);
+        add_rows(0, "sensor", sensor);
+    }
     for (const ModelChoice& m : models) {
         StateDict state = load_choice(m, seed);
         const ModelInfo info = identify_model(state);
@@ -205,7 +212,14 @@ int run_all_devices(const Args& args) {
     if (args.has("lavapipe-widths") && widths.empty()) throw UsageError("--lavapipe-widths: expected e.g. 128,256,512");
     int w = 1280, h = 704;  // the networks' real shapes
     args.get_size("size", w, h);
-    model_choices(args);  // usage errors now, not in every child
+    // Usage errors now, not in every child.
+    model_choices(args);
+    args.get_int("seed", 0, 0, 2147483647);
+    if (args.has("storages")) {
+        DeviceInfo any;
+        any.fp16_storage = true;  // the spelling only: each child checks its own device
+        storages(args, any);
+    }
     const double timeout = args.get_double("timeout-s", 7200);
     if (timeout < 0) throw UsageError("--timeout-s: expected seconds >= 0 (0: no limit)");
     const std::vector<DeviceInfo> devices = list_devices();
@@ -232,6 +246,17 @@ int run_all_devices(const Args& args) {
     const char* tmp_c = mkdtemp(tmpl);
     if (!tmp_c) throw Error("cannot create a temporary folder under /tmp for the configurations' reports");
     const std::string tmp = tmp_c;
+    bool keep_logs = false;
+    // The children's reports and logs go when this returns or throws (Ctrl-C, a full disk), unless a
+    // configuration failed to run: then its log is kept and named in the report.
+    struct RemoveUnlessKept {
+        const std::string& dir;
+        const bool& keep;
+        ~RemoveUnlessKept() {
+            std::error_code ec;
+            if (!keep) std::filesystem::remove_all(dir, ec);
+        }
+    } cleanup{tmp, keep_logs};
 
     Json report = report_base(kPortabilitySchema);
     report["network_size"] = Json::array({w, h});
@@ -239,7 +264,6 @@ int run_all_devices(const Args& args) {
     report["models"] = nullptr;
     report["lavapipe_widths"] = widths.empty() ? Json(nullptr) : Json(widths);
     report["configurations"] = Json::array();
-    bool keep_logs = false;
     for (size_t j = 0; j < jobs.size(); ++j) {
         const Job& job = jobs[j];
         const std::string stem = tmp + "/configuration" + std::to_string(j);
@@ -314,7 +338,6 @@ int run_all_devices(const Args& args) {
     }
     report["passed"] = passed;
     write_outputs(args, report);
-    if (!keep_logs) std::filesystem::remove_all(tmp);
     std::printf("validate: %s\n", passed ? "every configuration within tolerance"
                                          : "some configurations FAILED or did not run (see above)");
     return passed ? 0 : 1;

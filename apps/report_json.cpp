@@ -47,7 +47,8 @@ Json report_base(const std::string& schema) {
 }
 
 void write_json_report(const std::string& path, const Json& report) {
-    write_file_atomic(path, report.dump(2) + "\n", "JSON report");
+    // A path or a child's log line that is not UTF-8 is written with U+FFFD, not lost with the report.
+    write_file_atomic(path, report.dump(2, ' ', false, Json::error_handler_t::replace) + "\n", "JSON report");
 }
 
 }  // namespace offnet::cli

@@ -12,9 +12,9 @@
 # driver fails a cell or the newer one regresses; OFFNET names the binary (default build/offnet).
 set -euo pipefail
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-out=${1:-$repo/build/portability}
-[[ $# -gt 0 ]] && shift
-[[ ${1:-} == -- ]] && shift
+out=$repo/build/portability
+if [[ $# -gt 0 && $1 != -- ]]; then out=$1; shift; fi
+if [[ ${1:-} == -- ]]; then shift; fi
 offnet=${OFFNET:-$repo/build/offnet}
 [[ -x $offnet ]] || { echo "portability: $offnet not built (scripts/build.sh)" >&2; exit 2; }
 mkdir -p "$out"
@@ -26,11 +26,18 @@ export MESA_SHADER_CACHE_DIR=$out/mesa-shader-cache
 export OFFNET_VALIDATE=${OFFNET_VALIDATE:-1}
 status=0
 for driver in system backport; do
-  icd=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json
-  [[ $driver == backport ]] && icd=$repo/build/mesa-backport/lvp_icd.json
-  echo "=== $driver lavapipe ($icd)"
-  VK_ICD_FILENAMES=$icd "$offnet" validate --all-devices --lavapipe-widths "${PORTABILITY_WIDTHS:-128,256,512}" \
-    --json "$out/$driver.json" --html "$out/$driver.html" "$@" || status=1
+  rm -f "$out/$driver.json" "$out/$driver.html"  # never compare a report left by an earlier run
+  echo "=== $driver lavapipe"
+  (
+    if [[ $driver == backport ]]; then
+      # shellcheck source=/dev/null
+      . "$repo/build/mesa-backport/env.sh"  # VK_ICD_FILENAMES (and LD_LIBRARY_PATH if it needs one)
+    else
+      export VK_ICD_FILENAMES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json
+    fi
+    "$offnet" validate --all-devices --lavapipe-widths "${PORTABILITY_WIDTHS:-128,256,512}" \
+      --json "$out/$driver.json" --html "$out/$driver.html" "$@"
+  ) || status=1
   [[ -f $out/$driver.json ]] || exit 1
 done
 echo "=== what changed from the system's driver to the backport"

@@ -418,7 +418,7 @@ TEST(Sharding, ReportsAreValidJsonWhateverTheFolderNames) {
                             "    assert r['tool']['version'], p\n"
                             "v = json.load(open(sys.argv[6], encoding='utf-8'))\n"
                             "assert v['frame'].endswith('.png') and '\"a\"' in v['frame'], v['frame']\n"
-                            "assert v['passed'] is True and len(v['rows']) > 10, v['passed']\n"
+                            "assert v['passed'] is True and len(v['configurations'][0]['cells']) > 10, v['passed']\n"
                             "b = json.load(open(sys.argv[7], encoding='utf-8'))\n"
                             "assert b['schema'] == 'offnet-bench/1' and b['sensor_dense_ms'] is None, b\n"
                             "assert b['median_ms'] > 0 and b['weights_sha256'] is None and b['seed'] == 0, b\n"

@@ -49,7 +49,11 @@ const json& configuration(const json& report, const std::string& key) {
     for (const json& c : report["configurations"])
         if (c["key"] == key) return c;
     ADD_FAILURE() << "no configuration '" << key << "' in the report";
-    static const json none = {{"cells", json::array()}};
+    static const json none = {{"key", key},
+                              {"status", "missing"},
+                              {"lavapipe_width", nullptr},
+                              {"device", json::object({{"subgroup_size", 0}})},
+                              {"cells", json::array()}};
     return none;
 }
 
@@ -107,7 +111,7 @@ bool chromium_available() { return run_command("command -v chromium > /dev/null 
 
 // The page after the browser ran its script (--dump-dom serialises the live DOM).
 std::string rendered_dom(const std::string& html, const std::string& out) {
-    const std::string profile = dir() + "/chromium-profile";
+    const std::string profile = out + ".profile";  // one per page: two browsers never share one
     fs::remove_all(profile);
     const int rc = run_command(
         "chromium --headless --no-sandbox --disable-gpu --disable-quic --no-first-run --disable-background-networking "
@@ -146,6 +150,11 @@ TEST(Portability, EveryLayerOfEveryNetworkIsACell) {
     EXPECT_EQ(c["status"], "ok");
     for (const char* arch : {"offnet-b2", "sne-roadseg", "fusenet"}) expect_every_layer(c, arch);
     EXPECT_EQ(cell_names(c, "sensor"), (std::set<std::string>{"frame.normals", "frame.rgb", "frame.sn"}));
+    for (const json& cell : c["cells"]) {
+        if (cell["op"] == "frame.normals") {
+            EXPECT_NE(cell["variant"].get<std::string>().find("sne_normals"), std::string::npos) << cell["variant"];
+        }
+    }
     // The limits and features the kernels depend on, the tool, the CPU.
     for (const char* f : {"name", "driver", "driver_version", "api_version", "subgroup_size", "max_shared_memory_bytes",
                           "max_storage_buffer_range", "max_texel_buffer_elements", "fp16_storage"})
@@ -153,7 +162,7 @@ TEST(Portability, EveryLayerOfEveryNetworkIsACell) {
     EXPECT_TRUE(r["tool"]["version"].is_string());
     EXPECT_TRUE(r.contains("cpu"));
     // Every cell: within its named tolerance, its margin the share of it used, a device time (lavapipe
-    // has timestamps), and for a kernel row the shader variants it dispatched.
+    // has timestamps), and the shader variants it dispatched.
     for (const json& cell : c["cells"]) {
         const std::string id = cell["model"].get<std::string>() + "/" + cell["op"].get<std::string>();
         EXPECT_TRUE(cell["passed"].get<bool>()) << id;
@@ -162,9 +171,7 @@ TEST(Portability, EveryLayerOfEveryNetworkIsACell) {
         EXPECT_GE(cell["margin"].get<double>(), 0.0) << id;
         EXPECT_TRUE(cell["tolerance"].is_string()) << id;
         EXPECT_TRUE(cell["device_ms"].is_number()) << id;
-        if (cell["model"] != "sensor") {
-            EXPECT_TRUE(cell["variant"].is_string()) << id;
-        }
+        EXPECT_TRUE(cell["variant"].is_string()) << id;
     }
 }
 
@@ -253,7 +260,7 @@ TEST(Portability, ComparePerturbedShaderExitsOneNamingTheOp) {
     const std::string base_path = dir() + "/base_edited.json";
     std::ofstream(base_path) << base.dump();
     EXPECT_EQ(cli("validate --compare " + base_path + " " + slower, log), 0) << read_file(log);
-    EXPECT_NE(read_file(log).find("slower"), std::string::npos) << read_file(log);
+    EXPECT_NE(read_file(log).find(" slower "), std::string::npos) << read_file(log);  // the kind column
     const std::string grown = write_variant("grown", [](json& c) {
         c["nmse"] = std::max(1e-14, c["nmse"].get<double>()) * 1000;
         c["margin"] = 0.5;

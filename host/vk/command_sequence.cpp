@@ -104,6 +104,8 @@ void CommandSequence::begin() {
     reset_descriptor_pools();
     states_.clear();
     labels_.clear();
+    stage_variants_.clear();
+    stage_dispatched_.clear();
     dispatched_.clear();
     dispatches_ = 0;
     barriers_ = 0;
@@ -125,6 +127,7 @@ void CommandSequence::dispatch(const PipelineDesc& desc, const std::vector<Buffe
                                uint32_t gx, uint32_t gy, uint32_t gz) {
     require(recording_, "dispatch of '" + desc.shader + "' outside begin()/end()");
     dispatched_.insert(desc.shader);
+    stage_dispatched_.insert(desc.shader);
     const auto& lim = ctx_.properties().limits;
     require(gx >= 1 && gy >= 1 && gz >= 1, "dispatch of '" + desc.shader + "' with an empty grid");
     require(gx <= lim.maxComputeWorkGroupCount[0] && gy <= lim.maxComputeWorkGroupCount[1] &&
@@ -249,7 +252,19 @@ void CommandSequence::fill_zero(const Buffer& dst) {
 
 void CommandSequence::mark(const std::string& label) {
     require(recording_, "mark outside begin()/end()");
-    if (timestamps_.write(cmd_) >= 0) labels_.push_back(label);
+    if (timestamps_.write(cmd_) >= 0) {
+        labels_.push_back(label);
+        std::string v;
+        for (const std::string& d : stage_dispatched_) v += (v.empty() ? "" : ", ") + d;
+        stage_variants_.push_back(v);
+    }
+    stage_dispatched_.clear();
+}
+
+std::vector<std::pair<std::string, std::string>> CommandSequence::stage_variants() const {
+    std::vector<std::pair<std::string, std::string>> out;
+    for (size_t i = 0; i < labels_.size(); ++i) out.emplace_back(labels_[i], stage_variants_[i]);
+    return out;
 }
 
 void CommandSequence::end() {

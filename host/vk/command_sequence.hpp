@@ -90,6 +90,8 @@ public:
 
     // (label, milliseconds) per mark() of the last submission; empty without timestamp support.
     std::vector<std::pair<std::string, double>> stage_times_ms() const;
+    // (label, the variants dispatched since the previous mark, "a, b") per mark(), as stage_times_ms().
+    std::vector<std::pair<std::string, std::string>> stage_variants() const;
 
 private:
     VkDescriptorSet allocate_set(VkDescriptorSetLayout layout);
@@ -112,6 +114,8 @@ private:
     uint32_t sets_in_last_pool_ = 0;
     std::map<VkBuffer, BufferState> states_;
     std::vector<std::string> labels_;
+    std::vector<std::string> stage_variants_;  // per label: the variants of its stage
+    std::set<std::string> stage_dispatched_;   // variants since the last mark
     bool recording_ = false;
     bool recorded_ = false;
     bool in_flight_ = false;

@@ -12,6 +12,7 @@
 // the recorded capacity (a larger one re-records with a bigger capacity). With a dense-depth
 // input only "frame" runs, and it prepares rgb too.
 #pragma once
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -51,6 +52,8 @@ struct FrameResults {
     Tensor sn;       // 1 x 3 x net_height x net_width (empty without net size)
     // GPU: device timestamps per stage, plus "triangulate (host)" wall time; CPU: wall time.
     std::vector<StageTime> stage_times;
+    // GPU: the shader variants each stage dispatched, by stage (as stage_times); CPU: empty.
+    std::map<std::string, std::string> stage_variants;
 };
 
 // Checks a config (sizes, projection size, net size multiple of 16); Error naming the problem.

@@ -185,6 +185,7 @@ FrameResults FramePipeline::run(const FrameInputs& in, bool intermediates) {
         const double triangulate_ms = ms_since(t0);
         m.project_seq->wait();
         for (auto& [label, ms] : m.project_seq->stage_times_ms()) r.stage_times.push_back({label, ms});
+        for (auto& [label, v] : m.project_seq->stage_variants()) r.stage_variants[label] = v;
         if (!m.tris.buffer || tri.triangles.size() > m.tris.capacity) {
             m.frame_seq.reset();  // refers to the old buffer (as "project" above)
             m.tris = gpu::TriangleBuffer{};
@@ -203,6 +204,7 @@ FrameResults FramePipeline::run(const FrameInputs& in, bool intermediates) {
     if (rerecord_frame) m.record_frame(lidar, rgb_image);
     m.frame_seq->submit_and_wait();
     for (auto& [label, ms] : m.frame_seq->stage_times_ms()) r.stage_times.push_back({label, ms});
+    for (auto& [label, v] : m.frame_seq->stage_variants()) r.stage_variants[label] = v;
     if (intermediates) {
         r.dense = gpu::download(m.dense);
         if (c.compute_normals) r.normals = gpu::download(m.normals);

@@ -277,8 +277,8 @@ std::vector<ValidationRow> validate_network(Engine& engine, const StateDict& sta
     auto device_model = load_device_model(engine, state, width, height, net_options);
     const Tensor got = device_model->forward(rgb, second);
     const Tensor want = load_cpu_model(state)->forward(rgb, second);
-    // The time of a second forward: a driver may compile pipelines at their first dispatch (Mesa 25's
-    // lavapipe does), which the first one's timestamps would include.
+    // The faster of two forwards (timing_repeats >= 2): a driver may compile pipelines at their first
+    // dispatch (Mesa 25's lavapipe appears to), which the first one's timestamps would include.
     TimedRun timing;
     timing.variants = "whole network";
     for (int run = 0; run < std::min(2, options.timing_repeats); ++run) {
@@ -315,10 +315,11 @@ std::vector<ValidationRow> validate_frame(Engine& engine, const std::string& ima
     FrameResults g = gp.run(in, true);
     FrameResults c = CpuFramePipeline(cfg).run(in, true);
     std::vector<ValidationRow> rows;
-    // Each row's device time is its stage's timestamp span (the pipeline records no variants).
+    // Each row's device time and variants are its stage's (timestamp span, dispatches).
     const auto timed = [&](ValidationRow row, const char* stage) {
         for (const StageTime& t : g.stage_times)
             if (t.stage == stage) row.device_ms = t.ms;
+        if (auto v = g.stage_variants.find(stage); v != g.stage_variants.end()) row.variant = v->second;
         rows.push_back(std::move(row));
     };
     // SNE: the driver's atan/sin/cos vs libm: 1e-4 abs (the spec bar), NMSE 1e-8.
