@@ -219,7 +219,7 @@ int run_eval(const Args& args) {
         throw Error("no frame could be scored (" + std::to_string(summary.skipped.size()) + " skipped)");
     }
     print_eval_table(summary, "eval");
-    if (args.has("json")) write_file_atomic(args.get("json"), eval_report_json(summary).dump(2) + "\n", "JSON report");
+    if (args.has("json")) write_json_report(args.get("json"), eval_report_json(summary));
     return 0;
 }
 

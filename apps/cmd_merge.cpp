@@ -2,10 +2,8 @@
 // shards of one run, after checking they are shards of the same run, and prints eval's table.
 #include <algorithm>
 #include <cstdio>
-#include <fstream>
 #include <map>
 #include <set>
-#include <sstream>
 
 #include "cli.hpp"
 #include "eval_records.hpp"
@@ -45,11 +43,7 @@ EvalSummary read_input(const std::string& path, std::set<std::string>* keys) {
     }
     if (!ends_with(path, ".json"))
         throw UsageError("merge " + path + ": expected an eval report (.json) or records file (.jsonl)");
-    require_input_file(path, "eval report");
-    std::ifstream in(path, std::ios::binary);
-    std::stringstream text;
-    text << in.rdbuf();
-    return summary_from_report(parse_json(text.str(), "eval report " + path), "eval report " + path);
+    return summary_from_report(read_json_file(path, "eval report"), "eval report " + path);
 }
 
 }  // namespace
@@ -117,7 +111,7 @@ int run_merge(const Args& args) {
     merged.device = devices.size() == 1 ? *devices.begin() : "several devices (see info)";
     merged.info = {{"tool", tool_json()}, {"merged", infos}};
     print_eval_table(merged, "merge");
-    if (args.has("json")) write_file_atomic(args.get("json"), eval_report_json(merged).dump(2) + "\n", "JSON report");
+    if (args.has("json")) write_json_report(args.get("json"), eval_report_json(merged));
     return 0;
 }
 

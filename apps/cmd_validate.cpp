@@ -58,9 +58,10 @@ StateDict load_choice(const ModelChoice& m, uint32_t seed) {
     return random_model_state(m.architecture, seed);
 }
 
-// --storages fp32 | fp16 | fp32,fp16 | auto (fp32, and fp16 where the device has fp16 storage).
-std::vector<std::string> storages(const Args& args, const DeviceInfo& device) {
-    const std::string s = args.get("storages", "fp32");
+// --storages fp32 | fp16 | fp32,fp16 | auto (fp32, and fp16 where the device has fp16 storage);
+// `fallback` where the flag is not given.
+std::vector<std::string> storages(const Args& args, const DeviceInfo& device, const std::string& fallback) {
+    const std::string s = args.get("storages", fallback);
     if (s == "auto")
         return device.fp16_storage ? std::vector<std::string>{"fp32", "fp16"} : std::vector<std::string>{"fp32"};
     std::vector<std::string> out = split_list(s);
@@ -107,7 +108,7 @@ int run_one_device(const Args& args) {
     const uint32_t seed = static_cast<uint32_t>(args.get_int("seed", 0, 0, 2147483647));
     Engine engine(device_options(args));
     describe_device(engine.device());
-    const std::vector<std::string> kinds = storages(args, engine.device());
+    const std::vector<std::string> kinds = storages(args, engine.device(), "fp32");
     const std::string data = args.get("data", repo_dir() + "/data/orfd-examples/y0613_1242");
     auto frames = list_orfd_frames(data, args.get("split", "testing"), kOrfdInferParts);
     require_complete(frames);
@@ -218,7 +219,7 @@ int run_all_devices(const Args& args) {
     if (args.has("storages")) {
         DeviceInfo any;
         any.fp16_storage = true;  // the spelling only: each child checks its own device
-        storages(args, any);
+        storages(args, any, "auto");
     }
     const double timeout = args.get_double("timeout-s", 7200);
     if (timeout < 0) throw UsageError("--timeout-s: expected seconds >= 0 (0: no limit)");
@@ -311,9 +312,13 @@ int run_all_devices(const Args& args) {
         const std::string why = r.timed_out ? "killed after " + std::to_string(int(timeout)) + " s"
                                 : r.signal  ? "ended by signal " + std::to_string(r.signal)
                                             : "exit code " + std::to_string(r.exit_code);
-        for (const std::string& k : job.device.fp16_storage&& args.get("storages", "auto") != "fp32"
-                                        ? std::vector<std::string>{"fp32", "fp16"}
-                                        : std::vector<std::string>{"fp32"}) {
+        // The configurations the child would have reported (the parent's view of the device).
+        std::vector<std::string> kinds{"fp32"};
+        try {
+            kinds = storages(args, job.device, "auto");
+        } catch (const Error&) {  // fp16 asked of a device without it: the child failed on that
+        }
+        for (const std::string& k : kinds) {
             Json c = configuration_json(job.device, k);
             c["status"] = status;
             c["error"] =

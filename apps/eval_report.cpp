@@ -1,5 +1,10 @@
 #include "eval_report.hpp"
 
+#include <fstream>
+#include <sstream>
+
+#include "offnet/file_io.hpp"
+
 #include <algorithm>
 #include <cstdio>
 
@@ -56,6 +61,14 @@ Json parse_json(const std::string& text, const std::string& source) {
     } catch (const nlohmann::json::exception& e) {
         throw Error(source + ": not valid JSON (" + e.what() + ")");
     }
+}
+
+Json read_json_file(const std::string& path, const std::string& what) {
+    require_input_file(path, what);
+    std::ifstream in(path, std::ios::binary);
+    std::stringstream text;
+    text << in.rdbuf();
+    return parse_json(text.str(), what + " " + path);
 }
 
 Json confusion_json(const Confusion& c) { return Json::array({Json::array({c.tn, c.fp}), Json::array({c.fn, c.tp})}); }

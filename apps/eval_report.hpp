@@ -90,5 +90,7 @@ FrameShard shard_from_json(const Json& j, const std::string& where);
 
 // Runs `parse` on a JSON text; a syntax error becomes an Error naming `source`.
 Json parse_json(const std::string& text, const std::string& source);
+// A JSON file (require_input_file, then parse_json); errors name "<what> <path>".
+Json read_json_file(const std::string& path, const std::string& what);
 
 }  // namespace offnet::cli

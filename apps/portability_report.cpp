@@ -1,13 +1,10 @@
 #include "portability_report.hpp"
 
 #include <cmath>
-#include <fstream>
 #include <regex>
-#include <sstream>
 
 #include "eval_report.hpp"
 #include "offnet/error.hpp"
-#include "offnet/file_io.hpp"
 
 namespace offnet::cli {
 
@@ -60,12 +57,8 @@ Json cell_json(const std::string& model, const ValidationRow& r) {
 }
 
 Json read_portability_report(const std::string& path) {
-    require_input_file(path, "portability report");
-    std::ifstream in(path, std::ios::binary);
-    std::stringstream text;
-    text << in.rdbuf();
     const std::string source = "portability report " + path;
-    Json r = parse_json(text.str(), source);
+    Json r = read_json_file(path, "portability report");
     const auto bad = [&](const std::string& what) { return Error(source + ": " + what); };
     if (!r.is_object() || !r.contains("schema") || r["schema"] != kPortabilitySchema)
         throw bad(std::string("expected schema \"") + kPortabilitySchema + "\" (a report of offnet validate --json)");

@@ -54,16 +54,12 @@ struct LayerChecker {
     gpu::Storage storage() const { return f16() ? gpu::Storage::F16 : gpu::Storage::F32; }
     const check::Tolerance& bar(const check::Tolerance& fp32) const { return f16() ? tol::kFp16Op : fp32; }
     // A checkpoint entry as the op sees it (rounded to binary16 under fp16 storage).
-    Tensor w(const std::string& n) const {
-        auto it = st.tensors.find(n);
-        require(it != st.tensors.end(), "validate: checkpoint has no entry '" + n + "'");
-        return f16() ? gpu::round_to_half(it->second) : it->second;
-    }
     const Tensor& w32(const std::string& n) const {
         auto it = st.tensors.find(n);
         require(it != st.tensors.end(), "validate: checkpoint has no entry '" + n + "'");
         return it->second;
     }
+    Tensor w(const std::string& n) const { return f16() ? gpu::round_to_half(w32(n)) : w32(n); }
     Tensor rnd(std::vector<int64_t> shape) {
         Tensor t = random_tensor(std::move(shape), seed++, -1.0f, 1.0f);
         return f16() ? gpu::round_to_half(t) : t;
@@ -283,9 +279,10 @@ std::vector<ValidationRow> validate_network(Engine& engine, const StateDict& sta
     timing.variants = "whole network";
     for (int run = 0; run < std::min(2, options.timing_repeats); ++run) {
         if (run > 0) device_model->forward(rgb, second);
+        const std::vector<StageTime> stages = device_model->stage_times();
         double ms = 0;
-        for (const StageTime& t : device_model->stage_times()) ms += t.ms;
-        if (!device_model->stage_times().empty()) timing.ms = timing.ms < 0 ? ms : std::min(timing.ms, ms);
+        for (const StageTime& t : stages) ms += t.ms;
+        if (!stages.empty()) timing.ms = timing.ms < 0 ? ms : std::min(timing.ms, ms);
     }
     const bool offnet = info.kind == ModelKind::OffNet;
     // OFF-Net: 1e-3 abs-or-rel, NMSE 1e-8 after ~20 layers; SNE-RoadSeg: 1e-3 abs; FuseNet: its
