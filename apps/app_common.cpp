@@ -36,7 +36,8 @@ StateDict load_weights(const Args& args, bool allow_random) {
 bool wants_cpu(const Args& args) { return args.get("device") == "cpu"; }
 
 // The kernel tuning switches for benchmarks and tests (offnet::KernelTuning; the library reads no
-// environment for them): OFFNET_LINEAR_BLOCK=RxC, OFFNET_ATTENTION_QUERIES=Q, OFFNET_PERTURB=linear.
+// environment for them): OFFNET_LINEAR_BLOCK=RxC, OFFNET_ATTENTION_QUERIES=Q, OFFNET_PERTURB=linear,
+// OFFNET_GEMM_FORMULATION=mul-add|subgroup-a.
 KernelTuning kernel_tuning_from_environment() {
     KernelTuning t;
     if (const char* v = std::getenv("OFFNET_LINEAR_BLOCK"); v && *v) {
@@ -51,6 +52,11 @@ KernelTuning kernel_tuning_from_environment() {
         if (*end != 0 || q < 1 || q > 8)
             throw UsageError(std::string("OFFNET_ATTENTION_QUERIES='") + v + "': expected 1..8");
         t.attention_queries = static_cast<uint32_t>(q);
+    }
+    if (const char* v = std::getenv("OFFNET_GEMM_FORMULATION"); v && *v) {
+        if (std::string(v) != "mul-add" && std::string(v) != "subgroup-a")
+            throw UsageError(std::string("OFFNET_GEMM_FORMULATION='") + v + "': expected mul-add or subgroup-a");
+        t.gemm_formulation = v;
     }
     if (const char* v = std::getenv("OFFNET_PERTURB"); v && *v) {
         if (std::string(v) != "linear")

@@ -1,6 +1,8 @@
 #include "report_json.hpp"
 
 #include <fstream>
+#include <set>
+#include <sstream>
 
 #include "offnet/file_io.hpp"
 
@@ -41,9 +43,44 @@ std::string cpu_model() {
     return "";
 }
 
+std::string cpu_features() {
+    // The facts that decide lavapipe's code and speed (docs/lavapipe-performance.md: the same
+    // build runs at very different ratios on Zen 5 and Skylake-class Xeons): family/model and the
+    // SIMD flags LLVM's x86 backend uses, in /proc/cpuinfo's order.
+    static const std::set<std::string> wanted = {"sse4_2",      "avx",         "avx2",     "fma",      "f16c",
+                                                 "avx512f",     "avx512dq",    "avx512bw", "avx512vl", "avx512_vnni",
+                                                 "avx512_bf16", "avx512_fp16", "amx_tile", "avx_vnni"};
+    std::ifstream in("/proc/cpuinfo");
+    std::string family, model, flags;
+    for (std::string line; std::getline(in, line);) {
+        const size_t colon = line.find(':');
+        if (colon == std::string::npos) {
+            if (!flags.empty()) break;  // the first processor's block is enough
+            continue;
+        }
+        std::string key = line.substr(0, colon);
+        key.erase(key.find_last_not_of(" \t") + 1);
+        const std::string value = colon + 2 <= line.size() ? line.substr(colon + 2) : "";
+        if (key == "cpu family" && family.empty()) family = value;
+        if (key == "model" && model.empty()) model = value;
+        if (key == "flags" && flags.empty()) {
+            std::istringstream words(value);
+            for (std::string w; words >> w;)
+                if (wanted.count(w)) flags += (flags.empty() ? "" : " ") + w;
+            if (flags.empty()) flags = "(no AVX)";
+        }
+    }
+    if (family.empty() && flags.empty()) return "";
+    return "family " + (family.empty() ? "?" : family) + " model " + (model.empty() ? "?" : model) + ", " + flags;
+}
+
 Json report_base(const std::string& schema) {
     const std::string cpu = cpu_model();
-    return {{"schema", schema}, {"tool", tool_json()}, {"cpu", cpu.empty() ? Json(nullptr) : Json(cpu)}};
+    const std::string features = cpu_features();
+    return {{"schema", schema},
+            {"tool", tool_json()},
+            {"cpu", cpu.empty() ? Json(nullptr) : Json(cpu)},
+            {"cpu_features", features.empty() ? Json(nullptr) : Json(features)}};
 }
 
 void write_json_report(const std::string& path, const Json& report) {

@@ -15,6 +15,7 @@ using Json = nlohmann::ordered_json;
 Json tool_json();                             // {"name": "offnet", "version": ..., "revision": ...}
 Json device_json(const DeviceInfo& d);        // every field of DeviceInfo
 std::string cpu_model();                      // /proc/cpuinfo's "model name", "" when unknown
+std::string cpu_features();                   // "family F model M, avx2 fma avx512f ...", "" when unknown
 Json report_base(const std::string& schema);  // {"schema": schema, "tool": tool_json(), "cpu": cpu_model()}
 // Writes `report` (indented, with a final newline) atomically to `path`.
 void write_json_report(const std::string& path, const Json& report);

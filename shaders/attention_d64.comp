@@ -33,8 +33,10 @@ layout(constant_id = 0) const uint FLAGS = 0u;
 
 #if QUERIES == 4
 #define FOR_Q(M, A) M(0, A) M(1, A) M(2, A) M(3, A)
+#define FOR_Q2(M, A, B) M(0, A, B) M(1, A, B) M(2, A, B) M(3, A, B)
 #elif QUERIES == 8
 #define FOR_Q(M, A) M(0, A) M(1, A) M(2, A) M(3, A) M(4, A) M(5, A) M(6, A) M(7, A)
+#define FOR_Q2(M, A, B) M(0, A, B) M(1, A, B) M(2, A, B) M(3, A, B) M(4, A, B) M(5, A, B) M(6, A, B) M(7, A, B)
 #else
 #error "QUERIES must be 4 or 8"
 #endif
@@ -42,6 +44,7 @@ layout(constant_id = 0) const uint FLAGS = 0u;
 #define FOR_D(M, Q, A) M(Q, 0, A) M(Q, 1, A) M(Q, 2, A) M(Q, 3, A) M(Q, 4, A) M(Q, 5, A) M(Q, 6, A) \
     M(Q, 7, A) M(Q, 8, A) M(Q, 9, A) M(Q, 10, A) M(Q, 11, A) M(Q, 12, A) M(Q, 13, A) M(Q, 14, A) M(Q, 15, A)
 #define FOR_T(M) M(0) M(1) M(2) M(3) M(4) M(5) M(6) M(7)
+#define FOR_T2(M, A) M(0, A) M(1, A) M(2, A) M(3, A) M(4, A) M(5, A) M(6, A) M(7, A)
 const uint KEY_TILE = 8u;
 
 #define DECLARE_QJ(Q, J, _) const vec4 q_##Q##_##J = texelFetch(Q4, int(n_##Q * c4 + h4 + J)) * p.scale; \
@@ -53,7 +56,7 @@ const uint KEY_TILE = 8u;
     float running_sum_##Q = 0.0;
 // Scores of key T of the tile: dot products of 16 texels, one K fetch per texel for all queries.
 #define DECLARE_DOT(Q, T) vec4 d_##Q##_##T = vec4(0.0);
-#define DOT_STEP(Q, J, T) d_##Q##_##T += q_##Q##_##J * k_##J;
+#define DOT_STEP(Q, J, T) d_##Q##_##T = fma(q_##Q##_##J, k_##J, d_##Q##_##T);
 #define DOT_QUERY(Q, T) FOR_D(DOT_STEP, Q, T)
 #define FETCH_K(Q, J, T) const vec4 k_##J = texelFetch(KV4, int(krow_##T + J));
 #define SCORE(Q, T)                                                                  \
@@ -81,15 +84,16 @@ const uint KEY_TILE = 8u;
 #define WEIGHT(Q, T)                                                                 \
     const float w_##Q##_##T = exp(s_##Q##_##T - running_max_##Q);                    \
     running_sum_##Q += w_##Q##_##T;
-#define FETCH_V(Q, J, T) const vec4 v_##J = texelFetch(KV4, int(krow_##T + c4 + J));
-#define PV_STEP(Q, J, T) o_##Q##_##J += w_##Q##_##T * v_##J;
-#define PV_QUERY(Q, T) FOR_D(PV_STEP, Q, T)
-#define KEY_VALUES(T)                                                                \
-    FOR_Q(WEIGHT, T)                                                                 \
-    {                                                                                \
-        FOR_D(FETCH_V, 0, T)                                                         \
-        FOR_Q(PV_QUERY, T)                                                           \
-    }
+// P V, texel by texel of the head: for texel J, the tile's 8 V texels, then every query's
+// accumulator o_Q_J takes all 8 keys while it is in a register (key by key, the 8 x 16
+// accumulators went through the stack once per key: 1.15x faster on lavapipe, 244 -> 205-215 ms
+// on stage 1's shape). The dot products and P V use fma(): 1.2-1.3x on lavapipe (see
+// gemm_vec4.comp's FMA_ONE). Tried and not kept: 16 queries or 16 keys a tile (within noise).
+#define FETCH_V(T, J) const vec4 v_##T##_##J = texelFetch(KV4, int(krow_##T + c4 + J));
+#define PV_STEP(Q, T, J) o_##Q##_##J = fma(vec4(w_##Q##_##T), v_##T##_##J, o_##Q##_##J);
+#define PV_KEY(T, J) FOR_Q2(PV_STEP, T, J)
+#define PV_TEXEL(_, J, __) { FOR_T2(FETCH_V, J) FOR_T2(PV_KEY, J) }
+#define KEY_WEIGHTS(T) FOR_Q(WEIGHT, T)
 #define STORE_J(Q, J, _)                                                             \
     O4[n0_##Q * c4 + h4 + J] = OFFNET_STORE_VEC4(o_##Q##_##J * inv_##Q +             \
         (bias_residual ? texelFetch(Bias4, int(h4 + J)) + texelFetch(Res4, int(n0_##Q * c4 + h4 + J)) : vec4(0.0)));
@@ -115,7 +119,8 @@ void main() {
             FOR_Q(DECLARE_TILE_MAX, _)
             FOR_T(KEY_SCORES)
             FOR_Q(RESCALE, _)
-            FOR_T(KEY_VALUES)
+            FOR_T(KEY_WEIGHTS)
+            FOR_D(PV_TEXEL, _, _)
         }
         FOR_Q(STORE_QUERY, _)
     }

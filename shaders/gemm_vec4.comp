@@ -16,6 +16,9 @@
 //                 output_size), src_h x src_w the pooled one; Idx holds, per pooled texel, the 2-bit
 //                 window offset dy*2+dx of each of its 4 channels (maxpool2x2_indices); the tap
 //                 (ty, tx) takes the pooled value where its offset is (ty&1)*2 + (tx&1), else 0.
+//   gemm_vec4_r16c<C>_muladd, gemm_vec4_r16c<C>_sg<S> : bench --ops probes of the inner product
+//                 (-DPLAIN_MUL_ADD: `acc += a * b` instead of fma(); -DSUBGROUP_A=S: A broadcast
+//                 across a subgroup of fixed size S), linear only (KernelTuning::gemm_formulation).
 // Strided views (SNE-RoadSeg's concat-as-channel-slices): A's rows (pixels) are a_stride4 texels
 // apart starting at texel a_offset4; Y's rows y_stride4 texels apart starting at y_offset4. A
 // dispatch may cover output rows [m_begin, m_begin + M) only, with Y bound from row m_begin (so
@@ -36,6 +39,10 @@
 #endif
 #ifndef BLOCK_COL4
 #define BLOCK_COL4 2
+#endif
+#ifdef SUBGROUP_A
+#extension GL_KHR_shader_subgroup_basic : require
+#extension GL_KHR_shader_subgroup_ballot : require
 #endif
 #include "common.glsl"
 #include "register_block.glsl"
@@ -62,12 +69,51 @@ layout(constant_id = 0) const uint FLAGS = 0u;
 #define DECLARE_WCOL(R, C, _) const uint w_col_##C = min(n4_0 + C, n4_count - 1u);
 // Rows past the end read a clamped (valid) row and are never written.
 #define DECLARE_XROW(R, _) const uint x_row_##R = (p.m_begin + min(m0 + R, p.M - 1u)) * p.a_stride4 + p.a_offset4;
+#ifdef SUBGROUP_A
+// Probe (bench --ops, KernelTuning::gemm_formulation = "subgroup-a"; slower on lavapipe 22.3):
+// lane l fetches row m0 + j*SUBGROUP_A + l of the block (j < A_FETCHES); row R is then lane
+// R % SUBGROUP_A's fetch R / SUBGROUP_A, broadcast (a constant lane: one shuffle per component).
+#define A_FETCHES ((BLOCK_ROWS + SUBGROUP_A - 1) / SUBGROUP_A)
+#define FETCH_A_MINE(J) const vec4 a_mine_##J = texelFetch(A4, int(x_mine_##J + k4));
+#define FETCH_A(R, _) const vec4 a_##R = subgroupBroadcast(A_MINE_OF(R), uint(R % SUBGROUP_A));
+#define DECLARE_A_MINE(J) const uint x_mine_##J = (p.m_begin + min(m0 + J * SUBGROUP_A + lane, p.M - 1u)) * p.a_stride4 + p.a_offset4;
+#if A_FETCHES == 1
+#define FOR_A_FETCHES(M) M(0)
+#define A_MINE_OF(R) a_mine_0
+#elif A_FETCHES == 2
+#define FOR_A_FETCHES(M) M(0) M(1)
+#define A_MINE_OF(R) ((R) < SUBGROUP_A ? a_mine_0 : a_mine_1)
+#elif A_FETCHES == 4
+#define FOR_A_FETCHES(M) M(0) M(1) M(2) M(3)
+#define A_MINE_OF(R) ((R) < SUBGROUP_A ? a_mine_0 : (R) < 2 * SUBGROUP_A ? a_mine_1 : (R) < 3 * SUBGROUP_A ? a_mine_2 : a_mine_3)
+#else
+#error "SUBGROUP_A: BLOCK_ROWS / SUBGROUP_A must be 1, 2 or 4"
+#endif
+#else
 #define FETCH_A(R, _) const vec4 a_##R = texelFetch(A4, int(x_row_##R + k4));
-#define FETCH_B(R, C, KK) const vec4 b_##C = texelFetch(WT4, int((k4 * 4u + KK) * n4_count + w_col_##C));
-#define FMA_ONE(R, C, COMP) acc_##R##_##C += a_##R.COMP * b_##C;
-#define FMA_ROW(R, COMP) FOR_COLS(FMA_ONE, R, COMP)
-// One k of the four in an A texel: fetch BLOCK_COL4 WT texels, then every row uses them.
-#define K_STEP(KK, COMP) { FOR_COLS(FETCH_B, 0, KK) FOR_ROWS(FMA_ROW, COMP) }
+#endif
+// One A texel's four k: the 4 x BLOCK_COL4 WT texels first, then each accumulator takes its
+// four products in a row, so that an accumulator the compiler keeps on the stack (16 x 4
+// blocks are 256 vector registers a lane) is loaded and stored once per four k, not four times.
+#define FETCH_B(R, C, _) const vec4 b0_##C = texelFetch(WT4, int((k4 * 4u + 0u) * n4_count + w_col_##C)); \
+    const vec4 b1_##C = texelFetch(WT4, int((k4 * 4u + 1u) * n4_count + w_col_##C));                    \
+    const vec4 b2_##C = texelFetch(WT4, int((k4 * 4u + 2u) * n4_count + w_col_##C));                    \
+    const vec4 b3_##C = texelFetch(WT4, int((k4 * 4u + 3u) * n4_count + w_col_##C));
+// fma(), not `acc += a * b`: on lavapipe (Mesa 22.3, LLVM 15) the kernel written with fma() runs
+// up to 2.4x faster on the network's shapes, at vector widths 256 and 512 (docs/lavapipe-
+// performance.md: at 512 the mul/add form is compiled to pairs of 256-bit halves, the fma form
+// to 512-bit registers). -DPLAIN_MUL_ADD builds the mul/add form as a bench --ops probe.
+#ifdef PLAIN_MUL_ADD
+#define FMA_ONE(R, C, _) acc_##R##_##C += a_##R.x * b0_##C + a_##R.y * b1_##C + a_##R.z * b2_##C + a_##R.w * b3_##C;
+#else
+#define FMA_ONE(R, C, _)                                                                          \
+    acc_##R##_##C = fma(vec4(a_##R.x), b0_##C, acc_##R##_##C);                                    \
+    acc_##R##_##C = fma(vec4(a_##R.y), b1_##C, acc_##R##_##C);                                    \
+    acc_##R##_##C = fma(vec4(a_##R.z), b2_##C, acc_##R##_##C);                                    \
+    acc_##R##_##C = fma(vec4(a_##R.w), b3_##C, acc_##R##_##C);
+#endif
+#define FMA_ROW(R, _) FOR_COLS(FMA_ONE, R, _)
+#define K_STEP4 { FOR_COLS(FETCH_B, 0, _) FOR_ROWS(FMA_ROW, _) }
 #define STORE_ONE(R, C, _)                                                                     \
     if (m0 + R < p.M && n4_0 + C < n4_count) {                                                 \
         vec4 v = acc_##R##_##C;                                                                \
@@ -155,9 +201,22 @@ void main() {
     const uint n4_count = p.N / 4u;
     const uint col_blocks = (n4_count + BLOCK_COL4 - 1u) / BLOCK_COL4;
     const uint row_blocks = (p.M + BLOCK_ROWS - 1u) / BLOCK_ROWS;
+#ifdef SUBGROUP_A
+    // A subgroup shares one row block (its lanes broadcast A to each other) and covers
+    // SUBGROUP_A column blocks a pass; lanes past the last column block compute clamped columns
+    // and store nothing. Every lane of a subgroup runs the same iterations (the total is a
+    // multiple of the subgroup size, and so is the grid-stride step). item % SUBGROUP_A is the
+    // subgroup lane: lavapipe, the only device this probe runs on, fills subgroups in order.
+    const uint col_passes = (col_blocks + SUBGROUP_A - 1u) / SUBGROUP_A;
+    OFFNET_FOR_EACH_INDEX(item, col_passes * row_blocks * SUBGROUP_A) {
+        const uint lane = item % SUBGROUP_A, pass = item / SUBGROUP_A;
+        const uint n4_0 = ((pass % col_passes) * SUBGROUP_A + lane) * BLOCK_COL4;
+        const uint m0 = (pass / col_passes) * BLOCK_ROWS;
+#else
     OFFNET_FOR_EACH_INDEX(block, col_blocks * row_blocks) {
         const uint n4_0 = (block % col_blocks) * BLOCK_COL4;
         const uint m0 = (block / col_blocks) * BLOCK_ROWS;
+#endif
         FOR_ROWS(DECLARE_ACC_ROW, _)
         FOR_COLS(DECLARE_WCOL, 0, _)
 #ifdef IM2COL
@@ -169,15 +228,22 @@ void main() {
                 FOR_ROWS(TAP_BASE, _)
                 for (uint ci4 = 0u; ci4 < cin4; ++ci4, ++k4) {
                     FOR_ROWS(FETCH_A_TAP, _)
-                    K_STEP(0u, x) K_STEP(1u, y) K_STEP(2u, z) K_STEP(3u, w)
+                    K_STEP4
                 }
             }
         }
 #else
+#ifdef SUBGROUP_A
+        FOR_A_FETCHES(DECLARE_A_MINE)
+        for (uint k4 = 0u; k4 < k4_count; ++k4) {
+            FOR_A_FETCHES(FETCH_A_MINE)
+            FOR_ROWS(FETCH_A, _)
+#else
         FOR_ROWS(DECLARE_XROW, _)
         for (uint k4 = 0u; k4 < k4_count; ++k4) {
             FOR_ROWS(FETCH_A, _)
-            K_STEP(0u, x) K_STEP(1u, y) K_STEP(2u, z) K_STEP(3u, w)
+#endif
+            K_STEP4
         }
 #endif
         FOR_ROWS(STORE_ROW, _)

@@ -192,6 +192,23 @@ TEST(CliEndToEnd, BenchPrintsProfileSensorShareAndKernels) {
     EXPECT_NE(read_file(log).find("GB/s"), std::string::npos) << read_file(log);
     EXPECT_EQ(run_command(cli() + " bench --ops --op no-such-kernel > " + log + " 2>&1"), 2);
     EXPECT_NE(read_file(log).find("matches none of the kernels"), std::string::npos) << read_file(log);
+    // The GEMM formulation probes: fma (the default) and mul+add everywhere, the subgroup
+    // broadcast of A on lavapipe (the test device).
+    ASSERT_EQ(run_command(cli() + " bench --ops --op 'probe stage4 fc1 880x512x2048 16x4' --rounds 1 > " + log +
+                          " 2>&1"),
+              0)
+        << read_file(log);
+    // The CPU decides lavapipe's speed: the model name and, where /proc/cpuinfo has them, the
+    // family, model and SIMD flags are printed (x86 here: "avx" is among them).
+    EXPECT_NE(read_file(log).find("  CPU: "), std::string::npos) << read_file(log);
+    if (read_file("/proc/cpuinfo").find(" avx2") != std::string::npos) {
+        EXPECT_NE(read_file(log).find("avx2"), std::string::npos) << read_file(log);
+    }
+    for (const char* want : {"16x4 fma ", "16x4 mul-add ", "16x4 subgroup-a "})
+        EXPECT_NE(read_file(log).find(want), std::string::npos) << want << " missing from:\n" << read_file(log);
+    EXPECT_EQ(run_command("OFFNET_GEMM_FORMULATION=bogus " + cli() + " bench --ops --op layernorm > " + log + " 2>&1"),
+              2);
+    EXPECT_NE(read_file(log).find("expected mul-add or subgroup-a"), std::string::npos) << read_file(log);
 }
 
 TEST(CliEndToEnd, UsageErrorsExitTwo) {

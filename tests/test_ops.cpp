@@ -252,10 +252,75 @@ TEST(Ops, GemmEveryRegisterBlock) {
     }
 }
 
+// The GEMM formulation probes of bench --ops (KernelTuning::gemm_formulation): the old mul+add
+// inner product and, on lavapipe (whose subgroup size is fixed), A broadcast across the subgroup,
+// at both blocks they are built for. Shapes with few column blocks leave subgroup lanes idle
+// (clamped columns, no stores), which the broadcast variant must survive. Same tolerance as Linear.
+TEST(Ops, GemmFormulationProbes) {
+    const Tolerance& tol = tolerances::kGemm;  // model/core/tolerances.hpp says why
+    const DeviceInfo& device = test::test_gpu().ctx.info();
+    std::vector<std::string> formulations = {"mul-add"};
+    const uint32_t sg = device.subgroup_size;
+    if (device.driver_name == "llvmpipe" && (sg == 4 || sg == 8 || sg == 16)) formulations.push_back("subgroup-a");
+    for (const std::string& formulation : formulations) {
+        for (const uint32_t col4 : {2u, 4u}) {
+            KernelTuning tuning;
+            tuning.gemm_block_rows = 16;
+            tuning.gemm_block_col4 = col4;
+            tuning.gemm_formulation = formulation;
+            const std::string variant =
+                "gemm_vec4_r16c" + std::to_string(col4) +
+                (formulation == "mul-add" ? std::string("_muladd") : "_sg" + std::to_string(sg));
+            for (auto [m, k, n] : std::vector<std::array<int64_t, 3>>{
+                     {1, 4, 4}, {37, 64, 36}, {131, 1024, 20}, {19, 12, 68}, {45, 64, 256}}) {
+                uint32_t s = seed_of({m, k, n});
+                Inputs in{random_tensor({m, k}, s), random_tensor({n, k}, s + 1), random_tensor({n}, s + 2),
+                          random_tensor({m, n}, s + 3)};
+                compare_op(
+                    name_of(("linear_" + formulation + "_16x" + std::to_string(col4)).c_str(), {m, k, n}), in,
+                    [&](const Inputs& x) { return ref::linear(x[0], x[1], &x[2], &x[3], true); },
+                    [&](gpu::Gpu& g, const GT& x) {
+                        auto y = gpu::empty(g, {m, n}, "y");
+                        auto wt = gpu::upload(g, gpu::linear_weight_layout(in[1]), "wt");
+                        return run_gpu(g, y, [&](vk::CommandSequence& q) {
+                            q.set_tuning(tuning);
+                            gpu::linear(q, x[0], wt, &x[2], &x[3], y, true);
+                            EXPECT_TRUE(q.dispatched_variant(variant))
+                                << "forced " << variant << ", dispatched: " << q.dispatched_variants_str();
+                        });
+                    },
+                    tol);
+            }
+        }
+    }
+    // Refused, with the reason: a probe on a conv, and on a block it is not built for.
+    KernelTuning bad;
+    bad.gemm_block_rows = 8;
+    bad.gemm_block_col4 = 2;
+    bad.gemm_formulation = "mul-add";
+    EXPECT_THROW(
+        {
+            try {
+                gpu::Gpu& g = test::test_gpu();
+                auto a = gpu::upload(g, random_tensor({4, 4}, 1), "a");
+                auto w = gpu::upload(g, random_tensor({4, 4}, 2), "w");
+                auto y = gpu::empty(g, {4, 4}, "y");
+                gpu::run_now(g, [&](vk::CommandSequence& q) {
+                    q.set_tuning(bad);
+                    gpu::linear(q, a, w, nullptr, nullptr, y);
+                });
+            } catch (const Error& e) {
+                EXPECT_NE(std::string(e.what()).find("16x2 and 16x4 blocks only"), std::string::npos) << e.what();
+                throw;
+            }
+        },
+        Error);
+}
+
 TEST(Ops, DwConvVec4) {
     const Tolerance& tol = tolerances::kDwconv;  // model/core/tolerances.hpp says why
-    for (auto [c, h, w, k] :
-         std::vector<std::array<int, 4>>{{4, 1, 1, 3}, {8, 5, 7, 3}, {256, 11, 13, 3}, {12, 9, 4, 5}, {4, 3, 3, 1}}) {
+    for (auto [c, h, w, k] : std::vector<std::array<int, 4>>{
+             {4, 1, 1, 3}, {8, 5, 7, 3}, {256, 11, 13, 3}, {4, 8, 8, 3}, {8, 6, 9, 3}, {12, 9, 4, 5}, {4, 3, 3, 1}}) {
         for (bool gelu : {false, true}) {
             uint32_t s = seed_of({c, h, w, k, gelu});
             Inputs in{random_tensor({1, c, h, w}, s), random_tensor({c, 1, k, k}, s + 1), random_tensor({c}, s + 2)};
@@ -271,6 +336,9 @@ TEST(Ops, DwConvVec4) {
                     auto taps = gpu::upload(g, gpu::dwconv_vec4_weight_layout(in[1]), "taps");
                     return run_gpu(g, y, [&](vk::CommandSequence& q) {
                         gpu::dwconv_vec4(q, {c, h, w, k, gelu}, tokens, taps, x[2], y);
+                        // 3x3 takes the 4x4-pixel tiles, other sizes the strips.
+                        const std::string want = k == 3 ? "dwconv_vec4_t4" : "dwconv_vec4";
+                        EXPECT_TRUE(q.dispatched_variant(want)) << "dispatched: " << q.dispatched_variants_str();
                     });
                 },
                 tol);

@@ -7,18 +7,17 @@
 
 namespace offnet::gpu {
 
-GemmBlock gemm_block_for(const std::string& variant, uint32_t k, const KernelTuning& tuning) {
+GemmBlock gemm_block_for(const std::string& variant, uint32_t /*k*/, const KernelTuning& tuning) {
     // Register block of Y per invocation (named accumulators, shaders/include/register_block.glsl),
-    // measured on lavapipe with `offnet bench --ops` (LP_NATIVE_VECTOR_WIDTH=512, same run):
-    // 16 rows x 4 texels is best or level on the network's K < 1024 shapes (stage-4 fc1
-    // 512->2048: 39 GFLOP/s vs 20 for 8x4; patch_embed1 20 vs 18), 16 x 2 on K >= 1024 (the
-    // 2048x1024x1024 reference: 48 vs 42). KernelTuning::gemm_block_* forces another (a block
-    // shaders/variants.txt builds) for benchmarks and tests.
-    GemmBlock b{16, k >= 1024 ? 2u : 4u};
-    // The interpolating (up2) and unpooling im2cols cost several fetches per A texel: 16 x 4
-    // blocks spread that over twice the columns. Measured on SNE-RoadSeg's upsample layers at
-    // 640x352 (same run): 20-21 -> 24-30 GFLOP/s.
-    if (variant.rfind("conv2d_vec4_up2", 0) == 0 || variant.rfind("conv2d_vec4_unpool2", 0) == 0) b = {16, 4};
+    // measured on lavapipe with `offnet bench --ops` (same runs, widths 256 and 512). Since the
+    // inner product takes an A texel's four k per accumulator, 16 rows x 4 texels beats 16 x 2 on
+    // every shape (2048x1024x1024: 62-64 GFLOP/s vs 50-55; stage-4 fc1 512->2048 58 vs 51-54;
+    // stage-1 fc1 42 vs 35); before that reorder 16 x 2 won at K >= 1024. 32 x 4 was 5-15%
+    // faster again from K = 512 alone, but its JIT compile took ~1 s more a pipeline and the
+    // whole network gained nothing measurable (docs/lavapipe-performance.md): not built.
+    // KernelTuning::gemm_block_* forces another block (one shaders/variants.txt builds) for
+    // benchmarks and tests.
+    GemmBlock b{16, 4};
     if (tuning.gemm_block_rows != 0 || tuning.gemm_block_col4 != 0) {
         require(tuning.gemm_block_rows != 0 && tuning.gemm_block_col4 != 0,
                 "kernel tuning: a GEMM block needs both rows and vec4 columns");
@@ -30,8 +29,24 @@ GemmBlock gemm_block_for(const std::string& variant, uint32_t k, const KernelTun
     return b;
 }
 
-std::string gemm_variant_name(const std::string& variant, GemmBlock b, const KernelTuning& tuning) {
+std::string gemm_variant_name(const std::string& variant, GemmBlock b, const KernelTuning& tuning,
+                              uint32_t subgroup_size) {
     if (variant == "gemm_vec4" && tuning.perturb == "linear") return "gemm_vec4_perturbed";
+    if (!tuning.gemm_formulation.empty()) {
+        // Formulation probes (bench --ops): built for the linear at 16 x 2 and 16 x 4 only.
+        const std::string where = "kernel tuning: GEMM formulation '" + tuning.gemm_formulation + "'";
+        require(variant == "gemm_vec4", where + " is built for the linear only, not " + variant);
+        require(b.rows == 16 && (b.col4 == 2 || b.col4 == 4), where + " is built for 16x2 and 16x4 blocks only");
+        const std::string block = "gemm_vec4_r16c" + std::to_string(b.col4);
+        if (tuning.gemm_formulation == "mul-add") return block + "_muladd";
+        if (tuning.gemm_formulation == "subgroup-a") {
+            require(subgroup_size == 4 || subgroup_size == 8 || subgroup_size == 16,
+                    where + " needs a fixed subgroup size of 4, 8 or 16 (lavapipe's); this device's is " +
+                        std::to_string(subgroup_size) + " or not fixed");
+            return block + "_sg" + std::to_string(subgroup_size);
+        }
+        throw InvalidArgument(where + " is unknown (expected mul-add or subgroup-a)");
+    }
     // Variant names: the default block (8 x 2) is the plain name, others get _r<R>c<C>.
     if (b.rows == 8 && b.col4 == 2) return variant;
     return variant + "_r" + std::to_string(b.rows) + "c" + std::to_string(b.col4);
@@ -60,7 +75,15 @@ void dispatch_gemm_vec4(vk::CommandSequence& seq, const std::string& variant, pa
                     std::to_string(seq.context().properties().limits.maxTexelBufferElements) + ")");
     }
     const GemmBlock block = gemm_block_for(variant, p.K, seq.tuning());
-    const std::string shader = variant_for_output(gemm_variant_name(variant, block, seq.tuning()), ops.y);
+    // The subgroup-a probe needs the subgroup size fixed at compile time: lavapipe's is its lane
+    // count; other drivers may vary it per pipeline, so they get none (the probe is refused).
+    const DeviceInfo& device = seq.context().info();
+    const uint32_t fixed_subgroup = device.driver_name == "llvmpipe" ? device.subgroup_size : 0;
+    const bool probe = !seq.tuning().gemm_formulation.empty();
+    require(!probe || ops.y.element_bytes() == 4, variant + ": the formulation probes write fp32 only");
+    const std::string shader =
+        variant_for_output(gemm_variant_name(variant, block, seq.tuning(), fixed_subgroup), ops.y);
+    const uint32_t subgroup_a = probe && seq.tuning().gemm_formulation == "subgroup-a" ? fixed_subgroup : 0;
     const bool unpool = variant.rfind("conv2d_vec4_unpool2", 0) == 0;
     require(unpool == (ops.unpool_offsets != nullptr), variant + ": unpool offsets go with the unpool variant only");
     std::vector<VkDescriptorType> types = {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
@@ -87,8 +110,10 @@ void dispatch_gemm_vec4(vk::CommandSequence& seq, const std::string& variant, pa
         params::GemmVec4Params c = p;
         c.M = static_cast<uint32_t>(rows);
         c.m_begin = static_cast<uint32_t>(begin);
-        const uint64_t blocks =
-            uint64_t((c.N / 4 + block.col4 - 1) / block.col4) * ((rows + block.rows - 1) / block.rows);
+        const uint64_t col_blocks = (c.N / 4 + block.col4 - 1) / block.col4;
+        // subgroup-a: each subgroup takes a row block and subgroup_a column blocks a pass.
+        const uint64_t col_items = subgroup_a ? (col_blocks + subgroup_a - 1) / subgroup_a * subgroup_a : col_blocks;
+        const uint64_t blocks = col_items * ((rows + block.rows - 1) / block.rows);
         const Grid g = grid_for(blocks, 64);
         std::vector<vk::BufferRef> refs = {ops.a.read(),
                                            ops.wt.read(),

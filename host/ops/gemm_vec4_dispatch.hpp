@@ -33,6 +33,8 @@ struct GemmBlock {
     uint32_t rows, col4;
 };
 GemmBlock gemm_block_for(const std::string& variant, uint32_t k, const KernelTuning& tuning);
-std::string gemm_variant_name(const std::string& variant, GemmBlock block, const KernelTuning& tuning);
+// subgroup_size: the device's subgroup size where it is fixed (lavapipe), else 0.
+std::string gemm_variant_name(const std::string& variant, GemmBlock block, const KernelTuning& tuning,
+                              uint32_t subgroup_size = 0);
 
 }  // namespace offnet::gpu

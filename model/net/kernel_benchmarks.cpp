@@ -97,15 +97,53 @@ std::vector<KernelTiming> run_kernel_benchmarks(Engine& engine, int rounds, cons
              gpu::conv2d_gemm(s, cs, image, pe_w, bc, y);
          }},
     };
+    // GEMM formulation probes (docs/lavapipe-performance.md, "GEMM formulations"): the same
+    // linears with the fma() inner product (the default), the old mul+add one, and A broadcast
+    // across the subgroup (lavapipe only, where the subgroup size is fixed), at 16 x 2 and 16 x 4.
+    const DeviceInfo& device = g.ctx.info();
+    std::vector<std::string> formulations = {"fma", "mul-add"};
+    if (device.driver_name == "llvmpipe" &&
+        (device.subgroup_size == 4 || device.subgroup_size == 8 || device.subgroup_size == 16))
+        formulations.push_back("subgroup-a");
+    struct ProbeShape {
+        std::string name;
+        int64_t m, k, n;
+        const gpu::GpuTensor *a, *w;
+        gpu::GpuTensor y;
+    };
+    auto a2048 = rnd({2048, 1024}, 13, "gemm_a"), w2048 = rnd({1024, 1024}, 14, "gemm_w");
+    std::vector<ProbeShape> probe_shapes = {{"2048x1024x1024", 2048, 1024, 1024, &a2048, &w2048,
+                                             gpu::empty(g, {2048, 1024}, "probe_y")},
+                                            {"stage1 fc1 56320x64x256", n, c, hidden, &x, &wch, hid_out},
+                                            {"stage4 fc1 880x512x2048", 880, 512, 2048, &x4, &w4, y4}};
+    std::vector<KernelCase> all = cases;
+    for (const ProbeShape& shape : probe_shapes) {
+        for (const uint32_t col4 : {2u, 4u}) {
+            for (const std::string& f : formulations) {
+                KernelTuning t;
+                t.gemm_block_rows = 16;
+                t.gemm_block_col4 = col4;
+                if (f != "fma") t.gemm_formulation = f;
+                const double m = double(shape.m), k = double(shape.k), nn = double(shape.n);
+                all.push_back({"probe " + shape.name + " 16x" + std::to_string(col4) + " " + f, 2.0 * m * k * nn,
+                               f4 * (m * k + k * nn + m * nn), [shape, t](vk::CommandSequence& s) {
+                                   const KernelTuning before = s.tuning();
+                                   s.set_tuning(t);
+                                   gpu::linear(s, *shape.a, *shape.w, nullptr, nullptr, shape.y);
+                                   s.set_tuning(before);
+                               }});
+            }
+        }
+    }
     std::string names;
     bool any = false;
-    for (const KernelCase& op : cases) {
+    for (const KernelCase& op : all) {
         names += "\n  " + op.name;
         any = any || op.name.find(only) != std::string::npos;
     }
     if (!any) throw InvalidArgument("--op '" + only + "' matches none of the kernels:" + names);
     std::vector<KernelTiming> out;
-    for (const KernelCase& op : cases) {
+    for (const KernelCase& op : all) {
         if (!only.empty() && op.name.find(only) == std::string::npos) continue;
         KernelTiming t{op.name, time_kernel(g, op, rounds), op.flops, op.bytes};
         if (on_result) on_result(t);
