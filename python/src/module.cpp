@@ -77,18 +77,23 @@ PYBIND11_MODULE(_offnet, m) {
             }
             py::list out;
             for (const auto& d : found)
-                out.append(py::dict(py::arg("index") = d.index, py::arg("name") = d.name, py::arg("type") = d.type,
-                                    py::arg("driver") = d.driver, py::arg("api_version") = d.api_version,
-                                    py::arg("subgroup_size") = d.subgroup_size,
-                                    py::arg("max_shared_memory_bytes") = d.max_shared_memory_bytes,
-                                    py::arg("max_storage_buffer_range") = d.max_storage_buffer_range,
-                                    py::arg("max_workgroup_invocations") = d.max_workgroup_invocations,
-                                    py::arg("fp16_arithmetic") = d.fp16_arithmetic,
-                                    py::arg("fp16_storage") = d.fp16_storage));
+                out.append(
+                    py::dict(py::arg("index") = d.index, py::arg("name") = d.name, py::arg("type") = d.type,
+                             py::arg("driver") = d.driver, py::arg("driver_name") = d.driver_name,
+                             py::arg("driver_info") = d.driver_info, py::arg("driver_version") = d.driver_version,
+                             py::arg("api_version") = d.api_version, py::arg("vendor_id") = d.vendor_id,
+                             py::arg("device_id") = d.device_id, py::arg("subgroup_size") = d.subgroup_size,
+                             py::arg("max_shared_memory_bytes") = d.max_shared_memory_bytes,
+                             py::arg("max_storage_buffer_range") = d.max_storage_buffer_range,
+                             py::arg("max_workgroup_invocations") = d.max_workgroup_invocations,
+                             py::arg("max_texel_buffer_elements") = d.max_texel_buffer_elements,
+                             py::arg("timestamps") = d.timestamps, py::arg("fp16_arithmetic") = d.fp16_arithmetic,
+                             py::arg("fp16_storage") = d.fp16_storage));
             return out;
         },
         "Every Vulkan device, as `offnet devices` lists them: a list of dicts (index, name, type, driver, "
-        "api_version, subgroup_size, limits, fp16 support). `device=` takes the index or a name substring.");
+        "driver_name, driver_info, driver_version, api_version, vendor_id, device_id, subgroup_size, limits, "
+        "timestamps, fp16 support). `device=` takes the index or a name substring.");
     m.def(
         "release_devices",
         [] {
