@@ -259,8 +259,9 @@ int run_bench(const Args& args) {
     const double med = median(totals);
     std::printf("offnet bench: %s at %dx%d on %s, %d round(s) after a warm-up%s\n", info.name.c_str(), w, h,
                 device.c_str(), rounds, args.has("fp16-storage") ? ", fp16 storage" : "");
-    std::printf("  CPU:                 %s\n", cpu_model().empty() ? "(unknown)" : cpu_model().c_str());
-    if (!cpu_features().empty()) std::printf("  CPU features:        %s\n", cpu_features().c_str());
+    const std::string cpu = cpu_model(), features = cpu_features();
+    std::printf("  CPU:                 %s\n", cpu.empty() ? "(unknown)" : cpu.c_str());
+    if (!features.empty()) std::printf("  CPU features:        %s\n", features.c_str());
     std::printf("  parameters:          %lld\n", static_cast<long long>(params));
     if (peak) std::printf("  device memory:       %.1f MiB (weights + activations)\n", peak / 1048576.0);
     if (!per_stage.empty())

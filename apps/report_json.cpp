@@ -1,6 +1,7 @@
 #include "report_json.hpp"
 
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -31,16 +32,32 @@ Json device_json(const DeviceInfo& d) {
             {"fp16_storage", d.fp16_storage}};
 }
 
-std::string cpu_model() {
+namespace {
+
+// The first processor's "key : value" lines of /proc/cpuinfo (keys without their padding).
+std::map<std::string, std::string> first_cpu_fields() {
+    std::map<std::string, std::string> fields;
     std::ifstream in("/proc/cpuinfo");
     for (std::string line; std::getline(in, line);) {
-        if (line.rfind("model name", 0) != 0) continue;
         const size_t colon = line.find(':');
-        if (colon == std::string::npos) break;
+        if (colon == std::string::npos) {
+            if (!fields.empty()) break;  // the blank line after the first processor's block
+            continue;
+        }
+        std::string key = line.substr(0, colon);
+        key.erase(key.find_last_not_of(" \t") + 1);
         const size_t start = line.find_first_not_of(" \t", colon + 1);
-        return start == std::string::npos ? "" : line.substr(start);
+        fields.emplace(key, start == std::string::npos ? "" : line.substr(start));
     }
-    return "";
+    return fields;
+}
+
+}  // namespace
+
+std::string cpu_model() {
+    const auto fields = first_cpu_fields();
+    const auto it = fields.find("model name");
+    return it == fields.end() ? "" : it->second;
 }
 
 std::string cpu_features() {
@@ -50,25 +67,18 @@ std::string cpu_features() {
     static const std::set<std::string> wanted = {"sse4_2",      "avx",         "avx2",     "fma",      "f16c",
                                                  "avx512f",     "avx512dq",    "avx512bw", "avx512vl", "avx512_vnni",
                                                  "avx512_bf16", "avx512_fp16", "amx_tile", "avx_vnni"};
-    std::ifstream in("/proc/cpuinfo");
-    std::string family, model, flags;
-    for (std::string line; std::getline(in, line);) {
-        const size_t colon = line.find(':');
-        if (colon == std::string::npos) {
-            if (!flags.empty()) break;  // the first processor's block is enough
-            continue;
-        }
-        std::string key = line.substr(0, colon);
-        key.erase(key.find_last_not_of(" \t") + 1);
-        const std::string value = colon + 2 <= line.size() ? line.substr(colon + 2) : "";
-        if (key == "cpu family" && family.empty()) family = value;
-        if (key == "model" && model.empty()) model = value;
-        if (key == "flags" && flags.empty()) {
-            std::istringstream words(value);
-            for (std::string w; words >> w;)
-                if (wanted.count(w)) flags += (flags.empty() ? "" : " ") + w;
-            if (flags.empty()) flags = "(no AVX)";
-        }
+    const auto fields = first_cpu_fields();
+    const auto field = [&](const char* key) {
+        const auto it = fields.find(key);
+        return it == fields.end() ? std::string() : it->second;
+    };
+    const std::string family = field("cpu family"), model = field("model");
+    std::string flags;
+    if (fields.count("flags")) {
+        std::istringstream words(field("flags"));
+        for (std::string w; words >> w;)
+            if (wanted.count(w)) flags += (flags.empty() ? "" : " ") + w;
+        if (flags.empty()) flags = "(no AVX)";
     }
     if (family.empty() && flags.empty()) return "";
     return "family " + (family.empty() ? "?" : family) + " model " + (model.empty() ? "?" : model) + ", " + flags;

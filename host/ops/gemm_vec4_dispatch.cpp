@@ -29,6 +29,11 @@ GemmBlock gemm_block_for(const std::string& variant, uint32_t /*k*/, const Kerne
     return b;
 }
 
+uint32_t gemm_probe_subgroup_size(const DeviceInfo& device) {
+    const uint32_t s = device.subgroup_size;
+    return device.driver_name == "llvmpipe" && (s == 4 || s == 8 || s == 16) ? s : 0;
+}
+
 std::string gemm_variant_name(const std::string& variant, GemmBlock b, const KernelTuning& tuning,
                               uint32_t subgroup_size) {
     if (variant == "gemm_vec4" && tuning.perturb == "linear") return "gemm_vec4_perturbed";
@@ -40,9 +45,8 @@ std::string gemm_variant_name(const std::string& variant, GemmBlock b, const Ker
         const std::string block = "gemm_vec4_r16c" + std::to_string(b.col4);
         if (tuning.gemm_formulation == "mul-add") return block + "_muladd";
         if (tuning.gemm_formulation == "subgroup-a") {
-            require(subgroup_size == 4 || subgroup_size == 8 || subgroup_size == 16,
-                    where + " needs a fixed subgroup size of 4, 8 or 16 (lavapipe's); this device's is " +
-                        std::to_string(subgroup_size) + " or not fixed");
+            require(subgroup_size != 0,
+                    where + " needs a fixed subgroup size of 4, 8 or 16 (lavapipe's); this device has none");
             return block + "_sg" + std::to_string(subgroup_size);
         }
         throw InvalidArgument(where + " is unknown (expected mul-add or subgroup-a)");
@@ -75,10 +79,7 @@ void dispatch_gemm_vec4(vk::CommandSequence& seq, const std::string& variant, pa
                     std::to_string(seq.context().properties().limits.maxTexelBufferElements) + ")");
     }
     const GemmBlock block = gemm_block_for(variant, p.K, seq.tuning());
-    // The subgroup-a probe needs the subgroup size fixed at compile time: lavapipe's is its lane
-    // count; other drivers may vary it per pipeline, so they get none (the probe is refused).
-    const DeviceInfo& device = seq.context().info();
-    const uint32_t fixed_subgroup = device.driver_name == "llvmpipe" ? device.subgroup_size : 0;
+    const uint32_t fixed_subgroup = gemm_probe_subgroup_size(seq.context().info());
     const bool probe = !seq.tuning().gemm_formulation.empty();
     require(!probe || ops.y.element_bytes() == 4, variant + ": the formulation probes write fp32 only");
     const std::string shader =

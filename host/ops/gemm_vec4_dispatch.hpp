@@ -33,8 +33,12 @@ struct GemmBlock {
     uint32_t rows, col4;
 };
 GemmBlock gemm_block_for(const std::string& variant, uint32_t k, const KernelTuning& tuning);
-// subgroup_size: the device's subgroup size where it is fixed (lavapipe), else 0.
+// subgroup_size: gemm_probe_subgroup_size() of the device (0: the subgroup-a probe is refused).
 std::string gemm_variant_name(const std::string& variant, GemmBlock block, const KernelTuning& tuning,
                               uint32_t subgroup_size = 0);
+// The subgroup size the subgroup-a probe is built for on this device, or 0 where it has none: the
+// probe needs the size fixed at compile time, which lavapipe's is (its lane count: 4, 8 or 16);
+// other drivers may vary it per pipeline.
+uint32_t gemm_probe_subgroup_size(const DeviceInfo& device);
 
 }  // namespace offnet::gpu

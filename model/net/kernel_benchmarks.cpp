@@ -4,6 +4,7 @@
 #include <utility>
 
 #include "host/gpu_tensor.hpp"
+#include "host/ops/gemm_vec4_dispatch.hpp"
 #include "host/ops/gpu_ops.hpp"
 #include "model/net/engine_gpu.hpp"
 #include "offnet/kernel_benchmarks.hpp"
@@ -34,15 +35,23 @@ double time_kernel(gpu::Gpu& g, const KernelCase& op, int rounds) {
     return best;
 }
 
-// The reference GEMM (2048x1024x1024): the first kernel benchmark, and what reference_gemm times
-// alone (without making every other kernel's tensors). The case holds its tensors.
-KernelCase reference_gemm_case(gpu::Gpu& g) {
-    const int64_t m = 2048, k = 1024, n = 1024;
-    const gpu::GpuTensor a = gpu::upload(g, random_tensor({m, k}, 13), "gemm_a");
-    const gpu::GpuTensor w = gpu::upload(g, random_tensor({k, n}, 14), "gemm_w");
-    const gpu::GpuTensor y = gpu::empty(g, {m, n}, "gemm_y");
-    return {"gemm 2048x1024x1024", 2.0 * m * k * n, 4.0 * (m * k + k * n + m * n),
-            [a, w, y](vk::CommandSequence& s) { gpu::linear(s, a, w, nullptr, nullptr, y); }};
+// The reference GEMM (2048x1024x1024): the first kernel benchmark, what reference_gemm times
+// alone (without making every other kernel's tensors), and the first shape of the formulation
+// probes. The case's lambda holds the tensors.
+struct ReferenceGemm {
+    int64_t m = 2048, k = 1024, n = 1024;
+    gpu::GpuTensor a, w, y;
+};
+ReferenceGemm reference_gemm_tensors(gpu::Gpu& g) {
+    ReferenceGemm r;
+    r.a = gpu::upload(g, random_tensor({r.m, r.k}, 13), "gemm_a");
+    r.w = gpu::upload(g, random_tensor({r.k, r.n}, 14), "gemm_w");
+    r.y = gpu::empty(g, {r.m, r.n}, "gemm_y");
+    return r;
+}
+KernelCase reference_gemm_case(const ReferenceGemm& r) {
+    return {"gemm 2048x1024x1024", 2.0 * r.m * r.k * r.n, 4.0 * (r.m * r.k + r.k * r.n + r.m * r.n),
+            [a = r.a, w = r.w, y = r.y](vk::CommandSequence& s) { gpu::linear(s, a, w, nullptr, nullptr, y); }};
 }
 
 }  // namespace
@@ -67,8 +76,9 @@ std::vector<KernelTiming> run_kernel_benchmarks(Engine& engine, int rounds, cons
          y3 = gpu::empty(g, {3520, 1280}, "y3");
     auto x4 = rnd({880, 512}, 17, "x4"), w4 = rnd({512, 2048}, 18, "w512x2048"), y4 = gpu::empty(g, {880, 2048}, "y4");
     const double f4 = 4.0;
-    const std::vector<KernelCase> cases = {
-        reference_gemm_case(g),
+    const ReferenceGemm ref = reference_gemm_tensors(g);
+    std::vector<KernelCase> cases = {
+        reference_gemm_case(ref),
         {"linear 64->64 +bias +residual", 2.0 * n * c * c, f4 * (3 * n * c + c * c),
          [&](vk::CommandSequence& s) { gpu::linear(s, x, wcc, &bc, &res, y); }},
         {"linear 64->256 +bias (fc1)", 2.0 * n * c * hidden, f4 * (n * c + n * hidden + c * hidden),
@@ -100,23 +110,17 @@ std::vector<KernelTiming> run_kernel_benchmarks(Engine& engine, int rounds, cons
     // GEMM formulation probes (docs/lavapipe-performance.md, "GEMM formulations"): the same
     // linears with the fma() inner product (the default), the old mul+add one, and A broadcast
     // across the subgroup (lavapipe only, where the subgroup size is fixed), at 16 x 2 and 16 x 4.
-    const DeviceInfo& device = g.ctx.info();
     std::vector<std::string> formulations = {"fma", "mul-add"};
-    if (device.driver_name == "llvmpipe" &&
-        (device.subgroup_size == 4 || device.subgroup_size == 8 || device.subgroup_size == 16))
-        formulations.push_back("subgroup-a");
+    if (gpu::gemm_probe_subgroup_size(g.ctx.info()) != 0) formulations.push_back("subgroup-a");
     struct ProbeShape {
         std::string name;
         int64_t m, k, n;
         const gpu::GpuTensor *a, *w;
         gpu::GpuTensor y;
     };
-    auto a2048 = rnd({2048, 1024}, 13, "gemm_a"), w2048 = rnd({1024, 1024}, 14, "gemm_w");
-    std::vector<ProbeShape> probe_shapes = {{"2048x1024x1024", 2048, 1024, 1024, &a2048, &w2048,
-                                             gpu::empty(g, {2048, 1024}, "probe_y")},
+    std::vector<ProbeShape> probe_shapes = {{"2048x1024x1024", ref.m, ref.k, ref.n, &ref.a, &ref.w, ref.y},
                                             {"stage1 fc1 56320x64x256", n, c, hidden, &x, &wch, hid_out},
                                             {"stage4 fc1 880x512x2048", 880, 512, 2048, &x4, &w4, y4}};
-    std::vector<KernelCase> all = cases;
     for (const ProbeShape& shape : probe_shapes) {
         for (const uint32_t col4 : {2u, 4u}) {
             for (const std::string& f : formulations) {
@@ -125,25 +129,25 @@ std::vector<KernelTiming> run_kernel_benchmarks(Engine& engine, int rounds, cons
                 t.gemm_block_col4 = col4;
                 if (f != "fma") t.gemm_formulation = f;
                 const double m = double(shape.m), k = double(shape.k), nn = double(shape.n);
-                all.push_back({"probe " + shape.name + " 16x" + std::to_string(col4) + " " + f, 2.0 * m * k * nn,
-                               f4 * (m * k + k * nn + m * nn), [shape, t](vk::CommandSequence& s) {
-                                   const KernelTuning before = s.tuning();
-                                   s.set_tuning(t);
-                                   gpu::linear(s, *shape.a, *shape.w, nullptr, nullptr, shape.y);
-                                   s.set_tuning(before);
-                               }});
+                cases.push_back({"probe " + shape.name + " 16x" + std::to_string(col4) + " " + f, 2.0 * m * k * nn,
+                                 f4 * (m * k + k * nn + m * nn), [shape, t](vk::CommandSequence& s) {
+                                     const KernelTuning before = s.tuning();
+                                     s.set_tuning(t);
+                                     gpu::linear(s, *shape.a, *shape.w, nullptr, nullptr, shape.y);
+                                     s.set_tuning(before);
+                                 }});
             }
         }
     }
     std::string names;
     bool any = false;
-    for (const KernelCase& op : all) {
+    for (const KernelCase& op : cases) {
         names += "\n  " + op.name;
         any = any || op.name.find(only) != std::string::npos;
     }
     if (!any) throw InvalidArgument("--op '" + only + "' matches none of the kernels:" + names);
     std::vector<KernelTiming> out;
-    for (const KernelCase& op : all) {
+    for (const KernelCase& op : cases) {
         if (!only.empty() && op.name.find(only) == std::string::npos) continue;
         KernelTiming t{op.name, time_kernel(g, op, rounds), op.flops, op.bytes};
         if (on_result) on_result(t);
@@ -154,7 +158,7 @@ std::vector<KernelTiming> run_kernel_benchmarks(Engine& engine, int rounds, cons
 
 KernelTiming reference_gemm(Engine& engine) {
     gpu::Gpu& g = engine_gpu(engine);
-    const KernelCase gemm = reference_gemm_case(g);
+    const KernelCase gemm = reference_gemm_case(reference_gemm_tensors(g));
     return {gemm.name, time_kernel(g, gemm, 3), gemm.flops, gemm.bytes};
 }
 
