@@ -99,10 +99,11 @@ layout(constant_id = 0) const uint FLAGS = 0u;
     const vec4 b1_##C = texelFetch(WT4, int((k4 * 4u + 1u) * n4_count + w_col_##C));                    \
     const vec4 b2_##C = texelFetch(WT4, int((k4 * 4u + 2u) * n4_count + w_col_##C));                    \
     const vec4 b3_##C = texelFetch(WT4, int((k4 * 4u + 3u) * n4_count + w_col_##C));
-// fma(), not `acc += a * b`: on lavapipe (Mesa 22.3, LLVM 15) the kernel written with fma() runs
-// up to 2.4x faster on the network's shapes, at vector widths 256 and 512 (docs/lavapipe-
-// performance.md: at 512 the mul/add form is compiled to pairs of 256-bit halves, the fma form
-// to 512-bit registers). -DPLAIN_MUL_ADD builds the mul/add form as a bench --ops probe.
+// fma(), not `acc += a * b`: on lavapipe (Mesa 22.3, LLVM 15) the one-k-at-a-time kernel written
+// with fma() ran up to 2.4x faster on the network's shapes (at 512 its mul/add form was compiled
+// to 256-bit halves). With the four-k order above the two forms are within ~20% of each other,
+// each ahead on some shapes (docs/lavapipe-performance.md); fma stays, for the stage-1 fc1.
+// -DPLAIN_MUL_ADD builds the mul/add form (same order) as a bench --ops probe.
 #ifdef PLAIN_MUL_ADD
 #define FMA_ONE(R, C, _) acc_##R##_##C += a_##R.x * b0_##C + a_##R.y * b1_##C + a_##R.z * b2_##C + a_##R.w * b3_##C;
 #else
