@@ -184,3 +184,62 @@ TEST(CnnOps, ViewsThatOverrunAreErrors) {
     EXPECT_THROW(gpu::maxpool2d(seq, {8, 4, 4, 3, 2, 1, 8, 4}, x, gpu::empty(g, {4, 8}, "p")), Error);
     seq.end();
 }
+
+TEST(CnnOps, SpaceToDepthMatchesReference) {
+    // A pure gather (values copied, zeros outside): exact. Odd sizes, maps larger and smaller
+    // than the image's blocks, one and three channels, OFF-Net's block 4 / pad 3 among them.
+    const Tolerance& exact = offnet::tolerances::kExact;
+    struct Case {
+        int c, h, w, block, pad, blocks_h, blocks_w;
+    };
+    for (const Case& c : {Case{3, 17, 23, 4, 3, 6, 7}, Case{1, 5, 4, 2, 1, 4, 3}, Case{3, 64, 96, 4, 3, 17, 25},
+                          Case{2, 3, 3, 4, 0, 2, 2}}) {
+        Inputs in{random_tensor({1, c.c, c.h, c.w}, seed_of({c.c, c.h, c.w, c.block, c.pad}))};
+        const gpu::SpaceToDepthShape sd{c.block, c.pad, c.blocks_h, c.blocks_w, 0};
+        const int width = gpu::space_to_depth_token_width(c.c, c.block);
+        compare_op(
+            name_of("space_to_depth", {c.c, c.h, c.w, c.block, c.pad}), in,
+            [&](const Inputs& x) { return ref::space_to_depth(x[0], c.block, c.pad, c.blocks_h, c.blocks_w); },
+            [&](gpu::Gpu& g, const GT& x) {
+                auto y = gpu::upload(g, Tensor({int64_t(c.blocks_h) * c.blocks_w, width}, 5.0f), "y");
+                return run_gpu(g, y,
+                               [&](vk::CommandSequence& q) { gpu::space_to_depth(q, x[0], c.c, c.h, c.w, sd, y); });
+            },
+            exact);
+    }
+}
+
+TEST(CnnOps, SpaceToDepthConvEqualsStridedConv) {
+    // OFF-Net's stage-1 patch embedding (7x7, stride 4, pad 3 on a 3-channel image) as a 2x2
+    // stride-1 conv over 4x4 space-to-depth tokens, on the GPU, against the direct strided conv
+    // of the CPU reference: the same sums over a different order (and zero terms), the GEMM bar.
+    struct Case {
+        int cin, h, w, cout, k, stride, pad;
+    };
+    for (const Case& c : {Case{3, 32, 64, 64, 7, 4, 3}, Case{3, 19, 13, 8, 7, 4, 3}, Case{1, 9, 10, 4, 3, 2, 1}}) {
+        const uint32_t s = seed_of({c.cin, c.h, c.w, c.cout, c.k});
+        Inputs in{random_tensor({1, c.cin, c.h, c.w}, s), random_tensor({c.cout, c.cin, c.k, c.k}, s + 1),
+                  random_tensor({c.cout}, s + 2)};
+        const gpu::SpaceToDepthShape sd = gpu::space_to_depth_for_conv(c.h, c.w, c.k, c.stride, c.pad);
+        const int width = gpu::space_to_depth_token_width(c.cin, sd.block);
+        gpu::Conv2dShape shape{width, sd.blocks_h, sd.blocks_w, c.cout, sd.taps, sd.taps, 1, 1, 0, 0, 1};
+        shape.input_hwc = shape.output_hwc = true;
+        compare_op(
+            name_of("space_to_depth_conv", {c.cin, c.h, c.w, c.cout, c.k}), in,
+            [&](const Inputs& x) {
+                return ref::chw_to_tokens(ref::conv2d(x[0], x[1], &x[2], {c.stride, c.stride, c.pad, c.pad, 1}));
+            },
+            [&](gpu::Gpu& g, const GT& x) {
+                auto tokens = gpu::empty(g, {int64_t(sd.blocks_h) * sd.blocks_w, width}, "s2d");
+                auto wg =
+                    gpu::upload(g, gpu::conv2d_gemm_weight_layout(gpu::space_to_depth_conv_weight(in[1], sd.block)),
+                                "w_s2d");
+                auto y = gpu::empty(g, {int64_t(shape.out_h()) * shape.out_w(), c.cout}, "y");
+                return run_gpu(g, y, [&](vk::CommandSequence& q) {
+                    gpu::space_to_depth(q, x[0], c.cin, c.h, c.w, sd, tokens);
+                    gpu::conv2d_gemm(q, shape, tokens, wg, x[2], y);
+                });
+            },
+            kConvTol);
+    }
+}

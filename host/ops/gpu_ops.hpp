@@ -106,6 +106,23 @@ void dwconv_vec4(vk::CommandSequence& seq, const DwconvShape& shape, const GpuTe
 // [C, H, W] -> tokens [H*W, channels_out], extra channels zero.
 void chw_to_tokens(vk::CommandSequence& seq, const GpuTensor& x, int channels, int channels_out, const GpuTensor& y);
 
+// A [C, H, W] image as the tokens of its block x block space-to-depth map, shifted by `pad`
+// (shaders/space_to_depth.comp; token width space_to_depth_token_width): a conv of kernel K,
+// stride `block` and padding `pad` of the image equals a conv of kernel `taps` = ceil(K / block),
+// stride 1, no padding, over those tokens, with the weight space_to_depth_conv_weight(w, block).
+struct SpaceToDepthShape {
+    int block = 4, pad = 0;
+    int blocks_h = 0, blocks_w = 0;  // the map: the conv's output size + taps - 1
+    int taps = 0;
+};
+SpaceToDepthShape space_to_depth_for_conv(int height, int width, int kernel, int stride, int pad);
+int space_to_depth_token_width(int channels, int block);  // block*block*channels rounded up to 4
+void space_to_depth(vk::CommandSequence& seq, const GpuTensor& x, int channels, int height, int width,
+                    const SpaceToDepthShape& s, const GpuTensor& y);
+// The conv weight [Cout, token width, taps, taps] over the space-to-depth tokens that matches
+// `w` [Cout, Cin, K, K] over the image (zero for taps past K and the token's padding).
+Tensor space_to_depth_conv_weight(const Tensor& w, int block);
+
 // Bilinear resize (align_corners = False) of [C,H,W] or tokens [H*W,C] (hwc).
 struct ResizeShape {
     int channels = 0, in_h = 0, in_w = 0, out_h = 0, out_w = 0;

@@ -71,6 +71,9 @@ std::vector<KernelTiming> run_kernel_benchmarks(Engine& engine, int rounds, cons
     auto kv = rnd({m, 2 * c}, 9, "kv");
     auto taps = rnd({9, hidden}, 10, "dw_taps");
     auto image = rnd({704 * 1280, 4}, 11, "image_tokens"), pe_w = rnd({7 * 7 * 4, c}, 12, "pe_w");
+    const gpu::SpaceToDepthShape s2d_shape = gpu::space_to_depth_for_conv(704, 1280, 7, 4, 3);
+    auto rgb = rnd({1, 3, 704, 1280}, 19, "rgb"), s2d_w = rnd({2 * 2 * 48, c}, 20, "pe_w_s2d");
+    auto s2d = gpu::empty(g, {int64_t(s2d_shape.blocks_h) * s2d_shape.blocks_w, 48}, "s2d_tokens");
     // Stage 3 and 4 MLP shapes (fc1: 320 -> 1280 on 3520 tokens, 512 -> 2048 on 880).
     auto x3 = rnd({3520, 320}, 15, "x3"), w3 = rnd({320, 1280}, 16, "w320x1280"),
          y3 = gpu::empty(g, {3520, 1280}, "y3");
@@ -100,11 +103,21 @@ std::vector<KernelTiming> run_kernel_benchmarks(Engine& engine, int rounds, cons
          }},
         {"attention N=56320 M=880 C=64", 4.0 * n * m * c, f4 * (2 * n * c + 2 * m * c),
          [&](vk::CommandSequence& s) { gpu::attention(s, x, kv, 1, y); }},
+        // Stage 1's patch embedding as it was (one 4-channel texel a tap), and as the network
+        // runs it: space-to-depth tokens (177 x 321 x 48) and a 2x2 conv over them. FLOPs count
+        // the 7x7x4 conv in both, so the GFLOP/s compare.
         {"patch_embed1 conv 7x7/4 4->64", 2.0 * n * c * 49 * 4, f4 * (704 * 1280 * 4 + n * c),
          [&](vk::CommandSequence& s) {
              gpu::Conv2dShape cs{4, 704, 1280, int(c), 7, 7, 4, 4, 3, 3, 1};
              cs.input_hwc = cs.output_hwc = true;
              gpu::conv2d_gemm(s, cs, image, pe_w, bc, y);
+         }},
+        {"patch_embed1 space-to-depth + 2x2 48->64", 2.0 * n * c * 49 * 4, f4 * (704 * 1280 * 3 + n * c),
+         [&](vk::CommandSequence& s) {
+             gpu::space_to_depth(s, rgb, 3, 704, 1280, s2d_shape, s2d);
+             gpu::Conv2dShape cs{48, s2d_shape.blocks_h, s2d_shape.blocks_w, int(c), 2, 2, 1, 1, 0, 0, 1};
+             cs.input_hwc = cs.output_hwc = true;
+             gpu::conv2d_gemm(s, cs, s2d, s2d_w, bc, y);
          }},
     };
     // GEMM formulation probes (docs/lavapipe-performance.md, "GEMM formulations"): the same

@@ -10,6 +10,7 @@
 // shift = beta - mean * s, F_i the fusion weight's column slice for c_i. Each A_i is applied at
 // the stage's own resolution, then upsampled and accumulated: no 1024-channel concat buffer and
 // ~29 GFLOP less at 1280x704. The CPU reference does it the literal way; parity tests compare.
+#include <algorithm>
 #include <cmath>
 #include <set>
 
@@ -28,13 +29,14 @@ constexpr float kEpsPatchAndSr = 1e-5f;
 constexpr float kEpsBlock = 1e-6f;
 
 // The device layout a weight is uploaded in: that of the op that reads it (host/ops/gpu_ops.hpp).
-enum class WeightLayout { AsStored, Linear, ConvGemm, ConvGemmPadTo4, DwconvTaps, DecoderHead };
+enum class WeightLayout { AsStored, Linear, ConvGemm, ConvGemmSpaceToDepth4, DwconvTaps, DecoderHead };
 
 Tensor to_device_layout(const Tensor& t, WeightLayout layout) {
     switch (layout) {
         case WeightLayout::Linear: return gpu::linear_weight_layout(t);
         case WeightLayout::ConvGemm: return gpu::conv2d_gemm_weight_layout(t);
-        case WeightLayout::ConvGemmPadTo4: return gpu::conv2d_gemm_weight_layout(t, 4);
+        case WeightLayout::ConvGemmSpaceToDepth4:
+            return gpu::conv2d_gemm_weight_layout(gpu::space_to_depth_conv_weight(t, 4));
         case WeightLayout::DwconvTaps: return gpu::dwconv_vec4_weight_layout(t);
         case WeightLayout::AsStored: return t;
         case WeightLayout::DecoderHead: break;  // derived (decoder_head_weight_layout), never from an entry
@@ -109,7 +111,7 @@ struct GpuNetwork::Impl {
     std::set<std::string> consumed;
     std::vector<gpu::GpuTensor> activations;  // every buffer the recording uses, for accounting
     gpu::GpuTensor rgb, sn, logits_tokens;    // logits as [h4*w4, 4] tokens (classes 0, 1 + padding)
-    gpu::GpuTensor image_tokens;              // rgb or sn as [H*W, 4] tokens
+    gpu::GpuTensor image_tokens;              // rgb or sn as space-to-depth tokens (record_stage)
     gpu::GpuTensor c[4];
     std::unique_ptr<vk::CommandSequence> seq;
     uint64_t bytes = 0;
@@ -237,21 +239,28 @@ struct GpuNetwork::Impl {
         const int c = config.dims[i], sr = config.sr_ratios[i];
         const std::string pe = "patch_embed" + std::to_string(stage);
         const int k = stage == 1 ? 7 : 3, st = stage == 1 ? 4 : 2;
-        // Stage 1's input is a 3-channel CHW image: padded to 4-channel tokens first.
-        const gpu::GpuTensor* conv_in = &input;
-        if (!input_hwc) {
-            gpu::chw_to_tokens(s, input, in_c, 4, image_tokens);
-            conv_in = &image_tokens;
-            in_c = 4;
-        }
         gpu::Conv2dShape conv{in_c, in_h, in_w, c, k, k, st, st, k / 2, k / 2, 1};
         conv.input_hwc = conv.output_hwc = true;
-        // The stage-1 images enter as 4-channel tokens (a zero channel): the weight gets a zero channel too.
+        // The work of the conv as the model defines it (a 3-channel image counted as 4).
+        const double conv_flops = 2.0 * conv.out_h() * conv.out_w() * c * k * k * (input_hwc ? in_c : 4);
+        // Stage 1's input is a 3-channel CHW image: its 4x4 space-to-depth tokens (48 channels),
+        // and the 7x7 stride-4 conv becomes a 2x2 stride-1 conv over them
+        // (space_to_depth_conv_weight): 12 texels a tap instead of one.
+        const gpu::GpuTensor* conv_in = &input;
+        gpu::GpuTensor s2d;
+        if (!input_hwc) {
+            const gpu::SpaceToDepthShape sd = gpu::space_to_depth_for_conv(in_h, in_w, k, st, k / 2);
+            const int width = gpu::space_to_depth_token_width(in_c, sd.block);
+            s2d = gpu::view_as(image_tokens, {int64_t(sd.blocks_h) * sd.blocks_w, width});
+            gpu::space_to_depth(s, input, in_c, in_h, in_w, sd, s2d);
+            conv_in = &s2d;
+            conv = gpu::Conv2dShape{width, sd.blocks_h, sd.blocks_w, c, sd.taps, sd.taps, 1, 1, 0, 0, 1};
+            conv.input_hwc = conv.output_hwc = true;
+        }
         const gpu::GpuTensor& pe_w =
-            wt(pe + ".proj.weight", stage == 1 ? WeightLayout::ConvGemmPadTo4 : WeightLayout::ConvGemm);
+            wt(pe + ".proj.weight", input_hwc ? WeightLayout::ConvGemm : WeightLayout::ConvGemmSpaceToDepth4);
         gpu::conv2d_gemm(s, conv, *conv_in, pe_w, wt(pe + ".proj.bias"), b.t);
-        op_done(s, pe + ".proj", 2.0 * conv.out_h() * conv.out_w() * c * k * k * in_c,
-                {conv_in, &pe_w, &wt(pe + ".proj.bias"), &b.t});
+        op_done(s, pe + ".proj", conv_flops, {conv_in, &pe_w, &wt(pe + ".proj.bias"), &b.t});
         gpu::layernorm(s, b.t, wt(pe + ".norm.weight"), wt(pe + ".norm.bias"), kEpsPatchAndSr, b.x);
         op_done(s, pe + ".norm", 0, {&b.t, &b.x});
         // Tokens of the reduced (sr x sr strided) map: floor division, as the conv.
@@ -328,7 +337,11 @@ struct GpuNetwork::Impl {
         constexpr bool kF32 = true;
         rgb = act({1, 3, height, width}, "rgb", kF32);
         sn = act({1, 3, height, width}, "sn", kF32);
-        image_tokens = act({int64_t(height) * width, 4}, "image_tokens", kF32);
+        // Stage 1's space-to-depth tokens ((h4 + 1) x (w4 + 1) x 48), and later the streams' sum.
+        const gpu::SpaceToDepthShape sd = gpu::space_to_depth_for_conv(height, width, 7, 4, 3);
+        image_tokens = act({std::max(int64_t(height) * width * 4, int64_t(sd.blocks_h) * sd.blocks_w *
+                                                                      gpu::space_to_depth_token_width(3, sd.block))},
+                           "image_tokens", kF32);
         logits_tokens = act({int64_t(h4) * w4, 4}, "logits_tokens", kF32);
         allocate_scratch();
         StageBuffers s1 = make_stage_buffers(1, h4, w4);

@@ -61,6 +61,9 @@ Tensor attention(const Tensor& q, const Tensor& k, const Tensor& v, int heads);
 std::pair<Tensor, Tensor> split_kv(const Tensor& kv);
 // Token layout helpers: [1,C,H,W] <-> [H*W, C].
 Tensor chw_to_tokens(const Tensor& x);
+// [1, C, H, W] -> [blocks_h * blocks_w, block*block*C rounded up to 4] tokens: token (by, bx),
+// value (dy*block + dx)*C + c holds x[c, by*block - pad + dy, bx*block - pad + dx] (0 outside).
+Tensor space_to_depth(const Tensor& x, int block, int pad, int blocks_h, int blocks_w);
 // [R, C] -> [C, R]. (Device weight layouts belong to the GPU ops: host/ops/gpu_ops.hpp.)
 Tensor transpose2d(const Tensor& x);
 Tensor tokens_to_chw(const Tensor& tokens, int h, int w);
