@@ -17,7 +17,11 @@ layout(local_size_x = 64) in;
 layout(binding = 0) uniform textureBuffer In4;  // [H*W, C/4] texels
 layout(binding = 1) uniform textureBuffer W4;   // [K*K, C/4] texels
 layout(binding = 2) uniform textureBuffer Bias4;  // [C/4] texels
+#ifdef PAIR_STORE
+layout(std430, binding = 3) writeonly buffer OutBuf { OFFNET_STORED_PAIR Out_pairs[]; };  // two texels each
+#else
 layout(std430, binding = 3) writeonly buffer OutBuf { OFFNET_STORED_VEC4 Out4[]; };  // fp32 or fp16 (common.glsl)
+#endif
 layout(push_constant) uniform Push { DwConvVec4Params p; };
 
 layout(constant_id = 0) const uint KERNEL = 3;  // kernel size, fixed per pipeline so loops unroll
@@ -32,48 +36,65 @@ const uint STRIP = 4u;  // output pixels along x per invocation: they share weig
 // docs/lavapipe-performance.md; 2-row tiles were 1.1x). Padding: a clamped fetch and a select,
 // never a branch around a fetch.
 #if TILE_ROWS == 4
-#define FOR_IN_ROWS(M) M(0) M(1) M(2) M(3) M(4) M(5)
 #define FOR_OUT_ROWS(M, A) M(0, A) M(1, A) M(2, A) M(3, A)
-#define FOR_OUT_ROWS2(M, A, B) M(0, A, B) M(1, A, B) M(2, A, B) M(3, A, B)
 #else
 #error "TILE_ROWS must be 4"
 #endif
 #define FOR_X(M, A) M(0, A) M(1, A) M(2, A) M(3, A)
-#define FOR_IN_COLS(M, A) M(0, A) M(1, A) M(2, A) M(3, A) M(4, A) M(5, A)
-#define FOR_TAPS(M) M(0, 0) M(0, 1) M(0, 2) M(1, 0) M(1, 1) M(1, 2) M(2, 0) M(2, 1) M(2, 2)
-#define DECLARE_TAP(KY, KX) const vec4 w_##KY##_##KX = texelFetch(W4, int((KY * 3 + KX) * c4_count + c4));
-#define DECLARE_ACC(X, R) vec4 acc_##R##_##X = bias;
-#define DECLARE_ACC_ROW(R, _) FOR_X(DECLARE_ACC, R)
+#define FOR_IN_COLS(M, A, S) M(0, A, S) M(1, A, S) M(2, A, S) M(3, A, S) M(4, A, S) M(5, A, S)
+// Every name carries the channel group's suffix S: -DPAIR_STORE (dwconv_vec4_t4_pair) computes the
+// tile for two adjacent channel groups (S = 0, 1) and stores each pixel's two texels as one pair
+// (common.glsl's OFFNET_STORE_PAIR): the same 2.8 fetches a pixel, half the stores.
+#define FOR_TAPS(M, S) M(0, 0, S) M(0, 1, S) M(0, 2, S) M(1, 0, S) M(1, 1, S) M(1, 2, S) M(2, 0, S) M(2, 1, S) M(2, 2, S)
+#define DECLARE_TAP(KY, KX, S) const vec4 w_##KY##_##KX##_##S = texelFetch(W4, int((KY * 3 + KX) * c4_count + c4_##S));
+#define DECLARE_ACC(X, R, S) vec4 acc_##R##_##X##_##S = bias_##S;
 // Input column IC (x0 - 1 + IC) of input row IR (y0 - 1 + IR); zero outside the image.
-#define FETCH_IN(IC, IR)                                                                         \
-    const int ix_##IR##_##IC = x0 - 1 + IC;                                                      \
-    const bool ok_##IR##_##IC = row_ok_##IR && ix_##IR##_##IC >= 0 && ix_##IR##_##IC < int(p.width); \
-    const vec4 raw_##IR##_##IC = texelFetch(In4, (iy_c_##IR * int(p.width) + clamp(ix_##IR##_##IC, 0, int(p.width) - 1)) * int(c4_count) + int(c4)); \
-    const vec4 v_##IR##_##IC = ok_##IR##_##IC ? raw_##IR##_##IC : vec4(0.0);
+#define FETCH_IN(IC, IR, S)                                                                      \
+    const int ix_##IR##_##IC##_##S = x0 - 1 + IC;                                                \
+    const bool ok_##IR##_##IC##_##S = row_ok_##IR##_##S && ix_##IR##_##IC##_##S >= 0 && ix_##IR##_##IC##_##S < int(p.width); \
+    const vec4 raw_##IR##_##IC##_##S = texelFetch(In4, (iy_c_##IR##_##S * int(p.width) + clamp(ix_##IR##_##IC##_##S, 0, int(p.width) - 1)) * int(c4_count) + int(c4_##S)); \
+    const vec4 v_##IR##_##IC##_##S = ok_##IR##_##IC##_##S ? raw_##IR##_##IC##_##S : vec4(0.0);
 // Tap (KY, KX) by constant indices (the nested selects fold away).
-#define TAP(KY, KX) ((KY) == 0 ? ((KX) == 0 ? w_0_0 : (KX) == 1 ? w_0_1 : w_0_2) :           \
-                     (KY) == 1 ? ((KX) == 0 ? w_1_0 : (KX) == 1 ? w_1_1 : w_1_2) :           \
-                                 ((KX) == 0 ? w_2_0 : (KX) == 1 ? w_2_1 : w_2_2))
+#define TAP(KY, KX, S) ((KY) == 0 ? ((KX) == 0 ? w_0_0_##S : (KX) == 1 ? w_0_1_##S : w_0_2_##S) :    \
+                        (KY) == 1 ? ((KX) == 0 ? w_1_0_##S : (KX) == 1 ? w_1_1_##S : w_1_2_##S) :    \
+                                    ((KX) == 0 ? w_2_0_##S : (KX) == 1 ? w_2_1_##S : w_2_2_##S))
 // Output pixel (R, X) takes input (IR, IC) with tap (IR - R, IC - X) where that is a tap; the
 // conditions are constants, folded by the compiler.
-#define MAC_X(X, R, IR, IC)                                                                      \
+#define MAC_X(X, R, IR, IC, S)                                                                   \
     if (IR - R >= 0 && IR - R <= 2 && IC - X >= 0 && IC - X <= 2)                                \
-        acc_##R##_##X = fma(v_##IR##_##IC, TAP(IR - R, IC - X), acc_##R##_##X);
-#define MAC_ROW2(R, IR, IC) FOR_X4(MAC_X, R, IR, IC)
-#define FOR_X4(M, R, IR, IC) M(0, R, IR, IC) M(1, R, IR, IC) M(2, R, IR, IC) M(3, R, IR, IC)
-#define USE_IN(IC, IR) FOR_OUT_ROWS2(MAC_ROW2, IR, IC)
-#define IN_ROW(IR)                                                                               \
-    const int iy_##IR = y0 - 1 + IR;                                                             \
-    const bool row_ok_##IR = iy_##IR >= 0 && iy_##IR < int(p.height);                            \
-    const int iy_c_##IR = clamp(iy_##IR, 0, int(p.height) - 1);                                  \
-    FOR_IN_COLS(FETCH_IN, IR)                                                                    \
-    FOR_IN_COLS(USE_IN, IR)
+        acc_##R##_##X##_##S = fma(v_##IR##_##IC##_##S, TAP(IR - R, IC - X, S), acc_##R##_##X##_##S);
+#define MAC_ROW2(R, IR, IC, S) MAC_X(0, R, IR, IC, S) MAC_X(1, R, IR, IC, S) MAC_X(2, R, IR, IC, S) MAC_X(3, R, IR, IC, S)
+#define USE_IN(IC, IR, S) MAC_ROW2(0, IR, IC, S) MAC_ROW2(1, IR, IC, S) MAC_ROW2(2, IR, IC, S) MAC_ROW2(3, IR, IC, S)
+#define IN_ROW(IR, S)                                                                            \
+    const int iy_##IR##_##S = y0 - 1 + IR;                                                       \
+    const bool row_ok_##IR##_##S = iy_##IR##_##S >= 0 && iy_##IR##_##S < int(p.height);          \
+    const int iy_c_##IR##_##S = clamp(iy_##IR##_##S, 0, int(p.height) - 1);                      \
+    FOR_IN_COLS(FETCH_IN, IR, S)                                                                 \
+    FOR_IN_COLS(USE_IN, IR, S)
+#define TILE(S)                                                                                  \
+    const vec4 bias_##S = texelFetch(Bias4, int(c4_##S));                                        \
+    FOR_TAPS(DECLARE_TAP, S)                                                                     \
+    DECLARE_ACC(0, 0, S) DECLARE_ACC(1, 0, S) DECLARE_ACC(2, 0, S) DECLARE_ACC(3, 0, S)          \
+    DECLARE_ACC(0, 1, S) DECLARE_ACC(1, 1, S) DECLARE_ACC(2, 1, S) DECLARE_ACC(3, 1, S)          \
+    DECLARE_ACC(0, 2, S) DECLARE_ACC(1, 2, S) DECLARE_ACC(2, 2, S) DECLARE_ACC(3, 2, S)          \
+    DECLARE_ACC(0, 3, S) DECLARE_ACC(1, 3, S) DECLARE_ACC(2, 3, S) DECLARE_ACC(3, 3, S)          \
+    IN_ROW(0, S) IN_ROW(1, S) IN_ROW(2, S) IN_ROW(3, S) IN_ROW(4, S) IN_ROW(5, S)
+#define ACTIVATE(A) if ((p.flags & DWCONV_GELU) != 0u) A = vec4(gelu(A.x), gelu(A.y), gelu(A.z), gelu(A.w));
+#ifdef PAIR_STORE
 #define STORE_X(X, R)                                                                            \
     if (y0 + R < int(p.height) && x0 + X < int(p.width)) {                                       \
-        vec4 a = acc_##R##_##X;                                                                  \
-        if ((p.flags & DWCONV_GELU) != 0u) a = vec4(gelu(a.x), gelu(a.y), gelu(a.z), gelu(a.w)); \
-        Out4[(uint(y0 + R) * p.width + uint(x0 + X)) * c4_count + c4] = OFFNET_STORE_VEC4(a);    \
+        vec4 a0 = acc_##R##_##X##_0, a1 = acc_##R##_##X##_1;                                     \
+        ACTIVATE(a0) ACTIVATE(a1)                                                                \
+        Out_pairs[((uint(y0 + R) * p.width + uint(x0 + X)) * c4_count + c4_0) / 2u] = OFFNET_STORE_PAIR(a0, a1); \
     }
+#else
+#define STORE_X(X, R)                                                                            \
+    if (y0 + R < int(p.height) && x0 + X < int(p.width)) {                                       \
+        vec4 a = acc_##R##_##X##_0;                                                              \
+        ACTIVATE(a)                                                                              \
+        Out4[(uint(y0 + R) * p.width + uint(x0 + X)) * c4_count + c4_0] = OFFNET_STORE_VEC4(a);  \
+    }
+#endif
 #define STORE_ROW(R, _) FOR_X(STORE_X, R)
 #endif
 
@@ -82,15 +103,23 @@ void main() {
     const uint c4_count = p.channels / 4u;
     const uint tiles_per_row = (p.width + 3u) / 4u;
     const uint tile_rows = (p.height + TILE_ROWS - 1u) / TILE_ROWS;
-    OFFNET_FOR_EACH_INDEX(idx, tile_rows * tiles_per_row * c4_count) {
-        const uint c4 = idx % c4_count;
-        const uint tile = idx / c4_count;
+#ifdef PAIR_STORE
+    const uint groups = c4_count / 2u;  // pairs of channel groups (the host checks C % 8 == 0)
+#else
+    const uint groups = c4_count;
+#endif
+    OFFNET_FOR_EACH_INDEX(idx, tile_rows * tiles_per_row * groups) {
+        const uint tile = idx / groups;
         const int y0 = int(tile / tiles_per_row) * TILE_ROWS;
         const int x0 = int((tile % tiles_per_row) * 4u);
-        const vec4 bias = texelFetch(Bias4, int(c4));
-        FOR_TAPS(DECLARE_TAP)
-        FOR_OUT_ROWS(DECLARE_ACC_ROW, _)
-        FOR_IN_ROWS(IN_ROW)
+#ifdef PAIR_STORE
+        const uint c4_0 = (idx % groups) * 2u, c4_1 = c4_0 + 1u;
+        TILE(0)
+        TILE(1)
+#else
+        const uint c4_0 = idx % groups;
+        TILE(0)
+#endif
         FOR_OUT_ROWS(STORE_ROW, _)
     }
 }

@@ -54,7 +54,14 @@ layout(binding = 0) uniform textureBuffer A4;    // X [M, K/4] or In [H*W, Cin/4
 layout(binding = 1) uniform textureBuffer WT4;   // [K, N/4] texels
 layout(binding = 2) uniform textureBuffer Bias4;  // [N/4] texels
 layout(binding = 3) uniform textureBuffer Res4;   // residual [M, N/4] texels
+#ifdef PAIR_STORE
+// -DPAIR_STORE (the _pair variants; 16 x 4 blocks, chosen by the dispatcher where the device has
+// shaderInt64 and the output's texel columns, offset and row stride are even): each pair of
+// adjacent output texels is one store (common.glsl's OFFNET_STORE_PAIR).
+layout(std430, binding = 4) writeonly buffer YBuf { OFFNET_STORED_PAIR Y_pairs[]; };  // two output texels each
+#else
 layout(std430, binding = 4) writeonly buffer YBuf { OFFNET_STORED_VEC4 Y4[]; };  // fp32 or fp16 (common.glsl)
+#endif
 layout(binding = 5) uniform textureBuffer Post4;  // post_add [M_total, N/4] texels
 #ifdef UNPOOL2
 layout(binding = 6) uniform utextureBuffer Idx;   // [src_h*src_w, Cin/4] packed window offsets (R32UI)
@@ -115,19 +122,35 @@ layout(constant_id = 0) const uint FLAGS = 0u;
 #endif
 #define FMA_ROW(R, _) FOR_COLS(FMA_ONE, R, _)
 #define K_STEP4 { FOR_COLS(FETCH_B, 0, _) FOR_ROWS(FMA_ROW, _) }
+// The epilogue of output texel (row m of the whole output, texel column n4).
+#define EPILOGUE(V, M, N4)                                                                     \
+    if ((FLAGS & LINEAR_HAS_BIAS) != 0u) V += texelFetch(Bias4, int(N4));                    \
+    if ((FLAGS & LINEAR_HAS_RESIDUAL) != 0u) V += texelFetch(Res4, int((M) * n4_count + (N4))); \
+    if ((FLAGS & LINEAR_RELU) != 0u) V = max(V, vec4(0.0));                                  \
+    if ((FLAGS & LINEAR_POST_ADD) != 0u) V += texelFetch(Post4, int((M) * n4_count + (N4)));   \
+    if ((FLAGS & LINEAR_POST_HALF) != 0u) V *= 0.5;
+#ifdef PAIR_STORE
+#if BLOCK_COL4 != 4
+#error "PAIR_STORE needs 4-texel column blocks"
+#endif
+// n4_count is even and n4_0 a multiple of 4, so texel C0 + 1 = C1 exists wherever C0 does.
+#define STORE_ROW(R, _) STORE_PAIR_R(R, 0, 1) STORE_PAIR_R(R, 2, 3)
+#define STORE_PAIR_R(R, C0, C1)                                                                \
+    if (m0 + R < p.M && n4_0 + C0 < n4_count) {                                                \
+        vec4 v0 = acc_##R##_##C0, v1 = acc_##R##_##C1;                                         \
+        EPILOGUE(v0, p.m_begin + m0 + R, n4_0 + C0)                                            \
+        EPILOGUE(v1, p.m_begin + m0 + R, n4_0 + C1)                                            \
+        Y_pairs[((m0 + R) * p.y_stride4 + p.y_offset4 + n4_0 + C0) / 2u] = OFFNET_STORE_PAIR(v0, v1);  \
+    }
+#else
 #define STORE_ONE(R, C, _)                                                                     \
     if (m0 + R < p.M && n4_0 + C < n4_count) {                                                 \
         vec4 v = acc_##R##_##C;                                                                \
-        if ((FLAGS & LINEAR_HAS_BIAS) != 0u) v += texelFetch(Bias4, int(n4_0 + C));          \
-        if ((FLAGS & LINEAR_HAS_RESIDUAL) != 0u)                                             \
-            v += texelFetch(Res4, int((p.m_begin + m0 + R) * n4_count + n4_0 + C));            \
-        if ((FLAGS & LINEAR_RELU) != 0u) v = max(v, vec4(0.0));                              \
-        if ((FLAGS & LINEAR_POST_ADD) != 0u)                                                 \
-            v += texelFetch(Post4, int((p.m_begin + m0 + R) * n4_count + n4_0 + C));           \
-        if ((FLAGS & LINEAR_POST_HALF) != 0u) v *= 0.5;                                      \
+        EPILOGUE(v, p.m_begin + m0 + R, n4_0 + C)                                              \
         Y4[(m0 + R) * p.y_stride4 + p.y_offset4 + n4_0 + C] = OFFNET_STORE_VEC4(v PERTURBATION); \
     }
 #define STORE_ROW(R, _) FOR_COLS(STORE_ONE, R, _)
+#endif
 #ifdef OFFNET_PERTURB
 #define PERTURBATION + vec4(1e-2)  // test-only variant: must be caught by offnet validate
 #else

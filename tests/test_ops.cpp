@@ -202,15 +202,20 @@ TEST(Ops, GemmEveryRegisterBlock) {
         const std::string suffix = std::string(block) == "8x2" ? ""
                                                                : "_r" + std::to_string(tuning.gemm_block_rows) + "c" +
                                                                      std::to_string(tuning.gemm_block_col4);
-        // Records the op with the block forced and checks that exactly that variant ran.
-        auto forced = [&](vk::CommandSequence& q, const std::string& variant, const std::function<void()>& op) {
+        // Records the op with the block forced and checks that exactly that variant ran: at 16 x 4
+        // the paired-store form (gemm_vec4.comp, PAIR_STORE) where the device has shaderInt64 and
+        // the output has an even number of texel columns (the shapes below have both kinds).
+        auto forced = [&](vk::CommandSequence& q, const std::string& variant, int64_t n,
+                          const std::function<void()>& op) {
             q.set_tuning(tuning);
             op();
-            EXPECT_TRUE(q.dispatched_variant(variant + suffix))
-                << "forced " << variant + suffix << ", dispatched: " << q.dispatched_variants_str();
+            const bool pair = std::string(block) == "16x4" && q.context().info().int64 && (n / 4) % 2 == 0;
+            const std::string expected = variant + suffix + (pair ? "_pair" : "");
+            EXPECT_TRUE(q.dispatched_variant(expected))
+                << "forced " << expected << ", dispatched: " << q.dispatched_variants_str();
         };
         for (auto [m, k, n] :
-             std::vector<std::array<int64_t, 3>>{{1, 4, 4}, {37, 64, 36}, {131, 1024, 20}, {19, 12, 68}}) {
+             std::vector<std::array<int64_t, 3>>{{1, 4, 4}, {37, 64, 36}, {131, 1024, 20}, {19, 12, 68}, {21, 8, 40}}) {
             uint32_t s = seed_of({m, k, n});
             Inputs in{random_tensor({m, k}, s), random_tensor({n, k}, s + 1), random_tensor({n}, s + 2),
                       random_tensor({m, n}, s + 3)};
@@ -221,7 +226,7 @@ TEST(Ops, GemmEveryRegisterBlock) {
                     auto y = gpu::empty(g, {m, n}, "y");
                     auto wt = gpu::upload(g, gpu::linear_weight_layout(in[1]), "wt");
                     return run_gpu(g, y, [&](vk::CommandSequence& q) {
-                        forced(q, "gemm_vec4", [&] { gpu::linear(q, x[0], wt, &x[2], &x[3], y, true); });
+                        forced(q, "gemm_vec4", n, [&] { gpu::linear(q, x[0], wt, &x[2], &x[3], y, true); });
                     });
                 },
                 tol);
@@ -244,7 +249,7 @@ TEST(Ops, GemmEveryRegisterBlock) {
                     auto tokens = gpu::upload(g, ref::chw_to_tokens(in[0]), "tokens");
                     auto wg = gpu::upload(g, gpu::conv2d_gemm_weight_layout(in[1]), "w_gemm");
                     return run_gpu(g, y, [&](vk::CommandSequence& q) {
-                        forced(q, "conv2d_vec4", [&] { gpu::conv2d_gemm(q, shape, tokens, wg, x[2], y); });
+                        forced(q, "conv2d_vec4", cout, [&] { gpu::conv2d_gemm(q, shape, tokens, wg, x[2], y); });
                     });
                 },
                 tol);
@@ -336,8 +341,13 @@ TEST(Ops, DwConvVec4) {
                     auto taps = gpu::upload(g, gpu::dwconv_vec4_weight_layout(in[1]), "taps");
                     return run_gpu(g, y, [&](vk::CommandSequence& q) {
                         gpu::dwconv_vec4(q, {c, h, w, k, gelu}, tokens, taps, x[2], y);
-                        // 3x3 takes the 4x4-pixel tiles, other sizes the strips.
-                        const std::string want = k == 3 ? "dwconv_vec4_t4" : "dwconv_vec4";
+                        // 3x3 takes the 4x4-pixel tiles (two channel groups each, paired
+                        // stores, where C % 8 == 0 and the device has shaderInt64), other
+                        // sizes the strips.
+                        const bool pair = c % 8 == 0 && q.context().info().int64;
+                        const std::string want = k != 3 ? "dwconv_vec4"
+                                                 : pair ? "dwconv_vec4_t4_pair"
+                                                        : "dwconv_vec4_t4";
                         EXPECT_TRUE(q.dispatched_variant(want)) << "dispatched: " << q.dispatched_variants_str();
                     });
                 },

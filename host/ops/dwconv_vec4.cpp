@@ -35,14 +35,20 @@ void dwconv_vec4(vk::CommandSequence& seq, const DwconvShape& shape, const GpuTe
     // 3x3 (every MiT Mix-FFN): tiles of 4 x 4 pixels, 2.8 texel fetches a pixel instead of the
     // strips' 6.75 (1.2x on lavapipe, shaders/dwconv_vec4.comp); other sizes take the strips.
     const bool tiled = kernel == 3;
-    vk::PipelineDesc desc{variant_for_output(tiled ? "dwconv_vec4_t4" : "dwconv_vec4", y),
+    // Two channel groups an invocation, each pixel's two texels one store, where the device has
+    // shaderInt64 and C % 8 == 0 (every Mix-FFN): stores were 37% of the tiled kernel's time.
+    const bool pair = tiled && channels % 8 == 0 && seq.context().info().int64;
+    vk::PipelineDesc desc{variant_for_output(pair    ? "dwconv_vec4_t4_pair"
+                                             : tiled ? "dwconv_vec4_t4"
+                                                     : "dwconv_vec4",
+                                             y),
                           {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
                            VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
                           sizeof(p),
                           {static_cast<uint32_t>(kernel)}};
     // Work items: strips of 4 pixels, or tiles of 4 rows of such strips (STRIP, TILE_ROWS = 4).
     const uint64_t rows = tiled ? (height + 3) / 4 : height;
-    const uint64_t items = rows * ((width + 3) / 4) * (channels / 4);
+    const uint64_t items = rows * ((width + 3) / 4) * (channels / (pair ? 8 : 4));
     Grid g = grid_for(items, 64);
     seq.dispatch(desc, {x.read(), w_taps.read(), bias.read(), y.write()}, &p, g.x, g.y);
 }

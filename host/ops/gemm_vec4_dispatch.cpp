@@ -82,8 +82,14 @@ void dispatch_gemm_vec4(vk::CommandSequence& seq, const std::string& variant, pa
     const uint32_t fixed_subgroup = gemm_probe_subgroup_size(seq.context().info());
     const bool probe = !seq.tuning().gemm_formulation.empty();
     require(!probe || ops.y.element_bytes() == 4, variant + ": the formulation probes write fp32 only");
-    const std::string shader =
-        variant_for_output(gemm_variant_name(variant, block, seq.tuning(), fixed_subgroup), ops.y);
+    std::string name = gemm_variant_name(variant, block, seq.tuning(), fixed_subgroup);
+    // Paired 32-byte stores (gemm_vec4.comp, PAIR_STORE) for the 16 x 4 block where the device
+    // has shaderInt64 and every pair of output texels starts at an even texel.
+    const bool pair = block.rows == 16 && block.col4 == 4 && name.size() > 6 &&
+                      name.compare(name.size() - 6, 6, "_r16c4") == 0 && seq.context().info().int64 &&
+                      (p.N / 4) % 2 == 0 && p.y_stride4 % 2 == 0 && p.y_offset4 % 2 == 0;
+    if (pair) name += "_pair";
+    const std::string shader = variant_for_output(name, ops.y);
     const uint32_t subgroup_a = probe && seq.tuning().gemm_formulation == "subgroup-a" ? fixed_subgroup : 0;
     const bool unpool = variant.rfind("conv2d_vec4_unpool2", 0) == 0;
     require(unpool == (ops.unpool_offsets != nullptr), variant + ": unpool offsets go with the unpool variant only");

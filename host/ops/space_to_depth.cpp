@@ -24,12 +24,14 @@ void space_to_depth(vk::CommandSequence& seq, const GpuTensor& x, int channels, 
     require(y.numel() == texels * 4 && !y.half(),
             "space_to_depth: output must be float32 [" + std::to_string(int64_t(s.blocks_h) * s.blocks_w) + ", " +
                 std::to_string(token_width) + "], got " + shape_to_string(y.shape));
-    params::SpaceToDepthParams p{static_cast<uint32_t>(channels), static_cast<uint32_t>(height),
-                                 static_cast<uint32_t>(width),    static_cast<uint32_t>(s.block),
-                                 static_cast<uint32_t>(s.pad),    static_cast<uint32_t>(s.blocks_h),
+    params::SpaceToDepthParams p{static_cast<uint32_t>(channels),   static_cast<uint32_t>(height),
+                                 static_cast<uint32_t>(width),      static_cast<uint32_t>(s.block),
+                                 static_cast<uint32_t>(s.pad),      static_cast<uint32_t>(s.blocks_h),
                                  static_cast<uint32_t>(s.blocks_w), static_cast<uint32_t>(token_width)};
-    vk::PipelineDesc desc{"space_to_depth", std::vector<VkDescriptorType>(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER),
-                          sizeof(p), {}};
+    vk::PipelineDesc desc{"space_to_depth",
+                          std::vector<VkDescriptorType>(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER),
+                          sizeof(p),
+                          {}};
     const Grid g = grid_for(static_cast<uint64_t>(texels), 64);
     seq.dispatch(desc, {x.read(), y.write()}, &p, g.x, g.y);
 }

@@ -94,6 +94,7 @@ DeviceInfo describe(VkPhysicalDevice pd, int index) {
     info.timestamps = p.limits.timestampComputeAndGraphics == VK_TRUE;
     info.fp16_arithmetic = f16.shaderFloat16;
     info.fp16_storage = s16.storageBuffer16BitAccess;
+    info.int64 = feats2.features.shaderInt64;
     return info;
 }
 
@@ -232,6 +233,11 @@ VulkanContext::VulkanContext(const DeviceOptions& options) : tuning_(options.tun
         VkDeviceCreateInfo dci{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
         dci.queueCreateInfoCount = 1;
         dci.pQueueCreateInfos = &qci;
+        // shaderInt64 where the device has it: the GEMM stores two output texels as one 32-byte
+        // u64vec4 (gemm_vec4.comp, PAIR_STORE); without it the dispatcher stores them one by one.
+        VkPhysicalDeviceFeatures enabled{};
+        enabled.shaderInt64 = info_.int64 ? VK_TRUE : VK_FALSE;
+        dci.pEnabledFeatures = &enabled;
         OFFNET_VK(vkCreateDevice(physical_, &dci, nullptr, &device_));
         vkGetDeviceQueue(device_, queue_family_, 0, &queue_);
     } catch (...) {

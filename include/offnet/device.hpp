@@ -27,6 +27,7 @@ struct DeviceInfo {
     bool timestamps = false;                 // timestampComputeAndGraphics (per-op device times)
     bool fp16_arithmetic = false;            // shaderFloat16
     bool fp16_storage = false;               // storageBuffer16BitAccess
+    bool int64 = false;                      // shaderInt64 (enabled when present: the GEMM's paired stores)
 };
 
 std::vector<DeviceInfo> list_devices();

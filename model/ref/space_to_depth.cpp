@@ -16,7 +16,8 @@ Tensor space_to_depth(const Tensor& x, int block, int pad, int blocks_h, int blo
                     const int64_t iy = by * block - pad + dy, ix = bx * block - pad + dx;
                     if (iy < 0 || iy >= h || ix < 0 || ix >= w) continue;
                     for (int64_t ch = 0; ch < c; ++ch)
-                        t.data[(by * blocks_w + bx) * width + (dy * block + dx) * c + ch] = x.data[(ch * h + iy) * w + ix];
+                        t.data[(by * blocks_w + bx) * width + (dy * block + dx) * c + ch] =
+                            x.data[(ch * h + iy) * w + ix];
                 }
     return t;
 }

@@ -21,4 +21,22 @@
 #define OFFNET_STORE_VEC4(v) (v)
 #endif
 
+
+// Two adjacent output texels in one store (-DPAIR_STORE variants, which need shaderInt64): a
+// u64vec4 of 32 bytes (fp32), or a u64vec2 of 16 (fp16 storage). On lavapipe every store with a
+// varying address is a loop over the lanes (37% of the depthwise conv's time went to its stores,
+// measured by skipping them), and one such store of two texels costs about what a store of one
+// does (docs/lavapipe-performance.md, "Stores"). Index: the first texel's index / 2 (even).
+#ifdef PAIR_STORE
+#extension GL_ARB_gpu_shader_int64 : require
+#ifdef STORE_F16
+#define OFFNET_STORED_PAIR u64vec2
+#define OFFNET_STORE_PAIR(a, b) u64vec2(packUint2x32(OFFNET_STORE_VEC4(a)), packUint2x32(OFFNET_STORE_VEC4(b)))
+#else
+#define OFFNET_STORED_PAIR u64vec4
+#define OFFNET_STORE_PAIR(a, b)                                                                    \
+    u64vec4(packUint2x32(floatBitsToUint((a).xy)), packUint2x32(floatBitsToUint((a).zw)),      \
+            packUint2x32(floatBitsToUint((b).xy)), packUint2x32(floatBitsToUint((b).zw)))
+#endif
+#endif
 #endif
