@@ -74,12 +74,12 @@ const uint KEY_TILE = 8u;
     }                                                                                \
     FOR_Q(SCORE, T)
 #define DECLARE_TILE_MAX(Q, _) float tile_max_##Q = -3.0e38;
-#define RESCALE_J(Q, J, _) o_##Q##_##J *= correction_##Q;
+// The accumulators' rescale by the correction happens in P V (PV_TEXEL), where each o_Q_J is in
+// a register anyway: a separate pass took one more load and store of every accumulator a tile.
 #define RESCALE(Q, _)                                                                \
     const float new_max_##Q = max(running_max_##Q, tile_max_##Q);                    \
     const float correction_##Q = exp(running_max_##Q - new_max_##Q);                 \
     running_sum_##Q *= correction_##Q;                                               \
-    FOR_D(RESCALE_J, Q, _)                                                           \
     running_max_##Q = new_max_##Q;
 #define WEIGHT(Q, T)                                                                 \
     const float w_##Q##_##T = exp(s_##Q##_##T - running_max_##Q);                    \
@@ -92,7 +92,8 @@ const uint KEY_TILE = 8u;
 #define FETCH_V(T, J) const vec4 v_##T##_##J = texelFetch(KV4, int(krow_##T + c4 + J));
 #define PV_STEP(Q, T, J) o_##Q##_##J = fma(vec4(w_##Q##_##T), v_##T##_##J, o_##Q##_##J);
 #define PV_KEY(T, J) FOR_Q2(PV_STEP, T, J)
-#define PV_TEXEL(_, J, __) { FOR_T2(FETCH_V, J) FOR_T2(PV_KEY, J) }
+#define PV_RESCALE(Q, J) o_##Q##_##J *= correction_##Q;
+#define PV_TEXEL(_, J, __) { FOR_T2(FETCH_V, J) FOR_Q(PV_RESCALE, J) FOR_T2(PV_KEY, J) }
 #define KEY_WEIGHTS(T) FOR_Q(WEIGHT, T)
 #define STORE_J(Q, J, _)                                                             \
     O4[n0_##Q * c4 + h4 + J] = OFFNET_STORE_VEC4(o_##Q##_##J * inv_##Q +             \
