@@ -54,26 +54,32 @@ const uint KEY_TILE = 8u;
     FOR_D(DECLARE_QJ, Q, _)                                                            \
     float running_max_##Q = -3.0e38; /* finite: no inf arithmetic in the driver */     \
     float running_sum_##Q = 0.0;
-// Scores of key T of the tile: dot products of 16 texels, one K fetch per texel for all queries.
-#define DECLARE_DOT(Q, T) vec4 d_##Q##_##T = vec4(0.0);
-#define DOT_STEP(Q, J, T) d_##Q##_##T = fma(q_##Q##_##J, k_##J, d_##Q##_##T);
-#define DOT_QUERY(Q, T) FOR_D(DOT_STEP, Q, T)
-#define FETCH_K(Q, J, T) const vec4 k_##J = texelFetch(KV4, int(krow_##T + J));
-#define SCORE(Q, T)                                                                  \
-    const float s_##Q##_##T = valid_##T ? d_##Q##_##T.x + d_##Q##_##T.y + d_##Q##_##T.z + d_##Q##_##T.w + kb_##T : -3.0e38; \
-    tile_max_##Q = max(tile_max_##Q, s_##Q##_##T);
-#define KEY_SCORES(T)                                                                \
+#define DECLARE_TILE_MAX(Q, _) float tile_max_##Q = -3.0e38;
+// Scores of the tile's 8 keys, texel by texel of the head: for texel J, the 8 keys' K texels,
+// then every query's 8 scalar dot products take their four products in a row (scalar
+// accumulators: 8 x 8 floats a lane, where vec4 partial sums were 8 x 8 vec4s on the stack).
+// 1.05-1.09x against key by key with vec4 partial sums (the order session 9 kept; the same
+// texel order with vec4 sums had been slower).
+#define FOR_T3(M, A, B) M(0, A, B) M(1, A, B) M(2, A, B) M(3, A, B) M(4, A, B) M(5, A, B) M(6, A, B) M(7, A, B)
+#define KEY_ROW(T)                                                                   \
     const uint key_##T = m0 + T;                                                     \
     const bool valid_##T = key_##T < p.num_keys;                                     \
     const uint krow_##T = min(key_##T, p.num_keys - 1u) * kv_stride + h4;            \
-    const float kb_##T = key_bias ? texelFetch(KV4, int(krow_##T - h4 + 2u * c4)).x : 0.0; \
-    FOR_Q(DECLARE_DOT, T)                                                            \
-    {                                                                                \
-        FOR_D(FETCH_K, 0, T)                                                         \
-        FOR_Q(DOT_QUERY, T)                                                          \
-    }                                                                                \
-    FOR_Q(SCORE, T)
-#define DECLARE_TILE_MAX(Q, _) float tile_max_##Q = -3.0e38;
+    const float kb_##T = key_bias ? texelFetch(KV4, int(krow_##T - h4 + 2u * c4)).x : 0.0;
+#define DECLARE_SACC(T, Q) float sacc_##Q##_##T = 0.0;
+#define DECLARE_SACC_Q(Q, _) FOR_T2(DECLARE_SACC, Q)
+#define FETCH_KT(T, J) const vec4 k_##T##_##J = texelFetch(KV4, int(krow_##T + J));
+#define QK_STEP(T, Q, J)                                                             \
+    sacc_##Q##_##T = fma(q_##Q##_##J.x, k_##T##_##J.x, sacc_##Q##_##T);              \
+    sacc_##Q##_##T = fma(q_##Q##_##J.y, k_##T##_##J.y, sacc_##Q##_##T);              \
+    sacc_##Q##_##T = fma(q_##Q##_##J.z, k_##T##_##J.z, sacc_##Q##_##T);              \
+    sacc_##Q##_##T = fma(q_##Q##_##J.w, k_##T##_##J.w, sacc_##Q##_##T);
+#define QK_QUERY(Q, J, _) FOR_T3(QK_STEP, Q, J)
+#define QK_TEXEL(_, J, __) { FOR_T2(FETCH_KT, J) FOR_Q2(QK_QUERY, J, _) }
+#define SCORE2(Q, T)                                                                 \
+    const float s_##Q##_##T = valid_##T ? sacc_##Q##_##T + kb_##T : -3.0e38;         \
+    tile_max_##Q = max(tile_max_##Q, s_##Q##_##T);
+#define SCORES_T(T) FOR_Q(SCORE2, T)
 // The accumulators' rescale by the correction happens in P V (PV_TEXEL), where each o_Q_J is in
 // a register anyway: a separate pass took one more load and store of every accumulator a tile.
 #define RESCALE(Q, _)                                                                \
@@ -118,7 +124,10 @@ void main() {
         FOR_Q(DECLARE_QUERY, _)
         for (uint m0 = 0u; m0 < p.num_keys; m0 += KEY_TILE) {
             FOR_Q(DECLARE_TILE_MAX, _)
-            FOR_T(KEY_SCORES)
+            FOR_T(KEY_ROW)
+            FOR_Q(DECLARE_SACC_Q, _)
+            FOR_D(QK_TEXEL, _, _)
+            FOR_T(SCORES_T)
             FOR_Q(RESCALE, _)
             FOR_T(KEY_WEIGHTS)
             FOR_D(PV_TEXEL, _, _)
