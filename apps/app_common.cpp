@@ -49,8 +49,8 @@ KernelTuning kernel_tuning_from_environment() {
     if (const char* v = std::getenv("OFFNET_ATTENTION_QUERIES"); v && *v) {
         char* end = nullptr;
         const long q = std::strtol(v, &end, 10);
-        if (*end != 0 || q < 1 || q > 8)
-            throw UsageError(std::string("OFFNET_ATTENTION_QUERIES='") + v + "': expected 1..8");
+        if (*end != 0 || q < 1 || q > 16)
+            throw UsageError(std::string("OFFNET_ATTENTION_QUERIES='") + v + "': expected 1..16");
         t.attention_queries = static_cast<uint32_t>(q);
     }
     if (const char* v = std::getenv("OFFNET_GEMM_FORMULATION"); v && *v) {

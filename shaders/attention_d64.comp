@@ -37,8 +37,11 @@ layout(constant_id = 0) const uint FLAGS = 0u;
 #elif QUERIES == 8
 #define FOR_Q(M, A) M(0, A) M(1, A) M(2, A) M(3, A) M(4, A) M(5, A) M(6, A) M(7, A)
 #define FOR_Q2(M, A, B) M(0, A, B) M(1, A, B) M(2, A, B) M(3, A, B) M(4, A, B) M(5, A, B) M(6, A, B) M(7, A, B)
+#elif QUERIES == 16
+#define FOR_Q(M, A) M(0, A) M(1, A) M(2, A) M(3, A) M(4, A) M(5, A) M(6, A) M(7, A) M(8, A) M(9, A) M(10, A) M(11, A) M(12, A) M(13, A) M(14, A) M(15, A)
+#define FOR_Q2(M, A, B) M(0, A, B) M(1, A, B) M(2, A, B) M(3, A, B) M(4, A, B) M(5, A, B) M(6, A, B) M(7, A, B) M(8, A, B) M(9, A, B) M(10, A, B) M(11, A, B) M(12, A, B) M(13, A, B) M(14, A, B) M(15, A, B)
 #else
-#error "QUERIES must be 4 or 8"
+#error "QUERIES must be 4, 8 or 16"
 #endif
 // The 16 texels of a 64-wide head, and the 8 keys of a tile.
 #define FOR_D(M, Q, A) M(Q, 0, A) M(Q, 1, A) M(Q, 2, A) M(Q, 3, A) M(Q, 4, A) M(Q, 5, A) M(Q, 6, A) \

@@ -428,10 +428,11 @@ TEST(Ops, DecoderHead) {
 
 TEST(Ops, Attention) {
     const Tolerance& tol = tolerances::kAttention;  // model/core/tolerances.hpp says why
-    // Every shader the dispatcher can pick: default (attention_d64 with 8 rows for head dim 64,
-    // the generic one with 4 otherwise), then 4 query rows forced (attention_d64_q4) and 3
-    // (generic, 3 rows, for the non-64 head dims); each case asserts the variant that ran.
-    for (const char* queries : {static_cast<const char*>(nullptr), "4", "3"}) {
+    // Every shader the dispatcher can pick: default (attention_d64 with 8 rows for head dim 64 at
+    // these sizes, the generic one with 4 otherwise), then 4 and 16 query rows forced
+    // (attention_d64_q4, attention_d64_q16: head dim 64 only) and 3 (generic, 3 rows, for the
+    // non-64 head dims); each case asserts the variant that ran.
+    for (const char* queries : {static_cast<const char*>(nullptr), "4", "16", "3"}) {
         for (auto [n, m, c, heads] : std::vector<std::array<int64_t, 4>>{{1, 1, 4, 1},
                                                                          {1, 1, 64, 1},
                                                                          {5, 3, 8, 2},
@@ -441,6 +442,7 @@ TEST(Ops, Attention) {
                                                                          {64, 64, 512, 8},
                                                                          {3, 17, 12, 1},
                                                                          {200, 881, 64, 1}}) {
+            if (queries && std::string(queries) == "16" && c / heads != 64) continue;  // head dim 64 only
             uint32_t s = seed_of({n, m, c, heads});
             Inputs in{random_tensor({n, c}, s, -2, 2), random_tensor({m, 2 * c}, s + 1, -2, 2)};
             compare_op(
@@ -457,9 +459,10 @@ TEST(Ops, Attention) {
                         q.set_tuning(tuning);
                         gpu::attention(q, x[0], x[1], static_cast<int>(heads), y);
                         const bool d64 = c / heads == 64;
-                        const std::string want = !d64                                     ? "attention"
-                                                 : queries && std::string(queries) == "4" ? "attention_d64_q4"
-                                                                                          : "attention_d64";
+                        const std::string want = !d64                                      ? "attention"
+                                                 : queries && std::string(queries) == "4"  ? "attention_d64_q4"
+                                                 : queries && std::string(queries) == "16" ? "attention_d64_q16"
+                                                                                           : "attention_d64";
                         EXPECT_TRUE(q.dispatched_variant(want))
                             << "expected " << want << ", dispatched: " << q.dispatched_variants_str();
                     });
@@ -471,13 +474,16 @@ TEST(Ops, Attention) {
 
 TEST(Ops, AttentionFolded) {
     const Tolerance& tol = tolerances::kAttention;  // model/core/tolerances.hpp says why
-    for (auto [n, m] : std::vector<std::array<int64_t, 2>>{{1, 1}, {9, 7}, {65, 33}, {200, 881}}) {
+    // The default 8 query rows at these sizes; the last case again with 16 (stage 1's form at
+    // full size), the partial block of queries included.
+    for (auto [n, m, queries] :
+         std::vector<std::array<int64_t, 3>>{{1, 1, 0}, {9, 7, 0}, {65, 33, 0}, {200, 881, 0}, {203, 881, 16}}) {
         const int64_t c = 64;
         uint32_t s = seed_of({n, m, 99});
         Inputs in{random_tensor({n, c}, s, -1, 1), random_tensor({m, 2 * c + 4}, s + 1, -2, 2),
                   random_tensor({c}, s + 2), random_tensor({n, c}, s + 3)};
         compare_op(
-            name_of("attention_folded", {n, m}), in,
+            name_of("attention_folded", {n, m, queries}), in,
             [&](const Inputs& x) {
                 Tensor out({n, c});
                 for (int64_t i = 0; i < n; ++i) {
@@ -502,7 +508,14 @@ TEST(Ops, AttentionFolded) {
             [&](gpu::Gpu& g, const GT& x) {
                 auto y = gpu::empty(g, {n, c}, "y");
                 gpu::AttentionFolded folded{x[2], x[3]};
-                return run_gpu(g, y, [&](vk::CommandSequence& q) { gpu::attention(q, x[0], x[1], 1, y, &folded); });
+                return run_gpu(g, y, [&](vk::CommandSequence& q) {
+                    KernelTuning tuning;
+                    tuning.attention_queries = static_cast<uint32_t>(queries);
+                    q.set_tuning(tuning);
+                    gpu::attention(q, x[0], x[1], 1, y, &folded);
+                    const std::string want = queries == 16 ? "attention_d64_q16" : "attention_d64";
+                    EXPECT_TRUE(q.dispatched_variant(want)) << "dispatched: " << q.dispatched_variants_str();
+                });
             },
             tol);
     }

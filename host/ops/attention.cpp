@@ -28,14 +28,19 @@ void attention(vk::CommandSequence& seq, const GpuTensor& q, const GpuTensor& kv
                 "attention: folded bias must be [C] and residual [N, C]");
     }
     // Query rows per invocation: each K/V texel fetch then serves that many rows. Head dim 64
-    // (every MiT stage) takes attention_d64 (named registers, 8 rows); other head dims the
+    // (every MiT stage) takes attention_d64 (named registers): 16 rows from 2048 queries a head
+    // (stages 1-3 at 1280x704: 1.1-1.3x faster than 8 on lavapipe, but its JIT compile takes
+    // ~8 s more, so small inputs, the tests' among them, keep 8), else 8; other head dims the
     // generic shader (register arrays, 4 rows: 6+ fell into scratch memory on lavapipe).
-    // KernelTuning::attention_queries forces another count (4 or 8 at head dim 64, 1-8 otherwise).
+    // KernelTuning::attention_queries forces another count (4, 8 or 16 at head dim 64, 1-8 otherwise).
     const uint32_t forced = seq.tuning().attention_queries;
-    require(forced <= 8, "kernel tuning: attention queries per invocation must be 1-8, got " + std::to_string(forced));
-    uint32_t queries_per_invocation = d64 ? 8 : 4;
+    require(
+        forced <= 16 && (d64 || forced <= 8),
+        "kernel tuning: attention queries per invocation must be 4, 8 or 16 at head dim 64 and 1-8 otherwise, got " +
+            std::to_string(forced));
+    uint32_t queries_per_invocation = d64 ? (n >= 2048 ? 16 : 8) : 4;
     if (forced != 0) queries_per_invocation = forced;
-    if (d64 && queries_per_invocation != 4) queries_per_invocation = 8;
+    if (d64 && queries_per_invocation != 4 && queries_per_invocation != 16) queries_per_invocation = 8;
     params::AttentionParams p{static_cast<uint32_t>(n),
                               static_cast<uint32_t>(m),
                               static_cast<uint32_t>(c),
@@ -50,8 +55,10 @@ void attention(vk::CommandSequence& seq, const GpuTensor& q, const GpuTensor& kv
     }
     Grid g = grid_for(static_cast<uint64_t>((n + queries_per_invocation - 1) / queries_per_invocation) * heads, 64);
     if (d64) {
-        const std::string shader =
-            variant_for_output(queries_per_invocation == 8 ? "attention_d64" : "attention_d64_q4", out);
+        const std::string shader = variant_for_output(queries_per_invocation == 8    ? "attention_d64"
+                                                      : queries_per_invocation == 16 ? "attention_d64_q16"
+                                                                                     : "attention_d64_q4",
+                                                      out);
         std::vector<VkDescriptorType> types(4, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER);
         types.push_back(VK_DESCRIPTOR_TYPE_STORAGE_BUFFER);
         vk::PipelineDesc desc{shader, types, sizeof(p), {p.flags}};
