@@ -29,7 +29,8 @@ Json device_json(const DeviceInfo& d) {
             {"max_texel_buffer_elements", d.max_texel_buffer_elements},
             {"timestamps", d.timestamps},
             {"fp16_arithmetic", d.fp16_arithmetic},
-            {"fp16_storage", d.fp16_storage}};
+            {"fp16_storage", d.fp16_storage},
+            {"int64", d.int64}};
 }
 
 namespace {

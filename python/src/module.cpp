@@ -88,12 +88,12 @@ PYBIND11_MODULE(_offnet, m) {
                              py::arg("max_workgroup_invocations") = d.max_workgroup_invocations,
                              py::arg("max_texel_buffer_elements") = d.max_texel_buffer_elements,
                              py::arg("timestamps") = d.timestamps, py::arg("fp16_arithmetic") = d.fp16_arithmetic,
-                             py::arg("fp16_storage") = d.fp16_storage));
+                             py::arg("fp16_storage") = d.fp16_storage, py::arg("int64") = d.int64));
             return out;
         },
         "Every Vulkan device, as `offnet devices` lists them: a list of dicts (index, name, type, driver, "
         "driver_name, driver_info, driver_version, api_version, vendor_id, device_id, subgroup_size, limits, "
-        "timestamps, fp16 support). `device=` takes the index or a name substring.");
+        "timestamps, fp16 support, int64). `device=` takes the index or a name substring.");
     m.def(
         "release_devices",
         [] {

@@ -20,6 +20,7 @@ def test_devices_list_lavapipe():
     assert d["type"] == "cpu" and d["index"] == found.index(d) and d["max_storage_buffer_range"] > 0
     # The portability report's device facts are here too (DeviceInfo).
     assert d["driver_name"] == "llvmpipe" and d["driver_version"] and d["max_texel_buffer_elements"] > 0
+    assert d["int64"] is True  # lavapipe has shaderInt64: the paired-store kernels run
     assert isinstance(d["timestamps"], bool) and isinstance(d["vendor_id"], int) and d["subgroup_size"] in (4, 8, 16)
 
 
