@@ -8,7 +8,8 @@
 // In, W and bias are read as RGBA32F texel buffers (vectorised sampler path on lavapipe).
 // Work split: one invocation per (strip of STRIP pixels along x, group of 4 channels), channels
 // fastest; a strip fetches each input texel of its window once. -DTILE_ROWS=4 (3x3 only): one
-// per (tile of 4 x 4 pixels, group of 4 channels), below.
+// per (tile of 4 x 4 pixels, group of 4 channels), below; with -DPAIR_STORE one per (tile, two
+// adjacent groups of 4 channels).
 #include "common.glsl"
 #include "gelu.glsl"
 #include "params/dwconv_vec4.h"

@@ -30,7 +30,7 @@ void attention(vk::CommandSequence& seq, const GpuTensor& q, const GpuTensor& kv
     // Query rows per invocation: each K/V texel fetch then serves that many rows. Head dim 64
     // (every MiT stage) takes attention_d64 (named registers): 16 rows from 2048 queries a head
     // (stages 1-3 at 1280x704: 1.1-1.3x faster than 8 on lavapipe, but its JIT compile takes
-    // ~8 s more, so small inputs, the tests' among them, keep 8), else 8; other head dims the
+    // ~9 s more, so small inputs, the tests' among them, keep 8), else 8; other head dims the
     // generic shader (register arrays, 4 rows: 6+ fell into scratch memory on lavapipe).
     // KernelTuning::attention_queries forces another count (4, 8 or 16 at head dim 64, 1-8 otherwise).
     const uint32_t forced = seq.tuning().attention_queries;

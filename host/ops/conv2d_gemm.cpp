@@ -9,18 +9,15 @@
 
 namespace offnet::gpu {
 
-Tensor conv2d_gemm_weight_layout(const Tensor& w, int64_t padded_cin) {
+Tensor conv2d_gemm_weight_layout(const Tensor& w) {
     require(w.rank() == 4, "conv2d_gemm_weight_layout: weight must be [Cout, Cin, KH, KW], got " + w.shape_str());
     const int64_t co = w.shape[0], ci = w.shape[1], kh = w.shape[2], kw = w.shape[3];
-    const int64_t ci_dev = padded_cin == 0 ? ci : padded_cin;
-    require(ci_dev >= ci, "conv2d_gemm_weight_layout: cannot pad " + std::to_string(ci) + " input channels to " +
-                              std::to_string(ci_dev));
-    Tensor g({kh * kw * ci_dev, co});  // zero-initialised: the padded channels stay 0
+    Tensor g({kh * kw * ci, co});
     for (int64_t o = 0; o < co; ++o)
         for (int64_t c = 0; c < ci; ++c)
             for (int64_t y = 0; y < kh; ++y)
                 for (int64_t x = 0; x < kw; ++x)
-                    g.data[((y * kw + x) * ci_dev + c) * co + o] = w.data[((o * ci + c) * kh + y) * kw + x];
+                    g.data[((y * kw + x) * ci + c) * co + o] = w.data[((o * ci + c) * kh + y) * kw + x];
     return g;
 }
 

@@ -83,10 +83,10 @@ void dispatch_gemm_vec4(vk::CommandSequence& seq, const std::string& variant, pa
     const bool probe = !seq.tuning().gemm_formulation.empty();
     require(!probe || ops.y.element_bytes() == 4, variant + ": the formulation probes write fp32 only");
     std::string name = gemm_variant_name(variant, block, seq.tuning(), fixed_subgroup);
-    // Paired 32-byte stores (gemm_vec4.comp, PAIR_STORE) for the 16 x 4 block where the device
-    // has shaderInt64 and every pair of output texels starts at an even texel.
-    const bool pair = block.rows == 16 && block.col4 == 4 && name.size() > 6 &&
-                      name.compare(name.size() - 6, 6, "_r16c4") == 0 && seq.context().info().int64 &&
+    // Paired 32-byte stores (gemm_vec4.comp, PAIR_STORE) for the plain 16 x 4 block (its name
+    // ends in _r16c4: not a formulation probe, not the perturbed linear) where the device has
+    // shaderInt64 and every pair of output texels starts at an even texel.
+    const bool pair = name.size() > 6 && name.compare(name.size() - 6, 6, "_r16c4") == 0 && seq.context().info().int64 &&
                       (p.N / 4) % 2 == 0 && p.y_stride4 % 2 == 0 && p.y_offset4 % 2 == 0;
     if (pair) name += "_pair";
     const std::string shader = variant_for_output(name, ops.y);

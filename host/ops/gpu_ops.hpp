@@ -56,10 +56,8 @@ struct ConvEpilogue {
 // conv2d_gemm_weight_layout(w): [(ky, kx, ci), Cout]. Outputs larger than one storage binding
 // are written in row chunks. The weight layout is also that of conv2d_upsample2 and conv2d_unpool2.
 bool conv2d_gemm_supported(const Conv2dShape& shape);
-// [Cout, Cin, KH, KW] (PyTorch) -> [(ky, kx, ci), Cout], the input channels zero-padded to
-// `padded_cin` (0: Cin) for inputs stored with extra zero channels (3-channel images as 4-channel
-// tokens).
-Tensor conv2d_gemm_weight_layout(const Tensor& weight, int64_t padded_cin = 0);
+// [Cout, Cin, KH, KW] (PyTorch) -> [(ky, kx, ci), Cout].
+Tensor conv2d_gemm_weight_layout(const Tensor& weight);
 void conv2d_gemm(vk::CommandSequence& seq, const Conv2dShape& shape, const GpuTensor& x, const GpuTensor& w_gemm,
                  const GpuTensor& bias, const GpuTensor& y, const ConvViews& views = {},
                  const ConvEpilogue& epilogue = {});

@@ -27,6 +27,12 @@ namespace offnet {
 namespace {
 constexpr float kEpsPatchAndSr = 1e-5f;
 constexpr float kEpsBlock = 1e-6f;
+// Stage 1's patch embedding over the 3-channel images (MiT: 7x7, stride 4, padding 3), run as a
+// 2x2 conv over their space-to-depth tokens (record_stage).
+constexpr int kImageChannels = 3, kPatch1Kernel = 7, kPatch1Stride = 4;
+gpu::SpaceToDepthShape image_space_to_depth(int height, int width) {
+    return gpu::space_to_depth_for_conv(height, width, kPatch1Kernel, kPatch1Stride, kPatch1Kernel / 2);
+}
 
 // The device layout a weight is uploaded in: that of the op that reads it (host/ops/gpu_ops.hpp).
 enum class WeightLayout { AsStored, Linear, ConvGemm, ConvGemmSpaceToDepth4, DwconvTaps, DecoderHead };
@@ -36,7 +42,7 @@ Tensor to_device_layout(const Tensor& t, WeightLayout layout) {
         case WeightLayout::Linear: return gpu::linear_weight_layout(t);
         case WeightLayout::ConvGemm: return gpu::conv2d_gemm_weight_layout(t);
         case WeightLayout::ConvGemmSpaceToDepth4:
-            return gpu::conv2d_gemm_weight_layout(gpu::space_to_depth_conv_weight(t, 4));
+            return gpu::conv2d_gemm_weight_layout(gpu::space_to_depth_conv_weight(t, kPatch1Stride));
         case WeightLayout::DwconvTaps: return gpu::dwconv_vec4_weight_layout(t);
         case WeightLayout::AsStored: return t;
         case WeightLayout::DecoderHead: break;  // derived (decoder_head_weight_layout), never from an entry
@@ -238,7 +244,7 @@ struct GpuNetwork::Impl {
         const int i = stage - 1;
         const int c = config.dims[i], sr = config.sr_ratios[i];
         const std::string pe = "patch_embed" + std::to_string(stage);
-        const int k = stage == 1 ? 7 : 3, st = stage == 1 ? 4 : 2;
+        const int k = stage == 1 ? kPatch1Kernel : 3, st = stage == 1 ? kPatch1Stride : 2;
         gpu::Conv2dShape conv{in_c, in_h, in_w, c, k, k, st, st, k / 2, k / 2, 1};
         conv.input_hwc = conv.output_hwc = true;
         // The work of the conv as the model defines it (a 3-channel image counted as 4).
@@ -249,7 +255,7 @@ struct GpuNetwork::Impl {
         const gpu::GpuTensor* conv_in = &input;
         gpu::GpuTensor s2d;
         if (!input_hwc) {
-            const gpu::SpaceToDepthShape sd = gpu::space_to_depth_for_conv(in_h, in_w, k, st, k / 2);
+            const gpu::SpaceToDepthShape sd = image_space_to_depth(in_h, in_w);
             const int width = gpu::space_to_depth_token_width(in_c, sd.block);
             s2d = gpu::view_as(image_tokens, {int64_t(sd.blocks_h) * sd.blocks_w, width});
             gpu::space_to_depth(s, input, in_c, in_h, in_w, sd, s2d);
@@ -335,12 +341,13 @@ struct GpuNetwork::Impl {
         // float32 whatever the storage: the images (chw_to_tokens reads them as floats), the
         // logits, and what the fusion's float32 ops (elementwise, cam_fusion) read and write.
         constexpr bool kF32 = true;
-        rgb = act({1, 3, height, width}, "rgb", kF32);
-        sn = act({1, 3, height, width}, "sn", kF32);
+        rgb = act({1, kImageChannels, height, width}, "rgb", kF32);
+        sn = act({1, kImageChannels, height, width}, "sn", kF32);
         // Stage 1's space-to-depth tokens ((h4 + 1) x (w4 + 1) x 48), and later the streams' sum.
-        const gpu::SpaceToDepthShape sd = gpu::space_to_depth_for_conv(height, width, 7, 4, 3);
-        image_tokens = act({std::max(int64_t(height) * width * 4, int64_t(sd.blocks_h) * sd.blocks_w *
-                                                                      gpu::space_to_depth_token_width(3, sd.block))},
+        const gpu::SpaceToDepthShape sd = image_space_to_depth(height, width);
+        image_tokens = act({std::max(int64_t(height) * width * 4,
+                                     int64_t(sd.blocks_h) * sd.blocks_w *
+                                         gpu::space_to_depth_token_width(kImageChannels, sd.block))},
                            "image_tokens", kF32);
         logits_tokens = act({int64_t(h4) * w4, 4}, "logits_tokens", kF32);
         allocate_scratch();

@@ -21,7 +21,6 @@
 #define OFFNET_STORE_VEC4(v) (v)
 #endif
 
-
 // Two adjacent output texels in one store (-DPAIR_STORE variants, which need shaderInt64): a
 // u64vec4 of 32 bytes (fp32), or a u64vec2 of 16 (fp16 storage). On lavapipe every store with a
 // varying address is a loop over the lanes (37% of the depthwise conv's time went to its stores,
