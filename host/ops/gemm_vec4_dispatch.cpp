@@ -86,8 +86,8 @@ void dispatch_gemm_vec4(vk::CommandSequence& seq, const std::string& variant, pa
     // Paired 32-byte stores (gemm_vec4.comp, PAIR_STORE) for the plain 16 x 4 block (its name
     // ends in _r16c4: not a formulation probe, not the perturbed linear) where the device has
     // shaderInt64 and every pair of output texels starts at an even texel.
-    const bool pair = name.size() > 6 && name.compare(name.size() - 6, 6, "_r16c4") == 0 && seq.context().info().int64 &&
-                      (p.N / 4) % 2 == 0 && p.y_stride4 % 2 == 0 && p.y_offset4 % 2 == 0;
+    const bool pair = name.size() > 6 && name.compare(name.size() - 6, 6, "_r16c4") == 0 &&
+                      seq.context().info().int64 && (p.N / 4) % 2 == 0 && p.y_stride4 % 2 == 0 && p.y_offset4 % 2 == 0;
     if (pair) name += "_pair";
     const std::string shader = variant_for_output(name, ops.y);
     const uint32_t subgroup_a = probe && seq.tuning().gemm_formulation == "subgroup-a" ? fixed_subgroup : 0;

@@ -345,10 +345,10 @@ struct GpuNetwork::Impl {
         sn = act({1, kImageChannels, height, width}, "sn", kF32);
         // Stage 1's space-to-depth tokens ((h4 + 1) x (w4 + 1) x 48), and later the streams' sum.
         const gpu::SpaceToDepthShape sd = image_space_to_depth(height, width);
-        image_tokens = act({std::max(int64_t(height) * width * 4,
-                                     int64_t(sd.blocks_h) * sd.blocks_w *
-                                         gpu::space_to_depth_token_width(kImageChannels, sd.block))},
-                           "image_tokens", kF32);
+        image_tokens =
+            act({std::max(int64_t(height) * width * 4, int64_t(sd.blocks_h) * sd.blocks_w *
+                                                           gpu::space_to_depth_token_width(kImageChannels, sd.block))},
+                "image_tokens", kF32);
         logits_tokens = act({int64_t(h4) * w4, 4}, "logits_tokens", kF32);
         allocate_scratch();
         StageBuffers s1 = make_stage_buffers(1, h4, w4);
