@@ -25,19 +25,25 @@ export VK_ICD_FILENAMES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json
 once='^(Sharding|PointClouds|Portability|DenseDepth|Evaluation|Geometric|Images|InputFiles|Interrupts|KittiCalib'
 once+='|LabelFromGt|LidarScan|Metrics|NpyReader|OrfdCalib|OrfdDataset|OutputFiles|PredictionOutputs|PrepareInputs'
 once+='|Projection|RefVsTorch|ScoreFrame|Sne|TorchCheckpoint|LegacyCheckpoint|Safetensors|NetConfig|GoldenCheckpoint)\.'
+# ctest runs two tests at a time on CI's 2 cores (JOBS: one per core): much of a test's time is
+# single-threaded (lavapipe's JIT compile, the validation layers, the CPU references), so -j1
+# left a core idle; on a 2-core AMD EPYC (Zen 3) the fast suite at one width took ~1.3x longer
+# at -j1. The full-size parity stays at -j1: two 1280x704 SNE-RoadSeg references at once would
+# hold ~2x the memory for little gain (each of those tests keeps both cores busy).
+JOBS=${JOBS:-$(nproc)}
 for width in 128 256 512; do
   echo "=== test suite (fast) on lavapipe, LP_NATIVE_VECTOR_WIDTH=$width"
   skip=(); [ "$width" = 256 ] || skip=(-E "$once")
-  LP_NATIVE_VECTOR_WIDTH=$width ctest --test-dir build -L fast --output-on-failure -j1 "${skip[@]}"
+  LP_NATIVE_VECTOR_WIDTH=$width ctest --test-dir build -L fast --output-on-failure -j"$JOBS" "${skip[@]}"
 done
 # Hundreds of crafted bad inputs through the CLI under a memory cap (tests/hostile/): once, not per
 # width (the parsers and checks do not depend on it).
 echo "=== hostile inputs (tests/hostile), LP_NATIVE_VECTOR_WIDTH=256"
-LP_NATIVE_VECTOR_WIDTH=256 ctest --test-dir build -L hostile --output-on-failure -j1
+LP_NATIVE_VECTOR_WIDTH=256 ctest --test-dir build -L hostile --output-on-failure -j"$JOBS"
 # The Python package (python/tests, pytest): bit for bit against the tool at this width; once, as
 # the kernels' width coverage is the C++ suite's.
 echo "=== Python package (pytest), LP_NATIVE_VECTOR_WIDTH=256"
-LP_NATIVE_VECTOR_WIDTH=256 ctest --test-dir build -L python --output-on-failure -j1
+LP_NATIVE_VECTOR_WIDTH=256 ctest --test-dir build -L python --output-on-failure -j"$JOBS"
 # Many machines: the README's GNU parallel recipe as written (a login file holding ":", this
 # machine) and the sbatch scripts on a one-node Slurm cluster started here (slurmctld + slurmd on
 # localhost); each checks that the merged metrics equal one unsharded run's.
@@ -58,7 +64,7 @@ cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOFFNET_SANITIZE=ON 
 cmake --build build-asan -j"$(nproc)"
 # Leak checking off: the Vulkan loader and Mesa keep process-lifetime allocations.
 ASAN_OPTIONS=detect_leaks=0 UBSAN_OPTIONS=print_stacktrace=1 \
-  ctest --test-dir build-asan -L fast -E "Parity|Network|CliModels|SneRoadSegModel|FuseNetModel|Portability" --output-on-failure -j1
+  ctest --test-dir build-asan -L fast -E "Parity|Network|CliModels|SneRoadSegModel|FuseNetModel|Portability" --output-on-failure -j"$JOBS"
 echo "=== ThreadSanitizer build: sequence pipelining, two threads on one engine, fault paths"
 scripts/tsan.sh
 echo "=== libFuzzer, 10 s per parser (scripts/fuzz.sh; each ran 10 minutes clean when written)"
