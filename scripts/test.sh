@@ -68,8 +68,8 @@ ASAN_OPTIONS=detect_leaks=0 UBSAN_OPTIONS=print_stacktrace=1 \
 echo "=== ThreadSanitizer build: sequence pipelining, two threads on one engine, fault paths"
 scripts/tsan.sh
 echo "=== libFuzzer, 10 s per parser (scripts/fuzz.sh; each ran 10 minutes clean when written)"
-scripts/fuzz.sh --regressions
-scripts/fuzz.sh 10
+FUZZ_BUILD_JOBS="$JOBS" scripts/fuzz.sh --regressions
+FUZZ_BUILD_JOBS="$JOBS" scripts/fuzz.sh 10
 echo "=== install + find_package(offnet) consumer"
 rm -rf build/install-root build/consumer
 cmake --install build --prefix build/install-root >/dev/null
