@@ -38,12 +38,14 @@ if(OFFNET_SANITIZE AND OFFNET_TSAN)
   message(FATAL_ERROR "OFFNET_SANITIZE and OFFNET_TSAN cannot be combined (ASan and TSan exclude each other)")
 endif()
 if(OFFNET_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  # -g1 (line tables) after the build type's -g: reports keep file:line stacks, and the build, which
+  # CI runs from scratch, compiles and links faster than with full debug information.
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined -g1)
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(OFFNET_TSAN)
-  # -O1 after the build type's flags (the last -O wins): fast enough, with usable stacks.
-  add_compile_options(-fsanitize=thread -g -O1)
+  # -O1 and -g1 after the build type's flags (the last -O and -g win): fast enough, with file:line stacks.
+  add_compile_options(-fsanitize=thread -g1 -O1)
   add_link_options(-fsanitize=thread)
 endif()
 add_compile_options(-Wall -Wextra -Wno-missing-field-initializers)

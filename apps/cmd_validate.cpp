@@ -398,7 +398,10 @@ int run_compare(const Args& args) {
 int run_validate(const Args& args) {
     if (args.has("html")) require_output_location(args.get("html"), "--html");
     if (args.has("compare")) {
-        for (const char* f : {"all-devices", "device", "weights", "models", "variant", "size", "html"})
+        // Every flag of a device run is refused rather than ignored: a user who adds --storages or
+        // --data to a comparison expects it to mean something, and it cannot.
+        for (const char* f : {"all-devices", "device", "weights", "models", "variant", "seed", "data", "split", "size",
+                              "storages", "lavapipe-widths", "timeout-s", "html"})
             if (args.has(f)) throw UsageError(std::string("--compare reads two reports: --") + f + " does not apply");
         return run_compare(args);
     }

@@ -10,6 +10,7 @@
 #include "cli.hpp"
 #include "offnet/error.hpp"
 #include "offnet/file_io.hpp"
+#include "offnet/lavapipe_shader_cache.hpp"
 #include "offnet/memory_tuning.hpp"
 
 int main(int argc, char** argv) {
@@ -18,6 +19,9 @@ int main(int argc, char** argv) {
     // OFFNET_KEEP_FREED_MEMORY=0 leaves glibc's defaults (a smaller resident size).
     const char* keep = std::getenv("OFFNET_KEEP_FREED_MEMORY");
     if (!keep || std::strcmp(keep, "0") != 0) offnet::keep_freed_memory_for_reuse();
+    // Before any Vulkan call: lavapipe code compiled at one LP_NATIVE_VECTOR_WIDTH must not be
+    // loaded at another (lavapipe_shader_cache.hpp).
+    offnet::separate_lavapipe_shader_cache_by_width();
     if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h") || !std::strcmp(argv[1], "help")) {
         print_main_help(stdout);
         return argc < 2 ? 2 : 0;

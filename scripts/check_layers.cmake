@@ -11,7 +11,7 @@ set(rank_reference 1)
 set(rank_engine 2)
 set(rank_library 3)
 # Public headers by layer (any header not listed here is an error: give it a layer).
-set(public_core tensor error file_io memory_tuning export digest)
+set(public_core tensor error file_io memory_tuning lavapipe_shader_cache export digest)
 set(public_reference checkpoint sensor_io sensor_ref evaluation orfd_dataset geometric)
 set(public_engine device)
 set(public_library model network net_config frame_pipeline freespace validation kernel_benchmarks)

@@ -27,9 +27,9 @@ once+='|LabelFromGt|LidarScan|Metrics|NpyReader|OrfdCalib|OrfdDataset|OutputFile
 once+='|Projection|RefVsTorch|ScoreFrame|Sne|TorchCheckpoint|LegacyCheckpoint|Safetensors|NetConfig|GoldenCheckpoint)\.'
 # ctest runs two tests at a time on CI's 2 cores (JOBS: one per core): much of a test's time is
 # single-threaded (lavapipe's JIT compile, the validation layers, the CPU references), so -j1
-# left a core idle; on a 2-core AMD EPYC (Zen 3) the fast suite at one width took ~1.3x longer
-# at -j1. The full-size parity stays at -j1: two 1280x704 SNE-RoadSeg references at once would
-# hold ~2x the memory for little gain (each of those tests keeps both cores busy).
+# left a core idle (this whole script: 4932 s at -j1 on CI's machine, stop 24; 4940 s at -j2 on a
+# 2-core AMD EPYC Zen 3 that builds 1.5x slower). The full-size parity stays at -j1: two 1280x704
+# SNE-RoadSeg references at once would hold ~2x the memory for little gain.
 JOBS=${JOBS:-$(nproc)}
 for width in 128 256 512; do
   echo "=== test suite (fast) on lavapipe, LP_NATIVE_VECTOR_WIDTH=$width"
@@ -63,7 +63,9 @@ echo "=== ASan + UBSan build, fast subset"
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOFFNET_SANITIZE=ON >/dev/null
 cmake --build build-asan -j"$(nproc)"
 # Leak checking off: the Vulkan loader and Mesa keep process-lifetime allocations.
-ASAN_OPTIONS=detect_leaks=0 UBSAN_OPTIONS=print_stacktrace=1 \
+# At 256, like the stages above, so that it reuses their compiled shaders (one Mesa shader cache per
+# width: include/offnet/lavapipe_shader_cache.hpp).
+ASAN_OPTIONS=detect_leaks=0 UBSAN_OPTIONS=print_stacktrace=1 LP_NATIVE_VECTOR_WIDTH=256 \
   ctest --test-dir build-asan -L fast -E "Parity|Network|CliModels|SneRoadSegModel|FuseNetModel|Portability" --output-on-failure -j"$JOBS"
 echo "=== ThreadSanitizer build: sequence pipelining, two threads on one engine, fault paths"
 scripts/tsan.sh

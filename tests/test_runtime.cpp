@@ -2,9 +2,16 @@
 // derived from buffer accesses, large-tensor chunking, clear errors on bad use.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <string>
+
 #include "host/ops/gpu_ops.hpp"
 #include "host/vk/vk_check.hpp"
 #include "offnet/error.hpp"
+#include "offnet/lavapipe_shader_cache.hpp"
 #include "offnet/memory_tuning.hpp"
 #include "support/compare.hpp"
 
@@ -188,4 +195,75 @@ TEST(Tensor, NpyRoundTripAndErrors) {
     } catch (const Error& e) {
         EXPECT_NE(std::string(e.what()).find("truncated"), std::string::npos);
     }
+}
+
+namespace {
+// Sets (or with nullptr unsets) environment variables for one scope, restoring them after.
+class ScopedEnv {
+public:
+    void set(const char* name, const char* value) {
+        if (!saved_.count(name)) {
+            const char* old = std::getenv(name);
+            saved_[name] = old ? std::optional<std::string>(old) : std::nullopt;
+        }
+        if (value)
+            setenv(name, value, 1);
+        else
+            unsetenv(name);
+    }
+    ~ScopedEnv() {
+        for (const auto& [name, value] : saved_) {
+            if (value)
+                setenv(name.c_str(), value->c_str(), 1);
+            else
+                unsetenv(name.c_str());
+        }
+    }
+
+private:
+    std::map<std::string, std::optional<std::string>> saved_;
+};
+std::string env_value(const char* name) {
+    const char* v = std::getenv(name);
+    return v ? v : "";
+}
+}  // namespace
+
+// Mesa 22.3 keys its llvmpipe disk cache without the vector width (lavapipe_shader_cache.hpp):
+// each width must get a folder of its own, a child at another width must move to its width's
+// folder (not nest one inside the other), and nothing changes where the cache is off.
+TEST(Runtime, ShaderCacheFolderPerLavapipeVectorWidth) {
+    const std::filesystem::path root = std::filesystem::temp_directory_path() / "offnet-shader-cache-test";
+    std::filesystem::remove_all(root);
+    ScopedEnv env;
+    env.set("MESA_SHADER_CACHE_DISABLE", nullptr);
+    env.set("MESA_SHADER_CACHE_DIR", root.c_str());
+    env.set("LP_NATIVE_VECTOR_WIDTH", "128");
+    const std::string at128 = separate_lavapipe_shader_cache_by_width();
+    EXPECT_EQ(at128, (root / "offnet-lp-width-128").string());
+    EXPECT_EQ(env_value("MESA_SHADER_CACHE_DIR"), at128);
+    EXPECT_TRUE(std::filesystem::is_directory(at128));
+    env.set("LP_NATIVE_VECTOR_WIDTH", "512");  // a child started at another width
+    const std::string at512 = separate_lavapipe_shader_cache_by_width();
+    EXPECT_EQ(at512, (root / "offnet-lp-width-512").string());
+    EXPECT_NE(at512, at128);
+
+    env.set("MESA_SHADER_CACHE_DIR", nullptr);  // Mesa's fallbacks: XDG_CACHE_HOME, then HOME/.cache
+    env.set("XDG_CACHE_HOME", (root / "xdg").c_str());
+    EXPECT_EQ(separate_lavapipe_shader_cache_by_width(), (root / "xdg" / "offnet-lp-width-512").string());
+    env.set("MESA_SHADER_CACHE_DIR", nullptr);
+    env.set("XDG_CACHE_HOME", nullptr);
+    env.set("HOME", (root / "home").c_str());
+    EXPECT_EQ(separate_lavapipe_shader_cache_by_width(), (root / "home" / ".cache" / "offnet-lp-width-512").string());
+
+    env.set("MESA_SHADER_CACHE_DIR", root.c_str());
+    env.set("MESA_SHADER_CACHE_DISABLE", "true");  // no cache: nothing to separate
+    EXPECT_EQ(separate_lavapipe_shader_cache_by_width(), "");
+    EXPECT_EQ(env_value("MESA_SHADER_CACHE_DIR"), root.string());
+    env.set("MESA_SHADER_CACHE_DISABLE", nullptr);
+    env.set("LP_NATIVE_VECTOR_WIDTH", nullptr);  // lavapipe's own default width: Mesa's default folder
+    EXPECT_EQ(separate_lavapipe_shader_cache_by_width(), "");
+    env.set("LP_NATIVE_VECTOR_WIDTH", "wide");
+    EXPECT_EQ(separate_lavapipe_shader_cache_by_width(), "");
+    std::filesystem::remove_all(root);
 }

@@ -5,6 +5,7 @@
 
 #include "binding.hpp"
 #include "offnet/device.hpp"
+#include "offnet/lavapipe_shader_cache.hpp"
 
 namespace offnet::python {
 namespace {
@@ -66,6 +67,8 @@ PYBIND11_MODULE(_offnet, m) {
     using namespace offnet::python;
     m.doc() = "offnet-vk: off-road freespace detection (OFF-Net, SNE-RoadSeg, FuseNet, a geometric baseline) on "
               "Vulkan or the CPU reference. See the package offnet.";
+    // At import, before any Vulkan call: one Mesa shader cache per LP_NATIVE_VECTOR_WIDTH.
+    offnet::separate_lavapipe_shader_cache_by_width();
     def_errors(m);
     m.def(
         "devices",

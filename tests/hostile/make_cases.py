@@ -1631,6 +1631,8 @@ def build(s, use_torch):
             ("error_factor", ["--compare", good_p, good_p, "--error-factor", "0.5"], "--error-factor"),
             ("time_ratio", ["--compare", good_p, good_p, "--time-ratio", "abc"], "--time-ratio"),
             ("compare_with_device", ["--compare", good_p, good_p, "--device", "0"], "--device"),
+            ("compare_with_storages", ["--compare", good_p, good_p, "--storages", "fp16"], "--storages"),
+            ("compare_with_data", ["--compare", good_p, good_p, "--data", "{cases}"], "--data"),
             ("widths_alone", ["--lavapipe-widths", "128"], "--lavapipe-widths"),
             ("widths_bad", ["--all-devices", "--lavapipe-widths", "100"], "--lavapipe-widths"),
             ("widths_empty", ["--all-devices", "--lavapipe-widths", ","], "--lavapipe-widths"),

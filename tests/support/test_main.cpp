@@ -10,6 +10,7 @@
 
 #include "host/vk/context.hpp"
 #include "model/net/engine_gpu.hpp"
+#include "offnet/lavapipe_shader_cache.hpp"
 #include "offnet/network.hpp"
 #include "support/compare.hpp"
 
@@ -40,6 +41,8 @@ gpu::Gpu& test_gpu() { return engine_gpu(test_engine()); }
 
 int main(int argc, char** argv) {
     setenv("OFFNET_VALIDATE", "1", 1);
+    // The suite runs at LP_NATIVE_VECTOR_WIDTH 128, 256 and 512: each width's own compiled code.
+    offnet::separate_lavapipe_shader_cache_by_width();
     ::testing::InitGoogleTest(&argc, argv);
     int rc = RUN_ALL_TESTS();
     offnet::test::engine_slot().reset();
