@@ -28,7 +28,8 @@ once+='|Projection|RefVsTorch|ScoreFrame|Sne|TorchCheckpoint|LegacyCheckpoint|Sa
 # ctest runs two tests at a time on CI's 2 cores (JOBS: one per core): much of a test's time is
 # single-threaded (lavapipe's JIT compile, the validation layers, the CPU references), so -j1
 # left a core idle (this whole script: 4932 s at -j1 on CI's machine, stop 24; 4940 s at -j2 on a
-# 2-core AMD EPYC Zen 3 that builds 1.5x slower). The full-size parity stays at -j1: two 1280x704
+# 2-core AMD EPYC Zen 3 that builds 1.5x slower, before each width got its own shader cache,
+# which adds each width's cold compile). The full-size parity stays at -j1: two 1280x704
 # SNE-RoadSeg references at once would hold ~2x the memory for little gain.
 JOBS=${JOBS:-$(nproc)}
 for width in 128 256 512; do

@@ -1,7 +1,6 @@
 #include "offnet/lavapipe_shader_cache.hpp"
 
 #include <cstdlib>
-#include <cstring>
 #include <filesystem>
 #include <system_error>
 
@@ -25,8 +24,7 @@ std::string separate_lavapipe_shader_cache_by_width() {
     if (const std::string dir = env_or_empty("MESA_SHADER_CACHE_DIR"); !dir.empty()) {
         base = dir;
         // An earlier call's folder (a parent that set it, then started this child at another width).
-        const std::string leaf = base.filename().string();
-        if (leaf.empty()) base = base.parent_path();
+        if (base.filename().empty()) base = base.parent_path();  // a trailing '/'
         if (base.filename().string().rfind(kWidthFolderPrefix, 0) == 0) base = base.parent_path();
     } else if (const std::string xdg = env_or_empty("XDG_CACHE_HOME"); !xdg.empty()) {
         base = xdg;
