@@ -21,8 +21,12 @@ export VK_ICD_FILENAMES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json
 # Tests that reach no Vulkan device (file readers, the CPU references against PyTorch/SciPy/
 # OpenCV, metrics, checkpoints) and the CLI bookkeeping tests (shards and records, point-cloud
 # readers, the portability report, whose own --lavapipe-widths children cover 128 and 512): the
-# vector width cannot change what they check, so they run once, at 256.
-once='^(Sharding|PointClouds|Portability|DenseDepth|Evaluation|Geometric|Images|InputFiles|Interrupts|KittiCalib'
+# vector width cannot change what they check, so they run once, at 256. So do the CLI's own tests
+# (CliEndToEnd, CliModels: flags, outputs, reports, exit codes; ~230 s a width on a 2-core Zen 3
+# once each width compiled its own shaders): the kernels they dispatch are checked at every width
+# by Ops, OpStorages, NetworkParity, SneRoadSegParity, FuseNetParity and GpuFramePipeline, and
+# `validate` at 128 and 512 by the portability report's children.
+once='^(Sharding|PointClouds|Portability|CliEndToEnd|CliModels|DenseDepth|Evaluation|Geometric|Images|InputFiles|Interrupts|KittiCalib'
 once+='|LabelFromGt|LidarScan|Metrics|NpyReader|OrfdCalib|OrfdDataset|OutputFiles|PredictionOutputs|PrepareInputs'
 once+='|Projection|RefVsTorch|ScoreFrame|Sne|TorchCheckpoint|LegacyCheckpoint|Safetensors|NetConfig|GoldenCheckpoint)\.'
 # ctest runs two tests at a time on CI's 2 cores (JOBS: one per core): much of a test's time is

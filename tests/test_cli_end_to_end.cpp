@@ -36,15 +36,11 @@ double json_number(const std::string& json, const std::string& key) {
 const std::string& dataset() {
     static std::string root = [] {
         std::string r = bin_dir() + "/synthetic";
-        if (!fs::exists(r + "/complete")) {
-            fs::remove_all(r);
-            EXPECT_EQ(run_command(std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR +
-                                  "/scripts/make_synthetic_orfd.py --out " + r +
-                                  " --width 320 --height 180 --splits testing --sequences 2 --frames 2 --seed 3"
-                                  " --empty-split validation > /dev/null && touch " +
-                                  r + "/complete"),
-                      0);
-        }
+        EXPECT_TRUE(offnet::test::make_folder_once(
+            r, std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR + "/scripts/make_synthetic_orfd.py --out " + r +
+                   " --width 320 --height 180 --splits testing --sequences 2 --frames 2 --seed 3"
+                   " --empty-split validation > /dev/null"))
+            << "scripts/make_synthetic_orfd.py failed for " << r;
         return r;
     }();
     return root;

@@ -34,6 +34,7 @@ std::string dir() { return std::string(OFFNET_BINARY_DIR) + "/cli_models"; }
 // A seeded random checkpoint of `arch` as safetensors (made once per test binary run).
 std::string weights(const std::string& arch) {
     const std::string path = dir() + "/" + arch + ".safetensors";
+    const test::FolderLock lock(path);  // the CliModels tests run at once under ctest -j
     if (!fs::exists(path)) {
         fs::create_directories(dir());
         save_safetensors(path, random_model_state(arch, 7));
@@ -45,15 +46,11 @@ std::string weights(const std::string& arch) {
 const std::string& dataset() {
     static const std::string root = [] {
         const std::string r = dir() + "/synthetic";
-        if (!fs::exists(r + "/complete")) {
-            fs::remove_all(r);
-            EXPECT_EQ(run_command(std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR +
-                                  "/scripts/make_synthetic_orfd.py --out " + r +
-                                  " --width 160 --height 96 --splits testing --sequences 1 --frames 2 --seed 5"
-                                  " > /dev/null && touch " +
-                                  r + "/complete"),
-                      0);
-        }
+        EXPECT_TRUE(offnet::test::make_folder_once(
+            r, std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR + "/scripts/make_synthetic_orfd.py --out " + r +
+                   " --width 160 --height 96 --splits testing --sequences 1 --frames 2 --seed 5"
+                   " > /dev/null"))
+            << "scripts/make_synthetic_orfd.py failed for " << r;
         return r;
     }();
     return root;

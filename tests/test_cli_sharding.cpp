@@ -5,6 +5,7 @@
 // field. The expected values are the unsharded run's own counts: integer confusion matrices whose
 // sum must not change by splitting, so the comparisons are exact.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include "support/golden_skip.hpp"
 
@@ -39,15 +40,11 @@ json read_json(const std::string& p) { return json::parse(read_file(p)); }
 const std::string& dataset() {
     static const std::string root = [] {
         const std::string r = dir() + "/synthetic";
-        if (!fs::exists(r + "/complete")) {
-            fs::remove_all(r);
-            EXPECT_EQ(run_command(std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR +
-                                  "/scripts/make_synthetic_orfd.py --out " + r +
-                                  " --width 320 --height 180 --splits testing --sequences 2 --frames 10 --seed 11"
-                                  " > /dev/null && touch " +
-                                  r + "/complete"),
-                      0);
-        }
+        EXPECT_TRUE(offnet::test::make_folder_once(
+            r, std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR + "/scripts/make_synthetic_orfd.py --out " + r +
+                   " --width 320 --height 180 --splits testing --sequences 2 --frames 10 --seed 11"
+                   " > /dev/null"))
+            << "scripts/make_synthetic_orfd.py failed for " << r;
         return r;
     }();
     return root;
@@ -58,10 +55,12 @@ const std::string kRun = " --model geometric --size 320x160 ";
 // The unsharded run's report (made once).
 const json& single_run() {
     static const json j = [] {
-        fs::create_directories(dir());
-        const std::string out = dir() + "/single.json";
-        EXPECT_EQ(cli("eval --data " + dataset() + kRun + "--json " + out, dir() + "/single.log"), 0)
-            << read_file(dir() + "/single.log");
+        // Per process: two tests that both want it must not write its log at once.
+        const std::string one = dir() + "/single-" + std::to_string(::getpid());
+        fs::create_directories(one);
+        const std::string out = one + "/single.json";
+        EXPECT_EQ(cli("eval --data " + dataset() + kRun + "--json " + out, one + "/single.log"), 0)
+            << read_file(one + "/single.log");
         return read_json(out);
     }();
     return j;

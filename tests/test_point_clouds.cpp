@@ -39,11 +39,10 @@ std::string dir(const std::string& frame) { return std::string(OFFNET_BINARY_DIR
 // The frame's clouds and camera YAML, written by the independent script (once per build tree).
 bool make_clouds(const std::string& frame) {
     const std::string out = dir(frame);
-    if (fs::exists(out + "/complete")) return true;
-    return run_command(std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR + "/scripts/make_point_clouds.py --bin " +
-                       kitti("velodyne/" + frame + ".bin") + " --calib " + kitti("calib/" + frame + ".txt") +
-                       " --image " + kitti("image_2/" + frame + ".png") + " --out " + out + " > /dev/null && touch " +
-                       out + "/complete") == 0;
+    return offnet::test::make_folder_once(
+        out, std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR + "/scripts/make_point_clouds.py --bin " +
+                 kitti("velodyne/" + frame + ".bin") + " --calib " + kitti("calib/" + frame + ".txt") + " --image " +
+                 kitti("image_2/" + frame + ".png") + " --out " + out + " > /dev/null");
 }
 
 }  // namespace

@@ -2,9 +2,16 @@
 
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
+#include <stdexcept>
 
 namespace offnet::test {
 
@@ -18,18 +25,39 @@ bool python_torch_available() {
     return ok == 1;
 }
 
-std::string net_golden(const std::string& variant, int width, int height, int seed, bool stages) {
+FolderLock::FolderLock(const std::string& path) {
+    const std::string lock = path + ".lock";
+    std::filesystem::create_directories(std::filesystem::path(lock).parent_path());
+    fd_ = ::open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw std::runtime_error(lock + ": cannot open the lock file: " + std::strerror(errno));
+    while (::flock(fd_, LOCK_EX) != 0) {
+        if (errno == EINTR) continue;
+        const int err = errno;
+        ::close(fd_);
+        throw std::runtime_error(lock + ": cannot lock: " + std::strerror(err));
+    }
+}
+
+FolderLock::~FolderLock() { ::close(fd_); }  // closing the descriptor releases the flock
+
+bool make_folder_once(const std::string& dir, const std::string& command) {
     namespace fs = std::filesystem;
+    const FolderLock lock(dir);
+    if (fs::exists(dir + "/complete")) return true;
+    fs::remove_all(dir);  // a half-made folder from a run that was killed
+    fs::create_directories(dir);
+    if (run_command(command) != 0) return false;
+    return run_command("touch " + dir + "/complete") == 0;
+}
+
+std::string net_golden(const std::string& variant, int width, int height, int seed, bool stages) {
     const std::string dir = std::string(OFFNET_BINARY_DIR) + "/golden/" + variant + "_" + std::to_string(width) + "x" +
                             std::to_string(height) + "_s" + std::to_string(seed);
-    if (fs::exists(dir + "/complete")) return dir;
-    fs::create_directories(dir);
     const std::string cmd = std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR +
                             "/scripts/make_net_golden.py --variant " + variant + " --width " + std::to_string(width) +
                             " --height " + std::to_string(height) + " --seed " + std::to_string(seed) + " --out " +
-                            dir + (stages ? " --stages" : "") + " > " + dir + "/log.txt 2>&1 && touch " + dir +
-                            "/complete";
-    EXPECT_EQ(run_command(cmd), 0) << "golden script failed: " << cmd;
+                            dir + (stages ? " --stages" : "") + " > " + dir + "/log.txt 2>&1";
+    EXPECT_TRUE(make_folder_once(dir, cmd)) << "golden script failed: " << cmd << " (see " << dir << "/log.txt)";
     return dir;
 }
 
@@ -39,6 +67,7 @@ namespace {
 std::string model_golden(const std::string& script, const std::string& dir, const std::string& extra, int seed,
                          const std::string& sizes, bool features) {
     namespace fs = std::filesystem;
+    const FolderLock lock(dir);  // the tests of one model share `dir` (see make_folder_once)
     bool complete = fs::exists(dir + "/weights_legacy.pth");
     for (size_t b = 0; complete && b < sizes.size();) {
         const size_t e = std::min(sizes.find(',', b), sizes.size());

@@ -14,6 +14,25 @@ std::string roadseg_golden(const std::string& variant, int seed, const std::stri
 // The same for FuseNet (scripts/make_fusenet_golden.py, 2 labels): build/golden/fusenet_s<seed>/.
 std::string fusenet_golden(int seed, const std::string& sizes, bool features = true);
 bool python_torch_available();
+// Makes the folder `dir` once for every test process: ctest -j runs each test of a binary as its own
+// process, and tests that share made-once data (a golden, a synthetic dataset) once made it at the
+// same time and read each other's half-written files (stop 26's CI: "rgb.npy: not a .npy file").
+// Holds an exclusive flock on `dir`.lock while it checks `dir`/complete and, when that is missing,
+// empties `dir`, runs `command` (which writes into it) and writes `dir`/complete if it exited 0.
+// Returns whether `dir` is complete.
+bool make_folder_once(const std::string& dir, const std::string& command);
+// The lock make_folder_once() holds, for makers with their own completeness test: an exclusive
+// flock on `path`.lock (its folder is created), released when this goes out of scope.
+class FolderLock {
+public:
+    explicit FolderLock(const std::string& path);
+    ~FolderLock();
+    FolderLock(const FolderLock&) = delete;
+    FolderLock& operator=(const FolderLock&) = delete;
+
+private:
+    int fd_ = -1;
+};
 // Runs a shell command, returns its exit status.
 int run_command(const std::string& cmd);
 
