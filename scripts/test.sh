@@ -33,8 +33,9 @@ once+='|Projection|RefVsTorch|ScoreFrame|Sne|TorchCheckpoint|LegacyCheckpoint|Sa
 # single-threaded (lavapipe's JIT compile, the validation layers, the CPU references), so -j1
 # left a core idle (this whole script: 4932 s at -j1 on CI's machine, stop 24; 4940 s at -j2 on a
 # 2-core AMD EPYC Zen 3 that builds 1.5x slower, before each width got its own shader cache,
-# which adds each width's cold compile). The full-size parity stays at -j1: two 1280x704
-# SNE-RoadSeg references at once would hold ~2x the memory for little gain.
+# which adds each width's cold compile). The full-size parity runs at -j"$JOBS" too: its CPU
+# references are single-threaded, and tests/CMakeLists.txt keeps one model's runs (a shared golden,
+# the most memory) from overlapping.
 JOBS=${JOBS:-$(nproc)}
 for width in 128 256 512; do
   echo "=== test suite (fast) on lavapipe, LP_NATIVE_VECTOR_WIDTH=$width"
@@ -62,7 +63,7 @@ if [ "${OFFNET_SKIP_FULL:-0}" != "1" ]; then
   # Every model at 1280x704, CPU + GPU, once at 256: the kernels' width coverage is the fast
   # suite's (every op and the small-size parity of every model at 128, 256 and 512).
   echo "=== full-size parity (OFF-Net b2, SNE-RoadSeg, FuseNet at 1280x704), LP_NATIVE_VECTOR_WIDTH=256"
-  LP_NATIVE_VECTOR_WIDTH=256 ctest --test-dir build -L full --output-on-failure -j1
+  LP_NATIVE_VECTOR_WIDTH=256 ctest --test-dir build -L full --output-on-failure -j"$JOBS"
 fi
 echo "=== ASan + UBSan build, fast subset"
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOFFNET_SANITIZE=ON >/dev/null
@@ -72,7 +73,7 @@ cmake --build build-asan -j"$(nproc)"
 # width: include/offnet/lavapipe_shader_cache.hpp).
 ASAN_OPTIONS=detect_leaks=0 UBSAN_OPTIONS=print_stacktrace=1 LP_NATIVE_VECTOR_WIDTH=256 \
   ctest --test-dir build-asan -L fast -E "Parity|Network|CliModels|SneRoadSegModel|FuseNetModel|Portability" --output-on-failure -j"$JOBS"
-echo "=== ThreadSanitizer build: sequence pipelining, two threads on one engine, fault paths"
+echo "=== ThreadSanitizer build: sequence pipelining, two threads on one engine, two threads under the fault hook"
 scripts/tsan.sh
 echo "=== libFuzzer, 10 s per parser (scripts/fuzz.sh; each ran 10 minutes clean when written)"
 FUZZ_BUILD_JOBS="$JOBS" scripts/fuzz.sh --regressions

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # ThreadSanitizer: the library and the tests that run threads (sequence pipelining; two threads
-# on one engine with validation messages from both; the fault hook and device-loss paths),
+# on one engine with validation messages from both; two threads allocating under the fault hook),
 # built into build-tsan with -DOFFNET_TSAN=ON and run on lavapipe with the validation layers on.
 # Any report fails the run (halt_on_error). Mesa, the validation layers and GDAL are not
 # instrumented: scripts/tsan.supp says which of their interceptor calls are ignored and why.
@@ -8,6 +8,11 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 tests=(test_sequence_pipelining test_threads test_vk_faults)
+# Which tests of each binary run (a gtest filter as the first argument replaces these). TSan reports
+# races only between threads a test runs, so of the fault tests only the one with two threads runs
+# here: the others are single-threaded whole-model uploads and frames (~2.5 min under TSan on a
+# 2-core Zen 3) that the fast suite and the ASan build run.
+declare -A filter=([test_sequence_pipelining]='*' [test_threads]='*' [test_vk_faults]='VkFaults.TwoThreads*')
 cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOFFNET_TSAN=ON >/dev/null
 cmake --build build-tsan -j"${JOBS:-$(nproc)}" --target offnet "${tests[@]}"
 export OFFNET_VALIDATE=1
@@ -20,6 +25,6 @@ lvp=$(sed -n 's/.*"library_path": *"\([^"]*\)".*/\1/p' "$VK_ICD_FILENAMES")
 preload="libVkLayer_khronos_validation.so $lvp"
 for t in "${tests[@]}"; do
   echo "=== ThreadSanitizer: $t"
-  LD_PRELOAD="$preload" "build-tsan/tests/$t" --gtest_filter="${1:-*}"
+  LD_PRELOAD="$preload" "build-tsan/tests/$t" --gtest_filter="${1:-${filter[$t]}}"
 done
 echo "=== ThreadSanitizer: no reports"

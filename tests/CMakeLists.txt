@@ -22,7 +22,17 @@ function(offnet_add_test_dir glob label)
     add_executable(${name} ${src})
     target_link_libraries(${name} PRIVATE offnet_test_support ${OpenCV_LIBS})
     add_dependencies(${name} offnet_cli)
-    gtest_discover_tests(${name} PROPERTIES LABELS ${label} TIMEOUT 1800 DISCOVERY_TIMEOUT 60)
+    set(props LABELS ${label} TIMEOUT 1800)
+    if(label STREQUAL "full")
+      # ctest -j2 (scripts/test.sh): the CPU reference is single-threaded, so one model's CPU run
+      # pairs with another model's device run. The runs of one binary (one model: a shared 1280x704
+      # golden, the most memory) never overlap, and SNE-RoadSeg's (the longest pair) start first.
+      list(APPEND props RESOURCE_LOCK ${name})
+      if(name STREQUAL "test_sne_roadseg_full")
+        list(APPEND props COST 1000)
+      endif()
+    endif()
+    gtest_discover_tests(${name} PROPERTIES ${props} DISCOVERY_TIMEOUT 60)
   endforeach()
 endfunction()
 offnet_add_test_dir(${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp fast)

@@ -2,7 +2,8 @@
 // - The report holds a cell for every layer of every network: the expected names come from each
 //   model's checkpoint entries (which layers have weights), not from validate's own op list.
 // - --all-devices runs lavapipe at each --lavapipe-widths width in a child process of its own: the
-//   children's devices report the subgroup sizes those widths give (4 at 128 bits, 16 at 512).
+//   child's device reports the subgroup size that width gives (4 at 128 bits; the test runs one
+//   child, at 128, beside the parent at the environment's width).
 // - The HTML page, rendered by a real browser (Debian's chromium, headless), shows the matrix with
 //   a row per op, failing rows first, and its sorting script ran.
 // - A perturbed shader (OFFNET_PERTURB=linear) makes --compare exit 1 naming the op; a time change
@@ -177,26 +178,25 @@ TEST(Portability, EveryLayerOfEveryNetworkIsACell) {
 
 TEST(Portability, AllDevicesRunsEachLavapipeWidthInItsOwnProcessAndThePageShowsTheMatrix) {
     const std::string report = dir() + "/all.json", html = dir() + "/all.html", log = dir() + "/all.log";
-    ASSERT_EQ(cli("validate --all-devices --lavapipe-widths 128,512 --variant b1 --size 64x64 --json " + report +
+    // One child width: the 512 child cost ~355 s on a 2-core Zen 3 (AVX2 runs 16-lane code as two
+    // halves), half of CI's 256 stage's tail; every test of the fast suite runs at 512 anyway.
+    ASSERT_EQ(cli("validate --all-devices --lavapipe-widths 128 --variant b1 --size 64x64 --json " + report +
                       " --html " + html,
                   log),
               0)
         << read_file(log);
     const json r = read_json(report);
-    // lavapipe's subgroup is its vector width in floats: 4 at 128 bits, 16 at 512 (the parent runs
-    // at the environment's width, so these come from the children).
-    for (const auto& [key, subgroup] : std::vector<std::pair<std::string, int>>{{"llvmpipe w128 fp32", 4},
-                                                                                {"llvmpipe w128 fp16", 4},
-                                                                                {"llvmpipe w512 fp32", 16},
-                                                                                {"llvmpipe w512 fp16", 16}}) {
+    // lavapipe's subgroup is its vector width in floats: 4 at 128 bits (the parent runs at the
+    // environment's width, so these come from the child).
+    for (const std::string key : {"llvmpipe w128 fp32", "llvmpipe w128 fp16"}) {
         const json& c = configuration(r, key);
-        EXPECT_EQ(c["device"]["subgroup_size"], subgroup) << key;
+        EXPECT_EQ(c["device"]["subgroup_size"], 4) << key;
         EXPECT_EQ(c["status"], "ok") << key;
-        EXPECT_EQ(c["lavapipe_width"], key.find("w128") != std::string::npos ? 128 : 512) << key;
+        EXPECT_EQ(c["lavapipe_width"], 128) << key;
         expect_every_layer(c, "offnet-b1", key.find("fp16") != std::string::npos);
     }
     // fp16 storage: the same layers in binary16, held to the fp16 bar; no sensor rows (no fp16 form).
-    const json& f16 = configuration(r, "llvmpipe w512 fp16");
+    const json& f16 = configuration(r, "llvmpipe w128 fp16");
     EXPECT_TRUE(cell_names(f16, "sensor").empty());
     for (const json& cell : f16["cells"])
         if (cell["op"] != "network.logits") {
