@@ -25,17 +25,18 @@ export VK_ICD_FILENAMES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json
 # (CliEndToEnd, CliModels: flags, outputs, reports, exit codes; ~230 s a width on a 2-core Zen 3
 # once each width compiled its own shaders): the kernels they dispatch are checked at every width
 # by Ops, OpStorages, NetworkParity, SneRoadSegParity, FuseNetParity and GpuFramePipeline, and
-# `validate` at 128 and 512 by the portability report's children.
+# `validate` at 128 by the portability test's child (scripts/portability.sh runs all three).
 once='^(Sharding|PointClouds|Portability|CliEndToEnd|CliModels|DenseDepth|Evaluation|Geometric|Images|InputFiles|Interrupts|KittiCalib'
 once+='|LabelFromGt|LidarScan|Metrics|NpyReader|OrfdCalib|OrfdDataset|OutputFiles|PredictionOutputs|PrepareInputs'
 once+='|Projection|RefVsTorch|ScoreFrame|Sne|TorchCheckpoint|LegacyCheckpoint|Safetensors|NetConfig|GoldenCheckpoint)\.'
 # ctest runs two tests at a time on CI's 2 cores (JOBS: one per core): much of a test's time is
 # single-threaded (lavapipe's JIT compile, the validation layers, the CPU references), so -j1
-# left a core idle (this whole script: 4932 s at -j1 on CI's machine, stop 24; 4940 s at -j2 on a
-# 2-core AMD EPYC Zen 3 that builds 1.5x slower, before each width got its own shader cache,
-# which adds each width's cold compile). The full-size parity runs at -j"$JOBS" too: its CPU
-# references are single-threaded, and tests/CMakeLists.txt keeps one model's runs (a shared golden,
-# the most memory) from overlapping.
+# left a core idle (this whole script: 4932 s at -j1 on CI's machine, stop 24). With one shader
+# cache per width (each width compiles cold) a clean clone took 5423 s on a 2-core AMD EPYC Zen 3
+# as fast as CI's machine (session 12), over CI's 5400 s; hence the "once" CLI tests, the single
+# portability child, TSan's thread-only filter and the full-size parity at -j"$JOBS" (its CPU
+# references are single-threaded; tests/CMakeLists.txt keeps one model's runs, a shared golden and
+# the most memory, from overlapping): 952 -> 728 s there.
 JOBS=${JOBS:-$(nproc)}
 for width in 128 256 512; do
   echo "=== test suite (fast) on lavapipe, LP_NATIVE_VECTOR_WIDTH=$width"
