@@ -20,7 +20,7 @@ export OFFNET_REQUIRE_GOLDEN=1
 export VK_ICD_FILENAMES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json
 # Tests that reach no Vulkan device (file readers, the CPU references against PyTorch/SciPy/
 # OpenCV, metrics, checkpoints) and the CLI bookkeeping tests (shards and records, point-cloud
-# readers, the portability report, whose own --lavapipe-widths children cover 128 and 512): the
+# readers, the portability report, whose own --lavapipe-widths child runs at 128): the
 # vector width cannot change what they check, so they run once, at 256. So do the CLI's own tests
 # (CliEndToEnd, CliModels: flags, outputs, reports, exit codes; ~230 s a width on a 2-core Zen 3
 # once each width compiled its own shaders): the kernels they dispatch are checked at every width

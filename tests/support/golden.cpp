@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <stdexcept>
 
 namespace offnet::test {
@@ -47,7 +48,7 @@ bool make_folder_once(const std::string& dir, const std::string& command) {
     fs::remove_all(dir);  // a half-made folder from a run that was killed
     fs::create_directories(dir);
     if (run_command(command) != 0) return false;
-    return run_command("touch " + dir + "/complete") == 0;
+    return std::ofstream(dir + "/complete").good();
 }
 
 std::string net_golden(const std::string& variant, int width, int height, int seed, bool stages) {
