@@ -262,6 +262,8 @@ int run_bench(const Args& args) {
     const std::string cpu = cpu_model(), features = cpu_features();
     std::printf("  CPU:                 %s\n", cpu.empty() ? "(unknown)" : cpu.c_str());
     if (!features.empty()) std::printf("  CPU features:        %s\n", features.c_str());
+    const std::string width_note = device_info ? lavapipe_width_note(*device_info) : "";
+    if (!width_note.empty()) std::printf("  note:                %s\n", width_note.c_str());
     std::printf("  parameters:          %lld\n", static_cast<long long>(params));
     if (peak) std::printf("  device memory:       %.1f MiB (weights + activations)\n", peak / 1048576.0);
     if (!per_stage.empty())

@@ -15,11 +15,14 @@ int run_bench_ops(const Args& args) {
     Engine engine(device_options(args));
     describe_device(engine.device());
     const int rounds = args.get_int("rounds", 3, 1, 100000);
-    std::printf("offnet bench --ops on %s (best of %d after a warm-up; stage-1 shapes of b2 at 1280x704)\n",
+    std::printf("offnet bench --ops on %s (best of %d rounds after a warm-up, each round every kernel in turn; "
+                "stage-1 shapes of b2 at 1280x704)\n",
                 engine.device().name.c_str(), rounds);
     const std::string cpu = cpu_model(), features = cpu_features();
     std::printf("  CPU: %s%s%s\n", cpu.empty() ? "(unknown)" : cpu.c_str(), features.empty() ? "" : "; ",
                 features.c_str());
+    if (const std::string note = lavapipe_width_note(engine.device()); !note.empty())
+        std::printf("  note: %s\n", note.c_str());
     Json kernels = Json::array();
     run_kernel_benchmarks(engine, rounds, args.get("op"), [&](const KernelTiming& t) {
         std::printf("  %-34s %9.2f ms %8.2f GFLOP/s %8.2f GB/s\n", t.name.c_str(), t.ms, t.gflops(), t.gbytes_per_s());

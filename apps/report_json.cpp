@@ -85,6 +85,23 @@ std::string cpu_features() {
     return "family " + (family.empty() ? "?" : family) + " model " + (model.empty() ? "?" : model) + ", " + flags;
 }
 
+std::string lavapipe_width_note(const DeviceInfo& d) {
+    if (d.driver_name != "llvmpipe" || d.subgroup_size == 0) return "";
+    const auto fields = first_cpu_fields();
+    const auto it = fields.find("flags");
+    if (it == fields.end()) return "";  // not x86 (or no /proc/cpuinfo): the registers are not known
+    std::set<std::string> flags;
+    std::istringstream words(it->second);
+    for (std::string w; words >> w;) flags.insert(w);
+    const uint32_t cpu_bits = flags.count("avx512f") ? 512 : flags.count("avx") ? 256 : 128;
+    const uint32_t lane_bits = d.subgroup_size * 32;
+    if (lane_bits <= cpu_bits) return "";
+    return "lavapipe runs " + std::to_string(d.subgroup_size) + " lanes (" + std::to_string(lane_bits) +
+           " bits) a vector, wider than this CPU's " + std::to_string(cpu_bits) +
+           "-bit registers, so LLVM splits every value: LP_NATIVE_VECTOR_WIDTH=" + std::to_string(cpu_bits) +
+           " ran OFF-Net 1.4-1.6x and the GEMM 1.7x faster on an AVX2 Zen 3 (docs/lavapipe-performance.md)";
+}
+
 Json report_base(const std::string& schema) {
     const std::string cpu = cpu_model();
     const std::string features = cpu_features();

@@ -12,10 +12,13 @@ namespace offnet::cli {
 
 using Json = nlohmann::ordered_json;
 
-Json tool_json();                             // {"name": "offnet", "version": ..., "revision": ...}
-Json device_json(const DeviceInfo& d);        // every field of DeviceInfo
-std::string cpu_model();                      // /proc/cpuinfo's "model name", "" when unknown
-std::string cpu_features();                   // "family F model M, avx2 fma avx512f ...", "" when unknown
+Json tool_json();                       // {"name": "offnet", "version": ..., "revision": ...}
+Json device_json(const DeviceInfo& d);  // every field of DeviceInfo
+std::string cpu_model();                // /proc/cpuinfo's "model name", "" when unknown
+std::string cpu_features();             // "family F model M, avx2 fma avx512f ...", "" when unknown
+// "" unless `d` is lavapipe running more 32-bit lanes a vector than this CPU's float registers
+// hold (LP_NATIVE_VECTOR_WIDTH=512 on an AVX2 CPU); then a note saying so and the faster width.
+std::string lavapipe_width_note(const DeviceInfo& d);
 Json report_base(const std::string& schema);  // {"schema": schema, "tool": tool_json(), "cpu": cpu_model()}
 // Writes `report` (indented, with a final newline) atomically to `path`.
 void write_json_report(const std::string& path, const Json& report);

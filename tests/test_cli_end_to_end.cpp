@@ -207,6 +207,33 @@ TEST(CliEndToEnd, BenchPrintsProfileSensorShareAndKernels) {
     EXPECT_NE(read_file(log).find("expected mul-add or subgroup-a"), std::string::npos) << read_file(log);
 }
 
+// lavapipe at a width wider than the CPU's float registers (512 on AVX2) runs every kernel on
+// split vectors: `devices` says so on such a CPU, and never at 128 (narrower than any x86's).
+TEST(CliEndToEnd, DevicesNoteALavapipeWidthWiderThanTheCpuRegisters) {
+    const std::string cpuinfo = read_file("/proc/cpuinfo");
+    const bool x86_flags = cpuinfo.find("\nflags") != std::string::npos;
+    const bool avx512 = cpuinfo.find(" avx512f") != std::string::npos;
+    const bool avx = cpuinfo.find(" avx") != std::string::npos;
+    fs::create_directories(bin_dir());
+    const std::string log = bin_dir() + "/devices_width.txt";
+    for (const int width : {128, 512}) {
+        ASSERT_EQ(run_command("LP_NATIVE_VECTOR_WIDTH=" + std::to_string(width) + " " + cli() + " devices > " + log +
+                              " 2>&1"),
+                  0)
+            << read_file(log);
+        const std::string out = read_file(log);
+        ASSERT_NE(out.find("llvmpipe"), std::string::npos) << out;
+        const bool want_note = width == 512 && x86_flags && !avx512;
+        EXPECT_EQ(out.find("note: lavapipe runs 16 lanes (512 bits)") != std::string::npos, want_note)
+            << "width " << width << ":\n"
+            << out;
+        if (want_note) {
+            const std::string faster = "LP_NATIVE_VECTOR_WIDTH=" + std::string(avx ? "256" : "128");
+            EXPECT_NE(out.find(faster), std::string::npos) << out;
+        }
+    }
+}
+
 TEST(CliEndToEnd, UsageErrorsExitTwo) {
     EXPECT_EQ(run_command(cli() + " eval --bogus > /dev/null 2>&1"), 2);
     EXPECT_EQ(run_command(cli() + " nosuchcommand > /dev/null 2>&1"), 2);

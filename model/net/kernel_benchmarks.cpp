@@ -1,6 +1,7 @@
 // Kernel benchmarks: see include/offnet/kernel_benchmarks.hpp.
 #include <algorithm>
 #include <functional>
+#include <memory>
 #include <utility>
 
 #include "host/gpu_tensor.hpp"
@@ -19,19 +20,36 @@ struct KernelCase {
     std::function<void(vk::CommandSequence&)> record;
 };
 
-// Best GPU time of `rounds` replays after one warm-up (JIT compilation, first touch).
-double time_kernel(gpu::Gpu& g, const KernelCase& op, int rounds) {
-    vk::CommandSequence seq(g.ctx, g.pipelines);
-    seq.begin();
-    op.record(seq);
-    seq.mark(op.name);
-    seq.end();
-    double best = 1e30;
-    for (int r = 0; r <= rounds; ++r) {
-        seq.submit_and_wait();
-        auto t = seq.stage_times_ms();
-        if (r > 0 && !t.empty()) best = std::min(best, t[0].second);
+// One kernel's recorded command sequence, replayed by the timing rounds.
+struct RecordedKernel {
+    RecordedKernel(gpu::Gpu& g, const KernelCase& op) : seq(g.ctx, g.pipelines) {
+        seq.begin();
+        op.record(seq);
+        seq.mark(op.name);
+        seq.end();
     }
+    // GPU time of one replay in ms (its one marked stage).
+    double replay_ms() {
+        seq.submit_and_wait();
+        const auto t = seq.stage_times_ms();
+        return t.empty() ? 1e30 : t[0].second;
+    }
+    vk::CommandSequence seq;
+};
+
+// Best GPU time of each kernel over `rounds` rounds after one warm-up (JIT compilation, first
+// touch). Each round replays every kernel once, in turn: the VMs this runs on drift in speed by
+// 2x within seconds, so kernels compared in one run see the same phases (timing one kernel's
+// rounds after another's compared phases, not kernels).
+std::vector<double> time_kernels(gpu::Gpu& g, const std::vector<const KernelCase*>& ops, int rounds) {
+    std::vector<std::unique_ptr<RecordedKernel>> recorded;
+    for (const KernelCase* op : ops) {
+        recorded.push_back(std::make_unique<RecordedKernel>(g, *op));
+        recorded.back()->replay_ms();  // warm-up
+    }
+    std::vector<double> best(ops.size(), 1e30);
+    for (int r = 0; r < rounds; ++r)
+        for (size_t i = 0; i < recorded.size(); ++i) best[i] = std::min(best[i], recorded[i]->replay_ms());
     return best;
 }
 
@@ -152,6 +170,20 @@ std::vector<KernelTiming> run_kernel_benchmarks(Engine& engine, int rounds, cons
             }
         }
     }
+    // Attention probes (docs/lavapipe-performance.md, "Attention"): stage 1's shape with 8 and
+    // with 16 query rows an invocation (the network takes 16 from 2048 queries a head; which is
+    // faster depends on the CPU's registers and caches).
+    for (const uint32_t queries : {8u, 16u}) {
+        KernelTuning t;
+        t.attention_queries = queries;
+        cases.push_back({"probe attention N=56320 M=880 C=64 q" + std::to_string(queries), 4.0 * n * m * c,
+                         f4 * (2 * n * c + 2 * m * c), [&x, &kv, &y, t](vk::CommandSequence& s) {
+                             const KernelTuning before = s.tuning();
+                             s.set_tuning(t);
+                             gpu::attention(s, x, kv, 1, y);
+                             s.set_tuning(before);
+                         }});
+    }
     std::string names;
     bool any = false;
     for (const KernelCase& op : cases) {
@@ -159,10 +191,13 @@ std::vector<KernelTiming> run_kernel_benchmarks(Engine& engine, int rounds, cons
         any = any || op.name.find(only) != std::string::npos;
     }
     if (!any) throw InvalidArgument("--op '" + only + "' matches none of the kernels:" + names);
+    std::vector<const KernelCase*> selected;
+    for (const KernelCase& op : cases)
+        if (only.empty() || op.name.find(only) != std::string::npos) selected.push_back(&op);
+    const std::vector<double> best = time_kernels(g, selected, rounds);
     std::vector<KernelTiming> out;
-    for (const KernelCase& op : cases) {
-        if (!only.empty() && op.name.find(only) == std::string::npos) continue;
-        KernelTiming t{op.name, time_kernel(g, op, rounds), op.flops, op.bytes};
+    for (size_t i = 0; i < selected.size(); ++i) {
+        KernelTiming t{selected[i]->name, best[i], selected[i]->flops, selected[i]->bytes};
         if (on_result) on_result(t);
         out.push_back(t);
     }
@@ -172,7 +207,7 @@ std::vector<KernelTiming> run_kernel_benchmarks(Engine& engine, int rounds, cons
 KernelTiming reference_gemm(Engine& engine) {
     gpu::Gpu& g = engine_gpu(engine);
     const KernelCase gemm = reference_gemm_case(reference_gemm_tensors(g));
-    return {gemm.name, time_kernel(g, gemm, 3), gemm.flops, gemm.bytes};
+    return {gemm.name, time_kernels(g, {&gemm}, 3)[0], gemm.flops, gemm.bytes};
 }
 
 }  // namespace offnet
