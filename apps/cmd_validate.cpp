@@ -177,22 +177,38 @@ int run_one_device(const Args& args) {
     return 0;
 }
 
+// The last `lines` lines of a child's log, joined with " | ": read from its last 64 KiB only (a
+// child that looped on a message can leave a log of any size), each line cut to 300 characters.
 std::string tail_of(const std::string& path, size_t lines) {
-    std::ifstream in(path);
-    std::vector<std::string> all;
-    for (std::string l; std::getline(in, l);) all.push_back(l);
+    constexpr std::streamoff kTailBytes = 64 * 1024;
+    constexpr size_t kLineChars = 300;
+    std::ifstream in(path, std::ios::binary | std::ios::ate);
+    if (!in) return "";
+    const std::streamoff size = in.tellg();
+    const bool cut = size > kTailBytes;
+    in.seekg(cut ? size - kTailBytes : 0);
+    std::vector<std::string> kept;
+    bool first = true;
+    for (std::string l; std::getline(in, l); first = false) {
+        if (first && cut) continue;  // the partial line the seek landed in
+        if (l.size() > kLineChars) l = l.substr(0, kLineChars) + "...";
+        kept.push_back(std::move(l));
+        if (kept.size() > lines) kept.erase(kept.begin());
+    }
     std::string out;
-    for (size_t i = all.size() > lines ? all.size() - lines : 0; i < all.size(); ++i)
-        out += (out.empty() ? "" : " | ") + all[i];
+    for (const std::string& l : kept) out += (out.empty() ? "" : " | ") + l;
     return out;
 }
 
-// A lavapipe device as a child at another vector width sees it: "N bits" in its name is that width.
+// A lavapipe device as a child at another vector width sees it: "N bits" in its name is that
+// width, and its subgroup is that many bits of 32-bit lanes (what a failed child's stand-in rows
+// report; the other limits do not depend on the width).
 DeviceInfo at_width(DeviceInfo d, int width) {
     const size_t bits = d.name.find(" bits)");
     const size_t start = d.name.rfind(' ', bits == std::string::npos ? 0 : bits - 1);
     if (bits != std::string::npos && start != std::string::npos)
         d.name = d.name.substr(0, start + 1) + std::to_string(width) + d.name.substr(bits);
+    if (d.driver_name == "llvmpipe" && width >= 32) d.subgroup_size = static_cast<uint32_t>(width / 32);
     return d;
 }
 

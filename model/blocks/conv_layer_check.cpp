@@ -27,7 +27,8 @@ Tensor padded_tokens(const Tensor& x, int c4) {
 
 }  // namespace
 
-ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const ConvLayerCheck& l, uint32_t seed) {
+ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const ConvLayerCheck& l, uint32_t seed,
+                               int timing_repeats) {
     gpu::Gpu& g = engine_gpu(engine);
     const Tensor& w = state.tensors.at(l.conv + ".weight");
     const int cout = static_cast<int>(w.shape[0]), cin = static_cast<int>(w.shape[1]), k = static_cast<int>(w.shape[2]);
@@ -77,7 +78,7 @@ ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const Con
     gpu::Conv2dShape shape{cin4, l.in_h, l.in_w, cout4, k, k, l.stride, l.stride, l.pad, l.pad, 1};
     shape.input_hwc = shape.output_hwc = true;
     const gpu::ConvEpilogue epilogue{l.residual ? &gsc : nullptr, l.relu, nullptr};
-    const TimedRun timing = run_timed(g, ValidationOptions{}.timing_repeats, [&](vk::CommandSequence& s) {
+    const TimedRun timing = run_timed(g, timing_repeats, [&](vk::CommandSequence& s) {
         if (l.input == LayerInput::Upsample2) {
             gpu::conv2d_upsample2(s, shape, gx, gw, gb, gy, {}, epilogue);
         } else if (l.input == LayerInput::Unpool2) {

@@ -22,6 +22,8 @@ struct ConvLayerCheck {
     float eps = 1e-5f;
 };
 
-ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const ConvLayerCheck& layer, uint32_t seed);
+// timing_repeats: ValidationOptions::timing_repeats (the row's device time is the best of them).
+ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const ConvLayerCheck& layer, uint32_t seed,
+                               int timing_repeats);
 
 }  // namespace offnet::blocks

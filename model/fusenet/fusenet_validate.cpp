@@ -33,7 +33,7 @@ std::vector<ValidationRow> validate_layers(Engine& engine, const StateDict& stat
                 c.conv_w = w;
             }
             c.eps = kBatchNormEps;
-            rows.push_back(blocks::check_conv_layer(engine, state, c, seed));
+            rows.push_back(blocks::check_conv_layer(engine, state, c, seed, options.timing_repeats));
             seed += 3;
         }
     };

@@ -28,7 +28,7 @@ std::vector<ValidationRow> validate_layers(Engine& engine, const StateDict& stat
         c.residual = l.residual;
         c.relu = l.relu;
         c.eps = kBatchNormEps;
-        rows.push_back(blocks::check_conv_layer(engine, state, c, seed));
+        rows.push_back(blocks::check_conv_layer(engine, state, c, seed, options.timing_repeats));
         seed += 3;
     }
     return rows;
