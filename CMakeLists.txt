@@ -62,12 +62,14 @@ pkg_check_modules(QHULL_R REQUIRED IMPORTED_TARGET qhull_r)  # libqhull-dev: Del
 find_package(Threads REQUIRED)
 find_package(nlohmann_json 3.2 REQUIRED)
 find_package(yaml-cpp REQUIRED)  # libyaml-cpp-dev: ROS camera_info YAML (model/io/camera_yaml.cpp)  # nlohmann-json3-dev: every JSON the tool writes and reads
-# The version and git revision that `offnet --version` and every report print.
-execute_process(COMMAND git -C ${CMAKE_SOURCE_DIR} describe --always --dirty --abbrev=12
-  OUTPUT_VARIABLE OFFNET_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET RESULT_VARIABLE git_rc)
-if(NOT git_rc EQUAL 0 OR OFFNET_GIT_REVISION STREQUAL "")
-  set(OFFNET_GIT_REVISION "unknown")
-endif()
+# The git revision that `offnet --version` and every report print: read at every build (not at
+# configure time, which a later commit would leave stale) into generated/offnet_git_revision.h.
+set(OFFNET_GIT_REVISION_HEADER ${CMAKE_BINARY_DIR}/generated/offnet_git_revision.h)
+add_custom_target(offnet_git_revision
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DOUT=${OFFNET_GIT_REVISION_HEADER}
+          -P ${CMAKE_SOURCE_DIR}/cmake/git_revision.cmake
+  BYPRODUCTS ${OFFNET_GIT_REVISION_HEADER}
+  COMMENT "git revision for offnet --version" VERBATIM)
 find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
 
 include(cmake/shaders.cmake)
@@ -153,12 +155,13 @@ set_target_properties(offnet_internal PROPERTIES LINKER_LANGUAGE CXX)
 
 file(GLOB OFFNET_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/apps/*.cpp)
 add_executable(offnet_cli ${OFFNET_APP_SOURCES})
-add_dependencies(offnet_cli offnet_check_layers)
+add_dependencies(offnet_cli offnet_check_layers offnet_git_revision)
+target_include_directories(offnet_cli PRIVATE ${CMAKE_BINARY_DIR}/generated)
 set_target_properties(offnet_cli PROPERTIES OUTPUT_NAME offnet)
 # Only the public library and its headers: an app including host/ or model/ does not compile.
 target_link_libraries(offnet_cli PRIVATE offnet::offnet nlohmann_json::nlohmann_json)
 target_compile_definitions(offnet_cli PRIVATE OFFNET_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-  OFFNET_VERSION="${PROJECT_VERSION}" OFFNET_GIT_REVISION="${OFFNET_GIT_REVISION}")
+  OFFNET_VERSION="${PROJECT_VERSION}")
 
 # ---- install + CMake package (find_package(offnet) from another project) ----
 include(GNUInstallDirs)

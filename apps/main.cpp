@@ -12,6 +12,7 @@
 #include "offnet/file_io.hpp"
 #include "offnet/lavapipe_shader_cache.hpp"
 #include "offnet/memory_tuning.hpp"
+#include "offnet_git_revision.h"  // generated at build time (cmake/git_revision.cmake)
 
 int main(int argc, char** argv) {
     using namespace offnet::cli;

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "offnet/file_io.hpp"
+#include "offnet_git_revision.h"  // generated at build time (cmake/git_revision.cmake)
 
 namespace offnet::cli {
 

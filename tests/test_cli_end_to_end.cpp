@@ -234,6 +234,23 @@ TEST(CliEndToEnd, DevicesNoteALavapipeWidthWiderThanTheCpuRegisters) {
     }
 }
 
+// --version names the commit the tool was built from: read at build time, not at configure time
+// (a build after a commit used to keep the configure-time revision). The tree the suite runs in is
+// the one just built; outside a git checkout both sides say "unknown".
+TEST(CliEndToEnd, VersionNamesTheRevisionItWasBuiltFrom) {
+    fs::create_directories(bin_dir());
+    const std::string git = bin_dir() + "/git_describe.txt", version = bin_dir() + "/version.txt";
+    std::string want = "unknown";
+    if (run_command("git -C " + std::string(OFFNET_SOURCE_DIR) + " describe --always --dirty --abbrev=12 > " + git +
+                    " 2>/dev/null") == 0) {
+        want = read_file(git);
+        want.erase(want.find_last_not_of("\n") + 1);
+    }
+    ASSERT_EQ(run_command(cli() + " --version > " + version + " 2>&1"), 0) << read_file(version);
+    EXPECT_NE(read_file(version).find("(git " + want + ")"), std::string::npos)
+        << "git describe: " << want << "\n--version: " << read_file(version);
+}
+
 TEST(CliEndToEnd, UsageErrorsExitTwo) {
     EXPECT_EQ(run_command(cli() + " eval --bogus > /dev/null 2>&1"), 2);
     EXPECT_EQ(run_command(cli() + " nosuchcommand > /dev/null 2>&1"), 2);
