@@ -186,11 +186,19 @@ std::string tail_of(const std::string& path, size_t lines) {
     if (!in) return "";
     const std::streamoff size = in.tellg();
     const bool cut = size > kTailBytes;
-    in.seekg(cut ? size - kTailBytes : 0);
+    // Past a cut, the first line read is partial unless the byte before it ends a line; a
+    // partial line is kept only when it is the only one (a log of one endless line).
+    bool partial = false;
+    if (cut) {
+        in.seekg(size - kTailBytes - 1);
+        partial = in.get() != '\n';
+    } else {
+        in.seekg(0);
+    }
     std::vector<std::string> kept;
     bool first = true;
     for (std::string l; std::getline(in, l); first = false) {
-        if (first && cut) continue;  // the partial line the seek landed in
+        if (first && partial && in.peek() != std::char_traits<char>::eof()) continue;
         if (l.size() > kLineChars) l = l.substr(0, kLineChars) + "...";
         kept.push_back(std::move(l));
         if (kept.size() > lines) kept.erase(kept.begin());
@@ -208,7 +216,8 @@ DeviceInfo at_width(DeviceInfo d, int width) {
     const size_t start = d.name.rfind(' ', bits == std::string::npos ? 0 : bits - 1);
     if (bits != std::string::npos && start != std::string::npos)
         d.name = d.name.substr(0, start + 1) + std::to_string(width) + d.name.substr(bits);
-    if (d.driver_name == "llvmpipe" && width >= 32) d.subgroup_size = static_cast<uint32_t>(width / 32);
+    if ((d.driver_name == "llvmpipe" || lavapipe_width(d) > 0) && width >= 32)
+        d.subgroup_size = static_cast<uint32_t>(width / 32);
     return d;
 }
 

@@ -100,7 +100,8 @@ std::string lavapipe_width_note(const DeviceInfo& d) {
     return "lavapipe runs " + std::to_string(d.subgroup_size) + " lanes (" + std::to_string(lane_bits) +
            " bits) a vector, wider than this CPU's " + std::to_string(cpu_bits) +
            "-bit registers, so LLVM splits every value: LP_NATIVE_VECTOR_WIDTH=" + std::to_string(cpu_bits) +
-           " ran OFF-Net 1.4-1.6x and the GEMM 1.7x faster on an AVX2 Zen 3 (docs/lavapipe-performance.md)";
+           " is faster (on an AVX2 Zen 3, 256 ran OFF-Net 1.4-1.6x and the GEMM 1.7x faster than 512: "
+           "docs/lavapipe-performance.md)";
 }
 
 Json report_base(const std::string& schema) {

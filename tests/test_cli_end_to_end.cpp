@@ -236,12 +236,14 @@ TEST(CliEndToEnd, DevicesNoteALavapipeWidthWiderThanTheCpuRegisters) {
 
 // --version names the commit the tool was built from: read at build time, not at configure time
 // (a build after a commit used to keep the configure-time revision). The tree the suite runs in is
-// the one just built; outside a git checkout both sides say "unknown".
+// the one just built (CI: clone, build, test); outside a git checkout both sides say "unknown".
+// It fails, rightly, when the tests run after a commit or an edit that was not built.
 TEST(CliEndToEnd, VersionNamesTheRevisionItWasBuiltFrom) {
     fs::create_directories(bin_dir());
     const std::string git = bin_dir() + "/git_describe.txt", version = bin_dir() + "/version.txt";
     std::string want = "unknown";
-    if (run_command("git -C " + std::string(OFFNET_SOURCE_DIR) + " describe --always --dirty --abbrev=12 > " + git +
+    if (fs::exists(std::string(OFFNET_SOURCE_DIR) + "/.git") &&
+        run_command("git -C " + std::string(OFFNET_SOURCE_DIR) + " describe --always --dirty --abbrev=12 > " + git +
                     " 2>/dev/null") == 0) {
         want = read_file(git);
         want.erase(want.find_last_not_of("\n") + 1);

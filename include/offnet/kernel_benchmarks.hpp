@@ -21,9 +21,10 @@ struct KernelTiming {
     double gbytes_per_s() const { return bytes / ms / 1e6; }
 };
 
-// Runs the benchmarks whose name contains `only` ("" = all), best of `rounds` replays after one
-// warm-up each; `on_result` is called as each one finishes (for printing progress). An `only`
-// that matches no kernel is an InvalidArgument listing them.
+// Runs the benchmarks whose name contains `only` ("" = all): one warm-up each, then `rounds`
+// rounds that replay every selected kernel once, in turn; each kernel's figure is its best round.
+// `on_result` is called for each kernel once all rounds are done. An `only` that matches no
+// kernel is an InvalidArgument listing them.
 std::vector<KernelTiming> run_kernel_benchmarks(Engine& engine, int rounds, const std::string& only = "",
                                                 const std::function<void(const KernelTiming&)>& on_result = {});
 
