@@ -208,16 +208,15 @@ std::string tail_of(const std::string& path, size_t lines) {
     return out;
 }
 
-// A lavapipe device as a child at another vector width sees it: "N bits" in its name is that
-// width, and its subgroup is that many bits of 32-bit lanes (what a failed child's stand-in rows
-// report; the other limits do not depend on the width).
+// A lavapipe device (only those are run at other widths) as a child at another vector width sees
+// it: "N bits" in its name is that width, and its subgroup is that many bits of 32-bit lanes (what
+// a failed child's stand-in rows report; the other limits do not depend on the width).
 DeviceInfo at_width(DeviceInfo d, int width) {
     const size_t bits = d.name.find(" bits)");
     const size_t start = d.name.rfind(' ', bits == std::string::npos ? 0 : bits - 1);
     if (bits != std::string::npos && start != std::string::npos)
         d.name = d.name.substr(0, start + 1) + std::to_string(width) + d.name.substr(bits);
-    if ((d.driver_name == "llvmpipe" || lavapipe_width(d) > 0) && width >= 32)
-        d.subgroup_size = static_cast<uint32_t>(width / 32);
+    d.subgroup_size = static_cast<uint32_t>(width / 32);
     return d;
 }
 

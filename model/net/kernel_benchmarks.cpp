@@ -20,6 +20,17 @@ struct KernelCase {
     std::function<void(vk::CommandSequence&)> record;
 };
 
+// `record` under `tuning`, the sequence's own tuning restored after: a probe's forced variant.
+std::function<void(vk::CommandSequence&)> with_tuning(const KernelTuning& tuning,
+                                                      std::function<void(vk::CommandSequence&)> record) {
+    return [tuning, record = std::move(record)](vk::CommandSequence& s) {
+        const KernelTuning before = s.tuning();
+        s.set_tuning(tuning);
+        record(s);
+        s.set_tuning(before);
+    };
+}
+
 // One kernel's recorded command sequence, replayed by the timing rounds.
 struct RecordedKernel {
     RecordedKernel(gpu::Gpu& g, const KernelCase& op) : seq(g.ctx, g.pipelines) {
@@ -161,12 +172,9 @@ std::vector<KernelTiming> run_kernel_benchmarks(Engine& engine, int rounds, cons
                 if (f != "fma") t.gemm_formulation = f;
                 const double m = double(shape.m), k = double(shape.k), nn = double(shape.n);
                 cases.push_back({"probe " + shape.name + " 16x" + std::to_string(col4) + " " + f, 2.0 * m * k * nn,
-                                 f4 * (m * k + k * nn + m * nn), [shape, t](vk::CommandSequence& s) {
-                                     const KernelTuning before = s.tuning();
-                                     s.set_tuning(t);
+                                 f4 * (m * k + k * nn + m * nn), with_tuning(t, [shape](vk::CommandSequence& s) {
                                      gpu::linear(s, *shape.a, *shape.w, nullptr, nullptr, shape.y);
-                                     s.set_tuning(before);
-                                 }});
+                                 })});
             }
         }
     }
@@ -177,23 +185,16 @@ std::vector<KernelTiming> run_kernel_benchmarks(Engine& engine, int rounds, cons
         KernelTuning t;
         t.attention_queries = queries;
         cases.push_back({"probe attention N=56320 M=880 C=64 q" + std::to_string(queries), 4.0 * n * m * c,
-                         f4 * (2 * n * c + 2 * m * c), [&x, &kv, &y, t](vk::CommandSequence& s) {
-                             const KernelTuning before = s.tuning();
-                             s.set_tuning(t);
-                             gpu::attention(s, x, kv, 1, y);
-                             s.set_tuning(before);
-                         }});
+                         f4 * (2 * n * c + 2 * m * c),
+                         with_tuning(t, [&x, &kv, &y](vk::CommandSequence& s) { gpu::attention(s, x, kv, 1, y); })});
     }
     std::string names;
-    bool any = false;
+    std::vector<const KernelCase*> selected;
     for (const KernelCase& op : cases) {
         names += "\n  " + op.name;
-        any = any || op.name.find(only) != std::string::npos;
+        if (op.name.find(only) != std::string::npos) selected.push_back(&op);
     }
-    if (!any) throw InvalidArgument("--op '" + only + "' matches none of the kernels:" + names);
-    std::vector<const KernelCase*> selected;
-    for (const KernelCase& op : cases)
-        if (only.empty() || op.name.find(only) != std::string::npos) selected.push_back(&op);
+    if (selected.empty()) throw InvalidArgument("--op '" + only + "' matches none of the kernels:" + names);
     const std::vector<double> best = time_kernels(g, selected, rounds);
     std::vector<KernelTiming> out;
     for (size_t i = 0; i < selected.size(); ++i) {
