@@ -36,7 +36,7 @@ StateDict load_weights(const Args& args, bool allow_random) {
 bool wants_cpu(const Args& args) { return args.get("device") == "cpu"; }
 
 // The kernel tuning switches for benchmarks and tests (offnet::KernelTuning; the library reads no
-// environment for them): OFFNET_LINEAR_BLOCK=RxC, OFFNET_ATTENTION_QUERIES=Q, OFFNET_PERTURB=linear,
+// environment for them): OFFNET_LINEAR_BLOCK=RxC, OFFNET_ATTENTION_QUERIES=Q, OFFNET_PERTURB=linear|unpool-error,
 // OFFNET_GEMM_FORMULATION=mul-add|subgroup-a.
 KernelTuning kernel_tuning_from_environment() {
     KernelTuning t;
@@ -59,8 +59,8 @@ KernelTuning kernel_tuning_from_environment() {
         t.gemm_formulation = v;
     }
     if (const char* v = std::getenv("OFFNET_PERTURB"); v && *v) {
-        if (std::string(v) != "linear")
-            throw UsageError(std::string("OFFNET_PERTURB='") + v + "': the only one is 'linear'");
+        if (std::string(v) != "linear" && std::string(v) != "unpool-error")
+            throw UsageError(std::string("OFFNET_PERTURB='") + v + "': expected linear or unpool-error");
         t.perturb = v;
     }
     return t;

@@ -6,9 +6,12 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <new>
 #include <sstream>
 
 #include "app_common.hpp"
@@ -127,14 +130,47 @@ int run_one_device(const Args& args) {
             if (!r.passed) failing.push_back(kinds[config] + " " + model + "/" + r.name);
         }
     };
+    // A part (the sensor pipeline, or one network in one storage) that fails to run on this device
+    // costs only its own rows: its error goes into the configuration's "error", one failing
+    // "(did not run)" cell stands in for its rows, and the other parts still run. A usage error
+    // (a size the network cannot take) or an interrupt still ends the command.
+    std::vector<std::string> did_not_run;
+    const auto run_part = [&](size_t config, const std::string& model, const std::string& title,
+                              const std::function<std::vector<ValidationRow>()>& validate) {
+        std::string error;
+        try {
+            const std::vector<ValidationRow> rows = validate();
+            print_rows(title, rows);
+            add_rows(config, model, rows);
+            return;
+        } catch (const InvalidArgument&) {
+            throw;
+        } catch (const DeviceNotFound&) {
+            throw;
+        } catch (const Interrupted&) {
+            throw;
+        } catch (const Error& e) {
+            error = e.what();
+        } catch (const std::bad_alloc&) {
+            error = "out of host memory";
+        }
+        std::printf("%s\n  did not run: %s\n", title.c_str(), error.c_str());
+        ValidationRow stand_in;
+        stand_in.name = "(did not run)";
+        stand_in.max_abs = stand_in.max_rel = stand_in.nmse = stand_in.margin = INFINITY;
+        add_rows(config, model, {stand_in});
+        Json& config_error = report["configurations"][config]["error"];
+        const std::string entry = model + ": " + error;
+        config_error = config_error.is_string() ? config_error.get<std::string>() + "; " + entry : entry;
+        did_not_run.push_back(kinds[config] + " " + model);
+    };
     std::printf("offnet validate on %s (%s; network rows at %dx%d, frame %s)\n", engine.device().name.c_str(),
                 engine.device().driver.c_str(), w, h, frames[0].timestamp.c_str());
     // The sensor pipeline has no fp16 form: its rows go with the fp32 configuration, if any.
-    if (kinds[0] == "fp32") {
-        const auto sensor = validate_frame(engine, frames[0].image, frames[0].dense_depth, frames[0].calib, 1280, 704);
-        print_rows("sensor pipeline", sensor);
-        add_rows(0, "sensor", sensor);
-    }
+    if (kinds[0] == "fp32")
+        run_part(0, "sensor", "sensor pipeline", [&] {
+            return validate_frame(engine, frames[0].image, frames[0].dense_depth, frames[0].calib, 1280, 704);
+        });
     for (const ModelChoice& m : models) {
         StateDict state = load_choice(m, seed);
         const ModelInfo info = identify_model(state);
@@ -151,11 +187,10 @@ int run_one_device(const Args& args) {
                 note("validate: %s has no fp16 storage form: no fp16 rows for it\n", info.architecture.c_str());
                 continue;
             }
-            const auto rows = validate_network(engine, state, w, h, opt);
-            print_rows(info.architecture + " (" + (m.weights.empty() ? "seeded random" : "checkpoint") + " weights, " +
-                           kinds[k] + " storage)",
-                       rows);
-            add_rows(k, info.architecture, rows);
+            run_part(k, info.architecture,
+                     info.architecture + " (" + (m.weights.empty() ? "seeded random" : "checkpoint") + " weights, " +
+                         kinds[k] + " storage)",
+                     [&] { return validate_network(engine, state, w, h, opt); });
         }
     }
     for (Json& c : report["configurations"]) {
@@ -171,6 +206,11 @@ int run_one_device(const Args& args) {
         std::printf("validate: %zu of %zu rows FAILED:", failing.size(), cells);
         for (const auto& f : failing) std::printf(" %s;", f.c_str());
         std::printf("\n");
+        if (!did_not_run.empty()) {
+            std::printf("validate: %zu part%s did not run:", did_not_run.size(), did_not_run.size() == 1 ? "" : "s");
+            for (const auto& f : did_not_run) std::printf(" %s;", f.c_str());
+            std::printf(" (errors above and in the report's \"error\")\n");
+        }
         return 1;
     }
     std::printf("validate: all %zu rows within tolerance\n", cells);

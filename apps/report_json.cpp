@@ -1,5 +1,6 @@
 #include "report_json.hpp"
 
+#include <cstdlib>
 #include <fstream>
 #include <map>
 #include <set>
@@ -36,28 +37,45 @@ Json device_json(const DeviceInfo& d) {
 
 namespace {
 
-// The first processor's "key : value" lines of /proc/cpuinfo (keys without their padding).
-std::map<std::string, std::string> first_cpu_fields() {
-    std::map<std::string, std::string> fields;
-    std::ifstream in("/proc/cpuinfo");
-    for (std::string line; std::getline(in, line);) {
-        const size_t colon = line.find(':');
-        if (colon == std::string::npos) {
-            if (!fields.empty()) break;  // the blank line after the first processor's block
-            continue;
+// The first processor's "key : value" lines of /proc/cpuinfo (keys without their padding), read
+// once a process: bench prints three lines from them. OFFNET_CPUINFO=FILE reads FILE instead, so
+// that tests can check the width note for a CPU other than the one they run on.
+const std::map<std::string, std::string>& first_cpu_fields() {
+    static const std::map<std::string, std::string> fields = [] {
+        std::map<std::string, std::string> out;
+        const char* override_path = std::getenv("OFFNET_CPUINFO");
+        std::ifstream in(override_path && *override_path ? override_path : "/proc/cpuinfo");
+        for (std::string line; std::getline(in, line);) {
+            const size_t colon = line.find(':');
+            if (colon == std::string::npos) {
+                if (!out.empty()) break;  // the blank line after the first processor's block
+                continue;
+            }
+            std::string key = line.substr(0, colon);
+            key.erase(key.find_last_not_of(" \t") + 1);
+            const size_t start = line.find_first_not_of(" \t", colon + 1);
+            out.emplace(key, start == std::string::npos ? "" : line.substr(start));
         }
-        std::string key = line.substr(0, colon);
-        key.erase(key.find_last_not_of(" \t") + 1);
-        const size_t start = line.find_first_not_of(" \t", colon + 1);
-        fields.emplace(key, start == std::string::npos ? "" : line.substr(start));
-    }
+        return out;
+    }();
     return fields;
+}
+
+// The x86 "flags" words; empty where there is no such line (another architecture).
+std::set<std::string> cpu_flags() {
+    std::set<std::string> flags;
+    const auto& fields = first_cpu_fields();
+    if (const auto it = fields.find("flags"); it != fields.end()) {
+        std::istringstream words(it->second);
+        for (std::string w; words >> w;) flags.insert(w);
+    }
+    return flags;
 }
 
 }  // namespace
 
 std::string cpu_model() {
-    const auto fields = first_cpu_fields();
+    const auto& fields = first_cpu_fields();
     const auto it = fields.find("model name");
     return it == fields.end() ? "" : it->second;
 }
@@ -69,7 +87,7 @@ std::string cpu_features() {
     static const std::set<std::string> wanted = {"sse4_2",      "avx",         "avx2",     "fma",      "f16c",
                                                  "avx512f",     "avx512dq",    "avx512bw", "avx512vl", "avx512_vnni",
                                                  "avx512_bf16", "avx512_fp16", "amx_tile", "avx_vnni"};
-    const auto fields = first_cpu_fields();
+    const auto& fields = first_cpu_fields();
     const auto field = [&](const char* key) {
         const auto it = fields.find(key);
         return it == fields.end() ? std::string() : it->second;
@@ -88,12 +106,8 @@ std::string cpu_features() {
 
 std::string lavapipe_width_note(const DeviceInfo& d) {
     if (d.driver_name != "llvmpipe" || d.subgroup_size == 0) return "";
-    const auto fields = first_cpu_fields();
-    const auto it = fields.find("flags");
-    if (it == fields.end()) return "";  // not x86 (or no /proc/cpuinfo): the registers are not known
-    std::set<std::string> flags;
-    std::istringstream words(it->second);
-    for (std::string w; words >> w;) flags.insert(w);
+    const std::set<std::string> flags = cpu_flags();
+    if (flags.empty()) return "";  // not x86 (or no /proc/cpuinfo): the registers are not known
     const uint32_t cpu_bits = flags.count("avx512f") ? 512 : flags.count("avx") ? 256 : 128;
     const uint32_t lane_bits = d.subgroup_size * 32;
     if (lane_bits <= cpu_bits) return "";

@@ -209,6 +209,8 @@ TEST(CliEndToEnd, BenchPrintsProfileSensorShareAndKernels) {
 
 // lavapipe at a width wider than the CPU's float registers (512 on AVX2) runs every kernel on
 // split vectors: `devices` says so on such a CPU, and never at 128 (narrower than any x86's).
+// First on this machine's CPU, then on fake ones (AVX2, AVX-512, SSE only, Arm) read from
+// OFFNET_CPUINFO, so each case is checked whatever CPU the suite runs on.
 TEST(CliEndToEnd, DevicesNoteALavapipeWidthWiderThanTheCpuRegisters) {
     const std::string cpuinfo = read_file("/proc/cpuinfo");
     const bool x86_flags = cpuinfo.find("\nflags") != std::string::npos;
@@ -230,6 +232,36 @@ TEST(CliEndToEnd, DevicesNoteALavapipeWidthWiderThanTheCpuRegisters) {
         if (want_note) {
             const std::string faster = "LP_NATIVE_VECTOR_WIDTH=" + std::string(avx ? "256" : "128");
             EXPECT_NE(out.find(faster), std::string::npos) << out;
+        }
+    }
+    // Other CPUs than this one, through OFFNET_CPUINFO (a file read in place of /proc/cpuinfo):
+    // which lavapipe widths get the note, and which width it names as faster.
+    struct FakeCpu {
+        const char* name;
+        const char* flags_line;  // "" for a CPU without an x86 flags line (an Arm "Features" one instead)
+        int noted_from;          // the narrowest lavapipe width with a note (0: none)
+        const char* faster;
+    };
+    const FakeCpu cpus[] = {{"avx2", "flags\t\t: fpu sse sse2 avx avx2 fma\n", 512, "LP_NATIVE_VECTOR_WIDTH=256"},
+                            {"avx512", "flags\t\t: fpu sse sse2 avx avx2 fma avx512f avx512bw\n", 0, ""},
+                            {"sse", "flags\t\t: fpu sse sse2 sse4_2\n", 256, "LP_NATIVE_VECTOR_WIDTH=128"},
+                            {"arm", "Features\t: fp asimd\n", 0, ""}};
+    for (const FakeCpu& cpu : cpus) {
+        const std::string fake = bin_dir() + "/cpuinfo_" + cpu.name;
+        std::ofstream(fake) << "processor\t: 0\nmodel name\t: Fake " << cpu.name << " CPU\n" << cpu.flags_line << "\n";
+        for (const int width : {128, 256, 512}) {
+            ASSERT_EQ(run_command("OFFNET_CPUINFO=" + fake + " LP_NATIVE_VECTOR_WIDTH=" + std::to_string(width) + " " +
+                                  cli() + " devices > " + log + " 2>&1"),
+                      0)
+                << read_file(log);
+            const std::string out = read_file(log);
+            const bool want_note = cpu.noted_from != 0 && width >= cpu.noted_from;
+            EXPECT_EQ(out.find("note: lavapipe runs") != std::string::npos, want_note)
+                << cpu.name << " at width " << width << ":\n"
+                << out;
+            if (want_note) {
+                EXPECT_NE(out.find(cpu.faster), std::string::npos) << cpu.name << ":\n" << out;
+            }
         }
     }
 }

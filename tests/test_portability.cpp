@@ -6,6 +6,7 @@
 //   child, at 128, beside the parent at the environment's width).
 // - The HTML page, rendered by a real browser (Debian's chromium, headless), shows the matrix with
 //   a row per op, failing rows first, and its sorting script ran.
+// - A network that throws on a device loses only its own rows (OFFNET_PERTURB=unpool-error).
 // - A perturbed shader (OFFNET_PERTURB=linear) makes --compare exit 1 naming the op; a time change
 //   is listed without failing; an error grown past the factor fails; reports that cannot be
 //   compared exit 2.
@@ -216,6 +217,46 @@ TEST(Portability, AllDevicesRunsEachLavapipeWidthInItsOwnProcessAndThePageShowsT
         EXPECT_NE(dom.find(">" + c["key"].get<std::string>() + "</th>"), std::string::npos) << c["key"];
     EXPECT_NE(dom.find("data-op=\"offnet-b1/block1.0.attn.q\""), std::string::npos);
     EXPECT_NE(dom.find("None: every cell is within its tolerance."), std::string::npos);
+}
+
+// A network that throws on a device (here FuseNet, whose max-unpool conv is made to throw with
+// OFFNET_PERTURB=unpool-error) costs only its own rows: the child of --all-devices still writes a
+// report, with the error in its configuration and one failing "(did not run)" cell for FuseNet,
+// and the sensor pipeline's and OFF-Net's rows are all there. (Before, the child's exception
+// lost the whole device's rows.)
+TEST(Portability, ANetworkThatFailsToRunCostsOnlyItsOwnRows) {
+    const std::string report = dir() + "/unpool_error.json", html = dir() + "/unpool_error.html",
+                      log = dir() + "/unpool_error.log";
+    EXPECT_EQ(cli("validate --all-devices --models fusenet,b1 --size 64x64 --storages fp32 --json " + report +
+                      " --html " + html,
+                  log, "OFFNET_PERTURB=unpool-error"),
+              1)
+        << read_file(log);
+    const std::string text = read_file(log);
+    EXPECT_NE(text.find("fusenet: conv2d_unpool2: failed on purpose"), std::string::npos) << text;
+    const json r = read_json(report);
+    EXPECT_FALSE(r["passed"].get<bool>());
+    bool lavapipe_seen = false;
+    for (const json& c : r["configurations"]) {
+        if (c["device"]["driver"].get<std::string>().find("llvmpipe") == std::string::npos) continue;
+        lavapipe_seen = true;
+        EXPECT_EQ(c["status"], "failed") << c["key"];
+        ASSERT_TRUE(c["error"].is_string()) << c.dump();
+        EXPECT_NE(c["error"].get<std::string>().find("fusenet: conv2d_unpool2: failed on purpose"), std::string::npos)
+            << c["error"];
+        EXPECT_EQ(cell_names(c, "fusenet"), std::set<std::string>{"(did not run)"}) << c["key"];
+        for (const json& cell : c["cells"])
+            if (cell["model"] == "fusenet") {
+                EXPECT_FALSE(cell["passed"].get<bool>());
+                EXPECT_TRUE(cell["margin"].is_null()) << "a part that did not run has no figures";
+            } else {
+                EXPECT_TRUE(cell["passed"].get<bool>()) << cell["model"] << "/" << cell["op"];
+            }
+        EXPECT_FALSE(cell_names(c, "sensor").empty()) << c["key"];
+        expect_every_layer(c, "offnet-b1");
+    }
+    EXPECT_TRUE(lavapipe_seen) << "no lavapipe configuration in " << report;
+    EXPECT_NE(read_file(html).find("(did not run)"), std::string::npos);
 }
 
 TEST(Portability, ComparePerturbedShaderExitsOneNamingTheOp) {

@@ -41,12 +41,13 @@ std::vector<std::string> take_teardown_validation_messages();
 // compare variants, and for tests that must run a variant the current shapes never pick. 0 / ""
 // = automatic. A CommandSequence records which variants it dispatched, so a test can assert that
 // the one it forced ran. (The offnet CLI maps OFFNET_LINEAR_BLOCK=RxC, OFFNET_ATTENTION_QUERIES=Q
-// and OFFNET_PERTURB=linear onto it; the library reads no environment for these.)
+// and OFFNET_PERTURB=linear|unpool-error onto it; the library reads no environment for these.)
 struct KernelTuning {
     uint32_t gemm_block_rows = 0;    // GEMM register block (rows x vec4 columns per invocation), one
     uint32_t gemm_block_col4 = 0;    // that shaders/variants.txt builds: 8x2, 4x4, 8x4, 16x2, 16x4
     uint32_t attention_queries = 0;  // query rows per attention invocation: 4, 8 or 16 at head dim 64, 1-8 otherwise
-    std::string perturb;             // "linear": a deliberately wrong GEMM (tests that validate catches a bad kernel)
+    std::string perturb;             // "linear": a deliberately wrong GEMM (tests that validate catches a bad kernel);
+                                     // "unpool-error": the max-unpool conv (FuseNet only) throws offnet::Error
     std::string gemm_formulation;    // linear-only probes of bench --ops: "mul-add" (no fma()) or "subgroup-a"
                                      // (A broadcast across the subgroup; lavapipe only); needs a 16x2 or 16x4 block
 };

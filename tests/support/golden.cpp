@@ -53,7 +53,8 @@ bool make_folder_once(const std::string& dir, const std::string& command) {
 
 std::string net_golden(const std::string& variant, int width, int height, int seed, bool stages) {
     const std::string dir = std::string(OFFNET_BINARY_DIR) + "/golden/" + variant + "_" + std::to_string(width) + "x" +
-                            std::to_string(height) + "_s" + std::to_string(seed);
+                            std::to_string(height) + "_s" + std::to_string(seed) +
+                            (stages ? "" : "_logits");  // a folder without stages is not one with them
     const std::string cmd = std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR +
                             "/scripts/make_net_golden.py --variant " + variant + " --width " + std::to_string(width) +
                             " --height " + std::to_string(height) + " --seed " + std::to_string(seed) + " --out " +

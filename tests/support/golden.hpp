@@ -4,8 +4,9 @@
 
 namespace offnet::test {
 
-// Runs scripts/make_net_golden.py into build/golden/<variant>_<w>x<h>_s<seed>/ (reused when it
-// is already complete) and returns that folder. Fails the test when the script fails.
+// Runs scripts/make_net_golden.py into build/golden/<variant>_<w>x<h>_s<seed>/ (with "_logits"
+// appended when `stages` is false, so that neither form is taken for the other; reused when it is
+// already complete) and returns that folder. Fails the test when the script fails.
 std::string net_golden(const std::string& variant, int width, int height, int seed, bool stages = true);
 // Runs scripts/make_sne_roadseg_golden.py (variant "sne" or "depth") into
 // build/golden/roadseg_<variant>_s<seed>/ for the sizes "WxH,WxH" (weights shared by the sizes,
