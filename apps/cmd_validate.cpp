@@ -272,6 +272,8 @@ int run_all_devices(const Args& args) {
         if (s != "128" && s != "256" && s != "512")
             throw UsageError("--lavapipe-widths " + args.get("lavapipe-widths") +
                              ": expected a list of 128, 256, 512 (LP_NATIVE_VECTOR_WIDTH)");
+        if (std::find(widths.begin(), widths.end(), std::stoi(s)) != widths.end())
+            throw UsageError("--lavapipe-widths " + args.get("lavapipe-widths") + ": " + s + " is listed twice");
         widths.push_back(std::stoi(s));
     }
     if (args.has("lavapipe-widths") && widths.empty()) throw UsageError("--lavapipe-widths: expected e.g. 128,256,512");
@@ -306,6 +308,14 @@ int run_all_devices(const Args& args) {
     }
     if (!widths.empty() && !any_lavapipe)
         throw Error("--lavapipe-widths: no lavapipe (llvmpipe) device among the Vulkan devices of this environment");
+    // Two identical devices (two GPUs of one model) would give their configurations one key, and
+    // --compare matches configurations by key: such jobs' keys get " [device I]" (the index of
+    // offnet devices), which stays the same from run to run while the machine does.
+    std::vector<std::string> key_suffix(jobs.size());
+    for (size_t j = 0; j < jobs.size(); ++j)
+        for (size_t other = 0; other < jobs.size(); ++other)
+            if (other != j && configuration_key(jobs[other].device, "") == configuration_key(jobs[j].device, ""))
+                key_suffix[j] = " [device " + std::to_string(jobs[j].device.index) + "]";
 
     char tmpl[] = "/tmp/offnet-validate-XXXXXX";
     const char* tmp_c = mkdtemp(tmpl);
@@ -364,6 +374,7 @@ int run_all_devices(const Args& args) {
             if (report["frame"].is_null()) report["frame"] = sub["frame"];
             if (report["models"].is_null()) report["models"] = sub["models"];
             for (Json c : sub["configurations"]) {
+                c["key"] = c["key"].get<std::string>() + key_suffix[j];
                 c["seconds"] = r.seconds;
                 if (job.width) c["lavapipe_width"] = job.width;
                 report["configurations"].push_back(c);
@@ -384,6 +395,7 @@ int run_all_devices(const Args& args) {
         }
         for (const std::string& k : kinds) {
             Json c = configuration_json(job.device, k);
+            c["key"] = c["key"].get<std::string>() + key_suffix[j];
             c["status"] = status;
             c["error"] =
                 why + (problem.empty() ? "" : "; " + problem) + "; log " + stem + ".log: " + tail_of(stem + ".log", 4);

@@ -1636,6 +1636,7 @@ def build(s, use_torch):
             ("widths_alone", ["--lavapipe-widths", "128"], "--lavapipe-widths"),
             ("widths_bad", ["--all-devices", "--lavapipe-widths", "100"], "--lavapipe-widths"),
             ("widths_empty", ["--all-devices", "--lavapipe-widths", ","], "--lavapipe-widths"),
+            ("widths_twice", ["--all-devices", "--lavapipe-widths", "256,128,256"], "256 is listed twice"),
             ("all_with_device", ["--all-devices", "--device", "0"], "--device"),
             ("timeout_neg", ["--all-devices", "--timeout-s", "-1"], "--timeout-s"),
             ("timeout_alone", ["--timeout-s", "5"], "--timeout-s"),
