@@ -132,8 +132,10 @@ int run_one_device(const Args& args) {
     };
     // A part (the sensor pipeline, or one network in one storage) that fails to run on this device
     // costs only its own rows: its error goes into the configuration's "error", one failing
-    // "(did not run)" cell stands in for its rows, and the other parts still run. A usage error
-    // (a size the network cannot take) or an interrupt still ends the command.
+    // kDidNotRunOp cell stands in for its rows, and the other parts still run. A device limit the
+    // network exceeds (InvalidArgument from the model's upload) is such a failure; a --size the
+    // network cannot take is checked before (a usage error), and an interrupt ends the command.
+    // After a lost device the engine refuses all work, so each later part fails the same way.
     std::vector<std::string> did_not_run;
     const auto run_part = [&](size_t config, const std::string& model, const std::string& title,
                               const std::function<std::vector<ValidationRow>()>& validate) {
@@ -143,10 +145,6 @@ int run_one_device(const Args& args) {
             print_rows(title, rows);
             add_rows(config, model, rows);
             return;
-        } catch (const InvalidArgument&) {
-            throw;
-        } catch (const DeviceNotFound&) {
-            throw;
         } catch (const Interrupted&) {
             throw;
         } catch (const Error& e) {
@@ -155,8 +153,10 @@ int run_one_device(const Args& args) {
             error = "out of host memory";
         }
         std::printf("%s\n  did not run: %s\n", title.c_str(), error.c_str());
+        std::fflush(stdout);
+        std::fprintf(stderr, "offnet validate: %s did not run: %s\n", title.c_str(), error.c_str());
         ValidationRow stand_in;
-        stand_in.name = "(did not run)";
+        stand_in.name = kDidNotRunOp;
         stand_in.max_abs = stand_in.max_rel = stand_in.nmse = stand_in.margin = INFINITY;
         add_rows(config, model, {stand_in});
         Json& config_error = report["configurations"][config]["error"];
@@ -174,6 +174,11 @@ int run_one_device(const Args& args) {
     for (const ModelChoice& m : models) {
         StateDict state = load_choice(m, seed);
         const ModelInfo info = identify_model(state);
+        try {
+            info.check_size(w, h);
+        } catch (const Error& e) {
+            throw UsageError(std::string("--size: ") + e.what());
+        }
         report["models"].push_back(
             {{"architecture", info.architecture},
              {"name", info.name},

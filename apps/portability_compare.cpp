@@ -4,6 +4,7 @@
 #include <cstdarg>
 #include <cstdio>
 #include <map>
+#include <set>
 
 #include "cli.hpp"
 #include "portability_report.hpp"
@@ -29,6 +30,14 @@ std::string fmt(const char* format, ...) {
 }
 
 bool ran(const Json& config) { return config["status"] == "ok" || config["status"] == "failed"; }
+
+// The models of a configuration that threw instead of running (their one kDidNotRunOp cell).
+std::set<std::string> models_that_did_not_run(const Json& config) {
+    std::set<std::string> out;
+    for (const Json& c : config["cells"])
+        if (is_did_not_run(c)) out.insert(c["model"].get<std::string>());
+    return out;
+}
 
 }  // namespace
 
@@ -74,10 +83,30 @@ int compare_portability_reports(const Json& old_report, const Json& new_report, 
             add(key, "", "configuration did not run", true, "status " + nc["status"].get<std::string>() + ": " + why);
             continue;
         }
+        // A model that did not run in one report is one change, not one per op: a regression
+        // (with NEW's error) when it ran in OLD and not in NEW, a listed change the other way.
+        const std::set<std::string> old_skipped = models_that_did_not_run(oc),
+                                    new_skipped = models_that_did_not_run(nc);
+        for (const std::string& m : new_skipped) {
+            if (old_skipped.count(m)) continue;
+            bool ran_in_old = false;
+            for (const Json& o : oc["cells"]) ran_in_old = ran_in_old || o["model"] == m;
+            const std::string why = nc["error"].is_string() ? nc["error"].get<std::string>() : "";
+            add(key, m + "/" + kDidNotRunOp, "network did not run", ran_in_old,
+                (ran_in_old ? "ran in OLD; " : "not in OLD; ") + why);
+        }
+        for (const std::string& m : old_skipped)
+            if (!new_skipped.count(m))
+                add(key, m + "/" + kDidNotRunOp, "network runs again", false, "did not run in OLD, runs in NEW");
+        const auto skipped = [&](const Json& cell) {
+            const std::string m = cell["model"];
+            return old_skipped.count(m) > 0 || new_skipped.count(m) > 0;
+        };
         std::map<std::string, const Json*> new_cells;
         for (const Json& c : nc["cells"]) new_cells[cell_id(c)] = &c;
         std::map<std::string, bool> old_ids;
         for (const Json& o : oc["cells"]) {
+            if (skipped(o)) continue;
             const std::string id = cell_id(o);
             old_ids[id] = true;
             const auto ci = new_cells.find(id);
@@ -117,7 +146,7 @@ int compare_portability_reports(const Json& old_report, const Json& new_report, 
             }
         }
         for (const Json& n : nc["cells"])
-            if (!old_ids.count(cell_id(n))) add(key, cell_id(n), "cell new", false, "in NEW only");
+            if (!skipped(n) && !old_ids.count(cell_id(n))) add(key, cell_id(n), "cell new", false, "in NEW only");
     }
     for (const Json& nc : new_report["configurations"])
         if (!seen.count(nc["key"].get<std::string>())) add(nc["key"], "", "configuration new", false, "in NEW only");

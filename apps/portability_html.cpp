@@ -122,6 +122,12 @@ std::string portability_html(const Json& report) {
             if ((*cell)["passed"]) continue;
             fails = true;
             ++failing_cells;
+            if (is_did_not_run(*cell)) {
+                failing_list << "<tr><td>" << esc(configs[c]["key"]) << "</td><td>" << esc(id)
+                             << "</td><td colspan=\"5\">did not run: " << esc(str(configs[c]["error"]))
+                             << "</td></tr>\n";
+                continue;
+            }
             failing_list << "<tr><td>" << esc(configs[c]["key"]) << "</td><td>" << esc(id) << "</td><td>"
                          << esc(str((*cell)["max_abs"])) << "</td><td>" << esc(str((*cell)["nmse"])) << "</td><td>"
                          << esc(margin_text(margin_of(*cell), false)) << "</td><td>" << esc(str((*cell)["tolerance"]))
@@ -175,6 +181,11 @@ std::string portability_html(const Json& report) {
                 const Json* cell = cells[id][c];
                 if (!cell) {
                     h << "<td style=\"background:#eee\">&mdash;</td>";
+                    continue;
+                }
+                if (is_did_not_run(*cell)) {  // the part threw: grey, with the configuration's error
+                    h << "<td data-margin=\"inf\" style=\"background:#eee\" title=\"" << esc(str(configs[c]["error"]))
+                      << "\">did not run</td>";
                     continue;
                 }
                 const double m = margin_of(*cell);

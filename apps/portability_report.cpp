@@ -56,6 +56,8 @@ Json cell_json(const std::string& model, const ValidationRow& r) {
             {"device_ms", r.device_ms >= 0 ? Json(r.device_ms) : Json(nullptr)}};
 }
 
+bool is_did_not_run(const Json& cell) { return cell["op"] == kDidNotRunOp; }
+
 Json read_portability_report(const std::string& path) {
     const std::string source = "portability report " + path;
     Json r = read_json_file(path, "portability report");

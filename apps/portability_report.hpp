@@ -25,6 +25,11 @@ int lavapipe_width(const DeviceInfo& device);  // the "N bits" of a llvmpipe dev
 Json configuration_json(const DeviceInfo& device, const std::string& storage);
 // One cell: model ("sensor" for the frame stages), op, errors, tolerance, verdict, variant, time.
 Json cell_json(const std::string& model, const ValidationRow& row);
+// The op of the one failing cell, with null figures, that stands in for a part (the sensor
+// pipeline, or a network in one storage) that threw instead of running; its error is in the
+// configuration's "error". The page shows it as "did not run" and --compare as one change.
+inline constexpr const char* kDidNotRunOp = "(did not run)";
+bool is_did_not_run(const Json& cell);
 
 // A report read back (an Error naming `path` and the field for another schema or a malformed one).
 Json read_portability_report(const std::string& path);

@@ -44,7 +44,11 @@ const std::map<std::string, std::string>& first_cpu_fields() {
     static const std::map<std::string, std::string> fields = [] {
         std::map<std::string, std::string> out;
         const char* override_path = std::getenv("OFFNET_CPUINFO");
-        std::ifstream in(override_path && *override_path ? override_path : "/proc/cpuinfo");
+        const bool overridden = override_path && *override_path;
+        std::ifstream in(overridden ? override_path : "/proc/cpuinfo");
+        if (overridden && !in)
+            throw Error(std::string("OFFNET_CPUINFO=") + override_path +
+                        ": cannot read that file (it stands in for /proc/cpuinfo)");
         for (std::string line; std::getline(in, line);) {
             const size_t colon = line.find(':');
             if (colon == std::string::npos) {

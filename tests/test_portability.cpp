@@ -256,7 +256,42 @@ TEST(Portability, ANetworkThatFailsToRunCostsOnlyItsOwnRows) {
         expect_every_layer(c, "offnet-b1");
     }
     EXPECT_TRUE(lavapipe_seen) << "no lavapipe configuration in " << report;
-    EXPECT_NE(read_file(html).find("(did not run)"), std::string::npos);
+    // The page shows the stand-in as "did not run" (grey), not as a numeric failure.
+    const std::string page = read_file(html);
+    EXPECT_NE(page.find(">did not run</td>"), std::string::npos) << html;
+    EXPECT_EQ(page.find("FAIL (non-finite)"), std::string::npos) << html;
+
+    // --compare: a copy of the report in which FuseNet ran (its stand-in replaced by one passing
+    // cell) as OLD: FuseNet not running is one regression with NEW's error, and none of its ops
+    // is listed on its own; the other way round it "runs again", not a regression.
+    json ran = r;
+    for (json& c : ran["configurations"])
+        for (json& cell : c["cells"])
+            if (cell["model"] == "fusenet") {
+                cell["op"] = "conv1 (+bn1)";
+                cell["passed"] = true;
+                cell["margin"] = cell["max_abs"] = cell["max_rel"] = cell["nmse"] = 0.0;
+            }
+    const std::string ran_path = dir() + "/fusenet_ran.json", cmp = dir() + "/unpool_compare.json";
+    std::ofstream(ran_path) << ran.dump();
+    EXPECT_EQ(cli("validate --compare " + ran_path + " " + report + " --json " + cmp, log), 1) << read_file(log);
+    json out = read_json(cmp);
+    int did_not_run = 0;
+    for (const json& change : out["changes"]) {
+        EXPECT_EQ(change["cell"].get<std::string>().rfind("fusenet/", 0) == 0, change["kind"] == "network did not run")
+            << change.dump();
+        if (change["kind"] == "network did not run") {
+            ++did_not_run;
+            EXPECT_TRUE(change["regression"].get<bool>());
+            EXPECT_NE(change["detail"].get<std::string>().find("conv2d_unpool2"), std::string::npos) << change.dump();
+        }
+    }
+    EXPECT_EQ(did_not_run, int(r["configurations"].size())) << "one per configuration: " << out.dump();
+    EXPECT_EQ(out["regressions"].get<int>(), did_not_run) << out.dump();
+    EXPECT_EQ(cli("validate --compare " + report + " " + ran_path + " --json " + cmp, log), 0) << read_file(log);
+    out = read_json(cmp);
+    ASSERT_EQ(out["changes"].size(), r["configurations"].size()) << out.dump();
+    for (const json& change : out["changes"]) EXPECT_EQ(change["kind"], "network runs again") << change.dump();
 }
 
 TEST(Portability, ComparePerturbedShaderExitsOneNamingTheOp) {
