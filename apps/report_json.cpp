@@ -1,10 +1,12 @@
 #include "report_json.hpp"
 
+#include <algorithm>
 #include <cstdlib>
 #include <fstream>
 #include <map>
 #include <set>
 #include <sstream>
+#include <vector>
 
 #include "offnet/file_io.hpp"
 #include "offnet_git_revision.h"  // generated at build time (cmake/git_revision.cmake)
@@ -65,13 +67,14 @@ const std::map<std::string, std::string>& first_cpu_fields() {
     return fields;
 }
 
-// The x86 "flags" words; empty where there is no such line (another architecture).
-std::set<std::string> cpu_flags() {
-    std::set<std::string> flags;
+// The x86 "flags" words in /proc/cpuinfo's order; empty where there is no such line (another
+// architecture).
+std::vector<std::string> cpu_flags() {
+    std::vector<std::string> flags;
     const auto& fields = first_cpu_fields();
     if (const auto it = fields.find("flags"); it != fields.end()) {
         std::istringstream words(it->second);
-        for (std::string w; words >> w;) flags.insert(w);
+        for (std::string w; words >> w;) flags.push_back(w);
     }
     return flags;
 }
@@ -99,8 +102,7 @@ std::string cpu_features() {
     const std::string family = field("cpu family"), model = field("model");
     std::string flags;
     if (fields.count("flags")) {
-        std::istringstream words(field("flags"));
-        for (std::string w; words >> w;)
+        for (const std::string& w : cpu_flags())
             if (wanted.count(w)) flags += (flags.empty() ? "" : " ") + w;
         if (flags.empty()) flags = "(no AVX)";
     }
@@ -110,9 +112,10 @@ std::string cpu_features() {
 
 std::string lavapipe_width_note(const DeviceInfo& d) {
     if (d.driver_name != "llvmpipe" || d.subgroup_size == 0) return "";
-    const std::set<std::string> flags = cpu_flags();
+    const std::vector<std::string> flags = cpu_flags();
     if (flags.empty()) return "";  // not x86 (or no /proc/cpuinfo): the registers are not known
-    const uint32_t cpu_bits = flags.count("avx512f") ? 512 : flags.count("avx") ? 256 : 128;
+    const auto has = [&](const char* f) { return std::find(flags.begin(), flags.end(), f) != flags.end(); };
+    const uint32_t cpu_bits = has("avx512f") ? 512 : has("avx") ? 256 : 128;
     const uint32_t lane_bits = d.subgroup_size * 32;
     if (lane_bits <= cpu_bits) return "";
     return "lavapipe runs " + std::to_string(d.subgroup_size) + " lanes (" + std::to_string(lane_bits) +

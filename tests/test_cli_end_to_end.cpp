@@ -238,7 +238,7 @@ TEST(CliEndToEnd, DevicesNoteALavapipeWidthWiderThanTheCpuRegisters) {
     // which lavapipe widths get the note, and which width it names as faster.
     struct FakeCpu {
         const char* name;
-        const char* flags_line;  // "" for a CPU without an x86 flags line (an Arm "Features" one instead)
+        const char* flags_line;  // its x86 "flags" line, or for Arm a "Features" line instead
         int noted_from;          // the narrowest lavapipe width with a note (0: none)
         const char* faster;
     };
