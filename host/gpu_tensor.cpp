@@ -66,4 +66,16 @@ Grid grid_for(uint64_t n, uint32_t local_size) {
     return {static_cast<uint32_t>(std::clamp<uint64_t>(groups, 1, 65535)), 1};
 }
 
+bool compact_register_blocks(const KernelTuning& tuning, const DeviceInfo& device) {
+    const std::string& forms = tuning.register_blocks;
+    require(forms.empty() || forms == "large" || forms == "compact",
+            "kernel tuning: register blocks '" + forms + "' are unknown (expected large or compact)");
+    if (forms.empty()) return device.driver_name != "llvmpipe";
+    return forms == "compact";
+}
+
+bool compact_register_blocks(const vk::CommandSequence& seq) {
+    return compact_register_blocks(seq.tuning(), seq.context().info());
+}
+
 }  // namespace offnet::gpu

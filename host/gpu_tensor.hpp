@@ -63,6 +63,12 @@ GpuTensor view_as(const GpuTensor& t, std::vector<int64_t> shape);
 // (shaders/variants.txt) for an fp16 tensor.
 std::string variant_for_output(const std::string& shader, const GpuTensor& out);
 
+// Whether the kernels recorded into `seq` take their compact register blocks
+// (KernelTuning::register_blocks; "" = per device: large on lavapipe, where the unrolled blocks
+// were measured, compact on every other driver, whose compiler need not digest them).
+bool compact_register_blocks(const vk::CommandSequence& seq);
+bool compact_register_blocks(const KernelTuning& tuning, const DeviceInfo& device);
+
 // Work groups for `n` invocations of `local_size` (1-D, capped; see OFFNET_FOR_EACH_INDEX).
 struct Grid {
     uint32_t x, y;

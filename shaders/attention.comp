@@ -17,8 +17,8 @@
 layout(local_size_x = 64) in;
 layout(constant_id = 0) const uint HEAD_DIM = 64;
 layout(constant_id = 1) const uint QUERIES = 4;  // query rows per invocation (share each K/V fetch)
-layout(binding = 0) uniform textureBuffer Q4;   // [N, C/4] texels
-layout(binding = 1) uniform textureBuffer KV4;  // [M, 2C/4] texels
+OFFNET_VEC4_INPUT(0, Q4)   // [N, C/4] texels
+OFFNET_VEC4_INPUT(1, KV4)  // [M, 2C/4] texels
 layout(std430, binding = 2) writeonly buffer OBuf { vec4 O4[]; };
 layout(push_constant) uniform Push { AttentionParams p; };
 
@@ -39,7 +39,7 @@ void main() {
         for (uint i = 0u; i < QUERIES; ++i) {
             const uint n = min(n0 + i, p.num_queries - 1u);  // past the end: a valid row, not written
             for (uint j = 0u; j < D4; ++j) {
-                q[i * D4 + j] = texelFetch(Q4, int(n * c4 + h4 + j)) * p.scale;
+                q[i * D4 + j] = OFFNET_FETCH(Q4, n * c4 + h4 + j) * p.scale;
                 acc[i * D4 + j] = vec4(0.0);
             }
             running_max[i] = -3.0e38;  // finite: no reliance on inf arithmetic in the driver
@@ -56,7 +56,7 @@ void main() {
                 vec4 d[QUERIES];
                 for (uint i = 0u; i < QUERIES; ++i) d[i] = vec4(0.0);
                 for (uint j = 0u; j < D4; ++j) {
-                    const vec4 k = texelFetch(KV4, int(krow + j));
+                    const vec4 k = OFFNET_FETCH(KV4, krow + j);
                     for (uint i = 0u; i < QUERIES; ++i) d[i] += q[i * D4 + j] * k;
                 }
                 for (uint i = 0u; i < QUERIES; ++i) {
@@ -80,7 +80,7 @@ void main() {
                 }
                 const uint vrow = (m0 + t) * 2u * c4 + c4 + h4;
                 for (uint j = 0u; j < D4; ++j) {
-                    const vec4 v = texelFetch(KV4, int(vrow + j));
+                    const vec4 v = OFFNET_FETCH(KV4, vrow + j);
                     for (uint i = 0u; i < QUERIES; ++i) acc[i * D4 + j] += w[i] * v;
                 }
             }

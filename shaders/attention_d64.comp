@@ -8,7 +8,9 @@
 // over tiles of 8 keys (running max and sum rescaled once per tile).
 // Layouts: Q [N, C]; KV [M, 2C] (K in columns [0, C), V in [C, 2C)); O [N, C]; head h uses
 // channels [64h, 64h + 64). Q and KV are read as RGBA32F texel buffers; no shared memory.
-// Work split: one invocation per (block of QUERIES query rows, head), QUERIES a -D define (4 or 8);
+// Work split: one invocation per (block of QUERIES query rows, head), QUERIES a -D define (1, 4, 8
+// or 16; 1 is the compact form for drivers other than lavapipe: SwiftShader's compiler took over
+// 5.6 GB and failed on 4 rows, 5 s on 2, 0.3 s on 1);
 // invocations run along the queries of one head, so all lanes fetch the same K/V texels and each
 // fetch serves QUERIES rows. Keys past the end of the last tile are clamped and masked (weight 0).
 // Flags (params/attention.h): ATTENTION_KEY_BIAS adds a per-key score bias stored after V;
@@ -21,17 +23,20 @@
 #include "params/attention.h"
 
 layout(local_size_x = 64) in;
-layout(binding = 0) uniform textureBuffer Q4;   // [N, C/4] texels
-layout(binding = 1) uniform textureBuffer KV4;  // [M, 2C/4] texels ([M, (2C+4)/4] with a key bias)
-layout(binding = 2) uniform textureBuffer Bias4;  // [C/4] texels (ATTENTION_BIAS_RESIDUAL)
-layout(binding = 3) uniform textureBuffer Res4;   // [N, C/4] texels (ATTENTION_BIAS_RESIDUAL)
+OFFNET_VEC4_INPUT(0, Q4)   // [N, C/4] texels
+OFFNET_VEC4_INPUT(1, KV4)  // [M, 2C/4] texels ([M, (2C+4)/4] with a key bias)
+OFFNET_VEC4_INPUT(2, Bias4)  // [C/4] texels (ATTENTION_BIAS_RESIDUAL)
+OFFNET_VEC4_INPUT(3, Res4)   // [N, C/4] texels (ATTENTION_BIAS_RESIDUAL)
 layout(std430, binding = 4) writeonly buffer OBuf { OFFNET_STORED_VEC4 O4[]; };  // fp32 or fp16 (common.glsl)
 layout(push_constant) uniform Push { AttentionParams p; };
 // p.flags as a specialization constant: the flagged fetches are compiled in or out, never a
 // branch around a texel fetch (that made the folded form 25% slower on lavapipe).
 layout(constant_id = 0) const uint FLAGS = 0u;
 
-#if QUERIES == 4
+#if QUERIES == 1
+#define FOR_Q(M, A) M(0, A)
+#define FOR_Q2(M, A, B) M(0, A, B)
+#elif QUERIES == 4
 #define FOR_Q(M, A) M(0, A) M(1, A) M(2, A) M(3, A)
 #define FOR_Q2(M, A, B) M(0, A, B) M(1, A, B) M(2, A, B) M(3, A, B)
 #elif QUERIES == 8
@@ -41,7 +46,7 @@ layout(constant_id = 0) const uint FLAGS = 0u;
 #define FOR_Q(M, A) M(0, A) M(1, A) M(2, A) M(3, A) M(4, A) M(5, A) M(6, A) M(7, A) M(8, A) M(9, A) M(10, A) M(11, A) M(12, A) M(13, A) M(14, A) M(15, A)
 #define FOR_Q2(M, A, B) M(0, A, B) M(1, A, B) M(2, A, B) M(3, A, B) M(4, A, B) M(5, A, B) M(6, A, B) M(7, A, B) M(8, A, B) M(9, A, B) M(10, A, B) M(11, A, B) M(12, A, B) M(13, A, B) M(14, A, B) M(15, A, B)
 #else
-#error "QUERIES must be 4, 8 or 16"
+#error "QUERIES must be 1, 4, 8 or 16"
 #endif
 // The 16 texels of a 64-wide head, and the 8 keys of a tile.
 #define FOR_D(M, Q, A) M(Q, 0, A) M(Q, 1, A) M(Q, 2, A) M(Q, 3, A) M(Q, 4, A) M(Q, 5, A) M(Q, 6, A) \
@@ -50,7 +55,7 @@ layout(constant_id = 0) const uint FLAGS = 0u;
 #define FOR_T2(M, A) M(0, A) M(1, A) M(2, A) M(3, A) M(4, A) M(5, A) M(6, A) M(7, A)
 const uint KEY_TILE = 8u;
 
-#define DECLARE_QJ(Q, J, _) const vec4 q_##Q##_##J = texelFetch(Q4, int(n_##Q * c4 + h4 + J)) * p.scale; \
+#define DECLARE_QJ(Q, J, _) const vec4 q_##Q##_##J = OFFNET_FETCH(Q4, n_##Q * c4 + h4 + J) * p.scale; \
     vec4 o_##Q##_##J = vec4(0.0);
 #define DECLARE_QUERY(Q, _)                                                          \
     const uint n_##Q = min(n0 + Q, p.num_queries - 1u); /* past the end: not written */ \
@@ -68,10 +73,10 @@ const uint KEY_TILE = 8u;
     const uint key_##T = m0 + T;                                                     \
     const bool valid_##T = key_##T < p.num_keys;                                     \
     const uint krow_##T = min(key_##T, p.num_keys - 1u) * kv_stride + h4;            \
-    const float kb_##T = key_bias ? texelFetch(KV4, int(krow_##T - h4 + 2u * c4)).x : 0.0;
+    const float kb_##T = key_bias ? OFFNET_FETCH(KV4, krow_##T - h4 + 2u * c4).x : 0.0;
 #define DECLARE_SACC(T, Q) float sacc_##Q##_##T = 0.0;
 #define DECLARE_SACC_Q(Q, _) FOR_T2(DECLARE_SACC, Q)
-#define FETCH_KT(T, J) const vec4 k_##T##_##J = texelFetch(KV4, int(krow_##T + J));
+#define FETCH_KT(T, J) const vec4 k_##T##_##J = OFFNET_FETCH(KV4, krow_##T + J);
 #define QK_STEP(T, Q, J)                                                             \
     sacc_##Q##_##T = fma(q_##Q##_##J.x, k_##T##_##J.x, sacc_##Q##_##T);              \
     sacc_##Q##_##T = fma(q_##Q##_##J.y, k_##T##_##J.y, sacc_##Q##_##T);              \
@@ -98,7 +103,7 @@ const uint KEY_TILE = 8u;
 // accumulators went through the stack once per key: 1.15x faster on lavapipe, 244 -> 205-215 ms
 // on stage 1's shape). The dot products and P V use fma(): 1.2-1.3x on lavapipe (see
 // gemm_vec4.comp's FMA_ONE). Tried and not kept: 16 queries or 16 keys a tile (within noise).
-#define FETCH_V(T, J) const vec4 v_##T##_##J = texelFetch(KV4, int(krow_##T + c4 + J));
+#define FETCH_V(T, J) const vec4 v_##T##_##J = OFFNET_FETCH(KV4, krow_##T + c4 + J);
 #define PV_STEP(Q, T, J) o_##Q##_##J = fma(vec4(w_##Q##_##T), v_##T##_##J, o_##Q##_##J);
 #define PV_KEY(T, J) FOR_Q2(PV_STEP, T, J)
 #define PV_RESCALE(Q, J) o_##Q##_##J *= correction_##Q;
@@ -106,7 +111,7 @@ const uint KEY_TILE = 8u;
 #define KEY_WEIGHTS(T) FOR_Q(WEIGHT, T)
 #define STORE_J(Q, J, _)                                                             \
     O4[n0_##Q * c4 + h4 + J] = OFFNET_STORE_VEC4(o_##Q##_##J * inv_##Q +             \
-        (bias_residual ? texelFetch(Bias4, int(h4 + J)) + texelFetch(Res4, int(n0_##Q * c4 + h4 + J)) : vec4(0.0)));
+        (bias_residual ? OFFNET_FETCH(Bias4, h4 + J) + OFFNET_FETCH(Res4, n0_##Q * c4 + h4 + J) : vec4(0.0)));
 #define STORE_QUERY(Q, _)                                                            \
     if (n0 + Q < p.num_queries) {                                                    \
         const uint n0_##Q = n0 + Q;                                                  \

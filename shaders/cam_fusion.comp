@@ -6,7 +6,7 @@
 #include "common.glsl"
 #include "params/cam_fusion.h"
 
-layout(local_size_x = 256) in;
+layout(local_size_x = 128) in;  // the most every Vulkan device runs
 layout(std430, binding = 0) readonly buffer XBuf { float X[]; };
 layout(std430, binding = 1) readonly buffer YBuf { float Yin[]; };
 layout(std430, binding = 2) readonly buffer FBuf { float F[]; };

@@ -6,7 +6,7 @@
 #include "common.glsl"
 #include "params/chw_to_tokens.h"
 
-layout(local_size_x = 256) in;
+layout(local_size_x = 128) in;  // the most every Vulkan device runs
 layout(std430, binding = 0) readonly buffer XBuf { float X[]; };
 layout(std430, binding = 1) writeonly buffer YBuf { float Y[]; };
 layout(push_constant) uniform Push { ChwToTokensParams p; };

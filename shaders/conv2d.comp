@@ -10,7 +10,7 @@
 #include "gelu.glsl"
 #include "params/conv2d.h"
 
-layout(local_size_x = 256) in;
+layout(local_size_x = 128) in;  // the most every Vulkan device runs
 layout(std430, binding = 0) readonly buffer InBuf { float In[]; };
 layout(std430, binding = 1) readonly buffer WBuf { float Wt[]; };
 layout(std430, binding = 2) readonly buffer BiasBuf { float Bias[]; };

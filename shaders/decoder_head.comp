@@ -14,12 +14,12 @@
 #include "params/decoder_head.h"
 
 layout(local_size_x = 64) in;
-layout(binding = 0) uniform textureBuffer Z14;    // [h*w, C/4]
-layout(binding = 1) uniform textureBuffer L24;    // [h2*w2, C/4]
-layout(binding = 2) uniform textureBuffer L34;    // [h3*w3, C/4]
-layout(binding = 3) uniform textureBuffer L44;    // [h4*w4, C/4]
-layout(binding = 4) uniform textureBuffer P4;     // [C, 1]: row k = the 4 class weights of channel k
-layout(binding = 5) uniform textureBuffer Bias4;  // [1]
+OFFNET_VEC4_INPUT(0, Z14)    // [h*w, C/4]
+OFFNET_VEC4_INPUT(1, L24)    // [h2*w2, C/4]
+OFFNET_VEC4_INPUT(2, L34)    // [h3*w3, C/4]
+OFFNET_VEC4_INPUT(3, L44)    // [h4*w4, C/4]
+OFFNET_VEC4_INPUT(4, P4)     // [C, 1]: row k = the 4 class weights of channel k
+OFFNET_VEC4_INPUT(5, Bias4)  // [1]
 layout(std430, binding = 6) writeonly buffer LogitsBuf { vec4 Logits4[]; };
 layout(push_constant) uniform Push { DecoderHeadParams p; };
 
@@ -49,8 +49,8 @@ Taps taps_of(uint oy, uint ox, uint in_h, uint in_w, uint c4_count) {
 
 // Grouped as resize_bilinear.comp: (1-ly)((1-lx) v00 + lx v01) + ly((1-lx) v10 + lx v11).
 #define UPSAMPLE(MAP, T, C4)                                                                         \
-    (T.wy0 * (T.wx0 * texelFetch(MAP, int(T.t00 + C4)) + T.wx1 * texelFetch(MAP, int(T.t01 + C4))) + \
-     T.wy1 * (T.wx0 * texelFetch(MAP, int(T.t10 + C4)) + T.wx1 * texelFetch(MAP, int(T.t11 + C4))))
+    (T.wy0 * (T.wx0 * OFFNET_FETCH(MAP, T.t00 + C4) + T.wx1 * OFFNET_FETCH(MAP, T.t01 + C4)) + \
+     T.wy1 * (T.wx0 * OFFNET_FETCH(MAP, T.t10 + C4) + T.wx1 * OFFNET_FETCH(MAP, T.t11 + C4)))
 
 void main() {
     const uint c4_count = p.channels / 4u;
@@ -59,17 +59,17 @@ void main() {
         const Taps t2 = taps_of(oy, ox, p.low_h[0], p.low_w[0], c4_count);
         const Taps t3 = taps_of(oy, ox, p.low_h[1], p.low_w[1], c4_count);
         const Taps t4 = taps_of(oy, ox, p.low_h[2], p.low_w[2], c4_count);
-        vec4 logits = texelFetch(Bias4, 0);
+        vec4 logits = OFFNET_FETCH(Bias4, 0);
         vec4 dot_sum = vec4(0.0);  // the z P product, summed channel by channel
         for (uint c4 = 0u; c4 < c4_count; ++c4) {
-            vec4 z = texelFetch(Z14, int(pix * c4_count + c4));
+            vec4 z = OFFNET_FETCH(Z14, pix * c4_count + c4);
             z += UPSAMPLE(L24, t2, c4);
             z += UPSAMPLE(L34, t3, c4);
             z += UPSAMPLE(L44, t4, c4);
             z = max(z, vec4(0.0));
             const int k = int(c4 * 4u);
-            dot_sum += z.x * texelFetch(P4, k) + z.y * texelFetch(P4, k + 1) + z.z * texelFetch(P4, k + 2) +
-                       z.w * texelFetch(P4, k + 3);
+            dot_sum += z.x * OFFNET_FETCH(P4, k) + z.y * OFFNET_FETCH(P4, k + 1) + z.z * OFFNET_FETCH(P4, k + 2) +
+                       z.w * OFFNET_FETCH(P4, k + 3);
         }
         Logits4[pix] = dot_sum + logits;
     }

@@ -17,7 +17,7 @@
 #include "params/depth_rasterize.h"
 
 layout(local_size_x = 64) in;
-layout(binding = 0) uniform utextureBuffer Tris;
+OFFNET_UINT_INPUT(0, Tris)
 layout(std430, binding = 1) buffer Owner { uint owner[]; };
 layout(std430, binding = 2) buffer Depth { float depth[]; };
 layout(push_constant) uniform Push { DepthRasterizeParams p; };
@@ -29,8 +29,8 @@ int tri_texel(uint t) { return int(1u + t * DEPTH_RASTERIZE_TRI_TEXELS); }
 // Triangle t's vertices and vertex depths (OWNERS leaves the depths unused: the compiler drops
 // their fetch).
 void load_tri(uint t, out ivec2 a, out ivec2 b, out ivec2 c, out vec3 depths) {
-    const uvec4 t0 = texelFetch(Tris, tri_texel(t)), t1 = texelFetch(Tris, tri_texel(t) + 1),
-                t2 = texelFetch(Tris, tri_texel(t) + 2);
+    const uvec4 t0 = OFFNET_FETCH_UVEC4(Tris, tri_texel(t)), t1 = OFFNET_FETCH_UVEC4(Tris, tri_texel(t) + 1),
+                t2 = OFFNET_FETCH_UVEC4(Tris, tri_texel(t) + 2);
     a = ivec2(t0.xy);
     b = ivec2(t0.zw);
     c = ivec2(t1.xy);
@@ -39,7 +39,7 @@ void load_tri(uint t, out ivec2 a, out ivec2 b, out ivec2 c, out vec3 depths) {
 
 void main() {
     if (p.mode == DEPTH_RASTERIZE_OWNERS) {
-        const uint n_tris = texelFetch(Tris, 0).x;
+        const uint n_tris = OFFNET_FETCH_UVEC4(Tris, 0).x;
         OFFNET_FOR_EACH_INDEX(t, n_tris) {
             ivec2 a, b, c;
             vec3 unused_depths;

@@ -15,9 +15,9 @@
 #include "params/dwconv_vec4.h"
 
 layout(local_size_x = 64) in;
-layout(binding = 0) uniform textureBuffer In4;  // [H*W, C/4] texels
-layout(binding = 1) uniform textureBuffer W4;   // [K*K, C/4] texels
-layout(binding = 2) uniform textureBuffer Bias4;  // [C/4] texels
+OFFNET_VEC4_INPUT(0, In4)  // [H*W, C/4] texels
+OFFNET_VEC4_INPUT(1, W4)   // [K*K, C/4] texels
+OFFNET_VEC4_INPUT(2, Bias4)  // [C/4] texels
 #ifdef PAIR_STORE
 layout(std430, binding = 3) writeonly buffer OutBuf { OFFNET_STORED_PAIR Out_pairs[]; };  // two texels each
 #else
@@ -47,13 +47,13 @@ const uint STRIP = 4u;  // output pixels along x per invocation: they share weig
 // tile for two adjacent channel groups (S = 0, 1) and stores each pixel's two texels as one pair
 // (common.glsl's OFFNET_STORE_PAIR): the same 2.8 fetches a pixel, half the stores.
 #define FOR_TAPS(M, S) M(0, 0, S) M(0, 1, S) M(0, 2, S) M(1, 0, S) M(1, 1, S) M(1, 2, S) M(2, 0, S) M(2, 1, S) M(2, 2, S)
-#define DECLARE_TAP(KY, KX, S) const vec4 w_##KY##_##KX##_##S = texelFetch(W4, int((KY * 3 + KX) * c4_count + c4_##S));
+#define DECLARE_TAP(KY, KX, S) const vec4 w_##KY##_##KX##_##S = OFFNET_FETCH(W4, (KY * 3 + KX) * c4_count + c4_##S);
 #define DECLARE_ACC(X, R, S) vec4 acc_##R##_##X##_##S = bias_##S;
 // Input column IC (x0 - 1 + IC) of input row IR (y0 - 1 + IR); zero outside the image.
 #define FETCH_IN(IC, IR, S)                                                                      \
     const int ix_##IR##_##IC##_##S = x0 - 1 + IC;                                                \
     const bool ok_##IR##_##IC##_##S = row_ok_##IR##_##S && ix_##IR##_##IC##_##S >= 0 && ix_##IR##_##IC##_##S < int(p.width); \
-    const vec4 raw_##IR##_##IC##_##S = texelFetch(In4, (iy_c_##IR##_##S * int(p.width) + clamp(ix_##IR##_##IC##_##S, 0, int(p.width) - 1)) * int(c4_count) + int(c4_##S)); \
+    const vec4 raw_##IR##_##IC##_##S = OFFNET_FETCH(In4, (iy_c_##IR##_##S * int(p.width) + clamp(ix_##IR##_##IC##_##S, 0, int(p.width) - 1)) * int(c4_count) + int(c4_##S)); \
     const vec4 v_##IR##_##IC##_##S = ok_##IR##_##IC##_##S ? raw_##IR##_##IC##_##S : vec4(0.0);
 // Tap (KY, KX) by constant indices (the nested selects fold away).
 #define TAP(KY, KX, S) ((KY) == 0 ? ((KX) == 0 ? w_0_0_##S : (KX) == 1 ? w_0_1_##S : w_0_2_##S) :    \
@@ -73,7 +73,7 @@ const uint STRIP = 4u;  // output pixels along x per invocation: they share weig
     FOR_IN_COLS(FETCH_IN, IR, S)                                                                 \
     FOR_IN_COLS(USE_IN, IR, S)
 #define TILE(S)                                                                                  \
-    const vec4 bias_##S = texelFetch(Bias4, int(c4_##S));                                        \
+    const vec4 bias_##S = OFFNET_FETCH(Bias4, c4_##S);                                        \
     FOR_TAPS(DECLARE_TAP, S)                                                                     \
     DECLARE_ACC(0, 0, S) DECLARE_ACC(1, 0, S) DECLARE_ACC(2, 0, S) DECLARE_ACC(3, 0, S)          \
     DECLARE_ACC(0, 1, S) DECLARE_ACC(1, 1, S) DECLARE_ACC(2, 1, S) DECLARE_ACC(3, 1, S)          \
@@ -133,19 +133,19 @@ void main() {
         const uint strip = idx / c4_count;
         const int y = int(strip / strips_per_row);
         const int x0 = int((strip % strips_per_row) * STRIP);
-        const vec4 bias = texelFetch(Bias4, int(c4));
+        const vec4 bias = OFFNET_FETCH(Bias4, c4);
         vec4 acc[STRIP];
         for (uint i = 0u; i < STRIP; ++i) acc[i] = bias;
         for (uint ky = 0u; ky < KERNEL; ++ky) {
             const int iy = y + int(ky) - int(p.pad);
             if (iy < 0 || iy >= int(p.height)) continue;
             vec4 w[KERNEL];  // this kernel row's taps, fetched once per strip
-            for (uint kx = 0u; kx < KERNEL; ++kx) w[kx] = texelFetch(W4, int((ky * KERNEL + kx) * c4_count + c4));
+            for (uint kx = 0u; kx < KERNEL; ++kx) w[kx] = OFFNET_FETCH(W4, (ky * KERNEL + kx) * c4_count + c4);
             // Input columns x0 - pad .. x0 + STRIP - 1 + pad of row iy, each fetched once.
             for (uint col = 0u; col < STRIP + KERNEL - 1u; ++col) {
                 const int ix = x0 + int(col) - int(p.pad);
                 if (ix < 0 || ix >= int(p.width)) continue;
-                const vec4 v = texelFetch(In4, (iy * int(p.width) + ix) * int(c4_count) + int(c4));
+                const vec4 v = OFFNET_FETCH(In4, (iy * int(p.width) + ix) * int(c4_count) + int(c4));
                 for (uint i = 0u; i < STRIP; ++i) {
                     // Output pixel x0 + i reads column col with tap col - i (when it is a tap).
                     if (col >= i && col - i < KERNEL) acc[i] = fma(v, w[col - i], acc[i]);

@@ -7,7 +7,7 @@
 #include "gelu.glsl"
 #include "params/elementwise.h"
 
-layout(local_size_x = 256) in;
+layout(local_size_x = 128) in;  // the most every Vulkan device runs
 layout(constant_id = 0) const uint OP = ELEMENTWISE_ADD;
 layout(std430, binding = 0) readonly buffer ABuf { float A[]; };
 layout(std430, binding = 1) readonly buffer BBuf { float B[]; };

@@ -50,10 +50,10 @@
 #include "params/linear.h"
 
 layout(local_size_x = 64) in;
-layout(binding = 0) uniform textureBuffer A4;    // X [M, K/4] or In [H*W, Cin/4] texels
-layout(binding = 1) uniform textureBuffer WT4;   // [K, N/4] texels
-layout(binding = 2) uniform textureBuffer Bias4;  // [N/4] texels
-layout(binding = 3) uniform textureBuffer Res4;   // residual [M, N/4] texels
+OFFNET_VEC4_INPUT(0, A4)    // X [M, K/4] or In [H*W, Cin/4] texels
+OFFNET_VEC4_INPUT(1, WT4)   // [K, N/4] texels
+OFFNET_VEC4_INPUT(2, Bias4)  // [N/4] texels
+OFFNET_VEC4_INPUT(3, Res4)   // residual [M, N/4] texels
 #ifdef PAIR_STORE
 // -DPAIR_STORE (the _pair variants; 16 x 4 blocks, chosen by the dispatcher where the device has
 // shaderInt64 and the output's texel columns, offset and row stride are even): each pair of
@@ -62,9 +62,9 @@ layout(std430, binding = 4) writeonly buffer YBuf { OFFNET_STORED_PAIR Y_pairs[]
 #else
 layout(std430, binding = 4) writeonly buffer YBuf { OFFNET_STORED_VEC4 Y4[]; };  // fp32 or fp16 (common.glsl)
 #endif
-layout(binding = 5) uniform textureBuffer Post4;  // post_add [M_total, N/4] texels
+OFFNET_VEC4_INPUT(5, Post4)  // post_add [M_total, N/4] texels
 #ifdef UNPOOL2
-layout(binding = 6) uniform utextureBuffer Idx;   // [src_h*src_w, Cin/4] packed window offsets (R32UI)
+OFFNET_UINT_INPUT(6, Idx)   // [src_h*src_w, Cin/4] packed window offsets (R32UI)
 #endif
 layout(push_constant) uniform Push { GemmVec4Params p; };
 // The flags as a specialization constant: the epilogue's bias and residual fetches are compiled
@@ -81,7 +81,7 @@ layout(constant_id = 0) const uint FLAGS = 0u;
 // lane l fetches row m0 + j*SUBGROUP_A + l of the block (j < A_FETCHES); row R is then lane
 // R % SUBGROUP_A's fetch R / SUBGROUP_A, broadcast (a constant lane: one shuffle per component).
 #define A_FETCHES ((BLOCK_ROWS + SUBGROUP_A - 1) / SUBGROUP_A)
-#define FETCH_A_MINE(J) const vec4 a_mine_##J = texelFetch(A4, int(x_mine_##J + k4));
+#define FETCH_A_MINE(J) const vec4 a_mine_##J = OFFNET_FETCH(A4, x_mine_##J + k4);
 #define FETCH_A(R, _) const vec4 a_##R = subgroupBroadcast(A_MINE_OF(R), uint(R % SUBGROUP_A));
 #define DECLARE_A_MINE(J) const uint x_mine_##J = (p.m_begin + min(m0 + J * SUBGROUP_A + lane, p.M - 1u)) * p.a_stride4 + p.a_offset4;
 #if A_FETCHES == 1
@@ -97,15 +97,15 @@ layout(constant_id = 0) const uint FLAGS = 0u;
 #error "SUBGROUP_A: BLOCK_ROWS / SUBGROUP_A must be 1, 2 or 4"
 #endif
 #else
-#define FETCH_A(R, _) const vec4 a_##R = texelFetch(A4, int(x_row_##R + k4));
+#define FETCH_A(R, _) const vec4 a_##R = OFFNET_FETCH(A4, x_row_##R + k4);
 #endif
 // One A texel's four k: the 4 x BLOCK_COL4 WT texels first, then each accumulator takes its
 // four products in a row, so that an accumulator the compiler keeps on the stack (16 x 4
 // blocks are 256 vector registers a lane) is loaded and stored once per four k, not four times.
-#define FETCH_B(R, C, _) const vec4 b0_##C = texelFetch(WT4, int((k4 * 4u + 0u) * n4_count + w_col_##C)); \
-    const vec4 b1_##C = texelFetch(WT4, int((k4 * 4u + 1u) * n4_count + w_col_##C));                    \
-    const vec4 b2_##C = texelFetch(WT4, int((k4 * 4u + 2u) * n4_count + w_col_##C));                    \
-    const vec4 b3_##C = texelFetch(WT4, int((k4 * 4u + 3u) * n4_count + w_col_##C));
+#define FETCH_B(R, C, _) const vec4 b0_##C = OFFNET_FETCH(WT4, (k4 * 4u + 0u) * n4_count + w_col_##C); \
+    const vec4 b1_##C = OFFNET_FETCH(WT4, (k4 * 4u + 1u) * n4_count + w_col_##C);                    \
+    const vec4 b2_##C = OFFNET_FETCH(WT4, (k4 * 4u + 2u) * n4_count + w_col_##C);                    \
+    const vec4 b3_##C = OFFNET_FETCH(WT4, (k4 * 4u + 3u) * n4_count + w_col_##C);
 // fma(), not `acc += a * b`: on lavapipe (Mesa 22.3, LLVM 15) the one-k-at-a-time kernel written
 // with fma() ran up to 2.4x faster on the network's shapes (at 512 its mul/add form was compiled
 // to 256-bit halves). With the four-k order above the two forms are within ~20% of each other,
@@ -124,10 +124,10 @@ layout(constant_id = 0) const uint FLAGS = 0u;
 #define K_STEP4 { FOR_COLS(FETCH_B, 0, _) FOR_ROWS(FMA_ROW, _) }
 // The epilogue of output texel (row m of the whole output, texel column n4).
 #define EPILOGUE(V, M, N4)                                                                     \
-    if ((FLAGS & LINEAR_HAS_BIAS) != 0u) V += texelFetch(Bias4, int(N4));                    \
-    if ((FLAGS & LINEAR_HAS_RESIDUAL) != 0u) V += texelFetch(Res4, int((M) * n4_count + (N4))); \
+    if ((FLAGS & LINEAR_HAS_BIAS) != 0u) V += OFFNET_FETCH(Bias4, N4);                    \
+    if ((FLAGS & LINEAR_HAS_RESIDUAL) != 0u) V += OFFNET_FETCH(Res4, (M) * n4_count + (N4)); \
     if ((FLAGS & LINEAR_RELU) != 0u) V = max(V, vec4(0.0));                                  \
-    if ((FLAGS & LINEAR_POST_ADD) != 0u) V += texelFetch(Post4, int((M) * n4_count + (N4)));   \
+    if ((FLAGS & LINEAR_POST_ADD) != 0u) V += OFFNET_FETCH(Post4, (M) * n4_count + (N4));   \
     if ((FLAGS & LINEAR_POST_HALF) != 0u) V *= 0.5;
 #ifdef PAIR_STORE
 #if BLOCK_COL4 != 4
@@ -175,9 +175,9 @@ layout(constant_id = 0) const uint FLAGS = 0u;
 #define FETCH_A_TAP(R, _)                                                                      \
     vec4 a_##R = vec4(0.0);                                                                    \
     if (in_##R) {                                                                              \
-        const uint o = texelFetch(Idx, pix_##R * int(cin4) + int(ci4)).r;                      \
+        const uint o = OFFNET_FETCH_UINT(Idx, pix_##R * int(cin4) + int(ci4));                      \
         const bvec4 hit = equal(uvec4(o, o >> 2u, o >> 4u, o >> 6u) & uvec4(3u), uvec4(want_##R)); \
-        a_##R = mix(vec4(0.0), texelFetch(A4, pix_##R * int(p.a_stride4) + int(p.a_offset4) + int(ci4)), hit); \
+        a_##R = mix(vec4(0.0), OFFNET_FETCH(A4, pix_##R * int(p.a_stride4) + int(p.a_offset4) + int(ci4)), hit); \
     }
 #elif !defined(UPSAMPLE2)
 // Texel index of (iy, ix, channel 0) for output row m0 + R at kernel tap (ky, kx), or -1 in the
@@ -186,7 +186,7 @@ layout(constant_id = 0) const uint FLAGS = 0u;
     const int tap_y_##R = iy_##R + int(ky), tap_x_##R = ix_##R + int(kx);                      \
     const int base_##R = (tap_y_##R >= 0 && tap_y_##R < int(p.in_h) && tap_x_##R >= 0 &&       \
                           tap_x_##R < int(p.in_w)) ? (tap_y_##R * int(p.in_w) + tap_x_##R) * int(p.a_stride4) + int(p.a_offset4) : -1;
-#define FETCH_A_TAP(R, _) const vec4 a_##R = base_##R >= 0 ? texelFetch(A4, base_##R + int(ci4)) : vec4(0.0);
+#define FETCH_A_TAP(R, _) const vec4 a_##R = base_##R >= 0 ? OFFNET_FETCH(A4, base_##R + int(ci4)) : vec4(0.0);
 #else
 // The upsampled tap (ty, tx) reads stored rows y0, y1 and columns x0, x1 with weights as
 // PyTorch's upsample_bilinear2d (align_corners=True): s = ratio * t in float32 (ratio computed on
@@ -210,10 +210,10 @@ layout(constant_id = 0) const uint FLAGS = 0u;
 #define FETCH_A_TAP(R, _)                                                                      \
     vec4 a_##R = vec4(0.0);                                                                    \
     if (in_##R) {                                                                              \
-        precise vec4 top = (1.0 - lx_##R) * texelFetch(A4, b00_##R + int(ci4)) +               \
-                           lx_##R * texelFetch(A4, b01_##R + int(ci4));                        \
-        precise vec4 bottom = (1.0 - lx_##R) * texelFetch(A4, b10_##R + int(ci4)) +            \
-                              lx_##R * texelFetch(A4, b11_##R + int(ci4));                     \
+        precise vec4 top = (1.0 - lx_##R) * OFFNET_FETCH(A4, b00_##R + int(ci4)) +               \
+                           lx_##R * OFFNET_FETCH(A4, b01_##R + int(ci4));                        \
+        precise vec4 bottom = (1.0 - lx_##R) * OFFNET_FETCH(A4, b10_##R + int(ci4)) +            \
+                              lx_##R * OFFNET_FETCH(A4, b11_##R + int(ci4));                     \
         precise vec4 v = (1.0 - ly_##R) * top + ly_##R * bottom;                               \
         a_##R = v;                                                                             \
     }

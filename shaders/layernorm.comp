@@ -13,9 +13,9 @@
 
 layout(local_size_x = 64) in;
 #ifdef VEC4
-layout(binding = 0) uniform textureBuffer X4;      // [rows, cols/4] texels
-layout(binding = 1) uniform textureBuffer Gamma4;  // [cols/4] texels
-layout(binding = 2) uniform textureBuffer Beta4;   // [cols/4] texels
+OFFNET_VEC4_INPUT(0, X4)      // [rows, cols/4] texels
+OFFNET_VEC4_INPUT(1, Gamma4)  // [cols/4] texels
+OFFNET_VEC4_INPUT(2, Beta4)   // [cols/4] texels
 layout(std430, binding = 3) writeonly buffer YBuf { OFFNET_STORED_VEC4 Y4[]; };  // fp32 or fp16 (common.glsl)
 #else
 layout(std430, binding = 0) readonly buffer XBuf { float X[]; };
@@ -31,17 +31,17 @@ void main() {
         const uint c4_count = p.cols / 4u;
         const int base = int(r * c4_count);
         vec4 sum4 = vec4(0.0);
-        for (int c4 = 0; c4 < int(c4_count); ++c4) sum4 += texelFetch(X4, base + c4);
+        for (int c4 = 0; c4 < int(c4_count); ++c4) sum4 += OFFNET_FETCH(X4, base + c4);
         const float mean = (sum4.x + sum4.y + sum4.z + sum4.w) / float(p.cols);
         vec4 sq4 = vec4(0.0);
         for (int c4 = 0; c4 < int(c4_count); ++c4) {
-            const vec4 d = texelFetch(X4, base + c4) - mean;
+            const vec4 d = OFFNET_FETCH(X4, base + c4) - mean;
             sq4 += d * d;
         }
         const float inv_std = 1.0 / sqrt((sq4.x + sq4.y + sq4.z + sq4.w) / float(p.cols) + p.eps);
         for (int c4 = 0; c4 < int(c4_count); ++c4)
-            Y4[base + c4] = OFFNET_STORE_VEC4((texelFetch(X4, base + c4) - mean) * inv_std * texelFetch(Gamma4, c4) +
-                                              texelFetch(Beta4, c4));
+            Y4[base + c4] = OFFNET_STORE_VEC4((OFFNET_FETCH(X4, base + c4) - mean) * inv_std * OFFNET_FETCH(Gamma4, c4) +
+                                              OFFNET_FETCH(Beta4, c4));
 #else
         uint base = r * p.cols;
         float sum = 0.0;

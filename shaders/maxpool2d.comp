@@ -11,7 +11,7 @@
 #include "params/maxpool2d.h"
 
 layout(local_size_x = 64) in;
-layout(binding = 0) uniform textureBuffer X4;
+OFFNET_VEC4_INPUT(0, X4)
 layout(std430, binding = 1) writeonly buffer YBuf { OFFNET_STORED_VEC4 Y4[]; };
 layout(push_constant) uniform Push { MaxPool2dParams p; };
 
@@ -27,7 +27,7 @@ void main() {
             for (uint kx = 0u; kx < p.kernel; ++kx) {
                 const int ix = ox * int(p.stride) - int(p.pad) + int(kx);
                 if (ix < 0 || ix >= int(p.in_w)) continue;
-                best = max(best, texelFetch(X4, (iy * int(p.in_w) + ix) * int(p.in_stride4) + int(p.in_offset4) + int(c4)));
+                best = max(best, OFFNET_FETCH(X4, (iy * int(p.in_w) + ix) * int(p.in_stride4) + int(p.in_offset4) + int(c4)));
             }
         }
         Y4[idx] = OFFNET_STORE_VEC4(best);

@@ -13,7 +13,7 @@
 #include "params/maxpool2x2_indices.h"
 
 layout(local_size_x = 64) in;
-layout(binding = 0) uniform textureBuffer X4;
+OFFNET_VEC4_INPUT(0, X4)
 layout(std430, binding = 1) writeonly buffer YBuf { vec4 Y4[]; };
 layout(std430, binding = 2) writeonly buffer IdxBuf { uint Idx[]; };
 layout(push_constant) uniform Push { MaxPool2x2IndicesParams p; };
@@ -23,11 +23,11 @@ void main() {
         const uint c4 = idx % p.channels4;
         const uint pix = idx / p.channels4;
         const uint oy = pix / p.out_w, ox = pix % p.out_w;
-        vec4 best = texelFetch(X4, int(((2u * oy) * p.in_w + 2u * ox) * p.channels4 + c4));
+        vec4 best = OFFNET_FETCH(X4, ((2u * oy) * p.in_w + 2u * ox) * p.channels4 + c4);
         uvec4 offset = uvec4(0u);
         for (uint k = 1u; k < 4u; ++k) {
             const uint dy = k >> 1u, dx = k & 1u;
-            const vec4 v = texelFetch(X4, int(((2u * oy + dy) * p.in_w + 2u * ox + dx) * p.channels4 + c4));
+            const vec4 v = OFFNET_FETCH(X4, ((2u * oy + dy) * p.in_w + 2u * ox + dx) * p.channels4 + c4);
             const bvec4 greater = greaterThan(v, best);
             best = mix(best, v, greater);
             offset = mix(offset, uvec4(k), greater);

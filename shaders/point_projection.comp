@@ -13,7 +13,7 @@
 #include "common.glsl"
 #include "params/point_projection.h"
 
-layout(local_size_x = 256) in;
+layout(local_size_x = 128) in;  // the most every Vulkan device runs
 layout(std430, binding = 0) readonly buffer Points { uint n_points; uint h0, h1, h2; float xyz[]; };
 layout(std430, binding = 1) buffer Keys { uint keys[]; };
 layout(std430, binding = 2) buffer Depth { float depth[]; };

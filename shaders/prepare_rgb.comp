@@ -14,9 +14,9 @@
 #include "common.glsl"
 #include "params/prepare_rgb.h"
 
-layout(local_size_x = 256) in;
+layout(local_size_x = 128) in;  // the most every Vulkan device runs
 layout(std430, binding = 0) readonly buffer Src { uint src[]; };
-layout(binding = 1) uniform utextureBuffer Table;
+OFFNET_UINT_INPUT(1, Table)
 layout(std430, binding = 2) writeonly buffer Out { float dst[]; };
 layout(push_constant) uniform Push { PrepareRgbParams p; };
 
@@ -34,8 +34,8 @@ void main() {
         uint pix = idx % plane;
         uint ox = pix % p.out_w, oy = pix / p.out_w;
         uint sc = (p.flags & PREPARE_RGB_BGR) != 0u ? 2u - c : c;
-        const ivec4 cx = ivec4(texelFetch(Table, int(ox)));
-        const ivec4 cy = ivec4(texelFetch(Table, int(p.out_w + oy)));
+        const ivec4 cx = ivec4(OFFNET_FETCH_UVEC4(Table, ox));
+        const ivec4 cy = ivec4(OFFNET_FETCH_UVEC4(Table, p.out_w + oy));
         int h0 = hpass(cy.x, cx.x, cx.y, cx.z, cx.w, sc);
         int h1 = hpass(cy.y, cx.x, cx.y, cx.z, cx.w, sc);
         int v = ((((h0 >> 4) * cy.z) >> 16) + (((h1 >> 4) * cy.w) >> 16) + 2) >> 2;

@@ -15,7 +15,7 @@ layout(push_constant) uniform Push { ResizeBilinearParams p; };
 
 #ifdef VEC4
 layout(local_size_x = 64) in;
-layout(binding = 0) uniform textureBuffer X4;  // [H*W, C/4] texels
+OFFNET_VEC4_INPUT(0, X4)  // [H*W, C/4] texels
 layout(std430, binding = 1) buffer YBuf { vec4 Y4[]; };
 
 void main() {
@@ -29,10 +29,10 @@ void main() {
         const uint y0 = min(uint(sy), p.in_h - 1), x0 = min(uint(sx), p.in_w - 1);
         const uint y1 = min(y0 + 1, p.in_h - 1), x1 = min(x0 + 1, p.in_w - 1);
         const float ly = sy - float(y0), lx = sx - float(x0);
-        const vec4 v00 = texelFetch(X4, int((y0 * p.in_w + x0) * c4_count + c4));
-        const vec4 v01 = texelFetch(X4, int((y0 * p.in_w + x1) * c4_count + c4));
-        const vec4 v10 = texelFetch(X4, int((y1 * p.in_w + x0) * c4_count + c4));
-        const vec4 v11 = texelFetch(X4, int((y1 * p.in_w + x1) * c4_count + c4));
+        const vec4 v00 = OFFNET_FETCH(X4, (y0 * p.in_w + x0) * c4_count + c4);
+        const vec4 v01 = OFFNET_FETCH(X4, (y0 * p.in_w + x1) * c4_count + c4);
+        const vec4 v10 = OFFNET_FETCH(X4, (y1 * p.in_w + x0) * c4_count + c4);
+        const vec4 v11 = OFFNET_FETCH(X4, (y1 * p.in_w + x1) * c4_count + c4);
         vec4 v = (1.0 - ly) * ((1.0 - lx) * v00 + lx * v01) + ly * ((1.0 - lx) * v10 + lx * v11);
         if ((p.flags & RESIZE_ACCUMULATE) != 0u) v += Y4[idx];
         if ((p.flags & RESIZE_RELU) != 0u) v = max(v, vec4(0.0));
@@ -40,7 +40,7 @@ void main() {
     }
 }
 #else
-layout(local_size_x = 256) in;
+layout(local_size_x = 128) in;  // the most every Vulkan device runs
 layout(std430, binding = 0) readonly buffer XBuf { float X[]; };
 layout(std430, binding = 1) buffer YBuf { float Y[]; };
 

@@ -14,15 +14,15 @@
 #include "common.glsl"
 #include "params/resize_normals.h"
 
-layout(local_size_x = 256) in;
+layout(local_size_x = 128) in;  // the most every Vulkan device runs
 layout(std430, binding = 0) readonly buffer XBuf { float X[]; };
-layout(binding = 1) uniform utextureBuffer Table;
+OFFNET_UINT_INPUT(1, Table)
 layout(std430, binding = 2) writeonly buffer YBuf { vec4 Y4[]; };
 layout(push_constant) uniform Push { ResizeNormalsParams p; };
 
 // Output column ox of rows r0 (= source row sy0) and r1 (sy1), blended with b0, b1.
 float resize_one(uint ox, uint r0, uint r1, float b0, float b1) {
-    const uvec4 col = texelFetch(Table, int(ox));
+    const uvec4 col = OFFNET_FETCH_UVEC4(Table, ox);
     const uint sx0 = col.x, sx1 = col.y;
     const float a0 = uintBitsToFloat(col.z), a1 = uintBitsToFloat(col.w);
     precise float h0 = X[r0 + sx0] * a0 + X[r0 + sx1] * a1;
@@ -37,7 +37,7 @@ void main() {
         const uint row = quad / quads_per_row;  // c * OH + oy
         const uint c = row / p.out_h, oy = row % p.out_h;
         const uint ox0 = (quad % quads_per_row) * 4u;
-        const uvec4 rt = texelFetch(Table, int(p.out_w + oy));
+        const uvec4 rt = OFFNET_FETCH_UVEC4(Table, p.out_w + oy);
         const float b0 = uintBitsToFloat(rt.z), b1 = uintBitsToFloat(rt.w);
         const uint plane = c * p.in_w * p.in_h;
         const uint r0 = plane + rt.x * p.in_w, r1 = plane + rt.y * p.in_w;

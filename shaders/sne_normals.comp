@@ -18,7 +18,7 @@
 #include "common.glsl"
 #include "params/sne_normals.h"
 
-layout(local_size_x = 256) in;
+layout(local_size_x = 128) in;  // the most every Vulkan device runs
 layout(std430, binding = 0) readonly buffer Depth { float Z[]; };
 #ifdef STORE_VEC4
 layout(std430, binding = 1) writeonly buffer Out { vec4 N4[]; };

@@ -159,8 +159,10 @@ TEST(OpStorages, LayerNormDwConvAndAttentionVariants) {
             },
             offnet::tolerances::kDwconv);
     }
-    // attention_d64 with 8 query rows and with 4 (variant _q4); two heads of dim 64.
-    for (int queries : {8, 4}) {
+    // attention_d64 with 8 query rows and with 4 (variant _q4), or on a compact-form device
+    // (host/gpu_tensor.hpp) with its 1 (_q1); two heads of dim 64.
+    const bool compact = gpu::compact_register_blocks(test::test_gpu().ctx.tuning(), test::test_gpu().ctx.info());
+    for (int queries : compact ? std::vector<int>{1} : std::vector<int>{8, 4}) {
         const int64_t n = 65, m = 33, c = 128;
         Inputs in{random_tensor({n, c}, 500, -2, 2), random_tensor({m, 2 * c}, 501, -2, 2)};
         test::check_op_storages(
@@ -176,7 +178,8 @@ TEST(OpStorages, LayerNormDwConvAndAttentionVariants) {
                 auto qq = r.input(x[0], "q"), kv = r.input(x[1], "kv");
                 auto y = r.output({n, c}, "y");
                 gpu::attention(r.seq, qq, kv, 2, y);
-                EXPECT_TRUE(r.seq.dispatched_variant("attention_d64" + std::string(queries == 4 ? "_q4" : "") +
+                EXPECT_TRUE(r.seq.dispatched_variant("attention_d64" +
+                                                     (queries == 8 ? std::string() : "_q" + std::to_string(queries)) +
                                                      (r.storage == Storage::F16 ? "_f16" : "")))
                     << "the forced attention variant did not run; dispatched: " << r.seq.dispatched_variants_str();
                 return y;

@@ -196,7 +196,11 @@ TEST(Ops, Conv2dGemm) {
 // variant is the one that ran. Same tolerances as Linear/Conv2dGemm.
 TEST(Ops, GemmEveryRegisterBlock) {
     const Tolerance& tol = tolerances::kGemm;  // model/core/tolerances.hpp says why
+    // On a compact-form device (host/gpu_tensor.hpp) the 16-row blocks are not forced:
+    // SwiftShader's compiler fails on the 16-row implicit-GEMM conv.
+    const bool compact = gpu::compact_register_blocks(test::test_gpu().ctx.tuning(), test::test_gpu().ctx.info());
     for (const char* block : {"8x2", "4x4", "8x4", "16x2", "16x4"}) {
+        if (compact && block[0] == '1') continue;
         KernelTuning tuning;
         ASSERT_EQ(std::sscanf(block, "%ux%u", &tuning.gemm_block_rows, &tuning.gemm_block_col4), 2);
         const std::string suffix = std::string(block) == "8x2" ? ""
@@ -431,8 +435,12 @@ TEST(Ops, Attention) {
     // Every shader the dispatcher can pick: default (attention_d64 with 8 rows for head dim 64 at
     // these sizes, the generic one with 4 otherwise), then 4 and 16 query rows forced
     // (attention_d64_q4, attention_d64_q16: head dim 64 only) and 3 (generic, 3 rows, for the
-    // non-64 head dims); each case asserts the variant that ran.
-    for (const char* queries : {static_cast<const char*>(nullptr), "4", "16", "3"}) {
+    // non-64 head dims), and 1 (attention_d64_q1, the compact form other drivers than lavapipe
+    // take by default); each case asserts the variant that ran. On a compact-form device the 4-
+    // and 16-row forms are not forced: SwiftShader's compiler fails on them (host/ops/attention.cpp).
+    const bool compact = gpu::compact_register_blocks(test::test_gpu().ctx.tuning(), test::test_gpu().ctx.info());
+    for (const char* queries : {static_cast<const char*>(nullptr), "1", "4", "16", "3"}) {
+        const bool large_form = queries && (std::string(queries) == "4" || std::string(queries) == "16");
         for (auto [n, m, c, heads] : std::vector<std::array<int64_t, 4>>{{1, 1, 4, 1},
                                                                          {1, 1, 64, 1},
                                                                          {5, 3, 8, 2},
@@ -443,6 +451,8 @@ TEST(Ops, Attention) {
                                                                          {3, 17, 12, 1},
                                                                          {200, 881, 64, 1}}) {
             if (queries && std::string(queries) == "16" && c / heads != 64) continue;  // head dim 64 only
+            if (queries && std::string(queries) == "3" && c / heads == 64) continue;   // not built at 64
+            if (compact && large_form && c / heads == 64) continue;
             uint32_t s = seed_of({n, m, c, heads});
             Inputs in{random_tensor({n, c}, s, -2, 2), random_tensor({m, 2 * c}, s + 1, -2, 2)};
             compare_op(
@@ -459,10 +469,10 @@ TEST(Ops, Attention) {
                         q.set_tuning(tuning);
                         gpu::attention(q, x[0], x[1], static_cast<int>(heads), y);
                         const bool d64 = c / heads == 64;
-                        const std::string want = !d64                                      ? "attention"
-                                                 : queries && std::string(queries) == "4"  ? "attention_d64_q4"
-                                                 : queries && std::string(queries) == "16" ? "attention_d64_q16"
-                                                                                           : "attention_d64";
+                        const std::string forced = queries ? queries : compact ? "1" : "8";
+                        const std::string want = !d64              ? "attention"
+                                                 : forced == "8" ? "attention_d64"
+                                                                 : "attention_d64_q" + forced;
                         EXPECT_TRUE(q.dispatched_variant(want))
                             << "expected " << want << ", dispatched: " << q.dispatched_variants_str();
                     });
@@ -475,9 +485,12 @@ TEST(Ops, Attention) {
 TEST(Ops, AttentionFolded) {
     const Tolerance& tol = tolerances::kAttention;  // model/core/tolerances.hpp says why
     // The default 8 query rows at these sizes; the last case again with 16 (stage 1's form at
-    // full size), the partial block of queries included.
+    // full size), the partial block of queries included. A compact-form device takes 1 row by
+    // default and is not forced to 16 (host/ops/attention.cpp).
+    const bool compact = gpu::compact_register_blocks(test::test_gpu().ctx.tuning(), test::test_gpu().ctx.info());
     for (auto [n, m, queries] :
          std::vector<std::array<int64_t, 3>>{{1, 1, 0}, {9, 7, 0}, {65, 33, 0}, {200, 881, 0}, {203, 881, 16}}) {
+        if (compact && queries == 16) continue;
         const int64_t c = 64;
         uint32_t s = seed_of({n, m, 99});
         Inputs in{random_tensor({n, c}, s, -1, 1), random_tensor({m, 2 * c + 4}, s + 1, -2, 2),
@@ -513,7 +526,9 @@ TEST(Ops, AttentionFolded) {
                     tuning.attention_queries = static_cast<uint32_t>(queries);
                     q.set_tuning(tuning);
                     gpu::attention(q, x[0], x[1], 1, y, &folded);
-                    const std::string want = queries == 16 ? "attention_d64_q16" : "attention_d64";
+                    const std::string want = queries == 16 ? "attention_d64_q16"
+                                             : compact     ? "attention_d64_q1"
+                                                           : "attention_d64";
                     EXPECT_TRUE(q.dispatched_variant(want)) << "dispatched: " << q.dispatched_variants_str();
                 });
             },

@@ -36,11 +36,17 @@ void attention(vk::CommandSequence& seq, const GpuTensor& q, const GpuTensor& kv
     const uint32_t forced = seq.tuning().attention_queries;
     require(
         forced <= 16 && (d64 || forced <= 8),
-        "kernel tuning: attention queries per invocation must be 4, 8 or 16 at head dim 64 and 1-8 otherwise, got " +
+        "kernel tuning: attention queries per invocation must be 1, 4, 8 or 16 at head dim 64 and 1-8 otherwise, got " +
             std::to_string(forced));
-    uint32_t queries_per_invocation = d64 ? (n >= 2048 ? 16 : 8) : 4;
+    // The compact form (KernelTuning::register_blocks) takes one query row: SwiftShader's compiler
+    // failed after 5.6 GB on 4, 8 and 16 rows, took 5 s on 2 and 0.3 s on 1.
+    const bool compact = compact_register_blocks(seq);
+    uint32_t queries_per_invocation = d64 ? (compact ? 1 : n >= 2048 ? 16 : 8) : (compact ? 1 : 4);
     if (forced != 0) queries_per_invocation = forced;
-    if (d64 && queries_per_invocation != 4 && queries_per_invocation != 16) queries_per_invocation = 8;
+    require(!d64 || queries_per_invocation == 1 || queries_per_invocation == 4 || queries_per_invocation == 8 ||
+                queries_per_invocation == 16,
+            "kernel tuning: attention queries per invocation must be 1, 4, 8 or 16 at head dim 64, got " +
+                std::to_string(queries_per_invocation));
     params::AttentionParams p{static_cast<uint32_t>(n),
                               static_cast<uint32_t>(m),
                               static_cast<uint32_t>(c),
@@ -55,10 +61,9 @@ void attention(vk::CommandSequence& seq, const GpuTensor& q, const GpuTensor& kv
     }
     Grid g = grid_for(static_cast<uint64_t>((n + queries_per_invocation - 1) / queries_per_invocation) * heads, 64);
     if (d64) {
-        const std::string shader = variant_for_output(queries_per_invocation == 8    ? "attention_d64"
-                                                      : queries_per_invocation == 16 ? "attention_d64_q16"
-                                                                                     : "attention_d64_q4",
-                                                      out);
+        const std::string shader = variant_for_output(
+            queries_per_invocation == 8 ? "attention_d64" : "attention_d64_q" + std::to_string(queries_per_invocation),
+            out);
         std::vector<VkDescriptorType> types(4, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER);
         types.push_back(VK_DESCRIPTOR_TYPE_STORAGE_BUFFER);
         vk::PipelineDesc desc{shader, types, sizeof(p), {p.flags}};

@@ -13,7 +13,7 @@ void cam_fusion(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& y
                           std::vector<VkDescriptorType>(5, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER),
                           sizeof(p),
                           {}};
-    Grid g = grid_for(static_cast<uint64_t>(n), 256);
+    Grid g = grid_for(static_cast<uint64_t>(n), 128);
     seq.dispatch(desc, {x.read(), y.read(), f.read(), c1.write(), s.write()}, &p, g.x, g.y);
 }
 

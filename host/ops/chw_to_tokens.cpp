@@ -14,7 +14,7 @@ void chw_to_tokens(vk::CommandSequence& seq, const GpuTensor& x, int channels, i
                           std::vector<VkDescriptorType>(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER),
                           sizeof(p),
                           {}};
-    Grid g = grid_for(static_cast<uint64_t>(y.numel()), 256);
+    Grid g = grid_for(static_cast<uint64_t>(y.numel()), 128);
     seq.dispatch(desc, {x.read(), y.write()}, &p, g.x, g.y);
 }
 

@@ -37,7 +37,7 @@ void conv2d(vk::CommandSequence& seq, const Conv2dShape& s, const GpuTensor& x, 
     p.flags = (bias ? CONV2D_HAS_BIAS : 0u) | (s.input_hwc ? CONV2D_INPUT_HWC : 0u) |
               (s.output_hwc ? CONV2D_OUTPUT_HWC : 0u) | (s.gelu ? CONV2D_GELU : 0u);
     vk::PipelineDesc desc{"conv2d", std::vector<VkDescriptorType>(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER), sizeof(p), {}};
-    Grid g = grid_for(static_cast<uint64_t>(outputs), 256);
+    Grid g = grid_for(static_cast<uint64_t>(outputs), 128);
     seq.dispatch(desc, {x.read(), w.read(), (bias ? *bias : w).read(), y.write()}, &p, g.x, g.y);
 }
 

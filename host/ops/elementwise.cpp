@@ -29,7 +29,7 @@ void elementwise(vk::CommandSequence& seq, Elementwise op, const GpuTensor& a, c
         if (count == 0) break;
         VkDeviceSize off = start * sizeof(float), range = count * sizeof(float);
         params::ElementwiseParams p{static_cast<uint32_t>(count), 0, 0, 0};
-        Grid g = grid_for(count, 256);
+        Grid g = grid_for(count, 128);
         const GpuTensor& bb = b ? *b : a;
         seq.dispatch(desc,
                      {a.ref(vk::Access::Read, off, range), bb.ref(vk::Access::Read, off, range),

@@ -7,7 +7,7 @@
 
 namespace offnet::gpu {
 
-GemmBlock gemm_block_for(const std::string& variant, uint32_t /*k*/, const KernelTuning& tuning) {
+GemmBlock gemm_block_for(const std::string& variant, uint32_t /*k*/, const KernelTuning& tuning, bool compact) {
     // Register block of Y per invocation (named accumulators, shaders/include/register_block.glsl),
     // measured on lavapipe with `offnet bench --ops` (same runs, widths 256 and 512). Since the
     // inner product takes an A texel's four k per accumulator, 16 rows x 4 texels beats 16 x 2 on
@@ -16,8 +16,10 @@ GemmBlock gemm_block_for(const std::string& variant, uint32_t /*k*/, const Kerne
     // faster again from K = 512 alone, but its JIT compile took ~1 s more a pipeline and the
     // whole network gained nothing measurable (docs/lavapipe-performance.md): not built.
     // KernelTuning::gemm_block_* forces another block (one shaders/variants.txt builds) for
-    // benchmarks and tests.
-    GemmBlock b{16, 4};
+    // benchmarks and tests. The compact form (KernelTuning::register_blocks, resolved per device
+    // by the context) is 8 x 4: SwiftShader's compiler took over 5.6 GB and failed on the 16-row
+    // implicit-GEMM conv (16 x 2 too), and 92 MB / 0.5 s on 8 x 4.
+    GemmBlock b = compact ? GemmBlock{8, 4} : GemmBlock{16, 4};
     if (tuning.gemm_block_rows != 0 || tuning.gemm_block_col4 != 0) {
         require(tuning.gemm_block_rows != 0 && tuning.gemm_block_col4 != 0,
                 "kernel tuning: a GEMM block needs both rows and vec4 columns");
@@ -70,15 +72,7 @@ void dispatch_gemm_vec4(vk::CommandSequence& seq, const std::string& variant, pa
     require(p.y_offset4 + p.N / 4 <= p.y_stride4, variant + ": output columns overrun the output row stride");
     require((total_rows - 1) * p.y_stride4 + p.y_stride4 <= uint64_t(ops.y.numel()) / 4,
             variant + ": output tensor " + shape_to_string(ops.y.shape) + " is smaller than its view");
-    for (const GpuTensor* t : {&ops.a, &ops.wt, ops.bias, ops.residual, ops.post_add, ops.unpool_offsets}) {
-        if (!t) continue;
-        const uint64_t texels = t == ops.unpool_offsets ? uint64_t(t->numel()) : uint64_t(t->numel()) / 4;
-        require(texels <= seq.context().properties().limits.maxTexelBufferElements,
-                variant + ": input " + shape_to_string(t->shape) + " has " + std::to_string(texels) +
-                    " texels, more than this device's maxTexelBufferElements (" +
-                    std::to_string(seq.context().properties().limits.maxTexelBufferElements) + ")");
-    }
-    const GemmBlock block = gemm_block_for(variant, p.K, seq.tuning());
+    const GemmBlock block = gemm_block_for(variant, p.K, seq.tuning(), compact_register_blocks(seq));
     const uint32_t fixed_subgroup = gemm_probe_subgroup_size(seq.context().info());
     const bool probe = !seq.tuning().gemm_formulation.empty();
     require(!probe || ops.y.element_bytes() == 4, variant + ": the formulation probes write fp32 only");

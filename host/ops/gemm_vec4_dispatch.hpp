@@ -32,7 +32,7 @@ void dispatch_gemm_vec4(vk::CommandSequence& seq, const std::string& variant, pa
 struct GemmBlock {
     uint32_t rows, col4;
 };
-GemmBlock gemm_block_for(const std::string& variant, uint32_t k, const KernelTuning& tuning);
+GemmBlock gemm_block_for(const std::string& variant, uint32_t k, const KernelTuning& tuning, bool compact);
 // subgroup_size: gemm_probe_subgroup_size() of the device (0: the subgroup-a probe is refused).
 std::string gemm_variant_name(const std::string& variant, GemmBlock block, const KernelTuning& tuning,
                               uint32_t subgroup_size = 0);

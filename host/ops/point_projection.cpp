@@ -47,10 +47,10 @@ void point_projection(vk::CommandSequence& seq, const ProjectionParams& pp, cons
     const vk::BufferRef pts{points.buffer.get(), vk::Access::Read};
     seq.fill_zero(*keys.buffer);
     p.mode = POINT_PROJECTION_PROJECT;
-    Grid g = grid_for(points.capacity, 256);
+    Grid g = grid_for(points.capacity, 128);
     seq.dispatch(desc, {pts, keys.read_write(), sparse.read()}, &p, g.x, g.y);
     p.mode = POINT_PROJECTION_RESOLVE;
-    g = grid_for(static_cast<uint64_t>(pixels), 256);
+    g = grid_for(static_cast<uint64_t>(pixels), 128);
     seq.dispatch(desc, {pts, keys.read(), sparse.write()}, &p, g.x, g.y);
 }
 

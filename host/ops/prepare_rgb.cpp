@@ -61,7 +61,7 @@ void prepare_rgb(vk::CommandSequence& seq, const RgbSource& src, const GpuTensor
                                  VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
                                 sizeof(p),
                                 {}};
-    Grid g = grid_for(static_cast<uint64_t>(rgb.numel()), 256);
+    Grid g = grid_for(static_cast<uint64_t>(rgb.numel()), 128);
     seq.dispatch(desc, {{src.bytes.get(), vk::Access::Read}, vk::uint_texels(*src.table), rgb.write()}, &p, g.x, g.y);
 }
 

@@ -33,7 +33,7 @@ void resize_bilinear(vk::CommandSequence& seq, const ResizeShape& shape, const G
                           std::vector<VkDescriptorType>(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER),
                           sizeof(p),
                           {}};
-    Grid g = grid_for(static_cast<uint64_t>(y.numel()), 256);
+    Grid g = grid_for(static_cast<uint64_t>(y.numel()), 128);
     seq.dispatch(desc, {x.read(), accumulate ? y.read_write() : y.write()}, &p, g.x, g.y);
 }
 

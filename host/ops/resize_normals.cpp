@@ -58,7 +58,7 @@ void resize_normals(vk::CommandSequence& seq, const GpuTensor& x, int channels, 
                                  VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
                                 sizeof(p),
                                 {}};
-    Grid g = grid_for(static_cast<uint64_t>(y.numel()) / 4, 256);
+    Grid g = grid_for(static_cast<uint64_t>(y.numel()) / 4, 128);
     seq.dispatch(desc, {x.read(), vk::uint_texels(*table.table), y.write()}, &p, g.x, g.y);
 }
 

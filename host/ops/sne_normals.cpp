@@ -32,7 +32,7 @@ void sne_normals(vk::CommandSequence& seq, const GpuTensor& depth, CameraIntrins
                                 std::vector<VkDescriptorType>(2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER),
                                 sizeof(p),
                                 {}};
-    Grid g = grid_for(static_cast<uint64_t>(depth.numel()) / (vec4 ? 4 : 1), 256);
+    Grid g = grid_for(static_cast<uint64_t>(depth.numel()) / (vec4 ? 4 : 1), 128);
     seq.dispatch(desc, {depth.read(), normals.write()}, &p, g.x, g.y);
 }
 

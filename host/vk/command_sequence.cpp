@@ -123,9 +123,45 @@ void CommandSequence::begin() {
     recording_ = true;
 }
 
-void CommandSequence::dispatch(const PipelineDesc& desc, const std::vector<BufferRef>& buffers, const void* push,
+bool CommandSequence::texel_views_fit(const PipelineDesc& desc, const std::vector<BufferRef>& buffers) {
+    const auto& lim = ctx_.properties().limits;
+    for (size_t i = 0; i < buffers.size() && i < desc.bindings.size(); ++i) {
+        if (desc.bindings[i] != VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER || !buffers[i].buffer) continue;
+        const BufferRef& b = buffers[i];
+        const VkDeviceSize range = b.range == VK_WHOLE_SIZE ? b.buffer->size() - b.offset : b.range;
+        if (range / texel_bytes(b.texel_format) > lim.maxTexelBufferElements) return false;
+        if (b.offset % lim.minTexelBufferOffsetAlignment != 0) return false;
+        if (!ctx_.supports_uniform_texel_format(b.texel_format)) return false;
+    }
+    return true;
+}
+
+PipelineDesc CommandSequence::input_form(const PipelineDesc& desc, const std::vector<BufferRef>& buffers) {
+    bool texel_inputs = false;
+    for (VkDescriptorType t : desc.bindings) texel_inputs |= t == VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;
+    const std::string& mode = tuning_.input_binding;
+    require(mode.empty() || mode == "texel" || mode == "storage",
+            "kernel tuning: input binding '" + mode + "' is unknown (expected texel or storage)");
+    if (!texel_inputs || mode == "texel" || (mode.empty() && texel_views_fit(desc, buffers))) return desc;
+    PipelineDesc storage = desc;
+    storage.shader += "_ssbo";
+    storage.storage_inputs = true;
+    for (size_t i = 0; i < storage.bindings.size(); ++i) {
+        if (storage.bindings[i] != VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER) continue;
+        storage.bindings[i] = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+        if (i < buffers.size() && buffers[i].texel_format == VK_FORMAT_R16G16B16A16_SFLOAT)
+            storage.half_inputs |= 1u << i;
+    }
+    return storage;
+}
+
+void CommandSequence::dispatch(const PipelineDesc& requested, const std::vector<BufferRef>& buffers, const void* push,
                                uint32_t gx, uint32_t gy, uint32_t gz) {
-    require(recording_, "dispatch of '" + desc.shader + "' outside begin()/end()");
+    require(recording_, "dispatch of '" + requested.shader + "' outside begin()/end()");
+    // fp16 output is the requested variant's ("_f16"), before any "_ssbo" suffix.
+    const bool f16_shader = requested.shader.size() > 4 &&
+                            requested.shader.compare(requested.shader.size() - 4, 4, "_f16") == 0;
+    const PipelineDesc desc = input_form(requested, buffers);
     dispatched_.insert(desc.shader);
     stage_dispatched_.insert(desc.shader);
     const auto& lim = ctx_.properties().limits;
@@ -163,7 +199,6 @@ void CommandSequence::dispatch(const PipelineDesc& desc, const std::vector<Buffe
         if (b.access != Access::Read) st.written = true;
     }
 
-    const bool f16_shader = desc.shader.size() > 4 && desc.shader.compare(desc.shader.size() - 4, 4, "_f16") == 0;
     VkDescriptorSet set = allocate_set(pipe.set_layout());
     std::vector<VkDescriptorBufferInfo> infos(buffers.size());
     std::vector<VkBufferView> views(buffers.size(), VK_NULL_HANDLE);
@@ -171,9 +206,10 @@ void CommandSequence::dispatch(const PipelineDesc& desc, const std::vector<Buffe
     for (size_t i = 0; i < buffers.size(); ++i) {
         const auto& b = buffers[i];
         const bool texel = desc.bindings[i] == VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;
+        const bool input = requested.bindings[i] == VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;  // read as texels
         // fp16 storage first (a float32 shader would also size its range in floats): only "_f16"
         // variants write packed halves, and they write nothing else.
-        if (!texel) {
+        if (!input) {
             require(!b.half_storage || (f16_shader && b.access == Access::Write),
                     "dispatch of '" + desc.shader + "': binding " + std::to_string(i) + " ('" + b.buffer->name() +
                         "') is stored as fp16, but the shader " +
@@ -188,11 +224,14 @@ void CommandSequence::dispatch(const PipelineDesc& desc, const std::vector<Buffe
                                                           "') range exceeds the buffer");
         require(texel || range <= lim.maxStorageBufferRange,
                 "dispatch of '" + desc.shader + "': binding " + std::to_string(i) + " ('" + b.buffer->name() +
-                    "') is " + std::to_string(range) + " bytes, more than the device's maxStorageBufferRange (" +
-                    std::to_string(lim.maxStorageBufferRange) + "); the op must tile it");
+                    "') is " + std::to_string(range) + " bytes, more than device '" + ctx_.info().name +
+                    "' allows one binding (maxStorageBufferRange " + std::to_string(lim.maxStorageBufferRange) +
+                    "); a smaller input size fits");
         require(b.offset % lim.minStorageBufferOffsetAlignment == 0,
                 "dispatch of '" + desc.shader + "': binding offset " + std::to_string(b.offset) +
                     " is not a multiple of minStorageBufferOffsetAlignment");
+        require(!input || texel || range % 4 == 0, "dispatch of '" + desc.shader + "': binding " +
+                                                       std::to_string(i) + " is not a whole number of 32-bit words");
         infos[i] = {b.buffer->handle(), b.offset, range};
         if (texel) {
             require(b.access == Access::Read,

@@ -84,7 +84,10 @@ public:
     void set_tuning(const KernelTuning& tuning) { tuning_ = tuning; }
     // The shader variants dispatched since begin(), by registry name (e.g. "gemm_vec4_r16c4").
     const std::set<std::string>& dispatched_variants() const { return dispatched_; }
-    bool dispatched_variant(const std::string& name) const { return dispatched_.count(name) > 0; }
+    // `name` ran, in either input form (`name` or its storage-buffer form `name`_ssbo).
+    bool dispatched_variant(const std::string& name) const {
+        return dispatched_.count(name) > 0 || dispatched_.count(name + "_ssbo") > 0;
+    }
     std::string dispatched_variants_str() const;
     size_t barrier_count() const { return barriers_; }
 
@@ -94,6 +97,10 @@ public:
     std::vector<std::pair<std::string, std::string>> stage_variants() const;
 
 private:
+    // The form of `desc` that reads its inputs as the device allows (KernelTuning::input_binding):
+    // desc itself, or its "_ssbo" variant with storage-buffer bindings (common.glsl).
+    PipelineDesc input_form(const PipelineDesc& desc, const std::vector<BufferRef>& buffers);
+    bool texel_views_fit(const PipelineDesc& desc, const std::vector<BufferRef>& buffers);
     VkDescriptorSet allocate_set(VkDescriptorSetLayout layout);
     void reset_descriptor_pools();
     VkBufferView texel_view(const Buffer& buffer, VkDeviceSize offset, VkDeviceSize range, VkFormat format);

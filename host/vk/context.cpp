@@ -5,6 +5,8 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "offnet/error.hpp"
+
 #include "host/vk/vk_check.hpp"
 
 namespace offnet::vk {
@@ -95,7 +97,77 @@ DeviceInfo describe(VkPhysicalDevice pd, int index) {
     info.fp16_arithmetic = f16.shaderFloat16;
     info.fp16_storage = s16.storageBuffer16BitAccess;
     info.int64 = feats2.features.shaderInt64;
+    info.max_push_constants_bytes = p.limits.maxPushConstantsSize;
+    info.max_per_stage_storage_buffers = p.limits.maxPerStageDescriptorStorageBuffers;
     return info;
+}
+
+// What Vulkan 1.1 requires of every device (the spec's "Required Limits" table): the engine
+// sees no more than this in DeviceOptions::limits = "minimum". Descriptor counts stay the device's.
+void clamp_to_minimum(VkPhysicalDeviceLimits& lim) {
+    auto at_most = [](auto& value, auto minimum) {
+        if (value > minimum) value = minimum;
+    };
+    at_most(lim.maxTexelBufferElements, 65536u);
+    at_most(lim.maxStorageBufferRange, 1u << 27);
+    at_most(lim.maxComputeSharedMemorySize, 16384u);
+    at_most(lim.maxComputeWorkGroupInvocations, 128u);
+    at_most(lim.maxComputeWorkGroupSize[0], 128u);
+    at_most(lim.maxComputeWorkGroupSize[1], 128u);
+    at_most(lim.maxComputeWorkGroupSize[2], 64u);
+    at_most(lim.maxComputeWorkGroupCount[0], 65535u);
+    at_most(lim.maxComputeWorkGroupCount[1], 65535u);
+    at_most(lim.maxComputeWorkGroupCount[2], 65535u);
+    at_most(lim.maxPushConstantsSize, 128u);
+    // The largest alignments the spec allows a device to require.
+    if (lim.minStorageBufferOffsetAlignment < 256) lim.minStorageBufferOffsetAlignment = 256;
+    if (lim.minTexelBufferOffsetAlignment < 256) lim.minTexelBufferOffsetAlignment = 256;
+}
+
+void apply_minimum(DeviceInfo& info, VkPhysicalDeviceLimits& lim) {
+    clamp_to_minimum(lim);
+    info.limits = "minimum";
+    info.max_texel_buffer_elements = lim.maxTexelBufferElements;
+    info.max_storage_buffer_range = lim.maxStorageBufferRange;
+    info.max_shared_memory_bytes = lim.maxComputeSharedMemorySize;
+    info.max_workgroup_invocations = lim.maxComputeWorkGroupInvocations;
+    info.max_push_constants_bytes = lim.maxPushConstantsSize;
+    info.fp16_arithmetic = false;
+    info.fp16_storage = false;
+    info.int64 = false;
+}
+
+// DeviceOptions::limits, or OFFNET_DEVICE_LIMITS where that is empty: "device" or "minimum".
+std::string limits_mode(const std::string& option) {
+    std::string mode = option;
+    if (mode.empty()) {
+        const char* env = std::getenv("OFFNET_DEVICE_LIMITS");
+        mode = env ? env : "";
+    }
+    if (mode.empty() || mode == "device") return "device";
+    if (mode == "minimum") return mode;
+    throw InvalidArgument("device limits '" + mode + "' are unknown (expected 'device' or 'minimum'; from " +
+                          (option.empty() ? "OFFNET_DEVICE_LIMITS" : "DeviceOptions::limits") + ")");
+}
+
+// What the engine cannot do without, checked once when the device opens: the error names the
+// device and the missing limit (after "minimum" clamping, which never goes below these).
+void require_engine_minimum(const DeviceInfo& info, const VkPhysicalDeviceLimits& lim) {
+    const std::string dev = "device '" + info.name + "' (" + info.driver + ")";
+    auto need = [&](bool ok, const std::string& what) {
+        if (!ok) throw Error(dev + " cannot run offnet-vk: " + what);
+    };
+    need(lim.maxStorageBufferRange >= (1u << 27),
+         "maxStorageBufferRange is " + std::to_string(lim.maxStorageBufferRange) +
+             " bytes, below Vulkan's required 134217728");
+    need(lim.maxComputeWorkGroupInvocations >= 128 && lim.maxComputeWorkGroupSize[0] >= 128,
+         "it runs at most " + std::to_string(lim.maxComputeWorkGroupInvocations) +
+             " invocations a workgroup (" + std::to_string(lim.maxComputeWorkGroupSize[0]) +
+             " along x); the kernels use 128");
+    need(lim.maxPushConstantsSize >= 128,
+         "maxPushConstantsSize is " + std::to_string(lim.maxPushConstantsSize) + " bytes; the kernels need 128");
+    need(lim.maxPerStageDescriptorStorageBuffers >= 4,
+         "maxPerStageDescriptorStorageBuffers is " + std::to_string(lim.maxPerStageDescriptorStorageBuffers));
 }
 
 VkInstance create_instance(bool validation, bool debug_utils) {
@@ -171,7 +243,15 @@ std::vector<DeviceInfo> VulkanContext::enumerate() {
     std::vector<DeviceInfo> out;
     try {
         auto pds = physical_devices(inst);
-        for (size_t i = 0; i < pds.size(); ++i) out.push_back(describe(pds[i], static_cast<int>(i)));
+        const bool minimum = limits_mode("") == "minimum";
+        for (size_t i = 0; i < pds.size(); ++i) {
+            out.push_back(describe(pds[i], static_cast<int>(i)));
+            if (minimum) {
+                VkPhysicalDeviceProperties p;
+                vkGetPhysicalDeviceProperties(pds[i], &p);
+                apply_minimum(out.back(), p.limits);
+            }
+        }
     } catch (...) {
         vkDestroyInstance(inst, nullptr);
         throw;
@@ -209,6 +289,8 @@ VulkanContext::VulkanContext(const DeviceOptions& options) : tuning_(options.tun
         info_ = infos[static_cast<size_t>(chosen)];
         vkGetPhysicalDeviceProperties(physical_, &props_);
         vkGetPhysicalDeviceMemoryProperties(physical_, &mem_props_);
+        if (limits_mode(options.limits) == "minimum") apply_minimum(info_, props_.limits);
+        require_engine_minimum(info_, props_.limits);
         if (props_.apiVersion < VK_API_VERSION_1_1)
             throw Error("device '" + info_.name + "' supports Vulkan " + info_.api_version + ", need >= 1.1");
 

@@ -3,20 +3,45 @@
 #include "host/shader_registry.hpp"
 #include "host/vk/context.hpp"
 #include "host/vk/vk_check.hpp"
+#include "offnet/error.hpp"
 
 namespace offnet::vk {
+namespace {
+// common.glsl's OFFNET_HALF_INPUTS.
+constexpr uint32_t kHalfInputsConstantId = 30;
+
+// A pipeline whose bindings exceed the device's per-stage descriptor limits is refused by name
+// (Vulkan guarantees only 4 storage buffers and 4 texel buffers a stage).
+void require_descriptor_limits(const VulkanContext& ctx, const PipelineDesc& desc) {
+    const auto& lim = ctx.properties().limits;
+    uint32_t storage = 0, texel = 0;
+    for (VkDescriptorType t : desc.bindings) (t == VK_DESCRIPTOR_TYPE_STORAGE_BUFFER ? storage : texel) += 1;
+    const std::string where = "shader '" + desc.shader + "' on device '" + ctx.info().name + "': ";
+    require(storage <= lim.maxPerStageDescriptorStorageBuffers,
+            where + std::to_string(storage) + " storage buffers, more than its maxPerStageDescriptorStorageBuffers (" +
+                std::to_string(lim.maxPerStageDescriptorStorageBuffers) + ")");
+    require(texel <= lim.maxPerStageDescriptorSampledImages,
+            where + std::to_string(texel) + " texel buffers, more than its maxPerStageDescriptorSampledImages (" +
+                std::to_string(lim.maxPerStageDescriptorSampledImages) + ")");
+    require(desc.push_constant_bytes <= lim.maxPushConstantsSize,
+            where + std::to_string(desc.push_constant_bytes) + " bytes of push constants, more than its " +
+                "maxPushConstantsSize (" + std::to_string(lim.maxPushConstantsSize) + ")");
+}
+}  // namespace
 
 std::string PipelineDesc::key() const {
     std::string k = shader + "|b";
     for (auto b : bindings) k += std::to_string(static_cast<int>(b)) + ",";
     k += "|p" + std::to_string(push_constant_bytes) + "|s";
     for (auto s : spec_constants) k += std::to_string(s) + ",";
+    if (storage_inputs) k += "|h" + std::to_string(half_inputs);
     return k;
 }
 
 ComputePipeline::ComputePipeline(VulkanContext& ctx, const PipelineDesc& desc) : ctx_(ctx), desc_(desc) {
     const ShaderBlob* blob = find_shader(desc.shader);
     if (!blob) throw Error("no embedded shader named '" + desc.shader + "'");
+    require_descriptor_limits(ctx, desc);
     VkDevice dev = ctx.device();
     try {
         VkShaderModuleCreateInfo smci{VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO};
@@ -44,11 +69,16 @@ ComputePipeline::ComputePipeline(VulkanContext& ctx, const PipelineDesc& desc) :
         plci.pPushConstantRanges = &pcr;
         OFFNET_VK(vkCreatePipelineLayout(dev, &plci, nullptr, &layout_));
 
-        std::vector<VkSpecializationMapEntry> entries(desc.spec_constants.size());
+        std::vector<uint32_t> values = desc.spec_constants;
+        std::vector<VkSpecializationMapEntry> entries(values.size());
         for (size_t i = 0; i < entries.size(); ++i)
             entries[i] = {static_cast<uint32_t>(i), static_cast<uint32_t>(i * 4), 4};
-        VkSpecializationInfo si{static_cast<uint32_t>(entries.size()), entries.data(), desc.spec_constants.size() * 4,
-                                desc.spec_constants.data()};
+        if (desc.storage_inputs) {
+            entries.push_back({kHalfInputsConstantId, static_cast<uint32_t>(values.size() * 4), 4});
+            values.push_back(desc.half_inputs);
+        }
+        VkSpecializationInfo si{static_cast<uint32_t>(entries.size()), entries.data(), values.size() * 4,
+                                values.data()};
         VkComputePipelineCreateInfo cpci{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
         cpci.stage.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO;
         cpci.stage.stage = VK_SHADER_STAGE_COMPUTE_BIT;

@@ -19,6 +19,10 @@ struct PipelineDesc {
     std::vector<VkDescriptorType> bindings;  // binding i of set 0
     uint32_t push_constant_bytes = 0;
     std::vector<uint32_t> spec_constants;  // constant_id 0..n-1
+    // The `_ssbo` form (common.glsl, STORAGE_INPUTS): bit b of constant_id 30 says binding b holds
+    // fp16 texels. Set by CommandSequence::dispatch when it chooses that form.
+    bool storage_inputs = false;
+    uint32_t half_inputs = 0;
     std::string key() const;
 };
 

@@ -28,6 +28,11 @@ struct DeviceInfo {
     bool fp16_arithmetic = false;            // shaderFloat16
     bool fp16_storage = false;               // storageBuffer16BitAccess
     bool int64 = false;                      // shaderInt64 (enabled when present: the GEMM's paired stores)
+    // The limits the engine uses: "device" (its own) or "minimum" (DeviceOptions::limits; the
+    // figures above are then the clamped ones).
+    std::string limits = "device";
+    uint32_t max_push_constants_bytes = 0;
+    uint32_t max_per_stage_storage_buffers = 0;
 };
 
 std::vector<DeviceInfo> list_devices();
@@ -50,15 +55,30 @@ struct KernelTuning {
                                      // "unpool-error": the max-unpool conv (FuseNet only) throws offnet::Error
     std::string gemm_formulation;    // linear-only probes of bench --ops: "mul-add" (no fma()) or "subgroup-a"
                                      // (A broadcast across the subgroup; lavapipe only); needs a 16x2 or 16x4 block
+    // How kernels read their tensor inputs: "" = per dispatch (texel buffers where every view fits
+    // the device's maxTexelBufferElements and format support, else the `_ssbo` storage-buffer form),
+    // "texel" or "storage" to force one (a texel view past the limit is then an error).
+    std::string input_binding;
+    // Register-block forms: "" = per device (the large unrolled blocks on lavapipe, where they were
+    // measured; the compact ones elsewhere: other compilers need not digest them, and SwiftShader's
+    // took over 5.6 GB on them), "large" or "compact" to force one.
+    std::string register_blocks;
 };
 
 // Options for opening a device. `selector`: "" = default choice (first discrete GPU, else
 // integrated, else any other, lavapipe last), a decimal index into list_devices(), or a
 // case-insensitive substring of the device name. Unknown selector -> offnet::Error.
+// What the engine takes the device to offer. "" or "device": its own limits and features;
+// "minimum": only what Vulkan 1.1 requires of every device (maxTexelBufferElements 65536,
+// maxStorageBufferRange 2^27, 16 KiB shared memory, 128 invocations a workgroup and 128 x 128 x 64
+// per dimension, 128 bytes of push constants, no fp16, int8, int64, 16-bit storage or subgroup
+// size control), so that every fallback runs on any device. OFFNET_DEVICE_LIMITS=minimum sets it
+// where this is "".
 struct DeviceOptions {
     std::string selector;
     bool validation = false;  // Vulkan validation layers; also on when OFFNET_VALIDATE=1
     KernelTuning tuning;      // every CommandSequence on the device starts with it
+    std::string limits;       // "", "device" or "minimum" (above)
 };
 
 }  // namespace offnet

@@ -37,5 +37,53 @@
     u64vec4(packUint2x32(floatBitsToUint((a).xy)), packUint2x32(floatBitsToUint((a).zw)),      \
             packUint2x32(floatBitsToUint((b).xy)), packUint2x32(floatBitsToUint((b).zw)))
 #endif
+
 #endif
+// Read-only tensor inputs, declared OFFNET_VEC4_INPUT(binding, NAME) (float texels) or
+// OFFNET_UINT_INPUT(binding, NAME) (integer tables) and read with OFFNET_FETCH(NAME, texel),
+// OFFNET_FETCH_UVEC4 or OFFNET_FETCH_UINT (one 32-bit word of an R32UI table). Two forms:
+// - default: uniform texel buffers (texelFetch). lavapipe runs them through its vectorised
+//   sampler path, several times faster than storage-buffer loads with varying addresses; but a
+//   view may hold only maxTexelBufferElements texels (65536 is the Vulkan minimum: one 256 x 256
+//   single-texel map, far less than a 1280 x 704 activation).
+// - -DSTORAGE_INPUTS (the `_ssbo` variants, shaders/variants.txt): read-only storage buffers of
+//   32-bit words, bounded only by maxStorageBufferRange. CommandSequence::dispatch picks this
+//   form where a texel view would exceed the device's limit (host/vk/command_sequence.cpp). A
+//   texel is 4 words (fp32) or, where bit `binding` of the specialization constant
+//   OFFNET_HALF_INPUTS is set (the host sets it for fp16-stored tensors), 2 words of packed
+//   halves. The choice is a select, never a branch: the bit is a constant of the pipeline.
+#ifdef STORAGE_INPUTS
+layout(constant_id = 30) const uint OFFNET_HALF_INPUTS = 0u;
+#define OFFNET_VEC4_INPUT(B, NAME) \
+    layout(std430, binding = B) readonly buffer NAME##_block { uint NAME##_words[]; }; const uint NAME##_binding = B;
+#define OFFNET_UINT_INPUT(B, NAME) layout(std430, binding = B) readonly buffer NAME##_block { uint NAME##_words[]; };
+bool offnet_half_input(uint binding) { return ((OFFNET_HALF_INPUTS >> binding) & 1u) != 0u; }
+// Word k (0..3) of texel t: fp32 4t + k; fp16 2t + min(k, 1) (words 2 and 3 read word 1 again,
+// so no read passes the binding's end).
+uint offnet_word(uint t, uint binding, uint k) {
+    const uint h = offnet_half_input(binding) ? 1u : 0u;
+    return (t << (2u - h)) + min(k, 3u - 2u * h);
+}
+vec4 offnet_texel(uint w0, uint w1, uint w2, uint w3, bool half_texel) {
+    const vec4 f32 = uintBitsToFloat(uvec4(w0, w1, w2, w3));
+    const vec4 f16 = vec4(unpackHalf2x16(w0), unpackHalf2x16(w1));
+    return mix(f32, f16, bvec4(half_texel));
+}
+#define OFFNET_FETCH(NAME, I)                                                                     \
+    offnet_texel(NAME##_words[offnet_word(uint(I), NAME##_binding, 0u)],                          \
+                 NAME##_words[offnet_word(uint(I), NAME##_binding, 1u)],                          \
+                 NAME##_words[offnet_word(uint(I), NAME##_binding, 2u)],                          \
+                 NAME##_words[offnet_word(uint(I), NAME##_binding, 3u)], offnet_half_input(NAME##_binding))
+#define OFFNET_FETCH_UVEC4(NAME, I)                                                               \
+    uvec4(NAME##_words[4u * uint(I)], NAME##_words[4u * uint(I) + 1u], NAME##_words[4u * uint(I) + 2u], \
+          NAME##_words[4u * uint(I) + 3u])
+#define OFFNET_FETCH_UINT(NAME, I) NAME##_words[uint(I)]
+#else
+#define OFFNET_VEC4_INPUT(B, NAME) layout(binding = B) uniform textureBuffer NAME;
+#define OFFNET_UINT_INPUT(B, NAME) layout(binding = B) uniform utextureBuffer NAME;
+#define OFFNET_FETCH(NAME, I) texelFetch(NAME, int(I))
+#define OFFNET_FETCH_UVEC4(NAME, I) texelFetch(NAME, int(I))
+#define OFFNET_FETCH_UINT(NAME, I) texelFetch(NAME, int(I)).r
+#endif
+
 #endif
