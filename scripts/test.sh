@@ -43,6 +43,19 @@ for width in 128 256 512; do
   skip=(); [ "$width" = 256 ] || skip=(-E "$once")
   LP_NATIVE_VECTOR_WIDTH=$width ctest --test-dir build -L fast --output-on-failure -j"$JOBS" "${skip[@]}"
 done
+# Any conformant device, on lavapipe: the fast suite again with the engine seeing only the limits
+# Vulkan 1.1 requires of every device (OFFNET_DEVICE_LIMITS=minimum: 65536 texels a view, 2^27 bytes
+# a storage binding, 128 invocations, no fp16 or int64), so every storage-buffer input form
+# (the `_ssbo` variants) and every fallback runs; once, at 256, without the "once" tests.
+echo "=== test suite (fast) at Vulkan's minimum limits (OFFNET_DEVICE_LIMITS=minimum), LP_NATIVE_VECTOR_WIDTH=256"
+OFFNET_DEVICE_LIMITS=minimum LP_NATIVE_VECTOR_WIDTH=256 ctest --test-dir build -L fast --output-on-failure -j"$JOBS" -E "$once"
+# A second, independent implementation: SwiftShader (Chromium's software Vulkan, in the chromium
+# package the set-up installs): 65536 texels a view, subgroup size 4, no int64 or fp16, and a
+# compiler that takes the compact register blocks. Every op test, the sensor pipeline on the
+# device, the storage kinds and one network's parity.
+echo "=== SwiftShader: ops, sensor pipeline, storage kinds, OFF-Net b1 parity"
+VK_ICD_FILENAMES=/usr/lib/chromium/vk_swiftshader_icd.json ctest --test-dir build --output-on-failure -j"$JOBS" \
+  -R '^(Ops|CnnOps|OpStorages|GpuProjection|GpuRasterize|GpuSne|GpuPrepare|GpuFramePipeline)\.|^NetworkParity\.B1SmallCpuAndGpu$'
 # Hundreds of crafted bad inputs through the CLI under a memory cap (tests/hostile/): once, not per
 # width (the parsers and checks do not depend on it).
 echo "=== hostile inputs (tests/hostile), LP_NATIVE_VECTOR_WIDTH=256"

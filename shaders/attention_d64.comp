@@ -109,9 +109,15 @@ const uint KEY_TILE = 8u;
 #define PV_RESCALE(Q, J) o_##Q##_##J *= correction_##Q;
 #define PV_TEXEL(_, J, __) { FOR_T2(FETCH_V, J) FOR_Q(PV_RESCALE, J) FOR_T2(PV_KEY, J) }
 #define KEY_WEIGHTS(T) FOR_Q(WEIGHT, T)
+// An if on the specialization constant, not a select between two stored forms: with fp16
+// storage SwiftShader's compiler took 4.4 GB and a minute on the select, 0.5 s on the if.
 #define STORE_J(Q, J, _)                                                             \
-    O4[n0_##Q * c4 + h4 + J] = OFFNET_STORE_VEC4(o_##Q##_##J * inv_##Q +             \
-        (bias_residual ? OFFNET_FETCH(Bias4, h4 + J) + OFFNET_FETCH(Res4, n0_##Q * c4 + h4 + J) : vec4(0.0)));
+    {                                                                                \
+        vec4 out_##Q##_##J = o_##Q##_##J * inv_##Q;                                  \
+        if (bias_residual)                                                           \
+            out_##Q##_##J += OFFNET_FETCH(Bias4, h4 + J) + OFFNET_FETCH(Res4, n0_##Q * c4 + h4 + J); \
+        O4[n0_##Q * c4 + h4 + J] = OFFNET_STORE_VEC4(out_##Q##_##J);                 \
+    }
 #define STORE_QUERY(Q, _)                                                            \
     if (n0 + Q < p.num_queries) {                                                    \
         const uint n0_##Q = n0 + Q;                                                  \

@@ -14,8 +14,11 @@
 // Variant sne_normals_vec4 (-DSTORE_VEC4, for H*W % 4 == 0): one invocation per 4 consecutive
 // pixels (in row-major order, rows may wrap), each plane's 4 values stored as one vec4: on
 // lavapipe every store with a varying address is a per-lane loop.
-// Arithmetic is `precise` (no FMA, reference order); only atan/sin/cos come from the driver.
+// Arithmetic is `precise` (no FMA, reference order). atan, sin and cos are portable_math.glsl's
+// (add, subtract, multiply only), not the driver's, whose precision the Vulkan spec leaves loose
+// enough to flip a normal's sign; only the divisions are the driver's (2.5 ULP).
 #include "common.glsl"
+#include "portable_math.glsl"
 #include "params/sne_normals.h"
 
 layout(local_size_x = 128) in;  // the most every Vulkan device runs
@@ -81,9 +84,14 @@ vec3 sne_pixel(int v, int u, float cy) {
 
     // Cases (b) and (c).
     if (nx_t == 0.0 && ny_t == 0.0) return fallback;
-    precise float at = nx_t == 0.0 ? (ny_t > 0.0 ? kHalfPi : -kHalfPi) : atan(ny_t / nx_t);
+    precise float at = nx_t == 0.0 ? (ny_t > 0.0 ? kHalfPi : -kHalfPi) : portable_atan(ny_t / nx_t);
     precise float phi = at + kPi;
-    float a = cos(phi), b = sin(phi);
+    // cos(phi) and sin(phi) of the float32 phi, as -cos and -sin of delta = phi - pi: phi - kPi
+    // is exact (Sterbenz), kPi - pi = 8.742278e-8 is added once, so delta's sign, and with it b's
+    // (which decides the final flip below where theta's sign is fixed), is exact on any driver.
+    precise float delta = (phi - kPi) + 8.742278e-8;
+    precise float a = -portable_cos(delta);
+    precise float b = -portable_sin(delta);
 
     vec3 P = load_pixel(v, u, cy);
     precise float sx = 0.0, sy = 0.0, sz = 0.0;
@@ -110,10 +118,10 @@ vec3 sne_pixel(int v, int u, float cy) {
         if (num == 0.0) return fallback;
         theta = num > 0.0 ? -kHalfPi : kHalfPi;
     } else {
-        theta = -atan(num / sz);
+        theta = -portable_atan(num / sz);
     }
-    float st = sin(theta);
-    precise vec3 r = vec3(st * a, st * b, cos(theta));
+    float st = portable_sin(theta);
+    precise vec3 r = vec3(st * a, st * b, portable_cos(theta));
     if (r.y > 0.0) r = -r;
     return r;
 }

@@ -127,6 +127,9 @@ TEST(CnnOps, Conv2dOutputPastOneStorageBinding) {
     // maxStorageBufferRange, so the dispatcher writes it in row chunks (bound at offsets). The
     // output is a slice (stride 68) so chunk offsets are not a multiple of the slice width.
     const int h = 1024, w = 640, cin = 8, cout = 64;
+    if (double(h) * w * 68 * 4 <= double(test::test_gpu().ctx.properties().limits.maxStorageBufferRange))
+        GTEST_SKIP() << "this device binds the whole output at once (chunking runs on lavapipe and at "
+                        "OFFNET_DEVICE_LIMITS=minimum)";
     gpu::Conv2dShape shape{cin, h, w, cout, 1, 1, 1, 1, 0, 0, 1};
     shape.input_hwc = shape.output_hwc = true;
     Inputs in{random_tensor({1, cin, h, w}, 5), random_tensor({cout, cin, 1, 1}, 6), random_tensor({cout}, 7)};

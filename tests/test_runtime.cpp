@@ -9,6 +9,7 @@
 #include <string>
 
 #include "host/ops/gpu_ops.hpp"
+#include "model/ref/ref_ops.hpp"
 #include "host/vk/vk_check.hpp"
 #include "offnet/error.hpp"
 #include "offnet/lavapipe_shader_cache.hpp"
@@ -27,11 +28,73 @@ TEST(Runtime, ListsLavapipeWithRealLimits) {
         if (d.name.find("llvmpipe") != std::string::npos) {
             found = true;
             EXPECT_EQ(d.type, "cpu");
-            EXPECT_EQ(d.max_shared_memory_bytes, 32768u);
+            // OFFNET_DEVICE_LIMITS=minimum (a CI stage) lists the clamped limits.
+            EXPECT_EQ(d.max_shared_memory_bytes, d.limits == "minimum" ? 16384u : 32768u);
             EXPECT_EQ(d.max_storage_buffer_range, 134217728u);
         }
     }
     if (!found) GTEST_SKIP() << "no lavapipe device here";
+}
+
+// DeviceOptions::limits = "minimum": the engine sees Vulkan 1.1's required limits and no optional
+// feature, whatever the device offers; an unknown mode is an error that names it.
+TEST(Runtime, MinimumLimitsClampWhatTheEngineSees) {
+    DeviceOptions o;
+    o.validation = true;
+    o.limits = "minimum";
+    vk::VulkanContext ctx(o);
+    const auto& lim = ctx.properties().limits;
+    EXPECT_LE(lim.maxTexelBufferElements, 65536u);
+    EXPECT_LE(lim.maxStorageBufferRange, 1u << 27);
+    EXPECT_LE(lim.maxComputeSharedMemorySize, 16384u);
+    EXPECT_LE(lim.maxComputeWorkGroupInvocations, 128u);
+    EXPECT_LE(lim.maxComputeWorkGroupSize[0], 128u);
+    EXPECT_LE(lim.maxComputeWorkGroupSize[2], 64u);
+    EXPECT_LE(lim.maxPushConstantsSize, 128u);
+    EXPECT_EQ(ctx.info().limits, "minimum");
+    EXPECT_FALSE(ctx.info().int64);
+    EXPECT_FALSE(ctx.info().fp16_storage);
+    EXPECT_FALSE(ctx.info().fp16_arithmetic);
+    EXPECT_EQ(ctx.info().max_texel_buffer_elements, lim.maxTexelBufferElements);
+    o.limits = "smallest";
+    try {
+        vk::VulkanContext bad(o);
+        ADD_FAILURE() << "an unknown limits mode was accepted";
+    } catch (const InvalidArgument& e) {
+        EXPECT_NE(std::string(e.what()).find("'smallest'"), std::string::npos) << e.what();
+    }
+}
+
+// A binding past the texel limit runs in the storage-buffer form (`_ssbo`), which
+// KernelTuning::input_binding can also force; forcing texel views past the limit is an error.
+TEST(Runtime, InputsPastTheTexelLimitTakeStorageBuffers) {
+    DeviceOptions o;
+    o.validation = true;
+    o.limits = "minimum";
+    gpu::Gpu g(o);
+    const int64_t rows = 65536 / 16 + 3, cols = 64;  // 16 texels a row: past 65536 texels
+    Tensor x({rows, cols}), w({cols, cols});
+    for (int64_t i = 0; i < x.numel(); ++i) x.data[i] = float(i % 7) - 3.0f;
+    for (int64_t i = 0; i < w.numel(); ++i) w.data[i] = float(i % 5) * 0.25f - 0.5f;
+    auto xd = gpu::upload(g, x, "x");
+    auto wt = gpu::upload(g, gpu::linear_weight_layout(w), "wt");
+    auto y = gpu::empty(g, {rows, cols}, "y");
+    vk::CommandSequence seq(g.ctx, g.pipelines);
+    seq.begin();
+    gpu::linear(seq, xd, wt, nullptr, nullptr, y, false);
+    seq.end();
+    seq.submit_and_wait();
+    EXPECT_NE(seq.dispatched_variants_str().find("_ssbo"), std::string::npos) << seq.dispatched_variants_str();
+    const Tensor want = ref::linear(x, w, nullptr, nullptr, false);
+    const Tensor got = gpu::download(y);
+    double worst = 0;
+    for (int64_t i = 0; i < want.numel(); ++i) worst = std::max(worst, double(std::abs(got.data[i] - want.data[i])));
+    EXPECT_LT(worst, 1e-4);  // small integers and quarters: every product exact, sums of 64 terms
+    KernelTuning texel;
+    texel.input_binding = "texel";
+    seq.set_tuning(texel);
+    seq.begin();
+    EXPECT_THROW(gpu::linear(seq, xd, wt, nullptr, nullptr, y, false), Error);
 }
 
 TEST(Runtime, ValidationIsOnInTests) { EXPECT_TRUE(test::test_gpu().ctx.validation_enabled()); }
