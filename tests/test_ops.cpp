@@ -470,7 +470,7 @@ TEST(Ops, Attention) {
                         gpu::attention(q, x[0], x[1], static_cast<int>(heads), y);
                         const bool d64 = c / heads == 64;
                         const std::string forced = queries ? queries : compact ? "1" : "8";
-                        const std::string want = !d64              ? "attention"
+                        const std::string want = !d64            ? "attention"
                                                  : forced == "8" ? "attention_d64"
                                                                  : "attention_d64_q" + forced;
                         EXPECT_TRUE(q.dispatched_variant(want))

@@ -9,8 +9,8 @@
 #include <string>
 
 #include "host/ops/gpu_ops.hpp"
-#include "model/ref/ref_ops.hpp"
 #include "host/vk/vk_check.hpp"
+#include "model/ref/ref_ops.hpp"
 #include "offnet/error.hpp"
 #include "offnet/lavapipe_shader_cache.hpp"
 #include "offnet/memory_tuning.hpp"

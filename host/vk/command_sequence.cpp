@@ -159,8 +159,8 @@ void CommandSequence::dispatch(const PipelineDesc& requested, const std::vector<
                                uint32_t gx, uint32_t gy, uint32_t gz) {
     require(recording_, "dispatch of '" + requested.shader + "' outside begin()/end()");
     // fp16 output is the requested variant's ("_f16"), before any "_ssbo" suffix.
-    const bool f16_shader = requested.shader.size() > 4 &&
-                            requested.shader.compare(requested.shader.size() - 4, 4, "_f16") == 0;
+    const bool f16_shader =
+        requested.shader.size() > 4 && requested.shader.compare(requested.shader.size() - 4, 4, "_f16") == 0;
     const PipelineDesc desc = input_form(requested, buffers);
     dispatched_.insert(desc.shader);
     stage_dispatched_.insert(desc.shader);
@@ -230,8 +230,8 @@ void CommandSequence::dispatch(const PipelineDesc& requested, const std::vector<
         require(b.offset % lim.minStorageBufferOffsetAlignment == 0,
                 "dispatch of '" + desc.shader + "': binding offset " + std::to_string(b.offset) +
                     " is not a multiple of minStorageBufferOffsetAlignment");
-        require(!input || texel || range % 4 == 0, "dispatch of '" + desc.shader + "': binding " +
-                                                       std::to_string(i) + " is not a whole number of 32-bit words");
+        require(!input || texel || range % 4 == 0, "dispatch of '" + desc.shader + "': binding " + std::to_string(i) +
+                                                       " is not a whole number of 32-bit words");
         infos[i] = {b.buffer->handle(), b.offset, range};
         if (texel) {
             require(b.access == Access::Read,

@@ -157,13 +157,12 @@ void require_engine_minimum(const DeviceInfo& info, const VkPhysicalDeviceLimits
     auto need = [&](bool ok, const std::string& what) {
         if (!ok) throw Error(dev + " cannot run offnet-vk: " + what);
     };
-    need(lim.maxStorageBufferRange >= (1u << 27),
-         "maxStorageBufferRange is " + std::to_string(lim.maxStorageBufferRange) +
-             " bytes, below Vulkan's required 134217728");
+    need(lim.maxStorageBufferRange >= (1u << 27), "maxStorageBufferRange is " +
+                                                      std::to_string(lim.maxStorageBufferRange) +
+                                                      " bytes, below Vulkan's required 134217728");
     need(lim.maxComputeWorkGroupInvocations >= 128 && lim.maxComputeWorkGroupSize[0] >= 128,
-         "it runs at most " + std::to_string(lim.maxComputeWorkGroupInvocations) +
-             " invocations a workgroup (" + std::to_string(lim.maxComputeWorkGroupSize[0]) +
-             " along x); the kernels use 128");
+         "it runs at most " + std::to_string(lim.maxComputeWorkGroupInvocations) + " invocations a workgroup (" +
+             std::to_string(lim.maxComputeWorkGroupSize[0]) + " along x); the kernels use 128");
     need(lim.maxPushConstantsSize >= 128,
          "maxPushConstantsSize is " + std::to_string(lim.maxPushConstantsSize) + " bytes; the kernels need 128");
     need(lim.maxPerStageDescriptorStorageBuffers >= 4,
