@@ -24,6 +24,10 @@ int run_devices(const Args& args) {
             d.max_storage_buffer_range / 1048576.0);
         std::printf("    fp16 arithmetic: %s   fp16 storage: %s   max workgroup invocations: %u\n",
                     d.fp16_arithmetic ? "yes" : "no", d.fp16_storage ? "yes" : "no", d.max_workgroup_invocations);
+        // The limits the engine uses: clamped under OFFNET_DEVICE_LIMITS=minimum.
+        std::printf("    max texel buffer elements: %u   int64: %s   limits: %s\n", d.max_texel_buffer_elements,
+                    d.int64 ? "yes" : "no",
+                    d.limits == "minimum" ? "minimum (OFFNET_DEVICE_LIMITS: Vulkan 1.1's required limits)" : "device");
         if (const std::string note = lavapipe_width_note(d); !note.empty()) std::printf("    note: %s\n", note.c_str());
     }
     return 0;
