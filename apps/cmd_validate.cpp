@@ -448,7 +448,8 @@ int run_compare(const Args& args) {
     Json out;
     int regressions = 0;
     try {
-        regressions = compare_portability_reports(old_report, new_report, t, out);
+        const ComparePairing pairing = args.has("across-drivers") ? ComparePairing::by_storage : ComparePairing::by_key;
+        regressions = compare_portability_reports(old_report, new_report, t, pairing, out);
     } catch (const UsageError& e) {
         throw UsageError("cannot compare " + files[0] + " and " + files[1] + ": " + e.what());
     }
@@ -486,7 +487,7 @@ int run_validate(const Args& args) {
             if (args.has(f)) throw UsageError(std::string("--compare reads two reports: --") + f + " does not apply");
         return run_compare(args);
     }
-    for (const char* f : {"error-factor", "time-ratio"})
+    for (const char* f : {"error-factor", "time-ratio", "across-drivers"})
         if (args.has(f)) throw UsageError(std::string("--") + f + " goes with --compare");
     if (args.has("all-devices")) return run_all_devices(args);
     if (args.has("timeout-s")) throw UsageError("--timeout-s goes with --all-devices");

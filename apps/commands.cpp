@@ -226,7 +226,7 @@ const std::vector<Command>& commands() {
         {"validate",
          "portability check: every stage and op on each device vs the CPU reference, as a report",
          "[--device DEV | --all-devices [--lavapipe-widths 128,256,512]] [--models LIST] [--size WxH] "
-         "[--storages S] [--json F] [--html F]\n       offnet validate --compare OLD.json NEW.json",
+         "[--storages S] [--json F] [--html F]\n       offnet validate --compare OLD.json NEW.json [--across-drivers]",
          "Runs every stage of the sensor pipeline (on one ORFD frame) and every op of each network\n"
          "(real weights, seeded random inputs of the op's shape at --size) on the device and on the\n"
          "CPU reference, then the whole network, and prints one row per stage/op: max abs, max rel,\n"
@@ -244,7 +244,10 @@ const std::vector<Command>& commands() {
          "more than --error-factor, or whose time moved by more than --time-ratio; it exits 1 on an\n"
          "accuracy regression (a cell that passed and fails, an error grown past the factor to above\n"
          "1% of its tolerance, a cell or configuration that ran before and not now), 2 when the\n"
-         "reports cannot be compared.",
+         "reports cannot be compared. Configurations pair by key (device, width, storage); with\n"
+         "--across-drivers, reports of two drivers (lavapipe and SwiftShader) pair by storage alone:\n"
+         "every OLD configuration against every NEW one of its storage, and an error that grew\n"
+         "within its tolerance is listed, not a regression.",
          {{"weights", "W", "checkpoint (default: seeded random)"},
           {"variant", "ARCH",
            "random checkpoint: b1..b5 (OFF-Net), sne-roadseg, roadseg-depth or fusenet (default b2)"},
@@ -264,6 +267,7 @@ const std::vector<Command>& commands() {
           {"compare", nullptr, "compare two reports (OLD.json NEW.json); exit 1 on an accuracy regression"},
           {"error-factor", "F", "with --compare: error growth that counts (default 10)"},
           {"time-ratio", "R", "with --compare: time change that is listed (default 2)"},
+          {"across-drivers", nullptr, "with --compare: pair configurations by storage, not by device key"},
           json_flag(),
           {"html", "FILE", "also write the report as one self-contained HTML page"}},
          run_validate},

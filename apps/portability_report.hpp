@@ -45,10 +45,15 @@ struct CompareThresholds {
     double time_floor_ms = 0.05;  // times both below this are timer noise, not compared
 };
 
+// How the configurations of two reports pair up: by key (one machine, two runs or two builds),
+// or by storage alone (two drivers: lavapipe against SwiftShader).
+enum class ComparePairing { by_key, by_storage };
+
 // Lists every cell whose verdict changed, whose error grew past the thresholds, or whose time moved,
 // and configurations or cells present in only one report. Returns the number of accuracy
 // regressions (pass -> fail, error growth, a cell or configuration that ran before and not now);
 // `out` gets the same as JSON.
-int compare_portability_reports(const Json& old_report, const Json& new_report, const CompareThresholds& t, Json& out);
+int compare_portability_reports(const Json& old_report, const Json& new_report, const CompareThresholds& t,
+                                ComparePairing pairing, Json& out);
 
 }  // namespace offnet::cli

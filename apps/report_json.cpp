@@ -34,7 +34,10 @@ Json device_json(const DeviceInfo& d) {
             {"timestamps", d.timestamps},
             {"fp16_arithmetic", d.fp16_arithmetic},
             {"fp16_storage", d.fp16_storage},
-            {"int64", d.int64}};
+            {"int64", d.int64},
+            {"limits", d.limits},
+            {"max_push_constants_bytes", d.max_push_constants_bytes},
+            {"max_per_stage_storage_buffers", d.max_per_stage_storage_buffers}};
 }
 
 namespace {

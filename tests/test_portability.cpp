@@ -159,8 +159,10 @@ TEST(Portability, EveryLayerOfEveryNetworkIsACell) {
     }
     // The limits and features the kernels depend on, the tool, the CPU.
     for (const char* f : {"name", "driver", "driver_version", "api_version", "subgroup_size", "max_shared_memory_bytes",
-                          "max_storage_buffer_range", "max_texel_buffer_elements", "fp16_storage"})
+                          "max_storage_buffer_range", "max_texel_buffer_elements", "fp16_storage", "int64",
+                          "max_push_constants_bytes", "max_per_stage_storage_buffers"})
         EXPECT_TRUE(c["device"].contains(f)) << f;
+    EXPECT_EQ(c["device"]["limits"], "device");  // the limits the engine used (OFFNET_DEVICE_LIMITS unset)
     EXPECT_TRUE(r["tool"]["version"].is_string());
     EXPECT_TRUE(r.contains("cpu"));
     // Every cell: within its named tolerance, its margin the share of it used, a device time (lavapipe
@@ -372,4 +374,51 @@ TEST(Portability, ComparePerturbedShaderExitsOneNamingTheOp) {
     EXPECT_NE(dom.substr(first_row, dom.find('>', first_row) - first_row).find("data-failing=\"1\""), std::string::npos)
         << "the first matrix row is not a failing one";
     EXPECT_NE(dom.find("<table id=\"failing\">"), std::string::npos);
+}
+
+// Two drivers: SwiftShader (Chromium's software Vulkan, independent of Mesa) against this run's
+// lavapipe. Their configurations have other keys, so --compare by key finds nothing in common
+// (every configuration missing: exit 1); --across-drivers pairs them by storage and compares every
+// cell. An error that grew within its tolerance is listed, a cell that fails on one driver only
+// is a regression.
+TEST(Portability, CompareAcrossDriversPairsLavapipeWithSwiftShader) {
+    const std::string icd = "/usr/lib/chromium/vk_swiftshader_icd.json";
+    if (!fs::exists(icd)) OFFNET_GOLDEN_SKIP() << icd << " missing (apt-get install chromium)";
+    const std::string lavapipe = baseline_report(), swiftshader = dir() + "/b1_swiftshader.json",
+                      log = dir() + "/across.log", cmp = dir() + "/across.json";
+    ASSERT_EQ(cli("validate --variant b1 --size 64x64 --json " + swiftshader, log, "VK_ICD_FILENAMES=" + icd), 0)
+        << read_file(log);
+    const json ss = read_json(swiftshader);
+    ASSERT_EQ(ss["configurations"].size(), 1u);
+    EXPECT_EQ(ss["configurations"][0]["key"], "SwiftShader Device fp32");
+
+    EXPECT_EQ(cli("validate --compare " + lavapipe + " " + swiftshader, log), 1) << read_file(log);
+    EXPECT_NE(read_file(log).find("configuration missing"), std::string::npos) << read_file(log);
+
+    EXPECT_EQ(cli("validate --compare " + lavapipe + " " + swiftshader + " --across-drivers --json " + cmp, log), 0)
+        << read_file(log);
+    const json c = read_json(cmp);
+    EXPECT_EQ(c["pairing"], "storage");
+    const json lp = read_json(lavapipe);
+    const std::string pair = lp["configurations"][0]["key"].get<std::string>() + " -> SwiftShader Device fp32";
+    EXPECT_EQ(c["compared_cells"].get<size_t>(), lp["configurations"][0]["cells"].size());
+    for (const json& change : c["changes"]) {
+        EXPECT_EQ(change["configuration"], pair) << change.dump();
+        EXPECT_FALSE(change["regression"].get<bool>()) << change.dump();
+    }
+
+    // A cell that fails on SwiftShader only: a regression, named.
+    json edited = ss;
+    json& cell = edited["configurations"][0]["cells"][0];
+    cell["passed"] = false;
+    cell["margin"] = 3.0;
+    const std::string failing = dir() + "/b1_swiftshader_failing.json";
+    std::ofstream(failing) << edited.dump();
+    EXPECT_EQ(cli("validate --compare " + lavapipe + " " + failing + " --across-drivers", log), 1) << read_file(log);
+    EXPECT_NE(read_file(log).find("verdict pass -> FAIL"), std::string::npos) << read_file(log);
+    EXPECT_NE(read_file(log).find(cell["model"].get<std::string>() + "/" + cell["op"].get<std::string>()),
+              std::string::npos)
+        << read_file(log);
+    // --across-drivers belongs to --compare.
+    EXPECT_EQ(cli("validate --variant b1 --size 64x64 --across-drivers", log), 2) << read_file(log);
 }
