@@ -11,9 +11,11 @@
 // atomicMax(owner, ~t): the largest complement is the smallest triangle index, which is the
 // reference's owner of pixels on shared edges and vertices; 0 = no triangle.
 // INTERPOLATE (one invocation per pixel): 0 outside every triangle, else
-//   ((float(e0) * da + float(e1) * db) + float(e2) * dc) / float(area)   (precise, no FMA).
+//   ((float(e0) * da + float(e1) * db) + float(e2) * dc) / float(area)   (precise, no FMA; the
+//   division correctly rounded by portable_div).
 // Edge functions fit in int32: |e| < 2 * W * H <= 2^27 (the reference allows W * H <= 2^26).
 #include "common.glsl"
+#include "portable_math.glsl"
 #include "params/depth_rasterize.h"
 
 layout(local_size_x = 64) in;
@@ -66,8 +68,9 @@ void main() {
         vec3 d;
         load_tri(~o, a, b, c, d);
         ivec2 q = ivec2(int(i % p.width), int(i / p.width));
-        precise float v = ((float(edge_fn(b, c, q)) * d.x + float(edge_fn(c, a, q)) * d.y) + float(edge_fn(a, b, q)) * d.z) /
-                          float(edge_fn(a, b, c));
+        precise float num = (float(edge_fn(b, c, q)) * d.x + float(edge_fn(c, a, q)) * d.y) + float(edge_fn(a, b, q)) * d.z;
+        // Correctly rounded, as on the CPU: a driver's division may be 2.5 ULP off.
+        const float v = portable_div(num, float(edge_fn(a, b, c)));
         depth[i] = v;
     }
 }

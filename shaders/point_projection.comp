@@ -6,12 +6,14 @@
 // by the host: CommandSequence::fill_zero), 2 depth float[H*W].
 // PROJECT (one invocation per point, grid-stride): keep filter, (su, sv, s) = M [x y z 1] in
 // float32 in the reference's fixed order without FMA (`precise`), s > 0, u = roundEven(su/s)-1,
-// v = roundEven(sv/s)-1 (round_half_even below), bounds tested on the floats; then the nearest point per pixel:
+// v = roundEven(sv/s)-1 (round_half_even below; the quotients correctly rounded by portable_div),
+// bounds tested on the floats; then the nearest point per pixel:
 // atomicMax(key, ~floatBitsToUint(s)). Positive floats order like their bit patterns, so the
 // largest complement is the smallest depth, and 0 (the cleared value) means "no point".
 // RESOLVE (one invocation per pixel): depth = key == 0 ? 0 : uintBitsToFloat(~key).
 #include "common.glsl"
 #include "params/point_projection.h"
+#include "portable_math.glsl"
 
 layout(local_size_x = 128) in;  // the most every Vulkan device runs
 layout(std430, binding = 0) readonly buffer Points { uint n_points; uint h0, h1, h2; float xyz[]; };
@@ -47,8 +49,10 @@ void main() {
         precise float sv = ((p.M[4] * x + p.M[5] * y) + p.M[6] * z) + p.M[7];
         precise float s = ((p.M[8] * x + p.M[9] * y) + p.M[10] * z) + p.M[11];
         if (!(s > 0.0)) continue;
-        precise float uf = round_half_even(su / s) - 1.0;
-        precise float vf = round_half_even(sv / s) - 1.0;
+        // The quotients decide the pixel: correctly rounded, as on the CPU, whatever the driver's
+        // division (the spec allows 2.5 ULP: a point near a pixel border would change pixel).
+        precise float uf = round_half_even(portable_div(su, s)) - 1.0;
+        precise float vf = round_half_even(portable_div(sv, s)) - 1.0;
         if (!(uf >= 0.0 && uf < float(p.width) && vf >= 0.0 && vf < float(p.height))) continue;
         uint pix = uint(vf) * p.width + uint(uf);
         atomicMax(keys[pix], ~floatBitsToUint(s));

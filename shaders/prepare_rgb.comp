@@ -2,7 +2,8 @@
 #extension GL_EXT_samplerless_texture_functions : require  // textureBuffer, see docs/portability.md
 #extension GL_GOOGLE_include_directive : require
 // prepare_rgb: uint8 HWC (3 bytes per pixel, packed little-endian 4 per uint) -> bilinear resize
-// reproducing OpenCV 4.x cv::resize(INTER_LINEAR) on CV_8UC3 bit for bit -> / 255 -> [3, H, W].
+// reproducing OpenCV 4.x cv::resize(INTER_LINEAR) on CV_8UC3 bit for bit -> / 255 (correctly
+// rounded: portable_div) -> [3, H, W].
 // Bindings: 0 src uint[ceil(in_h * in_w * 3 / 4)], 1 table: RGBA32UI texels [out_w + out_h]
 // (per output column: sx0, sx1, a0, a1; then per output row: sy0, sy1, b0, b1; 11-bit weights,
 // rows and columns already clamped; all non-negative), 2 out float[3 * out_h * out_w].
@@ -13,6 +14,7 @@
 // One invocation per output element (grid-stride).
 #include "common.glsl"
 #include "params/prepare_rgb.h"
+#include "portable_math.glsl"
 
 layout(local_size_x = 128) in;  // the most every Vulkan device runs
 layout(std430, binding = 0) readonly buffer Src { uint src[]; };
@@ -40,7 +42,8 @@ void main() {
         int h1 = hpass(cy.y, cx.x, cx.y, cx.z, cx.w, sc);
         int v = ((((h0 >> 4) * cy.z) >> 16) + (((h1 >> 4) * cy.w) >> 16) + 2) >> 2;
         v = clamp(v, 0, 255);
-        precise float f = float(v) / 255.0;
+        // Correctly rounded, as OpenCV's: the spec allows a driver's division 2.5 ULP.
+        const float f = portable_div(float(v), 255.0);
         dst[idx] = f;
     }
 }

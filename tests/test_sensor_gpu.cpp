@@ -1,5 +1,25 @@
 // Sensor-pipeline shaders against their CPU references (model/ref), on the bundled KITTI and
 // ORFD data and on synthetic scenes, with Vulkan validation on. Agreement figures are printed.
+//
+// The bar of each quantity is what the Vulkan spec's precision rules (the "Precision and
+// Operation of SPIR-V Instructions" table) let any conformant driver reproduce, not what lavapipe
+// happens to give: add, subtract and multiply are correctly rounded, and `precise` forbids their
+// contraction into FMAs; division may be 2.5 ULP off, sqrt is bounded through inversesqrt
+// (2 ULP), and sin, cos and atan only loosely (2^-11 absolute, 4096 ULP).
+// - Sparse depth: bit for bit. Products and sums only, the pixel-deciding quotients corrected to
+//   the correctly rounded value (portable_div), the nearest point chosen by an integer atomic.
+//   The *DoNotDependOnTheDriversDivision tests run each such shader with its division 2 ULP off.
+// - Dense depth: bit for bit (integer edge tests choose the triangle; the barycentric quotient
+//   is correctly rounded by portable_div).
+// - Network inputs: the RGB resize bit for bit (OpenCV's integer fixed point, then v / 255
+//   correctly rounded); the normals resize 1e-5, the bar the network input asks of sn (the
+//   host's weight table, then add/mul only, with no division or transcendental).
+// - SNE normals: every decision exact (the fallbacks, the sign of each component: sin, cos and
+//   atan come from shaders/include/portable_math.glsl, add/mul only, and cos/sin of phi from an
+//   exact difference), so fallback pixels match exactly. The values pass through a chain of about
+//   ten divisions and a sqrt per neighbour (2.5 ULP each allowed), then atan and cos, which the
+//   portable polynomials compute within ~2 ULP of libm: |diff| <= 1e-4 on >= 99.9% of pixels,
+//   where a ratio near a pole of atan or a tiny sz amplifies those ULPs.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -46,24 +66,44 @@ size_t bit_mismatches(const Tensor& a, const Tensor& b) {
     return n;
 }
 
-Tensor gpu_sparse(const PointCloud& pc, const ProjectionParams& pp) {
+// sloppy_division: the shader's test twin whose driver division is 2 ULP off
+// (KernelTuning::perturb = "division"); the twin must be the one that ran.
+void use_sloppy_division(vk::CommandSequence& s, bool sloppy) {
+    if (!sloppy) return;
+    KernelTuning t = s.tuning();
+    t.perturb = "division";
+    s.set_tuning(t);
+}
+void expect_ran_sloppy(const vk::CommandSequence& s, bool sloppy, const std::string& shader) {
+    if (sloppy) EXPECT_TRUE(s.dispatched_variant(shader + "_sloppy_division")) << s.dispatched_variants_str();
+}
+
+Tensor gpu_sparse(const PointCloud& pc, const ProjectionParams& pp, bool sloppy_division = false) {
     gpu::Gpu& g = test::test_gpu();
     gpu::PointBuffer pts = gpu::point_buffer(g, static_cast<uint32_t>(std::max<size_t>(pc.size(), 1)), "points");
     gpu::upload_points(pc, pts);
     gpu::GpuTensor keys = gpu::empty(g, {pp.height, pp.width}, "keys");
     gpu::GpuTensor sparse = gpu::empty(g, {pp.height, pp.width}, "sparse");
-    gpu::run_now(g, [&](vk::CommandSequence& s) { gpu::point_projection(s, pp, pts, keys, sparse); });
+    gpu::run_now(g, [&](vk::CommandSequence& s) {
+        use_sloppy_division(s, sloppy_division);
+        gpu::point_projection(s, pp, pts, keys, sparse);
+        expect_ran_sloppy(s, sloppy_division, "point_projection");
+    });
     return gpu::download(sparse);
 }
 
-Tensor gpu_rasterize(const Triangulation& tri, int w, int h) {
+Tensor gpu_rasterize(const Triangulation& tri, int w, int h, bool sloppy_division = false) {
     gpu::Gpu& g = test::test_gpu();
     gpu::TriangleBuffer tb =
         gpu::triangle_buffer(g, static_cast<uint32_t>(std::max<size_t>(tri.triangles.size(), 1)), "tris");
     gpu::upload_triangles(tri, tb);
     gpu::GpuTensor owner = gpu::empty(g, {h, w}, "owner");
     gpu::GpuTensor dense = gpu::empty(g, {h, w}, "dense");
-    gpu::run_now(g, [&](vk::CommandSequence& s) { gpu::depth_rasterize(s, tb, owner, dense); });
+    gpu::run_now(g, [&](vk::CommandSequence& s) {
+        use_sloppy_division(s, sloppy_division);
+        gpu::depth_rasterize(s, tb, owner, dense);
+        expect_ran_sloppy(s, sloppy_division, "depth_rasterize");
+    });
     return gpu::download(dense);
 }
 
@@ -85,12 +125,16 @@ std::string mode_name(SneOptions o) {
            (o.mask_nonpositive_y ? "+mask-y" : "");
 }
 
-Tensor gpu_prepare_rgb(const ImageU8& img, int w, int h) {
+Tensor gpu_prepare_rgb(const ImageU8& img, int w, int h, bool sloppy_division = false) {
     gpu::Gpu& g = test::test_gpu();
     gpu::RgbSource src = gpu::rgb_source(g, img.width, img.height, w, h, false, "rgb");
     gpu::upload_rgb(img.data.data(), img.data.size(), src);
     gpu::GpuTensor out = gpu::empty(g, {1, 3, h, w}, "rgb_out");
-    gpu::run_now(g, [&](vk::CommandSequence& s) { gpu::prepare_rgb(s, src, out); });
+    gpu::run_now(g, [&](vk::CommandSequence& s) {
+        use_sloppy_division(s, sloppy_division);
+        gpu::prepare_rgb(s, src, out);
+        expect_ran_sloppy(s, sloppy_division, "prepare_rgb");
+    });
     return gpu::download(out);
 }
 
@@ -140,6 +184,47 @@ TEST(GpuProjection, KittiSparseDepthIsPixelIdentical) {
         EXPECT_EQ(diff, 0u) << id;
         EXPECT_GT(filled, 10000u) << id;
     }
+}
+
+// The pixel of a point is round-half-even(su / s): a decision taken on a quotient, and the Vulkan
+// spec lets a driver's division be 2.5 ULP off, so a point near a pixel border could land one
+// pixel over. The shader's portable_div corrects the driver's quotient to the correctly rounded
+// one; the test variant with the division put 2 ULP off (KernelTuning::perturb = "division") must
+// still give the CPU's sparse depth bit for bit. Control: on these frames, some quotients are
+// within 2 ULP of a rounding border (so an uncorrected sloppy division would move their pixel).
+float nudged(float q, int ulps) {
+    uint32_t bits;
+    std::memcpy(&bits, &q, sizeof bits);
+    bits += static_cast<uint32_t>(ulps);
+    std::memcpy(&q, &bits, sizeof q);
+    return q;
+}
+TEST(GpuProjection, PixelsDoNotDependOnTheDriversDivision) {
+    size_t near_a_border = 0;
+    for (const char* id : kKittiFrames) {
+        const ImageU8 img = read_rgb(kitti("image_2", id, ".png"));
+        const PointCloud pc = read_lidar_bin(kitti("velodyne", id, ".bin"), 4);
+        const ProjectionParams pp =
+            kitti_projection(read_kitti_calib(kitti("calib", id, ".txt")), img.width, img.height);
+        const Tensor want = sparse_depth(project_points(pc, pp), img.width, img.height);
+        EXPECT_EQ(bit_mismatches(gpu_sparse(pc, pp, true), want), 0u) << id;
+        // The control, in the reference's float32 order (no FMA: this file is built without -mfma).
+        const float* M = pp.M;
+        for (size_t i = 0; i < pc.size(); ++i) {
+            const float x = pc.xyz[3 * i], y = pc.xyz[3 * i + 1], z = pc.xyz[3 * i + 2];
+            const float s = ((M[8] * x + M[9] * y) + M[10] * z) + M[11];
+            if (!(s > 0)) continue;
+            for (int row = 0; row < 2; ++row) {
+                const float num = ((M[4 * row] * x + M[4 * row + 1] * y) + M[4 * row + 2] * z) + M[4 * row + 3];
+                const float q = num / s;
+                if (!(std::fabs(q) < 1e4f)) continue;
+                near_a_border += std::nearbyint(nudged(q, 2)) != std::nearbyint(q) ||
+                                 std::nearbyint(nudged(q, -2)) != std::nearbyint(q);
+            }
+        }
+    }
+    std::printf("  %zu quotients within 2 ULP of a rounding border\n", near_a_border);
+    EXPECT_GT(near_a_border, 0u) << "the frames exercise no border: the test shows nothing";
 }
 
 TEST(GpuProjection, OrfdSyntheticScanIsPixelIdentical) {
@@ -198,6 +283,21 @@ TEST(GpuRasterize, KittiDenseDepthMatchesReference) {
     }
 }
 
+// The interpolated depth is a quotient: the shader corrects the driver's (2.5 ULP allowed) to the
+// correctly rounded one, so its test twin with the division 2 ULP off still gives the CPU's
+// depth bit for bit. Uncorrected, every nonzero value would differ (a 2 ULP step changes the bits).
+TEST(GpuRasterize, DenseDepthDoesNotDependOnTheDriversDivision) {
+    const char* id = kKittiFrames[0];
+    const ImageU8 img = read_rgb(kitti("image_2", id, ".png"));
+    const ProjectedPoints pts =
+        project_points(read_lidar_bin(kitti("velodyne", id, ".bin"), 4),
+                       kitti_projection(read_kitti_calib(kitti("calib", id, ".txt")), img.width, img.height));
+    const Triangulation tri = delaunay_triangulate(pts, img.width, img.height);
+    const Tensor want = rasterize_triangulation(tri, img.width, img.height);
+    EXPECT_EQ(bit_mismatches(gpu_rasterize(tri, img.width, img.height, true), want), 0u);
+    EXPECT_GT(std::count_if(want.data.begin(), want.data.end(), [](float d) { return d != 0; }), 10000);
+}
+
 TEST(GpuRasterize, SharedEdgesPlaneAndEmpty) {
     Triangulation tri;
     tri.px = {0, 4, 4, 0};
@@ -228,11 +328,12 @@ TEST(GpuRasterize, SharedEdgesPlaneAndEmpty) {
 }
 
 // ================================================================== SNE
-// The shader's arithmetic is the reference's (precise, same order); atan/sin/cos come from the
-// driver (lavapipe: LLVM's own polynomials, not libm), so results differ by a few float ulps in
-// most pixels and more where atan's argument is large or sz is tiny. Required: |diff| <= 1e-4 on
-// >= 99.9% of pixels and identical fallback pixels, in every option combination (SneOptions) and
-// in both variants (sne_normals_vec4 where H*W % 4 == 0: ORFD frames; sne_normals otherwise: KITTI).
+// The shader's arithmetic is the reference's (precise, same order); atan/sin/cos are the portable
+// polynomials and the divisions the driver's (the bar: this file's header), so results differ by
+// a few float ULPs in most pixels and more where atan's argument is large or sz is tiny.
+// Required: |diff| <= 1e-4 on >= 99.9% of pixels and identical fallback pixels, in every option
+// combination (SneOptions) and in both variants (sne_normals_vec4 where H*W % 4 == 0: ORFD
+// frames; sne_normals otherwise: KITTI).
 
 TEST(GpuSne, OrfdAndKittiRoadMatchReferenceAndPytorch) {
     const bool torch = offnet_test::python_has("numpy torch cv2");
@@ -365,6 +466,13 @@ TEST(GpuPrepare, RgbReproducesOpenCvFixedPoint) {
                     diff);
         EXPECT_EQ(diff, 0u);
     }
+}
+
+// v / 255 correctly rounded whatever the driver's division: the test twin with the division 2 ULP
+// off reproduces cv::resize + / 255 bit for bit (uncorrected, every value but 0 would differ).
+TEST(GpuPrepare, RgbDoesNotDependOnTheDriversDivision) {
+    const ImageU8 img = read_rgb(data_path(kOrfdDir + "image_data/1623721491895.png"));
+    EXPECT_EQ(bit_mismatches(gpu_prepare_rgb(img, 1280, 704, true), prepare_rgb(img, 1280, 704)), 0u);
 }
 
 TEST(GpuPrepare, NormalsResizeWithinFloatRounding) {

@@ -49,7 +49,7 @@ void depth_rasterize(vk::CommandSequence& seq, const TriangleBuffer& tris, const
     require(owner.numel() == dense.numel(), "depth_rasterize: owner " + shape_to_string(owner.shape) +
                                                 " does not match dense " + shape_to_string(dense.shape));
     params::DepthRasterizeParams p{static_cast<uint32_t>(dense.dim(1)), static_cast<uint32_t>(dense.dim(0)), 0u, 0u};
-    const vk::PipelineDesc desc{"depth_rasterize",
+    const vk::PipelineDesc desc{division_variant(seq, "depth_rasterize"),
                                 {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
                                  VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
                                 sizeof(p),

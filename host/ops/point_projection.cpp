@@ -40,7 +40,7 @@ void point_projection(vk::CommandSequence& seq, const ProjectionParams& pp, cons
     std::memcpy(p.keep_row, pp.keep_row, sizeof p.keep_row);
     p.width = static_cast<uint32_t>(pp.width);
     p.height = static_cast<uint32_t>(pp.height);
-    const vk::PipelineDesc desc{"point_projection",
+    const vk::PipelineDesc desc{division_variant(seq, "point_projection"),
                                 std::vector<VkDescriptorType>(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER),
                                 sizeof(p),
                                 {}};

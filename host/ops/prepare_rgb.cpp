@@ -56,7 +56,7 @@ void prepare_rgb(vk::CommandSequence& seq, const RgbSource& src, const GpuTensor
                                0u,
                                0u,
                                0u};
-    const vk::PipelineDesc desc{"prepare_rgb",
+    const vk::PipelineDesc desc{division_variant(seq, "prepare_rgb"),
                                 {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
                                  VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
                                 sizeof(p),

@@ -20,6 +20,13 @@
 
 namespace offnet::gpu {
 
+// The variant of a sensor shader whose result a division decides: `base`, or with
+// KernelTuning::perturb = "division" its test twin `base`_sloppy_division, whose driver division
+// is 2 ULP off (shaders/include/portable_math.glsl), to show the result does not depend on it.
+inline std::string division_variant(const vk::CommandSequence& seq, const std::string& base) {
+    return seq.tuning().perturb == "division" ? base + "_sloppy_division" : base;
+}
+
 // LiDAR points on the device: { uint n; 3 x pad; float xyz[3 * capacity] }.
 struct PointBuffer {
     std::shared_ptr<vk::Buffer> buffer;

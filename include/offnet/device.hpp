@@ -52,7 +52,9 @@ struct KernelTuning {
     uint32_t gemm_block_col4 = 0;    // that shaders/variants.txt builds: 8x2, 4x4, 8x4, 16x2, 16x4
     uint32_t attention_queries = 0;  // query rows per attention invocation: 4, 8 or 16 at head dim 64, 1-8 otherwise
     std::string perturb;             // "linear": a deliberately wrong GEMM (tests that validate catches a bad kernel);
-                                     // "unpool-error": the max-unpool conv (FuseNet only) throws offnet::Error
+                                     // "unpool-error": the max-unpool conv (FuseNet only) throws offnet::Error;
+                                     // "division": the sensor shaders' driver division 2 ULP off (their
+                                     // `_sloppy_division` twins: tests that results do not depend on it)
     std::string gemm_formulation;    // linear-only probes of bench --ops: "mul-add" (no fma()) or "subgroup-a"
                                      // (A broadcast across the subgroup; lavapipe only); needs a 16x2 or 16x4 block
     // How kernels read their tensor inputs: "" = per dispatch (texel buffers where every view fits

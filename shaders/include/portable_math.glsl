@@ -65,4 +65,62 @@ float portable_atan(float x) {
     return x < 0.0 ? -r : r;
 }
 
+// a * b = p + e exactly (Dekker's product, Veltkamp's split at 2^12 + 1): p the rounded product,
+// e its rounding error, from correctly rounded add and multiply alone (no FMA on every device).
+// Exact while the products neither overflow nor underflow.
+void portable_two_product(float a, float b, out float p, out float e) {
+    precise float pp = a * b;
+    precise float ca = 4097.0 * a;
+    precise float ah = ca - (ca - a);
+    precise float al = a - ah;
+    precise float cb = 4097.0 * b;
+    precise float bh = cb - (cb - b);
+    precise float bl = b - bh;
+    precise float ee = ((ah * bh - pp) + ah * bl + al * bh) + al * bl;
+    p = pp;
+    e = ee;
+}
+
+// a - q * b for a q near a / b: p is within a factor 2 of a, so a - p is exact (Sterbenz), and
+// the one rounding left cannot reorder two candidates' residuals (they differ by ~ulp(q) * b).
+float portable_division_residual(float a, float b, float q) {
+    float p, e;
+    portable_two_product(q, b, p, e);
+    precise float r = (a - p) - e;
+    return r;
+}
+
+// The driver's division; a test-only variant (-DOFFNET_SLOPPY_DIVISION) puts it 2 ULP off, which
+// the Vulkan spec allows (2.5 ULP), to show that portable_div does not depend on it.
+float portable_driver_div(float a, float b) {
+    precise float q = a / b;
+#ifdef OFFNET_SLOPPY_DIVISION
+    if (q != 0.0 && !isinf(q) && !isnan(q))
+        q = uintBitsToFloat(floatBitsToUint(q) + ((floatBitsToUint(a) & 1u) == 0u ? 2u : 0xFFFFFFFEu));
+#endif
+    return q;
+}
+
+// a / b correctly rounded (round to nearest) on any conformant driver, for results that decide
+// something (a pixel index): the driver's quotient (within 2.5 ULP), one correction step from its
+// exact residual, then the nearest of the corrected value and its two neighbours by exact
+// residual. A binary quotient is never exactly halfway between two floats, so there is no tie.
+// Zero, infinite and NaN quotients are the driver's.
+float portable_div(float a, float b) {
+    const float q0 = portable_driver_div(a, b);
+    if (q0 == 0.0 || isinf(q0) || isnan(q0)) return q0;
+    precise float q = q0 + portable_division_residual(a, b, q0) / b;
+    if (q == 0.0 || isinf(q)) return q;
+    float best = q;
+    float best_residual = abs(portable_division_residual(a, b, q));
+    const float below = uintBitsToFloat(floatBitsToUint(q) - 1u), above = uintBitsToFloat(floatBitsToUint(q) + 1u);
+    const float below_residual = abs(portable_division_residual(a, b, below));
+    if (below_residual < best_residual) {
+        best = below;
+        best_residual = below_residual;
+    }
+    if (abs(portable_division_residual(a, b, above)) < best_residual) best = above;
+    return best;
+}
+
 #endif
