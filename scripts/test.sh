@@ -31,12 +31,12 @@ once+='|LabelFromGt|LidarScan|Metrics|NpyReader|OrfdCalib|OrfdDataset|OutputFile
 once+='|Projection|RefVsTorch|ScoreFrame|Sne|TorchCheckpoint|LegacyCheckpoint|Safetensors|NetConfig|GoldenCheckpoint)\.'
 # ctest runs two tests at a time on CI's 2 cores (JOBS: one per core): much of a test's time is
 # single-threaded (lavapipe's JIT compile, the validation layers, the CPU references), so -j1
-# left a core idle (this whole script: 4932 s at -j1 on CI's machine, stop 24). With one shader
-# cache per width (each width compiles cold) a clean clone took 5423 s on a 2-core AMD EPYC Zen 3
-# as fast as CI's machine (session 12), over CI's 5400 s; hence the "once" CLI tests, the single
-# portability child, TSan's thread-only filter and the full-size parity at -j"$JOBS" (its CPU
-# references are single-threaded; tests/CMakeLists.txt keeps one model's runs, a shared golden and
-# the most memory, from overlapping): 952 -> 728 s there.
+# left a core idle (this whole script: 4932 s at -j1 on CI's machine, CI's run of 5db6f6b,
+# 2026-12-17). With one shader cache per width (each width compiles cold) a clean clone took 5423 s
+# on a 2-core AMD EPYC Zen 3 as fast as CI's machine (2026-12-17, before 34be27a), over CI's 5400 s;
+# hence the "once" CLI tests, the single portability child, TSan's thread-only filter and the
+# full-size parity at -j"$JOBS" (its CPU references are single-threaded; tests/CMakeLists.txt keeps
+# one model's runs, a shared golden and the most memory, from overlapping): 952 -> 728 s there.
 JOBS=${JOBS:-$(nproc)}
 for width in 128 256 512; do
   echo "=== test suite (fast) on lavapipe, LP_NATIVE_VECTOR_WIDTH=$width"

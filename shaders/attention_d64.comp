@@ -66,7 +66,7 @@ const uint KEY_TILE = 8u;
 // Scores of the tile's 8 keys, texel by texel of the head: for texel J, the 8 keys' K texels,
 // then every query's 8 scalar dot products take their four products in a row (scalar
 // accumulators: 8 x 8 floats a lane, where vec4 partial sums were 8 x 8 vec4s on the stack).
-// 1.05-1.09x against key by key with vec4 partial sums (the order session 9 kept; the same
+// 1.05-1.09x against key by key with vec4 partial sums (the order 10f5ef3 kept; the same
 // texel order with vec4 sums had been slower).
 #define FOR_T3(M, A, B) M(0, A, B) M(1, A, B) M(2, A, B) M(3, A, B) M(4, A, B) M(5, A, B) M(6, A, B) M(7, A, B)
 #define KEY_ROW(T)                                                                   \

@@ -17,7 +17,8 @@ std::string fusenet_golden(int seed, const std::string& sizes, bool features = t
 bool python_torch_available();
 // Makes the folder `dir` once for every test process: ctest -j runs each test of a binary as its own
 // process, and tests that share made-once data (a golden, a synthetic dataset) once made it at the
-// same time and read each other's half-written files (stop 26's CI: "rgb.npy: not a .npy file").
+// same time and read each other's half-written files (CI's run of 0a949e6, 2026-12-17: "rgb.npy:
+// not a .npy file").
 // Holds an exclusive flock on `dir`.lock while it checks `dir`/complete and, when that is missing,
 // empties `dir`, runs `command` (which writes into it) and writes `dir`/complete if it exited 0.
 // Returns whether `dir` is complete.
