@@ -330,3 +330,34 @@ TEST(Runtime, ShaderCacheFolderPerLavapipeVectorWidth) {
     EXPECT_EQ(separate_lavapipe_shader_cache_by_width(), "");
     std::filesystem::remove_all(root);
 }
+
+// How long a submission may run before it is called hung: DeviceOptions::fence_timeout_s, else
+// OFFNET_FENCE_TIMEOUT_S, else 10 minutes (a slow software device needs longer: SwiftShader runs
+// OFF-Net b2 at 1280x704 in ~8 minutes a frame). A bad value is an error naming where it came from.
+TEST(Runtime, FenceTimeoutComesFromOptionsThenEnvironment) {
+    ScopedEnv env;
+    env.set("OFFNET_FENCE_TIMEOUT_S", nullptr);
+    DeviceOptions o;
+    o.validation = true;
+    EXPECT_EQ(vk::VulkanContext(o).fence_timeout_ns(), 600ull * 1000 * 1000 * 1000);
+    env.set("OFFNET_FENCE_TIMEOUT_S", "3600");
+    EXPECT_EQ(vk::VulkanContext(o).fence_timeout_ns(), 3600ull * 1000 * 1000 * 1000);
+    o.fence_timeout_s = 2.5;  // the option wins over the environment
+    EXPECT_EQ(vk::VulkanContext(o).fence_timeout_ns(), 2500ull * 1000 * 1000);
+    const auto expect_refused = [&](const char* from) {
+        try {
+            vk::VulkanContext bad(o);
+            ADD_FAILURE() << "a bad fence timeout was accepted (" << from << ")";
+        } catch (const InvalidArgument& e) {
+            EXPECT_NE(std::string(e.what()).find(from), std::string::npos) << e.what();
+        }
+    };
+    o.fence_timeout_s = -1;
+    expect_refused("DeviceOptions::fence_timeout_s");
+    o.fence_timeout_s = 0;
+    for (const char* bad : {"ten", "0", "-5", "1e9", "60s"}) {
+        SCOPED_TRACE(bad);
+        env.set("OFFNET_FENCE_TIMEOUT_S", bad);
+        expect_refused("OFFNET_FENCE_TIMEOUT_S");
+    }
+}

@@ -347,6 +347,7 @@ TEST(VkFaults, FenceTimeoutIsAnErrorAndTheNextFrameWorks) {
             ADD_FAILURE() << "a timeout is not a lost device: " << e.what();
         } catch (const Error& e) {
             EXPECT_TRUE(contains(e.what(), "did not finish within the fence timeout")) << e.what();
+            EXPECT_TRUE(contains(e.what(), "OFFNET_FENCE_TIMEOUT_S")) << "names how to wait longer: " << e.what();
         }
         EXPECT_EQ(f.fence_wait_faults_fired(), n);
         EXPECT_FALSE(engine->lost());

@@ -150,6 +150,24 @@ std::string limits_mode(const std::string& option) {
                           (option.empty() ? "OFFNET_DEVICE_LIMITS" : "DeviceOptions::limits") + ")");
 }
 
+// DeviceOptions::fence_timeout_s, or OFFNET_FENCE_TIMEOUT_S where that is 0, else 600 s; in ns.
+uint64_t resolve_fence_timeout_ns(double option) {
+    double seconds = option;
+    std::string from = "DeviceOptions::fence_timeout_s";
+    if (seconds == 0) {
+        const char* env = std::getenv("OFFNET_FENCE_TIMEOUT_S");
+        if (!env || !*env) return 600ull * 1000 * 1000 * 1000;
+        from = "OFFNET_FENCE_TIMEOUT_S";
+        char* end = nullptr;
+        seconds = std::strtod(env, &end);
+        if (end == env || *end != '\0') seconds = -1;
+    }
+    // Up to a week: longer is no bound at all, and the nanoseconds must fit in 64 bits.
+    if (!(seconds > 0 && seconds <= 7 * 24 * 3600.0))
+        throw InvalidArgument("fence timeout from " + from + " must be a number of seconds in (0, 604800]");
+    return static_cast<uint64_t>(seconds * 1e9);
+}
+
 // What the engine cannot do without, checked once when the device opens: the error names the
 // device and the missing limit (after "minimum" clamping, which never goes below these).
 void require_engine_minimum(const DeviceInfo& info, const VkPhysicalDeviceLimits& lim) {
@@ -259,7 +277,8 @@ std::vector<DeviceInfo> VulkanContext::enumerate() {
     return out;
 }
 
-VulkanContext::VulkanContext(const DeviceOptions& options) : tuning_(options.tuning) {
+VulkanContext::VulkanContext(const DeviceOptions& options)
+    : tuning_(options.tuning), fence_timeout_ns_(resolve_fence_timeout_ns(options.fence_timeout_s)) {
     validation_ = options.validation || env_flag("OFFNET_VALIDATE");
     if (validation_ && !has_layer(kValidationLayer))
         throw Error("validation requested (OFFNET_VALIDATE=1 or tests) but VK_LAYER_KHRONOS_validation is not "

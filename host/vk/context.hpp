@@ -35,6 +35,8 @@ public:
     const DeviceInfo& info() const { return info_; }
     const KernelTuning& tuning() const { return tuning_; }
     bool validation_enabled() const { return validation_; }
+    // Fence::wait's bound (DeviceOptions::fence_timeout_s, or OFFNET_FENCE_TIMEOUT_S, or 600 s).
+    uint64_t fence_timeout_ns() const { return fence_timeout_ns_; }
     float timestamp_period_ns() const { return props_.limits.timestampPeriod; }
     bool timestamps_supported() const { return timestamps_; }
     // Whether a buffer view of `format` can be read with texelFetch (cached per format).
@@ -78,6 +80,7 @@ private:
     VkPhysicalDeviceMemoryProperties mem_props_{};
     DeviceInfo info_;
     KernelTuning tuning_;
+    uint64_t fence_timeout_ns_ = 0;
     bool validation_ = false;
     bool timestamps_ = false;
     std::map<VkFormat, bool> texel_format_support_;

@@ -14,6 +14,8 @@ Fence::Fence(VulkanContext& ctx) : ctx_(ctx) {
 
 Fence::~Fence() { vkDestroyFence(ctx_.device(), fence_, nullptr); }
 
+void Fence::wait() { wait(ctx_.fence_timeout_ns()); }
+
 void Fence::wait(uint64_t timeout_ns) {
     ctx_.require_not_lost("waiting for GPU work");
     const VkResult injected = ctx_.faults().take_fence_wait_fault();
@@ -21,7 +23,8 @@ void Fence::wait(uint64_t timeout_ns) {
     if (r == VK_SUCCESS) r = injected;
     if (r == VK_TIMEOUT)
         throw Error("GPU work did not finish within the fence timeout of " + std::to_string(timeout_ns / 1000000) +
-                    " ms (device hung?)");
+                    " ms (device hung, or slower than that: OFFNET_FENCE_TIMEOUT_S or "
+                    "DeviceOptions::fence_timeout_s give it longer)");
     if (r == VK_ERROR_DEVICE_LOST) ctx_.device_lost("waiting for GPU work");
     check(r, "vkWaitForFences");
 }

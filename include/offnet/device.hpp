@@ -81,6 +81,10 @@ struct DeviceOptions {
     bool validation = false;  // Vulkan validation layers; also on when OFFNET_VALIDATE=1
     KernelTuning tuning;      // every CommandSequence on the device starts with it
     std::string limits;       // "", "device" or "minimum" (above)
+    // How long one submission may run before the engine calls the device hung (an Error, never a
+    // hang). 0: OFFNET_FENCE_TIMEOUT_S where set, else 600 s. A slow software device needs more:
+    // SwiftShader runs OFF-Net b2 at 1280x704 in about 8 minutes a frame on 2 cores.
+    double fence_timeout_s = 0;
 };
 
 }  // namespace offnet
