@@ -207,7 +207,7 @@ int run_eval(const Args& args) {
             r.frame = j.files.name;
             r.skipped = why;
             record(r);
-            progress.step(j.files.name);
+            progress.skipped(j.files.name);
         });
     progress.finish();
     // Frames/s over the frames scored now: time up to the last scored frame, not the skips after it.

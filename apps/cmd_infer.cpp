@@ -33,11 +33,12 @@ int run_infer(const Args& args) {
         [&](const FrameJob& j, const std::string& why) {
             std::fprintf(stderr, "skipping frame %s: %s\n", j.files.name.c_str(), why.c_str());
             ++skipped;
-            progress.step(j.files.name);
+            progress.skipped(j.files.name);
         });
     progress.finish();
     std::printf("infer: %zu frame(s) written to %s, %zu skipped, %.2f frames/s (%s, %s)\n", done, out_dir.c_str(),
-                skipped, done / std::max(progress.elapsed_s(), 1e-9), opt.geometric ? "geometric" : "OFF-Net",
+                skipped, done / std::max(progress.elapsed_s(), 1e-9),
+                runner.model() ? runner.model()->name.c_str() : "geometric baseline",
                 engine ? engine->device().name.c_str() : "CPU reference");
     if (done > 1)
         std::printf("infer: first frame %.0f ms (load + run), then %.2f frames/s in sequence mode (the next frame is "

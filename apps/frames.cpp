@@ -106,7 +106,7 @@ FrameShard shard_option(const Args& args) {
         try {
             return parse_frame_shard(text);
         } catch (const InvalidArgument& e) {
-            throw UsageError(std::string("--shard ") + e.what());
+            throw UsageError(std::string("--") + e.what());  // e.what() starts "shard 'I/N'"
         }
     }
     const int count_flag = args.has("shard-count") ? args.get_int("shard-count", 1, 1, 1000000) : 0;
@@ -352,17 +352,28 @@ Progress::Progress(size_t total, const char* what)
 double Progress::elapsed_s() const { return now_s() - start_; }
 
 void Progress::step(const std::string& name) {
+    ++processed_;
+    report(name, false);
+}
+
+void Progress::skipped(const std::string& name) { report(name, true); }
+
+// frames/s and the ETA count processed frames only: a skipped frame takes no network time, and
+// counting it made a run of skips report thousands of frames a second.
+void Progress::report(const std::string& name, bool skipped) {
     ++done_;
     if (verbosity() == Verbosity::Quiet) return;
-    const double el = elapsed_s(), fps = done_ / std::max(el, 1e-9);
-    const double eta = (total_ - done_) / std::max(fps, 1e-9);
+    const double el = elapsed_s(), fps = processed_ / std::max(el, 1e-9);
+    char rate[64] = "no frame processed yet";
+    if (processed_ > 0)
+        std::snprintf(rate, sizeof rate, "%.2f frames/s, ETA %.0f s", fps, (total_ - done_) / std::max(fps, 1e-9));
     if (tty_) {
         const int width = 30, filled = static_cast<int>(width * done_ / std::max<size_t>(total_, 1));
-        std::fprintf(stderr, "\r%s [%s%s] %zu/%zu %.2f frames/s ETA %.0fs  ", what_, std::string(filled, '#').c_str(),
-                     std::string(width - filled, ' ').c_str(), done_, total_, fps, eta);
+        std::fprintf(stderr, "\r%s [%s%s] %zu/%zu %s  ", what_, std::string(filled, '#').c_str(),
+                     std::string(width - filled, ' ').c_str(), done_, total_, rate);
     } else {
-        std::fprintf(stderr, "%s %zu/%zu %s (%.2f frames/s, ETA %.0f s)\n", what_, done_, total_, name.c_str(), fps,
-                     eta);
+        std::fprintf(stderr, "%s %zu/%zu %s%s (%s)\n", what_, done_, total_, name.c_str(), skipped ? " skipped" : "",
+                     rate);
     }
     std::fflush(stderr);
 }

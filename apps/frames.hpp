@@ -69,12 +69,14 @@ double rate_after_first(size_t frames, double total_s, double first_frame_s);
 class Progress {
 public:
     Progress(size_t total, const char* what);
-    void step(const std::string& name);
+    void step(const std::string& name);     // a frame processed
+    void skipped(const std::string& name);  // a frame skipped: counted, but not in frames/s
     void finish();
     double elapsed_s() const;
 
 private:
-    size_t total_, done_ = 0;
+    void report(const std::string& name, bool skipped);
+    size_t total_, done_ = 0, processed_ = 0;
     const char* what_;
     bool tty_;
     double start_;

@@ -131,6 +131,32 @@ TEST(CliEndToEnd, MissingFilesAreSkippedOrFatal) {
     EXPECT_NE(read_file(log).find("_fillcolor.png"), std::string::npos) << "the skipped frame's missing file is named";
     EXPECT_NE(read_file(log).find("dense_depth"), std::string::npos)
         << "the corrupt depth file is named: " << read_file(log);
+    // Progress lines (stderr is not a terminal: one line a frame). A skip adds no processed frame
+    // and takes time, so its frames/s can only be at or below the line before it (0.01: the
+    // printed rounding), and before any processed frame there is no rate; counting skips as
+    // frames made a run of skips claim thousands a second. Here frames 1 and 2 (of 4) are skipped.
+    {
+        std::istringstream lines(read_file(log));
+        const std::regex progress_line(R"(^eval \d+/\d+ \S+( skipped)? \((no frame processed yet|([0-9.]+) frames/s))");
+        std::string line;
+        double previous = -1;  // the last line's frames/s; -1 while no frame was processed
+        int skips_checked = 0;
+        for (std::smatch m; std::getline(lines, line);) {
+            if (!std::regex_search(line, m, progress_line)) continue;
+            const bool no_rate = !m[3].matched;
+            if (m[1].matched) {
+                ++skips_checked;
+                if (previous < 0)
+                    EXPECT_TRUE(no_rate) << line;
+                else
+                    EXPECT_LE(no_rate ? 0.0 : std::stod(m[3]), previous + 0.01) << line;
+            } else {
+                EXPECT_FALSE(no_rate) << line;
+            }
+            if (!no_rate) previous = std::stod(m[3]);
+        }
+        EXPECT_EQ(skips_checked, 2) << read_file(log);
+    }
     EXPECT_EQ(run_command(cli() + " eval --strict --model geometric --data " + root + " --size 320x160 > " + log +
                           " 2>&1"),
               1);

@@ -141,14 +141,17 @@ TEST(CliModels, InferEvalBenchValidateRunEveryModel) {
         const char* arch;
         const char* size;
         const char* paper;  // the start of the model's paper row, or nullptr
+        const char* name;   // ModelInfo::name, which infer's summary line names
     };
-    for (const Case& c :
-         {Case{"fusenet", "64x48", "paper FuseNet"}, Case{"sne-roadseg", "64x64", "paper SNE-RoadSeg"}}) {
+    for (const Case& c : {Case{"fusenet", "64x48", "paper FuseNet", "(FuseNet, "},
+                          Case{"sne-roadseg", "64x64", "paper SNE-RoadSeg", "(SNE-RoadSeg, "}}) {
         SCOPED_TRACE(c.arch);
         const std::string w = weights(c.arch), out = dir() + "/infer_" + c.arch;
         fs::remove_all(out);
         ASSERT_EQ(cli("infer --weights " + w + " --data " + dataset() + " --size " + c.size + " --out " + out, log), 0)
             << read_file(log);
+        EXPECT_NE(read_file(log).find(c.name), std::string::npos) << read_file(log);
+        EXPECT_EQ(read_file(log).find("OFF-Net"), std::string::npos) << read_file(log);
         size_t masks = 0;
         for (const auto& e : fs::recursive_directory_iterator(out))
             masks += e.path().string().find("_mask.png") != std::string::npos;

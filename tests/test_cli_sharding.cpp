@@ -302,7 +302,8 @@ TEST(Sharding, ShardAutoReadsSlurmAndKubernetes) {
     EXPECT_EQ(cli("eval --data " + dataset() + kRun + "--shard auto", log, "SLURM_ARRAY_TASK_ID=x"), 2);
     for (const char* bad : {"3/3", "0/0", "1", "a/2"}) {
         EXPECT_EQ(cli("eval --data " + dataset() + kRun + "--shard " + bad, log), 2) << bad;
-        EXPECT_NE(read_file(log).find("--shard"), std::string::npos) << read_file(log);
+        EXPECT_NE(read_file(log).find(std::string("--shard '") + bad + "'"), std::string::npos) << read_file(log);
+        EXPECT_EQ(read_file(log).find("shard shard"), std::string::npos) << read_file(log);
     }
     // More shards than frames: an empty shard is a valid, empty report (an array larger than the split).
     ASSERT_EQ(cli("eval --data " + dataset() + kRun + "--shard 0/40 --json " + dir() + "/empty.json", log), 0)

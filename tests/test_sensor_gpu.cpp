@@ -75,7 +75,9 @@ void use_sloppy_division(vk::CommandSequence& s, bool sloppy) {
     s.set_tuning(t);
 }
 void expect_ran_sloppy(const vk::CommandSequence& s, bool sloppy, const std::string& shader) {
-    if (sloppy) EXPECT_TRUE(s.dispatched_variant(shader + "_sloppy_division")) << s.dispatched_variants_str();
+    if (sloppy) {
+        EXPECT_TRUE(s.dispatched_variant(shader + "_sloppy_division")) << s.dispatched_variants_str();
+    }
 }
 
 Tensor gpu_sparse(const PointCloud& pc, const ProjectionParams& pp, bool sloppy_division = false) {
