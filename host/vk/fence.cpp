@@ -14,9 +14,8 @@ Fence::Fence(VulkanContext& ctx) : ctx_(ctx) {
 
 Fence::~Fence() { vkDestroyFence(ctx_.device(), fence_, nullptr); }
 
-void Fence::wait() { wait(ctx_.fence_timeout_ns()); }
-
-void Fence::wait(uint64_t timeout_ns) {
+void Fence::wait() {
+    const uint64_t timeout_ns = ctx_.fence_timeout_ns();
     ctx_.require_not_lost("waiting for GPU work");
     const VkResult injected = ctx_.faults().take_fence_wait_fault();
     VkResult r = vkWaitForFences(ctx_.device(), 1, &fence_, VK_TRUE, timeout_ns);
@@ -29,7 +28,7 @@ void Fence::wait(uint64_t timeout_ns) {
     check(r, "vkWaitForFences");
 }
 
-void Fence::settle(uint64_t timeout_ns) { vkWaitForFences(ctx_.device(), 1, &fence_, VK_TRUE, timeout_ns); }
+void Fence::settle() { vkWaitForFences(ctx_.device(), 1, &fence_, VK_TRUE, ctx_.fence_timeout_ns()); }
 
 void Fence::reset() { OFFNET_VK(vkResetFences(ctx_.device(), 1, &fence_)); }
 

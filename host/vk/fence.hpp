@@ -18,11 +18,12 @@ public:
     // Throws on a timeout (the work may still finish: waiting again is allowed) and DeviceLost
     // when the device was lost (now or before).
     void wait();  // within the context's fence_timeout_ns()
-    void wait(uint64_t timeout_ns);
     void reset();
     // The driver's wait alone (no lost-device check, no injected fault, result ignored): before
     // freeing what in-flight work uses, also after a loss (a lost device's wait returns at once).
-    void settle(uint64_t timeout_ns = 600ull * 1000 * 1000 * 1000);
+    // Bounded by the context's fence_timeout_ns() too: a slow device given longer must not have
+    // its buffers freed under work that is still running.
+    void settle();
 
 private:
     VulkanContext& ctx_;
