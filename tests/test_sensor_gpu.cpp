@@ -58,6 +58,18 @@ std::string kitti(const std::string& dir, const std::string& id, const std::stri
     return data_path("kitti-object/training/" + dir + "/" + id + ext);
 }
 
+// A bundled KITTI frame's scan and its projection at the image's size.
+struct KittiScan {
+    int width = 0, height = 0;
+    PointCloud points;
+    ProjectionParams projection;
+};
+KittiScan kitti_scan(const char* id) {
+    const ImageU8 img = read_rgb(kitti("image_2", id, ".png"));
+    return {img.width, img.height, read_lidar_bin(kitti("velodyne", id, ".bin"), 4),
+            kitti_projection(read_kitti_calib(kitti("calib", id, ".txt")), img.width, img.height)};
+}
+
 size_t bit_mismatches(const Tensor& a, const Tensor& b) {
     EXPECT_EQ(a.shape, b.shape);
     size_t n = 0;
@@ -173,12 +185,10 @@ Tensor box_on_ground(const Scene& s) {
 
 TEST(GpuProjection, KittiSparseDepthIsPixelIdentical) {
     for (const char* id : kKittiFrames) {
-        const ImageU8 img = read_rgb(kitti("image_2", id, ".png"));
-        const PointCloud pc = read_lidar_bin(kitti("velodyne", id, ".bin"), 4);
-        const ProjectionParams pp =
-            kitti_projection(read_kitti_calib(kitti("calib", id, ".txt")), img.width, img.height);
-        const Tensor want = sparse_depth(project_points(pc, pp), img.width, img.height);
-        const Tensor got = gpu_sparse(pc, pp);
+        const KittiScan k = kitti_scan(id);
+        const PointCloud& pc = k.points;
+        const Tensor want = sparse_depth(project_points(pc, k.projection), k.width, k.height);
+        const Tensor got = gpu_sparse(pc, k.projection);
         size_t filled = 0;
         for (float d : want.data) filled += d != 0;
         const size_t diff = bit_mismatches(got, want);
@@ -204,11 +214,10 @@ float nudged(float q, int ulps) {
 TEST(GpuProjection, PixelsDoNotDependOnTheDriversDivision) {
     size_t near_a_border = 0;
     for (const char* id : kKittiFrames) {
-        const ImageU8 img = read_rgb(kitti("image_2", id, ".png"));
-        const PointCloud pc = read_lidar_bin(kitti("velodyne", id, ".bin"), 4);
-        const ProjectionParams pp =
-            kitti_projection(read_kitti_calib(kitti("calib", id, ".txt")), img.width, img.height);
-        const Tensor want = sparse_depth(project_points(pc, pp), img.width, img.height);
+        const KittiScan k = kitti_scan(id);
+        const PointCloud& pc = k.points;
+        const ProjectionParams& pp = k.projection;
+        const Tensor want = sparse_depth(project_points(pc, pp), k.width, k.height);
         EXPECT_EQ(bit_mismatches(gpu_sparse(pc, pp, true), want), 0u) << id;
         // The control, in the reference's float32 order (no FMA: this file is built without -mfma).
         const float* M = pp.M;
@@ -267,11 +276,9 @@ TEST(GpuProjection, FiltersAndEmptyScan) {
 
 TEST(GpuRasterize, KittiDenseDepthMatchesReference) {
     for (const char* id : kKittiFrames) {
-        const ImageU8 img = read_rgb(kitti("image_2", id, ".png"));
-        const int W = img.width, H = img.height;
-        const ProjectedPoints pts =
-            project_points(read_lidar_bin(kitti("velodyne", id, ".bin"), 4),
-                           kitti_projection(read_kitti_calib(kitti("calib", id, ".txt")), W, H));
+        const KittiScan k = kitti_scan(id);
+        const int W = k.width, H = k.height;
+        const ProjectedPoints pts = project_points(k.points, k.projection);
         const Triangulation tri = delaunay_triangulate(pts, W, H);
         const Tensor want = rasterize_triangulation(tri, W, H);
         const Tensor got = gpu_rasterize(tri, W, H);
@@ -289,14 +296,10 @@ TEST(GpuRasterize, KittiDenseDepthMatchesReference) {
 // correctly rounded one, so its test twin with the division 2 ULP off still gives the CPU's
 // depth bit for bit. Uncorrected, every nonzero value would differ (a 2 ULP step changes the bits).
 TEST(GpuRasterize, DenseDepthDoesNotDependOnTheDriversDivision) {
-    const char* id = kKittiFrames[0];
-    const ImageU8 img = read_rgb(kitti("image_2", id, ".png"));
-    const ProjectedPoints pts =
-        project_points(read_lidar_bin(kitti("velodyne", id, ".bin"), 4),
-                       kitti_projection(read_kitti_calib(kitti("calib", id, ".txt")), img.width, img.height));
-    const Triangulation tri = delaunay_triangulate(pts, img.width, img.height);
-    const Tensor want = rasterize_triangulation(tri, img.width, img.height);
-    EXPECT_EQ(bit_mismatches(gpu_rasterize(tri, img.width, img.height, true), want), 0u);
+    const KittiScan k = kitti_scan(kKittiFrames[0]);
+    const Triangulation tri = delaunay_triangulate(project_points(k.points, k.projection), k.width, k.height);
+    const Tensor want = rasterize_triangulation(tri, k.width, k.height);
+    EXPECT_EQ(bit_mismatches(gpu_rasterize(tri, k.width, k.height, true), want), 0u);
     EXPECT_GT(std::count_if(want.data.begin(), want.data.end(), [](float d) { return d != 0; }), 10000);
 }
 
