@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "offnet/digest.hpp"
 #include "offnet/model.hpp"
 #include "offnet/network.hpp"
 
@@ -25,12 +26,23 @@ std::string architecture_name(const std::string& name, const std::string& flag) 
 
 StateDict load_weights(const Args& args, bool allow_random) {
     // The architecture is checked on the entries' shapes before their data is copied.
+    if (args.has("weights") && args.has("variant"))
+        throw UsageError("--weights and --variant exclude each other (a checkpoint, or random weights)");
     if (args.has("weights"))
         return load_checkpoint(args.get("weights"), [](const StateDict& shapes) { identify_model(shapes); });
-    if (!allow_random) throw UsageError("missing required flag --weights");
+    if (!allow_random)
+        throw UsageError("missing required flag --weights (or --variant ARCH for random weights, to try the tool)");
     // --variant: an OFF-Net encoder size (b1..b5) or an architecture of known_architectures().
     const std::string arch = architecture_name(args.get("variant", "b2"), "--variant");
+    note("note: random weights (%s, seed %d): the masks they make mean nothing\n", arch.c_str(),
+         args.get_int("seed", 0, 0, 2147483647));
     return random_model_state(arch, static_cast<uint32_t>(args.get_int("seed", 0, 0, 2147483647)));
+}
+
+std::string weights_identity(const Args& args) {
+    if (args.has("weights")) return sha256_file(args.get("weights"));
+    return "random " + architecture_name(args.get("variant", "b2"), "--variant") + " seed " +
+           std::to_string(args.get_int("seed", 0, 0, 2147483647));
 }
 
 bool wants_cpu(const Args& args) { return args.get("device") == "cpu"; }

@@ -11,7 +11,10 @@ namespace offnet::cli {
 
 // --weights W (torch .pth or .safetensors), or a seeded random checkpoint of --variant (default
 // b2, seed --seed) when `allow_random` and no --weights is given.
+// With random weights, a note on stderr says that their masks mean nothing.
 StateDict load_weights(const Args& args, bool allow_random);
+// What identifies the weights in a report: the SHA-256 of --weights, or "random ARCH seed S".
+std::string weights_identity(const Args& args);
 // b1..b5 (OFF-Net encoder sizes) or an architecture of known_architectures() -> its architecture
 // id; a UsageError naming `flag` and the choices otherwise.
 std::string architecture_name(const std::string& name, const std::string& flag);

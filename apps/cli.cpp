@@ -1,5 +1,6 @@
 #include "cli.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdarg>
 #include <cstring>
@@ -32,14 +33,81 @@ void detail(const char* format, ...) {
     va_end(ap);
 }
 
-Args::Args(const std::string& command, int argc, char** argv, const std::vector<FlagSpec>& specs) {
+namespace {
+
+// Optimal string alignment distance: insertions, deletions, substitutions and swaps of two
+// neighbours (the usual typo, "wieghts") each cost 1.
+size_t edit_distance(const std::string& a, const std::string& b) {
+    std::vector<std::vector<size_t>> d(a.size() + 1, std::vector<size_t>(b.size() + 1));
+    for (size_t i = 0; i <= a.size(); ++i) d[i][0] = i;
+    for (size_t j = 0; j <= b.size(); ++j) d[0][j] = j;
+    for (size_t i = 1; i <= a.size(); ++i)
+        for (size_t j = 1; j <= b.size(); ++j) {
+            d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + (a[i - 1] != b[j - 1])});
+            if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1])
+                d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
+        }
+    return d[a.size()][b.size()];
+}
+
+std::vector<std::string> flag_names(const std::vector<FlagSpec>& specs) {
+    std::vector<std::string> names;
+    names.reserve(specs.size());
+    for (const auto& s : specs) names.emplace_back(s.name);
+    return names;
+}
+
+std::string did_you_mean(const std::string& suggestion) {
+    return suggestion.empty() ? "" : " (did you mean " + suggestion + "?)";
+}
+
+// Why a plain argument is not taken, with the likeliest intent: a flag written without its
+// dashes, or a value given to a switch.
+std::string stray_argument_message(const std::string& word, const std::string& previous,
+                                   const std::vector<FlagSpec>& specs, const std::string& command, int max_positional) {
+    std::string m = "unexpected argument '" + word + "'";
+    const std::string flag = closest_name(word, flag_names(specs));
+    if (!flag.empty()) return m + did_you_mean("--" + flag);
+    for (const auto& s : specs)
+        if (previous == std::string("--") + s.name && !s.value)
+            return m + " (--" + s.name + " is a switch and takes no value)";
+    if (max_positional == 0) return m + " ('" + command + "' takes no plain arguments)";
+    return m + " ('" + command + "' takes " + std::to_string(max_positional) + " plain arguments)";
+}
+
+}  // namespace
+
+std::string closest_name(const std::string& word, const std::vector<std::string>& candidates) {
+    std::string best;
+    size_t best_distance = word.size() <= 4 ? 1 : 2;
+    for (const auto& c : candidates) {
+        const size_t d = edit_distance(word, c);
+        if (d <= best_distance && (best.empty() || d < best_distance)) {
+            best = c;
+            best_distance = d;
+        }
+    }
+    return best;
+}
+
+Args::Args(const std::string& command, int argc, char** argv, const std::vector<FlagSpec>& specs, int max_positional) {
     for (int i = 0; i < argc; ++i) {
         std::string a = argv[i];
         if (a == "--help" || a == "-h") {
             help_ = true;
             continue;
         }
+        // The two short forms every subcommand takes; any other "-x" is a typo, not a file name.
+        if (a == "-q") a = "--quiet";
+        if (a == "-v") a = "--verbose";
+        if (a.size() > 1 && a[0] == '-' && a[1] != '-') {
+            const std::string near = closest_name(a.substr(1), flag_names(specs));
+            throw UsageError("unknown flag " + a + " for '" + command + "' (the short flags are -h, -q and -v)" +
+                             did_you_mean(near.empty() ? "" : "--" + near));
+        }
         if (a.rfind("--", 0) != 0) {
+            if (max_positional != kAnyNumber && positional_.size() >= static_cast<size_t>(max_positional))
+                throw UsageError(stray_argument_message(a, i > 0 ? argv[i - 1] : "", specs, command, max_positional));
             positional_.push_back(a);
             continue;
         }
@@ -53,7 +121,11 @@ Args::Args(const std::string& command, int argc, char** argv, const std::vector<
         const FlagSpec* spec = nullptr;
         for (const auto& s : specs)
             if (name == s.name) spec = &s;
-        if (!spec) throw UsageError("unknown flag --" + name + " for '" + command + "'");
+        if (!spec) {
+            const std::string near = closest_name(name, flag_names(specs));
+            throw UsageError("unknown flag --" + name + " for '" + command + "'" +
+                             did_you_mean(near.empty() ? "" : "--" + near));
+        }
         if (spec->value) {
             if (!inline_value) {
                 if (i + 1 >= argc) throw UsageError("flag --" + name + " needs a value (" + spec->value + ")");
@@ -64,7 +136,7 @@ Args::Args(const std::string& command, int argc, char** argv, const std::vector<
         } else {
             value = "1";
         }
-        values_[name] = value;
+        values_[name] = value;  // given twice: the last wins, so a wrapper's defaults can be overridden
     }
     if (!help_)
         for (const auto& s : specs)
@@ -140,7 +212,7 @@ void print_main_help(FILE* out) {
                  "offnet - off-road freespace detection (OFF-Net, SNE-RoadSeg, FuseNet) on any Vulkan device (GPU or "
                  "lavapipe)\n\n"
                  "usage: offnet <subcommand> [flags]   (offnet <subcommand> --help for its flags)\n\nsubcommands:\n");
-    for (const auto& c : commands()) std::fprintf(out, "  %-10s %s\n", c.name, c.summary);
+    for (const auto& c : commands()) std::fprintf(out, "  %-15s %s\n", c.name, c.summary);
     std::fprintf(out,
                  "\nenvironment: OFFNET_VALIDATE=1 turns on the Vulkan validation layers (errors on any message).\n");
 }

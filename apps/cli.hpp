@@ -1,5 +1,7 @@
-// Small argument parser and the subcommand table of the offnet tool. Unknown flags, missing
-// values and missing required flags are UsageErrors (exit code 2).
+// Small argument parser and the subcommand table of the offnet tool. Unknown flags (with a
+// did-you-mean), stray arguments, missing values and missing required flags are UsageErrors
+// (exit code 2). -h, -q and -v are --help, --quiet and --verbose; any other single-dash word is
+// refused.
 #pragma once
 #include <cstdio>
 #include <map>
@@ -23,7 +25,9 @@ struct FlagSpec {
 
 class Args {
 public:
-    Args(const std::string& command, int argc, char** argv, const std::vector<FlagSpec>& specs);
+    // At most max_positional plain arguments (kAnyNumber: no limit); one more is a UsageError.
+    static constexpr int kAnyNumber = -1;
+    Args(const std::string& command, int argc, char** argv, const std::vector<FlagSpec>& specs, int max_positional = 0);
     bool help() const { return help_; }
     bool has(const std::string& flag) const { return values_.count(flag) > 0; }
     std::string get(const std::string& flag, const std::string& fallback = "") const;
@@ -48,7 +52,12 @@ struct Command {
     const char* description;  // longer text for --help
     std::vector<FlagSpec> flags;
     int (*run)(const Args&);
+    int max_positional = 0;  // plain arguments it takes (Args::kAnyNumber: any number)
 };
+
+// The candidate nearest to `word` by edit distance, if it is close enough to be a typo of it
+// (at most 1 edit for words of up to 4 letters, 2 beyond); "" otherwise.
+std::string closest_name(const std::string& word, const std::vector<std::string>& candidates);
 
 const std::vector<Command>& commands();
 
@@ -78,5 +87,6 @@ int run_demo(const Args&);
 int run_validate(const Args&);
 int run_depth(const Args&);
 int run_normals(const Args&);
+int run_random_weights(const Args&);
 
 }  // namespace offnet::cli

@@ -15,8 +15,7 @@
 namespace offnet::cli {
 
 int run_demo(const Args& args) {
-    RunnerOptions opt = runner_options(args);
-    if (!args.has("weights") && !args.has("model")) opt.geometric = true;
+    RunnerOptions opt = runner_options(args, true);
     const std::string data = args.get("data", repo_dir() + "/data/orfd-examples/y0613_1242");
     const std::string out_dir = args.get("out", "demo_out");
     std::vector<OrfdFrame> frames = list_orfd_frames(data, "", kOrfdInferParts);
@@ -24,7 +23,7 @@ int run_demo(const Args& args) {
     StateDict weights;
     std::string model_name = "geometric baseline (no --weights)";
     if (!opt.geometric) {
-        weights = load_weights(args, false);
+        weights = load_weights(args, args.has("variant"));
         const ModelInfo info = identify_model(weights);
         model_name = info.name;
         const bool no_sparse = std::none_of(frames.begin(), frames.end(),
@@ -40,7 +39,6 @@ int run_demo(const Args& args) {
     describe_device(engine.device());
     std::printf("offnet demo: %zu ORFD frame(s) from %s on %s, model: %s\n", frames.size(), data.c_str(),
                 engine.device().name.c_str(), model_name.c_str());
-    FreespaceRunner runner(&engine, opt.geometric ? nullptr : &weights, opt);
     std::map<std::string, double> stage_ms;
     Progress progress(frames.size(), "demo");
     std::vector<FrameJob> jobs;
@@ -50,6 +48,8 @@ int run_demo(const Args& args) {
                                    std::filesystem::exists(f.sparse_depth) ? f.sparse_depth : ""},
                         "",
                         {}});
+    choose_network_size(args, opt, jobs, opt.geometric ? 32 : identify_model(weights).size_multiple);
+    FreespaceRunner runner(&engine, opt.geometric ? nullptr : &weights, opt);
     // Pipelined like infer and eval: frame t+1's sensor pipeline runs while the network runs frame t.
     double first_frame_s = 0;
     size_t done = 0;

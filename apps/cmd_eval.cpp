@@ -88,7 +88,8 @@ int run_eval(const Args& args) {
     if (args.has("json")) require_output_location(args.get("json"), "--json");
     if (args.has("masks")) prepare_output_dir(args.get("masks") + "/class", "--masks");
     StateDict weights;
-    if (!opt.geometric) weights = load_weights(args, false);
+    if (!opt.geometric) weights = load_weights(args, args.has("variant"));
+    choose_network_size(args, opt, jobs, opt.geometric ? 32 : identify_model(weights).size_multiple);
     std::unique_ptr<Engine> engine;
     if (!wants_cpu(args)) engine = std::make_unique<Engine>(device_options(args));
     if (engine) describe_device(engine->device());
@@ -97,7 +98,7 @@ int run_eval(const Args& args) {
     const ModelInfo* model = runner.model();
     EvalSummary summary;
     summary.identity.model = model ? model->architecture : "geometric";
-    summary.identity.weights_sha256 = opt.geometric ? "" : sha256_file(args.get("weights"));
+    summary.identity.weights_sha256 = opt.geometric ? "" : weights_identity(args);
     summary.identity.width = opt.net_width;
     summary.identity.height = opt.net_height;
     summary.identity.protocol = protocol_name(protocol);
@@ -113,7 +114,9 @@ int run_eval(const Args& args) {
     summary.device = engine ? engine->device().name : "the CPU reference";
     summary.info = {{"tool", tool_json()},
                     {"data", selection.data},
-                    {"weights", opt.geometric ? Json(nullptr) : Json(args.get("weights"))},
+                    {"weights", opt.geometric
+                                    ? Json(nullptr)
+                                    : Json(args.has("weights") ? args.get("weights") : weights_identity(args))},
                     {"host", host_name()},
                     {"started", utc_now()}};
 

@@ -13,7 +13,8 @@ int run_infer(const Args& args) {
     std::vector<FrameJob> jobs = collect_frames(args, false);
     prepare_output_dir(args.get("out"), "--out");
     StateDict weights;
-    if (!opt.geometric) weights = load_weights(args, false);
+    if (!opt.geometric) weights = load_weights(args, args.has("variant"));
+    choose_network_size(args, opt, jobs, opt.geometric ? 32 : identify_model(weights).size_multiple);
     std::unique_ptr<Engine> engine;
     if (!wants_cpu(args)) engine = std::make_unique<Engine>(device_options(args));
     if (engine) describe_device(engine->device());

@@ -39,16 +39,18 @@ const std::vector<Command>& commands() {
         {"net",
          "run a network on rgb + normals (or depth) .npy tensors, write logits .npy",
          "--weights W --rgb rgb.npy (--sn sn.npy | --depth depth.npy) --out logits.npy [--device DEV]",
-         "Runs the network of the checkpoint on 1x3xHxW float32 inputs (H, W multiples of 32) and writes\n"
-         "its float32 logits: OFF-Net (MiT-b1..b5, read off the checkpoint; spec section 2) takes --sn and\n"
-         "gives 1x2x(H/4)x(W/4); SNE-RoadSeg takes --sn and gives 1x2xHxW; RoadSeg with a depth input\n"
-         "takes --depth (1x1xHxW, depth PNG / 65535) and gives 1x2xHxW. Giving the other flag is a usage\n"
-         "error. W is a torch.save(state_dict) file of the published training code (zip or the pre-1.6\n"
-         "format) or a .safetensors file.",
+         "Runs the network of the checkpoint on 1x3xHxW float32 inputs (H, W multiples of 32; 16 for\n"
+         "FuseNet) and writes its float32 logits:\n"
+         "  OFF-Net (MiT-b1..b5, read off the checkpoint; spec section 2) takes --sn, gives 1x2x(H/4)x(W/4);\n"
+         "  SNE-RoadSeg takes --sn and gives 1x2xHxW;\n"
+         "  RoadSeg with a depth input and FuseNet take --depth (1x1xHxW, depth PNG / 65535), give 1x2xHxW.\n"
+         "Giving the other flag is a usage error. W is a torch.save(state_dict) file of the published\n"
+         "training code (zip or the pre-1.6 format) or a .safetensors file (offnet random-weights writes\n"
+         "both).",
          {{"weights", "W", "checkpoint (.pth zip or legacy, or .safetensors)", true},
           {"rgb", "FILE", "rgb input, 1x3xHxW float32 .npy in [0, 1]", true},
           {"sn", "FILE", "surface normal input, 1x3xHxW float32 .npy (OFF-Net, SNE-RoadSeg)"},
-          {"depth", "FILE", "depth input, 1x1xHxW float32 .npy (RoadSeg with depth)"},
+          {"depth", "FILE", "depth input, 1x1xHxW float32 .npy (RoadSeg with depth, FuseNet)"},
           {"out", "FILE", "where to write the logits .npy", true},
           device_flag()},
          run_net},
@@ -57,9 +59,22 @@ const std::vector<Command>& commands() {
          "IN OUT",
          "Reads a PyTorch checkpoint (torch.save of the state_dict: zip, or the pre-1.6 legacy format\n"
          "that PyTorch 1.1 wrote) or a safetensors file, checks it against the architecture its entries\n"
-         "name (OFF-Net b1..b5, SNE-RoadSeg, RoadSeg with depth) and writes it as safetensors.",
+         "name (OFF-Net b1..b5, SNE-RoadSeg, RoadSeg with depth, FuseNet) and writes it as safetensors.",
          {},
-         run_convert},
+         run_convert,
+         2},
+        {"random-weights",
+         "write a seeded random checkpoint of a known network (to try the tool without weights)",
+         "--model ARCH --out W.pth|W.safetensors [--seed N]",
+         "Writes a checkpoint of ARCH with seeded random weights, with the entry names and shapes of the\n"
+         "published training code: .pth is torch.save's zip format (torch.load + load_state_dict read it),\n"
+         ".safetensors the safetensors format. Every subcommand that takes --weights takes it.\n"
+         "Random weights make meaningless masks: they are for trying the tool, timing it and checking a\n"
+         "driver. (infer, eval, demo and bench also take --variant ARCH to use one without a file.)",
+         {{"model", "ARCH", "b1..b5 (OFF-Net), sne-roadseg, roadseg-depth or fusenet", true},
+          {"out", "W", "the checkpoint to write: .pth/.pt/.ckpt (torch zip) or .safetensors", true},
+          {"seed", "N", "seed of the random weights (default 0)"}},
+         run_random_weights},
         {"bench",
          "benchmark the network (median ms, fps, per-stage GPU time)",
          "[--weights W | --variant b2 --seed S] [--size 1280x704] [--device DEV] [--rounds N] [--json F] "
@@ -74,7 +89,8 @@ const std::vector<Command>& commands() {
          "--sensor-only times just that, stage by stage). --ops times each hot kernel alone at the\n"
          "network's shapes instead (GFLOP/s, GB/s).",
          {{"weights", "W", "checkpoint; default a seeded random one"},
-          {"variant", "ARCH", "random checkpoint: b1..b5 (OFF-Net), sne-roadseg or roadseg-depth (default b2)"},
+          {"variant", "ARCH",
+           "random checkpoint: b1..b5 (OFF-Net), sne-roadseg, roadseg-depth or fusenet (default b2)"},
           {"seed", "N", "seed of the random checkpoint (default 0)"},
           {"size", "WxH", "network input size (default 1280x704)"},
           device_flag(),
@@ -142,7 +158,8 @@ const std::vector<Command>& commands() {
          run_normals},
         {"infer", "freespace masks and pictures for a frame, a sequence or an ORFD split",
          "(--data PATH [--split testing] | --frames LIST | --image I (--depth D | --lidar L) --calib C) --out DIR\n"
-         "       [--weights W | --model geometric] [--device DEV] [--size 1280x704] [--logits] [--shard I/N|auto]",
+         "       [--weights W | --variant ARCH | --model geometric] [--device DEV] [--size 1280x704] [--logits] "
+         "[--shard I/N|auto]",
          "Runs the sensor pipeline (LiDAR -> depth -> SNE normals, or from a dense depth PNG) and\n"
          "the checkpoint's network (OFF-Net, SNE-RoadSeg, RoadSeg with depth: the pipeline makes the\n"
          "input it takes) or the geometric baseline, and writes per frame, at the image's resolution:\n"
@@ -168,7 +185,7 @@ const std::vector<Command>& commands() {
          run_infer},
         {"eval", "the paper's five metrics over an ORFD split (published test protocol)",
          "(--data ROOT [--split testing] | --frames LIST | --image I --gt G (--depth D | --lidar L) --calib C)\n"
-         "       [--weights W | --model geometric]\n"
+         "       [--weights W | --variant ARCH | --model geometric]\n"
          "       [--protocol official|full] [--json F] [--shard I/N|auto] [--records F.jsonl | --resume F.jsonl]",
          "Scores every frame of the split exactly as the published test.py (spec section 5): label =\n"
          "blue > 200 of gt_image/<ts>_fillcolor.png, resized to W/4 x H/4 (nearest), label and\n"
@@ -210,9 +227,10 @@ const std::vector<Command>& commands() {
          "shard given twice and a frame recorded twice; a missing shard is an error unless --partial.\n"
          "The merged report has eval's layout and can itself be read by tools that read eval's.",
          {json_flag(), {"partial", nullptr, "merge even when some shards are missing (marked incomplete)"}},
-         run_merge},
+         run_merge,
+         Args::kAnyNumber},
         {"demo", "the whole pipeline on the bundled ORFD frames, with timings and GPU-vs-CPU agreement",
-         "[--weights W] [--out DIR] [--device DEV]",
+         "[--weights W | --variant ARCH] [--out DIR] [--device DEV]",
          "Runs depth -> SNE normals -> freespace on the real ORFD frames in data/orfd-examples with\n"
          "the checkpoint's network when --weights is given, else the geometric baseline, writes the pictures to --out\n"
          "(default demo_out/), and prints per-stage times and how the device's sensor pipeline agrees\n"
@@ -270,7 +288,8 @@ const std::vector<Command>& commands() {
           {"across-drivers", nullptr, "with --compare: pair configurations by storage, not by device key"},
           json_flag(),
           {"html", "FILE", "also write the report as one self-contained HTML page"}},
-         run_validate},
+         run_validate,
+         Args::kAnyNumber},  // run_compare counts its reports
     });
     return table;
 }

@@ -203,9 +203,12 @@ std::vector<FrameJob> collect_frames(const Args& args, bool need_gt, FrameSelect
 std::vector<FlagSpec> runner_flags() {
     return {{"model", "network|geometric",
              "the checkpoint's network (needs --weights; default) or the geometric baseline"},
+            {"variant", "ARCH",
+             "random weights instead of --weights: b1..b5, sne-roadseg, roadseg-depth or fusenet (meaningless masks)"},
+            {"seed", "N", "seed of --variant's random weights (default 0)"},
             {"depth-input", "sparse|dense", "a depth-input model's depth (FuseNet default sparse, RoadSeg dense)"},
             {"format", "orfd|kitti", "calibration/depth/scan conventions (default orfd)"},
-            {"size", "WxH", "network input size, multiples of 32 (default 1280x704)"},
+            {"size", "WxH", "network input size, multiples of 32 (16 for FuseNet; default 1280x704)"},
             {"fp16-storage", nullptr,
              "store the network's weights and activations as fp16 (fp32 arithmetic; device only)"},
             {"max-angle", "DEG", "geometric: max angle of a normal to the ground plane (default 20)"},
@@ -213,13 +216,38 @@ std::vector<FlagSpec> runner_flags() {
             {"ransac-iterations", "N", "geometric: RANSAC iterations (default 200)"}};
 }
 
-RunnerOptions runner_options(const Args& args) {
+namespace {
+
+// Each flag that only one kind of model reads is refused with the other, rather than ignored.
+void require_flags_apply(const Args& args, bool geometric) {
+    if (geometric) {
+        for (const char* f : {"weights", "variant", "seed", "depth-input", "fp16-storage"})
+            if (args.has(f))
+                throw UsageError(std::string("--") + f +
+                                 " does not apply to --model geometric (the baseline runs no network)");
+        return;
+    }
+    for (const char* f : {"max-angle", "max-height", "ransac-iterations"})
+        if (args.has(f))
+            throw UsageError(std::string("--") + f + " applies to --model geometric only (the baseline's thresholds)");
+    if (args.has("seed") && !args.has("variant")) throw UsageError("--seed goes with --variant (random weights)");
+}
+
+}  // namespace
+
+RunnerOptions runner_options(const Args& args, bool geometric_without_weights) {
     RunnerOptions o;
-    const std::string model = args.get("model", "network");
+    const bool no_network_named = !args.has("weights") && !args.has("variant");
+    const std::string model =
+        args.get("model", geometric_without_weights && no_network_named ? "geometric" : "network");
     // "offnet": the name this flag had when OFF-Net was the only network.
     if (model != "network" && model != "offnet" && model != "geometric")
-        throw UsageError("--model must be network or geometric, got '" + model + "'");
+        throw UsageError("--model must be network or geometric, got '" + model + "'" +
+                         (closest_name(model, {"network", "geometric"}).empty()
+                              ? ""
+                              : " (did you mean " + closest_name(model, {"network", "geometric"}) + "?)"));
     o.geometric = model == "geometric";
+    require_flags_apply(args, o.geometric);
     const std::string depth_input = args.get("depth-input", "auto");
     if (depth_input != "auto" && depth_input != "sparse" && depth_input != "dense")
         throw UsageError("--depth-input must be sparse or dense, got '" + depth_input + "'");
@@ -245,6 +273,35 @@ RunnerOptions runner_options(const Args& args) {
     if (!(o.geometric_params.max_height_m > 0))
         throw UsageError("--max-height " + args.get("max-height") + ": expected metres > 0");
     return o;
+}
+
+namespace {
+
+int round_to_multiple(int v, int multiple) {
+    return std::max(32 + (multiple - 32 % multiple) % multiple, (v + multiple / 2) / multiple * multiple);
+}
+
+}  // namespace
+
+void choose_network_size(const Args& args, RunnerOptions& o, const std::vector<FrameJob>& jobs, int size_multiple) {
+    const auto first = std::find_if(jobs.begin(), jobs.end(),
+                                    [](const FrameJob& j) { return j.missing.empty() && !j.files.image.empty(); });
+    if (first == jobs.end()) return;
+    const ImageU8 image = read_rgb(first->files.image);
+    if (args.has("size")) {
+        const double stretch = (double(o.net_width) / o.net_height) / (double(image.width) / image.height);
+        if (stretch > 1.1 || stretch < 1 / 1.1)
+            note("note: --size %dx%d stretches the %dx%d image (aspect ratio %.2f -> %.2f)\n", o.net_width,
+                 o.net_height, image.width, image.height, double(image.width) / image.height,
+                 double(o.net_width) / o.net_height);
+        return;
+    }
+    if (image.width == 1280 && image.height == 720) return;  // ORFD: the published 1280x704
+    o.net_width = round_to_multiple(image.width, size_multiple);
+    o.net_height = round_to_multiple(image.height, size_multiple);
+    note("note: the image is %dx%d: the network runs at %dx%d, its size rounded to a multiple of %d (--size sets "
+         "another)\n",
+         image.width, image.height, o.net_width, o.net_height, size_multiple);
 }
 
 void prepare_output_dir(const std::string& dir, const std::string& flag) {

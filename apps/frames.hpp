@@ -40,9 +40,20 @@ std::vector<FrameJob> collect_frames(const Args& args, bool need_gt, FrameSelect
 FrameShard shard_option(const Args& args);
 std::vector<FlagSpec> selection_flags();  // --frames --shard --shard-count
 
-// RunnerOptions from --model, --format, --size and the geometric thresholds.
-RunnerOptions runner_options(const Args& args);
+// RunnerOptions from --model, --format, --size and the geometric thresholds. A flag that does
+// not apply to the chosen model (--weights with the geometric baseline, --max-angle with a
+// network) is a UsageError. `geometric_without_weights`: no --model, --weights or --variant means
+// the geometric baseline (demo) rather than a missing --weights.
+RunnerOptions runner_options(const Args& args, bool geometric_without_weights = false);
 std::vector<FlagSpec> runner_flags();  // --model --format --size --max-angle ...
+
+// The network size when --size is not given: ORFD's 1280x720 images keep the published
+// 1280x704; an image of another size (KITTI's 1242x375, a user's camera) runs at its own size
+// rounded to the model's multiple (1248x384), and a note says so. With --size, a note says when
+// it stretches the first image's aspect ratio by more than 10%. The first frame that has an
+// image decides.
+void choose_network_size(const Args& args, RunnerOptions& options, const std::vector<FrameJob>& jobs,
+                         int size_multiple);
 
 // Creates `dir` (for `flag`, e.g. "--out") and checks a file can be written there: a bad output
 // folder is a usage error before any frame runs, not a failure after the first one.

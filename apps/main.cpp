@@ -33,13 +33,18 @@ int main(int argc, char** argv) {
     }
     const Command* cmd = find_command(argv[1]);
     if (!cmd) {
-        std::fprintf(stderr, "offnet: unknown subcommand '%s'\n\n", argv[1]);
+        std::vector<std::string> names;
+        names.reserve(commands().size());
+        for (const auto& c : commands()) names.emplace_back(c.name);
+        const std::string near = closest_name(argv[1], names);
+        std::fprintf(stderr, "offnet: unknown subcommand '%s'%s\n\n", argv[1],
+                     near.empty() ? "" : (" (did you mean '" + near + "'?)").c_str());
         print_main_help(stderr);
         return 2;
     }
     offnet::install_interrupt_handlers();
     try {
-        Args args(cmd->name, argc - 2, argv + 2, cmd->flags);
+        Args args(cmd->name, argc - 2, argv + 2, cmd->flags, cmd->max_positional);
         if (args.help()) {
             print_command_help(*cmd, stdout);
             return 0;

@@ -328,8 +328,8 @@ TEST(CliEndToEnd, UsageErrorsExitTwo) {
     }
     EXPECT_EQ(run_command(cli() + " --help > /dev/null 2>&1"), 0);
     EXPECT_EQ(run_command(cli() + " --version | grep -q '^offnet [0-9]*\\.[0-9]*\\.[0-9]* (git '"), 0);
-    for (const char* c :
-         {"devices", "net", "convert", "bench", "depth", "normals", "infer", "eval", "merge", "demo", "validate"}) {
+    for (const char* c : {"devices", "net", "convert", "bench", "depth", "normals", "infer", "eval", "merge", "demo",
+                          "validate", "random-weights"}) {
         EXPECT_EQ(run_command(cli() + " " + c + " --help > /dev/null 2>&1"), 0) << c;
         // One CLI style: every subcommand takes --quiet and --verbose, not both at once.
         EXPECT_EQ(run_command(cli() + " " + c + " --help | grep -q -- '--quiet' && " + cli() + " " + c +
@@ -338,4 +338,52 @@ TEST(CliEndToEnd, UsageErrorsExitTwo) {
             << c;
         EXPECT_EQ(run_command(cli() + " " + c + " --quiet --verbose > /dev/null 2>&1"), 2) << c;
     }
+}
+
+// The command line takes nothing it would then ignore: a typo, a stray word, a value given to a
+// switch, an unknown short flag, or a flag the chosen model does not read is exit 2 with the
+// likeliest intent named; -q and -v are --quiet and --verbose.
+TEST(CliEndToEnd, StrictCommandLineNamesTheLikelyIntent) {
+    fs::create_directories(bin_dir());
+    const std::string log = bin_dir() + "/strict.txt";
+    auto run = [&](const std::string& args) { return run_command(cli() + " " + args + " > " + log + " 2>&1"); };
+    auto says = [&](const std::string& text) { return read_file(log).find(text) != std::string::npos; };
+    const std::string frame = " --data " + dataset() + " --shard 0/4 --size 64x64 --out " + bin_dir() + "/strict_out";
+
+    EXPECT_EQ(run("infr"), 2);
+    EXPECT_TRUE(says("did you mean 'infer'?")) << read_file(log);
+    EXPECT_EQ(run("infer --wieghts w.pth" + frame), 2);
+    EXPECT_TRUE(says("unknown flag --wieghts for 'infer' (did you mean --weights?)")) << read_file(log);
+    EXPECT_EQ(run("infer weights w.pth" + frame), 2);
+    EXPECT_TRUE(says("unexpected argument 'weights' (did you mean --weights?)")) << read_file(log);
+    EXPECT_EQ(run("infer --model geometric --logits yes" + frame), 2);
+    EXPECT_TRUE(says("--logits is a switch and takes no value")) << read_file(log);
+    EXPECT_EQ(run("infer --model geometric stray" + frame), 2);
+    EXPECT_TRUE(says("unexpected argument 'stray'")) << read_file(log);
+    EXPECT_EQ(run("infer -x --model geometric" + frame), 2);
+    EXPECT_TRUE(says("unknown flag -x")) << read_file(log);
+    EXPECT_EQ(run("convert a.pth b.safetensors c"), 2) << "convert takes two arguments";
+    EXPECT_EQ(run("infer --model geometrc" + frame), 2);
+    EXPECT_TRUE(says("did you mean geometric?")) << read_file(log);
+
+    // Flags of the other kind of model.
+    EXPECT_EQ(run("infer --model geometric --weights w.pth" + frame), 2);
+    EXPECT_TRUE(says("--weights does not apply to --model geometric")) << read_file(log);
+    EXPECT_EQ(run("eval --model geometric --depth-input dense --data " + dataset()), 2);
+    EXPECT_TRUE(says("--depth-input does not apply to --model geometric")) << read_file(log);
+    EXPECT_EQ(run("infer --variant b1 --max-angle 10" + frame), 2);
+    EXPECT_TRUE(says("--max-angle applies to --model geometric only")) << read_file(log);
+    EXPECT_EQ(run("infer --variant b1 --weights w.pth" + frame), 2);
+    EXPECT_TRUE(says("--weights and --variant exclude each other")) << read_file(log);
+    EXPECT_EQ(run("infer" + frame), 2);
+    EXPECT_TRUE(says("or --variant ARCH for random weights")) << read_file(log);
+
+    // -q is --quiet: the geometric baseline runs and says nothing on stderr.
+    EXPECT_EQ(run_command(cli() + " infer -q --model geometric" + frame + " > /dev/null 2> " + log), 0)
+        << read_file(log);
+    EXPECT_EQ(read_file(log), "");
+    // --variant: random weights, with a note that their masks mean nothing.
+    EXPECT_EQ(run("infer -v --variant b1 --seed 4" + frame), 0) << read_file(log);
+    EXPECT_TRUE(says("random weights (offnet-b1, seed 4): the masks they make mean nothing")) << read_file(log);
+    EXPECT_TRUE(fs::exists(bin_dir() + "/strict_out")) << read_file(log);
 }

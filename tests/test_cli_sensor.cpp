@@ -144,3 +144,51 @@ TEST(CliSensor, BadFlagsExitTwo) {
     EXPECT_EQ(h.code, 0);
     EXPECT_NE(h.out.find("--no-cy-shift"), std::string::npos);
 }
+
+// A calib of the other dataset's layout says which --format reads it, rather than only naming a
+// missing key; a binary file given as a calib is "not text", its bytes never shown raw.
+TEST(CliSensor, CalibOfTheOtherFormatNamesTheFormatFlag) {
+    const std::string kitti_calib = data_path(kKitti + "calib/000001.txt"),
+                      orfd_calib = data_path(kOrfd + "calib/1623721491895.txt"),
+                      orfd_depth = data_path(kOrfd + "dense_depth/1623721491895.png");
+    RunResult r =
+        run_cli("normals --cpu --depth " + orfd_depth + " --calib " + kitti_calib + " --out " + scratch("n_fmt.npy"));
+    EXPECT_EQ(r.code, 1) << r.out;
+    EXPECT_NE(r.out.find("missing key 'cam_K'"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("--format kitti"), std::string::npos) << r.out;
+    r = run_cli("normals --cpu --format kitti --depth " + orfd_depth + " --calib " + orfd_calib + " --out " +
+                scratch("n_fmt.npy"));
+    EXPECT_EQ(r.code, 1) << r.out;
+    EXPECT_NE(r.out.find("--format orfd"), std::string::npos) << r.out;
+
+    const std::string garbage = scratch("garbage_calib.txt");
+    std::ofstream(garbage, std::ios::binary) << std::string("\xff\xfe: 1 2\n\xff\xfe: 3\n", 12);
+    r = run_cli("normals --cpu --depth " + orfd_depth + " --calib " + garbage + " --out " + scratch("n_fmt.npy"));
+    EXPECT_EQ(r.code, 1) << r.out;
+    EXPECT_NE(r.out.find("line 1 holds byte 0xff, not text"), std::string::npos) << r.out;
+    EXPECT_EQ(r.out.find('\xff'), std::string::npos) << "a raw byte of the file reached the message";
+}
+
+// Without --size a KITTI image (1242x375) runs at its own size rounded to the model's multiple
+// rather than stretched to ORFD's 1280x704; with a --size of another shape a note says it
+// stretches. The masks are written at the image's own size either way.
+TEST(CliSensor, NetworkSizeFollowsTheImageUnlessGiven) {
+    const std::string frame = " --model geometric --format kitti --image " + data_path(kKitti + "image_2/000001.png") +
+                              " --lidar " + data_path(kKitti + "velodyne/000001.bin") + " --calib " +
+                              data_path(kKitti + "calib/000001.txt") + " --out " + scratch("kitti_size");
+    RunResult r = run_cli("infer" + frame);
+    ASSERT_EQ(r.code, 0) << r.out;
+    EXPECT_NE(r.out.find("the image is 1242x375: the network runs at 1248x384"), std::string::npos) << r.out;
+    EXPECT_EQ(r.out.find("stretches"), std::string::npos) << r.out;
+    // A PNG's IHDR: width and height as big-endian u32 at bytes 16 and 20.
+    std::ifstream png(scratch("kitti_size") + "/000001_mask.png", std::ios::binary);
+    unsigned char ihdr[24] = {};
+    png.read(reinterpret_cast<char*>(ihdr), 24);
+    auto be32 = [&](int at) { return (ihdr[at] << 24) | (ihdr[at + 1] << 16) | (ihdr[at + 2] << 8) | ihdr[at + 3]; };
+    EXPECT_EQ(be32(16), 1242);
+    EXPECT_EQ(be32(20), 375);
+    r = run_cli("infer --size 1280x704" + frame);
+    ASSERT_EQ(r.code, 0) << r.out;
+    EXPECT_NE(r.out.find("--size 1280x704 stretches the 1242x375 image"), std::string::npos) << r.out;
+    EXPECT_EQ(r.out.find("the network runs at"), std::string::npos) << r.out;
+}

@@ -50,6 +50,13 @@ StateDict load_torch_checkpoint(const std::string& path, const EntryCheck& check
 // safetensors: u64 LE header length, JSON header, raw little-endian data. F32 and I64 only.
 StateDict load_safetensors(const std::string& path, const EntryCheck& check = nullptr);
 void save_safetensors(const std::string& path, const StateDict& state);
+// The zip format of torch.save (>= 1.6): an OrderedDict of contiguous CPU tensors, which
+// `torch.load` + `load_state_dict` of the published code read. At most 4 GiB (plain zip).
+void save_torch_checkpoint(const std::string& path, const StateDict& state);
+// By the name's ending: .safetensors -> save_safetensors; .pth, .pt or .ckpt -> save_torch_checkpoint;
+// anything else is an InvalidArgument naming the endings (require_checkpoint_output_name).
+void save_checkpoint(const std::string& path, const StateDict& state);
+void require_checkpoint_output_name(const std::string& path);
 
 enum class CheckpointFormat { TorchZip, TorchLegacy, Safetensors, Unknown };
 // How many leading bytes of a file sniff_checkpoint_format needs (fewer where the file is shorter).

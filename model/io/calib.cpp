@@ -22,7 +22,19 @@ std::map<std::string, std::string> read_key_lines(const std::string& path) {
     require(static_cast<bool>(in), "calib file " + path + ": cannot open");
     std::map<std::string, std::string> lines;
     std::string line;
+    size_t line_number = 0;
     while (std::getline(in, line)) {
+        ++line_number;
+        if (line_number == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);  // a UTF-8 byte order mark
+        // A calib is text; a byte outside printable ASCII (a binary file, say) would otherwise
+        // reach a message raw, as a key.
+        for (const char ch : line) {
+            const auto b = static_cast<unsigned char>(ch);
+            require(b == '\t' || b == '\r' || (b >= 0x20 && b < 0x7f),
+                    "calib file " + path + ": line " + std::to_string(line_number) + " holds byte 0x" +
+                        "0123456789abcdef"[b >> 4] + "0123456789abcdef"[b & 15] +
+                        ", not text (expected 'key: numbers' lines)");
+        }
         const size_t colon = line.find(':');
         if (colon == std::string::npos) continue;  // blank or foreign line
         std::string key = line.substr(0, colon);
@@ -37,12 +49,24 @@ std::map<std::string, std::string> read_key_lines(const std::string& path) {
     return lines;
 }
 
+// The other format's keys, when a file has them: a calib given without the right format gets a
+// hint instead of a bare "missing key".
+std::string other_format_hint(const std::map<std::string, std::string>& lines, const std::string& missing) {
+    const bool kitti_keys = lines.count("P2") && lines.count("Tr_velo_to_cam");
+    const bool orfd_keys = lines.count("cam_K") && lines.count("lidar_R");
+    if ((missing == "cam_K" || missing == "cam_RT" || missing == "lidar_R" || missing == "lidar_T") && kitti_keys)
+        return "; it has KITTI's keys (P2, Tr_velo_to_cam): read it as the KITTI format (--format kitti)";
+    if ((missing == "P2" || missing == "R0_rect" || missing == "Tr_velo_to_cam") && orfd_keys)
+        return "; it has ORFD's keys (cam_K, lidar_R): read it as the ORFD format (--format orfd, the default)";
+    return "";
+}
+
 template <size_t N>
 std::array<double, N> parse_key(const std::map<std::string, std::string>& lines, const std::string& key,
                                 const std::string& path) {
     auto it = lines.find(key);
-    require(it != lines.end(),
-            "calib file " + path + ": missing key '" + key + "' (expected " + std::to_string(N) + " floats)");
+    require(it != lines.end(), "calib file " + path + ": missing key '" + key + "' (expected " + std::to_string(N) +
+                                   " floats)" + other_format_hint(lines, key));
     std::istringstream ss(it->second);
     std::vector<double> values;
     std::string token;

@@ -161,9 +161,11 @@ void def_models(py::module_& m) {
             "save",
             [](const PyModel& p, const Path& path) {
                 py::gil_scoped_release unlocked;
-                save_safetensors(path.string(), p.state);
+                save_checkpoint(path.string(), p.state);
             },
-            py::arg("path"), "Writes the checkpoint as safetensors (what `offnet --weights` reads).")
+            py::arg("path"),
+            "Writes the checkpoint: .safetensors, or .pth/.pt/.ckpt as torch.save's zip (which the published "
+            "code's torch.load reads); any other ending is an InvalidArgument. `offnet --weights` reads both.")
         .def("__repr__", [](const PyModel& p) { return "<offnet.Model " + p.info.name + ">"; });
 
     m.def(

@@ -1,6 +1,7 @@
 # bash completion for the offnet tool. Installed to share/bash-completion/completions/offnet.
 # It asks the tool itself (`offnet --help`, `offnet SUB --help`), so it never falls behind the
-# flags; file and folder names are completed for flags that take a value.
+# flags. A flag whose placeholder lists its values (`--format orfd|kitti`) completes them; file and
+# folder names are completed for the other flags that take a value.
 _offnet() {
   local cur prev words cword
   _init_completion 2>/dev/null || {
@@ -21,6 +22,13 @@ _offnet() {
   # A flag that takes a value: its help line has the placeholder one space after it (a switch's
   # help is padded with several). Complete paths for it.
   if [[ "$prev" == --* ]] && grep -Eq "^  ${prev} [^ ]" <<<"$help"; then
+    local placeholder
+    placeholder=$(sed -n "s/^  ${prev} \([^ ]*\).*/\1/p" <<<"$help" | head -n 1)
+    # Lower-case words joined by '|', no dot (C.pcd|C.ply names files): the flag's values.
+    if [[ "$placeholder" == *"|"* && "$placeholder" =~ ^[a-z0-9|-]+$ ]]; then
+      mapfile -t COMPREPLY < <(compgen -W "${placeholder//|/ }" -- "$cur")
+      return
+    fi
     if grep -Eq "^  ${prev} (DIR|PATH|ROOT)" <<<"$help"; then
       mapfile -t COMPREPLY < <(compgen -d -- "$cur")
     else

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The bash completion (scripts/completion/offnet.bash) against the built tool: subcommands, a
-# subcommand's flags, and paths after a flag that takes a value.
+# subcommand's flags, the values of an enum flag, and paths after a flag that takes a file.
 # usage: tests/install/test_completion.sh BIN
 set -euo pipefail
 BIN="$(realpath "${1:?usage: $0 BIN}")"
@@ -24,4 +24,7 @@ trap 'rm -rf "$tmp"' EXIT
 touch "$tmp/weights.safetensors"
 complete_words eval --weights "$tmp/wei" | grep -qx "$tmp/weights.safetensors" || fail "--weights does not complete a file"
 if complete_words eval --strict "$tmp/wei" | grep -q -- "^--"; then fail "a switch took a value"; fi
+complete_words infer --format "" | sort | tr '\n' ' ' | grep -qx "kitti orfd " || fail "--format does not offer orfd, kitti"
+complete_words infer --model geo | grep -qx geometric || fail "--model does not complete geometric"
+complete_words ra | grep -qx random-weights || fail "'offnet ra' does not complete to random-weights"
 echo "test_completion: PASS"
