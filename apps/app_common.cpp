@@ -7,6 +7,7 @@
 #include <cstdlib>
 
 #include "offnet/digest.hpp"
+#include "offnet/error.hpp"
 #include "offnet/model.hpp"
 #include "offnet/network.hpp"
 
@@ -52,18 +53,23 @@ bool wants_cpu(const Args& args) { return args.get("device") == "cpu"; }
 // OFFNET_GEMM_FORMULATION=mul-add|subgroup-a.
 KernelTuning kernel_tuning_from_environment() {
     KernelTuning t;
+    // Each value is one of those the shaders are built for (shaders/variants.txt), compared as
+    // text: no sign, no wrap-around, no rounding to a neighbour.
     if (const char* v = std::getenv("OFFNET_LINEAR_BLOCK"); v && *v) {
-        char tail = 0;
-        if (std::sscanf(v, "%ux%u%c", &t.gemm_block_rows, &t.gemm_block_col4, &tail) != 2 || t.gemm_block_rows == 0 ||
-            t.gemm_block_col4 == 0)
-            throw UsageError(std::string("OFFNET_LINEAR_BLOCK='") + v + "': expected ROWSxCOL4, e.g. 16x4");
+        const std::string block = v;
+        const std::vector<std::string> built = {"8x2", "4x4", "8x4", "16x2", "16x4"};
+        if (std::find(built.begin(), built.end(), block) == built.end())
+            throw UsageError("OFFNET_LINEAR_BLOCK='" + printable(block) +
+                             "': expected a ROWSxCOL4 block the shaders are built for: 8x2, 4x4, 8x4, 16x2 or 16x4");
+        t.gemm_block_rows = static_cast<uint32_t>(std::stoul(block.substr(0, block.find('x'))));
+        t.gemm_block_col4 = static_cast<uint32_t>(std::stoul(block.substr(block.find('x') + 1)));
     }
     if (const char* v = std::getenv("OFFNET_ATTENTION_QUERIES"); v && *v) {
-        char* end = nullptr;
-        const long q = std::strtol(v, &end, 10);
-        if (*end != 0 || q < 1 || q > 16)
-            throw UsageError(std::string("OFFNET_ATTENTION_QUERIES='") + v + "': expected 1..16");
-        t.attention_queries = static_cast<uint32_t>(q);
+        const std::string q = v;
+        if (q != "1" && q != "4" && q != "8" && q != "16")
+            throw UsageError("OFFNET_ATTENTION_QUERIES='" + printable(q) +
+                             "': expected 1, 4, 8 or 16 query rows an invocation");
+        t.attention_queries = static_cast<uint32_t>(std::stoul(q));
     }
     if (const char* v = std::getenv("OFFNET_GEMM_FORMULATION"); v && *v) {
         if (std::string(v) != "mul-add" && std::string(v) != "subgroup-a")

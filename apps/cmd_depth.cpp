@@ -40,6 +40,13 @@ int run_depth(const Args& args) {
     } else if (kitti && !has_size && !camera) {
         throw UsageError("--format kitti needs the image size: --image IMG (KITTI images vary by drive) or --size WxH");
     }
+    // The YAML's intrinsics are in its own image's pixels: another size would project with the
+    // wrong camera (infer refuses the same mismatch).
+    if (camera && (camera->width != width || camera->height != height))
+        throw UsageError(args.get("camera") + ": the camera is " + std::to_string(camera->width) + "x" +
+                         std::to_string(camera->height) + ", the image " + std::to_string(width) + "x" +
+                         std::to_string(height) + (args.has("image") ? " (--image)" : " (--size)") +
+                         ": give the image the camera calibrated, or its YAML");
 
     const auto t0 = std::chrono::steady_clock::now();
     FrameConfig cfg;

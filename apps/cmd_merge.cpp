@@ -10,6 +10,7 @@
 #include "eval_report.hpp"
 #include "offnet/error.hpp"
 #include "offnet/file_io.hpp"
+#include "offnet/orfd_dataset.hpp"
 
 namespace offnet::cli {
 namespace {
@@ -79,6 +80,21 @@ int run_merge(const Args& args) {
                             " is in both " + it->second + " and " + path + " (its frames would count twice)");
             merged.shards.push_back(sh);
         }
+        // An input holds at most its shards' blocks of the split: more (records of another shard's
+        // frames, or a forged report) would be scored twice or not belong to the split at all.
+        size_t block = 0;
+        for (const auto& sh : s.shards) {
+            const auto [begin, end] = shard_range(s.identity.frames_total, sh);
+            block += end - begin;
+        }
+        const size_t held = s.scored + s.skipped.size();
+        if (held > block)
+            throw Error(
+                "merge: " + path + " holds " + std::to_string(held) + " frames (scored or skipped), but its shard" +
+                (s.shards.size() == 1
+                     ? " " + std::to_string(s.shards.front().index) + "/" + std::to_string(s.shards.front().count)
+                     : "s") +
+                " of the " + std::to_string(s.identity.frames_total) + "-frame split hold " + std::to_string(block));
         for (const auto& k : keys) {
             const auto [it, fresh] = frame_source.emplace(k, path);
             if (!fresh) throw Error("merge: frame " + k + " is in both " + it->second + " and " + path);

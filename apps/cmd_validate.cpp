@@ -462,9 +462,12 @@ int run_compare(const Args& args) {
     for (const bool regression : {true, false})
         for (const Json& c : out["changes"]) {
             if (c["regression"] != regression) continue;
+            // Names and errors come from the reports' text: escaped, so none can forge a line.
             std::printf("  %-10s %-26s %-28s %s  %s\n", regression ? "REGRESSION" : "change",
-                        c["configuration"].get<std::string>().c_str(), c["kind"].get<std::string>().c_str(),
-                        c["cell"].get<std::string>().c_str(), c["detail"].get<std::string>().c_str());
+                        printable(c["configuration"].get<std::string>()).c_str(),
+                        printable(c["kind"].get<std::string>()).c_str(),
+                        printable(c["cell"].get<std::string>()).c_str(),
+                        printable(c["detail"].get<std::string>()).c_str());
         }
     if (args.has("json")) write_json_report(args.get("json"), out);
     if (regressions) {

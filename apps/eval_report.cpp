@@ -74,8 +74,8 @@ Json read_json_file(const std::string& path, const std::string& what) {
 Json confusion_json(const Confusion& c) { return Json::array({Json::array({c.tn, c.fp}), Json::array({c.fn, c.tp})}); }
 
 Confusion confusion_from_json(const Json& j, const std::string& where) {
-    // 2^48 pixels per count is a split of 4 million 8192x8192 frames; below it, sums over any
-    // number of inputs merge can take stay far from uint64 overflow (a wrong answer, silently).
+    // 2^48 pixels per count is a split of 4 million 8192x8192 frames. Sums of many inputs are
+    // checked where they are added (Confusion::operator+= refuses one past 2^64).
     constexpr uint64_t kMaxCount = uint64_t(1) << 48;
     const auto bad = [&] {
         return Error(where + ": expected a confusion matrix [[tn, fp], [fn, tp]] of pixel counts below 2^48");

@@ -52,7 +52,10 @@ std::vector<OrfdFrame> frames_of_list(const std::string& list, unsigned required
         const size_t first = line.find_first_not_of(" \t");
         if (first == std::string::npos || line[first] == '#') continue;
         const size_t last = line.find_last_not_of(" \t");
-        const std::string path = line.substr(first, last - first + 1);
+        // Lexically normal ("a/image_data/../image_data/t.png" is "a/image_data/t.png"), so that a
+        // frame named twice by two spellings is found twice; symlinks are kept, as the folder names
+        // are the frame's identity.
+        const std::string path = fs::path(line.substr(first, last - first + 1)).lexically_normal().string();
         OrfdFrame f;
         try {
             f = orfd_frame_of_file(path, required);
@@ -267,7 +270,7 @@ RunnerOptions runner_options(const Args& args, bool geometric_without_weights) {
     o.geometric_params.max_height_m =
         static_cast<float>(args.get_double("max-height", o.geometric_params.max_height_m));
     o.geometric_params.ransac_iterations =
-        args.get_int("ransac-iterations", o.geometric_params.ransac_iterations, 1, 1000000);
+        args.get_int("ransac-iterations", o.geometric_params.ransac_iterations, 1, kMaxRansacIterations);
     if (!(o.geometric_params.max_angle_deg > 0 && o.geometric_params.max_angle_deg <= 90))
         throw UsageError("--max-angle " + args.get("max-angle") + ": expected degrees in (0, 90]");
     if (!(o.geometric_params.max_height_m > 0))

@@ -66,21 +66,23 @@ int main(int argc, char** argv) {
         }
         return rc;
     } catch (const UsageError& e) {
-        std::fprintf(stderr, "offnet %s: %s\n(see offnet %s --help)\n", cmd->name, e.what(), cmd->name);
+        std::fprintf(stderr, "offnet %s: %s\n(see offnet %s --help)\n", cmd->name,
+                     offnet::printable(e.what(), true).c_str(), cmd->name);
         return 2;
     } catch (const offnet::InvalidArgument& e) {
-        std::fprintf(stderr, "offnet %s: %s\n(see offnet %s --help)\n", cmd->name, e.what(), cmd->name);
+        std::fprintf(stderr, "offnet %s: %s\n(see offnet %s --help)\n", cmd->name,
+                     offnet::printable(e.what(), true).c_str(), cmd->name);
         return 2;
     } catch (const offnet::DeviceNotFound& e) {
-        std::fprintf(stderr, "offnet %s: %s\n", cmd->name, e.what());
+        std::fprintf(stderr, "offnet %s: %s\n", cmd->name, offnet::printable(e.what(), true).c_str());
         return 2;
     } catch (const offnet::Interrupted& e) {
         std::fprintf(
             stderr, "offnet %s: %s; every file written is whole (no partial output is left; records so far are kept)\n",
-            cmd->name, e.what());
+            cmd->name, offnet::printable(e.what(), true).c_str());
         return 128 + e.signal();
     } catch (const offnet::Error& e) {
-        std::fprintf(stderr, "offnet %s: error: %s\n", cmd->name, e.what());
+        std::fprintf(stderr, "offnet %s: error: %s\n", cmd->name, offnet::printable(e.what(), true).c_str());
         return 1;
     } catch (const std::bad_alloc&) {
         std::fprintf(stderr, "offnet %s: error: out of memory while running the command (a smaller --size?)\n",
@@ -90,7 +92,7 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "offnet %s: error: %s: %s\n", cmd->name, e.path1().c_str(), e.code().message().c_str());
         return 1;
     } catch (const std::exception& e) {
-        std::fprintf(stderr, "offnet %s: internal error: %s\n", cmd->name, e.what());
+        std::fprintf(stderr, "offnet %s: internal error: %s\n", cmd->name, offnet::printable(e.what(), true).c_str());
         return 1;
     }
 }

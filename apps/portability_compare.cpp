@@ -7,6 +7,7 @@
 #include <set>
 
 #include "cli.hpp"
+#include "offnet/error.hpp"
 #include "portability_report.hpp"
 
 namespace offnet::cli {
@@ -183,6 +184,22 @@ void compare_by_storage(const Json& old_report, const Json& new_report, const Co
                      "no OLD configuration has " + nc["storage"].get<std::string>() + " storage");
 }
 
+// A key or a cell twice in one report: which copy counts cannot be known, and comparing by the
+// first would let a failing copy hide behind a passing one.
+void require_unique_keys(const Json& report, const std::string& which) {
+    std::set<std::string> keys;
+    for (const Json& c : report["configurations"]) {
+        const std::string key = c["key"];
+        if (!keys.insert(key).second)
+            throw UsageError(which + " report holds configuration '" + printable(key) + "' twice");
+        std::set<std::string> cells;
+        for (const Json& cell : c["cells"])
+            if (!cells.insert(cell_id(cell)).second)
+                throw UsageError(which + " report's configuration '" + printable(key) + "' holds cell '" +
+                                 printable(cell_id(cell)) + "' twice");
+    }
+}
+
 }  // namespace
 
 int compare_portability_reports(const Json& old_report, const Json& new_report, const CompareThresholds& t,
@@ -190,6 +207,8 @@ int compare_portability_reports(const Json& old_report, const Json& new_report, 
     if (old_report["network_size"] != new_report["network_size"])
         throw UsageError("the reports' networks ran at different sizes (" + old_report["network_size"].dump() +
                          " and " + new_report["network_size"].dump() + "): their cells have other shapes");
+    require_unique_keys(old_report, "the OLD");
+    require_unique_keys(new_report, "the NEW");
     out = {{"schema", "offnet-portability-compare/1"},
            {"pairing", pairing == ComparePairing::by_storage ? "storage" : "key"},
            {"thresholds",

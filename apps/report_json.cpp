@@ -50,6 +50,13 @@ const std::map<std::string, std::string>& first_cpu_fields() {
         std::map<std::string, std::string> out;
         const char* override_path = std::getenv("OFFNET_CPUINFO");
         const bool overridden = override_path && *override_path;
+        if (overridden) {
+            // A regular file of a sane size: a FIFO would block and /dev/zero never end.
+            const uint64_t size = require_input_file(override_path, "OFFNET_CPUINFO file");
+            if (size > (uint64_t(1) << 20))
+                throw Error(std::string("OFFNET_CPUINFO=") + printable(override_path) + ": " + std::to_string(size) +
+                            " bytes, more than the 1 MiB a /proc/cpuinfo stand-in may have");
+        }
         std::ifstream in(overridden ? override_path : "/proc/cpuinfo");
         if (overridden && !in)
             throw Error(std::string("OFFNET_CPUINFO=") + override_path +

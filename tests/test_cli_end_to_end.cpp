@@ -387,3 +387,35 @@ TEST(CliEndToEnd, StrictCommandLineNamesTheLikelyIntent) {
     EXPECT_TRUE(says("random weights (offnet-b1, seed 4): the masks they make mean nothing")) << read_file(log);
     EXPECT_TRUE(fs::exists(bin_dir() + "/strict_out")) << read_file(log);
 }
+
+// Every environment variable the tool reads is parsed strictly: lavapipe's own
+// LP_NATIVE_VECTOR_WIDTH before the driver sees it (7 crashed inside Mesa), the kernel tuning
+// switches as the exact values the shaders are built for, and OFFNET_CPUINFO as a regular file of
+// a bounded size (a FIFO blocked forever, /dev/zero read without end).
+TEST(CliEndToEnd, EnvironmentIsParsedStrictly) {
+    fs::create_directories(bin_dir());
+    const std::string log = bin_dir() + "/env.txt";
+    auto run = [&](const std::string& env, const std::string& args) {
+        return run_command(env + " timeout 60 " + cli() + " " + args + " > " + log + " 2>&1");
+    };
+    auto says = [&](const std::string& text) { return read_file(log).find(text) != std::string::npos; };
+    for (const char* width : {"7", "-256", "256x", "1024"}) {
+        EXPECT_EQ(run(std::string("LP_NATIVE_VECTOR_WIDTH=") + width, "devices"), 2) << width << read_file(log);
+        EXPECT_TRUE(says("expected 128, 256 or 512")) << read_file(log);
+    }
+    EXPECT_EQ(run("OFFNET_LINEAR_BLOCK=-16x4", "bench --ops --rounds 1"), 2) << read_file(log);
+    EXPECT_TRUE(says("OFFNET_LINEAR_BLOCK='-16x4': expected a ROWSxCOL4 block")) << read_file(log);
+    EXPECT_EQ(run("OFFNET_ATTENTION_QUERIES=5", "bench --ops --rounds 1"), 2) << read_file(log);
+    EXPECT_TRUE(says("expected 1, 4, 8 or 16")) << read_file(log);
+    const std::string fifo = bin_dir() + "/cpuinfo.fifo";
+    fs::remove(fifo);
+    ASSERT_EQ(run_command("mkfifo " + fifo), 0);
+    for (const std::string& path : {fifo, std::string("/dev/zero")}) {
+        EXPECT_EQ(run("OFFNET_CPUINFO=" + path, "devices"), 1) << path << read_file(log);
+        EXPECT_TRUE(says("is not a regular file")) << read_file(log);
+    }
+    const std::string big = bin_dir() + "/cpuinfo_big.txt";
+    std::ofstream(big) << std::string((1 << 20) + 1, 'x');
+    EXPECT_EQ(run("OFFNET_CPUINFO=" + big, "devices"), 1) << read_file(log);
+    EXPECT_TRUE(says("more than the 1 MiB")) << read_file(log);
+}

@@ -183,6 +183,22 @@ TEST(Sharding, ThreeShardsMergedEqualOneRun) {
     EXPECT_EQ(read_json(dir() + "/partial.json").at("complete"), false);
     EXPECT_EQ(read_json(dir() + "/partial.json").at("missing_shards"), json::array({2}));
     EXPECT_EQ(cli("merge " + dir() + "/partial.json " + dir() + "/shard2.json", log), 1) << "an incomplete merge";
+    // Shard 0's records with one frame of shard 1 added, merged with shard 1's report (which names
+    // no frames): that frame would count twice. Each input holds at most its shard's block.
+    {
+        std::string extra;
+        for (const json& l : lines_of(dir() + "/shard1.jsonl"))
+            if (l.at("record") == "frame") {
+                extra = l.dump() + "\n";
+                break;
+            }
+        ASSERT_FALSE(extra.empty());
+        const std::string forged = dir() + "/shard0_forged.jsonl";
+        std::ofstream(forged) << read_file(dir() + "/shard0.jsonl") << extra;
+        EXPECT_EQ(cli("merge " + forged + " " + s1 + " " + dir() + "/shard2.json", log), 1) << read_file(log);
+        EXPECT_NE(read_file(log).find("but its shard 0/3 of the 20-frame split hold"), std::string::npos)
+            << read_file(log);
+    }
     // Another size, protocol or shard count: not the same run.
     const std::string other = dir() + "/other";
     ASSERT_EQ(cli("eval --data " + dataset() + " --model geometric --size 288x160 --shard 2/3 --json " + other +
@@ -368,6 +384,12 @@ TEST(Sharding, FrameListsSelectFramesAndInferShards) {
                                        << seq << "/calib/" << names[1] << ".txt\n";
     EXPECT_EQ(cli("eval --frames " + dir() + "/bad2.txt" + kRun, log), 2);
     EXPECT_NE(read_file(log).find("twice"), std::string::npos) << read_file(log);
+    // The same file twice, once through "..": one frame, listed twice.
+    std::ofstream(dir() + "/bad2b.txt") << seq << "/image_data/" << names[1] << ".png\n"
+                                        << seq << "/image_data/../image_data/" << names[1] << ".png\n";
+    EXPECT_EQ(cli("eval --frames " + dir() + "/bad2b.txt" + kRun, log), 2);
+    EXPECT_NE(read_file(log).find("line 2: frame synth_01/" + names[1] + " is listed twice"), std::string::npos)
+        << read_file(log);
     std::ofstream(dir() + "/bad3.txt") << "# nothing\n";
     EXPECT_EQ(cli("eval --frames " + dir() + "/bad3.txt" + kRun, log), 2);
     EXPECT_EQ(cli("eval --frames " + list + " --data " + dataset() + kRun, log), 2);

@@ -96,6 +96,16 @@ TEST(Metrics, ConfusionAdds) {
     EXPECT_EQ(a + b, (Confusion{11, 22, 33, 44}));
     a += b;
     EXPECT_EQ(a.total(), 110u);
+    // Exact or refused: a count, or the total of the four, past 2^64 is an Error, not a wrap.
+    const uint64_t big = uint64_t(1) << 62;
+    Confusion c{big, big, big, 0};
+    const Confusion last_quarter{0, 0, 0, big}, three_quarters{3 * big, 0, 0, 0}, half{big, 0, 0, 0};
+    EXPECT_THROW(c += last_quarter, Error) << "the total would be 2^64";
+    EXPECT_EQ(c, (Confusion{big, big, big, 0})) << "a refused sum leaves the matrix as it was";
+    EXPECT_THROW(c += three_quarters, Error);
+    Confusion d{big, 0, 0, 0};
+    EXPECT_NO_THROW(d += half);
+    EXPECT_EQ(d.tn, uint64_t(1) << 63);
 }
 
 // ---------------------------------------------------------------- labels and scoring

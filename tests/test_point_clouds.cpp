@@ -137,6 +137,12 @@ TEST(PointClouds, InferRunsOnACloudAndACameraYaml) {
                   log),
               1);
     EXPECT_NE(read_file(log).find("wrong_size.yaml"), std::string::npos) << read_file(log);
+    // depth refuses the same mismatch (it used the YAML's intrinsics at the image's size).
+    EXPECT_EQ(cli("depth --image " + kitti("image_2/000001.png") + " --cloud " + d + "/cloud_binary.ply --camera " + d +
+                      "/wrong_size.yaml --sparse " + d + "/s.png --dense " + d + "/d.png",
+                  log),
+              2);
+    EXPECT_NE(read_file(log).find("the camera is 11242x375, the image 1242x375"), std::string::npos) << read_file(log);
 }
 
 TEST(PointClouds, CameraYamlErrorsNameTheKey) {
@@ -162,6 +168,20 @@ TEST(PointClouds, CameraYamlErrorsNameTheKey) {
         {"not_yaml", "{{{{\n", "camera YAML"},
         {"rigid", base + "lidar_to_camera:\n  rows: 4\n  cols: 4\n  data: [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,1,1]\n",
          "rigid"},
+        // A scaled "rotation" (1000 I) and a mirror (det -1) are no rigid transforms.
+        {"scaled",
+         base + "lidar_to_camera:\n  rows: 4\n  cols: 4\n  data: [1000,0,0,0, 0,1000,0,0, 0,0,1000,0, 0,0,0,1]\n",
+         "not orthonormal"},
+        {"mirror", base + "lidar_to_camera:\n  rows: 4\n  cols: 4\n  data: [-1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]\n",
+         "determinant"},
+        // A key twice (yaml-cpp answers with one copy) and a ragged list of rows (every later
+        // number would shift) are refused, not read one way of two.
+        {"key_twice", base + extr + "image_width: 128\n", "key 'image_width' appears twice"},
+        {"nested_key_twice",
+         base + "lidar_to_camera:\n  rows: 4\n  rows: 4\n  cols: 4\n  data: [1,0,0,0, 0,1,0,0, "
+                "0,0,1,0, 0,0,0,1]\n",
+         "key 'rows' appears twice"},
+        {"ragged", base + "lidar_to_camera: [[1,0,0], [0,0,1,0,0], [0,0,1,0], [0,0,0,1]]\n", "row 0 has 3 numbers"},
     };
     for (const auto& c : cases) {
         SCOPED_TRACE(c.name);
@@ -180,6 +200,56 @@ TEST(PointClouds, CameraYamlErrorsNameTheKey) {
         } catch (const Error& e) {
             EXPECT_NE(std::string(e.what()).find(c.says), std::string::npos) << e.what();
             EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+        }
+    }
+}
+
+// A header that says one thing twice (two FIELDS lines, a field named twice, two vertex elements,
+// a property twice) is refused: the reader would otherwise take one copy of two silently. A
+// binary_compressed cloud that would inflate past 64x or 256 MiB is a bomb, refused before any
+// allocation.
+TEST(PointClouds, HeadersThatSayAThingTwiceAndBombsAreRefused) {
+    const std::string d = std::string(OFFNET_BINARY_DIR) + "/point_clouds/twice";
+    fs::create_directories(d);
+    const std::string pcd_tail =
+        "SIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3 4\n";
+    const std::string ply_vertex = "element vertex 1\nproperty float x\nproperty float y\nproperty float z\n";
+    // binary_compressed x, y, z float: POINTS * 12 bytes inflated from `compressed` (zeros: only
+    // the sizes are read before the refusal).
+    const auto bomb = [](uint32_t points, uint32_t compressed) {
+        std::string b = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH " +
+                        std::to_string(points) + "\nHEIGHT 1\nPOINTS " + std::to_string(points) +
+                        "\nDATA binary_compressed\n";
+        const uint32_t uncompressed = points * 12;
+        b.append(reinterpret_cast<const char*>(&compressed), 4).append(reinterpret_cast<const char*>(&uncompressed), 4);
+        return b.append(compressed, '\0');
+    };
+    const struct {
+        const char* name;
+        std::string text;
+        const char* says;
+    } cases[] = {
+        {"fields_twice.pcd", "VERSION 0.7\nFIELDS x x y z\n" + pcd_tail, "FIELDS names a field twice"},
+        {"two_fields_lines.pcd", "VERSION 0.7\nFIELDS x y z w\nFIELDS w z y x\n" + pcd_tail,
+         "header line FIELDS appears twice"},
+        {"two_vertex_elements.ply", "ply\nformat ascii 1.0\n" + ply_vertex + ply_vertex + "end_header\n1 2 3\n4 5 6\n",
+         "element vertex appears twice"},
+        {"property_twice.ply",
+         "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float x\nproperty float y\n"
+         "property float z\nend_header\n1 2 3 4\n",
+         "has property x twice"},
+        {"bomb_ratio.pcd", bomb(1000000, 100000), "would inflate to 12000000 (at most 64x"},
+        {"bomb_size.pcd", bomb(25000000, 5000000), "would inflate to 300000000"},  // 60x, past 256 MiB
+    };
+    for (const auto& c : cases) {
+        SCOPED_TRACE(c.name);
+        const std::string path = d + "/" + c.name;
+        std::ofstream(path, std::ios::binary) << c.text;
+        try {
+            read_point_cloud(path, 4);
+            ADD_FAILURE() << "accepted";
+        } catch (const Error& e) {
+            EXPECT_NE(std::string(e.what()).find(c.says), std::string::npos) << e.what();
         }
     }
 }

@@ -354,6 +354,32 @@ TEST(Portability, ComparePerturbedShaderExitsOneNamingTheOp) {
     EXPECT_EQ(cli("validate --compare " + base_path + " " + gone_path, log), 1) << read_file(log);
     EXPECT_NE(read_file(log).find("cell missing"), std::string::npos) << read_file(log);
 
+    // A cell or a configuration twice: which copy counts cannot be known (exit 2), so a failing
+    // copy cannot hide behind a passing one.
+    json twice = base;
+    json failing_copy = twice["configurations"][0]["cells"][q];
+    failing_copy["passed"] = false;
+    twice["configurations"][0]["cells"].push_back(failing_copy);
+    const std::string twice_path = dir() + "/cell_twice.json";
+    std::ofstream(twice_path) << twice.dump();
+    EXPECT_EQ(cli("validate --compare " + base_path + " " + twice_path, log), 2) << read_file(log);
+    EXPECT_NE(read_file(log).find("holds cell 'offnet-b1/block1.0.attn.q"), std::string::npos) << read_file(log);
+    json config_twice = base;
+    config_twice["configurations"].push_back(config_twice["configurations"][0]);
+    std::ofstream(twice_path) << config_twice.dump();
+    EXPECT_EQ(cli("validate --compare " + twice_path + " " + base_path, log), 2) << read_file(log);
+    EXPECT_NE(read_file(log).find("OLD report holds configuration"), std::string::npos) << read_file(log);
+    // Control characters in a report's text reach the terminal escaped: an ESC sequence or a CR
+    // cannot clear the screen or forge a line.
+    json hostile = base;
+    hostile["configurations"][0]["cells"][q]["op"] = "evil\x1b[2J\rREGRESSION forged";
+    const std::string hostile_path = dir() + "/hostile_names.json";
+    std::ofstream(hostile_path) << hostile.dump();
+    cli("validate --compare " + base_path + " " + hostile_path, log);
+    EXPECT_EQ(read_file(log).find('\x1b'), std::string::npos) << read_file(log);
+    EXPECT_EQ(read_file(log).find('\r'), std::string::npos) << read_file(log);
+    EXPECT_NE(read_file(log).find("evil\\x1b[2J\\x0dREGRESSION forged"), std::string::npos) << read_file(log);
+
     // Not comparable: other sizes, another kind of JSON, a missing file (exit 2, naming why).
     json other_size = base;
     other_size["network_size"] = json::array({128, 64});

@@ -187,7 +187,19 @@ void require_engine_minimum(const DeviceInfo& info, const VkPhysicalDeviceLimits
          "maxPerStageDescriptorStorageBuffers is " + std::to_string(lim.maxPerStageDescriptorStorageBuffers));
 }
 
+// lavapipe reads LP_NATIVE_VECTOR_WIDTH without checking it: 7 crashes inside Mesa. Any value
+// but its three widths is refused here, before any driver loads.
+void require_valid_lavapipe_width() {
+    const char* v = std::getenv("LP_NATIVE_VECTOR_WIDTH");
+    if (!v || !*v) return;
+    const std::string w = v;
+    if (w != "128" && w != "256" && w != "512")
+        throw InvalidArgument("LP_NATIVE_VECTOR_WIDTH='" + printable(w) +
+                              "': expected 128, 256 or 512 (lavapipe's vector width in bits), or unset");
+}
+
 VkInstance create_instance(bool validation, bool debug_utils) {
+    require_valid_lavapipe_width();
     VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
     app.pApplicationName = "offnet";
     app.pEngineName = "offnet-vk";

@@ -14,6 +14,12 @@ public:
     using std::runtime_error::runtime_error;
 };
 
+// Text from a file, a report or the environment, made safe to put in a message that reaches a
+// terminal: control characters (C0, DEL and C1, where an ESC or a CR could retitle the window,
+// clear it or forge a line) and bytes that are not UTF-8 become \xNN; valid UTF-8 stays as it is.
+// `keep_newlines`: '\n' and '\t' pass (an error message of several lines, written by the engine).
+std::string printable(const std::string& text, bool keep_newlines = false);
+
 // The requested Vulkan device (--device index or name) does not exist: a usage error (exit 2).
 class DeviceNotFound : public Error {
 public:

@@ -23,7 +23,7 @@ namespace offnet {
 struct Confusion {
     uint64_t tn = 0, fp = 0, fn = 0, tp = 0;
     uint64_t total() const { return tn + fp + fn + tp; }
-    Confusion& operator+=(const Confusion& o);
+    Confusion& operator+=(const Confusion& o);  // an Error where a count would pass 2^64
 };
 Confusion operator+(Confusion a, const Confusion& b);
 bool operator==(const Confusion& a, const Confusion& b);

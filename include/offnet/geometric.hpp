@@ -13,10 +13,13 @@
 OFFNET_PUBLIC_BEGIN
 namespace offnet {
 
+// More RANSAC iterations than this take minutes a frame and gain nothing over a few hundred.
+constexpr int kMaxRansacIterations = 1000000;
+
 struct GeometricParams {
-    float max_angle_deg = 20.0f;  // SNE normal vs plane normal
-    float max_height_m = 0.25f;   // |signed distance of the point to the plane|
-    int ransac_iterations = 200;
+    float max_angle_deg = 20.0f;       // SNE normal vs plane normal
+    float max_height_m = 0.25f;        // |signed distance of the point to the plane|
+    int ransac_iterations = 200;       // 1..kMaxRansacIterations
     float inlier_dist_m = 0.1f;        // RANSAC inlier band (point-plane distance)
     int sample_stride = 4;             // RANSAC uses every stride-th pixel in u and v
     float max_range_m = 40.0f;         // RANSAC ignores points farther (dense depth is coarse there)

@@ -17,7 +17,8 @@ std::string env_or_empty(const char* name) {
 
 std::string separate_lavapipe_shader_cache_by_width() {
     const std::string width = env_or_empty("LP_NATIVE_VECTOR_WIDTH");
-    if (width.empty() || width.find_first_not_of("0123456789") != std::string::npos) return "";
+    // Only the three widths lavapipe has; any other value is refused when the device opens.
+    if (width != "128" && width != "256" && width != "512") return "";
     const std::string disable = env_or_empty("MESA_SHADER_CACHE_DISABLE");
     if (disable == "true" || disable == "1") return "";
     std::filesystem::path base;

@@ -8,11 +8,19 @@
 
 namespace offnet {
 
+// Exact or refused: a sum past 64 bits (of a count, or of the four, which total() adds) is an
+// Error, never a count that wrapped around.
 Confusion& Confusion::operator+=(const Confusion& o) {
-    tn += o.tn;
-    fp += o.fp;
-    fn += o.fn;
-    tp += o.tp;
+    Confusion sum;
+    uint64_t all = 0;
+    const bool wrapped = __builtin_add_overflow(tn, o.tn, &sum.tn) || __builtin_add_overflow(fp, o.fp, &sum.fp) ||
+                         __builtin_add_overflow(fn, o.fn, &sum.fn) || __builtin_add_overflow(tp, o.tp, &sum.tp) ||
+                         __builtin_add_overflow(sum.tn, sum.fp, &all) || __builtin_add_overflow(all, sum.fn, &all) ||
+                         __builtin_add_overflow(all, sum.tp, &all);
+    if (wrapped)
+        throw Error("confusion matrix " + to_string(*this) + " + " + to_string(o) +
+                    ": the pixel counts pass 2^64 (more frames than any split has, or a forged report)");
+    *this = sum;
     return *this;
 }
 

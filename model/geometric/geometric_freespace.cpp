@@ -20,7 +20,8 @@ constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
 void check_params(const GeometricParams& p) {
     require(p.max_angle_deg > 0 && p.max_angle_deg <= 90, "GeometricParams: max_angle_deg must be in (0, 90]");
     require(p.max_height_m > 0, "GeometricParams: max_height_m must be > 0");
-    require(p.ransac_iterations > 0, "GeometricParams: ransac_iterations must be > 0");
+    require(p.ransac_iterations > 0 && p.ransac_iterations <= kMaxRansacIterations,
+            "GeometricParams: ransac_iterations must be in 1.." + std::to_string(kMaxRansacIterations));
     require(p.inlier_dist_m > 0, "GeometricParams: inlier_dist_m must be > 0");
     require(p.sample_stride >= 1, "GeometricParams: sample_stride must be >= 1");
     require(p.max_range_m > 0, "GeometricParams: max_range_m must be > 0");

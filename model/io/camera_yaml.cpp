@@ -8,6 +8,7 @@
 #include <cctype>
 #include <cmath>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include "offnet/error.hpp"
@@ -68,6 +69,42 @@ void check_yaml_shape(const std::string& text, const std::string& where) {
     }
 }
 
+// A key twice in one mapping: yaml-cpp keeps both and answers with one, so which the writer meant
+// is unknown. Refused at every level.
+void require_unique_keys(const YAML::Node& node, const std::string& where, int depth = 0) {
+    require(depth <= kMaxNesting, where + ": nested deeper than 16");
+    if (node.IsMap()) {
+        std::set<std::string> keys;
+        for (const auto& kv : node) {
+            const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : "(a non-scalar key)";
+            require(keys.insert(key).second, where + ": key '" + printable(key) + "' appears twice");
+            require_unique_keys(kv.second, where, depth + 1);
+        }
+    } else if (node.IsSequence()) {
+        for (const auto& item : node) require_unique_keys(item, where, depth + 1);
+    }
+}
+
+// A rigid transform's rotation: orthonormal (R^T R = I to 1e-3, what six printed decimals keep)
+// and not a mirror (det +1). A scaled matrix such as 1000 I would project every point wrongly.
+void require_rotation(const std::array<double, 16>& m, const std::string& where) {
+    auto r = [&](size_t i, size_t j) { return m[i * 4 + j]; };
+    for (size_t a = 0; a < 3; ++a)
+        for (size_t b = 0; b < 3; ++b) {
+            double dot = 0;
+            for (size_t k = 0; k < 3; ++k) dot += r(k, a) * r(k, b);
+            require(std::abs(dot - (a == b ? 1.0 : 0.0)) <= 1e-3,
+                    where + ": lidar_to_camera's rotation (its upper-left 3x3) is not orthonormal (column " +
+                        std::to_string(a) + " . column " + std::to_string(b) + " = " + std::to_string(dot) +
+                        "): a rigid transform has no scale or shear");
+        }
+    const double det = r(0, 0) * (r(1, 1) * r(2, 2) - r(1, 2) * r(2, 1)) -
+                       r(0, 1) * (r(1, 0) * r(2, 2) - r(1, 2) * r(2, 0)) +
+                       r(0, 2) * (r(1, 0) * r(2, 1) - r(1, 1) * r(2, 0));
+    require(det > 0, where + ": lidar_to_camera's rotation has determinant " + std::to_string(det) +
+                         " (a mirror); a rigid transform has +1");
+}
+
 // `rows` x `cols` numbers of a {rows, cols, data} block (camera_info's layout), or a plain list
 // of rows*cols numbers, or a list of `rows` lists.
 std::vector<double> matrix(const YAML::Node& root, const char* key, int rows, int cols, const std::string& where) {
@@ -86,10 +123,20 @@ std::vector<double> matrix(const YAML::Node& root, const char* key, int rows, in
     }
     require(data.IsSequence(), what + " must be a list of numbers");
     std::vector<double> out;
+    size_t nested_rows = 0;
+    bool saw_number = false;
     for (const auto& item : data) {
         if (item.IsSequence()) {
+            require(!saw_number, what + " mixes single numbers and rows (lists)");
+            // A list of rows: each exactly `cols` long (a ragged row shifts every later number).
+            require(item.size() == static_cast<size_t>(cols), what + ": row " + std::to_string(nested_rows) + " has " +
+                                                                  std::to_string(item.size()) + " numbers, expected " +
+                                                                  std::to_string(cols));
+            ++nested_rows;
             for (const auto& v : item) out.push_back(v.as<double>());
         } else {
+            require(nested_rows == 0, what + " mixes rows (lists) and single numbers");
+            saw_number = true;
             out.push_back(item.as<double>());
         }
         require(out.size() <= numbers, what + " has more than " + std::to_string(numbers) + " numbers");
@@ -125,6 +172,7 @@ CameraYaml read_camera_yaml(const std::string& path) {
     try {
         const YAML::Node root = YAML::Load(text);
         require(root.IsMap(), where + ": expected a mapping (image_width, camera_matrix, ...)");
+        require_unique_keys(root, where);
         require(root["image_width"].IsDefined() && root["image_height"].IsDefined(),
                 where + ": no image_width / image_height");
         cam.width = root["image_width"].as<int>();
@@ -169,6 +217,7 @@ CameraYaml read_camera_yaml(const std::string& path) {
         require(cam.lidar_to_camera[12] == 0 && cam.lidar_to_camera[13] == 0 && cam.lidar_to_camera[14] == 0 &&
                     cam.lidar_to_camera[15] == 1,
                 where + ": lidar_to_camera's last row must be [0, 0, 0, 1] (a rigid transform)");
+        require_rotation(cam.lidar_to_camera, where);
     } catch (const YAML::Exception& e) {
         throw Error(where + ": " + e.what());
     }

@@ -7,6 +7,7 @@
 #include <cctype>
 #include <cstring>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include "offnet/error.hpp"
@@ -19,6 +20,8 @@ namespace {
 constexpr size_t kMaxHeaderBytes = 64 * 1024;
 constexpr size_t kMaxFields = 256;
 constexpr uint64_t kMaxPoints = uint64_t(1) << 28;  // 268M points: far past any scan
+constexpr uint64_t kMaxInflation = 64;              // binary_compressed: uncompressed / compressed
+constexpr uint64_t kMaxInflatedBytes = uint64_t(256) << 20;
 
 std::string read_whole(const std::string& path, const std::string& what) {
     require_input_file(path, what);
@@ -136,6 +139,7 @@ PointCloud read_pcd(const std::string& path) {
     uint64_t width = 0, height = 0, points = 0;
     bool have_points = false;
     std::string data_kind;
+    std::set<std::string> header_keys;
     size_t pos = 0;
     while (data_kind.empty()) {
         require(pos < file.size() && pos < kMaxHeaderBytes, where + ": no DATA line in the first 64 KiB (not a PCD?)");
@@ -151,10 +155,15 @@ PointCloud read_pcd(const std::string& path) {
         const std::string& key = w[0];
         const std::vector<std::string> rest(w.begin() + 1, w.end());
         require(rest.size() <= kMaxFields, where + ": " + key + " lists more than 256 values");
+        // A header line twice (two FIELDS, two DATA): which one the writer meant is unknown.
+        require(header_keys.insert(key).second, where + ": header line " + printable(key) + " appears twice");
         if (key == "VERSION" || key == "VIEWPOINT") {
             // Informational: the version does not change the layout; the viewpoint is not used.
         } else if (key == "FIELDS") {
             names = rest;
+            const std::set<std::string> unique(names.begin(), names.end());
+            require(unique.size() == names.size(), where + ": FIELDS names a field twice ('" + printable(line) +
+                                                       "'); which copy is x cannot be known");
         } else if (key == "SIZE") {
             for (const auto& s : rest) sizes.push_back(header_count(s, where + " SIZE"));
         } else if (key == "TYPE") {
@@ -259,10 +268,16 @@ PointCloud read_pcd(const std::string& path) {
     require(uncompressed == data_bytes, where + ": uncompressed size " + std::to_string(uncompressed) + ", but " +
                                             std::to_string(points) + " points of " + std::to_string(record) +
                                             " bytes are " + std::to_string(data_bytes));
-    // LZF expands at most 264 bytes per 2 read: a declared size beyond that is a lie.
+    // LZF expands at most 264 bytes per 2 read: a declared size beyond that is a lie. Real scans
+    // compress 1.2-10x (float coordinates barely at all); past kMaxInflation, or past
+    // kMaxInflatedBytes whatever the ratio, the file is a decompression bomb, not a scan.
     require(uint64_t(uncompressed) <= uint64_t(compressed) * 132 + 64,
             where + ": uncompressed size " + std::to_string(uncompressed) + " cannot come from " +
                 std::to_string(compressed) + " compressed bytes");
+    require(uint64_t(uncompressed) <= uint64_t(compressed) * kMaxInflation + 4096 && uncompressed <= kMaxInflatedBytes,
+            where + ": " + std::to_string(compressed) + " compressed bytes would inflate to " +
+                std::to_string(uncompressed) + " (at most " + std::to_string(kMaxInflation) + "x and " +
+                std::to_string(kMaxInflatedBytes >> 20) + " MiB are taken from a scan)");
     const std::vector<unsigned char> soa = lzf_decompress(body + 8, compressed, uncompressed, where);
     // Field i's values start at points * (sum of the record bytes before it).
     out.reserve(static_cast<size_t>(points) * 3);
@@ -301,12 +316,15 @@ PointCloud read_ply(const std::string& path) {
         if (w[0] == "end_header") break;
         if (w[0] == "format") {
             require(w.size() == 3, where + ": malformed format line '" + line + "'");
+            require(format.empty(), where + ": two format lines");
             format = w[1];
             require(format == "ascii" || format == "binary_little_endian",
                     where + ": format " + format + " (expected ascii or binary_little_endian)");
         } else if (w[0] == "element") {
             require(w.size() == 3, where + ": malformed element line '" + line + "'");
             require(elements.size() < kMaxFields, where + ": more than 256 elements");
+            for (const auto& e : elements)
+                require(e.name != w[1], where + ": element " + printable(w[1]) + " appears twice");
             elements.push_back({w[1], header_count(w[2], where + " element " + w[1]), {}, 0});
         } else if (w[0] == "property") {
             require(!elements.empty(), where + ": a property before any element");
@@ -328,6 +346,9 @@ PointCloud read_ply(const std::string& path) {
             const auto* t =
                 std::find_if(std::begin(kTypes), std::end(kTypes), [&](const auto& k) { return w[1] == k.first; });
             require(t != std::end(kTypes), where + ": property type '" + w[1] + "' is not a PLY type");
+            for (const auto& existing : e.props)
+                require(existing.name != w[2],
+                        where + ": element " + e.name + " has property " + printable(w[2]) + " twice");
             e.props.push_back({w[2], e.record, t->second.first, 1, t->second.second});
             e.record += t->second.first;
         } else {

@@ -120,7 +120,9 @@ std::unique_ptr<PyFreespace> make_freespace(py::handle weights, py::handle model
     o.geometric_params.ransac_iterations = ransac_iterations;
     if (!(max_angle > 0 && max_angle <= 90)) throw InvalidArgument("max_angle: expected degrees in (0, 90]");
     if (!(max_height > 0)) throw InvalidArgument("max_height: expected metres > 0");
-    if (ransac_iterations < 1) throw InvalidArgument("ransac_iterations: expected >= 1");
+    if (ransac_iterations < 1 || ransac_iterations > kMaxRansacIterations)
+        throw InvalidArgument("ransac_iterations: expected 1.." + std::to_string(kMaxRansacIterations) + ", got " +
+                              std::to_string(ransac_iterations));
     const std::optional<std::string> selector = device_selector(device);
     if (!selector && fp16) throw InvalidArgument("fp16_storage needs a Vulkan device (not the CPU reference)");
 

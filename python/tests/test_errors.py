@@ -91,6 +91,15 @@ def test_network_arguments():
         offnet.random_model("offnet-b9")
 
 
+def test_freespace_takes_the_bounds_the_cli_takes():
+    # The CLI caps --ransac-iterations and --size; Python's arguments go through the same bounds
+    # (2**31-1 iterations ran for hours; a 16384x16384 size allocated gigabytes).
+    with pytest.raises(offnet.InvalidArgument, match=r"ransac_iterations: expected 1\.\.1000000, got 2147483647"):
+        offnet.Freespace(model="geometric", device=None, ransac_iterations=2**31 - 1)
+    with pytest.raises(offnet.InvalidArgument, match="at most 8192x8192 pixels"):
+        offnet.Freespace(model="geometric", device=None, size=(16384, 16384))
+
+
 def test_library_errors(scratch):
     with pytest.raises(offnet.Error, match="no such file") as e:
         offnet.read_image(os.path.join(scratch, "missing.png"))
