@@ -138,7 +138,7 @@ int run_eval(const Args& args) {
                                 std::to_string(selection.shard.index) + "/" + std::to_string(selection.shard.count));
             }
             std::set<std::string> mine;
-            for (const auto& j : jobs) mine.insert(j.sequence + "/" + j.files.name);
+            for (const auto& j : jobs) mine.insert(frame_key(j.split, j.sequence, j.files.name));
             for (const auto& f : rf.frames) {
                 if (!mine.count(f.key()))
                     throw Error("--resume " + records.path + ": recorded frame " + f.key() +
@@ -165,7 +165,7 @@ int run_eval(const Args& args) {
     }
     std::vector<FrameJob> todo;
     for (const auto& j : jobs)
-        if (!done.count(j.sequence + "/" + j.files.name)) todo.push_back(j);
+        if (!done.count(frame_key(j.split, j.sequence, j.files.name))) todo.push_back(j);
 
     const auto record = [&](const FrameResult& r) {
         if (writer) writer->append(frame_record(r));
@@ -184,6 +184,7 @@ int run_eval(const Args& args) {
                         ", its image is " + std::to_string(out.rgb.width) + "x" + std::to_string(out.rgb.height));
             const auto& p = out.prediction;
             FrameResult r;
+            r.split = j.split;
             r.sequence = j.sequence;
             r.frame = j.files.name;
             // Both protocols go into the record, so one set of records answers either.
@@ -206,6 +207,7 @@ int run_eval(const Args& args) {
             if (args.has("strict")) throw Error("frame " + j.files.name + ": " + why + " (--strict)");
             std::fprintf(stderr, "skipping frame %s: %s\n", j.files.name.c_str(), why.c_str());
             FrameResult r;
+            r.split = j.split;
             r.sequence = j.sequence;
             r.frame = j.files.name;
             r.skipped = why;

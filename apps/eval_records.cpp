@@ -42,6 +42,7 @@ RecordRun run_from_json(const Json& j, const std::string& where) {
 
 FrameResult frame_from_json(const Json& j, const std::string& where) {
     FrameResult f;
+    if (j.contains("split")) f.split = text_field(j, "split", where);
     f.sequence = text_field(j, "sequence", where);
     f.frame = text_field(j, "frame", where);
     if (j.contains("skipped")) {
@@ -74,6 +75,7 @@ Json run_header(const RecordRun& run) {
 Json frame_record(const FrameResult& r) {
     Json j;
     j["record"] = "frame";
+    if (!r.split.empty()) j["split"] = r.split;
     j["sequence"] = r.sequence;
     j["frame"] = r.frame;
     if (!r.skipped.empty()) {

@@ -35,11 +35,18 @@ void require_same_identity(const RunIdentity& a, const std::string& a_source, co
                            const std::string& b_source, const std::string& what);
 
 // A frame's result as a record holds it: both protocols' counts, or why it was skipped.
+// What identifies a frame in records, resume and merge: split, sequence and name (the same
+// sequence and timestamp can be in two splits of a --frames list).
+inline std::string frame_key(const std::string& split, const std::string& sequence, const std::string& frame) {
+    return (split.empty() ? "" : split + "/") + sequence + "/" + frame;
+}
+
 struct FrameResult {
+    std::string split;  // "" for a sequence folder or one frame; the split of a root or a list's frame
     std::string sequence, frame;
     std::optional<Confusion> official, full;  // both set for a scored frame
     std::string skipped;                      // the reason, for a skipped frame
-    std::string key() const { return sequence + "/" + frame; }
+    std::string key() const { return frame_key(split, sequence, frame); }
 };
 
 struct SkippedFrame {

@@ -205,6 +205,36 @@ TEST(TorchCheckpoint, EntryCheckSeesShapesBeforeAnyDataIsRead) {
     EXPECT_EQ(sd.tensors.at("wt").data.size(), 12u);
 }
 
+// A checkpoint one entry short, that entry the one its architecture is recognised by, names the
+// closest architecture and the missing entry; a file of some other network names none.
+TEST(TorchCheckpoint, OneEntryShortNamesTheClosestArchitecture) {
+    const struct {
+        const char* arch;
+        const char* entry;
+        const char* closest;
+    } cases[] = {{"offnet-b2", "patch_embed1.proj.weight", "closest: OFF-Net (MiT-b2) (has"},
+                 {"sne-roadseg", "encoder_another_conv1.weight", "closest: SNE-RoadSeg (has"},
+                 {"fusenet", "CBR1_RGB_ENC.0.weight", "closest: FuseNet (has"}};
+    for (const auto& c : cases) {
+        SCOPED_TRACE(c.arch);
+        StateDict st = random_model_state(c.arch, 1);
+        if (!st.tensors.erase(c.entry)) {
+            ADD_FAILURE() << c.entry << " is no entry of " << c.arch;
+            continue;
+        }
+        const std::string missing = std::string("missing: ") + c.entry;
+        EXPECT_ERROR_MENTIONS(identify_model(st), "matches no known architecture", c.closest, missing.c_str());
+    }
+    StateDict other;
+    other.tensors["encoder.layer1.weight"] = Tensor({4, 4});
+    try {
+        identify_model(other);
+        ADD_FAILURE() << "accepted";
+    } catch (const Error& e) {
+        EXPECT_EQ(std::string(e.what()).find("closest"), std::string::npos) << e.what();
+    }
+}
+
 TEST(TorchCheckpoint, DirectoryAndUnknownFormatAreNamed) {
     EXPECT_ERROR_MENTIONS(load_checkpoint(kFixtures), "is a directory");
     const std::string path = temp_path("text.pth");

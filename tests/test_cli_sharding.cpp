@@ -453,3 +453,29 @@ TEST(Sharding, ReportsAreValidJsonWhateverTheFolderNames) {
               0)
         << read_file(log);
 }
+
+// A --frames list may hold the same sequence and timestamp in two splits: two frames. Records
+// key frames by split too, so that such a run can be recorded, resumed and merged.
+TEST(Sharding, SameFrameNameInTwoSplitsIsTwoFrames) {
+    if (!offnet::test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3 with numpy/cv2 missing";
+    const std::string root = dir() + "/two_splits", seq = dataset() + "/testing/synth_01";
+    fs::remove_all(root);
+    fs::create_directories(root + "/testing");
+    fs::create_directories(root + "/training");
+    fs::copy(seq, root + "/testing/synth_01", fs::copy_options::recursive);
+    fs::copy(seq, root + "/training/synth_01", fs::copy_options::recursive);
+    std::vector<std::string> names;
+    for (const auto& e : fs::directory_iterator(seq + "/image_data")) names.push_back(e.path().stem().string());
+    std::sort(names.begin(), names.end());
+    const std::string list = root + "/frames.txt", rec = root + "/run.jsonl", log = root + "/run.log";
+    std::ofstream(list) << root << "/testing/synth_01/image_data/" << names[0] << ".png\n"
+                        << root << "/training/synth_01/image_data/" << names[0] << ".png\n";
+    ASSERT_EQ(cli("eval --frames " + list + kRun + "--records " + rec, log), 0) << read_file(log);
+    ASSERT_EQ(cli("merge " + rec + " --json " + root + "/merged.json", log), 0) << read_file(log);
+    EXPECT_EQ(read_json(root + "/merged.json").at("frames"), 2);
+    // Resumed: both frames are recorded, so nothing runs again and the result is the same.
+    ASSERT_EQ(cli("eval --frames " + list + kRun + "--resume " + rec + " --json " + root + "/resumed.json", log), 0)
+        << read_file(log);
+    EXPECT_EQ(read_json(root + "/resumed.json").at("frames"), 2);
+    EXPECT_EQ(read_json(root + "/resumed.json").at("confusion"), read_json(root + "/merged.json").at("confusion"));
+}

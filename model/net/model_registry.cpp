@@ -9,6 +9,7 @@
 #include "model/sne_roadseg/roadseg_models.hpp"
 #include "offnet/error.hpp"
 #include "offnet/model.hpp"
+#include "offnet/net_config.hpp"
 #include "offnet/network.hpp"
 
 namespace offnet {
@@ -51,6 +52,44 @@ const Architecture kArchitectures[] = {
      fusenet::make_cpu_model, fusenet::make_device_model},
 };
 
+// Every variant's entry list, to name the closest one when a checkpoint matches none: a file one
+// entry short (the very entry an architecture is recognised by) then says which entry it lacks.
+std::vector<std::pair<std::string, EntryList>> every_variant_entries() {
+    std::vector<std::pair<std::string, EntryList>> out;
+    for (const char* v : {"b1", "b2", "b3", "b4", "b5"})
+        out.emplace_back(std::string("OFF-Net (MiT-") + v + ")", expected_entries(net_config_for_variant(v)));
+    out.emplace_back("SNE-RoadSeg", roadseg::expected_entries(false));
+    out.emplace_back("RoadSeg (depth input)", roadseg::expected_entries(true));
+    out.emplace_back("FuseNet", fusenet::expected_entries(2));
+    return out;
+}
+
+// "; closest: NAME (has N of its M entries; missing: a, b, ...)", or "" when no variant has even
+// half of its entries in the checkpoint (then it is some other network, not a damaged one).
+std::string closest_architecture(const StateDict& st) {
+    std::string best_name;
+    std::vector<std::string> best_missing;
+    size_t best_present = 0, best_total = 1;
+    for (const auto& [name, entries] : every_variant_entries()) {
+        std::vector<std::string> missing;
+        for (const auto& e : entries)
+            if (!st.contains(e.first)) missing.push_back(e.first);
+        const size_t present = entries.size() - missing.size();
+        if (present * best_total > best_present * entries.size()) {
+            best_name = name;
+            best_missing = missing;
+            best_present = present;
+            best_total = entries.size();
+        }
+    }
+    if (best_name.empty() || 2 * best_present < best_total) return "";
+    std::string list;
+    for (size_t i = 0; i < best_missing.size() && i < 5; ++i) list += (i ? ", " : "") + best_missing[i];
+    if (best_missing.size() > 5) list += ", ... (" + std::to_string(best_missing.size() - 5) + " more)";
+    return "; closest: " + best_name + " (has " + std::to_string(best_present) + " of its " +
+           std::to_string(best_total) + " entries; missing: " + list + ")";
+}
+
 const Architecture& architecture_of(const StateDict& st) {
     for (const Architecture& a : kArchitectures)
         if (a.matches(st)) return a;
@@ -63,7 +102,7 @@ const Architecture& architecture_of(const StateDict& st) {
     std::string known;
     for (const Architecture& a : kArchitectures) known += (known.empty() ? "" : "; ") + std::string(a.family);
     throw Error("checkpoint matches no known architecture (" + std::to_string(st.size()) + " entries" +
-                (found.empty() ? "" : ", e.g. " + found) + "); known: " + known);
+                (found.empty() ? "" : ", e.g. " + found) + "); known: " + known + closest_architecture(st));
 }
 
 }  // namespace
