@@ -67,11 +67,17 @@ RecordsPlan records_plan(const Args& args) {
             throw UsageError("--resume " + p.path + " appends to that file: drop --records " + args.get("records"));
     } else if (args.has("records")) {
         p.path = args.get("records");
-        std::error_code ec;
-        if (fs::exists(p.path, ec) && fs::file_size(p.path, ec) > 0)
-            throw UsageError("--records " + p.path + " exists: continue it with --resume " + p.path + ", or remove it");
     }
-    if (!p.path.empty()) require_output_location(p.path, p.resume ? "--resume" : "--records");
+    if (p.path.empty()) return p;
+    const std::string flag = p.resume ? "--resume" : "--records";
+    // Records are appended to a regular file on disk: /dev/full or a FIFO is no place for them.
+    std::error_code ec;
+    const bool exists = fs::exists(p.path, ec);
+    if (exists && !fs::is_regular_file(p.path, ec))
+        throw UsageError(flag + " " + p.path + ": not a regular file (records are appended to a file on disk)");
+    if (!p.resume && exists && fs::file_size(p.path, ec) > 0)
+        throw UsageError("--records " + p.path + " exists: continue it with --resume " + p.path + ", or remove it");
+    require_output_location(p.path, flag);
     return p;
 }
 

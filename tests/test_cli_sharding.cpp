@@ -478,4 +478,7 @@ TEST(Sharding, SameFrameNameInTwoSplitsIsTwoFrames) {
         << read_file(log);
     EXPECT_EQ(read_json(root + "/resumed.json").at("frames"), 2);
     EXPECT_EQ(read_json(root + "/resumed.json").at("confusion"), read_json(root + "/merged.json").at("confusion"));
+    // Records go to a regular file: a device is refused by name, not taken for an existing run.
+    EXPECT_EQ(cli("eval --frames " + list + kRun + "--records /dev/full", log), 2);
+    EXPECT_NE(read_file(log).find("--records /dev/full: not a regular file"), std::string::npos) << read_file(log);
 }

@@ -72,6 +72,7 @@ struct ModelInfo {
     SecondInput second_input = SecondInput::Normals;
     int second_channels = 3;
     int size_multiple = 32;
+    int min_size = 32;       // smallest width and height (FuseNet: 32 for its five 2x2 poolings)
     int output_divisor = 4;  // logits are H/d x W/d
     int num_classes = 2;
     int64_t parameters = 0;             // learnable parameters (BatchNorm buffers excluded)

@@ -108,6 +108,10 @@ const Architecture& architecture_of(const StateDict& st) {
 }  // namespace
 
 void ModelInfo::check_size(int width, int height) const {
+    if (width < min_size || height < min_size)
+        throw InvalidArgument("network size " + std::to_string(width) + "x" + std::to_string(height) + ": " + name +
+                              " needs at least " + std::to_string(min_size) + "x" + std::to_string(min_size) +
+                              " (it downsamples by 32)");
     require(width >= size_multiple && height >= size_multiple && width % size_multiple == 0 &&
                 height % size_multiple == 0,
             "network size " + std::to_string(width) + "x" + std::to_string(height) + " is not a multiple of " +

@@ -13,9 +13,13 @@ py::array checked_array(py::handle obj, const std::string& name, const py::dtype
         throw InvalidArgument(name + ": expected a numpy array, got " + type_name(obj));
     auto a = py::reinterpret_borrow<py::array>(obj);
     // No conversion: a float64 or a byte-swapped array would be a silent copy with another meaning.
-    if (a.dtype().num() != dtype.num() || a.dtype().byteorder() == '>')
+    if (a.dtype().num() != dtype.num())
         throw InvalidArgument(name + ": expected dtype " + dtype.attr("name").cast<std::string>() + ", got " +
                               a.dtype().attr("name").cast<std::string>());
+    if (a.dtype().byteorder() == '>')  // its name is the same "float32": say what differs
+        throw InvalidArgument(name + ": expected native (little-endian) " + dtype.attr("name").cast<std::string>() +
+                              ", got big-endian (" + a.dtype().attr("str").cast<std::string>() + "); pass " + name +
+                              ".astype(" + name + ".dtype.newbyteorder('='))");
     bool rank_ok = false;
     std::string wanted;
     for (int r : ranks) {

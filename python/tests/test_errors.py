@@ -75,6 +75,9 @@ def test_network_arguments():
     rgb = np.zeros((1, 3, 64, 64), np.float32)
     with pytest.raises(offnet.InvalidArgument, match="rgb: expected dtype float32, got float64"):
         model.forward(rgb.astype(np.float64), rgb)
+    # A big-endian float32 has the same dtype name: the message says what differs.
+    with pytest.raises(offnet.InvalidArgument, match=r"rgb: expected native \(little-endian\) float32, got big-endian"):
+        model.forward(rgb.astype(">f4"), rgb)
     with pytest.raises(offnet.InvalidArgument, match="normals: expected 1x3xHxW or 3xHxW"):
         model.forward(rgb, rgb[:, :1].copy())
     with pytest.raises(offnet.InvalidArgument, match="not a multiple of 32"):
@@ -87,6 +90,10 @@ def test_network_arguments():
         model.forward(rgb.transpose(0, 1, 3, 2), rgb)
     with pytest.raises(offnet.InvalidArgument, match="fp16_storage needs a Vulkan device"):
         model.forward(rgb, rgb, fp16_storage=True)
+    # FuseNet takes multiples of 16, from 32 up: the rule, not an op deep inside, says so.
+    small = np.zeros((1, 3, 16, 16), np.float32)
+    with pytest.raises(offnet.InvalidArgument, match="FuseNet needs at least 32x32"):
+        offnet.random_model("fusenet").forward(small, small[:, :1].copy())
     with pytest.raises(offnet.InvalidArgument, match="architecture 'offnet-b9'"):
         offnet.random_model("offnet-b9")
 
