@@ -1,5 +1,7 @@
 #include "app_common.hpp"
 
+#include "frames.hpp"
+
 #include <filesystem>
 
 #include <algorithm>
@@ -29,15 +31,22 @@ StateDict load_weights(const Args& args, bool allow_random) {
     // The architecture is checked on the entries' shapes before their data is copied.
     if (args.has("weights") && args.has("variant"))
         throw UsageError("--weights and --variant exclude each other (a checkpoint, or random weights)");
-    if (args.has("weights"))
-        return load_checkpoint(args.get("weights"), [](const StateDict& shapes) { identify_model(shapes); });
+    if (args.has("weights")) {
+        Phase loading("loading " + args.get("weights"));
+        StateDict state = load_checkpoint(args.get("weights"), [](const StateDict& shapes) { identify_model(shapes); });
+        loading.done(identify_model(state).name);
+        return state;
+    }
     if (!allow_random)
         throw UsageError("missing required flag --weights (or --variant ARCH for random weights, to try the tool)");
     // --variant: an OFF-Net encoder size (b1..b5) or an architecture of known_architectures().
     const std::string arch = architecture_name(args.get("variant", "b2"), "--variant");
+    Phase making("making random weights for " + arch);
+    StateDict state = random_model_state(arch, static_cast<uint32_t>(args.get_int("seed", 0, 0, 2147483647)));
+    making.done();
     note("note: random weights (%s, seed %d): the masks they make mean nothing\n", arch.c_str(),
          args.get_int("seed", 0, 0, 2147483647));
-    return random_model_state(arch, static_cast<uint32_t>(args.get_int("seed", 0, 0, 2147483647)));
+    return state;
 }
 
 std::string weights_identity(const Args& args) {

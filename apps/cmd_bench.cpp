@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "app_common.hpp"
+#include "frames.hpp"
 #include "offnet/digest.hpp"
 #include "offnet/error.hpp"
 #include "offnet/file_io.hpp"
@@ -30,6 +31,16 @@ double median(std::vector<double> v) {
 }
 
 // Runs scripts/bench_torch.py and returns its median ms (negative on failure).
+std::string bench_round_label(int r, int rounds) {
+    return "bench: round " + std::to_string(r + 1) + "/" + std::to_string(rounds);
+}
+
+std::string fmt_ms(double ms) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.1f ms", ms);
+    return b;
+}
+
 double torch_baseline_ms(const std::string& weights, int w, int h, int rounds) {
     std::string cmd = "/usr/bin/python3 " + repo_dir() + "/scripts/bench_torch.py --weights '" + weights +
                       "' --width " + std::to_string(w) + " --height " + std::to_string(h) + " --rounds " +
@@ -217,11 +228,14 @@ int run_bench(const Args& args) {
         if (args.has("fp16-storage")) throw UsageError("--fp16-storage needs a Vulkan device, not --device cpu");
         std::unique_ptr<Model> net = load_cpu_model(state);
         device = "cpu-reference";
-        net->forward(rgb, sn);  // warm-up
+        Phase warm_up("bench: warm-up run");
+        net->forward(rgb, sn);
+        warm_up.done();
         for (int r = 0; r < rounds; ++r) {
             auto t0 = std::chrono::steady_clock::now();
             net->forward(rgb, sn);
             totals.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+            note("%s: %s\n", bench_round_label(r, rounds).c_str(), fmt_ms(totals.back()).c_str());
         }
     } else {
         Engine engine(device_options(args));
@@ -231,9 +245,15 @@ int run_bench(const Args& args) {
         GpuNetworkOptions net_options;
         net_options.profile = args.has("profile");
         net_options.fp16_storage = args.has("fp16-storage");
+        Phase recording("bench: recording " + info.name + " at " + std::to_string(w) + "x" + std::to_string(h) +
+                        " on " + device + " (builds its pipelines)");
         std::unique_ptr<DeviceModel> net = load_device_model(engine, state, w, h, net_options);
+        recording.done();
         peak = net->device_bytes();
-        net->forward(rgb, sn);  // warm-up: JIT compilation of every pipeline, first-touch of memory
+        // Warm-up: the driver's JIT compile of every pipeline, first touch of the memory.
+        Phase warm_up("bench: warm-up run (the driver compiles each kernel on first use)");
+        net->forward(rgb, sn);
+        warm_up.done();
         for (auto& [label, f] : net->op_flops()) {
             flops[args.has("profile") ? profile_key(label) : "total"] += f;
             total_flops += f;
@@ -243,6 +263,7 @@ int run_bench(const Args& args) {
             auto t0 = std::chrono::steady_clock::now();
             net->forward(rgb, sn);
             totals.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+            note("%s: %s\n", bench_round_label(r, rounds).c_str(), fmt_ms(totals.back()).c_str());
             // Per-stage (or, with --profile, per-op-kind per stage) sums of this round.
             std::map<std::string, double> round;
             for (auto& s : net->stage_times()) round[profile_key(s.stage)] += s.ms;

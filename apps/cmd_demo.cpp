@@ -49,7 +49,9 @@ int run_demo(const Args& args) {
                         "",
                         {}});
     choose_network_size(args, opt, jobs, opt.geometric ? 32 : identify_model(weights).size_multiple);
+    Phase recording(runner_phase(opt, opt.geometric ? nullptr : &weights, &engine));
     FreespaceRunner runner(&engine, opt.geometric ? nullptr : &weights, opt);
+    recording.done();
     // Pipelined like infer and eval: frame t+1's sensor pipeline runs while the network runs frame t.
     double first_frame_s = 0;
     size_t done = 0;

@@ -18,7 +18,9 @@ int run_infer(const Args& args) {
     std::unique_ptr<Engine> engine;
     if (!wants_cpu(args)) engine = std::make_unique<Engine>(device_options(args));
     if (engine) describe_device(engine->device());
+    Phase recording(runner_phase(opt, opt.geometric ? nullptr : &weights, engine.get()));
     FreespaceRunner runner(engine.get(), opt.geometric ? nullptr : &weights, opt);
+    recording.done();
     const std::string out_dir = args.get("out");
     Progress progress(jobs.size(), "infer");
     size_t done = 0, skipped = 0;

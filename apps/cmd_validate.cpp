@@ -16,6 +16,7 @@
 
 #include "app_common.hpp"
 #include "child_process.hpp"
+#include "frames.hpp"
 #include "offnet/digest.hpp"
 #include "offnet/error.hpp"
 #include "offnet/file_io.hpp"
@@ -141,7 +142,9 @@ int run_one_device(const Args& args) {
                               const std::function<std::vector<ValidationRow>()>& validate) {
         std::string error;
         try {
+            Phase phase("validate: " + title);
             const std::vector<ValidationRow> rows = validate();
+            phase.done(std::to_string(rows.size()) + " rows");
             print_rows(title, rows);
             add_rows(config, model, rows);
             return;

@@ -407,9 +407,42 @@ static double now_s() {
 }
 
 Progress::Progress(size_t total, const char* what)
-    : total_(total), what_(what), tty_(isatty(STDERR_FILENO)), start_(now_s()) {}
+    : total_(total), what_(what), tty_(isatty(STDERR_FILENO)), start_(now_s()) {
+    // The first frame also pays the driver's one-time kernel compiles: say so before it starts.
+    if (verbosity() == Verbosity::Quiet || total_ == 0) return;
+    std::fprintf(stderr,
+                 tty_ ? "%s 0/%zu: the first frame (it includes the driver's kernel compiles) ..."
+                      : "%s 0/%zu: the first frame (it includes the driver's kernel compiles) ...\n",
+                 what_, total_);
+    std::fflush(stderr);
+}
 
 double Progress::elapsed_s() const { return now_s() - start_; }
+
+std::string runner_phase(const RunnerOptions& o, const StateDict* weights, const Engine* engine) {
+    const std::string model = o.geometric || !weights ? "the geometric baseline" : identify_model(*weights).name;
+    return "recording " + model + " at " + std::to_string(o.net_width) + "x" + std::to_string(o.net_height) +
+           (engine ? " on " + engine->device().name + " (builds its pipelines)" : " on the CPU reference");
+}
+
+Phase::Phase(std::string what) : what_(std::move(what)), tty_(isatty(STDERR_FILENO)), start_(now_s()) {
+    if (verbosity() == Verbosity::Quiet) return;
+    std::fprintf(stderr, tty_ ? "%s ..." : "%s ...\n", what_.c_str());
+    std::fflush(stderr);
+}
+
+void Phase::done(const std::string& result) {
+    if (!open_) return;
+    open_ = false;
+    if (verbosity() == Verbosity::Quiet) return;
+    std::fprintf(stderr, "%s%s: %.1f s%s%s\n", tty_ ? "\r" : "", what_.c_str(), now_s() - start_,
+                 result.empty() ? "" : ", ", result.c_str());
+    std::fflush(stderr);
+}
+
+Phase::~Phase() {
+    if (open_ && tty_ && verbosity() != Verbosity::Quiet) std::fprintf(stderr, "\n");
+}
 
 void Progress::step(const std::string& name) {
     ++processed_;
@@ -429,7 +462,7 @@ void Progress::report(const std::string& name, bool skipped) {
         std::snprintf(rate, sizeof rate, "%.2f frames/s, ETA %.0f s", fps, (total_ - done_) / std::max(fps, 1e-9));
     if (tty_) {
         const int width = 30, filled = static_cast<int>(width * done_ / std::max<size_t>(total_, 1));
-        std::fprintf(stderr, "\r%s [%s%s] %zu/%zu %s  ", what_, std::string(filled, '#').c_str(),
+        std::fprintf(stderr, "\r\033[K%s [%s%s] %zu/%zu %s", what_, std::string(filled, '#').c_str(),
                      std::string(width - filled, ' ').c_str(), done_, total_, rate);
     } else {
         std::fprintf(stderr, "%s %zu/%zu %s%s (%s)\n", what_, done_, total_, name.c_str(), skipped ? " skipped" : "",

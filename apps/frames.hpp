@@ -77,6 +77,29 @@ void for_each_frame(FreespaceRunner& runner, const std::vector<FrameJob>& jobs,
 // leaves out); 0 for fewer than two frames.
 double rate_after_first(size_t frames, double total_s, double first_frame_s);
 
+// One step of long work outside the frame loop (loading weights, recording a network and
+// compiling its shaders, a validate part, a bench round), on stderr unless --quiet: "WHAT ..." as
+// it starts, "WHAT: 1.2 s" when done() is called. On a tty the end overwrites the start line; a
+// pipe or a log gets both as plain lines. Destroyed without done() (an exception): the line ends.
+class Phase {
+public:
+    explicit Phase(std::string what);
+    ~Phase();
+    Phase(const Phase&) = delete;
+    Phase& operator=(const Phase&) = delete;
+    // `result` goes after the time ("2.3 s, 4410 ms a frame").
+    void done(const std::string& result = "");
+
+private:
+    std::string what_;
+    bool tty_, open_ = true;
+    double start_;
+};
+
+// "recording OFF-Net (MiT-b2) at 1280x704 on DEVICE (shader compiles)": the Phase of building a
+// FreespaceRunner, the longest wait before the first frame.
+std::string runner_phase(const RunnerOptions& options, const StateDict* weights, const Engine* engine);
+
 class Progress {
 public:
     Progress(size_t total, const char* what);

@@ -419,3 +419,35 @@ TEST(CliEndToEnd, EnvironmentIsParsedStrictly) {
     EXPECT_EQ(run("OFFNET_CPUINFO=" + big, "devices"), 1) << read_file(log);
     EXPECT_TRUE(says("more than the 1 MiB")) << read_file(log);
 }
+
+// Long work says what it is doing before it is done: loading or making the weights, recording the
+// network (pipeline builds), and the first frame, each on stderr. In a log each is a plain line;
+// on a terminal (a pty, from util-linux's script) the end of a step overwrites its start, and the
+// frame bar is one live line.
+TEST(CliEndToEnd, ProgressBeforeTheFirstFrameInALogAndOnATerminal) {
+    fs::create_directories(bin_dir());
+    const std::string args =
+        " infer --variant b1 --data " + dataset() + " --shard 0/4 --size 64x64 --out " + bin_dir() + "/progress_out";
+    const std::string log = bin_dir() + "/progress.txt";
+    ASSERT_EQ(run_command(cli() + args + " > /dev/null 2> " + log), 0) << read_file(log);
+    const std::string plain = read_file(log);
+    for (const std::string& line :
+         {std::string("making random weights for offnet-b1 ...\n"),
+          std::string("making random weights for offnet-b1: "), std::string("recording OFF-Net (MiT-b1) at 64x64 on "),
+          std::string("(builds its pipelines) ...\n"),
+          std::string("infer 0/1: the first frame (it includes the driver's kernel compiles) ...\n")})
+        EXPECT_NE(plain.find(line), std::string::npos) << "missing: " << line << "\n" << plain;
+    EXPECT_EQ(plain.find('\r'), std::string::npos) << "a log gets plain lines";
+    EXPECT_LT(plain.find("recording OFF-Net"), plain.find("infer 0/1")) << plain;
+
+    const std::string typescript = bin_dir() + "/progress.tty";
+    ASSERT_EQ(run_command("script -q -e -c '" + cli() + args + "' " + typescript + " > /dev/null"), 0)
+        << read_file(typescript);
+    const std::string tty = read_file(typescript);
+    EXPECT_NE(tty.find("(builds its pipelines) ...\rrecording OFF-Net (MiT-b1) at 64x64"), std::string::npos)
+        << "the end of a step overwrites its start:\n"
+        << tty;
+    EXPECT_NE(tty.find("\r\033[Kinfer [##############################] 1/1"), std::string::npos)
+        << "the frame bar is a live line:\n"
+        << tty;
+}
