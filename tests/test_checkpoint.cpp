@@ -15,6 +15,8 @@
 
 #include <unistd.h>
 
+#include "model/fusenet/fusenet_arch.hpp"
+#include "model/sne_roadseg/roadseg_arch.hpp"
 #include "offnet/checkpoint.hpp"
 #include "offnet/error.hpp"
 #include "offnet/model.hpp"
@@ -206,20 +208,27 @@ TEST(TorchCheckpoint, EntryCheckSeesShapesBeforeAnyDataIsRead) {
 }
 
 // A checkpoint one entry short, that entry the one its architecture is recognised by, names the
-// closest architecture and the missing entry; a file of some other network names none.
+// closest architecture and the missing entry; a file of some other network names none. Names and
+// shapes only, as the EntryCheck pass sees a file (no weights are made: this runs under ASan too).
 TEST(TorchCheckpoint, OneEntryShortNamesTheClosestArchitecture) {
+    const auto shapes_only = [](const EntryList& entries) {
+        StateDict st;
+        for (const auto& [name, shape] : entries) st.tensors[name].shape = shape;
+        return st;
+    };
     const struct {
-        const char* arch;
+        EntryList entries;
         const char* entry;
         const char* closest;
-    } cases[] = {{"offnet-b2", "patch_embed1.proj.weight", "closest: OFF-Net (MiT-b2) (has"},
-                 {"sne-roadseg", "encoder_another_conv1.weight", "closest: SNE-RoadSeg (has"},
-                 {"fusenet", "CBR1_RGB_ENC.0.weight", "closest: FuseNet (has"}};
+    } cases[] = {{expected_entries(net_config_for_variant("b2")), "patch_embed1.proj.weight",
+                  "closest: OFF-Net (MiT-b2) (has"},
+                 {roadseg::expected_entries(false), "encoder_another_conv1.weight", "closest: SNE-RoadSeg (has"},
+                 {fusenet::expected_entries(2), "CBR1_RGB_ENC.0.weight", "closest: FuseNet (has"}};
     for (const auto& c : cases) {
-        SCOPED_TRACE(c.arch);
-        StateDict st = random_model_state(c.arch, 1);
+        SCOPED_TRACE(c.closest);
+        StateDict st = shapes_only(c.entries);
         if (!st.tensors.erase(c.entry)) {
-            ADD_FAILURE() << c.entry << " is no entry of " << c.arch;
+            ADD_FAILURE() << c.entry << " is no entry of it";
             continue;
         }
         const std::string missing = std::string("missing: ") + c.entry;
