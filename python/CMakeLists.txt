@@ -11,6 +11,8 @@ file(GLOB OFFNET_PYTHON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sr
 # NO_EXTRAS: no LTO or strip (a faster build; the binding is not where the time goes).
 pybind11_add_module(_offnet MODULE NO_EXTRAS ${OFFNET_PYTHON_SOURCES})
 target_link_libraries(_offnet PRIVATE offnet::offnet)
+# offnet.__version__: the number `offnet --version` prints (the project's version).
+target_compile_definitions(_offnet PRIVATE OFFNET_VERSION="${PROJECT_VERSION}")
 add_dependencies(_offnet offnet_check_layers)
 # From the installed package folder to the library and to the data (both under the prefix).
 file(RELATIVE_PATH to_lib /prefix/${OFFNET_PYTHON_INSTALL_DIR}/offnet /prefix/${CMAKE_INSTALL_LIBDIR})

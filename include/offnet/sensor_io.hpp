@@ -99,6 +99,9 @@ struct ImageU8 {
 // 8-bit 3-channel (or 4-channel, alpha dropped) PNG/JPEG, converted BGR -> RGB here. A 16-bit
 // or single-channel image is an Error.
 ImageU8 read_rgb(const std::string& path);
+// Any 8-bit picture the tool writes or reads: 1 channel (a mask, a probability picture) stays 1
+// channel; 3 or 4 become RGB as read_rgb. A 16-bit image is an Error.
+ImageU8 read_image_u8(const std::string& path);
 
 // 16-bit single-channel PNG -> HxW float32 metres = value / scale_divisor (256 for ORFD, 1000 for
 // the KITTI road depth). An 8-bit or multi-channel image is an Error.

@@ -97,6 +97,21 @@ ImageU8 read_rgb(const std::string& path) {
     return img;
 }
 
+ImageU8 read_image_u8(const std::string& path) {
+    cv::Mat m = read_unchanged(path, "image");
+    if (m.channels() != 1) return read_rgb(path);
+    require(m.depth() == CV_8U, "image " + path + ": expected 8-bit channels, got " + depth_name(m.depth()) +
+                                    " (a 16-bit depth PNG: read it as depth)");
+    ImageU8 img;
+    img.width = m.cols;
+    img.height = m.rows;
+    img.channels = 1;
+    img.data.resize(static_cast<size_t>(m.rows) * m.cols);
+    for (int y = 0; y < m.rows; ++y)
+        std::memcpy(img.data.data() + static_cast<size_t>(y) * m.cols, m.ptr<uint8_t>(y), static_cast<size_t>(m.cols));
+    return img;
+}
+
 Tensor read_depth_png(const std::string& path, float scale_divisor) {
     require(std::isfinite(scale_divisor) && scale_divisor > 0,
             "read_depth_png(" + path + "): scale_divisor must be > 0");

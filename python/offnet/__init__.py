@@ -17,6 +17,7 @@ import atexit as _atexit
 import os as _os
 
 from ._offnet import (
+    __version__,
     Calib,
     DeviceLost,
     DeviceNotFound,
@@ -39,14 +40,15 @@ from ._offnet import (
     read_image,
     read_lidar,
     release_devices,
+    write_mask,
 )
 from ._paths import DATA_DIR as _DATA_DIR
 
 __all__ = [
-    "Calib", "DeviceLost", "DeviceNotFound", "Error", "Freespace", "InvalidArgument", "Model", "ModelInfo",
+    "__version__", "Calib", "DeviceLost", "DeviceNotFound", "Error", "Freespace", "InvalidArgument", "Model", "ModelInfo",
     "OutOfDeviceMemory", "WriteError", "complete_depth", "data_dir", "devices", "known_architectures", "load",
     "normals", "project_lidar", "random_model", "read_calib", "read_depth", "read_image", "read_lidar",
-    "release_devices",
+    "release_devices", "write_mask",
 ]
 
 

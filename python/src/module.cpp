@@ -69,6 +69,7 @@ PYBIND11_MODULE(_offnet, m) {
               "Vulkan or the CPU reference. See the package offnet.";
     // At import, before any Vulkan call: one Mesa shader cache per LP_NATIVE_VECTOR_WIDTH.
     offnet::separate_lavapipe_shader_cache_by_width();
+    m.attr("__version__") = OFFNET_VERSION;
     def_errors(m);
     m.def(
         "devices",

@@ -4,6 +4,7 @@
 #include <pybind11/stl.h>
 
 #include "binding.hpp"
+#include "offnet/evaluation.hpp"
 #include "offnet/frame_pipeline.hpp"
 
 namespace offnet::python {
@@ -128,11 +129,30 @@ void def_sensors(py::module_& m) {
             ImageU8 img;
             {
                 py::gil_scoped_release unlocked;
-                img = read_rgb(path.string());
+                img = read_image_u8(path.string());
             }
+            if (img.channels == 1) return hand_over(std::move(img.data), {img.height, img.width});
             return hand_over(std::move(img.data), {img.height, img.width, 3});
         },
-        py::arg("path"), "An 8-bit PNG/JPEG as H x W x 3 uint8, RGB order (alpha dropped).");
+        py::arg("path"),
+        "An 8-bit PNG/JPEG: a colour one as H x W x 3 uint8, RGB order (alpha dropped); a single-channel "
+        "one (the tool's _mask.png and _prob.png) as H x W uint8.");
+    m.def(
+        "write_mask",
+        [](const Path& path, py::handle mask) {
+            const py::array a = checked_array(mask, "mask", py::dtype::of<uint8_t>(), {2});
+            ImageU8 img;
+            img.height = static_cast<int>(a.shape(0));
+            img.width = static_cast<int>(a.shape(1));
+            img.channels = 1;
+            const auto* bytes = static_cast<const uint8_t*>(a.data());
+            img.data.assign(bytes, bytes + a.size());
+            py::gil_scoped_release unlocked;
+            write_image(path.string(), img);
+        },
+        py::arg("path"), py::arg("mask"),
+        "Writes a mask (H x W uint8, as Freespace.run returns it) as `offnet infer` writes <ts>_mask.png, byte "
+        "for byte; the format comes from the name's ending (.png, ...), written whole or not at all.");
     m.def(
         "read_depth",
         [](const Path& path, float scale) {

@@ -21,6 +21,9 @@ def device_flags(device):
 def check_outputs(out_dir, name, result, logits_too=False):
     mask, prob = result[:2]
     want = read_png_gray8(os.path.join(out_dir, name + "_mask.png"))
+    # read_image takes the tool's own 1-channel pictures (the PNG read by hand in conftest).
+    assert np.array_equal(offnet.read_image(os.path.join(out_dir, name + "_mask.png")), want)
+    assert offnet.read_image(os.path.join(out_dir, name + "_overlay.png")).shape[2] == 3
     assert mask.dtype == np.uint8 and mask.shape == want.shape
     assert np.array_equal(mask, want), f"{name}: {np.count_nonzero(mask != want)} mask pixels differ"
     assert prob.dtype == np.float32 and prob.flags.c_contiguous
@@ -52,6 +55,11 @@ def test_geometric_matches_infer(cli, scratch, orfd_arrays, device):
     results = fs.run_many([(image, depth, calib) for _, image, depth, calib in orfd_arrays])
     for (name, *_), result in zip(orfd_arrays, results):
         check_outputs(os.path.join(out, "y0613_1242"), name, result)
+        # write_mask writes what infer wrote, byte for byte.
+        mine = os.path.join(scratch, f"geometric-{device}-{name}_mask.png")
+        offnet.write_mask(mine, result[0])
+        with open(mine, "rb") as a, open(os.path.join(out, "y0613_1242", name + "_mask.png"), "rb") as b:
+            assert a.read() == b.read()
         prob = result[1]
         assert prob.shape == (176, 320) and set(np.unique(prob)) <= {0.0, 1.0}  # the baseline's 0/1 decision
 

@@ -32,6 +32,12 @@ def test_validation_layers_on(orfd_arrays):
     assert any("VkLayer_khronos_validation" in line for line in open("/proc/self/maps"))
 
 
+def test_version_is_the_tools(cli):
+    # `offnet --version` prints "offnet X.Y.Z (git ...)"; the package says the same X.Y.Z.
+    assert cli("--version").split()[1] == offnet.__version__
+    assert offnet.__version__.count(".") == 2
+
+
 def test_data_dir():
     for sub in ("orfd-examples", "kitti-object", "kitti-road-sne"):
         assert os.path.isdir(os.path.join(offnet.data_dir(), sub)), sub
