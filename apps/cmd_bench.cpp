@@ -287,9 +287,12 @@ int run_bench(const Args& args) {
     if (!width_note.empty()) std::printf("  note:                %s\n", width_note.c_str());
     std::printf("  parameters:          %lld\n", static_cast<long long>(params));
     if (peak) std::printf("  device memory:       %.1f MiB (weights + activations)\n", peak / 1048576.0);
+    // GB/s is printed where the dispatchers report bytes (the --profile rows): only then is it named.
+    bool any_bytes = false;
+    for (const auto& [stage, v] : per_stage) any_bytes = any_bytes || (bytes.count(stage) && bytes[stage] > 0);
     if (!per_stage.empty())
-        std::printf("  GPU timestamps, median per %s; GB/s counts each tensor an op reads or writes once\n",
-                    args.has("profile") ? "op kind and stage" : "stage");
+        std::printf("  GPU timestamps, median per %s%s\n", args.has("profile") ? "op kind and stage" : "stage",
+                    any_bytes ? "; GB/s counts each tensor an op reads or writes once" : "");
     for (auto& [stage, v] : per_stage) {
         const double ms = median(v), f = flops.count(stage) ? flops[stage] : 0;
         const double b = bytes.count(stage) ? bytes[stage] : 0;

@@ -25,7 +25,12 @@ int run_bench_ops(const Args& args) {
         std::printf("  note: %s\n", note.c_str());
     Json kernels = Json::array();
     run_kernel_benchmarks(engine, rounds, args.get("op"), [&](const KernelTiming& t) {
-        std::printf("  %-34s %9.2f ms %8.2f GFLOP/s %8.2f GB/s\n", t.name.c_str(), t.ms, t.gflops(), t.gbytes_per_s());
+        // Names up to 48 columns keep the figures aligned; a longer one takes its own line.
+        if (t.name.size() > 48)
+            std::printf("  %s\n  %-48s", t.name.c_str(), "");
+        else
+            std::printf("  %-48s", t.name.c_str());
+        std::printf(" %9.2f ms %8.2f GFLOP/s %8.2f GB/s\n", t.ms, t.gflops(), t.gbytes_per_s());
         std::fflush(stdout);
         kernels.push_back(
             {{"name", t.name}, {"ms", t.ms}, {"gflop_per_s", t.gflops()}, {"gb_per_s", t.gbytes_per_s()}});

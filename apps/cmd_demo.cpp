@@ -9,6 +9,7 @@
 #include "app_common.hpp"
 #include "frames.hpp"
 #include "offnet/error.hpp"
+#include "offnet/evaluation.hpp"
 #include "offnet/model.hpp"
 #include "offnet/validation.hpp"
 
@@ -40,7 +41,6 @@ int run_demo(const Args& args) {
     std::printf("offnet demo: %zu ORFD frame(s) from %s on %s, model: %s\n", frames.size(), data.c_str(),
                 engine.device().name.c_str(), model_name.c_str());
     std::map<std::string, double> stage_ms;
-    Progress progress(frames.size(), "demo");
     std::vector<FrameJob> jobs;
     jobs.reserve(frames.size());
     for (const auto& f : frames)
@@ -52,6 +52,7 @@ int run_demo(const Args& args) {
     Phase recording(runner_phase(opt, opt.geometric ? nullptr : &weights, &engine));
     FreespaceRunner runner(&engine, opt.geometric ? nullptr : &weights, opt);
     recording.done();
+    Progress progress(frames.size(), "demo");
     // Pipelined like infer and eval: frame t+1's sensor pipeline runs while the network runs frame t.
     double first_frame_s = 0;
     size_t done = 0;
@@ -60,12 +61,14 @@ int run_demo(const Args& args) {
         [&](const FrameJob& j, FrameOutput& out) {
             write_frame_outputs(out_dir, j.files.name, out, false);
             for (const auto& t : out.times) stage_ms[t.stage] += t.ms;
-            const auto& cm = out.prediction.class_map;
-            size_t free_px = 0;
-            for (auto c : cm) free_px += c;
+            // The share of the mask written (at the image's size), not of the network's output:
+            // nearest-neighbour upsampling moves it by a few tenths of a percent.
+            const auto& p = out.prediction;
+            const ImageU8 mask = class_mask_picture(p.class_map, p.w4, p.h4, out.rgb.width, out.rgb.height);
+            const size_t free_px = static_cast<size_t>(std::count(mask.data.begin(), mask.data.end(), uint8_t(255)));
             if (!isatty(1))
                 std::printf("  %s: %.1f%% freespace\n", j.files.name.c_str(),
-                            100.0 * free_px / std::max<size_t>(cm.size(), 1));
+                            100.0 * free_px / std::max<size_t>(mask.data.size(), 1));
             if (done++ == 0) first_frame_s = progress.elapsed_s();
             progress.step(j.files.name);
         },

@@ -414,14 +414,22 @@ int run_all_devices(const Args& args) {
     }
     bool passed = true;
     std::printf("offnet validate --all-devices: networks at %dx%d\n", w, h);
+    // One child process runs every storage of its device and width: its seconds are the run's, so
+    // they are shown on its first row only (the JSON keeps them on each configuration).
     std::printf("  %-36s %-8s %6s %7s %8s  %s\n", "configuration", "status", "cells", "failing", "seconds", "driver");
+    std::string previous_run;
     for (const Json& c : report["configurations"]) {
         size_t failing = 0;
         for (const Json& cell : c["cells"]) failing += !cell["passed"].get<bool>();
         passed = passed && c["status"] == "ok";
-        std::printf("  %-36s %-8s %6zu %7zu %8.1f  %s\n", c["key"].get<std::string>().c_str(),
-                    c["status"].get<std::string>().c_str(), c["cells"].size(), failing,
-                    c["seconds"].is_number() ? c["seconds"].get<double>() : 0.0,
+        const std::string run = std::to_string(c["device"]["index"].get<int>()) + "/" +
+                                (c.contains("lavapipe_width") ? c["lavapipe_width"].dump() : "");
+        char seconds[32] = "";
+        if (run != previous_run && c["seconds"].is_number())
+            std::snprintf(seconds, sizeof seconds, "%.1f", c["seconds"].get<double>());
+        previous_run = run;
+        std::printf("  %-36s %-8s %6zu %7zu %8s  %s\n", printable(c["key"].get<std::string>()).c_str(),
+                    c["status"].get<std::string>().c_str(), c["cells"].size(), failing, seconds,
                     c["device"]["driver"].get<std::string>().c_str());
         if (c["error"].is_string()) std::printf("      %s\n", c["error"].get<std::string>().c_str());
     }

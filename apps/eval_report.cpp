@@ -189,7 +189,11 @@ void print_eval_table(const EvalSummary& s, const char* command) {
             for (const auto& sh : s.shards) std::printf(" %s", shard_str(sh).c_str());
             std::printf(")");
         }
-        std::printf(", %.2f frames/s per worker\n", s.frames_per_second());
+        // Records carry no timing: a rate of 0.00 would read as a measurement.
+        if (s.seconds > 0)
+            std::printf(", %.2f frames/s per worker\n", s.frames_per_second());
+        else
+            std::printf(" (no timing in the inputs)\n");
     } else {
         if (s.shards.size() == 1 && s.shards[0].count > 1) std::printf(", shard %s", shard_str(s.shards[0]).c_str());
         if (s.scored_this_run != s.scored)

@@ -7,11 +7,14 @@
 
 #include "support/golden_skip.hpp"
 
+#include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <regex>
 #include <sstream>
 
+#include "offnet/sensor_io.hpp"
 #include "support/cli_run.hpp"
 #include "support/golden.hpp"
 
@@ -195,6 +198,7 @@ TEST(CliEndToEnd, BenchPrintsProfileSensorShareAndKernels) {
     for (const char* key : {"\"median_ms\"", "\"sensor_dense_ms\"", "\"sensor_lidar_ms\"", "\"stages_ms\""})
         EXPECT_NE(j.find(key), std::string::npos) << key << " missing from " << j;
     EXPECT_EQ(j.find("\"sensor_dense_ms\": -1"), std::string::npos) << "the sensor pipeline was not timed: " << j;
+    EXPECT_NE(text.find("GB/s counts each tensor"), std::string::npos) << "--profile prints GB/s and says so";
 
     // fp16 storage (its parity is tests/test_network.cpp's) and the sensor-only timing.
     ASSERT_EQ(run_command(cli() + " bench --variant b1 --size 64x64 --rounds 1 --no-sensor --fp16-storage --json " +
@@ -202,6 +206,8 @@ TEST(CliEndToEnd, BenchPrintsProfileSensorShareAndKernels) {
               0)
         << read_file(log);
     EXPECT_NE(read_file(log).find(", fp16 storage"), std::string::npos) << read_file(log);
+    // Without --profile the stage rows have no GB/s column, and the header names none.
+    EXPECT_EQ(read_file(log).find("GB/s"), std::string::npos) << read_file(log);
     EXPECT_NE(read_file(json).find("\"fp16_storage\": true"), std::string::npos) << read_file(json);
     EXPECT_EQ(run_command(cli() + " bench --device cpu --fp16-storage > " + log + " 2>&1"), 2) << read_file(log);
     ASSERT_EQ(run_command(cli() + " bench --sensor-only --size 320x192 --rounds 1 > " + log + " 2>&1"), 0)
@@ -212,6 +218,11 @@ TEST(CliEndToEnd, BenchPrintsProfileSensorShareAndKernels) {
     ASSERT_EQ(run_command(cli() + " bench --ops --op layernorm --rounds 1 > " + log + " 2>&1"), 0) << read_file(log);
     EXPECT_NE(read_file(log).find("layernorm 64"), std::string::npos) << read_file(log);
     EXPECT_NE(read_file(log).find("GB/s"), std::string::npos) << read_file(log);
+    // The tuning probes run only when --op names them.
+    ASSERT_EQ(run_command(cli() + " bench --ops --op 'attention N=56320' --rounds 1 > " + log + " 2>&1"), 0)
+        << read_file(log);
+    EXPECT_NE(read_file(log).find("  attention N=56320"), std::string::npos) << read_file(log);
+    EXPECT_EQ(read_file(log).find("probe"), std::string::npos) << read_file(log);
     EXPECT_EQ(run_command(cli() + " bench --ops --op no-such-kernel > " + log + " 2>&1"), 2);
     EXPECT_NE(read_file(log).find("matches none of the kernels"), std::string::npos) << read_file(log);
     // The GEMM formulation probes: fma (the default) and mul+add everywhere, the subgroup
@@ -450,4 +461,28 @@ TEST(CliEndToEnd, ProgressBeforeTheFirstFrameInALogAndOnATerminal) {
     EXPECT_NE(tty.find("\r\033[Kinfer [##############################] 1/1"), std::string::npos)
         << "the frame bar is a live line:\n"
         << tty;
+}
+
+// demo's "N% freespace" per frame is the share of the mask it writes (at the image's size), not
+// of the network's smaller output: the two differed by a tenth of a percent (45.0% vs 44.9%).
+TEST(CliEndToEnd, DemoFreespaceShareIsThatOfTheWrittenMask) {
+    const std::string out = bin_dir() + "/demo_out", log = bin_dir() + "/demo.txt";
+    fs::remove_all(out);
+    fs::create_directories(bin_dir());
+    ASSERT_EQ(run_command(cli() + " demo --out " + out + " > " + log + " 2>&1"), 0) << read_file(log);
+    const std::string text = read_file(log);
+    const std::regex line("  ([0-9]+): ([0-9.]+)% freespace");
+    int frames = 0;
+    for (auto it = std::sregex_iterator(text.begin(), text.end(), line); it != std::sregex_iterator(); ++it) {
+        const std::string ts = (*it)[1];
+        const offnet::ImageU8 mask = offnet::read_image_u8(out + "/" + ts + "_mask.png");
+        ASSERT_EQ(mask.channels, 1);
+        const double share =
+            100.0 * double(std::count(mask.data.begin(), mask.data.end(), uint8_t(255))) / double(mask.data.size());
+        char want[16];
+        std::snprintf(want, sizeof want, "%.1f", share);
+        EXPECT_EQ((*it)[2].str(), want) << ts;
+        ++frames;
+    }
+    EXPECT_EQ(frames, 6) << text;
 }

@@ -172,6 +172,9 @@ TEST(Sharding, ThreeShardsMergedEqualOneRun) {
     EXPECT_NE(read_file(log).find("this run"), std::string::npos) << "merge prints eval's table";
     ASSERT_EQ(cli("merge" + records + " --json " + dir() + "/merged_records.json", log), 0) << read_file(log);
     expect_same_result(read_json(dir() + "/merged_records.json"), single);
+    // Records carry no timing: merge says so rather than print a rate of 0.00.
+    EXPECT_NE(read_file(log).find("(no timing in the inputs)"), std::string::npos) << read_file(log);
+    EXPECT_EQ(read_file(log).find("0.00 frames/s"), std::string::npos) << read_file(log);
 
     // Refusals, each naming what is wrong.
     const std::string s0 = dir() + "/shard0.json", s1 = dir() + "/shard1.json";

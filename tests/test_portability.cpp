@@ -18,6 +18,7 @@
 #include <fstream>
 #include <functional>
 #include <map>
+#include <regex>
 #include <set>
 
 #include <nlohmann/json.hpp>
@@ -206,6 +207,14 @@ TEST(Portability, AllDevicesRunsEachLavapipeWidthInItsOwnProcessAndThePageShowsT
             EXPECT_EQ(cell["tolerance"], "fp16_op") << cell["op"];
         }
     EXPECT_TRUE(r["passed"].get<bool>());
+    // The console shows one child's seconds once: on its fp32 row, not again on its fp16 row.
+    const std::string console = read_file(log);
+    const auto row = [&](const std::string& key) {
+        const size_t at = console.find("  " + key + " ");
+        return at == std::string::npos ? std::string() : console.substr(at, console.find('\n', at) - at);
+    };
+    EXPECT_TRUE(std::regex_search(row("llvmpipe w128 fp32"), std::regex(" [0-9]+\\.[0-9]  "))) << console;
+    EXPECT_FALSE(std::regex_search(row("llvmpipe w128 fp16"), std::regex(" [0-9]+\\.[0-9]  "))) << console;
 
     if (!chromium_available()) OFFNET_GOLDEN_SKIP() << "chromium missing (apt-get install chromium)";
     const std::string dom = rendered_dom(html, dir() + "/all.dom.html");

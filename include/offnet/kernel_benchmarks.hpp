@@ -21,7 +21,8 @@ struct KernelTiming {
     double gbytes_per_s() const { return bytes / ms / 1e6; }
 };
 
-// Runs the benchmarks whose name contains `only` ("" = all): one warm-up each, then `rounds`
+// Runs the benchmarks whose name contains `only` ("" = all the network's kernels; the tuning
+// probes, named "probe ...", only when `only` contains "probe"): one warm-up each, then `rounds`
 // rounds that replay every selected kernel once, in turn; each kernel's figure is its best round.
 // `on_result` is called for each kernel once all rounds are done. An `only` that matches no
 // kernel is an InvalidArgument listing them.

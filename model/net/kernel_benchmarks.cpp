@@ -192,7 +192,11 @@ std::vector<KernelTiming> run_kernel_benchmarks(Engine& engine, int rounds, cons
     std::vector<const KernelCase*> selected;
     for (const KernelCase& op : cases) {
         names += "\n  " + op.name;
-        if (op.name.find(only) != std::string::npos) selected.push_back(&op);
+        // The "probe" rows (other blocks and formulations of a kernel, for tuning) run only when
+        // `only` names them: a plain run times the kernels the network uses.
+        const bool probe = op.name.rfind("probe ", 0) == 0;
+        if (op.name.find(only) != std::string::npos && (!probe || only.find("probe") != std::string::npos))
+            selected.push_back(&op);
     }
     if (selected.empty()) throw InvalidArgument("--op '" + only + "' matches none of the kernels:" + names);
     const std::vector<double> best = time_kernels(g, selected, rounds);
