@@ -27,6 +27,16 @@ std::string architecture_name(const std::string& name, const std::string& flag) 
     return arch;
 }
 
+const char* architecture_placeholder() {
+    static const std::string list = [] {
+        std::string s;
+        for (const std::string& a : known_architectures())
+            s += (s.empty() ? "" : "|") + (a.rfind("offnet-", 0) == 0 ? a.substr(7) : a);
+        return s;
+    }();
+    return list.c_str();
+}
+
 StateDict load_weights(const Args& args, bool allow_random) {
     // The architecture is checked on the entries' shapes before their data is copied.
     if (args.has("weights") && args.has("variant"))
@@ -55,7 +65,12 @@ std::string weights_identity(const Args& args) {
            std::to_string(args.get_int("seed", 0, 0, 2147483647));
 }
 
-bool wants_cpu(const Args& args) { return args.get("device") == "cpu"; }
+bool wants_cpu(const Args& args) {
+    // --cpu (depth, normals, infer, eval) is --device cpu; with --device naming a device, a contradiction.
+    if (args.has("cpu") && args.has("device") && args.get("device") != "cpu")
+        throw UsageError("--cpu runs the CPU reference: not with --device " + args.get("device"));
+    return args.get("device") == "cpu" || args.has("cpu");
+}
 
 // The kernel tuning switches for benchmarks and tests (offnet::KernelTuning; the library reads no
 // environment for them): OFFNET_LINEAR_BLOCK=RxC, OFFNET_ATTENTION_QUERIES=Q, OFFNET_PERTURB=linear|unpool-error,
@@ -119,7 +134,7 @@ std::string repo_dir() {
 
 FrameResults run_frame_pipeline(const Args& args, const FrameConfig& config, const FrameInputs& inputs,
                                 std::string& where) {
-    if (wants_cpu(args) || args.has("cpu")) {
+    if (wants_cpu(args)) {
         where = "CPU reference";
         return CpuFramePipeline(config).run(inputs);
     }

@@ -18,8 +18,11 @@ std::string weights_identity(const Args& args);
 // b1..b5 (OFF-Net encoder sizes) or an architecture of known_architectures() -> its architecture
 // id; a UsageError naming `flag` and the choices otherwise.
 std::string architecture_name(const std::string& name, const std::string& flag);
+// "b1|b2|b3|b4|b5|sne-roadseg|roadseg-depth|fusenet": the value placeholder of --variant and
+// random-weights' --model, from known_architectures() (help and completion list the values).
+const char* architecture_placeholder();
 DeviceOptions device_options(const Args& args);  // --device N|name (not "cpu")
-bool wants_cpu(const Args& args);                // --device cpu
+bool wants_cpu(const Args& args);                // --device cpu or --cpu
 void describe_device(const DeviceInfo& d);       // --verbose: the device and its limits, on stderr
 // Folder with the repo's scripts/ and data/: OFFNET_HOME, else <prefix>/share/offnet beside an
 // installed binary (<prefix>/bin), else the source tree it was built from.

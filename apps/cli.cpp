@@ -222,7 +222,11 @@ void print_command_help(const Command& cmd, FILE* out) {
     if (!cmd.flags.empty()) std::fprintf(out, "\nflags:\n");
     for (const auto& f : cmd.flags) {
         std::string left = std::string("--") + f.name + (f.value ? std::string(" ") + f.value : "");
-        std::fprintf(out, "  %-26s %s%s\n", left.c_str(), f.help, f.required ? " (required)" : "");
+        // A flag with a long list of values takes its own line; its help goes under it.
+        if (left.size() > 26)
+            std::fprintf(out, "  %s\n  %-26s %s%s\n", left.c_str(), "", f.help, f.required ? " (required)" : "");
+        else
+            std::fprintf(out, "  %-26s %s%s\n", left.c_str(), f.help, f.required ? " (required)" : "");
     }
 }
 

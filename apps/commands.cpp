@@ -18,7 +18,9 @@ std::vector<Command> with_common_flags(std::vector<Command> table) {
     for (auto& c : table)
         for (const FlagSpec& common :
              {FlagSpec{"quiet", nullptr, "no progress or notes on stderr (results and errors stay)"},
-              FlagSpec{"verbose", nullptr, "also the device and each frame's stage times"}}) {
+              FlagSpec{"verbose", nullptr,
+                       "more detail on stderr: the device chosen, and each frame's stage times"
+                       " where there are frames"}}) {
             bool present = false;
             for (const auto& f : c.flags) present = present || std::string(f.name) == common.name;
             if (!present) c.flags.push_back(common);
@@ -71,7 +73,7 @@ const std::vector<Command>& commands() {
          ".safetensors the safetensors format. Every subcommand that takes --weights takes it.\n"
          "Random weights make meaningless masks: they are for trying the tool, timing it and checking a\n"
          "driver. (infer, eval, demo and bench also take --variant ARCH to use one without a file.)",
-         {{"model", "ARCH", "b1..b5 (OFF-Net), sne-roadseg, roadseg-depth or fusenet", true},
+         {{"model", architecture_placeholder(), "the network (b1..b5: OFF-Net's encoder sizes)", true},
           {"out", "W", "the checkpoint to write: .pth/.pt/.ckpt (torch zip) or .safetensors", true},
           {"seed", "N", "seed of the random weights (default 0)"}},
          run_random_weights},
@@ -89,8 +91,7 @@ const std::vector<Command>& commands() {
          "--sensor-only times just that, stage by stage). --ops times each hot kernel alone at the\n"
          "network's shapes instead (GFLOP/s, GB/s).",
          {{"weights", "W", "checkpoint; default a seeded random one"},
-          {"variant", "ARCH",
-           "random checkpoint: b1..b5 (OFF-Net), sne-roadseg, roadseg-depth or fusenet (default b2)"},
+          {"variant", architecture_placeholder(), "a seeded random checkpoint of this network (default b2)"},
           {"seed", "N", "seed of the random checkpoint (default 0)"},
           {"size", "WxH", "network input size (default 1280x704)"},
           device_flag(),
@@ -179,6 +180,7 @@ const std::vector<Command>& commands() {
               {"out", "DIR", "output folder", true},
               {"weights", "W", "checkpoint of any known model (.pth or .safetensors)"},
               device_flag(),
+              {"cpu", nullptr, "run on the CPU reference (as --device cpu)"},
               {"logits", nullptr, "also write <ts>_logits.npy"},
               {"strict", nullptr, "exit 1 when a frame had to be skipped"}},
              cat(selection_flags(), runner_flags())),
@@ -210,6 +212,7 @@ const std::vector<Command>& commands() {
                   {"weights", "W", "checkpoint of any known model"},
                   {"protocol", "official|full", "scoring protocol (default official: the paper's)"},
                   device_flag(),
+                  {"cpu", nullptr, "run on the CPU reference (as --device cpu)"},
                   json_flag(),
                   {"strict", nullptr, "a missing or unreadable frame is an error"},
                   {"masks", "DIR", "also write each frame's pictures (as infer) and class/<ts>.png at h/4 x w/4"},
@@ -267,8 +270,7 @@ const std::vector<Command>& commands() {
          "every OLD configuration against every NEW one of its storage, and an error that grew\n"
          "within its tolerance is listed, not a regression.",
          {{"weights", "W", "checkpoint (default: seeded random)"},
-          {"variant", "ARCH",
-           "random checkpoint: b1..b5 (OFF-Net), sne-roadseg, roadseg-depth or fusenet (default b2)"},
+          {"variant", architecture_placeholder(), "a seeded random checkpoint of this network (default b2)"},
           {"models", "LIST", "seeded random checkpoints of several models, e.g. b2,sne-roadseg,fusenet"},
           {"seed", "N", "seed of the random checkpoints"},
           {"data", "PATH", "ORFD root or sequence folder (default: the bundled frames)"},

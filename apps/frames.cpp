@@ -1,5 +1,7 @@
 #include "frames.hpp"
 
+#include "app_common.hpp"
+
 #include <unistd.h>
 
 #include <algorithm>
@@ -206,8 +208,8 @@ std::vector<FrameJob> collect_frames(const Args& args, bool need_gt, FrameSelect
 std::vector<FlagSpec> runner_flags() {
     return {{"model", "network|geometric",
              "the checkpoint's network (needs --weights; default) or the geometric baseline"},
-            {"variant", "ARCH",
-             "random weights instead of --weights: b1..b5, sne-roadseg, roadseg-depth or fusenet (meaningless masks)"},
+            {"variant", architecture_placeholder(),
+             "random weights of this network instead of --weights (meaningless masks)"},
             {"seed", "N", "seed of --variant's random weights (default 0)"},
             {"depth-input", "sparse|dense", "a depth-input model's depth (FuseNet default sparse, RoadSeg dense)"},
             {"format", "orfd|kitti", "calibration/depth/scan conventions (default orfd)"},

@@ -389,6 +389,12 @@ TEST(CliEndToEnd, StrictCommandLineNamesTheLikelyIntent) {
     EXPECT_EQ(run("infer" + frame), 2);
     EXPECT_TRUE(says("or --variant ARCH for random weights")) << read_file(log);
 
+    // --cpu, as depth and normals take it, is --device cpu in infer and eval too.
+    EXPECT_EQ(run("infer --cpu --model geometric" + frame), 0) << read_file(log);
+    EXPECT_TRUE(says("(geometric baseline, CPU reference)")) << read_file(log);
+    EXPECT_EQ(run("infer --cpu --device 0 --model geometric" + frame), 2) << read_file(log);
+    EXPECT_TRUE(says("--cpu runs the CPU reference: not with --device 0")) << read_file(log);
+
     // -q is --quiet: the geometric baseline runs and says nothing on stderr.
     EXPECT_EQ(run_command(cli() + " infer -q --model geometric" + frame + " > /dev/null 2> " + log), 0)
         << read_file(log);

@@ -26,5 +26,6 @@ complete_words eval --weights "$tmp/wei" | grep -qx "$tmp/weights.safetensors" |
 if complete_words eval --strict "$tmp/wei" | grep -q -- "^--"; then fail "a switch took a value"; fi
 complete_words infer --format "" | sort | tr '\n' ' ' | grep -qx "kitti orfd " || fail "--format does not offer orfd, kitti"
 complete_words infer --model geo | grep -qx geometric || fail "--model does not complete geometric"
+complete_words infer --variant fu | grep -qx fusenet || fail "--variant does not complete fusenet"
 complete_words ra | grep -qx random-weights || fail "'offnet ra' does not complete to random-weights"
 echo "test_completion: PASS"

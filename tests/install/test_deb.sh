@@ -40,6 +40,7 @@ python3 -c "import json, sys; r = json.load(open(sys.argv[1])); assert r['passed
 PKG_CONFIG_PATH="$root/usr/lib/pkgconfig" pkg-config --libs offnet | grep -q -- "-loffnet" ||
   { echo "test_deb: FAIL: pkg-config does not find offnet" >&2; exit 1; }
 # The man page and the bash completion are in the package.
+grep -q -- "^.SH EXAMPLES" "$root/usr/share/man/man1/offnet.1" || { echo "test_deb: the man page has no EXAMPLES" >&2; exit 1; }
 grep -q -- "shard" "$root/usr/share/man/man1/offnet.1" ||
   { echo "test_deb: FAIL: the man page lacks eval's flags" >&2; exit 1; }
 [ -f "$root/usr/share/bash-completion/completions/offnet" ] ||
