@@ -25,6 +25,7 @@ set(FUZZ_COMPILE_FLAGS -fsanitize=fuzzer-no-link,${FUZZ_SANITIZERS} -fno-sanitiz
 # Every parser, and only what they need to link (no Vulkan, shaders, OpenCV or Eigen).
 add_library(offnet_parsers STATIC
   ${OFFNET_ROOT}/model/core/file_io.cpp  # require_input_file, used by the readers
+  ${OFFNET_ROOT}/model/core/printable.cpp  # printable(), for names from a file in messages
   ${OFFNET_ROOT}/model/core/tensor.cpp
   ${OFFNET_ROOT}/model/io/calib.cpp
   ${OFFNET_ROOT}/model/io/checkpoint_legacy.cpp
