@@ -2,6 +2,7 @@
 // shards of one run, after checking they are shards of the same run, and prints eval's table.
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <map>
 #include <set>
 
@@ -15,14 +16,10 @@
 namespace offnet::cli {
 namespace {
 
-bool ends_with(const std::string& s, const std::string& tail) {
-    return s.size() >= tail.size() && s.compare(s.size() - tail.size(), tail.size(), tail) == 0;
-}
-
 // One input as a summary; `keys` gets the frames it holds (records only: a report lists only
 // its skipped frames).
 EvalSummary read_input(const std::string& path, std::set<std::string>* keys) {
-    if (ends_with(path, ".jsonl")) {
+    if (std::filesystem::path(path).extension() == ".jsonl") {
         const RecordFile rf = read_records(path);
         if (rf.runs.empty()) throw Error("records file " + path + ": no run header line (is it empty?)");
         const RecordRun& run = rf.runs.front();
@@ -42,7 +39,7 @@ EvalSummary read_input(const std::string& path, std::set<std::string>* keys) {
             note("merge: %s: ignored a torn last line (resume that shard to finish it)\n", path.c_str());
         return s;
     }
-    if (!ends_with(path, ".json"))
+    if (std::filesystem::path(path).extension() != ".json")
         throw UsageError("merge " + path + ": expected an eval report (.json) or records file (.jsonl)");
     return summary_from_report(read_json_file(path, "eval report"), "eval report " + path);
 }

@@ -246,11 +246,11 @@ RunnerOptions runner_options(const Args& args, bool geometric_without_weights) {
     const std::string model =
         args.get("model", geometric_without_weights && no_network_named ? "geometric" : "network");
     // "offnet": the name this flag had when OFF-Net was the only network.
-    if (model != "network" && model != "offnet" && model != "geometric")
+    if (model != "network" && model != "offnet" && model != "geometric") {
+        const std::string near = closest_name(model, {"network", "geometric"});
         throw UsageError("--model must be network or geometric, got '" + model + "'" +
-                         (closest_name(model, {"network", "geometric"}).empty()
-                              ? ""
-                              : " (did you mean " + closest_name(model, {"network", "geometric"}) + "?)"));
+                         (near.empty() ? "" : " (did you mean " + near + "?)"));
+    }
     o.geometric = model == "geometric";
     require_flags_apply(args, o.geometric);
     const std::string depth_input = args.get("depth-input", "auto");
@@ -292,21 +292,20 @@ void choose_network_size(const Args& args, RunnerOptions& o, const std::vector<F
     const auto first = std::find_if(jobs.begin(), jobs.end(),
                                     [](const FrameJob& j) { return j.missing.empty() && !j.files.image.empty(); });
     if (first == jobs.end()) return;
-    const ImageU8 image = read_rgb(first->files.image);
+    const auto [width, height] = image_size(first->files.image);  // the header only
     if (args.has("size")) {
-        const double stretch = (double(o.net_width) / o.net_height) / (double(image.width) / image.height);
+        const double stretch = (double(o.net_width) / o.net_height) / (double(width) / height);
         if (stretch > 1.1 || stretch < 1 / 1.1)
             note("note: --size %dx%d stretches the %dx%d image (aspect ratio %.2f -> %.2f)\n", o.net_width,
-                 o.net_height, image.width, image.height, double(image.width) / image.height,
-                 double(o.net_width) / o.net_height);
+                 o.net_height, width, height, double(width) / height, double(o.net_width) / o.net_height);
         return;
     }
-    if (image.width == 1280 && image.height == 720) return;  // ORFD: the published 1280x704
-    o.net_width = round_to_multiple(image.width, size_multiple);
-    o.net_height = round_to_multiple(image.height, size_multiple);
+    if (width == 1280 && height == 720) return;  // ORFD: the published 1280x704
+    o.net_width = round_to_multiple(width, size_multiple);
+    o.net_height = round_to_multiple(height, size_multiple);
     note("note: the image is %dx%d: the network runs at %dx%d, its size rounded to a multiple of %d (--size sets "
          "another)\n",
-         image.width, image.height, o.net_width, o.net_height, size_multiple);
+         width, height, o.net_width, o.net_height, size_multiple);
 }
 
 void prepare_output_dir(const std::string& dir, const std::string& flag) {

@@ -21,6 +21,7 @@
 namespace fs = std::filesystem;
 using offnet::test::run_command;
 
+using offnet::test::LoggedCli;
 using offnet::test::read_file;
 
 namespace {
@@ -356,53 +357,51 @@ TEST(CliEndToEnd, UsageErrorsExitTwo) {
 // likeliest intent named; -q and -v are --quiet and --verbose.
 TEST(CliEndToEnd, StrictCommandLineNamesTheLikelyIntent) {
     fs::create_directories(bin_dir());
-    const std::string log = bin_dir() + "/strict.txt";
-    auto run = [&](const std::string& args) { return run_command(cli() + " " + args + " > " + log + " 2>&1"); };
-    auto says = [&](const std::string& text) { return read_file(log).find(text) != std::string::npos; };
+    const LoggedCli tool(bin_dir() + "/strict.txt");
     const std::string frame = " --data " + dataset() + " --shard 0/4 --size 64x64 --out " + bin_dir() + "/strict_out";
 
-    EXPECT_EQ(run("infr"), 2);
-    EXPECT_TRUE(says("did you mean 'infer'?")) << read_file(log);
-    EXPECT_EQ(run("infer --wieghts w.pth" + frame), 2);
-    EXPECT_TRUE(says("unknown flag --wieghts for 'infer' (did you mean --weights?)")) << read_file(log);
-    EXPECT_EQ(run("infer weights w.pth" + frame), 2);
-    EXPECT_TRUE(says("unexpected argument 'weights' (did you mean --weights?)")) << read_file(log);
-    EXPECT_EQ(run("infer --model geometric --logits yes" + frame), 2);
-    EXPECT_TRUE(says("--logits is a switch and takes no value")) << read_file(log);
-    EXPECT_EQ(run("infer --model geometric stray" + frame), 2);
-    EXPECT_TRUE(says("unexpected argument 'stray'")) << read_file(log);
-    EXPECT_EQ(run("infer -x --model geometric" + frame), 2);
-    EXPECT_TRUE(says("unknown flag -x")) << read_file(log);
-    EXPECT_EQ(run("convert a.pth b.safetensors c"), 2) << "convert takes two arguments";
-    EXPECT_EQ(run("infer --model geometrc" + frame), 2);
-    EXPECT_TRUE(says("did you mean geometric?")) << read_file(log);
+    EXPECT_EQ(tool.run("infr"), 2);
+    EXPECT_TRUE(tool.says("did you mean 'infer'?")) << tool.output();
+    EXPECT_EQ(tool.run("infer --wieghts w.pth" + frame), 2);
+    EXPECT_TRUE(tool.says("unknown flag --wieghts for 'infer' (did you mean --weights?)")) << tool.output();
+    EXPECT_EQ(tool.run("infer weights w.pth" + frame), 2);
+    EXPECT_TRUE(tool.says("unexpected argument 'weights' (did you mean --weights?)")) << tool.output();
+    EXPECT_EQ(tool.run("infer --model geometric --logits yes" + frame), 2);
+    EXPECT_TRUE(tool.says("--logits is a switch and takes no value")) << tool.output();
+    EXPECT_EQ(tool.run("infer --model geometric stray" + frame), 2);
+    EXPECT_TRUE(tool.says("unexpected argument 'stray'")) << tool.output();
+    EXPECT_EQ(tool.run("infer -x --model geometric" + frame), 2);
+    EXPECT_TRUE(tool.says("unknown flag -x")) << tool.output();
+    EXPECT_EQ(tool.run("convert a.pth b.safetensors c"), 2) << "convert takes two arguments";
+    EXPECT_EQ(tool.run("infer --model geometrc" + frame), 2);
+    EXPECT_TRUE(tool.says("did you mean geometric?")) << tool.output();
 
     // Flags of the other kind of model.
-    EXPECT_EQ(run("infer --model geometric --weights w.pth" + frame), 2);
-    EXPECT_TRUE(says("--weights does not apply to --model geometric")) << read_file(log);
-    EXPECT_EQ(run("eval --model geometric --depth-input dense --data " + dataset()), 2);
-    EXPECT_TRUE(says("--depth-input does not apply to --model geometric")) << read_file(log);
-    EXPECT_EQ(run("infer --variant b1 --max-angle 10" + frame), 2);
-    EXPECT_TRUE(says("--max-angle applies to --model geometric only")) << read_file(log);
-    EXPECT_EQ(run("infer --variant b1 --weights w.pth" + frame), 2);
-    EXPECT_TRUE(says("--weights and --variant exclude each other")) << read_file(log);
-    EXPECT_EQ(run("infer" + frame), 2);
-    EXPECT_TRUE(says("or --variant ARCH for random weights")) << read_file(log);
+    EXPECT_EQ(tool.run("infer --model geometric --weights w.pth" + frame), 2);
+    EXPECT_TRUE(tool.says("--weights does not apply to --model geometric")) << tool.output();
+    EXPECT_EQ(tool.run("eval --model geometric --depth-input dense --data " + dataset()), 2);
+    EXPECT_TRUE(tool.says("--depth-input does not apply to --model geometric")) << tool.output();
+    EXPECT_EQ(tool.run("infer --variant b1 --max-angle 10" + frame), 2);
+    EXPECT_TRUE(tool.says("--max-angle applies to --model geometric only")) << tool.output();
+    EXPECT_EQ(tool.run("infer --variant b1 --weights w.pth" + frame), 2);
+    EXPECT_TRUE(tool.says("--weights and --variant exclude each other")) << tool.output();
+    EXPECT_EQ(tool.run("infer" + frame), 2);
+    EXPECT_TRUE(tool.says("or --variant ARCH for random weights")) << tool.output();
 
     // --cpu, as depth and normals take it, is --device cpu in infer and eval too.
-    EXPECT_EQ(run("infer --cpu --model geometric" + frame), 0) << read_file(log);
-    EXPECT_TRUE(says("(geometric baseline, CPU reference)")) << read_file(log);
-    EXPECT_EQ(run("infer --cpu --device 0 --model geometric" + frame), 2) << read_file(log);
-    EXPECT_TRUE(says("--cpu runs the CPU reference: not with --device 0")) << read_file(log);
+    EXPECT_EQ(tool.run("infer --cpu --model geometric" + frame), 0) << tool.output();
+    EXPECT_TRUE(tool.says("(geometric baseline, CPU reference)")) << tool.output();
+    EXPECT_EQ(tool.run("infer --cpu --device 0 --model geometric" + frame), 2) << tool.output();
+    EXPECT_TRUE(tool.says("--cpu runs the CPU reference: not with --device 0")) << tool.output();
 
     // -q is --quiet: the geometric baseline runs and says nothing on stderr.
-    EXPECT_EQ(run_command(cli() + " infer -q --model geometric" + frame + " > /dev/null 2> " + log), 0)
-        << read_file(log);
-    EXPECT_EQ(read_file(log), "");
+    EXPECT_EQ(run_command(cli() + " infer -q --model geometric" + frame + " > /dev/null 2> " + tool.log()), 0)
+        << tool.output();
+    EXPECT_EQ(tool.output(), "");
     // --variant: random weights, with a note that their masks mean nothing.
-    EXPECT_EQ(run("infer -v --variant b1 --seed 4" + frame), 0) << read_file(log);
-    EXPECT_TRUE(says("random weights (offnet-b1, seed 4): the masks they make mean nothing")) << read_file(log);
-    EXPECT_TRUE(fs::exists(bin_dir() + "/strict_out")) << read_file(log);
+    EXPECT_EQ(tool.run("infer -v --variant b1 --seed 4" + frame), 0) << tool.output();
+    EXPECT_TRUE(tool.says("random weights (offnet-b1, seed 4): the masks they make mean nothing")) << tool.output();
+    EXPECT_TRUE(fs::exists(bin_dir() + "/strict_out")) << tool.output();
 }
 
 // Every environment variable the tool reads is parsed strictly: lavapipe's own
@@ -411,30 +410,27 @@ TEST(CliEndToEnd, StrictCommandLineNamesTheLikelyIntent) {
 // a bounded size (a FIFO blocked forever, /dev/zero read without end).
 TEST(CliEndToEnd, EnvironmentIsParsedStrictly) {
     fs::create_directories(bin_dir());
-    const std::string log = bin_dir() + "/env.txt";
-    auto run = [&](const std::string& env, const std::string& args) {
-        return run_command(env + " timeout 60 " + cli() + " " + args + " > " + log + " 2>&1");
-    };
-    auto says = [&](const std::string& text) { return read_file(log).find(text) != std::string::npos; };
+    const LoggedCli tool(bin_dir() + "/env.txt");
+    auto run = [&](const std::string& env, const std::string& args) { return tool.run(args, env + " timeout 60"); };
     for (const char* width : {"7", "-256", "256x", "1024"}) {
-        EXPECT_EQ(run(std::string("LP_NATIVE_VECTOR_WIDTH=") + width, "devices"), 2) << width << read_file(log);
-        EXPECT_TRUE(says("expected 128, 256 or 512")) << read_file(log);
+        EXPECT_EQ(run(std::string("LP_NATIVE_VECTOR_WIDTH=") + width, "devices"), 2) << width << tool.output();
+        EXPECT_TRUE(tool.says("expected 128, 256 or 512")) << tool.output();
     }
-    EXPECT_EQ(run("OFFNET_LINEAR_BLOCK=-16x4", "bench --ops --rounds 1"), 2) << read_file(log);
-    EXPECT_TRUE(says("OFFNET_LINEAR_BLOCK='-16x4': expected a ROWSxCOL4 block")) << read_file(log);
-    EXPECT_EQ(run("OFFNET_ATTENTION_QUERIES=5", "bench --ops --rounds 1"), 2) << read_file(log);
-    EXPECT_TRUE(says("expected 1, 4, 8 or 16")) << read_file(log);
+    EXPECT_EQ(run("OFFNET_LINEAR_BLOCK=-16x4", "bench --ops --rounds 1"), 2) << tool.output();
+    EXPECT_TRUE(tool.says("OFFNET_LINEAR_BLOCK='-16x4': expected a ROWSxCOL4 block")) << tool.output();
+    EXPECT_EQ(run("OFFNET_ATTENTION_QUERIES=5", "bench --ops --rounds 1"), 2) << tool.output();
+    EXPECT_TRUE(tool.says("expected 1, 4, 8 or 16")) << tool.output();
     const std::string fifo = bin_dir() + "/cpuinfo.fifo";
     fs::remove(fifo);
     ASSERT_EQ(run_command("mkfifo " + fifo), 0);
     for (const std::string& path : {fifo, std::string("/dev/zero")}) {
-        EXPECT_EQ(run("OFFNET_CPUINFO=" + path, "devices"), 1) << path << read_file(log);
-        EXPECT_TRUE(says("is not a regular file")) << read_file(log);
+        EXPECT_EQ(run("OFFNET_CPUINFO=" + path, "devices"), 1) << path << tool.output();
+        EXPECT_TRUE(tool.says("is not a regular file")) << tool.output();
     }
     const std::string big = bin_dir() + "/cpuinfo_big.txt";
     std::ofstream(big) << std::string((1 << 20) + 1, 'x');
-    EXPECT_EQ(run("OFFNET_CPUINFO=" + big, "devices"), 1) << read_file(log);
-    EXPECT_TRUE(says("more than the 1 MiB")) << read_file(log);
+    EXPECT_EQ(run("OFFNET_CPUINFO=" + big, "devices"), 1) << tool.output();
+    EXPECT_TRUE(tool.says("more than the 1 MiB")) << tool.output();
 }
 
 // Long work says what it is doing before it is done: loading or making the weights, recording the

@@ -165,7 +165,7 @@ TEST(CliSensor, CalibOfTheOtherFormatNamesTheFormatFlag) {
     std::ofstream(garbage, std::ios::binary) << std::string("\xff\xfe: 1 2\n\xff\xfe: 3\n", 12);
     r = run_cli("normals --cpu --depth " + orfd_depth + " --calib " + garbage + " --out " + scratch("n_fmt.npy"));
     EXPECT_EQ(r.code, 1) << r.out;
-    EXPECT_NE(r.out.find("line 1 holds byte 0xff, not text"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("line 1 holds byte \\xff, not text"), std::string::npos) << r.out;
     EXPECT_EQ(r.out.find('\xff'), std::string::npos) << "a raw byte of the file reached the message";
 }
 

@@ -13,6 +13,9 @@
 #include <limits>
 #include <sstream>
 
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
 #include "offnet/error.hpp"
 #include "offnet/file_io.hpp"
 #include "offnet/sensor_io.hpp"
@@ -177,6 +180,24 @@ TEST(OutputFiles, ImageFormatMustHoldTheSamples) {
     }
     expect_error([] { require_image_output("x.gif", "--out", false); }, {"unknown image extension '.gif'"});
     expect_error([] { write_depth_png(scratch("depth.jpg"), Tensor({4, 4}, 1.0f), 256.0f); }, {"16-bit"});
+}
+
+// image_size() reads a PNG's IHDR or a JPEG's SOF marker without decoding; another format (BMP)
+// is decoded. Each must agree with what OpenCV decodes, and a damaged file is an Error.
+TEST(InputFiles, ImageSizeFromTheHeaderAgreesWithTheDecoder) {
+    cv::Mat picture(23, 37, CV_8UC3, cv::Scalar(10, 200, 30));
+    for (const char* ext : {".png", ".jpg", ".bmp"}) {
+        const std::string path = scratch(std::string("size") + ext);
+        ASSERT_TRUE(cv::imwrite(path, picture)) << path;
+        const cv::Mat decoded = cv::imread(path, cv::IMREAD_UNCHANGED);
+        EXPECT_EQ(image_size(path), std::make_pair(decoded.cols, decoded.rows)) << ext;
+        std::remove(path.c_str());
+    }
+    const std::string damaged = scratch("damaged.png");
+    write_bytes(damaged, "\x89PNG\r\n\x1a\n not a header");
+    expect_error([&] { image_size(damaged); }, {damaged, "cannot decode"});
+    std::remove(damaged.c_str());
+    expect_error([] { image_size(scratch("missing.png")); }, {"missing.png"});
 }
 
 TEST(Interrupts, FirstSignalSetsTheFlagThatFrameLoopsPoll) {

@@ -333,12 +333,16 @@ TEST(Portability, ComparePerturbedShaderExitsOneNamingTheOp) {
     size_t q = 0;
     while (q < cells.size() && cells[q]["op"] != "block1.0.attn.q") ++q;
     ASSERT_LT(q, cells.size());
-    const auto write_variant = [&](const std::string& name, const std::function<void(json&)>& edit) {
+    // A copy of `base` edited (the whole report, or only cell q), written as dir()/NAME.json.
+    const auto write_edited = [&](const std::string& name, const std::function<void(json&)>& edit) {
         json copy = base;
-        edit(copy["configurations"][0]["cells"][q]);
+        edit(copy);
         const std::string p = dir() + "/" + name + ".json";
         std::ofstream(p) << copy.dump();
         return p;
+    };
+    const auto write_variant = [&](const std::string& name, const std::function<void(json&)>& edit) {
+        return write_edited(name, [&](json& report) { edit(report["configurations"][0]["cells"][q]); });
     };
     const std::string slower =
         write_variant("slower", [](json& c) { c["device_ms"] = std::max(1.0, c["device_ms"].get<double>()) * 5; });
@@ -356,44 +360,38 @@ TEST(Portability, ComparePerturbedShaderExitsOneNamingTheOp) {
     std::ofstream(base_path) << base.dump();
     EXPECT_EQ(cli("validate --compare " + base_path + " " + grown, log), 1) << read_file(log);
     EXPECT_NE(read_file(log).find("nmse grew"), std::string::npos) << read_file(log);
-    json gone = base;
-    gone["configurations"][0]["cells"].erase(q);
-    const std::string gone_path = dir() + "/gone.json";
-    std::ofstream(gone_path) << gone.dump();
+    const std::string gone_path =
+        write_edited("gone", [&](json& report) { report["configurations"][0]["cells"].erase(q); });
     EXPECT_EQ(cli("validate --compare " + base_path + " " + gone_path, log), 1) << read_file(log);
     EXPECT_NE(read_file(log).find("cell missing"), std::string::npos) << read_file(log);
 
     // A cell or a configuration twice: which copy counts cannot be known (exit 2), so a failing
     // copy cannot hide behind a passing one.
-    json twice = base;
-    json failing_copy = twice["configurations"][0]["cells"][q];
-    failing_copy["passed"] = false;
-    twice["configurations"][0]["cells"].push_back(failing_copy);
-    const std::string twice_path = dir() + "/cell_twice.json";
-    std::ofstream(twice_path) << twice.dump();
+    const std::string twice_path = write_edited("cell_twice", [&](json& report) {
+        json failing_copy = report["configurations"][0]["cells"][q];
+        failing_copy["passed"] = false;
+        report["configurations"][0]["cells"].push_back(failing_copy);
+    });
     EXPECT_EQ(cli("validate --compare " + base_path + " " + twice_path, log), 2) << read_file(log);
     EXPECT_NE(read_file(log).find("holds cell 'offnet-b1/block1.0.attn.q"), std::string::npos) << read_file(log);
-    json config_twice = base;
-    config_twice["configurations"].push_back(config_twice["configurations"][0]);
-    std::ofstream(twice_path) << config_twice.dump();
-    EXPECT_EQ(cli("validate --compare " + twice_path + " " + base_path, log), 2) << read_file(log);
+    const std::string config_twice = write_edited("config_twice", [](json& report) {
+        report["configurations"].push_back(report["configurations"][0]);
+    });
+    EXPECT_EQ(cli("validate --compare " + config_twice + " " + base_path, log), 2) << read_file(log);
     EXPECT_NE(read_file(log).find("OLD report holds configuration"), std::string::npos) << read_file(log);
     // Control characters in a report's text reach the terminal escaped: an ESC sequence or a CR
     // cannot clear the screen or forge a line.
-    json hostile = base;
-    hostile["configurations"][0]["cells"][q]["op"] = "evil\x1b[2J\rREGRESSION forged";
-    const std::string hostile_path = dir() + "/hostile_names.json";
-    std::ofstream(hostile_path) << hostile.dump();
+    const std::string hostile_path =
+        write_variant("hostile_names", [](json& c) { c["op"] = "evil\x1b[2J\rREGRESSION forged"; });
     cli("validate --compare " + base_path + " " + hostile_path, log);
     EXPECT_EQ(read_file(log).find('\x1b'), std::string::npos) << read_file(log);
     EXPECT_EQ(read_file(log).find('\r'), std::string::npos) << read_file(log);
     EXPECT_NE(read_file(log).find("evil\\x1b[2J\\x0dREGRESSION forged"), std::string::npos) << read_file(log);
 
     // Not comparable: other sizes, another kind of JSON, a missing file (exit 2, naming why).
-    json other_size = base;
-    other_size["network_size"] = json::array({128, 64});
-    const std::string other = dir() + "/other_size.json";
-    std::ofstream(other) << other_size.dump();
+    const std::string other = write_edited("other_size", [](json& report) {
+        report["network_size"] = json::array({128, 64});
+    });
     EXPECT_EQ(cli("validate --compare " + base_path + " " + other, log), 2);
     EXPECT_NE(read_file(log).find("different sizes"), std::string::npos) << read_file(log);
     std::ofstream(dir() + "/not_a_report.json") << R"({"schema": "offnet-eval/2"})";

@@ -7,6 +7,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "offnet/export.hpp"
@@ -96,6 +97,9 @@ struct ImageU8 {
     std::vector<uint8_t> data;
 };
 
+// {width, height} of an image file from its PNG/JPEG header, without decoding it (other formats
+// are decoded). A missing, empty or undecodable file is an Error as in read_rgb.
+std::pair<int, int> image_size(const std::string& path);
 // 8-bit 3-channel (or 4-channel, alpha dropped) PNG/JPEG, converted BGR -> RGB here. A 16-bit
 // or single-channel image is an Error.
 ImageU8 read_rgb(const std::string& path);

@@ -4,17 +4,10 @@
 #include <map>
 #include <random>
 
+#include "model/core/text.hpp"
 #include "offnet/error.hpp"
 
 namespace offnet::blocks {
-namespace {
-
-bool ends_with(const std::string& s, const std::string& e) {
-    return !e.empty() && s.size() >= e.size() && s.compare(s.size() - e.size(), e.size(), e) == 0;
-}
-
-}  // namespace
-
 void validate_cnn_entries(const StateDict& state, const EntryList& expected_list, const std::string& model) {
     std::vector<std::string> problems;
     std::map<std::string, std::vector<int64_t>> expected;
@@ -61,7 +54,7 @@ StateDict random_cnn_state(const EntryList& expected, uint32_t seed, double conv
         if (ends_with(name, "running_var")) {
             fill(t, 0.8f, 1.25f);
         } else if (shape.size() == 1 && ends_with(name, ".weight") && !ends_with(name, "running_mean")) {
-            const bool small = ends_with(name, small_gamma_suffix);
+            const bool small = !small_gamma_suffix.empty() && ends_with(name, small_gamma_suffix);  // "": none
             fill(t, small ? 0.1f : 0.5f, small ? 0.3f : 1.5f);
         } else if (shape.size() == 1 || ends_with(name, "running_mean")) {  // biases, BN means
             fill(t, -0.1f, 0.1f);

@@ -31,9 +31,8 @@ std::map<std::string, std::string> read_key_lines(const std::string& path) {
         for (const char ch : line) {
             const auto b = static_cast<unsigned char>(ch);
             require(b == '\t' || b == '\r' || (b >= 0x20 && b < 0x7f),
-                    "calib file " + path + ": line " + std::to_string(line_number) + " holds byte 0x" +
-                        "0123456789abcdef"[b >> 4] + "0123456789abcdef"[b & 15] +
-                        ", not text (expected 'key: numbers' lines)");
+                    "calib file " + path + ": line " + std::to_string(line_number) + " holds byte " +
+                        printable(std::string(1, ch)) + ", not text (expected 'key: numbers' lines)");
         }
         const size_t colon = line.find(':');
         if (colon == std::string::npos) continue;  // blank or foreign line

@@ -61,21 +61,11 @@ bool is_dtype_name(const std::string& name) {
     return false;
 }
 
-// A name from the file, fit for a message: a damaged file can put any bytes (NUL included) there.
-std::string printable(const std::string& s) {
-    std::string out;
-    size_t i = 0;
-    for (; i < s.size() && out.size() < 80; ++i) {
-        const unsigned char c = static_cast<unsigned char>(s[i]);
-        if (c >= 0x20 && c < 0x7f) {
-            out += static_cast<char>(c);
-        } else {
-            char hex[8];
-            std::snprintf(hex, sizeof hex, "\\x%02x", c);
-            out += hex;
-        }
-    }
-    return i < s.size() ? out + "..." : out;
+// A name from the file, fit for a message: a damaged file can put any bytes (NUL included) and
+// any length there, so it is escaped and cut at 80 bytes.
+std::string shown_name(const std::string& s) {
+    constexpr size_t kShown = 80;
+    return offnet::printable(s.substr(0, kShown)) + (s.size() > kShown ? "..." : "");
 }
 
 }  // namespace
@@ -88,7 +78,7 @@ Value* TorchHooks::global(Arena& arena, const std::string& module, const std::st
     if (!allowed) {
         const std::string hint = " (only tensors, OrderedDicts and plain values can be loaded, not a whole pickled "
                                  "nn.Module or other Python object: save model.state_dict() instead)";
-        throw Error("forbidden global '" + printable(module) + " " + printable(name) + "' in " + where_ +
+        throw Error("forbidden global '" + shown_name(module) + " " + shown_name(name) + "' in " + where_ +
                     ": it was not executed" + hint);
     }
     Value* g = arena.make(Kind::Global);

@@ -17,6 +17,7 @@
 #include <string_view>
 #include <vector>
 
+#include "model/core/text.hpp"
 #include "offnet/checkpoint.hpp"
 #include "offnet/error.hpp"
 #include "offnet/file_io.hpp"
@@ -209,10 +210,6 @@ private:
     std::vector<Entry> entries_;
     uint64_t offset_ = 0;
 };
-
-bool ends_with(const std::string& s, const std::string& tail) {
-    return s.size() >= tail.size() && s.compare(s.size() - tail.size(), tail.size(), tail) == 0;
-}
 
 }  // namespace
 

@@ -41,14 +41,20 @@ std::pair<uint64_t, uint64_t> header_size(const std::string& b) {
 // The file read once, its size checked from the header before decoding (a few hundred bytes of
 // PNG can claim 2^30 pixels, and OpenCV's own limit is read before main() could lower it), then
 // decoded from memory. An undecodable file is told apart from a missing one.
-cv::Mat read_unchanged(const std::string& path, const std::string& what) {
+constexpr uint64_t kMaxPixels = uint64_t(1) << 25;  // 32 Mpx: 8x the largest camera the networks take
+
+std::string read_image_bytes(const std::string& path, const std::string& what) {
     require_input_file(path, what);
     std::ifstream f(path, std::ios::binary);
     std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
     require(!f.bad(), what + " " + path + ": read error");
     require(!bytes.empty(), what + " " + path + ": empty file");
     require(bytes.size() < (size_t(1) << 31), what + " " + path + ": larger than 2 GiB, not a camera image");
-    constexpr uint64_t kMaxPixels = uint64_t(1) << 25;  // 32 Mpx: 8x the largest camera the networks take
+    return bytes;
+}
+
+cv::Mat read_unchanged(const std::string& path, const std::string& what) {
+    std::string bytes = read_image_bytes(path, what);
     const auto [w, h] = header_size(bytes);
     require(w * h <= kMaxPixels, what + " " + path + ": its header says " + std::to_string(w) + "x" +
                                      std::to_string(h) + " pixels, more than the " + std::to_string(kMaxPixels) +
@@ -78,6 +84,13 @@ std::string depth_name(int depth) {
 }
 
 }  // namespace
+
+std::pair<int, int> image_size(const std::string& path) {
+    const auto [w, h] = header_size(read_image_bytes(path, "image"));
+    if (w > 0 && h > 0 && w * h <= kMaxPixels) return {static_cast<int>(w), static_cast<int>(h)};
+    const cv::Mat m = read_unchanged(path, "image");  // another format, or a header the decoder must judge
+    return {m.cols, m.rows};
+}
 
 ImageU8 read_rgb(const std::string& path) {
     cv::Mat m = read_unchanged(path, "RGB image");

@@ -5,6 +5,7 @@
 #include <map>
 #include <sstream>
 
+#include "model/core/text.hpp"
 #include "offnet/error.hpp"
 
 namespace offnet {
@@ -24,11 +25,6 @@ std::string depths_string(const std::array<int, 4>& d) {
     std::ostringstream s;
     s << "[" << d[0] << ", " << d[1] << ", " << d[2] << ", " << d[3] << "]";
     return s.str();
-}
-
-bool starts_with(const std::string& s, const std::string& prefix) { return s.rfind(prefix, 0) == 0; }
-bool ends_with(const std::string& s, const std::string& suffix) {
-    return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 // Builds entry lists in state_dict order, with the shapes as int64.

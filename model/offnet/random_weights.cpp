@@ -5,6 +5,7 @@
 #include <cmath>
 #include <random>
 
+#include "model/core/text.hpp"
 #include "offnet/network.hpp"
 
 namespace offnet {
@@ -15,9 +16,6 @@ StateDict random_state_dict(const NetConfig& config, uint32_t seed) {
     auto uniform = [&](Tensor& t, float lo, float hi) {
         std::uniform_real_distribution<float> d(lo, hi);
         for (auto& v : t.data) v = d(rng);
-    };
-    auto ends_with = [](const std::string& s, const std::string& e) {
-        return s.size() >= e.size() && s.compare(s.size() - e.size(), e.size(), e) == 0;
     };
     for (const auto& [name, shape] : expected_entries(config)) {
         if (is_int64_entry(name)) {

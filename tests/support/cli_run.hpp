@@ -4,6 +4,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <utility>
 
 #include "support/golden.hpp"
 
@@ -20,5 +21,19 @@ inline std::string read_file(const std::string& path) {
 inline int cli(const std::string& args, const std::string& log, const std::string& env = "") {
     return run_command(env + " " + std::string(OFFNET_CLI) + " " + args + " > " + log + " 2>&1");
 }
+
+// The tool run again and again into one log: run() gives the exit status, says() whether the last
+// run's output holds a text, output() that output (for a failure's message).
+class LoggedCli {
+public:
+    explicit LoggedCli(std::string log) : log_(std::move(log)) {}
+    int run(const std::string& args, const std::string& env = "") const { return cli(args, log_, env); }
+    bool says(const std::string& text) const { return output().find(text) != std::string::npos; }
+    std::string output() const { return read_file(log_); }
+    const std::string& log() const { return log_; }
+
+private:
+    std::string log_;
+};
 
 }  // namespace offnet::test
