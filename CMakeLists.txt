@@ -167,51 +167,83 @@ target_compile_definitions(offnet_cli PRIVATE OFFNET_SOURCE_DIR="${CMAKE_SOURCE_
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 set_target_properties(offnet_cli PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+# Install components, one per Debian package (below): runtime (liboffnet0), tool (offnet), dev
+# (liboffnet-dev), python (python/CMakeLists.txt; python3-offnet is its python_deb copy).
 install(TARGETS offnet EXPORT offnetTargets
-  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(TARGETS offnet_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(DIRECTORY include/offnet DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT runtime NAMELINK_COMPONENT dev
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT dev)
+install(TARGETS offnet_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT tool)
+install(DIRECTORY include/offnet DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONENT dev)
 # The bundled frames (demo, validate, bench, the Python package's offnet.data_dir()) and the
 # scripts the tool runs (bench --compare-torch), found beside the binary (apps/app_common.cpp).
-install(DIRECTORY data/ DESTINATION ${CMAKE_INSTALL_DATADIR}/offnet/data)
+install(DIRECTORY data/ DESTINATION ${CMAKE_INSTALL_DATADIR}/offnet/data COMPONENT tool)
 install(PROGRAMS scripts/bench_torch.py scripts/make_synthetic_orfd.py scripts/orfd_metrics.py
-        DESTINATION ${CMAKE_INSTALL_DATADIR}/offnet/scripts)
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/offnet/scripts COMPONENT tool)
 # Shell completion and a man page made from the tool's own --help (help2man, when installed).
 install(FILES scripts/completion/offnet.bash DESTINATION ${CMAKE_INSTALL_DATADIR}/bash-completion/completions
-        RENAME offnet)
+        RENAME offnet COMPONENT tool)
 find_program(HELP2MAN help2man)
 if(HELP2MAN)
   add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/offnet.1
     COMMAND ${CMAKE_SOURCE_DIR}/scripts/make_man.sh $<TARGET_FILE:offnet_cli> ${CMAKE_BINARY_DIR}/offnet.1
     DEPENDS offnet_cli ${CMAKE_SOURCE_DIR}/scripts/make_man.sh COMMENT "Man page offnet.1 (help2man)" VERBATIM)
   add_custom_target(offnet_man ALL DEPENDS ${CMAKE_BINARY_DIR}/offnet.1)
-  install(FILES ${CMAKE_BINARY_DIR}/offnet.1 DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
+  install(FILES ${CMAKE_BINARY_DIR}/offnet.1 DESTINATION ${CMAKE_INSTALL_MANDIR}/man1 COMPONENT tool)
 else()
   message(STATUS "help2man not found: no man page (Debian: apt-get install help2man)")
 endif()
 # pkg-config beside the CMake package: `pkg-config --cflags --libs offnet`.
 configure_file(cmake/offnet.pc.in ${CMAKE_BINARY_DIR}/offnet.pc @ONLY)
-install(FILES ${CMAKE_BINARY_DIR}/offnet.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
-install(EXPORT offnetTargets NAMESPACE offnet:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/offnet)
+install(FILES ${CMAKE_BINARY_DIR}/offnet.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig COMPONENT dev)
+install(EXPORT offnetTargets NAMESPACE offnet:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/offnet COMPONENT dev)
 configure_package_config_file(cmake/offnetConfig.cmake.in ${CMAKE_BINARY_DIR}/offnetConfig.cmake
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/offnet)
 write_basic_package_version_file(${CMAKE_BINARY_DIR}/offnetConfigVersion.cmake COMPATIBILITY SameMajorVersion)
 install(FILES ${CMAKE_BINARY_DIR}/offnetConfig.cmake ${CMAKE_BINARY_DIR}/offnetConfigVersion.cmake
-  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/offnet)
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/offnet COMPONENT dev)
 
-# A Debian package (`cmake --build build --target package`): the tool, the library, headers, data,
-# the Python package, with the Debian packages they load declared.
+# Debian packages as Debian ships a library (`scripts/package.sh`, or `cmake --build B --target
+# package` in a build configured with -DOFFNET_BUILD_TESTS=OFF):
+#   liboffnet0      the shared library (runtime), its Vulkan, OpenCV, ... packages from dpkg-shlibdeps;
+#   offnet          the tool, its bundled data, scripts, man page and bash completion;
+#   liboffnet-dev   headers, the .so link, CMake package and pkg-config file;
+#   python3-offnet  the Python package on Debian's /usr/lib/python3/dist-packages.
+# Each depends on liboffnet0 of the same version (component DEPENDS).
 set(CPACK_GENERATOR DEB)
 set(CPACK_PACKAGE_NAME offnet)
 set(CPACK_PACKAGE_CONTACT "offnet-vk developers")
 set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "Off-road freespace detection (OFF-Net, SNE-RoadSeg, FuseNet) on any Vulkan device")
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+set(CPACK_DEB_COMPONENT_INSTALL ON)
+set(CPACK_DEBIAN_ENABLE_COMPONENT_DEPENDS ON)
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 set(CPACK_DEBIAN_PACKAGE_SECTION science)
-# The shared libraries' packages from dpkg-shlibdeps; a Vulkan driver on top (lavapipe or a GPU's).
-set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
-set(CPACK_DEBIAN_PACKAGE_DEPENDS "mesa-vulkan-drivers | vulkan-icd")
-set(CPACK_DEBIAN_PACKAGE_SUGGESTS "python3, python3-numpy, vulkan-validationlayers")
+set(CPACK_COMPONENTS_ALL runtime tool dev)
+set(CPACK_DEBIAN_RUNTIME_PACKAGE_NAME liboffnet0)
+set(CPACK_DEBIAN_RUNTIME_PACKAGE_SECTION libs)
+set(CPACK_COMPONENT_RUNTIME_DESCRIPTION "offnet-vk runtime library: freespace networks as Vulkan compute shaders")
+# The library's shared libraries' packages from dpkg-shlibdeps; a Vulkan driver on top (lavapipe
+# or a GPU's). The tool and the module link only liboffnet0 and the C/C++ runtime it pulls in.
+set(CPACK_DEBIAN_RUNTIME_PACKAGE_SHLIBDEPS ON)
+set(CPACK_DEBIAN_RUNTIME_PACKAGE_DEPENDS "mesa-vulkan-drivers | vulkan-icd")
+set(CPACK_DEBIAN_RUNTIME_PACKAGE_SUGGESTS "vulkan-validationlayers")
+set(CPACK_DEBIAN_TOOL_PACKAGE_NAME offnet)
+set(CPACK_COMPONENT_TOOL_DESCRIPTION "offnet: off-road freespace detection from LiDAR and camera on any Vulkan device")
+set(CPACK_COMPONENT_TOOL_DEPENDS runtime)
+set(CPACK_DEBIAN_TOOL_PACKAGE_SUGGESTS "python3, python3-numpy, python3-torch")
+set(CPACK_DEBIAN_DEV_PACKAGE_NAME liboffnet-dev)
+set(CPACK_DEBIAN_DEV_PACKAGE_SECTION libdevel)
+set(CPACK_COMPONENT_DEV_DESCRIPTION "offnet-vk development files: headers, CMake package, pkg-config file")
+set(CPACK_COMPONENT_DEV_DEPENDS runtime)
+if(OFFNET_PYTHON)
+  list(APPEND CPACK_COMPONENTS_ALL python_deb)
+  set(CPACK_DEBIAN_PYTHON_DEB_PACKAGE_NAME python3-offnet)
+  set(CPACK_DEBIAN_PYTHON_DEB_PACKAGE_SECTION python)
+  set(CPACK_COMPONENT_PYTHON_DEB_DESCRIPTION "offnet-vk from Python: freespace detection, numpy in and out")
+  set(CPACK_COMPONENT_PYTHON_DEB_DEPENDS runtime)
+  set(CPACK_DEBIAN_PYTHON_DEB_PACKAGE_DEPENDS "python3, python3-numpy")
+  set(CPACK_DEBIAN_PYTHON_DEB_PACKAGE_RECOMMENDS "offnet")  # offnet.data_dir(): the bundled frames
+endif()
 include(CPack)
 
 if(OFFNET_BUILD_TESTS)

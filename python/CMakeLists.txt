@@ -14,27 +14,58 @@ target_link_libraries(_offnet PRIVATE offnet::offnet)
 # offnet.__version__: the number `offnet --version` prints (the project's version).
 target_compile_definitions(_offnet PRIVATE OFFNET_VERSION="${PROJECT_VERSION}")
 add_dependencies(_offnet offnet_check_layers)
-# From the installed package folder to the library and to the data (both under the prefix).
-file(RELATIVE_PATH to_lib /prefix/${OFFNET_PYTHON_INSTALL_DIR}/offnet /prefix/${CMAKE_INSTALL_LIBDIR})
-file(RELATIVE_PATH to_data /prefix/${OFFNET_PYTHON_INSTALL_DIR}/offnet /prefix/${CMAKE_INSTALL_DATADIR}/offnet/data)
-set_target_properties(_offnet PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${pkg} INSTALL_RPATH "$ORIGIN/${to_lib}")
-
-# The pure-Python files, copied next to the module (configure_file: a change re-copies them), and
-# _paths.py saying where the bundled data is: the source tree's data/ here, share/offnet/data
-# (relative to the package) when installed.
-file(GLOB OFFNET_PYTHON_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/offnet/*.py)
+# The pure-Python files and the stubs, copied next to the module (configure_file: a change
+# re-copies them), and _paths.py saying where the bundled data is: the source tree's data/ here,
+# relative to the package where it is installed.
+file(GLOB OFFNET_PYTHON_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/offnet/*.py
+     ${CMAKE_CURRENT_SOURCE_DIR}/offnet/*.pyi ${CMAKE_CURRENT_SOURCE_DIR}/offnet/py.typed)
 foreach(f ${OFFNET_PYTHON_FILES})
   get_filename_component(name ${f} NAME)
   configure_file(${f} ${pkg}/${name} COPYONLY)
 endforeach()
 set(OFFNET_DATA_DIR ${CMAKE_SOURCE_DIR}/data)
 configure_file(offnet/_paths.py.in ${pkg}/_paths.py @ONLY)
-set(OFFNET_DATA_DIR ${to_data})
-configure_file(offnet/_paths.py.in ${CMAKE_CURRENT_BINARY_DIR}/install/_paths.py @ONLY)
 
-install(TARGETS _offnet LIBRARY DESTINATION ${OFFNET_PYTHON_INSTALL_DIR}/offnet)
-install(FILES ${OFFNET_PYTHON_FILES} ${CMAKE_CURRENT_BINARY_DIR}/install/_paths.py
-        DESTINATION ${OFFNET_PYTHON_INSTALL_DIR}/offnet)
+# The package installed at <prefix>/<dest>/offnet under one install COMPONENT, its _paths.py
+# pointing at `data_dir` (relative to the package). The module's RPATH lists $ORIGIN/<to lib> of
+# every destination (the same "../../.." for site-packages and dist-packages) and $ORIGIN (the
+# wheel, where liboffnet.so.0 sits beside it).
+set(OFFNET_PYTHON_RPATH "")
+function(offnet_install_python_package dest data_dir component)
+  set(OFFNET_DATA_DIR ${data_dir})
+  configure_file(offnet/_paths.py.in ${CMAKE_CURRENT_BINARY_DIR}/${component}/_paths.py @ONLY)
+  install(TARGETS _offnet LIBRARY DESTINATION ${dest}/offnet COMPONENT ${component} ${ARGN})
+  install(FILES ${OFFNET_PYTHON_FILES} ${CMAKE_CURRENT_BINARY_DIR}/${component}/_paths.py
+          DESTINATION ${dest}/offnet COMPONENT ${component} ${ARGN})
+endfunction()
+function(offnet_relative_to_package dest target out)
+  file(RELATIVE_PATH rel /prefix/${dest}/offnet /prefix/${target})
+  set(${out} ${rel} PARENT_SCOPE)
+endfunction()
+
+# `cmake --install`: <prefix>/lib/python3.X/site-packages, beside <prefix>/lib and share/offnet/data.
+offnet_relative_to_package(${OFFNET_PYTHON_INSTALL_DIR} ${CMAKE_INSTALL_LIBDIR} to_lib)
+offnet_relative_to_package(${OFFNET_PYTHON_INSTALL_DIR} ${CMAKE_INSTALL_DATADIR}/offnet/data to_data)
+list(APPEND OFFNET_PYTHON_RPATH "$ORIGIN/${to_lib}")
+offnet_install_python_package(${OFFNET_PYTHON_INSTALL_DIR} ${to_data} python)
+
+# The Debian package python3-offnet (CPack): Debian's /usr/lib/python3/dist-packages, the data
+# in the offnet package's /usr/share/offnet/data.
+set(OFFNET_DEBIAN_PYTHON_DIR lib/python3/dist-packages)
+offnet_relative_to_package(${OFFNET_DEBIAN_PYTHON_DIR} ${CMAKE_INSTALL_LIBDIR} to_lib)
+offnet_relative_to_package(${OFFNET_DEBIAN_PYTHON_DIR} ${CMAKE_INSTALL_DATADIR}/offnet/data to_data)
+list(APPEND OFFNET_PYTHON_RPATH "$ORIGIN/${to_lib}")
+offnet_install_python_package(${OFFNET_DEBIAN_PYTHON_DIR} ${to_data} python_deb EXCLUDE_FROM_ALL)
+
+# The wheel's tree (setup.py: `cmake --install BUILD --component python_wheel`): the package with
+# liboffnet.so.0 and the bundled data inside it, so that it works wherever pip puts it.
+offnet_install_python_package(. data python_wheel EXCLUDE_FROM_ALL)
+install(TARGETS offnet LIBRARY DESTINATION offnet NAMELINK_SKIP COMPONENT python_wheel EXCLUDE_FROM_ALL)
+install(DIRECTORY ${CMAKE_SOURCE_DIR}/data/ DESTINATION offnet/data COMPONENT python_wheel EXCLUDE_FROM_ALL)
+list(APPEND OFFNET_PYTHON_RPATH "$ORIGIN")
+
+list(REMOVE_DUPLICATES OFFNET_PYTHON_RPATH)
+set_target_properties(_offnet PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${pkg} INSTALL_RPATH "${OFFNET_PYTHON_RPATH}")
 
 # pytest against the build tree and the offnet CLI (bit-for-bit comparisons), validation layers
 # on (conftest.py fails a test on any message). -p no:cacheprovider: nothing written to the source tree.

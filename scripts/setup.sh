@@ -13,6 +13,7 @@ PACKAGES=(
   libyaml-cpp-dev  # ROS camera_info YAML
   parallel slurm-wlm munge  # tests/cluster: the GNU parallel recipe and a one-node Slurm cluster
   python3-dev pybind11-dev python3-pybind11 python3-pytest  # the Python package (python/) and its tests
+  python3-pip python3-setuptools python3-build python3-venv mypy  # pip install ., the wheel, the stubs
   help2man  # the man page, made from --help
   file  # CPack's dpkg-shlibdeps step finds the package's ELF files with it
   chromium  # tests/test_portability.cpp renders the portability report page headless

@@ -64,7 +64,7 @@ LP_NATIVE_VECTOR_WIDTH=256 ctest --test-dir build -L hostile --output-on-failure
 # the kernels' width coverage is the C++ suite's.
 echo "=== Python package (pytest), LP_NATIVE_VECTOR_WIDTH=256"
 LP_NATIVE_VECTOR_WIDTH=256 ctest --test-dir build -L python --output-on-failure -j"$JOBS"
-# Many machines: the README's GNU parallel recipe as written (a login file holding ":", this
+# Many machines: the GNU parallel recipe of docs/library.md as written (a login file holding ":", this
 # machine) and the sbatch scripts on a one-node Slurm cluster started here (slurmctld + slurmd on
 # localhost); each checks that the merged metrics equal one unsharded run's.
 echo "=== many machines (tests/cluster): GNU parallel and a one-node Slurm cluster"

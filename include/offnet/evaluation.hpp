@@ -83,6 +83,10 @@ Prediction prediction_from_logits(const Tensor& logits);
 // Returns a 1-channel image.
 ImageU8 probability_picture(const std::vector<float>& probability, int w4, int h4, int out_w, int out_h);
 
+// The class-1 probability at out_w x out_h (the image's size, where the class mask is), float32,
+// resized with cv::resize INTER_LINEAR (half-pixel centres, edges clamped) from h4 x w4.
+std::vector<float> probability_at_size(const std::vector<float>& probability, int w4, int h4, int out_w, int out_h);
+
 // Class mask at the original size: 255 = traversable, 0 = not; resized with INTER_NEAREST (a
 // mask must stay two-valued, and that is how the protocol resizes predictions). 1 channel.
 ImageU8 class_mask_picture(const std::vector<uint8_t>& class_map, int w4, int h4, int out_w, int out_h);

@@ -48,7 +48,7 @@ inline std::vector<uint8_t> plane_from_mat(const cv::Mat& m) {
     return out;
 }
 
-// cv::resize of a uint8 Mat to w x h (a same-size resize is a copy; OpenCV would do the same).
+// cv::resize of a Mat to w x h (a same-size resize is a copy; OpenCV would do the same).
 inline cv::Mat resized(const cv::Mat& m, int w, int h, int interpolation) {
     cv::Mat out;
     cv::resize(m, out, cv::Size(w, h), 0, 0, interpolation);

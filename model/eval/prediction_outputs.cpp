@@ -2,6 +2,7 @@
 // probability, and the pictures written to disk (probability picture, class mask, demo overlay).
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include "model/io/imwrite_checked.hpp"
 
 #include <opencv2/imgcodecs.hpp>
@@ -57,6 +58,19 @@ ImageU8 probability_picture(const std::vector<float>& probability, int w4, int h
         }
     }
     return detail::image_from_mat(detail::resized(detail::view_plane(q, w4, h4), out_w, out_h, cv::INTER_LINEAR));
+}
+
+std::vector<float> probability_at_size(const std::vector<float>& probability, int w4, int h4, int out_w, int out_h) {
+    require(w4 > 0 && h4 > 0 && probability.size() == static_cast<size_t>(w4) * h4,
+            "probability_at_size: expected h4 x w4 = " + std::to_string(h4) + " x " + std::to_string(w4) +
+                " values, got " + std::to_string(probability.size()));
+    require(out_w > 0 && out_h > 0, "probability_at_size: output size must be positive");
+    const cv::Mat low(h4, w4, CV_32FC1, const_cast<float*>(probability.data()));
+    const cv::Mat full = detail::resized(low, out_w, out_h, cv::INTER_LINEAR);
+    std::vector<float> out(static_cast<size_t>(out_w) * out_h);
+    for (int y = 0; y < out_h; ++y)
+        std::memcpy(out.data() + static_cast<size_t>(y) * out_w, full.ptr<float>(y), sizeof(float) * out_w);
+    return out;
 }
 
 ImageU8 class_mask_picture(const std::vector<uint8_t>& class_map, int w4, int h4, int out_w, int out_h) {

@@ -58,6 +58,21 @@ py::array_t<float> hand_over(Tensor&& t) {
     return hand_over(std::move(t.data), std::move(shape));
 }
 
+ImageU8 image_u8_arg(py::handle image, const std::string& name, int channels) {
+    const py::array a = checked_array(image, name, py::dtype::of<uint8_t>(), {channels == 1 ? 2 : 3});
+    if (channels == 3 && a.shape(2) != 3)
+        throw InvalidArgument(name + ": expected H x W x 3 uint8 RGB, got " +
+                              shape_to_string({a.shape(0), a.shape(1), a.shape(2)}));
+    if (a.shape(0) == 0 || a.shape(1) == 0) throw InvalidArgument(name + ": the picture is empty (0 pixels)");
+    ImageU8 img;
+    img.height = static_cast<int>(a.shape(0));
+    img.width = static_cast<int>(a.shape(1));
+    img.channels = channels;
+    const auto* bytes = static_cast<const uint8_t*>(a.data());
+    img.data.assign(bytes, bytes + a.size());
+    return img;
+}
+
 Tensor depth_arg(py::handle depth, const std::string& name, float png_scale) {
     const bool png_values = py::isinstance<py::array>(depth) &&
                             py::reinterpret_borrow<py::array>(depth).dtype().num() == py::dtype::of<uint16_t>().num();

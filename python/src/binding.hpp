@@ -55,9 +55,10 @@ struct SharedEngine {
     std::mutex mutex;
 };
 
-// The device argument: None or "cpu" = the CPU reference (nullopt); "default" = the library's
-// choice (first discrete GPU, else integrated, else lavapipe); an int index or a name substring
-// as `offnet --device` takes it. Called with the GIL held.
+// The device argument: None or "default" = the library's choice, the tool's default without
+// --device (first discrete GPU, else integrated, else lavapipe); "cpu" = the CPU reference
+// (nullopt); an int index or a name substring as `offnet --device` takes it. Called with the GIL
+// held.
 std::optional<std::string> device_selector(py::handle device);
 // The engine for a selector, opened on first use and kept (call without the GIL: opening a device
 // is slow). release_engines() drops the cache's references: a device closes once nothing else
@@ -86,6 +87,8 @@ Calib read_calib(const std::string& path, bool kitti);
 // the one asked for is InvalidArgument.
 Calib calib_arg(py::handle calib, py::handle format);
 
+// An H x W uint8 picture (channels 1) or H x W x 3 uint8 RGB (channels 3), non-empty, copied.
+ImageU8 image_u8_arg(py::handle image, const std::string& name, int channels);
 // HxW depth in metres from a float32 array (as is) or a uint16 array of depth PNG values
 // (value / png_scale, as read_depth_png divides); finite and >= 0, else InvalidArgument naming `name`.
 Tensor depth_arg(py::handle depth, const std::string& name, float png_scale);

@@ -9,9 +9,10 @@
 namespace offnet::python {
 
 std::optional<std::string> device_selector(py::handle device) {
-    if (device.is_none()) return std::nullopt;
+    if (device.is_none()) return std::string();  // the tool's default device
     // bool is an int in Python: device=True is a mistake, not device 1.
-    if (py::isinstance<py::bool_>(device)) throw InvalidArgument("device: expected None, 'cpu', an index or a name");
+    if (py::isinstance<py::bool_>(device))
+        throw InvalidArgument("device: expected None, 'default', 'cpu', an index or a name");
     if (py::isinstance<py::int_>(device)) {
         const long index = device.cast<long>();
         if (index < 0) throw InvalidArgument("device: index " + std::to_string(index) + " is negative");

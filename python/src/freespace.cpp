@@ -79,6 +79,7 @@ LoadedFrame frame_arg(const FreespaceRunner& runner, py::handle image, py::handl
 py::tuple run_frame(PyFreespace& fs, LoadedFrame&& frame, bool with_logits) {
     FrameOutput out;
     ImageU8 mask;
+    std::vector<float> prob;
     {
         py::gil_scoped_release unlocked;
         std::lock_guard<std::mutex> lock(fs.mutex);
@@ -88,13 +89,13 @@ py::tuple run_frame(PyFreespace& fs, LoadedFrame&& frame, bool with_logits) {
         const Prediction& p = out.prediction;
         // The pixels of `offnet infer`'s <ts>_mask.png.
         mask = class_mask_picture(p.class_map, p.w4, p.h4, out.rgb.width, out.rgb.height);
+        prob = probability_at_size(p.probability, p.w4, p.h4, out.rgb.width, out.rgb.height);
     }
-    Prediction& p = out.prediction;
     py::array m = hand_over(std::move(mask.data), {mask.height, mask.width});
-    py::array prob = hand_over(std::move(p.probability), {p.h4, p.w4});
-    if (!with_logits) return py::make_tuple(m, prob);
+    py::array probability = hand_over(std::move(prob), {mask.height, mask.width});
+    if (!with_logits) return py::make_tuple(m, probability);
     py::object logits = out.logits.numel() ? py::object(hand_over(std::move(out.logits))) : py::none();
-    return py::make_tuple(m, prob, logits);
+    return py::make_tuple(m, probability, logits);
 }
 
 std::unique_ptr<PyFreespace> make_freespace(py::handle weights, py::handle model, py::handle device,
@@ -176,8 +177,9 @@ void def_freespace(py::module_& m) {
              py::arg("depth_input") = "auto", py::arg("fp16_storage") = false, py::arg("max_angle") = 20.0f,
              py::arg("max_height") = 0.25f, py::arg("ransac_iterations") = 200,
              "weights: a checkpoint path or an offnet.Model; None = the geometric baseline. model: 'network' or "
-             "'geometric' (default: network when weights are given). device: None/'cpu' = the CPU reference, "
-             "'default', an index or a name substring = a Vulkan device. size: the network's (width, height). "
+             "'geometric' (default: network when weights are given). device: None/'default' = the default "
+             "device (the tool's), 'cpu' = the CPU reference, an index or a name substring = that Vulkan device. size: "
+             "the network's (width, height). "
              "format: 'orfd' or 'kitti' (calibration, depth PNG scale 256 / 1000, SNE variant). depth_input: a "
              "depth model's depth ('auto', 'sparse', 'dense'). max_angle, max_height, ransac_iterations: the "
              "geometric baseline's thresholds (--max-angle, --max-height, --ransac-iterations).")
@@ -196,9 +198,10 @@ void def_freespace(py::module_& m) {
             "KITTI). calib: a path or an offnet.Calib of the Freespace's format. sparse: a depth model's sparse "
             "depth on a dense-depth frame (H x W, as depth).\n"
             "mask: H x W uint8 at the image's size, 255 = traversable (the pixels of `offnet infer`'s _mask.png). "
-            "prob: float32 at the network's output size (H/4 x W/4 of size for OFF-Net and the geometric baseline, "
-            "size for SNE-RoadSeg and FuseNet): softmax probability of class 1; the geometric baseline's 0/1 decision. "
-            "logits: 1 x classes x h x w float32 (None for the geometric baseline).")
+            "prob: H x W float32 at the mask's size: the softmax probability of class 1 (the geometric baseline's "
+            "0/1 decision), resized bilinearly (OpenCV INTER_LINEAR) from the network's output size (H/4 x W/4 "
+            "of size for OFF-Net and the geometric baseline, size for SNE-RoadSeg and FuseNet). logits: the "
+            "network's output at that size, 1 x classes x h x w float32 (None for the geometric baseline).")
         .def(
             "run_many",
             [](PyFreespace& fs, const py::iterable& frames, bool logits) {

@@ -145,8 +145,9 @@ void def_models(py::module_& m) {
         .def("forward", &forward, py::arg("rgb"), py::arg("second"), py::arg("device") = py::none(),
              py::arg("fp16_storage") = false,
              "Logits (1 x classes x H/d x W/d float32) of rgb (1x3xHxW or 3xHxW float32, RGB in [0, 1]) and the "
-             "second input (1xCxHxW or CxHxW: normals or depth, as info.second_input). device: None or 'cpu' "
-             "= the CPU reference; 'default', an index or a name substring = a Vulkan device (the device model is "
+             "second input (1xCxHxW or CxHxW: normals or depth, as info.second_input). device: None or "
+             "'default' = the default device (the tool's), 'cpu' = the CPU reference, an index or a name substring "
+             "= that Vulkan device (the device model is "
              "recorded once per device and size and kept: clear_cache() frees it).")
         .def(
             "clear_cache",

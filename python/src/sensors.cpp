@@ -140,19 +140,32 @@ void def_sensors(py::module_& m) {
     m.def(
         "write_mask",
         [](const Path& path, py::handle mask) {
-            const py::array a = checked_array(mask, "mask", py::dtype::of<uint8_t>(), {2});
-            ImageU8 img;
-            img.height = static_cast<int>(a.shape(0));
-            img.width = static_cast<int>(a.shape(1));
-            img.channels = 1;
-            const auto* bytes = static_cast<const uint8_t*>(a.data());
-            img.data.assign(bytes, bytes + a.size());
+            const ImageU8 img = image_u8_arg(mask, "mask", 1);
             py::gil_scoped_release unlocked;
             write_image(path.string(), img);
         },
         py::arg("path"), py::arg("mask"),
         "Writes a mask (H x W uint8, as Freespace.run returns it) as `offnet infer` writes <ts>_mask.png, byte "
         "for byte; the format comes from the name's ending (.png, ...), written whole or not at all.");
+    m.def(
+        "write_overlay",
+        [](const Path& path, py::handle image, py::handle mask, py::handle normals) {
+            const ImageU8 rgb = image_u8_arg(image, "image", 3);
+            const ImageU8 mask_picture = image_u8_arg(mask, "mask", 1);
+            const py::array n = checked_array(normals, "normals", py::dtype::of<float>(), {3});
+            if (n.shape(0) != 3)
+                throw InvalidArgument("normals: expected 3 x H x W float32 (offnet.normals), got " +
+                                      shape_to_string({n.shape(0), n.shape(1), n.shape(2)}));
+            const Tensor normals_tensor = to_tensor(n, {3, n.shape(1), n.shape(2)});
+            require_finite_arg(normals_tensor, "normals");
+            py::gil_scoped_release unlocked;
+            write_image(path.string(), overlay_picture(rgb, normals_to_rgb_image(normals_tensor), mask_picture));
+        },
+        py::arg("path"), py::arg("image"), py::arg("mask"), py::arg("normals"),
+        "Writes the three-panel picture `offnet infer` writes as <ts>_overlay.png, byte for byte: [image | "
+        "normals | image with the mask's freespace in green], each at half the image's size. image: H x W x 3 "
+        "uint8 RGB; mask: as Freespace.run returns it (any size: resized nearest to the image's); normals: "
+        "3 x H x W float32 (offnet.normals of the frame's dense depth).");
     m.def(
         "read_depth",
         [](const Path& path, float scale) {
@@ -184,7 +197,8 @@ void def_sensors(py::module_& m) {
     const char* size_doc =
         " points: N x C float32 (C >= 3: x, y, z first; e.g. read_lidar, or a raw N x 4 / N x 5 scan). calib: an "
         "offnet.Calib or a path (read as `format`, default 'orfd'). width x height: the image size (default 1280x720 "
-        "for ORFD; required for KITTI). device: None/'cpu' = CPU reference, else a Vulkan device.";
+        "for ORFD; required for KITTI). device: None/'default' = the default device (the tool's), 'cpu' = the CPU "
+        "reference, else that Vulkan device.";
     m.def(
         "project_lidar",
         [](py::handle points, py::handle calib, py::handle width, py::handle height, py::handle format,

@@ -89,7 +89,7 @@ def test_network_arguments():
     with pytest.raises(offnet.InvalidArgument, match="not C-contiguous"):
         model.forward(rgb.transpose(0, 1, 3, 2), rgb)
     with pytest.raises(offnet.InvalidArgument, match="fp16_storage needs a Vulkan device"):
-        model.forward(rgb, rgb, fp16_storage=True)
+        model.forward(rgb, rgb, device="cpu", fp16_storage=True)
     # FuseNet takes multiples of 16, from 32 up: the rule, not an op deep inside, says so.
     small = np.zeros((1, 3, 16, 16), np.float32)
     with pytest.raises(offnet.InvalidArgument, match="FuseNet needs at least 32x32"):
@@ -102,9 +102,9 @@ def test_freespace_takes_the_bounds_the_cli_takes():
     # The CLI caps --ransac-iterations and --size; Python's arguments go through the same bounds
     # (2**31-1 iterations ran for hours; a 16384x16384 size allocated gigabytes).
     with pytest.raises(offnet.InvalidArgument, match=r"ransac_iterations: expected 1\.\.1000000, got 2147483647"):
-        offnet.Freespace(model="geometric", device=None, ransac_iterations=2**31 - 1)
+        offnet.Freespace(model="geometric", device="cpu", ransac_iterations=2**31 - 1)
     with pytest.raises(offnet.InvalidArgument, match="at most 8192x8192 pixels"):
-        offnet.Freespace(model="geometric", device=None, size=(16384, 16384))
+        offnet.Freespace(model="geometric", device="cpu", size=(16384, 16384))
 
 
 def test_library_errors(scratch):
@@ -125,3 +125,27 @@ def test_library_errors(scratch):
         offnet.read_calib(orfd_frames()[0][3], format="nuscenes")
     with pytest.raises(offnet.InvalidArgument, match="device: expected None"):
         offnet.Freespace(device=True)
+
+
+def test_picture_writers_check_their_arrays(scratch):
+    image = np.zeros((8, 8, 3), np.uint8)
+    mask = np.zeros((8, 8), np.uint8)
+    normals = np.zeros((3, 8, 8), np.float32)
+    out = os.path.join(scratch, "overlay.png")
+    if os.path.exists(out):
+        os.remove(out)  # a previous run's (the scratch folder persists)
+    with pytest.raises(offnet.InvalidArgument, match="image: expected H x W x 3 uint8 RGB"):
+        offnet.write_overlay(out, np.zeros((8, 8, 4), np.uint8), mask, normals)
+    with pytest.raises(offnet.InvalidArgument, match="mask: expected dtype uint8"):
+        offnet.write_overlay(out, image, mask.astype(np.float32), normals)
+    with pytest.raises(offnet.InvalidArgument, match="normals: expected 3 x H x W float32"):
+        offnet.write_overlay(out, image, mask, normals[:1].copy())
+    nan = normals.copy()
+    nan[2, 1, 1] = np.nan
+    with pytest.raises(offnet.InvalidArgument, match="normals.*NaN"):
+        offnet.write_overlay(out, image, mask, nan)
+    with pytest.raises(offnet.InvalidArgument, match="mask: the picture is empty"):
+        offnet.write_mask(out, np.zeros((0, 8), np.uint8))
+    assert not os.path.exists(out)
+    offnet.write_overlay(out, image, mask, normals)
+    assert offnet.read_image(out).shape == (4, 12, 3)  # three half-size panels

@@ -15,7 +15,24 @@ KITTI = os.path.join(offnet.data_dir(), "kitti-object", "training")
 
 
 def device_flags(device):
-    return ["--device", "cpu"] if device is None else []  # None: the CPU reference; else the CLI's default
+    return ["--device", "cpu"] if device == "cpu" else []  # None: the default device, as the CLI
+
+
+def resize_linear(src, height, width):
+    """cv::resize INTER_LINEAR of a float32 plane, written out in numpy (the reference for prob):
+    half-pixel centres, the neighbour index and weight clamped at the edges."""
+    def taps(dst, n):
+        f = (np.arange(dst, dtype=np.float64) + 0.5) * (n / dst) - 0.5
+        i0 = np.floor(f).astype(int)
+        w = f - i0
+        w[i0 < 0], i0[i0 < 0] = 0, 0
+        w[i0 >= n - 1], i0[i0 >= n - 1] = 0, n - 1
+        return i0, np.minimum(i0 + 1, n - 1), w
+    y0, y1, wy = taps(height, src.shape[0])
+    x0, x1, wx = taps(width, src.shape[1])
+    s = src.astype(np.float64)
+    rows = s[y0] * (1 - wy)[:, None] + s[y1] * wy[:, None]
+    return rows[:, x0] * (1 - wx) + rows[:, x1] * wx
 
 
 def check_outputs(out_dir, name, result, logits_too=False):
@@ -26,7 +43,8 @@ def check_outputs(out_dir, name, result, logits_too=False):
     assert offnet.read_image(os.path.join(out_dir, name + "_overlay.png")).shape[2] == 3
     assert mask.dtype == np.uint8 and mask.shape == want.shape
     assert np.array_equal(mask, want), f"{name}: {np.count_nonzero(mask != want)} mask pixels differ"
-    assert prob.dtype == np.float32 and prob.flags.c_contiguous
+    assert prob.dtype == np.float32 and prob.flags.c_contiguous and prob.shape == mask.shape  # at the mask's size
+    assert prob.min() >= 0 and prob.max() <= 1
     if logits_too:
         logits = result[2]
         path = os.path.join(out_dir, name + "_logits.npy")
@@ -46,7 +64,7 @@ def checkpoints(scratch):
     return made
 
 
-@pytest.mark.parametrize("device", [None, "default"])
+@pytest.mark.parametrize("device", ["cpu", None])
 def test_geometric_matches_infer(cli, scratch, orfd_arrays, device):
     out = os.path.join(scratch, f"geometric-{device}")
     cli("infer", "--model", "geometric", "--data", ORFD_SEQUENCE, "--out", out, *device_flags(device))
@@ -60,11 +78,15 @@ def test_geometric_matches_infer(cli, scratch, orfd_arrays, device):
         offnet.write_mask(mine, result[0])
         with open(mine, "rb") as a, open(os.path.join(out, "y0613_1242", name + "_mask.png"), "rb") as b:
             assert a.read() == b.read()
-        prob = result[1]
-        assert prob.shape == (176, 320) and set(np.unique(prob)) <= {0.0, 1.0}  # the baseline's 0/1 decision
+        # write_overlay: infer's three-panel picture from the image, the mask and the frame's normals.
+        image, depth, calib = next(a[1:] for a in orfd_arrays if a[0] == name)
+        overlay = os.path.join(scratch, f"geometric-{device}-{name}_overlay.png")
+        offnet.write_overlay(overlay, image, result[0], offnet.normals(depth, calib, device=device))
+        with open(overlay, "rb") as a, open(os.path.join(out, "y0613_1242", name + "_overlay.png"), "rb") as b:
+            assert a.read() == b.read()
 
 
-@pytest.mark.parametrize("device", [None, "default"])
+@pytest.mark.parametrize("device", ["cpu", None])
 def test_network_matches_infer(cli, scratch, orfd_arrays, checkpoints, device):
     model, path = checkpoints["offnet-b1"]
     out = os.path.join(scratch, f"b1-{device}")
@@ -77,9 +99,11 @@ def test_network_matches_infer(cli, scratch, orfd_arrays, checkpoints, device):
     for (name, *_), result in zip(orfd_arrays, results):
         check_outputs(os.path.join(out, "y0613_1242"), name, result, logits_too=True)
         mask, prob, logits = result
-        assert prob.shape == (16, 16) and logits.shape == (1, 2, 16, 16)
+        assert prob.shape == (720, 1280) and logits.shape == (1, 2, 16, 16)
+        # prob: the softmax at the network's 16 x 16 output, resized bilinearly to the image. 1e-6:
+        # float32 softmax (a few ulp of values <= 1) and OpenCV's float32 weights against float64.
         e = np.exp(logits[0] - logits[0].max(axis=0))
-        np.testing.assert_allclose(prob, e[1] / e.sum(axis=0), atol=1e-6)
+        np.testing.assert_allclose(prob, resize_linear(e[1] / e.sum(axis=0), 720, 1280), atol=1e-6)
 
 
 def test_depth_model_matches_infer(cli, scratch, orfd_arrays, checkpoints):
@@ -103,10 +127,10 @@ def test_depth_model_matches_infer(cli, scratch, orfd_arrays, checkpoints):
     assert all(np.array_equal(a, b) for a, b in zip(result, again))
 
 
-@pytest.mark.parametrize("device", [None, "default"])
+@pytest.mark.parametrize("device", ["cpu", None])
 def test_lidar_matches_infer(cli, scratch, device):
     """KITTI: LiDAR points -> sparse -> dense depth -> normals -> geometric baseline."""
-    frames = ["000000", "000001"] if device is None else ["000000"]
+    frames = ["000000", "000001"] if device == "cpu" else ["000000"]
     out = os.path.join(scratch, f"kitti-{device}")
     fs = offnet.Freespace(device=device, size=(1248, 384), format="kitti")
     for n in frames:

@@ -33,7 +33,7 @@ def test_model_info(b1):
         info.check_size(100, 64)
 
 
-@pytest.mark.parametrize("device", [None, "default"])
+@pytest.mark.parametrize("device", ["cpu", None])
 def test_forward_matches_net(cli, scratch, b1, device):
     model, path = b1
     rng = np.random.default_rng(1)
@@ -43,7 +43,7 @@ def test_forward_matches_net(cli, scratch, b1, device):
     np.save(rgb_path, rgb)
     np.save(sn_path, sn)
     cli("net", "--weights", path, "--rgb", rgb_path, "--sn", sn_path, "--out", out,
-        *(["--device", "cpu"] if device is None else []))
+        *(["--device", "cpu"] if device == "cpu" else []))
     logits = model.forward(rgb, sn, device=device)
     assert logits.shape == (1, 2, 16, 24) and logits.dtype == np.float32
     assert np.load(out).tobytes() == logits.tobytes()

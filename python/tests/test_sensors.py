@@ -15,7 +15,7 @@ ROAD = os.path.join(offnet.data_dir(), "kitti-road-sne")
 
 
 def device_flags(device):
-    return ["--device", "cpu"] if device is None else []
+    return ["--device", "cpu"] if device == "cpu" else []
 
 
 def as_depth_png(depth):
@@ -23,7 +23,7 @@ def as_depth_png(depth):
     return (np.clip(np.rint(depth.astype(np.float64) * 256), 0, 65535) / 256).astype(np.float32)
 
 
-@pytest.mark.parametrize("device", [None, "default"])
+@pytest.mark.parametrize("device", ["cpu", None])
 def test_depth_matches_cli(cli, scratch, device):
     image, scan, calib_path = (os.path.join(KITTI, "image_2", "000001.png"),
                                os.path.join(KITTI, "velodyne", "000001.bin"),
@@ -43,7 +43,7 @@ def test_depth_matches_cli(cli, scratch, device):
     assert np.array_equal(as_depth_png(dense), offnet.read_depth(dense_png, 256))
 
 
-@pytest.mark.parametrize("device", [None, "default"])
+@pytest.mark.parametrize("device", ["cpu", None])
 def test_normals_match_cli(cli, scratch, device):
     _, _, depth_path, calib_path = orfd_frames()[0]
     out = os.path.join(scratch, f"normals-{device}.npy")
@@ -60,10 +60,10 @@ def test_kitti_road_normals_match_cli(cli, scratch, sne):
     cli("normals", "--format", "kitti", "--sne", sne, "--depth", depth_path, "--calib", calib_path, "--out", out,
         "--quiet", "--device", "cpu")
     depth = offnet.read_depth(depth_path, 1000)
-    n = offnet.normals(depth, calib_path, format="kitti", sne=sne)
+    n = offnet.normals(depth, calib_path, format="kitti", sne=sne, device="cpu")
     assert np.load(out).tobytes() == n.tobytes()
     png_values = np.rint(depth * 1000).astype(np.uint16)  # the PNG's values: the same normals
-    assert np.array_equal(offnet.normals(png_values, offnet.read_calib(calib_path, "kitti"), sne=sne), n)
+    assert np.array_equal(offnet.normals(png_values, offnet.read_calib(calib_path, "kitti"), sne=sne, device="cpu"), n)
 
 
 def test_calib():
