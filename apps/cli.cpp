@@ -5,6 +5,9 @@
 #include <cstdarg>
 #include <cstring>
 
+#include "offnet/error.hpp"
+#include "offnet/frame_pipeline.hpp"
+
 namespace offnet::cli {
 namespace {
 Verbosity g_verbosity = Verbosity::Normal;
@@ -194,10 +197,11 @@ bool Args::get_size(const std::string& flag, int& w, int& h) const {
     } catch (const std::exception&) {
         throw UsageError("flag --" + flag + " expects WIDTHxHEIGHT (e.g. 1280x704), got '" + v + "'");
     }
-    // 2^26 pixels (8192x8192): far past any camera; a larger size would only fail later, deep in
-    // an allocation, after minutes.
-    if (int64_t(w) * h > (int64_t(1) << 26) || w > 16384 || h > 16384)
-        throw UsageError("flag --" + flag + " " + v + ": at most 8192x8192 pixels (67108864) and 16384 on a side");
+    try {
+        require_image_size(w, h, "flag --" + flag);
+    } catch (const InvalidArgument& e) {
+        throw UsageError(e.what());  // a bad flag: exit 2
+    }
     return true;
 }
 

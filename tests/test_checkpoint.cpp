@@ -415,6 +415,26 @@ TEST(Safetensors, OffsetsMustTileTheDataExactly) {
     flood += "0]}";
     write_bytes(path, safetensors_file(flood, ""));
     EXPECT_ERROR_MENTIONS(load_safetensors(path), "more values");
+    // However long the header, the tree stays under 2^20 values (about 100 MB): 1.1M numbers
+    // spaced out to 12 bytes each are within the per-byte budget but not within that bound.
+    std::string spaced = "{\"x\":[";
+    for (int i = 0; i < 1100000; ++i) spaced += "0,         ";
+    spaced += "0]}";
+    write_bytes(path, safetensors_file(spaced, ""));
+    EXPECT_ERROR_MENTIONS(load_safetensors(path), "more values", "at most 1048576");
+    // Metadata strings are checked, not kept (a header of 300000 loads in little memory); a value
+    // that is not a string is named.
+    std::string meta = "{\"__metadata__\":{";
+    for (int i = 0; i < 300000; ++i) meta += "\"k" + std::to_string(i) + "\":\"v\",";
+    meta += "\"last\":\"v\"}}";
+    write_bytes(path, safetensors_file(meta, ""));
+    EXPECT_TRUE(load_safetensors(path).tensors.empty());
+    write_bytes(path, safetensors_file("{\"__metadata__\":{\"a\":\"x\",\"n\":1}}", ""));
+    EXPECT_ERROR_MENTIONS(load_safetensors(path), "__metadata__ entry \"n\" is a JSON number, expected a string");
+    write_bytes(path, safetensors_file("{\"__metadata__\":{\"a\":{\"b\":\"c\"}}}", ""));
+    EXPECT_ERROR_MENTIONS(load_safetensors(path), "__metadata__ entry \"a\" is an object, expected a string");
+    write_bytes(path, safetensors_file("{\"__metadata__\":{\"a\":\"x\",\"a\":\"y\"}}", ""));
+    EXPECT_ERROR_MENTIONS(load_safetensors(path), "key \"a\" appears twice");
     std::remove(path.c_str());
 }
 

@@ -25,9 +25,10 @@ struct RunResult {
     std::string out;  // stdout + stderr
 };
 
-RunResult run_cli(const std::string& args) {
+// `env` (e.g. "OFFNET_DEVICE_LIMITS=minimum") goes before the command.
+RunResult run_cli(const std::string& args, const std::string& env = "") {
     const std::string log = scratch("cli_log.txt");
-    const std::string cmd = std::string(OFFNET_CLI) + " " + args + " >" + log + " 2>&1";
+    const std::string cmd = env + " " + std::string(OFFNET_CLI) + " " + args + " >" + log + " 2>&1";
     const int st = std::system(cmd.c_str());
     RunResult r;
     r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
@@ -131,6 +132,24 @@ TEST(CliSensor, BadInputExitsOneNamingTheFile) {
     r = run_cli("normals --depth " + rgb + " --calib " + calib + " --out " + scratch("n.npy"));
     EXPECT_EQ(r.code, 1) << r.out;
     EXPECT_NE(r.out.find(rgb), std::string::npos) << r.out;
+}
+
+// A size the tool takes but the device cannot hold in one frame is refused before anything is
+// allocated, in the device's terms (its maxStorageBufferRange, 2^27 bytes on lavapipe and the
+// Vulkan minimum: 11184810 pixels of 12-byte normals), with a size that fits and the way out.
+TEST(CliSensor, SizePastTheDeviceLimitSaysSoInTheUsersTerms) {
+    const std::string velo = data_path(kKitti + "velodyne/000001.bin"), calib = data_path(kKitti + "calib/000001.txt");
+    const std::string files = " --lidar " + velo + " --calib " + calib + " --sparse " + scratch("big_s.png") +
+                              " --dense " + scratch("big_d.png");
+    for (const char* env : {"", "OFFNET_DEVICE_LIMITS=minimum"}) {
+        const RunResult r = run_cli("depth --format kitti --size 4096x4096" + files, env);
+        EXPECT_EQ(r.code, 1) << r.out;
+        EXPECT_NE(r.out.find("takes in one frame: at most 11184810 pixels (its maxStorageBufferRange, 134217728 bytes"),
+                  std::string::npos)
+            << r.out;
+        EXPECT_NE(r.out.find("or run the CPU reference (--cpu)"), std::string::npos) << r.out;
+        EXPECT_EQ(r.out.find("frame.normals"), std::string::npos) << "an internal buffer name reached the message";
+    }
 }
 
 TEST(CliSensor, BadFlagsExitTwo) {

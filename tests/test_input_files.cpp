@@ -78,6 +78,10 @@ TEST(NpyReader, ReadsWhatNumpyWrites) {
     // Version 2.0 (u32 length), keys in another order, 16-byte padding (numpy < 1.14), a 1-tuple.
     write_bytes(path, npy("{'shape': (3,), 'fortran_order': False, 'descr': '<f4'}", floats({1, 2, 3}), 2, 16));
     EXPECT_EQ(load_npy(path).shape, (std::vector<int64_t>{3}));
+    // A header aligned to nothing (the data at byte 70 here): numpy.load reads it (numpy 1.24), so
+    // the tool does too.
+    write_bytes(path, npy("{'shape': (3,), 'fortran_order': False, 'descr': '<f4'}", floats({1, 2, 3}), 2, 1));
+    EXPECT_EQ(load_npy(path).data, (std::vector<float>{1, 2, 3}));
     save_npy(path, t);  // and our own writer round-trips
     EXPECT_EQ(load_npy(path).data, t.data);
     std::remove(path.c_str());
@@ -91,8 +95,8 @@ TEST(NpyReader, RefusesEveryMalformedField) {
         expect_error([&] { load_npy(path); }, needles);
     };
     refuses(npy(kDict23, six, 9), {"version 9.0"});
-    refuses(npy(kDict23, six, 1, 64, -20), {"not a multiple of 64"});  // header length 20 short
-    refuses(npy(kDict23, six, 1, 64, +4), {".npy"});                   // 4 bytes long
+    refuses(npy(kDict23, six, 1, 64, -20), {"must end with spaces and one newline"});  // header length 20 short
+    refuses(npy(kDict23, six, 1, 64, +4), {".npy"});                                   // 4 bytes long
     refuses(npy(kDict23, six + "xx"), {"trailing bytes"});
     refuses(npy(kDict23, six.substr(0, 20)), {"truncated"});
     refuses(npy("{'descr': '<f4', 'fortran_order': False, 'shape': (64abc, 3), }", six), {"expected ',' or ')'"});

@@ -56,6 +56,11 @@ struct FrameResults {
     std::map<std::string, std::string> stage_variants;
 };
 
+// The largest image (or network) size the tool takes: 2^26 pixels (8192x8192) and 16384 on a
+// side, far past any camera; a larger size would only fail later, deep in an allocation.
+// InvalidArgument "<what> WxH: at most ..." otherwise (and for a size not positive).
+void require_image_size(int width, int height, const std::string& what);
+
 // Checks a config (sizes, projection size, net size multiple of 16); Error naming the problem.
 void check_frame_config(const FrameConfig& config);
 

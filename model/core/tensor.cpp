@@ -237,9 +237,8 @@ Tensor load_npy(const std::string& path) {
     require(data_start <= static_cast<uint64_t>(file_size),
             path + ": .npy header length " + std::to_string(header_len) + " runs past the end of the " +
                 std::to_string(file_size) + "-byte file (truncated?)");
-    require(data_start % 16 == 0, path + ": .npy header length " + std::to_string(header_len) +
-                                      " leaves the data at byte " + std::to_string(data_start) +
-                                      ", not a multiple of 64 (or 16) as the format requires");
+    // The format asks writers to pad the header to 64 bytes, but numpy.load reads any length, so
+    // a header that is not aligned is read too (the data size check below still holds).
     std::string header(static_cast<size_t>(header_len), '\0');
     f.read(header.data(), static_cast<std::streamsize>(header_len));
     require(static_cast<uint64_t>(f.gcount()) == header_len, path + ": truncated .npy header");

@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cstdint>
 #include <limits>
 #include <unordered_set>
@@ -38,10 +39,12 @@ const char* type_name(Type t) {
 namespace {
 
 constexpr int kMaxDepth = 64;  // a header is 3 levels deep; bounds recursion on hostile input
-// A parsed value costs tens of bytes; a safetensors header has one per ~7 bytes of text. One per
-// 5 bytes, plus a base, bounds memory at a small multiple of the text's size whatever it is.
+// A parsed value costs about 100 bytes; a safetensors header has one per ~10 bytes of text. One
+// per 5 bytes, plus a base, bounds memory at a small multiple of the text's size, and 2^20 values
+// (about 100 MB) bound it outright: the largest network here, SNE-RoadSeg, has about 21000.
 constexpr size_t kBaseValues = 4096;
 constexpr size_t kBytesPerValue = 5;
+constexpr size_t kMaxValues = size_t(1) << 20;
 
 // nlohmann's SAX events straight into the Value tree: members stay in file order, a repeated key
 // is found with a hash set per open object (linear in the header, where ordered_json's lookups
@@ -50,7 +53,8 @@ constexpr size_t kBytesPerValue = 5;
 // parent receives nothing while a child is open.
 class TreeBuilder final : public nlohmann::json::json_sax_t {
 public:
-    TreeBuilder(const std::string& where, size_t max_values) : where_(where), values_left_(max_values) {}
+    TreeBuilder(const std::string& where, size_t max_values, const std::string& unstored)
+        : where_(where), unstored_(unstored), values_left_(max_values) {}
     Value take() { return std::move(root_); }
 
     bool null() override { return put(Value{}) != nullptr; }
@@ -83,19 +87,27 @@ public:
         return put(std::move(v)) != nullptr;
     }
     bool string(string_t& s) override {
+        if (in_unstored()) return true;  // a metadata value: checked (a string), not kept
         Value v;
         v.type = Type::String;
         v.text = std::move(s);
         return put(std::move(v)) != nullptr;
     }
     bool binary(binary_t&) override { throw fail("binary values are not JSON"); }
-    bool start_object(std::size_t) override { return open(Type::Object); }
+    bool start_object(std::size_t) override {
+        if (in_unstored()) throw fail(unstored_ + " entry \"" + pending_key_ + "\" is an object, expected a string");
+        const bool unstored = open_.size() == 1 && !unstored_.empty() && pending_key_ == unstored_;
+        open(Type::Object);
+        unstored_open_ = unstored_open_ || unstored;
+        return true;
+    }
     bool key(string_t& k) override {
         if (!keys_.back().insert(k).second) throw fail("key \"" + k + "\" appears twice in one object");
         pending_key_ = std::move(k);
         return true;
     }
     bool end_object() override {
+        if (in_unstored()) unstored_open_ = false;
         open_.pop_back();
         keys_.pop_back();
         return true;
@@ -112,6 +124,8 @@ public:
 
 private:
     Error fail(const std::string& what) const { return Error(where_ + ": bad JSON: " + what); }
+    // Inside the top-level member whose strings are checked, not kept: its object is open, at depth 2.
+    bool in_unstored() const { return unstored_open_ && open_.size() == 2; }
     bool open(Type t) {
         if (open_.size() >= static_cast<size_t>(kMaxDepth)) throw fail("nested too deeply (more than 64 levels)");
         Value v;
@@ -122,9 +136,13 @@ private:
     }
     // Places `v` in the open container (or as the document) and returns where it now lives.
     Value* put(Value&& v) {
+        if (in_unstored())
+            throw fail(unstored_ + " entry \"" + pending_key_ + "\" is a JSON " + type_name(v.type) +
+                       ", expected a string");
         if (values_left_-- == 0)
-            throw fail("more values than a text of this size holds in any real header (one per " +
-                       std::to_string(kBytesPerValue) + " bytes)");
+            throw fail("more values than any real header of this size holds (one per " +
+                       std::to_string(kBytesPerValue) + " bytes, at most " + std::to_string(kMaxValues) +
+                       "; SNE-RoadSeg's header has about 21000)");
         if (open_.empty()) {
             root_ = std::move(v);
             return &root_;
@@ -139,6 +157,8 @@ private:
     }
 
     const std::string& where_;
+    const std::string& unstored_;
+    bool unstored_open_ = false;
     size_t values_left_;
     Value root_;
     std::vector<Value*> open_;
@@ -148,8 +168,8 @@ private:
 
 }  // namespace
 
-Value parse(const std::string& text, const std::string& where) {
-    TreeBuilder builder(where, kBaseValues + text.size() / kBytesPerValue);
+Value parse(const std::string& text, const std::string& where, const std::string& unstored_string_map) {
+    TreeBuilder builder(where, std::min(kMaxValues, kBaseValues + text.size() / kBytesPerValue), unstored_string_map);
     nlohmann::json::sax_parse(text, &builder);
     return builder.take();
 }

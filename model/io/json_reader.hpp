@@ -25,6 +25,10 @@ struct Value {
 
 const char* type_name(Type t);
 
-Value parse(const std::string& text, const std::string& where);
+// `text` parsed. `unstored_string_map`: the name of a top-level member that must be a flat
+// {string: string} object (safetensors' "__metadata__") and is checked but not kept (it comes
+// back as an empty object): a header with millions of metadata strings costs their keys, not a
+// tree. Errors name `where`.
+Value parse(const std::string& text, const std::string& where, const std::string& unstored_string_map = "");
 
 }  // namespace offnet::json

@@ -21,7 +21,9 @@ static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "little-endian host ass
 
 namespace {
 
-constexpr uint64_t kMaxHeaderBytes = uint64_t(100) << 20;  // the reference implementation's limit
+// The reference implementation's limit. Memory stays bounded below it: the metadata's strings are
+// checked, not kept, and the parsed tree holds at most 2^20 values (json_reader.cpp).
+constexpr uint64_t kMaxHeaderBytes = uint64_t(100) << 20;
 
 int dtype_size(const std::string& dtype) {
     static const std::pair<const char*, int> sizes[] = {{"F64", 8},  {"F32", 4},     {"F16", 2},    {"BF16", 2},
@@ -84,11 +86,14 @@ StateDict parse_safetensors(const std::string& path, const std::string& file, co
     uint64_t header_len = 0;
     for (int i = 7; i >= 0; --i)
         header_len = (header_len << 8) | static_cast<unsigned char>(file[static_cast<size_t>(i)]);
-    require(header_len <= kMaxHeaderBytes && header_len <= file.size() - 8,
-            path + ": safetensors header length " + std::to_string(header_len) + " exceeds the file (" +
-                std::to_string(file.size()) + " bytes): truncated, or not a safetensors file");
+    require(header_len <= file.size() - 8, path + ": safetensors header length " + std::to_string(header_len) +
+                                               " exceeds the file (" + std::to_string(file.size()) +
+                                               " bytes): truncated, or not a safetensors file");
+    require(header_len <= kMaxHeaderBytes, path + ": safetensors header of " + std::to_string(header_len) +
+                                               " bytes, more than the format's limit of " +
+                                               std::to_string(kMaxHeaderBytes));
     const std::string where = path + ": safetensors header";
-    json::Value header = json::parse(file.substr(8, static_cast<size_t>(header_len)), where);
+    json::Value header = json::parse(file.substr(8, static_cast<size_t>(header_len)), where, "__metadata__");
     require(header.type == json::Type::Object,
             where + " is a JSON " + json::type_name(header.type) + ", expected an object");
     const char* data = file.data() + 8 + header_len;

@@ -3,10 +3,12 @@
 #include "offnet/frame_pipeline.hpp"
 
 #include <chrono>
+#include <cmath>
 
 #include "host/gpu_tensor.hpp"
 #include "host/ops/gpu_ops.hpp"
 #include "host/ops/sensor_ops.hpp"
+#include "offnet/device.hpp"
 #include "offnet/error.hpp"
 
 namespace offnet {
@@ -28,12 +30,34 @@ void check_inputs(const FrameConfig& c, const FrameInputs& in) {
                 "frame pipeline: the RGB image must be a non-empty 3-channel HWC image");
 }
 
+// A frame's largest buffer is its surface normals, 3 float32 a pixel, bound whole by the SNE and
+// resize shaders. A size past the device's maxStorageBufferRange is refused here, before any
+// allocation, in the user's terms (the dispatch check would name a buffer and a shader).
+void require_frame_fits(const FrameConfig& c, const DeviceInfo& device) {
+    const uint64_t pixels = uint64_t(c.width) * c.height;
+    const uint64_t most = device.max_storage_buffer_range / (3 * sizeof(float));
+    if (pixels <= most) return;
+    const double scale = std::sqrt(double(most) / double(pixels));  // the same aspect ratio, fitting
+    const int w = static_cast<int>(c.width * scale), h = static_cast<int>(c.height * scale);
+    throw Error("image size " + std::to_string(c.width) + "x" + std::to_string(c.height) + " (" +
+                std::to_string(pixels) + " pixels) is more than device '" + device.name +
+                "' takes in one frame: at most " + std::to_string(most) + " pixels (its maxStorageBufferRange, " +
+                std::to_string(device.max_storage_buffer_range) +
+                " bytes, holds a frame's surface normals at 12 bytes a pixel), e.g. " + std::to_string(w) + "x" +
+                std::to_string(h) + "; give a smaller size, or run the CPU reference (--cpu)");
+}
+
 }  // namespace
 
+void require_image_size(int width, int height, const std::string& what) {
+    const std::string wxh = std::to_string(width) + "x" + std::to_string(height);
+    if (width <= 0 || height <= 0) throw InvalidArgument(what + " " + wxh + ": width and height must be positive");
+    if (int64_t(width) * height > (int64_t(1) << 26) || width > 16384 || height > 16384)
+        throw InvalidArgument(what + " " + wxh + ": at most 8192x8192 pixels (67108864) and 16384 on a side");
+}
+
 void check_frame_config(const FrameConfig& c) {
-    require(c.width > 0 && c.height > 0 && int64_t(c.width) * c.height <= (int64_t(1) << 26),
-            "frame pipeline: sensor size must be positive and at most 2^26 pixels, got " + std::to_string(c.width) +
-                "x" + std::to_string(c.height));
+    require_image_size(c.width, c.height, "image size");
     require(c.intrinsics.fx > 0 && c.intrinsics.fy > 0, "frame pipeline: intrinsics need fx, fy > 0");
     require(c.projection.width == 0 || (c.projection.width == c.width && c.projection.height == c.height),
             "frame pipeline: the projection's image size differs from the sensor size");
@@ -64,6 +88,7 @@ struct FramePipeline::Impl {
 
     Impl(Engine& e, const FrameConfig& c) : engine(e), g(engine_gpu(e)), cfg(c) {
         check_frame_config(cfg);
+        require_frame_fits(cfg, g.ctx.info());
         const int64_t H = cfg.height, W = cfg.width;
         keys = gpu::empty(g, {H, W}, "frame.keys");
         sparse = gpu::empty(g, {H, W}, "frame.sparse");

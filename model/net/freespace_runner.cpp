@@ -34,12 +34,8 @@ FreespaceRunner::FreespaceRunner(Engine* engine, const StateDict* weights, const
     : impl_(std::make_unique<Impl>()) {
     impl_->engine = engine;
     impl_->options = options;
-    // The CLI's --size bound (apps/cli.cpp), for every caller: Python's size= among them.
-    if (int64_t(options.net_width) * options.net_height > (int64_t(1) << 26) || options.net_width > 16384 ||
-        options.net_height > 16384)
-        throw InvalidArgument("network size " + std::to_string(options.net_width) + "x" +
-                              std::to_string(options.net_height) +
-                              ": at most 8192x8192 pixels (67108864) and 16384 on a side");
+    // The CLI's --size bound, for every caller: Python's size= among them.
+    require_image_size(options.net_width, options.net_height, "network size");
     if (options.geometric)
         require(options.net_width % 32 == 0 && options.net_height % 32 == 0 && options.net_width >= 32 &&
                     options.net_height >= 32,

@@ -97,9 +97,9 @@ Tensor depth_arg(py::handle depth, const std::string& name, float png_scale) {
 
 PointCloud points_arg(py::handle points, const std::string& name) {
     const py::array a = checked_array(points, name, py::dtype::of<float>(), {2});
-    if (a.shape(1) < 3 || a.shape(1) > 64)
-        throw InvalidArgument(name + ": expected N x C LiDAR points with C in [3, 64] (x, y, z first), got N x " +
-                              std::to_string(a.shape(1)));
+    if (a.shape(1) < 3 || a.shape(1) > kMaxPointFields)
+        throw InvalidArgument(name + ": expected N x C LiDAR points with C in [3, " + std::to_string(kMaxPointFields) +
+                              "] (x, y, z first), got N x " + std::to_string(a.shape(1)));
     try {
         return point_cloud_from_records(static_cast<const float*>(a.data()), static_cast<size_t>(a.shape(0)),
                                         static_cast<int>(a.shape(1)), name);

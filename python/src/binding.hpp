@@ -11,6 +11,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "offnet/checkpoint.hpp"
@@ -31,6 +32,25 @@ using Path = std::filesystem::path;  // str or os.PathLike from Python
 py::array checked_array(py::handle obj, const std::string& name, const py::dtype& dtype, const std::vector<int>& ranks);
 // "float", "list", ... (for messages).
 inline std::string type_name(py::handle obj) { return py::type::of(obj).attr("__name__").cast<std::string>(); }
+// `obj` as a T, or InvalidArgument "<name>: expected <expected>, got <type>" (pybind11's own
+// cast error names neither the argument nor the types). A bool is never taken for a number, nor
+// a number for a bool.
+template <class T>
+T cast_arg(py::handle obj, const std::string& name, const std::string& expected) {
+    const bool is_bool = py::isinstance<py::bool_>(obj);
+    const bool wrong_kind = std::is_same_v<T, bool> ? !is_bool : (std::is_arithmetic_v<T> && is_bool);
+    if (!wrong_kind) {
+        try {
+            return obj.cast<T>();
+        } catch (const py::cast_error&) {
+        }
+    }
+    throw InvalidArgument(name + ": expected " + expected + ", got " + type_name(obj));
+}
+// A path argument: str or os.PathLike.
+inline Path path_arg(py::handle obj, const std::string& name) {
+    return cast_arg<Path>(obj, name, "a path (str or os.PathLike)");
+}
 // A float32 array copied into a Tensor of `shape` (the one host copy: Tensor owns its storage).
 Tensor to_tensor(const py::array& a, std::vector<int64_t> shape);
 // InvalidArgument naming `name` at the first NaN / inf (the message of offnet::require_finite).
@@ -92,8 +112,10 @@ ImageU8 image_u8_arg(py::handle image, const std::string& name, int channels);
 // HxW depth in metres from a float32 array (as is) or a uint16 array of depth PNG values
 // (value / png_scale, as read_depth_png divides); finite and >= 0, else InvalidArgument naming `name`.
 Tensor depth_arg(py::handle depth, const std::string& name, float png_scale);
-// LiDAR points: N x C float32 (C in [3, 64]: x, y, z, then anything) -> PointCloud (points with a
-// NaN/inf coordinate dropped, as read_lidar_bin drops them).
+// LiDAR points: N x C float32 (C in [3, kMaxPointFields]: x, y, z, then anything) -> PointCloud
+// (points with a NaN/inf coordinate dropped, as read_lidar_bin drops them). 16 fields hold every
+// scanner's record (x, y, z, intensity, ring, time, ...); a wider float32 array is a depth map.
+constexpr int kMaxPointFields = 16;
 PointCloud points_arg(py::handle points, const std::string& name);
 
 // The checkpoint of an offnet.Model (models.cpp), or nullptr when `obj` is not one.

@@ -48,16 +48,26 @@ LoadedFrame frame_arg(const FreespaceRunner& runner, py::handle image, py::handl
                                   " but the image is " + std::to_string(f.rgb.width) + "x" +
                                   std::to_string(f.rgb.height));
     };
-    // A depth map is uint16 (PNG values), or float32 of the image's H x W (or too wide for points).
+    // Points are N x C float32 with C <= kMaxPointFields; any other 2-D array is a depth map
+    // (uint16 PNG values, or float32 metres), which must then be of the image's size: an array of
+    // another size is never taken for a point list.
     bool is_depth = false;
     if (py::isinstance<py::array>(points_or_depth)) {
         const auto a = py::reinterpret_borrow<py::array>(points_or_depth);
-        is_depth = a.dtype().num() == py::dtype::of<uint16_t>().num() ||
-                   (a.ndim() == 2 && ((a.shape(0) == f.rgb.height && a.shape(1) == f.rgb.width) || a.shape(1) > 64));
+        const bool image_sized = a.ndim() == 2 && a.shape(0) == f.rgb.height && a.shape(1) == f.rgb.width;
+        // (Fewer than 3 fields: points, refused as such by points_arg.)
+        const bool point_list =
+            a.ndim() == 2 && a.dtype().num() == py::dtype::of<float>().num() && a.shape(1) <= kMaxPointFields;
+        is_depth = image_sized || (a.ndim() == 2 && !point_list);
     }
     if (is_depth) {
         f.depth = depth_arg(points_or_depth, prefix + "depth", png_scale);
-        same_size(f.depth, "depth");
+        try {
+            same_size(f.depth, "depth");
+        } catch (const InvalidArgument& e) {
+            throw InvalidArgument(std::string(e.what()) + " (LiDAR points would be N x C float32, C in [3, " +
+                                  std::to_string(kMaxPointFields) + "])");
+        }
         f.has_depth = true;
     } else {
         f.cloud = points_arg(points_or_depth, prefix + "points");
@@ -103,8 +113,8 @@ std::unique_ptr<PyFreespace> make_freespace(py::handle weights, py::handle model
                                             const std::string& depth_input, bool fp16, float max_angle,
                                             float max_height, int ransac_iterations) {
     RunnerOptions o;
-    const std::string kind =
-        model.is_none() ? (weights.is_none() ? "geometric" : "network") : model.cast<std::string>();
+    const std::string kind = model.is_none() ? (weights.is_none() ? "geometric" : "network")
+                                             : cast_arg<std::string>(model, "model", "'network' or 'geometric'");
     if (kind != "network" && kind != "geometric")
         throw InvalidArgument("model must be 'network' or 'geometric', got '" + kind + "'");
     o.geometric = kind == "geometric";
@@ -137,7 +147,7 @@ std::unique_ptr<PyFreespace> make_freespace(py::handle weights, py::handle model
         if (!state && !py::isinstance<py::str>(weights) && !py::hasattr(weights, "__fspath__"))
             throw InvalidArgument("weights: expected a checkpoint path or an offnet.Model, got " + type_name(weights));
         if (!state) {
-            const std::string path = weights.cast<Path>().string();
+            const std::string path = path_arg(weights, "weights").string();
             py::gil_scoped_release unlocked;
             loaded = load_checkpoint(path, [](const StateDict& shapes) { identify_model(shapes); });
             state = &loaded;
@@ -192,7 +202,8 @@ void def_freespace(py::module_& m) {
             py::arg("image"), py::arg("points_or_depth"), py::arg("calib"), py::kw_only(),
             py::arg("sparse") = py::none(), py::arg("logits") = false,
             "One frame -> (mask, prob), or (mask, prob, logits) with logits=True.\n"
-            "image: H x W x 3 uint8 RGB (offnet.read_image). points_or_depth: LiDAR points, N x C float32 (C >= 3, "
+            "image: H x W x 3 uint8 RGB (offnet.read_image). points_or_depth: LiDAR points, N x C float32 (3 <= C <= "
+            "16, "
             "x, y, z first: a raw N x 4 / N x 5 scan or offnet.read_lidar), or a dense depth of the image's H x W: "
             "float32 metres (offnet.read_depth) or uint16 depth PNG values (divided by 256 for ORFD, 1000 for "
             "KITTI). calib: a path or an offnet.Calib of the Freespace's format. sparse: a depth model's sparse "

@@ -28,17 +28,17 @@ Calib read_calib(const std::string& path, bool kitti) {
 
 Calib calib_arg(py::handle calib, py::handle format) {
     const bool given = !format.is_none();
-    const bool kitti = given && parse_format(format.cast<std::string>());
+    const bool kitti = given && parse_format(cast_arg<std::string>(format, "format", "'orfd' or 'kitti'"));
     if (py::isinstance<Calib>(calib)) {
         const Calib& c = calib.cast<const Calib&>();
         if (given && c.kitti != kitti)
             throw InvalidArgument(std::string("calib: a ") + (c.kitti ? "KITTI" : "ORFD") +
-                                  " calibration, but format='" + format.cast<std::string>() + "'");
+                                  " calibration, but format='" + format.cast<std::string>() + "'");  // a str (above)
         return c;
     }
     if (!py::isinstance<py::str>(calib) && !py::hasattr(calib, "__fspath__"))
         throw InvalidArgument("calib: expected a path or an offnet.Calib (offnet.read_calib), got " + type_name(calib));
-    const std::string path = calib.cast<Path>().string();
+    const std::string path = path_arg(calib, "calib").string();
     py::gil_scoped_release unlocked;
     return read_calib(path, kitti);
 }
@@ -63,9 +63,9 @@ FrameResults lidar_depth(py::handle points, py::handle calib, py::handle width, 
     if (c.kitti && width.is_none())
         throw InvalidArgument(
             "a KITTI calibration needs the image size: width and height (KITTI images vary by drive)");
-    const int w = width.is_none() ? 1280 : width.cast<int>(), h = height.is_none() ? 720 : height.cast<int>();
-    if (w <= 0 || h <= 0)
-        throw InvalidArgument("width x height must be positive, got " + std::to_string(w) + "x" + std::to_string(h));
+    const int w = width.is_none() ? 1280 : cast_arg<int>(width, "width", "an int (pixels)");
+    const int h = height.is_none() ? 720 : cast_arg<int>(height, "height", "an int (pixels)");
+    require_image_size(w, h, "width x height");  // the CLI's --size bound
     const std::optional<std::string> selector = device_selector(device);
     py::gil_scoped_release unlocked;
     FrameConfig cfg;
@@ -195,7 +195,7 @@ void def_sensors(py::module_& m) {
         "coordinate are dropped.");
 
     const char* size_doc =
-        " points: N x C float32 (C >= 3: x, y, z first; e.g. read_lidar, or a raw N x 4 / N x 5 scan). calib: an "
+        " points: N x C float32 (3 <= C <= 16: x, y, z first; e.g. read_lidar, or a raw N x 4 / N x 5 scan). calib: an "
         "offnet.Calib or a path (read as `format`, default 'orfd'). width x height: the image size (default 1280x720 "
         "for ORFD; required for KITTI). device: None/'default' = the default device (the tool's), 'cpu' = the CPU "
         "reference, else that Vulkan device.";
@@ -227,7 +227,8 @@ void def_sensors(py::module_& m) {
         [](py::handle depth, py::handle calib, py::handle format, const std::string& sne, py::handle shift_cy,
            py::handle depth_scale, py::handle device) {
             const Calib c = calib_arg(calib, format);
-            const float scale = depth_scale.is_none() ? (c.kitti ? 1000.0f : 256.0f) : depth_scale.cast<float>();
+            const float scale = depth_scale.is_none() ? (c.kitti ? 1000.0f : 256.0f)
+                                                      : cast_arg<float>(depth_scale, "depth_scale", "a number");
             if (!(scale > 0)) throw InvalidArgument("depth_scale must be positive");
             const Tensor d = depth_arg(depth, "depth", scale);
             if (sne != "orfd" && sne != "roadseg" && sne != "two-tap")
@@ -236,7 +237,8 @@ void def_sensors(py::module_& m) {
             cfg.width = static_cast<int>(d.dim(1));
             cfg.height = static_cast<int>(d.dim(0));
             cfg.intrinsics = c.intrinsics();
-            cfg.shift_cy_by_8 = shift_cy.is_none() ? !c.kitti : shift_cy.cast<bool>();
+            cfg.shift_cy_by_8 =
+                shift_cy.is_none() ? !c.kitti : cast_arg<bool>(shift_cy, "shift_cy", "True, False or None");
             cfg.sne.mask_nonpositive_y = sne == "roadseg";
             if (sne == "two-tap") cfg.sne.gradient = SneGradient::TwoTap;
             const std::optional<std::string> selector = device_selector(device);

@@ -149,3 +149,32 @@ def test_picture_writers_check_their_arrays(scratch):
     assert not os.path.exists(out)
     offnet.write_overlay(out, image, mask, normals)
     assert offnet.read_image(out).shape == (4, 12, 3)  # three half-size panels
+
+
+def test_arguments_of_the_wrong_kind_name_the_argument(orfd_arrays):
+    """No bare "Unable to cast Python instance to C++ type": each argument says what it takes."""
+    _, image, depth, calib = orfd_arrays[0]
+    points = np.zeros((100, 4), np.float32)
+    points[:, 0] = 5
+    with pytest.raises(offnet.InvalidArgument, match=r"width: expected an int \(pixels\), got float"):
+        offnet.project_lidar(points, calib, 64.5, 32, device="cpu")
+    with pytest.raises(offnet.InvalidArgument, match="format: expected 'orfd' or 'kitti', got int"):
+        offnet.project_lidar(points, calib, format=3, device="cpu")
+    with pytest.raises(offnet.InvalidArgument, match="depth_scale: expected a number, got str"):
+        offnet.normals(depth, calib, depth_scale="256", device="cpu")
+    with pytest.raises(offnet.InvalidArgument, match="shift_cy: expected True, False or None, got int"):
+        offnet.normals(depth, calib, shift_cy=5, device="cpu")
+    with pytest.raises(offnet.InvalidArgument, match="model: expected 'network' or 'geometric', got int"):
+        offnet.Freespace(model=1, device="cpu")
+    # The CLI's --size bound on every size: 10^5 x 10^5 would allocate 40 GB.
+    with pytest.raises(offnet.InvalidArgument, match=r"width x height 100000x100000: at most 8192x8192 pixels"):
+        offnet.project_lidar(points, calib, 100000, 100000, device="cpu")
+
+
+def test_a_depth_map_of_another_size_is_not_taken_for_points(fs, orfd_arrays):
+    _, image, depth, calib = orfd_arrays[0]
+    for wrong in (depth[:48, :64].copy(), depth[:, :40].copy(), depth[:100, :8].T.copy().astype(np.uint16)):
+        with pytest.raises(offnet.InvalidArgument, match=r"depth is \d+x\d+ but the image is 1280x720 \(LiDAR points would be N x C float32, C in \[3, 16\]\)"):
+            fs.run(image, wrong, calib)
+    with pytest.raises(offnet.InvalidArgument, match=r"points: expected N x C LiDAR points with C in \[3, 16\]"):
+        offnet.project_lidar(np.zeros((10, 17), np.float32), calib, device="cpu")

@@ -890,13 +890,14 @@ def build(s, use_torch):
     write_safetensors(st_path("huge_header_20mb"), [], [],
                       header=b'{"__metadata__":{"format":"pt"},"a":{"dtype":"F32","shape":[' + b"0," * (n_vals - 1) +
                              b'0],"data_offsets":[0,0]}}')
-    st_fail("huge_header_20mb", "a 20 MB header of 10M numbers: 1.8 GB of JSON values today")
+    # 244 MB measured (2026-12-24; it peaked at 556 MB before the 2^20-value bound).
+    st_fail("huge_header_20mb", "a 20 MB header of 10M numbers: 1.8 GB of JSON values once", rss_cap_mb=320)
     write_safetensors(st_path("huge_metadata_valid"), items, blobs,
                       metadata="{" + ",".join('"k%d":""' % i for i in range(1500000)) + "}")
     s.add("memory.huge_metadata_valid", "memory", convert("{cases}/st/huge_metadata_valid.safetensors")[0],
-          expect_exit=[0], expect_files=["{scratch}/out.safetensors"], rss_cap_mb=512,
+          expect_exit=[0], expect_files=["{scratch}/out.safetensors"], rss_cap_mb=384,
           note="a valid b1 file with 1.5M metadata strings (15 MB of header, under the format's 100 MB): must load "
-               "within 512 MB")
+               "within 384 MB (261 MB measured 2026-12-24: the strings are checked, not kept)")
 
     # ========================= torch zip checkpoints =============================================
     def zip_fail(id, note, names=None, regex=(), cmd=convert, cls="torch_zip", **kw):
@@ -1728,6 +1729,18 @@ def build(s, use_torch):
          r"type"),
         ("ply_ascii_short", "ashort.ply", ply("ascii", b"5 0.5 0.2\n"), r"vert"),
         ("ply_no_vertex", "novert.ply", b"ply\nformat ascii 1.0\nelement face 0\nend_header\n", r"vertex"),
+        # Duplicates: which copy the writer meant cannot be known, so none is taken (issue 33).
+        ("pcd_field_twice", "fieldtwice.pcd", pcd("binary", pts.tobytes(),
+                                                  head=pcd_head.replace("x y z intensity", "x x y z")), r"twice"),
+        ("pcd_line_twice", "linetwice.pcd", pcd("binary", pts.tobytes(),
+                                                head=pcd_head.replace("HEIGHT 1\n", "HEIGHT 1\nHEIGHT 1\n")), r"twice"),
+        ("ply_two_vertex_elements", "twovert.ply",
+         ply("ascii", b"5 0.5 0.2\n6 0 0\n7 0 0\n8 0 0\n5 0 0\n",
+             props="property float x\nproperty float y\nproperty float z\nelement vertex 1\nproperty float x\n"
+                   "property float y\nproperty float z\n"), r"twice"),
+        ("ply_property_twice", "proptwice.ply",
+         ply("ascii", b"5 0.5 0.2 1\n6 0 0 1\n7 0 0 1\n8 0 0 1\n",
+             props="property float x\nproperty float x\nproperty float y\nproperty float z\n"), r"twice"),
     ]
     for id, rel, data, rx in cloud_cases:
         path = s.file("ros/" + rel, data)
@@ -1748,6 +1761,16 @@ def build(s, use_torch):
         ("yaml_width_text", "wtext.yaml", good_cam.replace("image_width: 64", "image_width: wide"), r"camera YAML"),
         ("yaml_not_rigid", "rigid.yaml", good_cam.replace("[0, 0, 0, 1]]", "[0, 0, 1, 1]]"), r"rigid"),
         ("yaml_binary", "binary.yaml", bytes(range(256)) * 8, r"camera YAML"),
+        # Third round (issue 33): a key twice, ragged rows, a scaled or mirrored "rotation".
+        ("yaml_key_twice", "keytwice.yaml", good_cam + "image_width: 128\n", r"appears twice"),
+        ("yaml_nested_key_twice", "nestedtwice.yaml",
+         good_cam.replace("{rows: 3, cols: 3,", "{rows: 3, rows: 3, cols: 3,"), r"appears twice"),
+        ("yaml_ragged", "ragged.yaml", good_cam.replace("[0, 0, -1, 0]", "[0, 0, -1]"), r"row 1 has 3 numbers"),
+        ("yaml_scaled", "scaled.yaml", good_cam.replace(
+            "[[0, -1, 0, 0], [0, 0, -1, 0], [1, 0, 0, 0]", "[[0, -1000, 0, 0], [0, 0, -1000, 0], [1000, 0, 0, 0]"),
+         r"not orthonormal"),
+        ("yaml_mirror", "mirror.yaml", good_cam.replace("[1, 0, 0, 0], [0, 0, 0, 1]]", "[-1, 0, 0, 0], [0, 0, 0, 1]]"),
+         r"determinant"),
     ]
     for id, rel, data, rx in cam_cases:
         path = s.file("ros/" + rel, data)
@@ -1755,6 +1778,38 @@ def build(s, use_torch):
               absent=["{scratch}/s.png", "{scratch}/d.png"], note="camera " + rel)
     s.add("flags.depth_cloud_and_lidar", "flags", ros_depth(GOOD_PCD, CAM) + ["--lidar", GOOD_PCD], expect_exit=[2],
           stderr_has=["--cloud"], note="--cloud and --lidar together")
+
+    # ========================= environment, limits, the Python-free rest of issue 33 ==========
+    # Every variable the tool reads is parsed strictly (LP_NATIVE_VECTOR_WIDTH=7 crashed inside
+    # Mesa; a FIFO as OFFNET_CPUINFO blocked forever; /dev/zero read without end).
+    env_cases = [
+        ("vector_width_7", {"LP_NATIVE_VECTOR_WIDTH": "7"}, ["devices"], 2, r"expected 128, 256 or 512"),
+        ("vector_width_sign", {"LP_NATIVE_VECTOR_WIDTH": "+256"}, ["devices"], 2, r"expected 128, 256 or 512"),
+        ("cpuinfo_dev_zero", {"OFFNET_CPUINFO": "/dev/zero"}, ["devices"], 1, r"not a regular file"),
+        ("cpuinfo_directory", {"OFFNET_CPUINFO": "{cases}"}, ["devices"], 1, r"is a directory"),
+        ("linear_block_negative", {"OFFNET_LINEAR_BLOCK": "-16x4"}, ["bench", "--ops", "--rounds", "1"], 2,
+         r"expected a ROWSxCOL4 block"),
+        ("attention_queries_5", {"OFFNET_ATTENTION_QUERIES": "5"}, ["bench", "--ops", "--rounds", "1"], 2,
+         r"expected 1, 4, 8 or 16"),
+    ]
+    for id, env, args, code, rx in env_cases:
+        s.add("env." + id, "env", ["{bin}"] + args, expect_exit=[code], stderr_has=[next(iter(env))],
+              stderr_regex=[rx], env=env, timeout=60, note="environment " + " ".join("%s=%s" % kv for kv in env.items()))
+    # A size the tool takes but the device cannot hold in one frame: the device's limit, in the
+    # user's terms, before any allocation (it was "binding 1 ('frame.keys') is ... bytes").
+    big_depth = ["{bin}", "depth", "--lidar", KLID, "--calib", KCAL, "--format", "kitti", "--size", "8192x8192",
+                 "--sparse", "{scratch}/sparse.png", "--dense", "{scratch}/dense.png"]
+    fail(s, "limit.depth_8192", "limit", (big_depth, ["{scratch}/sparse.png", "{scratch}/dense.png"], []),
+         ["8192x8192", "maxStorageBufferRange"],
+         "depth at 8192x8192 on a device whose one binding holds 2^27 bytes", regex=[r"e\.g\. \d+x\d+"])
+    # A version-2 .npy whose header is aligned to nothing: numpy.load reads it, so the tool does.
+    unaligned = s.file("npy/v2_unaligned.npy", npy_bytes(
+        rgb, version=(2, 0), pad=False, header="{'descr': '<f4', 'fortran_order': False, 'shape': (1, 3, 64, 64), }\n"))
+    s.add("valid.npy_v2_unaligned_header", "valid", net(B1ST, unaligned, SN)[0], expect_exit=[0],
+          expect_files=["{scratch}/logits.npy"], note="a v2 .npy header padded to no boundary (numpy.load reads it)")
+    # --records must be a regular file (it said "/dev/full exists: ... remove it").
+    fail(s, "output.records_dev_full", "output", eval_data(DS_GOOD, ["--records", "/dev/full"]), ["/dev/full"],
+         "--records naming a character device", expect_exit=(2,), regex=[r"regular file"])
 
     # ========================= signals ======================================================
     sig_ds = s.out / "ds_signal"

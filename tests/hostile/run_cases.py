@@ -47,9 +47,13 @@ REPO = Path(__file__).resolve().parents[2]
 MB = 1024 * 1024
 
 # Messages of an exception nobody turned into a clear error.
+# And internal names (issue 33): a helper's namespace, a shader dispatch, a device buffer's name,
+# pybind11's bare cast message; a message speaks of the user's files, flags and limits.
 FORBIDDEN_STDERR = [r"internal error", r"std::bad_alloc", r"bad_alloc", r"basic_string", r"filesystem error",
                     r"terminate called", r"Assertion .* failed", r"vector::_M", r"stoi|stoll|stod\b",
-                    r"AddressSanitizer", r"runtime error:"]
+                    r"AddressSanitizer", r"runtime error:",
+                    r"\b(ref|gpu|vk|detail|blocks|torch_io|json|python)::", r"dispatch of '",
+                    r"\bframe\.(keys|sparse|owner|dense|normals|triangles|points|sn|rgb)\b", r"Unable to cast"]
 
 
 # ---------------------------------------------------------------------------------------------
