@@ -7,6 +7,8 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <limits>
+#include <type_traits>
 
 #include "offnet/error.hpp"
 
@@ -33,13 +35,34 @@ const Json& field(const Json& j, const char* name, const std::string& source) {
     return j.at(name);
 }
 
+// An integer read exactly: a JSON integer within T's range. nlohmann's get<T>() would convert a
+// float (undefined past T's range: libFuzzer found 9.2e19 as a shard count), wrap a negative
+// into an unsigned type and truncate a large value.
+template <typename T>
+T integer_value(const Json& v, const std::string& what) {
+    static_assert(std::is_integral_v<T> && !std::is_same_v<T, bool>);
+    using Limits = std::numeric_limits<T>;
+    if (v.is_number_unsigned() && v.get<uint64_t>() <= static_cast<uint64_t>(Limits::max()))
+        return static_cast<T>(v.get<uint64_t>());
+    if (v.is_number_integer() && !v.is_number_unsigned() && std::is_signed_v<T> &&
+        v.get<int64_t>() >= static_cast<int64_t>(Limits::min()) &&
+        v.get<int64_t>() <= static_cast<int64_t>(Limits::max()))
+        return static_cast<T>(v.get<int64_t>());
+    throw Error(what + " is " + v.dump() + ", expected an integer from " + std::to_string(Limits::min()) + " to " +
+                std::to_string(Limits::max()));
+}
+
 template <typename T>
 T get_field(const Json& j, const char* name, const std::string& source) {
     const Json& v = field(j, name, source);
-    try {
-        return v.get<T>();
-    } catch (const nlohmann::json::exception&) {
-        throw Error(source + ": field \"" + name + "\" has the wrong type (" + v.dump() + ")");
+    if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+        return integer_value<T>(v, source + ": field \"" + name + "\"");
+    } else {
+        try {
+            return v.get<T>();
+        } catch (const nlohmann::json::exception&) {
+            throw Error(source + ": field \"" + name + "\" has the wrong type (" + v.dump() + ")");
+        }
     }
 }
 
@@ -143,8 +166,8 @@ RunIdentity identity_from_json(const Json& j, const std::string& source) {
     const Json& size = field(j, "size", where);
     if (!size.is_array() || size.size() != 2 || !size[0].is_number_integer() || !size[1].is_number_integer())
         throw Error(where + ": \"size\" must be [width, height]");
-    id.width = size[0].get<int>();
-    id.height = size[1].get<int>();
+    id.width = integer_value<int>(size[0], where + ": the width in \"size\"");
+    id.height = integer_value<int>(size[1], where + ": the height in \"size\"");
     id.protocol = get_field<std::string>(j, "protocol", where);
     id.split = get_field<std::string>(j, "split", where);
     id.frames_total = get_field<size_t>(j, "frames_total", where);
@@ -198,7 +221,11 @@ void print_eval_table(const EvalSummary& s, const char* command) {
         if (s.shards.size() == 1 && s.shards[0].count > 1) std::printf(", shard %s", shard_str(s.shards[0]).c_str());
         if (s.scored_this_run != s.scored)
             std::printf(" (%zu from the records, %zu now)", s.scored - s.scored_this_run, s.scored_this_run);
-        std::printf(", %.2f frames/s on %s\n", s.frames_per_second(), s.device.c_str());
+        // A run that scored nothing now (all from the records, or all skipped) has no rate.
+        if (s.scored_this_run > 0 && s.seconds > 0)
+            std::printf(", %.2f frames/s on %s\n", s.frames_per_second(), s.device.c_str());
+        else
+            std::printf(", on %s (no frame ran now: no rate)\n", s.device.c_str());
     }
     if (!s.missing_shards.empty()) {
         std::printf("  INCOMPLETE: shard(s)");

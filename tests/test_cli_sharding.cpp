@@ -13,6 +13,8 @@
 #include <fstream>
 #include <set>
 #include <sstream>
+#include <tuple>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -275,6 +277,8 @@ TEST(Sharding, KilledRunResumedEqualsOneRun) {
     ASSERT_EQ(cli("eval --data " + dataset() + kRun + "--resume " + rec + " --json " + dir() + "/again.json", log), 0);
     expect_same_result(read_json(dir() + "/again.json"), single);
     EXPECT_EQ(read_json(dir() + "/again.json").at("frames_scored_now"), 0);
+    EXPECT_NE(read_file(log).find("(20 from the records, 0 now), on "), std::string::npos) << read_file(log);
+    EXPECT_EQ(read_file(log).find("0.00 frames/s"), std::string::npos) << "no frame ran: no rate" << read_file(log);
     // Another run's records: refused, naming the field.
     EXPECT_EQ(cli("eval --data " + dataset() + " --model geometric --size 288x160 --resume " + rec, log), 1);
     EXPECT_NE(read_file(log).find("differ in size"), std::string::npos) << read_file(log);
@@ -285,6 +289,21 @@ TEST(Sharding, KilledRunResumedEqualsOneRun) {
         << lines[0].dump() + "\n{not json\n" + frames[0].dump() + "\n";
     EXPECT_EQ(cli("eval --data " + dataset() + kRun + "--resume " + rec, log), 1);
     EXPECT_NE(read_file(log).find("line 2"), std::string::npos) << read_file(log);
+    // Integers are read exactly: a shard count past int (a double to JSON) or a negative frame
+    // count is refused, not converted (libFuzzer's first records finding was such a count).
+    const std::vector<std::tuple<std::string, std::string, json>> integers = {{"/shard/count", "count", 9.2e19},
+                                                                              {"/shard/index", "index", 0.5},
+                                                                              {"/identity/frames_total", "frames_total",
+                                                                               -3}};
+    for (const auto& [pointer, field, value] : integers) {
+        json header = lines[0];
+        header[json::json_pointer(pointer)] = value;
+        std::ofstream(rec, std::ios::binary | std::ios::trunc) << header.dump() + "\n" + frames[0].dump() + "\n";
+        EXPECT_EQ(cli("merge " + rec, log), 1) << field << value;
+        EXPECT_NE(read_file(log).find("field \"" + field + "\" is " + value.dump() + ", expected an integer from"),
+                  std::string::npos)
+            << read_file(log);
+    }
 }
 
 TEST(Sharding, ShardAutoReadsSlurmAndKubernetes) {
