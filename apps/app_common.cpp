@@ -10,6 +10,7 @@
 
 #include "offnet/digest.hpp"
 #include "offnet/error.hpp"
+#include "offnet/file_io.hpp"
 #include "offnet/model.hpp"
 #include "offnet/network.hpp"
 
@@ -116,6 +117,19 @@ DeviceOptions device_options(const Args& args) {
         throw UsageError("--device cpu: this runs on a Vulkan device (see offnet devices), not the CPU reference");
     opt.tuning = kernel_tuning_from_environment();
     return opt;
+}
+
+unsigned stop_grace_from_environment() {
+    const char* v = std::getenv("OFFNET_STOP_GRACE_S");
+    if (!v || !*v) return kDefaultStopGraceSeconds;
+    const std::string text = v;
+    const bool digits = text.size() <= 4 && text.find_first_not_of("0123456789") == std::string::npos;
+    const unsigned seconds = digits ? static_cast<unsigned>(std::stoul(text)) : 0;
+    if (seconds < 1 || seconds > 3600)
+        throw UsageError(
+            "OFFNET_STOP_GRACE_S='" + printable(text) +
+            "': expected whole seconds from 1 to 3600 (after a first SIGINT/SIGTERM the tool exits anyway)");
+    return seconds;
 }
 
 std::string repo_dir() {

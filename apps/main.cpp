@@ -7,6 +7,7 @@
 #include <new>
 #include <string>
 
+#include "app_common.hpp"
 #include "cli.hpp"
 #include "offnet/error.hpp"
 #include "offnet/file_io.hpp"
@@ -42,8 +43,8 @@ int main(int argc, char** argv) {
         print_main_help(stderr);
         return 2;
     }
-    offnet::install_interrupt_handlers();
     try {
+        offnet::install_interrupt_handlers(stop_grace_from_environment());
         Args args(cmd->name, argc - 2, argv + 2, cmd->flags, cmd->max_positional);
         if (args.help()) {
             print_command_help(*cmd, stdout);

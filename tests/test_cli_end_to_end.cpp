@@ -420,6 +420,10 @@ TEST(CliEndToEnd, EnvironmentIsParsedStrictly) {
     EXPECT_TRUE(tool.says("OFFNET_LINEAR_BLOCK='-16x4': expected a ROWSxCOL4 block")) << tool.output();
     EXPECT_EQ(run("OFFNET_ATTENTION_QUERIES=5", "bench --ops --rounds 1"), 2) << tool.output();
     EXPECT_TRUE(tool.says("expected 1, 4, 8 or 16")) << tool.output();
+    for (const char* grace : {"0", "3601", "1.5", "-2", "99999999999"}) {
+        EXPECT_EQ(run(std::string("OFFNET_STOP_GRACE_S=") + grace, "devices"), 2) << grace << tool.output();
+        EXPECT_TRUE(tool.says("expected whole seconds from 1 to 3600")) << tool.output();
+    }
     const std::string fifo = bin_dir() + "/cpuinfo.fifo";
     fs::remove(fifo);
     ASSERT_EQ(run_command("mkfifo " + fifo), 0);

@@ -5,7 +5,9 @@
 // folder, checks every write and the close, and renames: a full disk, an I/O error or an interrupt
 // never leaves a partial file under the final name. Interrupts: the CLI installs handlers for
 // SIGINT/SIGTERM; the first one sets a flag that long loops poll (throw_if_interrupted), a second
-// one removes the temporaries being written and exits at once.
+// one, or the end of a grace period after the first, removes the temporaries being written and
+// exits at once with 128 + the signal (a frame that outlasts the grace, or a read that blocks,
+// cannot keep the process alive).
 #pragma once
 #include <cstdint>
 #include <string>
@@ -38,8 +40,11 @@ void write_file_atomic(const std::string& path, std::string_view bytes, const st
 // The same for a file made of several pieces written back to back (no copy into one buffer).
 void write_file_atomic(const std::string& path, const std::vector<std::string_view>& pieces, const std::string& what);
 
-// SIGINT / SIGTERM: see the header comment. Idempotent.
-void install_interrupt_handlers();
+// SIGINT / SIGTERM: see the header comment; `grace_seconds` (1..3600) after the first signal the
+// process exits as at a second one. 20 s by default: inside Kubernetes' 30 s between SIGTERM and
+// SIGKILL. Idempotent (the first call's grace holds).
+constexpr unsigned kDefaultStopGraceSeconds = 20;
+void install_interrupt_handlers(unsigned grace_seconds = kDefaultStopGraceSeconds);
 // The signal received so far (SIGINT, SIGTERM) or 0.
 int interrupt_signal();
 // Throws Interrupted when a signal was received.

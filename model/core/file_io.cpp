@@ -53,13 +53,31 @@ void release_temp_slot(int slot) {
     if (slot >= 0) g_temp_used[slot].store(false);
 }
 
+std::atomic<unsigned> g_grace_seconds{kDefaultStopGraceSeconds};
+
+// Drops the half-written temporaries and leaves now (async-signal-safe calls only).
+void leave_now(int sig) {
+    for (int i = 0; i < kTempSlots; ++i)
+        if (g_temp_used[i].load()) ::unlink(g_temp_paths[i]);
+    ::_exit(128 + sig);
+}
+
+void say(const char* text) {  // write(2) is async-signal-safe; its result cannot be acted on here
+    const ssize_t ignored = ::write(STDERR_FILENO, text, std::strlen(text));
+    (void)ignored;
+}
+
 extern "C" void on_interrupt(int sig) {
-    if (g_signal.exchange(sig) != 0) {
-        // Second signal: the user insists. Drop the half-written temporaries and leave now.
-        for (int i = 0; i < kTempSlots; ++i)
-            if (g_temp_used[i].load()) ::unlink(g_temp_paths[i]);
-        ::_exit(128 + sig);
+    if (g_signal.exchange(sig) != 0) {  // a second signal: the user insists
+        say("offnet: a second signal: exiting now (partial outputs removed)\n");
+        leave_now(sig);
     }
+    ::alarm(g_grace_seconds.load());  // the first: stop between frames, or at the grace's end
+}
+
+extern "C" void on_grace_over(int) {
+    say("offnet: the stop's grace period (OFFNET_STOP_GRACE_S) is over: exiting now (partial outputs removed)\n");
+    leave_now(g_signal.load());
 }
 
 // Writes every piece; returns 0 or the errno of the first failure.
@@ -176,15 +194,24 @@ void write_file_atomic(const std::string& path, const std::vector<std::string_vi
     require_written(!err, what + " " + path + ": write failed: " + describe_errno(err));
 }
 
-void install_interrupt_handlers() {
+void install_interrupt_handlers(unsigned grace_seconds) {
+    require(grace_seconds >= 1 && grace_seconds <= 3600,
+            "install_interrupt_handlers: the grace period must be 1..3600 seconds, got " +
+                std::to_string(grace_seconds));
     static std::once_flag once;
-    std::call_once(once, [] {
+    std::call_once(once, [grace_seconds] {
+        g_grace_seconds.store(grace_seconds);
         struct sigaction sa {};
         sa.sa_handler = on_interrupt;
         sigemptyset(&sa.sa_mask);
         sa.sa_flags = SA_RESTART;
         ::sigaction(SIGINT, &sa, nullptr);
         ::sigaction(SIGTERM, &sa, nullptr);
+        struct sigaction grace {};
+        grace.sa_handler = on_grace_over;
+        sigemptyset(&grace.sa_mask);
+        grace.sa_flags = SA_RESTART;
+        ::sigaction(SIGALRM, &grace, nullptr);
     });
 }
 

@@ -1848,6 +1848,16 @@ def build(s, use_torch):
         code = 130 if sig == "SIGINT" else 143
         s.add("signal." + id, "signal", argv, expect_exit=[code], signal={"name": sig, "trigger": trig}, timeout=60,
               note=note + ": must exit %d, no partial file under a final name" % code)
+    # The grace period: a first SIGTERM during work that does not poll for it (making and writing
+    # SNE-RoadSeg's 201M random weights: 2.6 s after a signal at 0.3 s, 2026-12-24) ends the
+    # process once the grace is over (1 s here), not at the work's end; a Kubernetes pod is killed
+    # 30 s after its SIGTERM, and the default grace is 20 s.
+    big = "{scratch}/sne_roadseg.safetensors"
+    s.add("signal.random_weights_sigterm_grace", "signal",
+          ["{bin}", "random-weights", "--model", "sne-roadseg", "--out", big], expect_exit=[143],
+          signal={"name": "SIGTERM", "trigger": {"caught": 10, "delay": 0.3}, "exit_within_s": 2.0},
+          env={"OFFNET_STOP_GRACE_S": "1"}, timeout=120, stderr_has=["grace"], absent=[big], rss_cap_mb=3000,
+          note="SIGTERM 0.3 s into random-weights sne-roadseg with a 1 s grace: exit 143 within 2 s, no file")
 
 
 def re_escape(s):

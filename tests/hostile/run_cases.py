@@ -412,6 +412,10 @@ def run_case(case, opts):
     elif case.get("signal") and r["sig_late"]:
         reasons.append("the run ended before %s could be sent (exit %s): the case's trigger came too late" %
                        (case["signal"]["name"], code_s))
+    elif (case.get("signal") and "exit_within_s" in case["signal"] and r.get("sig_sent") is not None and
+          r["wall"] - r["sig_sent"] > case["signal"]["exit_within_s"]):
+        reasons.append("exited %.1f s after %s, more than the case's %.1f s" %
+                       (r["wall"] - r["sig_sent"], case["signal"]["name"], case["signal"]["exit_within_s"]))
     elif r["signal"] is not None:
         name = signal.Signals(r["signal"]).name
         if case.get("signal") and name == case["signal"]["name"]:
