@@ -13,6 +13,18 @@
 #include "offnet/evaluation.hpp"
 
 namespace offnet {
+namespace {
+
+// The checks of a resize from an h4 x w4 plane of `count` values to out_w x out_h; `fn` and
+// `values` ("values", "class values") name them in the message.
+void require_plane_resize(const char* fn, size_t count, int w4, int h4, int out_w, int out_h, const char* values) {
+    require(w4 > 0 && h4 > 0 && count == static_cast<size_t>(w4) * h4,
+            std::string(fn) + ": expected h4 x w4 = " + std::to_string(h4) + " x " + std::to_string(w4) + " " + values +
+                ", got " + std::to_string(count));
+    require(out_w > 0 && out_h > 0, std::string(fn) + ": output size must be positive");
+}
+
+}  // namespace
 
 Prediction prediction_from_logits(const Tensor& logits) {
     require(logits.rank() == 4 && logits.dim(0) == 1 && logits.dim(1) == 2 && logits.dim(2) > 0 && logits.dim(3) > 0,
@@ -38,10 +50,7 @@ Prediction prediction_from_logits(const Tensor& logits) {
 }
 
 ImageU8 probability_picture(const std::vector<float>& probability, int w4, int h4, int out_w, int out_h) {
-    require(w4 > 0 && h4 > 0 && probability.size() == static_cast<size_t>(w4) * h4,
-            "probability_picture: expected h4 x w4 = " + std::to_string(h4) + " x " + std::to_string(w4) +
-                " values, got " + std::to_string(probability.size()));
-    require(out_w > 0 && out_h > 0, "probability_picture: output size must be positive");
+    require_plane_resize("probability_picture", probability.size(), w4, h4, out_w, out_h, "values");
     float mn = probability[0], mx = probability[0];
     for (float v : probability) {
         require(std::isfinite(v), "probability_picture: non-finite probability");
@@ -61,10 +70,7 @@ ImageU8 probability_picture(const std::vector<float>& probability, int w4, int h
 }
 
 std::vector<float> probability_at_size(const std::vector<float>& probability, int w4, int h4, int out_w, int out_h) {
-    require(w4 > 0 && h4 > 0 && probability.size() == static_cast<size_t>(w4) * h4,
-            "probability_at_size: expected h4 x w4 = " + std::to_string(h4) + " x " + std::to_string(w4) +
-                " values, got " + std::to_string(probability.size()));
-    require(out_w > 0 && out_h > 0, "probability_at_size: output size must be positive");
+    require_plane_resize("probability_at_size", probability.size(), w4, h4, out_w, out_h, "values");
     const cv::Mat low(h4, w4, CV_32FC1, const_cast<float*>(probability.data()));
     const cv::Mat full = detail::resized(low, out_w, out_h, cv::INTER_LINEAR);
     std::vector<float> out(static_cast<size_t>(out_w) * out_h);
@@ -74,10 +80,7 @@ std::vector<float> probability_at_size(const std::vector<float>& probability, in
 }
 
 ImageU8 class_mask_picture(const std::vector<uint8_t>& class_map, int w4, int h4, int out_w, int out_h) {
-    require(w4 > 0 && h4 > 0 && class_map.size() == static_cast<size_t>(w4) * h4,
-            "class_mask_picture: expected h4 x w4 = " + std::to_string(h4) + " x " + std::to_string(w4) +
-                " class values, got " + std::to_string(class_map.size()));
-    require(out_w > 0 && out_h > 0, "class_mask_picture: output size must be positive");
+    require_plane_resize("class_mask_picture", class_map.size(), w4, h4, out_w, out_h, "class values");
     std::vector<uint8_t> m(class_map.size());
     for (size_t i = 0; i < m.size(); ++i) {
         require(class_map[i] <= 1, "class_mask_picture: class values must be 0 or 1");

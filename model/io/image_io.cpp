@@ -38,9 +38,6 @@ std::pair<uint64_t, uint64_t> header_size(const std::string& b) {
     return {0, 0};
 }
 
-// The file read once, its size checked from the header before decoding (a few hundred bytes of
-// PNG can claim 2^30 pixels, and OpenCV's own limit is read before main() could lower it), then
-// decoded from memory. An undecodable file is told apart from a missing one.
 constexpr uint64_t kMaxPixels = uint64_t(1) << 25;  // 32 Mpx: 8x the largest camera the networks take
 
 std::string read_image_bytes(const std::string& path, const std::string& what) {
@@ -53,8 +50,10 @@ std::string read_image_bytes(const std::string& path, const std::string& what) {
     return bytes;
 }
 
-cv::Mat read_unchanged(const std::string& path, const std::string& what) {
-    std::string bytes = read_image_bytes(path, what);
+// The file's bytes (read once), their size checked from the header before decoding (a few
+// hundred bytes of PNG can claim 2^30 pixels, and OpenCV's own limit is read before main() could
+// lower it), then decoded from memory. An undecodable file is told apart from a missing one.
+cv::Mat decode_unchanged(std::string& bytes, const std::string& path, const std::string& what) {
     const auto [w, h] = header_size(bytes);
     require(w * h <= kMaxPixels, what + " " + path + ": its header says " + std::to_string(w) + "x" +
                                      std::to_string(h) + " pixels, more than the " + std::to_string(kMaxPixels) +
@@ -72,6 +71,11 @@ cv::Mat read_unchanged(const std::string& path, const std::string& what) {
     return m;
 }
 
+cv::Mat read_unchanged(const std::string& path, const std::string& what) {
+    std::string bytes = read_image_bytes(path, what);
+    return decode_unchanged(bytes, path, what);
+}
+
 std::string depth_name(int depth) {
     switch (depth) {
         case CV_8U: return "8-bit unsigned";
@@ -86,9 +90,10 @@ std::string depth_name(int depth) {
 }  // namespace
 
 std::pair<int, int> image_size(const std::string& path) {
-    const auto [w, h] = header_size(read_image_bytes(path, "image"));
+    std::string bytes = read_image_bytes(path, "image");
+    const auto [w, h] = header_size(bytes);
     if (w > 0 && h > 0 && w * h <= kMaxPixels) return {static_cast<int>(w), static_cast<int>(h)};
-    const cv::Mat m = read_unchanged(path, "image");  // another format, or a header the decoder must judge
+    const cv::Mat m = decode_unchanged(bytes, path, "image");  // another format, or a header to judge
     return {m.cols, m.rows};
 }
 

@@ -112,11 +112,9 @@ StateDict parse_safetensors(const std::string& path, const std::string& file, co
     for (const auto& [name, entry] : header.members) {
         if (name == "__metadata__") {
             // The format: a flat {string: string} map (the reference implementation refuses others).
+            // json::parse checked its entries and kept none; what is left to check is its kind.
             require(entry.type == json::Type::Object,
                     path + ": __metadata__ is a JSON " + json::type_name(entry.type) + ", expected an object");
-            for (const auto& [key, value] : entry.members)
-                require(value.type == json::Type::String, path + ": __metadata__ entry '" + key + "' is a JSON " +
-                                                              json::type_name(value.type) + ", expected a string");
             continue;
         }
         const std::string what = path + ": entry '" + name + "'";

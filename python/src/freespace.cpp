@@ -31,15 +31,7 @@ LoadedFrame frame_arg(const FreespaceRunner& runner, py::handle image, py::handl
     const float png_scale = opt.kitti ? 1000.0f : 256.0f;
     LoadedFrame f;
     f.files.name = prefix.empty() ? "frame" : prefix.substr(0, prefix.size() - 2);
-    const py::array img = checked_array(image, prefix + "image", py::dtype::of<uint8_t>(), {3});
-    if (img.shape(2) != 3)
-        throw InvalidArgument(prefix + "image: expected H x W x 3 uint8 RGB, got " +
-                              shape_to_string({img.shape(0), img.shape(1), img.shape(2)}));
-    f.rgb.height = static_cast<int>(img.shape(0));
-    f.rgb.width = static_cast<int>(img.shape(1));
-    f.rgb.channels = 3;
-    const auto* pixels = static_cast<const uint8_t*>(img.data());
-    f.rgb.data.assign(pixels, pixels + img.size());
+    f.rgb = image_u8_arg(image, prefix + "image", 3);
     const Calib c = calib_arg(calib, py::str(opt.kitti ? "kitti" : "orfd"));
     f.intrinsics = c.intrinsics();
     auto same_size = [&](const Tensor& t, const std::string& what) {
