@@ -135,14 +135,16 @@ TEST(CliSensor, BadInputExitsOneNamingTheFile) {
 }
 
 // A size the tool takes but the device cannot hold in one frame is refused before anything is
-// allocated, in the device's terms (its maxStorageBufferRange, 2^27 bytes on lavapipe and the
-// Vulkan minimum: 11184810 pixels of 12-byte normals), with a size that fits and the way out.
+// allocated, in the device's terms (its maxStorageBufferRange), with a size that fits and the way
+// out. At the Vulkan minimum, 2^27 bytes (OFFNET_DEVICE_LIMITS=minimum, so that any driver is
+// judged by it: SwiftShader's own 1 GiB holds 4096x4096), 11184810 pixels of 12-byte normals.
 TEST(CliSensor, SizePastTheDeviceLimitSaysSoInTheUsersTerms) {
     const std::string velo = data_path(kKitti + "velodyne/000001.bin"), calib = data_path(kKitti + "calib/000001.txt");
     const std::string files = " --lidar " + velo + " --calib " + calib + " --sparse " + scratch("big_s.png") +
                               " --dense " + scratch("big_d.png");
-    for (const char* env : {"", "OFFNET_DEVICE_LIMITS=minimum"}) {
-        const RunResult r = run_cli("depth --format kitti --size 4096x4096" + files, env);
+    for (const char* size : {"4096x4096", "8192x8192"}) {
+        const RunResult r =
+            run_cli("depth --format kitti --size " + std::string(size) + files, "OFFNET_DEVICE_LIMITS=minimum");
         EXPECT_EQ(r.code, 1) << r.out;
         EXPECT_NE(r.out.find("takes in one frame: at most 11184810 pixels (its maxStorageBufferRange, 134217728 bytes"),
                   std::string::npos)
