@@ -84,7 +84,7 @@ offnet_compile_shaders(offnet_shaders)
 #   library    model/net, model/offnet, model/blocks, model/sne_roadseg, model/fusenet: the
 #              networks, the frame pipeline, validate; liboffnet.so, whose public API is
 #              include/offnet/ (everything else is hidden).
-# Enforced three ways: scripts/check_layers.cmake fails the build on an include that goes down the
+# Enforced three ways: cmake/check_layers.cmake fails the build on an include that goes down the
 # list (or into host/ or model/ from a public header or an app); the layer link checks below link
 # core + reference without Vulkan, and + engine without the library; apps see only include/offnet
 # and link only the shared library. docs/architecture.md has the rules.
@@ -112,9 +112,9 @@ file(GLOB_RECURSE OFFNET_LAYERED_FILES CONFIGURE_DEPENDS
   ${CMAKE_SOURCE_DIR}/apps/*.hpp ${CMAKE_SOURCE_DIR}/python/src/*.cpp ${CMAKE_SOURCE_DIR}/python/src/*.hpp)
 add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/check_layers.stamp
   COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_SOURCE_DIR} -DSTAMP=${CMAKE_BINARY_DIR}/check_layers.stamp
-          -P ${CMAKE_SOURCE_DIR}/scripts/check_layers.cmake
-  DEPENDS ${OFFNET_LAYERED_FILES} ${CMAKE_SOURCE_DIR}/scripts/check_layers.cmake
-  COMMENT "Checking the layers' includes (scripts/check_layers.cmake)" VERBATIM)
+          -P ${CMAKE_SOURCE_DIR}/cmake/check_layers.cmake
+  DEPENDS ${OFFNET_LAYERED_FILES} ${CMAKE_SOURCE_DIR}/cmake/check_layers.cmake
+  COMMENT "Checking the layers' includes (cmake/check_layers.cmake)" VERBATIM)
 add_custom_target(offnet_check_layers DEPENDS ${CMAKE_BINARY_DIR}/check_layers.stamp)
 
 offnet_layer(offnet_core DIRS model/core DEPS Threads::Threads)

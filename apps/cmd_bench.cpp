@@ -352,7 +352,7 @@ int run_bench(const Args& args) {
         const auto ms_or_null = [](double v) { return v >= 0 ? Json(v) : Json(nullptr); };
         Json report = report_base("offnet-bench/1");
         report["model"] = info.architecture;
-        report["variant"] = info.kind == ModelKind::OffNet ? info.architecture.substr(7) : info.architecture;
+        report["variant"] = info.short_name;
         report["weights"] = args.has("weights") ? Json(args.get("weights")) : Json(nullptr);
         report["weights_sha256"] = args.has("weights") ? Json(sha256_file(args.get("weights"))) : Json(nullptr);
         report["seed"] = args.has("weights") ? Json(nullptr) : Json(args.get_int("seed", 0));

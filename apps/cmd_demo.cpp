@@ -29,10 +29,11 @@ int run_demo(const Args& args) {
         model_name = info.name;
         const bool no_sparse = std::none_of(frames.begin(), frames.end(),
                                             [](const OrfdFrame& f) { return std::filesystem::exists(f.sparse_depth); });
-        if (info.kind == ModelKind::FuseNet && opt.depth_input == DepthInput::Auto && no_sparse) {
+        if (info.sparse_depth_by_default && opt.depth_input == DepthInput::Auto && no_sparse) {
             // The bundled frames have dense depth only (no scan, no sparse_depth/).
-            std::printf("note: these frames carry no LiDAR scan or sparse depth: FuseNet gets their dense depth "
-                        "(--depth-input dense)\n");
+            std::printf("note: these frames carry no LiDAR scan or sparse depth: %s gets their dense depth "
+                        "(--depth-input dense)\n",
+                        info.name.c_str());
             opt.depth_input = DepthInput::Dense;
         }
     }

@@ -116,7 +116,7 @@ int run_eval(const Args& args) {
     summary.model_name = model ? model->name : "geometric baseline";
     if (model && model->paper_row) {
         summary.paper_row = *model->paper_row;
-        summary.paper_label = "paper " + (model->kind == ModelKind::OffNet ? std::string("OFF-Net") : model->name);
+        summary.paper_label = "paper " + model->paper_name;
     }
     summary.shards = {selection.shard};
     summary.device = engine ? engine->device().name : "the CPU reference";

@@ -191,7 +191,7 @@ int run_one_device(const Args& args) {
         for (size_t k = 0; k < kinds.size(); ++k) {
             ValidationOptions opt;
             opt.fp16_storage = kinds[k] == "fp16";
-            if (opt.fp16_storage && info.kind == ModelKind::FuseNet) {
+            if (opt.fp16_storage && !info.fp16_storage) {
                 note("validate: %s has no fp16 storage form: no fp16 rows for it\n", info.architecture.c_str());
                 continue;
             }

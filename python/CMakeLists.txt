@@ -1,6 +1,6 @@
 # The Python package `offnet` (pybind11): python/offnet/ (pure Python) and the extension module
 # offnet._offnet (python/src/: only the public API of liboffnet.so, checked like an app by
-# scripts/check_layers.cmake). In the build tree the package is <build>/python/offnet (use it with
+# cmake/check_layers.cmake). In the build tree the package is <build>/python/offnet (use it with
 # PYTHONPATH=<build>/python); `cmake --install` puts it in
 # <prefix>/lib/python3.X/site-packages/offnet, its RPATH pointing at the installed liboffnet.so.
 set(OFFNET_PYTHON_INSTALL_DIR "lib/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/site-packages"

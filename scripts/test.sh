@@ -10,9 +10,29 @@
 # a broken set-up, not a pass).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# Each stage's minutes, printed as a table when the script ends (passed or not), so that a run
+# near CI's limit shows where its time went (docs/architecture.md, "Where CI's time goes").
+stage_names=(); stage_seconds=(); stage_start=$SECONDS
+stage() {
+  if [ ${#stage_names[@]} -gt 0 ]; then stage_seconds+=($((SECONDS - stage_start))); fi
+  stage_names+=("$1"); stage_start=$SECONDS
+  echo "=== $1"
+}
+print_stage_minutes() {
+  local rc=$? i
+  if [ ${#stage_names[@]} -gt ${#stage_seconds[@]} ]; then stage_seconds+=($((SECONDS - stage_start))); fi
+  echo "=== minutes per stage (exit status $rc)"
+  for i in "${!stage_names[@]}"; do
+    awk -v s="${stage_seconds[$i]}" -v name="${stage_names[$i]}" 'BEGIN { printf "%7.1f  %s\n", s / 60, name }'
+  done
+  awk -v s="$SECONDS" 'BEGIN { printf "%7.1f  total\n", s / 60 }'
+}
+trap print_stage_minutes EXIT
+stage "set-up (scripts/setup.sh)"
 scripts/setup.sh
+stage "Release build, warnings as errors"
 scripts/build.sh -DOFFNET_WERROR=ON
-echo "=== formatting (clang-format-14) and static analysis (clang-tidy-14)"
+stage "formatting (clang-format-14) and static analysis (clang-tidy-14)"
 scripts/lint.sh
 export OFFNET_VALIDATE=1
 export OFFNET_REQUIRE_GOLDEN=1
@@ -39,35 +59,35 @@ once+='|Projection|RefVsTorch|ScoreFrame|Sne|TorchCheckpoint|LegacyCheckpoint|Sa
 # one model's runs, a shared golden and the most memory, from overlapping): 952 -> 728 s there.
 JOBS=${JOBS:-$(nproc)}
 for width in 128 256 512; do
-  echo "=== test suite (fast) on lavapipe, LP_NATIVE_VECTOR_WIDTH=$width"
+  stage "test suite (fast) on lavapipe, LP_NATIVE_VECTOR_WIDTH=$width"
   skip=(); [ "$width" = 256 ] || skip=(-E "$once")
-  LP_NATIVE_VECTOR_WIDTH=$width ctest --test-dir build -L fast --output-on-failure -j"$JOBS" "${skip[@]}"
+  LP_NATIVE_VECTOR_WIDTH=$width ctest --no-tests=error --test-dir build -L fast --output-on-failure -j"$JOBS" "${skip[@]}"
 done
 # Any conformant device, on lavapipe: the fast suite again with the engine seeing only the limits
 # Vulkan 1.1 requires of every device (OFFNET_DEVICE_LIMITS=minimum: 65536 texels a view, 2^27 bytes
 # a storage binding, 128 invocations, no fp16 or int64), so every storage-buffer input form
 # (the `_ssbo` variants) and every fallback runs; once, at 256, without the "once" tests.
-echo "=== test suite (fast) at Vulkan's minimum limits (OFFNET_DEVICE_LIMITS=minimum), LP_NATIVE_VECTOR_WIDTH=256"
-OFFNET_DEVICE_LIMITS=minimum LP_NATIVE_VECTOR_WIDTH=256 ctest --test-dir build -L fast --output-on-failure -j"$JOBS" -E "$once"
+stage "test suite (fast) at Vulkan's minimum limits (OFFNET_DEVICE_LIMITS=minimum), LP_NATIVE_VECTOR_WIDTH=256"
+OFFNET_DEVICE_LIMITS=minimum LP_NATIVE_VECTOR_WIDTH=256 ctest --no-tests=error --test-dir build -L fast --output-on-failure -j"$JOBS" -E "$once"
 # A second, independent implementation: SwiftShader (Chromium's software Vulkan, in the chromium
 # package the set-up installs): 65536 texels a view, subgroup size 4, no int64 or fp16, and a
 # compiler that takes the compact register blocks. Every op test, the sensor pipeline on the
 # device, the storage kinds and one network's parity.
-echo "=== SwiftShader: ops, sensor pipeline, storage kinds, OFF-Net b1 parity"
-VK_ICD_FILENAMES=/usr/lib/chromium/vk_swiftshader_icd.json ctest --test-dir build --output-on-failure -j"$JOBS" \
+stage "SwiftShader: ops, sensor pipeline, storage kinds, OFF-Net b1 parity"
+VK_ICD_FILENAMES=/usr/lib/chromium/vk_swiftshader_icd.json ctest --no-tests=error --test-dir build --output-on-failure -j"$JOBS" \
   -R '^(Ops|CnnOps|OpStorages|GpuProjection|GpuRasterize|GpuSne|GpuPrepare|GpuFramePipeline)\.|^NetworkParity\.B1SmallCpuAndGpu$'
 # Hundreds of crafted bad inputs through the CLI under a memory cap (tests/hostile/): once, not per
 # width (the parsers and checks do not depend on it).
-echo "=== hostile inputs (tests/hostile), LP_NATIVE_VECTOR_WIDTH=256"
-LP_NATIVE_VECTOR_WIDTH=256 ctest --test-dir build -L hostile --output-on-failure -j"$JOBS"
+stage "hostile inputs (tests/hostile), LP_NATIVE_VECTOR_WIDTH=256"
+LP_NATIVE_VECTOR_WIDTH=256 ctest --no-tests=error --test-dir build -L hostile --output-on-failure -j"$JOBS"
 # The Python package (python/tests, pytest): bit for bit against the tool at this width; once, as
 # the kernels' width coverage is the C++ suite's.
-echo "=== Python package (pytest), LP_NATIVE_VECTOR_WIDTH=256"
-LP_NATIVE_VECTOR_WIDTH=256 ctest --test-dir build -L python --output-on-failure -j"$JOBS"
+stage "Python package (pytest), LP_NATIVE_VECTOR_WIDTH=256"
+LP_NATIVE_VECTOR_WIDTH=256 ctest --no-tests=error --test-dir build -L python --output-on-failure -j"$JOBS"
 # Many machines: the GNU parallel recipe of docs/library.md as written (a login file holding ":", this
 # machine) and the sbatch scripts on a one-node Slurm cluster started here (slurmctld + slurmd on
 # localhost); each checks that the merged metrics equal one unsharded run's.
-echo "=== many machines (tests/cluster): GNU parallel and a one-node Slurm cluster"
+stage "many machines (tests/cluster): GNU parallel and a one-node Slurm cluster"
 rm -rf build/cluster-synthetic
 /usr/bin/python3 scripts/make_synthetic_orfd.py --out build/cluster-synthetic --width 320 --height 180 \
   --splits testing --sequences 2 --frames 3 --seed 3 >/dev/null
@@ -76,30 +96,30 @@ LP_NATIVE_VECTOR_WIDTH=256 tests/cluster/test_slurm.sh build/offnet build/cluste
 if [ "${OFFNET_SKIP_FULL:-0}" != "1" ]; then
   # Every model at 1280x704, CPU + GPU, once at 256: the kernels' width coverage is the fast
   # suite's (every op and the small-size parity of every model at 128, 256 and 512).
-  echo "=== full-size parity (OFF-Net b2, SNE-RoadSeg, FuseNet at 1280x704), LP_NATIVE_VECTOR_WIDTH=256"
-  LP_NATIVE_VECTOR_WIDTH=256 ctest --test-dir build -L full --output-on-failure -j"$JOBS"
+  stage "full-size parity (OFF-Net b2, SNE-RoadSeg, FuseNet at 1280x704), LP_NATIVE_VECTOR_WIDTH=256"
+  LP_NATIVE_VECTOR_WIDTH=256 ctest --no-tests=error --test-dir build -L full --output-on-failure -j"$JOBS"
 fi
-echo "=== ASan + UBSan build, fast subset"
+stage "ASan + UBSan build, fast subset"
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOFFNET_SANITIZE=ON >/dev/null
 cmake --build build-asan -j"$(nproc)"
 # Leak checking off: the Vulkan loader and Mesa keep process-lifetime allocations.
 # At 256, like the stages above, so that it reuses their compiled shaders (one Mesa shader cache per
 # width: include/offnet/lavapipe_shader_cache.hpp).
 ASAN_OPTIONS=detect_leaks=0 UBSAN_OPTIONS=print_stacktrace=1 LP_NATIVE_VECTOR_WIDTH=256 \
-  ctest --test-dir build-asan -L fast -E "Parity|Network|CliModels|SneRoadSegModel|FuseNetModel|Portability" --output-on-failure -j"$JOBS"
-echo "=== ThreadSanitizer build: sequence pipelining, two threads on one engine, two threads under the fault hook"
+  ctest --no-tests=error --test-dir build-asan -L fast -E "Parity|Network|CliModels|SneRoadSegModel|FuseNetModel|Portability" --output-on-failure -j"$JOBS"
+stage "ThreadSanitizer build: sequence pipelining, two threads on one engine, two threads under the fault hook"
 scripts/tsan.sh
-echo "=== libFuzzer, 10 s per parser (scripts/fuzz.sh; each ran 10 minutes clean when written)"
+stage "libFuzzer, 10 s per parser (scripts/fuzz.sh; each ran 10 minutes clean when written)"
 FUZZ_BUILD_JOBS="$JOBS" scripts/fuzz.sh --regressions
 FUZZ_BUILD_JOBS="$JOBS" scripts/fuzz.sh 10
-echo "=== install + find_package(offnet) consumer"
+stage "install + find_package(offnet) consumer"
 rm -rf build/install-root build/consumer
 cmake --install build --prefix build/install-root >/dev/null
 cmake -S tests/consumer -B build/consumer -DCMAKE_PREFIX_PATH="$PWD/build/install-root" >/dev/null
 cmake --build build/consumer >/dev/null
 # Run inside its build folder: it writes a scratch consumer.npy there, not in the checkout.
 (cd build/consumer && LD_LIBRARY_PATH="$OLDPWD/build/install-root/lib" ./offnet_consumer)
-echo "=== Debian package (CPack): extracted with dpkg -x, its demo and validate away from the checkout"
+stage "Debian package (CPack): extracted with dpkg -x, its demo and validate away from the checkout"
 LP_NATIVE_VECTOR_WIDTH=256 tests/install/test_deb.sh build
 tests/install/test_completion.sh build/offnet
 echo "=== all tests passed"

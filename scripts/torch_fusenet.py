@@ -24,7 +24,9 @@ from bn_calibration import calibrate_batchnorms_, uniform as _uniform  # noqa: E
 NUM_LABELS = 2
 PARAMS_2_LABELS = 44_166_146
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-SPEC_STATE_DICT = os.path.join(REPO, "..", "shared", "spec", "state_dict_fusenet.txt")
+# The repo's copy of the spec's list (tests/fixtures/spec), so that the check never depends on a
+# folder outside the repo and never skips.
+SPEC_STATE_DICT = os.path.join(REPO, "tests", "fixtures", "spec", "state_dict_fusenet.txt")
 
 # Channel chains per block (VGG16 layout); the decoder mirrors it, shrinking on its last conv.
 ENC = ((64, 64), (128, 128), (256, 256, 256), (512, 512, 512), (512, 512, 512))
@@ -98,10 +100,9 @@ def build_fusenet(num_labels=NUM_LABELS):
 
 def check_state_dict_matches_spec(sd, path=SPEC_STATE_DICT):
     """Asserts names, shapes, dtypes and order equal the spec list (the classifier's shape follows
-    the model's label count); returns False (with a message) when the spec file is absent."""
+    the model's label count); raises FileNotFoundError when the spec file is absent."""
     if not os.path.exists(path):
-        print(f"check_state_dict_matches_spec: {path} not found, skipping the check")
-        return False
+        raise FileNotFoundError(f"check_state_dict_matches_spec: {path}: the spec's state_dict list is missing")
     labels = sd["CBR1_RGB_DEC.3.bias"].shape[0]
     expected = []
     with open(path) as fh:
@@ -201,7 +202,7 @@ if __name__ == "__main__":
     for labels in (2, 41):
         m = build_fusenet(labels)
         print(f"labels={labels}: {count_parameters(m)} parameters, {len(m.state_dict())} entries,",
-              "spec check", "passed" if check_state_dict_matches_spec(m.state_dict()) else "skipped")
+              "spec check", check_state_dict_matches_spec(m.state_dict()) and "passed")
     # The tie rule the engine must follow: the first maximum in row-major window order wins, so an
     # all-zero window (common after ReLU + sparse depth) selects its top-left element.
     _, idx = F.max_pool2d(torch.zeros(1, 1, 2, 2), 2, 2, return_indices=True)

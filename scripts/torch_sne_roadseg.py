@@ -26,7 +26,9 @@ PARAMS = {True: 201_324_806, False: 201_318_534}
 STAGES = ((3, 64, 1), (8, 128, 2), (36, 256, 2), (3, 512, 2))
 EXPANSION = 4
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-SPEC_STATE_DICT = os.path.join(REPO, "..", "shared", "spec", "state_dict_sne_roadseg.txt")
+# The repo's copy of the spec's list (tests/fixtures/spec), so that the check never depends on a
+# folder outside the repo and never skips.
+SPEC_STATE_DICT = os.path.join(REPO, "tests", "fixtures", "spec", "state_dict_sne_roadseg.txt")
 
 
 class Bottleneck(nn.Module):
@@ -152,11 +154,10 @@ def count_parameters(model):
 
 
 def check_state_dict_matches_spec(sd, path=SPEC_STATE_DICT, use_sne=True):
-    """Asserts names, shapes, dtypes and order equal the spec list; returns False (with a message)
-    when the spec file is absent. The depth variant differs only in encoder_another_conv1.weight."""
+    """Asserts names, shapes, dtypes and order equal the spec list; raises
+    FileNotFoundError when the spec file is absent. The depth variant differs only in encoder_another_conv1.weight."""
     if not os.path.exists(path):
-        print(f"check_state_dict_matches_spec: {path} not found, skipping the check")
-        return False
+        raise FileNotFoundError(f"check_state_dict_matches_spec: {path}: the spec's state_dict list is missing")
     expected = []
     with open(path) as fh:
         for line in fh:
@@ -225,4 +226,4 @@ if __name__ == "__main__":
     for use_sne in (True, False):
         m = build_roadseg(use_sne)
         print(f"use_sne={use_sne}: {count_parameters(m)} parameters, {len(m.state_dict())} entries,",
-              "spec check", "passed" if check_state_dict_matches_spec(m.state_dict(), use_sne=use_sne) else "skipped")
+              "spec check", check_state_dict_matches_spec(m.state_dict(), use_sne=use_sne) and "passed")

@@ -4,6 +4,7 @@
 // generated at test time by scripts/make_net_golden.py (needs /usr/bin/python3 with torch).
 #include <gtest/gtest.h>
 
+#include "support/golden.hpp"
 #include "support/golden_skip.hpp"
 
 #include <cstdio>
@@ -205,6 +206,58 @@ TEST(TorchCheckpoint, EntryCheckSeesShapesBeforeAnyDataIsRead) {
     });
     EXPECT_EQ(calls, 1);
     EXPECT_EQ(sd.tensors.at("wt").data.size(), 12u);
+}
+
+// The registry row's fields the tools and Python read instead of branching on the kind
+// (cmake/check_layers.cmake refuses such a branch under apps/ and python/): every architecture
+// has them, and --variant takes its short name back to the same architecture.
+// An architecture's entries as the EntryCheck pass sees a file: names and shapes, no data (no
+// weights are made: this runs under ASan too).
+StateDict shapes_of(const std::string& architecture) {
+    const EntryList entries = architecture.rfind("offnet-", 0) == 0
+                                  ? expected_entries(net_config_for_variant(architecture.substr(7)))
+                              : architecture == "fusenet" ? fusenet::expected_entries(2)
+                                                          : roadseg::expected_entries(architecture == "roadseg-depth");
+    StateDict st;
+    for (const auto& [name, shape] : entries) {
+        if (name.size() > 19 && name.compare(name.size() - 19, 19, "num_batches_tracked") == 0) {
+            st.int64s[name] = {};
+            st.int64_shapes[name] = shape;
+        } else {
+            st.tensors[name].shape = shape;
+        }
+    }
+    return st;
+}
+
+TEST(NetConfig, EveryArchitectureNamesWhatItCanDo) {
+    struct Row {
+        const char* architecture;
+        const char *short_name, *family, *paper_name;
+        bool fp16, sparse_by_default, kitti_mask;
+    };
+    const Row rows[] = {
+        {"offnet-b1", "b1", "offnet", "OFF-Net", true, false, false},
+        {"offnet-b2", "b2", "offnet", "OFF-Net", true, false, false},
+        {"offnet-b3", "b3", "offnet", "OFF-Net", true, false, false},
+        {"offnet-b4", "b4", "offnet", "OFF-Net", true, false, false},
+        {"offnet-b5", "b5", "offnet", "OFF-Net", true, false, false},
+        {"sne-roadseg", "sne-roadseg", "sne-roadseg", "SNE-RoadSeg", true, false, true},
+        {"roadseg-depth", "roadseg-depth", "roadseg-depth", "RoadSeg (depth input)", true, false, false},
+        {"fusenet", "fusenet", "fusenet", "FuseNet", false, true, false},
+    };
+    ASSERT_EQ(known_architectures().size(), std::size(rows)) << "a new architecture needs its row here";
+    for (const Row& r : rows) {
+        SCOPED_TRACE(r.architecture);
+        const ModelInfo info = identify_model(shapes_of(r.architecture));
+        EXPECT_EQ(info.architecture, r.architecture);
+        EXPECT_EQ(info.short_name, r.short_name);
+        EXPECT_EQ(info.family, r.family);
+        EXPECT_EQ(info.paper_name, r.paper_name);
+        EXPECT_EQ(info.fp16_storage, r.fp16);
+        EXPECT_EQ(info.sparse_depth_by_default, r.sparse_by_default);
+        EXPECT_EQ(info.kitti_sne_masks_up, r.kitti_mask);
+    }
 }
 
 // A checkpoint one entry short, that entry the one its architecture is recognised by, names the
@@ -664,6 +717,32 @@ TEST(GoldenCheckpoint, LegacyB1ConvertsLikeTheZip) {
     const std::string from_zip = read_bytes(zip + ".safetensors");
     EXPECT_GT(from_zip.size(), size_t(14164744) * 4);
     EXPECT_TRUE(from_zip == read_bytes(legacy + ".safetensors")) << "the two conversions differ";
+    remove_tree(dir);
+}
+
+// The golden folders' key (tests/support/golden.hpp) follows the make script and every scripts/
+// module it imports, however imported, so that editing a torch model script makes its data anew.
+TEST(GoldenCheckpoint, ScriptKeyFollowsEveryImportedModule) {
+    std::string dir = temp_path("scripts_XXXXXX");
+    ASSERT_NE(mkdtemp(dir.data()), nullptr);
+    const auto write = [&dir](const std::string& name, const std::string& text) {
+        std::ofstream(dir + "/" + name) << text;
+    };
+    write("make_x.py", "import os\nfrom model_x import build  # noqa\n");
+    write("model_x.py", "import common_x, numpy\n");
+    write("common_x.py", "A = 1\n");
+    write("unrelated.py", "B = 1\n");
+    const std::string before = offnet::test::script_key("make_x.py", dir);
+    EXPECT_EQ(before.size(), 12u);
+    EXPECT_EQ(offnet::test::script_key("make_x.py", dir), before) << "the key is not a function of the files";
+    write("unrelated.py", "B = 2\n");
+    EXPECT_EQ(offnet::test::script_key("make_x.py", dir), before) << "a module not imported changed the key";
+    write("common_x.py", "A = 2\n");  // imported by an imported module, in an "import a, b" line
+    const std::string edited = offnet::test::script_key("make_x.py", dir);
+    EXPECT_NE(edited, before) << "an edit two imports away kept the key";
+    write("model_x.py", "import common_x, numpy\n# edited\n");
+    EXPECT_NE(offnet::test::script_key("make_x.py", dir), edited) << "an edit of a from-imported module kept the key";
+    EXPECT_NE(offnet::test::script_key("make_net_golden.py"), offnet::test::script_key("make_fusenet_golden.py"));
     remove_tree(dir);
 }
 

@@ -12,7 +12,7 @@
 
 #include "offnet/sensor_io.hpp"
 #include "offnet/sensor_ref.hpp"
-#include "tests/sensor_test_util.hpp"
+#include "support/sensor_test_util.hpp"
 
 using namespace offnet;
 using offnet_test::data_path;

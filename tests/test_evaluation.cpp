@@ -15,7 +15,7 @@
 #include "model/io/json_reader.hpp"
 #include "offnet/evaluation.hpp"
 #include "offnet/orfd_dataset.hpp"
-#include "tests/eval_test_util.hpp"
+#include "support/eval_test_util.hpp"
 
 using namespace offnet;
 

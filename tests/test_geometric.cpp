@@ -13,7 +13,7 @@
 #include "offnet/geometric.hpp"
 #include "offnet/orfd_dataset.hpp"
 #include "offnet/sensor_ref.hpp"
-#include "tests/eval_test_util.hpp"
+#include "support/eval_test_util.hpp"
 
 using namespace offnet;
 using offnet_test::expect_error;

@@ -3,7 +3,7 @@
 // exported from liboffnet.so (classes with their typeinfo, so exceptions thrown inside the
 // library are caught by type outside). Everything under host/ and model/ stays internal: an
 // application that reaches for it fails to link. Every public header wraps its declarations so
-// (scripts/check_layers.cmake checks that it does).
+// (cmake/check_layers.cmake checks that it does).
 #pragma once
 
 #if defined(_WIN32)

@@ -69,6 +69,14 @@ struct ModelInfo {
     ModelKind kind = ModelKind::OffNet;
     std::string name;          // "OFF-Net (MiT-b2)", "SNE-RoadSeg", "RoadSeg (depth input)"
     std::string architecture;  // short id: "offnet-b2", "sne-roadseg", "roadseg-depth"
+    // What the tools and Python read instead of branching on `kind` (a lint check refuses a
+    // ModelKind branch under apps/ and python/):
+    std::string short_name;                // the name --variant takes: "b2", "sne-roadseg", "roadseg-depth", "fusenet"
+    std::string family;                    // "offnet", "sne-roadseg", "roadseg-depth", "fusenet" (Python's Model.kind)
+    std::string paper_name;                // its label in the ORFD paper's table: "OFF-Net", "SNE-RoadSeg", "FuseNet"
+    bool fp16_storage = true;              // GpuNetworkOptions::fp16_storage is implemented for it
+    bool sparse_depth_by_default = false;  // DepthInput::Auto gives it sparse depth (FuseNet, as ORFD's code)
+    bool kitti_sne_masks_up = false;       // on KITTI its normals mask Y <= 0, as its published SNE does
     SecondInput second_input = SecondInput::Normals;
     int second_channels = 3;
     int size_multiple = 32;

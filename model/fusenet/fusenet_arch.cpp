@@ -71,6 +71,11 @@ ModelInfo model_info(const StateDict& state) {
     info.kind = ModelKind::FuseNet;
     info.name = "FuseNet";
     info.architecture = "fusenet";
+    info.short_name = "fusenet";
+    info.family = "fusenet";
+    info.paper_name = "FuseNet";
+    info.fp16_storage = false;  // its pooling indices and fused epilogues are float32-only
+    info.sparse_depth_by_default = true;
     info.second_input = SecondInput::Depth;
     info.second_channels = 1;
     info.size_multiple = 16;

@@ -66,7 +66,7 @@ bool FreespaceRunner::wants_sparse_depth() const {
     const ModelInfo* m = model();
     if (!m || m->second_input != SecondInput::Depth) return false;
     const DepthInput d = impl_->options.depth_input;
-    return d == DepthInput::Sparse || (d == DepthInput::Auto && m->kind == ModelKind::FuseNet);
+    return d == DepthInput::Sparse || (d == DepthInput::Auto && m->sparse_depth_by_default);
 }
 const RunnerOptions& FreespaceRunner::options() const { return impl_->options; }
 const ModelInfo* FreespaceRunner::model() const { return impl_->options.geometric ? nullptr : &impl_->info; }
@@ -151,7 +151,7 @@ PreparedFrame FreespaceRunner::prepare(LoadedFrame frame) {
     cfg.projection = frame.projection;
     // SNE-RoadSeg was trained on its own SNE: on KITTI road that masks Y <= 0 (ORFD's copy does not).
     const ModelInfo* m = model();
-    cfg.sne.mask_nonpositive_y = opt.kitti && m && m->kind == ModelKind::SneRoadSeg;
+    cfg.sne.mask_nonpositive_y = opt.kitti && m && m->kitti_sne_masks_up;
     FrameInputs in;
     in.rgb = &p.rgb;
     if (frame.has_depth)

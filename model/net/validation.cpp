@@ -256,9 +256,9 @@ std::vector<ValidationRow> validate_network(Engine& engine, const StateDict& sta
                                             const ValidationOptions& options) {
     const ModelInfo info = identify_model(state);
     info.check_size(width, height);
-    require(!(options.fp16_storage && info.kind == ModelKind::FuseNet),
-            "validate: fp16 storage is not implemented for FuseNet (its pooling indices and fused epilogues are "
-            "float32-only)");
+    require(!options.fp16_storage || info.fp16_storage,
+            "validate: fp16 storage is not implemented for " + info.name +
+                " (its pooling indices and fused epilogues are float32-only)");
     std::vector<ValidationRow> rows =
         info.kind == ModelKind::OffNet    ? offnet_layers(engine, state, width, height, options)
         : info.kind == ModelKind::FuseNet ? fusenet::validate_layers(engine, state, width, height, options)
@@ -286,7 +286,9 @@ std::vector<ValidationRow> validate_network(Engine& engine, const StateDict& sta
     }
     const bool offnet = info.kind == ModelKind::OffNet;
     // OFF-Net: 1e-3 abs-or-rel, NMSE 1e-8 after ~20 layers; SNE-RoadSeg: 1e-3 abs; FuseNet: its
-    // full-size NMSE bar (near-tie unpooling); fp16 storage: the fp16 parity bars (the tests' bars).
+    // full-size NMSE bar at every size (near-tie unpooling: validate's seeded random FuseNet at 64x64
+    // gave max abs 1.3e-2, NMSE 8.4e-5 device vs CPU, 2026-12-24, where the calibrated parity
+    // goldens hold 1e-3); fp16 storage: the fp16 parity bars (the tests' bars).
     const check::Tolerance& bar = options.fp16_storage              ? (offnet ? tol::kFp16Network : tol::kFp16CnnLogits)
                                   : offnet                          ? tol::kLogits
                                   : info.kind == ModelKind::FuseNet ? tol::kFuseNetLogits

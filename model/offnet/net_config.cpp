@@ -175,6 +175,9 @@ ModelInfo offnet_model_info(const NetConfig& config, const StateDict* state) {
     info.kind = ModelKind::OffNet;
     info.name = "OFF-Net (MiT-" + config.variant + ")";
     info.architecture = "offnet-" + config.variant;
+    info.short_name = config.variant;
+    info.family = "offnet";
+    info.paper_name = "OFF-Net";
     info.second_input = SecondInput::Normals;
     info.second_channels = 3;
     info.size_multiple = 32;

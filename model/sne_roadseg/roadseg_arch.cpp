@@ -107,6 +107,10 @@ ModelInfo model_info(const StateDict& state) {
     info.kind = depth ? ModelKind::RoadSegDepth : ModelKind::SneRoadSeg;
     info.name = depth ? "RoadSeg (depth input)" : "SNE-RoadSeg";
     info.architecture = depth ? "roadseg-depth" : "sne-roadseg";
+    info.short_name = info.architecture;
+    info.family = info.architecture;
+    info.paper_name = info.name;
+    info.kitti_sne_masks_up = !depth;
     info.second_input = depth ? SecondInput::Depth : SecondInput::Normals;
     info.second_channels = depth ? 1 : 3;
     info.size_multiple = 32;

@@ -13,16 +13,6 @@
 namespace offnet::python {
 namespace {
 
-const char* kind_name(ModelKind kind) {
-    switch (kind) {
-        case ModelKind::OffNet: return "offnet";
-        case ModelKind::SneRoadSeg: return "sne-roadseg";
-        case ModelKind::RoadSegDepth: return "roadseg-depth";
-        case ModelKind::FuseNet: return "fusenet";
-    }
-    return "?";
-}
-
 struct PyModel {
     StateDict state;
     ModelInfo info;
@@ -105,7 +95,7 @@ const StateDict* model_state(py::handle obj) {
 void def_models(py::module_& m) {
     py::class_<ModelInfo>(m, "ModelInfo", "What a checkpoint is: its network, inputs, size rule and output size.")
         .def_property_readonly(
-            "kind", [](const ModelInfo& i) { return kind_name(i.kind); },
+            "kind", [](const ModelInfo& i) { return i.family; },
             "'offnet', 'sne-roadseg', 'roadseg-depth' or 'fusenet'")
         .def_readonly("name", &ModelInfo::name, "e.g. 'OFF-Net (MiT-b2)'")
         .def_readonly("architecture", &ModelInfo::architecture, "short id, e.g. 'offnet-b2' (known_architectures())")

@@ -8,13 +8,59 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <set>
+#include <sstream>
 #include <stdexcept>
 
 namespace offnet::test {
+
+namespace {
+
+// The scripts/ modules that `script` imports ("import x" or "from x import ..." lines naming a
+// scripts/x.py), transitively, `script` included; sorted, so the order of imports does not matter.
+void collect_script_sources(const std::string& dir, const std::string& script, std::set<std::string>& seen) {
+    if (!seen.insert(script).second) return;
+    std::ifstream in(dir + "/" + script);
+    if (!in) throw std::runtime_error(dir + "/" + script + ": cannot read the golden script");
+    std::string line;
+    while (std::getline(in, line)) {
+        std::istringstream words(line);
+        std::string keyword, module;
+        words >> keyword >> module;
+        if (keyword != "import" && keyword != "from") continue;
+        module = module.substr(0, module.find_first_of(",."));
+        const std::string file = module + ".py";
+        if (std::filesystem::exists(dir + "/" + file)) collect_script_sources(dir, file, seen);
+    }
+}
+
+}  // namespace
+
+std::string script_key(const std::string& script, const std::string& scripts_dir) {
+    std::set<std::string> sources;
+    collect_script_sources(scripts_dir, script, sources);
+    // FNV-1a (64-bit) over each file's name and bytes: a content key, not a security hash.
+    uint64_t hash = 14695981039346656037ull;
+    const auto mix = [&hash](const std::string& bytes) {
+        for (const unsigned char c : bytes) hash = (hash ^ c) * 1099511628211ull;
+    };
+    for (const std::string& source : sources) {
+        std::ifstream in(scripts_dir + "/" + source, std::ios::binary);
+        std::ostringstream bytes;
+        bytes << in.rdbuf();
+        mix(source);
+        mix(bytes.str());
+    }
+    char hex[17];
+    std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(hash));
+    return std::string(hex, 12);
+}
 
 int run_command(const std::string& cmd) {
     int rc = std::system(cmd.c_str());
@@ -54,7 +100,8 @@ bool make_folder_once(const std::string& dir, const std::string& command) {
 std::string net_golden(const std::string& variant, int width, int height, int seed, bool stages) {
     const std::string dir = std::string(OFFNET_BINARY_DIR) + "/golden/" + variant + "_" + std::to_string(width) + "x" +
                             std::to_string(height) + "_s" + std::to_string(seed) +
-                            (stages ? "" : "_logits");  // a folder without stages is not one with them
+                            (stages ? "" : "_logits") +  // a folder without stages is not one with them
+                            "_" + script_key("make_net_golden.py");
     const std::string cmd = std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR +
                             "/scripts/make_net_golden.py --variant " + variant + " --width " + std::to_string(width) +
                             " --height " + std::to_string(height) + " --seed " + std::to_string(seed) + " --out " +
@@ -88,12 +135,14 @@ std::string model_golden(const std::string& script, const std::string& dir, cons
 }  // namespace
 
 std::string roadseg_golden(const std::string& variant, int seed, const std::string& sizes, bool features) {
-    const std::string dir = std::string(OFFNET_BINARY_DIR) + "/golden/roadseg_" + variant + "_s" + std::to_string(seed);
+    const std::string dir = std::string(OFFNET_BINARY_DIR) + "/golden/roadseg_" + variant + "_s" +
+                            std::to_string(seed) + "_" + script_key("make_sne_roadseg_golden.py");
     return model_golden("make_sne_roadseg_golden.py", dir, "--variant " + variant, seed, sizes, features);
 }
 
 std::string fusenet_golden(int seed, const std::string& sizes, bool features) {
-    const std::string dir = std::string(OFFNET_BINARY_DIR) + "/golden/fusenet_s" + std::to_string(seed);
+    const std::string dir = std::string(OFFNET_BINARY_DIR) + "/golden/fusenet_s" + std::to_string(seed) + "_" +
+                            script_key("make_fusenet_golden.py");
     return model_golden("make_fusenet_golden.py", dir, "--labels 2", seed, sizes, features);
 }
 

@@ -30,12 +30,19 @@ void check_network_against_torch(const std::string& dir, bool cpu, bool gpu_path
         std::printf("[parity] %s %s logits: %s argmax agreement %.6f\n", who, dir.c_str(), c.summary().c_str(), agree);
         EXPECT_TRUE(c.passed(tol)) << c.summary();
         EXPECT_GE(agree, min_agreement);
+        int checked = 0;
         for (const auto& [name, t] : feats) {
             std::string path = dir + "/" + name + ".npy";
             if (!std::filesystem::exists(path)) continue;
             Comparison fc = compare(t, load_npy(path), tol);
             std::printf("[parity] %s feature %s: %s\n", who, name.c_str(), fc.summary().c_str());
             EXPECT_TRUE(fc.passed(tol)) << name << ": " << fc.summary();
+            ++checked;
+        }
+        // net_golden() writes the stages by default: a renamed map (on either side) must not turn
+        // the stage checks into none.
+        if (!feats.empty()) {
+            EXPECT_GT(checked, 0) << "no intermediate map compared";
         }
     };
     if (cpu) {

@@ -1,9 +1,10 @@
 # Fails the build when an #include crosses the layers the wrong way (run by the build as
-# `cmake -DROOT=<source dir> -DSTAMP=<file> -P scripts/check_layers.cmake`; see CMakeLists.txt and
+# `cmake -DROOT=<source dir> -DSTAMP=<file> -P cmake/check_layers.cmake`; see CMakeLists.txt and
 # docs/architecture.md). Layers, lowest first: core, reference, engine, library. A file may include
 # its own layer and the ones below; public headers (include/offnet) belong to the layer that
 # implements them and must wrap their declarations in OFFNET_PUBLIC_BEGIN/END; apps (apps/ and the
-# Python binding, python/src/) may include only public headers and their own.
+# Python binding, python/src/) may include only public headers and their own, and may not branch on
+# ModelKind or a model's name.
 cmake_minimum_required(VERSION 3.20)
 
 set(rank_core 0)
@@ -35,7 +36,7 @@ function(layer_of rel out)
       endif()
     endforeach()
     if(l STREQUAL "")
-      message(FATAL_ERROR "check_layers: public header offnet/${h}.hpp has no layer: add it to scripts/check_layers.cmake")
+      message(FATAL_ERROR "check_layers: public header offnet/${h}.hpp has no layer: add it to cmake/check_layers.cmake")
     endif()
   endif()
   set(${out} "${l}" PARENT_SCOPE)
@@ -52,6 +53,14 @@ foreach(rel ${files})
   set(is_public OFF)
   if(rel MATCHES "^(apps|python/src)/")  # the Python binding is an app of the public API
     set(is_app ON)
+    # What a model can do is its registry row's (ModelInfo, model/net/model_registry.cpp): an app
+    # that branches on the kind or on a model's name needs changing for the next network.
+    file(STRINGS ${ROOT}/${rel} branches REGEX
+      "ModelKind|[=!]=[ \t]*\"(b[1-5]|offnet-b[1-5]|sne-roadseg|roadseg-depth|fusenet)\"|\"(b[1-5]|offnet-b[1-5]|sne-roadseg|roadseg-depth|fusenet)\"[ \t]*[=!]=")
+    foreach(line ${branches})
+      string(STRIP "${line}" line)
+      string(APPEND errors "\n  ${rel}: branches on the model (\"${line}\"): read a ModelInfo field instead")
+    endforeach()
   elseif(rel MATCHES "^include/offnet/")
     set(is_public ON)
     file(READ ${ROOT}/${rel} text)

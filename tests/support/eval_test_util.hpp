@@ -10,7 +10,7 @@
 
 #include "offnet/error.hpp"
 #include "offnet/sensor_io.hpp"
-#include "tests/sensor_test_util.hpp"
+#include "support/sensor_test_util.hpp"
 
 namespace offnet_test {
 
