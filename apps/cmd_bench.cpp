@@ -170,50 +170,38 @@ SensorTimes sensor_pipeline_ms(Engine& engine, int net_w, int net_h, int rounds,
     return out;
 }
 
-}  // namespace
-
-int run_bench(const Args& args) {
-    if (args.has("ops")) return run_bench_ops(args);
-    int w = 1280, h = 704;
-    args.get_size("size", w, h);
-    const int rounds = args.get_int("rounds", 3, 1, 100000);
-    const int torch_rounds = args.get_int("torch-rounds", 2, 1, 100000);  // checked before any work
-    if (args.has("sensor-only")) {
-        if (wants_cpu(args))
-            throw UsageError("--sensor-only times the device's sensor pipeline: not with --device cpu");
-        if (args.has("fp16-storage")) throw UsageError("--sensor-only runs no network: --fp16-storage does not apply");
-        Engine engine(device_options(args));
-        describe_device(engine.device());
-        // The header first: the per-stage tables print while the pipeline is timed.
-        std::printf("offnet bench --sensor-only on %s, %d round(s) after a warm-up (1280x720 ORFD frame -> rgb/sn at "
-                    "%dx%d)\n",
-                    engine.device().name.c_str(), rounds, w, h);
-        const SensorTimes t = sensor_pipeline_ms(engine, w, h, rounds, true);
-        std::printf(
-            "  total from dense depth:      %10.1f ms median\n  total from a %zu-point LiDAR scan: %.1f ms median\n",
-            t.dense_ms, t.points, t.lidar_ms);
-        if (args.has("json")) {
-            Json report = report_base("offnet-bench-sensor/1");
-            report["device"] = device_json(engine.device());
-            report["rounds"] = rounds;
-            report["width"] = w;
-            report["height"] = h;
-            report["units"] = {{"*_ms", "milliseconds, median of the rounds"}};
-            report["sensor_dense_ms"] = t.dense_ms;
-            report["sensor_lidar_ms"] = t.lidar_ms;
-            report["sensor_points"] = t.points;
-            write_json_report(args.get("json"), report);
-        }
-        return 0;
+// --sensor-only: the device's sensor pipeline alone, its stages printed as they are timed.
+int run_bench_sensor_only(const Args& args, int w, int h, int rounds) {
+    if (wants_cpu(args)) throw UsageError("--sensor-only times the device's sensor pipeline: not with --device cpu");
+    if (args.has("fp16-storage")) throw UsageError("--sensor-only runs no network: --fp16-storage does not apply");
+    Engine engine(device_options(args));
+    describe_device(engine.device());
+    // The header first: the per-stage tables print while the pipeline is timed.
+    std::printf("offnet bench --sensor-only on %s, %d round(s) after a warm-up (1280x720 ORFD frame -> rgb/sn at "
+                "%dx%d)\n",
+                engine.device().name.c_str(), rounds, w, h);
+    const SensorTimes t = sensor_pipeline_ms(engine, w, h, rounds, true);
+    std::printf(
+        "  total from dense depth:      %10.1f ms median\n  total from a %zu-point LiDAR scan: %.1f ms median\n",
+        t.dense_ms, t.points, t.lidar_ms);
+    if (args.has("json")) {
+        Json report = report_base("offnet-bench-sensor/1");
+        report["device"] = device_json(engine.device());
+        report["rounds"] = rounds;
+        report["width"] = w;
+        report["height"] = h;
+        report["units"] = {{"*_ms", "milliseconds, median of the rounds"}};
+        report["sensor_dense_ms"] = t.dense_ms;
+        report["sensor_lidar_ms"] = t.lidar_ms;
+        report["sensor_points"] = t.points;
+        write_json_report(args.get("json"), report);
     }
-    StateDict state = load_weights(args, true);
-    const ModelInfo info = identify_model(state);
-    info.check_size(w, h);
-    const int64_t params = info.parameters;
-    Tensor rgb = random_tensor({1, 3, h, w}, 1, 0.0f, 1.0f);
-    Tensor sn = info.second_input == SecondInput::Normals ? random_tensor({1, 3, h, w}, 2, -1.0f, 1.0f)
-                                                          : random_tensor({1, 1, h, w}, 2, 0.0f, 0.3f);
+    return 0;
+}
 
+// What a network's bench measured: wall times of the rounds, and on a device the stage times, the
+// dispatchers' FLOPs and bytes, the memory, the reference GEMM and the sensor pipeline.
+struct NetworkTimes {
     std::vector<double> totals;
     std::map<std::string, double> flops;  // per profile row
     std::map<std::string, double> bytes;  // per profile row: minimum bytes moved
@@ -224,162 +212,218 @@ int run_bench(const Args& args) {
     std::optional<DeviceInfo> device_info;
     uint64_t peak = 0;
     SensorTimes sensor;
-    if (wants_cpu(args)) {
-        if (args.has("fp16-storage")) throw UsageError("--fp16-storage needs a Vulkan device, not --device cpu");
-        std::unique_ptr<Model> net = load_cpu_model(state);
-        device = "cpu-reference";
-        Phase warm_up("bench: warm-up run");
-        net->forward(rgb, sn);
-        warm_up.done();
-        for (int r = 0; r < rounds; ++r) {
-            auto t0 = std::chrono::steady_clock::now();
-            net->forward(rgb, sn);
-            totals.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-            note("%s: %s\n", bench_round_label(r, rounds).c_str(), fmt_ms(totals.back()).c_str());
-        }
-    } else {
-        Engine engine(device_options(args));
-        describe_device(engine.device());
-        device = engine.device().name;
-        device_info = engine.device();
-        GpuNetworkOptions net_options;
-        net_options.profile = args.has("profile");
-        net_options.fp16_storage = args.has("fp16-storage");
-        Phase recording("bench: recording " + info.name + " at " + std::to_string(w) + "x" + std::to_string(h) +
-                        " on " + device + " (builds its pipelines)");
-        std::unique_ptr<DeviceModel> net = load_device_model(engine, state, w, h, net_options);
-        recording.done();
-        peak = net->device_bytes();
-        // Warm-up: the driver's JIT compile of every pipeline, first touch of the memory.
-        Phase warm_up("bench: warm-up run (the driver compiles each kernel on first use)");
-        net->forward(rgb, sn);
-        warm_up.done();
-        for (auto& [label, f] : net->op_flops()) {
-            flops[args.has("profile") ? profile_key(label) : "total"] += f;
-            total_flops += f;
-        }
-        for (auto& [label, b] : net->op_bytes()) bytes[args.has("profile") ? profile_key(label) : "total"] += b;
-        for (int r = 0; r < rounds; ++r) {
-            auto t0 = std::chrono::steady_clock::now();
-            net->forward(rgb, sn);
-            totals.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-            note("%s: %s\n", bench_round_label(r, rounds).c_str(), fmt_ms(totals.back()).c_str());
-            // Per-stage (or, with --profile, per-op-kind per stage) sums of this round.
-            std::map<std::string, double> round;
-            for (auto& s : net->stage_times()) round[profile_key(s.stage)] += s.ms;
-            for (auto& [k, v] : round) per_stage[k].push_back(v);
-        }
-        if (args.has("profile")) {
-            const KernelTiming gemm = reference_gemm(engine);
-            gemm_gflops = gemm.gflops();
-            gemm_ms = gemm.ms;
-        }
-        if (!args.has("no-sensor"))
-            sensor = sensor_pipeline_ms(engine, w, h, rounds, std::getenv("OFFNET_BENCH_SENSOR_STAGES") != nullptr);
+};
+
+// The two inputs, seeded: rgb and the model's second input.
+struct BenchInputs {
+    Tensor rgb, second;
+};
+BenchInputs bench_inputs(const ModelInfo& info, int w, int h) {
+    return {random_tensor({1, 3, h, w}, 1, 0.0f, 1.0f), info.second_input == SecondInput::Normals
+                                                            ? random_tensor({1, 3, h, w}, 2, -1.0f, 1.0f)
+                                                            : random_tensor({1, 1, h, w}, 2, 0.0f, 0.3f)};
+}
+
+NetworkTimes time_on_cpu_reference(const Args& args, const StateDict& state, const BenchInputs& in, int rounds) {
+    if (args.has("fp16-storage")) throw UsageError("--fp16-storage needs a Vulkan device, not --device cpu");
+    NetworkTimes out;
+    std::unique_ptr<Model> net = load_cpu_model(state);
+    out.device = "cpu-reference";
+    Phase warm_up("bench: warm-up run");
+    net->forward(in.rgb, in.second);
+    warm_up.done();
+    for (int r = 0; r < rounds; ++r) {
+        auto t0 = std::chrono::steady_clock::now();
+        net->forward(in.rgb, in.second);
+        out.totals.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+        note("%s: %s\n", bench_round_label(r, rounds).c_str(), fmt_ms(out.totals.back()).c_str());
     }
-    const double med = median(totals);
-    std::printf("offnet bench: %s at %dx%d on %s, %d round(s) after a warm-up%s\n", info.name.c_str(), w, h,
-                device.c_str(), rounds, args.has("fp16-storage") ? ", fp16 storage" : "");
-    const std::string cpu = cpu_model(), features = cpu_features();
-    std::printf("  CPU:                 %s\n", cpu.empty() ? "(unknown)" : cpu.c_str());
-    if (!features.empty()) std::printf("  CPU features:        %s\n", features.c_str());
-    const std::string width_note = device_info ? lavapipe_width_note(*device_info) : "";
-    if (!width_note.empty()) std::printf("  note:                %s\n", width_note.c_str());
-    std::printf("  parameters:          %lld\n", static_cast<long long>(params));
-    if (peak) std::printf("  device memory:       %.1f MiB (weights + activations)\n", peak / 1048576.0);
+    return out;
+}
+
+NetworkTimes time_on_device(const Args& args, const StateDict& state, const ModelInfo& info, const BenchInputs& in,
+                            int w, int h, int rounds) {
+    NetworkTimes out;
+    const bool profile = args.has("profile");
+    Engine engine(device_options(args));
+    describe_device(engine.device());
+    out.device = engine.device().name;
+    out.device_info = engine.device();
+    GpuNetworkOptions net_options;
+    net_options.profile = profile;
+    net_options.fp16_storage = args.has("fp16-storage");
+    Phase recording("bench: recording " + info.name + " at " + std::to_string(w) + "x" + std::to_string(h) + " on " +
+                    out.device + " (builds its pipelines)");
+    std::unique_ptr<DeviceModel> net = load_device_model(engine, state, w, h, net_options);
+    recording.done();
+    out.peak = net->device_bytes();
+    // Warm-up: the driver's JIT compile of every pipeline, first touch of the memory.
+    Phase warm_up("bench: warm-up run (the driver compiles each kernel on first use)");
+    net->forward(in.rgb, in.second);
+    warm_up.done();
+    for (auto& [label, f] : net->op_flops()) {
+        out.flops[profile ? profile_key(label) : "total"] += f;
+        out.total_flops += f;
+    }
+    for (auto& [label, b] : net->op_bytes()) out.bytes[profile ? profile_key(label) : "total"] += b;
+    for (int r = 0; r < rounds; ++r) {
+        auto t0 = std::chrono::steady_clock::now();
+        net->forward(in.rgb, in.second);
+        out.totals.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+        note("%s: %s\n", bench_round_label(r, rounds).c_str(), fmt_ms(out.totals.back()).c_str());
+        // Per-stage (or, with --profile, per-op-kind per stage) sums of this round.
+        std::map<std::string, double> round;
+        for (auto& s : net->stage_times()) round[profile_key(s.stage)] += s.ms;
+        for (auto& [k, v] : round) out.per_stage[k].push_back(v);
+    }
+    if (profile) {
+        const KernelTiming gemm = reference_gemm(engine);
+        out.gemm_gflops = gemm.gflops();
+        out.gemm_ms = gemm.ms;
+    }
+    if (!args.has("no-sensor"))
+        out.sensor = sensor_pipeline_ms(engine, w, h, rounds, std::getenv("OFFNET_BENCH_SENSOR_STAGES") != nullptr);
+    return out;
+}
+
+// The per-stage table, with GFLOP/s and GB/s where the dispatchers reported them.
+void print_stage_table(const Args& args, NetworkTimes& t) {
     // GB/s is printed where the dispatchers report bytes (the --profile rows): only then is it named.
     bool any_bytes = false;
-    for (const auto& [stage, v] : per_stage) any_bytes = any_bytes || (bytes.count(stage) && bytes[stage] > 0);
-    if (!per_stage.empty())
+    for (const auto& [stage, v] : t.per_stage) any_bytes = any_bytes || (t.bytes.count(stage) && t.bytes[stage] > 0);
+    if (!t.per_stage.empty())
         std::printf("  GPU timestamps, median per %s%s\n", args.has("profile") ? "op kind and stage" : "stage",
                     any_bytes ? "; GB/s counts each tensor an op reads or writes once" : "");
-    for (auto& [stage, v] : per_stage) {
-        const double ms = median(v), f = flops.count(stage) ? flops[stage] : 0;
-        const double b = bytes.count(stage) ? bytes[stage] : 0;
+    for (auto& [stage, v] : t.per_stage) {
+        const double ms = median(v), f = t.flops.count(stage) ? t.flops[stage] : 0;
+        const double b = t.bytes.count(stage) ? t.bytes[stage] : 0;
         std::printf("  %-30s %10.1f ms", stage.c_str(), ms);
         if (f > 0) std::printf("  %7.2f GFLOP/s", f / ms / 1e6);
         if (b > 0) std::printf("  %7.2f GB/s", b / ms / 1e6);
         std::printf("\n");
     }
+}
+
+// The network's share of the best GEMM on the same device, and SNE-RoadSeg's decoder's: its conv
+// blocks (conv*_*) and upsample layers (up*_*, whose im2col interpolates), the bulk of its work.
+void print_gemm_shares(NetworkTimes& t, double med) {
+    if (t.gemm_gflops <= 0) return;
+    std::printf("  best GEMM, same device: %7.2f GFLOP/s (gemm_vec4, 2048x1024x1024, %.1f ms): the network "
+                "reaches %.0f%% of it\n",
+                t.gemm_gflops, t.gemm_ms, 100.0 * (t.total_flops / med / 1e6) / t.gemm_gflops);
+    for (const char* prefix : {"conv", "up"}) {
+        double dec_flops = 0, dec_ms = 0;
+        for (auto& [stage, v] : t.per_stage)
+            if (stage.rfind(prefix, 0) == 0 && t.flops.count(stage)) {
+                dec_flops += t.flops[stage];
+                dec_ms += median(v);
+            }
+        if (dec_ms > 0)
+            std::printf("  decoder %-12s %10.1f ms, %.1f GFLOP, %.2f GFLOP/s: %.0f%% of the best GEMM\n",
+                        prefix[0] == 'c' ? "conv blocks:" : "upsampling:", dec_ms, dec_flops / 1e9,
+                        dec_flops / dec_ms / 1e6, 100.0 * dec_flops / dec_ms / 1e6 / t.gemm_gflops);
+    }
+}
+
+void print_network_times(const Args& args, const ModelInfo& info, NetworkTimes& t, int w, int h, int rounds) {
+    const double med = median(t.totals);
+    std::printf("offnet bench: %s at %dx%d on %s, %d round(s) after a warm-up%s\n", info.name.c_str(), w, h,
+                t.device.c_str(), rounds, args.has("fp16-storage") ? ", fp16 storage" : "");
+    const std::string cpu = cpu_model(), features = cpu_features();
+    std::printf("  CPU:                 %s\n", cpu.empty() ? "(unknown)" : cpu.c_str());
+    if (!features.empty()) std::printf("  CPU features:        %s\n", features.c_str());
+    const std::string width_note = t.device_info ? lavapipe_width_note(*t.device_info) : "";
+    if (!width_note.empty()) std::printf("  note:                %s\n", width_note.c_str());
+    std::printf("  parameters:          %lld\n", static_cast<long long>(info.parameters));
+    if (t.peak) std::printf("  device memory:       %.1f MiB (weights + activations)\n", t.peak / 1048576.0);
+    print_stage_table(args, t);
     std::printf("  total (wall):        %10.1f ms median, min %.1f, max %.1f\n", med,
-                *std::min_element(totals.begin(), totals.end()), *std::max_element(totals.begin(), totals.end()));
+                *std::min_element(t.totals.begin(), t.totals.end()),
+                *std::max_element(t.totals.begin(), t.totals.end()));
     std::printf("  frames per second:   %10.3f\n", 1000.0 / med);
-    if (sensor.dense_ms >= 0)
+    if (t.sensor.dense_ms >= 0)
         std::printf("  sensor pipeline:     %10.1f ms from dense depth, %.1f ms from a %zu-point LiDAR scan "
                     "(1280x720 ORFD frame -> rgb/sn at %dx%d): %.1f%% and %.1f%% of the network's median\n",
-                    sensor.dense_ms, sensor.lidar_ms, sensor.points, w, h, 100.0 * sensor.dense_ms / med,
-                    100.0 * sensor.lidar_ms / med);
-    if (total_flops > 0)
-        std::printf("  network work:        %10.1f GFLOP per frame, %.2f GFLOP/s average\n", total_flops / 1e9,
-                    total_flops / med / 1e6);
-    if (gemm_gflops > 0) {
-        std::printf("  best GEMM, same device: %7.2f GFLOP/s (gemm_vec4, 2048x1024x1024, %.1f ms): the network "
-                    "reaches %.0f%% of it\n",
-                    gemm_gflops, gemm_ms, 100.0 * (total_flops / med / 1e6) / gemm_gflops);
-        // SNE-RoadSeg's decoder: the conv blocks (conv*_*) and the upsample layers (up*_*, whose
-        // im2col interpolates), the bulk of its work.
-        for (const char* prefix : {"conv", "up"}) {
-            double dec_flops = 0, dec_ms = 0;
-            for (auto& [stage, v] : per_stage)
-                if (stage.rfind(prefix, 0) == 0 && flops.count(stage)) {
-                    dec_flops += flops[stage];
-                    dec_ms += median(v);
-                }
-            if (dec_ms > 0)
-                std::printf("  decoder %-12s %10.1f ms, %.1f GFLOP, %.2f GFLOP/s: %.0f%% of the best GEMM\n",
-                            prefix[0] == 'c' ? "conv blocks:" : "upsampling:", dec_ms, dec_flops / 1e9,
-                            dec_flops / dec_ms / 1e6, 100.0 * dec_flops / dec_ms / 1e6 / gemm_gflops);
-        }
+                    t.sensor.dense_ms, t.sensor.lidar_ms, t.sensor.points, w, h, 100.0 * t.sensor.dense_ms / med,
+                    100.0 * t.sensor.lidar_ms / med);
+    if (t.total_flops > 0)
+        std::printf("  network work:        %10.1f GFLOP per frame, %.2f GFLOP/s average\n", t.total_flops / 1e9,
+                    t.total_flops / med / 1e6);
+    print_gemm_shares(t, med);
+}
+
+// --compare-torch: PyTorch's eager CPU median on the same weights (a random checkpoint is saved for
+// it), printed beside the engine's; -1 when not asked or when PyTorch failed.
+double torch_comparison(const Args& args, const StateDict& state, const ModelInfo& info, int w, int h, int torch_rounds,
+                        double med) {
+    if (!args.has("compare-torch")) return -1;
+    std::string weights = args.get("weights");
+    if (weights.empty()) {
+        weights = "/tmp/offnet_bench_random_" + info.architecture + ".safetensors";
+        save_safetensors(weights, state);
     }
-    double torch_ms = -1;
-    if (args.has("compare-torch")) {
-        std::string weights = args.get("weights");
-        std::string tmp;
-        if (weights.empty()) {
-            tmp = "/tmp/offnet_bench_random_" + info.architecture + ".safetensors";
-            save_safetensors(tmp, state);
-            weights = tmp;
-        }
-        torch_ms = torch_baseline_ms(weights, w, h, torch_rounds);
-        if (torch_ms > 0)
-            std::printf(
-                "  PyTorch eager CPU:   %10.1f ms median (same weights, 2 threads)\n  ratio torch/offnet:  %10.2fx\n",
-                torch_ms, torch_ms / med);
-        else
-            std::printf("  PyTorch baseline failed (is /usr/bin/python3 with torch installed?)\n");
-    }
-    if (args.has("json")) {
-        const auto ms_or_null = [](double v) { return v >= 0 ? Json(v) : Json(nullptr); };
-        Json report = report_base("offnet-bench/1");
-        report["model"] = info.architecture;
-        report["variant"] = info.short_name;
-        report["weights"] = args.has("weights") ? Json(args.get("weights")) : Json(nullptr);
-        report["weights_sha256"] = args.has("weights") ? Json(sha256_file(args.get("weights"))) : Json(nullptr);
-        report["seed"] = args.has("weights") ? Json(nullptr) : Json(args.get_int("seed", 0));
-        report["width"] = w;
-        report["height"] = h;
-        report["device"] = device;
-        report["device_info"] = device_info ? device_json(*device_info) : Json(nullptr);
-        report["rounds"] = rounds;
-        report["fp16_storage"] = args.has("fp16-storage");
-        report["units"] = {{"*_ms", "milliseconds (median of the rounds; stages: GPU timestamps)"},
-                           {"peak_device_bytes", "bytes"},
-                           {"gflop_per_frame", "1e9 FLOP, 2 per multiply-add"}};
-        report["median_ms"] = med;
-        report["fps"] = 1000.0 / med;
-        // null: not measured (--no-sensor, --device cpu), not a time.
-        report["sensor_dense_ms"] = ms_or_null(sensor.dense_ms);
-        report["sensor_lidar_ms"] = ms_or_null(sensor.lidar_ms);
-        report["params"] = params;
-        report["gflop_per_frame"] = total_flops / 1e9;
-        report["peak_device_bytes"] = peak ? Json(peak) : Json(nullptr);
-        Json stages = Json::object();
-        for (auto& [stage, v] : per_stage) stages[stage] = median(v);
-        report["stages_ms"] = stages;
-        report["torch_median_ms"] = ms_or_null(torch_ms);
-        report["ratio_torch_over_offnet"] = torch_ms > 0 ? Json(torch_ms / med) : Json(nullptr);
-        write_json_report(args.get("json"), report);
-    }
+    const double torch_ms = torch_baseline_ms(weights, w, h, torch_rounds);
+    if (torch_ms > 0)
+        std::printf(
+            "  PyTorch eager CPU:   %10.1f ms median (same weights, 2 threads)\n  ratio torch/offnet:  %10.2fx\n",
+            torch_ms, torch_ms / med);
+    else
+        std::printf("  PyTorch baseline failed (is /usr/bin/python3 with torch installed?)\n");
+    return torch_ms;
+}
+
+Json bench_json(const Args& args, const ModelInfo& info, NetworkTimes& t, int w, int h, int rounds, double torch_ms) {
+    const double med = median(t.totals);
+    const auto ms_or_null = [](double v) { return v >= 0 ? Json(v) : Json(nullptr); };
+    Json report = report_base("offnet-bench/1");
+    report["model"] = info.architecture;
+    report["variant"] = info.short_name;
+    report["weights"] = args.has("weights") ? Json(args.get("weights")) : Json(nullptr);
+    report["weights_sha256"] = args.has("weights") ? Json(sha256_file(args.get("weights"))) : Json(nullptr);
+    report["seed"] = args.has("weights") ? Json(nullptr) : Json(args.get_int("seed", 0));
+    report["width"] = w;
+    report["height"] = h;
+    report["device"] = t.device;
+    report["device_info"] = t.device_info ? device_json(*t.device_info) : Json(nullptr);
+    report["rounds"] = rounds;
+    report["fp16_storage"] = args.has("fp16-storage");
+    report["units"] = {{"*_ms", "milliseconds (median of the rounds; stages: GPU timestamps)"},
+                       {"peak_device_bytes", "bytes"},
+                       {"gflop_per_frame", "1e9 FLOP, 2 per multiply-add"}};
+    report["median_ms"] = med;
+    report["fps"] = 1000.0 / med;
+    // null: not measured (--no-sensor, --device cpu), not a time.
+    report["sensor_dense_ms"] = ms_or_null(t.sensor.dense_ms);
+    report["sensor_lidar_ms"] = ms_or_null(t.sensor.lidar_ms);
+    report["params"] = info.parameters;
+    report["gflop_per_frame"] = t.total_flops / 1e9;
+    report["peak_device_bytes"] = t.peak ? Json(t.peak) : Json(nullptr);
+    Json stages = Json::object();
+    for (auto& [stage, v] : t.per_stage) stages[stage] = median(v);
+    report["stages_ms"] = stages;
+    report["torch_median_ms"] = ms_or_null(torch_ms);
+    report["ratio_torch_over_offnet"] = torch_ms > 0 ? Json(torch_ms / med) : Json(nullptr);
+    return report;
+}
+
+}  // namespace
+
+int run_bench(const Args& args) {
+    if (args.has("ops")) return run_bench_ops(args);
+    int w = 1280, h = 704;
+    args.get_size("size", w, h);
+    const int rounds = args.get_int("rounds", 3, 1, 100000);
+    const int torch_rounds = args.get_int("torch-rounds", 2, 1, 100000);  // checked before any work
+    if (args.has("sensor-only")) return run_bench_sensor_only(args, w, h, rounds);
+    const StateDict state = load_weights(args, true);
+    const ModelInfo info = identify_model(state);
+    info.check_size(w, h);
+    const BenchInputs in = bench_inputs(info, w, h);
+    NetworkTimes t = wants_cpu(args) ? time_on_cpu_reference(args, state, in, rounds)
+                                     : time_on_device(args, state, info, in, w, h, rounds);
+    print_network_times(args, info, t, w, h, rounds);
+    const double torch_ms = torch_comparison(args, state, info, w, h, torch_rounds, median(t.totals));
+    if (args.has("json")) write_json_report(args.get("json"), bench_json(args, info, t, w, h, rounds, torch_ms));
     return 0;
 }
 

@@ -81,29 +81,15 @@ RecordsPlan records_plan(const Args& args) {
     return p;
 }
 
-}  // namespace
+Protocol protocol_of(const Args& args) {
+    const std::string name = args.get("protocol", "official");
+    if (name != "official" && name != "full") throw UsageError("--protocol must be official or full");
+    return name == "official" ? Protocol::Official : Protocol::Full;
+}
 
-int run_eval(const Args& args) {
-    RunnerOptions opt = runner_options(args);
-    const std::string proto_s = args.get("protocol", "official");
-    if (proto_s != "official" && proto_s != "full") throw UsageError("--protocol must be official or full");
-    const Protocol protocol = proto_s == "official" ? Protocol::Official : Protocol::Full;
-    FrameSelection selection;
-    std::vector<FrameJob> jobs = collect_frames(args, true, &selection);
-    const RecordsPlan records = records_plan(args);
-    if (args.has("json")) require_output_location(args.get("json"), "--json");
-    if (args.has("masks")) prepare_output_dir(args.get("masks") + "/class", "--masks");
-    StateDict weights;
-    if (!opt.geometric) weights = load_weights(args, args.has("variant"));
-    choose_network_size(args, opt, jobs, opt.geometric ? 32 : identify_model(weights).size_multiple);
-    std::unique_ptr<Engine> engine;
-    if (!wants_cpu(args)) engine = std::make_unique<Engine>(device_options(args));
-    if (engine) describe_device(engine->device());
-    Phase recording(runner_phase(opt, opt.geometric ? nullptr : &weights, engine.get()));
-    FreespaceRunner runner(engine.get(), opt.geometric ? nullptr : &weights, opt);
-    recording.done();
-
-    const ModelInfo* model = runner.model();
+// What identifies the run (records of another run are refused by it) and heads its summary.
+EvalSummary summary_of_run(const Args& args, const RunnerOptions& opt, const ModelInfo* model,
+                           const FrameSelection& selection, Protocol protocol, const Engine* engine) {
     EvalSummary summary;
     summary.identity.model = model ? model->architecture : "geometric";
     summary.identity.weights_sha256 = opt.geometric ? "" : weights_identity(args);
@@ -127,49 +113,104 @@ int run_eval(const Args& args) {
                                     : Json(args.has("weights") ? args.get("weights") : weights_identity(args))},
                     {"host", host_name()},
                     {"started", utc_now()}};
+    return summary;
+}
 
+// --resume: the frames its records hold, added to `summary`, after checking that they are this
+// run's (identity, shard, frames); `keep_bytes` is where the writer goes on (a torn tail is dropped).
+std::set<std::string> resume_from_records(const RecordsPlan& records, const std::vector<FrameJob>& jobs,
+                                          const FrameSelection& selection, EvalSummary& summary, uint64_t& keep_bytes) {
+    std::set<std::string> done;
+    keep_bytes = 0;
+    if (!records.resume || !fs::exists(records.path)) return done;
+    const RecordFile rf = read_records(records.path);
+    keep_bytes = rf.complete_bytes;
+    if (!rf.runs.empty()) {
+        require_same_identity(rf.runs.front().identity, records.path, summary.identity, "this run",
+                              "--resume " + records.path);
+        const FrameShard s = rf.runs.front().shard;
+        if (s.index != selection.shard.index || s.count != selection.shard.count)
+            throw Error("--resume " + records.path + ": recorded as shard " + std::to_string(s.index) + "/" +
+                        std::to_string(s.count) + ", this run is shard " + std::to_string(selection.shard.index) + "/" +
+                        std::to_string(selection.shard.count));
+    }
+    std::set<std::string> mine;
+    for (const auto& j : jobs) mine.insert(frame_key(j.split, j.sequence, j.files.name));
+    for (const auto& f : rf.frames) {
+        if (!mine.count(f.key()))
+            throw Error("--resume " + records.path + ": recorded frame " + f.key() +
+                        " is not one of this run's frames (another data set or shard?)");
+        summary.add(f);
+        done.insert(f.key());
+    }
+    if (rf.truncated_tail)
+        note("eval: %s: ignored a torn last line (the frame in flight when it stopped)\n", records.path.c_str());
+    note("eval: resuming %s: %zu of %zu frame(s) already recorded\n", records.path.c_str(), done.size(), jobs.size());
+    return done;
+}
+
+// The records file from `keep_bytes` on, headed by this run's header line.
+std::unique_ptr<RecordWriter> open_records(const RecordsPlan& records, uint64_t keep_bytes, const EvalSummary& summary,
+                                           const FrameSelection& selection) {
+    auto writer = std::make_unique<RecordWriter>(records.path, keep_bytes);
+    RecordRun header;
+    header.identity = summary.identity;
+    header.shard = selection.shard;
+    header.model_name = summary.model_name;
+    header.paper_row = summary.paper_row;
+    header.paper_label = summary.paper_label;
+    header.device = summary.device;
+    header.info = summary.info;
+    writer->append(run_header(header));
+    return writer;
+}
+
+// One frame's scores under both protocols (so one set of records answers either), and with
+// --masks its pictures.
+FrameResult score_frame_job(const Args& args, const FrameJob& j, const FrameOutput& out) {
+    ImageU8 gt = read_rgb(j.files.gt);
+    // A label of another size would be resampled onto the prediction and scored as if it were this
+    // frame's: a wrong answer, not a result.
+    require(gt.width == out.rgb.width && gt.height == out.rgb.height,
+            "label " + j.files.gt + " is " + std::to_string(gt.width) + "x" + std::to_string(gt.height) +
+                ", its image is " + std::to_string(out.rgb.width) + "x" + std::to_string(out.rgb.height));
+    const auto& p = out.prediction;
+    FrameResult r;
+    r.split = j.split;
+    r.sequence = j.sequence;
+    r.frame = j.files.name;
+    r.official = score_frame(p.class_map, p.w4, p.h4, gt, Protocol::Official);
+    r.full = score_frame(p.class_map, p.w4, p.h4, gt, Protocol::Full);
+    if (args.has("masks")) {
+        // The same full-resolution mask picture as `offnet infer`, plus the raw class map at the
+        // network's output size (0/255) for independent scoring scripts.
+        const std::string dir = args.get("masks");
+        write_frame_outputs(dir, j.files.name, out, false);
+        write_image(dir + "/class/" + j.files.name + ".png", class_mask_picture(p.class_map, p.w4, p.h4, p.w4, p.h4));
+    }
+    return r;
+}
+
+}  // namespace
+
+int run_eval(const Args& args) {
+    RunnerOptions opt = runner_options(args);
+    const Protocol protocol = protocol_of(args);
+    FrameSelection selection;
+    std::vector<FrameJob> jobs = collect_frames(args, true, &selection);
+    const RecordsPlan records = records_plan(args);
+    if (args.has("json")) require_output_location(args.get("json"), "--json");
+    if (args.has("masks")) prepare_output_dir(args.get("masks") + "/class", "--masks");
+    const std::unique_ptr<FrameRunner> frames = open_frame_runner(args, opt, jobs);
+    FreespaceRunner& runner = *frames->runner;
+    EvalSummary summary = summary_of_run(args, opt, runner.model(), selection, protocol, frames->engine.get());
     // Frames already in the records (--resume) count as done, scored or skipped.
     std::set<std::string> done;
     std::unique_ptr<RecordWriter> writer;
     if (!records.path.empty()) {
         uint64_t keep = 0;
-        if (records.resume && fs::exists(records.path)) {
-            const RecordFile rf = read_records(records.path);
-            keep = rf.complete_bytes;
-            if (!rf.runs.empty()) {
-                require_same_identity(rf.runs.front().identity, records.path, summary.identity, "this run",
-                                      "--resume " + records.path);
-                const FrameShard s = rf.runs.front().shard;
-                if (s.index != selection.shard.index || s.count != selection.shard.count)
-                    throw Error("--resume " + records.path + ": recorded as shard " + std::to_string(s.index) + "/" +
-                                std::to_string(s.count) + ", this run is shard " +
-                                std::to_string(selection.shard.index) + "/" + std::to_string(selection.shard.count));
-            }
-            std::set<std::string> mine;
-            for (const auto& j : jobs) mine.insert(frame_key(j.split, j.sequence, j.files.name));
-            for (const auto& f : rf.frames) {
-                if (!mine.count(f.key()))
-                    throw Error("--resume " + records.path + ": recorded frame " + f.key() +
-                                " is not one of this run's frames (another data set or shard?)");
-                summary.add(f);
-                done.insert(f.key());
-            }
-            if (rf.truncated_tail)
-                note("eval: %s: ignored a torn last line (the frame in flight when it stopped)\n",
-                     records.path.c_str());
-            note("eval: resuming %s: %zu of %zu frame(s) already recorded\n", records.path.c_str(), done.size(),
-                 jobs.size());
-        }
-        writer = std::make_unique<RecordWriter>(records.path, keep);
-        RecordRun header;
-        header.identity = summary.identity;
-        header.shard = selection.shard;
-        header.model_name = summary.model_name;
-        header.paper_row = summary.paper_row;
-        header.paper_label = summary.paper_label;
-        header.device = summary.device;
-        header.info = summary.info;
-        writer->append(run_header(header));
+        done = resume_from_records(records, jobs, selection, summary, keep);
+        writer = open_records(records, keep, summary, selection);
     }
     std::vector<FrameJob> todo;
     for (const auto& j : jobs)
@@ -184,29 +225,7 @@ int run_eval(const Args& args) {
     for_each_frame(
         runner, todo,
         [&](const FrameJob& j, FrameOutput& out) {
-            ImageU8 gt = read_rgb(j.files.gt);
-            // A label of another size would be resampled onto the prediction and scored as if it
-            // were this frame's: a wrong answer, not a result.
-            require(gt.width == out.rgb.width && gt.height == out.rgb.height,
-                    "label " + j.files.gt + " is " + std::to_string(gt.width) + "x" + std::to_string(gt.height) +
-                        ", its image is " + std::to_string(out.rgb.width) + "x" + std::to_string(out.rgb.height));
-            const auto& p = out.prediction;
-            FrameResult r;
-            r.split = j.split;
-            r.sequence = j.sequence;
-            r.frame = j.files.name;
-            // Both protocols go into the record, so one set of records answers either.
-            r.official = score_frame(p.class_map, p.w4, p.h4, gt, Protocol::Official);
-            r.full = score_frame(p.class_map, p.w4, p.h4, gt, Protocol::Full);
-            if (args.has("masks")) {
-                // The same full-resolution mask picture as `offnet infer`, plus the raw class map
-                // at the network's output size (0/255) for independent scoring scripts.
-                const std::string dir = args.get("masks");
-                write_frame_outputs(dir, j.files.name, out, false);
-                write_image(dir + "/class/" + j.files.name + ".png",
-                            class_mask_picture(p.class_map, p.w4, p.h4, p.w4, p.h4));
-            }
-            record(r);
+            record(score_frame_job(args, j, out));
             ++summary.scored_this_run;
             scoring_s = progress.elapsed_s();
             progress.step(j.files.name);

@@ -12,15 +12,8 @@ int run_infer(const Args& args) {
     RunnerOptions opt = runner_options(args);
     std::vector<FrameJob> jobs = collect_frames(args, false);
     prepare_output_dir(args.get("out"), "--out");
-    StateDict weights;
-    if (!opt.geometric) weights = load_weights(args, args.has("variant"));
-    choose_network_size(args, opt, jobs, opt.geometric ? 32 : identify_model(weights).size_multiple);
-    std::unique_ptr<Engine> engine;
-    if (!wants_cpu(args)) engine = std::make_unique<Engine>(device_options(args));
-    if (engine) describe_device(engine->device());
-    Phase recording(runner_phase(opt, opt.geometric ? nullptr : &weights, engine.get()));
-    FreespaceRunner runner(engine.get(), opt.geometric ? nullptr : &weights, opt);
-    recording.done();
+    const std::unique_ptr<FrameRunner> frames = open_frame_runner(args, opt, jobs);
+    FreespaceRunner& runner = *frames->runner;
     const std::string out_dir = args.get("out");
     Progress progress(jobs.size(), "infer");
     size_t done = 0, skipped = 0;
@@ -42,7 +35,7 @@ int run_infer(const Args& args) {
     std::printf("infer: %zu frame(s) written to %s, %zu skipped, %.2f frames/s (%s, %s)\n", done, out_dir.c_str(),
                 skipped, done / std::max(progress.elapsed_s(), 1e-9),
                 runner.model() ? runner.model()->name.c_str() : "geometric baseline",
-                engine ? engine->device().name.c_str() : "CPU reference");
+                frames->engine ? frames->engine->device().name.c_str() : "CPU reference");
     if (done > 1)
         std::printf("infer: first frame %.0f ms (load + run), then %.2f frames/s in sequence mode (the next frame is "
                     "read and put through the sensor pipeline while the network runs the current one)\n",

@@ -102,44 +102,31 @@ void write_outputs(const Args& args, const Json& report) {
     if (args.has("html")) write_file_atomic(args.get("html"), portability_html(report), "HTML report");
 }
 
-int run_one_device(const Args& args) {
-    if (!args.positional().empty())
-        throw UsageError("unexpected argument '" + args.positional()[0] + "' (only --compare takes two reports)");
-    if (args.has("lavapipe-widths")) throw UsageError("--lavapipe-widths goes with --all-devices");
-    int w = 320, h = 192;
-    args.get_size("size", w, h);
-    const std::vector<ModelChoice> models = model_choices(args);
-    const uint32_t seed = static_cast<uint32_t>(args.get_int("seed", 0, 0, 2147483647));
-    Engine engine(device_options(args));
-    describe_device(engine.device());
-    const std::vector<std::string> kinds = storages(args, engine.device(), "fp32");
-    const std::string data = args.get("data", repo_dir() + "/data/orfd-examples/y0613_1242");
-    auto frames = list_orfd_frames(data, args.get("split", "testing"), kOrfdInferParts);
-    require_complete(frames);
+// One device's report while validate fills it: a configuration per storage, the failing rows and
+// the parts that did not run.
+class DeviceReport {
+public:
+    DeviceReport(const DeviceInfo& device, std::vector<std::string> kinds, int w, int h, const std::string& frame)
+        : kinds_(std::move(kinds)) {
+        report_ = report_base(kPortabilitySchema);
+        report_["network_size"] = Json::array({w, h});
+        report_["frame"] = frame;
+        report_["models"] = Json::array();
+        report_["lavapipe_widths"] = nullptr;
+        report_["configurations"] = Json::array();
+        for (const std::string& k : kinds_) report_["configurations"].push_back(configuration_json(device, k));
+    }
 
-    Json report = report_base(kPortabilitySchema);
-    report["network_size"] = Json::array({w, h});
-    report["frame"] = frames[0].image;
-    report["models"] = Json::array();
-    report["lavapipe_widths"] = nullptr;
-    report["configurations"] = Json::array();
-    for (const std::string& k : kinds) report["configurations"].push_back(configuration_json(engine.device(), k));
-    std::vector<std::string> failing;
-    const auto add_rows = [&](size_t config, const std::string& model, const std::vector<ValidationRow>& rows) {
-        for (const ValidationRow& r : rows) {
-            report["configurations"][config]["cells"].push_back(cell_json(model, r));
-            if (!r.passed) failing.push_back(kinds[config] + " " + model + "/" + r.name);
-        }
-    };
+    void add_model(Json model) { report_["models"].push_back(std::move(model)); }
+
     // A part (the sensor pipeline, or one network in one storage) that fails to run on this device
     // costs only its own rows: its error goes into the configuration's "error", one failing
     // kDidNotRunOp cell stands in for its rows, and the other parts still run. A device limit the
     // network exceeds (InvalidArgument from the model's upload) is such a failure; a --size the
     // network cannot take is checked before (a usage error), and an interrupt ends the command.
     // After a lost device the engine refuses all work, so each later part fails the same way.
-    std::vector<std::string> did_not_run;
-    const auto run_part = [&](size_t config, const std::string& model, const std::string& title,
-                              const std::function<std::vector<ValidationRow>()>& validate) {
+    void run_part(size_t config, const std::string& model, const std::string& title,
+                  const std::function<std::vector<ValidationRow>()>& validate) {
         std::string error;
         try {
             Phase phase("validate: " + title);
@@ -155,6 +142,48 @@ int run_one_device(const Args& args) {
         } catch (const std::bad_alloc&) {
             error = "out of host memory";
         }
+        add_did_not_run(config, model, title, error);
+    }
+
+    // Each configuration's status, the report's verdict; the finished report.
+    const Json& finish() {
+        for (Json& c : report_["configurations"]) {
+            bool ok = true;
+            for (const Json& cell : c["cells"]) ok = ok && cell["passed"].get<bool>();
+            c["status"] = ok ? "ok" : "failed";
+        }
+        report_["passed"] = failing_.empty();
+        return report_;
+    }
+
+    // The verdict line(s); the exit status (1: a row failed or a part did not run).
+    int print_verdict() const {
+        size_t cells = 0;
+        for (const Json& c : report_["configurations"]) cells += c["cells"].size();
+        if (failing_.empty()) {
+            std::printf("validate: all %zu rows within tolerance\n", cells);
+            return 0;
+        }
+        std::printf("validate: %zu of %zu rows FAILED:", failing_.size(), cells);
+        for (const auto& f : failing_) std::printf(" %s;", f.c_str());
+        std::printf("\n");
+        if (!did_not_run_.empty()) {
+            std::printf("validate: %zu part%s did not run:", did_not_run_.size(), did_not_run_.size() == 1 ? "" : "s");
+            for (const auto& f : did_not_run_) std::printf(" %s;", f.c_str());
+            std::printf(" (errors above and in the report's \"error\")\n");
+        }
+        return 1;
+    }
+
+private:
+    void add_rows(size_t config, const std::string& model, const std::vector<ValidationRow>& rows) {
+        for (const ValidationRow& r : rows) {
+            report_["configurations"][config]["cells"].push_back(cell_json(model, r));
+            if (!r.passed) failing_.push_back(kinds_[config] + " " + model + "/" + r.name);
+        }
+    }
+
+    void add_did_not_run(size_t config, const std::string& model, const std::string& title, const std::string& error) {
         std::printf("%s\n  did not run: %s\n", title.c_str(), error.c_str());
         std::fflush(stdout);
         std::fprintf(stderr, "offnet validate: %s did not run: %s\n", title.c_str(), error.c_str());
@@ -162,67 +191,71 @@ int run_one_device(const Args& args) {
         stand_in.name = kDidNotRunOp;
         stand_in.max_abs = stand_in.max_rel = stand_in.nmse = stand_in.margin = INFINITY;
         add_rows(config, model, {stand_in});
-        Json& config_error = report["configurations"][config]["error"];
+        Json& config_error = report_["configurations"][config]["error"];
         const std::string entry = model + ": " + error;
         config_error = config_error.is_string() ? config_error.get<std::string>() + "; " + entry : entry;
-        did_not_run.push_back(kinds[config] + " " + model);
-    };
+        did_not_run_.push_back(kinds_[config] + " " + model);
+    }
+
+    Json report_;
+    std::vector<std::string> kinds_, failing_, did_not_run_;
+};
+
+// One model's rows in each storage it has, after checking that it takes the size.
+void validate_model(Engine& engine, const ModelChoice& m, uint32_t seed, int w, int h,
+                    const std::vector<std::string>& kinds, DeviceReport& report) {
+    const StateDict state = load_choice(m, seed);
+    const ModelInfo info = identify_model(state);
+    try {
+        info.check_size(w, h);
+    } catch (const Error& e) {
+        throw UsageError(std::string("--size: ") + e.what());
+    }
+    report.add_model({{"architecture", info.architecture},
+                      {"name", info.name},
+                      {"weights", m.weights.empty() ? Json(nullptr) : Json(m.weights)},
+                      {"weights_sha256", m.weights.empty() ? Json(nullptr) : Json(sha256_file(m.weights))},
+                      {"seed", m.weights.empty() ? Json(seed) : Json(nullptr)}});
+    for (size_t k = 0; k < kinds.size(); ++k) {
+        ValidationOptions opt;
+        opt.fp16_storage = kinds[k] == "fp16";
+        if (opt.fp16_storage && !info.fp16_storage) {
+            note("validate: %s has no fp16 storage form: no fp16 rows for it\n", info.architecture.c_str());
+            continue;
+        }
+        report.run_part(k, info.architecture,
+                        info.architecture + " (" + (m.weights.empty() ? "seeded random" : "checkpoint") + " weights, " +
+                            kinds[k] + " storage)",
+                        [&] { return validate_network(engine, state, w, h, opt); });
+    }
+}
+
+int run_one_device(const Args& args) {
+    if (!args.positional().empty())
+        throw UsageError("unexpected argument '" + args.positional()[0] + "' (only --compare takes two reports)");
+    if (args.has("lavapipe-widths")) throw UsageError("--lavapipe-widths goes with --all-devices");
+    int w = 320, h = 192;
+    args.get_size("size", w, h);
+    const std::vector<ModelChoice> models = model_choices(args);
+    const uint32_t seed = static_cast<uint32_t>(args.get_int("seed", 0, 0, 2147483647));
+    Engine engine(device_options(args));
+    describe_device(engine.device());
+    const std::vector<std::string> kinds = storages(args, engine.device(), "fp32");
+    const std::string data = args.get("data", repo_dir() + "/data/orfd-examples/y0613_1242");
+    auto frames = list_orfd_frames(data, args.get("split", "testing"), kOrfdInferParts);
+    require_complete(frames);
+
+    DeviceReport report(engine.device(), kinds, w, h, frames[0].image);
     std::printf("offnet validate on %s (%s; network rows at %dx%d, frame %s)\n", engine.device().name.c_str(),
                 engine.device().driver.c_str(), w, h, frames[0].timestamp.c_str());
     // The sensor pipeline has no fp16 form: its rows go with the fp32 configuration, if any.
     if (kinds[0] == "fp32")
-        run_part(0, "sensor", "sensor pipeline", [&] {
+        report.run_part(0, "sensor", "sensor pipeline", [&] {
             return validate_frame(engine, frames[0].image, frames[0].dense_depth, frames[0].calib, 1280, 704);
         });
-    for (const ModelChoice& m : models) {
-        StateDict state = load_choice(m, seed);
-        const ModelInfo info = identify_model(state);
-        try {
-            info.check_size(w, h);
-        } catch (const Error& e) {
-            throw UsageError(std::string("--size: ") + e.what());
-        }
-        report["models"].push_back(
-            {{"architecture", info.architecture},
-             {"name", info.name},
-             {"weights", m.weights.empty() ? Json(nullptr) : Json(m.weights)},
-             {"weights_sha256", m.weights.empty() ? Json(nullptr) : Json(sha256_file(m.weights))},
-             {"seed", m.weights.empty() ? Json(seed) : Json(nullptr)}});
-        for (size_t k = 0; k < kinds.size(); ++k) {
-            ValidationOptions opt;
-            opt.fp16_storage = kinds[k] == "fp16";
-            if (opt.fp16_storage && !info.fp16_storage) {
-                note("validate: %s has no fp16 storage form: no fp16 rows for it\n", info.architecture.c_str());
-                continue;
-            }
-            run_part(k, info.architecture,
-                     info.architecture + " (" + (m.weights.empty() ? "seeded random" : "checkpoint") + " weights, " +
-                         kinds[k] + " storage)",
-                     [&] { return validate_network(engine, state, w, h, opt); });
-        }
-    }
-    for (Json& c : report["configurations"]) {
-        bool ok = true;
-        for (const Json& cell : c["cells"]) ok = ok && cell["passed"].get<bool>();
-        c["status"] = ok ? "ok" : "failed";
-    }
-    report["passed"] = failing.empty();
-    write_outputs(args, report);
-    size_t cells = 0;
-    for (const Json& c : report["configurations"]) cells += c["cells"].size();
-    if (!failing.empty()) {
-        std::printf("validate: %zu of %zu rows FAILED:", failing.size(), cells);
-        for (const auto& f : failing) std::printf(" %s;", f.c_str());
-        std::printf("\n");
-        if (!did_not_run.empty()) {
-            std::printf("validate: %zu part%s did not run:", did_not_run.size(), did_not_run.size() == 1 ? "" : "s");
-            for (const auto& f : did_not_run) std::printf(" %s;", f.c_str());
-            std::printf(" (errors above and in the report's \"error\")\n");
-        }
-        return 1;
-    }
-    std::printf("validate: all %zu rows within tolerance\n", cells);
-    return 0;
+    for (const ModelChoice& m : models) validate_model(engine, m, seed, w, h, kinds, report);
+    write_outputs(args, report.finish());
+    return report.print_verdict();
 }
 
 // The last `lines` lines of a child's log, joined with " | ": read from its last 64 KiB only (a
@@ -271,10 +304,8 @@ DeviceInfo at_width(DeviceInfo d, int width) {
 // Every network of the engine (the paper's three), as --all-devices checks them by default.
 constexpr const char* kEveryNetwork = "b2,sne-roadseg,fusenet";
 
-int run_all_devices(const Args& args) {
-    if (!args.positional().empty())
-        throw UsageError("unexpected argument '" + args.positional()[0] + "' (only --compare takes two reports)");
-    if (args.has("device")) throw UsageError("--all-devices runs every device: not with --device");
+// --lavapipe-widths: each of 128, 256, 512 at most once.
+std::vector<int> lavapipe_widths_of(const Args& args) {
     std::vector<int> widths;
     for (const std::string& s : split_list(args.get("lavapipe-widths", ""))) {
         if (s != "128" && s != "256" && s != "512")
@@ -285,9 +316,11 @@ int run_all_devices(const Args& args) {
         widths.push_back(std::stoi(s));
     }
     if (args.has("lavapipe-widths") && widths.empty()) throw UsageError("--lavapipe-widths: expected e.g. 128,256,512");
-    int w = 1280, h = 704;  // the networks' real shapes
-    args.get_size("size", w, h);
-    // Usage errors now, not in every child.
+    return widths;
+}
+
+// The children's flags, checked once here rather than failing in every child.
+void check_child_flags(const Args& args) {
     model_choices(args);
     args.get_int("seed", 0, 0, 2147483647);
     if (args.has("storages")) {
@@ -295,35 +328,134 @@ int run_all_devices(const Args& args) {
         any.fp16_storage = true;  // the spelling only: each child checks its own device
         storages(args, any, "auto");
     }
-    const double timeout = args.get_double("timeout-s", 7200);
-    if (timeout < 0) throw UsageError("--timeout-s: expected seconds >= 0 (0: no limit)");
-    const std::vector<DeviceInfo> devices = list_devices();
-    if (devices.empty()) throw Error("validate --all-devices: no Vulkan device (offnet devices lists none)");
+}
 
-    struct Job {
-        DeviceInfo device;
-        int width = 0;  // lavapipe vector width set for the child, 0 = the environment's
-    };
-    std::vector<Job> jobs;
+// One child run: a device, and for lavapipe the vector width set for it.
+struct DeviceJob {
+    DeviceInfo device;
+    int width = 0;  // lavapipe vector width set for the child, 0 = the environment's
+    std::string key_suffix;
+};
+
+std::vector<DeviceJob> plan_device_jobs(const std::vector<DeviceInfo>& devices, const std::vector<int>& widths) {
+    std::vector<DeviceJob> jobs;
     bool any_lavapipe = false;
     for (const DeviceInfo& d : devices) {
         const bool lavapipe = d.driver_name == "llvmpipe" || lavapipe_width(d) > 0;
         any_lavapipe |= lavapipe;
         if (lavapipe && !widths.empty())
-            for (int wd : widths) jobs.push_back({at_width(d, wd), wd});
+            for (int wd : widths) jobs.push_back({at_width(d, wd), wd, ""});
         else
-            jobs.push_back({d, 0});
+            jobs.push_back({d, 0, ""});
     }
     if (!widths.empty() && !any_lavapipe)
         throw Error("--lavapipe-widths: no lavapipe (llvmpipe) device among the Vulkan devices of this environment");
     // Two identical devices (two GPUs of one model) would give their configurations one key, and
     // --compare matches configurations by key: such jobs' keys get " [device I]" (the index of
     // offnet devices), which stays the same from run to run while the machine does.
-    std::vector<std::string> key_suffix(jobs.size());
-    for (size_t j = 0; j < jobs.size(); ++j)
-        for (size_t other = 0; other < jobs.size(); ++other)
-            if (other != j && configuration_key(jobs[other].device, "") == configuration_key(jobs[j].device, ""))
-                key_suffix[j] = " [device " + std::to_string(jobs[j].device.index) + "]";
+    for (DeviceJob& job : jobs)
+        for (const DeviceJob& other : jobs)
+            if (&other != &job && configuration_key(other.device, "") == configuration_key(job.device, ""))
+                job.key_suffix = " [device " + std::to_string(job.device.index) + "]";
+    return jobs;
+}
+
+std::vector<std::string> child_command(const Args& args, const DeviceJob& job, int w, int h, const std::string& stem) {
+    std::vector<std::string> child{"validate",
+                                   "--device",
+                                   std::to_string(job.device.index),
+                                   "--size",
+                                   std::to_string(w) + "x" + std::to_string(h),
+                                   "--storages",
+                                   args.get("storages", "auto"),
+                                   "--json",
+                                   stem + ".json",
+                                   "--quiet"};
+    for (const char* f : {"weights", "models", "variant", "seed", "data", "split"})
+        if (args.has(f)) child.insert(child.end(), {std::string("--") + f, args.get(f)});
+    if (!args.has("weights") && !args.has("models") && !args.has("variant"))
+        child.insert(child.end(), {"--models", kEveryNetwork});
+    return child;
+}
+
+// A child's configurations, under this run's key suffix and width, with the child's seconds.
+void add_child_configurations(Json& report, Json& sub, const DeviceJob& job, double seconds) {
+    if (report["frame"].is_null()) report["frame"] = sub["frame"];
+    if (report["models"].is_null()) report["models"] = sub["models"];
+    for (Json c : sub["configurations"]) {
+        c["key"] = c["key"].get<std::string>() + job.key_suffix;
+        c["seconds"] = seconds;
+        if (job.width) c["lavapipe_width"] = job.width;
+        report["configurations"].push_back(c);
+    }
+}
+
+// A child that left no report: one failed configuration per storage it would have had (the
+// parent's view of the device), with why and the tail of its log.
+void add_failed_configurations(Json& report, const Args& args, const DeviceJob& job, const ChildResult& r,
+                               double timeout, const std::string& problem, const std::string& stem) {
+    const std::string status = r.timed_out ? "timeout" : r.signal ? "crashed" : "error";
+    const std::string why = r.timed_out ? "killed after " + std::to_string(int(timeout)) + " s"
+                            : r.signal  ? "ended by signal " + std::to_string(r.signal)
+                                        : "exit code " + std::to_string(r.exit_code);
+    std::vector<std::string> kinds{"fp32"};
+    try {
+        kinds = storages(args, job.device, "auto");
+    } catch (const Error&) {  // fp16 asked of a device without it: the child failed on that
+    }
+    for (const std::string& k : kinds) {
+        Json c = configuration_json(job.device, k);
+        c["key"] = c["key"].get<std::string>() + job.key_suffix;
+        c["status"] = status;
+        c["error"] =
+            why + (problem.empty() ? "" : "; " + problem) + "; log " + stem + ".log: " + tail_of(stem + ".log", 4);
+        c["seconds"] = r.seconds;
+        if (job.width) c["lavapipe_width"] = job.width;
+        report["configurations"].push_back(c);
+    }
+}
+
+// The table of configurations; whether every one ran and passed.
+bool print_configurations(const Json& report, int w, int h) {
+    bool passed = true;
+    std::printf("offnet validate --all-devices: networks at %dx%d\n", w, h);
+    // One child process runs every storage of its device and width: its seconds are the run's, so
+    // they are shown on its first row only (the JSON keeps them on each configuration).
+    std::printf("  %-36s %-8s %6s %7s %8s  %s\n", "configuration", "status", "cells", "failing", "seconds", "driver");
+    std::string previous_run;
+    for (const Json& c : report["configurations"]) {
+        size_t failing = 0;
+        for (const Json& cell : c["cells"]) failing += !cell["passed"].get<bool>();
+        passed = passed && c["status"] == "ok";
+        // A child's report need not name its device's index or driver (json_field: blank then).
+        const Json& device = json_field(c, "device");
+        const Json& driver = json_field(device, "driver");
+        const std::string run = json_field(device, "index").dump() + "/" + json_field(c, "lavapipe_width").dump();
+        char seconds[32] = "";
+        if (run != previous_run && c["seconds"].is_number())
+            std::snprintf(seconds, sizeof seconds, "%.1f", c["seconds"].get<double>());
+        previous_run = run;
+        std::printf("  %-36s %-8s %6zu %7zu %8s  %s\n", printable(c["key"].get<std::string>()).c_str(),
+                    c["status"].get<std::string>().c_str(), c["cells"].size(), failing, seconds,
+                    driver.is_string() ? driver.get<std::string>().c_str() : "");
+        if (c["error"].is_string()) std::printf("      %s\n", c["error"].get<std::string>().c_str());
+    }
+    return passed;
+}
+
+int run_all_devices(const Args& args) {
+    if (!args.positional().empty())
+        throw UsageError("unexpected argument '" + args.positional()[0] + "' (only --compare takes two reports)");
+    if (args.has("device")) throw UsageError("--all-devices runs every device: not with --device");
+    const std::vector<int> widths = lavapipe_widths_of(args);
+    int w = 1280, h = 704;  // the networks' real shapes
+    args.get_size("size", w, h);
+    check_child_flags(args);
+    const double timeout = args.get_double("timeout-s", 7200);
+    if (timeout < 0) throw UsageError("--timeout-s: expected seconds >= 0 (0: no limit)");
+    const std::vector<DeviceInfo> devices = list_devices();
+    if (devices.empty()) throw Error("validate --all-devices: no Vulkan device (offnet devices lists none)");
+    const std::vector<DeviceJob> jobs = plan_device_jobs(devices, widths);
 
     char tmpl[] = "/tmp/offnet-validate-XXXXXX";
     const char* tmp_c = mkdtemp(tmpl);
@@ -348,28 +480,14 @@ int run_all_devices(const Args& args) {
     report["lavapipe_widths"] = widths.empty() ? Json(nullptr) : Json(widths);
     report["configurations"] = Json::array();
     for (size_t j = 0; j < jobs.size(); ++j) {
-        const Job& job = jobs[j];
+        const DeviceJob& job = jobs[j];
         const std::string stem = tmp + "/configuration" + std::to_string(j);
-        std::vector<std::string> child{"validate",
-                                       "--device",
-                                       std::to_string(job.device.index),
-                                       "--size",
-                                       std::to_string(w) + "x" + std::to_string(h),
-                                       "--storages",
-                                       args.get("storages", "auto"),
-                                       "--json",
-                                       stem + ".json",
-                                       "--quiet"};
-        for (const char* f : {"weights", "models", "variant", "seed", "data", "split"})
-            if (args.has(f)) child.insert(child.end(), {std::string("--") + f, args.get(f)});
-        if (!args.has("weights") && !args.has("models") && !args.has("variant"))
-            child.insert(child.end(), {"--models", kEveryNetwork});
         std::vector<std::pair<std::string, std::string>> env;
         if (job.width) env.emplace_back("LP_NATIVE_VECTOR_WIDTH", std::to_string(job.width));
         note("validate: configuration %zu of %zu: [%d] %s%s\n", j + 1, jobs.size(), job.device.index,
              job.device.name.c_str(),
              job.width ? (" at LP_NATIVE_VECTOR_WIDTH=" + std::to_string(job.width)).c_str() : "");
-        const ChildResult r = run_self(child, env, stem + ".log", timeout);
+        const ChildResult r = run_self(child_command(args, job, w, h, stem), env, stem + ".log", timeout);
         throw_if_interrupted();
         Json sub;
         std::string problem;
@@ -379,60 +497,13 @@ int run_all_devices(const Args& args) {
             problem = e.what();
         }
         if (!sub.is_null()) {
-            if (report["frame"].is_null()) report["frame"] = sub["frame"];
-            if (report["models"].is_null()) report["models"] = sub["models"];
-            for (Json c : sub["configurations"]) {
-                c["key"] = c["key"].get<std::string>() + key_suffix[j];
-                c["seconds"] = r.seconds;
-                if (job.width) c["lavapipe_width"] = job.width;
-                report["configurations"].push_back(c);
-            }
-            continue;
-        }
-        // No report: the configuration failed to run; one entry per storage it would have had.
-        keep_logs = true;
-        const std::string status = r.timed_out ? "timeout" : r.signal ? "crashed" : "error";
-        const std::string why = r.timed_out ? "killed after " + std::to_string(int(timeout)) + " s"
-                                : r.signal  ? "ended by signal " + std::to_string(r.signal)
-                                            : "exit code " + std::to_string(r.exit_code);
-        // The configurations the child would have reported (the parent's view of the device).
-        std::vector<std::string> kinds{"fp32"};
-        try {
-            kinds = storages(args, job.device, "auto");
-        } catch (const Error&) {  // fp16 asked of a device without it: the child failed on that
-        }
-        for (const std::string& k : kinds) {
-            Json c = configuration_json(job.device, k);
-            c["key"] = c["key"].get<std::string>() + key_suffix[j];
-            c["status"] = status;
-            c["error"] =
-                why + (problem.empty() ? "" : "; " + problem) + "; log " + stem + ".log: " + tail_of(stem + ".log", 4);
-            c["seconds"] = r.seconds;
-            if (job.width) c["lavapipe_width"] = job.width;
-            report["configurations"].push_back(c);
+            add_child_configurations(report, sub, job, r.seconds);
+        } else {
+            keep_logs = true;
+            add_failed_configurations(report, args, job, r, timeout, problem, stem);
         }
     }
-    bool passed = true;
-    std::printf("offnet validate --all-devices: networks at %dx%d\n", w, h);
-    // One child process runs every storage of its device and width: its seconds are the run's, so
-    // they are shown on its first row only (the JSON keeps them on each configuration).
-    std::printf("  %-36s %-8s %6s %7s %8s  %s\n", "configuration", "status", "cells", "failing", "seconds", "driver");
-    std::string previous_run;
-    for (const Json& c : report["configurations"]) {
-        size_t failing = 0;
-        for (const Json& cell : c["cells"]) failing += !cell["passed"].get<bool>();
-        passed = passed && c["status"] == "ok";
-        const std::string run = std::to_string(c["device"]["index"].get<int>()) + "/" +
-                                (c.contains("lavapipe_width") ? c["lavapipe_width"].dump() : "");
-        char seconds[32] = "";
-        if (run != previous_run && c["seconds"].is_number())
-            std::snprintf(seconds, sizeof seconds, "%.1f", c["seconds"].get<double>());
-        previous_run = run;
-        std::printf("  %-36s %-8s %6zu %7zu %8s  %s\n", printable(c["key"].get<std::string>()).c_str(),
-                    c["status"].get<std::string>().c_str(), c["cells"].size(), failing, seconds,
-                    c["device"]["driver"].get<std::string>().c_str());
-        if (c["error"].is_string()) std::printf("      %s\n", c["error"].get<std::string>().c_str());
-    }
+    const bool passed = print_configurations(report, w, h);
     report["passed"] = passed;
     write_outputs(args, report);
     std::printf("validate: %s\n", passed ? "every configuration within tolerance"

@@ -426,6 +426,20 @@ std::string runner_phase(const RunnerOptions& o, const StateDict* weights, const
            (engine ? " on " + engine->device().name + " (builds its pipelines)" : " on the CPU reference");
 }
 
+std::unique_ptr<FrameRunner> open_frame_runner(const Args& args, RunnerOptions& options,
+                                               const std::vector<FrameJob>& jobs) {
+    auto out = std::make_unique<FrameRunner>();
+    if (!options.geometric) out->weights = load_weights(args, args.has("variant"));
+    const StateDict* weights = options.geometric ? nullptr : &out->weights;
+    choose_network_size(args, options, jobs, weights ? identify_model(*weights).size_multiple : 32);
+    if (!wants_cpu(args)) out->engine = std::make_unique<Engine>(device_options(args));
+    if (out->engine) describe_device(out->engine->device());
+    Phase recording(runner_phase(options, weights, out->engine.get()));
+    out->runner = std::make_unique<FreespaceRunner>(out->engine.get(), weights, options);
+    recording.done();
+    return out;
+}
+
 Phase::Phase(std::string what) : what_(std::move(what)), tty_(isatty(STDERR_FILENO)), start_(now_s()) {
     if (verbosity() == Verbosity::Quiet) return;
     std::fprintf(stderr, tty_ ? "%s ..." : "%s ...\n", what_.c_str());

@@ -1,6 +1,7 @@
 // Frame sources and per-frame output writing shared by infer, eval and demo.
 #pragma once
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -99,6 +100,19 @@ private:
 // "recording OFF-Net (MiT-b2) at 1280x704 on DEVICE (shader compiles)": the Phase of building a
 // FreespaceRunner, the longest wait before the first frame.
 std::string runner_phase(const RunnerOptions& options, const StateDict* weights, const Engine* engine);
+
+// What infer and eval run their frames with: the weights (none for the geometric baseline), the
+// device (none for --device cpu) and the runner built on them. Held by pointer: the runner keeps
+// the addresses of the other two.
+struct FrameRunner {
+    StateDict weights;
+    std::unique_ptr<Engine> engine;
+    std::unique_ptr<FreespaceRunner> runner;
+};
+// Loads --weights (or --variant's random ones), chooses the network size for `jobs` (into
+// `options`), opens the device and builds the runner, the last under a Phase line.
+std::unique_ptr<FrameRunner> open_frame_runner(const Args& args, RunnerOptions& options,
+                                               const std::vector<FrameJob>& jobs);
 
 class Progress {
 public:

@@ -33,6 +33,10 @@ std::string str(const Json& j) {
     return j.dump();
 }
 
+// The page shows a field a report left out as blank.
+const Json& at(const Json& j, const char* key) { return json_field(j, key); }
+std::string field(const Json& j, const char* key) { return str(at(j, key)); }
+
 std::string num(const char* format, double v) {
     char buf[64];
     std::snprintf(buf, sizeof buf, format, v);
@@ -124,14 +128,14 @@ std::string portability_html(const Json& report) {
             ++failing_cells;
             if (is_did_not_run(*cell)) {
                 failing_list << "<tr><td>" << esc(configs[c]["key"]) << "</td><td>" << esc(id)
-                             << "</td><td colspan=\"5\">did not run: " << esc(str(configs[c]["error"]))
+                             << "</td><td colspan=\"5\">did not run: " << esc(field(configs[c], "error"))
                              << "</td></tr>\n";
                 continue;
             }
             failing_list << "<tr><td>" << esc(configs[c]["key"]) << "</td><td>" << esc(id) << "</td><td>"
-                         << esc(str((*cell)["max_abs"])) << "</td><td>" << esc(str((*cell)["nmse"])) << "</td><td>"
-                         << esc(margin_text(margin_of(*cell), false)) << "</td><td>" << esc(str((*cell)["tolerance"]))
-                         << "</td><td>" << esc(str((*cell)["variant"])) << "</td></tr>\n";
+                         << esc(field((*cell), "max_abs")) << "</td><td>" << esc(field((*cell), "nmse")) << "</td><td>"
+                         << esc(margin_text(margin_of(*cell), false)) << "</td><td>" << esc(field((*cell), "tolerance"))
+                         << "</td><td>" << esc(field((*cell), "variant")) << "</td></tr>\n";
         }
         (fails ? failing_ops : passing_ops).push_back(id);
     }
@@ -139,23 +143,23 @@ std::string portability_html(const Json& report) {
     h << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>offnet portability report</title>"
       << "<style>" << kStyle << "</style></head>\n<body>\n<h1>offnet portability report</h1>\n";
     const Json& size = report["network_size"];
-    h << "<p>" << esc(str(report["tool"]["name"])) << " " << esc(str(report["tool"]["version"])) << " ("
-      << esc(str(report["tool"]["revision"])) << "), CPU " << esc(str(report["cpu"])) << ". Networks at "
-      << size[0].get<int>() << "x" << size[1].get<int>() << "; " << configs.size() << " configurations, " << ops.size()
-      << " ops, " << total_cells << " cells, <b>" << failing_cells << " failing</b>. Each cell: the share of its "
+    h << "<p>" << esc(field(at(report, "tool"), "name")) << " " << esc(field(at(report, "tool"), "version")) << " ("
+      << esc(field(at(report, "tool"), "revision")) << "), CPU " << esc(field(report, "cpu")) << ". Networks at "
+      << str(size[0]) << "x" << str(size[1]) << "; " << configs.size() << " configurations, " << ops.size() << " ops, "
+      << total_cells << " cells, <b>" << failing_cells << " failing</b>. Each cell: the share of its "
       << "tolerance the worst element or the NMSE used (100% is the bar), and the op's device time.</p>\n";
     h << "<h2>Configurations</h2>\n<table id=\"configurations\"><thead><tr><th>configuration</th><th>device</th>"
          "<th>driver</th><th>Vulkan</th><th>subgroup</th><th>shared memory</th><th>storage buffer range</th>"
          "<th>texel buffer elements</th><th>fp16 storage</th><th>status</th><th>seconds</th></tr></thead><tbody>\n";
     for (const Json& c : configs) {
-        const Json& d = c["device"];
-        h << "<tr><td>" << esc(c["key"]) << "</td><td>" << esc(str(d["name"])) << "</td><td>" << esc(str(d["driver"]))
-          << "</td><td>" << esc(str(d["api_version"])) << "</td><td>" << esc(str(d["subgroup_size"])) << "</td><td>"
-          << esc(str(d["max_shared_memory_bytes"])) << "</td><td>" << esc(str(d["max_storage_buffer_range"]))
-          << "</td><td>" << esc(str(d["max_texel_buffer_elements"])) << "</td><td>" << esc(str(d["fp16_storage"]))
-          << "</td><td>" << esc(str(c["status"])) << (c["error"].is_string() ? ": " + esc(str(c["error"])) : "")
-          << "</td><td>" << esc(c["seconds"].is_number() ? num("%.1f", c["seconds"].get<double>()) : "")
-          << "</td></tr>\n";
+        const Json& d = at(c, "device");
+        h << "<tr><td>" << esc(c["key"]) << "</td><td>" << esc(field(d, "name")) << "</td><td>"
+          << esc(field(d, "driver")) << "</td><td>" << esc(field(d, "api_version")) << "</td><td>"
+          << esc(field(d, "subgroup_size")) << "</td><td>" << esc(field(d, "max_shared_memory_bytes")) << "</td><td>"
+          << esc(field(d, "max_storage_buffer_range")) << "</td><td>" << esc(field(d, "max_texel_buffer_elements"))
+          << "</td><td>" << esc(field(d, "fp16_storage")) << "</td><td>" << esc(field(c, "status"))
+          << (at(c, "error").is_string() ? ": " + esc(field(c, "error")) : "") << "</td><td>"
+          << esc(at(c, "seconds").is_number() ? num("%.1f", at(c, "seconds").get<double>()) : "") << "</td></tr>\n";
     }
     h << "</tbody></table>\n<h2>Failing cells</h2>\n";
     if (failing_cells == 0) {
@@ -184,7 +188,7 @@ std::string portability_html(const Json& report) {
                     continue;
                 }
                 if (is_did_not_run(*cell)) {  // the part threw: grey, with the configuration's error
-                    h << "<td data-margin=\"inf\" style=\"background:#eee\" title=\"" << esc(str(configs[c]["error"]))
+                    h << "<td data-margin=\"inf\" style=\"background:#eee\" title=\"" << esc(field(configs[c], "error"))
                       << "\">did not run</td>";
                     continue;
                 }
@@ -194,10 +198,10 @@ std::string portability_html(const Json& report) {
                     (*cell)["device_ms"].is_number() ? num("%.3g ms", (*cell)["device_ms"].get<double>()) : "";
                 h << "<td data-margin=\"" << (std::isfinite(m) ? num("%.6g", m) : "inf")
                   << "\" style=\"background:" << colour(m, passed) << "\" title=\"max abs "
-                  << esc(str((*cell)["max_abs"])) << ", max rel " << esc(str((*cell)["max_rel"])) << ", NMSE "
-                  << esc(str((*cell)["nmse"])) << "; tolerance " << esc(str((*cell)["tolerance"])) << " (abs "
-                  << esc(str((*cell)["tol_abs"])) << " + rel " << esc(str((*cell)["tol_rel"])) << ", NMSE "
-                  << esc(str((*cell)["tol_nmse"])) << "); variant " << esc(str((*cell)["variant"])) << "\">"
+                  << esc(field((*cell), "max_abs")) << ", max rel " << esc(field((*cell), "max_rel")) << ", NMSE "
+                  << esc(field((*cell), "nmse")) << "; tolerance " << esc(field((*cell), "tolerance")) << " (abs "
+                  << esc(field((*cell), "tol_abs")) << " + rel " << esc(field((*cell), "tol_rel")) << ", NMSE "
+                  << esc(field((*cell), "tol_nmse")) << "); variant " << esc(field((*cell), "variant")) << "\">"
                   << esc(margin_text(m, passed)) << "<br><small>" << esc(ms) << "</small></td>";
             }
             h << "</tr>\n";

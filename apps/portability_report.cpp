@@ -1,6 +1,8 @@
 #include "portability_report.hpp"
 
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <regex>
 
 #include "eval_report.hpp"
@@ -56,15 +58,26 @@ Json cell_json(const std::string& model, const ValidationRow& r) {
             {"device_ms", r.device_ms >= 0 ? Json(r.device_ms) : Json(nullptr)}};
 }
 
+const Json& json_field(const Json& j, const char* key) {
+    static const Json missing;
+    return j.is_object() && j.contains(key) ? j[key] : missing;
+}
+
 bool is_did_not_run(const Json& cell) { return cell["op"] == kDidNotRunOp; }
 
 Json read_portability_report(const std::string& path) {
-    const std::string source = "portability report " + path;
-    Json r = read_json_file(path, "portability report");
+    return portability_report_from_json(read_json_file(path, "portability report"), "portability report " + path);
+}
+
+Json portability_report_from_json(Json r, const std::string& source) {
     const auto bad = [&](const std::string& what) { return Error(source + ": " + what); };
     if (!r.is_object() || !r.contains("schema") || r["schema"] != kPortabilitySchema)
         throw bad(std::string("expected schema \"") + kPortabilitySchema + "\" (a report of offnet validate --json)");
-    if (!r.contains("network_size") || !r["network_size"].is_array() || r["network_size"].size() != 2)
+    const auto is_int = [](const Json& j) {
+        return j.is_number_integer() && j.get<int64_t>() >= 0 && j.get<int64_t>() <= std::numeric_limits<int>::max();
+    };
+    if (!r.contains("network_size") || !r["network_size"].is_array() || r["network_size"].size() != 2 ||
+        !is_int(r["network_size"][0]) || !is_int(r["network_size"][1]))
         throw bad("\"network_size\": expected [width, height]");
     if (!r.contains("configurations") || !r["configurations"].is_array())
         throw bad("\"configurations\": expected an array");
@@ -74,6 +87,12 @@ Json read_portability_report(const std::string& path) {
         const std::string where = "configurations[" + std::to_string(i) + "]";
         if (!c.is_object() || !c.contains("key") || !c["key"].is_string()) throw bad(where + ": expected a \"key\"");
         if (!c.contains("status") || !c["status"].is_string()) throw bad(where + ": expected a \"status\"");
+        if (!c.contains("storage") || !c["storage"].is_string()) throw bad(where + ": expected a \"storage\"");
+        if (!c.contains("error") || !(c["error"].is_string() || c["error"].is_null()))
+            throw bad(where + ": expected \"error\", a string or null");
+        if (!c.contains("seconds") || !number_or_null(c["seconds"]))
+            throw bad(where + ": expected \"seconds\", a number or null");
+        if (!c.contains("device") || !c["device"].is_object()) throw bad(where + ": expected \"device\", an object");
         if (!c.contains("cells") || !c["cells"].is_array()) throw bad(where + ": expected \"cells\", an array");
         for (size_t k = 0; k < c["cells"].size(); ++k) {
             const Json& cell = c["cells"][k];

@@ -30,9 +30,15 @@ Json cell_json(const std::string& model, const ValidationRow& row);
 // configuration's "error". The page shows it as "did not run" and --compare as one change.
 inline constexpr const char* kDidNotRunOp = "(did not run)";
 bool is_did_not_run(const Json& cell);
+// j[key], or null where j is no object or lacks it: for the fields a report may leave out (a const
+// lookup of a missing key is undefined behaviour in nlohmann::json).
+const Json& json_field(const Json& j, const char* key);
 
 // A report read back (an Error naming `path` and the field for another schema or a malformed one).
 Json read_portability_report(const std::string& path);
+// The same checks on a parsed report; errors name `source`. Every field that --compare, the page
+// and --all-devices read is there with its type once this returns.
+Json portability_report_from_json(Json report, const std::string& source);
 
 // The HTML page: a matrix of ops by configuration, each cell coloured by its margin to tolerance,
 // the failing cells listed first, sortable by any column; no external resources.

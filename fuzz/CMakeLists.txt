@@ -45,13 +45,16 @@ find_package(nlohmann_json 3.2 REQUIRED)
 target_link_libraries(offnet_parsers PUBLIC PkgConfig::LIBZIP yaml-cpp nlohmann_json::nlohmann_json)
 
 # The tool's own readers of what runs write (apps/): the JSONL records and the eval report that
-# `merge` and `--resume` read back. The revision header the build generates is a constant here.
+# `merge` and `--resume` read back, and the portability report that `validate --compare` reads. The revision header the build generates is a constant here.
 find_package(OpenCV REQUIRED COMPONENTS core imgproc)  # model/eval/metrics.cpp resizes labels
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/generated/offnet_git_revision.h "#define OFFNET_GIT_REVISION \"fuzz\"\n")
 add_library(offnet_app_readers STATIC
   ${OFFNET_ROOT}/apps/eval_records.cpp
   ${OFFNET_ROOT}/apps/eval_report.cpp
   ${OFFNET_ROOT}/apps/report_json.cpp  # tool_json(), in a run header
+  ${OFFNET_ROOT}/apps/portability_report.cpp  # validate's report: reader, --compare and the page
+  ${OFFNET_ROOT}/apps/portability_compare.cpp
+  ${OFFNET_ROOT}/apps/portability_html.cpp
   ${OFFNET_ROOT}/model/eval/metrics.cpp)
 target_include_directories(offnet_app_readers PUBLIC ${OFFNET_ROOT}/apps ${CMAKE_CURRENT_BINARY_DIR}/generated
   ${OpenCV_INCLUDE_DIRS})
@@ -59,8 +62,8 @@ target_compile_definitions(offnet_app_readers PUBLIC OFFNET_VERSION="fuzz")
 target_link_libraries(offnet_app_readers PUBLIC offnet_parsers ${OpenCV_LIBS})
 
 set(FUZZ_TARGETS npy torch_zip torch_legacy pickle safetensors json orfd_calib kitti_calib lidar_bin checkpoint
-    point_cloud camera_yaml records eval_report)
-set(FUZZ_APP_TARGETS records eval_report)
+    point_cloud camera_yaml records eval_report portability_report)
+set(FUZZ_APP_TARGETS records eval_report portability_report)
 foreach(t ${FUZZ_TARGETS})
   add_executable(fuzz_${t} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_${t}.cpp)
   if(t IN_LIST FUZZ_APP_TARGETS)

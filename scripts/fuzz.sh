@@ -18,7 +18,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 TARGETS=(npy torch_zip torch_legacy pickle safetensors json orfd_calib kitti_calib lidar_bin checkpoint point_cloud
-  camera_yaml records eval_report)
+  camera_yaml records eval_report portability_report)
 BUILD=${FUZZ_BUILD_DIR:-build-fuzz}
 # -rss_limit_mb also caps single allocations (libFuzzer's -malloc_limit_mb defaults to it): a small
 # input that asks for a gigabyte is an amplification finding, even where the parser would catch
@@ -166,7 +166,7 @@ dict_for() {  # the -dict file of a target, or nothing
     case $1 in
         npy) echo fuzz/dict/npy.dict ;;
         torch_zip | torch_legacy | pickle) echo fuzz/dict/pickle.dict ;;
-        safetensors | json | records | eval_report) echo fuzz/dict/json.dict ;;
+        safetensors | json | records | eval_report | portability_report) echo fuzz/dict/json.dict ;;
         orfd_calib | kitti_calib) echo fuzz/dict/calib.dict ;;
         checkpoint)  # libFuzzer takes one dictionary: the union
             cat fuzz/dict/pickle.dict fuzz/dict/json.dict >"$BUILD/checkpoint.dict"

@@ -1623,6 +1623,18 @@ def build(s, use_torch):
                  regex=[r"passed"])
     compare_case("other_size", "size.json", preport(network_size=[128, 64]), "another network size",
                  regex=[r"different sizes"])
+    # The configuration fields --compare reads (once a const lookup of a missing key: undefined
+    # behaviour, fuzz/regressions/portability_report/).
+    no_storage = json.loads(preport())
+    del no_storage["configurations"][0]["storage"]
+    compare_case("config_no_storage", "nostorage.json", json.dumps(no_storage), "a configuration without its storage",
+                 regex=[r"storage"])
+    no_error = json.loads(preport(cells=[cell(op="(did not run)", passed=False, margin=None)]))
+    del no_error["configurations"][0]["error"]
+    compare_case("config_no_error", "noerror.json", json.dumps(no_error), "a part that did not run, no error field",
+                 regex=[r"error"])
+    compare_case("size_float", "sizefloat.json", preport(network_size=[6.4e19, 64]), "a width past int's range",
+                 regex=[r"network_size"])
     s.add("portability.missing_file", "portability", ["{bin}", "validate", "--compare", good_p,
                                                       "{cases}/portability/absent.json"], expect_exit=[2],
           stderr_has=["absent.json"], note="no such report")
