@@ -56,8 +56,13 @@ GpuTensor view_as(const GpuTensor& t, std::vector<int64_t> shape) {
     return v;
 }
 
-std::string variant_for_output(const std::string& shader, const GpuTensor& out) {
-    return out.half() ? shader + "_f16" : shader;
+vk::PipelineDesc output_pipeline(const std::string& shader, const GpuTensor& out,
+                                 std::vector<VkDescriptorType> bindings, uint32_t push_constant_bytes,
+                                 std::vector<uint32_t> spec_constants) {
+    vk::PipelineDesc desc{out.half() ? shader + "_f16" : shader, std::move(bindings), push_constant_bytes,
+                          std::move(spec_constants)};
+    desc.writes_half = out.half();
+    return desc;
 }
 
 Grid grid_for(uint64_t n, uint32_t local_size) {

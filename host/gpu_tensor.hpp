@@ -59,9 +59,11 @@ Tensor download(const GpuTensor& t);
 // of scratch buffers); numel % 4 == 0 so a texel view of it is whole texels.
 GpuTensor view_as(const GpuTensor& t, std::vector<int64_t> shape);
 
-// The variant of `shader` that writes `out`'s storage: `shader` itself, or its "_f16" variant
-// (shaders/variants.txt) for an fp16 tensor.
-std::string variant_for_output(const std::string& shader, const GpuTensor& out);
+// The pipeline of the variant of `shader` that writes `out`'s storage: `shader` itself, or for an
+// fp16 tensor its "_f16" variant (shaders/variants.txt), marked PipelineDesc::writes_half.
+vk::PipelineDesc output_pipeline(const std::string& shader, const GpuTensor& out,
+                                 std::vector<VkDescriptorType> bindings, uint32_t push_constant_bytes,
+                                 std::vector<uint32_t> spec_constants = {});
 
 // Whether the kernels recorded into `seq` take their compact register blocks
 // (KernelTuning::register_blocks; "" = per device: large on lavapipe, where the unrolled blocks

@@ -15,6 +15,7 @@
 #include "model/ref/ref_ops.hpp"
 #include "offnet/error.hpp"
 #include "offnet/network.hpp"
+#include "params/maxpool2d.h"
 #include "support/compare_op.hpp"
 #include "support/golden.hpp"
 
@@ -215,6 +216,41 @@ TEST(Fp16Storage, Float32OnlyOpsRejectFp16Tensors) {
         "'x16') is stored as fp16");
     // F16 tensors must hold whole 4-value texels.
     expect_error([&] { gpu::empty(g, {3}, "odd", Storage::F16); }, "'odd'");
+}
+
+// Whether a pipeline writes packed halves is its description's (PipelineDesc::writes_half, set by
+// output_pipeline), not its shader's name: the dispatch checks follow the flag both ways.
+TEST(Fp16Storage, WritesHalfIsThePipelinesPropertyNotItsName) {
+    gpu::Gpu& g = test::test_gpu();
+    auto x32 = gpu::empty(g, {4, 4, 4}, "x32"), y16 = gpu::empty(g, {2, 2, 4}, "y16", Storage::F16),
+         y32 = gpu::empty(g, {2, 2, 4}, "y32");
+    const params::MaxPool2dParams p{};
+    const auto dispatch = [&](const std::string& shader, bool writes_half, const gpu::GpuTensor& y) {
+        vk::PipelineDesc desc{shader,
+                              {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+                              sizeof(p),
+                              {}};
+        desc.writes_half = writes_half;
+        gpu::run_now(g, [&](vk::CommandSequence& q) { q.dispatch(desc, {x32.read(), y.write()}, &p, 1); });
+    };
+    const auto error_of = [](const std::function<void()>& f) -> std::string {
+        try {
+            f();
+        } catch (const Error& e) {
+            return e.what();
+        }
+        return "";
+    };
+    // The fp16 variant by name, not marked: refused as a float32 writer of an fp16 buffer.
+    EXPECT_NE(error_of([&] { dispatch("maxpool2d_f16", false, y16); }).find("'y16') is stored as fp16"),
+              std::string::npos);
+    // The float32 variant marked as a half writer: refused a float32 output.
+    EXPECT_NE(error_of([&] { dispatch("maxpool2d", true, y32); }).find("'y32') is float32, but the shader writes"),
+              std::string::npos);
+    const vk::PipelineDesc chosen = gpu::output_pipeline("maxpool2d", y16, {}, 0);
+    EXPECT_EQ(chosen.shader, "maxpool2d_f16");
+    EXPECT_TRUE(chosen.writes_half);
+    EXPECT_FALSE(gpu::output_pipeline("maxpool2d", y32, {}, 0).writes_half);
 }
 
 TEST(Fp16Storage, NetworkHoldsAboutHalfTheBytes) {

@@ -61,13 +61,12 @@ void attention(vk::CommandSequence& seq, const GpuTensor& q, const GpuTensor& kv
     }
     Grid g = grid_for(static_cast<uint64_t>((n + queries_per_invocation - 1) / queries_per_invocation) * heads, 64);
     if (d64) {
-        const std::string shader =
-            variant_for_output(queries_per_invocation == 8 ? "attention_d64"
-                                                           : "attention_d64_q" + std::to_string(queries_per_invocation),
-                               out);
         std::vector<VkDescriptorType> types(4, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER);
         types.push_back(VK_DESCRIPTOR_TYPE_STORAGE_BUFFER);
-        vk::PipelineDesc desc{shader, types, sizeof(p), {p.flags}};
+        const vk::PipelineDesc desc =
+            output_pipeline(queries_per_invocation == 8 ? "attention_d64"
+                                                        : "attention_d64_q" + std::to_string(queries_per_invocation),
+                            out, types, sizeof(p), {p.flags});
         // Without the folded form, bias and residual bind q again (never read).
         const GpuTensor& bias = folded ? folded->bias : q;
         const GpuTensor& residual = folded ? folded->residual : q;

@@ -38,14 +38,14 @@ void dwconv_vec4(vk::CommandSequence& seq, const DwconvShape& shape, const GpuTe
     // Two channel groups an invocation, each pixel's two texels one store, where the device has
     // shaderInt64 and C % 8 == 0 (every Mix-FFN): stores were 37% of the tiled kernel's time.
     const bool pair = tiled && channels % 8 == 0 && seq.context().info().int64;
-    vk::PipelineDesc desc{variant_for_output(pair    ? "dwconv_vec4_t4_pair"
-                                             : tiled ? "dwconv_vec4_t4"
-                                                     : "dwconv_vec4",
-                                             y),
-                          {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
-                           VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
-                          sizeof(p),
-                          {static_cast<uint32_t>(kernel)}};
+    const vk::PipelineDesc desc =
+        output_pipeline(pair    ? "dwconv_vec4_t4_pair"
+                        : tiled ? "dwconv_vec4_t4"
+                                : "dwconv_vec4",
+                        y,
+                        {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
+                         VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+                        sizeof(p), {static_cast<uint32_t>(kernel)});
     // Work items: strips of 4 pixels, or tiles of 4 rows of such strips (STRIP, TILE_ROWS = 4).
     const uint64_t rows = tiled ? (height + 3) / 4 : height;
     const uint64_t items = rows * ((width + 3) / 4) * (channels / (pair ? 8 : 4));

@@ -83,7 +83,6 @@ void dispatch_gemm_vec4(vk::CommandSequence& seq, const std::string& variant, pa
     const bool pair = name.size() > 6 && name.compare(name.size() - 6, 6, "_r16c4") == 0 &&
                       seq.context().info().int64 && (p.N / 4) % 2 == 0 && p.y_stride4 % 2 == 0 && p.y_offset4 % 2 == 0;
     if (pair) name += "_pair";
-    const std::string shader = variant_for_output(name, ops.y);
     const uint32_t subgroup_a = probe && seq.tuning().gemm_formulation == "subgroup-a" ? fixed_subgroup : 0;
     const bool unpool = variant.rfind("conv2d_vec4_unpool2", 0) == 0;
     require(unpool == (ops.unpool_offsets != nullptr), variant + ": unpool offsets go with the unpool variant only");
@@ -94,7 +93,7 @@ void dispatch_gemm_vec4(vk::CommandSequence& seq, const std::string& variant, pa
                                            VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
                                            VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER};
     if (unpool) types.push_back(VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER);
-    vk::PipelineDesc desc{shader, types, sizeof(p), {p.flags}};
+    const vk::PipelineDesc desc = output_pipeline(name, ops.y, types, sizeof(p), {p.flags});
     // Output rows per dispatch: as many as one storage binding holds, a multiple of 64 rows so
     // every chunk's byte offset is a multiple of 64 * 16 bytes (>= any minStorageBufferOffsetAlignment).
     const uint64_t row_bytes = uint64_t(p.y_stride4) * 4 * ops.y.element_bytes();

@@ -17,7 +17,8 @@ void layernorm(vk::CommandSequence& seq, const GpuTensor& x, const GpuTensor& ga
     if (vec4)
         types = {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
                  VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER};
-    vk::PipelineDesc desc{vec4 ? variant_for_output("layernorm_vec4", y) : "layernorm", types, sizeof(p), {}};
+    const vk::PipelineDesc desc =
+        vec4 ? output_pipeline("layernorm_vec4", y, types, sizeof(p)) : vk::PipelineDesc{"layernorm", types, sizeof(p)};
     Grid g = grid_for(p.rows, 64);
     seq.dispatch(desc, {x.read(), gamma.read(), beta.read(), y.write()}, &p, g.x, g.y);
 }

@@ -28,10 +28,9 @@ void maxpool2d(vk::CommandSequence& seq, const MaxPoolShape& s, const GpuTensor&
     p.pad = s.pad;
     p.in_stride4 = in_stride / 4;
     p.in_offset4 = s.in_offset / 4;
-    vk::PipelineDesc desc{variant_for_output("maxpool2d", y),
-                          {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
-                          sizeof(p),
-                          {}};
+    const vk::PipelineDesc desc =
+        output_pipeline("maxpool2d", y, {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+                        sizeof(p));
     const Grid g = grid_for(uint64_t(out_pixels) * p.channels4, 64);
     seq.dispatch(desc, {x.read(), y.write()}, &p, g.x, g.y);
 }

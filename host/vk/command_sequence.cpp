@@ -158,9 +158,7 @@ PipelineDesc CommandSequence::input_form(const PipelineDesc& desc, const std::ve
 void CommandSequence::dispatch(const PipelineDesc& requested, const std::vector<BufferRef>& buffers, const void* push,
                                uint32_t gx, uint32_t gy, uint32_t gz) {
     require(recording_, "dispatch of '" + requested.shader + "' outside begin()/end()");
-    // fp16 output is the requested variant's ("_f16"), before any "_ssbo" suffix.
-    const bool f16_shader =
-        requested.shader.size() > 4 && requested.shader.compare(requested.shader.size() - 4, 4, "_f16") == 0;
+    const bool f16_shader = requested.writes_half;  // kept by the "_ssbo" input form too
     const PipelineDesc desc = input_form(requested, buffers);
     dispatched_.insert(desc.shader);
     stage_dispatched_.insert(desc.shader);
@@ -207,8 +205,8 @@ void CommandSequence::dispatch(const PipelineDesc& requested, const std::vector<
         const auto& b = buffers[i];
         const bool texel = desc.bindings[i] == VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;
         const bool input = requested.bindings[i] == VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;  // read as texels
-        // fp16 storage first (a float32 shader would also size its range in floats): only "_f16"
-        // variants write packed halves, and they write nothing else.
+        // fp16 storage first (a float32 shader would also size its range in floats): only the
+        // writes_half variants write packed halves, and they write nothing else.
         if (!input) {
             require(!b.half_storage || (f16_shader && b.access == Access::Write),
                     "dispatch of '" + desc.shader + "': binding " + std::to_string(i) + " ('" + b.buffer->name() +

@@ -34,8 +34,8 @@ struct BufferRef {
     // RGBA32UI (integer tables, read with a utextureBuffer).
     VkFormat texel_format = VK_FORMAT_R32G32B32A32_SFLOAT;
     // The buffer holds binary16 values (an fp16-stored tensor). As a storage-buffer binding it may
-    // only be written, and only by a shader variant whose name ends in "_f16" (which writes packed
-    // halves); every storage write of an "_f16" shader must be such a buffer.
+    // only be written, and only by a pipeline marked PipelineDesc::writes_half (which writes
+    // packed halves); every storage write of such a pipeline must be such a buffer.
     bool half_storage = false;
 };
 // A binding whose PipelineDesc type is VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER is read through a

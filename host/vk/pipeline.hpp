@@ -23,6 +23,10 @@ struct PipelineDesc {
     // fp16 texels. Set by CommandSequence::dispatch when it chooses that form.
     bool storage_inputs = false;
     uint32_t half_inputs = 0;
+    // The shader writes packed binary16 to its storage-buffer outputs (an fp16 variant, chosen by
+    // output_pipeline() in host/gpu_tensor.hpp): CommandSequence::dispatch then requires every
+    // buffer it writes to be fp16-stored, and refuses an fp16 buffer to a shader without it.
+    bool writes_half = false;
     std::string key() const;
 };
 
