@@ -2,18 +2,39 @@
 // identity (compared field by field before results are merged or resumed), the summed confusion
 // matrices, the printed table and the JSON report (schema "offnet-eval/2").
 #pragma once
+#include <cstdint>
+#include <limits>
 #include <map>
 #include <optional>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
+#include "offnet/error.hpp"
 #include "offnet/evaluation.hpp"
 #include "offnet/model.hpp"
 #include "offnet/orfd_dataset.hpp"
 #include "report_json.hpp"
 
 namespace offnet::cli {
+
+// An integer read exactly: a JSON integer within T's range. nlohmann's get<T>() would convert a
+// float (undefined past T's range: libFuzzer found 9.2e19 as a shard count), wrap a negative
+// into an unsigned type and truncate a large value.
+template <typename T>
+T integer_value(const Json& v, const std::string& what) {
+    static_assert(std::is_integral_v<T> && !std::is_same_v<T, bool>);
+    using Limits = std::numeric_limits<T>;
+    if (v.is_number_unsigned() && v.get<uint64_t>() <= static_cast<uint64_t>(Limits::max()))
+        return static_cast<T>(v.get<uint64_t>());
+    if (v.is_number_integer() && !v.is_number_unsigned() && std::is_signed_v<T> &&
+        v.get<int64_t>() >= static_cast<int64_t>(Limits::min()) &&
+        v.get<int64_t>() <= static_cast<int64_t>(Limits::max()))
+        return static_cast<T>(v.get<int64_t>());
+    throw Error(what + " is " + v.dump() + ", expected an integer from " + std::to_string(Limits::min()) + " to " +
+                std::to_string(Limits::max()));
+}
 
 // Everything that changes the answer of a run. Two runs may be merged, and a run resumed, only
 // when every field is equal; the data root and device may differ (machines mount data in

@@ -34,8 +34,7 @@ std::string str(const Json& j) {
 }
 
 // The page shows a field a report left out as blank.
-const Json& at(const Json& j, const char* key) { return json_field(j, key); }
-std::string field(const Json& j, const char* key) { return str(at(j, key)); }
+std::string field(const Json& j, const char* key) { return str(json_field(j, key)); }
 
 std::string num(const char* format, double v) {
     char buf[64];
@@ -143,23 +142,25 @@ std::string portability_html(const Json& report) {
     h << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>offnet portability report</title>"
       << "<style>" << kStyle << "</style></head>\n<body>\n<h1>offnet portability report</h1>\n";
     const Json& size = report["network_size"];
-    h << "<p>" << esc(field(at(report, "tool"), "name")) << " " << esc(field(at(report, "tool"), "version")) << " ("
-      << esc(field(at(report, "tool"), "revision")) << "), CPU " << esc(field(report, "cpu")) << ". Networks at "
-      << str(size[0]) << "x" << str(size[1]) << "; " << configs.size() << " configurations, " << ops.size() << " ops, "
-      << total_cells << " cells, <b>" << failing_cells << " failing</b>. Each cell: the share of its "
+    h << "<p>" << esc(field(json_field(report, "tool"), "name")) << " "
+      << esc(field(json_field(report, "tool"), "version")) << " (" << esc(field(json_field(report, "tool"), "revision"))
+      << "), CPU " << esc(field(report, "cpu")) << ". Networks at " << str(size[0]) << "x" << str(size[1]) << "; "
+      << configs.size() << " configurations, " << ops.size() << " ops, " << total_cells << " cells, <b>"
+      << failing_cells << " failing</b>. Each cell: the share of its "
       << "tolerance the worst element or the NMSE used (100% is the bar), and the op's device time.</p>\n";
     h << "<h2>Configurations</h2>\n<table id=\"configurations\"><thead><tr><th>configuration</th><th>device</th>"
          "<th>driver</th><th>Vulkan</th><th>subgroup</th><th>shared memory</th><th>storage buffer range</th>"
          "<th>texel buffer elements</th><th>fp16 storage</th><th>status</th><th>seconds</th></tr></thead><tbody>\n";
     for (const Json& c : configs) {
-        const Json& d = at(c, "device");
+        const Json& d = json_field(c, "device");
         h << "<tr><td>" << esc(c["key"]) << "</td><td>" << esc(field(d, "name")) << "</td><td>"
           << esc(field(d, "driver")) << "</td><td>" << esc(field(d, "api_version")) << "</td><td>"
           << esc(field(d, "subgroup_size")) << "</td><td>" << esc(field(d, "max_shared_memory_bytes")) << "</td><td>"
           << esc(field(d, "max_storage_buffer_range")) << "</td><td>" << esc(field(d, "max_texel_buffer_elements"))
           << "</td><td>" << esc(field(d, "fp16_storage")) << "</td><td>" << esc(field(c, "status"))
-          << (at(c, "error").is_string() ? ": " + esc(field(c, "error")) : "") << "</td><td>"
-          << esc(at(c, "seconds").is_number() ? num("%.1f", at(c, "seconds").get<double>()) : "") << "</td></tr>\n";
+          << (json_field(c, "error").is_string() ? ": " + esc(field(c, "error")) : "") << "</td><td>"
+          << esc(json_field(c, "seconds").is_number() ? num("%.1f", json_field(c, "seconds").get<double>()) : "")
+          << "</td></tr>\n";
     }
     h << "</tbody></table>\n<h2>Failing cells</h2>\n";
     if (failing_cells == 0) {

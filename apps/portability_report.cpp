@@ -1,8 +1,6 @@
 #include "portability_report.hpp"
 
 #include <cmath>
-#include <cstdint>
-#include <limits>
 #include <regex>
 
 #include "eval_report.hpp"
@@ -73,12 +71,11 @@ Json portability_report_from_json(Json r, const std::string& source) {
     const auto bad = [&](const std::string& what) { return Error(source + ": " + what); };
     if (!r.is_object() || !r.contains("schema") || r["schema"] != kPortabilitySchema)
         throw bad(std::string("expected schema \"") + kPortabilitySchema + "\" (a report of offnet validate --json)");
-    const auto is_int = [](const Json& j) {
-        return j.is_number_integer() && j.get<int64_t>() >= 0 && j.get<int64_t>() <= std::numeric_limits<int>::max();
-    };
-    if (!r.contains("network_size") || !r["network_size"].is_array() || r["network_size"].size() != 2 ||
-        !is_int(r["network_size"][0]) || !is_int(r["network_size"][1]))
+    if (!r.contains("network_size") || !r["network_size"].is_array() || r["network_size"].size() != 2)
         throw bad("\"network_size\": expected [width, height]");
+    for (const Json& side : r["network_size"])
+        if (integer_value<int>(side, source + ": \"network_size\"") < 0)
+            throw bad("\"network_size\": expected [width, height], not negative");
     if (!r.contains("configurations") || !r["configurations"].is_array())
         throw bad("\"configurations\": expected an array");
     const auto number_or_null = [](const Json& j) { return j.is_number() || j.is_null(); };
