@@ -286,17 +286,23 @@ NetworkTimes time_on_device(const Args& args, const StateDict& state, const Mode
     return out;
 }
 
+// A profile row's FLOPs or bytes, 0 where the dispatchers reported none.
+double row_value(const std::map<std::string, double>& rows, const std::string& row) {
+    const auto it = rows.find(row);
+    return it == rows.end() ? 0 : it->second;
+}
+
 // The per-stage table, with GFLOP/s and GB/s where the dispatchers reported them.
-void print_stage_table(const Args& args, NetworkTimes& t) {
+void print_stage_table(const Args& args, const NetworkTimes& t) {
     // GB/s is printed where the dispatchers report bytes (the --profile rows): only then is it named.
     bool any_bytes = false;
-    for (const auto& [stage, v] : t.per_stage) any_bytes = any_bytes || (t.bytes.count(stage) && t.bytes[stage] > 0);
+    for (const auto& [stage, v] : t.per_stage) any_bytes = any_bytes || row_value(t.bytes, stage) > 0;
     if (!t.per_stage.empty())
         std::printf("  GPU timestamps, median per %s%s\n", args.has("profile") ? "op kind and stage" : "stage",
                     any_bytes ? "; GB/s counts each tensor an op reads or writes once" : "");
-    for (auto& [stage, v] : t.per_stage) {
-        const double ms = median(v), f = t.flops.count(stage) ? t.flops[stage] : 0;
-        const double b = t.bytes.count(stage) ? t.bytes[stage] : 0;
+    for (const auto& [stage, v] : t.per_stage) {
+        const double ms = median(v), f = row_value(t.flops, stage);
+        const double b = row_value(t.bytes, stage);
         std::printf("  %-30s %10.1f ms", stage.c_str(), ms);
         if (f > 0) std::printf("  %7.2f GFLOP/s", f / ms / 1e6);
         if (b > 0) std::printf("  %7.2f GB/s", b / ms / 1e6);
@@ -306,16 +312,16 @@ void print_stage_table(const Args& args, NetworkTimes& t) {
 
 // The network's share of the best GEMM on the same device, and SNE-RoadSeg's decoder's: its conv
 // blocks (conv*_*) and upsample layers (up*_*, whose im2col interpolates), the bulk of its work.
-void print_gemm_shares(NetworkTimes& t, double med) {
+void print_gemm_shares(const NetworkTimes& t, double med) {
     if (t.gemm_gflops <= 0) return;
     std::printf("  best GEMM, same device: %7.2f GFLOP/s (gemm_vec4, 2048x1024x1024, %.1f ms): the network "
                 "reaches %.0f%% of it\n",
                 t.gemm_gflops, t.gemm_ms, 100.0 * (t.total_flops / med / 1e6) / t.gemm_gflops);
     for (const char* prefix : {"conv", "up"}) {
         double dec_flops = 0, dec_ms = 0;
-        for (auto& [stage, v] : t.per_stage)
+        for (const auto& [stage, v] : t.per_stage)
             if (stage.rfind(prefix, 0) == 0 && t.flops.count(stage)) {
-                dec_flops += t.flops[stage];
+                dec_flops += t.flops.at(stage);
                 dec_ms += median(v);
             }
         if (dec_ms > 0)
@@ -325,7 +331,7 @@ void print_gemm_shares(NetworkTimes& t, double med) {
     }
 }
 
-void print_network_times(const Args& args, const ModelInfo& info, NetworkTimes& t, int w, int h, int rounds) {
+void print_network_times(const Args& args, const ModelInfo& info, const NetworkTimes& t, int w, int h, int rounds) {
     const double med = median(t.totals);
     std::printf("offnet bench: %s at %dx%d on %s, %d round(s) after a warm-up%s\n", info.name.c_str(), w, h,
                 t.device.c_str(), rounds, args.has("fp16-storage") ? ", fp16 storage" : "");
@@ -372,7 +378,8 @@ double torch_comparison(const Args& args, const StateDict& state, const ModelInf
     return torch_ms;
 }
 
-Json bench_json(const Args& args, const ModelInfo& info, NetworkTimes& t, int w, int h, int rounds, double torch_ms) {
+Json bench_json(const Args& args, const ModelInfo& info, const NetworkTimes& t, int w, int h, int rounds,
+                double torch_ms) {
     const double med = median(t.totals);
     const auto ms_or_null = [](double v) { return v >= 0 ? Json(v) : Json(nullptr); };
     Json report = report_base("offnet-bench/1");
@@ -399,7 +406,7 @@ Json bench_json(const Args& args, const ModelInfo& info, NetworkTimes& t, int w,
     report["gflop_per_frame"] = t.total_flops / 1e9;
     report["peak_device_bytes"] = t.peak ? Json(t.peak) : Json(nullptr);
     Json stages = Json::object();
-    for (auto& [stage, v] : t.per_stage) stages[stage] = median(v);
+    for (const auto& [stage, v] : t.per_stage) stages[stage] = median(v);
     report["stages_ms"] = stages;
     report["torch_median_ms"] = ms_or_null(torch_ms);
     report["ratio_torch_over_offnet"] = torch_ms > 0 ? Json(torch_ms / med) : Json(nullptr);
@@ -419,8 +426,8 @@ int run_bench(const Args& args) {
     const ModelInfo info = identify_model(state);
     info.check_size(w, h);
     const BenchInputs in = bench_inputs(info, w, h);
-    NetworkTimes t = wants_cpu(args) ? time_on_cpu_reference(args, state, in, rounds)
-                                     : time_on_device(args, state, info, in, w, h, rounds);
+    const NetworkTimes t = wants_cpu(args) ? time_on_cpu_reference(args, state, in, rounds)
+                                           : time_on_device(args, state, info, in, w, h, rounds);
     print_network_times(args, info, t, w, h, rounds);
     const double torch_ms = torch_comparison(args, state, info, w, h, torch_rounds, median(t.totals));
     if (args.has("json")) write_json_report(args.get("json"), bench_json(args, info, t, w, h, rounds, torch_ms));
