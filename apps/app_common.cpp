@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
 
 #include "offnet/digest.hpp"
 #include "offnet/error.hpp"
@@ -16,26 +17,67 @@
 
 namespace offnet::cli {
 
+namespace {
+
+// Every known architecture's registry row, made once (from shapes, no weights).
+const std::vector<ModelInfo>& every_architecture() {
+    static const std::vector<ModelInfo> rows = [] {
+        std::vector<ModelInfo> out;
+        for (const std::string& a : known_architectures()) out.push_back(architecture_info(a));
+        return out;
+    }();
+    return rows;
+}
+
+}  // namespace
+
 std::string architecture_name(const std::string& name, const std::string& flag) {
-    std::string arch = name;
-    if (arch.size() == 2 && arch[0] == 'b') arch = "offnet-" + arch;
-    const auto known = known_architectures();
-    if (std::find(known.begin(), known.end(), arch) == known.end()) {
-        std::string list;
-        for (const std::string& k : known) list += (list.empty() ? "" : ", ") + k;
-        throw UsageError(flag + " " + name + ": expected b1..b5 or one of " + list);
+    std::vector<std::string> short_names;
+    for (const ModelInfo& m : every_architecture()) {
+        if (name == m.short_name || name == m.architecture) return m.architecture;
+        short_names.push_back(m.short_name);
     }
-    return arch;
+    const std::string near = closest_name(name, short_names);
+    throw UsageError(flag + " " + name + ": expected one of " + architecture_placeholder() +
+                     (near.empty() ? "" : " (did you mean '" + near + "'?)"));
 }
 
 const char* architecture_placeholder() {
     static const std::string list = [] {
         std::string s;
-        for (const std::string& a : known_architectures())
-            s += (s.empty() ? "" : "|") + (a.rfind("offnet-", 0) == 0 ? a.substr(7) : a);
+        for (const ModelInfo& m : every_architecture()) s += (s.empty() ? "" : "|") + m.short_name;
         return s;
     }();
     return list.c_str();
+}
+
+const NetworkSizeRule& network_size_rule() {
+    static const NetworkSizeRule rule = [] {
+        std::map<int, std::vector<std::string>> by_multiple;
+        NetworkSizeRule r;
+        r.finest_multiple = every_architecture().front().size_multiple;
+        r.min_size = every_architecture().front().min_size;
+        for (const ModelInfo& m : every_architecture()) {
+            by_multiple[m.size_multiple].push_back(m.short_name);
+            r.finest_multiple = std::min(r.finest_multiple, m.size_multiple);
+            r.min_size = std::min(r.min_size, m.min_size);
+        }
+        // The multiple most models take, then each other one with the models that take it.
+        const auto most = std::max_element(by_multiple.begin(), by_multiple.end(), [](const auto& a, const auto& b) {
+            return a.second.size() < b.second.size();
+        });
+        r.text = "multiples of " + std::to_string(most->first);
+        std::string others;
+        for (const auto& [multiple, names] : by_multiple) {
+            if (multiple == most->first) continue;
+            std::string who;
+            for (const std::string& n : names) who += (who.empty() ? "" : ", ") + n;
+            others += (others.empty() ? "" : "; ") + std::to_string(multiple) + " for " + who;
+        }
+        if (!others.empty()) r.text += " (" + others + ")";
+        return r;
+    }();
+    return rule;
 }
 
 StateDict load_weights(const Args& args, bool allow_random) {

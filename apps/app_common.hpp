@@ -15,12 +15,21 @@ namespace offnet::cli {
 StateDict load_weights(const Args& args, bool allow_random);
 // What identifies the weights in a report: the SHA-256 of --weights, or "random ARCH seed S".
 std::string weights_identity(const Args& args);
-// b1..b5 (OFF-Net encoder sizes) or an architecture of known_architectures() -> its architecture
-// id; a UsageError naming `flag` and the choices otherwise.
+// A model's short name (ModelInfo::short_name: "b2", "fusenet") or architecture id ("offnet-b2")
+// -> its architecture id; a UsageError naming `flag`, the choices and the nearest one otherwise.
 std::string architecture_name(const std::string& name, const std::string& flag);
 // "b1|b2|b3|b4|b5|sne-roadseg|roadseg-depth|fusenet": the value placeholder of --variant and
-// random-weights' --model, from known_architectures() (help and completion list the values).
+// random-weights' --model, from the registry's short names (help and completion list the values).
 const char* architecture_placeholder();
+// The network sizes the registry's models take, for help texts and the --size check made before
+// a checkpoint is read: `text` is "multiples of 32 (16 for fusenet)"; a size must be a multiple
+// of `finest_multiple` and at least `min_size` (each model checks its own rule once loaded).
+struct NetworkSizeRule {
+    std::string text;
+    int finest_multiple = 0;
+    int min_size = 0;
+};
+const NetworkSizeRule& network_size_rule();
 DeviceOptions device_options(const Args& args);  // --device N|name (not "cpu")
 bool wants_cpu(const Args& args);                // --device cpu or --cpu
 void describe_device(const DeviceInfo& d);       // --verbose: the device and its limits, on stderr

@@ -4,9 +4,31 @@
 #include "app_common.hpp"
 #include "cli.hpp"
 #include "frames.hpp"
+#include "offnet/model.hpp"
 
 namespace offnet::cli {
 namespace {
+// net's --help: the size rule and each model's inputs and outputs, from the registry.
+const char* net_description() {
+    static const std::string text = [] {
+        std::string s = "Runs the network of the checkpoint on 1x3xHxW float32 inputs and writes its float32 logits.\n"
+                        "H and W: " +
+                        network_size_rule().text + ". Each model:\n";
+        for (const std::string& a : known_architectures()) {
+            const ModelInfo m = architecture_info(a);
+            const std::string out = m.output_divisor == 1 ? "HxW"
+                                                          : "(H/" + std::to_string(m.output_divisor) + ")x(W/" +
+                                                                std::to_string(m.output_divisor) + ")";
+            s += "  " + m.short_name + ": " + m.name + ", takes " + m.second_input_flag() + ", gives 1x" +
+                 std::to_string(m.num_classes) + "x" + out + ";\n";
+        }
+        return s + "--depth is 1x1xHxW (depth PNG / 65535). Giving the other flag is a usage error. W is a\n"
+                   "torch.save(state_dict) file of the published training code (zip or the pre-1.6 format) or a\n"
+                   ".safetensors file (offnet random-weights writes both).";
+    }();
+    return text.c_str();
+}
+
 std::vector<FlagSpec> cat(std::vector<FlagSpec> a, const std::vector<FlagSpec>& b) {
     a.insert(a.end(), b.begin(), b.end());
     return a;
@@ -41,14 +63,8 @@ const std::vector<Command>& commands() {
         {"net",
          "run a network on rgb + normals (or depth) .npy tensors, write logits .npy",
          "--weights W --rgb rgb.npy (--sn sn.npy | --depth depth.npy) --out logits.npy [--device DEV]",
-         "Runs the network of the checkpoint on 1x3xHxW float32 inputs (H, W multiples of 32; 16 for\n"
-         "FuseNet) and writes its float32 logits:\n"
-         "  OFF-Net (MiT-b1..b5, read off the checkpoint; spec section 2) takes --sn, gives 1x2x(H/4)x(W/4);\n"
-         "  SNE-RoadSeg takes --sn and gives 1x2xHxW;\n"
-         "  RoadSeg with a depth input and FuseNet take --depth (1x1xHxW, depth PNG / 65535), give 1x2xHxW.\n"
-         "Giving the other flag is a usage error. W is a torch.save(state_dict) file of the published\n"
-         "training code (zip or the pre-1.6 format) or a .safetensors file (offnet random-weights writes\n"
-         "both).",
+         net_description(),
+
          {{"weights", "W", "checkpoint (.pth zip or legacy, or .safetensors)", true},
           {"rgb", "FILE", "rgb input, 1x3xHxW float32 .npy in [0, 1]", true},
           {"sn", "FILE", "surface normal input, 1x3xHxW float32 .npy (OFF-Net, SNE-RoadSeg)"},

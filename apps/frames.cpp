@@ -206,6 +206,7 @@ std::vector<FrameJob> collect_frames(const Args& args, bool need_gt, FrameSelect
 }
 
 std::vector<FlagSpec> runner_flags() {
+    static const std::string size_help = "network input size, " + network_size_rule().text + "; default 1280x704";
     return {{"model", "network|geometric",
              "the checkpoint's network (needs --weights; default) or the geometric baseline"},
             {"variant", architecture_placeholder(),
@@ -213,7 +214,7 @@ std::vector<FlagSpec> runner_flags() {
             {"seed", "N", "seed of --variant's random weights (default 0)"},
             {"depth-input", "sparse|dense", "a depth-input model's depth (FuseNet default sparse, RoadSeg dense)"},
             {"format", "orfd|kitti", "calibration/depth/scan conventions (default orfd)"},
-            {"size", "WxH", "network input size, multiples of 32 (16 for FuseNet; default 1280x704)"},
+            {"size", "WxH", size_help.c_str()},
             {"fp16-storage", nullptr,
              "store the network's weights and activations as fp16 (fp32 arithmetic; device only)"},
             {"max-angle", "DEG", "geometric: max angle of a normal to the ground plane (default 20)"},
@@ -264,9 +265,13 @@ RunnerOptions runner_options(const Args& args, bool geometric_without_weights) {
     o.kitti = format == "kitti";
     args.get_size("size", o.net_width, o.net_height);
     o.fp16_storage = args.has("fp16-storage");
-    if (o.net_width % 16 || o.net_height % 16 || o.net_width < 32 || o.net_height < 32)
-        throw UsageError("--size " + args.get("size") +
-                         ": width and height must be multiples of 32 (16 for FuseNet), e.g. 1280x704");
+    // Before the checkpoint is read: a size no model takes. The model's own rule is checked once
+    // it is known (ModelInfo::check_size).
+    const NetworkSizeRule& rule = network_size_rule();
+    if (o.net_width % rule.finest_multiple || o.net_height % rule.finest_multiple || o.net_width < rule.min_size ||
+        o.net_height < rule.min_size)
+        throw UsageError("--size " + args.get("size") + ": width and height must be " + rule.text + ", at least " +
+                         std::to_string(rule.min_size) + ", e.g. 1280x704");
     o.geometric_params.max_angle_deg =
         static_cast<float>(args.get_double("max-angle", o.geometric_params.max_angle_deg));
     o.geometric_params.max_height_m =

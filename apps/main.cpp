@@ -14,6 +14,7 @@
 #include "offnet/lavapipe_shader_cache.hpp"
 #include "offnet/memory_tuning.hpp"
 #include "offnet_git_revision.h"  // generated at build time (cmake/git_revision.cmake)
+#include "report_json.hpp"
 
 int main(int argc, char** argv) {
     using namespace offnet::cli;
@@ -45,6 +46,7 @@ int main(int argc, char** argv) {
     }
     try {
         offnet::install_interrupt_handlers(stop_grace_from_environment());
+        check_cpuinfo_stand_in();
         Args args(cmd->name, argc - 2, argv + 2, cmd->flags, cmd->max_positional);
         if (args.help()) {
             print_command_help(*cmd, stdout);

@@ -120,6 +120,11 @@ std::string cpu_features() {
     return "family " + (family.empty() ? "?" : family) + " model " + (model.empty() ? "?" : model) + ", " + flags;
 }
 
+void check_cpuinfo_stand_in() {
+    const char* path = std::getenv("OFFNET_CPUINFO");
+    if (path && *path) (void)first_cpu_fields();
+}
+
 std::string lavapipe_width_note(const DeviceInfo& d) {
     if (d.driver_name != "llvmpipe" || d.subgroup_size == 0) return "";
     const std::vector<std::string> flags = cpu_flags();

@@ -210,26 +210,8 @@ TEST(TorchCheckpoint, EntryCheckSeesShapesBeforeAnyDataIsRead) {
 
 // The registry row's fields the tools and Python read instead of branching on the kind
 // (cmake/check_layers.cmake refuses such a branch under apps/ and python/): every architecture
-// has them, and --variant takes its short name back to the same architecture.
-// An architecture's entries as the EntryCheck pass sees a file: names and shapes, no data (no
-// weights are made: this runs under ASan too).
-StateDict shapes_of(const std::string& architecture) {
-    const EntryList entries = architecture.rfind("offnet-", 0) == 0
-                                  ? expected_entries(net_config_for_variant(architecture.substr(7)))
-                              : architecture == "fusenet" ? fusenet::expected_entries(2)
-                                                          : roadseg::expected_entries(architecture == "roadseg-depth");
-    StateDict st;
-    for (const auto& [name, shape] : entries) {
-        if (name.size() > 19 && name.compare(name.size() - 19, 19, "num_batches_tracked") == 0) {
-            st.int64s[name] = {};
-            st.int64_shapes[name] = shape;
-        } else {
-            st.tensors[name].shape = shape;
-        }
-    }
-    return st;
-}
-
+// has them, and --variant takes its short name back to the same architecture. architecture_info()
+// reads entry shapes only (no weights are made: this runs under ASan too).
 TEST(NetConfig, EveryArchitectureNamesWhatItCanDo) {
     struct Row {
         const char* architecture;
@@ -249,7 +231,7 @@ TEST(NetConfig, EveryArchitectureNamesWhatItCanDo) {
     ASSERT_EQ(known_architectures().size(), std::size(rows)) << "a new architecture needs its row here";
     for (const Row& r : rows) {
         SCOPED_TRACE(r.architecture);
-        const ModelInfo info = identify_model(shapes_of(r.architecture));
+        const ModelInfo info = architecture_info(r.architecture);
         EXPECT_EQ(info.architecture, r.architecture);
         EXPECT_EQ(info.short_name, r.short_name);
         EXPECT_EQ(info.family, r.family);

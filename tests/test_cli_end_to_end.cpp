@@ -22,6 +22,7 @@ namespace fs = std::filesystem;
 using offnet::test::run_command;
 
 using offnet::test::LoggedCli;
+using offnet::test::on_lavapipe;
 using offnet::test::read_file;
 
 namespace {
@@ -227,9 +228,9 @@ TEST(CliEndToEnd, BenchPrintsProfileSensorShareAndKernels) {
     EXPECT_EQ(run_command(cli() + " bench --ops --op no-such-kernel > " + log + " 2>&1"), 2);
     EXPECT_NE(read_file(log).find("matches none of the kernels"), std::string::npos) << read_file(log);
     // The GEMM formulation probes: fma (the default) and mul+add everywhere, the subgroup
-    // broadcast of A on lavapipe (the test device).
-    ASSERT_EQ(run_command(cli() + " bench --ops --op 'probe stage4 fc1 880x512x2048 16x4' --rounds 1 > " + log +
-                          " 2>&1"),
+    // broadcast of A on lavapipe (run there whatever device the suite runs on).
+    ASSERT_EQ(run_command(on_lavapipe() + " " + cli() +
+                          " bench --ops --op 'probe stage4 fc1 880x512x2048 16x4' --rounds 1 > " + log + " 2>&1"),
               0)
         << read_file(log);
     // The CPU decides lavapipe's speed: the model name and, where /proc/cpuinfo has them, the
@@ -257,8 +258,8 @@ TEST(CliEndToEnd, DevicesNoteALavapipeWidthWiderThanTheCpuRegisters) {
     fs::create_directories(bin_dir());
     const std::string log = bin_dir() + "/devices_width.txt";
     for (const int width : {128, 512}) {
-        ASSERT_EQ(run_command("LP_NATIVE_VECTOR_WIDTH=" + std::to_string(width) + " " + cli() + " devices > " + log +
-                              " 2>&1"),
+        ASSERT_EQ(run_command(on_lavapipe() + " LP_NATIVE_VECTOR_WIDTH=" + std::to_string(width) + " " + cli() +
+                              " devices > " + log + " 2>&1"),
                   0)
             << read_file(log);
         const std::string out = read_file(log);
@@ -288,8 +289,8 @@ TEST(CliEndToEnd, DevicesNoteALavapipeWidthWiderThanTheCpuRegisters) {
         const std::string fake = bin_dir() + "/cpuinfo_" + cpu.name;
         std::ofstream(fake) << "processor\t: 0\nmodel name\t: Fake " << cpu.name << " CPU\n" << cpu.flags_line << "\n";
         for (const int width : {128, 256, 512}) {
-            ASSERT_EQ(run_command("OFFNET_CPUINFO=" + fake + " LP_NATIVE_VECTOR_WIDTH=" + std::to_string(width) + " " +
-                                  cli() + " devices > " + log + " 2>&1"),
+            ASSERT_EQ(run_command(on_lavapipe() + " OFFNET_CPUINFO=" + fake + " LP_NATIVE_VECTOR_WIDTH=" +
+                                  std::to_string(width) + " " + cli() + " devices > " + log + " 2>&1"),
                       0)
                 << read_file(log);
             const std::string out = read_file(log);

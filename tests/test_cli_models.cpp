@@ -6,8 +6,11 @@
 
 #include "support/golden_skip.hpp"
 
+#include <cctype>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <regex>
 #include <sstream>
 
 #include "offnet/error.hpp"
@@ -57,6 +60,50 @@ const std::string& dataset() {
 }
 
 }  // namespace
+
+// The help texts list what the registry says of each model, not a hand-kept copy: infer's and
+// net's size rule ("multiples of 32 (16 for fusenet)") gives every model its own multiple, net's
+// help names each model's input flag, --variant lists every short name, and a misspelt model name
+// is a usage error that names the nearest one.
+TEST(CliModels, HelpIsTheRegistrys) {
+    fs::create_directories(dir());
+    const std::string log = dir() + "/help.txt";
+    for (const char* sub : {"infer", "net"}) {
+        ASSERT_EQ(cli(std::string(sub) + " --help", log), 0) << read_file(log);
+        const std::string help = read_file(log);
+        std::smatch rule;
+        ASSERT_TRUE(std::regex_search(help, rule, std::regex(R"(multiples of ([0-9]+)(?: \(([^)]*)\))?)"))) << help;
+        std::map<std::string, int> stated;  // short name -> the multiple the help gives it
+        const std::string others = rule[2];
+        const std::regex part(R"(([0-9]+) for ([a-z0-9, -]+))");
+        for (auto it = std::sregex_iterator(others.begin(), others.end(), part); it != std::sregex_iterator(); ++it) {
+            std::stringstream names((*it)[2].str());
+            for (std::string n; std::getline(names >> std::ws, n, ',');) stated[n] = std::stoi((*it)[1]);
+        }
+        for (const std::string& a : known_architectures()) {
+            const ModelInfo m = architecture_info(a);
+            const int said = stated.count(m.short_name) ? stated[m.short_name] : std::stoi(rule[1]);
+            EXPECT_EQ(said, m.size_multiple) << sub << " --help, " << m.short_name << ":\n" << help;
+            if (std::string(sub) == "net") {
+                EXPECT_NE(help.find("  " + m.short_name + ": " + m.name + ", takes " + m.second_input_flag()),
+                          std::string::npos)
+                    << m.short_name << ":\n"
+                    << help;
+            }
+        }
+    }
+    std::string variants;
+    for (const std::string& a : known_architectures())
+        variants += (variants.empty() ? "" : "|") + architecture_info(a).short_name;
+    ASSERT_EQ(cli("infer --help", log), 0);
+    const std::string infer_help = read_file(log);
+    const size_t at = infer_help.find("--variant " + variants);
+    ASSERT_NE(at, std::string::npos) << variants << infer_help;
+    EXPECT_TRUE(std::isspace(static_cast<unsigned char>(infer_help[at + 10 + variants.size()]))) << infer_help;
+    EXPECT_EQ(cli("random-weights --model fusnet --out " + dir() + "/never.pth", log), 2) << read_file(log);
+    EXPECT_NE(read_file(log).find("did you mean 'fusenet'?"), std::string::npos) << read_file(log);
+    EXPECT_FALSE(fs::exists(dir() + "/never.pth"));
+}
 
 TEST(CliModels, NetTakesTheInputTheModelNeeds) {
     fs::create_directories(dir());

@@ -30,6 +30,7 @@
 namespace fs = std::filesystem;
 using nlohmann::json;
 using offnet::test::cli;
+using offnet::test::on_lavapipe;
 using offnet::test::read_file;
 using offnet::test::run_command;
 
@@ -141,6 +142,18 @@ const std::string& baseline_report() {
     return path;
 }
 
+// The same report on lavapipe: the baseline where the suite runs there, else made once with it.
+const std::string& lavapipe_report() {
+    if (on_lavapipe().empty()) return baseline_report();
+    static const std::string path = [] {
+        const std::string p = dir() + "/b1_lavapipe.json";
+        EXPECT_EQ(cli("validate --variant b1 --size 64x64 --json " + p, dir() + "/b1_lavapipe.log", on_lavapipe()), 0)
+            << read_file(dir() + "/b1_lavapipe.log");
+        return p;
+    }();
+    return path;
+}
+
 }  // namespace
 
 TEST(Portability, EveryLayerOfEveryNetworkIsACell) {
@@ -186,7 +199,7 @@ TEST(Portability, AllDevicesRunsEachLavapipeWidthInItsOwnProcessAndThePageShowsT
     // halves), half of CI's 256 stage's tail; every test of the fast suite runs at 512 anyway.
     ASSERT_EQ(cli("validate --all-devices --lavapipe-widths 128 --variant b1 --size 64x64 --json " + report +
                       " --html " + html,
-                  log),
+                  log, on_lavapipe()),
               0)
         << read_file(log);
     const json r = read_json(report);
@@ -240,7 +253,7 @@ TEST(Portability, ANetworkThatFailsToRunCostsOnlyItsOwnRows) {
                       log = dir() + "/unpool_error.log";
     EXPECT_EQ(cli("validate --all-devices --models fusenet,b1 --size 64x64 --storages fp32 --json " + report +
                       " --html " + html,
-                  log, "OFFNET_PERTURB=unpool-error"),
+                  log, on_lavapipe() + " OFFNET_PERTURB=unpool-error"),
               1)
         << read_file(log);
     const std::string text = read_file(log);
@@ -417,7 +430,7 @@ TEST(Portability, ComparePerturbedShaderExitsOneNamingTheOp) {
 TEST(Portability, CompareAcrossDriversPairsLavapipeWithSwiftShader) {
     const std::string icd = "/usr/lib/chromium/vk_swiftshader_icd.json";
     if (!fs::exists(icd)) OFFNET_GOLDEN_SKIP() << icd << " missing (apt-get install chromium)";
-    const std::string lavapipe = baseline_report(), swiftshader = dir() + "/b1_swiftshader.json",
+    const std::string lavapipe = lavapipe_report(), swiftshader = dir() + "/b1_swiftshader.json",
                       log = dir() + "/across.log", cmp = dir() + "/across.json";
     ASSERT_EQ(cli("validate --variant b1 --size 64x64 --json " + swiftshader, log, "VK_ICD_FILENAMES=" + icd), 0)
         << read_file(log);

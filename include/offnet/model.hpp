@@ -101,6 +101,10 @@ struct ModelInfo {
 ModelInfo identify_model(const StateDict& state);
 // "offnet-b1".."offnet-b5", "sne-roadseg", "roadseg-depth".
 std::vector<std::string> known_architectures();
+// What identify_model() says of a checkpoint of `architecture` (one of known_architectures()),
+// from its entries' names and shapes alone, no weights made: for help texts and checks that list
+// what each network takes. Error for an unknown name.
+ModelInfo architecture_info(const std::string& architecture);
 // A seeded random checkpoint of a known architecture (benchmarks and validate without weights).
 StateDict random_model_state(const std::string& architecture, uint32_t seed);
 

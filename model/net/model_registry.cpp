@@ -105,6 +105,12 @@ const Architecture& architecture_of(const StateDict& st) {
                 (found.empty() ? "" : ", e.g. " + found) + "); known: " + known + closest_architecture(st));
 }
 
+Error unknown_architecture(const std::string& architecture) {
+    std::string known;
+    for (const std::string& k : known_architectures()) known += (known.empty() ? "" : ", ") + k;
+    return Error("unknown architecture '" + architecture + "' (known: " + known + ")");
+}
+
 }  // namespace
 
 void ModelInfo::check_size(int width, int height) const {
@@ -139,15 +145,35 @@ std::vector<std::string> known_architectures() {
     return {"offnet-b1", "offnet-b2", "offnet-b3", "offnet-b4", "offnet-b5", "sne-roadseg", "roadseg-depth", "fusenet"};
 }
 
+ModelInfo architecture_info(const std::string& architecture) {
+    const EntryList entries = architecture.rfind("offnet-", 0) == 0
+                                  ? expected_entries(net_config_for_variant(architecture.substr(7)))
+                              : architecture == "fusenet" ? fusenet::expected_entries(2)
+                              : architecture == "sne-roadseg" || architecture == "roadseg-depth"
+                                  ? roadseg::expected_entries(architecture == "roadseg-depth")
+                                  : EntryList{};
+    if (entries.empty()) throw unknown_architecture(architecture);
+    // Shapes without data: identify() reads names and shapes only.
+    StateDict shapes;
+    for (const auto& [name, shape] : entries) {
+        const bool counter = name.size() > 19 && name.compare(name.size() - 19, 19, "num_batches_tracked") == 0;
+        if (counter) {
+            shapes.int64s[name] = {};
+            shapes.int64_shapes[name] = shape;
+        } else {
+            shapes.tensors[name].shape = shape;
+        }
+    }
+    return identify_model(shapes);
+}
+
 StateDict random_model_state(const std::string& architecture, uint32_t seed) {
     if (architecture.rfind("offnet-", 0) == 0)
         return random_state_dict(net_config_for_variant(architecture.substr(7)), seed);
     if (architecture == "sne-roadseg" || architecture == "roadseg-depth")
         return roadseg::random_state(architecture == "roadseg-depth", seed);
     if (architecture == "fusenet") return fusenet::random_state(2, seed);
-    std::string known;
-    for (const std::string& k : known_architectures()) known += (known.empty() ? "" : ", ") + k;
-    throw Error("unknown architecture '" + architecture + "' (known: " + known + ")");
+    throw unknown_architecture(architecture);
 }
 
 std::unique_ptr<Model> load_cpu_model(const StateDict& state) { return architecture_of(state).cpu(state); }

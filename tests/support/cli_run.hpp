@@ -1,6 +1,7 @@
 // What the CLI tests share: a file's bytes, and the offnet tool run with arguments (its stdout and
 // stderr to a log file), returning its exit status.
 #pragma once
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -15,6 +16,16 @@ inline std::string read_file(const std::string& path) {
     std::stringstream s;
     s << f.rdbuf();
     return s.str();
+}
+
+// For a test about lavapipe itself (its widths, its notes, its child processes): "" where the
+// suite already runs on a lavapipe (VK_ICD_FILENAMES naming an lvp manifest, the system's or the
+// backport's), else the environment that selects the system's, so that the test checks the same
+// thing when the suite runs on SwiftShader.
+inline std::string on_lavapipe() {
+    const char* icd = std::getenv("VK_ICD_FILENAMES");
+    if (icd && std::string(icd).find("lvp") != std::string::npos) return "";
+    return "VK_ICD_FILENAMES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json";
 }
 
 // `env` (e.g. "OFFNET_PERTURB=linear") goes before the command.
