@@ -161,19 +161,6 @@ DeviceOptions device_options(const Args& args) {
     return opt;
 }
 
-unsigned stop_grace_from_environment() {
-    const char* v = std::getenv("OFFNET_STOP_GRACE_S");
-    if (!v || !*v) return kDefaultStopGraceSeconds;
-    const std::string text = v;
-    const bool digits = text.size() <= 4 && text.find_first_not_of("0123456789") == std::string::npos;
-    const unsigned seconds = digits ? static_cast<unsigned>(std::stoul(text)) : 0;
-    if (seconds < 1 || seconds > 3600)
-        throw UsageError(
-            "OFFNET_STOP_GRACE_S='" + printable(text) +
-            "': expected whole seconds from 1 to 3600 (after a first SIGINT/SIGTERM the tool exits anyway)");
-    return seconds;
-}
-
 std::string repo_dir() {
     if (const char* h = std::getenv("OFFNET_HOME")) return h;
     // An installed tool (cmake --install, the .deb) finds its data beside itself:

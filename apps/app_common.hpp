@@ -36,9 +36,6 @@ void describe_device(const DeviceInfo& d);       // --verbose: the device and it
 // Folder with the repo's scripts/ and data/: OFFNET_HOME, else <prefix>/share/offnet beside an
 // installed binary (<prefix>/bin), else the source tree it was built from.
 std::string repo_dir();
-// OFFNET_STOP_GRACE_S: seconds after a first SIGINT/SIGTERM before the tool exits anyway (1..3600,
-// digits only; unset: offnet::kDefaultStopGraceSeconds). UsageError otherwise.
-unsigned stop_grace_from_environment();
 // Runs the sensor pipeline on the CPU reference (--device cpu, or the older --cpu switch) or on
 // the selected device; `where` names which.
 FrameResults run_frame_pipeline(const Args& args, const FrameConfig& config, const FrameInputs& inputs,

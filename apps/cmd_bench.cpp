@@ -224,6 +224,21 @@ BenchInputs bench_inputs(const ModelInfo& info, int w, int h) {
                                                             : random_tensor({1, 1, h, w}, 2, 0.0f, 0.3f)};
 }
 
+// Runs `run()` `rounds` times, each timed on the wall clock and noted, with `after()` (untimed)
+// after each: the milliseconds of each round.
+template <typename Run, typename After>
+std::vector<double> time_rounds(int rounds, Run run, After after) {
+    std::vector<double> ms;
+    for (int r = 0; r < rounds; ++r) {
+        const auto t0 = std::chrono::steady_clock::now();
+        run();
+        ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+        note("%s: %s\n", bench_round_label(r, rounds).c_str(), fmt_ms(ms.back()).c_str());
+        after();
+    }
+    return ms;
+}
+
 NetworkTimes time_on_cpu_reference(const Args& args, const StateDict& state, const BenchInputs& in, int rounds) {
     if (args.has("fp16-storage")) throw UsageError("--fp16-storage needs a Vulkan device, not --device cpu");
     NetworkTimes out;
@@ -232,12 +247,8 @@ NetworkTimes time_on_cpu_reference(const Args& args, const StateDict& state, con
     Phase warm_up("bench: warm-up run");
     net->forward(in.rgb, in.second);
     warm_up.done();
-    for (int r = 0; r < rounds; ++r) {
-        auto t0 = std::chrono::steady_clock::now();
-        net->forward(in.rgb, in.second);
-        out.totals.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-        note("%s: %s\n", bench_round_label(r, rounds).c_str(), fmt_ms(out.totals.back()).c_str());
-    }
+    out.totals = time_rounds(
+        rounds, [&] { net->forward(in.rgb, in.second); }, [] {});
     return out;
 }
 
@@ -266,16 +277,14 @@ NetworkTimes time_on_device(const Args& args, const StateDict& state, const Mode
         out.total_flops += f;
     }
     for (auto& [label, b] : net->op_bytes()) out.bytes[profile ? profile_key(label) : "total"] += b;
-    for (int r = 0; r < rounds; ++r) {
-        auto t0 = std::chrono::steady_clock::now();
-        net->forward(in.rgb, in.second);
-        out.totals.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-        note("%s: %s\n", bench_round_label(r, rounds).c_str(), fmt_ms(out.totals.back()).c_str());
-        // Per-stage (or, with --profile, per-op-kind per stage) sums of this round.
+    // After each round, its per-stage (or, with --profile, per-op-kind per stage) sums.
+    const auto stage_sums = [&] {
         std::map<std::string, double> round;
         for (auto& s : net->stage_times()) round[profile_key(s.stage)] += s.ms;
         for (auto& [k, v] : round) out.per_stage[k].push_back(v);
-    }
+    };
+    out.totals = time_rounds(
+        rounds, [&] { net->forward(in.rgb, in.second); }, stage_sums);
     if (profile) {
         const KernelTiming gemm = reference_gemm(engine);
         out.gemm_gflops = gemm.gflops();

@@ -45,7 +45,7 @@ int main(int argc, char** argv) {
         return 2;
     }
     try {
-        offnet::install_interrupt_handlers(stop_grace_from_environment());
+        offnet::install_interrupt_handlers(offnet::stop_grace_from_environment());
         check_cpuinfo_stand_in();
         Args args(cmd->name, argc - 2, argv + 2, cmd->flags, cmd->max_positional);
         if (args.help()) {

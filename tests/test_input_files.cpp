@@ -5,6 +5,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
@@ -218,6 +219,47 @@ TEST(Interrupts, FirstSignalSetsTheFlagThatFrameLoopsPoll) {
         EXPECT_NE(std::string(e.what()).find("SIGTERM"), std::string::npos);
     }
     // (A second signal would _exit(143) after removing temporaries: the CLI tests cover that.)
+}
+
+std::atomic<int> g_host_handler_calls{0};
+extern "C" void count_host_signal(int) { ++g_host_handler_calls; }
+
+// A host program's own SIGINT handler (Python's) is lent to the engine for the length of a scope:
+// inside, a signal sets the engine's flag only; at the end the host's handler is back and sees the
+// signal, unless the scope ends by the Interrupted that reports it; nested scopes give the
+// handler back once, at the outermost. (Second signals and the grace: python/tests/test_signals.py.)
+TEST(Interrupts, AScopeLendsTheHostsHandlersAndGivesTheSignalBack) {
+    struct sigaction host {
+    }, before{};
+    host.sa_handler = count_host_signal;
+    sigemptyset(&host.sa_mask);
+    ASSERT_EQ(::sigaction(SIGINT, &host, &before), 0);
+    {
+        const InterruptScope scope(60);
+        std::raise(SIGINT);
+        EXPECT_EQ(interrupt_signal(), SIGINT);
+        EXPECT_EQ(g_host_handler_calls.load(), 0);
+    }
+    EXPECT_EQ(g_host_handler_calls.load(), 1);
+    EXPECT_EQ(interrupt_signal(), 0);
+    try {
+        const InterruptScope scope(60);
+        std::raise(SIGINT);
+        throw_if_interrupted();
+        ADD_FAILURE() << "no Interrupted thrown";
+    } catch (const Interrupted& e) {
+        EXPECT_EQ(e.signal(), SIGINT);
+    }
+    EXPECT_EQ(g_host_handler_calls.load(), 1) << "raised again though Interrupted reported it";
+    {
+        const InterruptScope outer(60);
+        { const InterruptScope inner(60); }
+        std::raise(SIGINT);
+        EXPECT_EQ(g_host_handler_calls.load(), 1) << "the inner scope gave the handler back early";
+    }
+    EXPECT_EQ(g_host_handler_calls.load(), 2);
+    EXPECT_THROW(InterruptScope(0), Error);
+    ::sigaction(SIGINT, &before, nullptr);
 }
 
 }  // namespace

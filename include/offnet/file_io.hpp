@@ -45,6 +45,29 @@ void write_file_atomic(const std::string& path, const std::vector<std::string_vi
 // SIGKILL. Idempotent (the first call's grace holds).
 constexpr unsigned kDefaultStopGraceSeconds = 20;
 void install_interrupt_handlers(unsigned grace_seconds = kDefaultStopGraceSeconds);
+// OFFNET_STOP_GRACE_S (whole seconds, 1..3600) or kDefaultStopGraceSeconds when unset or empty;
+// InvalidArgument naming the variable for any other value.
+unsigned stop_grace_from_environment();
+
+// For a host program that keeps handlers of its own (the Python module): while a scope is alive,
+// SIGINT and SIGTERM go to the engine's handlers as in the CLI (the first sets the flag that
+// long loops poll, a second or the end of the grace exits with 128 + the signal, even inside a
+// blocking call). The flag is cleared when the first of nested or concurrent scopes opens; when
+// the last one closes, the program's own handlers come back and a signal that came is raised
+// again for them to see, unless the scope ends by an exception (throw_if_interrupted's
+// Interrupted already reports it). The grace is timed by a watchdog thread, not SIGALRM (the host
+// may use it). Process-wide, like signal handlers; any thread.
+class InterruptScope {
+public:
+    explicit InterruptScope(unsigned grace_seconds = kDefaultStopGraceSeconds);
+    ~InterruptScope();
+    InterruptScope(const InterruptScope&) = delete;
+    InterruptScope& operator=(const InterruptScope&) = delete;
+
+private:
+    int exceptions_at_entry_;
+};
+
 // The signal received so far (SIGINT, SIGTERM) or 0.
 int interrupt_signal();
 // Throws Interrupted when a signal was received.

@@ -7,9 +7,13 @@
 #include <atomic>
 #include <cctype>
 #include <cerrno>
+#include <chrono>
 #include <csignal>
+#include <cstdlib>
 #include <cstring>
+#include <exception>
 #include <mutex>
+#include <thread>
 
 namespace offnet {
 
@@ -54,6 +58,7 @@ void release_temp_slot(int slot) {
 }
 
 std::atomic<unsigned> g_grace_seconds{kDefaultStopGraceSeconds};
+std::atomic<bool> g_grace_by_alarm{false};
 
 // Drops the half-written temporaries and leaves now (async-signal-safe calls only).
 void leave_now(int sig) {
@@ -72,7 +77,9 @@ extern "C" void on_interrupt(int sig) {
         say("offnet: a second signal: exiting now (partial outputs removed)\n");
         leave_now(sig);
     }
-    ::alarm(g_grace_seconds.load());  // the first: stop between frames, or at the grace's end
+    // The first: stop between frames, or at the grace's end (the CLI's SIGALRM; an InterruptScope's
+    // watchdog thread instead, as the host program may use SIGALRM itself).
+    if (g_grace_by_alarm.load()) ::alarm(g_grace_seconds.load());
 }
 
 extern "C" void on_grace_over(int) {
@@ -194,25 +201,94 @@ void write_file_atomic(const std::string& path, const std::vector<std::string_vi
     require_written(!err, what + " " + path + ": write failed: " + describe_errno(err));
 }
 
-void install_interrupt_handlers(unsigned grace_seconds) {
+namespace {
+
+void require_grace(unsigned grace_seconds, const char* who) {
     require(grace_seconds >= 1 && grace_seconds <= 3600,
-            "install_interrupt_handlers: the grace period must be 1..3600 seconds, got " +
-                std::to_string(grace_seconds));
+            std::string(who) + ": the grace period must be 1..3600 seconds, got " + std::to_string(grace_seconds));
+}
+
+// The engine's handler for SIGINT and SIGTERM; with `previous`, the dispositions it replaces are
+// stored there (SIGINT, SIGTERM).
+void set_engine_handlers(struct sigaction* previous) {
+    struct sigaction sa {};
+    sa.sa_handler = on_interrupt;
+    sigemptyset(&sa.sa_mask);
+    sa.sa_flags = SA_RESTART;
+    ::sigaction(SIGINT, &sa, previous ? &previous[0] : nullptr);
+    ::sigaction(SIGTERM, &sa, previous ? &previous[1] : nullptr);
+}
+
+// While scopes are open: ends the process at the grace's end after a first signal.
+void watch_grace(const std::atomic<bool>* stop) {
+    using Clock = std::chrono::steady_clock;
+    Clock::time_point deadline{};
+    while (!stop->load()) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        const int sig = g_signal.load();
+        if (!sig) continue;
+        if (deadline == Clock::time_point{}) deadline = Clock::now() + std::chrono::seconds(g_grace_seconds.load());
+        if (Clock::now() >= deadline) on_grace_over(sig);
+    }
+}
+
+std::mutex g_scope_mutex;
+int g_open_scopes = 0;                // guarded by g_scope_mutex, as are the three below
+struct sigaction g_host_handlers[2];  // the host program's SIGINT and SIGTERM, while scopes are open
+std::atomic<bool> g_watchdog_stop{false};
+std::thread g_watchdog;
+
+}  // namespace
+
+void install_interrupt_handlers(unsigned grace_seconds) {
+    require_grace(grace_seconds, "install_interrupt_handlers");
     static std::once_flag once;
     std::call_once(once, [grace_seconds] {
         g_grace_seconds.store(grace_seconds);
-        struct sigaction sa {};
-        sa.sa_handler = on_interrupt;
-        sigemptyset(&sa.sa_mask);
-        sa.sa_flags = SA_RESTART;
-        ::sigaction(SIGINT, &sa, nullptr);
-        ::sigaction(SIGTERM, &sa, nullptr);
+        g_grace_by_alarm.store(true);
+        set_engine_handlers(nullptr);
         struct sigaction grace {};
         grace.sa_handler = on_grace_over;
         sigemptyset(&grace.sa_mask);
         grace.sa_flags = SA_RESTART;
         ::sigaction(SIGALRM, &grace, nullptr);
     });
+}
+
+unsigned stop_grace_from_environment() {
+    const char* v = std::getenv("OFFNET_STOP_GRACE_S");
+    if (!v || !*v) return kDefaultStopGraceSeconds;
+    const std::string text = v;
+    const bool digits = text.size() <= 4 && text.find_first_not_of("0123456789") == std::string::npos;
+    const unsigned seconds = digits ? static_cast<unsigned>(std::stoul(text)) : 0;
+    if (seconds < 1 || seconds > 3600)
+        throw InvalidArgument(
+            "OFFNET_STOP_GRACE_S='" + printable(text) +
+            "': expected whole seconds from 1 to 3600 (after a first SIGINT/SIGTERM the tool exits anyway)");
+    return seconds;
+}
+
+InterruptScope::InterruptScope(unsigned grace_seconds) : exceptions_at_entry_(std::uncaught_exceptions()) {
+    require_grace(grace_seconds, "InterruptScope");
+    const std::lock_guard<std::mutex> lock(g_scope_mutex);
+    if (g_open_scopes++ == 0) {
+        g_signal.store(0);
+        g_grace_seconds.store(grace_seconds);
+        set_engine_handlers(g_host_handlers);
+        g_watchdog_stop.store(false);
+        g_watchdog = std::thread(watch_grace, &g_watchdog_stop);
+    }
+}
+
+InterruptScope::~InterruptScope() {
+    const std::lock_guard<std::mutex> lock(g_scope_mutex);
+    if (--g_open_scopes != 0) return;
+    g_watchdog_stop.store(true);
+    g_watchdog.join();
+    ::sigaction(SIGINT, &g_host_handlers[0], nullptr);
+    ::sigaction(SIGTERM, &g_host_handlers[1], nullptr);
+    const int sig = g_signal.exchange(0);
+    if (sig && std::uncaught_exceptions() == exceptions_at_entry_) ::raise(sig);
 }
 
 int interrupt_signal() { return g_signal.load(); }

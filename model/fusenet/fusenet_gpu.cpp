@@ -5,8 +5,14 @@
 // (maxpool2x2_indices); the decoder never stores an unpooled map: each block's first conv reads
 // the unpooled input inside its im2col (conv2d_unpool2). Maps of 64 channels at full resolution
 // (231 MB at 1280x704) are written in row chunks by the GEMM dispatcher (no binding past the
-// device's maxStorageBufferRange). Buffers by liveness: two block scratch buffers, the depth
-// block output, the fused map, the pooled maps of both streams, the decoder's block output.
+// device's maxStorageBufferRange). Buffers by liveness, each sized by its largest use: two block
+// scratch buffers (a block's convs but its last alternate between them), the pooled maps of both
+// streams, and one map buffer that holds in turn the depth block's output, the fused map (the RGB
+// block's last conv writes the mean in place: each output reads only its own depth value, and the
+// depth stream is pooled first) and the decoder's block outputs. The RGB tokens' buffer takes the
+// logits (the tokens are dead after the first conv).
+#include <algorithm>
+
 #include "host/gpu_tensor.hpp"
 #include "host/ops/gpu_ops.hpp"
 #include "model/blocks/conv_batchnorm.hpp"
@@ -54,7 +60,7 @@ private:
     bool profile_;
     std::map<std::string, blocks::DeviceConv> convs_;
     gpu::GpuTensor in_rgb_, in_depth_, tok_rgb_, tok_depth_, logits_;
-    gpu::GpuTensor scratch_[2], depth_out_, fused_, depth_pooled_, rgb_pooled_, dec_out_, offsets_[6];
+    gpu::GpuTensor scratch_[2], maps_, depth_pooled_, rgb_pooled_, offsets_[6];
     std::string stage_label_;
 };
 
@@ -137,22 +143,46 @@ void FuseNetGpu::block(vk::CommandSequence& s, const Block& b, const gpu::GpuTen
     }
 }
 
+// The largest use (floats) of each buffer role, from the blocks' shapes at this size: scratch[i % 2]
+// takes conv i of a block but its last, `maps` every block's output but the classifier's, the pooled
+// buffers the encoder's pooled maps.
+struct BufferSizes {
+    int64_t scratch[2] = {0, 0};
+    int64_t maps = 0, pooled = 0;
+};
+
+BufferSizes buffer_sizes(int H, int W, int labels) {
+    BufferSizes z;
+    const auto add_block = [&](const Block& b, int64_t px, bool has_output_map) {
+        for (size_t i = 0; i + 1 < b.outs.size(); ++i)
+            z.scratch[i % 2] = std::max(z.scratch[i % 2], px * blocks::round_up4(b.outs[i]));
+        if (has_output_map) z.maps = std::max(z.maps, px * blocks::round_up4(b.outs.back()));
+    };
+    for (int k = 1; k <= 5; ++k) {
+        const int64_t px = int64_t(H >> (k - 1)) * (W >> (k - 1));
+        for (const char* stream : {"RGB", "DEPTH"}) add_block(encoder_block(stream, k), px, true);
+        add_block(decoder_block(k, labels), px, k > 1);
+        z.pooled = std::max(z.pooled, px / 4 * blocks::round_up4(encoder_block("RGB", k).outs.back()));
+    }
+    return z;
+}
+
 void FuseNetGpu::record() {
     const int H = height_, W = width_;
     const int64_t HW = int64_t(H) * W;
+    const int labels4 = blocks::round_up4(info_.num_classes);
     in_rgb_ = gpu::view_as(act(3 * HW, "rgb"), {1, 3, H, W});
     in_depth_ = gpu::view_as(act(HW, "depth"), {1, 1, H, W});
-    tok_rgb_ = act(4 * HW, "rgb_tokens");
+    const gpu::GpuTensor rgb_then_logits = act(std::max(4, labels4) * HW, "rgb_tokens_then_logits");
+    tok_rgb_ = gpu::view_as(rgb_then_logits, {4 * HW});
+    logits_ = gpu::view_as(rgb_then_logits, {labels4 * HW});
     tok_depth_ = act(4 * HW, "depth_tokens");
-    logits_ = act(int64_t(blocks::round_up4(info_.num_classes)) * HW, "logits_tokens");
-    // Largest use of each (floats): 64 channels at full resolution, or 64 at half.
-    scratch_[0] = act(64 * HW, "scratch0");
-    scratch_[1] = act(64 * HW, "scratch1");
-    depth_out_ = act(64 * HW, "depth_block_out");
-    fused_ = act(64 * HW, "fused");
-    depth_pooled_ = act(16 * HW, "depth_pooled");
-    rgb_pooled_ = act(16 * HW, "rgb_pooled");
-    dec_out_ = act(16 * HW, "decoder_block_out");
+    const BufferSizes sizes = buffer_sizes(H, W, info_.num_classes);
+    scratch_[0] = act(sizes.scratch[0], "scratch0");
+    scratch_[1] = act(sizes.scratch[1], "scratch1");
+    maps_ = act(sizes.maps, "block_maps");
+    depth_pooled_ = act(sizes.pooled, "depth_pooled");
+    rgb_pooled_ = act(sizes.pooled, "rgb_pooled");
     static const int kChannels[6] = {0, 64, 128, 256, 512, 512};
     int h[6], w[6];  // pre-pool size of level k
     for (int k = 1; k <= 5; ++k) {
@@ -169,27 +199,30 @@ void FuseNetGpu::record() {
     for (int k = 1; k <= 5; ++k) {
         stage_label_ = "encoder.block" + std::to_string(k);
         const int c = kChannels[k], ph = h[k] / 2, pw = w[k] / 2;
-        block(s, encoder_block("DEPTH", k), *d_in, h[k], w[k], depth_out_, nullptr, nullptr, 0, 0, false);
-        block(s, encoder_block("RGB", k), *y_in, h[k], w[k], fused_, &depth_out_, nullptr, 0, 0, false);
-        const gpu::GpuTensor f = gpu::view_as(fused_, {int64_t(h[k]) * w[k], c});
-        const gpu::GpuTensor p = gpu::view_as(rgb_pooled_, {int64_t(ph) * pw, c});
-        gpu::maxpool2x2_indices(s, f, c, h[k], w[k], p, offsets_[k]);
+        block(s, encoder_block("DEPTH", k), *d_in, h[k], w[k], maps_, nullptr, nullptr, 0, 0, false);
+        // The depth map is pooled before the RGB block's fusion overwrites it with the mean.
         if (k < 5) {
-            const gpu::GpuTensor dk = gpu::view_as(depth_out_, {int64_t(h[k]) * w[k], c});
+            const gpu::GpuTensor dk = gpu::view_as(maps_, {int64_t(h[k]) * w[k], c});
             const gpu::GpuTensor dp = gpu::view_as(depth_pooled_, {int64_t(ph) * pw, c});
             gpu::maxpool2d(s, {c, h[k], w[k], 2, 2, 0}, dk, dp);
         }
+        block(s, encoder_block("RGB", k), *y_in, h[k], w[k], maps_, &maps_, nullptr, 0, 0, false);
+        const gpu::GpuTensor f = gpu::view_as(maps_, {int64_t(h[k]) * w[k], c});
+        const gpu::GpuTensor p = gpu::view_as(rgb_pooled_, {int64_t(ph) * pw, c});
+        gpu::maxpool2x2_indices(s, f, c, h[k], w[k], p, offsets_[k]);
         d_in = &depth_pooled_;
         y_in = &rgb_pooled_;
         if (!profile_) s.mark(stage_label_);
     }
+    // The decoder's block outputs go to `maps_` (the fused map is dead once pooled); each block's
+    // first conv reads its input before a later conv writes there.
     const gpu::GpuTensor* y = &rgb_pooled_;
     for (int k = 5; k >= 1; --k) {
         stage_label_ = "decoder.block" + std::to_string(k);
-        const gpu::GpuTensor& out = k == 1 ? logits_ : dec_out_;
+        const gpu::GpuTensor& out = k == 1 ? logits_ : maps_;
         block(s, decoder_block(k, info_.num_classes), *y, h[k], w[k], out, nullptr, &offsets_[k], h[k] / 2, w[k] / 2,
               k == 1);
-        y = &dec_out_;
+        y = &maps_;
         if (!profile_) s.mark(stage_label_);
     }
     s.end();

@@ -16,6 +16,7 @@
 
 #include "offnet/checkpoint.hpp"
 #include "offnet/error.hpp"
+#include "offnet/file_io.hpp"
 #include "offnet/model.hpp"
 #include "offnet/sensor_io.hpp"
 #include "offnet/sensor_ref.hpp"
@@ -24,6 +25,23 @@
 namespace offnet::python {
 namespace py = pybind11;
 using Path = std::filesystem::path;  // str or os.PathLike from Python
+
+// ---------------------------------------------------------------- calls into the engine
+
+// A call into the engine from Python: the GIL released, and SIGINT/SIGTERM handled as in the CLI
+// while it runs (offnet::InterruptScope). A first Ctrl-C stops it where the engine polls (between
+// frames, before a write) or, where it does not, is raised again for Python at the end: either way
+// KeyboardInterrupt. A second one, or the first after OFFNET_STOP_GRACE_S (default 20 s), ends
+// the process with 130 (143 for SIGTERM) even inside a frame or a blocking read. Members in this
+// order: the scope opens with the GIL held, and closes (re-raising) after it is taken back.
+class EngineCall {
+public:
+    EngineCall() : scope_(stop_grace_from_environment()) {}
+
+private:
+    InterruptScope scope_;
+    py::gil_scoped_release unlocked_;
+};
 
 // ---------------------------------------------------------------- numpy arrays
 

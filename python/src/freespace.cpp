@@ -83,7 +83,7 @@ py::tuple run_frame(PyFreespace& fs, LoadedFrame&& frame, bool with_logits) {
     ImageU8 mask;
     std::vector<float> prob;
     {
-        py::gil_scoped_release unlocked;
+        EngineCall unlocked;
         std::lock_guard<std::mutex> lock(fs.mutex);
         std::unique_lock<std::mutex> device_lock;
         if (fs.engine) device_lock = std::unique_lock<std::mutex>(fs.engine->mutex);
@@ -140,7 +140,7 @@ std::unique_ptr<PyFreespace> make_freespace(py::handle weights, py::handle model
             throw InvalidArgument("weights: expected a checkpoint path or an offnet.Model, got " + type_name(weights));
         if (!state) {
             const std::string path = path_arg(weights, "weights").string();
-            py::gil_scoped_release unlocked;
+            EngineCall unlocked;
             loaded = load_checkpoint(path, [](const StateDict& shapes) { identify_model(shapes); });
             state = &loaded;
         }
@@ -160,7 +160,7 @@ std::unique_ptr<PyFreespace> make_freespace(py::handle weights, py::handle model
             throw InvalidArgument(info.name + " takes normals, not a depth input: depth_input does not apply");
     }
     auto fs = std::make_unique<PyFreespace>();
-    py::gil_scoped_release unlocked;  // opens the device, uploads the weights, records the passes
+    EngineCall unlocked;  // opens the device, uploads the weights, records the passes
     if (selector) fs->engine = engine_for(*selector);
     std::unique_lock<std::mutex> device_lock;
     if (fs->engine) device_lock = std::unique_lock<std::mutex>(fs->engine->mutex);

@@ -65,7 +65,7 @@ py::array_t<float> forward(PyModel& m, py::handle rgb_obj, py::handle second_obj
     }
     Tensor logits;
     {
-        py::gil_scoped_release unlocked;
+        EngineCall unlocked;
         std::lock_guard<std::mutex> lock(m.mutex);
         if (!selector) {
             if (!m.cpu) m.cpu = load_cpu_model(m.state);
@@ -142,7 +142,7 @@ void def_models(py::module_& m) {
         .def(
             "clear_cache",
             [](PyModel& p) {
-                py::gil_scoped_release unlocked;
+                EngineCall unlocked;
                 std::lock_guard<std::mutex> lock(p.mutex);
                 p.on_device.clear();
                 p.cpu.reset();
@@ -151,7 +151,7 @@ void def_models(py::module_& m) {
         .def(
             "save",
             [](const PyModel& p, const Path& path) {
-                py::gil_scoped_release unlocked;
+                EngineCall unlocked;
                 save_checkpoint(path.string(), p.state);
             },
             py::arg("path"),
@@ -164,7 +164,7 @@ void def_models(py::module_& m) {
         [](const Path& path) {
             StateDict state;
             {
-                py::gil_scoped_release unlocked;
+                EngineCall unlocked;
                 // The architecture is checked on the entries' shapes before their data is read.
                 state = load_checkpoint(path.string(), [](const StateDict& shapes) { identify_model(shapes); });
             }
@@ -183,7 +183,7 @@ void def_models(py::module_& m) {
             }
             StateDict state;
             {
-                py::gil_scoped_release unlocked;
+                EngineCall unlocked;
                 state = random_model_state(architecture, seed);
             }
             return make_model(std::move(state));

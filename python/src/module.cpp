@@ -76,7 +76,7 @@ PYBIND11_MODULE(_offnet, m) {
         [] {
             std::vector<offnet::DeviceInfo> found;
             {
-                py::gil_scoped_release unlocked;  // creates a Vulkan instance
+                EngineCall unlocked;  // creates a Vulkan instance
                 found = offnet::list_devices();
             }
             py::list out;
@@ -101,7 +101,7 @@ PYBIND11_MODULE(_offnet, m) {
     m.def(
         "release_devices",
         [] {
-            py::gil_scoped_release unlocked;
+            EngineCall unlocked;
             release_engines();
         },
         "Closes the Vulkan devices opened so far, except those a live Model or Freespace still uses (also "

@@ -39,7 +39,7 @@ Calib calib_arg(py::handle calib, py::handle format) {
     if (!py::isinstance<py::str>(calib) && !py::hasattr(calib, "__fspath__"))
         throw InvalidArgument("calib: expected a path or an offnet.Calib (offnet.read_calib), got " + type_name(calib));
     const std::string path = path_arg(calib, "calib").string();
-    py::gil_scoped_release unlocked;
+    EngineCall unlocked;
     return read_calib(path, kitti);
 }
 
@@ -67,7 +67,7 @@ FrameResults lidar_depth(py::handle points, py::handle calib, py::handle width, 
     const int h = height.is_none() ? 720 : cast_arg<int>(height, "height", "an int (pixels)");
     require_image_size(w, h, "width x height");  // the CLI's --size bound
     const std::optional<std::string> selector = device_selector(device);
-    py::gil_scoped_release unlocked;
+    EngineCall unlocked;
     FrameConfig cfg;
     cfg.width = w, cfg.height = h;
     cfg.compute_normals = false;
@@ -128,7 +128,7 @@ void def_sensors(py::module_& m) {
         [](const Path& path) {
             ImageU8 img;
             {
-                py::gil_scoped_release unlocked;
+                EngineCall unlocked;
                 img = read_image_u8(path.string());
             }
             if (img.channels == 1) return hand_over(std::move(img.data), {img.height, img.width});
@@ -141,7 +141,7 @@ void def_sensors(py::module_& m) {
         "write_mask",
         [](const Path& path, py::handle mask) {
             const ImageU8 img = image_u8_arg(mask, "mask", 1);
-            py::gil_scoped_release unlocked;
+            EngineCall unlocked;
             write_image(path.string(), img);
         },
         py::arg("path"), py::arg("mask"),
@@ -158,7 +158,7 @@ void def_sensors(py::module_& m) {
                                       shape_to_string({n.shape(0), n.shape(1), n.shape(2)}));
             const Tensor normals_tensor = to_tensor(n, {3, n.shape(1), n.shape(2)});
             require_finite_arg(normals_tensor, "normals");
-            py::gil_scoped_release unlocked;
+            EngineCall unlocked;
             write_image(path.string(), overlay_picture(rgb, normals_to_rgb_image(normals_tensor), mask_picture));
         },
         py::arg("path"), py::arg("image"), py::arg("mask"), py::arg("normals"),
@@ -171,7 +171,7 @@ void def_sensors(py::module_& m) {
         [](const Path& path, float scale) {
             Tensor t;
             {
-                py::gil_scoped_release unlocked;
+                EngineCall unlocked;
                 t = read_depth_png(path.string(), scale);
             }
             return hand_over(std::move(t));
@@ -184,7 +184,7 @@ void def_sensors(py::module_& m) {
             const int floats = parse_format(format) ? 4 : 5;
             PointCloud pc;
             {
-                py::gil_scoped_release unlocked;
+                EngineCall unlocked;
                 pc = read_lidar_bin(path.string(), floats);
             }
             const auto n = static_cast<py::ssize_t>(pc.size());
@@ -244,7 +244,7 @@ void def_sensors(py::module_& m) {
             const std::optional<std::string> selector = device_selector(device);
             Tensor n;
             {
-                py::gil_scoped_release unlocked;
+                EngineCall unlocked;
                 FrameInputs in;
                 in.dense_depth = &d;
                 n = std::move(run_pipeline(cfg, in, selector).normals);

@@ -11,9 +11,10 @@
 // CPU reference 84.6% within 1e-3, NMSE 1.2e-4, classes 99.917%; device 85.8%, 9.8e-5, 99.928%.
 // Bar: NMSE <= 5e-4, >= 75% of logits within 1e-3, class agreement >= 99.8% (about 4x the floor's
 // NMSE and 2x its share of disagreements). The strict bar holds at 96x64 and 176x112
-// (tests/test_fusenet.cpp). The device run also holds the memory bound: at most 2 GiB (the
-// 64-channel maps at full resolution are 231 MB each, written in row chunks: the validation layers
-// fail the run if any binding exceeds the device's limits).
+// (tests/test_fusenet.cpp). The device run also holds the memory bound: at most 900 MiB, weights
+// and activations (measured 840.9 MiB on 2026-12-24; 1295 MiB before the block maps shared one buffer by
+// liveness; the 64-channel maps at full resolution are 231 MB each, written in row chunks: the
+// validation layers fail the run if any binding exceeds the device's limits).
 #include <gtest/gtest.h>
 
 #include "support/golden_skip.hpp"
@@ -32,6 +33,7 @@ test::ModelParityBar fusenet_full_bar() {
     bar.logits.nmse = 5e-4;
     bar.max_violation_fraction = 0.25;
     bar.min_agreement = 0.998;
+    bar.max_device_bytes = uint64_t(900) << 20;
     return bar;
 }
 
