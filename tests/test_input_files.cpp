@@ -227,7 +227,8 @@ extern "C" void count_host_signal(int) { ++g_host_handler_calls; }
 // A host program's own SIGINT handler (Python's) is lent to the engine for the length of a scope:
 // inside, a signal sets the engine's flag only; at the end the host's handler is back and sees the
 // signal, unless the scope ends by the Interrupted that reports it; nested scopes give the
-// handler back once, at the outermost. (Second signals and the grace: python/tests/test_signals.py.)
+// handler back once, at the outermost; an ignored signal stays ignored. (Second signals and the grace:
+// python/tests/test_signals.py.)
 TEST(Interrupts, AScopeLendsTheHostsHandlersAndGivesTheSignalBack) {
     struct sigaction host {
     }, before{};
@@ -259,6 +260,19 @@ TEST(Interrupts, AScopeLendsTheHostsHandlersAndGivesTheSignalBack) {
     }
     EXPECT_EQ(g_host_handler_calls.load(), 2);
     EXPECT_THROW(InterruptScope(0), Error);
+    // A signal the host ignores (a worker process's SIGINT) stays ignored inside a scope.
+    struct sigaction ignore {};
+    ignore.sa_handler = SIG_IGN;
+    sigemptyset(&ignore.sa_mask);
+    ASSERT_EQ(::sigaction(SIGINT, &ignore, nullptr), 0);
+    {
+        const InterruptScope scope(60);
+        std::raise(SIGINT);
+        EXPECT_EQ(interrupt_signal(), 0);
+    }
+    struct sigaction after {};
+    ::sigaction(SIGINT, nullptr, &after);
+    EXPECT_EQ(after.sa_handler, SIG_IGN);
     ::sigaction(SIGINT, &before, nullptr);
 }
 

@@ -8,6 +8,7 @@
 #include <cctype>
 #include <cerrno>
 #include <chrono>
+#include <condition_variable>
 #include <csignal>
 #include <cstdlib>
 #include <cstring>
@@ -209,34 +210,44 @@ void require_grace(unsigned grace_seconds, const char* who) {
 }
 
 // The engine's handler for SIGINT and SIGTERM; with `previous`, the dispositions it replaces are
-// stored there (SIGINT, SIGTERM).
+// stored there (SIGINT, SIGTERM), and a signal the host ignores (a worker process's SIGINT) stays
+// ignored.
 void set_engine_handlers(struct sigaction* previous) {
     struct sigaction sa {};
     sa.sa_handler = on_interrupt;
     sigemptyset(&sa.sa_mask);
     sa.sa_flags = SA_RESTART;
-    ::sigaction(SIGINT, &sa, previous ? &previous[0] : nullptr);
-    ::sigaction(SIGTERM, &sa, previous ? &previous[1] : nullptr);
+    const int signals[2] = {SIGINT, SIGTERM};
+    for (int i = 0; i < 2; ++i) {
+        if (previous) {
+            ::sigaction(signals[i], nullptr, &previous[i]);
+            if (previous[i].sa_handler == SIG_IGN) continue;
+        }
+        ::sigaction(signals[i], &sa, nullptr);
+    }
 }
 
-// While scopes are open: ends the process at the grace's end after a first signal.
-void watch_grace(const std::atomic<bool>* stop) {
+std::mutex g_scope_mutex;
+int g_open_scopes = 0;                // guarded by g_scope_mutex, as are the two below
+struct sigaction g_host_handlers[2];  // the host program's SIGINT and SIGTERM, while scopes are open
+std::thread g_watchdog;
+std::mutex g_watchdog_mutex;
+std::condition_variable g_watchdog_wake;
+bool g_watchdog_stop = false;  // guarded by g_watchdog_mutex
+
+// While scopes are open: ends the process at the grace's end after a first signal. It looks
+// every 50 ms and wakes at once when told to stop (a call's end does not wait for it).
+void watch_grace() {
     using Clock = std::chrono::steady_clock;
     Clock::time_point deadline{};
-    while (!stop->load()) {
-        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    std::unique_lock<std::mutex> lock(g_watchdog_mutex);
+    while (!g_watchdog_wake.wait_for(lock, std::chrono::milliseconds(50), [] { return g_watchdog_stop; })) {
         const int sig = g_signal.load();
         if (!sig) continue;
         if (deadline == Clock::time_point{}) deadline = Clock::now() + std::chrono::seconds(g_grace_seconds.load());
         if (Clock::now() >= deadline) on_grace_over(sig);
     }
 }
-
-std::mutex g_scope_mutex;
-int g_open_scopes = 0;                // guarded by g_scope_mutex, as are the three below
-struct sigaction g_host_handlers[2];  // the host program's SIGINT and SIGTERM, while scopes are open
-std::atomic<bool> g_watchdog_stop{false};
-std::thread g_watchdog;
 
 }  // namespace
 
@@ -274,20 +285,36 @@ InterruptScope::InterruptScope(unsigned grace_seconds) : exceptions_at_entry_(st
     if (g_open_scopes++ == 0) {
         g_signal.store(0);
         g_grace_seconds.store(grace_seconds);
+        {
+            const std::lock_guard<std::mutex> stop(g_watchdog_mutex);
+            g_watchdog_stop = false;
+        }
+        try {
+            g_watchdog = std::thread(watch_grace);
+        } catch (...) {
+            --g_open_scopes;  // no scope, and the host's handlers not yet taken
+            throw;
+        }
         set_engine_handlers(g_host_handlers);
-        g_watchdog_stop.store(false);
-        g_watchdog = std::thread(watch_grace, &g_watchdog_stop);
     }
 }
 
 InterruptScope::~InterruptScope() {
-    const std::lock_guard<std::mutex> lock(g_scope_mutex);
-    if (--g_open_scopes != 0) return;
-    g_watchdog_stop.store(true);
-    g_watchdog.join();
-    ::sigaction(SIGINT, &g_host_handlers[0], nullptr);
-    ::sigaction(SIGTERM, &g_host_handlers[1], nullptr);
-    const int sig = g_signal.exchange(0);
+    int sig = 0;
+    {
+        const std::lock_guard<std::mutex> lock(g_scope_mutex);
+        if (--g_open_scopes != 0) return;
+        {
+            const std::lock_guard<std::mutex> stop(g_watchdog_mutex);
+            g_watchdog_stop = true;
+        }
+        g_watchdog_wake.notify_all();
+        g_watchdog.join();
+        ::sigaction(SIGINT, &g_host_handlers[0], nullptr);
+        ::sigaction(SIGTERM, &g_host_handlers[1], nullptr);
+        sig = g_signal.exchange(0);
+    }
+    // Outside the lock: the host's handler runs now, and may open a scope itself.
     if (sig && std::uncaught_exceptions() == exceptions_at_entry_) ::raise(sig);
 }
 
