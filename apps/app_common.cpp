@@ -17,9 +17,6 @@
 
 namespace offnet::cli {
 
-namespace {
-
-// Every known architecture's registry row, made once (from shapes, no weights).
 const std::vector<ModelInfo>& every_architecture() {
     static const std::vector<ModelInfo> rows = [] {
         std::vector<ModelInfo> out;
@@ -28,8 +25,6 @@ const std::vector<ModelInfo>& every_architecture() {
     }();
     return rows;
 }
-
-}  // namespace
 
 std::string architecture_name(const std::string& name, const std::string& flag) {
     std::vector<std::string> short_names;

@@ -1,11 +1,13 @@
 // Helpers shared by the subcommands: weights, device, repo paths.
 #pragma once
 #include <string>
+#include <vector>
 
 #include "cli.hpp"
 #include "offnet/checkpoint.hpp"
 #include "offnet/device.hpp"
 #include "offnet/frame_pipeline.hpp"
+#include "offnet/model.hpp"
 
 namespace offnet::cli {
 
@@ -15,6 +17,8 @@ namespace offnet::cli {
 StateDict load_weights(const Args& args, bool allow_random);
 // What identifies the weights in a report: the SHA-256 of --weights, or "random ARCH seed S".
 std::string weights_identity(const Args& args);
+// Every known architecture's registry row (architecture_info), made once a process.
+const std::vector<ModelInfo>& every_architecture();
 // A model's short name (ModelInfo::short_name: "b2", "fusenet") or architecture id ("offnet-b2")
 // -> its architecture id; a UsageError naming `flag`, the choices and the nearest one otherwise.
 std::string architecture_name(const std::string& name, const std::string& flag);

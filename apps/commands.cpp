@@ -4,7 +4,6 @@
 #include "app_common.hpp"
 #include "cli.hpp"
 #include "frames.hpp"
-#include "offnet/model.hpp"
 
 namespace offnet::cli {
 namespace {
@@ -14,8 +13,7 @@ const char* net_description() {
         std::string s = "Runs the network of the checkpoint on 1x3xHxW float32 inputs and writes its float32 logits.\n"
                         "H and W: " +
                         network_size_rule().text + ". Each model:\n";
-        for (const std::string& a : known_architectures()) {
-            const ModelInfo m = architecture_info(a);
+        for (const ModelInfo& m : every_architecture()) {
             const std::string out = m.output_divisor == 1 ? "HxW"
                                                           : "(H/" + std::to_string(m.output_divisor) + ")x(W/" +
                                                                 std::to_string(m.output_divisor) + ")";

@@ -156,8 +156,7 @@ ModelInfo architecture_info(const std::string& architecture) {
     // Shapes without data: identify() reads names and shapes only.
     StateDict shapes;
     for (const auto& [name, shape] : entries) {
-        const bool counter = name.size() > 19 && name.compare(name.size() - 19, 19, "num_batches_tracked") == 0;
-        if (counter) {
+        if (is_int64_entry(name)) {
             shapes.int64s[name] = {};
             shapes.int64_shapes[name] = shape;
         } else {
