@@ -112,7 +112,7 @@ bool wants_cpu(const Args& args) {
 
 // The kernel tuning switches for benchmarks and tests (offnet::KernelTuning; the library reads no
 // environment for them): OFFNET_LINEAR_BLOCK=RxC, OFFNET_ATTENTION_QUERIES=Q, OFFNET_PERTURB=linear|unpool-error,
-// OFFNET_GEMM_FORMULATION=mul-add|subgroup-a.
+// OFFNET_GEMM_FORMULATION=mul-add|subgroup-a, OFFNET_CONV3X3=direct|winograd23|winograd43.
 KernelTuning kernel_tuning_from_environment() {
     KernelTuning t;
     // Each value is one of those the shaders are built for (shaders/variants.txt), compared as
@@ -137,6 +137,11 @@ KernelTuning kernel_tuning_from_environment() {
         if (std::string(v) != "mul-add" && std::string(v) != "subgroup-a")
             throw UsageError(std::string("OFFNET_GEMM_FORMULATION='") + v + "': expected mul-add or subgroup-a");
         t.gemm_formulation = v;
+    }
+    if (const char* v = std::getenv("OFFNET_CONV3X3"); v && *v) {
+        if (std::string(v) != "direct" && std::string(v) != "winograd23" && std::string(v) != "winograd43")
+            throw UsageError("OFFNET_CONV3X3='" + printable(v) + "': expected direct, winograd23 or winograd43");
+        t.conv3x3 = v;
     }
     if (const char* v = std::getenv("OFFNET_PERTURB"); v && *v) {
         if (std::string(v) != "linear" && std::string(v) != "unpool-error")

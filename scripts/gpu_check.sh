@@ -4,7 +4,8 @@
 #   1. offnet devices (and --json), picking the GPU (the first device that is not a CPU)
 #   2. the fast test suite on that device (OFFNET_TEST_DEVICE; validation layers on)
 #   3. the full-size (1280x704) parity of every model on the device (the GPU tests of tests/full/)
-#   4. offnet bench for every model at 1280x704, fp32 and --fp16-storage (FuseNet has no fp16)
+#   4. offnet bench for every model at 1280x704, fp32 and --fp16-storage (FuseNet has no fp16),
+#      and the CNNs again with OFFNET_CONV3X3=direct (no Winograd convs)
 #   5. offnet validate of every network on the device as a portability report (JSON + HTML)
 # Each step gets what is left of the budget (steps 2-3 at most a share of it) and is marked
 # "timeout" if it runs out; a step that cannot start is "skipped". Exit 1 if any step failed.
@@ -93,6 +94,12 @@ for model in b2 sne-roadseg fusenet; do
     step "bench-$model-$storage" 120 "$offnet" bench --variant "$model" --size "$size" --device "$device" \
       --rounds "$rounds" --no-sensor --json "$out/bench-$model-$storage.json" "${extra[@]}"
   done
+done
+
+# 4b. The CNNs with every 3x3 conv an implicit GEMM: the baseline of their Winograd convs.
+for model in sne-roadseg fusenet; do
+  step "bench-$model-direct" 120 env OFFNET_CONV3X3=direct "$offnet" bench --variant "$model" --size "$size" \
+    --device "$device" --rounds "$rounds" --no-sensor --json "$out/bench-$model-direct.json"
 done
 
 # 5. The portability report of every network on this device.

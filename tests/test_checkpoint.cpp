@@ -4,6 +4,7 @@
 // generated at test time by scripts/make_net_golden.py (needs /usr/bin/python3 with torch).
 #include <gtest/gtest.h>
 
+#include "support/error_of.hpp"
 #include "support/golden.hpp"
 #include "support/golden_skip.hpp"
 
@@ -43,16 +44,7 @@ std::string temp_path(const std::string& name) {
     return std::string(dir ? dir : "/tmp") + "/offnet_test_ckpt_" + std::to_string(::getpid()) + "_" + name;
 }
 
-// Runs `fn` and returns the offnet::Error message it throws ("" if it does not throw).
-template <class F>
-std::string error_of(F&& fn) {
-    try {
-        fn();
-    } catch (const Error& e) {
-        return e.what();
-    }
-    return "";
-}
+using test::error_of;
 
 #define EXPECT_ERROR_MENTIONS(expr, ...)                                                                   \
     do {                                                                                                   \

@@ -193,3 +193,55 @@ TEST(FuseNetModel, Fp16StorageIsAClearError) {
         EXPECT_NE(std::string(e.what()).find("FuseNet"), std::string::npos) << e.what();
     }
 }
+
+// The form of each 3x3 conv is chosen per layer at load (blocks::choose_conv_form) and recorded:
+// with profile on, each conv's stage lists its variants. Forcing every conv to the implicit GEMM,
+// to Winograd F(2x2, 3x3) or to F(4x4, 3x3) changes the logits only by rounding: the runs agree
+// within NMSE 1e-9 (each conv's own error is within tolerances::kWinograd23 / kWinograd43).
+TEST(FuseNetModel, EachConvTakesItsRecordedFormAndTheFormsAgree) {
+    const StateDict state = random_model_state("fusenet", 4);
+    GpuNetworkOptions profile;
+    profile.profile = true;
+    const int w = 48, h = 32;
+    const Tensor rgb = random_tensor({1, 3, h, w}, 1, 0.0f, 1.0f), depth = random_tensor({1, 1, h, w}, 2, 0.0f, 1.0f);
+    auto run = [&](const std::string& form, std::map<std::string, std::string>& variants) {
+        DeviceOptions o;
+        o.tuning.conv3x3 = form;
+        Engine engine(o);
+        auto model = load_device_model(engine, state, w, h, profile);
+        const Tensor logits = model->forward(rgb, depth);
+        for (auto& [label, v] : model->stage_variants()) variants[label] = v;
+        return logits;
+    };
+    std::map<std::string, std::string> chosen, direct_forms, f23_forms, f43_forms;
+    const Tensor automatic = run("", chosen), direct = run("direct", direct_forms), f23 = run("winograd23", f23_forms),
+                 f43 = run("winograd43", f43_forms);
+    // Whether conv `conv`'s stage dispatched `variant` (or its _ssbo form), or with a prefix "x*"
+    // any variant starting with x.
+    auto has = [](const std::map<std::string, std::string>& v, const std::string& conv, const std::string& variant) {
+        auto it = v.find(conv);
+        if (it == v.end()) return false;
+        std::stringstream list(it->second);
+        for (std::string name; std::getline(list >> std::ws, name, ',');) {
+            if (variant.back() == '*' ? name.rfind(variant.substr(0, variant.size() - 1), 0) == 0
+                                      : name == variant || name == variant + "_ssbo")
+                return true;
+        }
+        return false;
+    };
+    // FuseNet takes no F(4x4) unless forced (its unpooling; fusenet_gpu.cpp): F(2x2) from 128
+    // input channels, the implicit GEMM below and for the decoder's unpooling convs.
+    EXPECT_FALSE(has(chosen, "CBR1_RGB_ENC.3", "winograd*")) << chosen["CBR1_RGB_ENC.3"];
+    EXPECT_TRUE(has(chosen, "CBR2_RGB_ENC.3", "winograd_input")) << chosen["CBR2_RGB_ENC.3"];
+    EXPECT_TRUE(has(chosen, "CBR5_DEPTH_ENC.6", "winograd_output")) << chosen["CBR5_DEPTH_ENC.6"];
+    for (auto& [label, v] : chosen) EXPECT_EQ(v.find("_f43"), std::string::npos) << label << ": " << v;
+    EXPECT_TRUE(has(chosen, "CBR4_RGB_DEC.0", "conv2d_vec4_unpool2*")) << chosen["CBR4_RGB_DEC.0"];
+    EXPECT_FALSE(has(chosen, "CBR4_RGB_DEC.0", "winograd*")) << chosen["CBR4_RGB_DEC.0"];
+    EXPECT_TRUE(has(f23_forms, "CBR1_RGB_ENC.3", "winograd_input")) << f23_forms["CBR1_RGB_ENC.3"];
+    EXPECT_TRUE(has(f43_forms, "CBR5_RGB_ENC.3", "winograd_input_f43")) << f43_forms["CBR5_RGB_ENC.3"];
+    for (auto& [label, v] : direct_forms) EXPECT_EQ(v.find("winograd"), std::string::npos) << label << ": " << v;
+    for (const Tensor* t : {&direct, &f23, &f43}) {
+        const check::Comparison c = check::compare(automatic, *t, {1e30, 1e30, 1e-9, "forms", "rounding only"});
+        EXPECT_LE(c.nmse, 1e-9) << c.summary();
+    }
+}

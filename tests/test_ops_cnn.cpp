@@ -3,15 +3,18 @@
 // and the fast CPU conv (im2col + Eigen) against the naive one. GPU vs CPU reference on random
 // inputs over shapes with odd sizes, 1-pixel maps and outputs past one storage binding.
 // Validation layers are on (test main).
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "host/ops/gemm_vec4_dispatch.hpp"
 #include "host/ops/gpu_ops.hpp"
 #include "model/ref/ref_ops.hpp"
 #include "support/compare_op.hpp"
+#include "support/error_of.hpp"
 
 using namespace offnet;
 using offnet::test::compare_op;
+using offnet::test::error_of;
 using offnet::test::name_of;
 using offnet::test::seed_of;
 using offnet::test::Inputs;
@@ -148,6 +151,120 @@ TEST(CnnOps, Conv2dOutputPastOneStorageBinding) {
             });
         },
         kConvTol);
+}
+
+// Winograd F(2x2, 3x3) and F(4x4, 3x3) against the double-accumulated direct conv: odd and even
+// sizes and sizes that are not multiples of the tile, 1-pixel maps, channel slices in and out,
+// every epilogue, and scratch that holds one tile row, two, three or the whole map (chunks of
+// tile rows). The bars are tolerances::kWinograd23 and kWinograd43.
+struct WinogradCase {
+    int cin, h, w, cout, in_stride, in_offset, out_stride, out_offset;
+    int chunk_tile_rows;  // 0: the whole map in one chunk
+    bool residual, post_mean;
+};
+
+Tensor run_winograd(gpu::Gpu& g, int m, const WinogradCase& c, const Inputs& in, const GT& x) {
+    gpu::Conv2dShape shape{c.cin, c.h, c.w, c.cout, 3, 3, 1, 1, 1, 1, 1};
+    shape.input_hwc = shape.output_hwc = true;
+    const int64_t px = int64_t(c.h) * c.w;
+    auto wide_in = gpu::upload(g, embed(ref::chw_to_tokens(in[0]), c.in_stride, c.in_offset, -3.0f), "in");
+    auto y = gpu::upload(g, Tensor({px, c.out_stride}, 7.5f), "y");
+    std::vector<gpu::GpuTensor> u;
+    for (const Tensor& uk : gpu::conv2d_winograd_weight_layout(in[1], m)) u.push_back(gpu::upload(g, uk, "u"));
+    const int64_t row_floats = int64_t((c.w + m - 1) / m) * (m + 2) * (m + 2) * std::max(c.cin, c.cout);
+    const int64_t floats =
+        c.chunk_tile_rows ? c.chunk_tile_rows * row_floats : gpu::winograd_scratch_floats(shape, m, int64_t(1) << 30);
+    const gpu::WinogradScratch scratch{gpu::empty(g, {floats}, "v"), gpu::empty(g, {floats}, "m")};
+    const gpu::ConvEpilogue e{c.residual ? &x[3] : nullptr, true, c.post_mean ? &x[4] : nullptr, c.post_mean};
+    return run_gpu(g, y, [&](vk::CommandSequence& q) {
+        gpu::conv2d_winograd(q, shape, wide_in, u, x[2], y, scratch,
+                             {c.in_stride, c.in_offset, c.out_stride, c.out_offset}, e);
+        const std::string suffix = m == 4 ? "_f43" : "";
+        EXPECT_TRUE(q.dispatched_variant("winograd_input" + suffix) && q.dispatched_variant("winograd_output" + suffix))
+            << q.dispatched_variants_str();
+    });
+}
+
+TEST(CnnOps, Conv2dWinogradMatchesDirectConv) {
+    for (const int m : {2, 4}) {
+        SCOPED_TRACE("F(" + std::to_string(m) + "x" + std::to_string(m) + ", 3x3)");
+        for (const WinogradCase& c : {WinogradCase{4, 1, 1, 4, 4, 0, 4, 0, 0, false, false},
+                                      WinogradCase{8, 5, 7, 12, 20, 8, 20, 4, 1, true, false},
+                                      WinogradCase{12, 6, 9, 20, 12, 0, 20, 0, 2, false, true},
+                                      WinogradCase{64, 13, 11, 64, 128, 64, 64, 0, 0, true, true},
+                                      WinogradCase{20, 2, 3, 8, 20, 0, 16, 8, 1, false, false},
+                                      WinogradCase{128, 7, 4, 36, 128, 0, 36, 0, 3, true, false},
+                                      WinogradCase{512, 9, 10, 16, 512, 0, 16, 0, 0, false, false}}) {
+            const uint32_t s = seed_of({c.cin, c.h, c.w, c.cout, c.in_offset, c.chunk_tile_rows});
+            const int64_t px = int64_t(c.h) * c.w;
+            Inputs in{random_tensor({1, c.cin, c.h, c.w}, s), random_tensor({c.cout, c.cin, 3, 3}, s + 1),
+                      random_tensor({c.cout}, s + 2), random_tensor({px, c.cout}, s + 3),
+                      random_tensor({px, c.cout}, s + 4)};
+            compare_op(
+                name_of("conv2d_winograd", {m, c.cin, c.h, c.w, c.cout, c.in_offset, c.out_offset, c.chunk_tile_rows}),
+                in,
+                [&](const Inputs& x) {
+                    Tensor y = ref::chw_to_tokens(ref::conv2d(x[0], x[1], &x[2], {1, 1, 1, 1, 1}));
+                    if (c.residual) y = ref::add(y, x[3]);
+                    y = ref::relu(y);
+                    if (c.post_mean) {
+                        y = ref::add(y, x[4]);
+                        for (float& v : y.data) v *= 0.5f;
+                    }
+                    return embed(y, c.out_stride, c.out_offset, 7.5f);
+                },
+                [&](gpu::Gpu& g, const GT& x) { return run_winograd(g, m, c, in, x); },
+                m == 2 ? tolerances::kWinograd23 : tolerances::kWinograd43);
+        }
+    }
+}
+
+TEST(CnnOps, Conv2dWinogradOutputPastOneStorageBinding) {
+    // 512 x 520 pixels x 132 channels (a slice) of output: past lavapipe's 128 MiB
+    // maxStorageBufferRange, so the output transform binds each chunk's rows at an offset (F(4x4):
+    // chunks of 3 tile rows are 12 output rows).
+    // Every binding but the first starts at the last aligned texel before its first output.
+    const WinogradCase c{8, 512, 520, 64, 8, 0, 132, 4, 3, false, false};
+    if (double(c.h) * c.w * c.out_stride * 4 <= double(test::test_gpu().ctx.properties().limits.maxStorageBufferRange))
+        GTEST_SKIP() << "this device binds the whole output at once (chunked bindings run on lavapipe and at "
+                        "OFFNET_DEVICE_LIMITS=minimum)";
+    const int64_t px = int64_t(c.h) * c.w;
+    Inputs in{random_tensor({1, c.cin, c.h, c.w}, 15), random_tensor({c.cout, c.cin, 3, 3}, 16),
+              random_tensor({c.cout}, 17), Tensor({px, c.cout}), Tensor({px, c.cout})};
+    compare_op(
+        "conv2d_winograd_chunked", in,
+        [&](const Inputs& x) {
+            return embed(ref::relu(ref::chw_to_tokens(ref::conv2d_im2col(x[0], x[1], &x[2], {1, 1, 1, 1, 1}))), 132, 4,
+                         7.5f);
+        },
+        [&](gpu::Gpu& g, const GT& x) { return run_winograd(g, 4, c, in, x); }, tolerances::kWinograd43);
+}
+
+TEST(CnnOps, Conv2dWinogradRefusesWhatItCannotRun) {
+    gpu::Gpu& g = test::test_gpu();
+    gpu::Conv2dShape shape{8, 6, 6, 8, 3, 3, 1, 1, 1, 1, 1};
+    shape.input_hwc = shape.output_hwc = true;
+    EXPECT_TRUE(gpu::conv2d_winograd_supported(shape));
+    for (auto change : {+[](gpu::Conv2dShape& s) { s.stride_y = s.stride_x = 2; },
+                        +[](gpu::Conv2dShape& s) { s.kernel_h = s.kernel_w = 1, s.pad_y = s.pad_x = 0; },
+                        +[](gpu::Conv2dShape& s) { s.cin = 6; }, +[](gpu::Conv2dShape& s) { s.pad_y = s.pad_x = 0; }}) {
+        gpu::Conv2dShape other = shape;
+        change(other);
+        EXPECT_FALSE(gpu::conv2d_winograd_supported(other));
+    }
+    auto x = gpu::empty(g, {36, 8}, "x"), y = gpu::empty(g, {36, 8}, "y"), b = gpu::empty(g, {8}, "b");
+    std::vector<gpu::GpuTensor> u(16, gpu::empty(g, {8, 8}, "u"));
+    const int64_t row = 3 * 16 * 8;
+    const gpu::WinogradScratch small{gpu::empty(g, {row - 4}, "v"), gpu::empty(g, {row - 4}, "m")};
+    vk::CommandSequence seq(g.ctx, g.pipelines);
+    seq.begin();
+    EXPECT_THAT(error_of([&] { gpu::conv2d_winograd(seq, shape, x, u, b, y, small); }),
+                testing::HasSubstr("less than one tile row"));
+    std::vector<gpu::GpuTensor> fifteen(15, u[0]);
+    const gpu::WinogradScratch enough{gpu::empty(g, {row}, "v"), gpu::empty(g, {row}, "m")};
+    EXPECT_THAT(error_of([&] { gpu::conv2d_winograd(seq, shape, x, fifteen, b, y, enough); }),
+                testing::HasSubstr("36 (F(4x4, 3x3)) matrices"));
+    seq.end();
 }
 
 TEST(CnnOps, MaxPool2d) {

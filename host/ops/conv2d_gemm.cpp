@@ -21,6 +21,15 @@ Tensor conv2d_gemm_weight_layout(const Tensor& w) {
     return g;
 }
 
+ConvStrides conv_view_strides(const std::string& op, const Conv2dShape& s, const ConvViews& v) {
+    const int in_stride = v.in_stride ? v.in_stride : s.cin, out_stride = v.out_stride ? v.out_stride : s.cout;
+    require(in_stride % 4 == 0 && v.in_offset % 4 == 0 && out_stride % 4 == 0 && v.out_offset % 4 == 0,
+            op + ": channel strides and offsets must be multiples of 4");
+    require(v.in_offset + s.cin <= in_stride, op + ": input channels overrun the input's channel stride");
+    require(v.out_offset + s.cout <= out_stride, op + ": output channels overrun the output's channel stride");
+    return {in_stride, out_stride};
+}
+
 bool conv2d_gemm_supported(const Conv2dShape& s) {
     return s.groups == 1 && s.cin % 4 == 0 && s.cout % 4 == 0 && s.input_hwc && s.output_hwc && !s.gelu &&
            s.stride_y == s.stride_x && s.pad_y == s.pad_x;
@@ -44,11 +53,7 @@ void dispatch_conv(vk::CommandSequence& seq, const std::string& op, const Conv2d
     require(w_gemm.shape == std::vector<int64_t>{k, s.cout},
             op + ": weight must be in GEMM layout [KH*KW*Cin, Cout] = [" + std::to_string(k) + ", " +
                 std::to_string(s.cout) + "], got " + shape_to_string(w_gemm.shape));
-    const int in_stride = v.in_stride ? v.in_stride : s.cin, out_stride = v.out_stride ? v.out_stride : s.cout;
-    require(in_stride % 4 == 0 && v.in_offset % 4 == 0 && out_stride % 4 == 0 && v.out_offset % 4 == 0,
-            op + ": channel strides and offsets must be multiples of 4");
-    require(v.in_offset + s.cin <= in_stride, op + ": input channels overrun the input's channel stride");
-    require(v.out_offset + s.cout <= out_stride, op + ": output channels overrun the output's channel stride");
+    const auto [in_stride, out_stride] = conv_view_strides(op, s, v);
     require(x.numel() == int64_t(s.in_h) * s.in_w * in_stride,
             op + ": input " + shape_to_string(x.shape) + " does not hold " + std::to_string(s.in_h) + "x" +
                 std::to_string(s.in_w) + " pixels of " + std::to_string(in_stride) + " channels");

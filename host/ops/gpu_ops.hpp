@@ -42,6 +42,12 @@ void conv2d(vk::CommandSequence& seq, const Conv2dShape& shape, const GpuTensor&
 struct ConvViews {
     int in_stride = 0, in_offset = 0, out_stride = 0, out_offset = 0;
 };
+// The input and output channel strides of `views` (0 = dense: Cin, Cout), checked against the
+// shape: multiples of 4, channels within the stride. `op` names the op in the errors.
+struct ConvStrides {
+    int in, out;
+};
+ConvStrides conv_view_strides(const std::string& op, const Conv2dShape& shape, const ConvViews& views);
 // After bias: + residual (same shape as the output, dense), ReLU, then + post_add (dense), then
 // halved if post_mean (FuseNet's (y + x) / 2 fusion).
 struct ConvEpilogue {
@@ -67,6 +73,23 @@ void conv2d_gemm(vk::CommandSequence& seq, const Conv2dShape& shape, const GpuTe
 void conv2d_upsample2(vk::CommandSequence& seq, const Conv2dShape& shape, const GpuTensor& x, const GpuTensor& w_gemm,
                       const GpuTensor& bias, const GpuTensor& y, const ConvViews& views = {},
                       const ConvEpilogue& epilogue = {});
+
+// Winograd F(m x m, 3x3) form of conv2d_gemm (m = 2 or 4) for 3x3, stride 1, padding 1
+// (host/ops/conv2d_winograd.cpp): the same views and epilogue. The weight is
+// conv2d_winograd_weight_layout(w, m), uploaded once: (m + 2)^2 matrices [Cin, Cout] (position
+// k = i (m + 2) + j of G w G^T); m follows from their number. The transformed tiles and the
+// GEMMs' products of one chunk of tile rows live in two float32 scratch buffers, each of at least
+// winograd_scratch_floats(shape, m, budget) floats (whole tile rows within `budget_bytes`, at
+// least one).
+bool conv2d_winograd_supported(const Conv2dShape& shape);
+std::vector<Tensor> conv2d_winograd_weight_layout(const Tensor& weight, int out_tile);
+int64_t winograd_scratch_floats(const Conv2dShape& shape, int out_tile, int64_t budget_bytes);
+struct WinogradScratch {
+    GpuTensor input, products;
+};
+void conv2d_winograd(vk::CommandSequence& seq, const Conv2dShape& shape, const GpuTensor& x,
+                     const std::vector<GpuTensor>& w_winograd, const GpuTensor& bias, const GpuTensor& y,
+                     const WinogradScratch& scratch, const ConvViews& views = {}, const ConvEpilogue& epilogue = {});
 
 // Max-pool KxK, stride s, -inf padding p (PyTorch max_pool2d, floor mode) on tokens: x
 // [H*W, in_stride channels] read at channel in_offset, y [OH*OW, C] dense; C % 4 == 0.

@@ -65,6 +65,11 @@ struct KernelTuning {
     // measured; the compact ones elsewhere: other compilers need not digest them, and SwiftShader's
     // took over 5.6 GB on them), "large" or "compact" to force one.
     std::string register_blocks;
+    // Form of the CNNs' 3x3 stride-1 convs: "" = per layer, as `offnet bench --ops --op conv3x3`
+    // measured on lavapipe (model/blocks/device_conv.cpp); "direct" (the implicit GEMM everywhere),
+    // "winograd23" or "winograd43" (Winograd F(2x2, 3x3) or F(4x4, 3x3) wherever it applies).
+    // Chosen at load.
+    std::string conv3x3;
 };
 
 // Options for opening a device. `selector`: "" = default choice (first discrete GPU, else

@@ -10,6 +10,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "offnet/checkpoint.hpp"
@@ -135,6 +136,9 @@ public:
     // FLOPs (2 per multiply-add) and minimum bytes moved per label of stage_times().
     virtual std::map<std::string, double> op_flops() const = 0;
     virtual std::map<std::string, double> op_bytes() const = 0;
+    // The shader variants each label of stage_times() dispatched ("a, b"); with profile on, per
+    // layer, so a caller sees the form each conv took. Empty where a model does not record them.
+    virtual std::vector<std::pair<std::string, std::string>> stage_variants() const { return {}; }
 };
 
 std::unique_ptr<Model> load_cpu_model(const StateDict& state);

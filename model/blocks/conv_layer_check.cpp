@@ -3,6 +3,7 @@
 #include "model/net/timed_run.hpp"
 #include "model/net/validation_row.hpp"
 
+#include <algorithm>
 #include <cstring>
 #include <random>
 
@@ -59,7 +60,8 @@ ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const Con
     if (l.relu) want = ref::relu(want);
     // Device: folded, channels padded to multiples of 4 (as the networks run it).
     const FoldedConv f = l.bn.empty() ? FoldedConv{w, *bias} : fold_conv_batchnorm(state, l.conv, l.bn, l.eps);
-    const DeviceConv dc = upload_conv(g, f, "validate." + l.conv);
+    const DeviceConv dc =
+        upload_conv(g, f, "validate." + l.conv, gpu::Storage::F32, {l.stride, l.pad, l.input == LayerInput::Plain});
     const int cin4 = dc.cin, cout4 = dc.cout;
     const gpu::GpuTensor &gw = dc.weight, &gb = dc.bias;
     auto gx = gpu::upload(g, padded_tokens(x, cin4), "validate.x");
@@ -78,6 +80,8 @@ ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const Con
     gpu::Conv2dShape shape{cin4, l.in_h, l.in_w, cout4, k, k, l.stride, l.stride, l.pad, l.pad, 1};
     shape.input_hwc = shape.output_hwc = true;
     const gpu::ConvEpilogue epilogue{l.residual ? &gsc : nullptr, l.relu, nullptr};
+    const gpu::WinogradScratch winograd =
+        dc.form != ConvForm::ImplicitGemm ? winograd_scratch(g, l.in_w, std::max(cin4, cout4)) : gpu::WinogradScratch{};
     const TimedRun timing = run_timed(g, timing_repeats, [&](vk::CommandSequence& s) {
         if (l.input == LayerInput::Upsample2) {
             gpu::conv2d_upsample2(s, shape, gx, gw, gb, gy, {}, epilogue);
@@ -87,18 +91,22 @@ ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const Con
             seen.in_w = conv_w;
             gpu::conv2d_unpool2(s, seen, l.in_h, l.in_w, gx, goff, gw, gb, gy, {}, epilogue);
         } else {
-            gpu::conv2d_gemm(s, shape, gx, gw, gb, gy, {}, epilogue);
+            record_conv(s, dc, shape, gx, gy, winograd, {}, epilogue);
         }
     });
     const Tensor y = gpu::download(gy);
     Tensor got({1, cout, oh, ow});
     for (int64_t p = 0; p < int64_t(oh) * ow; ++p)
         for (int c = 0; c < cout; ++c) got.data[c * int64_t(oh) * ow + p] = y.data[p * cout4 + c];
-    const check::Tolerance& tol =
-        int64_t(cin) * k * k > 4608 ? tolerances::kCnnConvLayerLong : tolerances::kCnnConvLayer;
-    const char* what = l.input == LayerInput::Upsample2 ? " (upsample, "
-                       : l.input == LayerInput::Unpool2 ? " (unpool, "
-                                                        : " (";
+    // Winograd layers take their op's bar where it is wider (F(4x4)'s transforms amplify rounding).
+    const check::Tolerance& tol = int64_t(cin) * k * k > 4608       ? tolerances::kCnnConvLayerLong
+                                  : dc.form == ConvForm::Winograd43 ? tolerances::kWinograd43
+                                  : dc.form == ConvForm::Winograd23 ? tolerances::kWinograd23
+                                                                    : tolerances::kCnnConvLayer;
+    const std::string what = l.input == LayerInput::Upsample2    ? " (upsample, "
+                             : l.input == LayerInput::Unpool2    ? " (unpool, "
+                             : dc.form != ConvForm::ImplicitGemm ? std::string(" (") + conv_form_name(dc.form) + ", "
+                                                                 : std::string(" (");
     return timed_row(validation_row(l.conv + what + (l.bn.empty() ? std::string("no BN") : "+" + l.bn) + ")", got, want,
                                     tol),
                      timing);

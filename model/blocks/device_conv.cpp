@@ -1,20 +1,89 @@
 #include "model/blocks/device_conv.hpp"
 
-#include "host/ops/gpu_ops.hpp"
+#include <algorithm>
+
+#include "offnet/error.hpp"
 
 namespace offnet::blocks {
 
-DeviceConv upload_conv(gpu::Gpu& g, const FoldedConv& f, const std::string& name, gpu::Storage storage) {
+const char* conv_form_name(ConvForm form) {
+    switch (form) {
+        case ConvForm::Winograd23: return "winograd23";
+        case ConvForm::Winograd43: return "winograd43";
+        default: return "implicit GEMM";
+    }
+}
+
+namespace {
+
+int out_tile(ConvForm form) { return form == ConvForm::Winograd43 ? 4 : 2; }
+
+}  // namespace
+
+double DeviceConv::weight_bytes() const {
+    double b = bias.bytes() + (weight.buffer ? weight.bytes() : 0.0);
+    for (const gpu::GpuTensor& u : winograd) b += u.bytes();
+    return b;
+}
+
+ConvForm choose_conv_form(const gpu::Conv2dShape& shape, const KernelTuning& tuning, bool f43_allowed) {
+    const std::string& forced = tuning.conv3x3;
+    require(forced.empty() || forced == "direct" || forced == "winograd23" || forced == "winograd43",
+            "kernel tuning: conv3x3 form '" + forced + "' is unknown (expected direct, winograd23 or winograd43)");
+    if (forced == "direct" || !gpu::conv2d_winograd_supported(shape)) return ConvForm::ImplicitGemm;
+    if (forced == "winograd23") return ConvForm::Winograd23;
+    if (forced == "winograd43") return ConvForm::Winograd43;
+    // Measured on lavapipe (2-core Zen 5, 2026-12-24, docs/benchmarks.md), against the implicit
+    // GEMM: F(4x4) 1.12x at 64 channels (where F(2x2) is 0.80x), 2.8x at 256 and 3.0x at 512;
+    // F(2x2) 1.7-2.1x from 256. F(4x4) stores 36 values per 9 weights, F(2x2) 16: F(4x4) goes to
+    // the convs whose weights are small (Cin Cout <= 2^15: at most 1.2 MB stored), F(2x2) up to
+    // 512 x 512 (16.8 MB); the wider decoder convs of SNE-RoadSeg (Cin >= 1024, up to 75 MB of
+    // weights for a few thousand pixels) stay implicit GEMMs, so its memory stays under 2 GiB.
+    // Without F(4x4), F(2x2) from 128 input channels only.
+    const int64_t weights = int64_t(shape.cin) * shape.cout;
+    if (weights <= (int64_t(1) << 15) && f43_allowed) return ConvForm::Winograd43;
+    if (!f43_allowed && shape.cin < 128) return ConvForm::ImplicitGemm;
+    return weights <= (int64_t(1) << 18) ? ConvForm::Winograd23 : ConvForm::ImplicitGemm;
+}
+
+DeviceConv upload_conv(gpu::Gpu& g, const FoldedConv& f, const std::string& name, gpu::Storage storage, ConvUse use) {
     DeviceConv d;
     d.real_cout = static_cast<int>(f.weight.shape.at(0));
     d.real_cin = static_cast<int>(f.weight.shape.at(1));
     d.kernel = static_cast<int>(f.weight.shape.at(2));
     d.cout = round_up4(d.real_cout);
     d.cin = round_up4(d.real_cin);
-    d.weight = gpu::upload(g, gpu::conv2d_gemm_weight_layout(pad_conv_channels(f.weight, d.cout, d.cin)),
-                           name + ".weight", storage);
+    gpu::Conv2dShape shape{d.cin, 8, 8, d.cout, d.kernel, d.kernel, use.stride, use.stride, use.pad, use.pad, 1};
+    shape.input_hwc = shape.output_hwc = true;
+    d.form = use.plain_input ? choose_conv_form(shape, g.ctx.tuning(), use.f43_allowed) : ConvForm::ImplicitGemm;
+    const Tensor padded = pad_conv_channels(f.weight, d.cout, d.cin);
+    if (d.form != ConvForm::ImplicitGemm) {
+        // Float32 whatever the storage: rounding G w G^T to binary16 would add an error per weight
+        // that the direct form's rounding of w does not have.
+        for (const Tensor& u : gpu::conv2d_winograd_weight_layout(padded, out_tile(d.form)))
+            d.winograd.push_back(gpu::upload(g, u, name + ".winograd"));
+    } else {
+        d.weight = gpu::upload(g, gpu::conv2d_gemm_weight_layout(padded), name + ".weight", storage);
+    }
     d.bias = gpu::upload(g, pad_vector(f.bias, d.cout), name + ".bias", storage);
     return d;
+}
+
+gpu::WinogradScratch winograd_scratch(gpu::Gpu& g, int width, int channels) {
+    gpu::Conv2dShape widest{round_up4(channels), 4, width, round_up4(channels), 3, 3, 1, 1, 1, 1, 1};
+    const int64_t one_row =
+        std::max(gpu::winograd_scratch_floats(widest, 2, 0), gpu::winograd_scratch_floats(widest, 4, 0));
+    const int64_t floats = std::max<int64_t>(one_row, (int64_t(16) << 20) / 4);
+    return {gpu::empty(g, {floats}, "winograd_tiles"), gpu::empty(g, {floats}, "winograd_products")};
+}
+
+void record_conv(vk::CommandSequence& seq, const DeviceConv& c, const gpu::Conv2dShape& shape, const gpu::GpuTensor& x,
+                 const gpu::GpuTensor& y, const gpu::WinogradScratch& scratch, const gpu::ConvViews& views,
+                 const gpu::ConvEpilogue& epilogue) {
+    if (c.form != ConvForm::ImplicitGemm)
+        gpu::conv2d_winograd(seq, shape, x, c.winograd, c.bias, y, scratch, views, epilogue);
+    else
+        gpu::conv2d_gemm(seq, shape, x, c.weight, c.bias, y, views, epilogue);
 }
 
 }  // namespace offnet::blocks

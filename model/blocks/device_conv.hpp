@@ -1,23 +1,57 @@
 // A (BatchNorm-folded) conv in the device layout of the vec4 implicit GEMM: channels padded to
 // multiples of 4 with zeros (a 3-channel image enters as 4, a 2-class output leaves as 4), the
-// weight reordered to [(ky, kx, ci), Cout4]. Used by the CNNs' forward passes and their validate rows.
+// weight reordered to [(ky, kx, ci), Cout4], or for the Winograd form its 16 transformed matrices.
+// Used by the CNNs' forward passes and their validate rows.
 #pragma once
 #include <string>
 
+#include <vector>
+
 #include "host/gpu_tensor.hpp"
+#include "host/ops/gpu_ops.hpp"
 #include "model/blocks/conv_batchnorm.hpp"
 
 namespace offnet::blocks {
 
 inline int round_up4(int c) { return (c + 3) / 4 * 4; }
 
+// How a conv runs on the device (KernelTuning::conv3x3 forces one).
+enum class ConvForm { ImplicitGemm, Winograd23, Winograd43 };
+const char* conv_form_name(ConvForm form);
+
 struct DeviceConv {
-    gpu::GpuTensor weight, bias;  // [(ky, kx, ci), Cout4], [Cout4]
-    int cin = 0, cout = 0;        // padded to multiples of 4
+    ConvForm form = ConvForm::ImplicitGemm;
+    gpu::GpuTensor weight, bias;           // [(ky, kx, ci), Cout4] (implicit GEMM only), [Cout4]
+    std::vector<gpu::GpuTensor> winograd;  // Winograd: the 16 or 36 matrices [Cin4, Cout4] (float32)
+    int cin = 0, cout = 0;                 // padded to multiples of 4
     int real_cin = 0, real_cout = 0, kernel = 1;
+    double weight_bytes() const;
 };
 
+// The form of a conv of `shape` on a device with `tuning`: where Winograd applies, the form that
+// `offnet bench --ops --op conv3x3` measured fastest for its channels (see the .cpp), else the
+// implicit GEMM. `f43_allowed` false: never F(4x4, 3x3) unless forced (a network whose
+// max-unpooling turns its larger rounding into moved values). Unknown KernelTuning::conv3x3
+// values are an InvalidArgument.
+ConvForm choose_conv_form(const gpu::Conv2dShape& shape, const KernelTuning& tuning, bool f43_allowed = true);
+
+// How a network runs a conv, which decides the form it may take: Winograd needs stride 1,
+// padding 1 and an input read as stored (not upsampled or unpooled in the im2col).
+struct ConvUse {
+    int stride = 1, pad = 1;
+    bool plain_input = true;
+    bool f43_allowed = true;  // see choose_conv_form
+};
 DeviceConv upload_conv(gpu::Gpu& g, const FoldedConv& conv, const std::string& name,
-                       gpu::Storage storage = gpu::Storage::F32);
+                       gpu::Storage storage = gpu::Storage::F32, ConvUse use = {});
+
+// Scratch for the Winograd convs of a network `width` pixels wide with at most `channels`
+// channels a map: one tile row of any layer, or chunks of 16 MiB where that is larger.
+gpu::WinogradScratch winograd_scratch(gpu::Gpu& g, int width, int channels);
+
+// Records conv `c` of `x` into `y` in its form (the shape's channels are c's padded ones).
+void record_conv(vk::CommandSequence& seq, const DeviceConv& c, const gpu::Conv2dShape& shape, const gpu::GpuTensor& x,
+                 const gpu::GpuTensor& y, const gpu::WinogradScratch& scratch, const gpu::ConvViews& views,
+                 const gpu::ConvEpilogue& epilogue);
 
 }  // namespace offnet::blocks

@@ -19,6 +19,7 @@ public:
         for (auto& [label, ms] : seq_->stage_times_ms()) out.push_back({label, ms});
         return out;
     }
+    std::vector<std::pair<std::string, std::string>> stage_variants() const override { return seq_->stage_variants(); }
     uint64_t device_bytes() const override { return bytes_; }
     std::map<std::string, double> op_flops() const override { return flops_; }
     std::map<std::string, double> op_bytes() const override { return traffic_; }

@@ -18,6 +18,16 @@ inline constexpr Tolerance kGemm{
     2e-4, 2e-4, 1e-10, "gemm",
     "implicit-GEMM conv / long linears: up to ~1-2k fp32 terms of O(1) in another order than the double "
     "reference; the linear bound with longer sums"};
+inline constexpr Tolerance kWinograd23{
+    2e-4, 2e-4, 1e-10, "winograd23",
+    "Winograd F(2x2, 3x3) vs the double direct conv on O(1) random data: the input transform adds 4 values, "
+    "G g G^T is rounded once, a GEMM of Cin terms, then A^T M A sums 9 terms with cancellation: a few times the "
+    "implicit GEMM's rounding, within its bar (measured on lavapipe: max abs 5.3e-5, NMSE 5.2e-13 at Cin 512)"};
+inline constexpr Tolerance kWinograd43{
+    1e-3, 1e-3, 1e-10, "winograd43",
+    "Winograd F(4x4, 3x3) vs the double direct conv on O(1) random data: the transforms' constants (up to 8 in "
+    "A^T, 5 in B^T, 1/24 in G) amplify the rounding 15-40x over F(2x2) (measured on lavapipe: max abs 6.8e-4 on "
+    "outputs of O(70) at Cin 512, 2.1e-4 at 128; NMSE <= 1.7e-11)"};
 inline constexpr Tolerance kConv2dDirect{1e-4, 1e-4, 1e-10, "conv2d",
                                          "direct conv: sums of Cin/g KH KW <= 576 fp32 terms vs double"};
 inline constexpr Tolerance kConvIm2col{1e-4, 1e-4, 1e-11, "conv2d_im2col",

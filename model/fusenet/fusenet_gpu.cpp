@@ -42,7 +42,8 @@ private:
         bytes_ += t.buffer->size();
         return t;
     }
-    void upload_conv(const StateDict& state, const std::string& conv, const std::string* bn);
+    // `unpooled`: the conv reads its input max-unpooled (the implicit GEMM's im2col does it).
+    void upload_conv(const StateDict& state, const std::string& conv, const std::string* bn, bool unpooled);
     // conv `key` (3x3, pad 1) of `in` (h x w stored; with `offsets`: pooled, unpooled to h x w).
     void conv(vk::CommandSequence& s, const std::string& key, const gpu::GpuTensor& in, int h, int w,
               const gpu::GpuTensor& out, const gpu::ConvEpilogue& e, const gpu::GpuTensor* offsets = nullptr,
@@ -61,6 +62,7 @@ private:
     std::map<std::string, blocks::DeviceConv> convs_;
     gpu::GpuTensor in_rgb_, in_depth_, tok_rgb_, tok_depth_, logits_;
     gpu::GpuTensor scratch_[2], maps_, depth_pooled_, rgb_pooled_, offsets_[6];
+    gpu::WinogradScratch winograd_;  // one chunk of a Winograd conv's tiles and products
     std::string stage_label_;
 };
 
@@ -75,26 +77,28 @@ FuseNetGpu::FuseNetGpu(Engine& engine, const StateDict& state, int width, int he
             const Block b = encoder_block(stream, k);
             for (size_t i = 0; i < b.outs.size(); ++i) {
                 const std::string bn = b.bn(i);
-                upload_conv(state, b.conv(i), &bn);
+                upload_conv(state, b.conv(i), &bn, false);
             }
         }
     for (int k = 5; k >= 1; --k) {
         const Block b = decoder_block(k, info_.num_classes);
         for (size_t i = 0; i < b.outs.size(); ++i) {
             const std::string bn = b.bn(i);
-            upload_conv(state, b.conv(i), k == 1 && i + 1 == b.outs.size() ? nullptr : &bn);
+            upload_conv(state, b.conv(i), k == 1 && i + 1 == b.outs.size() ? nullptr : &bn, i == 0);
         }
     }
     record();
 }
 
-void FuseNetGpu::upload_conv(const StateDict& state, const std::string& conv, const std::string* bn) {
+void FuseNetGpu::upload_conv(const StateDict& state, const std::string& conv, const std::string* bn, bool unpooled) {
     // The classifier (no BatchNorm) goes up as it is.
     const blocks::FoldedConv f =
         bn ? blocks::fold_conv_batchnorm(state, conv, *bn, kBatchNormEps)
            : blocks::FoldedConv{state.tensors.at(conv + ".weight"), state.tensors.at(conv + ".bias")};
-    blocks::DeviceConv d = blocks::upload_conv(g(), f, conv);
-    bytes_ += d.weight.buffer->size() + d.bias.buffer->size();
+    // No F(4x4, 3x3): its rounding moves values between the 2x2 windows of the unpooling (the
+    // parity tests failed with it, NMSE 3e-3 at 96x64); F(2x2)'s does not measurably.
+    blocks::DeviceConv d = blocks::upload_conv(g(), f, conv, gpu::Storage::F32, {1, 1, !unpooled, false});
+    bytes_ += d.weight_bytes();
     convs_[conv] = std::move(d);
 }
 
@@ -105,18 +109,20 @@ void FuseNetGpu::conv(vk::CommandSequence& s, const std::string& key, const gpu:
     gpu::Conv2dShape shape{c.cin, h, w, c.cout, 3, 3, 1, 1, 1, 1, 1};
     shape.input_hwc = shape.output_hwc = true;
     const gpu::GpuTensor y = gpu::view_as(out, {int64_t(h) * w, c.cout});
+    require(!offsets || c.form == blocks::ConvForm::ImplicitGemm,
+            key + ": loaded in the " + blocks::conv_form_name(c.form) + " form, but it runs on an unpooled input");
     if (offsets) {
         const gpu::GpuTensor x = gpu::view_as(in, {int64_t(pooled_h) * pooled_w, c.cin});
         gpu::conv2d_unpool2(s, shape, pooled_h, pooled_w, x, *offsets, c.weight, c.bias, y, {}, e);
     } else {
         const gpu::GpuTensor x = gpu::view_as(in, {int64_t(h) * w, c.cin});
-        gpu::conv2d_gemm(s, shape, x, c.weight, c.bias, y, {}, e);
+        blocks::record_conv(s, c, shape, x, y, winograd_, {}, e);
     }
     const std::string label = profile_ ? key : stage_label_;
     const double px = double(h) * w;
     flops_[label] += 2.0 * px * c.real_cout * c.real_cin * 9;
     traffic_[label] += (offsets ? double(pooled_h) * pooled_w : px) * c.cin * 4.0 + px * c.cout * 4.0 +
-                       c.weight.bytes() + (e.post_add ? px * c.cout * 4.0 : 0.0);
+                       c.weight_bytes() + (e.post_add ? px * c.cout * 4.0 : 0.0);
     if (profile_) s.mark(key);
 }
 
@@ -189,6 +195,11 @@ void FuseNetGpu::record() {
         h[k] = H >> (k - 1);
         w[k] = W >> (k - 1);
         offsets_[k] = act(int64_t(h[k] / 2) * (w[k] / 2) * kChannels[k] / 4, "pool" + std::to_string(k) + "_offsets");
+    }
+    if (std::any_of(convs_.begin(), convs_.end(),
+                    [](const auto& c) { return c.second.form != blocks::ConvForm::ImplicitGemm; })) {
+        winograd_ = blocks::winograd_scratch(g(), W, kChannels[5]);
+        bytes_ += winograd_.input.bytes() + winograd_.products.bytes();
     }
     seq_ = std::make_unique<vk::CommandSequence>(g().ctx, g().pipelines);
     vk::CommandSequence& s = *seq_;

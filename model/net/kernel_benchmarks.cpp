@@ -67,6 +67,9 @@ std::vector<double> time_kernels(gpu::Gpu& g, const std::vector<const KernelCase
 // The reference GEMM (2048x1024x1024): the first kernel benchmark, what reference_gemm times
 // alone (without making every other kernel's tensors), and the first shape of the formulation
 // probes. The case's lambda holds the tensors.
+// Scratch of a Winograd conv's chunk, as the networks size it.
+constexpr int64_t kWinogradScratchBytes = int64_t(16) << 20;
+
 struct ReferenceGemm {
     int64_t m = 2048, k = 1024, n = 1024;
     gpu::GpuTensor a, w, y;
@@ -149,6 +152,36 @@ std::vector<KernelTiming> run_kernel_benchmarks(Engine& engine, int rounds, cons
              gpu::conv2d_gemm(s, cs, s2d, s2d_w, bc, y);
          }},
     };
+    // The CNNs' 3x3 stride-1 convs (FuseNet's VGG levels 3-5 and their like in SNE-RoadSeg) as
+    // the implicit GEMM and as Winograd F(2x2, 3x3) and F(4x4, 3x3). FLOPs count the direct conv
+    // in every row, so the GFLOP/s are effective ones and compare.
+    for (const int64_t level : {0, 1, 2}) {
+        const int64_t ch = level == 0 ? 64 : level == 1 ? 256 : 512, ph = 176 >> level, pw = 320 >> level;
+        const std::string shape =
+            std::to_string(ch) + "->" + std::to_string(ch) + " " + std::to_string(ph) + "x" + std::to_string(pw);
+        gpu::Conv2dShape cs{int(ch), int(ph), int(pw), int(ch), 3, 3, 1, 1, 1, 1, 1};
+        cs.input_hwc = cs.output_hwc = true;
+        const Tensor weight = random_tensor({ch, ch, 3, 3}, 30 + uint32_t(level));
+        auto cx = rnd({ph * pw, ch}, 40 + uint32_t(level), "conv_x"), cy = gpu::empty(g, {ph * pw, ch}, "conv_y");
+        auto cb = rnd({ch}, 50 + uint32_t(level), "conv_bias");
+        auto w_gemm = gpu::upload(g, gpu::conv2d_gemm_weight_layout(weight), "conv_w_gemm");
+        const double flops = 2.0 * ph * pw * ch * ch * 9, bytes = f4 * (2.0 * ph * pw * ch + 9.0 * ch * ch);
+        cases.push_back({"conv3x3 " + shape + " implicit GEMM", flops, bytes, [=](vk::CommandSequence& s) {
+                             gpu::conv2d_gemm(s, cs, cx, w_gemm, cb, cy, {}, {nullptr, true});
+                         }});
+        for (const int m : {2, 4}) {
+            std::vector<gpu::GpuTensor> u;
+            for (const Tensor& uk : gpu::conv2d_winograd_weight_layout(weight, m))
+                u.push_back(gpu::upload(g, uk, "conv_u"));
+            const int64_t floats = gpu::winograd_scratch_floats(cs, m, kWinogradScratchBytes);
+            const gpu::WinogradScratch scratch{gpu::empty(g, {floats}, "winograd_v"),
+                                               gpu::empty(g, {floats}, "winograd_m")};
+            cases.push_back({"conv3x3 " + shape + (m == 2 ? " winograd23" : " winograd43"), flops, bytes,
+                             [=](vk::CommandSequence& s) {
+                                 gpu::conv2d_winograd(s, cs, cx, u, cb, cy, scratch, {}, {nullptr, true});
+                             }});
+        }
+    }
     // GEMM formulation probes (docs/lavapipe-performance.md, "GEMM formulations"): the same
     // linears with the fma() inner product (the default), the old mul+add one, and A broadcast
     // across the subgroup (lavapipe only, where the subgroup size is fixed), at 16 x 2 and 16 x 4.

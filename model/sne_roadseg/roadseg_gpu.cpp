@@ -51,7 +51,7 @@ private:
         bytes_ += t.buffer->size();
         return t;
     }
-    void upload_conv(const StateDict& state, const std::string& conv, const std::string& bn);
+    void upload_conv(const StateDict& state, const std::string& conv, const std::string& bn, blocks::ConvUse use);
     // Records conv `key` (stride, pad; kernel from its weight) from `in` (in_h x in_w stored
     // pixels; upsample: the conv sees 2 in_h x 2 in_w) into `out`.
     void conv(vk::CommandSequence& s, const std::string& key, Slice in, int in_h, int in_w, int stride, int pad,
@@ -71,7 +71,8 @@ private:
     gpu::GpuTensor in_rgb_, in_second_, tok_rgb_, tok_second_, out_tokens_;
     gpu::GpuTensor level_[6];  // level_[1..4]: concat buffers; level_[5]: x5_0
     gpu::GpuTensor stream_[2], pooled_, t1_, t2_, blk_[2], shortcut_;
-    std::string stage_label_;  // label of the current stage (profile off: one timestamp each)
+    gpu::WinogradScratch winograd_;  // one chunk of a Winograd conv's tiles and products
+    std::string stage_label_;        // label of the current stage (profile off: one timestamp each)
 };
 
 int level_stride(int level) {
@@ -88,26 +89,30 @@ RoadSegGpu::RoadSegGpu(Engine& engine, const StateDict& state, int width, int he
         storage_ = gpu::Storage::F16;
     }
     for (const std::string enc : {"encoder_another_", "encoder_rgb_"}) {
-        upload_conv(state, enc + "conv1", enc + "bn1");
+        upload_conv(state, enc + "conv1", enc + "bn1", {2, 3});
         for (int st = 1; st <= 4; ++st)
             for (const Bottleneck& b : stage_blocks(enc, st)) {
-                for (const char* i : {"1", "2", "3"}) upload_conv(state, b.prefix + "conv" + i, b.prefix + "bn" + i);
-                if (b.downsample) upload_conv(state, b.prefix + "downsample.0", b.prefix + "downsample.1");
+                upload_conv(state, b.prefix + "conv1", b.prefix + "bn1", {1, 0});
+                upload_conv(state, b.prefix + "conv2", b.prefix + "bn2", {b.stride, 1});
+                upload_conv(state, b.prefix + "conv3", b.prefix + "bn3", {1, 0});
+                if (b.downsample)
+                    upload_conv(state, b.prefix + "downsample.0", b.prefix + "downsample.1", {b.stride, 0});
             }
     }
     for (const DecoderNode& n : decoder_nodes()) {
-        upload_conv(state, n.conv() + ".conv1", n.conv() + ".bn1");
-        upload_conv(state, n.conv() + ".conv2", n.conv() + ".bn2");
-        upload_conv(state, n.up() + ".conv1", n.up() + ".bn1");
+        upload_conv(state, n.conv() + ".conv1", n.conv() + ".bn1", {});
+        upload_conv(state, n.conv() + ".conv2", n.conv() + ".bn2", {});
+        upload_conv(state, n.up() + ".conv1", n.up() + ".bn1", {1, 1, false});  // reads the upsampled input
     }
-    upload_conv(state, "final.conv1", "final.bn1");
+    upload_conv(state, "final.conv1", "final.bn1", {1, 1, false});  // reads the upsampled level 1
     record();
 }
 
-void RoadSegGpu::upload_conv(const StateDict& state, const std::string& conv, const std::string& bn) {
+void RoadSegGpu::upload_conv(const StateDict& state, const std::string& conv, const std::string& bn,
+                             blocks::ConvUse use) {
     blocks::DeviceConv d =
-        blocks::upload_conv(g(), blocks::fold_conv_batchnorm(state, conv, bn, kBatchNormEps), conv, storage_);
-    bytes_ += d.weight.buffer->size() + d.bias.buffer->size();
+        blocks::upload_conv(g(), blocks::fold_conv_batchnorm(state, conv, bn, kBatchNormEps), conv, storage_, use);
+    bytes_ += d.weight_bytes();
     convs_[conv] = std::move(d);
 }
 
@@ -117,10 +122,12 @@ void RoadSegGpu::conv(vk::CommandSequence& s, const std::string& key, Slice in, 
     gpu::Conv2dShape shape{c.cin, in_h, in_w, c.cout, c.kernel, c.kernel, stride, stride, pad, pad, 1};
     shape.input_hwc = shape.output_hwc = true;
     const gpu::ConvViews views{in.stride, in.offset, out.stride, out.offset};
+    require(!upsample || c.form == blocks::ConvForm::ImplicitGemm,
+            key + ": loaded in the " + blocks::conv_form_name(c.form) + " form, but it runs on an upsampled input");
     if (upsample)
         gpu::conv2d_upsample2(s, shape, *in.t, c.weight, c.bias, *out.t, views, epilogue);
     else
-        gpu::conv2d_gemm(s, shape, *in.t, c.weight, c.bias, *out.t, views, epilogue);
+        blocks::record_conv(s, c, shape, *in.t, *out.t, winograd_, views, epilogue);
     const int conv_h = upsample ? 2 * in_h : in_h, conv_w = upsample ? 2 * in_w : in_w;
     const int out_h = (conv_h + 2 * pad - c.kernel) / stride + 1, out_w = (conv_w + 2 * pad - c.kernel) / stride + 1;
     const double out_px = double(int64_t(out_h) * out_w);
@@ -128,7 +135,7 @@ void RoadSegGpu::conv(vk::CommandSequence& s, const std::string& key, Slice in, 
     flops_[label] += 2.0 * out_px * c.real_cout * c.real_cin * c.kernel * c.kernel;
     // Each tensor read or written once: the input slice, the output slice, weights, epilogue inputs.
     traffic_[label] += double(in_h) * in_w * c.cin * in.t->element_bytes() + out_px * c.cout * out.t->element_bytes() +
-                       c.weight.bytes() + c.bias.bytes() + (epilogue.residual ? epilogue.residual->bytes() : 0.0) +
+                       c.weight_bytes() + (epilogue.residual ? epilogue.residual->bytes() : 0.0) +
                        (epilogue.post_add ? epilogue.post_add->bytes() : 0.0);
     if (profile_) s.mark(key);
 }
@@ -184,6 +191,13 @@ void RoadSegGpu::record() {
     blk_[0] = act(16 * HW, "block_out0");
     blk_[1] = act(16 * HW, "block_out1");
     shortcut_ = act(16 * HW, "shortcut");
+    if (std::any_of(convs_.begin(), convs_.end(),
+                    [](const auto& c) { return c.second.form != blocks::ConvForm::ImplicitGemm; })) {
+        // A tile row of any level is at most that of a W-wide map of 512 channels: level L is W / 2^L
+        // wide with at most (nodes + 1) kLevelChannels[L] <= 2^L 512 channels a conv.
+        winograd_ = blocks::winograd_scratch(g(), W, 512);
+        bytes_ += winograd_.input.bytes() + winograd_.products.bytes();
+    }
 
     seq_ = std::make_unique<vk::CommandSequence>(g().ctx, g().pipelines);
     vk::CommandSequence& s = *seq_;

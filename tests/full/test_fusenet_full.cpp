@@ -33,7 +33,9 @@ test::ModelParityBar fusenet_full_bar() {
     bar.logits.nmse = 5e-4;
     bar.max_violation_fraction = 0.25;
     bar.min_agreement = 0.998;
-    bar.max_device_bytes = uint64_t(900) << 20;
+    // 841 MiB with every conv an implicit GEMM (OFFNET_CONV3X3=direct); the Winograd convs' weights
+    // (16 matrices for 9 taps) and their two 32 MiB chunk buffers add 178 MiB: 1019 MiB measured.
+    bar.max_device_bytes = uint64_t(1050) << 20;
     return bar;
 }
 
