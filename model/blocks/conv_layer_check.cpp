@@ -60,8 +60,8 @@ ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const Con
     if (l.relu) want = ref::relu(want);
     // Device: folded, channels padded to multiples of 4 (as the networks run it).
     const FoldedConv f = l.bn.empty() ? FoldedConv{w, *bias} : fold_conv_batchnorm(state, l.conv, l.bn, l.eps);
-    const DeviceConv dc =
-        upload_conv(g, f, "validate." + l.conv, gpu::Storage::F32, {l.stride, l.pad, l.input == LayerInput::Plain});
+    const DeviceConv dc = upload_conv(g, f, "validate." + l.conv, gpu::Storage::F32,
+                                      {l.stride, l.pad, l.input == LayerInput::Plain, l.f43_allowed});
     const int cin4 = dc.cin, cout4 = dc.cout;
     const gpu::GpuTensor &gw = dc.weight, &gb = dc.bias;
     auto gx = gpu::upload(g, padded_tokens(x, cin4), "validate.x");

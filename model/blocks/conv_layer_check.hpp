@@ -19,6 +19,7 @@ struct ConvLayerCheck {
     LayerInput input = LayerInput::Plain;
     int conv_h = 0, conv_w = 0;  // Unpool2: the unpooled size the conv sees
     bool residual = false, relu = true;
+    bool f43_allowed = true;  // the network's ConvUse::f43_allowed: the row checks the form it runs
     float eps = 1e-5f;
 };
 

@@ -11,6 +11,10 @@
 namespace offnet::fusenet {
 
 constexpr float kBatchNormEps = 1e-5f;
+// Whether FuseNet's convs may take Winograd F(4x4, 3x3) (blocks::choose_conv_form): no. Its rounding
+// moves values between the 2x2 windows of the max-unpooling (the 96x64 parity failed with it,
+// NMSE 3e-3); F(2x2)'s does not measurably. Read by the forward pass and by validate.
+constexpr bool kWinogradF43 = false;
 
 // One CBR block: its convs' output channels, in order (each 3x3, pad 1, bias, then BN + ReLU;
 // the last decoder block's last conv has neither).

@@ -95,9 +95,7 @@ void FuseNetGpu::upload_conv(const StateDict& state, const std::string& conv, co
     const blocks::FoldedConv f =
         bn ? blocks::fold_conv_batchnorm(state, conv, *bn, kBatchNormEps)
            : blocks::FoldedConv{state.tensors.at(conv + ".weight"), state.tensors.at(conv + ".bias")};
-    // No F(4x4, 3x3): its rounding moves values between the 2x2 windows of the unpooling (the
-    // parity tests failed with it, NMSE 3e-3 at 96x64); F(2x2)'s does not measurably.
-    blocks::DeviceConv d = blocks::upload_conv(g(), f, conv, gpu::Storage::F32, {1, 1, !unpooled, false});
+    blocks::DeviceConv d = blocks::upload_conv(g(), f, conv, gpu::Storage::F32, {1, 1, !unpooled, kWinogradF43});
     bytes_ += d.weight_bytes();
     convs_[conv] = std::move(d);
 }
