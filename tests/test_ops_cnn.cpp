@@ -171,9 +171,9 @@ Tensor run_winograd(gpu::Gpu& g, int m, const WinogradCase& c, const Inputs& in,
     auto y = gpu::upload(g, Tensor({px, c.out_stride}, 7.5f), "y");
     std::vector<gpu::GpuTensor> u;
     for (const Tensor& uk : gpu::conv2d_winograd_weight_layout(in[1], m)) u.push_back(gpu::upload(g, uk, "u"));
-    const int64_t row_floats = int64_t((c.w + m - 1) / m) * (m + 2) * (m + 2) * std::max(c.cin, c.cout);
-    const int64_t floats =
-        c.chunk_tile_rows ? c.chunk_tile_rows * row_floats : gpu::winograd_scratch_floats(shape, m, int64_t(1) << 30);
+    // A budget of 0 bytes: one tile row.
+    const int64_t floats = c.chunk_tile_rows ? c.chunk_tile_rows * gpu::winograd_scratch_floats(shape, m, 0)
+                                             : gpu::winograd_scratch_floats(shape, m, int64_t(1) << 30);
     const gpu::WinogradScratch scratch{gpu::empty(g, {floats}, "v"), gpu::empty(g, {floats}, "m")};
     const gpu::ConvEpilogue e{c.residual ? &x[3] : nullptr, true, c.post_mean ? &x[4] : nullptr, c.post_mean};
     return run_gpu(g, y, [&](vk::CommandSequence& q) {

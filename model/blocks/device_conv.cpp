@@ -18,6 +18,9 @@ namespace {
 
 int out_tile(ConvForm form) { return form == ConvForm::Winograd43 ? 4 : 2; }
 
+// The chunk of tile rows a Winograd conv takes at most, where one tile row is smaller.
+constexpr int64_t kWinogradChunkBytes = int64_t(16) << 20;
+
 }  // namespace
 
 double DeviceConv::weight_bytes() const {
@@ -73,8 +76,17 @@ gpu::WinogradScratch winograd_scratch(gpu::Gpu& g, int width, int channels) {
     gpu::Conv2dShape widest{round_up4(channels), 4, width, round_up4(channels), 3, 3, 1, 1, 1, 1, 1};
     const int64_t one_row =
         std::max(gpu::winograd_scratch_floats(widest, 2, 0), gpu::winograd_scratch_floats(widest, 4, 0));
-    const int64_t floats = std::max<int64_t>(one_row, (int64_t(16) << 20) / 4);
+    const int64_t floats = std::max<int64_t>(one_row, kWinogradChunkBytes / 4);
     return {gpu::empty(g, {floats}, "winograd_tiles"), gpu::empty(g, {floats}, "winograd_products")};
+}
+
+gpu::WinogradScratch winograd_scratch_for(gpu::Gpu& g, const std::map<std::string, DeviceConv>& convs, int width,
+                                          int channels, uint64_t& device_bytes) {
+    if (std::none_of(convs.begin(), convs.end(), [](const auto& c) { return c.second.form != ConvForm::ImplicitGemm; }))
+        return {};
+    gpu::WinogradScratch s = winograd_scratch(g, width, channels);
+    device_bytes += s.input.buffer->size() + s.products.buffer->size();
+    return s;
 }
 
 void record_conv(vk::CommandSequence& seq, const DeviceConv& c, const gpu::Conv2dShape& shape, const gpu::GpuTensor& x,

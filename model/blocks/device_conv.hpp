@@ -1,10 +1,11 @@
 // A (BatchNorm-folded) conv in the device layout of the vec4 implicit GEMM: channels padded to
 // multiples of 4 with zeros (a 3-channel image enters as 4, a 2-class output leaves as 4), the
-// weight reordered to [(ky, kx, ci), Cout4], or for the Winograd form its 16 transformed matrices.
+// weight reordered to [(ky, kx, ci), Cout4], or for a Winograd form its 16 or 36 transformed matrices.
 // Used by the CNNs' forward passes and their validate rows.
 #pragma once
+#include <cstdint>
+#include <map>
 #include <string>
-
 #include <vector>
 
 #include "host/gpu_tensor.hpp"
@@ -25,7 +26,7 @@ struct DeviceConv {
     std::vector<gpu::GpuTensor> winograd;  // Winograd: the 16 or 36 matrices [Cin4, Cout4] (float32)
     int cin = 0, cout = 0;                 // padded to multiples of 4
     int real_cin = 0, real_cout = 0, kernel = 1;
-    double weight_bytes() const;
+    double weight_bytes() const;  // as stored: the weight in its form, and the bias
 };
 
 // The form of a conv of `shape` on a device with `tuning`: where Winograd applies, the form that
@@ -48,6 +49,10 @@ DeviceConv upload_conv(gpu::Gpu& g, const FoldedConv& conv, const std::string& n
 // Scratch for the Winograd convs of a network `width` pixels wide with at most `channels`
 // channels a map: one tile row of any layer, or chunks of 16 MiB where that is larger.
 gpu::WinogradScratch winograd_scratch(gpu::Gpu& g, int width, int channels);
+// The same for a network's `convs`, or none where every one is an implicit GEMM; adds its bytes
+// to `device_bytes`.
+gpu::WinogradScratch winograd_scratch_for(gpu::Gpu& g, const std::map<std::string, DeviceConv>& convs, int width,
+                                          int channels, uint64_t& device_bytes);
 
 // Records conv `c` of `x` into `y` in its form (the shape's channels are c's padded ones).
 void record_conv(vk::CommandSequence& seq, const DeviceConv& c, const gpu::Conv2dShape& shape, const gpu::GpuTensor& x,

@@ -194,11 +194,7 @@ void FuseNetGpu::record() {
         w[k] = W >> (k - 1);
         offsets_[k] = act(int64_t(h[k] / 2) * (w[k] / 2) * kChannels[k] / 4, "pool" + std::to_string(k) + "_offsets");
     }
-    if (std::any_of(convs_.begin(), convs_.end(),
-                    [](const auto& c) { return c.second.form != blocks::ConvForm::ImplicitGemm; })) {
-        winograd_ = blocks::winograd_scratch(g(), W, kChannels[5]);
-        bytes_ += winograd_.input.bytes() + winograd_.products.bytes();
-    }
+    winograd_ = blocks::winograd_scratch_for(g(), convs_, W, kChannels[5], bytes_);
     seq_ = std::make_unique<vk::CommandSequence>(g().ctx, g().pipelines);
     vk::CommandSequence& s = *seq_;
     s.begin();

@@ -7,6 +7,7 @@
 #include "host/gpu_tensor.hpp"
 #include "host/ops/gemm_vec4_dispatch.hpp"
 #include "host/ops/gpu_ops.hpp"
+#include "model/blocks/device_conv.hpp"
 #include "model/net/engine_gpu.hpp"
 #include "offnet/kernel_benchmarks.hpp"
 
@@ -67,9 +68,6 @@ std::vector<double> time_kernels(gpu::Gpu& g, const std::vector<const KernelCase
 // The reference GEMM (2048x1024x1024): the first kernel benchmark, what reference_gemm times
 // alone (without making every other kernel's tensors), and the first shape of the formulation
 // probes. The case's lambda holds the tensors.
-// Scratch of a Winograd conv's chunk, as the networks size it.
-constexpr int64_t kWinogradScratchBytes = int64_t(16) << 20;
-
 struct ReferenceGemm {
     int64_t m = 2048, k = 1024, n = 1024;
     gpu::GpuTensor a, w, y;
@@ -169,13 +167,11 @@ std::vector<KernelTiming> run_kernel_benchmarks(Engine& engine, int rounds, cons
         cases.push_back({"conv3x3 " + shape + " implicit GEMM", flops, bytes, [=](vk::CommandSequence& s) {
                              gpu::conv2d_gemm(s, cs, cx, w_gemm, cb, cy, {}, {nullptr, true});
                          }});
+        const gpu::WinogradScratch scratch = blocks::winograd_scratch(g, int(pw), int(ch));  // as the networks'
         for (const int m : {2, 4}) {
             std::vector<gpu::GpuTensor> u;
             for (const Tensor& uk : gpu::conv2d_winograd_weight_layout(weight, m))
                 u.push_back(gpu::upload(g, uk, "conv_u"));
-            const int64_t floats = gpu::winograd_scratch_floats(cs, m, kWinogradScratchBytes);
-            const gpu::WinogradScratch scratch{gpu::empty(g, {floats}, "winograd_v"),
-                                               gpu::empty(g, {floats}, "winograd_m")};
             cases.push_back({"conv3x3 " + shape + (m == 2 ? " winograd23" : " winograd43"), flops, bytes,
                              [=](vk::CommandSequence& s) {
                                  gpu::conv2d_winograd(s, cs, cx, u, cb, cy, scratch, {}, {nullptr, true});

@@ -191,13 +191,9 @@ void RoadSegGpu::record() {
     blk_[0] = act(16 * HW, "block_out0");
     blk_[1] = act(16 * HW, "block_out1");
     shortcut_ = act(16 * HW, "shortcut");
-    if (std::any_of(convs_.begin(), convs_.end(),
-                    [](const auto& c) { return c.second.form != blocks::ConvForm::ImplicitGemm; })) {
-        // A tile row of any level is at most that of a W-wide map of 512 channels: level L is W / 2^L
-        // wide with at most (nodes + 1) kLevelChannels[L] <= 2^L 512 channels a conv.
-        winograd_ = blocks::winograd_scratch(g(), W, 512);
-        bytes_ += winograd_.input.bytes() + winograd_.products.bytes();
-    }
+    // A tile row of any level is at most that of a W-wide map of 512 channels: level L is W / 2^L
+    // wide with at most (nodes + 1) kLevelChannels[L] <= 2^L 512 channels a conv.
+    winograd_ = blocks::winograd_scratch_for(g(), convs_, W, 512, bytes_);
 
     seq_ = std::make_unique<vk::CommandSequence>(g().ctx, g().pipelines);
     vk::CommandSequence& s = *seq_;
