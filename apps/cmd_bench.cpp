@@ -203,9 +203,10 @@ int run_bench_sensor_only(const Args& args, int w, int h, int rounds) {
 // dispatchers' FLOPs and bytes, the memory, the reference GEMM and the sensor pipeline.
 struct NetworkTimes {
     std::vector<double> totals;
-    std::map<std::string, double> flops;  // per profile row
-    std::map<std::string, double> bytes;  // per profile row: minimum bytes moved
-    double total_flops = 0;
+    std::map<std::string, double> flops;     // per profile row, every conv counted as the direct one
+    std::map<std::string, double> executed;  // per profile row: what the kernels execute (Winograd: less)
+    std::map<std::string, double> bytes;     // per profile row: minimum bytes moved
+    double total_flops = 0, total_executed = 0;
     double gemm_gflops = 0, gemm_ms = 0;
     std::map<std::string, std::vector<double>> per_stage;
     std::string device;
@@ -276,6 +277,10 @@ NetworkTimes time_on_device(const Args& args, const StateDict& state, const Mode
         out.flops[profile ? profile_key(label) : "total"] += f;
         out.total_flops += f;
     }
+    for (auto& [label, f] : net->op_executed_flops()) {
+        out.executed[profile ? profile_key(label) : "total"] += f;
+        out.total_executed += f;
+    }
     for (auto& [label, b] : net->op_bytes()) out.bytes[profile ? profile_key(label) : "total"] += b;
     // After each round, its per-stage (or, with --profile, per-op-kind per stage) sums.
     const auto stage_sums = [&] {
@@ -310,10 +315,11 @@ void print_stage_table(const Args& args, const NetworkTimes& t) {
         std::printf("  GPU timestamps, median per %s%s\n", args.has("profile") ? "op kind and stage" : "stage",
                     any_bytes ? "; GB/s counts each tensor an op reads or writes once" : "");
     for (const auto& [stage, v] : t.per_stage) {
-        const double ms = median(v), f = row_value(t.flops, stage);
+        const double ms = median(v), f = row_value(t.flops, stage), x = row_value(t.executed, stage);
         const double b = row_value(t.bytes, stage);
         std::printf("  %-30s %10.1f ms", stage.c_str(), ms);
         if (f > 0) std::printf("  %7.2f GFLOP/s", f / ms / 1e6);
+        if (x > 0 && std::abs(x - f) > 1e-3 * f) std::printf(" (%.2f executed)", x / ms / 1e6);
         if (b > 0) std::printf("  %7.2f GB/s", b / ms / 1e6);
         std::printf("\n");
     }
@@ -364,6 +370,12 @@ void print_network_times(const Args& args, const ModelInfo& info, const NetworkT
     if (t.total_flops > 0)
         std::printf("  network work:        %10.1f GFLOP per frame, %.2f GFLOP/s average\n", t.total_flops / 1e9,
                     t.total_flops / med / 1e6);
+    // What the kernels run: channels padded to multiples of 4, Winograd's fewer multiplies. The
+    // line above counts every conv as the direct one on its real channels: the effective rate.
+    if (t.total_executed > 0 && std::abs(t.total_executed - t.total_flops) > 1e-3 * t.total_flops)
+        std::printf("  executed work:       %10.1f GFLOP per frame, %.2f GFLOP/s average (as the kernels run "
+                    "it: padded channels, Winograd convs; the line above is the direct convs' count)\n",
+                    t.total_executed / 1e9, t.total_executed / med / 1e6);
     print_gemm_shares(t, med);
 }
 
@@ -405,7 +417,8 @@ Json bench_json(const Args& args, const ModelInfo& info, const NetworkTimes& t, 
     report["fp16_storage"] = args.has("fp16-storage");
     report["units"] = {{"*_ms", "milliseconds (median of the rounds; stages: GPU timestamps)"},
                        {"peak_device_bytes", "bytes"},
-                       {"gflop_per_frame", "1e9 FLOP, 2 per multiply-add"}};
+                       {"gflop_per_frame", "1e9 FLOP, 2 per multiply-add, every conv counted as the direct one"},
+                       {"gflop_executed_per_frame", "1e9 FLOP the kernels execute (Winograd convs: fewer)"}};
     report["median_ms"] = med;
     report["fps"] = 1000.0 / med;
     // null: not measured (--no-sensor, --device cpu), not a time.
@@ -413,6 +426,7 @@ Json bench_json(const Args& args, const ModelInfo& info, const NetworkTimes& t, 
     report["sensor_lidar_ms"] = ms_or_null(t.sensor.lidar_ms);
     report["params"] = info.parameters;
     report["gflop_per_frame"] = t.total_flops / 1e9;
+    report["gflop_executed_per_frame"] = t.total_executed / 1e9;
     report["peak_device_bytes"] = t.peak ? Json(t.peak) : Json(nullptr);
     Json stages = Json::object();
     for (const auto& [stage, v] : t.per_stage) stages[stage] = median(v);

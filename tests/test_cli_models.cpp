@@ -216,6 +216,9 @@ TEST(CliModels, InferEvalBenchValidateRunEveryModel) {
         const std::string bench = read_file(log);
         EXPECT_NE(bench.find(c.arch == std::string("fusenet") ? "44166146" : "201324806"), std::string::npos) << bench;
         EXPECT_NE(bench.find("GFLOP per frame"), std::string::npos) << bench;
+        // Their Winograd convs execute fewer FLOPs than the direct count: both rates are printed.
+        EXPECT_NE(bench.find("executed work:"), std::string::npos) << bench;
+        EXPECT_NE(bench.find(" executed) "), std::string::npos) << bench;
         EXPECT_NE(bench.find("device memory"), std::string::npos) << bench;
     }
     // validate: a row per conv layer and the whole network, all within their tolerances.

@@ -21,6 +21,7 @@
 #include "offnet/error.hpp"
 #include "offnet/model.hpp"
 #include "support/compare_op.hpp"
+#include "support/conv_forms.hpp"
 #include "support/golden.hpp"
 #include "support/model_parity.hpp"
 #include "support/spec_entries.hpp"
@@ -120,34 +121,56 @@ TEST(FuseNetOps, MaxPool2x2IndicesFirstMaximumWins) {
 
 TEST(FuseNetOps, Conv2dOfUnpooledInputIncludingOddSizes) {
     // conv of max_unpool2d(x, offsets) against the CPU's unpool then conv; unpooled sizes 2h and
-    // 2h + 1 (unpool5's output_size at H/16 = 7). Same 2e-4 bound as the implicit-GEMM conv
-    // tests (the unpooling itself is exact: a value or zero).
-    const test::Tolerance& tol = offnet::tolerances::kGemm;
-    for (auto [cin, h, w, cout, oh, ow] :
-         std::vector<std::array<int, 6>>{{4, 2, 3, 8, 4, 6}, {8, 3, 5, 12, 7, 11}, {64, 5, 4, 16, 10, 9}}) {
-        SCOPED_TRACE(std::to_string(cin) + " " + std::to_string(oh) + "x" + std::to_string(ow));
-        const uint32_t s = uint32_t(cin * 7 + oh);
-        const Tensor x = random_tensor({1, cin, h, w}, s), wt = random_tensor({cout, cin, 3, 3}, s + 1);
-        const Tensor b = random_tensor({cout}, s + 2);
-        Tensor off({1, cin, h, w});
-        Tensor packed({int64_t(h) * w * cin / 4});
-        for (int64_t i = 0; i < off.numel(); ++i) off.data[i] = float((i * 7 + s) % 4);
-        for (int64_t p = 0; p < int64_t(h) * w; ++p)
-            for (int c = 0; c < cin; ++c) {
-                uint32_t bits;
-                std::memcpy(&bits, &packed.data[p * cin / 4 + c / 4], 4);
-                bits |= uint32_t(off.data[int64_t(c) * h * w + p]) << (2 * (c % 4));
-                std::memcpy(&packed.data[p * cin / 4 + c / 4], &bits, 4);
+    // 2h + 1 (unpool5's output_size at H/16 = 7). The unpooling itself is exact (a value or zero),
+    // so each form keeps its plain conv's bar: 2e-4 for the implicit GEMM, kWinograd23 and
+    // kWinograd43 for the Winograd input transform of F(2x2) and F(4x4) (one tile row a chunk).
+    for (const int m : {0, 2, 4}) {  // 0: implicit GEMM; else Winograd F(m x m, 3x3)
+        const test::Tolerance& tol = m == 0   ? offnet::tolerances::kGemm
+                                     : m == 2 ? offnet::tolerances::kWinograd23
+                                              : offnet::tolerances::kWinograd43;
+        for (auto [cin, h, w, cout, oh, ow] : std::vector<std::array<int, 6>>{
+                 {4, 2, 3, 8, 4, 6}, {8, 3, 5, 12, 7, 11}, {64, 5, 4, 16, 10, 9}, {128, 4, 6, 8, 9, 12}}) {
+            SCOPED_TRACE("form " + std::to_string(m) + ", " + std::to_string(cin) + " " + std::to_string(oh) + "x" +
+                         std::to_string(ow));
+            const uint32_t s = uint32_t(cin * 7 + oh);
+            const Tensor x = random_tensor({1, cin, h, w}, s), wt = random_tensor({cout, cin, 3, 3}, s + 1);
+            const Tensor b = random_tensor({cout}, s + 2);
+            Tensor off({1, cin, h, w});
+            Tensor packed({int64_t(h) * w * cin / 4});
+            for (int64_t i = 0; i < off.numel(); ++i) off.data[i] = float((i * 7 + s) % 4);
+            for (int64_t p = 0; p < int64_t(h) * w; ++p)
+                for (int c = 0; c < cin; ++c) {
+                    uint32_t bits;
+                    std::memcpy(&bits, &packed.data[p * cin / 4 + c / 4], 4);
+                    bits |= uint32_t(off.data[int64_t(c) * h * w + p]) << (2 * (c % 4));
+                    std::memcpy(&packed.data[p * cin / 4 + c / 4], &bits, 4);
+                }
+            const Tensor want =
+                ref::chw_to_tokens(ref::conv2d(ref::maxunpool2x2(x, off, oh, ow), wt, &b, {1, 1, 1, 1, 1}));
+            gpu::Gpu& g = test::test_gpu();
+            auto gx = gpu::upload(g, ref::chw_to_tokens(x), "x"), goff = gpu::upload(g, packed, "offsets");
+            auto gb = gpu::upload(g, b, "b");
+            auto gy = gpu::empty(g, {int64_t(oh) * ow, cout}, "y");
+            gpu::Conv2dShape shape{cin, oh, ow, cout, 3, 3, 1, 1, 1, 1, 1};
+            shape.input_hwc = shape.output_hwc = true;
+            if (m == 0) {
+                auto gw = gpu::upload(g, gpu::conv2d_gemm_weight_layout(wt), "w");
+                gpu::run_now(g, [&](vk::CommandSequence& q) {
+                    gpu::conv2d_unpool2(q, shape, h, w, gx, goff, gw, gb, gy);
+                });
+            } else {
+                std::vector<gpu::GpuTensor> u;
+                for (const Tensor& uk : gpu::conv2d_winograd_weight_layout(wt, m)) u.push_back(gpu::upload(g, uk, "u"));
+                const int64_t floats = gpu::winograd_scratch_floats(shape, m, 0);
+                const gpu::WinogradScratch scratch{gpu::empty(g, {floats}, "v"), gpu::empty(g, {floats}, "m")};
+                gpu::run_now(g, [&](vk::CommandSequence& q) {
+                    gpu::conv2d_winograd_unpool2(q, shape, h, w, gx, goff, u, gb, gy, scratch);
+                    EXPECT_TRUE(q.dispatched_variant(m == 4 ? "winograd_input_unpool2_f43" : "winograd_input_unpool2"))
+                        << q.dispatched_variants_str();
+                });
             }
-        const Tensor want = ref::chw_to_tokens(ref::conv2d(ref::maxunpool2x2(x, off, oh, ow), wt, &b, {1, 1, 1, 1, 1}));
-        gpu::Gpu& g = test::test_gpu();
-        auto gx = gpu::upload(g, ref::chw_to_tokens(x), "x"), goff = gpu::upload(g, packed, "offsets");
-        auto gw = gpu::upload(g, gpu::conv2d_gemm_weight_layout(wt), "w"), gb = gpu::upload(g, b, "b");
-        auto gy = gpu::empty(g, {int64_t(oh) * ow, cout}, "y");
-        gpu::Conv2dShape shape{cin, oh, ow, cout, 3, 3, 1, 1, 1, 1, 1};
-        shape.input_hwc = shape.output_hwc = true;
-        gpu::run_now(g, [&](vk::CommandSequence& q) { gpu::conv2d_unpool2(q, shape, h, w, gx, goff, gw, gb, gy); });
-        EXPECT_CLOSE(gpu::download(gy), want, tol);
+            EXPECT_CLOSE(gpu::download(gy), want, tol);
+        }
     }
 }
 
@@ -200,48 +223,36 @@ TEST(FuseNetModel, Fp16StorageIsAClearError) {
 // within NMSE 1e-9 (each conv's own error is within tolerances::kWinograd23 / kWinograd43).
 TEST(FuseNetModel, EachConvTakesItsRecordedFormAndTheFormsAgree) {
     const StateDict state = random_model_state("fusenet", 4);
-    GpuNetworkOptions profile;
-    profile.profile = true;
     const int w = 48, h = 32;
     const Tensor rgb = random_tensor({1, 3, h, w}, 1, 0.0f, 1.0f), depth = random_tensor({1, 1, h, w}, 2, 0.0f, 1.0f);
-    auto run = [&](const std::string& form, std::map<std::string, std::string>& variants) {
-        DeviceOptions o;
-        o.tuning.conv3x3 = form;
-        Engine engine(o);
-        auto model = load_device_model(engine, state, w, h, profile);
-        const Tensor logits = model->forward(rgb, depth);
-        for (auto& [label, v] : model->stage_variants()) variants[label] = v;
-        return logits;
-    };
-    std::map<std::string, std::string> chosen, direct_forms, f23_forms, f43_forms;
-    const Tensor automatic = run("", chosen), direct = run("direct", direct_forms), f23 = run("winograd23", f23_forms),
-                 f43 = run("winograd43", f43_forms);
-    // Whether conv `conv`'s stage dispatched `variant` (or its _ssbo form), or with a prefix "x*"
-    // any variant starting with x.
-    auto has = [](const std::map<std::string, std::string>& v, const std::string& conv, const std::string& variant) {
-        auto it = v.find(conv);
-        if (it == v.end()) return false;
-        std::stringstream list(it->second);
-        for (std::string name; std::getline(list >> std::ws, name, ',');) {
-            if (variant.back() == '*' ? name.rfind(variant.substr(0, variant.size() - 1), 0) == 0
-                                      : name == variant || name == variant + "_ssbo")
-                return true;
-        }
-        return false;
-    };
-    // FuseNet takes no F(4x4) unless forced (its unpooling; fusenet_gpu.cpp): F(2x2) from 128
-    // input channels, the implicit GEMM below and for the decoder's unpooling convs.
-    EXPECT_FALSE(has(chosen, "CBR1_RGB_ENC.3", "winograd*")) << chosen["CBR1_RGB_ENC.3"];
-    EXPECT_TRUE(has(chosen, "CBR2_RGB_ENC.3", "winograd_input")) << chosen["CBR2_RGB_ENC.3"];
-    EXPECT_TRUE(has(chosen, "CBR5_DEPTH_ENC.6", "winograd_output")) << chosen["CBR5_DEPTH_ENC.6"];
-    for (auto& [label, v] : chosen) EXPECT_EQ(v.find("_f43"), std::string::npos) << label << ": " << v;
-    EXPECT_TRUE(has(chosen, "CBR4_RGB_DEC.0", "conv2d_vec4_unpool2*")) << chosen["CBR4_RGB_DEC.0"];
-    EXPECT_FALSE(has(chosen, "CBR4_RGB_DEC.0", "winograd*")) << chosen["CBR4_RGB_DEC.0"];
-    EXPECT_TRUE(has(f23_forms, "CBR1_RGB_ENC.3", "winograd_input")) << f23_forms["CBR1_RGB_ENC.3"];
-    EXPECT_TRUE(has(f43_forms, "CBR5_RGB_ENC.3", "winograd_input_f43")) << f43_forms["CBR5_RGB_ENC.3"];
-    for (auto& [label, v] : direct_forms) EXPECT_EQ(v.find("winograd"), std::string::npos) << label << ": " << v;
-    for (const Tensor* t : {&direct, &f23, &f43}) {
-        const check::Comparison c = check::compare(automatic, *t, {1e30, 1e30, 1e-9, "forms", "rounding only"});
+    using test::dispatched;
+    const test::ConvFormRun chosen = test::run_with_conv_form(state, w, h, rgb, depth, ""),
+                            direct = test::run_with_conv_form(state, w, h, rgb, depth, "direct"),
+                            f23 = test::run_with_conv_form(state, w, h, rgb, depth, "winograd23"),
+                            f43 = test::run_with_conv_form(state, w, h, rgb, depth, "winograd43");
+    // FuseNet's encoder takes no F(4x4) unless forced (its pooling; fusenet::conv_use): F(2x2) from
+    // 128 input channels, the implicit GEMM below. Its decoder, unpooling convs included, takes
+    // F(4x4) up to 128 x 128 channels and F(2x2) above; its classifier (64 -> 2) the implicit GEMM.
+    const auto of = test::variants_of;
+    EXPECT_FALSE(dispatched(chosen, "CBR1_RGB_ENC.3", "winograd*")) << of(chosen, "CBR1_RGB_ENC.3");
+    EXPECT_TRUE(dispatched(chosen, "CBR2_RGB_ENC.3", "winograd_input")) << of(chosen, "CBR2_RGB_ENC.3");
+    EXPECT_TRUE(dispatched(chosen, "CBR5_DEPTH_ENC.6", "winograd_output")) << of(chosen, "CBR5_DEPTH_ENC.6");
+    for (auto& [label, v] : chosen.variants) {
+        const bool encoder = label.find("_ENC") != std::string::npos;
+        EXPECT_TRUE(!encoder || v.find("_f43") == std::string::npos) << label << ": " << v;
+    }
+    EXPECT_TRUE(dispatched(chosen, "CBR4_RGB_DEC.0", "winograd_input_unpool2")) << of(chosen, "CBR4_RGB_DEC.0");
+    EXPECT_TRUE(dispatched(chosen, "CBR1_RGB_DEC.0", "winograd_input_unpool2_f43")) << of(chosen, "CBR1_RGB_DEC.0");
+    EXPECT_TRUE(dispatched(chosen, "CBR2_RGB_DEC.3", "winograd_input_f43")) << of(chosen, "CBR2_RGB_DEC.3");
+    EXPECT_TRUE(dispatched(chosen, "CBR1_RGB_DEC.3", "conv2d_vec4*")) << of(chosen, "CBR1_RGB_DEC.3");
+    EXPECT_FALSE(dispatched(chosen, "CBR1_RGB_DEC.3", "winograd*")) << of(chosen, "CBR1_RGB_DEC.3");
+    EXPECT_TRUE(dispatched(f23, "CBR1_RGB_ENC.3", "winograd_input")) << of(f23, "CBR1_RGB_ENC.3");
+    EXPECT_TRUE(dispatched(f43, "CBR5_RGB_ENC.3", "winograd_input_f43")) << of(f43, "CBR5_RGB_ENC.3");
+    EXPECT_TRUE(dispatched(f43, "CBR1_RGB_DEC.0", "winograd_input_unpool2_f43")) << of(f43, "CBR1_RGB_DEC.0");
+    for (auto& [label, v] : direct.variants) EXPECT_EQ(v.find("winograd"), std::string::npos) << label << ": " << v;
+    for (const test::ConvFormRun* r : {&direct, &f23, &f43}) {
+        const check::Comparison c =
+            check::compare(chosen.logits, r->logits, {1e30, 1e30, 1e-9, "forms", "rounding only"});
         EXPECT_LE(c.nmse, 1e-9) << c.summary();
     }
 }

@@ -8,6 +8,7 @@
 
 #include "host/ops/gemm_vec4_dispatch.hpp"
 #include "host/ops/gpu_ops.hpp"
+#include "model/blocks/device_conv.hpp"
 #include "model/ref/ref_ops.hpp"
 #include "support/compare_op.hpp"
 #include "support/error_of.hpp"
@@ -90,38 +91,67 @@ TEST(CnnOps, Conv2dGemmViewsAndEpilogue) {
     }
 }
 
+// The transformed weights of F(m x m, 3x3) on the device (m = 2 or 4).
+std::vector<gpu::GpuTensor> upload_winograd(gpu::Gpu& g, const Tensor& w, int m) {
+    std::vector<gpu::GpuTensor> u;
+    for (const Tensor& uk : gpu::conv2d_winograd_weight_layout(w, m)) u.push_back(gpu::upload(g, uk, "u"));
+    return u;
+}
+
 TEST(CnnOps, Conv2dUpsample2MatchesUpsampleThenConv) {
-    // Interpolation in the im2col: the conv sees the x2 align_corners map (PyTorch's float32
-    // index arithmetic on both sides); each tap adds a 3-term lerp (~2 roundings) to the
-    // Conv2dGemm sums: the same 2e-4 bound. Source sizes 1 (replicate), odd and even; a view.
+    // Interpolation as the conv reads its input: the conv sees the x2 align_corners map (PyTorch's
+    // float32 index arithmetic on both sides); each tap adds a 3-term lerp (~2 roundings) to the
+    // conv's sums. In each form: the implicit GEMM (its 2e-4 bound) and the Winograd input
+    // transform of F(2x2) and F(4x4) (their bars, kWinograd23 / kWinograd43), with one tile row a
+    // chunk. Source sizes 1 (replicate), odd and even; a view.
     struct Case {
         int cin, h, w, cout, in_stride, in_offset, out_stride, out_offset;
     };
-    for (const Case& c : {Case{8, 3, 5, 12, 8, 0, 12, 0}, Case{16, 1, 1, 4, 32, 16, 8, 4},
-                          Case{4, 6, 7, 8, 12, 4, 8, 0}, Case{64, 4, 3, 20, 64, 0, 40, 20}}) {
-        const uint32_t s = seed_of({c.cin, c.h, c.w, c.cout, c.in_offset});
-        gpu::Conv2dShape shape{c.cin, c.h, c.w, c.cout, 3, 3, 1, 1, 1, 1, 1};
-        shape.input_hwc = shape.output_hwc = true;
-        const int64_t out_px = int64_t(4) * c.h * c.w;
-        Inputs in{random_tensor({1, c.cin, c.h, c.w}, s), random_tensor({c.cout, c.cin, 3, 3}, s + 1),
-                  random_tensor({c.cout}, s + 2)};
-        compare_op(
-            name_of("conv2d_upsample2", {c.cin, c.h, c.w, c.cout, c.in_offset}), in,
-            [&](const Inputs& x) {
-                const Tensor up = ref::resize_bilinear_align_corners(x[0], 2 * c.h, 2 * c.w);
-                return embed(ref::relu(ref::chw_to_tokens(ref::conv2d(up, x[1], &x[2], {1, 1, 1, 1, 1}))), c.out_stride,
-                             c.out_offset, 0.0f);
-            },
-            [&](gpu::Gpu& g, const GT& x) {
-                auto wide_in = gpu::upload(g, embed(ref::chw_to_tokens(in[0]), c.in_stride, c.in_offset, 9.0f), "in");
-                auto y = gpu::upload(g, Tensor({out_px, c.out_stride}), "y");
-                auto wg = gpu::upload(g, gpu::conv2d_gemm_weight_layout(in[1]), "w_gemm");
-                return run_gpu(g, y, [&](vk::CommandSequence& q) {
-                    gpu::conv2d_upsample2(q, shape, wide_in, wg, x[2], y,
-                                          {c.in_stride, c.in_offset, c.out_stride, c.out_offset}, {nullptr, true});
-                });
-            },
-            kConvTol);
+    for (const int m : {0, 2, 4}) {  // 0: implicit GEMM; else Winograd F(m x m, 3x3)
+        SCOPED_TRACE(m ? "F(" + std::to_string(m) + "x" + std::to_string(m) + ", 3x3)" : "implicit GEMM");
+        for (const Case& c :
+             {Case{8, 3, 5, 12, 8, 0, 12, 0}, Case{16, 1, 1, 4, 32, 16, 8, 4}, Case{4, 6, 7, 8, 12, 4, 8, 0},
+              Case{64, 4, 3, 20, 64, 0, 40, 20}, Case{12, 9, 5, 8, 12, 0, 8, 0}}) {
+            const uint32_t s = seed_of({c.cin, c.h, c.w, c.cout, c.in_offset});
+            gpu::Conv2dShape shape{c.cin, c.h, c.w, c.cout, 3, 3, 1, 1, 1, 1, 1};
+            shape.input_hwc = shape.output_hwc = true;
+            gpu::Conv2dShape seen = shape;
+            seen.in_h = 2 * c.h;
+            seen.in_w = 2 * c.w;
+            const int64_t out_px = int64_t(4) * c.h * c.w;
+            Inputs in{random_tensor({1, c.cin, c.h, c.w}, s), random_tensor({c.cout, c.cin, 3, 3}, s + 1),
+                      random_tensor({c.cout}, s + 2)};
+            compare_op(
+                name_of("conv2d_upsample2", {m, c.cin, c.h, c.w, c.cout, c.in_offset}), in,
+                [&](const Inputs& x) {
+                    const Tensor up = ref::resize_bilinear_align_corners(x[0], 2 * c.h, 2 * c.w);
+                    return embed(ref::relu(ref::chw_to_tokens(ref::conv2d(up, x[1], &x[2], {1, 1, 1, 1, 1}))),
+                                 c.out_stride, c.out_offset, 0.0f);
+                },
+                [&](gpu::Gpu& g, const GT& x) {
+                    auto wide_in =
+                        gpu::upload(g, embed(ref::chw_to_tokens(in[0]), c.in_stride, c.in_offset, 9.0f), "in");
+                    auto y = gpu::upload(g, Tensor({out_px, c.out_stride}), "y");
+                    const gpu::ConvViews views{c.in_stride, c.in_offset, c.out_stride, c.out_offset};
+                    if (!m) {
+                        auto wg = gpu::upload(g, gpu::conv2d_gemm_weight_layout(in[1]), "w_gemm");
+                        return run_gpu(g, y, [&](vk::CommandSequence& q) {
+                            gpu::conv2d_upsample2(q, shape, wide_in, wg, x[2], y, views, {nullptr, true});
+                        });
+                    }
+                    const std::vector<gpu::GpuTensor> u = upload_winograd(g, in[1], m);
+                    const int64_t floats = gpu::winograd_scratch_floats(seen, m, 0);  // one tile row
+                    const gpu::WinogradScratch scratch{gpu::empty(g, {floats}, "v"), gpu::empty(g, {floats}, "m")};
+                    return run_gpu(g, y, [&](vk::CommandSequence& q) {
+                        gpu::conv2d_winograd_upsample2(q, shape, wide_in, u, x[2], y, scratch, views, {nullptr, true});
+                        EXPECT_TRUE(q.dispatched_variant(m == 4 ? "winograd_input_up2_f43" : "winograd_input_up2"))
+                            << q.dispatched_variants_str();
+                    });
+                },
+                m == 0   ? kConvTol
+                : m == 2 ? tolerances::kWinograd23
+                         : tolerances::kWinograd43);
+        }
     }
 }
 
@@ -169,8 +199,7 @@ Tensor run_winograd(gpu::Gpu& g, int m, const WinogradCase& c, const Inputs& in,
     const int64_t px = int64_t(c.h) * c.w;
     auto wide_in = gpu::upload(g, embed(ref::chw_to_tokens(in[0]), c.in_stride, c.in_offset, -3.0f), "in");
     auto y = gpu::upload(g, Tensor({px, c.out_stride}, 7.5f), "y");
-    std::vector<gpu::GpuTensor> u;
-    for (const Tensor& uk : gpu::conv2d_winograd_weight_layout(in[1], m)) u.push_back(gpu::upload(g, uk, "u"));
+    const std::vector<gpu::GpuTensor> u = upload_winograd(g, in[1], m);
     // A budget of 0 bytes: one tile row.
     const int64_t floats = c.chunk_tile_rows ? c.chunk_tile_rows * gpu::winograd_scratch_floats(shape, m, 0)
                                              : gpu::winograd_scratch_floats(shape, m, int64_t(1) << 30);
@@ -238,6 +267,23 @@ TEST(CnnOps, Conv2dWinogradOutputPastOneStorageBinding) {
                          7.5f);
         },
         [&](gpu::Gpu& g, const GT& x) { return run_winograd(g, 4, c, in, x); }, tolerances::kWinograd43);
+}
+
+// What bench reports as executed work: F(m x m, 3x3) multiplies (m + 2)^2 per m x m outputs and
+// channel pair where the direct conv multiplies 9 m^2, so a map that the tiles cover exactly takes
+// 16/36 (F(2x2)) or 36/144 (F(4x4)) of the direct FLOPs; partial tiles cost whole ones.
+TEST(CnnOps, WinogradExecutedFlopsAreItsGemmsMultiplies) {
+    blocks::DeviceConv c;
+    c.cin = 64;
+    c.cout = 32;
+    c.kernel = 3;
+    const double direct = 2.0 * 8 * 8 * 64 * 32 * 9;
+    EXPECT_DOUBLE_EQ(blocks::executed_conv_flops(c, 8, 8), direct);
+    c.form = blocks::ConvForm::Winograd23;
+    EXPECT_DOUBLE_EQ(blocks::executed_conv_flops(c, 8, 8), direct * 16 / 36);
+    c.form = blocks::ConvForm::Winograd43;
+    EXPECT_DOUBLE_EQ(blocks::executed_conv_flops(c, 8, 8), direct * 36 / 144);
+    EXPECT_DOUBLE_EQ(blocks::executed_conv_flops(c, 7, 5), 2.0 * (2 * 2) * 36 * 64 * 32);  // 2 x 2 tiles
 }
 
 TEST(CnnOps, Conv2dWinogradRefusesWhatItCannotRun) {

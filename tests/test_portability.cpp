@@ -257,7 +257,9 @@ TEST(Portability, ANetworkThatFailsToRunCostsOnlyItsOwnRows) {
               1)
         << read_file(log);
     const std::string text = read_file(log);
-    EXPECT_NE(text.find("fusenet: conv2d_unpool2: failed on purpose"), std::string::npos) << text;
+    // Either unpooling conv's form throws: conv2d_unpool2 or conv2d_winograd_unpool2.
+    EXPECT_NE(text.find("fusenet: conv2d_"), std::string::npos) << text;
+    EXPECT_NE(text.find("unpool2: failed on purpose"), std::string::npos) << text;
     const json r = read_json(report);
     EXPECT_FALSE(r["passed"].get<bool>());
     bool lavapipe_seen = false;
@@ -266,8 +268,7 @@ TEST(Portability, ANetworkThatFailsToRunCostsOnlyItsOwnRows) {
         lavapipe_seen = true;
         EXPECT_EQ(c["status"], "failed") << c["key"];
         ASSERT_TRUE(c["error"].is_string()) << c.dump();
-        EXPECT_NE(c["error"].get<std::string>().find("fusenet: conv2d_unpool2: failed on purpose"), std::string::npos)
-            << c["error"];
+        EXPECT_NE(c["error"].get<std::string>().find("unpool2: failed on purpose"), std::string::npos) << c["error"];
         EXPECT_EQ(cell_names(c, "fusenet"), std::set<std::string>{"(did not run)"}) << c["key"];
         for (const json& cell : c["cells"])
             if (cell["model"] == "fusenet") {
@@ -307,7 +308,8 @@ TEST(Portability, ANetworkThatFailsToRunCostsOnlyItsOwnRows) {
         if (change["kind"] == "network did not run") {
             ++did_not_run;
             EXPECT_TRUE(change["regression"].get<bool>());
-            EXPECT_NE(change["detail"].get<std::string>().find("conv2d_unpool2"), std::string::npos) << change.dump();
+            EXPECT_NE(change["detail"].get<std::string>().find("unpool2: failed on purpose"), std::string::npos)
+                << change.dump();
         }
     }
     EXPECT_EQ(did_not_run, int(r["configurations"].size())) << "one per configuration: " << out.dump();

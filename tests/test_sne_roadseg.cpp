@@ -18,6 +18,7 @@
 
 #include "offnet/error.hpp"
 #include "offnet/model.hpp"
+#include "support/conv_forms.hpp"
 #include "support/golden.hpp"
 #include "support/model_parity.hpp"
 #include "support/spec_entries.hpp"
@@ -114,6 +115,41 @@ TEST(SneRoadSegModel, InputsOfTheWrongKindOrSizeAreErrors) {
     } catch (const Error& e) {
         EXPECT_NE(std::string(e.what()).find("multiple of 32"), std::string::npos) << e.what();
     }
+}
+
+// Each 3x3 conv's form is chosen at load (blocks::choose_conv_form) and recorded per layer
+// (profile on). The upsample layers read the x2 upsampled map in either form: F(4x4)
+// (winograd_input_up2_f43) for up2_* (256 -> 64), F(2x2) for up3_* to up5_0 (512 -> 256 to 2048
+// -> 1024), the implicit GEMM (conv2d_vec4_up2) for final (64 -> 2: too few outputs). The
+// encoders' 3x3 convs take Winograd in stages 1-2 only (roadseg::encoder_winograd_allowed), the
+// widest stored-input decoder convs none. Forcing every conv to the implicit GEMM changes the
+// logits by rounding only: the two runs agree within NMSE 1e-9 (each conv's error is within
+// tolerances::kWinograd23 / kWinograd43; the network's fp32 NMSE against float64 PyTorch is
+// 7.7e-10, above).
+TEST(SneRoadSegModel, EachConvTakesItsRecordedFormAndTheFormsAgree) {
+    const StateDict state = random_model_state("sne-roadseg", 5);
+    const int w = 64, h = 64;
+    const Tensor rgb = random_tensor({1, 3, h, w}, 1, 0.0f, 1.0f), normals = random_tensor({1, 3, h, w}, 2);
+    using test::dispatched;
+    const auto of = test::variants_of;
+    const test::ConvFormRun chosen = test::run_with_conv_form(state, w, h, rgb, normals, ""),
+                            direct = test::run_with_conv_form(state, w, h, rgb, normals, "direct");
+    for (const char* conv : {"up2_0.conv1", "up2_3.conv1"})
+        EXPECT_TRUE(dispatched(chosen, conv, "winograd_input_up2_f43")) << of(chosen, conv);
+    for (const char* conv : {"up3_2.conv1", "up4_0.conv1", "up5_0.conv1"})
+        EXPECT_TRUE(dispatched(chosen, conv, "winograd_input_up2")) << of(chosen, conv);
+    EXPECT_TRUE(dispatched(chosen, "final.conv1", "conv2d_vec4_up2*")) << of(chosen, "final.conv1");
+    EXPECT_TRUE(dispatched(chosen, "conv1_1.conv1", "winograd_input_f43")) << of(chosen, "conv1_1.conv1");
+    EXPECT_TRUE(dispatched(chosen, "conv2_1.conv2", "winograd_input")) << of(chosen, "conv2_1.conv2");
+    EXPECT_TRUE(dispatched(chosen, "encoder_rgb_layer2.1.conv2", "winograd_input_f43"))
+        << of(chosen, "encoder_rgb_layer2.1.conv2");
+    for (const char* conv :
+         {"conv4_1.conv1", "final.conv1", "encoder_rgb_layer3.1.conv2", "encoder_another_layer4.2.conv2"})
+        EXPECT_FALSE(dispatched(chosen, conv, "winograd*")) << of(chosen, conv);
+    for (auto& [label, v] : direct.variants) EXPECT_EQ(v.find("winograd"), std::string::npos) << label << ": " << v;
+    const check::Comparison c =
+        check::compare(chosen.logits, direct.logits, {1e30, 1e30, 1e-9, "forms", "rounding only"});
+    EXPECT_LE(c.nmse, 1e-9) << c.summary();
 }
 
 TEST(SneRoadSegParity, Sne96x64CpuAndDeviceZipCheckpoint) {

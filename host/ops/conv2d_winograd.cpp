@@ -5,7 +5,8 @@
 // them by the transformed weight U_k [Cin, Cout] into M [tiles, n^2, Cout], and winograd_output
 // writes Y = A^T M A with the conv's epilogue. Multiplies per output and input channel: n^2 / m^2
 // (4 for F(2x2), 2.25 for F(4x4)) against 9 for the direct conv. The two scratch buffers hold one
-// chunk each.
+// chunk each. The input transform may also read the conv's input x2 upsampled or max-unpooled
+// from the stored map (conv2d_winograd_upsample2 / _unpool2, the twins of conv2d_upsample2 / _unpool2).
 #include <algorithm>
 #include <numeric>
 
@@ -73,10 +74,16 @@ int64_t winograd_scratch_floats(const Conv2dShape& s, int m, int64_t budget_byte
     return std::min(tile_rows, std::max<int64_t>(1, budget_bytes / 4 / per_row)) * per_row;
 }
 
-void conv2d_winograd(vk::CommandSequence& seq, const Conv2dShape& s, const GpuTensor& x,
-                     const std::vector<GpuTensor>& u, const GpuTensor& bias, const GpuTensor& y,
-                     const WinogradScratch& scratch, const ConvViews& v, const ConvEpilogue& e) {
-    const std::string op = "conv2d_winograd";
+namespace {
+
+enum class InputTransform { None, Upsample2, Unpool2 };
+
+// s: the conv as it sees its input (height and width of the transformed map, which are the
+// output's); src_h x src_w: the stored input's size.
+void dispatch_winograd(vk::CommandSequence& seq, const std::string& op, const Conv2dShape& s, int src_h, int src_w,
+                       InputTransform transform, const GpuTensor& x, const GpuTensor* offsets,
+                       const std::vector<GpuTensor>& u, const GpuTensor& bias, const GpuTensor& y,
+                       const WinogradScratch& scratch, const ConvViews& v, const ConvEpilogue& e) {
     require(conv2d_winograd_supported(s), op + ": needs a 3x3 conv of stride 1 and padding 1, token layout in and "
                                                "out, groups 1, Cin and Cout % 4 == 0, no GELU");
     require(u.size() == 16 || u.size() == 36,
@@ -91,9 +98,15 @@ void conv2d_winograd(vk::CommandSequence& seq, const Conv2dShape& s, const GpuTe
                     std::to_string(s.cout) + "], got " + shape_to_string(uk.shape));
     const auto [in_stride, out_stride] = conv_view_strides(op, s, v);
     const int64_t pixels = int64_t(s.in_h) * s.in_w;
-    require(x.numel() == pixels * in_stride, op + ": input " + shape_to_string(x.shape) + " does not hold " +
-                                                 std::to_string(s.in_h) + "x" + std::to_string(s.in_w) + " pixels of " +
-                                                 std::to_string(in_stride) + " channels");
+    require(x.numel() == int64_t(src_h) * src_w * in_stride,
+            op + ": input " + shape_to_string(x.shape) + " does not hold " + std::to_string(src_h) + "x" +
+                std::to_string(src_w) + " pixels of " + std::to_string(in_stride) + " channels");
+    if (transform == InputTransform::Unpool2) {
+        require(offsets && offsets->numel() == int64_t(src_h) * src_w * s.cin / 4,
+                op + ": unpool offsets must hold one uint per pooled texel ([pooled H*W, Cin/4])");
+        require((s.in_h == 2 * src_h || s.in_h == 2 * src_h + 1) && (s.in_w == 2 * src_w || s.in_w == 2 * src_w + 1),
+                op + ": the unpooled size must be twice the pooled size (or one more: unpool5's output_size)");
+    }
     require(y.numel() == pixels * out_stride, op + ": output " + shape_to_string(y.shape) + " does not hold " +
                                                   std::to_string(pixels) + " pixels of " + std::to_string(out_stride) +
                                                   " channels");
@@ -129,10 +142,13 @@ void conv2d_winograd(vk::CommandSequence& seq, const Conv2dShape& s, const GpuTe
     const uint32_t flags = (e.relu ? LINEAR_RELU : 0u) | (e.post_mean ? LINEAR_POST_HALF : 0u) | LINEAR_HAS_BIAS |
                            (e.residual ? LINEAR_HAS_RESIDUAL : 0u) | (e.post_add ? LINEAR_POST_ADD : 0u);
     const std::string suffix = m == 4 ? "_f43" : "";
-    const vk::PipelineDesc input_desc{"winograd_input" + suffix,
-                                      {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
-                                      sizeof(params::WinogradParams),
-                                      {}};
+    const std::string input_variant = transform == InputTransform::Upsample2 ? "winograd_input_up2"
+                                      : transform == InputTransform::Unpool2 ? "winograd_input_unpool2"
+                                                                             : "winograd_input";
+    std::vector<VkDescriptorType> input_types = {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
+                                                 VK_DESCRIPTOR_TYPE_STORAGE_BUFFER};
+    if (transform == InputTransform::Unpool2) input_types.push_back(VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER);
+    const vk::PipelineDesc input_desc{input_variant + suffix, input_types, sizeof(params::WinogradParams), {}};
     const vk::PipelineDesc output_desc =
         output_pipeline("winograd_output" + suffix, y,
                         {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER,
@@ -155,8 +171,19 @@ void conv2d_winograd(vk::CommandSequence& seq, const Conv2dShape& s, const GpuTe
         p.channels4 = cin4;
         p.stride4 = in_stride / 4;
         p.offset4 = v.in_offset / 4;
+        p.src_h = src_h;
+        p.src_w = src_w;
+        // PyTorch's align_corners ratio, as it computes it: float32 (n - 1) / (2n - 1); 0 for n = 1.
+        p.ratio_y = s.in_h > 1 ? float(src_h - 1) / float(s.in_h - 1) : 0.0f;
+        p.ratio_x = s.in_w > 1 ? float(src_w - 1) / float(s.in_w - 1) : 0.0f;
+        std::vector<vk::BufferRef> input_refs = {x.read(), input_tiles.write()};
+        if (transform == InputTransform::Unpool2) {
+            vk::BufferRef o = offsets->read();
+            o.texel_format = VK_FORMAT_R32_UINT;  // one packed uint per pooled texel
+            input_refs.push_back(o);
+        }
         const Grid gi = grid_for(uint64_t(tiles) * cin4, 64);
-        seq.dispatch(input_desc, {x.read(), input_tiles.write()}, &p, gi.x, gi.y);
+        seq.dispatch(input_desc, input_refs, &p, gi.x, gi.y);
 
         for (uint32_t k = 0; k < n2; ++k) {
             params::GemmVec4Params g{};
@@ -184,6 +211,37 @@ void conv2d_winograd(vk::CommandSequence& seq, const Conv2dShape& s, const GpuTe
         const Grid go = grid_for(uint64_t(tiles) * cout4, 64);
         seq.dispatch(output_desc, {products.read(), bias.read(), residual.read(), post.read(), y_ref}, &p, go.x, go.y);
     }
+}
+
+}  // namespace
+
+void conv2d_winograd(vk::CommandSequence& seq, const Conv2dShape& s, const GpuTensor& x,
+                     const std::vector<GpuTensor>& u, const GpuTensor& bias, const GpuTensor& y,
+                     const WinogradScratch& scratch, const ConvViews& v, const ConvEpilogue& e) {
+    dispatch_winograd(seq, "conv2d_winograd", s, s.in_h, s.in_w, InputTransform::None, x, nullptr, u, bias, y, scratch,
+                      v, e);
+}
+
+void conv2d_winograd_upsample2(vk::CommandSequence& seq, const Conv2dShape& s, const GpuTensor& x,
+                               const std::vector<GpuTensor>& u, const GpuTensor& bias, const GpuTensor& y,
+                               const WinogradScratch& scratch, const ConvViews& v, const ConvEpilogue& e) {
+    Conv2dShape seen = s;
+    seen.in_h = 2 * s.in_h;
+    seen.in_w = 2 * s.in_w;
+    dispatch_winograd(seq, "conv2d_winograd_upsample2", seen, s.in_h, s.in_w, InputTransform::Upsample2, x, nullptr, u,
+                      bias, y, scratch, v, e);
+}
+
+void conv2d_winograd_unpool2(vk::CommandSequence& seq, const Conv2dShape& s, int pooled_h, int pooled_w,
+                             const GpuTensor& x, const GpuTensor& offsets, const std::vector<GpuTensor>& u,
+                             const GpuTensor& bias, const GpuTensor& y, const WinogradScratch& scratch,
+                             const ConvViews& v, const ConvEpilogue& e) {
+    // The failure on demand of conv2d_unpool2 (the tests that one network's error costs only its rows).
+    require(seq.tuning().perturb != "unpool-error",
+            "conv2d_winograd_unpool2: failed on purpose (kernel tuning perturb = \"unpool-error\", a test of error "
+            "paths)");
+    dispatch_winograd(seq, "conv2d_winograd_unpool2", s, pooled_h, pooled_w, InputTransform::Unpool2, x, &offsets, u,
+                      bias, y, scratch, v, e);
 }
 
 }  // namespace offnet::gpu

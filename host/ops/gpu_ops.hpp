@@ -90,6 +90,18 @@ struct WinogradScratch {
 void conv2d_winograd(vk::CommandSequence& seq, const Conv2dShape& shape, const GpuTensor& x,
                      const std::vector<GpuTensor>& w_winograd, const GpuTensor& bias, const GpuTensor& y,
                      const WinogradScratch& scratch, const ConvViews& views = {}, const ConvEpilogue& epilogue = {});
+// The Winograd twins of conv2d_upsample2 and conv2d_unpool2 (the same shapes and arguments, the
+// weight and scratch of conv2d_winograd): the input transform reads the upsampled or unpooled
+// input from the stored map. Scratch sizes come from the shape the conv sees (2 in_h x 2 in_w
+// for the upsampling).
+void conv2d_winograd_upsample2(vk::CommandSequence& seq, const Conv2dShape& shape, const GpuTensor& x,
+                               const std::vector<GpuTensor>& w_winograd, const GpuTensor& bias, const GpuTensor& y,
+                               const WinogradScratch& scratch, const ConvViews& views = {},
+                               const ConvEpilogue& epilogue = {});
+void conv2d_winograd_unpool2(vk::CommandSequence& seq, const Conv2dShape& shape, int pooled_h, int pooled_w,
+                             const GpuTensor& x, const GpuTensor& offsets, const std::vector<GpuTensor>& w_winograd,
+                             const GpuTensor& bias, const GpuTensor& y, const WinogradScratch& scratch,
+                             const ConvViews& views = {}, const ConvEpilogue& epilogue = {});
 
 // Max-pool KxK, stride s, -inf padding p (PyTorch max_pool2d, floor mode) on tokens: x
 // [H*W, in_stride channels] read at channel in_offset, y [OH*OW, C] dense; C % 4 == 0.

@@ -136,6 +136,10 @@ public:
     // FLOPs (2 per multiply-add) and minimum bytes moved per label of stage_times().
     virtual std::map<std::string, double> op_flops() const = 0;
     virtual std::map<std::string, double> op_bytes() const = 0;
+    // The FLOPs the kernels execute, per label like op_flops(): fewer where a conv runs as
+    // Winograd (its GEMMs' multiply-adds; the transforms' few adds are not counted). op_flops()
+    // counts every conv as the direct one, so FLOPs over time is the effective rate.
+    virtual std::map<std::string, double> op_executed_flops() const { return op_flops(); }
     // The shader variants each label of stage_times() dispatched ("a, b"); with profile on, per
     // layer, so a caller sees the form each conv took. Empty where a model does not record them.
     virtual std::vector<std::pair<std::string, std::string>> stage_variants() const { return {}; }

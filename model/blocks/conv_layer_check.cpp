@@ -60,10 +60,12 @@ ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const Con
     if (l.relu) want = ref::relu(want);
     // Device: folded, channels padded to multiples of 4 (as the networks run it).
     const FoldedConv f = l.bn.empty() ? FoldedConv{w, *bias} : fold_conv_batchnorm(state, l.conv, l.bn, l.eps);
-    const DeviceConv dc = upload_conv(g, f, "validate." + l.conv, gpu::Storage::F32,
-                                      {l.stride, l.pad, l.input == LayerInput::Plain, l.f43_allowed});
+    ConvUse use = l.use;  // the network's form rules, on this layer's stride, padding and input
+    use.stride = l.stride;
+    use.pad = l.pad;
+    use.input = l.input;
+    const DeviceConv dc = upload_conv(g, f, "validate." + l.conv, gpu::Storage::F32, use);
     const int cin4 = dc.cin, cout4 = dc.cout;
-    const gpu::GpuTensor &gw = dc.weight, &gb = dc.bias;
     auto gx = gpu::upload(g, padded_tokens(x, cin4), "validate.x");
     auto gsc = gpu::upload(g, padded_tokens(shortcut, cout4), "validate.shortcut");
     auto gy = gpu::empty(g, {int64_t(oh) * ow, cout4}, "validate.y");
@@ -77,22 +79,17 @@ ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const Con
             std::memcpy(&packed.data[p * cin4 / 4 + c / 4], &bits, 4);
         }
     auto goff = gpu::upload(g, packed, "validate.offsets");
-    gpu::Conv2dShape shape{cin4, l.in_h, l.in_w, cout4, k, k, l.stride, l.stride, l.pad, l.pad, 1};
+    // The size record_conv takes: the stored input's, or for unpooling the unpooled one.
+    const bool unpool = l.input == LayerInput::Unpool2;
+    gpu::Conv2dShape shape{
+        cin4, unpool ? conv_h : l.in_h, unpool ? conv_w : l.in_w, cout4, k, k, l.stride, l.stride, l.pad, l.pad, 1};
     shape.input_hwc = shape.output_hwc = true;
     const gpu::ConvEpilogue epilogue{l.residual ? &gsc : nullptr, l.relu, nullptr};
     const gpu::WinogradScratch winograd =
-        dc.form != ConvForm::ImplicitGemm ? winograd_scratch(g, l.in_w, std::max(cin4, cout4)) : gpu::WinogradScratch{};
+        dc.form != ConvForm::ImplicitGemm ? winograd_scratch(g, conv_w, std::max(cin4, cout4)) : gpu::WinogradScratch{};
+    const ConvSource source{l.input, l.in_h, l.in_w, &goff};
     const TimedRun timing = run_timed(g, timing_repeats, [&](vk::CommandSequence& s) {
-        if (l.input == LayerInput::Upsample2) {
-            gpu::conv2d_upsample2(s, shape, gx, gw, gb, gy, {}, epilogue);
-        } else if (l.input == LayerInput::Unpool2) {
-            gpu::Conv2dShape seen = shape;
-            seen.in_h = conv_h;
-            seen.in_w = conv_w;
-            gpu::conv2d_unpool2(s, seen, l.in_h, l.in_w, gx, goff, gw, gb, gy, {}, epilogue);
-        } else {
-            record_conv(s, dc, shape, gx, gy, winograd, {}, epilogue);
-        }
+        record_conv(s, dc, shape, gx, gy, winograd, {}, epilogue, source);
     });
     const Tensor y = gpu::download(gy);
     Tensor got({1, cout, oh, ow});
@@ -103,10 +100,10 @@ ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const Con
                                   : dc.form == ConvForm::Winograd43 ? tolerances::kWinograd43
                                   : dc.form == ConvForm::Winograd23 ? tolerances::kWinograd23
                                                                     : tolerances::kCnnConvLayer;
-    const std::string what = l.input == LayerInput::Upsample2    ? " (upsample, "
-                             : l.input == LayerInput::Unpool2    ? " (unpool, "
-                             : dc.form != ConvForm::ImplicitGemm ? std::string(" (") + conv_form_name(dc.form) + ", "
-                                                                 : std::string(" (");
+    const std::string form = dc.form != ConvForm::ImplicitGemm ? std::string(conv_form_name(dc.form)) + ", " : "";
+    const std::string what = l.input == LayerInput::Upsample2 ? " (upsample, " + form
+                             : l.input == LayerInput::Unpool2 ? " (unpool, " + form
+                                                              : " (" + form;
     return timed_row(validation_row(l.conv + what + (l.bn.empty() ? std::string("no BN") : "+" + l.bn) + ")", got, want,
                                     tol),
                      timing);

@@ -5,12 +5,11 @@
 #pragma once
 #include <string>
 
+#include "model/blocks/device_conv.hpp"
 #include "offnet/model.hpp"
 #include "offnet/validation.hpp"
 
 namespace offnet::blocks {
-
-enum class LayerInput { Plain, Upsample2, Unpool2 };
 
 struct ConvLayerCheck {
     std::string conv, bn;    // entry prefixes; bn empty: no BatchNorm (a classifier)
@@ -19,7 +18,7 @@ struct ConvLayerCheck {
     LayerInput input = LayerInput::Plain;
     int conv_h = 0, conv_w = 0;  // Unpool2: the unpooled size the conv sees
     bool residual = false, relu = true;
-    bool f43_allowed = true;  // the network's ConvUse::f43_allowed: the row checks the form it runs
+    ConvUse use;  // the network's form rules (f43_allowed, winograd_allowed); stride, pad and input: above
     float eps = 1e-5f;
 };
 

@@ -29,7 +29,7 @@ double DeviceConv::weight_bytes() const {
     return b;
 }
 
-ConvForm choose_conv_form(const gpu::Conv2dShape& shape, const KernelTuning& tuning, bool f43_allowed) {
+ConvForm choose_conv_form(const gpu::Conv2dShape& shape, const KernelTuning& tuning, const ConvUse& use) {
     const std::string& forced = tuning.conv3x3;
     require(forced.empty() || forced == "direct" || forced == "winograd23" || forced == "winograd43",
             "kernel tuning: conv3x3 form '" + forced + "' is unknown (expected direct, winograd23 or winograd43)");
@@ -40,13 +40,19 @@ ConvForm choose_conv_form(const gpu::Conv2dShape& shape, const KernelTuning& tun
     // GEMM: F(4x4) 1.12x at 64 channels (where F(2x2) is 0.80x), 2.8x at 256 and 3.0x at 512;
     // F(2x2) 1.7-2.1x from 256. F(4x4) stores 36 values per 9 weights, F(2x2) 16: F(4x4) goes to
     // the convs whose weights are small (Cin Cout <= 2^15: at most 1.2 MB stored), F(2x2) up to
-    // 512 x 512 (16.8 MB); the wider decoder convs of SNE-RoadSeg (Cin >= 1024, up to 75 MB of
-    // weights for a few thousand pixels) stay implicit GEMMs, so its memory stays under 2 GiB.
+    // 512 x 512 (16.8 MB). Wider convs stay implicit GEMMs (SNE-RoadSeg's decoder convs of Cin >=
+    // 1024, up to 75 MB of weights for a few thousand pixels), except where the input is upsampled
+    // or unpooled: their implicit GEMM interpolates or unpools in its inner loop (33-40 GFLOP/s
+    // against 50-70 for a stored input), so F(2x2) gains ~2.5x there, up to 2048 x 1024.
+    // A classifier's few outputs (Cout < 16) stay implicit GEMMs: the transforms then cost more
+    // than the GEMMs save (SNE-RoadSeg's final 64 -> 2 conv: 484 ms direct, 739 ms in F(4x4)).
     // Without F(4x4), F(2x2) from 128 input channels only.
+    if (!use.winograd_allowed || shape.cout < 16) return ConvForm::ImplicitGemm;
     const int64_t weights = int64_t(shape.cin) * shape.cout;
-    if (weights <= (int64_t(1) << 15) && f43_allowed) return ConvForm::Winograd43;
-    if (!f43_allowed && shape.cin < 128) return ConvForm::ImplicitGemm;
-    return weights <= (int64_t(1) << 18) ? ConvForm::Winograd23 : ConvForm::ImplicitGemm;
+    if (weights <= (int64_t(1) << 15) && use.f43_allowed) return ConvForm::Winograd43;
+    if (!use.f43_allowed && shape.cin < 128) return ConvForm::ImplicitGemm;
+    const int64_t widest = use.input == LayerInput::Plain ? int64_t(1) << 18 : int64_t(1) << 21;
+    return weights <= widest ? ConvForm::Winograd23 : ConvForm::ImplicitGemm;
 }
 
 DeviceConv upload_conv(gpu::Gpu& g, const FoldedConv& f, const std::string& name, gpu::Storage storage, ConvUse use) {
@@ -58,7 +64,7 @@ DeviceConv upload_conv(gpu::Gpu& g, const FoldedConv& f, const std::string& name
     d.cin = round_up4(d.real_cin);
     gpu::Conv2dShape shape{d.cin, 8, 8, d.cout, d.kernel, d.kernel, use.stride, use.stride, use.pad, use.pad, 1};
     shape.input_hwc = shape.output_hwc = true;
-    d.form = use.plain_input ? choose_conv_form(shape, g.ctx.tuning(), use.f43_allowed) : ConvForm::ImplicitGemm;
+    d.form = choose_conv_form(shape, g.ctx.tuning(), use);
     const Tensor padded = pad_conv_channels(f.weight, d.cout, d.cin);
     if (d.form != ConvForm::ImplicitGemm) {
         // Float32 whatever the storage: rounding G w G^T to binary16 would add an error per weight
@@ -70,6 +76,15 @@ DeviceConv upload_conv(gpu::Gpu& g, const FoldedConv& f, const std::string& name
     }
     d.bias = gpu::upload(g, pad_vector(f.bias, d.cout), name + ".bias", storage);
     return d;
+}
+
+double executed_conv_flops(const DeviceConv& c, int out_h, int out_w) {
+    const double channels = double(c.cin) * c.cout;
+    if (c.form == ConvForm::ImplicitGemm) return 2.0 * out_h * out_w * channels * c.kernel * c.kernel;
+    const int m = out_tile(c.form), n = m + 2;
+    const int tile_rows = (out_h + m - 1) / m, tile_cols = (out_w + m - 1) / m;  // partial tiles cost whole ones
+    const double tiles = double(tile_rows) * tile_cols;
+    return 2.0 * tiles * n * n * channels;
 }
 
 gpu::WinogradScratch winograd_scratch(gpu::Gpu& g, int width, int channels) {
@@ -91,11 +106,30 @@ gpu::WinogradScratch winograd_scratch_for(gpu::Gpu& g, const std::map<std::strin
 
 void record_conv(vk::CommandSequence& seq, const DeviceConv& c, const gpu::Conv2dShape& shape, const gpu::GpuTensor& x,
                  const gpu::GpuTensor& y, const gpu::WinogradScratch& scratch, const gpu::ConvViews& views,
-                 const gpu::ConvEpilogue& epilogue) {
-    if (c.form != ConvForm::ImplicitGemm)
-        gpu::conv2d_winograd(seq, shape, x, c.winograd, c.bias, y, scratch, views, epilogue);
-    else
-        gpu::conv2d_gemm(seq, shape, x, c.weight, c.bias, y, views, epilogue);
+                 const gpu::ConvEpilogue& epilogue, const ConvSource& source) {
+    const bool winograd = c.form != ConvForm::ImplicitGemm;
+    switch (source.input) {
+        case LayerInput::Upsample2:
+            if (winograd)
+                gpu::conv2d_winograd_upsample2(seq, shape, x, c.winograd, c.bias, y, scratch, views, epilogue);
+            else
+                gpu::conv2d_upsample2(seq, shape, x, c.weight, c.bias, y, views, epilogue);
+            return;
+        case LayerInput::Unpool2:
+            require(source.offsets != nullptr, "record_conv: an unpooling conv needs its window offsets");
+            if (winograd)
+                gpu::conv2d_winograd_unpool2(seq, shape, source.pooled_h, source.pooled_w, x, *source.offsets,
+                                             c.winograd, c.bias, y, scratch, views, epilogue);
+            else
+                gpu::conv2d_unpool2(seq, shape, source.pooled_h, source.pooled_w, x, *source.offsets, c.weight, c.bias,
+                                    y, views, epilogue);
+            return;
+        default:
+            if (winograd)
+                gpu::conv2d_winograd(seq, shape, x, c.winograd, c.bias, y, scratch, views, epilogue);
+            else
+                gpu::conv2d_gemm(seq, shape, x, c.weight, c.bias, y, views, epilogue);
+    }
 }
 
 }  // namespace offnet::blocks

@@ -29,22 +29,32 @@ struct DeviceConv {
     double weight_bytes() const;  // as stored: the weight in its form, and the bias
 };
 
-// The form of a conv of `shape` on a device with `tuning`: where Winograd applies, the form that
-// `offnet bench --ops --op conv3x3` measured fastest for its channels (see the .cpp), else the
-// implicit GEMM. `f43_allowed` false: never F(4x4, 3x3) unless forced (a network whose
-// max-unpooling turns its larger rounding into moved values). Unknown KernelTuning::conv3x3
-// values are an InvalidArgument.
-ConvForm choose_conv_form(const gpu::Conv2dShape& shape, const KernelTuning& tuning, bool f43_allowed = true);
+// What a conv reads: its stored input, or that input x2 upsampled (bilinear, align_corners) or
+// max-unpooled, computed as the conv reads it (the transformed map is never stored).
+enum class LayerInput { Plain, Upsample2, Unpool2 };
 
-// How a network runs a conv, which decides the form it may take: Winograd needs stride 1,
-// padding 1 and an input read as stored (not upsampled or unpooled in the im2col).
+// How a network runs a conv, which decides the form it may take: Winograd needs stride 1 and
+// padding 1 (the input may be stored, upsampled or unpooled: every form reads all three).
 struct ConvUse {
     int stride = 1, pad = 1;
-    bool plain_input = true;
-    bool f43_allowed = true;  // see choose_conv_form
+    LayerInput input = LayerInput::Plain;  // see choose_conv_form
+    bool f43_allowed = true;               // see choose_conv_form
+    bool winograd_allowed = true;          // false: the implicit GEMM (memory the network spends better)
 };
+// The form of a conv of `shape` run as `use` on a device with `tuning`: where Winograd applies,
+// the form that `offnet bench --ops --op conv3x3` measured fastest for its channels (see the
+// .cpp), else the implicit GEMM. `use.f43_allowed` false: never F(4x4, 3x3) unless forced (a
+// network whose max-unpooling turns its larger rounding into moved values); `winograd_allowed`
+// false: the implicit GEMM unless forced. Unknown KernelTuning::conv3x3 values are an
+// InvalidArgument.
+ConvForm choose_conv_form(const gpu::Conv2dShape& shape, const KernelTuning& tuning, const ConvUse& use = {});
 DeviceConv upload_conv(gpu::Gpu& g, const FoldedConv& conv, const std::string& name,
                        gpu::Storage storage = gpu::Storage::F32, ConvUse use = {});
+
+// The FLOPs conv `c` executes for an out_h x out_w output in its form, on its padded channels:
+// the implicit GEMM's 2 Cin Cout k^2 per pixel, or for F(m x m, 3x3) the GEMMs' 2 Cin Cout (m + 2)^2
+// per m x m tile (the transforms' adds not counted).
+double executed_conv_flops(const DeviceConv& c, int out_h, int out_w);
 
 // Scratch for the Winograd convs of a network `width` pixels wide with at most `channels`
 // channels a map: one tile row of any layer, or chunks of 16 MiB where that is larger.
@@ -54,9 +64,18 @@ gpu::WinogradScratch winograd_scratch(gpu::Gpu& g, int width, int channels);
 gpu::WinogradScratch winograd_scratch_for(gpu::Gpu& g, const std::map<std::string, DeviceConv>& convs, int width,
                                           int channels, uint64_t& device_bytes);
 
-// Records conv `c` of `x` into `y` in its form (the shape's channels are c's padded ones).
+// What record_conv reads (ConvUse::input, with the unpooling's offsets and pooled size).
+struct ConvSource {
+    LayerInput input = LayerInput::Plain;
+    int pooled_h = 0, pooled_w = 0;           // Unpool2: the stored (pooled) size
+    const gpu::GpuTensor* offsets = nullptr;  // Unpool2: maxpool2x2_indices' window offsets
+};
+
+// Records conv `c` of `x` into `y` in its form (the shape's channels are c's padded ones). The
+// shape's size is as conv2d_upsample2 and conv2d_unpool2 take it: the stored input's for
+// Upsample2, the unpooled one for Unpool2.
 void record_conv(vk::CommandSequence& seq, const DeviceConv& c, const gpu::Conv2dShape& shape, const gpu::GpuTensor& x,
                  const gpu::GpuTensor& y, const gpu::WinogradScratch& scratch, const gpu::ConvViews& views,
-                 const gpu::ConvEpilogue& epilogue);
+                 const gpu::ConvEpilogue& epilogue, const ConvSource& source = {});
 
 }  // namespace offnet::blocks

@@ -23,11 +23,13 @@ public:
     uint64_t device_bytes() const override { return bytes_; }
     std::map<std::string, double> op_flops() const override { return flops_; }
     std::map<std::string, double> op_bytes() const override { return traffic_; }
+    std::map<std::string, double> op_executed_flops() const override { return executed_; }
 
 protected:
     std::unique_ptr<vk::CommandSequence> seq_;
     uint64_t bytes_ = 0;                             // weights + activations held on the device
     std::map<std::string, double> flops_, traffic_;  // per label of stage_times()
+    std::map<std::string, double> executed_;         // op_executed_flops(), per label
 };
 
 }  // namespace offnet::blocks

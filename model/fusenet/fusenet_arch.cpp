@@ -19,6 +19,13 @@ Block encoder_block(const std::string& stream, int k) {
     return {"CBR" + std::to_string(k) + "_" + stream + "_ENC", k == 1 && stream == "DEPTH" ? 1 : in[k], outs[k]};
 }
 
+blocks::ConvUse conv_use(bool decoder, bool unpooled) {
+    blocks::ConvUse use;
+    use.input = unpooled ? blocks::LayerInput::Unpool2 : blocks::LayerInput::Plain;
+    use.f43_allowed = decoder;
+    return use;
+}
+
 Block decoder_block(int k, int labels) {
     switch (k) {
         case 5: return {"CBR5_RGB_DEC", 512, {512, 512, 512}};

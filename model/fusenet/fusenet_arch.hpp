@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "model/blocks/device_conv.hpp"
 #include "offnet/checkpoint.hpp"
 #include "offnet/model.hpp"
 #include "offnet/net_config.hpp"
@@ -11,10 +12,12 @@
 namespace offnet::fusenet {
 
 constexpr float kBatchNormEps = 1e-5f;
-// Whether FuseNet's convs may take Winograd F(4x4, 3x3) (blocks::choose_conv_form): no. Its rounding
-// moves values between the 2x2 windows of the max-unpooling (the 96x64 parity failed with it,
-// NMSE 3e-3); F(2x2)'s does not measurably. Read by the forward pass and by validate.
-constexpr bool kWinogradF43 = false;
+// Whether a FuseNet conv may take Winograd F(4x4, 3x3) (blocks::choose_conv_form): in the decoder
+// only. In the encoder its rounding moves values between the 2x2 windows of the max-pools whose
+// offsets the unpooling uses (the 96x64 parity failed with it, NMSE 3e-3); F(2x2)'s does not
+// measurably. The decoder pools nothing. Read by the forward pass and by validate.
+// `unpooled`: the conv reads its input max-unpooled (each decoder block's first).
+blocks::ConvUse conv_use(bool decoder, bool unpooled);
 
 // One CBR block: its convs' output channels, in order (each 3x3, pad 1, bias, then BN + ReLU;
 // the last decoder block's last conv has neither).

@@ -1,9 +1,10 @@
-// Vulkan forward pass of FuseNet. Token maps [h*w, C] throughout; every conv a vec4 implicit GEMM
-// with its BatchNorm folded (blocks::fold_conv_batchnorm) and ReLU in the epilogue; the RGB
-// block's last conv also does the fusion in its epilogue: (relu(conv) + depth_k) / 2 (post-add,
-// then halve). The 2x2 pools of the RGB stream record each maximum's window offset in 2 bits
-// (maxpool2x2_indices); the decoder never stores an unpooled map: each block's first conv reads
-// the unpooled input inside its im2col (conv2d_unpool2). Maps of 64 channels at full resolution
+// Vulkan forward pass of FuseNet. Token maps [h*w, C] throughout; every conv in its form
+// (blocks::choose_conv_form: a vec4 implicit GEMM or Winograd F(2x2, 3x3)) with its BatchNorm folded
+// (blocks::fold_conv_batchnorm) and ReLU in the epilogue; the RGB block's last conv also does the fusion in its
+// epilogue: (relu(conv) + depth_k) / 2 (post-add, then halve). The 2x2 pools of the RGB stream record each maximum's
+// window offset in 2 bits (maxpool2x2_indices); the decoder never stores an unpooled map: each block's first conv reads
+// the unpooled input as it reads its input (conv2d_unpool2's im2col, conv2d_winograd_unpool2's
+// input transform). Maps of 64 channels at full resolution
 // (231 MB at 1280x704) are written in row chunks by the GEMM dispatcher (no binding past the
 // device's maxStorageBufferRange). Buffers by liveness, each sized by its largest use: two block
 // scratch buffers (a block's convs but its last alternate between them), the pooled maps of both
@@ -42,8 +43,7 @@ private:
         bytes_ += t.buffer->size();
         return t;
     }
-    // `unpooled`: the conv reads its input max-unpooled (the implicit GEMM's im2col does it).
-    void upload_conv(const StateDict& state, const std::string& conv, const std::string* bn, bool unpooled);
+    void upload_conv(const StateDict& state, const std::string& conv, const std::string* bn, blocks::ConvUse use);
     // conv `key` (3x3, pad 1) of `in` (h x w stored; with `offsets`: pooled, unpooled to h x w).
     void conv(vk::CommandSequence& s, const std::string& key, const gpu::GpuTensor& in, int h, int w,
               const gpu::GpuTensor& out, const gpu::ConvEpilogue& e, const gpu::GpuTensor* offsets = nullptr,
@@ -77,25 +77,26 @@ FuseNetGpu::FuseNetGpu(Engine& engine, const StateDict& state, int width, int he
             const Block b = encoder_block(stream, k);
             for (size_t i = 0; i < b.outs.size(); ++i) {
                 const std::string bn = b.bn(i);
-                upload_conv(state, b.conv(i), &bn, false);
+                upload_conv(state, b.conv(i), &bn, conv_use(false, false));
             }
         }
     for (int k = 5; k >= 1; --k) {
         const Block b = decoder_block(k, info_.num_classes);
         for (size_t i = 0; i < b.outs.size(); ++i) {
             const std::string bn = b.bn(i);
-            upload_conv(state, b.conv(i), k == 1 && i + 1 == b.outs.size() ? nullptr : &bn, i == 0);
+            upload_conv(state, b.conv(i), k == 1 && i + 1 == b.outs.size() ? nullptr : &bn, conv_use(true, i == 0));
         }
     }
     record();
 }
 
-void FuseNetGpu::upload_conv(const StateDict& state, const std::string& conv, const std::string* bn, bool unpooled) {
+void FuseNetGpu::upload_conv(const StateDict& state, const std::string& conv, const std::string* bn,
+                             blocks::ConvUse use) {
     // The classifier (no BatchNorm) goes up as it is.
     const blocks::FoldedConv f =
         bn ? blocks::fold_conv_batchnorm(state, conv, *bn, kBatchNormEps)
            : blocks::FoldedConv{state.tensors.at(conv + ".weight"), state.tensors.at(conv + ".bias")};
-    blocks::DeviceConv d = blocks::upload_conv(g(), f, conv, gpu::Storage::F32, {1, 1, !unpooled, kWinogradF43});
+    blocks::DeviceConv d = blocks::upload_conv(g(), f, conv, gpu::Storage::F32, use);
     bytes_ += d.weight_bytes();
     convs_[conv] = std::move(d);
 }
@@ -107,18 +108,14 @@ void FuseNetGpu::conv(vk::CommandSequence& s, const std::string& key, const gpu:
     gpu::Conv2dShape shape{c.cin, h, w, c.cout, 3, 3, 1, 1, 1, 1, 1};
     shape.input_hwc = shape.output_hwc = true;
     const gpu::GpuTensor y = gpu::view_as(out, {int64_t(h) * w, c.cout});
-    require(!offsets || c.form == blocks::ConvForm::ImplicitGemm,
-            key + ": loaded in the " + blocks::conv_form_name(c.form) + " form, but it runs on an unpooled input");
-    if (offsets) {
-        const gpu::GpuTensor x = gpu::view_as(in, {int64_t(pooled_h) * pooled_w, c.cin});
-        gpu::conv2d_unpool2(s, shape, pooled_h, pooled_w, x, *offsets, c.weight, c.bias, y, {}, e);
-    } else {
-        const gpu::GpuTensor x = gpu::view_as(in, {int64_t(h) * w, c.cin});
-        blocks::record_conv(s, c, shape, x, y, winograd_, {}, e);
-    }
+    const gpu::GpuTensor x = gpu::view_as(in, {int64_t(offsets ? pooled_h * pooled_w : h * w), c.cin});
+    blocks::record_conv(s, c, shape, x, y, winograd_, {}, e,
+                        {offsets ? blocks::LayerInput::Unpool2 : blocks::LayerInput::Plain, pooled_h, pooled_w,
+                         offsets});
     const std::string label = profile_ ? key : stage_label_;
     const double px = double(h) * w;
     flops_[label] += 2.0 * px * c.real_cout * c.real_cin * 9;
+    executed_[label] += blocks::executed_conv_flops(c, h, w);
     traffic_[label] += (offsets ? double(pooled_h) * pooled_w : px) * c.cin * 4.0 + px * c.cout * 4.0 +
                        c.weight_bytes() + (e.post_add ? px * c.cout * 4.0 : 0.0);
     if (profile_) s.mark(key);

@@ -33,7 +33,7 @@ std::vector<ValidationRow> validate_layers(Engine& engine, const StateDict& stat
                 c.conv_w = w;
             }
             c.eps = kBatchNormEps;
-            c.f43_allowed = kWinogradF43;
+            c.use = conv_use(unpool, unpool && i == 0);  // the decoder's blocks unpool
             rows.push_back(blocks::check_conv_layer(engine, state, c, seed, options.timing_repeats));
             seed += 3;
         }

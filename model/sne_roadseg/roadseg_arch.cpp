@@ -138,7 +138,8 @@ std::vector<ConvLayer> conv_layers(int width, int height) {
                     out.push_back(
                         {b.prefix + "downsample.0", b.prefix + "downsample.1", h, w, b.stride, 0, false, false, false});
                 out.push_back({b.prefix + "conv1", b.prefix + "bn1", h, w, 1, 0});
-                out.push_back({b.prefix + "conv2", b.prefix + "bn2", h, w, b.stride, 1});
+                out.push_back({b.prefix + "conv2", b.prefix + "bn2", h, w, b.stride, 1, false, false, true,
+                               encoder_winograd_allowed(st)});
                 out.push_back({b.prefix + "conv3", b.prefix + "bn3", oh, ow, 1, 0, false, true, true});
                 h = oh;
                 w = ow;

@@ -58,8 +58,15 @@ struct ConvLayer {
     bool upsample = false;  // bilinear x2, align_corners = True, before the conv
     bool residual = false;  // + the block's shortcut before the ReLU (Bottleneck conv3)
     bool relu = true;
+    bool winograd_allowed = true;  // encoder_winograd_allowed of its stage
 };
 std::vector<ConvLayer> conv_layers(int width, int height);
+
+// Whether the 3x3 convs of encoder stage `stage` (1..4) may take a Winograd form: stages 1 and 2
+// only. At 1/16 and 1/32 of the input (stages 3, 4) their 2.4 and 9.4 MB weights serve few pixels:
+// Winograd's 16/9 of them cost 158 MB over both encoders for 1.6 s at 1280x704, memory that the
+// upsample layers up4 and up5 turn into ~6 s within the 2 GiB bar (docs/benchmarks.md).
+constexpr bool encoder_winograd_allowed(int stage) { return stage <= 2; }
 
 // FLOPs (2 per multiply-add) of every conv at height x width.
 double forward_flops(int width, int height);

@@ -1,5 +1,6 @@
 // Vulkan forward pass of SNE-RoadSeg / RoadSeg. Every map is a token map [h*w, C] (channel
-// fastest). Every conv is a vec4 implicit GEMM with its BatchNorm folded in (blocks::
+// fastest). Every conv runs in its form (blocks::choose_conv_form: a vec4 implicit GEMM or
+// Winograd) with its BatchNorm folded in (blocks::
 // fold_conv_batchnorm), and its epilogue does the rest of the layer: the Bottleneck's shortcut
 // add and ReLU, and the stream fusion (+ the other stream after the ReLU), so no separate add or
 // BatchNorm pass exists.
@@ -10,7 +11,8 @@
 // computed by writing the upsample layer's output into slot j, running the block's first conv
 // over the first j + 1 slots, and writing its second conv's output over slot j (the upsampled
 // map is dead by then). The upsample layers never store the upsampled map: their conv reads
-// the x2 align_corners interpolation in its im2col (conv2d_upsample2). Outputs larger than one
+// the x2 align_corners interpolation as it reads its input (conv2d_upsample2's im2col,
+// conv2d_winograd_upsample2's input transform). Outputs larger than one
 // storage binding (the 288 MB level-1 buffer at 1280x704) are written in row chunks by the GEMM
 // dispatcher. Scratch buffers are shared by liveness: the encoder's block buffers serve the
 // decoder's intermediate conv.
@@ -93,18 +95,22 @@ RoadSegGpu::RoadSegGpu(Engine& engine, const StateDict& state, int width, int he
         for (int st = 1; st <= 4; ++st)
             for (const Bottleneck& b : stage_blocks(enc, st)) {
                 upload_conv(state, b.prefix + "conv1", b.prefix + "bn1", {1, 0});
-                upload_conv(state, b.prefix + "conv2", b.prefix + "bn2", {b.stride, 1});
+                blocks::ConvUse use{b.stride, 1};
+                use.winograd_allowed = encoder_winograd_allowed(st);
+                upload_conv(state, b.prefix + "conv2", b.prefix + "bn2", use);
                 upload_conv(state, b.prefix + "conv3", b.prefix + "bn3", {1, 0});
                 if (b.downsample)
                     upload_conv(state, b.prefix + "downsample.0", b.prefix + "downsample.1", {b.stride, 0});
             }
     }
+    blocks::ConvUse upsampled;  // the upsample layers' convs read their input x2 upsampled
+    upsampled.input = blocks::LayerInput::Upsample2;
     for (const DecoderNode& n : decoder_nodes()) {
         upload_conv(state, n.conv() + ".conv1", n.conv() + ".bn1", {});
         upload_conv(state, n.conv() + ".conv2", n.conv() + ".bn2", {});
-        upload_conv(state, n.up() + ".conv1", n.up() + ".bn1", {1, 1, false});  // reads the upsampled input
+        upload_conv(state, n.up() + ".conv1", n.up() + ".bn1", upsampled);
     }
-    upload_conv(state, "final.conv1", "final.bn1", {1, 1, false});  // reads the upsampled level 1
+    upload_conv(state, "final.conv1", "final.bn1", upsampled);  // reads the upsampled level 1
     record();
 }
 
@@ -122,17 +128,14 @@ void RoadSegGpu::conv(vk::CommandSequence& s, const std::string& key, Slice in, 
     gpu::Conv2dShape shape{c.cin, in_h, in_w, c.cout, c.kernel, c.kernel, stride, stride, pad, pad, 1};
     shape.input_hwc = shape.output_hwc = true;
     const gpu::ConvViews views{in.stride, in.offset, out.stride, out.offset};
-    require(!upsample || c.form == blocks::ConvForm::ImplicitGemm,
-            key + ": loaded in the " + blocks::conv_form_name(c.form) + " form, but it runs on an upsampled input");
-    if (upsample)
-        gpu::conv2d_upsample2(s, shape, *in.t, c.weight, c.bias, *out.t, views, epilogue);
-    else
-        blocks::record_conv(s, c, shape, *in.t, *out.t, winograd_, views, epilogue);
+    blocks::record_conv(s, c, shape, *in.t, *out.t, winograd_, views, epilogue,
+                        {upsample ? blocks::LayerInput::Upsample2 : blocks::LayerInput::Plain});
     const int conv_h = upsample ? 2 * in_h : in_h, conv_w = upsample ? 2 * in_w : in_w;
     const int out_h = (conv_h + 2 * pad - c.kernel) / stride + 1, out_w = (conv_w + 2 * pad - c.kernel) / stride + 1;
     const double out_px = double(int64_t(out_h) * out_w);
     const std::string label = profile_ ? key : stage_label_;
     flops_[label] += 2.0 * out_px * c.real_cout * c.real_cin * c.kernel * c.kernel;
+    executed_[label] += blocks::executed_conv_flops(c, out_h, out_w);
     // Each tensor read or written once: the input slice, the output slice, weights, epilogue inputs.
     traffic_[label] += double(in_h) * in_w * c.cin * in.t->element_bytes() + out_px * c.cout * out.t->element_bytes() +
                        c.weight_bytes() + (epilogue.residual ? epilogue.residual->bytes() : 0.0) +

@@ -27,6 +27,7 @@ std::vector<ValidationRow> validate_layers(Engine& engine, const StateDict& stat
         c.input = l.upsample ? blocks::LayerInput::Upsample2 : blocks::LayerInput::Plain;
         c.residual = l.residual;
         c.relu = l.relu;
+        c.use.winograd_allowed = l.winograd_allowed;
         c.eps = kBatchNormEps;
         rows.push_back(blocks::check_conv_layer(engine, state, c, seed, options.timing_repeats));
         seed += 3;
