@@ -273,15 +273,18 @@ NetworkTimes time_on_device(const Args& args, const StateDict& state, const Mode
     Phase warm_up("bench: warm-up run (the driver compiles each kernel on first use)");
     net->forward(in.rgb, in.second);
     warm_up.done();
-    for (auto& [label, f] : net->op_flops()) {
-        out.flops[profile ? profile_key(label) : "total"] += f;
-        out.total_flops += f;
-    }
-    for (auto& [label, f] : net->op_executed_flops()) {
-        out.executed[profile ? profile_key(label) : "total"] += f;
-        out.total_executed += f;
-    }
-    for (auto& [label, b] : net->op_bytes()) out.bytes[profile ? profile_key(label) : "total"] += b;
+    // Per profile row (or one "total" row), and summed.
+    const auto add_rows = [&](const std::map<std::string, double>& per_label, std::map<std::string, double>& rows) {
+        double sum = 0;
+        for (auto& [label, v] : per_label) {
+            rows[profile ? profile_key(label) : "total"] += v;
+            sum += v;
+        }
+        return sum;
+    };
+    out.total_flops = add_rows(net->op_flops(), out.flops);
+    out.total_executed = add_rows(net->op_executed_flops(), out.executed);
+    add_rows(net->op_bytes(), out.bytes);
     // After each round, its per-stage (or, with --profile, per-op-kind per stage) sums.
     const auto stage_sums = [&] {
         std::map<std::string, double> round;

@@ -10,11 +10,11 @@
 // bilinear align_corners upsampling, or (-DUNPOOL2, winograd_input_unpool2) its x2 max-unpooling,
 // computed per tap as conv2d_vec4_up2 / _unpool2 do (gemm_vec4.comp), so the transformed map is
 // never stored; height x width is then the size the conv sees, src_h x src_w X's.
-// Layouts: X tokens [H*W, stride4] texels (H*W = src_h*src_w for the transformed inputs), the input's channels at texels offset4 .. offset4 +
-// channels4 (a channel slice of a wider map reads in place: no padded copy); V [tile_rows * tiles_w,
-// n^2, Cin/4] vec4: a tile's n^2 transformed positions (row-major) one after another, each a row
-// of Cin/4 texels, so position k of every tile is the matrix that GEMM k reads with row stride
-// n^2 Cin/4 and offset k Cin/4.
+// Layouts: X tokens [H*W, stride4] texels (H*W = src_h*src_w for the transformed inputs), the
+// input's channels at texels offset4 .. offset4 + channels4 (a channel slice of a wider map reads
+// in place: no padded copy); V [tile_rows * tiles_w, n^2, Cin/4] vec4: a tile's n^2 transformed
+// positions (row-major) one after another, each a row of Cin/4 texels, so position k of every
+// tile is the matrix that GEMM k reads with row stride n^2 Cin/4 and offset k Cin/4.
 // Work split: one invocation per (tile of this chunk, input texel of 4 channels): n^2 fetches and
 // n^2 stores; neighbouring invocations take neighbouring channels (adjacent stores).
 #include "common.glsl"

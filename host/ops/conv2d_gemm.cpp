@@ -117,9 +117,6 @@ void conv2d_upsample2(vk::CommandSequence& seq, const Conv2dShape& s, const GpuT
 void conv2d_unpool2(vk::CommandSequence& seq, const Conv2dShape& s, int pooled_h, int pooled_w, const GpuTensor& x,
                     const GpuTensor& offsets, const GpuTensor& w_gemm, const GpuTensor& bias, const GpuTensor& y,
                     const ConvViews& views, const ConvEpilogue& epilogue) {
-    // A failure on demand, for the tests that one network's error costs only its own rows.
-    require(seq.tuning().perturb != "unpool-error",
-            "conv2d_unpool2: failed on purpose (kernel tuning perturb = \"unpool-error\", a test of error paths)");
     Conv2dShape stored = s;
     stored.in_h = pooled_h;
     stored.in_w = pooled_w;

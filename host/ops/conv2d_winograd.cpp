@@ -236,10 +236,6 @@ void conv2d_winograd_unpool2(vk::CommandSequence& seq, const Conv2dShape& s, int
                              const GpuTensor& x, const GpuTensor& offsets, const std::vector<GpuTensor>& u,
                              const GpuTensor& bias, const GpuTensor& y, const WinogradScratch& scratch,
                              const ConvViews& v, const ConvEpilogue& e) {
-    // The failure on demand of conv2d_unpool2 (the tests that one network's error costs only its rows).
-    require(seq.tuning().perturb != "unpool-error",
-            "conv2d_winograd_unpool2: failed on purpose (kernel tuning perturb = \"unpool-error\", a test of error "
-            "paths)");
     dispatch_winograd(seq, "conv2d_winograd_unpool2", s, pooled_h, pooled_w, InputTransform::Unpool2, x, &offsets, u,
                       bias, y, scratch, v, e);
 }

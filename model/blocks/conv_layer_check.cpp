@@ -31,15 +31,16 @@ Tensor padded_tokens(const Tensor& x, int c4) {
 ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const ConvLayerCheck& l, uint32_t seed,
                                int timing_repeats) {
     gpu::Gpu& g = engine_gpu(engine);
+    const ConvUse& use = l.use;
     const Tensor& w = state.tensors.at(l.conv + ".weight");
     const int cout = static_cast<int>(w.shape[0]), cin = static_cast<int>(w.shape[1]), k = static_cast<int>(w.shape[2]);
-    const int conv_h = l.input == LayerInput::Upsample2 ? 2 * l.in_h
-                       : l.input == LayerInput::Unpool2 ? l.conv_h
-                                                        : l.in_h;
-    const int conv_w = l.input == LayerInput::Upsample2 ? 2 * l.in_w
-                       : l.input == LayerInput::Unpool2 ? l.conv_w
-                                                        : l.in_w;
-    const int oh = (conv_h + 2 * l.pad - k) / l.stride + 1, ow = (conv_w + 2 * l.pad - k) / l.stride + 1;
+    const int conv_h = use.input == LayerInput::Upsample2 ? 2 * l.in_h
+                       : use.input == LayerInput::Unpool2 ? l.conv_h
+                                                          : l.in_h;
+    const int conv_w = use.input == LayerInput::Upsample2 ? 2 * l.in_w
+                       : use.input == LayerInput::Unpool2 ? l.conv_w
+                                                          : l.in_w;
+    const int oh = (conv_h + 2 * use.pad - k) / use.stride + 1, ow = (conv_w + 2 * use.pad - k) / use.stride + 1;
     const Tensor x = random_tensor({1, cin, l.in_h, l.in_w}, seed, -1.0f, 1.0f);
     const Tensor shortcut = random_tensor({1, cout, oh, ow}, seed + 1, -1.0f, 1.0f);
     // Unpooling: a random window offset per pooled element.
@@ -48,10 +49,10 @@ ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const Con
     for (auto& v : offsets.data) v = static_cast<float>(rng() % 4);
     // CPU: literal.
     const Tensor* bias = state.tensors.count(l.conv + ".bias") ? &state.tensors.at(l.conv + ".bias") : nullptr;
-    const Tensor in = l.input == LayerInput::Upsample2 ? ref::resize_bilinear_align_corners(x, conv_h, conv_w)
-                      : l.input == LayerInput::Unpool2 ? ref::maxunpool2x2(x, offsets, conv_h, conv_w)
-                                                       : x;
-    Tensor want = ref::conv2d_im2col(in, w, bias, {l.stride, l.stride, l.pad, l.pad, 1});
+    const Tensor in = use.input == LayerInput::Upsample2 ? ref::resize_bilinear_align_corners(x, conv_h, conv_w)
+                      : use.input == LayerInput::Unpool2 ? ref::maxunpool2x2(x, offsets, conv_h, conv_w)
+                                                         : x;
+    Tensor want = ref::conv2d_im2col(in, w, bias, {use.stride, use.stride, use.pad, use.pad, 1});
     if (!l.bn.empty()) {
         auto bn = [&](const char* s) -> const Tensor& { return state.tensors.at(l.bn + "." + s); };
         want = ref::batchnorm(want, bn("weight"), bn("bias"), bn("running_mean"), bn("running_var"), l.eps);
@@ -60,10 +61,6 @@ ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const Con
     if (l.relu) want = ref::relu(want);
     // Device: folded, channels padded to multiples of 4 (as the networks run it).
     const FoldedConv f = l.bn.empty() ? FoldedConv{w, *bias} : fold_conv_batchnorm(state, l.conv, l.bn, l.eps);
-    ConvUse use = l.use;  // the network's form rules, on this layer's stride, padding and input
-    use.stride = l.stride;
-    use.pad = l.pad;
-    use.input = l.input;
     const DeviceConv dc = upload_conv(g, f, "validate." + l.conv, gpu::Storage::F32, use);
     const int cin4 = dc.cin, cout4 = dc.cout;
     auto gx = gpu::upload(g, padded_tokens(x, cin4), "validate.x");
@@ -80,14 +77,15 @@ ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const Con
         }
     auto goff = gpu::upload(g, packed, "validate.offsets");
     // The size record_conv takes: the stored input's, or for unpooling the unpooled one.
-    const bool unpool = l.input == LayerInput::Unpool2;
+    const bool unpool = use.input == LayerInput::Unpool2;
     gpu::Conv2dShape shape{
-        cin4, unpool ? conv_h : l.in_h, unpool ? conv_w : l.in_w, cout4, k, k, l.stride, l.stride, l.pad, l.pad, 1};
+        cin4, unpool ? conv_h : l.in_h, unpool ? conv_w : l.in_w, cout4, k, k, use.stride, use.stride, use.pad, use.pad,
+        1};
     shape.input_hwc = shape.output_hwc = true;
     const gpu::ConvEpilogue epilogue{l.residual ? &gsc : nullptr, l.relu, nullptr};
     const gpu::WinogradScratch winograd =
         dc.form != ConvForm::ImplicitGemm ? winograd_scratch(g, conv_w, std::max(cin4, cout4)) : gpu::WinogradScratch{};
-    const ConvSource source{l.input, l.in_h, l.in_w, &goff};
+    const ConvSource source{use.input, l.in_h, l.in_w, &goff};
     const TimedRun timing = run_timed(g, timing_repeats, [&](vk::CommandSequence& s) {
         record_conv(s, dc, shape, gx, gy, winograd, {}, epilogue, source);
     });
@@ -101,9 +99,9 @@ ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const Con
                                   : dc.form == ConvForm::Winograd23 ? tolerances::kWinograd23
                                                                     : tolerances::kCnnConvLayer;
     const std::string form = dc.form != ConvForm::ImplicitGemm ? std::string(conv_form_name(dc.form)) + ", " : "";
-    const std::string what = l.input == LayerInput::Upsample2 ? " (upsample, " + form
-                             : l.input == LayerInput::Unpool2 ? " (unpool, " + form
-                                                              : " (" + form;
+    const std::string what = use.input == LayerInput::Upsample2 ? " (upsample, " + form
+                             : use.input == LayerInput::Unpool2 ? " (unpool, " + form
+                                                                : " (" + form;
     return timed_row(validation_row(l.conv + what + (l.bn.empty() ? std::string("no BN") : "+" + l.bn) + ")", got, want,
                                     tol),
                      timing);

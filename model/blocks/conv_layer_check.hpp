@@ -12,13 +12,11 @@
 namespace offnet::blocks {
 
 struct ConvLayerCheck {
-    std::string conv, bn;    // entry prefixes; bn empty: no BatchNorm (a classifier)
-    int in_h = 0, in_w = 0;  // stored input (pooled for Unpool2)
-    int stride = 1, pad = 1;
-    LayerInput input = LayerInput::Plain;
+    std::string conv, bn;        // entry prefixes; bn empty: no BatchNorm (a classifier)
+    int in_h = 0, in_w = 0;      // stored input (pooled for Unpool2)
+    ConvUse use;                 // as the network loads it: stride, padding, input, and its form rules
     int conv_h = 0, conv_w = 0;  // Unpool2: the unpooled size the conv sees
     bool residual = false, relu = true;
-    ConvUse use;  // the network's form rules (f43_allowed, winograd_allowed); stride, pad and input: above
     float eps = 1e-5f;
 };
 

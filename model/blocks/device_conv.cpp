@@ -117,6 +117,10 @@ void record_conv(vk::CommandSequence& seq, const DeviceConv& c, const gpu::Conv2
             return;
         case LayerInput::Unpool2:
             require(source.offsets != nullptr, "record_conv: an unpooling conv needs its window offsets");
+            // A failure on demand, for the tests that one network's error costs only its own rows.
+            require(seq.tuning().perturb != "unpool-error",
+                    std::string(winograd ? "conv2d_winograd_unpool2" : "conv2d_unpool2") +
+                        ": failed on purpose (kernel tuning perturb = \"unpool-error\", a test of error paths)");
             if (winograd)
                 gpu::conv2d_winograd_unpool2(seq, shape, source.pooled_h, source.pooled_w, x, *source.offsets,
                                              c.winograd, c.bias, y, scratch, views, epilogue);

@@ -12,8 +12,8 @@
 namespace offnet::fusenet {
 
 constexpr float kBatchNormEps = 1e-5f;
-// Whether a FuseNet conv may take Winograd F(4x4, 3x3) (blocks::choose_conv_form): in the decoder
-// only. In the encoder its rounding moves values between the 2x2 windows of the max-pools whose
+// How FuseNet loads a conv (blocks::ConvUse, for blocks::choose_conv_form): Winograd F(4x4, 3x3) in
+// the decoder only. In the encoder its rounding moves values between the 2x2 windows of the max-pools whose
 // offsets the unpooling uses (the 96x64 parity failed with it, NMSE 3e-3); F(2x2)'s does not
 // measurably. The decoder pools nothing. Read by the forward pass and by validate.
 // `unpooled`: the conv reads its input max-unpooled (each decoder block's first).

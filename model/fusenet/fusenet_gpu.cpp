@@ -1,17 +1,17 @@
 // Vulkan forward pass of FuseNet. Token maps [h*w, C] throughout; every conv in its form
-// (blocks::choose_conv_form: a vec4 implicit GEMM or Winograd F(2x2, 3x3)) with its BatchNorm folded
-// (blocks::fold_conv_batchnorm) and ReLU in the epilogue; the RGB block's last conv also does the fusion in its
-// epilogue: (relu(conv) + depth_k) / 2 (post-add, then halve). The 2x2 pools of the RGB stream record each maximum's
-// window offset in 2 bits (maxpool2x2_indices); the decoder never stores an unpooled map: each block's first conv reads
-// the unpooled input as it reads its input (conv2d_unpool2's im2col, conv2d_winograd_unpool2's
-// input transform). Maps of 64 channels at full resolution
-// (231 MB at 1280x704) are written in row chunks by the GEMM dispatcher (no binding past the
-// device's maxStorageBufferRange). Buffers by liveness, each sized by its largest use: two block
-// scratch buffers (a block's convs but its last alternate between them), the pooled maps of both
-// streams, and one map buffer that holds in turn the depth block's output, the fused map (the RGB
-// block's last conv writes the mean in place: each output reads only its own depth value, and the
-// depth stream is pooled first) and the decoder's block outputs. The RGB tokens' buffer takes the
-// logits (the tokens are dead after the first conv).
+// (blocks::choose_conv_form, with fusenet::conv_use's rules: a vec4 implicit GEMM or Winograd) with
+// its BatchNorm folded (blocks::fold_conv_batchnorm) and ReLU in the epilogue; the RGB block's last
+// conv also does the fusion in its epilogue: (relu(conv) + depth_k) / 2 (post-add, then halve). The
+// 2x2 pools of the RGB stream record each maximum's window offset in 2 bits (maxpool2x2_indices);
+// the decoder never stores an unpooled map: each block's first conv reads the unpooled input as it
+// reads its input (conv2d_unpool2's im2col, conv2d_winograd_unpool2's input transform). Maps of 64
+// channels at full resolution (231 MB at 1280x704) are written in row chunks by the GEMM dispatcher
+// (no binding past the device's maxStorageBufferRange). Buffers by liveness, each sized by its
+// largest use: two block scratch buffers (a block's convs but its last alternate between them), the
+// pooled maps of both streams, and one map buffer that holds in turn the depth block's output, the
+// fused map (the RGB block's last conv writes the mean in place: each output reads only its own
+// depth value, and the depth stream is pooled first) and the decoder's block outputs. The RGB
+// tokens' buffer takes the logits (the tokens are dead after the first conv).
 #include <algorithm>
 
 #include "host/gpu_tensor.hpp"

@@ -25,15 +25,14 @@ std::vector<ValidationRow> validate_layers(Engine& engine, const StateDict& stat
             c.relu = !classifier;
             c.in_h = h;
             c.in_w = w;
+            c.use = conv_use(unpool, unpool && i == 0);  // as the forward pass loads it (the decoder unpools)
             if (unpool && i == 0) {
-                c.input = blocks::LayerInput::Unpool2;
                 c.in_h = h / 2;
                 c.in_w = w / 2;
                 c.conv_h = h;
                 c.conv_w = w;
             }
             c.eps = kBatchNormEps;
-            c.use = conv_use(unpool, unpool && i == 0);  // the decoder's blocks unpool
             rows.push_back(blocks::check_conv_layer(engine, state, c, seed, options.timing_repeats));
             seed += 3;
         }

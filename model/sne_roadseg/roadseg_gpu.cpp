@@ -1,9 +1,8 @@
 // Vulkan forward pass of SNE-RoadSeg / RoadSeg. Every map is a token map [h*w, C] (channel
 // fastest). Every conv runs in its form (blocks::choose_conv_form: a vec4 implicit GEMM or
-// Winograd) with its BatchNorm folded in (blocks::
-// fold_conv_batchnorm), and its epilogue does the rest of the layer: the Bottleneck's shortcut
-// add and ReLU, and the stream fusion (+ the other stream after the ReLU), so no separate add or
-// BatchNorm pass exists.
+// Winograd) with its BatchNorm folded in (blocks::fold_conv_batchnorm), and its epilogue does the
+// rest of the layer: the Bottleneck's shortcut add and ReLU, and the stream fusion (+ the other
+// stream after the ReLU), so no separate add or BatchNorm pass exists.
 //
 // Concatenations are channel slices of one buffer per decoder level L: level L holds
 // [x_L_0 | x_L_1 | ... | x_L_n | slot] (n + 1 slots of C_L channels, the width of the level's
@@ -12,10 +11,10 @@
 // over the first j + 1 slots, and writing its second conv's output over slot j (the upsampled
 // map is dead by then). The upsample layers never store the upsampled map: their conv reads
 // the x2 align_corners interpolation as it reads its input (conv2d_upsample2's im2col,
-// conv2d_winograd_upsample2's input transform). Outputs larger than one
-// storage binding (the 288 MB level-1 buffer at 1280x704) are written in row chunks by the GEMM
-// dispatcher. Scratch buffers are shared by liveness: the encoder's block buffers serve the
-// decoder's intermediate conv.
+// conv2d_winograd_upsample2's input transform). Outputs larger than one storage binding (the
+// 288 MB level-1 buffer at 1280x704) are written in row chunks by the GEMM dispatcher. Scratch
+// buffers are shared by liveness: the encoder's block buffers serve the decoder's intermediate
+// conv.
 #include <algorithm>
 
 #include "host/gpu_tensor.hpp"

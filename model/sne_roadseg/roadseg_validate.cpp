@@ -22,9 +22,9 @@ std::vector<ValidationRow> validate_layers(Engine& engine, const StateDict& stat
         c.bn = l.bn;
         c.in_h = l.in_h;
         c.in_w = l.in_w;
-        c.stride = l.stride;
-        c.pad = l.pad;
-        c.input = l.upsample ? blocks::LayerInput::Upsample2 : blocks::LayerInput::Plain;
+        c.use.stride = l.stride;
+        c.use.pad = l.pad;
+        c.use.input = l.upsample ? blocks::LayerInput::Upsample2 : blocks::LayerInput::Plain;
         c.residual = l.residual;
         c.relu = l.relu;
         c.use.winograd_allowed = l.winograd_allowed;
