@@ -46,6 +46,19 @@ const char* architecture_placeholder() {
     return list.c_str();
 }
 
+const char* models_taking(SecondInput input) {
+    static const auto lists = [] {
+        std::map<SecondInput, std::string> by_input;
+        for (const ModelInfo& m : every_architecture()) {
+            std::string& s = by_input[m.second_input];
+            s += (s.empty() ? "" : ", ") + m.short_name;
+        }
+        return by_input;
+    }();
+    const auto it = lists.find(input);
+    return it == lists.end() ? "none" : it->second.c_str();
+}
+
 const NetworkSizeRule& network_size_rule() {
     static const NetworkSizeRule rule = [] {
         std::map<int, std::vector<std::string>> by_multiple;

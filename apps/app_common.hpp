@@ -25,6 +25,9 @@ std::string architecture_name(const std::string& name, const std::string& flag);
 // "b1|b2|b3|b4|b5|sne-roadseg|roadseg-depth|fusenet": the value placeholder of --variant and
 // random-weights' --model, from the registry's short names (help and completion list the values).
 const char* architecture_placeholder();
+// "b1, b2, b3, b4, b5, sne-roadseg": the short names of the models whose second input is
+// `input`, from the registry (the --sn and --depth help).
+const char* models_taking(SecondInput input);
 // The network sizes the registry's models take, for help texts and the --size check made before
 // a checkpoint is read: `text` is "multiples of 32 (16 for fusenet)"; a size must be a multiple
 // of `finest_multiple` and at least `min_size` (each model checks its own rule once loaded).

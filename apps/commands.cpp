@@ -27,6 +27,40 @@ const char* net_description() {
     return text.c_str();
 }
 
+// convert's --help: the architectures a checkpoint may hold, from the registry.
+const char* convert_description() {
+    static const std::string text =
+        std::string("Reads a PyTorch checkpoint (torch.save of the state_dict: zip, or the pre-1.6 legacy format\n"
+                    "that PyTorch 1.1 wrote) or a safetensors file, checks it against the architecture its entries\n"
+                    "name (") +
+        models_taking(SecondInput::Normals) + ", " + models_taking(SecondInput::Depth) +
+        ") and writes it as safetensors.";
+    return text.c_str();
+}
+
+// infer's --help: the models it runs, from the registry.
+const char* infer_description() {
+    static const std::string text =
+        std::string("Runs the sensor pipeline (LiDAR -> depth -> SNE normals, or from a dense depth PNG) and\n"
+                    "the checkpoint's network or the geometric baseline, and writes per frame, at the image's\n"
+                    "resolution: <ts>_mask.png (255 = traversable), <ts>_prob.png (probability picture, spec\n"
+                    "section 5) and <ts>_overlay.png (RGB | normals | freespace in green, like the published demo).\n"
+                    "PATH is an ORFD root (frames of --split) or one sequence folder. Frames with a missing file\n"
+                    "are reported and skipped (--strict: exit 1 if any). The networks: ") +
+        models_taking(SecondInput::Normals) + ", " + models_taking(SecondInput::Depth) +
+        "; the pipeline makes the\ninput each takes.";
+    return text.c_str();
+}
+
+// The --sn / --depth help, naming the models that take the input (the registry's rows).
+const char* second_input_help(SecondInput input) {
+    static const std::string normals =
+        std::string("surface normal input, 1x3xHxW float32 .npy (") + models_taking(SecondInput::Normals) + ")";
+    static const std::string depth =
+        std::string("depth input, 1x1xHxW float32 .npy (") + models_taking(SecondInput::Depth) + ")";
+    return input == SecondInput::Normals ? normals.c_str() : depth.c_str();
+}
+
 std::vector<FlagSpec> cat(std::vector<FlagSpec> a, const std::vector<FlagSpec>& b) {
     a.insert(a.end(), b.begin(), b.end());
     return a;
@@ -65,20 +99,12 @@ const std::vector<Command>& commands() {
 
          {{"weights", "W", "checkpoint (.pth zip or legacy, or .safetensors)", true},
           {"rgb", "FILE", "rgb input, 1x3xHxW float32 .npy in [0, 1]", true},
-          {"sn", "FILE", "surface normal input, 1x3xHxW float32 .npy (OFF-Net, SNE-RoadSeg)"},
-          {"depth", "FILE", "depth input, 1x1xHxW float32 .npy (RoadSeg with depth, FuseNet)"},
+          {"sn", "FILE", second_input_help(SecondInput::Normals)},
+          {"depth", "FILE", second_input_help(SecondInput::Depth)},
           {"out", "FILE", "where to write the logits .npy", true},
           device_flag()},
          run_net},
-        {"convert",
-         "convert a checkpoint to safetensors",
-         "IN OUT",
-         "Reads a PyTorch checkpoint (torch.save of the state_dict: zip, or the pre-1.6 legacy format\n"
-         "that PyTorch 1.1 wrote) or a safetensors file, checks it against the architecture its entries\n"
-         "name (OFF-Net b1..b5, SNE-RoadSeg, RoadSeg with depth, FuseNet) and writes it as safetensors.",
-         {},
-         run_convert,
-         2},
+        {"convert", "convert a checkpoint to safetensors", "IN OUT", convert_description(), {}, run_convert, 2},
         {"random-weights",
          "write a seeded random checkpoint of a known network (to try the tool without weights)",
          "--model ARCH --out W.pth|W.safetensors [--seed N]",
@@ -175,13 +201,7 @@ const std::vector<Command>& commands() {
          "(--data PATH [--split testing] | --frames LIST | --image I (--depth D | --lidar L) --calib C) --out DIR\n"
          "       [--weights W | --variant ARCH | --model geometric] [--device DEV] [--size 1280x704] [--logits] "
          "[--shard I/N|auto]",
-         "Runs the sensor pipeline (LiDAR -> depth -> SNE normals, or from a dense depth PNG) and\n"
-         "the checkpoint's network (OFF-Net, SNE-RoadSeg, RoadSeg with depth: the pipeline makes the\n"
-         "input it takes) or the geometric baseline, and writes per frame, at the image's resolution:\n"
-         "<ts>_mask.png (255 = traversable), <ts>_prob.png (probability picture, spec section 5) and\n"
-         "<ts>_overlay.png (RGB | normals | freespace in green, like the published demo).\n"
-         "PATH is an ORFD root (frames of --split) or one sequence folder. Frames with a missing file\n"
-         "are reported and skipped (--strict: exit 1 if any).",
+         infer_description(),
          cat({{"data", "PATH", "ORFD root or sequence folder"},
               {"split", "NAME", "split of an ORFD root: training, validation or testing (default)"},
               {"image", "FILE", "one frame: RGB image"},

@@ -92,6 +92,23 @@ TEST(CliModels, HelpIsTheRegistrys) {
             }
         }
     }
+    // net's --sn and --depth lines name exactly the models that take that input.
+    ASSERT_EQ(cli("net --help", log), 0);
+    const std::string net_help = read_file(log);
+    const auto flag_line = [&](const std::string& flag) {
+        std::smatch found;
+        return std::regex_search(net_help, found, std::regex("\\n +" + flag + " FILE [^\\n]*")) ? found[0].str()
+                                                                                                : std::string();
+    };
+    for (const std::string& a : known_architectures()) {
+        const ModelInfo m = architecture_info(a);
+        const std::regex named("[(, ]" + m.short_name + "[,)]");
+        for (const std::string flag : {"--sn", "--depth"}) {
+            const std::string line = flag_line(flag);
+            ASSERT_FALSE(line.empty()) << flag << ":\n" << net_help;
+            EXPECT_EQ(std::regex_search(line, named), flag == m.second_input_flag()) << m.short_name << ": " << line;
+        }
+    }
     std::string variants;
     for (const std::string& a : known_architectures())
         variants += (variants.empty() ? "" : "|") + architecture_info(a).short_name;

@@ -159,8 +159,7 @@ TEST(FuseNetOps, Conv2dOfUnpooledInputIncludingOddSizes) {
                     gpu::conv2d_unpool2(q, shape, h, w, gx, goff, gw, gb, gy);
                 });
             } else {
-                std::vector<gpu::GpuTensor> u;
-                for (const Tensor& uk : gpu::conv2d_winograd_weight_layout(wt, m)) u.push_back(gpu::upload(g, uk, "u"));
+                const std::vector<gpu::GpuTensor> u = gpu::upload_winograd_weight(g, wt, m, "u");
                 const int64_t floats = gpu::winograd_scratch_floats(shape, m, 0);
                 const gpu::WinogradScratch scratch{gpu::empty(g, {floats}, "v"), gpu::empty(g, {floats}, "m")};
                 gpu::run_now(g, [&](vk::CommandSequence& q) {

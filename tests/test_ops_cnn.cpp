@@ -91,13 +91,6 @@ TEST(CnnOps, Conv2dGemmViewsAndEpilogue) {
     }
 }
 
-// The transformed weights of F(m x m, 3x3) on the device (m = 2 or 4).
-std::vector<gpu::GpuTensor> upload_winograd(gpu::Gpu& g, const Tensor& w, int m) {
-    std::vector<gpu::GpuTensor> u;
-    for (const Tensor& uk : gpu::conv2d_winograd_weight_layout(w, m)) u.push_back(gpu::upload(g, uk, "u"));
-    return u;
-}
-
 TEST(CnnOps, Conv2dUpsample2MatchesUpsampleThenConv) {
     // Interpolation as the conv reads its input: the conv sees the x2 align_corners map (PyTorch's
     // float32 index arithmetic on both sides); each tap adds a 3-term lerp (~2 roundings) to the
@@ -139,7 +132,7 @@ TEST(CnnOps, Conv2dUpsample2MatchesUpsampleThenConv) {
                             gpu::conv2d_upsample2(q, shape, wide_in, wg, x[2], y, views, {nullptr, true});
                         });
                     }
-                    const std::vector<gpu::GpuTensor> u = upload_winograd(g, in[1], m);
+                    const std::vector<gpu::GpuTensor> u = gpu::upload_winograd_weight(g, in[1], m, "u");
                     const int64_t floats = gpu::winograd_scratch_floats(seen, m, 0);  // one tile row
                     const gpu::WinogradScratch scratch{gpu::empty(g, {floats}, "v"), gpu::empty(g, {floats}, "m")};
                     return run_gpu(g, y, [&](vk::CommandSequence& q) {
@@ -199,7 +192,7 @@ Tensor run_winograd(gpu::Gpu& g, int m, const WinogradCase& c, const Inputs& in,
     const int64_t px = int64_t(c.h) * c.w;
     auto wide_in = gpu::upload(g, embed(ref::chw_to_tokens(in[0]), c.in_stride, c.in_offset, -3.0f), "in");
     auto y = gpu::upload(g, Tensor({px, c.out_stride}, 7.5f), "y");
-    const std::vector<gpu::GpuTensor> u = upload_winograd(g, in[1], m);
+    const std::vector<gpu::GpuTensor> u = gpu::upload_winograd_weight(g, in[1], m, "u");
     // A budget of 0 bytes: one tile row.
     const int64_t floats = c.chunk_tile_rows ? c.chunk_tile_rows * gpu::winograd_scratch_floats(shape, m, 0)
                                              : gpu::winograd_scratch_floats(shape, m, int64_t(1) << 30);

@@ -68,6 +68,12 @@ std::vector<Tensor> conv2d_winograd_weight_layout(const Tensor& w, int m) {
     return u;
 }
 
+std::vector<GpuTensor> upload_winograd_weight(Gpu& g, const Tensor& weight, int out_tile, const std::string& name) {
+    std::vector<GpuTensor> u;
+    for (const Tensor& uk : conv2d_winograd_weight_layout(weight, out_tile)) u.push_back(upload(g, uk, name));
+    return u;
+}
+
 int64_t winograd_scratch_floats(const Conv2dShape& s, int m, int64_t budget_bytes) {
     require_out_tile(m, "winograd_scratch_floats");
     const int64_t tile_rows = (s.in_h + m - 1) / m, per_row = tile_row_floats(s, m);

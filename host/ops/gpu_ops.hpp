@@ -83,6 +83,8 @@ void conv2d_upsample2(vk::CommandSequence& seq, const Conv2dShape& shape, const 
 // least one).
 bool conv2d_winograd_supported(const Conv2dShape& shape);
 std::vector<Tensor> conv2d_winograd_weight_layout(const Tensor& weight, int out_tile);
+// That layout of `weight` ([Cout, Cin, 3, 3]) uploaded as float32, each matrix named `name`.
+std::vector<GpuTensor> upload_winograd_weight(Gpu& g, const Tensor& weight, int out_tile, const std::string& name);
 int64_t winograd_scratch_floats(const Conv2dShape& shape, int out_tile, int64_t budget_bytes);
 struct WinogradScratch {
     GpuTensor input, products;

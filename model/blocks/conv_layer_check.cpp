@@ -85,7 +85,7 @@ ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const Con
     const gpu::ConvEpilogue epilogue{l.residual ? &gsc : nullptr, l.relu, nullptr};
     const gpu::WinogradScratch winograd =
         dc.form != ConvForm::ImplicitGemm ? winograd_scratch(g, conv_w, std::max(cin4, cout4)) : gpu::WinogradScratch{};
-    const ConvSource source{use.input, l.in_h, l.in_w, &goff};
+    const ConvSource source{l.in_h, l.in_w, unpool ? &goff : nullptr};
     const TimedRun timing = run_timed(g, timing_repeats, [&](vk::CommandSequence& s) {
         record_conv(s, dc, shape, gx, gy, winograd, {}, epilogue, source);
     });

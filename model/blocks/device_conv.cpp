@@ -65,12 +65,12 @@ DeviceConv upload_conv(gpu::Gpu& g, const FoldedConv& f, const std::string& name
     gpu::Conv2dShape shape{d.cin, 8, 8, d.cout, d.kernel, d.kernel, use.stride, use.stride, use.pad, use.pad, 1};
     shape.input_hwc = shape.output_hwc = true;
     d.form = choose_conv_form(shape, g.ctx.tuning(), use);
+    d.input = use.input;
     const Tensor padded = pad_conv_channels(f.weight, d.cout, d.cin);
     if (d.form != ConvForm::ImplicitGemm) {
         // Float32 whatever the storage: rounding G w G^T to binary16 would add an error per weight
         // that the direct form's rounding of w does not have.
-        for (const Tensor& u : gpu::conv2d_winograd_weight_layout(padded, out_tile(d.form)))
-            d.winograd.push_back(gpu::upload(g, u, name + ".winograd"));
+        d.winograd = gpu::upload_winograd_weight(g, padded, out_tile(d.form), name + ".winograd");
     } else {
         d.weight = gpu::upload(g, gpu::conv2d_gemm_weight_layout(padded), name + ".weight", storage);
     }
@@ -108,7 +108,9 @@ void record_conv(vk::CommandSequence& seq, const DeviceConv& c, const gpu::Conv2
                  const gpu::GpuTensor& y, const gpu::WinogradScratch& scratch, const gpu::ConvViews& views,
                  const gpu::ConvEpilogue& epilogue, const ConvSource& source) {
     const bool winograd = c.form != ConvForm::ImplicitGemm;
-    switch (source.input) {
+    require((source.offsets != nullptr) == (c.input == LayerInput::Unpool2),
+            "record_conv: window offsets are for a conv uploaded to read an unpooled input, and it needs them");
+    switch (c.input) {
         case LayerInput::Upsample2:
             if (winograd)
                 gpu::conv2d_winograd_upsample2(seq, shape, x, c.winograd, c.bias, y, scratch, views, epilogue);
@@ -116,7 +118,6 @@ void record_conv(vk::CommandSequence& seq, const DeviceConv& c, const gpu::Conv2
                 gpu::conv2d_upsample2(seq, shape, x, c.weight, c.bias, y, views, epilogue);
             return;
         case LayerInput::Unpool2:
-            require(source.offsets != nullptr, "record_conv: an unpooling conv needs its window offsets");
             // A failure on demand, for the tests that one network's error costs only its own rows.
             require(seq.tuning().perturb != "unpool-error",
                     std::string(winograd ? "conv2d_winograd_unpool2" : "conv2d_unpool2") +

@@ -20,18 +20,19 @@ inline int round_up4(int c) { return (c + 3) / 4 * 4; }
 enum class ConvForm { ImplicitGemm, Winograd23, Winograd43 };
 const char* conv_form_name(ConvForm form);
 
+// What a conv reads: its stored input, or that input x2 upsampled (bilinear, align_corners) or
+// max-unpooled, computed as the conv reads it (the transformed map is never stored).
+enum class LayerInput { Plain, Upsample2, Unpool2 };
+
 struct DeviceConv {
     ConvForm form = ConvForm::ImplicitGemm;
     gpu::GpuTensor weight, bias;           // [(ky, kx, ci), Cout4] (implicit GEMM only), [Cout4]
     std::vector<gpu::GpuTensor> winograd;  // Winograd: the 16 or 36 matrices [Cin4, Cout4] (float32)
     int cin = 0, cout = 0;                 // padded to multiples of 4
     int real_cin = 0, real_cout = 0, kernel = 1;
-    double weight_bytes() const;  // as stored: the weight in its form, and the bias
+    LayerInput input = LayerInput::Plain;  // what it reads (ConvUse::input at upload; record_conv runs it so)
+    double weight_bytes() const;           // as stored: the weight in its form, and the bias
 };
-
-// What a conv reads: its stored input, or that input x2 upsampled (bilinear, align_corners) or
-// max-unpooled, computed as the conv reads it (the transformed map is never stored).
-enum class LayerInput { Plain, Upsample2, Unpool2 };
 
 // How a network runs a conv, which decides the form it may take: Winograd needs stride 1 and
 // padding 1 (the input may be stored, upsampled or unpooled: every form reads all three).
@@ -64,16 +65,16 @@ gpu::WinogradScratch winograd_scratch(gpu::Gpu& g, int width, int channels);
 gpu::WinogradScratch winograd_scratch_for(gpu::Gpu& g, const std::map<std::string, DeviceConv>& convs, int width,
                                           int channels, uint64_t& device_bytes);
 
-// What record_conv reads (ConvUse::input, with the unpooling's offsets and pooled size).
+// The unpooling's offsets and pooled size, for a conv uploaded to read LayerInput::Unpool2.
 struct ConvSource {
-    LayerInput input = LayerInput::Plain;
     int pooled_h = 0, pooled_w = 0;           // Unpool2: the stored (pooled) size
     const gpu::GpuTensor* offsets = nullptr;  // Unpool2: maxpool2x2_indices' window offsets
 };
 
-// Records conv `c` of `x` into `y` in its form (the shape's channels are c's padded ones). The
-// shape's size is as conv2d_upsample2 and conv2d_unpool2 take it: the stored input's for
-// Upsample2, the unpooled one for Unpool2.
+// Records conv `c` of `x` into `y` in its form, reading its input as it was uploaded to
+// (DeviceConv::input; `source` only for Unpool2). The shape's channels are c's padded ones; its
+// size is as conv2d_upsample2 and conv2d_unpool2 take it: the stored input's for Upsample2, the
+// unpooled one for Unpool2.
 void record_conv(vk::CommandSequence& seq, const DeviceConv& c, const gpu::Conv2dShape& shape, const gpu::GpuTensor& x,
                  const gpu::GpuTensor& y, const gpu::WinogradScratch& scratch, const gpu::ConvViews& views,
                  const gpu::ConvEpilogue& epilogue, const ConvSource& source = {});

@@ -109,9 +109,7 @@ void FuseNetGpu::conv(vk::CommandSequence& s, const std::string& key, const gpu:
     shape.input_hwc = shape.output_hwc = true;
     const gpu::GpuTensor y = gpu::view_as(out, {int64_t(h) * w, c.cout});
     const gpu::GpuTensor x = gpu::view_as(in, {int64_t(offsets ? pooled_h * pooled_w : h * w), c.cin});
-    blocks::record_conv(s, c, shape, x, y, winograd_, {}, e,
-                        {offsets ? blocks::LayerInput::Unpool2 : blocks::LayerInput::Plain, pooled_h, pooled_w,
-                         offsets});
+    blocks::record_conv(s, c, shape, x, y, winograd_, {}, e, {pooled_h, pooled_w, offsets});
     const std::string label = profile_ ? key : stage_label_;
     const double px = double(h) * w;
     flops_[label] += 2.0 * px * c.real_cout * c.real_cin * 9;

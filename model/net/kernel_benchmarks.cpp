@@ -169,9 +169,7 @@ std::vector<KernelTiming> run_kernel_benchmarks(Engine& engine, int rounds, cons
                          }});
         const gpu::WinogradScratch scratch = blocks::winograd_scratch(g, int(pw), int(ch));  // as the networks'
         for (const int m : {2, 4}) {
-            std::vector<gpu::GpuTensor> u;
-            for (const Tensor& uk : gpu::conv2d_winograd_weight_layout(weight, m))
-                u.push_back(gpu::upload(g, uk, "conv_u"));
+            const std::vector<gpu::GpuTensor> u = gpu::upload_winograd_weight(g, weight, m, "conv_u");
             cases.push_back({"conv3x3 " + shape + (m == 2 ? " winograd23" : " winograd43"), flops, bytes,
                              [=](vk::CommandSequence& s) {
                                  gpu::conv2d_winograd(s, cs, cx, u, cb, cy, scratch, {}, {nullptr, true});

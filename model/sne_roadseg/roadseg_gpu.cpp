@@ -54,9 +54,9 @@ private:
     }
     void upload_conv(const StateDict& state, const std::string& conv, const std::string& bn, blocks::ConvUse use);
     // Records conv `key` (stride, pad; kernel from its weight) from `in` (in_h x in_w stored
-    // pixels; upsample: the conv sees 2 in_h x 2 in_w) into `out`.
+    // pixels; an upsample layer's conv sees 2 in_h x 2 in_w) into `out`.
     void conv(vk::CommandSequence& s, const std::string& key, Slice in, int in_h, int in_w, int stride, int pad,
-              Slice out, const gpu::ConvEpilogue& epilogue, bool upsample = false);
+              Slice out, const gpu::ConvEpilogue& epilogue);
     // One ResNet stage of one encoder; the last block writes `out` with post_add (the fusion).
     void stage(vk::CommandSequence& s, const std::string& encoder, int stage, Slice in, int in_h, int in_w, Slice out,
                const gpu::GpuTensor* post_add);
@@ -122,13 +122,13 @@ void RoadSegGpu::upload_conv(const StateDict& state, const std::string& conv, co
 }
 
 void RoadSegGpu::conv(vk::CommandSequence& s, const std::string& key, Slice in, int in_h, int in_w, int stride, int pad,
-                      Slice out, const gpu::ConvEpilogue& epilogue, bool upsample) {
+                      Slice out, const gpu::ConvEpilogue& epilogue) {
     const blocks::DeviceConv& c = convs_.at(key);
+    const bool upsample = c.input == blocks::LayerInput::Upsample2;
     gpu::Conv2dShape shape{c.cin, in_h, in_w, c.cout, c.kernel, c.kernel, stride, stride, pad, pad, 1};
     shape.input_hwc = shape.output_hwc = true;
     const gpu::ConvViews views{in.stride, in.offset, out.stride, out.offset};
-    blocks::record_conv(s, c, shape, *in.t, *out.t, winograd_, views, epilogue,
-                        {upsample ? blocks::LayerInput::Upsample2 : blocks::LayerInput::Plain});
+    blocks::record_conv(s, c, shape, *in.t, *out.t, winograd_, views, epilogue);
     const int conv_h = upsample ? 2 * in_h : in_h, conv_w = upsample ? 2 * in_w : in_w;
     const int out_h = (conv_h + 2 * pad - c.kernel) / stride + 1, out_w = (conv_w + 2 * pad - c.kernel) / stride + 1;
     const double out_px = double(int64_t(out_h) * out_w);
@@ -237,14 +237,14 @@ void RoadSegGpu::record() {
         const int L = n.level, c = kLevelChannels[L], hl = H >> L, wl = W >> L;
         const Slice src{&level_[L + 1], level_stride(L + 1), (n.index - 1) * kLevelChannels[L + 1]};
         const Slice slot{&level_[L], level_stride(L), n.index * c};
-        conv(s, n.up() + ".conv1", src, H >> (L + 1), W >> (L + 1), 1, 1, slot, {nullptr, true}, true);
+        conv(s, n.up() + ".conv1", src, H >> (L + 1), W >> (L + 1), 1, 1, slot, {nullptr, true});
         gpu::GpuTensor mid = gpu::view_as(blk_[0], {int64_t(hl) * wl, c});
         conv(s, n.conv() + ".conv1", {&level_[L], level_stride(L), 0}, hl, wl, 1, 1, {&mid}, {nullptr, true});
         conv(s, n.conv() + ".conv2", {&mid}, hl, wl, 1, 1, slot, {nullptr, true});
         if (!profile_) s.mark(stage_label_);
     }
     stage_label_ = "final";
-    conv(s, "final.conv1", {&level_[1], level_stride(1), 4 * 64}, h1, w1, 1, 1, {&out_tokens_}, {nullptr, true}, true);
+    conv(s, "final.conv1", {&level_[1], level_stride(1), 4 * 64}, h1, w1, 1, 1, {&out_tokens_}, {nullptr, true});
     if (!profile_) s.mark("final");
     s.end();
 }
