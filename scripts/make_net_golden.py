@@ -24,7 +24,7 @@ import torch
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from safetensors_writer import write_safetensors  # noqa: E402
-from torch_offnet import build_offnet, randomize_  # noqa: E402
+from torch_offnet import build_offnet, parse_variant, randomize_  # noqa: E402
 
 
 def damage(sd, kind):
@@ -48,7 +48,8 @@ def save(out, name, t):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--variant", default="b1", choices=["b1", "b2", "b3", "b4", "b5"])
+    ap.add_argument("--variant", default="b1",
+                    help="b1..b5, or an ablation variant of one (torch_offnet.py): b2-s1, b2-s2, b2-s3, b2-sum")
     ap.add_argument("--height", type=int, default=64)
     ap.add_argument("--width", type=int, default=96)
     ap.add_argument("--seed", type=int, default=0)
@@ -59,6 +60,7 @@ def main():
     args = ap.parse_args()
     if args.height % 32 or args.width % 32:
         raise SystemExit("--height and --width must be multiples of 32")
+    parse_variant(args.variant)  # a clear error for an unknown name
     torch.set_num_threads(2)
     os.makedirs(args.out, exist_ok=True)
 
@@ -83,7 +85,8 @@ def main():
     save(args.out, "logits", logits)
     if args.stages:
         for name in ["c1", "c2", "c3", "c4", "stage1_rgb", "stage1_sn", "stage2_input", "head_fused"]:
-            save(args.out, name, feats[name])
+            if name in feats:  # an ablation variant of fewer stages has no c(N+1)..c4
+                save(args.out, name, feats[name])
 
 
 if __name__ == "__main__":

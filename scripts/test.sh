@@ -48,7 +48,10 @@ export VK_ICD_FILENAMES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json
 # `validate` at 128 by the portability test's child (scripts/portability.sh runs all three).
 once='^(Sharding|PointClouds|Portability|CliEndToEnd|CliModels|DenseDepth|Evaluation|Geometric|Images|InputFiles|Interrupts|KittiCalib'
 once+='|LabelFromGt|LidarScan|Metrics|NpyReader|OrfdCalib|OrfdDataset|OutputFiles|PredictionOutputs|PrepareInputs'
-once+='|Projection|RefVsTorch|ScoreFrame|Sne|TorchCheckpoint|LegacyCheckpoint|Safetensors|NetConfig|GoldenCheckpoint)\.'
+once+='|Projection|RefVsTorch|ScoreFrame|Sne|TorchCheckpoint|LegacyCheckpoint|Safetensors|NetConfig|GoldenCheckpoint'
+# The OFF-Net ablation variants run b2's kernels (whose width coverage is NetworkParity's) on fewer
+# stages or other inputs: their parity once, at 256.
+once+='|AblationParity|AblationVariants)\.'
 # ctest runs two tests at a time on CI's 2 cores (JOBS: one per core): much of a test's time is
 # single-threaded (lavapipe's JIT compile, the validation layers, the CPU references), so -j1
 # left a core idle (this whole script: 4932 s at -j1 on CI's machine, CI's run of 5db6f6b,

@@ -6,6 +6,13 @@ state_dict_mit_b*.txt), including the modules the forward pass never uses (pam_1
 head.conv_seg) and the BatchNorm running statistics. Clarity over speed: attention materializes
 the full score matrix.
 
+The paper's ablation variants (spec section 7; the published code has none) are this model
+changed as little as each needs, named "<encoder>-s<N>" for N < 4 encoder stages and
+"<encoder>-sum" for 4 stages without the cross-attention fusion:
+- N stages: stages N+1..4 (patch_embed, block, norm) and head.linear_c(N+1).. are not built;
+  the head concatenates [cN, .., c1] (N x 256 channels into linear_fuse). pam_1..4 and cam stay.
+- sum: no cam module; x1, y1 = x, y, so c1 = x and stage 2 reads x + y (the streams summed).
+
     model = build_offnet("b1"); randomize_(model, seed=0); model.eval()
     logits = model(rgb, sn)                       # 1 x 2 x H/4 x W/4
     logits, feats = model(rgb, sn, return_features=True)
@@ -164,49 +171,59 @@ class ConvBNReLU(nn.Module):
 
 
 class SegFormerHead(nn.Module):
-    def __init__(self):
+    def __init__(self, stages=4):
         super().__init__()
+        self.stages = stages
         self.conv_seg = nn.Conv2d(128, NUM_CLASSES, 1)  # mmseg base-head classifier; unused
-        self.linear_c4 = TokenProjection(DIMS[3], DECODER_DIM)
-        self.linear_c3 = TokenProjection(DIMS[2], DECODER_DIM)
-        self.linear_c2 = TokenProjection(DIMS[1], DECODER_DIM)
-        self.linear_c1 = TokenProjection(DIMS[0], DECODER_DIM)
-        self.linear_fuse = ConvBNReLU(4 * DECODER_DIM, DECODER_DIM)
+        for i in reversed(range(stages)):  # linear_c4 first, as the published head registers them
+            setattr(self, f"linear_c{i + 1}", TokenProjection(DIMS[i], DECODER_DIM))
+        self.linear_fuse = ConvBNReLU(stages * DECODER_DIM, DECODER_DIM)
         self.linear_pred = nn.Conv2d(DECODER_DIM, NUM_CLASSES, 1)
 
-    def forward(self, c1, c2, c3, c4, feats=None):
-        size = c1.shape[2:]
+    def forward(self, cs, feats=None):
+        """cs: [c1, .., cN], one map per encoder stage."""
+        size = cs[0].shape[2:]
 
         def up(x):
             return F.interpolate(x, size=size, mode="bilinear", align_corners=False)
 
-        fused = self.linear_fuse(torch.cat(
-            [up(self.linear_c4(c4)), up(self.linear_c3(c3)), up(self.linear_c2(c2)), self.linear_c1(c1)], dim=1))
+        maps = [getattr(self, f"linear_c{i + 1}")(cs[i]) for i in range(self.stages)]
+        fused = self.linear_fuse(torch.cat([up(m) for m in reversed(maps[1:])] + [maps[0]], dim=1))
         if feats is not None:
             feats["head_fused"] = fused
         return self.linear_pred(fused)
 
 
+def parse_variant(name):
+    """'b2' -> ('b2', 4, True); 'b2-s2' -> ('b2', 2, True); 'b2-sum' -> ('b2', 4, False)."""
+    encoder, _, ablation = name.partition("-")
+    if encoder not in DEPTHS or ablation not in ("", "sum", "s1", "s2", "s3"):
+        raise ValueError(f"unknown variant {name!r}; expected one of {sorted(DEPTHS)}, "
+                         "optionally with -s1, -s2, -s3 or -sum")
+    stages = int(ablation[1]) if ablation.startswith("s") and ablation != "sum" else 4
+    return encoder, stages, ablation != "sum"
+
+
 class OFFNet(nn.Module):
     def __init__(self, variant="b2"):
         super().__init__()
-        if variant not in DEPTHS:
-            raise ValueError(f"unknown variant {variant!r}; expected one of {sorted(DEPTHS)}")
+        encoder, self.stages, self.cross_attention = parse_variant(variant)
         self.variant = variant
-        depths = DEPTHS[variant]
+        depths = DEPTHS[encoder]
         # Registration order fixes the state_dict order of the published checkpoint.
         for i in range(4):
             setattr(self, f"pam_{i + 1}", PAM(DIMS[i]))
-        self.cam = CrossAttentionFusion(DIMS[0])
-        for i in range(4):
+        if self.cross_attention:
+            self.cam = CrossAttentionFusion(DIMS[0])
+        for i in range(self.stages):
             in_ch = 3 if i == 0 else DIMS[i - 1]
             k, s = (7, 4) if i == 0 else (3, 2)
             setattr(self, f"patch_embed{i + 1}", OverlapPatchEmbed(in_ch, DIMS[i], k, s))
-        for i in range(4):
+        for i in range(self.stages):
             setattr(self, f"block{i + 1}",
                     nn.ModuleList([Block(DIMS[i], HEADS[i], SR_RATIOS[i]) for _ in range(depths[i])]))
             setattr(self, f"norm{i + 1}", nn.LayerNorm(DIMS[i], eps=EPS_BLOCK_AND_STAGE))
-        self.head = SegFormerHead()
+        self.head = SegFormerHead(self.stages)
 
     def stage(self, i, x):
         """Encoder stage i (1..4) on a B x C x H x W map; returns the output map."""
@@ -220,16 +237,19 @@ class OFFNet(nn.Module):
         x = self.stage(1, rgb)  # stage 1 runs twice, same weights
         y = self.stage(1, sn)
         h, w = x.shape[2:]
-        x1, y1 = self.cam(map_to_tokens(x), map_to_tokens(y))
-        c1 = tokens_to_map(x1, h, w)
+        if self.cross_attention:
+            x1, y1 = self.cam(map_to_tokens(x), map_to_tokens(y))
+        else:
+            x1, y1 = map_to_tokens(x), map_to_tokens(y)
+        cs = [tokens_to_map(x1, h, w)]
         fused = tokens_to_map(x1 + y1, h, w)
-        c2 = self.stage(2, fused)
-        c3 = self.stage(3, c2)
-        c4 = self.stage(4, c3)
-        logits = self.head(c1, c2, c3, c4, feats)
+        for i in range(2, self.stages + 1):
+            cs.append(self.stage(i, fused if i == 2 else cs[-1]))
+        logits = self.head(cs, feats)
         if not return_features:
             return logits
-        feats.update(stage1_rgb=x, stage1_sn=y, c1=c1, stage2_input=fused, c2=c2, c3=c3, c4=c4, logits=logits)
+        feats.update(stage1_rgb=x, stage1_sn=y, stage2_input=fused, logits=logits)
+        feats.update({f"c{i + 1}": c for i, c in enumerate(cs)})
         return logits, feats
 
 

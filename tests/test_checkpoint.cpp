@@ -216,6 +216,10 @@ TEST(NetConfig, EveryArchitectureNamesWhatItCanDo) {
         {"offnet-b3", "b3", "offnet", "OFF-Net", true, false, false},
         {"offnet-b4", "b4", "offnet", "OFF-Net", true, false, false},
         {"offnet-b5", "b5", "offnet", "OFF-Net", true, false, false},
+        {"offnet-b2-s1", "b2-s1", "offnet", "OFF-Net 1 stage", true, false, false},
+        {"offnet-b2-s2", "b2-s2", "offnet", "OFF-Net 2 stages", true, false, false},
+        {"offnet-b2-s3", "b2-s3", "offnet", "OFF-Net 3 stages", true, false, false},
+        {"offnet-b2-sum", "b2-sum", "offnet", "OFF-Net summed", true, false, false},
         {"sne-roadseg", "sne-roadseg", "sne-roadseg", "SNE-RoadSeg", true, false, true},
         {"roadseg-depth", "roadseg-depth", "roadseg-depth", "RoadSeg (depth input)", true, false, false},
         {"fusenet", "fusenet", "fusenet", "FuseNet", false, true, false},
@@ -567,6 +571,58 @@ TEST(NetConfig, DerivesTheVariantFromBlockCounts) {
     StateDict b2 = shape_only_state(read_spec("b2"));
     b2.tensors["block3.6.norm1.weight"] = Tensor();
     EXPECT_ERROR_MENTIONS(derive_net_config(b2), "[3, 4, 7, 3]");
+}
+
+// The paper's ablation variants (spec section 7) are b2's entries less what the variant drops: the
+// stages past N and their head projections (the fusion conv then takes N x 256 channels), or
+// cam.fc. Each is read back off its entries, and a b2 checkpoint is none of them.
+TEST(NetConfig, AblationVariantsAreB2LessWhatTheyDrop) {
+    const EntryList b2 = expected_entries(net_config_for_variant("b2"));
+    const auto dropped_by = [](const std::string& v, const std::string& name) {
+        if (v == "b2-sum") return name.rfind("cam.", 0) == 0;
+        const int stages = v.back() - '0';
+        for (int s = stages + 1; s <= 4; ++s) {
+            const std::string k = std::to_string(s);
+            for (const std::string& p :
+                 {"patch_embed" + k + ".", "block" + k + ".", "norm" + k + ".", "head.linear_c" + k + "."})
+                if (name.rfind(p, 0) == 0) return true;
+        }
+        return false;
+    };
+    ASSERT_EQ(ablation_variants(), (std::vector<std::string>{"b2-s1", "b2-s2", "b2-s3", "b2-sum"}));
+    for (const std::string& v : ablation_variants()) {
+        SCOPED_TRACE(v);
+        const NetConfig c = net_config_for_variant(v);
+        EXPECT_EQ(c.id(), v);
+        EntryList want;
+        for (auto [name, shape] : b2) {
+            if (dropped_by(v, name)) continue;
+            if (name == "head.linear_fuse.conv.weight") shape[1] = int64_t(c.stages) * 256;
+            want.emplace_back(name, shape);
+        }
+        EXPECT_EQ(expected_entries(c), want);
+        StateDict sd;
+        for (const auto& [name, shape] : want) sd.tensors[name].shape = shape;
+        const NetConfig read = derive_net_config(sd);
+        EXPECT_EQ(read.id(), v);
+        EXPECT_EQ(read.stages, c.stages);
+        EXPECT_EQ(read.cross_attention, c.cross_attention);
+        EXPECT_NO_THROW(validate_state_dict(sd, read));
+        // A b2 checkpoint validated as the variant is refused with the entries it should not have.
+        StateDict full;
+        for (const auto& [name, shape] : b2) full.tensors[name].shape = shape;
+        if (c.stages == 4) EXPECT_ERROR_MENTIONS(validate_state_dict(full, c), "unexpected entry 'cam.fc.weight'");
+    }
+    StateDict b2_state;
+    for (const auto& [name, shape] : b2) b2_state.tensors[name].shape = shape;
+    EXPECT_EQ(derive_net_config(b2_state).id(), "b2");
+    EXPECT_ERROR_MENTIONS(net_config_for_variant("b2-s4"), "'b2-s4'", "-sum");
+    EXPECT_ERROR_MENTIONS(net_config_for_variant("b2-"), "'b2-'");
+    // Blocks in stages 1 and 3 but not 2: no variant.
+    StateDict gap = b2_state;
+    for (auto it = gap.tensors.begin(); it != gap.tensors.end();)
+        it = it->first.rfind("block2.", 0) == 0 ? gap.tensors.erase(it) : std::next(it);
+    EXPECT_ERROR_MENTIONS(derive_net_config(gap), "[3, 0, 6, 3]");
 }
 
 TEST(NetConfig, ParameterCountOfB2IsThePapers) {

@@ -7,6 +7,7 @@
 #include "support/golden_skip.hpp"
 
 #include <cctype>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -16,6 +17,7 @@
 #include "offnet/error.hpp"
 #include "offnet/freespace.hpp"
 #include "offnet/model.hpp"
+#include "offnet/net_config.hpp"
 #include "offnet/sensor_io.hpp"
 #include "offnet/sensor_ref.hpp"
 #include "support/cli_run.hpp"
@@ -245,4 +247,25 @@ TEST(CliModels, InferEvalBenchValidateRunEveryModel) {
     EXPECT_NE(v.find("CBR5_RGB_DEC.0 (unpool"), std::string::npos) << v;
     EXPECT_NE(v.find("CBR1_RGB_DEC.3 (no BN)"), std::string::npos) << v;
     EXPECT_NE(v.find("network.logits"), std::string::npos) << v;
+}
+
+// eval names each ablation variant's own row of the paper (spec section 7) beside the figures it
+// measured, from random weights (--variant): the row of the registry, not b2's.
+TEST(CliModels, EvalPrintsTheAblationVariantsPaperRows) {
+    if (!test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3 with numpy/cv2 missing";
+    const std::string log = dir() + "/eval_ablation.log";
+    for (const std::string& v : ablation_variants()) {
+        SCOPED_TRACE(v);
+        ASSERT_EQ(cli("eval --variant " + v + " --data " + dataset() + " --size 64x32", log), 0) << read_file(log);
+        const std::string out = read_file(log);
+        const ModelInfo m = architecture_info("offnet-" + v);
+        ASSERT_TRUE(m.paper_row.has_value());
+        char row[128];
+        std::snprintf(row, sizeof row, "%8.2f %9.2f %7.2f %8.2f %7.2f", m.paper_row->accuracy, m.paper_row->precision,
+                      m.paper_row->recall, m.paper_row->f_score, m.paper_row->iou);
+        const size_t at = out.find("paper " + m.paper_name);
+        ASSERT_NE(at, std::string::npos) << out;
+        EXPECT_NE(out.find(row, at), std::string::npos) << row << "\n" << out;
+        EXPECT_NE(out.find(m.name), std::string::npos) << out;
+    }
 }

@@ -15,20 +15,32 @@ OFFNET_PUBLIC_BEGIN
 namespace offnet {
 
 struct NetConfig {
-    std::string variant;          // "b1" .. "b5"
-    std::array<int, 4> depths{};  // transformer blocks per stage
+    std::string variant;          // the encoder: "b1" .. "b5"
+    std::array<int, 4> depths{};  // transformer blocks per stage (0 past `stages`)
+    // The paper's ablation variants (spec section 7, scripts/torch_offnet.py): the first `stages`
+    // encoder stages only, the head concatenating [c_stages, .., c1]; without cross_attention
+    // there is no cam.fc, c1 is the RGB stream and stage 2 reads the streams' sum.
+    int stages = 4;
+    bool cross_attention = true;
     std::array<int, 4> dims{64, 128, 320, 512};
     std::array<int, 4> heads{1, 2, 5, 8};
     std::array<int, 4> sr_ratios{8, 4, 2, 1};
     int mlp_ratio = 4;
     int decoder_dim = 256;  // head.linear_c*.proj output channels
     int num_classes = 2;
+
+    // "b2"; an ablation variant "b2-s2" (2 stages) or "b2-sum" (no cross-attention).
+    std::string id() const;
 };
 
-// "b1".."b5" (a "mit_" prefix is accepted); anything else is an Error.
+// "b1".."b5" (a "mit_" prefix is accepted), or one with an ablation suffix: "-s1", "-s2", "-s3"
+// (encoder stages) or "-sum" (no cross-attention); anything else is an Error.
 NetConfig net_config_for_variant(const std::string& variant);
+// The ablation variants of the paper's two tables (spec section 7), of its MiT-b2 encoder.
+std::vector<std::string> ablation_variants();
 
-// Counts the `blockK.N.` entries of each stage and matches the depths against b1..b5.
+// Counts the `blockK.N.` entries of each stage and matches the depths against b1..b5 (the
+// first N stages of one, for an N-stage checkpoint); cam.fc's presence gives cross_attention.
 NetConfig derive_net_config(const StateDict& state);
 
 using EntryList = std::vector<std::pair<std::string, std::vector<int64_t>>>;

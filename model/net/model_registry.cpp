@@ -45,7 +45,8 @@ ModelInfo fusenet_identify(const StateDict& st) {
 }
 
 const Architecture kArchitectures[] = {
-    {"OFF-Net (MiT-b1..b5)", offnet_matches, offnet_identify, offnet_cpu, offnet_device},
+    {"OFF-Net (MiT-b1..b5, and the paper's ablation variants)", offnet_matches, offnet_identify, offnet_cpu,
+     offnet_device},
     {"SNE-RoadSeg / RoadSeg (ResNet-152, normals or depth)", roadseg::looks_like_roadseg, roadseg_identify,
      roadseg::make_cpu_model, roadseg::make_device_model},
     {"FuseNet (two VGG16-BN encoders, rgb + depth)", fusenet::looks_like_fusenet, fusenet_identify,
@@ -56,8 +57,12 @@ const Architecture kArchitectures[] = {
 // entry short (the very entry an architecture is recognised by) then says which entry it lacks.
 std::vector<std::pair<std::string, EntryList>> every_variant_entries() {
     std::vector<std::pair<std::string, EntryList>> out;
-    for (const char* v : {"b1", "b2", "b3", "b4", "b5"})
-        out.emplace_back(std::string("OFF-Net (MiT-") + v + ")", expected_entries(net_config_for_variant(v)));
+    std::vector<std::string> offnets = {"b1", "b2", "b3", "b4", "b5"};
+    for (const std::string& v : ablation_variants()) offnets.push_back(v);
+    for (const std::string& v : offnets) {
+        const NetConfig c = net_config_for_variant(v);
+        out.emplace_back(offnet_model_info(c, nullptr).name, expected_entries(c));
+    }
     out.emplace_back("SNE-RoadSeg", roadseg::expected_entries(false));
     out.emplace_back("RoadSeg (depth input)", roadseg::expected_entries(true));
     out.emplace_back("FuseNet", fusenet::expected_entries(2));
@@ -142,7 +147,10 @@ void ModelInfo::check_inputs(const Tensor& rgb, const Tensor& second) const {
 ModelInfo identify_model(const StateDict& state) { return architecture_of(state).identify(state); }
 
 std::vector<std::string> known_architectures() {
-    return {"offnet-b1", "offnet-b2", "offnet-b3", "offnet-b4", "offnet-b5", "sne-roadseg", "roadseg-depth", "fusenet"};
+    std::vector<std::string> out = {"offnet-b1", "offnet-b2", "offnet-b3", "offnet-b4", "offnet-b5"};
+    for (const std::string& v : ablation_variants()) out.push_back("offnet-" + v);
+    for (const char* other : {"sne-roadseg", "roadseg-depth", "fusenet"}) out.push_back(other);
+    return out;
 }
 
 ModelInfo architecture_info(const std::string& architecture) {

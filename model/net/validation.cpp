@@ -208,7 +208,7 @@ std::vector<ValidationRow> offnet_layers(Engine& engine, const StateDict& state,
     std::vector<ValidationRow> rows;
     LayerChecker lc{engine_gpu(engine), state, rows, options};
     int h = height / 4, w = width / 4;
-    for (int s = 1; s <= 4; ++s) {
+    for (int s = 1; s <= cfg.stages; ++s) {  // an ablation variant's stages (NetConfig::stages)
         const int i = s - 1, c = cfg.dims[i], sr = cfg.sr_ratios[i];
         const std::string pe = "patch_embed" + std::to_string(s);
         if (s > 1) {
@@ -234,17 +234,19 @@ std::vector<ValidationRow> offnet_layers(Engine& engine, const StateDict& state,
             lc.linear(p + "mlp.fc2", p + "mlp.fc2", n, true);
         }
         lc.layernorm("norm" + std::to_string(s), "norm" + std::to_string(s), n, 1e-6f);
-        if (s == 1) lc.linear("cam.fc", "cam.fc", n);
+        if (s == 1 && cfg.cross_attention) lc.linear("cam.fc", "cam.fc", n);
         h /= 2;
         w /= 2;
     }
-    for (int i = 1; i <= 4; ++i) {
+    for (int i = 1; i <= cfg.stages; ++i) {
         const int64_t n = int64_t(height / (4 << (i - 1))) * (width / (4 << (i - 1)));
         lc.linear("head.linear_c" + std::to_string(i), "head.linear_c" + std::to_string(i) + ".proj", n);
     }
     {
         const int h4 = height / 4, w4 = width / 4;
-        const int low_h[3] = {h4 / 2, h4 / 4, h4 / 8}, low_w[3] = {w4 / 2, w4 / 4, w4 / 8};
+        // The stages a variant lacks enter as one pixel of zeros, as in the forward pass.
+        int low_h[3] = {h4 / 2, h4 / 4, h4 / 8}, low_w[3] = {w4 / 2, w4 / 4, w4 / 8};
+        for (int i = cfg.stages; i < 4; ++i) low_h[i - 1] = low_w[i - 1] = 1;
         lc.decoder_head("head (upsampling sum, ReLU, prediction)", h4, w4, low_h, low_w);
     }
     return rows;

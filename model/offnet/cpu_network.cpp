@@ -81,42 +81,44 @@ Tensor CpuNetwork::forward(const Tensor& rgb, const Tensor& sn, NetFeatures* fea
         return x;
     };
 
-    // Stage 1 twice (shared weights), then the cross-attention fusion.
+    // Stage 1 twice (shared weights), then the cross-attention fusion (an ablation variant
+    // without it keeps the streams as they are: x1 = x, y1 = y).
     TokenMap x = stage(1, rgb), y = stage(1, sn);
-    Tensor f = ref::linear(ref::add(x.tokens, y.tokens), w("cam.fc.weight"), &w("cam.fc.bias"));
-    Tensor a = ref::sigmoid(f);
-    Tensor ones(a.shape, 1.0f);
-    Tensor one_minus_a = ref::add(ones, ref::mul(a, Tensor(a.shape, -1.0f)));
-    Tensor x1 = ref::add(ref::mul(a, x.tokens), x.tokens);
-    Tensor y1 = ref::add(ref::mul(one_minus_a, y.tokens), y.tokens);
-    const int h4 = x.h, w4 = x.w;
-    std::vector<Tensor> c(4);
+    Tensor x1 = x.tokens, y1 = y.tokens;
+    if (config_.cross_attention) {
+        Tensor f = ref::linear(ref::add(x.tokens, y.tokens), w("cam.fc.weight"), &w("cam.fc.bias"));
+        Tensor a = ref::sigmoid(f);
+        Tensor ones(a.shape, 1.0f);
+        Tensor one_minus_a = ref::add(ones, ref::mul(a, Tensor(a.shape, -1.0f)));
+        x1 = ref::add(ref::mul(a, x.tokens), x.tokens);
+        y1 = ref::add(ref::mul(one_minus_a, y.tokens), y.tokens);
+    }
+    const int h4 = x.h, w4 = x.w, stages = config_.stages;
+    std::vector<Tensor> c(static_cast<size_t>(stages));
     c[0] = ref::tokens_to_chw(x1, h4, w4);
-    TokenMap prev = stage(2, ref::tokens_to_chw(ref::add(x1, y1), h4, w4));
-    c[1] = ref::tokens_to_chw(prev.tokens, prev.h, prev.w);
-    prev = stage(3, c[1]);
-    c[2] = ref::tokens_to_chw(prev.tokens, prev.h, prev.w);
-    prev = stage(4, c[2]);
-    c[3] = ref::tokens_to_chw(prev.tokens, prev.h, prev.w);
+    for (int s = 2; s <= stages; ++s) {
+        const TokenMap out = stage(s, s == 2 ? ref::tokens_to_chw(ref::add(x1, y1), h4, w4) : c[size_t(s - 2)]);
+        c[size_t(s - 1)] = ref::tokens_to_chw(out.tokens, out.h, out.w);
+    }
     if (features) {
         (*features)["stage1_rgb"] = ref::tokens_to_chw(x.tokens, h4, w4);
         (*features)["stage1_sn"] = ref::tokens_to_chw(y.tokens, h4, w4);
-        for (int i = 0; i < 4; ++i) (*features)["c" + std::to_string(i + 1)] = c[i];
+        for (int i = 0; i < stages; ++i) (*features)["c" + std::to_string(i + 1)] = c[size_t(i)];
     }
 
-    // Decoder: per-pixel linears, upsample to H/4, concat [c4, c3, c2, c1], fuse, BN, ReLU, pred.
-    const int64_t d = config_.decoder_dim, n4 = int64_t(h4) * w4;
-    Tensor concat({n4, 4 * d});
-    for (int i = 0; i < 4; ++i) {
+    // Decoder: per-pixel linears, upsample to H/4, concat [c_stages, .., c1], fuse, BN, ReLU, pred.
+    const int64_t d = config_.decoder_dim, n4 = int64_t(h4) * w4, width = stages * d;
+    Tensor concat({n4, width});
+    for (int i = 0; i < stages; ++i) {
         const std::string p = "head.linear_c" + std::to_string(i + 1) + ".proj.";
-        const int hi = static_cast<int>(c[i].shape[2]), wi = static_cast<int>(c[i].shape[3]);
-        Tensor lin = ref::linear(ref::chw_to_tokens(c[i]), w(p + "weight"), &w(p + "bias"));
+        const int hi = static_cast<int>(c[size_t(i)].shape[2]), wi = static_cast<int>(c[size_t(i)].shape[3]);
+        Tensor lin = ref::linear(ref::chw_to_tokens(c[size_t(i)]), w(p + "weight"), &w(p + "bias"));
         Tensor up = ref::chw_to_tokens(ref::resize_bilinear(ref::tokens_to_chw(lin, hi, wi), h4, w4));
-        const int64_t slot = 3 - i;  // c4 first
+        const int64_t slot = stages - 1 - i;  // the deepest stage first
         for (int64_t r = 0; r < n4; ++r)
-            for (int64_t ch = 0; ch < d; ++ch) concat.data[r * 4 * d + slot * d + ch] = up.data[r * d + ch];
+            for (int64_t ch = 0; ch < d; ++ch) concat.data[r * width + slot * d + ch] = up.data[r * d + ch];
     }
-    Tensor fuse_w = w("head.linear_fuse.conv.weight").reshaped({d, 4 * d});
+    Tensor fuse_w = w("head.linear_fuse.conv.weight").reshaped({d, width});
     Tensor fused = ref::linear(concat, fuse_w, nullptr);
     const Tensor &g = w("head.linear_fuse.bn.weight"), &b = w("head.linear_fuse.bn.bias");
     const Tensor &mean = w("head.linear_fuse.bn.running_mean"), &var = w("head.linear_fuse.bn.running_var");

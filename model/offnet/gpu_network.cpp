@@ -10,6 +10,8 @@
 // shift = beta - mean * s, F_i the fusion weight's column slice for c_i. Each A_i is applied at
 // the stage's own resolution, then upsampled and accumulated: no 1024-channel concat buffer and
 // ~29 GFLOP less at 1280x704. The CPU reference does it the literal way; parity tests compare.
+// An ablation variant of N < 4 stages (NetConfig::stages) has A_1..A_N; decoder_head's inputs of
+// the stages it lacks are one 1x1 map of zeros (its bilinear upsampling adds 0 everywhere).
 #include <algorithm>
 #include <cmath>
 #include <set>
@@ -68,15 +70,16 @@ FoldedDecoder fold_decoder(const StateDict& st, const NetConfig& cfg) {
         shift[o] = b.data[o] - mean.data[o] * s[o];
     }
     FoldedDecoder out;
-    for (int i = 0; i < 4; ++i) {
+    const int64_t width = int64_t(cfg.stages) * d;  // the fusion conv's input channels
+    for (int i = 0; i < cfg.stages; ++i) {
         const std::string p = "head.linear_c" + std::to_string(i + 1) + ".proj.";
         const Tensor &L = get(p + "weight"), &l = get(p + "bias");  // [d, E_i], [d]
         const int e = cfg.dims[i];
-        const int slot = 3 - i;  // concat order [c4, c3, c2, c1]
+        const int slot = cfg.stages - 1 - i;  // concat order [c_stages, .., c1]
         out.weight[i] = Tensor({d, e});
         out.bias[i] = Tensor({d});
         for (int o = 0; o < d; ++o) {
-            const float* frow = fuse.ptr() + int64_t(o) * 4 * d + slot * d;
+            const float* frow = fuse.ptr() + int64_t(o) * width + slot * d;
             std::vector<double> acc(e, 0.0);
             double bacc = 0.0;
             for (int j = 0; j < d; ++j) {
@@ -207,8 +210,8 @@ struct GpuNetwork::Impl {
     std::map<std::string, gpu::GpuTensor> scratch;  // one buffer per role (allocate_scratch)
     std::vector<int64_t> decoder_z_shape() const { return {int64_t(height / 4) * (width / 4), config.decoder_dim}; }
     void allocate_scratch() {
-        std::map<std::string, int64_t> largest;  // elements per role over the four stages (and z)
-        for (int st = 1; st <= 4; ++st)
+        std::map<std::string, int64_t> largest;  // elements per role over the stages (and z)
+        for (int st = 1; st <= config.stages; ++st)
             for (const ScratchShape& r : stage_scratch(st, (height / 4) >> (st - 1), (width / 4) >> (st - 1)))
                 largest[r.role] = std::max(largest[r.role], shape_numel(r.shape));
         largest["fc1"] = std::max(largest["fc1"], shape_numel(decoder_z_shape()));
@@ -355,15 +358,29 @@ struct GpuNetwork::Impl {
         gpu::GpuTensor x_rgb = act({n1, 64}, "stage1.rgb_out", kF32), x_sn = act({n1, 64}, "stage1.sn_out", kF32);
         // The streams' sum is a view of image_tokens (the same float32 bytes: H*W x 4 = H/4*W/4 x 64),
         // dead once stage 1's second patch embedding has read it.
-        gpu::GpuTensor sum = gpu::view_as(image_tokens, {n1, 64}), f = act({n1, 64}, "cam.fc", kF32);
-        c[0] = act({n1, config.dims[0]}, "c1", kF32);
-        gpu::GpuTensor stage2_in = act({n1, config.dims[0]}, "stage2.input", kF32);
+        const int stages = config.stages;
+        gpu::GpuTensor sum = gpu::view_as(image_tokens, {n1, 64});
+        gpu::GpuTensor f = config.cross_attention ? act({n1, 64}, "cam.fc", kF32) : gpu::GpuTensor{};
+        // Without cross-attention c1 is the RGB stream's output itself.
+        c[0] = config.cross_attention ? act({n1, config.dims[0]}, "c1", kF32) : x_rgb;
+        // Stage 2's input (cam_fusion writes it also where a 1-stage variant reads it not).
+        gpu::GpuTensor stage2_in =
+            stages > 1 || config.cross_attention ? act({n1, config.dims[0]}, "stage2.input", kF32) : gpu::GpuTensor{};
         int hh[4] = {h4, h4 / 2, h4 / 4, h4 / 8}, ww[4] = {w4, w4 / 2, w4 / 4, w4 / 8};
-        for (int i = 1; i < 4; ++i) c[i] = act({int64_t(hh[i]) * ww[i], config.dims[i]}, "c" + std::to_string(i + 1));
+        for (int i = 1; i < stages; ++i)
+            c[i] = act({int64_t(hh[i]) * ww[i], config.dims[i]}, "c" + std::to_string(i + 1));
         gpu::GpuTensor z = scratch_view("fc1", decoder_z_shape());  // stage scratch is dead by then
         gpu::GpuTensor lowres[4];
-        for (int i = 1; i < 4; ++i)
+        for (int i = 1; i < stages; ++i)
             lowres[i] = act({int64_t(hh[i]) * ww[i], config.decoder_dim}, "decoder.low" + std::to_string(i + 1));
+        if (stages < 4) {  // the absent stages' decoder input: one pixel of zeros (see the file comment)
+            gpu::GpuTensor zero = act({1, config.decoder_dim}, "decoder.absent_stage");
+            gpu::upload_into(Tensor({1, config.decoder_dim}), zero);
+            for (int i = stages; i < 4; ++i) {
+                lowres[i] = zero;
+                hh[i] = ww[i] = 1;
+            }
+        }
 
         seq = std::make_unique<vk::CommandSequence>(g().ctx, g().pipelines);
         vk::CommandSequence& s = *seq;
@@ -372,12 +389,16 @@ struct GpuNetwork::Impl {
         s.mark("stage1_rgb");
         record_stage(s, 1, sn, 3, height, width, false, s1, x_sn);
         s.mark("stage1_sn");
-        gpu::elementwise(s, gpu::Elementwise::Add, x_rgb, &x_sn, sum);
-        gpu::linear(s, sum, linear_wt("cam.fc.weight"), &wt("cam.fc.bias"), nullptr, f);
-        gpu::cam_fusion(s, x_rgb, x_sn, f, c[0], stage2_in);
+        if (config.cross_attention) {
+            gpu::elementwise(s, gpu::Elementwise::Add, x_rgb, &x_sn, sum);
+            gpu::linear(s, sum, linear_wt("cam.fc.weight"), &wt("cam.fc.bias"), nullptr, f);
+            gpu::cam_fusion(s, x_rgb, x_sn, f, c[0], stage2_in);
+        } else if (stages > 1) {  // the streams as they are: c1 = x (above), stage 2 reads x + y
+            gpu::elementwise(s, gpu::Elementwise::Add, x_rgb, &x_sn, stage2_in);
+        }
         s.mark("fusion");
         const gpu::GpuTensor* prev = &stage2_in;
-        for (int st = 2; st <= 4; ++st) {
+        for (int st = 2; st <= stages; ++st) {
             const int i = st - 1;
             StageBuffers b = make_stage_buffers(st, hh[i], ww[i]);
             record_stage(s, st, *prev, config.dims[i - 1], hh[i - 1], ww[i - 1], true, b, c[i]);
@@ -389,7 +410,7 @@ struct GpuNetwork::Impl {
         // (decoder_head: z is never stored). Logits padded to 4 columns (texel-friendly);
         // forward() picks the 2 classes out and lays them out as 1 x 2 x h4 x w4.
         gpu::linear(s, c[0], wt("decoder.A1", WeightLayout::Linear), &wt("decoder.a1"), nullptr, z);
-        for (int i = 1; i < 4; ++i) {
+        for (int i = 1; i < stages; ++i) {
             const std::string k = std::to_string(i + 1);
             gpu::linear(s, c[i], wt("decoder.A" + k, WeightLayout::Linear), &wt("decoder.a" + k), nullptr, lowres[i]);
         }
@@ -399,10 +420,10 @@ struct GpuNetwork::Impl {
                           wt("decoder.pred_bias", WeightLayout::DecoderHead), logits_tokens);
         double dec =
             2.0 * n1 * config.dims[0] * config.decoder_dim + 2.0 * n1 * config.decoder_dim * config.num_classes;
-        for (int i = 1; i < 4; ++i) dec += 2.0 * hh[i] * ww[i] * config.dims[i] * config.decoder_dim;
+        for (int i = 1; i < stages; ++i) dec += 2.0 * hh[i] * ww[i] * config.dims[i] * config.decoder_dim;
         flops["decoder"] += dec;
-        for (const gpu::GpuTensor* t : {&c[0], &c[1], &c[2], &c[3], &lowres[1], &lowres[2], &lowres[3], &logits_tokens})
-            traffic["decoder"] += t->bytes();
+        for (int i = 0; i < stages; ++i) traffic["decoder"] += c[i].bytes() + (i > 0 ? lowres[i].bytes() : 0.0);
+        traffic["decoder"] += logits_tokens.bytes();
         traffic["decoder"] += 2.0 * z.bytes();  // z1: written, then read by decoder_head
         s.mark("decoder");
         s.end();
@@ -433,7 +454,7 @@ GpuNetwork::GpuNetwork(Engine& engine, const StateDict& state, int width, int he
         impl_->upload_weight("decoder.pred", head.pred, WeightLayout::DecoderHead);
         impl_->upload_weight("decoder.pred_bias", head.pred_bias, WeightLayout::DecoderHead);
     }
-    for (int i = 0; i < 4; ++i) {
+    for (int i = 0; i < impl_->config.stages; ++i) {
         const std::string k = std::to_string(i + 1);
         impl_->upload_weight("decoder.A" + k, gpu::linear_weight_layout(fd.weight[i]), WeightLayout::Linear);
         impl_->upload_weight("decoder.a" + k, fd.bias[i], WeightLayout::AsStored);
@@ -476,7 +497,7 @@ Tensor GpuNetwork::forward(const Tensor& rgb, const Tensor& sn, NetFeatures* fea
     impl_->seq->submit_and_wait();
     if (features) {
         const int h4 = impl_->height / 4, w4 = impl_->width / 4;
-        for (int i = 0; i < 4; ++i) {
+        for (int i = 0; i < impl_->config.stages; ++i) {
             (*features)["c" + std::to_string(i + 1)] = ref::tokens_to_chw(gpu::download(impl_->c[i]), h4 >> i, w4 >> i);
         }
     }

@@ -48,17 +48,34 @@ public:
 
 }  // namespace
 
+std::string NetConfig::id() const {
+    return variant + (stages < 4 ? "-s" + std::to_string(stages) : "") + (cross_attention ? "" : "-sum");
+}
+
+std::vector<std::string> ablation_variants() { return {"b2-s1", "b2-s2", "b2-s3", "b2-sum"}; }
+
 NetConfig net_config_for_variant(const std::string& variant) {
-    std::string v = starts_with(variant, "mit_") ? variant.substr(4) : variant;
+    const std::string v = starts_with(variant, "mit_") ? variant.substr(4) : variant;
+    const size_t dash = v.find('-');
+    const std::string encoder = v.substr(0, dash), ablation = dash == std::string::npos ? "" : v.substr(dash + 1);
     for (const auto& known : kVariants) {
-        if (v == known.name) {
-            NetConfig c;
-            c.variant = known.name;
-            c.depths = known.depths;
-            return c;
+        if (encoder != known.name) continue;
+        NetConfig c;
+        c.variant = known.name;
+        c.depths = known.depths;
+        if (ablation == "sum") {
+            c.cross_attention = false;
+        } else if (ablation.size() == 2 && ablation[0] == 's' && ablation[1] >= '1' && ablation[1] <= '3') {
+            c.stages = ablation[1] - '0';
+            for (int i = c.stages; i < 4; ++i) c.depths[size_t(i)] = 0;
+        } else if (dash != std::string::npos) {
+            break;  // an unknown suffix, or a bare "-"
         }
+        return c;
     }
-    throw Error("unknown OFF-Net encoder variant '" + variant + "': expected one of b1, b2, b3, b4, b5");
+    throw Error("unknown OFF-Net variant '" + variant +
+                "': expected an encoder b1, b2, b3, b4 or b5, optionally with an ablation suffix -s1, -s2, -s3 "
+                "(encoder stages) or -sum (no cross-attention), e.g. b2-s2");
 }
 
 NetConfig derive_net_config(const StateDict& state) {
@@ -75,11 +92,25 @@ NetConfig derive_net_config(const StateDict& state) {
     };
     for (const auto& kv : state.tensors) scan(kv.first);
     for (const auto& kv : state.int64s) scan(kv.first);
-    for (const auto& known : kVariants)
-        if (known.depths == depths) return net_config_for_variant(known.name);
+    // An ablation variant of N < 4 stages has blocks in stages 1..N only (spec section 7).
+    int stages = 0;
+    while (stages < 4 && depths[size_t(stages)] > 0) ++stages;
+    bool prefix = stages > 0;
+    for (int i = stages; i < 4; ++i) prefix = prefix && depths[size_t(i)] == 0;
+    const bool cross_attention = state.tensors.count("cam.fc.weight") || state.tensors.count("cam.fc.bias") ||
+                                 state.int64s.count("cam.fc.weight");
+    for (const auto& known : kVariants) {
+        if (!prefix || !std::equal(depths.begin(), depths.begin() + stages, known.depths.begin())) continue;
+        NetConfig c = net_config_for_variant(known.name);
+        c.stages = stages;
+        c.cross_attention = cross_attention;
+        for (int i = stages; i < 4; ++i) c.depths[size_t(i)] = 0;
+        return c;
+    }
     throw Error("checkpoint has transformer blocks per stage " + depths_string(depths) +
                 " (from its 'blockK.N.' entries), which match none of the OFF-Net encoders b1 [2, 2, 2, 2], "
-                "b2 [3, 4, 6, 3], b3 [3, 4, 18, 3], b4 [3, 8, 27, 3], b5 [3, 6, 40, 3]");
+                "b2 [3, 4, 6, 3], b3 [3, 4, 18, 3], b4 [3, 8, 27, 3], b5 [3, 6, 40, 3], nor the first 1-3 "
+                "stages of one (an ablation variant)");
 }
 
 EntryList expected_entries(const NetConfig& c) {
@@ -93,13 +124,13 @@ EntryList expected_entries(const NetConfig& c) {
         b.conv(p + ".conv_c", E[i] / 8, E[i], 1);
         b.conv(p + ".conv_d", E[i], E[i], 1);
     }
-    b.linear("cam.fc", E[0], E[0]);
-    for (int i = 0; i < 4; ++i) {
+    if (c.cross_attention) b.linear("cam.fc", E[0], E[0]);
+    for (int i = 0; i < c.stages; ++i) {
         const std::string p = "patch_embed" + std::to_string(i + 1);
         b.conv(p + ".proj", E[i], i == 0 ? 3 : E[i - 1], i == 0 ? 7 : 3);
         b.layer_norm(p + ".norm", E[i]);
     }
-    for (int i = 0; i < 4; ++i) {
+    for (int i = 0; i < c.stages; ++i) {
         const int64_t C = E[i], hidden = int64_t(E[i]) * c.mlp_ratio;
         for (int j = 0; j < c.depths[i]; ++j) {
             const std::string p = "block" + std::to_string(i + 1) + "." + std::to_string(j);
@@ -120,8 +151,9 @@ EntryList expected_entries(const NetConfig& c) {
     }
     // head.conv_seg: the mmseg base head's classifier over 128 channels, unused by this head.
     b.conv("head.conv_seg", c.num_classes, 128, 1);
-    for (int i = 3; i >= 0; --i) b.linear("head.linear_c" + std::to_string(i + 1) + ".proj", c.decoder_dim, E[i]);
-    b.conv("head.linear_fuse.conv", c.decoder_dim, 4 * c.decoder_dim, 1, /*bias=*/false);
+    for (int i = c.stages - 1; i >= 0; --i)
+        b.linear("head.linear_c" + std::to_string(i + 1) + ".proj", c.decoder_dim, E[i]);
+    b.conv("head.linear_fuse.conv", c.decoder_dim, int64_t(c.stages) * c.decoder_dim, 1, /*bias=*/false);
     for (const char* s : {"weight", "bias", "running_mean", "running_var"})
         b.add(std::string("head.linear_fuse.bn.") + s, {c.decoder_dim});
     b.add("head.linear_fuse.bn.num_batches_tracked", {});
@@ -162,7 +194,9 @@ void validate_state_dict(const StateDict& state, const NetConfig& config) {
     for (const auto& kv : state.int64s) check_known(kv.first, state.int64_shape(kv.first));
     if (problems.empty()) return;
 
-    std::string msg = "checkpoint does not match OFF-Net with a MiT-" + config.variant + " encoder (" +
+    std::string msg = "checkpoint does not match OFF-Net with a MiT-" + config.variant + " encoder" +
+                      (config.stages < 4 ? " of " + std::to_string(config.stages) + " stages" : "") +
+                      (config.cross_attention ? "" : " and no cross-attention") + " (" +
                       std::to_string(problems.size()) + " problem" + (problems.size() > 1 ? "s" : "") + "): ";
     const size_t shown = std::min<size_t>(problems.size(), 10);
     for (size_t i = 0; i < shown; ++i) msg += (i ? "; " : "") + problems[i];
@@ -173,18 +207,35 @@ void validate_state_dict(const StateDict& state, const NetConfig& config) {
 ModelInfo offnet_model_info(const NetConfig& config, const StateDict* state) {
     ModelInfo info;
     info.kind = ModelKind::OffNet;
-    info.name = "OFF-Net (MiT-" + config.variant + ")";
-    info.architecture = "offnet-" + config.variant;
-    info.short_name = config.variant;
+    info.name =
+        "OFF-Net (MiT-" + config.variant +
+        (config.stages < 4 ? ", " + std::to_string(config.stages) + " encoder stage" + (config.stages > 1 ? "s" : "")
+                           : "") +
+        (config.cross_attention ? "" : ", streams summed, no cross-attention") + ")";
+    info.architecture = "offnet-" + config.id();
+    info.short_name = config.id();
     info.family = "offnet";
-    info.paper_name = "OFF-Net";
+    // The ablation rows by what they vary (eval's "paper ..." line): "OFF-Net 2 stages", "OFF-Net summed".
+    info.paper_name =
+        "OFF-Net" +
+        (config.stages < 4 ? " " + std::to_string(config.stages) + (config.stages > 1 ? " stages" : " stage") : "") +
+        (config.cross_attention ? "" : " summed");
     info.second_input = SecondInput::Normals;
     info.second_channels = 3;
     info.size_multiple = 32;
     info.output_divisor = 4;
     info.num_classes = config.num_classes;
     info.parameters = state ? count_parameters(*state) : 0;
-    if (config.variant == "b2") info.paper_row = PaperRow{94.5, 86.6, 94.3, 90.3, 82.3};  // the paper's model
+    // The paper's model and its ablation variants (spec sections 6 and 7).
+    if (config.variant == "b2" && config.cross_attention) {
+        static constexpr PaperRow kByStages[4] = {{92.5, 80.1, 96.0, 87.3, 77.5},
+                                                  {92.8, 81.1, 95.6, 87.7, 78.2},
+                                                  {94.3, 87.1, 92.7, 89.8, 81.5},
+                                                  {94.5, 86.6, 94.3, 90.3, 82.3}};
+        info.paper_row = kByStages[config.stages - 1];
+    } else if (config.id() == "b2-sum") {
+        info.paper_row = PaperRow{94.1, 86.4, 92.7, 89.4, 80.9};
+    }
     return info;
 }
 
