@@ -52,6 +52,10 @@ once+='|Projection|RefVsTorch|ScoreFrame|Sne|TorchCheckpoint|LegacyCheckpoint|Sa
 # The OFF-Net ablation variants run b2's kernels (whose width coverage is NetworkParity's) on fewer
 # stages or other inputs: their parity once, at 256.
 once+='|AblationParity|AblationVariants)\.'
+# The CNNs' form tests check which form each conv takes and that the forms agree at one size; the
+# forms' kernels are the op tests' (CnnOps, FuseNetOps) at every width: once, at 256 (~17 s each a
+# width).
+once+='|^(SneRoadSegModel|FuseNetModel)\.EachConvTakesItsRecordedFormAndTheFormsAgree$'
 # ctest runs two tests at a time on CI's 2 cores (JOBS: one per core): much of a test's time is
 # single-threaded (lavapipe's JIT compile, the validation layers, the CPU references), so -j1
 # left a core idle (this whole script: 4932 s at -j1 on CI's machine, CI's run of 5db6f6b,

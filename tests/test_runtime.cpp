@@ -187,6 +187,43 @@ TEST(Runtime, SubmitThenWaitLetsTheHostWorkMeanwhile) {
     EXPECT_EQ(gpu::download(y).data[7], a.data[7] + b.data[7]);
 }
 
+// A recorded sequence holds every buffer its commands use: the tensors' owners may drop them in
+// any order (a network's members go before a base class's sequence) without freeing memory
+// under work in flight, which crashed SwiftShader after a fence timeout. The sequence lets them
+// go when it is recorded again or destroyed, after its work.
+TEST(Runtime, ARecordedSequenceKeepsItsBuffersAlive) {
+    auto& g = test::test_gpu();
+    const Tensor a = random_tensor({4096}, 5), b = random_tensor({4096}, 6);
+    std::weak_ptr<vk::Buffer> a_buffer, y_buffer;
+    Tensor got;
+    {
+        vk::CommandSequence seq(g.ctx, g.pipelines);
+        {
+            auto ga = gpu::upload(g, a, "a"), gb = gpu::upload(g, b, "b"), y = gpu::empty(g, {4096}, "y");
+            a_buffer = ga.buffer;
+            y_buffer = y.buffer;
+            seq.begin();
+            gpu::elementwise(seq, gpu::Elementwise::Add, ga, &gb, y);
+            seq.end();
+            seq.submit();
+        }  // every tensor dropped while the work is in flight
+        EXPECT_FALSE(a_buffer.expired()) << "the sequence holds what its commands read";
+        ASSERT_FALSE(y_buffer.expired()) << "and what they write";
+        seq.wait();
+        const std::shared_ptr<vk::Buffer> y = y_buffer.lock();
+        got = gpu::download(gpu::GpuTensor{y, {4096}});
+        seq.submit();  // replays need them as much
+        seq.wait();
+        seq.begin();  // a new recording lets the old buffers go
+        EXPECT_TRUE(a_buffer.expired());
+        EXPECT_FALSE(y_buffer.expired()) << "still held here by `y`";
+        seq.end();
+    }
+    EXPECT_TRUE(y_buffer.expired());
+    for (int i = 0; i < 4096; ++i) ASSERT_EQ(got.data[i], a.data[i] + b.data[i]);
+    EXPECT_EQ(g.ctx.validation_message_count(), 0u);
+}
+
 TEST(Runtime, KeepFreedMemoryForReuseTakesEffectOnGlibc) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "AddressSanitizer's allocator replaces malloc; its mallopt always returns 0";

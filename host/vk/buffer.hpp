@@ -2,17 +2,19 @@
 // host-visible (lavapipe, integrated GPUs, resizable BAR) so uploads are plain memcpy; otherwise
 // device-local memory, filled and read through a staging buffer. An allocation the device cannot
 // satisfy is an OutOfDeviceMemory error naming the buffer and its size, with nothing left allocated.
+// A buffer owned by a shared_ptr is kept alive by every CommandSequence that records it.
 #pragma once
 #include <vulkan/vulkan.h>
 
 #include <cstddef>
+#include <memory>
 #include <string>
 
 namespace offnet::vk {
 
 class VulkanContext;
 
-class Buffer {
+class Buffer : public std::enable_shared_from_this<Buffer> {
 public:
     enum class Memory { Device, HostVisible };
     Buffer(VulkanContext& ctx, VkDeviceSize size_bytes, const std::string& name, Memory memory = Memory::Device);

@@ -29,10 +29,15 @@ CommandSequence::CommandSequence(VulkanContext& ctx, PipelineCache& pipelines, u
 }
 
 CommandSequence::~CommandSequence() {
-    // Its command buffer, descriptor sets and views must outlive the work; a destructor must not
-    // throw, so the raw wait (also after a timeout or a loss).
+    // Its command buffer, descriptor sets, views and held buffers must outlive the work; a
+    // destructor must not throw, so the raw wait (also after a timeout or a loss).
     if (in_flight_) fence_.settle();
     reset_descriptor_pools();
+}
+
+void CommandSequence::hold(const Buffer& buffer) {
+    if (held_.count(&buffer)) return;
+    if (std::shared_ptr<const Buffer> owner = buffer.weak_from_this().lock()) held_.emplace(&buffer, std::move(owner));
 }
 
 VkBufferView CommandSequence::texel_view(const Buffer& buffer, VkDeviceSize offset, VkDeviceSize range,
@@ -102,6 +107,7 @@ void CommandSequence::begin() {
     if (in_flight_) wait();
     OFFNET_VK(vkResetCommandBuffer(cmd_, 0));
     reset_descriptor_pools();
+    held_.clear();
     states_.clear();
     labels_.clear();
     stage_variants_.clear();
@@ -172,6 +178,8 @@ void CommandSequence::dispatch(const PipelineDesc& requested, const std::vector<
                                                         "': " + std::to_string(buffers.size()) + " buffers for " +
                                                         std::to_string(desc.bindings.size()) + " bindings");
     ComputePipeline& pipe = pipelines_.get(desc);
+    for (const BufferRef& b : buffers)
+        if (b.buffer) hold(*b.buffer);
 
     // Barrier from the last accesses (read-after-write, write-after-read, write-after-write).
     bool need_barrier = false;
@@ -269,6 +277,8 @@ void CommandSequence::copy(const Buffer& src, const Buffer& dst, VkDeviceSize by
                          VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1, &mb, 0, nullptr, 0, nullptr);
     VkBufferCopy region{src_offset, dst_offset, bytes};
     vkCmdCopyBuffer(cmd_, src.handle(), dst.handle(), 1, &region);
+    hold(src);
+    hold(dst);
     states_.clear();
     states_[dst.handle()].written = true;
     ++barriers_;
@@ -282,6 +292,7 @@ void CommandSequence::fill_zero(const Buffer& dst) {
     vkCmdPipelineBarrier(cmd_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
                          VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1, &mb, 0, nullptr, 0, nullptr);
     vkCmdFillBuffer(cmd_, dst.handle(), 0, VK_WHOLE_SIZE, 0);
+    hold(dst);
     states_.clear();
     states_[dst.handle()].written = true;
     ++barriers_;

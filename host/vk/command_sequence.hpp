@@ -104,6 +104,9 @@ private:
     VkDescriptorSet allocate_set(VkDescriptorSetLayout layout);
     void reset_descriptor_pools();
     VkBufferView texel_view(const Buffer& buffer, VkDeviceSize offset, VkDeviceSize range, VkFormat format);
+    // Keeps `buffer` alive while this sequence holds commands that use it (shared_ptr-owned
+    // buffers; see held_).
+    void hold(const Buffer& buffer);
 
     struct BufferState {
         bool written = false;  // written since the last barrier
@@ -120,6 +123,10 @@ private:
     std::vector<VkBufferView> texel_views_;  // views for texel-buffer bindings
     uint32_t sets_in_last_pool_ = 0;
     std::map<VkBuffer, BufferState> states_;
+    // Every shared_ptr-owned buffer the recorded commands use: the owner (a network's members, in
+    // whatever order they are destroyed) cannot free one under work still in flight, also after
+    // a fence timeout. Released when the sequence is re-recorded or destroyed, after its work.
+    std::map<const Buffer*, std::shared_ptr<const Buffer>> held_;
     std::vector<std::string> labels_;
     std::vector<std::string> stage_variants_;  // per label: the variants of its stage
     std::set<std::string> stage_dispatched_;   // variants since the last mark

@@ -1,5 +1,6 @@
 #include "host/vk/fence.hpp"
 
+#include <cstdint>
 #include <string>
 
 #include "host/vk/context.hpp"
@@ -28,7 +29,7 @@ void Fence::wait() {
     check(r, "vkWaitForFences");
 }
 
-void Fence::settle() { vkWaitForFences(ctx_.device(), 1, &fence_, VK_TRUE, ctx_.fence_timeout_ns()); }
+void Fence::settle() { vkWaitForFences(ctx_.device(), 1, &fence_, VK_TRUE, UINT64_MAX); }
 
 void Fence::reset() { OFFNET_VK(vkResetFences(ctx_.device(), 1, &fence_)); }
 

@@ -21,8 +21,9 @@ public:
     void reset();
     // The driver's wait alone (no lost-device check, no injected fault, result ignored): before
     // freeing what in-flight work uses, also after a loss (a lost device's wait returns at once).
-    // Bounded by the context's fence_timeout_ns() too: a slow device given longer must not have
-    // its buffers freed under work that is still running.
+    // Not bounded: after wait() timed out on a slow device (a software driver at a large size),
+    // freeing its memory under work still running would crash the driver, so the destructor
+    // that calls this waits for the work (an interrupt ends the process: InterruptScope).
     void settle();
 
 private:
