@@ -56,6 +56,10 @@ once+='|AblationParity|AblationVariants)\.'
 # forms' kernels are the op tests' (CnnOps, FuseNetOps) at every width: once, at 256 (~17 s each a
 # width).
 once+='|^(SneRoadSegModel|FuseNetModel)\.EachConvTakesItsRecordedFormAndTheFormsAgree$'
+# The networks' fp16-storage parity checks the wiring of the fp16 forms, whose kernels the
+# OpStorages tests check at every width: once, at 256 (~50 s and ~100 s at 128 and 512 with a
+# cold shader cache, as on a fresh CI machine).
+once+='|^NetworkParity\.B2SmallGpuFp16Storage$|^SneRoadSegParity\.Sne96x64DeviceFp16Storage$'
 # ctest runs two tests at a time on CI's 2 cores (JOBS: one per core): much of a test's time is
 # single-threaded (lavapipe's JIT compile, the validation layers, the CPU references), so -j1
 # left a core idle (this whole script: 4932 s at -j1 on CI's machine, CI's run of 5db6f6b,
