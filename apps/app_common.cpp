@@ -37,12 +37,14 @@ std::string architecture_name(const std::string& name, const std::string& flag) 
                      (near.empty() ? "" : " (did you mean '" + near + "'?)"));
 }
 
+std::string short_names(const std::string& separator) {
+    std::string s;
+    for (const ModelInfo& m : every_architecture()) s += (s.empty() ? "" : separator) + m.short_name;
+    return s;
+}
+
 const char* architecture_placeholder() {
-    static const std::string list = [] {
-        std::string s;
-        for (const ModelInfo& m : every_architecture()) s += (s.empty() ? "" : "|") + m.short_name;
-        return s;
-    }();
+    static const std::string list = short_names("|");
     return list.c_str();
 }
 

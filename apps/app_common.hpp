@@ -25,6 +25,8 @@ std::string architecture_name(const std::string& name, const std::string& flag);
 // "b1|b2|b3|b4|b5|sne-roadseg|roadseg-depth|fusenet": the value placeholder of --variant and
 // random-weights' --model, from the registry's short names (help and completion list the values).
 const char* architecture_placeholder();
+// Every registry model's short name, joined by `separator` ("b1, b2, ..., fusenet" for help texts).
+std::string short_names(const std::string& separator);
 // "b1, b2, b3, b4, b5, sne-roadseg": the short names of the models whose second input is
 // `input`, from the registry (the --sn and --depth help).
 const char* models_taking(SecondInput input);

@@ -33,8 +33,7 @@ const char* convert_description() {
         std::string("Reads a PyTorch checkpoint (torch.save of the state_dict: zip, or the pre-1.6 legacy format\n"
                     "that PyTorch 1.1 wrote) or a safetensors file, checks it against the architecture its entries\n"
                     "name (") +
-        models_taking(SecondInput::Normals) + ", " + models_taking(SecondInput::Depth) +
-        ") and writes it as safetensors.";
+        short_names(", ") + ") and writes it as safetensors.";
     return text.c_str();
 }
 
@@ -47,8 +46,7 @@ const char* infer_description() {
                     "section 5) and <ts>_overlay.png (RGB | normals | freespace in green, like the published demo).\n"
                     "PATH is an ORFD root (frames of --split) or one sequence folder. Frames with a missing file\n"
                     "are reported and skipped (--strict: exit 1 if any). The networks: ") +
-        models_taking(SecondInput::Normals) + ", " + models_taking(SecondInput::Depth) +
-        "; the pipeline makes the\ninput each takes.";
+        short_names(", ") + "; the pipeline makes the\ninput each takes.";
     return text.c_str();
 }
 

@@ -46,6 +46,13 @@ public:
     EntryList list;
 };
 
+// `c` cut to its first `stages` encoder stages (an ablation variant): no blocks past them.
+NetConfig with_stages(NetConfig c, int stages) {
+    c.stages = stages;
+    for (int i = stages; i < 4; ++i) c.depths[size_t(i)] = 0;
+    return c;
+}
+
 }  // namespace
 
 std::string NetConfig::id() const {
@@ -66,8 +73,7 @@ NetConfig net_config_for_variant(const std::string& variant) {
         if (ablation == "sum") {
             c.cross_attention = false;
         } else if (ablation.size() == 2 && ablation[0] == 's' && ablation[1] >= '1' && ablation[1] <= '3') {
-            c.stages = ablation[1] - '0';
-            for (int i = c.stages; i < 4; ++i) c.depths[size_t(i)] = 0;
+            c = with_stages(c, ablation[1] - '0');
         } else if (dash != std::string::npos) {
             break;  // an unknown suffix, or a bare "-"
         }
@@ -101,10 +107,8 @@ NetConfig derive_net_config(const StateDict& state) {
                                  state.int64s.count("cam.fc.weight");
     for (const auto& known : kVariants) {
         if (!prefix || !std::equal(depths.begin(), depths.begin() + stages, known.depths.begin())) continue;
-        NetConfig c = net_config_for_variant(known.name);
-        c.stages = stages;
+        NetConfig c = with_stages(net_config_for_variant(known.name), stages);
         c.cross_attention = cross_attention;
-        for (int i = stages; i < 4; ++i) c.depths[size_t(i)] = 0;
         return c;
     }
     throw Error("checkpoint has transformer blocks per stage " + depths_string(depths) +
