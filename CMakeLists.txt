@@ -3,7 +3,8 @@ project(offnet VERSION 0.1.0 LANGUAGES CXX)
 
 # offnet-vk: OFF-Net freespace detection as Vulkan compute shaders, checked against a CPU reference.
 # Layout: shaders/ (GLSL, compiled to SPIR-V here and embedded), host/ (Vulkan runtime + op
-# dispatchers), model/ (CPU reference ops, network, readers), apps/ (the offnet CLI), tests/.
+# dispatchers), core/ (tensors, errors), reference/ (CPU reference ops, readers, metrics), model/
+# (the networks), apps/ (the offnet CLI), tests/.
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -61,7 +62,7 @@ pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 pkg_check_modules(QHULL_R REQUIRED IMPORTED_TARGET qhull_r)  # libqhull-dev: Delaunay, as SciPy
 find_package(Threads REQUIRED)
 find_package(nlohmann_json 3.2 REQUIRED)
-find_package(yaml-cpp REQUIRED)  # libyaml-cpp-dev: ROS camera_info YAML (model/io/camera_yaml.cpp)  # nlohmann-json3-dev: every JSON the tool writes and reads
+find_package(yaml-cpp REQUIRED)  # libyaml-cpp-dev: ROS camera_info YAML (reference/io/camera_yaml.cpp)  # nlohmann-json3-dev: every JSON the tool writes and reads
 # The git revision that `offnet --version` and every report print: read at every build (not at
 # configure time, which a later commit would leave stale) into generated/offnet_git_revision.h.
 set(OFFNET_GIT_REVISION_HEADER ${CMAKE_BINARY_DIR}/generated/offnet_git_revision.h)
@@ -76,12 +77,13 @@ include(cmake/shaders.cmake)
 offnet_compile_shaders(offnet_shaders)
 
 # ---- the layers: each may use only the ones above it in this list ----
-#   core       model/core: Tensor, .npy, half floats, errors, atomic file output. No Vulkan.
-#   reference  model/ref, model/io, model/eval, model/geometric: the CPU reference of every op and
-#              of the sensor pipeline, the checkpoint/calib/scan/image readers, the metrics. No Vulkan.
+# One top-level folder per layer:
+#   core       core/: Tensor, .npy, half floats, errors, atomic file output. No Vulkan.
+#   reference  reference/ (ops/, io/, eval/, geometric/): the CPU reference of every op and of the
+#              sensor pipeline, the checkpoint/calib/scan/image readers, the metrics. No Vulkan.
 #   engine     host/ (host/vk: one RAII class per Vulkan object; host/ops: one dispatcher per
 #              shader) and the embedded SPIR-V.
-#   library    model/net, model/offnet, model/blocks, model/sne_roadseg, model/fusenet: the
+#   library    model/ (net/, offnet/, blocks/, sne_roadseg/, fusenet/): the
 #              networks, the frame pipeline, validate; liboffnet.so, whose public API is
 #              include/offnet/ (everything else is hidden).
 # Enforced three ways: cmake/check_layers.cmake fails the build on an include that goes down the
@@ -107,7 +109,8 @@ function(offnet_layer name)
 endfunction()
 
 file(GLOB_RECURSE OFFNET_LAYERED_FILES CONFIGURE_DEPENDS
-  ${CMAKE_SOURCE_DIR}/model/*.cpp ${CMAKE_SOURCE_DIR}/model/*.hpp ${CMAKE_SOURCE_DIR}/host/*.cpp
+  ${CMAKE_SOURCE_DIR}/core/*.cpp ${CMAKE_SOURCE_DIR}/core/*.hpp ${CMAKE_SOURCE_DIR}/reference/*.cpp
+  ${CMAKE_SOURCE_DIR}/reference/*.hpp ${CMAKE_SOURCE_DIR}/model/*.cpp ${CMAKE_SOURCE_DIR}/model/*.hpp ${CMAKE_SOURCE_DIR}/host/*.cpp
   ${CMAKE_SOURCE_DIR}/host/*.hpp ${CMAKE_SOURCE_DIR}/include/offnet/*.hpp ${CMAKE_SOURCE_DIR}/apps/*.cpp
   ${CMAKE_SOURCE_DIR}/apps/*.hpp ${CMAKE_SOURCE_DIR}/python/src/*.cpp ${CMAKE_SOURCE_DIR}/python/src/*.hpp)
 add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/check_layers.stamp
@@ -117,13 +120,13 @@ add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/check_layers.stamp
   COMMENT "Checking the layers' includes (cmake/check_layers.cmake)" VERBATIM)
 add_custom_target(offnet_check_layers DEPENDS ${CMAKE_BINARY_DIR}/check_layers.stamp)
 
-offnet_layer(offnet_core DIRS model/core DEPS Threads::Threads)
-offnet_layer(offnet_reference DIRS model/ref model/io model/eval model/geometric
+offnet_layer(offnet_core DIRS core DEPS Threads::Threads)
+offnet_layer(offnet_reference DIRS reference
   DEPS offnet_core Eigen3::Eigen ${OpenCV_LIBS} PkgConfig::LIBZIP PkgConfig::QHULL_R yaml-cpp
   nlohmann_json::nlohmann_json)
 offnet_layer(offnet_engine DIRS host SOURCES ${OFFNET_SHADER_REGISTRY} DEPS offnet_reference Vulkan::Vulkan)
 add_dependencies(offnet_engine offnet_shaders)
-offnet_layer(offnet_library DIRS model/net model/offnet model/blocks model/sne_roadseg model/fusenet
+offnet_layer(offnet_library DIRS model
   DEPS offnet_engine)
 set(OFFNET_LAYERS offnet_core offnet_reference offnet_engine offnet_library)
 

@@ -1,6 +1,7 @@
 # Fails the build when an #include crosses the layers the wrong way (run by the build as
 # `cmake -DROOT=<source dir> -DSTAMP=<file> -P cmake/check_layers.cmake`; see CMakeLists.txt and
-# docs/architecture.md). Layers, lowest first: core, reference, engine, library. A file may include
+# docs/architecture.md). Layers, lowest first, each a top-level folder: core/, reference/, host/
+# (the engine) and model/ (the library). A file may include
 # its own layer and the ones below; public headers (include/offnet) belong to the layer that
 # implements them and must wrap their declarations in OFFNET_PUBLIC_BEGIN/END; apps (apps/ and the
 # Python binding, python/src/) may include only public headers and their own, and may not branch on
@@ -20,13 +21,13 @@ set(public_library model network net_config frame_pipeline freespace validation 
 # The layer of a path relative to ROOT ("" if it is not in one).
 function(layer_of rel out)
   set(l "")
-  if(rel MATCHES "^model/core/")
+  if(rel MATCHES "^core/")
     set(l core)
-  elseif(rel MATCHES "^model/(ref|io|eval|geometric)/")
+  elseif(rel MATCHES "^reference/")
     set(l reference)
   elseif(rel MATCHES "^host/" OR rel MATCHES "^params/")
     set(l engine)
-  elseif(rel MATCHES "^model/(net|offnet|blocks|sne_roadseg|fusenet)/")
+  elseif(rel MATCHES "^model/")
     set(l library)
   elseif(rel MATCHES "^(include/)?offnet/([a-z_0-9]+)\\.hpp$")
     set(h ${CMAKE_MATCH_2})
@@ -44,6 +45,7 @@ endfunction()
 
 set(errors "")
 file(GLOB_RECURSE files RELATIVE ${ROOT}
+  ${ROOT}/core/*.cpp ${ROOT}/core/*.hpp ${ROOT}/reference/*.cpp ${ROOT}/reference/*.hpp
   ${ROOT}/model/*.cpp ${ROOT}/model/*.hpp ${ROOT}/host/*.cpp ${ROOT}/host/*.hpp
   ${ROOT}/include/offnet/*.hpp ${ROOT}/apps/*.cpp ${ROOT}/apps/*.hpp ${ROOT}/python/src/*.cpp
   ${ROOT}/python/src/*.hpp)

@@ -24,20 +24,20 @@ set(FUZZ_COMPILE_FLAGS -fsanitize=fuzzer-no-link,${FUZZ_SANITIZERS} -fno-sanitiz
 
 # Every parser, and only what they need to link (no Vulkan, shaders, OpenCV or Eigen).
 add_library(offnet_parsers STATIC
-  ${OFFNET_ROOT}/model/core/file_io.cpp  # require_input_file, used by the readers
-  ${OFFNET_ROOT}/model/core/printable.cpp  # printable(), for names from a file in messages
-  ${OFFNET_ROOT}/model/core/tensor.cpp
-  ${OFFNET_ROOT}/model/io/calib.cpp
-  ${OFFNET_ROOT}/model/io/checkpoint_legacy.cpp
-  ${OFFNET_ROOT}/model/io/checkpoint_torch.cpp
-  ${OFFNET_ROOT}/model/io/json_reader.cpp
-  ${OFFNET_ROOT}/model/io/lidar.cpp
-  ${OFFNET_ROOT}/model/io/point_cloud_files.cpp
-  ${OFFNET_ROOT}/model/io/camera_yaml.cpp
-  ${OFFNET_ROOT}/model/io/pickle_reader.cpp
-  ${OFFNET_ROOT}/model/io/safetensors.cpp
-  ${OFFNET_ROOT}/model/io/state_dict.cpp
-  ${OFFNET_ROOT}/model/io/zip_archive.cpp)
+  ${OFFNET_ROOT}/core/file_io.cpp  # require_input_file, used by the readers
+  ${OFFNET_ROOT}/core/printable.cpp  # printable(), for names from a file in messages
+  ${OFFNET_ROOT}/core/tensor.cpp
+  ${OFFNET_ROOT}/reference/io/calib.cpp
+  ${OFFNET_ROOT}/reference/io/checkpoint_legacy.cpp
+  ${OFFNET_ROOT}/reference/io/checkpoint_torch.cpp
+  ${OFFNET_ROOT}/reference/io/json_reader.cpp
+  ${OFFNET_ROOT}/reference/io/lidar.cpp
+  ${OFFNET_ROOT}/reference/io/point_cloud_files.cpp
+  ${OFFNET_ROOT}/reference/io/camera_yaml.cpp
+  ${OFFNET_ROOT}/reference/io/pickle_reader.cpp
+  ${OFFNET_ROOT}/reference/io/safetensors.cpp
+  ${OFFNET_ROOT}/reference/io/state_dict.cpp
+  ${OFFNET_ROOT}/reference/io/zip_archive.cpp)
 target_include_directories(offnet_parsers PUBLIC ${OFFNET_ROOT}/include ${OFFNET_ROOT})
 target_compile_options(offnet_parsers PUBLIC ${FUZZ_COMPILE_FLAGS})
 find_package(yaml-cpp REQUIRED)
@@ -46,7 +46,7 @@ target_link_libraries(offnet_parsers PUBLIC PkgConfig::LIBZIP yaml-cpp nlohmann_
 
 # The tool's own readers of what runs write (apps/): the JSONL records and the eval report that
 # `merge` and `--resume` read back, and the portability report that `validate --compare` reads. The revision header the build generates is a constant here.
-find_package(OpenCV REQUIRED COMPONENTS core imgproc)  # model/eval/metrics.cpp resizes labels
+find_package(OpenCV REQUIRED COMPONENTS core imgproc)  # reference/eval/metrics.cpp resizes labels
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/generated/offnet_git_revision.h "#define OFFNET_GIT_REVISION \"fuzz\"\n")
 add_library(offnet_app_readers STATIC
   ${OFFNET_ROOT}/apps/eval_records.cpp
@@ -55,7 +55,7 @@ add_library(offnet_app_readers STATIC
   ${OFFNET_ROOT}/apps/portability_report.cpp  # validate's report: reader, --compare and the page
   ${OFFNET_ROOT}/apps/portability_compare.cpp
   ${OFFNET_ROOT}/apps/portability_html.cpp
-  ${OFFNET_ROOT}/model/eval/metrics.cpp)
+  ${OFFNET_ROOT}/reference/eval/metrics.cpp)
 target_include_directories(offnet_app_readers PUBLIC ${OFFNET_ROOT}/apps ${CMAKE_CURRENT_BINARY_DIR}/generated
   ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(offnet_app_readers PUBLIC OFFNET_VERSION="fuzz")

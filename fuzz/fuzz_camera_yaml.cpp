@@ -1,4 +1,4 @@
-// Feeds a file to the camera_info YAML reader (model/io/camera_yaml.cpp, yaml-cpp behind a
+// Feeds a file to the camera_info YAML reader (reference/io/camera_yaml.cpp, yaml-cpp behind a
 // nesting and alias check). Findings: crashes (a stack overflow from deep nesting included),
 // sanitizer reports, any exception other than offnet::Error, and an accepted camera whose numbers
 // break what the reader promises (finite, positive focal lengths, a rigid transform's last row).

@@ -1,4 +1,4 @@
-// Feeds any file to offnet::load_checkpoint (model/io/state_dict.cpp), which sniffs the format and
+// Feeds any file to offnet::load_checkpoint (reference/io/state_dict.cpp), which sniffs the format and
 // hands it to the torch zip, legacy torch or safetensors reader: the entry point the CLI uses.
 // Seeded with all three formats. Findings: crashes, sanitizer reports, allocations beyond
 // -rss_limit_mb, any exception other than offnet::Error, and entries whose values do not match

@@ -1,12 +1,12 @@
-// Feeds text to the JSON parser (model/io/json_reader.cpp) that reads safetensors headers.
+// Feeds text to the JSON parser (reference/io/json_reader.cpp) that reads safetensors headers.
 // Findings: crashes, sanitizer reports (stack overflow from deep nesting included), allocations
 // beyond -rss_limit_mb, any exception other than offnet::Error, and an integer flagged exact whose
 // digits do not say so.
 #include <cstdlib>
 
 #include "fuzz_common.hpp"
-#include "model/io/json_reader.hpp"
 #include "offnet/error.hpp"
+#include "reference/io/json_reader.hpp"
 
 namespace {
 

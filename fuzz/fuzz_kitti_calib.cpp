@@ -1,4 +1,4 @@
-// Feeds a KITTI calib/*.txt to offnet::read_kitti_calib (model/io/calib.cpp). Findings: crashes,
+// Feeds a KITTI calib/*.txt to offnet::read_kitti_calib (reference/io/calib.cpp). Findings: crashes,
 // sanitizer reports, allocations beyond -rss_limit_mb, any exception other than offnet::Error, and
 // a successful read with a non-finite value or fx, fy <= 0.
 #include "fuzz_common.hpp"

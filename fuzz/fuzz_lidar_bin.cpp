@@ -1,4 +1,4 @@
-// Feeds a LiDAR scan to offnet::read_lidar_bin (model/io/lidar.cpp) as both record layouts the
+// Feeds a LiDAR scan to offnet::read_lidar_bin (reference/io/lidar.cpp) as both record layouts the
 // pipeline reads: KITTI (4 floats per point) and ORFD (5). Findings: crashes, sanitizer reports,
 // allocations beyond -rss_limit_mb, any exception other than offnet::Error, and a successful read
 // with a non-finite coordinate or points unaccounted for.

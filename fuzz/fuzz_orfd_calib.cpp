@@ -1,4 +1,4 @@
-// Feeds an ORFD calib/<ts>.txt to offnet::read_orfd_calib (model/io/calib.cpp). Findings: crashes,
+// Feeds an ORFD calib/<ts>.txt to offnet::read_orfd_calib (reference/io/calib.cpp). Findings: crashes,
 // sanitizer reports, allocations beyond -rss_limit_mb, any exception other than offnet::Error, and
 // a successful read with a non-finite value or fx, fy <= 0.
 #include "fuzz_common.hpp"

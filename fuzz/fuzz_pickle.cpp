@@ -1,4 +1,4 @@
-// Feeds pickle bytes straight to the allow-listed pickle machine (model/io/pickle_reader.cpp) with
+// Feeds pickle bytes straight to the allow-listed pickle machine (reference/io/pickle_reader.cpp) with
 // the torch hooks (checkpoint_torch.cpp), then takes every dict it yields through find_state_dict
 // and collect_state_dict as the zip and legacy readers do, with storages cut from a fixed 4 KiB
 // buffer. That reaches the tensor-view checks (offsets, strides, overlaps) which the CRCs of a zip
@@ -10,9 +10,9 @@
 #include <algorithm>
 
 #include "fuzz_common.hpp"
-#include "model/io/pickle_reader.hpp"
-#include "model/io/torch_pickle.hpp"
 #include "offnet/error.hpp"
+#include "reference/io/pickle_reader.hpp"
+#include "reference/io/torch_pickle.hpp"
 
 namespace {
 

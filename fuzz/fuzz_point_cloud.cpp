@@ -1,4 +1,4 @@
-// Feeds a file to the PCD and PLY readers (model/io/point_cloud_files.cpp). Findings: crashes,
+// Feeds a file to the PCD and PLY readers (reference/io/point_cloud_files.cpp). Findings: crashes,
 // sanitizer reports, allocations beyond -rss_limit_mb, any exception other than offnet::Error, and
 // a successful read with a non-finite coordinate.
 #include <cmath>

@@ -1,5 +1,5 @@
-// Feeds a safetensors file to offnet::load_safetensors (model/io/safetensors.cpp, with its JSON
-// header through model/io/json_reader.cpp). Findings: crashes, sanitizer reports, allocations
+// Feeds a safetensors file to offnet::load_safetensors (reference/io/safetensors.cpp, with its JSON
+// header through reference/io/json_reader.cpp). Findings: crashes, sanitizer reports, allocations
 // beyond -rss_limit_mb, any exception other than offnet::Error, and entries whose values do not
 // match their shape.
 #include "fuzz_common.hpp"

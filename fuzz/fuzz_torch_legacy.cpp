@@ -1,5 +1,5 @@
 // Feeds a legacy (non-zip) torch.save file to offnet::load_torch_checkpoint, which hands it to
-// model/io/checkpoint_legacy.cpp (back-to-back pickles, then raw storages). Inputs that no longer
+// reference/io/checkpoint_legacy.cpp (back-to-back pickles, then raw storages). Inputs that no longer
 // sniff as legacy are skipped, so that the time goes to the legacy reader, not the zip one.
 // Findings: crashes, sanitizer reports, allocations beyond -rss_limit_mb, any exception other than
 // offnet::Error, and entries whose values do not match their shape.

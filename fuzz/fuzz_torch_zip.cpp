@@ -1,4 +1,4 @@
-// Feeds a zip torch.save checkpoint to offnet::load_torch_checkpoint (model/io/checkpoint_torch.cpp
+// Feeds a zip torch.save checkpoint to offnet::load_torch_checkpoint (reference/io/checkpoint_torch.cpp
 // and zip_archive.cpp over libzip). Byte flips nearly always break an entry's CRC, so half the
 // mutations are zip-aware: unpack the archive, mutate one entry's contents (or, now and then, its
 // name), and re-pack it with valid CRCs; the other half mutate the raw bytes, which keeps the

@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-#include "model/core/half_float.hpp"
+#include "core/half_float.hpp"
 #include "offnet/error.hpp"
 
 namespace offnet::gpu {

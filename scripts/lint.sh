@@ -18,7 +18,7 @@ echo "lint: clang-format-14 on ${#cxx[@]} files"
 clang-format-14 --dry-run --Werror "${cxx[@]}"
 [ "${1:-}" = "--format" ] && exit 0
 [ -f build/compile_commands.json ] || { echo "lint: build/compile_commands.json missing: run scripts/build.sh first" >&2; exit 1; }
-mapfile -t tus < <(git ls-files 'model/*.cpp' 'host/*.cpp' 'apps/*.cpp')
+mapfile -t tus < <(git ls-files 'core/*.cpp' 'reference/*.cpp' 'model/*.cpp' 'host/*.cpp' 'apps/*.cpp')
 echo "lint: clang-tidy-14 on ${#tus[@]} translation units"
 # xargs -P: one clang-tidy per core; any finding (WarningsAsErrors) makes xargs exit non-zero.
 log=$(mktemp)

@@ -2,7 +2,7 @@
 """Golden values for the CPU reference ops, computed by PyTorch (Debian's python3-torch).
 
 Writes small .npy fixtures (inputs and PyTorch's outputs) into tests/fixtures/ops/. The C++
-test tests/test_ref_vs_torch.cpp feeds the same inputs to model/ref/* and compares.
+test tests/test_ref_vs_torch.cpp feeds the same inputs to reference/ops/* and compares.
 Rerun:  /usr/bin/python3 scripts/make_op_golden.py [--out tests/fixtures/ops]
 """
 import argparse

@@ -1,8 +1,8 @@
 #!/usr/bin/python3
 """Writes a KITTI velodyne scan as the point cloud files ROS and PCL tools save, and its
 calibration as a ROS camera_info YAML with a lidar_to_camera block: the independent writer that
-tests/test_point_clouds.cpp checks offnet's readers (model/io/point_cloud_files.cpp,
-model/io/camera_yaml.cpp) against. Only NumPy; its own LZF compressor for binary_compressed.
+tests/test_point_clouds.cpp checks offnet's readers (reference/io/point_cloud_files.cpp,
+reference/io/camera_yaml.cpp) against. Only NumPy; its own LZF compressor for binary_compressed.
 
   make_point_clouds.py --bin velodyne/000008.bin --calib calib/000008.txt --image image_2/000008.png --out DIR
 

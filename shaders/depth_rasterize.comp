@@ -2,7 +2,7 @@
 #extension GL_EXT_samplerless_texture_functions : require  // textureBuffer, see docs/portability.md
 #extension GL_GOOGLE_include_directive : require
 // depth_rasterize: barycentric interpolation over a host triangulation, mirroring
-// rasterize_triangulation (model/ref/depth_completion.cpp).
+// rasterize_triangulation (reference/ops/depth_completion.cpp).
 // Bindings: 0 triangles as RGBA32UI texels (header texel, then 3 per triangle:
 // params/depth_rasterize.h), 1 owner uint[H*W] (cleared to 0 by the host), 2 depth float[H*W].
 // Texel fetches, not storage loads: on lavapipe three vector fetches beat nine scalar loads.

@@ -1,6 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// point_projection: LiDAR points -> sparse depth, mirroring model/ref/point_projection.cpp
+// point_projection: LiDAR points -> sparse depth, mirroring reference/ops/point_projection.cpp
 // (project_points + sparse_depth) bit for bit.
 // Bindings: 0 points { uint n; 3 x pad; float xyz[3 * n] }, 1 key image uint[H*W] (cleared to 0
 // by the host: CommandSequence::fill_zero), 2 depth float[H*W].

@@ -1,7 +1,7 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 // sne_normals: SNE surface normals (spec section 3), line for line with sne_pixel() in
-// model/ref/sne_normals.cpp, including its explicit branches for every case where the spec's
+// reference/ops/sne_normals.cpp, including its explicit branches for every case where the spec's
 // formula relies on IEEE inf/NaN (cases (a)-(e) in that file's header): no inf or NaN is ever
 // produced here, so a driver that assumes finite math computes the same thing.
 // Bindings: 0 depth float[H*W] (metres, finite, >= 0, 0 = no data), 1 out float[3*H*W]

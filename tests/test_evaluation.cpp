@@ -12,9 +12,9 @@
 #include <opencv2/imgproc.hpp>
 #include "support/golden_skip.hpp"
 
-#include "model/io/json_reader.hpp"
 #include "offnet/evaluation.hpp"
 #include "offnet/orfd_dataset.hpp"
+#include "reference/io/json_reader.hpp"
 #include "support/eval_test_util.hpp"
 
 using namespace offnet;

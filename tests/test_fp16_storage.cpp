@@ -10,12 +10,12 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "core/half_float.hpp"
 #include "host/ops/gpu_ops.hpp"
-#include "model/core/half_float.hpp"
-#include "model/ref/ref_ops.hpp"
 #include "offnet/error.hpp"
 #include "offnet/network.hpp"
 #include "params/maxpool2d.h"
+#include "reference/ops/ref_ops.hpp"
 #include "support/compare_op.hpp"
 #include "support/golden.hpp"
 

@@ -17,9 +17,9 @@
 #include <sstream>
 
 #include "host/ops/gpu_ops.hpp"
-#include "model/ref/ref_ops.hpp"
 #include "offnet/error.hpp"
 #include "offnet/model.hpp"
+#include "reference/ops/ref_ops.hpp"
 #include "support/compare_op.hpp"
 #include "support/conv_forms.hpp"
 #include "support/golden.hpp"

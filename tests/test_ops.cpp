@@ -1,12 +1,12 @@
 // Every foundation op: GPU shader vs CPU reference on random inputs over a grid of shapes.
-// Tolerances are per op: named entries of model/core/tolerances.hpp, with their reasons. Validation layers are on (test
+// Tolerances are per op: named entries of core/tolerances.hpp, with their reasons. Validation layers are on (test
 // main).
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
 
 #include "host/ops/gpu_ops.hpp"
-#include "model/ref/ref_ops.hpp"
+#include "reference/ops/ref_ops.hpp"
 #include "support/compare_op.hpp"
 
 using namespace offnet;
@@ -20,7 +20,7 @@ namespace tolerances = offnet::tolerances;
 using GT = std::vector<gpu::GpuTensor>;
 
 TEST(Ops, Linear) {
-    const Tolerance& tol = tolerances::kLinear;  // model/core/tolerances.hpp says why
+    const Tolerance& tol = tolerances::kLinear;  // core/tolerances.hpp says why
     for (auto [m, k, n] : std::vector<std::array<int64_t, 3>>{
              {1, 1, 1},
              {1, 7, 3},
@@ -60,7 +60,7 @@ TEST(Ops, Linear) {
 }
 
 TEST(Ops, LayerNorm) {
-    const Tolerance& tol = tolerances::kLayerNorm;  // model/core/tolerances.hpp says why
+    const Tolerance& tol = tolerances::kLayerNorm;  // core/tolerances.hpp says why
     for (auto [rows, c] :
          std::vector<std::array<int64_t, 2>>{{1, 1}, {1, 2}, {3, 5}, {37, 64}, {129, 320}, {5, 1031}}) {
         for (float eps : {1e-5f, 1e-6f}) {
@@ -111,7 +111,7 @@ TEST(Ops, Elementwise) {
 }
 
 TEST(Ops, Softmax) {
-    const Tolerance& tol = tolerances::kSoftmax;  // model/core/tolerances.hpp says why
+    const Tolerance& tol = tolerances::kSoftmax;  // core/tolerances.hpp says why
     for (auto [rows, c] : std::vector<std::array<int64_t, 2>>{{1, 1}, {1, 2}, {7, 13}, {65, 880}, {3, 4099}}) {
         uint32_t s = seed_of({rows, c});
         Inputs in{random_tensor({rows, c}, s, -10, 10)};
@@ -126,7 +126,7 @@ TEST(Ops, Softmax) {
 }
 
 TEST(Ops, Conv2d) {
-    const Tolerance& tol = tolerances::kConv2dDirect;  // model/core/tolerances.hpp says why
+    const Tolerance& tol = tolerances::kConv2dDirect;  // core/tolerances.hpp says why
     struct Case {
         int cin, h, w, cout, k, stride, pad, groups;
     };
@@ -161,7 +161,7 @@ TEST(Ops, Conv2d) {
 }
 
 TEST(Ops, Conv2dGemm) {
-    const Tolerance& tol = tolerances::kGemm;  // model/core/tolerances.hpp says why
+    const Tolerance& tol = tolerances::kGemm;  // core/tolerances.hpp says why
     struct Case {
         int cin, h, w, cout, k, stride, pad;
     };
@@ -195,7 +195,7 @@ TEST(Ops, Conv2dGemm) {
 // this a block the current shapes never pick would go untested. Each case asserts that the forced
 // variant is the one that ran. Same tolerances as Linear/Conv2dGemm.
 TEST(Ops, GemmEveryRegisterBlock) {
-    const Tolerance& tol = tolerances::kGemm;  // model/core/tolerances.hpp says why
+    const Tolerance& tol = tolerances::kGemm;  // core/tolerances.hpp says why
     // On a compact-form device (host/gpu_tensor.hpp) the 16-row blocks are not forced:
     // SwiftShader's compiler fails on the 16-row implicit-GEMM conv.
     const bool compact = gpu::compact_register_blocks(test::test_gpu().ctx.tuning(), test::test_gpu().ctx.info());
@@ -266,7 +266,7 @@ TEST(Ops, GemmEveryRegisterBlock) {
 // at both blocks they are built for. Shapes with few column blocks leave subgroup lanes idle
 // (clamped columns, no stores), which the broadcast variant must survive. Same tolerance as Linear.
 TEST(Ops, GemmFormulationProbes) {
-    const Tolerance& tol = tolerances::kGemm;  // model/core/tolerances.hpp says why
+    const Tolerance& tol = tolerances::kGemm;  // core/tolerances.hpp says why
     const DeviceInfo& device = test::test_gpu().ctx.info();
     std::vector<std::string> formulations = {"mul-add"};
     const uint32_t sg = device.subgroup_size;
@@ -327,7 +327,7 @@ TEST(Ops, GemmFormulationProbes) {
 }
 
 TEST(Ops, DwConvVec4) {
-    const Tolerance& tol = tolerances::kDwconv;  // model/core/tolerances.hpp says why
+    const Tolerance& tol = tolerances::kDwconv;  // core/tolerances.hpp says why
     for (auto [c, h, w, k] : std::vector<std::array<int, 4>>{
              {4, 1, 1, 3}, {8, 5, 7, 3}, {256, 11, 13, 3}, {4, 8, 8, 3}, {8, 6, 9, 3}, {12, 9, 4, 5}, {4, 3, 3, 1}}) {
         for (bool gelu : {false, true}) {
@@ -361,7 +361,7 @@ TEST(Ops, DwConvVec4) {
 }
 
 TEST(Ops, ResizeBilinear) {
-    const Tolerance& tol = tolerances::kResize;  // model/core/tolerances.hpp says why
+    const Tolerance& tol = tolerances::kResize;  // core/tolerances.hpp says why
     for (auto [c, h, w, oh, ow] : std::vector<std::array<int, 5>>{{1, 1, 1, 1, 1},
                                                                   {1, 1, 1, 3, 5},
                                                                   {2, 5, 7, 10, 14},
@@ -395,7 +395,7 @@ TEST(Ops, ResizeBilinear) {
 }
 
 TEST(Ops, DecoderHead) {
-    const Tolerance& tol = tolerances::kDecoderHead;  // model/core/tolerances.hpp says why
+    const Tolerance& tol = tolerances::kDecoderHead;  // core/tolerances.hpp says why
     struct Case {
         int h, w, c, lh[3], lw[3];
     };
@@ -431,7 +431,7 @@ TEST(Ops, DecoderHead) {
 }
 
 TEST(Ops, Attention) {
-    const Tolerance& tol = tolerances::kAttention;  // model/core/tolerances.hpp says why
+    const Tolerance& tol = tolerances::kAttention;  // core/tolerances.hpp says why
     // Every shader the dispatcher can pick: default (attention_d64 with 8 rows for head dim 64 at
     // these sizes, the generic one with 4 otherwise), then 4 and 16 query rows forced
     // (attention_d64_q4, attention_d64_q16: head dim 64 only) and 3 (generic, 3 rows, for the
@@ -483,7 +483,7 @@ TEST(Ops, Attention) {
 }
 
 TEST(Ops, AttentionFolded) {
-    const Tolerance& tol = tolerances::kAttention;  // model/core/tolerances.hpp says why
+    const Tolerance& tol = tolerances::kAttention;  // core/tolerances.hpp says why
     // The default 8 query rows at these sizes; the last case again with 16 (stage 1's form at
     // full size), the partial block of queries included. A compact-form device takes 1 row by
     // default and is not forced to 16 (host/ops/attention.cpp).

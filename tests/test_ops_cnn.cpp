@@ -9,7 +9,7 @@
 #include "host/ops/gemm_vec4_dispatch.hpp"
 #include "host/ops/gpu_ops.hpp"
 #include "model/blocks/device_conv.hpp"
-#include "model/ref/ref_ops.hpp"
+#include "reference/ops/ref_ops.hpp"
 #include "support/compare_op.hpp"
 #include "support/error_of.hpp"
 
@@ -35,7 +35,7 @@ Tensor embed(const Tensor& tokens, int stride, int offset, float fill) {
 }
 
 // Implicit GEMM vs the double-accumulated direct conv (the epilogue's adds and ReLU are exact up to
-// one rounding each): the GEMM bar of model/core/tolerances.hpp.
+// one rounding each): the GEMM bar of core/tolerances.hpp.
 const Tolerance& kConvTol = offnet::tolerances::kGemm;
 
 }  // namespace

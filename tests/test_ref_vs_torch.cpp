@@ -4,7 +4,7 @@
 // side: 1e-5 abs-or-rel for O(1) values, NMSE 1e-11.
 #include <gtest/gtest.h>
 
-#include "model/ref/ref_ops.hpp"
+#include "reference/ops/ref_ops.hpp"
 #include "support/compare.hpp"
 
 using namespace offnet;

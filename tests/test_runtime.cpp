@@ -10,10 +10,10 @@
 
 #include "host/ops/gpu_ops.hpp"
 #include "host/vk/vk_check.hpp"
-#include "model/ref/ref_ops.hpp"
 #include "offnet/error.hpp"
 #include "offnet/lavapipe_shader_cache.hpp"
 #include "offnet/memory_tuning.hpp"
+#include "reference/ops/ref_ops.hpp"
 #include "support/compare.hpp"
 
 using namespace offnet;

@@ -1,4 +1,4 @@
-// Sensor-pipeline shaders against their CPU references (model/ref), on the bundled KITTI and
+// Sensor-pipeline shaders against their CPU references (reference/ops), on the bundled KITTI and
 // ORFD data and on synthetic scenes, with Vulkan validation on. Agreement figures are printed.
 //
 // The bar of each quantity is what the Vulkan spec's precision rules (the "Precision and

@@ -1,5 +1,5 @@
 // GPU op dispatchers: each records one op into a CommandSequence. One op per source file
-// (host/ops/<op>.cpp), matching shaders/<op>.comp and the CPU reference model/ref/<op>.cpp.
+// (host/ops/<op>.cpp), matching shaders/<op>.comp and the CPU reference reference/ops/<op>.cpp.
 // Shapes are checked here; a size an op cannot take is an offnet::Error naming the op.
 #pragma once
 #include "host/gpu_tensor.hpp"

@@ -1,7 +1,7 @@
 #include "host/ops/gemm_vec4_dispatch.hpp"
 #include "host/ops/gpu_ops.hpp"
-#include "model/ref/ref_ops.hpp"
 #include "params/linear.h"
+#include "reference/ops/ref_ops.hpp"
 
 namespace offnet::gpu {
 

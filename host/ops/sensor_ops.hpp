@@ -1,7 +1,7 @@
 // GPU dispatchers of the sensor pipeline (spec sections 1, 3, 4), one per shader:
-//   point_projection  shaders/point_projection.comp  vs model/ref/point_projection.cpp
+//   point_projection  shaders/point_projection.comp  vs reference/ops/point_projection.cpp
 //   depth_rasterize   shaders/depth_rasterize.comp   vs rasterize_triangulation (depth_completion.cpp)
-//   sne_normals       shaders/sne_normals.comp       vs model/ref/sne_normals.cpp
+//   sne_normals       shaders/sne_normals.comp       vs reference/ops/sne_normals.cpp
 //   prepare_rgb       shaders/prepare_rgb.comp       vs prepare_rgb (prepare_inputs.cpp)
 //   resize_normals    shaders/resize_normals.comp    vs resize_normals (prepare_inputs.cpp)
 // (The existing resize_bilinear op is not used for sn: it differs from cv::resize by up to 2.4e-4

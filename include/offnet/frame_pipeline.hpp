@@ -2,12 +2,12 @@
 // sparse depth -> dense depth -> SNE normals at the sensor resolution -> network inputs rgb and
 // sn (1 x 3 x H x W at the network size). FramePipeline runs it on a Vulkan device, with the
 // command sequences recorded once per input size and replayed per frame; CpuFramePipeline is its
-// twin on the CPU references (model/ref), with the same API, so the two can be compared stage by
+// twin on the CPU references (reference/ops), with the same API, so the two can be compared stage by
 // stage (offnet validate, tests/test_sensor_gpu.cpp).
 //
 // GPU structure: sequence "project" (points -> sparse, and the rgb preparation, which needs no
 // depth) runs on the device while the host triangulates the points (Qhull, as SciPy: see
-// model/ref/depth_completion.cpp); then sequence "frame" (rasterize -> SNE -> normals resize).
+// reference/ops/depth_completion.cpp); then sequence "frame" (rasterize -> SNE -> normals resize).
 // Point and triangle counts live in their buffers, so the sequences replay for any scan up to
 // the recorded capacity (a larger one re-records with a bigger capacity). With a dense-depth
 // input only "frame" runs, and it prepares rgb too.

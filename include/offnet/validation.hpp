@@ -17,7 +17,7 @@ struct ValidationRow {
     double tol_abs = 0, tol_rel = 0, tol_nmse = 0;  // pass: |d| <= tol_abs + tol_rel*|ref| everywhere, nmse <= tol_nmse
     int64_t violations = 0;
     bool passed = false;
-    std::string tolerance;  // the named tolerance (model/core/tolerances.hpp), "" for ad-hoc bounds
+    std::string tolerance;  // the named tolerance (core/tolerances.hpp), "" for ad-hoc bounds
     // The share of the tolerance used by the worst element or by the NMSE, whichever is larger:
     // <= 1 passes (a portability report colours its cells by it).
     double margin = 0;

@@ -4,7 +4,7 @@
 #include <map>
 #include <random>
 
-#include "model/core/text.hpp"
+#include "core/text.hpp"
 #include "offnet/error.hpp"
 
 namespace offnet::blocks {

@@ -11,7 +11,7 @@
 #include "host/ops/gpu_ops.hpp"
 #include "model/blocks/conv_batchnorm.hpp"
 #include "model/blocks/device_conv.hpp"
-#include "model/ref/ref_ops.hpp"
+#include "reference/ops/ref_ops.hpp"
 
 namespace offnet::blocks {
 namespace {

@@ -4,8 +4,8 @@
 // (eval). Convs run as im2col + Eigen GEMM (ref::conv2d_im2col).
 #include "model/fusenet/fusenet_arch.hpp"
 #include "model/fusenet/fusenet_models.hpp"
-#include "model/ref/ref_ops.hpp"
 #include "offnet/error.hpp"
+#include "reference/ops/ref_ops.hpp"
 
 namespace offnet::fusenet {
 namespace {

@@ -1,4 +1,4 @@
-// FramePipeline (GPU) and CpuFramePipeline (model/ref twin); see include/offnet/frame_pipeline.hpp.
+// FramePipeline (GPU) and CpuFramePipeline (reference/ops twin); see include/offnet/frame_pipeline.hpp.
 #include "model/net/engine_gpu.hpp"
 #include "offnet/frame_pipeline.hpp"
 

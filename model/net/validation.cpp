@@ -4,19 +4,19 @@
 #include <cmath>
 #include <random>
 
+#include "core/half_float.hpp"
 #include "host/gpu_tensor.hpp"
 #include "host/ops/gpu_ops.hpp"
-#include "model/core/half_float.hpp"
 #include "model/fusenet/fusenet_models.hpp"
 #include "model/net/engine_gpu.hpp"
 #include "model/net/timed_run.hpp"
 #include "model/net/validation_row.hpp"
 #include "model/offnet/attention_fold.hpp"
-#include "model/ref/ref_ops.hpp"
 #include "model/sne_roadseg/roadseg_models.hpp"
 #include "offnet/error.hpp"
 #include "offnet/frame_pipeline.hpp"
 #include "offnet/validation.hpp"
+#include "reference/ops/ref_ops.hpp"
 
 namespace offnet {
 
@@ -36,7 +36,7 @@ ValidationRow validation_row(const std::string& name, const Tensor& got, const T
 
 namespace {
 
-// Every row's tolerance is a named entry of model/core/tolerances.hpp (the op tests' bars).
+// Every row's tolerance is a named entry of core/tolerances.hpp (the op tests' bars).
 namespace tol = tolerances;
 
 // One row per op: real weights, seeded random inputs of the op's real shape. With fp16 storage

@@ -1,11 +1,11 @@
-// A validate row from the library's one comparison (model/core/tensor_check.hpp) under a named
-// tolerance of model/core/tolerances.hpp: what every validate table (OFF-Net, SNE-RoadSeg,
+// A validate row from the library's one comparison (core/tensor_check.hpp) under a named
+// tolerance of core/tolerances.hpp: what every validate table (OFF-Net, SNE-RoadSeg,
 // FuseNet, the sensor pipeline) is made of.
 #pragma once
 #include <string>
 
-#include "model/core/tensor_check.hpp"
-#include "model/core/tolerances.hpp"
+#include "core/tensor_check.hpp"
+#include "core/tolerances.hpp"
 #include "offnet/validation.hpp"
 
 namespace offnet {

@@ -1,11 +1,11 @@
 // CPU reference forward pass of OFF-Net, written literally from spec section 2 with the
-// reference ops of model/ref (concatenation, 1x1 fusion conv and BatchNorm as specified, no
+// reference ops of reference/ops (concatenation, 1x1 fusion conv and BatchNorm as specified, no
 // folding), so that it checks the GPU path's algebraic shortcuts too.
 #include <cmath>
 
-#include "model/ref/ref_ops.hpp"
 #include "offnet/error.hpp"
 #include "offnet/network.hpp"
+#include "reference/ops/ref_ops.hpp"
 
 namespace offnet {
 namespace {

@@ -20,9 +20,9 @@
 #include "host/ops/gpu_ops.hpp"
 #include "model/net/engine_gpu.hpp"
 #include "model/offnet/attention_fold.hpp"
-#include "model/ref/ref_ops.hpp"
 #include "offnet/error.hpp"
 #include "offnet/network.hpp"
+#include "reference/ops/ref_ops.hpp"
 
 namespace offnet {
 

@@ -5,7 +5,7 @@
 #include <map>
 #include <sstream>
 
-#include "model/core/text.hpp"
+#include "core/text.hpp"
 #include "offnet/error.hpp"
 
 namespace offnet {

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <random>
 
-#include "model/core/text.hpp"
+#include "core/text.hpp"
 #include "offnet/network.hpp"
 
 namespace offnet {

@@ -2,10 +2,10 @@
 // then BatchNorm as BatchNorm, ReLU, the five fusion sums, concatenations as concatenations,
 // upsampling (align_corners = True) as its own step. Nothing folded, so it checks the device
 // path's folds and fusions. Convs run as im2col + Eigen GEMM (ref::conv2d_im2col).
-#include "model/ref/ref_ops.hpp"
 #include "model/sne_roadseg/roadseg_arch.hpp"
 #include "model/sne_roadseg/roadseg_models.hpp"
 #include "offnet/error.hpp"
+#include "reference/ops/ref_ops.hpp"
 
 namespace offnet::roadseg {
 namespace {

@@ -1,6 +1,6 @@
 #include "params_prelude.h"
 OFFNET_PARAMS_BEGIN
-// Dense depth from a host triangulation (model/ref/depth_completion.cpp rasterize_triangulation).
+// Dense depth from a host triangulation (reference/ops/depth_completion.cpp rasterize_triangulation).
 // Triangle buffer, read as RGBA32UI texels: texel 0 = (n, 0, 0, 0); triangle t is texels
 // 1 + 3t .. 3 + 3t = (ax, ay, bx, by), (cx, cy, da, db), (dc, 0, 0, 0): int pixel positions and
 // float bits of the vertex depths.

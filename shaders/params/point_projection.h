@@ -1,6 +1,6 @@
 #include "params_prelude.h"
 OFFNET_PARAMS_BEGIN
-// LiDAR -> sparse depth (model/ref/point_projection.cpp): the affine ProjectionParams map.
+// LiDAR -> sparse depth (reference/ops/point_projection.cpp): the affine ProjectionParams map.
 // The point count is not here: it is the header of the points buffer, so one recorded sequence
 // serves scans of any size up to the buffer's capacity.
 struct PointProjectionParams {

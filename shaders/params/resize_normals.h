@@ -1,7 +1,7 @@
 #include "params_prelude.h"
 OFFNET_PARAMS_BEGIN
 // Float32 [C, H, W] -> cv::resize(INTER_LINEAR) on float32 (OpenCV's float path, reproduced:
-// host-computed float weights, horizontal then vertical pass, no FMA). model/ref resize_normals.
+// host-computed float weights, horizontal then vertical pass, no FMA). reference/ops resize_normals.
 struct ResizeNormalsParams {
     uint channels;
     uint in_w;

@@ -1,6 +1,6 @@
 #include "params_prelude.h"
 OFFNET_PARAMS_BEGIN
-// SNE surface normals (spec section 3; model/ref/sne_normals.cpp).
+// SNE surface normals (spec section 3; reference/ops/sne_normals.cpp).
 struct SneNormalsParams {
     uint width;
     uint height;

@@ -4,9 +4,9 @@
 #include <string>
 #include "support/golden_skip.hpp"
 
+#include "core/tensor_check.hpp"
+#include "core/tolerances.hpp"
 #include "host/gpu_tensor.hpp"
-#include "model/core/tensor_check.hpp"
-#include "model/core/tolerances.hpp"
 #include "offnet/tensor.hpp"
 
 namespace offnet {
@@ -15,8 +15,8 @@ class Engine;
 
 namespace offnet::test {
 
-// One comparison for every check (model/core/tensor_check.hpp: abs-or-rel per element, NMSE,
-// the NaN rule, a real shape check); named tolerances in model/core/tolerances.hpp.
+// One comparison for every check (core/tensor_check.hpp: abs-or-rel per element, NMSE,
+// the NaN rule, a real shape check); named tolerances in core/tolerances.hpp.
 using check::compare;
 using check::Comparison;
 using check::Tolerance;

@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "core/half_float.hpp"
 #include "host/vk/command_sequence.hpp"
-#include "model/core/half_float.hpp"
 #include "support/compare.hpp"
 
 namespace offnet::test {

@@ -12,7 +12,7 @@
 #include <random>
 
 #include <stdexcept>
-#include "model/core/tensor_check.hpp"
+#include "core/tensor_check.hpp"
 #include "offnet/tensor.hpp"
 
 #ifndef OFFNET_SOURCE_DIR
@@ -88,7 +88,7 @@ struct NormalsDiff {
 };
 
 inline NormalsDiff compare_normals(const offnet::Tensor& a, const offnet::Tensor& b, float tol) {
-    // The shape rule of the one comparison (model/core/tensor_check.hpp); 3 planes.
+    // The shape rule of the one comparison (core/tensor_check.hpp); 3 planes.
     if (!offnet::check::same_shape(a, b) || a.data.size() % 3 != 0)
         throw std::runtime_error("compare_normals: normals " + a.shape_str() + " and " + b.shape_str() +
                                  " are not the same 3 x H x W map");
