@@ -10,7 +10,6 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <future>
 #include <set>
 
 #include "offnet/digest.hpp"
@@ -340,68 +339,23 @@ void write_frame_outputs(const std::string& dir, const std::string& stem, const 
 void for_each_frame(FreespaceRunner& runner, const std::vector<FrameJob>& jobs,
                     const std::function<void(const FrameJob&, FrameOutput&)>& each,
                     const std::function<void(const FrameJob&, const std::string&)>& skip) {
-    // Frame i+1 is read, decoded and put through the sensor pipeline on a worker thread while
-    // the network runs frame i here (the device queue is shared under a mutex; on one device
-    // the GPU work still runs in submission order, the host work -- file decoding, LiDAR
-    // projection and triangulation -- overlaps the network).
-    auto start_load = [&](size_t i) {
-        return std::async(std::launch::async,
-                          [&runner, files = jobs[i].files] { return runner.prepare(runner.load(files)); });
-    };
-    auto next_loadable = [&](size_t from) {
-        while (from < jobs.size() && !jobs[from].missing.empty()) {
-            skip(jobs[from], "missing " + jobs[from].missing[0]);
-            ++from;
-        }
-        return from;
-    };
-    size_t i = next_loadable(0);
-    std::future<PreparedFrame> pending;
-    if (i < jobs.size()) pending = start_load(i);
-    while (i < jobs.size()) {
-        // SIGINT/SIGTERM: stop between frames. Every output so far was written whole (atomic
-        // writes); the frame being loaded is abandoned when `pending` is destroyed.
-        throw_if_interrupted();
-        PreparedFrame frame;
-        std::string why;
-        // A frame that fails is skipped; a lost device ends the run (every later frame would
-        // fail the same way).
-        try {
-            frame = pending.get();
-        } catch (const DeviceLost&) {
-            throw;
-        } catch (const Error& e) {
-            why = e.what();
-        }
-        const size_t next = next_loadable(i + 1);
-        if (next < jobs.size()) pending = start_load(next);  // overlaps with the network below
-        if (why.empty()) {
-            try {
-                FrameOutput out = runner.finish(std::move(frame));
-                if (verbosity() == Verbosity::Verbose) {
-                    std::string times;
-                    char piece[96];
-                    for (const auto& t : out.times) {
-                        std::snprintf(piece, sizeof piece, " %s %.1f ms;", t.stage.c_str(), t.ms);
-                        times += piece;
-                    }
-                    detail("frame %s:%s\n", jobs[i].files.name.c_str(), times.c_str());
-                }
-                each(jobs[i], out);
-            } catch (const WriteError&) {
-                throw;  // a full disk is not this frame's fault: stop
-            } catch (const Interrupted&) {
-                throw;
-            } catch (const DeviceLost&) {
-                throw;
-            } catch (const Error& e) {
-                why = e.what();
+    SequenceCallbacks c;
+    c.unavailable = [&](size_t i) { return jobs[i].missing.empty() ? std::string() : "missing " + jobs[i].missing[0]; };
+    c.load = [&](size_t i) { return runner.load(jobs[i].files); };
+    c.done = [&](size_t i, FrameOutput& out) {
+        if (verbosity() == Verbosity::Verbose) {
+            std::string times;
+            char piece[96];
+            for (const auto& t : out.times) {
+                std::snprintf(piece, sizeof piece, " %s %.1f ms;", t.stage.c_str(), t.ms);
+                times += piece;
             }
+            detail("frame %s:%s\n", jobs[i].files.name.c_str(), times.c_str());
         }
-        if (!why.empty()) skip(jobs[i], why);
-        i = next;
-        throw_if_interrupted();
-    }
+        each(jobs[i], out);
+    };
+    c.skipped = [&](size_t i, const std::string& why) { skip(jobs[i], why); };
+    run_sequence(runner, jobs.size(), c);
 }
 
 double rate_after_first(size_t frames, double total_s, double first_frame_s) {

@@ -63,12 +63,9 @@ void prepare_output_dir(const std::string& dir, const std::string& flag);
 // Writes <dir>/<stem>_mask.png, _prob.png, _overlay.png (+ _logits.npy) at the image's size.
 void write_frame_outputs(const std::string& dir, const std::string& stem, const FrameOutput& out, bool logits);
 
-// Sequence mode: runs `each` on every job whose files exist, reading, decoding and putting frame
-// i+1 through the sensor pipeline (FreespaceRunner::prepare) on a second thread while the network
-// runs frame i (FreespaceRunner::finish). A job with missing files, or whose
-// load or run throws an offnet::Error, goes to `skip` with the reason; a WriteError (full disk),
-// DeviceLost or an interrupt (SIGINT/SIGTERM, checked between frames) ends the loop with that
-// exception.
+// Sequence mode (offnet::run_sequence) over `jobs`: a job with missing files, or whose load or run
+// throws an offnet::Error, goes to `skip` with the reason; with --verbose each frame's stage times
+// are printed.
 void for_each_frame(FreespaceRunner& runner, const std::vector<FrameJob>& jobs,
                     const std::function<void(const FrameJob&, FrameOutput&)>& each,
                     const std::function<void(const FrameJob&, const std::string&)>& skip);

@@ -2,6 +2,7 @@
 // calib), sensor pipeline, a network of offnet/model.hpp (or the geometric baseline), prediction out. Used by
 // `offnet infer`, `eval` and `demo`.
 #pragma once
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -101,6 +102,33 @@ private:
     struct Impl;
     std::unique_ptr<Impl> impl_;
 };
+
+// What run_sequence does with each frame, called in frame order.
+struct SequenceCallbacks {
+    // Why frame `index` cannot run, found without reading it (a required file is missing), or "".
+    // Optional.
+    std::function<std::string(size_t index)> unavailable;
+    // Reads frame `index` (e.g. runner.load(files[index])). Called on the worker thread, at most
+    // one call at a time, while the network runs the frame before.
+    std::function<LoadedFrame(size_t index)> load;
+    // A frame that ran: its output.
+    std::function<void(size_t index, FrameOutput& out)> done;
+    // A frame that did not run, with why: unavailable, or an offnet::Error from its load, its run
+    // or `done`.
+    std::function<void(size_t index, const std::string& why)> skipped;
+    // An offnet::Error from a frame's load, run or `done` ends the sequence with that exception
+    // (its type kept) instead of skipping the frame.
+    bool stop_at_first_error = false;
+};
+
+// Sequence mode: runs frames 0 .. count-1 in order. Frame i+1 is read and put through the sensor
+// pipeline (load, FreespaceRunner::prepare) on a worker thread while the network runs frame i
+// (finish) on this one, so the host's decoding and LiDAR work overlaps the network. A WriteError
+// (a full disk is not the frame's fault), DeviceLost (every later frame would fail the same way)
+// or Interrupted ends the loop with that exception, as does anything that `skipped` throws or
+// that is not an offnet::Error. A SIGINT/SIGTERM (install_interrupt_handlers) is polled between
+// frames. The frame being read when the loop ends is abandoned, after its read finishes.
+void run_sequence(FreespaceRunner& runner, size_t count, const SequenceCallbacks& callbacks);
 
 }  // namespace offnet
 OFFNET_PUBLIC_END

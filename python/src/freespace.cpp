@@ -1,7 +1,7 @@
 // offnet.Freespace: a whole frame from numpy arrays (image, LiDAR points or dense depth, calib)
 // through FreespaceRunner, as `offnet infer` runs it: the same LoadedFrame the tool reads from its
-// files, the same class mask picture. run_many() runs frames one after the other and stops
-// between two of them on Ctrl-C (KeyboardInterrupt).
+// files, the same class mask picture. run_many() runs frames in sequence mode (offnet::run_sequence,
+// as infer does) and stops between two of them on Ctrl-C (KeyboardInterrupt).
 #include <pybind11/stl.h>
 
 #include "binding.hpp"
@@ -77,27 +77,95 @@ LoadedFrame frame_arg(const FreespaceRunner& runner, py::handle image, py::handl
     return f;
 }
 
-// One frame: (mask, prob) or (mask, prob, logits).
-py::tuple run_frame(PyFreespace& fs, LoadedFrame&& frame, bool with_logits) {
-    FrameOutput out;
+// A frame's results as `offnet infer` writes them, still in C++ (made without the GIL).
+struct FramePictures {
     ImageU8 mask;
     std::vector<float> prob;
+    Tensor logits;
+};
+
+FramePictures pictures_of(FrameOutput& out) {
+    const Prediction& p = out.prediction;
+    FramePictures r;
+    // The pixels of `offnet infer`'s <ts>_mask.png.
+    r.mask = class_mask_picture(p.class_map, p.w4, p.h4, out.rgb.width, out.rgb.height);
+    r.prob = probability_at_size(p.probability, p.w4, p.h4, out.rgb.width, out.rgb.height);
+    r.logits = std::move(out.logits);
+    return r;
+}
+
+// (mask, prob) or (mask, prob, logits).
+py::tuple to_python(FramePictures&& r, bool with_logits) {
+    const int h = r.mask.height, w = r.mask.width;
+    py::array m = hand_over(std::move(r.mask.data), {h, w});
+    py::array probability = hand_over(std::move(r.prob), {h, w});
+    if (!with_logits) return py::make_tuple(m, probability);
+    py::object logits = r.logits.numel() ? py::object(hand_over(std::move(r.logits))) : py::none();
+    return py::make_tuple(m, probability, logits);
+}
+
+// The runner's and the device's locks, taken without the GIL (EngineCall first).
+struct RunnerLock {
+    explicit RunnerLock(PyFreespace& fs) : runner(fs.mutex) {
+        if (fs.engine) device = std::unique_lock<std::mutex>(fs.engine->mutex);
+    }
+    std::lock_guard<std::mutex> runner;
+    std::unique_lock<std::mutex> device;
+};
+
+// One frame: (mask, prob) or (mask, prob, logits).
+py::tuple run_frame(PyFreespace& fs, LoadedFrame&& frame, bool with_logits) {
+    FramePictures r;
     {
         EngineCall unlocked;
-        std::lock_guard<std::mutex> lock(fs.mutex);
-        std::unique_lock<std::mutex> device_lock;
-        if (fs.engine) device_lock = std::unique_lock<std::mutex>(fs.engine->mutex);
-        out = fs.runner->run(std::move(frame));
-        const Prediction& p = out.prediction;
-        // The pixels of `offnet infer`'s <ts>_mask.png.
-        mask = class_mask_picture(p.class_map, p.w4, p.h4, out.rgb.width, out.rgb.height);
-        prob = probability_at_size(p.probability, p.w4, p.h4, out.rgb.width, out.rgb.height);
+        RunnerLock lock(fs);
+        FrameOutput out = fs.runner->run(std::move(frame));
+        r = pictures_of(out);
     }
-    py::array m = hand_over(std::move(mask.data), {mask.height, mask.width});
-    py::array probability = hand_over(std::move(prob), {mask.height, mask.width});
-    if (!with_logits) return py::make_tuple(m, probability);
-    py::object logits = out.logits.numel() ? py::object(hand_over(std::move(out.logits))) : py::none();
-    return py::make_tuple(m, probability, logits);
+    return to_python(std::move(r), with_logits);
+}
+
+// run_many converts this many frames' arrays at a time (with the GIL), then runs them in sequence
+// mode without it: the copies of at most this many frames are held at once.
+constexpr size_t kRunManyChunk = 8;
+
+LoadedFrame frame_item(const PyFreespace& fs, py::handle item, size_t index) {
+    const std::string prefix = "frames[" + std::to_string(index) + "]: ";
+    if (!py::isinstance<py::sequence>(item) || py::len(item) < 3 || py::len(item) > 4)
+        throw InvalidArgument(prefix + "expected a tuple (image, points_or_depth, calib[, sparse])");
+    const auto t = py::reinterpret_borrow<py::sequence>(item);
+    return frame_arg(*fs.runner, t[0], t[1], t[2], t.size() > 3 ? t[3] : py::none(), prefix);
+}
+
+// Sequence mode (offnet::run_sequence): frame i+1's sensor pipeline runs on a worker thread while
+// the network runs frame i. Ctrl-C stops it between two frames (EngineCall's InterruptScope:
+// run_sequence then throws Interrupted, a KeyboardInterrupt), and between two chunks.
+py::list run_many(PyFreespace& fs, const py::iterable& frames, bool with_logits) {
+    py::list results;
+    py::iterator it = py::iter(frames);
+    for (size_t first = 0;;) {
+        std::vector<LoadedFrame> chunk;
+        for (; chunk.size() < kRunManyChunk && it != py::iterator::sentinel(); ++it)
+            chunk.push_back(frame_item(fs, *it, first + chunk.size()));
+        // A Ctrl-C while the GIL was held (here, or between two chunks) went to Python's handler.
+        if (PyErr_CheckSignals() != 0) throw py::error_already_set();
+        if (chunk.empty()) return results;
+        std::vector<FramePictures> done(chunk.size());
+        {
+            EngineCall unlocked;
+            RunnerLock lock(fs);
+            SequenceCallbacks c;
+            c.stop_at_first_error = true;  // an error raises, as run() would
+            c.load = [&](size_t k) { return std::move(chunk[k]); };
+            c.done = [&](size_t k, FrameOutput& out) { done[k] = pictures_of(out); };
+            c.skipped = [&](size_t k, const std::string& why) {
+                throw Error("frames[" + std::to_string(first + k) + "]: " + why);
+            };
+            run_sequence(*fs.runner, chunk.size(), c);
+        }
+        for (FramePictures& r : done) results.append(to_python(std::move(r), with_logits));
+        first += chunk.size();
+    }
 }
 
 std::unique_ptr<PyFreespace> make_freespace(py::handle weights, py::handle model, py::handle device,
@@ -205,28 +273,11 @@ void def_freespace(py::module_& m) {
             "0/1 decision), resized bilinearly (OpenCV INTER_LINEAR) from the network's output size (H/4 x W/4 "
             "of size for OFF-Net and the geometric baseline, size for SNE-RoadSeg and FuseNet). logits: the "
             "network's output at that size, 1 x classes x h x w float32 (None for the geometric baseline).")
-        .def(
-            "run_many",
-            [](PyFreespace& fs, const py::iterable& frames, bool logits) {
-                py::list results;
-                size_t i = 0;
-                for (py::handle item : frames) {
-                    // Ctrl-C stops between two frames (a frame in flight finishes first).
-                    if (PyErr_CheckSignals() != 0) throw py::error_already_set();
-                    const std::string prefix = "frames[" + std::to_string(i++) + "]: ";
-                    if (!py::isinstance<py::sequence>(item) || py::len(item) < 3 || py::len(item) > 4)
-                        throw InvalidArgument(prefix + "expected a tuple (image, points_or_depth, calib[, sparse])");
-                    const auto t = py::reinterpret_borrow<py::sequence>(item);
-                    results.append(
-                        run_frame(fs, frame_arg(*fs.runner, t[0], t[1], t[2], t.size() > 3 ? t[3] : py::none(), prefix),
-                                  logits));
-                    if (PyErr_CheckSignals() != 0) throw py::error_already_set();
-                }
-                return results;
-            },
-            py::arg("frames"), py::kw_only(), py::arg("logits") = false,
-            "run() over an iterable of (image, points_or_depth, calib[, sparse]) tuples; a list of the results. "
-            "Ctrl-C (KeyboardInterrupt) stops it between two frames; the Freespace stays usable.")
+        .def("run_many", &run_many, py::arg("frames"), py::kw_only(), py::arg("logits") = false,
+             "run() over an iterable of (image, points_or_depth, calib[, sparse]) tuples; a list of the results. "
+             "Sequence mode, as `offnet infer` runs a folder: the next frame's sensor pipeline (LiDAR projection, "
+             "triangulation, normals) runs on a second thread while the network runs this one. "
+             "Ctrl-C (KeyboardInterrupt) stops it between two frames; the Freespace stays usable.")
         .def_property_readonly("model",
                                [](const PyFreespace& fs) -> py::object {
                                    const ModelInfo* info = fs.runner->model();
