@@ -1,7 +1,9 @@
 #include "eval_report.hpp"
 
 #include <fstream>
+#include <set>
 #include <sstream>
+#include <vector>
 
 #include "offnet/file_io.hpp"
 
@@ -57,13 +59,22 @@ Json parse_json(const std::string& text, const std::string& source) {
     // Reports and records nest 4 levels; a hostile file nested a million deep would otherwise
     // reach recursive code (dump() in an error message) and overflow the stack.
     constexpr int kMaxDepth = 32;
-    const Json::parser_callback_t limit_depth = [&](int depth, nlohmann::json::parse_event_t, Json&) {
+    // A key given twice in one object is refused: nlohmann keeps the last copy, so a report or
+    // record could otherwise say two things and be read as the second.
+    std::vector<std::set<std::string>> keys;  // of each object being parsed
+    const Json::parser_callback_t check = [&](int depth, nlohmann::json::parse_event_t event, Json& parsed) {
         if (depth > kMaxDepth)
             throw Error(source + ": JSON nested deeper than " + std::to_string(kMaxDepth) + " levels");
+        using Event = nlohmann::json::parse_event_t;
+        if (event == Event::object_start) keys.emplace_back();
+        if (event == Event::object_end) keys.pop_back();
+        if (event == Event::key && !keys.back().insert(parsed.get<std::string>()).second)
+            throw Error(source + ": key \"" + printable(parsed.get<std::string>()) +
+                        "\" appears twice in one object (which copy holds is unknowable)");
         return true;
     };
     try {
-        return Json::parse(text, limit_depth);
+        return Json::parse(text, check);
     } catch (const nlohmann::json::exception& e) {
         throw Error(source + ": not valid JSON (" + e.what() + ")");
     }

@@ -33,6 +33,7 @@ add_library(offnet_parsers STATIC
   ${OFFNET_ROOT}/reference/io/json_reader.cpp
   ${OFFNET_ROOT}/reference/io/lidar.cpp
   ${OFFNET_ROOT}/reference/io/point_cloud_files.cpp
+  ${OFFNET_ROOT}/reference/io/rigid_transform.cpp  # the calib readers' rotation check
   ${OFFNET_ROOT}/reference/io/camera_yaml.cpp
   ${OFFNET_ROOT}/reference/io/pickle_reader.cpp
   ${OFFNET_ROOT}/reference/io/safetensors.cpp

@@ -78,6 +78,35 @@ TEST(OrfdCalib, ErrorsNameKeyAndFile) {
     expect_error([&] { read_orfd_calib(scratch("does_not_exist.txt")); }, {"does_not_exist.txt", "no such file"});
 }
 
+// A scaled, sheared, mirrored or projective "rigid transform" would put every LiDAR point in the
+// wrong place with no other sign: each reader refuses it, naming the key.
+TEST(Calib, RotationsMustBeRotations) {
+    const std::string k = "cam_K: 1 0 0 0 1 0 0 0 1\n", rt = "cam_RT: 1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1\n",
+                      lr = "lidar_R: 1 0 0 0 1 0 0 0 1\n", lt = "lidar_T: 0 0 0\n";
+    const std::string orfd = scratch("orfd_rigid.txt");
+    write_text(orfd, k + "cam_RT: 1000 0 0 0 0 1000 0 0 0 0 1000 0 0 0 0 1\n" + lr + lt);
+    expect_error([&] { read_orfd_calib(orfd); }, {orfd, "cam_RT", "not orthonormal"});
+    write_text(orfd, k + "cam_RT: 1 0 0 0 0 1 0 0 0 0 1 0 0 0 0.5 1\n" + lr + lt);
+    expect_error([&] { read_orfd_calib(orfd); }, {"cam_RT", "last row", "0 0 0 1"});
+    write_text(orfd, k + rt + "lidar_R: 1000 0 0 0 1000 0 0 0 1000\n" + lt);
+    expect_error([&] { read_orfd_calib(orfd); }, {"lidar_R", "not orthonormal"});
+    write_text(orfd, k + rt + "lidar_R: 1 0.5 0 0 1 0 0 0 1\n" + lt);  // a shear
+    expect_error([&] { read_orfd_calib(orfd); }, {"lidar_R", "not orthonormal"});
+    write_text(orfd, k + rt + "lidar_R: -1 0 0 0 1 0 0 0 1\n" + lt);
+    expect_error([&] { read_orfd_calib(orfd); }, {"lidar_R", "determinant", "mirror"});
+    const std::string p2 = "P2: 1 0 0 0 0 1 0 0 0 0 1 0\n", r0 = "R0_rect: 1 0 0 0 1 0 0 0 1\n";
+    const std::string kitti = scratch("kitti_rigid.txt");
+    write_text(kitti, p2 + "R0_rect: 1000 0 0 0 1000 0 0 0 1000\n" + "Tr_velo_to_cam: 1 0 0 0 0 1 0 0 0 0 1 0\n");
+    expect_error([&] { read_kitti_calib(kitti); }, {kitti, "R0_rect", "not orthonormal"});
+    write_text(kitti, p2 + r0 + "Tr_velo_to_cam: 0 -1 0 0 0 0 -1 0 -1 0 0 0\n");
+    expect_error([&] { read_kitti_calib(kitti); }, {"Tr_velo_to_cam", "determinant"});
+    // A translation is not checked, and a real rotation (printed to six decimals) passes.
+    write_text(kitti, p2 + r0 + "Tr_velo_to_cam: 0 -1 0 5 0 0 -1 -80 1 0 0 0.3\n");
+    EXPECT_DOUBLE_EQ(read_kitti_calib(kitti).Tr_velo_to_cam[3], 5.0);
+    EXPECT_DOUBLE_EQ(read_orfd_calib(data_path("orfd-examples/y0613_1242/calib/1623721491895.txt")).lidar_R[0],
+                     -0.996479);
+}
+
 TEST(KittiCalib, ReadsObjectAndRoadFiles) {
     const KittiCalib c = read_kitti_calib(data_path("kitti-object/training/calib/000000.txt"));
     EXPECT_DOUBLE_EQ(c.P2[0], 707.0493);

@@ -65,7 +65,14 @@ LoadedFrame frame_arg(const FreespaceRunner& runner, py::handle image, py::handl
         f.cloud = points_arg(points_or_depth, prefix + "points");
         f.projection = c.projection(f.rgb.width, f.rgb.height);
     }
-    if (f.has_depth && runner.wants_sparse_depth()) {
+    const bool takes_sparse = f.has_depth && runner.wants_sparse_depth();
+    if (!sparse.is_none() && !takes_sparse)
+        throw InvalidArgument(
+            prefix + "sparse: " + (runner.model() ? runner.model()->name : std::string("the geometric baseline")) +
+            (f.has_depth ? " takes no sparse depth (it is for a sparse-depth model on a dense-depth "
+                           "frame)"
+                         : " makes the sparse depth from the LiDAR points: sparse= does not apply"));
+    if (takes_sparse) {
         // A sparse-depth model on a dense-depth frame: the frame's own sparse depth (ORFD sparse_depth/).
         if (sparse.is_none())
             throw InvalidArgument(prefix + runner.model()->name +
@@ -215,6 +222,8 @@ std::unique_ptr<PyFreespace> make_freespace(py::handle weights, py::handle model
     }
     // The sizes and options the runner would refuse, as argument errors (the runner's messages).
     const std::string wxh = std::to_string(o.net_width) + "x" + std::to_string(o.net_height);
+    if (o.geometric && o.depth_input != DepthInput::Auto)
+        throw InvalidArgument("depth_input does not apply to model='geometric' (the baseline runs no network)");
     if (o.geometric && (o.net_width % 32 || o.net_height % 32 || o.net_width < 32 || o.net_height < 32))
         throw InvalidArgument("size " + wxh + ": the geometric baseline takes multiples of 32 (e.g. 1280x704)");
     if (state) {

@@ -61,6 +61,11 @@ def test_depth_and_points_arguments(fs, frame):
         fs.run(image, np.zeros((10, 2), np.float32), calib)
     with pytest.raises(offnet.InvalidArgument, match="points: all 10 points have NaN/inf"):
         fs.run(image, np.full((10, 4), np.nan, np.float32), calib)
+    # sparse= where nothing would read it: refused, not ignored.
+    with pytest.raises(offnet.InvalidArgument, match="sparse: the geometric baseline takes no sparse depth"):
+        fs.run(image, depth, calib, sparse=depth)
+    with pytest.raises(offnet.InvalidArgument, match="depth_input does not apply to model='geometric'"):
+        offnet.Freespace(model="geometric", depth_input="sparse", device="cpu")
     with pytest.raises(offnet.InvalidArgument, match="frames\\[1\\]: depth has NaN"):
         fs.run_many([(image, depth, calib), (image, nan, calib)])
     with pytest.raises(offnet.InvalidArgument, match="a KITTI calibration, but format='orfd'"):

@@ -10,6 +10,7 @@
 #include "offnet/error.hpp"
 #include "offnet/file_io.hpp"
 #include "offnet/sensor_io.hpp"
+#include "reference/io/rigid_transform.hpp"
 
 namespace offnet {
 namespace {
@@ -94,6 +95,12 @@ OrfdCalib read_orfd_calib(const std::string& path) {
     c.lidar_R = parse_key<9>(lines, "lidar_R", path);
     c.lidar_T = parse_key<3>(lines, "lidar_T", path);
     require(c.K[0] > 0 && c.K[4] > 0, "calib file " + path + ": cam_K must have fx, fy > 0");
+    require_rotation(c.RT.data(), 4, "calib file " + path + ": cam_RT's rotation (its upper-left 3x3)");
+    require(c.RT[12] == 0 && c.RT[13] == 0 && c.RT[14] == 0 && c.RT[15] == 1,
+            "calib file " + path + ": cam_RT's last row must be 0 0 0 1 (a rigid transform), got " +
+                std::to_string(c.RT[12]) + " " + std::to_string(c.RT[13]) + " " + std::to_string(c.RT[14]) + " " +
+                std::to_string(c.RT[15]));
+    require_rotation(c.lidar_R.data(), 3, "calib file " + path + ": lidar_R");
     return c;
 }
 
@@ -104,6 +111,8 @@ KittiCalib read_kitti_calib(const std::string& path) {
     c.R0_rect = parse_key<9>(lines, "R0_rect", path);
     c.Tr_velo_to_cam = parse_key<12>(lines, "Tr_velo_to_cam", path);
     require(c.P2[0] > 0 && c.P2[5] > 0, "calib file " + path + ": P2 must have fx, fy > 0");
+    require_rotation(c.R0_rect.data(), 3, "calib file " + path + ": R0_rect");
+    require_rotation(c.Tr_velo_to_cam.data(), 4, "calib file " + path + ": Tr_velo_to_cam's rotation (its left 3x3)");
     return c;
 }
 

@@ -14,6 +14,7 @@
 #include "offnet/error.hpp"
 #include "offnet/file_io.hpp"
 #include "offnet/sensor_io.hpp"
+#include "reference/io/rigid_transform.hpp"
 
 namespace offnet {
 namespace {
@@ -83,26 +84,6 @@ void require_unique_keys(const YAML::Node& node, const std::string& where, int d
     } else if (node.IsSequence()) {
         for (const auto& item : node) require_unique_keys(item, where, depth + 1);
     }
-}
-
-// A rigid transform's rotation: orthonormal (R^T R = I to 1e-3, what six printed decimals keep)
-// and not a mirror (det +1). A scaled matrix such as 1000 I would project every point wrongly.
-void require_rotation(const std::array<double, 16>& m, const std::string& where) {
-    auto r = [&](size_t i, size_t j) { return m[i * 4 + j]; };
-    for (size_t a = 0; a < 3; ++a)
-        for (size_t b = 0; b < 3; ++b) {
-            double dot = 0;
-            for (size_t k = 0; k < 3; ++k) dot += r(k, a) * r(k, b);
-            require(std::abs(dot - (a == b ? 1.0 : 0.0)) <= 1e-3,
-                    where + ": lidar_to_camera's rotation (its upper-left 3x3) is not orthonormal (column " +
-                        std::to_string(a) + " . column " + std::to_string(b) + " = " + std::to_string(dot) +
-                        "): a rigid transform has no scale or shear");
-        }
-    const double det = r(0, 0) * (r(1, 1) * r(2, 2) - r(1, 2) * r(2, 1)) -
-                       r(0, 1) * (r(1, 0) * r(2, 2) - r(1, 2) * r(2, 0)) +
-                       r(0, 2) * (r(1, 0) * r(2, 1) - r(1, 1) * r(2, 0));
-    require(det > 0, where + ": lidar_to_camera's rotation has determinant " + std::to_string(det) +
-                         " (a mirror); a rigid transform has +1");
 }
 
 // `rows` x `cols` numbers of a {rows, cols, data} block (camera_info's layout), or a plain list
@@ -217,7 +198,7 @@ CameraYaml read_camera_yaml(const std::string& path) {
         require(cam.lidar_to_camera[12] == 0 && cam.lidar_to_camera[13] == 0 && cam.lidar_to_camera[14] == 0 &&
                     cam.lidar_to_camera[15] == 1,
                 where + ": lidar_to_camera's last row must be [0, 0, 0, 1] (a rigid transform)");
-        require_rotation(cam.lidar_to_camera, where);
+        require_rotation(cam.lidar_to_camera.data(), 4, where + ": lidar_to_camera's rotation (its upper-left 3x3)");
     } catch (const YAML::Exception& e) {
         throw Error(where + ": " + e.what());
     }

@@ -1208,6 +1208,18 @@ def build(s, use_torch):
              regex=["Tr_velo_to_cam"], fmt="kitti")
     cal_fail("kitti_short_R0", kitti_calib_text(K, r0="1 0 0 0 1 0 0 0"), "R0_rect has 8 floats", regex=["R0_rect"],
              fmt="kitti")
+    # A scaled, projective or mirrored "rigid transform": every LiDAR point would land wrongly.
+    cal_fail("orfd_scaled_lidar_R", good_orfd.replace("lidar_R: 1 0 0 0 1 0 0 0 1", "lidar_R: 1000 0 0 0 1000 0 0 0 1000"),
+             "lidar_R = 1000 I", regex=["lidar_R", "not orthonormal"])
+    cal_fail("orfd_scaled_cam_RT", orfd_calib_text(K, 1000 * R, T), "cam_RT's rotation scaled by 1000",
+             regex=["cam_RT", "not orthonormal"])
+    rt_line = next(l for l in lines if l.startswith("cam_RT:"))
+    cal_fail("orfd_projective_cam_RT", good_orfd.replace(rt_line, rt_line.rsplit(" ", 4)[0] + " 0 0 0.5 1"),
+             "cam_RT's last row 0 0 0.5 1", regex=["cam_RT", "last row"])
+    cal_fail("kitti_scaled_R0", kitti_calib_text(K, r0="1000 0 0 0 1000 0 0 0 1000"), "R0_rect = 1000 I",
+             regex=["R0_rect", "not orthonormal"], fmt="kitti")
+    cal_fail("kitti_mirror_Tr", kitti_calib_text(K, tr="0 -1 0 0 0 0 -1 0 -1 0 0 0"), "Tr_velo_to_cam a mirror",
+             regex=["Tr_velo_to_cam", "determinant"], fmt="kitti")
     cal_fail("kitti_normals_dup_P2", good_kitti + "P2: " + " ".join(["1"] * 12) + "\n", "P2 twice (normals)",
              regex=["P2"], fmt="kitti", cmd="normals")
     crlf = s.file("calib/orfd_crlf.txt", good_orfd.replace("\n", "\r\n"))
@@ -1541,6 +1553,8 @@ def build(s, use_torch):
     merge_case("records_empty", "empty.jsonl", b"", "no header at all", regex=[r"header"])
     merge_case("records_twice", "twice.jsonl", header + "\n" + frame_line("1") + "\n" + frame_line("1") + "\n",
                "a frame recorded twice", regex=[r"twice"])
+    merge_case("records_key_twice", "keytwice.jsonl", header + "\n" + frame_line("1").replace("{", '{"frame": "0", ', 1) +
+               "\n", "a frame record with its \"frame\" key twice", regex=[r"frame", r"twice"])
     merge_case("records_kind", "kind.jsonl", header + "\n" + json.dumps({"record": "other"}) + "\n",
                "an unknown record kind", regex=[r"record kind"])
     merge_case("records_counts", "counts.jsonl", header + "\n" + frame_line("1", counts=[[1, -2], [0, 4]]) + "\n",
@@ -1633,6 +1647,15 @@ def build(s, use_torch):
     del no_error["configurations"][0]["error"]
     compare_case("config_no_error", "noerror.json", json.dumps(no_error), "a part that did not run, no error field",
                  regex=[r"error"])
+    # A key twice in one object: nlohmann keeps the last copy, so a cell could say "passed": true and
+    # then false and be read as the second.
+    good_text = preport()
+    compare_case("key_twice_top", "keytwice.json", good_text.replace('{', '{"schema": "x", ', 1),
+                 "\"schema\" twice at the top", regex=[r"schema", r"twice"])
+    last_passed = good_text.rfind('"passed": ')  # the cell's (the report's own comes first)
+    compare_case("key_twice_cell", "passedtwice.json",
+                 good_text[:last_passed] + '"passed": false, ' + good_text[last_passed:],
+                 "a cell's \"passed\" twice", regex=[r"passed", r"twice"])
     compare_case("size_float", "sizefloat.json", preport(network_size=[6.4e19, 64]), "a width past int's range",
                  regex=[r"network_size"])
     s.add("portability.missing_file", "portability", ["{bin}", "validate", "--compare", good_p,
