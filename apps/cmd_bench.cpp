@@ -91,28 +91,16 @@ struct SensorTimes {
     double dense_ms = -1, lidar_ms = -1;
     size_t points = 0;
 };
-SensorTimes sensor_pipeline_ms(Engine& engine, int net_w, int net_h, int rounds, bool print_stages) {
-    SensorTimes out;
-    const std::string dir = repo_dir() + "/data/orfd-examples/y0613_1242/";
-    const std::string stamp = "1623721491895";
-    const OrfdCalib calib = read_orfd_calib(dir + "calib/" + stamp + ".txt");
-    const Tensor depth = read_depth_png(dir + "dense_depth/" + stamp + ".png", 256.0f);
-    const ImageU8 rgb = read_rgb(dir + "image_data/" + stamp + ".png");
-    FrameConfig cfg;
-    cfg.width = rgb.width;
-    cfg.height = rgb.height;
-    cfg.intrinsics = calib.intrinsics();
-    cfg.net_width = net_w;
-    cfg.net_height = net_h;
-    cfg.projection = orfd_projection(calib, cfg.width, cfg.height);
-    // Back-projection: M [x y z 1]^T = s (u + 1, v + 1, 1)^T (pixel = round(su/s) - 1).
+// A fixed sample of `count` LiDAR points that project onto the dense depth's pixels: each pixel
+// back-projected through the projection. M [x y z 1]^T = s (u + 1, v + 1, 1)^T (pixel =
+// round(su/s) - 1), inverted by the 3x3 part's cofactors (it is K R: well conditioned).
+PointCloud points_behind_depth(const Tensor& depth, const FrameConfig& cfg, int count) {
     const float* M = cfg.projection.M;
     double a[3][3], t[3];
     for (int r = 0; r < 3; ++r) {
         for (int c = 0; c < 3; ++c) a[r][c] = M[r * 4 + c];
         t[r] = M[r * 4 + 3];
     }
-    // Inverse of the 3x3 part by cofactors (it is K R: well conditioned).
     double inv[3][3];
     const double det = a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) -
                        a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0]) +
@@ -128,7 +116,7 @@ SensorTimes sensor_pipeline_ms(Engine& engine, int net_w, int net_h, int rounds,
         state = state * 1664525u + 1013904223u;
         return (state >> 8) * (1.0 / 16777216.0);
     };
-    for (int tries = 0; tries < 40 * kSensorBenchPoints && int(cloud.size()) < kSensorBenchPoints; ++tries) {
+    for (int tries = 0; tries < 40 * count && int(cloud.size()) < count; ++tries) {
         const double uf = uniform01() * (cfg.width - 1), vf = uniform01() * (cfg.height - 1);
         const double s = depth.data[int64_t(vf) * cfg.width + int64_t(uf)];
         if (!(s > 0)) continue;
@@ -136,37 +124,59 @@ SensorTimes sensor_pipeline_ms(Engine& engine, int net_w, int net_h, int rounds,
         for (int k = 0; k < 3; ++k)
             cloud.xyz.push_back(static_cast<float>(inv[k][0] * rhs[0] + inv[k][1] * rhs[1] + inv[k][2] * rhs[2]));
     }
+    return cloud;
+}
+
+// Median wall time of `rounds` runs of `pipeline` on `in` after a warm-up (recording, JIT); with
+// print_stages, each stage's median too, under the heading `what`.
+double median_pipeline_ms(FramePipeline& pipeline, const FrameInputs& in, int rounds, bool print_stages,
+                          const char* what) {
+    pipeline.run(in, false);
+    std::vector<double> ms;
+    std::vector<std::string> order;
+    std::map<std::string, std::vector<double>> stages;
+    for (int r = 0; r < rounds; ++r) {
+        auto t0 = std::chrono::steady_clock::now();
+        const FrameResults res = pipeline.run(in, false);
+        ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+        for (const StageTime& st : res.stage_times) {
+            if (!stages.count(st.stage)) order.push_back(st.stage);
+            stages[st.stage].push_back(st.ms);
+        }
+    }
+    if (print_stages) {
+        std::printf("  %s, median per stage (device timestamps; host wall time for the triangulation):\n", what);
+        for (const std::string& st : order) std::printf("    %-22s %8.1f ms\n", st.c_str(), median(stages[st]));
+    }
+    return median(ms);
+}
+
+SensorTimes sensor_pipeline_ms(Engine& engine, int net_w, int net_h, int rounds, bool print_stages) {
+    const std::string dir = repo_dir() + "/data/orfd-examples/y0613_1242/";
+    const std::string stamp = "1623721491895";
+    const OrfdCalib calib = read_orfd_calib(dir + "calib/" + stamp + ".txt");
+    const Tensor depth = read_depth_png(dir + "dense_depth/" + stamp + ".png", 256.0f);
+    const ImageU8 rgb = read_rgb(dir + "image_data/" + stamp + ".png");
+    FrameConfig cfg;
+    cfg.width = rgb.width;
+    cfg.height = rgb.height;
+    cfg.intrinsics = calib.intrinsics();
+    cfg.net_width = net_w;
+    cfg.net_height = net_h;
+    cfg.projection = orfd_projection(calib, cfg.width, cfg.height);
+    const PointCloud cloud = points_behind_depth(depth, cfg, kSensorBenchPoints);
+    SensorTimes out;
     out.points = cloud.size();
     FramePipeline pipeline(engine, cfg);
-    // Median wall time of `rounds` runs; with print_stages, each stage's median too.
-    auto time_it = [&](const FrameInputs& in, const char* what) {
-        pipeline.run(in, false);  // warm-up: recording, JIT
-        std::vector<double> ms;
-        std::vector<std::string> order;
-        std::map<std::string, std::vector<double>> stages;
-        for (int r = 0; r < rounds; ++r) {
-            auto t0 = std::chrono::steady_clock::now();
-            const FrameResults res = pipeline.run(in, false);
-            ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-            for (const StageTime& st : res.stage_times) {
-                if (!stages.count(st.stage)) order.push_back(st.stage);
-                stages[st.stage].push_back(st.ms);
-            }
-        }
-        if (print_stages) {
-            std::printf("  %s, median per stage (device timestamps; host wall time for the triangulation):\n", what);
-            for (const std::string& st : order) std::printf("    %-22s %8.1f ms\n", st.c_str(), median(stages[st]));
-        }
-        return median(ms);
-    };
     FrameInputs dense_in;
     dense_in.dense_depth = &depth;
     dense_in.rgb = &rgb;
-    out.dense_ms = time_it(dense_in, "from dense depth");
+    out.dense_ms = median_pipeline_ms(pipeline, dense_in, rounds, print_stages, "from dense depth");
     FrameInputs lidar_in;
     lidar_in.lidar = &cloud;
     lidar_in.rgb = &rgb;
-    out.lidar_ms = time_it(lidar_in, "from the LiDAR scan (the triangulation overlaps project and prepare_rgb)");
+    out.lidar_ms = median_pipeline_ms(pipeline, lidar_in, rounds, print_stages,
+                                      "from the LiDAR scan (the triangulation overlaps project and prepare_rgb)");
     return out;
 }
 

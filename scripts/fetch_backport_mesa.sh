@@ -24,11 +24,11 @@ set -euo pipefail
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 dest=$(realpath -m "${1:-$repo/build/mesa-backport}")
 mirror=${MESA_BPO_MIRROR:-http://deb.debian.org/debian}
-libdir=$dest/usr/lib/x86_64-linux-gnu
+libdir=$dest/usr/lib/$(dpkg-architecture -qDEB_HOST_MULTIARCH 2>/dev/null || echo "$(uname -m)-linux-gnu")
 lvp=$libdir/libvulkan_lvp.so
 icd=$dest/lvp_icd.json
 stamp=$dest/.fetched # the summary of a finished fetch; its presence makes re-runs quick
-sys_icd=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json
+sys_icd=/usr/share/vulkan/icd.d/lvp_icd.$(uname -m).json
 apt_dir=$dest/.apt
 apt_opts=(-o "Dir::Etc::SourceList=$apt_dir/sources.list" -o Dir::Etc::SourceParts=/dev/null
   -o "Dir::State::Lists=$apt_dir/lists" -o "Dir::Cache=$apt_dir/cache"

@@ -54,7 +54,7 @@ for driver in $drivers; do
       backport)
         # shellcheck source=/dev/null
         . "$repo/build/mesa-backport/env.sh" ;;  # VK_ICD_FILENAMES (and LD_LIBRARY_PATH if it needs one)
-      system) export VK_ICD_FILENAMES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json ;;
+      system) export VK_ICD_FILENAMES=/usr/share/vulkan/icd.d/lvp_icd.$(uname -m).json ;;
       swiftshader) export VK_ICD_FILENAMES=$swiftshader_icd; widths=() ;;
     esac
     "$offnet" validate --all-devices "${widths[@]}" --json "$out/$driver.json" --html "$out/$driver.html" "$@"

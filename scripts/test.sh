@@ -37,7 +37,7 @@ scripts/lint.sh
 export OFFNET_VALIDATE=1
 export OFFNET_REQUIRE_GOLDEN=1
 # lavapipe only, even on a machine with a GPU: CI parity is defined on it.
-export VK_ICD_FILENAMES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json
+export VK_ICD_FILENAMES=/usr/share/vulkan/icd.d/lvp_icd.$(uname -m).json
 # Tests that reach no Vulkan device (file readers, the CPU references against PyTorch/SciPy/
 # OpenCV, metrics, checkpoints) and the CLI bookkeeping tests (shards and records, point-cloud
 # readers, the portability report, whose own --lavapipe-widths child runs at 128): the

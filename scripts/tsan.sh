@@ -16,7 +16,7 @@ declare -A filter=([test_sequence_pipelining]='*' [test_threads]='*' [test_vk_fa
 cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOFFNET_TSAN=ON >/dev/null
 cmake --build build-tsan -j"${JOBS:-$(nproc)}" --target offnet "${tests[@]}"
 export OFFNET_VALIDATE=1
-export VK_ICD_FILENAMES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json
+export VK_ICD_FILENAMES=/usr/share/vulkan/icd.d/lvp_icd.$(uname -m).json
 export LP_NATIVE_VECTOR_WIDTH="${LP_NATIVE_VECTOR_WIDTH:-256}"
 export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$PWD/scripts/tsan.supp"
 # TSan aborts when a library named by a called_from_lib suppression is unloaded, and the loader

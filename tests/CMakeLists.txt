@@ -11,9 +11,11 @@ add_library(offnet_test_support STATIC support/test_main.cpp support/golden.cpp 
 target_link_libraries(offnet_test_support PUBLIC offnet_internal GTest::gtest Vulkan::Vulkan Eigen3::Eigen
   nlohmann_json::nlohmann_json)
 target_include_directories(offnet_test_support PUBLIC ${CMAKE_SOURCE_DIR}/tests)
+# Debian's lavapipe manifest is named by the machine (lvp_icd.x86_64.json, lvp_icd.aarch64.json).
+set(OFFNET_LAVAPIPE_ICD /usr/share/vulkan/icd.d/lvp_icd.${CMAKE_SYSTEM_PROCESSOR}.json)
 target_compile_definitions(offnet_test_support PUBLIC
   OFFNET_SOURCE_DIR="${CMAKE_SOURCE_DIR}" OFFNET_BINARY_DIR="${CMAKE_BINARY_DIR}"
-  OFFNET_CLI="$<TARGET_FILE:offnet_cli>" OFFNET_PYTHON="/usr/bin/python3")
+  OFFNET_CLI="$<TARGET_FILE:offnet_cli>" OFFNET_PYTHON="/usr/bin/python3" OFFNET_LAVAPIPE_ICD="${OFFNET_LAVAPIPE_ICD}")
 
 function(offnet_add_test_dir glob label)
   file(GLOB srcs CONFIGURE_DEPENDS ${glob})
@@ -48,4 +50,4 @@ add_test(NAME HostileInputs
           --cases ${CMAKE_BINARY_DIR}/hostile/cases --scratch ${CMAKE_BINARY_DIR}/hostile/scratch
           --binary $<TARGET_FILE:offnet_cli> --json ${CMAKE_BINARY_DIR}/hostile/report.json)
 set_tests_properties(HostileInputs PROPERTIES LABELS hostile TIMEOUT 1800
-  ENVIRONMENT "VK_ICD_FILENAMES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json;OFFNET_VALIDATE=1")
+  ENVIRONMENT "VK_ICD_FILENAMES=${OFFNET_LAVAPIPE_ICD};OFFNET_VALIDATE=1")

@@ -131,26 +131,23 @@ size_t count(const std::string& text, const std::string& needle) {
     return n;
 }
 
-// Report of b1 at 64x64 (fp32) on the test device, made once.
+// The report of b1 at 64x64 (fp32) named `name`.json, made with `env` before the command.
+std::string b1_report(const std::string& name, const std::string& env) {
+    const std::string p = dir() + "/" + name + ".json", log = dir() + "/" + name + ".log";
+    EXPECT_EQ(cli("validate --variant b1 --size 64x64 --json " + p, log, env), 0) << read_file(log);
+    return p;
+}
+
+// That report on the test device, made once.
 const std::string& baseline_report() {
-    static const std::string path = [] {
-        const std::string p = dir() + "/b1.json";
-        EXPECT_EQ(cli("validate --variant b1 --size 64x64 --json " + p, dir() + "/b1.log"), 0)
-            << read_file(dir() + "/b1.log");
-        return p;
-    }();
+    static const std::string path = b1_report("b1", "");
     return path;
 }
 
 // The same report on lavapipe: the baseline where the suite runs there, else made once with it.
 const std::string& lavapipe_report() {
     if (on_lavapipe().empty()) return baseline_report();
-    static const std::string path = [] {
-        const std::string p = dir() + "/b1_lavapipe.json";
-        EXPECT_EQ(cli("validate --variant b1 --size 64x64 --json " + p, dir() + "/b1_lavapipe.log", on_lavapipe()), 0)
-            << read_file(dir() + "/b1_lavapipe.log");
-        return p;
-    }();
+    static const std::string path = b1_report("b1_lavapipe", on_lavapipe());
     return path;
 }
 

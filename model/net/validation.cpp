@@ -1,6 +1,7 @@
 // offnet validate: layer-by-layer device-vs-CPU comparison. Each layer gets seeded random inputs
 // of its real shape and its real weights, so one faulty shader shows up by name, not as a drift
 // of the final logits. Tolerances are those of the op tests (tests/test_ops.cpp), stated below.
+#include <array>
 #include <cmath>
 #include <random>
 
@@ -12,6 +13,7 @@
 #include "model/net/timed_run.hpp"
 #include "model/net/validation_row.hpp"
 #include "model/offnet/attention_fold.hpp"
+#include "model/offnet/decoder_inputs.hpp"
 #include "model/sne_roadseg/roadseg_models.hpp"
 #include "offnet/error.hpp"
 #include "offnet/frame_pipeline.hpp"
@@ -243,11 +245,10 @@ std::vector<ValidationRow> offnet_layers(Engine& engine, const StateDict& state,
         lc.linear("head.linear_c" + std::to_string(i), "head.linear_c" + std::to_string(i) + ".proj", n);
     }
     {
-        const int h4 = height / 4, w4 = width / 4;
         // The stages a variant lacks enter as one pixel of zeros, as in the forward pass.
-        int low_h[3] = {h4 / 2, h4 / 4, h4 / 8}, low_w[3] = {w4 / 2, w4 / 4, w4 / 8};
-        for (int i = cfg.stages; i < 4; ++i) low_h[i - 1] = low_w[i - 1] = 1;
-        lc.decoder_head("head (upsampling sum, ReLU, prediction)", h4, w4, low_h, low_w);
+        const std::array<DecoderMapSize, 4> maps = decoder_input_sizes(cfg, width, height);
+        const int low_h[3] = {maps[1].h, maps[2].h, maps[3].h}, low_w[3] = {maps[1].w, maps[2].w, maps[3].w};
+        lc.decoder_head("head (upsampling sum, ReLU, prediction)", maps[0].h, maps[0].w, low_h, low_w);
     }
     return rows;
 }

@@ -13,6 +13,7 @@
 // An ablation variant of N < 4 stages (NetConfig::stages) has A_1..A_N; decoder_head's inputs of
 // the stages it lacks are one 1x1 map of zeros (its bilinear upsampling adds 0 everywhere).
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <set>
 
@@ -20,6 +21,7 @@
 #include "host/ops/gpu_ops.hpp"
 #include "model/net/engine_gpu.hpp"
 #include "model/offnet/attention_fold.hpp"
+#include "model/offnet/decoder_inputs.hpp"
 #include "offnet/error.hpp"
 #include "offnet/network.hpp"
 #include "reference/ops/ref_ops.hpp"
@@ -366,7 +368,13 @@ struct GpuNetwork::Impl {
         // Stage 2's input (cam_fusion writes it also where a 1-stage variant reads it not).
         gpu::GpuTensor stage2_in =
             stages > 1 || config.cross_attention ? act({n1, config.dims[0]}, "stage2.input", kF32) : gpu::GpuTensor{};
-        int hh[4] = {h4, h4 / 2, h4 / 4, h4 / 8}, ww[4] = {w4, w4 / 2, w4 / 4, w4 / 8};
+        // Each stage's map; an absent stage's is the decoder's 1x1 map of zeros (decoder_inputs.hpp).
+        const std::array<DecoderMapSize, 4> maps = decoder_input_sizes(config, width, height);
+        int hh[4], ww[4];
+        for (int i = 0; i < 4; ++i) {
+            hh[i] = maps[i].h;
+            ww[i] = maps[i].w;
+        }
         for (int i = 1; i < stages; ++i)
             c[i] = act({int64_t(hh[i]) * ww[i], config.dims[i]}, "c" + std::to_string(i + 1));
         gpu::GpuTensor z = scratch_view("fc1", decoder_z_shape());  // stage scratch is dead by then
@@ -376,10 +384,7 @@ struct GpuNetwork::Impl {
         if (stages < 4) {  // the absent stages' decoder input: one pixel of zeros (see the file comment)
             gpu::GpuTensor zero = act({1, config.decoder_dim}, "decoder.absent_stage");
             gpu::upload_into(Tensor({1, config.decoder_dim}), zero);
-            for (int i = stages; i < 4; ++i) {
-                lowres[i] = zero;
-                hh[i] = ww[i] = 1;
-            }
+            for (int i = stages; i < 4; ++i) lowres[i] = zero;
         }
 
         seq = std::make_unique<vk::CommandSequence>(g().ctx, g().pipelines);

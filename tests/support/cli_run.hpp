@@ -25,7 +25,7 @@ inline std::string read_file(const std::string& path) {
 inline std::string on_lavapipe() {
     const char* icd = std::getenv("VK_ICD_FILENAMES");
     if (icd && std::string(icd).find("lvp") != std::string::npos) return "";
-    return "VK_ICD_FILENAMES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json";
+    return std::string("VK_ICD_FILENAMES=") + OFFNET_LAVAPIPE_ICD;  // the machine's manifest (tests/CMakeLists.txt)
 }
 
 // `env` (e.g. "OFFNET_PERTURB=linear") goes before the command.
