@@ -9,14 +9,14 @@ project(offnet VERSION 0.1.0 LANGUAGES CXX)
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
-set(CMAKE_EXPORT_COMPILE_COMMANDS ON)  # for clang-tidy (scripts/lint.sh)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)  # for clang-tidy (scripts/ci/lint.sh)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
 option(OFFNET_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(OFFNET_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
-option(OFFNET_TSAN "Build with ThreadSanitizer (scripts/tsan.sh)" OFF)
+option(OFFNET_TSAN "Build with ThreadSanitizer (scripts/ci/tsan.sh)" OFF)
 option(OFFNET_WERROR "Warnings are errors (CI builds: scripts/test.sh)" OFF)
 # The Python package (python/): on by default where pybind11 and Python's headers are found, off
 # under the sanitizers (an instrumented extension cannot load into an uninstrumented python).
@@ -180,16 +180,21 @@ install(DIRECTORY include/offnet DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONE
 # The bundled frames (demo, validate, bench, the Python package's offnet.data_dir()) and the
 # scripts the tool runs (bench --compare-torch), found beside the binary (apps/app_common.cpp).
 install(DIRECTORY data/ DESTINATION ${CMAKE_INSTALL_DATADIR}/offnet/data COMPONENT tool)
-install(PROGRAMS scripts/bench_torch.py scripts/make_synthetic_orfd.py scripts/orfd_metrics.py
-        DESTINATION ${CMAKE_INSTALL_DATADIR}/offnet/scripts COMPONENT tool)
+# scripts/ keeps its folders there: bench_torch.py imports the models from ../torch_models.
+install(PROGRAMS scripts/bench/bench_torch.py DESTINATION ${CMAKE_INSTALL_DATADIR}/offnet/scripts/bench COMPONENT tool)
+install(FILES scripts/torch_models/torch_offnet.py scripts/torch_models/torch_sne_roadseg.py
+        scripts/torch_models/torch_fusenet.py scripts/torch_models/bn_calibration.py
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/offnet/scripts/torch_models COMPONENT tool)
+install(PROGRAMS scripts/golden/make_synthetic_orfd.py scripts/golden/orfd_metrics.py
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/offnet/scripts/golden COMPONENT tool)
 # Shell completion and a man page made from the tool's own --help (help2man, when installed).
 install(FILES scripts/completion/offnet.bash DESTINATION ${CMAKE_INSTALL_DATADIR}/bash-completion/completions
         RENAME offnet COMPONENT tool)
 find_program(HELP2MAN help2man)
 if(HELP2MAN)
   add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/offnet.1
-    COMMAND ${CMAKE_SOURCE_DIR}/scripts/make_man.sh $<TARGET_FILE:offnet_cli> ${CMAKE_BINARY_DIR}/offnet.1
-    DEPENDS offnet_cli ${CMAKE_SOURCE_DIR}/scripts/make_man.sh COMMENT "Man page offnet.1 (help2man)" VERBATIM)
+    COMMAND ${CMAKE_SOURCE_DIR}/scripts/ci/make_man.sh $<TARGET_FILE:offnet_cli> ${CMAKE_BINARY_DIR}/offnet.1
+    DEPENDS offnet_cli ${CMAKE_SOURCE_DIR}/scripts/ci/make_man.sh COMMENT "Man page offnet.1 (help2man)" VERBATIM)
   add_custom_target(offnet_man ALL DEPENDS ${CMAKE_BINARY_DIR}/offnet.1)
   install(FILES ${CMAKE_BINARY_DIR}/offnet.1 DESTINATION ${CMAKE_INSTALL_MANDIR}/man1 COMPONENT tool)
 else()
@@ -205,7 +210,7 @@ write_basic_package_version_file(${CMAKE_BINARY_DIR}/offnetConfigVersion.cmake C
 install(FILES ${CMAKE_BINARY_DIR}/offnetConfig.cmake ${CMAKE_BINARY_DIR}/offnetConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/offnet COMPONENT dev)
 
-# Debian packages as Debian ships a library (`scripts/package.sh`, or `cmake --build B --target
+# Debian packages as Debian ships a library (`scripts/ci/package.sh`, or `cmake --build B --target
 # package` in a build configured with -DOFFNET_BUILD_TESTS=OFF):
 #   liboffnet0      the shared library (runtime), its Vulkan, OpenCV, ... packages from dpkg-shlibdeps;
 #   offnet          the tool, its bundled data, scripts, man page and bash completion;

@@ -30,7 +30,7 @@ double median(std::vector<double> v) {
     return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
 }
 
-// Runs scripts/bench_torch.py and returns its median ms (negative on failure).
+// Runs scripts/bench/bench_torch.py and returns its median ms (negative on failure).
 std::string bench_round_label(int r, int rounds) {
     return "bench: round " + std::to_string(r + 1) + "/" + std::to_string(rounds);
 }
@@ -42,7 +42,7 @@ std::string fmt_ms(double ms) {
 }
 
 double torch_baseline_ms(const std::string& weights, int w, int h, int rounds) {
-    std::string cmd = "/usr/bin/python3 " + repo_dir() + "/scripts/bench_torch.py --weights '" + weights +
+    std::string cmd = "/usr/bin/python3 " + repo_dir() + "/scripts/bench/bench_torch.py --weights '" + weights +
                       "' --width " + std::to_string(w) + " --height " + std::to_string(h) + " --rounds " +
                       std::to_string(rounds) + " --threads 2";
     std::FILE* p = popen(cmd.c_str(), "r");

@@ -200,8 +200,9 @@ int run_eval(const Args& args) {
     std::vector<FrameJob> jobs = collect_frames(args, true, &selection);
     const RecordsPlan records = records_plan(args);
     if (args.has("json")) require_output_location(args.get("json"), "--json");
-    if (args.has("masks")) prepare_output_dir(args.get("masks") + "/class", "--masks");
-    const std::unique_ptr<FrameRunner> frames = open_frame_runner(args, opt, jobs);
+    const std::unique_ptr<FrameRunner> frames = open_frame_runner(args, opt, jobs, [&] {
+        if (args.has("masks")) prepare_output_dir(args.get("masks") + "/class", "--masks");
+    });
     FreespaceRunner& runner = *frames->runner;
     EvalSummary summary = summary_of_run(args, opt, runner.model(), selection, protocol, frames->engine.get());
     // Frames already in the records (--resume) count as done, scored or skipped.

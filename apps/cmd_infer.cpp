@@ -11,8 +11,8 @@ namespace offnet::cli {
 int run_infer(const Args& args) {
     RunnerOptions opt = runner_options(args);
     std::vector<FrameJob> jobs = collect_frames(args, false);
-    prepare_output_dir(args.get("out"), "--out");
-    const std::unique_ptr<FrameRunner> frames = open_frame_runner(args, opt, jobs);
+    const std::unique_ptr<FrameRunner> frames =
+        open_frame_runner(args, opt, jobs, [&] { prepare_output_dir(args.get("out"), "--out"); });
     FreespaceRunner& runner = *frames->runner;
     const std::string out_dir = args.get("out");
     Progress progress(jobs.size(), "infer");

@@ -125,7 +125,7 @@ const std::vector<Command>& commands() {
          "Times the recorded forward pass after a warm-up: per-stage GPU timestamps, total wall time\n"
          "(median/min/max), frames per second, parameter count and device memory. Without --weights a\n"
          "seeded random checkpoint of --variant is used. --compare-torch also times PyTorch's eager CPU\n"
-         "forward of the same weights (scripts/bench_torch.py, 2 threads) and prints the ratio.\n"
+         "forward of the same weights (scripts/bench/bench_torch.py, 2 threads) and prints the ratio.\n"
          "It also times the sensor pipeline on the bundled ORFD frame (--no-sensor skips it;\n"
          "--sensor-only times just that, stage by stage). --ops times each hot kernel alone at the\n"
          "network's shapes instead (GFLOP/s, GB/s).",

@@ -386,11 +386,20 @@ std::string runner_phase(const RunnerOptions& o, const StateDict* weights, const
 }
 
 std::unique_ptr<FrameRunner> open_frame_runner(const Args& args, RunnerOptions& options,
-                                               const std::vector<FrameJob>& jobs) {
+                                               const std::vector<FrameJob>& jobs,
+                                               const std::function<void()>& before_device) {
     auto out = std::make_unique<FrameRunner>();
     if (!options.geometric) out->weights = load_weights(args, args.has("variant"));
     const StateDict* weights = options.geometric ? nullptr : &out->weights;
-    choose_network_size(args, options, jobs, weights ? identify_model(*weights).size_multiple : 32);
+    int size_multiple = 32;  // the geometric baseline's
+    if (weights) {
+        const ModelInfo info = identify_model(*weights);
+        if (options.depth_input != DepthInput::Auto && info.second_input != SecondInput::Depth)
+            throw UsageError(info.name + " takes normals, not a depth input: --depth-input does not apply");
+        size_multiple = info.size_multiple;
+    }
+    choose_network_size(args, options, jobs, size_multiple);
+    if (before_device) before_device();
     if (!wants_cpu(args)) out->engine = std::make_unique<Engine>(device_options(args));
     if (out->engine) describe_device(out->engine->device());
     Phase recording(runner_phase(options, weights, out->engine.get()));

@@ -106,10 +106,14 @@ struct FrameRunner {
     std::unique_ptr<Engine> engine;
     std::unique_ptr<FreespaceRunner> runner;
 };
-// Loads --weights (or --variant's random ones), chooses the network size for `jobs` (into
-// `options`), opens the device and builds the runner, the last under a Phase line.
+// Loads --weights (or --variant's random ones) and checks the flags against the model it holds
+// (--depth-input on a model without a depth input is a UsageError), chooses the network size for
+// `jobs` (into `options`), runs `before_device` (the output folders: made only once the weights
+// are known to fit the flags, before the slow part), opens the device and builds the runner, the
+// last under a Phase line.
 std::unique_ptr<FrameRunner> open_frame_runner(const Args& args, RunnerOptions& options,
-                                               const std::vector<FrameJob>& jobs);
+                                               const std::vector<FrameJob>& jobs,
+                                               const std::function<void()>& before_device = {});
 
 class Progress {
 public:

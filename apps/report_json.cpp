@@ -59,7 +59,7 @@ const std::map<std::string, std::string>& first_cpu_fields() {
         }
         std::ifstream in(overridden ? override_path : "/proc/cpuinfo");
         if (overridden && !in)
-            throw Error(std::string("OFFNET_CPUINFO=") + override_path +
+            throw Error(std::string("OFFNET_CPUINFO=") + printable(override_path) +
                         ": cannot read that file (it stands in for /proc/cpuinfo)");
         for (std::string line; std::getline(in, line);) {
             const size_t colon = line.find(':');

@@ -2,15 +2,15 @@
 """Writes a seeded random model as OUT/weights.pth (torch.save of the state_dict, what
 `offnet bench --weights` reads) and OUT/<model>.onnx (torch.onnx.export, opset 14, inputs rgb
 1x3xHxW and `second`: normals 1x3xHxW or depth 1x1xHxW), for benchmarks/ort_compare.sh.
---model: offnet-b1..b5 (scripts/torch_offnet.py), sne-roadseg or roadseg-depth
-(scripts/torch_sne_roadseg.py), fusenet (scripts/torch_fusenet.py)."""
+--model: offnet-b1..b5 (scripts/torch_models/torch_offnet.py), sne-roadseg or roadseg-depth
+(scripts/torch_models/torch_sne_roadseg.py), fusenet (scripts/torch_models/torch_fusenet.py)."""
 import argparse
 import os
 import sys
 
 import torch
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scripts"))
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scripts", "torch_models"))
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--out", required=True)

@@ -4,7 +4,7 @@ project(offnet_fuzz LANGUAGES C CXX)
 # libFuzzer targets for offnet-vk's file parsers (issue 13 item 6). A standalone project that
 # compiles only the parser sources, with clang's fuzzer + ASan + UBSan instrumentation:
 #   cmake -S fuzz -B build-fuzz -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_C_COMPILER=clang-14
-# scripts/fuzz.sh configures, builds and runs them.
+# scripts/ci/fuzz.sh configures, builds and runs them.
 
 if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "the fuzz targets need clang (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++-14")

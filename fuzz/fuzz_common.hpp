@@ -1,5 +1,5 @@
 // Shared by the fuzz targets. Parsers that take a path get the input as a scratch file, in
-// $OFFNET_FUZZ_SCRATCH (scripts/fuzz.sh points it at a folder it removes afterwards), else
+// $OFFNET_FUZZ_SCRATCH (scripts/ci/fuzz.sh points it at a folder it removes afterwards), else
 // /dev/shm, else $TMPDIR. Only offnet::Error is an expected failure: every other exception escapes
 // LLVMFuzzerTestOneInput, and libFuzzer reports it (as a "deadly signal" from std::terminate) like
 // a crash.

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Writes the small hand-made seeds under fuzz/corpus/<target>/: the shapes of input the test
 fixtures lack (pickle protocol 4 framing, strided views, a big-endian zip, JSON escapes, ...).
-scripts/fuzz.sh adds the fixtures themselves at run time. Needs only the standard library (no
+scripts/ci/fuzz.sh adds the fixtures themselves at run time. Needs only the standard library (no
 torch: the pickles name torch's globals through stand-in modules). Rerun after changing it."""
 import collections
 import io

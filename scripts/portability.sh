@@ -3,7 +3,7 @@
 # machine, and what changed between them:
 #   OUT/system.{json,html}       the system's lavapipe (Debian 12: Mesa 22.3.6)
 #   OUT/backport.{json,html}     bookworm-backports' lavapipe (Mesa 25.x, fetched by
-#                                scripts/fetch_backport_mesa.sh into build/mesa-backport)
+#                                scripts/ci/fetch_backport_mesa.sh into build/mesa-backport)
 #   OUT/swiftshader.{json,html}  Google's SwiftShader from Debian's chromium package, independent
 #                                of Mesa, at the spec's minimum texel limit
 #   OUT/compare.{txt,json}       offnet validate --compare system.json backport.json
@@ -37,7 +37,7 @@ for driver in $drivers; do
   esac
 done
 if [[ " $drivers " == *" backport "* ]]; then
-  "$repo/scripts/fetch_backport_mesa.sh" "$repo/build/mesa-backport" >"$out/fetch.log" 2>&1 ||
+  "$repo/scripts/ci/fetch_backport_mesa.sh" "$repo/build/mesa-backport" >"$out/fetch.log" 2>&1 ||
     { cat "$out/fetch.log" >&2; exit 2; }
 fi
 # Mesa 25 keeps compiled shaders in ~/.cache; a private cache keeps runs independent of earlier ones

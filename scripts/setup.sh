@@ -6,8 +6,8 @@ PACKAGES=(
   build-essential cmake pkg-config git
   libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers vulkan-tools glslang-tools
   libeigen3-dev libopencv-dev libgtest-dev libzip-dev libqhull-dev
-  clang-14 libclang-rt-14-dev  # libFuzzer + sanitizers for scripts/fuzz.sh
-  clang-format-14 clang-tidy-14  # scripts/lint.sh
+  clang-14 libclang-rt-14-dev  # libFuzzer + sanitizers for scripts/ci/fuzz.sh
+  clang-format-14 clang-tidy-14  # scripts/ci/lint.sh
   python3 python3-numpy python3-torch python3-scipy python3-opencv
   nlohmann-json3-dev  # JSON reports and records
   libyaml-cpp-dev  # ROS camera_info YAML

@@ -3,9 +3,9 @@
 # validation layers at LP_NATIVE_VECTOR_WIDTH = 128, 256 and 512 (subgroup sizes 4, 8, 16), the
 # full-size network parity once (every model), then an ASan+UBSan build running the fast subset
 # (without the whole-network tests: 805 MB of SNE-RoadSeg weights under ASan), a ThreadSanitizer
-# build running the tests that use threads (scripts/tsan.sh), then a find_package(offnet)
+# build running the tests that use threads (scripts/ci/tsan.sh), then a find_package(offnet)
 # consumer build against `cmake --install`. Warnings are errors in this build, the formatting and
-# clang-tidy checks run (scripts/lint.sh), and a golden-data skip is a failure
+# clang-tidy checks run (scripts/ci/lint.sh), and a golden-data skip is a failure
 # (OFFNET_REQUIRE_GOLDEN=1: the set-up installs python3-torch, scipy and opencv, so a skip here is
 # a broken set-up, not a pass).
 set -euo pipefail
@@ -33,7 +33,7 @@ scripts/setup.sh
 stage "Release build, warnings as errors"
 scripts/build.sh -DOFFNET_WERROR=ON
 stage "formatting (clang-format-14) and static analysis (clang-tidy-14)"
-scripts/lint.sh
+scripts/ci/lint.sh
 export OFFNET_VALIDATE=1
 export OFFNET_REQUIRE_GOLDEN=1
 # lavapipe only, even on a machine with a GPU: CI parity is defined on it.
@@ -100,7 +100,7 @@ LP_NATIVE_VECTOR_WIDTH=256 ctest --no-tests=error --test-dir build -L python --o
 # localhost); each checks that the merged metrics equal one unsharded run's.
 stage "many machines (tests/cluster): GNU parallel and a one-node Slurm cluster"
 rm -rf build/cluster-synthetic
-/usr/bin/python3 scripts/make_synthetic_orfd.py --out build/cluster-synthetic --width 320 --height 180 \
+/usr/bin/python3 scripts/golden/make_synthetic_orfd.py --out build/cluster-synthetic --width 320 --height 180 \
   --splits testing --sequences 2 --frames 3 --seed 3 >/dev/null
 LP_NATIVE_VECTOR_WIDTH=256 tests/cluster/test_parallel.sh build/offnet build/cluster-synthetic
 LP_NATIVE_VECTOR_WIDTH=256 tests/cluster/test_slurm.sh build/offnet build/cluster-synthetic
@@ -119,10 +119,10 @@ cmake --build build-asan -j"$(nproc)"
 ASAN_OPTIONS=detect_leaks=0 UBSAN_OPTIONS=print_stacktrace=1 LP_NATIVE_VECTOR_WIDTH=256 \
   ctest --no-tests=error --test-dir build-asan -L fast -E "Parity|Network|CliModels|SneRoadSegModel|FuseNetModel|Portability" --output-on-failure -j"$JOBS"
 stage "ThreadSanitizer build: sequence pipelining, two threads on one engine, two threads under the fault hook"
-scripts/tsan.sh
-stage "libFuzzer, 10 s per parser (scripts/fuzz.sh; each ran 10 minutes clean when written)"
-FUZZ_BUILD_JOBS="$JOBS" scripts/fuzz.sh --regressions
-FUZZ_BUILD_JOBS="$JOBS" scripts/fuzz.sh 10
+scripts/ci/tsan.sh
+stage "libFuzzer, 10 s per parser (scripts/ci/fuzz.sh; each ran 10 minutes clean when written)"
+FUZZ_BUILD_JOBS="$JOBS" scripts/ci/fuzz.sh --regressions
+FUZZ_BUILD_JOBS="$JOBS" scripts/ci/fuzz.sh 10
 stage "install + find_package(offnet) consumer"
 rm -rf build/install-root build/consumer
 cmake --install build --prefix build/install-root >/dev/null

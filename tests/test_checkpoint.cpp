@@ -1,7 +1,7 @@
 // Checkpoint readers (torch zip, legacy torch.save, safetensors) and the OFF-Net entry list / config
-// checks. Fixtures: tests/fixtures/checkpoint (made by scripts/make_checkpoint_fixtures.py) and
+// checks. Fixtures: tests/fixtures/checkpoint (made by scripts/golden/make_checkpoint_fixtures.py) and
 // tests/fixtures/spec (copies of the spec's state_dict_mit_b*.txt). The full-size b1 checkpoint is
-// generated at test time by scripts/make_net_golden.py (needs /usr/bin/python3 with torch).
+// generated at test time by scripts/golden/make_net_golden.py (needs /usr/bin/python3 with torch).
 #include <gtest/gtest.h>
 
 #include "support/error_of.hpp"
@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <sstream>
@@ -679,13 +680,13 @@ bool python_with_torch() {
     return ok;
 }
 
-// Runs scripts/make_net_golden.py into a fresh temporary folder; returns it ("" on failure).
+// Runs scripts/golden/make_net_golden.py into a fresh temporary folder; returns it ("" on failure).
 std::string make_golden(const std::string& extra_args) {
     std::string dir = temp_path("golden_XXXXXX");
     if (!mkdtemp(dir.data())) return "";
     const std::string cmd = std::string(kPython) + " " + kSource +
-                            "/scripts/make_net_golden.py --variant b1 --height 64 " + "--width 96 --seed 0 --out " +
-                            dir + " " + extra_args + " >/dev/null";
+                            "/scripts/golden/make_net_golden.py --variant b1 --height 64 " +
+                            "--width 96 --seed 0 --out " + dir + " " + extra_args + " >/dev/null";
     return std::system(cmd.c_str()) == 0 ? dir : "";
 }
 
@@ -772,7 +773,15 @@ TEST(GoldenCheckpoint, ScriptKeyFollowsEveryImportedModule) {
     EXPECT_NE(edited, before) << "an edit two imports away kept the key";
     write("model_x.py", "import common_x, numpy\n# edited\n");
     EXPECT_NE(offnet::test::script_key("make_x.py", dir), edited) << "an edit of a from-imported module kept the key";
-    EXPECT_NE(offnet::test::script_key("make_net_golden.py"), offnet::test::script_key("make_fusenet_golden.py"));
+    // A module in another folder of scripts/ (golden/ imports torch_models/) counts too.
+    std::filesystem::create_directories(dir + "/models");
+    write("models/net_x.py", "C = 1\n");
+    write("make_y.py", "from net_x import C  # noqa\n");
+    const std::string y = offnet::test::script_key("make_y.py", dir);
+    write("models/net_x.py", "C = 2\n");
+    EXPECT_NE(offnet::test::script_key("make_y.py", dir), y) << "an edit of a module in another folder kept the key";
+    EXPECT_NE(offnet::test::script_key("golden/make_net_golden.py"),
+              offnet::test::script_key("golden/make_fusenet_golden.py"));
     remove_tree(dir);
 }
 

@@ -1,6 +1,6 @@
-// The offnet tool end to end on a synthetic ORFD-layout dataset (scripts/make_synthetic_orfd.py):
+// The offnet tool end to end on a synthetic ORFD-layout dataset (scripts/golden/make_synthetic_orfd.py):
 // infer and eval agree frame by frame, eval's metrics equal the independent NumPy implementation
-// of the published protocol (scripts/orfd_metrics.py) to 1e-9 under both protocols, missing files
+// of the published protocol (scripts/golden/orfd_metrics.py) to 1e-9 under both protocols, missing files
 // are reported and skipped (fatal with --strict), an empty split is a clear error, and validate
 // passes on the device but names the layer when a shader is deliberately perturbed.
 #include <gtest/gtest.h>
@@ -42,10 +42,11 @@ const std::string& dataset() {
     static std::string root = [] {
         std::string r = bin_dir() + "/synthetic";
         EXPECT_TRUE(offnet::test::make_folder_once(
-            r, std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR + "/scripts/make_synthetic_orfd.py --out " + r +
+            r, std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR + "/scripts/golden/make_synthetic_orfd.py --out " +
+                   r +
                    " --width 320 --height 180 --splits testing --sequences 2 --frames 2 --seed 3"
                    " --empty-split validation > /dev/null"))
-            << "scripts/make_synthetic_orfd.py failed for " << r;
+            << "scripts/golden/make_synthetic_orfd.py failed for " << r;
         return r;
     }();
     return root;
@@ -69,7 +70,7 @@ TEST(CliEndToEnd, EvalMatchesNumpyProtocolAndInferMasks) {
         const std::string ours = read_file(json);
         const std::string theirs_path = out + "/numpy_" + protocol + ".json";
         ASSERT_EQ(run_command(std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR +
-                              "/scripts/orfd_metrics.py --pred " + masks + "/class --gt " + root +
+                              "/scripts/golden/orfd_metrics.py --pred " + masks + "/class --gt " + root +
                               "/testing --protocol " + protocol + " --json " + theirs_path + " > /dev/null"),
                   0);
         const std::string theirs = read_file(theirs_path);
@@ -121,7 +122,7 @@ TEST(CliEndToEnd, MissingFilesAreSkippedOrFatal) {
     const std::string root = bin_dir() + "/synthetic_missing";
     fs::remove_all(root);
     ASSERT_EQ(run_command(std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR +
-                          "/scripts/make_synthetic_orfd.py --out " + root +
+                          "/scripts/golden/make_synthetic_orfd.py --out " + root +
                           " --width 320 --height 180 --splits testing --frames 4 --missing gt_image"
                           " --corrupt dense_depth --seed 4 > /dev/null"),
               0);
@@ -382,6 +383,13 @@ TEST(CliEndToEnd, StrictCommandLineNamesTheLikelyIntent) {
     EXPECT_TRUE(tool.says("--weights does not apply to --model geometric")) << tool.output();
     EXPECT_EQ(tool.run("eval --model geometric --depth-input dense --data " + dataset()), 2);
     EXPECT_TRUE(tool.says("--depth-input does not apply to --model geometric")) << tool.output();
+    // A flag the checkpoint's model cannot take: refused before any output folder is made.
+    const std::string unmade = bin_dir() + "/depth_input_out";
+    std::filesystem::remove_all(unmade);
+    EXPECT_EQ(tool.run("infer --variant b1 --depth-input sparse --data " + dataset() + " --size 64x64 --out " + unmade),
+              2);
+    EXPECT_TRUE(tool.says("takes normals, not a depth input: --depth-input does not apply")) << tool.output();
+    EXPECT_FALSE(std::filesystem::exists(unmade)) << "the refused run left its --out folder";
     EXPECT_EQ(tool.run("infer --variant b1 --max-angle 10" + frame), 2);
     EXPECT_TRUE(tool.says("--max-angle applies to --model geometric only")) << tool.output();
     EXPECT_EQ(tool.run("infer --variant b1 --weights w.pth" + frame), 2);

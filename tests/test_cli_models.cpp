@@ -52,10 +52,11 @@ const std::string& dataset() {
     static const std::string root = [] {
         const std::string r = dir() + "/synthetic";
         EXPECT_TRUE(offnet::test::make_folder_once(
-            r, std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR + "/scripts/make_synthetic_orfd.py --out " + r +
+            r, std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR + "/scripts/golden/make_synthetic_orfd.py --out " +
+                   r +
                    " --width 160 --height 96 --splits testing --sequences 1 --frames 2 --seed 5"
                    " > /dev/null"))
-            << "scripts/make_synthetic_orfd.py failed for " << r;
+            << "scripts/golden/make_synthetic_orfd.py failed for " << r;
         return r;
     }();
     return root;

@@ -1,5 +1,5 @@
 // Evaluation (spec section 5): metrics, labels, both scoring protocols on hand-counted images,
-// prediction outputs, the ORFD folder walker, and agreement with scripts/orfd_metrics.py.
+// prediction outputs, the ORFD folder walker, and agreement with scripts/golden/orfd_metrics.py.
 #include <cmath>
 #include <cstdio>
 #include <filesystem>

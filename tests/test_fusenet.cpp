@@ -1,6 +1,6 @@
 // FuseNet: architecture read off the checkpoint, entries against the spec's list, the pooling ops
 // (tie rule, odd H/16), and parity of the CPU reference and the Vulkan forward pass with PyTorch
-// 1.13 on seeded random checkpoints written by scripts/make_fusenet_golden.py (our own PyTorch
+// 1.13 on seeded random checkpoints written by scripts/golden/make_fusenet_golden.py (our own PyTorch
 // definition with the published entry names; BatchNorm statistics calibrated, not identity;
 // sparse depth inputs, so all-zero pooling windows occur and the tie rule decides).
 //

@@ -1,4 +1,4 @@
-// Geometric freespace baseline: synthetic scenes from scripts/make_synthetic_orfd.py (flat
+// Geometric freespace baseline: synthetic scenes from scripts/golden/make_synthetic_orfd.py (flat
 // ground with a box; a full-width wall that cuts the ground behind it off) and a real ORFD frame.
 #include <cmath>
 #include <cstdio>

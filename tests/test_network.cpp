@@ -1,5 +1,5 @@
 // Whole-network parity: CPU reference and Vulkan forward pass against PyTorch 1.13 on seeded
-// random checkpoints written by scripts/make_net_golden.py (torch.save of the state_dict of our
+// random checkpoints written by scripts/golden/make_net_golden.py (torch.save of the state_dict of our
 // own PyTorch definition with the published entry names), at small sizes for b1 and b2.
 //
 // Tolerance: logits are O(1) (std ~0.3 with these random weights) after ~20 float32 layers;

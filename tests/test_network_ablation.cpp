@@ -1,6 +1,6 @@
 // The ORFD paper's ablation variants of OFF-Net (spec section 7; NetConfig::stages and
 // cross_attention): parity of the CPU reference and the Vulkan pass against PyTorch
-// (scripts/torch_offnet.py, the published model changed as little as each variant needs) at two
+// (scripts/torch_models/torch_offnet.py, the published model changed as little as each variant needs) at two
 // sizes, and each variant's paper row against the spec's tables. Same bars as b2's parity
 // (tests/test_network.cpp): the variants run b2's kernels on fewer or other inputs.
 #include <gtest/gtest.h>

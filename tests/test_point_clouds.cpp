@@ -1,6 +1,6 @@
 // ROS-style inputs (issue 16): PCD (ascii, binary, binary_compressed) and PLY (ascii, binary)
 // clouds and a camera_info YAML with lidar_to_camera, checked against the bundled KITTI scans as
-// an independent writer (scripts/make_point_clouds.py, NumPy and its own LZF) saves them: every
+// an independent writer (scripts/golden/make_point_clouds.py, NumPy and its own LZF) saves them: every
 // format reads back the .bin's points exactly, `offnet depth` gives byte-identical depth PNGs from
 // each, the YAML camera projects every point one pixel right and down of the published KITTI
 // convention (its "- 1"), and `offnet infer --cloud --camera` runs a frame.
@@ -40,7 +40,7 @@ std::string dir(const std::string& frame) { return std::string(OFFNET_BINARY_DIR
 bool make_clouds(const std::string& frame) {
     const std::string out = dir(frame);
     return offnet::test::make_folder_once(
-        out, std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR + "/scripts/make_point_clouds.py --bin " +
+        out, std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR + "/scripts/golden/make_point_clouds.py --bin " +
                  kitti("velodyne/" + frame + ".bin") + " --calib " + kitti("calib/" + frame + ".txt") + " --image " +
                  kitti("image_2/" + frame + ".png") + " --out " + out + " > /dev/null");
 }

@@ -1,4 +1,4 @@
-// The CPU reference ops against PyTorch: fixtures from scripts/make_op_golden.py (rerun it to
+// The CPU reference ops against PyTorch: fixtures from scripts/golden/make_op_golden.py (rerun it to
 // regenerate). Tolerances: PyTorch computes in float32 with its own summation order; our
 // reference accumulates some sums in double, so differences are float32 rounding of the torch
 // side: 1e-5 abs-or-rel for O(1) values, NMSE 1e-11.

@@ -407,7 +407,7 @@ TEST(Sne, ExplicitBranchesEqualIeeeEvaluationBitForBit) {
     }
 }
 
-// The published PyTorch code (scripts/make_sne_golden.py) against the reference. Required: every
+// The published PyTorch code (scripts/golden/make_sne_golden.py) against the reference. Required: every
 // pixel within 1e-4 (max over channels; the only difference left is libm's vs PyTorch's float32
 // atan/sin/cos, a few ulps, amplified where sz is small) and the identical fallback pixel set.
 TEST(Sne, MatchesPytorchOnOrfdAndKittiRoad) {

@@ -1,6 +1,6 @@
 // SNE-RoadSeg (and RoadSeg with depth): architecture read off the checkpoint, entries against
 // the spec's list, and parity of the CPU reference and the Vulkan forward pass with PyTorch 1.13
-// on seeded random checkpoints written by scripts/make_sne_roadseg_golden.py (our own PyTorch
+// on seeded random checkpoints written by scripts/golden/make_sne_roadseg_golden.py (our own PyTorch
 // definition with the published entry names; BatchNorm statistics calibrated, not identity).
 //
 // Bar (the issue's): logits max abs <= 1e-3, and the class agrees on >= 99.99% of the pixels

@@ -1,7 +1,7 @@
 // Two threads on one engine, with the validation layers on: what sequence pipelining does
 // (tests/test_sequence_pipelining.cpp), reduced to the runtime's shared parts: the validation
 // messenger's callback (called on whichever thread made the call), the pipeline cache, the
-// queue mutex and buffer allocation. scripts/tsan.sh runs these under ThreadSanitizer.
+// queue mutex and buffer allocation. scripts/ci/tsan.sh runs these under ThreadSanitizer.
 #include <gtest/gtest.h>
 
 #include <atomic>

@@ -38,7 +38,7 @@ std::string to_string(const Confusion& c);
 // Zero denominators: the published code returns all zeros for an empty matrix and otherwise lets
 // NumPy produce NaN for 0/0 (e.g. precision when nothing is predicted traversable). Here every
 // ratio whose denominator is 0 is 0 instead (its numerator is then 0 as well), so a split with
-// no positives reports 0 rather than NaN and sums/averages stay finite. scripts/orfd_metrics.py
+// no positives reports 0 rather than NaN and sums/averages stay finite. scripts/golden/orfd_metrics.py
 // applies the same rule.
 struct Metrics {
     double accuracy = 0, precision = 0, recall = 0, f_score = 0, iou = 0;

@@ -17,7 +17,7 @@ namespace offnet {
 struct NetConfig {
     std::string variant;          // the encoder: "b1" .. "b5"
     std::array<int, 4> depths{};  // transformer blocks per stage (0 past `stages`)
-    // The paper's ablation variants (spec section 7, scripts/torch_offnet.py): the first `stages`
+    // The paper's ablation variants (spec section 7, scripts/torch_models/torch_offnet.py): the first `stages`
     // encoder stages only, the head concatenating [c_stages, .., c1]; without cross_attention
     // there is no cam.fc, c1 is the RGB stream and stage 2 reads the streams' sum.
     int stages = 4;

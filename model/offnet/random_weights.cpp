@@ -1,5 +1,5 @@
 // Seeded random OFF-Net checkpoints (for `offnet validate` / `bench` without --weights, and tests).
-// Same scales as scripts/torch_offnet.py randomize_(): weights U(+-sqrt(3/fan_in)), biases
+// Same scales as scripts/torch_models/torch_offnet.py randomize_(): weights U(+-sqrt(3/fan_in)), biases
 // U(-0.1, 0.1), norm weights U(0.8, 1.2), BN running_mean U(-0.2, 0.2), running_var U(0.5, 1.5),
 // so activations stay O(1). (Values differ from PyTorch's generator; parity tests use the script.)
 #include <cmath>

@@ -63,6 +63,11 @@ T cast_arg(py::handle obj, const std::string& name, const std::string& expected)
         } catch (const py::cast_error&) {
         }
     }
+    // An int too large for the C++ type: say so, not "expected an int, got int".
+    if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>)
+        if (!is_bool && py::isinstance<py::int_>(obj))
+            throw InvalidArgument(name + ": " + py::str(obj).cast<std::string>() + " is out of range (expected " +
+                                  expected + ")");
     throw InvalidArgument(name + ": expected " + expected + ", got " + type_name(obj));
 }
 // A path argument: str or os.PathLike.

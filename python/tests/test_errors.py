@@ -174,6 +174,8 @@ def test_arguments_of_the_wrong_kind_name_the_argument(orfd_arrays):
     # The CLI's --size bound on every size: 10^5 x 10^5 would allocate 40 GB.
     with pytest.raises(offnet.InvalidArgument, match=r"width x height 100000x100000: at most 8192x8192 pixels"):
         offnet.project_lidar(points, calib, 100000, 100000, device="cpu")
+    with pytest.raises(offnet.InvalidArgument, match=r"width: 2147483648 is out of range \(expected an int"):
+        offnet.project_lidar(points, calib, 2**31, 32, device="cpu")
 
 
 def test_a_depth_map_of_another_size_is_not_taken_for_points(fs, orfd_arrays):

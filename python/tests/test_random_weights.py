@@ -1,5 +1,5 @@
 """offnet random-weights and Model.save: checkpoints the published code loads. Each .pth goes
-through torch.load and into the PyTorch definition of its network (scripts/torch_*.py, written from
+through torch.load and into the PyTorch definition of its network (scripts/torch_models/torch_*.py, written from
 the published code) with load_state_dict(strict=True), so every name, shape and dtype matches; its
 values equal those of the .safetensors the same command writes, read here with numpy alone (for
 b1 and FuseNet: the writer's code is the same for every network, and SNE-RoadSeg's 800 MB twice
@@ -17,7 +17,7 @@ import torch
 
 import offnet
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "scripts"))
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "scripts", "torch_models"))
 import torch_fusenet  # noqa: E402
 import torch_offnet  # noqa: E402
 import torch_sne_roadseg  # noqa: E402

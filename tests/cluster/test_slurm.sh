@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # CI test of sharded evaluation on Slurm: starts a one-node local cluster
-# (scripts/slurm/start_local_cluster.sh), scores the testing split of DATA_ROOT in 3 shards with
-# scripts/slurm/submit_eval.sh --wait (an array job and a dependent `offnet merge` job), scores
+# (scripts/cluster/start_local_cluster.sh), scores the testing split of DATA_ROOT in 3 shards with
+# scripts/cluster/submit_eval.sh --wait (an array job and a dependent `offnet merge` job), scores
 # it once unsharded, and checks that the merged confusion matrix equals the unsharded one exactly,
 # as do accuracy, precision, recall, F-score and IoU (and that the 3 shards' own confusions add
 # up to it, so the shards split the frames with none lost or doubled). The geometric baseline at
@@ -10,7 +10,7 @@
 # usage: tests/cluster/test_slurm.sh BIN DATA_ROOT
 #   BIN        the offnet binary (e.g. build/offnet)
 #   DATA_ROOT  an ORFD root with a testing split, e.g. from
-#              scripts/make_synthetic_orfd.py --out /tmp/synth --splits testing ...
+#              scripts/golden/make_synthetic_orfd.py --out /tmp/synth --splits testing ...
 # Needs root (the cluster's daemons). Environment: OFFNET_SLURM_PORT (default 6837, away from a
 # local cluster a user may run on the default 6817), KEEP=1 keeps the work folder.
 # Prints PASS or FAIL; exits non-zero on failure.
@@ -33,7 +33,7 @@ export SLURM_CONF="$CLUSTER/slurm.conf"
 t0=$SECONDS
 status=1
 finish() {
-  "$REPO/scripts/slurm/stop_local_cluster.sh" "$CLUSTER" >/dev/null 2>&1 || true
+  "$REPO/scripts/cluster/stop_local_cluster.sh" "$CLUSTER" >/dev/null 2>&1 || true
   if [ "$status" -eq 0 ]; then
     echo "test_slurm: PASS ($((SECONDS - t0)) s)"
     [ "${KEEP:-0}" = 1 ] || rm -rf "$WORK"
@@ -46,7 +46,7 @@ trap finish EXIT
 EVAL=(--data "$DATA" --split testing --model geometric --size 320x160)
 
 echo "test_slurm: starting the local cluster in $CLUSTER (port $OFFNET_SLURM_PORT)"
-"$REPO/scripts/slurm/start_local_cluster.sh" "$CLUSTER"
+"$REPO/scripts/cluster/start_local_cluster.sh" "$CLUSTER"
 
 echo "test_slurm: unsharded eval"
 t=$SECONDS
@@ -59,7 +59,7 @@ echo "test_slurm: unsharded eval took $((SECONDS - t)) s"
 
 echo "test_slurm: 3 shards through submit_eval.sh --wait"
 t=$SECONDS
-"$REPO/scripts/slurm/submit_eval.sh" --shards 3 --out "$WORK/sharded" --bin "$BIN" \
+"$REPO/scripts/cluster/submit_eval.sh" --shards 3 --out "$WORK/sharded" --bin "$BIN" \
   --wait --timeout 90 -- "${EVAL[@]}"
 echo "test_slurm: sharded run (submit to merged) took $((SECONDS - t)) s"
 

@@ -1,12 +1,12 @@
 // Full-size parity (label "full"): FuseNet at 1280x704 (1.65 TFLOP per frame) with the seeded
 // random weights of tests/test_fusenet.cpp, CPU reference and device each against PyTorch 1.13
-// (golden made at test time by scripts/make_fusenet_golden.py).
+// (golden made at test time by scripts/golden/make_fusenet_golden.py).
 //
 // The small sizes' bar (every logit within 1e-3) cannot hold here for ANY float32 implementation:
 // max-unpooling puts each value where its 2x2 window's maximum was, and among the ~60M windows of
 // this size some hold two values closer than float32 rounding, which land differently under any
 // other summation order; the decoder's convs spread each swap. PyTorch itself, float32 against the
-// same network in float64 (scripts/fusenet_precision_spread.py): max abs 1.09, 90.3% of the logits
+// same network in float64 (scripts/golden/fusenet_precision_spread.py): max abs 1.09, 90.3% of the logits
 // within 1e-3, NMSE 8.8e-5, class agreement 99.947% where the margin exceeds 2e-3. Measured here:
 // CPU reference 84.6% within 1e-3, NMSE 1.2e-4, classes 99.917%; device 85.8%, 9.8e-5, 99.928%.
 // Bar: NMSE <= 5e-4, >= 75% of logits within 1e-3, class agreement >= 99.8% (about 4x the floor's

@@ -1,5 +1,5 @@
 // Full-size parity (label "full"): MiT-b2 at 1280x704 with random weights, CPU reference and
-// lavapipe each against PyTorch 1.13 (golden made at test time by scripts/make_net_golden.py).
+// lavapipe each against PyTorch 1.13 (golden made at test time by scripts/golden/make_net_golden.py).
 // Bar (issue 3): max abs 1e-3 on the logits (relative 1e-3 too), NMSE 1e-8, argmax masks agree on
 // >= 99.99% of pixels. Also checks that no binding exceeds the device's 128 MiB limit (the
 // dispatcher would throw) and that device memory stays under 2 GiB.

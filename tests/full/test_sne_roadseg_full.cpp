@@ -1,6 +1,6 @@
 // Full-size parity (label "full"): SNE-RoadSeg at 1280x704 (3.65 TFLOP per frame) with the seeded
 // random weights of tests/test_sne_roadseg.cpp, CPU reference and device each against PyTorch 1.13
-// (golden made at test time by scripts/make_sne_roadseg_golden.py). Same bar as the small sizes
+// (golden made at test time by scripts/golden/make_sne_roadseg_golden.py). Same bar as the small sizes
 // (logits max abs 1e-3, NMSE 1e-8, class agreement >= 99.99% where the margin exceeds 2e-3).
 // The device run also holds the memory bound: at most 2 GiB of device memory in fp32 (the
 // weights are 805 MB), and the validation layers fail it if any binding exceeds the device's

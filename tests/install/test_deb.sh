@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# CI test of the Debian packages: builds them (CPack, `--target package`; scripts/package.sh does
+# CI test of the Debian packages: builds them (CPack, `--target package`; scripts/ci/package.sh does
 # the same in a build without the tests) and checks the four as Debian splits a library:
 # liboffnet0 (the library, its Vulkan and OpenCV packages declared), offnet (the tool, data, man
 # page, completion), liboffnet-dev (headers, .so link, CMake and pkg-config files) and

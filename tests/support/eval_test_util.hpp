@@ -1,5 +1,5 @@
 // Helpers shared by the evaluation and geometric tests: error expectations, a per-binary-dir
-// synthetic ORFD dataset made with scripts/make_synthetic_orfd.py, and tiny image builders.
+// synthetic ORFD dataset made with scripts/golden/make_synthetic_orfd.py, and tiny image builders.
 #pragma once
 #include <cstdlib>
 #include <filesystem>

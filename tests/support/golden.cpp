@@ -22,12 +22,28 @@ namespace offnet::test {
 
 namespace {
 
-// The scripts/ modules that `script` imports ("import x" or "from x import ..." lines naming a
-// scripts/x.py), transitively, `script` included; sorted, so the order of imports does not matter.
-void collect_script_sources(const std::string& dir, const std::string& script, std::set<std::string>& seen) {
+// Where `import module` in scripts/`importer` finds module.py, as the golden scripts' sys.path
+// does: the importer's own folder, then each folder of scripts/ (golden/, torch_models/, ...).
+// The path relative to `root`, or "" for a module that is not a script (numpy, torch).
+std::string find_script_module(const std::string& root, const std::string& importer, const std::string& module) {
+    namespace fs = std::filesystem;
+    const fs::path own = fs::path(importer).parent_path() / (module + ".py");
+    if (fs::exists(fs::path(root) / own)) return own.string();
+    std::set<std::string> folders;  // sorted: the same answer whatever the directory order
+    for (const fs::directory_entry& e : fs::directory_iterator(root))
+        if (e.is_directory()) folders.insert(e.path().filename().string());
+    for (const std::string& folder : folders)
+        if (fs::exists(fs::path(root) / folder / (module + ".py"))) return folder + "/" + module + ".py";
+    return "";
+}
+
+// The scripts that `script` (a path under `root`) imports ("import x" or "from x import ..."
+// lines naming a script), transitively, `script` included; sorted, so the order of imports does
+// not matter.
+void collect_script_sources(const std::string& root, const std::string& script, std::set<std::string>& seen) {
     if (!seen.insert(script).second) return;
-    std::ifstream in(dir + "/" + script);
-    if (!in) throw std::runtime_error(dir + "/" + script + ": cannot read the golden script");
+    std::ifstream in(root + "/" + script);
+    if (!in) throw std::runtime_error(root + "/" + script + ": cannot read the golden script");
     std::string line;
     while (std::getline(in, line)) {
         std::istringstream words(line);
@@ -35,8 +51,8 @@ void collect_script_sources(const std::string& dir, const std::string& script, s
         words >> keyword >> module;
         if (keyword != "import" && keyword != "from") continue;
         module = module.substr(0, module.find_first_of(",."));
-        const std::string file = module + ".py";
-        if (std::filesystem::exists(dir + "/" + file)) collect_script_sources(dir, file, seen);
+        const std::string file = find_script_module(root, script, module);
+        if (!file.empty()) collect_script_sources(root, file, seen);
     }
 }
 
@@ -101,18 +117,18 @@ std::string net_golden(const std::string& variant, int width, int height, int se
     const std::string dir = std::string(OFFNET_BINARY_DIR) + "/golden/" + variant + "_" + std::to_string(width) + "x" +
                             std::to_string(height) + "_s" + std::to_string(seed) +
                             (stages ? "" : "_logits") +  // a folder without stages is not one with them
-                            "_" + script_key("make_net_golden.py");
-    const std::string cmd = std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR +
-                            "/scripts/make_net_golden.py --variant " + variant + " --width " + std::to_string(width) +
-                            " --height " + std::to_string(height) + " --seed " + std::to_string(seed) + " --out " +
-                            dir + (stages ? " --stages" : "") + " > " + dir + "/log.txt 2>&1";
+                            "_" + script_key("golden/make_net_golden.py");
+    const std::string cmd =
+        std::string(OFFNET_PYTHON) + " " + OFFNET_SOURCE_DIR + "/scripts/golden/make_net_golden.py --variant " +
+        variant + " --width " + std::to_string(width) + " --height " + std::to_string(height) + " --seed " +
+        std::to_string(seed) + " --out " + dir + (stages ? " --stages" : "") + " > " + dir + "/log.txt 2>&1";
     EXPECT_TRUE(make_folder_once(dir, cmd)) << "golden script failed: " << cmd << " (see " << dir << "/log.txt)";
     return dir;
 }
 
 namespace {
 
-// Runs `script` (make_sne_roadseg_golden.py layout) into `dir` unless every size is complete.
+// Runs scripts/`script` (make_sne_roadseg_golden.py's layout) into `dir` unless every size is complete.
 std::string model_golden(const std::string& script, const std::string& dir, const std::string& extra, int seed,
                          const std::string& sizes, bool features) {
     namespace fs = std::filesystem;
@@ -136,14 +152,14 @@ std::string model_golden(const std::string& script, const std::string& dir, cons
 
 std::string roadseg_golden(const std::string& variant, int seed, const std::string& sizes, bool features) {
     const std::string dir = std::string(OFFNET_BINARY_DIR) + "/golden/roadseg_" + variant + "_s" +
-                            std::to_string(seed) + "_" + script_key("make_sne_roadseg_golden.py");
-    return model_golden("make_sne_roadseg_golden.py", dir, "--variant " + variant, seed, sizes, features);
+                            std::to_string(seed) + "_" + script_key("golden/make_sne_roadseg_golden.py");
+    return model_golden("golden/make_sne_roadseg_golden.py", dir, "--variant " + variant, seed, sizes, features);
 }
 
 std::string fusenet_golden(int seed, const std::string& sizes, bool features) {
     const std::string dir = std::string(OFFNET_BINARY_DIR) + "/golden/fusenet_s" + std::to_string(seed) + "_" +
-                            script_key("make_fusenet_golden.py");
-    return model_golden("make_fusenet_golden.py", dir, "--labels 2", seed, sizes, features);
+                            script_key("golden/make_fusenet_golden.py");
+    return model_golden("golden/make_fusenet_golden.py", dir, "--labels 2", seed, sizes, features);
 }
 
 }  // namespace offnet::test

@@ -56,9 +56,10 @@ inline bool python_has(const std::string& modules) {
     return std::system(cmd.c_str()) == 0;
 }
 
-// Runs scripts/<script> with arguments; true on exit status 0.
+// Runs scripts/golden/<script> (the reference scripts that make golden data) with arguments;
+// true on exit status 0.
 inline bool run_script(const std::string& script, const std::string& args) {
-    const std::string cmd = std::string(kPython) + " " + source_path("scripts/" + script) + " " + args;
+    const std::string cmd = std::string(kPython) + " " + source_path("scripts/golden/" + script) + " " + args;
     return std::system(cmd.c_str()) == 0;
 }
 

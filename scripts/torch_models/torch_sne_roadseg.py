@@ -8,7 +8,7 @@ state_dict() matches the published checkpoint exactly (spec file state_dict_sne_
     out = model(rgb, normals)                        # 1 x 2 x H x W, after final BN + ReLU
     feats = model(rgb, normals, return_features=True)  # named intermediate maps + 'out'
 
-    /usr/bin/python3 scripts/torch_sne_roadseg.py    # self-check: state_dict vs spec, counts
+    /usr/bin/python3 scripts/torch_models/torch_sne_roadseg.py    # self-check: state_dict vs spec, counts
 """
 import os
 import sys
@@ -25,7 +25,7 @@ PARAMS = {True: 201_324_806, False: 201_318_534}
 # ResNet-152: (blocks, planes, stride of the first block) per stage; expansion 4.
 STAGES = ((3, 64, 1), (8, 128, 2), (36, 256, 2), (3, 512, 2))
 EXPANSION = 4
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # scripts/torch_models/..
 # The repo's copy of the spec's list (tests/fixtures/spec), so that the check never depends on a
 # folder outside the repo and never skips.
 SPEC_STATE_DICT = os.path.join(REPO, "tests", "fixtures", "spec", "state_dict_sne_roadseg.txt")

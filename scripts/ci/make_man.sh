@@ -2,7 +2,7 @@
 # Writes the man page offnet.1 from the tool's own help (help2man, Debian `help2man`): the main
 # --help and --version, then every subcommand's --help as its own subsection, so the page says
 # exactly what the binary does. Run by the build (CMakeLists.txt, target offnet_man).
-# usage: scripts/make_man.sh BIN OUT
+# usage: scripts/ci/make_man.sh BIN OUT
 set -euo pipefail
 BIN="${1:?usage: $0 BIN OUT}"
 OUT="${2:?usage: $0 BIN OUT}"

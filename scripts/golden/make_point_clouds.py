@@ -112,7 +112,7 @@ def main():
         f.write((header + "binary_compressed\n").encode())
         f.write(struct.pack("<II", len(comp), len(soa)))
         f.write(comp)
-    ply_head = ("ply\nformat %s 1.0\ncomment written by scripts/make_point_clouds.py\nelement vertex %d\n"
+    ply_head = ("ply\nformat %s 1.0\ncomment written by scripts/golden/make_point_clouds.py\nelement vertex %d\n"
                 "property float x\nproperty float y\nproperty float z\nproperty float intensity\n"
                 "element face 1\nproperty list uchar int vertex_indices\nend_header\n")
     with open(os.path.join(a.out, "cloud_ascii.ply"), "w") as f:

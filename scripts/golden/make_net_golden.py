@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Golden data for the OFF-Net engine: a seeded random model, inputs, and its outputs.
 
-    /usr/bin/python3 scripts/make_net_golden.py --variant b1 --height 64 --width 96 --seed 0 \
+    /usr/bin/python3 scripts/golden/make_net_golden.py --variant b1 --height 64 --width 96 --seed 0 \
         --out DIR [--stages] [--safetensors] [--damage KIND]
 
 Writes DIR/weights.pth (torch.save(model.state_dict())), DIR/rgb.npy and DIR/sn.npy (1x3xHxW
@@ -23,6 +23,7 @@ import numpy as np
 import torch
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(1, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "torch_models"))  # the models
 from safetensors_writer import write_safetensors  # noqa: E402
 from torch_offnet import build_offnet, parse_variant, randomize_  # noqa: E402
 

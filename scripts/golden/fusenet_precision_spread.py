@@ -6,7 +6,7 @@ the float32 rounding swap places between implementations, and the decoder spread
 1280x704 with the seeded random weights this floor is far above 1e-3 (see
 tests/full/test_fusenet_full.cpp), while at the small sizes it is not reached.
 
-    /usr/bin/python3 scripts/fusenet_precision_spread.py GOLDEN_DIR WxH
+    /usr/bin/python3 scripts/golden/fusenet_precision_spread.py GOLDEN_DIR WxH
 """
 import os
 import sys
@@ -15,6 +15,7 @@ import numpy as np
 import torch
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(1, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "torch_models"))  # the models
 from torch_fusenet import build_fusenet  # noqa: E402
 
 

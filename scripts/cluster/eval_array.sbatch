@@ -7,12 +7,12 @@
 #                                        exists (a requeued or resubmitted task) the task passes
 #                                        --resume instead and continues where it stopped
 #
-# Usually submitted by scripts/slurm/submit_eval.sh, which also queues the merge job. By hand:
+# Usually submitted by scripts/cluster/submit_eval.sh, which also queues the merge job. By hand:
 #   export OFFNET_BIN=/path/to/offnet OFFNET_OUT=/shared/run1 OFFNET_DATA=/shared/ORFD \
 #          OFFNET_SPLIT=testing OFFNET_MODEL_ARGS="--weights /shared/offnet.safetensors" \
 #          OFFNET_SIZE=1280x704
 #   mkdir -p "$OFFNET_OUT/logs"
-#   sbatch --array=0-7 --output="$OFFNET_OUT/logs/shard_%a.log" scripts/slurm/eval_array.sbatch
+#   sbatch --array=0-7 --output="$OFFNET_OUT/logs/shard_%a.log" scripts/cluster/eval_array.sbatch
 #   # when all 8 are done:
 #   "$OFFNET_BIN" merge "$OFFNET_OUT"/shard_*.json --json "$OFFNET_OUT/merged.json"
 #

@@ -5,7 +5,7 @@
 # (--dependency=afterok) and runs `offnet merge` over the N shard JSONs, writing
 # DIR/merged.json and the printed table to DIR/merged.txt. Prints the two job ids.
 #
-# usage: scripts/slurm/submit_eval.sh --shards N --out DIR [--partition P] [--time T]
+# usage: scripts/cluster/submit_eval.sh --shards N --out DIR [--partition P] [--time T]
 #            [--bin OFFNET] [--wait [--timeout S]] -- <offnet eval flags>
 #   e.g. submit_eval.sh --shards 8 --out /shared/run1 -- \
 #          --data /shared/ORFD --split testing --weights /shared/offnet.safetensors

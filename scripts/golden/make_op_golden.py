@@ -3,7 +3,7 @@
 
 Writes small .npy fixtures (inputs and PyTorch's outputs) into tests/fixtures/ops/. The C++
 test tests/test_ref_vs_torch.cpp feeds the same inputs to reference/ops/* and compares.
-Rerun:  /usr/bin/python3 scripts/make_op_golden.py [--out tests/fixtures/ops]
+Rerun:  /usr/bin/python3 scripts/golden/make_op_golden.py [--out tests/fixtures/ops]
 """
 import argparse
 import os
@@ -19,7 +19,7 @@ def save(out, name, t):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "..", "tests", "fixtures", "ops"))
+    ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "..", "..", "tests", "fixtures", "ops"))
     args = ap.parse_args()
     os.makedirs(args.out, exist_ok=True)
     g = torch.Generator().manual_seed(1234)

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """PyTorch 1.13 eager CPU baseline for `offnet bench --compare-torch`: loads the same weights
 (torch .pth or safetensors) into our PyTorch definition of the model its entries name
-(scripts/torch_offnet.py or scripts/torch_sne_roadseg.py) and times forward passes.
+(scripts/torch_models/torch_offnet.py or scripts/torch_models/torch_sne_roadseg.py) and times forward passes.
 Prints one line `median_ms=<float>`."""
 import argparse
 import os
@@ -12,6 +12,7 @@ import time
 import torch
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(1, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "torch_models"))  # the models
 import torch_offnet  # noqa: E402
 
 

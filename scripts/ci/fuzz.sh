@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # libFuzzer targets for every parser of offnet-vk (fuzz/; issue 13 item 6).
-#   scripts/fuzz.sh [SECONDS] [TARGET...]   fuzz each TARGET (default: all) for SECONDS (default 60),
+#   scripts/ci/fuzz.sh [SECONDS] [TARGET...]   fuzz each TARGET (default: all) for SECONDS (default 60),
 #                                           one after the other, then print a summary table
-#   scripts/fuzz.sh --repro FILE TARGET     run TARGET once on FILE (a finding or a regression)
-#   scripts/fuzz.sh --regressions [TARGET...]  run each target on its saved reproducers
+#   scripts/ci/fuzz.sh --repro FILE TARGET     run TARGET once on FILE (a finding or a regression)
+#   scripts/ci/fuzz.sh --regressions [TARGET...]  run each target on its saved reproducers
 #                                           (fuzz/regressions/<target>/*): fails until they are fixed
-#   scripts/fuzz.sh --list                  print the target names
+#   scripts/ci/fuzz.sh --list                  print the target names
 # Builds build-fuzz/ (clang-14, libFuzzer + ASan + UBSan; installs nothing: scripts/setup.sh does).
 # Each run starts from a fresh corpus, build-fuzz/corpus/<target>/: the hand-made seeds of
 # fuzz/corpus/<target>/ plus the test fixtures and data samples, copied here. Findings (crash-,
@@ -15,7 +15,7 @@
 # FUZZ_KEEP_GOING=1 (libFuzzer -fork=1 ignoring crashes, OOMs and timeouts: one run collects every
 # finding instead of stopping at the first), FUZZ_ARGS (extra libFuzzer flags).
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 
 TARGETS=(npy torch_zip torch_legacy pickle safetensors json orfd_calib kitti_calib lidar_bin checkpoint point_cloud
   camera_yaml records eval_report portability_report)

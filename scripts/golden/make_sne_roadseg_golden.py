@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Golden data for the SNE-RoadSeg engine: a seeded random RoadSeg-152, inputs, and its outputs.
 
-    /usr/bin/python3 scripts/make_sne_roadseg_golden.py --out DIR --seed S [--variant sne|depth] \
+    /usr/bin/python3 scripts/golden/make_sne_roadseg_golden.py --out DIR --seed S [--variant sne|depth] \
         --sizes 96x64,64x96 [--features] [--legacy] [--safetensors]
 
 Sizes are WIDTHxHEIGHT, multiples of 32. The weights do not depend on the size, so they are made
@@ -21,6 +21,7 @@ import time
 import torch
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(1, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "torch_models"))  # the models
 from golden_common import get_weights, input_generator, parse_sizes, save, size_dir  # noqa: E402
 from torch_sne_roadseg import (build_roadseg, check_state_dict_matches_spec, make_inputs,  # noqa: E402
                                randomize_roadseg_)

@@ -21,7 +21,7 @@
 # Re-running when done only prints the result. Offline: fails at `apt-get update`.
 set -euo pipefail
 
-repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 dest=$(realpath -m "${1:-$repo/build/mesa-backport}")
 mirror=${MESA_BPO_MIRROR:-http://deb.debian.org/debian}
 libdir=$dest/usr/lib/$(dpkg-architecture -qDEB_HOST_MULTIARCH 2>/dev/null || echo "$(uname -m)-linux-gnu")

@@ -1,7 +1,7 @@
 #!/bin/bash
 # Benchmark (not a test): `offnet depth` + `offnet normals` on one 1280x720 ORFD-sized frame
 # against the SciPy/PyTorch reference doing the same (NumPy float64 projection + SciPy
-# LinearNDInterpolator for dense depth, scripts/make_sne_golden.py for SNE), wall time per
+# LinearNDInterpolator for dense depth, scripts/golden/make_sne_golden.py for SNE), wall time per
 # process, best of N runs. Prints both and the ratio.
 #
 # The bundled ORFD examples have no LiDAR scans, so the scan is SYNTHESIZED: an ORFD-like
@@ -9,10 +9,10 @@
 # per point) ray-cast against a ground plane 1.8 m below, a few boxes and a far wall, expressed in
 # the LiDAR frame of the real calibration data/orfd-examples/y0613_1242/calib/1623721491895.txt.
 #
-#   scripts/bench_sensor.sh [BUILD_DIR] [RUNS]     (default build, 3)
+#   scripts/bench/bench_sensor.sh [BUILD_DIR] [RUNS]     (default build, 3)
 #   OFFNET_DEVICE=SEL picks the Vulkan device (offnet devices); PYTHON=/usr/bin/python3.
 set -euo pipefail
-ROOT=$(cd "$(dirname "$0")/.." && pwd)
+ROOT=$(cd "$(dirname "$0")/../.." && pwd)
 BUILD=${1:-$ROOT/build}
 RUNS=${2:-3}
 PY=${PYTHON:-/usr/bin/python3}
@@ -111,7 +111,7 @@ echo "offnet device: $("$CLI" depth --lidar "$WORK/scan.bin" --calib "$CALIB" --
 OD=$(best "$CLI" depth --quiet --lidar "$WORK/scan.bin" --calib "$CALIB" --sparse "$WORK/s.png" --dense "$WORK/d.png" "${DEV[@]}")
 ON=$(best "$CLI" normals --quiet --depth "$WORK/d.png" --calib "$CALIB" --out "$WORK/n.npy" "${DEV[@]}")
 RD=$(best $PY "$WORK/ref_depth.py" "$WORK/scan.bin" "$CALIB" "$WORK/rs.png" "$WORK/rd.png")
-RN=$(best $PY "$ROOT/scripts/make_sne_golden.py" --depth "$WORK/d.png" --scale 256 --orfd-calib "$CALIB" --out "$WORK/rn.npy")
+RN=$(best $PY "$ROOT/scripts/golden/make_sne_golden.py" --depth "$WORK/d.png" --scale 256 --orfd-calib "$CALIB" --out "$WORK/rn.npy")
 echo "in-process stages of one offnet run:"
 "$CLI" depth --lidar "$WORK/scan.bin" --calib "$CALIB" --sparse "$WORK/s.png" --dense "$WORK/d.png" "${DEV[@]}" | tail -n +2
 "$CLI" normals --depth "$WORK/d.png" --calib "$CALIB" --out "$WORK/n.npy" "${DEV[@]}" | tail -n +2

@@ -4,15 +4,15 @@
 # executable anonymous mappings out of the running process (/proc/PID/mem), disassembles them
 # and prints the hottest 256-byte blocks with their share of the samples and an instruction mix
 # (512-bit zmm vs 256-bit ymm registers, multiplies, adds, fused multiply-adds, stack traffic).
-#   scripts/jit_profile.sh 'NAME' [ROUNDS] [OUT_DIR]   (default 300 rounds, build/jit-profile)
+#   scripts/bench/jit_profile.sh 'NAME' [ROUNDS] [OUT_DIR]   (default 300 rounds, build/jit-profile)
 # Env: BUILD (default build), LP_NATIVE_VECTOR_WIDTH and the OFFNET_* tuning switches pass
 # through. Needs perf (Debian: linux-perf) and objdump (binutils), and root or
 # kernel.perf_event_paranoid <= 1 plus ptrace rights on the child (same user).
 # docs/lavapipe-performance.md ("What the JIT makes of a kernel") reads its output.
 set -euo pipefail
-ROOT=$(cd "$(dirname "$0")/.." && pwd)
+ROOT=$(cd "$(dirname "$0")/../.." && pwd)
 BUILD=${BUILD:-$ROOT/build}
-OP=${1:?usage: scripts/jit_profile.sh 'KERNEL NAME' [ROUNDS] [OUT_DIR]}
+OP=${1:?usage: scripts/bench/jit_profile.sh 'KERNEL NAME' [ROUNDS] [OUT_DIR]}
 ROUNDS=${2:-300}
 OUT=${3:-$BUILD/jit-profile}
 for tool in perf objdump; do

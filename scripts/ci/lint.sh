@@ -4,11 +4,11 @@
 #     reproducers excluded);
 #   clang-tidy-14: the checks of .clang-tidy over every translation unit of the library's four
 #     layers and the offnet tool (compile database build/compile_commands.json: build first).
-# Usage: scripts/lint.sh            check both (exit 1 on any finding)
-#        scripts/lint.sh --fix      reformat the tree in place (clang-format only)
-#        scripts/lint.sh --format   the formatting check only
+# Usage: scripts/ci/lint.sh            check both (exit 1 on any finding)
+#        scripts/ci/lint.sh --fix      reformat the tree in place (clang-format only)
+#        scripts/ci/lint.sh --format   the formatting check only
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 mapfile -t cxx < <(git ls-files '*.cpp' '*.hpp' | grep -v -e '^fuzz/regressions/' -e '^shaders/')
 if [ "${1:-}" = "--fix" ]; then
   clang-format-14 -i "${cxx[@]}"

@@ -3,7 +3,7 @@
 # munged, each by the pid in its pid file under the scratch folder (so daemons started any other
 # way are never touched). Jobs of this cluster still queued or running are cancelled first.
 #
-# usage: scripts/slurm/stop_local_cluster.sh [SCRATCH_DIR]      (default /tmp/offnet-slurm)
+# usage: scripts/cluster/stop_local_cluster.sh [SCRATCH_DIR]      (default /tmp/offnet-slurm)
 # Safe to run when nothing is running. The scratch folder (state, logs, key) is kept.
 set -euo pipefail
 

@@ -9,7 +9,7 @@ matches the published checkpoint layout exactly (spec file state_dict_fusenet.tx
     logits = model(rgb, depth)                      # 1 x L x H x W raw logits (no BN/ReLU at the end)
     feats = model(rgb, depth, return_features=True)  # d1..d5, f1..f5, p1..p5, id1..id5, dec5..dec2, out
 
-    /usr/bin/python3 scripts/torch_fusenet.py       # self-check: state_dict vs spec, tie rule
+    /usr/bin/python3 scripts/torch_models/torch_fusenet.py       # self-check: state_dict vs spec, tie rule
 """
 import os
 import sys
@@ -23,7 +23,7 @@ from bn_calibration import calibrate_batchnorms_, uniform as _uniform  # noqa: E
 
 NUM_LABELS = 2
 PARAMS_2_LABELS = 44_166_146
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # scripts/torch_models/..
 # The repo's copy of the spec's list (tests/fixtures/spec), so that the check never depends on a
 # folder outside the repo and never skips.
 SPEC_STATE_DICT = os.path.join(REPO, "tests", "fixtures", "spec", "state_dict_fusenet.txt")

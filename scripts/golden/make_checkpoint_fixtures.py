@@ -8,7 +8,7 @@ code, for the value comparison. legacy_good.pth holds them again in the legacy (
 format (its storage keys renumbered, so that the bytes do not depend on memory addresses). The
 other files are damaged or hostile on purpose; each one must give a clear offnet::Error.
 
-Usage: /usr/bin/python3 scripts/make_checkpoint_fixtures.py OUT_DIR
+Usage: /usr/bin/python3 scripts/golden/make_checkpoint_fixtures.py OUT_DIR
 """
 import collections
 import io

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Golden data for the FuseNet engine: a seeded random FuseNet-SF5, inputs, and its outputs.
 
-    /usr/bin/python3 scripts/make_fusenet_golden.py --out DIR --seed S [--labels 2] \
+    /usr/bin/python3 scripts/golden/make_fusenet_golden.py --out DIR --seed S [--labels 2] \
         --sizes 96x64,176x112 [--features] [--legacy] [--safetensors]
 
 Sizes are WIDTHxHEIGHT, multiples of 16 and >= 32 (pools 1-4 need even maps; H/16 may be odd).
@@ -23,6 +23,7 @@ import time
 import torch
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(1, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "torch_models"))  # the models
 from golden_common import get_weights, input_generator, parse_sizes, save, size_dir  # noqa: E402
 from torch_fusenet import (build_fusenet, check_state_dict_matches_spec, logit_stats,  # noqa: E402
                            make_inputs, pool_ties, randomize_fusenet_, window_offsets)
