@@ -1,6 +1,6 @@
 // SHA-256 as FIPS 180-4 section 6.2 states it: 64-byte blocks, big-endian words, the message
 // padded with 0x80, zeros and its bit length. Checked against the standard's test vectors and
-// Python's hashlib (tests/test_sharding.cpp).
+// Python's hashlib (tests/test_cli_sharding.cpp).
 #include "offnet/digest.hpp"
 
 #include <algorithm>

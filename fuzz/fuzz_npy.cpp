@@ -1,4 +1,4 @@
-// Feeds a .npy file to offnet::load_npy (host/tensor.cpp). Findings: crashes, sanitizer reports,
+// Feeds a .npy file to offnet::load_npy (core/tensor.cpp). Findings: crashes, sanitizer reports,
 // allocations beyond -rss_limit_mb (a small header claiming a huge shape), any exception other
 // than offnet::Error, and a loaded tensor whose data does not match its shape.
 #include "fuzz_common.hpp"

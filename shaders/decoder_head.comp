@@ -1,7 +1,7 @@
 #version 450
 #extension GL_EXT_samplerless_texture_functions : require  // textureBuffer, see docs/portability.md
 #extension GL_GOOGLE_include_directive : require
-// decoder_head: the end of OFF-Net's folded decoder in one pass (model/net/gpu_network.cpp):
+// decoder_head: the end of OFF-Net's folded decoder in one pass (model/offnet/gpu_network.cpp):
 //   z[p] = relu(((Z1[p] + up(L2)[p]) + up(L3)[p]) + up(L4)[p]),  Logits[p] = z[p] P + bias
 // with up = bilinear upsampling, align_corners = False (as resize_bilinear.comp), so the 256-wide
 // z is never stored (before: written once and read-modified-written by three resizes, then read

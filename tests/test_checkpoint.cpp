@@ -773,13 +773,15 @@ TEST(GoldenCheckpoint, ScriptKeyFollowsEveryImportedModule) {
     EXPECT_NE(edited, before) << "an edit two imports away kept the key";
     write("model_x.py", "import common_x, numpy\n# edited\n");
     EXPECT_NE(offnet::test::script_key("make_x.py", dir), edited) << "an edit of a from-imported module kept the key";
-    // A module in another folder of scripts/ (golden/ imports torch_models/) counts too.
+    // A module in a sibling folder of scripts/ (golden/ imports torch_models/) counts too.
+    std::filesystem::create_directories(dir + "/golden");
     std::filesystem::create_directories(dir + "/models");
     write("models/net_x.py", "C = 1\n");
-    write("make_y.py", "from net_x import C  # noqa\n");
-    const std::string y = offnet::test::script_key("make_y.py", dir);
+    write("golden/make_y.py", "from net_x import C  # noqa\n");
+    const std::string y = offnet::test::script_key("golden/make_y.py", dir);
     write("models/net_x.py", "C = 2\n");
-    EXPECT_NE(offnet::test::script_key("make_y.py", dir), y) << "an edit of a module in another folder kept the key";
+    EXPECT_NE(offnet::test::script_key("golden/make_y.py", dir), y)
+        << "an edit of a module in another folder kept the key";
     EXPECT_NE(offnet::test::script_key("golden/make_net_golden.py"),
               offnet::test::script_key("golden/make_fusenet_golden.py"));
     remove_tree(dir);

@@ -22,7 +22,7 @@ namespace offnet {
 // Intermediate maps, in PyTorch layout (1 x C x h x w), for debugging and per-stage parity.
 using NetFeatures = ModelFeatures;
 
-// A seeded random checkpoint with every published entry (see model/net/random_weights.cpp).
+// A seeded random checkpoint with every published entry (see model/offnet/random_weights.cpp).
 StateDict random_state_dict(const NetConfig& config, uint32_t seed);
 
 // Throws an Error naming the problem when H or W is not a positive multiple of 32 or the input

@@ -64,6 +64,8 @@ void run_sequence(FreespaceRunner& runner, size_t count, const SequenceCallbacks
         std::string why;
         try {
             frame = pending.get();
+        } catch (const WriteError&) {  // as in finish_frame: not the frame's fault
+            throw;
         } catch (const DeviceLost&) {
             throw;
         } catch (const Interrupted&) {

@@ -1,5 +1,5 @@
 // Folding a single-head attention block's q and proj linears into its kv linear (used by the
-// device network, model/net/gpu_network.cpp, and checked layer by layer by offnet validate).
+// device network, model/offnet/gpu_network.cpp, and checked layer by layer by offnet validate).
 //   q.k * scale = t.(scale Wq^T k) + scale bq.k   and   Wp (sum_m p_m v_m) + bp = sum_m p_m (Wp v_m) + bp
 // (softmax weights sum to 1). So one linear on the reduced tokens r gives, per key,
 //   K' = scale Wq^T (Wk r + bk),  V' = Wp (Wv r + bv),  b = scale bq.(Wk r + bk)

@@ -143,3 +143,19 @@ def test_lidar_matches_infer(cli, scratch, device):
         check_outputs(out, n, result)
         xyz = fs.run(offnet.read_image(image), offnet.read_lidar(scan, "kitti"), calib)
         assert all(np.array_equal(a, b) for a, b in zip(result, xyz))
+
+
+def test_run_many_crosses_its_chunks(orfd_arrays):
+    """run_many takes the frames' arrays eight at a time: twelve frames cross a chunk, each result is
+    run()'s, and an argument error past the first chunk names its frame."""
+    fs = offnet.Freespace(size=(320, 192))
+    frames = [a[1:] for a in orfd_arrays] * 2
+    assert len(frames) > 8
+    results = fs.run_many(frames)
+    assert len(results) == len(frames)
+    for (image, depth, calib), got in zip(frames, results):
+        want = fs.run(image, depth, calib)
+        assert all(np.array_equal(a, b) for a, b in zip(got, want))
+    image, depth, calib = frames[0]
+    with pytest.raises(offnet.InvalidArgument, match=r"frames\[9\]: depth is 1280x10"):
+        fs.run_many(frames[:9] + [(image, depth[:10].copy(), calib)])

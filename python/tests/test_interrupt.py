@@ -1,9 +1,10 @@
 """Ctrl-C during Freespace.run_many stops it between two frames (KeyboardInterrupt), and the
 Freespace and the module work afterwards; the GIL is released while a frame runs."""
 
+import os
+import signal
 import threading
 import time
-import _thread
 
 import numpy as np
 
@@ -15,7 +16,9 @@ def test_keyboard_interrupt_stops_run_many(orfd_arrays):
     _, image, depth, calib = orfd_arrays[0]
     want = fs.run(image, depth, calib)
     frames = [(image, depth, calib)] * 200  # minutes, were it not stopped
-    timer = threading.Timer(0.5, _thread.interrupt_main)
+    # A real SIGINT, as Ctrl-C sends: inside the engine it reaches offnet's handler (InterruptScope),
+    # and run_many's sequence stops between two frames.
+    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
     start = time.monotonic()
     timer.start()
     try:
