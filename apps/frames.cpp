@@ -394,8 +394,8 @@ std::unique_ptr<FrameRunner> open_frame_runner(const Args& args, RunnerOptions& 
     int size_multiple = 32;  // the geometric baseline's
     if (weights) {
         const ModelInfo info = identify_model(*weights);
-        if (options.depth_input != DepthInput::Auto && info.second_input != SecondInput::Depth)
-            throw UsageError(info.name + " takes normals, not a depth input: --depth-input does not apply");
+        const std::string mismatch = depth_input_mismatch(info, options.depth_input, "--depth-input");
+        if (!mismatch.empty()) throw UsageError(mismatch);
         size_multiple = info.size_multiple;
     }
     choose_network_size(args, options, jobs, size_multiple);

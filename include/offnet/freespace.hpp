@@ -34,6 +34,12 @@ struct FrameFiles {
 // (FuseNet: sparse, the paper's "RGB + sparse depth" row; RoadSeg: dense).
 enum class DepthInput { Auto, Sparse, Dense };
 
+// Why `depth_input` does not apply to `model` ("" when it does): a choice other than Auto needs a
+// model with a depth input. `flag` is the option as the caller spells it ("--depth-input",
+// "depth_input"). FreespaceRunner refuses the mismatch; the tool and Python check it earlier, with
+// their own error types.
+std::string depth_input_mismatch(const ModelInfo& model, DepthInput depth_input, const std::string& flag);
+
 struct RunnerOptions {
     bool geometric = false;  // geometric baseline instead of the checkpoint's network
     bool kitti = false;      // KITTI calib / scan / depth conventions instead of ORFD

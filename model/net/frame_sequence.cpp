@@ -12,11 +12,13 @@
 namespace offnet {
 namespace {
 
-// Runs frame `index`'s network and `done`; the reason it was skipped, or "" if it ran.
-std::string finish_frame(FreespaceRunner& runner, PreparedFrame frame, size_t index, const SequenceCallbacks& c) {
+// Runs one step of a frame (its read, or its network and `done`): "" if it succeeded, else why the
+// frame is skipped. What is not the frame's fault ends the sequence with its exception: a full
+// disk, a lost device, an interrupt; with stop_at_first_error, any error.
+template <class Step>
+std::string skip_reason(const Step& step, const SequenceCallbacks& c) {
     try {
-        FrameOutput out = runner.finish(std::move(frame));
-        c.done(index, out);
+        step();
         return "";
     } catch (const WriteError&) {
         throw;
@@ -61,22 +63,16 @@ void run_sequence(FreespaceRunner& runner, size_t count, const SequenceCallbacks
         // SIGINT/SIGTERM: stop between frames; `pending` waits for its read as it is destroyed.
         throw_if_interrupted();
         PreparedFrame frame;
-        std::string why;
-        try {
-            frame = pending.get();
-        } catch (const WriteError&) {  // as in finish_frame: not the frame's fault
-            throw;
-        } catch (const DeviceLost&) {
-            throw;
-        } catch (const Interrupted&) {
-            throw;
-        } catch (const Error& e) {
-            if (c.stop_at_first_error) throw;
-            why = e.what();
-        }
+        std::string why = skip_reason([&] { frame = pending.get(); }, c);
         const size_t next = next_available(i + 1, gaps);
         if (next < count) pending = start_load(next);  // overlaps with the network below
-        if (why.empty()) why = finish_frame(runner, std::move(frame), i, c);
+        if (why.empty())
+            why = skip_reason(
+                [&] {
+                    FrameOutput out = runner.finish(std::move(frame));
+                    c.done(i, out);
+                },
+                c);
         if (!why.empty()) c.skipped(i, why);
         report(gaps);
         i = next;

@@ -46,8 +46,8 @@ FreespaceRunner::FreespaceRunner(Engine* engine, const StateDict* weights, const
         require(engine || !options.fp16_storage, "fp16 storage needs a Vulkan device (not the CPU reference)");
         impl_->info = identify_model(*weights);
         impl_->info.check_size(options.net_width, options.net_height);
-        require(options.depth_input == DepthInput::Auto || impl_->info.second_input == SecondInput::Depth,
-                impl_->info.name + " takes normals, not a depth input: --depth-input does not apply");
+        const std::string mismatch = depth_input_mismatch(impl_->info, options.depth_input, "--depth-input");
+        require(mismatch.empty(), mismatch);
         if (engine) {
             GpuNetworkOptions net_options;
             net_options.fp16_storage = options.fp16_storage;
@@ -58,6 +58,11 @@ FreespaceRunner::FreespaceRunner(Engine* engine, const StateDict* weights, const
             impl_->cpu_net = load_cpu_model(*weights);
         }
     }
+}
+
+std::string depth_input_mismatch(const ModelInfo& model, DepthInput depth_input, const std::string& flag) {
+    if (depth_input == DepthInput::Auto || model.second_input == SecondInput::Depth) return "";
+    return model.name + " takes normals, not a depth input: " + flag + " does not apply";
 }
 
 FreespaceRunner::~FreespaceRunner() = default;

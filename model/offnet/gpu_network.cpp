@@ -370,17 +370,13 @@ struct GpuNetwork::Impl {
             stages > 1 || config.cross_attention ? act({n1, config.dims[0]}, "stage2.input", kF32) : gpu::GpuTensor{};
         // Each stage's map; an absent stage's is the decoder's 1x1 map of zeros (decoder_inputs.hpp).
         const std::array<DecoderMapSize, 4> maps = decoder_input_sizes(config, width, height);
-        int hh[4], ww[4];
-        for (int i = 0; i < 4; ++i) {
-            hh[i] = maps[i].h;
-            ww[i] = maps[i].w;
-        }
         for (int i = 1; i < stages; ++i)
-            c[i] = act({int64_t(hh[i]) * ww[i], config.dims[i]}, "c" + std::to_string(i + 1));
+            c[i] = act({int64_t(maps[i].h) * maps[i].w, config.dims[i]}, "c" + std::to_string(i + 1));
         gpu::GpuTensor z = scratch_view("fc1", decoder_z_shape());  // stage scratch is dead by then
         gpu::GpuTensor lowres[4];
         for (int i = 1; i < stages; ++i)
-            lowres[i] = act({int64_t(hh[i]) * ww[i], config.decoder_dim}, "decoder.low" + std::to_string(i + 1));
+            lowres[i] =
+                act({int64_t(maps[i].h) * maps[i].w, config.decoder_dim}, "decoder.low" + std::to_string(i + 1));
         if (stages < 4) {  // the absent stages' decoder input: one pixel of zeros (see the file comment)
             gpu::GpuTensor zero = act({1, config.decoder_dim}, "decoder.absent_stage");
             gpu::upload_into(Tensor({1, config.decoder_dim}), zero);
@@ -405,8 +401,8 @@ struct GpuNetwork::Impl {
         const gpu::GpuTensor* prev = &stage2_in;
         for (int st = 2; st <= stages; ++st) {
             const int i = st - 1;
-            StageBuffers b = make_stage_buffers(st, hh[i], ww[i]);
-            record_stage(s, st, *prev, config.dims[i - 1], hh[i - 1], ww[i - 1], true, b, c[i]);
+            StageBuffers b = make_stage_buffers(st, maps[i].h, maps[i].w);
+            record_stage(s, st, *prev, config.dims[i - 1], maps[i - 1].h, maps[i - 1].w, true, b, c[i]);
             prev = &c[i];
             s.mark("stage" + std::to_string(st));
         }
@@ -420,12 +416,12 @@ struct GpuNetwork::Impl {
             gpu::linear(s, c[i], wt("decoder.A" + k, WeightLayout::Linear), &wt("decoder.a" + k), nullptr, lowres[i]);
         }
         const gpu::GpuTensor* low[3] = {&lowres[1], &lowres[2], &lowres[3]};
-        const int low_h[3] = {hh[1], hh[2], hh[3]}, low_w[3] = {ww[1], ww[2], ww[3]};
+        const int low_h[3] = {maps[1].h, maps[2].h, maps[3].h}, low_w[3] = {maps[1].w, maps[2].w, maps[3].w};
         gpu::decoder_head(s, z, h4, w4, low, low_h, low_w, wt("decoder.pred", WeightLayout::DecoderHead),
                           wt("decoder.pred_bias", WeightLayout::DecoderHead), logits_tokens);
         double dec =
             2.0 * n1 * config.dims[0] * config.decoder_dim + 2.0 * n1 * config.decoder_dim * config.num_classes;
-        for (int i = 1; i < stages; ++i) dec += 2.0 * hh[i] * ww[i] * config.dims[i] * config.decoder_dim;
+        for (int i = 1; i < stages; ++i) dec += 2.0 * maps[i].h * maps[i].w * config.dims[i] * config.decoder_dim;
         flops["decoder"] += dec;
         for (int i = 0; i < stages; ++i) traffic["decoder"] += c[i].bytes() + (i > 0 ? lowres[i].bytes() : 0.0);
         traffic["decoder"] += logits_tokens.bytes();

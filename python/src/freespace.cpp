@@ -233,8 +233,8 @@ std::unique_ptr<PyFreespace> make_freespace(py::handle weights, py::handle model
         } catch (const Error& e) {
             throw InvalidArgument("size " + wxh + ": " + e.what());
         }
-        if (o.depth_input != DepthInput::Auto && info.second_input != SecondInput::Depth)
-            throw InvalidArgument(info.name + " takes normals, not a depth input: depth_input does not apply");
+        const std::string mismatch = depth_input_mismatch(info, o.depth_input, "depth_input");
+        if (!mismatch.empty()) throw InvalidArgument(mismatch);
     }
     auto fs = std::make_unique<PyFreespace>();
     EngineCall unlocked;  // opens the device, uploads the weights, records the passes
