@@ -49,8 +49,9 @@ export VK_ICD_FILENAMES=/usr/share/vulkan/icd.d/lvp_icd.$(uname -m).json
 once='^(Sharding|PointClouds|Portability|CliEndToEnd|CliModels|DenseDepth|Evaluation|Geometric|Images|InputFiles|Interrupts|KittiCalib'
 once+='|LabelFromGt|LidarScan|Metrics|NpyReader|OrfdCalib|OrfdDataset|OutputFiles|PredictionOutputs|PrepareInputs'
 once+='|Projection|RefVsTorch|ScoreFrame|Sne|TorchCheckpoint|LegacyCheckpoint|Safetensors|NetConfig|GoldenCheckpoint'
-# The CPU-only readers and the sequence loop (the geometric baseline on the CPU reference).
-once+='|Calib|RunSequence'
+# The CPU-only readers, the sequence loop (the geometric baseline on the CPU reference) and the
+# buffer planner (host-only).
+once+='|Calib|RunSequence|BufferPlan'
 # The OFF-Net ablation variants run b2's kernels (whose width coverage is NetworkParity's) on fewer
 # stages or other inputs: their parity once, at 256.
 once+='|AblationParity|AblationVariants)\.'

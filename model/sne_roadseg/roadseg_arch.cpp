@@ -126,36 +126,6 @@ StateDict random_state(bool depth_input, uint32_t seed) {
     return blocks::random_cnn_state(expected_entries(depth_input), seed, 3.0, "bn3.weight");
 }
 
-std::vector<ConvLayer> conv_layers(int width, int height) {
-    std::vector<ConvLayer> out;
-    for (const std::string enc : {"encoder_another_", "encoder_rgb_"}) {
-        out.push_back({enc + "conv1", enc + "bn1", height, width, 2, 3});
-        for (int st = 1; st <= 4; ++st) {
-            int h = height >> (st == 1 ? 2 : st), w = width >> (st == 1 ? 2 : st);
-            for (const Bottleneck& b : stage_blocks(enc, st)) {
-                const int oh = (h - 1) / b.stride + 1, ow = (w - 1) / b.stride + 1;
-                if (b.downsample)
-                    out.push_back(
-                        {b.prefix + "downsample.0", b.prefix + "downsample.1", h, w, b.stride, 0, false, false, false});
-                out.push_back({b.prefix + "conv1", b.prefix + "bn1", h, w, 1, 0});
-                out.push_back({b.prefix + "conv2", b.prefix + "bn2", h, w, b.stride, 1, false, false, true,
-                               encoder_winograd_allowed(st)});
-                out.push_back({b.prefix + "conv3", b.prefix + "bn3", oh, ow, 1, 0, false, true, true});
-                h = oh;
-                w = ow;
-            }
-        }
-    }
-    for (const DecoderNode& n : decoder_nodes()) {
-        const int L = n.level;
-        out.push_back({n.up() + ".conv1", n.up() + ".bn1", height >> (L + 1), width >> (L + 1), 1, 1, true});
-        out.push_back({n.conv() + ".conv1", n.conv() + ".bn1", height >> L, width >> L, 1, 1});
-        out.push_back({n.conv() + ".conv2", n.conv() + ".bn2", height >> L, width >> L, 1, 1});
-    }
-    out.push_back({"final.conv1", "final.bn1", height / 2, width / 2, 1, 1, true});
-    return out;
-}
-
 double forward_flops(int width, int height) {
     double macs = 0;
     auto conv = [&](double cout, double cin, double k, double oh, double ow) { macs += cout * cin * k * k * oh * ow; };

@@ -50,18 +50,6 @@ bool has_depth_input(const StateDict& state);  // encoder_another_conv1.weight h
 ModelInfo model_info(const StateDict& state);
 StateDict random_state(bool depth_input, uint32_t seed);
 
-// Every conv of the network at width x height, as the forward pass runs it: the BatchNorm that
-// follows it, its stored input size (upsample: the conv sees twice that), and its epilogue.
-struct ConvLayer {
-    std::string conv, bn;  // entry prefixes
-    int in_h = 0, in_w = 0, stride = 1, pad = 0;
-    bool upsample = false;  // bilinear x2, align_corners = True, before the conv
-    bool residual = false;  // + the block's shortcut before the ReLU (Bottleneck conv3)
-    bool relu = true;
-    bool winograd_allowed = true;  // encoder_winograd_allowed of its stage
-};
-std::vector<ConvLayer> conv_layers(int width, int height);
-
 // Whether the 3x3 convs of encoder stage `stage` (1..4) may take a Winograd form: stages 1 and 2
 // only. At 1/16 and 1/32 of the input (stages 3, 4) their 2.4 and 9.4 MB weights serve few pixels:
 // Winograd's 16/9 of them cost 158 MB over both encoders for 1.6 s at 1280x704, memory that the

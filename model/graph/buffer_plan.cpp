@@ -1,0 +1,153 @@
+#include "model/graph/buffer_plan.hpp"
+
+#include <algorithm>
+#include <numeric>
+
+#include "offnet/error.hpp"
+
+namespace offnet::graph {
+namespace {
+
+int64_t product(const std::vector<int64_t>& shape) {
+    return std::accumulate(shape.begin(), shape.end(), int64_t(1), std::multiplies<int64_t>());
+}
+
+int element_bytes(gpu::Storage s) { return s == gpu::Storage::F16 ? 2 : 4; }
+
+// The tensor whose buffer `id` takes: the start of its in-place chain.
+TensorId root_of(const NodeList& list, TensorId id) {
+    while (list.tensor(id).in_place_of != kNoTensor) id = list.tensor(id).in_place_of;
+    return id;
+}
+
+// Each tensor's first writer and last reader (a slice's are its map's), checking that every read
+// follows a write and that nothing reads a tensor after it is overwritten in place.
+void find_lives(const NodeList& list, BufferPlan& plan) {
+    const int n_tensors = static_cast<int>(list.tensors().size());
+    const int n_nodes = static_cast<int>(list.nodes().size());
+    plan.first_write.assign(n_tensors, n_nodes);
+    plan.last_read.assign(n_tensors, -1);
+    for (int t = 0; t < n_tensors; ++t) {
+        if (list.tensor(t).role == TensorRole::Input) plan.first_write[t] = -1;
+        if (list.tensor(t).role == TensorRole::Output) plan.last_read[t] = n_nodes;
+    }
+    for (int i = 0; i < n_nodes; ++i) {
+        const Node& node = *list.nodes()[i];
+        for (TensorId read : node.reads()) {
+            const TensorId t = list.owner(read);
+            require(plan.first_write[t] < i, "node list: '" + node.label() + "' reads tensor '" +
+                                                 list.tensor(read).name + "' before any node writes it");
+            plan.last_read[t] = std::max(plan.last_read[t], i);
+        }
+        for (TensorId written : node.writes()) {
+            const TensorId t = list.owner(written);
+            plan.first_write[t] = std::min(plan.first_write[t], i);
+        }
+    }
+    for (int t = 0; t < n_tensors; ++t) {
+        const TensorId over = list.tensor(t).in_place_of;
+        if (over == kNoTensor) continue;
+        require(plan.last_read[over] <= plan.first_write[t], "node list: tensor '" + list.tensor(t).name +
+                                                                 "' overwrites '" + list.tensor(over).name +
+                                                                 "' in place, which a later node still reads");
+    }
+}
+
+// Tensors that share a buffer by construction (an in-place chain): alive [first, last].
+struct Group {
+    int64_t elements = 0;
+    gpu::Storage storage = gpu::Storage::F32;
+    int first = 0, last = 0;
+    bool used = false;
+};
+
+// Per tensor: its chain's group at the chain's root (unused elsewhere).
+std::vector<Group> find_groups(const NodeList& list, const BufferPlan& plan) {
+    const int n_nodes = static_cast<int>(list.nodes().size());
+    std::vector<Group> groups(list.tensors().size());
+    for (size_t t = 0; t < groups.size(); ++t) {
+        const TensorSpec& spec = list.tensors()[t];
+        const bool touched = plan.first_write[t] < n_nodes || plan.last_read[t] >= 0;
+        if (!touched || spec.slice_of != kNoTensor) continue;
+        Group& g = groups[root_of(list, static_cast<TensorId>(t))];
+        const int last = std::max(plan.last_read[t], plan.first_write[t]);  // written, never read: one node
+        if (!g.used) g = {0, spec.storage, plan.first_write[t], last, true};
+        g.elements = std::max(g.elements, spec.elements());
+        g.first = std::min(g.first, plan.first_write[t]);
+        g.last = std::max(g.last, last);
+    }
+    return groups;
+}
+
+struct Assignment {
+    std::vector<BufferPlan::Buffer> buffers;
+    std::vector<int> buffer_of_group;  // per group root
+    double bytes() const {
+        double b = 0;
+        for (const BufferPlan::Buffer& x : buffers) b += x.bytes();
+        return b;
+    }
+};
+
+// Greedy by size: the largest group first, into a buffer of its storage free for its whole life
+// (`best_fit`: the smallest such; else the first made), or a new one of its size.
+Assignment assign(const NodeList& list, const std::vector<Group>& groups, bool best_fit) {
+    std::vector<int> order;
+    for (size_t t = 0; t < groups.size(); ++t)
+        if (groups[t].used) order.push_back(static_cast<int>(t));
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return groups[a].elements > groups[b].elements; });
+    const auto overlaps = [&](int a, int b) {
+        return groups[a].first <= groups[b].last && groups[b].first <= groups[a].last;
+    };
+    Assignment out;
+    out.buffer_of_group.assign(groups.size(), -1);
+    std::vector<std::vector<int>> held;  // per buffer: the groups it holds
+    for (int gi : order) {
+        int chosen = -1;
+        for (size_t b = 0; b < out.buffers.size(); ++b) {
+            if (out.buffers[b].storage != groups[gi].storage) continue;
+            if (chosen >= 0 && (!best_fit || out.buffers[b].elements >= out.buffers[chosen].elements)) continue;
+            if (std::none_of(held[b].begin(), held[b].end(), [&](int o) { return overlaps(gi, o); }))
+                chosen = static_cast<int>(b);
+        }
+        if (chosen < 0) {
+            chosen = static_cast<int>(out.buffers.size());
+            out.buffers.push_back({list.tensor(gi).name, groups[gi].elements, groups[gi].storage});
+            held.emplace_back();
+        }
+        held[chosen].push_back(gi);
+        out.buffer_of_group[gi] = chosen;
+    }
+    return out;
+}
+
+}  // namespace
+
+int64_t TensorSpec::elements() const { return product(shape); }
+double TensorSpec::bytes() const { return double(elements()) * element_bytes(storage); }
+double BufferPlan::Buffer::bytes() const { return double(elements) * element_bytes(storage); }
+
+double BufferPlan::total_bytes() const {
+    double b = 0;
+    for (const Buffer& x : buffers) b += x.bytes();
+    return b;
+}
+
+BufferPlan plan_buffers(const NodeList& list) {
+    BufferPlan plan;
+    find_lives(list, plan);
+    const std::vector<Group> groups = find_groups(list, plan);
+    // Neither fit wins everywhere (FuseNet's long-lived pool offsets favour first fit, SNE-RoadSeg's
+    // levels best fit): the smaller of the two.
+    Assignment first = assign(list, groups, false), best = assign(list, groups, true);
+    Assignment& chosen = best.bytes() < first.bytes() ? best : first;
+    plan.buffers = std::move(chosen.buffers);
+    plan.buffer_of.assign(list.tensors().size(), -1);
+    for (size_t t = 0; t < plan.buffer_of.size(); ++t) {
+        const TensorId root = root_of(list, list.owner(static_cast<TensorId>(t)));
+        if (groups[root].used) plan.buffer_of[t] = chosen.buffer_of_group[root];
+    }
+    return plan;
+}
+
+}  // namespace offnet::graph
