@@ -1,10 +1,15 @@
-// The registry of network architectures: how each is recognised from a checkpoint's entries and
-// built on the CPU reference or a device. Adding a network: its folder under model/ and one row
-// of kArchitectures.
+// The registry of network architectures: how each is recognised from a checkpoint's entries,
+// named (its architecture ids, their entry lists and random weights), built on the CPU reference
+// or a device, and validated (its layer rows and logits bar). Adding a network: its folder under
+// model/ and one row of kArchitectures.
+#include "model/net/model_registry.hpp"
+
 #include <algorithm>
 
+#include "core/tolerances.hpp"
 #include "model/fusenet/fusenet_arch.hpp"
 #include "model/fusenet/fusenet_models.hpp"
+#include "model/offnet/offnet_layer_rows.hpp"
 #include "model/sne_roadseg/roadseg_arch.hpp"
 #include "model/sne_roadseg/roadseg_models.hpp"
 #include "offnet/error.hpp"
@@ -21,6 +26,12 @@ struct Architecture {
     ModelInfo (*identify)(const StateDict&);  // validates exactly, names the variant
     std::unique_ptr<Model> (*cpu)(const StateDict&);
     std::unique_ptr<DeviceModel> (*device)(Engine&, const StateDict&, int, int, const GpuNetworkOptions&);
+    std::vector<std::string> (*ids)();            // its architecture ids (random weights, info)
+    EntryList (*entries)(const std::string& id);  // the entry list of one id
+    StateDict (*random)(const std::string& id, uint32_t seed);
+    std::vector<ValidationRow> (*layers)(Engine&, const StateDict&, int, int, const ValidationOptions&);
+    const check::Tolerance* logits_bar;       // device logits vs the literal CPU reference, fp32
+    const check::Tolerance* fp16_logits_bar;  // the same with fp16 storage (where it has it)
 };
 
 bool offnet_matches(const StateDict& st) { return st.tensors.count("patch_embed1.proj.weight") > 0; }
@@ -33,39 +44,66 @@ std::unique_ptr<Model> offnet_cpu(const StateDict& st) { return std::make_unique
 std::unique_ptr<DeviceModel> offnet_device(Engine& e, const StateDict& st, int w, int h, const GpuNetworkOptions& o) {
     return std::make_unique<GpuNetwork>(e, st, w, h, o);
 }
+std::vector<std::string> offnet_ids() {
+    std::vector<std::string> out = {"offnet-b1", "offnet-b2", "offnet-b3", "offnet-b4", "offnet-b5"};
+    for (const std::string& v : ablation_variants()) out.push_back("offnet-" + v);
+    return out;
+}
+NetConfig offnet_config(const std::string& id) {
+    return net_config_for_variant(id.substr(std::string("offnet-").size()));
+}
+EntryList offnet_entries(const std::string& id) { return expected_entries(offnet_config(id)); }
+StateDict offnet_random(const std::string& id, uint32_t seed) { return random_state_dict(offnet_config(id), seed); }
 
 ModelInfo roadseg_identify(const StateDict& st) {
     roadseg::validate_state_dict(st, roadseg::has_depth_input(st));
     return roadseg::model_info(st);
+}
+std::vector<std::string> roadseg_ids() { return {"sne-roadseg", "roadseg-depth"}; }
+EntryList roadseg_entries(const std::string& id) { return roadseg::expected_entries(id == "roadseg-depth"); }
+StateDict roadseg_random(const std::string& id, uint32_t seed) {
+    return roadseg::random_state(id == "roadseg-depth", seed);
 }
 
 ModelInfo fusenet_identify(const StateDict& st) {
     fusenet::validate_state_dict(st);
     return fusenet::model_info(st);
 }
+std::vector<std::string> fusenet_ids() { return {"fusenet"}; }
+EntryList fusenet_entries(const std::string&) { return fusenet::expected_entries(2); }
+StateDict fusenet_random(const std::string&, uint32_t seed) { return fusenet::random_state(2, seed); }
 
+// Logits bars: OFF-Net 1e-3 abs-or-rel, NMSE 1e-8 after ~20 layers; SNE-RoadSeg 1e-3 abs;
+// FuseNet its full-size NMSE bar at every size (near-tie unpooling: validate's seeded random
+// FuseNet at 64x64 gave max abs 1.3e-2, NMSE 8.4e-5 device vs CPU, 2026-12-24, where the calibrated
+// parity goldens hold 1e-3); fp16 storage: the fp16 parity bars (the tests' bars). FuseNet has no
+// fp16 form (validate_network refuses it first).
 const Architecture kArchitectures[] = {
     {"OFF-Net (MiT-b1..b5, and the paper's ablation variants)", offnet_matches, offnet_identify, offnet_cpu,
-     offnet_device},
+     offnet_device, offnet_ids, offnet_entries, offnet_random, offnet_validate_layers, &tolerances::kLogits,
+     &tolerances::kFp16Network},
     {"SNE-RoadSeg / RoadSeg (ResNet-152, normals or depth)", roadseg::looks_like_roadseg, roadseg_identify,
-     roadseg::make_cpu_model, roadseg::make_device_model},
+     roadseg::make_cpu_model, roadseg::make_device_model, roadseg_ids, roadseg_entries, roadseg_random,
+     roadseg::validate_layers, &tolerances::kCnnLogits, &tolerances::kFp16CnnLogits},
     {"FuseNet (two VGG16-BN encoders, rgb + depth)", fusenet::looks_like_fusenet, fusenet_identify,
-     fusenet::make_cpu_model, fusenet::make_device_model},
+     fusenet::make_cpu_model, fusenet::make_device_model, fusenet_ids, fusenet_entries, fusenet_random,
+     fusenet::validate_layers, &tolerances::kFuseNetLogits, nullptr},
 };
+
+// The row and id `architecture` names, or nullptr.
+const Architecture* architecture_named(const std::string& architecture) {
+    for (const Architecture& a : kArchitectures)
+        for (const std::string& id : a.ids())
+            if (id == architecture) return &a;
+    return nullptr;
+}
 
 // Every variant's entry list, to name the closest one when a checkpoint matches none: a file one
 // entry short (the very entry an architecture is recognised by) then says which entry it lacks.
 std::vector<std::pair<std::string, EntryList>> every_variant_entries() {
     std::vector<std::pair<std::string, EntryList>> out;
-    std::vector<std::string> offnets = {"b1", "b2", "b3", "b4", "b5"};
-    for (const std::string& v : ablation_variants()) offnets.push_back(v);
-    for (const std::string& v : offnets) {
-        const NetConfig c = net_config_for_variant(v);
-        out.emplace_back(offnet_model_info(c, nullptr).name, expected_entries(c));
-    }
-    out.emplace_back("SNE-RoadSeg", roadseg::expected_entries(false));
-    out.emplace_back("RoadSeg (depth input)", roadseg::expected_entries(true));
-    out.emplace_back("FuseNet", fusenet::expected_entries(2));
+    for (const Architecture& a : kArchitectures)
+        for (const std::string& id : a.ids()) out.emplace_back(architecture_info(id).name, a.entries(id));
     return out;
 }
 
@@ -147,20 +185,16 @@ void ModelInfo::check_inputs(const Tensor& rgb, const Tensor& second) const {
 ModelInfo identify_model(const StateDict& state) { return architecture_of(state).identify(state); }
 
 std::vector<std::string> known_architectures() {
-    std::vector<std::string> out = {"offnet-b1", "offnet-b2", "offnet-b3", "offnet-b4", "offnet-b5"};
-    for (const std::string& v : ablation_variants()) out.push_back("offnet-" + v);
-    for (const char* other : {"sne-roadseg", "roadseg-depth", "fusenet"}) out.push_back(other);
+    std::vector<std::string> out;
+    for (const Architecture& a : kArchitectures)
+        for (const std::string& id : a.ids()) out.push_back(id);
     return out;
 }
 
 ModelInfo architecture_info(const std::string& architecture) {
-    const EntryList entries = architecture.rfind("offnet-", 0) == 0
-                                  ? expected_entries(net_config_for_variant(architecture.substr(7)))
-                              : architecture == "fusenet" ? fusenet::expected_entries(2)
-                              : architecture == "sne-roadseg" || architecture == "roadseg-depth"
-                                  ? roadseg::expected_entries(architecture == "roadseg-depth")
-                                  : EntryList{};
-    if (entries.empty()) throw unknown_architecture(architecture);
+    const Architecture* a = architecture_named(architecture);
+    if (!a) throw unknown_architecture(architecture);
+    const EntryList entries = a->entries(architecture);
     // Shapes without data: identify() reads names and shapes only.
     StateDict shapes;
     for (const auto& [name, shape] : entries) {
@@ -175,12 +209,21 @@ ModelInfo architecture_info(const std::string& architecture) {
 }
 
 StateDict random_model_state(const std::string& architecture, uint32_t seed) {
-    if (architecture.rfind("offnet-", 0) == 0)
-        return random_state_dict(net_config_for_variant(architecture.substr(7)), seed);
-    if (architecture == "sne-roadseg" || architecture == "roadseg-depth")
-        return roadseg::random_state(architecture == "roadseg-depth", seed);
-    if (architecture == "fusenet") return fusenet::random_state(2, seed);
-    throw unknown_architecture(architecture);
+    const Architecture* a = architecture_named(architecture);
+    if (!a) throw unknown_architecture(architecture);
+    return a->random(architecture, seed);
+}
+
+std::vector<ValidationRow> validate_layers(Engine& engine, const StateDict& state, int width, int height,
+                                           const ValidationOptions& options) {
+    return architecture_of(state).layers(engine, state, width, height, options);
+}
+
+const check::Tolerance& network_logits_bar(const StateDict& state, bool fp16_storage) {
+    const Architecture& a = architecture_of(state);
+    const check::Tolerance* bar = fp16_storage ? a.fp16_logits_bar : a.logits_bar;
+    require(bar != nullptr, std::string("validate: ") + a.family + " has no fp16 storage");
+    return *bar;
 }
 
 std::unique_ptr<Model> load_cpu_model(const StateDict& state) { return architecture_of(state).cpu(state); }
