@@ -108,4 +108,11 @@ PointCloud points_arg(py::handle points, const std::string& name) {
     }
 }
 
+std::pair<int, int> size_arg(py::handle obj, const std::string& name) {
+    const bool pair = (py::isinstance<py::tuple>(obj) || py::isinstance<py::list>(obj)) && py::len(obj) == 2;
+    if (!pair) throw InvalidArgument(name + ": expected (width, height), two ints, got " + type_name(obj));
+    const auto item = [&](size_t i) { return py::reinterpret_borrow<py::sequence>(obj)[i]; };
+    return {cast_arg<int>(item(0), name + " width", "an int"), cast_arg<int>(item(1), name + " height", "an int")};
+}
+
 }  // namespace offnet::python

@@ -70,6 +70,8 @@ T cast_arg(py::handle obj, const std::string& name, const std::string& expected)
                                   expected + ")");
     throw InvalidArgument(name + ": expected " + expected + ", got " + type_name(obj));
 }
+// A (width, height) argument: a tuple or list of two ints, each in int's range.
+std::pair<int, int> size_arg(py::handle obj, const std::string& name);
 // A path argument: str or os.PathLike.
 inline Path path_arg(py::handle obj, const std::string& name) {
     return cast_arg<Path>(obj, name, "a path (str or os.PathLike)");

@@ -175,10 +175,20 @@ py::list run_many(PyFreespace& fs, const py::iterable& frames, bool with_logits)
     }
 }
 
+// Every argument is taken as a Python object and converted here, so that a wrong type or an
+// out-of-range int is an InvalidArgument naming it (pybind11's own conversion names neither).
 std::unique_ptr<PyFreespace> make_freespace(py::handle weights, py::handle model, py::handle device,
-                                            std::pair<int, int> size, const std::string& format,
-                                            const std::string& depth_input, bool fp16, float max_angle,
-                                            float max_height, int ransac_iterations) {
+                                            py::handle size_obj, py::handle format_obj, py::handle depth_input_obj,
+                                            py::handle fp16_obj, py::handle max_angle_obj, py::handle max_height_obj,
+                                            py::handle ransac_obj) {
+    const std::pair<int, int> size = size_arg(size_obj, "size");
+    const std::string format = cast_arg<std::string>(format_obj, "format", "'orfd' or 'kitti'");
+    const std::string depth_input =
+        cast_arg<std::string>(depth_input_obj, "depth_input", "'auto', 'sparse' or 'dense'");
+    const bool fp16 = cast_arg<bool>(fp16_obj, "fp16_storage", "True or False");
+    const float max_angle = cast_arg<float>(max_angle_obj, "max_angle", "a number");
+    const float max_height = cast_arg<float>(max_height_obj, "max_height", "a number");
+    const int ransac_iterations = cast_arg<int>(ransac_obj, "ransac_iterations", "an int");
     RunnerOptions o;
     const std::string kind = model.is_none() ? (weights.is_none() ? "geometric" : "network")
                                              : cast_arg<std::string>(model, "model", "'network' or 'geometric'");
@@ -252,9 +262,10 @@ void def_freespace(py::module_& m) {
                             "Freespace detection of whole frames, as `offnet infer` does it: the sensor pipeline, "
                             "then a network (or the geometric baseline).")
         .def(py::init(&make_freespace), py::arg("weights") = py::none(), py::kw_only(), py::arg("model") = py::none(),
-             py::arg("device") = py::none(), py::arg("size") = std::make_pair(1280, 704), py::arg("format") = "orfd",
-             py::arg("depth_input") = "auto", py::arg("fp16_storage") = false, py::arg("max_angle") = 20.0f,
-             py::arg("max_height") = 0.25f, py::arg("ransac_iterations") = 200,
+             py::arg("device") = py::none(), py::arg("size") = py::make_tuple(1280, 704),
+             py::arg("format") = py::str("orfd"), py::arg("depth_input") = py::str("auto"),
+             py::arg("fp16_storage") = py::bool_(false), py::arg("max_angle") = py::float_(20.0),
+             py::arg("max_height") = py::float_(0.25), py::arg("ransac_iterations") = py::int_(200),
              "weights: a checkpoint path or an offnet.Model; None = the geometric baseline. model: 'network' or "
              "'geometric' (default: network when weights are given). device: None/'default' = the default "
              "device (the tool's), 'cpu' = the CPU reference, an index or a name substring = that Vulkan device. size: "

@@ -116,9 +116,9 @@ void def_models(py::module_& m) {
             "the model's row of the ORFD paper's table (percent), or None")
         .def(
             "check_size",
-            [](const ModelInfo& i, int width, int height) {
+            [](const ModelInfo& i, py::handle width, py::handle height) {
                 try {
-                    i.check_size(width, height);
+                    i.check_size(cast_arg<int>(width, "width", "an int"), cast_arg<int>(height, "height", "an int"));
                 } catch (const Error& e) {
                     throw InvalidArgument(e.what());
                 }
@@ -150,7 +150,8 @@ void def_models(py::module_& m) {
             "Frees the device models (and their devices, if nothing else holds them) and the CPU model.")
         .def(
             "save",
-            [](const PyModel& p, const Path& path) {
+            [](const PyModel& p, py::handle path_obj) {
+                const Path path = path_arg(path_obj, "path");
                 EngineCall unlocked;
                 save_checkpoint(path.string(), p.state);
             },
@@ -161,7 +162,8 @@ void def_models(py::module_& m) {
 
     m.def(
         "load",
-        [](const Path& path) {
+        [](py::handle path_obj) {
+            const Path path = path_arg(path_obj, "path");
             StateDict state;
             {
                 EngineCall unlocked;

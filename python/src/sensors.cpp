@@ -119,13 +119,17 @@ void def_sensors(py::module_& m) {
 
     m.def(
         "read_calib",
-        [](const Path& path, const std::string& format) { return read_calib(path.string(), parse_format(format)); },
-        py::arg("path"), py::arg("format") = "orfd",
+        [](py::handle path, py::handle format) {
+            return read_calib(path_arg(path, "path").string(),
+                              parse_format(cast_arg<std::string>(format, "format", "'orfd' or 'kitti'")));
+        },
+        py::arg("path"), py::arg("format") = py::str("orfd"),
         "An ORFD calib/<ts>.txt (cam_K, cam_RT, lidar_R, lidar_T) or a KITTI calib file (P2, R0_rect, "
         "Tr_velo_to_cam).");
     m.def(
         "read_image",
-        [](const Path& path) {
+        [](py::handle path_obj) {
+            const Path path = path_arg(path_obj, "path");
             ImageU8 img;
             {
                 EngineCall unlocked;
@@ -139,7 +143,8 @@ void def_sensors(py::module_& m) {
         "one (the tool's _mask.png and _prob.png) as H x W uint8.");
     m.def(
         "write_mask",
-        [](const Path& path, py::handle mask) {
+        [](py::handle path_obj, py::handle mask) {
+            const Path path = path_arg(path_obj, "path");
             const ImageU8 img = image_u8_arg(mask, "mask", 1);
             EngineCall unlocked;
             write_image(path.string(), img);
@@ -149,7 +154,8 @@ void def_sensors(py::module_& m) {
         "for byte; the format comes from the name's ending (.png, ...), written whole or not at all.");
     m.def(
         "write_overlay",
-        [](const Path& path, py::handle image, py::handle mask, py::handle normals) {
+        [](py::handle path_obj, py::handle image, py::handle mask, py::handle normals) {
+            const Path path = path_arg(path_obj, "path");
             const ImageU8 rgb = image_u8_arg(image, "image", 3);
             const ImageU8 mask_picture = image_u8_arg(mask, "mask", 1);
             const py::array n = checked_array(normals, "normals", py::dtype::of<float>(), {3});
@@ -168,7 +174,9 @@ void def_sensors(py::module_& m) {
         "3 x H x W float32 (offnet.normals of the frame's dense depth).");
     m.def(
         "read_depth",
-        [](const Path& path, float scale) {
+        [](py::handle path_obj, py::handle scale_obj) {
+            const Path path = path_arg(path_obj, "path");
+            const float scale = cast_arg<float>(scale_obj, "scale", "a number");
             Tensor t;
             {
                 EngineCall unlocked;
@@ -176,12 +184,13 @@ void def_sensors(py::module_& m) {
             }
             return hand_over(std::move(t));
         },
-        py::arg("path"), py::arg("scale") = 256.0f,
+        py::arg("path"), py::arg("scale") = py::float_(256.0),
         "A 16-bit depth PNG as H x W float32 metres = value / scale (256: ORFD; 1000: KITTI road).");
     m.def(
         "read_lidar",
-        [](const Path& path, const std::string& format) {
-            const int floats = parse_format(format) ? 4 : 5;
+        [](py::handle path_obj, py::handle format) {
+            const Path path = path_arg(path_obj, "path");
+            const int floats = parse_format(cast_arg<std::string>(format, "format", "'orfd' or 'kitti'")) ? 4 : 5;
             PointCloud pc;
             {
                 EngineCall unlocked;
@@ -190,7 +199,7 @@ void def_sensors(py::module_& m) {
             const auto n = static_cast<py::ssize_t>(pc.size());
             return hand_over(std::move(pc.xyz), {n, 3});
         },
-        py::arg("path"), py::arg("format") = "orfd",
+        py::arg("path"), py::arg("format") = py::str("orfd"),
         "A LiDAR .bin (5 float32 per point for ORFD, 4 for KITTI) as N x 3 float32 x, y, z; points with a NaN/inf "
         "coordinate are dropped.");
 
@@ -224,8 +233,9 @@ void def_sensors(py::module_& m) {
             .c_str());
     m.def(
         "normals",
-        [](py::handle depth, py::handle calib, py::handle format, const std::string& sne, py::handle shift_cy,
+        [](py::handle depth, py::handle calib, py::handle format, py::handle sne_obj, py::handle shift_cy,
            py::handle depth_scale, py::handle device) {
+            const std::string sne = cast_arg<std::string>(sne_obj, "sne", "'orfd', 'roadseg' or 'two-tap'");
             const Calib c = calib_arg(calib, format);
             const float scale = depth_scale.is_none() ? (c.kitti ? 1000.0f : 256.0f)
                                                       : cast_arg<float>(depth_scale, "depth_scale", "a number");
@@ -251,8 +261,9 @@ void def_sensors(py::module_& m) {
             }
             return hand_over(std::move(n));
         },
-        py::arg("depth"), py::arg("calib"), py::kw_only(), py::arg("format") = py::none(), py::arg("sne") = "orfd",
-        py::arg("shift_cy") = py::none(), py::arg("depth_scale") = py::none(), py::arg("device") = py::none(),
+        py::arg("depth"), py::arg("calib"), py::kw_only(), py::arg("format") = py::none(),
+        py::arg("sne") = py::str("orfd"), py::arg("shift_cy") = py::none(), py::arg("depth_scale") = py::none(),
+        py::arg("device") = py::none(),
         "SNE surface normals (3 x H x W float32: nx, ny, nz) of a dense depth: H x W float32 metres, or uint16 depth "
         "PNG values (divided by depth_scale: default 256 for ORFD, 1000 for KITTI). sne: 'orfd' (OFF-Net's, "
         "default), 'roadseg' (SNE-RoadSeg's original: Y <= 0 masked) or 'two-tap'. shift_cy: the ORFD loader's "

@@ -176,6 +176,26 @@ def test_arguments_of_the_wrong_kind_name_the_argument(orfd_arrays):
         offnet.project_lidar(points, calib, 100000, 100000, device="cpu")
     with pytest.raises(offnet.InvalidArgument, match=r"width: 2147483648 is out of range \(expected an int"):
         offnet.project_lidar(points, calib, 2**31, 32, device="cpu")
+    # Typed arguments are converted by the binding, not pybind11: a wrong type or an int out of
+    # range names the argument (pybind11's own error is "incompatible function arguments").
+    typed = [
+        (lambda: offnet.Freespace(size=(2**31, 64)), r"size width: 2147483648 is out of range \(expected an int\)"),
+        (lambda: offnet.Freespace(size=64), r"size: expected \(width, height\), two ints, got int"),
+        (lambda: offnet.Freespace(size=(64, 64, 3)), r"size: expected \(width, height\), two ints, got tuple"),
+        (lambda: offnet.Freespace(format=3), "format: expected 'orfd' or 'kitti', got int"),
+        (lambda: offnet.Freespace(depth_input=None), "depth_input: expected 'auto', 'sparse' or 'dense', got NoneType"),
+        (lambda: offnet.Freespace(fp16_storage=1), "fp16_storage: expected True or False, got int"),
+        (lambda: offnet.Freespace(max_angle="20"), "max_angle: expected a number, got str"),
+        (lambda: offnet.Freespace(ransac_iterations=2.5), "ransac_iterations: expected an int, got float"),
+        (lambda: offnet.read_calib(3), r"path: expected a path \(str or os.PathLike\), got int"),
+        (lambda: offnet.read_calib("calib.txt", format=1), "format: expected 'orfd' or 'kitti', got int"),
+        (lambda: offnet.read_lidar(1.5), r"path: expected a path \(str or os.PathLike\), got float"),
+        (lambda: offnet.read_depth("d.png", scale="256"), "scale: expected a number, got str"),
+        (lambda: offnet.normals(depth, calib, sne=2, device="cpu"), "sne: expected 'orfd', 'roadseg' or 'two-tap', got int"),
+    ]
+    for call, message in typed:
+        with pytest.raises(offnet.InvalidArgument, match=message):
+            call()
 
 
 def test_a_depth_map_of_another_size_is_not_taken_for_points(fs, orfd_arrays):
