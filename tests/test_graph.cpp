@@ -214,6 +214,26 @@ TEST(BufferPlan, AListThatCannotRunIsANamedError) {
         const std::string m = message_of([&] { graph::plan_buffers(list); });
         EXPECT_NE(m.find("'y' overwrites 'x' in place, which a later node still reads"), std::string::npos) << m;
     }
+    {
+        NodeList list;
+        const TensorId in = tensor(list, "in", 10, TensorRole::Input), a = tensor(list, "a", 10);
+        tensor(list, "never_made", 10, TensorRole::Output);
+        list.add<FakeNode>("n0", std::vector<TensorId>{in}, std::vector<TensorId>{a});
+        const std::string m = message_of([&] { graph::plan_buffers(list); });
+        EXPECT_NE(m.find("output 'never_made' is written by no node"), std::string::npos) << m;
+    }
+    {
+        NodeList list;
+        const TensorId in = tensor(list, "in", 10, TensorRole::Input), x = tensor(list, "x", 10);
+        const TensorId y = list.add_in_place("y", {10}, x), z = list.add_in_place("z", {10}, x);
+        const TensorId out = tensor(list, "out", 10, TensorRole::Output);
+        list.add<FakeNode>("n0", std::vector<TensorId>{in}, std::vector<TensorId>{x});
+        list.add<FakeNode>("n1", std::vector<TensorId>{x}, std::vector<TensorId>{y});
+        list.add<FakeNode>("n2", std::vector<TensorId>{in}, std::vector<TensorId>{z});
+        list.add<FakeNode>("n3", std::vector<TensorId>{y, z}, std::vector<TensorId>{out});
+        const std::string m = message_of([&] { graph::plan_buffers(list); });
+        EXPECT_NE(m.find("tensors 'y' and 'z' both overwrite 'x' in place"), std::string::npos) << m;
+    }
     NodeList list;
     const TensorId map = list.add_tensor({"map", {16, 8}});
     EXPECT_NE(message_of([&] { list.add_slice("s", map, 6, 4); }).find("slice 's' is not within the channels"),

@@ -96,11 +96,13 @@ struct ModelInfo {
     void check_inputs(const Tensor& rgb, const Tensor& second) const;
 };
 
-// Reads the architecture off the entries (OFF-Net b1..b5, SNE-RoadSeg, RoadSeg with depth) and
-// checks that the checkpoint holds exactly that architecture's entries with their shapes. A
-// checkpoint of no known shape is an Error naming what it found and the architectures known.
+// Reads the architecture off the entries (OFF-Net b1..b5 and its ablation variants, SNE-RoadSeg,
+// RoadSeg with depth, FuseNet) and checks that the checkpoint holds exactly that architecture's
+// entries with their shapes. A checkpoint of no known shape is an Error naming what it found and
+// the architectures known.
 ModelInfo identify_model(const StateDict& state);
-// "offnet-b1".."offnet-b5", "sne-roadseg", "roadseg-depth".
+// Every registry row's ids: "offnet-b1".."offnet-b5", the ablation variants ("offnet-b2-s1", ...),
+// "sne-roadseg", "roadseg-depth", "fusenet".
 std::vector<std::string> known_architectures();
 // What identify_model() says of a checkpoint of `architecture` (one of known_architectures()),
 // from its entries' names and shapes alone, no weights made: for help texts and checks that list

@@ -28,18 +28,21 @@ Tensor padded_tokens(const Tensor& x, int c4) {
 
 }  // namespace
 
+int ConvLayerCheck::seen_h() const {
+    return use.input == LayerInput::Upsample2 ? 2 * in_h : use.input == LayerInput::Unpool2 ? conv_h : in_h;
+}
+
+int ConvLayerCheck::seen_w() const {
+    return use.input == LayerInput::Upsample2 ? 2 * in_w : use.input == LayerInput::Unpool2 ? conv_w : in_w;
+}
+
 ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const ConvLayerCheck& l, uint32_t seed,
                                int timing_repeats) {
     gpu::Gpu& g = engine_gpu(engine);
     const ConvUse& use = l.use;
     const Tensor& w = state.tensors.at(l.conv + ".weight");
     const int cout = static_cast<int>(w.shape[0]), cin = static_cast<int>(w.shape[1]), k = static_cast<int>(w.shape[2]);
-    const int conv_h = use.input == LayerInput::Upsample2 ? 2 * l.in_h
-                       : use.input == LayerInput::Unpool2 ? l.conv_h
-                                                          : l.in_h;
-    const int conv_w = use.input == LayerInput::Upsample2 ? 2 * l.in_w
-                       : use.input == LayerInput::Unpool2 ? l.conv_w
-                                                          : l.in_w;
+    const int conv_h = l.seen_h(), conv_w = l.seen_w();
     const int oh = (conv_h + 2 * use.pad - k) / use.stride + 1, ow = (conv_w + 2 * use.pad - k) / use.stride + 1;
     const Tensor x = random_tensor({1, cin, l.in_h, l.in_w}, seed, -1.0f, 1.0f);
     const Tensor shortcut = random_tensor({1, cout, oh, ow}, seed + 1, -1.0f, 1.0f);

@@ -18,6 +18,9 @@ struct ConvLayerCheck {
     int conv_h = 0, conv_w = 0;  // Unpool2: the unpooled size the conv sees
     bool residual = false, relu = true;
     float eps = 1e-5f;
+    // The size the conv sees: the stored input's, twice it for Upsample2, conv_h x conv_w for Unpool2.
+    int seen_h() const;
+    int seen_w() const;
 };
 
 // timing_repeats: ValidationOptions::timing_repeats (the row's device time is the best of them).

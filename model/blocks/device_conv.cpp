@@ -95,15 +95,6 @@ gpu::WinogradScratch winograd_scratch(gpu::Gpu& g, int width, int channels) {
     return {gpu::empty(g, {floats}, "winograd_tiles"), gpu::empty(g, {floats}, "winograd_products")};
 }
 
-gpu::WinogradScratch winograd_scratch_for(gpu::Gpu& g, const std::map<std::string, DeviceConv>& convs, int width,
-                                          int channels, uint64_t& device_bytes) {
-    if (std::none_of(convs.begin(), convs.end(), [](const auto& c) { return c.second.form != ConvForm::ImplicitGemm; }))
-        return {};
-    gpu::WinogradScratch s = winograd_scratch(g, width, channels);
-    device_bytes += s.input.buffer->size() + s.products.buffer->size();
-    return s;
-}
-
 void record_conv(vk::CommandSequence& seq, const DeviceConv& c, const gpu::Conv2dShape& shape, const gpu::GpuTensor& x,
                  const gpu::GpuTensor& y, const gpu::WinogradScratch& scratch, const gpu::ConvViews& views,
                  const gpu::ConvEpilogue& epilogue, const ConvSource& source) {

@@ -60,10 +60,6 @@ double executed_conv_flops(const DeviceConv& c, int out_h, int out_w);
 // Scratch for the Winograd convs of a network `width` pixels wide with at most `channels`
 // channels a map: one tile row of any layer, or chunks of 16 MiB where that is larger.
 gpu::WinogradScratch winograd_scratch(gpu::Gpu& g, int width, int channels);
-// The same for a network's `convs`, or none where every one is an implicit GEMM; adds its bytes
-// to `device_bytes`.
-gpu::WinogradScratch winograd_scratch_for(gpu::Gpu& g, const std::map<std::string, DeviceConv>& convs, int width,
-                                          int channels, uint64_t& device_bytes);
 
 // The unpooling's offsets and pooled size, for a conv uploaded to read LayerInput::Unpool2.
 struct ConvSource {

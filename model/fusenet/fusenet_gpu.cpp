@@ -9,7 +9,6 @@
 // 64 channels at full resolution (231 MB at 1280x704) are written in row chunks by the GEMM
 // dispatcher (no binding past the device's maxStorageBufferRange). Buffers: the planner's, by
 // liveness.
-#include "host/gpu_tensor.hpp"
 #include "model/fusenet/fusenet_arch.hpp"
 #include "model/fusenet/fusenet_models.hpp"
 #include "model/fusenet/fusenet_nodes.hpp"

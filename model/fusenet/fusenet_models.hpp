@@ -1,5 +1,5 @@
 // FuseNet's implementations of offnet::Model (CPU reference, fusenet_cpu.cpp) and
-// offnet::DeviceModel (Vulkan, fusenet_gpu.cpp), and its offnet validate rows.
+// offnet::DeviceModel (Vulkan, fusenet_gpu.cpp: its node list, fusenet_nodes.hpp, planned).
 #pragma once
 #include <memory>
 #include <vector>
@@ -12,8 +12,5 @@ namespace offnet::fusenet {
 std::unique_ptr<Model> make_cpu_model(const StateDict& state);
 std::unique_ptr<DeviceModel> make_device_model(Engine& engine, const StateDict& state, int width, int height,
                                                const GpuNetworkOptions& options);
-// One row per conv layer (the whole network's row is validate_network's).
-std::vector<ValidationRow> validate_layers(Engine& engine, const StateDict& state, int width, int height,
-                                           const ValidationOptions& options);
 
 }  // namespace offnet::fusenet

@@ -1,13 +1,10 @@
 #include "model/fusenet/fusenet_nodes.hpp"
 
 #include "model/fusenet/fusenet_arch.hpp"
-#include "model/fusenet/fusenet_models.hpp"
 #include "model/graph/conv_node.hpp"
 #include "model/graph/maxpool_indices_node.hpp"
 #include "model/graph/maxpool_node.hpp"
-#include "model/graph/node_checks.hpp"
 #include "model/graph/tokens_node.hpp"
-#include "offnet/error.hpp"
 
 namespace offnet::fusenet {
 namespace {
@@ -117,13 +114,6 @@ NodeList node_list(int labels, int width, int height, NodeListIo* io) {
     list.winograd_channels = kChannels[5];
     if (io) *io = ids;
     return list;
-}
-
-// One row per conv node, float32 only (validate_network refuses fp16 storage for FuseNet).
-std::vector<ValidationRow> validate_layers(Engine& engine, const StateDict& state, int width, int height,
-                                           const ValidationOptions& options) {
-    require(!options.fp16_storage, "validate: FuseNet has no fp16 storage");
-    return graph::check_nodes(engine, node_list(labels_of(state), width, height), state, options.timing_repeats);
 }
 
 }  // namespace offnet::fusenet

@@ -1,6 +1,7 @@
 #include "model/graph/buffer_plan.hpp"
 
 #include <algorithm>
+#include <functional>
 #include <numeric>
 
 #include "offnet/error.hpp"
@@ -44,9 +45,17 @@ void find_lives(const NodeList& list, BufferPlan& plan) {
             plan.first_write[t] = std::min(plan.first_write[t], i);
         }
     }
+    std::vector<TensorId> overwritten_by(n_tensors, kNoTensor);
     for (int t = 0; t < n_tensors; ++t) {
+        if (list.tensor(t).role == TensorRole::Output)
+            require(plan.first_write[t] < n_nodes,
+                    "node list: output '" + list.tensor(t).name + "' is written by no node");
         const TensorId over = list.tensor(t).in_place_of;
         if (over == kNoTensor) continue;
+        if (overwritten_by[over] != kNoTensor)
+            throw Error("node list: tensors '" + list.tensor(overwritten_by[over]).name + "' and '" +
+                        list.tensor(t).name + "' both overwrite '" + list.tensor(over).name + "' in place");
+        overwritten_by[over] = t;
         require(plan.last_read[over] <= plan.first_write[t], "node list: tensor '" + list.tensor(t).name +
                                                                  "' overwrites '" + list.tensor(over).name +
                                                                  "' in place, which a later node still reads");

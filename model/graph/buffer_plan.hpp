@@ -21,13 +21,15 @@ struct BufferPlan {
         double bytes() const;
     };
     std::vector<Buffer> buffers;
-    std::vector<int> buffer_of;               // per tensor (a slice: its token map's); -1: no node touches it
+    std::vector<int> buffer_of;  // per tensor (a slice: its map's; in place: its chain's); -1: its chain unused
     std::vector<int> first_write, last_read;  // per tensor but slices: node indices (-1 / nodes for inputs / outputs)
     double total_bytes() const;
 };
 
 // Throws offnet::Error naming the tensor for a list that cannot run: a tensor read before any node
-// writes it, or one overwritten in place while a later node still reads it.
+// writes it, an output no node writes, one overwritten in place while a later node still reads
+// it, or two tensors in place over the same one. (A slice's reads and writes count as its map's:
+// which channels a node reads is not checked against which were written.)
 BufferPlan plan_buffers(const NodeList& list);
 
 }  // namespace offnet::graph

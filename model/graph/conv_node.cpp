@@ -28,29 +28,16 @@ void ConvNode::load(gpu::Gpu& g, const StateDict& state) {
     conv_ = blocks::upload_conv(g, f, layer_.conv, storage_, layer_.use);
 }
 
-int ConvNode::conv_h() const {
-    switch (layer_.use.input) {
-        case blocks::LayerInput::Upsample2: return 2 * layer_.in_h;
-        case blocks::LayerInput::Unpool2: return layer_.conv_h;
-        default: return layer_.in_h;
-    }
-}
-
-int ConvNode::conv_w() const {
-    switch (layer_.use.input) {
-        case blocks::LayerInput::Upsample2: return 2 * layer_.in_w;
-        case blocks::LayerInput::Unpool2: return layer_.conv_w;
-        default: return layer_.in_w;
-    }
-}
-
 void ConvNode::record(vk::CommandSequence& seq, const NodeBindings& t) const {
     const blocks::ConvUse& use = layer_.use;
     // record_conv's size: the stored input's, but the unpooled one for Unpool2.
     const bool unpool = use.input == blocks::LayerInput::Unpool2;
+    for (auto [id, operand] :
+         {std::pair{io_.residual, "shortcut"}, {io_.post_add, "fusion input"}, {io_.offsets, "window offsets"}})
+        if (id != kNoTensor) t.require_whole(id, label(), operand);
     gpu::Conv2dShape shape{conv_.cin,
-                           unpool ? conv_h() : layer_.in_h,
-                           unpool ? conv_w() : layer_.in_w,
+                           unpool ? layer_.seen_h() : layer_.in_h,
+                           unpool ? layer_.seen_w() : layer_.in_w,
                            conv_.cout,
                            conv_.kernel,
                            conv_.kernel,
@@ -68,7 +55,7 @@ void ConvNode::record(vk::CommandSequence& seq, const NodeBindings& t) const {
 
 OpCost ConvNode::cost(const NodeBindings& t) const {
     const int k = conv_.kernel, s = layer_.use.stride, p = layer_.use.pad;
-    const int out_h = (conv_h() + 2 * p - k) / s + 1, out_w = (conv_w() + 2 * p - k) / s + 1;
+    const int out_h = (layer_.seen_h() + 2 * p - k) / s + 1, out_w = (layer_.seen_w() + 2 * p - k) / s + 1;
     OpCost c;
     c.flops = 2.0 * out_h * out_w * conv_.real_cout * conv_.real_cin * k * k;
     c.executed_flops = blocks::executed_conv_flops(conv_, out_h, out_w);

@@ -33,8 +33,6 @@ public:
                                        int timing_repeats) const override;
 
 private:
-    int conv_h() const;  // the size the conv sees (the unpooled or upsampled one)
-    int conv_w() const;
     blocks::ConvLayerCheck layer_;
     ConvWiring io_;
     gpu::Storage storage_;

@@ -5,6 +5,8 @@
 namespace offnet::graph {
 
 void MaxPoolIndicesNode::record(vk::CommandSequence& seq, const NodeBindings& t) const {
+    for (auto [id, operand] : {std::pair{in_, "input"}, {pooled_, "output"}, {offsets_, "window offsets"}})
+        t.require_whole(id, label(), operand);
     gpu::maxpool2x2_indices(seq, t[in_], channels_, in_h_, in_w_, t[pooled_], t[offsets_]);
 }
 

@@ -36,6 +36,11 @@ TensorId NodeList::owner(TensorId id) const {
 
 double NodeBindings::bytes(TensorId id) const { return list.tensor(id).bytes(); }
 
+void NodeBindings::require_whole(TensorId id, const std::string& node, const char* operand) const {
+    require(list.tensor(id).slice_of == kNoTensor, "node list: '" + node + "' binds its " + operand + " '" +
+                                                       list.tensor(id).name + "' whole, and it is a slice");
+}
+
 gpu::ConvViews NodeBindings::views(TensorId in, TensorId out) const {
     gpu::ConvViews v;
     const TensorSpec &x = list.tensor(in), &y = list.tensor(out);

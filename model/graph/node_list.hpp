@@ -26,8 +26,9 @@ namespace offnet::graph {
 using TensorId = int;
 constexpr TensorId kNoTensor = -1;
 
-// Input: written from the host before a run; Output: read back after it; both keep their buffer
-// for the whole run. Intermediate: lives from the node that writes it to the last that reads it.
+// Input: written from the host before each run (its buffer is free for others once its last
+// reader ran, so every run uploads it again); Output: read back after the run, its buffer kept
+// to the end. Intermediate: lives from the node that writes it to the last that reads it.
 enum class TensorRole { Input, Intermediate, Output };
 
 struct TensorSpec {
@@ -57,6 +58,9 @@ struct NodeBindings {
     const gpu::WinogradScratch& winograd;
     const gpu::GpuTensor& operator[](TensorId id) const { return tensors.at(static_cast<size_t>(id)); }
     double bytes(TensorId id) const;  // the tensor's own bytes as stored (a slice's part only)
+    // Error unless `id` is a whole token map: for the operands an op binds whole (an epilogue's
+    // shortcut or fusion input, pooling offsets), which a slice would read at the wrong stride.
+    void require_whole(TensorId id, const std::string& node, const char* operand) const;
     // The channel stride and offset of `in` and `out` where either is a slice (0: dense).
     gpu::ConvViews views(TensorId in, TensorId out) const;
 };

@@ -5,6 +5,8 @@
 namespace offnet::graph {
 
 void TokensNode::record(vk::CommandSequence& seq, const NodeBindings& t) const {
+    t.require_whole(in_, label(), "image");
+    t.require_whole(out_, label(), "output");
     gpu::chw_to_tokens(seq, t[in_], channels_, channels_out_, t[out_]);
 }
 

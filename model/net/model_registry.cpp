@@ -9,9 +9,12 @@
 #include "core/tolerances.hpp"
 #include "model/fusenet/fusenet_arch.hpp"
 #include "model/fusenet/fusenet_models.hpp"
+#include "model/fusenet/fusenet_nodes.hpp"
+#include "model/graph/node_checks.hpp"
 #include "model/offnet/offnet_layer_rows.hpp"
 #include "model/sne_roadseg/roadseg_arch.hpp"
 #include "model/sne_roadseg/roadseg_models.hpp"
+#include "model/sne_roadseg/roadseg_nodes.hpp"
 #include "offnet/error.hpp"
 #include "offnet/model.hpp"
 #include "offnet/net_config.hpp"
@@ -27,6 +30,7 @@ struct Architecture {
     std::unique_ptr<Model> (*cpu)(const StateDict&);
     std::unique_ptr<DeviceModel> (*device)(Engine&, const StateDict&, int, int, const GpuNetworkOptions&);
     std::vector<std::string> (*ids)();            // its architecture ids (random weights, info)
+    const char* id_prefix;                        // also ids of this row: any with this prefix
     EntryList (*entries)(const std::string& id);  // the entry list of one id
     StateDict (*random)(const std::string& id, uint32_t seed);
     std::vector<ValidationRow> (*layers)(Engine&, const StateDict&, int, int, const ValidationOptions&);
@@ -64,6 +68,14 @@ EntryList roadseg_entries(const std::string& id) { return roadseg::expected_entr
 StateDict roadseg_random(const std::string& id, uint32_t seed) {
     return roadseg::random_state(id == "roadseg-depth", seed);
 }
+// One row per conv node. Under fp16 storage none: the device folds BatchNorm into the weights
+// before rounding them to binary16, the reference would round the unfolded ones, so a single layer
+// has no reference of the same inputs; the whole network's fp16 row (its parity bar) covers them.
+std::vector<ValidationRow> roadseg_layers(Engine& e, const StateDict& st, int w, int h, const ValidationOptions& o) {
+    if (o.fp16_storage) return {};
+    const graph::NodeList nodes = roadseg::node_list(w, h, roadseg::has_depth_input(st) ? 1 : 3, gpu::Storage::F32);
+    return graph::check_nodes(e, nodes, st, o.timing_repeats);
+}
 
 ModelInfo fusenet_identify(const StateDict& st) {
     fusenet::validate_state_dict(st);
@@ -72,6 +84,10 @@ ModelInfo fusenet_identify(const StateDict& st) {
 std::vector<std::string> fusenet_ids() { return {"fusenet"}; }
 EntryList fusenet_entries(const std::string&) { return fusenet::expected_entries(2); }
 StateDict fusenet_random(const std::string&, uint32_t seed) { return fusenet::random_state(2, seed); }
+// One row per conv node, float32 only (validate_network refuses fp16 storage for FuseNet).
+std::vector<ValidationRow> fusenet_layers(Engine& e, const StateDict& st, int w, int h, const ValidationOptions& o) {
+    return graph::check_nodes(e, fusenet::node_list(fusenet::labels_of(st), w, h), st, o.timing_repeats);
+}
 
 // Logits bars: OFF-Net 1e-3 abs-or-rel, NMSE 1e-8 after ~20 layers; SNE-RoadSeg 1e-3 abs;
 // FuseNet its full-size NMSE bar at every size (near-tie unpooling: validate's seeded random
@@ -80,22 +96,39 @@ StateDict fusenet_random(const std::string&, uint32_t seed) { return fusenet::ra
 // fp16 form (validate_network refuses it first).
 const Architecture kArchitectures[] = {
     {"OFF-Net (MiT-b1..b5, and the paper's ablation variants)", offnet_matches, offnet_identify, offnet_cpu,
-     offnet_device, offnet_ids, offnet_entries, offnet_random, offnet_validate_layers, &tolerances::kLogits,
+     offnet_device, offnet_ids, "offnet-", offnet_entries, offnet_random, offnet_validate_layers, &tolerances::kLogits,
      &tolerances::kFp16Network},
     {"SNE-RoadSeg / RoadSeg (ResNet-152, normals or depth)", roadseg::looks_like_roadseg, roadseg_identify,
-     roadseg::make_cpu_model, roadseg::make_device_model, roadseg_ids, roadseg_entries, roadseg_random,
-     roadseg::validate_layers, &tolerances::kCnnLogits, &tolerances::kFp16CnnLogits},
+     roadseg::make_cpu_model, roadseg::make_device_model, roadseg_ids, nullptr, roadseg_entries, roadseg_random,
+     roadseg_layers, &tolerances::kCnnLogits, &tolerances::kFp16CnnLogits},
     {"FuseNet (two VGG16-BN encoders, rgb + depth)", fusenet::looks_like_fusenet, fusenet_identify,
-     fusenet::make_cpu_model, fusenet::make_device_model, fusenet_ids, fusenet_entries, fusenet_random,
-     fusenet::validate_layers, &tolerances::kFuseNetLogits, nullptr},
+     fusenet::make_cpu_model, fusenet::make_device_model, fusenet_ids, nullptr, fusenet_entries, fusenet_random,
+     fusenet_layers, &tolerances::kFuseNetLogits, nullptr},
 };
 
-// The row and id `architecture` names, or nullptr.
+// The row whose id `architecture` is (a listed id, or one with the row's prefix: "offnet-" then
+// any variant net_config_for_variant reads, e.g. offnet-mit_b2), or nullptr.
 const Architecture* architecture_named(const std::string& architecture) {
-    for (const Architecture& a : kArchitectures)
+    for (const Architecture& a : kArchitectures) {
+        if (a.id_prefix && architecture.rfind(a.id_prefix, 0) == 0) return &a;
         for (const std::string& id : a.ids())
             if (id == architecture) return &a;
+    }
     return nullptr;
+}
+
+// A checkpoint of `entries`' names and shapes, without data (identify() reads nothing else).
+StateDict shapes_of(const EntryList& entries) {
+    StateDict shapes;
+    for (const auto& [name, shape] : entries) {
+        if (is_int64_entry(name)) {
+            shapes.int64s[name] = {};
+            shapes.int64_shapes[name] = shape;
+        } else {
+            shapes.tensors[name].shape = shape;
+        }
+    }
+    return shapes;
 }
 
 // Every variant's entry list, to name the closest one when a checkpoint matches none: a file one
@@ -103,7 +136,10 @@ const Architecture* architecture_named(const std::string& architecture) {
 std::vector<std::pair<std::string, EntryList>> every_variant_entries() {
     std::vector<std::pair<std::string, EntryList>> out;
     for (const Architecture& a : kArchitectures)
-        for (const std::string& id : a.ids()) out.emplace_back(architecture_info(id).name, a.entries(id));
+        for (const std::string& id : a.ids()) {
+            EntryList entries = a.entries(id);
+            out.emplace_back(a.identify(shapes_of(entries)).name, std::move(entries));
+        }
     return out;
 }
 
@@ -194,18 +230,7 @@ std::vector<std::string> known_architectures() {
 ModelInfo architecture_info(const std::string& architecture) {
     const Architecture* a = architecture_named(architecture);
     if (!a) throw unknown_architecture(architecture);
-    const EntryList entries = a->entries(architecture);
-    // Shapes without data: identify() reads names and shapes only.
-    StateDict shapes;
-    for (const auto& [name, shape] : entries) {
-        if (is_int64_entry(name)) {
-            shapes.int64s[name] = {};
-            shapes.int64_shapes[name] = shape;
-        } else {
-            shapes.tensors[name].shape = shape;
-        }
-    }
-    return identify_model(shapes);
+    return a->identify(shapes_of(a->entries(architecture)));
 }
 
 StateDict random_model_state(const std::string& architecture, uint32_t seed) {

@@ -1,5 +1,6 @@
-// SNE-RoadSeg / RoadSeg (RoadSeg-152) architecture (spec: docs/sne-roadseg-spec.md): the layer
-// list every other file of this folder walks, the checkpoint entries it defines, and checks.
+// SNE-RoadSeg / RoadSeg (RoadSeg-152) architecture (spec: docs/sne-roadseg-spec.md): the stages,
+// blocks and decoder nodes that the node list (roadseg_nodes.cpp) and the CPU reference walk, the
+// checkpoint entries it defines, and checks.
 #pragma once
 #include <string>
 #include <vector>

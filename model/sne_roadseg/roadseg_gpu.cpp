@@ -6,7 +6,6 @@
 // BatchNorm pass exists. Concatenations are channel slices of one map per decoder level; outputs
 // larger than one storage binding (the 288 MB level-1 map at 1280x704) are written in row chunks
 // by the GEMM dispatcher. Buffers: the planner's, by liveness.
-#include "host/gpu_tensor.hpp"
 #include "model/graph/planned_model.hpp"
 #include "model/net/engine_gpu.hpp"
 #include "model/sne_roadseg/roadseg_arch.hpp"

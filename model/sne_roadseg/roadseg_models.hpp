@@ -1,5 +1,5 @@
 // SNE-RoadSeg's implementations of offnet::Model (CPU reference, roadseg_cpu.cpp) and
-// offnet::DeviceModel (Vulkan, roadseg_gpu.cpp).
+// offnet::DeviceModel (Vulkan, roadseg_gpu.cpp: its node list, roadseg_nodes.hpp, planned).
 #pragma once
 #include <memory>
 
@@ -11,8 +11,5 @@ namespace offnet::roadseg {
 std::unique_ptr<Model> make_cpu_model(const StateDict& state);
 std::unique_ptr<DeviceModel> make_device_model(Engine& engine, const StateDict& state, int width, int height,
                                                const GpuNetworkOptions& options);
-// One row per conv layer (the whole network's row is validate_network's).
-std::vector<ValidationRow> validate_layers(Engine& engine, const StateDict& state, int width, int height,
-                                           const ValidationOptions& options);
 
 }  // namespace offnet::roadseg

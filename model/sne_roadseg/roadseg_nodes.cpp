@@ -2,10 +2,8 @@
 
 #include "model/graph/conv_node.hpp"
 #include "model/graph/maxpool_node.hpp"
-#include "model/graph/node_checks.hpp"
 #include "model/graph/tokens_node.hpp"
 #include "model/sne_roadseg/roadseg_arch.hpp"
-#include "model/sne_roadseg/roadseg_models.hpp"
 
 namespace offnet::roadseg {
 namespace {
@@ -18,11 +16,12 @@ int level_stride(int level) {
     return level == 5 ? kLevelChannels[5] : kLevelChannels[level] * (kLevelNodes[level] + 1);
 }
 
-class Builder {
+// Adds the nodes of RoadSeg's repeated parts (a conv layer, a ResNet stage) to a list.
+class RoadSegListBuilder {
 public:
-    Builder(NodeList& list, gpu::Storage storage) : list_(list), storage_(storage) {}
+    RoadSegListBuilder(NodeList& list, gpu::Storage storage) : list_(list), storage_(storage) {}
 
-    TensorId map(const std::string& name, int64_t pixels, int channels) {
+    TensorId add_map(const std::string& name, int64_t pixels, int channels) {
         return list_.add_tensor({name, {pixels, channels}, storage_});
     }
 
@@ -57,17 +56,17 @@ public:
             const bool last = j + 1 == blocks.size();
             TensorId residual = cur;
             if (b.downsample) {
-                residual = map(b.prefix + "shortcut", int64_t(oh) * ow, b.out());
+                residual = add_map(b.prefix + "shortcut", int64_t(oh) * ow, b.out());
                 // The shortcut's conv + BatchNorm has no ReLU of its own.
                 conv(label, b.prefix + "downsample.0", b.prefix + "downsample.1", h, w, b.stride, 0, {cur, residual},
                      blocks::LayerInput::Plain, true, false);
             }
-            const TensorId t1 = map(b.prefix + "t1", int64_t(h) * w, b.planes);
-            const TensorId t2 = map(b.prefix + "t2", int64_t(oh) * ow, b.planes);
+            const TensorId t1 = add_map(b.prefix + "t1", int64_t(h) * w, b.planes);
+            const TensorId t2 = add_map(b.prefix + "t2", int64_t(oh) * ow, b.planes);
             conv(label, b.prefix + "conv1", b.prefix + "bn1", h, w, 1, 0, {cur, t1});
             conv(label, b.prefix + "conv2", b.prefix + "bn2", h, w, b.stride, 1, {t1, t2}, blocks::LayerInput::Plain,
                  encoder_winograd_allowed(st));
-            const TensorId dest = last ? out : map(b.prefix + "out", int64_t(oh) * ow, b.out());
+            const TensorId dest = last ? out : add_map(b.prefix + "out", int64_t(oh) * ow, b.out());
             graph::ConvWiring io{t2, dest, residual};
             if (last) io.post_add = post_add;
             conv(label, b.prefix + "conv3", b.prefix + "bn3", oh, ow, 1, 0, io);
@@ -86,7 +85,7 @@ private:
 
 NodeList node_list(int width, int height, int second_channels, gpu::Storage storage, NodeListIo* io) {
     NodeList list;
-    Builder b(list, storage);
+    RoadSegListBuilder b(list, storage);
     const int H = height, W = width;
     const int64_t HW = int64_t(H) * W;
     NodeListIo ids;
@@ -115,13 +114,13 @@ NodeList node_list(int width, int height, int second_channels, gpu::Storage stor
     const int h1 = H / 2, w1 = W / 2, h2 = H / 4, w2 = W / 4;
     list.add<graph::TokensNode>("second_tokens", "stem", second_channels, 4, ids.second, tok_second);
     list.add<graph::TokensNode>("rgb_tokens", "stem", 3, 4, ids.rgb, tok_rgb);
-    const TensorId a_stem = b.map("encoder_another_stem", int64_t(h1) * w1, 64);
+    const TensorId a_stem = b.add_map("encoder_another_stem", int64_t(h1) * w1, 64);
     b.conv("stem", "encoder_another_conv1", "encoder_another_bn1", H, W, 2, 3, {tok_second, a_stem});
     graph::ConvWiring rgb_stem{tok_rgb, ids.x[1][0]};
     rgb_stem.post_add = a_stem;
     b.conv("stem", "encoder_rgb_conv1", "encoder_rgb_bn1", H, W, 2, 3, rgb_stem);
-    const TensorId r_pool = b.map("encoder_rgb_pool", int64_t(h2) * w2, 64);
-    const TensorId a_pool = b.map("encoder_another_pool", int64_t(h2) * w2, 64);
+    const TensorId r_pool = b.add_map("encoder_rgb_pool", int64_t(h2) * w2, 64);
+    const TensorId a_pool = b.add_map("encoder_another_pool", int64_t(h2) * w2, 64);
     list.add<graph::MaxPoolNode>("encoder_rgb_maxpool", "stem", gpu::MaxPoolShape{64, h1, w1, 3, 2, 1}, ids.x[1][0],
                                  r_pool);
     list.add<graph::MaxPoolNode>("encoder_another_maxpool", "stem", gpu::MaxPoolShape{64, h1, w1, 3, 2, 1}, a_stem,
@@ -134,7 +133,7 @@ NodeList node_list(int width, int height, int second_channels, gpu::Storage stor
         const int in_h = H >> (st + (st == 1 ? 1 : 0)), in_w = W >> (st + (st == 1 ? 1 : 0));
         const int out_h = H >> (st + 1), out_w = W >> (st + 1);
         const TensorId a_next =
-            b.map("encoder_another_layer" + std::to_string(st), int64_t(out_h) * out_w, 4 * kStagePlanes[st - 1]);
+            b.add_map("encoder_another_layer" + std::to_string(st), int64_t(out_h) * out_w, 4 * kStagePlanes[st - 1]);
         b.stage(label, "encoder_another_", st, a_cur, in_h, in_w, a_next, kNoTensor);
         b.stage(label, "encoder_rgb_", st, r_in, in_h, in_w, ids.x[st + 1][0], a_next);
         r_in = ids.x[st + 1][0];
@@ -148,7 +147,7 @@ NodeList node_list(int width, int height, int second_channels, gpu::Storage stor
         b.conv(label, n.up() + ".conv1", n.up() + ".bn1", H >> (L + 1), W >> (L + 1), 1, 1, {src, slot},
                blocks::LayerInput::Upsample2);
         const TensorId concat = list.add_slice(n.name() + ".concat", level[L], 0, (n.index + 1) * c);
-        const TensorId mid = b.map(n.conv() + ".mid", int64_t(hl) * wl, c);
+        const TensorId mid = b.add_map(n.conv() + ".mid", int64_t(hl) * wl, c);
         b.conv(label, n.conv() + ".conv1", n.conv() + ".bn1", hl, wl, 1, 1, {concat, mid});
         b.conv(label, n.conv() + ".conv2", n.conv() + ".bn2", hl, wl, 1, 1, {mid, slot});
     }
@@ -159,18 +158,6 @@ NodeList node_list(int width, int height, int second_channels, gpu::Storage stor
     list.winograd_channels = 512;
     if (io) *io = ids;
     return list;
-}
-
-// One row per conv node. Under fp16 storage there are no layer rows: the device folds BatchNorm
-// into the weights before rounding them to binary16, the reference would round the unfolded
-// ones, so a single layer has no reference of the same inputs; the whole network's fp16 row (its
-// parity bar) covers them.
-std::vector<ValidationRow> validate_layers(Engine& engine, const StateDict& state, int width, int height,
-                                           const ValidationOptions& options) {
-    if (options.fp16_storage) return {};
-    const int second_channels = has_depth_input(state) ? 1 : 3;
-    return graph::check_nodes(engine, node_list(width, height, second_channels, gpu::Storage::F32), state,
-                              options.timing_repeats);
 }
 
 }  // namespace offnet::roadseg
