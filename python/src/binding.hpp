@@ -125,8 +125,9 @@ struct Calib {
         return kitti ? kitti_projection(kitti_calib, width, height) : orfd_projection(orfd, width, height);
     }
 };
-// "orfd" -> false, "kitti" -> true; anything else InvalidArgument naming `name`.
-bool parse_format(const std::string& format, const std::string& name = "format");
+// "orfd" -> false, "kitti" -> true; anything else (another string, or not a string)
+// InvalidArgument naming `name`.
+bool parse_format(py::handle format, const std::string& name = "format");
 Calib read_calib(const std::string& path, bool kitti);
 // `calib`: a Calib, or a path read in `format` (None = "orfd"). A Calib of another format than
 // the one asked for is InvalidArgument.

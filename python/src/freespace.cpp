@@ -182,7 +182,6 @@ std::unique_ptr<PyFreespace> make_freespace(py::handle weights, py::handle model
                                             py::handle fp16_obj, py::handle max_angle_obj, py::handle max_height_obj,
                                             py::handle ransac_obj) {
     const std::pair<int, int> size = size_arg(size_obj, "size");
-    const std::string format = cast_arg<std::string>(format_obj, "format", "'orfd' or 'kitti'");
     const std::string depth_input =
         cast_arg<std::string>(depth_input_obj, "depth_input", "'auto', 'sparse' or 'dense'");
     const bool fp16 = cast_arg<bool>(fp16_obj, "fp16_storage", "True or False");
@@ -195,7 +194,7 @@ std::unique_ptr<PyFreespace> make_freespace(py::handle weights, py::handle model
     if (kind != "network" && kind != "geometric")
         throw InvalidArgument("model must be 'network' or 'geometric', got '" + kind + "'");
     o.geometric = kind == "geometric";
-    o.kitti = parse_format(format);
+    o.kitti = parse_format(format_obj);
     std::tie(o.net_width, o.net_height) = size;
     o.fp16_storage = fp16;
     if (depth_input != "auto" && depth_input != "sparse" && depth_input != "dense")

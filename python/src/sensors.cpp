@@ -9,7 +9,8 @@
 
 namespace offnet::python {
 
-bool parse_format(const std::string& format, const std::string& name) {
+bool parse_format(py::handle format_obj, const std::string& name) {
+    const std::string format = cast_arg<std::string>(format_obj, name, "'orfd' or 'kitti'");
     if (format != "orfd" && format != "kitti")
         throw InvalidArgument(name + " must be 'orfd' or 'kitti', got '" + format + "'");
     return format == "kitti";
@@ -28,7 +29,7 @@ Calib read_calib(const std::string& path, bool kitti) {
 
 Calib calib_arg(py::handle calib, py::handle format) {
     const bool given = !format.is_none();
-    const bool kitti = given && parse_format(cast_arg<std::string>(format, "format", "'orfd' or 'kitti'"));
+    const bool kitti = given && parse_format(format);
     if (py::isinstance<Calib>(calib)) {
         const Calib& c = calib.cast<const Calib&>();
         if (given && c.kitti != kitti)
@@ -120,8 +121,7 @@ void def_sensors(py::module_& m) {
     m.def(
         "read_calib",
         [](py::handle path, py::handle format) {
-            return read_calib(path_arg(path, "path").string(),
-                              parse_format(cast_arg<std::string>(format, "format", "'orfd' or 'kitti'")));
+            return read_calib(path_arg(path, "path").string(), parse_format(format));
         },
         py::arg("path"), py::arg("format") = py::str("orfd"),
         "An ORFD calib/<ts>.txt (cam_K, cam_RT, lidar_R, lidar_T) or a KITTI calib file (P2, R0_rect, "
@@ -190,7 +190,7 @@ void def_sensors(py::module_& m) {
         "read_lidar",
         [](py::handle path_obj, py::handle format) {
             const Path path = path_arg(path_obj, "path");
-            const int floats = parse_format(cast_arg<std::string>(format, "format", "'orfd' or 'kitti'")) ? 4 : 5;
+            const int floats = parse_format(format) ? 4 : 5;
             PointCloud pc;
             {
                 EngineCall unlocked;
