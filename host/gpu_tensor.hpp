@@ -23,6 +23,7 @@ struct Gpu {
 // How a tensor's elements are stored. F16 tensors are read through RGBA16F texel views and
 // written only by the `_f16` shader variants (CommandSequence::dispatch checks both).
 enum class Storage { F32, F16 };
+inline int element_bytes(Storage storage) { return storage == Storage::F16 ? 2 : 4; }
 
 struct GpuTensor {
     std::shared_ptr<vk::Buffer> buffer;
@@ -35,7 +36,7 @@ struct GpuTensor {
     int64_t numel() const { return shape_numel(shape); }
     int64_t dim(int i) const { return shape.at(static_cast<size_t>(i < 0 ? static_cast<int>(shape.size()) + i : i)); }
     bool half() const { return storage == Storage::F16; }
-    int element_bytes() const { return half() ? 2 : 4; }
+    int element_bytes() const { return gpu::element_bytes(storage); }
     double bytes() const { return double(numel()) * element_bytes(); }  // as stored (GB/s accounting)
     vk::BufferRef read() const { return ref(vk::Access::Read); }
     vk::BufferRef write() const { return ref(vk::Access::Write); }

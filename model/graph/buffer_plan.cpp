@@ -1,19 +1,11 @@
 #include "model/graph/buffer_plan.hpp"
 
 #include <algorithm>
-#include <functional>
-#include <numeric>
 
 #include "offnet/error.hpp"
 
 namespace offnet::graph {
 namespace {
-
-int64_t product(const std::vector<int64_t>& shape) {
-    return std::accumulate(shape.begin(), shape.end(), int64_t(1), std::multiplies<int64_t>());
-}
-
-int element_bytes(gpu::Storage s) { return s == gpu::Storage::F16 ? 2 : 4; }
 
 // The tensor whose buffer `id` takes: the start of its in-place chain.
 TensorId root_of(const NodeList& list, TensorId id) {
@@ -91,11 +83,6 @@ std::vector<Group> find_groups(const NodeList& list, const BufferPlan& plan) {
 struct Assignment {
     std::vector<BufferPlan::Buffer> buffers;
     std::vector<int> buffer_of_group;  // per group root
-    double bytes() const {
-        double b = 0;
-        for (const BufferPlan::Buffer& x : buffers) b += x.bytes();
-        return b;
-    }
 };
 
 // Greedy by size: the largest group first, into a buffer of its storage free for its whole life
@@ -132,11 +119,9 @@ Assignment assign(const NodeList& list, const std::vector<Group>& groups, bool b
 
 }  // namespace
 
-int64_t TensorSpec::elements() const { return product(shape); }
-double TensorSpec::bytes() const { return double(elements()) * element_bytes(storage); }
-double BufferPlan::Buffer::bytes() const { return double(elements) * element_bytes(storage); }
+double BufferPlan::Buffer::bytes() const { return double(elements) * gpu::element_bytes(storage); }
 
-double BufferPlan::total_bytes() const {
+double BufferPlan::total_bytes(const std::vector<Buffer>& buffers) {
     double b = 0;
     for (const Buffer& x : buffers) b += x.bytes();
     return b;
@@ -149,7 +134,7 @@ BufferPlan plan_buffers(const NodeList& list) {
     // Neither fit wins everywhere (FuseNet's long-lived pool offsets favour first fit, SNE-RoadSeg's
     // levels best fit): the smaller of the two.
     Assignment first = assign(list, groups, false), best = assign(list, groups, true);
-    Assignment& chosen = best.bytes() < first.bytes() ? best : first;
+    Assignment& chosen = BufferPlan::total_bytes(best.buffers) < BufferPlan::total_bytes(first.buffers) ? best : first;
     plan.buffers = std::move(chosen.buffers);
     plan.buffer_of.assign(list.tensors().size(), -1);
     for (size_t t = 0; t < plan.buffer_of.size(); ++t) {

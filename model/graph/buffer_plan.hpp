@@ -23,7 +23,8 @@ struct BufferPlan {
     std::vector<Buffer> buffers;
     std::vector<int> buffer_of;  // per tensor (a slice: its map's; in place: its chain's); -1: its chain unused
     std::vector<int> first_write, last_read;  // per tensor but slices: node indices (-1 / nodes for inputs / outputs)
-    double total_bytes() const;
+    double total_bytes() const { return total_bytes(buffers); }
+    static double total_bytes(const std::vector<Buffer>& buffers);
 };
 
 // Throws offnet::Error naming the tensor for a list that cannot run: a tensor read before any node

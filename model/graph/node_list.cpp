@@ -34,6 +34,9 @@ TensorId NodeList::owner(TensorId id) const {
     return id;
 }
 
+int64_t TensorSpec::elements() const { return shape_numel(shape); }
+double TensorSpec::bytes() const { return double(elements()) * gpu::element_bytes(storage); }
+
 double NodeBindings::bytes(TensorId id) const { return list.tensor(id).bytes(); }
 
 void NodeBindings::require_whole(TensorId id, const std::string& node, const char* operand) const {

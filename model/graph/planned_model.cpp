@@ -62,13 +62,13 @@ void PlannedModel::upload(TensorId id, const Tensor& host) {
 
 void PlannedModel::run() { seq_->submit_and_wait(); }
 
-Tensor PlannedModel::download_tokens(TensorId id, int h, int w, int channels) const {
-    const gpu::GpuTensor& t = tensor(id);  // a slice: its whole token map
-    const int64_t hw = int64_t(h) * w, stride = t.shape.back(), offset = list_.tensor(id).channel_offset;
-    const Tensor tokens = gpu::download(t);
+Tensor PlannedModel::download_map(TensorId id) const { return gpu::download(tensor(id)); }
+
+Tensor PlannedModel::tokens_to_chw(const Tensor& map, TensorId id, int h, int w, int channels) const {
+    const int64_t hw = int64_t(h) * w, stride = map.shape.back(), offset = list_.tensor(id).channel_offset;
     Tensor out({1, channels, h, w});
     for (int c = 0; c < channels; ++c)
-        for (int64_t p = 0; p < hw; ++p) out.data[c * hw + p] = tokens.data[p * stride + offset + c];
+        for (int64_t p = 0; p < hw; ++p) out.data[c * hw + p] = map.data[p * stride + offset + c];
     return out;
 }
 

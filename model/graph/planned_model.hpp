@@ -24,7 +24,13 @@ protected:
     void run();
     // A token map [h*w, C4] (or a slice of one) read back as [1, channels, h, w]: its first
     // `channels` channels.
-    Tensor download_tokens(TensorId id, int h, int w, int channels) const;
+    Tensor download_tokens(TensorId id, int h, int w, int channels) const {
+        return tokens_to_chw(download_map(id), id, h, w, channels);
+    }
+    // The whole token map behind `id` (a slice's map), once for all the slices read from it.
+    Tensor download_map(TensorId id) const;
+    // download_tokens of `id` from `map`, download_map's copy of its token map.
+    Tensor tokens_to_chw(const Tensor& map, TensorId id, int h, int w, int channels) const;
 
 private:
     void allocate();

@@ -58,10 +58,11 @@ Tensor RoadSegGpu::forward(const Tensor& rgb, const Tensor& second, ModelFeature
     run();
     if (features) {
         for (int L = 1; L <= 5; ++L) {
+            const Tensor level = download_map(io_.x[L][0]);  // once for the level's nodes
             const int nodes = L == 5 ? 0 : kLevelNodes[L];
             for (int j = 0; j <= nodes; ++j)
                 (*features)["x" + std::to_string(L) + "_" + std::to_string(j)] =
-                    download_tokens(io_.x[L][j], height_ >> L, width_ >> L, kLevelChannels[L]);
+                    tokens_to_chw(level, io_.x[L][j], height_ >> L, width_ >> L, kLevelChannels[L]);
         }
     }
     return download_tokens(io_.logits, height_, width_, info_.num_classes);
