@@ -2,7 +2,7 @@
 # `mypy --strict` on python/tests/typed_example.py (python/tests/test_package.py); pytest checks
 # that every public name of the module has a stub here.
 import os
-from typing import Any, Iterable, Literal, Optional, Sequence, Tuple, Union, overload
+from typing import Any, Iterable, Literal, Mapping, Optional, Sequence, Tuple, Union, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -73,13 +73,17 @@ class Freespace:
                  depth_input: str = "auto", fp16_storage: bool = False, max_angle: float = 20.0,
                  max_height: float = 0.25, ransac_iterations: int = 200) -> None: ...
     @overload
-    def run(self, image: ByteArray, points_or_depth: Union[FloatArray, DepthArray], calib: CalibArg, *,
-            sparse: Optional[DepthArray] = None, logits: Literal[False] = False) -> Tuple[ByteArray, FloatArray]: ...
+    def run(self, image: ByteArray, points_or_depth: Union[None, FloatArray, DepthArray] = None,
+            calib: Optional[CalibArg] = None, *, points: Optional[FloatArray] = None,
+            depth: Optional[DepthArray] = None, sparse: Optional[DepthArray] = None,
+            logits: Literal[False] = False) -> Tuple[ByteArray, FloatArray]: ...
     @overload
-    def run(self, image: ByteArray, points_or_depth: Union[FloatArray, DepthArray], calib: CalibArg, *,
-            sparse: Optional[DepthArray] = None,
+    def run(self, image: ByteArray, points_or_depth: Union[None, FloatArray, DepthArray] = None,
+            calib: Optional[CalibArg] = None, *, points: Optional[FloatArray] = None,
+            depth: Optional[DepthArray] = None, sparse: Optional[DepthArray] = None,
             logits: Literal[True]) -> Tuple[ByteArray, FloatArray, Optional[FloatArray]]: ...
-    def run_many(self, frames: Iterable[Sequence[Any]], *, logits: bool = False) -> list[tuple[Any, ...]]: ...
+    def run_many(self, frames: Iterable[Union[Sequence[Any], Mapping[str, Any]]], *,
+                 logits: bool = False) -> list[tuple[Any, ...]]: ...
     @property
     def model(self) -> Optional[ModelInfo]: ...
     @property

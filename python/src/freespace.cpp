@@ -4,6 +4,8 @@
 // as infer does) and stops between two of them on Ctrl-C (KeyboardInterrupt).
 #include <pybind11/stl.h>
 
+#include <algorithm>
+
 #include "binding.hpp"
 #include "offnet/freespace.hpp"
 
@@ -23,10 +25,42 @@ struct PyFreespace {
     }
 };
 
+// How a frame's second array was given: positionally (points_or_depth, told apart by its shape),
+// or by keyword, which says what it is.
+enum class SensorArg { Guess, Points, Depth };
+
+// The frame's second array and what it is: exactly one of points_or_depth, points= and depth=.
+std::pair<py::handle, SensorArg> sensor_arg(py::handle points_or_depth, py::handle points, py::handle depth,
+                                            const std::string& prefix) {
+    const int given = int(!points_or_depth.is_none()) + int(!points.is_none()) + int(!depth.is_none());
+    if (given != 1)
+        throw InvalidArgument(prefix + (given == 0 ? "expected LiDAR points or a depth map: points_or_depth, points= "
+                                                     "or depth="
+                                                   : "points_or_depth, points= and depth= exclude each other: give "
+                                                     "one"));
+    if (!points.is_none()) return {points, SensorArg::Points};
+    if (!depth.is_none()) return {depth, SensorArg::Depth};
+    return {points_or_depth, SensorArg::Guess};
+}
+
+// Points are N x C float32 with C <= kMaxPointFields; any other 2-D array is a depth map (uint16
+// PNG values, or float32 metres), which must then be of the image's size. A float32 depth map of
+// another size with 3..kMaxPointFields columns has a point list's shape: depth= says which it is.
+bool looks_like_depth(py::handle a_obj, const ImageU8& rgb) {
+    if (!py::isinstance<py::array>(a_obj)) return false;
+    const auto a = py::reinterpret_borrow<py::array>(a_obj);
+    const bool image_sized = a.ndim() == 2 && a.shape(0) == rgb.height && a.shape(1) == rgb.width;
+    // (Fewer than 3 fields: points, refused as such by points_arg.)
+    const bool point_list =
+        a.ndim() == 2 && a.dtype().num() == py::dtype::of<float>().num() && a.shape(1) <= kMaxPointFields;
+    return image_sized || (a.ndim() == 2 && !point_list);
+}
+
 // A frame from arrays, as FreespaceRunner::load makes it from files. `prefix` names the frame in
 // messages ("" for run, "frames[i]: " for run_many).
-LoadedFrame frame_arg(const FreespaceRunner& runner, py::handle image, py::handle points_or_depth, py::handle calib,
-                      py::handle sparse, const std::string& prefix) {
+LoadedFrame frame_arg(const FreespaceRunner& runner, py::handle image, std::pair<py::handle, SensorArg> sensor,
+                      py::handle calib, py::handle sparse, const std::string& prefix) {
+    if (calib.is_none()) throw InvalidArgument(prefix + "calib: expected a calibration path or an offnet.Calib");
     const RunnerOptions& opt = runner.options();
     const float png_scale = opt.kitti ? 1000.0f : 256.0f;
     LoadedFrame f;
@@ -40,29 +74,20 @@ LoadedFrame frame_arg(const FreespaceRunner& runner, py::handle image, py::handl
                                   " but the image is " + std::to_string(f.rgb.width) + "x" +
                                   std::to_string(f.rgb.height));
     };
-    // Points are N x C float32 with C <= kMaxPointFields; any other 2-D array is a depth map
-    // (uint16 PNG values, or float32 metres), which must then be of the image's size: an array of
-    // another size is never taken for a point list.
-    bool is_depth = false;
-    if (py::isinstance<py::array>(points_or_depth)) {
-        const auto a = py::reinterpret_borrow<py::array>(points_or_depth);
-        const bool image_sized = a.ndim() == 2 && a.shape(0) == f.rgb.height && a.shape(1) == f.rgb.width;
-        // (Fewer than 3 fields: points, refused as such by points_arg.)
-        const bool point_list =
-            a.ndim() == 2 && a.dtype().num() == py::dtype::of<float>().num() && a.shape(1) <= kMaxPointFields;
-        is_depth = image_sized || (a.ndim() == 2 && !point_list);
-    }
+    const auto [array, kind] = sensor;
+    const bool is_depth = kind == SensorArg::Depth || (kind == SensorArg::Guess && looks_like_depth(array, f.rgb));
     if (is_depth) {
-        f.depth = depth_arg(points_or_depth, prefix + "depth", png_scale);
+        f.depth = depth_arg(array, prefix + "depth", png_scale);
         try {
             same_size(f.depth, "depth");
         } catch (const InvalidArgument& e) {
+            if (kind == SensorArg::Depth) throw;
             throw InvalidArgument(std::string(e.what()) + " (LiDAR points would be N x C float32, C in [3, " +
                                   std::to_string(kMaxPointFields) + "])");
         }
         f.has_depth = true;
     } else {
-        f.cloud = points_arg(points_or_depth, prefix + "points");
+        f.cloud = points_arg(array, prefix + "points");
         f.projection = c.projection(f.rgb.width, f.rgb.height);
     }
     const bool takes_sparse = f.has_depth && runner.wants_sparse_depth();
@@ -136,12 +161,33 @@ py::tuple run_frame(PyFreespace& fs, LoadedFrame&& frame, bool with_logits) {
 // mode without it: the copies of at most this many frames are held at once.
 constexpr size_t kRunManyChunk = 8;
 
+// A run_many frame given as a dict: run()'s arguments by name.
+LoadedFrame frame_of_dict(const PyFreespace& fs, const py::dict& d, const std::string& prefix) {
+    static const std::vector<std::string> kKeys = {"image", "points_or_depth", "points", "depth", "calib", "sparse"};
+    for (const auto& [key, value] : d) {
+        (void)value;
+        const std::string k = py::isinstance<py::str>(key) ? key.cast<std::string>() : std::string();
+        if (std::find(kKeys.begin(), kKeys.end(), k) == kKeys.end())
+            throw InvalidArgument(prefix + "unknown key " + std::string(py::repr(key)) +
+                                  " (expected image, points_or_depth, points, depth, calib, sparse)");
+    }
+    auto get = [&](const char* k) -> py::object { return d.contains(k) ? py::object(d[k]) : py::object(py::none()); };
+    const py::object image = get("image");
+    if (image.is_none()) throw InvalidArgument(prefix + "image: missing");
+    return frame_arg(*fs.runner, image, sensor_arg(get("points_or_depth"), get("points"), get("depth"), prefix),
+                     get("calib"), get("sparse"), prefix);
+}
+
 LoadedFrame frame_item(const PyFreespace& fs, py::handle item, size_t index) {
     const std::string prefix = "frames[" + std::to_string(index) + "]: ";
-    if (!py::isinstance<py::sequence>(item) || py::len(item) < 3 || py::len(item) > 4)
-        throw InvalidArgument(prefix + "expected a tuple (image, points_or_depth, calib[, sparse])");
+    if (py::isinstance<py::dict>(item)) return frame_of_dict(fs, py::reinterpret_borrow<py::dict>(item), prefix);
+    if (!py::isinstance<py::sequence>(item) || py::isinstance<py::str>(item) || py::len(item) < 3 || py::len(item) > 4)
+        throw InvalidArgument(prefix +
+                              "expected a tuple (image, points_or_depth, calib[, sparse]) or a dict of run()'s "
+                              "arguments");
     const auto t = py::reinterpret_borrow<py::sequence>(item);
-    return frame_arg(*fs.runner, t[0], t[1], t[2], t.size() > 3 ? t[3] : py::none(), prefix);
+    return frame_arg(*fs.runner, t[0], sensor_arg(t[1], py::none(), py::none(), prefix), t[2],
+                     t.size() > 3 ? py::object(t[3]) : py::object(py::none()), prefix);
 }
 
 // Sequence mode (offnet::run_sequence): frame i+1's sensor pipeline runs on a worker thread while
@@ -274,26 +320,32 @@ void def_freespace(py::module_& m) {
              "geometric baseline's thresholds (--max-angle, --max-height, --ransac-iterations).")
         .def(
             "run",
-            [](PyFreespace& fs, py::handle image, py::handle points_or_depth, py::handle calib, py::handle sparse,
-               bool logits) {
-                return run_frame(fs, frame_arg(*fs.runner, image, points_or_depth, calib, sparse, ""), logits);
+            [](PyFreespace& fs, py::handle image, py::handle points_or_depth, py::handle calib, py::handle points,
+               py::handle depth, py::handle sparse, bool logits) {
+                return run_frame(fs,
+                                 frame_arg(*fs.runner, image, sensor_arg(points_or_depth, points, depth, ""), calib,
+                                           sparse, ""),
+                                 logits);
             },
-            py::arg("image"), py::arg("points_or_depth"), py::arg("calib"), py::kw_only(),
-            py::arg("sparse") = py::none(), py::arg("logits") = false,
+            py::arg("image"), py::arg("points_or_depth") = py::none(), py::arg("calib") = py::none(), py::kw_only(),
+            py::arg("points") = py::none(), py::arg("depth") = py::none(), py::arg("sparse") = py::none(),
+            py::arg("logits") = false,
             "One frame -> (mask, prob), or (mask, prob, logits) with logits=True.\n"
             "image: H x W x 3 uint8 RGB (offnet.read_image). points_or_depth: LiDAR points, N x C float32 (3 <= C <= "
             "16, "
             "x, y, z first: a raw N x 4 / N x 5 scan or offnet.read_lidar), or a dense depth of the image's H x W: "
             "float32 metres (offnet.read_depth) or uint16 depth PNG values (divided by 256 for ORFD, 1000 for "
-            "KITTI). calib: a path or an offnet.Calib of the Freespace's format. sparse: a depth model's sparse "
-            "depth on a dense-depth frame (H x W, as depth).\n"
+            "KITTI), told apart by shape. points= or depth= instead say which it is (a float32 depth map with 3 to "
+            "16 columns has a point list's shape). calib: a path or an offnet.Calib of the Freespace's format. "
+            "sparse: a depth model's sparse depth on a dense-depth frame (H x W, as depth).\n"
             "mask: H x W uint8 at the image's size, 255 = traversable (the pixels of `offnet infer`'s _mask.png). "
             "prob: H x W float32 at the mask's size: the softmax probability of class 1 (the geometric baseline's "
             "0/1 decision), resized bilinearly (OpenCV INTER_LINEAR) from the network's output size (H/4 x W/4 "
             "of size for OFF-Net and the geometric baseline, size for SNE-RoadSeg and FuseNet). logits: the "
             "network's output at that size, 1 x classes x h x w float32 (None for the geometric baseline).")
         .def("run_many", &run_many, py::arg("frames"), py::kw_only(), py::arg("logits") = false,
-             "run() over an iterable of (image, points_or_depth, calib[, sparse]) tuples; a list of the results. "
+             "run() over an iterable of (image, points_or_depth, calib[, sparse]) tuples, or of dicts of run()'s "
+             "arguments (image, points or depth or points_or_depth, calib, sparse); a list of the results. "
              "Sequence mode, as `offnet infer` runs a folder: the next frame's sensor pipeline (LiDAR projection, "
              "triangulation, normals) runs on a second thread while the network runs this one. "
              "Ctrl-C (KeyboardInterrupt) stops it between two frames; the Freespace stays usable.")

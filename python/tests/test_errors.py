@@ -205,3 +205,32 @@ def test_a_depth_map_of_another_size_is_not_taken_for_points(fs, orfd_arrays):
             fs.run(image, wrong, calib)
     with pytest.raises(offnet.InvalidArgument, match=r"points: expected N x C LiDAR points with C in \[3, 16\]"):
         offnet.project_lidar(np.zeros((10, 17), np.float32), calib, device="cpu")
+
+
+def test_points_and_depth_keywords_say_what_the_array_is(fs, orfd_arrays):
+    """A float32 depth map of another size with 3..16 columns has a point list's shape, so the
+    positional points_or_depth takes it for points; depth= and points= say which it is."""
+    _, image, depth, calib = orfd_arrays[0]
+    narrow = depth[:, :8].copy()  # 720 x 8 float32: a point list's shape
+    with pytest.raises(offnet.InvalidArgument, match=r"^depth is 8x720 but the image is 1280x720$"):
+        fs.run(image, depth=narrow, calib=calib)
+    with pytest.raises(offnet.InvalidArgument, match=r"points: expected N x C LiDAR points with C in \[3, 16\]"):
+        fs.run(image, points=depth, calib=calib)
+    want = fs.run(image, depth, calib)
+    for got in (fs.run(image, depth=depth, calib=calib), fs.run_many([{"image": image, "depth": depth,
+                                                                        "calib": calib}])[0]):
+        assert all(np.array_equal(a, b) for a, b in zip(got, want))
+    cases = [
+        (lambda: fs.run(image, calib=calib), "expected LiDAR points or a depth map: points_or_depth, points= or depth="),
+        (lambda: fs.run(image, depth, calib, depth=depth), "points_or_depth, points= and depth= exclude each other"),
+        (lambda: fs.run(image, points=narrow, depth=depth, calib=calib), "exclude each other"),
+        (lambda: fs.run(image, depth=depth), "calib: expected a calibration path or an offnet.Calib"),
+        (lambda: fs.run_many([{"image": image, "depth": depth, "calib": calib, "dpeth": 1}]),
+         r"frames\[0\]: unknown key 'dpeth'"),
+        (lambda: fs.run_many([{"depth": depth, "calib": calib}]), r"frames\[0\]: image: missing"),
+        (lambda: fs.run_many([{"image": image, "calib": calib}]), r"frames\[0\]: expected LiDAR points or a depth"),
+        (lambda: fs.run_many(["abc"]), r"frames\[0\]: expected a tuple .* or a dict"),
+    ]
+    for call, message in cases:
+        with pytest.raises(offnet.InvalidArgument, match=message):
+            call()
