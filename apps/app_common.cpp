@@ -90,13 +90,24 @@ const NetworkSizeRule& network_size_rule() {
     return rule;
 }
 
-StateDict load_weights(const Args& args, bool allow_random) {
-    // The architecture is checked on the entries' shapes before their data is copied.
+void check_size_flag(const ModelInfo& info, int width, int height) {
+    try {
+        info.check_size(width, height);
+    } catch (const Error& e) {
+        throw UsageError(std::string("--size: ") + e.what());
+    }
+}
+
+StateDict load_weights(const Args& args, bool allow_random, const std::function<void(const ModelInfo&)>& check) {
+    // The architecture (and `check`) on the entries' shapes, before their data is copied.
     if (args.has("weights") && args.has("variant"))
         throw UsageError("--weights and --variant exclude each other (a checkpoint, or random weights)");
     if (args.has("weights")) {
         Phase loading("loading " + args.get("weights"));
-        StateDict state = load_checkpoint(args.get("weights"), [](const StateDict& shapes) { identify_model(shapes); });
+        StateDict state = load_checkpoint(args.get("weights"), [&](const StateDict& shapes) {
+            const ModelInfo info = identify_model(shapes);
+            if (check) check(info);
+        });
         loading.done(identify_model(state).name);
         return state;
     }
@@ -104,6 +115,7 @@ StateDict load_weights(const Args& args, bool allow_random) {
         throw UsageError("missing required flag --weights (or --variant ARCH for random weights, to try the tool)");
     // --variant: an OFF-Net encoder size (b1..b5) or an architecture of known_architectures().
     const std::string arch = architecture_name(args.get("variant", "b2"), "--variant");
+    if (check) check(architecture_info(arch));
     Phase making("making random weights for " + arch);
     StateDict state = random_model_state(arch, static_cast<uint32_t>(args.get_int("seed", 0, 0, 2147483647)));
     making.done();

@@ -1,5 +1,6 @@
 // Helpers shared by the subcommands: weights, device, repo paths.
 #pragma once
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -14,7 +15,11 @@ namespace offnet::cli {
 // --weights W (torch .pth or .safetensors), or a seeded random checkpoint of --variant (default
 // b2, seed --seed) when `allow_random` and no --weights is given.
 // With random weights, a note on stderr says that their masks mean nothing.
-StateDict load_weights(const Args& args, bool allow_random);
+// `check`, when given, runs on the model the weights are (read off the entries' shapes, or
+// --variant's row) before any entry's data is read or made: e.g. check_size_flag.
+StateDict load_weights(const Args& args, bool allow_random, const std::function<void(const ModelInfo&)>& check = {});
+// --size WxH against `info`'s own size rule (ModelInfo::check_size), as a UsageError naming --size.
+void check_size_flag(const ModelInfo& info, int width, int height);
 // What identifies the weights in a report: the SHA-256 of --weights, or "random ARCH seed S".
 std::string weights_identity(const Args& args);
 // Every known architecture's registry row (architecture_info), made once a process.

@@ -458,9 +458,8 @@ int run_bench(const Args& args) {
     const int rounds = args.get_int("rounds", 3, 1, 100000);
     const int torch_rounds = args.get_int("torch-rounds", 2, 1, 100000);  // checked before any work
     if (args.has("sensor-only")) return run_bench_sensor_only(args, w, h, rounds);
-    const StateDict state = load_weights(args, true);
+    const StateDict state = load_weights(args, true, [&](const ModelInfo& m) { check_size_flag(m, w, h); });
     const ModelInfo info = identify_model(state);
-    info.check_size(w, h);
     const BenchInputs in = bench_inputs(info, w, h);
     const NetworkTimes t = wants_cpu(args) ? time_on_cpu_reference(args, state, in, rounds)
                                            : time_on_device(args, state, info, in, w, h, rounds);

@@ -24,7 +24,9 @@ int run_demo(const Args& args) {
     StateDict weights;
     std::string model_name = "geometric baseline (no --weights)";
     if (!opt.geometric) {
-        weights = load_weights(args, args.has("variant"));
+        weights = load_weights(args, args.has("variant"), [&](const ModelInfo& m) {
+            if (args.has("size")) check_size_flag(m, opt.net_width, opt.net_height);
+        });
         const ModelInfo info = identify_model(weights);
         model_name = info.name;
         const bool no_sparse = std::none_of(frames.begin(), frames.end(),

@@ -206,11 +206,7 @@ void validate_model(Engine& engine, const ModelChoice& m, uint32_t seed, int w, 
                     const std::vector<std::string>& kinds, DeviceReport& report) {
     const StateDict state = load_choice(m, seed);
     const ModelInfo info = identify_model(state);
-    try {
-        info.check_size(w, h);
-    } catch (const Error& e) {
-        throw UsageError(std::string("--size: ") + e.what());
-    }
+    check_size_flag(info, w, h);
     report.add_model({{"architecture", info.architecture},
                       {"name", info.name},
                       {"weights", m.weights.empty() ? Json(nullptr) : Json(m.weights)},

@@ -264,13 +264,11 @@ RunnerOptions runner_options(const Args& args, bool geometric_without_weights) {
     o.kitti = format == "kitti";
     args.get_size("size", o.net_width, o.net_height);
     o.fp16_storage = args.has("fp16-storage");
-    // Before the checkpoint is read: a size no model takes. The model's own rule is checked once
-    // it is known (ModelInfo::check_size).
-    const NetworkSizeRule& rule = network_size_rule();
-    if (o.net_width % rule.finest_multiple || o.net_height % rule.finest_multiple || o.net_width < rule.min_size ||
-        o.net_height < rule.min_size)
-        throw UsageError("--size " + args.get("size") + ": width and height must be " + rule.text + ", at least " +
-                         std::to_string(rule.min_size) + ", e.g. 1280x704");
+    // A network's own size rule is checked on its checkpoint's entries before their data is read
+    // (open_frame_runner); the baseline's here.
+    if (o.geometric && (o.net_width % 32 || o.net_height % 32 || o.net_width < 32 || o.net_height < 32))
+        throw UsageError("--size " + args.get("size") +
+                         ": the geometric baseline takes multiples of 32 in both dimensions, e.g. 1280x704");
     o.geometric_params.max_angle_deg =
         static_cast<float>(args.get_double("max-angle", o.geometric_params.max_angle_deg));
     o.geometric_params.max_height_m =
@@ -389,7 +387,10 @@ std::unique_ptr<FrameRunner> open_frame_runner(const Args& args, RunnerOptions& 
                                                const std::vector<FrameJob>& jobs,
                                                const std::function<void()>& before_device) {
     auto out = std::make_unique<FrameRunner>();
-    if (!options.geometric) out->weights = load_weights(args, args.has("variant"));
+    if (!options.geometric)
+        out->weights = load_weights(args, args.has("variant"), [&](const ModelInfo& info) {
+            if (args.has("size")) check_size_flag(info, options.net_width, options.net_height);
+        });
     const StateDict* weights = options.geometric ? nullptr : &out->weights;
     int size_multiple = 32;  // the geometric baseline's
     if (weights) {

@@ -152,6 +152,37 @@ TEST(CliModels, NetTakesTheInputTheModelNeeds) {
     EXPECT_NE(read_file(log).find("multiple of 16"), std::string::npos) << read_file(log);
 }
 
+// A --size that some model takes but this one does not: a usage error (exit 2) with this model's
+// own rule, from its checkpoint's entries or --variant's row, and no output folder made.
+TEST(CliModels, SizeErrorsGiveTheModelsOwnRule) {
+    const std::string log = dir() + "/size_rule.log", out = dir() + "/size_rule_out";
+    struct Case {
+        std::string model;  // --weights W or --variant V
+        const char* size;
+        const char* rule;
+    };
+    const std::vector<Case> cases = {
+        {"--weights " + weights("sne-roadseg"), "48x48", "not a multiple of 32 in both dimensions (SNE-RoadSeg"},
+        {"--variant fusenet", "40x48", "not a multiple of 16 in both dimensions (FuseNet"},
+        {"--weights " + weights("fusenet"), "16x16", "FuseNet needs at least 32x32"},
+    };
+    for (const Case& c : cases) {
+        fs::remove_all(out);
+        EXPECT_EQ(cli("infer " + c.model + " --data " + dataset() + " --size " + c.size + " --out " + out, log), 2)
+            << c.model << "\n"
+            << read_file(log);
+        EXPECT_NE(read_file(log).find(std::string("--size: network size ") + c.size), std::string::npos)
+            << read_file(log);
+        EXPECT_NE(read_file(log).find(c.rule), std::string::npos) << c.model << "\n" << read_file(log);
+        EXPECT_FALSE(fs::exists(out)) << c.model;
+    }
+    // bench takes the same rule, before the random weights are made.
+    EXPECT_EQ(cli("bench --variant sne-roadseg --size 48x48 --rounds 1 --no-sensor", log), 2) << read_file(log);
+    EXPECT_NE(read_file(log).find("not a multiple of 32 in both dimensions (SNE-RoadSeg"), std::string::npos)
+        << read_file(log);
+    EXPECT_EQ(read_file(log).find("making random weights"), std::string::npos) << read_file(log);
+}
+
 TEST(CliModels, RunnerGivesFuseNetTheSparseDepth) {
     if (!test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3 with numpy/cv2 missing";
     const std::string seq = dataset() + "/testing";
@@ -248,6 +279,12 @@ TEST(CliModels, InferEvalBenchValidateRunEveryModel) {
     EXPECT_NE(v.find("CBR5_RGB_DEC.0 (unpool"), std::string::npos) << v;
     EXPECT_NE(v.find("CBR1_RGB_DEC.3 (no BN)"), std::string::npos) << v;
     EXPECT_NE(v.find("network.logits"), std::string::npos) << v;
+    // Each of the five RGB encoder blocks ends in the streams' mean fusion, checked in its own row
+    // (the conv's epilogue against the literal conv -> BN -> ReLU -> (+ depth) / 2).
+    size_t mean_rows = 0;
+    for (size_t at = v.find(", mean fusion)"); at != std::string::npos; at = v.find(", mean fusion)", at + 1))
+        ++mean_rows;
+    EXPECT_EQ(mean_rows, 5u) << v;
 }
 
 // eval names each ablation variant's own row of the paper (spec section 7) beside the figures it

@@ -38,6 +38,7 @@ import json
 import math
 import os
 import pickle
+import re
 import shutil
 import struct
 import sys
@@ -1329,6 +1330,12 @@ def build(s, use_torch):
         flag("size_" + (v.strip() or "empty").replace("-", "neg").replace("*", "star").replace(" ", "sp"),
              base_infer + ["--size", v], "--size", "--size '%s'" % v, empty=["{scratch}/out"],
              stdout_not_regex=no_frames)
+    for arch, bad, rule in [("fusenet", "40x48", "FuseNet downsamples by 16"),
+                            ("sne-roadseg", "48x48", "SNE-RoadSeg downsamples by 32")]:
+        flag("size_rule_" + arch.replace("-", "_"), ["{bin}", "infer", "--variant", arch, "--size", bad, "--data",
+                                                     DS_GOOD, "--out", "{scratch}/out"], "--size",
+             "--size %s for %s: that model's own rule, not every model's" % (bad, arch), regex=[re.escape(rule)],
+             empty=["{scratch}/out"], stdout_not_regex=no_frames)
     flag("size_65536_bench", ["{bin}", "bench", "--variant", "b1", "--size", "65536x65536", "--rounds", "1",
                               "--no-sensor"], "--size", "65536x65536: std::bad_alloc today; a clear check up front",
          exit=(1, 2))
