@@ -46,6 +46,7 @@ ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const Con
     const int oh = (conv_h + 2 * use.pad - k) / use.stride + 1, ow = (conv_w + 2 * use.pad - k) / use.stride + 1;
     const Tensor x = random_tensor({1, cin, l.in_h, l.in_w}, seed, -1.0f, 1.0f);
     const Tensor shortcut = random_tensor({1, cout, oh, ow}, seed + 1, -1.0f, 1.0f);
+    const Tensor fused_with = random_tensor({1, cout, oh, ow}, seed + 3, -1.0f, 1.0f);
     // Unpooling: a random window offset per pooled element.
     Tensor offsets({1, cin, l.in_h, l.in_w});
     std::mt19937 rng(seed + 2);
@@ -62,12 +63,16 @@ ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const Con
     }
     if (l.residual) want = ref::add(want, shortcut);
     if (l.relu) want = ref::relu(want);
+    if (l.post_add) want = ref::add(want, fused_with);
+    if (l.post_mean)
+        for (float& v : want.data) v *= 0.5f;
     // Device: folded, channels padded to multiples of 4 (as the networks run it).
     const FoldedConv f = l.bn.empty() ? FoldedConv{w, *bias} : fold_conv_batchnorm(state, l.conv, l.bn, l.eps);
     const DeviceConv dc = upload_conv(g, f, "validate." + l.conv, gpu::Storage::F32, use);
     const int cin4 = dc.cin, cout4 = dc.cout;
     auto gx = gpu::upload(g, padded_tokens(x, cin4), "validate.x");
     auto gsc = gpu::upload(g, padded_tokens(shortcut, cout4), "validate.shortcut");
+    auto gfused = gpu::upload(g, padded_tokens(fused_with, cout4), "validate.fused_with");
     auto gy = gpu::empty(g, {int64_t(oh) * ow, cout4}, "validate.y");
     // Offsets packed as maxpool2x2_indices writes them: 4 channels' 2-bit offsets per uint.
     Tensor packed({int64_t(l.in_h) * l.in_w * cin4 / 4});
@@ -85,7 +90,7 @@ ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const Con
         cin4, unpool ? conv_h : l.in_h, unpool ? conv_w : l.in_w, cout4, k, k, use.stride, use.stride, use.pad, use.pad,
         1};
     shape.input_hwc = shape.output_hwc = true;
-    const gpu::ConvEpilogue epilogue{l.residual ? &gsc : nullptr, l.relu, nullptr};
+    const gpu::ConvEpilogue epilogue{l.residual ? &gsc : nullptr, l.relu, l.post_add ? &gfused : nullptr, l.post_mean};
     const gpu::WinogradScratch winograd =
         dc.form != ConvForm::ImplicitGemm ? winograd_scratch(g, conv_w, std::max(cin4, cout4)) : gpu::WinogradScratch{};
     const ConvSource source{l.in_h, l.in_w, unpool ? &goff : nullptr};
@@ -105,8 +110,9 @@ ValidationRow check_conv_layer(Engine& engine, const StateDict& state, const Con
     const std::string what = use.input == LayerInput::Upsample2 ? " (upsample, " + form
                              : use.input == LayerInput::Unpool2 ? " (unpool, " + form
                                                                 : " (" + form;
-    return timed_row(validation_row(l.conv + what + (l.bn.empty() ? std::string("no BN") : "+" + l.bn) + ")", got, want,
-                                    tol),
+    const std::string fusion = l.post_mean ? ", mean fusion" : l.post_add ? ", add fusion" : "";
+    return timed_row(validation_row(l.conv + what + (l.bn.empty() ? std::string("no BN") : "+" + l.bn) + fusion + ")",
+                                    got, want, tol),
                      timing);
 }
 

@@ -8,6 +8,10 @@ namespace offnet::graph {
 ConvNode::ConvNode(std::string stage, blocks::ConvLayerCheck layer, ConvWiring io, gpu::Storage weight_storage)
     : Node(layer.conv, std::move(stage)), layer_(std::move(layer)), io_(io), storage_(weight_storage) {
     layer_.residual = io_.residual != kNoTensor;
+    layer_.post_add = io_.post_add != kNoTensor;
+    layer_.post_mean = io_.post_mean;
+    require(!io_.post_mean || layer_.post_add,
+            "node list: conv '" + layer_.conv + "' takes a mean with no fusion input");
     require((io_.offsets != kNoTensor) == (layer_.use.input == blocks::LayerInput::Unpool2),
             "node list: conv '" + layer_.conv + "' reads an unpooled input exactly when it has window offsets");
 }

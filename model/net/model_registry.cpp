@@ -48,13 +48,16 @@ std::unique_ptr<Model> offnet_cpu(const StateDict& st) { return std::make_unique
 std::unique_ptr<DeviceModel> offnet_device(Engine& e, const StateDict& st, int w, int h, const GpuNetworkOptions& o) {
     return std::make_unique<GpuNetwork>(e, st, w, h, o);
 }
+// OFF-Net's ids are its row's prefix and a variant: offnet-b2, offnet-b2-s3, offnet-mit_b2.
+constexpr const char* kOffnetIdPrefix = "offnet-";
 std::vector<std::string> offnet_ids() {
-    std::vector<std::string> out = {"offnet-b1", "offnet-b2", "offnet-b3", "offnet-b4", "offnet-b5"};
-    for (const std::string& v : ablation_variants()) out.push_back("offnet-" + v);
+    std::vector<std::string> out;
+    for (const char* v : {"b1", "b2", "b3", "b4", "b5"}) out.push_back(kOffnetIdPrefix + std::string(v));
+    for (const std::string& v : ablation_variants()) out.push_back(kOffnetIdPrefix + v);
     return out;
 }
 NetConfig offnet_config(const std::string& id) {
-    return net_config_for_variant(id.substr(std::string("offnet-").size()));
+    return net_config_for_variant(id.substr(std::char_traits<char>::length(kOffnetIdPrefix)));
 }
 EntryList offnet_entries(const std::string& id) { return expected_entries(offnet_config(id)); }
 StateDict offnet_random(const std::string& id, uint32_t seed) { return random_state_dict(offnet_config(id), seed); }
@@ -96,8 +99,8 @@ std::vector<ValidationRow> fusenet_layers(Engine& e, const StateDict& st, int w,
 // fp16 form (validate_network refuses it first).
 const Architecture kArchitectures[] = {
     {"OFF-Net (MiT-b1..b5, and the paper's ablation variants)", offnet_matches, offnet_identify, offnet_cpu,
-     offnet_device, offnet_ids, "offnet-", offnet_entries, offnet_random, offnet_validate_layers, &tolerances::kLogits,
-     &tolerances::kFp16Network},
+     offnet_device, offnet_ids, kOffnetIdPrefix, offnet_entries, offnet_random, offnet_validate_layers,
+     &tolerances::kLogits, &tolerances::kFp16Network},
     {"SNE-RoadSeg / RoadSeg (ResNet-152, normals or depth)", roadseg::looks_like_roadseg, roadseg_identify,
      roadseg::make_cpu_model, roadseg::make_device_model, roadseg_ids, nullptr, roadseg_entries, roadseg_random,
      roadseg_layers, &tolerances::kCnnLogits, &tolerances::kFp16CnnLogits},
