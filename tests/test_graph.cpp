@@ -234,6 +234,43 @@ TEST(BufferPlan, AListThatCannotRunIsANamedError) {
         const std::string m = message_of([&] { graph::plan_buffers(list); });
         EXPECT_NE(m.find("tensors 'y' and 'z' both overwrite 'x' in place"), std::string::npos) << m;
     }
+    {
+        // A concatenation read while one of its two parts is unwritten, and one never finished.
+        NodeList list;
+        const TensorId in = tensor(list, "in", 64, TensorRole::Input);
+        const TensorId cat = list.add_tensor({"cat", {16, 8}});
+        const TensorId left = list.add_slice("left", cat, 0, 4), right = list.add_slice("right", cat, 4, 4);
+        const TensorId out = tensor(list, "out", 10, TensorRole::Output);
+        list.add<FakeNode>("n0", std::vector<TensorId>{in}, std::vector<TensorId>{left});
+        list.add<FakeNode>("early", std::vector<TensorId>{cat}, std::vector<TensorId>{out});
+        list.add<FakeNode>("n2", std::vector<TensorId>{in}, std::vector<TensorId>{right});
+        std::string m = message_of([&] { graph::plan_buffers(list); });
+        EXPECT_NE(m.find("'early' reads channel 4 of 'cat' before any node writes it"), std::string::npos) << m;
+        NodeList half;
+        const TensorId hin = tensor(half, "in", 64, TensorRole::Input);
+        const TensorId hcat = half.add_tensor({"cat", {16, 8}, gpu::Storage::F32, TensorRole::Output});
+        const TensorId hleft = half.add_slice("left", hcat, 0, 4), hright = half.add_slice("right", hcat, 4, 4);
+        half.add<FakeNode>("n0", std::vector<TensorId>{hin}, std::vector<TensorId>{hright});
+        half.add<FakeNode>("n1", std::vector<TensorId>{hright}, std::vector<TensorId>{hleft});
+        EXPECT_EQ(message_of([&] { graph::plan_buffers(half); }), "") << "both parts written: a valid list";
+        NodeList part;
+        const TensorId pin = tensor(part, "in", 64, TensorRole::Input);
+        const TensorId pcat = part.add_tensor({"cat", {16, 8}, gpu::Storage::F32, TensorRole::Output});
+        part.add_slice("left", pcat, 0, 4);
+        const TensorId pright = part.add_slice("right", pcat, 4, 4);
+        part.add<FakeNode>("n0", std::vector<TensorId>{pin}, std::vector<TensorId>{pright});
+        m = message_of([&] { graph::plan_buffers(part); });
+        EXPECT_NE(m.find("channel 0 of output 'cat' is written by no node"), std::string::npos) << m;
+        // A slice read before its own channels are written, though its map's other part is.
+        NodeList early;
+        const TensorId ein = tensor(early, "in", 64, TensorRole::Input);
+        const TensorId ecat = early.add_tensor({"cat", {16, 8}, gpu::Storage::F32, TensorRole::Output});
+        const TensorId eleft = early.add_slice("left", ecat, 0, 4), eright = early.add_slice("right", ecat, 4, 4);
+        early.add<FakeNode>("n0", std::vector<TensorId>{ein}, std::vector<TensorId>{eleft});
+        early.add<FakeNode>("n1", std::vector<TensorId>{eright}, std::vector<TensorId>{eright});
+        m = message_of([&] { graph::plan_buffers(early); });
+        EXPECT_NE(m.find("'n1' reads channel 4 of 'cat' before any node writes it"), std::string::npos) << m;
+    }
     NodeList list;
     const TensorId map = list.add_tensor({"map", {16, 8}});
     EXPECT_NE(message_of([&] { list.add_slice("s", map, 6, 4); }).find("slice 's' is not within the channels"),

@@ -1,6 +1,7 @@
 #include "model/graph/buffer_plan.hpp"
 
 #include <algorithm>
+#include <map>
 
 #include "offnet/error.hpp"
 
@@ -13,8 +14,48 @@ TensorId root_of(const NodeList& list, TensorId id) {
     return id;
 }
 
+// Which channels of each tensor the nodes so far have written: a map written whole, or channel
+// slices of it (a concatenation's parts), so that a read of channels no node wrote yet is caught.
+class WrittenChannels {
+public:
+    explicit WrittenChannels(const NodeList& list) : list_(list), whole_(list.tensors().size(), false) {
+        for (size_t t = 0; t < whole_.size(); ++t) {
+            const TensorSpec& spec = list.tensors()[t];
+            if (spec.role == TensorRole::Input) whole_[t] = true;
+            if (spec.slice_of != kNoTensor) slices_[spec.slice_of].push_back(static_cast<TensorId>(t));
+        }
+    }
+    void write(TensorId t) { whole_[static_cast<size_t>(t)] = true; }
+    // The first channel of `t` not written yet, or -1 when all are: written whole, or its channels
+    // covered by written slices of its map (a slice's channels in its map's numbering).
+    int64_t first_unwritten(TensorId t) const {
+        const TensorSpec& spec = list_.tensor(t);
+        const TensorId map = spec.slice_of != kNoTensor ? spec.slice_of : t;
+        if (whole_[static_cast<size_t>(t)] || whole_[static_cast<size_t>(map)]) return -1;
+        const auto it = slices_.find(map);
+        if (it == slices_.end() || spec.shape.size() != 2) return 0;
+        const int64_t begin = spec.slice_of != kNoTensor ? spec.channel_offset : 0, end = begin + spec.shape[1];
+        std::vector<bool> covered(static_cast<size_t>(end - begin), false);
+        for (TensorId slice : it->second) {
+            if (!whole_[static_cast<size_t>(slice)]) continue;
+            const TensorSpec& part = list_.tensor(slice);
+            for (int64_t c = std::max(begin, int64_t(part.channel_offset));
+                 c < std::min(end, int64_t(part.channel_offset) + part.shape[1]); ++c)
+                covered[static_cast<size_t>(c - begin)] = true;
+        }
+        const auto gap = std::find(covered.begin(), covered.end(), false);
+        return gap == covered.end() ? -1 : begin + (gap - covered.begin());
+    }
+
+private:
+    const NodeList& list_;
+    std::vector<bool> whole_;
+    std::map<TensorId, std::vector<TensorId>> slices_;  // per map
+};
+
 // Each tensor's first writer and last reader (a slice's are its map's), checking that every read
-// follows a write and that nothing reads a tensor after it is overwritten in place.
+// follows the writes of all its channels and that nothing reads a tensor after it is overwritten
+// in place.
 void find_lives(const NodeList& list, BufferPlan& plan) {
     const int n_tensors = static_cast<int>(list.tensors().size());
     const int n_nodes = static_cast<int>(list.nodes().size());
@@ -24,24 +65,33 @@ void find_lives(const NodeList& list, BufferPlan& plan) {
         if (list.tensor(t).role == TensorRole::Input) plan.first_write[t] = -1;
         if (list.tensor(t).role == TensorRole::Output) plan.last_read[t] = n_nodes;
     }
+    WrittenChannels written(list);
     for (int i = 0; i < n_nodes; ++i) {
         const Node& node = *list.nodes()[i];
         for (TensorId read : node.reads()) {
             const TensorId t = list.owner(read);
             require(plan.first_write[t] < i, "node list: '" + node.label() + "' reads tensor '" +
                                                  list.tensor(read).name + "' before any node writes it");
+            if (const int64_t c = written.first_unwritten(read); c >= 0)
+                throw Error("node list: '" + node.label() + "' reads channel " + std::to_string(c) + " of '" +
+                            list.tensor(t).name + "' before any node writes it");
             plan.last_read[t] = std::max(plan.last_read[t], i);
         }
-        for (TensorId written : node.writes()) {
-            const TensorId t = list.owner(written);
+        for (TensorId w : node.writes()) {
+            const TensorId t = list.owner(w);
             plan.first_write[t] = std::min(plan.first_write[t], i);
+            written.write(w);
         }
     }
     std::vector<TensorId> overwritten_by(n_tensors, kNoTensor);
     for (int t = 0; t < n_tensors; ++t) {
-        if (list.tensor(t).role == TensorRole::Output)
+        if (list.tensor(t).role == TensorRole::Output) {
             require(plan.first_write[t] < n_nodes,
                     "node list: output '" + list.tensor(t).name + "' is written by no node");
+            if (const int64_t c = written.first_unwritten(t); c >= 0)
+                throw Error("node list: channel " + std::to_string(c) + " of output '" + list.tensor(t).name +
+                            "' is written by no node");
+        }
         const TensorId over = list.tensor(t).in_place_of;
         if (over == kNoTensor) continue;
         if (overwritten_by[over] != kNoTensor)

@@ -27,10 +27,11 @@ struct BufferPlan {
     static double total_bytes(const std::vector<Buffer>& buffers);
 };
 
-// Throws offnet::Error naming the tensor for a list that cannot run: a tensor read before any node
-// writes it, an output no node writes, one overwritten in place while a later node still reads
-// it, or two tensors in place over the same one. (A slice's reads and writes count as its map's:
-// which channels a node reads is not checked against which were written.)
+// Throws offnet::Error naming the tensor for a list that cannot run: a tensor, or a channel of
+// it, read before any node writes it (a map is written whole or by its channel slices); an output,
+// or a channel of it, that no node writes; one overwritten in place while a later node still
+// reads it; or two tensors in place over the same one. Lives are per map: a slice's reads and
+// writes keep its whole map's buffer alive.
 BufferPlan plan_buffers(const NodeList& list);
 
 }  // namespace offnet::graph
