@@ -100,7 +100,14 @@ EvalSummary summary_of_run(const Args& args, const RunnerOptions& opt, const Mod
     summary.identity.frames_total = selection.total;
     summary.identity.options = run_options(opt);
     summary.model_name = model ? model->name : "geometric baseline";
-    if (model && model->paper_row) {
+    // A model the paper scored on sparse and on dense depth: the row of the depth it is given.
+    const bool dense = model && model->dense_depth_paper_row &&
+                       (opt.depth_input == DepthInput::Dense ||
+                        (opt.depth_input == DepthInput::Auto && !model->sparse_depth_by_default));
+    if (dense) {
+        summary.paper_row = *model->dense_depth_paper_row;
+        summary.paper_label = "paper " + model->dense_depth_paper_name;
+    } else if (model && model->paper_row) {
         summary.paper_row = *model->paper_row;
         summary.paper_label = "paper " + model->paper_name;
     }

@@ -221,6 +221,7 @@ TEST(NetConfig, EveryArchitectureNamesWhatItCanDo) {
         {"offnet-b2-s2", "b2-s2", "offnet", "OFF-Net 2 stages", true, false, false},
         {"offnet-b2-s3", "b2-s3", "offnet", "OFF-Net 3 stages", true, false, false},
         {"offnet-b2-sum", "b2-sum", "offnet", "OFF-Net summed", true, false, false},
+        {"offnet-b2-depth", "b2-depth", "offnet", "OFF-Net RGB + sparse depth", true, true, false},
         {"sne-roadseg", "sne-roadseg", "sne-roadseg", "SNE-RoadSeg", true, false, true},
         {"roadseg-depth", "roadseg-depth", "roadseg-depth", "RoadSeg (depth input)", true, false, false},
         {"fusenet", "fusenet", "fusenet", "FuseNet", false, true, false},
@@ -576,11 +577,13 @@ TEST(NetConfig, DerivesTheVariantFromBlockCounts) {
 
 // The paper's ablation variants (spec section 7) are b2's entries less what the variant drops: the
 // stages past N and their head projections (the fusion conv then takes N x 256 channels), or
-// cam.fc. Each is read back off its entries, and a b2 checkpoint is none of them.
+// cam.fc; RGB + depth adds the depth stream's patch embedding after patch_embed4. Each is read
+// back off its entries, and a b2 checkpoint is none of them.
 TEST(NetConfig, AblationVariantsAreB2LessWhatTheyDrop) {
     const EntryList b2 = expected_entries(net_config_for_variant("b2"));
     const auto dropped_by = [](const std::string& v, const std::string& name) {
         if (v == "b2-sum") return name.rfind("cam.", 0) == 0;
+        if (v == "b2-depth") return false;
         const int stages = v.back() - '0';
         for (int s = stages + 1; s <= 4; ++s) {
             const std::string k = std::to_string(s);
@@ -590,7 +593,7 @@ TEST(NetConfig, AblationVariantsAreB2LessWhatTheyDrop) {
         }
         return false;
     };
-    ASSERT_EQ(ablation_variants(), (std::vector<std::string>{"b2-s1", "b2-s2", "b2-s3", "b2-sum"}));
+    ASSERT_EQ(ablation_variants(), (std::vector<std::string>{"b2-s1", "b2-s2", "b2-s3", "b2-sum", "b2-depth"}));
     for (const std::string& v : ablation_variants()) {
         SCOPED_TRACE(v);
         const NetConfig c = net_config_for_variant(v);
@@ -600,6 +603,12 @@ TEST(NetConfig, AblationVariantsAreB2LessWhatTheyDrop) {
             if (dropped_by(v, name)) continue;
             if (name == "head.linear_fuse.conv.weight") shape[1] = int64_t(c.stages) * 256;
             want.emplace_back(name, shape);
+            if (v == "b2-depth" && name == "patch_embed4.norm.bias")
+                for (auto entry : EntryList{{"patch_embed1_depth.proj.weight", {64, 1, 7, 7}},
+                                            {"patch_embed1_depth.proj.bias", {64}},
+                                            {"patch_embed1_depth.norm.weight", {64}},
+                                            {"patch_embed1_depth.norm.bias", {64}}})
+                    want.push_back(entry);
         }
         EXPECT_EQ(expected_entries(c), want);
         StateDict sd;
@@ -608,11 +617,16 @@ TEST(NetConfig, AblationVariantsAreB2LessWhatTheyDrop) {
         EXPECT_EQ(read.id(), v);
         EXPECT_EQ(read.stages, c.stages);
         EXPECT_EQ(read.cross_attention, c.cross_attention);
+        EXPECT_EQ(read.depth_stream, c.depth_stream);
         EXPECT_NO_THROW(validate_state_dict(sd, read));
-        // A b2 checkpoint validated as the variant is refused with the entries it should not have.
+        // A b2 checkpoint validated as the variant is refused with the entries it should not have,
+        // or lacks.
         StateDict full;
         for (const auto& [name, shape] : b2) full.tensors[name].shape = shape;
-        if (c.stages == 4) EXPECT_ERROR_MENTIONS(validate_state_dict(full, c), "unexpected entry 'cam.fc.weight'");
+        if (c.depth_stream)
+            EXPECT_ERROR_MENTIONS(validate_state_dict(full, c), "missing entry 'patch_embed1_depth.proj.weight'");
+        else if (c.stages == 4)
+            EXPECT_ERROR_MENTIONS(validate_state_dict(full, c), "unexpected entry 'cam.fc.weight'");
     }
     StateDict b2_state;
     for (const auto& [name, shape] : b2) b2_state.tensors[name].shape = shape;

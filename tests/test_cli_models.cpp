@@ -306,4 +306,18 @@ TEST(CliModels, EvalPrintsTheAblationVariantsPaperRows) {
         EXPECT_NE(out.find(row, at), std::string::npos) << row << "\n" << out;
         EXPECT_NE(out.find(m.name), std::string::npos) << out;
     }
+    // RGB + depth on dense depth: the paper's dense-depth row, not the sparse one.
+    ASSERT_EQ(cli("eval --variant b2-depth --depth-input dense --data " + dataset() + " --size 64x32", log), 0)
+        << read_file(log);
+    const std::string out = read_file(log);
+    const ModelInfo m = architecture_info("offnet-b2-depth");
+    ASSERT_TRUE(m.dense_depth_paper_row.has_value());
+    char row[128];
+    std::snprintf(row, sizeof row, "%8.2f %9.2f %7.2f %8.2f %7.2f", m.dense_depth_paper_row->accuracy,
+                  m.dense_depth_paper_row->precision, m.dense_depth_paper_row->recall, m.dense_depth_paper_row->f_score,
+                  m.dense_depth_paper_row->iou);
+    const size_t at = out.find("paper OFF-Net RGB + dense depth");
+    ASSERT_NE(at, std::string::npos) << out;
+    EXPECT_NE(out.find(row, at), std::string::npos) << row << "\n" << out;
+    EXPECT_EQ(out.find("paper OFF-Net RGB + sparse depth"), std::string::npos) << out;
 }

@@ -1,5 +1,5 @@
-// The ORFD paper's ablation variants of OFF-Net (spec section 7; NetConfig::stages and
-// cross_attention): parity of the CPU reference and the Vulkan pass against PyTorch
+// The ORFD paper's ablation variants of OFF-Net (spec section 7; NetConfig::stages,
+// cross_attention and depth_stream): parity of the CPU reference and the Vulkan pass against PyTorch
 // (scripts/torch_models/torch_offnet.py, the published model changed as little as each variant needs) at two
 // sizes, and each variant's paper row against the spec's tables. Same bars as b2's parity
 // (tests/test_network.cpp): the variants run b2's kernels on fewer or other inputs.
@@ -9,6 +9,7 @@
 
 #include <fstream>
 #include <map>
+#include <optional>
 #include <regex>
 #include <sstream>
 
@@ -53,6 +54,8 @@ TEST(AblationParity, OneEncoderStage) { check_variant("b2-s1"); }
 TEST(AblationParity, TwoEncoderStages) { check_variant("b2-s2"); }
 TEST(AblationParity, ThreeEncoderStages) { check_variant("b2-s3"); }
 TEST(AblationParity, FourStagesWithoutCrossAttention) { check_variant("b2-sum"); }
+// RGB + depth: a 1-channel second stream through its own patch embedding (patch_embed1_depth).
+TEST(AblationParity, RgbAndDepth) { check_variant("b2-depth"); }
 
 // Each variant's registry row names its architecture and carries the paper's figures, as the
 // spec's table gives them (eval prints them beside the measured ones).
@@ -70,6 +73,32 @@ TEST(AblationVariants, EachCarriesItsPaperRow) {
         EXPECT_DOUBLE_EQ(info.paper_row->f_score, want.f_score);
         EXPECT_DOUBLE_EQ(info.paper_row->iou, want.iou);
     }
+    // The input table's RGB + depth rows: b2-depth, sparse depth by default, dense on request.
+    const std::regex input_row(
+        R"(\| RGB \+ (sparse|dense) depth \| ([0-9.]+) \| ([0-9.]+) \| ([0-9.]+) \| ([0-9.]+) \| ([0-9.]+) \|)");
+    std::ifstream in(std::string(OFFNET_SOURCE_DIR) + "/tests/fixtures/spec/offnet_ablation_tables.md");
+    std::stringstream text;
+    text << in.rdbuf();
+    const std::string tables = text.str();
+    const ModelInfo depth = architecture_info("offnet-b2-depth");
+    EXPECT_EQ(depth.second_input, SecondInput::Depth);
+    EXPECT_EQ(depth.second_channels, 1);
+    EXPECT_TRUE(depth.sparse_depth_by_default);
+    int input_rows = 0;
+    for (auto it = std::sregex_iterator(tables.begin(), tables.end(), input_row); it != std::sregex_iterator(); ++it) {
+        const std::smatch& m = *it;
+        const bool dense = m[1] == "dense";
+        SCOPED_TRACE(std::string(m[1]));
+        const std::optional<PaperRow>& got = dense ? depth.dense_depth_paper_row : depth.paper_row;
+        ASSERT_TRUE(got.has_value());
+        EXPECT_DOUBLE_EQ(got->accuracy, std::stod(m[2]));
+        EXPECT_DOUBLE_EQ(got->precision, std::stod(m[3]));
+        EXPECT_DOUBLE_EQ(got->recall, std::stod(m[4]));
+        EXPECT_DOUBLE_EQ(got->f_score, std::stod(m[5]));
+        EXPECT_DOUBLE_EQ(got->iou, std::stod(m[6]));
+        ++input_rows;
+    }
+    EXPECT_EQ(input_rows, 2) << "the spec's input table has an RGB + sparse and an RGB + dense depth row";
     // Another encoder's variants are not the paper's: no row.
     EXPECT_FALSE(offnet_model_info(net_config_for_variant("b1-s2")).paper_row.has_value());
 }

@@ -86,6 +86,10 @@ struct ModelInfo {
     int num_classes = 2;
     int64_t parameters = 0;             // learnable parameters (BatchNorm buffers excluded)
     std::optional<PaperRow> paper_row;  // the model's row in the ORFD paper's table, if any
+    // A depth model the paper scored on dense depth too (OFF-Net b2-depth): that row and its
+    // label, for a run on dense depth (paper_row is then the sparse-depth one).
+    std::optional<PaperRow> dense_depth_paper_row;
+    std::string dense_depth_paper_name;
 
     // "normals" or "depth"; the CLI flag that gives it ("--sn" or "--depth").
     std::string second_input_name() const { return second_input == SecondInput::Normals ? "normals" : "depth"; }

@@ -22,6 +22,9 @@ struct NetConfig {
     // there is no cam.fc, c1 is the RGB stream and stage 2 reads the streams' sum.
     int stages = 4;
     bool cross_attention = true;
+    // The input table's "RGB + depth": the second stream is a 1-channel depth map with its own
+    // stage-1 patch embedding (patch_embed1_depth), block1 and norm1 shared.
+    bool depth_stream = false;
     std::array<int, 4> dims{64, 128, 320, 512};
     std::array<int, 4> heads{1, 2, 5, 8};
     std::array<int, 4> sr_ratios{8, 4, 2, 1};
@@ -29,18 +32,20 @@ struct NetConfig {
     int decoder_dim = 256;  // head.linear_c*.proj output channels
     int num_classes = 2;
 
-    // "b2"; an ablation variant "b2-s2" (2 stages) or "b2-sum" (no cross-attention).
+    // "b2"; an ablation variant "b2-s2" (2 stages), "b2-sum" (no cross-attention) or "b2-depth".
+    int second_channels() const { return depth_stream ? 1 : 3; }
     std::string id() const;
 };
 
 // "b1".."b5" (a "mit_" prefix is accepted), or one with an ablation suffix: "-s1", "-s2", "-s3"
-// (encoder stages) or "-sum" (no cross-attention); anything else is an Error.
+// (encoder stages), "-sum" (no cross-attention) or "-depth" (RGB + depth); anything else is an Error.
 NetConfig net_config_for_variant(const std::string& variant);
 // The ablation variants of the paper's two tables (spec section 7), of its MiT-b2 encoder.
 std::vector<std::string> ablation_variants();
 
 // Counts the `blockK.N.` entries of each stage and matches the depths against b1..b5 (the
-// first N stages of one, for an N-stage checkpoint); cam.fc's presence gives cross_attention.
+// first N stages of one, for an N-stage checkpoint); cam.fc's presence gives cross_attention,
+// patch_embed1_depth's the depth stream.
 NetConfig derive_net_config(const StateDict& state);
 
 using EntryList = std::vector<std::pair<std::string, std::vector<int64_t>>>;

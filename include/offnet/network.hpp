@@ -26,8 +26,9 @@ using NetFeatures = ModelFeatures;
 StateDict random_state_dict(const NetConfig& config, uint32_t seed);
 
 // Throws an Error naming the problem when H or W is not a positive multiple of 32 or the input
-// shapes are not 1 x 3 x H x W.
-void check_network_inputs(const Tensor& rgb, const Tensor& sn);
+// shapes are not 1 x 3 x H x W and 1 x `second_channels` x H x W (3 normals; 1 for the depth
+// stream of the b2-depth variant).
+void check_network_inputs(const Tensor& rgb, const Tensor& sn, int second_channels = 3);
 
 class CpuNetwork : public Model {
 public:

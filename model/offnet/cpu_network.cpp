@@ -32,11 +32,11 @@ const Tensor& CpuNetwork::w(const std::string& name) const {
 }
 
 Tensor CpuNetwork::forward(const Tensor& rgb, const Tensor& sn, NetFeatures* features) const {
-    check_network_inputs(rgb, sn);
+    check_network_inputs(rgb, sn, config_.second_channels());
     const int H = static_cast<int>(rgb.shape[2]), W = static_cast<int>(rgb.shape[3]);
 
-    auto patch_embed = [&](int stage, const Tensor& map_chw) {
-        const std::string p = "patch_embed" + std::to_string(stage);
+    // `p`: the stage's patch embedding, or the depth stream's (patch_embed1_depth).
+    auto patch_embed = [&](int stage, const Tensor& map_chw, const std::string& p) {
         const int k = stage == 1 ? 7 : 3, s = stage == 1 ? 4 : 2;
         Tensor y = ref::conv2d(map_chw, w(p + ".proj.weight"), &w(p + ".proj.bias"), {s, s, k / 2, k / 2, 1});
         TokenMap out{ref::chw_to_tokens(y), static_cast<int>(y.shape[2]), static_cast<int>(y.shape[3])};
@@ -73,17 +73,18 @@ Tensor CpuNetwork::forward(const Tensor& rgb, const Tensor& sn, NetFeatures* fea
         return x;
     };
 
-    auto stage = [&](int s, const Tensor& input_chw) {
-        TokenMap x = patch_embed(s, input_chw);
+    auto stage = [&](int s, const Tensor& input_chw, const std::string& embedding = "") {
+        TokenMap x = patch_embed(s, input_chw, embedding.empty() ? "patch_embed" + std::to_string(s) : embedding);
         for (int j = 0; j < config_.depths[s - 1]; ++j) x = block(s, j, std::move(x));
         const std::string n = "norm" + std::to_string(s);
         x.tokens = ref::layernorm(x.tokens, w(n + ".weight"), w(n + ".bias"), kEpsBlock);
         return x;
     };
 
-    // Stage 1 twice (shared weights), then the cross-attention fusion (an ablation variant
-    // without it keeps the streams as they are: x1 = x, y1 = y).
-    TokenMap x = stage(1, rgb), y = stage(1, sn);
+    // Stage 1 twice (shared weights; the depth stream has its own patch embedding), then the
+    // cross-attention fusion (an ablation variant without it keeps the streams as they are: x1 = x,
+    // y1 = y).
+    TokenMap x = stage(1, rgb), y = stage(1, sn, config_.depth_stream ? "patch_embed1_depth" : "");
     Tensor x1 = x.tokens, y1 = y.tokens;
     if (config_.cross_attention) {
         Tensor f = ref::linear(ref::add(x.tokens, y.tokens), w("cam.fc.weight"), &w("cam.fc.bias"));

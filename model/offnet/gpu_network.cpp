@@ -243,16 +243,17 @@ struct GpuNetwork::Impl {
         return b;
     }
 
-    // Records one MiT stage: patch embedding of `input`, the blocks, the stage norm into b.x.
+    // Records one MiT stage: patch embedding of `input` (the stage's own, or `embedding`: the
+    // depth stream's), the blocks, the stage norm into b.x.
     void record_stage(vk::CommandSequence& s, int stage, const gpu::GpuTensor& input, int in_c, int in_h, int in_w,
-                      bool input_hwc, StageBuffers& b, const gpu::GpuTensor& out) {
+                      bool input_hwc, StageBuffers& b, const gpu::GpuTensor& out, const std::string& embedding = "") {
         const int i = stage - 1;
         const int c = config.dims[i], sr = config.sr_ratios[i];
-        const std::string pe = "patch_embed" + std::to_string(stage);
+        const std::string pe = embedding.empty() ? "patch_embed" + std::to_string(stage) : embedding;
         const int k = stage == 1 ? kPatch1Kernel : 3, st = stage == 1 ? kPatch1Stride : 2;
         gpu::Conv2dShape conv{in_c, in_h, in_w, c, k, k, st, st, k / 2, k / 2, 1};
         conv.input_hwc = conv.output_hwc = true;
-        // The work of the conv as the model defines it (a 3-channel image counted as 4).
+        // The work of the conv as the model defines it (a 1- or 3-channel image counted as 4).
         const double conv_flops = 2.0 * conv.out_h() * conv.out_w() * c * k * k * (input_hwc ? in_c : 4);
         // Stage 1's input is a 3-channel CHW image: its 4x4 space-to-depth tokens (48 channels),
         // and the 7x7 stride-4 conv becomes a 2x2 stride-1 conv over them
@@ -347,7 +348,7 @@ struct GpuNetwork::Impl {
         // logits, and what the fusion's float32 ops (elementwise, cam_fusion) read and write.
         constexpr bool kF32 = true;
         rgb = act({1, kImageChannels, height, width}, "rgb", kF32);
-        sn = act({1, kImageChannels, height, width}, "sn", kF32);
+        sn = act({1, config.second_channels(), height, width}, "sn", kF32);
         // Stage 1's space-to-depth tokens ((h4 + 1) x (w4 + 1) x 48), and later the streams' sum.
         const gpu::SpaceToDepthShape sd = image_space_to_depth(height, width);
         image_tokens =
@@ -388,7 +389,8 @@ struct GpuNetwork::Impl {
         s.begin();
         record_stage(s, 1, rgb, 3, height, width, false, s1, x_rgb);
         s.mark("stage1_rgb");
-        record_stage(s, 1, sn, 3, height, width, false, s1, x_sn);
+        record_stage(s, 1, sn, config.second_channels(), height, width, false, s1, x_sn,
+                     config.depth_stream ? "patch_embed1_depth" : "");
         s.mark("stage1_sn");
         if (config.cross_attention) {
             gpu::elementwise(s, gpu::Elementwise::Add, x_rgb, &x_sn, sum);
@@ -489,7 +491,7 @@ bool GpuNetwork::fp16_storage() const { return impl_->storage == gpu::Storage::F
 uint64_t GpuNetwork::device_bytes() const { return impl_->bytes; }
 
 Tensor GpuNetwork::forward(const Tensor& rgb, const Tensor& sn, NetFeatures* features) {
-    check_network_inputs(rgb, sn);
+    check_network_inputs(rgb, sn, impl_->config.second_channels());
     require(rgb.shape[2] == impl_->height && rgb.shape[3] == impl_->width,
             "GPU network was recorded for " + std::to_string(impl_->width) + "x" + std::to_string(impl_->height) +
                 ", got input " + rgb.shape_str());

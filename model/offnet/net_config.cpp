@@ -56,10 +56,11 @@ NetConfig with_stages(NetConfig c, int stages) {
 }  // namespace
 
 std::string NetConfig::id() const {
-    return variant + (stages < 4 ? "-s" + std::to_string(stages) : "") + (cross_attention ? "" : "-sum");
+    return variant + (stages < 4 ? "-s" + std::to_string(stages) : "") + (cross_attention ? "" : "-sum") +
+           (depth_stream ? "-depth" : "");
 }
 
-std::vector<std::string> ablation_variants() { return {"b2-s1", "b2-s2", "b2-s3", "b2-sum"}; }
+std::vector<std::string> ablation_variants() { return {"b2-s1", "b2-s2", "b2-s3", "b2-sum", "b2-depth"}; }
 
 NetConfig net_config_for_variant(const std::string& variant) {
     const std::string v = starts_with(variant, "mit_") ? variant.substr(4) : variant;
@@ -72,6 +73,8 @@ NetConfig net_config_for_variant(const std::string& variant) {
         c.depths = known.depths;
         if (ablation == "sum") {
             c.cross_attention = false;
+        } else if (ablation == "depth") {
+            c.depth_stream = true;
         } else if (ablation.size() == 2 && ablation[0] == 's' && ablation[1] >= '1' && ablation[1] <= '3') {
             c = with_stages(c, ablation[1] - '0');
         } else if (dash != std::string::npos) {
@@ -81,7 +84,7 @@ NetConfig net_config_for_variant(const std::string& variant) {
     }
     throw Error("unknown OFF-Net variant '" + variant +
                 "': expected an encoder b1, b2, b3, b4 or b5, optionally with an ablation suffix -s1, -s2, -s3 "
-                "(encoder stages) or -sum (no cross-attention), e.g. b2-s2");
+                "(encoder stages), -sum (no cross-attention) or -depth (RGB + depth), e.g. b2-s2");
 }
 
 NetConfig derive_net_config(const StateDict& state) {
@@ -109,6 +112,8 @@ NetConfig derive_net_config(const StateDict& state) {
         if (!prefix || !std::equal(depths.begin(), depths.begin() + stages, known.depths.begin())) continue;
         NetConfig c = with_stages(net_config_for_variant(known.name), stages);
         c.cross_attention = cross_attention;
+        c.depth_stream = state.tensors.count("patch_embed1_depth.proj.weight") ||
+                         state.int64s.count("patch_embed1_depth.proj.weight");
         return c;
     }
     throw Error("checkpoint has transformer blocks per stage " + depths_string(depths) +
@@ -133,6 +138,10 @@ EntryList expected_entries(const NetConfig& c) {
         const std::string p = "patch_embed" + std::to_string(i + 1);
         b.conv(p + ".proj", E[i], i == 0 ? 3 : E[i - 1], i == 0 ? 7 : 3);
         b.layer_norm(p + ".norm", E[i]);
+    }
+    if (c.depth_stream) {
+        b.conv("patch_embed1_depth.proj", E[0], 1, 7);
+        b.layer_norm("patch_embed1_depth.norm", E[0]);
     }
     for (int i = 0; i < c.stages; ++i) {
         const int64_t C = E[i], hidden = int64_t(E[i]) * c.mlp_ratio;
@@ -200,8 +209,9 @@ void validate_state_dict(const StateDict& state, const NetConfig& config) {
 
     std::string msg = "checkpoint does not match OFF-Net with a MiT-" + config.variant + " encoder" +
                       (config.stages < 4 ? " of " + std::to_string(config.stages) + " stages" : "") +
-                      (config.cross_attention ? "" : " and no cross-attention") + " (" +
-                      std::to_string(problems.size()) + " problem" + (problems.size() > 1 ? "s" : "") + "): ";
+                      (config.cross_attention ? "" : " and no cross-attention") +
+                      (config.depth_stream ? " and a depth stream" : "") + " (" + std::to_string(problems.size()) +
+                      " problem" + (problems.size() > 1 ? "s" : "") + "): ";
     const size_t shown = std::min<size_t>(problems.size(), 10);
     for (size_t i = 0; i < shown; ++i) msg += (i ? "; " : "") + problems[i];
     if (shown < problems.size()) msg += "; and " + std::to_string(problems.size() - shown) + " more";
@@ -215,7 +225,8 @@ ModelInfo offnet_model_info(const NetConfig& config, const StateDict* state) {
         "OFF-Net (MiT-" + config.variant +
         (config.stages < 4 ? ", " + std::to_string(config.stages) + " encoder stage" + (config.stages > 1 ? "s" : "")
                            : "") +
-        (config.cross_attention ? "" : ", streams summed, no cross-attention") + ")";
+        (config.cross_attention ? "" : ", streams summed, no cross-attention") +
+        (config.depth_stream ? ", RGB + depth" : "") + ")";
     info.architecture = "offnet-" + config.id();
     info.short_name = config.id();
     info.family = "offnet";
@@ -223,15 +234,21 @@ ModelInfo offnet_model_info(const NetConfig& config, const StateDict* state) {
     info.paper_name =
         "OFF-Net" +
         (config.stages < 4 ? " " + std::to_string(config.stages) + (config.stages > 1 ? " stages" : " stage") : "") +
-        (config.cross_attention ? "" : " summed");
-    info.second_input = SecondInput::Normals;
-    info.second_channels = 3;
+        (config.cross_attention ? "" : " summed") + (config.depth_stream ? " RGB + sparse depth" : "");
+    info.second_input = config.depth_stream ? SecondInput::Depth : SecondInput::Normals;
+    info.second_channels = config.second_channels();
+    // Its paper rows are of sparse and dense depth (spec section 7): sparse, FuseNet's default.
+    info.sparse_depth_by_default = config.depth_stream;
     info.size_multiple = 32;
     info.output_divisor = 4;
     info.num_classes = config.num_classes;
     info.parameters = state ? count_parameters(*state) : 0;
     // The paper's model and its ablation variants (spec sections 6 and 7).
-    if (config.variant == "b2" && config.cross_attention) {
+    if (config.id() == "b2-depth") {
+        info.paper_row = PaperRow{90.1, 76.7, 90.9, 83.2, 71.3};
+        info.dense_depth_paper_row = PaperRow{86.4, 68.4, 92.3, 78.6, 64.8};
+        info.dense_depth_paper_name = "OFF-Net RGB + dense depth";
+    } else if (config.variant == "b2" && config.cross_attention && !config.depth_stream) {
         static constexpr PaperRow kByStages[4] = {{92.5, 80.1, 96.0, 87.3, 77.5},
                                                   {92.8, 81.1, 95.6, 87.7, 78.2},
                                                   {94.3, 87.1, 92.7, 89.8, 81.5},

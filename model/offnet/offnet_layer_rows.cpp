@@ -201,6 +201,7 @@ std::vector<ValidationRow> offnet_validate_layers(Engine& engine, const StateDic
         }
         const int64_t n = int64_t(h) * w, m = sr > 1 ? int64_t(h / sr) * (w / sr) : n;
         lc.layernorm(pe + ".norm", pe + ".norm", n, 1e-5f);
+        if (s == 1 && cfg.depth_stream) lc.layernorm("patch_embed1_depth.norm", "patch_embed1_depth.norm", n, 1e-5f);
         for (int j = 0; j < cfg.depths[i]; ++j) {
             const std::string p = "block" + std::to_string(s) + "." + std::to_string(j) + ".";
             lc.layernorm(p + "norm1", p + "norm1", n, 1e-6f);

@@ -5,7 +5,8 @@
         --out DIR [--stages] [--safetensors] [--damage KIND]
 
 Writes DIR/weights.pth (torch.save(model.state_dict())), DIR/rgb.npy and DIR/sn.npy (1x3xHxW
-float32; rgb in [0, 1], sn unit normals in [-1, 1]), DIR/logits.npy (1x2xH/4xW/4). --stages adds
+float32; rgb in [0, 1], sn unit normals in [-1, 1]; for b2-depth sn.npy is the 1x1xHxW depth in
+[0, 1]), DIR/logits.npy (1x2xH/4xW/4). --stages adds
 c1.npy..c4.npy (1xCxhxw) and the other intermediate maps (stage1_rgb, stage1_sn, stage2_input,
 head_fused). --safetensors also writes DIR/weights.safetensors (same entries). --damage writes a
 deliberately broken weights.pth for loader/validation tests (outputs are then not written):
@@ -50,7 +51,8 @@ def save(out, name, t):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--variant", default="b1",
-                    help="b1..b5, or an ablation variant of one (torch_offnet.py): b2-s1, b2-s2, b2-s3, b2-sum")
+                    help="b1..b5, or an ablation variant of one (torch_offnet.py): b2-s1, b2-s2, b2-s3, b2-sum, "
+                         "b2-depth")
     ap.add_argument("--height", type=int, default=64)
     ap.add_argument("--width", type=int, default=96)
     ap.add_argument("--seed", type=int, default=0)
@@ -77,8 +79,11 @@ def main():
     g = torch.Generator().manual_seed(args.seed + 1)
     shape = (1, 3, args.height, args.width)
     rgb = torch.rand(shape, generator=g)
-    sn = torch.randn(shape, generator=g)
-    sn = sn / sn.norm(dim=1, keepdim=True).clamp_min(1e-6)
+    if parse_variant(args.variant)[3]:  # the depth stream: 1 x 1 x H x W in [0, 1] (depth PNG / 65535)
+        sn = torch.rand((1, 1, args.height, args.width), generator=g)
+    else:
+        sn = torch.randn(shape, generator=g)
+        sn = sn / sn.norm(dim=1, keepdim=True).clamp_min(1e-6)
     with torch.no_grad():
         logits, feats = model(rgb, sn, return_features=True)
     save(args.out, "rgb", rgb)

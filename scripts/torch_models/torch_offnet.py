@@ -12,6 +12,9 @@ changed as little as each needs, named "<encoder>-s<N>" for N < 4 encoder stages
 - N stages: stages N+1..4 (patch_embed, block, norm) and head.linear_c(N+1).. are not built;
   the head concatenates [cN, .., c1] (N x 256 channels into linear_fuse). pam_1..4 and cam stay.
 - sum: no cam module; x1, y1 = x, y, so c1 = x and stage 2 reads x + y (the streams summed).
+- depth (the input table's "RGB + depth"): the second stream is a 1-channel depth map. Its patch
+  embedding is a module of its own, patch_embed1_depth (a 7x7 stride-4 conv from 1 channel, and
+  its LayerNorm), registered after patch_embed1..4; block1 and norm1 stay shared by the streams.
 
     model = build_offnet("b1"); randomize_(model, seed=0); model.eval()
     logits = model(rgb, sn)                       # 1 x 2 x H/4 x W/4
@@ -195,19 +198,20 @@ class SegFormerHead(nn.Module):
 
 
 def parse_variant(name):
-    """'b2' -> ('b2', 4, True); 'b2-s2' -> ('b2', 2, True); 'b2-sum' -> ('b2', 4, False)."""
+    """'b2' -> ('b2', 4, True, False); 'b2-s2' -> ('b2', 2, True, False); 'b2-sum' -> ('b2', 4, False,
+    False); 'b2-depth' -> ('b2', 4, True, True): encoder, stages, cross-attention, depth stream."""
     encoder, _, ablation = name.partition("-")
-    if encoder not in DEPTHS or ablation not in ("", "sum", "s1", "s2", "s3"):
+    if encoder not in DEPTHS or ablation not in ("", "sum", "s1", "s2", "s3", "depth"):
         raise ValueError(f"unknown variant {name!r}; expected one of {sorted(DEPTHS)}, "
-                         "optionally with -s1, -s2, -s3 or -sum")
-    stages = int(ablation[1]) if ablation.startswith("s") and ablation != "sum" else 4
-    return encoder, stages, ablation != "sum"
+                         "optionally with -s1, -s2, -s3, -sum or -depth")
+    stages = int(ablation[1]) if ablation in ("s1", "s2", "s3") else 4
+    return encoder, stages, ablation != "sum", ablation == "depth"
 
 
 class OFFNet(nn.Module):
     def __init__(self, variant="b2"):
         super().__init__()
-        encoder, self.stages, self.cross_attention = parse_variant(variant)
+        encoder, self.stages, self.cross_attention, self.depth_stream = parse_variant(variant)
         self.variant = variant
         depths = DEPTHS[encoder]
         # Registration order fixes the state_dict order of the published checkpoint.
@@ -219,15 +223,18 @@ class OFFNet(nn.Module):
             in_ch = 3 if i == 0 else DIMS[i - 1]
             k, s = (7, 4) if i == 0 else (3, 2)
             setattr(self, f"patch_embed{i + 1}", OverlapPatchEmbed(in_ch, DIMS[i], k, s))
+        if self.depth_stream:
+            self.patch_embed1_depth = OverlapPatchEmbed(1, DIMS[0], 7, 4)
         for i in range(self.stages):
             setattr(self, f"block{i + 1}",
                     nn.ModuleList([Block(DIMS[i], HEADS[i], SR_RATIOS[i]) for _ in range(depths[i])]))
             setattr(self, f"norm{i + 1}", nn.LayerNorm(DIMS[i], eps=EPS_BLOCK_AND_STAGE))
         self.head = SegFormerHead(self.stages)
 
-    def stage(self, i, x):
-        """Encoder stage i (1..4) on a B x C x H x W map; returns the output map."""
-        tokens, h, w = getattr(self, f"patch_embed{i}")(x)
+    def stage(self, i, x, embed=None):
+        """Encoder stage i (1..4) on a B x C x H x W map; returns the output map. `embed`: another
+        patch embedding than the stage's own (the depth stream's)."""
+        tokens, h, w = (embed or getattr(self, f"patch_embed{i}"))(x)
         for blk in getattr(self, f"block{i}"):
             tokens = blk(tokens, h, w)
         return tokens_to_map(getattr(self, f"norm{i}")(tokens), h, w)
@@ -235,7 +242,7 @@ class OFFNet(nn.Module):
     def forward(self, rgb, sn, return_features=False):
         feats = {} if return_features else None
         x = self.stage(1, rgb)  # stage 1 runs twice, same weights
-        y = self.stage(1, sn)
+        y = self.stage(1, sn, self.patch_embed1_depth if self.depth_stream else None)  # sn: 1 x 1 x H x W depth
         h, w = x.shape[2:]
         if self.cross_attention:
             x1, y1 = self.cam(map_to_tokens(x), map_to_tokens(y))
