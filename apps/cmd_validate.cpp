@@ -57,9 +57,19 @@ std::vector<ModelChoice> model_choices(const Args& args) {
     return out;
 }
 
-StateDict load_choice(const ModelChoice& m, uint32_t seed) {
-    if (!m.weights.empty()) return load_checkpoint(m.weights, [](const StateDict& shapes) { identify_model(shapes); });
+// A checkpoint's size rule on its entries, before its data is read.
+StateDict load_choice(const ModelChoice& m, uint32_t seed, int w, int h) {
+    if (!m.weights.empty())
+        return load_checkpoint(m.weights,
+                               [&](const StateDict& shapes) { check_size_flag(identify_model(shapes), w, h); });
     return random_model_state(m.architecture, seed);
+}
+
+// The size rule of each seeded random model (--variant, --models) from its registry row, before
+// any device, frame or model work; a checkpoint's is load_choice's.
+void check_random_choices_take(const std::vector<ModelChoice>& models, int w, int h) {
+    for (const ModelChoice& m : models)
+        if (m.weights.empty()) check_size_flag(architecture_info(m.architecture), w, h);
 }
 
 // --storages fp32 | fp16 | fp32,fp16 | auto (fp32, and fp16 where the device has fp16 storage);
@@ -204,9 +214,8 @@ private:
 // One model's rows in each storage it has, after checking that it takes the size.
 void validate_model(Engine& engine, const ModelChoice& m, uint32_t seed, int w, int h,
                     const std::vector<std::string>& kinds, DeviceReport& report) {
-    const StateDict state = load_choice(m, seed);
+    const StateDict state = load_choice(m, seed, w, h);
     const ModelInfo info = identify_model(state);
-    check_size_flag(info, w, h);
     report.add_model({{"architecture", info.architecture},
                       {"name", info.name},
                       {"weights", m.weights.empty() ? Json(nullptr) : Json(m.weights)},
@@ -233,6 +242,7 @@ int run_one_device(const Args& args) {
     int w = 320, h = 192;
     args.get_size("size", w, h);
     const std::vector<ModelChoice> models = model_choices(args);
+    check_random_choices_take(models, w, h);
     const uint32_t seed = static_cast<uint32_t>(args.get_int("seed", 0, 0, 2147483647));
     Engine engine(device_options(args));
     describe_device(engine.device());
@@ -317,7 +327,9 @@ std::vector<int> lavapipe_widths_of(const Args& args) {
 
 // The children's flags, checked once here rather than failing in every child.
 void check_child_flags(const Args& args) {
-    model_choices(args);
+    int w = 320, h = 192;
+    args.get_size("size", w, h);
+    check_random_choices_take(model_choices(args), w, h);
     args.get_int("seed", 0, 0, 2147483647);
     if (args.has("storages")) {
         DeviceInfo any;

@@ -112,7 +112,7 @@ const std::vector<Command>& commands() {
          "Random weights make meaningless masks: they are for trying the tool, timing it and checking a\n"
          "driver. (infer, eval, demo and bench also take --variant ARCH to use one without a file.)",
          {{"model", architecture_placeholder(),
-           "the network (b1..b5: OFF-Net's encoder sizes; b2-s1..b2-sum: its ablation variants)", true},
+           "the network (b1..b5: OFF-Net's encoder sizes; b2-s1..b2-sum, b2-depth: its ablation variants)", true},
           {"out", "W", "the checkpoint to write: .pth/.pt/.ckpt (torch zip) or .safetensors", true},
           {"seed", "N", "seed of the random weights (default 0)"}},
          run_random_weights},

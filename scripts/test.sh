@@ -114,13 +114,31 @@ if [ "${OFFNET_SKIP_FULL:-0}" != "1" ]; then
   LP_NATIVE_VECTOR_WIDTH=256 ctest --no-tests=error --test-dir build -L full --output-on-failure -j"$JOBS"
 fi
 stage "ASan + UBSan build, fast subset"
+# The subset leaves out the whole-network tests (asan_skip_tests). The test executables all of
+# whose fast tests it leaves out, and tests/full's, are not built here: their compile was minutes of
+# a stage near CI's limit for no test. The Release build's listing checks that claim, so an
+# executable that gains a test the subset runs fails here instead of going unbuilt and unrun.
+asan_skip_tests="Parity|Network|CliModels|SneRoadSegModel|FuseNetModel|Portability"
+asan_unbuilt="test_cli_models test_network test_portability test_sne_roadseg"
+ctest --test-dir build -N -L fast -E "$asan_skip_tests" --show-only=json-v1 | /usr/bin/python3 -c '
+import json, os, sys
+unbuilt = set(sys.argv[1].split())
+runs = {os.path.basename(t["command"][0]) for t in json.load(sys.stdin)["tests"]}
+if runs & unbuilt:
+    sys.exit("ASan stage: the subset runs tests of %s, which it does not build" % sorted(runs & unbuilt))
+' "$asan_unbuilt"
+asan_targets=(offnet_cli)
+for src in tests/test_*.cpp; do
+  name=$(basename "$src" .cpp)
+  case " $asan_unbuilt " in *" $name "*) ;; *) asan_targets+=("$name") ;; esac
+done
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOFFNET_SANITIZE=ON >/dev/null
-cmake --build build-asan -j"$(nproc)"
+cmake --build build-asan -j"$(nproc)" --target "${asan_targets[@]}"
 # Leak checking off: the Vulkan loader and Mesa keep process-lifetime allocations.
 # At 256, like the stages above, so that it reuses their compiled shaders (one Mesa shader cache per
 # width: include/offnet/lavapipe_shader_cache.hpp).
 ASAN_OPTIONS=detect_leaks=0 UBSAN_OPTIONS=print_stacktrace=1 LP_NATIVE_VECTOR_WIDTH=256 \
-  ctest --no-tests=error --test-dir build-asan -L fast -E "Parity|Network|CliModels|SneRoadSegModel|FuseNetModel|Portability" --output-on-failure -j"$JOBS"
+  ctest --no-tests=error --test-dir build-asan -L fast -E "$asan_skip_tests" --output-on-failure -j"$JOBS"
 stage "ThreadSanitizer build: sequence pipelining, two threads on one engine, two threads under the fault hook"
 scripts/ci/tsan.sh
 stage "libFuzzer, 10 s per parser (scripts/ci/fuzz.sh; each ran 10 minutes clean when written)"

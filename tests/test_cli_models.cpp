@@ -155,6 +155,7 @@ TEST(CliModels, NetTakesTheInputTheModelNeeds) {
 // A --size that some model takes but this one does not: a usage error (exit 2) with this model's
 // own rule, from its checkpoint's entries or --variant's row, and no output folder made.
 TEST(CliModels, SizeErrorsGiveTheModelsOwnRule) {
+    if (!test::python_torch_available()) OFFNET_GOLDEN_SKIP() << "python3 with numpy/cv2 missing";
     const std::string log = dir() + "/size_rule.log", out = dir() + "/size_rule_out";
     struct Case {
         std::string model;  // --weights W or --variant V

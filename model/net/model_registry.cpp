@@ -196,15 +196,19 @@ Error unknown_architecture(const std::string& architecture) {
 }  // namespace
 
 void ModelInfo::check_size(int width, int height) const {
+    // One rule in both messages: the multiple and the least size (FuseNet: 16, and 32 for its
+    // five poolings; the others 32 and 32).
+    const std::string wxh = std::to_string(width) + "x" + std::to_string(height);
+    const std::string least = std::to_string(min_size) + "x" + std::to_string(min_size);
+    const std::string multiple = std::to_string(size_multiple);
     if (width < min_size || height < min_size)
-        throw InvalidArgument("network size " + std::to_string(width) + "x" + std::to_string(height) + ": " + name +
-                              " needs at least " + std::to_string(min_size) + "x" + std::to_string(min_size) +
-                              " (it downsamples by 32)");
-    require(width >= size_multiple && height >= size_multiple && width % size_multiple == 0 &&
-                height % size_multiple == 0,
-            "network size " + std::to_string(width) + "x" + std::to_string(height) + " is not a multiple of " +
-                std::to_string(size_multiple) + " in both dimensions (" + name + " downsamples by " +
-                std::to_string(size_multiple) + "; e.g. 1280x704)");
+        throw InvalidArgument("network size " + wxh + ": " + name + " needs at least " + least + " (in multiples of " +
+                              multiple + "; e.g. 1280x704)");
+    // An Error, not an InvalidArgument, as before: a tensor of another size given to a model is not
+    // a usage error of the tool (offnet net's exit 1).
+    if (width % size_multiple != 0 || height % size_multiple != 0)
+        throw Error("network size " + wxh + " is not a multiple of " + multiple + " in both dimensions (" + name +
+                    " takes multiples of " + multiple + ", at least " + least + "; e.g. 1280x704)");
 }
 
 void ModelInfo::check_inputs(const Tensor& rgb, const Tensor& second) const {

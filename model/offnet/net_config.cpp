@@ -112,8 +112,12 @@ NetConfig derive_net_config(const StateDict& state) {
         if (!prefix || !std::equal(depths.begin(), depths.begin() + stages, known.depths.begin())) continue;
         NetConfig c = with_stages(net_config_for_variant(known.name), stages);
         c.cross_attention = cross_attention;
-        c.depth_stream = state.tensors.count("patch_embed1_depth.proj.weight") ||
-                         state.int64s.count("patch_embed1_depth.proj.weight");
+        // Any entry of the depth stream's patch embedding (one missing is then named as missing).
+        const auto depth_entry = [](const auto& entries) {
+            return std::any_of(entries.begin(), entries.end(),
+                               [](const auto& kv) { return starts_with(kv.first, "patch_embed1_depth."); });
+        };
+        c.depth_stream = depth_entry(state.tensors) || depth_entry(state.int64s);
         return c;
     }
     throw Error("checkpoint has transformer blocks per stage " + depths_string(depths) +

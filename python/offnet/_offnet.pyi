@@ -2,7 +2,7 @@
 # `mypy --strict` on python/tests/typed_example.py (python/tests/test_package.py); pytest checks
 # that every public name of the module has a stub here.
 import os
-from typing import Any, Iterable, Literal, Mapping, Optional, Sequence, Tuple, Union, overload
+from typing import Any, Iterable, Literal, Optional, Sequence, Tuple, Union, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -82,7 +82,7 @@ class Freespace:
             calib: Optional[CalibArg] = None, *, points: Optional[FloatArray] = None,
             depth: Optional[DepthArray] = None, sparse: Optional[DepthArray] = None,
             logits: Literal[True]) -> Tuple[ByteArray, FloatArray, Optional[FloatArray]]: ...
-    def run_many(self, frames: Iterable[Union[Sequence[Any], Mapping[str, Any]]], *,
+    def run_many(self, frames: Iterable[Union[Sequence[Any], dict[str, Any]]], *,
                  logits: bool = False) -> list[tuple[Any, ...]]: ...
     @property
     def model(self) -> Optional[ModelInfo]: ...

@@ -271,7 +271,16 @@ std::unique_ptr<PyFreespace> make_freespace(py::handle weights, py::handle model
         if (!state) {
             const std::string path = path_arg(weights, "weights").string();
             EngineCall unlocked;
-            loaded = load_checkpoint(path, [](const StateDict& shapes) { identify_model(shapes); });
+            // The size is checked on the entries, before a large checkpoint's data is read.
+            loaded = load_checkpoint(path, [&](const StateDict& shapes) {
+                const ModelInfo info = identify_model(shapes);
+                try {
+                    info.check_size(o.net_width, o.net_height);
+                } catch (const Error& e) {
+                    throw InvalidArgument("size " + std::to_string(o.net_width) + "x" + std::to_string(o.net_height) +
+                                          ": " + e.what());
+                }
+            });
             state = &loaded;
         }
     }
@@ -345,7 +354,8 @@ void def_freespace(py::module_& m) {
             "network's output at that size, 1 x classes x h x w float32 (None for the geometric baseline).")
         .def("run_many", &run_many, py::arg("frames"), py::kw_only(), py::arg("logits") = false,
              "run() over an iterable of (image, points_or_depth, calib[, sparse]) tuples, or of dicts of run()'s "
-             "arguments (image, points or depth or points_or_depth, calib, sparse); a list of the results. "
+             "frame arguments (image, points or depth or points_or_depth, calib, sparse; logits= is run_many's "
+             "own); a list of the results. "
              "Sequence mode, as `offnet infer` runs a folder: the next frame's sensor pipeline (LiDAR projection, "
              "triangulation, normals) runs on a second thread while the network runs this one. "
              "Ctrl-C (KeyboardInterrupt) stops it between two frames; the Freespace stays usable.")

@@ -234,3 +234,22 @@ def test_points_and_depth_keywords_say_what_the_array_is(fs, orfd_arrays):
     for call, message in cases:
         with pytest.raises(offnet.InvalidArgument, match=message):
             call()
+
+
+def test_a_checkpoint_path_is_checked_for_the_size_before_its_data(scratch):
+    """Freespace(path, size=) checks the model's size rule on the checkpoint's entries, before the
+    data is read: a NaN in the data would be refused next, so the size error shows the order."""
+    import json
+    import struct
+    path = os.path.join(scratch, "fusenet_nan.safetensors")
+    offnet.random_model("fusenet", seed=1).save(path)
+    with open(path, "r+b") as f:
+        header_len = struct.unpack("<Q", f.read(8))[0]
+        header = json.loads(f.read(header_len))
+        begin = next(v["data_offsets"][0] for k, v in header.items() if k != "__metadata__" and v["dtype"] == "F32")
+        f.seek(8 + header_len + begin)
+        f.write(struct.pack("<f", float("nan")))
+    with pytest.raises(offnet.InvalidArgument, match=r"size 40x48: network size 40x48 is not a multiple of 16 .*FuseNet"):
+        offnet.Freespace(path, size=(40, 48))
+    with pytest.raises(offnet.Error, match="NaN"):
+        offnet.Freespace(path, size=(64, 64))

@@ -54,9 +54,16 @@ def main():
         channels = state["encoder_another_conv1.weight"].shape[1]
         model = torch_sne_roadseg.build_roadseg(use_sne=channels == 3)
     else:
-        depth3 = sum(1 for k in state if k.startswith("block3.") and k.endswith(".norm1.weight"))
-        variant = {2: "b1", 6: "b2", 18: "b3", 27: "b4", 40: "b5"}[depth3]
-        model = torch_offnet.build_offnet(variant)
+        # The variant as the engine reads it off the entries (NetConfig): the stages with blocks,
+        # the first encoder whose depths they are, then cam.fc and the depth stream.
+        depths = [sum(1 for k in state if k.startswith(f"block{s}.") and k.endswith(".norm1.weight"))
+                  for s in (1, 2, 3, 4)]
+        stages = sum(1 for d in depths if d)
+        encoder = next(e for e, d in torch_offnet.DEPTHS.items() if list(d[:stages]) == depths[:stages])
+        suffix = ("-s%d" % stages if stages < 4 else "-sum" if "cam.fc.weight" not in state
+                  else "-depth" if "patch_embed1_depth.proj.weight" in state else "")
+        channels = 1 if suffix == "-depth" else 3
+        model = torch_offnet.build_offnet(encoder + suffix)
     model.load_state_dict(state)
     model.eval()
     rgb = torch.rand(1, 3, a.height, a.width)

@@ -1330,8 +1330,8 @@ def build(s, use_torch):
         flag("size_" + (v.strip() or "empty").replace("-", "neg").replace("*", "star").replace(" ", "sp"),
              base_infer + ["--size", v], "--size", "--size '%s'" % v, empty=["{scratch}/out"],
              stdout_not_regex=no_frames)
-    for arch, bad, rule in [("fusenet", "40x48", "FuseNet downsamples by 16"),
-                            ("sne-roadseg", "48x48", "SNE-RoadSeg downsamples by 32")]:
+    for arch, bad, rule in [("fusenet", "40x48", "FuseNet takes multiples of 16, at least 32x32"),
+                            ("sne-roadseg", "48x48", "SNE-RoadSeg takes multiples of 32, at least 32x32")]:
         flag("size_rule_" + arch.replace("-", "_"), ["{bin}", "infer", "--variant", arch, "--size", bad, "--data",
                                                      DS_GOOD, "--out", "{scratch}/out"], "--size",
              "--size %s for %s: that model's own rule, not every model's" % (bad, arch), regex=[re.escape(rule)],
