@@ -120,6 +120,7 @@ stage "ASan + UBSan build, fast subset"
 # executable that gains a test the subset runs fails here instead of going unbuilt and unrun.
 asan_skip_tests="Parity|Network|CliModels|SneRoadSegModel|FuseNetModel|Portability"
 asan_unbuilt="test_cli_models test_network test_portability test_sne_roadseg"
+asan_unbuilt_full="test_fusenet_full test_network_full test_sne_roadseg_full"
 ctest --test-dir build -N -L fast -E "$asan_skip_tests" --show-only=json-v1 | /usr/bin/python3 -c '
 import json, os, sys
 unbuilt = set(sys.argv[1].split())
@@ -127,13 +128,11 @@ runs = {os.path.basename(t["command"][0]) for t in json.load(sys.stdin)["tests"]
 if runs & unbuilt:
     sys.exit("ASan stage: the subset runs tests of %s, which it does not build" % sorted(runs & unbuilt))
 ' "$asan_unbuilt"
-asan_targets=(offnet_cli)
-for src in tests/test_*.cpp; do
-  name=$(basename "$src" .cpp)
-  case " $asan_unbuilt " in *" $name "*) ;; *) asan_targets+=("$name") ;; esac
-done
-cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOFFNET_SANITIZE=ON >/dev/null
-cmake --build build-asan -j"$(nproc)" --target "${asan_targets[@]}"
+# One parallel build of `all` without them (make runs the goals of `--target a b ...` one by one).
+asan_not_built="$asan_unbuilt $asan_unbuilt_full"
+cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOFFNET_SANITIZE=ON \
+  -DOFFNET_TESTS_NOT_BUILT="${asan_not_built// /;}" >/dev/null
+cmake --build build-asan -j"$(nproc)"
 # Leak checking off: the Vulkan loader and Mesa keep process-lifetime allocations.
 # At 256, like the stages above, so that it reuses their compiled shaders (one Mesa shader cache per
 # width: include/offnet/lavapipe_shader_cache.hpp).

@@ -17,11 +17,18 @@ target_compile_definitions(offnet_test_support PUBLIC
   OFFNET_SOURCE_DIR="${CMAKE_SOURCE_DIR}" OFFNET_BINARY_DIR="${CMAKE_BINARY_DIR}"
   OFFNET_CLI="$<TARGET_FILE:offnet_cli>" OFFNET_PYTHON="/usr/bin/python3" OFFNET_LAVAPIPE_ICD="${OFFNET_LAVAPIPE_ICD}")
 
+# Test executables a build leaves out of `all` (scripts/test.sh's ASan stage: those whose tests its
+# subset never runs). Their tests are then CTest's unlabelled <name>_NOT_BUILT.
+set(OFFNET_TESTS_NOT_BUILT "" CACHE STRING "test executables left out of the default build target")
+
 function(offnet_add_test_dir glob label)
   file(GLOB srcs CONFIGURE_DEPENDS ${glob})
   foreach(src ${srcs})
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
+    if(name IN_LIST OFFNET_TESTS_NOT_BUILT)
+      set_target_properties(${name} PROPERTIES EXCLUDE_FROM_ALL TRUE)
+    endif()
     target_link_libraries(${name} PRIVATE offnet_test_support ${OpenCV_LIBS})
     add_dependencies(${name} offnet_cli)
     set(props LABELS ${label} TIMEOUT 1800)
