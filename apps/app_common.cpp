@@ -61,22 +61,15 @@ const char* models_taking(SecondInput input) {
     return it == lists.end() ? "none" : it->second.c_str();
 }
 
-const NetworkSizeRule& network_size_rule() {
-    static const NetworkSizeRule rule = [] {
+const std::string& network_size_rule() {
+    static const std::string rule = [] {
         std::map<int, std::vector<std::string>> by_multiple;
-        NetworkSizeRule r;
-        r.finest_multiple = every_architecture().front().size_multiple;
-        r.min_size = every_architecture().front().min_size;
-        for (const ModelInfo& m : every_architecture()) {
-            by_multiple[m.size_multiple].push_back(m.short_name);
-            r.finest_multiple = std::min(r.finest_multiple, m.size_multiple);
-            r.min_size = std::min(r.min_size, m.min_size);
-        }
+        for (const ModelInfo& m : every_architecture()) by_multiple[m.size_multiple].push_back(m.short_name);
         // The multiple most models take, then each other one with the models that take it.
         const auto most = std::max_element(by_multiple.begin(), by_multiple.end(), [](const auto& a, const auto& b) {
             return a.second.size() < b.second.size();
         });
-        r.text = "multiples of " + std::to_string(most->first);
+        std::string text = "multiples of " + std::to_string(most->first);
         std::string others;
         for (const auto& [multiple, names] : by_multiple) {
             if (multiple == most->first) continue;
@@ -84,8 +77,8 @@ const NetworkSizeRule& network_size_rule() {
             for (const std::string& n : names) who += (who.empty() ? "" : ", ") + n;
             others += (others.empty() ? "" : "; ") + std::to_string(multiple) + " for " + who;
         }
-        if (!others.empty()) r.text += " (" + others + ")";
-        return r;
+        if (!others.empty()) text += " (" + others + ")";
+        return text;
     }();
     return rule;
 }
@@ -98,16 +91,20 @@ void check_size_flag(const ModelInfo& info, int width, int height) {
     }
 }
 
+StateDict load_checked_checkpoint(const std::string& path, const std::function<void(const ModelInfo&)>& check) {
+    return load_checkpoint(path, [&](const StateDict& shapes) {
+        const ModelInfo info = identify_model(shapes);
+        if (check) check(info);
+    });
+}
+
 StateDict load_weights(const Args& args, bool allow_random, const std::function<void(const ModelInfo&)>& check) {
     // The architecture (and `check`) on the entries' shapes, before their data is copied.
     if (args.has("weights") && args.has("variant"))
         throw UsageError("--weights and --variant exclude each other (a checkpoint, or random weights)");
     if (args.has("weights")) {
         Phase loading("loading " + args.get("weights"));
-        StateDict state = load_checkpoint(args.get("weights"), [&](const StateDict& shapes) {
-            const ModelInfo info = identify_model(shapes);
-            if (check) check(info);
-        });
+        StateDict state = load_checked_checkpoint(args.get("weights"), check);
         loading.done(identify_model(state).name);
         return state;
     }

@@ -20,6 +20,8 @@ namespace offnet::cli {
 StateDict load_weights(const Args& args, bool allow_random, const std::function<void(const ModelInfo&)>& check = {});
 // --size WxH against `info`'s own size rule (ModelInfo::check_size), as a UsageError naming --size.
 void check_size_flag(const ModelInfo& info, int width, int height);
+// A checkpoint, with `check` run on the model its entries' shapes are before their data is read.
+StateDict load_checked_checkpoint(const std::string& path, const std::function<void(const ModelInfo&)>& check);
 // What identifies the weights in a report: the SHA-256 of --weights, or "random ARCH seed S".
 std::string weights_identity(const Args& args);
 // Every known architecture's registry row (architecture_info), made once a process.
@@ -35,15 +37,9 @@ std::string short_names(const std::string& separator);
 // "b1, b2, b3, b4, b5, sne-roadseg": the short names of the models whose second input is
 // `input`, from the registry (the --sn and --depth help).
 const char* models_taking(SecondInput input);
-// The network sizes the registry's models take, for help texts and the --size check made before
-// a checkpoint is read: `text` is "multiples of 32 (16 for fusenet)"; a size must be a multiple
-// of `finest_multiple` and at least `min_size` (each model checks its own rule once loaded).
-struct NetworkSizeRule {
-    std::string text;
-    int finest_multiple = 0;
-    int min_size = 0;
-};
-const NetworkSizeRule& network_size_rule();
+// The network sizes the registry's models take, for help texts: "multiples of 32 (16 for
+// fusenet)" (each model's own rule is checked on its entries: check_size_flag).
+const std::string& network_size_rule();
 DeviceOptions device_options(const Args& args);  // --device N|name (not "cpu")
 bool wants_cpu(const Args& args);                // --device cpu or --cpu
 void describe_device(const DeviceInfo& d);       // --verbose: the device and its limits, on stderr

@@ -60,8 +60,7 @@ std::vector<ModelChoice> model_choices(const Args& args) {
 // A checkpoint's size rule on its entries, before its data is read.
 StateDict load_choice(const ModelChoice& m, uint32_t seed, int w, int h) {
     if (!m.weights.empty())
-        return load_checkpoint(m.weights,
-                               [&](const StateDict& shapes) { check_size_flag(identify_model(shapes), w, h); });
+        return load_checked_checkpoint(m.weights, [&](const ModelInfo& info) { check_size_flag(info, w, h); });
     return random_model_state(m.architecture, seed);
 }
 

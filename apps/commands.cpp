@@ -12,7 +12,7 @@ const char* net_description() {
     static const std::string text = [] {
         std::string s = "Runs the network of the checkpoint on 1x3xHxW float32 inputs and writes its float32 logits.\n"
                         "H and W: " +
-                        network_size_rule().text + ". Each model:\n";
+                        network_size_rule() + ". Each model:\n";
         for (const ModelInfo& m : every_architecture()) {
             const std::string out = m.output_divisor == 1 ? "HxW"
                                                           : "(H/" + std::to_string(m.output_divisor) + ")x(W/" +

@@ -205,7 +205,7 @@ std::vector<FrameJob> collect_frames(const Args& args, bool need_gt, FrameSelect
 }
 
 std::vector<FlagSpec> runner_flags() {
-    static const std::string size_help = "network input size, " + network_size_rule().text + "; default 1280x704";
+    static const std::string size_help = "network input size, " + network_size_rule() + "; default 1280x704";
     return {{"model", "network|geometric",
              "the checkpoint's network (needs --weights; default) or the geometric baseline"},
             {"variant", architecture_placeholder(),
